@@ -1,0 +1,42 @@
+"""beamroute: interference-aware path planning for mobile robots in mmWave multi-cell networks.
+
+The public API, re-exported explicitly. See the README for an example.
+"""
+
+from .channel import ChannelParams, main_lobe_gain
+from .conflicts import CONFLICT_MODELS, conflict_pairs, count_pairs
+from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
+from .network import Network, NetworkError, from_positions, hex_grid, three_cell
+from .plan import Collision, Plan, Violation, collisions, validate
+from .solvers import SolveError, solve
+from .solvers.result import Result, Status
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ChannelParams",
+    "main_lobe_gain",
+    "CONFLICT_MODELS",
+    "conflict_pairs",
+    "count_pairs",
+    "DEFAULTS",
+    "Instance",
+    "InstanceError",
+    "InstanceWarning",
+    "generate",
+    "Network",
+    "NetworkError",
+    "from_positions",
+    "hex_grid",
+    "three_cell",
+    "Collision",
+    "Plan",
+    "Violation",
+    "collisions",
+    "validate",
+    "SolveError",
+    "solve",
+    "Result",
+    "Status",
+    "__version__",
+]

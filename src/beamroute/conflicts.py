@@ -1,0 +1,94 @@
+"""Conflict pairs: the matrix ``h_ij`` of the paper, as a list of node pairs (SPEC §2).
+
+``h_ij = 1`` means visit nodes i and j must not be served at overlapping times. Models:
+
+* ``beam_pairs`` (paper, default): i and j lie in the two beams of one mutually interfering
+  beam pair of :attr:`Network.interfering_pairs`.
+* ``main_lobe``: BS(i) ≠ BS(j) and i lies in the sector of the beam serving j, or j in the
+  sector of the beam serving i.
+* ``sinr``: the mean-path-loss SINR at i or at j drops by more than ``threshold_db``
+  (default 3 dB) when the other is served by its own BS at the same time. The drop at i is
+  ``10·log10(1 + I/N)`` with ``I = p·G·L̄(D)`` from the other node's BS (G = Gm inside its
+  active beam sector, Gs outside) and ``L̄`` the LoS-averaged path gain. Pairs served by the
+  same BS are never conflicts (that BS splits its power; there is no inter-beam interference).
+
+Pairs are returned as an ``[P, 2]`` integer array of 1-based visit-node indices with
+``i < j``, sorted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .channel import ChannelParams, main_lobe_gain, mean_path_loss
+from .network import Network
+
+__all__ = ["CONFLICT_MODELS", "conflict_pairs", "count_pairs", "ConflictError"]
+
+CONFLICT_MODELS = ("beam_pairs", "main_lobe", "sinr")
+
+
+class ConflictError(ValueError):
+    """An invalid conflict specification."""
+
+
+def _as_pairs(mask: np.ndarray) -> np.ndarray:
+    i, j = np.nonzero(np.triu(mask, k=1))
+    return np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
+
+
+def conflict_pairs(
+    network: Network,
+    xy: ArrayLike,
+    model: str = "beam_pairs",
+    *,
+    threshold_db: float = 3.0,
+    channel: ChannelParams | None = None,
+) -> np.ndarray:
+    """Conflict pairs of visit nodes at ``xy`` (``[n, 2]``, metres) under a conflict model.
+
+    Returns:
+        ``[P, 2]`` int, 1-based node indices, ``i < j``, in lexicographic order.
+    """
+    xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+    n = len(xy)
+    if n == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    bs, beam = network.serve(xy)
+    if model == "beam_pairs":
+        # code each (bs, beam) as one integer and look pairs up in a boolean table
+        code = bs * network.beams + beam
+        size = network.n_bs * network.beams
+        table = np.zeros((size, size), dtype=bool)
+        for (b1, m1), (b2, m2) in network.interfering_pairs:
+            table[b1 * network.beams + m1, b2 * network.beams + m2] = True
+            table[b2 * network.beams + m2, b1 * network.beams + m1] = True
+        return _as_pairs(table[code[:, None], code[None, :]])
+    # beam index of every node as seen from every BS: [n, B]
+    d = xy[:, None, :] - network.bs_xy[None, :, :]
+    beam_from = network.beam_at(np.arctan2(d[..., 1], d[..., 0]))
+    # in_sector[i, j]: node i lies in the sector of the beam serving node j
+    in_sector = beam_from[:, bs] == beam[None, :]
+    other_bs = bs[:, None] != bs[None, :]
+    if model == "main_lobe":
+        return _as_pairs(other_bs & (in_sector | in_sector.T))
+    if model == "sinr":
+        params = channel or ChannelParams()
+        if not np.isfinite(threshold_db) or threshold_db < 0:
+            raise ConflictError(
+                f"conflicts field 'threshold_db': must be a non-negative number of dB, got {threshold_db!r}"
+            )
+        gm = main_lobe_gain(network.beams, params.side_gain)
+        lbar = mean_path_loss(np.linalg.norm(d, axis=-1), params)  # [n, B]
+        gain = np.where(in_sector, gm, params.side_gain)  # [n, n] at i from j's beam
+        interference = params.power_w * gain * lbar[:, bs]  # [n, n] at i when j is served
+        drop_db = 10.0 * np.log10(1.0 + interference / params.noise_w)
+        hit = (drop_db > threshold_db) & other_bs
+        return _as_pairs(hit | hit.T)
+    raise ConflictError(f"conflicts field 'model': unknown model {model!r}; use one of {CONFLICT_MODELS}")
+
+
+def count_pairs(network: Network, xy: ArrayLike, **kwargs) -> dict[str, int]:
+    """How many conflict pairs each model yields for these nodes: ``{model: count}``."""
+    return {m: int(len(conflict_pairs(network, xy, m, **kwargs))) for m in CONFLICT_MODELS}

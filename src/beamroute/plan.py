@@ -1,0 +1,292 @@
+"""Plans, their collisions, and the one independent validator (SPEC §4–§6).
+
+A :class:`Plan` holds each robot's visit-node sequence and the start of service at every
+node. :func:`validate` checks a plan against an instance without knowing which solver made
+it, and returns *every* violation it finds. :func:`collisions` lists the communication
+collisions of a plan (SPEC §6): conflict pairs served at overlapping times by two robots.
+
+Times are compared with an absolute tolerance of :data:`TIME_TOL` seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from .instance import Instance
+
+__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError"]
+
+#: Absolute tolerance on times (seconds) for timing checks and overlaps.
+TIME_TOL = 1e-6
+
+
+class PlanError(ValueError):
+    """A plan that cannot be read or does not fit its instance's shape."""
+
+
+@dataclass(frozen=True)
+class Collision:
+    """A communication collision: conflict pair ``nodes`` served at overlapping times.
+
+    Attributes:
+        nodes: ``(i, j)`` visit nodes, ``i < j``.
+        robots: ``(r_i, r_j)`` 1-based robots serving them.
+        overlap: length of the overlap of the two service intervals, seconds.
+        start: when the overlap begins, seconds.
+    """
+
+    nodes: tuple[int, int]
+    robots: tuple[int, int]
+    overlap: float
+    start: float
+
+    def to_dict(self) -> dict:
+        return {"nodes": list(self.nodes), "robots": list(self.robots), "overlap_s": round(self.overlap, 9)}
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """Routes and service start times.
+
+    Attributes:
+        routes: per robot, its visit nodes (1-based) in visiting order, depot omitted.
+        start: per robot, the start of service at each of its nodes, seconds (the paper's
+            ``t_i``; under no-wait this is also the arrival time).
+        returns: per robot, the arrival time back at the depot, seconds.
+    """
+
+    routes: tuple[tuple[int, ...], ...]
+    start: tuple[tuple[float, ...], ...]
+    returns: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        routes = tuple(tuple(int(v) for v in r) for r in self.routes)
+        start = tuple(tuple(float(t) for t in s) for s in self.start)
+        returns = tuple(float(t) for t in self.returns)
+        if not (len(routes) == len(start) == len(returns)):
+            raise PlanError("plan: routes, start times and return times must have one entry per robot")
+        for k, (r, s) in enumerate(zip(routes, start)):
+            if len(r) != len(s):
+                raise PlanError(f"plan: route of robot {k + 1} has {len(r)} nodes but {len(s)} start times")
+        object.__setattr__(self, "routes", routes)
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "returns", returns)
+
+    @classmethod
+    def from_routes(cls, instance: Instance, routes: Iterable[Sequence[int]]) -> "Plan":
+        """The plan that follows ``routes`` with the earliest feasible times.
+
+        No-wait (paper, tw_arriv1–2): ``t = e_0 + T_0i`` at the first node and
+        ``t_j = t_i + w_i + T_ij`` after it. With ``allow_wait``: service starts at
+        ``max(arrival, e_j)``. Windows are not checked here (see :func:`validate`).
+        """
+        T, w, e = instance.travel, instance.all_service, instance.all_windows[:, 0]
+        out_routes, out_start, out_ret = [], [], []
+        for route in routes:
+            route = [int(v) for v in route]
+            t, prev, times = float(instance.depot_window[0]), 0, []
+            for v in route:
+                if not 1 <= v <= instance.n:
+                    raise PlanError(f"plan: node {v} is not a visit node of this instance (1..{instance.n})")
+                t = t + w[prev] + T[prev, v]
+                if instance.allow_wait:
+                    t = max(t, float(e[v]))
+                times.append(t)
+                prev = v
+            out_routes.append(tuple(route))
+            out_start.append(tuple(times))
+            out_ret.append(t + w[prev] + T[prev, instance.end] if route else float(instance.depot_window[0]))
+        return cls(tuple(out_routes), tuple(out_start), tuple(out_ret))
+
+    # ------------------------------------------------------------ derived
+    @property
+    def n_robots(self) -> int:
+        return len(self.routes)
+
+    def travel_time(self, instance: Instance) -> float:
+        """Total travel time ``Σ T_ij`` over used arcs, service excluded (the paper's objective)."""
+        T = instance.travel
+        total = 0.0
+        for r in self.routes:
+            if r:
+                seq = [0, *r, instance.end]
+                total += float(T[seq[:-1], seq[1:]].sum())
+        return total
+
+    def makespan(self) -> float:
+        """Latest return to the depot, seconds."""
+        return max(self.returns) if self.returns else 0.0
+
+    def service_start(self, n: int) -> np.ndarray:
+        """``[n + 1]`` seconds: start of service at visit node i at index i (NaN if unvisited)."""
+        t = np.full(n + 1, np.nan)
+        for r, s in zip(self.routes, self.start):
+            for v, tv in zip(r, s):
+                if 1 <= v <= n:
+                    t[v] = tv
+        return t
+
+    def robot_of(self, n: int) -> np.ndarray:
+        """``[n + 1]`` int: the 1-based robot serving visit node i at index i (0 if none)."""
+        rob = np.zeros(n + 1, dtype=int)
+        for k, r in enumerate(self.routes):
+            for v in r:
+                if 1 <= v <= n:
+                    rob[v] = k + 1
+        return rob
+
+    def to_routes_json(self) -> list[dict]:
+        """The ``routes`` list of the solution file (SPEC §8)."""
+        return [
+            {"robot": k + 1, "nodes": list(r), "arrival_s": [round(t, 9) for t in s], "return_s": round(ret, 9)}
+            for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns))
+        ]
+
+    @classmethod
+    def from_routes_json(cls, routes: Any) -> "Plan":
+        """Read the ``routes`` list of a solution file."""
+        if not isinstance(routes, list):
+            raise PlanError("solution field 'routes': expected a list of route objects")
+        rs, ss, rets = [], [], []
+        for k, r in enumerate(routes):
+            try:
+                rs.append([int(v) for v in r["nodes"]])
+                ss.append([float(t) for t in r["arrival_s"]])
+                rets.append(float(r["return_s"]))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise PlanError(
+                    f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' ({exc})"
+                ) from None
+        return cls(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
+
+    def __repr__(self) -> str:
+        return f"Plan(robots={self.n_robots}, nodes={sum(map(len, self.routes))}, makespan={self.makespan():.3f} s)"
+
+    def summary(self, instance: Instance | None = None) -> str:
+        """Readable lines: one per robot with its nodes and start times."""
+        lines = []
+        if instance is not None:
+            lines.append(f"travel time {self.travel_time(instance):.3f} s, makespan {self.makespan():.3f} s")
+        for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns)):
+            stops = " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s))
+            lines.append(f"robot {k + 1}: 0 → {stops} → 0@{ret:.2f}")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One thing wrong with a plan.
+
+    ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
+    ``robots`` (wrong number of routes, or an empty route), ``timing`` (a start time that
+    does not follow from the route), ``window``, ``return`` (back at the depot after ``l_0``),
+    ``collision`` (MP-CA only).
+    """
+
+    kind: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.kind}: {self.message}"
+
+
+def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Collision]:
+    """Communication collisions of a plan (SPEC §6).
+
+    A collision is a conflict pair ``(i, j)`` whose service intervals ``[t_i, t_i + w_i)`` and
+    ``[t_j, t_j + w_j)`` overlap by more than ``tol`` seconds. Nodes the plan does not visit
+    are ignored.
+    """
+    pairs = instance.conflicts
+    if len(pairs) == 0:
+        return []
+    t = plan.service_start(instance.n)
+    rob = plan.robot_of(instance.n)
+    w = instance.all_service
+    i, j = pairs[:, 0], pairs[:, 1]
+    lo = np.maximum(t[i], t[j])
+    hi = np.minimum(t[i] + w[i], t[j] + w[j])
+    with np.errstate(invalid="ignore"):
+        hit = np.flatnonzero(hi - lo > tol)
+    return [
+        Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(hi[k] - lo[k]), float(lo[k]))
+        for k in hit
+    ]
+
+
+def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TIME_TOL) -> list[Violation]:
+    """Check a plan against an instance; return every violation found (empty: valid).
+
+    Checks (paper constraints in brackets):
+
+    * every robot has exactly one route and serves at least one node [p1, p2];
+    * each visit node is served exactly once [p3];
+    * the start times follow from the routes: no-wait equalities ``t = e_0 + T_0i`` and
+      ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait`` only ``≥``;
+    * every start lies in its window [tw4]; every robot is back by ``l_0`` [tw3] and its
+      stated return time is its real one;
+    * for ``scheme="ca"``: no communication collision [col1–col4].
+    """
+    if scheme not in ("ca", "cua"):
+        raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
+    out: list[Violation] = []
+    n, K = instance.n, instance.robots
+    if plan.n_robots != K:
+        out.append(Violation("robots", f"plan has {plan.n_robots} routes but the instance has {K} robots"))
+    seen = np.zeros(n + 1, dtype=int)
+    for k, r in enumerate(plan.routes):
+        if len(r) == 0:
+            out.append(Violation("robots", f"robot {k + 1} serves no node (every robot must serve one, p1)"))
+        for v in r:
+            if 1 <= v <= n:
+                seen[v] += 1
+            else:
+                out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
+    for v in np.flatnonzero(seen[1:] == 0) + 1:
+        out.append(Violation("coverage", f"node {v} is not visited"))
+    for v in np.flatnonzero(seen[1:] > 1) + 1:
+        out.append(Violation("coverage", f"node {v} is visited {seen[v]} times"))
+
+    T, w, win = instance.travel, instance.all_service, instance.all_windows
+    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
+    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
+        prev, ready = 0, e0
+        for v, tv in zip(r, s):
+            if not 1 <= v <= n:
+                prev = None
+                break
+            earliest = ready + w[prev] + T[prev, v] if prev is not None else None
+            if earliest is not None:
+                if instance.allow_wait:
+                    if tv < earliest - tol:
+                        out.append(Violation(
+                            "timing", f"robot {k + 1} starts node {v} at {tv:.6f} s, before it can arrive ({earliest:.6f} s)"
+                        ))
+                elif abs(tv - earliest) > tol:
+                    out.append(Violation(
+                        "timing", f"robot {k + 1} starts node {v} at {tv:.6f} s but arrives at {earliest:.6f} s "
+                        "(no waiting allowed)"
+                    ))
+            if tv < win[v, 0] - tol or tv > win[v, 1] + tol:
+                out.append(Violation(
+                    "window", f"node {v} served at {tv:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
+                ))
+            prev, ready = v, tv
+        if prev is None or not r:
+            continue
+        back = ready + w[prev] + T[prev, instance.end]
+        if (instance.allow_wait and ret < back - tol) or (not instance.allow_wait and abs(ret - back) > tol):
+            out.append(Violation("timing", f"robot {k + 1} returns at {ret:.6f} s but arrives at {back:.6f} s"))
+        if max(ret, back) > l0 + tol:
+            out.append(Violation("return", f"robot {k + 1} is back at {max(ret, back):.6f} s, after l_0 = {l0:g} s"))
+    if scheme == "ca":
+        for c in collisions(instance, plan, tol):
+            out.append(Violation(
+                "collision",
+                f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
+                f"{c.overlap:.6f} s at once",
+            ))
+    return out

@@ -1,0 +1,127 @@
+"""One entry point for every engine: :func:`solve`.
+
+Engines are looked up by name in :data:`ENGINES` and imported on first use. Whatever the
+engine, the returned plan is checked by the independent :func:`~beamroute.plan.validate`
+before :func:`solve` returns; a plan that fails is never reported as a solution (status
+``error``, the violations in ``message``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from typing import Any, Callable
+
+from ..instance import Instance
+from ..plan import validate
+from .result import Result, Status, relative_gap
+
+__all__ = ["solve", "ENGINES", "SCHEMES", "OBJECTIVES", "Result", "Status", "available_engines", "SolveError"]
+
+SCHEMES = ("ca", "cua")
+OBJECTIVES = ("travel_time", "makespan", "weighted")
+
+#: engine name → "module:function" (imported lazily).
+ENGINES: dict[str, str] = {
+    "milp": "beamroute.solvers.milp:solve_milp",
+    "brute": "beamroute.solvers.brute:solve_brute",
+    "cpsat": "beamroute.solvers.cpsat:solve_cpsat",
+    "heuristic": "beamroute.solvers.heuristic:solve_heuristic",
+}
+#: what ``solver="auto"`` tries, fastest exact engine first.
+AUTO_ORDER: tuple[str, ...] = ("cpsat", "milp")
+
+
+class SolveError(ValueError):
+    """A bad argument to :func:`solve` (unknown engine, scheme, objective, …)."""
+
+
+def _engine(name: str) -> Callable[..., Result]:
+    target = ENGINES[name]
+    mod, _, func = target.partition(":")
+    return getattr(importlib.import_module(mod), func)
+
+
+def available_engines() -> list[str]:
+    """Engine names whose dependencies import on this machine."""
+    out = []
+    for name in ENGINES:
+        try:
+            _engine(name)
+        except ImportError:
+            continue
+        out.append(name)
+    return out
+
+
+def resolve_engine(solver: str) -> str:
+    """The engine ``solver`` names (``auto`` → the fastest exact engine available)."""
+    if solver == "auto":
+        avail = available_engines()
+        for name in AUTO_ORDER:
+            if name in avail:
+                return name
+        raise SolveError("solve: no exact engine is available; install highspy")
+    if solver not in ENGINES:
+        raise SolveError(f"solve: unknown solver {solver!r}; use one of {['auto', *ENGINES]}")
+    return solver
+
+
+def solve(
+    instance: Instance,
+    scheme: str = "ca",
+    solver: str = "auto",
+    *,
+    time_limit: float | None = None,
+    seed: int = 0,
+    threads: int = 1,
+    objective: str = "travel_time",
+    **options: Any,
+) -> Result:
+    """Solve MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) on ``instance``.
+
+    Args:
+        solver: an engine of :data:`ENGINES` or ``"auto"``.
+        time_limit: wall-clock seconds for the engine (``None``: no limit).
+        seed: the engine's random seed (same seed, same plan).
+        threads: engine threads (1: deterministic).
+        objective: ``travel_time`` (paper), ``makespan`` or ``weighted``.
+        options: engine-specific options.
+
+    Returns:
+        A :class:`Result` whose plan, if any, passed :func:`validate`.
+    """
+    if scheme not in SCHEMES:
+        raise SolveError(f"solve: unknown scheme {scheme!r}; use 'ca' (MP-CA) or 'cua' (MP-CUA)")
+    if objective not in OBJECTIVES:
+        raise SolveError(f"solve: unknown objective {objective!r}; use one of {OBJECTIVES}")
+    if time_limit is not None and not (isinstance(time_limit, (int, float)) and time_limit > 0 and math.isfinite(time_limit)):
+        raise SolveError(f"solve: time_limit must be a positive number of seconds, got {time_limit!r}")
+    name = resolve_engine(solver)
+    kwargs: dict[str, Any] = dict(scheme=scheme, time_limit=time_limit, seed=seed, threads=threads, **options)
+    if objective != "travel_time":
+        kwargs["objective"] = objective
+    result = _engine(name)(instance, **kwargs)
+    return check_result(instance, result)
+
+
+def check_result(instance: Instance, result: Result) -> Result:
+    """Validate a result's plan; replace its objective by the one recomputed from the plan."""
+    if result.plan is None:
+        return result
+    problems = validate(instance, result.plan, result.scheme)
+    if problems:
+        text = "; ".join(map(str, problems[:5])) + (f"; … {len(problems) - 5} more" if len(problems) > 5 else "")
+        return result.with_(status=Status.ERROR, plan=None, objective=None, gap=None,
+                            message=f"{result.solver} returned a plan that fails validation: {text}",
+                            stats={**result.stats, "invalid_plan": result.plan})
+    if result.objective_name == "travel_time":
+        obj = result.plan.travel_time(instance)
+        if result.objective is not None and abs(obj - result.objective) > 1e-4 * max(1.0, abs(obj)):
+            return result.with_(status=Status.ERROR, message=(
+                f"{result.solver} reported objective {result.objective:.6f} but its plan travels {obj:.6f} s"))
+        bound = result.bound
+        if bound is not None and bound > obj:
+            bound = obj  # rounding: a bound can never exceed an achieved objective
+        return result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
+    return result

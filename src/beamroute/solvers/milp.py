@@ -1,0 +1,360 @@
+"""The paper's MILP for MP-CUA and MP-CA, built as sparse matrices and solved by HiGHS.
+
+Variables (paper eq. path, time, col): ``x_ijk`` binary for every arc ``(i, j)`` of
+``A = {(i, j): i ≠ n+1, j ≠ 0, i ≠ j}`` and robot k; ``t_i ≥ 0`` for visit nodes;
+``z_ij`` binary for both orders of every conflict pair (MP-CA only).
+
+Constraints, exactly as the paper writes them (SPEC §5):
+
+* p1 ``Σ_j x_0jk = 1``, p2 ``Σ_j x_j,n+1,k = 1`` for every k; p3 ``Σ_k Σ_i x_ijk = 1`` for
+  every visit node j; p4 flow conservation at every *visit* node and robot (the paper
+  writes ``∀ j ∈ V``, which at the depot would contradict p1; we read it as ``V_p``);
+* tw1, tw2, tw3, tw_arriv1, tw_arriv2 with big-M, tw4 as bounds on ``t``;
+* col1 (``Σ z = ½ Σ h``, redundant with col2 but kept), col2 ``z_ij = 1 − z_ji``,
+  col3 ``t_i + w_i ≤ t_j + M(1 − z_ij)``, col4 binary ``z`` — MP-CA only.
+
+Notes on reading the paper: the arc ``(0, n+1)`` (a robot that serves nothing) lies in A but
+is excluded by p1/p2 together with "every robot serves a node"; we leave it out. With
+``allow_wait`` (SPEC §4, not in the paper) tw_arriv1–2 are dropped.
+
+Every big-M is the tightest value that keeps its row redundant when the binary is off
+(computed from the windows and travel times), so it changes no solution. HiGHS runs with
+``mip_rel_gap = 0``: "optimal" means proven optimal.
+
+Objectives beyond the paper (``objective="makespan"`` or ``"weighted"``) add one continuous
+variable ``C`` ≥ every robot's return time.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..instance import Instance
+from ..plan import Plan
+from .result import Result, Status, relative_gap
+
+__all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
+
+_INF = np.inf
+
+
+@dataclass
+class MilpModel:
+    """A built model: ``min c·x`` s.t. ``row_lo ≤ A x ≤ row_hi``, ``lb ≤ x ≤ ub``."""
+
+    c: np.ndarray
+    A: sp.csc_matrix
+    row_lo: np.ndarray
+    row_hi: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    integer: np.ndarray  # bool per column
+    arcs: np.ndarray  # [A, 2] (i, j)
+    n_x: int
+    t0: int  # first t column (t_1 at t0)
+    z_pairs: np.ndarray  # [Z, 2] ordered pairs (i, j) for z columns
+    z0: int
+    c_col: int | None  # makespan column or None
+    row_names: list[tuple[str, int]]  # (constraint family, row count)
+
+
+class _Rows:
+    """Collects sparse rows ``lo ≤ Σ v·x ≤ hi`` in blocks."""
+
+    def __init__(self) -> None:
+        self.r: list[np.ndarray] = []
+        self.c: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.lo: list[np.ndarray] = []
+        self.hi: list[np.ndarray] = []
+        self.count = 0
+        self.families: list[tuple[str, int]] = []
+
+    def add(self, name: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        """``rows`` are local (0..m-1) row ids of this block; ``lo``/``hi`` have length m."""
+        m = len(lo)
+        if m == 0:
+            return
+        self.r.append(np.asarray(rows, dtype=np.int64) + self.count)
+        self.c.append(np.asarray(cols, dtype=np.int64))
+        self.v.append(np.asarray(vals, dtype=float))
+        self.lo.append(np.asarray(lo, dtype=float))
+        self.hi.append(np.asarray(hi, dtype=float))
+        self.count += m
+        self.families.append((name, m))
+
+    def matrix(self, ncols: int) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+        cat = lambda xs: np.concatenate(xs) if xs else np.zeros(0)  # noqa: E731
+        A = sp.coo_matrix((cat(self.v), (cat(self.r).astype(np.int64), cat(self.c).astype(np.int64))),
+                          shape=(self.count, ncols)).tocsc()
+        A.sum_duplicates()
+        return A, cat(self.lo), cat(self.hi)
+
+
+def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_time",
+               weights: tuple[float, float] = (1.0, 0.0)) -> MilpModel:
+    """Build the paper's MILP as sparse matrices (see the module docstring)."""
+    n, K = instance.n, instance.robots
+    end = n + 1
+    T, w = instance.travel, instance.all_service
+    win = instance.all_windows
+    e, l = win[:, 0], win[:, 1]
+    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
+    V = np.arange(1, n + 1)
+
+    # ---- data: arcs of A without (0, n+1)
+    ii, jj = np.meshgrid(V, V, indexing="ij")
+    off = ii != jj
+    inner = np.stack([ii[off], jj[off]], axis=1)
+    arcs = np.vstack([np.stack([np.zeros(n, int), V], 1), inner, np.stack([V, np.full(n, end)], 1)])
+    nA = len(arcs)
+    n_x = nA * K
+    xcol = lambda a, k: k * nA + a  # noqa: E731
+    t0 = n_x
+    tcol = lambda i: t0 + np.asarray(i) - 1  # noqa: E731
+    z_pairs = np.zeros((0, 2), dtype=int)
+    if scheme == "ca" and len(instance.conflicts):
+        p = instance.conflicts
+        z_pairs = np.vstack([p, p[:, ::-1]])
+    z0 = t0 + n
+    ncols = z0 + len(z_pairs)
+    c_col = None
+    if objective in ("makespan", "weighted"):
+        c_col = ncols
+        ncols += 1
+
+    # ---- variables
+    c = np.zeros(ncols)
+    tw_cost = T[arcs[:, 0], arcs[:, 1]]
+    travel_w, makespan_w = (1.0, 0.0) if objective == "travel_time" else ((0.0, 1.0) if objective == "makespan" else weights)
+    c[:n_x] = travel_w * np.tile(tw_cost, K)
+    if c_col is not None:
+        c[c_col] = makespan_w
+    lb = np.zeros(ncols)
+    ub = np.ones(ncols)
+    lb[t0:t0 + n], ub[t0:t0 + n] = np.maximum(e[1:end], 0.0), l[1:end]  # tw4 and t ≥ 0
+    if c_col is not None:
+        lb[c_col], ub[c_col] = e0, l0
+    integer = np.zeros(ncols, dtype=bool)
+    integer[:n_x] = True
+    integer[z0:z0 + len(z_pairs)] = True
+
+    R = _Rows()
+    a_from0 = np.arange(n)  # arcs (0, j), j = a + 1
+    a_inner = np.arange(n, n + len(inner))
+    a_toend = np.arange(n + len(inner), nA)  # arcs (i, n+1), i = a - offset + 1
+    ks = np.arange(K)
+
+    # p1: Σ_j x_0jk = 1 ∀k
+    kk, aa = np.meshgrid(ks, a_from0, indexing="ij")
+    R.add("p1", kk.ravel(), xcol(aa, kk).ravel(), np.ones(kk.size), np.ones(K), np.ones(K))
+    # p2: Σ_j x_j,n+1,k = 1 ∀k
+    kk, aa = np.meshgrid(ks, a_toend, indexing="ij")
+    R.add("p2", kk.ravel(), xcol(aa, kk).ravel(), np.ones(kk.size), np.ones(K), np.ones(K))
+    # p3: Σ_k Σ_i x_ijk = 1 ∀ j ∈ V_p
+    into = np.flatnonzero(arcs[:, 1] <= n)
+    kk, aa = np.meshgrid(ks, into, indexing="ij")
+    R.add("p3", (arcs[aa, 1] - 1).ravel(), xcol(aa, kk).ravel(), np.ones(kk.size), np.ones(n), np.ones(n))
+    # p4: Σ_i x_ijk − Σ_h x_jhk = 0 ∀ j ∈ V_p, k
+    out_of = np.flatnonzero(arcs[:, 0] >= 1)
+    kk1, aa1 = np.meshgrid(ks, into, indexing="ij")
+    kk2, aa2 = np.meshgrid(ks, out_of, indexing="ij")
+    rows = np.concatenate([(kk1 * n + arcs[aa1, 1] - 1).ravel(), (kk2 * n + arcs[aa2, 0] - 1).ravel()])
+    cols = np.concatenate([xcol(aa1, kk1).ravel(), xcol(aa2, kk2).ravel()])
+    vals = np.concatenate([np.ones(kk1.size), -np.ones(kk2.size)])
+    R.add("p4", rows, cols, vals, np.zeros(n * K), np.zeros(n * K))
+
+    # tw1: e0 + T_0i ≤ t_i + M(1 − x_0ik)  ⇔  t_i − M x_0ik ≥ e0 + T_0i − M
+    i = V
+    M1 = np.maximum(0.0, e0 + T[0, i] - e[i])
+    kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    m = kk.size
+    rr = np.arange(m)
+    R.add("tw1", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(a_from0[ia], kk).ravel()]),
+          np.concatenate([np.ones(m), -M1[ia].ravel()]), (e0 + T[0, i[ia]] - M1[ia]).ravel(), np.full(m, _INF))
+    # tw2: t_i + w_i + T_ij ≤ t_j + M(1 − x_ijk)  ⇔  t_i − t_j + M x_ijk ≤ M − w_i − T_ij
+    pi, pj = inner[:, 0], inner[:, 1]
+    M2 = np.maximum(0.0, l[pi] + w[pi] + T[pi, pj] - e[pj])
+    kk, qa = np.meshgrid(ks, np.arange(len(inner)), indexing="ij")
+    m = kk.size
+    rr = np.arange(m)
+    R.add("tw2", np.concatenate([rr, rr, rr]),
+          np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(a_inner[qa], kk).ravel()]),
+          np.concatenate([np.ones(m), -np.ones(m), M2[qa].ravel()]),
+          np.full(m, -_INF), (M2[qa] - w[pi[qa]] - T[pi[qa], pj[qa]]).ravel())
+    # tw3: t_i + w_i + T_i,n+1 ≤ x_i,n+1,k (l0 − M) + M  ⇔  t_i + (M − l0) x ≤ M − w_i − T_i,n+1
+    M3 = np.maximum(l0, l[i] + w[i] + T[i, end])
+    kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    m = kk.size
+    rr = np.arange(m)
+    R.add("tw3", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(a_toend[ia], kk).ravel()]),
+          np.concatenate([np.ones(m), (M3[ia] - l0).ravel()]), np.full(m, -_INF),
+          (M3[ia] - w[i[ia]] - T[i[ia], end]).ravel())
+    if not instance.allow_wait:
+        # tw_arriv1: t_i ≤ e0 + T_0i + M(1 − x_0ik)  ⇔  t_i + M x_0ik ≤ e0 + T_0i + M
+        Ma1 = np.maximum(0.0, l[i] - e0 - T[0, i])
+        kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+        m = kk.size
+        rr = np.arange(m)
+        R.add("tw_arriv1", np.concatenate([rr, rr]),
+              np.concatenate([tcol(i[ia]).ravel(), xcol(a_from0[ia], kk).ravel()]),
+              np.concatenate([np.ones(m), Ma1[ia].ravel()]), np.full(m, -_INF),
+              (e0 + T[0, i[ia]] + Ma1[ia]).ravel())
+        # tw_arriv2: t_j ≤ t_i + w_i + T_ij + M(1 − Σ_k x_ijk)
+        Ma2 = np.maximum(0.0, l[pj] - e[pi] - w[pi] - T[pi, pj])
+        q = np.arange(len(inner))
+        kk, qa = np.meshgrid(ks, q, indexing="ij")
+        R.add("tw_arriv2", np.concatenate([q, q, qa.ravel()]),
+              np.concatenate([tcol(pj), tcol(pi), xcol(a_inner[qa], kk).ravel()]),
+              np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
+              np.full(len(q), -_INF), Ma2 + w[pi] + T[pi, pj])
+    if len(z_pairs):
+        P = len(instance.conflicts)
+        zc = z0 + np.arange(2 * P)
+        # col1: Σ z = ½ Σ h
+        R.add("col1", np.zeros(2 * P, int), zc, np.ones(2 * P), [float(P)], [float(P)])
+        # col2: z_ij + z_ji = 1
+        R.add("col2", np.concatenate([np.arange(P), np.arange(P)]), zc, np.ones(2 * P), np.ones(P), np.ones(P))
+        # col3: t_i + w_i ≤ t_j + M(1 − z_ij)  ⇔  t_i − t_j + M z_ij ≤ M − w_i
+        zi, zj = z_pairs[:, 0], z_pairs[:, 1]
+        Mc = np.maximum(0.0, l[zi] + w[zi] - e[zj])
+        rr = np.arange(2 * P)
+        R.add("col3", np.concatenate([rr, rr, rr]), np.concatenate([tcol(zi), tcol(zj), zc]),
+              np.concatenate([np.ones(2 * P), -np.ones(2 * P), Mc]), np.full(2 * P, -_INF), Mc - w[zi])
+    if c_col is not None:
+        # C ≥ t_i + w_i + T_i,n+1 − M(1 − Σ_k x_i,n+1,k)
+        Mm = np.maximum(0.0, l[i] + w[i] + T[i, end] - e0)
+        kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+        R.add("makespan", np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
+              np.concatenate([tcol(i), np.full(n, c_col), xcol(a_toend[ia], kk).ravel()]),
+              np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]), np.full(n, -_INF), Mm - w[i] - T[i, end])
+    A, row_lo, row_hi = R.matrix(ncols)
+    return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, arcs, n_x, t0, z_pairs, z0, c_col, R.families)
+
+
+#: HiGHS model status name → (our status when a solution exists, without one).
+HIGHS_STATUS: dict[str, tuple[Status, Status]] = {
+    "kOptimal": (Status.OPTIMAL, Status.ERROR),
+    "kInfeasible": (Status.ERROR, Status.INFEASIBLE),
+    "kTimeLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kInterrupt": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kIterationLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kSolutionLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kObjectiveBound": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kObjectiveTarget": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+    "kMemoryLimit": (Status.FEASIBLE, Status.ERROR),
+    "kUnboundedOrInfeasible": (Status.ERROR, Status.INFEASIBLE),
+    "kUnbounded": (Status.ERROR, Status.ERROR),
+}
+
+
+def _highs_version(highspy) -> str:
+    h = highspy.Highs
+    try:
+        return f"{h().versionMajor()}.{h().versionMinor()}.{h().versionPatch()}"
+    except Exception:  # pragma: no cover - very old highspy
+        return "unknown"
+
+
+def solve_milp(
+    instance: Instance,
+    *,
+    scheme: str = "ca",
+    time_limit: float | None = None,
+    seed: int = 0,
+    threads: int = 1,
+    objective: str = "travel_time",
+    weights: tuple[float, float] = (1.0, 0.0),
+    verbose: bool = False,
+) -> Result:
+    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS."""
+    import highspy
+
+    t_build = time.perf_counter()
+    model = build_milp(instance, scheme, objective, weights)
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", bool(verbose))
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("mip_feasibility_tolerance", 1e-9)
+    h.setOptionValue("primal_feasibility_tolerance", 1e-9)
+    h.setOptionValue("random_seed", int(seed))
+    h.setOptionValue("threads", int(threads))
+    if time_limit is not None:
+        h.setOptionValue("time_limit", float(time_limit))
+    lp = highspy.HighsLp()
+    ncols = len(model.c)
+    lp.num_col_ = ncols
+    lp.num_row_ = model.A.shape[0]
+    lp.col_cost_ = model.c
+    lp.col_lower_ = model.lb
+    lp.col_upper_ = model.ub
+    lp.row_lower_ = model.row_lo
+    lp.row_upper_ = model.row_hi
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = model.A.indptr
+    lp.a_matrix_.index_ = model.A.indices
+    lp.a_matrix_.value_ = model.A.data
+    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous for b in model.integer]
+    h.passModel(lp)
+    build_time = time.perf_counter() - t_build
+
+    t0 = time.perf_counter()
+    h.run()
+    runtime = time.perf_counter() - t0
+    ms = h.getModelStatus()
+    name = str(ms).split(".")[-1]
+    info = h.getInfo()
+    has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
+    with_sol, without = HIGHS_STATUS.get(name, (Status.ERROR, Status.ERROR))
+    status = with_sol if has_sol else without
+    version = _highs_version(highspy)
+    solver_name = "milp-highs"
+    stats = {"rows": int(model.A.shape[0]), "cols": ncols, "nodes": int(info.mip_node_count),
+             "highs_status": name}
+    if not has_sol:
+        bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
+        return Result(status, scheme, solver_name, version, None, bound, None, runtime, build_time, None,
+                      f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
+    x = np.asarray(h.getSolution().col_value)
+    plan = _extract_plan(instance, model, x)
+    obj = float(info.objective_function_value)
+    bound = float(info.mip_dual_bound)
+    gap = relative_gap(obj, bound)
+    if status is Status.OPTIMAL and gap is not None and gap > 1e-9:
+        status = Status.FEASIBLE  # "optimal within a gap tolerance" is not a proof
+    if status is Status.OPTIMAL:
+        bound, gap = min(bound, obj), 0.0 if gap is None or gap <= 1e-9 else gap
+    return Result(status, scheme, solver_name, version, obj, bound, gap, runtime, build_time, plan,
+                  f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
+
+
+def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
+    n, K = instance.n, instance.robots
+    nA = len(model.arcs)
+    routes = []
+    for k in range(K):
+        used = model.arcs[x[k * nA:(k + 1) * nA] > 0.5]
+        succ = {int(a): int(b) for a, b in used}
+        route, v = [], succ.get(0)
+        while v is not None and v != n + 1 and len(route) <= n:
+            route.append(v)
+            v = succ.get(v)
+        routes.append(route)
+    if not instance.allow_wait:
+        return Plan.from_routes(instance, routes)
+    t = x[model.t0:model.t0 + n]
+    earliest = Plan.from_routes(instance, routes)
+    start, returns = [], []
+    T, w = instance.travel, instance.all_service
+    for r, s_early in zip(routes, earliest.start):
+        s = [max(float(t[v - 1]), se) for v, se in zip(r, s_early)]
+        # keep the chain consistent after the max (waiting may shift later nodes)
+        for q in range(1, len(r)):
+            s[q] = max(s[q], s[q - 1] + w[r[q - 1]] + T[r[q - 1], r[q]])
+        start.append(tuple(s))
+        returns.append(s[-1] + w[r[-1]] + T[r[-1], n + 1] if r else float(instance.depot_window[0]))
+    return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
