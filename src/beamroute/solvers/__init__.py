@@ -76,6 +76,7 @@ def solve(
     seed: int = 0,
     threads: int = 1,
     objective: str = "travel_time",
+    max_route_duration: float | None = None,
     **options: Any,
 ) -> Result:
     """Solve MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) on ``instance``.
@@ -85,7 +86,12 @@ def solve(
         time_limit: wall-clock seconds for the engine (``None``: no limit).
         seed: the engine's random seed (same seed, same plan).
         threads: engine threads (1: deterministic).
-        objective: ``travel_time`` (paper), ``makespan`` or ``weighted``.
+        objective: ``travel_time`` (paper), ``makespan`` or ``weighted`` (then pass
+            ``weights=(a, b)`` for ``a·travel_time + b·makespan``).
+        max_route_duration: optional cap on every robot's time away from the depot, seconds.
+            All robots leave at ``e_0``, so this is the depot window ``[e_0, min(l_0, e_0 + D)]``:
+            every engine gets it for free, and the plan is validated against the tightened
+            instance.
         options: engine-specific options.
 
     Returns:
@@ -98,6 +104,11 @@ def solve(
     if time_limit is not None and not (isinstance(time_limit, (int, float)) and time_limit > 0 and math.isfinite(time_limit)):
         raise SolveError(f"solve: time_limit must be a positive number of seconds, got {time_limit!r}")
     name = resolve_engine(solver)
+    if max_route_duration is not None:
+        if not (isinstance(max_route_duration, (int, float)) and max_route_duration > 0):
+            raise SolveError(f"solve: max_route_duration must be a positive number of seconds, got {max_route_duration!r}")
+        e0, l0 = (float(v) for v in instance.depot_window)
+        instance = instance.replace(depot_window=[e0, min(l0, e0 + float(max_route_duration))])
     kwargs: dict[str, Any] = dict(scheme=scheme, time_limit=time_limit, seed=seed, threads=threads, **options)
     if objective != "travel_time":
         kwargs["objective"] = objective
