@@ -27,6 +27,8 @@ variable ``C`` ≥ every robot's return time.
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 from dataclasses import dataclass
 
@@ -252,11 +254,29 @@ HIGHS_STATUS: dict[str, tuple[Status, Status]] = {
 }
 
 
-def _highs_version(highspy) -> str:
-    h = highspy.Highs
+def new_highs(highspy):
+    """A ``highspy.Highs`` with logging off.
+
+    HiGHS 1.16 prints its banner from the C++ constructor, before any option can be set, so
+    the process's stdout file descriptor is pointed at /dev/null for the construction only.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
     try:
-        return f"{h().versionMajor()}.{h().versionMinor()}.{h().versionPatch()}"
-    except Exception:  # pragma: no cover - very old highspy
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+def _highs_version(h) -> str:
+    try:
+        return f"{h.versionMajor()}.{h.versionMinor()}.{h.versionPatch()}"
+    except AttributeError:  # pragma: no cover - very old highspy
         return "unknown"
 
 
@@ -276,7 +296,7 @@ def solve_milp(
 
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, objective, weights)
-    h = highspy.Highs()
+    h = new_highs(highspy)
     h.setOptionValue("output_flag", bool(verbose))
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("mip_feasibility_tolerance", 1e-9)
@@ -311,7 +331,7 @@ def solve_milp(
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
     with_sol, without = HIGHS_STATUS.get(name, (Status.ERROR, Status.ERROR))
     status = with_sol if has_sol else without
-    version = _highs_version(highspy)
+    version = _highs_version(h)
     solver_name = "milp-highs"
     stats = {"rows": int(model.A.shape[0]), "cols": ncols, "nodes": int(info.mip_node_count),
              "highs_status": name}

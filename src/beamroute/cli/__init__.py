@@ -1,0 +1,76 @@
+"""The ``beamroute`` command line: thin, over the Python API.
+
+Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
+exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
+option), always as one line on stderr without a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+try:  # typer >= 0.25 carries its own copy of click
+    from typer._click import exceptions as _cx
+except ImportError:  # pragma: no cover - older typer on top of click
+    from click import exceptions as _cx
+
+app = typer.Typer(
+    name="beamroute",
+    help="Interference-aware path planning for mobile robots in mmWave multi-cell networks.",
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    no_args_is_help=True,
+)
+
+EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
+    """Print ``error: message`` as one line on stderr and return the exit to raise."""
+    typer.echo(f"error: {' '.join(str(message).split())}", err=True)
+    return typer.Exit(code)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, turning usage errors into one line and exit code 2."""
+    command = typer.main.get_command(app)
+    try:
+        rv = command.main(args=argv if argv is not None else sys.argv[1:], prog_name="beamroute",
+                          standalone_mode=False)
+    except _cx.NoArgsIsHelpError as exc:  # bare `beamroute`: show help
+        typer.echo(exc.ctx.get_help() if exc.ctx else "")
+        return EXIT_OK
+    except _cx.UsageError as exc:
+        cmd = exc.ctx.command_path if exc.ctx is not None else "beamroute"
+        typer.echo(f"error: {exc.format_message()} (see '{cmd} --help')", err=True)
+        return EXIT_BAD_INPUT
+    except typer.Exit as exc:
+        return int(exc.exit_code)
+    except BrokenPipeError:  # output piped into `head` and closed
+        return EXIT_OK
+    except typer.Abort:
+        typer.echo("error: aborted", err=True)
+        return 130
+    except _cx.ClickException as exc:
+        typer.echo(f"error: {exc.format_message()}", err=True)
+        return EXIT_BAD_INPUT
+    return int(rv) if isinstance(rv, int) else EXIT_OK
+
+
+def run() -> None:  # console-script target
+    try:
+        code = main()
+    except SystemExit as exc:  # rich exits this way on a broken pipe
+        code = exc.code if isinstance(exc.code, int) else EXIT_OK
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        pass
+    sys.exit(code)
+
+
+# command modules register themselves on `app`
+from . import solve as _solve  # noqa: E402,F401

@@ -1,0 +1,261 @@
+"""``beamroute generate``, ``solve``, ``validate`` and ``evaluate``."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..channel import ChannelParams
+from ..evaluate import evaluate
+from ..instance import Instance, InstanceWarning, generate
+from ..network import hex_grid, three_cell
+from ..plan import validate
+from ..solvers import ENGINES, solve
+from ..solvers.result import Result, Status
+from . import EXIT_NO_PLAN, EXIT_OK, app, fail
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+class Scheme(str, Enum):
+    ca = "ca"
+    cua = "cua"
+
+
+class Scenario(str, Enum):
+    A = "A"
+    B = "B"
+
+
+class FileFormat(str, Enum):
+    json = "json"
+    solomon = "solomon"
+
+
+class ConflictModel(str, Enum):
+    beam_pairs = "beam_pairs"
+    main_lobe = "main_lobe"
+    sinr = "sinr"
+    none = "none"
+
+
+class Objective(str, Enum):
+    travel_time = "travel_time"
+    makespan = "makespan"
+    weighted = "weighted"
+
+
+class Interference(str, Enum):
+    all = "all"
+    paired_only = "paired_only"
+
+
+def _solver_names() -> list[str]:
+    return ["auto", *ENGINES]
+
+
+def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | None = None) -> Instance:
+    """Read an instance file in the given format (warnings for ignored fields go to stderr)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InstanceWarning)
+        if fmt is FileFormat.solomon:
+            from ..vrplib_io import read_solomon
+
+            if robots is None:
+                raise fail("--format solomon needs --robots K (Solomon files do not fix the fleet for this problem)")
+            inst = read_solomon(path, robots)
+        else:
+            inst = Instance.from_json(path)
+    for w in caught:
+        typer.echo(f"warning: {w.message}", err=True)
+    return inst
+
+
+def _network(layout: str, rings: int):
+    if layout == "three_cell":
+        return three_cell()
+    if layout == "hex_grid":
+        return hex_grid(rings)
+    raise fail(f"unknown --layout {layout!r}; use three_cell or hex_grid")
+
+
+@app.command("generate")
+def generate_cmd(
+    scenario: Scenario = typer.Option(Scenario.A, "--scenario", help="A: nodes in the collision area; B: all cells."),
+    nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="Number of visit nodes."),
+    robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
+    seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
+    layout: str = typer.Option("three_cell", "--layout", help="three_cell (paper) or hex_grid."),
+    rings: int = typer.Option(1, "--rings", min=0, help="Rings of the hex_grid layout (1: 7 cells)."),
+    conflicts: ConflictModel = typer.Option(ConflictModel.beam_pairs, "--conflicts", help="Conflict model."),
+    horizon: Optional[float] = typer.Option(None, "--horizon", min=1e-9, help="Window and depot window [0, H] s (default 300)."),
+    allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
+    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
+) -> None:
+    """Generate a seeded scenario-A or -B instance and write it as JSON (SPEC §8)."""
+    try:
+        kwargs = {}
+        if horizon is not None:
+            kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
+        inst = generate(scenario.value, nodes, robots, seed, network=_network(layout, rings),
+                        conflicts=conflicts.value, allow_wait=allow_wait, **kwargs)
+        inst.to_json(out)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    console.print(f"wrote {out}: {inst!r}")
+
+
+def _print_result(inst: Instance, result: Result, ev) -> None:
+    console.print(f"[bold]status[/bold]     {result.status.value}   ({result.solver} {result.solver_version})")
+    if result.message:
+        console.print(f"message    {result.message}")
+    obj = "—" if result.objective is None else f"{result.objective:.4f} s"
+    bound = "—" if result.bound is None else f"{result.bound:.4f} s"
+    gap = "—" if result.gap is None else f"{100 * result.gap:.4f} %"
+    console.print(f"objective  {obj} ({result.objective_name})   bound {bound}   gap {gap}")
+    console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
+    if result.plan is None:
+        return
+    console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
+    table = Table(title=None, show_edge=False, pad_edge=False)
+    table.add_column("robot", justify="right")
+    table.add_column("route (node@start s)")
+    table.add_column("back at", justify="right")
+    for k, (r, s, ret) in enumerate(zip(result.plan.routes, result.plan.start, result.plan.returns)):
+        table.add_row(str(k + 1), " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s)), f"{ret:.2f}")
+    console.print(table)
+    if ev is not None:
+        if ev.collisions:
+            text = ", ".join(f"{c.nodes[0]}–{c.nodes[1]} ({c.overlap:.2f} s)" for c in ev.collisions)
+            console.print(f"collisions {len(ev.collisions)}: {text}")
+        else:
+            console.print("collisions 0")
+        if ev.overall_mbps is not None:
+            console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+
+
+@app.command("solve")
+def solve_cmd(
+    file: Optional[Path] = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
+    scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
+    solver: str = typer.Option("auto", "--solver", help="Engine: auto (fastest exact), milp, cpsat, heuristic, brute."),
+    time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
+    seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
+    threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
+    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    scenario: Optional[Scenario] = typer.Option(None, "--scenario", help="Generate the instance instead of reading FILE."),
+    nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="With --scenario: number of visit nodes."),
+    robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (overrides the file)."),
+    allow_wait: Optional[bool] = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
+    conflicts: Optional[ConflictModel] = typer.Option(None, "--conflicts", help="Override the conflict model."),
+    objective: Objective = typer.Option(Objective.travel_time, "--objective", help="What to minimise."),
+    max_route_duration: Optional[float] = typer.Option(None, "--max-route-duration", min=1e-9,
+                                                       help="Cap on each robot's time away, seconds."),
+    interference: Interference = typer.Option(Interference.all, "--interference", help="Interference model of the rates."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
+    json_out: Optional[Path] = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
+) -> None:
+    """Solve MP-CA or MP-CUA on an instance file or a generated scenario and print the plan."""
+    try:
+        if solver not in _solver_names():
+            raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
+        if (file is None) == (scenario is None):
+            raise fail("give an instance FILE or --scenario A|B (not both)")
+        if scenario is not None:
+            inst = generate(scenario.value, nodes, robots or 3, seed)
+        else:
+            inst = load_instance(file, fmt, robots)
+        changes: dict = {}
+        if robots is not None and robots != inst.robots:
+            changes["robots"] = robots
+        if allow_wait is not None and allow_wait != inst.allow_wait:
+            changes["allow_wait"] = allow_wait
+        if conflicts is not None:
+            changes["conflict_spec"] = {"model": conflicts.value}
+        if changes:
+            inst = inst.replace(**changes)
+        result = solve(inst, scheme.value, solver, time_limit=time_limit, seed=seed, threads=threads,
+                       objective=objective.value, max_route_duration=max_route_duration)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    ev = None
+    if result.plan is not None:
+        ev = evaluate(inst, result.plan, seed=channel_seed, interference=interference.value)
+    _print_result(inst, result, ev)
+    if json_out is not None:
+        from ..solution import write_solution
+
+        write_solution(json_out, inst, result, ev)
+        console.print(f"wrote {json_out}")
+    if plot is not None and result.plan is not None:
+        from ..plotting import plot_plan, save_figure
+
+        ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
+                       title=f"{'MP-CA' if scheme is Scheme.ca else 'MP-CUA'}: {result.objective:.3f} s")
+        save_figure(ax.figure, plot)
+        console.print(f"wrote {plot}")
+    if result.status is Status.INFEASIBLE:
+        raise typer.Exit(EXIT_NO_PLAN)
+    if not result.status.has_plan:
+        raise typer.Exit(EXIT_NO_PLAN)
+    raise typer.Exit(EXIT_OK)
+
+
+@app.command("validate")
+def validate_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (SPEC §8) with its embedded instance."),
+    scheme: Optional[Scheme] = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
+) -> None:
+    """Check a solution file with the independent validator; exit 1 if it has violations."""
+    from ..solution import read_solution
+
+    try:
+        sol = read_solution(solution)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if sol.plan is None:
+        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
+    problems = validate(sol.instance, sol.plan, (scheme.value if scheme else sol.scheme))
+    if problems:
+        for p in problems:
+            console.print(str(p))
+        console.print(f"{len(problems)} violation(s)")
+        raise typer.Exit(EXIT_NO_PLAN)
+    console.print("valid: every node once, every robot used, times consistent"
+                  + (", no collisions" if (scheme.value if scheme else sol.scheme) == "ca" else ""))
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws."),
+    draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
+    interference: Interference = typer.Option(Interference.all, "--interference"),
+    as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
+) -> None:
+    """Re-evaluate the collisions and rates of a solution file under the channel model."""
+    from ..solution import read_solution
+
+    try:
+        sol = read_solution(solution)
+        if sol.plan is None:
+            raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
+        params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
+        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if as_json:
+        typer.echo(json.dumps(ev.to_dict(), indent=1))
+        return
+    console.print(f"collisions {len(ev.collisions)}")
+    if ev.overall_mbps is not None:
+        console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")

@@ -1,0 +1,162 @@
+"""Throughput of a plan under the channel model (SPEC §6; paper eqs. sinr and rate).
+
+A robot at visit node i is served by the BS of its cell through the beam whose sector
+holds i, during ``[t_i, t_i + w_i)``. Over that interval the set of concurrently served
+robots may change; :func:`evaluate` cuts the time line at every service start and end, and
+on each piece computes for every served node
+
+    SINR_i = p_b Gm |h|² L(D_ib) / (N0 W + Σ_{b' ≠ b active} p_b' G_ib' |h'|² L(D_ib'))
+
+where ``p_b`` is the BS power split equally over the robots the BS serves at that moment
+and ``G_ib'`` is Gm if i lies in the sector of the beam b' is using, Gs otherwise
+(``interference="all"``). With ``interference="paired_only"`` (the paper's simplification)
+only a BS whose active beam is the mutually interfering partner of i's beam counts, with Gm.
+
+The rate ``W log2(1 + SINR)`` is averaged over the fading draws and, weighted by duration,
+over the service interval. The overall rate of a plan is the mean over visit nodes.
+The channel draw depends only on the instance and the seed, so two plans evaluated with the
+same seed meet the same channel (common random numbers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
+from .instance import Instance
+from .plan import Collision, Plan, collisions
+
+__all__ = ["Evaluation", "evaluate", "channel_for"]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The collisions and rates of one plan.
+
+    Attributes:
+        collisions: communication collisions (SPEC §6).
+        rate_bps: ``[n]`` bit/s — mean rate at visit node i (index i − 1); ``None`` when the
+            instance has no network.
+        sinr_db: ``[n]`` dB — the SINR averaged (linearly) over draws and the service
+            interval, at visit node i; ``None`` without a network.
+        interference: the interference mode used.
+    """
+
+    collisions: list[Collision]
+    rate_bps: np.ndarray | None
+    sinr_db: np.ndarray | None
+    interference: str
+
+    @property
+    def overall_bps(self) -> float | None:
+        """Overall rate: the mean of the per-node rates, bit/s."""
+        return None if self.rate_bps is None else float(self.rate_bps.mean())
+
+    @property
+    def overall_mbps(self) -> float | None:
+        return None if self.rate_bps is None else self.overall_bps / 1e6
+
+    def to_dict(self) -> dict:
+        """The ``collisions`` and ``rate`` parts of the solution file (SPEC §8)."""
+        out: dict = {"collisions": [c.to_dict() for c in self.collisions]}
+        if self.rate_bps is not None:
+            out["rate"] = {
+                "overall_mbps": round(self.overall_mbps, 6),
+                "per_node_mbps": [round(float(r) / 1e6, 6) for r in self.rate_bps],
+                "interference": self.interference,
+            }
+        return out
+
+
+def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator) -> ChannelDraw:
+    """The channel draw of an instance for a seed (``None`` network: error)."""
+    if instance.network is None:
+        raise ValueError("evaluate: the instance has no network, so there is no channel to draw")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    return draw_channel(instance.network, instance.xy, params, rng)
+
+
+def evaluate(
+    instance: Instance,
+    plan: Plan,
+    *,
+    channel: ChannelParams | None = None,
+    seed: int | np.random.Generator = 0,
+    draw: ChannelDraw | None = None,
+    interference: str | None = None,
+) -> Evaluation:
+    """Collisions, per-node SINR and rate, and the overall rate of ``plan``.
+
+    Args:
+        channel: channel parameters (defaults: paper Table I, SPEC §6).
+        seed: seed (or Generator) of the channel draw; ignored when ``draw`` is given.
+        draw: a channel draw to reuse (e.g. for both schemes and both interference modes).
+        interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
+    """
+    params = channel or ChannelParams()
+    if interference is not None:
+        params = params.with_(interference=interference)
+    coll = collisions(instance, plan)
+    net = instance.network
+    if net is None:
+        return Evaluation(coll, None, None, params.interference)
+    if draw is None:
+        draw = channel_for(instance, params, seed)
+    n = instance.n
+    t = plan.service_start(n)[1:]
+    if np.any(np.isnan(t)):
+        raise ValueError("evaluate: the plan does not visit every node; validate it first")
+    w = instance.service
+    bs, beam = net.serve(instance.xy)
+    gm = main_lobe_gain(net.beams, params.side_gain)
+    gs = params.side_gain
+    # in_sector[i, j]: node i lies in the sector of the beam serving node j
+    d = instance.xy[:, None, :] - net.bs_xy[None, :, :]
+    beam_from = net.beam_at(np.arctan2(d[..., 1], d[..., 0]))  # [n, B]
+    partner = None
+    if params.interference == "paired_only":
+        code = bs * net.beams + beam
+        size = net.n_bs * net.beams
+        table = np.zeros((size, size), dtype=bool)
+        for (b1, m1), (b2, m2) in net.interfering_pairs:
+            table[b1 * net.beams + m1, b2 * net.beams + m2] = True
+            table[b2 * net.beams + m2, b1 * net.beams + m1] = True
+        partner = table
+    p_w, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz
+
+    edges = np.unique(np.concatenate([t, t + w]))
+    start_order = np.argsort(t, kind="stable")
+    rate_acc = np.zeros(n)
+    sinr_acc = np.zeros(n)
+    active: set[int] = set()
+    s_ptr = 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        # nodes whose interval covers [a, b)
+        while s_ptr < n and t[start_order[s_ptr]] <= a + 1e-12:
+            active.add(int(start_order[s_ptr]))
+            s_ptr += 1
+        active = {i for i in active if t[i] + w[i] > a + 1e-12}
+        if not active or b - a <= 0:
+            continue
+        S = np.fromiter(active, dtype=int)
+        bS = bs[S]
+        counts = np.bincount(bS, minlength=net.n_bs)
+        power = p_w / counts[bS]  # [s] power on each active beam
+        signal = power[None, :] * gm * draw.gain[:, bS, S]  # [draws, s]
+        # interference at S[u] from the beam serving S[v]: [draws, u, v]
+        if partner is None:
+            g = np.where(beam_from[S][:, bS] == beam[S][None, :], gm, gs)
+            mask = bS[:, None] != bS[None, :]
+        else:
+            code = bS * net.beams + beam[S]
+            mask = partner[code[:, None], code[None, :]]
+            g = np.full(mask.shape, gm)
+        link = draw.gain[:, bS[None, :], S[:, None]]  # [draws, u, v]: BS of v → node u
+        interf = (power[None, None, :] * g[None] * link * mask[None]).sum(axis=2)
+        sinr = signal / (noise + interf)
+        frac = (b - a) / w[S]
+        rate_acc[S] += frac * (bw * np.log2(1.0 + sinr)).mean(axis=0)
+        sinr_acc[S] += frac * sinr.mean(axis=0)
+    return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)
