@@ -1,0 +1,216 @@
+"""A Monte-Carlo sweep described as data; every seed derived from one master seed.
+
+A :class:`SweepConfig` names what the paper's study varies (scenarios, numbers of visit
+nodes, runs) and everything that changes a result (solver, time limit, robots, conflict
+model, channel parameters). It expands into :class:`Task` s, one per (scenario, n, run).
+
+Seeds are *derived*, never stored: the instance of (scenario, n, run) is generated from
+``SeedSequence(master, spawn_key=(scenario_index, n, run))``; its channel draw from the same
+spawn key extended by ``CHANNEL_STREAM`` and the CUA tie-break from the key extended by
+``TIE_BREAK_STREAM``. The scenario index is the position of the scenario in
+:data:`SCENARIOS` (A = 0, B = 1), not in the user's list, so ``--scenarios B`` alone gives
+the same B instances as ``--scenarios A B``.
+
+A task is identified by :meth:`Task.key`, a hash over its inputs: scenario, n, run, master
+seed, solver, and every parameter that changes its result. Progress display, worker count
+and executor are not part of it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+__all__ = [
+    "SCENARIOS",
+    "CONFLICT_MODELS",
+    "SweepConfig",
+    "Task",
+    "instance_seed",
+    "channel_seed",
+    "tie_break_seed",
+    "CHANNEL_STREAM",
+    "TIE_BREAK_STREAM",
+    "TASK_FORMAT",
+]
+
+#: scenario name → index in the spawn key (fixed, independent of the user's selection).
+SCENARIOS = ("A", "B")
+CONFLICT_MODELS = ("beam_pairs", "main_lobe", "sinr")
+#: last spawn-key element of the channel draw and of the tie-break rule.
+CHANNEL_STREAM = 1
+TIE_BREAK_STREAM = 2
+#: version of the task record; bump it when the worker computes something different.
+TASK_FORMAT = "beamroute.task/1"
+
+
+def _key(scenario: str, n: int, run: int) -> tuple[int, int, int]:
+    return (SCENARIOS.index(scenario), int(n), int(run))
+
+
+def instance_seed(master: int, scenario: str, n: int, run: int) -> np.random.SeedSequence:
+    """The seed of the instance of (scenario, n, run)."""
+    return np.random.SeedSequence(int(master), spawn_key=_key(scenario, n, run))
+
+
+def channel_seed(master: int, scenario: str, n: int, run: int) -> np.random.SeedSequence:
+    """The seed of the channel draw shared by both schemes (common random numbers)."""
+    return np.random.SeedSequence(int(master), spawn_key=(*_key(scenario, n, run), CHANNEL_STREAM))
+
+
+def tie_break_seed(master: int, scenario: str, n: int, run: int) -> np.random.SeedSequence:
+    """The seed of the rule that picks one of the equally short MP-CUA plans."""
+    return np.random.SeedSequence(int(master), spawn_key=(*_key(scenario, n, run), TIE_BREAK_STREAM))
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """The study: what varies and what is held fixed.
+
+    Attributes:
+        runs: Monte-Carlo runs per (scenario, n) (paper: 100).
+        sizes: numbers of visit nodes n (paper: 12, 14, 16, 18).
+        scenarios: ``"A"`` (collision area) and/or ``"B"`` (all cells).
+        robots: K (paper: 3).
+        master_seed: the one seed every instance, channel and tie-break seed derives from.
+        solver: engine name; ``"auto"`` is resolved to a concrete engine *before* hashing
+            (see :meth:`resolved`), so a task's key names the engine that solved it.
+        time_limit: per solve, seconds (``None``: none).
+        solver_seed: the engines' random seed; engines run with one thread.
+        conflicts: conflict model of the instances (SPEC §2).
+        draws: fading draws per link (``ChannelParams.draws``).
+        noise_figure_db: receiver noise figure of the headline rates (paper: none, 0 dB).
+        noise_figures_db: extra noise figures at which the *same* plans and draws are also
+            evaluated (sensitivity of the absolute rate level).
+        tie_break: ``"seeded"`` — among the 2^K reversal variants of the MP-CUA plan (all of
+            identical travel time) pick one uniformly with the task's tie-break seed;
+            ``"solver"`` — keep the orientation the engine returned.
+    """
+
+    runs: int = 100
+    sizes: tuple[int, ...] = (12, 14, 16, 18)
+    scenarios: tuple[str, ...] = ("A", "B")
+    robots: int = 3
+    master_seed: int = 2024
+    solver: str = "auto"
+    time_limit: float | None = None
+    solver_seed: int = 0
+    conflicts: str = "beam_pairs"
+    draws: int = 64
+    noise_figure_db: float = 0.0
+    noise_figures_db: tuple[float, ...] = (5.0, 7.0, 10.0)
+    tie_break: str = "seeded"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sizes", tuple(int(s) for s in self.sizes))
+        object.__setattr__(self, "scenarios", tuple(str(s) for s in self.scenarios))
+        object.__setattr__(self, "noise_figures_db", tuple(float(x) for x in self.noise_figures_db))
+        if self.runs < 1:
+            raise ValueError(f"sweep: runs must be >= 1, got {self.runs}")
+        if not self.sizes or any(s < 1 for s in self.sizes):
+            raise ValueError(f"sweep: sizes must be positive numbers of visit nodes, got {list(self.sizes)}")
+        if any(s < self.robots for s in self.sizes):
+            raise ValueError(
+                f"sweep: every size must be >= robots ({self.robots}): each robot serves one node (p1)"
+            )
+        bad = [s for s in self.scenarios if s not in SCENARIOS]
+        if bad or not self.scenarios:
+            raise ValueError(f"sweep: unknown scenario(s) {bad}; use A and/or B")
+        if self.conflicts not in CONFLICT_MODELS:
+            raise ValueError(f"sweep: unknown conflict model {self.conflicts!r}; use one of {CONFLICT_MODELS}")
+        if self.tie_break not in ("seeded", "solver"):
+            raise ValueError(f"sweep: tie_break must be 'seeded' or 'solver', got {self.tie_break!r}")
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise ValueError(f"sweep: time_limit must be positive seconds, got {self.time_limit}")
+        if self.draws < 1:
+            raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
+
+    # ------------------------------------------------------------ derived
+    def resolved(self) -> "SweepConfig":
+        """The same sweep with ``solver="auto"`` replaced by the engine it picks here."""
+        if self.solver != "auto":
+            return self
+        from ..solvers import resolve_engine
+
+        return replace(self, solver=resolve_engine("auto"))
+
+    def result_params(self) -> dict[str, Any]:
+        """Every parameter that changes a task's result (hashed into its key)."""
+        return {
+            "format": TASK_FORMAT,
+            "robots": self.robots,
+            "master_seed": self.master_seed,
+            "solver": self.solver,
+            "time_limit": self.time_limit,
+            "solver_seed": self.solver_seed,
+            "conflicts": self.conflicts,
+            "draws": self.draws,
+            "noise_figure_db": self.noise_figure_db,
+            "noise_figures_db": list(self.noise_figures_db),
+            "tie_break": self.tie_break,
+        }
+
+    def tasks(self) -> list["Task"]:
+        """One task per (scenario, n, run), in a fixed order (scenario, n, run)."""
+        return [Task(s, n, r, self) for s in self.scenarios for n in self.sizes for r in range(self.runs)]
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["sizes"] = list(self.sizes)
+        d["scenarios"] = list(self.scenarios)
+        d["noise_figures_db"] = list(self.noise_figures_db)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SweepConfig":
+        known = {f.name for f in fields(cls)}
+        extra = set(data) - known
+        if extra:
+            raise ValueError(f"sweep: unknown field(s) {sorted(extra)}; known: {sorted(known)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "SweepConfig":
+        """Read a sweep from a TOML file whose keys are the fields of :class:`SweepConfig`."""
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+        return cls.from_dict(data.get("sweep", data))
+
+
+@dataclass(frozen=True)
+class Task:
+    """One cell of the sweep: the instance of (scenario, n, run), solved by both schemes."""
+
+    scenario: str
+    n: int
+    run: int
+    config: SweepConfig = field(repr=False)
+
+    def inputs(self) -> dict[str, Any]:
+        """What the task's result depends on (the hashed inputs)."""
+        return {"scenario": self.scenario, "n": self.n, "run": self.run, **self.config.result_params()}
+
+    def key(self) -> str:
+        """A stable hash of :meth:`inputs` (the task file name)."""
+        text = json.dumps(self.inputs(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+    @property
+    def label(self) -> str:
+        return f"{self.scenario}/n={self.n}/run={self.run}"
+
+    def spawn_key(self) -> tuple[int, int, int]:
+        return _key(self.scenario, self.n, self.run)
+
+
+def iter_grid(config: SweepConfig) -> Iterator[tuple[str, int]]:
+    """The (scenario, n) cells of the sweep, in order."""
+    for s in config.scenarios:
+        for n in config.sizes:
+            yield s, n

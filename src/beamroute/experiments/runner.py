@@ -1,0 +1,476 @@
+"""Run the tasks of a sweep in parallel, checkpoint every finished task, resume.
+
+Checkpoints: every finished task is written at once, atomically, to
+``OUT/tasks/<key>.json`` where ``key`` (:meth:`~beamroute.experiments.config.Task.key`)
+hashes the task's inputs. Running the same sweep again loads the finished tasks and runs
+only the others, so a sweep killed at any point (SIGKILL included: a task file is either
+complete or absent) resumes and ends with the same results as an uninterrupted run. Failed
+tasks are recorded too (``state: failed`` with the error) and are retried on the next run.
+
+Executors share one interface, :class:`Executor` (``run(fn, tasks)`` yields
+``(task, record or exception)`` as tasks finish):
+
+* :class:`LocalExecutor` — a process pool (spawn start method, one solver thread per worker);
+* :class:`DaskExecutor` — a Dask distributed cluster (``scheduler`` address, or a
+  ``LocalCluster`` of ``workers`` single-threaded worker processes);
+* :class:`SerialExecutor` — in this process (debugging, tiny sweeps).
+
+``results.csv`` holds one row per (scenario, n, run, scheme); it is rebuilt from the task
+files in a fixed order, so it does not depend on the order in which tasks finished. Columns
+that measure time (``runtime_s``, ``task_wall_s``) are the only ones that differ between two
+runs of the same sweep.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Protocol
+
+from ..solution import atomic_write_text
+from .config import SweepConfig, Task
+from .worker import limit_threads, run_task
+
+__all__ = [
+    "Executor",
+    "LocalExecutor",
+    "DaskExecutor",
+    "SerialExecutor",
+    "make_executor",
+    "run_sweep",
+    "SweepOutcome",
+    "load_records",
+    "records_to_rows",
+    "write_csv",
+    "read_csv",
+    "CSV_COLUMNS",
+    "TIMING_COLUMNS",
+]
+
+Record = dict[str, Any]
+
+
+class Executor(Protocol):
+    """Runs ``fn(task)`` for every task; yields ``(task, result or exception)`` as they finish."""
+
+    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
+        ...
+
+    def close(self) -> None:
+        ...
+
+
+class SerialExecutor:
+    """In this process, one task after the other."""
+
+    workers = 1
+
+    def run(self, fn, tasks):
+        for t in tasks:
+            try:
+                yield t, fn(t)
+            except Exception as exc:  # noqa: BLE001
+                yield t, exc
+
+    def close(self) -> None:
+        pass
+
+
+class LocalExecutor:
+    """A process pool with the spawn start method; each worker limited to one thread.
+
+    If a worker process dies (the pool breaks), the pool is rebuilt and the tasks that were
+    in flight are resubmitted, each at most ``max_attempts`` times in all; a task still
+    unfinished after that is reported with the error.
+    """
+
+    def __init__(self, workers: int | None = None, max_attempts: int = 2) -> None:
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.max_attempts = max_attempts
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        limit_threads()  # inherited by the spawned children
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=limit_threads)
+
+    def run(self, fn, tasks):
+        attempts = {id(t): 0 for t in tasks}
+        queue = list(tasks)
+        while queue:
+            self._pool = self._new_pool()
+            futures = {}
+            for t in queue:
+                attempts[id(t)] += 1
+                futures[self._pool.submit(fn, t)] = t
+            queue = []
+            pending = set(futures)
+            broken = False
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    t = futures[f]
+                    try:
+                        yield t, f.result()
+                    except BrokenProcessPool as exc:
+                        broken = True
+                        if attempts[id(t)] < self.max_attempts:
+                            queue.append(t)
+                        else:
+                            yield t, RuntimeError(f"worker process died ({exc})")
+                    except Exception as exc:  # noqa: BLE001
+                        yield t, exc
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+            if not broken:
+                break
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor:
+    """Tasks on a Dask distributed cluster: ``scheduler`` address, or a fresh ``LocalCluster``.
+
+    A ``LocalCluster`` gets ``workers`` worker processes (``processes=False``: threads) of one
+    thread each. Needs the optional extra ``beamroute[dask]``.
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None, processes: bool = True) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - depends on the extra
+            raise RuntimeError("--executor dask needs the optional extra: pip install 'beamroute[dask]'") from exc
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self._cluster = None
+        if scheduler:
+            self.client = Client(scheduler)
+        else:
+            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=processes,
+                                         dashboard_address=None, silence_logs=40)
+            self.client = Client(self._cluster)
+
+    def run(self, fn, tasks):
+        from distributed import as_completed
+
+        if not tasks:
+            return
+        futures = self.client.map(fn, tasks, key=[f"beamroute-task-{t.key()}" for t in tasks], pure=False)
+        owner = {f.key: t for f, t in zip(futures, tasks)}
+        for f in as_completed(futures):
+            t = owner[f.key]
+            try:
+                yield t, f.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost connection, ...
+                yield t, exc
+            f.release()
+
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """An executor by name: ``local`` (process pool), ``dask`` or ``serial``."""
+    if kind == "local":
+        return LocalExecutor(workers)
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers)
+    if kind == "serial":
+        return SerialExecutor()
+    raise ValueError(f"unknown executor {kind!r}; use local, dask or serial")
+
+
+# ------------------------------------------------------------------ checkpoints
+def task_path(out: Path, task: Task) -> Path:
+    return Path(out) / "tasks" / f"{task.key()}.json"
+
+
+def _load(path: Path, task: Task) -> Record | None:
+    try:
+        rec = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("key") != task.key() or rec.get("inputs") != task.inputs():
+        return None
+    return rec
+
+
+def load_records(config: SweepConfig, out: str | Path) -> dict[str, Record]:
+    """The task records of a sweep found under ``out/tasks`` (key → record)."""
+    config = config.resolved()
+    found = {}
+    for t in config.tasks():
+        rec = _load(task_path(Path(out), t), t)
+        if rec is not None:
+            found[t.key()] = rec
+    return found
+
+
+def _failed(task: Task, exc: BaseException) -> Record:
+    return {"format": task.config.result_params()["format"], "key": task.key(), "inputs": task.inputs(),
+            "state": "failed", "error": f"{type(exc).__name__}: {exc}"}
+
+
+# ------------------------------------------------------------------ progress
+class _Progress:
+    """A rich progress bar on a terminal; a plain line every ``every`` seconds otherwise."""
+
+    def __init__(self, total: int, done: int, enabled: bool, label: str, every: float = 30.0) -> None:
+        self.total, self.done, self.start_done = total, done, done
+        self.enabled, self.every, self.label = enabled, every, label
+        self.t0 = self.last = time.perf_counter()
+        self.failed = 0
+        self._bar = None
+        if enabled:
+            from rich.console import Console
+
+            console = Console(stderr=True)
+            if console.is_terminal:
+                from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                           TimeElapsedColumn, TimeRemainingColumn)
+
+                self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                     TextColumn("{task.fields[rate]}"), TextColumn("ETA"), TimeRemainingColumn(),
+                                     TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("{task.fields[failed]}"),
+                                     console=console, transient=False)
+                self._bar.start()
+                self._id = self._bar.add_task(label, total=total, completed=done, rate="", failed="")
+            else:
+                self._line(force=True)
+
+    def _rate(self) -> float:
+        dt = time.perf_counter() - self.t0
+        return (self.done - self.start_done) / dt if dt > 0 else 0.0
+
+    def _line(self, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and now - self.last < self.every and self.done < self.total:
+            return
+        self.last = now
+        self._printed = self.done
+        rate = self._rate()
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta_s = "?" if not math.isfinite(eta) else time.strftime("%H:%M:%S", time.gmtime(eta))
+        print(f"{self.label}: {self.done}/{self.total} tasks, {rate:.2f} tasks/s, ETA {eta_s}, "
+              f"elapsed {now - self.t0:.0f} s, failed {self.failed}", file=sys.stderr, flush=True)
+
+    def advance(self, failed: bool) -> None:
+        self.done += 1
+        self.failed += int(failed)
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(self._id, completed=self.done, rate=f"{self._rate():.2f} tasks/s",
+                             failed=f"failed {self.failed}" if self.failed else "")
+        else:
+            self._line()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+        elif self.enabled and getattr(self, "_printed", None) != self.done:
+            self._line(force=True)
+
+
+# ------------------------------------------------------------------ the sweep
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` did."""
+
+    config: SweepConfig
+    records: list[Record]
+    skipped: int
+    ran: int
+    failed: int
+    wall_s: float
+    csv_path: Path | None = None
+    per_task_s: list[float] = field(default_factory=list)
+
+
+def run_sweep(
+    config: SweepConfig,
+    out: str | Path,
+    *,
+    executor: str | Executor = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    csv_name: str = "results.csv",
+    label: str = "reproduce",
+) -> SweepOutcome:
+    """Run (or resume) a sweep into ``out``; write ``out/tasks/*.json`` and ``out/<csv_name>``."""
+    out = Path(out)
+    config = config.resolved()
+    (out / "tasks").mkdir(parents=True, exist_ok=True)
+    tasks = config.tasks()
+    records: dict[str, Record] = {}
+    todo: list[Task] = []
+    for t in tasks:
+        rec = _load(task_path(out, t), t)
+        if rec is not None and rec.get("state") == "done":
+            records[t.key()] = rec
+        else:
+            todo.append(t)
+    skipped = len(records)
+    t0 = time.perf_counter()
+    bar = _Progress(len(tasks), skipped, progress, label)
+    failed = 0
+    ex = make_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
+    try:
+        for t, res in ex.run(run_task, todo):
+            rec = res if isinstance(res, dict) else _failed(t, res)
+            atomic_write_text(task_path(out, t), json.dumps(rec, indent=1, sort_keys=True) + "\n")
+            records[t.key()] = rec
+            bad = rec.get("state") != "done"
+            failed += int(bad)
+            bar.advance(bad)
+    finally:
+        bar.close()
+        if isinstance(executor, str):
+            ex.close()
+    wall = time.perf_counter() - t0
+    ordered = [records[t.key()] for t in tasks if t.key() in records]
+    path = out / csv_name
+    write_csv(path, records_to_rows(ordered))
+    return SweepOutcome(config, ordered, skipped, len(todo), failed, wall, path)
+
+
+# ------------------------------------------------------------------ the table
+TIMING_COLUMNS = ("runtime_s", "task_wall_s")
+
+
+def _nf_columns(records: Iterable[Record]) -> list[str]:
+    nfs: list[str] = []
+    for rec in records:
+        for s in rec.get("schemes", {}).values():
+            for k in s.get("rate_nf_all_mbps", {}):
+                if k not in nfs:
+                    nfs.append(k)
+    return [f"rate_nf{k}db_all_mbps" for k in sorted(nfs, key=float)]
+
+
+CSV_COLUMNS = [
+    "scenario", "n", "run", "scheme", "state", "status", "solver", "objective_s", "bound_s", "gap",
+    "runtime_s", "travel_s", "collisions", "rate_all_mbps", "rate_paired_mbps", "valid", "n_conflicts",
+    "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "cua_variant_mask",
+    "solver_variant_mask", "variants", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
+    "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
+    "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key",
+]
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ""
+    return str(v)
+
+
+def _routes_text(routes) -> str:
+    return "" if not routes else "|".join("-".join(str(v) for v in r) for r in routes)
+
+
+def _stats(values: list[float]) -> tuple[Any, Any, Any]:
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return None, None, None
+    return float(min(vals)), float(sum(vals) / len(vals)), float(max(vals))
+
+
+def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
+    """Task records → CSV rows (two per task: MP-CUA then MP-CA; one ``failed`` row per scheme)."""
+    nf_cols = _nf_columns(records)
+    rows = []
+    for rec in records:
+        inp = rec["inputs"]
+        seeds = rec.get("seeds", {})
+        tb = rec.get("tie_break", {})
+        var = rec.get("variants", [])
+        vc = _stats([float(v["collisions"]) for v in var])
+        vga = _stats([v["gain_all"] for v in var])
+        vgp = _stats([v["gain_paired"] for v in var])
+        for scheme in ("cua", "ca"):
+            s = rec.get("schemes", {}).get(scheme, {})
+            row = {
+                "scenario": inp["scenario"], "n": inp["n"], "run": inp["run"], "scheme": scheme,
+                "state": rec.get("state"), "status": s.get("status"), "solver": s.get("solver", inp.get("solver")),
+                "objective_s": s.get("objective_s"), "bound_s": s.get("bound_s"), "gap": s.get("gap"),
+                "runtime_s": s.get("runtime_s"), "travel_s": s.get("travel_s"), "collisions": s.get("collisions"),
+                "rate_all_mbps": s.get("rate_all_mbps"), "rate_paired_mbps": s.get("rate_paired_mbps"),
+                "valid": s.get("valid") if s else None, "n_conflicts": rec.get("n_conflicts"),
+                "conflicts": inp.get("conflicts"), "master_seed": inp.get("master_seed"),
+                "instance_spawn_key": "/".join(map(str, seeds.get("instance_spawn_key", []))),
+                "channel_spawn_key": "/".join(map(str, seeds.get("channel_spawn_key", []))),
+                "tie_break": tb.get("rule") if scheme == "cua" else "",
+                "cua_variant_mask": tb.get("chosen_mask") if scheme == "cua" else None,
+                "solver_variant_mask": tb.get("solver_mask") if scheme == "cua" else None,
+                "variants": tb.get("variants") if scheme == "cua" else None,
+                "routes": _routes_text(s.get("routes")),
+                "collision_pairs": " ".join(f"{a}-{b}" for a, b in s.get("collision_pairs", [])),
+                "task_wall_s": rec.get("task_wall_s"),
+                "error": (rec.get("error") or s.get("message") or "").replace("\n", " ")[:300],
+                "task_key": rec.get("key"),
+            }
+            if scheme == "cua":
+                row.update(zip(("var_collisions_min", "var_collisions_mean", "var_collisions_max"), vc))
+                row.update(zip(("var_gain_all_min", "var_gain_all_mean", "var_gain_all_max"), vga))
+                row.update(zip(("var_gain_paired_min", "var_gain_paired_mean", "var_gain_paired_max"), vgp))
+            nf = s.get("rate_nf_all_mbps", {})
+            for col in nf_cols:
+                key = col[len("rate_nf"):-len("db_all_mbps")]
+                row[col] = nf.get(key)
+            rows.append({k: _fmt(row.get(k)) for k in CSV_COLUMNS + nf_cols})
+    return rows
+
+
+def write_csv(path: str | Path, rows: list[dict[str, str]]) -> None:
+    """Write rows atomically (header from the first row, or the fixed columns when empty)."""
+    cols = list(rows[0]) if rows else CSV_COLUMNS
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "cua_variant_mask", "solver_variant_mask", "variants"}
+_STR = {"scenario", "scheme", "state", "status", "solver", "conflicts", "instance_spawn_key", "channel_spawn_key",
+        "tie_break", "routes", "collision_pairs", "error", "task_key"}
+
+
+def read_csv(path: str | Path) -> list[dict[str, Any]]:
+    """Read ``results.csv`` back with types: ints, floats (``None`` where empty), bools, strings."""
+    out = []
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            typed: dict[str, Any] = {}
+            for k, v in row.items():
+                if k in _STR:
+                    typed[k] = v
+                elif k == "valid":
+                    typed[k] = v == "true"
+                elif v == "":
+                    typed[k] = None
+                elif k in _INT:
+                    typed[k] = int(v)
+                else:
+                    typed[k] = float(v)
+            out.append(typed)
+    return out

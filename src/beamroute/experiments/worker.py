@@ -1,0 +1,212 @@
+"""One task of the sweep, as run by a worker: generate, solve both schemes, evaluate.
+
+:func:`run_task` never raises: whatever goes wrong is returned as a record with
+``"state": "failed"`` and the error, so one bad task never stops a sweep.
+
+What a task does (SPEC §7, issue #3):
+
+1. generate the instance of (scenario, n, run) from its derived seed;
+2. solve MP-CUA and MP-CA on it (one thread, fixed solver seed: deterministic);
+3. **tie-break of MP-CUA** (``tie_break="seeded"``): reversing a route keeps its length but
+   moves every arrival time, so the 2^K reversal variants of the CUA plan are all optimal
+   and differ in their collisions. They are put in a canonical order (each route in the
+   orientation that starts at its smaller end, routes sorted), and one is chosen uniformly
+   with the task's tie-break seed — so the chosen CUA plan does not depend on which
+   orientation an engine happens to return. The chosen index and the collisions and gains
+   of *every* variant are recorded;
+4. draw the channel once (common random numbers) and evaluate both plans, and every CUA
+   variant, under both interference modes (``all``, ``paired_only``), and the two headline
+   plans also at the extra noise figures (same plans, same draw).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+from .config import Task, channel_seed, instance_seed, tie_break_seed
+
+__all__ = ["run_task", "build_instance", "reversal_variants", "canonical_routes", "limit_threads"]
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def limit_threads() -> None:
+    """One thread per worker for the numeric libraries (the solvers get ``threads=1``)."""
+    for var in _THREAD_VARS:
+        os.environ[var] = "1"
+
+
+def build_instance(task: Task):
+    """The instance of a task (same task, same instance, in any process)."""
+    from ..instance import generate
+
+    cfg = task.config
+    return generate(task.scenario, task.n, cfg.robots, instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
+                    conflicts=cfg.conflicts)
+
+
+def canonical_routes(routes) -> list[tuple[int, ...]]:
+    """Each route oriented to start at its smaller end node, the routes sorted."""
+    out = [tuple(r) if r[0] <= r[-1] else tuple(reversed(r)) for r in routes if len(r)]
+    return sorted(out)
+
+
+def reversal_variants(routes) -> list[tuple[int, list[tuple[int, ...]]]]:
+    """The distinct reversal variants of a set of routes, as ``(mask, routes)`` in mask order.
+
+    Bit k of ``mask`` reverses the k-th canonical route; masks that only reverse one-node
+    routes (no change) are dropped, so every listed variant is a different plan.
+    """
+    canon = canonical_routes(routes)
+    flippable = [k for k, r in enumerate(canon) if len(r) > 1]
+    out = []
+    for bits in range(2 ** len(flippable)):
+        mask = sum(1 << flippable[q] for q in range(len(flippable)) if bits >> q & 1)
+        out.append((mask, [tuple(reversed(r)) if mask >> k & 1 else r for k, r in enumerate(canon)]))
+    return out
+
+
+def _mask_of(routes, variants) -> int | None:
+    want = sorted(tuple(r) for r in routes)
+    for mask, rs in variants:
+        if sorted(rs) == want:
+            return mask
+    return None
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def _scheme_record(instance, result, plan, scheme: str) -> dict[str, Any]:
+    from ..plan import validate
+
+    rec: dict[str, Any] = {
+        "status": result.status.value,
+        "solver": result.solver,
+        "objective_s": _num(result.objective),
+        "bound_s": _num(result.bound),
+        "gap": _num(result.gap),
+        "runtime_s": round(float(result.runtime), 6),
+        "message": result.message[:500] if not result.status.has_plan else "",
+        "routes": None,
+        "valid": False,
+    }
+    if plan is not None:
+        rec["routes"] = [list(r) for r in plan.routes]
+        rec["valid"] = not validate(instance, plan, scheme)
+        rec["travel_s"] = plan.travel_time(instance)
+    return rec
+
+
+def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
+    from ..evaluate import evaluate
+
+    ev_all = evaluate(instance, plan, channel=params, draw=draw, interference="all")
+    ev_pair = evaluate(instance, plan, channel=params, draw=draw, interference="paired_only")
+    out = {
+        "collisions": len(ev_all.collisions),
+        "collision_pairs": [list(c.nodes) for c in ev_all.collisions],
+        "rate_all_mbps": ev_all.overall_mbps,
+        "rate_paired_mbps": ev_pair.overall_mbps,
+        "rate_nf_all_mbps": {},
+    }
+    for nf in noise_figures:
+        ev = evaluate(instance, plan, channel=params.with_(noise_figure_db=nf), draw=draw, interference="all")
+        out["rate_nf_all_mbps"][f"{nf:g}"] = ev.overall_mbps
+    return out
+
+
+def _solve_task(task: Task) -> dict[str, Any]:
+    from ..channel import ChannelParams
+    from ..evaluate import channel_for, evaluate
+    from ..plan import Plan, validate
+    from ..solvers import solve
+
+    cfg = task.config
+    inst = build_instance(task)
+    rec: dict[str, Any] = {"n_conflicts": int(len(inst.conflicts))}
+    results = {}
+    for scheme in ("cua", "ca"):
+        results[scheme] = solve(inst, scheme, cfg.solver, time_limit=cfg.time_limit, seed=cfg.solver_seed, threads=1)
+
+    # --- tie-break among the equally short MP-CUA plans (route reversals)
+    cua_plan = results["cua"].plan
+    variants: list[tuple[int, Any]] = []
+    chosen = None
+    if cua_plan is not None:
+        for mask, routes in reversal_variants(cua_plan.routes):
+            p = Plan.from_routes(inst, routes)
+            if not validate(inst, p, "cua"):
+                variants.append((mask, p))
+        solver_mask = _mask_of(cua_plan.routes, reversal_variants(cua_plan.routes))
+        rng = np.random.default_rng(tie_break_seed(cfg.master_seed, task.scenario, task.n, task.run))
+        pick = int(rng.integers(len(variants))) if variants else None
+        if cfg.tie_break == "seeded" and pick is not None:
+            chosen_mask, chosen = variants[pick]
+        else:
+            chosen_mask, chosen = solver_mask, cua_plan
+        rec["tie_break"] = {"rule": cfg.tie_break, "chosen_mask": chosen_mask, "solver_mask": solver_mask,
+                            "variants": len(variants)}
+    plans = {"cua": chosen, "ca": results["ca"].plan}
+
+    params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db)
+    draw = channel_for(inst, params, np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
+    schemes = {}
+    for scheme in ("cua", "ca"):
+        srec = _scheme_record(inst, results[scheme], plans[scheme], scheme)
+        if plans[scheme] is not None:
+            srec.update(_rates(inst, plans[scheme], params, draw, cfg.noise_figures_db))
+        schemes[scheme] = srec
+    rec["schemes"] = schemes
+
+    # --- every equally optimal CUA variant against the CA plan
+    ca_all = schemes["ca"].get("rate_all_mbps")
+    ca_pair = schemes["ca"].get("rate_paired_mbps")
+    var_rows = []
+    for mask, p in variants:
+        ea = evaluate(inst, p, channel=params, draw=draw, interference="all")
+        ep = evaluate(inst, p, channel=params, draw=draw, interference="paired_only")
+        var_rows.append({
+            "mask": mask,
+            "collisions": len(ea.collisions),
+            "rate_all_mbps": ea.overall_mbps,
+            "rate_paired_mbps": ep.overall_mbps,
+            "gain_all": None if ca_all is None else ca_all / ea.overall_mbps - 1.0,
+            "gain_paired": None if ca_pair is None else ca_pair / ep.overall_mbps - 1.0,
+        })
+    rec["variants"] = var_rows
+    return rec
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Run one task; return its record (``state`` ``done`` or ``failed``), never raise."""
+    limit_threads()
+    t0 = time.perf_counter()
+    base = {
+        "format": task.config.result_params()["format"],
+        "key": task.key(),
+        "inputs": task.inputs(),
+        "seeds": {
+            "master": task.config.master_seed,
+            "instance_spawn_key": list(task.spawn_key()),
+            "channel_spawn_key": list(channel_seed(task.config.master_seed, task.scenario, task.n, task.run).spawn_key),
+            "tie_break_spawn_key": list(tie_break_seed(task.config.master_seed, task.scenario, task.n, task.run).spawn_key),
+        },
+    }
+    try:
+        rec = _solve_task(task)
+        rec.update(base, state="done")
+    except Exception as exc:  # noqa: BLE001 - a failing task is recorded, never fatal
+        rec = {**base, "state": "failed", "error": f"{type(exc).__name__}: {exc}",
+               "traceback": traceback.format_exc(limit=8)}
+    rec["task_wall_s"] = round(time.perf_counter() - t0, 6)
+    return rec
