@@ -40,13 +40,18 @@ def test_infeasible_window():
     inst = line_instance([3.0, 5.0], robots=1, window=(0.0, 100.0))
     w = inst.windows.copy()
     w[0] = [0.0, 1.0]  # cannot reach x = 3 m by t = 1 s at 1 m/s
-    r = solve(inst.replace(windows=w), "cua", "milp")
+    bad = inst.replace(windows=w)
+    r = solve(bad, "cua", "milp", check=False)  # the MILP itself proves it
     assert r.status is Status.INFEASIBLE and r.plan is None and r.objective is None
+    assert r.solver == "milp-highs"
+    pre = solve(bad, "cua", "milp")  # the precheck names the cause without solving
+    assert pre.status is Status.INFEASIBLE and "node 1 cannot be reached" in pre.message
 
 
 def test_allow_wait():
     inst = line_instance([3.0], robots=1, window=(10.0, 20.0))
     assert solve(inst, "cua", "milp").status is Status.INFEASIBLE  # arrives at 3 s, may not wait
+    assert solve(inst, "cua", "milp", check=False).status is Status.INFEASIBLE
     r = solve(inst.replace(allow_wait=True), "cua", "milp")
     assert r.status is Status.OPTIMAL and r.objective == pytest.approx(6.0)
     assert r.plan.start == ((10.0,),)

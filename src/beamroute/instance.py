@@ -189,7 +189,10 @@ class Instance:
         pairs = _check_pairs(self.conflicts, n, "conflicts.pairs")
 
         pts = np.vstack([depot_xy, xy, depot_xy])
-        travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+        with np.errstate(over="ignore", invalid="ignore"):
+            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+        if not np.all(np.isfinite(travel)):
+            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
         for name, value in (
             ("xy", xy),
             ("service", service),
@@ -463,7 +466,7 @@ def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
 
 def _require(data: Mapping, key: str) -> Any:
     if key not in data:
-        raise InstanceError(key, "missing required field")
+        raise InstanceError(key, f"missing required field; add \"{key}\" (see the instance format, SPEC §8)")
     return data[key]
 
 
@@ -532,7 +535,7 @@ def _from_dict(data: Any) -> Instance:
 
 def _require_node(node: Mapping, k: int, key: str) -> Any:
     if key not in node:
-        raise InstanceError(f"nodes[{k}].{key}", "missing required field")
+        raise InstanceError(f"nodes[{k}].{key}", f"missing required field; every node needs \"{key}\"")
     return node[key]
 
 

@@ -259,3 +259,38 @@ def evaluate_cmd(
     console.print(f"collisions {len(ev.collisions)}")
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+
+
+@app.command("explain")
+def explain_cmd(
+    file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
+    scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="The problem that has no plan."),
+    solver: str = typer.Option("auto", "--solver", help="Exact engine for the sub-solves."),
+    time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
+    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+) -> None:
+    """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
+
+    Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed.
+    """
+    from ..feasibility import explain
+
+    try:
+        if solver not in _solver_names():
+            raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
+        try:
+            inst = load_instance(file, fmt, robots)
+        except ValueError as exc:
+            if "solution file" not in str(exc):
+                raise
+            from ..solution import read_solution
+
+            inst = read_solution(file).instance
+        ex = explain(inst, scheme.value, solver, time_limit)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    for line in ex.lines():
+        console.print(line)
+    console.print(f"({ex.solves} solves)")
+    raise typer.Exit(EXIT_OK if ex.feasible else EXIT_NO_PLAN)

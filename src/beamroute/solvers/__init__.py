@@ -77,6 +77,7 @@ def solve(
     threads: int = 1,
     objective: str = "travel_time",
     max_route_duration: float | None = None,
+    check: bool = True,
     **options: Any,
 ) -> Result:
     """Solve MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) on ``instance``.
@@ -92,6 +93,8 @@ def solve(
             All robots leave at ``e_0``, so this is the depot window ``[e_0, min(l_0, e_0 + D)]``:
             every engine gets it for free, and the plan is validated against the tightened
             instance.
+        check: run the cheap infeasibility checks of :func:`beamroute.feasibility.precheck`
+            first; a cause found there is returned as ``infeasible`` without solving.
         options: engine-specific options.
 
     Returns:
@@ -109,6 +112,13 @@ def solve(
             raise SolveError(f"solve: max_route_duration must be a positive number of seconds, got {max_route_duration!r}")
         e0, l0 = (float(v) for v in instance.depot_window)
         instance = instance.replace(depot_window=[e0, min(l0, e0 + float(max_route_duration))])
+    if check:
+        from ..feasibility import precheck
+
+        causes = precheck(instance)
+        if causes:
+            return Result(Status.INFEASIBLE, scheme, f"{name}/precheck", message="; ".join(map(str, causes)),
+                          objective_name=objective, stats={"causes": causes})
     kwargs: dict[str, Any] = dict(scheme=scheme, time_limit=time_limit, seed=seed, threads=threads, **options)
     if objective != "travel_time":
         kwargs["objective"] = objective

@@ -323,7 +323,7 @@ def solve_milp(
     build_time = time.perf_counter() - t_build
 
     t0 = time.perf_counter()
-    h.run()
+    interrupted = _run_interruptible(h)
     runtime = time.perf_counter() - t0
     ms = h.getModelStatus()
     name = str(ms).split(".")[-1]
@@ -334,7 +334,7 @@ def solve_milp(
     version = _highs_version(h)
     solver_name = "milp-highs"
     stats = {"rows": int(model.A.shape[0]), "cols": ncols, "nodes": int(info.mip_node_count),
-             "highs_status": name}
+             "highs_status": name, "interrupted": interrupted}
     if not has_sol:
         bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
         return Result(status, scheme, solver_name, version, None, bound, None, runtime, build_time, None,
@@ -350,6 +350,22 @@ def solve_milp(
         bound, gap = min(bound, obj), 0.0 if gap is None or gap <= 1e-9 else gap
     return Result(status, scheme, solver_name, version, obj, bound, gap, runtime, build_time, plan,
                   f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
+
+
+def _run_interruptible(h) -> bool:
+    """Run HiGHS in its own thread; Ctrl-C (KeyboardInterrupt) cancels the solve, which then
+    ends with status kInterrupt and keeps its incumbent. Returns whether it was interrupted."""
+    h.HandleUserInterrupt = True
+    h.startSolve()
+    interrupted = False
+    while True:
+        try:
+            done, _ = h.wait(0.05)
+            if done:
+                return interrupted
+        except KeyboardInterrupt:
+            interrupted = True
+            h.cancelSolve()
 
 
 def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:

@@ -1,0 +1,5 @@
+"""``python -m beamroute`` runs the command line."""
+
+from .cli import run
+
+run()

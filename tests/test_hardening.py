@@ -1,0 +1,132 @@
+"""Bad input, infeasibility explained, interrupts (issue: hardening)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from beamroute import Instance, InstanceError, Status, generate, solve
+from beamroute.cli import main
+from beamroute.feasibility import explain, precheck
+
+from conftest import line_instance
+
+BAD = sorted((Path(__file__).parent / "data" / "bad").glob("*.json"))
+
+
+def test_corpus_is_large():
+    assert len(BAD) >= 25
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_bad_file_api(path):
+    with pytest.raises(InstanceError) as info:
+        Instance.from_json(path)
+    assert isinstance(info.value, ValueError)
+    msg = str(info.value)
+    assert msg.startswith("instance field '") and "\n" not in msg
+    assert info.value.field in msg
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_bad_file_cli(path, capsys):
+    code = main(["solve", str(path)])
+    out, err = capsys.readouterr()
+    assert code == 2
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: instance field '")
+    assert "Traceback" not in out + err
+
+
+def test_bad_options_cli(tmp_path, capsys):
+    inst = generate("A", 5, 2, seed=0)
+    f = tmp_path / "i.json"
+    inst.to_json(f)
+    for argv in (["solve", str(f), "--bogus"], ["solve", str(f), "--scheme", "xx"], ["solve", str(f), "--solver", "gurobi"],
+                 ["solve", str(f), "--time-limit", "-1"], ["frobnicate"], ["solve"], ["solve", str(f), "--scenario", "A"]):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert code == 2, argv
+        assert len(lines) == 1 and lines[0].startswith("error:"), (argv, err)
+        assert "Traceback" not in err
+
+
+def test_precheck_names_causes():
+    inst = line_instance([3.0, 50.0, 8.0], robots=1, window=(0.0, 1000.0), depot_window=(0.0, 60.0))
+    w = inst.windows.copy()
+    w[0] = [0.0, 2.0]
+    causes = precheck(inst.replace(windows=w))
+    kinds = {c.kind for c in causes}
+    assert "unreachable" in kinds and "no_return" in kinds
+    assert any(c.nodes == (1,) for c in causes if c.kind == "unreachable")
+    assert any(c.nodes == (2,) for c in causes if c.kind == "no_return")
+    # too much service for the horizon
+    busy = line_instance([1.0, 2.0, 3.0], robots=1, service=30.0, depot_window=(0.0, 80.0), window=(0.0, 80.0))
+    assert [c.kind for c in precheck(busy)] == ["horizon"]
+    assert precheck(generate("A", 8, 3, seed=1)) == []
+
+
+def test_explain_two_tight_windows():
+    # one robot; nodes at −10 m and +10 m must both be served by t = 10.5 s: each alone is fine
+    inst = line_instance([-10.0, 10.0, 3.0], robots=1, window=(0.0, 1000.0))
+    w = inst.windows.copy()
+    w[0] = w[1] = [0.0, 10.5]
+    inst = inst.replace(windows=w)
+    assert precheck(inst) == []
+    ex = explain(inst, "cua", "milp")
+    assert not ex.feasible and ex.nodes == (1, 2) and ex.pairs == ()
+    assert set(ex.windows) == {1, 2}
+
+
+def test_explain_conflict_pair():
+    # two robots must serve nodes 1 and 2 at the same moment, and they form a conflict pair
+    inst = line_instance([5.0, -5.0, 8.0, -8.0], robots=2, pairs=[(1, 2), (3, 4)], window=(0.0, 1000.0))
+    w = inst.windows.copy()
+    w[0] = w[1] = [5.0, 5.2]
+    inst = inst.replace(windows=w)
+    assert solve(inst, "cua", "milp").status is Status.OPTIMAL
+    assert solve(inst, "ca", "milp").status is Status.INFEASIBLE
+    ex = explain(inst, "ca", "milp")
+    assert ex.nodes == (1, 2) and ex.pairs == ((1, 2),)
+    assert explain(generate("A", 5, 2, seed=0), "ca", "milp").feasible
+
+
+def test_cli_infeasible_exit_1_names_cause(tmp_path, capsys):
+    inst = line_instance([3.0, 5.0], robots=1, window=(0.0, 100.0))
+    w = inst.windows.copy()
+    w[0] = [0.0, 1.0]
+    f = tmp_path / "inf.json"
+    inst.replace(windows=w).to_json(f)
+    assert main(["solve", str(f), "--solver", "milp"]) == 1
+    out = capsys.readouterr().out
+    assert "infeasible" in out and "node 1 cannot be reached" in out
+    assert main(["explain", str(f), "--solver", "milp"]) == 1
+    assert "node 1 cannot be reached" in capsys.readouterr().out
+
+
+def test_ctrl_c_keeps_incumbent(tmp_path):
+    """SIGINT during a long MILP solve: the CLI prints and saves the best plan so far."""
+    inst = generate("A", 20, 3, seed=2)
+    f, out = tmp_path / "big.json", tmp_path / "sol.json"
+    inst.to_json(f)
+    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", "milp", "--json", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert "Traceback" not in stderr
+    if "optimal" in stdout.splitlines()[0]:
+        pytest.skip("solved before the interrupt")
+    assert proc.returncode in (0, 1), stderr
+    if proc.returncode == 0:
+        assert "feasible" in stdout and out.exists()
+        data = json.loads(out.read_text())
+        assert data["status"] == "feasible" and data["routes"]
+        assert main(["validate", str(out)]) == 0
