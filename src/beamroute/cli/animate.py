@@ -1,0 +1,66 @@
+"""``beamroute animate``: a GIF or MP4 of a solution file (or two, side by side)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from . import app, fail
+
+_SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
+
+
+def _label(sol) -> str:
+    return _SCHEME_LABEL.get(sol.scheme, sol.scheme)
+
+
+@app.command("animate")
+def animate_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (beamroute solve --json) with its instance."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o",
+                                       help="Video to write: .gif, or .mp4 (needs imageio-ffmpeg). "
+                                            "Default: SOLUTION with suffix .gif."),
+    compare: Optional[Path] = typer.Option(None, "--compare",
+                                           help="A second solution file of the same instance, shown side by side."),
+    fps: float = typer.Option(10.0, "--fps", min=0.1, max=60.0, help="Frames per second of the video."),
+    duration: Optional[float] = typer.Option(None, "--duration", min=1e-3,
+                                             help="Video length in seconds (default 12; or use --speed-up)."),
+    speedup: Optional[float] = typer.Option(None, "--speed-up", min=1e-6,
+                                            help="Simulated seconds per video second (instead of --duration)."),
+    hold: float = typer.Option(0.6, "--hold", min=0.0, help="Video seconds each collision is held on screen."),
+    dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws for the running mean rate."),
+) -> None:
+    """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
+    the running collision count and mean rate."""
+    from ..solution import read_solution
+
+    target = out if out is not None else solution.with_suffix(".gif")
+    try:
+        sol = read_solution(solution)
+        if sol.plan is None:
+            raise fail(f"{solution} has no routes to animate")
+        other = None
+        if compare is not None:
+            other = read_solution(compare)
+            if other.plan is None:
+                raise fail(f"{compare} has no routes to animate")
+            if other.instance.to_dict() != sol.instance.to_dict():
+                raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
+        from ..plotting import save_animation
+
+        labels = [_label(sol)] + ([_label(other)] if other is not None else [])
+        if other is not None and labels[0] == labels[1]:
+            labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
+        info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
+                              labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
+                              channel_seed=channel_seed)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    except OSError as exc:
+        raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
+    coll = ", ".join(f"{lab} {n}" for lab, n in zip(labels, info.collisions))
+    typer.echo(f"wrote {info.path}: {info.frames} frames, {info.seconds:.1f} s at ×{info.speedup:.3g}; "
+               f"collisions: {coll}")

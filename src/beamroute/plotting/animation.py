@@ -1,0 +1,461 @@
+"""Animating plans: robots moving, beams lit while serving, collisions flashing red.
+
+:func:`animate` returns a :class:`matplotlib.animation.FuncAnimation` (for notebooks and
+``anim.save``); :func:`save_animation` renders the frames itself and writes a GIF (Pillow) or
+an MP4 (``imageio-ffmpeg``, the optional extra ``video``).
+
+Time line: frames are spread evenly over ``[e_0, latest return]`` so that the video lasts
+``duration`` seconds (or runs ``speedup`` simulated seconds per video second). Every collision
+gets at least one frame inside its overlap, held for ``hold`` video seconds, so that even a
+short collision is seen; while a collision is on, its two nodes, both beams and a line
+between the nodes flash red (red is used for nothing else).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..evaluate import evaluate
+from ..instance import Instance
+from ..plan import Collision, Plan, collisions as find_collisions
+from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
+from .motion import positions, served_by, serving, tracks
+from .network import plot_network
+
+__all__ = [
+    "animate",
+    "save_animation",
+    "frame_times",
+    "PlanAnimator",
+    "AnimationInfo",
+    "VIDEO_SUFFIXES",
+    "DEFAULT_FPS",
+    "DEFAULT_DURATION",
+    "DEFAULT_HOLD",
+]
+
+DEFAULT_FPS = 10
+#: Video length (seconds) when neither ``duration`` nor ``speedup`` is given.
+DEFAULT_DURATION = 12.0
+#: Video seconds each collision is held on screen.
+DEFAULT_HOLD = 0.6
+#: Video seconds the last frame stays on screen.
+END_HOLD = 1.5
+MAX_FRAMES = 3000
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def frame_times(
+    t0: float,
+    t1: float,
+    collisions: Sequence[Collision] = (),
+    *,
+    fps: float = DEFAULT_FPS,
+    duration: float | None = None,
+    speedup: float | None = None,
+    hold: float = DEFAULT_HOLD,
+) -> np.ndarray:
+    """``[F]``, seconds: the simulated time shown in each frame.
+
+    ``duration`` (video seconds) and ``speedup`` (simulated seconds per video second) are
+    alternatives; with neither, the video lasts :data:`DEFAULT_DURATION` seconds. Each
+    collision without a frame inside its overlap gets one at the overlap's middle; the first
+    frame inside each collision is repeated so that it shows for ``hold`` video seconds.
+    """
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 120):
+        raise ValueError(f"animate: fps must be a number in (0, 120], got {fps!r}")
+    if duration is not None and speedup is not None:
+        raise ValueError("animate: give a duration or a speed-up, not both")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"animate: duration must be a positive number of seconds, got {duration!r}")
+    if speedup is not None and not (math.isfinite(speedup) and speedup > 0):
+        raise ValueError(f"animate: speed-up must be a positive number, got {speedup!r}")
+    if not (math.isfinite(hold) and hold >= 0):
+        raise ValueError(f"animate: hold must be zero or more seconds, got {hold!r}")
+    span = max(float(t1) - float(t0), 1e-6)
+    if speedup is not None:
+        duration = span / speedup
+    elif duration is None:
+        duration = DEFAULT_DURATION
+    n = int(round(duration * fps)) + 1
+    if n > MAX_FRAMES:
+        raise ValueError(
+            f"animate: {n} frames would be needed ({duration:.1f} s at {fps:g} fps), more than {MAX_FRAMES}; "
+            "lower the fps, shorten the duration or raise the speed-up"
+        )
+    times = list(np.linspace(t0, t0 + span, max(n, 2)))
+    for c in collisions:
+        lo, hi = c.start, c.start + c.overlap
+        if not any(lo <= t < hi for t in times):
+            times.append((lo + hi) / 2.0)
+    times.sort()
+    repeat = int(round(hold * fps))
+    out: list[float] = []
+    held: set[int] = set()
+    for t in times:
+        out.append(t)
+        for k, c in enumerate(collisions):
+            if k not in held and c.start <= t < c.start + c.overlap:
+                held.add(k)
+                out += [t] * repeat
+    if len(out) > MAX_FRAMES:
+        raise ValueError(f"animate: {len(out)} frames with the collision holds, more than {MAX_FRAMES}; lower the hold")
+    return np.array(out)
+
+
+class _Panel:
+    """One plan on one Axes: static background plus the artists that change per frame."""
+
+    def __init__(self, ax, instance: Instance, plan: Plan, label: str, rate_mbps: np.ndarray | None):
+        from matplotlib.colors import to_rgba
+        from matplotlib.patches import Polygon
+
+        self.instance, self.plan, self.label = instance, plan, label
+        self.tracks = tracks(instance, plan)
+        self.collisions = find_collisions(instance, plan)
+        self.rate_mbps = rate_mbps
+        net = instance.network
+        self.ax = ax
+        if net is not None:
+            plot_network(net, ax=ax, beams=True, collision_area=True, pairs=False, labels=False)
+            bs, beam = net.serve(instance.xy)
+            self.node_bs, self.node_beam = np.r_[0, bs], np.r_[0, beam]  # node v at index v
+        pts = np.vstack([instance.depot_xy, instance.xy])
+        self.pts = pts
+        for k, route in enumerate(plan.routes):
+            seq = pts[[0, *route, 0]]
+            ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
+                    gid="route", label=f"robot {k + 1}")
+        rob = plan.robot_of(instance.n)[1:]
+        self.white = np.array(to_rgba("white"))
+        self.node_color = np.array([to_rgba(robot_color(r - 1)) if r > 0 else to_rgba("#dddddd") for r in rob])
+        self.node_done = 0.45 * self.node_color + 0.55 * self.white
+        self.nodes = ax.scatter(pts[1:, 0], pts[1:, 1], s=30, facecolors="white", edgecolors="black",
+                                linewidths=0.8, zorder=6, gid="nodes")
+        for i, (x, y) in enumerate(instance.xy, start=1):
+            ax.annotate(str(i), (x, y), xytext=(3, 3), textcoords="offset points", fontsize=6, zorder=6)
+        ax.plot([instance.depot_xy[0]], [instance.depot_xy[1]], linestyle="none", marker="s", markersize=8,
+                markerfacecolor="black", markeredgecolor="white", zorder=7, gid="depot")
+        self.wedges, self.links, self.robots = [], [], []
+        for k in range(plan.n_robots):
+            wedge = Polygon(np.zeros((3, 2)), closed=True, facecolor=robot_color(k), alpha=0.55,
+                            edgecolor=robot_color(k), linewidth=1.2, zorder=2, visible=False, gid="beam-lit")
+            ax.add_patch(wedge)
+            self.wedges.append(wedge)
+            (link,) = ax.plot([], [], color=robot_color(k), linewidth=1.0, linestyle=":", zorder=4,
+                              visible=False, gid="beam-link")
+            self.links.append(link)
+            (marker,) = ax.plot([], [], linestyle="none", marker="o", markersize=9,
+                                markerfacecolor=robot_color(k), markeredgecolor="black", markeredgewidth=1.0,
+                                zorder=10, gid="robot")
+            self.robots.append(marker)
+        self.coll_lines = []
+        for c in self.collisions:
+            xy = pts[list(c.nodes)]
+            (line,) = ax.plot(xy[:, 0], xy[:, 1], color=COLLISION_COLOR, linestyle="--", linewidth=2.0,
+                              marker="o", markersize=14, markerfacecolor="none", markeredgewidth=2.2,
+                              zorder=9, visible=False, gid="collision")
+            self.coll_lines.append(line)
+        self.status = ax.text(0.01, 0.99, "", transform=ax.transAxes, ha="left", va="top", fontsize=8,
+                              zorder=12, family="monospace",
+                              bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 2})
+        self.alarm = ax.text(0.99, 0.01, "", transform=ax.transAxes, ha="right", va="bottom", fontsize=9,
+                             color=COLLISION_COLOR, fontweight="bold", zorder=12)
+        xlim, ylim = network_limits(net, np.vstack([pts, *([net.bs_xy] if net is not None else [])]), 0.03)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        ax.set_title(f"{label}: travel {plan.travel_time(instance):.2f} s, "
+                     f"{len(self.collisions)} collision(s)", fontsize=10)
+        ax.legend(loc="lower left", fontsize=7, framealpha=0.85, handlelength=1.2)
+
+    def update(self, t: float, phase: int) -> None:
+        inst, net = self.instance, self.instance.network
+        xy = positions(self.tracks, t)
+        served = serving(inst, self.plan, t)
+        active = [k for k, c in enumerate(self.collisions) if c.start <= t < c.start + c.overlap]
+        hot_nodes = {v for k in active for v in self.collisions[k].nodes}
+        for k, marker in enumerate(self.robots):
+            marker.set_data([xy[k, 0]], [xy[k, 1]])
+            v = int(served[k])
+            hot = v in hot_nodes
+            marker.set_markeredgecolor(COLLISION_COLOR if hot else "black")
+            marker.set_markeredgewidth(2.5 if hot else 1.0)
+            wedge, link = self.wedges[k], self.links[k]
+            if v and net is not None:
+                b, m = int(self.node_bs[v]), int(self.node_beam[v])
+                wedge.set_xy(beam_polygon(net, b, m))
+                wedge.set_facecolor(COLLISION_COLOR if hot else robot_color(k))
+                wedge.set_edgecolor(COLLISION_COLOR if hot else robot_color(k))
+                wedge.set_alpha((0.9 if phase == 0 else 0.7) if hot else 0.55)
+                wedge.set_visible(True)
+                link.set_data([net.bs_xy[b, 0], xy[k, 0]], [net.bs_xy[b, 1], xy[k, 1]])
+                link.set_color(COLLISION_COLOR if hot else robot_color(k))
+                link.set_linewidth((2.5 if phase == 0 else 1.5) if hot else 1.0)
+                link.set_visible(True)
+            else:
+                wedge.set_visible(False)
+                link.set_visible(False)
+        done = served_by(inst, self.plan, t)
+        face = np.where(done[:, None], self.node_done, self.white)
+        edge = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (inst.n, 1))
+        size = np.full(inst.n, 30.0)
+        for k, v in enumerate(served):
+            if v:
+                face[v - 1] = self.node_color[v - 1]
+        from matplotlib.colors import to_rgba
+
+        red = np.array(to_rgba(COLLISION_COLOR))
+        for v in hot_nodes:
+            face[v - 1], edge[v - 1] = red, red
+            size[v - 1] = 80.0 if phase == 0 else 55.0
+        self.nodes.set_facecolors(face)
+        self.nodes.set_edgecolors(edge)
+        self.nodes.set_sizes(size)
+        for k, line in enumerate(self.coll_lines):
+            line.set_visible(k in active)
+            line.set_linewidth(2.6 if phase == 0 else 1.6)
+        so_far = sum(1 for c in self.collisions if c.start <= t)
+        text = f"collisions {so_far}/{len(self.collisions)}"
+        if self.rate_mbps is not None:
+            if done.any():
+                text += f"\nmean rate {self.rate_mbps[done].mean():6.1f} Mbps ({int(done.sum())}/{inst.n} served)"
+            else:
+                text += f"\nmean rate      — Mbps (0/{inst.n} served)"
+        self.status.set_text(text)
+        self.alarm.set_text("  ".join(f"COLLISION {self.collisions[k].nodes[0]}–{self.collisions[k].nodes[1]}"
+                                      for k in active))
+
+
+def _check_same_instance(instance: Instance, plans: Sequence[Plan]) -> None:
+    for p in plans:
+        if p.n_robots != instance.robots or sorted(v for r in p.routes for v in r) != list(range(1, instance.n + 1)):
+            raise ValueError(
+                f"animate: a plan does not fit the instance ({p.n_robots} routes for {instance.robots} robots, "
+                f"or not every node 1..{instance.n} exactly once)"
+            )
+
+
+class PlanAnimator:
+    """The figure and per-frame update of one plan, or two plans side by side.
+
+    Args:
+        instance: the instance all plans serve.
+        plans: one or two plans (two: side by side on one clock, e.g. MP-CUA and MP-CA).
+        labels: a title per plan (default ``"plan 1"``, ``"plan 2"``).
+        fig: a Figure to draw on (default: a new pyplot figure).
+        fps, duration, speedup, hold: see :func:`frame_times`.
+        channel_seed: seed of the fading draw for the running mean rate (same for all plans).
+        dpi: figure resolution, pixels per inch.
+    """
+
+    def __init__(
+        self,
+        instance: Instance,
+        plans: Sequence[Plan],
+        labels: Sequence[str] | None = None,
+        *,
+        fig=None,
+        fps: float = DEFAULT_FPS,
+        duration: float | None = None,
+        speedup: float | None = None,
+        hold: float = DEFAULT_HOLD,
+        channel_seed: int = 0,
+        dpi: float = 80,
+    ):
+        plans = list(plans)
+        if not 1 <= len(plans) <= 2:
+            raise ValueError("animate: give one plan, or two to compare side by side")
+        _check_same_instance(instance, plans)
+        labels = list(labels) if labels is not None else [f"plan {k + 1}" for k in range(len(plans))]
+        if len(labels) != len(plans):
+            raise ValueError("animate: give one label per plan")
+        self.fps = float(fps)
+        width = 6.4 if len(plans) == 1 else 11.6
+        if fig is None:
+            import matplotlib.pyplot as plt
+
+            fig = plt.figure(figsize=(width, 5.6), dpi=dpi)
+        else:
+            fig.set_size_inches(width, 5.6)
+            fig.set_dpi(dpi)
+        self.fig = fig
+        fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.88, wspace=0.04)
+        axes = [fig.add_subplot(1, len(plans), k + 1) for k in range(len(plans))]
+        self.panels = []
+        for ax, plan, label in zip(axes, plans, labels):
+            rate = None
+            if instance.network is not None:
+                rate = evaluate(instance, plan, seed=channel_seed).rate_bps / 1e6
+            self.panels.append(_Panel(ax, instance, plan, label, rate))
+        t0 = float(instance.depot_window[0])
+        t1 = max(max(p.tracks[k].t[-1] for k in range(p.plan.n_robots)) for p in self.panels)
+        every = [c for p in self.panels for c in p.collisions]
+        self.times = frame_times(t0, t1, every, fps=fps, duration=duration, speedup=speedup, hold=hold)
+        step = (t1 - t0) / max(len(self.times) - 1, 1)
+        self._decimals = max(1, min(3, int(math.ceil(-math.log10(max(step, 1e-3)))) + 1))
+        self.speedup = (t1 - t0) / max((len(self.times) - 1) / self.fps, 1e-9)
+        self.clock = fig.text(0.5, 0.985, "", ha="center", va="top", fontsize=11, family="monospace")
+        self.update(0)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.times)
+
+    def update(self, i: int):
+        """Draw frame ``i`` (returns the changed artists, for FuncAnimation)."""
+        t = float(self.times[i])
+        phase = i % 2
+        for p in self.panels:
+            p.update(t, phase)
+        self.clock.set_text(f"t = {t:7.{self._decimals}f} s   (×{self.speedup:.3g})")
+        return []
+
+    def rgb(self, i: int) -> np.ndarray:
+        """``[H, W, 3]`` uint8: frame ``i`` rendered."""
+        self.update(i)
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+def animate(
+    instance: Instance,
+    plan: Plan,
+    *,
+    compare: Plan | None = None,
+    labels: Sequence[str] | None = None,
+    fps: float = DEFAULT_FPS,
+    duration: float | None = None,
+    speedup: float | None = None,
+    hold: float = DEFAULT_HOLD,
+    channel_seed: int = 0,
+    dpi: float = 80,
+):
+    """A :class:`~matplotlib.animation.FuncAnimation` of ``plan`` (and ``compare`` beside it).
+
+    In a notebook: ``HTML(animate(inst, plan).to_jshtml())``; to a file: ``anim.save("p.gif",
+    writer="pillow")`` or, faster and with MP4 through imageio-ffmpeg, :func:`save_animation`.
+    The arguments are those of :class:`PlanAnimator`.
+    """
+    from matplotlib.animation import FuncAnimation
+
+    plans = [plan] if compare is None else [plan, compare]
+    animator = PlanAnimator(instance, plans, labels, fps=fps, duration=duration, speedup=speedup, hold=hold,
+                            channel_seed=channel_seed, dpi=dpi)
+    anim = FuncAnimation(animator.fig, animator.update, frames=animator.n_frames, interval=1000.0 / fps,
+                         blit=False, repeat=True)
+    anim.animator = animator  # keep it reachable (frame times, panels) for callers
+    return anim
+
+
+@dataclass(frozen=True)
+class AnimationInfo:
+    """What :func:`save_animation` wrote."""
+
+    path: Path
+    frames: int
+    seconds: float
+    speedup: float
+    collisions: tuple[int, ...]
+
+
+def mp4_available() -> bool:
+    """``imageio-ffmpeg`` is importable and has an ffmpeg binary."""
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except Exception:  # ImportError, or RuntimeError when no binary is found
+        return False
+    return True
+
+
+def save_animation(
+    path,
+    instance: Instance,
+    plan: Plan,
+    *,
+    compare: Plan | None = None,
+    labels: Sequence[str] | None = None,
+    fps: float = DEFAULT_FPS,
+    duration: float | None = None,
+    speedup: float | None = None,
+    hold: float = DEFAULT_HOLD,
+    channel_seed: int = 0,
+    dpi: float = 80,
+) -> AnimationInfo:
+    """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
+
+    The figure is drawn off screen (Agg) and closed afterwards; the folder is created.
+
+    Raises:
+        ValueError: an unknown suffix, MP4 without imageio-ffmpeg, or bad timing options.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise ValueError(f"animate: cannot write {path.name!r}; give a file name ending in .gif or .mp4")
+    if suffix == ".mp4" and not mp4_available():
+        raise ValueError("animate: writing .mp4 needs imageio-ffmpeg (pip install 'beamroute[video]'); "
+                         "or write a .gif")
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    plans = [plan] if compare is None else [plan, compare]
+    animator = PlanAnimator(instance, plans, labels, fig=fig, fps=fps, duration=duration, speedup=speedup,
+                            hold=hold, channel_seed=channel_seed, dpi=dpi)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n = animator.n_frames
+    if suffix == ".gif":
+        _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps)
+    else:
+        _write_mp4(path, (animator.rgb(i) for i in range(n)), fps)
+    counts = tuple(len(p.collisions) for p in animator.panels)
+    return AnimationInfo(path, n, n / float(fps) + END_HOLD, animator.speedup, counts)
+
+
+def _write_gif(path: Path, frames, n: int, fps: float) -> None:
+    from PIL import Image
+
+    images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+              for f in frames]
+    ms = int(round(1000.0 / fps))
+    durations = [ms] * n
+    durations[-1] = ms + int(round(1000 * END_HOLD))
+    tmp = path.with_name(f".{path.name}.tmp")
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
+                   disposal=1)
+    tmp.replace(path)
+
+
+def _write_mp4(path: Path, frames, fps: float) -> None:
+    import imageio_ffmpeg
+
+    writer = None
+    tmp = path.with_name(f".{path.name}.tmp.mp4")
+    try:
+        last = None
+        for f in frames:
+            h, w = f.shape[:2]
+            f = np.pad(f, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")  # yuv420p wants even sizes
+            if writer is None:
+                writer = imageio_ffmpeg.write_frames(str(tmp), (f.shape[1], f.shape[0]), fps=fps,
+                                                     codec="libx264", macro_block_size=1,
+                                                     ffmpeg_log_level="error")
+                writer.send(None)
+            writer.send(np.ascontiguousarray(f).tobytes())
+            last = f
+        for _ in range(int(round(END_HOLD * fps))):
+            writer.send(np.ascontiguousarray(last).tobytes())
+    finally:
+        if writer is not None:
+            writer.close()
+    tmp.replace(path)

@@ -1,0 +1,87 @@
+"""Where every robot is, and what it is doing, at any moment (no matplotlib here).
+
+Motion model (the issue's brief; SPEC §4): robot ``k`` leaves the depot at ``e_0`` and drives
+in straight lines at ``instance.speed``. It reaches node ``v`` at ``departure + T_uv``, waits
+there until the service start ``t_v`` (only with ``allow_wait``), is served during
+``[t_v, t_v + w_v)``, then leaves. After its last node it drives back to the depot and stays.
+Positions between knots are linear interpolation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..instance import Instance
+from ..plan import Plan
+
+__all__ = ["Track", "tracks", "positions", "serving", "served_by"]
+
+
+@dataclass(frozen=True)
+class Track:
+    """One robot's piecewise-linear trajectory.
+
+    Attributes:
+        t: ``[P]``, seconds — knot times (non-decreasing).
+        xy: ``[P, 2]``, metres — positions at the knots.
+    """
+
+    t: np.ndarray
+    xy: np.ndarray
+
+    def at(self, time: float | np.ndarray) -> np.ndarray:
+        """``[2]`` (or ``[N, 2]`` for an array of times), metres: the position at ``time``."""
+        x = np.interp(time, self.t, self.xy[:, 0])
+        y = np.interp(time, self.t, self.xy[:, 1])
+        return np.stack([x, y], axis=-1)
+
+
+def tracks(instance: Instance, plan: Plan) -> list[Track]:
+    """One :class:`Track` per robot of ``plan``."""
+    pts = np.vstack([instance.depot_xy, instance.xy])  # node v at row v, the depot at row 0
+    T, w = instance.travel, instance.all_service
+    e0 = float(instance.depot_window[0])
+    out = []
+    for route, start in zip(plan.routes, plan.start):
+        ts, xs = [e0], [pts[0]]
+        prev, depart = 0, e0
+        for v, s in zip(route, start):
+            arrive = min(depart + float(T[prev, v]), s)  # a start before arrival (bad file): jump
+            ts += [max(arrive, ts[-1]), max(s + float(w[v]), ts[-1])]
+            xs += [pts[v], pts[v]]
+            prev, depart = v, ts[-1]
+        if route:
+            ts.append(depart + float(T[prev, instance.end]))
+            xs.append(pts[0])
+        out.append(Track(np.array(ts), np.array(xs)))
+    return out
+
+
+def positions(track_list: list[Track], time: float) -> np.ndarray:
+    """``[K, 2]``, metres: every robot's position at ``time``."""
+    return np.array([tr.at(time) for tr in track_list]).reshape(-1, 2)
+
+
+def serving(instance: Instance, plan: Plan, time: float) -> np.ndarray:
+    """``[K]`` int: the node each robot is being served at, at ``time`` (0: none)."""
+    w = instance.all_service
+    out = np.zeros(plan.n_robots, dtype=int)
+    for k, (route, start) in enumerate(zip(plan.routes, plan.start)):
+        for v, s in zip(route, start):
+            if s <= time < s + w[v]:
+                out[k] = v
+                break
+    return out
+
+
+def served_by(instance: Instance, plan: Plan, time: float) -> np.ndarray:
+    """``[n]`` bool: visit node i (index i − 1) has finished its service by ``time``."""
+    done = np.zeros(instance.n, dtype=bool)
+    w = instance.all_service
+    for route, start in zip(plan.routes, plan.start):
+        for v, s in zip(route, start):
+            if s + w[v] <= time:
+                done[v - 1] = True
+    return done

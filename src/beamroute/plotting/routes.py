@@ -1,0 +1,125 @@
+"""Route maps: the network, depot, numbered nodes, one coloured route per robot, collisions."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..instance import Instance
+from ..plan import Collision, Plan
+from ..plan import collisions as find_collisions
+from ._style import COLLISION_COLOR, get_ax, network_limits, robot_color
+from .network import plot_network
+
+__all__ = ["plot_plan", "plot_nodes"]
+
+
+def _draw_depot(ax, instance: Instance) -> None:
+    x, y = instance.depot_xy
+    ax.plot([x], [y], linestyle="none", marker="s", markersize=9, markerfacecolor="black",
+            markeredgecolor="white", zorder=8, gid="depot", label="depot")
+
+
+def _draw_nodes(ax, instance: Instance, numbers: bool, size: float = 34) -> None:
+    ax.scatter(instance.xy[:, 0], instance.xy[:, 1], s=size, facecolors="white", edgecolors="black",
+               linewidths=0.9, zorder=6, gid="nodes", label="visit node")
+    if numbers:
+        for i, (x, y) in enumerate(instance.xy, start=1):
+            ax.annotate(str(i), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, zorder=9,
+                        gid="node-label")
+
+
+def _frame(ax, instance: Instance) -> None:
+    xlim, ylim = network_limits(instance.network, np.vstack([instance.xy, instance.depot_xy]))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def plot_plan(
+    instance: Instance,
+    plan: Plan,
+    ax=None,
+    collisions: Sequence[Collision] | None = None,
+    title: str | None = None,
+    numbers: bool = True,
+    legend: bool = True,
+):
+    """Draw a plan on its network (the paper's Fig. 2).
+
+    Args:
+        instance: the instance the plan serves; without a network only nodes and routes
+            are drawn.
+        plan: routes and service times.
+        ax: Axes to draw on (default: a new figure).
+        collisions: collisions to mark; ``None`` computes them with
+            :func:`beamroute.plan.collisions`, ``[]`` marks none.
+        title: Axes title (default: travel time and number of collisions).
+        numbers: write each visit node's number next to it.
+        legend: add a legend (robots, depot, collisions).
+
+    Artists (by ``gid``): ``"route"`` one line per robot, ``"route-arrow"`` direction arrows,
+    ``"nodes"`` the visit nodes, ``"depot"``, ``"collision"`` one red dashed line with a ring
+    at both nodes per collision, plus those of :func:`plot_network`.
+
+    Returns:
+        The Axes.
+    """
+    ax = get_ax(ax)
+    if instance.network is not None:
+        plot_network(instance.network, ax=ax, beams=True, collision_area=True, pairs=False)
+    if collisions is None:
+        collisions = find_collisions(instance, plan)
+    pts_all = np.vstack([instance.depot_xy, instance.xy])  # node i at row i, depot at row 0
+    extent = max(float(np.ptp(pts_all, axis=0).max()), 1e-9)
+    for k, route in enumerate(plan.routes):
+        color = robot_color(k)
+        seq = [0, *route, 0]
+        pts = pts_all[seq]
+        ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.8, zorder=5, gid="route",
+                label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})")
+        for a, b in zip(pts[:-1], pts[1:]):
+            d = b - a
+            if np.hypot(*d) < 0.04 * extent:
+                continue
+            mid = a + 0.55 * d
+            ax.annotate("", xy=mid, xytext=a + 0.45 * d, zorder=5, gid="route-arrow",
+                        arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2, "mutation_scale": 10,
+                                    "shrinkA": 0, "shrinkB": 0})
+    _draw_nodes(ax, instance, numbers)
+    _draw_depot(ax, instance)
+    for k, c in enumerate(collisions):
+        i, j = c.nodes
+        xy = pts_all[[i, j]]
+        ax.plot(xy[:, 0], xy[:, 1], color=COLLISION_COLOR, linestyle="--", linewidth=1.6, marker="o",
+                markersize=12, markerfacecolor="none", markeredgewidth=2.0, zorder=7, gid="collision",
+                label=f"collision ({len(collisions)})" if k == 0 else None)
+    _frame(ax, instance)
+    if title is None:
+        title = f"travel {plan.travel_time(instance):.2f} s, {len(collisions)} collision(s)"
+    ax.set_title(title)
+    if legend:
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    return ax
+
+
+def plot_nodes(instance: Instance, ax=None, numbers: bool = False, title: str | None = None):
+    """The node distribution of an instance (the paper's Fig. 3): cells, collision area, nodes, depot.
+
+    Artists (by ``gid``): ``"nodes"`` (one scatter of all visit nodes), ``"depot"``, and those of
+    :func:`plot_network` (without beams or pairs).
+
+    Returns:
+        The Axes.
+    """
+    ax = get_ax(ax)
+    if instance.network is not None:
+        plot_network(instance.network, ax=ax, beams=False, collision_area=True, pairs=False)
+    _draw_nodes(ax, instance, numbers, size=22)
+    _draw_depot(ax, instance)
+    _frame(ax, instance)
+    ax.set_title(title if title is not None else f"{instance.n} visit nodes")
+    return ax

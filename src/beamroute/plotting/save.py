@@ -1,0 +1,29 @@
+"""Writing figures to files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["save_figure", "FIGURE_SUFFIXES"]
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def save_figure(fig, path, dpi: int = 150) -> Path:
+    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), creating the folder, and close it.
+
+    Raises:
+        ValueError: the suffix is not one of ``.png``, ``.pdf``, ``.svg``.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FIGURE_SUFFIXES:
+        raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf or .svg")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return path
