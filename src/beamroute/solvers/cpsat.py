@@ -1,0 +1,568 @@
+"""Fast exact engine for MP-CUA and MP-CA on OR-Tools CP-SAT (issue 4).
+
+What it solves
+--------------
+The same problems as the paper's MILP (:mod:`beamroute.solvers.milp`): K identical robots
+leave the depot at ``e_0``, together serve every visit node once (p1–p4), start service
+inside the windows (tw4), are back by ``l_0`` (tw3), follow the no-wait timing of
+tw_arriv1–2 (or may wait, ``instance.allow_wait``, SPEC §4), and under MP-CA
+(``scheme="ca"``) never serve a conflict pair at overlapping times (col1–col4). Objectives:
+``travel_time`` (paper: ``Σ T_ij x_ij``, seconds), ``makespan`` (latest return, seconds),
+``weighted`` (``a·travel + b·makespan`` with ``weights=(a, b)``).
+
+Design (each part measured to pay; see ``benchmarks/README.md``)
+----------------------------------------------------------------
+* **No robot index.** Robots are identical, so instead of the paper's ``x_ijk`` there is one
+  literal ``x_ij`` per arc of the graph on ``{0, 1..n}`` (depot 0 stands for both 0 and
+  n+1) and one ``AddMultipleCircuit`` (every visit node on exactly one depot circuit, p3–p4,
+  no subtours) with exactly K arcs out of the depot (p1–p2; no ``0→0`` arc, so every robot
+  serves a node). This removes the K! robot permutations of the MILP outright.
+* **Routing first.** For ``travel_time`` the objective depends on the arcs only. Round 0
+  solves the pure routing relaxation (no time variables at all). Its exact no-wait times
+  follow from the routes (``Plan.from_routes``); if that plan is valid it is optimal.
+* **Route reversal.** Reversing a route keeps its travel time (and under no-wait its
+  duration) and changes only its times; so for every round's optimum all ``2^K`` reversal
+  combinations are tried, and any valid one is optimal for the round's bound.
+* **Lazy collisions.** No-wait means the routes fix every time, so conflict pairs enter the
+  model only when a round's optimum violates them (a cut loop). Each round is a relaxation of
+  the full problem, so its bound is a valid bound; the loop stops when a round's optimum
+  (or a reversal of it) is valid. Round 1 on adds integer start times ``τ_i`` (below) and the
+  windows/return constraints; collision pairs are added as
+  ``b → τ_i + w_i ≤ τ_j``, ``¬b → τ_j + w_j ≤ τ_i`` (paper col2–col3 without big-M).
+* **Tight bounds.** Earliest/latest start per node by a shortest-path fixpoint over
+  ``w_i + T_ij`` (with windows), arcs that cannot be on any feasible route removed, and
+  conflict pairs whose possible service intervals cannot meet, or that lie on one route,
+  never enter.
+* **Warm start.** Each round is hinted with the best valid plan known (from an earlier
+  round or a reversal), else with the previous round's solution.
+* ``linearization_level=2`` makes CP-SAT add its circuit (subtour) cuts to the LP; with a
+  single worker the default level adds none, and the engine is ~10–100× slower.
+
+Integer scaling (CP-SAT needs integers), and why it never lies
+---------------------------------------------------------------
+Travel costs are ``c_ij = round(T_ij · COST_SCALE)``. Every plan uses exactly ``n + K`` arcs,
+so a plan's true travel time differs from ``c/COST_SCALE`` by at most
+``(n + K)·δ/COST_SCALE`` (δ ≤ 0.5, the largest rounding error); the reported ``bound`` is the
+CP-SAT bound minus that, in true seconds, and ``objective`` is the plan's exact travel
+time. Times are integers in units of ``1/TIME_SCALE`` s.
+
+* No-wait: ``τ_j = τ_i + round((w_i + T_ij)·TIME_SCALE)``, so ``|τ_j − TIME_SCALE·t_j| ≤ E``
+  with ``E = (n + 1)·δ + 1``. Every time constraint that can bind is tightened by ``E``
+  (``2E`` for collisions): an integer-feasible plan is exactly feasible in real seconds.
+* Waiting: durations rounded *up*, windows rounded inwards, the returned start times are
+  ``τ/TIME_SCALE``: again integer-feasible ⇒ exactly feasible.
+
+So a returned plan is always valid (it is also re-checked here with 1e-9 s tolerance; a
+failing plan would be excluded by a no-good cut and the round repeated). The optimality
+proof holds for the problem whose time constraints are tightened by at most
+``2E/TIME_SCALE`` seconds (≈ 1e-6 s at n = 50): it can differ from the real optimum only if
+a better plan has a constraint slack below that, which the MILP with its 1e-9 tolerances
+cannot resolve either.
+
+Status: one table, :data:`CPSAT_STATUS`, maps each CP-SAT status of a round to ours. The
+engine returns ``optimal`` only if the last round was proven optimal *and* its plan (or a
+reversal with the same cost) is valid for the full problem with the true gap ≤
+:data:`OPTIMAL_REL_GAP`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..instance import Instance
+from ..plan import Plan, collisions, validate
+from .result import Result, Status, relative_gap
+
+__all__ = ["solve_cpsat", "CPSAT_STATUS", "COST_SCALE", "TIME_SCALE", "OPTIMAL_REL_GAP"]
+
+#: integer cost units per second of travel time.
+COST_SCALE = 1e6
+#: integer time units per second.
+TIME_SCALE = 1e6
+#: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
+OPTIMAL_REL_GAP = 1e-6
+#: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
+CHECK_TOL = 1e-9
+
+#: CP-SAT status name of one solve → (our status with a solution, without one).
+#: A round's FEASIBLE/OPTIMAL solution still has to pass the full problem's check (lazy
+#: collisions); :func:`solve_cpsat` downgrades OPTIMAL otherwise.
+CPSAT_STATUS: dict[str, tuple[Status, Status]] = {
+    "OPTIMAL": (Status.OPTIMAL, Status.ERROR),
+    "FEASIBLE": (Status.FEASIBLE, Status.ERROR),
+    "INFEASIBLE": (Status.ERROR, Status.INFEASIBLE),
+    "MODEL_INVALID": (Status.ERROR, Status.ERROR),
+    "UNKNOWN": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
+}
+
+SOLVER_NAME = "cpsat"
+
+
+# ---------------------------------------------------------------------- data
+@dataclass
+class _Data:
+    """Scaled, pruned data of one instance (all integer times in 1/TIME_SCALE s)."""
+
+    n: int
+    K: int
+    wait: bool
+    D: np.ndarray  # [n+1, n+1] int: duration i → j (w_i + T_ij; column 0 = back to depot)
+    C: np.ndarray  # [n+1, n+1] int: travel cost of arc i → j
+    cost_err: float  # max |C − COST_SCALE·T|
+    E: int  # no-wait error bound on τ (0 with waiting)
+    lo: np.ndarray  # [n+1] int: earliest τ (index 0 unused)
+    hi: np.ndarray  # [n+1] int: latest τ
+    win_lo: np.ndarray  # [n+1] int or None-like (-1: no constraint) — lower window as a τ bound
+    L0: int  # latest (tightened) return time
+    W: np.ndarray  # [n+1] int: service time rounded up
+    arc_ok: np.ndarray  # [n+1, n+1] bool
+    pairs: np.ndarray  # [P, 2] conflict pairs that can collide (scheme ca)
+
+
+def _prepare(ins: Instance, scheme: str) -> _Data:
+    n, K = ins.n, ins.robots
+    end = n + 1
+    T, w, win = ins.travel, ins.all_service, ins.all_windows
+    e0, l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
+    S = TIME_SCALE
+    # durations on the merged graph: column 0 is the end depot n+1; row 0 leaves at e0
+    idx = np.r_[np.arange(n + 1)]
+    tgt = np.r_[end, np.arange(1, n + 1)]
+    x = w[idx][:, None] + T[np.ix_(idx, tgt)]  # [n+1, n+1] seconds
+    x[0, 1:] = e0 + T[0, 1:end]  # first node: τ_j = e0 + T_0j (absolute)
+    x[0, 0] = np.inf
+    wait = bool(ins.allow_wait)
+    if wait:
+        D = np.ceil(x * S).astype(np.float64) + 1.0  # +1 unit against float error
+        E = 0
+    else:
+        D = np.round(x * S)
+        with np.errstate(invalid="ignore"):
+            err = np.abs(D - x * S)
+        err = err[np.isfinite(err)]
+        E = int(math.ceil((n + 1) * (float(err.max()) if len(err) else 0.5) + 1))
+    np.fill_diagonal(D, np.inf)
+    C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
+    cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)
+    np.fill_diagonal(cerr, 0.0)
+    cost_err = float(cerr.max())
+
+    # windows in integer time; no-wait tightens by E (conservative)
+    el = np.r_[0.0, win[1:end, 0]]
+    ll = np.r_[0.0, win[1:end, 1]]
+    W = np.r_[0, np.ceil(w[1:end] * S) + 1]
+    Lmax = math.floor(l0 * S) - E - 1
+    win_lo = np.full(n + 1, -1.0)
+    lo = np.full(n + 1, -np.inf)
+    hi = np.full(n + 1, np.inf)
+    # earliest start: shortest path in D from the depot (fixpoint, also with waiting)
+    lo[1:] = D[0, 1:]
+    big_e = np.ceil(el * S) + (E + 1)
+    for _ in range(n + 1):
+        cand = np.min(lo[1:, None] + D[1:, 1:], axis=0)  # via another node
+        new = np.minimum(D[0, 1:], cand)
+        if wait:
+            new = np.maximum(new, np.ceil(el[1:] * S))
+        if np.array_equal(new, lo[1:]):
+            break
+        lo[1:] = new
+    if not wait:
+        # lower windows only where they can bind (earliest real arrival below e_j)
+        need = np.ceil(el[1:] * S) > lo[1:] - E - 1
+        need &= el[1:] > e0  # e_j ≤ e0 never binds: nobody starts before e0
+        win_lo[1:][need] = big_e[1:][need]
+        lo[1:] = np.maximum(lo[1:], np.where(need, big_e[1:], -np.inf))
+    # latest start: must still reach the depot by Lmax, directly or via a successor
+    # (greatest fixpoint from above, so every iterate is a valid upper bound)
+    win_hi = np.floor(ll[1:] * S) - (0 if wait else E + 1)
+    hi[1:] = win_hi
+    Dn = np.where(np.isfinite(D[1:, 1:]), D[1:, 1:], np.inf)
+    for _ in range(n + 1):
+        via = np.max(hi[None, 1:] - Dn, axis=1)
+        new = np.minimum(win_hi, np.maximum(Lmax - D[1:, 0], via))
+        if np.array_equal(new, hi[1:]):
+            break
+        hi[1:] = new
+    arc_ok = np.isfinite(D)
+    # an arc i→j is possible only if some start at i in [lo_i, hi_i] reaches j in time
+    lo_i = np.r_[0.0, lo[1:]]
+    reach = lo_i[:, None] + np.where(arc_ok, D, 0)
+    reach[0, :] = D[0, :]
+    arc_ok[:, 1:] &= reach[:, 1:] <= hi[None, 1:]
+    if not wait:  # first node exactly at D[0, j]: must respect a binding lower window
+        arc_ok[0, 1:] &= D[0, 1:] >= np.where(win_lo[1:] >= 0, win_lo[1:], -np.inf)
+    arc_ok[1:, 0] &= lo[1:] + D[1:, 0] <= Lmax
+    arc_ok[0, 0] = False
+
+    pairs = np.zeros((0, 2), dtype=np.int64)
+    if scheme == "ca" and len(ins.conflicts):
+        p = np.asarray(ins.conflicts, dtype=np.int64)
+        i, j = p[:, 0], p[:, 1]
+        # intervals [lo, hi + W] that cannot meet never collide
+        meet = (lo[i] < hi[j] + W[j]) & (lo[j] < hi[i] + W[i])
+        pairs = p[meet]
+    return _Data(n, K, wait, D, C, cost_err, E, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+
+
+# --------------------------------------------------------------------- model
+@dataclass
+class _Model:
+    model: object
+    x: dict  # (i, j) → literal
+    tau: list | None
+    cmax: object | None
+    pairs_in: set = field(default_factory=set)
+    objective_scale: float = COST_SCALE
+
+
+def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, float]):
+    from ortools.sat.python import cp_model
+
+    m = cp_model.CpModel()
+    n = d.n
+    # variables: one literal per possible arc (0 = depot)
+    x = {}
+    arcs = []
+    for i in range(n + 1):
+        for j in range(n + 1):
+            if d.arc_ok[i, j]:
+                b = m.NewBoolVar(f"x{i}_{j}")
+                x[i, j] = b
+                arcs.append((i, j, b))
+    # p1–p4: every node on one depot circuit; exactly K robots leave
+    m.AddMultipleCircuit(arcs)
+    m.Add(sum(x[0, j] for j in range(1, n + 1) if (0, j) in x) == d.K)
+    tau, cmax = None, None
+    if with_time:
+        tau = [None] + [m.NewIntVar(int(d.lo[i]), int(max(d.lo[i], d.hi[i])), f"t{i}") for i in range(1, n + 1)]
+        for (i, j), b in x.items():
+            dij = int(d.D[i, j])
+            if j == 0:  # tw3: back at the depot by l0 (tightened)
+                m.Add(tau[i] + dij <= d.L0).OnlyEnforceIf(b)
+            elif i == 0:  # tw1 / tw_arriv1
+                if d.wait:
+                    m.Add(tau[j] >= dij).OnlyEnforceIf(b)
+                else:
+                    m.Add(tau[j] == dij).OnlyEnforceIf(b)
+            else:  # tw2 / tw_arriv2
+                if d.wait:
+                    m.Add(tau[j] >= tau[i] + dij).OnlyEnforceIf(b)
+                else:
+                    m.Add(tau[j] == tau[i] + dij).OnlyEnforceIf(b)
+    # objective
+    travel_w, mk_w = _weights(objective, weights)
+    scale = COST_SCALE
+    terms = []
+    if mk_w > 0:
+        if not with_time:
+            raise AssertionError("makespan needs time variables")
+        cmax = m.NewIntVar(0, int(d.L0), "makespan")
+        for (i, j), b in x.items():
+            if j == 0:
+                m.Add(cmax >= tau[i] + int(d.D[i, 0])).OnlyEnforceIf(b)
+    if objective == "travel_time":
+        m.Minimize(sum(int(d.C[i, j]) * b for (i, j), b in x.items()))
+    elif objective == "makespan":
+        m.Minimize(cmax)
+        scale = TIME_SCALE
+    else:
+        # weighted: a·travel + b·makespan in units of 1/COST_SCALE s; weights kept to 1e-3
+        # of the larger weight by scaling both to integers (COST_SCALE == TIME_SCALE).
+        wa, wb = _int_weights(travel_w, mk_w)
+        obj = sum(wa * int(d.C[i, j]) * b for (i, j), b in x.items())
+        if mk_w > 0:
+            obj = obj + wb * cmax
+        m.Minimize(obj)
+        scale = COST_SCALE * _WEIGHT_DEN / max(travel_w, mk_w)
+    return _Model(m, x, tau, cmax, set(), scale)
+
+
+_WEIGHT_DEN = 1000
+
+
+def _weights(objective: str, weights: tuple[float, float]) -> tuple[float, float]:
+    if objective == "travel_time":
+        return 1.0, 0.0
+    if objective == "makespan":
+        return 0.0, 1.0
+    a, b = (float(v) for v in weights)
+    return a, b
+
+
+def _int_weights(a: float, b: float) -> tuple[int, int]:
+    top = max(a, b)
+    return int(round(a / top * _WEIGHT_DEN)), int(round(b / top * _WEIGHT_DEN))
+
+
+def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:
+    """col2–col3 for pair (i, j): either i ends before j starts or j before i (no big-M)."""
+    if (i, j) in mm.pairs_in:
+        return
+    mm.pairs_in.add((i, j))
+    m, tau = mm.model, mm.tau
+    z = m.NewBoolVar(f"z{i}_{j}")
+    margin = 2 * d.E
+    m.Add(tau[i] + int(d.W[i]) + margin <= tau[j]).OnlyEnforceIf(z)
+    m.Add(tau[j] + int(d.W[j]) + margin <= tau[i]).OnlyEnforceIf(z.Not())
+
+
+# ------------------------------------------------------------------ helpers
+def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
+    succ = {i: j for (i, j), b in mm.x.items() if solver.BooleanValue(b)}
+    routes = []
+    for j in range(1, n + 1):
+        if (0, j) in mm.x and solver.BooleanValue(mm.x[0, j]):
+            r = [j]
+            while succ[r[-1]] != 0 and len(r) <= n:
+                r.append(succ[r[-1]])
+            routes.append(r)
+    return routes
+
+
+def _plan_from_solution(ins: Instance, d: _Data, solver, mm: _Model, routes) -> Plan:
+    if not d.wait or mm.tau is None:
+        return Plan.from_routes(ins, routes)
+    T, w = ins.travel, ins.all_service
+    start = [tuple(solver.Value(mm.tau[v]) / TIME_SCALE for v in r) for r in routes]
+    returns = [s[-1] + w[r[-1]] + T[r[-1], ins.end] for r, s in zip(routes, start)]
+    return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
+
+
+def _objective(ins: Instance, plan: Plan, objective: str, weights) -> float:
+    a, b = _weights(objective, weights)
+    val = 0.0
+    if a:
+        val += a * plan.travel_time(ins)
+    if b:
+        val += b * plan.makespan()
+    return val
+
+
+def _valid(ins: Instance, plan: Plan, scheme: str) -> bool:
+    return not validate(ins, plan, scheme, tol=CHECK_TOL)
+
+
+def _reversals(ins: Instance, routes) -> list[Plan]:
+    """Plans with every combination of reversed routes (earliest times), identity first."""
+    out = []
+    for flips in itertools.product((False, True), repeat=len(routes)):
+        rs = [list(reversed(r)) if f else list(r) for r, f in zip(routes, flips)]
+        if any(f and len(r) == 1 for r, f in zip(routes, flips)):
+            continue  # reversing a single-node route changes nothing
+        out.append(Plan.from_routes(ins, rs))
+    return out
+
+
+def _hint(mm: _Model, plan: Plan, d: _Data, ins: Instance) -> None:
+    m = mm.model
+    m.ClearHints()
+    used = set()
+    for r in plan.routes:
+        seq = [0, *r, 0]
+        used.update(zip(seq[:-1], seq[1:]))
+    for key, b in mm.x.items():
+        m.AddHint(b, key in used)
+
+
+def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weights) -> float:
+    """A valid lower bound in true seconds from CP-SAT's integer bound (see module doc)."""
+    a, b = _weights(objective, weights)
+    if objective == "travel_time":
+        return (obj_bound_int - (d.n + d.K) * d.cost_err) / COST_SCALE
+    if objective == "makespan":
+        return (obj_bound_int - d.E - (2 * (d.n + 2) if d.wait else 0)) / TIME_SCALE
+    top = max(a, b)
+    wa, wb = _int_weights(a, b)
+    # integer objective = wa·C + wb·cmax ≈ (DEN/top)·COST_SCALE·(a'·travel + b'·makespan)
+    err = wa * (d.n + d.K) * d.cost_err + wb * (d.E + (2 * (d.n + 2) if d.wait else 0))
+    approx = (obj_bound_int - err) / mm.objective_scale
+    if abs(wa / _WEIGHT_DEN - a / top) < 1e-12 and abs(wb / _WEIGHT_DEN - b / top) < 1e-12:
+        return approx  # the weights are exact in thousandths
+    # the rounded weights differ from (a, b) by at most 0.5/DEN·top each: remove that slack
+    # (travel time and makespan are each at most (n + 1)·l0 resp. l0 seconds)
+    slack = 0.5 / _WEIGHT_DEN * top * (d.n + 2) * float(d.L0) / TIME_SCALE
+    return approx - slack
+
+
+# ----------------------------------------------------------------- engine
+def solve_cpsat(
+    instance: Instance,
+    *,
+    scheme: str = "ca",
+    time_limit: float | None = None,
+    seed: int = 0,
+    threads: int = 1,
+    objective: str = "travel_time",
+    weights: tuple[float, float] = (1.0, 0.0),
+    lazy: bool = True,
+    routing_first: bool = True,
+    reversal: bool = True,
+    linearization_level: int = 2,
+    max_rounds: int = 1000,
+    verbose: bool = False,
+    **_: object,
+) -> Result:
+    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT.
+
+    Args:
+        instance: the instance (no-wait per the paper, or ``allow_wait``).
+        scheme: ``"ca"`` (MP-CA, col1–col4) or ``"cua"`` (MP-CUA).
+        time_limit: wall-clock seconds for the whole solve (all rounds), ``None``: no limit.
+        seed: CP-SAT ``random_seed``; with ``threads=1`` the result is deterministic.
+        threads: CP-SAT ``num_workers``.
+        objective: ``travel_time`` (seconds, paper), ``makespan`` (seconds) or ``weighted``
+            (``weights=(a, b)`` → ``a·travel + b·makespan``).
+        lazy: add collision pairs only when violated (cut loop); ``False``: all at once.
+        routing_first: for ``travel_time``, solve the time-free routing relaxation first.
+        reversal: try every combination of reversed routes of each round's optimum.
+        linearization_level: CP-SAT LP level (2: circuit cuts; see module docstring).
+        max_rounds: cap on cut-loop rounds.
+        verbose: CP-SAT search log.
+
+    Returns:
+        A :class:`Result`; ``objective`` and ``bound`` in true seconds (see module doc).
+    """
+    from ortools.sat.python import cp_model
+
+    try:
+        import ortools
+        version = ortools.__version__
+    except Exception:  # pragma: no cover
+        version = ""
+    if scheme not in ("ca", "cua"):
+        raise ValueError(f"solve_cpsat: unknown scheme {scheme!r}; use 'ca' or 'cua'")
+    if objective not in ("travel_time", "makespan", "weighted"):
+        raise ValueError(f"solve_cpsat: unknown objective {objective!r}")
+    a_w, b_w = _weights(objective, weights)
+    if objective == "weighted" and (a_w < 0 or b_w < 0 or a_w + b_w <= 0 or not all(map(math.isfinite, (a_w, b_w)))):
+        raise ValueError(f"solve_cpsat: weights must be two finite numbers >= 0, not both 0, got {weights!r}")
+
+    t_start = time.perf_counter()
+    deadline = None if time_limit is None else t_start + float(time_limit)
+    d = _prepare(instance, scheme)
+    build_time = time.perf_counter() - t_start
+    needs_time = objective != "travel_time" or not routing_first
+
+    best_plan: Plan | None = None
+    best_obj = math.inf
+    bound = -math.inf
+    stats: dict = {"rounds": 0, "lazy_pairs": 0, "pairs": int(len(d.pairs)), "E_units": d.E,
+                   "arcs": int(d.arc_ok.sum()), "round_status": []}
+    message = ""
+    status: Status | None = None
+    mm: _Model | None = None
+    with_time = needs_time
+    last_routes = None
+    nogoods = 0
+
+    def consider(plan: Plan) -> bool:
+        nonlocal best_plan, best_obj
+        if not _valid(instance, plan, scheme):
+            return False
+        val = _objective(instance, plan, objective, weights)
+        if val < best_obj - 1e-12:
+            best_plan, best_obj = plan, val
+        return True
+
+    for rnd in range(max_rounds):
+        remaining = None if deadline is None else deadline - time.perf_counter()
+        if remaining is not None and remaining <= 0.005:
+            status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
+            message = "time limit reached between rounds"
+            break
+        tb = time.perf_counter()
+        if mm is None:
+            mm = _build(d, with_time, objective, weights)
+            if with_time and (not lazy):
+                for i, j in d.pairs:
+                    _add_pair(mm, d, int(i), int(j))
+        if best_plan is not None:
+            _hint(mm, best_plan, d, instance)
+        elif last_routes is not None:
+            _hint(mm, Plan.from_routes(instance, last_routes), d, instance)
+        build_time += time.perf_counter() - tb
+        solver = cp_model.CpSolver()
+        p = solver.parameters
+        p.num_workers = int(threads)
+        p.random_seed = int(seed)
+        p.linearization_level = int(linearization_level)
+        p.log_search_progress = bool(verbose)
+        if remaining is not None:
+            p.max_time_in_seconds = max(0.001, remaining - 0.01)
+        st = solver.Solve(mm.model)
+        name = solver.StatusName(st)
+        stats["rounds"] = rnd + 1
+        stats["round_status"].append(name)
+        with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
+        if name in ("OPTIMAL", "FEASIBLE"):
+            bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
+            routes = _routes(solver, mm, d.n)
+            last_routes = routes
+            plan = _plan_from_solution(instance, d, solver, mm, routes)
+            ok = consider(plan)
+            if not ok and reversal:
+                for alt in _reversals(instance, routes)[1:]:
+                    consider(alt)
+            proven = name == "OPTIMAL"
+            gap = relative_gap(best_obj, bound) if best_plan is not None else None
+            if proven and best_plan is not None and gap is not None and gap <= OPTIMAL_REL_GAP:
+                status, message = Status.OPTIMAL, f"CP-SAT: OPTIMAL after {rnd + 1} round(s)"
+                break
+            if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
+                status = Status.FEASIBLE
+                message = f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > {OPTIMAL_REL_GAP:g}"
+                break
+            if not proven:
+                status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
+                message = f"CP-SAT: {name} (stopped) in round {rnd + 1}"
+                break
+            # proven optimum of a relaxation that the full problem rejects: cut and repeat
+            bad = collisions(instance, plan, CHECK_TOL) if scheme == "ca" else []
+            if not with_time:
+                with_time = True
+                mm = None
+                continue_pairs = [(c.nodes[0], c.nodes[1]) for c in bad]
+                mm = _build(d, True, objective, weights)
+                for i, j in continue_pairs:
+                    _add_pair(mm, d, i, j)
+                stats["lazy_pairs"] = len(mm.pairs_in)
+                continue
+            new = [(c.nodes[0], c.nodes[1]) for c in bad if (c.nodes[0], c.nodes[1]) not in mm.pairs_in]
+            if not new:
+                # the integer model accepted a plan the exact check rejects: exclude it (no-good)
+                used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
+                mm.model.AddBoolOr([b.Not() for b in used])
+                nogoods += 1
+                stats["nogoods"] = nogoods
+                continue
+            for i, j in new:
+                _add_pair(mm, d, i, j)
+            stats["lazy_pairs"] = len(mm.pairs_in)
+            continue
+        if name == "INFEASIBLE":
+            status, message = (Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found") if best_plan else (
+                Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
+            break
+        status = with_sol if best_plan is not None else without
+        message = f"CP-SAT: {name}"
+        break
+    else:
+        status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
+        message = f"stopped after {max_rounds} rounds"
+
+    runtime = time.perf_counter() - t_start - build_time
+    if best_plan is None:
+        b = bound if math.isfinite(bound) else None
+        return Result(status, scheme, SOLVER_NAME, version, None, b, None, runtime, build_time, None,
+                      message, objective, stats)
+    b = min(bound, best_obj) if math.isfinite(bound) else None
+    gap = relative_gap(best_obj, b)
+    if status is Status.OPTIMAL:
+        gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
+    return Result(status, scheme, SOLVER_NAME, version, best_obj, b, gap, runtime, build_time, best_plan,
+                  message, objective, stats)
