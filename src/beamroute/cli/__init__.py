@@ -75,3 +75,4 @@ def run() -> None:  # console-script target
 # command modules register themselves on `app`
 from . import solve as _solve  # noqa: E402,F401
 from . import animate as _animate  # noqa: E402,F401
+from . import reproduce as _reproduce  # noqa: E402,F401

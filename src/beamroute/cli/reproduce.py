@@ -1,0 +1,166 @@
+"""``beamroute reproduce``: the paper's Monte-Carlo study, its figures, tables and report.
+
+List options take one comma-separated value: ``--sizes 12,14,16,18``, ``--scenarios A,B``,
+``--noise-figures 5,7,10`` (typer options cannot take a variable number of words).
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from . import EXIT_NO_PLAN, EXIT_OK, app, fail
+
+
+class ExecutorKind(str, Enum):
+    local = "local"
+    dask = "dask"
+    serial = "serial"
+
+
+class Conflicts(str, Enum):
+    beam_pairs = "beam_pairs"
+    main_lobe = "main_lobe"
+    sinr = "sinr"
+
+
+class TieBreak(str, Enum):
+    seeded = "seeded"
+    solver = "solver"
+
+
+def _list(text: str, kind, name: str) -> tuple:
+    try:
+        vals = tuple(kind(v.strip()) for v in text.replace(" ", ",").split(",") if v.strip())
+    except ValueError:
+        raise fail(f"--{name}: expected a comma-separated list, e.g. --{name} 12,14,16,18; got {text!r}") from None
+    if not vals and name != "noise-figures":
+        raise fail(f"--{name}: give at least one value")
+    return vals
+
+
+@app.command("reproduce")
+def reproduce_cmd(
+    runs: int = typer.Option(100, "--runs", min=1, help="Monte-Carlo runs per (scenario, n)."),
+    sizes: str = typer.Option("12,14,16,18", "--sizes", help="Numbers of visit nodes, comma-separated: 12,14,16,18."),
+    scenarios: str = typer.Option("A,B", "--scenarios", help="Scenarios, comma-separated: A,B."),
+    robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
+    solver: str = typer.Option("auto", "--solver", help="Engine: auto (fastest exact available), cpsat, milp, brute, heuristic."),
+    seed: int = typer.Option(2024, "--seed", help="Master seed; every instance, channel and tie-break seed derives from it."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
+    out: Path = typer.Option(Path("reproduction"), "--out", "-o", help="Output folder (resumes if it holds finished tasks)."),
+    executor: ExecutorKind = typer.Option(ExecutorKind.local, "--executor",
+                                          help="local: process pool; dask: Dask distributed; serial: this process."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (--executor dask)."),
+    time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Time limit per solve, seconds."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure of the headline rates, dB."),
+    noise_figures: str = typer.Option("5,7,10", "--noise-figures",
+                                      help="Extra noise figures (dB) at which the same plans are evaluated; '' for none."),
+    conflicts: Conflicts = typer.Option(Conflicts.beam_pairs, "--conflicts", help="Conflict model of the instances."),
+    draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
+    tie_break: TieBreak = typer.Option(TieBreak.seeded, "--tie-break",
+                                       help="seeded: pick one of the 2^K equally short CUA reversal variants by seed; "
+                                            "solver: keep the engine's."),
+    sensitivity_runs: int = typer.Option(20, "--sensitivity-runs", min=0,
+                                         help="Runs per cell of the extra sweep with the other conflict model (0: none)."),
+    sensitivity_conflicts: Optional[Conflicts] = typer.Option(None, "--sensitivity-conflicts",
+                                                              help="Conflict model of that sweep (default: main_lobe, "
+                                                                   "or beam_pairs when --conflicts main_lobe)."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures and write the report."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress (a bar on a terminal)."),
+) -> None:
+    """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
+
+    Every finished task is written at once to OUT/tasks/<hash>.json; running the same command
+    again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
+    """
+    from ..experiments.config import SweepConfig
+    from ..solvers import ENGINES, SolveError
+
+    if solver not in ("auto", *ENGINES):
+        raise fail(f"unknown --solver {solver!r}; use one of auto, {', '.join(ENGINES)}")
+    try:
+        config = SweepConfig(
+            runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
+            robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts.value,
+            draws=draws, noise_figure_db=noise_figure_db, noise_figures_db=_list(noise_figures, float, "noise-figures"),
+            tie_break=tie_break.value,
+        ).resolved()
+    except (ValueError, SolveError) as exc:
+        raise fail(str(exc)) from None
+    code = run_reproduce(config, out, executor=executor.value, workers=workers, scheduler=scheduler,
+                         progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
+                         sensitivity_conflicts=None if sensitivity_conflicts is None else sensitivity_conflicts.value,
+                         command="beamroute " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
+    raise typer.Exit(code)
+
+
+def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | None = None,
+                  scheduler: str | None = None, progress: bool = True, figures: bool = True,
+                  sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None, command: str = "") -> int:
+    """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
+    from dataclasses import replace
+
+    from ..experiments.paper import write_all
+    from ..experiments.report import build_report, machine_info
+    from ..experiments.runner import read_csv, run_sweep
+    from ..solution import atomic_write_text
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    try:
+        outcome = run_sweep(config, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress)
+    except (RuntimeError, OSError) as exc:
+        raise fail(str(exc)) from None
+    main_wall = time.perf_counter() - t0
+    failed = outcome.failed
+    sens_cfg = sens_rows = None
+    if sensitivity_runs > 0:
+        other = sensitivity_conflicts or ("beam_pairs" if config.conflicts == "main_lobe" else "main_lobe")
+        if other != config.conflicts:
+            sens_cfg = replace(config, conflicts=other, runs=min(sensitivity_runs, config.runs))
+            s_out = run_sweep(sens_cfg, out, executor=executor, workers=workers, scheduler=scheduler,
+                              progress=progress, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})")
+            failed += s_out.failed
+            sens_rows = read_csv(s_out.csv_path)
+    wall = time.perf_counter() - t0
+    log = {"started_utc": started, "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
+           "failed": failed, "executor": executor, "workers": workers, "command": command,
+           "config": config.to_dict()}
+    with open(out / "runs.jsonl", "a") as fh:  # one line per invocation (a resumed run has several)
+        fh.write(json.dumps(log) + "\n")
+    rows = read_csv(outcome.csv_path)
+    typer.echo(f"{outcome.ran} task(s) run, {outcome.skipped} resumed from {out / 'tasks'}, {outcome.failed} failed; "
+               f"{main_wall:.1f} s; wrote {outcome.csv_path}")
+    if figures and rows:
+        files, info = write_all(rows, config, out)
+        machine = machine_info()
+        total_wall = _total_wall(out / "runs.jsonl", config)
+        text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
+                            wall_s=total_wall, command=command, machine=machine)
+        atomic_write_text(out / "report.md", text)
+        typer.echo(f"wrote {len(files)} figure/table files under {out} and {out / 'report.md'}")
+    return EXIT_NO_PLAN if failed else EXIT_OK
+
+
+def _total_wall(path: Path, config) -> float | None:
+    """Sum of the wall times of the invocations of this sweep logged in ``runs.jsonl``."""
+    total = 0.0
+    try:
+        for line in path.read_text().splitlines():
+            rec = json.loads(line)
+            if rec.get("config") == config.to_dict():
+                total += float(rec.get("wall_s", 0.0))
+    except (OSError, ValueError):
+        return None
+    return total
