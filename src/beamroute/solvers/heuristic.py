@@ -583,9 +583,18 @@ class _Search:
         for v in arr.tolist():
             self.touched.add(self.insert(v))
 
-    def construct(self) -> None:
+    def reset(self) -> None:
+        self.rob[:] = -1
+        self.tstart[1:] = np.nan
+        self.rlen[:] = 0
+        for k in range(self.K):
+            self.apply(k)
+        self.ov = 0.0
+
+    def construct_spread(self) -> None:
+        """Farthest-point seeds (far from the depot and each other), then far-first insertion."""
         n, K = self.n, self.K
-        dmin = self.T[0, 1:n + 1].copy()  # farthest-point seeds: far from the depot and each other
+        dmin = self.T[0, 1:n + 1].copy()
         seeds: list[int] = []
         for _ in range(K):
             v = int(np.argmax(dmin)) + 1
@@ -601,6 +610,55 @@ class _Search:
             self.insert(v)
         for k in range(K):
             self.two_opt(k)
+
+    def construct_chain(self) -> None:
+        """K − 1 robots serve one node each near the depot (mutually collision-free where
+        possible); the last robot chains the rest in nearest-neighbour order (then 2-opt).
+        Travel-optimal when the horizon is long, and free of collisions between robots except
+        at the very start — the structure that dense conflict graphs (``sinr``) need."""
+        n, K = self.n, self.K
+        near = np.argsort(self.T[0, 1:n + 1], kind="stable") + 1
+        cand = near[: min(n, 4 * K + 4)].tolist()
+        beta = max(self.beta, 100.0)
+        for k in range(K - 1):
+            best = None
+            for v in cand:
+                self.R[k, 0] = v
+                _, travel, tw = _eval_route(self.R[k], 1, self.T, self.w, self.e, self.l, self.e0, self.l0,
+                                            self.wait, self.end, self.buf)
+                cost = self.a * travel + self.alpha * tw
+                if self.has_conf:
+                    cost += beta * _node_cross(v, self.buf[0], k, self.tstart, self.rob, self.w, self.cptr, self.cidx)
+                if best is None or cost < best[0]:
+                    best = (cost, v)
+            cand.remove(best[1])
+            self.set_route(k, [best[1]])
+        left = np.ones(n + 2, dtype=bool)
+        left[0] = left[n + 1] = False
+        left[self.R[np.arange(K - 1), 0]] = False
+        chain, u = [], 0
+        for _ in range(int(left.sum())):
+            d = np.where(left, self.T[u], np.inf)
+            u = int(np.argmin(d))
+            chain.append(u)
+            left[u] = False
+        self.set_route(K - 1, chain)
+        self.ov = self.total_overlap()
+        self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4)
+
+    def construct(self) -> None:
+        """The cheaper (penalised) of :meth:`construct_spread` and :meth:`construct_chain`."""
+        self.construct_spread()
+        spread = (self.penalised(self.components()), self.snapshot())
+        if self.K >= 1 and self.n > self.K:
+            self.reset()
+            self.construct_chain()
+            if self.penalised(self.components()) < spread[0]:
+                return
+            self.reset()
+            for k, r in enumerate(spread[1]):
+                self.set_route(k, r)
+        self.ov = self.total_overlap()
 
 
 _WARM = False
