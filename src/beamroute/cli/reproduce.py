@@ -73,6 +73,10 @@ def reproduce_cmd(
     sensitivity_conflicts: Optional[Conflicts] = typer.Option(None, "--sensitivity-conflicts",
                                                               help="Conflict model of that sweep (default: main_lobe, "
                                                                    "or beam_pairs when --conflicts main_lobe)."),
+    sensitivity_service: str = typer.Option("", "--sensitivity-service",
+                                            help="Service times (s), comma-separated, of extra sweeps of "
+                                                 "--sensitivity-runs runs each (e.g. 15,30); '' for none."),
+    service_s: float = typer.Option(5.0, "--service-s", min=1e-9, help="Service time of every visit node, seconds."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures and write the report."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress (a bar on a terminal)."),
 ) -> None:
@@ -91,20 +95,23 @@ def reproduce_cmd(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
             robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts.value,
             draws=draws, noise_figure_db=noise_figure_db, noise_figures_db=_list(noise_figures, float, "noise-figures"),
-            tie_break=tie_break.value,
+            tie_break=tie_break.value, service_s=service_s,
         ).resolved()
+        services = _list(sensitivity_service, float, "noise-figures") if sensitivity_service.strip() else ()
     except (ValueError, SolveError) as exc:
         raise fail(str(exc)) from None
     code = run_reproduce(config, out, executor=executor.value, workers=workers, scheduler=scheduler,
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=None if sensitivity_conflicts is None else sensitivity_conflicts.value,
+                         sensitivity_service=services,
                          command="beamroute " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
     raise typer.Exit(code)
 
 
 def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | None = None,
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
-                  sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None, command: str = "") -> int:
+                  sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
+                  sensitivity_service: tuple[float, ...] = (), command: str = "") -> int:
     """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
     from dataclasses import replace
 
@@ -132,6 +139,15 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
                               progress=progress, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})")
             failed += s_out.failed
             sens_rows = read_csv(s_out.csv_path)
+    service_sweeps = []
+    for w in (sensitivity_service if sensitivity_runs > 0 else ()):
+        if w == config.service_s:
+            continue
+        w_cfg = replace(config, service_s=float(w), runs=min(sensitivity_runs, config.runs))
+        w_out = run_sweep(w_cfg, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+                          csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
+        failed += w_out.failed
+        service_sweeps.append((w_cfg, read_csv(w_out.csv_path)))
     wall = time.perf_counter() - t0
     log = {"started_utc": started, "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
@@ -147,6 +163,7 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
         machine = machine_info()
         total_wall = _total_wall(out / "runs.jsonl", config)
         text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
+                            service_sweeps=service_sweeps,
                             wall_s=total_wall, command=command, machine=machine)
         atomic_write_text(out / "report.md", text)
         typer.echo(f"wrote {len(files)} figure/table files under {out} and {out / 'report.md'}")

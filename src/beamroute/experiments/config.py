@@ -91,6 +91,8 @@ class SweepConfig:
         tie_break: ``"seeded"`` — among the 2^K reversal variants of the MP-CUA plan (all of
             identical travel time) pick one uniformly with the task's tie-break seed;
             ``"solver"`` — keep the orientation the engine returned.
+        service_s: service time ``w_i`` of every visit node, seconds (SPEC §3 default 5; the
+            paper gives none) — longer service means more overlapping service intervals.
     """
 
     runs: int = 100
@@ -106,6 +108,7 @@ class SweepConfig:
     noise_figure_db: float = 0.0
     noise_figures_db: tuple[float, ...] = (5.0, 7.0, 10.0)
     tie_break: str = "seeded"
+    service_s: float = 5.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sizes", tuple(int(s) for s in self.sizes))
@@ -128,6 +131,8 @@ class SweepConfig:
             raise ValueError(f"sweep: tie_break must be 'seeded' or 'solver', got {self.tie_break!r}")
         if self.time_limit is not None and not self.time_limit > 0:
             raise ValueError(f"sweep: time_limit must be positive seconds, got {self.time_limit}")
+        if not self.service_s > 0:
+            raise ValueError(f"sweep: service_s must be positive seconds, got {self.service_s}")
         if self.draws < 1:
             raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
 
@@ -154,6 +159,7 @@ class SweepConfig:
             "noise_figure_db": self.noise_figure_db,
             "noise_figures_db": list(self.noise_figures_db),
             "tie_break": self.tie_break,
+            "service_s": self.service_s,
         }
 
     def tasks(self) -> list["Task"]:

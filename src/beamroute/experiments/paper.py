@@ -139,7 +139,12 @@ def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
 
 
 def _f(x: float | None, digits: int = 2, suffix: str = "") -> str:
-    return "—" if x is None else f"{x:.{digits}f}{suffix}"
+    if x is None:
+        return "—"
+    text = f"{x:.{digits}f}"
+    if text.startswith("-") and float(text) == 0:
+        text = text[1:]
+    return text + suffix
 
 
 def travel_table(summary: dict, scenario: str, digits: int = 4) -> str:

@@ -32,7 +32,9 @@ def machine_info() -> dict[str, str]:
     except (OSError, subprocess.SubprocessError):
         info["lscpu"] = platform.processor() or "unknown"
     try:
-        info["nproc"] = subprocess.run(["nproc"], capture_output=True, text=True, timeout=10).stdout.strip() or info["nproc"]
+        env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OMP_THREAD_LIMIT")}
+        info["nproc"] = (subprocess.run(["nproc"], capture_output=True, text=True, timeout=10, env=env).stdout.strip()
+                         or info["nproc"])
     except (OSError, subprocess.SubprocessError):
         pass
     return info
@@ -114,6 +116,7 @@ def build_report(
     info: dict[str, Any] | None = None,
     sensitivity_rows: Sequence[Row] | None = None,
     sensitivity_config: SweepConfig | None = None,
+    service_sweeps: Sequence[tuple[SweepConfig, Sequence[Row]]] = (),
     wall_s: float | None = None,
     command: str = "",
     machine: dict[str, str] | None = None,
@@ -181,11 +184,14 @@ def build_report(
         if "cua_range_mbps" in p and cua_all:
             lo, hi = p["cua_range_mbps"]
             means = [sub[n]["rate_cua"]["mean"] for n in sorted(sub)]
-            target = 0.5 * (lo + hi)
-            nf = _nf_to_match(summary, s, config.noise_figure_db, target)
-            nf_txt = (f"with a receiver noise figure of {nf:.1f} dB our mean MP-CUA rate would be at the middle of the "
-                      f"paper's range (noise-figure sweep below)" if nf is not None else
-                      "the noise-figure sweep below does not reach the paper's range")
+            nf_hi = _nf_to_match(summary, s, config.noise_figure_db, hi)
+            nf_mid = _nf_to_match(summary, s, config.noise_figure_db, 0.5 * (lo + hi))
+            if nf_hi is None:
+                nf_txt = "the noise-figure sweep below does not reach the paper's range"
+            else:
+                nf_txt = (f"same plans and draws with a receiver noise figure of {nf_hi:.1f} dB bring our mean MP-CUA "
+                          f"rate (over all n) down to the paper's upper end {hi:.0f} Mbps"
+                          + (f", {nf_mid:.1f} dB to the middle of its range" if nf_mid is not None else ""))
             L.append(f"| MP-CUA overall rate, scenario {s} | {lo:.0f}–{hi:.0f} Mbps | per-run {min(cua_all):.0f}–"
                      f"{max(cua_all):.0f} Mbps; means per n {', '.join(f'{m:.0f}' for m in means)} Mbps | the paper gives "
                      f"no noise figure and no Nakagami m; the absolute level moves with the noise: {nf_txt} |")
@@ -257,8 +263,9 @@ def build_report(
     L.append("## Figures\n")
     if f2:
         L.append(f"Fig. 2 shows scenario {f2['scenario']}, n = {f2['n']}, run {f2['run']} (instance seed "
-                 f"`SeedSequence({f2['master_seed']}, spawn_key={tuple(f2['spawn_key'])})`), the first run at this n "
-                 f"whose MP-CUA plan has at least two collisions: MP-CUA {f2['cua']['travel_s']:.3f} s with collisions "
+                 f"`SeedSequence({f2['master_seed']}, spawn_key={tuple(f2['spawn_key'])})`), picked by the rule: the "
+                 f"first run at this n whose MP-CUA plan has at least two collisions (the paper's example has two), "
+                 f"else at least one: MP-CUA {f2['cua']['travel_s']:.3f} s with collisions "
                  f"{', '.join(f'{a}–{b}' for a, b in f2['cua']['collisions']) or 'none'}, "
                  f"{f2['cua']['rate_all_mbps']:.1f} Mbps; MP-CA {f2['ca']['travel_s']:.3f} s, "
                  f"{f2['ca']['rate_all_mbps']:.1f} Mbps.\n")
@@ -344,6 +351,29 @@ def build_report(
         L.append("")
     else:
         L.append("No conflict-model sweep in this run (`--sensitivity-runs 0`).\n")
+
+    if service_sweeps:
+        L.append("### Service time\n")
+        L.append(f"The same instances with a longer service time at every node (SPEC §3 default "
+                 f"{config.service_s:g} s; the paper gives none): the longer robots dwell, the more service "
+                 f"intervals overlap. Same conflict model (`{config.conflicts}`).\n")
+        L.append("| scenario | n | service | runs | MP-CUA plans with a collision | mean CUA collisions | mean gain | "
+                 "mean gain, paired only | extra travel of MP-CA |")
+        L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+        runs_w = min(c.runs for c, _ in service_sweeps)
+        base = summarize([r for r in rows if int(r["run"]) < runs_w])
+        sweeps = [(config.service_s, base)] + [(c.service_s, summarize(r)) for c, r in service_sweeps]
+        for s in scen:
+            for n in sorted(summary[s]):
+                for w, sm in sweeps:
+                    d = sm.get(s, {}).get(n)
+                    if d is None:
+                        continue
+                    ok = d["runs"] - d["no_plan"]
+                    L.append(f"| {s} | {n} | {w:g} s | {ok} | {d['runs_with_collisions']} | "
+                             f"{_f(d['coll_cua']['mean'], 2)} | {_f(d['gain']['mean'], 2, ' %')} | "
+                             f"{_f(d['gain_paired']['mean'], 2, ' %')} | {_f(d['travel_diff']['mean'], 3, ' s')} |")
+        L.append("")
 
     # ------------------------------------------------------------- failures
     bad = [r for r in rows[::2] if r.get("state") != "done"]

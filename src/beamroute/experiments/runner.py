@@ -39,7 +39,7 @@ from typing import Any, Callable, Iterable, Iterator, Protocol
 
 from ..solution import atomic_write_text
 from .config import SweepConfig, Task
-from .worker import limit_threads, run_task
+from .worker import _THREAD_VARS, limit_threads, run_task
 
 __all__ = [
     "Executor",
@@ -100,7 +100,11 @@ class LocalExecutor:
         self._pool: ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        limit_threads()  # inherited by the spawned children
+        # one thread per worker: set for the spawned children (restored here after the sweep),
+        # and again by the initializer before any task imports a solver
+        self._saved_env = {k: os.environ.get(k) for k in _THREAD_VARS}
+        for k in _THREAD_VARS:
+            os.environ[k] = "1"
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=limit_threads)
 
@@ -132,13 +136,23 @@ class LocalExecutor:
                         yield t, exc
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            self._restore_env()
             if not broken:
                 break
+
+    def _restore_env(self) -> None:
+        for k, v in getattr(self, "_saved_env", {}).items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        self._saved_env = {}
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+        self._restore_env()
 
 
 class DaskExecutor:

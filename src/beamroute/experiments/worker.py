@@ -47,7 +47,7 @@ def build_instance(task: Task):
 
     cfg = task.config
     return generate(task.scenario, task.n, cfg.robots, instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
-                    conflicts=cfg.conflicts)
+                    conflicts=cfg.conflicts, service_s=cfg.service_s)
 
 
 def canonical_routes(routes) -> list[tuple[int, ...]]:
@@ -188,8 +188,11 @@ def _solve_task(task: Task) -> dict[str, Any]:
 
 
 def run_task(task: Task) -> dict[str, Any]:
-    """Run one task; return its record (``state`` ``done`` or ``failed``), never raise."""
-    limit_threads()
+    """Run one task; return its record (``state`` ``done`` or ``failed``), never raise.
+
+    Thread limits are the executor's business (the process pool's initializer calls
+    :func:`limit_threads`; Dask's nanny sets the same variables); the engines get ``threads=1``.
+    """
     t0 = time.perf_counter()
     base = {
         "format": task.config.result_params()["format"],
