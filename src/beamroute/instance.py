@@ -257,16 +257,29 @@ class Instance:
 
     def summary(self) -> str:
         """A few readable lines describing the instance."""
+        def span(values: np.ndarray) -> str:
+            lo, hi = float(values.min()), float(values.max())
+            return f"{lo:g}" if lo == hi else f"{lo:g}–{hi:g}"
+
         lines = [repr(self)]
+        if self.network is not None:
+            net = self.network
+            lines.append(
+                f"  network: {net.n_bs} cells of side {net.cell_side:g} m, {net.beams} beams per BS, "
+                f"{len(net.interfering_pairs)} interfering beam pairs"
+            )
         lines.append(
-            f"  speed {self.speed:g} m/s, depot at {self.depot_xy.tolist()}, depot window "
+            f"  robots: {self.robots} at {self.speed:g} m/s from the depot at "
+            f"({self.depot_xy[0]:g}, {self.depot_xy[1]:g}) m, window "
             f"[{self.depot_window[0]:g}, {self.depot_window[1]:g}] s"
+            + (", may wait" if self.allow_wait else ", no waiting")
         )
-        lines.append(
-            f"  service {self.service.min():g}–{self.service.max():g} s, windows open "
-            f"{self.windows[:, 0].min():g}–{self.windows[:, 0].max():g} s, close "
-            f"{self.windows[:, 1].min():g}–{self.windows[:, 1].max():g} s"
-        )
+        if np.all(self.windows == self.windows[0]):
+            windows = f"window [{self.windows[0, 0]:g}, {self.windows[0, 1]:g}] s at every node"
+        else:
+            windows = f"windows open {span(self.windows[:, 0])} s, close {span(self.windows[:, 1])} s"
+        lines.append(f"  nodes: {self.n}, service {span(self.service)} s, {windows}")
+        lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
         return "\n".join(lines)
 
     def replace(self, **changes: Any) -> "Instance":

@@ -163,17 +163,44 @@ class Plan:
         return cls(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
 
     def __repr__(self) -> str:
-        return f"Plan(robots={self.n_robots}, nodes={sum(map(len, self.routes))}, makespan={self.makespan():.3f} s)"
+        sizes = "+".join(str(len(r)) for r in self.routes)
+        return (
+            f"Plan(robots={self.n_robots}, nodes={sum(map(len, self.routes))} ({sizes}), "
+            f"makespan={self.makespan():.3f} s)"
+        )
 
     def summary(self, instance: Instance | None = None) -> str:
-        """Readable lines: one per robot with its nodes and start times."""
+        """Readable lines: one per robot with its nodes and start times (``node@start``).
+
+        With the instance, a first line gives the travel time, makespan and collisions.
+        """
         lines = []
         if instance is not None:
-            lines.append(f"travel time {self.travel_time(instance):.3f} s, makespan {self.makespan():.3f} s")
+            coll = collisions(instance, self)
+            text = ", ".join(f"{c.nodes[0]}–{c.nodes[1]} ({c.overlap:.2f} s)" for c in coll)
+            lines.append(
+                f"travel time {self.travel_time(instance):.3f} s, makespan {self.makespan():.3f} s, "
+                f"{len(coll)} collision{'' if len(coll) == 1 else 's'}" + (f": {text}" if coll else "")
+            )
         for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns)):
             stops = " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s))
             lines.append(f"robot {k + 1}: 0 → {stops} → 0@{ret:.2f}")
         return "\n".join(lines)
+
+    def plot(self, instance: Instance, ax=None, **kwargs: Any):
+        """The route map of this plan, :func:`beamroute.plotting.plot_plan`; returns the Axes."""
+        from .plotting import plot_plan  # matplotlib only when drawing
+
+        return plot_plan(instance, self, ax=ax, **kwargs)
+
+    def animate(self, instance: Instance, **kwargs: Any):
+        """A ``FuncAnimation`` of this plan, :func:`beamroute.plotting.animate` (e.g. ``compare=other``).
+
+        In a notebook: ``HTML(plan.animate(inst).to_jshtml())``.
+        """
+        from .plotting import animate  # matplotlib only when drawing
+
+        return animate(instance, self, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ DEFAULT_DURATION = 12.0
 DEFAULT_HOLD = 0.6
 #: Video seconds the last frame stays on screen.
 END_HOLD = 1.5
-MAX_FRAMES = 3000
+MAX_FRAMES = 1500
 VIDEO_SUFFIXES = (".gif", ".mp4")
 
 
@@ -356,13 +356,15 @@ def animate(
 
 @dataclass(frozen=True)
 class AnimationInfo:
-    """What :func:`save_animation` wrote."""
+    """What :func:`save_animation` wrote: the file, its frame count, video length (seconds),
+    speed-up, the collisions of each plan, and the simulated time of every frame."""
 
     path: Path
     frames: int
     seconds: float
     speedup: float
     collisions: tuple[int, ...]
+    times: tuple[float, ...] = ()
 
 
 def mp4_available() -> bool:
@@ -415,18 +417,38 @@ def save_animation(
     path.parent.mkdir(parents=True, exist_ok=True)
     n = animator.n_frames
     if suffix == ".gif":
-        _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps)
+        palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
+        _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps, palette)
     else:
         _write_mp4(path, (animator.rgb(i) for i in range(n)), fps)
     counts = tuple(len(p.collisions) for p in animator.panels)
-    return AnimationInfo(path, n, n / float(fps) + END_HOLD, animator.speedup, counts)
+    return AnimationInfo(path, n, n / float(fps) + END_HOLD, float(animator.speedup), counts,
+                         tuple(float(t) for t in animator.times))
 
 
-def _write_gif(path: Path, frames, n: int, fps: float) -> None:
+def _palette_frames(animator: PlanAnimator, count: int = 6) -> list[int]:
+    """Frames to build the GIF palette from: a few spread over the video and a few collisions."""
+    n = animator.n_frames
+    every = [c for p in animator.panels for c in p.collisions]
+    hot = [k for k, t in enumerate(animator.times) if any(c.start <= t < c.start + c.overlap for c in every)]
+    picks = set(np.linspace(0, n - 1, min(count, n)).astype(int).tolist())
+    if hot:
+        picks |= {hot[int(k)] for k in np.linspace(0, len(hot) - 1, min(count, len(hot))).astype(int)}
+    return sorted(picks)
+
+
+def _palette(frames: list[np.ndarray]):
+    """One 256-colour palette for the whole GIF (so that frames store only what changed)."""
     from PIL import Image
 
-    images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-              for f in frames]
+    return Image.fromarray(np.vstack(frames)).quantize(colors=256, method=Image.Quantize.FASTOCTREE,
+                                                        dither=Image.Dither.NONE)
+
+
+def _write_gif(path: Path, frames, n: int, fps: float, palette) -> None:
+    from PIL import Image
+
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     ms = int(round(1000.0 / fps))
     durations = [ms] * n
     durations[-1] = ms + int(round(1000 * END_HOLD))

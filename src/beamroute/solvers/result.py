@@ -93,17 +93,41 @@ class Result:
     def __repr__(self) -> str:
         obj = "—" if self.objective is None else f"{self.objective:.4f}"
         bnd = "—" if self.bound is None else f"{self.bound:.4f}"
-        gap = "—" if self.gap is None else f"{100 * self.gap:.3g}%"
+        if self.gap is None:
+            gap = "—"
+        elif self.gap < 1e-9:  # a numerically closed gap, not worth printing as 3e-12%
+            gap = "0%"
+        else:
+            gap = f"{100 * self.gap:.3g}%"
         return (
             f"Result(status={self.status.value}, scheme={self.scheme}, solver={self.solver}, "
             f"objective={obj}, bound={bnd}, gap={gap}, runtime={self.runtime:.3f}s)"
         )
 
-    def summary(self) -> str:
-        """A few readable lines: status, objective, bound/gap, runtime, routes."""
+    def summary(self, instance: Any = None) -> str:
+        """A few readable lines: status, objective, bound/gap, runtime, routes.
+
+        With the instance, also the travel time, makespan and collisions of the plan.
+        """
         lines = [repr(self)]
         if self.message:
             lines.append(f"  {self.message}")
         if self.plan is not None:
-            lines += ["  " + s for s in self.plan.summary().splitlines()]
+            lines += ["  " + s for s in self.plan.summary(instance).splitlines()]
         return "\n".join(lines)
+
+    def plot(self, instance: Any, ax=None, **kwargs: Any):
+        """The route map of the plan (:func:`beamroute.plotting.plot_plan`), titled with the
+        scheme and objective; returns the Axes.
+
+        Raises:
+            ValueError: the result has no plan.
+        """
+        if self.plan is None:
+            raise ValueError(f"Result.plot: no plan to draw (status {self.status.value})")
+        from ..plotting import plot_plan  # matplotlib only when drawing
+
+        name = {"ca": "MP-CA", "cua": "MP-CUA"}.get(self.scheme, self.scheme)
+        obj = "" if self.objective is None else f": {self.objective:.3f} s"
+        kwargs.setdefault("title", f"{name}{obj} ({self.solver}, {self.status.value})")
+        return plot_plan(instance, self.plan, ax=ax, **kwargs)
