@@ -240,6 +240,31 @@ def test_motion_follows_routes_at_speed(inst, cua):
     assert served_by(inst, cua, cua.makespan()).all() and not served_by(inst, cua, e0).any()
 
 
+def test_motion_waits_at_a_node_until_its_window_opens():
+    inst = generate("A", 4, 2, 3, allow_wait=True)
+    windows = np.array(inst.windows)
+    windows[0, 0] = 60.0  # node 1 opens at 60 s
+    inst = inst.replace(windows=windows)
+    plan = Plan.from_routes(inst, [[1, 2], [3, 4]])
+    arrive = inst.travel[0, 1]
+    assert plan.start[0][0] == 60.0 > arrive
+    (track, _) = tracks(inst, plan)
+    for t in (arrive, 30.0, 60.0, 64.9):
+        np.testing.assert_allclose(track.at(t), inst.xy[0])
+    assert serving(inst, plan, 30.0)[0] == 0 and serving(inst, plan, 61.0)[0] == 1
+    assert np.hypot(*(track.at(65.0 + 1.0) - inst.xy[0])) == pytest.approx(inst.speed * 1.0)
+
+
+def test_animation_without_network(tmp_path, inst, cua):
+    bare = inst.replace(network=None, conflict_spec={"pairs": inst.conflicts.tolist()}, conflicts=inst.conflicts)
+    info = save_animation(tmp_path / "bare.gif", bare, cua, **FAST)
+    frames = gif_frames(info.path)
+    assert len(frames) == info.frames
+    (c,) = collisions(bare, cua)
+    k = next(k for k, t in enumerate(info.times) if c.start <= t < c.start + c.overlap)
+    assert red_pixels(frames[k]) > 20 and red_pixels(frames[0]) == 0
+
+
 def test_frame_times_give_every_collision_a_held_frame(inst, cua):
     (c,) = collisions(inst, cua)
     times = frame_times(0.0, 100.0, [c], fps=2, duration=5, hold=1.0)

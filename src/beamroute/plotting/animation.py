@@ -147,7 +147,7 @@ class _Panel:
                             edgecolor=robot_color(k), linewidth=1.2, zorder=2, visible=False, gid="beam-lit")
             ax.add_patch(wedge)
             self.wedges.append(wedge)
-            (link,) = ax.plot([], [], color=robot_color(k), linewidth=1.0, linestyle=":", zorder=4,
+            (link,) = ax.plot([], [], color=robot_color(k), linewidth=1.0, linestyle=":", zorder=3.5,
                               visible=False, gid="beam-link")
             self.links.append(link)
             (marker,) = ax.plot([], [], linestyle="none", marker="o", markersize=9,
