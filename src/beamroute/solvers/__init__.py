@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 from ..instance import Instance
 from ..plan import validate
-from .result import Result, Status, relative_gap
+from .result import OPTIMAL_GAP, Result, Status, relative_gap
 
 __all__ = ["solve", "ENGINES", "SCHEMES", "OBJECTIVES", "Result", "Status", "available_engines", "SolveError"]
 
@@ -144,5 +144,8 @@ def check_result(instance: Instance, result: Result) -> Result:
         bound = result.bound
         if bound is not None and bound > obj:
             bound = obj  # rounding: a bound can never exceed an achieved objective
-        return result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
+        result = result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
+    if result.status is Status.OPTIMAL and (result.gap is None or result.gap > OPTIMAL_GAP):
+        result = result.with_(status=Status.FEASIBLE,
+                              message=f"{result.message} (gap {result.gap} above {OPTIMAL_GAP:g}: not proven optimal)")
     return result

@@ -37,7 +37,7 @@ import scipy.sparse as sp
 
 from ..instance import Instance
 from ..plan import Plan
-from .result import Result, Status, relative_gap
+from .result import OPTIMAL_GAP, Result, Status, relative_gap
 
 __all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
 
@@ -344,10 +344,8 @@ def solve_milp(
     obj = float(info.objective_function_value)
     bound = float(info.mip_dual_bound)
     gap = relative_gap(obj, bound)
-    if status is Status.OPTIMAL and gap is not None and gap > 1e-9:
-        status = Status.FEASIBLE  # "optimal within a gap tolerance" is not a proof
-    if status is Status.OPTIMAL:
-        bound, gap = min(bound, obj), 0.0 if gap is None or gap <= 1e-9 else gap
+    if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
+        status = Status.FEASIBLE  # HiGHS "optimal within its gap tolerances" is not a proof here
     return Result(status, scheme, solver_name, version, obj, bound, gap, runtime, build_time, plan,
                   f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
 
