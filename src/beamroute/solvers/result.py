@@ -19,7 +19,11 @@ from typing import Any
 
 from ..plan import Plan
 
-__all__ = ["Status", "Result", "relative_gap"]
+__all__ = ["Status", "Result", "relative_gap", "OPTIMAL_GAP"]
+
+#: A result is ``optimal`` only if its relative gap is at most this (rounding of the bound or
+#: of an engine's integer scaling; 1e-6 of a 60 s objective is 60 µs).
+OPTIMAL_GAP = 1e-6
 
 
 class Status(str, enum.Enum):
