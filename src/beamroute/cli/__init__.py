@@ -2,11 +2,13 @@
 
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
 exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
-option), always as one line on stderr without a traceback.
+option), always as one line on stderr without a traceback; 3 an internal error (a bug: one
+line, and the traceback when ``BEAMROUTE_DEBUG=1``).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
@@ -25,7 +27,7 @@ app = typer.Typer(
     no_args_is_help=True,
 )
 
-EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
@@ -57,6 +59,15 @@ def main(argv: list[str] | None = None) -> int:
     except _cx.ClickException as exc:
         typer.echo(f"error: {exc.format_message()}", err=True)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        typer.echo("error: interrupted", err=True)
+        return 130
+    except Exception as exc:  # a bug, not bad input
+        if os.environ.get("BEAMROUTE_DEBUG"):
+            raise
+        typer.echo(f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
+                   "(a bug in beamroute; rerun with BEAMROUTE_DEBUG=1 for the traceback)", err=True)
+        return EXIT_INTERNAL
     return int(rv) if isinstance(rv, int) else EXIT_OK
 
 
