@@ -134,3 +134,21 @@ def test_milp_matches_enumeration(inst: Instance):
     cua, ca = solve(inst, "cua", "milp"), solve(inst, "ca", "milp")
     if ca.status is Status.OPTIMAL:
         assert ca.objective >= cua.objective - 1e-7
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_n12_optimum_matches_independent_engine(seed):
+    """Issue 2's check: at n = 12, K = 3 the MILP reaches the optimum an independent exact engine proves."""
+    from beamroute.solvers import available_engines
+
+    if "cpsat" not in available_engines():
+        pytest.skip("cpsat not installed")
+    inst = generate("A", 12, 3, seed=seed)
+    for scheme in ("cua", "ca"):
+        m, c = solve(inst, scheme, "milp"), solve(inst, scheme, "cpsat")
+        assert m.status is Status.OPTIMAL and c.status is Status.OPTIMAL
+        assert m.objective == pytest.approx(c.objective, rel=1e-6)
+        assert validate(inst, m.plan, scheme) == []
+        if scheme == "ca":
+            assert collisions(inst, m.plan) == []
+            assert m.objective >= solve(inst, "cua", "cpsat").objective - 1e-6
