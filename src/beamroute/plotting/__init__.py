@@ -15,7 +15,8 @@ Red is reserved for collisions.
 
 from .animation import AnimationInfo, PlanAnimator, animate, frame_times, mp4_available, save_animation
 from .network import plot_network
-from .routes import plot_nodes, plot_plan
+from .nodes import plot_nodes
+from .routes import plot_plan
 from .save import save_figure
 from .timeline import plot_timeline
 

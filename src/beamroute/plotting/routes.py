@@ -9,34 +9,11 @@ import numpy as np
 from ..instance import Instance
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
-from ._style import COLLISION_COLOR, get_ax, network_limits, robot_color
+from ._draw import draw_depot, draw_nodes, frame_axes
+from ._style import COLLISION_COLOR, get_ax, robot_color
 from .network import plot_network
 
 __all__ = ["plot_plan", "plot_nodes"]
-
-
-def _draw_depot(ax, instance: Instance) -> None:
-    x, y = instance.depot_xy
-    ax.plot([x], [y], linestyle="none", marker="s", markersize=9, markerfacecolor="black",
-            markeredgecolor="white", zorder=8, gid="depot", label="depot")
-
-
-def _draw_nodes(ax, instance: Instance, numbers: bool, size: float = 34) -> None:
-    ax.scatter(instance.xy[:, 0], instance.xy[:, 1], s=size, facecolors="white", edgecolors="black",
-               linewidths=0.9, zorder=6, gid="nodes", label="visit node")
-    if numbers:
-        for i, (x, y) in enumerate(instance.xy, start=1):
-            ax.annotate(str(i), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, zorder=9,
-                        gid="node-label")
-
-
-def _frame(ax, instance: Instance) -> None:
-    xlim, ylim = network_limits(instance.network, np.vstack([instance.xy, instance.depot_xy]))
-    ax.set_xlim(*xlim)
-    ax.set_ylim(*ylim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
 
 
 def plot_plan(
@@ -89,15 +66,15 @@ def plot_plan(
             ax.annotate("", xy=mid, xytext=a + 0.45 * d, zorder=5, gid="route-arrow",
                         arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2, "mutation_scale": 10,
                                     "shrinkA": 0, "shrinkB": 0})
-    _draw_nodes(ax, instance, numbers)
-    _draw_depot(ax, instance)
+    draw_nodes(ax, instance, numbers)
+    draw_depot(ax, instance)
     for k, c in enumerate(collisions):
         i, j = c.nodes
         xy = pts_all[[i, j]]
         ax.plot(xy[:, 0], xy[:, 1], color=COLLISION_COLOR, linestyle="--", linewidth=1.6, marker="o",
                 markersize=12, markerfacecolor="none", markeredgewidth=2.0, zorder=7, gid="collision",
                 label=f"collision ({len(collisions)})" if k == 0 else None)
-    _frame(ax, instance)
+    frame_axes(ax, instance)
     if title is None:
         title = f"travel {plan.travel_time(instance):.2f} s, {len(collisions)} collision(s)"
     ax.set_title(title)
@@ -106,20 +83,4 @@ def plot_plan(
     return ax
 
 
-def plot_nodes(instance: Instance, ax=None, numbers: bool = False, title: str | None = None):
-    """The node distribution of an instance (the paper's Fig. 3): cells, collision area, nodes, depot.
-
-    Artists (by ``gid``): ``"nodes"`` (one scatter of all visit nodes), ``"depot"``, and those of
-    :func:`plot_network` (without beams or pairs).
-
-    Returns:
-        The Axes.
-    """
-    ax = get_ax(ax)
-    if instance.network is not None:
-        plot_network(instance.network, ax=ax, beams=False, collision_area=True, pairs=False)
-    _draw_nodes(ax, instance, numbers, size=22)
-    _draw_depot(ax, instance)
-    _frame(ax, instance)
-    ax.set_title(title if title is not None else f"{instance.n} visit nodes")
-    return ax
+from .nodes import plot_nodes  # noqa: E402,F401  (also importable from here)
