@@ -86,6 +86,8 @@ COST_SCALE = 1e6
 TIME_SCALE = 1e6
 #: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
 OPTIMAL_REL_GAP = 1e-6
+#: integer units within which a scaled value counts as exact (1e-12 s at TIME_SCALE 1e6).
+SNAP = 1e-6
 #: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
 CHECK_TOL = 1e-9
 
@@ -114,7 +116,8 @@ class _Data:
     D: np.ndarray  # [n+1, n+1] int: duration i → j (w_i + T_ij; column 0 = back to depot)
     C: np.ndarray  # [n+1, n+1] int: travel cost of arc i → j
     cost_err: float  # max |C − COST_SCALE·T|
-    E: int  # no-wait error bound on τ (0 with waiting)
+    E: int  # no-wait error bound on τ (0 with waiting, or when every duration is exact)
+    wait_err: float  # waiting: how much the rounded-up durations can add up along a route
     lo: np.ndarray  # [n+1] int: earliest τ (index 0 unused)
     hi: np.ndarray  # [n+1] int: latest τ
     win_lo: np.ndarray  # [n+1] int or None-like (-1: no constraint) — lower window as a τ bound
@@ -137,15 +140,22 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
     x[0, 1:] = e0 + T[0, 1:end]  # first node: τ_j = e0 + T_0j (absolute)
     x[0, 0] = np.inf
     wait = bool(ins.allow_wait)
+    xs = x * S
     if wait:
-        D = np.ceil(x * S).astype(np.float64) + 1.0  # +1 unit against float error
+        # durations rounded up: integer-feasible times are feasible in seconds
+        D = _up(xs)
         E = 0
     else:
-        D = np.round(x * S)
+        # no-wait: rounded durations; |τ − S·t| ≤ E on every route (0 if all are exact)
+        D = np.round(xs)
         with np.errstate(invalid="ignore"):
-            err = np.abs(D - x * S)
+            err = np.abs(D - xs)
         err = err[np.isfinite(err)]
-        E = int(math.ceil((n + 1) * (float(err.max()) if len(err) else 0.5) + 1))
+        emax = float(err.max()) if len(err) else 0.0
+        E = 0 if emax <= SNAP else int(math.ceil((n + 1) * emax)) + 1
+    with np.errstate(invalid="ignore"):
+        up_err = np.where(np.isfinite(xs), D - xs, 0.0)
+    wait_err = (n + 1) * float(max(0.0, up_err.max())) if wait else 0.0
     np.fill_diagonal(D, np.inf)
     C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
     cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)
@@ -155,31 +165,31 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
     # windows in integer time; no-wait tightens by E (conservative)
     el = np.r_[0.0, win[1:end, 0]]
     ll = np.r_[0.0, win[1:end, 1]]
-    W = np.r_[0, np.ceil(w[1:end] * S) + 1]
-    Lmax = math.floor(l0 * S) - E - 1
+    W = np.r_[0.0, _up(w[1:end] * S)]
+    Lmax = int(_down(np.array(l0 * S))) - E
     win_lo = np.full(n + 1, -1.0)
     lo = np.full(n + 1, -np.inf)
     hi = np.full(n + 1, np.inf)
     # earliest start: shortest path in D from the depot (fixpoint, also with waiting)
     lo[1:] = D[0, 1:]
-    big_e = np.ceil(el * S) + (E + 1)
+    big_e = _up(el * S) + E
     for _ in range(n + 1):
         cand = np.min(lo[1:, None] + D[1:, 1:], axis=0)  # via another node
         new = np.minimum(D[0, 1:], cand)
         if wait:
-            new = np.maximum(new, np.ceil(el[1:] * S))
+            new = np.maximum(new, _up(el[1:] * S))
         if np.array_equal(new, lo[1:]):
             break
         lo[1:] = new
     if not wait:
         # lower windows only where they can bind (earliest real arrival below e_j)
-        need = np.ceil(el[1:] * S) > lo[1:] - E - 1
+        need = _up(el[1:] * S) > lo[1:] - E
         need &= el[1:] > e0  # e_j ≤ e0 never binds: nobody starts before e0
         win_lo[1:][need] = big_e[1:][need]
         lo[1:] = np.maximum(lo[1:], np.where(need, big_e[1:], -np.inf))
     # latest start: must still reach the depot by Lmax, directly or via a successor
     # (greatest fixpoint from above, so every iterate is a valid upper bound)
-    win_hi = np.floor(ll[1:] * S) - (0 if wait else E + 1)
+    win_hi = _down(ll[1:] * S) - E
     hi[1:] = win_hi
     Dn = np.where(np.isfinite(D[1:, 1:]), D[1:, 1:], np.inf)
     for _ in range(n + 1):
@@ -204,9 +214,23 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
         p = np.asarray(ins.conflicts, dtype=np.int64)
         i, j = p[:, 0], p[:, 1]
         # intervals [lo, hi + W] that cannot meet never collide
-        meet = (lo[i] < hi[j] + W[j]) & (lo[j] < hi[i] + W[i])
+        meet = (lo[i] - E < hi[j] + W[j] + E) & (lo[j] - E < hi[i] + W[i] + E)
         pairs = p[meet]
-    return _Data(n, K, wait, D, C, cost_err, E, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+    return _Data(n, K, wait, D, C, cost_err, E, wait_err, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+
+
+def _up(v: np.ndarray) -> np.ndarray:
+    """Round up to integer units, snapping values within :data:`SNAP` of an integer to it."""
+    r = np.round(v)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(v - r) <= SNAP, r, np.ceil(v))
+
+
+def _down(v: np.ndarray) -> np.ndarray:
+    """Round down to integer units, snapping values within :data:`SNAP` of an integer to it."""
+    r = np.round(v)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(v - r) <= SNAP, r, np.floor(v))
 
 
 # --------------------------------------------------------------------- model
@@ -239,7 +263,7 @@ def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, floa
     m.Add(sum(x[0, j] for j in range(1, n + 1) if (0, j) in x) == d.K)
     tau, cmax = None, None
     if with_time:
-        tau = [None] + [m.NewIntVar(int(d.lo[i]), int(max(d.lo[i], d.hi[i])), f"t{i}") for i in range(1, n + 1)]
+        tau = [None] + [m.NewIntVar(int(d.lo[i]), int(d.hi[i]), f"t{i}") for i in range(1, n + 1)]
         for (i, j), b in x.items():
             dij = int(d.D[i, j])
             if j == 0:  # tw3: back at the depot by l0 (tightened)
@@ -358,6 +382,111 @@ def _reversals(ins: Instance, routes) -> list[Plan]:
     return out
 
 
+class _Checker:
+    """Fast exact validity check of candidate routes (the same float operations as
+    :meth:`Plan.from_routes`; the accepted plan is re-checked by :func:`validate`)."""
+
+    def __init__(self, ins: Instance, scheme: str) -> None:
+        self.ins = ins
+        self.T = ins.travel
+        self.w = ins.all_service
+        self.e = ins.all_windows[:, 0]
+        self.l = ins.all_windows[:, 1]
+        self.e0, self.l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
+        self.end = ins.end
+        self.wait = bool(ins.allow_wait)
+        p = np.asarray(ins.conflicts, dtype=np.int64).reshape(-1, 2) if scheme == "ca" else np.zeros((0, 2), int)
+        self.pi, self.pj = p[:, 0], p[:, 1]
+
+    def ok(self, routes) -> bool:
+        T, w, e, l, tol = self.T, self.w, self.e, self.l, CHECK_TOL
+        n = self.ins.n
+        t = np.zeros(n + 2)
+        rob = np.zeros(n + 2, dtype=np.int64)
+        for k, r in enumerate(routes):
+            tt, prev = self.e0, 0
+            for v in r:
+                tt = tt + w[prev] + T[prev, v]
+                if self.wait and tt < e[v]:
+                    tt = float(e[v])
+                if tt < e[v] - tol or tt > l[v] + tol:
+                    return False
+                t[v] = tt
+                rob[v] = k + 1
+                prev = v
+            if tt + w[prev] + T[prev, self.end] > self.l0 + tol:
+                return False
+        if len(self.pi):
+            i, j = self.pi, self.pj
+            diff = rob[i] != rob[j]
+            lo = np.maximum(t[i], t[j])
+            hi = np.minimum(t[i] + w[i], t[j] + w[j])
+            if np.any(diff & (hi - lo > tol)):
+                return False
+        return True
+
+    def travel(self, routes) -> float:
+        T = self.T
+        return float(sum(T[[0, *r], [*r, self.end]].sum() for r in routes))
+
+
+def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
+    """Cheapest valid plan among the route reversals and single-node relocations of ``routes``.
+
+    Candidates are sorted by travel-time increase and checked exactly in that order, so the
+    first valid one is the cheapest valid neighbour. Returns routes or ``None``.
+    """
+    t_end = time.perf_counter() + budget_s
+    T, end = chk.T, chk.end
+    K = len(routes)
+    routes = [list(r) for r in routes]
+
+    def with_flips(rs, changed):
+        for flips in itertools.product((False, True), repeat=len(changed)):
+            out = [list(r) for r in rs]
+            for f, k in zip(flips, changed):
+                if f:
+                    out[k].reverse()
+            yield out
+
+    for cand in with_flips(routes, [k for k in range(K) if len(routes[k]) > 1]):
+        if chk.ok(cand):
+            return cand
+    cands = []  # (delta, v, from route, to route, position)
+    for a, r in enumerate(routes):
+        if len(r) == 1:
+            continue  # every robot must serve a node
+        for p, v in enumerate(r):
+            pa = r[p - 1] if p > 0 else 0
+            na = r[p + 1] if p + 1 < len(r) else end
+            rem = T[pa, na] - T[pa, v] - T[v, na]
+            reduced = r[:p] + r[p + 1:]
+            for b in range(K):
+                rb = reduced if b == a else routes[b]
+                xs = np.array([0, *rb])
+                ys = np.array([*rb, end])
+                ins = T[xs, v] + T[v, ys] - T[xs, ys]
+                for q in range(len(xs)):
+                    if b == a and q == p:
+                        continue
+                    cands.append((rem + ins[q], v, a, b, q))
+    cands.sort(key=lambda c: c[0])
+    checks = 0
+    for _, v, a, b, q in cands:
+        new = [list(r) for r in routes]
+        new[a].remove(v)
+        new[b].insert(q, v)
+        changed = sorted({a, b})
+        changed = [k for k in changed if len(new[k]) > 1]
+        for cand in with_flips(new, changed):
+            checks += 1
+            if chk.ok(cand):
+                return cand
+        if checks >= max_checks or time.perf_counter() > t_end:
+            break
+    return None
+
+
 def _hint(mm: _Model, plan: Plan, d: _Data, ins: Instance) -> None:
     m = mm.model
     m.ClearHints()
@@ -375,11 +504,11 @@ def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weig
     if objective == "travel_time":
         return (obj_bound_int - (d.n + d.K) * d.cost_err) / COST_SCALE
     if objective == "makespan":
-        return (obj_bound_int - d.E - (2 * (d.n + 2) if d.wait else 0)) / TIME_SCALE
+        return (obj_bound_int - d.E - d.wait_err) / TIME_SCALE
     top = max(a, b)
     wa, wb = _int_weights(a, b)
     # integer objective = wa·C + wb·cmax ≈ (DEN/top)·COST_SCALE·(a'·travel + b'·makespan)
-    err = wa * (d.n + d.K) * d.cost_err + wb * (d.E + (2 * (d.n + 2) if d.wait else 0))
+    err = wa * (d.n + d.K) * d.cost_err + wb * (d.E + d.wait_err)
     approx = (obj_bound_int - err) / mm.objective_scale
     if abs(wa / _WEIGHT_DEN - a / top) < 1e-12 and abs(wb / _WEIGHT_DEN - b / top) < 1e-12:
         return approx  # the weights are exact in thousandths
@@ -402,9 +531,11 @@ def solve_cpsat(
     lazy: bool = True,
     routing_first: bool = True,
     reversal: bool = True,
+    repair: bool = True,
     linearization_level: int = 2,
     max_rounds: int = 1000,
     verbose: bool = False,
+    cpsat_params: dict | None = None,
     **_: object,
 ) -> Result:
     """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT.
@@ -420,9 +551,12 @@ def solve_cpsat(
         lazy: add collision pairs only when violated (cut loop); ``False``: all at once.
         routing_first: for ``travel_time``, solve the time-free routing relaxation first.
         reversal: try every combination of reversed routes of each round's optimum.
+        repair: for ``travel_time``, search the reversals and single-node relocations of a
+            round's (invalid) optimum for the cheapest valid plan: an incumbent and hint.
         linearization_level: CP-SAT LP level (2: circuit cuts; see module docstring).
         max_rounds: cap on cut-loop rounds.
         verbose: CP-SAT search log.
+        cpsat_params: extra CP-SAT parameters (name → value), applied last.
 
     Returns:
         A :class:`Result`; ``objective`` and ``bound`` in true seconds (see module doc).
@@ -446,7 +580,13 @@ def solve_cpsat(
     deadline = None if time_limit is None else t_start + float(time_limit)
     d = _prepare(instance, scheme)
     build_time = time.perf_counter() - t_start
+    dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
+    if len(dead):
+        return Result(Status.INFEASIBLE, scheme, SOLVER_NAME, version, None, None, None, 0.0, build_time, None,
+                      f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
+                      objective, {"rounds": 0, "round_status": [], "lazy_pairs": 0})
     needs_time = objective != "travel_time" or not routing_first
+    checker = _Checker(instance, scheme)
 
     best_plan: Plan | None = None
     best_obj = math.inf
@@ -491,6 +631,8 @@ def solve_cpsat(
         p.num_workers = int(threads)
         p.random_seed = int(seed)
         p.linearization_level = int(linearization_level)
+        for key, val in (cpsat_params or {}).items():
+            setattr(p, key, val)
         p.log_search_progress = bool(verbose)
         if remaining is not None:
             p.max_time_in_seconds = max(0.001, remaining - 0.01)
@@ -505,7 +647,14 @@ def solve_cpsat(
             last_routes = routes
             plan = _plan_from_solution(instance, d, solver, mm, routes)
             ok = consider(plan)
-            if not ok and reversal:
+            if not ok and repair and objective == "travel_time":
+                budget = 0.25 if deadline is None else max(0.0, min(0.25, 0.1 * (deadline - time.perf_counter())))
+                tr = time.perf_counter()
+                fixed = _repair(checker, routes, budget)
+                stats["repair_s"] = stats.get("repair_s", 0.0) + time.perf_counter() - tr
+                if fixed is not None:
+                    consider(Plan.from_routes(instance, fixed))
+            elif not ok and reversal:
                 for alt in _reversals(instance, routes)[1:]:
                     consider(alt)
             proven = name == "OPTIMAL"
@@ -522,17 +671,25 @@ def solve_cpsat(
                 message = f"CP-SAT: {name} (stopped) in round {rnd + 1}"
                 break
             # proven optimum of a relaxation that the full problem rejects: cut and repeat
-            bad = collisions(instance, plan, CHECK_TOL) if scheme == "ca" else []
+            # the collisions of this optimum and of its reversals (same cost, so a later round
+            # would find them next): all of them enter as cuts at once
+            bad = []
+            if scheme == "ca":
+                variants = _reversals(instance, routes) if reversal and not d.wait else [plan]
+                for alt in variants:
+                    bad += collisions(instance, alt, CHECK_TOL)
             if not with_time:
                 with_time = True
                 mm = None
-                continue_pairs = [(c.nodes[0], c.nodes[1]) for c in bad]
+                continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
                 mm = _build(d, True, objective, weights)
-                for i, j in continue_pairs:
-                    _add_pair(mm, d, i, j)
+                for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
+                    _add_pair(mm, d, int(i), int(j))
                 stats["lazy_pairs"] = len(mm.pairs_in)
                 continue
-            new = [(c.nodes[0], c.nodes[1]) for c in bad if (c.nodes[0], c.nodes[1]) not in mm.pairs_in]
+            new = sorted({(c.nodes[0], c.nodes[1]) for c in bad} - mm.pairs_in)
+            if not any((c.nodes[0], c.nodes[1]) not in mm.pairs_in for c in collisions(instance, plan, CHECK_TOL)):
+                new = []  # the model's own plan breaks no new pair: a rounding artefact (below)
             if not new:
                 # the integer model accepted a plan the exact check rejects: exclude it (no-good)
                 used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
