@@ -80,6 +80,11 @@ _EPS = 1e-7
 
 # ---------------------------------------------------------------- compiled kernels
 @njit(cache=True)
+def _seed_kernels(seed):
+    np.random.seed(seed)
+
+
+@njit(cache=True)
 def _viol(t, e_u, l_u, wait):
     """Window violation (s) of a start at ``t``: late, and under no-wait also early."""
     v = 0.0
@@ -204,8 +209,12 @@ def _colliding(pi, pj, tstart, rob, w, out):
 
 @njit(cache=True)
 def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp):
-    """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap)."""
+                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise):
+    """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
+
+    Each position is skipped with probability ``blink`` (SISR's blinks), except that the
+    first position evaluated never is; ``noise`` adds a uniform [0, noise) term to the cost of
+    each position (Ropke–Pisinger noise). Both leave the pruning valid (noise is non-negative)."""
     K = R.shape[0]
     c = 0
     for k in range(K):
@@ -227,6 +236,8 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
         base = a * dtr[i]
         if base - reduc >= best:
             break
+        if blink > 0.0 and bk >= 0 and np.random.random() < blink:
+            continue
         k = ck[i]
         p = cp[i]
         m = rlen[k]
@@ -244,6 +255,8 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
         if has_conf:
             dov += _node_cross(v, t, k, tstart, rob, w, cptr, cidx)
         cost = base + alpha * dtw + beta * dov
+        if noise > 0.0:
+            cost += noise * np.random.random()
         if cost - reduc >= best:
             continue
         pu = v
@@ -348,6 +361,69 @@ def _two_opt(k, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx,
     return True
 
 
+@njit(cache=True)
+def _two_opt_star(k1, k2, R, rlen, T, w, e, l, e0, l0, wait, end, a, b, alpha, mk_others,
+                  rtravel, rtw, rret, tries, buf, t1, t2):
+    """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
+    violation and makespan (conflicts are checked by the caller). Returns (p1, p2) or (-1, -1)."""
+    m1, m2 = rlen[k1], rlen[k2]
+    size = (m1 + 1) * (m2 + 1)
+    cand_d = np.empty(size)
+    cand_p = np.empty(size, dtype=np.int64)
+    cand_q = np.empty(size, dtype=np.int64)
+    nc = 0
+    for p1 in range(m1 + 1):
+        a1 = 0 if p1 == 0 else R[k1, p1 - 1]
+        b1 = end if p1 == m1 else R[k1, p1]
+        for p2 in range(m2 + 1):
+            if p1 + m2 - p2 < 1 or p2 + m1 - p1 < 1:
+                continue
+            if (p1 == 0 and p2 == 0) or (p1 == m1 and p2 == m2):
+                continue
+            a2 = 0 if p2 == 0 else R[k2, p2 - 1]
+            b2 = end if p2 == m2 else R[k2, p2]
+            d = T[a1, b2] + T[a2, b1] - T[a1, b1] - T[a2, b2]
+            if d < -1e-9 or (alpha > 0.0 and rtw[k1] + rtw[k2] > 0.0):
+                cand_d[nc] = d
+                cand_p[nc] = p1
+                cand_q[nc] = p2
+                nc += 1
+    if nc == 0:
+        return -1, -1
+    order = np.argsort(cand_d[:nc])
+    cur = a * (rtravel[k1] + rtravel[k2]) + alpha * (rtw[k1] + rtw[k2])
+    if b > 0.0:
+        cur += b * max(mk_others, rret[k1], rret[k2])
+    best = cur - 1e-9
+    bp, bq = -1, -1
+    for idx in range(min(tries, nc)):
+        i = order[idx]
+        p1, p2 = cand_p[i], cand_q[i]
+        n1 = 0
+        for x in range(p1):
+            t1[n1] = R[k1, x]
+            n1 += 1
+        for x in range(p2, m2):
+            t1[n1] = R[k2, x]
+            n1 += 1
+        n2 = 0
+        for x in range(p2):
+            t2[n2] = R[k2, x]
+            n2 += 1
+        for x in range(p1, m1):
+            t2[n2] = R[k1, x]
+            n2 += 1
+        ret1, tr1, tw1 = _eval_route(t1, n1, T, w, e, l, e0, l0, wait, end, buf)
+        ret2, tr2, tw2 = _eval_route(t2, n2, T, w, e, l, e0, l0, wait, end, buf)
+        cost = a * (tr1 + tr2) + alpha * (tw1 + tw2)
+        if b > 0.0:
+            cost += b * max(mk_others, ret1, ret2)
+        if cost < best:
+            best = cost
+            bp, bq = p1, p2
+    return bp, bq
+
+
 # ---------------------------------------------------------------- the search
 class _Search:
     def __init__(self, inst: Instance, scheme: str, objective: str, weights, rng: np.random.Generator):
@@ -404,11 +480,17 @@ class _Search:
         self.buf = np.zeros(n + 2)
         self.buf2 = np.zeros(n + 2)
         self.tmp = np.zeros(n + 2, dtype=np.int64)
+        self.tmp2 = np.zeros(n + 2, dtype=np.int64)
         self.dtr = np.zeros(n + K + 2)
         self.ck = np.zeros(n + K + 2, dtype=np.int64)
         self.cp = np.zeros(n + K + 2, dtype=np.int64)
         self.coll = np.zeros(max(len(pairs), 1), dtype=np.int64)
         self.touched: set[int] = set()
+        self.blink = 0.0
+        self.noise = 0.0
+        # relatedness scale for Shaw removal: distance and window differences
+        self.tmax = max(float(self.T.max()), 1e-9)
+        self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.l[1:n + 1])), 1e-9)
 
     # ------------------------------------------------------------ helpers
     def route(self, k: int) -> list[int]:
@@ -468,7 +550,7 @@ class _Search:
         k, p, _, _, dov = _best_insert(
             v, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait, self.end,
             self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b, self.alpha, self.beta,
-            mk, self.rret, reduc, self.dtr, self.ck, self.cp)
+            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise)
         m = int(self.rlen[k])
         self.R[k, p + 1:m + 1] = self.R[k, p:m].copy()
         self.R[k, p] = v
@@ -488,14 +570,43 @@ class _Search:
                 return
             self.apply(k)
 
+    def two_opt_star(self, k1: int, k2: int, tries: int = 12) -> bool:
+        """Apply the best improving tail exchange between routes ``k1`` and ``k2`` (exact re-check)."""
+        if k1 == k2 or self.rlen[k1] == 0 or self.rlen[k2] == 0:
+            return False
+        mk_others = 0.0
+        if self.b > 0:
+            used = self.rlen > 0
+            used[[k1, k2]] = False
+            mk_others = float(self.rret[used].max()) if used.any() else self.e0
+        p1, p2 = _two_opt_star(k1, k2, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0,
+                               self.wait, self.end, self.a, self.b, self.alpha, mk_others, self.rtravel, self.rtw,
+                               self.rret, tries, self.buf, self.tmp, self.tmp2)
+        if p1 < 0:
+            return False
+        r1, r2 = self.route(k1), self.route(k2)
+        before = self.penalised(self.components()) if self.has_conf else 0.0
+        self.set_route(k1, r1[:p1] + r2[p2:])
+        self.set_route(k2, r2[:p2] + r1[p1:])
+        if self.has_conf:
+            if self.penalised(self.components()) >= before - 1e-9:
+                self.unassign(self.R[k1, :self.rlen[k1]])
+                self.unassign(self.R[k2, :self.rlen[k2]])
+                self.set_route(k1, r1)
+                self.set_route(k2, r2)
+                self.ov = self.total_overlap()
+                return False
+        self.touched.update((k1, k2))
+        return True
+
     def ruin(self, q: int) -> list[int]:
         rng = self.rng
         ncoll = _colliding(self.pi, self.pj, self.tstart, self.rob, self.w, self.coll) if self.has_conf else 0
-        ops = ["string", "random", "route"]
-        probs = [0.65, 0.25, 0.1]
+        ops = ["string", "related", "random", "route"]
+        probs = [0.45, 0.25, 0.2, 0.1]
         if ncoll:
             ops.append("conflict")
-            probs = [0.4, 0.1, 0.1, 0.4]
+            probs = [0.3, 0.15, 0.05, 0.1, 0.4]
         op = ops[int(rng.choice(len(ops), p=probs))]
         removed: list[int] = []
         new_routes: dict[int, list[int]] = {}
@@ -524,6 +635,14 @@ class _Search:
         else:
             if op == "random":
                 picks = (rng.choice(self.n, size=min(q, self.n), replace=False) + 1).tolist()
+            elif op == "related":
+                # Shaw removal: nodes close in space and in window to a random seed
+                c = int(rng.integers(1, self.n + 1))
+                idx = np.arange(1, self.n + 1)
+                rel = (self.T[c, idx] / self.tmax + (np.abs(self.e[idx] - self.e[c])
+                       + np.abs(self.l[idx] - self.l[c])) / self.wscale)
+                near = idx[np.argsort(rel, kind="stable")[: min(self.n, 2 * q)]]
+                picks = rng.choice(near, size=min(q, len(near)), replace=False).tolist()
             else:
                 hit = self.coll[:ncoll]
                 nodes = np.unique(np.concatenate([self.pi[hit], self.pj[hit]]))
@@ -692,6 +811,9 @@ def solve_heuristic(
     iterations: int | None = None,
     temperature: tuple[float, float] = (0.5, 0.01),
     max_remove: int | None = None,
+    blink: float = 0.01,
+    alpha_min: float = 0.3,
+    noise: float = 0.5,
     **_: object,
 ) -> Result:
     """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (module docstring).
@@ -705,6 +827,9 @@ def solve_heuristic(
             when no ``time_limit`` is given, else unlimited within the time limit).
         temperature: start and end annealing temperature, as fractions of the mean arc cost.
         max_remove: most nodes removed per iteration (default ``clip(0.4 n, 8, 30)``, at most n).
+        noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
+        alpha_min: floor of the adaptive window-violation penalty (per second of violation).
+        blink: probability of skipping an insertion position during recreate (SISR's blinks).
 
     Returns:
         A :class:`Result` with status ``feasible`` and the best valid plan, or
@@ -724,8 +849,10 @@ def solve_heuristic(
     _warm_up()
     t_begin = time.perf_counter()
     rng = np.random.default_rng(seed)
+    _seed_kernels(int(rng.integers(0, 2**31 - 1)))
     S = _Search(instance, scheme, objective, weights, rng)
     S.construct()
+    S.blink = float(blink)
     build_time = time.perf_counter() - t_begin
 
     comp = S.components()
@@ -765,9 +892,15 @@ def solve_heuristic(
         S.touched = set()
         old_R, old_len = S.R.copy(), S.rlen.copy()
         q = int(rng.integers(qmin, qmax + 1))
+        S.noise = noise * mean_arc if rng.random() < 0.5 else 0.0
         S.recreate(S.ruin(q))
-        for k in sorted(S.touched):
+        ks = sorted(S.touched)
+        for k in ks:
             S.two_opt(k, max_moves=2)
+        if instance.robots > 1:
+            for k1 in ks:
+                k2 = int(rng.integers(0, instance.robots - 1))
+                S.two_opt_star(k1, k2 + (k2 >= k1))
         new_comp = S.components()
         new = S.penalised(new_comp)
         if new < cur - temp * math.log(max(rng.random(), 1e-300)):
@@ -783,7 +916,7 @@ def solve_heuristic(
                 S.apply(k)
             S.ov = comp[3]
         # adapt the penalties on the current solution
-        S.alpha = min(S.alpha * 1.05, 1e6) if comp[2] > 0 else max(S.alpha / 1.02, 1.0)
+        S.alpha = min(S.alpha * 1.05, 1e6) if comp[2] > 0 else max(S.alpha / 1.02, alpha_min)
         if S.has_conf:
             S.beta = min(S.beta * 1.05, 1e6) if comp[3] > 0 else max(S.beta / 1.02, 0.5)
         cur = S.penalised(comp)
