@@ -130,3 +130,20 @@ def test_ctrl_c_keeps_incumbent(tmp_path):
         data = json.loads(out.read_text())
         assert data["status"] == "feasible" and data["routes"]
         assert main(["validate", str(out)]) == 0
+
+
+BAD_SOLOMON = sorted((Path(__file__).parent / "data" / "bad" / "solomon").glob("*.txt"))
+
+
+@pytest.mark.parametrize("path", BAD_SOLOMON, ids=[p.stem for p in BAD_SOLOMON])
+def test_bad_solomon_file(path, capsys):
+    from beamroute.vrplib_io import read_solomon
+
+    with pytest.raises(InstanceError) as info:
+        read_solomon(path, 3)
+    assert "\n" not in str(info.value) and str(info.value).startswith("instance field '")
+    code = main(["solve", str(path), "--format", "solomon", "--robots", "3", "--solver", "heuristic"])
+    _, err = capsys.readouterr()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err
+    assert len(BAD_SOLOMON) >= 10
