@@ -104,8 +104,34 @@ def reproduce_cmd(
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=None if sensitivity_conflicts is None else sensitivity_conflicts.value,
                          sensitivity_service=services,
-                         command="beamroute " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
+                         command=_command(runs, sizes, scenarios, robots, config.solver, seed, workers, out, executor,
+                                          scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
+                                          tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
+                                          service_s))
     raise typer.Exit(code)
+
+
+def _command(runs, sizes, scenarios, robots, solver, seed, workers, out, executor, scheduler, time_limit,
+             noise_figure_db, noise_figures, conflicts, draws, tie_break, sensitivity_runs, sensitivity_conflicts,
+             sensitivity_service, service_s) -> str:
+    """The command line that reproduces this run (options spelled out, ``auto`` resolved)."""
+    parts = ["beamroute", "reproduce", "--runs", str(runs), "--sizes", sizes, "--scenarios", scenarios,
+             "--robots", str(robots), "--solver", solver, "--seed", str(seed)]
+    if workers:
+        parts += ["--workers", str(workers)]
+    parts += ["--out", str(out), "--executor", executor.value]
+    if scheduler:
+        parts += ["--scheduler", scheduler]
+    if time_limit:
+        parts += ["--time-limit", f"{time_limit:g}"]
+    parts += ["--noise-figure-db", f"{noise_figure_db:g}", "--noise-figures", noise_figures,
+              "--conflicts", conflicts.value, "--draws", str(draws), "--tie-break", tie_break.value,
+              "--service-s", f"{service_s:g}", "--sensitivity-runs", str(sensitivity_runs)]
+    if sensitivity_conflicts is not None:
+        parts += ["--sensitivity-conflicts", sensitivity_conflicts.value]
+    if sensitivity_service:
+        parts += ["--sensitivity-service", sensitivity_service]
+    return " ".join(shlex.quote(p) for p in parts)
 
 
 def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | None = None,
@@ -161,23 +187,22 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
     if figures and rows:
         files, info = write_all(rows, config, out)
         machine = machine_info()
-        total_wall = _total_wall(out / "runs.jsonl", config)
         text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
-                            service_sweeps=service_sweeps,
-                            wall_s=total_wall, command=command, machine=machine)
+                            service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
+                            command=command, machine=machine)
         atomic_write_text(out / "report.md", text)
         typer.echo(f"wrote {len(files)} figure/table files under {out} and {out / 'report.md'}")
     return EXIT_NO_PLAN if failed else EXIT_OK
 
 
-def _total_wall(path: Path, config) -> float | None:
-    """Sum of the wall times of the invocations of this sweep logged in ``runs.jsonl``."""
-    total = 0.0
+def _invocations(path: Path, config) -> list[dict]:
+    """The invocations of this sweep logged in ``runs.jsonl`` (a resumed sweep has several)."""
+    out = []
     try:
         for line in path.read_text().splitlines():
             rec = json.loads(line)
             if rec.get("config") == config.to_dict():
-                total += float(rec.get("wall_s", 0.0))
+                out.append(rec)
     except (OSError, ValueError):
-        return None
-    return total
+        return []
+    return out

@@ -204,19 +204,30 @@ def _routes(text: str) -> list[list[int]]:
 
 
 def pick_fig2_run(rows: Sequence[Row], scenario: str = "A", n: int = 16) -> tuple[int, int] | None:
-    """The (n, run) of Fig. 2: at ``n`` (else the size nearest to it), the first run whose CUA plan
-    has at least two collisions (the paper's example has two), else at least one, else run 0."""
+    """The (n, run) of Fig. 2, at ``n`` (else the size nearest to it), by the first rule some run meets:
+
+    1. its MP-CUA plan has at least two collisions (the paper's example has two) *and* MP-CA
+       changes the routes at a travel cost (the paper's example: +0.508 s);
+    2. at least two collisions; 3. at least one collision; 4. run 0.
+
+    Runs are tried in increasing order, so the pick is a function of the table (of the seeds).
+    """
     done = [r for r in rows if r["scenario"] == scenario and r.get("state") == "done" and r["routes"]]
     sizes = sorted({int(r["n"]) for r in done}, key=lambda m: (abs(m - n), -m))
     if not sizes:
         return None
     m = sizes[0]
     cua = {int(r["run"]): r for r in done if int(r["n"]) == m and r["scheme"] == "cua"}
-    ca = {int(r["run"]) for r in done if int(r["n"]) == m and r["scheme"] == "ca"}
+    ca = {int(r["run"]): r for r in done if int(r["n"]) == m and r["scheme"] == "ca"}
     runs = [k for k in sorted(cua) if k in ca]
-    for least in (2, 1):
+    rules = (
+        lambda k: (cua[k]["collisions"] or 0) >= 2 and ca[k]["objective_s"] > cua[k]["objective_s"] + 1e-6,
+        lambda k: (cua[k]["collisions"] or 0) >= 2,
+        lambda k: (cua[k]["collisions"] or 0) >= 1,
+    )
+    for rule in rules:
         for k in runs:
-            if (cua[k]["collisions"] or 0) >= least:
+            if rule(k):
                 return m, k
     return (m, runs[0]) if runs else None
 

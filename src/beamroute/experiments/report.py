@@ -40,6 +40,53 @@ def machine_info() -> dict[str, str]:
     return info
 
 
+def code_version() -> str:
+    """The git commit of the running beamroute source, with the files changed since (if any)."""
+    src = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "-C", str(src), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              timeout=10)
+        if head.returncode != 0:
+            raise OSError(head.stderr)
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", "."], capture_output=True,
+                               text=True, timeout=10).stdout.split("\n")
+        changed = [ln[3:] for ln in dirty if ln.strip() and not ln.startswith("??")]
+        return f"git {head.stdout.strip()}" + (f" with uncommitted changes in {', '.join(changed)}" if changed else "")
+    except (OSError, subprocess.SubprocessError):
+        return f"source at {src} (not a git checkout)"
+
+
+def geometry(config: SweepConfig, rows: Sequence[Row]) -> dict[str, dict[str, float]]:
+    """Per scenario, over the instances of the table (rebuilt from their seeds): mean distance of
+    a visit node to the depot, mean distance to its nearest other node, mean conflict pairs."""
+    from .paper import task_of
+    from .worker import build_instance
+
+    out: dict[str, dict[str, float]] = {}
+    routes = {(r["scenario"], int(r["n"]), int(r["run"])): r["routes"] for r in rows
+              if r["scheme"] == "cua" and r.get("routes")}
+    for s in sorted({c[0] for c in routes}):
+        dep, nn, same, pairs, pair_d = [], [], 0, 0, []
+        for _, n, run in (c for c in sorted(routes) if c[0] == s):
+            inst = build_instance(task_of(config, s, n, run))
+            dep.append(float(np.linalg.norm(inst.xy - inst.depot_xy, axis=1).mean()))
+            d = np.linalg.norm(inst.xy[:, None] - inst.xy[None], axis=-1)
+            np.fill_diagonal(d, np.inf)
+            nn.append(float(d.min(axis=1).mean()))
+            robot = {}
+            for k, part in enumerate(routes[(s, n, run)].split("|")):
+                for v in part.split("-"):
+                    robot[int(v)] = k
+            for i, j in inst.conflicts:
+                pairs += 1
+                same += robot[int(i)] == robot[int(j)]
+                pair_d.append(float(d[i - 1, j - 1]))
+        out[s] = {"depot_m": float(np.mean(dep)), "nearest_m": float(np.mean(nn)),
+                  "same_robot": same / pairs if pairs else float("nan"),
+                  "pair_m": float(np.mean(pair_d)) if pair_d else float("nan")}
+    return out
+
+
 def pooled(rows: Sequence[Row], scenario: str, key: str) -> list[float]:
     """Per-run values over all n of a scenario: ``gain`` (%), ``rate_cua``, ``rate_ca``, ``increase``."""
     by: dict[tuple[int, int], dict[str, Row]] = {}
@@ -117,7 +164,7 @@ def build_report(
     sensitivity_rows: Sequence[Row] | None = None,
     sensitivity_config: SweepConfig | None = None,
     service_sweeps: Sequence[tuple[SweepConfig, Sequence[Row]]] = (),
-    wall_s: float | None = None,
+    invocations: Sequence[dict[str, Any]] = (),
     command: str = "",
     machine: dict[str, str] | None = None,
     figure_dir: str = "figures",
@@ -139,6 +186,7 @@ def build_report(
     runtimes = [r["runtime_s"] for r in rows if r.get("runtime_s") is not None and r.get("state") == "done"]
     task_walls = [r["task_wall_s"] for r in rows[::2] if r.get("task_wall_s") is not None]
     L.append("## The run\n")
+    L.append(f"- code: {code_version()}.")
     L.append(f"- sweep: scenarios {', '.join(config.scenarios)}; n ∈ {{{', '.join(map(str, config.sizes))}}}; "
              f"{config.runs} runs per cell; K = {config.robots} robots; master seed {config.master_seed}; "
              f"conflicts `{config.conflicts}`; engine `{config.solver}` (one thread, seed {config.solver_seed}, "
@@ -149,8 +197,11 @@ def build_report(
         L.append(f"- solve time per solve: median {np.median(runtimes):.3f} s, mean {np.mean(runtimes):.3f} s, "
                  f"max {np.max(runtimes):.3f} s; total solver time {np.sum(runtimes):.0f} s; total task time "
                  f"{np.sum(task_walls):.0f} s (solves + tie-break + evaluations).")
-    if wall_s is not None:
-        L.append(f"- wall time of the sweep: {wall_s:.0f} s ({wall_s / 60:.1f} min).")
+    for k, inv in enumerate(invocations):
+        L.append(f"- invocation {k + 1} ({inv.get('started_utc')} to {inv.get('finished_utc')}, executor "
+                 f"{inv.get('executor')}, workers {inv.get('workers') or 'all cores'}): {inv.get('ran')} main-sweep "
+                 f"task(s) run, {inv.get('skipped')} resumed; main sweep {inv.get('main_sweep_wall_s', 0):.0f} s, "
+                 f"with the sensitivity sweeps {inv.get('wall_s', 0):.0f} s wall time.")
     opt = sum(d["optimal"] for s in scen for d in summary[s].values())
     runs = sum(d["runs"] for s in scen for d in summary[s].values())
     L.append(f"- runs with both schemes proven optimal: {opt} of {runs}; plans passing the independent validator: "
@@ -202,7 +253,8 @@ def build_report(
             d = sub[n]
             pg = p.get("gain_mean", {}).get(n)
             gc, gn, nc, nn = _conditional_gain(rows, s, n)
-            cause = (f"{d['runs_with_collisions']} of {d['runs'] - d['no_plan']} MP-CUA plans have a collision (mean "
+            cause = (f"{_f(d['n_conflicts']['mean'], 1)} conflict pairs per instance; "
+                     f"{d['runs_with_collisions']} of {d['runs'] - d['no_plan']} MP-CUA plans have a collision (mean "
                      f"{_f(d['coll_cua']['mean'], 2)} per plan); mean gain {_f(gc, 2)} % over runs with collisions, "
                      f"{_f(gn, 2)} % over runs without; gain over the 2^K equally short CUA plans: mean of min "
                      f"{_f(d['var_gain_min']['mean'], 2)} %, of mean {_f(d['var_gain_mean']['mean'], 2)} %, of max "
@@ -233,12 +285,14 @@ def build_report(
                         "(likely copied); ours for B are "
                         f"{_f(d['travel_cua']['mean'] - summary.get('A', {}).get(n, d)['travel_cua']['mean'], 2)} s "
                         "longer than for A" if "A" in summary and n in summary["A"] else "")
+            sd = _sd(rows, s, n)
+            se = None if sd is None else sd / max(1, d["runs"]) ** 0.5
+            z = None if (se is None or pc is None or not se) else (d["travel_cua"]["mean"] - pc) / se
+            ztxt = "" if z is None else f"; ours − paper = {d['travel_cua']['mean'] - pc:+.2f} s = {z:+.1f} standard errors"
             L.append(f"| travel time MP-CUA / MP-CA, scenario {s}, n = {n} | {_f(pc, 2, ' s')} / {_f(pa, 2, ' s')} | "
-                     f"{_f(d['travel_cua']['mean'], 2, ' s')} / {_f(d['travel_ca']['mean'], 2, ' s')} | exact optima of "
-                     f"the same model on different random instances (standard deviation of our per-run CUA travel: "
-                     f"{_f(_sd(rows, s, n), 2, ' s')}, so the standard error of the mean of {d['runs']} runs is "
-                     f"{_f(_sd(rows, s, n) / max(1, d['runs']) ** 0.5, 2, ' s')}); the paper's sampling area or depot "
-                     f"may differ from SPEC §1/§3 (not determinable from the text){note} |")
+                     f"{_f(d['travel_cua']['mean'], 2, ' s')} / {_f(d['travel_ca']['mean'], 2, ' s')} | proven optima "
+                     f"on our random instances: per-run standard deviation {_f(sd, 2, ' s')}, standard error of the "
+                     f"mean {_f(se, 2, ' s')}{ztxt}{note} |")
         if s == "A":
             diffs = [summary[s][n]["travel_diff"] for n in sorted(sub)]
             L.append(f"| MP-CA extra travel, scenario {s} | ≤ 0.06 s on average | mean per n "
@@ -246,6 +300,11 @@ def build_report(
                      f"{sum(summary[s][n]['ca_equals_cua'] for n in sub)} of {sum(summary[s][n]['runs'] for n in sub)} runs "
                      f"have equal travel (no collision to remove, or one removed by reversing a route); the mean is "
                      f"pulled up by runs where a collision forces a detour |")
+    L.append("")
+
+    # ------------------------------------------------------------- causes, in words
+    L.append("## What the differences come from (measured)\n")
+    L.extend(_findings(rows, config, summary, service_sweeps, sensitivity_rows, sensitivity_config))
     L.append("")
 
     # ------------------------------------------------------------- tables
@@ -264,8 +323,9 @@ def build_report(
     if f2:
         L.append(f"Fig. 2 shows scenario {f2['scenario']}, n = {f2['n']}, run {f2['run']} (instance seed "
                  f"`SeedSequence({f2['master_seed']}, spawn_key={tuple(f2['spawn_key'])})`), picked by the rule: the "
-                 f"first run at this n whose MP-CUA plan has at least two collisions (the paper's example has two), "
-                 f"else at least one: MP-CUA {f2['cua']['travel_s']:.3f} s with collisions "
+                 f"first run at this n whose MP-CUA plan has at least two collisions (the paper's example has two) "
+                 f"and whose MP-CA plan travels longer (the paper's changes paths at +0.508 s); failing that, at "
+                 f"least two collisions, then at least one: MP-CUA {f2['cua']['travel_s']:.3f} s with collisions "
                  f"{', '.join(f'{a}–{b}' for a, b in f2['cua']['collisions']) or 'none'}, "
                  f"{f2['cua']['rate_all_mbps']:.1f} Mbps; MP-CA {f2['ca']['travel_s']:.3f} s, "
                  f"{f2['ca']['rate_all_mbps']:.1f} Mbps.\n")
@@ -407,3 +467,113 @@ def _max_gain_collisions(rows: Sequence[Row], s: str) -> int | None:
             if best is None or g > best[0]:
                 best = (g, d["cua"]["collisions"])
     return None if best is None else best[1]
+
+
+def _findings(rows, config, summary, service_sweeps, sensitivity_rows, sensitivity_config) -> list[str]:
+    out: list[str] = []
+    scen = sorted(summary)
+    try:
+        geo = geometry(config, rows)
+    except Exception:  # noqa: BLE001 - no network etc.: leave the geometric lines out
+        geo = {}
+    for s in scen:
+        sub = summary[s]
+        ok = sum(d["runs"] - d["no_plan"] for d in sub.values())
+        coll = sum(d["runs_with_collisions"] for d in sub.values())
+        g = np.mean([d["gain"]["mean"] for d in sub.values() if d["gain"]["mean"] is not None])
+        gp = np.mean([d["gain_paired"]["mean"] for d in sub.values() if d["gain_paired"]["mean"] is not None])
+        pg = PAPER.get(s, {}).get("gain_mean", {})
+        pgm = np.mean(list(pg.values())) if pg else None
+        cond = [_conditional_gain(rows, s, n) for n in sorted(sub)]
+        wc = [c[0] for c in cond if c[0] is not None]
+        out.append(
+            f"- **Gain, scenario {s}.** Ours {g:.2f} % on average over n (paired-only interference {gp:.2f} %) against "
+            f"the paper's {_f(pgm, 2, ' %')}. Only {coll} of {ok} MP-CUA plans ({100 * coll / max(1, ok):.0f} %) "
+            f"have any collision, so most runs cannot gain; over runs with a collision the mean gain is "
+            f"{_f(float(np.mean(wc)) if wc else None, 2, ' %')}. "
+            + ("The paper's smallest gain of 7.34 % means every one of its MP-CUA plans lost rate to collisions: "
+               "its plans collide far more often than ours. " if s == "A" else "")
+            + f"With the SPEC defaults (service {config.service_s:g} s, no waiting, 5 m/s) a service interval is "
+            f"short against a route"
+            + (f"; and {100 * geo[s]['same_robot']:.0f} % of the conflict pairs are served by one robot in our "
+               f"MP-CUA plans, which cannot collide with itself (the two nodes of a pair sit in mirror-image beams "
+               f"on both sides of a shared edge, {geo[s]['pair_m']:.1f} m apart on average, a region one route "
+               f"tends to cover)" if s in geo else "") + ".")
+    if service_sweeps:
+        parts = []
+        base = summarize([r for r in rows if int(r["run"]) < min(c.runs for c, _ in service_sweeps)])
+        for w, sm in [(config.service_s, base)] + [(c.service_s, summarize(r)) for c, r in service_sweeps]:
+            a = sm.get("A", {})
+            if not a:
+                continue
+            ok = sum(d["runs"] - d["no_plan"] for d in a.values())
+            coll = sum(d["runs_with_collisions"] for d in a.values())
+            gg = np.mean([d["gain"]["mean"] for d in a.values() if d["gain"]["mean"] is not None])
+            parts.append(f"{w:g} s: {100 * coll / max(1, ok):.0f} % of CUA plans collide, mean gain {gg:.2f} %")
+        if parts:
+            out.append("- **Service time** (scenario A, same instances, fewer runs): " + "; ".join(parts) +
+                       ". Longer service makes collisions, and so the gain of MP-CA, more frequent.")
+    if sensitivity_rows and sensitivity_config is not None:
+        ss = summarize(sensitivity_rows)
+        a = ss.get("A", {})
+        if a:
+            gg = np.mean([d["gain"]["mean"] for d in a.values() if d["gain"]["mean"] is not None])
+            coll = sum(d["runs_with_collisions"] for d in a.values())
+            ok = sum(d["runs"] - d["no_plan"] for d in a.values())
+            out.append(f"- **Conflict model** `{sensitivity_config.conflicts}` (scenario A): {100 * coll / max(1, ok):.0f} % "
+                       f"of CUA plans collide, mean gain {gg:.2f} % — a wider conflict graph catches more of the "
+                       f"interference that the `all` evaluation charges.")
+    for s in scen:
+        sub = summary[s]
+        spread = [(d["var_gain_min"]["mean"], d["var_gain_max"]["mean"]) for d in sub.values()
+                  if d["var_gain_min"]["mean"] is not None]
+        if spread:
+            out.append(f"- **Tie-break, scenario {s}.** Over the equally short MP-CUA plans (route reversals) the mean "
+                       f"gain ranges from {np.mean([a for a, _ in spread]):.2f} % (the CUA variant with the "
+                       f"highest rate) to {np.mean([b for _, b in spread]):.2f} % (the lowest), averaged over n: of the same order as the "
+                       f"gain itself, so which optimal CUA plan a solver returns matters as much as collision "
+                       f"awareness does at these settings.")
+    if "A" in summary:
+        sub = summary["A"]
+        p = PAPER["A"]["travel_cua"]
+        common = [n for n in sorted(sub) if n in p]
+        if common:
+            diff = [sub[n]["travel_cua"]["mean"] - p[n] for n in common]
+            out.append(f"- **Travel time, scenario A.** Ours − paper: "
+                       f"{', '.join(f'{x:+.2f} s' for x in diff)} (n = {', '.join(map(str, common))}). "
+                       + (f"Growth from n = {common[0]} to {common[-1]}: ours {sub[common[-1]]['travel_cua']['mean'] - sub[common[0]]['travel_cua']['mean']:.2f} s, "
+                          f"paper {p[common[-1]] - p[common[0]]:.2f} s. " if len(common) > 1 else "")
+                       + "Same model, same geometry as far as the paper states it; the paper publishes neither "
+                       "its instances nor its seeds, and the remaining offset is not explained by anything we can "
+                       "measure here.")
+    if "A" in summary and "B" in summary:
+        if "A" in geo and "B" in geo:
+            ns = [n for n in sorted(summary["B"]) if n in summary["A"]]
+            ratio = np.mean([summary["B"][n]["travel_cua"]["mean"] / summary["A"][n]["travel_cua"]["mean"] for n in ns])
+            pr = [PAPER["B"]["travel_cua"][n] / PAPER["A"]["travel_cua"][n] for n in ns if n in PAPER["B"]["travel_cua"]]
+            out.append(f"- **Travel time, scenario B.** Our B nodes lie on average {geo['B']['depot_m']:.1f} m from the "
+                       f"depot against {geo['A']['depot_m']:.1f} m in A (nearest neighbour {geo['B']['nearest_m']:.1f} m "
+                       f"vs {geo['A']['nearest_m']:.1f} m): uniform over three cells covers three times the area of "
+                       f"the collision hexagon. Our B/A travel ratio is {ratio:.2f}; the paper's is "
+                       f"{', '.join(f'{x:.2f}' for x in pr)} (n = {', '.join(map(str, ns))}), 1.00 for n = 12 and 14 "
+                       f"because its Table III repeats Table II there. The paper's B appears to use a smaller or more "
+                       f"central area than 'uniform over all cells' (SPEC §3); its Table III is not reproducible "
+                       f"from the text.")
+            nb = np.mean([summary["B"][n]["n_conflicts"]["mean"] for n in ns])
+            na = np.mean([summary["A"][n]["n_conflicts"]["mean"] for n in ns])
+            out.append(f"- **Gain, scenario B vs A.** Ours has {nb:.1f} conflict pairs per B instance against {na:.1f} "
+                       f"in A (most B nodes lie outside the collision area), so B gains less; the paper's B gains "
+                       f"equal its A gains at n = 12 and 14 to the digit (copied, like its Table III).")
+    for s in scen:
+        pr = PAPER.get(s, {}).get("cua_range_mbps")
+        if pr:
+            nf_hi = _nf_to_match(summary, s, config.noise_figure_db, pr[1])
+            nf_lo = _nf_to_match(summary, s, config.noise_figure_db, pr[0])
+            cu = np.mean([d["rate_cua"]["mean"] for d in summary[s].values() if d["rate_cua"]["mean"] is not None])
+            out.append(f"- **Rate level, scenario {s}.** Our mean MP-CUA rate is {cu:.0f} Mbps at a "
+                       f"{config.noise_figure_db:g} dB noise figure, above the paper's {pr[0]:.0f}–{pr[1]:.0f} Mbps. "
+                       "The same plans and draws land in the paper's range at a noise figure of "
+                       f"{_f(nf_hi, 1, ' dB')} (upper end) to {_f(nf_lo, 1, ' dB')} (lower end), a usual "
+                       "receiver noise figure, which the paper does not state; the Nakagami m is also unstated (ours 3/2). "
+                       "The gain in percent hardly moves with the noise figure (table below).")
+    return out
