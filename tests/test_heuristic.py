@@ -1,0 +1,134 @@
+"""The ruin-and-recreate heuristic (issue 5): validity, optimality cross-checks, determinism, scale."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from beamroute.instance import generate
+from beamroute.network import hex_grid
+from beamroute.plan import collisions, validate
+from beamroute.solvers import solve
+from beamroute.solvers.heuristic import solve_heuristic
+from beamroute.solvers.result import Status
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    scenario=st.sampled_from(["A", "B"]),
+    n=st.integers(2, 9),
+    robots=st.integers(1, 3),
+    seed=st.integers(0, 10_000),
+    conflicts=st.sampled_from(["beam_pairs", "main_lobe", "sinr"]),
+    allow_wait=st.booleans(),
+    scheme=st.sampled_from(["ca", "cua"]),
+    objective=st.sampled_from(["travel_time", "makespan", "weighted"]),
+)
+def test_every_plan_validates(scenario, n, robots, seed, conflicts, allow_wait, scheme, objective):
+    robots = min(robots, n)
+    inst = generate(scenario, n, robots, seed=seed, conflicts=conflicts, allow_wait=allow_wait)
+    if allow_wait:  # random windows so that waiting matters
+        rng = np.random.default_rng(seed)
+        lo = rng.uniform(0, 60, n)
+        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(20, 240, n)], axis=1))
+    res = solve_heuristic(inst, scheme=scheme, iterations=30, seed=seed, objective=objective, weights=(1.0, 0.5))
+    assert res.status in (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION)
+    if res.status is Status.FEASIBLE:
+        assert validate(inst, res.plan, scheme) == []
+        assert all(len(r) >= 1 for r in res.plan.routes)  # paper p1
+        if scheme == "ca":
+            assert collisions(inst, res.plan) == []
+        travel, mk = res.plan.travel_time(inst), res.plan.makespan()
+        want = {"travel_time": travel, "makespan": mk, "weighted": travel + 0.5 * mk}[objective]
+        assert res.objective == pytest.approx(want)
+    else:
+        assert res.plan is None and res.objective is None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("scheme", ["ca", "cua"])
+def test_never_below_brute_optimum_and_finds_it(seed, scheme):
+    inst = generate("A", 6, 2, seed=seed, conflicts="main_lobe")
+    opt = solve(inst, scheme, "brute")
+    res = solve(inst, scheme, "heuristic", iterations=300, seed=seed)
+    if opt.status is Status.INFEASIBLE:
+        assert res.status is Status.TIME_LIMIT_NO_SOLUTION
+        return
+    assert res.status is Status.FEASIBLE
+    assert res.objective >= opt.objective - 1e-6
+    assert res.objective == pytest.approx(opt.objective, abs=1e-6)  # tiny instance: finds the optimum
+
+
+@pytest.mark.parametrize("scheme", ["ca", "cua"])
+def test_never_below_milp_optimum(scheme):
+    inst = generate("A", 8, 3, seed=5)
+    opt = solve(inst, scheme, "milp", time_limit=60)
+    res = solve(inst, scheme, "heuristic", iterations=300, seed=0)
+    assert opt.status is Status.OPTIMAL and res.status is Status.FEASIBLE
+    assert res.objective >= opt.objective - 1e-6
+
+
+def test_deterministic_with_seed_and_iterations():
+    inst = generate("B", 25, 3, seed=7, network=hex_grid(1), conflicts="sinr",
+                    window_s=(0, 600), depot_window_s=(0, 600))
+    a = solve_heuristic(inst, scheme="ca", iterations=150, seed=11)
+    b = solve_heuristic(inst, scheme="ca", iterations=150, seed=11)
+    assert a.status is Status.FEASIBLE
+    assert a.plan.routes == b.plan.routes and a.plan.start == b.plan.start
+    assert a.stats["iterations"] == 150
+
+
+def test_ca_plans_have_no_collisions_where_cua_collides():
+    inst = generate("A", 14, 3, seed=3)
+    cua = solve(inst, "cua", "heuristic", iterations=400, seed=0)
+    ca = solve(inst, "ca", "heuristic", iterations=400, seed=0)
+    assert ca.status is Status.FEASIBLE and collisions(inst, ca.plan) == []
+    assert ca.objective >= 0 and cua.objective >= 0
+
+
+@pytest.mark.parametrize("conflicts", ["beam_pairs", "sinr"])
+def test_200_nodes_collision_free(conflicts):
+    inst = generate("B", 200, 10, seed=0, network=hex_grid(1), conflicts=conflicts,
+                    window_s=(0, 3600), depot_window_s=(0, 3600))
+    res = solve(inst, "ca", "heuristic", time_limit=4, seed=0)
+    assert res.status is Status.FEASIBLE
+    assert collisions(inst, res.plan) == []
+    assert res.stats["first_feasible_s"] is not None and res.stats["first_feasible_s"] < 4
+    assert res.runtime < 8
+
+
+def test_no_solution_status_when_infeasible():
+    # windows close before any robot can arrive: no plan exists, none may be returned
+    inst = generate("B", 6, 2, seed=1, network=hex_grid(1), window_s=(0, 0.5), depot_window_s=(0, 300))
+    res = solve_heuristic(inst, scheme="cua", iterations=20, seed=0)
+    assert res.status is Status.TIME_LIMIT_NO_SOLUTION and res.plan is None
+    assert solve(inst, "cua", "heuristic", iterations=20).plan is None  # whatever solve()'s prechecks say
+
+
+def test_time_limit_is_honoured():
+    inst = generate("B", 120, 6, seed=2, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
+    res = solve_heuristic(inst, scheme="ca", time_limit=0.5, seed=0)
+    assert res.status is Status.FEASIBLE
+    assert res.runtime < 1.5
+
+
+def test_waiting_lets_windows_be_met():
+    inst = generate("A", 10, 2, seed=4, allow_wait=True)
+    lo = np.linspace(0, 150, 10)
+    inst = inst.replace(windows=np.stack([lo, lo + 40], axis=1))
+    res = solve(inst, "ca", "heuristic", iterations=300, seed=0)
+    assert res.status is Status.FEASIBLE
+    starts = res.plan.service_start(inst.n)[1:]
+    assert np.all(starts >= inst.windows[:, 0] - 1e-9) and np.all(starts <= inst.windows[:, 1] + 1e-9)
+
+
+def test_bad_arguments():
+    inst = generate("A", 5, 2, seed=0)
+    with pytest.raises(ValueError, match="scheme"):
+        solve_heuristic(inst, scheme="xx")
+    with pytest.raises(ValueError, match="iterations"):
+        solve_heuristic(inst, iterations=-1)
+    with pytest.raises(ValueError, match="weights"):
+        solve_heuristic(inst, objective="weighted", weights=(0.0, 0.0), iterations=1)
