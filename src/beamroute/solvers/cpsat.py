@@ -86,6 +86,8 @@ COST_SCALE = 1e6
 TIME_SCALE = 1e6
 #: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
 OPTIMAL_REL_GAP = 1e-6
+#: with ``lazy="auto"``, up to this many pairs that can collide enter the model at once.
+EAGER_MAX_PAIRS = 24
 #: integer units within which a scaled value counts as exact (1e-12 s at TIME_SCALE 1e6).
 SNAP = 1e-6
 #: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
@@ -528,7 +530,8 @@ def solve_cpsat(
     threads: int = 1,
     objective: str = "travel_time",
     weights: tuple[float, float] = (1.0, 0.0),
-    lazy: bool = True,
+    lazy: bool | str = "auto",
+    lb_tree_search: bool = True,
     routing_first: bool = True,
     reversal: bool = True,
     repair: bool = True,
@@ -548,7 +551,11 @@ def solve_cpsat(
         threads: CP-SAT ``num_workers``.
         objective: ``travel_time`` (seconds, paper), ``makespan`` (seconds) or ``weighted``
             (``weights=(a, b)`` → ``a·travel + b·makespan``).
-        lazy: add collision pairs only when violated (cut loop); ``False``: all at once.
+        lazy: add collision pairs only when violated (cut loop); ``False``: all at once
+            (after the routing round); ``"auto"``: all at once if at most
+            :data:`EAGER_MAX_PAIRS` pairs can collide, else lazily.
+        lb_tree_search: CP-SAT's lower-bound tree search in the rounds with times (where the
+            proof, not the incumbent, is the hard part).
         routing_first: for ``travel_time``, solve the time-free routing relaxation first.
         reversal: try every combination of reversed routes of each round's optimum.
         repair: for ``travel_time``, search the reversals and single-node relocations of a
@@ -576,10 +583,18 @@ def solve_cpsat(
     if objective == "weighted" and (a_w < 0 or b_w < 0 or a_w + b_w <= 0 or not all(map(math.isfinite, (a_w, b_w)))):
         raise ValueError(f"solve_cpsat: weights must be two finite numbers >= 0, not both 0, got {weights!r}")
 
+    if lazy == "auto":
+        lazy = True  # decided below, once the pairs that can collide are known
+        auto_lazy = True
+    else:
+        auto_lazy = False
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
     d = _prepare(instance, scheme)
     build_time = time.perf_counter() - t_start
+    if auto_lazy:
+        lazy = len(d.pairs) > EAGER_MAX_PAIRS
+    stats_lazy = lazy
     dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
     if len(dead):
         return Result(Status.INFEASIBLE, scheme, SOLVER_NAME, version, None, None, None, 0.0, build_time, None,
@@ -591,7 +606,7 @@ def solve_cpsat(
     best_plan: Plan | None = None
     best_obj = math.inf
     bound = -math.inf
-    stats: dict = {"rounds": 0, "lazy_pairs": 0, "pairs": int(len(d.pairs)), "E_units": d.E,
+    stats: dict = {"rounds": 0, "lazy": stats_lazy, "lazy_pairs": 0, "pairs": int(len(d.pairs)), "E_units": d.E,
                    "arcs": int(d.arc_ok.sum()), "round_status": []}
     message = ""
     status: Status | None = None
@@ -599,6 +614,7 @@ def solve_cpsat(
     with_time = needs_time
     last_routes = None
     nogoods = 0
+    time_binds = needs_time  # unknown without a routing round: assume the times matter
 
     def consider(plan: Plan) -> bool:
         nonlocal best_plan, best_obj
@@ -631,6 +647,8 @@ def solve_cpsat(
         p.num_workers = int(threads)
         p.random_seed = int(seed)
         p.linearization_level = int(linearization_level)
+        if with_time and lb_tree_search and not time_binds:
+            p.optimize_with_lb_tree_search = True
         for key, val in (cpsat_params or {}).items():
             setattr(p, key, val)
         p.log_search_progress = bool(verbose)
@@ -679,6 +697,9 @@ def solve_cpsat(
                 for alt in variants:
                     bad += collisions(instance, alt, CHECK_TOL)
             if not with_time:
+                # windows or the horizon bind: the incumbent is the hard part (no LB search)
+                time_binds = any(v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
+                stats["time_binds"] = time_binds
                 with_time = True
                 mm = None
                 continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
