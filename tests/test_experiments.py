@@ -22,7 +22,7 @@ from beamroute.experiments import worker as worker_mod
 from beamroute.experiments.config import Task, instance_seed
 from beamroute.experiments.runner import TIMING_COLUMNS, SerialExecutor
 from beamroute.experiments.worker import build_instance, canonical_routes, reversal_variants
-from beamroute.plan import Plan
+from beamroute.plan import Plan, validate
 
 SMALL = dict(runs=2, sizes=(5, 6), solver="brute")
 
@@ -220,3 +220,28 @@ def test_cli_rejects_bad_lists(tmp_path, capsys):
     assert main(["reproduce", "--sizes", "12,x", "--out", str(tmp_path)]) == 2
     assert "comma-separated" in capsys.readouterr().err
     assert main(["reproduce", "--scenarios", "C", "--out", str(tmp_path)]) == 2
+
+
+def test_seeded_tie_break_does_not_depend_on_the_engines_orientation(monkeypatch):
+    """An engine returning every route reversed (an equally optimal plan) changes nothing recorded."""
+    import beamroute.solvers as solvers
+
+    cfg = SweepConfig(runs=1, sizes=(7,), scenarios=("A",), solver="brute")
+    task = Task("A", 7, 0, cfg)
+    ref = worker_mod.run_task(task)
+    real = solvers.solve
+
+    def reversed_solve(inst, scheme, *args, **kwargs):
+        res = real(inst, scheme, *args, **kwargs)
+        flipped = Plan.from_routes(inst, [tuple(reversed(r)) for r in res.plan.routes][::-1])
+        if scheme == "ca" and validate(inst, flipped, "ca"):
+            flipped = res.plan  # reversing would collide: an engine could not return it
+        return res.with_(plan=flipped)
+
+    monkeypatch.setattr(solvers, "solve", reversed_solve)
+    other = worker_mod.run_task(task)
+    for scheme in ("cua", "ca"):
+        assert other["schemes"][scheme]["routes"] == ref["schemes"][scheme]["routes"]
+        assert other["schemes"][scheme]["rate_all_mbps"] == ref["schemes"][scheme]["rate_all_mbps"]
+        assert other["tie_break"][scheme]["chosen_mask"] == ref["tie_break"][scheme]["chosen_mask"]
+    assert ref["schemes"]["ca"]["collisions"] == 0

@@ -342,15 +342,20 @@ def build_report(
         L.append(f"![gain {s}]({figure_dir}/gain_{s}.png)\n\n*Per-run gain, scenario {s}.*\n")
 
     # ------------------------------------------------------------- tie-break
-    L.append("## The MP-CUA tie-break: equally short plans, different collisions\n")
+    L.append("## The tie-break: equally short plans, different collisions\n")
     L.append("Reversing a route keeps its length but moves every arrival time, so an MP-CUA optimum comes with "
              "2^K reversal variants of identical travel time (K = 3: up to 8; one-node routes have no distinct "
              "reverse). With continuous random positions other exact ties have probability zero, so these are "
              "the equally optimal CUA plans. The rule used here: the variants in canonical order (every route "
              "oriented to start at its smaller end node, routes sorted, bit k of the mask reverses route k), one "
              "picked uniformly with the task's tie-break seed `SeedSequence(master, spawn_key=(scenario, n, run, 2))`; "
-             "the CSV records the chosen mask (`cua_variant_mask`), the engine's own (`solver_variant_mask`) and "
-             "the spread over all variants.\n")
+             "the CSV records the chosen mask (`variant_mask`), the engine's own (`solver_variant_mask`), the "
+             "number of variants (`variants`) and the spread over all of them. The same rule (the next draw of the "
+             "same generator) picks among the collision-free reversal variants of the MP-CA plan: "
+             f"{sum(1 for r in rows if r['scheme'] == 'ca' and (r.get('variants') or 0) > 1)} of "
+             f"{sum(1 for r in rows if r['scheme'] == 'ca' and r.get('state') == 'done')} MP-CA optima have more than "
+             "one. With both picks seeded, the plans evaluated depend on the seeds only, not on which of the "
+             "equally optimal plans an engine returns.\n")
     L.append("| scenario | n | CUA collisions: mean of min / mean / max over variants | gain: mean of min / mean / max over variants | gain with the seeded pick |")
     L.append("|---|---:|---|---|---:|")
     for s in scen:

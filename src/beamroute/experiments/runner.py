@@ -380,7 +380,7 @@ def _nf_columns(records: Iterable[Record]) -> list[str]:
 CSV_COLUMNS = [
     "scenario", "n", "run", "scheme", "state", "status", "solver", "objective_s", "bound_s", "gap",
     "runtime_s", "travel_s", "collisions", "rate_all_mbps", "rate_paired_mbps", "valid", "n_conflicts",
-    "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "cua_variant_mask",
+    "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "variant_mask",
     "solver_variant_mask", "variants", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
     "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
     "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key",
@@ -432,10 +432,10 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
                 "conflicts": inp.get("conflicts"), "master_seed": inp.get("master_seed"),
                 "instance_spawn_key": "/".join(map(str, seeds.get("instance_spawn_key", []))),
                 "channel_spawn_key": "/".join(map(str, seeds.get("channel_spawn_key", []))),
-                "tie_break": tb.get("rule") if scheme == "cua" else "",
-                "cua_variant_mask": tb.get("chosen_mask") if scheme == "cua" else None,
-                "solver_variant_mask": tb.get("solver_mask") if scheme == "cua" else None,
-                "variants": tb.get("variants") if scheme == "cua" else None,
+                "tie_break": tb.get("rule"),
+                "variant_mask": tb.get(scheme, {}).get("chosen_mask"),
+                "solver_variant_mask": tb.get(scheme, {}).get("solver_mask"),
+                "variants": tb.get(scheme, {}).get("variants"),
                 "routes": _routes_text(s.get("routes")),
                 "collision_pairs": " ".join(f"{a}-{b}" for a, b in s.get("collision_pairs", [])),
                 "task_wall_s": rec.get("task_wall_s"),
@@ -464,7 +464,7 @@ def write_csv(path: str | Path, rows: list[dict[str, str]]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "cua_variant_mask", "solver_variant_mask", "variants"}
+_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "variant_mask", "solver_variant_mask", "variants"}
 _STR = {"scenario", "scheme", "state", "status", "solver", "conflicts", "instance_spawn_key", "channel_spawn_key",
         "tie_break", "routes", "collision_pairs", "error", "task_key"}
 

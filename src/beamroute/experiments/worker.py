@@ -7,13 +7,14 @@ What a task does (SPEC §7, issue #3):
 
 1. generate the instance of (scenario, n, run) from its derived seed;
 2. solve MP-CUA and MP-CA on it (one thread, fixed solver seed: deterministic);
-3. **tie-break of MP-CUA** (``tie_break="seeded"``): reversing a route keeps its length but
-   moves every arrival time, so the 2^K reversal variants of the CUA plan are all optimal
-   and differ in their collisions. They are put in a canonical order (each route in the
-   orientation that starts at its smaller end, routes sorted), and one is chosen uniformly
-   with the task's tie-break seed — so the chosen CUA plan does not depend on which
-   orientation an engine happens to return. The chosen index and the collisions and gains
-   of *every* variant are recorded;
+3. **tie-break** (``tie_break="seeded"``): reversing a route keeps its length but moves every
+   arrival time, so the 2^K reversal variants of the CUA plan are all optimal and differ in
+   their collisions. They are put in a canonical order (each route in the orientation that
+   starts at its smaller end, routes sorted), and one is chosen uniformly with the task's
+   tie-break seed — so the chosen CUA plan does not depend on which orientation an engine
+   happens to return. The collisions and gains of *every* CUA variant are recorded. The same
+   rule (next draw of the same generator) picks among the collision-free reversal variants of
+   the MP-CA plan, which are equally optimal MP-CA plans;
 4. draw the channel once (common random numbers) and evaluate both plans, and every CUA
    variant, under both interference modes (``all``, ``paired_only``), and the two headline
    plans also at the extra noise figures (same plans, same draw).
@@ -68,6 +69,19 @@ def reversal_variants(routes) -> list[tuple[int, list[tuple[int, ...]]]]:
     for bits in range(2 ** len(flippable)):
         mask = sum(1 << flippable[q] for q in range(len(flippable)) if bits >> q & 1)
         out.append((mask, [tuple(reversed(r)) if mask >> k & 1 else r for k, r in enumerate(canon)]))
+    return out
+
+
+def _variants(instance, plan, scheme: str):
+    """The reversal variants of ``plan`` that are valid for ``scheme`` (for ``ca``: collision-free),
+    as ``(mask, Plan)``; all have the plan's travel time."""
+    from ..plan import Plan, validate
+
+    out = []
+    for mask, routes in reversal_variants(plan.routes):
+        p = Plan.from_routes(instance, routes)
+        if not validate(instance, p, scheme):
+            out.append((mask, p))
     return out
 
 
@@ -138,25 +152,25 @@ def _solve_task(task: Task) -> dict[str, Any]:
     for scheme in ("cua", "ca"):
         results[scheme] = solve(inst, scheme, cfg.solver, time_limit=cfg.time_limit, seed=cfg.solver_seed, threads=1)
 
-    # --- tie-break among the equally short MP-CUA plans (route reversals)
-    cua_plan = results["cua"].plan
-    variants: list[tuple[int, Any]] = []
-    chosen = None
-    if cua_plan is not None:
-        for mask, routes in reversal_variants(cua_plan.routes):
-            p = Plan.from_routes(inst, routes)
-            if not validate(inst, p, "cua"):
-                variants.append((mask, p))
-        solver_mask = _mask_of(cua_plan.routes, reversal_variants(cua_plan.routes))
-        rng = np.random.default_rng(tie_break_seed(cfg.master_seed, task.scenario, task.n, task.run))
-        pick = int(rng.integers(len(variants))) if variants else None
+    # --- tie-break among equally optimal plans (route reversals), one seeded rule for both schemes
+    rng = np.random.default_rng(tie_break_seed(cfg.master_seed, task.scenario, task.n, task.run))
+    rec["tie_break"] = {"rule": cfg.tie_break}
+    plans: dict[str, Any] = {}
+    variants: list[tuple[int, Any]] = []  # the CUA variants, evaluated below
+    for scheme in ("cua", "ca"):
+        plan = results[scheme].plan
+        plans[scheme] = plan
+        if plan is None:
+            continue
+        options = _variants(inst, plan, scheme)
+        solver_mask = _mask_of(plan.routes, reversal_variants(plan.routes))
+        pick = int(rng.integers(len(options))) if options else None
+        chosen_mask = solver_mask
         if cfg.tie_break == "seeded" and pick is not None:
-            chosen_mask, chosen = variants[pick]
-        else:
-            chosen_mask, chosen = solver_mask, cua_plan
-        rec["tie_break"] = {"rule": cfg.tie_break, "chosen_mask": chosen_mask, "solver_mask": solver_mask,
-                            "variants": len(variants)}
-    plans = {"cua": chosen, "ca": results["ca"].plan}
+            chosen_mask, plans[scheme] = options[pick]
+        rec["tie_break"][scheme] = {"chosen_mask": chosen_mask, "solver_mask": solver_mask, "variants": len(options)}
+        if scheme == "cua":
+            variants = options
 
     params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db)
     draw = channel_for(inst, params, np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
