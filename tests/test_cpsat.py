@@ -126,6 +126,20 @@ def test_hand_checked_touching_intervals():
         assert r.status is Status.OPTIMAL and r.objective == pytest.approx(14.0), eng
 
 
+def test_nearly_coincident_conflict_pair():
+    # 1e-7 m apart: durations are not whole µs (so the conservative margin is on) and the
+    # margin is larger than the travel between them; serving them back to back is still fine
+    # (MP-CA optimum: 1 and 2 back to back on one robot, 26 s; without that, 32 s)
+    inst = line_instance([3.0, 3.0 + 1e-7, -10.0], robots=2, service=1.0, pairs=[(1, 2)])
+    mi = solve(inst, "ca", "milp")
+    for opts in ({}, {"routing_first": False}):  # the second has the pair in the time model
+        cp = solve(inst, "ca", "cpsat", **opts)
+        assert cp.stats["E_units"] > 0
+        _check(inst, cp, "ca")
+        _same(cp, mi)
+        assert cp.objective == pytest.approx(26.0)
+
+
 def test_infeasible_window_is_infeasible():
     inst = generate("A", 8, 2, seed=3)
     w = inst.windows.copy()

@@ -23,20 +23,34 @@ Design (each part measured to pay; see ``benchmarks/README.md``)
 * **Route reversal.** Reversing a route keeps its travel time (and under no-wait its
   duration) and changes only its times; so for every round's optimum all ``2^K`` reversal
   combinations are tried, and any valid one is optimal for the round's bound.
-* **Lazy collisions.** No-wait means the routes fix every time, so conflict pairs enter the
-  model only when a round's optimum violates them (a cut loop). Each round is a relaxation of
-  the full problem, so its bound is a valid bound; the loop stops when a round's optimum
-  (or a reversal of it) is valid. Round 1 on adds integer start times ``τ_i`` (below) and the
-  windows/return constraints; collision pairs are added as
-  ``b → τ_i + w_i ≤ τ_j``, ``¬b → τ_j + w_j ≤ τ_i`` (paper col2–col3 without big-M).
+* **Repair heuristic (warm start).** If no reversal is valid, the reversals × single-node
+  relocations of the round's optimum are sorted by travel-time increase and checked exactly
+  in that order (a few ms); the first valid one is the cheapest valid neighbour. It becomes the
+  incumbent and the next round's hint, and if its cost equals the round's bound it is
+  optimal without another round. (Without it, finding any collision-free plan was the slow
+  part of a round: ~10 s at n = 30 for one seed.)
+* **Collision cuts.** No-wait means the routes fix every time, so conflict pairs can enter the
+  model only when a round's optimum (or one of its reversals) violates them: a cut loop.
+  Each round is a relaxation of the full problem, so its bound is valid; the loop stops when
+  a round's optimum, a reversal or the repair is valid at the bound. From round 1 on the
+  model has integer start times ``τ_i`` (below) with the windows and the return
+  constraint, and each pair is ``z → τ_i + w_i ≤ τ_j``, ``¬z → τ_j + w_j ≤ τ_i`` (col2–col3,
+  no big-M). ``lazy="auto"`` puts all pairs that can collide in at once when there are at
+  most :data:`EAGER_MAX_PAIRS` (n ≈ 18: one time round instead of two or three), else lazily
+  (n ≥ 30: 1–8 of 30–100 pairs are ever needed).
+* **LB tree search** (CP-SAT ``optimize_with_lb_tree_search``) in the rounds with times when
+  only collisions bind: there the LP bound is right at once and the proof is the hard part
+  (halves the worst n = 30 case). Not when the horizon binds (n = 50): there it finds no plan.
 * **Tight bounds.** Earliest/latest start per node by a shortest-path fixpoint over
   ``w_i + T_ij`` (with windows), arcs that cannot be on any feasible route removed, and
-  conflict pairs whose possible service intervals cannot meet, or that lie on one route,
-  never enter.
-* **Warm start.** Each round is hinted with the best valid plan known (from an earlier
-  round or a reversal), else with the previous round's solution.
+  conflict pairs whose possible service intervals cannot meet never enter.
 * ``linearization_level=2`` makes CP-SAT add its circuit (subtour) cuts to the LP; with a
-  single worker the default level adds none, and the engine is ~10–100× slower.
+  single worker the default level adds none, and the engine is ~10–100× slower (n = 30:
+  0.06 s instead of 0.24–5 s for the routing round).
+
+Tried and dropped: one robot index per route with ``AddCircuit`` per robot and a linear
+duration row per robot (weaker and slower at n = 50), CP-SAT's ``interleave_search`` on one
+worker (slower), and ``≥`` instead of ``=`` for the no-wait times (no better at n = 50).
 
 Integer scaling (CP-SAT needs integers), and why it never lies
 ---------------------------------------------------------------
@@ -47,17 +61,21 @@ CP-SAT bound minus that, in true seconds, and ``objective`` is the plan's exact 
 time. Times are integers in units of ``1/TIME_SCALE`` s.
 
 * No-wait: ``τ_j = τ_i + round((w_i + T_ij)·TIME_SCALE)``, so ``|τ_j − TIME_SCALE·t_j| ≤ E``
-  with ``E = (n + 1)·δ + 1``. Every time constraint that can bind is tightened by ``E``
-  (``2E`` for collisions): an integer-feasible plan is exactly feasible in real seconds.
-* Waiting: durations rounded *up*, windows rounded inwards, the returned start times are
-  ``τ/TIME_SCALE``: again integer-feasible ⇒ exactly feasible.
+  with ``E = ⌈(n + 1)·δ⌉ + 1`` units (δ ≤ 0.5 the largest rounding error; ``E = 0`` when every
+  duration is a whole number of units, e.g. hand-made instances with round numbers, so
+  touching service intervals stay allowed). Every time constraint that can bind is tightened
+  by ``E`` (``2E`` for collisions, except between a node and its direct successor, which
+  never overlap): an integer-feasible plan is exactly feasible in real seconds.
+* Waiting: durations rounded *up* (values within :data:`SNAP` of an integer snap to it),
+  windows rounded inwards, the returned start times are ``τ/TIME_SCALE``: again
+  integer-feasible ⇒ exactly feasible.
 
 So a returned plan is always valid (it is also re-checked here with 1e-9 s tolerance; a
 failing plan would be excluded by a no-good cut and the round repeated). The optimality
 proof holds for the problem whose time constraints are tightened by at most
-``2E/TIME_SCALE`` seconds (≈ 1e-6 s at n = 50): it can differ from the real optimum only if
-a better plan has a constraint slack below that, which the MILP with its 1e-9 tolerances
-cannot resolve either.
+``2E/TIME_SCALE`` seconds (2E = 20–54 µs for generated instances with n = 18–50; 0 for
+exact data): it can differ from the real optimum only if a better plan has a time slack
+below that. ``bound`` is always a valid bound of the *tightened* problem.
 
 Status: one table, :data:`CPSAT_STATUS`, maps each CP-SAT status of a round to ours. The
 engine returns ``optimal`` only if the last round was proven optimal *and* its plan (or a
@@ -333,8 +351,16 @@ def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:
     m, tau = mm.model, mm.tau
     z = m.NewBoolVar(f"z{i}_{j}")
     margin = 2 * d.E
-    m.Add(tau[i] + int(d.W[i]) + margin <= tau[j]).OnlyEnforceIf(z)
-    m.Add(tau[j] + int(d.W[j]) + margin <= tau[i]).OnlyEnforceIf(z.Not())
+    first = [z]
+    second = [z.Not()]
+    # a direct successor never overlaps (exact no-wait times); only if the rounded duration is
+    # within the margin (nodes almost on top of each other) must the margin not forbid the arc
+    if margin and (i, j) in mm.x and d.D[i, j] - d.W[i] < margin:
+        first.append(mm.x[i, j].Not())
+    if margin and (j, i) in mm.x and d.D[j, i] - d.W[j] < margin:
+        second.append(mm.x[j, i].Not())
+    m.Add(tau[i] + int(d.W[i]) + margin <= tau[j]).OnlyEnforceIf(first)
+    m.Add(tau[j] + int(d.W[j]) + margin <= tau[i]).OnlyEnforceIf(second)
 
 
 # ------------------------------------------------------------------ helpers
