@@ -209,12 +209,15 @@ def _colliding(pi, pj, tstart, rob, w, out):
 
 @njit(cache=True)
 def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise):
+                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
     Each position is skipped with probability ``blink`` (SISR's blinks), except that the
     first position evaluated never is; ``noise`` adds a uniform [0, noise) term to the cost of
-    each position (Ropke–Pisinger noise). Both leave the pruning valid (noise is non-negative)."""
+    each position (Ropke–Pisinger noise). Both leave the pruning valid (noise is non-negative).
+    At most ``max_eval`` positions get the full cascade evaluation (in travel-delta order):
+    exact when the solution is feasible (pruning stops far earlier), a cap on the work when
+    it is not and the pruning bound is loose."""
     K = R.shape[0]
     c = 0
     for k in range(K):
@@ -231,7 +234,10 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
     best = np.inf
     bk, bp = -1, -1
     btw, bov = 0.0, 0.0
+    n_eval = 0
     for idx in range(c):
+        if n_eval >= max_eval and bk >= 0:
+            break
         i = order[idx]
         base = a * dtr[i]
         if base - reduc >= best:
@@ -259,6 +265,7 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
             cost += noise * np.random.random()
         if cost - reduc >= best:
             continue
+        n_eval += 1
         pu = v
         absorbed = False
         for q in range(p, m):
@@ -488,6 +495,8 @@ class _Search:
         self.touched: set[int] = set()
         self.blink = 0.0
         self.noise = 0.0
+        self.max_eval = 64
+        self.deadline = math.inf
         # relatedness scale for Shaw removal: distance and window differences
         self.tmax = max(float(self.T.max()), 1e-9)
         self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.l[1:n + 1])), 1e-9)
@@ -550,7 +559,7 @@ class _Search:
         k, p, _, _, dov = _best_insert(
             v, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait, self.end,
             self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b, self.alpha, self.beta,
-            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise)
+            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval)
         m = int(self.rlen[k])
         self.R[k, p + 1:m + 1] = self.R[k, p:m].copy()
         self.R[k, p] = v
@@ -710,8 +719,9 @@ class _Search:
             self.apply(k)
         self.ov = 0.0
 
-    def construct_spread(self) -> None:
-        """Farthest-point seeds (far from the depot and each other), then far-first insertion."""
+    def construct_spread(self, check_time: bool = True) -> bool:
+        """Farthest-point seeds (far from the depot and each other), then far-first insertion.
+        Returns False if it was abandoned at ``self.deadline``."""
         n, K = self.n, self.K
         dmin = self.T[0, 1:n + 1].copy()
         seeds: list[int] = []
@@ -725,58 +735,97 @@ class _Search:
         self.ov = self.total_overlap()
         rest = np.setdiff1d(np.arange(1, n + 1), seeds)
         rest = rest[np.argsort(-self.T[0, rest], kind="stable")]
-        for v in rest.tolist():
+        for q, v in enumerate(rest.tolist()):
+            if check_time and q % 16 == 0 and time.perf_counter() > self.deadline:
+                return False
             self.insert(v)
         for k in range(K):
             self.two_opt(k)
+        return True
 
     def construct_chain(self) -> None:
-        """K − 1 robots serve one node each near the depot (mutually collision-free where
-        possible); the last robot chains the rest in nearest-neighbour order (then 2-opt).
-        Travel-optimal when the horizon is long, and free of collisions between robots except
-        at the very start — the structure that dense conflict graphs (``sinr``) need."""
+        """K − 1 robots serve one node each near the depot; the last robot chains the rest in
+        nearest-neighbour order (then 2-opt). Travel-optimal when the horizon is long, and free
+        of collisions between robots except at the very start — the structure that dense
+        conflict graphs (``sinr``) need. The singletons are picked greedily (nearest first)
+        so that no two of them collide, and while they are being served the chain takes the
+        nearest node that collides with none of them."""
         n, K = self.n, self.K
-        near = np.argsort(self.T[0, 1:n + 1], kind="stable") + 1
-        cand = near[: min(n, 4 * K + 4)].tolist()
-        beta = max(self.beta, 100.0)
-        for k in range(K - 1):
-            best = None
-            for v in cand:
-                self.R[k, 0] = v
-                _, travel, tw = _eval_route(self.R[k], 1, self.T, self.w, self.e, self.l, self.e0, self.l0,
-                                            self.wait, self.end, self.buf)
-                cost = self.a * travel + self.alpha * tw
-                if self.has_conf:
-                    cost += beta * _node_cross(v, self.buf[0], k, self.tstart, self.rob, self.w, self.cptr, self.cidx)
-                if best is None or cost < best[0]:
-                    best = (cost, v)
-            cand.remove(best[1])
-            self.set_route(k, [best[1]])
+        w = self.w
+        near = (np.argsort(self.T[0, 1:n + 1], kind="stable") + 1).tolist()
+        single_t: dict[int, float] = {}
+        for v in near[: min(n, 10 * K + 10)] if K > 1 else []:
+            self.R[0, 0] = v
+            _eval_route(self.R[0], 1, self.T, w, self.e, self.l, self.e0, self.l0, self.wait, self.end, self.buf)
+            single_t[v] = float(self.buf[0])
+        nbset = lambda v: set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())  # noqa: E731
+
+        def clash(v: int, tv: float, others) -> bool:
+            for u, tu, nb in others:
+                if v in nb and min(tv + w[v], tu + w[u]) - max(tv, tu) > _EPS:
+                    return True
+            return False
+
+        chosen: list[tuple[int, float, set]] = []
+        for v, tv in single_t.items():
+            if len(chosen) == K - 1:
+                break
+            if not clash(v, tv, chosen):
+                chosen.append((v, tv, nbset(v)))
+        for v in near:  # not enough collision-free candidates: the nearest ones
+            if len(chosen) >= K - 1:
+                break
+            if all(v != u for u, _, _ in chosen):
+                chosen.append((v, single_t.get(v, 0.0), set()))
+        singles = [u for u, _, _ in chosen]
+        busy_until = max([tu + w[u] for u, tu, _ in chosen], default=-np.inf)
         left = np.ones(n + 2, dtype=bool)
         left[0] = left[n + 1] = False
-        left[self.R[np.arange(K - 1), 0]] = False
-        chain, u = [], 0
-        for _ in range(int(left.sum())):
+        left[singles] = False
+        chain, u, t = [], 0, self.e0
+        for _ in range(n - len(singles)):
             d = np.where(left, self.T[u], np.inf)
-            u = int(np.argmin(d))
-            chain.append(u)
-            left[u] = False
+            nxt = int(np.argmin(d))
+            if self.has_conf and t + w[u] < busy_until:
+                for j in np.argsort(d, kind="stable")[:64].tolist():
+                    if not left[j]:
+                        break
+                    tj = t + w[u] + self.T[u, j]
+                    if self.wait:
+                        tj = max(tj, self.e[j])
+                    if not clash(j, tj, chosen):
+                        nxt = j
+                        break
+            t = t + w[u] + self.T[u, nxt]
+            if self.wait:
+                t = max(t, self.e[nxt])
+            chain.append(nxt)
+            left[nxt] = False
+            u = nxt
+        for k, v in enumerate(singles):
+            self.set_route(k, [v])
         self.set_route(K - 1, chain)
         self.ov = self.total_overlap()
         self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4)
 
     def construct(self) -> None:
-        """The cheaper (penalised) of :meth:`construct_spread` and :meth:`construct_chain`."""
-        self.construct_spread()
-        spread = (self.penalised(self.components()), self.snapshot())
+        """:meth:`construct_chain`; if that breaks a window (the horizon is too short for one
+        long route), also :meth:`construct_spread` (abandoned at ``self.deadline``), keeping
+        the cheaper in penalised cost."""
         if self.K >= 1 and self.n > self.K:
-            self.reset()
             self.construct_chain()
-            if self.penalised(self.components()) < spread[0]:
+            comp = self.components()
+            if comp[2] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps
+                return
+            chain = (self.penalised(comp), self.snapshot())
+            self.reset()
+            if self.construct_spread() and self.penalised(self.components()) < chain[0]:
                 return
             self.reset()
-            for k, r in enumerate(spread[1]):
+            for k, r in enumerate(chain[1]):
                 self.set_route(k, r)
+        else:
+            self.construct_spread(check_time=False)
         self.ov = self.total_overlap()
 
 
@@ -851,6 +900,8 @@ def solve_heuristic(
     rng = np.random.default_rng(seed)
     _seed_kernels(int(rng.integers(0, 2**31 - 1)))
     S = _Search(instance, scheme, objective, weights, rng)
+    if time_limit is not None:
+        S.deadline = t_begin + 0.3 * time_limit
     S.construct()
     S.blink = float(blink)
     build_time = time.perf_counter() - t_begin

@@ -1,0 +1,273 @@
+"""Benchmarks for the heuristic engine and scale (issue 5).
+
+Parts (``--parts``, comma-separated):
+
+* ``small``   — n ≤ 30, three cells, K = 3, scenario A: the heuristic at ``--small-time`` s
+  against the proven optimum of the exact engine (cpsat if present, else milp).
+* ``large``   — n = 200 (K = 10, hex_grid(1)) and n = 1000 (K = 30, hex_grid(2)), scenario B,
+  ``beam_pairs`` and ``sinr`` conflicts, windows and depot window ``[0, --horizon]``: time to
+  the first collision-free plan, objective at each budget, peak memory (each run in its own
+  process, ``ru_maxrss``), and OR-Tools routing (pywrapcp, zero-slack time dimension, every
+  robot used, conflicts ignored) at the same budget as the reference.
+* ``solomon`` — C201–C208 with K = 3 and waiting, against the unrounded best-known distance
+  of the ``.sol`` files.
+
+Every run is seeded (``--seed``). Results are printed as Markdown tables and, with
+``--json``, written to a file. Run heavy parts one at a time on a shared machine.
+
+    python benchmarks/heuristic.py --parts small,large,solomon --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from beamroute.instance import generate
+from beamroute.network import hex_grid
+from beamroute.plan import Plan, collisions, validate
+from beamroute.solvers import ENGINES, available_engines, solve
+from beamroute.solvers.heuristic import _warm_up
+
+
+# ---------------------------------------------------------------- OR-Tools reference
+def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
+    """OR-Tools routing on MP-CUA: zero-slack time dimension (no waiting), every robot used."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    n, K = inst.n, inst.robots
+    SC = 1000  # ms
+    T = inst.travel
+    w = inst.all_service
+    win = inst.all_windows
+    # OR-Tools node i = our node i for 0..n (0 is both start and end)
+    cost = np.rint(T[: n + 1, : n + 1] * SC).astype(np.int64)
+    transit = np.rint((w[: n + 1, None] + T[: n + 1, : n + 1]) * SC).astype(np.int64)
+    manager = pywrapcp.RoutingIndexManager(n + 1, K, 0)
+    routing = pywrapcp.RoutingModel(manager)
+    cost_l = cost.tolist()
+    transit_l = transit.tolist()
+
+    def c_cb(i, j):
+        return cost_l[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    def t_cb(i, j):
+        return transit_l[manager.IndexToNode(i)][manager.IndexToNode(j)]
+
+    ci = routing.RegisterTransitCallback(c_cb)
+    routing.SetArcCostEvaluatorOfAllVehicles(ci)
+    ti = routing.RegisterTransitCallback(t_cb)
+    horizon = int(np.ceil(inst.depot_window[1] * SC))
+    routing.AddDimension(ti, 0, horizon, False, "Time")
+    dim = routing.GetDimensionOrDie("Time")
+    e0 = int(round(inst.depot_window[0] * SC))
+    for v in range(K):
+        dim.CumulVar(routing.Start(v)).SetRange(e0, e0)
+        dim.CumulVar(routing.End(v)).SetRange(e0, horizon)
+        routing.solver().Add(routing.NextVar(routing.Start(v)) != routing.End(v))  # every robot used
+    for i in range(1, n + 1):
+        lo, hi = int(np.ceil(win[i, 0] * SC)), int(np.floor(win[i, 1] * SC))
+        dim.CumulVar(manager.NodeToIndex(i)).SetRange(lo, hi)
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    params.time_limit.FromMilliseconds(int(time_limit * 1000))
+    t0 = time.perf_counter()
+    sol = routing.SolveWithParameters(params)
+    rt = time.perf_counter() - t0
+    if sol is None:
+        return {"objective": None, "runtime_s": rt, "valid_cua": False, "collisions": None}
+    routes = []
+    for v in range(K):
+        idx = routing.Start(v)
+        r = []
+        idx = sol.Value(routing.NextVar(idx))
+        while not routing.IsEnd(idx):
+            r.append(manager.IndexToNode(idx))
+            idx = sol.Value(routing.NextVar(idx))
+        routes.append(r)
+    plan = Plan.from_routes(inst, routes)
+    return {"objective": plan.travel_time(inst), "runtime_s": rt, "valid_cua": not validate(inst, plan, "cua"),
+            "collisions": len(collisions(inst, plan))}
+
+
+# ---------------------------------------------------------------- parts
+def exact_engine() -> str:
+    return "cpsat" if "cpsat" in ENGINES and "cpsat" in available_engines() else "milp"
+
+
+def part_small(args) -> list[dict]:
+    eng = exact_engine()
+    rows = []
+    for n in args.small_n:
+        for s in range(args.seeds):
+            inst = generate("A", n, 3, seed=args.seed + s)
+            for scheme in ("cua", "ca"):
+                ex = solve(inst, scheme, eng, time_limit=args.exact_limit, seed=0)
+                he = solve(inst, scheme, "heuristic", time_limit=args.small_time, seed=args.seed + s)
+                gap = None
+                if ex.status.value == "optimal" and he.objective is not None:
+                    gap = (he.objective - ex.objective) / ex.objective
+                rows.append({"n": n, "seed": args.seed + s, "scheme": scheme, "exact_engine": eng,
+                             "exact_status": ex.status.value, "optimum": ex.objective,
+                             "heuristic": he.objective, "heuristic_status": he.status.value, "gap": gap})
+                print(f"small n={n} seed={args.seed + s} {scheme}: opt={ex.objective} heur={he.objective} "
+                      f"gap={gap}", flush=True)
+    return rows
+
+
+def _large_instance(n, K, rings, conflicts, horizon, seed):
+    return generate("B", n, K, seed=seed, network=hex_grid(rings), conflicts=conflicts,
+                    window_s=(0.0, horizon), depot_window_s=(0.0, horizon))
+
+
+def _heur_child(q, n, K, rings, conflicts, horizon, seed, budget, scheme):
+    _warm_up()
+    t0 = time.perf_counter()
+    inst = _large_instance(n, K, rings, conflicts, horizon, seed)
+    t_inst = time.perf_counter() - t0
+    res = solve(inst, scheme, "heuristic", time_limit=budget, seed=seed)
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    q.put({"objective": res.objective, "status": res.status.value, "first_feasible_s": res.stats.get("first_feasible_s"),
+           "iterations": res.stats.get("iterations"), "runtime_s": res.runtime, "instance_build_s": t_inst,
+           "pairs": int(len(inst.conflicts)), "peak_rss_mb": peak_mb,
+           "collisions": None if res.plan is None else len(collisions(inst, res.plan)),
+           "routes": None if res.plan is None else [len(r) for r in res.plan.routes]})
+
+
+def _ort_child(q, n, K, rings, conflicts, horizon, seed, budget):
+    inst = _large_instance(n, K, rings, conflicts, horizon, seed)
+    out = ortools_cua(inst, budget, seed)
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    q.put(out)
+
+
+def _in_child(target, *a):
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=target, args=(q, *a))
+    p.start()
+    out = q.get()
+    p.join()
+    return out
+
+
+def part_large(args) -> list[dict]:
+    rows = []
+    configs = {200: (10, 1), 1000: (30, 2)}
+    for n in args.sizes:
+        K, rings = configs[n]
+        for conflicts in args.conflicts:
+            for budget in args.budgets:
+                for scheme in args.large_schemes:
+                    h = _in_child(_heur_child, n, K, rings, conflicts, args.horizon, args.seed, budget, scheme)
+                    rows.append({"n": n, "K": K, "cells": 1 + 3 * rings * (rings + 1), "conflicts": conflicts,
+                                 "budget_s": budget, "engine": f"heuristic-{scheme}", **h})
+                    print("large", rows[-1], flush=True)
+                if args.ortools:
+                    o = _in_child(_ort_child, n, K, rings, conflicts, args.horizon, args.seed, budget)
+                    rows.append({"n": n, "K": K, "cells": 1 + 3 * rings * (rings + 1), "conflicts": conflicts,
+                                 "budget_s": budget, "engine": "ortools-cua", **o})
+                    print("large", rows[-1], flush=True)
+    return rows
+
+
+def part_solomon(args) -> list[dict]:
+    from beamroute.vrplib_io import read_solomon, read_vrplib_solution
+
+    rows = []
+    d = Path(args.solomon_dir)
+    for name in args.solomon:
+        inst = read_solomon(d / f"{name}.txt", 3, allow_wait=True)
+        bks = read_vrplib_solution(d / f"{name}.sol")
+        bplan = Plan.from_routes(inst, bks["routes"])
+        assert not validate(inst, bplan, "cua")
+        best = bplan.travel_time(inst)
+        res = solve(inst, "cua", "heuristic", time_limit=args.solomon_time, seed=args.seed)
+        t_hit = next((t for t, obj in res.stats["history"] if obj <= best * 1.02), None)
+        rows.append({"instance": name, "best_known": best, "heuristic": res.objective,
+                     "gap": None if res.objective is None else (res.objective - best) / best,
+                     "time_to_2pct_s": t_hit, "iterations": res.stats["iterations"], "budget_s": args.solomon_time})
+        print("solomon", rows[-1], flush=True)
+    return rows
+
+
+def machine() -> dict:
+    def sh(cmd):
+        try:
+            return subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=10).stdout.strip()
+        except Exception:  # pragma: no cover
+            return ""
+
+    return {"nproc": sh("nproc"), "lscpu": sh("lscpu | head -15"), "python": platform.python_version(),
+            "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--parts", default="small,large,solomon")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, default=10, help="instances per n in the small part")
+    ap.add_argument("--small-n", type=lambda s: [int(x) for x in s.split(",")], default=[10, 15, 20, 25, 30])
+    ap.add_argument("--small-time", type=float, default=1.0)
+    ap.add_argument("--exact-limit", type=float, default=300.0)
+    ap.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=[200, 1000])
+    ap.add_argument("--conflicts", type=lambda s: s.split(","), default=["beam_pairs", "sinr"])
+    ap.add_argument("--budgets", type=lambda s: [float(x) for x in s.split(",")], default=[10.0, 60.0])
+    ap.add_argument("--large-schemes", type=lambda s: s.split(","), default=["ca"])
+    ap.add_argument("--horizon", type=float, default=3600.0)
+    ap.add_argument("--no-ortools", dest="ortools", action="store_false")
+    ap.add_argument("--solomon", type=lambda s: s.split(","), default=[f"C20{k}" for k in range(1, 9)])
+    ap.add_argument("--solomon-time", type=float, default=30.0)
+    ap.add_argument("--solomon-dir", default=os.environ.get("BEAMROUTE_SOLOMON_DIR", "/work/shared/benchmarks/solomon"))
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    _warm_up()
+    out = {"machine": machine(), "args": {k: v for k, v in vars(args).items()}}
+    for part in args.parts.split(","):
+        out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon}[part](args)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, default=str))
+    summarise(out)
+    return 0
+
+
+def summarise(out: dict) -> None:
+    if "small" in out:
+        print("\n| n | scheme | instances proven | mean gap | max gap |\n|---|---|---|---|---|")
+        rows = out["small"]
+        for n in sorted({r["n"] for r in rows}):
+            for scheme in ("cua", "ca"):
+                g = [r["gap"] for r in rows if r["n"] == n and r["scheme"] == scheme and r["gap"] is not None]
+                tot = sum(1 for r in rows if r["n"] == n and r["scheme"] == scheme)
+                if g:
+                    print(f"| {n} | {scheme} | {len(g)}/{tot} | {100 * np.mean(g):.3f} % | {100 * np.max(g):.3f} % |")
+    if "large" in out:
+        print("\n| n | conflicts | pairs | budget | engine | objective | first feasible | collisions | iterations | peak RSS |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r in out["large"]:
+            obj = "—" if r.get("objective") is None else f"{r['objective']:.1f}"
+            ff = r.get("first_feasible_s")
+            print(f"| {r['n']} | {r['conflicts']} | {r.get('pairs', '')} | {r['budget_s']:g} s | {r['engine']} | {obj} | "
+                  f"{'—' if ff is None else f'{ff:.2f} s'} | {r.get('collisions')} | {r.get('iterations', '')} | "
+                  f"{r['peak_rss_mb']:.0f} MB |")
+    if "solomon" in out:
+        print("\n| instance | best known (unrounded) | heuristic | gap | time to ≤ 2 % |\n|---|---|---|---|---|")
+        for r in out["solomon"]:
+            t = r["time_to_2pct_s"]
+            print(f"| {r['instance']} | {r['best_known']:.2f} | {r['heuristic']:.2f} | {100 * r['gap']:.2f} % | "
+                  f"{'—' if t is None else f'{t:.2f} s'} |")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
