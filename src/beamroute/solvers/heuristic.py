@@ -209,7 +209,7 @@ def _colliding(pi, pj, tstart, rob, w, out):
 
 @njit(cache=True)
 def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval):
+                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval, skip_k):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
     Each position is skipped with probability ``blink`` (SISR's blinks), except that the
@@ -221,6 +221,8 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
     K = R.shape[0]
     c = 0
     for k in range(K):
+        if k == skip_k:
+            continue
         m = rlen[k]
         prev = 0
         for p in range(m + 1):
@@ -553,13 +555,16 @@ class _Search:
         return [self.route(k) for k in range(self.K)]
 
     # ------------------------------------------------------------ moves
-    def insert(self, v: int) -> int:
+    def best_insert(self, v: int, skip_k: int = -1):
         reduc = self.alpha * float(self.rtw.sum()) + self.beta * self.ov + 1e-9
         mk = self.makespan() if self.b > 0 else 0.0
-        k, p, _, _, dov = _best_insert(
+        return _best_insert(
             v, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait, self.end,
             self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b, self.alpha, self.beta,
-            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval)
+            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval, skip_k)
+
+    def insert(self, v: int) -> int:
+        k, p, _, _, dov = self.best_insert(v)
         m = int(self.rlen[k])
         self.R[k, p + 1:m + 1] = self.R[k, p:m].copy()
         self.R[k, p] = v
@@ -619,9 +624,9 @@ class _Search:
         op = ops[int(rng.choice(len(ops), p=probs))]
         removed: list[int] = []
         new_routes: dict[int, list[int]] = {}
-        if op == "string":
-            lmax = int(max(1, min(10, round(self.n / self.K))))
-            c = int(rng.integers(1, self.n + 1))
+        lmax = int(max(1, min(10, round(self.n / self.K))))
+
+        def strings(c: int) -> None:
             for u in [c, *self.neigh[c].tolist()]:
                 if len(removed) >= q:
                     break
@@ -632,15 +637,20 @@ class _Search:
                 ell = int(rng.integers(1, min(lmax, len(r)) + 1))
                 start = int(self.pos[u]) - int(rng.integers(0, ell))
                 start = min(max(start, 0), len(r) - ell)
-                removed += r[start:start + ell]
+                removed.extend(r[start:start + ell])
                 new_routes[k] = r[:start] + r[start + ell:]
+
+        if op == "string":
+            strings(int(rng.integers(1, self.n + 1)))
         elif op == "route":
+            # (part of) a whole route, then strings of the routes around it
             k = int(rng.integers(0, self.K))
             r = self.route(k)
             cut = min(len(r), max(q, 1))
             start = int(rng.integers(0, len(r) - cut + 1))
-            removed = r[start:start + cut]
+            removed.extend(r[start:start + cut])
             new_routes[k] = r[:start] + r[start + cut:]
+            strings(int(removed[0]))
         else:
             if op == "random":
                 picks = (rng.choice(self.n, size=min(q, self.n), replace=False) + 1).tolist()
@@ -684,7 +694,8 @@ class _Search:
         for k in range(self.K):
             if self.rlen[k] or not pool:
                 continue
-            # hand the empty route the removed node that is cheapest alone (paper p1)
+            # hand the empty route the removed node that gains most from being alone
+            # (alone cost minus its best insertion elsewhere; paper p1)
             best = None
             for v in pool:
                 self.R[k, 0] = v
@@ -693,6 +704,14 @@ class _Search:
                 cost = self.a * travel + self.alpha * tw
                 if self.has_conf:
                     cost += self.beta * _node_cross(v, self.buf[0], k, self.tstart, self.rob, self.w, self.cptr, self.cidx)
+                if self.b > 0 and ret > self.makespan():
+                    cost += self.b * (ret - self.makespan())
+                if len(pool) > 1 and int((self.rlen > 0).sum()) > 0:
+                    other = self.best_insert(v, skip_k=k)
+                    if other[0] >= 0:
+                        cost -= other[2]
+                if self.noise > 0:
+                    cost += self.noise * rng.random()
                 if best is None or cost < best[0]:
                     best = (cost, v)
             v = best[1]
