@@ -80,6 +80,11 @@ def test_ca_rows_collision_free_and_never_shorter(small):
         # same instance, same draw: a CA plan equal to the CUA plan has the same rate
         if pair["ca"]["routes"] == pair["cua"]["routes"]:
             assert pair["ca"]["rate_all_mbps"] == pair["cua"]["rate_all_mbps"]
+        # a collision-free CUA pick is an MP-CA optimum and is kept: gain exactly 0
+        if pair["cua"]["collisions"] == 0:
+            assert pair["ca"]["same_as_cua"] is True
+            assert pair["ca"]["routes"] == pair["cua"]["routes"]
+            assert pair["ca"]["rate_paired_mbps"] == pair["cua"]["rate_paired_mbps"]
 
 
 def test_report_numbers_match_csv(small):

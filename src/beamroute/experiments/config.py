@@ -47,7 +47,7 @@ CONFLICT_MODELS = ("beam_pairs", "main_lobe", "sinr")
 CHANNEL_STREAM = 1
 TIE_BREAK_STREAM = 2
 #: version of the task record; bump it when the worker computes something different.
-TASK_FORMAT = "beamroute.task/2"
+TASK_FORMAT = "beamroute.task/3"
 
 
 def _key(scenario: str, n: int, run: int) -> tuple[int, int, int]:
@@ -89,8 +89,9 @@ class SweepConfig:
         noise_figures_db: extra noise figures at which the *same* plans and draws are also
             evaluated (sensitivity of the absolute rate level).
         tie_break: ``"seeded"`` — among the 2^K reversal variants of the MP-CUA plan (all of
-            identical travel time) pick one uniformly with the task's tie-break seed, and likewise
-            among the collision-free reversal variants of the MP-CA plan; ``"solver"`` — keep
+            identical travel time) pick one uniformly with the task's tie-break seed; for MP-CA keep
+            that plan when it is collision-free and as short, else pick likewise among the
+            collision-free reversal variants of the MP-CA plan; ``"solver"`` — keep
             the orientations the engine returned.
         service_s: service time ``w_i`` of every visit node, seconds (SPEC §3 default 5; the
             paper gives none) — longer service means more overlapping service intervals.

@@ -381,7 +381,7 @@ CSV_COLUMNS = [
     "scenario", "n", "run", "scheme", "state", "status", "solver", "objective_s", "bound_s", "gap",
     "runtime_s", "travel_s", "collisions", "rate_all_mbps", "rate_paired_mbps", "valid", "n_conflicts",
     "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "variant_mask",
-    "solver_variant_mask", "variants", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
+    "solver_variant_mask", "variants", "same_as_cua", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
     "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
     "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key",
 ]
@@ -436,6 +436,7 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
                 "variant_mask": tb.get(scheme, {}).get("chosen_mask"),
                 "solver_variant_mask": tb.get(scheme, {}).get("solver_mask"),
                 "variants": tb.get(scheme, {}).get("variants"),
+                "same_as_cua": tb.get(scheme, {}).get("same_as_cua") if scheme == "ca" else None,
                 "routes": _routes_text(s.get("routes")),
                 "collision_pairs": " ".join(f"{a}-{b}" for a, b in s.get("collision_pairs", [])),
                 "task_wall_s": rec.get("task_wall_s"),
@@ -478,8 +479,8 @@ def read_csv(path: str | Path) -> list[dict[str, Any]]:
             for k, v in row.items():
                 if k in _STR:
                     typed[k] = v
-                elif k == "valid":
-                    typed[k] = v == "true"
+                elif k in ("valid", "same_as_cua"):
+                    typed[k] = v == "true" if v else None
                 elif v == "":
                     typed[k] = None
                 elif k in _INT:

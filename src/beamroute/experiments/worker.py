@@ -12,9 +12,11 @@ What a task does (SPEC §7, issue #3):
    their collisions. They are put in a canonical order (each route in the orientation that
    starts at its smaller end, routes sorted), and one is chosen uniformly with the task's
    tie-break seed — so the chosen CUA plan does not depend on which orientation an engine
-   happens to return. The collisions and gains of *every* CUA variant are recorded. The same
-   rule (next draw of the same generator) picks among the collision-free reversal variants of
-   the MP-CA plan, which are equally optimal MP-CA plans;
+   happens to return. The collisions and gains of *every* CUA variant are recorded. For MP-CA:
+   if the chosen CUA plan is collision-free and as short as the MP-CA optimum, it *is* an
+   MP-CA optimum and is kept (a run without collisions compares a plan with itself); otherwise
+   the same rule (next draw of the same generator) picks among the collision-free reversal
+   variants of the engine's MP-CA plan, which are equally optimal MP-CA plans;
 4. draw the channel once (common random numbers) and evaluate both plans, and every CUA
    variant, under both interference modes (``all``, ``paired_only``), and the two headline
    plans also at the extra noise figures (same plans, same draw).
@@ -166,9 +168,20 @@ def _solve_task(task: Task) -> dict[str, Any]:
         solver_mask = _mask_of(plan.routes, reversal_variants(plan.routes))
         pick = int(rng.integers(len(options))) if options else None
         chosen_mask = solver_mask
+        same_as_cua = False
         if cfg.tie_break == "seeded" and pick is not None:
             chosen_mask, plans[scheme] = options[pick]
-        rec["tie_break"][scheme] = {"chosen_mask": chosen_mask, "solver_mask": solver_mask, "variants": len(options)}
+            cua = plans.get("cua")
+            if (scheme == "ca" and cua is not None and results["ca"].objective is not None
+                    and cua.travel_time(inst) <= results["ca"].objective + 1e-9 * max(1.0, results["ca"].objective)
+                    and not validate(inst, cua, "ca")):
+                # the chosen CUA plan is collision-free and no longer, hence an MP-CA optimum: keep it, so
+                # that a run without collisions compares a plan with itself (gain exactly 0)
+                plans[scheme] = cua
+                chosen_mask = _mask_of(cua.routes, reversal_variants(cua.routes))
+                same_as_cua = True
+        rec["tie_break"][scheme] = {"chosen_mask": chosen_mask, "solver_mask": solver_mask, "variants": len(options),
+                                    "same_as_cua": same_as_cua}
         if scheme == "cua":
             variants = options
 
