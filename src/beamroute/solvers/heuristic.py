@@ -74,6 +74,9 @@ __all__ = ["solve_heuristic", "DEFAULT_ITERATIONS"]
 
 #: Iterations when neither ``iterations`` nor ``time_limit`` is given.
 DEFAULT_ITERATIONS = 3000
+#: Longest segment (nodes) a 2-opt move reverses during the search (the construction's
+#: 2-opt of the long chain has no limit): keeps a pass O(m) on very long routes.
+_TWO_OPT_SPAN = 150
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
 _EPS = 1e-7
 
@@ -304,31 +307,38 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
 
 @njit(cache=True)
 def _two_opt(k, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-             a, b, alpha, beta, mk_others, rtravel, rtw, rret, tries, buf, buf2, tmp):
+             a, b, alpha, beta, mk_others, rtravel, rtw, rret, tries, span, buf, buf2, tmp):
     """Best-of-``tries`` improving segment reversal of route ``k``; apply it; return True if one was."""
     m = rlen[k]
     if m < 3:
         return False
+    # keep the ``tries`` most negative travel deltas (sorted), no big allocation
+    cand_d = np.zeros(tries)
+    cand_p = np.zeros(tries, dtype=np.int64)
+    cand_q = np.zeros(tries, dtype=np.int64)
     ncand = 0
-    cand_d = np.empty((m + 1) * (m + 1))
-    cand_p = np.empty((m + 1) * (m + 1), dtype=np.int64)
-    cand_q = np.empty((m + 1) * (m + 1), dtype=np.int64)
     for p in range(m - 1):
         sp = 0 if p == 0 else R[k, p - 1]
         sp1 = R[k, p]
         c1 = T[sp, sp1]
-        for q in range(p + 2, m + 1):
+        for q in range(p + 2, min(m, p + 2 + span) + 1):
             sq = R[k, q - 1]
             sq1 = end if q == m else R[k, q]
             d = T[sp, sq] + T[sp1, sq1] - c1 - T[sq, sq1]
-            if d < -1e-9:
-                cand_d[ncand] = d
-                cand_p[ncand] = p
-                cand_q[ncand] = q
-                ncand += 1
+            if d < -1e-9 and (ncand < tries or d < cand_d[ncand - 1]):
+                x = ncand if ncand < tries else tries - 1
+                while x > 0 and cand_d[x - 1] > d:
+                    cand_d[x] = cand_d[x - 1]
+                    cand_p[x] = cand_p[x - 1]
+                    cand_q[x] = cand_q[x - 1]
+                    x -= 1
+                cand_d[x] = d
+                cand_p[x] = p
+                cand_q[x] = q
+                if ncand < tries:
+                    ncand += 1
     if ncand == 0:
         return False
-    order = np.argsort(cand_d[:ncand])
     # current cost of the route
     cur = a * rtravel[k] + alpha * rtw[k]
     if has_conf:
@@ -339,8 +349,7 @@ def _two_opt(k, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx,
         cur += b * max(mk_others, rret[k])
     best = cur - 1e-9
     bi = -1
-    for idx in range(min(tries, ncand)):
-        i = order[idx]
+    for i in range(ncand):
         p, q = cand_p[i], cand_q[i]
         for x in range(m):
             tmp[x] = R[k, x]
@@ -467,11 +476,11 @@ class _Search:
         # nearest visit-node neighbours (for string removal)
         G = min(30, n - 1)
         self.neigh = np.zeros((n + 2, max(G, 0)), dtype=np.int64)
-        if G > 0:
-            D = self.T[1:n + 1, 1:n + 1].copy()
-            np.fill_diagonal(D, np.inf)
-            nb = np.argsort(D, axis=1, kind="stable")[:, :G]
-            self.neigh[1:n + 1] = nb + 1
+        for lo in range(0, n if G > 0 else 0, 512):  # in row blocks: memory O(512 n)
+            hi = min(n, lo + 512)
+            D = self.T[1 + lo:1 + hi, 1:n + 1].copy()
+            D[np.arange(hi - lo), np.arange(lo, hi)] = np.inf
+            self.neigh[1 + lo:1 + hi] = np.argsort(D, axis=1, kind="stable")[:, :G] + 1
         # state
         self.R = np.zeros((K, n + 1), dtype=np.int64)
         self.rlen = np.zeros(K, dtype=np.int64)
@@ -573,13 +582,13 @@ class _Search:
         self.ov = max(0.0, self.ov + dov)
         return int(k)
 
-    def two_opt(self, k: int, max_moves: int = 3, tries: int = 8) -> None:
+    def two_opt(self, k: int, max_moves: int = 3, tries: int = 8, span: int = _TWO_OPT_SPAN) -> None:
         for _ in range(max_moves):
             mk_others = self.makespan(exclude=k) if self.b > 0 else 0.0
             done = _two_opt(k, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait,
                             self.end, self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b,
                             self.alpha, self.beta, mk_others, self.rtravel, self.rtw, self.rret, tries,
-                            self.buf, self.buf2, self.tmp)
+                            span, self.buf, self.buf2, self.tmp)
             if not done:
                 return
             self.apply(k)
@@ -696,7 +705,7 @@ class _Search:
                 continue
             # hand the empty route the removed node that gains most from being alone
             # (alone cost minus its best insertion elsewhere; paper p1)
-            best = None
+            alone = []
             for v in pool:
                 self.R[k, 0] = v
                 ret, travel, tw = _eval_route(self.R[k], 1, self.T, self.w, self.e, self.l, self.e0, self.l0,
@@ -706,6 +715,10 @@ class _Search:
                     cost += self.beta * _node_cross(v, self.buf[0], k, self.tstart, self.rob, self.w, self.cptr, self.cidx)
                 if self.b > 0 and ret > self.makespan():
                     cost += self.b * (ret - self.makespan())
+                alone.append((cost, v))
+            alone.sort()
+            best = None
+            for cost, v in alone[:6]:  # the six cheapest alone: subtract their best insertion elsewhere
                 if len(pool) > 1 and int((self.rlen > 0).sum()) > 0:
                     other = self.best_insert(v, skip_k=k)
                     if other[0] >= 0:
@@ -825,7 +838,7 @@ class _Search:
             self.set_route(k, [v])
         self.set_route(K - 1, chain)
         self.ov = self.total_overlap()
-        self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4)
+        self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4, span=n)
 
     def construct(self) -> None:
         """:meth:`construct_chain`; if that breaks a window (the horizon is too short for one
