@@ -3,7 +3,8 @@
 Design
 ------
 The search is a large-neighbourhood search (LNS) with simulated-annealing acceptance over
-a *penalised* cost, in the style of SISR (slack induction by string removals):
+a *penalised* cost, in the style of SISR (slack induction by string removals) and of
+Ropke–Pisinger's ALNS:
 
 ``cost = a·travel + b·makespan + α·(time-window violation) + β·(conflict overlap)``
 
@@ -17,37 +18,51 @@ a *penalised* cost, in the style of SISR (slack induction by string removals):
   served by *other* robots (a robot never overlaps itself). Touching intervals are disjoint;
   overlaps below :data:`_EPS` count as none, well inside the validator's tolerance (1e-6 s).
   The total overlap is recomputed exactly over all pairs once per iteration (no drift).
+* **Construction.** First a *chain*: K − 1 robots serve one node each near the depot (picked
+  so that no two of them collide) and the last robot serves all the rest in nearest-neighbour
+  order, steering its first nodes away from collisions with the singletons, then 2-opt. With
+  no waiting and a loose horizon this is the travel-optimal shape (every extra robot costs two
+  depot trips), and it is collision-free by construction, which dense conflict graphs
+  (``sinr``) need. If the chain breaks a window (horizon too short for one route), a *spread*
+  construction is tried too — farthest-point seeds, one per robot, then far-first cheapest
+  insertion — and the cheaper of the two (penalised) is kept.
 * **Insertion (recreate).** For a node v every position of every route is considered. The
   positions are sorted by travel delta and evaluated *exactly* in that order: v's start, then
   the cascade of later start times (under waiting the cascade stops where a wait absorbs the
   delay), their window violations and their overlaps before and after. Evaluation stops once
   the travel delta alone, minus the largest reduction of penalties still possible (the current
   total violation and overlap — zero when the current solution is feasible), cannot beat the
-  best position found: the cheapest position in penalised cost is found exactly, and quickly.
-  Nodes are reinserted in random, far-first or deadline order.
+  best position found; at most ``max_eval`` cascades per insertion. Positions are skipped
+  with a small probability (SISR's *blinks*) and, on half of the iterations, the costs get a
+  random *noise* term. Nodes are reinserted in random, far-first or deadline order.
 * **Removal (ruin).** String removal around a random seed node (strings of consecutive nodes
-  cut from several nearby routes), random removal, removal of a (part of a) whole route, and —
-  for MP-CA — removal of nodes currently in a collision with their route successors.
-* **Local search.** Changed routes get a 2-opt (segment reversal) pass: moves screened by
-  travel delta, accepted on the exact penalised cost, so a reversal that creates a collision
-  or breaks a window is refused.
-* **Every robot serves a node** (paper p1): a ruin that empties a route hands one removed node
-  back to it (the one cheapest alone) before the others are reinserted; the construction seeds
-  every route with a node (farthest-point seeds), then inserts the rest far-first.
+  cut from several nearby routes), Shaw removal (nodes close in space *and* in window),
+  random removal, removal of (part of) a whole route followed by strings around it, and — for
+  MP-CA — removal of nodes currently in a collision with their route successors.
+* **Local search.** Changed routes get 2-opt (segment reversal) and 2-opt* (exchange of route
+  tails with another route — the move that repairs routes whose ends are swapped, which
+  ruin-and-recreate alone cannot do when every route is nearly full in time, as on Solomon
+  C2). Moves are screened by travel delta and accepted on the exact penalised cost, so a move
+  that creates a collision or breaks a window is refused.
+* **Every robot serves a node** (paper p1): a ruin that empties a route hands it the removed
+  node that gains most from being alone (its alone cost minus its best insertion elsewhere)
+  before the others are reinserted.
 * **Penalties** α, β adapt: they grow while the current solution breaks windows / collides
-  and shrink while it does not. The incumbent is the best *feasible* solution (no violation,
-  no overlap, every robot used); the returned plan is rebuilt with :meth:`Plan.from_routes`
-  and checked with :func:`validate` before it is reported.
-* **Anytime and deterministic.** All randomness comes from ``numpy.random.default_rng(seed)``;
-  with ``iterations`` (and no ``time_limit``) the same seed gives the same plan. With a
-  ``time_limit`` the search stops at the limit and returns the best plan found; the annealing
-  temperature follows the fraction of the budget used.
+  and shrink (to ``alpha_min`` / 0.5) while it does not. The incumbent is the best *feasible*
+  solution (no violation, no overlap, every robot used); the returned plan is rebuilt with
+  :meth:`Plan.from_routes` and checked with :func:`validate` before it is reported.
+* **Anytime and deterministic.** All randomness comes from ``numpy.random.default_rng(seed)``
+  (the compiled kernels' generator is seeded from it); with ``iterations`` (and no
+  ``time_limit``) the same seed gives the same plan. With a ``time_limit`` the search stops
+  at the limit and returns the best plan found; the annealing temperature follows the
+  fraction of the budget used.
 
-Speed: the inner loops (route timing, insertion evaluation, overlaps, 2-opt) are compiled with
-numba (``cache=True``; the first call in a fresh environment compiles for a few seconds,
-which does not count against ``time_limit``). Profiling the pure-numpy version showed the
+Speed: the inner loops (route timing, insertion evaluation, overlaps, 2-opt, 2-opt*) are
+compiled with numba (``cache=True``; the first call in a fresh environment compiles for
+about 7 s, outside the ``time_limit``). Profiling the first, pure-numpy version showed the
 time going to per-call overhead of many small array operations (≈1 ms per iteration at
-n = 30), which numba removes.
+n = 30); numba gave ~10× more iterations at n = 30 and made exact insertion affordable.
+Memory is O(n²) only through the instance's own travel matrix.
 
 Objectives: ``travel_time`` (paper), ``makespan`` and ``weighted`` (``a·travel + b·makespan``
 with ``weights=(a, b)``). No lower bound is computed (``bound=None``).
@@ -895,6 +910,7 @@ def solve_heuristic(
     blink: float = 0.01,
     alpha_min: float = 0.3,
     noise: float = 0.5,
+    max_eval: int = 64,
     **_: object,
 ) -> Result:
     """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (module docstring).
@@ -908,6 +924,7 @@ def solve_heuristic(
             when no ``time_limit`` is given, else unlimited within the time limit).
         temperature: start and end annealing temperature, as fractions of the mean arc cost.
         max_remove: most nodes removed per iteration (default ``clip(0.4 n, 8, 30)``, at most n).
+        max_eval: most insertion positions evaluated with the full cascade per insertion.
         noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
         alpha_min: floor of the adaptive window-violation penalty (per second of violation).
         blink: probability of skipping an insertion position during recreate (SISR's blinks).
@@ -932,6 +949,7 @@ def solve_heuristic(
     rng = np.random.default_rng(seed)
     _seed_kernels(int(rng.integers(0, 2**31 - 1)))
     S = _Search(instance, scheme, objective, weights, rng)
+    S.max_eval = max(1, int(max_eval))
     if time_limit is not None:
         S.deadline = t_begin + 0.3 * time_limit
     S.construct()
