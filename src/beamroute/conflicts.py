@@ -57,17 +57,9 @@ def conflict_pairs(
         return np.zeros((0, 2), dtype=np.int64)
     bs, beam = network.serve(xy)
     if model == "beam_pairs":
-        # code each (bs, beam) as one integer and look pairs up in a boolean table
-        code = bs * network.beams + beam
-        size = network.n_bs * network.beams
-        table = np.zeros((size, size), dtype=bool)
-        for (b1, m1), (b2, m2) in network.interfering_pairs:
-            table[b1 * network.beams + m1, b2 * network.beams + m2] = True
-            table[b2 * network.beams + m2, b1 * network.beams + m1] = True
-        return _as_pairs(table[code[:, None], code[None, :]])
-    # beam index of every node as seen from every BS: [n, B]
-    d = xy[:, None, :] - network.bs_xy[None, :, :]
-    beam_from = network.beam_at(np.arctan2(d[..., 1], d[..., 0]))
+        code = network.beam_code(bs, beam)
+        return _as_pairs(network.pair_table[code[:, None], code[None, :]])
+    beam_from = network.beams_seen_from_all(xy)  # [n, B]
     # in_sector[i, j]: node i lies in the sector of the beam serving node j
     in_sector = beam_from[:, bs] == beam[None, :]
     other_bs = bs[:, None] != bs[None, :]
@@ -80,7 +72,8 @@ def conflict_pairs(
                 f"conflicts field 'threshold_db': must be a non-negative number of dB, got {threshold_db!r}"
             )
         gm = main_lobe_gain(network.beams, params.side_gain)
-        lbar = mean_path_loss(np.linalg.norm(d, axis=-1), params)  # [n, B]
+        dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)
+        lbar = mean_path_loss(dist, params)  # [n, B]
         gain = np.where(in_sector, gm, params.side_gain)  # [n, n] at i from j's beam
         interference = params.power_w * gain * lbar[:, bs]  # [n, n] at i when j is served
         drop_db = 10.0 * np.log10(1.0 + interference / params.noise_w)

@@ -113,17 +113,8 @@ def evaluate(
     gm = main_lobe_gain(net.beams, params.side_gain)
     gs = params.side_gain
     # in_sector[i, j]: node i lies in the sector of the beam serving node j
-    d = instance.xy[:, None, :] - net.bs_xy[None, :, :]
-    beam_from = net.beam_at(np.arctan2(d[..., 1], d[..., 0]))  # [n, B]
-    partner = None
-    if params.interference == "paired_only":
-        code = bs * net.beams + beam
-        size = net.n_bs * net.beams
-        table = np.zeros((size, size), dtype=bool)
-        for (b1, m1), (b2, m2) in net.interfering_pairs:
-            table[b1 * net.beams + m1, b2 * net.beams + m2] = True
-            table[b2 * net.beams + m2, b1 * net.beams + m1] = True
-        partner = table
+    beam_from = net.beams_seen_from_all(instance.xy)  # [n, B]
+    paired_only = params.interference == "paired_only"
     p_w, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz
 
     edges = np.unique(np.concatenate([t, t + w]))
@@ -146,13 +137,13 @@ def evaluate(
         power = p_w / counts[bS]  # [s] power on each active beam
         signal = power[None, :] * gm * draw.gain[:, bS, S]  # [draws, s]
         # interference at S[u] from the beam serving S[v]: [draws, u, v]
-        if partner is None:
+        if paired_only:
+            code = net.beam_code(bS, beam[S])
+            mask = net.pair_table[code[:, None], code[None, :]]
+            g = np.full(mask.shape, gm)
+        else:
             g = np.where(beam_from[S][:, bS] == beam[S][None, :], gm, gs)
             mask = bS[:, None] != bS[None, :]
-        else:
-            code = bS * net.beams + beam[S]
-            mask = partner[code[:, None], code[None, :]]
-            g = np.full(mask.shape, gm)
         link = draw.gain[:, bS[None, :], S[:, None]]  # [draws, u, v]: BS of v → node u
         interf = (power[None, None, :] * g[None] * link * mask[None]).sum(axis=2)
         sinr = signal / (noise + interf)

@@ -274,6 +274,30 @@ class Network:
                 pairs.add(((b, m_b), (c, m_c)))
         return frozenset(pairs)
 
+    @cached_property
+    def pair_table(self) -> np.ndarray:
+        """``[B·M, B·M]`` bool: ``True`` where beam codes ``b·M + m`` form an interfering pair.
+
+        Read-only; index it with :meth:`beam_code`.
+        """
+        size = self.n_bs * self.beams
+        table = np.zeros((size, size), dtype=bool)
+        for (b1, m1), (b2, m2) in self.interfering_pairs:
+            table[b1 * self.beams + m1, b2 * self.beams + m2] = True
+            table[b2 * self.beams + m2, b1 * self.beams + m1] = True
+        table.setflags(write=False)
+        return table
+
+    def beam_code(self, bs: ArrayLike, beam: ArrayLike) -> np.ndarray:
+        """One integer per (BS, beam): ``bs·M + beam`` (the index of :attr:`pair_table`)."""
+        return np.asarray(bs) * self.beams + np.asarray(beam)
+
+    def beams_seen_from_all(self, xy: ArrayLike) -> np.ndarray:
+        """``[N, B]`` int: the beam of every BS whose sector holds each point."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        d = xy[:, None, :] - self.bs_xy[None, :, :]
+        return self.beam_at(np.arctan2(d[..., 1], d[..., 0]))
+
     # ---------------------------------------------------------------- sampling
     def sample_collision_area(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``[n, 2]``, metres: points uniform over the collision area (scenario A)."""
