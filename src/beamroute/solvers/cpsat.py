@@ -458,6 +458,79 @@ class _Checker:
         return float(sum(T[[0, *r], [*r, self.end]].sum() for r in routes))
 
 
+def _relocations(T: np.ndarray, end: int, routes) -> list[tuple]:
+    """Every single-node relocation ``(delta travel, v, from route, to route, position)``,
+    sorted by delta; a route's last node is never moved out (every robot serves a node)."""
+    K = len(routes)
+    cands = []  # (delta, v, from route, to route, position)
+    for a, r in enumerate(routes):
+        if len(r) == 1:
+            continue  # every robot must serve a node
+        for p, v in enumerate(r):
+            pa = r[p - 1] if p > 0 else 0
+            na = r[p + 1] if p + 1 < len(r) else end
+            rem = T[pa, na] - T[pa, v] - T[v, na]
+            reduced = r[:p] + r[p + 1:]
+            for b in range(K):
+                rb = reduced if b == a else routes[b]
+                xs = np.array([0, *rb])
+                ys = np.array([*rb, end])
+                ins = T[xs, v] + T[v, ys] - T[xs, ys]
+                for q in range(len(xs)):
+                    if b == a and q == p:
+                        continue
+                    cands.append((rem + ins[q], v, a, b, q))
+    cands.sort(key=lambda c: c[0])
+    return cands
+
+
+def _two_opts(T: np.ndarray, end: int, routes) -> list[tuple]:
+    """Every segment reversal ``(delta travel, route, i, j)`` (reverse ``r[i:j]``), sorted."""
+    out = []
+    for k, r in enumerate(routes):
+        seq = np.array([0, *r, end])
+        m = len(r)
+        for i in range(m - 1):
+            a, b = seq[i], seq[i + 1]
+            js = np.arange(i + 2, m + 1)
+            c, dd = seq[js], seq[js + 1]
+            delta = T[a, c] + T[b, dd] - T[a, b] - T[c, dd]
+            out += [(float(x), k, i, int(j)) for x, j in zip(delta, js)]
+    out.sort(key=lambda c: c[0])
+    return out
+
+
+def _improve(chk: _Checker, routes, budget_s: float):
+    """Descent over valid plans: apply the cheapest improving valid relocation or segment
+    reversal until none is left (or the budget is spent). Returns routes."""
+    t_end = time.perf_counter() + budget_s
+    T, end = chk.T, chk.end
+    routes = [list(r) for r in routes]
+    while time.perf_counter() < t_end:
+        moved = False
+        for delta, v, a, b, q in _relocations(T, end, routes):
+            if delta >= -1e-9 or time.perf_counter() > t_end:
+                break
+            new = [list(r) for r in routes]
+            new[a].remove(v)
+            new[b].insert(q, v)
+            if chk.ok(new):
+                routes, moved = new, True
+                break
+        if not moved:
+            for delta, k, i, j in _two_opts(T, end, routes):
+                if delta >= -1e-9 or time.perf_counter() > t_end:
+                    break
+                new = [list(r) for r in routes]
+                new[k][i:j] = new[k][i:j][::-1]
+                if chk.ok(new):
+                    routes, moved = new, True
+                    break
+        if not moved:
+            break
+    return routes
+
+
 def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
     """Cheapest valid plan among the route reversals and single-node relocations of ``routes``.
 
@@ -480,25 +553,7 @@ def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
     for cand in with_flips(routes, [k for k in range(K) if len(routes[k]) > 1]):
         if chk.ok(cand):
             return cand
-    cands = []  # (delta, v, from route, to route, position)
-    for a, r in enumerate(routes):
-        if len(r) == 1:
-            continue  # every robot must serve a node
-        for p, v in enumerate(r):
-            pa = r[p - 1] if p > 0 else 0
-            na = r[p + 1] if p + 1 < len(r) else end
-            rem = T[pa, na] - T[pa, v] - T[v, na]
-            reduced = r[:p] + r[p + 1:]
-            for b in range(K):
-                rb = reduced if b == a else routes[b]
-                xs = np.array([0, *rb])
-                ys = np.array([*rb, end])
-                ins = T[xs, v] + T[v, ys] - T[xs, ys]
-                for q in range(len(xs)):
-                    if b == a and q == p:
-                        continue
-                    cands.append((rem + ins[q], v, a, b, q))
-    cands.sort(key=lambda c: c[0])
+    cands = _relocations(T, end, routes)
     checks = 0
     for _, v, a, b, q in cands:
         new = [list(r) for r in routes]
@@ -513,6 +568,59 @@ def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
         if checks >= max_checks or time.perf_counter() > t_end:
             break
     return None
+
+
+def _split_repair(chk: _Checker, routes, budget_s: float):
+    """A valid plan for a too-long route: cut one route in two, dissolve another route into
+    the rest by cheapest insertion (keeps K routes), try the reversals; cheapest valid wins.
+
+    For plans whose routing optimum breaks the horizon (one long route, n ≈ 50). Returns
+    routes or ``None``.
+    """
+    t_end = time.perf_counter() + budget_s
+    T, end = chk.T, chk.end
+    K = len(routes)
+    best, best_cost = None, math.inf
+
+    def cheapest_insert(rs, v):
+        top = (math.inf, 0, 0)
+        for b, r in enumerate(rs):
+            xs = np.array([0, *r])
+            ys = np.array([*r, end])
+            delta = T[xs, v] + T[v, ys] - T[xs, ys]
+            q = int(np.argmin(delta))
+            if delta[q] < top[0]:
+                top = (float(delta[q]), b, q)
+        rs[top[1]].insert(top[2], v)
+
+    for a, r in enumerate(routes):
+        if len(r) < 2:
+            continue
+        for p in range(1, len(r)):
+            base = [list(x) for k, x in enumerate(routes) if k != a] + [list(r[:p]), list(r[p:])]
+            for q in range(len(base)):
+                if len(base[q]) > 5:
+                    continue  # dissolve only small routes (cheap, and what pays)
+                rest = [list(x) for k, x in enumerate(base) if k != q]
+                for v in sorted(base[q], key=lambda u: -T[0, u]):
+                    cheapest_insert(rest, v)
+                if len(rest) != K or any(len(x) == 0 for x in rest):
+                    continue
+                cost = chk.travel(rest)
+                if cost >= best_cost:
+                    continue
+                long_ = [k for k in range(K) if len(rest[k]) > 1]
+                for flips in itertools.product((False, True), repeat=len(long_)):
+                    cand = [list(x) for x in rest]
+                    for f, k in zip(flips, long_):
+                        if f:
+                            cand[k].reverse()
+                    if chk.ok(cand):
+                        best, best_cost = cand, cost
+                        break
+            if time.perf_counter() > t_end:
+                return best
+    return best
 
 
 def _hint(mm: _Model, plan: Plan, d: _Data, ins: Instance) -> None:
@@ -695,6 +803,10 @@ def solve_cpsat(
                 budget = 0.25 if deadline is None else max(0.0, min(0.25, 0.1 * (deadline - time.perf_counter())))
                 tr = time.perf_counter()
                 fixed = _repair(checker, routes, budget)
+                if fixed is None and best_plan is None:
+                    fixed = _split_repair(checker, routes, budget)
+                    if fixed is not None:
+                        fixed = _improve(checker, fixed, budget)
                 stats["repair_s"] = stats.get("repair_s", 0.0) + time.perf_counter() - tr
                 if fixed is not None:
                     consider(Plan.from_routes(instance, fixed))
