@@ -79,14 +79,23 @@ def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
         lo, hi = int(np.ceil(win[i, 0] * SC)), int(np.floor(win[i, 1] * SC))
         dim.CumulVar(manager.NodeToIndex(i)).SetRange(lo, hi)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(int(time_limit * 1000))
     t0 = time.perf_counter()
-    sol = routing.SolveWithParameters(params)
+    # OR-Tools' first-solution strategies all fail with "every vehicle used" (checked:
+    # path cheapest arc, parallel/local cheapest insertion, savings, Christofides), so the
+    # search starts from a neutral sweep: nodes by polar angle around the depot, cut into K
+    # equal consecutive groups.
+    ang = np.arctan2(inst.xy[:, 1] - inst.depot_xy[1], inst.xy[:, 0] - inst.depot_xy[0])
+    order = (np.argsort(ang, kind="stable") + 1).tolist()
+    sweep = [order[q * n // K:(q + 1) * n // K] for q in range(K)]
+    routing.CloseModelWithParameters(params)
+    initial = routing.ReadAssignmentFromRoutes(sweep, True)
+    sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial is not None else None
     rt = time.perf_counter() - t0
     if sol is None:
-        return {"objective": None, "runtime_s": rt, "valid_cua": False, "collisions": None}
+        return {"objective": None, "runtime_s": rt, "valid_cua": False, "collisions": None,
+                "start_from_sweep": initial is not None}
     routes = []
     for v in range(K):
         idx = routing.Start(v)
@@ -98,7 +107,8 @@ def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
         routes.append(r)
     plan = Plan.from_routes(inst, routes)
     return {"objective": plan.travel_time(inst), "runtime_s": rt, "valid_cua": not validate(inst, plan, "cua"),
-            "collisions": len(collisions(inst, plan))}
+            "collisions": len(collisions(inst, plan)), "sweep_objective": Plan.from_routes(inst, sweep).travel_time(inst),
+            "routes": [len(r) for r in routes]}
 
 
 # ---------------------------------------------------------------- parts
@@ -169,7 +179,7 @@ def part_large(args) -> list[dict]:
         K, rings = configs[n]
         for conflicts in args.conflicts:
             for budget in args.budgets:
-                for scheme in args.large_schemes:
+                for scheme in args.large_schemes if args.heuristic else []:
                     h = _in_child(_heur_child, n, K, rings, conflicts, args.horizon, args.seed, budget, scheme)
                     rows.append({"n": n, "K": K, "cells": 1 + 3 * rings * (rings + 1), "conflicts": conflicts,
                                  "budget_s": budget, "engine": f"heuristic-{scheme}", **h})
@@ -227,6 +237,8 @@ def main(argv=None) -> int:
     ap.add_argument("--large-schemes", type=lambda s: s.split(","), default=["ca"])
     ap.add_argument("--horizon", type=float, default=3600.0)
     ap.add_argument("--no-ortools", dest="ortools", action="store_false")
+    ap.add_argument("--no-heuristic", dest="heuristic", action="store_false",
+                    help="large part: only the OR-Tools reference")
     ap.add_argument("--solomon", type=lambda s: s.split(","), default=[f"C20{k}" for k in range(1, 9)])
     ap.add_argument("--solomon-time", type=float, default=30.0)
     ap.add_argument("--solomon-dir", default=os.environ.get("BEAMROUTE_SOLOMON_DIR", "/work/shared/benchmarks/solomon"))
