@@ -28,7 +28,10 @@ Design (each part measured to pay; see ``benchmarks/README.md``)
   in that order (a few ms); the first valid one is the cheapest valid neighbour. It becomes the
   incumbent and the next round's hint, and if its cost equals the round's bound it is
   optimal without another round. (Without it, finding any collision-free plan was the slow
-  part of a round: ~10 s at n = 30 for one seed.)
+  part of a round: ~10 s at n = 30 for one seed.) When the routing optimum breaks the
+  horizon (n = 50: one 48-node route of ~325 s), a split heuristic (cut a route in two,
+  dissolve a small route by cheapest insertion, then a descent of valid relocations and
+  segment reversals) gives the first incumbent, so a time limit returns a plan.
 * **Collision cuts.** No-wait means the routes fix every time, so conflict pairs can enter the
   model only when a round's optimum (or one of its reversals) violates them: a cut loop.
   Each round is a relaxation of the full problem, so its bound is valid; the loop stops when
