@@ -5,7 +5,7 @@ reports the median and largest wall time of ``solve(..., "cpsat")`` (model build
 solving and validation included), the share of seeds proven optimal within the time
 limit, and — for n ≤ ``--milp-max-n``, where the MILP is run in the same process — the
 MILP's median time, the median speed-up on the instances both engines prove, and how many
-of those optima agree (relative 1e-6).
+of those optima agree (relative 1e-6); for seeds not proven, the median remaining gap.
 
 Usage::
 
@@ -61,15 +61,18 @@ def main(argv=None) -> int:
     rows, runs = [], []
     for n in sizes:
         for scheme in schemes:
-            cp_t, cp_ok, mi_t, ratio, agree, both = [], 0, [], [], 0, 0
+            cp_t, cp_ok, mi_t, ratio, agree, both, gaps = [], 0, [], [], 0, 0, []
             for seed in seeds:
                 inst = generate(args.scenario, n, args.robots, seed=seed)
                 r, dt = _run(inst, scheme, "cpsat", args.time_limit, seed)
                 proven = r.status is Status.OPTIMAL
                 cp_ok += proven
                 cp_t.append(dt)
+                if not proven:
+                    gaps.append(r.gap if r.gap is not None else float("inf"))
                 run = {"n": n, "scheme": scheme, "seed": seed, "cpsat_status": str(r.status), "cpsat_s": dt,
-                       "cpsat_obj": r.objective, "cpsat_bound": r.bound, "rounds": r.stats.get("rounds")}
+                       "cpsat_obj": r.objective, "cpsat_bound": r.bound, "cpsat_gap": r.gap,
+                       "rounds": r.stats.get("rounds")}
                 if n <= args.milp_max_n:
                     m, mt = _run(inst, scheme, "milp", args.milp_time_limit, seed)
                     run.update(milp_status=str(m.status), milp_s=mt, milp_obj=m.objective)
@@ -90,6 +93,7 @@ def main(argv=None) -> int:
                 "milp_median": statistics.median(mi_t) if mi_t else None,
                 "speedup": statistics.median(ratio) if ratio else None,
                 "agree": f"{agree}/{both}" if n <= args.milp_max_n else "—",
+                "open_gap": statistics.median(gaps) if gaps else None,
             })
             _print_row(rows[-1], header=len(rows) == 1)
     if args.json:
@@ -104,11 +108,15 @@ def _fmt(v, spec):
 
 def _print_row(row, header=False):
     if header:
-        print("|   n | scheme | seeds | proven | median s | max s | MILP median s | speed-up | optima agree |")
-        print("|----:|:------:|------:|-------:|---------:|------:|--------------:|---------:|:------------:|")
+        print("|   n | scheme | seeds | proven | median s | max s | MILP median s | speed-up | optima agree "
+              "| gap unproven |")
+        print("|----:|:------:|------:|-------:|---------:|------:|--------------:|---------:|:------------:"
+              "|-------------:|")
     print(f"| {row['n']:3d} | {row['scheme']:^6s} | {row['seeds']:5d} | {100 * row['proven']:5.0f}% "
-          f"| {row['median']:8.3f} | {row['max']:5.2f} | {_fmt(row['milp_median'], '13.2f')} "
-          f"| {_fmt(row['speedup'], '7.0f') + '×' if row['speedup'] else '—':>8s} | {row['agree']:^12s} |", flush=True)
+          f"| {row['median']:8.3f} | {row['max']:5.2f} | {_fmt(row['milp_median'], '.2f'):>13s} "
+          f"| {_fmt(row['speedup'], '7.0f') + '×' if row['speedup'] else '—':>8s} | {row['agree']:^12s} "
+          f"| {_fmt(None if row['open_gap'] is None else 100 * row['open_gap'], '.2f') + ('%' if row['open_gap'] is not None else ''):>12s} |",
+          flush=True)
 
 
 if __name__ == "__main__":

@@ -651,10 +651,11 @@ def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weig
     approx = (obj_bound_int - err) / mm.objective_scale
     if abs(wa / _WEIGHT_DEN - a / top) < 1e-12 and abs(wb / _WEIGHT_DEN - b / top) < 1e-12:
         return approx  # the weights are exact in thousandths
-    # the rounded weights differ from (a, b) by at most 0.5/DEN·top each: remove that slack
-    # (travel time and makespan are each at most (n + 1)·l0 resp. l0 seconds)
-    slack = 0.5 / _WEIGHT_DEN * top * (d.n + 2) * float(d.L0) / TIME_SCALE
-    return approx - slack
+    # the rounded weights differ from (a, b)/top by da, db: remove that slack (travel time is
+    # at most K·l0 — each route travels less than it lasts — and the makespan at most l0)
+    da, db = abs(wa / _WEIGHT_DEN - a / top), abs(wb / _WEIGHT_DEN - b / top)
+    horizon = (float(d.L0) + d.E + 1) / TIME_SCALE
+    return approx - top * (da * d.K * horizon + db * horizon)
 
 
 # ----------------------------------------------------------------- engine
@@ -687,7 +688,9 @@ def solve_cpsat(
         seed: CP-SAT ``random_seed``; with ``threads=1`` the result is deterministic.
         threads: CP-SAT ``num_workers``.
         objective: ``travel_time`` (seconds, paper), ``makespan`` (seconds) or ``weighted``
-            (``weights=(a, b)`` → ``a·travel + b·makespan``).
+            (``weights=(a, b)`` → ``a·travel + b·makespan``). The integer model keeps the
+            weights in thousandths of the larger one: weights like (1, 0.5) are exact and
+            get proven optima; others (1, 1/3) return ``feasible`` with the honest gap.
         lazy: add collision pairs only when violated (cut loop); ``False``: all at once
             (after the routing round); ``"auto"``: all at once if at most
             :data:`EAGER_MAX_PAIRS` pairs can collide, else lazily.
