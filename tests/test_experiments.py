@@ -161,6 +161,20 @@ def test_dask_local_cluster_matches_local_pool(small, tmp_path):
     assert _strip(_rows(tmp_path / "dask" / "results.csv")) == _strip(_rows(small / "results.csv"))
 
 
+def test_dask_executor_on_a_running_scheduler(small, tmp_path):
+    """`--scheduler ADDRESS`: the executor connects to a cluster it did not start."""
+    distributed = pytest.importorskip("distributed")
+    from beamroute.experiments.runner import DaskExecutor
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        ex = DaskExecutor(scheduler=cluster.scheduler_address)
+        try:
+            run_sweep(SweepConfig(**SMALL), tmp_path / "remote", executor=ex, progress=False)
+        finally:
+            ex.close()
+    assert _strip(_rows(tmp_path / "remote" / "results.csv")) == _strip(_rows(small / "results.csv"))
+
+
 def test_failing_task_is_recorded_not_fatal_and_retried(tmp_path, monkeypatch):
     cfg = SweepConfig(runs=2, sizes=(5,), scenarios=("A",), solver="brute")
     real = worker_mod._solve_task
