@@ -264,3 +264,26 @@ def test_seeded_tie_break_does_not_depend_on_the_engines_orientation(monkeypatch
         assert other["schemes"][scheme]["rate_all_mbps"] == ref["schemes"][scheme]["rate_all_mbps"]
         assert other["tie_break"][scheme]["chosen_mask"] == ref["tie_break"][scheme]["chosen_mask"]
     assert ref["schemes"]["ca"]["collisions"] == 0
+
+
+def _sleepy(task):
+    """Module-level (picklable) task function: task 1 hangs, the others return at once."""
+    import time as _t
+
+    if task == 1:
+        _t.sleep(600)
+    return {"state": "done", "task": task}
+
+
+def test_hung_task_costs_one_task_not_the_sweep():
+    from beamroute.experiments.runner import LocalExecutor
+
+    ex = LocalExecutor(workers=2, task_timeout=3.0)
+    t0 = time.monotonic()
+    try:
+        results = dict(ex.run(_sleepy, [0, 1, 2, 3, 4]))
+    finally:
+        ex.close()
+    assert time.monotonic() - t0 < 60
+    assert isinstance(results[1], TimeoutError)
+    assert all(results[k] == {"state": "done", "task": k} for k in (0, 2, 3, 4))

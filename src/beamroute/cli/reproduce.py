@@ -60,6 +60,9 @@ def reproduce_cmd(
                                           help="local: process pool; dask: Dask distributed; serial: this process."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (--executor dask)."),
     time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Time limit per solve, seconds."),
+    task_timeout: Optional[float] = typer.Option(None, "--task-timeout", min=1e-9,
+                                                 help="A task running longer is taken to hang: recorded failed, its "
+                                                      "worker killed (default 6×time-limit+300 s; none without a limit)."),
     noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure of the headline rates, dB."),
     noise_figures: str = typer.Option("5,7,10", "--noise-figures",
                                       help="Extra noise figures (dB) at which the same plans are evaluated; '' for none."),
@@ -103,7 +106,7 @@ def reproduce_cmd(
     code = run_reproduce(config, out, executor=executor.value, workers=workers, scheduler=scheduler,
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=None if sensitivity_conflicts is None else sensitivity_conflicts.value,
-                         sensitivity_service=services,
+                         sensitivity_service=services, task_timeout=task_timeout,
                          command=_command(runs, sizes, scenarios, robots, config.solver, seed, workers, out, executor,
                                           scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
@@ -137,7 +140,8 @@ def _command(runs, sizes, scenarios, robots, solver, seed, workers, out, executo
 def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | None = None,
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
                   sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
-                  sensitivity_service: tuple[float, ...] = (), command: str = "") -> int:
+                  sensitivity_service: tuple[float, ...] = (), command: str = "",
+                  task_timeout: float | None = None) -> int:
     """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
     from dataclasses import replace
 
@@ -151,7 +155,8 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     try:
-        outcome = run_sweep(config, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress)
+        outcome = run_sweep(config, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+                            task_timeout=task_timeout)
     except (RuntimeError, OSError) as exc:
         raise fail(str(exc)) from None
     main_wall = time.perf_counter() - t0
@@ -162,7 +167,8 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
         if other != config.conflicts:
             sens_cfg = replace(config, conflicts=other, runs=min(sensitivity_runs, config.runs))
             s_out = run_sweep(sens_cfg, out, executor=executor, workers=workers, scheduler=scheduler,
-                              progress=progress, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})")
+                              progress=progress, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})",
+                              task_timeout=task_timeout)
             failed += s_out.failed
             sens_rows = read_csv(s_out.csv_path)
     service_sweeps = []
@@ -171,7 +177,8 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
             continue
         w_cfg = replace(config, service_s=float(w), runs=min(sensitivity_runs, config.runs))
         w_out = run_sweep(w_cfg, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
-                          csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
+                          csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)",
+                          task_timeout=task_timeout)
         failed += w_out.failed
         service_sweeps.append((w_cfg, read_csv(w_out.csv_path)))
     wall = time.perf_counter() - t0

@@ -92,11 +92,17 @@ class LocalExecutor:
     If a worker process dies (the pool breaks), the pool is rebuilt and the tasks that were
     in flight are resubmitted, each at most ``max_attempts`` times in all; a task still
     unfinished after that is reported with the error.
+
+    A task that runs longer than ``task_timeout`` seconds is taken to hang: it is reported
+    failed (``TimeoutError``), the pool's processes are killed, and every other unfinished
+    task is resubmitted to a fresh pool — a hang costs one task, never the sweep.
     """
 
-    def __init__(self, workers: int | None = None, max_attempts: int = 2) -> None:
+    def __init__(self, workers: int | None = None, max_attempts: int = 2,
+                 task_timeout: float | None = None) -> None:
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self.max_attempts = max_attempts
+        self.task_timeout = task_timeout
         self._pool: ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
@@ -120,8 +126,26 @@ class LocalExecutor:
             queue = []
             pending = set(futures)
             broken = False
+            running_since: dict = {}
             while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                done, pending = wait(pending, timeout=None if self.task_timeout is None else 0.5,
+                                     return_when=FIRST_COMPLETED)
+                if self.task_timeout is not None and not done:
+                    now = time.monotonic()
+                    for f in pending:
+                        if f.running():
+                            running_since.setdefault(f, now)
+                    hung = [f for f in pending if now - running_since.get(f, now) > self.task_timeout]
+                    if hung:
+                        for f in hung:
+                            yield futures[f], TimeoutError(
+                                f"task ran longer than {self.task_timeout:g} s (hung?); its worker was killed")
+                        queue = [futures[f] for f in pending if f not in hung]
+                        for t in queue:
+                            attempts[id(t)] -= 1  # not their fault
+                        self._kill_pool()
+                        broken, pending = True, set()
+                        break
                 for f in done:
                     t = futures[f]
                     try:
@@ -134,11 +158,25 @@ class LocalExecutor:
                             yield t, RuntimeError(f"worker process died ({exc})")
                     except Exception as exc:  # noqa: BLE001
                         yield t, exc
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
             self._restore_env()
             if not broken:
                 break
+
+    def _kill_pool(self) -> None:
+        """Kill the pool's worker processes (a task hangs) and drop the pool."""
+        pool = self._pool
+        if pool is None:
+            return
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            try:
+                proc.kill()
+            except (OSError, AttributeError):
+                pass
+        pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
 
     def _restore_env(self) -> None:
         for k, v in getattr(self, "_saved_env", {}).items():
@@ -197,10 +235,14 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None) -> Executor:
-    """An executor by name: ``local`` (process pool), ``dask`` or ``serial``."""
+def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None,
+                  task_timeout: float | None = None) -> Executor:
+    """An executor by name: ``local`` (process pool), ``dask`` or ``serial``.
+
+    ``task_timeout`` (local pool only): seconds after which a running task counts as hung.
+    """
     if kind == "local":
-        return LocalExecutor(workers)
+        return LocalExecutor(workers, task_timeout=task_timeout)
     if kind == "dask":
         return DaskExecutor(scheduler, workers)
     if kind == "serial":
@@ -325,8 +367,14 @@ def run_sweep(
     progress: bool = True,
     csv_name: str = "results.csv",
     label: str = "reproduce",
+    task_timeout: float | None = None,
 ) -> SweepOutcome:
-    """Run (or resume) a sweep into ``out``; write ``out/tasks/*.json`` and ``out/<csv_name>``."""
+    """Run (or resume) a sweep into ``out``; write ``out/tasks/*.json`` and ``out/<csv_name>``.
+
+    ``task_timeout``: seconds after which a running task counts as hung and is recorded failed
+    (local pool); default ``6 × time_limit + 300`` with a solver time limit, else no watchdog
+    (an exact solve without a limit may legitimately take hours).
+    """
     out = Path(out)
     config = config.resolved()
     (out / "tasks").mkdir(parents=True, exist_ok=True)
@@ -343,7 +391,9 @@ def run_sweep(
     t0 = time.perf_counter()
     bar = _Progress(len(tasks), skipped, progress, label)
     failed = 0
-    ex = make_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
+    if task_timeout is None:
+        task_timeout = 6 * config.time_limit + 300 if config.time_limit else None
+    ex = make_executor(executor, workers, scheduler, task_timeout) if isinstance(executor, str) else executor
     try:
         for t, res in ex.run(run_task, todo):
             rec = res if isinstance(res, dict) else _failed(t, res)
