@@ -260,7 +260,9 @@ def summarise(out: dict) -> None:
         rows = out["small"]
         for n in sorted({r["n"] for r in rows}):
             for scheme in ("cua", "ca"):
-                g = [r["gap"] for r in rows if r["n"] == n and r["scheme"] == scheme and r["gap"] is not None]
+                # |gap| < 1e-9: float noise between two exact travel-time sums (shown as 0)
+                g = [0.0 if abs(r["gap"]) < 1e-9 else r["gap"] for r in rows
+                     if r["n"] == n and r["scheme"] == scheme and r["gap"] is not None]
                 tot = sum(1 for r in rows if r["n"] == n and r["scheme"] == scheme)
                 if g:
                     print(f"| {n} | {scheme} | {len(g)}/{tot} | {100 * np.mean(g):.3f} % | {100 * np.max(g):.3f} % |")
