@@ -132,3 +132,12 @@ def test_bad_arguments():
         solve_heuristic(inst, iterations=-1)
     with pytest.raises(ValueError, match="weights"):
         solve_heuristic(inst, objective="weighted", weights=(0.0, 0.0), iterations=1)
+
+
+def test_initial_routes_warm_start():
+    inst = generate("A", 12, 3, seed=2)
+    cua = solve_heuristic(inst, scheme="cua", iterations=100, seed=0)
+    ca = solve_heuristic(inst, scheme="ca", iterations=100, seed=0, initial=cua.plan.routes)
+    assert ca.status is Status.FEASIBLE and validate(inst, ca.plan, "ca") == []
+    with pytest.raises(ValueError, match="initial"):
+        solve_heuristic(inst, iterations=1, initial=[[1, 2], [3]])

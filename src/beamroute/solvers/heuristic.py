@@ -911,6 +911,7 @@ def solve_heuristic(
     alpha_min: float = 0.3,
     noise: float = 0.5,
     max_eval: int = 64,
+    initial=None,
     **_: object,
 ) -> Result:
     """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (module docstring).
@@ -924,6 +925,8 @@ def solve_heuristic(
             when no ``time_limit`` is given, else unlimited within the time limit).
         temperature: start and end annealing temperature, as fractions of the mean arc cost.
         max_remove: most nodes removed per iteration (default ``clip(0.4 n, 8, 30)``, at most n).
+        initial: optional starting routes (one list of visit nodes per robot, e.g. the routes
+            of an earlier plan) used instead of the construction; need not be feasible.
         max_eval: most insertion positions evaluated with the full cascade per insertion.
         noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
         alpha_min: floor of the adaptive window-violation penalty (per second of violation).
@@ -952,7 +955,16 @@ def solve_heuristic(
     S.max_eval = max(1, int(max_eval))
     if time_limit is not None:
         S.deadline = t_begin + 0.3 * time_limit
-    S.construct()
+    if initial is not None:
+        routes = [list(map(int, r)) for r in initial]
+        flat = sorted(v for r in routes for v in r)
+        if len(routes) != instance.robots or flat != list(range(1, instance.n + 1)):
+            raise ValueError("heuristic: initial must give one route per robot covering every visit node once")
+        for k, r in enumerate(routes):
+            S.set_route(k, r)
+        S.ov = S.total_overlap()
+    else:
+        S.construct()
     S.blink = float(blink)
     build_time = time.perf_counter() - t_begin
 
