@@ -34,7 +34,7 @@ __all__ = [
 
 INSTANCE_FORMAT = "beamroute.instance/1"
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
-MAX_NODES = 20_000
+MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
 MAX_ROBOTS = 10_000
 
 
