@@ -626,7 +626,8 @@ def _split_repair(chk: _Checker, routes, budget_s: float):
     return best
 
 
-def _hint(mm: _Model, plan: Plan, d: _Data, ins: Instance) -> None:
+def _hint(mm: _Model, plan: Plan) -> None:
+    """Hint the arcs of ``plan`` (times follow from them)."""
     m = mm.model
     m.ClearHints()
     used = set()
@@ -778,9 +779,9 @@ def solve_cpsat(
                 for i, j in d.pairs:
                     _add_pair(mm, d, int(i), int(j))
         if best_plan is not None:
-            _hint(mm, best_plan, d, instance)
+            _hint(mm, best_plan)
         elif last_routes is not None:
-            _hint(mm, Plan.from_routes(instance, last_routes), d, instance)
+            _hint(mm, Plan.from_routes(instance, last_routes))
         build_time += time.perf_counter() - tb
         solver = cp_model.CpSolver()
         p = solver.parameters
