@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beamroute import ChannelParams, Instance, Plan, generate, solve, three_cell
+from beamroute import ChannelParams, Instance, Plan, solve, three_cell
 from beamroute.channel import draw_channel, los_probability, path_gain_ref, path_loss
 from beamroute.evaluate import channel_for, evaluate
 from beamroute.units import db_to_lin, dbm_to_watt

@@ -1,14 +1,12 @@
 """Bad input, infeasibility explained, interrupts (issue: hardening)."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from beamroute import Instance, InstanceError, Status, generate, solve
@@ -111,25 +109,30 @@ def test_cli_infeasible_exit_1_names_cause(tmp_path, capsys):
     assert "node 1 cannot be reached" in capsys.readouterr().out
 
 
-def test_ctrl_c_keeps_incumbent(tmp_path):
-    """SIGINT during a long MILP solve: the CLI prints and saves the best plan so far."""
-    inst = generate("A", 20, 3, seed=2)
+@pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
+def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
+    """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
+    from beamroute import hex_grid
+
+    if engine == "heuristic":
+        inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
+    else:
+        inst = generate("A", 20 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 0)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     inst.to_json(f)
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", "milp", "--json", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
+                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(wait)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert "Traceback" not in stderr
-    if "optimal" in stdout.splitlines()[0]:
+    if stdout.splitlines() and "optimal" in stdout.splitlines()[0]:
         pytest.skip("solved before the interrupt")
-    assert proc.returncode in (0, 1), stderr
-    if proc.returncode == 0:
-        assert "feasible" in stdout and out.exists()
-        data = json.loads(out.read_text())
-        assert data["status"] == "feasible" and data["routes"]
-        assert main(["validate", str(out)]) == 0
+    assert proc.returncode == 0, (stdout, stderr)
+    assert "feasible" in stdout and out.exists()
+    data = json.loads(out.read_text())
+    assert data["status"] == "feasible" and data["routes"]
+    assert main(["validate", str(out)]) == 0
 
 
 BAD_SOLOMON = sorted((Path(__file__).parent / "data" / "bad" / "solomon").glob("*.txt"))

@@ -28,7 +28,6 @@ from PIL import Image  # noqa: E402
 from beamroute import Plan, collisions, generate, hex_grid, three_cell  # noqa: E402
 from beamroute.cli import main  # noqa: E402
 from beamroute.plotting import (  # noqa: E402
-    animate,
     frame_times,
     mp4_available,
     plot_network,
@@ -232,7 +231,6 @@ def test_motion_follows_routes_at_speed(inst, cua):
         for v, s in zip(route, start):
             np.testing.assert_allclose(trs[k].at(s + 0.5 * inst.service[v - 1]), inst.xy[v - 1])
             assert serving(inst, cua, s + 1e-9)[k] == v
-        first = route[0]
         half = (start[0] - e0) / 2  # halfway to the first node, at speed v
         moved = np.hypot(*(trs[k].at(e0 + half) - inst.depot_xy))
         assert moved == pytest.approx(inst.speed * half)

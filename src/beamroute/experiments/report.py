@@ -173,7 +173,6 @@ def build_report(
     info = info or {}
     summary = info.get("summary") or summarize(rows)
     scen = sorted(summary)
-    sizes = sorted({n for s in scen for n in summary[s]})
     L: list[str] = []
     L.append("# Reproduction of the paper's Monte-Carlo study\n")
     L.append("Ren & Friderikos, *Interference Aware Path Planning for Mobile Robots in mmWave Multi Cell "

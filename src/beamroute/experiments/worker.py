@@ -144,7 +144,7 @@ def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
 def _solve_task(task: Task) -> dict[str, Any]:
     from ..channel import ChannelParams
     from ..evaluate import channel_for, evaluate
-    from ..plan import Plan, validate
+    from ..plan import validate
     from ..solvers import solve
 
     cfg = task.config

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 from ..instance import Instance
 from ..plan import validate
-from .result import OPTIMAL_GAP, Result, Status, relative_gap
+from .result import OPTIMAL_GAP, Result, Status, map_status, relative_gap
 
 __all__ = ["solve", "ENGINES", "SCHEMES", "OBJECTIVES", "Result", "Status", "available_engines", "SolveError"]
 
@@ -117,16 +117,27 @@ def solve(
 
         causes = precheck(instance)
         if causes:
-            return Result(Status.INFEASIBLE, scheme, f"{name}/precheck", message="; ".join(map(str, causes)),
+            return Result(map_status("precheck", "cause_found", False), scheme, f"{name}/precheck", message="; ".join(map(str, causes)),
                           objective_name=objective, stats={"causes": causes})
     kwargs: dict[str, Any] = dict(scheme=scheme, time_limit=time_limit, seed=seed, threads=threads, **options)
     if objective != "travel_time":
         kwargs["objective"] = objective
     result = _engine(name)(instance, **kwargs)
-    return check_result(instance, result)
+    return check_result(instance, result, options.get("weights", (1.0, 0.0)))
 
 
-def check_result(instance: Instance, result: Result) -> Result:
+def plan_objective(instance: Instance, plan, objective: str, weights: tuple[float, float] = (1.0, 0.0)) -> float:
+    """The objective of a plan: ``travel_time`` (Σ T_ij, s), ``makespan`` (latest return, s) or
+    ``weighted`` (``a·travel_time + b·makespan`` for ``weights=(a, b)``)."""
+    if objective == "travel_time":
+        return plan.travel_time(instance)
+    if objective == "makespan":
+        return plan.makespan()
+    a, b = weights
+    return float(a) * plan.travel_time(instance) + float(b) * plan.makespan()
+
+
+def check_result(instance: Instance, result: Result, weights: tuple[float, float] = (1.0, 0.0)) -> Result:
     """Validate a result's plan; replace its objective by the one recomputed from the plan."""
     if result.plan is None:
         return result
@@ -136,15 +147,14 @@ def check_result(instance: Instance, result: Result) -> Result:
         return result.with_(status=Status.ERROR, plan=None, objective=None, gap=None,
                             message=f"{result.solver} returned a plan that fails validation: {text}",
                             stats={**result.stats, "invalid_plan": result.plan})
-    if result.objective_name == "travel_time":
-        obj = result.plan.travel_time(instance)
-        if result.objective is not None and abs(obj - result.objective) > 1e-4 * max(1.0, abs(obj)):
-            return result.with_(status=Status.ERROR, message=(
-                f"{result.solver} reported objective {result.objective:.6f} but its plan travels {obj:.6f} s"))
-        bound = result.bound
-        if bound is not None and bound > obj:
-            bound = obj  # rounding: a bound can never exceed an achieved objective
-        result = result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
+    obj = plan_objective(instance, result.plan, result.objective_name, weights)
+    if result.objective is not None and abs(obj - result.objective) > 1e-4 * max(1.0, abs(obj)):
+        return result.with_(status=Status.ERROR, message=(
+            f"{result.solver} reported {result.objective_name} {result.objective:.6f} but its plan gives {obj:.6f}"))
+    bound = result.bound
+    if bound is not None and bound > obj:
+        bound = obj  # rounding: a bound can never exceed an achieved objective
+    result = result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
     if result.status is Status.OPTIMAL and (result.gap is None or result.gap > OPTIMAL_GAP):
         result = result.with_(status=Status.FEASIBLE,
                               message=f"{result.message} (gap {result.gap} above {OPTIMAL_GAP:g}: not proven optimal)")

@@ -1,4 +1,4 @@
-"""Exhaustive enumeration: the exact reference for tiny instances (n ≤ 8).
+"""Exhaustive enumeration: the exact reference for tiny instances (n ≤ 7).
 
 Enumerates every assignment of visit nodes to K non-empty ordered routes (robots are
 identical, so one representative per unordered set of routes), times each route with the
@@ -15,11 +15,11 @@ import time
 
 from ..instance import Instance
 from ..plan import Plan, validate
-from .result import Result, Status
+from .result import Result, map_status
 
 __all__ = ["solve_brute", "MAX_BRUTE_NODES"]
 
-MAX_BRUTE_NODES = 8
+MAX_BRUTE_NODES = 7  # n = 7, K = 3: 5040 orders × 15 cuts; n = 8 is already ~850k plans
 
 
 def _split(seq: tuple[int, ...], k: int):
@@ -51,12 +51,12 @@ def solve_brute(instance: Instance, *, scheme: str = "ca", time_limit: float | N
             if cost < best_cost - 1e-12 and not validate(instance, plan, scheme):
                 best, best_cost = plan, cost
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            status = Status.FEASIBLE if best else Status.TIME_LIMIT_NO_SOLUTION
+            status = map_status("brute", "time_limit", best is not None)
             return Result(status, scheme, "brute", "", best_cost if best else None, None, None,
                           time.perf_counter() - t0, 0.0, best, "enumeration stopped at the time limit")
     runtime = time.perf_counter() - t0
     if best is None:
-        return Result(Status.INFEASIBLE, scheme, "brute", "", None, None, None, runtime, 0.0, None,
+        return Result(map_status("brute", "enumerated", False), scheme, "brute", "", None, None, None, runtime, 0.0, None,
                       "no assignment of nodes to routes is feasible")
-    return Result(Status.OPTIMAL, scheme, "brute", "", best_cost, best_cost, 0.0, runtime, 0.0, best,
+    return Result(map_status("brute", "enumerated", True), scheme, "brute", "", best_cost, best_cost, 0.0, runtime, 0.0, best,
                   "enumerated every plan")

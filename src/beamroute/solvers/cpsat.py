@@ -97,7 +97,7 @@ import numpy as np
 
 from ..instance import Instance
 from ..plan import Plan, collisions, validate
-from .result import Result, Status, relative_gap
+from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
 
 __all__ = ["solve_cpsat", "CPSAT_STATUS", "COST_SCALE", "TIME_SCALE", "OPTIMAL_REL_GAP"]
 
@@ -106,7 +106,7 @@ COST_SCALE = 1e6
 #: integer time units per second.
 TIME_SCALE = 1e6
 #: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
-OPTIMAL_REL_GAP = 1e-6
+OPTIMAL_REL_GAP = OPTIMAL_GAP
 #: with ``lazy="auto"``, up to this many pairs that can collide enter the model at once.
 EAGER_MAX_PAIRS = 24
 #: integer units within which a scaled value counts as exact (1e-12 s at TIME_SCALE 1e6).
@@ -117,13 +117,7 @@ CHECK_TOL = 1e-9
 #: CP-SAT status name of one solve → (our status with a solution, without one).
 #: A round's FEASIBLE/OPTIMAL solution still has to pass the full problem's check (lazy
 #: collisions); :func:`solve_cpsat` downgrades OPTIMAL otherwise.
-CPSAT_STATUS: dict[str, tuple[Status, Status]] = {
-    "OPTIMAL": (Status.OPTIMAL, Status.ERROR),
-    "FEASIBLE": (Status.FEASIBLE, Status.ERROR),
-    "INFEASIBLE": (Status.ERROR, Status.INFEASIBLE),
-    "MODEL_INVALID": (Status.ERROR, Status.ERROR),
-    "UNKNOWN": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-}
+CPSAT_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("cpsat")  # rows of result.STATUS_TABLE
 
 SOLVER_NAME = "cpsat"
 
@@ -304,7 +298,6 @@ def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, floa
     # objective
     travel_w, mk_w = _weights(objective, weights)
     scale = COST_SCALE
-    terms = []
     if mk_w > 0:
         if not with_time:
             raise AssertionError("makespan needs time variables")

@@ -83,7 +83,8 @@ from numba import njit
 
 from ..instance import Instance
 from ..plan import Plan, validate
-from .result import Result, Status
+from . import plan_objective
+from .result import Result, map_status
 
 __all__ = ["solve_heuristic", "DEFAULT_ITERATIONS"]
 
@@ -992,69 +993,70 @@ def solve_heuristic(
     mean_arc = max(comp[0] / (n + instance.robots), 1e-9)
     t_hi, t_lo = temperature[0] * mean_arc, max(temperature[1] * mean_arc, 1e-12)
     it = accepted = 0
-    while True:
-        if iterations is not None and it >= iterations:
-            break
-        elapsed = time.perf_counter() - t_begin
-        if time_limit is not None and elapsed >= time_limit:
-            break
-        frac = it / iterations if iterations else 0.0
-        if time_limit is not None:
-            frac = max(frac, elapsed / time_limit)
-        temp = t_hi * (t_lo / t_hi) ** min(frac, 1.0)
-        S.touched = set()
-        old_R, old_len = S.R.copy(), S.rlen.copy()
-        q = int(rng.integers(qmin, qmax + 1))
-        S.noise = noise * mean_arc if rng.random() < 0.5 else 0.0
-        S.recreate(S.ruin(q))
-        ks = sorted(S.touched)
-        for k in ks:
-            S.two_opt(k, max_moves=2)
-        if instance.robots > 1:
-            for k1 in ks:
-                k2 = int(rng.integers(0, instance.robots - 1))
-                S.two_opt_star(k1, k2 + (k2 >= k1))
-        new_comp = S.components()
-        new = S.penalised(new_comp)
-        if new < cur - temp * math.log(max(rng.random(), 1e-300)):
-            comp = new_comp
-            accepted += 1
-            record(comp)
-        else:
-            for k in S.touched:
-                S.unassign(S.R[k, :S.rlen[k]])
-            for k in sorted(S.touched):
-                S.R[k] = old_R[k]
-                S.rlen[k] = old_len[k]
-                S.apply(k)
-            S.ov = comp[3]
-        # adapt the penalties on the current solution
-        S.alpha = min(S.alpha * 1.05, 1e6) if comp[2] > 0 else max(S.alpha / 1.02, alpha_min)
-        if S.has_conf:
-            S.beta = min(S.beta * 1.05, 1e6) if comp[3] > 0 else max(S.beta / 1.02, 0.5)
-        cur = S.penalised(comp)
-        it += 1
+    interrupted = False
+    try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
+        while True:
+            if iterations is not None and it >= iterations:
+                break
+            elapsed = time.perf_counter() - t_begin
+            if time_limit is not None and elapsed >= time_limit:
+                break
+            frac = it / iterations if iterations else 0.0
+            if time_limit is not None:
+                frac = max(frac, elapsed / time_limit)
+            temp = t_hi * (t_lo / t_hi) ** min(frac, 1.0)
+            S.touched = set()
+            old_R, old_len = S.R.copy(), S.rlen.copy()
+            q = int(rng.integers(qmin, qmax + 1))
+            S.noise = noise * mean_arc if rng.random() < 0.5 else 0.0
+            S.recreate(S.ruin(q))
+            ks = sorted(S.touched)
+            for k in ks:
+                S.two_opt(k, max_moves=2)
+            if instance.robots > 1:
+                for k1 in ks:
+                    k2 = int(rng.integers(0, instance.robots - 1))
+                    S.two_opt_star(k1, k2 + (k2 >= k1))
+            new_comp = S.components()
+            new = S.penalised(new_comp)
+            if new < cur - temp * math.log(max(rng.random(), 1e-300)):
+                comp = new_comp
+                accepted += 1
+                record(comp)
+            else:
+                for k in S.touched:
+                    S.unassign(S.R[k, :S.rlen[k]])
+                for k in sorted(S.touched):
+                    S.R[k] = old_R[k]
+                    S.rlen[k] = old_len[k]
+                    S.apply(k)
+                S.ov = comp[3]
+            # adapt the penalties on the current solution
+            S.alpha = min(S.alpha * 1.05, 1e6) if comp[2] > 0 else max(S.alpha / 1.02, alpha_min)
+            if S.has_conf:
+                S.beta = min(S.beta * 1.05, 1e6) if comp[3] > 0 else max(S.beta / 1.02, 0.5)
+            cur = S.penalised(comp)
+            it += 1
+    except KeyboardInterrupt:
+        interrupted = True
     runtime = time.perf_counter() - t_begin
     stats = {"iterations": it, "accepted": accepted, "first_feasible_s": first_feasible,
-             "history": history, "construction_s": build_time}
+             "history": history, "construction_s": build_time, "interrupted": interrupted}
+    stopped = " (interrupted)" if interrupted else ""
     from .. import __version__ as version
 
+    code = "interrupted" if interrupted else "done"
     if best_routes is None:
-        return Result(Status.TIME_LIMIT_NO_SOLUTION, scheme, "heuristic-lns", version, None, None, None,
+        return Result(map_status("heuristic", code, False), scheme, "heuristic-lns", version, None, None, None,
                       runtime, build_time, None,
-                      f"no feasible plan found in {it} iterations ({runtime:.2f} s)", objective, stats)
+                      f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}", objective, stats)
     plan = Plan.from_routes(instance, best_routes)
     problems = validate(instance, plan, scheme)
     if problems:  # pragma: no cover - would be a bug in the search's bookkeeping
-        return Result(Status.TIME_LIMIT_NO_SOLUTION, scheme, "heuristic-lns", version, None, None, None, runtime,
-                      build_time, None, "internal error, best plan fails validation: "
+        return Result(map_status("heuristic", "invalid_plan", True), scheme, "heuristic-lns", version, None, None,
+                      None, runtime, build_time, None, "internal error, best plan fails validation: "
                       + "; ".join(map(str, problems[:3])), objective, stats)
-    travel = plan.travel_time(instance)
-    if objective == "travel_time":
-        obj = travel
-    elif objective == "makespan":
-        obj = plan.makespan()
-    else:
-        obj = float(weights[0]) * travel + float(weights[1]) * plan.makespan()
-    return Result(Status.FEASIBLE, scheme, "heuristic-lns", version, obj, None, None, runtime, build_time, plan,
-                  f"best of {it} ruin-and-recreate iterations", objective, stats)
+    obj = plan_objective(instance, plan, objective, weights)
+    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, None, None, runtime,
+                  build_time, plan,
+                  f"best of {it} ruin-and-recreate iterations{stopped}", objective, stats)

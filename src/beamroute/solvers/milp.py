@@ -37,7 +37,7 @@ import scipy.sparse as sp
 
 from ..instance import Instance
 from ..plan import Plan
-from .result import OPTIMAL_GAP, Result, Status, relative_gap
+from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
 
 __all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
 
@@ -238,20 +238,9 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_
     return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, arcs, n_x, t0, z_pairs, z0, c_col, R.families)
 
 
-#: HiGHS model status name → (our status when a solution exists, without one).
-HIGHS_STATUS: dict[str, tuple[Status, Status]] = {
-    "kOptimal": (Status.OPTIMAL, Status.ERROR),
-    "kInfeasible": (Status.ERROR, Status.INFEASIBLE),
-    "kTimeLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kInterrupt": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kIterationLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kSolutionLimit": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kObjectiveBound": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kObjectiveTarget": (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION),
-    "kMemoryLimit": (Status.FEASIBLE, Status.ERROR),
-    "kUnboundedOrInfeasible": (Status.ERROR, Status.INFEASIBLE),
-    "kUnbounded": (Status.ERROR, Status.ERROR),
-}
+#: HiGHS model status name → (our status when a solution exists, without one); see
+#: :data:`beamroute.solvers.result.STATUS_TABLE`.
+HIGHS_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("highs")
 
 
 def new_highs(highspy):

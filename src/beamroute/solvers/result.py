@@ -19,7 +19,7 @@ from typing import Any
 
 from ..plan import Plan
 
-__all__ = ["Status", "Result", "relative_gap", "OPTIMAL_GAP"]
+__all__ = ["Status", "Result", "relative_gap", "OPTIMAL_GAP", "STATUS_TABLE", "engine_statuses", "map_status"]
 
 #: A result is ``optimal`` only if its relative gap is at most this (rounding of the bound or
 #: of an engine's integer scaling; 1e-6 of a 60 s objective is 60 µs).
@@ -48,6 +48,66 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
     if objective == 0:
         return 0.0 if abs(bound) < 1e-12 else math.inf
     return max(0.0, (objective - bound) / abs(objective))
+
+
+_O, _F, _I, _T, _E = (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE, Status.TIME_LIMIT_NO_SOLUTION,
+                      Status.ERROR)
+
+#: Every engine's own termination code → (our status when it has a plan, when it has none).
+#: The one place where an engine's words become ours; each engine reads its rows from here and
+#: a test covers every code each engine can return. Notes:
+#:
+#: * HiGHS ``kOptimal`` only means "within its gap tolerances"; the MILP engine runs with
+#:   ``mip_rel_gap = 0`` and still downgrades to ``feasible`` if the gap exceeds
+#:   :data:`OPTIMAL_GAP` (so does :func:`beamroute.solvers.check_result`, for every engine).
+#: * CP-SAT ``UNKNOWN`` is a stopped search (time limit, Ctrl-C); CP-SAT's ``OPTIMAL`` is
+#:   for one round of the cut loop and is downgraded unless the plan is valid for the full
+#:   problem (see :mod:`beamroute.solvers.cpsat`).
+#: * The heuristic never proves anything: ``feasible`` at best.
+STATUS_TABLE: dict[tuple[str, str], tuple[Status, Status]] = {
+    ("highs", "kOptimal"): (_O, _E),
+    ("highs", "kInfeasible"): (_E, _I),
+    ("highs", "kTimeLimit"): (_F, _T),
+    ("highs", "kInterrupt"): (_F, _T),
+    ("highs", "kHighsInterrupt"): (_F, _T),
+    ("highs", "kIterationLimit"): (_F, _T),
+    ("highs", "kSolutionLimit"): (_F, _T),
+    ("highs", "kObjectiveBound"): (_F, _T),
+    ("highs", "kObjectiveTarget"): (_F, _T),
+    ("highs", "kMemoryLimit"): (_F, _E),
+    ("highs", "kUnboundedOrInfeasible"): (_E, _I),
+    ("highs", "kUnbounded"): (_E, _E),
+    ("highs", "kNotset"): (_E, _E),
+    ("highs", "kLoadError"): (_E, _E),
+    ("highs", "kModelError"): (_E, _E),
+    ("highs", "kPresolveError"): (_E, _E),
+    ("highs", "kSolveError"): (_E, _E),
+    ("highs", "kPostsolveError"): (_E, _E),
+    ("highs", "kModelEmpty"): (_E, _E),
+    ("highs", "kUnknown"): (_F, _E),
+    ("cpsat", "OPTIMAL"): (_O, _E),
+    ("cpsat", "FEASIBLE"): (_F, _E),
+    ("cpsat", "INFEASIBLE"): (_E, _I),
+    ("cpsat", "MODEL_INVALID"): (_E, _E),
+    ("cpsat", "UNKNOWN"): (_F, _T),
+    ("heuristic", "done"): (_F, _T),
+    ("heuristic", "interrupted"): (_F, _T),
+    ("heuristic", "invalid_plan"): (_E, _E),
+    ("brute", "enumerated"): (_O, _I),
+    ("brute", "time_limit"): (_F, _T),
+    ("precheck", "cause_found"): (_E, _I),
+}
+
+
+def engine_statuses(engine: str) -> dict[str, tuple[Status, Status]]:
+    """The rows of :data:`STATUS_TABLE` for one engine: ``{code: (with plan, without)}``."""
+    return {code: v for (e, code), v in STATUS_TABLE.items() if e == engine}
+
+
+def map_status(engine: str, code: str, has_plan: bool) -> Status:
+    """Our status for an engine's termination code (unknown codes are ``error``)."""
+    with_plan, without = STATUS_TABLE.get((engine, code), (_E, _E))
+    return with_plan if has_plan else without
 
 
 @dataclass(frozen=True)
