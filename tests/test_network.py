@@ -127,3 +127,11 @@ def test_explicit_positions_and_errors():
 def test_arrays_read_only(paper_net):
     with pytest.raises(ValueError):
         paper_net.bs_xy[0, 0] = 1.0
+
+
+def test_rounded_positions_give_the_same_pairs():
+    # BS coordinates written to 0.1 m (86.6 for sqrt(3)·50) must not create sliver pairs
+    exact = from_positions([[0, 0], [SQRT3 * 50, 0], [SQRT3 * 25, 75]], 50.0, 12)
+    rounded = from_positions([[0, 0], [86.6, 0], [43.3, 75]], 50.0, 12)
+    assert len(exact.interfering_pairs) == 6
+    assert rounded.interfering_pairs == exact.interfering_pairs

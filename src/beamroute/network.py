@@ -38,6 +38,8 @@ SQRT3 = math.sqrt(3.0)
 _TWO_PI = 2.0 * math.pi
 #: Relative tolerance used to decide that two BSs are neighbours (distance sqrt(3)·l).
 _ADJ_RTOL = 1e-3
+#: Beam overlaps narrower than this fraction of a beam width are rounding slivers.
+_SLIVER = 0.01
 
 
 class NetworkError(ValueError):
@@ -244,7 +246,9 @@ class Network:
         Across the shared edge PQ, the beam of ``b`` at angular offset δ ∈ [0°, 60°] from
         ``BS_b→P`` pairs with the beam of ``b'`` at the same offset from ``BS_b'→P``. The
         offset range is cut at every beam boundary of either BS, so any M works; with
-        M = 12 each edge gives exactly 2 pairs (paper: 6 pairs for three cells).
+        M = 12 each edge gives exactly 2 pairs (paper: 6 pairs for three cells). Overlaps
+        narrower than 1 % of a beam are ignored: they come from BS coordinates given to a few
+        decimals (86.6 m for sqrt(3)·50 m), not from the geometry.
         """
         pairs: set[tuple[tuple[int, int], tuple[int, int]]] = set()
         width = self.beam_width
@@ -266,8 +270,8 @@ class Network:
                         cuts.add(delta)
             cuts_sorted = sorted(cuts)
             for lo, hi in zip(cuts_sorted[:-1], cuts_sorted[1:]):
-                if hi - lo <= 1e-9:
-                    continue
+                if hi - lo <= _SLIVER * width:
+                    continue  # a sliver from rounded BS coordinates, not a real beam overlap
                 mid = (lo + hi) / 2.0
                 m_b = int(self.beam_at(sides[0][0] + sides[0][1] * mid))
                 m_c = int(self.beam_at(sides[1][0] + sides[1][1] * mid))

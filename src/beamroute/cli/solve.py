@@ -156,6 +156,7 @@ def solve_cmd(
     allow_wait: Optional[bool] = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
     conflicts: Optional[ConflictModel] = typer.Option(None, "--conflicts", help="Override the conflict model."),
     objective: Objective = typer.Option(Objective.travel_time, "--objective", help="What to minimise."),
+    weights: str = typer.Option("1,0", "--weights", help="With --objective weighted: a,b for a·travel_time + b·makespan."),
     max_route_duration: Optional[float] = typer.Option(None, "--max-route-duration", min=1e-9,
                                                        help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference", help="Interference model of the rates."),
@@ -182,8 +183,17 @@ def solve_cmd(
             changes["conflict_spec"] = {"model": conflicts.value}
         if changes:
             inst = inst.replace(**changes)
+        extra = {}
+        if objective is Objective.weighted:
+            try:
+                a, b = (float(v) for v in weights.split(","))
+            except ValueError:
+                raise fail(f"--weights: expected two numbers a,b (e.g. 1,0.5), got {weights!r}") from None
+            if min(a, b) < 0 or a + b <= 0:
+                raise fail(f"--weights: need a, b >= 0 and not both 0, got {weights!r}")
+            extra["weights"] = (a, b)
         result = solve(inst, scheme.value, solver, time_limit=time_limit, seed=seed, threads=threads,
-                       objective=objective.value, max_route_duration=max_route_duration)
+                       objective=objective.value, max_route_duration=max_route_duration, **extra)
     except ValueError as exc:
         raise fail(str(exc)) from None
     ev = None
