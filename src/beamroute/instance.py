@@ -346,19 +346,26 @@ class Instance:
         return _from_dict(data)
 
 
-def _read_text(source: str | Path) -> str:
+def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
+    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem (missing file,
+    a directory, not text) and what was expected (``kind``)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
+    except IsADirectoryError:
+        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
+
+
+def _read_text(source: str | Path, kind: str = "JSON instance file") -> str:
+    """A file's text, or ``source`` itself when it is JSON text already."""
     if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("{")):
-        path = Path(source)
-        try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise InstanceError("<file>", f"no such file {str(path)!r}") from None
-        except IsADirectoryError:
-            raise InstanceError("<file>", f"{str(path)!r} is a directory, not an instance file") from None
-        try:
-            return raw.decode("utf-8")
-        except UnicodeDecodeError:
-            raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a JSON instance file") from None
+        return read_text_file(source, kind)
     return str(source)
 
 

@@ -92,7 +92,7 @@ def write_solution(path: str | Path, instance: Instance, result: Result, evaluat
 
 def read_solution(source: str | Path) -> Solution:
     """Read a solution file: its instance, plan and reported numbers."""
-    text = _read_text(source)
+    text = _read_text(source, "solution file (beamroute solve --json)")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .instance import Instance, InstanceError
+from .instance import Instance, InstanceError, read_text_file
 
 __all__ = ["read_solomon", "read_vrplib_solution", "SOLOMON_COLUMNS"]
 
@@ -39,16 +39,7 @@ SOLOMON_COLUMNS = ("CUST", "NO.", "XCOORD.", "YCOORD.", "DEMAND", "READY", "TIME
 
 def _lines(path: Path) -> list[tuple[int, str]]:
     """Non-empty, stripped, non-comment lines with their 1-based line numbers (as vrplib reads them)."""
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InstanceError("<file>", f"no such file {str(path)!r}") from None
-    except IsADirectoryError:
-        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a Solomon instance file") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InstanceError("<file>", f"{str(path)!r} is not text; give a Solomon instance file") from None
+    text = read_text_file(path, "Solomon instance file")
     out = []
     for no, line in enumerate(text.splitlines(), start=1):
         s = line.strip()
