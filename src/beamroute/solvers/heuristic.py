@@ -891,8 +891,12 @@ def _warm_up() -> None:
     for wait in (False, True):
         S = _Search(inst.replace(allow_wait=wait), "ca", "weighted", (1.0, 0.1), np.random.default_rng(0))
         S.construct()
-        S.recreate(S.ruin(2))
+        for q in (1, 2, 3):  # several ruin sizes: every removal operator gets compiled
+            S.recreate(S.ruin(q))
         S.two_opt(0)
+        S.two_opt_star(0, 1)
+        S.components()
+        S.total_overlap()
     _WARM = True
 
 
@@ -948,8 +952,10 @@ def solve_heuristic(
         raise ValueError(f"heuristic: iterations must be a whole number >= 0, got {iterations!r}")
     if iterations is None and time_limit is None:
         iterations = DEFAULT_ITERATIONS
-    _warm_up()
+    t_jit = time.perf_counter()
+    _warm_up()  # numba: compiles (or loads from its cache) once per process
     t_begin = time.perf_counter()
+    jit_s = t_begin - t_jit
     rng = np.random.default_rng(seed)
     _seed_kernels(int(rng.integers(0, 2**31 - 1)))
     S = _Search(instance, scheme, objective, weights, rng)
@@ -1041,7 +1047,8 @@ def solve_heuristic(
         interrupted = True
     runtime = time.perf_counter() - t_begin
     stats = {"iterations": it, "accepted": accepted, "first_feasible_s": first_feasible,
-             "history": history, "construction_s": build_time, "interrupted": interrupted}
+             "history": history, "construction_s": build_time, "interrupted": interrupted, "jit_s": jit_s}
+    build_time += jit_s  # reported apart from the search, like an exact engine's model build
     stopped = " (interrupted)" if interrupted else ""
     from .. import __version__ as version
 
