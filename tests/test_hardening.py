@@ -117,7 +117,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     if engine == "heuristic":
         inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     else:
-        inst = generate("A", 20 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 0)
+        inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 0)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     inst.to_json(f)
     proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
