@@ -141,3 +141,30 @@ def test_initial_routes_warm_start():
     assert ca.status is Status.FEASIBLE and validate(inst, ca.plan, "ca") == []
     with pytest.raises(ValueError, match="initial"):
         solve_heuristic(inst, iterations=1, initial=[[1, 2], [3]])
+
+
+def test_parallel_sweep_when_one_route_cannot_fit():
+    # sinr (dense) and 300 × 5 s = 1 500 s of service in a 1 200 s horizon: one long route plus
+    # singletons cannot fit, so robots must serve in parallel without colliding. Before the
+    # parallel-sweep construction the search found no collision-free plan here in 3 s.
+    inst = generate("B", 300, 10, seed=1, network=hex_grid(2), conflicts="sinr",
+                    window_s=(0, 1200), depot_window_s=(0, 1200))
+    res = solve_heuristic(inst, scheme="ca", time_limit=3, seed=0)
+    assert res.status is Status.FEASIBLE
+    assert validate(inst, res.plan, "ca") == [] and collisions(inst, res.plan) == []
+    assert sum(len(r) >= 50 for r in res.plan.routes) >= 2  # at least two robots share the work
+    assert res.stats["first_feasible_s"] < 1.0
+
+
+def test_parallel_sweep_construction_is_collision_free():
+    from beamroute.solvers.heuristic import _Search
+
+    inst = generate("B", 400, 12, seed=2, network=hex_grid(2), conflicts="sinr",
+                    window_s=(0, 1800), depot_window_s=(0, 1800))
+    for P in (2, 3, 4):
+        S = _Search(inst, "ca", "travel_time", (1.0, 0.0), np.random.default_rng(0))
+        assert S.construct_parallel(P)
+        travel, _, tw, ov = S.components()
+        assert ov == 0.0 and bool((S.rlen >= 1).all())
+        assert sorted(v for k in range(12) for v in S.route(k)) == list(range(1, 401))
+        assert int((S.rlen >= 2).sum()) == P

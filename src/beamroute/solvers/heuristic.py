@@ -465,6 +465,7 @@ class _Search:
         n, K = inst.n, inst.robots
         self.n, self.K, self.end = n, K, n + 1
         self.T = np.ascontiguousarray(inst.travel, dtype=np.float64)
+        self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
         self.w = np.ascontiguousarray(inst.all_service, dtype=np.float64)
         win = inst.all_windows
         self.e = np.ascontiguousarray(win[:, 0], dtype=np.float64)
@@ -791,6 +792,38 @@ class _Search:
             self.two_opt(k)
         return True
 
+    def _clash(self, v: int, tv: float, others) -> bool:
+        """Does ``v`` served at ``tv`` collide with one of ``others`` ((node, start, conflict set))?"""
+        w = self.w
+        for u, tu, nb in others:
+            if v in nb and min(tv + w[v], tu + w[u]) - max(tv, tu) > _EPS:
+                return True
+        return False
+
+    def _pick_singles(self, count: int, sets: bool = False):
+        """``count`` nodes near the depot for one-node routes, nearest first, no two colliding
+        (the nearest ones if there are not enough collision-free candidates)."""
+        n, w = self.n, self.w
+        near = (np.argsort(self.T[0, 1:n + 1], kind="stable") + 1).tolist()
+        single_t: dict[int, float] = {}
+        for v in near[: min(n, 10 * count + 20)] if count > 0 else []:
+            self.R[0, 0] = v
+            _eval_route(self.R[0], 1, self.T, w, self.e, self.l, self.e0, self.l0, self.wait, self.end, self.buf)
+            single_t[v] = float(self.buf[0])
+        chosen: list = []
+        for v, tv in single_t.items():
+            if len(chosen) == count:
+                break
+            nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
+            if not any(v in c[2] and min(tv + w[v], c[1] + w[c[0]]) - max(tv, c[1]) > _EPS for c in chosen):
+                chosen.append((v, tv, nb))
+        for v in near:  # not enough collision-free candidates: the nearest ones
+            if len(chosen) >= count:
+                break
+            if all(v != c[0] for c in chosen):
+                chosen.append((v, single_t.get(v, 0.0), set()))
+        return chosen if sets else [c[0] for c in chosen]
+
     def construct_chain(self) -> None:
         """K − 1 robots serve one node each near the depot; the last robot chains the rest in
         nearest-neighbour order (then 2-opt). Travel-optimal when the horizon is long, and free
@@ -800,32 +833,9 @@ class _Search:
         nearest node that collides with none of them."""
         n, K = self.n, self.K
         w = self.w
-        near = (np.argsort(self.T[0, 1:n + 1], kind="stable") + 1).tolist()
-        single_t: dict[int, float] = {}
-        for v in near[: min(n, 10 * K + 10)] if K > 1 else []:
-            self.R[0, 0] = v
-            _eval_route(self.R[0], 1, self.T, w, self.e, self.l, self.e0, self.l0, self.wait, self.end, self.buf)
-            single_t[v] = float(self.buf[0])
-        nbset = lambda v: set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())  # noqa: E731
-
-        def clash(v: int, tv: float, others) -> bool:
-            for u, tu, nb in others:
-                if v in nb and min(tv + w[v], tu + w[u]) - max(tv, tu) > _EPS:
-                    return True
-            return False
-
-        chosen: list[tuple[int, float, set]] = []
-        for v, tv in single_t.items():
-            if len(chosen) == K - 1:
-                break
-            if not clash(v, tv, chosen):
-                chosen.append((v, tv, nbset(v)))
-        for v in near:  # not enough collision-free candidates: the nearest ones
-            if len(chosen) >= K - 1:
-                break
-            if all(v != u for u, _, _ in chosen):
-                chosen.append((v, single_t.get(v, 0.0), set()))
+        chosen = self._pick_singles(K - 1, sets=True)
         singles = [u for u, _, _ in chosen]
+        clash = self._clash
         busy_until = max([tu + w[u] for u, tu, _ in chosen], default=-np.inf)
         left = np.ones(n + 2, dtype=bool)
         left[0] = left[n + 1] = False
@@ -856,21 +866,119 @@ class _Search:
         self.ov = self.total_overlap()
         self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4, span=n)
 
+    def construct_parallel(self, P: int, check_time: bool = True) -> bool:
+        """K − P robots serve one node each near the depot (picked as in :meth:`construct_chain`);
+        P robots sweep P angular sectors around the depot (equal node counts) in parallel, built
+        together in time order: the robot whose route ends earliest takes the next node, the
+        nearest node of its sector whose service interval collides with no node already
+        scheduled for another robot (a farther node when the near ones all collide — under no
+        waiting the detour is the only way to shift a service in time). Every pair of nodes
+        is checked when the later of the two is scheduled, so the result is collision-free
+        unless no sector node at all is collision-free (then the nearest is taken and LNS
+        repairs it). This is the shape a dense conflict graph (``sinr``) needs when the
+        horizon is too short for one long route (n = 1000, 5 000 s of service in 3 600 s).
+        Returns False if it was abandoned at ``self.deadline``."""
+        n, K, w, T = self.n, self.K, self.w, self.T
+        P = max(1, min(P, K, n))
+        singles = self._pick_singles(K - P)
+        rest = np.setdiff1d(np.arange(1, n + 1), np.array(singles, dtype=np.int64))
+        if len(rest) < P:
+            return False
+        for k, v in enumerate(singles):
+            self.set_route(k, [v])
+        ang = np.arctan2(self.xy[rest, 1] - self.xy[0, 1], self.xy[rest, 0] - self.xy[0, 0])
+        # start the sector cut at the widest angular gap, so that no sector wraps around it
+        srt = np.sort(ang)
+        gaps = np.diff(np.concatenate([srt, [srt[0] + 2 * np.pi]]))
+        cut = srt[(int(np.argmax(gaps)) + 1) % len(srt)]
+        rel = np.mod(ang - cut, 2 * np.pi)
+        order = rest[np.argsort(rel, kind="stable")]
+        region = np.full(n + 2, -1, dtype=np.int64)
+        for r in range(P):
+            region[order[r * len(order) // P:(r + 1) * len(order) // P]] = r
+        left = region >= 0
+        routes: list[list[int]] = [[] for _ in range(P)]
+        cur_u = [0] * P
+        cur_t = [self.e0] * P
+        active = [True] * P
+        done = 0
+        while done < len(rest):
+            if check_time and done % 32 == 0 and time.perf_counter() > self.deadline:
+                return False
+            cand = [r for r in range(P) if active[r]]
+            if not cand:
+                break
+            r = min(cand, key=lambda x: (cur_t[x] + w[cur_u[x]], x))
+            k = K - P + r
+            u, t = cur_u[r], cur_t[r]
+            mine = np.flatnonzero(left & (region == r))
+            if len(mine) == 0:
+                active[r] = False
+                continue
+            pick, pick_t = -1, 0.0
+            best_ov, best_j, best_t = np.inf, -1, 0.0
+            # the sector's nodes nearest first, then (all of them collide) any other node
+            others = np.flatnonzero(left & (region != r))
+            cands = np.concatenate([mine[np.argsort(T[u, mine], kind="stable")],
+                                    others[np.argsort(T[u, others], kind="stable")]])
+            for j in cands.tolist():
+                tj = t + w[u] + T[u, j]
+                if self.wait and tj < self.e[j]:
+                    tj = self.e[j]
+                ov = _node_cross(j, tj, k, self.tstart, self.rob, w, self.cptr, self.cidx) if self.has_conf else 0.0
+                if ov <= _EPS:
+                    pick, pick_t = j, tj
+                    break
+                if ov < best_ov:
+                    best_ov, best_j, best_t = ov, j, tj
+            if pick < 0:
+                pick, pick_t = best_j, best_t
+            routes[r].append(pick)
+            self.rob[pick] = k
+            self.tstart[pick] = pick_t
+            left[pick] = False
+            cur_u[r], cur_t[r] = pick, pick_t
+            done += 1
+        for r in range(P):
+            self.set_route(K - P + r, routes[r])
+        self.ov = self.total_overlap()
+        beta = self.beta
+        self.beta = max(beta, 1e3)  # the 2-opt below must not trade a collision for travel
+        for r in range(P):
+            self.two_opt(K - P + r, max_moves=min(4 * len(routes[r]), 400), tries=4, span=len(routes[r]))
+        self.beta = beta
+        return True
+
     def construct(self) -> None:
         """:meth:`construct_chain`; if that breaks a window (the horizon is too short for one
-        long route), also :meth:`construct_spread` (abandoned at ``self.deadline``), keeping
-        the cheaper in penalised cost."""
+        long route), :meth:`construct_parallel` with P = 2, 3, … robots sweeping in parallel
+        (up to the first P whose plan is feasible and costs more than a smaller P's), and
+        :meth:`construct_spread` only if none of those is feasible (abandoned at
+        ``self.deadline``); the cheapest in penalised cost is kept."""
         if self.K >= 1 and self.n > self.K:
             self.construct_chain()
             comp = self.components()
             if comp[2] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps
                 return
-            chain = (self.penalised(comp), self.snapshot())
+            best = ((True, self.penalised(comp)), self.snapshot())  # key: (infeasible, penalised)
+            for P in range(2, min(self.K, 8) + 1):
+                self.reset()
+                if not self.construct_parallel(P):
+                    break
+                comp = self.components()
+                key = (not (comp[2] == 0.0 and comp[3] == 0.0), self.penalised(comp))
+                if key < best[0]:
+                    best = (key, self.snapshot())
+                elif not best[0][0] and not key[0]:
+                    break  # feasible, but dearer than a smaller P's feasible plan
+            if best[0][0]:
+                self.reset()
+                if self.construct_spread():
+                    comp = self.components()
+                    if (not (comp[2] == 0.0 and comp[3] == 0.0), self.penalised(comp)) < best[0]:
+                        return
             self.reset()
-            if self.construct_spread() and self.penalised(self.components()) < chain[0]:
-                return
-            self.reset()
-            for k, r in enumerate(chain[1]):
+            for k, r in enumerate(best[1]):
                 self.set_route(k, r)
         else:
             self.construct_spread(check_time=False)
