@@ -210,6 +210,23 @@ def _total_overlap(pi, pj, tstart, rob, w):
 
 
 @njit(cache=True)
+def _node_overlaps(pi, pj, tstart, rob, w, ovn):
+    """``ovn[u]``: summed overlap (s) of node u with conflicting nodes of other robots."""
+    ovn[:] = 0.0
+    for q in range(len(pi)):
+        i = pi[q]
+        j = pj[q]
+        ri = rob[i]
+        rj = rob[j]
+        if ri < 0 or rj < 0 or ri == rj:
+            continue
+        ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
+        if ov > _EPS:
+            ovn[i] += ov
+            ovn[j] += ov
+
+
+@njit(cache=True)
 def _colliding(pi, pj, tstart, rob, w, out):
     c = 0
     for q in range(len(pi)):
@@ -228,7 +245,7 @@ def _colliding(pi, pj, tstart, rob, w, out):
 
 @njit(cache=True)
 def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval, skip_k):
+                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval, skip_k, ovn, sfx):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
     Each position is skipped with probability ``blink`` (SISR's blinks), except that the
@@ -236,13 +253,24 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
     each position (Ropke–Pisinger noise). Both leave the pruning valid (noise is non-negative).
     At most ``max_eval`` positions get the full cascade evaluation (in travel-delta order):
     exact when the solution is feasible (pruning stops far earlier), a cap on the work when
-    it is not and the pruning bound is loose."""
+    it is not and the pruning bound is loose.
+
+    ``ovn[u]`` is node u's current overlap (:func:`_node_overlaps`); ``sfx[k, q]`` gets the
+    most a cascade from position q of route k can reduce the penalties (the suffix's window
+    violation and overlap, and a late return), which prunes positions and cuts cascades short:
+    once the cost, minus that bound, reaches the best found, the position cannot win."""
     K = R.shape[0]
     c = 0
     for k in range(K):
         if k == skip_k:
             continue
         m = rlen[k]
+        acc = alpha * _late(rret[k], l0) if m > 0 else 0.0
+        sfx[k, m] = acc
+        for q in range(m - 1, -1, -1):
+            u = R[k, q]
+            acc += alpha * _viol(tstart[u], e[u], l[u], wait) + beta * ovn[u]
+            sfx[k, q] = acc
         prev = 0
         for p in range(m + 1):
             nxt = R[k, p] if p < m else end
@@ -284,7 +312,7 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
         cost = base + alpha * dtw + beta * dov
         if noise > 0.0:
             cost += noise * np.random.random()
-        if cost - reduc >= best:
+        if cost - sfx[k, p] - 1e-9 >= best:
             continue
         n_eval += 1
         pu = v
@@ -302,10 +330,14 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
             dtw += d1
             cost += alpha * d1
             if has_conf:
-                d2 = _node_cross(u, t, k, tstart, rob, w, cptr, cidx) - _node_cross(u, old, k, tstart, rob, w, cptr, cidx)
+                d2 = _node_cross(u, t, k, tstart, rob, w, cptr, cidx) - ovn[u]
                 dov += d2
                 cost += beta * d2
             pu = u
+            if cost - sfx[k, q + 1] - 1e-9 >= best:  # the rest of the cascade cannot win
+                break
+        if cost - sfx[k, m] - 1e-9 >= best:
+            continue
         if not absorbed:
             ret = t + w[pu] + T[pu, end]
             old_ret = rret[k] if m > 0 else e0
@@ -520,6 +552,8 @@ class _Search:
         self.ck = np.zeros(n + K + 2, dtype=np.int64)
         self.cp = np.zeros(n + K + 2, dtype=np.int64)
         self.coll = np.zeros(max(len(pairs), 1), dtype=np.int64)
+        self.ovn = np.zeros(n + 2)  # per-node overlap, refreshed before each insertion
+        self.sfx = np.zeros((K, n + 2))  # suffix penalty bounds (see _best_insert)
         self.touched: set[int] = set()
         self.blink = 0.0
         self.noise = 0.0
@@ -584,10 +618,13 @@ class _Search:
     def best_insert(self, v: int, skip_k: int = -1):
         reduc = self.alpha * float(self.rtw.sum()) + self.beta * self.ov + 1e-9
         mk = self.makespan() if self.b > 0 else 0.0
+        if self.has_conf:
+            _node_overlaps(self.pi, self.pj, self.tstart, self.rob, self.w, self.ovn)
         return _best_insert(
             v, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait, self.end,
             self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b, self.alpha, self.beta,
-            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval, skip_k)
+            mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval, skip_k,
+            self.ovn, self.sfx)
 
     def insert(self, v: int) -> int:
         k, p, _, _, dov = self.best_insert(v)
