@@ -23,16 +23,31 @@ Ropke–Pisinger's ALNS:
   order, steering its first nodes away from collisions with the singletons, then 2-opt. With
   no waiting and a loose horizon this is the travel-optimal shape (every extra robot costs two
   depot trips), and it is collision-free by construction, which dense conflict graphs
-  (``sinr``) need. If the chain breaks a window (horizon too short for one route), a *spread*
-  construction is tried too — farthest-point seeds, one per robot, then far-first cheapest
-  insertion — and the cheaper of the two (penalised) is kept.
+  (``sinr``) need. If the chain breaks a window (horizon too short for one route), a
+  *parallel sweep* is tried for P = 2, 3, … robots: K − P singletons as above, and P robots
+  sweeping P angular sectors around the depot (equal node counts), built together in time
+  order — the robot whose route ends earliest takes the nearest node of its sector whose
+  service interval collides with no node already scheduled for another robot, a farther one
+  (a detour: under no waiting the only way to shift a service in time) when the near ones all
+  collide, another sector's node when none of its own is free. Each pair is checked when the
+  later of its two nodes is scheduled, so the sweep is collision-free unless no node at all is
+  free. This is what ``sinr`` at n = 1000 in a 3 600 s horizon needs (5 000 s of service: one
+  route cannot fit, and 30 % of all node pairs conflict, 80–90 % between adjacent cells).
+  Only if no sweep is feasible is a *spread* construction tried — farthest-point seeds, one
+  per robot, then far-first cheapest insertion. The best candidate is kept: feasible first,
+  then cheapest in penalised cost.
 * **Insertion (recreate).** For a node v every position of every route is considered. The
   positions are sorted by travel delta and evaluated *exactly* in that order: v's start, then
   the cascade of later start times (under waiting the cascade stops where a wait absorbs the
   delay), their window violations and their overlaps before and after. Evaluation stops once
   the travel delta alone, minus the largest reduction of penalties still possible (the current
   total violation and overlap — zero when the current solution is feasible), cannot beat the
-  best position found; at most ``max_eval`` cascades per insertion. Positions are skipped
+  best position found; at most ``max_eval`` cascades per insertion. The bound is kept per
+  route and position: the most a cascade from position q can still reduce the penalties is
+  the window violation and overlap of the route's nodes from q on (per-node overlaps are
+  refreshed, O(#pairs), before each insertion), so a cascade stops as soon as its cost minus
+  that bound reaches the best — with 300 conflicts per node (``sinr``, n = 1000) the cascades
+  are the whole cost of the search, and this doubled the iteration rate there. Positions are skipped
   with a small probability (SISR's *blinks*) and, on half of the iterations, the costs get a
   random *noise* term. Nodes are reinserted in random, far-first or deadline order.
 * **Removal (ruin).** String removal around a random seed node (strings of consecutive nodes
