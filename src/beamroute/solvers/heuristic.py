@@ -573,7 +573,8 @@ class _Search:
         self.blink = 0.0
         self.noise = 0.0
         self.max_eval = 64
-        self.deadline = math.inf
+        self.deadline = math.inf  # construction: give up the slow candidates after this
+        self.stop_at = math.inf  # search: the time limit (the last iteration ends cheaply)
         # relatedness scale for Shaw removal: distance and window differences
         self.tmax = max(float(self.T.max()), 1e-9)
         self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.l[1:n + 1])), 1e-9)
@@ -809,8 +810,12 @@ class _Search:
             arr = arr[np.argsort(-self.T[0, arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
         else:
             arr = arr[np.argsort(self.l[arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
+        max_eval = self.max_eval
         for v in arr.tolist():
+            if time.perf_counter() > self.stop_at:  # past the time limit: finish the iteration cheaply
+                self.max_eval = 1
             self.touched.add(self.insert(v))
+        self.max_eval = max_eval
 
     def reset(self) -> None:
         self.rob[:] = -1
@@ -1122,6 +1127,7 @@ def solve_heuristic(
     S.max_eval = max(1, int(max_eval))
     if time_limit is not None:
         S.deadline = t_begin + 0.3 * time_limit
+        S.stop_at = t_begin + time_limit
     if initial is not None:
         routes = [list(map(int, r)) for r in initial]
         flat = sorted(v for r in routes for v in r)
