@@ -218,3 +218,47 @@ def test_auto_picks_cpsat(inst12):
     r = solve(inst12, "ca")
     assert r.solver == "cpsat" and r.status is Status.OPTIMAL
     assert math.isfinite(r.runtime)
+
+
+# ------------------------------------------------------------ horizon cuts (issue 4, n = 50)
+@settings(**SETTINGS)
+@given(st.sampled_from(["A", "B"]), st.integers(0, 10_000), st.integers(2, 6), st.floats(10.0, 80.0))
+def test_horizon_cut_proofs_are_sound(scenario, seed, size, horizon):
+    """``_one_route_too_long`` says "no route can serve S" only when no order of S returns in
+    time (enumeration), and it does say so whenever every order is late by a clear margin."""
+    import itertools
+
+    from beamroute.plan import TIME_TOL, Plan
+    from beamroute.solvers.cpsat import _one_route_too_long, _prepare
+
+    inst = generate(scenario, 6, 1, seed=seed).replace(depot_window=[0.0, horizon])
+    S = frozenset(range(1, size + 1))
+    best = min(Plan.from_routes(inst, [list(p)]).returns[0] for p in itertools.permutations(sorted(S)))
+    proven = _one_route_too_long(inst, _prepare(inst, "cua"), S, 5.0)
+    if proven:
+        assert best > horizon + TIME_TOL
+    if best > horizon + 1e-3:
+        assert proven
+
+
+@pytest.mark.parametrize("seed", [0, 3, 5])
+@pytest.mark.parametrize("scheme", ["ca", "cua"])
+def test_horizon_cuts_agree_with_milp(seed, scheme):
+    """A horizon that the routing optimum breaks (one long route): the cut rounds run and the
+    optimum is the MILP's and the engine's without cuts."""
+    inst = generate("A", 10, 2, seed=seed).replace(depot_window=[0.0, 60.0])
+    cut = solve(inst, scheme, "cpsat")
+    assert cut.stats["set_cuts"] > 0
+    _check(inst, cut, scheme)
+    _same(cut, solve(inst, scheme, "cpsat", horizon_cuts=False))
+    _same(cut, solve(inst, scheme, "milp"))
+
+
+def test_horizon_cuts_on_an_infeasible_horizon_end_infeasible():
+    """No plan fits: the cut rounds stop after MAX_SET_CUT_ROUNDS and the time model proves it."""
+    from beamroute.solvers.cpsat import MAX_SET_CUT_ROUNDS
+
+    inst = generate("A", 10, 2, seed=0).replace(depot_window=[0.0, 45.0])
+    r = solve(inst, "ca", "cpsat")
+    assert r.status is Status.INFEASIBLE and r.plan is None
+    assert r.stats["round_kind"].count("routing") <= MAX_SET_CUT_ROUNDS + 1

@@ -32,6 +32,21 @@ Design (each part measured to pay; see ``benchmarks/README.md``)
   horizon (n = 50: one 48-node route of ~325 s), a split heuristic (cut a route in two,
   dissolve a small route by cheapest insertion, then a descent of valid relocations and
   segment reversals) gives the first incumbent, so a time limit returns a plan.
+* **Horizon cuts** (what makes n = 50 provable). When the routing optimum has a route that
+  returns after ``l_0`` (n = 50: one 48-node route of ~325 s), its node set ``S`` is proven
+  unable to form one route in *any* order — a CP-SAT circuit over ``S ∪ {0}`` with the
+  travel capped at ``l_0 − e_0 − Σ_S w_i`` is infeasible; travel times are Euclidean, so
+  no route containing ``S`` is shorter — and the valid inequality ``x(δ⁺(S)) ≥ 2`` (``S``
+  is not one stretch of one route) enters the *routing* model, which is solved again. Each
+  round is still a relaxation (its bound is valid); after 2–13 rounds of 0.1–2 s the routing
+  optimum fits the horizon and is optimal, or the cuts go on into the model with times.
+  Without them neither CP-SAT's LP (big-M time rows, an arc time-flow formulation, a
+  per-robot duration row — all tried) nor its search (1 or 8 workers, LB tree search)
+  lifted the bound above the routing bound: 2–4 % gaps at 60 s. Shrinking each set to a
+  smaller proven-too-long subset before cutting was tried too: 2–5× slower at n = 50 (the
+  proofs cost more than they save). At most :data:`MAX_SET_CUT_ROUNDS` such rounds: an
+  infeasible horizon has exponentially many too-long sets, and the model with times proves
+  infeasibility directly.
 * **Collision cuts.** No-wait means the routes fix every time, so conflict pairs can enter the
   model only when a round's optimum (or one of its reversals) violates them: a cut loop.
   Each round is a relaxation of the full problem, so its bound is valid; the loop stops when
@@ -43,7 +58,8 @@ Design (each part measured to pay; see ``benchmarks/README.md``)
   (n ≥ 30: 1–8 of 30–100 pairs are ever needed).
 * **LB tree search** (CP-SAT ``optimize_with_lb_tree_search``) in the rounds with times when
   only collisions bind: there the LP bound is right at once and the proof is the hard part
-  (halves the worst n = 30 case). Not when the horizon binds (n = 50): there it finds no plan.
+  (halves the worst n = 30 case). Not when the horizon binds (horizon cuts were needed, or
+  windows bind): n = 50 seed 10 MP-CA 19.8 s without it, 39 s with it.
 * **Tight bounds.** Earliest/latest start per node by a shortest-path fixpoint over
   ``w_i + T_ij`` (with windows), arcs that cannot be on any feasible route removed, and
   conflict pairs whose possible service intervals cannot meet never enter.
@@ -96,7 +112,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..instance import Instance
-from ..plan import Plan, collisions, validate
+from ..plan import TIME_TOL, Plan, collisions, validate
 from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
 
 __all__ = ["solve_cpsat", "CPSAT_STATUS", "COST_SCALE", "TIME_SCALE", "OPTIMAL_REL_GAP"]
@@ -113,6 +129,11 @@ EAGER_MAX_PAIRS = 24
 SNAP = 1e-6
 #: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
 CHECK_TOL = 1e-9
+#: seconds at most for one "can one route serve S?" proof (horizon cuts).
+SET_CUT_TIME = 2.0
+#: routing rounds with new horizon cuts before the engine moves on to the model with times
+#: (an infeasible or very tight horizon can have exponentially many such sets).
+MAX_SET_CUT_ROUNDS = 25
 
 #: CP-SAT status name of one solve → (our status with a solution, without one).
 #: A round's FEASIBLE/OPTIMAL solution still has to pass the full problem's check (lazy
@@ -357,6 +378,64 @@ def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:
         second.append(mm.x[j, i].Not())
     m.Add(tau[i] + int(d.W[i]) + margin <= tau[j]).OnlyEnforceIf(first)
     m.Add(tau[j] + int(d.W[j]) + margin <= tau[i]).OnlyEnforceIf(second)
+
+
+def _add_set_cut(mm: _Model, S: frozenset) -> None:
+    """``x(δ⁺(S)) ≥ 2``: the nodes of ``S`` are not one contiguous stretch of one route."""
+    mm.model.Add(sum(b for (i, j), b in mm.x.items() if i in S and j not in S) >= 2)
+
+
+def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float) -> bool | None:
+    """Can no single route serve every node of ``S``? (``True``: proven; else ``None``.)
+
+    A route that serves ``S`` (with or without other nodes, in any order, waiting or not)
+    lasts at least ``TSP(S ∪ {0}) + Σ_S w_i``: travel times are Euclidean, so shortcutting the
+    other nodes never makes a tour longer. A CP-SAT circuit over ``S ∪ {0}`` with the travel
+    capped at ``l_0 − e_0 − Σ_S w_i + TIME_TOL`` (plus the integer rounding of the costs)
+    that is INFEASIBLE proves it: then ``x(δ⁺(S)) ≥ 2`` is valid for every plan the
+    validator accepts.
+    """
+    from ortools.sat.python import cp_model
+
+    if time_limit <= 0.01:
+        return None
+    nodes = [0, *sorted(S)]
+    e0, l0 = (float(v) for v in ins.depot_window)
+    cap = l0 - e0 - float(ins.all_service[list(S)].sum()) + TIME_TOL
+    # integer tour cost c satisfies true ≥ (c − (|S| + 1)·δ)/COST_SCALE; c > cap_int ⇒ true > cap
+    cap_int = math.floor(cap * COST_SCALE + len(nodes) * d.cost_err)
+    if cap_int < 0:
+        return True
+    m = cp_model.CpModel()
+    arcs, cost = [], []
+    for a, i in enumerate(nodes):
+        for b, j in enumerate(nodes):
+            if a != b:
+                lit = m.NewBoolVar("")
+                arcs.append((a, b, lit))
+                cost.append(int(d.C[i, j]) * lit)
+    m.AddCircuit(arcs)
+    m.Add(sum(cost) <= cap_int)
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.linearization_level = 2
+    solver.parameters.max_time_in_seconds = time_limit
+    return True if solver.StatusName(solver.Solve(m)) == "INFEASIBLE" else None
+
+
+def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None) -> list:
+    """Node sets of the routes of ``plan`` that return late and that no single route can serve
+    in any order (:func:`_one_route_too_long`): each is a valid horizon cut."""
+    l0 = float(ins.depot_window[1])
+    out = []
+    for r, ret in zip(plan.routes, plan.returns):
+        S = frozenset(r)
+        if ret <= l0 + TIME_TOL or len(S) < 2 or S in known or S in out:
+            continue
+        left = SET_CUT_TIME if deadline is None else min(SET_CUT_TIME, deadline - time.perf_counter())
+        if _one_route_too_long(ins, d, S, left):
+            out.append(S)
+    return out
 
 
 # ------------------------------------------------------------------ helpers
@@ -667,6 +746,7 @@ def solve_cpsat(
     routing_first: bool = True,
     reversal: bool = True,
     repair: bool = True,
+    horizon_cuts: bool = True,
     linearization_level: int = 2,
     max_rounds: int = 1000,
     verbose: bool = False,
@@ -694,6 +774,8 @@ def solve_cpsat(
         reversal: try every combination of reversed routes of each round's optimum.
         repair: for ``travel_time``, search the reversals and single-node relocations of a
             round's (invalid) optimum for the cheapest valid plan: an incumbent and hint.
+        horizon_cuts: when a routing round's route cannot return by ``l_0`` in any order,
+            cut its node set (``x(δ⁺(S)) ≥ 2``) and repeat the routing round (module doc).
         linearization_level: CP-SAT LP level (2: circuit cuts; see module docstring).
         max_rounds: cap on cut-loop rounds.
         verbose: CP-SAT search log.
@@ -741,12 +823,14 @@ def solve_cpsat(
     best_obj = math.inf
     bound = -math.inf
     stats: dict = {"rounds": 0, "lazy": stats_lazy, "lazy_pairs": 0, "pairs": int(len(d.pairs)), "E_units": d.E,
-                   "arcs": int(d.arc_ok.sum()), "round_status": []}
+                   "arcs": int(d.arc_ok.sum()), "round_status": [], "round_s": [], "round_kind": []}
     message = ""
     status: Status | None = None
     mm: _Model | None = None
     with_time = needs_time
     last_routes = None
+    set_cuts: list[frozenset] = []  # node sets no single route can serve (valid cuts)
+    cut_rounds = 0
     nogoods = 0
     time_binds = needs_time  # unknown without a routing round: assume the times matter
 
@@ -792,6 +876,8 @@ def solve_cpsat(
         name = solver.StatusName(st)
         stats["rounds"] = rnd + 1
         stats["round_status"].append(name)
+        stats["round_s"].append(round(solver.WallTime(), 3))
+        stats["round_kind"].append("time" if with_time else "routing")
         with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
         if name in ("OPTIMAL", "FEASIBLE"):
             bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
@@ -835,13 +921,28 @@ def solve_cpsat(
                 for alt in variants:
                     bad += collisions(instance, alt, CHECK_TOL)
             if not with_time:
+                if horizon_cuts and cut_rounds < MAX_SET_CUT_ROUNDS:
+                    tc = time.perf_counter()
+                    added = 0
+                    for S in _too_long_sets(instance, d, plan, set_cuts, deadline):
+                        set_cuts.append(S)
+                        _add_set_cut(mm, S)
+                        added += 1
+                    cut_rounds += bool(added)
+                    stats["set_cuts"] = len(set_cuts)
+                    stats["set_cut_s"] = stats.get("set_cut_s", 0.0) + time.perf_counter() - tc
+                    if added:
+                        continue  # the routing round again, without these sets as routes
                 # windows or the horizon bind: the incumbent is the hard part (no LB search)
-                time_binds = any(v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
+                time_binds = bool(set_cuts) or any(
+                    v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
                 stats["time_binds"] = time_binds
                 with_time = True
                 mm = None
                 continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
                 mm = _build(d, True, objective, weights)
+                for S in set_cuts:
+                    _add_set_cut(mm, S)
                 for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
                     _add_pair(mm, d, int(i), int(j))
                 stats["lazy_pairs"] = len(mm.pairs_in)
