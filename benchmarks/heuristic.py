@@ -11,6 +11,9 @@ Parts (``--parts``, comma-separated):
   robot used, conflicts ignored) at the same budget as the reference.
 * ``solomon`` — C201–C208 with K = 3 and waiting, against the unrounded best-known distance
   of the ``.sol`` files.
+* ``structure`` — n = 200 ``sinr``: why MP-CA costs more than MP-CUA there (conflicts among
+  the nodes nearest the depot, heuristic MP-CA/MP-CUA for K = 1, 4, 7, 10, and an *estimate*
+  — not a bound — of the best one-route-plus-singletons plans; see :func:`part_structure`).
 
 Every run is seeded (``--seed``). Results are printed as Markdown tables and, with
 ``--json``, written to a file. Run heavy parts one at a time on a shared machine.
@@ -212,6 +215,70 @@ def part_solomon(args) -> list[dict]:
     return rows
 
 
+def part_structure(args) -> list[dict]:
+    """Why MP-CA costs more than MP-CUA on n = 200 ``sinr`` (README, issue 5): conflicts near
+    the depot, the cost of each extra robot, and the best one-route-plus-singletons plans.
+
+    The singleton estimate is *not* a bound: it takes the heuristic K = 1 route (a TSP path),
+    removes K − 1 nodes (saving each node's detour in that route, as if the savings added up)
+    and gives each its own robot (2·T_0v); CP-SAT picks the cheapest set, with or without the
+    MP-CA condition on them (conflicting singletons must start ≥ w apart: a singleton is served
+    at T_0v, fixed)."""
+    from ortools.sat.python import cp_model
+
+    n, K = 200, 10
+    inst = _large_instance(n, K, 1, "sinr", args.horizon, args.seed)
+    T, w = inst.travel, inst.all_service
+    bs = np.asarray(inst.network.serving_bs(inst.xy))
+    H = np.zeros((n + 2, n + 2), dtype=bool)
+    for i, j in inst.conflicts:
+        H[i, j] = H[j, i] = True
+    near = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:24]
+    cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] != bs[b - 1]]
+    same = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] == bs[b - 1]]
+    rows = [{"what": "nearest 24 nodes", "max_T0_s": float(T[0, near[-1]]),
+             "cells": sorted({int(bs[v - 1]) for v in near}),
+             "cross_cell_pairs": len(cross), "cross_cell_conflicting": sum(bool(H[a, b]) for a, b in cross),
+             "same_cell_pairs": len(same), "same_cell_conflicting": sum(bool(H[a, b]) for a, b in same)}]
+    print("structure", rows[-1], flush=True)
+    tsp = None
+    for k in (1, 4, 7, 10):
+        row = {"what": "robots", "K": k}
+        for scheme in ("cua", "ca"):
+            res = solve(inst.replace(robots=k), scheme, "heuristic", time_limit=args.structure_time, seed=args.seed)
+            row[scheme] = res.objective
+            row[f"{scheme}_routes"] = sorted(len(r) for r in res.plan.routes)
+            if k == 1 and scheme == "cua":
+                tsp = (res.objective, list(res.plan.routes[0]))
+        rows.append(row)
+        print("structure", row, flush=True)
+    tour = [0, *tsp[1], n + 1]
+    save = {tour[q]: T[tour[q - 1], tour[q]] + T[tour[q], tour[q + 1]] - T[tour[q - 1], tour[q + 1]]
+            for q in range(1, len(tour) - 1)}
+    cand = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:60].tolist()
+    net = {v: 2 * T[0, v] - save[v] for v in cand}
+    for ca in (False, True):
+        m = cp_model.CpModel()
+        x = {v: m.NewBoolVar(f"x{v}") for v in cand}
+        m.Add(sum(x.values()) == K - 1)
+        if ca:
+            for q, a in enumerate(cand):
+                for b in cand[q + 1:]:
+                    if H[a, b] and min(T[0, a] + w[a], T[0, b] + w[b]) - max(T[0, a], T[0, b]) > 1e-9:
+                        m.AddBoolOr([x[a].Not(), x[b].Not()])
+        m.Minimize(sum(round(1e4 * float(net[v])) * x[v] for v in cand))
+        sol = cp_model.CpSolver()
+        sol.parameters.num_workers = 1
+        sol.parameters.max_time_in_seconds = 60
+        st = sol.Solve(m)
+        pick = [v for v in cand if sol.Value(x[v])]
+        rows.append({"what": "singleton estimate", "scheme": "ca" if ca else "cua", "cp_status": sol.StatusName(st),
+                     "tsp_path": tsp[0], "singletons_net": sum(net[v] for v in pick),
+                     "estimate": tsp[0] + sum(net[v] for v in pick), "cells": sorted({int(bs[v - 1]) for v in pick})})
+        print("structure", rows[-1], flush=True)
+    return rows
+
+
 def machine() -> dict:
     def sh(cmd):
         try:
@@ -242,12 +309,14 @@ def main(argv=None) -> int:
     ap.add_argument("--solomon", type=lambda s: s.split(","), default=[f"C20{k}" for k in range(1, 9)])
     ap.add_argument("--solomon-time", type=float, default=30.0)
     ap.add_argument("--solomon-dir", default=os.environ.get("BEAMROUTE_SOLOMON_DIR", "/work/shared/benchmarks/solomon"))
+    ap.add_argument("--structure-time", type=float, default=8.0, help="structure part: budget per heuristic run")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     _warm_up()
     out = {"machine": machine(), "args": {k: v for k, v in vars(args).items()}}
     for part in args.parts.split(","):
-        out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon}[part](args)
+        out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon,
+                     "structure": part_structure}[part](args)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str))
     summarise(out)
