@@ -168,3 +168,38 @@ def test_parallel_sweep_construction_is_collision_free():
         assert ov == 0.0 and bool((S.rlen >= 1).all())
         assert sorted(v for k in range(12) for v in S.route(k)) == list(range(1, 401))
         assert int((S.rlen >= 2).sum()) == P
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pruned_insertion_finds_the_cheapest_position(seed):
+    # the cascade bound (per route and position) must never prune the best position: compare
+    # with brute force over every position, on a dense (sinr) instance whose current solution
+    # collides and breaks windows, so that the bound has penalties to account for
+    from beamroute.solvers.heuristic import _Search
+
+    inst = generate("B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr",
+                    window_s=(0, 150), depot_window_s=(0, 200))
+    S = _Search(inst, "ca", "travel_time", (1.0, 0.0), np.random.default_rng(seed))
+    S.construct_spread(check_time=False)
+    S.blink = S.noise = 0.0
+    S.max_eval = 10_000
+    rng = np.random.default_rng(seed)
+    for v in rng.choice(np.arange(1, 41), size=6, replace=False).tolist():
+        k0 = int(S.rob[v])
+        S.unassign([v])
+        S.set_route(k0, [x for x in S.route(k0) if x != v])
+        S.ov = S.total_overlap()
+        base = S.penalised(S.components())
+        assert base > S.components()[0]  # penalties present: the bound is not trivial
+        k, p, cost, _, _ = S.best_insert(v)
+        brute = np.inf
+        routes = S.snapshot()
+        for kk in range(S.K):
+            for pp in range(len(routes[kk]) + 1):
+                S.set_route(kk, routes[kk][:pp] + [v] + routes[kk][pp:])
+                brute = min(brute, S.penalised(S.components()) - base)
+                S.unassign([v])
+                S.set_route(kk, routes[kk])
+        S.ov = S.total_overlap()
+        assert cost == pytest.approx(brute, abs=1e-6)
+        S.insert(v)
