@@ -164,7 +164,7 @@ def test_parallel_sweep_construction_is_collision_free():
     for P in (2, 3, 4):
         S = _Search(inst, "ca", "travel_time", (1.0, 0.0), np.random.default_rng(0))
         assert S.construct_parallel(P)
-        travel, _, tw, ov = S.components()
+        _, _, _, ov = S.components()
         assert ov == 0.0 and bool((S.rlen >= 1).all())
         assert sorted(v for k in range(12) for v in S.route(k)) == list(range(1, 401))
         assert int((S.rlen >= 2).sum()) == P
@@ -191,7 +191,7 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
         S.ov = S.total_overlap()
         base = S.penalised(S.components())
         assert base > S.components()[0]  # penalties present: the bound is not trivial
-        k, p, cost, _, _ = S.best_insert(v)
+        _, _, cost, _, _ = S.best_insert(v)
         brute = np.inf
         routes = S.snapshot()
         for kk in range(S.K):

@@ -934,7 +934,9 @@ class _Search:
         unless no sector node at all is collision-free (then the nearest is taken and LNS
         repairs it). This is the shape a dense conflict graph (``sinr``) needs when the
         horizon is too short for one long route (n = 1000, 5 000 s of service in 3 600 s).
-        Returns False if it was abandoned at ``self.deadline``."""
+        The 2-opt afterwards runs with a high overlap penalty, so it does not trade a collision
+        for travel. Returns False if it was abandoned at ``self.deadline`` (or there are
+        fewer than P nodes left for the sweeps)."""
         n, K, w, T = self.n, self.K, self.w, self.T
         P = max(1, min(P, K, n))
         singles = self._pick_singles(K - P)
