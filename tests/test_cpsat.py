@@ -262,3 +262,36 @@ def test_horizon_cuts_on_an_infeasible_horizon_end_infeasible():
     r = solve(inst, "ca", "cpsat")
     assert r.status is Status.INFEASIBLE and r.plan is None
     assert r.stats["round_kind"].count("routing") <= MAX_SET_CUT_ROUNDS + 1
+
+
+@settings(**SETTINGS)
+@given(instances, st.sampled_from(["ca", "cua"]))
+def test_lower_bound_is_below_the_optimum(spec, scheme):
+    """The relaxation bound for large instances never exceeds the proven optimum."""
+    from beamroute.solvers.cpsat import lower_bound
+
+    scenario, n, k, seed, horizon = spec
+    inst = _instance(scenario, n, min(k, n), seed, horizon)
+    exact = solve(inst, scheme, "cpsat")
+    lb, proven = lower_bound(inst, scheme, time_limit=10)
+    assert proven
+    assert exact.status in (Status.OPTIMAL, Status.INFEASIBLE)
+    if exact.status is Status.OPTIMAL:
+        assert lb <= exact.objective + 1e-9
+
+
+def test_lower_bound_first_nodes_bind():
+    """Node 1 at x = 10 conflicts with nodes 2 and 3 at x = −10, −11 (service 2 s): the
+    MP-CUA optimum {1}, {2, 3} (42 s) starts both robots on conflicting nodes at t ≈ 10 s in
+    either order, so MP-CA must pair 1 with one of them (62 s). The first-node bound sees
+    exactly that; the MP-CUA bound is the routing optimum."""
+    from beamroute.solvers.cpsat import lower_bound
+
+    inst = line_instance([10.0, -10.0, -11.0], robots=2, service=2.0, pairs=[(1, 2), (1, 3)])
+    cua, _ = lower_bound(inst, "cua")
+    ca, proven = lower_bound(inst, "ca")
+    assert proven
+    assert cua == pytest.approx(42.0, abs=1e-5)
+    assert ca == pytest.approx(62.0, abs=1e-5)
+    assert solve(inst, "ca", "cpsat").objective == pytest.approx(62.0, abs=1e-9)
+    assert solve(inst, "cua", "cpsat").objective == pytest.approx(42.0, abs=1e-9)

@@ -115,7 +115,7 @@ from ..instance import Instance
 from ..plan import TIME_TOL, Plan, collisions, validate
 from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
 
-__all__ = ["solve_cpsat", "CPSAT_STATUS", "COST_SCALE", "TIME_SCALE", "OPTIMAL_REL_GAP"]
+__all__ = ["COST_SCALE", "CPSAT_STATUS", "OPTIMAL_REL_GAP", "TIME_SCALE", "lower_bound", "solve_cpsat"]
 
 #: integer cost units per second of travel time.
 COST_SCALE = 1e6
@@ -983,3 +983,56 @@ def solve_cpsat(
         gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
     return Result(status, scheme, SOLVER_NAME, version, best_obj, b, gap, runtime, build_time, best_plan,
                   message, objective, stats)
+
+
+# ------------------------------------------------------------ bound for large instances
+def lower_bound(
+    instance: Instance,
+    scheme: str = "ca",
+    *,
+    time_limit: float | None = 60.0,
+    seed: int = 0,
+    threads: int = 1,
+) -> tuple[float, bool]:
+    """A proven lower bound (seconds) on the MP-CUA / MP-CA total travel time (paper objective).
+
+    For instances too large to solve exactly (n = 200 and up), to measure a heuristic against.
+    The relaxation keeps the routing (K depot circuits, every node once, the arcs
+    :func:`_prepare` proves usable) and drops the times — except, for MP-CA without waiting,
+    at the first nodes: every robot leaves at ``e_0`` and serves its first node ``j`` at
+    exactly ``e_0 + T_0j`` (SPEC §3–4), so two conflicting nodes whose first-service intervals
+    would overlap (by more than the validator's tolerance) cannot both be first nodes
+    (``x_0i + x_0j ≤ 1``). On dense ``sinr`` floors, where every robot starts near the depot at
+    the same moment, this is most of what separates MP-CA from MP-CUA.
+
+    Returns ``(bound, proven)``: CP-SAT's best objective bound of the relaxation after
+    ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
+    seconds), and whether the relaxation was solved to optimality.
+    """
+    from ortools.sat.python import cp_model
+
+    if scheme not in ("ca", "cua"):
+        raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
+    d = _prepare(instance, scheme)
+    if np.any(d.lo[1:] > d.hi[1:]):
+        return math.inf, True  # no plan at all
+    mm = _build(d, False, "travel_time", (1.0, 0.0))
+    if scheme == "ca" and not d.wait and len(d.pairs):
+        T, w = instance.travel, instance.all_service
+        first = float(instance.depot_window[0]) + T[0]
+        i, j = d.pairs[:, 0], d.pairs[:, 1]
+        overlap = np.minimum(first[i] + w[i], first[j] + w[j]) - np.maximum(first[i], first[j])
+        for a, b in d.pairs[overlap > 2 * TIME_TOL]:
+            if (0, int(a)) in mm.x and (0, int(b)) in mm.x:
+                mm.model.AddBoolOr([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
+    solver = cp_model.CpSolver()
+    p = solver.parameters
+    p.num_workers = int(threads)
+    p.random_seed = int(seed)
+    p.linearization_level = 2
+    if time_limit is not None:
+        p.max_time_in_seconds = float(time_limit)
+    name = solver.StatusName(solver.Solve(mm.model))
+    if name == "INFEASIBLE":
+        return math.inf, True
+    return _bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)), name == "OPTIMAL"
