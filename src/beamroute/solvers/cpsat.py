@@ -1007,7 +1007,10 @@ def lower_bound(
 
     Returns ``(bound, proven)``: CP-SAT's best objective bound of the relaxation after
     ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
-    seconds), and whether the relaxation was solved to optimality.
+    seconds), and whether the relaxation was solved to optimality. Like the engine's proofs
+    it holds for the problem whose time constraints are tightened by the integer scaling
+    error (``2E/TIME_SCALE``, tens of µs; module doc) — that only prunes arcs. With waiting
+    allowed, or for MP-CUA, it is the plain routing bound.
     """
     from ortools.sat.python import cp_model
 
