@@ -117,7 +117,8 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     if engine == "heuristic":
         inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     else:
-        inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 0)
+        # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute
+        inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     inst.to_json(f)
     proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
@@ -150,3 +151,24 @@ def test_bad_solomon_file(path, capsys):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err
     assert len(BAD_SOLOMON) >= 10
+
+
+def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt():
+    """CP-SAT's own SIGINT catching leaves SIGINT at the C default after a solve (a Ctrl-C
+    between two solves killed the process); the engine's solves leave Python's handler, so a
+    Ctrl-C afterwards is a KeyboardInterrupt."""
+    import os
+
+    from ortools.sat.python import cp_model
+
+    from beamroute.solvers.cpsat import _run
+
+    m = cp_model.CpModel()
+    x = m.NewIntVar(0, 10, "x")
+    m.Maximize(x)
+    solver = cp_model.CpSolver()
+    status, interrupted = _run(solver, m)
+    assert solver.StatusName(status) == "OPTIMAL" and not interrupted
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)

@@ -106,6 +106,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -420,7 +421,10 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     solver.parameters.num_workers = 1
     solver.parameters.linearization_level = 2
     solver.parameters.max_time_in_seconds = time_limit
-    return True if solver.StatusName(solver.Solve(m)) == "INFEASIBLE" else None
+    st, interrupted = _run(solver, m)
+    if interrupted:
+        raise KeyboardInterrupt
+    return True if solver.StatusName(st) == "INFEASIBLE" else None
 
 
 def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None) -> list:
@@ -436,6 +440,43 @@ def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: f
         if _one_route_too_long(ins, d, S, left):
             out.append(S)
     return out
+
+
+def _run(solver, model) -> tuple[int, bool]:
+    """``solver.Solve(model)`` that a Ctrl-C stops cleanly: ``(status, interrupted)``.
+
+    CP-SAT's own SIGINT catching is off (it leaves SIGINT at the C default after a solve, so
+    a Ctrl-C *between* two solves killed the process without a word, and one that landed
+    just as a solve finished was lost). Instead the solve runs in a worker thread while the
+    main thread waits; a ``KeyboardInterrupt`` there calls ``StopSearch()``, the solve returns
+    what it has, and ``interrupted`` tells the caller to stop.
+    """
+    solver.parameters.catch_sigint_signal = False
+    if threading.current_thread() is not threading.main_thread():
+        return solver.Solve(model), False
+    box: dict = {}
+    done = threading.Event()  # not Thread.join: a KeyboardInterrupt inside join() can leave
+    # is_alive() False while the thread still runs (CPython 3.11)
+
+    def work() -> None:
+        try:
+            box["status"] = solver.Solve(model)
+        except BaseException as exc:  # pragma: no cover - re-raised below
+            box["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=work, daemon=True).start()
+    interrupted = False
+    while not done.is_set():
+        try:
+            done.wait(0.05)
+        except KeyboardInterrupt:
+            interrupted = True
+            solver.StopSearch()
+    if "error" in box:
+        raise box["error"]
+    return box["status"], interrupted
 
 
 # ------------------------------------------------------------------ helpers
@@ -843,134 +884,143 @@ def solve_cpsat(
             best_plan, best_obj = plan, val
         return True
 
-    for rnd in range(max_rounds):
-        remaining = None if deadline is None else deadline - time.perf_counter()
-        if remaining is not None and remaining <= 0.005:
-            status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-            message = "time limit reached between rounds"
-            break
-        tb = time.perf_counter()
-        if mm is None:
-            mm = _build(d, with_time, objective, weights)
-            if with_time and (not lazy):
-                for i, j in d.pairs:
-                    _add_pair(mm, d, int(i), int(j))
-        if best_plan is not None:
-            _hint(mm, best_plan)
-        elif last_routes is not None:
-            _hint(mm, Plan.from_routes(instance, last_routes))
-        build_time += time.perf_counter() - tb
-        solver = cp_model.CpSolver()
-        p = solver.parameters
-        p.num_workers = int(threads)
-        p.random_seed = int(seed)
-        p.linearization_level = int(linearization_level)
-        if with_time and lb_tree_search and not time_binds:
-            p.optimize_with_lb_tree_search = True
-        for key, val in (cpsat_params or {}).items():
-            setattr(p, key, val)
-        p.log_search_progress = bool(verbose)
-        if remaining is not None:
-            p.max_time_in_seconds = max(0.001, remaining - 0.01)
-        st = solver.Solve(mm.model)
-        name = solver.StatusName(st)
-        stats["rounds"] = rnd + 1
-        stats["round_status"].append(name)
-        stats["round_s"].append(round(solver.WallTime(), 3))
-        stats["round_kind"].append("time" if with_time else "routing")
-        with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
-        if name in ("OPTIMAL", "FEASIBLE"):
-            bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
-            routes = _routes(solver, mm, d.n)
-            last_routes = routes
-            plan = _plan_from_solution(instance, d, solver, mm, routes)
-            ok = consider(plan)
-            if not ok and repair and objective == "travel_time":
-                budget = 0.25 if deadline is None else max(0.0, min(0.25, 0.1 * (deadline - time.perf_counter())))
-                tr = time.perf_counter()
-                fixed = _repair(checker, routes, budget)
-                if fixed is None and best_plan is None:
-                    fixed = _split_repair(checker, routes, budget)
-                    if fixed is not None:
-                        fixed = _improve(checker, fixed, budget)
-                stats["repair_s"] = stats.get("repair_s", 0.0) + time.perf_counter() - tr
-                if fixed is not None:
-                    consider(Plan.from_routes(instance, fixed))
-            elif not ok and reversal:
-                for alt in _reversals(instance, routes)[1:]:
-                    consider(alt)
-            proven = name == "OPTIMAL"
-            gap = relative_gap(best_obj, bound) if best_plan is not None else None
-            if proven and best_plan is not None and gap is not None and gap <= OPTIMAL_REL_GAP:
-                status, message = Status.OPTIMAL, f"CP-SAT: OPTIMAL after {rnd + 1} round(s)"
-                break
-            if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
-                status = Status.FEASIBLE
-                message = f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > {OPTIMAL_REL_GAP:g}"
-                break
-            if not proven:
+    try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
+        for rnd in range(max_rounds):
+            remaining = None if deadline is None else deadline - time.perf_counter()
+            if remaining is not None and remaining <= 0.005:
                 status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-                message = f"CP-SAT: {name} (stopped) in round {rnd + 1}"
+                message = "time limit reached between rounds"
                 break
-            # proven optimum of a relaxation that the full problem rejects: cut and repeat
-            # the collisions of this optimum and of its reversals (same cost, so a later round
-            # would find them next): all of them enter as cuts at once
-            bad = []
-            if scheme == "ca":
-                variants = _reversals(instance, routes) if reversal and not d.wait else [plan]
-                for alt in variants:
-                    bad += collisions(instance, alt, CHECK_TOL)
-            if not with_time:
-                if horizon_cuts and cut_rounds < MAX_SET_CUT_ROUNDS:
-                    tc = time.perf_counter()
-                    added = 0
-                    for S in _too_long_sets(instance, d, plan, set_cuts, deadline):
-                        set_cuts.append(S)
+            tb = time.perf_counter()
+            if mm is None:
+                mm = _build(d, with_time, objective, weights)
+                if with_time and (not lazy):
+                    for i, j in d.pairs:
+                        _add_pair(mm, d, int(i), int(j))
+            if best_plan is not None:
+                _hint(mm, best_plan)
+            elif last_routes is not None:
+                _hint(mm, Plan.from_routes(instance, last_routes))
+            build_time += time.perf_counter() - tb
+            solver = cp_model.CpSolver()
+            p = solver.parameters
+            p.num_workers = int(threads)
+            p.random_seed = int(seed)
+            p.linearization_level = int(linearization_level)
+            if with_time and lb_tree_search and not time_binds:
+                p.optimize_with_lb_tree_search = True
+            for key, val in (cpsat_params or {}).items():
+                setattr(p, key, val)
+            p.log_search_progress = bool(verbose)
+            if remaining is not None:
+                p.max_time_in_seconds = max(0.001, remaining - 0.01)
+            st, interrupted = _run(solver, mm.model)
+            name = solver.StatusName(st)
+            stats["rounds"] = rnd + 1
+            stats["round_status"].append(name)
+            stats["round_s"].append(round(solver.WallTime(), 3))
+            stats["round_kind"].append("time" if with_time else "routing")
+            with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
+            if name in ("OPTIMAL", "FEASIBLE"):
+                bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
+                routes = _routes(solver, mm, d.n)
+                last_routes = routes
+                plan = _plan_from_solution(instance, d, solver, mm, routes)
+                ok = consider(plan)
+                if not ok and repair and objective == "travel_time":
+                    budget = 0.25 if deadline is None else max(0.0, min(0.25, 0.1 * (deadline - time.perf_counter())))
+                    tr = time.perf_counter()
+                    fixed = _repair(checker, routes, budget)
+                    if fixed is None and best_plan is None:
+                        fixed = _split_repair(checker, routes, budget)
+                        if fixed is not None:
+                            fixed = _improve(checker, fixed, budget)
+                    stats["repair_s"] = stats.get("repair_s", 0.0) + time.perf_counter() - tr
+                    if fixed is not None:
+                        consider(Plan.from_routes(instance, fixed))
+                elif not ok and reversal:
+                    for alt in _reversals(instance, routes)[1:]:
+                        consider(alt)
+                proven = name == "OPTIMAL"
+                gap = relative_gap(best_obj, bound) if best_plan is not None else None
+                if proven and best_plan is not None and gap is not None and gap <= OPTIMAL_REL_GAP:
+                    status, message = Status.OPTIMAL, f"CP-SAT: OPTIMAL after {rnd + 1} round(s)"
+                    break
+                if interrupted:
+                    raise KeyboardInterrupt
+                if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
+                    status = Status.FEASIBLE
+                    message = f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > {OPTIMAL_REL_GAP:g}"
+                    break
+                if not proven:
+                    status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
+                    message = f"CP-SAT: {name} (stopped) in round {rnd + 1}"
+                    break
+                # proven optimum of a relaxation that the full problem rejects: cut and repeat
+                # the collisions of this optimum and of its reversals (same cost, so a later round
+                # would find them next): all of them enter as cuts at once
+                bad = []
+                if scheme == "ca":
+                    variants = _reversals(instance, routes) if reversal and not d.wait else [plan]
+                    for alt in variants:
+                        bad += collisions(instance, alt, CHECK_TOL)
+                if not with_time:
+                    if horizon_cuts and cut_rounds < MAX_SET_CUT_ROUNDS:
+                        tc = time.perf_counter()
+                        added = 0
+                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline):
+                            set_cuts.append(S)
+                            _add_set_cut(mm, S)
+                            added += 1
+                        cut_rounds += bool(added)
+                        stats["set_cuts"] = len(set_cuts)
+                        stats["set_cut_s"] = stats.get("set_cut_s", 0.0) + time.perf_counter() - tc
+                        if added:
+                            continue  # the routing round again, without these sets as routes
+                    # windows or the horizon bind: the incumbent is the hard part (no LB search)
+                    time_binds = bool(set_cuts) or any(
+                        v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
+                    stats["time_binds"] = time_binds
+                    with_time = True
+                    mm = None
+                    continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
+                    mm = _build(d, True, objective, weights)
+                    for S in set_cuts:
                         _add_set_cut(mm, S)
-                        added += 1
-                    cut_rounds += bool(added)
-                    stats["set_cuts"] = len(set_cuts)
-                    stats["set_cut_s"] = stats.get("set_cut_s", 0.0) + time.perf_counter() - tc
-                    if added:
-                        continue  # the routing round again, without these sets as routes
-                # windows or the horizon bind: the incumbent is the hard part (no LB search)
-                time_binds = bool(set_cuts) or any(
-                    v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
-                stats["time_binds"] = time_binds
-                with_time = True
-                mm = None
-                continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
-                mm = _build(d, True, objective, weights)
-                for S in set_cuts:
-                    _add_set_cut(mm, S)
-                for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
-                    _add_pair(mm, d, int(i), int(j))
+                    for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
+                        _add_pair(mm, d, int(i), int(j))
+                    stats["lazy_pairs"] = len(mm.pairs_in)
+                    continue
+                new = sorted({(c.nodes[0], c.nodes[1]) for c in bad} - mm.pairs_in)
+                if not any((c.nodes[0], c.nodes[1]) not in mm.pairs_in for c in collisions(instance, plan, CHECK_TOL)):
+                    new = []  # the model's own plan breaks no new pair: a rounding artefact (below)
+                if not new:
+                    # the integer model accepted a plan the exact check rejects: exclude it (no-good)
+                    used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
+                    mm.model.AddBoolOr([b.Not() for b in used])
+                    nogoods += 1
+                    stats["nogoods"] = nogoods
+                    continue
+                for i, j in new:
+                    _add_pair(mm, d, i, j)
                 stats["lazy_pairs"] = len(mm.pairs_in)
                 continue
-            new = sorted({(c.nodes[0], c.nodes[1]) for c in bad} - mm.pairs_in)
-            if not any((c.nodes[0], c.nodes[1]) not in mm.pairs_in for c in collisions(instance, plan, CHECK_TOL)):
-                new = []  # the model's own plan breaks no new pair: a rounding artefact (below)
-            if not new:
-                # the integer model accepted a plan the exact check rejects: exclude it (no-good)
-                used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
-                mm.model.AddBoolOr([b.Not() for b in used])
-                nogoods += 1
-                stats["nogoods"] = nogoods
-                continue
-            for i, j in new:
-                _add_pair(mm, d, i, j)
-            stats["lazy_pairs"] = len(mm.pairs_in)
-            continue
-        if name == "INFEASIBLE":
-            status, message = (Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found") if best_plan else (
-                Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
+            if name == "INFEASIBLE":
+                status, message = (Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found") if best_plan else (
+                    Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
+                break
+            if interrupted:
+                raise KeyboardInterrupt
+            status = with_sol if best_plan is not None else without
+            message = f"CP-SAT: {name}"
             break
-        status = with_sol if best_plan is not None else without
-        message = f"CP-SAT: {name}"
-        break
-    else:
-        status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-        message = f"stopped after {max_rounds} rounds"
+        else:
+            status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
+            message = f"stopped after {max_rounds} rounds"
+    except KeyboardInterrupt:
+        status = CPSAT_STATUS["UNKNOWN"][0 if best_plan is not None else 1]
+        message = "interrupted (Ctrl-C): the best plan so far"
+        stats["interrupted"] = True
 
     runtime = time.perf_counter() - t_start - build_time
     if best_plan is None:
@@ -1035,7 +1085,7 @@ def lower_bound(
     p.linearization_level = 2
     if time_limit is not None:
         p.max_time_in_seconds = float(time_limit)
-    name = solver.StatusName(solver.Solve(mm.model))
+    name = solver.StatusName(_run(solver, mm.model)[0])
     if name == "INFEASIBLE":
         return math.inf, True
     return _bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)), name == "OPTIMAL"
