@@ -14,6 +14,11 @@ Parts (``--parts``, comma-separated):
 * ``structure`` — n = 200 ``sinr``: why MP-CA costs more than MP-CUA there (conflicts among
   the nodes nearest the depot, heuristic MP-CA/MP-CUA for K = 1, 4, 7, 10, and an *estimate*
   — not a bound — of the best one-route-plus-singletons plans; see :func:`part_structure`).
+* ``bound``   — n = 200 (K = 10, hex_grid(1)), seeds ``--seed`` … ``+ --bound-seeds − 1``: a
+  *proven* lower bound on MP-CA (:func:`beamroute.solvers.cpsat.lower_bound`: routing
+  relaxation + first-node conflicts, ``--bound-time`` s) beside the heuristic's MP-CA and
+  OR-Tools' MP-CUA at ``--budgets[0]`` s. A bound above 1.02 × OR-Tools proves that no plan
+  can meet issue 5's n = 200 ratio target on that instance.
 
 Every run is seeded (``--seed``). Results are printed as Markdown tables and, with
 ``--json``, written to a file. Run heavy parts one at a time on a shared machine.
@@ -195,6 +200,26 @@ def part_large(args) -> list[dict]:
     return rows
 
 
+def part_bound(args) -> list[dict]:
+    from beamroute.solvers.cpsat import lower_bound
+
+    rows = []
+    budget = args.budgets[0]
+    for conflicts in args.conflicts:
+        for seed in range(args.seed, args.seed + args.bound_seeds):
+            inst = _large_instance(200, 10, 1, conflicts, args.horizon, seed)
+            t0 = time.perf_counter()
+            lb, proven = lower_bound(inst, "ca", time_limit=args.bound_time, seed=seed)
+            t_lb = time.perf_counter() - t0
+            h = _in_child(_heur_child, 200, 10, 1, conflicts, args.horizon, seed, budget, "ca")
+            o = _in_child(_ort_child, 200, 10, 1, conflicts, args.horizon, seed, budget)
+            rows.append({"n": 200, "conflicts": conflicts, "seed": seed, "lower_bound": lb, "lb_proven": proven,
+                         "lb_s": t_lb, "heuristic_ca": h["objective"], "ortools_cua": o["objective"],
+                         "budget_s": budget})
+            print("bound", rows[-1], flush=True)
+    return rows
+
+
 def part_solomon(args) -> list[dict]:
     from beamroute.vrplib_io import read_solomon, read_vrplib_solution
 
@@ -310,13 +335,15 @@ def main(argv=None) -> int:
     ap.add_argument("--solomon-time", type=float, default=30.0)
     ap.add_argument("--solomon-dir", default=os.environ.get("BEAMROUTE_SOLOMON_DIR", "/work/shared/benchmarks/solomon"))
     ap.add_argument("--structure-time", type=float, default=8.0, help="structure part: budget per heuristic run")
+    ap.add_argument("--bound-seeds", type=int, default=4, help="bound part: instances (seeds)")
+    ap.add_argument("--bound-time", type=float, default=240.0, help="bound part: CP-SAT seconds per bound")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     _warm_up()
     out = {"machine": machine(), "args": {k: v for k, v in vars(args).items()}}
     for part in args.parts.split(","):
         out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon,
-                     "structure": part_structure}[part](args)
+                     "structure": part_structure, "bound": part_bound}[part](args)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str))
     summarise(out)
@@ -324,6 +351,15 @@ def main(argv=None) -> int:
 
 
 def summarise(out: dict) -> None:
+    if "bound" in out:
+        print("\n| conflicts | seed | MP-CA lower bound | heuristic MP-CA | OR-Tools MP-CUA | bound / OR-Tools | heuristic / bound |")
+        print("|---|---|---|---|---|---|---|")
+        for r in out["bound"]:
+            lb, h, o = r["lower_bound"], r["heuristic_ca"], r["ortools_cua"]
+            ratio = f"{lb / o:.3f}" if o else "—"
+            hb = f"{h / lb:.3f}" if h else "—"
+            print(f"| {r['conflicts']} | {r['seed']} | {lb:.1f} | {h if h is None else round(h, 1)} | "
+                  f"{o if o is None else round(o, 1)} | {ratio} | {hb} |")
     if "small" in out:
         print("\n| n | scheme | instances proven | mean gap | max gap |\n|---|---|---|---|---|")
         rows = out["small"]
