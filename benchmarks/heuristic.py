@@ -209,13 +209,16 @@ def part_bound(args) -> list[dict]:
         for seed in range(args.seed, args.seed + args.bound_seeds):
             inst = _large_instance(200, 10, 1, conflicts, args.horizon, seed)
             t0 = time.perf_counter()
-            lb, proven = lower_bound(inst, "ca", time_limit=args.bound_time, seed=seed)
+            lb, proven, routes = lower_bound(inst, "ca", time_limit=args.bound_time, seed=seed)
             t_lb = time.perf_counter() - t0
             h = _in_child(_heur_child, 200, 10, 1, conflicts, args.horizon, seed, budget, "ca")
             o = _in_child(_ort_child, 200, 10, 1, conflicts, args.horizon, seed, budget)
+            # the relaxation's solution (collides after the first nodes) as the heuristic's start
+            warm = None if routes is None else solve(inst, "ca", "heuristic", time_limit=budget, seed=seed,
+                                                     initial=routes).objective
             rows.append({"n": 200, "conflicts": conflicts, "seed": seed, "lower_bound": lb, "lb_proven": proven,
                          "lb_s": t_lb, "heuristic_ca": h["objective"], "ortools_cua": o["objective"],
-                         "budget_s": budget})
+                         "heuristic_ca_warm": warm, "budget_s": budget})
             print("bound", rows[-1], flush=True)
     return rows
 
@@ -352,14 +355,15 @@ def main(argv=None) -> int:
 
 def summarise(out: dict) -> None:
     if "bound" in out:
-        print("\n| conflicts | seed | MP-CA lower bound | heuristic MP-CA | OR-Tools MP-CUA | bound / OR-Tools | heuristic / bound |")
-        print("|---|---|---|---|---|---|---|")
+        print("\n| conflicts | seed | MP-CA lower bound | heuristic MP-CA | OR-Tools MP-CUA | bound / OR-Tools "
+              "| heuristic / bound | heuristic from the relaxation's plan |")
+        print("|---|---|---|---|---|---|---|---|")
         for r in out["bound"]:
-            lb, h, o = r["lower_bound"], r["heuristic_ca"], r["ortools_cua"]
+            lb, h, o, hw = r["lower_bound"], r["heuristic_ca"], r["ortools_cua"], r.get("heuristic_ca_warm")
             ratio = f"{lb / o:.3f}" if o else "—"
             hb = f"{h / lb:.3f}" if h else "—"
             print(f"| {r['conflicts']} | {r['seed']} | {lb:.1f} | {h if h is None else round(h, 1)} | "
-                  f"{o if o is None else round(o, 1)} | {ratio} | {hb} |")
+                  f"{o if o is None else round(o, 1)} | {ratio} | {hb} | {hw if hw is None else round(hw, 1)} |")
     if "small" in out:
         print("\n| n | scheme | instances proven | mean gap | max gap |\n|---|---|---|---|---|")
         rows = out["small"]

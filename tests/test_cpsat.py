@@ -273,7 +273,7 @@ def test_lower_bound_is_below_the_optimum(spec, scheme):
     scenario, n, k, seed, horizon = spec
     inst = _instance(scenario, n, min(k, n), seed, horizon)
     exact = solve(inst, scheme, "cpsat")
-    lb, proven = lower_bound(inst, scheme, time_limit=10)
+    lb, proven, routes = lower_bound(inst, scheme, time_limit=10)
     assert proven
     assert exact.status in (Status.OPTIMAL, Status.INFEASIBLE)
     if exact.status is Status.OPTIMAL:
@@ -288,9 +288,10 @@ def test_lower_bound_first_nodes_bind():
     from beamroute.solvers.cpsat import lower_bound
 
     inst = line_instance([10.0, -10.0, -11.0], robots=2, service=2.0, pairs=[(1, 2), (1, 3)])
-    cua, _ = lower_bound(inst, "cua")
-    ca, proven = lower_bound(inst, "ca")
+    cua = lower_bound(inst, "cua").bound
+    ca, proven, routes = lower_bound(inst, "ca")
     assert proven
+    assert sorted(map(sorted, routes)) == [[1, 3], [2]] or sorted(map(sorted, routes)) == [[1, 2], [3]]
     assert cua == pytest.approx(42.0, abs=1e-5)
     assert ca == pytest.approx(62.0, abs=1e-5)
     assert solve(inst, "ca", "cpsat").objective == pytest.approx(62.0, abs=1e-9)

@@ -109,6 +109,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -116,7 +117,7 @@ from ..instance import Instance
 from ..plan import TIME_TOL, Plan, collisions, validate
 from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
 
-__all__ = ["COST_SCALE", "CPSAT_STATUS", "OPTIMAL_REL_GAP", "TIME_SCALE", "lower_bound", "solve_cpsat"]
+__all__ = ["COST_SCALE", "CPSAT_STATUS", "OPTIMAL_REL_GAP", "TIME_SCALE", "LowerBound", "lower_bound", "solve_cpsat"]
 
 #: integer cost units per second of travel time.
 COST_SCALE = 1e6
@@ -1036,6 +1037,14 @@ def solve_cpsat(
 
 
 # ------------------------------------------------------------ bound for large instances
+class LowerBound(NamedTuple):
+    """What :func:`lower_bound` returns."""
+
+    bound: float  #: proven lower bound, seconds of travel (``inf``: no plan at all)
+    proven: bool  #: the relaxation was solved to optimality (else CP-SAT's best bound)
+    routes: list | None  #: the relaxation's best solution (visit-node routes), may collide
+
+
 def lower_bound(
     instance: Instance,
     scheme: str = "ca",
@@ -1043,7 +1052,7 @@ def lower_bound(
     time_limit: float | None = 60.0,
     seed: int = 0,
     threads: int = 1,
-) -> tuple[float, bool]:
+) -> LowerBound:
     """A proven lower bound (seconds) on the MP-CUA / MP-CA total travel time (paper objective).
 
     For instances too large to solve exactly (n = 200 and up), to measure a heuristic against.
@@ -1055,9 +1064,11 @@ def lower_bound(
     (``x_0i + x_0j ≤ 1``). On dense ``sinr`` floors, where every robot starts near the depot at
     the same moment, this is most of what separates MP-CA from MP-CUA.
 
-    Returns ``(bound, proven)``: CP-SAT's best objective bound of the relaxation after
+    Returns ``(bound, proven, routes)``: CP-SAT's best objective bound of the relaxation after
     ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
-    seconds), and whether the relaxation was solved to optimality. Like the engine's proofs
+    seconds), whether the relaxation was solved to optimality, and its best solution's
+    routes (a plan that may still collide after the first nodes — a warm start for
+    ``solve(..., "heuristic", initial=routes)``; ``None`` if none was found). Like the engine's proofs
     it holds for the problem whose time constraints are tightened by the integer scaling
     error (``2E/TIME_SCALE``, tens of µs; module doc) — that only prunes arcs. With waiting
     allowed, or for MP-CUA, it is the plain routing bound.
@@ -1068,7 +1079,7 @@ def lower_bound(
         raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     d = _prepare(instance, scheme)
     if np.any(d.lo[1:] > d.hi[1:]):
-        return math.inf, True  # no plan at all
+        return LowerBound(math.inf, True, None)  # no plan at all
     mm = _build(d, False, "travel_time", (1.0, 0.0))
     if scheme == "ca" and not d.wait and len(d.pairs):
         T, w = instance.travel, instance.all_service
@@ -1087,5 +1098,7 @@ def lower_bound(
         p.max_time_in_seconds = float(time_limit)
     name = solver.StatusName(_run(solver, mm.model)[0])
     if name == "INFEASIBLE":
-        return math.inf, True
-    return _bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)), name == "OPTIMAL"
+        return LowerBound(math.inf, True, None)
+    routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
+    return LowerBound(_bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)),
+                      name == "OPTIMAL", routes)
