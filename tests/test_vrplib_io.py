@@ -133,23 +133,20 @@ def test_short_row(tmp_path, c201_path):
         read_solomon(_write(tmp_path, lines), 3)
 
 
-def test_non_numeric(tmp_path, c201_path):
+@pytest.mark.parametrize("customer, field, value, match", [
+    (3, 4, "soon", "'soon' is not a number"),
+    (3, 1, "62.5", "whole number"),
+    (5, 6, "0", "customer 5 has service time 0"),
+    (6, 0, "60", "out of order"),
+])
+def test_bad_field(tmp_path, c201_path, customer, field, value, match):
+    """One field of one customer row replaced: a field-naming error."""
     lines = _lines(c201_path)
-    k = _row_index(lines, 3)
+    k = _row_index(lines, customer)
     parts = lines[k].split()
-    parts[4] = "soon"
+    parts[field] = value
     lines[k] = " ".join(parts)
-    with pytest.raises(InstanceError, match="'soon' is not a number"):
-        read_solomon(_write(tmp_path, lines), 3)
-
-
-def test_decimal_value(tmp_path, c201_path):
-    lines = _lines(c201_path)
-    k = _row_index(lines, 3)
-    parts = lines[k].split()
-    parts[1] = "62.5"
-    lines[k] = " ".join(parts)
-    with pytest.raises(InstanceError, match="whole number"):
+    with pytest.raises(InstanceError, match=match):
         read_solomon(_write(tmp_path, lines), 3)
 
 
@@ -160,26 +157,6 @@ def test_ready_after_due(tmp_path, c201_path):
     parts[4], parts[5] = parts[5], parts[4]
     lines[k] = " ".join(parts)
     with pytest.raises(InstanceError, match="customer 4 has ready time"):
-        read_solomon(_write(tmp_path, lines), 3)
-
-
-def test_zero_service(tmp_path, c201_path):
-    lines = _lines(c201_path)
-    k = _row_index(lines, 5)
-    parts = lines[k].split()
-    parts[6] = "0"
-    lines[k] = " ".join(parts)
-    with pytest.raises(InstanceError, match="customer 5 has service time 0"):
-        read_solomon(_write(tmp_path, lines), 3)
-
-
-def test_customers_out_of_order(tmp_path, c201_path):
-    lines = _lines(c201_path)
-    k = _row_index(lines, 6)
-    parts = lines[k].split()
-    parts[0] = "60"
-    lines[k] = " ".join(parts)
-    with pytest.raises(InstanceError, match="out of order"):
         read_solomon(_write(tmp_path, lines), 3)
 
 

@@ -206,6 +206,18 @@ def _route_cross(k, R, rlen, s, tstart, rob, w, cptr, cidx):
 
 
 @njit(cache=True)
+def _pair_overlap(i, j, tstart, rob, w):
+    """Overlap (s) of the service intervals of i and j if two different robots serve them
+    and it exceeds :data:`_EPS`, else 0."""
+    ri = rob[i]
+    rj = rob[j]
+    if ri < 0 or rj < 0 or ri == rj:
+        return 0.0
+    ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
+    return ov if ov > _EPS else 0.0
+
+
+@njit(cache=True)
 def _total_overlap(pi, pj, tstart, rob, w):
     """Exact total overlap (s) over all conflict pairs served by two different robots, and the count."""
     tot = 0.0
@@ -213,12 +225,8 @@ def _total_overlap(pi, pj, tstart, rob, w):
     for q in range(len(pi)):
         i = pi[q]
         j = pj[q]
-        ri = rob[i]
-        rj = rob[j]
-        if ri < 0 or rj < 0 or ri == rj:
-            continue
-        ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
-        if ov > _EPS:
+        ov = _pair_overlap(i, j, tstart, rob, w)
+        if ov > 0.0:
             tot += ov
             cnt += 1
     return tot, cnt
@@ -231,12 +239,8 @@ def _node_overlaps(pi, pj, tstart, rob, w, ovn):
     for q in range(len(pi)):
         i = pi[q]
         j = pj[q]
-        ri = rob[i]
-        rj = rob[j]
-        if ri < 0 or rj < 0 or ri == rj:
-            continue
-        ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
-        if ov > _EPS:
+        ov = _pair_overlap(i, j, tstart, rob, w)
+        if ov > 0.0:
             ovn[i] += ov
             ovn[j] += ov
 
@@ -247,12 +251,8 @@ def _colliding(pi, pj, tstart, rob, w, out):
     for q in range(len(pi)):
         i = pi[q]
         j = pj[q]
-        ri = rob[i]
-        rj = rob[j]
-        if ri < 0 or rj < 0 or ri == rj:
-            continue
-        ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
-        if ov > _EPS:
+        ov = _pair_overlap(i, j, tstart, rob, w)
+        if ov > 0.0:
             out[c] = q
             c += 1
     return c
@@ -872,7 +872,7 @@ class _Search:
             if len(chosen) == count:
                 break
             nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
-            if not any(v in c[2] and min(tv + w[v], c[1] + w[c[0]]) - max(tv, c[1]) > _EPS for c in chosen):
+            if not self._clash(v, tv, chosen):
                 chosen.append((v, tv, nb))
         for v in near:  # not enough collision-free candidates: the nearest ones
             if len(chosen) >= count:
