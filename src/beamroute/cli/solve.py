@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from enum import Enum
 from pathlib import Path
@@ -147,6 +148,10 @@ def solve_cmd(
     scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
     solver: str = typer.Option("auto", "--solver", help="Engine: auto (fastest exact), milp, cpsat, heuristic, brute."),
     time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
+    bound_time: float | None = typer.Option(
+        None, "--bound-time", min=0.0, metavar="SECONDS",
+        help="With --solver heuristic: after the search, spend up to this many seconds of CP-SAT on a stronger "
+             "lower bound (default 0: only the assignment bound)."),
     seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
@@ -170,6 +175,12 @@ def solve_cmd(
             raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
+        if bound_time is not None:
+            if solver != "heuristic":
+                raise fail(f"--bound-time is only for --solver heuristic (--solver {solver} reports its own bound); "
+                           "drop --bound-time or use --solver heuristic")
+            if not math.isfinite(bound_time):
+                raise fail(f"--bound-time: expected a finite number of seconds >= 0, got {bound_time!r}")
         if scenario is not None:
             inst = generate(scenario.value, nodes, robots or 3, seed)
         else:
@@ -192,6 +203,8 @@ def solve_cmd(
             if min(a, b) < 0 or a + b <= 0:
                 raise fail(f"--weights: need a, b >= 0 and not both 0, got {weights!r}")
             extra["weights"] = (a, b)
+        if bound_time is not None:
+            extra["bound_time"] = bound_time
         result = solve(inst, scheme.value, solver, time_limit=time_limit, seed=seed, threads=threads,
                        objective=objective.value, max_route_duration=max_route_duration, **extra)
     except ValueError as exc:

@@ -95,7 +95,9 @@ def solve(
             instance.
         check: run the cheap infeasibility checks of :func:`beamroute.feasibility.precheck`
             first; a cause found there is returned as ``infeasible`` without solving.
-        options: engine-specific options.
+        options: engine-specific options (e.g. the heuristic's ``iterations``, ``initial`` and
+            ``bound_time``: seconds of CP-SAT for a stronger lower bound after its search; see
+            :mod:`beamroute.solvers.bounds` for the bound every heuristic result carries).
 
     Returns:
         A :class:`Result` whose plan, if any, passed :func:`validate`.

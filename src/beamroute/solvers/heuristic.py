@@ -80,7 +80,11 @@ n = 30); numba gave ~10× more iterations at n = 30 and made exact insertion aff
 Memory is O(n²) only through the instance's own travel matrix.
 
 Objectives: ``travel_time`` (paper), ``makespan`` and ``weighted`` (``a·travel + b·makespan``
-with ``weights=(a, b)``). No lower bound is computed (``bound=None``).
+with ``weights=(a, b)``). After the search (outside ``time_limit``, inside ``runtime``:
+``stats["bound_s"]``) a valid lower bound is computed: the assignment relaxation of
+:mod:`beamroute.solvers.bounds`, ~40 ms at n = 1000, ``None`` above n = 3000; with
+``bound_time > 0`` also CP-SAT's routing relaxation for that many seconds. The status stays
+``feasible`` even when the gap closes.
 
 Choices where the issue/SPEC is silent: the default budget when neither ``iterations`` nor
 ``time_limit`` is given is :data:`DEFAULT_ITERATIONS` iterations; with ``allow_wait`` the
@@ -99,7 +103,8 @@ from numba import njit
 from ..instance import Instance
 from ..plan import Plan, validate
 from . import plan_objective
-from .result import Result, map_status
+from .bounds import check_bound_time, heuristic_bound
+from .result import Result, map_status, relative_gap
 
 __all__ = ["solve_heuristic", "DEFAULT_ITERATIONS"]
 
@@ -1084,6 +1089,7 @@ def solve_heuristic(
     noise: float = 0.5,
     max_eval: int = 64,
     initial=None,
+    bound_time: float = 0.0,
     **_: object,
 ) -> Result:
     """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (module docstring).
@@ -1103,12 +1109,15 @@ def solve_heuristic(
         noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
         alpha_min: floor of the adaptive window-violation penalty (per second of violation).
         blink: probability of skipping an insertion position during recreate (SISR's blinks).
+        bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
+            assignment bound; :func:`beamroute.solvers.bounds.heuristic_bound`).
 
     Returns:
-        A :class:`Result` with status ``feasible`` and the best valid plan, or
-        ``time_limit_no_solution`` when no feasible plan was found within the budget.
-        ``stats`` holds ``iterations``, ``first_feasible_s`` and ``history`` (time, objective)
-        of every improvement of the incumbent.
+        A :class:`Result` with status ``feasible``, the best valid plan and a lower ``bound``
+        (so a ``gap``), or ``time_limit_no_solution`` when no feasible plan was found within
+        the budget. ``stats`` holds ``iterations``, ``first_feasible_s`` and ``history`` (time,
+        objective) of every improvement of the incumbent, and ``bound_kind``, ``bound_s``, …
+        (:func:`~beamroute.solvers.bounds.heuristic_bound`).
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"heuristic: unknown scheme {scheme!r}; use 'ca' or 'cua'")
@@ -1119,6 +1128,7 @@ def solve_heuristic(
         raise ValueError(f"heuristic: iterations must be a whole number >= 0, got {iterations!r}")
     if iterations is None and time_limit is None:
         iterations = DEFAULT_ITERATIONS
+    bound_time = check_bound_time(bound_time)
     t_jit = time.perf_counter()
     _warm_up()  # numba: compiles (or loads from its cache) once per process
     t_begin = time.perf_counter()
@@ -1232,6 +1242,12 @@ def solve_heuristic(
                       None, runtime, build_time, None, "internal error, best plan fails validation: "
                       + "; ".join(map(str, problems[:3])), objective, stats)
     obj = plan_objective(instance, plan, objective, weights)
-    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, None, None, runtime,
+    # the bound is computed after the search, outside time_limit; its time counts in runtime
+    bound, bstats = heuristic_bound(instance, scheme, objective, weights, obj, seed=seed, threads=threads,
+                                    bound_time=0.0 if interrupted else bound_time)
+    stats.update(bstats)
+    runtime += bstats["bound_s"]
+    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, bound,
+                  relative_gap(obj, bound), runtime,
                   build_time, plan,
                   f"best of {it} ruin-and-recreate iterations{stopped}", objective, stats)

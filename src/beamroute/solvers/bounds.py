@@ -1,0 +1,259 @@
+"""Cheap, valid lower bounds on the objective of any plan, for the engines that prove nothing.
+
+:func:`quick_lower_bound` bounds the total travel time, the makespan or their weighted sum of
+*every* plan that passes :func:`beamroute.plan.validate` — under MP-CUA and MP-CA (MP-CA only
+adds the collision constraints col1–col4, so a bound of MP-CUA holds for MP-CA), with and
+without waiting (SPEC §4). It is what the heuristic reports as ``bound`` (the gap then
+measures the heuristic against a proof, not against another heuristic). All values in seconds.
+
+* ``travel_time`` (paper objective ``Σ T_ij x_ij``): the **assignment relaxation** of p1–p4.
+  Rows are K depot *departures* and the n visit nodes, columns the n visit nodes and K depot
+  *returns*; every row is matched to one column (a successor) and every column to one row (a
+  predecessor). A plan — K routes, every visit node once (p3–p4), every robot serving at least
+  one node (p1; SPEC §3: the arc ``0 → n+1`` is not allowed, so departure → return cells are
+  forbidden) — is such a matching with the same cost; the matching may also close subtours,
+  which is all it relaxes (and the times). Solved exactly by
+  :func:`scipy.optimize.linear_sum_assignment`, O((n + K)³) worst case, ~40 ms at n = 1000.
+  Arcs that no valid plan can use because of the windows are forbidden as well
+  (:func:`usable_arcs`): only provably unusable arcs, with the validator's tolerances.
+  Forbidden cells get a finite cost above any matching of allowed ones; a matching that
+  still uses one proves that no plan exists (``math.inf``).
+* ``makespan`` (:meth:`Plan.makespan`: the latest *absolute* return time): the larger of
+  (a) ``max_j earliest_j + w_j + T_j,n+1`` with ``earliest_j = max(e_j, e_0 + T_0j)`` — the
+  robot that serves j cannot start it before it can reach it (travel is Euclidean, so no path
+  to j is shorter than ``T_0j``; tw_arriv1–2, tw4) nor come back sooner — and (b)
+  ``e_0 + (LB_travel + Σ w_i) / K``: every robot leaves at ``e_0`` and its return minus
+  ``e_0`` is at least its travel plus its service (waiting only adds), the longest of the K
+  routes is at least their mean, and the K routes together travel at least ``LB_travel``.
+* ``weighted`` (``a·travel + b·makespan``, ``a, b ≥ 0``): ``a·LB_travel + b·LB_makespan`` —
+  each part bounds its own term of every plan.
+
+Tolerances: :func:`validate` accepts every time to within ``TIME_TOL`` (1 µs) of its exact
+value, and under no-wait the errors can add up along a route; every time comparison here
+therefore gives away ``(n + 3)·TIME_TOL`` (at most a few ms), so the bound holds for every
+plan the validator accepts, not only for exactly timed ones.
+
+Above :data:`MAX_BOUND_NODES` visit nodes the dense (n + K)² matrix and its assignment get
+heavy (n = 3000: 72 MB and ~0.3 s; n = 10 000 would need 0.8 GB): :func:`quick_lower_bound`
+returns ``None`` there.
+
+:func:`heuristic_bound` is the part the heuristic calls after its search: the quick bound and,
+with ``bound_time > 0``, also CP-SAT's routing relaxation
+(:func:`beamroute.solvers.cpsat.lower_bound`), whichever is larger.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..instance import Instance
+from ..plan import TIME_TOL
+
+__all__ = ["MAX_BOUND_NODES", "check_bound_time", "heuristic_bound", "makespan_lower_bound", "quick_lower_bound",
+           "travel_lower_bound", "usable_arcs"]
+
+#: Above this many visit nodes :func:`quick_lower_bound` returns ``None`` (dense O(n²) memory).
+MAX_BOUND_NODES = 3000
+
+
+def _margin(instance: Instance) -> float:
+    """Seconds every time comparison gives away: the validator's tolerance, summed over a route."""
+    return (instance.n + 3) * TIME_TOL
+
+
+def _time_bounds(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
+    """``[n + 1]`` earliest and latest possible service start of every visit node (index 0 unused),
+    exact seconds (without the tolerance margin)."""
+    n, T, w = instance.n, instance.travel, instance.all_service
+    e0, l0 = (float(v) for v in instance.depot_window)
+    win = instance.all_windows
+    lo = np.maximum(win[: n + 1, 0], e0 + T[0, : n + 1])  # no path to j is shorter than T_0j
+    hi = np.minimum(win[: n + 1, 1], l0 - w[: n + 1] - T[: n + 1, n + 1])  # must still get back
+    lo[0], hi[0] = e0, e0
+    return lo, hi
+
+
+def usable_arcs(instance: Instance) -> np.ndarray | None:
+    """``[n + 1, n + 2]`` bool: arc i → j (0 the start depot, n + 1 the end depot) can be on
+    some valid plan, as far as the windows alone tell; ``None`` if some node has no possible
+    service start at all (then no plan exists).
+
+    Forbidden (besides i → i and 0 → n + 1), each with the margin of the module docstring:
+    ``lo_i + w_i + T_ij > hi_j`` (j cannot be served in time after i; both timing rules),
+    and without waiting also ``hi_i + w_i + T_ij < e_j`` (the robot would arrive before j's
+    window opens, and may not wait) and, for a first node, ``e_0 + T_0j < e_j``. Here
+    ``lo_i = max(e_i, e_0 + T_0i)`` and ``hi_i = min(l_i, l_0 − w_i − T_i,n+1)``.
+    """
+    n, T, w = instance.n, instance.travel, instance.all_service
+    m = _margin(instance)
+    lo, hi = _time_bounds(instance)
+    if np.any(lo[1:] > hi[1:] + 2 * m):
+        return None
+    e = instance.all_windows[:, 0]
+    l0 = float(instance.depot_window[1])
+    hi_all = np.r_[hi, l0]  # columns: 0 (unused), visit nodes 1..n, end depot n + 1
+    arrive_lo = lo[:, None] + w[: n + 1, None] + T[: n + 1, :]
+    ok = arrive_lo <= hi_all[None, :] + 2 * m
+    if not instance.allow_wait:
+        arrive_hi = hi[:, None] + w[: n + 1, None] + T[: n + 1, :]
+        arrive_hi[0, :] = lo[0] + T[0, :]  # a first node is served at exactly e_0 + T_0j
+        ok[:, 1 : n + 1] &= arrive_hi[:, 1 : n + 1] >= e[None, 1 : n + 1] - 2 * m
+    ok[:, 0] = False
+    ok[0, n + 1] = False  # every robot serves a node (p1)
+    idx = np.arange(1, n + 1)
+    ok[idx, idx] = False
+    return ok
+
+
+def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
+    """Assignment-relaxation lower bound on the total travel time ``Σ T_ij`` (seconds) of every
+    valid plan (module docstring); ``math.inf`` if the windows leave no plan at all, ``None``
+    above :data:`MAX_BOUND_NODES` nodes. ``prune=False``: without the window-based arc removal."""
+    from scipy.optimize import linear_sum_assignment
+
+    n, K = instance.n, instance.robots
+    if n > MAX_BOUND_NODES:
+        return None
+    T = instance.travel
+    if prune:
+        ok = usable_arcs(instance)
+        if ok is None:
+            return math.inf
+    else:
+        ok = np.ones((n + 1, n + 2), dtype=bool)
+        ok[:, 0] = False
+        ok[0, n + 1] = False
+        ok[np.arange(1, n + 1), np.arange(1, n + 1)] = False
+    # rows: K departures (all like row 0), then nodes 1..n; columns: nodes 1..n, then K returns
+    rows = np.r_[np.zeros(K, dtype=np.int64), np.arange(1, n + 1)]
+    cols = np.r_[np.arange(1, n + 1), np.full(K, n + 1, dtype=np.int64)]
+    cost = T[np.ix_(rows, cols)]
+    allowed = ok[np.ix_(rows, cols)]
+    big = (n + K + 1) * (float(T.max()) + 1.0)  # more than any matching of allowed cells costs
+    cost = np.where(allowed, cost, big)
+    r, c = linear_sum_assignment(cost)
+    if not np.all(allowed[r, c]):
+        # no matching of usable arcs: with pruning, no plan can exist (without, n >= K always has one)
+        return math.inf if prune else None
+    return float(cost[r, c].sum())
+
+
+def makespan_lower_bound(instance: Instance, travel_bound: float | None = None) -> float:
+    """Lower bound on :meth:`Plan.makespan` (the latest absolute return time, seconds) of every
+    valid plan: the max of (a) the earliest return via the hardest node and (b) ``e_0`` plus the
+    mean route duration ``(travel_bound + Σ w_i) / K`` (module docstring). Without a
+    ``travel_bound`` (b) uses 0 travel."""
+    n, K, T, w = instance.n, instance.robots, instance.travel, instance.all_service
+    e0 = float(instance.depot_window[0])
+    m = _margin(instance)
+    lo, _ = _time_bounds(instance)
+    via = float(np.max(lo[1:] + w[1 : n + 1] + T[1 : n + 1, n + 1]))
+    tb = travel_bound if travel_bound is not None and math.isfinite(travel_bound) else 0.0
+    mean = e0 + (tb + float(np.sum(instance.service))) / K
+    return max(via, mean, e0) - m
+
+
+def quick_lower_bound(instance: Instance, objective: str = "travel_time",
+                      weights: tuple[float, float] = (1.0, 0.0)) -> float | None:
+    """A lower bound (seconds) on the objective of every plan that passes ``validate``, under
+    both schemes and both timing rules; cheap (~40 ms at n = 1000).
+
+    Args:
+        objective: ``travel_time`` (assignment relaxation), ``makespan`` (latest return time) or
+            ``weighted`` (``a·travel + b·makespan`` with ``weights=(a, b)``, a, b ≥ 0).
+
+    Returns:
+        The bound; ``math.inf`` when the windows prove that no plan exists; ``None`` above
+        :data:`MAX_BOUND_NODES` visit nodes, or for weights that are negative or not finite.
+        See the module docstring for why it is valid.
+    """
+    if objective not in ("travel_time", "makespan", "weighted"):
+        raise ValueError(f"quick_lower_bound: unknown objective {objective!r}; use travel_time, makespan or weighted")
+    return _quick(instance, *_ab(objective, weights))[0]
+
+
+def _ab(objective: str, weights: tuple[float, float]) -> tuple[float, float]:
+    """The objective as ``a·travel + b·makespan``."""
+    a, b = (1.0, 0.0) if objective == "travel_time" else (0.0, 1.0) if objective == "makespan" else weights
+    return float(a), float(b)
+
+
+def _quick(instance: Instance, a: float, b: float) -> tuple[float | None, float | None]:
+    """(bound on ``a·travel + b·makespan``, bound on the travel) — see :func:`quick_lower_bound`."""
+    if instance.n > MAX_BOUND_NODES or not (math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0):
+        return None, None
+    tb = travel_lower_bound(instance)
+    if tb is None or math.isinf(tb):
+        return tb, tb
+    return _combine(instance, tb, a, b), tb
+
+
+def _combine(instance: Instance, tb: float, a: float, b: float) -> float:
+    out = 0.0
+    if a:
+        out += a * tb
+    if b:
+        out += b * makespan_lower_bound(instance, tb)
+    return out
+
+
+def check_bound_time(bound_time: Any) -> float:
+    """``bound_time`` as seconds (>= 0, finite); ``ValueError`` naming the fix otherwise."""
+    if isinstance(bound_time, bool) or not isinstance(bound_time, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(bound_time) or bound_time < 0:
+        raise ValueError(f"heuristic: bound_time must be a number of seconds >= 0 (0: only the quick bound), "
+                         f"got {bound_time!r}")
+    return float(bound_time)
+
+
+def heuristic_bound(instance: Instance, scheme: str, objective: str, weights: tuple[float, float],
+                    objective_value: float, *, bound_time: float = 0.0, seed: int = 0,
+                    threads: int = 1) -> tuple[float | None, dict[str, Any]]:
+    """The lower bound a heuristic result reports, and what to put in its ``stats``.
+
+    The quick bound (:func:`quick_lower_bound`) and, when ``bound_time > 0``, CP-SAT's routing
+    relaxation (:func:`beamroute.solvers.cpsat.lower_bound`, ``time_limit=bound_time``) for the
+    travel part, which also lifts the makespan part (b); the largest valid one wins. A bound
+    above ``objective_value`` (beyond rounding) would contradict the plan just found: it is
+    not reported (``stats["bound_rejected"]``) rather than turned into a gap of 0. (CP-SAT's
+    bound is proven for the problem tightened by its integer scaling, tens of µs — see
+    :mod:`beamroute.solvers.cpsat`.)
+
+    ``stats``: ``bound_kind`` (``"assignment"``, ``"cpsat"`` or ``None``), ``bound_s`` (seconds
+    spent), ``bound_assignment``, and with CP-SAT ``bound_cpsat`` and ``bound_cpsat_proven``.
+    """
+    t0 = time.perf_counter()
+    stats: dict[str, Any] = {"bound_kind": None}
+    a, b = _ab(objective, weights)
+    cands: dict[str, float] = {}
+    quick, tb = _quick(instance, a, b)
+    stats["bound_assignment"] = quick
+    if quick is not None:
+        cands["assignment"] = quick
+    if bound_time > 0 and math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0:
+        from .cpsat import lower_bound
+
+        try:
+            lb = lower_bound(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
+        except KeyboardInterrupt:  # Ctrl-C while the model is built: keep the plan and the quick bound
+            stats["bound_cpsat_interrupted"] = True
+        else:
+            stats["bound_cpsat"], stats["bound_cpsat_proven"] = float(lb.bound), bool(lb.proven)
+            if math.isfinite(lb.bound):
+                best_tb = lb.bound if tb is None or math.isinf(tb) else max(lb.bound, tb)
+                cands["cpsat"] = _combine(instance, best_tb, a, b)
+    tol = 1e-9 * max(1.0, abs(objective_value))
+    rejected = {k: v for k, v in cands.items() if not v <= objective_value + tol}
+    if rejected:
+        stats["bound_rejected"] = rejected
+    valid = {k: v for k, v in cands.items() if k not in rejected}
+    bound = None
+    if valid:
+        kind = max(valid, key=lambda k: (valid[k], k == "assignment"))  # a tie: the cheaper proof
+        bound, stats["bound_kind"] = valid[kind], kind
+    stats["bound_s"] = time.perf_counter() - t0
+    return bound, stats
