@@ -132,6 +132,8 @@ def test_bad_arguments():
         solve_heuristic(inst, iterations=-1)
     with pytest.raises(ValueError, match="weights"):
         solve_heuristic(inst, objective="weighted", weights=(0.0, 0.0), iterations=1)
+    with pytest.raises(ValueError, match="kick"):
+        solve_heuristic(inst, kick=1.5, iterations=1)
 
 
 def test_initial_routes_warm_start():
@@ -203,3 +205,53 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
         S.ov = S.total_overlap()
         assert cost == pytest.approx(brute, abs=1e-6)
         S.insert(v)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(4, 40),
+    robots=st.integers(1, 4),
+    seed=st.integers(0, 10_000),
+    conflicts=st.sampled_from(["beam_pairs", "sinr"]),
+    allow_wait=st.booleans(),
+    objective=st.sampled_from(["travel_time", "makespan"]),
+)
+def test_route_local_search_and_kick_keep_the_route_and_never_raise_the_cost(n, robots, seed, conflicts,
+                                                                              allow_wait, objective):
+    # or-opt / 2-opt inside a route: a permutation of the same nodes, and the exact penalised
+    # cost (timing, windows, overlaps with the other robots) never goes up
+    from beamroute.solvers.heuristic import _Search
+
+    robots = min(robots, n)
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts=conflicts, allow_wait=allow_wait,
+                    window_s=(0, 400), depot_window_s=(0, 400))
+    S = _Search(inst, "ca", objective, (1.0, 0.0), np.random.default_rng(seed))
+    S.construct_spread(check_time=False)
+    rng = np.random.default_rng(seed)
+    for k in range(robots):  # scramble the routes so that there is something to improve
+        r = S.route(k)
+        S.set_route(k, rng.permutation(r).tolist())
+    S.ov = S.total_overlap()
+    for k in range(robots):
+        before_nodes = sorted(S.route(k))
+        before = S.penalised(S.components())
+        S.route_ls(k, 10 * n, 100 * n)
+        assert sorted(S.route(k)) == before_nodes
+        assert S.penalised(S.components()) <= before + 1e-9
+    S.touched = set()
+    if S.bridge():  # a kick changes one route of >= 8 nodes and keeps every node once
+        (k,) = S.touched
+        assert sorted(v for kk in range(robots) for v in S.route(kk)) == list(range(1, n + 1))
+
+
+def test_route_local_search_untangles_a_line():
+    # nodes on a ray from the depot, visited out of order: the best route goes out and back,
+    # 2 × the farthest node's distance; or-opt / 2-opt must reach it from any order
+    from beamroute.solvers.heuristic import _Search
+    from conftest import line_instance
+
+    inst = line_instance([10.0, 20.0, 30.0, 40.0, 50.0, 60.0], service=5.0, window=(0.0, 1e4), depot_window=(0.0, 1e4))
+    S = _Search(inst, "cua", "travel_time", (1.0, 0.0), np.random.default_rng(0))
+    S.set_route(0, [4, 1, 6, 2, 5, 3])
+    S.route_ls(0, 100, 1000)
+    assert S.rtravel[0] == pytest.approx(2 * 60.0)

@@ -59,6 +59,19 @@ Ropke–Pisinger's ALNS:
   ruin-and-recreate alone cannot do when every route is nearly full in time, as on Solomon
   C2). Moves are screened by travel delta and accepted on the exact penalised cost, so a move
   that creates a collision or breaks a window is refused.
+* **Long routes.** Under no waiting with a loose horizon, and with a dense conflict graph,
+  the best plans have one robot serving most of the floor, so the quality of that one long
+  route (a TSP path) decides the objective; ruin-and-recreate and the short-span 2-opt
+  above leave it 2–3 % above a good TSP tour (measured against LKH on n = 200 ``sinr``).
+  Every changed route therefore also gets a few moves of an *intra-route local search*
+  over the nearest-neighbour lists — or-opt (a string of 1–3 nodes moved next to a
+  neighbour of one of its ends, either orientation) and 2-opt that makes two neighbours
+  adjacent, O(m·G) per pass instead of O(m²), screened by travel delta and accepted on the
+  exact penalised cost (nodes served after every other robot's last service skip the
+  overlap check) — and with probability ``kick`` an iteration is a *double-bridge kick*
+  on a long route followed by that local search (iterated local search), accepted or
+  refused by the same annealing test. The construction's chain is brought to a local
+  optimum of the same local search.
 * **Every robot serves a node** (paper p1): a ruin that empties a route hands it the removed
   node that gains most from being alone (its alone cost minus its best insertion elsewhere)
   before the others are reinserted.
@@ -115,6 +128,12 @@ DEFAULT_ITERATIONS = 3000
 _TWO_OPT_SPAN = 150
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
 _EPS = 1e-7
+#: Work cap (≈ elementary operations) of one :meth:`_Search.route_ls` call in the search.
+_LS_WORK = 2e6
+#: Moves / exact evaluations of the route local search on each changed route per iteration.
+_LS_MOVES, _LS_EVALS = 5, 50
+#: Window (positions) of a double-bridge kick.
+_KICK_SPAN = 50
 
 
 # ---------------------------------------------------------------- compiled kernels
@@ -510,6 +529,157 @@ def _two_opt_star(k1, k2, R, rlen, T, w, e, l, e0, l0, wait, end, a, b, alpha, m
     return bp, bq
 
 
+@njit(cache=True)
+def _route_cost(seq, m, k, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
+                a, b, alpha, beta, mk_others, busy_until, buf):
+    """Penalised cost of route ``k`` if it were ``seq[:m]``: ``a·travel + α·violation +
+    β·overlap + b·max(makespan of the others, return)``. Nodes served after ``busy_until``
+    (the end of the last service of any other robot) cannot overlap and are not checked."""
+    ret, travel, tw = _eval_route(seq, m, T, w, e, l, e0, l0, wait, end, buf)
+    cost = a * travel + alpha * tw
+    if b > 0.0:
+        cost += b * max(mk_others, ret)
+    if has_conf:
+        ov = 0.0
+        for x in range(m):
+            if buf[x] >= busy_until:
+                break  # starts never decrease along a route
+            ov += _node_cross(seq[x], buf[x], k, tstart, rob, w, cptr, cidx)
+        cost += beta * ov
+    return cost
+
+
+@njit(cache=True)
+def _route_ls(k, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
+              a, b, alpha, beta, mk_others, busy_until, neigh, ilo, ihi, max_moves, max_evals, loc, buf, tmp):
+    """Local search inside route ``k`` to a local optimum (or ``max_moves`` applied moves /
+    ``max_evals`` exact evaluations): or-opt (a string of 1–3 nodes moved next to a
+    neighbour of one of its ends, either orientation) and 2-opt (segment reversal) that
+    makes two neighbours adjacent, both over the ``neigh`` lists, so a pass is O(m·G) and
+    not O(m²) — the moves a long route (one robot serving most of the floor) needs and
+    that ruin-and-recreate alone does too slowly. First improvement: a move whose travel
+    delta is negative is evaluated exactly (timing, windows, overlaps with the other
+    robots, :func:`_route_cost`) and applied if the penalised cost drops. Only strings
+    starting, and 2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick
+    needs repairing only where it cut). Returns the number of moves applied; ``R[k]``
+    holds the new order (the caller re-times it)."""
+    m = rlen[k]
+    if m < 3:
+        return 0
+    G = neigh.shape[1]
+    for x in range(m):
+        loc[R[k, x]] = x
+    cur = _route_cost(R[k], m, k, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
+                      a, b, alpha, beta, mk_others, busy_until, buf)
+    moves = 0
+    evals = 0
+    improved = True
+    while improved and moves < max_moves and evals < max_evals:
+        improved = False
+        for i in range(max(ilo, 0), min(ihi, m)):
+            if moves >= max_moves or evals >= max_evals:
+                break
+            # ---- or-opt: the string R[i:i+L] next to a neighbour of its ends
+            for L in range(1, 4):
+                if i + L > m or m - L < 1:
+                    break
+                s0 = R[k, i]
+                sL = R[k, i + L - 1]
+                pr = 0 if i == 0 else R[k, i - 1]
+                nx = end if i + L == m else R[k, i + L]
+                gain = T[pr, s0] + T[sL, nx] - T[pr, nx]
+                if gain <= 1e-9:
+                    continue
+                done = False
+                for g in range(2 * G):
+                    src = s0 if g < G else sL
+                    c = neigh[src, g % G]
+                    if rob[c] != k:
+                        continue
+                    pc = loc[c]
+                    if i <= pc < i + L:
+                        continue
+                    pcr = pc if pc < i else pc - L  # position of c once the string is out
+                    for side in range(2):
+                        j = pcr + side  # insert the string before position j of the rest
+                        if j == i:
+                            continue
+                        aa = 0 if j == 0 else R[k, j - 1 if j - 1 < i else j - 1 + L]
+                        bb = end if j == m - L else R[k, j if j < i else j + L]
+                        for rev in range(2):
+                            x0 = sL if rev else s0
+                            x1 = s0 if rev else sL
+                            d = T[aa, x0] + T[x1, bb] - T[aa, bb] - gain
+                            if d >= -1e-9:
+                                continue
+                            # build the candidate order
+                            q = 0
+                            for z in range(m - L + 1):
+                                if z == j:
+                                    for y in range(L):
+                                        tmp[q] = R[k, i + (L - 1 - y if rev else y)]
+                                        q += 1
+                                if z < m - L:
+                                    tmp[q] = R[k, z if z < i else z + L]
+                                    q += 1
+                            evals += 1
+                            cost = _route_cost(tmp, m, k, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx,
+                                               has_conf, a, b, alpha, beta, mk_others, busy_until, buf)
+                            if cost < cur - 1e-9:
+                                for z in range(m):
+                                    R[k, z] = tmp[z]
+                                    loc[tmp[z]] = z
+                                cur = cost
+                                moves += 1
+                                improved = True
+                                done = True
+                                break
+                        if done or evals >= max_evals:
+                            break
+                    if done or evals >= max_evals:
+                        break
+                if done:
+                    break
+            # ---- 2-opt: make i and a neighbour c adjacent by reversing the segment between
+            t1 = R[k, i]
+            for g in range(G):
+                if moves >= max_moves or evals >= max_evals:
+                    break
+                c = neigh[t1, g]
+                if rob[c] != k:
+                    continue
+                q = loc[c]
+                i1 = loc[t1]
+                if q > i1 + 1:  # reverse [i1+1, q]: new edges t1–c and succ(t1)–succ(c)
+                    lo, hi = i1 + 1, q
+                    p_ = t1
+                    s_ = end if q == m - 1 else R[k, q + 1]
+                    d = T[t1, c] + T[R[k, lo], s_] - T[t1, R[k, lo]] - T[c, s_]
+                elif q < i1 - 1:  # reverse [q, i1-1]: new edges pred(c)–pred(t1) and c–t1
+                    lo, hi = q, i1 - 1
+                    p_ = 0 if q == 0 else R[k, q - 1]
+                    d = T[p_, R[k, hi]] + T[c, t1] - T[p_, c] - T[R[k, hi], t1]
+                else:
+                    continue
+                if d >= -1e-9:
+                    continue
+                for z in range(m):
+                    tmp[z] = R[k, z]
+                for z in range(lo, hi + 1):
+                    tmp[z] = R[k, lo + hi - z]
+                evals += 1
+                cost = _route_cost(tmp, m, k, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx,
+                                   has_conf, a, b, alpha, beta, mk_others, busy_until, buf)
+                if cost < cur - 1e-9:
+                    for z in range(lo, hi + 1):
+                        R[k, z] = tmp[z]
+                        loc[tmp[z]] = z
+                    cur = cost
+                    moves += 1
+                    improved = True
+    return moves
+
+
 # ---------------------------------------------------------------- the search
 class _Search:
     def __init__(self, inst: Instance, scheme: str, objective: str, weights, rng: np.random.Generator):
@@ -574,6 +744,7 @@ class _Search:
         self.coll = np.zeros(max(len(pairs), 1), dtype=np.int64)
         self.ovn = np.zeros(n + 2)  # per-node overlap, refreshed before each insertion
         self.sfx = np.zeros((K, n + 2))  # suffix penalty bounds (see _best_insert)
+        self.loc = np.zeros(n + 2, dtype=np.int64)  # positions inside one route (_route_ls)
         self.touched: set[int] = set()
         self.blink = 0.0
         self.noise = 0.0
@@ -667,6 +838,56 @@ class _Search:
             if not done:
                 return
             self.apply(k)
+
+    def route_ls(self, k: int, max_moves: int, max_evals: int, lo: int = 0, hi: int | None = None,
+                 work: float = _LS_WORK) -> int:
+        """Or-opt and neighbour-list 2-opt inside route ``k`` (:func:`_route_ls`); re-times it.
+        The exact evaluations are also capped so that their estimated work (route length plus
+        the conflict lists of the nodes served while another robot is busy, per evaluation)
+        stays within ``work`` operations."""
+        m = int(self.rlen[k])
+        if m < 3:
+            return 0
+        mk_others = self.makespan(exclude=k) if self.b > 0 else 0.0
+        busy_until = -np.inf
+        per_eval = m
+        if self.has_conf:
+            others = (self.rob >= 0) & (self.rob != k)
+            if others.any():
+                busy_until = float((self.tstart[others] + self.w[others]).max())
+                mine = self.R[k, :m]
+                hot = mine[self.tstart[mine] < busy_until]
+                per_eval += int((self.cptr[hot + 1] - self.cptr[hot]).sum())
+        max_evals = max(1, min(max_evals, int(work / per_eval)))
+        moves = _route_ls(k, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait,
+                          self.end, self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b,
+                          self.alpha, self.beta, mk_others, busy_until, self.neigh, lo,
+                          int(self.rlen[k]) if hi is None else hi, max_moves, max_evals,
+                          self.loc, self.buf, self.tmp)
+        if moves:
+            self.apply(k)
+        return int(moves)
+
+    def bridge(self) -> bool:
+        """Double-bridge kick (iterated local search, Martin–Otto–Felten) on a route of ≥ 8
+        nodes, picked with probability proportional to its length: segments B and C of
+        A·B·C·D are swapped inside a window of :data:`_KICK_SPAN` positions, a change no
+        2-opt or or-opt move makes in one step, then :meth:`route_ls` repairs the region
+        around the window. Returns False if no route has 8 nodes."""
+        long_k = np.flatnonzero(self.rlen >= 8)
+        if len(long_k) == 0:
+            return False
+        k = int(long_k[self.rng.choice(len(long_k), p=self.rlen[long_k] / self.rlen[long_k].sum())])
+        r = self.route(k)
+        m = len(r)
+        span = min(m, _KICK_SPAN)
+        lo = int(self.rng.integers(0, m - span + 1))
+        p1, p2, p3 = sorted((lo + self.rng.choice(span - 1, size=3, replace=False) + 1).tolist())
+        self.touched.add(k)
+        self.set_route(k, r[:p1] + r[p2:p3] + r[p1:p2] + r[p3:])
+        self.route_ls(k, 4 * span, 40 * span, lo - span, lo + 2 * span)
+        self.ov = self.total_overlap()
+        return True
 
     def two_opt_star(self, k1: int, k2: int, tries: int = 12) -> bool:
         """Apply the best improving tail exchange between routes ``k1`` and ``k2`` (exact re-check)."""
@@ -927,6 +1148,7 @@ class _Search:
         self.set_route(K - 1, chain)
         self.ov = self.total_overlap()
         self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4, span=n)
+        self.route_ls(K - 1, 50 * n, 500 * n, work=100 * _LS_WORK)
 
     def construct_parallel(self, P: int, check_time: bool = True) -> bool:
         """K − P robots serve one node each near the depot (picked as in :meth:`construct_chain`);
@@ -1066,6 +1288,7 @@ def _warm_up() -> None:
         for q in (1, 2, 3):  # several ruin sizes: every removal operator gets compiled
             S.recreate(S.ruin(q))
         S.two_opt(0)
+        S.route_ls(0, 10, 100)
         S.two_opt_star(0, 1)
         S.components()
         S.total_overlap()
@@ -1087,6 +1310,7 @@ def solve_heuristic(
     blink: float = 0.01,
     alpha_min: float = 0.3,
     noise: float = 0.5,
+    kick: float = 0.2,
     max_eval: int = 64,
     initial=None,
     bound_time: float = 0.0,
@@ -1107,6 +1331,8 @@ def solve_heuristic(
             of an earlier plan) used instead of the construction; need not be feasible.
         max_eval: most insertion positions evaluated with the full cascade per insertion.
         noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
+        kick: probability that an iteration is a double-bridge kick on a route of ≥ 8 nodes
+            (then or-opt / 2-opt) instead of a ruin-and-recreate (0 turns kicks off).
         alpha_min: floor of the adaptive window-violation penalty (per second of violation).
         blink: probability of skipping an insertion position during recreate (SISR's blinks).
         bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
@@ -1126,6 +1352,8 @@ def solve_heuristic(
     if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer))
                                    or iterations < 0):
         raise ValueError(f"heuristic: iterations must be a whole number >= 0, got {iterations!r}")
+    if not (isinstance(kick, (int, float)) and 0.0 <= kick <= 1.0):
+        raise ValueError(f"heuristic: kick must be a probability in [0, 1], got {kick!r}")
     if iterations is None and time_limit is None:
         iterations = DEFAULT_ITERATIONS
     bound_time = check_bound_time(bound_time)
@@ -1193,10 +1421,12 @@ def solve_heuristic(
             old_R, old_len = S.R.copy(), S.rlen.copy()
             q = int(rng.integers(qmin, qmax + 1))
             S.noise = noise * mean_arc if rng.random() < 0.5 else 0.0
-            S.recreate(S.ruin(q))
+            if not (kick > 0 and rng.random() < kick and S.bridge()):
+                S.recreate(S.ruin(q))
             ks = sorted(S.touched)
             for k in ks:
                 S.two_opt(k, max_moves=2)
+                S.route_ls(k, _LS_MOVES, _LS_EVALS)
             if instance.robots > 1:
                 for k1 in ks:
                     k2 = int(rng.integers(0, instance.robots - 1))
