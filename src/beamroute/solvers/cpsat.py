@@ -474,6 +474,10 @@ def _run(solver, model) -> tuple[int, bool]:
             done.wait(0.05)
         except KeyboardInterrupt:
             interrupted = True
+        if interrupted:
+            # again on every wake-up: a StopSearch() that lands before the worker has
+            # entered Solve() is a no-op (seen under load: the solve then ran on to its
+            # time limit and the Ctrl-C test timed out)
             solver.StopSearch()
     if "error" in box:
         raise box["error"]
