@@ -14,6 +14,7 @@ from beamroute import Status, generate, solve
 from beamroute.cli import main
 from beamroute.solvers import bounds
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
+from beamroute.solvers.result import OPTIMAL_GAP
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 
@@ -102,7 +103,7 @@ def test_windows_that_leave_no_plan_give_inf_and_large_instances_none(monkeypatc
 def test_heuristic_reports_bound_and_gap(objective, weights):
     inst = generate("A", 10, 3, seed=5)
     r = solve(inst, "ca", "heuristic", objective=objective, weights=weights, iterations=100, seed=0)
-    assert r.status is Status.FEASIBLE  # the heuristic never claims a proof
+    assert r.status is Status.FEASIBLE  # the assignment bound is far below the plan: no proof
     assert r.bound is not None and math.isfinite(r.bound) and r.bound <= r.objective
     assert 0.0 <= r.gap <= 1.0 and r.gap == pytest.approx((r.objective - r.bound) / r.objective)
     assert r.stats["bound_kind"] == "assignment" and r.stats["bound_s"] >= 0
@@ -117,6 +118,11 @@ def test_heuristic_bound_time_adds_the_cpsat_bound():
     assert "bound_cpsat" in strong.stats and strong.stats["bound_kind"] in ("cpsat", "assignment")
     assert quick.bound <= strong.bound <= strong.objective
     assert strong.runtime >= strong.stats["bound_s"]
+    # here CP-SAT's bound meets the plan: the heuristic's plan is then proven optimal
+    exact = solve(inst, "ca", "cpsat")
+    assert strong.objective == pytest.approx(exact.objective, rel=1e-6)
+    assert strong.gap <= OPTIMAL_GAP and strong.status is Status.OPTIMAL
+    assert quick.status is Status.FEASIBLE and quick.gap > OPTIMAL_GAP
     with pytest.raises(ValueError, match="bound_time"):
         solve(inst, "ca", "heuristic", iterations=10, bound_time=-1.0)
 
@@ -128,7 +134,8 @@ def test_cli_bound_time(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "bound" in out and "bound —" not in out
     data = json.loads(sol_f.read_text())
-    assert data["status"] == "feasible" and data["bound_s"] is not None
+    assert data["bound_s"] is not None  # optimal exactly when CP-SAT's bound meets the plan
+    assert data["status"] == ("optimal" if data["gap"] <= OPTIMAL_GAP else "feasible")
     assert data["bound_s"] <= data["objective_s"] and 0.0 <= data["gap"] <= 1.0
     assert main(base) == 0  # without --bound-time: the assignment bound
     assert "bound —" not in capsys.readouterr().out

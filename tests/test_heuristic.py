@@ -12,7 +12,7 @@ from beamroute.network import hex_grid
 from beamroute.plan import collisions, validate
 from beamroute.solvers import solve
 from beamroute.solvers.heuristic import solve_heuristic
-from beamroute.solvers.result import Status
+from beamroute.solvers.result import OPTIMAL_GAP, Status
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -34,8 +34,10 @@ def test_every_plan_validates(scenario, n, robots, seed, conflicts, allow_wait, 
         lo = rng.uniform(0, 60, n)
         inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(20, 240, n)], axis=1))
     res = solve_heuristic(inst, scheme=scheme, iterations=30, seed=seed, objective=objective, weights=(1.0, 0.5))
-    assert res.status in (Status.FEASIBLE, Status.TIME_LIMIT_NO_SOLUTION)
-    if res.status is Status.FEASIBLE:
+    assert res.status in (Status.FEASIBLE, Status.OPTIMAL, Status.TIME_LIMIT_NO_SOLUTION)
+    if res.status is Status.OPTIMAL:  # only when its own lower bound meets the plan
+        assert res.gap <= OPTIMAL_GAP
+    if res.status is not Status.TIME_LIMIT_NO_SOLUTION:
         assert validate(inst, res.plan, scheme) == []
         assert all(len(r) >= 1 for r in res.plan.routes)  # paper p1
         if scheme == "ca":
@@ -56,7 +58,7 @@ def test_never_below_brute_optimum_and_finds_it(seed, scheme):
     if opt.status is Status.INFEASIBLE:
         assert res.status is Status.TIME_LIMIT_NO_SOLUTION
         return
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     assert res.objective >= opt.objective - 1e-6
     assert res.objective == pytest.approx(opt.objective, abs=1e-6)  # tiny instance: finds the optimum
 
@@ -66,7 +68,7 @@ def test_never_below_milp_optimum(scheme):
     inst = generate("A", 8, 3, seed=5)
     opt = solve(inst, scheme, "milp", time_limit=60)
     res = solve(inst, scheme, "heuristic", iterations=300, seed=0)
-    assert opt.status is Status.OPTIMAL and res.status is Status.FEASIBLE
+    assert opt.status is Status.OPTIMAL and res.is_feasible
     assert res.objective >= opt.objective - 1e-6
 
 
@@ -75,7 +77,7 @@ def test_deterministic_with_seed_and_iterations():
                     window_s=(0, 600), depot_window_s=(0, 600))
     a = solve_heuristic(inst, scheme="ca", iterations=150, seed=11)
     b = solve_heuristic(inst, scheme="ca", iterations=150, seed=11)
-    assert a.status is Status.FEASIBLE
+    assert a.is_feasible
     assert a.plan.routes == b.plan.routes and a.plan.start == b.plan.start
     assert a.stats["iterations"] == 150
 
@@ -84,7 +86,7 @@ def test_ca_plans_have_no_collisions_where_cua_collides():
     inst = generate("A", 14, 3, seed=3)
     cua = solve(inst, "cua", "heuristic", iterations=400, seed=0)
     ca = solve(inst, "ca", "heuristic", iterations=400, seed=0)
-    assert ca.status is Status.FEASIBLE and collisions(inst, ca.plan) == []
+    assert ca.is_feasible and collisions(inst, ca.plan) == []
     assert ca.objective >= 0 and cua.objective >= 0
 
 
@@ -93,7 +95,7 @@ def test_200_nodes_collision_free(conflicts):
     inst = generate("B", 200, 10, seed=0, network=hex_grid(1), conflicts=conflicts,
                     window_s=(0, 3600), depot_window_s=(0, 3600))
     res = solve(inst, "ca", "heuristic", time_limit=4, seed=0)
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     assert collisions(inst, res.plan) == []
     assert res.stats["first_feasible_s"] is not None and res.stats["first_feasible_s"] < 4
     assert res.runtime < 8
@@ -110,7 +112,7 @@ def test_no_solution_status_when_infeasible():
 def test_time_limit_is_honoured():
     inst = generate("B", 120, 6, seed=2, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     res = solve_heuristic(inst, scheme="ca", time_limit=0.5, seed=0)
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     assert res.runtime < 1.5
 
 
@@ -119,7 +121,7 @@ def test_waiting_lets_windows_be_met():
     lo = np.linspace(0, 150, 10)
     inst = inst.replace(windows=np.stack([lo, lo + 40], axis=1))
     res = solve(inst, "ca", "heuristic", iterations=300, seed=0)
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     starts = res.plan.service_start(inst.n)[1:]
     assert np.all(starts >= inst.windows[:, 0] - 1e-9) and np.all(starts <= inst.windows[:, 1] + 1e-9)
 
@@ -140,7 +142,7 @@ def test_initial_routes_warm_start():
     inst = generate("A", 12, 3, seed=2)
     cua = solve_heuristic(inst, scheme="cua", iterations=100, seed=0)
     ca = solve_heuristic(inst, scheme="ca", iterations=100, seed=0, initial=cua.plan.routes)
-    assert ca.status is Status.FEASIBLE and validate(inst, ca.plan, "ca") == []
+    assert ca.is_feasible and validate(inst, ca.plan, "ca") == []
     with pytest.raises(ValueError, match="initial"):
         solve_heuristic(inst, iterations=1, initial=[[1, 2], [3]])
 
@@ -152,7 +154,7 @@ def test_parallel_sweep_when_one_route_cannot_fit():
     inst = generate("B", 300, 10, seed=1, network=hex_grid(2), conflicts="sinr",
                     window_s=(0, 1200), depot_window_s=(0, 1200))
     res = solve_heuristic(inst, scheme="ca", time_limit=3, seed=0)
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     assert validate(inst, res.plan, "ca") == [] and collisions(inst, res.plan) == []
     assert sum(len(r) >= 50 for r in res.plan.routes) >= 2  # at least two robots share the work
     assert res.stats["first_feasible_s"] < 1.0

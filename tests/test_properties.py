@@ -106,6 +106,8 @@ def test_heuristic_never_below_a_proven_optimum(inst):
         if h.plan is not None:
             assert validate(inst, h.plan, scheme) == []
             assert best is not None and h.objective >= best - 1e-6
+            if h.status is Status.OPTIMAL:  # claimed through its own bound: must be the optimum
+                assert h.objective == pytest.approx(best, rel=1e-6, abs=1e-6)
 
 
 @FAST

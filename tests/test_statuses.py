@@ -28,7 +28,9 @@ def test_every_cpsat_status_is_mapped():
 
 def test_heuristic_and_brute_never_claim_what_they_cannot():
     for code, (with_plan, without) in engine_statuses("heuristic").items():
-        assert with_plan in (Status.FEASIBLE, Status.ERROR) and without is not Status.INFEASIBLE
+        # optimal only through its own lower bound meeting the plan
+        assert with_plan in (Status.FEASIBLE, Status.ERROR) or (code, with_plan) == ("closed_gap", Status.OPTIMAL)
+        assert without is not Status.INFEASIBLE
     assert map_status("brute", "enumerated", False) is Status.INFEASIBLE
     assert map_status("nobody", "whatever", True) is Status.ERROR
     assert all(isinstance(v[0], Status) and isinstance(v[1], Status) for v in STATUS_TABLE.values())

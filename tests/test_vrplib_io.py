@@ -65,9 +65,13 @@ def test_best_known_solution_validates(c201, c201_path):
 
 def test_short_heuristic_run_gives_valid_plan(c201):
     res = solve(c201, "cua", "heuristic", time_limit=3, seed=0)
-    assert res.status is Status.FEASIBLE
+    assert res.is_feasible
     assert validate(c201, res.plan, "cua") == []
     assert res.objective >= 591.5566 - 1e-3  # never below the best known
+    # C201's windows are so tight that the assignment bound with window-pruned arcs is
+    # already 591.5566 (the best known, unrounded): a plan at the best known is proven optimal
+    assert res.bound == pytest.approx(591.5566, abs=1e-3)
+    assert res.status is (Status.OPTIMAL if res.objective <= 591.5566 + 1e-3 else Status.FEASIBLE)
 
 
 def test_no_wait_option(c201_path):

@@ -96,8 +96,8 @@ Objectives: ``travel_time`` (paper), ``makespan`` and ``weighted`` (``a·travel 
 with ``weights=(a, b)``). After the search (outside ``time_limit``, inside ``runtime``:
 ``stats["bound_s"]``) a valid lower bound is computed: the assignment relaxation of
 :mod:`beamroute.solvers.bounds`, ~40 ms at n = 1000, ``None`` above n = 3000; with
-``bound_time > 0`` also CP-SAT's routing relaxation for that many seconds. The status stays
-``feasible`` even when the gap closes.
+``bound_time > 0`` also CP-SAT's routing relaxation for that many seconds. The status is
+``optimal`` when that bound meets the plan (gap ≤ ``OPTIMAL_GAP``), else ``feasible``.
 
 Choices where the issue/SPEC is silent: the default budget when neither ``iterations`` nor
 ``time_limit`` is given is :data:`DEFAULT_ITERATIONS` iterations; with ``allow_wait`` the
@@ -117,7 +117,7 @@ from ..instance import Instance
 from ..plan import Plan, validate
 from . import plan_objective
 from .bounds import check_bound_time, heuristic_bound
-from .result import Result, map_status, relative_gap
+from .result import OPTIMAL_GAP, Result, map_status, relative_gap
 
 __all__ = ["solve_heuristic", "DEFAULT_ITERATIONS"]
 
@@ -1477,7 +1477,9 @@ def solve_heuristic(
                                     bound_time=0.0 if interrupted else bound_time)
     stats.update(bstats)
     runtime += bstats["bound_s"]
-    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, bound,
-                  relative_gap(obj, bound), runtime,
+    gap = relative_gap(obj, bound)
+    if gap is not None and gap <= OPTIMAL_GAP:
+        code = "closed_gap"  # the bound proves the plan optimal
+    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, bound, gap, runtime,
                   build_time, plan,
                   f"best of {it} ruin-and-recreate iterations{stopped}", objective, stats)

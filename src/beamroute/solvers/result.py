@@ -63,7 +63,8 @@ _O, _F, _I, _T, _E = (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE, Status
 #: * CP-SAT ``UNKNOWN`` is a stopped search (time limit, Ctrl-C); CP-SAT's ``OPTIMAL`` is
 #:   for one round of the cut loop and is downgraded unless the plan is valid for the full
 #:   problem (see :mod:`beamroute.solvers.cpsat`).
-#: * The heuristic never proves anything: ``feasible`` at best.
+#: * The heuristic proves optimality only when the lower bound it reports meets its plan
+#:   (gap ≤ :data:`OPTIMAL_GAP`, code ``closed_gap``); otherwise ``feasible`` at best.
 STATUS_TABLE: dict[tuple[str, str], tuple[Status, Status]] = {
     ("highs", "kOptimal"): (_O, _E),
     ("highs", "kInfeasible"): (_E, _I),
@@ -92,6 +93,7 @@ STATUS_TABLE: dict[tuple[str, str], tuple[Status, Status]] = {
     ("cpsat", "UNKNOWN"): (_F, _T),
     ("heuristic", "done"): (_F, _T),
     ("heuristic", "interrupted"): (_F, _T),
+    ("heuristic", "closed_gap"): (_O, _E),
     ("heuristic", "invalid_plan"): (_E, _E),
     ("brute", "enumerated"): (_O, _I),
     ("brute", "time_limit"): (_F, _T),
