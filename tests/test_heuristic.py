@@ -257,3 +257,27 @@ def test_route_local_search_untangles_a_line():
     S.set_route(0, [4, 1, 6, 2, 5, 3])
     S.route_ls(0, 100, 1000)
     assert S.rtravel[0] == pytest.approx(2 * 60.0)
+
+
+def test_chain_variants_start_from_other_groups_and_the_cheapest_is_kept():
+    # sinr near the depot: nodes of different cells collide, so rank r forces the singletons
+    # into another group; construct() keeps the cheapest collision-free-in-windows variant
+    from beamroute.solvers.heuristic import _CHAIN_VARIANTS, _Search
+
+    inst = generate("B", 200, 10, seed=2, network=hex_grid(1), conflicts="sinr",
+                    window_s=(0, 3600), depot_window_s=(0, 3600))
+    S = _Search(inst, "ca", "travel_time", (1.0, 0.0), np.random.default_rng(0))
+    firsts, costs = [], []
+    for rank in range(_CHAIN_VARIANTS):
+        singles = S._pick_singles(9, sets=True, rank=rank)
+        assert singles is not None and len(singles) == 9
+        firsts.append(singles[0])
+        S.reset()
+        assert S.construct_chain(rank)
+        costs.append(S.penalised(S.components()))
+    for a in range(len(firsts)):  # the forced first singletons collide pairwise
+        for b in range(a):
+            assert S._clash(firsts[a][0], firsts[a][1], [firsts[b]])
+    S.reset()
+    S.construct()
+    assert S.penalised(S.components()) == pytest.approx(min(costs))

@@ -20,7 +20,10 @@ Ropke–Pisinger's ALNS:
   The total overlap is recomputed exactly over all pairs once per iteration (no drift).
 * **Construction.** First a *chain*: K − 1 robots serve one node each near the depot (picked
   so that no two of them collide) and the last robot serves all the rest in nearest-neighbour
-  order, steering its first nodes away from collisions with the singletons, then 2-opt. With
+  order, steering its first nodes away from collisions with the singletons, then 2-opt (with
+  conflicts: three variants, the singletons drawn from a different group of mutually
+  colliding nodes near the depot each time — under ``sinr`` a different cell — the cheapest
+  kept). With
   no waiting and a loose horizon this is the travel-optimal shape (every extra robot costs two
   depot trips), and it is collision-free by construction, which dense conflict graphs
   (``sinr``) need. If the chain breaks a window (horizon too short for one route), a
@@ -134,6 +137,8 @@ _LS_WORK = 2e6
 _LS_MOVES, _LS_EVALS = 5, 50
 #: Window (positions) of a double-bridge kick.
 _KICK_SPAN = 50
+#: Chain constructions tried under conflicts (singletons from different groups near the depot).
+_CHAIN_VARIANTS = 3
 
 
 # ---------------------------------------------------------------- compiled kernels
@@ -1083,9 +1088,13 @@ class _Search:
                 return True
         return False
 
-    def _pick_singles(self, count: int, sets: bool = False):
+    def _pick_singles(self, count: int, sets: bool = False, rank: int = 0):
         """``count`` nodes near the depot for one-node routes, nearest first, no two colliding
-        (the nearest ones if there are not enough collision-free candidates)."""
+        (the nearest ones if there are not enough collision-free candidates).
+
+        ``rank`` > 0 forces the first pick: the ``rank``-th of the nearest nodes that collide
+        pairwise as singletons (under ``sinr`` the nearest node of the rank-th cell around the
+        depot), so that the greedy fills another group. ``None`` if there is no such node."""
         n, w = self.n, self.w
         near = (np.argsort(self.T[0, 1:n + 1], kind="stable") + 1).tolist()
         single_t: dict[int, float] = {}
@@ -1094,11 +1103,22 @@ class _Search:
             _eval_route(self.R[0], 1, self.T, w, self.e, self.l, self.e0, self.l0, self.wait, self.end, self.buf)
             single_t[v] = float(self.buf[0])
         chosen: list = []
+        if rank > 0 and count > 0:
+            heads: list = []  # nodes that collide pairwise as singletons, nearest first
+            for v, tv in single_t.items():
+                nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
+                if all(self._clash(v, tv, [h]) for h in heads):
+                    heads.append((v, tv, nb))
+                    if len(heads) > rank:
+                        break
+            if len(heads) <= rank:
+                return None
+            chosen.append(heads[rank])
         for v, tv in single_t.items():
             if len(chosen) == count:
                 break
             nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
-            if not self._clash(v, tv, chosen):
+            if all(v != c[0] for c in chosen) and not self._clash(v, tv, chosen):
                 chosen.append((v, tv, nb))
         for v in near:  # not enough collision-free candidates: the nearest ones
             if len(chosen) >= count:
@@ -1107,16 +1127,19 @@ class _Search:
                 chosen.append((v, single_t.get(v, 0.0), set()))
         return chosen if sets else [c[0] for c in chosen]
 
-    def construct_chain(self) -> None:
+    def construct_chain(self, rank: int = 0) -> bool:
         """K − 1 robots serve one node each near the depot; the last robot chains the rest in
         nearest-neighbour order (then 2-opt). Travel-optimal when the horizon is long, and free
         of collisions between robots except at the very start — the structure that dense
         conflict graphs (``sinr``) need. The singletons are picked greedily (nearest first)
         so that no two of them collide, and while they are being served the chain takes the
-        nearest node that collides with none of them."""
+        nearest node that collides with none of them. ``rank``: see :meth:`_pick_singles`
+        (returns False if that variant does not exist)."""
         n, K = self.n, self.K
         w = self.w
-        chosen = self._pick_singles(K - 1, sets=True)
+        chosen = self._pick_singles(K - 1, sets=True, rank=rank)
+        if chosen is None:
+            return False
         singles = [u for u, _, _ in chosen]
         clash = self._clash
         busy_until = max([tu + w[u] for u, tu, _ in chosen], default=-np.inf)
@@ -1149,6 +1172,7 @@ class _Search:
         self.ov = self.total_overlap()
         self.two_opt(K - 1, max_moves=min(4 * n, 400), tries=4, span=n)
         self.route_ls(K - 1, 50 * n, 500 * n, work=100 * _LS_WORK)
+        return True
 
     def construct_parallel(self, P: int, check_time: bool = True) -> bool:
         """K − P robots serve one node each near the depot (picked as in :meth:`construct_chain`);
@@ -1240,11 +1264,33 @@ class _Search:
         long route), :meth:`construct_parallel` with P = 2, 3, … robots sweeping in parallel
         (up to the first P whose plan is feasible and costs more than a smaller P's), and
         :meth:`construct_spread` only if none of those is feasible (abandoned at
-        ``self.deadline``); the cheapest in penalised cost is kept."""
+        ``self.deadline``); the cheapest in penalised cost is kept.
+
+        With conflicts, the chain is built :data:`_CHAIN_VARIANTS` times, its singletons
+        started from a different group of pairwise-colliding nodes near the depot each time
+        (under ``sinr``: a different one of the depot's cells), and the cheapest variant is
+        kept: which cell the extra robots serve decides where the long route can start, and
+        no single rule wins (n = 200 ``sinr``: the nearest cell is best on some floors, the
+        second on others; the construction's cost picked the better one on 3 of 4 seeds)."""
         if self.K >= 1 and self.n > self.K:
             self.construct_chain()
             comp = self.components()
             if comp[2] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps
+                if self.has_conf and self.K > 1:
+                    best_chain = (self.penalised(comp), self.snapshot())
+                    for rank in range(1, _CHAIN_VARIANTS):
+                        if time.perf_counter() > self.deadline:
+                            break
+                        self.reset()
+                        if not self.construct_chain(rank):
+                            break
+                        comp = self.components()
+                        if comp[2] == 0.0 and self.penalised(comp) < best_chain[0]:
+                            best_chain = (self.penalised(comp), self.snapshot())
+                    self.reset()
+                    for k, r in enumerate(best_chain[1]):
+                        self.set_route(k, r)
+                    self.ov = self.total_overlap()
                 return
             best = ((True, self.penalised(comp)), self.snapshot())  # key: (infeasible, penalised)
             for P in range(2, min(self.K, 8) + 1):
