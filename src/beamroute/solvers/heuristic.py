@@ -23,10 +23,9 @@ Ropke–Pisinger's ALNS:
   order, steering its first nodes away from collisions with the singletons, then 2-opt (with
   conflicts: three variants, the singletons drawn from a different group of mutually
   colliding nodes near the depot each time — under ``sinr`` a different cell — the cheapest
-  kept). With
-  no waiting and a loose horizon this is the travel-optimal shape (every extra robot costs two
-  depot trips), and it is collision-free by construction, which dense conflict graphs
-  (``sinr``) need. If the chain breaks a window (horizon too short for one route), a
+  kept). With no waiting and a loose horizon this is the travel-optimal shape (every extra
+  robot costs two depot trips), and it is collision-free by construction, which dense
+  conflict graphs (``sinr``) need. If the chain breaks a window (horizon too short for one route), a
   *parallel sweep* is tried for P = 2, 3, … robots: K − P singletons as above, and P robots
   sweeping P angular sectors around the depot (equal node counts), built together in time
   order — the robot whose route ends earliest takes the nearest node of its sector whose
