@@ -249,8 +249,9 @@ def test_route_local_search_and_kick_keep_the_route_and_never_raise_the_cost(n, 
 def test_route_local_search_untangles_a_line():
     # nodes on a ray from the depot, visited out of order: the best route goes out and back,
     # 2 × the farthest node's distance; or-opt / 2-opt must reach it from any order
-    from beamroute.solvers.heuristic import _Search
     from conftest import line_instance
+
+    from beamroute.solvers.heuristic import _Search
 
     inst = line_instance([10.0, 20.0, 30.0, 40.0, 50.0, 60.0], service=5.0, window=(0.0, 1e4), depot_window=(0.0, 1e4))
     S = _Search(inst, "cua", "travel_time", (1.0, 0.0), np.random.default_rng(0))

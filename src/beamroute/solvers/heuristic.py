@@ -121,7 +121,7 @@ from . import plan_objective
 from .bounds import check_bound_time, heuristic_bound
 from .result import OPTIMAL_GAP, Result, map_status, relative_gap
 
-__all__ = ["solve_heuristic", "DEFAULT_ITERATIONS"]
+__all__ = ["DEFAULT_ITERATIONS", "solve_heuristic"]
 
 #: Iterations when neither ``iterations`` nor ``time_limit`` is given.
 DEFAULT_ITERATIONS = 3000
@@ -911,14 +911,13 @@ class _Search:
         before = self.penalised(self.components()) if self.has_conf else 0.0
         self.set_route(k1, r1[:p1] + r2[p2:])
         self.set_route(k2, r2[:p2] + r1[p1:])
-        if self.has_conf:
-            if self.penalised(self.components()) >= before - 1e-9:
-                self.unassign(self.R[k1, :self.rlen[k1]])
-                self.unassign(self.R[k2, :self.rlen[k2]])
-                self.set_route(k1, r1)
-                self.set_route(k2, r2)
-                self.ov = self.total_overlap()
-                return False
+        if self.has_conf and self.penalised(self.components()) >= before - 1e-9:
+            self.unassign(self.R[k1, :self.rlen[k1]])
+            self.unassign(self.R[k2, :self.rlen[k2]])
+            self.set_route(k1, r1)
+            self.set_route(k2, r2)
+            self.ov = self.total_overlap()
+            return False
         self.touched.update((k1, k2))
         return True
 
