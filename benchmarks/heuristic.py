@@ -258,9 +258,7 @@ def part_structure(args) -> list[dict]:
     inst = _large_instance(n, K, 1, "sinr", args.horizon, args.seed)
     T, w = inst.travel, inst.all_service
     bs = np.asarray(inst.network.serving_bs(inst.xy))
-    H = np.zeros((n + 2, n + 2), dtype=bool)
-    for i, j in inst.conflicts:
-        H[i, j] = H[j, i] = True
+    H = inst.conflict_matrix()  # h_ij over all nodes
     near = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:24]
     cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] != bs[b - 1]]
     same = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] == bs[b - 1]]

@@ -31,6 +31,29 @@ def line_instance(xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=
     )
 
 
+def small_instances(seed_max: int, lo_max: float, span_min: float, draw_wait: bool = False):
+    """Hypothesis strategy: scenario A/B instances with 3–6 nodes and 1–3 robots, half of them
+    with random windows ``[lo, lo + U(span_min, 60)]``, ``lo ~ U(0, lo_max)`` (s); with
+    ``draw_wait`` also a random ``allow_wait``."""
+    from hypothesis import strategies as st
+
+    @st.composite
+    def build(draw):
+        n = draw(st.integers(3, 6))
+        k = draw(st.integers(1, min(3, n)))
+        seed = draw(st.integers(0, seed_max))
+        scenario = draw(st.sampled_from(["A", "B"]))
+        wait = draw(st.booleans()) if draw_wait else False
+        inst = generate(scenario, n, k, seed=seed, allow_wait=wait)
+        if draw(st.booleans()):
+            rng = np.random.default_rng(seed)
+            lo = rng.uniform(0, lo_max, n)
+            inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(span_min, 60, n)], 1))
+        return inst
+
+    return build()
+
+
 @pytest.fixture
 def paper_net():
     return three_cell()

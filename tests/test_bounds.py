@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import line_instance
+from conftest import line_instance, small_instances
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from beamroute import Status, generate, solve
 from beamroute.cli import main
@@ -19,21 +18,8 @@ from beamroute.solvers.result import OPTIMAL_GAP
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 
 
-@st.composite
-def small_instances(draw):
-    n = draw(st.integers(3, 6))
-    k = draw(st.integers(1, min(3, n)))
-    seed = draw(st.integers(0, 100_000))
-    inst = generate(draw(st.sampled_from("AB")), n, k, seed=seed, allow_wait=draw(st.booleans()))
-    if draw(st.booleans()):  # random windows: the arc pruning has something to prune
-        rng = np.random.default_rng(seed)
-        lo = rng.uniform(0, 15, n)
-        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(4, 60, n)], 1))
-    return inst
-
-
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(inst=small_instances())
+@given(inst=small_instances(seed_max=100_000, lo_max=15, span_min=4, draw_wait=True))
 def test_quick_bound_never_exceeds_the_proven_optimum(inst):
     for scheme in ("cua", "ca"):
         for objective, weights in OBJECTIVES:

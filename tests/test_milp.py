@@ -2,13 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import line_instance, small_instances
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from beamroute import Instance, Status, collisions, generate, solve, validate
 from beamroute.solvers.milp import HIGHS_STATUS, build_milp
-
-from conftest import line_instance
 
 
 def test_hand_checked_cua_and_ca():
@@ -107,22 +105,8 @@ def test_time_limit_is_honest():
         assert r.status in (Status.TIME_LIMIT_NO_SOLUTION, Status.OPTIMAL)
 
 
-@st.composite
-def small_instances(draw):
-    n = draw(st.integers(3, 6))
-    k = draw(st.integers(1, min(3, n)))
-    seed = draw(st.integers(0, 10_000))
-    scenario = draw(st.sampled_from(["A", "B"]))
-    inst = generate(scenario, n, k, seed=seed)
-    if draw(st.booleans()):
-        rng = np.random.default_rng(seed)
-        lo = rng.uniform(0, 20, n)
-        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(5, 60, n)], 1))
-    return inst
-
-
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(inst=small_instances())
+@given(inst=small_instances(seed_max=10_000, lo_max=20, span_min=5))
 def test_milp_matches_enumeration(inst: Instance):
     for scheme in ("cua", "ca"):
         m = solve(inst, scheme, "milp")

@@ -987,7 +987,6 @@ def solve_cpsat(
                         v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
                     stats["time_binds"] = time_binds
                     with_time = True
-                    mm = None
                     continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
                     mm = _build(d, True, objective, weights)
                     for S in set_cuts:

@@ -890,8 +890,7 @@ class _Search:
         self.touched.add(k)
         self.set_route(k, r[:p1] + r[p2:p3] + r[p1:p2] + r[p3:])
         self.route_ls(k, 4 * span, 40 * span, lo - span, lo + 2 * span)
-        self.ov = self.total_overlap()
-        return True
+        return True  # self.ov is resynchronised by the caller's components(), as after 2-opt
 
     def two_opt_star(self, k1: int, k2: int, tries: int = 12) -> bool:
         """Apply the best improving tail exchange between routes ``k1`` and ``k2`` (exact re-check)."""
@@ -1100,13 +1099,15 @@ class _Search:
             self.R[0, 0] = v
             _eval_route(self.R[0], 1, self.T, w, self.e, self.l, self.e0, self.l0, self.wait, self.end, self.buf)
             single_t[v] = float(self.buf[0])
+        def entry(v: int, tv: float) -> tuple:  # what _clash takes: (node, start, conflict set)
+            return v, tv, set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
+
         chosen: list = []
         if rank > 0 and count > 0:
             heads: list = []  # nodes that collide pairwise as singletons, nearest first
             for v, tv in single_t.items():
-                nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
                 if all(self._clash(v, tv, [h]) for h in heads):
-                    heads.append((v, tv, nb))
+                    heads.append(entry(v, tv))
                     if len(heads) > rank:
                         break
             if len(heads) <= rank:
@@ -1115,9 +1116,8 @@ class _Search:
         for v, tv in single_t.items():
             if len(chosen) == count:
                 break
-            nb = set(self.cidx[self.cptr[v]:self.cptr[v + 1]].tolist())
             if all(v != c[0] for c in chosen) and not self._clash(v, tv, chosen):
-                chosen.append((v, tv, nb))
+                chosen.append(entry(v, tv))
         for v in near:  # not enough collision-free candidates: the nearest ones
             if len(chosen) >= count:
                 break
