@@ -82,6 +82,37 @@ def test_deterministic_with_seed_and_iterations():
     assert a.stats["iterations"] == 150
 
 
+def test_cli_iterations_deterministic(tmp_path, capsys):
+    """``beamroute solve --solver heuristic --iterations N --seed S`` writes the same plan twice
+    (the issue's determinism check, through the CLI); another seed is a different run."""
+    import json
+
+    from beamroute.cli import main
+    from beamroute.solvers.heuristic import DEFAULT_ITERATIONS
+
+    inst_f = tmp_path / "inst.json"
+    generate("B", 40, 4, seed=3, network=hex_grid(1), conflicts="sinr",
+             window_s=(0, 900), depot_window_s=(0, 900)).to_json(inst_f)
+    runs = {}
+    for tag, seed in (("a", "5"), ("b", "5"), ("c", "6")):
+        out = tmp_path / f"{tag}.json"
+        assert main(["solve", str(inst_f), "--solver", "heuristic", "--iterations", "120", "--seed", seed,
+                     "--json", str(out)]) == 0
+        assert "best of 120 ruin-and-recreate iterations" in capsys.readouterr().out
+        runs[tag] = json.loads(out.read_text())
+        assert main(["validate", str(out)]) == 0
+    assert runs["a"]["routes"] == runs["b"]["routes"] and runs["a"]["objective_s"] == runs["b"]["objective_s"]
+    assert runs["a"]["routes"] != runs["c"]["routes"]
+    capsys.readouterr()
+    assert main(["solve", "--help"]) == 0
+    assert f"{DEFAULT_ITERATIONS}" in capsys.readouterr().out  # the help names the real default
+    for bad in (["--solver", "cpsat", "--iterations", "5"], ["--solver", "heuristic", "--iterations", "-1"],
+                ["--solver", "heuristic", "--iterations", "many"]):
+        assert main(["solve", str(inst_f), *bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error:") and "--iterations" in err and err.count("\n") == 1 and "Traceback" not in err
+
+
 def test_ca_plans_have_no_collisions_where_cua_collides():
     inst = generate("A", 14, 3, seed=3)
     cua = solve(inst, "cua", "heuristic", iterations=400, seed=0)

@@ -152,6 +152,11 @@ def solve_cmd(
         None, "--bound-time", min=0.0, metavar="SECONDS",
         help="With --solver heuristic: after the search, spend up to this many seconds of CP-SAT on a stronger "
              "lower bound (default 0: only the assignment bound)."),
+    iterations: int | None = typer.Option(
+        None, "--iterations", min=0, metavar="N",
+        help="With --solver heuristic: stop after N ruin-and-recreate iterations (with --time-limit too: whichever "
+             "comes first). With an iteration limit and no time limit the same --seed gives the same plan "
+             "(default without --time-limit: 3000, the heuristic's DEFAULT_ITERATIONS)."),
     seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
@@ -175,6 +180,9 @@ def solve_cmd(
             raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
+        if iterations is not None and solver != "heuristic":
+            raise fail(f"--iterations is only for --solver heuristic (--solver {solver} is limited by --time-limit); "
+                       "drop --iterations or use --solver heuristic")
         if bound_time is not None:
             if solver != "heuristic":
                 raise fail(f"--bound-time is only for --solver heuristic (--solver {solver} reports its own bound); "
@@ -205,6 +213,8 @@ def solve_cmd(
             extra["weights"] = (a, b)
         if bound_time is not None:
             extra["bound_time"] = bound_time
+        if iterations is not None:
+            extra["iterations"] = iterations
         result = solve(inst, scheme.value, solver, time_limit=time_limit, seed=seed, threads=threads,
                        objective=objective.value, max_route_duration=max_route_duration, **extra)
     except ValueError as exc:
