@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -184,3 +185,96 @@ def test_malformed_solution(tmp_path):
     p.write_text("Route #1: 1 2 x\nCost 12\n")
     with pytest.raises(InstanceError, match="'x' is not a customer number"):
         read_vrplib_solution(p)
+
+
+# ---------------------------------------------------------------- VRPLIB (.vrp) instances
+def _vrp_text(inst, depot_at: int = 0, windows: bool = True, service: str = "section") -> str:
+    """A VRPLIB file of ``inst`` (as read from Solomon): the depot as node ``depot_at + 1``."""
+    rows = [(inst.xy[i], inst.windows[i], inst.service[i]) for i in range(inst.n)]
+    rows.insert(depot_at, (inst.depot_xy, inst.depot_window, 0.0))
+    out = [f"NAME : {inst.name}", "TYPE : VRPTW", f"DIMENSION : {len(rows)}", "EDGE_WEIGHT_TYPE : EUC_2D",
+           "CAPACITY : 700"]
+    if service == "scalar":
+        out.append(f"SERVICE_TIME : {int(inst.service[0])}")
+    out.append("NODE_COORD_SECTION")
+    out += [f"{i + 1} {xy[0]:g} {xy[1]:g}" for i, (xy, _, _) in enumerate(rows)]
+    out += ["DEMAND_SECTION"] + [f"{i + 1} {0 if i == depot_at else 10}" for i in range(len(rows))]
+    if service == "section":
+        out += ["SERVICE_TIME_SECTION"] + [f"{i + 1} {s:g}" for i, (_, _, s) in enumerate(rows)]
+    if windows:
+        out += ["TIME_WINDOW_SECTION"] + [f"{i + 1} {tw[0]:g} {tw[1]:g}" for i, (_, tw, _) in enumerate(rows)]
+    out += ["DEPOT_SECTION", str(depot_at + 1), "-1", "EOF"]
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.parametrize("depot_at,service", [(0, "section"), (0, "scalar"), (7, "section")])
+def test_vrplib_file_reads_as_the_same_instance(tmp_path, c201, depot_at, service):
+    from beamroute.vrplib_io import read_vrplib
+
+    p = tmp_path / "C201.vrp"
+    p.write_text(_vrp_text(c201, depot_at, service=service))
+    inst = read_vrplib(p, robots=3)
+    assert inst.n == 100 and inst.name == "C201" and inst.allow_wait and inst.conflict_label == "none"
+    for field in ("xy", "windows", "service", "depot_xy", "depot_window"):
+        assert np.array_equal(getattr(inst, field), getattr(c201, field)), field
+    assert np.array_equal(inst.travel, c201.travel)  # unrounded Euclidean although the file says EUC_2D
+    # the best-known solution (VRPLIB numbering) is a valid plan of the VRPLIB-read instance
+    sol = read_vrplib_solution(_solomon_dir() / "C201.sol")
+    if depot_at == 0:
+        plan = Plan.from_routes(inst, sol["routes"])
+        assert validate(inst, plan, "cua") == []
+        assert plan.travel_time(inst) == pytest.approx(591.5566, abs=1e-3)
+
+
+def test_vrplib_without_windows_has_a_loose_horizon(tmp_path, c201):
+    from beamroute.vrplib_io import read_vrplib
+
+    p = tmp_path / "x.vrp"
+    p.write_text(_vrp_text(c201, windows=False))
+    inst = read_vrplib(p, robots=1, allow_wait=False)
+    one = Plan.from_routes(inst, [list(range(1, 101))])  # any single route fits the horizon
+    assert validate(inst, one, "cua") == []
+    assert np.all(inst.windows[:, 0] == 0) and inst.depot_window[1] == inst.windows[0, 1]
+
+
+@pytest.mark.parametrize("edit,field", [
+    (lambda t: ("NAME : e\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : "
+                "FULL_MATRIX\nSERVICE_TIME : 5\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nDEPOT_SECTION\n1\n-1\nEOF\n"),
+     "no NODE_COORD_SECTION"),
+    (lambda t: t.replace("NODE_COORD_SECTION", "NODE_COORDS"), "cannot read it as a VRPLIB instance"),
+    (lambda t: t.split("SERVICE_TIME_SECTION")[0] + "TIME_WINDOW_SECTION" + t.split("TIME_WINDOW_SECTION")[1],
+     "SERVICE_TIME_SECTION"),
+    (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n1\n2\n-1"), "DEPOT_SECTION"),
+    (lambda t: t.replace("DIMENSION : 101", "DIMENSION : 99"), "DIMENSION"),
+    (lambda t: re.sub(r"(TIME_WINDOW_SECTION\n(?:.*\n){4})5 (\d+) (\d+)", r"\g<1>5 \3 \2", t), "ready time"),
+    (lambda t: t.replace("\n3 90\n", "\n3 0\n"), "service time 0"),
+    (lambda t: "", "empty"),
+])
+def test_vrplib_malformed(tmp_path, c201, edit, field):
+    from beamroute.vrplib_io import read_vrplib
+
+    text = _vrp_text(c201)
+    p = tmp_path / "bad.vrp"
+    p.write_text(edit(text))
+    assert p.read_text() != text
+    with pytest.raises(InstanceError, match=field):
+        read_vrplib(p, robots=3)
+
+
+def test_cli_vrplib_format(tmp_path, c201, capsys):
+    from beamroute.cli import main
+
+    p = tmp_path / "C201.vrp"
+    p.write_text(_vrp_text(c201))
+    out = tmp_path / "sol.json"
+    base = ["solve", str(p), "--format", "vrplib", "--solver", "heuristic", "--iterations", "50"]
+    assert main([*base, "--robots", "3", "--json", str(out)]) == 0
+    assert main(["validate", str(out)]) == 0
+    capsys.readouterr()
+    assert main(base) == 2  # no --robots
+    err = capsys.readouterr().err
+    assert "--format vrplib needs --robots" in err and err.count("\n") == 1
+    p.write_text("NAME : x\nNODE_COORD_SECTION\n1 a b\n")
+    assert main([*base, "--robots", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err

@@ -1,4 +1,4 @@
-"""Reading Solomon VRPTW instances and VRPLIB solution files (issue 5).
+"""Reading Solomon VRPTW and VRPLIB (``.vrp``) instances and VRPLIB solution files (issue 5).
 
 A Solomon file (e.g. C201–C208) becomes a plain routing :class:`~beamroute.instance.Instance`:
 
@@ -16,8 +16,12 @@ A Solomon file (e.g. C201–C208) becomes a plain routing :class:`~beamroute.ins
 * ``allow_wait=True`` by default: Solomon's rules let a vehicle wait when it is early, which
   is also what makes these instances solvable.
 
+A VRPLIB ``.vrp`` file (:func:`read_vrplib`) becomes the same kind of instance: its one depot,
+its other nodes as visit nodes in file order, ``TIME_WINDOW_SECTION`` and service times if it
+has them.
+
 The parsing itself is done by the ``vrplib`` package (``vrplib.read_instance(path,
-instance_format="solomon")``). Before that, the text is checked here line by line so that a
+instance_format="solomon")``, or ``"vrplib"``). Before that, the text is checked here line by line so that a
 malformed file raises :class:`~beamroute.instance.InstanceError` naming the line and what is
 wrong, rather than a bare parser error.
 """
@@ -31,7 +35,7 @@ import numpy as np
 
 from .instance import Instance, InstanceError, read_text_file
 
-__all__ = ["read_solomon", "read_vrplib_solution", "SOLOMON_COLUMNS"]
+__all__ = ["read_solomon", "read_vrplib", "read_vrplib_solution", "SOLOMON_COLUMNS"]
 
 #: Column header words of a Solomon file (spacing varies between files).
 SOLOMON_COLUMNS = ("CUST", "NO.", "XCOORD.", "YCOORD.", "DEMAND", "READY", "TIME", "DUE", "DATE", "SERVICE")
@@ -130,6 +134,15 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
         st = np.asarray(data["service_time"], dtype=float).reshape(n_rows)
     except (KeyError, ValueError) as exc:
         raise InstanceError("<file>", f"{path.name}: unexpected data from vrplib ({exc})") from None
+    return _routing_instance(path, xy, tw, st, robots, allow_wait, str(name if name is not None
+                                                                      else data.get("name", path.stem)))
+
+
+def _routing_instance(path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray, robots: int, allow_wait: bool,
+                      name: str) -> Instance:
+    """Rows ``[depot, customer 1, …]`` of coordinates, windows and service times → an Instance
+    (speed 1, no network, conflict model ``"none"``), after the checks both readers share."""
+    n_rows = len(xy)
     for k in range(n_rows):
         if tw[k, 0] > tw[k, 1]:
             who = "the depot" if k == 0 else f"customer {k}"
@@ -160,8 +173,88 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
         conflict_spec={"model": "none"},
         conflicts=np.zeros((0, 2), dtype=np.int64),
         allow_wait=bool(allow_wait),
-        name=str(name if name is not None else data.get("name", path.stem)),
+        name=name,
     )
+
+
+def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name: str | None = None) -> Instance:
+    """Read a VRPLIB (TSPLIB-style ``.vrp``) instance as a plain routing instance.
+
+    What is read, by ``vrplib.read_instance`` (format ``"vrplib"``):
+
+    * ``NODE_COORD_SECTION`` (required: beamroute plans on floor positions, so a file that gives
+      only an explicit ``EDGE_WEIGHT_SECTION`` is refused). Travel time = Euclidean distance at
+      speed 1, *unrounded*, whatever ``EDGE_WEIGHT_TYPE`` says (TSPLIB's ``EUC_2D`` rounds to
+      whole numbers; the Solomon reader does not round either);
+    * ``DEPOT_SECTION``: exactly one depot, any node; the other nodes become visit nodes 1, 2, …
+      in file order (with the depot first in the file, as usual, VRPLIB node ``i + 1`` is visit
+      node ``i``, the numbering of VRPLIB solution files and :func:`read_vrplib_solution`);
+    * ``TIME_WINDOW_SECTION`` (optional): the window of the start of service, the depot's row
+      the depot window. Without it no window binds: every window is ``[0, H]`` with ``H`` the
+      total service time plus (n + 1) × the diagonal of the nodes' bounding box, more than any
+      single route can take;
+    * ``SERVICE_TIME_SECTION`` or a ``SERVICE_TIME : s`` line (required; a robot communicates
+      while it is served, so every customer needs a positive service time);
+    * demands and capacity are ignored (as for Solomon files: that can only lower the optimum).
+
+    Args and return as :func:`read_solomon`.
+
+    Raises:
+        InstanceError: missing or malformed file, no coordinates, not exactly one depot, no or a
+            non-positive service time, a window whose start is after its end; the message names
+            the section and the fix.
+    """
+    import vrplib
+
+    path = Path(path)
+    text = read_text_file(path, "VRPLIB instance file (.vrp)")
+    if not text.strip():
+        raise InstanceError("<file>", f"{path.name} is empty; a VRPLIB file starts with 'NAME : …' lines")
+    try:
+        data = vrplib.read_instance(path, instance_format="vrplib", compute_edge_weights=False)
+    except (RuntimeError, ValueError, IndexError, KeyError, TypeError, AttributeError) as exc:  # vrplib's kinds
+        raise InstanceError("<file>", f"{path.name}: vrplib cannot read it as a VRPLIB instance "
+                            f"({type(exc).__name__}: {str(exc)[:80]})") from None
+    if "node_coord" not in data:
+        raise InstanceError("NODE_COORD_SECTION", f"{path.name} has no NODE_COORD_SECTION; beamroute needs node "
+                            "positions (an EDGE_WEIGHT_SECTION alone does not place nodes on the floor)")
+    try:
+        xy_all = np.asarray(data["node_coord"], dtype=float)
+    except (TypeError, ValueError):
+        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: coordinates are not numbers") from None
+    if xy_all.ndim != 2 or xy_all.shape[1] != 2 or len(xy_all) < 2:
+        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: expected 'id x y' rows for the depot and at least "
+                            f"one customer, got an array of shape {xy_all.shape}")
+    N = len(xy_all)
+    if not np.isfinite(xy_all).all():
+        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: coordinates must be finite numbers")
+    dim = data.get("dimension")
+    if dim is not None and int(dim) != N:
+        raise InstanceError("DIMENSION", f"{path.name}: DIMENSION is {dim} but NODE_COORD_SECTION has {N} rows")
+    depots = np.atleast_1d(np.asarray(data.get("depot", []), dtype=int)).ravel()
+    if len(depots) != 1 or not 0 <= depots[0] < N:
+        raise InstanceError("DEPOT_SECTION", f"{path.name}: needs exactly one depot node id (1…{N}) in "
+                            f"DEPOT_SECTION, found {len(depots)}")
+    order = np.concatenate([[depots[0]], np.delete(np.arange(N), depots[0])])
+    st_raw = data.get("service_time")
+    if st_raw is None:
+        raise InstanceError("SERVICE_TIME_SECTION", f"{path.name} gives no service times; add a "
+                            "SERVICE_TIME_SECTION or a 'SERVICE_TIME : s' line (seconds per customer)")
+    st = np.asarray(st_raw, dtype=float)
+    st = np.full(N, float(st)) if st.ndim == 0 else st.ravel()
+    if len(st) != N:
+        raise InstanceError("SERVICE_TIME_SECTION", f"{path.name}: {len(st)} service times for {N} nodes")
+    if "time_window" in data:
+        tw = np.asarray(data["time_window"], dtype=float)
+        if tw.shape != (N, 2):
+            raise InstanceError("TIME_WINDOW_SECTION", f"{path.name}: expected 'id ready due' rows for all {N} "
+                                f"nodes, got an array of shape {tw.shape}")
+    else:
+        span = np.ptp(xy_all, axis=0)
+        horizon = float(st.sum() - st[depots[0]] + (N + 1) * math.hypot(*span))
+        tw = np.tile([0.0, horizon], (N, 1))
+    label = str(name if name is not None else data.get("name", path.stem))
+    return _routing_instance(path, xy_all[order], tw[order], st[order], robots, allow_wait, label)
 
 
 def read_vrplib_solution(path: str | Path) -> dict:

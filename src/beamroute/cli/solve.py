@@ -38,6 +38,7 @@ class Scenario(str, Enum):
 class FileFormat(str, Enum):
     json = "json"
     solomon = "solomon"
+    vrplib = "vrplib"
 
 
 class ConflictModel(str, Enum):
@@ -66,12 +67,13 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | N
     """Read an instance file in the given format (warnings for ignored fields go to stderr)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InstanceWarning)
-        if fmt is FileFormat.solomon:
-            from ..vrplib_io import read_solomon
+        if fmt is not FileFormat.json:
+            from ..vrplib_io import read_solomon, read_vrplib
 
             if robots is None:
-                raise fail("--format solomon needs --robots K (Solomon files do not fix the fleet for this problem)")
-            inst = read_solomon(path, robots)
+                raise fail(f"--format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for this "
+                           "problem)")
+            inst = (read_solomon if fmt is FileFormat.solomon else read_vrplib)(path, robots)
         else:
             inst = Instance.from_json(path)
     for w in caught:
