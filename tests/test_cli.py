@@ -60,3 +60,35 @@ def test_overrides(tmp_path, capsys):
                  "--objective", "makespan"]) == 0
     out = capsys.readouterr().out
     assert out.count("→") >= 2 and "makespan" in out
+
+
+def test_generate_general_networks(tmp_path, capsys):
+    """generate: beams, cell side, explicit BS positions, the depot anywhere, service, speed and the
+    sinr threshold reach the instance file; the same options through the API give the same file."""
+    from beamroute.network import from_positions, hex_grid
+
+    f1, f2 = tmp_path / "hex.json", tmp_path / "explicit.json"
+    assert main(["generate", "--scenario", "B", "-n", "30", "-k", "3", "--layout", "hex_grid", "--rings", "2",
+                 "--beams", "8", "--cell-side", "40", "--depot", "10,-5", "--service", "3", "--speed", "2",
+                 "--conflicts", "sinr", "--threshold-db", "6", "--horizon", "900", "--seed", "4", "-o", str(f1)]) == 0
+    inst = Instance.from_json(f1)
+    net = inst.network
+    assert net.n_bs == 19 and net.beams == 8 and net.cell_side == 40.0
+    assert inst.depot_xy.tolist() == [10.0, -5.0] and inst.speed == 2.0 and set(inst.service) == {3.0}
+    assert inst.conflict_spec == {"model": "sinr", "threshold_db": 6.0}
+    api = generate("B", 30, 3, seed=4, network=hex_grid(2, 40.0, 8), conflicts="sinr", threshold_db=6.0,
+                   service_s=3.0, speed_mps=2.0, depot_xy=(10, -5), window_s=(0, 900), depot_window_s=(0, 900))
+    assert api.to_dict() == inst.to_dict()
+    bs = [(0.0, 0.0), (86.60254037844386, 0.0), (43.30127018922193, 75.0)]
+    assert main(["generate", "--scenario", "B", "-n", "20", "--bs", ";".join(f"{x},{y}" for x, y in bs),
+                 "--conflicts", "main_lobe", "-o", str(f2)]) == 0
+    inst2 = Instance.from_json(f2)
+    assert inst2.network.n_bs == 3 and inst2.network.layout == "explicit"
+    assert inst2.to_dict() == generate("B", 20, 3, seed=0, network=from_positions(bs), conflicts="main_lobe").to_dict()
+    capsys.readouterr()
+    for bad, word in ((["--bs", "0,0;1"], "--bs"), (["--depot", "1,2,3"], "--depot"), (["--depot", "nan,1"], "--depot"),
+                      (["--bs", "0,0", "--layout", "hex_grid"], "--bs"), (["--threshold-db", "3"], "--threshold-db"),
+                      (["--beams", "0"], "--beams"), (["--cell-side", "-1"], "--cell-side")):
+        assert main(["generate", "-o", str(tmp_path / "x.json"), *bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error:") and word in err and err.count("\n") == 1 and "Traceback" not in err

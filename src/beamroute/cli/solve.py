@@ -15,8 +15,8 @@ from rich.table import Table
 
 from ..channel import ChannelParams
 from ..evaluate import evaluate
-from ..instance import Instance, InstanceWarning, generate
-from ..network import hex_grid, three_cell
+from ..instance import DEFAULTS, Instance, InstanceWarning, generate
+from ..network import from_positions, hex_grid, three_cell
 from ..plan import validate
 from ..solvers import ENGINES, solve
 from ..solvers.result import Result, Status
@@ -81,12 +81,34 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | N
     return inst
 
 
-def _network(layout: str, rings: int):
+def _pairs(text: str, option: str, count: int | None = None) -> list[tuple[float, float]]:
+    """``"x,y;x,y;…"`` → [(x, y), …]; a one-line error naming ``option`` otherwise."""
+    out = []
+    for part in text.split(";"):
+        try:
+            x, y = (float(v) for v in part.split(","))
+        except ValueError:
+            what = "x,y in metres (e.g. 10,-5)" if count == 1 else "x,y pairs in metres separated by ';' (e.g. 0,0;86.6,0)"
+            raise fail(f"{option}: expected {what}, got {part.strip()!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise fail(f"{option}: coordinates must be finite numbers, got {part.strip()!r}")
+        out.append((x, y))
+    if count is not None and len(out) != count:
+        raise fail(f"{option}: expected {count} x,y pair(s), got {len(out)}")
+    return out
+
+
+def _network(layout: str, rings: int, cell_side: float = DEFAULTS.cell_side_m, beams: int = DEFAULTS.beams,
+             bs: str | None = None):
+    if bs is not None:
+        if layout != "three_cell":
+            raise fail(f"--bs gives the base stations itself; drop --layout {layout} (or drop --bs)")
+        return from_positions(_pairs(bs, "--bs"), cell_side, beams)
     if layout == "three_cell":
-        return three_cell()
+        return three_cell(cell_side, beams)
     if layout == "hex_grid":
-        return hex_grid(rings)
-    raise fail(f"unknown --layout {layout!r}; use three_cell or hex_grid")
+        return hex_grid(rings, cell_side, beams)
+    raise fail(f"unknown --layout {layout!r}; use three_cell or hex_grid (or --bs for explicit positions)")
 
 
 @app.command("generate")
@@ -97,18 +119,37 @@ def generate_cmd(
     seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
     layout: str = typer.Option("three_cell", "--layout", help="three_cell (paper) or hex_grid."),
     rings: int = typer.Option(1, "--rings", min=0, help="Rings of the hex_grid layout (1: 7 cells)."),
+    bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
+                                  help="Explicit BS positions (m) instead of --layout; neighbours sqrt(3)·side apart."),
+    beams: int = typer.Option(DEFAULTS.beams, "--beams", min=1, help="Beams M per BS."),
+    cell_side: float = typer.Option(DEFAULTS.cell_side_m, "--cell-side", min=1e-9, help="Hexagon side l, metres."),
+    depot: str | None = typer.Option(None, "--depot", metavar="X,Y",
+                                     help="Depot position (m); default the layout's junction of three cells."),
+    service: float = typer.Option(DEFAULTS.service_s, "--service", min=1e-9, help="Service time w_i, seconds."),
+    speed: float = typer.Option(DEFAULTS.speed_mps, "--speed", min=1e-9, help="Robot speed v, m/s."),
     conflicts: ConflictModel = typer.Option(ConflictModel.beam_pairs, "--conflicts", help="Conflict model."),
+    threshold_db: float | None = typer.Option(None, "--threshold-db",
+                                              help="With --conflicts sinr: the SINR drop that makes a conflict, dB "
+                                                   "(default 3)."),
     horizon: Optional[float] = typer.Option(None, "--horizon", min=1e-9, help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
     out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
 ) -> None:
     """Generate a seeded scenario-A or -B instance and write it as JSON (SPEC §8)."""
     try:
-        kwargs = {}
+        kwargs: dict = {}
         if horizon is not None:
             kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
-        inst = generate(scenario.value, nodes, robots, seed, network=_network(layout, rings),
-                        conflicts=conflicts.value, allow_wait=allow_wait, **kwargs)
+        if depot is not None:
+            kwargs["depot_xy"] = _pairs(depot, "--depot", 1)[0]
+        if threshold_db is not None:
+            if conflicts is not ConflictModel.sinr:
+                raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
+                           "drop it or use --conflicts sinr")
+            kwargs["threshold_db"] = threshold_db
+        inst = generate(scenario.value, nodes, robots, seed, network=_network(layout, rings, cell_side, beams, bs),
+                        conflicts=conflicts.value, allow_wait=allow_wait, service_s=service, speed_mps=speed,
+                        **kwargs)
         inst.to_json(out)
     except ValueError as exc:
         raise fail(str(exc)) from None
