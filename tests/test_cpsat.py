@@ -296,3 +296,37 @@ def test_lower_bound_first_nodes_bind():
     assert ca == pytest.approx(62.0, abs=1e-5)
     assert solve(inst, "ca", "cpsat").objective == pytest.approx(62.0, abs=1e-9)
     assert solve(inst, "cua", "cpsat").objective == pytest.approx(42.0, abs=1e-9)
+
+
+def _hard_weighted():
+    """n = 22, K = 6, waiting, weighted objective: CP-SAT alone found no plan in 20 s here."""
+    return generate("B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080),
+                    allow_wait=True)
+
+
+def test_warm_start_gives_an_incumbent(monkeypatch):
+    from beamroute.solvers import cpsat
+
+    monkeypatch.setattr(cpsat, "WARM_MIN_LEFT", 1.0)  # short limits keep the test fast
+    inst = _hard_weighted()
+    r = solve(inst, "ca", "cpsat", time_limit=2, objective="weighted", weights=(1.0, 0.5))
+    assert r.stats.get("warm_start_objective") is not None  # the heuristic ran and found a plan
+    assert r.status in (Status.FEASIBLE, Status.OPTIMAL) and r.plan is not None
+    _check(inst, r, "ca")
+    assert r.objective <= r.stats["warm_start_objective"] + 1e-9
+    assert r.bound is not None and r.bound <= r.objective
+    off = solve(inst, "ca", "cpsat", time_limit=2, objective="weighted", weights=(1.0, 0.5), warm_start=False)
+    assert "warm_start_objective" not in off.stats
+    small = solve(generate("A", 12, 3, seed=2), "ca", "cpsat", time_limit=2, objective="makespan")
+    assert "warm_start_s" not in small.stats  # below WARM_MIN_N: no warm start
+
+
+def test_initial_plan_is_the_first_incumbent():
+    inst = _hard_weighted()
+    h = solve(inst, "ca", "heuristic", iterations=200, seed=1, objective="weighted", weights=(1.0, 0.5))
+    r = solve(inst, "ca", "cpsat", time_limit=1, objective="weighted", weights=(1.0, 0.5),
+              initial=h.plan.routes, warm_start=False)
+    assert r.plan is not None and r.objective <= h.objective + 1e-9
+    _check(inst, r, "ca")
+    with pytest.raises(ValueError, match="initial"):
+        solve_cpsat(inst, initial=[[1, 2]])

@@ -144,6 +144,18 @@ CPSAT_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("cpsat")  # row
 
 SOLVER_NAME = "cpsat"
 
+#: warm start: from this many visit nodes on, a round with times that would start without
+#: any plan first gets one from the heuristic (``warm_start``; smaller instances are solved
+#: outright faster than the heuristic imports).
+WARM_MIN_N = 20
+#: warm start budget: at most this many ruin-and-recreate iterations (so that with one
+#: thread the engine stays deterministic) and this many seconds or this share of the time left.
+WARM_ITERATIONS, WARM_MAX_S, WARM_FRAC = 500, 2.0, 0.1
+#: no warm start when less than this many seconds are left (loading the heuristic's compiled
+#: kernels takes about a second; their one-time compilation is counted as build time and
+#: extends the deadline, as in the heuristic itself).
+WARM_MIN_LEFT = 5.0
+
 
 # ---------------------------------------------------------------------- data
 @dataclass
@@ -797,6 +809,8 @@ def solve_cpsat(
     max_rounds: int = 1000,
     verbose: bool = False,
     cpsat_params: dict | None = None,
+    initial=None,
+    warm_start: bool = True,
     **_: object,
 ) -> Result:
     """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT.
@@ -826,6 +840,15 @@ def solve_cpsat(
         max_rounds: cap on cut-loop rounds.
         verbose: CP-SAT search log.
         cpsat_params: extra CP-SAT parameters (name → value), applied last.
+        initial: optional starting routes (one list of visit nodes per robot, e.g. an earlier
+            plan's): if valid, the first incumbent and every round's hint.
+        warm_start: when a round with times is about to start without any plan, ``n ≥``
+            :data:`WARM_MIN_N` and at least :data:`WARM_MIN_LEFT` s are left, first run the
+            heuristic (at most :data:`WARM_ITERATIONS` iterations and :data:`WARM_MAX_S` s or
+            :data:`WARM_FRAC` of the time left) for an incumbent and hint. Without it CP-SAT
+            can end a time limit with no plan where the heuristic finds one in milliseconds
+            (n = 22, K = 6, waiting, weighted objective: nothing in 20 s). ``stats`` records
+            ``warm_start_s`` and ``warm_start_objective``.
 
     Returns:
         A :class:`Result`; ``objective`` and ``bound`` in true seconds (see module doc).
@@ -889,8 +912,34 @@ def solve_cpsat(
             best_plan, best_obj = plan, val
         return True
 
+    if initial is not None:
+        routes0 = [list(map(int, r)) for r in initial]
+        if len(routes0) != instance.robots or sorted(v for r in routes0 for v in r) != list(range(1, d.n + 1)):
+            raise ValueError("solve_cpsat: initial must give one route per robot covering every visit node once")
+        if not consider(Plan.from_routes(instance, routes0)):
+            last_routes = routes0  # not valid: still a hint
+    warm_tried = not warm_start or d.n < WARM_MIN_N
+
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
         for rnd in range(max_rounds):
+            if with_time and best_plan is None and not warm_tried:
+                warm_tried = True
+                left = None if deadline is None else deadline - time.perf_counter()
+                if left is None or left >= WARM_MIN_LEFT:
+                    from .heuristic import solve_heuristic
+
+                    tw = time.perf_counter()
+                    budget = WARM_MAX_S if left is None else min(WARM_MAX_S, WARM_FRAC * left)
+                    h = solve_heuristic(instance, scheme=scheme, time_limit=budget, iterations=WARM_ITERATIONS,
+                                        seed=seed, objective=objective, weights=weights)
+                    jit = float(h.stats.get("jit_s") or 0.0)  # kernel loading: build time, not search
+                    build_time += jit
+                    if deadline is not None:
+                        deadline += jit
+                    stats["warm_start_s"] = round(time.perf_counter() - tw - jit, 3)
+                    stats["warm_start_objective"] = h.objective
+                    if h.plan is not None:
+                        consider(h.plan)
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.005:
                 status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
