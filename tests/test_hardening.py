@@ -109,6 +109,22 @@ def test_cli_infeasible_exit_1_names_cause(tmp_path, capsys):
     assert "node 1 cannot be reached" in capsys.readouterr().out
 
 
+def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch):
+    """Infeasible only through a conflict (no precheck cause): solve names the minimal cause
+    itself on small instances, and says how to get it on large ones."""
+    from beamroute.cli import solve as cli_solve
+
+    inst = line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0), pairs=[(1, 2)])
+    f = tmp_path / "clash.json"
+    inst.to_json(f)
+    assert main(["solve", str(f)]) == 1
+    out = capsys.readouterr().out
+    assert "infeasible" in out and "cause" in out and "conflict pairs [[1, 2]]" in out
+    monkeypatch.setattr(cli_solve, "EXPLAIN_MAX_N", 1)
+    assert main(["solve", str(f)]) == 1
+    assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""

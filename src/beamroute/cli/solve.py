@@ -279,10 +279,34 @@ def solve_cmd(
         save_figure(ax.figure, plot)
         console.print(f"wrote {plot}")
     if result.status is Status.INFEASIBLE:
+        if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
+            _print_cause(inst, scheme.value, file, fmt)
         raise typer.Exit(EXIT_NO_PLAN)
     if not result.status.has_plan:
         raise typer.Exit(EXIT_NO_PLAN)
     raise typer.Exit(EXIT_OK)
+
+
+#: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
+#: (:func:`beamroute.feasibility.explain`, a deletion filter of ~n solves); above it, it
+#: points to ``beamroute explain``.
+EXPLAIN_MAX_N = 25
+
+
+def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat = FileFormat.json) -> None:
+    """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
+    if inst.n <= EXPLAIN_MAX_N:
+        from ..feasibility import explain
+
+        ex = explain(inst, scheme, "auto", time_limit=2.0)
+        if not ex.feasible:
+            for line in ex.lines():
+                console.print(f"cause      {line}")
+            return
+    where = str(file) if file is not None else "FILE (write the instance with beamroute generate -o FILE)"
+    if fmt is not FileFormat.json:
+        where += f" --format {fmt.value} --robots {inst.robots}"
+    console.print(f"cause      not analysed here (n = {inst.n}); run: beamroute explain {where} --scheme {scheme}")
 
 
 @app.command("validate")
