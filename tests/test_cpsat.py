@@ -317,7 +317,7 @@ def test_warm_start_gives_an_incumbent(monkeypatch):
     assert r.bound is not None and r.bound <= r.objective
     off = solve(inst, "ca", "cpsat", time_limit=2, objective="weighted", weights=(1.0, 0.5), warm_start=False)
     assert "warm_start_objective" not in off.stats
-    small = solve(generate("A", 12, 3, seed=2), "ca", "cpsat", time_limit=2, objective="makespan")
+    small = solve(generate("A", 8, 3, seed=2), "ca", "cpsat", time_limit=2, objective="makespan")
     assert "warm_start_s" not in small.stats  # below WARM_MIN_N: no warm start
 
 
