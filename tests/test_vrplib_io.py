@@ -246,6 +246,8 @@ def test_vrplib_without_windows_has_a_loose_horizon(tmp_path, c201):
      "SERVICE_TIME_SECTION"),
     (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n1\n2\n-1"), "DEPOT_SECTION"),
     (lambda t: t.replace("DIMENSION : 101", "DIMENSION : 99"), "DIMENSION"),
+    (lambda t: t.replace("DIMENSION : 101", "DIMENSION : many"), "DIMENSION is many"),
+    (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n500\n-1"), "found \\[500\\]"),
     (lambda t: re.sub(r"(TIME_WINDOW_SECTION\n(?:.*\n){4})5 (\d+) (\d+)", r"\g<1>5 \3 \2", t), "ready time"),
     (lambda t: t.replace("\n3 90\n", "\n3 0\n"), "service time 0"),
     (lambda t: "", "empty"),

@@ -177,6 +177,17 @@ def _routing_instance(path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray
     )
 
 
+def _numbers(value, section: str, path: Path) -> np.ndarray:
+    """``value`` as a float array, or an InstanceError naming the section."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InstanceError(section, f"{path.name}: {section} holds something that is not a number") from None
+    if not np.isfinite(arr).all():
+        raise InstanceError(section, f"{path.name}: {section} must hold finite numbers")
+    return arr
+
+
 def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name: str | None = None) -> Instance:
     """Read a VRPLIB (TSPLIB-style ``.vrp``) instance as a plain routing instance.
 
@@ -218,34 +229,29 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
     if "node_coord" not in data:
         raise InstanceError("NODE_COORD_SECTION", f"{path.name} has no NODE_COORD_SECTION; beamroute needs node "
                             "positions (an EDGE_WEIGHT_SECTION alone does not place nodes on the floor)")
-    try:
-        xy_all = np.asarray(data["node_coord"], dtype=float)
-    except (TypeError, ValueError):
-        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: coordinates are not numbers") from None
+    xy_all = _numbers(data["node_coord"], "NODE_COORD_SECTION", path)
     if xy_all.ndim != 2 or xy_all.shape[1] != 2 or len(xy_all) < 2:
         raise InstanceError("NODE_COORD_SECTION", f"{path.name}: expected 'id x y' rows for the depot and at least "
                             f"one customer, got an array of shape {xy_all.shape}")
     N = len(xy_all)
-    if not np.isfinite(xy_all).all():
-        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: coordinates must be finite numbers")
     dim = data.get("dimension")
-    if dim is not None and int(dim) != N:
+    if dim is not None and str(dim) != str(N):
         raise InstanceError("DIMENSION", f"{path.name}: DIMENSION is {dim} but NODE_COORD_SECTION has {N} rows")
-    depots = np.atleast_1d(np.asarray(data.get("depot", []), dtype=int)).ravel()
+    depots = _numbers(data.get("depot", []), "DEPOT_SECTION", path).astype(int).ravel()
     if len(depots) != 1 or not 0 <= depots[0] < N:
-        raise InstanceError("DEPOT_SECTION", f"{path.name}: needs exactly one depot node id (1…{N}) in "
-                            f"DEPOT_SECTION, found {len(depots)}")
+        raise InstanceError("DEPOT_SECTION", f"{path.name}: needs exactly one depot, a node id from 1 to {N}, in "
+                            f"DEPOT_SECTION (ended by -1); found {(depots + 1).tolist()}")
     order = np.concatenate([[depots[0]], np.delete(np.arange(N), depots[0])])
     st_raw = data.get("service_time")
     if st_raw is None:
         raise InstanceError("SERVICE_TIME_SECTION", f"{path.name} gives no service times; add a "
                             "SERVICE_TIME_SECTION or a 'SERVICE_TIME : s' line (seconds per customer)")
-    st = np.asarray(st_raw, dtype=float)
+    st = _numbers(st_raw, "SERVICE_TIME_SECTION", path)
     st = np.full(N, float(st)) if st.ndim == 0 else st.ravel()
     if len(st) != N:
         raise InstanceError("SERVICE_TIME_SECTION", f"{path.name}: {len(st)} service times for {N} nodes")
     if "time_window" in data:
-        tw = np.asarray(data["time_window"], dtype=float)
+        tw = _numbers(data["time_window"], "TIME_WINDOW_SECTION", path)
         if tw.shape != (N, 2):
             raise InstanceError("TIME_WINDOW_SECTION", f"{path.name}: expected 'id ready due' rows for all {N} "
                                 f"nodes, got an array of shape {tw.shape}")
