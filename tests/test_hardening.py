@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from beamroute import Instance, InstanceError, Status, generate, solve
+from beamroute import Instance, InstanceError, Status, generate, solve, validate
 from beamroute.cli import main
 from beamroute.feasibility import explain, precheck
 
@@ -125,6 +125,13 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
     assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out
 
 
+def _sigint_default() -> None:
+    """In the child, before exec: SIGINT back to the default. A shell starts background jobs with
+    SIGINT ignored, the ignore is inherited, and Python then installs no KeyboardInterrupt
+    handler — these tests are about beamroute's Ctrl-C handling, not about how they were started."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
@@ -138,10 +145,16 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     inst.to_json(f)
     proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
-                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint_default)
     time.sleep(wait)
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    try:
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:  # never leave a 300 s solve running behind a failed test
+            proc.kill()
+            proc.communicate()
     assert "Traceback" not in stderr
     if stdout.splitlines() and "optimal" in stdout.splitlines()[0]:
         pytest.skip("solved before the interrupt")
@@ -179,12 +192,41 @@ def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt():
 
     from beamroute.solvers.cpsat import _run
 
-    m = cp_model.CpModel()
-    x = m.NewIntVar(0, 10, "x")
-    m.Maximize(x)
-    solver = cp_model.CpSolver()
-    status, interrupted = _run(solver, m)
-    assert solver.StatusName(status) == "OPTIMAL" and not interrupted
-    with pytest.raises(KeyboardInterrupt):
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(1.0)
+    inherited = signal.getsignal(signal.SIGINT)
+    if inherited is signal.SIG_IGN:  # started as a background job (see _sigint_default)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        m = cp_model.CpModel()
+        x = m.NewIntVar(0, 10, "x")
+        m.Maximize(x)
+        solver = cp_model.CpSolver()
+        status, interrupted = _run(solver, m)
+        assert solver.StatusName(status) == "OPTIMAL" and not interrupted
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+
+
+def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
+    """The warm start's heuristic catches a Ctrl-C itself and returns its plan; the engine must
+    then stop too (with that plan), not go on with its rounds."""
+    from beamroute.solvers import cpsat, heuristic
+
+    real = heuristic.solve_heuristic
+
+    def interrupted(*args, **kwargs):
+        r = real(*args, **{**kwargs, "iterations": 20})
+        r.stats["interrupted"] = True
+        return r
+
+    monkeypatch.setattr(heuristic, "solve_heuristic", interrupted)
+    monkeypatch.setattr(cpsat, "WARM_MIN_LEFT", 0.0)
+    inst = generate("B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080),
+                    allow_wait=True)
+    t0 = time.perf_counter()
+    r = solve(inst, "ca", "cpsat", time_limit=60, objective="weighted", weights=(1.0, 0.5))
+    assert time.perf_counter() - t0 < 20  # not the 60 s limit
+    assert r.stats.get("interrupted") and "interrupted" in r.message
+    assert r.status is Status.FEASIBLE and r.plan is not None and validate(inst, r.plan, "ca") == []

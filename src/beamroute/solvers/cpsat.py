@@ -941,6 +941,8 @@ def solve_cpsat(
                     stats["warm_start_objective"] = h.objective
                     if h.plan is not None:
                         consider(h.plan)
+                    if h.stats.get("interrupted"):  # Ctrl-C during the warm start: stop here too
+                        raise KeyboardInterrupt
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.005:
                 status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
