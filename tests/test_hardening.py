@@ -125,15 +125,21 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
     assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out
 
 
-def _sigint_default() -> None:
-    """In the child, before exec: SIGINT back to the default. A shell starts background jobs with
-    SIGINT ignored, the ignore is inherited, and Python then installs no KeyboardInterrupt
-    handler — these tests are about beamroute's Ctrl-C handling, not about how they were started."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+@pytest.fixture
+def sigint_handled():
+    """Python's KeyboardInterrupt handler for SIGINT during the test, also when the run was
+    started as a shell's background job (which inherits SIGINT ignored; then Python installs no
+    handler, and children started from here would inherit the ignore too — a handler, unlike an
+    ignore, is reset to the default by exec). These tests are about beamroute's Ctrl-C
+    handling, not about how the test run was started."""
+    inherited = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, inherited)
 
 
 @pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
-def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
+def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
     from beamroute import hex_grid
 
@@ -145,8 +151,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait):
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     inst.to_json(f)
     proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
-                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_sigint_default)
+                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(wait)
     proc.send_signal(signal.SIGINT)
     try:
@@ -182,7 +187,7 @@ def test_bad_solomon_file(path, capsys):
     assert len(BAD_SOLOMON) >= 10
 
 
-def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt():
+def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt(sigint_handled):
     """CP-SAT's own SIGINT catching leaves SIGINT at the C default after a solve (a Ctrl-C
     between two solves killed the process); the engine's solves leave Python's handler, so a
     Ctrl-C afterwards is a KeyboardInterrupt."""
@@ -192,21 +197,15 @@ def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt():
 
     from beamroute.solvers.cpsat import _run
 
-    inherited = signal.getsignal(signal.SIGINT)
-    if inherited is signal.SIG_IGN:  # started as a background job (see _sigint_default)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        m = cp_model.CpModel()
-        x = m.NewIntVar(0, 10, "x")
-        m.Maximize(x)
-        solver = cp_model.CpSolver()
-        status, interrupted = _run(solver, m)
-        assert solver.StatusName(status) == "OPTIMAL" and not interrupted
-        with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1.0)
-    finally:
-        signal.signal(signal.SIGINT, inherited)
+    m = cp_model.CpModel()
+    x = m.NewIntVar(0, 10, "x")
+    m.Maximize(x)
+    solver = cp_model.CpSolver()
+    status, interrupted = _run(solver, m)
+    assert solver.StatusName(status) == "OPTIMAL" and not interrupted
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)
 
 
 def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
