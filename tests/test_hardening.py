@@ -229,3 +229,26 @@ def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
     assert time.perf_counter() - t0 < 20  # not the 60 s limit
     assert r.stats.get("interrupted") and "interrupted" in r.message
     assert r.status is Status.FEASIBLE and r.plan is not None and validate(inst, r.plan, "ca") == []
+
+
+def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys):
+    """`solve … | head -1` still writes --json and --plot; an unwritable --json path is a one-line
+    exit-2 error after the plan is printed; a --plot suffix that cannot be drawn is refused before
+    solving."""
+    sol, fig = tmp_path / "p.json", tmp_path / "p.png"
+    cmd = (f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} "
+           "| head -1")
+    proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=120)
+    assert proc.stdout.startswith("status") and proc.stdout.count("\n") == 1
+    assert "Traceback" not in proc.stderr
+    assert json.loads(sol.read_text())["routes"] and fig.stat().st_size > 0
+    capsys.readouterr()
+    (tmp_path / "f.json").write_text("{}")  # a file where a folder is needed
+    assert main(["solve", "--scenario", "A", "--nodes", "6", "--json", str(tmp_path / "f.json" / "x.json")]) == 2
+    out, err = capsys.readouterr()
+    assert "collisions" in out  # the plan was printed
+    assert err.startswith("error: cannot write --json") and err.count("\n") == 1
+    assert main(["solve", "--scenario", "A", "--nodes", "6", "--plot", str(tmp_path / "p.txt")]) == 2
+    out, err = capsys.readouterr()
+    assert "status" not in out  # refused before solving
+    assert "--plot" in err and ".png" in err and err.count("\n") == 1

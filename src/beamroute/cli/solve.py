@@ -223,6 +223,11 @@ def solve_cmd(
             raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
+        if plot is not None:
+            from ..plotting.save import FIGURE_SUFFIXES
+
+            if plot.suffix.lower() not in FIGURE_SUFFIXES:  # say so before a long solve, not after
+                raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
         if iterations is not None and solver != "heuristic":
             raise fail(f"--iterations is only for --solver heuristic (--solver {solver} is limited by --time-limit); "
                        "drop --iterations or use --solver heuristic")
@@ -265,19 +270,31 @@ def solve_cmd(
     ev = None
     if result.plan is not None:
         ev = evaluate(inst, result.plan, seed=channel_seed, interference=interference.value)
-    _print_result(inst, result, ev)
+    # the files first: a closed stdout (`| head`) must not lose the computed plan
+    written, unwritable = [], []
     if json_out is not None:
         from ..solution import write_solution
 
-        write_solution(json_out, inst, result, ev)
-        console.print(f"wrote {json_out}")
+        try:
+            write_solution(json_out, inst, result, ev)
+            written.append(json_out)
+        except OSError as exc:
+            unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
         from ..plotting import plot_plan, save_figure
 
         ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
                        title=f"{'MP-CA' if scheme is Scheme.ca else 'MP-CUA'}: {result.objective:.3f} s")
-        save_figure(ax.figure, plot)
-        console.print(f"wrote {plot}")
+        try:
+            save_figure(ax.figure, plot)
+            written.append(plot)
+        except OSError as exc:
+            unwritable.append(f"--plot {plot} ({exc.strerror or exc})")
+    _print_result(inst, result, ev)
+    for path in written:
+        console.print(f"wrote {path}")
+    if unwritable:
+        raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
     if result.status is Status.INFEASIBLE:
         if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
             _print_cause(inst, scheme.value, file, fmt)
