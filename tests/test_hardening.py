@@ -252,3 +252,16 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     out, err = capsys.readouterr()
     assert "status" not in out  # refused before solving
     assert "--plot" in err and ".png" in err and err.count("\n") == 1
+
+
+def test_cli_unwritable_output_paths_are_bad_input(tmp_path, capsys):
+    """Any command given an output path that cannot be written: one line naming the path, exit 2
+    (it was an 'internal error', exit 3)."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")  # a file where a folder is needed
+    bad = blocker / "out"
+    for argv in (["generate", "-n", "5", "-o", str(bad / "i.json")],
+                 ["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(bad)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("error:") and str(blocker) in err and err.count("\n") == 1 and "internal" not in err

@@ -62,7 +62,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         typer.echo("error: interrupted", err=True)
         return 130
-    except Exception as exc:  # a bug, not bad input
+    except Exception as exc:  # a bug, not bad input — unless it is a path the user gave
+        if isinstance(exc, OSError) and exc.filename is not None:
+            # cannot be read or written (a missing folder, a file where a folder is needed, no
+            # permission): bad input, not a bug
+            typer.echo(f"error: {exc.strerror or exc}: {exc.filename!s}; give a path that can be written (or read)",
+                       err=True)
+            return EXIT_BAD_INPUT
         if os.environ.get("BEAMROUTE_DEBUG"):
             raise
         typer.echo(f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
