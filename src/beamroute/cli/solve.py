@@ -157,7 +157,8 @@ def generate_cmd(
 
 
 def _print_result(inst: Instance, result: Result, ev) -> None:
-    console.print(f"[bold]status[/bold]     {result.status.value}   ({result.solver} {result.solver_version})")
+    engine = f"{result.solver} {result.solver_version}".strip()
+    console.print(f"[bold]status[/bold]     {result.status.value}   ({engine})")
     if result.message:
         console.print(f"message    {result.message}")
     obj = "—" if result.objective is None else f"{result.objective:.4f} s"
