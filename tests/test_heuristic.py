@@ -313,3 +313,45 @@ def test_chain_variants_start_from_other_groups_and_the_cheapest_is_kept():
     S.reset()
     S.construct()
     assert S.penalised(S.components()) == pytest.approx(min(costs))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(50, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans())
+def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
+    """The insertions' time index (_node_cross_t) gives the same overlap as the CSR scan
+    (_node_cross) for any node, time and robot, on states the search actually visits."""
+    from beamroute.solvers.heuristic import _node_cross, _node_cross_t, _Search
+
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900), allow_wait=wait)
+    rng = np.random.default_rng(seed)
+    S = _Search(inst, "ca", "travel_time", (1.0, 0.0), rng)
+    S.construct()
+    for _ in range(3):
+        S.recreate(S.ruin(5))
+    assert S.cm is not None  # sinr: dense enough for the index
+    S.unassign(S.route(0)[:2])  # unassigned nodes must be ignored by both
+    S.degree = np.inf  # force the index on for the comparison
+    used, nts = S._time_index()
+    assert used and nts == int((S.rob[1:n + 1] >= 0).sum())
+    mk = S.makespan()
+    for _ in range(60):
+        u = int(rng.integers(1, n + 1))
+        t = float(rng.uniform(0, mk))
+        k = int(rng.integers(0, robots))
+        a = _node_cross(u, t, k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
+        b = _node_cross_t(u, t, k, S.tstart, S.rob, S.w, S.ts, S.tn, nts, S.wmax, S.cm)
+        assert b == pytest.approx(a, abs=1e-9)
+
+
+def test_time_index_search_is_the_same_search(monkeypatch):
+    """With and without the time index the search makes the same moves (fixed iterations)."""
+    from beamroute.solvers import heuristic
+
+    inst = generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800),
+                    depot_window_s=(0, 1800))
+    with_index = solve_heuristic(inst, scheme="ca", iterations=150, seed=2)
+    monkeypatch.setattr(heuristic, "_TIME_INDEX_MIN_DEGREE", np.inf)
+    without = solve_heuristic(inst, scheme="ca", iterations=150, seed=2)
+    assert with_index.plan.routes == without.plan.routes
+    assert with_index.objective == pytest.approx(without.objective, abs=1e-9)

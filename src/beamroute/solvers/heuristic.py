@@ -138,6 +138,10 @@ _LS_MOVES, _LS_EVALS = 5, 50
 _KICK_SPAN = 50
 #: Chain constructions tried under conflicts (singletons from different groups near the depot).
 _CHAIN_VARIANTS = 3
+#: The insertions' time index (:meth:`_Search._time_index`) exists from this mean number of
+#: conflicts per node on, and up to this many nodes (its dense conflict matrix is n² bytes).
+_TIME_INDEX_MIN_DEGREE, _TIME_INDEX_MAX_N = 16.0, 8000
+_NO_MATRIX = np.zeros((1, 1), dtype=np.bool_)  # the kernels' argument when there is no time index
 
 
 # ---------------------------------------------------------------- compiled kernels
@@ -177,6 +181,29 @@ def _node_cross(u, su, k, tstart, rob, w, cptr, cidx):
         if rj < 0 or rj == k:
             continue
         tj = tstart[j]
+        ov = min(su + wu, tj + w[j]) - max(su, tj)
+        if ov > _EPS:
+            tot += ov
+    return tot
+
+
+@njit(cache=True)
+def _node_cross_t(u, su, k, tstart, rob, w, ts, tn, nts, wmax, cm):
+    """:func:`_node_cross` through a time index: ``tn[:nts]`` are the assigned nodes sorted by
+    their start ``ts``; only those whose service can meet ``[su, su + w_u)`` (a start within
+    ``(su − wmax, su + w_u)``) are looked at, and ``cm`` (dense conflict matrix) says whether
+    they conflict with ``u``. The same overlaps as the CSR scan, far fewer looks when a node
+    has hundreds of conflicts but few nodes are served near its time (``sinr``)."""
+    lo = np.searchsorted(ts[:nts], su - wmax, side="right")
+    hi = np.searchsorted(ts[:nts], su + w[u], side="left")
+    tot = 0.0
+    wu = w[u]
+    for x in range(lo, hi):
+        j = tn[x]
+        rj = rob[j]
+        if rj < 0 or rj == k or not cm[u, j]:
+            continue
+        tj = ts[x]
         ov = min(su + wu, tj + w[j]) - max(su, tj)
         if ov > _EPS:
             tot += ov
@@ -288,7 +315,8 @@ def _colliding(pi, pj, tstart, rob, w, out):
 
 @njit(cache=True)
 def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, cidx, has_conf,
-                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval, skip_k, ovn, sfx):
+                 a, b, alpha, beta, mk_now, rret, reduc, dtr, ck, cp, blink, noise, max_eval, skip_k, ovn, sfx,
+                 use_idx, ts, tn, nts, wmax, cm):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
     Each position is skipped with probability ``blink`` (SISR's blinks), except that the
@@ -301,7 +329,10 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
     ``ovn[u]`` is node u's current overlap (:func:`_node_overlaps`); ``sfx[k, q]`` gets the
     most a cascade from position q of route k can reduce the penalties (the suffix's window
     violation and overlap, and a late return), which prunes positions and cuts cascades short:
-    once the cost, minus that bound, reaches the best found, the position cannot win."""
+    once the cost, minus that bound, reaches the best found, the position cannot win.
+
+    With ``use_idx`` the overlaps go through the time index ``ts``/``tn`` (:func:`_node_cross_t`)
+    instead of the conflict lists; the values are the same."""
     K = R.shape[0]
     c = 0
     for k in range(K):
@@ -351,7 +382,10 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
         dtw = _viol(t, e[v], l[v], wait)
         dov = 0.0
         if has_conf:
-            dov += _node_cross(v, t, k, tstart, rob, w, cptr, cidx)
+            if use_idx:
+                dov += _node_cross_t(v, t, k, tstart, rob, w, ts, tn, nts, wmax, cm)
+            else:
+                dov += _node_cross(v, t, k, tstart, rob, w, cptr, cidx)
         cost = base + alpha * dtw + beta * dov
         if noise > 0.0:
             cost += noise * np.random.random()
@@ -373,7 +407,10 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
             dtw += d1
             cost += alpha * d1
             if has_conf:
-                d2 = _node_cross(u, t, k, tstart, rob, w, cptr, cidx) - ovn[u]
+                if use_idx:
+                    d2 = _node_cross_t(u, t, k, tstart, rob, w, ts, tn, nts, wmax, cm) - ovn[u]
+                else:
+                    d2 = _node_cross(u, t, k, tstart, rob, w, cptr, cidx) - ovn[u]
                 dov += d2
                 cost += beta * d2
             pu = u
@@ -746,6 +783,18 @@ class _Search:
         self.ck = np.zeros(n + K + 2, dtype=np.int64)
         self.cp = np.zeros(n + K + 2, dtype=np.int64)
         self.coll = np.zeros(max(len(pairs), 1), dtype=np.int64)
+        # time index for the insertions' overlap checks (_time_index): a dense conflict matrix
+        # (n² bytes, an eighth of the travel matrix) when a node has many conflicts
+        self.degree = 2.0 * len(pairs) / max(n, 1)
+        self.wmax = float(self.w[1:n + 1].max()) if n else 0.0
+        self.wmean = float(self.w[1:n + 1].mean()) if n else 0.0
+        self.cm = None
+        if self.has_conf and self.degree >= _TIME_INDEX_MIN_DEGREE and n <= _TIME_INDEX_MAX_N:
+            self.cm = np.zeros((n + 2, n + 2), dtype=np.bool_)
+            self.cm[self.pi, self.pj] = True
+            self.cm[self.pj, self.pi] = True
+        self.ts = np.zeros(n + 2)
+        self.tn = np.zeros(n + 2, dtype=np.int64)
         self.ovn = np.zeros(n + 2)  # per-node overlap, refreshed before each insertion
         self.sfx = np.zeros((K, n + 2))  # suffix penalty bounds (see _best_insert)
         self.loc = np.zeros(n + 2, dtype=np.int64)  # positions inside one route (_route_ls)
@@ -816,11 +865,33 @@ class _Search:
         mk = self.makespan() if self.b > 0 else 0.0
         if self.has_conf:
             _node_overlaps(self.pi, self.pj, self.tstart, self.rob, self.w, self.ovn)
+        use_idx, nts = self._time_index()
         return _best_insert(
             v, self.R, self.rlen, self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait, self.end,
             self.tstart, self.rob, self.cptr, self.cidx, self.has_conf, self.a, self.b, self.alpha, self.beta,
             mk, self.rret, reduc, self.dtr, self.ck, self.cp, self.blink, self.noise, self.max_eval, skip_k,
-            self.ovn, self.sfx)
+            self.ovn, self.sfx, use_idx, self.ts, self.tn, nts, self.wmax,
+            self.cm if self.cm is not None else _NO_MATRIX)
+
+    def _time_index(self) -> tuple[bool, int]:
+        """Sort the assigned nodes by start time into ``self.ts`` / ``self.tn`` when that makes
+        the insertions' overlap checks cheaper than the conflict lists: when fewer nodes are
+        expected within a service time of any moment (assigned nodes × (w_max + w_mean) / span
+        of the starts) than half a node's mean number of conflicts. Returns (use it, count)."""
+        if self.cm is None:
+            return False, 0
+        idx = np.flatnonzero(self.rob[1:self.n + 1] >= 0) + 1
+        nts = len(idx)
+        if nts < 2:
+            return False, nts
+        starts = self.tstart[idx]
+        span = float(starts.max() - starts.min()) + self.wmax
+        if nts * (self.wmax + self.wmean) / span >= 0.5 * self.degree:
+            return False, nts
+        order = np.argsort(starts, kind="stable")
+        self.tn[:nts] = idx[order]
+        self.ts[:nts] = starts[order]
+        return True, nts
 
     def insert(self, v: int) -> int:
         k, p, _, _, dov = self.best_insert(v)
