@@ -49,7 +49,11 @@ Ropke–Pisinger's ALNS:
   the window violation and overlap of the route's nodes from q on (per-node overlaps are
   refreshed, O(#pairs), before each insertion), so a cascade stops as soon as its cost minus
   that bound reaches the best — with 300 conflicts per node (``sinr``, n = 1000) the cascades
-  are the whole cost of the search, and this doubled the iteration rate there. Positions are skipped
+  are the whole cost of the search, and this doubled the iteration rate there. There the
+  overlaps of a cascade step are also found through a *time index* (the assigned nodes
+  sorted by start, and a dense conflict matrix) instead of the node's conflict list when
+  fewer nodes are served near any moment than half a node's conflicts: 2.4–3.6× the
+  iterations at n = 1000 ``sinr``, the same moves. Positions are skipped
   with a small probability (SISR's *blinks*) and, on half of the iterations, the costs get a
   random *noise* term. Nodes are reinserted in random, far-first or deadline order.
 * **Removal (ruin).** String removal around a random seed node (strings of consecutive nodes
