@@ -265,3 +265,22 @@ def test_cli_unwritable_output_paths_are_bad_input(tmp_path, capsys):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("error:") and str(blocker) in err and err.count("\n") == 1 and "internal" not in err
+
+
+def test_cli_max_route_duration_is_the_problem_solved_saved_and_explained(tmp_path, capsys):
+    """--max-route-duration: the solution file embeds the tightened depot window (so `validate`
+    checks the cap), and solve's own cause and `explain --max-route-duration` agree."""
+    inst = line_instance([3.0, 5.0], robots=1, window=(0.0, 100.0), depot_window=(0.0, 100.0))
+    f, sol = tmp_path / "i.json", tmp_path / "s.json"
+    inst.to_json(f)
+    assert main(["solve", str(f), "--max-route-duration", "12", "--json", str(sol)]) == 0  # 0→3→5→0: 12 s
+    assert json.loads(sol.read_text())["instance"]["depot_window_s"] == [0.0, 12.0]
+    assert main(["validate", str(sol)]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(f), "--max-route-duration", "11.5"]) == 1
+    out = capsys.readouterr().out
+    assert "infeasible" in out and "cause" in out
+    assert main(["explain", str(f), "--max-route-duration", "11.5"]) == 1
+    assert main(["explain", str(f)]) == 0  # without the cap it has a plan
+    assert main(["solve", str(f), "--max-route-duration", "inf"]) == 2
+    assert "--max-route-duration" in capsys.readouterr().err

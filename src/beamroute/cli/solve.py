@@ -18,7 +18,7 @@ from ..evaluate import evaluate
 from ..instance import DEFAULTS, Instance, InstanceWarning, generate
 from ..network import from_positions, hex_grid, three_cell
 from ..plan import validate
-from ..solvers import ENGINES, solve
+from ..solvers import ENGINES, solve, with_max_route_duration
 from ..solvers.result import Result, Status
 from . import EXIT_NO_PLAN, EXIT_OK, app, fail
 
@@ -251,6 +251,8 @@ def solve_cmd(
             changes["conflict_spec"] = {"model": conflicts.value}
         if changes:
             inst = inst.replace(**changes)
+        if max_route_duration is not None:  # the problem solved: what is printed, explained and saved
+            inst = with_max_route_duration(inst, max_route_duration)
         extra = {}
         if objective is Objective.weighted:
             try:
@@ -265,7 +267,7 @@ def solve_cmd(
         if iterations is not None:
             extra["iterations"] = iterations
         result = solve(inst, scheme.value, solver, time_limit=time_limit, seed=seed, threads=threads,
-                       objective=objective.value, max_route_duration=max_route_duration, **extra)
+                       objective=objective.value, **extra)
     except ValueError as exc:
         raise fail(str(exc)) from None
     ev = None
@@ -298,7 +300,7 @@ def solve_cmd(
         raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
     if result.status is Status.INFEASIBLE:
         if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
-            _print_cause(inst, scheme.value, file, fmt)
+            _print_cause(inst, scheme.value, file, fmt, max_route_duration)
         raise typer.Exit(EXIT_NO_PLAN)
     if not result.status.has_plan:
         raise typer.Exit(EXIT_NO_PLAN)
@@ -311,7 +313,8 @@ def solve_cmd(
 EXPLAIN_MAX_N = 25
 
 
-def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat = FileFormat.json) -> None:
+def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat = FileFormat.json,
+                 max_route_duration: float | None = None) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
         from ..feasibility import explain
@@ -324,6 +327,8 @@ def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat
     where = str(file) if file is not None else "FILE (write the instance with beamroute generate -o FILE)"
     if fmt is not FileFormat.json:
         where += f" --format {fmt.value} --robots {inst.robots}"
+    if max_route_duration is not None:
+        where += f" --max-route-duration {max_route_duration:g}"
     console.print(f"cause      not analysed here (n = {inst.n}); run: beamroute explain {where} --scheme {scheme}")
 
 
@@ -387,6 +392,8 @@ def explain_cmd(
     time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
     robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+    max_route_duration: Optional[float] = typer.Option(None, "--max-route-duration", min=1e-9,
+                                                       help="Cap on each robot's time away, seconds (as in solve)."),
 ) -> None:
     """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
 
@@ -405,6 +412,8 @@ def explain_cmd(
             from ..solution import read_solution
 
             inst = read_solution(file).instance
+        if max_route_duration is not None:
+            inst = with_max_route_duration(inst, max_route_duration)
         ex = explain(inst, scheme.value, solver, time_limit)
     except ValueError as exc:
         raise fail(str(exc)) from None

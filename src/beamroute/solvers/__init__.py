@@ -16,7 +16,8 @@ from ..instance import Instance
 from ..plan import validate
 from .result import OPTIMAL_GAP, Result, Status, map_status, relative_gap
 
-__all__ = ["solve", "ENGINES", "SCHEMES", "OBJECTIVES", "Result", "Status", "available_engines", "SolveError"]
+__all__ = ["solve", "ENGINES", "SCHEMES", "OBJECTIVES", "Result", "Status", "available_engines", "SolveError",
+           "with_max_route_duration"]
 
 SCHEMES = ("ca", "cua")
 OBJECTIVES = ("travel_time", "makespan", "weighted")
@@ -90,9 +91,9 @@ def solve(
         objective: ``travel_time`` (paper), ``makespan`` or ``weighted`` (then pass
             ``weights=(a, b)`` for ``a·travel_time + b·makespan``).
         max_route_duration: optional cap on every robot's time away from the depot, seconds.
-            All robots leave at ``e_0``, so this is the depot window ``[e_0, min(l_0, e_0 + D)]``:
-            every engine gets it for free, and the plan is validated against the tightened
-            instance.
+            All robots leave at ``e_0``, so this is the depot window ``[e_0, min(l_0, e_0 + D)]``
+            (:func:`with_max_route_duration`): every engine gets it for free, and the plan is
+            validated against the tightened instance.
         check: run the cheap infeasibility checks of :func:`beamroute.feasibility.precheck`
             first; a cause found there is returned as ``infeasible`` without solving.
         options: engine-specific options (e.g. the heuristic's ``iterations``, ``initial`` and
@@ -110,10 +111,7 @@ def solve(
         raise SolveError(f"solve: time_limit must be a positive number of seconds, got {time_limit!r}")
     name = resolve_engine(solver)
     if max_route_duration is not None:
-        if not (isinstance(max_route_duration, (int, float)) and max_route_duration > 0):
-            raise SolveError(f"solve: max_route_duration must be a positive number of seconds, got {max_route_duration!r}")
-        e0, l0 = (float(v) for v in instance.depot_window)
-        instance = instance.replace(depot_window=[e0, min(l0, e0 + float(max_route_duration))])
+        instance = with_max_route_duration(instance, max_route_duration)
     if check:
         from ..feasibility import precheck
 
@@ -126,6 +124,17 @@ def solve(
         kwargs["objective"] = objective
     result = _engine(name)(instance, **kwargs)
     return check_result(instance, result, options.get("weights", (1.0, 0.0)))
+
+
+def with_max_route_duration(instance: Instance, max_route_duration: float) -> Instance:
+    """``instance`` with every robot's time away capped at ``max_route_duration`` seconds: all
+    robots leave at ``e_0``, so this is the depot window ``[e_0, min(l_0, e_0 + D)]``."""
+    if isinstance(max_route_duration, bool) or not (isinstance(max_route_duration, (int, float))
+                                                    and 0 < max_route_duration < math.inf):
+        raise SolveError(f"solve: max_route_duration (--max-route-duration) must be a positive finite number of seconds, "
+                         f"got {max_route_duration!r}")
+    e0, l0 = (float(v) for v in instance.depot_window)
+    return instance.replace(depot_window=[e0, min(l0, e0 + float(max_route_duration))])
 
 
 def plan_objective(instance: Instance, plan, objective: str, weights: tuple[float, float] = (1.0, 0.0)) -> float:
