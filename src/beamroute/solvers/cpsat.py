@@ -147,7 +147,7 @@ SOLVER_NAME = "cpsat"
 #: warm start: from this many visit nodes on, a round with times that would start without
 #: any plan first gets one from the heuristic (``warm_start``; smaller instances are solved
 #: outright faster than the heuristic's kernels load). Measured: scenario A, n = 16, K = 3,
-#: MP-CA makespan, 30 s: CP-SAT alone ends 3–8 % above the warm-started plans on 10/10 seeds.
+#: MP-CA makespan, 30 s: CP-SAT alone ends 0.7–8 % above the warm-started plans on 10/10 seeds.
 WARM_MIN_N = 10
 #: warm start budget: at most this many ruin-and-recreate iterations (so that with one
 #: thread the engine stays deterministic) and this many seconds or this share of the time left.
