@@ -330,3 +330,20 @@ def test_initial_plan_is_the_first_incumbent():
     _check(inst, r, "ca")
     with pytest.raises(ValueError, match="initial"):
         solve_cpsat(inst, initial=[[1, 2]])
+
+
+def test_warm_start_when_the_horizon_binds(monkeypatch):
+    """Horizon-cut rounds with no plan yet also get the warm start: this instance (from a CLI
+    fuzz: n = 36, K = 4, explicit BSs, waiting, a 246 s route cap) ended a 10 s limit with no
+    plan while the heuristic finds one in milliseconds."""
+    from pathlib import Path
+
+    from beamroute import Instance
+    from beamroute.solvers import cpsat
+
+    monkeypatch.setattr(cpsat, "WARM_MIN_LEFT", 1.0)
+    inst = Instance.from_json(Path(__file__).parent / "data" / "horizon_binds_n36.json")
+    r = solve(inst, "ca", "cpsat", time_limit=3)
+    assert r.stats.get("set_cuts") and r.stats.get("warm_start_objective") is not None
+    assert r.plan is not None and r.status in (Status.FEASIBLE, Status.OPTIMAL)
+    _check(inst, r, "ca")

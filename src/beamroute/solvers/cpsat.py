@@ -843,7 +843,8 @@ def solve_cpsat(
         cpsat_params: extra CP-SAT parameters (name → value), applied last.
         initial: optional starting routes (one list of visit nodes per robot, e.g. an earlier
             plan's): if valid, the first incumbent and every round's hint.
-        warm_start: when a round with times is about to start without any plan, ``n ≥``
+        warm_start: when a round with times — or a routing round after horizon cuts (the horizon
+            binds) — is about to start without any plan, ``n ≥``
             :data:`WARM_MIN_N` and at least :data:`WARM_MIN_LEFT` s are left, first run the
             heuristic (at most :data:`WARM_ITERATIONS` iterations and :data:`WARM_MAX_S` s or
             :data:`WARM_FRAC` of the time left) for an incumbent and hint. Without it CP-SAT
@@ -923,7 +924,7 @@ def solve_cpsat(
 
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
         for rnd in range(max_rounds):
-            if with_time and best_plan is None and not warm_tried:
+            if (with_time or set_cuts) and best_plan is None and not warm_tried:  # no plan, and finding one is hard
                 warm_tried = True
                 left = None if deadline is None else deadline - time.perf_counter()
                 if left is None or left >= WARM_MIN_LEFT:
