@@ -238,7 +238,7 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     sol, fig = tmp_path / "p.json", tmp_path / "p.png"
     cmd = (f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} "
            "| head -1")
-    proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=120, check=False)
     assert proc.stdout.startswith("status") and proc.stdout.count("\n") == 1
     assert "Traceback" not in proc.stderr
     assert json.loads(sol.read_text())["routes"] and fig.stat().st_size > 0

@@ -392,8 +392,8 @@ def explain_cmd(
     time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
     robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
-    max_route_duration: Optional[float] = typer.Option(None, "--max-route-duration", min=1e-9,
-                                                       help="Cap on each robot's time away, seconds (as in solve)."),
+    max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
+                                                    help="Cap on each robot's time away, seconds (as in solve)."),
 ) -> None:
     """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
 
