@@ -137,6 +137,15 @@ def with_max_route_duration(instance: Instance, max_route_duration: float) -> In
     return instance.replace(depot_window=[e0, min(l0, e0 + float(max_route_duration))])
 
 
+def initial_routes(instance: Instance, initial, engine: str) -> list[list[int]]:
+    """An engine's ``initial=`` option as routes of visit-node numbers; ``ValueError`` unless it
+    gives one route per robot and covers every visit node exactly once."""
+    routes = [list(map(int, r)) for r in initial]
+    if len(routes) != instance.robots or sorted(v for r in routes for v in r) != list(range(1, instance.n + 1)):
+        raise ValueError(f"{engine}: initial must give one route per robot covering every visit node once")
+    return routes
+
+
 def plan_objective(instance: Instance, plan, objective: str, weights: tuple[float, float] = (1.0, 0.0)) -> float:
     """The objective of a plan: ``travel_time`` (Σ T_ij, s), ``makespan`` (latest return, s) or
     ``weighted`` (``a·travel_time + b·makespan`` for ``weights=(a, b)``)."""

@@ -102,8 +102,15 @@ def usable_arcs(instance: Instance) -> np.ndarray | None:
         arrive_hi = hi[:, None] + w[: n + 1, None] + T[: n + 1, :]
         arrive_hi[0, :] = lo[0] + T[0, :]  # a first node is served at exactly e_0 + T_0j
         ok[:, 1 : n + 1] &= arrive_hi[:, 1 : n + 1] >= e[None, 1 : n + 1] - 2 * m
+    return ok & _structural_arcs(n)
+
+
+def _structural_arcs(n: int) -> np.ndarray:
+    """``[n + 1, n + 2]`` bool: the arcs any plan may use at all — none into the start depot,
+    no ``0 → n + 1`` (every robot serves a node, p1), no ``i → i``."""
+    ok = np.ones((n + 1, n + 2), dtype=bool)
     ok[:, 0] = False
-    ok[0, n + 1] = False  # every robot serves a node (p1)
+    ok[0, n + 1] = False
     idx = np.arange(1, n + 1)
     ok[idx, idx] = False
     return ok
@@ -124,10 +131,7 @@ def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
         if ok is None:
             return math.inf
     else:
-        ok = np.ones((n + 1, n + 2), dtype=bool)
-        ok[:, 0] = False
-        ok[0, n + 1] = False
-        ok[np.arange(1, n + 1), np.arange(1, n + 1)] = False
+        ok = _structural_arcs(n)
     # rows: K departures (all like row 0), then nodes 1..n; columns: nodes 1..n, then K returns
     rows = np.r_[np.zeros(K, dtype=np.int64), np.arange(1, n + 1)]
     cols = np.r_[np.arange(1, n + 1), np.full(K, n + 1, dtype=np.int64)]

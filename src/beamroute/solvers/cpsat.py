@@ -915,9 +915,9 @@ def solve_cpsat(
         return True
 
     if initial is not None:
-        routes0 = [list(map(int, r)) for r in initial]
-        if len(routes0) != instance.robots or sorted(v for r in routes0 for v in r) != list(range(1, d.n + 1)):
-            raise ValueError("solve_cpsat: initial must give one route per robot covering every visit node once")
+        from . import initial_routes
+
+        routes0 = initial_routes(instance, initial, "solve_cpsat")
         if not consider(Plan.from_routes(instance, routes0)):
             last_routes = routes0  # not valid: still a hint
     warm_tried = not warm_start or d.n < WARM_MIN_N

@@ -68,7 +68,8 @@ Ropke–Pisinger's ALNS:
 * **Long routes.** Under no waiting with a loose horizon, and with a dense conflict graph,
   the best plans have one robot serving most of the floor, so the quality of that one long
   route (a TSP path) decides the objective; ruin-and-recreate and the short-span 2-opt
-  above leave it 2–3 % above a good TSP tour (measured against LKH on n = 200 ``sinr``).
+  above left it 2–3 % above a closed LKH tour of its nodes (n = 200 ``sinr``; with the moves
+  below its collision-free part is within 0.16 % of LKH's fixed-ends path).
   Every changed route therefore also gets a few moves of an *intra-route local search*
   over the nearest-neighbour lists — or-opt (a string of 1–3 nodes moved next to a
   neighbour of one of its ends, either orientation) and 2-opt that makes two neighbours
@@ -121,7 +122,7 @@ from numba import njit
 
 from ..instance import Instance
 from ..plan import Plan, validate
-from . import plan_objective
+from . import initial_routes, plan_objective
 from .bounds import check_bound_time, heuristic_bound
 from .result import OPTIMAL_GAP, Result, map_status, relative_gap
 
@@ -175,19 +176,22 @@ def _late(t, lim):
 
 
 @njit(cache=True)
+def _overlap(s1, w1, s2, w2):
+    """Overlap (s) of the service intervals ``[s1, s1 + w1)`` and ``[s2, s2 + w2)`` if it
+    exceeds :data:`_EPS`, else 0."""
+    ov = min(s1 + w1, s2 + w2) - max(s1, s2)
+    return ov if ov > _EPS else 0.0
+
+
+@njit(cache=True)
 def _node_cross(u, su, k, tstart, rob, w, cptr, cidx):
     """Overlap (s) of node ``u`` served at ``su`` by robot ``k`` with conflicting nodes of other robots."""
     tot = 0.0
-    wu = w[u]
     for q in range(cptr[u], cptr[u + 1]):
         j = cidx[q]
         rj = rob[j]
-        if rj < 0 or rj == k:
-            continue
-        tj = tstart[j]
-        ov = min(su + wu, tj + w[j]) - max(su, tj)
-        if ov > _EPS:
-            tot += ov
+        if rj >= 0 and rj != k:
+            tot += _overlap(su, w[u], tstart[j], w[j])
     return tot
 
 
@@ -201,17 +205,20 @@ def _node_cross_t(u, su, k, tstart, rob, w, ts, tn, nts, wmax, cm):
     lo = np.searchsorted(ts[:nts], su - wmax, side="right")
     hi = np.searchsorted(ts[:nts], su + w[u], side="left")
     tot = 0.0
-    wu = w[u]
     for x in range(lo, hi):
         j = tn[x]
         rj = rob[j]
-        if rj < 0 or rj == k or not cm[u, j]:
-            continue
-        tj = ts[x]
-        ov = min(su + wu, tj + w[j]) - max(su, tj)
-        if ov > _EPS:
-            tot += ov
+        if rj >= 0 and rj != k and cm[u, j]:
+            tot += _overlap(su, w[u], ts[x], w[j])
     return tot
+
+
+@njit(cache=True)
+def _cross(u, su, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm):
+    """:func:`_node_cross_t` with the time index (``use_idx``), else :func:`_node_cross`."""
+    if use_idx:
+        return _node_cross_t(u, su, k, tstart, rob, w, ts, tn, nts, wmax, cm)
+    return _node_cross(u, su, k, tstart, rob, w, cptr, cidx)
 
 
 @njit(cache=True)
@@ -272,8 +279,7 @@ def _pair_overlap(i, j, tstart, rob, w):
     rj = rob[j]
     if ri < 0 or rj < 0 or ri == rj:
         return 0.0
-    ov = min(tstart[i] + w[i], tstart[j] + w[j]) - max(tstart[i], tstart[j])
-    return ov if ov > _EPS else 0.0
+    return _overlap(tstart[i], w[i], tstart[j], w[j])
 
 
 @njit(cache=True)
@@ -386,10 +392,7 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
         dtw = _viol(t, e[v], l[v], wait)
         dov = 0.0
         if has_conf:
-            if use_idx:
-                dov += _node_cross_t(v, t, k, tstart, rob, w, ts, tn, nts, wmax, cm)
-            else:
-                dov += _node_cross(v, t, k, tstart, rob, w, cptr, cidx)
+            dov += _cross(v, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm)
         cost = base + alpha * dtw + beta * dov
         if noise > 0.0:
             cost += noise * np.random.random()
@@ -411,10 +414,7 @@ def _best_insert(v, R, rlen, T, w, e, l, e0, l0, wait, end, tstart, rob, cptr, c
             dtw += d1
             cost += alpha * d1
             if has_conf:
-                if use_idx:
-                    d2 = _node_cross_t(u, t, k, tstart, rob, w, ts, tn, nts, wmax, cm) - ovn[u]
-                else:
-                    d2 = _node_cross(u, t, k, tstart, rob, w, cptr, cidx) - ovn[u]
+                d2 = _cross(u, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm) - ovn[u]
                 dov += d2
                 cost += beta * d2
             pu = u
@@ -1120,6 +1120,13 @@ class _Search:
             self.touched.add(self.insert(v))
         self.max_eval = max_eval
 
+    def restore(self, routes: list[list[int]]) -> None:
+        """Make ``routes`` (one list of visit nodes per robot, e.g. a :meth:`snapshot`) the state."""
+        self.reset()
+        for k, r in enumerate(routes):
+            self.set_route(k, r)
+        self.ov = self.total_overlap()
+
     def reset(self) -> None:
         self.rob[:] = -1
         self.tstart[1:] = np.nan
@@ -1360,10 +1367,7 @@ class _Search:
                         comp = self.components()
                         if comp[2] == 0.0 and self.penalised(comp) < best_chain[0]:
                             best_chain = (self.penalised(comp), self.snapshot())
-                    self.reset()
-                    for k, r in enumerate(best_chain[1]):
-                        self.set_route(k, r)
-                    self.ov = self.total_overlap()
+                    self.restore(best_chain[1])
                 return
             best = ((True, self.penalised(comp)), self.snapshot())  # key: (infeasible, penalised)
             for P in range(2, min(self.K, 8) + 1):
@@ -1382,12 +1386,10 @@ class _Search:
                     comp = self.components()
                     if (not (comp[2] == 0.0 and comp[3] == 0.0), self.penalised(comp)) < best[0]:
                         return
-            self.reset()
-            for k, r in enumerate(best[1]):
-                self.set_route(k, r)
+            self.restore(best[1])
         else:
             self.construct_spread(check_time=False)
-        self.ov = self.total_overlap()
+            self.ov = self.total_overlap()
 
 
 _WARM = False
@@ -1488,13 +1490,7 @@ def solve_heuristic(
         S.deadline = t_begin + 0.3 * time_limit
         S.stop_at = t_begin + time_limit
     if initial is not None:
-        routes = [list(map(int, r)) for r in initial]
-        flat = sorted(v for r in routes for v in r)
-        if len(routes) != instance.robots or flat != list(range(1, instance.n + 1)):
-            raise ValueError("heuristic: initial must give one route per robot covering every visit node once")
-        for k, r in enumerate(routes):
-            S.set_route(k, r)
-        S.ov = S.total_overlap()
+        S.restore(initial_routes(instance, initial, "heuristic"))
     else:
         S.construct()
     S.blink = float(blink)
