@@ -16,6 +16,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from .instance import Instance
+from .timing import next_start, pair_overlaps, route_times
 
 __all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError"]
 
@@ -84,21 +85,17 @@ class Plan:
         ``max(arrival, e_j)``. Windows are not checked here (see :func:`validate`).
         """
         T, w, e = instance.travel, instance.all_service, instance.all_windows[:, 0]
+        e0 = float(instance.depot_window[0])
         out_routes, out_start, out_ret = [], [], []
         for route in routes:
             route = [int(v) for v in route]
-            t, prev, times = float(instance.depot_window[0]), 0, []
             for v in route:
                 if not 1 <= v <= instance.n:
                     raise PlanError(f"plan: node {v} is not a visit node of this instance (1..{instance.n})")
-                t = t + w[prev] + T[prev, v]
-                if instance.allow_wait:
-                    t = max(t, float(e[v]))
-                times.append(t)
-                prev = v
+            times, back = route_times(T, w, e, e0, instance.end, route, instance.allow_wait)
             out_routes.append(tuple(route))
             out_start.append(tuple(times))
-            out_ret.append(t + w[prev] + T[prev, instance.end] if route else float(instance.depot_window[0]))
+            out_ret.append(back)
         return cls(tuple(out_routes), tuple(out_start), tuple(out_ret))
 
     # ------------------------------------------------------------ derived
@@ -232,14 +229,12 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
         return []
     t = plan.service_start(instance.n)
     rob = plan.robot_of(instance.n)
-    w = instance.all_service
     i, j = pairs[:, 0], pairs[:, 1]
-    lo = np.maximum(t[i], t[j])
-    hi = np.minimum(t[i] + w[i], t[j] + w[j])
+    ov, lo = pair_overlaps(t, instance.all_service, i, j)
     with np.errstate(invalid="ignore"):
-        hit = np.flatnonzero(hi - lo > tol)
+        hit = np.flatnonzero(ov > tol)
     return [
-        Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(hi[k] - lo[k]), float(lo[k]))
+        Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(ov[k]), float(lo[k]))
         for k in hit
     ]
 
@@ -285,7 +280,7 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
             if not 1 <= v <= n:
                 prev = None
                 break
-            earliest = ready + w[prev] + T[prev, v] if prev is not None else None
+            earliest = next_start(ready, w[prev], T[prev, v], 0.0, False) if prev is not None else None
             if earliest is not None:
                 if instance.allow_wait:
                     if tv < earliest - tol:

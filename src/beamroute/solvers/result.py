@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+from ..objective import Objective
 from ..plan import Plan
 
-__all__ = ["Status", "Result", "relative_gap", "OPTIMAL_GAP", "STATUS_TABLE", "engine_statuses", "map_status"]
+__all__ = ["Status", "Termination", "Result", "LowerBound", "EngineStats", "relative_gap", "OPTIMAL_GAP",
+           "STATUS_TABLE", "engine_statuses", "map_status"]
 
 #: A result is ``optimal`` only if its relative gap is at most this (rounding of the bound or
 #: of an engine's integer scaling; 1e-6 of a 60 s objective is 60 µs).
@@ -39,6 +41,21 @@ class Status(str, enum.Enum):
     @property
     def has_plan(self) -> bool:
         return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+
+class Termination(str, enum.Enum):
+    """Why an engine stopped (beside :class:`Status`, which says what it has)."""
+
+    OPTIMAL = "optimal"  #: the search space is exhausted / the bound meets the plan
+    INFEASIBLE = "infeasible"  #: proven that no plan exists
+    TIME_LIMIT = "time_limit"  #: the wall-clock limit was reached
+    ITERATION_LIMIT = "iteration_limit"  #: an iteration / round limit was reached
+    INTERRUPTED = "interrupted"  #: Ctrl-C (the best plan so far is kept)
+    NO_IMPROVEMENT = "no_improvement"  #: a no-improvement stopping criterion fired
+    ERROR = "error"  #: the engine failed or its plan did not validate
+
+    def __str__(self) -> str:
+        return self.value
 
 
 def relative_gap(objective: float | None, bound: float | None) -> float | None:
@@ -113,11 +130,40 @@ def map_status(engine: str, code: str, has_plan: bool) -> Status:
 
 
 @dataclass(frozen=True)
+class LowerBound:
+    """A proven lower bound on an objective — the one type every bound function returns.
+
+    Attributes:
+        bound: the bound, in the objective's unit (seconds); ``inf`` when no plan exists.
+        proven: the relaxation behind it was solved to optimality (else a solver's best bound,
+            still valid but maybe weaker).
+        kind: what produced it: ``assignment``, ``makespan``, ``cpsat``, … (``none``: no bound).
+        seconds: wall time spent computing it.
+        routes: a relaxation's solution (visit-node routes, may violate times), or ``None``.
+    """
+
+    bound: float
+    proven: bool = True
+    kind: str = ""
+    seconds: float = 0.0
+    routes: list[list[int]] | None = None
+
+
+@dataclass
+class EngineStats:
+    """Base of the typed per-engine statistics a :class:`Result` carries (each engine defines
+    its own subclass: iterations, rounds, cuts, …). ``as_dict()`` is their JSON form."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Result:
     """What a solve returns.
 
     Attributes:
-        status: see :class:`Status`.
+        status: see :class:`Status`; ``termination`` why the engine stopped (:class:`Termination`).
         scheme: ``"ca"`` (MP-CA) or ``"cua"`` (MP-CUA).
         solver: engine name (``"milp-highs"``, …); ``solver_version`` its version.
         objective: objective of ``plan`` (total travel time in seconds unless another
@@ -127,11 +173,13 @@ class Result:
         runtime: solve wall time, seconds; ``build_time``: model build time, seconds.
         plan: the validated plan, or ``None``.
         message: the engine's own termination words, or why the status is what it is.
-        objective_name: ``"travel_time"`` (paper), ``"makespan"`` or ``"weighted"``.
-        stats: engine-specific numbers (nodes, iterations, cuts, …).
+        objective_spec: the :class:`~beamroute.objective.Objective` solved for.
+        stats: the engine's typed statistics (an :class:`EngineStats` subclass), or ``None``.
+        rejected_plan: a plan the engine returned that failed validation (status ``error``).
     """
 
     status: Status
+    termination: Termination
     scheme: str
     solver: str
     solver_version: str = ""
@@ -142,8 +190,14 @@ class Result:
     build_time: float = 0.0
     plan: Plan | None = None
     message: str = ""
-    objective_name: str = "travel_time"
-    stats: dict[str, Any] = field(default_factory=dict)
+    objective_spec: Objective = field(default_factory=Objective)
+    stats: EngineStats | None = None
+    rejected_plan: Plan | None = None
+
+    @property
+    def objective_name(self) -> str:
+        """The objective kind: ``travel_time`` (paper), ``makespan`` or ``weighted``."""
+        return self.objective_spec.kind
 
     @property
     def is_feasible(self) -> bool:
@@ -181,19 +235,3 @@ class Result:
         if self.plan is not None:
             lines += ["  " + s for s in self.plan.summary(instance).splitlines()]
         return "\n".join(lines)
-
-    def plot(self, instance: Any, ax=None, **kwargs: Any):
-        """The route map of the plan (:func:`beamroute.plotting.plot_plan`), titled with the
-        scheme and objective; returns the Axes.
-
-        Raises:
-            ValueError: the result has no plan.
-        """
-        if self.plan is None:
-            raise ValueError(f"Result.plot: no plan to draw (status {self.status.value})")
-        from ..plotting import plot_plan  # matplotlib only when drawing
-
-        name = {"ca": "MP-CA", "cua": "MP-CUA"}.get(self.scheme, self.scheme)
-        obj = "" if self.objective is None else f": {self.objective:.3f} s"
-        kwargs.setdefault("title", f"{name}{obj} ({self.solver}, {self.status.value})")
-        return plot_plan(instance, self.plan, ax=ax, **kwargs)

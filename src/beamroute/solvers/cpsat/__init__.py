@@ -1,0 +1,1 @@
+"""The exact CP-SAT engine (``solver="cpsat"``): see ``docs/design/cpsat.md``."""

@@ -1,0 +1,243 @@
+"""Typed solve options: :class:`SolveOptions` (what every engine honours) and
+:class:`EngineParams` (the base of each engine's own frozen knobs, loadable from TOML).
+
+A misspelt option is an error, never ignored: :meth:`SolveOptions.build` and
+:meth:`EngineParams.from_dict` raise :class:`SolveError` naming the unknown key and the
+closest known one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Mapping, TypeVar
+
+import numpy as np
+
+from ..objective import Objective, ObjectiveError
+
+__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml"]
+
+P = TypeVar("P", bound="EngineParams")
+
+
+class SolveError(ValueError):
+    """A bad argument to :func:`~beamroute.solvers.solve` (unknown engine, scheme, option,
+    an objective or capability the engine lacks, …). The CLI prints it in one line, exit 2."""
+
+
+def _unknown(kind: str, key: str, known: list[str]) -> SolveError:
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return SolveError(f"unknown {kind} {key!r}{hint} (known: {', '.join(sorted(known))})")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolveOptions:
+    """What every engine honours.
+
+    Attributes:
+        time_limit: wall-clock seconds for the engine (``None``: no limit, or the engine's own
+            budget, e.g. the heuristic's iterations).
+        seed: the engine's random seed (same seed, same plan at one thread).
+        threads: engine threads (1: deterministic).
+        objective: what to minimise (:class:`~beamroute.objective.Objective`; a kind name is
+            accepted and converted).
+        max_route_duration: optional cap on every robot's time away from the depot, seconds:
+            the depot window becomes ``[e_0, min(l_0, e_0 + D)]``
+            (:func:`~beamroute.solvers.with_max_route_duration`), so every engine gets it.
+        check: run the cheap infeasibility checks of :func:`beamroute.feasibility.precheck`
+            before solving; a cause found there is returned as ``infeasible``.
+        initial: optional starting routes, one list of visit nodes per robot covering every
+            visit node once (e.g. an earlier plan's routes), for engines that take them
+            (``Capabilities.initial``); they need not be feasible.
+    """
+
+    time_limit: float | None = None
+    seed: int = 0
+    threads: int = 1
+    objective: Objective = field(default_factory=Objective)
+    max_route_duration: float | None = None
+    check: bool = True
+    initial: tuple[tuple[int, ...], ...] | None = None
+
+    def __post_init__(self) -> None:
+        tl = self.time_limit
+        if tl is not None and (isinstance(tl, bool) or not isinstance(tl, (int, float)) or not (tl > 0 and math.isfinite(tl))):
+            raise SolveError(f"solve: time_limit must be a positive number of seconds, got {tl!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise SolveError(f"solve: seed must be a whole number, got {self.seed!r}")
+        if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
+            raise SolveError(f"solve: threads must be a whole number >= 1, got {self.threads!r}")
+        obj = self.objective
+        if isinstance(obj, str):
+            try:
+                obj = Objective(obj)
+            except ObjectiveError as exc:
+                raise SolveError(f"solve: {exc}") from None
+            object.__setattr__(self, "objective", obj)
+        if not isinstance(obj, Objective):
+            raise SolveError(f"solve: objective must be an Objective or a kind name, got {obj!r}")
+        d = self.max_route_duration
+        if d is not None and (isinstance(d, bool) or not isinstance(d, (int, float)) or not 0 < d < math.inf):
+            raise SolveError(f"solve: max_route_duration (--max-route-duration) must be a positive finite number of "
+                             f"seconds, got {d!r}")
+        if not isinstance(self.check, bool):
+            raise SolveError(f"solve: check must be True or False, got {self.check!r}")
+        if self.initial is not None:
+            try:
+                routes = tuple(tuple(_whole(v) for v in r) for r in self.initial)
+            except (TypeError, ValueError):
+                raise SolveError("solve: initial must be a list of routes, each a list of visit-node numbers") from None
+            object.__setattr__(self, "initial", routes)
+
+    def initial_routes(self, n: int, robots: int) -> list[list[int]] | None:
+        """``initial`` as lists, checked to give one route per robot covering nodes 1..n once."""
+        if self.initial is None:
+            return None
+        routes = [list(r) for r in self.initial]
+        if len(routes) != robots or sorted(v for r in routes for v in r) != list(range(1, n + 1)):
+            raise SolveError("solve: initial must give one route per robot covering every visit node once")
+        return routes
+
+    @classmethod
+    def build(cls, base: SolveOptions | None = None, **fields: Any) -> SolveOptions:
+        """``base`` (default: the defaults) with ``fields`` replaced; an unknown field is a
+        :class:`SolveError`. ``objective`` may be a kind name; ``weights=(a, b)`` is folded into
+        it (the one place the old keyword survives)."""
+        known = [f.name for f in dataclasses.fields(cls)]
+        weights = fields.pop("weights", None)
+        for key in fields:
+            if key not in known:
+                raise _unknown("solve option", key, known + ["weights"])
+        opts = dataclasses.replace(base, **fields) if base is not None else cls(**fields)
+        if weights is not None:
+            try:
+                obj = Objective(opts.objective.kind, tuple(weights))
+            except (ObjectiveError, TypeError) as exc:
+                raise SolveError(f"solve: {exc}") from None
+            opts = dataclasses.replace(opts, objective=obj)
+        return opts
+
+
+def _whole(v: Any) -> int:
+    """``v`` as an int if it is a whole number (not a bool, float or string)."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise ValueError(v)
+    return int(v)
+
+
+def _check_value(owner: str, name: str, hint: Any, value: Any) -> Any:
+    """``value`` converted to the field's annotated type, or a :class:`SolveError`."""
+    if hint is Any:
+        return value
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _check_value(owner, name, a, value)
+            except SolveError as exc:
+                errors.append(exc)
+        raise errors[0]
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)) or (len(args) != 2 or args[1] is not Ellipsis) and len(value) != len(args):
+            raise SolveError(f"{owner}: {name} must be a list of {len(args)} values, got {value!r}")
+        elem = [args[0]] * len(value) if len(args) == 2 and args[1] is Ellipsis else list(args)
+        return tuple(_check_value(owner, name, h, v) for h, v in zip(elem, value))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise SolveError(f"{owner}: {name} must be true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SolveError(f"{owner}: {name} must be a whole number, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise SolveError(f"{owner}: {name} must be a finite number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise SolveError(f"{owner}: {name} must be a string, got {value!r}")
+        return value
+    if origin is dict or hint is dict:
+        if not isinstance(value, Mapping):
+            raise SolveError(f"{owner}: {name} must be a table of key = value, got {value!r}")
+        return dict(value)
+    if origin is list or hint is list:
+        if not isinstance(value, (list, tuple)):
+            raise SolveError(f"{owner}: {name} must be a list, got {value!r}")
+        return [list(map(int, r)) if isinstance(r, (list, tuple)) else r for r in value]
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class EngineParams:
+    """Base of each engine's own frozen knobs (PyVRP's ``SolveParams`` is the model).
+
+    A subclass lists its knobs as typed fields with defaults; ``field(metadata={"cli": "--name",
+    "help": "…"})`` marks the ones the command line offers (:mod:`beamroute.cli.solve` builds its
+    flags from them). ``check()`` is the subclass's range check, run on construction.
+    """
+
+    #: the engine these params belong to (its name in the registry)
+    engine: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            object.__setattr__(self, f.name, _check_value(self.engine, f.name, hints[f.name], value))
+        self.check()
+
+    def check(self) -> None:
+        """Range checks of the subclass (raise :class:`SolveError`)."""
+
+    @classmethod
+    def from_dict(cls: type[P], data: Mapping[str, Any]) -> P:
+        """Params from a mapping (e.g. a TOML table); an unknown key is a :class:`SolveError`."""
+        known = [f.name for f in dataclasses.fields(cls)]
+        for key in data:
+            if key not in known:
+                raise _unknown(f"{cls.engine} parameter", key, known)
+        return cls(**dict(data))
+
+    def replace(self: P, **changes: Any) -> P:
+        """A copy with ``changes`` (checked like :meth:`from_dict`)."""
+        return type(self).from_dict({**self.as_dict(), **changes})
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def load_params_toml(path: str | Path) -> dict[str, dict[str, Any]]:
+    """The tables of a TOML params file: ``{engine name: {knob: value}}``.
+
+    The file has one table per engine, e.g. ``[heuristic]`` with ``iterations = 2000``; the
+    tables are checked against each engine's params class by the registry
+    (:func:`beamroute.solvers.registry.params_for`).
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SolveError(f"params file {path}: cannot read it ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SolveError(f"params file {path}: not valid TOML ({exc})") from None
+    for key, table in data.items():
+        if not isinstance(table, dict):
+            raise SolveError(f"params file {path}: {key!r} must be a table [{key}] of one engine's knobs")
+    return data

@@ -1,0 +1,168 @@
+"""The engines, and what each one can do.
+
+Each :class:`Engine` declares its :class:`Capabilities` and its params class; its code is
+loaded on first use from ``entry`` (``"module:function"``) — lazy loading of the heavy
+solver libraries (OR-Tools, HiGHS, numba), so ``import beamroute`` and the CLI's ``--help``
+stay fast. Every entry has the signature ``(instance, scheme, options, params) -> Result``.
+:func:`check_request` turns a request an engine cannot serve into a :class:`SolveError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Callable, Mapping
+
+from ..instance import Instance
+from ..objective import OBJECTIVES
+from .cpsat.params import CPSATParams
+from .lns.params import LNSParams
+from .options import EngineParams, SolveError, SolveOptions
+from .params import BruteParams, MILPParams
+
+if TYPE_CHECKING:
+    from .result import Result
+
+__all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
+           "available_engines", "resolve_engine"]
+
+SCHEMES: tuple[str, ...] = ("ca", "cua")
+_ALL = frozenset(OBJECTIVES)
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What an engine can be asked for.
+
+    Attributes:
+        schemes: ``ca`` (MP-CA) and / or ``cua`` (MP-CUA).
+        objectives: the objective kinds it optimises.
+        waiting: the schemes it solves with ``allow_wait`` (SPEC §4).
+        max_route_duration: honours a cap on each route's duration.
+        initial: takes starting routes (``SolveOptions.initial``).
+        anytime: returns its best plan so far at a time limit or Ctrl-C.
+        proves_optimality: can prove a plan optimal (an exact engine).
+        max_nodes: the most visit nodes it accepts (``None``: no limit).
+        max_threads: the most threads it uses (``None``: as many as asked).
+    """
+
+    schemes: frozenset[str] = frozenset(SCHEMES)
+    objectives: frozenset[str] = _ALL
+    waiting: frozenset[str] = frozenset(SCHEMES)
+    max_route_duration: bool = True
+    initial: bool = False
+    anytime: bool = True
+    proves_optimality: bool = True
+    max_nodes: int | None = None
+    max_threads: int | None = None
+
+
+@dataclass(frozen=True)
+class Engine:
+    """An engine: its name, one line on what it is, capabilities, params class and entry."""
+
+    name: str
+    summary: str
+    capabilities: Capabilities
+    params: type[EngineParams]
+    entry: str
+
+    def load(self) -> Callable[[Instance, str, SolveOptions, Any], Result]:
+        """The engine's solve function (imports the engine module and its solver library)."""
+        module, _, func = self.entry.partition(":")
+        return getattr(importlib.import_module(module), func)  # lazy: heavy solver libraries
+
+
+ENGINES: dict[str, Engine] = {e.name: e for e in (
+    Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
+           Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
+    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
+           "beamroute.solvers.milp:solve_milp"),
+    Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
+           Capabilities(initial=True, proves_optimality=False), LNSParams,
+           "beamroute.solvers.lns.search:solve_lns"),
+    Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
+           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1), BruteParams,
+           "beamroute.solvers.brute:solve_brute"),
+)}
+
+#: what ``solver="auto"`` tries, fastest exact engine first.
+AUTO_ORDER: tuple[str, ...] = ("cpsat", "milp")
+
+
+def engine(name: str) -> Engine:
+    """The engine called ``name``; a :class:`SolveError` naming the known ones otherwise."""
+    if name not in ENGINES:
+        raise SolveError(f"solve: unknown solver {name!r}; use one of {['auto', *ENGINES]}")
+    return ENGINES[name]
+
+
+def available_engines() -> list[str]:
+    """Engine names whose libraries import on this machine."""
+    out = []
+    for name, e in ENGINES.items():
+        try:
+            e.load()
+        except ImportError:
+            continue
+        out.append(name)
+    return out
+
+
+def resolve_engine(solver: str) -> str:
+    """The engine ``solver`` names (``auto`` → the fastest exact engine available)."""
+    if solver == "auto":
+        avail = available_engines()
+        for name in AUTO_ORDER:
+            if name in avail:
+                return name
+        raise SolveError("solve: no exact engine is available; install ortools or highspy")
+    return engine(solver).name
+
+
+def _who(test: Callable[[Capabilities], bool]) -> str:
+    names = [n for n, e in ENGINES.items() if test(e.capabilities)]
+    return ", ".join(names) if names else "none"
+
+
+def check_request(name: str, instance: Instance, scheme: str, options: SolveOptions) -> None:
+    """Raise :class:`SolveError` if engine ``name`` cannot serve this request, naming the
+    engines that can."""
+    caps = engine(name).capabilities
+    if scheme not in SCHEMES:
+        raise SolveError(f"solve: unknown scheme {scheme!r}; use 'ca' (MP-CA) or 'cua' (MP-CUA)")
+    if scheme not in caps.schemes:
+        raise SolveError(f"solver {name!r} does not solve scheme {scheme!r}; use {_who(lambda c: scheme in c.schemes)}")
+    kind = options.objective.kind
+    if kind not in caps.objectives:
+        raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
+                         f"use {_who(lambda c: kind in c.objectives)}")
+    if instance.allow_wait and scheme not in caps.waiting:
+        raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
+                         f"use {_who(lambda c: scheme in c.waiting)}")
+    if options.max_route_duration is not None and not caps.max_route_duration:
+        raise SolveError(f"solver {name!r} does not honour max_route_duration; "
+                         f"use {_who(lambda c: c.max_route_duration)}")
+    if options.initial is not None and not caps.initial:
+        raise SolveError(f"solver {name!r} does not take initial routes; use {_who(lambda c: c.initial)}")
+    if caps.max_nodes is not None and instance.n > caps.max_nodes:
+        raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
+                         f"use {_who(lambda c: c.max_nodes is None)}")
+    if caps.max_threads is not None and options.threads > caps.max_threads:
+        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
+                         f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")
+
+
+def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:
+    """Engine ``name``'s params: the defaults, a mapping checked against its params class, or
+    an instance of that class (an instance of another engine's class is a :class:`SolveError`)."""
+    cls = engine(name).params
+    if params is None:
+        return cls()
+    if isinstance(params, EngineParams):
+        if type(params) is not cls:
+            raise SolveError(f"solve: solver {name!r} takes {cls.__name__}, got {type(params).__name__}")
+        return params
+    if isinstance(params, Mapping):
+        return cls.from_dict(params)
+    raise SolveError(f"solve: params must be a {cls.__name__} or a mapping, got {type(params).__name__}")
