@@ -13,6 +13,7 @@ import pytest
 
 from beamroute import solve
 from beamroute.io import instance_from_dict
+from beamroute.solvers import SolveError
 from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.cpsat.relaxation import lower_bound
 
@@ -65,6 +66,10 @@ def test_golden_run(case: tuple[str, int]) -> None:
     name, i = case
     inst = instance_from_dict(CORPUS[name]["instance"])
     entry = CORPUS[name]["runs"][i]
+    if "error" in entry["expect"]:  # refused before (ValueError), refused now (SolveError)
+        with pytest.raises(SolveError):
+            run_case(inst, entry["run"])
+        return
     assert run_case(inst, entry["run"]) == entry["expect"]
 
 

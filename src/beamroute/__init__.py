@@ -11,7 +11,7 @@ from .plan import Collision, Plan, Violation, collisions, validate
 from .solvers import SolveError, solve
 from .solvers.result import Result, Status
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = [
     "ChannelParams",

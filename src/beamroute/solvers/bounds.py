@@ -37,23 +37,23 @@ Above :data:`MAX_BOUND_NODES` visit nodes the dense (n + K)² matrix and its ass
 heavy (n = 3000: 72 MB and ~0.3 s; n = 10 000 would need 0.8 GB): :func:`quick_lower_bound`
 returns ``None`` there.
 
-:func:`heuristic_bound` is the part the heuristic calls after its search: the quick bound and,
-with ``bound_time > 0``, also CP-SAT's routing relaxation
-(:func:`beamroute.solvers.cpsat.lower_bound`), whichever is larger.
+:func:`beamroute.solvers.lns.bound.heuristic_bound` is what the heuristic reports after its
+search: this quick bound and, with ``bound_time > 0``, also CP-SAT's routing relaxation
+(:func:`beamroute.solvers.cpsat.relaxation.lower_bound`), whichever is larger.
 """
 
 from __future__ import annotations
 
 import math
-import time
-from typing import Any
 
 import numpy as np
 
 from ..instance import Instance
+from ..objective import Objective
 from ..plan import TIME_TOL
+from .result import LowerBound
 
-__all__ = ["MAX_BOUND_NODES", "check_bound_time", "heuristic_bound", "makespan_lower_bound", "quick_lower_bound",
+__all__ = ["MAX_BOUND_NODES", "combine", "makespan_lower_bound", "quick", "quick_lower_bound",
            "travel_lower_bound", "usable_arcs"]
 
 #: Above this many visit nodes :func:`quick_lower_bound` returns ``None`` (dense O(n²) memory).
@@ -161,103 +161,40 @@ def makespan_lower_bound(instance: Instance, travel_bound: float | None = None) 
     return max(via, mean, e0) - m
 
 
-def quick_lower_bound(instance: Instance, objective: str = "travel_time",
-                      weights: tuple[float, float] = (1.0, 0.0)) -> float | None:
+def quick_lower_bound(instance: Instance, objective: str | Objective = "travel_time") -> LowerBound | None:
     """A lower bound (seconds) on the objective of every plan that passes ``validate``, under
     both schemes and both timing rules; cheap (~40 ms at n = 1000).
 
     Args:
-        objective: ``travel_time`` (assignment relaxation), ``makespan`` (latest return time) or
-            ``weighted`` (``a·travel + b·makespan`` with ``weights=(a, b)``, a, b ≥ 0).
+        objective: an :class:`~beamroute.objective.Objective` or a kind name: ``travel_time``
+            (assignment relaxation), ``makespan`` (latest return time) or ``weighted``
+            (``a·travel + b·makespan``).
 
     Returns:
-        The bound; ``math.inf`` when the windows prove that no plan exists; ``None`` above
-        :data:`MAX_BOUND_NODES` visit nodes, or for weights that are negative or not finite.
-        See the module docstring for why it is valid.
+        The bound (``bound = math.inf`` when the windows prove that no plan exists; ``kind``
+        ``assignment``); ``None`` above :data:`MAX_BOUND_NODES` visit nodes. See the module
+        docstring for why it is valid.
     """
-    if objective not in ("travel_time", "makespan", "weighted"):
-        raise ValueError(f"quick_lower_bound: unknown objective {objective!r}; use travel_time, makespan or weighted")
-    return _quick(instance, *_ab(objective, weights))[0]
+    obj = objective if isinstance(objective, Objective) else Objective(objective)
+    value = quick(instance, *obj.coefficients)[0]
+    return None if value is None else LowerBound(value, True, "assignment")
 
 
-def _ab(objective: str, weights: tuple[float, float]) -> tuple[float, float]:
-    """The objective as ``a·travel + b·makespan``."""
-    a, b = (1.0, 0.0) if objective == "travel_time" else (0.0, 1.0) if objective == "makespan" else weights
-    return float(a), float(b)
-
-
-def _quick(instance: Instance, a: float, b: float) -> tuple[float | None, float | None]:
+def quick(instance: Instance, a: float, b: float) -> tuple[float | None, float | None]:
     """(bound on ``a·travel + b·makespan``, bound on the travel) — see :func:`quick_lower_bound`."""
     if instance.n > MAX_BOUND_NODES or not (math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0):
         return None, None
     tb = travel_lower_bound(instance)
     if tb is None or math.isinf(tb):
         return tb, tb
-    return _combine(instance, tb, a, b), tb
+    return combine(instance, tb, a, b), tb
 
 
-def _combine(instance: Instance, tb: float, a: float, b: float) -> float:
+def combine(instance: Instance, tb: float, a: float, b: float) -> float:
+    """The bound on ``a·travel + b·makespan`` from a bound ``tb`` on the travel (seconds)."""
     out = 0.0
     if a:
         out += a * tb
     if b:
         out += b * makespan_lower_bound(instance, tb)
     return out
-
-
-def check_bound_time(bound_time: Any) -> float:
-    """``bound_time`` as seconds (>= 0, finite); ``ValueError`` naming the fix otherwise."""
-    if isinstance(bound_time, bool) or not isinstance(bound_time, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(bound_time) or bound_time < 0:
-        raise ValueError(f"heuristic: bound_time must be a number of seconds >= 0 (0: only the quick bound), "
-                         f"got {bound_time!r}")
-    return float(bound_time)
-
-
-def heuristic_bound(instance: Instance, scheme: str, objective: str, weights: tuple[float, float],
-                    objective_value: float, *, bound_time: float = 0.0, seed: int = 0,
-                    threads: int = 1) -> tuple[float | None, dict[str, Any]]:
-    """The lower bound a heuristic result reports, and what to put in its ``stats``.
-
-    The quick bound (:func:`quick_lower_bound`) and, when ``bound_time > 0``, CP-SAT's routing
-    relaxation (:func:`beamroute.solvers.cpsat.lower_bound`, ``time_limit=bound_time``) for the
-    travel part, which also lifts the makespan part (b); the largest valid one wins. A bound
-    above ``objective_value`` (beyond rounding) would contradict the plan just found: it is
-    not reported (``stats["bound_rejected"]``) rather than turned into a gap of 0. (CP-SAT's
-    bound is proven for the problem tightened by its integer scaling, tens of µs — see
-    :mod:`beamroute.solvers.cpsat`.)
-
-    ``stats``: ``bound_kind`` (``"assignment"``, ``"cpsat"`` or ``None``), ``bound_s`` (seconds
-    spent), ``bound_assignment``, and with CP-SAT ``bound_cpsat`` and ``bound_cpsat_proven``.
-    """
-    t0 = time.perf_counter()
-    stats: dict[str, Any] = {"bound_kind": None}
-    a, b = _ab(objective, weights)
-    cands: dict[str, float] = {}
-    quick, tb = _quick(instance, a, b)
-    stats["bound_assignment"] = quick
-    if quick is not None:
-        cands["assignment"] = quick
-    if bound_time > 0 and math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0:
-        from .cpsat import lower_bound
-
-        try:
-            lb = lower_bound(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
-        except KeyboardInterrupt:  # Ctrl-C while the model is built: keep the plan and the quick bound
-            stats["bound_cpsat_interrupted"] = True
-        else:
-            stats["bound_cpsat"], stats["bound_cpsat_proven"] = float(lb.bound), bool(lb.proven)
-            if math.isfinite(lb.bound):
-                best_tb = lb.bound if tb is None or math.isinf(tb) else max(lb.bound, tb)
-                cands["cpsat"] = _combine(instance, best_tb, a, b)
-    tol = 1e-9 * max(1.0, abs(objective_value))
-    rejected = {k: v for k, v in cands.items() if not v <= objective_value + tol}
-    if rejected:
-        stats["bound_rejected"] = rejected
-    valid = {k: v for k, v in cands.items() if k not in rejected}
-    bound = None
-    if valid:
-        kind = max(valid, key=lambda k: (valid[k], k == "assignment"))  # a tie: the cheaper proof
-        bound, stats["bound_kind"] = valid[kind], kind
-    stats["bound_s"] = time.perf_counter() - t0
-    return bound, stats

@@ -1,7 +1,8 @@
 """Exhaustive enumeration: the exact reference for tiny instances (n ≤ 7).
 
 Enumerates every assignment of visit nodes to K non-empty ordered routes (robots are
-identical, so one representative per unordered set of routes), times each route with the
+identical, so one representative per unordered set of routes; at most 7 nodes — n = 7, K = 3
+is 5040 orders × 15 cuts, n = 8 already ~850k plans: ``Capabilities.max_nodes``), times each route with the
 earliest feasible times (no-wait: fixed; with ``allow_wait``: earliest start, which is not
 complete for MP-CA with waiting, so that combination is refused), and keeps the best plan that
 passes :func:`~beamroute.plan.validate`. It shares no code with the other engines beyond the
@@ -13,13 +14,15 @@ from __future__ import annotations
 import itertools
 import time
 
+from dataclasses import dataclass
+
 from ..instance import Instance
 from ..plan import Plan, validate
-from .result import Result, map_status
+from .options import SolveOptions
+from .params import BruteParams
+from .result import EngineStats, Result, Termination, map_status
 
-__all__ = ["solve_brute", "MAX_BRUTE_NODES"]
-
-MAX_BRUTE_NODES = 7  # n = 7, K = 3: 5040 orders × 15 cuts; n = 8 is already ~850k plans
+__all__ = ["solve_brute", "BruteStats"]
 
 
 def _split(seq: tuple[int, ...], k: int):
@@ -30,16 +33,27 @@ def _split(seq: tuple[int, ...], k: int):
         yield [seq[bounds[q]:bounds[q + 1]] for q in range(k)]
 
 
-def solve_brute(instance: Instance, *, scheme: str = "ca", time_limit: float | None = None, **_: object) -> Result:
-    """Optimal plan by enumeration (travel-time objective only)."""
-    if instance.n > MAX_BRUTE_NODES:
-        raise ValueError(f"solver 'brute': at most {MAX_BRUTE_NODES} visit nodes, got {instance.n}; use 'milp'")
-    if instance.allow_wait and scheme == "ca":
-        raise ValueError("solver 'brute': MP-CA with allow_wait needs waiting decisions; use 'milp'")
+@dataclass
+class BruteStats(EngineStats):
+    """How many distinct plans were timed and checked."""
+
+    plans: int = 0
+
+
+def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: BruteParams) -> Result:
+    """Optimal plan by enumeration, for any objective (``options.objective``) on n ≤ 7.
+
+    Earliest-start timing is optimal for every objective here: the travel time does not depend
+    on the times, and starting no later than needed minimises every return (MP-CA with waiting,
+    where a later start can avoid a collision, is refused by the capabilities)."""
+    objective = options.objective
+    time_limit = options.time_limit
     t0 = time.perf_counter()
     best, best_cost = None, float("inf")
     nodes = tuple(range(1, instance.n + 1))
     seen: set[frozenset] = set()
+    stats = BruteStats()
+    common = dict(scheme=scheme, solver="brute", objective_spec=objective, stats=stats)
     for perm in itertools.permutations(nodes):
         for parts in _split(perm, instance.robots):
             key = frozenset(parts)
@@ -47,16 +61,18 @@ def solve_brute(instance: Instance, *, scheme: str = "ca", time_limit: float | N
                 continue
             seen.add(key)
             plan = Plan.from_routes(instance, sorted(parts, key=lambda r: r[0]))
-            cost = plan.travel_time(instance)
+            cost = objective.value(instance, plan)
             if cost < best_cost - 1e-12 and not validate(instance, plan, scheme):
                 best, best_cost = plan, cost
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            status = map_status("brute", "time_limit", best is not None)
-            return Result(status, scheme, "brute", "", best_cost if best else None, None, None,
-                          time.perf_counter() - t0, 0.0, best, "enumeration stopped at the time limit")
+            stats.plans = len(seen)
+            return Result(status=map_status("brute", "time_limit", best is not None), termination=Termination.TIME_LIMIT,
+                          objective=best_cost if best else None, runtime=time.perf_counter() - t0, plan=best,
+                          message="enumeration stopped at the time limit", **common)
+    stats.plans = len(seen)
     runtime = time.perf_counter() - t0
     if best is None:
-        return Result(map_status("brute", "enumerated", False), scheme, "brute", "", None, None, None, runtime, 0.0, None,
-                      "no assignment of nodes to routes is feasible")
-    return Result(map_status("brute", "enumerated", True), scheme, "brute", "", best_cost, best_cost, 0.0, runtime, 0.0, best,
-                  "enumerated every plan")
+        return Result(status=map_status("brute", "enumerated", False), termination=Termination.INFEASIBLE,
+                      runtime=runtime, message="no assignment of nodes to routes is feasible", **common)
+    return Result(status=map_status("brute", "enumerated", True), termination=Termination.OPTIMAL, objective=best_cost,
+                  bound=best_cost, gap=0.0, runtime=runtime, plan=best, message="enumerated every plan", **common)

@@ -35,9 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+import highspy
+
 from ..instance import Instance
 from ..plan import Plan
-from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
+from .options import SolveOptions
+from .params import MILPParams
+from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 
 __all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
 
@@ -269,27 +273,35 @@ def _highs_version(h) -> str:
         return "unknown"
 
 
-def solve_milp(
-    instance: Instance,
-    *,
-    scheme: str = "ca",
-    time_limit: float | None = None,
-    seed: int = 0,
-    threads: int = 1,
-    objective: str = "travel_time",
-    weights: tuple[float, float] = (1.0, 0.0),
-    verbose: bool = False,
-) -> Result:
-    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS."""
-    import highspy
+@dataclass
+class MILPStats(EngineStats):
+    """The model's size, HiGHS's branch-and-bound nodes and final model status, and whether
+    Ctrl-C ended the solve."""
 
+    rows: int = 0
+    cols: int = 0
+    nodes: int = 0
+    highs_status: str = ""
+    interrupted: bool = False
+
+
+_TERMINATION = {"kOptimal": Termination.OPTIMAL, "kInfeasible": Termination.INFEASIBLE,
+                "kUnboundedOrInfeasible": Termination.INFEASIBLE, "kTimeLimit": Termination.TIME_LIMIT,
+                "kInterrupt": Termination.INTERRUPTED, "kHighsInterrupt": Termination.INTERRUPTED,
+                "kIterationLimit": Termination.ITERATION_LIMIT, "kSolutionLimit": Termination.ITERATION_LIMIT}
+
+
+def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: MILPParams) -> Result:
+    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS."""
+    time_limit, seed, threads = options.time_limit, options.seed, options.threads
+    objective, weights = options.objective.kind, options.objective.weights
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, objective, weights)
     h = new_highs(highspy)
-    h.setOptionValue("output_flag", bool(verbose))
+    h.setOptionValue("output_flag", params.verbose)
     h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("mip_feasibility_tolerance", 1e-9)
-    h.setOptionValue("primal_feasibility_tolerance", 1e-9)
+    h.setOptionValue("mip_feasibility_tolerance", params.mip_feasibility_tolerance)
+    h.setOptionValue("primal_feasibility_tolerance", params.primal_feasibility_tolerance)
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", int(threads))
     if time_limit is not None:
@@ -322,12 +334,15 @@ def solve_milp(
     status = with_sol if has_sol else without
     version = _highs_version(h)
     solver_name = "milp-highs"
-    stats = {"rows": int(model.A.shape[0]), "cols": ncols, "nodes": int(info.mip_node_count),
-             "highs_status": name, "interrupted": interrupted}
+    stats = MILPStats(rows=int(model.A.shape[0]), cols=ncols, nodes=int(info.mip_node_count), highs_status=name,
+                      interrupted=interrupted)
+    term = Termination.INTERRUPTED if interrupted else _TERMINATION.get(name, Termination.ERROR)
+    common = dict(termination=term, scheme=scheme, solver=solver_name, solver_version=version, runtime=runtime,
+                  build_time=build_time, message=f"HiGHS: {h.modelStatusToString(ms)}",
+                  objective_spec=options.objective, stats=stats)
     if not has_sol:
         bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
-        return Result(status, scheme, solver_name, version, None, bound, None, runtime, build_time, None,
-                      f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
+        return Result(status=status, bound=bound, **common)
     x = np.asarray(h.getSolution().col_value)
     plan = _extract_plan(instance, model, x)
     obj = float(info.objective_function_value)
@@ -335,8 +350,7 @@ def solve_milp(
     gap = relative_gap(obj, bound)
     if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
         status = Status.FEASIBLE  # HiGHS "optimal within its gap tolerances" is not a proof here
-    return Result(status, scheme, solver_name, version, obj, bound, gap, runtime, build_time, plan,
-                  f"HiGHS: {h.modelStatusToString(ms)}", objective, stats)
+    return Result(status=status, objective=obj, bound=bound, gap=gap, plan=plan, **common)
 
 
 def _run_interruptible(h) -> bool:

@@ -116,20 +116,21 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
-from ..instance import Instance
-from ..plan import Plan, validate
-from . import initial_routes, plan_objective
-from .bounds import check_bound_time, heuristic_bound
-from .result import OPTIMAL_GAP, Result, map_status, relative_gap
+from ..._version import __version__
+from ...instance import Instance, generate
+from ...objective import Objective
+from ...plan import Plan, validate
+from .bound import BoundStats, heuristic_bound
+from ..options import SolveOptions
+from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
+from .params import DEFAULT_ITERATIONS, LNSParams
 
-__all__ = ["DEFAULT_ITERATIONS", "solve_heuristic"]
-
-#: Iterations when neither ``iterations`` nor ``time_limit`` is given.
-DEFAULT_ITERATIONS = 3000
+__all__ = ["LNSStats", "solve_lns"]
 #: Longest segment (nodes) a 2-opt move reverses during the search (the construction's
 #: 2-opt of the long chain has no limit): keeps a pass O(m) on very long routes.
 _TWO_OPT_SPAN = 150
@@ -1400,8 +1401,6 @@ def _warm_up() -> None:
     global _WARM
     if _WARM:
         return
-    from ..instance import generate
-
     inst = generate("A", 4, 2, seed=0)
     for wait in (False, True):
         S = _Search(inst.replace(allow_wait=wait), "ca", "weighted", (1.0, 0.1), np.random.default_rng(0))
@@ -1416,68 +1415,43 @@ def _warm_up() -> None:
     _WARM = True
 
 
-def solve_heuristic(
-    instance: Instance,
-    *,
-    scheme: str = "ca",
-    time_limit: float | None = None,
-    seed: int = 0,
-    threads: int = 1,
-    objective: str = "travel_time",
-    weights: tuple[float, float] = (1.0, 0.0),
-    iterations: int | None = None,
-    temperature: tuple[float, float] = (0.5, 0.01),
-    max_remove: int | None = None,
-    blink: float = 0.01,
-    alpha_min: float = 0.3,
-    noise: float = 0.5,
-    kick: float = 0.2,
-    max_eval: int = 64,
-    initial=None,
-    bound_time: float = 0.0,
-    **_: object,
-) -> Result:
-    """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (module docstring).
+@dataclass
+class LNSStats(EngineStats):
+    """What one LNS run did: iterations, accepted moves, when the first feasible plan was found
+    (s from the start of the search), every improvement ``(time s, objective)``, the
+    construction and kernel-loading times (s), whether Ctrl-C ended it, and the lower bound's
+    provenance (:func:`~beamroute.solvers.bounds.heuristic_bound`)."""
 
-    Args:
-        time_limit: wall-clock seconds; the best plan found by then is returned.
-        seed: random seed; with ``iterations`` and no ``time_limit`` the run is deterministic.
-        threads: ignored (the search is single-threaded).
-        objective: ``travel_time``, ``makespan`` or ``weighted`` (``weights=(a, b)``).
-        iterations: number of ruin-and-recreate iterations (default :data:`DEFAULT_ITERATIONS`
-            when no ``time_limit`` is given, else unlimited within the time limit).
-        temperature: start and end annealing temperature, as fractions of the mean arc cost.
-        max_remove: most nodes removed per iteration (default ``clip(0.4 n, 8, 30)``, at most n).
-        initial: optional starting routes (one list of visit nodes per robot, e.g. the routes
-            of an earlier plan) used instead of the construction; need not be feasible.
-        max_eval: most insertion positions evaluated with the full cascade per insertion.
-        noise: insertion noise (half of the iterations), as a fraction of the mean arc cost.
-        kick: probability that an iteration is a double-bridge kick on a route of ≥ 8 nodes
-            (then or-opt / 2-opt) instead of a ruin-and-recreate (0 turns kicks off).
-        alpha_min: floor of the adaptive window-violation penalty (per second of violation).
-        blink: probability of skipping an insertion position during recreate (SISR's blinks).
-        bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
-            assignment bound; :func:`beamroute.solvers.bounds.heuristic_bound`).
+    iterations: int = 0
+    accepted: int = 0
+    first_feasible_s: float | None = None
+    history: list[tuple[float, float]] = field(default_factory=list)
+    construction_s: float = 0.0
+    interrupted: bool = False
+    jit_s: float = 0.0
+    bound: BoundStats | None = None
+
+
+def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams) -> Result:
+    """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (``docs/design/lns.md``).
+
+    Reads ``options.time_limit`` (the best plan found by then is returned), ``options.seed``
+    (with ``params.iterations`` and no time limit the run is deterministic), ``options.objective``
+    and ``options.initial`` (starting routes instead of the construction; need not be feasible);
+    ``options.threads`` only reaches the CP-SAT bound of ``params.bound_time``.
 
     Returns:
-        A :class:`Result` with status ``feasible``, the best valid plan and a lower ``bound``
-        (so a ``gap``), or ``time_limit_no_solution`` when no feasible plan was found within
-        the budget. ``stats`` holds ``iterations``, ``first_feasible_s`` and ``history`` (time,
-        objective) of every improvement of the incumbent, and ``bound_kind``, ``bound_s``, …
-        (:func:`~beamroute.solvers.bounds.heuristic_bound`).
+        A :class:`Result` with status ``feasible`` (``optimal`` when the lower bound meets the
+        plan), the best valid plan and a lower ``bound``, or ``time_limit_no_solution`` when no
+        feasible plan was found within the budget; ``stats`` is an :class:`LNSStats`.
     """
-    if scheme not in ("ca", "cua"):
-        raise ValueError(f"heuristic: unknown scheme {scheme!r}; use 'ca' or 'cua'")
-    if objective not in ("travel_time", "makespan", "weighted"):
-        raise ValueError(f"heuristic: unknown objective {objective!r}; use travel_time, makespan or weighted")
-    if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer))
-                                   or iterations < 0):
-        raise ValueError(f"heuristic: iterations must be a whole number >= 0, got {iterations!r}")
-    if not (isinstance(kick, (int, float)) and 0.0 <= kick <= 1.0):
-        raise ValueError(f"heuristic: kick must be a probability in [0, 1], got {kick!r}")
+    time_limit, seed, threads = options.time_limit, options.seed, options.threads
+    objective, weights = options.objective.kind, options.objective.weights
+    iterations, temperature, max_remove = params.iterations, params.temperature, params.max_remove
+    blink, alpha_min, noise, kick, max_eval = params.blink, params.alpha_min, params.noise, params.kick, params.max_eval
+    initial, bound_time = options.initial_routes(instance.n, instance.robots), params.bound_time
     if iterations is None and time_limit is None:
         iterations = DEFAULT_ITERATIONS
-    bound_time = check_bound_time(bound_time)
     t_jit = time.perf_counter()
     _warm_up()  # numba: compiles (or loads from its cache) once per process
     t_begin = time.perf_counter()
@@ -1490,7 +1464,7 @@ def solve_heuristic(
         S.deadline = t_begin + 0.3 * time_limit
         S.stop_at = t_begin + time_limit
     if initial is not None:
-        S.restore(initial_routes(instance, initial, "heuristic"))
+        S.restore(initial)
     else:
         S.construct()
     S.blink = float(blink)
@@ -1569,32 +1543,35 @@ def solve_heuristic(
     except KeyboardInterrupt:
         interrupted = True
     runtime = time.perf_counter() - t_begin
-    stats = {"iterations": it, "accepted": accepted, "first_feasible_s": first_feasible,
-             "history": history, "construction_s": build_time, "interrupted": interrupted, "jit_s": jit_s}
+    stats = LNSStats(iterations=it, accepted=accepted, first_feasible_s=first_feasible, history=history,
+                     construction_s=build_time, interrupted=interrupted, jit_s=jit_s)
     build_time += jit_s  # reported apart from the search, like an exact engine's model build
     stopped = " (interrupted)" if interrupted else ""
-    from .. import __version__ as version
-
     code = "interrupted" if interrupted else "done"
+    if interrupted:
+        term = Termination.INTERRUPTED
+    elif iterations is not None and it >= iterations:
+        term = Termination.ITERATION_LIMIT
+    else:
+        term = Termination.TIME_LIMIT
+    common = dict(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
+                  build_time=build_time, objective_spec=options.objective, stats=stats)
     if best_routes is None:
-        return Result(map_status("heuristic", code, False), scheme, "heuristic-lns", version, None, None, None,
-                      runtime, build_time, None,
-                      f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}", objective, stats)
+        return Result(status=map_status("heuristic", code, False), termination=term, **common,
+                      message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}")
     plan = Plan.from_routes(instance, best_routes)
     problems = validate(instance, plan, scheme)
     if problems:  # pragma: no cover - would be a bug in the search's bookkeeping
-        return Result(map_status("heuristic", "invalid_plan", True), scheme, "heuristic-lns", version, None, None,
-                      None, runtime, build_time, None, "internal error, best plan fails validation: "
-                      + "; ".join(map(str, problems[:3])), objective, stats)
-    obj = plan_objective(instance, plan, objective, weights)
+        return Result(status=map_status("heuristic", "invalid_plan", True), termination=Termination.ERROR, **common,
+                      message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
+                      rejected_plan=plan)
+    obj = options.objective.value(instance, plan)
     # the bound is computed after the search, outside time_limit; its time counts in runtime
-    bound, bstats = heuristic_bound(instance, scheme, objective, weights, obj, seed=seed, threads=threads,
-                                    bound_time=0.0 if interrupted else bound_time)
-    stats.update(bstats)
-    runtime += bstats["bound_s"]
-    gap = relative_gap(obj, bound)
+    lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=seed, threads=threads,
+                                      bound_time=0.0 if interrupted else bound_time)
+    common["runtime"] = runtime + stats.bound.seconds
+    gap = relative_gap(obj, lb)
     if gap is not None and gap <= OPTIMAL_GAP:
-        code = "closed_gap"  # the bound proves the plan optimal
-    return Result(map_status("heuristic", code, True), scheme, "heuristic-lns", version, obj, bound, gap, runtime,
-                  build_time, plan,
-                  f"best of {it} ruin-and-recreate iterations{stopped}", objective, stats)
+        code, term = "closed_gap", Termination.OPTIMAL  # the bound proves the plan optimal
+    return Result(status=map_status("heuristic", code, True), termination=term, **common, objective=obj, bound=lb,
+                  gap=gap, plan=plan, message=f"best of {it} ruin-and-recreate iterations{stopped}")

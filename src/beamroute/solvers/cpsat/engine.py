@@ -109,15 +109,22 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
-from ..instance import Instance
-from ..plan import TIME_TOL, Plan, collisions, validate
-from .result import OPTIMAL_GAP, Result, Status, engine_statuses, relative_gap
+import ortools
+from ortools.sat.python import cp_model
 
-__all__ = ["COST_SCALE", "CPSAT_STATUS", "OPTIMAL_REL_GAP", "TIME_SCALE", "LowerBound", "lower_bound", "solve_cpsat"]
+from ...instance import Instance
+from ...plan import TIME_TOL, Plan, collisions, validate
+from ...timing import reversals
+from ..lns.params import LNSParams
+from ..options import SolveOptions
+from ..registry import ENGINES
+from ..result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from .params import CPSATParams
+
+__all__ = ["COST_SCALE", "CPSAT_STATUS", "OPTIMAL_REL_GAP", "TIME_SCALE", "CPSATStats", "solve_cpsat"]
 
 #: integer cost units per second of travel time.
 COST_SCALE = 1e6
@@ -298,7 +305,6 @@ class _Model:
 
 
 def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, float]):
-    from ortools.sat.python import cp_model
 
     m = cp_model.CpModel()
     n = d.n
@@ -410,7 +416,6 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     that is INFEASIBLE proves it: then ``x(δ⁺(S)) ≥ 2`` is valid for every plan the
     validator accepts.
     """
-    from ortools.sat.python import cp_model
 
     if time_limit <= 0.01:
         return None
@@ -441,7 +446,8 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     return True if solver.StatusName(st) == "INFEASIBLE" else None
 
 
-def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None) -> list:
+def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None,
+                   set_cut_time: float) -> list:
     """Node sets of the routes of ``plan`` that return late and that no single route can serve
     in any order (:func:`_one_route_too_long`): each is a valid horizon cut."""
     l0 = float(ins.depot_window[1])
@@ -450,7 +456,7 @@ def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: f
         S = frozenset(r)
         if ret <= l0 + TIME_TOL or len(S) < 2 or S in known or S in out:
             continue
-        left = SET_CUT_TIME if deadline is None else min(SET_CUT_TIME, deadline - time.perf_counter())
+        left = set_cut_time if deadline is None else min(set_cut_time, deadline - time.perf_counter())
         if _one_route_too_long(ins, d, S, left):
             out.append(S)
     return out
@@ -519,29 +525,13 @@ def _plan_from_solution(ins: Instance, d: _Data, solver, mm: _Model, routes) -> 
     return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
 
 
-def _objective(ins: Instance, plan: Plan, objective: str, weights) -> float:
-    a, b = _weights(objective, weights)
-    val = 0.0
-    if a:
-        val += a * plan.travel_time(ins)
-    if b:
-        val += b * plan.makespan()
-    return val
-
-
 def _valid(ins: Instance, plan: Plan, scheme: str) -> bool:
     return not validate(ins, plan, scheme, tol=CHECK_TOL)
 
 
 def _reversals(ins: Instance, routes) -> list[Plan]:
     """Plans with every combination of reversed routes (earliest times), identity first."""
-    out = []
-    for flips in itertools.product((False, True), repeat=len(routes)):
-        rs = [list(reversed(r)) if f else list(r) for r, f in zip(routes, flips)]
-        if any(f and len(r) == 1 for r, f in zip(routes, flips)):
-            continue  # reversing a single-node route changes nothing
-        out.append(Plan.from_routes(ins, rs))
-    return out
+    return [Plan.from_routes(ins, rs) for rs in reversals(routes)]
 
 
 class _Checker:
@@ -791,29 +781,7 @@ def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weig
 
 
 # ----------------------------------------------------------------- engine
-def solve_cpsat(
-    instance: Instance,
-    *,
-    scheme: str = "ca",
-    time_limit: float | None = None,
-    seed: int = 0,
-    threads: int = 1,
-    objective: str = "travel_time",
-    weights: tuple[float, float] = (1.0, 0.0),
-    lazy: bool | str = "auto",
-    lb_tree_search: bool = True,
-    routing_first: bool = True,
-    reversal: bool = True,
-    repair: bool = True,
-    horizon_cuts: bool = True,
-    linearization_level: int = 2,
-    max_rounds: int = 1000,
-    verbose: bool = False,
-    cpsat_params: dict | None = None,
-    initial=None,
-    warm_start: bool = True,
-    **_: object,
-) -> Result:
+def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
     """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT.
 
     Args:
@@ -855,21 +823,14 @@ def solve_cpsat(
     Returns:
         A :class:`Result`; ``objective`` and ``bound`` in true seconds (see module doc).
     """
-    from ortools.sat.python import cp_model
-
-    try:
-        import ortools
-        version = ortools.__version__
-    except Exception:  # pragma: no cover
-        version = ""
-    if scheme not in ("ca", "cua"):
-        raise ValueError(f"solve_cpsat: unknown scheme {scheme!r}; use 'ca' or 'cua'")
-    if objective not in ("travel_time", "makespan", "weighted"):
-        raise ValueError(f"solve_cpsat: unknown objective {objective!r}")
-    a_w, b_w = _weights(objective, weights)
-    if objective == "weighted" and (a_w < 0 or b_w < 0 or a_w + b_w <= 0 or not all(map(math.isfinite, (a_w, b_w)))):
-        raise ValueError(f"solve_cpsat: weights must be two finite numbers >= 0, not both 0, got {weights!r}")
-
+    version = ortools.__version__
+    time_limit, seed, threads = options.time_limit, options.seed, options.threads
+    objective, weights = options.objective.kind, options.objective.weights
+    lazy, lb_tree_search, routing_first = params.lazy, params.lb_tree_search, params.routing_first
+    reversal, repair, horizon_cuts = params.reversal, params.repair, params.horizon_cuts
+    linearization_level, max_rounds, verbose = params.linearization_level, params.max_rounds, params.verbose
+    cpsat_params, warm_start = params.cpsat_params, params.warm_start
+    initial = options.initial_routes(instance.n, instance.robots)
     if lazy == "auto":
         lazy = True  # decided below, once the pairs that can collide are known
         auto_lazy = True
@@ -880,21 +841,21 @@ def solve_cpsat(
     d = _prepare(instance, scheme)
     build_time = time.perf_counter() - t_start
     if auto_lazy:
-        lazy = len(d.pairs) > EAGER_MAX_PAIRS
+        lazy = len(d.pairs) > params.eager_max_pairs
     stats_lazy = lazy
     dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
     if len(dead):
-        return Result(Status.INFEASIBLE, scheme, SOLVER_NAME, version, None, None, None, 0.0, build_time, None,
-                      f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
-                      objective, {"rounds": 0, "round_status": [], "lazy_pairs": 0})
+        return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver=SOLVER_NAME,
+                      solver_version=version, build_time=build_time, objective_spec=options.objective,
+                      message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
+                      stats=CPSATStats())
     needs_time = objective != "travel_time" or not routing_first
     checker = _Checker(instance, scheme)
 
     best_plan: Plan | None = None
     best_obj = math.inf
     bound = -math.inf
-    stats: dict = {"rounds": 0, "lazy": stats_lazy, "lazy_pairs": 0, "pairs": int(len(d.pairs)), "E_units": d.E,
-                   "arcs": int(d.arc_ok.sum()), "round_status": [], "round_s": [], "round_kind": []}
+    stats = CPSATStats(lazy=stats_lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum()))
     message = ""
     status: Status | None = None
     mm: _Model | None = None
@@ -909,40 +870,37 @@ def solve_cpsat(
         nonlocal best_plan, best_obj
         if not _valid(instance, plan, scheme):
             return False
-        val = _objective(instance, plan, objective, weights)
+        val = options.objective.value(instance, plan)
         if val < best_obj - 1e-12:
             best_plan, best_obj = plan, val
         return True
 
     if initial is not None:
-        from . import initial_routes
-
-        routes0 = initial_routes(instance, initial, "solve_cpsat")
+        routes0 = initial
         if not consider(Plan.from_routes(instance, routes0)):
             last_routes = routes0  # not valid: still a hint
-    warm_tried = not warm_start or d.n < WARM_MIN_N
+    warm_tried = not warm_start or d.n < params.warm_min_n
 
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
         for rnd in range(max_rounds):
             if (with_time or set_cuts) and best_plan is None and not warm_tried:  # no plan, and finding one is hard
                 warm_tried = True
                 left = None if deadline is None else deadline - time.perf_counter()
-                if left is None or left >= WARM_MIN_LEFT:
-                    from .heuristic import solve_heuristic
-
+                if left is None or left >= params.warm_min_left:
                     tw = time.perf_counter()
-                    budget = WARM_MAX_S if left is None else min(WARM_MAX_S, WARM_FRAC * left)
-                    h = solve_heuristic(instance, scheme=scheme, time_limit=budget, iterations=WARM_ITERATIONS,
-                                        seed=seed, objective=objective, weights=weights)
-                    jit = float(h.stats.get("jit_s") or 0.0)  # kernel loading: build time, not search
+                    budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
+                    h = ENGINES["heuristic"].load()(  # lazy: numba kernels load only for a warm start
+                        instance, scheme, SolveOptions(time_limit=budget, seed=seed, objective=options.objective),
+                        LNSParams(iterations=params.warm_iterations))
+                    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: build time, not search
                     build_time += jit
                     if deadline is not None:
                         deadline += jit
-                    stats["warm_start_s"] = round(time.perf_counter() - tw - jit, 3)
-                    stats["warm_start_objective"] = h.objective
+                    stats.warm_start_s = round(time.perf_counter() - tw - jit, 3)
+                    stats.warm_start_objective = h.objective
                     if h.plan is not None:
                         consider(h.plan)
-                    if h.stats.get("interrupted"):  # Ctrl-C during the warm start: stop here too
+                    if getattr(h.stats, "interrupted", False):  # Ctrl-C during the warm start: stop here too
                         raise KeyboardInterrupt
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0.005:
@@ -974,10 +932,10 @@ def solve_cpsat(
                 p.max_time_in_seconds = max(0.001, remaining - 0.01)
             st, interrupted = _run(solver, mm.model)
             name = solver.StatusName(st)
-            stats["rounds"] = rnd + 1
-            stats["round_status"].append(name)
-            stats["round_s"].append(round(solver.WallTime(), 3))
-            stats["round_kind"].append("time" if with_time else "routing")
+            stats.rounds = rnd + 1
+            stats.round_status.append(name)
+            stats.round_s.append(round(solver.WallTime(), 3))
+            stats.round_kind.append("time" if with_time else "routing")
             with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
             if name in ("OPTIMAL", "FEASIBLE"):
                 bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
@@ -993,7 +951,7 @@ def solve_cpsat(
                         fixed = _split_repair(checker, routes, budget)
                         if fixed is not None:
                             fixed = _improve(checker, fixed, budget)
-                    stats["repair_s"] = stats.get("repair_s", 0.0) + time.perf_counter() - tr
+                    stats.repair_s += time.perf_counter() - tr
                     if fixed is not None:
                         consider(Plan.from_routes(instance, fixed))
                 elif not ok and reversal:
@@ -1023,22 +981,22 @@ def solve_cpsat(
                     for alt in variants:
                         bad += collisions(instance, alt, CHECK_TOL)
                 if not with_time:
-                    if horizon_cuts and cut_rounds < MAX_SET_CUT_ROUNDS:
+                    if horizon_cuts and cut_rounds < params.max_set_cut_rounds:
                         tc = time.perf_counter()
                         added = 0
-                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline):
+                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline, params.set_cut_time):
                             set_cuts.append(S)
                             _add_set_cut(mm, S)
                             added += 1
                         cut_rounds += bool(added)
-                        stats["set_cuts"] = len(set_cuts)
-                        stats["set_cut_s"] = stats.get("set_cut_s", 0.0) + time.perf_counter() - tc
+                        stats.set_cuts = len(set_cuts)
+                        stats.set_cut_s += time.perf_counter() - tc
                         if added:
                             continue  # the routing round again, without these sets as routes
                     # windows or the horizon bind: the incumbent is the hard part (no LB search)
                     time_binds = bool(set_cuts) or any(
                         v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
-                    stats["time_binds"] = time_binds
+                    stats.time_binds = time_binds
                     with_time = True
                     continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
                     mm = _build(d, True, objective, weights)
@@ -1046,7 +1004,7 @@ def solve_cpsat(
                         _add_set_cut(mm, S)
                     for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
                         _add_pair(mm, d, int(i), int(j))
-                    stats["lazy_pairs"] = len(mm.pairs_in)
+                    stats.lazy_pairs = len(mm.pairs_in)
                     continue
                 new = sorted({(c.nodes[0], c.nodes[1]) for c in bad} - mm.pairs_in)
                 if not any((c.nodes[0], c.nodes[1]) not in mm.pairs_in for c in collisions(instance, plan, CHECK_TOL)):
@@ -1056,11 +1014,11 @@ def solve_cpsat(
                     used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
                     mm.model.AddBoolOr([b.Not() for b in used])
                     nogoods += 1
-                    stats["nogoods"] = nogoods
+                    stats.nogoods = nogoods
                     continue
                 for i, j in new:
                     _add_pair(mm, d, i, j)
-                stats["lazy_pairs"] = len(mm.pairs_in)
+                stats.lazy_pairs = len(mm.pairs_in)
                 continue
             if name == "INFEASIBLE":
                 status, message = (Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found") if best_plan else (
@@ -1077,84 +1035,57 @@ def solve_cpsat(
     except KeyboardInterrupt:
         status = CPSAT_STATUS["UNKNOWN"][0 if best_plan is not None else 1]
         message = "interrupted (Ctrl-C): the best plan so far"
-        stats["interrupted"] = True
+        stats.interrupted = True
 
     runtime = time.perf_counter() - t_start - build_time
+    common = dict(status=status, termination=_termination(status, message, stats), scheme=scheme,
+                  solver=SOLVER_NAME, solver_version=version, runtime=runtime, build_time=build_time,
+                  message=message, objective_spec=options.objective, stats=stats)
     if best_plan is None:
-        b = bound if math.isfinite(bound) else None
-        return Result(status, scheme, SOLVER_NAME, version, None, b, None, runtime, build_time, None,
-                      message, objective, stats)
+        return Result(**common, bound=bound if math.isfinite(bound) else None)
     b = min(bound, best_obj) if math.isfinite(bound) else None
     gap = relative_gap(best_obj, b)
     if status is Status.OPTIMAL:
         gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
-    return Result(status, scheme, SOLVER_NAME, version, best_obj, b, gap, runtime, build_time, best_plan,
-                  message, objective, stats)
+    return Result(**common, objective=best_obj, bound=b, gap=gap, plan=best_plan)
 
 
-# ------------------------------------------------------------ bound for large instances
-class LowerBound(NamedTuple):
-    """What :func:`lower_bound` returns."""
+def _termination(status: Status | None, message: str, stats: CPSATStats) -> Termination:
+    """Why the cut loop stopped, from its final status and message."""
+    if stats.interrupted:
+        return Termination.INTERRUPTED
+    if status is Status.INFEASIBLE:
+        return Termination.INFEASIBLE
+    if status is Status.OPTIMAL or message.startswith("CP-SAT: OPTIMAL"):
+        return Termination.OPTIMAL
+    if message.startswith("stopped after"):
+        return Termination.ITERATION_LIMIT
+    if status is Status.ERROR:
+        return Termination.ERROR
+    return Termination.TIME_LIMIT
 
-    bound: float  #: proven lower bound, seconds of travel (``inf``: no plan at all)
-    proven: bool  #: the relaxation was solved to optimality (else CP-SAT's best bound)
-    routes: list | None  #: the relaxation's best solution (visit-node routes), may collide
 
+@dataclass
+class CPSATStats(EngineStats):
+    """What the cut loop did: rounds (status, seconds, kind ``routing`` / ``time`` of each),
+    collision pairs in the model (``lazy_pairs`` of ``pairs`` that can collide), the time
+    scaling error ``E_units``, usable arcs, horizon cuts, no-goods, repair and warm-start
+    seconds, the warm start's objective, and whether Ctrl-C ended it."""
 
-def lower_bound(
-    instance: Instance,
-    scheme: str = "ca",
-    *,
-    time_limit: float | None = 60.0,
-    seed: int = 0,
-    threads: int = 1,
-) -> LowerBound:
-    """A proven lower bound (seconds) on the MP-CUA / MP-CA total travel time (paper objective).
-
-    For instances too large to solve exactly (n = 200 and up), to measure a heuristic against.
-    The relaxation keeps the routing (K depot circuits, every node once, the arcs
-    :func:`_prepare` proves usable) and drops the times — except, for MP-CA without waiting,
-    at the first nodes: every robot leaves at ``e_0`` and serves its first node ``j`` at
-    exactly ``e_0 + T_0j`` (SPEC §3–4), so two conflicting nodes whose first-service intervals
-    would overlap (by more than the validator's tolerance) cannot both be first nodes
-    (``x_0i + x_0j ≤ 1``). On dense ``sinr`` floors, where every robot starts near the depot at
-    the same moment, this is most of what separates MP-CA from MP-CUA.
-
-    Returns ``(bound, proven, routes)``: CP-SAT's best objective bound of the relaxation after
-    ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
-    seconds), whether the relaxation was solved to optimality, and its best solution's
-    routes (a plan that may still collide after the first nodes — a warm start for
-    ``solve(..., "heuristic", initial=routes)``; ``None`` if none was found). Like the engine's proofs
-    it holds for the problem whose time constraints are tightened by the integer scaling
-    error (``2E/TIME_SCALE``, tens of µs; module doc) — that only prunes arcs. With waiting
-    allowed, or for MP-CUA, it is the plain routing bound.
-    """
-    from ortools.sat.python import cp_model
-
-    if scheme not in ("ca", "cua"):
-        raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
-    d = _prepare(instance, scheme)
-    if np.any(d.lo[1:] > d.hi[1:]):
-        return LowerBound(math.inf, True, None)  # no plan at all
-    mm = _build(d, False, "travel_time", (1.0, 0.0))
-    if scheme == "ca" and not d.wait and len(d.pairs):
-        T, w = instance.travel, instance.all_service
-        first = float(instance.depot_window[0]) + T[0]
-        i, j = d.pairs[:, 0], d.pairs[:, 1]
-        overlap = np.minimum(first[i] + w[i], first[j] + w[j]) - np.maximum(first[i], first[j])
-        for a, b in d.pairs[overlap > 2 * TIME_TOL]:
-            if (0, int(a)) in mm.x and (0, int(b)) in mm.x:
-                mm.model.AddBoolOr([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
-    solver = cp_model.CpSolver()
-    p = solver.parameters
-    p.num_workers = int(threads)
-    p.random_seed = int(seed)
-    p.linearization_level = 2
-    if time_limit is not None:
-        p.max_time_in_seconds = float(time_limit)
-    name = solver.StatusName(_run(solver, mm.model)[0])
-    if name == "INFEASIBLE":
-        return LowerBound(math.inf, True, None)
-    routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
-    return LowerBound(_bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)),
-                      name == "OPTIMAL", routes)
+    rounds: int = 0
+    lazy: bool = False
+    lazy_pairs: int = 0
+    pairs: int = 0
+    E_units: float = 0.0
+    arcs: int = 0
+    round_status: list[str] = field(default_factory=list)
+    round_s: list[float] = field(default_factory=list)
+    round_kind: list[str] = field(default_factory=list)
+    repair_s: float = 0.0
+    set_cuts: int = 0
+    set_cut_s: float = 0.0
+    time_binds: bool | None = None
+    nogoods: int = 0
+    warm_start_s: float | None = None
+    warm_start_objective: float | None = None
+    interrupted: bool = False

@@ -1,0 +1,75 @@
+"""A proven lower bound on the MP-CUA / MP-CA travel time from CP-SAT's routing relaxation,
+for instances too large to solve exactly (``docs/design/cpsat.md``)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from ...instance import Instance
+from ...plan import TIME_TOL
+from ..result import LowerBound
+from .engine import _bound_true, _build, _prepare, _routes, _run
+
+__all__ = ["lower_bound"]
+
+
+def lower_bound(
+    instance: Instance,
+    scheme: str = "ca",
+    *,
+    time_limit: float | None = 60.0,
+    seed: int = 0,
+    threads: int = 1,
+) -> LowerBound:
+    """A proven lower bound (seconds) on the MP-CUA / MP-CA total travel time (paper objective).
+
+    For instances too large to solve exactly (n = 200 and up), to measure a heuristic against.
+    The relaxation keeps the routing (K depot circuits, every node once, the arcs
+    :func:`_prepare` proves usable) and drops the times — except, for MP-CA without waiting,
+    at the first nodes: every robot leaves at ``e_0`` and serves its first node ``j`` at
+    exactly ``e_0 + T_0j`` (SPEC §3–4), so two conflicting nodes whose first-service intervals
+    would overlap (by more than the validator's tolerance) cannot both be first nodes
+    (``x_0i + x_0j ≤ 1``). On dense ``sinr`` floors, where every robot starts near the depot at
+    the same moment, this is most of what separates MP-CA from MP-CUA.
+
+    Returns ``(bound, proven, routes)``: CP-SAT's best objective bound of the relaxation after
+    ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
+    seconds), whether the relaxation was solved to optimality, and its best solution's
+    routes (a plan that may still collide after the first nodes — a warm start for
+    ``solve(..., "heuristic", initial=routes)``; ``None`` if none was found). Like the engine's proofs
+    it holds for the problem whose time constraints are tightened by the integer scaling
+    error (``2E/TIME_SCALE``, tens of µs; module doc) — that only prunes arcs. With waiting
+    allowed, or for MP-CUA, it is the plain routing bound.
+    """
+    if scheme not in ("ca", "cua"):
+        raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
+    t0 = time.perf_counter()
+    d = _prepare(instance, scheme)
+    if np.any(d.lo[1:] > d.hi[1:]):
+        return LowerBound(math.inf, True, "cpsat")  # no plan at all
+    mm = _build(d, False, "travel_time", (1.0, 0.0))
+    if scheme == "ca" and not d.wait and len(d.pairs):
+        T, w = instance.travel, instance.all_service
+        first = float(instance.depot_window[0]) + T[0]
+        i, j = d.pairs[:, 0], d.pairs[:, 1]
+        overlap = np.minimum(first[i] + w[i], first[j] + w[j]) - np.maximum(first[i], first[j])
+        for a, b in d.pairs[overlap > 2 * TIME_TOL]:
+            if (0, int(a)) in mm.x and (0, int(b)) in mm.x:
+                mm.model.AddBoolOr([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
+    solver = cp_model.CpSolver()
+    p = solver.parameters
+    p.num_workers = int(threads)
+    p.random_seed = int(seed)
+    p.linearization_level = 2
+    if time_limit is not None:
+        p.max_time_in_seconds = float(time_limit)
+    name = solver.StatusName(_run(solver, mm.model)[0])
+    if name == "INFEASIBLE":
+        return LowerBound(math.inf, True, "cpsat", seconds=time.perf_counter() - t0)
+    routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
+    return LowerBound(_bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)),
+                      name == "OPTIMAL", "cpsat", time.perf_counter() - t0, routes)

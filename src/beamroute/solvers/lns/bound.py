@@ -1,0 +1,77 @@
+"""The lower bound a heuristic result reports (its gap then measures the plan against a proof)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+from ...instance import Instance
+from ...objective import Objective
+from ..bounds import combine, quick
+from ..cpsat.relaxation import lower_bound
+
+__all__ = ["BoundStats", "heuristic_bound"]
+
+
+@dataclass
+class BoundStats:
+    """Where a heuristic's bound came from.
+
+    Attributes:
+        kind: ``assignment``, ``cpsat`` or ``None`` (no valid bound).
+        seconds: time spent on the bounds.
+        assignment: the assignment-relaxation bound (:func:`~beamroute.solvers.bounds.quick_lower_bound`).
+        cpsat, cpsat_proven: CP-SAT's routing-relaxation bound and whether it was proven optimal.
+        cpsat_interrupted: Ctrl-C stopped the CP-SAT bound.
+        rejected: bounds above the plan's objective (beyond rounding), not reported.
+    """
+
+    kind: str | None = None
+    seconds: float = 0.0
+    assignment: float | None = None
+    cpsat: float | None = None
+    cpsat_proven: bool | None = None
+    cpsat_interrupted: bool = False
+    rejected: dict[str, float] = field(default_factory=dict)
+
+
+def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objective_value: float, *,
+                    bound_time: float = 0.0, seed: int = 0, threads: int = 1) -> tuple[float | None, BoundStats]:
+    """The lower bound a heuristic result reports, and where it came from.
+
+    The quick bound (:func:`~beamroute.solvers.bounds.quick_lower_bound`) and, when
+    ``bound_time > 0``, CP-SAT's routing relaxation
+    (:func:`~beamroute.solvers.cpsat.relaxation.lower_bound`, ``time_limit=bound_time``) for the
+    travel part, which also lifts the makespan part; the largest valid one wins. A bound above
+    ``objective_value`` (beyond rounding) would contradict the plan just found: it is not
+    reported (``rejected``) rather than turned into a gap of 0. (CP-SAT's bound is proven for
+    the problem tightened by its integer scaling, tens of µs — ``docs/design/cpsat.md``.)
+    """
+    t0 = time.perf_counter()
+    stats = BoundStats()
+    a, b = objective.coefficients
+    cands: dict[str, float] = {}
+    q, tb = quick(instance, a, b)
+    stats.assignment = q
+    if q is not None:
+        cands["assignment"] = q
+    if bound_time > 0:
+        try:
+            lb = lower_bound(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
+        except KeyboardInterrupt:  # Ctrl-C while the model is built: keep the plan and the quick bound
+            stats.cpsat_interrupted = True
+        else:
+            stats.cpsat, stats.cpsat_proven = float(lb.bound), bool(lb.proven)
+            if math.isfinite(lb.bound):
+                best_tb = lb.bound if tb is None or math.isinf(tb) else max(lb.bound, tb)
+                cands["cpsat"] = combine(instance, best_tb, a, b)
+    tol = 1e-9 * max(1.0, abs(objective_value))
+    stats.rejected = {k: v for k, v in cands.items() if not v <= objective_value + tol}
+    valid = {k: v for k, v in cands.items() if k not in stats.rejected}
+    bound = None
+    if valid:
+        kind = max(valid, key=lambda k: (valid[k], k == "assignment"))  # a tie: the cheaper proof
+        bound, stats.kind = valid[kind], kind
+    stats.seconds = time.perf_counter() - t0
+    return bound, stats
