@@ -39,7 +39,7 @@ def test_heuristic_and_brute_never_claim_what_they_cannot():
 @pytest.mark.parametrize("engine", ["milp", "cpsat", "heuristic", "brute"])
 def test_statuses_engines_return(engine):
     feasible = generate("A", 6, 2, seed=3)
-    r = solve(feasible, "ca", engine, seed=0, **({"iterations": 200} if engine == "heuristic" else {}))
+    r = solve(feasible, "ca", engine, seed=0, params={"iterations": 200} if engine == "heuristic" else None)
     assert r.status is (Status.FEASIBLE if engine == "heuristic" else Status.OPTIMAL)
     w = feasible.windows.copy()
     w[0] = [0.0, 0.1]  # unreachable: the precheck names it for every engine

@@ -8,13 +8,14 @@ reported as a solution (status ``error``, the violations in ``message``).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Mapping
 
 from ..feasibility import precheck
 from ..instance import Instance
 from ..plan import validate
 from .options import EngineParams, SolveError, SolveOptions
-from .registry import check_request, engine, params_for, resolve_engine
+from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, Result, Status, Termination, map_status, relative_gap
 
 __all__ = ["solve", "with_max_route_duration", "check_result"]
@@ -50,8 +51,9 @@ def solve(
         SolveError: an unknown engine, scheme, option or knob, or a request the engine's
             capabilities do not cover (e.g. ``brute`` on more than 7 nodes).
     """
-    opts = SolveOptions.build(options, **fields)
     name = resolve_engine(solver)
+    _no_knobs_as_options(name, fields)
+    opts = SolveOptions.build(options, **fields)
     check_request(name, instance, scheme, opts)
     knobs = params_for(name, params)
     if opts.max_route_duration is not None:
@@ -64,6 +66,20 @@ def solve(
                           objective_spec=opts.objective)
     result = engine(name).load()(instance, scheme, opts, knobs)
     return check_result(instance, result)
+
+
+def _no_knobs_as_options(name: str, fields: Mapping[str, Any]) -> None:
+    """An engine knob passed as a solve option (``iterations=…``) is a :class:`SolveError`
+    that says where it belongs (``params=``)."""
+    common = {f.name for f in dataclasses.fields(SolveOptions)} | {"weights"}
+    for key in fields:
+        if key in common:
+            continue
+        owners = [e.name for e in ENGINES.values() if key in {f.name for f in dataclasses.fields(e.params)}]
+        if owners:
+            where = "" if name in owners else f" (solver {name!r} has no such knob)"
+            raise SolveError(f"solve: {key!r} is a knob of the {' / '.join(owners)} engine, not a solve option: "
+                             f"pass params={{{key!r}: …}}{where}")
 
 
 def with_max_route_duration(instance: Instance, max_route_duration: float) -> Instance:

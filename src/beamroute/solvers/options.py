@@ -35,7 +35,8 @@ class SolveError(ValueError):
 def _unknown(kind: str, key: str, known: list[str]) -> SolveError:
     close = difflib.get_close_matches(key, known, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    return SolveError(f"unknown {kind} {key!r}{hint} (known: {', '.join(sorted(known))})")
+    listed = f"known: {', '.join(sorted(known))}" if known else "there are none"
+    return SolveError(f"unknown {kind} {key!r}{hint} ({listed})")
 
 
 @dataclass(frozen=True, kw_only=True)
