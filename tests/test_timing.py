@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import line_instance
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamroute import Plan, generate
 from beamroute.timing import overlap, pair_overlaps, reversals, route_times
+from conftest import line_instance
 
 
 def test_route_times_by_hand():

@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from conftest import line_instance
 
 from beamroute import Status, generate, solve
 from beamroute.objective import Objective
@@ -16,6 +15,7 @@ from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.options import load_params_toml
 from beamroute.solvers.registry import params_for
 from beamroute.solvers.result import Result
+from conftest import line_instance
 
 
 @pytest.fixture(scope="module")

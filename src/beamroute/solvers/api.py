@@ -9,7 +9,8 @@ reported as a solution (status ``error``, the violations in ``message``).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from ..feasibility import precheck
 from ..instance import Instance

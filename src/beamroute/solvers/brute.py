@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import itertools
 import time
-
 from dataclasses import dataclass
 
 from ..instance import Instance
 from ..plan import Plan, validate
 from .options import SolveOptions
 from .params import BruteParams
-from .result import EngineStats, Result, Termination, map_status
+from .result import EngineStats, Result, Status, Termination, map_status
 
 __all__ = ["solve_brute", "BruteStats"]
 
@@ -53,7 +52,8 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     nodes = tuple(range(1, instance.n + 1))
     seen: set[frozenset] = set()
     stats = BruteStats()
-    common = dict(scheme=scheme, solver="brute", objective_spec=objective, stats=stats)
+    base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="brute",
+                  objective_spec=objective, stats=stats)
     for perm in itertools.permutations(nodes):
         for parts in _split(perm, instance.robots):
             key = frozenset(parts)
@@ -66,13 +66,14 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
                 best, best_cost = plan, cost
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             stats.plans = len(seen)
-            return Result(status=map_status("brute", "time_limit", best is not None), termination=Termination.TIME_LIMIT,
-                          objective=best_cost if best else None, runtime=time.perf_counter() - t0, plan=best,
-                          message="enumeration stopped at the time limit", **common)
+            return base.with_(status=map_status("brute", "time_limit", best is not None),
+                              termination=Termination.TIME_LIMIT, objective=best_cost if best else None,
+                              runtime=time.perf_counter() - t0, plan=best, message="enumeration stopped at the time limit")
     stats.plans = len(seen)
     runtime = time.perf_counter() - t0
     if best is None:
-        return Result(status=map_status("brute", "enumerated", False), termination=Termination.INFEASIBLE,
-                      runtime=runtime, message="no assignment of nodes to routes is feasible", **common)
-    return Result(status=map_status("brute", "enumerated", True), termination=Termination.OPTIMAL, objective=best_cost,
-                  bound=best_cost, gap=0.0, runtime=runtime, plan=best, message="enumerated every plan", **common)
+        return base.with_(status=map_status("brute", "enumerated", False), termination=Termination.INFEASIBLE,
+                          runtime=runtime, message="no assignment of nodes to routes is feasible")
+    return base.with_(status=map_status("brute", "enumerated", True), termination=Termination.OPTIMAL,
+                      objective=best_cost, bound=best_cost, gap=0.0, runtime=runtime, plan=best,
+                      message="enumerated every plan")

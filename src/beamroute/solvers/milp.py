@@ -32,12 +32,12 @@ import sys
 import time
 from dataclasses import dataclass
 
+import highspy
 import numpy as np
 import scipy.sparse as sp
 
-import highspy
-
 from ..instance import Instance
+from ..objective import Objective
 from ..plan import Plan
 from .options import SolveOptions
 from .params import MILPParams
@@ -101,65 +101,110 @@ class _Rows:
         return A, cat(self.lo), cat(self.hi)
 
 
-def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_time",
-               weights: tuple[float, float] = (1.0, 0.0)) -> MilpModel:
-    """Build the paper's MILP as sparse matrices (see the module docstring)."""
+@dataclass(frozen=True)
+class _Layout:
+    """The instance's data and the MILP's column layout: x_ijk (arc a of A without (0, n+1),
+    robot k at column ``k·|A| + a``), then t_i (i = 1..n), then z_ij (MP-CA: one per ordered
+    conflict pair), then the makespan C (makespan / weighted objectives only)."""
+
+    n: int
+    K: int
+    T: np.ndarray
+    w: np.ndarray
+    e: np.ndarray
+    l: np.ndarray
+    e0: float
+    l0: float
+    arcs: np.ndarray
+    inner: np.ndarray
+    n_x: int
+    t0: int
+    z_pairs: np.ndarray
+    z0: int
+    c_col: int | None
+    ncols: int
+
+    @property
+    def end(self) -> int:
+        return self.n + 1
+
+    @property
+    def V(self) -> np.ndarray:
+        return np.arange(1, self.n + 1)
+
+    @property
+    def ks(self) -> np.ndarray:
+        return np.arange(self.K)
+
+    @property
+    def a_from0(self) -> np.ndarray:  # arcs (0, j), j = a + 1
+        return np.arange(self.n)
+
+    @property
+    def a_inner(self) -> np.ndarray:
+        return np.arange(self.n, self.n + len(self.inner))
+
+    @property
+    def a_toend(self) -> np.ndarray:  # arcs (i, n+1)
+        return np.arange(self.n + len(self.inner), len(self.arcs))
+
+    def xcol(self, a: np.ndarray, k: np.ndarray) -> np.ndarray:
+        return k * len(self.arcs) + a
+
+    def tcol(self, i: np.ndarray) -> np.ndarray:
+        return self.t0 + np.asarray(i) - 1
+
+
+def _layout(instance: Instance, scheme: str, objective: Objective) -> _Layout:
     n, K = instance.n, instance.robots
     end = n + 1
-    T, w = instance.travel, instance.all_service
     win = instance.all_windows
-    e, l = win[:, 0], win[:, 1]
-    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
     V = np.arange(1, n + 1)
-
-    # ---- data: arcs of A without (0, n+1)
     ii, jj = np.meshgrid(V, V, indexing="ij")
     off = ii != jj
     inner = np.stack([ii[off], jj[off]], axis=1)
     arcs = np.vstack([np.stack([np.zeros(n, int), V], 1), inner, np.stack([V, np.full(n, end)], 1)])
-    nA = len(arcs)
-    n_x = nA * K
-    xcol = lambda a, k: k * nA + a  # noqa: E731
-    t0 = n_x
-    tcol = lambda i: t0 + np.asarray(i) - 1  # noqa: E731
+    n_x = len(arcs) * K
     z_pairs = np.zeros((0, 2), dtype=int)
     if scheme == "ca" and len(instance.conflicts):
         p = instance.conflicts
         z_pairs = np.vstack([p, p[:, ::-1]])
-    z0 = t0 + n
+    z0 = n_x + n
     ncols = z0 + len(z_pairs)
     c_col = None
-    if objective in ("makespan", "weighted"):
+    if objective.kind in ("makespan", "weighted"):
         c_col = ncols
         ncols += 1
+    return _Layout(n, K, instance.travel, instance.all_service, win[:, 0], win[:, 1], float(instance.depot_window[0]),
+                   float(instance.depot_window[1]), arcs, inner, n_x, n_x, z_pairs, z0, c_col, ncols)
 
-    # ---- variables
-    c = np.zeros(ncols)
-    tw_cost = T[arcs[:, 0], arcs[:, 1]]
-    travel_w, makespan_w = (1.0, 0.0) if objective == "travel_time" else ((0.0, 1.0) if objective == "makespan" else weights)
-    c[:n_x] = travel_w * np.tile(tw_cost, K)
-    if c_col is not None:
-        c[c_col] = makespan_w
-    lb = np.zeros(ncols)
-    ub = np.ones(ncols)
-    lb[t0:t0 + n], ub[t0:t0 + n] = np.maximum(e[1:end], 0.0), l[1:end]  # tw4 and t ≥ 0
-    if c_col is not None:
-        lb[c_col], ub[c_col] = e0, l0
-    integer = np.zeros(ncols, dtype=bool)
-    integer[:n_x] = True
-    integer[z0:z0 + len(z_pairs)] = True
 
-    R = _Rows()
-    a_from0 = np.arange(n)  # arcs (0, j), j = a + 1
-    a_inner = np.arange(n, n + len(inner))
-    a_toend = np.arange(n + len(inner), nA)  # arcs (i, n+1), i = a - offset + 1
-    ks = np.arange(K)
+def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Costs (eq. 1: Σ T_ij x_ijk, plus the makespan's weight), bounds (tw4, t ≥ 0) and integrality."""
+    c = np.zeros(L.ncols)
+    travel_w, makespan_w = objective.coefficients
+    c[:L.n_x] = travel_w * np.tile(L.T[L.arcs[:, 0], L.arcs[:, 1]], L.K)
+    if L.c_col is not None:
+        c[L.c_col] = makespan_w
+    lb = np.zeros(L.ncols)
+    ub = np.ones(L.ncols)
+    lb[L.t0:L.t0 + L.n], ub[L.t0:L.t0 + L.n] = np.maximum(L.e[1:L.end], 0.0), L.l[1:L.end]  # tw4 and t ≥ 0
+    if L.c_col is not None:
+        lb[L.c_col], ub[L.c_col] = L.e0, L.l0
+    integer = np.zeros(L.ncols, dtype=bool)
+    integer[:L.n_x] = True
+    integer[L.z0:L.z0 + len(L.z_pairs)] = True
+    return c, lb, ub, integer
 
+
+def _routing_rows(R: _Rows, L: _Layout) -> None:
+    """p1–p4: every robot leaves and returns once, every node is entered once, flow is kept."""
+    n, K, ks, arcs, xcol = L.n, L.K, L.ks, L.arcs, L.xcol
     # p1: Σ_j x_0jk = 1 ∀k
-    kk, aa = np.meshgrid(ks, a_from0, indexing="ij")
+    kk, aa = np.meshgrid(ks, L.a_from0, indexing="ij")
     R.add("p1", kk.ravel(), xcol(aa, kk).ravel(), np.ones(kk.size), np.ones(K), np.ones(K))
     # p2: Σ_j x_j,n+1,k = 1 ∀k
-    kk, aa = np.meshgrid(ks, a_toend, indexing="ij")
+    kk, aa = np.meshgrid(ks, L.a_toend, indexing="ij")
     R.add("p2", kk.ravel(), xcol(aa, kk).ravel(), np.ones(kk.size), np.ones(K), np.ones(K))
     # p3: Σ_k Σ_i x_ijk = 1 ∀ j ∈ V_p
     into = np.flatnonzero(arcs[:, 1] <= n)
@@ -174,22 +219,26 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_
     vals = np.concatenate([np.ones(kk1.size), -np.ones(kk2.size)])
     R.add("p4", rows, cols, vals, np.zeros(n * K), np.zeros(n * K))
 
+
+def _time_rows(R: _Rows, L: _Layout) -> None:
+    """tw1–tw3: start times follow the arcs used (big-M), and every robot is back by l_0."""
+    T, w, e, l, e0, l0, end, xcol, tcol = L.T, L.w, L.e, L.l, L.e0, L.l0, L.end, L.xcol, L.tcol
+    i, ks, n = L.V, L.ks, L.n
     # tw1: e0 + T_0i ≤ t_i + M(1 − x_0ik)  ⇔  t_i − M x_0ik ≥ e0 + T_0i − M
-    i = V
     M1 = np.maximum(0.0, e0 + T[0, i] - e[i])
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
     m = kk.size
     rr = np.arange(m)
-    R.add("tw1", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(a_from0[ia], kk).ravel()]),
+    R.add("tw1", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
           np.concatenate([np.ones(m), -M1[ia].ravel()]), (e0 + T[0, i[ia]] - M1[ia]).ravel(), np.full(m, _INF))
     # tw2: t_i + w_i + T_ij ≤ t_j + M(1 − x_ijk)  ⇔  t_i − t_j + M x_ijk ≤ M − w_i − T_ij
-    pi, pj = inner[:, 0], inner[:, 1]
+    pi, pj = L.inner[:, 0], L.inner[:, 1]
     M2 = np.maximum(0.0, l[pi] + w[pi] + T[pi, pj] - e[pj])
-    kk, qa = np.meshgrid(ks, np.arange(len(inner)), indexing="ij")
+    kk, qa = np.meshgrid(ks, np.arange(len(L.inner)), indexing="ij")
     m = kk.size
     rr = np.arange(m)
     R.add("tw2", np.concatenate([rr, rr, rr]),
-          np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(a_inner[qa], kk).ravel()]),
+          np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(L.a_inner[qa], kk).ravel()]),
           np.concatenate([np.ones(m), -np.ones(m), M2[qa].ravel()]),
           np.full(m, -_INF), (M2[qa] - w[pi[qa]] - T[pi[qa], pj[qa]]).ravel())
     # tw3: t_i + w_i + T_i,n+1 ≤ x_i,n+1,k (l0 − M) + M  ⇔  t_i + (M − l0) x ≤ M − w_i − T_i,n+1
@@ -197,49 +246,79 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
     m = kk.size
     rr = np.arange(m)
-    R.add("tw3", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(a_toend[ia], kk).ravel()]),
+    R.add("tw3", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_toend[ia], kk).ravel()]),
           np.concatenate([np.ones(m), (M3[ia] - l0).ravel()]), np.full(m, -_INF),
           (M3[ia] - w[i[ia]] - T[i[ia], end]).ravel())
+
+
+def _no_wait_rows(R: _Rows, L: _Layout) -> None:
+    """tw_arriv1–2 (no waiting, the paper): service starts on arrival."""
+    T, w, e, l, e0, xcol, tcol = L.T, L.w, L.e, L.l, L.e0, L.xcol, L.tcol
+    i, ks, n = L.V, L.ks, L.n
+    pi, pj = L.inner[:, 0], L.inner[:, 1]
+    # tw_arriv1: t_i ≤ e0 + T_0i + M(1 − x_0ik)  ⇔  t_i + M x_0ik ≤ e0 + T_0i + M
+    Ma1 = np.maximum(0.0, l[i] - e0 - T[0, i])
+    kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    m = kk.size
+    rr = np.arange(m)
+    R.add("tw_arriv1", np.concatenate([rr, rr]),
+          np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
+          np.concatenate([np.ones(m), Ma1[ia].ravel()]), np.full(m, -_INF),
+          (e0 + T[0, i[ia]] + Ma1[ia]).ravel())
+    # tw_arriv2: t_j ≤ t_i + w_i + T_ij + M(1 − Σ_k x_ijk)
+    Ma2 = np.maximum(0.0, l[pj] - e[pi] - w[pi] - T[pi, pj])
+    q = np.arange(len(L.inner))
+    kk, qa = np.meshgrid(ks, q, indexing="ij")
+    R.add("tw_arriv2", np.concatenate([q, q, qa.ravel()]),
+          np.concatenate([tcol(pj), tcol(pi), xcol(L.a_inner[qa], kk).ravel()]),
+          np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
+          np.full(len(q), -_INF), Ma2 + w[pi] + T[pi, pj])
+
+
+def _collision_rows(R: _Rows, L: _Layout) -> None:
+    """col1–col3 (MP-CA): each conflict pair is served in one order, the first done first."""
+    P = len(L.z_pairs) // 2
+    zc = L.z0 + np.arange(2 * P)
+    # col1: Σ z = ½ Σ h
+    R.add("col1", np.zeros(2 * P, int), zc, np.ones(2 * P), np.array([float(P)]), np.array([float(P)]))
+    # col2: z_ij + z_ji = 1
+    R.add("col2", np.concatenate([np.arange(P), np.arange(P)]), zc, np.ones(2 * P), np.ones(P), np.ones(P))
+    # col3: t_i + w_i ≤ t_j + M(1 − z_ij)  ⇔  t_i − t_j + M z_ij ≤ M − w_i
+    zi, zj = L.z_pairs[:, 0], L.z_pairs[:, 1]
+    Mc = np.maximum(0.0, L.l[zi] + L.w[zi] - L.e[zj])
+    rr = np.arange(2 * P)
+    R.add("col3", np.concatenate([rr, rr, rr]), np.concatenate([L.tcol(zi), L.tcol(zj), zc]),
+          np.concatenate([np.ones(2 * P), -np.ones(2 * P), Mc]), np.full(2 * P, -_INF), Mc - L.w[zi])
+
+
+def _makespan_rows(R: _Rows, L: _Layout) -> None:
+    """C ≥ t_i + w_i + T_i,n+1 − M(1 − Σ_k x_i,n+1,k): C is the latest return."""
+    assert L.c_col is not None
+    i, n, T, w = L.V, L.n, L.T, L.w
+    Mm = np.maximum(0.0, L.l[i] + w[i] + T[i, L.end] - L.e0)
+    kk, ia = np.meshgrid(L.ks, np.arange(n), indexing="ij")
+    R.add("makespan", np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
+          np.concatenate([L.tcol(i), np.full(n, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
+          np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]), np.full(n, -_INF), Mm - w[i] - T[i, L.end])
+
+
+def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | str = "travel_time") -> MilpModel:
+    """Build the paper's MILP as sparse matrices (see the module docstring)."""
+    obj = objective if isinstance(objective, Objective) else Objective(objective)
+    L = _layout(instance, scheme, obj)
+    c, lb, ub, integer = _columns(L, obj)
+    R = _Rows()
+    _routing_rows(R, L)
+    _time_rows(R, L)
     if not instance.allow_wait:
-        # tw_arriv1: t_i ≤ e0 + T_0i + M(1 − x_0ik)  ⇔  t_i + M x_0ik ≤ e0 + T_0i + M
-        Ma1 = np.maximum(0.0, l[i] - e0 - T[0, i])
-        kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
-        m = kk.size
-        rr = np.arange(m)
-        R.add("tw_arriv1", np.concatenate([rr, rr]),
-              np.concatenate([tcol(i[ia]).ravel(), xcol(a_from0[ia], kk).ravel()]),
-              np.concatenate([np.ones(m), Ma1[ia].ravel()]), np.full(m, -_INF),
-              (e0 + T[0, i[ia]] + Ma1[ia]).ravel())
-        # tw_arriv2: t_j ≤ t_i + w_i + T_ij + M(1 − Σ_k x_ijk)
-        Ma2 = np.maximum(0.0, l[pj] - e[pi] - w[pi] - T[pi, pj])
-        q = np.arange(len(inner))
-        kk, qa = np.meshgrid(ks, q, indexing="ij")
-        R.add("tw_arriv2", np.concatenate([q, q, qa.ravel()]),
-              np.concatenate([tcol(pj), tcol(pi), xcol(a_inner[qa], kk).ravel()]),
-              np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
-              np.full(len(q), -_INF), Ma2 + w[pi] + T[pi, pj])
-    if len(z_pairs):
-        P = len(instance.conflicts)
-        zc = z0 + np.arange(2 * P)
-        # col1: Σ z = ½ Σ h
-        R.add("col1", np.zeros(2 * P, int), zc, np.ones(2 * P), [float(P)], [float(P)])
-        # col2: z_ij + z_ji = 1
-        R.add("col2", np.concatenate([np.arange(P), np.arange(P)]), zc, np.ones(2 * P), np.ones(P), np.ones(P))
-        # col3: t_i + w_i ≤ t_j + M(1 − z_ij)  ⇔  t_i − t_j + M z_ij ≤ M − w_i
-        zi, zj = z_pairs[:, 0], z_pairs[:, 1]
-        Mc = np.maximum(0.0, l[zi] + w[zi] - e[zj])
-        rr = np.arange(2 * P)
-        R.add("col3", np.concatenate([rr, rr, rr]), np.concatenate([tcol(zi), tcol(zj), zc]),
-              np.concatenate([np.ones(2 * P), -np.ones(2 * P), Mc]), np.full(2 * P, -_INF), Mc - w[zi])
-    if c_col is not None:
-        # C ≥ t_i + w_i + T_i,n+1 − M(1 − Σ_k x_i,n+1,k)
-        Mm = np.maximum(0.0, l[i] + w[i] + T[i, end] - e0)
-        kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
-        R.add("makespan", np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
-              np.concatenate([tcol(i), np.full(n, c_col), xcol(a_toend[ia], kk).ravel()]),
-              np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]), np.full(n, -_INF), Mm - w[i] - T[i, end])
-    A, row_lo, row_hi = R.matrix(ncols)
-    return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, arcs, n_x, t0, z_pairs, z0, c_col, R.families)
+        _no_wait_rows(R, L)
+    if len(L.z_pairs):
+        _collision_rows(R, L)
+    if L.c_col is not None:
+        _makespan_rows(R, L)
+    A, row_lo, row_hi = R.matrix(L.ncols)
+    return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, L.arcs, L.n_x, L.t0, L.z_pairs, L.z0, L.c_col,
+                     R.families)
 
 
 #: HiGHS model status name → (our status when a solution exists, without one); see
@@ -247,7 +326,7 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: str = "travel_
 HIGHS_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("highs")
 
 
-def new_highs(highspy):
+def new_highs() -> highspy.Highs:
     """A ``highspy.Highs`` with logging off.
 
     HiGHS 1.16 prints its banner from the C++ constructor, before any option can be set, so
@@ -294,10 +373,9 @@ _TERMINATION = {"kOptimal": Termination.OPTIMAL, "kInfeasible": Termination.INFE
 def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: MILPParams) -> Result:
     """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS."""
     time_limit, seed, threads = options.time_limit, options.seed, options.threads
-    objective, weights = options.objective.kind, options.objective.weights
     t_build = time.perf_counter()
-    model = build_milp(instance, scheme, objective, weights)
-    h = new_highs(highspy)
+    model = build_milp(instance, scheme, options.objective)
+    h = new_highs()
     h.setOptionValue("output_flag", params.verbose)
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("mip_feasibility_tolerance", params.mip_feasibility_tolerance)
@@ -337,12 +415,11 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     stats = MILPStats(rows=int(model.A.shape[0]), cols=ncols, nodes=int(info.mip_node_count), highs_status=name,
                       interrupted=interrupted)
     term = Termination.INTERRUPTED if interrupted else _TERMINATION.get(name, Termination.ERROR)
-    common = dict(termination=term, scheme=scheme, solver=solver_name, solver_version=version, runtime=runtime,
-                  build_time=build_time, message=f"HiGHS: {h.modelStatusToString(ms)}",
+    base = Result(status=status, termination=term, scheme=scheme, solver=solver_name, solver_version=version,
+                  runtime=runtime, build_time=build_time, message=f"HiGHS: {h.modelStatusToString(ms)}",
                   objective_spec=options.objective, stats=stats)
     if not has_sol:
-        bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
-        return Result(status=status, bound=bound, **common)
+        return base.with_(bound=float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None)
     x = np.asarray(h.getSolution().col_value)
     plan = _extract_plan(instance, model, x)
     obj = float(info.objective_function_value)
@@ -350,7 +427,7 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     gap = relative_gap(obj, bound)
     if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
         status = Status.FEASIBLE  # HiGHS "optimal within its gap tolerances" is not a proof here
-    return Result(status=status, objective=obj, bound=bound, gap=gap, plan=plan, **common)
+    return base.with_(status=status, objective=obj, bound=bound, gap=gap, plan=plan)
 
 
 def _run_interruptible(h) -> bool:
@@ -372,11 +449,12 @@ def _run_interruptible(h) -> bool:
 def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
     n, K = instance.n, instance.robots
     nA = len(model.arcs)
-    routes = []
+    routes: list[list[int]] = []
     for k in range(K):
         used = model.arcs[x[k * nA:(k + 1) * nA] > 0.5]
         succ = {int(a): int(b) for a, b in used}
-        route, v = [], succ.get(0)
+        route: list[int] = []
+        v = succ.get(0)
         while v is not None and v != n + 1 and len(route) <= n:
             route.append(v)
             v = succ.get(v)

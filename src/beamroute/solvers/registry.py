@@ -10,8 +10,9 @@ stay fast. Every entry has the signature ``(instance, scheme, options, params) -
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
 from ..objective import OBJECTIVES

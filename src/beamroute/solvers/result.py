@@ -207,7 +207,7 @@ class Result:
         """The objective, or infinity when there is no plan."""
         return self.objective if self.is_feasible and self.objective is not None else math.inf
 
-    def with_(self, **changes: Any) -> "Result":
+    def with_(self, **changes: Any) -> Result:
         return replace(self, **changes)
 
     def __repr__(self) -> str:
