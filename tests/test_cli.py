@@ -4,15 +4,15 @@ import json
 
 import pytest
 
-from beamroute import Instance, generate
+from beamroute import generate
 from beamroute.cli import main
-from beamroute.solution import read_solution
+from beamroute.io import instance_to_dict, read_instance, read_solution, write_instance
 
 
 def test_generate_solve_validate(tmp_path, capsys):
     inst_f, sol_f = tmp_path / "inst.json", tmp_path / "sol.json"
     assert main(["generate", "--scenario", "A", "--nodes", "8", "--robots", "3", "--seed", "7", "-o", str(inst_f)]) == 0
-    inst = Instance.from_json(inst_f)
+    inst = read_instance(inst_f)
     assert inst.n == 8 and inst.robots == 3
     assert main(["solve", str(inst_f), "--scheme", "ca", "--solver", "milp", "--json", str(sol_f)]) == 0
     out = capsys.readouterr().out
@@ -55,7 +55,7 @@ def test_evaluate_json(tmp_path, capsys):
 
 def test_overrides(tmp_path, capsys):
     f = tmp_path / "i.json"
-    generate("A", 6, 3, seed=2).to_json(f)
+    write_instance(f, generate("A", 6, 3, seed=2))
     assert main(["solve", str(f), "--robots", "2", "--conflicts", "none", "--allow-wait", "--solver", "milp",
                  "--objective", "makespan"]) == 0
     out = capsys.readouterr().out
@@ -71,20 +71,21 @@ def test_generate_general_networks(tmp_path, capsys):
     assert main(["generate", "--scenario", "B", "-n", "30", "-k", "3", "--layout", "hex_grid", "--rings", "2",
                  "--beams", "8", "--cell-side", "40", "--depot", "10,-5", "--service", "3", "--speed", "2",
                  "--conflicts", "sinr", "--threshold-db", "6", "--horizon", "900", "--seed", "4", "-o", str(f1)]) == 0
-    inst = Instance.from_json(f1)
+    inst = read_instance(f1)
     net = inst.network
     assert net.n_bs == 19 and net.beams == 8 and net.cell_side == 40.0
     assert inst.depot_xy.tolist() == [10.0, -5.0] and inst.speed == 2.0 and set(inst.service) == {3.0}
     assert inst.conflict_spec == {"model": "sinr", "threshold_db": 6.0}
     api = generate("B", 30, 3, seed=4, network=hex_grid(2, 40.0, 8), conflicts="sinr", threshold_db=6.0,
                    service_s=3.0, speed_mps=2.0, depot_xy=(10, -5), window_s=(0, 900), depot_window_s=(0, 900))
-    assert api.to_dict() == inst.to_dict()
+    assert instance_to_dict(api) == instance_to_dict(inst)
     bs = [(0.0, 0.0), (86.60254037844386, 0.0), (43.30127018922193, 75.0)]
     assert main(["generate", "--scenario", "B", "-n", "20", "--bs", ";".join(f"{x},{y}" for x, y in bs),
                  "--conflicts", "main_lobe", "-o", str(f2)]) == 0
-    inst2 = Instance.from_json(f2)
+    inst2 = read_instance(f2)
     assert inst2.network.n_bs == 3 and inst2.network.layout == "explicit"
-    assert inst2.to_dict() == generate("B", 20, 3, seed=0, network=from_positions(bs), conflicts="main_lobe").to_dict()
+    assert instance_to_dict(inst2) == instance_to_dict(generate("B", 20, 3, seed=0, network=from_positions(bs),
+                                                          conflicts="main_lobe"))
     capsys.readouterr()
     for bad, word in ((["--bs", "0,0;1"], "--bs"), (["--depot", "1,2,3"], "--depot"), (["--depot", "nan,1"], "--depot"),
                       (["--bs", "0,0", "--layout", "hex_grid"], "--bs"), (["--threshold-db", "3"], "--threshold-db"),

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from beamroute import ChannelParams, Instance, Plan, solve, three_cell
 from beamroute.channel import draw_channel, los_probability, path_gain_ref, path_loss
 from beamroute.evaluate import channel_for, evaluate
+from beamroute.io.solution_json import evaluation_to_dict
 from beamroute.units import db_to_lin, dbm_to_watt
 
 
@@ -121,7 +122,7 @@ def test_no_network_no_rates():
 
     inst = line_instance([1.0, 2.0], robots=1)
     ev = evaluate(inst, Plan.from_routes(inst, [[1, 2]]))
-    assert ev.rate_bps is None and ev.overall_mbps is None and "rate" not in ev.to_dict()
+    assert ev.rate_bps is None and ev.overall_mbps is None and "rate" not in evaluation_to_dict(ev)
 
 
 def test_noise_figure_lowers_rate(inst12):

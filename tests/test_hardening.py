@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from beamroute import Instance, InstanceError, Status, generate, solve, validate
+from beamroute import InstanceError, Status, generate, solve, validate
 from beamroute.cli import main
+from beamroute.io import read_instance, write_instance
 from beamroute.feasibility import explain, precheck
 
 from conftest import line_instance
@@ -25,7 +26,7 @@ def test_corpus_is_large():
 @pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
 def test_bad_file_api(path):
     with pytest.raises(InstanceError) as info:
-        Instance.from_json(path)
+        read_instance(path)
     assert isinstance(info.value, ValueError)
     msg = str(info.value)
     assert msg.startswith("instance field '") and "\n" not in msg
@@ -45,7 +46,7 @@ def test_bad_file_cli(path, capsys):
 def test_bad_options_cli(tmp_path, capsys):
     inst = generate("A", 5, 2, seed=0)
     f = tmp_path / "i.json"
-    inst.to_json(f)
+    write_instance(f, inst)
     for argv in (["solve", str(f), "--bogus"], ["solve", str(f), "--scheme", "xx"], ["solve", str(f), "--solver", "gurobi"],
                  ["solve", str(f), "--time-limit", "-1"], ["frobnicate"], ["solve"], ["solve", str(f), "--scenario", "A"]):
         code = main(argv)
@@ -101,7 +102,7 @@ def test_cli_infeasible_exit_1_names_cause(tmp_path, capsys):
     w = inst.windows.copy()
     w[0] = [0.0, 1.0]
     f = tmp_path / "inf.json"
-    inst.replace(windows=w).to_json(f)
+    write_instance(f, inst.replace(windows=w))
     assert main(["solve", str(f), "--solver", "milp"]) == 1
     out = capsys.readouterr().out
     assert "infeasible" in out and "node 1 cannot be reached" in out
@@ -116,7 +117,7 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
 
     inst = line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0), pairs=[(1, 2)])
     f = tmp_path / "clash.json"
-    inst.to_json(f)
+    write_instance(f, inst)
     assert main(["solve", str(f)]) == 1
     out = capsys.readouterr().out
     assert "infeasible" in out and "cause" in out and "conflict pairs [[1, 2]]" in out
@@ -149,7 +150,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
-    inst.to_json(f)
+    write_instance(f, inst)
     proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
                              "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(wait)
@@ -175,7 +176,7 @@ BAD_SOLOMON = sorted((Path(__file__).parent / "data" / "bad" / "solomon").glob("
 
 @pytest.mark.parametrize("path", BAD_SOLOMON, ids=[p.stem for p in BAD_SOLOMON])
 def test_bad_solomon_file(path, capsys):
-    from beamroute.vrplib_io import read_solomon
+    from beamroute.io import read_solomon
 
     with pytest.raises(InstanceError) as info:
         read_solomon(path, 3)
@@ -272,7 +273,7 @@ def test_cli_max_route_duration_is_the_problem_solved_saved_and_explained(tmp_pa
     checks the cap), and solve's own cause and `explain --max-route-duration` agree."""
     inst = line_instance([3.0, 5.0], robots=1, window=(0.0, 100.0), depot_window=(0.0, 100.0))
     f, sol = tmp_path / "i.json", tmp_path / "s.json"
-    inst.to_json(f)
+    write_instance(f, inst)
     assert main(["solve", str(f), "--max-route-duration", "12", "--json", str(sol)]) == 0  # 0→3→5→0: 12 s
     assert json.loads(sol.read_text())["instance"]["depot_window_s"] == [0.0, 12.0]
     assert main(["validate", str(sol)]) == 0

@@ -4,7 +4,8 @@ import warnings
 import numpy as np
 import pytest
 
-from beamroute import DEFAULTS, Instance, InstanceError, InstanceWarning, generate, hex_grid
+from beamroute import DEFAULTS, InstanceError, InstanceWarning, generate, hex_grid
+from beamroute.io import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 
 
 def test_generate_is_seeded():
@@ -33,8 +34,8 @@ def test_defaults_and_travel_matrix():
 def test_json_round_trip(tmp_path):
     inst = generate("B", 9, 3, seed=4, conflicts="main_lobe")
     path = tmp_path / "i.json"
-    inst.to_json(path)
-    back = Instance.from_json(path)
+    write_instance(path, inst)
+    back = read_instance(path)
     np.testing.assert_allclose(back.xy, inst.xy)
     np.testing.assert_array_equal(back.conflicts, inst.conflicts)
     assert back.conflict_spec == {"model": "main_lobe"} and back.robots == 3
@@ -42,7 +43,7 @@ def test_json_round_trip(tmp_path):
     assert data["format"] == "beamroute.instance/1" and len(data["nodes"]) == 9
     # explicit pairs and hex_grid layouts survive too
     inst2 = generate("A", 6, 2, seed=1, network=hex_grid(1)).replace(conflict_spec={"pairs": [[1, 2], [3, 5]]})
-    back2 = Instance.from_json(inst2.to_json())
+    back2 = instance_from_dict(json.loads(instance_to_json(inst2)))
     assert back2.conflicts.tolist() == [[1, 2], [3, 5]] and back2.network.n_bs == 7
 
 
@@ -60,17 +61,17 @@ def test_read_only_and_replace(inst12):
 
 
 def test_extra_fields_warn(tmp_path):
-    data = generate("A", 4, 2, seed=0).to_dict()
+    data = instance_to_dict(generate("A", 4, 2, seed=0))
     data["colour"] = "blue"
     data["nodes"][0]["priority"] = 3
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
-        Instance.from_dict(data)
+        instance_from_dict(data)
     assert sum(issubclass(x.category, InstanceWarning) for x in w) == 2
 
 
 def _base():
-    return generate("A", 4, 2, seed=0).to_dict()
+    return instance_to_dict(generate("A", 4, 2, seed=0))
 
 
 @pytest.mark.parametrize(
@@ -105,16 +106,16 @@ def test_invalid_fields_are_named(mutate, field):
     data = _base()
     mutate(data)
     with pytest.raises(InstanceError, match=f"'{field}'"):
-        Instance.from_dict(data)
+        instance_from_dict(data)
 
 
 def test_not_json(tmp_path):
     p = tmp_path / "x.json"
     p.write_text("{not json")
     with pytest.raises(InstanceError, match="not valid JSON"):
-        Instance.from_json(p)
+        read_instance(p)
     with pytest.raises(InstanceError, match="no such file"):
-        Instance.from_json(tmp_path / "missing.json")
+        read_instance(tmp_path / "missing.json")
 
 
 def test_generate_errors():

@@ -73,12 +73,7 @@ def test_allow_wait_semantics():
     assert "timing" in kinds(validate(inst, early))
 
 
-def test_plan_json_round_trip_and_errors():
+def test_from_routes_refuses_unknown_nodes():
     inst = line_instance([3.0, 5.0], robots=1)
-    plan = Plan.from_routes(inst, [[2, 1]])
-    back = Plan.from_routes_json(plan.to_routes_json())
-    assert back.routes == plan.routes and np.allclose(back.start, plan.start)
     with pytest.raises(PlanError):
         Plan.from_routes(inst, [[1, 9]])
-    with pytest.raises(PlanError):
-        Plan.from_routes_json([{"nodes": [1]}])

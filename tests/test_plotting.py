@@ -38,7 +38,7 @@ from beamroute.plotting import (  # noqa: E402
     save_figure,
 )
 from beamroute.plotting.motion import positions, served_by, serving, tracks  # noqa: E402
-from beamroute.solution import write_solution  # noqa: E402
+from beamroute.io import write_solution  # noqa: E402
 from beamroute.solvers.result import Result, Status  # noqa: E402
 
 CUA_ROUTES = ((3, 4, 14, 16, 8, 5, 9, 10, 7), (13, 15, 1, 6, 11, 2), (12,))

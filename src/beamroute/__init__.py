@@ -6,6 +6,7 @@ The public API, re-exported explicitly. See the README for an example.
 from .channel import ChannelParams, main_lobe_gain
 from .conflicts import CONFLICT_MODELS, conflict_pairs, count_pairs
 from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
+from .io import read_instance, write_instance
 from .network import Network, NetworkError, from_positions, hex_grid, three_cell
 from .plan import Collision, Plan, Violation, collisions, validate
 from .solvers import SolveError, solve
@@ -24,6 +25,8 @@ __all__ = [
     "InstanceError",
     "InstanceWarning",
     "generate",
+    "read_instance",
+    "write_instance",
     "Network",
     "NetworkError",
     "from_positions",

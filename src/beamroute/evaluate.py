@@ -58,17 +58,6 @@ class Evaluation:
     def overall_mbps(self) -> float | None:
         return None if self.rate_bps is None else self.overall_bps / 1e6
 
-    def to_dict(self) -> dict:
-        """The ``collisions`` and ``rate`` parts of the solution file (SPEC §8)."""
-        out: dict = {"collisions": [c.to_dict() for c in self.collisions]}
-        if self.rate_bps is not None:
-            out["rate"] = {
-                "overall_mbps": round(self.overall_mbps, 6),
-                "per_node_mbps": [round(float(r) / 1e6, 6) for r in self.rate_bps],
-                "interference": self.interference,
-            }
-        return out
-
 
 def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator) -> ChannelDraw:
     """The channel draw of an instance for a seed (``None`` network: error)."""

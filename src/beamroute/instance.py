@@ -9,30 +9,30 @@ Defaults the paper does not give (SPEC §3) live in :data:`DEFAULTS`, and nowher
 
 from __future__ import annotations
 
-import json
 import math
-import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
-from .network import Network, NetworkError, from_positions, hex_grid, three_cell
+from .network import Network, three_cell
 
 __all__ = [
     "Instance",
     "InstanceError",
     "InstanceWarning",
     "DEFAULTS",
+    "MAX_NODES",
+    "MAX_ROBOTS",
     "generate",
-    "network_from_dict",
-    "INSTANCE_FORMAT",
+    "check_conflict_spec",
+    "model_pairs",
+    "finite_array",
+    "short_repr",
 ]
 
-INSTANCE_FORMAT = "beamroute.instance/1"
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
 MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
 MAX_ROBOTS = 10_000
@@ -67,11 +67,13 @@ class InstanceWarning(UserWarning):
     """Something in an instance file that is accepted but probably not meant (extra fields)."""
 
 
-def _finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+def finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (``None``: any length) with finite entries, or an
+    :class:`InstanceError` naming field ``name``."""
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InstanceError(name, f"expected numbers, got {_short(value)}") from None
+        raise InstanceError(name, f"expected numbers, got {short_repr(value)}") from None
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         want = "[" + ", ".join("N" if s is None else str(s) for s in shape) + "]"
         raise InstanceError(name, f"expected an array of shape {want}, got shape {list(arr.shape)}")
@@ -80,7 +82,8 @@ def _finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.nd
     return arr
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
+    """``repr(value)`` cut to 60 characters, for error messages."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -127,13 +130,13 @@ class Instance:
     travel: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        xy = _finite_array(self.xy, (None, 2), "nodes")
+        xy = finite_array(self.xy, (None, 2), "nodes")
         n = len(xy)
         if n == 0:
             raise InstanceError("nodes", "an instance needs at least one visit node")
         if n > MAX_NODES:
             raise InstanceError("nodes", f"{n} visit nodes is more than the {MAX_NODES} beamroute accepts")
-        service = _finite_array(self.service, (n,), "nodes[].service_s")
+        service = finite_array(self.service, (n,), "nodes[].service_s")
         bad = np.flatnonzero(service <= 0)
         if len(bad):
             k = int(bad[0])
@@ -141,7 +144,7 @@ class Instance:
                 f"nodes[{k}].service_s",
                 f"service time must be positive seconds, got {service[k]:g}; give a value > 0",
             )
-        windows = _finite_array(self.windows, (n, 2), "nodes[].window_s")
+        windows = finite_array(self.windows, (n, 2), "nodes[].window_s")
         bad = np.flatnonzero(windows[:, 0] > windows[:, 1])
         if len(bad):
             k = int(bad[0])
@@ -150,8 +153,8 @@ class Instance:
                 f"window opens at {windows[k, 0]:g} s after it closes at {windows[k, 1]:g} s; "
                 "give [open, close] with open <= close",
             )
-        depot_xy = _finite_array(self.depot_xy, (2,), "depot_xy_m")
-        dw = _finite_array(self.depot_window, (2,), "depot_window_s")
+        depot_xy = finite_array(self.depot_xy, (2,), "depot_xy_m")
+        dw = finite_array(self.depot_window, (2,), "depot_window_s")
         if dw[0] > dw[1]:
             raise InstanceError(
                 "depot_window_s",
@@ -159,7 +162,7 @@ class Instance:
             )
         robots = self.robots
         if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-            raise InstanceError("robots", f"must be a whole number >= 1, got {_short(robots)}")
+            raise InstanceError("robots", f"must be a whole number >= 1, got {short_repr(robots)}")
         if robots > MAX_ROBOTS:
             raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
         if robots > n:
@@ -172,9 +175,9 @@ class Instance:
         if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
             math.isfinite(speed) and speed > 0
         ):
-            raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {_short(speed)}")
+            raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
         if not isinstance(self.allow_wait, (bool, np.bool_)):
-            raise InstanceError("allow_wait", f"must be true or false, got {_short(self.allow_wait)}")
+            raise InstanceError("allow_wait", f"must be true or false, got {short_repr(self.allow_wait)}")
         if self.network is not None and not isinstance(self.network, Network):
             raise InstanceError("network", f"expected a Network, got {type(self.network).__name__}")
         if self.network is not None:
@@ -301,79 +304,15 @@ class Instance:
         kwargs.update(changes)
         spec = kwargs["conflict_spec"]
         if "conflicts" not in changes and ({"xy", "network", "conflict_spec"} & set(changes)):
-            kwargs["conflicts"] = _pairs_from_spec(spec, kwargs["network"], np.asarray(kwargs["xy"], float))
+            kwargs["conflicts"] = model_pairs(spec, kwargs["network"], np.asarray(kwargs["xy"], float))
         return Instance(**kwargs)
-
-    # ----------------------------------------------------------------- I/O
-    def to_dict(self) -> dict:
-        """The instance in the file format of SPEC §8."""
-        return {
-            "format": INSTANCE_FORMAT,
-            **({"name": self.name} if self.name else {}),
-            "network": None if self.network is None else self.network.to_dict(),
-            "depot_xy_m": self.depot_xy.tolist(),
-            "robots": self.robots,
-            "speed_mps": self.speed,
-            "depot_window_s": self.depot_window.tolist(),
-            "nodes": [
-                {"xy_m": self.xy[k].tolist(), "service_s": float(self.service[k]), "window_s": self.windows[k].tolist()}
-                for k in range(self.n)
-            ],
-            "conflicts": _spec_to_json(self.conflict_spec, self.conflicts),
-            "allow_wait": self.allow_wait,
-        }
-
-    def to_json(self, path: str | Path | None = None) -> str:
-        """Serialise to JSON text; also write it to ``path`` when given."""
-        text = json.dumps(self.to_dict(), indent=1)
-        if path is not None:
-            Path(path).write_text(text + "\n")
-        return text
-
-    @classmethod
-    def from_dict(cls, data: Any) -> "Instance":
-        """Build and validate an instance from the SPEC §8 dictionary."""
-        return _from_dict(data)
-
-    @classmethod
-    def from_json(cls, source: str | Path) -> "Instance":
-        """Read an instance file (a path) or JSON text."""
-        text = _read_text(source)
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
-        return _from_dict(data)
-
-
-def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
-    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem (missing file,
-    a directory, not text) and what was expected (``kind``)."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
-    except IsADirectoryError:
-        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}") from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
-
-
-def _read_text(source: str | Path, kind: str = "JSON instance file") -> str:
-    """A file's text, or ``source`` itself when it is JSON text already."""
-    if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("{")):
-        return read_text_file(source, kind)
-    return str(source)
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     try:
         raw = np.array(value if len(value) else np.zeros((0, 2)), dtype=float)
     except (TypeError, ValueError):
-        raise InstanceError(name, f"expected a list of [i, j] node pairs, got {_short(value)}") from None
+        raise InstanceError(name, f"expected a list of [i, j] node pairs, got {short_repr(value)}") from None
     raw = raw.reshape(-1, 2) if raw.size == 0 else raw
     if raw.ndim != 2 or raw.shape[1] != 2:
         raise InstanceError(name, "expected a list of [i, j] node pairs")
@@ -399,7 +338,8 @@ def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     return pairs[order].reshape(-1, 2)
 
 
-def _pairs_from_spec(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
+def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
+    """The conflict pairs a conflict spec gives for nodes at ``xy`` on ``network``."""
     if "pairs" in spec:
         return np.asarray(spec["pairs"], dtype=np.int64).reshape(-1, 2)
     model = spec.get("model")
@@ -426,154 +366,21 @@ def _pairs_from_spec(spec: Mapping[str, Any], network: Network | None, xy: np.nd
         raise InstanceError("conflicts.threshold_db", "must be a number of dB") from None
 
 
-def _spec_to_json(spec: Mapping[str, Any], pairs: np.ndarray) -> dict:
-    if "model" in spec:
-        return dict(spec)
-    return {"pairs": pairs.tolist()}
-
-
-def network_from_dict(data: Any) -> Network | None:
-    """Build the network of an instance file's ``network`` object (SPEC §8)."""
-    if data is None:
-        return None
-    if not isinstance(data, Mapping):
-        raise InstanceError("network", f"expected an object, got {_short(data)}")
-    known = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
-    _warn_extra(data, known, "network")
-    side = data.get("cell_side_m", DEFAULTS.cell_side_m)
-    beams = data.get("beams", DEFAULTS.beams)
-    if isinstance(side, bool) or not isinstance(side, (int, float)) or not math.isfinite(side) or side <= 0:
-        raise InstanceError("network.cell_side_m", f"must be a positive number of metres, got {_short(side)}")
-    if isinstance(beams, bool) or not isinstance(beams, int) or not 1 <= beams <= 3600:
-        raise InstanceError("network.beams", f"must be a whole number of beams from 1 to 3600, got {_short(beams)}")
-    try:
-        if "base_stations_xy_m" in data:
-            if "layout" in data and data["layout"] not in (None, "explicit"):
-                raise InstanceError(
-                    "network", "give either a named 'layout' or explicit 'base_stations_xy_m', not both"
-                )
-            bs = _finite_array(data["base_stations_xy_m"], (None, 2), "network.base_stations_xy_m")
-            if len(bs) == 0 or len(bs) > 5000:
-                raise InstanceError("network.base_stations_xy_m", "give between 1 and 5000 base stations")
-            return from_positions(bs, float(side), beams)
-        layout = data.get("layout")
-        if layout == "three_cell":
-            return three_cell(float(side), beams)
-        if layout == "hex_grid":
-            rings = data.get("rings")
-            if rings is None:
-                raise InstanceError("network.rings", "layout 'hex_grid' needs 'rings' (1 gives 7 cells, 2 gives 19)")
-            if isinstance(rings, bool) or not isinstance(rings, int) or not 0 <= rings <= 30:
-                raise InstanceError("network.rings", f"must be a whole number from 0 to 30, got {_short(rings)}")
-            return hex_grid(rings, float(side), beams)
-        if layout is None:
-            raise InstanceError(
-                "network.layout", "missing; give 'three_cell', 'hex_grid' (with 'rings') or 'base_stations_xy_m'"
-            )
-        raise InstanceError(
-            "network.layout", f"unknown layout {_short(layout)}; use 'three_cell' or 'hex_grid', or give 'base_stations_xy_m'"
-        )
-    except NetworkError as exc:
-        field_name, _, msg = str(exc).partition(": ")
-        raise InstanceError(field_name.replace("network field ", "network.").strip("'").replace("'", ""), msg) from None
-
-
-def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
-    extra = sorted(set(data) - known)
-    if extra:
-        warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
-
-
-def _require(data: Mapping, key: str) -> Any:
-    if key not in data:
-        raise InstanceError(key, f"missing required field; add \"{key}\" (see the instance format, SPEC §8)")
-    return data[key]
-
-
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(name, f"expected a number, got {_short(value)}")
-    return float(value)
-
-
-def _from_dict(data: Any) -> Instance:
-    if not isinstance(data, Mapping):
-        raise InstanceError("<file>", f"expected a JSON object at the top level, got {type(data).__name__}")
-    fmt = data.get("format")
-    if fmt is None:
-        raise InstanceError("format", f"missing; an instance file starts with \"format\": \"{INSTANCE_FORMAT}\"")
-    if fmt != INSTANCE_FORMAT:
-        hint = " (this is a solution file; its instance is under 'instance')" if str(fmt).startswith("beamroute.solution") else ""
-        raise InstanceError("format", f"expected {INSTANCE_FORMAT!r}, got {_short(fmt)}{hint}")
-    known = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-             "conflicts", "allow_wait"}
-    _warn_extra(data, known, "instance")
-    network = network_from_dict(_require(data, "network"))
-    nodes = _require(data, "nodes")
-    if not isinstance(nodes, list):
-        raise InstanceError("nodes", f"expected a list of node objects, got {_short(nodes)}")
-    if len(nodes) > MAX_NODES:
-        raise InstanceError("nodes", f"{len(nodes)} visit nodes is more than the {MAX_NODES} beamroute accepts")
-    xy, service, windows = [], [], []
-    for k, node in enumerate(nodes):
-        if not isinstance(node, Mapping):
-            raise InstanceError(f"nodes[{k}]", f"expected an object with xy_m, service_s, window_s; got {_short(node)}")
-        _warn_extra(node, {"xy_m", "service_s", "window_s", "name"}, f"nodes[{k}]")
-        xy.append(_finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
-        service.append(_number(_require_node(node, k, "service_s"), f"nodes[{k}].service_s"))
-        windows.append(_finite_array(_require_node(node, k, "window_s"), (2,), f"nodes[{k}].window_s"))
-    xy_arr = np.array(xy, dtype=float).reshape(-1, 2)
-    robots = _require(data, "robots")
-    if isinstance(robots, float) and robots.is_integer():
-        robots = int(robots)
-    speed = _require(data, "speed_mps")
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
-        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {_short(speed)}")
-    depot_window = _require(data, "depot_window_s")
-    depot_xy = _require(data, "depot_xy_m")
-    allow_wait = data.get("allow_wait", False)
-    spec = data.get("conflicts", {"model": DEFAULTS.conflicts})
-    spec = _check_spec(spec)
-    if len(xy_arr) == 0:
-        raise InstanceError("nodes", "an instance needs at least one visit node")
-    pairs = _pairs_from_spec(spec, network, xy_arr) if "pairs" not in spec else spec["pairs"]
-    return Instance(
-        xy=xy_arr,
-        service=np.array(service),
-        windows=np.array(windows).reshape(-1, 2),
-        depot_xy=depot_xy,
-        depot_window=depot_window,
-        robots=robots,
-        speed=speed,
-        network=network,
-        conflict_spec=spec,
-        conflicts=pairs,
-        allow_wait=allow_wait,
-        name=str(data.get("name", "")),
-    )
-
-
-def _require_node(node: Mapping, k: int, key: str) -> Any:
-    if key not in node:
-        raise InstanceError(f"nodes[{k}].{key}", f"missing required field; every node needs \"{key}\"")
-    return node[key]
-
-
-def _check_spec(spec: Any) -> dict:
+def check_conflict_spec(spec: Any) -> dict:
+    """A conflict spec checked: ``{"model": name, ...params}`` or ``{"pairs": [...]}``."""
     if not isinstance(spec, Mapping):
-        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {_short(spec)}")
+        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
     if "pairs" in spec and "model" in spec:
         raise InstanceError("conflicts", "give either 'model' or 'pairs', not both")
     if "pairs" in spec:
-        _warn_extra(spec, {"pairs"}, "conflicts")
         if not isinstance(spec["pairs"], list):
-            raise InstanceError("conflicts.pairs", f"expected a list of [i, j] node pairs, got {_short(spec['pairs'])}")
+            raise InstanceError("conflicts.pairs", f"expected a list of [i, j] node pairs, got {short_repr(spec['pairs'])}")
         return {"pairs": spec["pairs"]}
     model = spec.get("model")
     if model is None:
         raise InstanceError("conflicts.model", f"missing; use one of {CONFLICT_MODELS + ('none',)} or give 'pairs'")
     if model not in CONFLICT_MODELS + ("none",):
-        raise InstanceError("conflicts.model", f"unknown model {_short(model)}; use one of {CONFLICT_MODELS + ('none',)}")
+        raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {CONFLICT_MODELS + ('none',)}")
     return dict(spec)
 
 
@@ -609,7 +416,7 @@ def generate(
     spec: dict[str, Any] = {"model": conflicts}
     if threshold_db is not None:
         spec["threshold_db"] = float(threshold_db)
-    spec = _check_spec(spec)
+    spec = check_conflict_spec(spec)
     return Instance(
         xy=xy,
         service=np.full(int(nodes), float(service_s)),
@@ -620,7 +427,7 @@ def generate(
         speed=speed_mps,
         network=net,
         conflict_spec=spec,
-        conflicts=_pairs_from_spec(spec, net, xy),
+        conflicts=model_pairs(spec, net, xy),
         allow_wait=allow_wait,
         name=f"{scenario}-n{nodes}-k{robots}-s{seed if isinstance(seed, int) else 'seq'}",
     )

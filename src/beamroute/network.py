@@ -122,23 +122,6 @@ class Network:
         """Beam width ``θ = 2π/M``, radians."""
         return _TWO_PI / self.beams
 
-    def to_dict(self) -> dict:
-        """The ``network`` object of the instance file (SPEC §8)."""
-        if self.layout == "three_cell":
-            return {"layout": "three_cell", "cell_side_m": self.cell_side, "beams": self.beams}
-        if self.layout == "hex_grid":
-            return {
-                "layout": "hex_grid",
-                "rings": self.rings,
-                "cell_side_m": self.cell_side,
-                "beams": self.beams,
-            }
-        return {
-            "base_stations_xy_m": self.bs_xy.tolist(),
-            "cell_side_m": self.cell_side,
-            "beams": self.beams,
-        }
-
     # ------------------------------------------------------------ serving beam
     def azimuth(self, bs: ArrayLike, xy: ArrayLike) -> np.ndarray:
         """Azimuth of points seen from BSs, radians in ``[0, 2π)``.

@@ -44,9 +44,6 @@ class Collision:
     overlap: float
     start: float
 
-    def to_dict(self) -> dict:
-        return {"nodes": list(self.nodes), "robots": list(self.robots), "overlap_s": round(self.overlap, 9)}
-
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -134,30 +131,6 @@ class Plan:
                 if 1 <= v <= n:
                     rob[v] = k + 1
         return rob
-
-    def to_routes_json(self) -> list[dict]:
-        """The ``routes`` list of the solution file (SPEC §8)."""
-        return [
-            {"robot": k + 1, "nodes": list(r), "arrival_s": [round(t, 9) for t in s], "return_s": round(ret, 9)}
-            for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns))
-        ]
-
-    @classmethod
-    def from_routes_json(cls, routes: Any) -> "Plan":
-        """Read the ``routes`` list of a solution file."""
-        if not isinstance(routes, list):
-            raise PlanError("solution field 'routes': expected a list of route objects")
-        rs, ss, rets = [], [], []
-        for k, r in enumerate(routes):
-            try:
-                rs.append([int(v) for v in r["nodes"]])
-                ss.append([float(t) for t in r["arrival_s"]])
-                rets.append(float(r["return_s"]))
-            except (KeyError, TypeError, ValueError) as exc:
-                raise PlanError(
-                    f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' ({exc})"
-                ) from None
-        return cls(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
 
     def __repr__(self) -> str:
         sizes = "+".join(str(len(r)) for r in self.routes)

@@ -35,7 +35,7 @@ def animate_cmd(
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
-    from ..solution import read_solution
+    from ..io import instance_to_dict, read_solution
 
     target = out if out is not None else solution.with_suffix(".gif")
     try:
@@ -47,7 +47,7 @@ def animate_cmd(
             other = read_solution(compare)
             if other.plan is None:
                 raise fail(f"{compare} has no routes to animate")
-            if other.instance.to_dict() != sol.instance.to_dict():
+            if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
         from ..plotting import save_animation
 

@@ -147,7 +147,7 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
     from ..experiments.paper import write_all
     from ..experiments.report import build_report, machine_info
     from ..experiments.runner import read_csv, run_sweep
-    from ..solution import atomic_write_text
+    from ..io import atomic_write_text
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -16,6 +16,8 @@ from rich.table import Table
 from ..channel import ChannelParams
 from ..evaluate import evaluate
 from ..instance import DEFAULTS, Instance, InstanceWarning, generate
+from ..io import read_instance, write_instance
+from ..io.solution_json import evaluation_to_dict
 from ..network import from_positions, hex_grid, three_cell
 from ..plan import validate
 from ..solvers import ENGINES, solve, with_max_route_duration
@@ -68,14 +70,14 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | N
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InstanceWarning)
         if fmt is not FileFormat.json:
-            from ..vrplib_io import read_solomon, read_vrplib
+            from ..io import read_solomon, read_vrplib
 
             if robots is None:
                 raise fail(f"--format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for this "
                            "problem)")
             inst = (read_solomon if fmt is FileFormat.solomon else read_vrplib)(path, robots)
         else:
-            inst = Instance.from_json(path)
+            inst = read_instance(path)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     return inst
@@ -150,7 +152,7 @@ def generate_cmd(
         inst = generate(scenario.value, nodes, robots, seed, network=_network(layout, rings, cell_side, beams, bs),
                         conflicts=conflicts.value, allow_wait=allow_wait, service_s=service, speed_mps=speed,
                         **kwargs)
-        inst.to_json(out)
+        write_instance(out, inst)
     except ValueError as exc:
         raise fail(str(exc)) from None
     console.print(f"wrote {out}: {inst!r}")
@@ -276,7 +278,7 @@ def solve_cmd(
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = [], []
     if json_out is not None:
-        from ..solution import write_solution
+        from ..io import write_solution
 
         try:
             write_solution(json_out, inst, result, ev)
@@ -338,7 +340,7 @@ def validate_cmd(
     scheme: Optional[Scheme] = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
 ) -> None:
     """Check a solution file with the independent validator; exit 1 if it has violations."""
-    from ..solution import read_solution
+    from ..io import read_solution
 
     try:
         sol = read_solution(solution)
@@ -366,7 +368,7 @@ def evaluate_cmd(
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model."""
-    from ..solution import read_solution
+    from ..io import read_solution
 
     try:
         sol = read_solution(solution)
@@ -377,7 +379,7 @@ def evaluate_cmd(
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
-        typer.echo(json.dumps(ev.to_dict(), indent=1))
+        typer.echo(json.dumps(evaluation_to_dict(ev), indent=1))
         return
     console.print(f"collisions {len(ev.collisions)}")
     if ev.overall_mbps is not None:
@@ -409,7 +411,7 @@ def explain_cmd(
         except ValueError as exc:
             if "solution file" not in str(exc):
                 raise
-            from ..solution import read_solution
+            from ..io import read_solution
 
             inst = read_solution(file).instance
         if max_route_duration is not None:

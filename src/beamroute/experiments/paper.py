@@ -409,7 +409,7 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
         tables.append(f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
                       f"{gain_table(summary, s, 'gain_paired')}\n")
     path = folder / "tables.md"
-    from ..solution import atomic_write_text
+    from ..io.atomic import atomic_write_text
 
     atomic_write_text(path, "\n".join(tables))
     written.append(path)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Protocol
 
-from ..solution import atomic_write_text
+from ..io.atomic import atomic_write_text
 from .config import SweepConfig, Task
 from .worker import _THREAD_VARS, limit_threads, run_task
 

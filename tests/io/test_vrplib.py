@@ -13,9 +13,9 @@ from beamroute.instance import InstanceError
 from beamroute.plan import Plan, validate
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status
-from beamroute.vrplib_io import read_solomon, read_vrplib_solution
+from beamroute.io.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 
-_REPO = Path(__file__).resolve().parents[1]
+_REPO = Path(__file__).resolve().parents[2]
 _CANDIDATES = [
     _REPO / "tests" / "data" / "solomon",
     _REPO.parent / "shared" / "benchmarks" / "solomon",
@@ -209,8 +209,6 @@ def _vrp_text(inst, depot_at: int = 0, windows: bool = True, service: str = "sec
 
 @pytest.mark.parametrize("depot_at,service", [(0, "section"), (0, "scalar"), (7, "section")])
 def test_vrplib_file_reads_as_the_same_instance(tmp_path, c201, depot_at, service):
-    from beamroute.vrplib_io import read_vrplib
-
     p = tmp_path / "C201.vrp"
     p.write_text(_vrp_text(c201, depot_at, service=service))
     inst = read_vrplib(p, robots=3)
@@ -227,8 +225,6 @@ def test_vrplib_file_reads_as_the_same_instance(tmp_path, c201, depot_at, servic
 
 
 def test_vrplib_without_windows_has_a_loose_horizon(tmp_path, c201):
-    from beamroute.vrplib_io import read_vrplib
-
     p = tmp_path / "x.vrp"
     p.write_text(_vrp_text(c201, windows=False))
     inst = read_vrplib(p, robots=1, allow_wait=False)
@@ -253,8 +249,6 @@ def test_vrplib_without_windows_has_a_loose_horizon(tmp_path, c201):
     (lambda t: "", "empty"),
 ])
 def test_vrplib_malformed(tmp_path, c201, edit, field):
-    from beamroute.vrplib_io import read_vrplib
-
     text = _vrp_text(c201)
     p = tmp_path / "bad.vrp"
     p.write_text(edit(text))

@@ -32,8 +32,10 @@ import math
 from pathlib import Path
 
 import numpy as np
+import vrplib
 
-from .instance import Instance, InstanceError, read_text_file
+from ..instance import Instance, InstanceError
+from .instance_json import read_text_file
 
 __all__ = ["read_solomon", "read_vrplib", "read_vrplib_solution", "SOLOMON_COLUMNS"]
 
@@ -120,8 +122,6 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
             before a ready time, a non-positive service time, …); the message names the line or
             the customer.
     """
-    import vrplib
-
     path = Path(path)
     n_rows = _check_solomon_text(path)
     try:
@@ -215,8 +215,6 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
             non-positive service time, a window whose start is after its end; the message names
             the section and the fix.
     """
-    import vrplib
-
     path = Path(path)
     text = read_text_file(path, "VRPLIB instance file (.vrp)")
     if not text.strip():
@@ -275,8 +273,6 @@ def read_vrplib_solution(path: str | Path) -> dict:
     Raises:
         InstanceError: missing file, no routes, or a route entry that is not a whole number.
     """
-    import vrplib
-
     path = Path(path)
     lines = _lines(path)
     if not any("Route" in s for _, s in lines):

@@ -1,0 +1,41 @@
+"""Every file beamroute reads or writes (layer 11 of ``docs/design/architecture.md``).
+
+* :mod:`.instance_json` — the instance file (SPEC §8, ``docs/formats.md``):
+  :func:`read_instance`, :func:`write_instance`, :func:`instance_to_dict`, :func:`instance_from_dict`;
+* :mod:`.solution_json` — the solution file: :func:`read_solution`, :func:`write_solution`;
+* :mod:`.vrplib` — Solomon and VRPLIB instances (and VRPLIB solution files):
+  :func:`read_solomon`, :func:`read_vrplib`, :func:`read_vrplib_solution`;
+* :mod:`.atomic` — :func:`atomic_write_text`, :func:`atomic_write_bytes` (a reader never sees
+  half a file).
+"""
+
+from .atomic import atomic_write_bytes, atomic_write_text
+from .instance_json import (
+    INSTANCE_FORMAT,
+    instance_from_dict,
+    instance_to_dict,
+    instance_to_json,
+    read_instance,
+    write_instance,
+)
+from .solution_json import SOLUTION_FORMAT, Solution, read_solution, solution_to_dict, write_solution
+from .vrplib import read_solomon, read_vrplib, read_vrplib_solution
+
+__all__ = [
+    "read_instance",
+    "write_instance",
+    "instance_to_dict",
+    "instance_from_dict",
+    "instance_to_json",
+    "INSTANCE_FORMAT",
+    "read_solution",
+    "write_solution",
+    "solution_to_dict",
+    "Solution",
+    "SOLUTION_FORMAT",
+    "read_solomon",
+    "read_vrplib",
+    "read_vrplib_solution",
+    "atomic_write_text",
+    "atomic_write_bytes",
+]

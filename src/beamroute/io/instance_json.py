@@ -1,0 +1,269 @@
+"""The instance file (SPEC §8, ``docs/formats.md``): JSON ⇄ :class:`~beamroute.instance.Instance`.
+
+Reading checks every field and raises :class:`~beamroute.instance.InstanceError` naming the
+field (``nodes[3].window_s``, ``conflicts.model``, …) and the fix; unknown fields are ignored
+with an :class:`~beamroute.instance.InstanceWarning`. Writing gives the same document back:
+``instance_to_dict(instance_from_dict(d)) == d`` for every file beamroute writes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..instance import (
+    DEFAULTS,
+    MAX_NODES,
+    Instance,
+    InstanceError,
+    InstanceWarning,
+    check_conflict_spec,
+    finite_array,
+    model_pairs,
+    short_repr,
+)
+from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
+from .atomic import atomic_write_text
+
+__all__ = [
+    "INSTANCE_FORMAT",
+    "instance_to_dict",
+    "instance_from_dict",
+    "instance_to_json",
+    "read_instance",
+    "write_instance",
+    "network_to_dict",
+    "network_from_dict",
+    "read_text_file",
+    "parse_json",
+]
+
+INSTANCE_FORMAT = "beamroute.instance/1"
+
+_TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
+               "conflicts", "allow_wait"}
+_NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
+_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name"}
+
+
+# ------------------------------------------------------------------ text
+def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
+    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem (missing file,
+    a directory, not text) and what was expected (``kind``)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
+    except IsADirectoryError:
+        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
+
+
+def parse_json(text: str) -> Any:
+    """``json.loads(text)``, or an :class:`InstanceError` naming the line of the syntax error."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
+
+
+# ------------------------------------------------------------------ network
+def network_to_dict(network: Network | None) -> dict | None:
+    """The ``network`` object of the instance file (``None`` for a plain routing instance)."""
+    if network is None:
+        return None
+    if network.layout == "three_cell":
+        return {"layout": "three_cell", "cell_side_m": network.cell_side, "beams": network.beams}
+    if network.layout == "hex_grid":
+        return {"layout": "hex_grid", "rings": network.rings, "cell_side_m": network.cell_side,
+                "beams": network.beams}
+    return {"base_stations_xy_m": network.bs_xy.tolist(), "cell_side_m": network.cell_side, "beams": network.beams}
+
+
+def network_from_dict(data: Any) -> Network | None:
+    """Build the network of an instance file's ``network`` object (SPEC §8)."""
+    if data is None:
+        return None
+    if not isinstance(data, Mapping):
+        raise InstanceError("network", f"expected an object, got {short_repr(data)}")
+    _warn_extra(data, _NETWORK_FIELDS, "network")
+    side = data.get("cell_side_m", DEFAULTS.cell_side_m)
+    beams = data.get("beams", DEFAULTS.beams)
+    if isinstance(side, bool) or not isinstance(side, (int, float)) or not math.isfinite(side) or side <= 0:
+        raise InstanceError("network.cell_side_m", f"must be a positive number of metres, got {short_repr(side)}")
+    if isinstance(beams, bool) or not isinstance(beams, int) or not 1 <= beams <= 3600:
+        raise InstanceError("network.beams",
+                            f"must be a whole number of beams from 1 to 3600, got {short_repr(beams)}")
+    try:
+        if "base_stations_xy_m" in data:
+            return _explicit_network(data, float(side), beams)
+        return _named_network(data, float(side), beams)
+    except NetworkError as exc:
+        field_name, _, msg = str(exc).partition(": ")
+        raise InstanceError(field_name.replace("network field ", "network.").strip("'").replace("'", ""),
+                            msg) from None
+
+
+def _explicit_network(data: Mapping, side: float, beams: int) -> Network:
+    if "layout" in data and data["layout"] not in (None, "explicit"):
+        raise InstanceError("network", "give either a named 'layout' or explicit 'base_stations_xy_m', not both")
+    bs = finite_array(data["base_stations_xy_m"], (None, 2), "network.base_stations_xy_m")
+    if len(bs) == 0 or len(bs) > 5000:
+        raise InstanceError("network.base_stations_xy_m", "give between 1 and 5000 base stations")
+    return from_positions(bs, side, beams)
+
+
+def _named_network(data: Mapping, side: float, beams: int) -> Network:
+    layout = data.get("layout")
+    if layout == "three_cell":
+        return three_cell(side, beams)
+    if layout == "hex_grid":
+        rings = data.get("rings")
+        if rings is None:
+            raise InstanceError("network.rings", "layout 'hex_grid' needs 'rings' (1 gives 7 cells, 2 gives 19)")
+        if isinstance(rings, bool) or not isinstance(rings, int) or not 0 <= rings <= 30:
+            raise InstanceError("network.rings", f"must be a whole number from 0 to 30, got {short_repr(rings)}")
+        return hex_grid(rings, side, beams)
+    if layout is None:
+        raise InstanceError(
+            "network.layout", "missing; give 'three_cell', 'hex_grid' (with 'rings') or 'base_stations_xy_m'"
+        )
+    raise InstanceError("network.layout", f"unknown layout {short_repr(layout)}; use 'three_cell' or 'hex_grid', "
+                        "or give 'base_stations_xy_m'")
+
+
+# ------------------------------------------------------------------ instance
+def instance_to_dict(instance: Instance) -> dict:
+    """The instance as the SPEC §8 document (see ``docs/formats.md``)."""
+    return {
+        "format": INSTANCE_FORMAT,
+        **({"name": instance.name} if instance.name else {}),
+        "network": network_to_dict(instance.network),
+        "depot_xy_m": instance.depot_xy.tolist(),
+        "robots": instance.robots,
+        "speed_mps": instance.speed,
+        "depot_window_s": instance.depot_window.tolist(),
+        "nodes": [
+            {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
+             "window_s": instance.windows[k].tolist()}
+            for k in range(instance.n)
+        ],
+        "conflicts": _conflicts_to_dict(instance),
+        "allow_wait": instance.allow_wait,
+    }
+
+
+def _conflicts_to_dict(instance: Instance) -> dict:
+    if "model" in instance.conflict_spec:
+        return dict(instance.conflict_spec)
+    return {"pairs": instance.conflicts.tolist()}
+
+
+def instance_to_json(instance: Instance) -> str:
+    """The instance file's text (indented JSON, no trailing newline)."""
+    return json.dumps(instance_to_dict(instance), indent=1)
+
+
+def write_instance(path: str | Path, instance: Instance) -> Path:
+    """Write the instance file (atomically; the folder is created); returns the path."""
+    return atomic_write_text(path, instance_to_json(instance) + "\n")
+
+
+def read_instance(path: str | Path) -> Instance:
+    """Read and validate an instance file."""
+    return instance_from_dict(parse_json(read_text_file(path)))
+
+
+def instance_from_dict(data: Any) -> Instance:
+    """Build and validate an instance from the SPEC §8 document."""
+    if not isinstance(data, Mapping):
+        raise InstanceError("<file>", f"expected a JSON object at the top level, got {type(data).__name__}")
+    _check_format(data)
+    _warn_extra(data, _TOP_FIELDS, "instance")
+    network = network_from_dict(_require(data, "network"))
+    xy, service, windows = _nodes(_require(data, "nodes"))
+    robots = _require(data, "robots")
+    if isinstance(robots, float) and robots.is_integer():
+        robots = int(robots)
+    speed = _require(data, "speed_mps")
+    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
+        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
+    depot_window = _require(data, "depot_window_s")
+    depot_xy = _require(data, "depot_xy_m")
+    spec = _conflicts_from_dict(data.get("conflicts", {"model": DEFAULTS.conflicts}))
+    if len(xy) == 0:
+        raise InstanceError("nodes", "an instance needs at least one visit node")
+    pairs = spec["pairs"] if "pairs" in spec else model_pairs(spec, network, xy)
+    return Instance(
+        xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
+        speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
+        allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")),
+    )
+
+
+def _check_format(data: Mapping) -> None:
+    fmt = data.get("format")
+    if fmt is None:
+        raise InstanceError("format", f"missing; an instance file starts with \"format\": \"{INSTANCE_FORMAT}\"")
+    if fmt != INSTANCE_FORMAT:
+        hint = (" (this is a solution file; its instance is under 'instance')"
+                if str(fmt).startswith("beamroute.solution") else "")
+        raise InstanceError("format", f"expected {INSTANCE_FORMAT!r}, got {short_repr(fmt)}{hint}")
+
+
+def _nodes(nodes: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``nodes`` list as ``(xy [n, 2], service [n], windows [n, 2])``."""
+    if not isinstance(nodes, list):
+        raise InstanceError("nodes", f"expected a list of node objects, got {short_repr(nodes)}")
+    if len(nodes) > MAX_NODES:
+        raise InstanceError("nodes", f"{len(nodes)} visit nodes is more than the {MAX_NODES} beamroute accepts")
+    xy, service, windows = [], [], []
+    for k, node in enumerate(nodes):
+        if not isinstance(node, Mapping):
+            raise InstanceError(f"nodes[{k}]",
+                                f"expected an object with xy_m, service_s, window_s; got {short_repr(node)}")
+        _warn_extra(node, _NODE_FIELDS, f"nodes[{k}]")
+        xy.append(finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
+        service.append(_number(_require_node(node, k, "service_s"), f"nodes[{k}].service_s"))
+        windows.append(finite_array(_require_node(node, k, "window_s"), (2,), f"nodes[{k}].window_s"))
+    return (np.array(xy, dtype=float).reshape(-1, 2), np.array(service, dtype=float),
+            np.array(windows, dtype=float).reshape(-1, 2))
+
+
+def _conflicts_from_dict(spec: Any) -> dict:
+    if isinstance(spec, Mapping) and "pairs" in spec and "model" not in spec:
+        _warn_extra(spec, {"pairs"}, "conflicts")
+    return check_conflict_spec(spec)
+
+
+def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
+    extra = sorted(set(data) - known)
+    if extra:
+        warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
+
+
+def _require(data: Mapping, key: str) -> Any:
+    if key not in data:
+        raise InstanceError(key, f"missing required field; add \"{key}\" (see the instance format, SPEC §8)")
+    return data[key]
+
+
+def _require_node(node: Mapping, k: int, key: str) -> Any:
+    if key not in node:
+        raise InstanceError(f"nodes[{k}].{key}", f"missing required field; every node needs \"{key}\"")
+    return node[key]
+
+
+def _number(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InstanceError(name, f"expected a number, got {short_repr(value)}")
+    return float(value)
