@@ -25,7 +25,7 @@ def line_instance(xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=
         robots=robots,
         speed=speed,
         network=None,
-        conflict_spec={"pairs": [list(p) for p in pairs]},
+        conflict_spec={},
         conflicts=np.asarray(pairs, dtype=int).reshape(-1, 2),
         allow_wait=allow_wait,
     )

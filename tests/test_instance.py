@@ -4,7 +4,8 @@ import warnings
 import numpy as np
 import pytest
 
-from beamroute import DEFAULTS, InstanceError, InstanceWarning, generate, hex_grid
+from beamroute import DEFAULTS, InstanceError, InstanceWarning, conflict_pairs, generate, hex_grid
+from beamroute.instance import pairs_match_model, with_conflict_model
 from beamroute.io import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 
 
@@ -42,9 +43,10 @@ def test_json_round_trip(tmp_path):
     data = json.loads(path.read_text())
     assert data["format"] == "beamroute.instance/1" and len(data["nodes"]) == 9
     # explicit pairs and hex_grid layouts survive too
-    inst2 = generate("A", 6, 2, seed=1, network=hex_grid(1)).replace(conflict_spec={"pairs": [[1, 2], [3, 5]]})
+    inst2 = generate("A", 6, 2, seed=1, network=hex_grid(1)).replace(conflict_spec={}, conflicts=[[1, 2], [3, 5]])
     back2 = instance_from_dict(json.loads(instance_to_json(inst2)))
     assert back2.conflicts.tolist() == [[1, 2], [3, 5]] and back2.network.n_bs == 7
+    assert back2.conflict_label == "explicit"
 
 
 def test_read_only_and_replace(inst12):
@@ -52,12 +54,39 @@ def test_read_only_and_replace(inst12):
         inst12.xy[0, 0] = 3.0
     with pytest.raises(ValueError):
         inst12.travel[0, 1] = 3.0
-    other = inst12.replace(conflict_spec={"model": "main_lobe"})
-    assert other.conflict_label == "main_lobe"
-    none = inst12.replace(conflict_spec={"model": "none"})
-    assert len(none.conflicts) == 0
+    moved = inst12.replace(xy=inst12.xy[::-1])  # pairs are data: replace never recomputes them
+    np.testing.assert_array_equal(moved.conflicts, inst12.conflicts)
+    assert moved.conflict_label == "beam_pairs"
     with pytest.raises(TypeError, match="unknown field"):
         inst12.replace(colour="red")
+
+
+def test_with_conflict_model_recomputes_the_pairs(inst12):
+    other = with_conflict_model(inst12, "main_lobe")
+    assert other.conflict_spec == {"model": "main_lobe"} and other.conflict_label == "main_lobe"
+    np.testing.assert_array_equal(other.conflicts, conflict_pairs(inst12.network, inst12.xy, "main_lobe"))
+    assert len(with_conflict_model(inst12, "none").conflicts) == 0
+    sinr = with_conflict_model(inst12, "sinr", threshold_db=6)
+    assert sinr.conflict_spec == {"model": "sinr", "threshold_db": 6.0}
+    np.testing.assert_array_equal(sinr.conflicts, conflict_pairs(inst12.network, inst12.xy, "sinr", threshold_db=6))
+    assert pairs_match_model(sinr) and not pairs_match_model(inst12.replace(conflicts=[[1, 2]]))
+    assert not pairs_match_model(inst12.replace(conflict_spec={}))
+    for model, params, field in (("psychic", {}, "conflicts.model"), ("beam_pairs", {"threshold_db": 3}, "threshold_db"),
+                                 ("sinr", {"threshold_db": -1}, "threshold_db"), ("sinr", {"gain": 2}, "conflicts")):
+        with pytest.raises(InstanceError, match=field):
+            with_conflict_model(inst12, model, **params)
+    bare = inst12.replace(network=None, conflict_spec={})
+    with pytest.raises(InstanceError, match="needs a network"):
+        with_conflict_model(bare, "beam_pairs")
+    assert len(with_conflict_model(bare, "none").conflicts) == 0
+
+
+def test_conflict_spec_is_metadata_only(inst12):
+    with pytest.raises(InstanceError, match="pairs are data"):
+        inst12.replace(conflict_spec={"pairs": [[1, 2]]})
+    with pytest.raises(InstanceError, match="needs a network"):
+        inst12.replace(network=None)  # the beam_pairs model cannot stand without a network
+    assert inst12.replace(conflict_spec={"model": "sinr", "threshold_db": 2}).conflict_spec["threshold_db"] == 2.0
 
 
 def test_extra_fields_warn(tmp_path):

@@ -145,7 +145,7 @@ def test_plot_plan_draws_one_route_per_robot_and_each_collision(inst, cua, ca):
 
 
 def test_plot_plan_without_network_draws_nodes_and_routes(inst, cua):
-    bare = inst.replace(network=None, conflict_spec={"pairs": inst.conflicts.tolist()}, conflicts=inst.conflicts)
+    bare = inst.replace(network=None, conflict_spec={})
     ax = plot_plan(bare, cua)
     assert by_gid(ax, "cell") == []
     assert len(by_gid(ax, "route")) == 3
@@ -254,7 +254,7 @@ def test_motion_waits_at_a_node_until_its_window_opens():
 
 
 def test_animation_without_network(tmp_path, inst, cua):
-    bare = inst.replace(network=None, conflict_spec={"pairs": inst.conflicts.tolist()}, conflicts=inst.conflicts)
+    bare = inst.replace(network=None, conflict_spec={})
     info = save_animation(tmp_path / "bare.gif", bare, cua, **FAST)
     frames = gif_frames(info.path)
     assert len(frames) == info.frames

@@ -64,7 +64,7 @@ def test_widening_a_window_or_dropping_a_pair_never_raises_the_optimum(inst, dat
     if len(inst.conflicts):
         p = data.draw(st.integers(0, len(inst.conflicts) - 1))
         pairs = np.delete(inst.conflicts, p, axis=0)
-        fewer = opt(inst.replace(conflict_spec={"pairs": pairs.tolist()}, conflicts=pairs), "ca", engine)
+        fewer = opt(inst.replace(conflict_spec={}, conflicts=pairs), "ca", engine)
         if base is not None:
             assert fewer is not None and fewer <= base + 1e-6
 
@@ -79,7 +79,7 @@ def test_relabelling_nodes_and_robots_changes_nothing(inst, perm_seed):
     old_to_new[perm + 1] = np.arange(1, inst.n + 1)
     pairs = np.sort(old_to_new[inst.conflicts], axis=1) if len(inst.conflicts) else inst.conflicts
     relabelled = inst.replace(xy=inst.xy[perm], service=inst.service[perm], windows=inst.windows[perm],
-                              conflict_spec={"pairs": pairs.tolist()}, conflicts=pairs)
+                              conflict_spec={}, conflicts=pairs)
     for scheme in ("cua", "ca"):
         a, b = opt(inst, scheme, engine), opt(relabelled, scheme, engine)
         assert (a is None) == (b is None)

@@ -74,8 +74,9 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
                 windows: np.ndarray | None = None) -> Instance:
     """The instance restricted to visit nodes ``nodes`` (1-based, in order), renumbered 1..m.
 
-    Conflict pairs among the kept nodes are kept (or ``pairs`` in the original numbering);
-    the number of robots becomes ``min(K, m)`` (every robot must serve a node).
+    Conflict pairs among the kept nodes are kept, with the instance's conflict model as
+    metadata (or ``pairs`` in the original numbering, without a model); the number of robots
+    becomes ``min(K, m)`` (every robot must serve a node).
     """
     keep = np.asarray(nodes, dtype=int)
     new_id = np.zeros(instance.n + 1, dtype=int)
@@ -87,7 +88,7 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
     return Instance(
         xy=instance.xy[keep - 1], service=instance.service[keep - 1], windows=win[keep - 1],
         depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
-        speed=instance.speed, network=instance.network, conflict_spec={"pairs": sub_pairs.tolist()},
+        speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
         conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name,
     )
 

@@ -5,6 +5,14 @@ same place), visit nodes are 1..n in file order. Arrays indexed by *all* nodes h
 n + 2; arrays indexed by visit nodes have length n (visit node i at index i − 1).
 
 Defaults the paper does not give (SPEC §3) live in :data:`DEFAULTS`, and nowhere else.
+
+**Conflict pairs are data, the conflict model is metadata.** An :class:`Instance` holds the
+conflict pairs it is given (``conflicts``); ``conflict_spec`` names the model (and its
+parameters) they came from, or is empty for pairs given without one. Nothing recomputes the
+pairs behind the caller's back: :meth:`Instance.replace` keeps them, and
+:func:`with_conflict_model` is the one way to compute them from a model (the CLI's
+``--conflicts`` override). :func:`pairs_match_model` tells whether the model reproduces them
+(the instance file then needs only the model; see ``docs/formats.md``).
 """
 
 from __future__ import annotations
@@ -29,6 +37,9 @@ __all__ = [
     "generate",
     "check_conflict_spec",
     "model_pairs",
+    "pairs_match_model",
+    "with_conflict_model",
+    "CONFLICT_PARAMS",
     "finite_array",
     "short_repr",
 ]
@@ -36,6 +47,11 @@ __all__ = [
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
 MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
 MAX_ROBOTS = 10_000
+#: The conflict models an instance names (those of :mod:`beamroute.conflicts` and ``none``)
+#: and the parameters each takes (SPEC §2).
+CONFLICT_PARAMS: dict[str, frozenset[str]] = {
+    **{m: frozenset() for m in CONFLICT_MODELS}, "sinr": frozenset({"threshold_db"}), "none": frozenset(),
+}
 
 
 @dataclass(frozen=True)
@@ -107,9 +123,11 @@ class Instance:
         robots: number of robots K (each must serve at least one node, paper p1).
         speed: robot speed v, m/s (``T_ij = D_ij / v``).
         network: the mmWave network, or ``None`` for a plain routing instance (no rates).
-        conflict_spec: ``{"model": name, ...params}`` or ``{"pairs": [...]}`` — how ``conflicts``
-            was obtained; written back to files.
-        conflicts: ``[P, 2]`` int — conflict pairs (1-based, i < j); ``h_ij = 1`` for these.
+        conflict_spec: metadata: ``{"model": name, ...params}``, the conflict model the pairs came
+            from (``beam_pairs``, ``main_lobe``, ``sinr`` with ``threshold_db``, or ``none``), or
+            ``{}`` for pairs given without a model. Never recomputes ``conflicts`` by itself.
+        conflicts: ``[P, 2]`` int — the conflict pairs (1-based, i < j, sorted); ``h_ij = 1`` for
+            these. They are the data every engine, the validator and the evaluation use.
         allow_wait: robots may wait before service (SPEC §4; the paper: no waiting).
         name: a label for reports.
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
@@ -209,7 +227,7 @@ class Instance:
         object.__setattr__(self, "robots", int(robots))
         object.__setattr__(self, "speed", float(speed))
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
-        object.__setattr__(self, "conflict_spec", dict(self.conflict_spec))
+        object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
 
     # ------------------------------------------------------------ accessors
     @property
@@ -255,7 +273,8 @@ class Instance:
 
     @property
     def conflict_label(self) -> str:
-        """``beam_pairs``, ``main_lobe``, ``sinr``, ``none`` or ``explicit``."""
+        """The conflict model's name (``beam_pairs``, ``main_lobe``, ``sinr``, ``none``), or
+        ``explicit`` for pairs given without a model."""
         return str(self.conflict_spec.get("model", "explicit"))
 
     def summary(self) -> str:
@@ -288,8 +307,9 @@ class Instance:
     def replace(self, **changes: Any) -> "Instance":
         """A validated copy with some fields changed.
 
-        When positions or the network change and the conflicts came from a model, the
-        conflict pairs are recomputed with the same model.
+        The conflict pairs are data: they are kept as they are, also when positions, the
+        network or ``conflict_spec`` change (use :func:`with_conflict_model` to compute them
+        from a model).
         """
         kwargs = {
             name: getattr(self, name)
@@ -302,9 +322,6 @@ class Instance:
         if unknown:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
-        spec = kwargs["conflict_spec"]
-        if "conflicts" not in changes and ({"xy", "network", "conflict_spec"} & set(changes)):
-            kwargs["conflicts"] = model_pairs(spec, kwargs["network"], np.asarray(kwargs["xy"], float))
         return Instance(**kwargs)
 
 
@@ -338,50 +355,83 @@ def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     return pairs[order].reshape(-1, 2)
 
 
-def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
-    """The conflict pairs a conflict spec gives for nodes at ``xy`` on ``network``."""
-    if "pairs" in spec:
-        return np.asarray(spec["pairs"], dtype=np.int64).reshape(-1, 2)
-    model = spec.get("model")
-    if model == "none":
-        return np.zeros((0, 2), dtype=np.int64)
-    if network is None:
-        raise InstanceError(
-            "conflicts.model",
-            f"model {model!r} needs a network; give a 'network' or use explicit 'pairs' or model 'none'",
-        )
-    params = {k: v for k, v in spec.items() if k != "model"}
-    unknown = set(params) - {"threshold_db"}
-    if unknown:
-        raise InstanceError(
-            "conflicts", f"unknown parameter(s) {sorted(unknown)} for model {model!r}; allowed: threshold_db"
-        )
-    if "threshold_db" in params and model != "sinr":
-        raise InstanceError("conflicts.threshold_db", f"only the 'sinr' model takes a threshold, not {model!r}")
-    try:
-        return conflict_pairs(network, xy, model, **params)
-    except ConflictError as exc:
-        raise InstanceError("conflicts.model", str(exc).split(": ", 1)[-1]) from None
-    except TypeError:
-        raise InstanceError("conflicts.threshold_db", "must be a number of dB") from None
+def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
+    """A conflict spec (the metadata ``conflict_spec``) checked and normalised.
 
+    ``{}`` (pairs without a model) or ``{"model": name, ...params}`` with a known model, only
+    the parameters it takes (``threshold_db`` for ``sinr``, a number of dB ≥ 0), and a network
+    unless the model is ``none``. Pairs never belong here (they are ``Instance.conflicts``).
 
-def check_conflict_spec(spec: Any) -> dict:
-    """A conflict spec checked: ``{"model": name, ...params}`` or ``{"pairs": [...]}``."""
+    Raises:
+        InstanceError: naming ``conflicts``, ``conflicts.model`` or ``conflicts.threshold_db``.
+    """
     if not isinstance(spec, Mapping):
         raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
-    if "pairs" in spec and "model" in spec:
-        raise InstanceError("conflicts", "give either 'model' or 'pairs', not both")
     if "pairs" in spec:
-        if not isinstance(spec["pairs"], list):
-            raise InstanceError("conflicts.pairs", f"expected a list of [i, j] node pairs, got {short_repr(spec['pairs'])}")
-        return {"pairs": spec["pairs"]}
+        raise InstanceError("conflicts", "conflict pairs are data, not part of the conflict model: give them as "
+                            "Instance(conflicts=...) and keep conflict_spec for the model name and its parameters")
+    if not spec:
+        return {}
     model = spec.get("model")
+    known = tuple(CONFLICT_PARAMS)
     if model is None:
-        raise InstanceError("conflicts.model", f"missing; use one of {CONFLICT_MODELS + ('none',)} or give 'pairs'")
-    if model not in CONFLICT_MODELS + ("none",):
-        raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {CONFLICT_MODELS + ('none',)}")
-    return dict(spec)
+        raise InstanceError("conflicts.model", f"missing; use one of {known} or give 'pairs'")
+    if model not in CONFLICT_PARAMS:
+        raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {known}")
+    params = {k: v for k, v in spec.items() if k != "model"}
+    if "threshold_db" in params and model != "sinr":
+        raise InstanceError("conflicts.threshold_db", f"only the 'sinr' model takes a threshold, not {model!r}")
+    unknown = sorted(set(params) - CONFLICT_PARAMS[model])
+    if unknown:
+        allowed = ", ".join(sorted(CONFLICT_PARAMS[model])) or "none"
+        raise InstanceError("conflicts", f"unknown parameter(s) {unknown} for model {model!r}; allowed: {allowed}")
+    out: dict[str, Any] = {"model": model}
+    if "threshold_db" in params:
+        t = params["threshold_db"]
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(t) and t >= 0):
+            raise InstanceError("conflicts.threshold_db", f"must be a number of dB >= 0, got {short_repr(t)}")
+        out["threshold_db"] = float(t)
+    if model != "none" and network is None:
+        raise InstanceError("conflicts.model", f"model {model!r} needs a network; give a 'network' or use explicit "
+                            "'pairs' or model 'none'")
+    return out
+
+
+def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
+    """``[P, 2]``: the conflict pairs the model of ``spec`` (checked by
+    :func:`check_conflict_spec`) gives for visit nodes at ``xy`` on ``network``."""
+    spec = check_conflict_spec(spec, network)
+    if not spec:
+        raise InstanceError("conflicts.model", "no conflict model to compute pairs from")
+    if spec["model"] == "none":
+        return np.zeros((0, 2), dtype=np.int64)
+    params = {k: v for k, v in spec.items() if k != "model"}
+    try:
+        return conflict_pairs(network, np.asarray(xy, dtype=float), spec["model"], **params)
+    except ConflictError as exc:
+        raise InstanceError("conflicts.model", str(exc).split(": ", 1)[-1]) from None
+
+
+def pairs_match_model(instance: Instance) -> bool:
+    """``True`` when the instance has a conflict model and it gives exactly its conflict pairs."""
+    if "model" not in instance.conflict_spec:
+        return False
+    pairs = model_pairs(instance.conflict_spec, instance.network, instance.xy)
+    return bool(np.array_equal(pairs.reshape(-1, 2), instance.conflicts))
+
+
+def with_conflict_model(instance: Instance, model: str, **params: Any) -> Instance:
+    """``instance`` with its conflict pairs computed by ``model`` (``beam_pairs``,
+    ``main_lobe``, ``sinr`` with ``threshold_db=``, or ``none``) and that model as its
+    ``conflict_spec``.
+
+    Raises:
+        InstanceError: an unknown model or parameter, or a model that needs a network the
+            instance does not have.
+    """
+    spec = check_conflict_spec({"model": model, **params}, instance.network)
+    return instance.replace(conflict_spec=spec, conflicts=model_pairs(spec, instance.network, instance.xy))
 
 
 def generate(
@@ -415,8 +465,8 @@ def generate(
     xy = net.sample_collision_area(rng, int(nodes)) if scenario == "A" else net.sample_cells(rng, int(nodes))
     spec: dict[str, Any] = {"model": conflicts}
     if threshold_db is not None:
-        spec["threshold_db"] = float(threshold_db)
-    spec = check_conflict_spec(spec)
+        spec["threshold_db"] = threshold_db
+    spec = check_conflict_spec(spec, net)
     return Instance(
         xy=xy,
         service=np.full(int(nodes), float(service_s)),

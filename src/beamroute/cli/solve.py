@@ -15,7 +15,7 @@ from rich.table import Table
 
 from ..channel import ChannelParams
 from ..evaluate import evaluate
-from ..instance import DEFAULTS, Instance, InstanceWarning, generate
+from ..instance import DEFAULTS, Instance, InstanceWarning, generate, with_conflict_model
 from ..io import read_instance, write_instance
 from ..io.solution_json import evaluation_to_dict
 from ..network import from_positions, hex_grid, three_cell
@@ -249,10 +249,10 @@ def solve_cmd(
             changes["robots"] = robots
         if allow_wait is not None and allow_wait != inst.allow_wait:
             changes["allow_wait"] = allow_wait
-        if conflicts is not None:
-            changes["conflict_spec"] = {"model": conflicts.value}
         if changes:
             inst = inst.replace(**changes)
+        if conflicts is not None:
+            inst = with_conflict_model(inst, conflicts.value)
         if max_route_duration is not None:  # the problem solved: what is printed, explained and saved
             inst = with_max_route_duration(inst, max_route_duration)
         extra = {}

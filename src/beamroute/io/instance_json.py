@@ -4,6 +4,12 @@ Reading checks every field and raises :class:`~beamroute.instance.InstanceError`
 field (``nodes[3].window_s``, ``conflicts.model``, …) and the fix; unknown fields are ignored
 with an :class:`~beamroute.instance.InstanceWarning`. Writing gives the same document back:
 ``instance_to_dict(instance_from_dict(d)) == d`` for every file beamroute writes.
+
+**Conflicts** (the rule of ``docs/formats.md``): the file's ``pairs``, when it has them, are
+the instance's conflict pairs, and its ``model`` (with parameters) is kept as metadata; the
+model computes the pairs only when the file gives none. The writer gives the model alone
+when the model reproduces the instance's pairs exactly, the model and the pairs when it does
+not, and the pairs alone when the instance has no model.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..instance import (
+    CONFLICT_PARAMS,
     DEFAULTS,
     MAX_NODES,
     Instance,
@@ -25,6 +32,7 @@ from ..instance import (
     check_conflict_spec,
     finite_array,
     model_pairs,
+    pairs_match_model,
     short_repr,
 )
 from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
@@ -163,9 +171,11 @@ def instance_to_dict(instance: Instance) -> dict:
 
 
 def _conflicts_to_dict(instance: Instance) -> dict:
-    if "model" in instance.conflict_spec:
-        return dict(instance.conflict_spec)
-    return {"pairs": instance.conflicts.tolist()}
+    """The model alone when it gives exactly the pairs, else the model (if any) and the pairs."""
+    spec = dict(instance.conflict_spec)
+    if "model" in spec and pairs_match_model(instance):
+        return spec
+    return {**spec, "pairs": instance.conflicts.tolist()}
 
 
 def instance_to_json(instance: Instance) -> str:
@@ -199,10 +209,11 @@ def instance_from_dict(data: Any) -> Instance:
         raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
     depot_window = _require(data, "depot_window_s")
     depot_xy = _require(data, "depot_xy_m")
-    spec = _conflicts_from_dict(data.get("conflicts", {"model": DEFAULTS.conflicts}))
+    spec, pairs = _conflicts_from_dict(data.get("conflicts", {"model": DEFAULTS.conflicts}), network)
     if len(xy) == 0:
         raise InstanceError("nodes", "an instance needs at least one visit node")
-    pairs = spec["pairs"] if "pairs" in spec else model_pairs(spec, network, xy)
+    if pairs is None:
+        pairs = model_pairs(spec, network, xy)
     return Instance(
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
@@ -239,10 +250,22 @@ def _nodes(nodes: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array(windows, dtype=float).reshape(-1, 2))
 
 
-def _conflicts_from_dict(spec: Any) -> dict:
-    if isinstance(spec, Mapping) and "pairs" in spec and "model" not in spec:
-        _warn_extra(spec, {"pairs"}, "conflicts")
-    return check_conflict_spec(spec)
+def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]:
+    """The ``conflicts`` object as ``(conflict_spec, pairs or None)``: the file's pairs when it
+    gives them (checked by :class:`Instance`), else ``None`` (the model computes them)."""
+    if not isinstance(data, Mapping):
+        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(data)}")
+    if "pairs" not in data:
+        if "model" not in data:
+            raise InstanceError("conflicts.model", f"missing; use one of {tuple(CONFLICT_PARAMS)} or give 'pairs'")
+        return check_conflict_spec(data, network), None
+    pairs = data["pairs"]
+    if not isinstance(pairs, list):
+        raise InstanceError("conflicts.pairs", f"expected a list of [i, j] node pairs, got {short_repr(pairs)}")
+    if "model" not in data:
+        _warn_extra(data, {"pairs"}, "conflicts")
+        return {}, pairs
+    return check_conflict_spec({k: v for k, v in data.items() if k != "pairs"}, network), pairs
 
 
 def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
