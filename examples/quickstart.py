@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from beamroute import generate, solve  # noqa: E402
 from beamroute.evaluate import evaluate  # noqa: E402
-from beamroute.plotting import plot_network, plot_timeline, save_animation, save_figure  # noqa: E402
+from beamroute.plotting import plot_network, plot_result, plot_timeline, save_animation, save_figure  # noqa: E402
 
 NAMES = {"cua": "MP-CUA", "ca": "MP-CA"}
 
@@ -60,7 +60,7 @@ def main() -> None:
     save_figure(plot_network(inst.network).figure, out / "network.png")
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.6), layout="constrained")
     for ax, (scheme, res) in zip(axes, results.items()):
-        res.plot(inst, ax=ax, title=f"{NAMES[scheme]}: travel {res.objective:.3f} s")
+        plot_result(inst, res, ax=ax, title=f"{NAMES[scheme]}: travel {res.objective:.3f} s")
     save_figure(fig, out / "routes.png")
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), layout="constrained", sharex=True)
     for ax, (scheme, res) in zip(axes, results.items()):

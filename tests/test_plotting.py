@@ -28,18 +28,20 @@ from PIL import Image  # noqa: E402
 from beamroute import Plan, collisions, generate, hex_grid, three_cell  # noqa: E402
 from beamroute.cli import main  # noqa: E402
 from beamroute.plotting import (  # noqa: E402
+    animate,
     frame_times,
     mp4_available,
     plot_network,
     plot_nodes,
     plot_plan,
+    plot_result,
     plot_timeline,
     save_animation,
     save_figure,
 )
 from beamroute.plotting.motion import positions, served_by, serving, tracks  # noqa: E402
 from beamroute.io import write_solution  # noqa: E402
-from beamroute.solvers.result import Result, Status  # noqa: E402
+from beamroute.solvers.result import Result, Status, Termination  # noqa: E402
 
 CUA_ROUTES = ((3, 4, 14, 16, 8, 5, 9, 10, 7), (13, 15, 1, 6, 11, 2), (12,))
 CA_ROUTES = ((12,), (2, 11, 6, 1, 15, 13), (7, 10, 9, 5, 8, 16, 14, 4, 3))
@@ -189,17 +191,26 @@ def test_save_figure_png_pdf_creates_folder_and_closes(tmp_path, inst, cua):
 
 
 # ------------------------------------------------------- notebook-friendly API
-def test_plan_and_result_methods(tmp_path, inst, cua):
-    ax = cua.plot(inst)
+def _result(inst, plan, scheme: str, status: Status = Status.OPTIMAL) -> Result:
+    return Result(status=status, termination=Termination.OPTIMAL, scheme=scheme, solver="test",
+                  objective=None if plan is None else plan.travel_time(inst), plan=plan)
+
+
+def test_plot_result_and_animate_take_the_plan_as_an_argument(tmp_path, inst, cua):
+    ax = plot_plan(inst, cua)
     assert len(by_gid(ax, "route")) == 3
     fig, own = plt.subplots()
-    assert cua.plot(inst, ax=own) is own
-    res = Result(Status.OPTIMAL, "cua", "test", objective=cua.travel_time(inst), plan=cua)
-    ax = res.plot(inst)
-    assert ax.get_title().startswith("MP-CUA")
+    assert plot_plan(inst, cua, ax=own) is own
+    res = _result(inst, cua, "cua")
+    ax = plot_result(inst, res)
+    assert ax.get_title() == f"MP-CUA: {cua.travel_time(inst):.3f} s (test, optimal)"
+    assert len(by_gid(ax, "route")) == 3 and len(by_gid(ax, "collision")) == 1
+    fig, own = plt.subplots()
+    assert plot_result(inst, res, ax=own, title="mine").get_title() == "mine"
     with pytest.raises(ValueError, match="no plan"):
-        Result(Status.INFEASIBLE, "ca", "test").plot(inst)
-    anim = cua.animate(inst, fps=4, duration=1.0, hold=0, dpi=40)
+        plot_result(inst, _result(inst, None, "ca", Status.INFEASIBLE))
+    assert not hasattr(cua, "plot") and not hasattr(cua, "animate") and not hasattr(res, "plot")
+    anim = animate(inst, cua, fps=4, duration=1.0, hold=0, dpi=40)
     assert isinstance(anim, FuncAnimation)
     assert anim.animator.n_frames == len(anim.animator.times) in (5, 6)  # 1 s at 4 fps (+ the collision)
     anim.save(tmp_path / "m.gif", writer="pillow", fps=4)  # matplotlib's own writer works too
@@ -320,7 +331,7 @@ def solution_files(tmp_path_factory, inst, cua, ca):
     folder = tmp_path_factory.mktemp("solutions")
     paths = []
     for scheme, plan in (("cua", cua), ("ca", ca)):
-        res = Result(Status.OPTIMAL, scheme, "test", objective=plan.travel_time(inst), plan=plan)
+        res = _result(inst, plan, scheme)
         path = folder / f"{scheme}.json"
         write_solution(path, inst, res)
         paths.append(path)

@@ -11,7 +11,7 @@ Times are compared with an absolute tolerance of :data:`TIME_TOL` seconds.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -156,21 +156,6 @@ class Plan:
             stops = " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s))
             lines.append(f"robot {k + 1}: 0 → {stops} → 0@{ret:.2f}")
         return "\n".join(lines)
-
-    def plot(self, instance: Instance, ax=None, **kwargs: Any):
-        """The route map of this plan, :func:`beamroute.plotting.plot_plan`; returns the Axes."""
-        from .plotting import plot_plan  # matplotlib only when drawing
-
-        return plot_plan(instance, self, ax=ax, **kwargs)
-
-    def animate(self, instance: Instance, **kwargs: Any):
-        """A ``FuncAnimation`` of this plan, :func:`beamroute.plotting.animate` (e.g. ``compare=other``).
-
-        In a notebook: ``HTML(plan.animate(inst).to_jshtml())``.
-        """
-        from .plotting import animate  # matplotlib only when drawing
-
-        return animate(instance, self, **kwargs)
 
 
 @dataclass(frozen=True)

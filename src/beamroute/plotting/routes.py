@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from ..instance import Instance
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
+from ..solvers.result import Result
 from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import COLLISION_COLOR, get_ax, robot_color
 from .network import plot_network
 
-__all__ = ["plot_plan", "plot_nodes"]
+__all__ = ["plot_plan", "plot_result", "plot_nodes"]
+
+_SCHEME_NAMES = {"ca": "MP-CA", "cua": "MP-CUA"}
 
 
 def plot_plan(
@@ -81,6 +84,24 @@ def plot_plan(
     if legend:
         ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     return ax
+
+
+def plot_result(instance: Instance, result: Result, ax=None, **kwargs: Any):
+    """Draw a solve's plan with :func:`plot_plan`, titled with the scheme, objective, engine and
+    status (``"MP-CA: 61.466 s (cpsat, optimal)"``) unless ``title=`` is given.
+
+    Raises:
+        ValueError: the result has no plan.
+
+    Returns:
+        The Axes.
+    """
+    if result.plan is None:
+        raise ValueError(f"plot_result: no plan to draw (status {result.status.value})")
+    name = _SCHEME_NAMES.get(result.scheme, result.scheme)
+    obj = "" if result.objective is None else f": {result.objective:.3f} s"
+    kwargs.setdefault("title", f"{name}{obj} ({result.solver}, {result.status.value})")
+    return plot_plan(instance, result.plan, ax=ax, **kwargs)
 
 
 from .nodes import plot_nodes  # noqa: E402,F401  (also importable from here)
