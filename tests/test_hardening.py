@@ -12,7 +12,8 @@ import pytest
 from beamroute import InstanceError, Status, generate, solve, validate
 from beamroute.cli import main
 from beamroute.io import read_instance, write_instance
-from beamroute.feasibility import explain, precheck
+from beamroute.explain import explain
+from beamroute.feasibility import precheck
 
 from conftest import line_instance
 

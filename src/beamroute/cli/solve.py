@@ -310,7 +310,7 @@ def solve_cmd(
 
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
-#: (:func:`beamroute.feasibility.explain`, a deletion filter of ~n solves); above it, it
+#: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
 #: points to ``beamroute explain``.
 EXPLAIN_MAX_N = 25
 
@@ -319,7 +319,7 @@ def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat
                  max_route_duration: float | None = None) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
-        from ..feasibility import explain
+        from ..explain import explain
 
         ex = explain(inst, scheme, "auto", time_limit=2.0)
         if not ex.feasible:
@@ -401,7 +401,7 @@ def explain_cmd(
 
     Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed.
     """
-    from ..feasibility import explain
+    from ..explain import explain
 
     try:
         if solver not in _solver_names():
