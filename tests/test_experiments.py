@@ -242,12 +242,10 @@ def test_cli_rejects_bad_lists(tmp_path, capsys):
 
 def test_seeded_tie_break_does_not_depend_on_the_engines_orientation(monkeypatch):
     """An engine returning every route reversed (an equally optimal plan) changes nothing recorded."""
-    import beamroute.solvers as solvers
-
     cfg = SweepConfig(runs=1, sizes=(7,), scenarios=("A",), solver="brute")
     task = Task("A", 7, 0, cfg)
     ref = worker_mod.run_task(task)
-    real = solvers.solve
+    real = worker_mod.solve
 
     def reversed_solve(inst, scheme, *args, **kwargs):
         res = real(inst, scheme, *args, **kwargs)
@@ -256,7 +254,7 @@ def test_seeded_tie_break_does_not_depend_on_the_engines_orientation(monkeypatch
             flipped = res.plan  # reversing would collide: an engine could not return it
         return res.with_(plan=flipped)
 
-    monkeypatch.setattr(solvers, "solve", reversed_solve)
+    monkeypatch.setattr(worker_mod, "solve", reversed_solve)
     other = worker_mod.run_task(task)
     for scheme in ("cua", "ca"):
         assert other["schemes"][scheme]["routes"] == ref["schemes"][scheme]["routes"]

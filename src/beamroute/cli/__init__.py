@@ -1,5 +1,8 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
+Commands live in :mod:`.solve` (generate, solve, validate, evaluate, explain),
+:mod:`.animate` and :mod:`.reproduce`, each registering on the one :data:`~.app.app`.
+
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
 exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
 option), always as one line on stderr without a traceback; 3 an internal error (a bug: one
@@ -13,27 +16,18 @@ import sys
 
 import typer
 
+# each command module registers its commands on `app`, in the order `--help` lists them
+from . import solve  # noqa: F401  (generate, solve, validate, evaluate, explain)
+from . import animate  # noqa: F401,I001
+from . import reproduce  # noqa: F401,I001
+from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
+
+__all__ = ["main", "run", "app", "fail", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
+
 try:  # typer >= 0.25 carries its own copy of click
     from typer._click import exceptions as _cx
 except ImportError:  # pragma: no cover - older typer on top of click
     from click import exceptions as _cx
-
-app = typer.Typer(
-    name="beamroute",
-    help="Interference-aware path planning for mobile robots in mmWave multi-cell networks.",
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,
-    no_args_is_help=True,
-)
-
-EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-
-
-def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
-    """Print ``error: message`` as one line on stderr and return the exit to raise."""
-    typer.echo(f"error: {' '.join(str(message).split())}", err=True)
-    return typer.Exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     return int(rv) if isinstance(rv, int) else EXIT_OK
 
 
-def run() -> None:  # console-script target
+def run() -> None:
+    """The console-script target: :func:`main` with ``sys.argv``, then ``sys.exit``."""
     try:
         code = main()
     except SystemExit as exc:  # rich exits this way on a broken pipe
@@ -88,8 +83,3 @@ def run() -> None:  # console-script target
         pass
     sys.exit(code)
 
-
-# command modules register themselves on `app`
-from . import solve as _solve  # noqa: E402,F401
-from . import animate as _animate  # noqa: E402,F401
-from . import reproduce as _reproduce  # noqa: E402,F401

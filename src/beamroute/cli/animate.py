@@ -7,7 +7,9 @@ from typing import Optional
 
 import typer
 
-from . import app, fail
+from ..io import instance_to_dict, read_solution
+from ..plotting import save_animation
+from .app import app, fail
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
 
@@ -35,8 +37,6 @@ def animate_cmd(
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
-    from ..io import instance_to_dict, read_solution
-
     target = out if out is not None else solution.with_suffix(".gif")
     try:
         sol = read_solution(solution)
@@ -49,8 +49,6 @@ def animate_cmd(
                 raise fail(f"{compare} has no routes to animate")
             if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
-        from ..plotting import save_animation
-
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
         if other is not None and labels[0] == labels[1]:
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]

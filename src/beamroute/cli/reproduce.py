@@ -9,13 +9,20 @@ from __future__ import annotations
 import json
 import shlex
 import time
+from dataclasses import replace
 from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
-from . import EXIT_NO_PLAN, EXIT_OK, app, fail
+from ..experiments.config import SweepConfig
+from ..experiments.paper import write_all
+from ..experiments.report import build_report, machine_info
+from ..experiments.runner import read_csv, run_sweep
+from ..io import atomic_write_text
+from ..solvers import ENGINES, SolveError
+from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 
 
 class ExecutorKind(str, Enum):
@@ -87,9 +94,6 @@ def reproduce_cmd(
     Every finished task is written at once to OUT/tasks/<hash>.json; running the same command
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
-    from ..experiments.config import SweepConfig
-    from ..solvers import ENGINES, SolveError
-
     if solver not in ("auto", *ENGINES):
         raise fail(f"unknown --solver {solver!r}; use one of auto, {', '.join(ENGINES)}")
     try:
@@ -142,13 +146,6 @@ def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | 
                   sensitivity_service: tuple[float, ...] = (), command: str = "",
                   task_timeout: float | None = None) -> int:
     """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
-    from dataclasses import replace
-
-    from ..experiments.paper import write_all
-    from ..experiments.report import build_report, machine_info
-    from ..experiments.runner import read_csv, run_sweep
-    from ..io import atomic_write_text
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -15,14 +15,17 @@ from rich.table import Table
 
 from ..channel import ChannelParams
 from ..evaluate import evaluate
+from ..explain import explain
 from ..instance import DEFAULTS, Instance, InstanceWarning, generate, with_conflict_model
-from ..io import read_instance, write_instance
+from ..io import read_instance, read_solomon, read_solution, read_vrplib, write_instance, write_solution
 from ..io.solution_json import evaluation_to_dict
 from ..network import from_positions, hex_grid, three_cell
 from ..plan import validate
+from ..plotting import plot_plan, save_figure
+from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import ENGINES, solve, with_max_route_duration
 from ..solvers.result import Result, Status
-from . import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -70,8 +73,6 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | N
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InstanceWarning)
         if fmt is not FileFormat.json:
-            from ..io import read_solomon, read_vrplib
-
             if robots is None:
                 raise fail(f"--format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for this "
                            "problem)")
@@ -227,8 +228,6 @@ def solve_cmd(
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
         if plot is not None:
-            from ..plotting.save import FIGURE_SUFFIXES
-
             if plot.suffix.lower() not in FIGURE_SUFFIXES:  # say so before a long solve, not after
                 raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
         if iterations is not None and solver != "heuristic":
@@ -278,16 +277,12 @@ def solve_cmd(
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = [], []
     if json_out is not None:
-        from ..io import write_solution
-
         try:
             write_solution(json_out, inst, result, ev)
             written.append(json_out)
         except OSError as exc:
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
-        from ..plotting import plot_plan, save_figure
-
         ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
                        title=f"{'MP-CA' if scheme is Scheme.ca else 'MP-CUA'}: {result.objective:.3f} s")
         try:
@@ -319,8 +314,6 @@ def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat
                  max_route_duration: float | None = None) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
-        from ..explain import explain
-
         ex = explain(inst, scheme, "auto", time_limit=2.0)
         if not ex.feasible:
             for line in ex.lines():
@@ -340,8 +333,6 @@ def validate_cmd(
     scheme: Optional[Scheme] = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
 ) -> None:
     """Check a solution file with the independent validator; exit 1 if it has violations."""
-    from ..io import read_solution
-
     try:
         sol = read_solution(solution)
     except ValueError as exc:
@@ -368,8 +359,6 @@ def evaluate_cmd(
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model."""
-    from ..io import read_solution
-
     try:
         sol = read_solution(solution)
         if sol.plan is None:
@@ -401,8 +390,6 @@ def explain_cmd(
 
     Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed.
     """
-    from ..explain import explain
-
     try:
         if solver not in _solver_names():
             raise fail(f"unknown --solver {solver!r}; use one of {', '.join(_solver_names())}")
@@ -411,8 +398,6 @@ def explain_cmd(
         except ValueError as exc:
             if "solution file" not in str(exc):
                 raise
-            from ..io import read_solution
-
             inst = read_solution(file).instance
         if max_route_duration is not None:
             inst = with_max_route_duration(inst, max_route_duration)

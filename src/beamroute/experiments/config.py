@@ -27,6 +27,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from ..solvers import resolve_engine
+
 __all__ = [
     "SCENARIOS",
     "CONFLICT_MODELS",
@@ -143,8 +145,6 @@ class SweepConfig:
         """The same sweep with ``solver="auto"`` replaced by the engine it picks here."""
         if self.solver != "auto":
             return self
-        from ..solvers import resolve_engine
-
         return replace(self, solver=resolve_engine("auto"))
 
     def result_params(self) -> dict[str, Any]:

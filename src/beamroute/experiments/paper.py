@@ -18,7 +18,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .. import plotting
+from ..io.atomic import atomic_write_text
+from ..network import three_cell
+from ..plan import Plan, collisions
+from ..plotting.boxplots import gain_boxplot, noise_figure_plot, rate_boxplot, variant_gain_plot
 from .config import SweepConfig, Task
+from .worker import build_instance
 
 __all__ = [
     "PAPER",
@@ -233,9 +239,6 @@ def pick_fig2_run(rows: Sequence[Row], scenario: str = "A", n: int = 16) -> tupl
 
 
 def _rebuild(config: SweepConfig, rows: Sequence[Row], scenario: str, n: int, run: int):
-    from ..plan import Plan
-    from .worker import build_instance
-
     inst = build_instance(task_of(config, scenario, n, run))
     plans = {}
     for r in rows:
@@ -245,44 +248,20 @@ def _rebuild(config: SweepConfig, rows: Sequence[Row], scenario: str, n: int, ru
 
 
 # ------------------------------------------------------------------ figures
-def _plotting():
-    """The plotting package (``plot_network``, ``plot_plan``, ``plot_nodes``, ``save_figure``).
-
-    Falls back to its modules while the package has no ``__init__`` exporting them.
-    """
-    import importlib
-    import types
-
-    from .. import plotting
-
-    if all(hasattr(plotting, k) for k in ("plot_network", "plot_plan", "plot_nodes", "save_figure")):
-        return plotting
-    ns = types.SimpleNamespace()
-    for mod, names in (("network", ("plot_network",)), ("routes", ("plot_plan", "plot_nodes")),
-                       ("save", ("save_figure",))):
-        m = importlib.import_module(f"beamroute.plotting.{mod}")
-        for k in names:
-            setattr(ns, k, getattr(m, k))
-    return ns
-
-
 def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None, axes=None):
     """Like the paper's Fig. 1: (a) the three cells, beams, the 6 interfering beam pairs and the
     collision area; (b) robot routes from the depot on one instance (the Fig. 2 instance, MP-CA)."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
-    from ..network import three_cell
-
-    pl = _plotting()
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
-    pl.plot_network(three_cell(), ax=axes[0], beams=True, collision_area=True, pairs=True, labels=True)
+    plotting.plot_network(three_cell(), ax=axes[0], beams=True, collision_area=True, pairs=True, labels=True)
     axes[0].set_title("(a) interfering beam pairs and the collision area")
     pick = pick_fig2_run(rows or [], "A", 16) if rows else None
     if pick is not None:
         inst, plans = _rebuild(config, rows, "A", *pick)
         if "ca" in plans:
-            pl.plot_plan(inst, plans["ca"], ax=axes[1], collisions=[],
+            plotting.plot_plan(inst, plans["ca"], ax=axes[1], collisions=[],
                          title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, MP-CA)")
     return axes
 
@@ -292,16 +271,13 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
 
     Returns ``(axes, info)`` where ``info`` names the instance (n, run, seeds) and its numbers.
     """
-    import matplotlib.pyplot as plt
-
-    from ..plan import collisions
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
     pick = pick_fig2_run(rows, scenario, n)
     if pick is None:
         return axes, None
     m, run = pick
     inst, plans = _rebuild(config, rows, scenario, m, run)
-    pl = _plotting()
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
     info: dict[str, Any] = {"scenario": scenario, "n": m, "run": run,
@@ -313,7 +289,7 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
             continue
         coll = collisions(inst, plans[scheme])
         r = by[scheme]
-        pl.plot_plan(inst, plans[scheme], ax=ax, collisions=coll,
+        plotting.plot_plan(inst, plans[scheme], ax=ax, collisions=coll,
                      title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
                            f"{r['rate_all_mbps']:.1f} Mbps")
         info[scheme] = {"travel_s": plans[scheme].travel_time(inst), "collisions": [c.nodes for c in coll],
@@ -325,23 +301,18 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
 
 def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes=None):
     """Fig. 3: node distributions of scenarios A and B (the instances of run ``run`` at ``n``)."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
-    from .worker import build_instance
-
-    pl = _plotting()
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     for ax, s in zip(axes, ("A", "B")):
         inst = build_instance(task_of(config, s, n, run))
-        pl.plot_nodes(inst, ax=ax, title=f"Scenario {s}: {n} visit nodes (run {run})")
+        plotting.plot_nodes(inst, ax=ax, title=f"Scenario {s}: {n} visit nodes (run {run})")
     return axes
 
 
 def fig_rates(rows: Sequence[Row], scenario: str, ax=None, column: str = "rate_all_mbps"):
     """Fig. 4 (scenario A) / Fig. 5 (scenario B): box plots of the overall rate per n."""
-    from ..plotting.boxplots import rate_boxplot
-
     fig_no = {"A": 4, "B": 5}.get(scenario, "")
     mode = "all interferers" if column == "rate_all_mbps" else "paired beam only"
     return rate_boxplot(rows, scenario, ax=ax, column=column,
@@ -349,24 +320,21 @@ def fig_rates(rows: Sequence[Row], scenario: str, ax=None, column: str = "rate_a
 
 
 def _save(fig, folder: Path, stem: str, written: list[Path]) -> None:
-    pl = _plotting()
     for suffix in (".png", ".pdf"):
         path = folder / f"{stem}{suffix}"
         if suffix == ".png":
             fig.savefig(path, dpi=110, bbox_inches="tight")
         else:
-            pl.save_figure(fig, path)  # closes the figure
+            plotting.save_figure(fig, path)  # closes the figure
         written.append(path)
 
 
 def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> tuple[list[Path], dict[str, Any]]:
     """Every figure (PNG and PDF) and table (Markdown) into ``folder``; returns (files, info)."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when drawing
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from ..plotting.boxplots import gain_boxplot, noise_figure_plot, variant_gain_plot
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
     folder = Path(folder)
     figs = folder / "figures"
@@ -409,8 +377,6 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
         tables.append(f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
                       f"{gain_table(summary, s, 'gain_paired')}\n")
     path = folder / "tables.md"
-    from ..io.atomic import atomic_write_text
-
     atomic_write_text(path, "\n".join(tables))
     written.append(path)
     info["summary"] = summary

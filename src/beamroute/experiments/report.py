@@ -16,7 +16,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from .config import SweepConfig
-from .paper import PAPER, _f, gain_table, summarize, travel_table
+from .paper import PAPER, _f, gain_table, summarize, task_of, travel_table
+from .worker import build_instance
 
 __all__ = ["machine_info", "build_report", "pooled"]
 
@@ -59,9 +60,6 @@ def code_version() -> str:
 def geometry(config: SweepConfig, rows: Sequence[Row]) -> dict[str, dict[str, float]]:
     """Per scenario, over the instances of the table (rebuilt from their seeds): mean distance of
     a visit node to the depot, mean distance to its nearest other node, mean conflict pairs."""
-    from .paper import task_of
-    from .worker import build_instance
-
     out: dict[str, dict[str, float]] = {}
     routes = {(r["scenario"], int(r["n"]), int(r["run"])): r["routes"] for r in rows
               if r["scheme"] == "cua" and r.get("routes")}

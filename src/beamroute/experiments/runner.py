@@ -37,6 +37,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Protocol
 
+from rich.console import Console
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                           TimeRemainingColumn)
+
 from ..io.atomic import atomic_write_text
 from .config import SweepConfig, Task
 from .worker import _THREAD_VARS, limit_threads, run_task
@@ -202,7 +206,7 @@ class DaskExecutor:
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None, processes: bool = True) -> None:
         try:
-            from distributed import Client, LocalCluster
+            from distributed import Client, LocalCluster  # lazy: Dask is an optional extra (beamroute[dask])
         except ImportError as exc:  # pragma: no cover - depends on the extra
             raise RuntimeError("--executor dask needs the optional extra: pip install 'beamroute[dask]'") from exc
         self.workers = max(1, int(workers or os.cpu_count() or 1))
@@ -215,7 +219,7 @@ class DaskExecutor:
             self.client = Client(self._cluster)
 
     def run(self, fn, tasks):
-        from distributed import as_completed
+        from distributed import as_completed  # lazy: Dask is an optional extra (beamroute[dask])
 
         if not tasks:
             return
@@ -292,13 +296,8 @@ class _Progress:
         self.failed = 0
         self._bar = None
         if enabled:
-            from rich.console import Console
-
             console = Console(stderr=True)
             if console.is_terminal:
-                from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                           TimeElapsedColumn, TimeRemainingColumn)
-
                 self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                                      TextColumn("{task.fields[rate]}"), TextColumn("ETA"), TimeRemainingColumn(),
                                      TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("{task.fields[failed]}"),

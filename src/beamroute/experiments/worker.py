@@ -31,6 +31,11 @@ from typing import Any
 
 import numpy as np
 
+from ..channel import ChannelParams
+from ..evaluate import channel_for, evaluate
+from ..instance import Instance, generate
+from ..plan import Plan, validate
+from ..solvers import solve
 from .config import Task, channel_seed, instance_seed, tie_break_seed
 
 __all__ = ["run_task", "build_instance", "reversal_variants", "canonical_routes", "limit_threads"]
@@ -44,10 +49,8 @@ def limit_threads() -> None:
         os.environ[var] = "1"
 
 
-def build_instance(task: Task):
+def build_instance(task: Task) -> Instance:
     """The instance of a task (same task, same instance, in any process)."""
-    from ..instance import generate
-
     cfg = task.config
     return generate(task.scenario, task.n, cfg.robots, instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
                     conflicts=cfg.conflicts, service_s=cfg.service_s)
@@ -77,8 +80,6 @@ def reversal_variants(routes) -> list[tuple[int, list[tuple[int, ...]]]]:
 def _variants(instance, plan, scheme: str):
     """The reversal variants of ``plan`` that are valid for ``scheme`` (for ``ca``: collision-free),
     as ``(mask, Plan)``; all have the plan's travel time."""
-    from ..plan import Plan, validate
-
     out = []
     for mask, routes in reversal_variants(plan.routes):
         p = Plan.from_routes(instance, routes)
@@ -103,8 +104,6 @@ def _num(x: float | None) -> float | None:
 
 
 def _scheme_record(instance, result, plan, scheme: str) -> dict[str, Any]:
-    from ..plan import validate
-
     rec: dict[str, Any] = {
         "status": result.status.value,
         "solver": result.solver,
@@ -124,8 +123,6 @@ def _scheme_record(instance, result, plan, scheme: str) -> dict[str, Any]:
 
 
 def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
-    from ..evaluate import evaluate
-
     ev_all = evaluate(instance, plan, channel=params, draw=draw, interference="all")
     ev_pair = evaluate(instance, plan, channel=params, draw=draw, interference="paired_only")
     out = {
@@ -142,11 +139,6 @@ def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
 
 
 def _solve_task(task: Task) -> dict[str, Any]:
-    from ..channel import ChannelParams
-    from ..evaluate import channel_for, evaluate
-    from ..plan import validate
-    from ..solvers import solve
-
     cfg = task.config
     inst = build_instance(task)
     rec: dict[str, Any] = {"n_conflicts": int(len(inst.conflicts))}

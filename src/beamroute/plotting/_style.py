@@ -44,7 +44,7 @@ def get_ax(ax=None, figsize: tuple[float, float] = (6.4, 5.6)):
     """``ax`` itself, or the Axes of a new pyplot figure (so that notebooks show it)."""
     if ax is not None:
         return ax
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
     _, ax = plt.subplots(figsize=figsize, layout="constrained")
     return ax

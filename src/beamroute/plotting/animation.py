@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from io import BytesIO
 from pathlib import Path
 from typing import Sequence
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from ..evaluate import evaluate
 from ..instance import Instance
+from ..io.atomic import atomic_write_bytes
 from ..plan import Collision, Plan, collisions as find_collisions
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
 from .motion import positions, served_by, serving, tracks
@@ -112,8 +114,8 @@ class _Panel:
     """One plan on one Axes: static background plus the artists that change per frame."""
 
     def __init__(self, ax, instance: Instance, plan: Plan, label: str, rate_mbps: np.ndarray | None):
-        from matplotlib.colors import to_rgba
-        from matplotlib.patches import Polygon
+        from matplotlib.colors import to_rgba  # lazy: matplotlib only when drawing
+        from matplotlib.patches import Polygon  # lazy: matplotlib only when drawing
 
         self.instance, self.plan, self.label = instance, plan, label
         self.tracks = tracks(instance, plan)
@@ -209,7 +211,7 @@ class _Panel:
         for k, v in enumerate(served):
             if v:
                 face[v - 1] = self.node_color[v - 1]
-        from matplotlib.colors import to_rgba
+        from matplotlib.colors import to_rgba  # lazy: matplotlib only when drawing
 
         red = np.array(to_rgba(COLLISION_COLOR))
         for v in hot_nodes:
@@ -279,7 +281,7 @@ class PlanAnimator:
         self.fps = float(fps)
         width = 6.4 if len(plans) == 1 else 11.6
         if fig is None:
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
             fig = plt.figure(figsize=(width, 5.6), dpi=dpi)
         else:
@@ -343,7 +345,7 @@ def animate(
     writer="pillow")`` or, faster and with MP4 through imageio-ffmpeg, :func:`save_animation`.
     The arguments are those of :class:`PlanAnimator`.
     """
-    from matplotlib.animation import FuncAnimation
+    from matplotlib.animation import FuncAnimation  # lazy: matplotlib only when drawing
 
     plans = [plan] if compare is None else [plan, compare]
     animator = PlanAnimator(instance, plans, labels, fps=fps, duration=duration, speedup=speedup, hold=hold,
@@ -370,7 +372,7 @@ class AnimationInfo:
 def mp4_available() -> bool:
     """``imageio-ffmpeg`` is importable and has an ffmpeg binary."""
     try:
-        import imageio_ffmpeg
+        import imageio_ffmpeg  # lazy: imageio-ffmpeg is an optional extra (beamroute[video])
 
         imageio_ffmpeg.get_ffmpeg_exe()
     except Exception:  # ImportError, or RuntimeError when no binary is found
@@ -399,8 +401,8 @@ def save_animation(
     Raises:
         ValueError: an unknown suffix, MP4 without imageio-ffmpeg, or bad timing options.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # lazy: matplotlib only when drawing
+    from matplotlib.figure import Figure  # lazy: matplotlib only when drawing
 
     path = Path(path)
     suffix = path.suffix.lower()
@@ -439,27 +441,27 @@ def _palette_frames(animator: PlanAnimator, count: int = 6) -> list[int]:
 
 def _palette(frames: list[np.ndarray]):
     """One 256-colour palette for the whole GIF (so that frames store only what changed)."""
-    from PIL import Image
+    from PIL import Image  # lazy: Pillow (matplotlib's image library) only when writing a GIF
 
     return Image.fromarray(np.vstack(frames)).quantize(colors=256, method=Image.Quantize.FASTOCTREE,
                                                         dither=Image.Dither.NONE)
 
 
 def _write_gif(path: Path, frames, n: int, fps: float, palette) -> None:
-    from PIL import Image
+    from PIL import Image  # lazy: Pillow (matplotlib's image library) only when writing a GIF
 
     images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     ms = int(round(1000.0 / fps))
     durations = [ms] * n
     durations[-1] = ms + int(round(1000 * END_HOLD))
-    tmp = path.with_name(f".{path.name}.tmp")
-    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
+    buf = BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
                    disposal=1)
-    tmp.replace(path)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _write_mp4(path: Path, frames, fps: float) -> None:
-    import imageio_ffmpeg
+    import imageio_ffmpeg  # lazy: imageio-ffmpeg is an optional extra (beamroute[video])
 
     writer = None
     tmp = path.with_name(f".{path.name}.tmp.mp4")

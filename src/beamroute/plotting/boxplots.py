@@ -24,7 +24,7 @@ Row = dict[str, Any]
 def _ax(ax, figsize=(6.4, 4.2)):
     if ax is not None:
         return ax
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
     _, ax = plt.subplots(figsize=figsize, layout="constrained")
     return ax

@@ -45,8 +45,8 @@ def plot_network(
     Returns:
         The Axes.
     """
-    from matplotlib.collections import LineCollection
-    from matplotlib.patches import Polygon
+    from matplotlib.collections import LineCollection  # lazy: matplotlib only when drawing
+    from matplotlib.patches import Polygon  # lazy: matplotlib only when drawing
 
     ax = get_ax(ax)
     for b in range(network.n_bs):

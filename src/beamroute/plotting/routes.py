@@ -13,6 +13,7 @@ from ..solvers.result import Result
 from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import COLLISION_COLOR, get_ax, robot_color
 from .network import plot_network
+from .nodes import plot_nodes  # noqa: F401  (also importable from here)
 
 __all__ = ["plot_plan", "plot_result", "plot_nodes"]
 
@@ -103,5 +104,3 @@ def plot_result(instance: Instance, result: Result, ax=None, **kwargs: Any):
     kwargs.setdefault("title", f"{name}{obj} ({result.solver}, {result.status.value})")
     return plot_plan(instance, result.plan, ax=ax, **kwargs)
 
-
-from .nodes import plot_nodes  # noqa: E402,F401  (also importable from here)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from io import BytesIO
 from pathlib import Path
+
+from ..io.atomic import atomic_write_bytes
 
 __all__ = ["save_figure", "FIGURE_SUFFIXES"]
 
@@ -10,7 +13,8 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def save_figure(fig, path, dpi: int = 150) -> Path:
-    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), creating the folder, and close it.
+    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), atomically, creating the folder,
+    and close it.
 
     Raises:
         ValueError: the suffix is not one of ``.png``, ``.pdf``, ``.svg``.
@@ -19,11 +23,11 @@ def save_figure(fig, path, dpi: int = 150) -> Path:
     suffix = path.suffix.lower()
     if suffix not in FIGURE_SUFFIXES:
         raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf or .svg")
-    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = BytesIO()
     try:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        fig.savefig(buf, format=suffix[1:], dpi=dpi, bbox_inches="tight")
     finally:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
         plt.close(fig)
-    return path
+    return atomic_write_bytes(path, buf.getvalue())

@@ -36,7 +36,7 @@ def plot_timeline(
     Returns:
         The Axes.
     """
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Rectangle  # lazy: matplotlib only when drawing
 
     ax = get_ax(ax, figsize=(8.0, 1.2 + 0.55 * max(plan.n_robots, 1)))
     if collisions is None:
