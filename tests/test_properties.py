@@ -101,7 +101,7 @@ def test_relabelling_nodes_and_robots_changes_nothing(inst, perm_seed):
 def test_heuristic_never_below_a_proven_optimum(inst):
     for scheme in ("cua", "ca"):
         best = opt(inst, scheme, EXACT[-1])
-        h = solve(inst, scheme, "heuristic", seed=1, iterations=200)
+        h = solve(inst, scheme, "heuristic", seed=1, params={"iterations": 200})
         assert h.status is not Status.ERROR
         if h.plan is not None:
             assert validate(inst, h.plan, scheme) == []
@@ -114,7 +114,7 @@ def test_heuristic_never_below_a_proven_optimum(inst):
 @given(inst=instances())
 def test_same_seed_same_plan_and_rates(inst):
     for engine in EXACT[1:] + (["heuristic"] if HEURISTIC else []):
-        kw = {"iterations": 100} if engine == "heuristic" else {}
+        kw = {"params": {"iterations": 100}} if engine == "heuristic" else {}
         a = solve(inst, "ca", engine, seed=5, **kw)
         b = solve(inst, "ca", engine, seed=5, **kw)
         assert a.status == b.status

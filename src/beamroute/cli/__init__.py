@@ -1,7 +1,9 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
-Commands live in :mod:`.solve` (generate, solve, validate, evaluate, explain),
-:mod:`.animate` and :mod:`.reproduce`, each registering on the one :data:`~.app.app`.
+Commands live in :mod:`.solve` (generate, solve), :mod:`.verify` (validate, evaluate,
+explain), :mod:`.animate` and :mod:`.reproduce`, each registering on the one
+:data:`~.app.app`; :mod:`.common` holds what they share, :mod:`.engine_flags` the engine
+knobs built from the engines' declarations.
 
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
 exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
@@ -17,7 +19,8 @@ import sys
 import typer
 
 # each command module registers its commands on `app`, in the order `--help` lists them
-from . import solve  # noqa: F401  (generate, solve, validate, evaluate, explain)
+from . import solve  # noqa: F401  (generate, solve)
+from . import verify  # noqa: F401,I001  (validate, evaluate, explain)
 from . import animate  # noqa: F401,I001
 from . import reproduce  # noqa: F401,I001
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail

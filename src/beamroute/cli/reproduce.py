@@ -21,8 +21,9 @@ from ..experiments.paper import write_all
 from ..experiments.report import build_report, machine_info
 from ..experiments.runner import read_csv, run_sweep
 from ..io import atomic_write_text
-from ..solvers import ENGINES, SolveError
+from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .common import check_solver
 
 
 class ExecutorKind(str, Enum):
@@ -58,7 +59,8 @@ def reproduce_cmd(
     sizes: str = typer.Option("12,14,16,18", "--sizes", help="Numbers of visit nodes, comma-separated: 12,14,16,18."),
     scenarios: str = typer.Option("A,B", "--scenarios", help="Scenarios, comma-separated: A,B."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
-    solver: str = typer.Option("auto", "--solver", help="Engine: auto (fastest exact available), cpsat, milp, brute, heuristic."),
+    solver: str = typer.Option("auto", "--solver",
+                               help=f"Engine: auto (fastest exact available), {', '.join(registry.ENGINES)}."),
     seed: int = typer.Option(2024, "--seed", help="Master seed; every instance, channel and tie-break seed derives from it."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
     out: Path = typer.Option(Path("reproduction"), "--out", "-o", help="Output folder (resumes if it holds finished tasks)."),
@@ -94,8 +96,7 @@ def reproduce_cmd(
     Every finished task is written at once to OUT/tasks/<hash>.json; running the same command
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
-    if solver not in ("auto", *ENGINES):
-        raise fail(f"unknown --solver {solver!r}; use one of auto, {', '.join(ENGINES)}")
+    check_solver(solver)
     try:
         config = SweepConfig(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),

@@ -1,0 +1,102 @@
+"""``beamroute validate``, ``evaluate`` and ``explain``: looking at a plan, or at why there is none."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+
+from ..channel import ChannelParams
+from ..evaluate import evaluate
+from ..explain import explain
+from ..io import read_solution
+from ..io.solution_json import evaluation_to_dict
+from ..plan import validate
+from ..solvers import with_max_route_duration
+from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .common import FileFormat, Interference, Scheme, check_solver, load_instance_or_solution
+
+__all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd"]
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+@app.command("validate")
+def validate_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (SPEC §8) with its embedded instance."),
+    scheme: Optional[Scheme] = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
+) -> None:
+    """Check a solution file with the independent validator; exit 1 if it has violations."""
+    try:
+        sol = read_solution(solution)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if sol.plan is None:
+        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
+    as_scheme = scheme.value if scheme else sol.scheme
+    problems = validate(sol.instance, sol.plan, as_scheme)
+    if problems:
+        for p in problems:
+            console.print(str(p))
+        console.print(f"{len(problems)} violation(s)")
+        raise typer.Exit(EXIT_NO_PLAN)
+    console.print("valid: every node once, every robot used, times consistent"
+                  + (", no collisions" if as_scheme == "ca" else ""))
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws."),
+    draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
+    interference: Interference = typer.Option(Interference.all, "--interference"),
+    as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
+) -> None:
+    """Re-evaluate the collisions and rates of a solution file under the channel model."""
+    try:
+        sol = read_solution(solution)
+        if sol.plan is None:
+            raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
+        params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
+        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if as_json:
+        typer.echo(json.dumps(evaluation_to_dict(ev), indent=1))
+        return
+    console.print(f"collisions {len(ev.collisions)}")
+    if ev.overall_mbps is not None:
+        console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+
+
+@app.command("explain")
+def explain_cmd(
+    file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
+    scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="The problem that has no plan."),
+    solver: str = typer.Option("auto", "--solver", help="Exact engine for the sub-solves."),
+    time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
+    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+    max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
+                                                    help="Cap on each robot's time away, seconds (as in solve)."),
+) -> None:
+    """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
+
+    Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed.
+    """
+    try:
+        check_solver(solver)
+        inst = load_instance_or_solution(file, fmt, robots)
+        if max_route_duration is not None:
+            inst = with_max_route_duration(inst, max_route_duration)
+        ex = explain(inst, scheme.value, solver, time_limit)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    for line in ex.lines():
+        console.print(line)
+    console.print(f"({ex.solves} solves)")
+    raise typer.Exit(EXIT_OK if ex.feasible else EXIT_NO_PLAN)
