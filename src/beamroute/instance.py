@@ -178,22 +178,7 @@ class Instance:
                 "depot_window_s",
                 f"window opens at {dw[0]:g} s after it closes at {dw[1]:g} s; give [open, close] with open <= close",
             )
-        robots = self.robots
-        if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-            raise InstanceError("robots", f"must be a whole number >= 1, got {short_repr(robots)}")
-        if robots > MAX_ROBOTS:
-            raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
-        if robots > n:
-            raise InstanceError(
-                "robots",
-                f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
-                "(paper p1), so use at most as many robots as nodes",
-            )
-        speed = self.speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
-            math.isfinite(speed) and speed > 0
-        ):
-            raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
+        robots, speed = _check_fleet(self.robots, self.speed, n)
         if not isinstance(self.allow_wait, (bool, np.bool_)):
             raise InstanceError("allow_wait", f"must be true or false, got {short_repr(self.allow_wait)}")
         if self.network is not None and not isinstance(self.network, Network):
@@ -224,8 +209,8 @@ class Instance:
             ("travel", travel),
         ):
             object.__setattr__(self, name, _read_only(value))
-        object.__setattr__(self, "robots", int(robots))
-        object.__setattr__(self, "speed", float(speed))
+        object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
         object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
 
@@ -323,6 +308,25 @@ class Instance:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
         return Instance(**kwargs)
+
+
+def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
+    """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1), a positive finite speed."""
+    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
+        raise InstanceError("robots", f"must be a whole number >= 1, got {short_repr(robots)}")
+    if robots > MAX_ROBOTS:
+        raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
+    if robots > n:
+        raise InstanceError(
+            "robots",
+            f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
+            "(paper p1), so use at most as many robots as nodes",
+        )
+    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
+        math.isfinite(speed) and speed > 0
+    ):
+        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
+    return int(robots), float(speed)
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:

@@ -141,7 +141,7 @@ def _command(runs, sizes, scenarios, robots, solver, seed, workers, out, executo
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def run_reproduce(config, out: Path, *, executor: str = "local", workers: int | None = None,
+def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", workers: int | None = None,
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
                   sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
                   sensitivity_service: tuple[float, ...] = (), command: str = "",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -15,6 +15,9 @@ from ._style import COLLISION_COLOR, get_ax, robot_color
 from .network import plot_network
 from .nodes import plot_nodes  # noqa: F401  (also importable from here)
 
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
 __all__ = ["plot_plan", "plot_result", "plot_nodes"]
 
 _SCHEME_NAMES = {"ca": "MP-CA", "cua": "MP-CUA"}
@@ -23,12 +26,12 @@ _SCHEME_NAMES = {"ca": "MP-CA", "cua": "MP-CUA"}
 def plot_plan(
     instance: Instance,
     plan: Plan,
-    ax=None,
+    ax: Axes | None = None,
     collisions: Sequence[Collision] | None = None,
     title: str | None = None,
     numbers: bool = True,
     legend: bool = True,
-):
+) -> Axes:
     """Draw a plan on its network (the paper's Fig. 2).
 
     Args:
@@ -87,7 +90,7 @@ def plot_plan(
     return ax
 
 
-def plot_result(instance: Instance, result: Result, ax=None, **kwargs: Any):
+def plot_result(instance: Instance, result: Result, ax: Axes | None = None, **kwargs: Any) -> Axes:
     """Draw a solve's plan with :func:`plot_plan`, titled with the scheme, objective, engine and
     status (``"MP-CA: 61.466 s (cpsat, optimal)"``) unless ``title=`` is given.
 

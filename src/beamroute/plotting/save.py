@@ -4,15 +4,19 @@ from __future__ import annotations
 
 from io import BytesIO
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..io.atomic import atomic_write_bytes
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.figure import Figure
 
 __all__ = ["save_figure", "FIGURE_SUFFIXES"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def save_figure(fig, path, dpi: int = 150) -> Path:
+def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), atomically, creating the folder,
     and close it.
 
