@@ -240,3 +240,21 @@ def test_bad_declarations_fail_loudly():
 
     with pytest.raises(TypeError, match="clashes"):
         add_engine_flags(cmd, engine_flags(_engines(Clash)))
+
+
+def test_no_exact_engine_for_the_cause_points_to_explain(fake, capsys, tmp_path, monkeypatch):
+    """The cause search after an infeasible solve needs ``auto``; when it cannot run, solve still
+    exits 1 and says which command finds the cause (not an internal error)."""
+    from conftest import line_instance
+
+    from beamroute.solvers.options import SolveError
+
+    f = write_instance(tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0),
+                                                             pairs=[(1, 2)]))
+
+    def no_auto(*args, **kwargs):
+        raise SolveError("solve: no exact engine is available; install ortools or highspy")
+
+    monkeypatch.setattr(cli_solve, "explain", no_auto)
+    assert main(["solve", str(f), "--solver", "fake"]) == 1
+    assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out

@@ -20,7 +20,7 @@ from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..io import write_instance, write_solution
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
-from ..solvers import registry, solve, with_max_route_duration
+from ..solvers import SolveError, registry, solve, with_max_route_duration
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (ConflictModel, FileFormat, Interference, ObjectiveKind, Scenario, Scheme, build_network,
@@ -234,8 +234,11 @@ def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat
                  max_route_duration: float | None = None) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
-        ex = explain(inst, scheme, "auto", time_limit=2.0)
-        if not ex.feasible:
+        try:
+            ex = explain(inst, scheme, "auto", time_limit=2.0)
+        except SolveError:  # no exact engine for the sub-solves here: point to `explain` instead
+            ex = None
+        if ex is not None and not ex.feasible:
             for line in ex.lines():
                 console.print(f"cause      {line}")
             return
