@@ -5,37 +5,53 @@ same place), visit nodes are 1..n in file order. Arrays indexed by *all* nodes h
 n + 2; arrays indexed by visit nodes have length n (visit node i at index i − 1).
 
 Defaults the paper does not give (SPEC §3) live in :data:`DEFAULTS`, and nowhere else.
+
+**Conflict pairs are data, the conflict model is metadata.** An :class:`Instance` holds the
+conflict pairs it is given (``conflicts``); ``conflict_spec`` names the model (and its
+parameters) they came from, or is empty for pairs given without one. Nothing recomputes the
+pairs behind the caller's back: :meth:`Instance.replace` keeps them, and
+:func:`with_conflict_model` is the one way to compute them from a model (the CLI's
+``--conflicts`` override). :func:`pairs_match_model` tells whether the model reproduces them
+(the instance file then needs only the model; see ``docs/formats.md``).
 """
 
 from __future__ import annotations
 
-import json
 import math
-import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
-from .network import Network, NetworkError, from_positions, hex_grid, three_cell
+from .network import Network, three_cell
 
 __all__ = [
     "Instance",
     "InstanceError",
     "InstanceWarning",
     "DEFAULTS",
+    "MAX_NODES",
+    "MAX_ROBOTS",
     "generate",
-    "network_from_dict",
-    "INSTANCE_FORMAT",
+    "check_conflict_spec",
+    "model_pairs",
+    "pairs_match_model",
+    "with_conflict_model",
+    "CONFLICT_PARAMS",
+    "finite_array",
+    "short_repr",
 ]
 
-INSTANCE_FORMAT = "beamroute.instance/1"
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
 MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
 MAX_ROBOTS = 10_000
+#: The conflict models an instance names (those of :mod:`beamroute.conflicts` and ``none``)
+#: and the parameters each takes (SPEC §2).
+CONFLICT_PARAMS: dict[str, frozenset[str]] = {
+    **{m: frozenset() for m in CONFLICT_MODELS}, "sinr": frozenset({"threshold_db"}), "none": frozenset(),
+}
 
 
 @dataclass(frozen=True)
@@ -67,11 +83,13 @@ class InstanceWarning(UserWarning):
     """Something in an instance file that is accepted but probably not meant (extra fields)."""
 
 
-def _finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+def finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (``None``: any length) with finite entries, or an
+    :class:`InstanceError` naming field ``name``."""
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InstanceError(name, f"expected numbers, got {_short(value)}") from None
+        raise InstanceError(name, f"expected numbers, got {short_repr(value)}") from None
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         want = "[" + ", ".join("N" if s is None else str(s) for s in shape) + "]"
         raise InstanceError(name, f"expected an array of shape {want}, got shape {list(arr.shape)}")
@@ -80,7 +98,8 @@ def _finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.nd
     return arr
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
+    """``repr(value)`` cut to 60 characters, for error messages."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -104,9 +123,11 @@ class Instance:
         robots: number of robots K (each must serve at least one node, paper p1).
         speed: robot speed v, m/s (``T_ij = D_ij / v``).
         network: the mmWave network, or ``None`` for a plain routing instance (no rates).
-        conflict_spec: ``{"model": name, ...params}`` or ``{"pairs": [...]}`` — how ``conflicts``
-            was obtained; written back to files.
-        conflicts: ``[P, 2]`` int — conflict pairs (1-based, i < j); ``h_ij = 1`` for these.
+        conflict_spec: metadata: ``{"model": name, ...params}``, the conflict model the pairs came
+            from (``beam_pairs``, ``main_lobe``, ``sinr`` with ``threshold_db``, or ``none``), or
+            ``{}`` for pairs given without a model. Never recomputes ``conflicts`` by itself.
+        conflicts: ``[P, 2]`` int — the conflict pairs (1-based, i < j, sorted); ``h_ij = 1`` for
+            these. They are the data every engine, the validator and the evaluation use.
         allow_wait: robots may wait before service (SPEC §4; the paper: no waiting).
         name: a label for reports.
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
@@ -127,13 +148,13 @@ class Instance:
     travel: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        xy = _finite_array(self.xy, (None, 2), "nodes")
+        xy = finite_array(self.xy, (None, 2), "nodes")
         n = len(xy)
         if n == 0:
             raise InstanceError("nodes", "an instance needs at least one visit node")
         if n > MAX_NODES:
             raise InstanceError("nodes", f"{n} visit nodes is more than the {MAX_NODES} beamroute accepts")
-        service = _finite_array(self.service, (n,), "nodes[].service_s")
+        service = finite_array(self.service, (n,), "nodes[].service_s")
         bad = np.flatnonzero(service <= 0)
         if len(bad):
             k = int(bad[0])
@@ -141,7 +162,7 @@ class Instance:
                 f"nodes[{k}].service_s",
                 f"service time must be positive seconds, got {service[k]:g}; give a value > 0",
             )
-        windows = _finite_array(self.windows, (n, 2), "nodes[].window_s")
+        windows = finite_array(self.windows, (n, 2), "nodes[].window_s")
         bad = np.flatnonzero(windows[:, 0] > windows[:, 1])
         if len(bad):
             k = int(bad[0])
@@ -150,31 +171,16 @@ class Instance:
                 f"window opens at {windows[k, 0]:g} s after it closes at {windows[k, 1]:g} s; "
                 "give [open, close] with open <= close",
             )
-        depot_xy = _finite_array(self.depot_xy, (2,), "depot_xy_m")
-        dw = _finite_array(self.depot_window, (2,), "depot_window_s")
+        depot_xy = finite_array(self.depot_xy, (2,), "depot_xy_m")
+        dw = finite_array(self.depot_window, (2,), "depot_window_s")
         if dw[0] > dw[1]:
             raise InstanceError(
                 "depot_window_s",
                 f"window opens at {dw[0]:g} s after it closes at {dw[1]:g} s; give [open, close] with open <= close",
             )
-        robots = self.robots
-        if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-            raise InstanceError("robots", f"must be a whole number >= 1, got {_short(robots)}")
-        if robots > MAX_ROBOTS:
-            raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
-        if robots > n:
-            raise InstanceError(
-                "robots",
-                f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
-                "(paper p1), so use at most as many robots as nodes",
-            )
-        speed = self.speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
-            math.isfinite(speed) and speed > 0
-        ):
-            raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {_short(speed)}")
+        robots, speed = _check_fleet(self.robots, self.speed, n)
         if not isinstance(self.allow_wait, (bool, np.bool_)):
-            raise InstanceError("allow_wait", f"must be true or false, got {_short(self.allow_wait)}")
+            raise InstanceError("allow_wait", f"must be true or false, got {short_repr(self.allow_wait)}")
         if self.network is not None and not isinstance(self.network, Network):
             raise InstanceError("network", f"expected a Network, got {type(self.network).__name__}")
         if self.network is not None:
@@ -203,10 +209,10 @@ class Instance:
             ("travel", travel),
         ):
             object.__setattr__(self, name, _read_only(value))
-        object.__setattr__(self, "robots", int(robots))
-        object.__setattr__(self, "speed", float(speed))
+        object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
-        object.__setattr__(self, "conflict_spec", dict(self.conflict_spec))
+        object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
 
     # ------------------------------------------------------------ accessors
     @property
@@ -252,7 +258,8 @@ class Instance:
 
     @property
     def conflict_label(self) -> str:
-        """``beam_pairs``, ``main_lobe``, ``sinr``, ``none`` or ``explicit``."""
+        """The conflict model's name (``beam_pairs``, ``main_lobe``, ``sinr``, ``none``), or
+        ``explicit`` for pairs given without a model."""
         return str(self.conflict_spec.get("model", "explicit"))
 
     def summary(self) -> str:
@@ -285,8 +292,9 @@ class Instance:
     def replace(self, **changes: Any) -> "Instance":
         """A validated copy with some fields changed.
 
-        When positions or the network change and the conflicts came from a model, the
-        conflict pairs are recomputed with the same model.
+        The conflict pairs are data: they are kept as they are, also when positions, the
+        network or ``conflict_spec`` change (use :func:`with_conflict_model` to compute them
+        from a model).
         """
         kwargs = {
             name: getattr(self, name)
@@ -299,81 +307,33 @@ class Instance:
         if unknown:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
-        spec = kwargs["conflict_spec"]
-        if "conflicts" not in changes and ({"xy", "network", "conflict_spec"} & set(changes)):
-            kwargs["conflicts"] = _pairs_from_spec(spec, kwargs["network"], np.asarray(kwargs["xy"], float))
         return Instance(**kwargs)
 
-    # ----------------------------------------------------------------- I/O
-    def to_dict(self) -> dict:
-        """The instance in the file format of SPEC §8."""
-        return {
-            "format": INSTANCE_FORMAT,
-            **({"name": self.name} if self.name else {}),
-            "network": None if self.network is None else self.network.to_dict(),
-            "depot_xy_m": self.depot_xy.tolist(),
-            "robots": self.robots,
-            "speed_mps": self.speed,
-            "depot_window_s": self.depot_window.tolist(),
-            "nodes": [
-                {"xy_m": self.xy[k].tolist(), "service_s": float(self.service[k]), "window_s": self.windows[k].tolist()}
-                for k in range(self.n)
-            ],
-            "conflicts": _spec_to_json(self.conflict_spec, self.conflicts),
-            "allow_wait": self.allow_wait,
-        }
 
-    def to_json(self, path: str | Path | None = None) -> str:
-        """Serialise to JSON text; also write it to ``path`` when given."""
-        text = json.dumps(self.to_dict(), indent=1)
-        if path is not None:
-            Path(path).write_text(text + "\n")
-        return text
-
-    @classmethod
-    def from_dict(cls, data: Any) -> "Instance":
-        """Build and validate an instance from the SPEC §8 dictionary."""
-        return _from_dict(data)
-
-    @classmethod
-    def from_json(cls, source: str | Path) -> "Instance":
-        """Read an instance file (a path) or JSON text."""
-        text = _read_text(source)
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
-        return _from_dict(data)
-
-
-def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
-    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem (missing file,
-    a directory, not text) and what was expected (``kind``)."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
-    except IsADirectoryError:
-        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}") from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
-
-
-def _read_text(source: str | Path, kind: str = "JSON instance file") -> str:
-    """A file's text, or ``source`` itself when it is JSON text already."""
-    if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("{")):
-        return read_text_file(source, kind)
-    return str(source)
+def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
+    """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1), a positive finite speed."""
+    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
+        raise InstanceError("robots", f"must be a whole number >= 1, got {short_repr(robots)}")
+    if robots > MAX_ROBOTS:
+        raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
+    if robots > n:
+        raise InstanceError(
+            "robots",
+            f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
+            "(paper p1), so use at most as many robots as nodes",
+        )
+    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
+        math.isfinite(speed) and speed > 0
+    ):
+        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
+    return int(robots), float(speed)
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     try:
         raw = np.array(value if len(value) else np.zeros((0, 2)), dtype=float)
     except (TypeError, ValueError):
-        raise InstanceError(name, f"expected a list of [i, j] node pairs, got {_short(value)}") from None
+        raise InstanceError(name, f"expected a list of [i, j] node pairs, got {short_repr(value)}") from None
     raw = raw.reshape(-1, 2) if raw.size == 0 else raw
     if raw.ndim != 2 or raw.shape[1] != 2:
         raise InstanceError(name, "expected a list of [i, j] node pairs")
@@ -399,182 +359,83 @@ def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     return pairs[order].reshape(-1, 2)
 
 
-def _pairs_from_spec(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
+def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
+    """A conflict spec (the metadata ``conflict_spec``) checked and normalised.
+
+    ``{}`` (pairs without a model) or ``{"model": name, ...params}`` with a known model, only
+    the parameters it takes (``threshold_db`` for ``sinr``, a number of dB ≥ 0), and a network
+    unless the model is ``none``. Pairs never belong here (they are ``Instance.conflicts``).
+
+    Raises:
+        InstanceError: naming ``conflicts``, ``conflicts.model`` or ``conflicts.threshold_db``.
+    """
+    if not isinstance(spec, Mapping):
+        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
     if "pairs" in spec:
-        return np.asarray(spec["pairs"], dtype=np.int64).reshape(-1, 2)
+        raise InstanceError("conflicts", "conflict pairs are data, not part of the conflict model: give them as "
+                            "Instance(conflicts=...) and keep conflict_spec for the model name and its parameters")
+    if not spec:
+        return {}
     model = spec.get("model")
-    if model == "none":
-        return np.zeros((0, 2), dtype=np.int64)
-    if network is None:
-        raise InstanceError(
-            "conflicts.model",
-            f"model {model!r} needs a network; give a 'network' or use explicit 'pairs' or model 'none'",
-        )
+    known = tuple(CONFLICT_PARAMS)
+    if model is None:
+        raise InstanceError("conflicts.model", f"missing; use one of {known} or give 'pairs'")
+    if model not in CONFLICT_PARAMS:
+        raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {known}")
     params = {k: v for k, v in spec.items() if k != "model"}
-    unknown = set(params) - {"threshold_db"}
-    if unknown:
-        raise InstanceError(
-            "conflicts", f"unknown parameter(s) {sorted(unknown)} for model {model!r}; allowed: threshold_db"
-        )
     if "threshold_db" in params and model != "sinr":
         raise InstanceError("conflicts.threshold_db", f"only the 'sinr' model takes a threshold, not {model!r}")
+    unknown = sorted(set(params) - CONFLICT_PARAMS[model])
+    if unknown:
+        allowed = ", ".join(sorted(CONFLICT_PARAMS[model])) or "none"
+        raise InstanceError("conflicts", f"unknown parameter(s) {unknown} for model {model!r}; allowed: {allowed}")
+    out: dict[str, Any] = {"model": model}
+    if "threshold_db" in params:
+        t = params["threshold_db"]
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(t) and t >= 0):
+            raise InstanceError("conflicts.threshold_db", f"must be a number of dB >= 0, got {short_repr(t)}")
+        out["threshold_db"] = float(t)
+    if model != "none" and network is None:
+        raise InstanceError("conflicts.model", f"model {model!r} needs a network; give a 'network' or use explicit "
+                            "'pairs' or model 'none'")
+    return out
+
+
+def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray) -> np.ndarray:
+    """``[P, 2]``: the conflict pairs the model of ``spec`` (checked by
+    :func:`check_conflict_spec`) gives for visit nodes at ``xy`` on ``network``."""
+    spec = check_conflict_spec(spec, network)
+    if not spec:
+        raise InstanceError("conflicts.model", "no conflict model to compute pairs from")
+    if spec["model"] == "none":
+        return np.zeros((0, 2), dtype=np.int64)
+    params = {k: v for k, v in spec.items() if k != "model"}
     try:
-        return conflict_pairs(network, xy, model, **params)
+        return conflict_pairs(network, np.asarray(xy, dtype=float), spec["model"], **params)
     except ConflictError as exc:
         raise InstanceError("conflicts.model", str(exc).split(": ", 1)[-1]) from None
-    except TypeError:
-        raise InstanceError("conflicts.threshold_db", "must be a number of dB") from None
 
 
-def _spec_to_json(spec: Mapping[str, Any], pairs: np.ndarray) -> dict:
-    if "model" in spec:
-        return dict(spec)
-    return {"pairs": pairs.tolist()}
+def pairs_match_model(instance: Instance) -> bool:
+    """``True`` when the instance has a conflict model and it gives exactly its conflict pairs."""
+    if "model" not in instance.conflict_spec:
+        return False
+    pairs = model_pairs(instance.conflict_spec, instance.network, instance.xy)
+    return bool(np.array_equal(pairs.reshape(-1, 2), instance.conflicts))
 
 
-def network_from_dict(data: Any) -> Network | None:
-    """Build the network of an instance file's ``network`` object (SPEC §8)."""
-    if data is None:
-        return None
-    if not isinstance(data, Mapping):
-        raise InstanceError("network", f"expected an object, got {_short(data)}")
-    known = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
-    _warn_extra(data, known, "network")
-    side = data.get("cell_side_m", DEFAULTS.cell_side_m)
-    beams = data.get("beams", DEFAULTS.beams)
-    if isinstance(side, bool) or not isinstance(side, (int, float)) or not math.isfinite(side) or side <= 0:
-        raise InstanceError("network.cell_side_m", f"must be a positive number of metres, got {_short(side)}")
-    if isinstance(beams, bool) or not isinstance(beams, int) or not 1 <= beams <= 3600:
-        raise InstanceError("network.beams", f"must be a whole number of beams from 1 to 3600, got {_short(beams)}")
-    try:
-        if "base_stations_xy_m" in data:
-            if "layout" in data and data["layout"] not in (None, "explicit"):
-                raise InstanceError(
-                    "network", "give either a named 'layout' or explicit 'base_stations_xy_m', not both"
-                )
-            bs = _finite_array(data["base_stations_xy_m"], (None, 2), "network.base_stations_xy_m")
-            if len(bs) == 0 or len(bs) > 5000:
-                raise InstanceError("network.base_stations_xy_m", "give between 1 and 5000 base stations")
-            return from_positions(bs, float(side), beams)
-        layout = data.get("layout")
-        if layout == "three_cell":
-            return three_cell(float(side), beams)
-        if layout == "hex_grid":
-            rings = data.get("rings")
-            if rings is None:
-                raise InstanceError("network.rings", "layout 'hex_grid' needs 'rings' (1 gives 7 cells, 2 gives 19)")
-            if isinstance(rings, bool) or not isinstance(rings, int) or not 0 <= rings <= 30:
-                raise InstanceError("network.rings", f"must be a whole number from 0 to 30, got {_short(rings)}")
-            return hex_grid(rings, float(side), beams)
-        if layout is None:
-            raise InstanceError(
-                "network.layout", "missing; give 'three_cell', 'hex_grid' (with 'rings') or 'base_stations_xy_m'"
-            )
-        raise InstanceError(
-            "network.layout", f"unknown layout {_short(layout)}; use 'three_cell' or 'hex_grid', or give 'base_stations_xy_m'"
-        )
-    except NetworkError as exc:
-        field_name, _, msg = str(exc).partition(": ")
-        raise InstanceError(field_name.replace("network field ", "network.").strip("'").replace("'", ""), msg) from None
+def with_conflict_model(instance: Instance, model: str, **params: Any) -> Instance:
+    """``instance`` with its conflict pairs computed by ``model`` (``beam_pairs``,
+    ``main_lobe``, ``sinr`` with ``threshold_db=``, or ``none``) and that model as its
+    ``conflict_spec``.
 
-
-def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
-    extra = sorted(set(data) - known)
-    if extra:
-        warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
-
-
-def _require(data: Mapping, key: str) -> Any:
-    if key not in data:
-        raise InstanceError(key, f"missing required field; add \"{key}\" (see the instance format, SPEC §8)")
-    return data[key]
-
-
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(name, f"expected a number, got {_short(value)}")
-    return float(value)
-
-
-def _from_dict(data: Any) -> Instance:
-    if not isinstance(data, Mapping):
-        raise InstanceError("<file>", f"expected a JSON object at the top level, got {type(data).__name__}")
-    fmt = data.get("format")
-    if fmt is None:
-        raise InstanceError("format", f"missing; an instance file starts with \"format\": \"{INSTANCE_FORMAT}\"")
-    if fmt != INSTANCE_FORMAT:
-        hint = " (this is a solution file; its instance is under 'instance')" if str(fmt).startswith("beamroute.solution") else ""
-        raise InstanceError("format", f"expected {INSTANCE_FORMAT!r}, got {_short(fmt)}{hint}")
-    known = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-             "conflicts", "allow_wait"}
-    _warn_extra(data, known, "instance")
-    network = network_from_dict(_require(data, "network"))
-    nodes = _require(data, "nodes")
-    if not isinstance(nodes, list):
-        raise InstanceError("nodes", f"expected a list of node objects, got {_short(nodes)}")
-    if len(nodes) > MAX_NODES:
-        raise InstanceError("nodes", f"{len(nodes)} visit nodes is more than the {MAX_NODES} beamroute accepts")
-    xy, service, windows = [], [], []
-    for k, node in enumerate(nodes):
-        if not isinstance(node, Mapping):
-            raise InstanceError(f"nodes[{k}]", f"expected an object with xy_m, service_s, window_s; got {_short(node)}")
-        _warn_extra(node, {"xy_m", "service_s", "window_s", "name"}, f"nodes[{k}]")
-        xy.append(_finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
-        service.append(_number(_require_node(node, k, "service_s"), f"nodes[{k}].service_s"))
-        windows.append(_finite_array(_require_node(node, k, "window_s"), (2,), f"nodes[{k}].window_s"))
-    xy_arr = np.array(xy, dtype=float).reshape(-1, 2)
-    robots = _require(data, "robots")
-    if isinstance(robots, float) and robots.is_integer():
-        robots = int(robots)
-    speed = _require(data, "speed_mps")
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
-        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {_short(speed)}")
-    depot_window = _require(data, "depot_window_s")
-    depot_xy = _require(data, "depot_xy_m")
-    allow_wait = data.get("allow_wait", False)
-    spec = data.get("conflicts", {"model": DEFAULTS.conflicts})
-    spec = _check_spec(spec)
-    if len(xy_arr) == 0:
-        raise InstanceError("nodes", "an instance needs at least one visit node")
-    pairs = _pairs_from_spec(spec, network, xy_arr) if "pairs" not in spec else spec["pairs"]
-    return Instance(
-        xy=xy_arr,
-        service=np.array(service),
-        windows=np.array(windows).reshape(-1, 2),
-        depot_xy=depot_xy,
-        depot_window=depot_window,
-        robots=robots,
-        speed=speed,
-        network=network,
-        conflict_spec=spec,
-        conflicts=pairs,
-        allow_wait=allow_wait,
-        name=str(data.get("name", "")),
-    )
-
-
-def _require_node(node: Mapping, k: int, key: str) -> Any:
-    if key not in node:
-        raise InstanceError(f"nodes[{k}].{key}", f"missing required field; every node needs \"{key}\"")
-    return node[key]
-
-
-def _check_spec(spec: Any) -> dict:
-    if not isinstance(spec, Mapping):
-        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {_short(spec)}")
-    if "pairs" in spec and "model" in spec:
-        raise InstanceError("conflicts", "give either 'model' or 'pairs', not both")
-    if "pairs" in spec:
-        _warn_extra(spec, {"pairs"}, "conflicts")
-        if not isinstance(spec["pairs"], list):
-            raise InstanceError("conflicts.pairs", f"expected a list of [i, j] node pairs, got {_short(spec['pairs'])}")
-        return {"pairs": spec["pairs"]}
-    model = spec.get("model")
-    if model is None:
-        raise InstanceError("conflicts.model", f"missing; use one of {CONFLICT_MODELS + ('none',)} or give 'pairs'")
-    if model not in CONFLICT_MODELS + ("none",):
-        raise InstanceError("conflicts.model", f"unknown model {_short(model)}; use one of {CONFLICT_MODELS + ('none',)}")
-    return dict(spec)
+    Raises:
+        InstanceError: an unknown model or parameter, or a model that needs a network the
+            instance does not have.
+    """
+    spec = check_conflict_spec({"model": model, **params}, instance.network)
+    return instance.replace(conflict_spec=spec, conflicts=model_pairs(spec, instance.network, instance.xy))
 
 
 def generate(
@@ -608,8 +469,8 @@ def generate(
     xy = net.sample_collision_area(rng, int(nodes)) if scenario == "A" else net.sample_cells(rng, int(nodes))
     spec: dict[str, Any] = {"model": conflicts}
     if threshold_db is not None:
-        spec["threshold_db"] = float(threshold_db)
-    spec = _check_spec(spec)
+        spec["threshold_db"] = threshold_db
+    spec = check_conflict_spec(spec, net)
     return Instance(
         xy=xy,
         service=np.full(int(nodes), float(service_s)),
@@ -620,7 +481,7 @@ def generate(
         speed=speed_mps,
         network=net,
         conflict_spec=spec,
-        conflicts=_pairs_from_spec(spec, net, xy),
+        conflicts=model_pairs(spec, net, xy),
         allow_wait=allow_wait,
         name=f"{scenario}-n{nodes}-k{robots}-s{seed if isinstance(seed, int) else 'seq'}",
     )

@@ -11,7 +11,7 @@ Times are compared with an absolute tolerance of :data:`TIME_TOL` seconds.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -43,9 +43,6 @@ class Collision:
     robots: tuple[int, int]
     overlap: float
     start: float
-
-    def to_dict(self) -> dict:
-        return {"nodes": list(self.nodes), "robots": list(self.robots), "overlap_s": round(self.overlap, 9)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,30 +132,6 @@ class Plan:
                     rob[v] = k + 1
         return rob
 
-    def to_routes_json(self) -> list[dict]:
-        """The ``routes`` list of the solution file (SPEC §8)."""
-        return [
-            {"robot": k + 1, "nodes": list(r), "arrival_s": [round(t, 9) for t in s], "return_s": round(ret, 9)}
-            for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns))
-        ]
-
-    @classmethod
-    def from_routes_json(cls, routes: Any) -> "Plan":
-        """Read the ``routes`` list of a solution file."""
-        if not isinstance(routes, list):
-            raise PlanError("solution field 'routes': expected a list of route objects")
-        rs, ss, rets = [], [], []
-        for k, r in enumerate(routes):
-            try:
-                rs.append([int(v) for v in r["nodes"]])
-                ss.append([float(t) for t in r["arrival_s"]])
-                rets.append(float(r["return_s"]))
-            except (KeyError, TypeError, ValueError) as exc:
-                raise PlanError(
-                    f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' ({exc})"
-                ) from None
-        return cls(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
-
     def __repr__(self) -> str:
         sizes = "+".join(str(len(r)) for r in self.routes)
         return (
@@ -183,21 +156,6 @@ class Plan:
             stops = " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s))
             lines.append(f"robot {k + 1}: 0 → {stops} → 0@{ret:.2f}")
         return "\n".join(lines)
-
-    def plot(self, instance: Instance, ax=None, **kwargs: Any):
-        """The route map of this plan, :func:`beamroute.plotting.plot_plan`; returns the Axes."""
-        from .plotting import plot_plan  # matplotlib only when drawing
-
-        return plot_plan(instance, self, ax=ax, **kwargs)
-
-    def animate(self, instance: Instance, **kwargs: Any):
-        """A ``FuncAnimation`` of this plan, :func:`beamroute.plotting.animate` (e.g. ``compare=other``).
-
-        In a notebook: ``HTML(plan.animate(inst).to_jshtml())``.
-        """
-        from .plotting import animate  # matplotlib only when drawing
-
-        return animate(instance, self, **kwargs)
 
 
 @dataclass(frozen=True)

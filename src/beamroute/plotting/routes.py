@@ -2,29 +2,36 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from ..instance import Instance
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
+from ..solvers.result import Result
 from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import COLLISION_COLOR, get_ax, robot_color
 from .network import plot_network
+from .nodes import plot_nodes  # noqa: F401  (also importable from here)
 
-__all__ = ["plot_plan", "plot_nodes"]
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
+__all__ = ["plot_plan", "plot_result", "plot_nodes"]
+
+_SCHEME_NAMES = {"ca": "MP-CA", "cua": "MP-CUA"}
 
 
 def plot_plan(
     instance: Instance,
     plan: Plan,
-    ax=None,
+    ax: Axes | None = None,
     collisions: Sequence[Collision] | None = None,
     title: str | None = None,
     numbers: bool = True,
     legend: bool = True,
-):
+) -> Axes:
     """Draw a plan on its network (the paper's Fig. 2).
 
     Args:
@@ -83,4 +90,20 @@ def plot_plan(
     return ax
 
 
-from .nodes import plot_nodes  # noqa: E402,F401  (also importable from here)
+def plot_result(instance: Instance, result: Result, ax: Axes | None = None, **kwargs: Any) -> Axes:
+    """Draw a solve's plan with :func:`plot_plan`, titled with the scheme, objective, engine and
+    status (``"MP-CA: 61.466 s (cpsat, optimal)"``) unless ``title=`` is given.
+
+    Raises:
+        ValueError: the result has no plan.
+
+    Returns:
+        The Axes.
+    """
+    if result.plan is None:
+        raise ValueError(f"plot_result: no plan to draw (status {result.status.value})")
+    name = _SCHEME_NAMES.get(result.scheme, result.scheme)
+    obj = "" if result.objective is None else f": {result.objective:.3f} s"
+    kwargs.setdefault("title", f"{name}{obj} ({result.solver}, {result.status.value})")
+    return plot_plan(instance, result.plan, ax=ax, **kwargs)
+

@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+from io import BytesIO
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..io.atomic import atomic_write_bytes
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.figure import Figure
 
 __all__ = ["save_figure", "FIGURE_SUFFIXES"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def save_figure(fig, path, dpi: int = 150) -> Path:
-    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), creating the folder, and close it.
+def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
+    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), atomically, creating the folder,
+    and close it.
 
     Raises:
         ValueError: the suffix is not one of ``.png``, ``.pdf``, ``.svg``.
@@ -19,11 +27,11 @@ def save_figure(fig, path, dpi: int = 150) -> Path:
     suffix = path.suffix.lower()
     if suffix not in FIGURE_SUFFIXES:
         raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf or .svg")
-    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = BytesIO()
     try:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        fig.savefig(buf, format=suffix[1:], dpi=dpi, bbox_inches="tight")
     finally:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
         plt.close(fig)
-    return path
+    return atomic_write_bytes(path, buf.getvalue())
