@@ -132,17 +132,10 @@ COST_SCALE = 1e6
 TIME_SCALE = 1e6
 #: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
 OPTIMAL_REL_GAP = OPTIMAL_GAP
-#: with ``lazy="auto"``, up to this many pairs that can collide enter the model at once.
-EAGER_MAX_PAIRS = 24
 #: integer units within which a scaled value counts as exact (1e-12 s at TIME_SCALE 1e6).
 SNAP = 1e-6
 #: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
 CHECK_TOL = 1e-9
-#: seconds at most for one "can one route serve S?" proof (horizon cuts).
-SET_CUT_TIME = 2.0
-#: routing rounds with new horizon cuts before the engine moves on to the model with times
-#: (an infeasible or very tight horizon can have exponentially many such sets).
-MAX_SET_CUT_ROUNDS = 25
 
 #: CP-SAT status name of one solve → (our status with a solution, without one).
 #: A round's FEASIBLE/OPTIMAL solution still has to pass the full problem's check (lazy
@@ -150,19 +143,6 @@ MAX_SET_CUT_ROUNDS = 25
 CPSAT_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("cpsat")  # rows of result.STATUS_TABLE
 
 SOLVER_NAME = "cpsat"
-
-#: warm start: from this many visit nodes on, a round with times that would start without
-#: any plan first gets one from the heuristic (``warm_start``; smaller instances are solved
-#: outright faster than the heuristic's kernels load). Measured: scenario A, n = 16, K = 3,
-#: MP-CA makespan, 30 s: CP-SAT alone ends 0.7–8 % above the warm-started plans on 10/10 seeds.
-WARM_MIN_N = 10
-#: warm start budget: at most this many ruin-and-recreate iterations (so that with one
-#: thread the engine stays deterministic) and this many seconds or this share of the time left.
-WARM_ITERATIONS, WARM_MAX_S, WARM_FRAC = 500, 2.0, 0.1
-#: no warm start when less than this many seconds are left (loading the heuristic's compiled
-#: kernels takes about a second; their one-time compilation is counted as build time and
-#: extends the deadline, as in the heuristic itself).
-WARM_MIN_LEFT = 5.0
 
 
 # ---------------------------------------------------------------------- data
@@ -406,7 +386,7 @@ def _add_set_cut(mm: _Model, S: frozenset) -> None:
     mm.model.Add(sum(b for (i, j), b in mm.x.items() if i in S and j not in S) >= 2)
 
 
-def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float) -> bool | None:
+def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float, min_time: float) -> bool | None:
     """Can no single route serve every node of ``S``? (``True``: proven; else ``None``.)
 
     A route that serves ``S`` (with or without other nodes, in any order, waiting or not)
@@ -417,7 +397,7 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     validator accepts.
     """
 
-    if time_limit <= 0.01:
+    if time_limit <= min_time:
         return None
     nodes = [0, *sorted(S)]
     e0, l0 = (float(v) for v in ins.depot_window)
@@ -447,7 +427,7 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
 
 
 def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None,
-                   set_cut_time: float) -> list:
+                   set_cut_time: float, set_cut_min_s: float) -> list:
     """Node sets of the routes of ``plan`` that return late and that no single route can serve
     in any order (:func:`_one_route_too_long`): each is a valid horizon cut."""
     l0 = float(ins.depot_window[1])
@@ -457,7 +437,7 @@ def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: f
         if ret <= l0 + TIME_TOL or len(S) < 2 or S in known or S in out:
             continue
         left = set_cut_time if deadline is None else min(set_cut_time, deadline - time.perf_counter())
-        if _one_route_too_long(ins, d, S, left):
+        if _one_route_too_long(ins, d, S, left, set_cut_min_s):
             out.append(S)
     return out
 
@@ -655,7 +635,7 @@ def _improve(chk: _Checker, routes, budget_s: float):
     return routes
 
 
-def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
+def _repair(chk: _Checker, routes, budget_s: float, max_checks: int):
     """Cheapest valid plan among the route reversals and single-node relocations of ``routes``.
 
     Candidates are sorted by travel-time increase and checked exactly in that order, so the
@@ -694,7 +674,7 @@ def _repair(chk: _Checker, routes, budget_s: float, max_checks: int = 4000):
     return None
 
 
-def _split_repair(chk: _Checker, routes, budget_s: float):
+def _split_repair(chk: _Checker, routes, budget_s: float, max_dissolve: int):
     """A valid plan for a too-long route: cut one route in two, dissolve another route into
     the rest by cheapest insertion (keeps K routes), try the reversals; cheapest valid wins.
 
@@ -723,7 +703,7 @@ def _split_repair(chk: _Checker, routes, budget_s: float):
         for p in range(1, len(r)):
             base = [list(x) for k, x in enumerate(routes) if k != a] + [list(r[:p]), list(r[p:])]
             for q in range(len(base)):
-                if len(base[q]) > 5:
+                if len(base[q]) > max_dissolve:
                     continue  # dissolve only small routes (cheap, and what pays)
                 rest = [list(x) for k, x in enumerate(base) if k != q]
                 for v in sorted(base[q], key=lambda u: -T[0, u]):
@@ -903,7 +883,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                     if getattr(h.stats, "interrupted", False):  # Ctrl-C during the warm start: stop here too
                         raise KeyboardInterrupt
             remaining = None if deadline is None else deadline - time.perf_counter()
-            if remaining is not None and remaining <= 0.005:
+            if remaining is not None and remaining <= params.round_min_left:
                 status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
                 message = "time limit reached between rounds"
                 break
@@ -929,7 +909,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                 setattr(p, key, val)
             p.log_search_progress = bool(verbose)
             if remaining is not None:
-                p.max_time_in_seconds = max(0.001, remaining - 0.01)
+                p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
             st, interrupted = _run(solver, mm.model)
             name = solver.StatusName(st)
             stats.rounds = rnd + 1
@@ -944,11 +924,12 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                 plan = _plan_from_solution(instance, d, solver, mm, routes)
                 ok = consider(plan)
                 if not ok and repair and objective == "travel_time":
-                    budget = 0.25 if deadline is None else max(0.0, min(0.25, 0.1 * (deadline - time.perf_counter())))
+                    budget = params.repair_max_s if deadline is None else max(
+                        0.0, min(params.repair_max_s, params.repair_frac * (deadline - time.perf_counter())))
                     tr = time.perf_counter()
-                    fixed = _repair(checker, routes, budget)
+                    fixed = _repair(checker, routes, budget, params.repair_max_checks)
                     if fixed is None and best_plan is None:
-                        fixed = _split_repair(checker, routes, budget)
+                        fixed = _split_repair(checker, routes, budget, params.split_max_dissolve)
                         if fixed is not None:
                             fixed = _improve(checker, fixed, budget)
                     stats.repair_s += time.perf_counter() - tr
@@ -984,7 +965,8 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                     if horizon_cuts and cut_rounds < params.max_set_cut_rounds:
                         tc = time.perf_counter()
                         added = 0
-                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline, params.set_cut_time):
+                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline, params.set_cut_time,
+                                                params.set_cut_min_s):
                             set_cuts.append(S)
                             _add_set_cut(mm, S)
                             added += 1

@@ -1,4 +1,6 @@
-"""The CP-SAT engine's knobs, one frozen dataclass (:class:`CPSATParams`)."""
+"""The CP-SAT engine's knobs, one frozen dataclass (:class:`CPSATParams`): the switches of the
+cut loop and every tuning constant (budgets, margins, thresholds), each measured or reasoned in
+``docs/design/cpsat.md``. Scaling constants and tolerances are not knobs: ``scaling.py``."""
 
 from __future__ import annotations
 
@@ -14,26 +16,50 @@ __all__ = ["CPSATParams"]
 class CPSATParams(EngineParams):
     """Knobs of the CP-SAT cut loop (``docs/design/cpsat.md``).
 
-    Attributes:
+    Switches:
         lazy: add collision pairs only when violated (``True``), all at once after the routing
             round (``False``), or ``"auto"``: all at once if at most ``eager_max_pairs`` pairs
             can collide.
-        lb_tree_search, linearization_level: CP-SAT parameters of the routing rounds.
-        routing_first: solve the routing relaxation (no times) before the model with times.
-        reversal: try each route reversed when a plan breaks a window or collides.
-        repair: repair a round's colliding plan by local moves before adding cuts.
-        horizon_cuts: cut sets of nodes that one route cannot serve within the horizon.
+        lb_tree_search: CP-SAT's lower-bound tree search in the rounds with times when only
+            collisions bind (the proof, not the incumbent, is the hard part there).
+        linearization_level: CP-SAT LP level of the rounds (2: its circuit cuts enter the LP).
+        routing_first: for ``travel_time``, solve the routing relaxation (no times) first.
+        reversal: try each combination of reversed routes when a round's plan breaks a window
+            or collides.
+        repair: for ``travel_time``, repair a round's invalid plan by local moves (reversals,
+            relocations, a split of a too-long route) for an incumbent and hint.
+        horizon_cuts: cut node sets that one route cannot serve within the horizon
+            (``x(δ⁺(S)) ≥ 2``) and repeat the routing round.
         max_rounds: most rounds of the cut loop.
         verbose: print CP-SAT's log.
-        cpsat_params: extra CP-SAT parameters by name (e.g. ``{"symmetry_level": 2}``).
-        warm_start: when a round with times would start without any plan, get one from the
-            heuristic first (from ``warm_min_n`` visit nodes and ``warm_min_left`` seconds left).
-        eager_max_pairs: with ``lazy="auto"``, up to this many collidable pairs enter at once.
+        cpsat_params: extra CP-SAT parameters by name (e.g. ``{"symmetry_level": 2}``),
+            applied last.
+        warm_start: when a round with times (or a routing round after horizon cuts) would start
+            without any plan, get one from the heuristic first (from ``warm_min_n`` visit nodes
+            and ``warm_min_left`` seconds left).
+
+    Tuning constants:
+        eager_max_pairs: with ``lazy="auto"``, up to this many collidable pairs enter at once
+            (n ≈ 18: one time round instead of two or three).
         set_cut_time: seconds at most for one "can one route serve S?" proof (horizon cuts).
-        max_set_cut_rounds: routing rounds with new horizon cuts before moving on to times.
-        warm_min_n, warm_min_left: the warm start's smallest instance and least time left, s.
-        warm_iterations, warm_max_s, warm_frac: the warm start's budget: iterations, and the
-            smaller of these seconds and this share of the time left.
+        set_cut_min_s: no such proof is tried with less than this many seconds left.
+        max_set_cut_rounds: routing rounds with new horizon cuts before moving on to the model
+            with times (an infeasible horizon has exponentially many too-long sets).
+        warm_min_n: the warm start's smallest instance, visit nodes (smaller ones are solved
+            outright faster than the heuristic's kernels load).
+        warm_min_left: no warm start with less than this many seconds left.
+        warm_iterations: the warm start's most heuristic iterations (deterministic at one
+            thread).
+        warm_max_s, warm_frac: the warm start's time limit: the smaller of these seconds and
+            this share of the time left.
+        repair_max_s, repair_frac: each repair step's budget: the smaller of these seconds and
+            this share of the time left.
+        repair_max_checks: most candidate plans the relocation repair checks per round.
+        split_max_dissolve: the split repair dissolves only routes of at most this many nodes.
+        round_min_left: no new round starts with this many seconds or fewer left.
+        round_margin: a round's CP-SAT limit is the time left minus this many seconds (for
+            reading its solution and checking the plan) …
+        round_min_time: … but at least this many seconds.
     """
 
     engine: ClassVar[str] = "cpsat"
@@ -50,12 +76,20 @@ class CPSATParams(EngineParams):
     warm_start: bool = True
     eager_max_pairs: int = 24
     set_cut_time: float = 2.0
+    set_cut_min_s: float = 0.01
     max_set_cut_rounds: int = 25
     warm_min_n: int = 10
     warm_min_left: float = 5.0
     warm_iterations: int = 500
     warm_max_s: float = 2.0
     warm_frac: float = 0.1
+    repair_max_s: float = 0.25
+    repair_frac: float = 0.1
+    repair_max_checks: int = 4000
+    split_max_dissolve: int = 5
+    round_min_left: float = 0.005
+    round_margin: float = 0.01
+    round_min_time: float = 0.001
 
     def check(self) -> None:
         if not (isinstance(self.lazy, bool) or self.lazy == "auto"):
@@ -64,3 +98,22 @@ class CPSATParams(EngineParams):
             raise SolveError(f"cpsat: max_rounds must be a whole number >= 1, got {self.max_rounds!r}")
         if self.linearization_level not in (0, 1, 2):
             raise SolveError(f"cpsat: linearization_level must be 0, 1 or 2, got {self.linearization_level!r}")
+        for name in ("eager_max_pairs", "max_set_cut_rounds", "warm_min_n", "repair_max_checks"):
+            _at_least(name, getattr(self, name), 0, "a whole number")
+        for name in ("warm_iterations", "split_max_dissolve"):
+            _at_least(name, getattr(self, name), 1, "a whole number")
+        for name in ("set_cut_time", "set_cut_min_s", "warm_min_left", "repair_max_s", "round_min_left",
+                     "round_margin"):
+            _at_least(name, getattr(self, name), 0, "a number of seconds")
+        for name in ("warm_max_s", "round_min_time"):
+            if not getattr(self, name) > 0:
+                raise SolveError(f"cpsat: {name} must be a number of seconds > 0, got {getattr(self, name)!r}")
+        for name in ("warm_frac", "repair_frac"):
+            if not 0 < getattr(self, name) <= 1:
+                raise SolveError(f"cpsat: {name} must be a share of the time left in (0, 1], "
+                                 f"got {getattr(self, name)!r}")
+
+
+def _at_least(name: str, value: float, low: float, what: str) -> None:
+    if value < low:
+        raise SolveError(f"cpsat: {name} must be {what} >= {low}, got {value!r}")
