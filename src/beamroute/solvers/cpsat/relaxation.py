@@ -12,7 +12,9 @@ from ortools.sat.python import cp_model
 from ...instance import Instance
 from ...plan import TIME_TOL
 from ..result import LowerBound
-from .engine import _bound_true, _build, _prepare, _routes, _run
+from .model import _build
+from .rounds import _routes, _run
+from .scaling import _bound_true, _prepare
 
 __all__ = ["lower_bound"]
 

@@ -1,0 +1,73 @@
+"""Running one CP-SAT solve (a Ctrl-C stops it cleanly) and reading its routes and plan."""
+
+from __future__ import annotations
+
+import threading
+
+from ...instance import Instance
+from ...plan import Plan
+from .model import _Model
+from .scaling import TIME_SCALE, _Data
+
+
+def _run(solver, model) -> tuple[int, bool]:
+    """``solver.Solve(model)`` that a Ctrl-C stops cleanly: ``(status, interrupted)``.
+
+    CP-SAT's own SIGINT catching is off (it leaves SIGINT at the C default after a solve, so
+    a Ctrl-C *between* two solves killed the process without a word, and one that landed
+    just as a solve finished was lost). Instead the solve runs in a worker thread while the
+    main thread waits; a ``KeyboardInterrupt`` there calls ``StopSearch()``, the solve returns
+    what it has, and ``interrupted`` tells the caller to stop.
+    """
+    solver.parameters.catch_sigint_signal = False
+    if threading.current_thread() is not threading.main_thread():
+        return solver.Solve(model), False
+    box: dict = {}
+    done = threading.Event()  # not Thread.join: a KeyboardInterrupt inside join() can leave
+    # is_alive() False while the thread still runs (CPython 3.11)
+
+    def work() -> None:
+        try:
+            box["status"] = solver.Solve(model)
+        except BaseException as exc:  # pragma: no cover - re-raised below
+            box["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=work, daemon=True).start()
+    interrupted = False
+    while not done.is_set():
+        try:
+            done.wait(0.05)
+        except KeyboardInterrupt:
+            interrupted = True
+        if interrupted:
+            # again on every wake-up: a StopSearch() that lands before the worker has
+            # entered Solve() is a no-op (seen under load: the solve then ran on to its
+            # time limit and the Ctrl-C test timed out)
+            solver.StopSearch()
+    if "error" in box:
+        raise box["error"]
+    return box["status"], interrupted
+
+
+# ------------------------------------------------------------------ helpers
+def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
+    succ = {i: j for (i, j), b in mm.x.items() if solver.BooleanValue(b)}
+    routes = []
+    for j in range(1, n + 1):
+        if (0, j) in mm.x and solver.BooleanValue(mm.x[0, j]):
+            r = [j]
+            while succ[r[-1]] != 0 and len(r) <= n:
+                r.append(succ[r[-1]])
+            routes.append(r)
+    return routes
+
+
+def _plan_from_solution(ins: Instance, d: _Data, solver, mm: _Model, routes) -> Plan:
+    if not d.wait or mm.tau is None:
+        return Plan.from_routes(ins, routes)
+    T, w = ins.travel, ins.all_service
+    start = [tuple(solver.Value(mm.tau[v]) / TIME_SCALE for v in r) for r in routes]
+    returns = [s[-1] + w[r[-1]] + T[r[-1], ins.end] for r, s in zip(routes, start)]
+    return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))

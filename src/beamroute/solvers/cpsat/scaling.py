@@ -1,0 +1,196 @@
+"""Integer scaling of one instance for CP-SAT (durations, costs, windows in integer units),
+the bounds that prune nodes, arcs and pairs, and the conversion of CP-SAT's integer bound back
+to true seconds (``docs/design/cpsat.md``, "Integer scaling")."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...instance import Instance
+from ..result import OPTIMAL_GAP
+
+if TYPE_CHECKING:
+    from .model import _Model
+
+__all__ = ["CHECK_TOL", "COST_SCALE", "OPTIMAL_REL_GAP", "SNAP", "TIME_SCALE"]
+
+#: integer cost units per second of travel time.
+COST_SCALE = 1e6
+#: integer time units per second.
+TIME_SCALE = 1e6
+#: largest true relative gap still reported as ``optimal`` (rounding of the integer model).
+OPTIMAL_REL_GAP = OPTIMAL_GAP
+#: integer units within which a scaled value counts as exact (1e-12 s at TIME_SCALE 1e6).
+SNAP = 1e-6
+#: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
+CHECK_TOL = 1e-9
+
+
+# ---------------------------------------------------------------------- data
+@dataclass
+class _Data:
+    """Scaled, pruned data of one instance (all integer times in 1/TIME_SCALE s)."""
+
+    n: int
+    K: int
+    wait: bool
+    D: np.ndarray  # [n+1, n+1] int: duration i → j (w_i + T_ij; column 0 = back to depot)
+    C: np.ndarray  # [n+1, n+1] int: travel cost of arc i → j
+    cost_err: float  # max |C − COST_SCALE·T|
+    E: int  # no-wait error bound on τ (0 with waiting, or when every duration is exact)
+    wait_err: float  # waiting: how much the rounded-up durations can add up along a route
+    lo: np.ndarray  # [n+1] int: earliest τ (index 0 unused)
+    hi: np.ndarray  # [n+1] int: latest τ
+    win_lo: np.ndarray  # [n+1] int or None-like (-1: no constraint) — lower window as a τ bound
+    L0: int  # latest (tightened) return time
+    W: np.ndarray  # [n+1] int: service time rounded up
+    arc_ok: np.ndarray  # [n+1, n+1] bool
+    pairs: np.ndarray  # [P, 2] conflict pairs that can collide (scheme ca)
+
+
+def _prepare(ins: Instance, scheme: str) -> _Data:
+    n, K = ins.n, ins.robots
+    end = n + 1
+    T, w, win = ins.travel, ins.all_service, ins.all_windows
+    e0, l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
+    S = TIME_SCALE
+    # durations on the merged graph: column 0 is the end depot n+1; row 0 leaves at e0
+    idx = np.r_[np.arange(n + 1)]
+    tgt = np.r_[end, np.arange(1, n + 1)]
+    x = w[idx][:, None] + T[np.ix_(idx, tgt)]  # [n+1, n+1] seconds
+    x[0, 1:] = e0 + T[0, 1:end]  # first node: τ_j = e0 + T_0j (absolute)
+    x[0, 0] = np.inf
+    wait = bool(ins.allow_wait)
+    xs = x * S
+    if wait:
+        # durations rounded up: integer-feasible times are feasible in seconds
+        D = _up(xs)
+        E = 0
+    else:
+        # no-wait: rounded durations; |τ − S·t| ≤ E on every route (0 if all are exact)
+        D = np.round(xs)
+        with np.errstate(invalid="ignore"):
+            err = np.abs(D - xs)
+        err = err[np.isfinite(err)]
+        emax = float(err.max()) if len(err) else 0.0
+        E = 0 if emax <= SNAP else int(math.ceil((n + 1) * emax)) + 1
+    with np.errstate(invalid="ignore"):
+        up_err = np.where(np.isfinite(xs), D - xs, 0.0)
+    wait_err = (n + 1) * float(max(0.0, up_err.max())) if wait else 0.0
+    np.fill_diagonal(D, np.inf)
+    C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
+    cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)
+    np.fill_diagonal(cerr, 0.0)
+    cost_err = float(cerr.max())
+
+    # windows in integer time; no-wait tightens by E (conservative)
+    el = np.r_[0.0, win[1:end, 0]]
+    ll = np.r_[0.0, win[1:end, 1]]
+    W = np.r_[0.0, _up(w[1:end] * S)]
+    Lmax = int(_down(np.array(l0 * S))) - E
+    win_lo = np.full(n + 1, -1.0)
+    lo = np.full(n + 1, -np.inf)
+    hi = np.full(n + 1, np.inf)
+    # earliest start: shortest path in D from the depot (fixpoint, also with waiting)
+    lo[1:] = D[0, 1:]
+    big_e = _up(el * S) + E
+    for _ in range(n + 1):
+        cand = np.min(lo[1:, None] + D[1:, 1:], axis=0)  # via another node
+        new = np.minimum(D[0, 1:], cand)
+        if wait:
+            new = np.maximum(new, _up(el[1:] * S))
+        if np.array_equal(new, lo[1:]):
+            break
+        lo[1:] = new
+    if not wait:
+        # lower windows only where they can bind (earliest real arrival below e_j)
+        need = _up(el[1:] * S) > lo[1:] - E
+        need &= el[1:] > e0  # e_j ≤ e0 never binds: nobody starts before e0
+        win_lo[1:][need] = big_e[1:][need]
+        lo[1:] = np.maximum(lo[1:], np.where(need, big_e[1:], -np.inf))
+    # latest start: must still reach the depot by Lmax, directly or via a successor
+    # (greatest fixpoint from above, so every iterate is a valid upper bound)
+    win_hi = _down(ll[1:] * S) - E
+    hi[1:] = win_hi
+    Dn = np.where(np.isfinite(D[1:, 1:]), D[1:, 1:], np.inf)
+    for _ in range(n + 1):
+        via = np.max(hi[None, 1:] - Dn, axis=1)
+        new = np.minimum(win_hi, np.maximum(Lmax - D[1:, 0], via))
+        if np.array_equal(new, hi[1:]):
+            break
+        hi[1:] = new
+    arc_ok = np.isfinite(D)
+    # an arc i→j is possible only if some start at i in [lo_i, hi_i] reaches j in time
+    lo_i = np.r_[0.0, lo[1:]]
+    reach = lo_i[:, None] + np.where(arc_ok, D, 0)
+    reach[0, :] = D[0, :]
+    arc_ok[:, 1:] &= reach[:, 1:] <= hi[None, 1:]
+    if not wait:  # first node exactly at D[0, j]: must respect a binding lower window
+        arc_ok[0, 1:] &= D[0, 1:] >= np.where(win_lo[1:] >= 0, win_lo[1:], -np.inf)
+    arc_ok[1:, 0] &= lo[1:] + D[1:, 0] <= Lmax
+    arc_ok[0, 0] = False
+
+    pairs = np.zeros((0, 2), dtype=np.int64)
+    if scheme == "ca" and len(ins.conflicts):
+        p = np.asarray(ins.conflicts, dtype=np.int64)
+        i, j = p[:, 0], p[:, 1]
+        # intervals [lo, hi + W] that cannot meet never collide
+        meet = (lo[i] - E < hi[j] + W[j] + E) & (lo[j] - E < hi[i] + W[i] + E)
+        pairs = p[meet]
+    return _Data(n, K, wait, D, C, cost_err, E, wait_err, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+
+
+def _up(v: np.ndarray) -> np.ndarray:
+    """Round up to integer units, snapping values within :data:`SNAP` of an integer to it."""
+    r = np.round(v)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(v - r) <= SNAP, r, np.ceil(v))
+
+
+def _down(v: np.ndarray) -> np.ndarray:
+    """Round down to integer units, snapping values within :data:`SNAP` of an integer to it."""
+    r = np.round(v)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(v - r) <= SNAP, r, np.floor(v))
+
+
+_WEIGHT_DEN = 1000
+
+
+def _weights(objective: str, weights: tuple[float, float]) -> tuple[float, float]:
+    if objective == "travel_time":
+        return 1.0, 0.0
+    if objective == "makespan":
+        return 0.0, 1.0
+    a, b = (float(v) for v in weights)
+    return a, b
+
+
+def _int_weights(a: float, b: float) -> tuple[int, int]:
+    top = max(a, b)
+    return int(round(a / top * _WEIGHT_DEN)), int(round(b / top * _WEIGHT_DEN))
+
+
+def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weights) -> float:
+    """A valid lower bound in true seconds from CP-SAT's integer bound (see module doc)."""
+    a, b = _weights(objective, weights)
+    if objective == "travel_time":
+        return (obj_bound_int - (d.n + d.K) * d.cost_err) / COST_SCALE
+    if objective == "makespan":
+        return (obj_bound_int - d.E - d.wait_err) / TIME_SCALE
+    top = max(a, b)
+    wa, wb = _int_weights(a, b)
+    # integer objective = wa·C + wb·cmax ≈ (DEN/top)·COST_SCALE·(a'·travel + b'·makespan)
+    err = wa * (d.n + d.K) * d.cost_err + wb * (d.E + d.wait_err)
+    approx = (obj_bound_int - err) / mm.objective_scale
+    if abs(wa / _WEIGHT_DEN - a / top) < 1e-12 and abs(wb / _WEIGHT_DEN - b / top) < 1e-12:
+        return approx  # the weights are exact in thousandths
+    # the rounded weights differ from (a, b)/top by da, db: remove that slack (travel time is
+    # at most K·l0 — each route travels less than it lasts — and the makespan at most l0)
+    da, db = abs(wa / _WEIGHT_DEN - a / top), abs(wb / _WEIGHT_DEN - b / top)
+    horizon = (float(d.L0) + d.E + 1) / TIME_SCALE
+    return approx - top * (da * d.K * horizon + db * horizon)
