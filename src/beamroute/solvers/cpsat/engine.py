@@ -110,7 +110,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import ortools
-from ortools.sat.python import cp_model
 
 from ...instance import Instance
 from ...plan import Plan, collisions, validate
@@ -122,8 +121,8 @@ from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
 from .repair import _Checker, _improve, _repair, _reversals, _split_repair, _valid
-from .rounds import _plan_from_solution, _routes, _run
-from .scaling import CHECK_TOL, OPTIMAL_REL_GAP, _bound_true, _prepare
+from .rounds import _plan_from_solution, _routes, _run, _solver
+from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _prepare
 
 __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
 
@@ -180,7 +179,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     """
     version = ortools.__version__
     time_limit, seed, threads = options.time_limit, options.seed, options.threads
-    objective, weights = options.objective.kind, options.objective.weights
+    objective = options.objective.kind
     lazy, lb_tree_search, routing_first = params.lazy, params.lb_tree_search, params.routing_first
     reversal, repair, horizon_cuts = params.reversal, params.repair, params.horizon_cuts
     linearization_level, max_rounds, verbose = params.linearization_level, params.max_rounds, params.verbose
@@ -226,7 +225,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         if not _valid(instance, plan, scheme):
             return False
         val = options.objective.value(instance, plan)
-        if val < best_obj - 1e-12:
+        if val < best_obj - MIN_IMPROVEMENT:
             best_plan, best_obj = plan, val
         return True
 
@@ -264,7 +263,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                 break
             tb = time.perf_counter()
             if mm is None:
-                mm = _build(d, with_time, objective, weights)
+                mm = _build(d, with_time, options.objective)
                 if with_time and (not lazy):
                     for i, j in d.pairs:
                         _add_pair(mm, d, int(i), int(j))
@@ -273,11 +272,8 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
             elif last_routes is not None:
                 _hint(mm, Plan.from_routes(instance, last_routes))
             build_time += time.perf_counter() - tb
-            solver = cp_model.CpSolver()
+            solver = _solver(threads, seed, linearization_level)
             p = solver.parameters
-            p.num_workers = int(threads)
-            p.random_seed = int(seed)
-            p.linearization_level = int(linearization_level)
             if with_time and lb_tree_search and not time_binds:
                 p.optimize_with_lb_tree_search = True
             for key, val in (cpsat_params or {}).items():
@@ -293,7 +289,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
             stats.round_kind.append("time" if with_time else "routing")
             with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
             if name in ("OPTIMAL", "FEASIBLE"):
-                bound = max(bound, _bound_true(solver.BestObjectiveBound(), mm, d, objective, weights))
+                bound = max(bound, _bound_true(solver.BestObjectiveBound(), d, options.objective))
                 routes = _routes(solver, mm, d.n)
                 last_routes = routes
                 plan = _plan_from_solution(instance, d, solver, mm, routes)
@@ -356,7 +352,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                     stats.time_binds = time_binds
                     with_time = True
                     continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
-                    mm = _build(d, True, objective, weights)
+                    mm = _build(d, True, options.objective)
                     for S in set_cuts:
                         _add_set_cut(mm, S)
                     for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):

@@ -10,7 +10,7 @@ from ortools.sat.python import cp_model
 
 from ...instance import Instance
 from ...plan import TIME_TOL, Plan
-from .rounds import _run
+from .rounds import _run, _solver
 from .scaling import COST_SCALE, _Data
 
 
@@ -44,9 +44,7 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
                 cost.append(int(d.C[i, j]) * lit)
     m.AddCircuit(arcs)
     m.Add(sum(cost) <= cap_int)
-    solver = cp_model.CpSolver()
-    solver.parameters.num_workers = 1
-    solver.parameters.linearization_level = 2
+    solver = _solver(1, None, 2)
     solver.parameters.max_time_in_seconds = time_limit
     st, interrupted = _run(solver, m)
     if interrupted:

@@ -8,8 +8,9 @@ from dataclasses import dataclass, field
 
 from ortools.sat.python import cp_model
 
+from ...objective import Objective
 from ...plan import Plan
-from .scaling import _WEIGHT_DEN, COST_SCALE, TIME_SCALE, _Data, _int_weights, _weights
+from .scaling import _Data, _int_weights
 
 
 @dataclass
@@ -19,11 +20,9 @@ class _Model:
     tau: list | None
     cmax: object | None
     pairs_in: set = field(default_factory=set)
-    objective_scale: float = COST_SCALE
 
 
-def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, float]):
-
+def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
     m = cp_model.CpModel()
     n = d.n
     # variables: one literal per possible arc (0 = depot)
@@ -56,8 +55,7 @@ def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, floa
                 else:
                     m.Add(tau[j] == tau[i] + dij).OnlyEnforceIf(b)
     # objective
-    travel_w, mk_w = _weights(objective, weights)
-    scale = COST_SCALE
+    travel_w, mk_w = objective.coefficients
     if mk_w > 0:
         if not with_time:
             raise AssertionError("makespan needs time variables")
@@ -65,11 +63,10 @@ def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, floa
         for (i, j), b in x.items():
             if j == 0:
                 m.Add(cmax >= tau[i] + int(d.D[i, 0])).OnlyEnforceIf(b)
-    if objective == "travel_time":
+    if objective.kind == "travel_time":
         m.Minimize(sum(int(d.C[i, j]) * b for (i, j), b in x.items()))
-    elif objective == "makespan":
+    elif objective.kind == "makespan":
         m.Minimize(cmax)
-        scale = TIME_SCALE
     else:
         # weighted: a·travel + b·makespan in units of 1/COST_SCALE s; weights kept to 1e-3
         # of the larger weight by scaling both to integers (COST_SCALE == TIME_SCALE).
@@ -78,8 +75,7 @@ def _build(d: _Data, with_time: bool, objective: str, weights: tuple[float, floa
         if mk_w > 0:
             obj = obj + wb * cmax
         m.Minimize(obj)
-        scale = COST_SCALE * _WEIGHT_DEN / max(travel_w, mk_w)
-    return _Model(m, x, tau, cmax, set(), scale)
+    return _Model(m, x, tau, cmax, set())
 
 
 def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:

@@ -7,13 +7,14 @@ import math
 import time
 
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ...instance import Instance
+from ...objective import Objective
 from ...plan import TIME_TOL
+from ...timing import pair_overlaps
 from ..result import LowerBound
 from .model import _build
-from .rounds import _routes, _run
+from .rounds import _routes, _run, _solver
 from .scaling import _bound_true, _prepare
 
 __all__ = ["lower_bound"]
@@ -53,25 +54,21 @@ def lower_bound(
     d = _prepare(instance, scheme)
     if np.any(d.lo[1:] > d.hi[1:]):
         return LowerBound(math.inf, True, "cpsat")  # no plan at all
-    mm = _build(d, False, "travel_time", (1.0, 0.0))
+    mm = _build(d, False, Objective())
     if scheme == "ca" and not d.wait and len(d.pairs):
         T, w = instance.travel, instance.all_service
         first = float(instance.depot_window[0]) + T[0]
         i, j = d.pairs[:, 0], d.pairs[:, 1]
-        overlap = np.minimum(first[i] + w[i], first[j] + w[j]) - np.maximum(first[i], first[j])
+        overlap, _ = pair_overlaps(first, w, i, j)
         for a, b in d.pairs[overlap > 2 * TIME_TOL]:
             if (0, int(a)) in mm.x and (0, int(b)) in mm.x:
                 mm.model.AddBoolOr([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
-    solver = cp_model.CpSolver()
-    p = solver.parameters
-    p.num_workers = int(threads)
-    p.random_seed = int(seed)
-    p.linearization_level = 2
+    solver = _solver(threads, seed, 2)
     if time_limit is not None:
-        p.max_time_in_seconds = float(time_limit)
+        solver.parameters.max_time_in_seconds = float(time_limit)
     name = solver.StatusName(_run(solver, mm.model)[0])
     if name == "INFEASIBLE":
         return LowerBound(math.inf, True, "cpsat", seconds=time.perf_counter() - t0)
     routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
-    return LowerBound(_bound_true(solver.BestObjectiveBound(), mm, d, "travel_time", (1.0, 0.0)),
+    return LowerBound(_bound_true(solver.BestObjectiveBound(), d, Objective()),
                       name == "OPTIMAL", "cpsat", time.perf_counter() - t0, routes)

@@ -3,7 +3,6 @@ a split of a too-long route, and a descent over valid plans (``docs/design/cpsat
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 
@@ -11,8 +10,8 @@ import numpy as np
 
 from ...instance import Instance
 from ...plan import Plan, validate
-from ...timing import reversals
-from .scaling import CHECK_TOL
+from ...timing import next_start, pair_overlaps, reversals
+from .scaling import CHECK_TOL, MIN_GAIN
 
 
 def _valid(ins: Instance, plan: Plan, scheme: str) -> bool:
@@ -25,8 +24,9 @@ def _reversals(ins: Instance, routes) -> list[Plan]:
 
 
 class _Checker:
-    """Fast exact validity check of candidate routes (the same float operations as
-    :meth:`Plan.from_routes`; the accepted plan is re-checked by :func:`validate`)."""
+    """Fast exact validity check of candidate routes: the forward pass and the overlaps of
+    :mod:`beamroute.timing` (those of :meth:`Plan.from_routes` and :func:`validate`), stopping
+    at the first broken window; the accepted plan is re-checked by :func:`validate`."""
 
     def __init__(self, ins: Instance, scheme: str) -> None:
         self.ins = ins
@@ -48,22 +48,17 @@ class _Checker:
         for k, r in enumerate(routes):
             tt, prev = self.e0, 0
             for v in r:
-                tt = tt + w[prev] + T[prev, v]
-                if self.wait and tt < e[v]:
-                    tt = float(e[v])
+                tt = next_start(tt, w[prev], T[prev, v], e[v], self.wait)
                 if tt < e[v] - tol or tt > l[v] + tol:
                     return False
                 t[v] = tt
                 rob[v] = k + 1
                 prev = v
-            if tt + w[prev] + T[prev, self.end] > self.l0 + tol:
+            if next_start(tt, w[prev], T[prev, self.end], 0.0, False) > self.l0 + tol:  # the return
                 return False
         if len(self.pi):
-            i, j = self.pi, self.pj
-            diff = rob[i] != rob[j]
-            lo = np.maximum(t[i], t[j])
-            hi = np.minimum(t[i] + w[i], t[j] + w[j])
-            if np.any(diff & (hi - lo > tol)):
+            overlap, _ = pair_overlaps(t, w, self.pi, self.pj)
+            if np.any((rob[self.pi] != rob[self.pj]) & (overlap > tol)):
                 return False
         return True
 
@@ -87,15 +82,45 @@ def _relocations(T: np.ndarray, end: int, routes) -> list[tuple]:
             reduced = r[:p] + r[p + 1:]
             for b in range(K):
                 rb = reduced if b == a else routes[b]
-                xs = np.array([0, *rb])
-                ys = np.array([*rb, end])
-                ins = T[xs, v] + T[v, ys] - T[xs, ys]
-                for q in range(len(xs)):
+                ins = _insert_deltas(T, end, rb, v)
+                for q in range(len(ins)):
                     if b == a and q == p:
                         continue
                     cands.append((rem + ins[q], v, a, b, q))
     cands.sort(key=lambda c: c[0])
     return cands
+
+
+def _insert_deltas(T: np.ndarray, end: int, r, v: int) -> np.ndarray:
+    """The travel added by inserting ``v`` into route ``r`` at each position ``0..len(r)``."""
+    xs = np.array([0, *r])
+    ys = np.array([*r, end])
+    return T[xs, v] + T[v, ys] - T[xs, ys]
+
+
+def _relocated(routes, v: int, a: int, b: int, q: int) -> list[list[int]]:
+    """A copy of ``routes`` with ``v`` moved from route ``a`` to position ``q`` of route ``b``."""
+    new = [list(r) for r in routes]
+    new[a].remove(v)
+    new[b].insert(q, v)
+    return new
+
+
+def _segment_reversed(routes, k: int, i: int, j: int) -> list[list[int]]:
+    """A copy of ``routes`` with ``routes[k][i:j]`` reversed (a 2-opt move)."""
+    new = [list(r) for r in routes]
+    new[k][i:j] = new[k][i:j][::-1]
+    return new
+
+
+def _flips(routes, changed):
+    """``routes`` with every combination of the routes ``changed`` (indices) reversed, as given
+    first (:func:`~beamroute.timing.reversals`; the others are kept)."""
+    for sub in reversals([routes[k] for k in changed]):
+        out = [list(r) for r in routes]
+        for k, r in zip(changed, sub):
+            out[k] = r
+        yield out
 
 
 def _two_opts(T: np.ndarray, end: int, routes) -> list[tuple]:
@@ -121,28 +146,25 @@ def _improve(chk: _Checker, routes, budget_s: float):
     T, end = chk.T, chk.end
     routes = [list(r) for r in routes]
     while time.perf_counter() < t_end:
-        moved = False
-        for delta, v, a, b, q in _relocations(T, end, routes):
-            if delta >= -1e-9 or time.perf_counter() > t_end:
-                break
-            new = [list(r) for r in routes]
-            new[a].remove(v)
-            new[b].insert(q, v)
-            if chk.ok(new):
-                routes, moved = new, True
-                break
-        if not moved:
-            for delta, k, i, j in _two_opts(T, end, routes):
-                if delta >= -1e-9 or time.perf_counter() > t_end:
-                    break
-                new = [list(r) for r in routes]
-                new[k][i:j] = new[k][i:j][::-1]
-                if chk.ok(new):
-                    routes, moved = new, True
-                    break
-        if not moved:
+        new = _first_gain(chk, routes, _relocations(T, end, routes), _relocated, t_end)
+        if new is None:
+            new = _first_gain(chk, routes, _two_opts(T, end, routes), _segment_reversed, t_end)
+        if new is None:
             break
+        routes = new
     return routes
+
+
+def _first_gain(chk: _Checker, routes, moves: list[tuple], apply, t_end: float):
+    """The first of ``moves`` (``(delta travel, *move)``, sorted) that saves travel and whose
+    routes ``apply(routes, *move)`` are valid; ``None`` if none is (or time is up first)."""
+    for delta, *move in moves:
+        if delta >= -MIN_GAIN or time.perf_counter() > t_end:
+            return None
+        new = apply(routes, *move)
+        if chk.ok(new):
+            return new
+    return None
 
 
 def _repair(chk: _Checker, routes, budget_s: float, max_checks: int):
@@ -153,29 +175,14 @@ def _repair(chk: _Checker, routes, budget_s: float, max_checks: int):
     """
     t_end = time.perf_counter() + budget_s
     T, end = chk.T, chk.end
-    K = len(routes)
     routes = [list(r) for r in routes]
-
-    def with_flips(rs, changed):
-        for flips in itertools.product((False, True), repeat=len(changed)):
-            out = [list(r) for r in rs]
-            for f, k in zip(flips, changed):
-                if f:
-                    out[k].reverse()
-            yield out
-
-    for cand in with_flips(routes, [k for k in range(K) if len(routes[k]) > 1]):
+    for cand in reversals(routes):
         if chk.ok(cand):
             return cand
     cands = _relocations(T, end, routes)
     checks = 0
     for _, v, a, b, q in cands:
-        new = [list(r) for r in routes]
-        new[a].remove(v)
-        new[b].insert(q, v)
-        changed = sorted({a, b})
-        changed = [k for k in changed if len(new[k]) > 1]
-        for cand in with_flips(new, changed):
+        for cand in _flips(_relocated(routes, v, a, b, q), sorted({a, b})):
             checks += 1
             if chk.ok(cand):
                 return cand
@@ -199,9 +206,7 @@ def _split_repair(chk: _Checker, routes, budget_s: float, max_dissolve: int):
     def cheapest_insert(rs, v):
         top = (math.inf, 0, 0)
         for b, r in enumerate(rs):
-            xs = np.array([0, *r])
-            ys = np.array([*r, end])
-            delta = T[xs, v] + T[v, ys] - T[xs, ys]
+            delta = _insert_deltas(T, end, r, v)
             q = int(np.argmin(delta))
             if delta[q] < top[0]:
                 top = (float(delta[q]), b, q)
@@ -223,12 +228,7 @@ def _split_repair(chk: _Checker, routes, budget_s: float, max_dissolve: int):
                 cost = chk.travel(rest)
                 if cost >= best_cost:
                     continue
-                long_ = [k for k in range(K) if len(rest[k]) > 1]
-                for flips in itertools.product((False, True), repeat=len(long_)):
-                    cand = [list(x) for x in rest]
-                    for f, k in zip(flips, long_):
-                        if f:
-                            cand[k].reverse()
+                for cand in reversals(rest):
                     if chk.ok(cand):
                         best, best_cost = cand, cost
                         break

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import threading
 
+from ortools.sat.python import cp_model
+
 from ...instance import Instance
 from ...plan import Plan
+from ...timing import next_start
 from .model import _Model
 from .scaling import TIME_SCALE, _Data
 
@@ -52,6 +55,18 @@ def _run(solver, model) -> tuple[int, bool]:
 
 
 # ------------------------------------------------------------------ helpers
+def _solver(threads: int, seed: int | None, linearization_level: int) -> cp_model.CpSolver:
+    """A CP-SAT solver with ``threads`` workers, ``seed`` (``None``: CP-SAT's default) and LP
+    ``linearization_level`` (2: circuit cuts in the LP, ``docs/design/cpsat.md``)."""
+    solver = cp_model.CpSolver()
+    p = solver.parameters
+    p.num_workers = int(threads)
+    if seed is not None:
+        p.random_seed = int(seed)
+    p.linearization_level = int(linearization_level)
+    return solver
+
+
 def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
     succ = {i: j for (i, j), b in mm.x.items() if solver.BooleanValue(b)}
     routes = []
@@ -69,5 +84,5 @@ def _plan_from_solution(ins: Instance, d: _Data, solver, mm: _Model, routes) -> 
         return Plan.from_routes(ins, routes)
     T, w = ins.travel, ins.all_service
     start = [tuple(solver.Value(mm.tau[v]) / TIME_SCALE for v in r) for r in routes]
-    returns = [s[-1] + w[r[-1]] + T[r[-1], ins.end] for r, s in zip(routes, start)]
+    returns = [next_start(s[-1], w[r[-1]], T[r[-1], ins.end], 0.0, False) for r, s in zip(routes, start)]
     return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))

@@ -6,17 +6,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...instance import Instance
+from ...objective import Objective
 from ..result import OPTIMAL_GAP
 
-if TYPE_CHECKING:
-    from .model import _Model
-
-__all__ = ["CHECK_TOL", "COST_SCALE", "OPTIMAL_REL_GAP", "SNAP", "TIME_SCALE"]
+__all__ = ["CHECK_TOL", "COST_SCALE", "MIN_GAIN", "MIN_IMPROVEMENT", "OPTIMAL_REL_GAP", "SNAP", "TIME_SCALE"]
 
 #: integer cost units per second of travel time.
 COST_SCALE = 1e6
@@ -28,6 +25,10 @@ OPTIMAL_REL_GAP = OPTIMAL_GAP
 SNAP = 1e-6
 #: tolerance (seconds) of the engine's own re-check of every plan (validate uses 1e-6).
 CHECK_TOL = 1e-9
+#: seconds a repair move must save to count as an improvement (not float noise).
+MIN_GAIN = 1e-9
+#: seconds by which a plan must beat the incumbent to replace it.
+MIN_IMPROVEMENT = 1e-12
 
 
 # ---------------------------------------------------------------------- data
@@ -146,28 +147,24 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
 
 def _up(v: np.ndarray) -> np.ndarray:
     """Round up to integer units, snapping values within :data:`SNAP` of an integer to it."""
-    r = np.round(v)
-    with np.errstate(invalid="ignore"):
-        return np.where(np.abs(v - r) <= SNAP, r, np.ceil(v))
+    return _snap(v, np.ceil)
 
 
 def _down(v: np.ndarray) -> np.ndarray:
     """Round down to integer units, snapping values within :data:`SNAP` of an integer to it."""
+    return _snap(v, np.floor)
+
+
+def _snap(v: np.ndarray, rounding) -> np.ndarray:
+    """``rounding(v)`` (``np.ceil`` / ``np.floor``), but values within :data:`SNAP` of an
+    integer become that integer."""
     r = np.round(v)
     with np.errstate(invalid="ignore"):
-        return np.where(np.abs(v - r) <= SNAP, r, np.floor(v))
+        return np.where(np.abs(v - r) <= SNAP, r, rounding(v))
 
 
+#: weighted objectives: integer weights in thousandths of the larger weight.
 _WEIGHT_DEN = 1000
-
-
-def _weights(objective: str, weights: tuple[float, float]) -> tuple[float, float]:
-    if objective == "travel_time":
-        return 1.0, 0.0
-    if objective == "makespan":
-        return 0.0, 1.0
-    a, b = (float(v) for v in weights)
-    return a, b
 
 
 def _int_weights(a: float, b: float) -> tuple[int, int]:
@@ -175,18 +172,28 @@ def _int_weights(a: float, b: float) -> tuple[int, int]:
     return int(round(a / top * _WEIGHT_DEN)), int(round(b / top * _WEIGHT_DEN))
 
 
-def _bound_true(obj_bound_int: float, mm: _Model, d: _Data, objective: str, weights) -> float:
-    """A valid lower bound in true seconds from CP-SAT's integer bound (see module doc)."""
-    a, b = _weights(objective, weights)
-    if objective == "travel_time":
+def _objective_scale(objective: Objective) -> float:
+    """Integer objective units per true second of ``objective`` (weighted: of the objective
+    divided by the larger weight, kept in thousandths, :data:`_WEIGHT_DEN`)."""
+    if objective.kind == "travel_time":
+        return COST_SCALE
+    if objective.kind == "makespan":
+        return TIME_SCALE
+    return COST_SCALE * _WEIGHT_DEN / max(objective.coefficients)
+
+
+def _bound_true(obj_bound_int: float, d: _Data, objective: Objective) -> float:
+    """A valid lower bound in true seconds from CP-SAT's integer bound (``docs/design/cpsat.md``)."""
+    a, b = objective.coefficients
+    if objective.kind == "travel_time":
         return (obj_bound_int - (d.n + d.K) * d.cost_err) / COST_SCALE
-    if objective == "makespan":
+    if objective.kind == "makespan":
         return (obj_bound_int - d.E - d.wait_err) / TIME_SCALE
     top = max(a, b)
     wa, wb = _int_weights(a, b)
     # integer objective = wa·C + wb·cmax ≈ (DEN/top)·COST_SCALE·(a'·travel + b'·makespan)
     err = wa * (d.n + d.K) * d.cost_err + wb * (d.E + d.wait_err)
-    approx = (obj_bound_int - err) / mm.objective_scale
+    approx = (obj_bound_int - err) / _objective_scale(objective)
     if abs(wa / _WEIGHT_DEN - a / top) < 1e-12 and abs(wb / _WEIGHT_DEN - b / top) < 1e-12:
         return approx  # the weights are exact in thousandths
     # the rounded weights differ from (a, b)/top by da, db: remove that slack (travel time is
