@@ -112,17 +112,17 @@ import numpy as np
 import ortools
 
 from ...instance import Instance
-from ...plan import Plan, collisions, validate
-from ..lns.params import LNSParams
+from ...plan import Plan, validate
 from ..options import SolveOptions
-from ..registry import ENGINES
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
-from .repair import _Checker, _improve, _repair, _reversals, _split_repair, _valid
+from .repair import _Checker, _repair_routes, _reversals, _valid
 from .rounds import _plan_from_solution, _routes, _run, _solver
-from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _prepare
+from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare
+from .warm import _warm_start
 
 __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
 
@@ -132,290 +132,6 @@ __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
 CPSAT_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("cpsat")  # rows of result.STATUS_TABLE
 
 SOLVER_NAME = "cpsat"
-
-
-# ----------------------------------------------------------------- engine
-def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
-    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT.
-
-    Args:
-        instance: the instance (no-wait per the paper, or ``allow_wait``).
-        scheme: ``"ca"`` (MP-CA, col1–col4) or ``"cua"`` (MP-CUA).
-        time_limit: wall-clock seconds for the whole solve (all rounds), ``None``: no limit.
-        seed: CP-SAT ``random_seed``; with ``threads=1`` the result is deterministic.
-        threads: CP-SAT ``num_workers``.
-        objective: ``travel_time`` (seconds, paper), ``makespan`` (seconds) or ``weighted``
-            (``weights=(a, b)`` → ``a·travel + b·makespan``). The integer model keeps the
-            weights in thousandths of the larger one: weights like (1, 0.5) are exact and
-            get proven optima; others (1, 1/3) return ``feasible`` with the honest gap.
-        lazy: add collision pairs only when violated (cut loop); ``False``: all at once
-            (after the routing round); ``"auto"``: all at once if at most
-            :data:`EAGER_MAX_PAIRS` pairs can collide, else lazily.
-        lb_tree_search: CP-SAT's lower-bound tree search in the rounds with times (where the
-            proof, not the incumbent, is the hard part).
-        routing_first: for ``travel_time``, solve the time-free routing relaxation first.
-        reversal: try every combination of reversed routes of each round's optimum.
-        repair: for ``travel_time``, search the reversals and single-node relocations of a
-            round's (invalid) optimum for the cheapest valid plan: an incumbent and hint.
-        horizon_cuts: when a routing round's route cannot return by ``l_0`` in any order,
-            cut its node set (``x(δ⁺(S)) ≥ 2``) and repeat the routing round (module doc).
-        linearization_level: CP-SAT LP level (2: circuit cuts; see module docstring).
-        max_rounds: cap on cut-loop rounds.
-        verbose: CP-SAT search log.
-        cpsat_params: extra CP-SAT parameters (name → value), applied last.
-        initial: optional starting routes (one list of visit nodes per robot, e.g. an earlier
-            plan's): if valid, the first incumbent and every round's hint.
-        warm_start: when a round with times — or a routing round after horizon cuts (the horizon
-            binds) — is about to start without any plan, ``n ≥``
-            :data:`WARM_MIN_N` and at least :data:`WARM_MIN_LEFT` s are left, first run the
-            heuristic (at most :data:`WARM_ITERATIONS` iterations and :data:`WARM_MAX_S` s or
-            :data:`WARM_FRAC` of the time left) for an incumbent and hint. Without it CP-SAT
-            can end a time limit with no plan where the heuristic finds one in milliseconds
-            (n = 22, K = 6, waiting, weighted objective: nothing in 20 s). ``stats`` records
-            ``warm_start_s`` and ``warm_start_objective``.
-
-    Returns:
-        A :class:`Result`; ``objective`` and ``bound`` in true seconds (see module doc).
-    """
-    version = ortools.__version__
-    time_limit, seed, threads = options.time_limit, options.seed, options.threads
-    objective = options.objective.kind
-    lazy, lb_tree_search, routing_first = params.lazy, params.lb_tree_search, params.routing_first
-    reversal, repair, horizon_cuts = params.reversal, params.repair, params.horizon_cuts
-    linearization_level, max_rounds, verbose = params.linearization_level, params.max_rounds, params.verbose
-    cpsat_params, warm_start = params.cpsat_params, params.warm_start
-    initial = options.initial_routes(instance.n, instance.robots)
-    if lazy == "auto":
-        lazy = True  # decided below, once the pairs that can collide are known
-        auto_lazy = True
-    else:
-        auto_lazy = False
-    t_start = time.perf_counter()
-    deadline = None if time_limit is None else t_start + float(time_limit)
-    d = _prepare(instance, scheme)
-    build_time = time.perf_counter() - t_start
-    if auto_lazy:
-        lazy = len(d.pairs) > params.eager_max_pairs
-    stats_lazy = lazy
-    dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
-    if len(dead):
-        return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver=SOLVER_NAME,
-                      solver_version=version, build_time=build_time, objective_spec=options.objective,
-                      message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
-                      stats=CPSATStats())
-    needs_time = objective != "travel_time" or not routing_first
-    checker = _Checker(instance, scheme)
-
-    best_plan: Plan | None = None
-    best_obj = math.inf
-    bound = -math.inf
-    stats = CPSATStats(lazy=stats_lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum()))
-    message = ""
-    status: Status | None = None
-    mm: _Model | None = None
-    with_time = needs_time
-    last_routes = None
-    set_cuts: list[frozenset] = []  # node sets no single route can serve (valid cuts)
-    cut_rounds = 0
-    nogoods = 0
-    time_binds = needs_time  # unknown without a routing round: assume the times matter
-
-    def consider(plan: Plan) -> bool:
-        nonlocal best_plan, best_obj
-        if not _valid(instance, plan, scheme):
-            return False
-        val = options.objective.value(instance, plan)
-        if val < best_obj - MIN_IMPROVEMENT:
-            best_plan, best_obj = plan, val
-        return True
-
-    if initial is not None:
-        routes0 = initial
-        if not consider(Plan.from_routes(instance, routes0)):
-            last_routes = routes0  # not valid: still a hint
-    warm_tried = not warm_start or d.n < params.warm_min_n
-
-    try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
-        for rnd in range(max_rounds):
-            if (with_time or set_cuts) and best_plan is None and not warm_tried:  # no plan, and finding one is hard
-                warm_tried = True
-                left = None if deadline is None else deadline - time.perf_counter()
-                if left is None or left >= params.warm_min_left:
-                    tw = time.perf_counter()
-                    budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
-                    h = ENGINES["heuristic"].load()(  # lazy: numba kernels load only for a warm start
-                        instance, scheme, SolveOptions(time_limit=budget, seed=seed, objective=options.objective),
-                        LNSParams(iterations=params.warm_iterations))
-                    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: build time, not search
-                    build_time += jit
-                    if deadline is not None:
-                        deadline += jit
-                    stats.warm_start_s = round(time.perf_counter() - tw - jit, 3)
-                    stats.warm_start_objective = h.objective
-                    if h.plan is not None:
-                        consider(h.plan)
-                    if getattr(h.stats, "interrupted", False):  # Ctrl-C during the warm start: stop here too
-                        raise KeyboardInterrupt
-            remaining = None if deadline is None else deadline - time.perf_counter()
-            if remaining is not None and remaining <= params.round_min_left:
-                status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-                message = "time limit reached between rounds"
-                break
-            tb = time.perf_counter()
-            if mm is None:
-                mm = _build(d, with_time, options.objective)
-                if with_time and (not lazy):
-                    for i, j in d.pairs:
-                        _add_pair(mm, d, int(i), int(j))
-            if best_plan is not None:
-                _hint(mm, best_plan)
-            elif last_routes is not None:
-                _hint(mm, Plan.from_routes(instance, last_routes))
-            build_time += time.perf_counter() - tb
-            solver = _solver(threads, seed, linearization_level)
-            p = solver.parameters
-            if with_time and lb_tree_search and not time_binds:
-                p.optimize_with_lb_tree_search = True
-            for key, val in (cpsat_params or {}).items():
-                setattr(p, key, val)
-            p.log_search_progress = bool(verbose)
-            if remaining is not None:
-                p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
-            st, interrupted = _run(solver, mm.model)
-            name = solver.StatusName(st)
-            stats.rounds = rnd + 1
-            stats.round_status.append(name)
-            stats.round_s.append(round(solver.WallTime(), 3))
-            stats.round_kind.append("time" if with_time else "routing")
-            with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
-            if name in ("OPTIMAL", "FEASIBLE"):
-                bound = max(bound, _bound_true(solver.BestObjectiveBound(), d, options.objective))
-                routes = _routes(solver, mm, d.n)
-                last_routes = routes
-                plan = _plan_from_solution(instance, d, solver, mm, routes)
-                ok = consider(plan)
-                if not ok and repair and objective == "travel_time":
-                    budget = params.repair_max_s if deadline is None else max(
-                        0.0, min(params.repair_max_s, params.repair_frac * (deadline - time.perf_counter())))
-                    tr = time.perf_counter()
-                    fixed = _repair(checker, routes, budget, params.repair_max_checks)
-                    if fixed is None and best_plan is None:
-                        fixed = _split_repair(checker, routes, budget, params.split_max_dissolve)
-                        if fixed is not None:
-                            fixed = _improve(checker, fixed, budget)
-                    stats.repair_s += time.perf_counter() - tr
-                    if fixed is not None:
-                        consider(Plan.from_routes(instance, fixed))
-                elif not ok and reversal:
-                    for alt in _reversals(instance, routes)[1:]:
-                        consider(alt)
-                proven = name == "OPTIMAL"
-                gap = relative_gap(best_obj, bound) if best_plan is not None else None
-                if proven and best_plan is not None and gap is not None and gap <= OPTIMAL_REL_GAP:
-                    status, message = Status.OPTIMAL, f"CP-SAT: OPTIMAL after {rnd + 1} round(s)"
-                    break
-                if interrupted:
-                    raise KeyboardInterrupt
-                if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
-                    status = Status.FEASIBLE
-                    message = f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > {OPTIMAL_REL_GAP:g}"
-                    break
-                if not proven:
-                    status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-                    message = f"CP-SAT: {name} (stopped) in round {rnd + 1}"
-                    break
-                # proven optimum of a relaxation that the full problem rejects: cut and repeat
-                # the collisions of this optimum and of its reversals (same cost, so a later round
-                # would find them next): all of them enter as cuts at once
-                bad = []
-                if scheme == "ca":
-                    variants = _reversals(instance, routes) if reversal and not d.wait else [plan]
-                    for alt in variants:
-                        bad += collisions(instance, alt, CHECK_TOL)
-                if not with_time:
-                    if horizon_cuts and cut_rounds < params.max_set_cut_rounds:
-                        tc = time.perf_counter()
-                        added = 0
-                        for S in _too_long_sets(instance, d, plan, set_cuts, deadline, params.set_cut_time,
-                                                params.set_cut_min_s):
-                            set_cuts.append(S)
-                            _add_set_cut(mm, S)
-                            added += 1
-                        cut_rounds += bool(added)
-                        stats.set_cuts = len(set_cuts)
-                        stats.set_cut_s += time.perf_counter() - tc
-                        if added:
-                            continue  # the routing round again, without these sets as routes
-                    # windows or the horizon bind: the incumbent is the hard part (no LB search)
-                    time_binds = bool(set_cuts) or any(
-                        v.kind != "collision" for v in validate(instance, plan, scheme, tol=CHECK_TOL))
-                    stats.time_binds = time_binds
-                    with_time = True
-                    continue_pairs = sorted({(c.nodes[0], c.nodes[1]) for c in bad})
-                    mm = _build(d, True, options.objective)
-                    for S in set_cuts:
-                        _add_set_cut(mm, S)
-                    for i, j in (map(tuple, d.pairs) if not lazy else continue_pairs):
-                        _add_pair(mm, d, int(i), int(j))
-                    stats.lazy_pairs = len(mm.pairs_in)
-                    continue
-                new = sorted({(c.nodes[0], c.nodes[1]) for c in bad} - mm.pairs_in)
-                if not any((c.nodes[0], c.nodes[1]) not in mm.pairs_in for c in collisions(instance, plan, CHECK_TOL)):
-                    new = []  # the model's own plan breaks no new pair: a rounding artefact (below)
-                if not new:
-                    # the integer model accepted a plan the exact check rejects: exclude it (no-good)
-                    used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
-                    mm.model.AddBoolOr([b.Not() for b in used])
-                    nogoods += 1
-                    stats.nogoods = nogoods
-                    continue
-                for i, j in new:
-                    _add_pair(mm, d, i, j)
-                stats.lazy_pairs = len(mm.pairs_in)
-                continue
-            if name == "INFEASIBLE":
-                status, message = (Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found") if best_plan else (
-                    Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
-                break
-            if interrupted:
-                raise KeyboardInterrupt
-            status = with_sol if best_plan is not None else without
-            message = f"CP-SAT: {name}"
-            break
-        else:
-            status = Status.FEASIBLE if best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION
-            message = f"stopped after {max_rounds} rounds"
-    except KeyboardInterrupt:
-        status = CPSAT_STATUS["UNKNOWN"][0 if best_plan is not None else 1]
-        message = "interrupted (Ctrl-C): the best plan so far"
-        stats.interrupted = True
-
-    runtime = time.perf_counter() - t_start - build_time
-    common = dict(status=status, termination=_termination(status, message, stats), scheme=scheme,
-                  solver=SOLVER_NAME, solver_version=version, runtime=runtime, build_time=build_time,
-                  message=message, objective_spec=options.objective, stats=stats)
-    if best_plan is None:
-        return Result(**common, bound=bound if math.isfinite(bound) else None)
-    b = min(bound, best_obj) if math.isfinite(bound) else None
-    gap = relative_gap(best_obj, b)
-    if status is Status.OPTIMAL:
-        gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
-    return Result(**common, objective=best_obj, bound=b, gap=gap, plan=best_plan)
-
-
-def _termination(status: Status | None, message: str, stats: CPSATStats) -> Termination:
-    """Why the cut loop stopped, from its final status and message."""
-    if stats.interrupted:
-        return Termination.INTERRUPTED
-    if status is Status.INFEASIBLE:
-        return Termination.INFEASIBLE
-    if status is Status.OPTIMAL or message.startswith("CP-SAT: OPTIMAL"):
-        return Termination.OPTIMAL
-    if message.startswith("stopped after"):
-        return Termination.ITERATION_LIMIT
-    if status is Status.ERROR:
-        return Termination.ERROR
-    return Termination.TIME_LIMIT
 
 
 @dataclass
@@ -442,3 +158,305 @@ class CPSATStats(EngineStats):
     warm_start_s: float | None = None
     warm_start_objective: float | None = None
     interrupted: bool = False
+
+
+@dataclass
+class _Loop:
+    """The state of the cut loop between rounds: the incumbent, the bound, the model and what
+    the next round solves (routing only or with times, which cuts), and how it ended."""
+
+    instance: Instance
+    scheme: str
+    options: SolveOptions
+    params: CPSATParams
+    d: _Data
+    lazy: bool  # collision pairs enter only when violated
+    deadline: float | None
+    build_time: float
+    stats: CPSATStats
+    checker: _Checker
+    with_time: bool  # the next round's model has start times
+    time_binds: bool  # windows or the horizon bind (unknown before a routing round: assume so)
+    warm_tried: bool
+    best_plan: Plan | None = None
+    best_obj: float = math.inf
+    bound: float = -math.inf
+    mm: _Model | None = None
+    last_routes: list[list[int]] | None = None
+    set_cuts: list[frozenset] = field(default_factory=list)  # node sets no single route can serve
+    cut_rounds: int = 0
+    status: Status | None = None
+    message: str = ""
+
+    def consider(self, plan: Plan) -> bool:
+        """Is ``plan`` valid for the full problem? If so it becomes the incumbent when better."""
+        if not _valid(self.instance, plan, self.scheme):
+            return False
+        val = self.options.objective.value(self.instance, plan)
+        if val < self.best_obj - MIN_IMPROVEMENT:
+            self.best_plan, self.best_obj = plan, val
+        return True
+
+    def left(self) -> float | None:
+        """Seconds left before the deadline (``None``: no time limit)."""
+        return None if self.deadline is None else self.deadline - time.perf_counter()
+
+    def stop(self, status: Status, message: str) -> bool:
+        self.status, self.message = status, message
+        return True
+
+    def stop_anytime(self, message: str) -> bool:
+        """Stop with the incumbent (``feasible``) or, without one, ``time_limit_no_solution``."""
+        return self.stop(Status.FEASIBLE if self.best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION, message)
+
+
+def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
+    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) exactly with CP-SAT: a cut loop of
+    relaxations (``docs/design/cpsat.md``).
+
+    Reads ``options.time_limit`` (the whole solve, all rounds), ``options.seed`` (CP-SAT's
+    ``random_seed``; deterministic with ``options.threads = 1``), ``options.threads`` (CP-SAT
+    workers), ``options.objective`` (weighted: the integer model keeps the weights in
+    thousandths of the larger one; weights like (1, 0.5) are exact and get proven optima, others
+    (1, 1/3) return ``feasible`` with the honest gap) and ``options.initial`` (starting routes:
+    if valid, the first incumbent, else the first hint). ``params`` are the loop's switches and
+    budgets (:class:`CPSATParams`).
+
+    Returns:
+        A :class:`Result`; ``objective`` and ``bound`` in true seconds; ``stats`` a :class:`CPSATStats`.
+    """
+    initial = options.initial_routes(instance.n, instance.robots)
+    t_start = time.perf_counter()
+    deadline = None if options.time_limit is None else t_start + float(options.time_limit)
+    d = _prepare(instance, scheme)
+    build_time = time.perf_counter() - t_start
+    lazy = len(d.pairs) > params.eager_max_pairs if params.lazy == "auto" else bool(params.lazy)
+    dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
+    if len(dead):
+        return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver=SOLVER_NAME,
+                      solver_version=ortools.__version__, build_time=build_time, objective_spec=options.objective,
+                      message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
+                      stats=CPSATStats())
+    needs_time = options.objective.kind != "travel_time" or not params.routing_first
+    lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
+               CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
+               _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
+               warm_tried=not params.warm_start or d.n < params.warm_min_n)
+    if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
+        lp.last_routes = initial  # not valid: still a hint
+    try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
+        for rnd in range(params.max_rounds):
+            if _round(lp, rnd):
+                break
+        else:
+            lp.stop_anytime(f"stopped after {params.max_rounds} rounds")
+    except KeyboardInterrupt:
+        lp.stop(CPSAT_STATUS["UNKNOWN"][0 if lp.best_plan is not None else 1],
+                "interrupted (Ctrl-C): the best plan so far")
+        lp.stats.interrupted = True
+    return _result(lp, time.perf_counter() - t_start - lp.build_time)
+
+
+def _round(lp: _Loop, rnd: int) -> bool:
+    """One round of the cut loop (the warm start first if it is due); ``True``: stop."""
+    if (lp.with_time or lp.set_cuts) and lp.best_plan is None and not lp.warm_tried:  # no plan, and finding one is hard
+        _warm_step(lp)
+    remaining = lp.left()
+    if remaining is not None and remaining <= lp.params.round_min_left:
+        return lp.stop_anytime("time limit reached between rounds")
+    solver, name, interrupted = _solve_round(lp, rnd, remaining)
+    if name in ("OPTIMAL", "FEASIBLE"):
+        return _solution_step(lp, solver, name, interrupted, rnd)
+    if name == "INFEASIBLE":
+        if lp.best_plan is not None:
+            return lp.stop(Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found")
+        return lp.stop(Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
+    if interrupted:
+        raise KeyboardInterrupt
+    with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
+    return lp.stop(with_sol if lp.best_plan is not None else without, f"CP-SAT: {name}")
+
+
+def _warm_step(lp: _Loop) -> None:
+    """The warm start (once): the heuristic's plan becomes the incumbent; its kernel loading
+    counts as build time and extends the deadline, as in the heuristic itself."""
+    lp.warm_tried = True
+    left = lp.left()
+    if left is not None and left < lp.params.warm_min_left:
+        return
+    warm = _warm_start(lp.instance, lp.scheme, lp.options, lp.params, left)
+    lp.build_time += warm.jit_s
+    if lp.deadline is not None:
+        lp.deadline += warm.jit_s
+    lp.stats.warm_start_s = warm.seconds
+    lp.stats.warm_start_objective = warm.objective
+    if warm.plan is not None:
+        lp.consider(warm.plan)
+    if warm.interrupted:  # Ctrl-C during the warm start: stop here too
+        raise KeyboardInterrupt
+
+
+def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
+    """Build the model if needed, hint the best plan known, solve: ``(solver, status name,
+    interrupted)``; the round is recorded in the stats."""
+    params, d = lp.params, lp.d
+    tb = time.perf_counter()
+    if lp.mm is None:
+        lp.mm = _build(d, lp.with_time, lp.options.objective)
+        if lp.with_time and not lp.lazy:
+            for i, j in d.pairs:
+                _add_pair(lp.mm, d, int(i), int(j))
+    if lp.best_plan is not None:
+        _hint(lp.mm, lp.best_plan)
+    elif lp.last_routes is not None:
+        _hint(lp.mm, Plan.from_routes(lp.instance, lp.last_routes))
+    lp.build_time += time.perf_counter() - tb
+    solver = _solver(lp.options.threads, lp.options.seed, params.linearization_level)
+    p = solver.parameters
+    if lp.with_time and params.lb_tree_search and not lp.time_binds:
+        p.optimize_with_lb_tree_search = True
+    for key, val in (params.cpsat_params or {}).items():
+        setattr(p, key, val)
+    p.log_search_progress = bool(params.verbose)
+    if remaining is not None:
+        p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
+    st, interrupted = _run(solver, lp.mm.model)
+    name = solver.StatusName(st)
+    lp.stats.rounds = rnd + 1
+    lp.stats.round_status.append(name)
+    lp.stats.round_s.append(round(solver.WallTime(), 3))
+    lp.stats.round_kind.append("time" if lp.with_time else "routing")
+    return solver, name, interrupted
+
+
+def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) -> bool:
+    """A round with a solution: take its bound and plan (repaired if invalid); stop if the
+    incumbent meets the bound or the round was stopped, else add cuts. ``True``: stop."""
+    assert lp.mm is not None
+    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective))
+    routes = _routes(solver, lp.mm, lp.d.n)
+    lp.last_routes = routes
+    plan = _plan_from_solution(lp.instance, lp.d, solver, lp.mm, routes)
+    ok = lp.consider(plan)
+    if not ok:
+        _mend(lp, routes)
+    proven = name == "OPTIMAL"
+    gap = relative_gap(lp.best_obj, lp.bound) if lp.best_plan is not None else None
+    if proven and lp.best_plan is not None and gap is not None and gap <= OPTIMAL_REL_GAP:
+        return lp.stop(Status.OPTIMAL, f"CP-SAT: OPTIMAL after {rnd + 1} round(s)")
+    if interrupted:
+        raise KeyboardInterrupt
+    if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
+        return lp.stop(Status.FEASIBLE, f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > "
+                                        f"{OPTIMAL_REL_GAP:g}")
+    if not proven:
+        return lp.stop_anytime(f"CP-SAT: {name} (stopped) in round {rnd + 1}")
+    _cut_step(lp, routes, plan)
+    return False
+
+
+def _mend(lp: _Loop, routes: list[list[int]]) -> None:
+    """A round's plan the full problem rejects: for ``travel_time`` its cheapest valid
+    neighbour (repair), else its reversals, may still give an incumbent."""
+    params = lp.params
+    if params.repair and lp.options.objective.kind == "travel_time":
+        left = lp.left()
+        budget = params.repair_max_s if left is None else max(0.0, min(params.repair_max_s, params.repair_frac * left))
+        tr = time.perf_counter()
+        fixed = _repair_routes(lp.checker, routes, budget, params, lp.best_plan is not None)
+        lp.stats.repair_s += time.perf_counter() - tr
+        if fixed is not None:
+            lp.consider(Plan.from_routes(lp.instance, fixed))
+    elif params.reversal:
+        for alt in _reversals(lp.instance, routes)[1:]:
+            lp.consider(alt)
+
+
+def _cut_step(lp: _Loop, routes: list[list[int]], plan: Plan) -> None:
+    """A proven optimum of a relaxation that the full problem rejects: cut it off. After a
+    routing round, horizon cuts (and the routing round again) or the move to the model with
+    times; after a round with times, collision cuts or a no-good."""
+    bad = _round_collisions(lp.instance, plan, routes, lp.params.reversal, lp.d.wait) if lp.scheme == "ca" else []
+    if lp.with_time:
+        _collision_step(lp, routes, plan, bad)
+    elif not _horizon_step(lp, plan):
+        _to_time_model(lp, plan, bad)
+
+
+def _horizon_step(lp: _Loop, plan: Plan) -> bool:
+    """Horizon cuts for the routes of ``plan`` that no single route can serve in time; ``True``
+    if any were added (the routing round runs again without these sets as routes)."""
+    if not lp.params.horizon_cuts or lp.cut_rounds >= lp.params.max_set_cut_rounds:
+        return False
+    assert lp.mm is not None
+    tc = time.perf_counter()
+    added = 0
+    for S in _too_long_sets(lp.instance, lp.d, plan, lp.set_cuts, lp.deadline, lp.params.set_cut_time,
+                            lp.params.set_cut_min_s):
+        lp.set_cuts.append(S)
+        _add_set_cut(lp.mm, S)
+        added += 1
+    lp.cut_rounds += bool(added)
+    lp.stats.set_cuts = len(lp.set_cuts)
+    lp.stats.set_cut_s += time.perf_counter() - tc
+    return bool(added)
+
+
+def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
+    """From the routing rounds to the model with times: the horizon cuts found so far, and the
+    collision pairs (all, or lazily those of this round)."""
+    # windows or the horizon bind: the incumbent is the hard part (no LB search)
+    lp.time_binds = bool(lp.set_cuts) or any(
+        v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL))
+    lp.stats.time_binds = lp.time_binds
+    lp.with_time = True
+    mm = lp.mm = _build(lp.d, True, lp.options.objective)
+    for S in lp.set_cuts:
+        _add_set_cut(mm, S)
+    for i, j in (map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad)):
+        _add_pair(mm, lp.d, int(i), int(j))
+    lp.stats.lazy_pairs = len(mm.pairs_in)
+
+
+def _collision_step(lp: _Loop, routes: list[list[int]], plan: Plan, bad: list) -> None:
+    """The new collision pairs of this round enter the model; if there are none, the integer
+    model accepted a plan the exact check rejects (a rounding artefact): a no-good excludes it."""
+    assert lp.mm is not None
+    new = _new_pairs(lp.instance, lp.mm, plan, bad)
+    if not new:
+        _add_no_good(lp.mm, routes)
+        lp.stats.nogoods += 1
+        return
+    for i, j in new:
+        _add_pair(lp.mm, lp.d, i, j)
+    lp.stats.lazy_pairs = len(lp.mm.pairs_in)
+
+
+def _result(lp: _Loop, runtime: float) -> Result:
+    """The loop's outcome as a :class:`Result` (the bound capped at the incumbent)."""
+    common = dict(status=lp.status, termination=_termination(lp.status, lp.message, lp.stats), scheme=lp.scheme,
+                  solver=SOLVER_NAME, solver_version=ortools.__version__, runtime=runtime, build_time=lp.build_time,
+                  message=lp.message, objective_spec=lp.options.objective, stats=lp.stats)
+    bound, best_obj = lp.bound, lp.best_obj
+    if lp.best_plan is None:
+        return Result(**common, bound=bound if math.isfinite(bound) else None)
+    b = min(bound, best_obj) if math.isfinite(bound) else None
+    gap = relative_gap(best_obj, b)
+    if lp.status is Status.OPTIMAL:
+        gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
+    return Result(**common, objective=best_obj, bound=b, gap=gap, plan=lp.best_plan)
+
+
+def _termination(status: Status | None, message: str, stats: CPSATStats) -> Termination:
+    """Why the cut loop stopped, from its final status and message."""
+    if stats.interrupted:
+        return Termination.INTERRUPTED
+    if status is Status.INFEASIBLE:
+        return Termination.INFEASIBLE
+    if status is Status.OPTIMAL or message.startswith("CP-SAT: OPTIMAL"):
+        return Termination.OPTIMAL
+    if message.startswith("stopped after"):
+        return Termination.ITERATION_LIMIT
+    if status is Status.ERROR:
+        return Termination.ERROR
+    return Termination.TIME_LIMIT

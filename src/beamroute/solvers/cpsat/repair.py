@@ -11,6 +11,7 @@ import numpy as np
 from ...instance import Instance
 from ...plan import Plan, validate
 from ...timing import next_start, pair_overlaps, reversals
+from .params import CPSATParams
 from .scaling import CHECK_TOL, MIN_GAIN
 
 
@@ -235,3 +236,16 @@ def _split_repair(chk: _Checker, routes, budget_s: float, max_dissolve: int):
             if time.perf_counter() > t_end:
                 return best
     return best
+
+
+def _repair_routes(chk: _Checker, routes, budget_s: float, params: CPSATParams, have_incumbent: bool):
+    """A valid plan near a round's invalid ``routes``: the cheapest valid reversal or
+    relocation (:func:`_repair`); failing that and with no incumbent yet, a split of a
+    too-long route (:func:`_split_repair`) improved by descent (:func:`_improve`). Each step
+    gets ``budget_s`` seconds. Returns routes or ``None``."""
+    fixed = _repair(chk, routes, budget_s, params.repair_max_checks)
+    if fixed is None and not have_incumbent:
+        fixed = _split_repair(chk, routes, budget_s, params.split_max_dissolve)
+        if fixed is not None:
+            fixed = _improve(chk, fixed, budget_s)
+    return fixed

@@ -54,19 +54,47 @@ class _Data:
 
 
 def _prepare(ins: Instance, scheme: str) -> _Data:
+    """``ins`` scaled to integers and pruned: durations, costs, earliest / latest starts, usable
+    arcs and the conflict pairs that can collide (``docs/design/cpsat.md``, "Tight bounds")."""
     n, K = ins.n, ins.robots
     end = n + 1
-    T, w, win = ins.travel, ins.all_service, ins.all_windows
+    w, win = ins.all_service, ins.all_windows
     e0, l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
     S = TIME_SCALE
-    # durations on the merged graph: column 0 is the end depot n+1; row 0 leaves at e0
-    idx = np.r_[np.arange(n + 1)]
-    tgt = np.r_[end, np.arange(1, n + 1)]
+    wait = bool(ins.allow_wait)
+    D, E, wait_err = _durations(ins)
+    C, cost_err = _costs(ins)
+    # windows in integer time; no-wait tightens by E (conservative)
+    el = np.r_[0.0, win[1:end, 0]]
+    ll = np.r_[0.0, win[1:end, 1]]
+    W = np.r_[0.0, _up(w[1:end] * S)]
+    Lmax = int(_down(np.array(l0 * S))) - E
+    lo, win_lo = _earliest(D, el, e0, E, wait)
+    hi = _latest(D, ll, Lmax, E)
+    arc_ok = _usable_arcs(D, lo, hi, win_lo, Lmax, wait)
+    pairs = _collidable_pairs(ins, scheme, lo, hi, W, E)
+    return _Data(n, K, wait, D, C, cost_err, E, wait_err, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+
+
+def _merged(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the merged graph on ``{0, 1..n}`` in the instance's node indices:
+    row 0 is the start depot, column 0 the end depot ``n + 1``."""
+    return np.r_[np.arange(n + 1)], np.r_[n + 1, np.arange(1, n + 1)]
+
+
+def _durations(ins: Instance) -> tuple[np.ndarray, int, float]:
+    """``(D, E, wait_err)``: integer durations ``w_i + T_ij`` of the merged graph (row 0: the
+    absolute first start ``e_0 + T_0j``; diagonal and ``0 → 0`` infinite), the no-wait error
+    bound ``E`` on every start and, with waiting, how much rounding up can add along a route."""
+    n = ins.n
+    T, w = ins.travel, ins.all_service
+    e0 = float(ins.depot_window[0])
+    idx, tgt = _merged(n)
     x = w[idx][:, None] + T[np.ix_(idx, tgt)]  # [n+1, n+1] seconds
-    x[0, 1:] = e0 + T[0, 1:end]  # first node: τ_j = e0 + T_0j (absolute)
+    x[0, 1:] = e0 + T[0, 1:n + 1]  # first node: τ_j = e0 + T_0j (absolute)
     x[0, 0] = np.inf
     wait = bool(ins.allow_wait)
-    xs = x * S
+    xs = x * TIME_SCALE
     if wait:
         # durations rounded up: integer-feasible times are feasible in seconds
         D = _up(xs)
@@ -83,20 +111,28 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
         up_err = np.where(np.isfinite(xs), D - xs, 0.0)
     wait_err = (n + 1) * float(max(0.0, up_err.max())) if wait else 0.0
     np.fill_diagonal(D, np.inf)
+    return D, E, wait_err
+
+
+def _costs(ins: Instance) -> tuple[np.ndarray, float]:
+    """``(C, cost_err)``: integer travel costs of the merged graph and their largest rounding
+    error (off the diagonal), in units of ``1/COST_SCALE`` s."""
+    T = ins.travel
+    idx, tgt = _merged(ins.n)
     C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
     cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)
     np.fill_diagonal(cerr, 0.0)
-    cost_err = float(cerr.max())
+    return C, float(cerr.max())
 
-    # windows in integer time; no-wait tightens by E (conservative)
-    el = np.r_[0.0, win[1:end, 0]]
-    ll = np.r_[0.0, win[1:end, 1]]
-    W = np.r_[0.0, _up(w[1:end] * S)]
-    Lmax = int(_down(np.array(l0 * S))) - E
+
+def _earliest(D: np.ndarray, el: np.ndarray, e0: float, E: int, wait: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, win_lo)``: earliest start per node, a shortest path in ``D`` from the depot
+    (fixpoint, also with waiting), and under no-wait the lower windows that can bind as start
+    bounds (``-1``: none); ``el`` are the window openings in seconds (index 0 unused)."""
+    n = len(D) - 1
+    S = TIME_SCALE
     win_lo = np.full(n + 1, -1.0)
     lo = np.full(n + 1, -np.inf)
-    hi = np.full(n + 1, np.inf)
-    # earliest start: shortest path in D from the depot (fixpoint, also with waiting)
     lo[1:] = D[0, 1:]
     big_e = _up(el * S) + E
     for _ in range(n + 1):
@@ -113,9 +149,16 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
         need &= el[1:] > e0  # e_j ≤ e0 never binds: nobody starts before e0
         win_lo[1:][need] = big_e[1:][need]
         lo[1:] = np.maximum(lo[1:], np.where(need, big_e[1:], -np.inf))
-    # latest start: must still reach the depot by Lmax, directly or via a successor
-    # (greatest fixpoint from above, so every iterate is a valid upper bound)
-    win_hi = _down(ll[1:] * S) - E
+    return lo, win_lo
+
+
+def _latest(D: np.ndarray, ll: np.ndarray, Lmax: int, E: int) -> np.ndarray:
+    """Latest start per node: inside its window (``ll``, seconds, tightened by ``E``) and still
+    back at the depot by ``Lmax``, directly or via a successor (greatest fixpoint from above,
+    so every iterate is a valid upper bound)."""
+    n = len(D) - 1
+    hi = np.full(n + 1, np.inf)
+    win_hi = _down(ll[1:] * TIME_SCALE) - E
     hi[1:] = win_hi
     Dn = np.where(np.isfinite(D[1:, 1:]), D[1:, 1:], np.inf)
     for _ in range(n + 1):
@@ -124,8 +167,14 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
         if np.array_equal(new, hi[1:]):
             break
         hi[1:] = new
+    return hi
+
+
+def _usable_arcs(D: np.ndarray, lo: np.ndarray, hi: np.ndarray, win_lo: np.ndarray, Lmax: int,
+                 wait: bool) -> np.ndarray:
+    """Arcs ``i → j`` some feasible route can use: a start at ``i`` in ``[lo_i, hi_i]`` reaches
+    ``j`` by ``hi_j`` (and the depot by ``Lmax``); no ``0 → 0``."""
     arc_ok = np.isfinite(D)
-    # an arc i→j is possible only if some start at i in [lo_i, hi_i] reaches j in time
     lo_i = np.r_[0.0, lo[1:]]
     reach = lo_i[:, None] + np.where(arc_ok, D, 0)
     reach[0, :] = D[0, :]
@@ -134,15 +183,19 @@ def _prepare(ins: Instance, scheme: str) -> _Data:
         arc_ok[0, 1:] &= D[0, 1:] >= np.where(win_lo[1:] >= 0, win_lo[1:], -np.inf)
     arc_ok[1:, 0] &= lo[1:] + D[1:, 0] <= Lmax
     arc_ok[0, 0] = False
+    return arc_ok
 
+
+def _collidable_pairs(ins: Instance, scheme: str, lo: np.ndarray, hi: np.ndarray, W: np.ndarray,
+                      E: int) -> np.ndarray:
+    """The conflict pairs (MP-CA) whose possible service intervals ``[lo, hi + W]`` can meet."""
     pairs = np.zeros((0, 2), dtype=np.int64)
     if scheme == "ca" and len(ins.conflicts):
         p = np.asarray(ins.conflicts, dtype=np.int64)
         i, j = p[:, 0], p[:, 1]
-        # intervals [lo, hi + W] that cannot meet never collide
         meet = (lo[i] - E < hi[j] + W[j] + E) & (lo[j] - E < hi[i] + W[i] + E)
         pairs = p[meet]
-    return _Data(n, K, wait, D, C, cost_err, E, wait_err, lo, hi, win_lo, Lmax, W, arc_ok, pairs)
+    return pairs
 
 
 def _up(v: np.ndarray) -> np.ndarray:

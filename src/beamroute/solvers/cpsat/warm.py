@@ -1,0 +1,46 @@
+"""The warm start: when the cut loop is about to solve a hard round without any plan, a short
+run of the heuristic gives it an incumbent and a hint (``docs/design/cpsat.md``, "Warm start").
+
+The heuristic is loaded through the engine registry, so ``cpsat/`` imports nothing from
+``lns/`` (``docs/design/architecture.md``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from ...instance import Instance
+from ...plan import Plan
+from ..options import SolveOptions
+from ..registry import ENGINES
+from .params import CPSATParams
+
+
+@dataclass(frozen=True)
+class _Warm:
+    """What the warm start's heuristic run gave: its plan and objective (``None``: no plan),
+    its search seconds, its kernel-loading seconds (build time, not search) and whether a
+    Ctrl-C ended it."""
+
+    plan: Plan | None
+    objective: float | None
+    seconds: float
+    jit_s: float
+    interrupted: bool
+
+
+def _warm_start(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams,
+                left: float | None) -> _Warm:
+    """Run the heuristic for at most ``params.warm_iterations`` iterations and the smaller of
+    ``params.warm_max_s`` and ``params.warm_frac`` of the ``left`` seconds (all of
+    ``warm_max_s`` without a time limit), with the engine's seed and objective."""
+    t0 = time.perf_counter()
+    budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
+    heuristic = ENGINES["heuristic"]
+    run = heuristic.load()  # lazy: the heuristic's numba kernels load only for a warm start
+    h = run(instance, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
+            heuristic.params.from_dict({"iterations": params.warm_iterations}))
+    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)
+    return _Warm(h.plan, h.objective, round(time.perf_counter() - t0 - jit, 3), jit,
+                 bool(getattr(h.stats, "interrupted", False)))
