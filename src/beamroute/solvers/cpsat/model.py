@@ -15,6 +15,10 @@ from .scaling import _Data, _int_weights
 
 @dataclass
 class _Model:
+    """One round's CP-SAT model: its arc literals ``x[i, j]``, start times ``tau`` (``None`` in a
+    routing round), makespan variable ``cmax`` (``None`` unless the objective has one) and the
+    collision pairs already in it."""
+
     model: object
     x: dict  # (i, j) → literal
     tau: list | None
@@ -23,6 +27,9 @@ class _Model:
 
 
 def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
+    """The model of a round: a routing round (``with_time=False``: arcs only, for ``travel_time``)
+    or a round with integer start times (windows, return, no-wait or waiting), minimising
+    ``objective`` in integer units (``docs/design/cpsat.md``)."""
     m = cp_model.CpModel()
     n = d.n
     # variables: one literal per possible arc (0 = depot)

@@ -39,14 +39,15 @@ def lower_bound(
     (``x_0i + x_0j ≤ 1``). On dense ``sinr`` floors, where every robot starts near the depot at
     the same moment, this is most of what separates MP-CA from MP-CUA.
 
-    Returns ``(bound, proven, routes)``: CP-SAT's best objective bound of the relaxation after
-    ``time_limit`` seconds, minus the integer rounding of the costs (so it is valid in true
-    seconds), whether the relaxation was solved to optimality, and its best solution's
-    routes (a plan that may still collide after the first nodes — a warm start for
-    ``solve(..., "heuristic", initial=routes)``; ``None`` if none was found). Like the engine's proofs
-    it holds for the problem whose time constraints are tightened by the integer scaling
-    error (``2E/TIME_SCALE``, tens of µs; module doc) — that only prunes arcs. With waiting
-    allowed, or for MP-CUA, it is the plain routing bound.
+    Returns a :class:`~beamroute.solvers.result.LowerBound` (kind ``cpsat``): ``bound`` is
+    CP-SAT's best objective bound of the relaxation after ``time_limit`` seconds, minus the
+    integer rounding of the costs (so it is valid in true seconds); ``proven`` whether the
+    relaxation was solved to optimality; ``routes`` its best solution's routes (a plan that may
+    still collide after the first nodes — a warm start for ``solve(..., "heuristic",
+    initial=routes)``; ``None`` if none was found). Like the engine's proofs it holds for the
+    problem whose time constraints are tightened by the integer scaling error
+    (``2E/TIME_SCALE``, tens of µs; ``docs/design/cpsat.md``) — that only prunes arcs. With
+    waiting allowed, or for MP-CUA, it is the plain routing bound.
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")

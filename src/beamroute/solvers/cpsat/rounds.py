@@ -1,4 +1,5 @@
-"""Running one CP-SAT solve (a Ctrl-C stops it cleanly) and reading its routes and plan."""
+"""Running one CP-SAT solve (a Ctrl-C stops it cleanly), its parameters, and reading the routes
+and plan of its solution (``docs/design/cpsat.md``, "Ctrl-C")."""
 
 from __future__ import annotations
 
@@ -11,6 +12,10 @@ from ...plan import Plan
 from ...timing import next_start
 from .model import _Model
 from .scaling import TIME_SCALE, _Data
+
+#: seconds between two looks of the waiting main thread at a running solve (how soon a Ctrl-C
+#: reaches StopSearch()).
+_POLL_S = 0.05
 
 
 def _run(solver, model) -> tuple[int, bool]:
@@ -41,7 +46,7 @@ def _run(solver, model) -> tuple[int, bool]:
     interrupted = False
     while not done.is_set():
         try:
-            done.wait(0.05)
+            done.wait(_POLL_S)
         except KeyboardInterrupt:
             interrupted = True
         if interrupted:
@@ -68,6 +73,7 @@ def _solver(threads: int, seed: int | None, linearization_level: int) -> cp_mode
 
 
 def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
+    """The routes (visit nodes, depot omitted) of the solver's solution, one per arc out of the depot."""
     succ = {i: j for (i, j), b in mm.x.items() if solver.BooleanValue(b)}
     routes = []
     for j in range(1, n + 1):
@@ -80,9 +86,12 @@ def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
 
 
 def _plan_from_solution(ins: Instance, d: _Data, solver, mm: _Model, routes) -> Plan:
+    """The plan of the solution: earliest (no-wait: exact) times of ``routes``, or with waiting
+    the model's start times ``τ / TIME_SCALE`` and the returns that follow from them."""
     if not d.wait or mm.tau is None:
         return Plan.from_routes(ins, routes)
     T, w = ins.travel, ins.all_service
     start = [tuple(solver.Value(mm.tau[v]) / TIME_SCALE for v in r) for r in routes]
+    # the return: the forward pass's step to the end depot (no window there)
     returns = [next_start(s[-1], w[r[-1]], T[r[-1], ins.end], 0.0, False) for r, s in zip(routes, start)]
     return Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
