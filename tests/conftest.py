@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -62,3 +63,16 @@ def paper_net():
 @pytest.fixture
 def inst12():
     return generate("A", 12, 3, seed=1)
+
+
+@pytest.fixture
+def sigint_handled():
+    """Python's KeyboardInterrupt handler for SIGINT during the test, also when the run was
+    started as a shell's background job (which inherits SIGINT ignored; then Python installs no
+    handler, and children started from here would inherit the ignore too — a handler, unlike an
+    ignore, is reset to the default by exec). These tests are about beamroute's Ctrl-C
+    handling, not about how the test run was started."""
+    inherited = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, inherited)

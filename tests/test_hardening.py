@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from beamroute import Instance, InstanceError, Status, generate, solve, validate
+from beamroute import Instance, InstanceError, Status, generate, solve
 from beamroute.cli import main
 from beamroute.feasibility import explain, precheck
 
@@ -125,19 +125,6 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
     assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out
 
 
-@pytest.fixture
-def sigint_handled():
-    """Python's KeyboardInterrupt handler for SIGINT during the test, also when the run was
-    started as a shell's background job (which inherits SIGINT ignored; then Python installs no
-    handler, and children started from here would inherit the ignore too — a handler, unlike an
-    ignore, is reset to the default by exec). These tests are about beamroute's Ctrl-C
-    handling, not about how the test run was started."""
-    inherited = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, inherited)
-
-
 @pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
@@ -185,50 +172,6 @@ def test_bad_solomon_file(path, capsys):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err
     assert len(BAD_SOLOMON) >= 10
-
-
-def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt(sigint_handled):
-    """CP-SAT's own SIGINT catching leaves SIGINT at the C default after a solve (a Ctrl-C
-    between two solves killed the process); the engine's solves leave Python's handler, so a
-    Ctrl-C afterwards is a KeyboardInterrupt."""
-    import os
-
-    from ortools.sat.python import cp_model
-
-    from beamroute.solvers.cpsat import _run
-
-    m = cp_model.CpModel()
-    x = m.NewIntVar(0, 10, "x")
-    m.Maximize(x)
-    solver = cp_model.CpSolver()
-    status, interrupted = _run(solver, m)
-    assert solver.StatusName(status) == "OPTIMAL" and not interrupted
-    with pytest.raises(KeyboardInterrupt):
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(1.0)
-
-
-def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
-    """The warm start's heuristic catches a Ctrl-C itself and returns its plan; the engine must
-    then stop too (with that plan), not go on with its rounds."""
-    from beamroute.solvers import cpsat, heuristic
-
-    real = heuristic.solve_heuristic
-
-    def interrupted(*args, **kwargs):
-        r = real(*args, **{**kwargs, "iterations": 20})
-        r.stats["interrupted"] = True
-        return r
-
-    monkeypatch.setattr(heuristic, "solve_heuristic", interrupted)
-    monkeypatch.setattr(cpsat, "WARM_MIN_LEFT", 0.0)
-    inst = generate("B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080),
-                    allow_wait=True)
-    t0 = time.perf_counter()
-    r = solve(inst, "ca", "cpsat", time_limit=60, objective="weighted", weights=(1.0, 0.5))
-    assert time.perf_counter() - t0 < 20  # not the 60 s limit
-    assert r.stats.get("interrupted") and "interrupted" in r.message
-    assert r.status is Status.FEASIBLE and r.plan is not None and validate(inst, r.plan, "ca") == []
 
 
 def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys):

@@ -1,0 +1,84 @@
+"""The warm start from the heuristic and starting routes (``options.initial``)."""
+
+import time
+import types
+from pathlib import Path
+
+import pytest
+
+from beamroute import Instance, Status, generate, solve
+from beamroute.solvers import ENGINES, SolveError
+
+from cpsat_checks import check
+
+DATA = Path(__file__).parents[2] / "data"
+
+
+def _hard_weighted():
+    """n = 22, K = 6, waiting, weighted objective: CP-SAT alone found no plan in 20 s here."""
+    return generate("B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080),
+                    allow_wait=True)
+
+
+@pytest.mark.slow
+def test_warm_start_gives_an_incumbent():
+    inst = _hard_weighted()
+    weighted = dict(objective="weighted", weights=(1.0, 0.5))
+    r = solve(inst, "ca", "cpsat", time_limit=2, params={"warm_min_left": 1.0}, **weighted)  # short limits: fast
+    assert r.stats.warm_start_objective is not None  # the heuristic ran and found a plan
+    assert r.stats.warm_start_s is not None
+    assert r.status in (Status.FEASIBLE, Status.OPTIMAL) and r.plan is not None
+    check(inst, r, "ca")
+    assert r.objective <= r.stats.warm_start_objective + 1e-9
+    assert r.bound is not None and r.bound <= r.objective
+    off = solve(inst, "ca", "cpsat", time_limit=2, params={"warm_start": False}, **weighted)
+    assert off.stats.warm_start_objective is None
+    small = solve(generate("A", 8, 3, seed=2), "ca", "cpsat", time_limit=2, objective="makespan")
+    assert small.stats.warm_start_s is None  # below warm_min_n: no warm start
+    short = solve(inst, "ca", "cpsat", time_limit=2, **weighted)
+    assert short.stats.warm_start_s is None  # less than warm_min_left (5 s) left: no warm start
+
+
+def test_initial_plan_is_the_first_incumbent():
+    inst = _hard_weighted()
+    weighted = dict(objective="weighted", weights=(1.0, 0.5))
+    h = solve(inst, "ca", "heuristic", params={"iterations": 200}, seed=1, **weighted)
+    r = solve(inst, "ca", "cpsat", time_limit=1, initial=h.plan.routes, params={"warm_start": False}, **weighted)
+    assert r.plan is not None and r.objective <= h.objective + 1e-9
+    check(inst, r, "ca")
+    with pytest.raises(SolveError, match="initial"):
+        solve(inst, "ca", "cpsat", initial=[[1, 2]])
+
+
+@pytest.mark.slow
+def test_warm_start_when_the_horizon_binds():
+    """Horizon-cut rounds with no plan yet also get the warm start: this instance (from a CLI
+    fuzz: n = 36, K = 4, explicit BSs, waiting, a 246 s route cap) ended a 10 s limit with no
+    plan while the heuristic finds one in milliseconds."""
+    inst = Instance.from_json(DATA / "horizon_binds_n36.json")
+    r = solve(inst, "ca", "cpsat", time_limit=3, params={"warm_min_left": 1.0})
+    assert r.stats.set_cuts and r.stats.warm_start_objective is not None
+    assert r.plan is not None and r.status in (Status.FEASIBLE, Status.OPTIMAL)
+    check(inst, r, "ca")
+
+
+def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
+    """The warm start's heuristic catches a Ctrl-C itself and returns its plan; the engine must
+    then stop too (with that plan), not go on with its rounds."""
+    real = ENGINES["heuristic"]
+
+    def interrupted(instance, scheme, options, params):
+        r = real.load()(instance, scheme, options, params.replace(iterations=20))
+        r.stats.interrupted = True  # what the heuristic reports after a Ctrl-C
+        return r
+
+    # the warm start finds the heuristic through the registry
+    monkeypatch.setitem(ENGINES, "heuristic", types.SimpleNamespace(load=lambda: interrupted, params=real.params))
+    inst = _hard_weighted()
+    t0 = time.perf_counter()
+    r = solve(inst, "ca", "cpsat", time_limit=60, objective="weighted", weights=(1.0, 0.5),
+              params={"warm_min_left": 0.0})
+    assert time.perf_counter() - t0 < 20  # not the 60 s limit
+    assert r.stats.interrupted and "interrupted" in r.message
+    assert r.status is Status.FEASIBLE and r.plan is not None
+    check(inst, r, "ca")
