@@ -72,7 +72,7 @@ def main(argv=None) -> int:
                     gaps.append(r.gap if r.gap is not None else float("inf"))
                 run = {"n": n, "scheme": scheme, "seed": seed, "cpsat_status": str(r.status), "cpsat_s": dt,
                        "cpsat_obj": r.objective, "cpsat_bound": r.bound, "cpsat_gap": r.gap,
-                       "rounds": r.stats.get("rounds")}
+                       "rounds": getattr(r.stats, "rounds", None)}  # CPSATStats; None after a precheck
                 if n <= args.milp_max_n:
                     m, mt = _run(inst, scheme, "milp", args.milp_time_limit, seed)
                     run.update(milp_status=str(m.status), milp_s=mt, milp_obj=m.objective)
