@@ -12,8 +12,8 @@ validator use (SPEC §4, the paper's tw_arriv1–2 and col1–col4).
 * **Route reversal** (:func:`reversals`): reversing a route keeps its travel time on a
   symmetric travel matrix and changes only its times.
 
-The LNS engine's compiled kernels (``solvers/lns/kernels.py``) repeat the forward pass and the
-overlap in numba with the same floating-point operations; ``tests/test_timing.py`` pins them
+The LNS engine's compiled kernels (``solvers/lns/kernels/core.py``) repeat the forward pass and the
+overlap in numba with the same floating-point operations; ``tests/solvers/lns/test_kernels.py`` pins them
 equal to these functions on random routes.
 """
 

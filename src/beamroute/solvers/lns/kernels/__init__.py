@@ -1,0 +1,20 @@
+"""The LNS heuristic's numba kernels (``cache=True``; compiled or loaded once per process by
+:func:`~beamroute.solvers.lns.search.warm_up`).
+
+The *entry* kernels, those called from Python, take the static :class:`~.bundle.Problem` and
+the mutable :class:`~.bundle.State` of one search (or, for :func:`~.core.eval_route`, the
+:class:`~.bundle.Timing`) plus the few scalars of the call; they unpack the bundles once and
+call their helpers with plain arrays (see :mod:`.bundle` for why). The design is in
+``docs/design/lns.md``.
+"""
+
+from . import _cache  # noqa: F401  (first: drops numba caches that a change to a sibling file made stale)
+from .bundle import NO_MATRIX, Problem, State, Timing
+from .core import (EPS, apply_route, colliding, cross, eval_route, late, node_cross, node_cross_t, node_overlaps,
+                   overlap, seed_kernels, seq_cross, total_overlap, viol)
+from .insertion import best_insert, insert
+from .local_search import route_cost, route_ls, two_opt, two_opt_star
+
+__all__ = ["NO_MATRIX", "Problem", "State", "Timing", "EPS", "apply_route", "colliding", "cross", "eval_route",
+           "late", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels", "seq_cross",
+           "total_overlap", "viol", "best_insert", "insert", "route_cost", "route_ls", "two_opt", "two_opt_star"]

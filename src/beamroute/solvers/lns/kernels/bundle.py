@@ -1,0 +1,82 @@
+"""The two bundles every kernel takes: :class:`Problem` (the static instance arrays and the
+search's cost coefficients) and :class:`State` (the mutable search state and its work buffers).
+
+Both are ``typing.NamedTuple``\\ s of arrays and scalars, which numba passes as one typed
+argument; they are built once per search (:class:`~beamroute.solvers.lns.state.SearchState`),
+so a kernel call costs no per-call Python objects. The arrays are shared, not copied: a kernel
+that writes ``State.R`` writes the search's routes.
+
+Only the *entry* kernels (those Python calls) take the bundles; they unpack them once and call
+their helpers with the arrays those read. numba increments and decrements the reference count
+of every array of a bundle on each call that takes it, and passes it as hundreds of flattened
+arguments: helpers taking both bundles made the route local search 3–4× slower (measured,
+``docs/design/lns.md``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Timing", "Problem", "State", "NO_MATRIX"]
+
+#: ``Problem.cm`` when there is no time index (numba needs an array of the one type).
+NO_MATRIX = np.zeros((1, 1), dtype=np.bool_)
+
+
+class Timing(NamedTuple):
+    """What the forward pass of a route reads (:func:`~.core.eval_route`). Node ``0`` is the
+    depot's start, ``end = n + 1`` its end; ``float64`` arrays."""
+
+    T: np.ndarray  #: ``[n + 2, n + 2]`` travel times, s
+    w: np.ndarray  #: ``[n + 2]`` service times, s (0 at the depot)
+    e: np.ndarray  #: ``[n + 2]`` window openings, s
+    l: np.ndarray  #: ``[n + 2]`` window closings, s
+    e0: float  #: depot opening: every robot leaves then, s
+    l0: float  #: depot closing: the latest return, s
+    wait: bool  #: robots may wait for a window to open (SPEC §4)
+    end: int  #: the depot's end node, n + 1
+
+
+class Problem(NamedTuple):
+    """What does not change during a search (arrays ``int64`` unless said otherwise)."""
+
+    tm: Timing  #: the forward pass's arrays
+    a: float  #: search cost per second of travel
+    b: float  #: search cost per second of makespan
+    has_conf: bool  #: there are conflict pairs (MP-CA with a non-empty conflict graph)
+    pi: np.ndarray  #: first node of each conflict pair
+    pj: np.ndarray  #: second node of each conflict pair
+    cptr: np.ndarray  #: ``[n + 3]`` CSR row pointers of the conflict adjacency
+    cidx: np.ndarray  #: CSR column indices (the conflicting nodes)
+    neigh: np.ndarray  #: ``[n + 2, G]`` nearest visit nodes of each node
+    cm: np.ndarray  #: ``bool [n + 2, n + 2]`` dense conflict matrix of the time index, or :data:`NO_MATRIX`
+    wmax: float  #: the longest service time, s
+
+
+class State(NamedTuple):
+    """The search state the kernels read and write (``K`` robots, ``n`` visit nodes), and work
+    buffers that hold nothing between kernel calls."""
+
+    R: np.ndarray  #: ``int64 [K, n + 1]`` routes: ``R[k, :rlen[k]]`` are robot k's visit nodes
+    rlen: np.ndarray  #: ``int64 [K]`` route lengths
+    tstart: np.ndarray  #: ``[n + 2]`` start of service per node (NaN: not served)
+    rob: np.ndarray  #: ``int64 [n + 2]`` robot serving each node (-1: none)
+    pos: np.ndarray  #: ``int64 [n + 2]`` position of each node in its route
+    rtravel: np.ndarray  #: ``[K]`` travel time per route, s
+    rtw: np.ndarray  #: ``[K]`` window violation per route, s
+    rret: np.ndarray  #: ``[K]`` return time per route, s (``e0`` when empty)
+    ovn: np.ndarray  #: ``[n + 2]`` per-node overlap, refreshed before each insertion
+    sfx: np.ndarray  #: ``[K, n + 2]`` suffix penalty bounds of the insertion
+    ts: np.ndarray  #: ``[n + 2]`` time index: starts of the assigned nodes, sorted
+    tn: np.ndarray  #: ``int64 [n + 2]`` time index: the nodes of ``ts``
+    loc: np.ndarray  #: ``int64 [n + 2]`` positions inside one route (route local search)
+    coll: np.ndarray  #: ``int64`` indices of the colliding conflict pairs
+    buf: np.ndarray  #: ``[n + 2]`` work buffer (start times)
+    buf2: np.ndarray  #: ``[n + 2]`` work buffer (start times)
+    tmp: np.ndarray  #: ``int64 [n + 2]`` work buffer (a route)
+    tmp2: np.ndarray  #: ``int64 [n + 2]`` work buffer (a route)
+    dtr: np.ndarray  #: ``[n + K + 2]`` insertion positions: travel deltas
+    ck: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: routes
+    cp: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: positions

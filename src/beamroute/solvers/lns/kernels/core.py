@@ -1,0 +1,201 @@
+"""Compiled timing and overlaps: the forward pass of a route, window violations, and the
+service-interval overlaps of conflicting nodes served by different robots.
+
+:func:`eval_route` and :func:`overlap` are compiled copies of :func:`beamroute.timing.route_times`
+and :func:`beamroute.timing.overlap` with the same floating-point operations (copies, not
+``njit(timing.…)``: numba's cache would not notice a change to ``timing.py``);
+``tests/solvers/lns/test_kernels.py`` pins them equal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "eval_route", "apply_route", "node_cross",
+           "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding"]
+
+#: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
+EPS = 1e-7
+
+
+@njit(cache=True)
+def seed_kernels(seed):
+    """Seed the kernels' generator (blinks and noise of the insertion)."""
+    np.random.seed(seed)
+
+
+@njit(cache=True)
+def viol(t, e_u, l_u, wait):
+    """Window violation (s) of a start at ``t``: late, and under no-wait also early."""
+    v = 0.0
+    x = t - l_u
+    if x > EPS:
+        v += x
+    if not wait:
+        y = e_u - t
+        if y > EPS:
+            v += y
+    return v
+
+
+@njit(cache=True)
+def late(t, lim):
+    """Lateness (s) of ``t`` past ``lim`` if it exceeds :data:`EPS`, else 0."""
+    x = t - lim
+    return x if x > EPS else 0.0
+
+
+@njit(cache=True)
+def overlap(s1, w1, s2, w2):
+    """Overlap (s) of the service intervals ``[s1, s1 + w1)`` and ``[s2, s2 + w2)``
+    (:func:`beamroute.timing.overlap`) if it exceeds :data:`EPS`, else 0."""
+    ov = min(s1 + w1, s2 + w2) - max(s1, s2)
+    return ov if ov > EPS else 0.0
+
+
+@njit(cache=True)
+def eval_route(tm, nodes, m, s_out):
+    """Time ``nodes[:m]`` (:func:`beamroute.timing.route_times`; ``tm`` a :class:`~.bundle.Timing`);
+    write the starts to ``s_out``; return (return time, travel, window violation)."""
+    T, w, e, l, wait = tm.T, tm.w, tm.e, tm.l, tm.wait
+    t = tm.e0
+    prev = 0
+    travel = 0.0
+    tw = 0.0
+    for q in range(m):
+        u = nodes[q]
+        t = t + w[prev] + T[prev, u]
+        if wait and t < e[u]:
+            t = e[u]
+        tw += viol(t, e[u], l[u], wait)
+        travel += T[prev, u]
+        s_out[q] = t
+        prev = u
+    ret = t + w[prev] + T[prev, tm.end]
+    travel += T[prev, tm.end]
+    tw += late(ret, tm.l0)
+    return ret, travel, tw
+
+
+@njit(cache=True)
+def apply_route(P, S, k):
+    """Re-time route ``k`` and write its nodes' start, robot and position (``S.buf`` is used)."""
+    R, buf = S.R, S.buf
+    m = S.rlen[k]
+    if m == 0:
+        S.rtravel[k] = 0.0
+        S.rtw[k] = 0.0
+        S.rret[k] = P.tm.e0
+        return
+    ret, travel, tw = eval_route(P.tm, R[k], m, buf)
+    tstart, rob, pos = S.tstart, S.rob, S.pos
+    for q in range(m):
+        u = R[k, q]
+        tstart[u] = buf[q]
+        rob[u] = k
+        pos[u] = q
+    S.rtravel[k] = travel
+    S.rtw[k] = tw
+    S.rret[k] = ret
+
+
+@njit(cache=True)
+def node_cross(u, su, k, tstart, rob, w, cptr, cidx):
+    """Overlap (s) of node ``u`` served at ``su`` by robot ``k`` with conflicting nodes of other robots."""
+    tot = 0.0
+    for q in range(cptr[u], cptr[u + 1]):
+        j = cidx[q]
+        rj = rob[j]
+        if rj >= 0 and rj != k:
+            tot += overlap(su, w[u], tstart[j], w[j])
+    return tot
+
+
+@njit(cache=True)
+def node_cross_t(u, su, k, rob, w, ts, tn, nts, wmax, cm):
+    """:func:`node_cross` through a time index: ``tn[:nts]`` are the assigned nodes sorted by
+    their start ``ts``; only those whose service can meet ``[su, su + w_u)`` (a start within
+    ``(su − wmax, su + w_u)``) are looked at, and ``cm`` (dense conflict matrix) says whether
+    they conflict with ``u``. The same overlaps as the CSR scan, far fewer looks when a node
+    has hundreds of conflicts but few nodes are served near its time (``sinr``)."""
+    lo = np.searchsorted(ts[:nts], su - wmax, side="right")
+    hi = np.searchsorted(ts[:nts], su + w[u], side="left")
+    tot = 0.0
+    for x in range(lo, hi):
+        j = tn[x]
+        rj = rob[j]
+        if rj >= 0 and rj != k and cm[u, j]:
+            tot += overlap(su, w[u], ts[x], w[j])
+    return tot
+
+
+@njit(cache=True)
+def cross(u, su, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm):
+    """:func:`node_cross_t` with the time index (``use_idx``), else :func:`node_cross`."""
+    if use_idx:
+        return node_cross_t(u, su, k, rob, w, ts, tn, nts, wmax, cm)
+    return node_cross(u, su, k, tstart, rob, w, cptr, cidx)
+
+
+@njit(cache=True)
+def seq_cross(seq, m, starts, k, until, tstart, rob, w, cptr, cidx):
+    """Summed :func:`node_cross` of ``seq[:m]`` served at ``starts[:m]`` by robot ``k``; nodes
+    served from ``until`` on (after every other robot's last service) are not checked."""
+    tot = 0.0
+    for x in range(m):
+        if starts[x] >= until:
+            break  # starts never decrease along a route
+        tot += node_cross(seq[x], starts[x], k, tstart, rob, w, cptr, cidx)
+    return tot
+
+
+@njit(cache=True)
+def _pair_overlap(i, j, tstart, rob, w):
+    """Overlap (s) of the service intervals of i and j if two different robots serve them
+    and it exceeds :data:`EPS`, else 0."""
+    ri = rob[i]
+    rj = rob[j]
+    if ri < 0 or rj < 0 or ri == rj:
+        return 0.0
+    return overlap(tstart[i], w[i], tstart[j], w[j])
+
+
+@njit(cache=True)
+def total_overlap(P, S):
+    """Exact total overlap (s) over all conflict pairs served by two different robots, and the count."""
+    pi, pj, tstart, rob, w = P.pi, P.pj, S.tstart, S.rob, P.tm.w
+    tot = 0.0
+    cnt = 0
+    for q in range(len(pi)):
+        ov = _pair_overlap(pi[q], pj[q], tstart, rob, w)
+        if ov > 0.0:
+            tot += ov
+            cnt += 1
+    return tot, cnt
+
+
+@njit(cache=True)
+def node_overlaps(pi, pj, tstart, rob, w, ovn):
+    """``ovn[u]``: summed overlap (s) of node u with conflicting nodes of other robots."""
+    ovn[:] = 0.0
+    for q in range(len(pi)):
+        i = pi[q]
+        j = pj[q]
+        ov = _pair_overlap(i, j, tstart, rob, w)
+        if ov > 0.0:
+            ovn[i] += ov
+            ovn[j] += ov
+
+
+@njit(cache=True)
+def colliding(P, S):
+    """Write the indices of the colliding conflict pairs to ``S.coll``; return their count."""
+    pi, pj, tstart, rob, w, out = P.pi, P.pj, S.tstart, S.rob, P.tm.w, S.coll
+    c = 0
+    for q in range(len(pi)):
+        ov = _pair_overlap(pi[q], pj[q], tstart, rob, w)
+        if ov > 0.0:
+            out[c] = q
+            c += 1
+    return c

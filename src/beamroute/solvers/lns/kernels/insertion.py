@@ -1,0 +1,153 @@
+"""The compiled insertion (recreate): the cheapest position of a node in penalised cost, each
+position evaluated exactly (its start, the cascade of later starts, their windows and overlaps)
+in travel-delta order and pruned by per-route suffix bounds (``docs/design/lns.md``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .core import apply_route, cross, late, node_overlaps, viol
+
+__all__ = ["best_insert", "insert"]
+
+
+@njit(cache=True)
+def _positions(P, S, v, alpha, beta, skip_k):
+    """Every position of ``v`` (all routes but ``skip_k``): travel delta, route and position in
+    ``S.dtr`` / ``S.ck`` / ``S.cp``; ``S.sfx[k, q]`` gets the most a cascade from position q of
+    route k can reduce the penalties. Returns the number of positions."""
+    tm = P.tm
+    R, rlen, T, e, l, wait, tstart, ovn, sfx = S.R, S.rlen, tm.T, tm.e, tm.l, tm.wait, S.tstart, S.ovn, S.sfx
+    K = R.shape[0]
+    c = 0
+    for k in range(K):
+        if k == skip_k:
+            continue
+        m = rlen[k]
+        acc = alpha * late(S.rret[k], tm.l0) if m > 0 else 0.0
+        sfx[k, m] = acc
+        for q in range(m - 1, -1, -1):
+            u = R[k, q]
+            acc += alpha * viol(tstart[u], e[u], l[u], wait) + beta * ovn[u]
+            sfx[k, q] = acc
+        prev = 0
+        for p in range(m + 1):
+            nxt = R[k, p] if p < m else tm.end
+            S.dtr[c] = T[prev, v] + T[v, nxt] - T[prev, nxt]
+            S.ck[c] = k
+            S.cp[c] = p
+            c += 1
+            prev = nxt
+    return c
+
+
+@njit(cache=True)
+def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, skip_k, use_idx, nts):
+    """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
+
+    Positions are evaluated in travel-delta order: v's start, then the cascade of later starts
+    (until a wait absorbs the delay), their window and overlap changes, and the return. Each
+    position is skipped with probability ``blink`` (SISR's blinks), except the first evaluated;
+    ``noise`` adds a uniform [0, noise) term to each position's cost (Ropke–Pisinger noise); both
+    leave the pruning valid. At most ``max_eval`` positions get the cascade. ``reduc`` is the
+    largest reduction of penalties still possible (the current violation and overlap);
+    ``S.ovn[u]`` gets node u's current overlap and ``S.sfx[k, q]`` the most a cascade from
+    position q of route k can reduce the penalties: once a cost, minus that bound, reaches the
+    best found, the position cannot win. With ``use_idx`` the overlaps go through the time
+    index ``S.ts``/``S.tn`` (``nts`` nodes, :func:`~.core.node_cross_t`); the values are the same."""
+    tm = P.tm
+    T, w, e, l, wait, end, e0, l0 = tm.T, tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
+    R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
+    cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
+    if has_conf:
+        node_overlaps(P.pi, P.pj, tstart, rob, w, ovn)
+    c = _positions(P, S, v, alpha, beta, skip_k)
+    dtr, ck, cp = S.dtr, S.ck, S.cp
+    order = np.argsort(dtr[:c])
+    best = np.inf
+    bk, bp = -1, -1
+    btw, bov = 0.0, 0.0
+    n_eval = 0
+    for idx in range(c):
+        if n_eval >= max_eval and bk >= 0:
+            break
+        i = order[idx]
+        base = a * dtr[i]
+        if base - reduc >= best:
+            break
+        if blink > 0.0 and bk >= 0 and np.random.random() < blink:
+            continue
+        k = ck[i]
+        p = cp[i]
+        m = rlen[k]
+        if p > 0:
+            prev = R[k, p - 1]
+            t = tstart[prev]
+        else:
+            prev = 0
+            t = e0
+        t = t + w[prev] + T[prev, v]
+        if wait and t < e[v]:
+            t = e[v]
+        dtw = viol(t, e[v], l[v], wait)
+        dov = 0.0
+        if has_conf:
+            dov += cross(v, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm)
+        cost = base + alpha * dtw + beta * dov
+        if noise > 0.0:
+            cost += noise * np.random.random()
+        if cost - sfx[k, p] - 1e-9 >= best:
+            continue
+        n_eval += 1
+        pu = v
+        absorbed = False
+        for q in range(p, m):
+            u = R[k, q]
+            t = t + w[pu] + T[pu, u]
+            if wait and t < e[u]:
+                t = e[u]
+            old = tstart[u]
+            if t == old:
+                absorbed = True
+                break
+            d1 = viol(t, e[u], l[u], wait) - viol(old, e[u], l[u], wait)
+            dtw += d1
+            cost += alpha * d1
+            if has_conf:
+                d2 = cross(u, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm) - ovn[u]
+                dov += d2
+                cost += beta * d2
+            pu = u
+            if cost - sfx[k, q + 1] - 1e-9 >= best:  # the rest of the cascade cannot win
+                break
+        if cost - sfx[k, m] - 1e-9 >= best:
+            continue
+        if not absorbed:
+            ret = t + w[pu] + T[pu, end]
+            old_ret = rret[k] if m > 0 else e0
+            d1 = late(ret, l0) - late(old_ret, l0)
+            dtw += d1
+            cost += alpha * d1
+            if b > 0.0 and ret > mk_now:
+                cost += b * (ret - mk_now)
+        if cost < best:
+            best = cost
+            bk, bp = k, p
+            btw, bov = dtw, dov
+    return bk, bp, best, btw, bov
+
+
+@njit(cache=True)
+def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, use_idx, nts):
+    """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;
+    returns (route, Δoverlap)."""
+    k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, -1, use_idx, nts)
+    R = S.R
+    m = S.rlen[k]
+    for x in range(m, p, -1):
+        R[k, x] = R[k, x - 1]
+    R[k, p] = v
+    S.rlen[k] = m + 1
+    apply_route(P, S, k)
+    return k, dov

@@ -1,0 +1,284 @@
+"""The LNS moves on a :class:`~.state.SearchState`: ruin (string, related, random, route and
+conflict removal), recreate (exact cheapest insertion), 2-opt, 2-opt*, the route local search
+and the double-bridge kick. Their compiled parts are in :mod:`.kernels`; the design and its
+measurements are in ``docs/design/lns.md``."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import kernels as kn
+from .state import SearchState
+
+__all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate"]
+
+#: The kick's repair: route local search moves and evaluations per position of its window.
+_KICK_LS_MOVES, _KICK_LS_EVALS = 4, 40
+
+_OPS = ("string", "related", "random", "route")
+_OPS_CONFLICT = _OPS + ("conflict",)
+
+
+# ------------------------------------------------------------ recreate
+def best_insert(S: SearchState, v: int, skip_k: int = -1) -> tuple[int, int, float, float, float]:
+    """Cheapest position of ``v`` (:func:`.kernels.best_insert`): (route, position, cost,
+    Δviolation, Δoverlap); route −1 if there is none (every route skipped)."""
+    reduc, mk = _insert_bounds(S)
+    use_idx, nts = S.time_index()
+    return kn.best_insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k,
+                          use_idx, nts)
+
+
+def _insert_bounds(S: SearchState) -> tuple[float, float]:
+    """What an insertion's pruning needs: the largest reduction of penalties still possible
+    (the current violation and overlap) and the makespan (0 when it costs nothing)."""
+    return S.alpha * float(S.rtw.sum()) + S.beta * S.ov + 1e-9, S.makespan() if S.b > 0 else 0.0
+
+
+def insert(S: SearchState, v: int) -> int:
+    """Insert ``v`` at its cheapest position (:func:`.kernels.insert`); returns its route."""
+    reduc, mk = _insert_bounds(S)
+    use_idx, nts = S.time_index()
+    k, dov = kn.insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, use_idx, nts)
+    S.ov = max(0.0, S.ov + dov)
+    return int(k)
+
+
+def _alone_costs(S: SearchState, k: int, pool: list[int]) -> list[tuple[float, int]]:
+    """Penalised cost of each node of ``pool`` served alone by the empty route ``k``, cheapest first."""
+    alone = []
+    for v in pool:
+        S.R[k, 0] = v
+        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
+        cost = S.a * travel + S.alpha * tw
+        if S.has_conf:
+            cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
+        if S.b > 0 and ret > S.makespan():
+            cost += S.b * (ret - S.makespan())
+        alone.append((cost, v))
+    alone.sort()
+    return alone
+
+
+def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
+    """Every robot serves a node (paper p1): hand each empty route the node of ``pool`` that
+    gains most from being alone (alone cost minus its best insertion elsewhere), taken out of
+    ``pool``."""
+    for k in range(S.K):
+        if S.rlen[k] or not pool:
+            continue
+        best = None
+        for cost, v in _alone_costs(S, k, pool)[:S.params.empty_route_candidates]:
+            if len(pool) > 1 and int((S.rlen > 0).sum()) > 0:
+                other = best_insert(S, v, skip_k=k)
+                if other[0] >= 0:
+                    cost -= other[2]
+            if S.noise > 0:
+                cost += S.noise * S.rng.random()
+            if best is None or cost < best[0]:
+                best = (cost, v)
+        v = best[1]
+        pool.remove(v)
+        S.touched.add(k)
+        S.set_route(k, [v])
+
+
+def recreate(S: SearchState, removed: list[int]) -> None:
+    """Reinsert ``removed``: first one node into each empty route, the rest at their cheapest
+    positions in random, far-first or deadline order. Past ``S.stop_at`` (the time limit) each
+    insertion evaluates one position only, so the iteration ends cheaply."""
+    rng = S.rng
+    pool = list(removed)
+    _fill_empty_routes(S, pool)
+    S.ov = S.total_overlap()
+    order = int(rng.integers(0, 3))
+    arr = np.array(pool, dtype=np.int64)
+    if order == 0:
+        rng.shuffle(arr)
+    elif order == 1:
+        arr = arr[np.argsort(-S.T[0, arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
+    else:
+        arr = arr[np.argsort(S.l[arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
+    max_eval = S.max_eval
+    for v in arr.tolist():
+        if time.perf_counter() > S.stop_at:  # past the time limit: finish the iteration cheaply
+            S.max_eval = 1
+        S.touched.add(insert(S, v))
+    S.max_eval = max_eval
+
+
+# ------------------------------------------------------------ local search
+def two_opt(S: SearchState, k: int, max_moves: int, tries: int, span: int) -> None:
+    """Up to ``max_moves`` best-of-``tries`` improving reversals (at most ``span`` nodes) of route ``k``."""
+    for _ in range(max_moves):
+        mk_others = S.makespan(k) if S.b > 0 else 0.0
+        if not kn.two_opt(S.prob, S.st, k, S.alpha, S.beta, mk_others, tries, span):
+            return
+        S.apply(k)
+
+
+def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0, hi: int | None = None,
+             work: float | None = None) -> int:
+    """Or-opt and neighbour-list 2-opt inside route ``k`` (:func:`.kernels.route_ls`); re-times it.
+    The exact evaluations are also capped so that their estimated work (route length plus
+    the conflict lists of the nodes served while another robot is busy, per evaluation)
+    stays within ``work`` operations (default ``params.ls_work``)."""
+    m = int(S.rlen[k])
+    if m < 3:
+        return 0
+    mk_others = S.makespan(k) if S.b > 0 else 0.0
+    busy_until = -np.inf
+    per_eval = m
+    if S.has_conf:
+        others = (S.rob >= 0) & (S.rob != k)
+        if others.any():
+            busy_until = float((S.tstart[others] + S.w[others]).max())
+            mine = S.R[k, :m]
+            hot = mine[S.tstart[mine] < busy_until]
+            per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
+    work = S.params.ls_work if work is None else work
+    max_evals = max(1, min(max_evals, int(work / per_eval)))
+    moves = kn.route_ls(S.prob, S.st, k, S.alpha, S.beta, mk_others, busy_until, lo,
+                        int(S.rlen[k]) if hi is None else hi, max_moves, max_evals)
+    if moves:
+        S.apply(k)
+    return int(moves)
+
+
+def bridge(S: SearchState) -> bool:
+    """Double-bridge kick (iterated local search, Martin–Otto–Felten) on a route of at least
+    ``kick_min_nodes`` nodes, picked with probability proportional to its length: segments B
+    and C of A·B·C·D are swapped inside a window of ``kick_span`` positions, a change no
+    2-opt or or-opt move makes in one step, then :func:`route_ls` repairs the region around
+    the window. Returns False if no route is long enough."""
+    rng = S.rng
+    long_k = np.flatnonzero(S.rlen >= S.params.kick_min_nodes)
+    if len(long_k) == 0:
+        return False
+    k = int(long_k[rng.choice(len(long_k), p=S.rlen[long_k] / S.rlen[long_k].sum())])
+    r = S.route(k)
+    m = len(r)
+    span = min(m, S.params.kick_span)
+    lo = int(rng.integers(0, m - span + 1))
+    p1, p2, p3 = sorted((lo + rng.choice(span - 1, size=3, replace=False) + 1).tolist())
+    S.touched.add(k)
+    S.set_route(k, r[:p1] + r[p2:p3] + r[p1:p2] + r[p3:])
+    route_ls(S, k, _KICK_LS_MOVES * span, _KICK_LS_EVALS * span, lo - span, lo + 2 * span)
+    return True  # S.ov is resynchronised by the caller's components(), as after 2-opt
+
+
+def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
+    """Apply the best improving tail exchange between routes ``k1`` and ``k2`` (exact re-check)."""
+    if k1 == k2 or S.rlen[k1] == 0 or S.rlen[k2] == 0:
+        return False
+    mk_others = S.makespan(k1, k2) if S.b > 0 else 0.0
+    p1, p2 = kn.two_opt_star(S.prob, S.st, k1, k2, S.alpha, mk_others, tries)
+    if p1 < 0:
+        return False
+    r1, r2 = S.route(k1), S.route(k2)
+    before = S.penalised(S.components()) if S.has_conf else 0.0
+    S.set_route(k1, r1[:p1] + r2[p2:])
+    S.set_route(k2, r2[:p2] + r1[p1:])
+    if S.has_conf and S.penalised(S.components()) >= before - 1e-9:
+        S.unassign(S.R[k1, :S.rlen[k1]])
+        S.unassign(S.R[k2, :S.rlen[k2]])
+        S.set_route(k1, r1)
+        S.set_route(k2, r2)
+        S.ov = S.total_overlap()
+        return False
+    S.touched.update((k1, k2))
+    return True
+
+
+# ------------------------------------------------------------ ruin
+def _strings(S: SearchState, c: int, q: int, removed: list[int], new_routes: dict[int, list[int]]) -> None:
+    """String removal around ``c``: from each route near ``c`` (not yet cut) a string of
+    consecutive nodes through the nearest node of that route, until ``q`` nodes are removed."""
+    rng = S.rng
+    lmax = int(max(1, min(S.params.max_string, round(S.n / S.K))))
+    for u in [c, *S.neigh[c].tolist()]:
+        if len(removed) >= q:
+            break
+        k = int(S.rob[u])
+        if k < 0 or k in new_routes:
+            continue
+        r = S.route(k)
+        ell = int(rng.integers(1, min(lmax, len(r)) + 1))
+        start = int(S.pos[u]) - int(rng.integers(0, ell))
+        start = min(max(start, 0), len(r) - ell)
+        removed.extend(r[start:start + ell])
+        new_routes[k] = r[:start] + r[start + ell:]
+
+
+def _route_and_strings(S: SearchState, q: int, removed: list[int], new_routes: dict[int, list[int]]) -> None:
+    """(Part of) a whole route, then strings of the routes around it."""
+    rng = S.rng
+    k = int(rng.integers(0, S.K))
+    r = S.route(k)
+    cut = min(len(r), max(q, 1))
+    start = int(rng.integers(0, len(r) - cut + 1))
+    removed.extend(r[start:start + cut])
+    new_routes[k] = r[:start] + r[start + cut:]
+    _strings(S, int(removed[0]), q, removed, new_routes)
+
+
+def _related(S: SearchState, q: int) -> list[int]:
+    """Shaw removal: ``q`` of the ``2q`` nodes closest to a random seed in space and in window."""
+    rng = S.rng
+    c = int(rng.integers(1, S.n + 1))
+    idx = np.arange(1, S.n + 1)
+    rel = (S.T[c, idx] / S.tmax + (np.abs(S.e[idx] - S.e[c]) + np.abs(S.l[idx] - S.l[c])) / S.wscale)
+    near = idx[np.argsort(rel, kind="stable")[: min(S.n, 2 * q)]]
+    return rng.choice(near, size=min(q, len(near)), replace=False).tolist()
+
+
+def _conflicting(S: SearchState, q: int, ncoll: int) -> list[int]:
+    """Up to ``q`` nodes of the colliding pairs (``q // 2`` of them, each maybe with its successor)."""
+    rng = S.rng
+    hit = S.st.coll[:ncoll]
+    nodes = np.unique(np.concatenate([S.pi[hit], S.pj[hit]]))
+    rng.shuffle(nodes)
+    picks = []
+    for u in nodes[: max(1, q // 2)].tolist():
+        picks.append(u)
+        if rng.random() < S.params.conflict_successor:
+            k = int(S.rob[u])
+            p = int(S.pos[u])
+            if p + 1 < S.rlen[k]:
+                picks.append(int(S.R[k, p + 1]))
+    return list(dict.fromkeys(picks))[:q]
+
+
+def ruin(S: SearchState, q: int) -> list[int]:
+    """Remove about ``q`` nodes by one removal operator, drawn by ``params.ruin_weights`` (with
+    conflict removal, ``ruin_weights_conflict``, while pairs collide); returns them."""
+    rng = S.rng
+    ncoll = kn.colliding(S.prob, S.st) if S.has_conf else 0
+    ops, probs = (_OPS_CONFLICT, S.params.ruin_weights_conflict) if ncoll else (_OPS, S.params.ruin_weights)
+    op = ops[int(rng.choice(len(ops), p=probs))]
+    removed: list[int] = []
+    new_routes: dict[int, list[int]] = {}
+    if op == "string":
+        _strings(S, int(rng.integers(1, S.n + 1)), q, removed, new_routes)
+    elif op == "route":
+        _route_and_strings(S, q, removed, new_routes)
+    else:
+        if op == "random":
+            removed = (rng.choice(S.n, size=min(q, S.n), replace=False) + 1).tolist()
+        elif op == "related":
+            removed = _related(S, q)
+        else:
+            removed = _conflicting(S, q, ncoll)
+        drop = set(removed)
+        for u in removed:
+            k = int(S.rob[u])
+            if k >= 0 and k not in new_routes:
+                new_routes[k] = [x for x in S.route(k) if x not in drop]
+    S.unassign(removed)
+    for k, r in new_routes.items():
+        S.touched.add(k)
+        S.set_route(k, r)
+    S.ov = S.total_overlap()
+    return removed

@@ -1,0 +1,236 @@
+"""The state of one LNS search (:class:`SearchState`): the instance as kernel arrays, the routes
+and their times, the adaptive penalties and the penalised cost's components."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...instance import Instance
+from ...objective import Objective
+from .kernels import NO_MATRIX, Problem, State, Timing, apply_route, total_overlap
+from .params import LNSParams
+
+__all__ = ["SearchState", "Components"]
+
+#: ``(travel, makespan, window violation, overlap)`` of a state, seconds.
+Components = tuple[float, float, float, float]
+
+
+def _conflict_csr(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(cptr, cidx)``: the conflict pairs as a symmetric CSR adjacency over nodes 0..n+1."""
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(src, kind="stable")
+    cidx = np.ascontiguousarray(dst[order])
+    cptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n + 2))]).astype(np.int64)
+    return cptr, cidx
+
+
+def _neighbours(T: np.ndarray, n: int, count: int) -> np.ndarray:
+    """``[n + 2, G]``: the ``G = min(count, n − 1)`` nearest visit nodes of each visit node."""
+    G = min(count, n - 1)
+    neigh = np.zeros((n + 2, max(G, 0)), dtype=np.int64)
+    for lo in range(0, n if G > 0 else 0, 512):  # in row blocks: memory O(512 n)
+        hi = min(n, lo + 512)
+        D = T[1 + lo:1 + hi, 1:n + 1].copy()
+        D[np.arange(hi - lo), np.arange(lo, hi)] = np.inf
+        neigh[1 + lo:1 + hi] = np.argsort(D, axis=1, kind="stable")[:, :G] + 1
+    return neigh
+
+
+def _search_costs(objective: Objective, params: LNSParams) -> tuple[float, float]:
+    """``(a, b)`` of the search cost ``a·travel + b·makespan``: the objective's coefficients,
+    with a small travel weight under ``makespan`` that breaks ties between equal makespans."""
+    a, b = objective.coefficients
+    if objective.kind == "makespan":
+        a = params.makespan_tie_weight
+    return float(a), float(b)
+
+
+def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParams) -> Problem:
+    """The kernels' static arrays for ``inst`` (conflicts only under MP-CA)."""
+    n = inst.n
+    T = np.ascontiguousarray(inst.travel, dtype=np.float64)
+    w = np.ascontiguousarray(inst.all_service, dtype=np.float64)
+    win = inst.all_windows
+    pairs = np.asarray(inst.conflicts, dtype=np.int64).reshape(-1, 2) if scheme == "ca" else np.zeros((0, 2), np.int64)
+    has_conf = len(pairs) > 0
+    cptr, cidx = _conflict_csr(pairs, n)
+    pi, pj = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    cm = NO_MATRIX
+    # the insertions' time index needs a dense conflict matrix (n² bytes, an eighth of the travel
+    # matrix), worth it when a node has many conflicts
+    if has_conf and 2.0 * len(pairs) / max(n, 1) >= params.time_index_min_degree and n <= params.time_index_max_n:
+        cm = np.zeros((n + 2, n + 2), dtype=np.bool_)
+        cm[pi, pj] = True
+        cm[pj, pi] = True
+    a, b = _search_costs(objective, params)
+    tm = Timing(T=T, w=w, e=np.ascontiguousarray(win[:, 0], dtype=np.float64),
+                l=np.ascontiguousarray(win[:, 1], dtype=np.float64), e0=float(inst.depot_window[0]),
+                l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
+    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx, neigh=_neighbours(T, n, params.neighbours),
+                   cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
+
+
+def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
+    """An empty search state: every route empty, no node served."""
+    tstart = np.full(n + 2, np.nan)
+    tstart[0] = e0
+    return State(R=np.zeros((K, n + 1), dtype=np.int64), rlen=np.zeros(K, dtype=np.int64), tstart=tstart,
+                 rob=np.full(n + 2, -1, dtype=np.int64), pos=np.zeros(n + 2, dtype=np.int64), rtravel=np.zeros(K),
+                 rtw=np.zeros(K), rret=np.full(K, e0), ovn=np.zeros(n + 2), sfx=np.zeros((K, n + 2)),
+                 ts=np.zeros(n + 2), tn=np.zeros(n + 2, dtype=np.int64), loc=np.zeros(n + 2, dtype=np.int64),
+                 coll=np.zeros(max(n_pairs, 1), dtype=np.int64), buf=np.zeros(n + 2), buf2=np.zeros(n + 2),
+                 tmp=np.zeros(n + 2, dtype=np.int64), tmp2=np.zeros(n + 2, dtype=np.int64), dtr=np.zeros(n + K + 2),
+                 ck=np.zeros(n + K + 2, dtype=np.int64), cp=np.zeros(n + K + 2, dtype=np.int64))
+
+
+class SearchState:
+    """One search: :attr:`prob` (the kernels' :class:`~.kernels.Problem`), :attr:`st` (their
+    :class:`~.kernels.State`: routes, starts, robots, per-route travel / violation / return),
+    the penalties α (window violation) and β (overlap) per second, and the running overlap.
+
+    The arrays of both bundles are also attributes (``S.R``, ``S.T``, …: the same objects).
+    Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
+    ``(a, b)`` from the objective's coefficients.
+    """
+
+    def __init__(self, inst: Instance, scheme: str, objective: Objective, params: LNSParams,
+                 rng: np.random.Generator):
+        self.rng, self.params, self.objective_spec = rng, params, objective
+        n, K = inst.n, inst.robots
+        self.n, self.K, self.end = n, K, n + 1
+        self.prob = P = _problem(inst, scheme, objective, params)
+        self.st = S = _state(n, K, P.tm.e0, len(P.pi))
+        self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait = P.tm[:7]
+        self.a, self.b, self.has_conf, self.pi, self.pj = P.a, P.b, P.has_conf, P.pi, P.pj
+        self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
+        self.cm = P.cm if P.cm is not NO_MATRIX else None
+        self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
+        self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
+        self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
+        self.degree = 2.0 * len(P.pi) / max(n, 1)
+        self.wmean = float(self.w[1:n + 1].mean()) if n else 0.0
+        self.alpha = params.alpha_start  # window-violation penalty per second
+        self.beta = params.beta_start  # overlap penalty per second
+        self.ov = 0.0  # running total overlap (resynchronised every iteration)
+        self.touched: set[int] = set()
+        self.blink = 0.0
+        self.noise = 0.0
+        self.max_eval = params.max_eval
+        self.deadline = math.inf  # construction: give up the slow candidates after this
+        self.stop_at = math.inf  # search: the time limit (the last iteration ends cheaply)
+        # relatedness scale for Shaw removal: distance and window differences
+        self.tmax = max(float(self.T.max()), 1e-9)
+        self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.l[1:n + 1])), 1e-9)
+
+    # ------------------------------------------------------------ routes
+    def route(self, k: int) -> list[int]:
+        return self.R[k, :self.rlen[k]].tolist()
+
+    def set_route(self, k: int, nodes: list[int]) -> None:
+        m = len(nodes)
+        self.R[k, :m] = nodes
+        self.rlen[k] = m
+        self.apply(k)
+
+    def apply(self, k: int) -> None:
+        """Re-time route ``k`` (its nodes' starts, robot, positions; its travel, violation, return)."""
+        apply_route(self.prob, self.st, k)
+
+    def unassign(self, nodes) -> None:
+        nodes = np.asarray(nodes, dtype=np.int64)
+        self.rob[nodes] = -1
+        self.tstart[nodes] = np.nan
+
+    def snapshot(self) -> list[list[int]]:
+        return [self.route(k) for k in range(self.K)]
+
+    def restore(self, routes: list[list[int]]) -> None:
+        """Make ``routes`` (one list of visit nodes per robot, e.g. a :meth:`snapshot`) the state."""
+        self.reset()
+        for k, r in enumerate(routes):
+            self.set_route(k, r)
+        self.ov = self.total_overlap()
+
+    def rollback(self, old_R: np.ndarray, old_len: np.ndarray, ov: float) -> None:
+        """Put the :attr:`touched` routes back as they were in ``old_R`` / ``old_len`` (copies
+        taken before the move), with total overlap ``ov``."""
+        for k in self.touched:
+            self.unassign(self.R[k, :self.rlen[k]])
+        for k in sorted(self.touched):
+            self.R[k] = old_R[k]
+            self.rlen[k] = old_len[k]
+            self.apply(k)
+        self.ov = ov
+
+    def reset(self) -> None:
+        self.rob[:] = -1
+        self.tstart[1:] = np.nan
+        self.rlen[:] = 0
+        for k in range(self.K):
+            self.apply(k)
+        self.ov = 0.0
+
+    # ------------------------------------------------------------ cost
+    def makespan(self, *exclude: int) -> float:
+        """The latest return of a used route, leaving out routes ``exclude`` (``e0`` if none)."""
+        used = self.rlen > 0
+        if exclude:
+            used[list(exclude)] = False
+        return float(self.rret[used].max()) if used.any() else self.e0
+
+    def total_overlap(self) -> float:
+        if not self.has_conf:
+            return 0.0
+        return total_overlap(self.prob, self.st)[0]
+
+    def components(self) -> Components:
+        self.ov = self.total_overlap()
+        return float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov
+
+    def penalised(self, comp: Components) -> float:
+        travel, mk, tw, ov = comp
+        return self.a * travel + self.b * mk + self.alpha * tw + self.beta * ov
+
+    def objective(self, comp: Components) -> float:
+        """The objective (:meth:`~beamroute.objective.Objective.combine`) of a state's components."""
+        travel, mk, _, _ = comp
+        return self.objective_spec.combine(travel, mk)
+
+    def feasible(self, comp: Components) -> bool:
+        return (comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all())
+                and int(self.rlen.sum()) == self.n)
+
+    def adapt_penalties(self, comp: Components) -> None:
+        """α and β grow while the current solution breaks windows / collides and shrink to their
+        floors while it does not."""
+        p = self.params
+        self.alpha = (min(self.alpha * p.penalty_growth, p.penalty_max) if comp[2] > 0
+                      else max(self.alpha / p.penalty_decay, p.alpha_min))
+        if self.has_conf:
+            self.beta = (min(self.beta * p.penalty_growth, p.penalty_max) if comp[3] > 0
+                         else max(self.beta / p.penalty_decay, p.beta_min))
+
+    # ------------------------------------------------------------ time index
+    def time_index(self) -> tuple[bool, int]:
+        """Sort the assigned nodes by start time into ``st.ts`` / ``st.tn`` when that makes
+        the insertions' overlap checks cheaper than the conflict lists: when fewer nodes are
+        expected within a service time of any moment (assigned nodes × (w_max + w_mean) / span
+        of the starts) than half a node's mean number of conflicts. Returns (use it, count)."""
+        if self.cm is None:
+            return False, 0
+        idx = np.flatnonzero(self.rob[1:self.n + 1] >= 0) + 1
+        nts = len(idx)
+        if nts < 2:
+            return False, nts
+        starts = self.tstart[idx]
+        span = float(starts.max() - starts.min()) + self.wmax
+        if nts * (self.wmax + self.wmean) / span >= 0.5 * self.degree:
+            return False, nts
+        order = np.argsort(starts, kind="stable")
+        self.st.tn[:nts] = idx[order]
+        self.st.ts[:nts] = starts[order]
+        return True, nts
