@@ -1,7 +1,6 @@
-"""Lower bounds for the heuristic (solvers/bounds.py): valid against proven optima, right by hand,
-wired into the heuristic's result and the CLI's --bound-time."""
+"""Lower bounds (solvers/bounds.py): valid against proven optima, right by hand (the heuristic's
+use of them is tested in tests/solvers/lns/test_lns_bound.py)."""
 
-import json
 import math
 
 import numpy as np
@@ -9,11 +8,9 @@ import pytest
 from conftest import line_instance, small_instances
 from hypothesis import HealthCheck, given, settings
 
-from beamroute import Status, generate, solve
-from beamroute.cli import main
+from beamroute import Status, solve
 from beamroute.solvers import bounds
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
-from beamroute.solvers.result import OPTIMAL_GAP
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 
@@ -83,52 +80,3 @@ def test_windows_that_leave_no_plan_give_inf_and_large_instances_none(monkeypatc
     assert quick_lower_bound(line_instance([1, 2, 3])) is None
     with pytest.raises(ValueError, match="objective"):
         quick_lower_bound(inst, "distance")
-
-
-@pytest.mark.parametrize("objective,weights", OBJECTIVES)
-def test_heuristic_reports_bound_and_gap(objective, weights):
-    inst = generate("A", 10, 3, seed=5)
-    r = solve(inst, "ca", "heuristic", objective=objective, weights=weights, iterations=100, seed=0)
-    assert r.status is Status.FEASIBLE  # the assignment bound is far below the plan: no proof
-    assert r.bound is not None and math.isfinite(r.bound) and r.bound <= r.objective
-    assert 0.0 <= r.gap <= 1.0 and r.gap == pytest.approx((r.objective - r.bound) / r.objective)
-    assert r.stats["bound_kind"] == "assignment" and r.stats["bound_s"] >= 0
-    assert r.bound == pytest.approx(quick_lower_bound(inst, objective, weights))
-
-
-def test_heuristic_bound_time_adds_the_cpsat_bound():
-    inst = generate("A", 8, 3, seed=1)
-    quick = solve(inst, "ca", "heuristic", iterations=200, seed=0)
-    strong = solve(inst, "ca", "heuristic", iterations=200, seed=0, bound_time=5.0)
-    assert strong.objective == pytest.approx(quick.objective)  # same search, same plan
-    assert "bound_cpsat" in strong.stats and strong.stats["bound_kind"] in ("cpsat", "assignment")
-    assert quick.bound <= strong.bound <= strong.objective
-    assert strong.runtime >= strong.stats["bound_s"]
-    # here CP-SAT's bound meets the plan: the heuristic's plan is then proven optimal
-    exact = solve(inst, "ca", "cpsat")
-    assert strong.objective == pytest.approx(exact.objective, rel=1e-6)
-    assert strong.gap <= OPTIMAL_GAP and strong.status is Status.OPTIMAL
-    assert quick.status is Status.FEASIBLE and quick.gap > OPTIMAL_GAP
-    with pytest.raises(ValueError, match="bound_time"):
-        solve(inst, "ca", "heuristic", iterations=10, bound_time=-1.0)
-
-
-def test_cli_bound_time(tmp_path, capsys):
-    sol_f = tmp_path / "sol.json"
-    base = ["solve", "--scenario", "A", "--nodes", "6", "--seed", "3", "--solver", "heuristic", "--time-limit", "0.3"]
-    assert main([*base, "--bound-time", "2", "--json", str(sol_f)]) == 0
-    out = capsys.readouterr().out
-    assert "bound" in out and "bound —" not in out
-    data = json.loads(sol_f.read_text())
-    assert data["bound_s"] is not None  # optimal exactly when CP-SAT's bound meets the plan
-    assert data["status"] == ("optimal" if data["gap"] <= OPTIMAL_GAP else "feasible")
-    assert data["bound_s"] <= data["objective_s"] and 0.0 <= data["gap"] <= 1.0
-    assert main(base) == 0  # without --bound-time: the assignment bound
-    assert "bound —" not in capsys.readouterr().out
-    for bad in ("-1", "abc", "inf"):
-        assert main([*base, "--bound-time", bad]) == 2
-        err = capsys.readouterr().err
-        assert err.startswith("error:") and "--bound-time" in err and err.count("\n") == 1 and "Traceback" not in err
-    assert main(["solve", "--scenario", "A", "--nodes", "6", "--solver", "cpsat", "--bound-time", "1"]) == 2
-    err = capsys.readouterr().err
-    assert "only for --solver heuristic" in err and err.count("\n") == 1

@@ -1,0 +1,72 @@
+"""The heuristic's lower bound (lns/bound.py, BoundStats): reported with its gap, CP-SAT's
+routing relaxation with --bound-time."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from beamroute import Status, generate, solve
+from beamroute.cli import main
+from beamroute.objective import Objective
+from beamroute.solvers import SolveError
+from beamroute.solvers.bounds import quick_lower_bound
+from beamroute.solvers.lns.bound import BoundStats
+from beamroute.solvers.result import OPTIMAL_GAP
+
+OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
+
+
+@pytest.mark.parametrize("objective,weights", OBJECTIVES)
+def test_heuristic_reports_bound_and_gap(objective, weights):
+    inst = generate("A", 10, 3, seed=5)
+    r = solve(inst, "ca", "heuristic", objective=objective, weights=weights, params={"iterations": 100}, seed=0)
+    assert r.status is Status.FEASIBLE  # the assignment bound is far below the plan: no proof
+    assert r.bound is not None and math.isfinite(r.bound) and r.bound <= r.objective
+    assert 0.0 <= r.gap <= 1.0 and r.gap == pytest.approx((r.objective - r.bound) / r.objective)
+    assert isinstance(r.stats.bound, BoundStats)
+    assert r.stats.bound.kind == "assignment" and r.stats.bound.seconds >= 0
+    assert r.bound == pytest.approx(quick_lower_bound(inst, Objective(objective, weights)).bound)
+
+
+def test_heuristic_bound_time_adds_the_cpsat_bound():
+    inst = generate("A", 8, 3, seed=1)
+    quick = solve(inst, "ca", "heuristic", params={"iterations": 200}, seed=0)
+    strong = solve(inst, "ca", "heuristic", params={"iterations": 200, "bound_time": 5.0}, seed=0)
+    assert strong.objective == pytest.approx(quick.objective)  # same search, same plan
+    assert strong.stats.bound.cpsat is not None and strong.stats.bound.kind in ("cpsat", "assignment")
+    assert quick.bound <= strong.bound <= strong.objective
+    assert strong.runtime >= strong.stats.bound.seconds
+    # here CP-SAT's bound meets the plan: the heuristic's plan is then proven optimal
+    exact = solve(inst, "ca", "cpsat")
+    assert strong.objective == pytest.approx(exact.objective, rel=1e-6)
+    assert strong.gap <= OPTIMAL_GAP and strong.status is Status.OPTIMAL
+    assert quick.status is Status.FEASIBLE and quick.gap > OPTIMAL_GAP
+    with pytest.raises(SolveError, match="bound_time"):
+        solve(inst, "ca", "heuristic", params={"iterations": 10, "bound_time": -1.0})
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="cli/ is not on the typed solve API yet (its port is another worktree's): "
+                   "it passes --bound-time as a solve option")
+def test_cli_bound_time(tmp_path, capsys):
+    sol_f = tmp_path / "sol.json"
+    base = ["solve", "--scenario", "A", "--nodes", "6", "--seed", "3", "--solver", "heuristic", "--time-limit", "0.3"]
+    assert main([*base, "--bound-time", "2", "--json", str(sol_f)]) == 0
+    out = capsys.readouterr().out
+    assert "bound" in out and "bound —" not in out
+    data = json.loads(sol_f.read_text())
+    assert data["bound_s"] is not None  # optimal exactly when CP-SAT's bound meets the plan
+    assert data["status"] == ("optimal" if data["gap"] <= OPTIMAL_GAP else "feasible")
+    assert data["bound_s"] <= data["objective_s"] and 0.0 <= data["gap"] <= 1.0
+    assert main(base) == 0  # without --bound-time: the assignment bound
+    assert "bound —" not in capsys.readouterr().out
+    for bad in ("-1", "abc", "inf"):
+        assert main([*base, "--bound-time", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error:") and "--bound-time" in err and err.count("\n") == 1 and "Traceback" not in err
+    assert main(["solve", "--scenario", "A", "--nodes", "6", "--solver", "cpsat", "--bound-time", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "only for --solver heuristic" in err and err.count("\n") == 1

@@ -1,0 +1,138 @@
+"""The LNS moves on a SearchState: exact pruned insertion, the route local search and the kick,
+the time index (same overlaps, same search)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import line_instance
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from beamroute.instance import generate
+from beamroute.network import hex_grid
+from beamroute.objective import Objective
+from beamroute.solvers import solve
+from beamroute.solvers.lns import kernels as kn
+from beamroute.solvers.lns.construction import construct, construct_spread
+from beamroute.solvers.lns.operators import best_insert, bridge, insert, recreate, route_ls, ruin
+from beamroute.solvers.lns.params import LNSParams
+from beamroute.solvers.lns.state import SearchState
+
+
+def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
+    return SearchState(inst, scheme, Objective(objective), LNSParams(**params), np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pruned_insertion_finds_the_cheapest_position(seed):
+    # the cascade bound (per route and position) must never prune the best position: compare
+    # with brute force over every position, on a dense (sinr) instance whose current solution
+    # collides and breaks windows, so that the bound has penalties to account for
+    inst = generate("B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr",
+                    window_s=(0, 150), depot_window_s=(0, 200))
+    S = _state(inst, seed=seed)
+    construct_spread(S, check_time=False)
+    S.blink = S.noise = 0.0
+    S.max_eval = 10_000
+    rng = np.random.default_rng(seed)
+    for v in rng.choice(np.arange(1, 41), size=6, replace=False).tolist():
+        k0 = int(S.rob[v])
+        S.unassign([v])
+        S.set_route(k0, [x for x in S.route(k0) if x != v])
+        S.ov = S.total_overlap()
+        base = S.penalised(S.components())
+        assert base > S.components()[0]  # penalties present: the bound is not trivial
+        _, _, cost, _, _ = best_insert(S, v)
+        brute = np.inf
+        routes = S.snapshot()
+        for kk in range(S.K):
+            for pp in range(len(routes[kk]) + 1):
+                S.set_route(kk, routes[kk][:pp] + [v] + routes[kk][pp:])
+                brute = min(brute, S.penalised(S.components()) - base)
+                S.unassign([v])
+                S.set_route(kk, routes[kk])
+        S.ov = S.total_overlap()
+        assert cost == pytest.approx(brute, abs=1e-6)
+        insert(S, v)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(4, 40),
+    robots=st.integers(1, 4),
+    seed=st.integers(0, 10_000),
+    conflicts=st.sampled_from(["beam_pairs", "sinr"]),
+    allow_wait=st.booleans(),
+    objective=st.sampled_from(["travel_time", "makespan"]),
+)
+def test_route_local_search_and_kick_keep_the_route_and_never_raise_the_cost(n, robots, seed, conflicts,
+                                                                              allow_wait, objective):
+    # or-opt / 2-opt inside a route: a permutation of the same nodes, and the exact penalised
+    # cost (timing, windows, overlaps with the other robots) never goes up
+    robots = min(robots, n)
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts=conflicts, allow_wait=allow_wait,
+                    window_s=(0, 400), depot_window_s=(0, 400))
+    S = _state(inst, objective=objective, seed=seed)
+    construct_spread(S, check_time=False)
+    rng = np.random.default_rng(seed)
+    for k in range(robots):  # scramble the routes so that there is something to improve
+        S.set_route(k, rng.permutation(S.route(k)).tolist())
+    S.ov = S.total_overlap()
+    for k in range(robots):
+        before_nodes = sorted(S.route(k))
+        before = S.penalised(S.components())
+        route_ls(S, k, 10 * n, 100 * n)
+        assert sorted(S.route(k)) == before_nodes
+        assert S.penalised(S.components()) <= before + 1e-9
+    S.touched = set()
+    if bridge(S):  # a kick changes one route of >= 8 nodes and keeps every node once
+        (k,) = S.touched
+        assert sorted(v for kk in range(robots) for v in S.route(kk)) == list(range(1, n + 1))
+
+
+def test_route_local_search_untangles_a_line():
+    # nodes on a ray from the depot, visited out of order: the best route goes out and back,
+    # 2 × the farthest node's distance; or-opt / 2-opt must reach it from any order
+    inst = line_instance([10.0, 20.0, 30.0, 40.0, 50.0, 60.0], service=5.0, window=(0.0, 1e4), depot_window=(0.0, 1e4))
+    S = _state(inst, scheme="cua")
+    S.set_route(0, [4, 1, 6, 2, 5, 3])
+    route_ls(S, 0, 100, 1000)
+    assert S.rtravel[0] == pytest.approx(2 * 60.0)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(50, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans())
+def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
+    """The insertions' time index (node_cross_t) gives the same overlap as the CSR scan
+    (node_cross) for any node, time and robot, on states the search actually visits."""
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900), allow_wait=wait)
+    S = _state(inst, seed=seed)
+    rng = np.random.default_rng(seed)
+    construct(S)
+    for _ in range(3):
+        recreate(S, ruin(S, 5))
+    assert S.cm is not None  # sinr: dense enough for the index
+    S.unassign(S.route(0)[:2])  # unassigned nodes must be ignored by both
+    S.degree = np.inf  # force the index on for the comparison
+    used, nts = S.time_index()
+    assert used and nts == int((S.rob[1:n + 1] >= 0).sum())
+    mk = S.makespan()
+    for _ in range(60):
+        u = int(rng.integers(1, n + 1))
+        t = float(rng.uniform(0, mk))
+        k = int(rng.integers(0, robots))
+        a = kn.node_cross(u, t, k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
+        b = kn.node_cross_t(u, t, k, S.rob, S.w, S.st.ts, S.st.tn, nts, S.wmax, S.cm)
+        assert b == pytest.approx(a, abs=1e-9)
+
+
+def test_time_index_search_is_the_same_search():
+    """With and without the time index the search makes the same moves (fixed iterations)."""
+    inst = generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800),
+                    depot_window_s=(0, 1800))
+    with_index = solve(inst, "ca", "heuristic", params={"iterations": 150}, seed=2)
+    without = solve(inst, "ca", "heuristic", params={"iterations": 150, "time_index_max_n": 0}, seed=2)
+    assert with_index.plan.routes == without.plan.routes
+    assert with_index.objective == pytest.approx(without.objective, abs=1e-9)
