@@ -15,7 +15,7 @@ Parts (``--parts``, comma-separated):
   the nodes nearest the depot, heuristic MP-CA/MP-CUA for K = 1, 4, 7, 10, and an *estimate*
   — not a bound — of the best one-route-plus-singletons plans; see :func:`part_structure`).
 * ``bound``   — n = 200 (K = 10, hex_grid(1)), seeds ``--seed`` … ``+ --bound-seeds − 1``: a
-  *proven* lower bound on MP-CA (:func:`beamroute.solvers.cpsat.lower_bound`: routing
+  *proven* lower bound on MP-CA (:func:`beamroute.solvers.cpsat.relaxation.lower_bound`: routing
   relaxation + first-node conflicts, ``--bound-time`` s) beside the heuristic's MP-CA and
   OR-Tools' MP-CUA at ``--budgets[0]`` s. A bound above 1.02 × OR-Tools proves that no plan
   can meet issue 5's n = 200 ratio target on that instance.
@@ -45,7 +45,8 @@ from beamroute.instance import generate
 from beamroute.network import hex_grid
 from beamroute.plan import Plan, collisions, validate
 from beamroute.solvers import ENGINES, available_engines, solve
-from beamroute.solvers.heuristic import _warm_up
+from beamroute.solvers.cpsat.relaxation import lower_bound
+from beamroute.solvers.lns.search import warm_up
 
 
 # ---------------------------------------------------------------- OR-Tools reference
@@ -150,14 +151,16 @@ def _large_instance(n, K, rings, conflicts, horizon, seed):
 
 
 def _heur_child(q, n, K, rings, conflicts, horizon, seed, budget, scheme):
-    _warm_up()
+    warm_up()
     t0 = time.perf_counter()
     inst = _large_instance(n, K, rings, conflicts, horizon, seed)
     t_inst = time.perf_counter() - t0
     res = solve(inst, scheme, "heuristic", time_limit=budget, seed=seed)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    q.put({"objective": res.objective, "status": res.status.value, "first_feasible_s": res.stats.get("first_feasible_s"),
-           "iterations": res.stats.get("iterations"), "runtime_s": res.runtime, "instance_build_s": t_inst,
+    stats = res.stats  # LNSStats
+    q.put({"objective": res.objective, "status": res.status.value,
+           "first_feasible_s": stats.first_feasible_s if stats else None,
+           "iterations": stats.iterations if stats else None, "runtime_s": res.runtime, "instance_build_s": t_inst,
            "pairs": int(len(inst.conflicts)), "peak_rss_mb": peak_mb,
            "collisions": None if res.plan is None else len(collisions(inst, res.plan)),
            "routes": None if res.plan is None else [len(r) for r in res.plan.routes]})
@@ -201,7 +204,6 @@ def part_large(args) -> list[dict]:
 
 
 def part_bound(args) -> list[dict]:
-    from beamroute.solvers.cpsat import lower_bound
 
     rows = []
     budget = args.budgets[0]
@@ -209,7 +211,8 @@ def part_bound(args) -> list[dict]:
         for seed in range(args.seed, args.seed + args.bound_seeds):
             inst = _large_instance(200, 10, 1, conflicts, args.horizon, seed)
             t0 = time.perf_counter()
-            lb, proven, routes = lower_bound(inst, "ca", time_limit=args.bound_time, seed=seed)
+            relax = lower_bound(inst, "ca", time_limit=args.bound_time, seed=seed)
+            lb, proven, routes = relax.bound, relax.proven, relax.routes
             t_lb = time.perf_counter() - t0
             h = _in_child(_heur_child, 200, 10, 1, conflicts, args.horizon, seed, budget, "ca")
             o = _in_child(_ort_child, 200, 10, 1, conflicts, args.horizon, seed, budget)
@@ -235,10 +238,10 @@ def part_solomon(args) -> list[dict]:
         assert not validate(inst, bplan, "cua")
         best = bplan.travel_time(inst)
         res = solve(inst, "cua", "heuristic", time_limit=args.solomon_time, seed=args.seed)
-        t_hit = next((t for t, obj in res.stats["history"] if obj <= best * 1.02), None)
+        t_hit = next((t for t, obj in res.stats.history if obj <= best * 1.02), None)
         rows.append({"instance": name, "best_known": best, "heuristic": res.objective,
                      "gap": None if res.objective is None else (res.objective - best) / best,
-                     "time_to_2pct_s": t_hit, "iterations": res.stats["iterations"], "budget_s": args.solomon_time})
+                     "time_to_2pct_s": t_hit, "iterations": res.stats.iterations, "budget_s": args.solomon_time})
         print("solomon", rows[-1], flush=True)
     return rows
 
@@ -340,7 +343,7 @@ def main(argv=None) -> int:
     ap.add_argument("--bound-time", type=float, default=240.0, help="bound part: CP-SAT seconds per bound")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    _warm_up()
+    warm_up()
     out = {"machine": machine(), "args": {k: v for k, v in vars(args).items()}}
     for part in args.parts.split(","):
         out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon,
