@@ -12,8 +12,7 @@ its import statements the module-level import graph is built (relative imports r
 (c) every import inside a function carries a ``# lazy: <why>`` comment on its line and loads a
     third-party library, never a beamroute module.
 
-The rules about the inside of ``solvers/`` (its own order, and (c) there) wait for the engine
-refactor: they are ``xfail(strict=False)``; (a) and (b) cover the whole package.
+Inside ``solvers/`` the modules also follow their own order (:data:`SOLVER_ORDER`).
 """
 
 from __future__ import annotations
@@ -285,13 +284,11 @@ def test_imports_inside_functions_are_marked_lazy():
 
 
 # ---------------------------------------------------------------- inside solvers/ (engine refactor)
-@pytest.mark.xfail(strict=False, reason="solvers/ internals follow the engine refactor (in progress)")
 def test_solvers_imports_inside_functions_are_marked_lazy():
     problems = _function_import_problems(in_solvers=True)
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.xfail(strict=False, reason="solvers/ internals follow the engine refactor (in progress)")
 def test_solvers_internal_order():
     bad = []
     for e in INTERNAL:

@@ -49,8 +49,6 @@ def test_heuristic_bound_time_adds_the_cpsat_bound():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="cli/ is not on the typed solve API yet (its port is another worktree's): "
-                   "it passes --bound-time as a solve option")
 def test_cli_bound_time(tmp_path, capsys):
     sol_f = tmp_path / "sol.json"
     base = ["solve", "--scenario", "A", "--nodes", "6", "--seed", "3", "--solver", "heuristic", "--time-limit", "0.3"]

@@ -89,8 +89,6 @@ def test_deterministic_with_seed_and_iterations():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="cli/ is not on the typed solve API yet (its port is another worktree's): "
-                   "it passes --iterations as a solve option")
 def test_cli_iterations_deterministic(tmp_path, capsys):
     """``beamroute solve --solver heuristic --iterations N --seed S`` writes the same plan twice
     (the issue's determinism check, through the CLI); another seed is a different run."""

@@ -16,7 +16,7 @@ from beamroute.feasibility import precheck
 from beamroute.io import read_instance, write_instance
 from conftest import line_instance
 
-BAD = sorted((Path(__file__).parent / "data" / "bad").glob("*.json"))
+BAD = sorted((Path(__file__).parents[1] / "data" / "bad").glob("*.json"))
 
 
 def test_corpus_is_large():
@@ -158,7 +158,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     assert main(["validate", str(out)]) == 0
 
 
-BAD_SOLOMON = sorted((Path(__file__).parent / "data" / "bad" / "solomon").glob("*.txt"))
+BAD_SOLOMON = sorted((Path(__file__).parents[1] / "data" / "bad" / "solomon").glob("*.txt"))
 
 
 @pytest.mark.parametrize("path", BAD_SOLOMON, ids=[p.stem for p in BAD_SOLOMON])
