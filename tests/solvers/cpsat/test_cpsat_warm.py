@@ -5,11 +5,11 @@ import types
 from pathlib import Path
 
 import pytest
-
-from beamroute import Instance, Status, generate, solve
-from beamroute.solvers import ENGINES, SolveError
-
 from cpsat_checks import check
+
+from beamroute import Status, generate, solve
+from beamroute.io import read_instance
+from beamroute.solvers import ENGINES, SolveError
 
 DATA = Path(__file__).parents[2] / "data"
 
@@ -55,7 +55,7 @@ def test_warm_start_when_the_horizon_binds():
     """Horizon-cut rounds with no plan yet also get the warm start: this instance (from a CLI
     fuzz: n = 36, K = 4, explicit BSs, waiting, a 246 s route cap) ended a 10 s limit with no
     plan while the heuristic finds one in milliseconds."""
-    inst = Instance.from_json(DATA / "horizon_binds_n36.json")
+    inst = read_instance(DATA / "horizon_binds_n36.json")
     r = solve(inst, "ca", "cpsat", time_limit=3, params={"warm_min_left": 1.0})
     assert r.stats.set_cuts and r.stats.warm_start_objective is not None
     assert r.plan is not None and r.status in (Status.FEASIBLE, Status.OPTIMAL)

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from beamroute.cli import main
 from beamroute.instance import generate
+from beamroute.io import write_instance
 from beamroute.network import hex_grid
 from beamroute.plan import collisions, validate
 from beamroute.solvers import SolveError, solve
@@ -93,8 +94,8 @@ def test_cli_iterations_deterministic(tmp_path, capsys):
     """``beamroute solve --solver heuristic --iterations N --seed S`` writes the same plan twice
     (the issue's determinism check, through the CLI); another seed is a different run."""
     inst_f = tmp_path / "inst.json"
-    generate("B", 40, 4, seed=3, network=hex_grid(1), conflicts="sinr",
-             window_s=(0, 900), depot_window_s=(0, 900)).to_json(inst_f)
+    write_instance(inst_f, generate("B", 40, 4, seed=3, network=hex_grid(1), conflicts="sinr",
+                                    window_s=(0, 900), depot_window_s=(0, 900)))
     runs = {}
     for tag, seed in (("a", "5"), ("b", "5"), ("c", "6")):
         out = tmp_path / f"{tag}.json"
