@@ -9,6 +9,10 @@ depend on the generators staying the same) and a list of runs: engine, scheme, o
 the engine's knobs. Engines run deterministically: one thread, fixed seeds, the heuristic with
 an iteration limit and no time limit, the exact engines without a time limit on instances
 they prove in well under a second or two.
+
+The corpus in the repository was recorded at commit 9d5fe19, before the architecture change,
+by this script's version of that commit (the old API); this version records through the new
+API (``tests/test_golden.py``'s ``run_case``), for a deliberate re-recording.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import Any
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # test_golden, conftest
 CORPUS = HERE / "corpus.json"
 
 
@@ -58,8 +63,7 @@ def _instances() -> list[tuple[str, Any]]:
     # explicit pairs, no network
     inst = generate("A", 9, 3, seed=25)
     pairs = [[1, 2], [2, 5], [3, 7], [4, 8], [6, 9], [1, 9]]
-    out.append(("pairs-A-n9-k3-s25", inst.replace(conflict_spec={"pairs": pairs},
-                                                   conflicts=np.array(pairs))))
+    out.append(("pairs-A-n9-k3-s25", inst.replace(conflict_spec={}, conflicts=np.array(pairs))))
     # an infeasible window (the precheck names it)
     inst = generate("A", 6, 2, seed=26)
     w = inst.windows.copy()
@@ -94,32 +98,23 @@ def _runs(name: str, n: int) -> list[dict]:
 
 
 def run_case(inst: Any, run: dict) -> dict:
-    """Solve one run with the current API and reduce the result to comparable data."""
-    from beamroute import solve
+    """Solve one run (through :func:`test_golden.run_case`, the API the test checks) and reduce
+    the result to comparable data; a refused request is ``{"error": ...}``."""
     from beamroute.solvers import SolveError
+    from test_golden import run_case as solve_run
 
-    kw = dict(run)
-    engine, scheme = kw.pop("engine"), kw.pop("scheme")
-    if "weights" in kw:
-        kw["weights"] = tuple(kw["weights"])
     try:
-        r = solve(inst, scheme, engine, threads=1, **kw)
-    except (SolveError, ValueError) as exc:
-        return {"error": type(exc).__name__}
-    out: dict[str, Any] = {"status": r.status.value, "objective": r.objective, "bound": r.bound, "gap": r.gap}
-    if r.plan is not None:
-        out["routes"] = [list(x) for x in r.plan.routes]
-        out["start"] = [list(x) for x in r.plan.start]
-        out["returns"] = list(r.plan.returns)
-    return out
+        return solve_run(inst, run)
+    except SolveError:
+        return {"error": "ValueError"}
 
 
 def bounds_case(inst: Any) -> dict:
     from beamroute.solvers.bounds import quick_lower_bound
 
-    out = {f"quick_{o}": quick_lower_bound(inst, o) for o in ("travel_time", "makespan")}
+    out = {f"quick_{o}": quick_lower_bound(inst, o).bound for o in ("travel_time", "makespan")}
     if inst.n <= 20:
-        from beamroute.solvers.cpsat import lower_bound
+        from beamroute.solvers.cpsat.relaxation import lower_bound
 
         lb = lower_bound(inst, "ca", time_limit=None, seed=0, threads=1)
         out["cpsat_lb"] = [lb.bound, lb.proven, lb.routes]
@@ -140,7 +135,9 @@ def _clean(x: Any) -> Any:
 
 
 def instance_dict(inst: Any) -> dict:
-    return inst.to_dict()
+    from beamroute.io import instance_to_dict
+
+    return instance_to_dict(inst)
 
 
 def record() -> dict:
