@@ -10,9 +10,16 @@ from hypothesis import HealthCheck, given, settings
 
 from beamroute import Status, solve
 from beamroute.solvers import bounds
+from beamroute.objective import Objective
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
+
+
+def qlb(inst, kind="travel_time", weights=(1.0, 0.0)):
+    """The quick bound's value (``None`` above MAX_BOUND_NODES)."""
+    lb = quick_lower_bound(inst, Objective(kind, weights))
+    return None if lb is None else lb.bound
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -20,7 +27,7 @@ OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted"
 def test_quick_bound_never_exceeds_the_proven_optimum(inst):
     for scheme in ("cua", "ca"):
         for objective, weights in OBJECTIVES:
-            lb = quick_lower_bound(inst, objective, weights)
+            lb = qlb(inst, objective, weights)
             r = solve(inst, scheme, "cpsat", objective=objective, weights=weights, time_limit=20, seed=0)
             assert lb is not None
             if r.status is Status.OPTIMAL:
@@ -39,13 +46,13 @@ def test_assignment_bound_by_hand_on_a_line():
     assert solve(one, "cua", "cpsat").objective == pytest.approx(6.0)
     # three robots, one node each (p1): the relaxation is exact, 2 + 4 + 6
     three = line_instance([1, 2, 3], robots=3)
-    assert quick_lower_bound(three) == pytest.approx(12.0)
+    assert qlb(three) == pytest.approx(12.0)
     # makespan: the robot of node 3 is back at 3 + 1 (service) + 3 at the earliest
-    assert quick_lower_bound(three, "makespan") == pytest.approx(7.0, abs=1e-4)
-    assert quick_lower_bound(three, "makespan") <= 7.0
-    assert quick_lower_bound(three, "weighted", (1.0, 2.0)) == pytest.approx(12.0 + 14.0, abs=1e-4)
+    assert qlb(three, "makespan") == pytest.approx(7.0, abs=1e-4)
+    assert qlb(three, "makespan") <= 7.0
+    assert qlb(three, "weighted", (1.0, 2.0)) == pytest.approx(12.0 + 14.0, abs=1e-4)
     # one robot: (a) 7, (b) e_0 + (4 + 3 s of service) / 1 = 7; the optimum is 6 + 3 = 9
-    assert quick_lower_bound(one, "makespan") == pytest.approx(7.0, abs=1e-4)
+    assert qlb(one, "makespan") == pytest.approx(7.0, abs=1e-4)
 
 
 def test_window_pruning_by_hand():
@@ -74,9 +81,10 @@ def test_no_wait_pruning_only_without_waiting():
 
 def test_windows_that_leave_no_plan_give_inf_and_large_instances_none(monkeypatch):
     inst = line_instance([1, 2, 3], robots=1, window=(0.0, 0.5))  # nothing reachable by 0.5 s
-    assert usable_arcs(inst) is None and math.isinf(quick_lower_bound(inst))
-    assert quick_lower_bound(line_instance([1, 2, 3]), "weighted", (-1.0, 1.0)) is None
+    assert usable_arcs(inst) is None and math.isinf(qlb(inst))
+    with pytest.raises(ValueError, match="weights"):
+        qlb(line_instance([1, 2, 3]), "weighted", (-1.0, 1.0))
     monkeypatch.setattr(bounds, "MAX_BOUND_NODES", 2)
-    assert quick_lower_bound(line_instance([1, 2, 3])) is None
+    assert qlb(line_instance([1, 2, 3])) is None
     with pytest.raises(ValueError, match="objective"):
-        quick_lower_bound(inst, "distance")
+        qlb(inst, "distance")
