@@ -106,6 +106,7 @@ def test_an_interferer_never_raises_a_rate(seed, shift):
     assert np.all(together.sinr_db <= apart.sinr_db + 1e-9)
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers_and_crn(inst12):
     r = solve(inst12, "cua", "milp")
     a = evaluate(inst12, r.plan, seed=11)
@@ -125,6 +126,7 @@ def test_no_network_no_rates():
     assert ev.rate_bps is None and ev.overall_mbps is None and "rate" not in evaluation_to_dict(ev)
 
 
+@pytest.mark.slow
 def test_noise_figure_lowers_rate(inst12):
     r = solve(inst12, "ca", "milp")
     base = evaluate(inst12, r.plan, seed=1).overall_mbps

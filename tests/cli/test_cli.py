@@ -9,6 +9,7 @@ from beamroute.cli import main
 from beamroute.io import instance_to_dict, read_instance, read_solution, write_instance
 
 
+@pytest.mark.slow
 def test_generate_solve_validate(tmp_path, capsys):
     inst_f, sol_f = tmp_path / "inst.json", tmp_path / "sol.json"
     assert main(["generate", "--scenario", "A", "--nodes", "8", "--robots", "3", "--seed", "7", "-o", str(inst_f)]) == 0
@@ -53,6 +54,7 @@ def test_evaluate_json(tmp_path, capsys):
     assert ev["rate"]["overall_mbps"] > 0 and len(ev["rate"]["per_node_mbps"]) == 6
 
 
+@pytest.mark.slow
 def test_overrides(tmp_path, capsys):
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 6, 3, seed=2))

@@ -126,6 +126,7 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
     assert f"run: beamroute explain {f} --scheme ca" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
@@ -175,6 +176,7 @@ def test_bad_solomon_file(path, capsys):
     assert len(BAD_SOLOMON) >= 10
 
 
+@pytest.mark.slow
 def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys):
     """`solve … | head -1` still writes --json and --plot; an unwritable --json path is a one-line
     exit-2 error after the plan is printed; a --plot suffix that cannot be drawn is refused before

@@ -45,6 +45,7 @@ def small(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_cli_writes_csv_figures_tables_report(small):
     rows = _rows(small / "results.csv")
     assert len(rows) == 2 * 2 * 2 * 2  # scenarios x sizes x runs x schemes
@@ -67,6 +68,7 @@ def test_cli_writes_csv_figures_tables_report(small):
     assert (small / "results_main_lobe.csv").exists()
 
 
+@pytest.mark.slow
 def test_ca_rows_collision_free_and_never_shorter(small):
     rows = read_csv(small / "results.csv")
     by = {}
@@ -86,6 +88,7 @@ def test_ca_rows_collision_free_and_never_shorter(small):
             assert pair["ca"]["rate_paired_mbps"] == pair["cua"]["rate_paired_mbps"]
 
 
+@pytest.mark.slow
 def test_report_numbers_match_csv(small):
     rows = read_csv(small / "results.csv")
     report = (small / "report.md").read_text()
@@ -108,6 +111,7 @@ def test_report_numbers_match_csv(small):
             assert shown_gain == pytest.approx(np.mean(per_run), abs=0.006)
 
 
+@pytest.mark.slow
 def test_resume_after_deleting_task_files_is_identical(small, tmp_path):
     cfg = SweepConfig(**SMALL)
     ref = _rows(small / "results.csv")
@@ -122,6 +126,7 @@ def test_resume_after_deleting_task_files_is_identical(small, tmp_path):
     assert _strip(_rows(out / "results.csv")) == _strip(ref)
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_is_identical(tmp_path):
     args = ["reproduce", "--runs", "3", "--sizes", "6,7", "--scenarios", "A", "--solver", "brute",
             "--workers", "2", "--no-figures", "--sensitivity-runs", "0", "--no-progress"]
@@ -147,6 +152,7 @@ def test_resume_after_sigkill_is_identical(tmp_path):
     assert _strip(_rows(out / "results.csv")) == _strip(_rows(ref / "results.csv"))
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_matches_local_pool(small, tmp_path):
     pytest.importorskip("distributed")
     from beamroute.experiments.runner import DaskExecutor
@@ -160,6 +166,7 @@ def test_dask_local_cluster_matches_local_pool(small, tmp_path):
     assert _strip(_rows(tmp_path / "dask" / "results.csv")) == _strip(_rows(small / "results.csv"))
 
 
+@pytest.mark.slow
 def test_dask_executor_on_a_running_scheduler(small, tmp_path):
     """`--scheduler ADDRESS`: the executor connects to a cluster it did not start."""
     distributed = pytest.importorskip("distributed")
@@ -221,6 +228,7 @@ def test_reversal_variants_are_equally_short_and_canonical():
     assert [m for m, _ in reversal_variants([tuple(reversed(r)) for r in routes])] == [m for m, _ in variants]
 
 
+@pytest.mark.slow
 def test_tie_break_is_seeded_and_recorded(small):
     rows = read_csv(small / "results.csv")
     for r in (r for r in rows if r["scheme"] == "cua"):
@@ -240,6 +248,7 @@ def test_cli_rejects_bad_lists(tmp_path, capsys):
     assert main(["reproduce", "--scenarios", "C", "--out", str(tmp_path)]) == 2
 
 
+@pytest.mark.slow
 def test_seeded_tie_break_does_not_depend_on_the_engines_orientation(monkeypatch):
     """An engine returning every route reversed (an equally optimal plan) changes nothing recorded."""
     cfg = SweepConfig(runs=1, sizes=(7,), scenarios=("A",), solver="brute")
@@ -272,6 +281,7 @@ def _sleepy(task):
     return {"state": "done", "task": task}
 
 
+@pytest.mark.slow
 def test_hung_task_costs_one_task_not_the_sweep():
     from beamroute.experiments.runner import LocalExecutor
 

@@ -64,6 +64,7 @@ def test_best_known_solution_validates(c201, c201_path):
     assert plan.travel_time(c201) == pytest.approx(591.5566, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_short_heuristic_run_gives_valid_plan(c201):
     res = solve(c201, "cua", "heuristic", time_limit=3, seed=0)
     assert res.is_feasible

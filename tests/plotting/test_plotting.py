@@ -288,6 +288,7 @@ def test_frame_times_give_every_collision_a_held_frame(inst, cua):
         frame_times(0.0, 1e6, fps=60, speedup=1.0)
 
 
+@pytest.mark.slow
 def test_gif_frames_show_red_exactly_at_the_collision(tmp_path, inst, cua, ca):
     info = save_animation(tmp_path / "cua.gif", inst, cua, labels=["MP-CUA"], **FAST)
     frames = gif_frames(info.path)
@@ -307,6 +308,7 @@ def test_gif_frames_show_red_exactly_at_the_collision(tmp_path, inst, cua, ca):
     assert all(red_pixels(f) == 0 for f in gif_frames(info.path))
 
 
+@pytest.mark.slow
 def test_side_by_side_has_red_only_on_the_colliding_side(tmp_path, inst, cua, ca):
     info = save_animation(tmp_path / "both.gif", inst, cua, compare=ca, labels=["MP-CUA", "MP-CA"], **FAST)
     assert info.collisions == (1, 0)
@@ -338,6 +340,7 @@ def solution_files(tmp_path_factory, inst, cua, ca):
     return paths
 
 
+@pytest.mark.slow
 def test_cli_animate_gif_and_compare(tmp_path, solution_files, capsys):
     cua_file, ca_file = solution_files
     out = tmp_path / "out" / "plan.gif"

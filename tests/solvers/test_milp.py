@@ -120,6 +120,7 @@ def test_milp_matches_enumeration(inst: Instance):
         assert ca.objective >= cua.objective - 1e-7
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 3])
 def test_n12_optimum_matches_independent_engine(seed):
     """Issue 2's check: at n = 12, K = 3 the MILP reaches the optimum an independent exact engine proves."""

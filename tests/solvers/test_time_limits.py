@@ -13,6 +13,7 @@ from beamroute.solvers.result import OPTIMAL_GAP
 ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 def test_returns_within_limit_with_best_incumbent(engine):
     inst = generate("A", 30, 3, seed=4)

@@ -41,6 +41,7 @@ def test_no_proof_without_time():
 
 @pytest.mark.parametrize("scheme, seed", [(s, 3) for s in ("ca", "cua")] + [
     pytest.param(s, seed, marks=pytest.mark.slow) for seed in (0, 5) for s in ("ca", "cua")])
+@pytest.mark.slow
 def test_horizon_cuts_agree_with_milp(scheme, seed):
     """A horizon that the routing optimum breaks (one long route): the cut rounds run and the
     optimum is the MILP's and the engine's without cuts."""
@@ -52,6 +53,7 @@ def test_horizon_cuts_agree_with_milp(scheme, seed):
     same(cut, solve(inst, scheme, "milp"))
 
 
+@pytest.mark.slow
 def test_horizon_cuts_on_an_infeasible_horizon_end_infeasible():
     """No plan fits: the cut rounds stop after ``max_set_cut_rounds`` and the time model proves it."""
     inst = generate("A", 10, 2, seed=0).replace(depot_window=[0.0, 45.0])

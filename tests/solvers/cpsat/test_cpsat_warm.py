@@ -39,6 +39,7 @@ def test_warm_start_gives_an_incumbent():
     assert short.stats.warm_start_s is None  # less than warm_min_left (5 s) left: no warm start
 
 
+@pytest.mark.slow
 def test_initial_plan_is_the_first_incumbent():
     inst = _hard_weighted()
     weighted = dict(objective="weighted", weights=(1.0, 0.5))
