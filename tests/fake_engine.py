@@ -29,7 +29,7 @@ __all__ = ["FakeParams", "solve_fake", "register", "CALLS", "MAX_NODES"]
 
 MAX_NODES = 9
 #: (instance, scheme, options, params) of every call
-CALLS: list[tuple[Instance, str, SolveOptions, "FakeParams"]] = []
+CALLS: list[tuple[Instance, str, SolveOptions, FakeParams]] = []
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -10,7 +10,6 @@ import fake_engine
 from beamroute import generate
 from beamroute.explain import Explanation, explain
 from beamroute.feasibility import precheck, subinstance
-
 from conftest import line_instance
 
 

@@ -1,9 +1,7 @@
-import numpy as np
 import pytest
 
 from beamroute import Plan, collisions, validate
 from beamroute.plan import PlanError
-
 from conftest import line_instance
 
 

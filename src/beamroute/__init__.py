@@ -3,6 +3,7 @@
 The public API, re-exported explicitly. See the README for an example.
 """
 
+from ._version import __version__
 from .channel import ChannelParams, main_lobe_gain
 from .conflicts import CONFLICT_MODELS, conflict_pairs, count_pairs
 from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
@@ -11,8 +12,6 @@ from .network import Network, NetworkError, from_positions, hex_grid, three_cell
 from .plan import Collision, Plan, Violation, collisions, validate
 from .solvers import SolveError, solve
 from .solvers.result import Result, Status
-
-from ._version import __version__
 
 __all__ = [
     "ChannelParams",

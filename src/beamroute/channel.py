@@ -95,7 +95,7 @@ class ChannelParams:
         if int(self.draws) != self.draws or self.draws < 1:
             raise ValueError(f"channel field 'draws': must be a whole number ≥ 1, got {self.draws!r}")
 
-    def with_(self, **changes) -> "ChannelParams":
+    def with_(self, **changes) -> ChannelParams:
         """A copy with some fields changed."""
         return replace(self, **changes)
 

@@ -10,8 +10,8 @@ Times are compared with an absolute tolerance of :data:`TIME_TOL` seconds.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -74,7 +74,7 @@ class Plan:
         object.__setattr__(self, "returns", returns)
 
     @classmethod
-    def from_routes(cls, instance: Instance, routes: Iterable[Sequence[int]]) -> "Plan":
+    def from_routes(cls, instance: Instance, routes: Iterable[Sequence[int]]) -> Plan:
         """The plan that follows ``routes`` with the earliest feasible times.
 
         No-wait (paper, tw_arriv1–2): ``t = e_0 + T_0i`` at the first node and

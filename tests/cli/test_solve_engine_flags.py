@@ -245,9 +245,8 @@ def test_bad_declarations_fail_loudly():
 def test_no_exact_engine_for_the_cause_points_to_explain(fake, capsys, tmp_path, monkeypatch):
     """The cause search after an infeasible solve needs ``auto``; when it cannot run, solve still
     exits 1 and says which command finds the cause (not an internal error)."""
-    from conftest import line_instance
-
     from beamroute.solvers.options import SolveError
+    from conftest import line_instance
 
     f = write_instance(tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0),
                                                              pairs=[(1, 2)]))

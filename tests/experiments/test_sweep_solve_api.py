@@ -4,9 +4,9 @@ resolved before hashing, and every task's plans go through ``solve`` (the tests'
 
 from __future__ import annotations
 
-import fake_engine
 import pytest
 
+import fake_engine
 from beamroute.experiments import SweepConfig, read_csv, run_sweep
 from beamroute.experiments.config import Task
 from beamroute.experiments.worker import run_task

@@ -21,7 +21,6 @@ from beamroute.io import (
 from beamroute.io.solution_json import plan_from_routes_json, routes_to_json
 from beamroute.plan import PlanError
 from beamroute.solvers.result import Result, Status, Termination
-
 from conftest import line_instance
 
 
@@ -102,7 +101,7 @@ def test_atomic_writes_replace_whole_files_and_leave_no_temporaries(tmp_path, mo
     assert target.read_text() == "first\n"
     assert atomic_write_bytes(target, b"\x00second") == target and target.read_bytes() == b"\x00second"
     atomic_write_text(target, "ünïcode")
-    assert target.read_bytes() == "ünïcode".encode("utf-8")
+    assert target.read_bytes() == "ünïcode".encode()
 
     def boom(src, dst):
         raise OSError(28, "No space left on device", str(dst))
@@ -110,5 +109,5 @@ def test_atomic_writes_replace_whole_files_and_leave_no_temporaries(tmp_path, mo
     monkeypatch.setattr(os, "replace", boom)
     with pytest.raises(OSError):
         atomic_write_text(target, "lost")
-    assert target.read_bytes() == "ünïcode".encode("utf-8")
+    assert target.read_bytes() == "ünïcode".encode()
     assert sorted(p.name for p in target.parent.iterdir()) == ["b.txt"]

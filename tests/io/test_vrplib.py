@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from beamroute.instance import InstanceError
+from beamroute.io.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 from beamroute.plan import Plan, validate
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status
-from beamroute.io.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 
 _REPO = Path(__file__).resolve().parents[2]
 _CANDIDATES = [

@@ -27,6 +27,7 @@ from PIL import Image  # noqa: E402
 
 from beamroute import Plan, collisions, generate, hex_grid, three_cell  # noqa: E402
 from beamroute.cli import main  # noqa: E402
+from beamroute.io import write_solution  # noqa: E402
 from beamroute.plotting import (  # noqa: E402
     animate,
     frame_times,
@@ -40,7 +41,6 @@ from beamroute.plotting import (  # noqa: E402
     save_figure,
 )
 from beamroute.plotting.motion import positions, served_by, serving, tracks  # noqa: E402
-from beamroute.io import write_solution  # noqa: E402
 from beamroute.solvers.result import Result, Status, Termination  # noqa: E402
 
 CUA_ROUTES = ((3, 4, 14, 16, 8, 5, 9, 10, 7), (13, 15, 1, 6, 11, 2), (12,))

@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import line_instance, small_instances
 from hypothesis import HealthCheck, given, settings
 
 from beamroute import Status, solve
 from beamroute.solvers import bounds
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
+from conftest import line_instance, small_instances
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from conftest import line_instance, small_instances
 from hypothesis import HealthCheck, given, settings
 
 from beamroute import Instance, Status, collisions, generate, solve, validate
 from beamroute.solvers.milp import HIGHS_STATUS, build_milp
+from conftest import line_instance, small_instances
 
 
 def test_hand_checked_cua_and_ca():

@@ -7,7 +7,6 @@ import pytest
 
 from beamroute import Status, generate, solve, validate
 from beamroute.solvers import available_engines
-
 from beamroute.solvers.result import OPTIMAL_GAP
 
 ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()]

@@ -18,11 +18,14 @@ import sys
 
 import typer
 
-# each command module registers its commands on `app`, in the order `--help` lists them
-from . import solve  # noqa: F401  (generate, solve)
-from . import verify  # noqa: F401,I001  (validate, evaluate, explain)
-from . import animate  # noqa: F401,I001
-from . import reproduce  # noqa: F401,I001
+# each command module registers its commands on `app`, in the order `--help` lists them, so
+# these imports stay in that order (not sorted)
+# isort: off
+from . import solve  # noqa: F401  (registers generate, solve)
+from . import verify  # noqa: F401  (registers validate, evaluate, explain)
+from . import animate  # noqa: F401  (registers animate)
+from . import reproduce  # noqa: F401  (registers reproduce)
+# isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 
 __all__ = ["main", "run", "app", "fail", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -21,16 +20,16 @@ def _label(sol) -> str:
 @app.command("animate")
 def animate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (beamroute solve --json) with its instance."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o",
-                                       help="Video to write: .gif, or .mp4 (needs imageio-ffmpeg). "
-                                            "Default: SOLUTION with suffix .gif."),
-    compare: Optional[Path] = typer.Option(None, "--compare",
-                                           help="A second solution file of the same instance, shown side by side."),
+    out: Path | None = typer.Option(None, "--out", "-o",
+                                    help="Video to write: .gif, or .mp4 (needs imageio-ffmpeg). "
+                                         "Default: SOLUTION with suffix .gif."),
+    compare: Path | None = typer.Option(None, "--compare",
+                                        help="A second solution file of the same instance, shown side by side."),
     fps: float = typer.Option(10.0, "--fps", min=0.1, max=60.0, help="Frames per second of the video."),
-    duration: Optional[float] = typer.Option(None, "--duration", min=1e-3,
-                                             help="Video length in seconds (default 12; or use --speed-up)."),
-    speedup: Optional[float] = typer.Option(None, "--speed-up", min=1e-6,
-                                            help="Simulated seconds per video second (instead of --duration)."),
+    duration: float | None = typer.Option(None, "--duration", min=1e-3,
+                                          help="Video length in seconds (default 12; or use --speed-up)."),
+    speedup: float | None = typer.Option(None, "--speed-up", min=1e-6,
+                                         help="Simulated seconds per video second (instead of --duration)."),
     hold: float = typer.Option(0.6, "--hold", min=0.0, help="Video seconds each collision is held on screen."),
     dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws for the running mean rate."),

@@ -16,9 +16,10 @@ import functools
 import inspect
 import types
 import typing
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any
 
 import typer
 
@@ -122,7 +123,7 @@ def add_engine_flags(func: Callable[..., Any], flags: list[EngineFlag]) -> Calla
         if flag.name in taken:
             raise TypeError(f"engine flag {flag.name} clashes with an option of the command")
     extra = [inspect.Parameter(f.param, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=_option(f),
-                               annotation=Optional[f.type]) for f in flags]
+                               annotation=f.type | None) for f in flags]
 
     @functools.wraps(func)
     def command(**kwargs: Any) -> Any:

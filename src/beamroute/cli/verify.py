@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -27,7 +26,7 @@ console = Console(highlight=False, soft_wrap=True)
 @app.command("validate")
 def validate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8) with its embedded instance."),
-    scheme: Optional[Scheme] = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
+    scheme: Scheme | None = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
 ) -> None:
     """Check a solution file with the independent validator; exit 1 if it has violations."""
     try:
@@ -80,7 +79,7 @@ def explain_cmd(
     solver: str = typer.Option("auto", "--solver", help="Exact engine for the sub-solves."),
     time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
-    robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+    robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds (as in solve)."),
 ) -> None:

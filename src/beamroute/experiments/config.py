@@ -21,9 +21,10 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -141,7 +142,7 @@ class SweepConfig:
             raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
 
     # ------------------------------------------------------------ derived
-    def resolved(self) -> "SweepConfig":
+    def resolved(self) -> SweepConfig:
         """The same sweep with ``solver="auto"`` replaced by the engine it picks here."""
         if self.solver != "auto":
             return self
@@ -164,7 +165,7 @@ class SweepConfig:
             "service_s": self.service_s,
         }
 
-    def tasks(self) -> list["Task"]:
+    def tasks(self) -> list[Task]:
         """One task per (scenario, n, run), in a fixed order (scenario, n, run)."""
         return [Task(s, n, r, self) for s in self.scenarios for n in self.sizes for r in range(self.runs)]
 
@@ -176,7 +177,7 @@ class SweepConfig:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "SweepConfig":
+    def from_dict(cls, data: dict[str, Any]) -> SweepConfig:
         known = {f.name for f in fields(cls)}
         extra = set(data) - known
         if extra:
@@ -184,7 +185,7 @@ class SweepConfig:
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "SweepConfig":
+    def from_toml(cls, path: str | Path) -> SweepConfig:
         """Read a sweep from a TOML file whose keys are the fields of :class:`SweepConfig`."""
         with open(path, "rb") as fh:
             data = tomllib.load(fh)

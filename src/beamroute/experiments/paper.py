@@ -13,8 +13,9 @@ from its derived seed and its plans from the routes stored in the table.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

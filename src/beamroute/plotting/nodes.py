@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from ..instance import Instance
+from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import get_ax
 from .network import plot_network
-from ._draw import draw_depot, draw_nodes, frame_axes
 
 __all__ = ["plot_nodes"]
 

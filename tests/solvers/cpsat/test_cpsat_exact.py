@@ -4,15 +4,14 @@ import math
 import time
 
 import pytest
+from cpsat_checks import INSTANCES, SETTINGS, check, instance, same
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamroute import Status, collisions, generate, solve, validate
 from beamroute.solvers.cpsat.engine import CPSATStats
 from beamroute.solvers.cpsat.scaling import OPTIMAL_REL_GAP
-
 from conftest import line_instance
-from cpsat_checks import INSTANCES, SETTINGS, check, instance, same
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@
 import itertools
 
 import pytest
+from cpsat_checks import SETTINGS, check, same
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -11,8 +12,6 @@ from beamroute.plan import TIME_TOL, Plan
 from beamroute.solvers.cpsat.horizon import _one_route_too_long
 from beamroute.solvers.cpsat.params import CPSATParams
 from beamroute.solvers.cpsat.scaling import _prepare
-
-from cpsat_checks import SETTINGS, check, same
 
 
 @settings(**SETTINGS)

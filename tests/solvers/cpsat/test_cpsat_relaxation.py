@@ -3,15 +3,14 @@
 import math
 
 import pytest
+from cpsat_checks import INSTANCES, SETTINGS, instance
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamroute import Status, generate, solve
 from beamroute.solvers import LowerBound
 from beamroute.solvers.cpsat.relaxation import lower_bound
-
 from conftest import line_instance
-from cpsat_checks import INSTANCES, SETTINGS, instance
 
 
 @settings(**SETTINGS)

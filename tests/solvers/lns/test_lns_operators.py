@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import line_instance
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -18,6 +17,7 @@ from beamroute.solvers.lns.construction import construct, construct_spread
 from beamroute.solvers.lns.operators import best_insert, bridge, insert, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
+from conftest import line_instance
 
 
 def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
