@@ -112,10 +112,11 @@ def _print_row(row, header=False):
               "| gap unproven |")
         print("|----:|:------:|------:|-------:|---------:|------:|--------------:|---------:|:------------:"
               "|-------------:|")
+    open_gap = "—" if row["open_gap"] is None else _fmt(100 * row["open_gap"], ".2f") + "%"
     print(f"| {row['n']:3d} | {row['scheme']:^6s} | {row['seeds']:5d} | {100 * row['proven']:5.0f}% "
           f"| {row['median']:8.3f} | {row['max']:5.2f} | {_fmt(row['milp_median'], '.2f'):>13s} "
           f"| {_fmt(row['speedup'], '7.0f') + '×' if row['speedup'] else '—':>8s} | {row['agree']:^12s} "
-          f"| {_fmt(None if row['open_gap'] is None else 100 * row['open_gap'], '.2f') + ('%' if row['open_gap'] is not None else ''):>12s} |",
+          f"| {open_gap:>12s} |",
           flush=True)
 
 

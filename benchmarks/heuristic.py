@@ -116,8 +116,8 @@ def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
         routes.append(r)
     plan = Plan.from_routes(inst, routes)
     return {"objective": plan.travel_time(inst), "runtime_s": rt, "valid_cua": not validate(inst, plan, "cua"),
-            "collisions": len(collisions(inst, plan)), "sweep_objective": Plan.from_routes(inst, sweep).travel_time(inst),
-            "routes": [len(r) for r in routes]}
+            "collisions": len(collisions(inst, plan)),
+            "sweep_objective": Plan.from_routes(inst, sweep).travel_time(inst), "routes": [len(r) for r in routes]}
 
 
 # ---------------------------------------------------------------- parts
@@ -377,14 +377,15 @@ def summarise(out: dict) -> None:
                 if g:
                     print(f"| {n} | {scheme} | {len(g)}/{tot} | {100 * np.mean(g):.3f} % | {100 * np.max(g):.3f} % |")
     if "large" in out:
-        print("\n| n | conflicts | pairs | budget | engine | objective | first feasible | collisions | iterations | peak RSS |")
+        print("\n| n | conflicts | pairs | budget | engine | objective | first feasible | collisions | iterations "
+              "| peak RSS |")
         print("|---|---|---|---|---|---|---|---|---|---|")
         for r in out["large"]:
             obj = "—" if r.get("objective") is None else f"{r['objective']:.1f}"
             ff = r.get("first_feasible_s")
-            print(f"| {r['n']} | {r['conflicts']} | {r.get('pairs', '')} | {r['budget_s']:g} s | {r['engine']} | {obj} | "
-                  f"{'—' if ff is None else f'{ff:.2f} s'} | {r.get('collisions')} | {r.get('iterations', '')} | "
-                  f"{r['peak_rss_mb']:.0f} MB |")
+            print(f"| {r['n']} | {r['conflicts']} | {r.get('pairs', '')} | {r['budget_s']:g} s | {r['engine']} "
+                  f"| {obj} | {'—' if ff is None else f'{ff:.2f} s'} | {r.get('collisions')} "
+                  f"| {r.get('iterations', '')} | {r['peak_rss_mb']:.0f} MB |")
     if "solomon" in out:
         print("\n| instance | best known (unrounded) | heuristic | gap | time to ≤ 2 % |\n|---|---|---|---|---|")
         for r in out["solomon"]:

@@ -14,7 +14,8 @@ from beamroute.units import db_to_lin, dbm_to_watt
 
 def two_node_instance(xy, allow_wait=True):
     net = three_cell()
-    return Instance(xy=np.asarray(xy, float), service=np.full(len(xy), 5.0), windows=np.tile([0.0, 300.0], (len(xy), 1)),
+    return Instance(xy=np.asarray(xy, float), service=np.full(len(xy), 5.0),
+                    windows=np.tile([0.0, 300.0], (len(xy), 1)),
                     depot_xy=np.zeros(2), depot_window=np.array([0.0, 300.0]), robots=len(xy), speed=5.0,
                     network=net, conflict_spec={"model": "beam_pairs"}, conflicts=np.zeros((0, 2), int),
                     allow_wait=allow_wait)

@@ -46,7 +46,8 @@ def test_solve_scenario_in_one_go(capsys):
 
 def test_evaluate_json(tmp_path, capsys):
     sol_f = tmp_path / "s.json"
-    assert main(["solve", "--scenario", "B", "--nodes", "6", "--seed", "1", "--solver", "milp", "--json", str(sol_f)]) == 0
+    assert main(["solve", "--scenario", "B", "--nodes", "6", "--seed", "1", "--solver", "milp",
+                 "--json", str(sol_f)]) == 0
     capsys.readouterr()
     assert main(["evaluate", str(sol_f), "--json", "--noise-figure-db", "7"]) == 0
     ev = json.loads(capsys.readouterr().out)

@@ -47,8 +47,9 @@ def test_bad_options_cli(tmp_path, capsys):
     inst = generate("A", 5, 2, seed=0)
     f = tmp_path / "i.json"
     write_instance(f, inst)
-    for argv in (["solve", str(f), "--bogus"], ["solve", str(f), "--scheme", "xx"], ["solve", str(f), "--solver", "gurobi"],
-                 ["solve", str(f), "--time-limit", "-1"], ["frobnicate"], ["solve"], ["solve", str(f), "--scenario", "A"]):
+    for argv in (["solve", str(f), "--bogus"], ["solve", str(f), "--scheme", "xx"],
+                 ["solve", str(f), "--solver", "gurobi"], ["solve", str(f), "--time-limit", "-1"], ["frobnicate"],
+                 ["solve"], ["solve", str(f), "--scenario", "A"]):
         code = main(argv)
         out, err = capsys.readouterr()
         lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -138,8 +139,9 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     write_instance(f, inst)
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--time-limit", "300",
-                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine,
+                             "--time-limit", "300", "--json", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(wait)
     proc.send_signal(signal.SIGINT)
     try:

@@ -93,7 +93,8 @@ def test_report_numbers_match_csv(small):
         section = report.split(f"mean total travel time, scenario {scen}")[1]
         line = next(ln for ln in section.splitlines() if ln.startswith("| MP-CUA (ours)"))
         shown = [float(x) for x in re.findall(r"([\d.]+) s", line)]
-        want = [np.mean([r["objective_s"] for r in rows if r["scenario"] == scen and r["n"] == n and r["scheme"] == "cua"])
+        want = [np.mean([r["objective_s"] for r in rows
+                         if r["scenario"] == scen and r["n"] == n and r["scheme"] == "cua"])
                 for n in (5, 6)]
         assert shown == pytest.approx(want, abs=1e-4)
         gains = report.split(f"Rate gain of MP-CA over MP-CUA, scenario {scen}")[1]
@@ -165,7 +166,8 @@ def test_dask_executor_on_a_running_scheduler(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     from beamroute.experiments.runner import DaskExecutor
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
         ex = DaskExecutor(scheduler=cluster.scheduler_address)
         try:
             run_sweep(SweepConfig(**SMALL), tmp_path / "remote", executor=ex, progress=False)

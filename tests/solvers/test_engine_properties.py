@@ -41,7 +41,7 @@ def test_exact_engines_agree_and_ca_not_below_cua(inst):
     for scheme in ("cua", "ca"):
         values = {e: opt(inst, scheme, e) for e in EXACT}
         ref = values[EXACT[0]]
-        for e, v in values.items():
+        for v in values.values():
             assert (v is None) == (ref is None), values
             if v is not None:
                 assert v == pytest.approx(ref, rel=1e-6, abs=1e-6), values
@@ -120,4 +120,5 @@ def test_same_seed_same_plan_and_rates(inst):
         assert a.status == b.status
         if a.plan is not None:
             assert a.plan.routes == b.plan.routes and a.plan.start == b.plan.start
-            np.testing.assert_array_equal(evaluate(inst, a.plan, seed=9).rate_bps, evaluate(inst, b.plan, seed=9).rate_bps)
+            np.testing.assert_array_equal(evaluate(inst, a.plan, seed=9).rate_bps,
+                                          evaluate(inst, b.plan, seed=9).rate_bps)

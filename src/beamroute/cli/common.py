@@ -99,7 +99,8 @@ def parse_xy(text: str, option: str, count: int | None = None) -> list[tuple[flo
         try:
             x, y = (float(v) for v in part.split(","))
         except ValueError:
-            what = "x,y in metres (e.g. 10,-5)" if count == 1 else "x,y pairs in metres separated by ';' (e.g. 0,0;86.6,0)"
+            what = ("x,y in metres (e.g. 10,-5)" if count == 1
+                    else "x,y pairs in metres separated by ';' (e.g. 0,0;86.6,0)")
             raise fail(f"{option}: expected {what}, got {part.strip()!r}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise fail(f"{option}: coordinates must be finite numbers, got {part.strip()!r}")

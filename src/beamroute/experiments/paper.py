@@ -71,12 +71,18 @@ def _pairs(rows: Sequence[Row], scenario: str, n: int) -> list[tuple[Row, Row]]:
     return [(d["cua"], d["ca"]) for _, d in sorted(by.items()) if "cua" in d and "ca" in d]
 
 
-def _stat(vals: Sequence[float]) -> dict[str, float | None]:
+def _stat(vals: Sequence[float | None]) -> dict[str, float | None]:
+    """Mean, min, max, median and count of the finite values of ``vals`` (``None`` skipped)."""
     v = np.asarray([x for x in vals if x is not None and math.isfinite(x)], dtype=float)
     if len(v) == 0:
         return {"mean": None, "min": None, "max": None, "median": None, "count": 0}
     return {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max()),
             "median": float(np.median(v)), "count": int(len(v))}
+
+
+def _percent(x: float | None) -> float | None:
+    """A fraction in per cent (``None`` stays ``None``)."""
+    return None if x is None else 100 * x
 
 
 def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
@@ -123,11 +129,10 @@ def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
                 "var_coll_min": _stat([u["var_collisions_min"] for u, a in ok]),
                 "var_coll_mean": _stat([u["var_collisions_mean"] for u, a in ok]),
                 "var_coll_max": _stat([u["var_collisions_max"] for u, a in ok]),
-                "var_gain_min": _stat([None if u["var_gain_all_min"] is None else 100 * u["var_gain_all_min"] for u, a in ok]),
-                "var_gain_mean": _stat([None if u["var_gain_all_mean"] is None else 100 * u["var_gain_all_mean"] for u, a in ok]),
-                "var_gain_max": _stat([None if u["var_gain_all_max"] is None else 100 * u["var_gain_all_max"] for u, a in ok]),
-                "var_gain_paired_mean": _stat([None if u["var_gain_paired_mean"] is None else 100 * u["var_gain_paired_mean"]
-                                               for u, a in ok]),
+                "var_gain_min": _stat([_percent(u["var_gain_all_min"]) for u, a in ok]),
+                "var_gain_mean": _stat([_percent(u["var_gain_all_mean"]) for u, a in ok]),
+                "var_gain_max": _stat([_percent(u["var_gain_all_max"]) for u, a in ok]),
+                "var_gain_paired_mean": _stat([_percent(u["var_gain_paired_mean"]) for u, a in ok]),
                 "runtime_cua": _stat([u["runtime_s"] for u, a in pairs]),
                 "runtime_ca": _stat([a["runtime_s"] for u, a in pairs]),
                 "valid": sum(1 for u, a in pairs if u["valid"] and a["valid"]),
@@ -163,15 +168,19 @@ def travel_table(summary: dict, scenario: str, digits: int = 4) -> str:
     sep = "|---|" + "---:|" * len(ns)
     lines = [head, sep]
     for scheme, label in (("cua", "MP-CUA"), ("ca", "MP-CA")):
-        lines.append(f"| {label} (ours) | " + " | ".join(_f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |")
+        lines.append(f"| {label} (ours) | " + " | ".join(
+            _f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |")
         lines.append(f"| {label} (paper) | " + " | ".join(
             _f(paper.get(f"travel_{scheme}", {}).get(n), 4, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, mean (ours) | " + " | ".join(_f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, max (ours) | " + " | ".join(_f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns) + " |")
+    lines.append("| MP-CA − MP-CUA, mean (ours) | " + " | ".join(
+        _f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns) + " |")
+    lines.append("| MP-CA − MP-CUA, max (ours) | " + " | ".join(
+        _f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns) + " |")
     lines.append("| MP-CA − MP-CUA (paper) | " + " | ".join(
         _f(None if n not in paper.get("travel_ca", {}) else paper["travel_ca"][n] - paper["travel_cua"][n], 4, " s")
         for n in ns) + " |")
-    lines.append("| runs (both schemes solved) | " + " | ".join(str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |")
+    lines.append("| runs (both schemes solved) | " + " | ".join(
+        str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |")
     return "\n".join(lines)
 
 
@@ -190,12 +199,14 @@ def gain_table(summary: dict, scenario: str, key: str = "gain") -> str:
         rc, ra = ("rate_cua", "rate_ca") if key == "gain" else ("rate_paired_cua", "rate_paired_ca")
         lines.append(
             f"| {n} | {_f(g['mean'], 2, ' %')} | {_f(paper.get('gain_mean', {}).get(n), 2, ' %')} | "
-            f"{_f(g['max'], 2, ' %')} | {_f(g['min'], 2, ' %')} | {_f(d['ratio_of_means_gain'] if key == 'gain' else None, 2, ' %')} | "
+            f"{_f(g['max'], 2, ' %')} | {_f(g['min'], 2, ' %')} | "
+            f"{_f(d['ratio_of_means_gain'] if key == 'gain' else None, 2, ' %')} | "
             f"{_f(d[rc]['mean'], 1, ' Mbps')} | {_f(d[ra]['mean'], 1, ' Mbps')} | "
             f"{_f(d['increase_mbps']['min'] if key == 'gain' else None, 1, ' Mbps')} | "
             f"{d['runs_with_collisions']}/{d['runs'] - d['no_plan']} |")
     if paper.get("gain_max") is not None:
-        extra = f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)" if "gain_min" in paper else ""
+        extra = (f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)"
+                 if "gain_min" in paper else "")
         lines.append("")
         lines.append(f"Paper, scenario {scenario}: max gain {paper['gain_max']} %{extra}.")
     return "\n".join(lines)
@@ -282,7 +293,8 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
     info: dict[str, Any] = {"scenario": scenario, "n": m, "run": run,
-                            "spawn_key": task_of(config, scenario, m, run).spawn_key(), "master_seed": config.master_seed}
+                            "spawn_key": task_of(config, scenario, m, run).spawn_key(),
+                            "master_seed": config.master_seed}
     by = {r["scheme"]: r for r in rows
           if r["scenario"] == scenario and int(r["n"]) == m and int(r["run"]) == run}
     for ax, scheme, label in ((axes[0], "cua", "(a) MP-CUA"), (axes[1], "ca", "(b) MP-CA")):
@@ -374,7 +386,8 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
     for s in scenarios:
         no = {"A": "II", "B": "III"}.get(s, "")
         tables.append(f"## Table {no}: mean total travel time, scenario {s}\n\n{travel_table(summary, s)}\n")
-        tables.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n{gain_table(summary, s)}\n")
+        tables.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n"
+                      f"{gain_table(summary, s)}\n")
         tables.append(f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
                       f"{gain_table(summary, s, 'gain_paired')}\n")
     path = folder / "tables.md"

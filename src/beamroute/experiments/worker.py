@@ -178,7 +178,8 @@ def _solve_task(task: Task) -> dict[str, Any]:
             variants = options
 
     params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db)
-    draw = channel_for(inst, params, np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
+    draw = channel_for(inst, params,
+                       np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
     schemes = {}
     for scheme in ("cua", "ca"):
         srec = _scheme_record(inst, results[scheme], plans[scheme], scheme)
@@ -213,6 +214,7 @@ def run_task(task: Task) -> dict[str, Any]:
     :func:`limit_threads`; Dask's nanny sets the same variables); the engines get ``threads=1``.
     """
     t0 = time.perf_counter()
+    seed_args = (task.config.master_seed, task.scenario, task.n, task.run)
     base = {
         "format": task.config.result_params()["format"],
         "key": task.key(),
@@ -220,8 +222,8 @@ def run_task(task: Task) -> dict[str, Any]:
         "seeds": {
             "master": task.config.master_seed,
             "instance_spawn_key": list(task.spawn_key()),
-            "channel_spawn_key": list(channel_seed(task.config.master_seed, task.scenario, task.n, task.run).spawn_key),
-            "tie_break_spawn_key": list(tie_break_seed(task.config.master_seed, task.scenario, task.n, task.run).spawn_key),
+            "channel_spawn_key": list(channel_seed(*seed_args).spawn_key),
+            "tie_break_spawn_key": list(tie_break_seed(*seed_args).spawn_key),
         },
     }
     try:

@@ -255,7 +255,8 @@ def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]
     """The ``conflicts`` object as ``(conflict_spec, pairs or None)``: the file's pairs when it
     gives them (checked by :class:`Instance`), else ``None`` (the model computes them)."""
     if not isinstance(data, Mapping):
-        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(data)}")
+        raise InstanceError("conflicts",
+                            f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(data)}")
     if "pairs" not in data:
         if "model" not in data:
             raise InstanceError("conflicts.model", f"missing; use one of {tuple(CONFLICT_PARAMS)} or give 'pairs'")

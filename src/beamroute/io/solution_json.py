@@ -70,7 +70,8 @@ def plan_from_routes_json(routes: Any) -> Plan:
             ss.append([float(t) for t in r["arrival_s"]])
             rets.append(float(r["return_s"]))
         except (KeyError, TypeError, ValueError) as exc:
-            raise PlanError(f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' ({exc})") from None
+            raise PlanError(f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' "
+                            f"({exc})") from None
     return Plan(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
 
 

@@ -68,7 +68,8 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
             stats.plans = len(seen)
             return base.with_(status=map_status("brute", "time_limit", best is not None),
                               termination=Termination.TIME_LIMIT, objective=best_cost if best else None,
-                              runtime=time.perf_counter() - t0, plan=best, message="enumeration stopped at the time limit")
+                              runtime=time.perf_counter() - t0, plan=best,
+                              message="enumeration stopped at the time limit")
     stats.plans = len(seen)
     runtime = time.perf_counter() - t0
     if best is None:

@@ -80,7 +80,8 @@ class _Rows:
         self.count = 0
         self.families: list[tuple[str, int]] = []
 
-    def add(self, name: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    def add(self, name: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray) -> None:
         """``rows`` are local (0..m-1) row ids of this block; ``lo``/``hi`` have length m."""
         m = len(lo)
         if m == 0:

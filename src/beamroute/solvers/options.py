@@ -71,7 +71,8 @@ class SolveOptions:
 
     def __post_init__(self) -> None:
         tl = self.time_limit
-        if tl is not None and (isinstance(tl, bool) or not isinstance(tl, (int, float)) or not (tl > 0 and math.isfinite(tl))):
+        if tl is not None and (isinstance(tl, bool) or not isinstance(tl, (int, float))
+                               or not (tl > 0 and math.isfinite(tl))):
             raise SolveError(f"solve: time_limit must be a positive number of seconds, got {tl!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise SolveError(f"solve: seed must be a whole number, got {self.seed!r}")

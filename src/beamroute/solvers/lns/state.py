@@ -70,8 +70,8 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     tm = Timing(T=T, w=w, e=np.ascontiguousarray(win[:, 0], dtype=np.float64),
                 l=np.ascontiguousarray(win[:, 1], dtype=np.float64), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
-    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx, neigh=_neighbours(T, n, params.neighbours),
-                   cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
+    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx,
+                   neigh=_neighbours(T, n, params.neighbours), cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
