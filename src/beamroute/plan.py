@@ -212,6 +212,23 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
+    out = _robot_and_coverage_violations(instance, plan)
+    T, w, win = instance.travel, instance.all_service, instance.all_windows
+    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
+        out += _route_violations(instance, T, w, win, k, r, s, ret, tol)
+    if scheme == "ca":
+        for c in collisions(instance, plan, tol):
+            out.append(Violation(
+                "collision",
+                f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
+                f"{c.overlap:.6f} s at once",
+            ))
+    return out
+
+
+def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Violation]:
+    """:func:`validate`'s route count, empty routes and unknown nodes [p1, p2], and every visit
+    node served exactly once [p3]."""
     out: list[Violation] = []
     n, K = instance.n, instance.robots
     if plan.n_robots != K:
@@ -225,48 +242,51 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
                 seen[v] += 1
             else:
                 out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
-    for v in np.flatnonzero(seen[1:] == 0) + 1:
-        out.append(Violation("coverage", f"node {v} is not visited"))
-    for v in np.flatnonzero(seen[1:] > 1) + 1:
-        out.append(Violation("coverage", f"node {v} is visited {seen[v]} times"))
-
-    T, w, win = instance.travel, instance.all_service, instance.all_windows
-    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
-    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        prev, ready = 0, e0
-        for v, tv in zip(r, s):
-            if not 1 <= v <= n:
-                prev = None
-                break
-            earliest = next_start(ready, w[prev], T[prev, v], 0.0, False) if prev is not None else None
-            if earliest is not None:
-                if instance.allow_wait:
-                    if tv < earliest - tol:
-                        out.append(Violation(
-                            "timing", f"robot {k + 1} starts node {v} at {tv:.6f} s, before it can arrive ({earliest:.6f} s)"
-                        ))
-                elif abs(tv - earliest) > tol:
-                    out.append(Violation(
-                        "timing", f"robot {k + 1} starts node {v} at {tv:.6f} s but arrives at {earliest:.6f} s "
-                        "(no waiting allowed)"
-                    ))
-            if tv < win[v, 0] - tol or tv > win[v, 1] + tol:
-                out.append(Violation(
-                    "window", f"node {v} served at {tv:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
-                ))
-            prev, ready = v, tv
-        if prev is None or not r:
-            continue
-        back = ready + w[prev] + T[prev, instance.end]
-        if (instance.allow_wait and ret < back - tol) or (not instance.allow_wait and abs(ret - back) > tol):
-            out.append(Violation("timing", f"robot {k + 1} returns at {ret:.6f} s but arrives at {back:.6f} s"))
-        if max(ret, back) > l0 + tol:
-            out.append(Violation("return", f"robot {k + 1} is back at {max(ret, back):.6f} s, after l_0 = {l0:g} s"))
-    if scheme == "ca":
-        for c in collisions(instance, plan, tol):
-            out.append(Violation(
-                "collision",
-                f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
-                f"{c.overlap:.6f} s at once",
-            ))
+    for u in np.flatnonzero(seen[1:] == 0) + 1:
+        out.append(Violation("coverage", f"node {u} is not visited"))
+    for u in np.flatnonzero(seen[1:] > 1) + 1:
+        out.append(Violation("coverage", f"node {u} is visited {seen[u]} times"))
     return out
+
+
+def _route_violations(instance: Instance, T: np.ndarray, w: np.ndarray, win: np.ndarray, k: int,
+                      r: tuple[int, ...], s: tuple[float, ...], ret: float, tol: float) -> list[Violation]:
+    """:func:`validate`'s timing checks of robot ``k``'s route ``r`` with starts ``s`` and return
+    ``ret``: starts that follow from the route [tw1, tw2, tw_arriv1–2], windows [tw4], the
+    return [tw3]. A route with an unknown node is not checked (that is reported already)."""
+    out: list[Violation] = []
+    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
+    prev, ready = 0, e0
+    for v, tv in zip(r, s):
+        if not 1 <= v <= instance.n:
+            return out
+        earliest = next_start(ready, w[prev], T[prev, v], 0.0, False)
+        bad_start = _start_violation(instance.allow_wait, k, v, tv, earliest, tol)
+        if bad_start is not None:
+            out.append(bad_start)
+        if tv < win[v, 0] - tol or tv > win[v, 1] + tol:
+            out.append(Violation(
+                "window", f"node {v} served at {tv:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
+            ))
+        prev, ready = v, tv
+    if not r:
+        return out
+    back = ready + w[prev] + T[prev, instance.end]
+    if (instance.allow_wait and ret < back - tol) or (not instance.allow_wait and abs(ret - back) > tol):
+        out.append(Violation("timing", f"robot {k + 1} returns at {ret:.6f} s but arrives at {back:.6f} s"))
+    if max(ret, back) > l0 + tol:
+        out.append(Violation("return", f"robot {k + 1} is back at {max(ret, back):.6f} s, after l_0 = {l0:g} s"))
+    return out
+
+
+def _start_violation(allow_wait: bool, k: int, v: int, tv: float, earliest: float, tol: float) -> Violation | None:
+    """Robot ``k`` starting node ``v`` at ``tv`` when it can start at ``earliest``: too early
+    (waiting allowed) or not exactly then (no waiting)."""
+    if allow_wait:
+        if tv < earliest - tol:
+            return Violation("timing", f"robot {k + 1} starts node {v} at {tv:.6f} s, before it can arrive "
+                                       f"({earliest:.6f} s)")
+    elif abs(tv - earliest) > tol:
+        return Violation("timing", f"robot {k + 1} starts node {v} at {tv:.6f} s but arrives at {earliest:.6f} s "
+                                   "(no waiting allowed)")
+    return None
