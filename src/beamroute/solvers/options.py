@@ -143,22 +143,49 @@ def _check_value(owner: str, name: str, hint: Any, value: Any) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for a in args:
-            if a is type(None):
-                continue
-            try:
-                return _check_value(owner, name, a, value)
-            except SolveError as exc:
-                errors.append(exc)
-        raise errors[0]
+        return _check_union(owner, name, args, value)
     if origin is tuple:
-        if not isinstance(value, (list, tuple)) or (len(args) != 2 or args[1] is not Ellipsis) and len(value) != len(args):
-            raise SolveError(f"{owner}: {name} must be a list of {len(args)} values, got {value!r}")
-        elem = [args[0]] * len(value) if len(args) == 2 and args[1] is Ellipsis else list(args)
-        return tuple(_check_value(owner, name, h, v) for h, v in zip(elem, value))
+        return _check_tuple(owner, name, args, value)
+    if hint is bool or hint is int or hint is float or hint is str:
+        return _check_scalar(owner, name, hint, value)
+    if origin is dict or hint is dict:
+        if not isinstance(value, Mapping):
+            raise SolveError(f"{owner}: {name} must be a table of key = value, got {value!r}")
+        return dict(value)
+    if origin is list or hint is list:
+        if not isinstance(value, (list, tuple)):
+            raise SolveError(f"{owner}: {name} must be a list, got {value!r}")
+        return [list(map(int, r)) if isinstance(r, (list, tuple)) else r for r in value]
+    return value
+
+
+def _check_union(owner: str, name: str, args: tuple[Any, ...], value: Any) -> Any:
+    """``value`` as the first member type of a union (``X | None``) that accepts it; if none
+    does, the first member's error."""
+    if value is None and type(None) in args:
+        return None
+    errors = []
+    for a in args:
+        if a is type(None):
+            continue
+        try:
+            return _check_value(owner, name, a, value)
+        except SolveError as exc:
+            errors.append(exc)
+    raise errors[0]
+
+
+def _check_tuple(owner: str, name: str, args: tuple[Any, ...], value: Any) -> tuple[Any, ...]:
+    """``value`` as a ``tuple[X, ...]`` (any length) or ``tuple[X, Y]`` (that length)."""
+    variadic = len(args) == 2 and args[1] is Ellipsis
+    if not isinstance(value, (list, tuple)) or not variadic and len(value) != len(args):
+        raise SolveError(f"{owner}: {name} must be a list of {len(args)} values, got {value!r}")
+    elem = [args[0]] * len(value) if variadic else list(args)
+    return tuple(_check_value(owner, name, h, v) for h, v in zip(elem, value))
+
+
+def _check_scalar(owner: str, name: str, hint: type, value: Any) -> Any:
+    """``value`` as a ``bool``, ``int``, ``float`` (finite; an int becomes a float) or ``str``."""
     if hint is bool:
         if not isinstance(value, bool):
             raise SolveError(f"{owner}: {name} must be true or false, got {value!r}")
@@ -171,18 +198,8 @@ def _check_value(owner: str, name: str, hint: Any, value: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise SolveError(f"{owner}: {name} must be a finite number, got {value!r}")
         return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise SolveError(f"{owner}: {name} must be a string, got {value!r}")
-        return value
-    if origin is dict or hint is dict:
-        if not isinstance(value, Mapping):
-            raise SolveError(f"{owner}: {name} must be a table of key = value, got {value!r}")
-        return dict(value)
-    if origin is list or hint is list:
-        if not isinstance(value, (list, tuple)):
-            raise SolveError(f"{owner}: {name} must be a list, got {value!r}")
-        return [list(map(int, r)) if isinstance(r, (list, tuple)) else r for r in value]
+    if not isinstance(value, str):
+        raise SolveError(f"{owner}: {name} must be a string, got {value!r}")
     return value
 
 
