@@ -31,8 +31,8 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable, Generator, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -79,7 +79,7 @@ class SerialExecutor:
 
     workers = 1
 
-    def run(self, fn, tasks):
+    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
         for t in tasks:
             try:
                 yield t, fn(t)
@@ -118,19 +118,19 @@ class LocalExecutor:
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=limit_threads)
 
-    def run(self, fn, tasks):
+    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
         attempts = {id(t): 0 for t in tasks}
         queue = list(tasks)
         while queue:
             self._pool = self._new_pool()
-            futures = {}
+            futures: dict[Future[Record], Task] = {}
             for t in queue:
                 attempts[id(t)] += 1
                 futures[self._pool.submit(fn, t)] = t
             queue = []
             pending = set(futures)
             broken = False
-            running_since: dict = {}
+            running_since: dict[Future[Record], float] = {}
             while pending:
                 done, pending = wait(pending, timeout=None if self.task_timeout is None else 0.5,
                                      return_when=FIRST_COMPLETED)
@@ -150,24 +150,34 @@ class LocalExecutor:
                         self._kill_pool()
                         broken, pending = True, set()
                         break
-                for f in done:
-                    t = futures[f]
-                    try:
-                        yield t, f.result()
-                    except BrokenProcessPool as exc:
-                        broken = True
-                        if attempts[id(t)] < self.max_attempts:
-                            queue.append(t)
-                        else:
-                            yield t, RuntimeError(f"worker process died ({exc})")
-                    except Exception as exc:  # noqa: BLE001
-                        yield t, exc
+                if (yield from self._finished(done, futures, attempts, queue)):
+                    broken = True
             if self._pool is not None:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
             self._restore_env()
             if not broken:
                 break
+
+    def _finished(self, done: set[Future[Record]], futures: dict[Future[Record], Task], attempts: dict[int, int],
+                  queue: list[Task]) -> Generator[tuple[Task, Record | BaseException], None, bool]:
+        """Yield ``(task, record or exception)`` for the futures in ``done``; a task whose worker
+        died goes back on ``queue`` (unless it has had ``max_attempts``). Returns whether the
+        pool broke."""
+        broken = False
+        for f in done:
+            t = futures[f]
+            try:
+                yield t, f.result()
+            except BrokenProcessPool as exc:
+                broken = True
+                if attempts[id(t)] < self.max_attempts:
+                    queue.append(t)
+                else:
+                    yield t, RuntimeError(f"worker process died ({exc})")
+            except Exception as exc:  # noqa: BLE001
+                yield t, exc
+        return broken
 
     def _kill_pool(self) -> None:
         """Kill the pool's worker processes (a task hangs) and drop the pool."""
@@ -218,7 +228,7 @@ class DaskExecutor:
                                          dashboard_address=None, silence_logs=40)
             self.client = Client(self._cluster)
 
-    def run(self, fn, tasks):
+    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
         from distributed import as_completed  # lazy: Dask is an optional extra (beamroute[dask])
 
         if not tasks:
