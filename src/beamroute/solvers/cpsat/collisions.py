@@ -40,4 +40,4 @@ def _add_no_good(mm: _Model, routes: list[list[int]]) -> None:
     """Exclude the arcs of ``routes`` together (the integer model accepted a plan the exact
     check rejects)."""
     used = [mm.x[a] for r in routes for a in zip([0, *r], [*r, 0])]
-    mm.model.AddBoolOr([b.Not() for b in used])
+    mm.model.add_bool_or([b.Not() for b in used])

@@ -34,6 +34,9 @@ __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
 CPSAT_STATUS: dict[str, tuple[Status, Status]] = engine_statuses("cpsat")  # rows of result.STATUS_TABLE
 
 SOLVER_NAME = "cpsat"
+#: the OR-Tools release (its root package ships no py.typed, so mypy sees a namespace package
+#: without attributes; the module does define __version__)
+_ORTOOLS_VERSION: str = ortools.__version__  # type: ignore[attr-defined]
 
 
 @dataclass
@@ -136,7 +139,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
     if len(dead):
         return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver=SOLVER_NAME,
-                      solver_version=ortools.__version__, build_time=build_time, objective_spec=options.objective,
+                      solver_version=_ORTOOLS_VERSION, build_time=build_time, objective_spec=options.objective,
                       message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
                       stats=CPSATStats())
     needs_time = options.objective.kind != "travel_time" or not params.routing_first
@@ -336,17 +339,23 @@ def _collision_step(lp: _Loop, routes: list[list[int]], plan: Plan, bad: list) -
 
 def _result(lp: _Loop, runtime: float) -> Result:
     """The loop's outcome as a :class:`Result` (the bound capped at the incumbent)."""
-    common = dict(status=lp.status, termination=_termination(lp.status, lp.message, lp.stats), scheme=lp.scheme,
-                  solver=SOLVER_NAME, solver_version=ortools.__version__, runtime=runtime, build_time=lp.build_time,
-                  message=lp.message, objective_spec=lp.options.objective, stats=lp.stats)
+    assert lp.status is not None  # every way out of the loop sets it (lp.stop)
+    termination = _termination(lp.status, lp.message, lp.stats)
     bound, best_obj = lp.bound, lp.best_obj
+    objective: float | None = None
+    gap: float | None = None
     if lp.best_plan is None:
-        return Result(**common, bound=bound if math.isfinite(bound) else None)
-    b = min(bound, best_obj) if math.isfinite(bound) else None
-    gap = relative_gap(best_obj, b)
-    if lp.status is Status.OPTIMAL:
-        gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
-    return Result(**common, objective=best_obj, bound=b, gap=gap, plan=lp.best_plan)
+        b = bound if math.isfinite(bound) else None
+    else:
+        objective = best_obj
+        b = min(bound, best_obj) if math.isfinite(bound) else None
+        gap = relative_gap(best_obj, b)
+        if lp.status is Status.OPTIMAL:
+            gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
+    return Result(status=lp.status, termination=termination, scheme=lp.scheme, solver=SOLVER_NAME,
+                  solver_version=_ORTOOLS_VERSION, objective=objective, bound=b, gap=gap, runtime=runtime,
+                  build_time=lp.build_time, plan=lp.best_plan, message=lp.message,
+                  objective_spec=lp.options.objective, stats=lp.stats)
 
 
 def _termination(status: Status | None, message: str, stats: CPSATStats) -> Termination:

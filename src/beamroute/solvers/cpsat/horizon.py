@@ -39,11 +39,11 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     for a, i in enumerate(nodes):
         for b, j in enumerate(nodes):
             if a != b:
-                lit = m.NewBoolVar("")
+                lit = m.new_bool_var("")
                 arcs.append((a, b, lit))
                 cost.append(int(d.C[i, j]) * lit)
-    m.AddCircuit(arcs)
-    m.Add(sum(cost) <= cap_int)
+    m.add_circuit(arcs)
+    m.add(sum(cost) <= cap_int)
     solver = _solver(1, None, 2)
     solver.parameters.max_time_in_seconds = time_limit
     st, interrupted = _run(solver, m)

@@ -15,15 +15,15 @@ from .scaling import _Data, _int_weights
 
 @dataclass
 class _Model:
-    """One round's CP-SAT model: its arc literals ``x[i, j]``, start times ``tau`` (``None`` in a
-    routing round), makespan variable ``cmax`` (``None`` unless the objective has one) and the
-    collision pairs already in it."""
+    """One round's CP-SAT model: its arc literals ``x[i, j]``, start times ``tau`` (one per visit
+    node ``1..n``; ``None`` in a routing round), makespan variable ``cmax`` (``None`` unless the
+    objective has one) and the collision pairs already in it."""
 
-    model: object
-    x: dict  # (i, j) → literal
-    tau: list | None
-    cmax: object | None
-    pairs_in: set = field(default_factory=set)
+    model: cp_model.CpModel
+    x: dict[tuple[int, int], cp_model.IntVar]  # (i, j) → literal
+    tau: dict[int, cp_model.IntVar] | None
+    cmax: cp_model.IntVar | None
+    pairs_in: set[tuple[int, int]] = field(default_factory=set)
 
 
 def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
@@ -31,92 +31,122 @@ def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
     or a round with integer start times (windows, return, no-wait or waiting), minimising
     ``objective`` in integer units (``docs/design/cpsat.md``)."""
     m = cp_model.CpModel()
+    x = _arcs(m, d)
+    tau = _start_times(m, d, x) if with_time else None
+    cmax = None
+    if objective.coefficients[1] > 0:
+        if tau is None:
+            raise AssertionError("makespan needs time variables")
+        cmax = _makespan(m, d, x, tau)
+    _minimise(m, d, x, cmax, objective)
+    return _Model(m, x, tau, cmax, set())
+
+
+def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVar]:
+    """One literal per usable arc (0 = depot), all on one multiple circuit through the depot
+    that exactly K robots leave (p1–p4)."""
     n = d.n
-    # variables: one literal per possible arc (0 = depot)
     x = {}
     arcs = []
     for i in range(n + 1):
         for j in range(n + 1):
             if d.arc_ok[i, j]:
-                b = m.NewBoolVar(f"x{i}_{j}")
+                b = m.new_bool_var(f"x{i}_{j}")
                 x[i, j] = b
                 arcs.append((i, j, b))
-    # p1–p4: every node on one depot circuit; exactly K robots leave
-    m.AddMultipleCircuit(arcs)
-    m.Add(sum(x[0, j] for j in range(1, n + 1) if (0, j) in x) == d.K)
-    tau, cmax = None, None
-    if with_time:
-        tau = [None] + [m.NewIntVar(int(d.lo[i]), int(d.hi[i]), f"t{i}") for i in range(1, n + 1)]
-        for (i, j), b in x.items():
-            dij = int(d.D[i, j])
-            if j == 0:  # tw3: back at the depot by l0 (tightened)
-                m.Add(tau[i] + dij <= d.L0).OnlyEnforceIf(b)
-            elif i == 0:  # tw1 / tw_arriv1
-                if d.wait:
-                    m.Add(tau[j] >= dij).OnlyEnforceIf(b)
-                else:
-                    m.Add(tau[j] == dij).OnlyEnforceIf(b)
-            else:  # tw2 / tw_arriv2
-                if d.wait:
-                    m.Add(tau[j] >= tau[i] + dij).OnlyEnforceIf(b)
-                else:
-                    m.Add(tau[j] == tau[i] + dij).OnlyEnforceIf(b)
-    # objective
+    m.add_multiple_circuit(arcs)
+    m.add(sum(x[0, j] for j in range(1, n + 1) if (0, j) in x) == d.K)
+    return x
+
+
+def _start_times(m: cp_model.CpModel, d: _Data,
+                 x: dict[tuple[int, int], cp_model.IntVar]) -> dict[int, cp_model.IntVar]:
+    """Integer start times ``tau[1..n]`` and, for every arc, what taking it implies for them:
+    back by l0 (tw3), the first start (tw1 / tw_arriv1) and each next one (tw2 / tw_arriv2) —
+    at least (waiting) or exactly (no-wait) the duration later."""
+    tau = {i: m.new_int_var(int(d.lo[i]), int(d.hi[i]), f"t{i}") for i in range(1, d.n + 1)}
+    for (i, j), b in x.items():
+        dij = int(d.D[i, j])
+        if j == 0:  # tw3: back at the depot by l0 (tightened)
+            m.add(tau[i] + dij <= d.L0).only_enforce_if(b)
+        elif i == 0:  # tw1 / tw_arriv1
+            if d.wait:
+                m.add(tau[j] >= dij).only_enforce_if(b)
+            else:
+                m.add(tau[j] == dij).only_enforce_if(b)
+        else:  # tw2 / tw_arriv2
+            if d.wait:
+                m.add(tau[j] >= tau[i] + dij).only_enforce_if(b)
+            else:
+                m.add(tau[j] == tau[i] + dij).only_enforce_if(b)
+    return tau
+
+
+def _makespan(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar],
+              tau: dict[int, cp_model.IntVar]) -> cp_model.IntVar:
+    """The makespan variable: at least every robot's return (the last node's start plus its
+    duration back to the depot)."""
+    cmax = m.new_int_var(0, int(d.L0), "makespan")
+    for (i, j), b in x.items():
+        if j == 0:
+            m.add(cmax >= tau[i] + int(d.D[i, 0])).only_enforce_if(b)
+    return cmax
+
+
+def _minimise(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar], cmax: cp_model.IntVar | None,
+              objective: Objective) -> None:
+    """Set the objective: travel time, makespan, or the weighted sum, in integer units."""
     travel_w, mk_w = objective.coefficients
-    if mk_w > 0:
-        if not with_time:
-            raise AssertionError("makespan needs time variables")
-        cmax = m.NewIntVar(0, int(d.L0), "makespan")
-        for (i, j), b in x.items():
-            if j == 0:
-                m.Add(cmax >= tau[i] + int(d.D[i, 0])).OnlyEnforceIf(b)
     if objective.kind == "travel_time":
-        m.Minimize(sum(int(d.C[i, j]) * b for (i, j), b in x.items()))
+        m.minimize(sum(int(d.C[i, j]) * b for (i, j), b in x.items()))
     elif objective.kind == "makespan":
-        m.Minimize(cmax)
+        if cmax is None:
+            raise AssertionError("makespan objective without a makespan variable")
+        m.minimize(cmax)
     else:
         # weighted: a·travel + b·makespan in units of 1/COST_SCALE s; weights kept to 1e-3
         # of the larger weight by scaling both to integers (COST_SCALE == TIME_SCALE).
         wa, wb = _int_weights(travel_w, mk_w)
         obj = sum(wa * int(d.C[i, j]) * b for (i, j), b in x.items())
-        if mk_w > 0:
+        if cmax is not None:  # mk_w > 0
             obj = obj + wb * cmax
-        m.Minimize(obj)
-    return _Model(m, x, tau, cmax, set())
+        m.minimize(obj)
 
 
 def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:
     """col2–col3 for pair (i, j): either i ends before j starts or j before i (no big-M)."""
     if (i, j) in mm.pairs_in:
         return
-    mm.pairs_in.add((i, j))
     m, tau = mm.model, mm.tau
-    z = m.NewBoolVar(f"z{i}_{j}")
+    if tau is None:
+        raise AssertionError("collision pairs need time variables")
+    mm.pairs_in.add((i, j))
+    z = m.new_bool_var(f"z{i}_{j}")
     margin = 2 * d.E
-    first = [z]
-    second = [z.Not()]
+    first: list[cp_model.BoolVarT] = [z]
+    second: list[cp_model.BoolVarT] = [z.Not()]
     # a direct successor never overlaps (exact no-wait times); only if the rounded duration is
     # within the margin (nodes almost on top of each other) must the margin not forbid the arc
     if margin and (i, j) in mm.x and d.D[i, j] - d.W[i] < margin:
         first.append(mm.x[i, j].Not())
     if margin and (j, i) in mm.x and d.D[j, i] - d.W[j] < margin:
         second.append(mm.x[j, i].Not())
-    m.Add(tau[i] + int(d.W[i]) + margin <= tau[j]).OnlyEnforceIf(first)
-    m.Add(tau[j] + int(d.W[j]) + margin <= tau[i]).OnlyEnforceIf(second)
+    m.add(tau[i] + int(d.W[i]) + margin <= tau[j]).only_enforce_if(first)
+    m.add(tau[j] + int(d.W[j]) + margin <= tau[i]).only_enforce_if(second)
 
 
-def _add_set_cut(mm: _Model, S: frozenset) -> None:
+def _add_set_cut(mm: _Model, S: frozenset[int]) -> None:
     """``x(δ⁺(S)) ≥ 2``: the nodes of ``S`` are not one contiguous stretch of one route."""
-    mm.model.Add(sum(b for (i, j), b in mm.x.items() if i in S and j not in S) >= 2)
+    mm.model.add(sum(b for (i, j), b in mm.x.items() if i in S and j not in S) >= 2)
 
 
 def _hint(mm: _Model, plan: Plan) -> None:
     """Hint the arcs of ``plan`` (times follow from them)."""
     m = mm.model
-    m.ClearHints()
-    used = set()
+    m.clear_hints()
+    used: set[tuple[int, int]] = set()
     for r in plan.routes:
         seq = [0, *r, 0]
         used.update(zip(seq[:-1], seq[1:]))
     for key, b in mm.x.items():
-        m.AddHint(b, key in used)
+        m.add_hint(b, key in used)

@@ -63,7 +63,7 @@ def lower_bound(
         overlap, _ = pair_overlaps(first, w, i, j)
         for a, b in d.pairs[overlap > 2 * TIME_TOL]:
             if (0, int(a)) in mm.x and (0, int(b)) in mm.x:
-                mm.model.AddBoolOr([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
+                mm.model.add_bool_or([mm.x[0, int(a)].Not(), mm.x[0, int(b)].Not()])
     solver = _solver(threads, seed, 2)
     if time_limit is not None:
         solver.parameters.max_time_in_seconds = float(time_limit)
