@@ -79,6 +79,7 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
                 cost += S.noise * S.rng.random()
             if best is None or cost < best[0]:
                 best = (cost, v)
+        assert best is not None  # pool is not empty and params.empty_route_candidates >= 1
         v = best[1]
         pool.remove(v)
         S.touched.add(k)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
@@ -170,14 +171,26 @@ def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSPa
     return S
 
 
+class _Common(TypedDict):
+    """The :class:`Result` fields every outcome of :func:`_result` shares."""
+
+    scheme: str
+    solver: str
+    solver_version: str
+    runtime: float
+    build_time: float
+    objective_spec: Objective
+    stats: LNSStats
+
+
 def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams, run: _Run,
             stats: LNSStats, term: Termination, runtime: float) -> Result:
     """The Result of a finished search: the best plan, validated, with its lower bound."""
     it, interrupted = stats.iterations, stats.interrupted
     code = "interrupted" if interrupted else "done"
     stopped = " (interrupted)" if interrupted else ""
-    common = dict(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
-                  build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
+    common = _Common(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
+                     build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
     if run.routes is None:
         return Result(status=map_status("heuristic", code, False), termination=term, **common,
                       message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}")
