@@ -56,7 +56,9 @@ class Evaluation:
 
     @property
     def overall_mbps(self) -> float | None:
-        return None if self.rate_bps is None else self.overall_bps / 1e6
+        """Overall rate in Mbit/s (``None`` without a network)."""
+        bps = self.overall_bps
+        return None if bps is None else bps / 1e6
 
 
 def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator) -> ChannelDraw:

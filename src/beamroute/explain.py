@@ -98,7 +98,7 @@ def explain(instance: Instance, scheme: str = "ca", solver: str = "auto", time_l
         trial = [u for u in nodes if u != v]
         if trial and infeasible(subinstance(instance, trial), sch):
             nodes = trial
-    pairs = [tuple(int(x) for x in p) for p in instance.conflicts
+    pairs = [(int(p[0]), int(p[1])) for p in instance.conflicts
              if p[0] in nodes and p[1] in nodes] if use_pairs else []
     for p in list(pairs):
         trial_pairs = [q for q in pairs if q != p]

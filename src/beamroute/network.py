@@ -46,7 +46,8 @@ class NetworkError(ValueError):
     """An invalid network description (names the field and the problem)."""
 
 
-def _wrap_2pi(a: np.ndarray | float) -> np.ndarray | float:
+def _wrap_2pi(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped into ``[0, 2π)``."""
     return np.mod(a, _TWO_PI)
 
 

@@ -33,7 +33,8 @@ __all__ = ["main", "run", "app", "fail", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_IN
 try:  # typer >= 0.25 carries its own copy of click
     from typer._click import exceptions as _cx
 except ImportError:  # pragma: no cover - older typer on top of click
-    from click import exceptions as _cx
+    # the same module under its older name: mypy cannot type a name bound by either of two imports
+    from click import exceptions as _cx  # type: ignore[no-redef]
 
 
 def main(argv: list[str] | None = None) -> int:

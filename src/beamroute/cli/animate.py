@@ -49,7 +49,7 @@ def animate_cmd(
             if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
-        if other is not None and labels[0] == labels[1]:
+        if compare is not None and other is not None and labels[0] == labels[1]:  # other: read from compare
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
         info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
                               labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,

@@ -182,7 +182,9 @@ class SweepConfig:
         extra = set(data) - known
         if extra:
             raise ValueError(f"sweep: unknown field(s) {sorted(extra)}; known: {sorted(known)}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+        # values of any type: __post_init__ checks them
+        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**kwargs)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SweepConfig:

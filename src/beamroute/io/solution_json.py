@@ -83,10 +83,11 @@ def collision_to_dict(collision: Collision) -> dict:
 def evaluation_to_dict(evaluation: Evaluation) -> dict:
     """The ``collisions`` and ``rate`` parts of the solution file (``rate`` only with a network)."""
     out: dict[str, Any] = {"collisions": [collision_to_dict(c) for c in evaluation.collisions]}
-    if evaluation.rate_bps is not None:
+    rates, overall = evaluation.rate_bps, evaluation.overall_mbps  # both None without a network
+    if rates is not None and overall is not None:
         out["rate"] = {
-            "overall_mbps": round(evaluation.overall_mbps, 6),
-            "per_node_mbps": [round(float(r) / 1e6, 6) for r in evaluation.rate_bps],
+            "overall_mbps": round(overall, 6),
+            "per_node_mbps": [round(float(r) / 1e6, 6) for r in rates],
             "interference": evaluation.interference,
         }
     return out
