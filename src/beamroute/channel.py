@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -95,7 +96,7 @@ class ChannelParams:
         if int(self.draws) != self.draws or self.draws < 1:
             raise ValueError(f"channel field 'draws': must be a whole number ≥ 1, got {self.draws!r}")
 
-    def with_(self, **changes) -> ChannelParams:
+    def with_(self, **changes: Any) -> ChannelParams:
         """A copy with some fields changed."""
         return replace(self, **changes)
 

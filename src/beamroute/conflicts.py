@@ -18,6 +18,8 @@ Pairs are returned as an ``[P, 2]`` integer array of 1-based visit-node indices 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -82,6 +84,6 @@ def conflict_pairs(
     raise ConflictError(f"conflicts field 'model': unknown model {model!r}; use one of {CONFLICT_MODELS}")
 
 
-def count_pairs(network: Network, xy: ArrayLike, **kwargs) -> dict[str, int]:
+def count_pairs(network: Network, xy: ArrayLike, **kwargs: Any) -> dict[str, int]:
     """How many conflict pairs each model yields for these nodes: ``{model: count}``."""
     return {m: int(len(conflict_pairs(network, xy, m, **kwargs))) for m in CONFLICT_MODELS}

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from ..plan import Plan, collisions
 from ..plotting.boxplots import gain_boxplot, noise_figure_plot, rate_boxplot, variant_gain_plot
 from .config import SweepConfig, Task
 from .worker import build_instance
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
 
 __all__ = [
     "PAPER",
@@ -260,7 +263,8 @@ def _rebuild(config: SweepConfig, rows: Sequence[Row], scenario: str, n: int, ru
 
 
 # ------------------------------------------------------------------ figures
-def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None, axes=None):
+def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None,
+                      axes: Sequence[Axes] | None = None) -> Sequence[Axes]:
     """Like the paper's Fig. 1: (a) the three cells, beams, the 6 interfering beam pairs and the
     collision area; (b) robot routes from the depot on one instance (the Fig. 2 instance, MP-CA)."""
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
@@ -269,16 +273,18 @@ def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None, ax
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
     plotting.plot_network(three_cell(), ax=axes[0], beams=True, collision_area=True, pairs=True, labels=True)
     axes[0].set_title("(a) interfering beam pairs and the collision area")
-    pick = pick_fig2_run(rows or [], "A", 16) if rows else None
-    if pick is not None:
+    pick = pick_fig2_run(rows, "A", 16) if rows else None
+    if rows and pick is not None:
         inst, plans = _rebuild(config, rows, "A", *pick)
         if "ca" in plans:
             plotting.plot_plan(inst, plans["ca"], ax=axes[1], collisions=[],
-                         title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, MP-CA)")
+                               title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, "
+                                     "MP-CA)")
     return axes
 
 
-def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16, axes=None):
+def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16,
+                axes: Sequence[Axes] | None = None) -> tuple[Sequence[Axes] | None, dict[str, Any] | None]:
     """Fig. 2: one instance's routes under MP-CUA and MP-CA with the collisions marked.
 
     Returns ``(axes, info)`` where ``info`` names the instance (n, run, seeds) and its numbers.
@@ -303,8 +309,8 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
         coll = collisions(inst, plans[scheme])
         r = by[scheme]
         plotting.plot_plan(inst, plans[scheme], ax=ax, collisions=coll,
-                     title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
-                           f"{r['rate_all_mbps']:.1f} Mbps")
+                           title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
+                                 f"{r['rate_all_mbps']:.1f} Mbps")
         info[scheme] = {"travel_s": plans[scheme].travel_time(inst), "collisions": [c.nodes for c in coll],
                         "rate_all_mbps": r["rate_all_mbps"], "rate_paired_mbps": r["rate_paired_mbps"]}
     if "ca" in info and "cua" in info:
@@ -312,7 +318,7 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
     return axes, info
 
 
-def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes=None):
+def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes: Sequence[Axes] | None = None) -> Sequence[Axes]:
     """Fig. 3: node distributions of scenarios A and B (the instances of run ``run`` at ``n``)."""
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
@@ -324,7 +330,7 @@ def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes=None):
     return axes
 
 
-def fig_rates(rows: Sequence[Row], scenario: str, ax=None, column: str = "rate_all_mbps"):
+def fig_rates(rows: Sequence[Row], scenario: str, ax: Axes | None = None, column: str = "rate_all_mbps") -> Axes:
     """Fig. 4 (scenario A) / Fig. 5 (scenario B): box plots of the overall rate per n."""
     fig_no = {"A": 4, "B": 5}.get(scenario, "")
     mode = "all interferers" if column == "rate_all_mbps" else "paired beam only"
@@ -359,9 +365,9 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
 
     axes = fig1_system_model(config, rows)
     _save(axes[0].figure, figs, "fig1_system_model", written)
-    axes, info["fig2"] = fig2_routes(config, rows, "A" if "A" in scenarios else scenarios[0], 16)
-    if axes is not None:
-        _save(axes[0].figure, figs, "fig2_routes", written)
+    axes2, info["fig2"] = fig2_routes(config, rows, "A" if "A" in scenarios else scenarios[0], 16)
+    if axes2 is not None:
+        _save(axes2[0].figure, figs, "fig2_routes", written)
     n3 = 16 if 16 in sizes else max(sizes)
     axes = fig3_nodes(config, n3, 0)
     _save(axes[0].figure, figs, "fig3_nodes", written)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 import time
 import traceback
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -56,13 +57,13 @@ def build_instance(task: Task) -> Instance:
                     conflicts=cfg.conflicts, service_s=cfg.service_s)
 
 
-def canonical_routes(routes) -> list[tuple[int, ...]]:
+def canonical_routes(routes: Iterable[Sequence[int]]) -> list[tuple[int, ...]]:
     """Each route oriented to start at its smaller end node, the routes sorted."""
     out = [tuple(r) if r[0] <= r[-1] else tuple(reversed(r)) for r in routes if len(r)]
     return sorted(out)
 
 
-def reversal_variants(routes) -> list[tuple[int, list[tuple[int, ...]]]]:
+def reversal_variants(routes: Iterable[Sequence[int]]) -> list[tuple[int, list[tuple[int, ...]]]]:
     """The distinct reversal variants of a set of routes, as ``(mask, routes)`` in mask order.
 
     Bit k of ``mask`` reverses the k-th canonical route; masks that only reverse one-node
@@ -125,7 +126,7 @@ def _scheme_record(instance, result, plan, scheme: str) -> dict[str, Any]:
 def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
     ev_all = evaluate(instance, plan, channel=params, draw=draw, interference="all")
     ev_pair = evaluate(instance, plan, channel=params, draw=draw, interference="paired_only")
-    out = {
+    out: dict[str, Any] = {
         "collisions": len(ev_all.collisions),
         "collision_pairs": [list(c.nodes) for c in ev_all.collisions],
         "rate_all_mbps": ev_all.overall_mbps,

@@ -2,21 +2,26 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..instance import Instance
 from ._style import network_limits
 
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
 __all__ = ["draw_depot", "draw_nodes", "frame_axes"]
 
 
-def draw_depot(ax, instance: Instance) -> None:
+def draw_depot(ax: Axes, instance: Instance) -> None:
     x, y = instance.depot_xy
     ax.plot([x], [y], linestyle="none", marker="s", markersize=9, markerfacecolor="black",
             markeredgecolor="white", zorder=8, gid="depot", label="depot")
 
 
-def draw_nodes(ax, instance: Instance, numbers: bool, size: float = 34) -> None:
+def draw_nodes(ax: Axes, instance: Instance, numbers: bool, size: float = 34) -> None:
     ax.scatter(instance.xy[:, 0], instance.xy[:, 1], s=size, facecolors="white", edgecolors="black",
                linewidths=0.9, zorder=6, gid="nodes", label="visit node")
     if numbers:
@@ -25,7 +30,7 @@ def draw_nodes(ax, instance: Instance, numbers: bool, size: float = 34) -> None:
                         gid="node-label")
 
 
-def frame_axes(ax, instance: Instance) -> None:
+def frame_axes(ax: Axes, instance: Instance) -> None:
     xlim, ylim = network_limits(instance.network, np.vstack([instance.xy, instance.depot_xy]))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)

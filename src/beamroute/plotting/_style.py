@@ -7,10 +7,14 @@ red pixel in a frame means a collision (the image tests rely on this).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..network import SQRT3, Network
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
 
 __all__ = [
     "ROBOT_COLORS",
@@ -40,7 +44,7 @@ def robot_color(k: int) -> str:
     return ROBOT_COLORS[k % len(ROBOT_COLORS)]
 
 
-def get_ax(ax=None, figsize: tuple[float, float] = (6.4, 5.6)):
+def get_ax(ax: Axes | None = None, figsize: tuple[float, float] = (6.4, 5.6)) -> Axes:
     """``ax`` itself, or the Axes of a new pyplot figure (so that notebooks show it)."""
     if ax is not None:
         return ax
@@ -89,7 +93,8 @@ def beam_boundary_segments(network: Network) -> np.ndarray:
     return np.array(segs).reshape(-1, 2, 2)
 
 
-def network_limits(network: Network | None, xy: np.ndarray, margin: float = 0.06):
+def network_limits(network: Network | None, xy: np.ndarray,
+                   margin: float = 0.06) -> tuple[tuple[float, float], tuple[float, float]]:
     """``(xlim, ylim)`` covering every cell (or the given points), with a margin."""
     pts = [np.atleast_2d(xy)]
     if network is not None:

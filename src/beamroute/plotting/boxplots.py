@@ -10,9 +10,12 @@ orange, MP-CA in blue.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
 
 __all__ = ["rate_boxplot", "gain_boxplot", "variant_gain_plot", "noise_figure_plot", "SCHEME_COLORS", "SCHEME_LABELS"]
 
@@ -22,7 +25,7 @@ SCHEME_LABELS = {"cua": "MP-CUA", "ca": "MP-CA"}
 Row = dict[str, Any]
 
 
-def _ax(ax, figsize=(6.4, 4.2)):
+def _ax(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.2)) -> Axes:
     if ax is not None:
         return ax
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
@@ -51,8 +54,8 @@ def paired_gains(rows: Iterable[Row], scenario: str, column: str = "rate_all_mbp
     return out
 
 
-def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax=None, column: str = "rate_all_mbps",
-                 sizes: Sequence[int] | None = None, title: str | None = None):
+def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, column: str = "rate_all_mbps",
+                 sizes: Sequence[int] | None = None, title: str | None = None) -> Axes:
     """Box plots of the overall rate, MP-CUA beside MP-CA, per n (paper Fig. 4 / Fig. 5).
 
     Whiskers at the minimum and maximum (as the paper's), box at the quartiles, line at the
@@ -93,8 +96,8 @@ def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax=None, column: str 
     return ax
 
 
-def gain_boxplot(rows: Sequence[Row], scenario: str = "A", ax=None, column: str = "rate_all_mbps",
-                 sizes: Sequence[int] | None = None, title: str | None = None):
+def gain_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, column: str = "rate_all_mbps",
+                 sizes: Sequence[int] | None = None, title: str | None = None) -> Axes:
     """Box plots of the per-run rate gain of MP-CA over MP-CUA (%), per n; whiskers min/max."""
     ax = _ax(ax)
     gains = paired_gains(rows, scenario, column)
@@ -117,8 +120,8 @@ def gain_boxplot(rows: Sequence[Row], scenario: str = "A", ax=None, column: str 
     return ax
 
 
-def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax=None, kind: str = "all",
-                      title: str | None = None):
+def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, kind: str = "all",
+                      title: str | None = None) -> Axes:
     """How the gain depends on which equally short MP-CUA plan is taken (route reversals).
 
     Per n: the mean over runs of the smallest, mean and largest gain over the 2^K reversal
@@ -152,8 +155,9 @@ def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax=None, kind: s
     return ax
 
 
-def noise_figure_plot(rows: Sequence[Row], scenario: str = "A", ax=None, paper_range=(595.0, 685.0),
-                      base_nf_db: float = 0.0, title: str | None = None):
+def noise_figure_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None,
+                      paper_range: tuple[float, float] | None = (595.0, 685.0), base_nf_db: float = 0.0,
+                      title: str | None = None) -> Axes:
     """Mean overall rate against the receiver noise figure, per scheme (same plans, same draws).
 
     The shaded band is the paper's MP-CUA range; ``base_nf_db`` is the noise figure of the
@@ -170,10 +174,10 @@ def noise_figure_plot(rows: Sequence[Row], scenario: str = "A", ax=None, paper_r
     if paper_range is not None:
         ax.axhspan(*paper_range, color="#dddddd", alpha=0.6, label="paper: MP-CUA range")
     for scheme in ("cua", "ca"):
-        means = []
+        means: list[float] = []
         for nf in nfs:
             v = [float(r[cols[nf]]) for r in data if r["scheme"] == scheme and r.get(cols[nf]) is not None]
-            means.append(np.mean(v) if v else np.nan)
+            means.append(float(np.mean(v)) if v else np.nan)
         ax.plot(nfs, means, "o-", color=SCHEME_COLORS[scheme], label=SCHEME_LABELS[scheme])
     ax.set_xlabel("receiver noise figure (dB)")
     ax.set_ylabel("mean overall rate (Mbps)")

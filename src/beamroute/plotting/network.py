@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..network import Network
 from ._style import (
     AREA_FACE,
@@ -15,17 +17,20 @@ from ._style import (
     network_limits,
 )
 
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
 __all__ = ["plot_network"]
 
 
 def plot_network(
     network: Network,
-    ax=None,
+    ax: Axes | None = None,
     beams: bool = True,
     collision_area: bool = True,
     pairs: bool = True,
     labels: bool = True,
-):
+) -> Axes:
     """Draw the mmWave network (SPEC §1).
 
     Args:
@@ -68,7 +73,7 @@ def plot_network(
                     ax.text(cx, cy, f"m{b},{m}", ha="center", va="center", fontsize=6, zorder=1.1,
                             gid="pair-label")
     if beams:
-        ax.add_collection(LineCollection(beam_boundary_segments(network), colors=BEAM_LINE, linewidths=0.6,
+        ax.add_collection(LineCollection(list(beam_boundary_segments(network)), colors=BEAM_LINE, linewidths=0.6,
                                          zorder=1.2, gid="beam-boundaries"))
     # cell borders on top of the fills
     for b in range(network.n_bs):

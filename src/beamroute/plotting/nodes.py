@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..instance import Instance
 from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import get_ax
 from .network import plot_network
 
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
 __all__ = ["plot_nodes"]
 
 
-def plot_nodes(instance: Instance, ax=None, numbers: bool = False, title: str | None = None):
+def plot_nodes(instance: Instance, ax: Axes | None = None, numbers: bool = False, title: str | None = None) -> Axes:
     """The node distribution of an instance (the paper's Fig. 3): cells, collision area, nodes, depot.
 
     Artists (by ``gid``): ``"nodes"`` (one scatter of all visit nodes), ``"depot"``, and those of

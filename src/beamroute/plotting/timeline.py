@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from ..instance import Instance
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ._style import COLLISION_COLOR, get_ax, robot_color
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
 
 __all__ = ["plot_timeline"]
 
@@ -15,11 +19,11 @@ __all__ = ["plot_timeline"]
 def plot_timeline(
     instance: Instance,
     plan: Plan,
-    ax=None,
+    ax: Axes | None = None,
     collisions: Sequence[Collision] | None = None,
     title: str | None = None,
     labels: bool = True,
-):
+) -> Axes:
     """Service intervals ``[t_i, t_i + w_i)`` of every robot on one time axis.
 
     Robot ``k`` is row ``k`` (robot 1 on top); a thin line spans its time away from the depot.

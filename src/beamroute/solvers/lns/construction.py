@@ -6,6 +6,7 @@ they measured, is in ``docs/design/lns.md``."""
 from __future__ import annotations
 
 import time
+from typing import Literal, overload
 
 import numpy as np
 
@@ -51,7 +52,15 @@ def _single_starts(S: SearchState, count: int) -> tuple[list[int], dict[int, flo
     return near, single_t
 
 
-def pick_singles(S: SearchState, count: int, sets: bool = False, rank: int = 0):
+@overload
+def pick_singles(S: SearchState, count: int, sets: Literal[False] = False, rank: int = 0) -> list[int] | None: ...
+
+
+@overload
+def pick_singles(S: SearchState, count: int, sets: Literal[True], rank: int = 0) -> list[Entry] | None: ...
+
+
+def pick_singles(S: SearchState, count: int, sets: bool = False, rank: int = 0) -> list[int] | list[Entry] | None:
     """``count`` nodes near the depot for one-node routes, nearest first, no two colliding
     (the nearest ones if there are not enough collision-free candidates); with ``sets``, as
     :func:`clash` entries.
@@ -224,6 +233,7 @@ def construct_parallel(S: SearchState, P: int, check_time: bool = True) -> bool:
     n, K = S.n, S.K
     P = max(1, min(P, K, n))
     singles = pick_singles(S, K - P)
+    assert singles is not None  # only a rank > 0 can find no first pick
     rest = np.setdiff1d(np.arange(1, n + 1), np.array(singles, dtype=np.int64))
     if len(rest) < P:
         return False

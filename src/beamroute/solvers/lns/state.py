@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...instance import Instance
 from ...objective import Objective
@@ -140,7 +141,7 @@ class SearchState:
         """Re-time route ``k`` (its nodes' starts, robot, positions; its travel, violation, return)."""
         apply_route(self.prob, self.st, k)
 
-    def unassign(self, nodes) -> None:
+    def unassign(self, nodes: ArrayLike) -> None:
         nodes = np.asarray(nodes, dtype=np.int64)
         self.rob[nodes] = -1
         self.tstart[nodes] = np.nan
