@@ -120,7 +120,7 @@ def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
     """Assignment-relaxation lower bound on the total travel time ``Σ T_ij`` (seconds) of every
     valid plan (module docstring); ``math.inf`` if the windows leave no plan at all, ``None``
     above :data:`MAX_BOUND_NODES` nodes. ``prune=False``: without the window-based arc removal."""
-    from scipy.optimize import linear_sum_assignment
+    from scipy.optimize import linear_sum_assignment  # lazy: scipy.optimize loads only when a bound is computed
 
     n, K = instance.n, instance.robots
     if n > MAX_BOUND_NODES:
