@@ -13,8 +13,9 @@ from its derived seed and its plans from the routes stored in the table.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from ..plan import Plan, collisions
 from ..plotting.boxplots import gain_boxplot, noise_figure_plot, rate_boxplot, variant_gain_plot
 from .config import SweepConfig, Task
 from .worker import build_instance
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
 
 __all__ = [
     "PAPER",
@@ -70,12 +74,18 @@ def _pairs(rows: Sequence[Row], scenario: str, n: int) -> list[tuple[Row, Row]]:
     return [(d["cua"], d["ca"]) for _, d in sorted(by.items()) if "cua" in d and "ca" in d]
 
 
-def _stat(vals: Sequence[float]) -> dict[str, float | None]:
+def _stat(vals: Sequence[float | None]) -> dict[str, float | None]:
+    """Mean, min, max, median and count of the finite values of ``vals`` (``None`` skipped)."""
     v = np.asarray([x for x in vals if x is not None and math.isfinite(x)], dtype=float)
     if len(v) == 0:
         return {"mean": None, "min": None, "max": None, "median": None, "count": 0}
     return {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max()),
             "median": float(np.median(v)), "count": int(len(v))}
+
+
+def _percent(x: float | None) -> float | None:
+    """A fraction in per cent (``None`` stays ``None``)."""
+    return None if x is None else 100 * x
 
 
 def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
@@ -122,11 +132,10 @@ def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
                 "var_coll_min": _stat([u["var_collisions_min"] for u, a in ok]),
                 "var_coll_mean": _stat([u["var_collisions_mean"] for u, a in ok]),
                 "var_coll_max": _stat([u["var_collisions_max"] for u, a in ok]),
-                "var_gain_min": _stat([None if u["var_gain_all_min"] is None else 100 * u["var_gain_all_min"] for u, a in ok]),
-                "var_gain_mean": _stat([None if u["var_gain_all_mean"] is None else 100 * u["var_gain_all_mean"] for u, a in ok]),
-                "var_gain_max": _stat([None if u["var_gain_all_max"] is None else 100 * u["var_gain_all_max"] for u, a in ok]),
-                "var_gain_paired_mean": _stat([None if u["var_gain_paired_mean"] is None else 100 * u["var_gain_paired_mean"]
-                                               for u, a in ok]),
+                "var_gain_min": _stat([_percent(u["var_gain_all_min"]) for u, a in ok]),
+                "var_gain_mean": _stat([_percent(u["var_gain_all_mean"]) for u, a in ok]),
+                "var_gain_max": _stat([_percent(u["var_gain_all_max"]) for u, a in ok]),
+                "var_gain_paired_mean": _stat([_percent(u["var_gain_paired_mean"]) for u, a in ok]),
                 "runtime_cua": _stat([u["runtime_s"] for u, a in pairs]),
                 "runtime_ca": _stat([a["runtime_s"] for u, a in pairs]),
                 "valid": sum(1 for u, a in pairs if u["valid"] and a["valid"]),
@@ -162,15 +171,19 @@ def travel_table(summary: dict, scenario: str, digits: int = 4) -> str:
     sep = "|---|" + "---:|" * len(ns)
     lines = [head, sep]
     for scheme, label in (("cua", "MP-CUA"), ("ca", "MP-CA")):
-        lines.append(f"| {label} (ours) | " + " | ".join(_f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |")
+        lines.append(f"| {label} (ours) | " + " | ".join(
+            _f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |")
         lines.append(f"| {label} (paper) | " + " | ".join(
             _f(paper.get(f"travel_{scheme}", {}).get(n), 4, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, mean (ours) | " + " | ".join(_f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, max (ours) | " + " | ".join(_f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns) + " |")
+    lines.append("| MP-CA − MP-CUA, mean (ours) | " + " | ".join(
+        _f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns) + " |")
+    lines.append("| MP-CA − MP-CUA, max (ours) | " + " | ".join(
+        _f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns) + " |")
     lines.append("| MP-CA − MP-CUA (paper) | " + " | ".join(
         _f(None if n not in paper.get("travel_ca", {}) else paper["travel_ca"][n] - paper["travel_cua"][n], 4, " s")
         for n in ns) + " |")
-    lines.append("| runs (both schemes solved) | " + " | ".join(str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |")
+    lines.append("| runs (both schemes solved) | " + " | ".join(
+        str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |")
     return "\n".join(lines)
 
 
@@ -189,12 +202,14 @@ def gain_table(summary: dict, scenario: str, key: str = "gain") -> str:
         rc, ra = ("rate_cua", "rate_ca") if key == "gain" else ("rate_paired_cua", "rate_paired_ca")
         lines.append(
             f"| {n} | {_f(g['mean'], 2, ' %')} | {_f(paper.get('gain_mean', {}).get(n), 2, ' %')} | "
-            f"{_f(g['max'], 2, ' %')} | {_f(g['min'], 2, ' %')} | {_f(d['ratio_of_means_gain'] if key == 'gain' else None, 2, ' %')} | "
+            f"{_f(g['max'], 2, ' %')} | {_f(g['min'], 2, ' %')} | "
+            f"{_f(d['ratio_of_means_gain'] if key == 'gain' else None, 2, ' %')} | "
             f"{_f(d[rc]['mean'], 1, ' Mbps')} | {_f(d[ra]['mean'], 1, ' Mbps')} | "
             f"{_f(d['increase_mbps']['min'] if key == 'gain' else None, 1, ' Mbps')} | "
             f"{d['runs_with_collisions']}/{d['runs'] - d['no_plan']} |")
     if paper.get("gain_max") is not None:
-        extra = f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)" if "gain_min" in paper else ""
+        extra = (f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)"
+                 if "gain_min" in paper else "")
         lines.append("")
         lines.append(f"Paper, scenario {scenario}: max gain {paper['gain_max']} %{extra}.")
     return "\n".join(lines)
@@ -248,7 +263,8 @@ def _rebuild(config: SweepConfig, rows: Sequence[Row], scenario: str, n: int, ru
 
 
 # ------------------------------------------------------------------ figures
-def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None, axes=None):
+def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None,
+                      axes: Sequence[Axes] | None = None) -> Sequence[Axes]:
     """Like the paper's Fig. 1: (a) the three cells, beams, the 6 interfering beam pairs and the
     collision area; (b) robot routes from the depot on one instance (the Fig. 2 instance, MP-CA)."""
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
@@ -257,16 +273,18 @@ def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None, ax
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
     plotting.plot_network(three_cell(), ax=axes[0], beams=True, collision_area=True, pairs=True, labels=True)
     axes[0].set_title("(a) interfering beam pairs and the collision area")
-    pick = pick_fig2_run(rows or [], "A", 16) if rows else None
-    if pick is not None:
+    pick = pick_fig2_run(rows, "A", 16) if rows else None
+    if rows and pick is not None:
         inst, plans = _rebuild(config, rows, "A", *pick)
         if "ca" in plans:
             plotting.plot_plan(inst, plans["ca"], ax=axes[1], collisions=[],
-                         title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, MP-CA)")
+                               title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, "
+                                     "MP-CA)")
     return axes
 
 
-def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16, axes=None):
+def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16,
+                axes: Sequence[Axes] | None = None) -> tuple[Sequence[Axes] | None, dict[str, Any] | None]:
     """Fig. 2: one instance's routes under MP-CUA and MP-CA with the collisions marked.
 
     Returns ``(axes, info)`` where ``info`` names the instance (n, run, seeds) and its numbers.
@@ -281,7 +299,8 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
     info: dict[str, Any] = {"scenario": scenario, "n": m, "run": run,
-                            "spawn_key": task_of(config, scenario, m, run).spawn_key(), "master_seed": config.master_seed}
+                            "spawn_key": task_of(config, scenario, m, run).spawn_key(),
+                            "master_seed": config.master_seed}
     by = {r["scheme"]: r for r in rows
           if r["scenario"] == scenario and int(r["n"]) == m and int(r["run"]) == run}
     for ax, scheme, label in ((axes[0], "cua", "(a) MP-CUA"), (axes[1], "ca", "(b) MP-CA")):
@@ -290,8 +309,8 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
         coll = collisions(inst, plans[scheme])
         r = by[scheme]
         plotting.plot_plan(inst, plans[scheme], ax=ax, collisions=coll,
-                     title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
-                           f"{r['rate_all_mbps']:.1f} Mbps")
+                           title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
+                                 f"{r['rate_all_mbps']:.1f} Mbps")
         info[scheme] = {"travel_s": plans[scheme].travel_time(inst), "collisions": [c.nodes for c in coll],
                         "rate_all_mbps": r["rate_all_mbps"], "rate_paired_mbps": r["rate_paired_mbps"]}
     if "ca" in info and "cua" in info:
@@ -299,7 +318,7 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
     return axes, info
 
 
-def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes=None):
+def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes: Sequence[Axes] | None = None) -> Sequence[Axes]:
     """Fig. 3: node distributions of scenarios A and B (the instances of run ``run`` at ``n``)."""
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
@@ -311,7 +330,7 @@ def fig3_nodes(config: SweepConfig, n: int = 16, run: int = 0, axes=None):
     return axes
 
 
-def fig_rates(rows: Sequence[Row], scenario: str, ax=None, column: str = "rate_all_mbps"):
+def fig_rates(rows: Sequence[Row], scenario: str, ax: Axes | None = None, column: str = "rate_all_mbps") -> Axes:
     """Fig. 4 (scenario A) / Fig. 5 (scenario B): box plots of the overall rate per n."""
     fig_no = {"A": 4, "B": 5}.get(scenario, "")
     mode = "all interferers" if column == "rate_all_mbps" else "paired beam only"
@@ -346,9 +365,9 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
 
     axes = fig1_system_model(config, rows)
     _save(axes[0].figure, figs, "fig1_system_model", written)
-    axes, info["fig2"] = fig2_routes(config, rows, "A" if "A" in scenarios else scenarios[0], 16)
-    if axes is not None:
-        _save(axes[0].figure, figs, "fig2_routes", written)
+    axes2, info["fig2"] = fig2_routes(config, rows, "A" if "A" in scenarios else scenarios[0], 16)
+    if axes2 is not None:
+        _save(axes2[0].figure, figs, "fig2_routes", written)
     n3 = 16 if 16 in sizes else max(sizes)
     axes = fig3_nodes(config, n3, 0)
     _save(axes[0].figure, figs, "fig3_nodes", written)
@@ -373,7 +392,8 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
     for s in scenarios:
         no = {"A": "II", "B": "III"}.get(s, "")
         tables.append(f"## Table {no}: mean total travel time, scenario {s}\n\n{travel_table(summary, s)}\n")
-        tables.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n{gain_table(summary, s)}\n")
+        tables.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n"
+                      f"{gain_table(summary, s)}\n")
         tables.append(f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
                       f"{gain_table(summary, s, 'gain_paired')}\n")
     path = folder / "tables.md"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...instance import Instance
 from ...objective import Objective
@@ -70,8 +71,8 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     tm = Timing(T=T, w=w, e=np.ascontiguousarray(win[:, 0], dtype=np.float64),
                 l=np.ascontiguousarray(win[:, 1], dtype=np.float64), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
-    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx, neigh=_neighbours(T, n, params.neighbours),
-                   cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
+    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx,
+                   neigh=_neighbours(T, n, params.neighbours), cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
@@ -140,7 +141,7 @@ class SearchState:
         """Re-time route ``k`` (its nodes' starts, robot, positions; its travel, violation, return)."""
         apply_route(self.prob, self.st, k)
 
-    def unassign(self, nodes) -> None:
+    def unassign(self, nodes: ArrayLike) -> None:
         nodes = np.asarray(nodes, dtype=np.int64)
         self.rob[nodes] = -1
         self.tstart[nodes] = np.nan
