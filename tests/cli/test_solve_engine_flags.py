@@ -96,7 +96,7 @@ def test_flags_reach_the_engine_params(fake, capsys, inst_file):
 
 @pytest.mark.parametrize("argv, words", [
     (["--iterations", "-1"], "iterations must be a whole number >= 0"),
-    (["--bound-time", "inf"], "bound_time must be a finite number"),
+    (["--bound-time", "inf"], "bound_time (--bound-time) must be a finite number"),
     (["--iterations", "many"], "--iterations"),
 ])
 def test_bad_knob_values_are_one_line_errors(fake, capsys, inst_file, argv, words):

@@ -78,9 +78,9 @@ def test_every_engine_declares_its_capabilities():
 
 
 def test_params_type_and_range_checks():
-    with pytest.raises(SolveError, match="iterations must be a whole number"):
+    with pytest.raises(SolveError, match=r"iterations \(--iterations\) must be a whole number"):
         LNSParams(iterations="5")
-    with pytest.raises(SolveError, match="iterations must be a whole number"):
+    with pytest.raises(SolveError, match=r"iterations \(--iterations\) must be a whole number"):
         LNSParams(iterations=True)
     with pytest.raises(SolveError, match="kick must be a probability"):
         LNSParams(kick=2.0)

@@ -219,7 +219,9 @@ class EngineParams:
         hints = typing.get_type_hints(type(self))
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            object.__setattr__(self, f.name, _check_value(self.engine, f.name, hints[f.name], value))
+            flag = f.metadata.get("cli")
+            label = f"{f.name} ({flag})" if flag else f.name
+            object.__setattr__(self, f.name, _check_value(self.engine, label, hints[f.name], value))
         self.check()
 
     def check(self) -> None:
