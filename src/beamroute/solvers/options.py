@@ -214,6 +214,9 @@ class EngineParams:
 
     #: the engine these params belong to (its name in the registry)
     engine: ClassVar[str] = ""
+    #: range checks run on construction: field → (lowest, highest, whether the lowest is
+    #: allowed); a ``None`` value (meaning "the default") is not checked
+    ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {}
 
     def __post_init__(self) -> None:
         hints = typing.get_type_hints(type(self))
@@ -222,10 +225,21 @@ class EngineParams:
             flag = f.metadata.get("cli")
             label = f"{f.name} ({flag})" if flag else f.name
             object.__setattr__(self, f.name, _check_value(self.engine, label, hints[f.name], value))
+        self._check_ranges()
         self.check()
 
+    def _check_ranges(self) -> None:
+        flags = {f.name: f.metadata.get("cli") for f in dataclasses.fields(self)}
+        for name, (lo, hi, closed) in self.ranges.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if not ((value >= lo if closed else value > lo) and value <= hi):
+                label = f"{name} ({flags[name]})" if flags[name] else name
+                raise SolveError(f"{self.engine}: {label} must be {_describe(lo, hi, closed, value)}, got {value!r}")
+
     def check(self) -> None:
-        """Range checks of the subclass (raise :class:`SolveError`)."""
+        """Checks beyond :attr:`ranges` (relations between knobs; raise :class:`SolveError`)."""
 
     @classmethod
     def from_dict(cls: type[P], data: Mapping[str, Any]) -> P:
@@ -242,6 +256,16 @@ class EngineParams:
 
     def as_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _describe(lo: float, hi: float, closed: bool, value: object) -> str:
+    """The allowed range in words: ``a whole number >= 1``, ``a probability in [0, 1]``, …"""
+    what = "a whole number" if isinstance(value, int) else "a number"
+    if (lo, hi) == (0.0, 1.0):
+        return "a probability in [0, 1]" if closed else "a share in (0, 1]"
+    if math.isinf(hi):
+        return f"{what} {'>=' if closed else '>'} {lo:g}"
+    return f"{what} in {'[' if closed else '('}{lo:g}, {hi:g}]"
 
 
 def load_params_toml(path: str | Path) -> dict[str, dict[str, Any]]:

@@ -4,12 +4,16 @@ cut loop and every tuning constant (budgets, margins, thresholds), each measured
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ..options import EngineParams, SolveError
 
 __all__ = ["CPSATParams"]
+
+_INF = math.inf
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,6 +67,14 @@ class CPSATParams(EngineParams):
     """
 
     engine: ClassVar[str] = "cpsat"
+    ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
+        **dict.fromkeys(("eager_max_pairs", "max_set_cut_rounds", "warm_min_n", "repair_max_checks"), (0, _INF, True)),
+        **dict.fromkeys(("max_rounds", "warm_iterations", "split_max_dissolve"), (1, _INF, True)),
+        **dict.fromkeys(("set_cut_time", "set_cut_min_s", "warm_min_left", "repair_max_s", "round_min_left",
+                         "round_margin"), (0.0, _INF, True)),
+        **dict.fromkeys(("warm_max_s", "round_min_time"), (0.0, _INF, False)),
+        **dict.fromkeys(("warm_frac", "repair_frac"), (0.0, 1.0, False)),
+    }
     lazy: bool | str = "auto"
     lb_tree_search: bool = True
     routing_first: bool = True
@@ -94,26 +106,5 @@ class CPSATParams(EngineParams):
     def check(self) -> None:
         if not (isinstance(self.lazy, bool) or self.lazy == "auto"):
             raise SolveError(f"cpsat: lazy must be true, false or 'auto', got {self.lazy!r}")
-        if self.max_rounds < 1:
-            raise SolveError(f"cpsat: max_rounds must be a whole number >= 1, got {self.max_rounds!r}")
         if self.linearization_level not in (0, 1, 2):
             raise SolveError(f"cpsat: linearization_level must be 0, 1 or 2, got {self.linearization_level!r}")
-        for name in ("eager_max_pairs", "max_set_cut_rounds", "warm_min_n", "repair_max_checks"):
-            _at_least(name, getattr(self, name), 0, "a whole number")
-        for name in ("warm_iterations", "split_max_dissolve"):
-            _at_least(name, getattr(self, name), 1, "a whole number")
-        for name in ("set_cut_time", "set_cut_min_s", "warm_min_left", "repair_max_s", "round_min_left",
-                     "round_margin"):
-            _at_least(name, getattr(self, name), 0, "a number of seconds")
-        for name in ("warm_max_s", "round_min_time"):
-            if not getattr(self, name) > 0:
-                raise SolveError(f"cpsat: {name} must be a number of seconds > 0, got {getattr(self, name)!r}")
-        for name in ("warm_frac", "repair_frac"):
-            if not 0 < getattr(self, name) <= 1:
-                raise SolveError(f"cpsat: {name} must be a share of the time left in (0, 1], "
-                                 f"got {getattr(self, name)!r}")
-
-
-def _at_least(name: str, value: float, low: float, what: str) -> None:
-    if value < low:
-        raise SolveError(f"cpsat: {name} must be {what} >= {low}, got {value!r}")

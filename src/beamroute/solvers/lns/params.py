@@ -4,8 +4,8 @@ defaults are the tuned values of ``docs/design/lns.md``."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -133,6 +133,7 @@ class LNSParams(EngineParams):
     """
 
     engine: ClassVar[str] = "heuristic"
+    ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = _RANGES
     iterations: int | None = field(default=None, metadata={
         "cli": "--iterations", "metavar": "N",
         "help": "stop after N ruin-and-recreate iterations (with --time-limit too: whichever comes first); with an "
@@ -191,14 +192,6 @@ class LNSParams(EngineParams):
     spread_two_opt_moves: int = 3
 
     def check(self) -> None:
-        flags = {f.name: f.metadata.get("cli") for f in dataclasses.fields(self)}
-        for name, (lo, hi, closed) in _RANGES.items():
-            value = getattr(self, name)
-            if value is None:
-                continue
-            if not ((value >= lo if closed else value > lo) and value <= hi):
-                label = f"{name} ({flags[name]})" if flags[name] else name
-                raise SolveError(f"heuristic: {label} must be {_describe(lo, hi, closed, value)}, got {value!r}")
         if not (self.temperature[0] > 0 and self.temperature[1] >= 0):
             raise SolveError(f"heuristic: temperature must be (start > 0, end >= 0), got {self.temperature!r}")
         if self.remove_max < self.remove_min:
@@ -208,13 +201,3 @@ class LNSParams(EngineParams):
             p = getattr(self, name)
             if min(p) < 0 or abs(sum(p) - 1.0) > 1e-8:
                 raise SolveError(f"heuristic: {name} must be probabilities >= 0 that sum to 1, got {p!r}")
-
-
-def _describe(lo: float, hi: float, closed: bool, value: object) -> str:
-    """The allowed range in words: ``a whole number >= 1``, ``a probability in [0, 1]``, …"""
-    what = "a whole number" if isinstance(value, int) else "a number"
-    if (lo, hi) == (0.0, 1.0):
-        return "a probability in [0, 1]" if closed else "a share in (0, 1]"
-    if math.isinf(hi):
-        return f"{what} {'>=' if closed else '>'} {lo:g}"
-    return f"{what} in {'[' if closed else '('}{lo:g}, {hi:g}]"
