@@ -18,7 +18,6 @@ API (``tests/test_golden.py``'s ``run_case``), for a deliberate re-recording.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -121,19 +120,6 @@ def bounds_case(inst: Any) -> dict:
     return out
 
 
-def _clean(x: Any) -> Any:
-    """JSON-safe: inf/nan as strings (the corpus compares them exactly)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return repr(x)
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.generic):
-        return _clean(x.item())
-    return x
-
-
 def instance_dict(inst: Any) -> dict:
     from beamroute.io import instance_to_dict
 
@@ -141,16 +127,18 @@ def instance_dict(inst: Any) -> dict:
 
 
 def record() -> dict:
+    from test_golden import _clean as clean
+
     corpus: dict[str, Any] = {}
     for name, inst in _instances():
         t0 = time.perf_counter()
         case = {"instance": instance_dict(inst), "runs": []}
         for run in _runs(name, inst.n):
             t1 = time.perf_counter()
-            case["runs"].append({"run": run, "expect": _clean(run_case(inst, run))})
+            case["runs"].append({"run": run, "expect": clean(run_case(inst, run))})
             if time.perf_counter() - t1 > 3:
                 print(f"  slow: {run} {time.perf_counter() - t1:.1f} s", file=sys.stderr, flush=True)
-        case["bounds"] = _clean(bounds_case(inst))
+        case["bounds"] = clean(bounds_case(inst))
         corpus[name] = case
         print(name, len(case["runs"]), "runs", f"{time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     return corpus
