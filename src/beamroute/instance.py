@@ -18,8 +18,9 @@ pairs behind the caller's back: :meth:`Instance.replace` keeps them, and
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -104,6 +105,24 @@ def short_repr(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _first(mask: ArrayLike) -> int | None:
+    """The index of the first ``True`` of ``mask`` (the first offending entry), or ``None``."""
+    hits = np.flatnonzero(mask)
+    return int(hits[0]) if len(hits) else None
+
+
+def _check_window_order(windows: np.ndarray, field_name: str) -> None:
+    """Every ``[open, close]`` row of ``windows`` (``[m, 2]``, seconds) opens no later than it
+    closes; else an :class:`InstanceError` naming ``field_name`` (``{k}``: the first bad row)."""
+    k = _first(windows[:, 0] > windows[:, 1])
+    if k is not None:
+        raise InstanceError(
+            field_name.format(k=k),
+            f"window opens at {windows[k, 0]:g} s after it closes at {windows[k, 1]:g} s; "
+            "give [open, close] with open <= close",
+        )
+
+
 def _read_only(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
@@ -155,38 +174,25 @@ class Instance:
         if n > MAX_NODES:
             raise InstanceError("nodes", f"{n} visit nodes is more than the {MAX_NODES} beamroute accepts")
         service = finite_array(self.service, (n,), "nodes[].service_s")
-        bad = np.flatnonzero(service <= 0)
-        if len(bad):
-            k = int(bad[0])
+        k = _first(service <= 0)
+        if k is not None:
             raise InstanceError(
                 f"nodes[{k}].service_s",
                 f"service time must be positive seconds, got {service[k]:g}; give a value > 0",
             )
         windows = finite_array(self.windows, (n, 2), "nodes[].window_s")
-        bad = np.flatnonzero(windows[:, 0] > windows[:, 1])
-        if len(bad):
-            k = int(bad[0])
-            raise InstanceError(
-                f"nodes[{k}].window_s",
-                f"window opens at {windows[k, 0]:g} s after it closes at {windows[k, 1]:g} s; "
-                "give [open, close] with open <= close",
-            )
+        _check_window_order(windows, "nodes[{k}].window_s")
         depot_xy = finite_array(self.depot_xy, (2,), "depot_xy_m")
         dw = finite_array(self.depot_window, (2,), "depot_window_s")
-        if dw[0] > dw[1]:
-            raise InstanceError(
-                "depot_window_s",
-                f"window opens at {dw[0]:g} s after it closes at {dw[1]:g} s; give [open, close] with open <= close",
-            )
+        _check_window_order(dw.reshape(1, 2), "depot_window_s")
         robots, speed = _check_fleet(self.robots, self.speed, n)
         if not isinstance(self.allow_wait, (bool, np.bool_)):
             raise InstanceError("allow_wait", f"must be true or false, got {short_repr(self.allow_wait)}")
         if self.network is not None and not isinstance(self.network, Network):
             raise InstanceError("network", f"expected a Network, got {type(self.network).__name__}")
         if self.network is not None:
-            outside = np.flatnonzero(~self.network.in_cells(xy))
-            if len(outside):
-                k = int(outside[0])
+            k = _first(~self.network.in_cells(xy))
+            if k is not None:
                 raise InstanceError(
                     f"nodes[{k}].xy_m",
                     f"point {xy[k].tolist()} lies outside every cell of the network; move it inside "
@@ -289,7 +295,7 @@ class Instance:
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
         return "\n".join(lines)
 
-    def replace(self, **changes: Any) -> "Instance":
+    def replace(self, **changes: Any) -> Instance:
         """A validated copy with some fields changed.
 
         The conflict pairs are data: they are kept as they are, also when positions, the
@@ -340,15 +346,13 @@ def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(raw)) or not np.all(raw == np.round(raw)):
         raise InstanceError(name, "node indices must be whole numbers")
     pairs = raw.astype(np.int64)
-    bad = np.flatnonzero((pairs < 1).any(axis=1) | (pairs > n).any(axis=1))
-    if len(bad):
-        k = int(bad[0])
+    k = _first((pairs < 1).any(axis=1) | (pairs > n).any(axis=1))
+    if k is not None:
         raise InstanceError(
             f"{name}[{k}]", f"pair {pairs[k].tolist()} names a node outside 1..{n} (visit nodes are 1-based)"
         )
-    bad = np.flatnonzero(pairs[:, 0] == pairs[:, 1])
-    if len(bad):
-        k = int(bad[0])
+    k = _first(pairs[:, 0] == pairs[:, 1])
+    if k is not None:
         raise InstanceError(f"{name}[{k}]", f"pair {pairs[k].tolist()} pairs a node with itself; remove it")
     pairs = np.sort(pairs, axis=1)
     _, first, counts = np.unique(pairs, axis=0, return_index=True, return_counts=True)
@@ -370,7 +374,8 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
         InstanceError: naming ``conflicts``, ``conflicts.model`` or ``conflicts.threshold_db``.
     """
     if not isinstance(spec, Mapping):
-        raise InstanceError("conflicts", f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
+        raise InstanceError("conflicts",
+                            f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
     if "pairs" in spec:
         raise InstanceError("conflicts", "conflict pairs are data, not part of the conflict model: give them as "
                             "Instance(conflicts=...) and keep conflict_spec for the model name and its parameters")
@@ -410,6 +415,7 @@ def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray
         raise InstanceError("conflicts.model", "no conflict model to compute pairs from")
     if spec["model"] == "none":
         return np.zeros((0, 2), dtype=np.int64)
+    assert network is not None  # check_conflict_spec wants a network for every model but none
     params = {k: v for k, v in spec.items() if k != "model"}
     try:
         return conflict_pairs(network, np.asarray(xy, dtype=float), spec["model"], **params)
