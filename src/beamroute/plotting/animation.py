@@ -13,21 +13,28 @@ between the nodes flash red (red is used for nothing else).
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, TypedDict, Unpack
 
 import numpy as np
 
 from ..evaluate import evaluate
 from ..instance import Instance
 from ..io.atomic import atomic_write_bytes
-from ..plan import Collision, Plan, collisions as find_collisions
+from ..plan import Collision, Plan
+from ..plan import collisions as find_collisions
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
 from .motion import positions, served_by, serving, tracks
 from .network import plot_network
+
+if TYPE_CHECKING:
+    from matplotlib.animation import FuncAnimation
 
 __all__ = [
     "animate",
@@ -35,6 +42,7 @@ __all__ = [
     "frame_times",
     "PlanAnimator",
     "AnimationInfo",
+    "AnimationOptions",
     "VIDEO_SUFFIXES",
     "DEFAULT_FPS",
     "DEFAULT_DURATION",
@@ -208,7 +216,7 @@ class _Panel:
         face = np.where(done[:, None], self.node_done, self.white)
         edge = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (inst.n, 1))
         size = np.full(inst.n, 30.0)
-        for k, v in enumerate(served):
+        for v in served:
             if v:
                 face[v - 1] = self.node_color[v - 1]
         from matplotlib.colors import to_rgba  # lazy: matplotlib only when drawing
@@ -292,10 +300,8 @@ class PlanAnimator:
         axes = [fig.add_subplot(1, len(plans), k + 1) for k in range(len(plans))]
         self.panels = []
         for ax, plan, label in zip(axes, plans, labels):
-            rate = None
-            if instance.network is not None:
-                rate = evaluate(instance, plan, seed=channel_seed).rate_bps / 1e6
-            self.panels.append(_Panel(ax, instance, plan, label, rate))
+            rate_bps = None if instance.network is None else evaluate(instance, plan, seed=channel_seed).rate_bps
+            self.panels.append(_Panel(ax, instance, plan, label, None if rate_bps is None else rate_bps / 1e6))
         t0 = float(instance.depot_window[0])
         t1 = max(max(p.tracks[k].t[-1] for k in range(p.plan.n_robots)) for p in self.panels)
         every = [c for p in self.panels for c in p.collisions]
@@ -326,34 +332,53 @@ class PlanAnimator:
         return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
 
 
-def animate(
-    instance: Instance,
-    plan: Plan,
-    *,
-    compare: Plan | None = None,
-    labels: Sequence[str] | None = None,
-    fps: float = DEFAULT_FPS,
-    duration: float | None = None,
-    speedup: float | None = None,
-    hold: float = DEFAULT_HOLD,
-    channel_seed: int = 0,
-    dpi: float = 80,
-):
+class AnimationOptions(TypedDict, total=False):
+    """The keyword options :func:`animate` and :func:`save_animation` pass on to
+    :class:`PlanAnimator` (defaults and meaning there: ``fps``, ``duration``, ``speedup``,
+    ``hold`` as in :func:`frame_times`; ``channel_seed``; ``dpi``)."""
+
+    fps: float
+    duration: float | None
+    speedup: float | None
+    hold: float
+    channel_seed: int
+    dpi: float
+
+
+def _animator(instance: Instance, plan: Plan, compare: Plan | None, labels: Sequence[str] | None,
+              options: AnimationOptions, fig=None) -> PlanAnimator:
+    """The :class:`PlanAnimator` of ``plan``, and of ``compare`` beside it."""
+    plans = [plan] if compare is None else [plan, compare]
+    return PlanAnimator(instance, plans, labels, fig=fig, **options)
+
+
+@functools.cache
+def _plan_animation_type() -> Callable[[PlanAnimator], FuncAnimation]:
+    """:class:`~matplotlib.animation.FuncAnimation` that keeps its :class:`PlanAnimator`
+    (made on first use: matplotlib is imported only when drawing)."""
+    from matplotlib.animation import FuncAnimation  # lazy: matplotlib only when drawing
+
+    class PlanAnimation(FuncAnimation):
+        """A FuncAnimation of a :class:`PlanAnimator`, reachable as ``.animator`` (frame times, panels)."""
+
+        def __init__(self, animator: PlanAnimator) -> None:
+            super().__init__(animator.fig, animator.update, frames=animator.n_frames, interval=1000.0 / animator.fps,
+                             blit=False, repeat=True)
+            self.animator = animator
+
+    return PlanAnimation
+
+
+def animate(instance: Instance, plan: Plan, *, compare: Plan | None = None, labels: Sequence[str] | None = None,
+            **options: Unpack[AnimationOptions]) -> FuncAnimation:
     """A :class:`~matplotlib.animation.FuncAnimation` of ``plan`` (and ``compare`` beside it).
 
     In a notebook: ``HTML(animate(inst, plan).to_jshtml())``; to a file: ``anim.save("p.gif",
     writer="pillow")`` or, faster and with MP4 through imageio-ffmpeg, :func:`save_animation`.
-    The arguments are those of :class:`PlanAnimator`.
+    ``labels`` and the :class:`AnimationOptions` are those of :class:`PlanAnimator`; the
+    animation's ``animator`` is that :class:`PlanAnimator`.
     """
-    from matplotlib.animation import FuncAnimation  # lazy: matplotlib only when drawing
-
-    plans = [plan] if compare is None else [plan, compare]
-    animator = PlanAnimator(instance, plans, labels, fps=fps, duration=duration, speedup=speedup, hold=hold,
-                            channel_seed=channel_seed, dpi=dpi)
-    anim = FuncAnimation(animator.fig, animator.update, frames=animator.n_frames, interval=1000.0 / fps,
-                         blit=False, repeat=True)
-    anim.animator = animator  # keep it reachable (frame times, panels) for callers
-    return anim
+    return _plan_animation_type()(_animator(instance, plan, compare, labels, options))
 
 
 @dataclass(frozen=True)
@@ -380,22 +405,11 @@ def mp4_available() -> bool:
     return True
 
 
-def save_animation(
-    path,
-    instance: Instance,
-    plan: Plan,
-    *,
-    compare: Plan | None = None,
-    labels: Sequence[str] | None = None,
-    fps: float = DEFAULT_FPS,
-    duration: float | None = None,
-    speedup: float | None = None,
-    hold: float = DEFAULT_HOLD,
-    channel_seed: int = 0,
-    dpi: float = 80,
-) -> AnimationInfo:
+def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare: Plan | None = None,
+                   labels: Sequence[str] | None = None, **options: Unpack[AnimationOptions]) -> AnimationInfo:
     """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
+    ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`.
     The figure is drawn off screen (Agg) and closed afterwards; the folder is created.
 
     Raises:
@@ -413,18 +427,16 @@ def save_animation(
                          "or write a .gif")
     fig = Figure()
     FigureCanvasAgg(fig)
-    plans = [plan] if compare is None else [plan, compare]
-    animator = PlanAnimator(instance, plans, labels, fig=fig, fps=fps, duration=duration, speedup=speedup,
-                            hold=hold, channel_seed=channel_seed, dpi=dpi)
+    animator = _animator(instance, plan, compare, labels, options, fig=fig)
     path.parent.mkdir(parents=True, exist_ok=True)
-    n = animator.n_frames
+    n, fps = animator.n_frames, animator.fps
     if suffix == ".gif":
         palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
         _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps, palette)
     else:
         _write_mp4(path, (animator.rgb(i) for i in range(n)), fps)
     counts = tuple(len(p.collisions) for p in animator.panels)
-    return AnimationInfo(path, n, n / float(fps) + END_HOLD, float(animator.speedup), counts,
+    return AnimationInfo(path, n, n / fps + END_HOLD, float(animator.speedup), counts,
                          tuple(float(t) for t in animator.times))
 
 
@@ -460,26 +472,27 @@ def _write_gif(path: Path, frames, n: int, fps: float, palette) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def _write_mp4(path: Path, frames, fps: float) -> None:
+def _even_size(frame: np.ndarray) -> np.ndarray:
+    """``frame`` with its last row / column repeated to even height and width (yuv420p wants them)."""
+    h, w = frame.shape[:2]
+    return np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+
+
+def _write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> None:
     import imageio_ffmpeg  # lazy: imageio-ffmpeg is an optional extra (beamroute[video])
 
-    writer = None
+    sized = (_even_size(f) for f in frames)  # one at a time: a video's frames need not fit in memory
+    last = next(sized)
     tmp = path.with_name(f".{path.name}.tmp.mp4")
+    writer = imageio_ffmpeg.write_frames(str(tmp), (last.shape[1], last.shape[0]), fps=fps,
+                                         codec="libx264", macro_block_size=1, ffmpeg_log_level="error")
     try:
-        last = None
-        for f in frames:
-            h, w = f.shape[:2]
-            f = np.pad(f, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")  # yuv420p wants even sizes
-            if writer is None:
-                writer = imageio_ffmpeg.write_frames(str(tmp), (f.shape[1], f.shape[0]), fps=fps,
-                                                     codec="libx264", macro_block_size=1,
-                                                     ffmpeg_log_level="error")
-                writer.send(None)
+        writer.send(None)
+        for f in itertools.chain([last], sized):
             writer.send(np.ascontiguousarray(f).tobytes())
             last = f
         for _ in range(int(round(END_HOLD * fps))):
             writer.send(np.ascontiguousarray(last).tobytes())
     finally:
-        if writer is not None:
-            writer.close()
+        writer.close()
     tmp.replace(path)
