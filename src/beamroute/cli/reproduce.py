@@ -9,46 +9,51 @@ from __future__ import annotations
 import json
 import shlex
 import time
+from collections.abc import Callable
 from dataclasses import replace
-from enum import Enum
+from functools import partial
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Literal
 
 import typer
 
-from ..experiments.config import SweepConfig
+from ..experiments.config import CONFLICT_MODELS, SweepConfig
 from ..experiments.paper import write_all
 from ..experiments.report import build_report, machine_info
-from ..experiments.runner import read_csv, run_sweep
+from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import check_solver
 
+#: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
+EXECUTORS = ("local", "dask", "serial")
+#: ``--tie-break``: the rules :class:`~beamroute.experiments.config.SweepConfig` takes.
+TIE_BREAKS = ("seeded", "solver")
 
-class ExecutorKind(str, Enum):
-    local = "local"
-    dask = "dask"
-    serial = "serial"
+# The choices of --conflicts / --sensitivity-conflicts are the sweep's own CONFLICT_MODELS, so
+# they cannot drift from what SweepConfig accepts. The library names its executors and tie-break
+# rules in code only (make_executor, SweepConfig), so they are listed once above, and
+# tests/cli/test_reproduce_choices.py checks them against the library. typer shows and checks a
+# Literal's values as it does an Enum's; a type checker cannot read a Literal built from a tuple
+# and sees str.
+if TYPE_CHECKING:
+    ConflictName = str
+    ExecutorName = str
+    TieBreakName = str
+else:
+    ConflictName = Literal[CONFLICT_MODELS]
+    ExecutorName = Literal[EXECUTORS]
+    TieBreakName = Literal[TIE_BREAKS]
 
 
-class Conflicts(str, Enum):
-    beam_pairs = "beam_pairs"
-    main_lobe = "main_lobe"
-    sinr = "sinr"
-
-
-class TieBreak(str, Enum):
-    seeded = "seeded"
-    solver = "solver"
-
-
-def _list(text: str, kind, name: str) -> tuple:
+def _list(text: str, kind: Callable[[str], Any], name: str, *, allow_empty: bool = False) -> tuple:
+    """``--NAME a,b,c`` as a tuple of ``kind``; a one-line exit-2 error otherwise."""
     try:
         vals = tuple(kind(v.strip()) for v in text.replace(" ", ",").split(",") if v.strip())
     except ValueError:
         raise fail(f"--{name}: expected a comma-separated list, e.g. --{name} 12,14,16,18; got {text!r}") from None
-    if not vals and name != "noise-figures":
+    if not vals and not allow_empty:
         raise fail(f"--{name}: give at least one value")
     return vals
 
@@ -61,27 +66,34 @@ def reproduce_cmd(
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
     solver: str = typer.Option("auto", "--solver",
                                help=f"Engine: auto (fastest exact available), {', '.join(registry.ENGINES)}."),
-    seed: int = typer.Option(2024, "--seed", help="Master seed; every instance, channel and tie-break seed derives from it."),
-    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
-    out: Path = typer.Option(Path("reproduction"), "--out", "-o", help="Output folder (resumes if it holds finished tasks)."),
-    executor: ExecutorKind = typer.Option(ExecutorKind.local, "--executor",
+    seed: int = typer.Option(2024, "--seed",
+                             help="Master seed; every instance, channel and tie-break seed derives from it."),
+    workers: int | None = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
+    out: Path = typer.Option(Path("reproduction"), "--out", "-o",
+                             help="Output folder (resumes if it holds finished tasks)."),
+    executor: ExecutorName = typer.Option("local", "--executor",
                                           help="local: process pool; dask: Dask distributed; serial: this process."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler (--executor dask)."),
-    time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Time limit per solve, seconds."),
-    task_timeout: Optional[float] = typer.Option(None, "--task-timeout", min=1e-9,
-                                                 help="A task running longer is taken to hang: recorded failed, its "
-                                                      "worker killed (default 6×time-limit+300 s; none without a limit)."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure of the headline rates, dB."),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="Address of a running Dask scheduler (--executor dask)."),
+    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9, help="Time limit per solve, seconds."),
+    task_timeout: float | None = typer.Option(None, "--task-timeout", min=1e-9,
+                                              help="A task running longer is taken to hang: recorded failed, its "
+                                                   "worker killed (default 6×time-limit+300 s; none without a "
+                                                   "limit)."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db",
+                                          help="Receiver noise figure of the headline rates, dB."),
     noise_figures: str = typer.Option("5,7,10", "--noise-figures",
-                                      help="Extra noise figures (dB) at which the same plans are evaluated; '' for none."),
-    conflicts: Conflicts = typer.Option(Conflicts.beam_pairs, "--conflicts", help="Conflict model of the instances."),
+                                      help="Extra noise figures (dB) at which the same plans are evaluated; '' for "
+                                           "none."),
+    conflicts: ConflictName = typer.Option("beam_pairs", "--conflicts", help="Conflict model of the instances."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
-    tie_break: TieBreak = typer.Option(TieBreak.seeded, "--tie-break",
-                                       help="seeded: pick one of the 2^K equally short CUA reversal variants by seed; "
-                                            "solver: keep the engine's."),
+    tie_break: TieBreakName = typer.Option("seeded", "--tie-break",
+                                           help="seeded: pick one of the 2^K equally short CUA reversal variants by "
+                                                "seed; solver: keep the engine's."),
     sensitivity_runs: int = typer.Option(20, "--sensitivity-runs", min=0,
-                                         help="Runs per cell of the extra sweep with the other conflict model (0: none)."),
-    sensitivity_conflicts: Optional[Conflicts] = typer.Option(None, "--sensitivity-conflicts",
+                                         help="Runs per cell of the extra sweep with the other conflict model (0: "
+                                              "none)."),
+    sensitivity_conflicts: ConflictName | None = typer.Option(None, "--sensitivity-conflicts",
                                                               help="Conflict model of that sweep (default: main_lobe, "
                                                                    "or beam_pairs when --conflicts main_lobe)."),
     sensitivity_service: str = typer.Option("", "--sensitivity-service",
@@ -100,17 +112,18 @@ def reproduce_cmd(
     try:
         config = SweepConfig(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
-            robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts.value,
-            draws=draws, noise_figure_db=noise_figure_db, noise_figures_db=_list(noise_figures, float, "noise-figures"),
-            tie_break=tie_break.value, service_s=service_s,
+            robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts,
+            draws=draws, noise_figure_db=noise_figure_db,
+            noise_figures_db=_list(noise_figures, float, "noise-figures", allow_empty=True),
+            tie_break=tie_break, service_s=service_s,
         ).resolved()
-        services = _list(sensitivity_service, float, "noise-figures") if sensitivity_service.strip() else ()
+        services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
     except (ValueError, SolveError) as exc:
         raise fail(str(exc)) from None
-    code = run_reproduce(config, out, executor=executor.value, workers=workers, scheduler=scheduler,
+    code = run_reproduce(config, out, executor=executor, workers=workers, scheduler=scheduler,
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
-                         sensitivity_conflicts=None if sensitivity_conflicts is None else sensitivity_conflicts.value,
-                         sensitivity_service=services, task_timeout=task_timeout,
+                         sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
+                         task_timeout=task_timeout,
                          command=_command(runs, sizes, scenarios, robots, config.solver, seed, workers, out, executor,
                                           scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
@@ -126,16 +139,16 @@ def _command(runs, sizes, scenarios, robots, solver, seed, workers, out, executo
              "--robots", str(robots), "--solver", solver, "--seed", str(seed)]
     if workers:
         parts += ["--workers", str(workers)]
-    parts += ["--out", str(out), "--executor", executor.value]
+    parts += ["--out", str(out), "--executor", executor]
     if scheduler:
         parts += ["--scheduler", scheduler]
     if time_limit:
         parts += ["--time-limit", f"{time_limit:g}"]
     parts += ["--noise-figure-db", f"{noise_figure_db:g}", "--noise-figures", noise_figures,
-              "--conflicts", conflicts.value, "--draws", str(draws), "--tie-break", tie_break.value,
+              "--conflicts", conflicts, "--draws", str(draws), "--tie-break", tie_break,
               "--service-s", f"{service_s:g}", "--sensitivity-runs", str(sensitivity_runs)]
     if sensitivity_conflicts is not None:
-        parts += ["--sensitivity-conflicts", sensitivity_conflicts.value]
+        parts += ["--sensitivity-conflicts", sensitivity_conflicts]
     if sensitivity_service:
         parts += ["--sensitivity-service", sensitivity_service]
     return " ".join(shlex.quote(p) for p in parts)
@@ -151,9 +164,10 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    sweep = partial(run_sweep, out=out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+                    task_timeout=task_timeout)
     try:
-        outcome = run_sweep(config, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
-                            task_timeout=task_timeout)
+        outcome = sweep(config)
     except (RuntimeError, OSError) as exc:
         raise fail(str(exc)) from None
     main_wall = time.perf_counter() - t0
@@ -163,21 +177,17 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         other = sensitivity_conflicts or ("beam_pairs" if config.conflicts == "main_lobe" else "main_lobe")
         if other != config.conflicts:
             sens_cfg = replace(config, conflicts=other, runs=min(sensitivity_runs, config.runs))
-            s_out = run_sweep(sens_cfg, out, executor=executor, workers=workers, scheduler=scheduler,
-                              progress=progress, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})",
-                              task_timeout=task_timeout)
+            s_out = sweep(sens_cfg, csv_name=f"results_{other}.csv", label=f"sensitivity ({other})")
             failed += s_out.failed
-            sens_rows = read_csv(s_out.csv_path)
+            sens_rows = _rows(s_out)
     service_sweeps = []
     for w in (sensitivity_service if sensitivity_runs > 0 else ()):
         if w == config.service_s:
             continue
         w_cfg = replace(config, service_s=float(w), runs=min(sensitivity_runs, config.runs))
-        w_out = run_sweep(w_cfg, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
-                          csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)",
-                          task_timeout=task_timeout)
+        w_out = sweep(w_cfg, csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
         failed += w_out.failed
-        service_sweeps.append((w_cfg, read_csv(w_out.csv_path)))
+        service_sweeps.append((w_cfg, _rows(w_out)))
     wall = time.perf_counter() - t0
     log = {"started_utc": started, "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
@@ -185,7 +195,7 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
            "config": config.to_dict()}
     with open(out / "runs.jsonl", "a") as fh:  # one line per invocation (a resumed run has several)
         fh.write(json.dumps(log) + "\n")
-    rows = read_csv(outcome.csv_path)
+    rows = _rows(outcome)
     typer.echo(f"{outcome.ran} task(s) run, {outcome.skipped} resumed from {out / 'tasks'}, {outcome.failed} failed; "
                f"{main_wall:.1f} s; wrote {outcome.csv_path}")
     if figures and rows:
@@ -199,7 +209,13 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
     return EXIT_NO_PLAN if failed else EXIT_OK
 
 
-def _invocations(path: Path, config) -> list[dict]:
+def _rows(outcome: SweepOutcome) -> list[dict[str, Any]]:
+    """The rows of the CSV a sweep wrote (:func:`run_sweep` always writes one)."""
+    assert outcome.csv_path is not None
+    return read_csv(outcome.csv_path)
+
+
+def _invocations(path: Path, config: SweepConfig) -> list[dict]:
     """The invocations of this sweep logged in ``runs.jsonl`` (a resumed sweep has several)."""
     out = []
     try:
