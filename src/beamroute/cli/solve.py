@@ -8,7 +8,7 @@ the engines of the registry, so no engine is named here (``auto`` aside).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -23,8 +23,18 @@ from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import (ConflictModel, FileFormat, Interference, ObjectiveKind, Scenario, Scheme, build_network,
-                     check_solver, load_instance, parse_xy)
+from .common import (
+    ConflictModel,
+    FileFormat,
+    Interference,
+    ObjectiveKind,
+    Scenario,
+    Scheme,
+    build_network,
+    check_solver,
+    load_instance,
+    parse_xy,
+)
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
@@ -57,8 +67,8 @@ def generate_cmd(
     threshold_db: float | None = typer.Option(None, "--threshold-db",
                                               help="With --conflicts sinr: the SINR drop that makes a conflict, dB "
                                                    "(default 3)."),
-    horizon: Optional[float] = typer.Option(None, "--horizon", min=1e-9,
-                                            help="Window and depot window [0, H] s (default 300)."),
+    horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
+                                         help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
     out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
 ) -> None:
@@ -118,8 +128,11 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
              max_route_duration: float | None) -> Instance:
     """The instance solved: read or generated, with the command line's overrides applied (so the
     solution file embeds exactly the problem solved)."""
-    inst = generate(scenario.value, nodes, robots or 3, seed) if scenario is not None else load_instance(
-        file, fmt, robots)
+    if scenario is not None:
+        inst = generate(scenario.value, nodes, robots or DEFAULTS.robots, seed)
+    else:
+        assert file is not None  # _solve_cmd asks for FILE or --scenario
+        inst = load_instance(file, fmt, robots)
     changes: dict[str, Any] = {}
     if robots is not None and robots != inst.robots:
         changes["robots"] = robots
@@ -160,8 +173,10 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
     if plot is not None and result.plan is not None:
         ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
                        title=f"{'MP-CA' if scheme is Scheme.ca else 'MP-CUA'}: {result.objective:.3f} s")
+        fig = ax.get_figure(root=True)
+        assert fig is not None  # plot_plan draws on a figure of its own
         try:
-            save_figure(ax.figure, plot)
+            save_figure(fig, plot)
             written.append(plot)
         except OSError as exc:
             unwritable.append(f"--plot {plot} ({exc.strerror or exc})")
@@ -169,33 +184,36 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
 
 
 def _solve_cmd(
-    file: Optional[Path] = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
+    file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
     scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
     solver: str = typer.Option("auto", "--solver",
                                help=f"Engine: auto (fastest exact), {', '.join(registry.ENGINES)}."),
-    time_limit: Optional[float] = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
+    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
     seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
-    params_file: Optional[Path] = typer.Option(
+    params_file: Path | None = typer.Option(
         None, "--params", metavar="FILE.toml",
         help="Engine knobs from TOML: a table [ENGINE] of knob = value per engine (unknown knobs are an error); "
              "the engine flags below win."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
-    scenario: Optional[Scenario] = typer.Option(None, "--scenario", help="Generate the instance instead of reading FILE."),
+    scenario: Scenario | None = typer.Option(None, "--scenario",
+                                             help="Generate the instance instead of reading FILE."),
     nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="With --scenario: number of visit nodes."),
-    robots: Optional[int] = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (overrides the file)."),
-    allow_wait: Optional[bool] = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
-    conflicts: Optional[ConflictModel] = typer.Option(None, "--conflicts",
-                                                      help="Recompute the conflict pairs with this model."),
+    robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (overrides the file)."),
+    allow_wait: bool | None = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
+    conflicts: ConflictModel | None = typer.Option(None, "--conflicts",
+                                                   help="Recompute the conflict pairs with this model."),
     objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
-    weights: str = typer.Option("1,0", "--weights", help="With --objective weighted: a,b for a·travel_time + b·makespan."),
-    max_route_duration: Optional[float] = typer.Option(None, "--max-route-duration", min=1e-9,
-                                                       help="Cap on each robot's time away, seconds."),
-    interference: Interference = typer.Option(Interference.all, "--interference", help="Interference model of the rates."),
+    weights: str = typer.Option("1,0", "--weights",
+                                help="With --objective weighted: a,b for a·travel_time + b·makespan."),
+    max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
+                                                    help="Cap on each robot's time away, seconds."),
+    interference: Interference = typer.Option(Interference.all, "--interference",
+                                              help="Interference model of the rates."),
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
-    json_out: Optional[Path] = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
-    engine_flags: Optional[dict] = None,
+    json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
+    plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
+    engine_flags: dict | None = None,
 ) -> None:
     """Solve MP-CA or MP-CUA on an instance file or a generated scenario and print the plan."""
     try:
