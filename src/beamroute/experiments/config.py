@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ..conflicts import CONFLICT_MODELS
 from ..solvers import resolve_engine
 
 __all__ = [
@@ -45,7 +46,6 @@ __all__ = [
 
 #: scenario name → index in the spawn key (fixed, independent of the user's selection).
 SCENARIOS = ("A", "B")
-CONFLICT_MODELS = ("beam_pairs", "main_lobe", "sinr")
 #: last spawn-key element of the channel draw and of the tie-break rule.
 CHANNEL_STREAM = 1
 TIE_BREAK_STREAM = 2
