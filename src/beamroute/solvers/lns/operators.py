@@ -27,8 +27,7 @@ def best_insert(S: SearchState, v: int, skip_k: int = -1) -> tuple[int, int, flo
     Δviolation, Δoverlap); route −1 if there is none (every route skipped)."""
     reduc, mk = _insert_bounds(S)
     use_idx, nts = S.time_index()
-    return kn.best_insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k,
-                          use_idx, nts)
+    return S.kern.best_insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k, use_idx, nts)
 
 
 def _insert_bounds(S: SearchState) -> tuple[float, float]:
@@ -41,7 +40,7 @@ def insert(S: SearchState, v: int) -> int:
     """Insert ``v`` at its cheapest position (:func:`.kernels.insert`); returns its route."""
     reduc, mk = _insert_bounds(S)
     use_idx, nts = S.time_index()
-    k, dov = kn.insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, use_idx, nts)
+    k, dov = S.kern.insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, use_idx, nts)
     S.ov = max(0.0, S.ov + dov)
     return int(k)
 
@@ -114,7 +113,7 @@ def two_opt(S: SearchState, k: int, max_moves: int, tries: int, span: int) -> No
     """Up to ``max_moves`` best-of-``tries`` improving reversals (at most ``span`` nodes) of route ``k``."""
     for _ in range(max_moves):
         mk_others = S.makespan(k) if S.b > 0 else 0.0
-        if not kn.two_opt(S.prob, S.st, k, S.alpha, S.beta, mk_others, tries, span):
+        if not S.kern.two_opt(k, S.alpha, S.beta, mk_others, tries, span):
             return
         S.apply(k)
 
@@ -140,7 +139,7 @@ def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0
             per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
     work = S.params.ls_work if work is None else work
     max_evals = max(1, min(max_evals, int(work / per_eval)))
-    moves = kn.route_ls(S.prob, S.st, k, S.alpha, S.beta, mk_others, busy_until, lo,
+    moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, busy_until, lo,
                         int(S.rlen[k]) if hi is None else hi, max_moves, max_evals)
     if moves:
         S.apply(k)
@@ -174,7 +173,7 @@ def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
     if k1 == k2 or S.rlen[k1] == 0 or S.rlen[k2] == 0:
         return False
     mk_others = S.makespan(k1, k2) if S.b > 0 else 0.0
-    p1, p2 = kn.two_opt_star(S.prob, S.st, k1, k2, S.alpha, mk_others, tries)
+    p1, p2 = S.kern.two_opt_star(k1, k2, S.alpha, mk_others, tries)
     if p1 < 0:
         return False
     r1, r2 = S.route(k1), S.route(k2)
@@ -255,7 +254,7 @@ def ruin(S: SearchState, q: int) -> list[int]:
     """Remove about ``q`` nodes by one removal operator, drawn by ``params.ruin_weights`` (with
     conflict removal, ``ruin_weights_conflict``, while pairs collide); returns them."""
     rng = S.rng
-    ncoll = kn.colliding(S.prob, S.st) if S.has_conf else 0
+    ncoll = S.kern.colliding() if S.has_conf else 0
     ops, probs = (_OPS_CONFLICT, S.params.ruin_weights_conflict) if ncoll else (_OPS, S.params.ruin_weights)
     op = ops[int(rng.choice(len(ops), p=probs))]
     removed: list[int] = []

@@ -9,7 +9,7 @@ import numpy as np
 
 from ...instance import Instance
 from ...objective import Objective
-from .kernels import NO_MATRIX, Problem, State, Timing, apply_route, total_overlap
+from .kernels import NO_MATRIX, Kernels, Problem, State, Timing
 from .params import LNSParams
 
 __all__ = ["SearchState", "Components"]
@@ -90,7 +90,8 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
 class SearchState:
     """One search: :attr:`prob` (the kernels' :class:`~.kernels.Problem`), :attr:`st` (their
     :class:`~.kernels.State`: routes, starts, robots, per-route travel / violation / return),
-    the penalties α (window violation) and β (overlap) per second, and the running overlap.
+    :attr:`kern` (the entry kernels bound to those two, :class:`~.kernels.Kernels`), the
+    penalties α (window violation) and β (overlap) per second, and the running overlap.
 
     The arrays of both bundles are also attributes (``S.R``, ``S.T``, …: the same objects).
     Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
@@ -104,6 +105,7 @@ class SearchState:
         self.n, self.K, self.end = n, K, n + 1
         self.prob = P = _problem(inst, scheme, objective, params)
         self.st = S = _state(n, K, P.tm.e0, len(P.pi))
+        self.kern = Kernels(P, S)
         self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait = P.tm[:7]
         self.a, self.b, self.has_conf, self.pi, self.pj = P.a, P.b, P.has_conf, P.pi, P.pj
         self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
@@ -138,7 +140,7 @@ class SearchState:
 
     def apply(self, k: int) -> None:
         """Re-time route ``k`` (its nodes' starts, robot, positions; its travel, violation, return)."""
-        apply_route(self.prob, self.st, k)
+        self.kern.apply_route(k)
 
     def unassign(self, nodes) -> None:
         nodes = np.asarray(nodes, dtype=np.int64)
@@ -185,7 +187,7 @@ class SearchState:
     def total_overlap(self) -> float:
         if not self.has_conf:
             return 0.0
-        return total_overlap(self.prob, self.st)[0]
+        return self.kern.total_overlap()[0]
 
     def components(self) -> Components:
         self.ov = self.total_overlap()

@@ -2,19 +2,21 @@
 :func:`~beamroute.solvers.lns.search.warm_up`).
 
 The *entry* kernels, those called from Python, take the static :class:`~.bundle.Problem` and
-the mutable :class:`~.bundle.State` of one search (or, for :func:`~.core.eval_route`, the
-:class:`~.bundle.Timing`) plus the few scalars of the call; they unpack the bundles once and
-call their helpers with plain arrays (see :mod:`.bundle` for why). The design is in
-``docs/design/lns.md``.
+the mutable :class:`~.bundle.State` of one search plus the few scalars of the call (declared
+with :func:`~.bundle.entry`); they unpack the bundles once and call their helpers with plain
+arrays. A search calls them through :class:`~.binding.Kernels`, bound once to its two bundles
+(see :mod:`.bundle` for why). :func:`~.core.eval_route` takes the :class:`~.bundle.Timing`. The
+design is in ``docs/design/lns.md``.
 """
 
 from . import _cache  # noqa: F401  (first: drops numba caches that a change to a sibling file made stale)
-from .bundle import NO_MATRIX, Problem, State, Timing
+from .binding import Kernels
+from .bundle import NO_MATRIX, Problem, State, Timing, entry
 from .core import (EPS, apply_route, colliding, cross, eval_route, late, node_cross, node_cross_t, node_overlaps,
                    overlap, seed_kernels, seq_cross, total_overlap, viol)
 from .insertion import best_insert, insert
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
 
-__all__ = ["NO_MATRIX", "Problem", "State", "Timing", "EPS", "apply_route", "colliding", "cross", "eval_route",
-           "late", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels", "seq_cross",
+__all__ = ["Kernels", "NO_MATRIX", "Problem", "State", "Timing", "entry", "EPS", "apply_route", "colliding", "cross",
+           "eval_route", "late", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels", "seq_cross",
            "total_overlap", "viol", "best_insert", "insert", "route_cost", "route_ls", "two_opt", "two_opt_star"]

@@ -1,5 +1,6 @@
 """The two bundles every kernel takes: :class:`Problem` (the static instance arrays and the
-search's cost coefficients) and :class:`State` (the mutable search state and its work buffers).
+search's cost coefficients) and :class:`State` (the mutable search state and its work buffers),
+and :func:`entry`, which declares the kernels Python calls.
 
 Both are ``typing.NamedTuple``\\ s of arrays and scalars, which numba passes as one typed
 argument; they are built once per search (:class:`~beamroute.solvers.lns.state.SearchState`),
@@ -11,15 +12,33 @@ their helpers with the arrays those read. numba increments and decrements the re
 of every array of a bundle on each call that takes it, and passes it as hundreds of flattened
 arguments: helpers taking both bundles made the route local search 3–4× slower (measured,
 ``docs/design/lns.md``).
+
+Python does not call an entry kernel through its numba dispatcher but through
+:class:`~.binding.Kernels`: each entry kernel declares its arguments with :func:`entry` (the
+bundle classes it takes first, then the numba types of its scalars), and a search binds its two
+bundles once to the compiled overload for their types. The dispatcher would type both bundles on
+every call, field by field (~4 µs a call, a third of the iteration at n = 30); the bound call
+only converts the arguments (~1 µs). So the arguments after the bundles are numbers and booleans
+only (converted as their declared types: an int where a float is declared is fine, a float where
+an int is declared is truncated — pass ints), never arrays: an array's dtype and layout would not
+be checked on that path.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple, TypeVar
 
 import numpy as np
+from numba import types
 
-__all__ = ["Timing", "Problem", "State", "NO_MATRIX"]
+__all__ = ["Timing", "Problem", "State", "NO_MATRIX", "entry", "int64", "float64", "boolean"]
+
+#: The scalar types an entry kernel may declare after its bundles (what numba infers for a
+#: Python ``int``, ``float`` and ``bool``).
+int64, float64, boolean = types.int64, types.float64, types.boolean
+
+_F = TypeVar("_F")
 
 #: ``Problem.cm`` when there is no time index (numba needs an array of the one type).
 NO_MATRIX = np.zeros((1, 1), dtype=np.bool_)
@@ -80,3 +99,28 @@ class State(NamedTuple):
     dtr: np.ndarray  #: ``[n + K + 2]`` insertion positions: travel deltas
     ck: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: routes
     cp: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: positions
+
+
+#: What an entry kernel may take first: the bundle classes, in this order.
+BUNDLES = (Problem, State)
+
+
+def entry(*args) -> Callable[[_F], _F]:
+    """Declares an entry kernel's arguments for :class:`~.binding.Kernels`: the bundle classes
+    it takes first (``Problem`` and / or ``State``), then the numba types of its scalar
+    arguments (:data:`int64`, :data:`float64`, :data:`boolean`), in the order of its parameters.
+    Recorded on the dispatcher as ``entry_args``; the dispatcher itself is returned unchanged,
+    so tests and helpers may still call it directly."""
+    lead = [a for a in args if a in BUNDLES]
+    if (not lead or list(args[:len(lead)]) != lead or lead != [b for b in BUNDLES if b in lead]
+            or any(a not in (int64, float64, boolean) for a in args[len(lead):])):
+        raise TypeError(f"entry: bundle classes first, then int64 / float64 / boolean, got {args!r}")
+
+    def mark(kernel):
+        nparams = kernel.py_func.__code__.co_argcount
+        if nparams != len(args):
+            raise TypeError(f"entry: {kernel.py_func.__name__} takes {nparams} arguments, {len(args)} declared")
+        kernel.entry_args = args
+        return kernel
+
+    return mark

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .bundle import Problem, State, entry, int64
+
 __all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "eval_route", "apply_route", "node_cross",
            "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding"]
 
@@ -78,6 +80,7 @@ def eval_route(tm, nodes, m, s_out):
     return ret, travel, tw
 
 
+@entry(Problem, State, int64)
 @njit(cache=True)
 def apply_route(P, S, k):
     """Re-time route ``k`` and write its nodes' start, robot and position (``S.buf`` is used)."""
@@ -161,6 +164,7 @@ def _pair_overlap(i, j, tstart, rob, w):
     return overlap(tstart[i], w[i], tstart[j], w[j])
 
 
+@entry(Problem, State)
 @njit(cache=True)
 def total_overlap(P, S):
     """Exact total overlap (s) over all conflict pairs served by two different robots, and the count."""
@@ -188,6 +192,7 @@ def node_overlaps(pi, pj, tstart, rob, w, ovn):
             ovn[j] += ov
 
 
+@entry(Problem, State)
 @njit(cache=True)
 def colliding(P, S):
     """Write the indices of the colliding conflict pairs to ``S.coll``; return their count."""

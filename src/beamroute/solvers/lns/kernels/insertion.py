@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .bundle import Problem, State, boolean, entry, float64, int64
 from .core import apply_route, cross, late, node_overlaps, viol
 
 __all__ = ["best_insert", "insert"]
@@ -42,6 +43,7 @@ def _positions(P, S, v, alpha, beta, skip_k):
     return c
 
 
+@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, int64, boolean, int64)
 @njit(cache=True)
 def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, skip_k, use_idx, nts):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
@@ -138,6 +140,7 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     return bk, bp, best, btw, bov
 
 
+@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, boolean, int64)
 @njit(cache=True)
 def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, use_idx, nts):
     """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .bundle import Problem, State, entry, float64, int64
 from .core import eval_route, seq_cross
 
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
@@ -41,6 +42,7 @@ def _reversal_candidates(R, k, m, T, end, span, cand_d, cand_p, cand_q):
     return ncand
 
 
+@entry(Problem, State, int64, float64, float64, float64, int64, int64)
 @njit(cache=True)
 def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     """Best-of-``tries`` improving segment reversal of route ``k``; apply it to ``S.R`` (the
@@ -131,6 +133,7 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, end, alpha, rtw, cand_d, cand_p, 
     return nc
 
 
+@entry(Problem, State, int64, int64, float64, float64, int64)
 @njit(cache=True)
 def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
@@ -291,6 +294,7 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
     return cur, moves, evals, improved
 
 
+@entry(Problem, State, int64, float64, float64, float64, float64, int64, int64, int64, int64)
 @njit(cache=True)
 def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, max_evals):
     """Local search inside route ``k`` to a local optimum (or ``max_moves`` applied moves /
