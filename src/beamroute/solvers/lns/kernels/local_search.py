@@ -203,18 +203,22 @@ def _moved_string(R, k, m, i, L, j, rev, tmp):
 
 
 @njit(cache=True)
-def _or_opt(R, k, m, i, L, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
-    """First improving move of the string ``R[k, i:i+L]`` next to a neighbour of one of its
-    ends (either side, either orientation); applied to ``R`` / ``loc`` if found.
-    Returns (moved, cost, evaluations)."""
+def _string_gain(R, k, m, i, L, T, end):
+    """Travel saved by taking the string ``R[k, i:i+L]`` out of route ``k`` (≥ 0 on a metric;
+    0 when its ends are in line with their neighbours, common on a grid)."""
+    pr = 0 if i == 0 else R[k, i - 1]
+    nx = end if i + L == m else R[k, i + L]
+    return T[pr, R[k, i]] + T[R[k, i + L - 1], nx] - T[pr, nx]
+
+
+@njit(cache=True)
+def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
+    """First improving move of the string ``R[k, i:i+L]`` (whose removal saves ``gain``,
+    :func:`_string_gain`) next to a neighbour of one of its ends (either side, either
+    orientation); applied to ``R`` / ``loc`` if found. Returns (moved, cost, evaluations)."""
     G = neigh.shape[1]
     s0 = R[k, i]
     sL = R[k, i + L - 1]
-    pr = 0 if i == 0 else R[k, i - 1]
-    nx = end if i + L == m else R[k, i + L]
-    gain = T[pr, s0] + T[sL, nx] - T[pr, nx]
-    if gain <= 1e-9:
-        return False, cur, evals
     for g in range(2 * G):
         src = s0 if g < G else sL
         c = neigh[src, g % G]
@@ -327,7 +331,11 @@ def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, m
             for L in range(1, 4):
                 if i + L > m or m - L < 1:
                     break
-                done, cur, evals = _or_opt(R, k, m, i, L, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals)
+                gain = _string_gain(R, k, m, i, L, T, end)
+                if gain <= 1e-9:
+                    continue  # screened here, not in _or_opt: half the strings on a grid, and a call costs
+                done, cur, evals = _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals,
+                                           max_evals)
                 if done:
                     moves += 1
                     improved = True
