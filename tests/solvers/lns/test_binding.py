@@ -7,6 +7,7 @@ import functools
 
 import numpy as np
 import pytest
+from numba import typeof
 
 from beamroute.instance import generate
 from beamroute.network import hex_grid
@@ -48,6 +49,16 @@ def test_bound_search_is_the_dispatcher_search(scenario, monkeypatch):
     dispatched = solve(inst, "ca", "heuristic", params={"iterations": 120}, seed=1)
     assert direct.plan.routes == dispatched.plan.routes and direct.objective == dispatched.objective
     assert direct.stats.accepted == dispatched.stats.accepted
+
+
+def test_every_instance_gives_the_problem_one_type():
+    """Read-only Problem arrays: no instance (none, one or many conflict pairs, a time index or
+    not, waiting or not) needs another compiled overload than warm_up's tiny instance."""
+    insts = [generate("A", 4, 2, seed=0), generate("A", 3, 2, seed=1), generate("A", 30, 3, seed=1, allow_wait=True),
+             generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800))]
+    kinds = {str(typeof(SearchState(i, scheme, Objective(), LNSParams(), np.random.default_rng(0)).prob))
+             for i in insts for scheme in ("ca", "cua")}
+    assert len(kinds) == 1
 
 
 def test_scalars_are_converted_as_declared():

@@ -49,8 +49,17 @@ def _search_costs(objective: Objective, params: LNSParams) -> tuple[float, float
     return float(a), float(b)
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: every :class:`Problem` array is read-only, so that every
+    instance gives the bundle the same numba type (one compiled overload per kernel, the one
+    ``warm_up`` compiled, whether or not the instance's own arrays are read-only)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParams) -> Problem:
-    """The kernels' static arrays for ``inst`` (conflicts only under MP-CA)."""
+    """The kernels' static arrays for ``inst`` (conflicts only under MP-CA), read-only."""
     n = inst.n
     T = np.ascontiguousarray(inst.travel, dtype=np.float64)
     w = np.ascontiguousarray(inst.all_service, dtype=np.float64)
@@ -67,11 +76,12 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
         cm[pi, pj] = True
         cm[pj, pi] = True
     a, b = _search_costs(objective, params)
-    tm = Timing(T=T, w=w, e=np.ascontiguousarray(win[:, 0], dtype=np.float64),
-                l=np.ascontiguousarray(win[:, 1], dtype=np.float64), e0=float(inst.depot_window[0]),
+    e, l = np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64)
+    tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
-    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx, neigh=_neighbours(T, n, params.neighbours),
-                   cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
+    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
+                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)), cm=cm if cm is NO_MATRIX else _frozen(cm),
+                   wmax=float(w[1:n + 1].max()) if n else 0.0)
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:

@@ -40,8 +40,10 @@ int64, float64, boolean = types.int64, types.float64, types.boolean
 
 _F = TypeVar("_F")
 
-#: ``Problem.cm`` when there is no time index (numba needs an array of the one type).
+#: ``Problem.cm`` when there is no time index (numba needs an array of the one type; read-only,
+#: as every ``Problem`` array).
 NO_MATRIX = np.zeros((1, 1), dtype=np.bool_)
+NO_MATRIX.flags.writeable = False
 
 
 class Timing(NamedTuple):
@@ -59,7 +61,8 @@ class Timing(NamedTuple):
 
 
 class Problem(NamedTuple):
-    """What does not change during a search (arrays ``int64`` unless said otherwise)."""
+    """What does not change during a search (arrays ``int64`` unless said otherwise; all
+    read-only, so that every instance gives the bundle the same numba type)."""
 
     tm: Timing  #: the forward pass's arrays
     a: float  #: search cost per second of travel
