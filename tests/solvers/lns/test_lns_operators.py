@@ -115,7 +115,8 @@ def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
         recreate(S, ruin(S, 5))
     assert S.cm is not None  # sinr: dense enough for the index
     S.unassign(S.route(0)[:2])  # unassigned nodes must be ignored by both
-    S.degree = np.inf  # force the index on for the comparison
+    S.prob = S.prob._replace(degree=np.inf)  # force the index on for the comparison
+    S.kern = kn.Kernels(S.prob, S.st)
     used, nts = S.time_index()
     assert used and nts == int((S.rob[1:n + 1] >= 0).sum())
     mk = S.makespan()
@@ -126,6 +127,44 @@ def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
         a = kn.node_cross(u, t, k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
         b = kn.node_cross_t(u, t, k, S.rob, S.w, S.st.ts, S.st.tn, nts, S.wmax, S.cm)
         assert b == pytest.approx(a, abs=1e-9)
+
+
+def _numpy_time_index(S):
+    """The time index as numpy computed it before it moved into the insertion kernel."""
+    if S.cm is None:
+        return False, 0, None, None
+    idx = np.flatnonzero(S.rob[1:S.n + 1] >= 0) + 1
+    nts = len(idx)
+    if nts < 2:
+        return False, nts, None, None
+    starts = S.tstart[idx]
+    span = float(starts.max() - starts.min()) + S.wmax
+    if nts * (S.wmax + S.prob.wmean) / span >= 0.5 * S.prob.degree:
+        return False, nts, None, None
+    order = np.argsort(starts, kind="stable")
+    return True, nts, starts[order], idx[order]
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(30, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans(),
+       force=st.booleans())
+def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
+    """The compiled time index decides and sorts exactly as the numpy one did, on the states a
+    search visits (equal starts of different nodes keep node order)."""
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900), allow_wait=wait)
+    S = _state(inst, seed=seed)
+    if force:
+        S.prob = S.prob._replace(degree=np.inf)
+        S.kern = kn.Kernels(S.prob, S.st)
+    construct(S)
+    for _ in range(4):
+        recreate(S, ruin(S, 6))
+        used, nts = S.time_index()
+        ref = _numpy_time_index(S)
+        assert (used, nts) == ref[:2]
+        if used:
+            assert S.st.ts[:nts].tolist() == ref[2].tolist() and S.st.tn[:nts].tolist() == ref[3].tolist()
 
 
 def test_time_index_search_is_the_same_search():

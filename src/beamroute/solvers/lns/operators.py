@@ -26,8 +26,7 @@ def best_insert(S: SearchState, v: int, skip_k: int = -1) -> tuple[int, int, flo
     """Cheapest position of ``v`` (:func:`.kernels.best_insert`): (route, position, cost,
     Δviolation, Δoverlap); route −1 if there is none (every route skipped)."""
     reduc, mk = _insert_bounds(S)
-    use_idx, nts = S.time_index()
-    return S.kern.best_insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k, use_idx, nts)
+    return S.kern.best_insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k)
 
 
 def _insert_bounds(S: SearchState) -> tuple[float, float]:
@@ -39,8 +38,7 @@ def _insert_bounds(S: SearchState) -> tuple[float, float]:
 def insert(S: SearchState, v: int) -> int:
     """Insert ``v`` at its cheapest position (:func:`.kernels.insert`); returns its route."""
     reduc, mk = _insert_bounds(S)
-    use_idx, nts = S.time_index()
-    k, dov = S.kern.insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, use_idx, nts)
+    k, dov = S.kern.insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval)
     S.ov = max(0.0, S.ov + dov)
     return int(k)
 

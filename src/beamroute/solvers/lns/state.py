@@ -80,8 +80,10 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
     return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
-                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)), cm=cm if cm is NO_MATRIX else _frozen(cm),
-                   wmax=float(w[1:n + 1].max()) if n else 0.0)
+                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
+                   cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
+                   wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
+                   degree=2.0 * len(pairs) / max(n, 1))
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
@@ -123,8 +125,6 @@ class SearchState:
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
         self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
-        self.degree = 2.0 * len(P.pi) / max(n, 1)
-        self.wmean = float(self.w[1:n + 1].mean()) if n else 0.0
         self.alpha = params.alpha_start  # window-violation penalty per second
         self.beta = params.beta_start  # overlap penalty per second
         self.ov = 0.0  # running total overlap (resynchronised every iteration)
@@ -228,21 +228,8 @@ class SearchState:
 
     # ------------------------------------------------------------ time index
     def time_index(self) -> tuple[bool, int]:
-        """Sort the assigned nodes by start time into ``st.ts`` / ``st.tn`` when that makes
-        the insertions' overlap checks cheaper than the conflict lists: when fewer nodes are
-        expected within a service time of any moment (assigned nodes × (w_max + w_mean) / span
-        of the starts) than half a node's mean number of conflicts. Returns (use it, count)."""
-        if self.cm is None:
-            return False, 0
-        idx = np.flatnonzero(self.rob[1:self.n + 1] >= 0) + 1
-        nts = len(idx)
-        if nts < 2:
-            return False, nts
-        starts = self.tstart[idx]
-        span = float(starts.max() - starts.min()) + self.wmax
-        if nts * (self.wmax + self.wmean) / span >= 0.5 * self.degree:
-            return False, nts
-        order = np.argsort(starts, kind="stable")
-        self.st.tn[:nts] = idx[order]
-        self.st.ts[:nts] = starts[order]
-        return True, nts
+        """Sort the assigned nodes by start time into ``st.ts`` / ``st.tn`` when that makes the
+        insertions' overlap checks cheaper (:func:`~.kernels.time_index`; every insertion
+        does this itself). Returns (use it, count)."""
+        use, nts = self.kern.time_index()
+        return bool(use), int(nts)

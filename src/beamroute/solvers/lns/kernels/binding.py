@@ -41,13 +41,14 @@ class Kernels:
     apply_route: Callable[..., None]
     total_overlap: Callable[..., tuple[float, int]]
     colliding: Callable[..., int]
+    time_index: Callable[..., tuple[bool, int]]
     best_insert: Callable[..., tuple[int, int, float, float, float]]
     insert: Callable[..., tuple[int, float]]
     two_opt: Callable[..., bool]
     two_opt_star: Callable[..., tuple[int, int]]
     route_ls: Callable[..., int]
 
-    __slots__ = ("apply_route", "total_overlap", "colliding", "best_insert", "insert", "two_opt",
+    __slots__ = ("apply_route", "total_overlap", "colliding", "time_index", "best_insert", "insert", "two_opt",
                  "two_opt_star", "route_ls")
 
     _MODULES = (core, insertion, local_search)

@@ -74,7 +74,10 @@ class Problem(NamedTuple):
     cidx: np.ndarray  #: CSR column indices (the conflicting nodes)
     neigh: np.ndarray  #: ``[n + 2, G]`` nearest visit nodes of each node
     cm: np.ndarray  #: ``bool [n + 2, n + 2]`` dense conflict matrix of the time index, or :data:`NO_MATRIX`
+    has_index: bool  #: the insertions may use a time index (``cm`` is the conflict matrix)
     wmax: float  #: the longest service time, s
+    wmean: float  #: the mean service time of the visit nodes, s
+    degree: float  #: the mean number of conflicts of a visit node
 
 
 class State(NamedTuple):

@@ -7,10 +7,46 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .bundle import Problem, State, boolean, entry, float64, int64
+from .bundle import Problem, State, entry, float64, int64
 from .core import apply_route, cross, late, node_overlaps, viol
 
-__all__ = ["best_insert", "insert"]
+__all__ = ["time_index", "best_insert", "insert"]
+
+
+@njit(cache=True)
+def _time_index(n, rob, tstart, wmax, wmean, degree, ts, tn):
+    """:func:`time_index` on plain arrays (``n`` visit nodes)."""
+    nts = 0
+    for u in range(1, n + 1):  # the assigned nodes, in node order (the stable sort keeps it for ties)
+        if rob[u] >= 0:
+            tn[nts] = u
+            ts[nts] = tstart[u]
+            nts += 1
+    if nts < 2:
+        return False, nts
+    starts = ts[:nts]
+    span = (starts.max() - starts.min()) + wmax
+    if nts * (wmax + wmean) / span >= 0.5 * degree:
+        return False, nts
+    order = np.argsort(starts, kind="mergesort")
+    nodes = tn[:nts][order]
+    starts = starts[order]
+    tn[:nts] = nodes
+    ts[:nts] = starts
+    return True, nts
+
+
+@entry(Problem, State)
+@njit(cache=True)
+def time_index(P, S):
+    """Sort the assigned nodes by start time into ``S.ts`` / ``S.tn`` when that makes the
+    insertions' overlap checks cheaper than the conflict lists (``P.has_index``): when fewer
+    nodes are expected within a service time of any moment (assigned nodes × (w_max + w_mean) /
+    span of the starts) than half a node's mean number of conflicts (``P.degree``). Returns
+    (use it, number of assigned nodes; 0 without an index)."""
+    if not P.has_index:
+        return False, 0
+    return _time_index(P.tm.end - 1, S.rob, S.tstart, P.wmax, P.wmean, P.degree, S.ts, S.tn)
 
 
 @njit(cache=True)
@@ -43,9 +79,9 @@ def _positions(P, S, v, alpha, beta, skip_k):
     return c
 
 
-@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, int64, boolean, int64)
+@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, int64)
 @njit(cache=True)
-def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, skip_k, use_idx, nts):
+def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, skip_k):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
     Positions are evaluated in travel-delta order: v's start, then the cascade of later starts
@@ -56,12 +92,15 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     largest reduction of penalties still possible (the current violation and overlap);
     ``S.ovn[u]`` gets node u's current overlap and ``S.sfx[k, q]`` the most a cascade from
     position q of route k can reduce the penalties: once a cost, minus that bound, reaches the
-    best found, the position cannot win. With ``use_idx`` the overlaps go through the time
-    index ``S.ts``/``S.tn`` (``nts`` nodes, :func:`~.core.node_cross_t`); the values are the same."""
+    best found, the position cannot win. When the time index pays (:func:`time_index`) the
+    overlaps go through it (:func:`~.core.node_cross_t`); the values are the same."""
     tm = P.tm
     T, w, e, l, wait, end, e0, l0 = tm.T, tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
     R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
     cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
+    use_idx, nts = False, 0
+    if P.has_index:
+        use_idx, nts = _time_index(end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
     if has_conf:
         node_overlaps(P.pi, P.pj, tstart, rob, w, ovn)
     c = _positions(P, S, v, alpha, beta, skip_k)
@@ -140,12 +179,12 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     return bk, bp, best, btw, bov
 
 
-@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, boolean, int64)
+@entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64)
 @njit(cache=True)
-def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, use_idx, nts):
+def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;
     returns (route, Δoverlap)."""
-    k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, -1, use_idx, nts)
+    k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, -1)
     R = S.R
     m = S.rlen[k]
     for x in range(m, p, -1):
