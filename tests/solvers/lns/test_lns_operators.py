@@ -15,7 +15,7 @@ from beamroute.objective import Objective
 from beamroute.solvers import solve
 from beamroute.solvers.lns import kernels as kn
 from beamroute.solvers.lns.construction import construct, construct_spread
-from beamroute.solvers.lns.operators import best_insert, bridge, insert, recreate, route_ls, ruin
+from beamroute.solvers.lns.operators import _alone_costs, best_insert, bridge, insert, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
 
@@ -165,6 +165,35 @@ def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
         assert (used, nts) == ref[:2]
         if used:
             assert S.st.ts[:nts].tolist() == ref[2].tolist() and S.st.tn[:nts].tolist() == ref[3].tolist()
+
+
+@pytest.mark.parametrize("objective", ["travel_time", "makespan"])
+@pytest.mark.parametrize("wait", [False, True])
+def test_alone_costs_are_the_python_loop(objective, wait):
+    """The compiled alone costs of an emptied route: the floats the Python loop over
+    eval_route / node_cross computed, bit for bit."""
+    inst = generate("B", 40, 5, seed=4, network=hex_grid(1), conflicts="sinr", window_s=(0, 600),
+                    depot_window_s=(0, 700), allow_wait=wait)
+    S = _state(inst, objective=objective, seed=4)
+    construct(S)
+    for _ in range(3):
+        recreate(S, ruin(S, 6))
+    k = int(np.argmin(S.rlen))
+    pool = S.route(k)
+    S.unassign(pool)
+    S.set_route(k, [])
+    pool += S.route((k + 1) % S.K)[:3]
+    mk = S.makespan()
+    expected = []
+    for v in pool:
+        S.R[k, 0] = v
+        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
+        cost = S.a * travel + S.alpha * tw
+        cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
+        if S.b > 0 and ret > mk:
+            cost += S.b * (ret - mk)
+        expected.append((cost, v))
+    assert _alone_costs(S, k, pool) == sorted(expected)
 
 
 def test_time_index_search_is_the_same_search():

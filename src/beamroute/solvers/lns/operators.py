@@ -9,7 +9,6 @@ import time
 
 import numpy as np
 
-from . import kernels as kn
 from .state import SearchState
 
 __all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate"]
@@ -44,19 +43,12 @@ def insert(S: SearchState, v: int) -> int:
 
 
 def _alone_costs(S: SearchState, k: int, pool: list[int]) -> list[tuple[float, int]]:
-    """Penalised cost of each node of ``pool`` served alone by the empty route ``k``, cheapest first."""
-    alone = []
-    for v in pool:
-        S.R[k, 0] = v
-        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
-        cost = S.a * travel + S.alpha * tw
-        if S.has_conf:
-            cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
-        if S.b > 0 and ret > S.makespan():
-            cost += S.b * (ret - S.makespan())
-        alone.append((cost, v))
-    alone.sort()
-    return alone
+    """Penalised cost of each node of ``pool`` served alone by the empty route ``k``, cheapest
+    first (:func:`.kernels.alone_costs`)."""
+    m = len(pool)
+    S.st.tmp2[:m] = pool
+    S.kern.alone_costs(k, m, S.alpha, S.beta, S.makespan() if S.b > 0 else 0.0)
+    return sorted(zip(S.st.buf2[:m].tolist(), pool))
 
 
 def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:

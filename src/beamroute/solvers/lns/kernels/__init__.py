@@ -14,10 +14,10 @@ from .binding import Kernels
 from .bundle import NO_MATRIX, Problem, State, Timing, entry
 from .core import (EPS, apply_route, colliding, cross, eval_route, late, node_cross, node_cross_t, node_overlaps,
                    overlap, seed_kernels, seq_cross, total_overlap, viol)
-from .insertion import best_insert, insert, time_index
+from .insertion import alone_costs, best_insert, insert, time_index
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
 
 __all__ = ["Kernels", "NO_MATRIX", "Problem", "State", "Timing", "entry", "EPS", "apply_route", "colliding", "cross",
            "eval_route", "late", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels", "seq_cross",
-           "total_overlap", "viol", "time_index", "best_insert", "insert", "route_cost", "route_ls", "two_opt",
-           "two_opt_star"]
+           "total_overlap", "viol", "time_index", "best_insert", "insert", "alone_costs", "route_cost", "route_ls",
+           "two_opt", "two_opt_star"]

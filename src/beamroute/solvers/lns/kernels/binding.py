@@ -44,12 +44,13 @@ class Kernels:
     time_index: Callable[..., tuple[bool, int]]
     best_insert: Callable[..., tuple[int, int, float, float, float]]
     insert: Callable[..., tuple[int, float]]
+    alone_costs: Callable[..., None]
     two_opt: Callable[..., bool]
     two_opt_star: Callable[..., tuple[int, int]]
     route_ls: Callable[..., int]
 
-    __slots__ = ("apply_route", "total_overlap", "colliding", "time_index", "best_insert", "insert", "two_opt",
-                 "two_opt_star", "route_ls")
+    __slots__ = ("apply_route", "total_overlap", "colliding", "time_index", "best_insert", "insert", "alone_costs",
+                 "two_opt", "two_opt_star", "route_ls")
 
     _MODULES = (core, insertion, local_search)
 

@@ -8,14 +8,16 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import apply_route, cross, late, node_overlaps, viol
+from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, viol
 
-__all__ = ["time_index", "best_insert", "insert"]
+__all__ = ["time_index", "best_insert", "insert", "alone_costs"]
 
 
 @njit(cache=True)
-def _time_index(n, rob, tstart, wmax, wmean, degree, ts, tn):
+def _time_index(has_index, n, rob, tstart, wmax, wmean, degree, ts, tn):
     """:func:`time_index` on plain arrays (``n`` visit nodes)."""
+    if not has_index:
+        return False, 0
     nts = 0
     for u in range(1, n + 1):  # the assigned nodes, in node order (the stable sort keeps it for ties)
         if rob[u] >= 0:
@@ -44,9 +46,7 @@ def time_index(P, S):
     nodes are expected within a service time of any moment (assigned nodes × (w_max + w_mean) /
     span of the starts) than half a node's mean number of conflicts (``P.degree``). Returns
     (use it, number of assigned nodes; 0 without an index)."""
-    if not P.has_index:
-        return False, 0
-    return _time_index(P.tm.end - 1, S.rob, S.tstart, P.wmax, P.wmean, P.degree, S.ts, S.tn)
+    return _time_index(P.has_index, P.tm.end - 1, S.rob, S.tstart, P.wmax, P.wmean, P.degree, S.ts, S.tn)
 
 
 @njit(cache=True)
@@ -98,9 +98,7 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     T, w, e, l, wait, end, e0, l0 = tm.T, tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
     R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
     cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
-    use_idx, nts = False, 0
-    if P.has_index:
-        use_idx, nts = _time_index(end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
+    use_idx, nts = _time_index(P.has_index, end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
     if has_conf:
         node_overlaps(P.pi, P.pj, tstart, rob, w, ovn)
     c = _positions(P, S, v, alpha, beta, skip_k)
@@ -193,3 +191,23 @@ def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     S.rlen[k] = m + 1
     apply_route(P, S, k)
     return k, dov
+
+
+@entry(Problem, State, int64, int64, float64, float64, float64)
+@njit(cache=True)
+def alone_costs(P, S, k, count, alpha, beta, mk_now):
+    """Penalised cost of each of the nodes ``S.tmp2[:count]`` served alone by the empty route
+    ``k``, into ``S.buf2[:count]``: ``a·travel + α·violation``, plus β·overlap with the other
+    robots and ``b·(return − mk_now)`` if it returns after the makespan ``mk_now``. Uses
+    ``S.buf``; leaves ``S.R[k, 0]`` at the last node (the route stays empty)."""
+    tm, R, buf, nodes, out = P.tm, S.R, S.buf, S.tmp2, S.buf2
+    for x in range(count):
+        v = nodes[x]
+        R[k, 0] = v
+        ret, travel, tw = eval_route(tm, R[k], 1, buf)
+        cost = P.a * travel + alpha * tw
+        if P.has_conf:
+            cost += beta * node_cross(v, buf[0], k, S.tstart, S.rob, tm.w, P.cptr, P.cidx)
+        if P.b > 0.0 and ret > mk_now:
+            cost += P.b * (ret - mk_now)
+        out[x] = cost
