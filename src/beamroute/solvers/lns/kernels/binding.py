@@ -19,11 +19,11 @@ __all__ = ["Kernels"]
 def _bind(kernel, bundles: dict, bundle_types: dict, direct: bool) -> Callable[..., Any]:
     """``kernel`` with its leading bundles (its ``entry_args``) bound: the compiled overload's
     entry point for their types (compiled now, or loaded from numba's cache, if it is not yet),
-    or with ``direct=False`` the dispatcher."""
+    or with ``direct=False`` the dispatcher (and the plain function under ``NUMBA_DISABLE_JIT``)."""
     decl = kernel.entry_args
     lead = tuple(bundles[a] for a in decl if a in bundles)
     target = kernel
-    if direct:
+    if direct and hasattr(kernel, "compile"):
         sig = tuple(bundle_types[a] if a in bundles else a for a in decl)
         compiled = kernel.compile(sig)  # numba returns the overload's entry point
         if callable(compiled):

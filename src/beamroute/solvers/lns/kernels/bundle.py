@@ -123,9 +123,10 @@ def entry(*args) -> Callable[[_F], _F]:
         raise TypeError(f"entry: bundle classes first, then int64 / float64 / boolean, got {args!r}")
 
     def mark(kernel):
-        nparams = kernel.py_func.__code__.co_argcount
+        func = getattr(kernel, "py_func", kernel)  # the function itself under NUMBA_DISABLE_JIT
+        nparams = func.__code__.co_argcount
         if nparams != len(args):
-            raise TypeError(f"entry: {kernel.py_func.__name__} takes {nparams} arguments, {len(args)} declared")
+            raise TypeError(f"entry: {func.__name__} takes {nparams} arguments, {len(args)} declared")
         kernel.entry_args = args
         return kernel
 
