@@ -17,11 +17,11 @@ Python does not call an entry kernel through its numba dispatcher but through
 :class:`~.binding.Kernels`: each entry kernel declares its arguments with :func:`entry` (the
 bundle classes it takes first, then the numba types of its scalars), and a search binds its two
 bundles once to the compiled overload for their types. The dispatcher would type both bundles on
-every call, field by field (~4 µs a call, a third of the iteration at n = 30); the bound call
-only converts the arguments (~1 µs). So the arguments after the bundles are numbers and booleans
+every call, field by field (~4 µs a call: a fifth of an n = 30 iteration); the bound call only
+unboxes the arguments (~1.2 µs). So the arguments after the bundles are numbers and booleans
 only (converted as their declared types: an int where a float is declared is fine, a float where
 an int is declared is truncated — pass ints), never arrays: an array's dtype and layout would not
-be checked on that path.
+be checked on that path. The measurements are in ``docs/design/lns.md``.
 """
 
 from __future__ import annotations
