@@ -15,6 +15,7 @@ from beamroute.objective import Objective
 from beamroute.solvers import solve
 from beamroute.solvers.lns import kernels as kn
 from beamroute.solvers.lns.construction import construct, construct_spread
+from beamroute.solvers.lns.kernels.local_search import _ls_budget
 from beamroute.solvers.lns.operators import _alone_costs, best_insert, bridge, insert, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
@@ -194,6 +195,30 @@ def test_alone_costs_are_the_python_loop(objective, wait):
             cost += S.b * (ret - mk)
         expected.append((cost, v))
     assert _alone_costs(S, k, pool) == sorted(expected)
+
+
+@pytest.mark.parametrize("work", [2e6, 3e3, 1.0])
+def test_route_ls_budget_is_the_numpy_budget(work):
+    """The route local search's overlap horizon and evaluation cap, now computed in the kernel:
+    what numpy computed before, on the routes of visited states."""
+    inst = generate("B", 50, 4, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900))
+    S = _state(inst, seed=7)
+    construct(S)
+    for _ in range(3):
+        recreate(S, ruin(S, 6))
+        for k in range(S.K):
+            m = int(S.rlen[k])
+            busy_until, per_eval = -np.inf, m
+            others = (S.rob >= 0) & (S.rob != k)
+            if others.any():
+                busy_until = float((S.tstart[others] + S.w[others]).max())
+                mine = S.R[k, :m]
+                hot = mine[S.tstart[mine] < busy_until]
+                per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
+            for max_evals in (1, 50, 10**6):
+                expected = (busy_until, max(1, min(max_evals, int(work / per_eval))))
+                assert _ls_budget(S.R, k, m, S.rob, S.tstart, S.w, S.cptr, True, max_evals, work) == expected
 
 
 def test_time_index_search_is_the_same_search():

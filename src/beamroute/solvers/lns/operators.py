@@ -118,19 +118,8 @@ def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0
     if m < 3:
         return 0
     mk_others = S.makespan(k) if S.b > 0 else 0.0
-    busy_until = -np.inf
-    per_eval = m
-    if S.has_conf:
-        others = (S.rob >= 0) & (S.rob != k)
-        if others.any():
-            busy_until = float((S.tstart[others] + S.w[others]).max())
-            mine = S.R[k, :m]
-            hot = mine[S.tstart[mine] < busy_until]
-            per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
-    work = S.params.ls_work if work is None else work
-    max_evals = max(1, min(max_evals, int(work / per_eval)))
-    moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, busy_until, lo,
-                        int(S.rlen[k]) if hi is None else hi, max_moves, max_evals)
+    moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, lo, m if hi is None else hi, max_moves, max_evals,
+                            S.params.ls_work if work is None else work)
     if moves:
         S.apply(k)
     return int(moves)

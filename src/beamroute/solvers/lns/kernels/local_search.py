@@ -298,9 +298,29 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
     return cur, moves, evals, improved
 
 
-@entry(Problem, State, int64, float64, float64, float64, float64, int64, int64, int64, int64)
 @njit(cache=True)
-def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, max_evals):
+def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work):
+    """``(busy_until, evaluations)`` of :func:`route_ls` on route ``k``: the end of the last
+    service of any other robot (−inf if none, or without conflicts) and ``max_evals`` capped
+    so that the estimated work — the route length plus the conflict lists of the nodes served
+    before ``busy_until``, per evaluation — stays within ``work`` (at least one)."""
+    busy_until = -np.inf
+    per_eval = m
+    if has_conf:
+        for u in range(len(rob)):
+            if rob[u] >= 0 and rob[u] != k:
+                busy_until = max(busy_until, tstart[u] + w[u])
+        for x in range(m):
+            u = R[k, x]
+            if tstart[u] < busy_until:
+                per_eval += cptr[u + 1] - cptr[u]
+    cap = work / per_eval
+    return busy_until, max(1, max_evals if cap >= max_evals else int(cap))
+
+
+@entry(Problem, State, int64, float64, float64, float64, int64, int64, int64, int64, float64)
+@njit(cache=True)
+def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, work):
     """Local search inside route ``k`` to a local optimum (or ``max_moves`` applied moves /
     ``max_evals`` exact evaluations): or-opt (a string of 1–3 nodes moved next to a
     neighbour of one of its ends, either orientation) and 2-opt (segment reversal) that
@@ -308,14 +328,17 @@ def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, m
     not O(m²) — the moves a long route (one robot serving most of the floor) needs and
     that ruin-and-recreate alone does too slowly. First improvement: a move whose travel
     delta is negative is evaluated exactly (timing, windows, overlaps with the other
-    robots, :func:`route_cost`) and applied if the penalised cost drops. Only strings
-    starting, and 2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick
-    needs repairing only where it cut). Returns the number of moves applied; ``S.R[k]``
-    holds the new order (the caller re-times it). Uses ``S.loc``, ``S.buf``, ``S.tmp``."""
+    robots, :func:`route_cost`) and applied if the penalised cost drops; nodes served after
+    every other robot's last service are not checked for overlaps, and the evaluations are
+    also capped by the estimated ``work`` (:func:`_ls_budget`). Only strings starting, and
+    2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick needs repairing
+    only where it cut). Returns the number of moves applied; ``S.R[k]`` holds the new order
+    (the caller re-times it). Uses ``S.loc``, ``S.buf``, ``S.tmp``."""
     R, loc, tmp, rob, neigh, T, end = S.R, S.loc, S.tmp, S.rob, P.neigh, P.tm.T, P.tm.end
     m = S.rlen[k]
     if m < 3:
         return 0
+    busy_until, max_evals = _ls_budget(R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work)
     cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf)
     for x in range(m):
         loc[R[k, x]] = x
