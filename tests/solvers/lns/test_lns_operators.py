@@ -14,7 +14,8 @@ from beamroute.objective import Objective
 from beamroute.solvers import solve
 from beamroute.solvers.lns import kernels as kn
 from beamroute.solvers.lns.construction import construct, construct_spread
-from beamroute.solvers.lns.operators import best_insert, bridge, insert, recreate, route_ls, ruin
+from beamroute.solvers.lns.kernels.local_search import _ls_budget
+from beamroute.solvers.lns.operators import _alone_costs, best_insert, bridge, insert, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
 from conftest import line_instance
@@ -115,7 +116,8 @@ def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
         recreate(S, ruin(S, 5))
     assert S.cm is not None  # sinr: dense enough for the index
     S.unassign(S.route(0)[:2])  # unassigned nodes must be ignored by both
-    S.degree = np.inf  # force the index on for the comparison
+    S.prob = S.prob._replace(degree=np.inf)  # force the index on for the comparison
+    S.kern = kn.Kernels(S.prob, S.st)
     used, nts = S.time_index()
     assert used and nts == int((S.rob[1:n + 1] >= 0).sum())
     mk = S.makespan()
@@ -126,6 +128,97 @@ def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
         a = kn.node_cross(u, t, k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
         b = kn.node_cross_t(u, t, k, S.rob, S.w, S.st.ts, S.st.tn, nts, S.wmax, S.cm)
         assert b == pytest.approx(a, abs=1e-9)
+
+
+def _numpy_time_index(S):
+    """The time index as numpy computed it before it moved into the insertion kernel."""
+    if S.cm is None:
+        return False, 0, None, None
+    idx = np.flatnonzero(S.rob[1:S.n + 1] >= 0) + 1
+    nts = len(idx)
+    if nts < 2:
+        return False, nts, None, None
+    starts = S.tstart[idx]
+    span = float(starts.max() - starts.min()) + S.wmax
+    if nts * (S.wmax + S.prob.wmean) / span >= 0.5 * S.prob.degree:
+        return False, nts, None, None
+    order = np.argsort(starts, kind="stable")
+    return True, nts, starts[order], idx[order]
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(30, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans(),
+       force=st.booleans())
+def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
+    """The compiled time index decides and sorts exactly as the numpy one did, on the states a
+    search visits (equal starts of different nodes keep node order)."""
+    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900), allow_wait=wait)
+    S = _state(inst, seed=seed)
+    if force:
+        S.prob = S.prob._replace(degree=np.inf)
+        S.kern = kn.Kernels(S.prob, S.st)
+    construct(S)
+    for _ in range(4):
+        recreate(S, ruin(S, 6))
+        used, nts = S.time_index()
+        ref = _numpy_time_index(S)
+        assert (used, nts) == ref[:2]
+        if used:
+            assert S.st.ts[:nts].tolist() == ref[2].tolist() and S.st.tn[:nts].tolist() == ref[3].tolist()
+
+
+@pytest.mark.parametrize("objective", ["travel_time", "makespan"])
+@pytest.mark.parametrize("wait", [False, True])
+def test_alone_costs_are_the_python_loop(objective, wait):
+    """The compiled alone costs of an emptied route: the floats the Python loop over
+    eval_route / node_cross computed, bit for bit."""
+    inst = generate("B", 40, 5, seed=4, network=hex_grid(1), conflicts="sinr", window_s=(0, 600),
+                    depot_window_s=(0, 700), allow_wait=wait)
+    S = _state(inst, objective=objective, seed=4)
+    construct(S)
+    for _ in range(3):
+        recreate(S, ruin(S, 6))
+    k = int(np.argmin(S.rlen))
+    pool = S.route(k)
+    S.unassign(pool)
+    S.set_route(k, [])
+    pool += S.route((k + 1) % S.K)[:3]
+    mk = S.makespan()
+    expected = []
+    for v in pool:
+        S.R[k, 0] = v
+        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
+        cost = S.a * travel + S.alpha * tw
+        cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
+        if S.b > 0 and ret > mk:
+            cost += S.b * (ret - mk)
+        expected.append((cost, v))
+    assert _alone_costs(S, k, pool) == sorted(expected)
+
+
+@pytest.mark.parametrize("work", [2e6, 3e3, 1.0])
+def test_route_ls_budget_is_the_numpy_budget(work):
+    """The route local search's overlap horizon and evaluation cap, now computed in the kernel:
+    what numpy computed before, on the routes of visited states."""
+    inst = generate("B", 50, 4, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
+                    depot_window_s=(0, 900))
+    S = _state(inst, seed=7)
+    construct(S)
+    for _ in range(3):
+        recreate(S, ruin(S, 6))
+        for k in range(S.K):
+            m = int(S.rlen[k])
+            busy_until, per_eval = -np.inf, m
+            others = (S.rob >= 0) & (S.rob != k)
+            if others.any():
+                busy_until = float((S.tstart[others] + S.w[others]).max())
+                mine = S.R[k, :m]
+                hot = mine[S.tstart[mine] < busy_until]
+                per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
+            for max_evals in (1, 50, 10**6):
+                expected = (busy_until, max(1, min(max_evals, int(work / per_eval))))
+                assert _ls_budget(S.R, k, m, S.rob, S.tstart, S.w, S.cptr, True, max_evals, work) == expected
 
 
 def test_time_index_search_is_the_same_search():

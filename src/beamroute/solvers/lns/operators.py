@@ -9,7 +9,6 @@ import time
 
 import numpy as np
 
-from . import kernels as kn
 from .state import SearchState
 
 __all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate"]
@@ -26,9 +25,7 @@ def best_insert(S: SearchState, v: int, skip_k: int = -1) -> tuple[int, int, flo
     """Cheapest position of ``v`` (:func:`.kernels.best_insert`): (route, position, cost,
     Δviolation, Δoverlap); route −1 if there is none (every route skipped)."""
     reduc, mk = _insert_bounds(S)
-    use_idx, nts = S.time_index()
-    return kn.best_insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k,
-                          use_idx, nts)
+    return S.kern.best_insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, skip_k)
 
 
 def _insert_bounds(S: SearchState) -> tuple[float, float]:
@@ -40,26 +37,18 @@ def _insert_bounds(S: SearchState) -> tuple[float, float]:
 def insert(S: SearchState, v: int) -> int:
     """Insert ``v`` at its cheapest position (:func:`.kernels.insert`); returns its route."""
     reduc, mk = _insert_bounds(S)
-    use_idx, nts = S.time_index()
-    k, dov = kn.insert(S.prob, S.st, v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval, use_idx, nts)
+    k, dov = S.kern.insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval)
     S.ov = max(0.0, S.ov + dov)
     return int(k)
 
 
 def _alone_costs(S: SearchState, k: int, pool: list[int]) -> list[tuple[float, int]]:
-    """Penalised cost of each node of ``pool`` served alone by the empty route ``k``, cheapest first."""
-    alone = []
-    for v in pool:
-        S.R[k, 0] = v
-        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
-        cost = S.a * travel + S.alpha * tw
-        if S.has_conf:
-            cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
-        if S.b > 0 and ret > S.makespan():
-            cost += S.b * (ret - S.makespan())
-        alone.append((cost, v))
-    alone.sort()
-    return alone
+    """Penalised cost of each node of ``pool`` served alone by the empty route ``k``, cheapest
+    first (:func:`.kernels.alone_costs`)."""
+    m = len(pool)
+    S.st.tmp2[:m] = pool
+    S.kern.alone_costs(k, m, S.alpha, S.beta, S.makespan() if S.b > 0 else 0.0)
+    return sorted(zip(S.st.buf2[:m].tolist(), pool))
 
 
 def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
@@ -115,7 +104,7 @@ def two_opt(S: SearchState, k: int, max_moves: int, tries: int, span: int) -> No
     """Up to ``max_moves`` best-of-``tries`` improving reversals (at most ``span`` nodes) of route ``k``."""
     for _ in range(max_moves):
         mk_others = S.makespan(k) if S.b > 0 else 0.0
-        if not kn.two_opt(S.prob, S.st, k, S.alpha, S.beta, mk_others, tries, span):
+        if not S.kern.two_opt(k, S.alpha, S.beta, mk_others, tries, span):
             return
         S.apply(k)
 
@@ -130,19 +119,8 @@ def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0
     if m < 3:
         return 0
     mk_others = S.makespan(k) if S.b > 0 else 0.0
-    busy_until = -np.inf
-    per_eval = m
-    if S.has_conf:
-        others = (S.rob >= 0) & (S.rob != k)
-        if others.any():
-            busy_until = float((S.tstart[others] + S.w[others]).max())
-            mine = S.R[k, :m]
-            hot = mine[S.tstart[mine] < busy_until]
-            per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
-    work = S.params.ls_work if work is None else work
-    max_evals = max(1, min(max_evals, int(work / per_eval)))
-    moves = kn.route_ls(S.prob, S.st, k, S.alpha, S.beta, mk_others, busy_until, lo,
-                        int(S.rlen[k]) if hi is None else hi, max_moves, max_evals)
+    moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, lo, m if hi is None else hi, max_moves, max_evals,
+                            S.params.ls_work if work is None else work)
     if moves:
         S.apply(k)
     return int(moves)
@@ -175,7 +153,7 @@ def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
     if k1 == k2 or S.rlen[k1] == 0 or S.rlen[k2] == 0:
         return False
     mk_others = S.makespan(k1, k2) if S.b > 0 else 0.0
-    p1, p2 = kn.two_opt_star(S.prob, S.st, k1, k2, S.alpha, mk_others, tries)
+    p1, p2 = S.kern.two_opt_star(k1, k2, S.alpha, mk_others, tries)
     if p1 < 0:
         return False
     r1, r2 = S.route(k1), S.route(k2)
@@ -256,7 +234,7 @@ def ruin(S: SearchState, q: int) -> list[int]:
     """Remove about ``q`` nodes by one removal operator, drawn by ``params.ruin_weights`` (with
     conflict removal, ``ruin_weights_conflict``, while pairs collide); returns them."""
     rng = S.rng
-    ncoll = kn.colliding(S.prob, S.st) if S.has_conf else 0
+    ncoll = S.kern.colliding() if S.has_conf else 0
     ops, probs = (_OPS_CONFLICT, S.params.ruin_weights_conflict) if ncoll else (_OPS, S.params.ruin_weights)
     op = ops[int(rng.choice(len(ops), p=probs))]
     removed: list[int] = []

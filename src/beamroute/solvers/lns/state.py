@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 
 from ...instance import Instance
 from ...objective import Objective
-from .kernels import NO_MATRIX, Problem, State, Timing, apply_route, total_overlap
+from .kernels import NO_MATRIX, Kernels, Problem, State, Timing
 from .params import LNSParams
 
 __all__ = ["SearchState", "Components"]
@@ -50,8 +50,17 @@ def _search_costs(objective: Objective, params: LNSParams) -> tuple[float, float
     return float(a), float(b)
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: every :class:`Problem` array is read-only, so that every
+    instance gives the bundle the same numba type (one compiled overload per kernel, the one
+    ``warm_up`` compiled, whether or not the instance's own arrays are read-only)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParams) -> Problem:
-    """The kernels' static arrays for ``inst`` (conflicts only under MP-CA)."""
+    """The kernels' static arrays for ``inst`` (conflicts only under MP-CA), read-only."""
     n = inst.n
     T = np.ascontiguousarray(inst.travel, dtype=np.float64)
     w = np.ascontiguousarray(inst.all_service, dtype=np.float64)
@@ -68,11 +77,14 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
         cm[pi, pj] = True
         cm[pj, pi] = True
     a, b = _search_costs(objective, params)
-    tm = Timing(T=T, w=w, e=np.ascontiguousarray(win[:, 0], dtype=np.float64),
-                l=np.ascontiguousarray(win[:, 1], dtype=np.float64), e0=float(inst.depot_window[0]),
+    e, l = np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64)
+    tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
-    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=pi, pj=pj, cptr=cptr, cidx=cidx,
-                   neigh=_neighbours(T, n, params.neighbours), cm=cm, wmax=float(w[1:n + 1].max()) if n else 0.0)
+    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
+                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
+                   cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
+                   wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
+                   degree=2.0 * len(pairs) / max(n, 1))
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
@@ -91,7 +103,8 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
 class SearchState:
     """One search: :attr:`prob` (the kernels' :class:`~.kernels.Problem`), :attr:`st` (their
     :class:`~.kernels.State`: routes, starts, robots, per-route travel / violation / return),
-    the penalties α (window violation) and β (overlap) per second, and the running overlap.
+    :attr:`kern` (the entry kernels bound to those two, :class:`~.kernels.Kernels`), the
+    penalties α (window violation) and β (overlap) per second, and the running overlap.
 
     The arrays of both bundles are also attributes (``S.R``, ``S.T``, …: the same objects).
     Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
@@ -105,6 +118,7 @@ class SearchState:
         self.n, self.K, self.end = n, K, n + 1
         self.prob = P = _problem(inst, scheme, objective, params)
         self.st = S = _state(n, K, P.tm.e0, len(P.pi))
+        self.kern = Kernels(P, S)
         self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait = P.tm[:7]
         self.a, self.b, self.has_conf, self.pi, self.pj = P.a, P.b, P.has_conf, P.pi, P.pj
         self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
@@ -112,8 +126,6 @@ class SearchState:
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
         self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
-        self.degree = 2.0 * len(P.pi) / max(n, 1)
-        self.wmean = float(self.w[1:n + 1].mean()) if n else 0.0
         self.alpha = params.alpha_start  # window-violation penalty per second
         self.beta = params.beta_start  # overlap penalty per second
         self.ov = 0.0  # running total overlap (resynchronised every iteration)
@@ -139,7 +151,7 @@ class SearchState:
 
     def apply(self, k: int) -> None:
         """Re-time route ``k`` (its nodes' starts, robot, positions; its travel, violation, return)."""
-        apply_route(self.prob, self.st, k)
+        self.kern.apply_route(k)
 
     def unassign(self, nodes: ArrayLike) -> None:
         nodes = np.asarray(nodes, dtype=np.int64)
@@ -186,7 +198,7 @@ class SearchState:
     def total_overlap(self) -> float:
         if not self.has_conf:
             return 0.0
-        return total_overlap(self.prob, self.st)[0]
+        return self.kern.total_overlap()[0]
 
     def components(self) -> Components:
         self.ov = self.total_overlap()
@@ -217,21 +229,8 @@ class SearchState:
 
     # ------------------------------------------------------------ time index
     def time_index(self) -> tuple[bool, int]:
-        """Sort the assigned nodes by start time into ``st.ts`` / ``st.tn`` when that makes
-        the insertions' overlap checks cheaper than the conflict lists: when fewer nodes are
-        expected within a service time of any moment (assigned nodes × (w_max + w_mean) / span
-        of the starts) than half a node's mean number of conflicts. Returns (use it, count)."""
-        if self.cm is None:
-            return False, 0
-        idx = np.flatnonzero(self.rob[1:self.n + 1] >= 0) + 1
-        nts = len(idx)
-        if nts < 2:
-            return False, nts
-        starts = self.tstart[idx]
-        span = float(starts.max() - starts.min()) + self.wmax
-        if nts * (self.wmax + self.wmean) / span >= 0.5 * self.degree:
-            return False, nts
-        order = np.argsort(starts, kind="stable")
-        self.st.tn[:nts] = idx[order]
-        self.st.ts[:nts] = starts[order]
-        return True, nts
+        """Sort the assigned nodes by start time into ``st.ts`` / ``st.tn`` when that makes the
+        insertions' overlap checks cheaper (:func:`~.kernels.time_index`; every insertion
+        does this itself). Returns (use it, count)."""
+        use, nts = self.kern.time_index()
+        return bool(use), int(nts)

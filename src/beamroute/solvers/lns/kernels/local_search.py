@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .bundle import Problem, State, entry, float64, int64
 from .core import eval_route, seq_cross
 
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
@@ -41,6 +42,7 @@ def _reversal_candidates(R, k, m, T, end, span, cand_d, cand_p, cand_q):
     return ncand
 
 
+@entry(Problem, State, int64, float64, float64, float64, int64, int64)
 @njit(cache=True)
 def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     """Best-of-``tries`` improving segment reversal of route ``k``; apply it to ``S.R`` (the
@@ -131,6 +133,7 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, end, alpha, rtw, cand_d, cand_p, 
     return nc
 
 
+@entry(Problem, State, int64, int64, float64, float64, int64)
 @njit(cache=True)
 def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
@@ -200,18 +203,22 @@ def _moved_string(R, k, m, i, L, j, rev, tmp):
 
 
 @njit(cache=True)
-def _or_opt(R, k, m, i, L, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
-    """First improving move of the string ``R[k, i:i+L]`` next to a neighbour of one of its
-    ends (either side, either orientation); applied to ``R`` / ``loc`` if found.
-    Returns (moved, cost, evaluations)."""
+def _string_gain(R, k, m, i, L, T, end):
+    """Travel saved by taking the string ``R[k, i:i+L]`` out of route ``k`` (≥ 0 on a metric;
+    0 when its ends are in line with their neighbours, common on a grid)."""
+    pr = 0 if i == 0 else R[k, i - 1]
+    nx = end if i + L == m else R[k, i + L]
+    return T[pr, R[k, i]] + T[R[k, i + L - 1], nx] - T[pr, nx]
+
+
+@njit(cache=True)
+def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
+    """First improving move of the string ``R[k, i:i+L]`` (whose removal saves ``gain``,
+    :func:`_string_gain`) next to a neighbour of one of its ends (either side, either
+    orientation); applied to ``R`` / ``loc`` if found. Returns (moved, cost, evaluations)."""
     G = neigh.shape[1]
     s0 = R[k, i]
     sL = R[k, i + L - 1]
-    pr = 0 if i == 0 else R[k, i - 1]
-    nx = end if i + L == m else R[k, i + L]
-    gain = T[pr, s0] + T[sL, nx] - T[pr, nx]
-    if gain <= 1e-9:
-        return False, cur, evals
     for g in range(2 * G):
         src = s0 if g < G else sL
         c = neigh[src, g % G]
@@ -292,7 +299,28 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
 
 
 @njit(cache=True)
-def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, max_evals):
+def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work):
+    """``(busy_until, evaluations)`` of :func:`route_ls` on route ``k``: the end of the last
+    service of any other robot (−inf if none, or without conflicts) and ``max_evals`` capped
+    so that the estimated work — the route length plus the conflict lists of the nodes served
+    before ``busy_until``, per evaluation — stays within ``work`` (at least one)."""
+    busy_until = -np.inf
+    per_eval = m
+    if has_conf:
+        for u in range(len(rob)):
+            if rob[u] >= 0 and rob[u] != k:
+                busy_until = max(busy_until, tstart[u] + w[u])
+        for x in range(m):
+            u = R[k, x]
+            if tstart[u] < busy_until:
+                per_eval += cptr[u + 1] - cptr[u]
+    cap = work / per_eval
+    return busy_until, max(1, max_evals if cap >= max_evals else int(cap))
+
+
+@entry(Problem, State, int64, float64, float64, float64, int64, int64, int64, int64, float64)
+@njit(cache=True)
+def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, work):
     """Local search inside route ``k`` to a local optimum (or ``max_moves`` applied moves /
     ``max_evals`` exact evaluations): or-opt (a string of 1–3 nodes moved next to a
     neighbour of one of its ends, either orientation) and 2-opt (segment reversal) that
@@ -300,14 +328,17 @@ def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, m
     not O(m²) — the moves a long route (one robot serving most of the floor) needs and
     that ruin-and-recreate alone does too slowly. First improvement: a move whose travel
     delta is negative is evaluated exactly (timing, windows, overlaps with the other
-    robots, :func:`route_cost`) and applied if the penalised cost drops. Only strings
-    starting, and 2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick
-    needs repairing only where it cut). Returns the number of moves applied; ``S.R[k]``
-    holds the new order (the caller re-times it). Uses ``S.loc``, ``S.buf``, ``S.tmp``."""
+    robots, :func:`route_cost`) and applied if the penalised cost drops; nodes served after
+    every other robot's last service are not checked for overlaps, and the evaluations are
+    also capped by the estimated ``work`` (:func:`_ls_budget`). Only strings starting, and
+    2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick needs repairing
+    only where it cut). Returns the number of moves applied; ``S.R[k]`` holds the new order
+    (the caller re-times it). Uses ``S.loc``, ``S.buf``, ``S.tmp``."""
     R, loc, tmp, rob, neigh, T, end = S.R, S.loc, S.tmp, S.rob, P.neigh, P.tm.T, P.tm.end
     m = S.rlen[k]
     if m < 3:
         return 0
+    busy_until, max_evals = _ls_budget(R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work)
     cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf)
     for x in range(m):
         loc[R[k, x]] = x
@@ -323,7 +354,11 @@ def route_ls(P, S, k, alpha, beta, mk_others, busy_until, ilo, ihi, max_moves, m
             for L in range(1, 4):
                 if i + L > m or m - L < 1:
                     break
-                done, cur, evals = _or_opt(R, k, m, i, L, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals)
+                gain = _string_gain(R, k, m, i, L, T, end)
+                if gain <= 1e-9:
+                    continue  # screened here, not in _or_opt: half the strings on a grid, and a call costs
+                done, cur, evals = _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals,
+                                           max_evals)
                 if done:
                     moves += 1
                     improved = True
