@@ -12,8 +12,22 @@ design is in ``docs/design/lns.md``.
 from . import _cache  # noqa: F401  (first: drops numba caches that a change to a sibling file made stale)
 from .binding import Kernels
 from .bundle import NO_MATRIX, Problem, State, Timing, entry
-from .core import (EPS, apply_route, colliding, cross, eval_route, late, node_cross, node_cross_t, node_overlaps,
-                   overlap, seed_kernels, seq_cross, total_overlap, viol)
+from .core import (
+    EPS,
+    apply_route,
+    colliding,
+    cross,
+    eval_route,
+    late,
+    node_cross,
+    node_cross_t,
+    node_overlaps,
+    overlap,
+    seed_kernels,
+    seq_cross,
+    total_overlap,
+    viol,
+)
 from .insertion import alone_costs, best_insert, insert, time_index
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
 
