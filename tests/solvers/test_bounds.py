@@ -8,8 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from beamroute import Status, solve
-from beamroute.solvers import bounds
 from beamroute.objective import Objective
+from beamroute.solvers import bounds
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
 from conftest import line_instance, small_instances
 
