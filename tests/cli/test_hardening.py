@@ -134,6 +134,9 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     from beamroute import hex_grid
 
     if engine == "heuristic":
+        # compile the LNS kernels into numba's on-disk cache first (a cold compile takes ~20 s
+        # on a fresh checkout): the child then loads them and is searching when SIGINT comes
+        solve(generate("A", 6, 2, seed=0), "ca", "heuristic", params={"iterations": 5})
         inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     else:
         # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute

@@ -7,9 +7,13 @@ it, are in ``docs/design/lns.md``."""
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import TypedDict
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -31,11 +35,44 @@ __all__ = ["LNSStats", "solve_lns", "warm_up"]
 _WARM = False
 
 
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold a Ctrl-C that comes while numba compiles until the compilation is over, then raise it.
+
+    An interrupt inside LLVM leaves numba's compiler state broken: the process crashed
+    (SIGSEGV) or the next kernel call failed with "no compiled object yet". A cold compile of
+    the kernels takes ~20 s once per checkout (then numba's on-disk cache loads them in ~0.3 s).
+    Only the main thread can set signal handlers; elsewhere nothing changes.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+
+    def hold(signum: int, frame: Any) -> None:
+        caught.append(signum)
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
+    if caught:
+        raise KeyboardInterrupt
+
+
 def warm_up() -> None:
-    """Compile the kernels once (from the on-disk cache when there is one) on a tiny instance."""
+    """Compile the kernels once (from the on-disk cache when there is one) on a tiny instance;
+    a Ctrl-C meanwhile is raised when the compilation is over (:func:`_sigint_held`)."""
     global _WARM
     if _WARM:
         return
+    with _sigint_held():
+        _compile_kernels()
+    _WARM = True
+
+
+def _compile_kernels() -> None:
     inst = generate("A", 4, 2, seed=0)
     params = LNSParams()
     for wait in (False, True):
@@ -49,7 +86,6 @@ def warm_up() -> None:
         two_opt_star(S, 0, 1, params.two_opt_star_tries)
         S.components()
         S.total_overlap()
-    _WARM = True
 
 
 @dataclass
