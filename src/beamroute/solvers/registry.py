@@ -113,10 +113,12 @@ def available_engines() -> list[str]:
 def resolve_engine(solver: str) -> str:
     """The engine ``solver`` names (``auto`` → the fastest exact engine available)."""
     if solver == "auto":
-        avail = available_engines()
-        for name in AUTO_ORDER:
-            if name in avail:
-                return name
+        for name in AUTO_ORDER:  # load only until one imports (not every engine's library)
+            try:
+                ENGINES[name].load()
+            except ImportError:
+                continue
+            return name
         raise SolveError("solve: no exact engine is available; install ortools or highspy")
     return engine(solver).name
 
