@@ -114,3 +114,12 @@ def test_repair_checker_agrees_with_validate(wait):
                 rng.shuffle(nodes)
                 routes = [nodes[:3], nodes[3:6], nodes[6:]]
                 assert chk.ok(routes) == (validate(inst, Plan.from_routes(inst, routes), scheme, tol=CHECK_TOL) == [])
+
+
+@pytest.mark.parametrize("extra", [{"num_workers": "x"}, {"no_such_parameter": 1}])
+def test_bad_extra_cpsat_parameters_are_refused_before_solving(extra):
+    """A wrong ``cpsat_params`` entry is a SolveError naming it (it was an internal error
+    mid-solve), through the API and the CLI's --params file."""
+    inst = generate("A", 5, 2, seed=0)
+    with pytest.raises(SolveError, match=r"cpsat_params\["):
+        solve(inst, "ca", "cpsat", params={"cpsat_params": extra})

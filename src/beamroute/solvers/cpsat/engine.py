@@ -22,7 +22,7 @@ from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
-from .rounds import _plan_from_solution, _routes, _run, _solver
+from .rounds import _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
 from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare
 from .warm import _warm_start
 
@@ -131,6 +131,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         A :class:`Result`; ``objective`` and ``bound`` in true seconds; ``stats`` a :class:`CPSATStats`.
     """
     initial = options.initial_routes(instance.n, instance.robots)
+    check_extra(params.cpsat_params)
     t_start = time.perf_counter()
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     d = _prepare(instance, scheme)
@@ -220,8 +221,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     p = solver.parameters
     if lp.with_time and params.lb_tree_search and not lp.time_binds:
         p.optimize_with_lb_tree_search = True
-    for key, val in (params.cpsat_params or {}).items():
-        setattr(p, key, val)
+    _set_extra(p, params.cpsat_params)
     p.log_search_progress = bool(params.verbose)
     if remaining is not None:
         p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)

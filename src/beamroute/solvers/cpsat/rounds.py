@@ -4,12 +4,15 @@ and plan of its solution (``docs/design/cpsat.md``, "Ctrl-C")."""
 from __future__ import annotations
 
 import threading
+from collections.abc import Mapping
+from typing import Any
 
 from ortools.sat.python import cp_model
 
 from ...instance import Instance
 from ...plan import Plan
 from ...timing import next_start
+from ..options import SolveError
 from .model import _Model
 from .scaling import TIME_SCALE, _Data
 
@@ -70,6 +73,22 @@ def _solver(threads: int, seed: int | None, linearization_level: int) -> cp_mode
         p.random_seed = int(seed)
     p.linearization_level = int(linearization_level)
     return solver
+
+
+def _set_extra(p: Any, extra: Mapping[str, Any]) -> None:
+    """Set the user's extra CP-SAT parameters (``CPSATParams.cpsat_params``) on ``p``; an
+    unknown name or a value of the wrong type is a :class:`SolveError` naming it."""
+    for key, val in extra.items():
+        try:
+            setattr(p, key, val)
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise SolveError(f"cpsat: cpsat_params[{key!r}] = {val!r} is not a CP-SAT parameter setting "
+                             f"({type(exc).__name__}); see OR-Tools' SatParameters") from None
+
+
+def check_extra(extra: Mapping[str, Any]) -> None:
+    """:func:`_set_extra` on a throwaway solver: a bad setting is refused before any work."""
+    _set_extra(cp_model.CpSolver().parameters, extra)
 
 
 def _routes(solver, mm: _Model, n: int) -> list[list[int]]:
