@@ -28,7 +28,7 @@ from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
 from .instance import Instance
 from .plan import Collision, Plan, collisions
 
-__all__ = ["Evaluation", "evaluate", "channel_for"]
+__all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,18 @@ def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random
         raise ValueError("evaluate: the instance has no network, so there is no channel to draw")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     return draw_channel(instance.network, instance.xy, params, rng)
+
+
+def evaluation_memory(n: int, n_bs: int, robots: int, draws: int) -> int:
+    """Bytes :func:`evaluate` of an ``n``-node plan needs at its peak, estimated from the array
+    shapes (float64, 8 bytes), so that a caller can refuse too many ``draws`` before allocating.
+
+    The channel draw holds ``[draws, B, n]`` gains (and, while drawn, the fading and a product of
+    the same shape: 3×); each piece of the time line holds a few ``[draws, s, s]`` arrays with
+    ``s`` ≤ min(n, robots) nodes served at once (a robot serves one node at a time): 6×.
+    """
+    s = min(int(n), int(robots))
+    return 8 * int(draws) * (3 * int(n_bs) * int(n) + 6 * s * s + 4 * s)
 
 
 def evaluate(

@@ -8,7 +8,9 @@ import typer
 
 from ..io import instance_to_dict, read_solution
 from ..plotting import save_animation
+from ..plotting.animation import VIDEO_SUFFIXES
 from .app import app, fail
+from .common import Output, check_outputs
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
 
@@ -37,6 +39,7 @@ def animate_cmd(
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
     target = out if out is not None else solution.with_suffix(".gif")
+    check_outputs([Output("--out", target, "binary", VIDEO_SUFFIXES)], inputs=[solution, compare])
     try:
         sol = read_solution(solution)
         if sol.plan is None:

@@ -1,23 +1,35 @@
 """What several commands share: option choices, reading an instance in any format, the
-engine names ``--solver`` takes, and parsing ``x,y`` lists."""
+engine names ``--solver`` takes, parsing ``x,y`` lists, and — for every command that writes a
+file — the output preflight (:func:`check_outputs`), the writer that knows ``-`` (:func:`emit_text`)
+and the memory check (:func:`check_memory`)."""
 
 from __future__ import annotations
 
 import math
+import os
+import stat
+import sys
 import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import Literal
 
 import typer
 
+from ..evaluate import evaluation_memory
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
-from ..io import read_instance, read_solomon, read_solution, read_vrplib
+from ..io import atomic_write_text, read_instance, read_solomon, read_solution, read_vrplib
+from ..io.atomic import file_kind
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..solvers import registry
 from .app import fail
 
 __all__ = ["Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind", "Interference", "solver_names",
-           "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network"]
+           "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network",
+           "Output", "check_outputs", "emit_text", "is_stdout", "check_memory", "available_memory",
+           "check_draws_memory"]
 
 
 class Scheme(str, Enum):
@@ -122,3 +134,208 @@ def build_network(layout: str, rings: int, cell_side: float = DEFAULTS.cell_side
     if layout == "hex_grid":
         return hex_grid(rings, cell_side, beams)
     raise fail(f"unknown --layout {layout!r}; use three_cell or hex_grid (or --bs for explicit positions)")
+
+
+# --- outputs: one preflight for every command, before any work ----------------------------------
+
+#: the path that stands for standard output
+STDOUT = "-"
+
+
+def is_stdout(path: str | os.PathLike[str] | None) -> bool:
+    """``path`` is ``-``: standard output (where an :class:`Output` allows it)."""
+    return path is not None and os.fspath(path) == STDOUT
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output a command is asked to write, as :func:`check_outputs` checks it.
+
+    Attributes:
+        option: the option that names it, for the messages (``"--json"``, ``"-o"``).
+        path: the path given (``None``: not asked for, nothing to check).
+        kind: ``"text"`` (JSON, CSV, Markdown: ``-`` writes it to standard output),
+            ``"binary"`` (an image or video: ``-`` is refused with a hint) or ``"folder"`` (a
+            folder the command fills, as ``reproduce --out``).
+        suffixes: the file-name endings accepted (lower case, e.g. ``(".png", ".pdf")``; empty:
+            any).
+    """
+
+    option: str
+    path: Path | None
+    kind: Literal["text", "binary", "folder"] = "text"
+    suffixes: tuple[str, ...] = ()
+
+
+def _one_of(words: Sequence[str]) -> str:
+    """``a, b or c``."""
+    return words[0] if len(words) == 1 else f"{', '.join(words[:-1])} or {words[-1]}"
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or the nearest of its parents that exists (``lstat``; ``/`` always does)."""
+    for p in (path, *path.parents):
+        if os.path.lexists(p):
+            return p
+    return Path(path.anchor or ".")
+
+
+def _check_folder_can_hold(out: Output, target: Path) -> None:
+    """The folder of ``target`` exists and is writable, or can be created (as the write will)."""
+    parent = _nearest_existing(target.parent)
+    try:
+        st = os.stat(parent)
+    except OSError as exc:  # a dangling link or no permission to look
+        raise fail(f"{out.option} {out.path}: cannot use folder {parent} ({exc.strerror}); give a path in a folder "
+                   "you can write") from None
+    if not stat.S_ISDIR(st.st_mode):
+        raise fail(f"{out.option} {out.path}: {parent} is {file_kind(st.st_mode)}, not a folder; give a path in a "
+                   "folder") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise fail(f"{out.option} {out.path}: folder {parent} is not writable; give a path in a folder you can "
+                   "write") from None
+
+
+def _check_one(out: Output) -> None:
+    """The checks of one output that need no other path (see :func:`check_outputs`)."""
+    assert out.path is not None
+    if is_stdout(out.path):
+        if out.kind != "text":
+            what = "a folder" if out.kind == "folder" else "an image or a video"
+            ends = f" ending in {_one_of(out.suffixes)}" if out.suffixes else ""
+            raise fail(f"{out.option} -: {what} is not written to standard output; give a file name{ends}")
+        return
+    if out.suffixes and out.path.suffix.lower() not in out.suffixes:
+        raise fail(f"{out.option} {out.path}: give a file name ending in {_one_of(out.suffixes)}")
+    target = Path(os.path.realpath(out.path))
+    try:
+        st: os.stat_result | None = os.stat(target)
+    except (FileNotFoundError, NotADirectoryError):
+        st = None
+    except OSError as exc:
+        raise fail(f"{out.option} {out.path}: {exc.strerror}; give a path you can write") from None
+    if out.kind == "folder":
+        if st is not None and not stat.S_ISDIR(st.st_mode):
+            raise fail(f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a folder; give a folder "
+                       "(it is created when missing)")
+        if st is not None:
+            if not os.access(target, os.W_OK | os.X_OK):
+                raise fail(f"{out.option} {out.path}: folder is not writable; give a folder you can write")
+            return
+    elif st is not None and not stat.S_ISREG(st.st_mode):
+        hint = " (or - for standard output)" if out.kind == "text" else ""
+        raise fail(f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a regular file; give a file "
+                   f"path{hint}; nothing was written")
+    _check_folder_can_hold(out, target)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` are one file: the same inode (links, ``./x`` and ``x``) or, when one is
+    missing, the same path once symbolic links are resolved."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path | None] = ()) -> None:
+    """Refuse, before any work, every output that cannot or must not be written.
+
+    Every command that writes a file calls this once, with all its outputs and inputs, before
+    reading, solving, generating or drawing anything. An output is refused (one line, exit 2)
+    when it is an input file (also through symbolic or hard links, ``./x`` and ``x``), when it
+    exists and is not a regular file (a folder, a device such as ``/dev/null``, a FIFO), when two
+    outputs are one file, when its suffix is not one of ``Output.suffixes``, when ``-`` is given
+    for a binary output or a folder (or for two outputs), or when its folder is not writable or
+    cannot be created (a missing folder is created by the write, as ``docs/formats.md`` says).
+
+    Then write each output with :func:`emit_text` (text, ``-`` included) or the library writers
+    (:mod:`beamroute.io.atomic` underneath).
+    """
+    given = [o for o in outputs if o.path is not None]
+    files = [o for o in given if not is_stdout(o.path)]
+    for out in files:  # first: the worst mistake is writing over an input
+        assert out.path is not None
+        for src in inputs:
+            if src is not None and not is_stdout(src) and _same_file(out.path, src):
+                raise fail(f"{out.option} {out.path} is the input file {src}; give another output name (nothing "
+                           "was written)")
+    for out in given:
+        _check_one(out)
+    if sum(is_stdout(o.path) for o in given) > 1:
+        raise fail(f"{' and '.join(o.option for o in given if is_stdout(o.path))} are all '-'; standard output "
+                   "takes one of them")
+    for i, a in enumerate(files):
+        for b in files[i + 1:]:
+            assert a.path is not None and b.path is not None
+            if _same_file(a.path, b.path):
+                raise fail(f"{a.option} {a.path} and {b.option} {b.path} are the same file; give two names")
+
+
+def emit_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically, or to standard output when ``path`` is ``-``."""
+    if is_stdout(path):
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        atomic_write_text(path, text)
+
+
+# --- memory: refuse before allocating ------------------------------------------------------------
+
+#: the share of the available memory a command may plan to use (the rest is the margin)
+MEMORY_SHARE = 0.8
+
+
+def _meminfo_available() -> int | None:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _cgroup_available() -> int | None:
+    """What the cgroup (v2) memory limit still allows, if there is one."""
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit == "max":
+            return None
+        return max(0, int(limit) - int(Path("/sys/fs/cgroup/memory.current").read_text().strip()))
+    except (OSError, ValueError):
+        return None
+
+
+def available_memory() -> int | None:
+    """Bytes of memory this process can still allocate without swapping: ``MemAvailable`` of
+    ``/proc/meminfo`` (or ``os.sysconf``), capped by a cgroup limit; ``None`` when unknown."""
+    values = [v for v in (_meminfo_available(), _cgroup_available()) if v is not None]
+    return min(values) if values else None
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2 ** 30:.3g} GiB"
+
+
+def check_memory(need_bytes: float, what: str, fix: str) -> None:
+    """Refuse (one line, exit 2) when ``need_bytes`` (an estimate from array shapes) is more than
+    :data:`MEMORY_SHARE` of :func:`available_memory`; ``what`` says what needs it, ``fix`` how
+    to ask for less. Unknown available memory: no check."""
+    avail = available_memory()
+    if avail is not None and need_bytes > MEMORY_SHARE * avail:
+        raise fail(f"{what} needs about {_gib(need_bytes)} of memory, more than this machine can give "
+                   f"({_gib(avail)} available, {MEMORY_SHARE:.0%} of it usable); {fix}")
+
+
+def check_draws_memory(instance: Instance, draws: int, option: str = "--draws") -> None:
+    """Refuse ``draws`` fading draws whose evaluation of ``instance`` cannot fit in memory
+    (:func:`~beamroute.evaluate.evaluation_memory`), before anything is allocated."""
+    n_bs = 0 if instance.network is None else instance.network.n_bs
+    need = evaluation_memory(instance.n, n_bs, instance.robots, draws)
+    check_memory(need, f"{option} {draws} (n = {instance.n}, {n_bs} base stations)", f"lower {option}")

@@ -7,6 +7,7 @@ List options take one comma-separated value: ``--sizes 12,14,16,18``, ``--scenar
 from __future__ import annotations
 
 import json
+import os
 import shlex
 import time
 from collections.abc import Callable
@@ -17,14 +18,15 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import typer
 
-from ..experiments.config import CONFLICT_MODELS, SweepConfig
+from ..experiments.config import CONFLICT_MODELS, SweepConfig, sweep_memory
 from ..experiments.paper import write_all
 from ..experiments.report import build_report, machine_info
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
+from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import check_solver
+from .common import Output, check_memory, check_outputs, check_solver
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
 EXECUTORS = ("local", "dask", "serial")
@@ -109,6 +111,7 @@ def reproduce_cmd(
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
     check_solver(solver)
+    check_outputs([Output("--out", out, "folder")])
     try:
         config = SweepConfig(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
@@ -120,6 +123,10 @@ def reproduce_cmd(
         services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
     except (ValueError, SolveError) as exc:
         raise fail(str(exc)) from None
+    local = (workers or os.cpu_count() or 1) if executor == "local" else 1
+    check_memory(sweep_memory(config, local), f"a sweep of {config.runs} run(s) × {len(config.sizes)} size(s) × "
+                 f"{len(config.scenarios)} scenario(s) up to n = {max(config.sizes)} with {config.draws} draws on "
+                 f"{local} worker(s)", "lower --sizes, --runs, --draws or --workers")
     code = run_reproduce(config, out, executor=executor, workers=workers, scheduler=scheduler,
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
@@ -193,8 +200,7 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
            "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
            "failed": failed, "executor": executor, "workers": workers, "command": command,
            "config": config.to_dict()}
-    with open(out / "runs.jsonl", "a") as fh:  # one line per invocation (a resumed run has several)
-        fh.write(json.dumps(log) + "\n")
+    atomic_append_text(out / "runs.jsonl", json.dumps(log) + "\n")  # one line per invocation (resumed: several)
     rows = _rows(outcome)
     typer.echo(f"{outcome.ran} task(s) run, {outcome.skipped} resumed from {out / 'tasks'}, {outcome.failed} failed; "
                f"{main_wall:.1f} s; wrote {outcome.csv_path}")

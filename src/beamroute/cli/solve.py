@@ -7,6 +7,8 @@ the engines of the registry, so no engine is named here (``auto`` aside).
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +19,8 @@ from rich.table import Table
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import write_instance, write_solution
+from ..io import instance_to_json
+from ..io.solution_json import solution_to_json
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
@@ -28,10 +31,14 @@ from .common import (
     FileFormat,
     Interference,
     ObjectiveKind,
+    Output,
     Scenario,
     Scheme,
     build_network,
+    check_outputs,
     check_solver,
+    emit_text,
+    is_stdout,
     load_instance,
     parse_xy,
 )
@@ -40,6 +47,7 @@ from .engine_flags import add_engine_flags, engine_flags, engine_knobs
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
 console = Console(highlight=False, soft_wrap=True)
+_stderr = Console(highlight=False, soft_wrap=True, stderr=True)
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
@@ -52,7 +60,7 @@ def generate_cmd(
     scenario: Scenario = typer.Option(Scenario.A, "--scenario", help="A: nodes in the collision area; B: all cells."),
     nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="Number of visit nodes."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed (same seed, same instance)."),
     layout: str = typer.Option("three_cell", "--layout", help="three_cell (paper) or hex_grid."),
     rings: int = typer.Option(1, "--rings", min=0, help="Rings of the hex_grid layout (1: 7 cells)."),
     bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
@@ -70,9 +78,10 @@ def generate_cmd(
     horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON; - for standard output)."),
 ) -> None:
     """Generate a seeded scenario-A or -B instance and write it as JSON (SPEC §8)."""
+    check_outputs([Output("--out", out)])
     try:
         kwargs: dict = {}
         if horizon is not None:
@@ -87,10 +96,10 @@ def generate_cmd(
         inst = generate(scenario.value, nodes, robots, seed,
                         network=build_network(layout, rings, cell_side, beams, bs), conflicts=conflicts.value,
                         allow_wait=allow_wait, service_s=service, speed_mps=speed, **kwargs)
-        write_instance(out, inst)
+        emit_text(out, instance_to_json(inst) + "\n")
     except ValueError as exc:
         raise fail(str(exc)) from None
-    console.print(f"wrote {out}: {inst!r}")
+    (_stderr if is_stdout(out) else console).print(f"wrote {'standard output' if is_stdout(out) else out}: {inst!r}")
 
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
@@ -166,8 +175,9 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
     written, unwritable = [], []
     if json_out is not None:
         try:
-            write_solution(json_out, inst, result, ev)
-            written.append(json_out)
+            emit_text(json_out, solution_to_json(inst, result, ev))
+            if not is_stdout(json_out):
+                written.append(json_out)
         except OSError as exc:
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
@@ -211,7 +221,9 @@ def _solve_cmd(
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
-    json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
+    json_out: Path | None = typer.Option(None, "--json",
+                                         help="Write the solution file (SPEC §8) here (- for standard output; the "
+                                              "plan table then goes to standard error)."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
     engine_flags: dict | None = None,
 ) -> None:
@@ -220,8 +232,9 @@ def _solve_cmd(
         check_solver(solver)
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
-        if plot is not None and plot.suffix.lower() not in FIGURE_SUFFIXES:  # before a long solve, not after
-            raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
+        # before a long solve, not after
+        check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
+                      inputs=[file, params_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
         result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed, threads=threads,
@@ -232,15 +245,17 @@ def _solve_cmd(
                                                    interference=interference.value)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
-    _print_result(inst, result, ev)
-    for path in written:
-        console.print(f"wrote {path}")
-    if unwritable:
-        raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
-    if result.status is Status.INFEASIBLE:
-        if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
-            _print_cause(inst, scheme.value, file, fmt, max_route_duration)
-        raise typer.Exit(EXIT_NO_PLAN)
+    # with --json -, standard output holds the solution file and nothing else
+    with contextlib.redirect_stdout(sys.stderr) if is_stdout(json_out) else contextlib.nullcontext():
+        _print_result(inst, result, ev)
+        for path in written:
+            console.print(f"wrote {path}")
+        if unwritable:
+            raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
+        if result.status is Status.INFEASIBLE:
+            if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
+                _print_cause(inst, scheme.value, file, fmt, max_route_duration)
+            raise typer.Exit(EXIT_NO_PLAN)
     raise typer.Exit(EXIT_OK if result.status.has_plan else EXIT_NO_PLAN)
 
 

@@ -16,7 +16,7 @@ from ..io.solution_json import evaluation_to_dict
 from ..plan import validate
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, Interference, Scheme, check_solver, load_instance_or_solution
+from .common import FileFormat, Interference, Scheme, check_draws_memory, check_solver, load_instance_or_solution
 
 __all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd"]
 
@@ -60,6 +60,7 @@ def evaluate_cmd(
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
+        check_draws_memory(sol.instance, draws)  # before the draw is allocated
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
         ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
     except ValueError as exc:

@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 
 from ..conflicts import CONFLICT_MODELS
+from ..evaluate import evaluation_memory
+from ..instance import MAX_NODES
 from ..solvers import resolve_engine
 
 __all__ = [
@@ -42,6 +44,8 @@ __all__ = [
     "CHANNEL_STREAM",
     "TIE_BREAK_STREAM",
     "TASK_FORMAT",
+    "MAX_SEEDED_ROBOTS",
+    "sweep_memory",
 ]
 
 #: scenario name → index in the spawn key (fixed, independent of the user's selection).
@@ -51,6 +55,16 @@ CHANNEL_STREAM = 1
 TIE_BREAK_STREAM = 2
 #: version of the task record; bump it when the worker computes something different.
 TASK_FORMAT = "beamroute.task/3"
+#: ``tie_break="seeded"`` enumerates the 2^K reversal variants of a plan: at most this many robots
+MAX_SEEDED_ROBOTS = 12
+#: resident memory of one worker process before its first task (Python, numpy, numba, the
+#: engines), bytes (measured ≈ 400 MB)
+WORKER_BASE_BYTES = 400 * 2 ** 20
+#: memory the runner keeps per task (the task, its record, its CSV row), bytes
+TASK_BYTES = 16 * 2 ** 10
+#: bytes per entry of the ``(n + 2)²`` dense matrices of one solve (the instance's travel times
+#: and conflicts and the engine's own copies: eight float64 matrices)
+DENSE_BYTES = 64
 
 
 def _key(scenario: str, n: int, run: int) -> tuple[int, int, int]:
@@ -121,8 +135,9 @@ class SweepConfig:
         object.__setattr__(self, "noise_figures_db", tuple(float(x) for x in self.noise_figures_db))
         if self.runs < 1:
             raise ValueError(f"sweep: runs must be >= 1, got {self.runs}")
-        if not self.sizes or any(s < 1 for s in self.sizes):
-            raise ValueError(f"sweep: sizes must be positive numbers of visit nodes, got {list(self.sizes)}")
+        if not self.sizes or any(not 1 <= s <= MAX_NODES for s in self.sizes):
+            raise ValueError(f"sweep: sizes must be numbers of visit nodes from 1 to {MAX_NODES}, got "
+                             f"{list(self.sizes)}")
         if any(s < self.robots for s in self.sizes):
             raise ValueError(
                 f"sweep: every size must be >= robots ({self.robots}): each robot serves one node (p1)"
@@ -140,6 +155,9 @@ class SweepConfig:
             raise ValueError(f"sweep: service_s must be positive seconds, got {self.service_s}")
         if self.draws < 1:
             raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
+        if self.tie_break == "seeded" and self.robots > MAX_SEEDED_ROBOTS:
+            raise ValueError(f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
+                             f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'")
 
     # ------------------------------------------------------------ derived
     def resolved(self) -> SweepConfig:
@@ -225,3 +243,16 @@ def iter_grid(config: SweepConfig) -> Iterator[tuple[str, int]]:
     for s in config.scenarios:
         for n in config.sizes:
             yield s, n
+
+
+def sweep_memory(config: SweepConfig, workers: int, n_bs: int = 3) -> int:
+    """Bytes a sweep needs at its peak, estimated from array shapes, to refuse one that cannot fit
+    before it starts: ``workers`` processes each at the largest task (:data:`WORKER_BASE_BYTES`,
+    :data:`DENSE_BYTES` × (n + 2)², and :func:`~beamroute.evaluate.evaluation_memory` with the
+    sweep's ``draws``), plus :data:`TASK_BYTES` per task kept by the runner. ``n_bs``: base
+    stations of the layout (the paper's three cells). An engine's model beyond its dense
+    matrices is not counted."""
+    n = max(config.sizes)
+    per_task = DENSE_BYTES * (n + 2) ** 2 + evaluation_memory(n, n_bs, config.robots, config.draws)
+    n_tasks = config.runs * len(config.sizes) * len(config.scenarios)
+    return max(1, min(int(workers), n_tasks)) * (WORKER_BASE_BYTES + per_task) + TASK_BYTES * n_tasks

@@ -341,10 +341,8 @@ def fig_rates(rows: Sequence[Row], scenario: str, ax: Axes | None = None, column
 def _save(fig, folder: Path, stem: str, written: list[Path]) -> None:
     for suffix in (".png", ".pdf"):
         path = folder / f"{stem}{suffix}"
-        if suffix == ".png":
-            fig.savefig(path, dpi=110, bbox_inches="tight")
-        else:
-            plotting.save_figure(fig, path)  # closes the figure
+        # atomic; the PDF (the last) closes the figure
+        plotting.save_figure(fig, path, dpi=110 if suffix == ".png" else 150, close=suffix == ".pdf")
         written.append(path)
 
 

@@ -21,7 +21,7 @@ from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict"]
+           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "solution_to_json"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
 
@@ -119,10 +119,15 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     return out
 
 
+def solution_to_json(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> str:
+    """The solution file's text (indented JSON and a final newline), as :func:`write_solution` writes it."""
+    return json.dumps(solution_to_dict(instance, result, evaluation), indent=1) + "\n"
+
+
 def write_solution(path: str | Path, instance: Instance, result: Result,
                    evaluation: Evaluation | None = None) -> Path:
     """Write the solution file of a result (atomically; the folder is created); returns the path."""
-    return atomic_write_text(path, json.dumps(solution_to_dict(instance, result, evaluation), indent=1) + "\n")
+    return atomic_write_text(path, solution_to_json(instance, result, evaluation))
 
 
 def read_solution(path: str | Path) -> Solution:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..evaluate import evaluate
 from ..instance import Instance
-from ..io.atomic import atomic_write_bytes
+from ..io.atomic import atomic_path, atomic_write_bytes, resolve_target
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
@@ -410,10 +410,13 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
     ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`.
-    The figure is drawn off screen (Agg) and closed afterwards; the folder is created.
+    The figure is drawn off screen (Agg) and closed afterwards; the file is written atomically
+    (:mod:`beamroute.io.atomic`: the folder is created, a failure leaves nothing behind).
 
     Raises:
         ValueError: an unknown suffix, MP4 without imageio-ffmpeg, or bad timing options.
+        OSError: ``path`` exists and is not a regular file (checked before drawing), or cannot
+            be written.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # lazy: matplotlib only when drawing
     from matplotlib.figure import Figure  # lazy: matplotlib only when drawing
@@ -425,10 +428,10 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     if suffix == ".mp4" and not mp4_available():
         raise ValueError("animate: writing .mp4 needs imageio-ffmpeg (pip install 'beamroute[video]'); "
                          "or write a .gif")
+    resolve_target(path)  # a folder, a device or a FIFO is refused before drawing
     fig = Figure()
     FigureCanvasAgg(fig)
     animator = _animator(instance, plan, compare, labels, options, fig=fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
     n, fps = animator.n_frames, animator.fps
     if suffix == ".gif":
         palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
@@ -483,16 +486,15 @@ def _write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> None:
 
     sized = (_even_size(f) for f in frames)  # one at a time: a video's frames need not fit in memory
     last = next(sized)
-    tmp = path.with_name(f".{path.name}.tmp.mp4")
-    writer = imageio_ffmpeg.write_frames(str(tmp), (last.shape[1], last.shape[0]), fps=fps,
-                                         codec="libx264", macro_block_size=1, ffmpeg_log_level="error")
-    try:
-        writer.send(None)
-        for f in itertools.chain([last], sized):
-            writer.send(np.ascontiguousarray(f).tobytes())
-            last = f
-        for _ in range(int(round(END_HOLD * fps))):
-            writer.send(np.ascontiguousarray(last).tobytes())
-    finally:
-        writer.close()
-    tmp.replace(path)
+    with atomic_path(path) as tmp:  # ffmpeg writes the temporary .mp4 itself
+        writer = imageio_ffmpeg.write_frames(str(tmp), (last.shape[1], last.shape[0]), fps=fps,
+                                             codec="libx264", macro_block_size=1, ffmpeg_log_level="error")
+        try:
+            writer.send(None)
+            for f in itertools.chain([last], sized):
+                writer.send(np.ascontiguousarray(f).tobytes())
+                last = f
+            for _ in range(int(round(END_HOLD * fps))):
+                writer.send(np.ascontiguousarray(last).tobytes())
+        finally:
+            writer.close()

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from io import BytesIO
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io.atomic import atomic_write_bytes
+from ..io.atomic import atomic_open, resolve_target
 
 if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
     from matplotlib.figure import Figure
@@ -16,22 +15,29 @@ __all__ = ["save_figure", "FIGURE_SUFFIXES"]
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
-    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``), atomically, creating the folder,
-    and close it.
+def save_figure(fig: Figure, path: str | Path, dpi: float = 150, *, close: bool = True) -> Path:
+    """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``) and close it (unless ``close``
+    is false).
+
+    The file is written atomically (:mod:`beamroute.io.atomic`: a temporary file in the folder,
+    which is created, renamed over ``path``; a failure leaves no file behind).
 
     Raises:
         ValueError: the suffix is not one of ``.png``, ``.pdf``, ``.svg``.
+        OSError: ``path`` is a folder, a device or a FIFO, or cannot be written.
     """
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in FIGURE_SUFFIXES:
-        raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf or .svg")
-    buf = BytesIO()
     try:
-        fig.savefig(buf, format=suffix[1:], dpi=dpi, bbox_inches="tight")
+        if suffix not in FIGURE_SUFFIXES:
+            raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf "
+                             "or .svg")
+        resolve_target(path)  # refuse a device before rendering
+        with atomic_open(path, "wb") as fh:
+            fig.savefig(fh, format=suffix[1:], dpi=dpi, bbox_inches="tight")
     finally:
-        import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
+        if close:
+            import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
 
-        plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+            plt.close(fig)
+    return path
