@@ -34,7 +34,8 @@ def animate_cmd(
                                          help="Simulated seconds per video second (instead of --duration)."),
     hold: float = typer.Option(0.6, "--hold", min=0.0, help="Video seconds each collision is held on screen."),
     dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws for the running mean rate."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the fading draws for the running mean rate."),
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""

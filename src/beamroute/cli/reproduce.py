@@ -68,7 +68,7 @@ def reproduce_cmd(
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
     solver: str = typer.Option("auto", "--solver",
                                help=f"Engine: auto (fastest exact available), {', '.join(registry.ENGINES)}."),
-    seed: int = typer.Option(2024, "--seed",
+    seed: int = typer.Option(2024, "--seed", min=0,
                              help="Master seed; every instance, channel and tie-break seed derives from it."),
     workers: int | None = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
     out: Path = typer.Option(Path("reproduction"), "--out", "-o",

@@ -220,7 +220,8 @@ def _solve_cmd(
                                                     help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the fading draws of the rate evaluation."),
     json_out: Path | None = typer.Option(None, "--json",
                                          help="Write the solution file (SPEC §8) here (- for standard output; the "
                                               "plan table then goes to standard error)."),

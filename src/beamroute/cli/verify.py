@@ -49,7 +49,7 @@ def validate_cmd(
 @app.command("evaluate")
 def evaluate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
     noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
     interference: Interference = typer.Option(Interference.all, "--interference"),
