@@ -341,3 +341,43 @@ def test_sweep_memory_counts_workers_and_tasks():
     one, two = sweep_memory(cfg, 1), sweep_memory(cfg, 2)
     assert two - one == one - 10 * 16 * 2 ** 10  # a second worker adds one more peak task
     assert sweep_memory(cfg, 1000) == sweep_memory(cfg, 10)  # never more workers than tasks
+
+
+def test_gif_beyond_memory_refused_before_drawing(files, tmp_path, capsys, monkeypatch):
+    import beamroute.resources as resources
+
+    _, s = files
+    monkeypatch.setattr(resources, "available_memory", lambda: 10 * 2 ** 20)  # a 10 MiB machine
+    msg = _one_error(capsys, main(["animate", str(s), "-o", str(tmp_path / "a.gif")]))
+    assert "frames of" in msg and "available" in msg and "--dpi" in msg
+    assert sorted(os.listdir(tmp_path)) == ["inst.json", "sol.json"]
+
+
+# --- numbers at the edge of the options ------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [
+    ["animate", "SOL", "--duration", "1e308"], ["animate", "SOL", "--hold", "1e308"],
+    ["animate", "SOL", "--hold", "1e6"], ["animate", "SOL", "--fps", "nan"], ["animate", "SOL", "--dpi", "inf"],
+    ["animate", "SOL", "--channel-seed", "-1"], ["evaluate", "SOL", "--channel-seed", "-1"],
+    ["evaluate", "SOL", "--noise-figure-db", "1e308"], ["evaluate", "SOL", "--noise-figure-db", "nan"],
+    ["evaluate", "SOL", "--draws", "0"], ["evaluate", "SOL", "--draws", "-5"],
+    ["solve", "INST", "--channel-seed", "-1"], ["generate", "--seed", "-1"],
+])
+def test_edge_numbers_are_one_line_errors(files, tmp_path, capsys, argv):
+    i, s = files
+    argv = [str(s) if a == "SOL" else str(i) if a == "INST" else a for a in argv]
+    argv += ["-o", str(tmp_path / "x.gif")] if argv[0] == "animate" else []
+    argv += ["-o", str(tmp_path / "x.json")] if argv[0] == "generate" else []
+    _one_error(capsys, main(argv))
+    assert sorted(os.listdir(tmp_path)) == ["inst.json", "sol.json"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["--noise-figures", "nan"], ["--noise-figures", "5,inf"], ["--noise-figure-db", "inf"],
+    ["--sensitivity-service", "nan"], ["--sensitivity-service", "0"], ["--time-limit", "inf"],
+    ["--service-s", "inf"], ["--seed", "-1"], ["--runs", "0"], ["--draws", "0"], ["--sizes", "0"],
+    ["--sizes", "1e9"], ["--sizes", str(10 ** 30)], ["--robots", str(10 ** 30)],
+])
+def test_reproduce_edge_numbers_refused_before_running(tmp_path, capsys, no_work, argv):
+    _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"), *argv]))
+    assert not (tmp_path / "r").exists()

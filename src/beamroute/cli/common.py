@@ -19,17 +19,19 @@ from typing import Literal
 import typer
 
 from ..evaluate import evaluation_memory
+from ..experiments.config import MAX_NF_DB
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
 from ..io import atomic_write_text, read_instance, read_solomon, read_solution, read_vrplib
 from ..io.atomic import file_kind
 from ..network import Network, from_positions, hex_grid, three_cell
+from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
 from .app import fail
 
 __all__ = ["Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind", "Interference", "solver_names",
            "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network",
            "Output", "check_outputs", "emit_text", "is_stdout", "check_memory", "available_memory",
-           "check_draws_memory"]
+           "check_draws_memory", "MAX_NF_DB"]
 
 
 class Scheme(str, Enum):
@@ -283,54 +285,14 @@ def emit_text(path: Path, text: str) -> None:
 
 # --- memory: refuse before allocating ------------------------------------------------------------
 
-#: the share of the available memory a command may plan to use (the rest is the margin)
-MEMORY_SHARE = 0.8
-
-
-def _meminfo_available() -> int | None:
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-def _cgroup_available() -> int | None:
-    """What the cgroup (v2) memory limit still allows, if there is one."""
-    try:
-        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
-        if limit == "max":
-            return None
-        return max(0, int(limit) - int(Path("/sys/fs/cgroup/memory.current").read_text().strip()))
-    except (OSError, ValueError):
-        return None
-
-
-def available_memory() -> int | None:
-    """Bytes of memory this process can still allocate without swapping: ``MemAvailable`` of
-    ``/proc/meminfo`` (or ``os.sysconf``), capped by a cgroup limit; ``None`` when unknown."""
-    values = [v for v in (_meminfo_available(), _cgroup_available()) if v is not None]
-    return min(values) if values else None
-
-
-def _gib(nbytes: float) -> str:
-    return f"{nbytes / 2 ** 30:.3g} GiB"
-
-
 def check_memory(need_bytes: float, what: str, fix: str) -> None:
     """Refuse (one line, exit 2) when ``need_bytes`` (an estimate from array shapes) is more than
-    :data:`MEMORY_SHARE` of :func:`available_memory`; ``what`` says what needs it, ``fix`` how
-    to ask for less. Unknown available memory: no check."""
-    avail = available_memory()
-    if avail is not None and need_bytes > MEMORY_SHARE * avail:
-        raise fail(f"{what} needs about {_gib(need_bytes)} of memory, more than this machine can give "
-                   f"({_gib(avail)} available, {MEMORY_SHARE:.0%} of it usable); {fix}")
+    :data:`~beamroute.resources.MEMORY_SHARE` of the available memory; ``what`` says what needs
+    it, ``fix`` how to ask for less (:func:`beamroute.resources.require_memory`)."""
+    try:
+        require_memory(need_bytes, what, fix)
+    except MemoryLimitError as exc:
+        raise fail(str(exc)) from None
 
 
 def check_draws_memory(instance: Instance, draws: int, option: str = "--draws") -> None:

@@ -7,6 +7,7 @@ List options take one comma-separated value: ``--sizes 12,14,16,18``, ``--scenar
 from __future__ import annotations
 
 import json
+import math
 import os
 import shlex
 import time
@@ -18,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import typer
 
-from ..experiments.config import CONFLICT_MODELS, SweepConfig, sweep_memory
+from ..experiments.config import CONFLICT_MODELS, MAX_NF_DB, SweepConfig, sweep_memory
 from ..experiments.paper import write_all
 from ..experiments.report import build_report, machine_info
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
@@ -82,7 +83,7 @@ def reproduce_cmd(
                                               help="A task running longer is taken to hang: recorded failed, its "
                                                    "worker killed (default 6×time-limit+300 s; none without a "
                                                    "limit)."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db",
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
                                           help="Receiver noise figure of the headline rates, dB."),
     noise_figures: str = typer.Option("5,7,10", "--noise-figures",
                                       help="Extra noise figures (dB) at which the same plans are evaluated; '' for "
@@ -121,6 +122,9 @@ def reproduce_cmd(
             tie_break=tie_break, service_s=service_s,
         ).resolved()
         services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
+        if not all(math.isfinite(w) and w > 0 for w in services):  # not only after the main sweep
+            raise ValueError(f"--sensitivity-service: service times must be positive finite seconds, got "
+                             f"{sensitivity_service!r}")
     except (ValueError, SolveError) as exc:
         raise fail(str(exc)) from None
     local = (workers or os.cpu_count() or 1) if executor == "local" else 1

@@ -16,7 +16,15 @@ from ..io.solution_json import evaluation_to_dict
 from ..plan import validate
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, Interference, Scheme, check_draws_memory, check_solver, load_instance_or_solution
+from .common import (
+    MAX_NF_DB,
+    FileFormat,
+    Interference,
+    Scheme,
+    check_draws_memory,
+    check_solver,
+    load_instance_or_solution,
+)
 
 __all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd"]
 
@@ -51,7 +59,8 @@ def evaluate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
+                                          help="Receiver noise figure, dB."),
     interference: Interference = typer.Option(Interference.all, "--interference"),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
 ) -> None:

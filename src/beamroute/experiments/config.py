@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tomllib
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -45,6 +46,7 @@ __all__ = [
     "TIE_BREAK_STREAM",
     "TASK_FORMAT",
     "MAX_SEEDED_ROBOTS",
+    "MAX_NF_DB",
     "sweep_memory",
 ]
 
@@ -55,6 +57,8 @@ CHANNEL_STREAM = 1
 TIE_BREAK_STREAM = 2
 #: version of the task record; bump it when the worker computes something different.
 TASK_FORMAT = "beamroute.task/3"
+#: receiver noise figures beyond ±this many dB are refused (the noise power would overflow)
+MAX_NF_DB = 100.0
 #: ``tie_break="seeded"`` enumerates the 2^K reversal variants of a plan: at most this many robots
 MAX_SEEDED_ROBOTS = 12
 #: resident memory of one worker process before its first task (Python, numpy, numba, the
@@ -149,12 +153,15 @@ class SweepConfig:
             raise ValueError(f"sweep: unknown conflict model {self.conflicts!r}; use one of {CONFLICT_MODELS}")
         if self.tie_break not in ("seeded", "solver"):
             raise ValueError(f"sweep: tie_break must be 'seeded' or 'solver', got {self.tie_break!r}")
-        if self.time_limit is not None and not self.time_limit > 0:
-            raise ValueError(f"sweep: time_limit must be positive seconds, got {self.time_limit}")
-        if not self.service_s > 0:
-            raise ValueError(f"sweep: service_s must be positive seconds, got {self.service_s}")
+        if self.time_limit is not None and not 0 < self.time_limit < math.inf:
+            raise ValueError(f"sweep: time_limit must be positive finite seconds (or none), got {self.time_limit}")
+        if not 0 < self.service_s < math.inf:
+            raise ValueError(f"sweep: service_s must be positive finite seconds, got {self.service_s}")
         if self.draws < 1:
             raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
+        nfs = (self.noise_figure_db, *self.noise_figures_db)
+        if not all(math.isfinite(x) and abs(x) <= MAX_NF_DB for x in nfs):
+            raise ValueError(f"sweep: noise figures must be finite dB within ±{MAX_NF_DB:g}, got {list(nfs)}")
         if self.tie_break == "seeded" and self.robots > MAX_SEEDED_ROBOTS:
             raise ValueError(f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
                              f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'")

@@ -29,6 +29,7 @@ from ..instance import Instance
 from ..io.atomic import atomic_path, atomic_write_bytes, resolve_target
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
+from ..resources import require_memory
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
 from .motion import positions, served_by, serving, tracks
 from .network import plot_network
@@ -60,6 +61,23 @@ MAX_FRAMES = 1500
 VIDEO_SUFFIXES = (".gif", ".mp4")
 
 
+def _check_timing(fps: float, duration: float | None, speedup: float | None, hold: float) -> None:
+    """The timing options of :func:`frame_times` are numbers it can use (a ValueError otherwise)."""
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 120):
+        raise ValueError(f"animate: fps must be a number in (0, 120], got {fps!r}")
+    if duration is not None and speedup is not None:
+        raise ValueError("animate: give a duration or a speed-up, not both")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"animate: duration must be a positive number of seconds, got {duration!r}")
+    if speedup is not None and not (math.isfinite(speedup) and speedup > 0):
+        raise ValueError(f"animate: speed-up must be a positive number, got {speedup!r}")
+    if not (math.isfinite(hold) and hold >= 0):
+        raise ValueError(f"animate: hold must be zero or more seconds, got {hold!r}")
+    if hold * fps > MAX_FRAMES:
+        raise ValueError(f"animate: a hold of {hold:.4g} s at {fps:g} fps is more than {MAX_FRAMES} frames; lower "
+                         "the hold")
+
+
 def frame_times(
     t0: float,
     t1: float,
@@ -77,27 +95,19 @@ def frame_times(
     collision without a frame inside its overlap gets one at the overlap's middle; the first
     frame inside each collision is repeated so that it shows for ``hold`` video seconds.
     """
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 120):
-        raise ValueError(f"animate: fps must be a number in (0, 120], got {fps!r}")
-    if duration is not None and speedup is not None:
-        raise ValueError("animate: give a duration or a speed-up, not both")
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"animate: duration must be a positive number of seconds, got {duration!r}")
-    if speedup is not None and not (math.isfinite(speedup) and speedup > 0):
-        raise ValueError(f"animate: speed-up must be a positive number, got {speedup!r}")
-    if not (math.isfinite(hold) and hold >= 0):
-        raise ValueError(f"animate: hold must be zero or more seconds, got {hold!r}")
+    _check_timing(fps, duration, speedup, hold)
     span = max(float(t1) - float(t0), 1e-6)
     if speedup is not None:
         duration = span / speedup
     elif duration is None:
         duration = DEFAULT_DURATION
-    n = int(round(duration * fps)) + 1
-    if n > MAX_FRAMES:
+    frames = duration * fps + 1  # a float first: a huge duration or a tiny speed-up is no overflow
+    if not frames <= MAX_FRAMES:
         raise ValueError(
-            f"animate: {n} frames would be needed ({duration:.1f} s at {fps:g} fps), more than {MAX_FRAMES}; "
-            "lower the fps, shorten the duration or raise the speed-up"
+            f"animate: {frames:.4g} frames would be needed ({duration:.4g} s at {fps:g} fps), more than "
+            f"{MAX_FRAMES}; lower the fps, shorten the duration or raise the speed-up"
         )
+    n = int(round(frames))
     times = list(np.linspace(t0, t0 + span, max(n, 2)))
     for c in collisions:
         lo, hi = c.start, c.start + c.overlap
@@ -433,6 +443,7 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     FigureCanvasAgg(fig)
     animator = _animator(instance, plan, compare, labels, options, fig=fig)
     n, fps = animator.n_frames, animator.fps
+    _check_memory(fig, n, suffix)
     if suffix == ".gif":
         palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
         _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps, palette)
@@ -441,6 +452,16 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     counts = tuple(len(p.collisions) for p in animator.panels)
     return AnimationInfo(path, n, n / fps + END_HOLD, float(animator.speedup), counts,
                          tuple(float(t) for t in animator.times))
+
+
+def _check_memory(fig, n: int, suffix: str) -> None:
+    """Refuse a video whose frames cannot fit in memory, before drawing them (MemoryLimitError, a
+    ValueError): a GIF's frames are all held (1 byte a pixel, twice) with its palette frames (3 bytes
+    a pixel, 12 frames, twice); an MP4 streams a few RGB frames at a time."""
+    w, h = (int(round(v)) for v in fig.get_size_inches() * fig.dpi)
+    need = w * h * ((2 * n + 72) if suffix == ".gif" else 16)
+    require_memory(need, f"animate: {n} frames of {w}×{h} pixels as {suffix[1:].upper()}",
+                   "lower --dpi, --fps or --duration (or write .mp4)")
 
 
 def _palette_frames(animator: PlanAnimator, count: int = 6) -> list[int]:
