@@ -7,6 +7,8 @@ import stat
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from beamroute.io import atomic
 from beamroute.io.atomic import (
@@ -216,3 +218,28 @@ def test_open_mode_checked(tmp_path):
     with pytest.raises(ValueError, match="mode"):
         with atomic_open(tmp_path / "x", "a"):  # type: ignore[arg-type]
             pass
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(old=st.binary(max_size=300), new=st.binary(max_size=3000), room=st.integers(0, 3000),
+       fail=st.booleans())
+def test_whole_or_absent_property(tmp_path_factory, old, new, room, fail):
+    """Whatever the data and wherever a write fails, the target holds the old bytes or the new
+    ones, and the folder holds nothing else."""
+    folder = tmp_path_factory.mktemp("prop")
+    p = folder / "f.bin"
+    p.write_bytes(old)
+    real_open = open
+    fails = fail and room < len(new)
+    err = OSError(errno.ENOSPC, "No space left on device")
+    with pytest.MonkeyPatch.context() as mp:
+        if fails:
+            mp.setattr(atomic, "open", lambda f, mode, **kw: _FullDisk(real_open(f, mode, **kw), room, err),
+                       raising=False)
+        try:
+            atomic_write_bytes(p, new)
+        except OSError:
+            assert fails
+    assert p.read_bytes() == (old if fails else new)
+    assert os.listdir(folder) == ["f.bin"]

@@ -5,11 +5,12 @@
 * :mod:`.solution_json` — the solution file: :func:`read_solution`, :func:`write_solution`;
 * :mod:`.vrplib` — Solomon and VRPLIB instances (and VRPLIB solution files):
   :func:`read_solomon`, :func:`read_vrplib`, :func:`read_vrplib_solution`;
-* :mod:`.atomic` — :func:`atomic_write_text`, :func:`atomic_write_bytes` (a reader never sees
-  half a file).
+* :mod:`.atomic` — the one writer of every output: :func:`atomic_write_text`,
+  :func:`atomic_write_bytes`, :func:`atomic_open`, :func:`atomic_path` (a reader never sees half a
+  file; a folder, device or FIFO is never replaced: :class:`NotRegularFileError`).
 """
 
-from .atomic import atomic_write_bytes, atomic_write_text
+from .atomic import NotRegularFileError, atomic_open, atomic_path, atomic_write_bytes, atomic_write_text
 from .instance_json import (
     INSTANCE_FORMAT,
     instance_from_dict,
@@ -38,4 +39,7 @@ __all__ = [
     "read_vrplib_solution",
     "atomic_write_text",
     "atomic_write_bytes",
+    "atomic_open",
+    "atomic_path",
+    "NotRegularFileError",
 ]
