@@ -88,4 +88,5 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
         depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
         conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name,
+        travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
     )

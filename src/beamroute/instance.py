@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
 from .network import Network, three_cell
+from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel, shortest_closure
 
 __all__ = [
     "Instance",
@@ -149,7 +150,14 @@ class Instance:
             these. They are the data every engine, the validator and the evaluation use.
         allow_wait: robots may wait before service (SPEC §4; the paper: no waiting).
         name: a label for reports.
+        travel_model: how travel times arise (SPEC §8 ``travel``): ``None`` — ``euclidean``,
+            ``T_ij = D_ij / v`` over the positions (today); a
+            :class:`~beamroute.travel.MatrixTravel` (seconds given, optionally closed by
+            shortest paths) or a :class:`~beamroute.travel.GraphTravel` (shortest paths over a
+            lane graph at ``min(v, lane limit)``; node and depot positions must be their vertices').
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
+            Asymmetric and (for a matrix with ``closure="none"``) non-metric travel is allowed:
+            see :attr:`symmetric` and :meth:`shortest_travel`.
     """
 
     xy: np.ndarray
@@ -164,7 +172,9 @@ class Instance:
     conflicts: np.ndarray
     allow_wait: bool = False
     name: str = ""
+    travel_model: TravelModel | None = None
     travel: np.ndarray = field(init=False, repr=False)
+    _derived: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         xy = finite_array(self.xy, (None, 2), "nodes")
@@ -200,11 +210,7 @@ class Instance:
                 )
         pairs = _check_pairs(self.conflicts, n, "conflicts.pairs")
 
-        pts = np.vstack([depot_xy, xy, depot_xy])
-        with np.errstate(over="ignore", invalid="ignore"):
-            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
-        if not np.all(np.isfinite(travel)):
-            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
+        travel = _travel(self.travel_model, xy, depot_xy, speed)
         for name, value in (
             ("xy", xy),
             ("service", service),
@@ -240,6 +246,42 @@ class Instance:
     def all_windows(self) -> np.ndarray:
         """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies."""
         return np.vstack([self.depot_window, self.windows, self.depot_window])
+
+    @property
+    def travel_kind(self) -> str:
+        """The travel model's name: ``euclidean``, ``matrix`` or ``graph``."""
+        return "euclidean" if self.travel_model is None else self.travel_model.model
+
+    @property
+    def symmetric(self) -> bool:
+        """``T_ij == T_ji`` for every pair (reversing a route keeps its travel time)."""
+        if "symmetric" not in self._derived:
+            self._derived["symmetric"] = bool(np.array_equal(self.travel, self.travel.T))
+        return bool(self._derived["symmetric"])
+
+    def shortest_travel(self) -> np.ndarray:
+        """``[n + 2, n + 2]`` seconds — the least travel from i to j over any chain of legs
+        (driving past other nodes without serving them): a lower bound on the travel between two
+        consecutive services of any route, which bounds and cuts use (``≤ travel``).
+
+        For euclidean and graph travel and a closed matrix, that is :attr:`travel` itself (it
+        satisfies the triangle inequality); for a matrix with ``closure="none"`` its
+        Floyd–Warshall closure (computed once).
+        """
+        model = self.travel_model
+        if model is None or model.metric_by_construction:
+            return self.travel
+        if "shortest" not in self._derived:
+            closed = shortest_closure(self.travel)
+            closed.setflags(write=False)
+            self._derived["shortest"] = closed
+        return np.asarray(self._derived["shortest"])
+
+    @property
+    def metric(self) -> bool:
+        """The travel times satisfy the triangle inequality (:meth:`shortest_travel` is
+        :attr:`travel`; up to float rounding for euclidean and graph travel)."""
+        return self.shortest_travel() is self.travel or bool(np.array_equal(self.shortest_travel(), self.travel))
 
     @property
     def horizon(self) -> float:
@@ -292,6 +334,8 @@ class Instance:
         else:
             windows = f"windows open {span(self.windows[:, 0])} s, close {span(self.windows[:, 1])} s"
         lines.append(f"  nodes: {self.n}, service {span(self.service)} s, {windows}")
+        if self.travel_model is not None:
+            lines.append(f"  travel: {_travel_label(self)}")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
         return "\n".join(lines)
 
@@ -306,7 +350,7 @@ class Instance:
             name: getattr(self, name)
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
-                "network", "conflict_spec", "conflicts", "allow_wait", "name",
+                "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -314,6 +358,62 @@ class Instance:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
         return Instance(**kwargs)
+
+
+def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> np.ndarray:
+    """``[n + 2, n + 2]`` travel seconds of ``model`` (``None``: euclidean, ``D_ij / v``),
+    checked against the nodes (sizes, graph positions); errors name ``travel.…`` fields."""
+    n = len(xy)
+    if model is None:
+        pts = np.vstack([depot_xy, xy, depot_xy])
+        with np.errstate(over="ignore", invalid="ignore"):
+            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+        if not np.all(np.isfinite(travel)):
+            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
+        return travel
+    if not isinstance(model, (MatrixTravel, GraphTravel)):
+        raise InstanceError("travel", f"expected a MatrixTravel or GraphTravel (or None), got {type(model).__name__}")
+    if isinstance(model, MatrixTravel) and model.n != n:
+        raise InstanceError("travel.matrix_s", f"a {model.n + 1} × {model.n + 1} matrix is for {model.n} visit nodes "
+                            f"but the instance has {n}; give an (n + 1) × (n + 1) matrix, depot first")
+    if isinstance(model, GraphTravel) and model.n != n:
+        raise InstanceError("nodes[].vertex", f"the graph model names {model.n} node vertices but the instance has "
+                            f"{n} nodes; give every node its vertex")
+    if isinstance(model, GraphTravel):
+        _check_graph_positions(model, xy, depot_xy)
+    try:
+        return model.times(speed)
+    except TravelError as exc:
+        field_name = exc.field if exc.field.startswith("nodes[") else f"travel.{exc.field}"
+        raise InstanceError(field_name, exc.reason) from None
+
+
+def _check_graph_positions(model: GraphTravel, xy: np.ndarray, depot_xy: np.ndarray) -> None:
+    """Every node (and the depot) stands on its vertex (to 1 µm)."""
+    g = model.graph
+    at = g.xy[model.node_vertex]
+    off = np.flatnonzero(np.any(np.abs(at - xy) > 1e-6 * (1.0 + np.abs(at)), axis=1))
+    if len(off):
+        k = int(off[0])
+        v = int(model.node_vertex[k])
+        raise InstanceError(f"nodes[{k}].xy_m", f"{xy[k].tolist()} is not the position {at[k].tolist()} of its vertex "
+                            f"{g.names[v]!r}; omit xy_m (it is filled in) or give the vertex position")
+    dv = model.depot_vertex
+    if np.any(np.abs(g.xy[dv] - depot_xy) > 1e-6 * (1.0 + np.abs(g.xy[dv]))):
+        raise InstanceError("depot_xy_m", f"{depot_xy.tolist()} is not the position {g.xy[dv].tolist()} of the depot "
+                            f"vertex {g.names[dv]!r}; omit depot_xy_m (it is filled in) or give the vertex position")
+
+
+def _travel_label(instance: Instance) -> str:
+    """One phrase describing the travel model (for :meth:`Instance.summary`)."""
+    model = instance.travel_model
+    shape = ("symmetric" if instance.symmetric else "asymmetric") + (", metric" if instance.metric else ", not metric")
+    if isinstance(model, MatrixTravel):
+        return f"matrix of seconds, closure {model.closure} ({shape})"
+    if isinstance(model, GraphTravel):
+        g = model.graph
+        return f"lane graph of {g.n_vertices} vertices and {g.n_lanes} lanes ({shape})"
+    return "euclidean"
 
 
 def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:

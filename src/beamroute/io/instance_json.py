@@ -38,6 +38,7 @@ from ..instance import (
 )
 from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
 from .atomic import atomic_write_text
+from .travel_json import graph_positions, is_graph_travel, node_vertex_name, travel_from_dict, travel_to_dict
 
 __all__ = [
     "INSTANCE_FORMAT",
@@ -55,9 +56,9 @@ __all__ = [
 INSTANCE_FORMAT = "beamroute.instance/1"
 
 _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-               "conflicts", "allow_wait"}
+               "conflicts", "allow_wait", "travel"}
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
-_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name"}
+_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex"}
 
 
 # ------------------------------------------------------------------ text
@@ -152,8 +153,10 @@ def _named_network(data: Mapping, side: float, beams: int) -> Network:
 
 # ------------------------------------------------------------------ instance
 def instance_to_dict(instance: Instance) -> dict:
-    """The instance as the SPEC §8 document (see ``docs/formats.md``)."""
-    return {
+    """The instance as the SPEC §8 document (see ``docs/formats.md``); ``travel`` only for a
+    matrix or graph model (euclidean files stay as they were)."""
+    travel = travel_to_dict(instance)
+    out = {
         "format": INSTANCE_FORMAT,
         **({"name": instance.name} if instance.name else {}),
         "network": network_to_dict(instance.network),
@@ -161,14 +164,22 @@ def instance_to_dict(instance: Instance) -> dict:
         "robots": instance.robots,
         "speed_mps": instance.speed,
         "depot_window_s": instance.depot_window.tolist(),
-        "nodes": [
-            {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
-             "window_s": instance.windows[k].tolist()}
-            for k in range(instance.n)
-        ],
+        "nodes": [_node_to_dict(instance, k) for k in range(instance.n)],
         "conflicts": _conflicts_to_dict(instance),
         "allow_wait": instance.allow_wait,
     }
+    if travel is not None:
+        out["travel"] = travel
+    return out
+
+
+def _node_to_dict(instance: Instance, k: int) -> dict:
+    node = {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
+            "window_s": instance.windows[k].tolist()}
+    vertex = node_vertex_name(instance, k)
+    if vertex is not None:
+        node["vertex"] = vertex
+    return node
 
 
 def _conflicts_to_dict(instance: Instance) -> dict:
@@ -201,7 +212,9 @@ def instance_from_dict(data: Any) -> Instance:
     _check_format(data)
     _warn_extra(data, _TOP_FIELDS, "instance")
     network = network_from_dict(_require(data, "network"))
-    xy, service, windows = _nodes(_require(data, "nodes"))
+    graph_model = is_graph_travel(data.get("travel"))
+    xy, service, windows = _nodes(_require(data, "nodes"), xy_optional=graph_model)
+    travel = travel_from_dict(data.get("travel"), data["nodes"])
     robots = _require(data, "robots")
     if isinstance(robots, float) and robots.is_integer():
         robots = int(robots)
@@ -209,7 +222,8 @@ def instance_from_dict(data: Any) -> Instance:
     if isinstance(speed, bool) or not isinstance(speed, (int, float)):
         raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
     depot_window = _require(data, "depot_window_s")
-    depot_xy = _require(data, "depot_xy_m")
+    depot_xy = data.get("depot_xy_m") if graph_model else _require(data, "depot_xy_m")
+    xy, depot_xy = graph_positions(travel, data["nodes"], xy, depot_xy)
     spec, pairs = _conflicts_from_dict(data.get("conflicts", {"model": DEFAULTS.conflicts}), network)
     if len(xy) == 0:
         raise InstanceError("nodes", "an instance needs at least one visit node")
@@ -218,7 +232,7 @@ def instance_from_dict(data: Any) -> Instance:
     return Instance(
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
-        allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")),
+        allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")), travel_model=travel,
     )
 
 
@@ -232,8 +246,9 @@ def _check_format(data: Mapping) -> None:
         raise InstanceError("format", f"expected {INSTANCE_FORMAT!r}, got {short_repr(fmt)}{hint}")
 
 
-def _nodes(nodes: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The ``nodes`` list as ``(xy [n, 2], service [n], windows [n, 2])``."""
+def _nodes(nodes: Any, xy_optional: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``nodes`` list as ``(xy [n, 2], service [n], windows [n, 2])``; with ``xy_optional``
+    (graph travel: a node stands on its vertex) a missing ``xy_m`` is a NaN row, filled in later."""
     if not isinstance(nodes, list):
         raise InstanceError("nodes", f"expected a list of node objects, got {short_repr(nodes)}")
     if len(nodes) > MAX_NODES:
@@ -244,7 +259,10 @@ def _nodes(nodes: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             raise InstanceError(f"nodes[{k}]",
                                 f"expected an object with xy_m, service_s, window_s; got {short_repr(node)}")
         _warn_extra(node, _NODE_FIELDS, f"nodes[{k}]")
-        xy.append(finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
+        if xy_optional and "xy_m" not in node:
+            xy.append(np.full(2, np.nan))
+        else:
+            xy.append(finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
         service.append(_number(_require_node(node, k, "service_s"), f"nodes[{k}].service_s"))
         windows.append(finite_array(_require_node(node, k, "window_s"), (2,), f"nodes[{k}].window_s"))
     return (np.array(xy, dtype=float).reshape(-1, 2), np.array(service, dtype=float),
