@@ -24,7 +24,7 @@ field under ``travel`` (``matrix_s[3][5]``, ``nodes[2].vertex``); the instance r
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -116,12 +116,10 @@ class MatrixTravel:
 
 def _matrix(value: Any) -> np.ndarray:
     """The ``matrix_s`` value checked: square, finite, ≥ 0, zero diagonal (errors name the entry)."""
-    if isinstance(value, np.ndarray):
-        rows = value
-    elif not isinstance(value, (list, tuple)) or not all(isinstance(r, (list, tuple, np.ndarray)) for r in value):
+    rows: Any = value
+    if not isinstance(value, np.ndarray) and (
+            not isinstance(value, (list, tuple)) or not all(isinstance(r, (list, tuple, np.ndarray)) for r in value)):
         raise TravelError("matrix_s", "expected a list of rows of travel seconds, depot first")
-    else:
-        rows = value
     m = len(rows)
     if m < 2:
         raise TravelError("matrix_s", f"expected an (n + 1) × (n + 1) matrix with n >= 1, got {m} row(s)")
@@ -216,4 +214,4 @@ class GraphTravel:
 
 
 #: A travel model object (``None`` on an instance: euclidean).
-TravelModel = Union[MatrixTravel, GraphTravel]
+TravelModel = MatrixTravel | GraphTravel

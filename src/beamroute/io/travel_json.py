@@ -67,7 +67,8 @@ def travel_from_dict(data: Any, nodes: list) -> TravelModel | None:
     try:
         if model == "matrix":
             if "matrix_s" not in data:
-                raise InstanceError("travel.matrix_s", "missing; give the (n + 1) × (n + 1) travel seconds, depot first")
+                raise InstanceError("travel.matrix_s",
+                                    "missing; give the (n + 1) × (n + 1) travel seconds, depot first")
             closure = data.get("closure", CLOSURES[0])
             if closure not in CLOSURES:
                 raise InstanceError("travel.closure", f"unknown closure {short_repr(closure)}; use one of {CLOSURES}")
@@ -103,12 +104,17 @@ def _ref(graph: LaneGraph, value: Any, field_name: str) -> int:
 def _lane_graph(data: Mapping) -> LaneGraph:
     vertices = data.get("vertices")
     if not isinstance(vertices, list) or not vertices:
-        raise InstanceError("travel.vertices", f"expected a non-empty list of vertex objects, got {short_repr(vertices)}")
-    xy, names, charger, parking = [], [], [], []
+        raise InstanceError("travel.vertices",
+                            f"expected a non-empty list of vertex objects, got {short_repr(vertices)}")
+    xy: list[np.ndarray] = []
+    names: list[str] = []
+    charger: list[bool] = []
+    parking: list[bool] = []
     for k, v in enumerate(vertices):
         where = f"travel.vertices[{k}]"
         if not isinstance(v, Mapping):
-            raise InstanceError(where, f"expected an object with xy_m (and name, charger, parking), got {short_repr(v)}")
+            raise InstanceError(where,
+                                f"expected an object with xy_m (and name, charger, parking), got {short_repr(v)}")
         _warn_extra(v, _VERTEX_FIELDS, where)
         if "xy_m" not in v:
             raise InstanceError(f"{where}.xy_m", "missing; every vertex needs its position [x, y] in metres")
@@ -149,14 +155,16 @@ def _lanes(value: Any, graph: LaneGraph) -> tuple[np.ndarray, np.ndarray]:
     for k, lane in enumerate(value):
         where = f"travel.lanes[{k}]"
         if not isinstance(lane, Mapping):
-            raise InstanceError(where, f"expected an object with from, to (and speed_limit_mps), got {short_repr(lane)}")
+            raise InstanceError(where,
+                                f"expected an object with from, to (and speed_limit_mps), got {short_repr(lane)}")
         _warn_extra(lane, _LANE_FIELDS, where)
         for key in ("from", "to"):
             if key not in lane:
                 raise InstanceError(f"{where}.{key}", "missing; a lane goes from one vertex to another")
         ends.append((_ref(graph, lane["from"], f"{where}.from"), _ref(graph, lane["to"], f"{where}.to")))
         s = lane.get("speed_limit_mps")
-        if s is not None and (isinstance(s, bool) or not isinstance(s, (int, float)) or not (math.isfinite(s) and s > 0)):
+        if s is not None and (isinstance(s, bool) or not isinstance(s, (int, float))
+                              or not (math.isfinite(s) and s > 0)):
             raise InstanceError(f"{where}.speed_limit_mps", f"must be a positive finite speed in m/s (omit it for no "
                                 f"limit), got {short_repr(s)}")
         limits.append(math.inf if s is None else float(s))
