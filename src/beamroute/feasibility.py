@@ -4,11 +4,15 @@ sub-instances that :mod:`beamroute.explain` re-solves after one.
 :func:`precheck` runs in microseconds and names causes that make any plan impossible:
 
 * ``unreachable`` — node k cannot be reached inside its window even straight from the depot
-  (``e_0 + T_0k > l_k``);
+  (``e_0 + T*_0k > l_k``);
 * ``no_return`` — a robot serving k (starting no earlier than it can arrive and than the
   window opens) cannot be back at the depot by ``l_0``;
 * ``horizon`` — the K robots' time ``K·(l_0 − e_0)`` cannot hold all service plus the least
   travel into every node.
+
+``T*`` is the shortest travel over any chain of legs
+(:meth:`~beamroute.instance.Instance.shortest_travel`): the travel itself unless a travel
+matrix without closure breaks the triangle inequality (then a detour can be faster).
 
 :func:`subinstance` restricts an instance to some of its nodes (and conflict pairs); the
 search for a small infeasible core (:func:`beamroute.explain.explain`) is built on it.
@@ -40,18 +44,18 @@ class Cause:
 def precheck(instance: Instance) -> list[Cause]:
     """Causes that make every plan impossible, found without solving (empty: none found)."""
     out: list[Cause] = []
-    T, w = instance.travel, instance.all_service
+    T, Ts, w = instance.travel, instance.shortest_travel(), instance.all_service
     win = instance.all_windows
     e0, l0 = (float(v) for v in instance.depot_window)
     n = instance.n
     V = np.arange(1, n + 1)
-    arrive = e0 + T[0, V]
+    arrive = e0 + Ts[0, V]
     for k in V[arrive > win[V, 1] + 1e-9]:
         out.append(Cause("unreachable", (int(k),), (
             f"node {k} cannot be reached inside its window: straight from the depot the robot arrives at "
             f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s")))
     start = np.maximum(arrive, win[V, 0])
-    back = start + w[V] + T[V, n + 1]
+    back = start + w[V] + Ts[V, n + 1]
     for k in V[(back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
         out.append(Cause("no_return", (int(k),), (
             f"node {k} cannot be served and left in time: service starts at {start[k - 1]:.3f} s at the "

@@ -10,7 +10,9 @@ validator use (SPEC §4, the paper's tw_arriv1–2 and col1–col4).
   ``min(t_i + w_i, t_j + w_j) − max(t_i, t_j)`` seconds (:func:`overlap`,
   :func:`pair_overlaps`); touching intervals (``t_i + w_i = t_j``) overlap by 0.
 * **Route reversal** (:func:`reversals`): reversing a route keeps its travel time on a
-  symmetric travel matrix and changes only its times.
+  symmetric travel matrix and changes only its times. Travel need not be symmetric (a travel
+  matrix, one-way lanes: :attr:`Instance.symmetric <beamroute.instance.Instance.symmetric>`);
+  every user of the reversals then compares them by their exact travel, or skips them.
 
 The LNS engine's compiled kernels (``solvers/lns/kernels/core.py``) repeat the forward pass and the
 overlap in numba with the same floating-point operations; ``tests/solvers/lns/test_kernels.py`` pins them

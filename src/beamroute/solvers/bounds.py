@@ -20,8 +20,12 @@ measures the heuristic against a proof, not against another heuristic). All valu
   still uses one proves that no plan exists (``math.inf``).
 * ``makespan`` (:meth:`Plan.makespan`: the latest *absolute* return time): the larger of
   (a) ``max_j earliest_j + w_j + T_j,n+1`` with ``earliest_j = max(e_j, e_0 + T_0j)`` — the
-  robot that serves j cannot start it before it can reach it (travel is Euclidean, so no path
-  to j is shorter than ``T_0j``; tw_arriv1–2, tw4) nor come back sooner — and (b)
+  robot that serves j cannot start it before it can reach it (tw_arriv1–2, tw4) nor come back
+  sooner — here ``T_0j`` and ``T_j,n+1`` are the *shortest* times over any chain of legs
+  (:meth:`~beamroute.instance.Instance.shortest_travel`: the travel itself when it satisfies
+  the triangle inequality — euclidean, lane graph, a closed matrix — its Floyd–Warshall
+  closure for a matrix with ``closure="none"``, where a detour through other nodes can be
+  faster than the direct leg) — and (b)
   ``e_0 + (LB_travel + Σ w_i) / K``: every robot leaves at ``e_0`` and its return minus
   ``e_0`` is at least its travel plus its service (waiting only adds), the longest of the K
   routes is at least their mean, and the K routes together travel at least ``LB_travel``.
@@ -69,11 +73,12 @@ def _margin(instance: Instance) -> float:
 def _time_bounds(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
     """``[n + 1]`` earliest and latest possible service start of every visit node (index 0 unused),
     exact seconds (without the tolerance margin)."""
-    n, T, w = instance.n, instance.travel, instance.all_service
+    n, w = instance.n, instance.all_service
+    Ts = instance.shortest_travel()  # no way to j is shorter than Ts_0j, none back than Ts_j,n+1
     e0, l0 = (float(v) for v in instance.depot_window)
     win = instance.all_windows
-    lo = np.maximum(win[: n + 1, 0], e0 + T[0, : n + 1])  # no path to j is shorter than T_0j
-    hi = np.minimum(win[: n + 1, 1], l0 - w[: n + 1] - T[: n + 1, n + 1])  # must still get back
+    lo = np.maximum(win[: n + 1, 0], e0 + Ts[0, : n + 1])
+    hi = np.minimum(win[: n + 1, 1], l0 - w[: n + 1] - Ts[: n + 1, n + 1])  # must still get back
     lo[0], hi[0] = e0, e0
     return lo, hi
 
@@ -87,7 +92,8 @@ def usable_arcs(instance: Instance) -> np.ndarray | None:
     ``lo_i + w_i + T_ij > hi_j`` (j cannot be served in time after i; both timing rules),
     and without waiting also ``hi_i + w_i + T_ij < e_j`` (the robot would arrive before j's
     window opens, and may not wait) and, for a first node, ``e_0 + T_0j < e_j``. Here
-    ``lo_i = max(e_i, e_0 + T_0i)`` and ``hi_i = min(l_i, l_0 − w_i − T_i,n+1)``.
+    ``lo_i = max(e_i, e_0 + T*_0i)`` and ``hi_i = min(l_i, l_0 − w_i − T*_i,n+1)`` with ``T*``
+    the shortest travel (module docstring); the arcs themselves use their own ``T_ij``.
     """
     n, T, w = instance.n, instance.travel, instance.all_service
     m = _margin(instance)
@@ -150,11 +156,12 @@ def makespan_lower_bound(instance: Instance, travel_bound: float | None = None) 
     valid plan: the max of (a) the earliest return via the hardest node and (b) ``e_0`` plus the
     mean route duration ``(travel_bound + Σ w_i) / K`` (module docstring). Without a
     ``travel_bound`` (b) uses 0 travel."""
-    n, K, T, w = instance.n, instance.robots, instance.travel, instance.all_service
+    n, K, w = instance.n, instance.robots, instance.all_service
+    Ts = instance.shortest_travel()  # the fastest way back from j, also past other nodes
     e0 = float(instance.depot_window[0])
     m = _margin(instance)
     lo, _ = _time_bounds(instance)
-    via = float(np.max(lo[1:] + w[1 : n + 1] + T[1 : n + 1, n + 1]))
+    via = float(np.max(lo[1:] + w[1 : n + 1] + Ts[1 : n + 1, n + 1]))
     tb = travel_bound if travel_bound is not None and math.isfinite(travel_bound) else 0.0
     mean = e0 + (tb + float(np.sum(instance.service))) / K
     return max(via, mean, e0) - m

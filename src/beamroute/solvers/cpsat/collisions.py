@@ -13,9 +13,10 @@ from .scaling import CHECK_TOL
 
 def _round_collisions(instance: Instance, plan: Plan, routes: list[list[int]], reversal: bool,
                       wait: bool) -> list[Collision]:
-    """The collisions of ``plan`` and, with ``reversal`` and no waiting, of every combination of
-    its reversed routes (same cost, so a later round would find them next)."""
-    variants = _reversals(instance, routes) if reversal and not wait else [plan]
+    """The collisions of ``plan`` and, with ``reversal``, no waiting and symmetric travel, of
+    every combination of its reversed routes (same cost, so a later round would find them next;
+    on asymmetric travel a reversal costs something else, and only ``plan`` is looked at)."""
+    variants = _reversals(instance, routes) if reversal and not wait and instance.symmetric else [plan]
     bad: list[Collision] = []
     for alt in variants:
         bad += collisions(instance, alt, CHECK_TOL)

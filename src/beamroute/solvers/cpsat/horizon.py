@@ -6,20 +6,26 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 from ortools.sat.python import cp_model
 
 from ...instance import Instance
 from ...plan import TIME_TOL, Plan
 from .rounds import _run, _solver
-from .scaling import COST_SCALE, _Data
+from .scaling import COST_SCALE, _costs, _Data
 
 
 def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float, min_time: float) -> bool | None:
     """Can no single route serve every node of ``S``? (``True``: proven; else ``None``.)
 
     A route that serves ``S`` (with or without other nodes, in any order, waiting or not)
-    lasts at least ``TSP(S ∪ {0}) + Σ_S w_i``: travel times are Euclidean, so shortcutting the
-    other nodes never makes a tour longer. A CP-SAT circuit over ``S ∪ {0}`` with the travel
+    lasts at least ``TSP(S ∪ {0}) + Σ_S w_i`` with the tour's legs costed by the *shortest*
+    travel (:meth:`~beamroute.instance.Instance.shortest_travel`, :func:`_tour_costs`): the legs
+    between consecutive nodes of ``S`` on the route, through other nodes or not, take at least
+    that long. (Under euclidean or lane-graph travel and a closed matrix that is the travel
+    itself — the triangle inequality: shortcutting the other nodes never makes a tour longer;
+    for a matrix with ``closure="none"`` its Floyd–Warshall closure, without which the cut
+    would be wrong.) A CP-SAT circuit over ``S ∪ {0}`` with the travel
     capped at ``l_0 − e_0 − Σ_S w_i + TIME_TOL`` (plus the integer rounding of the costs)
     that is INFEASIBLE proves it: then ``x(δ⁺(S)) ≥ 2`` is valid for every plan the
     validator accepts.
@@ -31,7 +37,8 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     e0, l0 = (float(v) for v in ins.depot_window)
     cap = l0 - e0 - float(ins.all_service[list(S)].sum()) + TIME_TOL
     # integer tour cost c satisfies true ≥ (c − (|S| + 1)·δ)/COST_SCALE; c > cap_int ⇒ true > cap
-    cap_int = math.floor(cap * COST_SCALE + len(nodes) * d.cost_err)
+    C, cost_err = _tour_costs(ins, d)
+    cap_int = math.floor(cap * COST_SCALE + len(nodes) * cost_err)
     if cap_int < 0:
         return True
     m = cp_model.CpModel()
@@ -41,7 +48,7 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
             if a != b:
                 lit = m.new_bool_var("")
                 arcs.append((a, b, lit))
-                cost.append(int(d.C[i, j]) * lit)
+                cost.append(int(C[i, j]) * lit)
     m.add_circuit(arcs)
     m.add(sum(cost) <= cap_int)
     solver = _solver(1, None, 2)
@@ -50,6 +57,15 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     if interrupted:
         raise KeyboardInterrupt
     return True if solver.StatusName(st) == "INFEASIBLE" else None
+
+
+def _tour_costs(ins: Instance, d: _Data) -> tuple[np.ndarray, float]:
+    """Integer costs (and their rounding error) of the shortest travel between the merged
+    graph's nodes: ``d.C`` itself when the travel is its own shortest travel."""
+    Ts = ins.shortest_travel()
+    if Ts is ins.travel:
+        return d.C, d.cost_err
+    return _costs(ins, Ts)
 
 
 def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None,

@@ -1,5 +1,10 @@
 """Repair of a round's invalid plan by local moves: route reversals, single-node relocations,
-a split of a too-long route, and a descent over valid plans (``docs/design/cpsat.md``)."""
+a split of a too-long route, and a descent over valid plans (``docs/design/cpsat.md``).
+
+On asymmetric travel (a travel matrix, one-way lanes) reversing a route changes its travel
+time: reversals are then tried cheapest first (:func:`_by_travel`), segment-reversal deltas
+include the reversed inner legs, and the split keeps the exact cost of what it returns. The
+moves only propose plans; every plan is checked exactly, on every travel model."""
 
 from __future__ import annotations
 
@@ -38,6 +43,7 @@ class _Checker:
         self.e0, self.l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
         self.end = ins.end
         self.wait = bool(ins.allow_wait)
+        self.symmetric = ins.symmetric
         p = np.asarray(ins.conflicts, dtype=np.int64).reshape(-1, 2) if scheme == "ca" else np.zeros((0, 2), int)
         self.pi, self.pj = p[:, 0], p[:, 1]
 
@@ -99,6 +105,13 @@ def _insert_deltas(T: np.ndarray, end: int, r, v: int) -> np.ndarray:
     return T[xs, v] + T[v, ys] - T[xs, ys]
 
 
+def _by_travel(chk: _Checker, cands) -> list:
+    """Candidate routes as given (symmetric travel: reversals keep the travel time), or sorted
+    by their exact travel (stable) when the travel is asymmetric."""
+    cands = list(cands)
+    return cands if chk.symmetric else sorted(cands, key=chk.travel)
+
+
 def _relocated(routes, v: int, a: int, b: int, q: int) -> list[list[int]]:
     """A copy of ``routes`` with ``v`` moved from route ``a`` to position ``q`` of route ``b``."""
     new = [list(r) for r in routes]
@@ -124,17 +137,23 @@ def _flips(routes, changed):
         yield out
 
 
-def _two_opts(T: np.ndarray, end: int, routes) -> list[tuple]:
-    """Every segment reversal ``(delta travel, route, i, j)`` (reverse ``r[i:j]``), sorted."""
+def _two_opts(T: np.ndarray, end: int, routes, symmetric: bool = True) -> list[tuple]:
+    """Every segment reversal ``(delta travel, route, i, j)`` (reverse ``r[i:j]``), sorted; on
+    asymmetric travel the delta includes the inner legs driven the other way."""
     out = []
     for k, r in enumerate(routes):
         seq = np.array([0, *r, end])
         m = len(r)
+        if not symmetric:  # prefix sums of the legs forwards and backwards
+            fwd = np.r_[0.0, np.cumsum(T[seq[:-1], seq[1:]])]
+            bwd = np.r_[0.0, np.cumsum(T[seq[1:], seq[:-1]])]
         for i in range(m - 1):
             a, b = seq[i], seq[i + 1]
             js = np.arange(i + 2, m + 1)
             c, dd = seq[js], seq[js + 1]
             delta = T[a, c] + T[b, dd] - T[a, b] - T[c, dd]
+            if not symmetric:
+                delta = delta + (bwd[js] - bwd[i + 1]) - (fwd[js] - fwd[i + 1])
             out += [(float(x), k, i, int(j)) for x, j in zip(delta, js)]
     out.sort(key=lambda c: c[0])
     return out
@@ -149,7 +168,7 @@ def _improve(chk: _Checker, routes, budget_s: float):
     while time.perf_counter() < t_end:
         new = _first_gain(chk, routes, _relocations(T, end, routes), _relocated, t_end)
         if new is None:
-            new = _first_gain(chk, routes, _two_opts(T, end, routes), _segment_reversed, t_end)
+            new = _first_gain(chk, routes, _two_opts(T, end, routes, chk.symmetric), _segment_reversed, t_end)
         if new is None:
             break
         routes = new
@@ -177,18 +196,31 @@ def _repair(chk: _Checker, routes, budget_s: float, max_checks: int):
     t_end = time.perf_counter() + budget_s
     T, end = chk.T, chk.end
     routes = [list(r) for r in routes]
-    for cand in reversals(routes):
+    for cand in _by_travel(chk, reversals(routes)):
         if chk.ok(cand):
             return cand
     cands = _relocations(T, end, routes)
     checks = 0
     for _, v, a, b, q in cands:
-        for cand in _flips(_relocated(routes, v, a, b, q), sorted({a, b})):
+        for cand in _by_travel(chk, _flips(_relocated(routes, v, a, b, q), sorted({a, b}))):
             checks += 1
             if chk.ok(cand):
                 return cand
         if checks >= max_checks or time.perf_counter() > t_end:
             break
+    return None
+
+
+def _valid_reversal(chk: _Checker, routes, below: float) -> tuple[list[list[int]], float] | None:
+    """``(routes, travel)`` of the cheapest valid combination of reversed ``routes`` if it travels
+    less than ``below`` seconds (symmetric travel: every reversal travels the same), else ``None``."""
+    cost = chk.travel(routes)
+    if cost >= below and chk.symmetric:
+        return None
+    for cand in _by_travel(chk, reversals(routes)):
+        if chk.ok(cand):
+            exact = cost if chk.symmetric else chk.travel(cand)
+            return (cand, exact) if exact < below else None
     return None
 
 
@@ -226,13 +258,9 @@ def _split_repair(chk: _Checker, routes, budget_s: float, max_dissolve: int):
                     cheapest_insert(rest, v)
                 if len(rest) != K or any(len(x) == 0 for x in rest):
                     continue
-                cost = chk.travel(rest)
-                if cost >= best_cost:
-                    continue
-                for cand in reversals(rest):
-                    if chk.ok(cand):
-                        best, best_cost = cand, cost
-                        break
+                found = _valid_reversal(chk, rest, best_cost)
+                if found is not None:
+                    best, best_cost = found
             if time.perf_counter() > t_end:
                 return best
     return best

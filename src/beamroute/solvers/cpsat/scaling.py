@@ -114,10 +114,11 @@ def _durations(ins: Instance) -> tuple[np.ndarray, int, float]:
     return D, E, wait_err
 
 
-def _costs(ins: Instance) -> tuple[np.ndarray, float]:
+def _costs(ins: Instance, travel: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """``(C, cost_err)``: integer travel costs of the merged graph and their largest rounding
-    error (off the diagonal), in units of ``1/COST_SCALE`` s."""
-    T = ins.travel
+    error (off the diagonal), in units of ``1/COST_SCALE`` s; of ``travel`` (``[n + 2, n + 2]``
+    seconds) instead of the instance's when given."""
+    T = ins.travel if travel is None else travel
     idx, tgt = _merged(ins.n)
     C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
     cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)
