@@ -125,7 +125,8 @@ def _matrix(value: Any) -> np.ndarray:
         raise TravelError("matrix_s", f"expected an (n + 1) × (n + 1) matrix with n >= 1, got {m} row(s)")
     for a, row in enumerate(rows):
         if len(row) != m:
-            raise TravelError(f"matrix_s[{a}]", f"row has {len(row)} entries; every row needs {m} (square matrix)")
+            raise TravelError(f"matrix_s[{a}]", f"row has {len(row)} entries but the matrix has {m} rows; give a "
+                              "square (n + 1) × (n + 1) matrix, depot first")
         for b, x in enumerate(row):
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
                 raise TravelError(f"matrix_s[{a}][{b}]", f"expected a number of seconds, got {x!r}")
@@ -133,12 +134,12 @@ def _matrix(value: Any) -> np.ndarray:
     bad = ~np.isfinite(M) | (M < 0)
     if bad.any():
         a, b = (int(v) for v in np.argwhere(bad)[0])
-        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds >= 0, got {M[a, b]!r}")
+        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds >= 0, got {M[a, b]:g}")
     d = np.flatnonzero(np.diag(M) != 0)
     if len(d):
         a = int(d[0])
         raise TravelError(f"matrix_s[{a}][{a}]", f"the diagonal must be 0 (no travel from a node to itself), "
-                          f"got {M[a, a]!r}")
+                          f"got {M[a, a]:g}")
     return M
 
 
