@@ -29,6 +29,10 @@ from scipy.sparse.csgraph import dijkstra
 __all__ = ["LaneGraph", "LaneError"]
 
 
+#: Sources per Dijkstra call in :meth:`LaneGraph.time_matrix` (keeps the [chunk, V] block small).
+_CHUNK = 32
+
+
 class LaneError(ValueError):
     """An invalid lane graph or query; ``field`` names the offending part (``lanes[3]``,
     ``xy``, ``vertex 'A7'``) and the message says what is wrong and the fix."""
@@ -232,8 +236,12 @@ class LaneGraph:
         ``vertices[b]`` (``inf``: unreachable; a repeated vertex is fine)."""
         idx = self._sources(vertices)
         uniq, inv = np.unique(idx, return_inverse=True)
-        full = self.times_from(uniq, speed)
-        return full[inv][:, idx]
+        graph = self._matrix(speed)
+        out = np.empty((len(uniq), len(idx)))
+        for lo in range(0, len(uniq), _CHUNK):  # a few sources at a time: small, cache-warm rows
+            rows = dijkstra(graph, directed=True, indices=uniq[lo:lo + _CHUNK])
+            out[lo:lo + _CHUNK] = np.asarray(rows).reshape(-1, self.n_vertices)[:, idx]
+        return out[inv]
 
     def path(self, u: int, v: int, speed: float) -> list[int]:
         """The vertex sequence ``[u, …, v]`` of a shortest path from ``u`` to ``v`` at ``speed``
