@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
 from .network import Network, three_cell
-from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel, shortest_closure
+from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel
 
 __all__ = [
     "Instance",
@@ -272,7 +272,7 @@ class Instance:
         if model is None or model.metric_by_construction:
             return self.travel
         if "shortest" not in self._derived:
-            closed = shortest_closure(self.travel)
+            closed = model.shortest_times()  # the model caches the closure
             closed.setflags(write=False)
             self._derived["shortest"] = closed
         return np.asarray(self._derived["shortest"])

@@ -23,7 +23,7 @@ field under ``travel`` (``matrix_s[3][5]``, ``nodes[2].vertex``); the instance r
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -79,6 +79,7 @@ class MatrixTravel:
 
     matrix: np.ndarray
     closure: str = CLOSURES[0]
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         M = _matrix(self.matrix)
@@ -99,18 +100,27 @@ class MatrixTravel:
         """The travel times satisfy the triangle inequality (the closure makes them)."""
         return self.closure == "shortest_path"
 
+    def closed(self) -> np.ndarray:
+        """``[n + 1, n + 1]`` — the shortest-path closure of :attr:`matrix` (computed once)."""
+        if "closed" not in self._cache:
+            closed = shortest_closure(np.asarray(self.matrix, dtype=float))
+            closed.setflags(write=False)
+            self._cache["closed"] = closed
+        return np.asarray(self._cache["closed"])
+
     def times(self, speed: float | None = None) -> np.ndarray:
         """``[n + 2, n + 2]`` seconds over all nodes (``speed`` is not used: the matrix is seconds)."""
-        M = np.asarray(self.matrix, dtype=float)
-        if self.closure == "shortest_path":
-            M = shortest_closure(M)
-        return expand(M)
+        return expand(self.closed() if self.closure == "shortest_path" else np.asarray(self.matrix, dtype=float))
+
+    def shortest_times(self) -> np.ndarray:
+        """``[n + 2, n + 2]`` — the least travel over any chain of legs (the closure's times)."""
+        return expand(self.closed())
 
     def restrict(self, keep: ArrayLike) -> MatrixTravel:
         """The model on visit nodes ``keep`` (1-based, in order): the travel among them as in
         this model (after the closure, which a restriction keeps)."""
         idx = np.r_[0, np.asarray(keep, dtype=np.int64)]
-        M = shortest_closure(np.asarray(self.matrix)) if self.closure == "shortest_path" else self.matrix
+        M = self.closed() if self.closure == "shortest_path" else self.matrix
         return MatrixTravel(np.array(M)[np.ix_(idx, idx)], self.closure)
 
 
@@ -156,6 +166,7 @@ class GraphTravel:
     graph: LaneGraph
     node_vertex: np.ndarray
     depot_vertex: int
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     model = "graph"
 
@@ -195,6 +206,18 @@ class GraphTravel:
         the depot, is a :class:`TravelError` naming the node and its vertex."""
         if speed is None:
             raise TravelError("model", "the graph model needs the robot speed (speed_mps)")
+        key = float(speed)
+        if key not in self._cache:  # Instance.replace builds a new instance on the same model
+            T = self._times(key)
+            T.setflags(write=False)
+            self._cache[key] = T
+        return np.array(self._cache[key])
+
+    def shortest_times(self, speed: float | None = None) -> np.ndarray:
+        """Shortest paths are their own closure: :meth:`times`."""
+        return self.times(speed)
+
+    def _times(self, speed: float) -> np.ndarray:
         g = self.graph
         verts = np.r_[self.depot_vertex, self.node_vertex]
         M = g.time_matrix(verts, float(speed))
