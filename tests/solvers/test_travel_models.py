@@ -116,7 +116,7 @@ def test_makespan_optimum_matches_brute_and_the_bound_holds(inst):
 def test_heuristic_plans_are_valid_and_never_below_the_optimum(inst):
     for scheme in ("cua", "ca"):
         ref = opt(inst, scheme, engines_for(inst, scheme)[-1])
-        r = solve(inst, scheme, "heuristic", seed=0, time_limit=2.0)
+        r = solve(inst, scheme, "heuristic", seed=0, time_limit=2.0, params={"iterations": 500})
         if r.plan is None:
             continue
         assert validate(inst, r.plan, scheme) == []
