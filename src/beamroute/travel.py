@@ -37,6 +37,9 @@ __all__ = ["CLOSURES", "GraphTravel", "MatrixTravel", "TravelError", "TravelMode
 
 #: The closures a travel matrix may name; the first is the default.
 CLOSURES = ("shortest_path", "none")
+#: Largest travel time a matrix entry may give (about 31 years: anything above is a unit error
+#: and would overflow the sums along a route).
+MAX_TRAVEL_S = 1e9
 
 
 class TravelError(ValueError):
@@ -141,10 +144,11 @@ def _matrix(value: Any) -> np.ndarray:
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
                 raise TravelError(f"matrix_s[{a}][{b}]", f"expected a number of seconds, got {x!r}")
     M = np.array(rows, dtype=float)
-    bad = ~np.isfinite(M) | (M < 0)
+    bad = ~np.isfinite(M) | (M < 0) | (M > MAX_TRAVEL_S)
     if bad.any():
         a, b = (int(v) for v in np.argwhere(bad)[0])
-        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds >= 0, got {M[a, b]:g}")
+        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds from 0 to {MAX_TRAVEL_S:g}, "
+                          f"got {M[a, b]:g}")
     d = np.flatnonzero(np.diag(M) != 0)
     if len(d):
         a = int(d[0])

@@ -107,6 +107,7 @@ def _set(path, value):
     (MATRIX, _set(["travel", "matrix_s", 3, 1], -1.0), "travel.matrix_s[3][1]"),
     (MATRIX, _set(["travel", "matrix_s", 2, 0], float("nan")), "travel.matrix_s[2][0]"),
     (MATRIX, _set(["travel", "matrix_s", 2, 2], 1.0), "travel.matrix_s[2][2]"),
+    (MATRIX, _set(["travel", "matrix_s", 1, 2], 1e300), "travel.matrix_s[1][2]"),
     (MATRIX, _set(["travel", "matrix_s", 0, 1], "a"), "travel.matrix_s[0][1]"),
     (MATRIX, _set(["travel", "matrix_s", 1], [0.0, 1.0]), "travel.matrix_s[1]"),
     (MATRIX, _set(["travel", "matrix_s"], [[0.0, 1.0], [1.0, 0.0]]), "travel.matrix_s"),
@@ -144,6 +145,12 @@ def test_a_vertex_off_the_depot_component_is_bad_input_naming_it():
     island = _bad(GRAPH, lambda d: d["travel"]["lanes"].pop(0))  # dock → B removed: B, C unreachable
     with pytest.raises(InstanceError, match="vertex 'B' cannot be reached from the depot"):
         instance_from_dict(island)
+
+
+def test_a_node_vertex_without_graph_travel_warns():
+    doc = _bad(MATRIX, lambda d: d["nodes"][0].update(vertex="A"))
+    with pytest.warns(InstanceWarning, match=r"nodes\[0\].*vertex"):
+        instance_from_dict(doc)
 
 
 def test_unknown_travel_fields_warn():

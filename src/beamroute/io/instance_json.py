@@ -258,7 +258,7 @@ def _nodes(nodes: Any, xy_optional: bool = False) -> tuple[np.ndarray, np.ndarra
         if not isinstance(node, Mapping):
             raise InstanceError(f"nodes[{k}]",
                                 f"expected an object with xy_m, service_s, window_s; got {short_repr(node)}")
-        _warn_extra(node, _NODE_FIELDS, f"nodes[{k}]")
+        _warn_extra(node, _NODE_FIELDS if xy_optional else _NODE_FIELDS - {"vertex"}, f"nodes[{k}]")
         if xy_optional and "xy_m" not in node:
             xy.append(np.full(2, np.nan))
         else:
