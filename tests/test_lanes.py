@@ -106,7 +106,7 @@ def test_vertex_by_name_then_index():
     ({"lanes": [[0, 5]]}, "lanes[0]"),
     ({"lanes": [[0, 1], [-1, 0]], "speed_limit": [1.0, 1.0]}, "lanes[1]"),
     ({"lanes": [[0, 1.5]]}, "lanes[0]"),
-    ({"xy": [[0, 0], [1e308, 1e308]]}, "lanes[0]"),
+    ({"xy": [[-1e308, 0], [1e308, 0]]}, "lanes[0]"),
     ({"speed_limit": [0.0]}, "speed_limit[0]"),
     ({"speed_limit": [np.nan]}, "speed_limit[0]"),
     ({"speed_limit": [1.0, 2.0]}, "speed_limit"),
