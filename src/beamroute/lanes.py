@@ -80,8 +80,8 @@ class LaneGraph:
         lanes, limit = self._checked_lanes(V)
         names = self._checked_names(V)
         flags = self._checked_flags(V)
-        d = xy[lanes[:, 1]] - xy[lanes[:, 0]]
         with np.errstate(over="ignore", invalid="ignore"):
+            d = xy[lanes[:, 1]] - xy[lanes[:, 0]]
             k = _first(~np.isfinite(np.hypot(d[:, 0], d[:, 1])))
         if k is not None:
             raise LaneError(f"lanes[{k}]", "the lane is so long that its length overflows; use metres of a real floor")
