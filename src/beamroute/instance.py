@@ -254,9 +254,11 @@ class Instance:
 
     @property
     def symmetric(self) -> bool:
-        """``T_ij == T_ji`` for every pair (reversing a route keeps its travel time)."""
+        """``T_ij == T_ji`` for every pair, to 1e-12 relative (reversing a route keeps its travel
+        time; shortest paths over two-way lanes may differ in the last bits each way)."""
         if "symmetric" not in self._derived:
-            self._derived["symmetric"] = bool(np.array_equal(self.travel, self.travel.T))
+            T = self.travel
+            self._derived["symmetric"] = bool(np.all(np.abs(T - T.T) <= 1e-12 * np.maximum(T, T.T)))
         return bool(self._derived["symmetric"])
 
     def shortest_travel(self) -> np.ndarray:

@@ -250,6 +250,17 @@ def test_engines_agree_on_a_one_way_lane_graph(seed, k, wait):
             assert all(v == pytest.approx(vals[0], abs=1e-6) for v in vals)
 
 
+def test_two_way_lanes_count_as_symmetric_one_way_lanes_do_not():
+    verts = np.array([5, 6, 10, 3])
+    for one_way in (True, False):
+        ring = ring_floor(one_way)
+        g = LaneGraph(ring.xy, ring.lanes, np.full(ring.n_lanes, np.inf))  # the same limit both ways
+        inst = generate("A", 4, 1, seed=0).replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int),
+                                                   xy=g.xy[verts], depot_xy=g.xy[0],
+                                                   travel_model=GraphTravel(g, verts, 0))
+        assert inst.symmetric is not one_way and inst.metric
+
+
 def test_subinstance_keeps_the_travel_model():
     inst = detour_instance()
     sub = subinstance(inst, [2])
