@@ -69,6 +69,11 @@ def test_graph_model_times_restrict_and_unreachable():
     with pytest.raises(TravelError, match="depot vertex 'd' cannot be reached from vertex 'c'") as err:
         GraphTravel(g, np.array([1, 3]), 0).times(5.0)
     assert err.value.field == "nodes[1].vertex"
+    assert m.route_path([2, 1], 5.0) == [0, 1, 2, 0, 1, 2, 0]  # one-way triangle: round twice
+    path = m.route_path([1, 2], 5.0)
+    assert path == [0, 1, 2, 0]
+    legs = sum(g.lane_times(5.0)[g.lane_index(a, b)] for a, b in zip(path, path[1:]))
+    assert legs == pytest.approx(T[0, 1] + T[1, 2] + T[2, 3])
     with pytest.raises(TravelError, match="outside"):
         GraphTravel(g, np.array([7]), 0)
     with pytest.raises(TravelError, match="depot_vertex"):

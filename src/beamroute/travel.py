@@ -236,6 +236,13 @@ class GraphTravel:
                                   f"be reached from vertex {name[v]!r} along the lanes; add a lane or move the node")
         return expand(M)
 
+    def route_path(self, route: ArrayLike, speed: float) -> list[int]:
+        """The vertex sequence a robot drives for ``route`` (visit nodes, 1-based, depot omitted):
+        depot vertex, shortest paths through every node's vertex, back to the depot vertex."""
+        stops = [self.depot_vertex, *(int(self.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)),
+                 self.depot_vertex]
+        return self.graph.path_through(stops, float(speed))
+
     def restrict(self, keep: ArrayLike) -> GraphTravel:
         """The model on visit nodes ``keep`` (1-based, in order)."""
         return GraphTravel(self.graph, self.node_vertex[np.asarray(keep, dtype=np.int64) - 1], self.depot_vertex)
