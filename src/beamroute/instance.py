@@ -337,7 +337,8 @@ class Instance:
             windows = f"windows open {span(self.windows[:, 0])} s, close {span(self.windows[:, 1])} s"
         lines.append(f"  nodes: {self.n}, service {span(self.service)} s, {windows}")
         if self.travel_model is not None:
-            lines.append(f"  travel: {_travel_label(self)}")
+            shape = ("symmetric" if self.symmetric else "asymmetric") + (", metric" if self.metric else ", not metric")
+            lines.append(f"  travel: {self.travel_model.describe()} ({shape})")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
         return "\n".join(lines)
 
@@ -381,41 +382,13 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
     if isinstance(model, GraphTravel) and model.n != n:
         raise InstanceError("nodes[].vertex", f"the graph model names {model.n} node vertices but the instance has "
                             f"{n} nodes; give every node its vertex")
-    if isinstance(model, GraphTravel):
-        _check_graph_positions(model, xy, depot_xy)
     try:
+        if isinstance(model, GraphTravel):
+            model.check_positions(xy, depot_xy)
         return model.times(speed)
     except TravelError as exc:
-        field_name = exc.field if exc.field.startswith("nodes[") else f"travel.{exc.field}"
+        field_name = exc.field if exc.field.startswith(("nodes[", "depot_xy_m")) else f"travel.{exc.field}"
         raise InstanceError(field_name, exc.reason) from None
-
-
-def _check_graph_positions(model: GraphTravel, xy: np.ndarray, depot_xy: np.ndarray) -> None:
-    """Every node (and the depot) stands on its vertex (to 1 µm)."""
-    g = model.graph
-    at = g.xy[model.node_vertex]
-    off = np.flatnonzero(np.any(np.abs(at - xy) > 1e-6 * (1.0 + np.abs(at)), axis=1))
-    if len(off):
-        k = int(off[0])
-        v = int(model.node_vertex[k])
-        raise InstanceError(f"nodes[{k}].xy_m", f"{xy[k].tolist()} is not the position {at[k].tolist()} of its vertex "
-                            f"{g.names[v]!r}; omit xy_m (it is filled in) or give the vertex position")
-    dv = model.depot_vertex
-    if np.any(np.abs(g.xy[dv] - depot_xy) > 1e-6 * (1.0 + np.abs(g.xy[dv]))):
-        raise InstanceError("depot_xy_m", f"{depot_xy.tolist()} is not the position {g.xy[dv].tolist()} of the depot "
-                            f"vertex {g.names[dv]!r}; omit depot_xy_m (it is filled in) or give the vertex position")
-
-
-def _travel_label(instance: Instance) -> str:
-    """One phrase describing the travel model (for :meth:`Instance.summary`)."""
-    model = instance.travel_model
-    shape = ("symmetric" if instance.symmetric else "asymmetric") + (", metric" if instance.metric else ", not metric")
-    if isinstance(model, MatrixTravel):
-        return f"matrix of seconds, closure {model.closure} ({shape})"
-    if isinstance(model, GraphTravel):
-        g = model.graph
-        return f"lane graph of {g.n_vertices} vertices and {g.n_lanes} lanes ({shape})"
-    return "euclidean"
 
 
 def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:

@@ -119,6 +119,10 @@ class MatrixTravel:
         """``[n + 2, n + 2]`` — the least travel over any chain of legs (the closure's times)."""
         return expand(self.closed())
 
+    def describe(self) -> str:
+        """One phrase for :meth:`Instance.summary <beamroute.instance.Instance.summary>`."""
+        return f"matrix of seconds, closure {self.closure}"
+
     def restrict(self, keep: ArrayLike) -> MatrixTravel:
         """The model on visit nodes ``keep`` (1-based, in order): the travel among them as in
         this model (after the closure, which a restriction keeps)."""
@@ -235,6 +239,27 @@ class GraphTravel:
                 raise TravelError(f"nodes[{k - 1}].vertex", f"the depot vertex {name[self.depot_vertex]!r} cannot "
                                   f"be reached from vertex {name[v]!r} along the lanes; add a lane or move the node")
         return expand(M)
+
+    def describe(self) -> str:
+        """One phrase for :meth:`Instance.summary <beamroute.instance.Instance.summary>`."""
+        return f"lane graph of {self.graph.n_vertices} vertices and {self.graph.n_lanes} lanes"
+
+    def check_positions(self, xy: np.ndarray, depot_xy: np.ndarray) -> None:
+        """Every visit node (``xy``, ``[n, 2]`` m) and the depot stand on their vertices, to 1 µm
+        relative; else a :class:`TravelError` naming ``nodes[k].xy_m`` or ``depot_xy_m``."""
+        g = self.graph
+        at = g.xy[self.node_vertex]
+        off = np.flatnonzero(np.any(np.abs(at - xy) > 1e-6 * (1.0 + np.abs(at)), axis=1))
+        if len(off):
+            k = int(off[0])
+            raise TravelError(f"nodes[{k}].xy_m", f"{np.asarray(xy[k]).tolist()} is not the position {at[k].tolist()} "
+                              f"of its vertex {g.names[int(self.node_vertex[k])]!r}; omit xy_m (it is filled in) or "
+                              "give the vertex position")
+        dv = self.depot_vertex
+        if np.any(np.abs(g.xy[dv] - depot_xy) > 1e-6 * (1.0 + np.abs(g.xy[dv]))):
+            raise TravelError("depot_xy_m", f"{np.asarray(depot_xy).tolist()} is not the position "
+                              f"{g.xy[dv].tolist()} of the depot vertex {g.names[dv]!r}; omit depot_xy_m (it is "
+                              "filled in) or give the vertex position")
 
     def route_path(self, route: ArrayLike, speed: float) -> list[int]:
         """The vertex sequence a robot drives for ``route`` (visit nodes, 1-based, depot omitted):
