@@ -44,7 +44,8 @@ def test_validator_catches_every_kind():
     short = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0, window=(0.0, 100.0), depot_window=(0, 15))
     assert kinds(validate(short, Plan.from_routes(short, [[1, 2], [3]]))) == ["return"]
     # all at once: every violation is returned, not just the first
-    v = validate(tight, Plan(((1, 1),), ((3.0, 99.0),), (200.0,)))
+    # (windows are judged on the recomputed times: node 3 is reached at 11 s whatever is stated)
+    v = validate(tight, Plan(((1, 1, 3),), ((3.0, 99.0, 4.0),), (200.0,)))
     assert {"robots", "coverage", "timing", "window"} <= set(kinds(v))
 
 

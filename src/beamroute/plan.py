@@ -5,11 +5,16 @@ node. :func:`validate` checks a plan against an instance without knowing which s
 it, and returns *every* violation it finds. :func:`collisions` lists the communication
 collisions of a plan (SPEC §6): conflict pairs served at overlapping times by two robots.
 
-Times are compared with an absolute tolerance of :data:`TIME_TOL` seconds.
+The validator trusts nothing a plan states: it recomputes every time from the routes
+(:func:`recomputed_times`) and compares each stated time with its recomputed one under the one
+absolute tolerance :data:`TIME_TOL` seconds (never accumulated along a route); windows, returns
+and collisions are judged on the recomputed times.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -18,9 +23,11 @@ import numpy as np
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
-__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError"]
+__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError", "recomputed_times",
+           "robot_travel"]
 
-#: Absolute tolerance on times (seconds) for timing checks and overlaps.
+#: Absolute tolerance on times (seconds) for timing checks and overlaps: each stated time may
+#: differ from the recomputed one by this much, whatever the length of the route.
 TIME_TOL = 1e-6
 
 
@@ -61,9 +68,9 @@ class Plan:
     returns: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        routes = tuple(tuple(int(v) for v in r) for r in self.routes)
-        start = tuple(tuple(float(t) for t in s) for s in self.start)
-        returns = tuple(float(t) for t in self.returns)
+        routes = tuple(tuple(_node_number(v) for v in r) for r in self.routes)
+        start = tuple(tuple(_time(t) for t in s) for s in self.start)
+        returns = tuple(_time(t) for t in self.returns)
         if not (len(routes) == len(start) == len(returns)):
             raise PlanError("plan: routes, start times and return times must have one entry per robot")
         for k, (r, s) in enumerate(zip(routes, start)):
@@ -158,14 +165,33 @@ class Plan:
         return "\n".join(lines)
 
 
+def _node_number(v: object) -> int:
+    """A node number of a route: an integer (or an integral float), never a bool or a string."""
+    if isinstance(v, numbers.Integral) and not isinstance(v, bool):
+        return int(v)
+    if isinstance(v, numbers.Real) and not isinstance(v, bool) and float(v).is_integer():
+        return int(v)
+    raise PlanError(f"plan: node numbers must be whole numbers, got {v!r}")
+
+
+def _time(t: object) -> float:
+    """A time of a plan, seconds: a real number (NaN and infinity are kept for :func:`validate`
+    to report), never a bool or a string."""
+    if isinstance(t, numbers.Real) and not isinstance(t, bool):
+        return float(t)
+    raise PlanError(f"plan: times must be numbers of seconds, got {t!r}")
+
+
 @dataclass(frozen=True)
 class Violation:
     """One thing wrong with a plan.
 
     ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
-    ``robots`` (wrong number of routes, or an empty route), ``timing`` (a start time that
-    does not follow from the route), ``window``, ``return`` (back at the depot after ``l_0``),
-    ``collision`` (MP-CA only).
+    ``robots`` (wrong number of routes, or an empty route), ``timing`` (a stated start or
+    return that is not a finite number or not within tolerance of the recomputed one),
+    ``window``, ``return`` (back at the depot after ``l_0``), ``collision`` (MP-CA only), and
+    for a solution file ``claim`` (a stated objective, bound, gap, status, travel time,
+    makespan or collision list that the plan does not bear out).
     """
 
     kind: str
@@ -197,27 +223,71 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
     ]
 
 
+def robot_travel(instance: Instance, k: int) -> np.ndarray:
+    """The ``[n + 2, n + 2]`` travel times (seconds) robot ``k`` (0-based) drives by; every robot
+    drives by the instance's one matrix today (the validator asks through here only)."""
+    return instance.travel
+
+
+def recomputed_times(instance: Instance, k: int, route: Sequence[int],
+                     stated: Sequence[float]) -> tuple[list[float], float]:
+    """The times robot ``k``'s ``route`` really has, from the route alone (SPEC §4).
+
+    No waiting: the forward pass of :func:`~beamroute.timing.route_times` (the stated times are
+    not read). With ``allow_wait`` a stated start is a decision to wait: ``t*_v = max(t_v,
+    t*_prev + w_prev + T_prev,v)`` — never earlier than the robot can be there, computed from
+    the recomputed previous start so that a drift within tolerance cannot build up; a stated
+    start that is not a finite number counts as no wait.
+
+    Returns:
+        ``(starts, return)``, seconds; ``route`` must hold visit nodes only.
+    """
+    T, w = robot_travel(instance, k), instance.all_service
+    e0 = float(instance.depot_window[0])
+    if not instance.allow_wait:
+        return route_times(T, w, instance.all_windows[:, 0], e0, instance.end, route, False)
+    out: list[float] = []
+    prev, ready = 0, e0
+    for v, tv in zip(route, stated):
+        arrive = next_start(ready, w[prev], T[prev, v], 0.0, False)
+        ready = max(float(tv), arrive) if math.isfinite(tv) else arrive
+        out.append(ready)
+        prev = v
+    return out, (next_start(ready, w[prev], T[prev, instance.end], 0.0, False) if route else e0)
+
+
 def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TIME_TOL) -> list[Violation]:
     """Check a plan against an instance; return every violation found (empty: valid).
 
-    Checks (paper constraints in brackets):
+    The times are recomputed from the routes alone (:func:`recomputed_times`) and every stated
+    start and return is compared with its recomputed one under the one absolute tolerance
+    ``tol`` (seconds; not accumulated along a route). Windows, returns and collisions are judged
+    on the recomputed times. Checks (paper constraints in brackets):
 
     * every robot has exactly one route and serves at least one node [p1, p2];
     * each visit node is served exactly once [p3];
-    * the start times follow from the routes: no-wait equalities ``t = e_0 + T_0i`` and
-      ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait`` only ``≥``;
-    * every start lies in its window [tw4]; every robot is back by ``l_0`` [tw3] and its
-      stated return time is its real one;
+    * every stated time is a finite number and within ``tol`` of the recomputed one: no-wait
+      ``t = e_0 + T_0i``, ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait``
+      no start before the robot can be there; the return ``t_last + w_last + T_last,0``;
+    * every start lies in its window [tw4]; every robot is back by ``l_0`` [tw3];
     * for ``scheme="ca"``: no communication collision [col1–col4].
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     out = _robot_and_coverage_violations(instance, plan)
-    T, w, win = instance.travel, instance.all_service, instance.all_windows
+    starts, backs = [], []
     for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        out += _route_violations(instance, T, w, win, k, r, s, ret, tol)
+        if not all(1 <= v <= instance.n for v in r):  # reported already; keep the stated times
+            starts.append(s)
+            backs.append(ret)
+            continue
+        t_star, back = recomputed_times(instance, k, r, s)
+        out += _route_violations(instance, k, r, s, ret, t_star, back, tol)
+        starts.append(tuple(t_star))
+        backs.append(back)
     if scheme == "ca":
-        for c in collisions(instance, plan, tol):
+        real = Plan(plan.routes, tuple(starts), tuple(backs))
+        for c in collisions(instance, real, tol):
             out.append(Violation(
                 "collision",
                 f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
@@ -249,44 +319,32 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
     return out
 
 
-def _route_violations(instance: Instance, T: np.ndarray, w: np.ndarray, win: np.ndarray, k: int,
-                      r: tuple[int, ...], s: tuple[float, ...], ret: float, tol: float) -> list[Violation]:
-    """:func:`validate`'s timing checks of robot ``k``'s route ``r`` with starts ``s`` and return
-    ``ret``: starts that follow from the route [tw1, tw2, tw_arriv1–2], windows [tw4], the
-    return [tw3]. A route with an unknown node is not checked (that is reported already)."""
+def _route_violations(instance: Instance, k: int, r: tuple[int, ...], s: tuple[float, ...], ret: float,
+                      t_star: Sequence[float], back: float, tol: float) -> list[Violation]:
+    """:func:`validate`'s checks of robot ``k``'s route ``r``, stated starts ``s`` and return
+    ``ret`` against the recomputed ``t_star`` and ``back``: times [tw1, tw2, tw_arriv1–2],
+    windows [tw4] and the return [tw3], these two on the recomputed times."""
     out: list[Violation] = []
-    e0, l0 = float(instance.depot_window[0]), float(instance.depot_window[1])
-    prev, ready = 0, e0
-    for v, tv in zip(r, s):
-        if not 1 <= v <= instance.n:
-            return out
-        earliest = next_start(ready, w[prev], T[prev, v], 0.0, False)
-        bad_start = _start_violation(instance.allow_wait, k, v, tv, earliest, tol)
-        if bad_start is not None:
-            out.append(bad_start)
-        if tv < win[v, 0] - tol or tv > win[v, 1] + tol:
+    win, l0 = instance.all_windows, float(instance.depot_window[1])
+    for v, tv, tr in zip(r, s, t_star):
+        if not math.isfinite(tv):
+            out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv!r}, not a finite time"))
+        elif not abs(tv - tr) <= tol:
+            how = (f"before it can be there ({tr:.9f} s)" if instance.allow_wait
+                   else f"but the route reaches it at {tr:.9f} s (no waiting allowed)")
+            out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv:.9f} s {how}: off by "
+                                           f"{abs(tv - tr):.3g} s, tolerance {tol:g} s"))
+        if tr < win[v, 0] - tol or tr > win[v, 1] + tol:
             out.append(Violation(
-                "window", f"node {v} served at {tv:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
+                "window", f"node {v} served at {tr:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
             ))
-        prev, ready = v, tv
     if not r:
         return out
-    back = ready + w[prev] + T[prev, instance.end]
-    if (instance.allow_wait and ret < back - tol) or (not instance.allow_wait and abs(ret - back) > tol):
-        out.append(Violation("timing", f"robot {k + 1} returns at {ret:.6f} s but arrives at {back:.6f} s"))
-    if max(ret, back) > l0 + tol:
-        out.append(Violation("return", f"robot {k + 1} is back at {max(ret, back):.6f} s, after l_0 = {l0:g} s"))
+    if not math.isfinite(ret):
+        out.append(Violation("timing", f"robot {k + 1} returns at {ret!r}, not a finite time"))
+    elif not abs(ret - back) <= tol:
+        out.append(Violation("timing", f"robot {k + 1} returns at {ret:.9f} s but the route is back at "
+                                       f"{back:.9f} s (off by {abs(ret - back):.3g} s, tolerance {tol:g} s)"))
+    if back > l0 + tol:
+        out.append(Violation("return", f"robot {k + 1} is back at {back:.6f} s, after l_0 = {l0:g} s"))
     return out
-
-
-def _start_violation(allow_wait: bool, k: int, v: int, tv: float, earliest: float, tol: float) -> Violation | None:
-    """Robot ``k`` starting node ``v`` at ``tv`` when it can start at ``earliest``: too early
-    (waiting allowed) or not exactly then (no waiting)."""
-    if allow_wait:
-        if tv < earliest - tol:
-            return Violation("timing", f"robot {k + 1} starts node {v} at {tv:.6f} s, before it can arrive "
-                                       f"({earliest:.6f} s)")
-    elif abs(tv - earliest) > tol:
-        return Violation("timing", f"robot {k + 1} starts node {v} at {tv:.6f} s but arrives at {earliest:.6f} s "
-                                   "(no waiting allowed)")
-    return None

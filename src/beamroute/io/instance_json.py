@@ -38,6 +38,7 @@ from ..instance import (
 )
 from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
 from .atomic import atomic_write_text
+from .json_numbers import MAX_JSON_DEPTH, check_json_numbers
 
 __all__ = [
     "INSTANCE_FORMAT",
@@ -78,11 +79,21 @@ def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
 
 
 def parse_json(text: str) -> Any:
-    """``json.loads(text)``, or an :class:`InstanceError` naming the line of the syntax error."""
+    """``json.loads(text)``, or an :class:`InstanceError` naming the line of the syntax error, or
+    the field holding a non-finite number, an integer too large for a float, or nesting too deep
+    (:func:`~beamroute.io.json_numbers.check_json_numbers`)."""
     try:
-        return json.loads(text)
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
+    except RecursionError:
+        raise InstanceError("<file>", f"JSON nested too deep; a beamroute file has at most {MAX_JSON_DEPTH} "
+                            "levels") from None
+    except ValueError:  # an integer longer than sys.get_int_max_str_digits() (4300 digits)
+        raise InstanceError("<file>", "an integer in the file has thousands of digits, too large for a float "
+                            "(at most ±1.8e308)") from None
+    check_json_numbers(data)
+    return data
 
 
 # ------------------------------------------------------------------ network

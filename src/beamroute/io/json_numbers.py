@@ -1,0 +1,64 @@
+"""Numbers at the edge of a JSON document: the one walk every reader runs after parsing.
+
+Python's :func:`json.loads` accepts ``NaN``, ``Infinity`` and ``-Infinity``, reads ``1e400`` as
+infinity, keeps integers of any size exactly (a 400-digit integer has no float), and nests as
+deep as its recursion limit. None of these is a meaningful instance or solution, and each used
+to slip through (a ``NaN`` time makes every comparison false) or end in a crash later.
+:func:`check_json_numbers` walks a parsed document once, without recursion, and raises an
+:class:`~beamroute.instance.InstanceError` naming the first offending field by its path
+(``routes[0].arrival_s[3]``, ``nodes[2].window_s[1]``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..instance import InstanceError
+
+__all__ = ["MAX_JSON_DEPTH", "check_json_numbers", "json_path"]
+
+#: Deepest nesting of objects and lists a beamroute file may have (a solution file needs 5:
+#: ``instance.nodes[k].xy_m[0]``); deeper is refused before anything else reads the document.
+MAX_JSON_DEPTH = 64
+
+
+def json_path(parent: str, key: str | int) -> str:
+    """The path of member ``key`` of the value at ``parent``: ``a.b`` for an object member,
+    ``a[3]`` for a list item, ``key`` alone at the top level."""
+    if isinstance(key, int):
+        return f"{parent}[{key}]"
+    return f"{parent}.{key}" if parent else str(key)
+
+
+def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPTH) -> None:
+    """Refuse non-finite numbers, integers too large for a float, and nesting deeper than
+    ``max_depth`` anywhere in a parsed JSON document.
+
+    Args:
+        data: the document (``dict``/``list``/``str``/``int``/``float``/``bool``/``None``).
+        root: the path of ``data`` itself (``""`` for a whole file).
+        max_depth: levels of objects and lists allowed (the top-level value is level 1).
+
+    Raises:
+        InstanceError: the field (its path, or ``<file>`` at the top) and what is wrong with it.
+    """
+    stack: list[tuple[Any, str, int]] = [(data, root, 1)]
+    while stack:
+        value, path, depth = stack.pop()
+        if isinstance(value, (dict, list)):
+            if depth > max_depth:
+                raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
+                                    "a beamroute file is a few levels deep")
+            items = list(value.items() if isinstance(value, dict) else enumerate(value))
+            stack.extend((v, json_path(path, k), depth + 1) for k, v in reversed(items))  # first on top
+        elif isinstance(value, float):
+            if not math.isfinite(value):
+                raise InstanceError(path or "<file>", f"must be a finite number, got {value!r} "
+                                    "(NaN, Infinity and numbers beyond ±1.8e308 are not allowed)")
+        elif isinstance(value, int) and not isinstance(value, bool):
+            try:
+                float(value)
+            except OverflowError:
+                raise InstanceError(path or "<file>", f"integer with {len(str(abs(value)))} digits is too large "
+                                    "for a float (at most ±1.8e308)") from None
