@@ -99,6 +99,8 @@ def evaluate(
     t = plan.service_start(n)[1:]
     if np.any(np.isnan(t)):
         raise ValueError("evaluate: the plan does not visit every node; validate it first")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("evaluate: the plan has a start time that is not a finite number; validate it first")
     w = instance.service
     bs, beam = net.serve(instance.xy)
     gm = main_lobe_gain(net.beams, params.side_gain)

@@ -24,7 +24,7 @@ from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
 __all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError", "recomputed_times",
-           "robot_travel"]
+           "recomputed_plan", "robot_travel"]
 
 #: Absolute tolerance on times (seconds) for timing checks and overlaps: each stated time may
 #: differ from the recomputed one by this much, whatever the length of the route.
@@ -275,18 +275,12 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     out = _robot_and_coverage_violations(instance, plan)
-    starts, backs = [], []
-    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        if not all(1 <= v <= instance.n for v in r):  # reported already; keep the stated times
-            starts.append(s)
-            backs.append(ret)
-            continue
-        t_star, back = recomputed_times(instance, k, r, s)
-        out += _route_violations(instance, k, r, s, ret, t_star, back, tol)
-        starts.append(tuple(t_star))
-        backs.append(back)
+    real = recomputed_plan(instance, plan)
+    for k, (r, s, ret, t_star, back) in enumerate(zip(plan.routes, plan.start, plan.returns, real.start,
+                                                      real.returns)):
+        if all(1 <= v <= instance.n for v in r):  # else reported already, and not timed
+            out += _route_violations(instance, k, r, s, ret, t_star, back, tol)
     if scheme == "ca":
-        real = Plan(plan.routes, tuple(starts), tuple(backs))
         for c in collisions(instance, real, tol):
             out.append(Violation(
                 "collision",
@@ -294,6 +288,22 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
                 f"{c.overlap:.6f} s at once",
             ))
     return out
+
+
+def recomputed_plan(instance: Instance, plan: Plan) -> Plan:
+    """``plan`` with the times :func:`recomputed_times` gives its routes: the times the plan
+    really has, which :func:`validate` judges (a route with a node outside ``1..n`` keeps its
+    stated times: it cannot be timed)."""
+    starts, backs = [], []
+    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
+        if all(1 <= v <= instance.n for v in r):
+            t_star, back = recomputed_times(instance, k, r, s)
+            starts.append(tuple(t_star))
+            backs.append(back)
+        else:
+            starts.append(s)
+            backs.append(ret)
+    return Plan(plan.routes, tuple(starts), tuple(backs))
 
 
 def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Violation]:

@@ -70,7 +70,7 @@ def test_solution_without_plan_has_no_routes(tmp_path):
 @pytest.mark.parametrize("edit, field", [
     (lambda d: d.update(format="beamroute.instance/1"), "format"),
     (lambda d: d.pop("instance"), "instance"),
-    (lambda d: d.update(routes=[{"nodes": [1]}]), "routes"),
+    (lambda d: d.update(routes=[{"nodes": [1]}]), "routes[0].arrival_s"),
     (lambda d: d.update(scheme="xx"), "scheme"),
     (lambda d: d.update(status="great"), "status"),
     (lambda d: d["instance"].update(robots=0), "robots"),

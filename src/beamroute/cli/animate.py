@@ -9,6 +9,7 @@ import typer
 from ..io import instance_to_dict, read_solution
 from ..plotting import save_animation
 from .app import app, fail
+from .verify import refuse_invalid
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
 
@@ -41,11 +42,13 @@ def animate_cmd(
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail(f"{solution} has no routes to animate")
+        refuse_invalid(sol, solution, "animate")
         other = None
         if compare is not None:
             other = read_solution(compare)
             if other.plan is None:
                 raise fail(f"{compare} has no routes to animate")
+            refuse_invalid(other, compare, "animate")
             if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])

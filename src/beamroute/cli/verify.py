@@ -12,13 +12,12 @@ from ..channel import ChannelParams
 from ..evaluate import evaluate
 from ..explain import explain
 from ..io import read_solution
-from ..io.solution_json import evaluation_to_dict
-from ..plan import validate
+from ..io.solution_json import Solution, evaluation_to_dict, solution_violations
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import FileFormat, Interference, Scheme, check_solver, load_instance_or_solution
 
-__all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd"]
+__all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd", "refuse_invalid"]
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -28,22 +27,38 @@ def validate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8) with its embedded instance."),
     scheme: Scheme | None = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
 ) -> None:
-    """Check a solution file with the independent validator; exit 1 if it has violations."""
+    """Check a solution file with the independent validator; exit 1 if it has violations.
+
+    The times are recomputed from the routes, and every stated claim (objective, bound, gap,
+    status, travel time, makespan, collisions) is checked against the plan; every violation is
+    listed.
+    """
     try:
         sol = read_solution(solution)
     except ValueError as exc:
         raise fail(str(exc)) from None
-    if sol.plan is None:
-        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     as_scheme = scheme.value if scheme else sol.scheme
-    problems = validate(sol.instance, sol.plan, as_scheme)
+    problems = solution_violations(sol, as_scheme)
+    if sol.plan is None and not problems:
+        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     if problems:
         for p in problems:
             console.print(str(p))
         console.print(f"{len(problems)} violation(s)")
         raise typer.Exit(EXIT_NO_PLAN)
     console.print("valid: every node once, every robot used, times consistent"
-                  + (", no collisions" if as_scheme == "ca" else ""))
+                  + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
+
+
+def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
+    """Exit 1 with the validator's words (one line) if the solution file at ``path`` has a
+    violation (:func:`~beamroute.io.solution_json.solution_violations`): ``evaluate`` and
+    ``animate`` do not work on a plan the validator rejects."""
+    problems = solution_violations(sol)
+    if problems:
+        shown = "; ".join(map(str, problems[:3])) + (f"; … {len(problems) - 3} more" if len(problems) > 3 else "")
+        raise fail(f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
+                   f"(see beamroute validate {path})", EXIT_NO_PLAN)
 
 
 @app.command("evaluate")
@@ -60,6 +75,7 @@ def evaluate_cmd(
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
+        refuse_invalid(sol, solution, "evaluate")
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
         ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
     except ValueError as exc:

@@ -9,27 +9,43 @@ re-evaluation and validation need nothing else.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..evaluate import Evaluation
-from ..instance import Instance, InstanceError
-from ..plan import Collision, Plan, PlanError
-from ..solvers.result import Result, Status
+from ..instance import Instance, InstanceError, short_repr
+from ..objective import OBJECTIVES, Objective, ObjectiveError
+from ..plan import TIME_TOL, Collision, Plan, PlanError, Violation, collisions, recomputed_plan, validate
+from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
+from .json_numbers import check_json_numbers, json_path
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict"]
+           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
+           "solution_violations", "claim_tol", "GAP_TOL", "ROUNDING_S"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
+
+#: Times and objectives are written rounded to this many seconds (9 decimals).
+ROUNDING_S = 1e-9
+#: A stated gap may differ from the one recomputed from the plan's objective and the stated bound
+#: by this much (the gap is a ratio; the file rounds it to 1e-9).
+GAP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
 class Solution:
     """What a solution file holds: its instance, plan (``None`` without routes), the reported
-    numbers, and the whole document as ``data``."""
+    numbers (``None``: not stated), and the whole document as ``data``.
+
+    ``travel_time``, ``makespan`` and ``collision_pairs`` are the file's ``travel_time_s``,
+    ``makespan_s`` and the node pairs of its ``collisions`` list; ``objective_spec`` is its
+    ``objective_name`` (with ``objective_weights``).
+    """
 
     instance: Instance
     plan: Plan | None
@@ -41,10 +57,16 @@ class Solution:
     gap: float | None
     runtime: float
     data: dict[str, Any]
+    objective_spec: Objective = field(default_factory=Objective)
+    travel_time: float | None = None
+    makespan: float | None = None
+    collision_pairs: tuple[tuple[int, int], ...] | None = None
 
 
 def _round(value: float | None) -> float | None:
-    return None if value is None else round(float(value), 9)
+    """A number as written: rounded to 9 decimals; ``None`` (``null``) when missing or not finite
+    (a solution file holds finite numbers only)."""
+    return None if value is None or not math.isfinite(value) else round(float(value), 9)
 
 
 def routes_to_json(plan: Plan) -> list[dict]:
@@ -55,24 +77,75 @@ def routes_to_json(plan: Plan) -> list[dict]:
     ]
 
 
-def plan_from_routes_json(routes: Any) -> Plan:
+def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None = None) -> Plan:
     """The plan of a solution file's ``routes`` list.
 
+    Every node number must be a JSON integer (not ``1.9``, ``"6"`` or ``true``), from 1 to ``n``
+    when ``n`` is given; every time a finite number; ``arrival_s`` as long as ``nodes``. A route's
+    ``robot`` (optional) is an integer from 1 to ``robots``, each robot once; routes are put in
+    robot order.
+
     Raises:
-        PlanError: ``routes`` is not a list of objects with ``nodes``, ``arrival_s``, ``return_s``.
+        PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``).
     """
+    try:
+        return _routes_from_json(routes, n, robots)
+    except InstanceError as exc:
+        raise PlanError(f"solution field '{exc.field}': {str(exc).split(': ', 1)[-1]}") from None
+
+
+def _routes_from_json(routes: Any, n: int | None, robots: int | None) -> Plan:
+    """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field."""
     if not isinstance(routes, list):
-        raise PlanError("solution field 'routes': expected a list of route objects")
-    rs, ss, rets = [], [], []
+        raise InstanceError("routes", f"expected a list of route objects, got {short_repr(routes)}")
+    check_json_numbers(routes, "routes")
+    by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
     for k, r in enumerate(routes):
-        try:
-            rs.append([int(v) for v in r["nodes"]])
-            ss.append([float(t) for t in r["arrival_s"]])
-            rets.append(float(r["return_s"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PlanError(f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' "
-                            f"({exc})") from None
-    return Plan(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
+        where = f"routes[{k}]"
+        if not isinstance(r, Mapping):
+            raise InstanceError(where, f"expected an object with nodes, arrival_s, return_s; got {short_repr(r)}")
+        for key in ("nodes", "arrival_s", "return_s"):
+            if key not in r:
+                raise InstanceError(f"{where}.{key}", "missing; every route needs 'nodes', 'arrival_s' and 'return_s'")
+        nodes, times = r["nodes"], r["arrival_s"]
+        if not isinstance(nodes, list):
+            raise InstanceError(f"{where}.nodes", f"expected a list of node numbers, got {short_repr(nodes)}")
+        if not isinstance(times, list) or len(times) != len(nodes):
+            raise InstanceError(f"{where}.arrival_s", f"expected a list of {len(nodes)} start times (one per node), "
+                                f"got {short_repr(times)}")
+        hi = f"1..{n}" if n is not None else "1 or more"
+        vs = tuple(_whole(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})") for i, v in enumerate(nodes))
+        ts = tuple(_finite(t, f"{where}.arrival_s[{i}]") for i, t in enumerate(times))
+        robot = _whole(r.get("robot", k + 1), f"{where}.robot", 1, robots, "a robot number"
+                       + (f" (1..{robots})" if robots is not None else ""))
+        if robot in by_robot:
+            raise InstanceError(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
+        by_robot[robot] = (vs, ts, _finite(r["return_s"], f"{where}.return_s"))
+    order = sorted(by_robot)
+    return Plan(tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order),
+                tuple(by_robot[k][2] for k in order))
+
+
+def _whole(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
+    """A JSON integer from ``lo`` to ``hi`` (``None``: no upper limit), or an error naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InstanceError(where, f"expected {what} as a JSON integer, got {short_repr(value)}")
+    if value < lo or (hi is not None and value > hi):
+        raise InstanceError(where, f"expected {what}, got {value}")
+    return value
+
+
+def _finite(value: Any, where: str) -> float:
+    """A finite JSON number, or an error naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InstanceError(where, f"expected a number of seconds, got {short_repr(value)}")
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
+    if not math.isfinite(out):
+        raise InstanceError(where, f"must be a finite number of seconds, got {short_repr(value)}")
+    return out
 
 
 def collision_to_dict(collision: Collision) -> dict:
@@ -102,6 +175,7 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         "solver_version": result.solver_version,
         "status": result.status.value,
         "objective_name": result.objective_name,
+        **({"objective_weights": list(result.objective_spec.weights)} if result.objective_name == "weighted" else {}),
         "objective_s": _round(result.objective),
         "bound_s": _round(result.bound),
         "gap": _round(result.gap),
@@ -128,27 +202,168 @@ def write_solution(path: str | Path, instance: Instance, result: Result,
 def read_solution(path: str | Path) -> Solution:
     """Read a solution file: its instance, plan and reported numbers.
 
+    Every number must be finite, every node and robot number a JSON integer in range, every
+    stated claim a number or ``null`` (see ``docs/formats.md``). The claims are read, not
+    judged: :func:`solution_violations` checks them against the plan.
+
     Raises:
-        InstanceError: not a solution file, no embedded instance, malformed routes, an unknown
-            scheme or status, or an invalid embedded instance (the field is named).
+        InstanceError: not a solution file, no embedded instance, malformed routes or claims, an
+            unknown scheme, status or objective, or an invalid embedded instance (the field is
+            named).
     """
     data = parse_json(read_text_file(path, "solution file (beamroute solve --json)"))
     if not isinstance(data, dict) or data.get("format") != SOLUTION_FORMAT:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {got!r}")
+        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(got)}")
     if "instance" not in data:
         raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
     instance = instance_from_dict(data["instance"])
-    try:
-        plan = plan_from_routes_json(data["routes"]) if data.get("routes") else None
-    except PlanError as exc:
-        raise InstanceError("routes", str(exc).split(": ", 1)[-1]) from None
+    routes = data.get("routes")
+    plan = None if routes is None or routes == [] else _routes_from_json(routes, instance.n, instance.robots)
     scheme = data.get("scheme", "ca")
     if scheme not in ("ca", "cua"):
-        raise InstanceError("scheme", f"unknown scheme {scheme!r}; use 'ca' or 'cua'")
+        raise InstanceError("scheme", f"unknown scheme {short_repr(scheme)}; use 'ca' or 'cua'")
     try:
         status = Status(data.get("status", "feasible"))
-    except ValueError:
-        raise InstanceError("status", f"unknown status {data.get('status')!r}") from None
-    return Solution(instance, plan, scheme, str(data.get("solver", "")), status, data.get("objective_s"),
-                    data.get("bound_s"), data.get("gap"), float(data.get("runtime_s", 0.0)), data)
+    except (TypeError, ValueError):
+        raise InstanceError("status", f"unknown status {short_repr(data.get('status'))}; use one of "
+                            f"{', '.join(s.value for s in Status)}") from None
+    objective = _claim(data, "objective_s")
+    runtime = _claim(data, "runtime_s")
+    return Solution(instance, plan, scheme, str(data.get("solver", "")), status, objective, _claim(data, "bound_s"),
+                    _claim(data, "gap"), 0.0 if runtime is None else runtime, data,
+                    objective_spec=_objective_spec(data, objective is not None),
+                    travel_time=_claim(data, "travel_time_s"), makespan=_claim(data, "makespan_s"),
+                    collision_pairs=_collision_pairs(data.get("collisions"), instance.n))
+
+
+def _claim(data: Mapping, key: str) -> float | None:
+    """A stated number of the file (``None`` when absent or ``null``); anything else is bad input."""
+    value = data.get(key)
+    return None if value is None else _finite(value, key)
+
+
+def _objective_spec(data: Mapping, needed: bool) -> Objective:
+    """The file's ``objective_name`` (default ``travel_time``) and, for ``weighted``, its
+    ``objective_weights`` (required when there is an objective to check)."""
+    name = data.get("objective_name", "travel_time")
+    if name not in OBJECTIVES:
+        raise InstanceError("objective_name",
+                            f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}")
+    weights = data.get("objective_weights")
+    if name != "weighted":
+        return Objective(name)
+    if weights is None:
+        if needed:
+            raise InstanceError("objective_weights", "missing; a 'weighted' objective_s is checked with its "
+                                "weights [a, b] (a·travel_time + b·makespan)")
+        return Objective(name, (1.0, 0.0))
+    if not isinstance(weights, list) or len(weights) != 2:
+        raise InstanceError("objective_weights", f"expected [a, b], got {short_repr(weights)}")
+    try:
+        return Objective(name, (_finite(weights[0], "objective_weights[0]"),
+                                _finite(weights[1], "objective_weights[1]")))
+    except ObjectiveError as exc:
+        raise InstanceError("objective_weights", str(exc)) from None
+
+
+def _collision_pairs(value: Any, n: int) -> tuple[tuple[int, int], ...] | None:
+    """The node pairs of the file's ``collisions`` list (``None`` when the file has none)."""
+    if value is None:
+        return None
+    if not isinstance(value, list):
+        raise InstanceError("collisions", f"expected a list of collision objects, got {short_repr(value)}")
+    out = []
+    for k, c in enumerate(value):
+        where = f"collisions[{k}]"
+        nodes = c.get("nodes") if isinstance(c, Mapping) else None
+        if not isinstance(nodes, list) or len(nodes) != 2:
+            raise InstanceError(json_path(where, "nodes"), f"expected a pair [i, j] of visit nodes, got "
+                                f"{short_repr(nodes if isinstance(c, Mapping) else c)}")
+        i, j = (_whole(v, f"{where}.nodes[{q}]", 1, n, f"a visit node number (1..{n})") for q, v in enumerate(nodes))
+        out.append((min(i, j), max(i, j)))
+    return tuple(sorted(out))
+
+
+# ------------------------------------------------------------------ claims
+def claim_tol(value: float) -> float:
+    """How far a stated objective, bound, travel time or makespan may be from the recomputed
+    ``value``: :data:`~beamroute.plan.TIME_TOL` seconds, relative above 1 s
+    (``1e-6 · max(1, |value|)``)."""
+    return TIME_TOL * max(1.0, abs(value))
+
+
+def claim_violations(sol: Solution) -> list[Violation]:
+    """Every stated claim of a solution file that its plan does not bear out (kind ``claim``).
+
+    On the plan's recomputed times (:func:`~beamroute.plan.recomputed_plan`): ``objective_s``
+    is :meth:`Objective.value` within :func:`claim_tol`; ``bound_s`` is not above it; ``gap`` is
+    :func:`~beamroute.solvers.result.relative_gap` of that objective and the bound within
+    :data:`GAP_TOL`; ``optimal`` needs that gap ≤ :data:`~beamroute.solvers.result.OPTIMAL_GAP`
+    (the bound given :data:`ROUNDING_S` of slack); a status with a plan needs routes and one
+    without needs none; ``travel_time_s``, ``makespan_s`` and the ``collisions`` pairs match.
+    Claims the file leaves out (or ``null``) are not checked.
+    """
+    out: list[Violation] = []
+
+    def claim(text: str) -> None:
+        out.append(Violation("claim", text))
+
+    if sol.plan is None:
+        if sol.status.has_plan:
+            claim(f"status {sol.status.value!r} says there is a plan, but the file has no routes")
+        if sol.objective is not None:
+            claim(f"objective_s {sol.objective:g} is stated, but the file has no routes")
+        return out
+    if not sol.status.has_plan:
+        claim(f"status {sol.status.value!r} says there is no plan, but the file has routes")
+    inst, real = sol.instance, recomputed_plan(sol.instance, sol.plan)
+    obj = sol.objective_spec.value(inst, real)
+    name = str(sol.objective_spec)
+    if sol.objective is not None and abs(sol.objective - obj) > claim_tol(obj):
+        claim(f"objective_s is {sol.objective:.9g} but the plan's {name} is {obj:.9g}")
+    if sol.bound is not None and sol.bound > obj + claim_tol(obj):
+        claim(f"bound_s {sol.bound:.9g} is above the plan's {name} {obj:.9g}; a lower bound cannot be")
+    gap = relative_gap(obj, sol.bound)
+    if sol.gap is not None:
+        if gap is None:
+            claim(f"gap {sol.gap:g} is stated without a bound_s to have it from")
+        elif abs(sol.gap - gap) > GAP_TOL:
+            claim(f"gap is {sol.gap:.9g} but (objective − bound)/objective is {gap:.9g}")
+    if sol.status is Status.OPTIMAL:
+        slack = None if sol.bound is None else relative_gap(obj, min(obj, sol.bound + ROUNDING_S))
+        if slack is None or slack > OPTIMAL_GAP:
+            why = "no bound_s" if sol.bound is None else f"the gap {gap:.3g}"
+            claim(f"status 'optimal' needs a gap of at most {OPTIMAL_GAP:g}, but the file has {why}")
+    out += _measure_claims(sol, real)
+    return out
+
+
+def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
+    """:func:`claim_violations` of ``travel_time_s``, ``makespan_s`` and ``collisions``."""
+    out = []
+    travel, makespan = real.travel_time(sol.instance), real.makespan()
+    if sol.travel_time is not None and abs(sol.travel_time - travel) > claim_tol(travel):
+        out.append(Violation("claim", f"travel_time_s is {sol.travel_time:.9g} but the plan travels {travel:.9g} s"))
+    if sol.makespan is not None and abs(sol.makespan - makespan) > claim_tol(makespan):
+        out.append(Violation("claim", f"makespan_s is {sol.makespan:.9g} but the plan's last return is "
+                                      f"{makespan:.9g} s"))
+    if sol.collision_pairs is not None:
+        got = tuple(sorted(c.nodes for c in collisions(sol.instance, real)))
+        if got != sol.collision_pairs:
+            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
+                                          f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
+                                          f"{_pairs_text(got)}"))
+    return out
+
+
+def _pairs_text(pairs: tuple[tuple[int, int], ...]) -> str:
+    shown = ", ".join(f"{i}–{j}" for i, j in pairs[:5])
+    return f" ({shown}{', …' if len(pairs) > 5 else ''})" if pairs else ""
+
+
+def solution_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
+    """Everything wrong with a solution file: :func:`~beamroute.plan.validate` of its plan (as
+    ``scheme``, default the file's) and :func:`claim_violations` of its stated numbers."""
+    out = [] if sol.plan is None else validate(sol.instance, sol.plan, scheme or sol.scheme)
+    return out + claim_violations(sol)
