@@ -192,8 +192,9 @@ def test_save_figure_png_pdf_creates_folder_and_closes(tmp_path, inst, cua):
 
 # ------------------------------------------------------- notebook-friendly API
 def _result(inst, plan, scheme: str, status: Status = Status.OPTIMAL) -> Result:
+    obj = None if plan is None else plan.travel_time(inst)  # optimal: the bound meets it (gap 0)
     return Result(status=status, termination=Termination.OPTIMAL, scheme=scheme, solver="test",
-                  objective=None if plan is None else plan.travel_time(inst), plan=plan)
+                  objective=obj, bound=obj, gap=None if obj is None else 0.0, plan=plan)
 
 
 def test_plot_result_and_animate_take_the_plan_as_an_argument(tmp_path, inst, cua):

@@ -42,15 +42,16 @@ def animate_cmd(
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail(f"{solution} has no routes to animate")
-        refuse_invalid(sol, solution, "animate")
         other = None
         if compare is not None:
             other = read_solution(compare)
             if other.plan is None:
                 raise fail(f"{compare} has no routes to animate")
-            refuse_invalid(other, compare, "animate")
             if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
+        refuse_invalid(sol, solution, "animate")
+        if other is not None and compare is not None:
+            refuse_invalid(other, compare, "animate")
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
         if compare is not None and other is not None and labels[0] == labels[1]:  # other: read from compare
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]

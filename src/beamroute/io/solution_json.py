@@ -26,7 +26,7 @@ from .json_numbers import check_json_numbers, json_path
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
            "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
-           "solution_violations", "claim_tol", "GAP_TOL", "ROUNDING_S"]
+           "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
 
@@ -211,7 +211,12 @@ def read_solution(path: str | Path) -> Solution:
             unknown scheme, status or objective, or an invalid embedded instance (the field is
             named).
     """
-    data = parse_json(read_text_file(path, "solution file (beamroute solve --json)"))
+    return solution_from_dict(parse_json(read_text_file(path, "solution file (beamroute solve --json)")))
+
+
+def solution_from_dict(data: Any) -> Solution:
+    """:func:`read_solution` of a parsed document (the same checks)."""
+    check_json_numbers(data)
     if not isinstance(data, dict) or data.get("format") != SOLUTION_FORMAT:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(got)}")

@@ -1,0 +1,336 @@
+"""Random valid problems, every engine on them, and field-by-field corruptions of their
+solution files: what ``tests/test_fuzz.py`` (hypothesis) and ``benchmarks/fuzz_long.py`` (a
+long seeded run) share.
+
+A :class:`Case` is a valid instance (layout ``three_cell``, ``hex_grid`` or ``none``; a conflict
+model or random pairs; waiting on or off; random windows or not), a scheme, an objective and a
+route cap. :func:`run_engine` solves it and :func:`plan_problems` checks what comes back with
+the validator, the solution file's claims included. :func:`corruptions` edits a valid solution
+document one field at a time, each edit labelled with what it must give:
+
+* ``"input"`` — bad input: reading refuses it (``InstanceError``, exit 2 on the CLI);
+* ``"violation"`` — a forged plan or claim: :func:`solution_violations` lists it (exit 1);
+* ``"ok"`` — semantically harmless (a time moved by less than the tolerance, a claim dropped,
+  routes listed in another order): accepted.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from beamroute import Instance, InstanceError, generate, hex_grid, three_cell
+from beamroute.evaluate import evaluate
+from beamroute.io.instance_json import parse_json
+from beamroute.io.solution_json import (
+    GAP_TOL,
+    ROUNDING_S,
+    claim_tol,
+    solution_from_dict,
+    solution_to_dict,
+    solution_violations,
+)
+from beamroute.plan import TIME_TOL, validate
+from beamroute.solvers import Result, SolveError, Status, solve, with_max_route_duration
+from beamroute.solvers.result import OPTIMAL_GAP, relative_gap
+from beamroute.timing import next_start
+
+LAYOUTS = ("three_cell", "hex_grid", "none")
+MODELS = ("beam_pairs", "main_lobe", "sinr", "none")
+OBJECTIVE_KINDS = ("travel_time", "makespan", "weighted")
+CAPS = (None, 60.0, 120.0)
+#: Knobs that keep each engine quick on a handful of nodes.
+ENGINE_PARAMS: dict[str, dict[str, Any]] = {"heuristic": {"iterations": 60}}
+KINDS = ("input", "violation", "ok")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One random problem: solve ``instance`` as ``scheme`` for ``objective`` (``weights``
+    for ``weighted``) with ``max_route_duration`` ``cap`` (seconds or ``None``)."""
+
+    instance: Instance
+    scheme: str
+    objective: str
+    weights: tuple[float, float]
+    cap: float | None
+
+    @property
+    def problem(self) -> Instance:
+        """The instance the plans must be valid for (the cap applied)."""
+        return self.instance if self.cap is None else with_max_route_duration(self.instance, self.cap)
+
+    def label(self) -> str:
+        net = "none" if self.instance.network is None else self.instance.network.layout
+        model = self.instance.conflict_spec.get("model", "pairs")
+        return (f"{self.instance.name} {net}/{model} wait={self.instance.allow_wait} {self.scheme} "
+                f"{self.objective} cap={self.cap}")
+
+
+def build_case(layout: str, n: int, k: int, model: str, wait: bool, windows: bool, scheme: str, objective: str,
+               cap: float | None, seed: int) -> Case:
+    """The :class:`Case` of these choices; ``seed`` fixes the positions, windows and pairs."""
+    rng = np.random.default_rng(seed)
+    if layout == "none":
+        xy = rng.uniform(-40.0, 40.0, (n, 2))
+        cand = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
+        pairs = [cand[q] for q in np.flatnonzero(rng.random(len(cand)) < 0.3)]
+        inst = Instance(xy=xy, service=np.full(n, 5.0), windows=np.tile([0.0, 300.0], (n, 1)), depot_xy=np.zeros(2),
+                        depot_window=np.array([0.0, 300.0]), robots=k, speed=5.0, network=None, conflict_spec={},
+                        conflicts=np.asarray(pairs, dtype=int).reshape(-1, 2), allow_wait=wait,
+                        name=f"none-n{n}-k{k}-s{seed}")
+    else:
+        net = three_cell() if layout == "three_cell" else hex_grid(1)
+        inst = generate(str(rng.choice(["A", "B"])), n, k, seed=seed, network=net, conflicts=model, allow_wait=wait)
+    if windows:
+        lo = rng.uniform(0.0, 15.0, n)
+        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(4.0, 60.0, n)], 1))
+    weights = (1.0, float(np.round(rng.uniform(0.1, 2.0), 3))) if objective == "weighted" else (1.0, 0.0)
+    return Case(inst, scheme, objective, weights, cap)
+
+
+def draw_case(rng: np.random.Generator, n_max: int = 6) -> Case:
+    """A random :class:`Case` (the long run's drawer; the hypothesis strategy draws the same choices)."""
+    n = int(rng.integers(3, n_max + 1))
+    layout = str(rng.choice(LAYOUTS))
+    return build_case(layout, n, int(rng.integers(1, min(3, n) + 1)),
+                      "none" if layout == "none" else str(rng.choice(MODELS)), bool(rng.integers(2)),
+                      bool(rng.integers(2)), str(rng.choice(["ca", "cua"])), str(rng.choice(OBJECTIVE_KINDS)),
+                      CAPS[int(rng.integers(len(CAPS)))], int(rng.integers(0, 2**31)))
+
+
+def run_engine(case: Case, engine: str, time_limit: float = 20.0) -> Result | None:
+    """``engine``'s result on ``case`` (seed 0), or ``None`` when the engine does not take this
+    request (a :class:`SolveError`: e.g. ``brute`` with waiting under MP-CA)."""
+    fields: dict[str, Any] = {"objective": case.objective, "time_limit": time_limit, "seed": 0}
+    if case.objective == "weighted":
+        fields["weights"] = case.weights
+    if case.cap is not None:
+        fields["max_route_duration"] = case.cap
+    try:
+        return solve(case.instance, case.scheme, engine, params=ENGINE_PARAMS.get(engine), **fields)
+    except SolveError:
+        return None
+
+
+def solution_doc(case: Case, result: Result) -> dict:
+    """The solution document ``beamroute solve --json`` writes for ``result``, as read back."""
+    inst = case.problem
+    ev = evaluate(inst, result.plan, seed=0) if result.plan is not None else None
+    return json.loads(json.dumps(solution_to_dict(inst, result, ev)))
+
+
+def judge(doc: Any) -> tuple[str, str]:
+    """What reading and validating the document ``doc`` gives: ``(kind, first words)``."""
+    try:
+        sol = solution_from_dict(parse_json(json.dumps(doc)))
+    except InstanceError as exc:
+        return "input", str(exc)
+    problems = solution_violations(sol)
+    return ("violation", str(problems[0])) if problems else ("ok", "")
+
+
+def plan_problems(case: Case, result: Result) -> list[str]:
+    """What is wrong with an engine's result: an unknown status, an optimal claim with a gap, a
+    plan the validator rejects, or a solution file of it that does not validate."""
+    out = []
+    if result.status not in set(Status):
+        out.append(f"unknown status {result.status!r}")
+    if result.status is Status.OPTIMAL and (result.gap is None or result.gap > OPTIMAL_GAP):
+        out.append(f"optimal with gap {result.gap}")
+    if result.plan is None:
+        return out
+    out += [str(v) for v in validate(case.problem, result.plan, case.scheme)]
+    kind, words = judge(solution_doc(case, result))
+    if kind != "ok":
+        out.append(f"its solution file: {kind}: {words}")
+    return out
+
+
+# ------------------------------------------------------------------ corruptions
+def _edit(doc: dict, fn) -> dict:
+    out = copy.deepcopy(doc)
+    fn(out)
+    return out
+
+
+def _set(path: tuple, value: Any):
+    def fn(d):
+        for key in path[:-1]:
+            d = d[key]
+        d[path[-1]] = value
+    return fn
+
+
+def _drop(k: int, i: int):
+    def fn(d):
+        d["routes"][k]["nodes"].pop(i)
+        d["routes"][k]["arrival_s"].pop(i)
+    return fn
+
+
+def _pop(key: str):
+    return lambda d: d.pop(key, None)
+
+
+def _arrivals(inst: Instance, route: dict) -> list[float]:
+    """The earliest start at each node of a route given the stated starts before it (no wait):
+    below it, a start is too early under either rule."""
+    T, w = inst.travel, inst.all_service
+    prev, ready, out = 0, float(inst.depot_window[0]), []
+    for v, tv in zip(route["nodes"], route["arrival_s"]):
+        a = next_start(ready, w[prev], T[prev, v], 0.0, False)
+        out.append(a)
+        prev, ready = v, max(tv, a)
+    return out
+
+
+BAD_NUMBERS = (math.nan, math.inf, -math.inf, "12.5", True, None, 10**400)
+BAD_NODES = (1.5, "1", True, None, 0, -1, 10**400)
+
+
+def route_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, str]]:
+    """Each field of each route of a valid document, corrupted (see the module docstring)."""
+    n, wait, routes = inst.n, inst.allow_wait, doc["routes"]
+    for k, r in enumerate(routes):
+        at = f"routes[{k}]"
+        arrive = _arrivals(inst, r)
+        last = len(r["nodes"]) - 1
+        for i, (v, tv) in enumerate(zip(r["nodes"], r["arrival_s"])):
+            for bad in BAD_NUMBERS:
+                yield f"{at}.arrival_s[{i}]={bad!r:.12}", _edit(doc, _set(("routes", k, "arrival_s", i), bad)), "input"
+            for bad in (*BAD_NODES, float(v), n + 1):
+                yield f"{at}.nodes[{i}]={bad!r:.12}", _edit(doc, _set(("routes", k, "nodes", i), bad)), "input"
+            other = v % n + 1  # another visit node: it is then served twice and v never
+            yield f"{at}.nodes[{i}]={other}", _edit(doc, _set(("routes", k, "nodes", i), other)), "violation"
+            yield f"{at} drops node {v}", _edit(doc, _drop(k, i)), "violation"
+            early = arrive[i] - 100 * TIME_TOL
+            yield f"{at}.arrival_s[{i}] before arrival", _edit(doc, _set(("routes", k, "arrival_s", i), early)), \
+                "violation"
+            if not wait or i == last:  # a later start: no-wait forbids it; at the last node the return moves
+                late = tv + 100 * TIME_TOL
+                yield f"{at}.arrival_s[{i}] late", _edit(doc, _set(("routes", k, "arrival_s", i), late)), "violation"
+            if not wait:
+                for d in (0.4, -0.4):
+                    yield f"{at}.arrival_s[{i}]{d:+}tol", _edit(doc, _set(("routes", k, "arrival_s", i),
+                                                                          tv + d * TIME_TOL)), "ok"
+            elif tv - arrive[i] <= ROUNDING_S:  # no wait here: a little earlier is still "on arrival"
+                yield f"{at}.arrival_s[{i}]-0.4tol", _edit(doc, _set(("routes", k, "arrival_s", i),
+                                                                     tv - 0.4 * TIME_TOL)), "ok"
+            if not wait and i < last:
+                u = r["nodes"][i + 1]
+                yield f"{at} swaps nodes {v},{u}", _edit(doc, _set(("routes", k, "nodes", slice(i, i + 2)), [u, v])), \
+                    "violation"
+        ret = r["return_s"]
+        for bad in BAD_NUMBERS:
+            yield f"{at}.return_s={bad!r:.12}", _edit(doc, _set(("routes", k, "return_s"), bad)), "input"
+        for d, kind in ((100, "violation"), (-100, "violation"), (0.4, "ok"), (-0.4, "ok")):
+            yield f"{at}.return_s{d:+}tol", _edit(doc, _set(("routes", k, "return_s"), ret + d * TIME_TOL)), kind
+        yield f"{at}.arrival_s one too many", _edit(doc, lambda d, k=k: d["routes"][k]["arrival_s"].append(1.0)), \
+            "input"
+        yield f"{at}.nodes not a list", _edit(doc, _set(("routes", k, "nodes"), 3)), "input"
+        yield f"{at} not an object", _edit(doc, _set(("routes", k), [1, 2])), "input"
+        for bad in (0, inst.robots + 1, "1", 1.0, True):
+            yield f"{at}.robot={bad!r}", _edit(doc, _set(("routes", k, "robot"), bad)), "input"
+        if k > 0:
+            yield f"{at}.robot duplicates", _edit(doc, _set(("routes", k, "robot"), routes[0]["robot"])), "input"
+            yield f"{at} listed first", _edit(doc, lambda d, k=k: d["routes"].insert(0, d["routes"].pop(k))), "ok"
+
+
+def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, str]]:
+    """Each stated claim of a valid document, corrupted (see the module docstring)."""
+    obj, bound, status = doc["objective_s"], doc["bound_s"], doc["status"]
+    big = lambda x: 10 * claim_tol(x) + 1e-3  # noqa: E731  (well beyond the tolerance)
+    for key in ("objective_s", "travel_time_s", "makespan_s"):
+        x = doc[key]
+        for d, kind in ((big(x), "violation"), (-big(x), "violation"), (0.4 * claim_tol(x), "ok"),
+                        (-0.4 * claim_tol(x), "ok")):
+            yield f"{key}{d:+.3g}", _edit(doc, _set((key,), x + d)), kind
+        for bad in BAD_NUMBERS[:5]:
+            yield f"{key}={bad!r}", _edit(doc, _set((key,), bad)), "input"
+        yield f"{key} dropped", _edit(doc, _pop(key)), "ok"
+    if abs(obj - 1.0) > claim_tol(1.0):
+        yield "objective_s=1.0", _edit(doc, _set(("objective_s",), 1.0)), "violation"
+    over = obj + big(obj)
+    yield "bound_s above objective", _edit(doc, lambda d: d.update(bound_s=over, gap=None)), "violation"
+    yield "bound_s and gap dropped", _edit(doc, lambda d: d.update(bound_s=None, gap=None)), \
+        "violation" if status == "optimal" else "ok"
+    yield "gap without bound", _edit(doc, lambda d: d.update(bound_s=None, gap=0.0)), "violation"
+    if bound is not None:
+        gap = doc["gap"]
+        yield "gap +0.01", _edit(doc, _set(("gap",), gap + 0.01)), "violation"
+        yield "gap -0.5", _edit(doc, _set(("gap",), -0.5)), "violation"
+        for d in (0.4, -0.4):
+            yield f"gap{d:+}GAP_TOL", _edit(doc, _set(("gap",), gap + d * GAP_TOL)), "ok"
+        lower = bound - 0.1 * abs(obj) - 1.0
+        yield "optimal with a gap", _edit(doc, lambda d: d.update(
+            status="optimal", bound_s=lower, gap=relative_gap(obj, lower))), "violation"
+    real_gap = None if bound is None else relative_gap(obj, min(obj, bound + ROUNDING_S))
+    yield "status optimal", _edit(doc, _set(("status",), "optimal")), \
+        "ok" if real_gap is not None and real_gap <= OPTIMAL_GAP else "violation"
+    yield "status feasible", _edit(doc, _set(("status",), "feasible")), "ok"
+    for s in ("infeasible", "time_limit_no_solution", "error"):
+        yield f"status {s}", _edit(doc, _set(("status",), s)), "violation"
+    for bad in ("great", 3, None, ["optimal"]):
+        yield f"status={bad!r}", _edit(doc, _set(("status",), bad)), "input"
+    yield "routes dropped", _edit(doc, _set(("routes",), [])), "violation"
+    yield "routes not a list", _edit(doc, _set(("routes",), {"nodes": [1]})), "input"
+    yield "objective_name unknown", _edit(doc, _set(("objective_name",), "profit")), "input"
+    if doc["objective_name"] == "weighted":
+        yield "objective_weights dropped", _edit(doc, _pop("objective_weights")), "input"
+        yield "objective_weights=[1]", _edit(doc, _set(("objective_weights",), [1])), "input"
+    else:
+        other = "makespan" if doc["objective_name"] == "travel_time" else "travel_time"
+        x = doc["makespan_s" if other == "makespan" else "travel_time_s"]
+        yield f"objective_name {other}", _edit(doc, _set(("objective_name",), other)), \
+            "ok" if abs(x - obj) <= claim_tol(x) else "violation"
+    yield from _collision_corruptions(doc, inst)
+    yield "unknown field", _edit(doc, _set(("note",), "hand-edited")), "ok"
+    yield "deep nesting", _edit(doc, _set(("note",), json.loads("[" * 80 + "]" * 80))), "input"
+    yield "runtime_s NaN", _edit(doc, _set(("runtime_s",), math.nan)), "input"
+    yield "rate NaN", _edit(doc, _set(("rate",), {"overall_mbps": math.nan})), "input"
+    speed = 2 * doc["instance"]["speed_mps"]
+    yield "instance speed doubled", _edit(doc, _set(("instance", "speed_mps"), speed)), "violation"
+    yield "instance service NaN", _edit(doc, lambda d: d["instance"]["nodes"][0].update(service_s=math.nan)), "input"
+    yield "instance robots huge", _edit(doc, lambda d: d["instance"].update(robots=10**400)), "input"
+
+
+def _collision_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, str]]:
+    listed = doc.get("collisions", [])
+    have = {tuple(c["nodes"]) for c in listed}
+    spare = [(int(i), int(j)) for i, j in inst.conflicts if (int(i), int(j)) not in have]
+    if spare:
+        fake = {"nodes": list(spare[0]), "robots": [1, 1], "overlap_s": 1.0}
+        yield "collisions invented", _edit(doc, lambda d: d.update(collisions=[*listed, fake])), "violation"
+    if listed:
+        yield "collisions hidden", _edit(doc, _set(("collisions",), listed[1:])), "violation"
+    yield "collisions dropped", _edit(doc, _pop("collisions")), "ok"
+    yield "collisions not a list", _edit(doc, _set(("collisions",), "none")), "input"
+    yield "collisions bad pair", _edit(doc, _set(("collisions",), [{"nodes": [1]}])), "input"
+
+
+def corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, str]]:
+    """Every corruption of a valid solution document ``doc`` of instance ``inst`` (the problem
+    solved, cap applied), as ``(name, corrupted document, expected kind)``."""
+    yield from route_corruptions(doc, inst)
+    yield from claim_corruptions(doc, inst)
+
+
+def corruption_mismatches(doc: dict, inst: Instance) -> tuple[int, int, list[str]]:
+    """Judge every corruption: ``(checked, rejected, mismatches)`` — each mismatch names the
+    corruption, what it should give and what it gave."""
+    checked = rejected = 0
+    bad = []
+    for name, edited, want in corruptions(doc, inst):
+        got, words = judge(edited)
+        checked += 1
+        rejected += got != "ok"
+        if got != want:
+            bad.append(f"{name}: expected {want}, got {got} {words[:160]}")
+    return checked, rejected, bad
