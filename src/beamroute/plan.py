@@ -170,7 +170,7 @@ def _node_number(v: object) -> int:
     if isinstance(v, numbers.Integral) and not isinstance(v, bool):
         return int(v)
     if isinstance(v, numbers.Real) and not isinstance(v, bool) and float(v).is_integer():
-        return int(v)
+        return int(float(v))
     raise PlanError(f"plan: node numbers must be whole numbers, got {v!r}")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ from beamroute.io import (
     solution_to_dict,
     write_solution,
 )
-from beamroute.io.solution_json import plan_from_routes_json, routes_to_json
+from beamroute.io.solution_json import claim_violations, plan_from_routes_json, routes_to_json, solution_violations
+from beamroute.objective import Objective
 from beamroute.plan import PlanError
 from beamroute.solvers.result import Result, Status, Termination
 from conftest import line_instance
@@ -111,3 +113,87 @@ def test_atomic_writes_replace_whole_files_and_leave_no_temporaries(tmp_path, mo
         atomic_write_text(target, "lost")
     assert target.read_bytes() == "ünïcode".encode()
     assert sorted(p.name for p in target.parent.iterdir()) == ["b.txt"]
+
+
+# ------------------------------------------------------------------ issue 14: strict reading, claims
+def _claims_file(tmp_path, inst, result, edit=None):
+    data = solution_to_dict(inst, result)
+    if edit is not None:
+        edit(data)
+    path = tmp_path / "claims.json"
+    path.write_text(json.dumps(data))
+    return read_solution(path)
+
+
+def test_routes_are_put_in_robot_order_and_numbers_must_be_integers_in_range():
+    routes = [{"robot": 2, "nodes": [3], "arrival_s": [10.0], "return_s": 21.0},
+              {"robot": 1, "nodes": [1, 2], "arrival_s": [3.0, 6], "return_s": 12}]
+    plan = plan_from_routes_json(routes, n=3, robots=2)
+    assert plan.routes == ((1, 2), (3,)) and plan.start == ((3.0, 6.0), (10.0,))
+    for bad, where in (({"nodes": [1.9]}, "nodes[0]"), ({"nodes": ["1"]}, "nodes[0]"), ({"nodes": [4]}, "nodes[0]"),
+                       ({"robot": 3}, "robot"), ({"robot": True}, "robot"),
+                       ({"arrival_s": [float("nan")]}, "arrival_s"), ({"return_s": float("inf")}, "return_s"),
+                       ({"arrival_s": []}, "arrival_s")):
+        r = {"robot": 1, "nodes": [1], "arrival_s": [3.0], "return_s": 7.0, **bad}
+        with pytest.raises(PlanError, match=re.escape(f"'routes[0].{where}")):
+            plan_from_routes_json([r], n=3, robots=2)
+
+
+def test_claims_of_a_true_file_hold_and_forged_ones_are_named(tmp_path):
+    inst = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0)
+    plan = Plan.from_routes(inst, [[1, 2], [3]])  # travel 10 + 20 = 30 s, back at 12 and 21 s
+    true = Result(status=Status.OPTIMAL, termination=Termination.OPTIMAL, scheme="ca", solver="test",
+                  objective=30.0, bound=30.0, gap=0.0, plan=plan)
+    sol = _claims_file(tmp_path, inst, true)
+    assert (sol.travel_time, sol.makespan, sol.collision_pairs) == (30.0, 21.0, None)
+    assert solution_violations(sol) == [] and claim_violations(sol) == []
+    cases = [
+        (lambda d: d.update(objective_s=30.0 + 4e-5), "objective_s is 30.00004 but the plan's travel_time is 30"),
+        (lambda d: d.update(bound_s=31.0, gap=0.0), "bound_s 31 is above the plan's travel_time 30"),
+        (lambda d: d.update(bound_s=20.0, gap=1 / 3), "status 'optimal' needs a gap of at most 1e-06"),
+        (lambda d: d.update(status="feasible", bound_s=20.0, gap=0.5), "gap is 0.5 but (objective − bound)/objective"),
+        (lambda d: d.update(bound_s=None), "needs a gap of at most 1e-06, but the file has no bound_s"),
+        (lambda d: d.update(status="error"), "status 'error' says there is no plan"),
+        (lambda d: d.update(makespan_s=12.0), "makespan_s is 12 but the plan's last return is 21 s"),
+        (lambda d: d.update(collisions=[{"nodes": [1, 3], "robots": [1, 2], "overlap_s": 1.0}]),
+         "collisions lists 1 collision(s) (1–3) but the plan has 0"),
+    ]
+    for edit, words in cases:
+        problems = claim_violations(_claims_file(tmp_path, inst, true, edit))
+        assert [p.kind for p in problems] and {p.kind for p in problems} == {"claim"}, words
+        assert any(words in p.message for p in problems), (words, problems)
+    # below the tolerances: harmless
+    # (the objective's tolerance is 1e-6 relative: 30 µs at 30 s)
+    for edit in (lambda d: d.update(objective_s=30.0 + 2.9e-5), lambda d: d.update(gap=4e-7),
+                 lambda d: d.update(status="feasible"), lambda d: d.update(bound_s=None, gap=None, status="feasible")):
+        assert claim_violations(_claims_file(tmp_path, inst, true, edit)) == []
+    # a file without routes claims no plan
+    none = _claims_file(tmp_path, inst, true, lambda d: d.update(routes=[]))
+    assert [p.message for p in claim_violations(none)] == [
+        "status 'optimal' says there is a plan, but the file has no routes",
+        "objective_s 30 is stated, but the file has no routes"]
+
+
+def test_the_objective_is_recomputed_with_the_files_objective_and_weights(tmp_path):
+    inst = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0)
+    plan = Plan.from_routes(inst, [[1, 2], [3]])  # travel 30 s, makespan 21 s
+    spec = Objective("weighted", (1.0, 0.5))
+    r = Result(status=Status.FEASIBLE, termination=Termination.TIME_LIMIT, scheme="ca", solver="test",
+               objective=spec.value(inst, plan), plan=plan, objective_spec=spec)
+    assert solution_to_dict(inst, r)["objective_weights"] == [1.0, 0.5]
+    sol = _claims_file(tmp_path, inst, r)
+    assert sol.objective_spec == spec and sol.objective == 40.5 and solution_violations(sol) == []
+    assert claim_violations(_claims_file(tmp_path, inst, r, lambda d: d.update(objective_weights=[1.0, 1.0])))
+    assert claim_violations(_claims_file(tmp_path, inst, r, lambda d: d.update(objective_name="makespan")))
+    with pytest.raises(InstanceError, match="objective_weights"):
+        _claims_file(tmp_path, inst, r, lambda d: d.pop("objective_weights"))
+    with pytest.raises(InstanceError, match="objective_name"):
+        _claims_file(tmp_path, inst, r, lambda d: d.update(objective_name="profit"))
+
+
+def test_non_finite_numbers_are_written_as_null(tmp_path):
+    inst = generate("A", 4, 2, seed=0)
+    r = Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme="ca", solver="test",
+               bound=float("inf"))
+    path = write_solution(tmp_path / "s.json", inst, r)
+    assert json.loads(path.read_text())["bound_s"] is None and read_solution(path).bound is None
