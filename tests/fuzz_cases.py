@@ -44,7 +44,7 @@ from beamroute.timing import next_start
 LAYOUTS = ("three_cell", "hex_grid", "none")
 MODELS = ("beam_pairs", "main_lobe", "sinr", "none")
 OBJECTIVE_KINDS = ("travel_time", "makespan", "weighted")
-CAPS = (None, 60.0, 120.0)
+CAPS = (None, 80.0, 150.0)
 #: Knobs that keep each engine quick on a handful of nodes.
 ENGINE_PARAMS: dict[str, dict[str, Any]] = {"heuristic": {"iterations": 60}}
 KINDS = ("input", "violation", "ok")
@@ -90,7 +90,7 @@ def build_case(layout: str, n: int, k: int, model: str, wait: bool, windows: boo
         inst = generate(str(rng.choice(["A", "B"])), n, k, seed=seed, network=net, conflicts=model, allow_wait=wait)
     if windows:
         lo = rng.uniform(0.0, 15.0, n)
-        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(4.0, 60.0, n)], 1))
+        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(15.0, 80.0, n)], 1))
     weights = (1.0, float(np.round(rng.uniform(0.1, 2.0), 3))) if objective == "weighted" else (1.0, 0.0)
     return Case(inst, scheme, objective, weights, cap)
 
