@@ -22,6 +22,12 @@ Usage::
     taskset -c 1 python benchmarks/fuzz_long.py --instances 10000 --out fuzz_long.jsonl
     python benchmarks/fuzz_long.py --out fuzz_long.jsonl --summary
 
+or on two cores, one shard each, counted together::
+
+    taskset -c 0 python benchmarks/fuzz_long.py --shard 0/2 --out fuzz0.jsonl &
+    taskset -c 1 python benchmarks/fuzz_long.py --shard 1/2 --out fuzz1.jsonl
+    python benchmarks/fuzz_long.py --out fuzz0.jsonl --merge fuzz1.jsonl --summary
+
 Run from the repository root (it imports ``tests/fuzz_cases.py``).
 """
 
@@ -135,6 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--instances", type=int, default=10_000, help="instances 0 .. N-1")
     ap.add_argument("--seed", type=int, default=0, help="base seed (instance i uses [seed, i])")
     ap.add_argument("--out", type=Path, default=Path("fuzz_long.jsonl"), help="JSON-lines checkpoint / result file")
+    ap.add_argument("--shard", default="0/1", help="I/M: only instances with index %% M == I (one process per core, "
+                                                   "each with its own --out)")
+    ap.add_argument("--merge", type=Path, action="append", default=[],
+                    help="with --summary: more JSON-lines files to count with --out (the other shards)")
     ap.add_argument("--engines", default=",".join(ENGINES), help="comma-separated engines")
     ap.add_argument("--n-max", type=int, default=6, help="most visit nodes per instance (brute takes <= 7)")
     ap.add_argument("--time-limit", type=float, default=20.0, help="per solve, seconds")
@@ -143,10 +153,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     done = read_records(args.out)
     if args.summary:
+        for extra in args.merge:
+            done.update(read_records(extra))
         print_summary(summary(done))
         return 0
+    shard, shards = (int(v) for v in args.shard.split("/"))
     engines = [e for e in args.engines.split(",") if e in available_engines()]
-    todo = [i for i in range(args.instances) if i not in done]
+    todo = [i for i in range(args.instances) if i not in done and i % shards == shard]
     print(f"fuzz_long: seed {args.seed}, engines {','.join(engines)}, {len(done)} done, {len(todo)} to go -> "
           f"{args.out}", flush=True)
     t0 = time.perf_counter()
@@ -162,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{rec.get('corruptions', {}).get('detail', '')}", flush=True)
             if q % args.every == 0 or q == len(todo):
                 rate = q / (time.perf_counter() - t0)
-                print(f"{len(done)}/{args.instances} instances, {rate:.3f} instances/s, "
+                print(f"{len(done)} done (this shard: {q}/{len(todo)}), {rate:.3f} instances/s, "
                       f"eta {(len(todo) - q) / rate / 3600:.2f} h", flush=True)
     s = summary(done)
     print_summary(s)
