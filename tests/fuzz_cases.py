@@ -295,6 +295,15 @@ def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
     yield "deep nesting", _edit(doc, _set(("note",), json.loads("[" * 80 + "]" * 80))), "input"
     yield "runtime_s NaN", _edit(doc, _set(("runtime_s",), math.nan)), "input"
     yield "rate NaN", _edit(doc, _set(("rate",), {"overall_mbps": math.nan})), "input"
+    if "rate" in doc:
+        rate = doc["rate"]
+        yield "rate overall +1", _edit(doc, _set(("rate", "overall_mbps"), rate["overall_mbps"] + 1.0)), "violation"
+        yield "rate one node short", _edit(doc, _set(("rate", "per_node_mbps"), rate["per_node_mbps"][1:])), "violation"
+        negative = {**rate, "per_node_mbps": [-r for r in rate["per_node_mbps"]], "overall_mbps": -rate["overall_mbps"]}
+        yield "rate negative", _edit(doc, _set(("rate",), negative)), "violation"
+        yield "rate overall +1e-7", _edit(doc, _set(("rate", "overall_mbps"), rate["overall_mbps"] + 1e-7)), "ok"
+        yield "rate interference unknown", _edit(doc, _set(("rate", "interference"), "some")), "input"
+        yield "rate dropped", _edit(doc, _pop("rate")), "ok"
     speed = 2 * doc["instance"]["speed_mps"]
     yield "instance speed doubled", _edit(doc, _set(("instance", "speed_mps"), speed)), "violation"
     yield "instance service NaN", _edit(doc, lambda d: d["instance"]["nodes"][0].update(service_s=math.nan)), "input"

@@ -61,6 +61,7 @@ class Solution:
     travel_time: float | None = None
     makespan: float | None = None
     collision_pairs: tuple[tuple[int, int], ...] | None = None
+    rate_mbps: tuple[float, tuple[float, ...]] | None = None
 
 
 def _round(value: float | None) -> float | None:
@@ -239,7 +240,27 @@ def solution_from_dict(data: Any) -> Solution:
                     _claim(data, "gap"), 0.0 if runtime is None else runtime, data,
                     objective_spec=_objective_spec(data, objective is not None),
                     travel_time=_claim(data, "travel_time_s"), makespan=_claim(data, "makespan_s"),
-                    collision_pairs=_collision_pairs(data.get("collisions"), instance.n))
+                    collision_pairs=_collision_pairs(data.get("collisions"), instance.n),
+                    rate_mbps=_rate(data.get("rate")))
+
+
+def _rate(value: Any) -> tuple[float, tuple[float, ...]] | None:
+    """``(overall_mbps, per_node_mbps)`` of the file's ``rate`` (``None`` when it has none)."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise InstanceError("rate", f"expected an object with overall_mbps and per_node_mbps, got {short_repr(value)}")
+    if value.get("interference", "all") not in ("all", "paired_only"):
+        raise InstanceError("rate.interference", f"unknown {short_repr(value.get('interference'))}; use 'all' or "
+                            "'paired_only'")
+    per = value.get("per_node_mbps")
+    if not isinstance(per, list):
+        raise InstanceError("rate.per_node_mbps", f"expected a list of rates in Mbps, got {short_repr(per)}")
+    overall = value.get("overall_mbps")
+    if overall is None:
+        raise InstanceError("rate.overall_mbps", "missing; the rate needs its overall_mbps")
+    return (_finite(overall, "rate.overall_mbps"),
+            tuple(_finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)))
 
 
 def _claim(data: Mapping, key: str) -> float | None:
@@ -359,6 +380,27 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
                                           f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
                                           f"{_pairs_text(got)}"))
+    out += _rate_claims(sol)
+    return out
+
+
+def _rate_claims(sol: Solution) -> list[Violation]:
+    """The ``rate`` claim, as far as the file allows (its channel seed is not recorded, so the
+    rates themselves are not recomputed): one non-negative rate per visit node, and the overall
+    rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""
+    if sol.rate_mbps is None:
+        return []
+    overall, per = sol.rate_mbps
+    n = sol.instance.n
+    if len(per) != n:
+        return [Violation("claim", f"rate.per_node_mbps has {len(per)} rates but the instance has {n} visit nodes")]
+    out = []
+    if min(per) < 0 or overall < 0:
+        out.append(Violation("claim", "rate: a rate is negative"))
+    mean = sum(per) / n
+    if abs(overall - mean) > 2e-6 + 1e-12 * abs(mean):
+        out.append(Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is "
+                                      f"{mean:.6f}"))
     return out
 
 
