@@ -99,7 +99,6 @@ def _routes_from_json(routes: Any, n: int | None, robots: int | None) -> Plan:
     """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field."""
     if not isinstance(routes, list):
         raise InstanceError("routes", f"expected a list of route objects, got {short_repr(routes)}")
-    check_json_numbers(routes, "routes")
     by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
     for k, r in enumerate(routes):
         where = f"routes[{k}]"
