@@ -10,6 +10,7 @@ profile many more. ``benchmarks/fuzz_long.py`` is the long run of the same check
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 
 import pytest
@@ -26,6 +27,7 @@ from fuzz_cases import (
     build_case,
     corruption_mismatches,
     corruptions,
+    judge,
     plan_problems,
     run_engine,
     solution_doc,
@@ -92,3 +94,47 @@ def test_corruptions_cover_every_route_field_and_claim():
     for claim in ("objective_s", "bound_s", "gap", "status", "travel_time_s", "makespan_s", "collisions"):
         assert any(claim in name for name in names), claim
     assert set(kinds) == {"input", "violation", "ok"} and min(kinds.values()) >= 10
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**400, 10**400) | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner, max_size=3),
+    max_leaves=6,
+)
+
+
+def _paths(value, prefix=()):
+    """Every path into a JSON document (the embedded instance's nodes kept to the first one)."""
+    yield prefix
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value[:2]):
+            yield from _paths(v, (*prefix, i))
+
+
+@pytest.fixture(scope="module")
+def valid_doc():
+    case = build_case("three_cell", 5, 2, "beam_pairs", True, True, "ca", "weighted", 150.0, 3)
+    result = run_engine(case, "cpsat" if "cpsat" in ENGINES else ENGINES[0])
+    assert result is not None and result.plan is not None
+    return solution_doc(case, result)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data())
+def test_any_value_anywhere_is_judged_never_a_crash(valid_doc, data):
+    """Whatever JSON value replaces whatever field: bad input, a violation or valid — never
+    another exception (exit 3 on the CLI)."""
+    paths = list(_paths(valid_doc))
+    path = data.draw(st.sampled_from(paths[1:]))
+    doc = copy.deepcopy(valid_doc)
+    target = doc
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = data.draw(JSON_VALUES)
+    kind, _ = judge(doc)
+    assert kind in ("input", "violation", "ok")

@@ -385,7 +385,7 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
     known = tuple(CONFLICT_PARAMS)
     if model is None:
         raise InstanceError("conflicts.model", f"missing; use one of {known} or give 'pairs'")
-    if model not in CONFLICT_PARAMS:
+    if not isinstance(model, str) or model not in CONFLICT_PARAMS:  # (a list or object is no model name)
         raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {known}")
     params = {k: v for k, v in spec.items() if k != "model"}
     if "threshold_db" in params and model != "sinr":
