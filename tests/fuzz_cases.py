@@ -19,13 +19,14 @@ from __future__ import annotations
 import copy
 import json
 import math
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from beamroute import Instance, InstanceError, generate, hex_grid, three_cell
+from beamroute import Instance, InstanceError, InstanceWarning, generate, hex_grid, three_cell
 from beamroute.evaluate import evaluate
 from beamroute.io.instance_json import parse_json
 from beamroute.io.solution_json import (
@@ -129,7 +130,9 @@ def solution_doc(case: Case, result: Result) -> dict:
 def judge(doc: Any) -> tuple[str, str]:
     """What reading and validating the document ``doc`` gives: ``(kind, first words)``."""
     try:
-        sol = solution_from_dict(parse_json(json.dumps(doc)))
+        with warnings.catch_warnings():  # unknown fields are accepted with a warning: that is "ok" here
+            warnings.simplefilter("ignore", InstanceWarning)
+            sol = solution_from_dict(parse_json(json.dumps(doc)))
     except InstanceError as exc:
         return "input", str(exc)
     problems = solution_violations(sol)
