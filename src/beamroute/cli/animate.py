@@ -11,6 +11,7 @@ from ..plotting import save_animation
 from ..plotting.animation import VIDEO_SUFFIXES
 from .app import app, fail
 from .common import Output, check_outputs
+from .verify import refuse_invalid
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
 
@@ -52,6 +53,9 @@ def animate_cmd(
                 raise fail(f"{compare} has no routes to animate")
             if instance_to_dict(other.instance) != instance_to_dict(sol.instance):
                 raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
+        refuse_invalid(sol, solution, "animate")
+        if other is not None and compare is not None:
+            refuse_invalid(other, compare, "animate")
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
         if compare is not None and other is not None and labels[0] == labels[1]:  # other: read from compare
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
