@@ -381,3 +381,18 @@ def test_edge_numbers_are_one_line_errors(files, tmp_path, capsys, argv):
 def test_reproduce_edge_numbers_refused_before_running(tmp_path, capsys, no_work, argv):
     _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"), *argv]))
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc")
+def test_file_descriptor_link_output_refused(tmp_path, files, capsys, no_work):
+    i, _ = files
+    victim = tmp_path / "victim.txt"
+    with open(victim, "w") as fh:  # as /dev/stdout would be, but a descriptor of our own file
+        fh.write("mine")
+        fh.flush()
+        link = tmp_path / "stdout.json"
+        link.symlink_to(f"/proc/self/fd/{fh.fileno()}")
+        msg = _one_error(capsys, main(["generate", "-o", str(link)]))
+        assert "file descriptor" in msg and "use - for standard output" in msg
+        assert "file descriptor" in _one_error(capsys, main(["solve", str(i), "--json", str(link)]))
+    assert victim.read_text() == "mine"

@@ -243,3 +243,18 @@ def test_whole_or_absent_property(tmp_path_factory, old, new, room, fail):
             assert fails
     assert p.read_bytes() == (old if fails else new)
     assert os.listdir(folder) == ["f.bin"]
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc")
+def test_file_descriptor_links_refused(tmp_path):
+    # a descriptor of a file of our own: a regression would replace it, not a real /dev/stdout
+    victim = tmp_path / "victim.txt"
+    with open(victim, "w") as fh:
+        fh.write("mine")
+        fh.flush()
+        link = tmp_path / "stdout"
+        link.symlink_to(f"/proc/self/fd/{fh.fileno()}")
+        for p in (link, f"/proc/self/fd/{fh.fileno()}", f"/dev/fd/{fh.fileno()}"):
+            with pytest.raises(NotRegularFileError, match="file descriptor"):
+                atomic_write_text(p, "x")
+    assert victim.read_text() == "mine" and sorted(os.listdir(tmp_path)) == ["stdout", "victim.txt"]

@@ -22,7 +22,7 @@ from ..evaluate import evaluation_memory
 from ..experiments.config import MAX_NF_DB
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
 from ..io import atomic_write_text, read_instance, read_solomon, read_solution, read_vrplib
-from ..io.atomic import file_kind
+from ..io.atomic import file_kind, is_fd_link
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
@@ -207,11 +207,14 @@ def _check_one(out: Output) -> None:
             ends = f" ending in {_one_of(out.suffixes)}" if out.suffixes else ""
             raise fail(f"{out.option} -: {what} is not written to standard output; give a file name{ends}")
         return
+    if is_fd_link(out.path):
+        hint = "use - for standard output" if out.kind == "text" else "give a file name"
+        raise fail(f"{out.option} {out.path} is a file descriptor link, not a file; {hint}")
     if out.suffixes and out.path.suffix.lower() not in out.suffixes:
         raise fail(f"{out.option} {out.path}: give a file name ending in {_one_of(out.suffixes)}")
     target = Path(os.path.realpath(out.path))
-    try:
-        st: os.stat_result | None = os.stat(target)
+    try:  # the path itself: the kernel follows /proc's links (/dev/stdout → a pipe or a terminal)
+        st: os.stat_result | None = os.stat(out.path)
     except (FileNotFoundError, NotADirectoryError):
         st = None
     except OSError as exc:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import secrets
 import stat
 from collections.abc import Iterator
@@ -35,7 +36,7 @@ from pathlib import Path
 from typing import IO, Literal
 
 __all__ = ["atomic_path", "atomic_open", "atomic_write_bytes", "atomic_write_text", "atomic_append_text",
-           "resolve_target", "NotRegularFileError", "file_kind"]
+           "resolve_target", "NotRegularFileError", "file_kind", "is_fd_link"]
 
 #: characters of the target's name kept in the temporary name (NAME_MAX is 255 bytes)
 _NAME_KEEP = 80
@@ -62,15 +63,35 @@ def file_kind(mode: int) -> str:
     return "not a regular file"
 
 
+_FD_LINK = re.compile(r"^/(proc/(self|thread-self|\d+)|dev)/fd/\d+$")
+
+
+def is_fd_link(path: str | os.PathLike[str]) -> bool:
+    """``path`` is, or leads through symbolic links to, a process's file descriptor
+    (``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``): replacing it would replace whatever
+    file the descriptor has open, not write to the descriptor."""
+    cur = os.path.abspath(os.fspath(path))
+    for _ in range(40):  # the kernel's own limit on links followed
+        if _FD_LINK.match(cur):
+            return True
+        if not os.path.islink(cur):
+            return False
+        cur = os.path.normpath(os.path.join(os.path.dirname(cur), os.readlink(cur)))
+    return False
+
+
 def resolve_target(path: str | os.PathLike[str]) -> Path:
     """The file a write to ``path`` replaces: ``path`` through its symbolic links, made absolute.
 
     Raises:
         NotRegularFileError: it exists and is not a regular file (``filename`` is ``path``).
     """
+    if is_fd_link(path):
+        raise NotRegularFileError(errno.EEXIST, "is a file descriptor link (as /dev/stdout), not a file; nothing "
+                                  "was written to it", os.fspath(path))
     target = Path(os.path.realpath(os.fspath(path)))
-    try:
-        st = os.stat(target)
+    try:  # the path itself, so that the kernel follows /proc's links (/dev/stdout → a pipe)
+        st = os.stat(path)
     except FileNotFoundError:
         return target
     except NotADirectoryError:  # a file where a folder is needed: the write names it
