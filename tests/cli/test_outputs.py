@@ -309,7 +309,7 @@ def test_evaluate_draws_beyond_memory_refused(files, capsys, monkeypatch):
     monkeypatch.setattr(cli_verify, "evaluate", lambda *a, **k: pytest.fail("evaluated"))
     avail = available_memory()
     assert avail is not None and avail > 0
-    draws = int(avail // evaluation_memory(5, 3, 2, 1)) + 1  # just more than all of it
+    draws = int(2 * avail // evaluation_memory(5, 3, 2, 1)) + 1  # twice all of it (others may free some)
     msg = _one_error(capsys, main(["evaluate", str(s), "--draws", str(draws)]))
     assert f"--draws {draws}" in msg and "GiB" in msg and "available" in msg
     for huge in ("1000000000", str(10 ** 18)):
