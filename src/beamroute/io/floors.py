@@ -1,0 +1,504 @@
+"""Reading standard floor files: Open-RMF nav graphs, Nav2 route graphs, travel-time matrices.
+
+A floor is what a fleet drives on (issue 15): vertices with positions in metres and directed
+lanes between them (:class:`FloorGraph`, the constructor arguments of
+:class:`beamroute.lanes.LaneGraph`), or, for a CSV file, a square matrix of travel seconds
+(:class:`FloorMatrix`). :func:`read_floor` recognises the format from the file's extension
+and content; every malformed part is a :class:`FloorError` naming it (one line; the CLI exits
+2). What each format means, and what is read from it, is in ``docs/floors.md``:
+
+* **Open-RMF nav graph** (YAML, :func:`read_rmf`): ``levels.<L>.vertices`` are
+  ``[x, y, {name, is_charger, is_parking_spot, …}]``, ``levels.<L>.lanes`` are
+  ``[i, j, {speed_limit, …}]`` with ``i, j`` indices into that level's vertices. Every lane
+  entry is one direction (a two-way lane is written twice). ``speed_limit`` > 0 is a limit in
+  m/s; 0 or absent is none (as in ``rmf_fleet_adapter``'s ``parse_graph``). One level is read
+  (``level=``, default the first in the file); lifts between levels are not followed.
+* **Nav2 route graph** (GeoJSON, :func:`read_nav2`): a ``FeatureCollection`` of ``Point``
+  nodes (``properties.id``) and ``LineString`` / ``MultiLineString`` edges (``properties``
+  ``startid``, ``endid``, optional ``cost``), each edge one direction. An edge's length is the
+  length of its polyline when it has coordinates, else the distance between its end nodes;
+  ``cost`` is checked (a number ≥ 0) but is not a travel time (it may be 0).
+* **Travel-time matrix** (CSV, :func:`read_matrix_csv`): an (m × m) table of seconds, the
+  depot first, with or without a header row of names.
+
+Self-loops (a lane from a vertex to itself) are dropped: they never shorten a path. Of two
+lanes between the same ordered pair the faster (higher limit, shorter) is kept.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..instance import short_repr
+from .instance_json import read_text_file
+
+__all__ = ["FloorError", "FloorGraph", "FloorMatrix", "read_floor", "read_rmf", "read_nav2", "read_matrix_csv",
+           "floor_format", "FLOOR_FORMATS"]
+
+#: The formats :func:`read_floor` recognises, by the name ``floor_format`` returns.
+FLOOR_FORMATS = ("rmf", "nav2", "matrix")
+
+
+class FloorError(ValueError):
+    """A floor file that cannot be read; ``part`` names the offending part (``levels.L1.lanes[3]``)."""
+
+    def __init__(self, path: str | Path, part: str, message: str) -> None:
+        self.part = part
+        super().__init__(f"floor file {Path(path).name}: {part}: {message}")
+
+
+@dataclass(frozen=True, eq=False)
+class FloorGraph:
+    """A lane graph as read from a file (the arguments of :class:`beamroute.lanes.LaneGraph`).
+
+    Attributes:
+        xy: ``[V, 2]``, metres — vertex positions.
+        lanes: ``[L, 2]`` int — directed lanes ``from → to`` (0-based vertex indices).
+        speed_limit: ``[L]``, m/s — per-lane limit, ``inf`` for none.
+        length: ``[L]``, metres — lane length (the straight distance unless the file draws the
+            lane as a longer polyline).
+        names: ``[V]`` — unique vertex names (an unnamed vertex is ``#<index>``).
+        charger: ``[V]`` bool — charging spots.
+        parking: ``[V]`` bool — parking spots.
+        source: ``"rmf"`` or ``"nav2"``.
+        level: the level read (Open-RMF) or ``""``.
+    """
+
+    xy: np.ndarray
+    lanes: np.ndarray
+    speed_limit: np.ndarray
+    length: np.ndarray
+    names: tuple[str, ...]
+    charger: np.ndarray
+    parking: np.ndarray
+    source: str
+    level: str = ""
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices ``V``."""
+        return int(len(self.xy))
+
+    def index(self, name: str) -> int | None:
+        """The index of the vertex called ``name``, or ``None``."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            return None
+
+
+@dataclass(frozen=True, eq=False)
+class FloorMatrix:
+    """A travel-time matrix as read from a CSV file.
+
+    Attributes:
+        matrix: ``[m, m]``, seconds — ``matrix[i, j]`` the travel time from row ``i`` to ``j``;
+            row 0 is the depot. Finite, ≥ 0, zero diagonal (asymmetric allowed).
+        names: ``[m]`` — the header's names, or ``"0"``, ``"1"``, … without a header.
+    """
+
+    matrix: np.ndarray
+    names: tuple[str, ...]
+    source: str = "matrix"
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of rows ``m`` (depot included)."""
+        return int(len(self.matrix))
+
+    def index(self, name: str) -> int | None:
+        """The row of ``name``, or ``None``."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            return None
+
+
+# ------------------------------------------------------------------ dispatch
+def floor_format(path: str | Path, text: str | None = None) -> str:
+    """The format of a floor file (one of :data:`FLOOR_FORMATS`): by extension (``.yaml``/``.yml``:
+    rmf, ``.geojson``/``.json``: nav2, ``.csv``: matrix), else by content."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext in (".yaml", ".yml"):
+        return "rmf"
+    if ext in (".geojson", ".json"):
+        return "nav2"
+    if ext in (".csv", ".tsv", ".txt"):
+        return "matrix"
+    text = read_text_file(path, "floor file") if text is None else text
+    head = text.lstrip()[:2000]
+    if head.startswith("{"):
+        return "nav2"
+    if "levels:" in head:
+        return "rmf"
+    first = head.splitlines()[0] if head else ""
+    if "," in first:
+        return "matrix"
+    raise FloorError(path, "<file>", "not a floor file this reads: use an Open-RMF nav graph (.yaml), a Nav2 route "
+                     "graph (.geojson) or a travel-time matrix (.csv)")
+
+
+def read_floor(path: str | Path, level: str | None = None) -> FloorGraph | FloorMatrix:
+    """Read a floor file in any of :data:`FLOOR_FORMATS` (see :func:`floor_format`).
+
+    Args:
+        path: the file.
+        level: the Open-RMF level to read (default: the first); an error for other formats.
+
+    Raises:
+        FloorError: a malformed part, named.
+    """
+    path = Path(path)
+    text = _read(path)
+    fmt = floor_format(path, text)
+    if level is not None and fmt != "rmf":
+        raise FloorError(path, "level", f"only Open-RMF nav graphs have levels; drop the level for a {fmt} file")
+    if fmt == "rmf":
+        return read_rmf(path, level, text=text)
+    if fmt == "nav2":
+        return read_nav2(path, text=text)
+    return read_matrix_csv(path, text=text)
+
+
+def _read(path: Path) -> str:
+    try:
+        return read_text_file(path, "floor file (.yaml, .geojson or .csv)")
+    except ValueError as exc:
+        raise FloorError(path, "<file>", str(exc).split(": ", 1)[-1]) from None
+
+
+# ------------------------------------------------------------------ shared checks
+def _number(value: Any, path: Path, part: str, what: str = "a number") -> float:
+    """``value`` as a finite float, or a :class:`FloorError` naming ``part``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise FloorError(path, part, f"expected {what}, got {short_repr(value)}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise FloorError(path, part, f"expected a finite number, got {short_repr(value)}")
+    return out
+
+
+def _flag(options: dict, key: str, path: Path, part: str) -> bool:
+    value = options.get(key, False)
+    if value is None:
+        return False
+    if not isinstance(value, bool):
+        raise FloorError(path, f"{part}.{key}", f"expected true or false, got {short_repr(value)}")
+    return value
+
+
+def _unique_names(raw: list[str], path: Path, part: str) -> tuple[str, ...]:
+    """Names made unique: a duplicate real name is an error; an empty name becomes ``#<i>``."""
+    seen: dict[str, int] = {}
+    for i, name in enumerate(raw):
+        if name:
+            if name in seen:
+                raise FloorError(path, f"{part}[{i}].name", f"{name!r} is also the name of vertex {seen[name]}; "
+                                 "vertex names must be unique")
+            seen[name] = i
+    out = []
+    for i, name in enumerate(raw):
+        if not name:
+            name = f"#{i}"
+            while name in seen:
+                name += "'"
+            seen[name] = i
+        out.append(name)
+    return tuple(out)
+
+
+def _graph(path: Path, source: str, level: str, xy: list, lanes: list, limits: list, lengths: list,
+           names: tuple[str, ...], charger: list, parking: list) -> FloorGraph:
+    """A :class:`FloorGraph`, self-loops dropped and parallel lanes merged (the fastest kept)."""
+    pts = np.array(xy, dtype=float).reshape(-1, 2)
+    best: dict[tuple[int, int], tuple[float, float]] = {}
+    for (a, b), lim, ln in zip(lanes, limits, lengths):
+        if a == b:
+            continue
+        ln = float(np.hypot(*(pts[b] - pts[a]))) if ln is None else ln
+        old = best.get((a, b))
+        if old is None or ln / lim < old[1] / old[0]:
+            best[(a, b)] = (lim, ln)
+    pairs = np.array(list(best), dtype=np.int64).reshape(-1, 2)
+    vals = np.array(list(best.values()), dtype=float).reshape(-1, 2)
+    return FloorGraph(xy=pts, lanes=pairs, speed_limit=vals[:, 0], length=vals[:, 1], names=names,
+                      charger=np.array(charger, dtype=bool), parking=np.array(parking, dtype=bool),
+                      source=source, level=level)
+
+
+# ------------------------------------------------------------------ Open-RMF
+def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = None) -> FloorGraph:
+    """Read one level of an Open-RMF nav graph (see the module docstring).
+
+    Raises:
+        FloorError: not YAML, no ``levels``, an unknown ``level``, a vertex without numeric x/y,
+            a lane to an unknown vertex, a non-numeric speed limit, a duplicate vertex name, …
+    """
+    import yaml  # lazy: only Open-RMF files need YAML
+
+    path = Path(path)
+    text = _read(path) if text is None else text
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise FloorError(path, "<file>", f"not valid YAML{where}; fix the syntax") from None
+    if not isinstance(data, dict) or "levels" not in data:
+        raise FloorError(path, "levels", "missing; an Open-RMF nav graph has levels.<name>.vertices and .lanes")
+    levels = data["levels"]
+    if not isinstance(levels, dict) or not levels:
+        raise FloorError(path, "levels", "expected a map of level names to {vertices, lanes}")
+    names = [str(k) for k in levels]
+    if level is None:
+        key = next(iter(levels))
+    else:
+        matches = [k for k in levels if str(k) == level]
+        if not matches:
+            raise FloorError(path, "level", f"no level {level!r}; the file has {', '.join(names)}")
+        key = matches[0]
+    lvl = levels[key]
+    part = f"levels.{key}"
+    if not isinstance(lvl, dict):
+        raise FloorError(path, part, "expected a map with 'vertices' and 'lanes'")
+    xy, vnames, charger, parking = _rmf_vertices(lvl.get("vertices"), path, f"{part}.vertices")
+    lanes, limits = _rmf_lanes(lvl.get("lanes"), len(xy), path, f"{part}.lanes")
+    unique = _unique_names(vnames, path, f"{part}.vertices")
+    return _graph(path, "rmf", str(key), xy, lanes, limits, [None] * len(lanes), unique, charger, parking)
+
+
+def _options(entry: list, idx: int, path: Path, part: str) -> dict:
+    if len(entry) <= idx or entry[idx] is None:
+        return {}
+    if not isinstance(entry[idx], dict):
+        raise FloorError(path, part, f"the options must be a map like {{name: a}}, got {short_repr(entry[idx])}")
+    return entry[idx]
+
+
+def _rmf_vertices(vertices: Any, path: Path, part: str) -> tuple[list, list[str], list[bool], list[bool]]:
+    if not isinstance(vertices, list) or not vertices:
+        raise FloorError(path, part, "missing or empty; give [x, y, {name: …}] entries")
+    xy, names, charger, parking = [], [], [], []
+    for i, v in enumerate(vertices):
+        where = f"{part}[{i}]"
+        if not isinstance(v, list) or len(v) < 2:
+            raise FloorError(path, where, f"expected [x, y, {{options}}], got {short_repr(v)}")
+        x = _number(v[0], path, f"{where}.x", "x in metres")
+        y = _number(v[1], path, f"{where}.y", "y in metres")
+        opts = _options(v, 2, path, where)
+        name = opts.get("name", "")
+        if name is None:
+            name = ""
+        if isinstance(name, (dict, list)):
+            raise FloorError(path, f"{where}.name", f"expected a text, got {short_repr(name)}")
+        xy.append((x, y))
+        names.append(str(name))
+        charger.append(_flag(opts, "is_charger", path, where))
+        parking.append(_flag(opts, "is_parking_spot", path, where))
+    return xy, names, charger, parking
+
+
+def _index(value: Any, n: int, path: Path, part: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise FloorError(path, part, f"expected a vertex index (a whole number), got {short_repr(value)}")
+    i = int(value)
+    if not 0 <= i < n:
+        raise FloorError(path, part, f"lane to unknown vertex {i}; the level has vertices 0..{n - 1}")
+    return i
+
+
+def _rmf_lanes(lanes: Any, n: int, path: Path, part: str) -> tuple[list[tuple[int, int]], list[float]]:
+    if not isinstance(lanes, list) or not lanes:
+        raise FloorError(path, part, "missing or empty; give [from, to, {options}] entries (one per direction)")
+    out, limits = [], []
+    for i, lane in enumerate(lanes):
+        where = f"{part}[{i}]"
+        if not isinstance(lane, list) or len(lane) < 2:
+            raise FloorError(path, where, f"expected [from, to, {{options}}], got {short_repr(lane)}")
+        a = _index(lane[0], n, path, f"{where}.from")
+        b = _index(lane[1], n, path, f"{where}.to")
+        opts = _options(lane, 2, path, where)
+        limit = math.inf
+        if opts.get("speed_limit") is not None:
+            value = _number(opts["speed_limit"], path, f"{where}.speed_limit", "a speed limit in m/s")
+            limit = value if value > 0 else math.inf  # rmf: a limit <= 0 means none
+        out.append((a, b))
+        limits.append(limit)
+    return out, limits
+
+
+# ------------------------------------------------------------------ Nav2
+def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
+    """Read a Nav2 route-server graph (GeoJSON; see the module docstring).
+
+    Raises:
+        FloorError: not JSON, not a FeatureCollection, a node without ``id`` or coordinates, a
+            duplicate node id, an edge naming an unknown node, a non-numeric ``cost``, …
+    """
+    path = Path(path)
+    text = _read(path) if text is None else text
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FloorError(path, "<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
+    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
+        raise FloorError(path, "type", "expected a GeoJSON FeatureCollection (a Nav2 route graph)")
+    features = data.get("features")
+    if not isinstance(features, list):
+        raise FloorError(path, "features", "missing; a Nav2 route graph lists its nodes and edges under 'features'")
+    nodes, edges = [], []
+    for i, f in enumerate(features):
+        if not isinstance(f, dict) or not isinstance(f.get("geometry"), dict):
+            raise FloorError(path, f"features[{i}]", "expected a Feature with a 'geometry'")
+        kind = f["geometry"].get("type")
+        if kind == "Point":
+            nodes.append((i, f))
+        elif kind in ("LineString", "MultiLineString"):
+            edges.append((i, f))
+        # other geometries (regions, …) carry no lanes
+    if not nodes:
+        raise FloorError(path, "features", "no Point nodes; a route graph needs nodes and edges")
+    if not edges:
+        raise FloorError(path, "features", "no LineString/MultiLineString edges; a route graph needs edges")
+    ids: dict[Any, int] = {}
+    xy = []
+    for v, (i, f) in enumerate(nodes):
+        where = f"features[{i}]"
+        nid = _nav2_id(f, "id", path, where)
+        if nid in ids:
+            raise FloorError(path, f"{where}.properties.id", f"node id {nid!r} is used twice; node ids must be unique")
+        ids[nid] = v
+        coords = f["geometry"].get("coordinates")
+        if not isinstance(coords, list) or len(coords) < 2:
+            raise FloorError(path, f"{where}.geometry.coordinates", f"a node needs [x, y], got {short_repr(coords)}")
+        xy.append((_number(coords[0], path, f"{where}.geometry.coordinates[0]", "x in metres"),
+                   _number(coords[1], path, f"{where}.geometry.coordinates[1]", "y in metres")))
+    lanes, lengths = [], []
+    for i, f in edges:
+        where = f"features[{i}]"
+        a, b = (_nav2_ref(f, key, ids, path, where) for key in ("startid", "endid"))
+        cost = f["properties"].get("cost")
+        if cost is not None and _number(cost, path, f"{where}.properties.cost") < 0:
+            raise FloorError(path, f"{where}.properties.cost", f"must be >= 0, got {cost!r}")
+        lanes.append((a, b))
+        lengths.append(_polyline_length(f["geometry"], xy[a], xy[b], path, f"{where}.geometry"))
+    names = _unique_names([str(k) for k in ids], path, "nodes")
+    zeros = [False] * len(xy)
+    return _graph(path, "nav2", "", xy, lanes, [math.inf] * len(lanes), lengths, names, zeros, zeros)
+
+
+def _nav2_id(f: dict, key: str, path: Path, where: str) -> Any:
+    props = f.get("properties")
+    if not isinstance(props, dict) or key not in props:
+        raise FloorError(path, f"{where}.properties.{key}", "missing")
+    value = props[key]
+    if isinstance(value, bool) or not isinstance(value, (int, str)) or value == "":
+        raise FloorError(path, f"{where}.properties.{key}", f"expected a whole-number id, got {short_repr(value)}")
+    return value
+
+
+def _nav2_ref(f: dict, key: str, ids: dict, path: Path, where: str) -> int:
+    value = _nav2_id(f, key, path, where)
+    if value not in ids:
+        raise FloorError(path, f"{where}.properties.{key}", f"edge to unknown node {value!r}")
+    return ids[value]
+
+
+def _polyline_length(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> float | None:
+    """The length of an edge's drawn polyline (from node ``a`` to node ``b``), or ``None``
+    when it has no coordinates (then the caller takes the straight distance)."""
+    coords = geom.get("coordinates")
+    if not coords:
+        return None
+    lines = coords if geom.get("type") == "MultiLineString" else [coords]
+    pts: list[tuple[float, float]] = []
+    try:
+        for line in lines:
+            for p in line:
+                pts.append((float(p[0]), float(p[1])))
+    except (TypeError, ValueError, IndexError, KeyError):
+        raise FloorError(path, f"{part}.coordinates", "expected [[x, y], …] points in metres") from None
+    arr = np.array(pts, dtype=float).reshape(-1, 2)
+    if not np.all(np.isfinite(arr)):
+        raise FloorError(path, f"{part}.coordinates", "coordinates must be finite numbers")
+    straight = float(np.hypot(*(np.asarray(b) - np.asarray(a))))
+    # the drawn line may or may not repeat the end nodes; either way the lane runs node to node
+    full = np.vstack([a, arr, b])
+    return max(float(np.linalg.norm(np.diff(full, axis=0), axis=1).sum()), straight)
+
+
+# ------------------------------------------------------------------ CSV matrix
+def _cell(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix:
+    """Read a travel-time matrix from CSV: m rows of m seconds, the depot first, optionally a
+    header row of m names (and then optionally a first column repeating them).
+
+    Raises:
+        FloorError: no rows, a ragged row, a non-numeric, negative or non-finite entry, a
+            non-square matrix, a non-zero diagonal entry, duplicate names.
+    """
+    path = Path(path)
+    text = _read(path) if text is None else text
+    dialect = "excel-tab" if "\t" in text.split("\n", 1)[0] and "," not in text.split("\n", 1)[0] else "excel"
+    rows = [(no, [c.strip() for c in r]) for no, r in enumerate(csv.reader(io.StringIO(text), dialect), start=1)
+            if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise FloorError(path, "<file>", "no rows; give m rows of m travel times in seconds, the depot first")
+    names: list[str] | None = None
+    if any(_cell(c) is None for c in rows[0][1]):
+        names = rows[0][1]
+        rows = rows[1:]
+    labelled = (names is not None and names[0] == "") or (
+        bool(rows) and all(_cell(r[0]) is None for _, r in rows))
+    if labelled:
+        if names is not None and rows and len(names) == len(rows[0][1]):
+            names = names[1:]  # the header names the label column too ("", "name", …)
+        labels = [r[0] for _, r in rows]
+        rows = [(no, r[1:]) for no, r in rows]
+        if names is None:
+            names = labels
+        elif labels != names:
+            raise FloorError(path, "<header>", "the first column's names differ from the header's; give the same "
+                             "names in the same order (or drop the first column)")
+    m = len(rows)
+    if m == 0:
+        raise FloorError(path, "<file>", "a header but no rows of travel times")
+    matrix = np.zeros((m, m))
+    for r, (no, cells) in enumerate(rows):
+        if len(cells) != m:
+            raise FloorError(path, f"line {no}", f"row has {len(cells)} values, expected {m} (a square matrix: one "
+                             "column per row)")
+        for c, cell in enumerate(cells):
+            value = _cell(cell)
+            if value is None or not math.isfinite(value) or value < 0:
+                raise FloorError(path, f"line {no} column {c + 1}", f"expected a travel time in seconds >= 0, "
+                                 f"got {cell!r}")
+            matrix[r, c] = value
+    k = next((i for i in range(m) if matrix[i, i] != 0), None)
+    if k is not None:
+        raise FloorError(path, f"row {k + 1}", f"the diagonal must be 0 (no travel from a place to itself), "
+                         f"got {matrix[k, k]:g}")
+    if names is not None and len(names) != m:
+        raise FloorError(path, "<header>", f"{len(names)} names for {m} rows; give one name per row")
+    final = tuple(names) if names is not None else tuple(str(i) for i in range(m))
+    if len(set(final)) != m:
+        dup = next(x for x in final if final.count(x) > 1)
+        raise FloorError(path, "<header>", f"name {dup!r} appears twice; names must be unique")
+    if m < 2:
+        raise FloorError(path, "<file>", "a 1×1 matrix has only the depot; give the depot and at least one task")
+    return FloorMatrix(matrix=matrix, names=final)
