@@ -15,14 +15,17 @@ and content; every malformed part is a :class:`FloorError` naming it (one line; 
   (``level=``, default the first in the file); lifts between levels are not followed.
 * **Nav2 route graph** (GeoJSON, :func:`read_nav2`): a ``FeatureCollection`` of ``Point``
   nodes (``properties.id``) and ``LineString`` / ``MultiLineString`` edges (``properties``
-  ``startid``, ``endid``, optional ``cost``), each edge one direction. An edge's length is the
-  length of its polyline when it has coordinates, else the distance between its end nodes;
-  ``cost`` is checked (a number ≥ 0) but is not a travel time (it may be 0).
+  ``startid``, ``endid``, optional ``cost``), each edge one direction. An edge without
+  coordinates runs straight between its end nodes; one drawn as a polyline becomes a chain of
+  lanes through added *waypoint* vertices (so its length and shape are the drawn ones; a
+  waypoint is never a task or the depot). ``cost`` is checked (a number ≥ 0) but is not a
+  travel time (it may be 0).
 * **Travel-time matrix** (CSV, :func:`read_matrix_csv`): an (m × m) table of seconds, the
   depot first, with or without a header row of names.
 
 Self-loops (a lane from a vertex to itself) are dropped: they never shorten a path. Of two
-lanes between the same ordered pair the faster (higher limit, shorter) is kept.
+lanes between the same ordered pair the faster (higher limit) is kept
+(:class:`~beamroute.lanes.LaneGraph` does both).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from ..instance import short_repr
+from ..lanes import LaneGraph
 from .instance_json import read_text_file
 
 __all__ = ["FloorError", "FloorGraph", "FloorMatrix", "read_floor", "read_rmf", "read_nav2", "read_matrix_csv",
@@ -63,11 +67,10 @@ class FloorGraph:
         xy: ``[V, 2]``, metres — vertex positions.
         lanes: ``[L, 2]`` int — directed lanes ``from → to`` (0-based vertex indices).
         speed_limit: ``[L]``, m/s — per-lane limit, ``inf`` for none.
-        length: ``[L]``, metres — lane length (the straight distance unless the file draws the
-            lane as a longer polyline).
         names: ``[V]`` — unique vertex names (an unnamed vertex is ``#<index>``).
         charger: ``[V]`` bool — charging spots.
         parking: ``[V]`` bool — parking spots.
+        waypoint: ``[V]`` bool — vertices added to follow a drawn lane (no task, no depot).
         source: ``"rmf"`` or ``"nav2"``.
         level: the level read (Open-RMF) or ``""``.
     """
@@ -75,10 +78,10 @@ class FloorGraph:
     xy: np.ndarray
     lanes: np.ndarray
     speed_limit: np.ndarray
-    length: np.ndarray
     names: tuple[str, ...]
     charger: np.ndarray
     parking: np.ndarray
+    waypoint: np.ndarray
     source: str
     level: str = ""
 
@@ -93,6 +96,12 @@ class FloorGraph:
             return self.names.index(name)
         except ValueError:
             return None
+
+    def lane_graph(self) -> LaneGraph:
+        """The :class:`~beamroute.lanes.LaneGraph` of this floor (flags ``charger``, ``parking``,
+        ``waypoint``)."""
+        return LaneGraph(self.xy, self.lanes, self.speed_limit, self.names,
+                         {"charger": self.charger, "parking": self.parking, "waypoint": self.waypoint})
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,22 +225,15 @@ def _unique_names(raw: list[str], path: Path, part: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _graph(path: Path, source: str, level: str, xy: list, lanes: list, limits: list, lengths: list,
-           names: tuple[str, ...], charger: list, parking: list) -> FloorGraph:
-    """A :class:`FloorGraph`, self-loops dropped and parallel lanes merged (the fastest kept)."""
-    pts = np.array(xy, dtype=float).reshape(-1, 2)
-    best: dict[tuple[int, int], tuple[float, float]] = {}
-    for (a, b), lim, ln in zip(lanes, limits, lengths):
-        if a == b:
-            continue
-        ln = float(np.hypot(*(pts[b] - pts[a]))) if ln is None else ln
-        old = best.get((a, b))
-        if old is None or ln / lim < old[1] / old[0]:
-            best[(a, b)] = (lim, ln)
-    pairs = np.array(list(best), dtype=np.int64).reshape(-1, 2)
-    vals = np.array(list(best.values()), dtype=float).reshape(-1, 2)
-    return FloorGraph(xy=pts, lanes=pairs, speed_limit=vals[:, 0], length=vals[:, 1], names=names,
-                      charger=np.array(charger, dtype=bool), parking=np.array(parking, dtype=bool),
+def _graph(path: Path, source: str, level: str, xy: list, lanes: list, limits: list, names: tuple[str, ...],
+           charger: list, parking: list, waypoint: list | None = None) -> FloorGraph:
+    """A :class:`FloorGraph` of checked parts (self-loops and parallel lanes are left to
+    :class:`~beamroute.lanes.LaneGraph`)."""
+    n = len(xy)
+    return FloorGraph(xy=np.array(xy, dtype=float).reshape(-1, 2), lanes=np.array(lanes, dtype=np.int64).reshape(-1, 2),
+                      speed_limit=np.array(limits, dtype=float), names=names, charger=np.array(charger, dtype=bool),
+                      parking=np.array(parking, dtype=bool),
+                      waypoint=np.array(waypoint if waypoint is not None else [False] * n, dtype=bool),
                       source=source, level=level)
 
 
@@ -273,7 +275,7 @@ def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = N
     xy, vnames, charger, parking = _rmf_vertices(lvl.get("vertices"), path, f"{part}.vertices")
     lanes, limits = _rmf_lanes(lvl.get("lanes"), len(xy), path, f"{part}.lanes")
     unique = _unique_names(vnames, path, f"{part}.vertices")
-    return _graph(path, "rmf", str(key), xy, lanes, limits, [None] * len(lanes), unique, charger, parking)
+    return _graph(path, "rmf", str(key), xy, lanes, limits, unique, charger, parking)
 
 
 def _options(entry: list, idx: int, path: Path, part: str) -> dict:
@@ -382,18 +384,27 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
             raise FloorError(path, f"{where}.geometry.coordinates", f"a node needs [x, y], got {short_repr(coords)}")
         xy.append((_number(coords[0], path, f"{where}.geometry.coordinates[0]", "x in metres"),
                    _number(coords[1], path, f"{where}.geometry.coordinates[1]", "y in metres")))
-    lanes, lengths = [], []
+    lanes: list[tuple[int, int]] = []
+    raw_names = [str(k) for k in ids]
+    waypoint = [False] * len(xy)
     for i, f in edges:
         where = f"features[{i}]"
         a, b = (_nav2_ref(f, key, ids, path, where) for key in ("startid", "endid"))
         cost = f["properties"].get("cost")
         if cost is not None and _number(cost, path, f"{where}.properties.cost") < 0:
             raise FloorError(path, f"{where}.properties.cost", f"must be >= 0, got {cost!r}")
-        lanes.append((a, b))
-        lengths.append(_polyline_length(f["geometry"], xy[a], xy[b], path, f"{where}.geometry"))
-    names = _unique_names([str(k) for k in ids], path, "nodes")
+        chain = [a]
+        label = f["properties"].get("id", f"f{i}")
+        for k, p in enumerate(_drawn_points(f["geometry"], xy[a], xy[b], path, f"{where}.geometry")):
+            xy.append(p)
+            raw_names.append(f"{label}/{k + 1}")
+            waypoint.append(True)
+            chain.append(len(xy) - 1)
+        chain.append(b)
+        lanes += list(zip(chain[:-1], chain[1:]))
+    names = _unique_names(raw_names, path, "nodes")
     zeros = [False] * len(xy)
-    return _graph(path, "nav2", "", xy, lanes, [math.inf] * len(lanes), lengths, names, zeros, zeros)
+    return _graph(path, "nav2", "", xy, lanes, [math.inf] * len(lanes), names, zeros, zeros, waypoint)
 
 
 def _nav2_id(f: dict, key: str, path: Path, where: str) -> Any:
@@ -413,27 +424,31 @@ def _nav2_ref(f: dict, key: str, ids: dict, path: Path, where: str) -> int:
     return ids[value]
 
 
-def _polyline_length(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> float | None:
-    """The length of an edge's drawn polyline (from node ``a`` to node ``b``), or ``None``
-    when it has no coordinates (then the caller takes the straight distance)."""
+def _drawn_points(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> list[tuple[float, float]]:
+    """The interior points of an edge drawn as a polyline from node ``a`` to node ``b`` (the
+    drawing may or may not repeat the end nodes; repeated points are dropped); ``[]`` for an
+    edge without coordinates (a straight lane)."""
     coords = geom.get("coordinates")
     if not coords:
-        return None
+        return []
     lines = coords if geom.get("type") == "MultiLineString" else [coords]
     pts: list[tuple[float, float]] = []
     try:
         for line in lines:
             for p in line:
+                if isinstance(p[0], bool) or isinstance(p[1], bool):
+                    raise TypeError
                 pts.append((float(p[0]), float(p[1])))
     except (TypeError, ValueError, IndexError, KeyError):
         raise FloorError(path, f"{part}.coordinates", "expected [[x, y], …] points in metres") from None
-    arr = np.array(pts, dtype=float).reshape(-1, 2)
-    if not np.all(np.isfinite(arr)):
+    if not np.all(np.isfinite(np.array(pts, dtype=float))):
         raise FloorError(path, f"{part}.coordinates", "coordinates must be finite numbers")
-    straight = float(np.hypot(*(np.asarray(b) - np.asarray(a))))
-    # the drawn line may or may not repeat the end nodes; either way the lane runs node to node
-    full = np.vstack([a, arr, b])
-    return max(float(np.linalg.norm(np.diff(full, axis=0), axis=1).sum()), straight)
+    out: list[tuple[float, float]] = []
+    for p in pts:
+        last = out[-1] if out else a
+        if math.dist(p, last) > 1e-9 and math.dist(p, b) > 1e-9:
+            out.append(p)
+    return out
 
 
 # ------------------------------------------------------------------ CSV matrix
@@ -446,7 +461,8 @@ def _cell(text: str) -> float | None:
 
 def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix:
     """Read a travel-time matrix from CSV: m rows of m seconds, the depot first, optionally a
-    header row of m names (and then optionally a first column repeating them).
+    header row of m names (and then optionally a first column repeating them). A first row is
+    a header when its first cell and at least one other are not numbers.
 
     Raises:
         FloorError: no rows, a ragged row, a non-numeric, negative or non-finite entry, a
@@ -460,8 +476,11 @@ def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix
     if not rows:
         raise FloorError(path, "<file>", "no rows; give m rows of m travel times in seconds, the depot first")
     names: list[str] | None = None
-    if any(_cell(c) is None for c in rows[0][1]):
-        names = rows[0][1]
+    first = rows[0][1]
+    # a header names every column: the first cell (a label column's head, or the depot) and at
+    # least one more are not numbers ("depot,0,5" is a labelled data row, "0,5,x" a bad one)
+    if _cell(first[0]) is None and any(_cell(c) is None for c in first[1:]):
+        names = first
         rows = rows[1:]
     labelled = (names is not None and names[0] == "") or (
         bool(rows) and all(_cell(r[0]) is None for _, r in rows))

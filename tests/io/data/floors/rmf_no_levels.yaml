@@ -1,0 +1,3 @@
+building_name: nowhere
+graph:
+  vertices: []
