@@ -1,0 +1,217 @@
+"""An instance on a real floor (issue 15; ``beamroute generate --floor``).
+
+:func:`floor_instance` puts tasks and the depot on the vertices of a floor read by
+:func:`beamroute.io.floors.read_floor` and returns an :class:`~beamroute.instance.Instance`
+with the floor's travel model:
+
+* a lane graph (Open-RMF, Nav2) gives the ``graph`` model
+  (:class:`~beamroute.travel.GraphTravel`): travel is the shortest path at ``min(robot speed,
+  lane limit)``; every task and the depot keep their vertex position as ``xy_m`` (the channel
+  model serves them there);
+* a matrix (CSV) gives the ``matrix`` model (:class:`~beamroute.travel.MatrixTravel`) on the
+  rows of the depot and the tasks; it has no positions, so no network (``conflicts: none``).
+
+Tasks are named vertices, or ``random_tasks`` distinct vertices drawn with ``seed`` from those
+the depot can reach and be reached from (never the depot, never a drawn-lane waypoint). The
+depot is a named vertex, else the first charger, else the first parking spot, else vertex 0.
+The mmWave network is given (``bs_xy``), or a hexagonal grid of cells of side ``cell_side``
+covering the floor's bounding box (:func:`hex_cover`; default side :func:`default_cell_side`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..instance import DEFAULTS, Instance, InstanceError, check_conflict_spec, model_pairs
+from ..lanes import LaneError, LaneGraph
+from ..network import SQRT3, Network, from_positions
+from ..travel import GraphTravel, MatrixTravel
+from .floors import FloorGraph, FloorMatrix
+
+__all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M"]
+
+#: The smallest default cell side, metres (a floor a few metres across still gets real cells).
+MIN_CELL_SIDE_M = 2.0
+
+
+def default_cell_side(xy: ArrayLike) -> float:
+    """The default cell side for a floor with vertices ``xy`` (metres): a quarter of the
+    bounding box's longer side, between :data:`MIN_CELL_SIDE_M` and the paper's 50 m — so a
+    20 m floor gets 5 m cells (about three cells across), a 400 m hall 50 m ones."""
+    pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+    extent = float(np.ptp(pts, axis=0).max()) if len(pts) else 0.0
+    return float(min(max(extent / 4.0, MIN_CELL_SIDE_M), DEFAULTS.cell_side_m))
+
+
+def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
+    """``[B, 2]``, metres: base stations of a hexagonal grid (SPEC §1 orientation, neighbours
+    ``√3·l`` apart at 0° and 60°) whose cells cover the bounding box of ``xy``.
+
+    The lattice starts at the box's lower-left corner; a cell is kept when its centre is within
+    ``l`` (a hexagon's circumradius) of the box, which keeps every hexagon that meets it.
+    """
+    pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    side = float(cell_side)
+    d = SQRT3 * side
+    e1, e2 = np.array([d, 0.0]), np.array([d / 2.0, d * SQRT3 / 2.0])
+    rows = int(math.ceil((hi[1] - lo[1] + 2 * side) / e2[1])) + 1
+    out = []
+    for r in range(-1, rows + 1):
+        base = lo + r * e2
+        shift = int(math.floor((lo[0] - side - base[0]) / d))  # first column left of the box
+        cols = int(math.ceil((hi[0] - lo[0] + 2 * side) / d)) + 2
+        for q in range(shift, shift + cols + 1):
+            c = base + q * e1
+            gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)
+            if float(np.hypot(*gap)) <= side * (1 + 1e-9):
+                out.append(c)
+    return np.array(out).reshape(-1, 2)
+
+
+def _depot_vertex(floor: FloorGraph, graph: LaneGraph, depot: str | None) -> int:
+    if depot is not None:
+        return _vertex(graph, depot, "--depot")
+    for flag in (floor.charger, floor.parking):
+        hits = np.flatnonzero(flag & ~floor.waypoint)
+        if len(hits):
+            return int(hits[0])
+    return 0
+
+
+def _vertex(graph: LaneGraph, ref: str, option: str) -> int:
+    try:
+        return graph.vertex(ref.strip())
+    except LaneError as exc:
+        raise InstanceError(option, f"{exc.field}: {exc.reason}") from None
+
+
+def _draw_tasks(floor: FloorGraph, graph: LaneGraph, depot: int, count: int, seed: int | None,
+                speed: float) -> np.ndarray:
+    """``count`` distinct vertices drawn with ``seed`` among those reachable from and to the depot."""
+    there = np.isfinite(graph.times_from([depot], speed)[0])
+    back = np.isfinite(graph.times_to([depot], speed)[0])
+    ok = np.flatnonzero(there & back & ~floor.waypoint)
+    ok = ok[ok != depot]
+    if count > len(ok):
+        raise InstanceError("--random-tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
+                            "be reached from it and back; ask for fewer (or name them with --tasks)")
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(ok, size=count, replace=False)).astype(np.int64)
+
+
+def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, depot: int,
+                   tasks: Sequence[str] | None, random_tasks: int | None, seed: int | None,
+                   speed: float) -> np.ndarray:
+    if tasks is not None and random_tasks is not None:
+        raise InstanceError("--tasks", "give --tasks NAME,… or --random-tasks N, not both")
+    if tasks is not None:
+        if not tasks:
+            raise InstanceError("--tasks", "no task named; give vertex names (or indices) separated by commas")
+        if graph is not None:
+            return np.array([_vertex(graph, t, "--tasks") for t in tasks], dtype=np.int64)
+        return np.array([_row(floor, t, "--tasks") for t in tasks], dtype=np.int64)
+    if random_tasks is not None:
+        if isinstance(floor, FloorMatrix):
+            rows = np.array([i for i in range(floor.n_vertices) if i != depot])
+            if random_tasks > len(rows):
+                raise InstanceError("--random-tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
+                                    "besides the depot")
+            return np.sort(np.random.default_rng(seed).choice(rows, size=random_tasks, replace=False))
+        assert graph is not None and isinstance(floor, FloorGraph)
+        return _draw_tasks(floor, graph, depot, random_tasks, seed, speed)
+    if isinstance(floor, FloorMatrix):  # every row but the depot
+        return np.array([i for i in range(floor.n_vertices) if i != depot], dtype=np.int64)
+    raise InstanceError("--tasks", "a lane-graph floor needs its tasks: --tasks NAME,NAME,… or --random-tasks N")
+
+
+def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
+    ref = ref.strip()
+    i = floor.index(ref)
+    if i is None and ref.isdigit() and int(ref) < floor.n_vertices:
+        i = int(ref)
+    if i is None:
+        shown = ", ".join(repr(s) for s in floor.names[:5])
+        raise InstanceError(option, f"no row named {ref!r} in the matrix; its names: {shown}"
+                            f"{', …' if floor.n_vertices > 5 else ''}")
+    return i
+
+
+def floor_instance(
+    floor: FloorGraph | FloorMatrix,
+    robots: int,
+    *,
+    tasks: Sequence[str] | None = None,
+    random_tasks: int | None = None,
+    depot: str | None = None,
+    seed: int | None = 0,
+    bs_xy: ArrayLike | None = None,
+    cell_side: float | None = None,
+    beams: int = DEFAULTS.beams,
+    conflicts: str = DEFAULTS.conflicts,
+    threshold_db: float | None = None,
+    service_s: float = DEFAULTS.service_s,
+    window_s: tuple[float, float] = DEFAULTS.window_s,
+    depot_window_s: tuple[float, float] = DEFAULTS.depot_window_s,
+    speed_mps: float = DEFAULTS.speed_mps,
+    allow_wait: bool = False,
+    name: str | None = None,
+) -> Instance:
+    """An instance on ``floor`` (see the module docstring).
+
+    Args:
+        floor: from :func:`beamroute.io.floors.read_floor`.
+        robots: K.
+        tasks: vertex names (or 0-based indices as text) of the tasks, in visit-node order.
+        random_tasks: draw this many task vertices instead (seeded by ``seed``).
+        depot: the depot's vertex name (or index); default charger, parking spot, vertex 0.
+        bs_xy: ``[B, 2]`` base stations, metres; default :func:`hex_cover` of the floor.
+        cell_side: hexagon side ``l``, metres; default :func:`default_cell_side`.
+        beams, conflicts, threshold_db, service_s, window_s, depot_window_s, speed_mps,
+        allow_wait: as for :func:`beamroute.instance.generate`.
+
+    Raises:
+        InstanceError: an unknown vertex, too many random tasks, a task the depot cannot reach
+            (or be reached from), options a matrix floor cannot take.
+    """
+    if random_tasks is not None and (isinstance(random_tasks, bool) or random_tasks < 1):
+        raise InstanceError("--random-tasks", f"must be a whole number >= 1, got {random_tasks!r}")
+    common = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait}
+    if isinstance(floor, FloorMatrix):
+        if bs_xy is not None or cell_side is not None:
+            raise InstanceError("--bs", "a travel-time matrix has no positions to put cells on; drop --bs/--cell-side")
+        d = 0 if depot is None else _row(floor, depot, "--depot")
+        rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
+        idx = np.r_[d, rows]
+        n = len(rows)
+        common.update(network=None, conflict_spec={"model": "none"}, conflicts=np.zeros((0, 2)),
+                      travel_model=MatrixTravel(floor.matrix[np.ix_(idx, idx)]), xy=np.zeros((n, 2)),
+                      depot_xy=np.zeros(2))
+    else:
+        graph = floor.lane_graph()
+        d = _depot_vertex(floor, graph, depot)
+        verts = _task_vertices(floor, graph, d, tasks, random_tasks, seed, speed_mps)
+        n = len(verts)
+        side = default_cell_side(graph.xy) if cell_side is None else float(cell_side)
+        bs = hex_cover(graph.xy, side) if bs_xy is None else np.asarray(bs_xy, dtype=float)
+        net: Network = from_positions(bs, side, beams, junction=graph.xy[d])
+        spec: dict = {"model": conflicts}
+        if threshold_db is not None:
+            spec["threshold_db"] = threshold_db
+        spec = check_conflict_spec(spec, net)
+        xy = graph.xy[verts]
+        common.update(network=net, conflict_spec=spec, conflicts=model_pairs(spec, net, xy) if _inside(net, xy) else
+                      np.zeros((0, 2)), travel_model=GraphTravel(graph, verts, d), xy=xy, depot_xy=graph.xy[d])
+    common.update(service=np.full(n, float(service_s)), windows=np.tile(np.asarray(window_s, dtype=float), (n, 1)),
+                  depot_window=np.asarray(depot_window_s, dtype=float),
+                  name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}")
+    return Instance(**common)
+
+
+def _inside(net: Network, xy: np.ndarray) -> bool:
+    """Every point lies in a cell (else :class:`Instance` names the first one outside)."""
+    return bool(np.all(net.in_cells(xy)))

@@ -1,0 +1,74 @@
+"""The way a robot drives between two stops: along the lanes, or straight (issue 15).
+
+A *leg* is the drive from node ``a`` to node ``b`` (0 and n + 1: the depot). On an instance
+with the ``graph`` travel model it follows a shortest lane path
+(:meth:`beamroute.lanes.LaneGraph.path` at ``min(robot speed, lane limit)``); on a euclidean
+instance it is the straight segment; a ``matrix`` instance has no positions, so a leg is just
+its two ends. The VDA 5050 export and the plots and animations use the same legs, so what a
+robot is told to drive is what is drawn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..instance import Instance
+from ..travel import GraphTravel
+
+__all__ = ["Leg", "leg", "route_legs", "node_vertex"]
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One drive between two stops.
+
+    Attributes:
+        a, b: the nodes (0 and n + 1: the depot).
+        vertices: lane-graph vertices passed, ``[a's, …, b's]`` (``None`` without a graph).
+        xy: ``[P, 2]``, metres — the polyline driven (the stops' positions without a graph).
+        t: ``[P]``, seconds from the leg's start — when each point is reached; ``t[-1]`` is the
+            instance's travel time ``T_ab``.
+    """
+
+    a: int
+    b: int
+    vertices: tuple[int, ...] | None
+    xy: np.ndarray
+    t: np.ndarray
+
+
+def node_vertex(instance: Instance, v: int) -> int | None:
+    """The lane-graph vertex of node ``v`` (0 and n + 1: the depot), or ``None`` without a graph."""
+    model = instance.travel_model
+    if not isinstance(model, GraphTravel):
+        return None
+    return int(model.vertices[v])
+
+
+def leg(instance: Instance, a: int, b: int, speed: float | None = None) -> Leg:
+    """The leg from node ``a`` to node ``b`` at ``speed`` (default the instance's robot speed)."""
+    total = float(instance.travel[a, b])
+    pts = np.vstack([instance.depot_xy, instance.xy, instance.depot_xy])
+    model = instance.travel_model
+    if not isinstance(model, GraphTravel):
+        return Leg(a, b, None, pts[[a, b]], np.array([0.0, total]))
+    g = model.graph
+    v = float(instance.speed if speed is None else speed)
+    path = g.path(int(model.vertices[a]), int(model.vertices[b]), v)
+    xy = g.xy[path]
+    if len(path) == 1:
+        return Leg(a, b, tuple(path), np.vstack([xy, xy]), np.array([0.0, total]))
+    lanes = [g.lane_index(u, w) for u, w in zip(path[:-1], path[1:])]
+    times = g.lane_times(v)[lanes]
+    t = np.r_[0.0, np.cumsum(times)]
+    return Leg(a, b, tuple(int(x) for x in path), xy, t)
+
+
+def route_legs(instance: Instance, route: tuple[int, ...] | list[int], speed: float | None = None) -> list[Leg]:
+    """The legs of a route ``depot → route[0] → … → depot`` (none for an empty route)."""
+    if not route:
+        return []
+    seq = [0, *route, instance.end]
+    return [leg(instance, a, b, speed) for a, b in zip(seq[:-1], seq[1:])]
