@@ -255,7 +255,8 @@ def test_matrix_hostile_inline(tmp_path, text, part):
 # ------------------------------------------------------------------ dispatch
 def test_format_from_extension_and_content(tmp_path):
     assert floor_format("x.yml") == "rmf" and floor_format("x.geojson") == "nav2" and floor_format("x.csv") == "matrix"
-    for text, fmt in (("levels:\n  L: {}\n", "rmf"), ('{"type": "FeatureCollection"}', "nav2"), ("0,1\n1,0\n", "matrix")):
+    cases = (("levels:\n  L: {}\n", "rmf"), ('{"type": "FeatureCollection"}', "nav2"), ("0,1\n1,0\n", "matrix"))
+    for text, fmt in cases:
         p = tmp_path / "floor"
         p.write_text(text)
         assert floor_format(p) == fmt

@@ -1,9 +1,9 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
-Commands live in :mod:`.solve` (generate, solve), :mod:`.verify` (validate, evaluate,
-explain), :mod:`.animate` and :mod:`.reproduce`, each registering on the one
-:data:`~.app.app`; :mod:`.common` holds what they share, :mod:`.engine_flags` the engine
-knobs built from the engines' declarations.
+Commands live in :mod:`.solve` (generate, solve; the floor part in :mod:`.floor`),
+:mod:`.verify` (validate, evaluate, explain), :mod:`.animate`, :mod:`.export` and
+:mod:`.reproduce`, each registering on the one :data:`~.app.app`; :mod:`.common` holds what
+they share, :mod:`.engine_flags` the engine knobs built from the engines' declarations.
 
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
 exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
@@ -24,6 +24,7 @@ import typer
 from . import solve  # noqa: F401  (registers generate, solve)
 from . import verify  # noqa: F401  (registers validate, evaluate, explain)
 from . import animate  # noqa: F401  (registers animate)
+from . import export  # noqa: F401  (registers export)
 from . import reproduce  # noqa: F401  (registers reproduce)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail

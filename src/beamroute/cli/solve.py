@@ -36,6 +36,7 @@ from .common import (
     parse_xy,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .floor import FLOOR_ONLY, generate_on_floor
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
@@ -49,18 +50,31 @@ EXPLAIN_MAX_N = 25
 
 @app.command("generate")
 def generate_cmd(
-    scenario: Scenario = typer.Option(Scenario.A, "--scenario", help="A: nodes in the collision area; B: all cells."),
-    nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="Number of visit nodes."),
+    scenario: Scenario | None = typer.Option(None, "--scenario",
+                                             help="A: nodes in the collision area (default); B: all cells."),
+    nodes: int | None = typer.Option(None, "--nodes", "-n", min=1, help="Number of visit nodes (default 16)."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
     seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
-    layout: str = typer.Option("three_cell", "--layout", help="three_cell (paper) or hex_grid."),
-    rings: int = typer.Option(1, "--rings", min=0, help="Rings of the hex_grid layout (1: 7 cells)."),
+    layout: str | None = typer.Option(None, "--layout", help="three_cell (paper, default) or hex_grid."),
+    rings: int | None = typer.Option(None, "--rings", min=0, help="Rings of the hex_grid layout (default 1: 7 cells)."),
     bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
                                   help="Explicit BS positions (m) instead of --layout; neighbours sqrt(3)·side apart."),
     beams: int = typer.Option(DEFAULTS.beams, "--beams", min=1, help="Beams M per BS."),
-    cell_side: float = typer.Option(DEFAULTS.cell_side_m, "--cell-side", min=1e-9, help="Hexagon side l, metres."),
-    depot: str | None = typer.Option(None, "--depot", metavar="X,Y",
-                                     help="Depot position (m); default the layout's junction of three cells."),
+    cell_side: float | None = typer.Option(None, "--cell-side", min=1e-9,
+                                           help=f"Hexagon side l, metres (default {DEFAULTS.cell_side_m:g}; with "
+                                                "--floor a quarter of the floor's longer side, 2-50 m)."),
+    depot: str | None = typer.Option(None, "--depot", metavar="X,Y|NAME",
+                                     help="Depot position (m); default the layout's junction of three cells. With "
+                                          "--floor: a vertex name (default a charger, else a parking spot, else "
+                                          "the first vertex)."),
+    floor: Path | None = typer.Option(None, "--floor", metavar="FILE",
+                                      help="Build the instance on a floor: an Open-RMF nav graph (.yaml), a Nav2 "
+                                           "route graph (.geojson) or a travel-time matrix (.csv); docs/floors.md."),
+    tasks: str | None = typer.Option(None, "--tasks", metavar="NAME,NAME,...",
+                                     help="With --floor: the task vertices (names, or 0-based indices)."),
+    random_tasks: int | None = typer.Option(None, "--random-tasks", min=1, metavar="N",
+                                            help="With --floor: N task vertices drawn with --seed."),
+    level: str | None = typer.Option(None, "--level", help="With an Open-RMF --floor: the level (default the first)."),
     service: float = typer.Option(DEFAULTS.service_s, "--service", min=1e-9, help="Service time w_i, seconds."),
     speed: float = typer.Option(DEFAULTS.speed_mps, "--speed", min=1e-9, help="Robot speed v, m/s."),
     conflicts: ConflictModel = typer.Option(ConflictModel.beam_pairs, "--conflicts", help="Conflict model."),
@@ -72,21 +86,34 @@ def generate_cmd(
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
     out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
 ) -> None:
-    """Generate a seeded scenario-A or -B instance and write it as JSON (SPEC §8)."""
+    """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
+    JSON (SPEC §8)."""
     try:
         kwargs: dict = {}
         if horizon is not None:
             kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
-        if depot is not None:
-            kwargs["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
         if threshold_db is not None:
             if conflicts is not ConflictModel.sinr:
                 raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
                            "drop it or use --conflicts sinr")
             kwargs["threshold_db"] = threshold_db
-        inst = generate(scenario.value, nodes, robots, seed,
-                        network=build_network(layout, rings, cell_side, beams, bs), conflicts=conflicts.value,
-                        allow_wait=allow_wait, service_s=service, speed_mps=speed, **kwargs)
+        params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service, "speed_mps": speed,
+                  **kwargs}
+        if floor is not None:
+            given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
+            inst = generate_on_floor(floor, robots, tasks=tasks, random_tasks=random_tasks, level=level, depot=depot,
+                                     bs=bs, cell_side=cell_side, seed=seed, given=given, beams=beams, **params)
+        else:
+            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level)):
+                if value is not None:
+                    raise fail(f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop "
+                               f"{option}")
+            if depot is not None:
+                params["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
+            net = build_network(layout or "three_cell", 1 if rings is None else rings,
+                                DEFAULTS.cell_side_m if cell_side is None else cell_side, beams, bs)
+            inst = generate((scenario or Scenario.A).value, 16 if nodes is None else nodes, robots, seed, network=net,
+                            **params)
         write_instance(out, inst)
     except ValueError as exc:
         raise fail(str(exc)) from None

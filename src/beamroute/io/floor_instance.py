@@ -22,17 +22,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..instance import DEFAULTS, Instance, InstanceError, check_conflict_spec, model_pairs
+from ..instance import DEFAULTS, Instance, check_conflict_spec, model_pairs
 from ..lanes import LaneError, LaneGraph
 from ..network import SQRT3, Network, from_positions
 from ..travel import GraphTravel, MatrixTravel
 from .floors import FloorGraph, FloorMatrix
 
-__all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M"]
+__all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "FloorOptionError"]
+
+
+class FloorOptionError(ValueError):
+    """A choice of tasks, depot or cells that does not fit the floor; ``option`` names it
+    (``--tasks``, ``--depot``, ``--random-tasks``, ``--bs``: the CLI's names)."""
+
+    def __init__(self, option: str, message: str) -> None:
+        self.option = option
+        super().__init__(f"{option}: {message}")
 
 #: The smallest default cell side, metres (a floor a few metres across still gets real cells).
 MIN_CELL_SIDE_M = 2.0
@@ -87,7 +97,7 @@ def _vertex(graph: LaneGraph, ref: str, option: str) -> int:
     try:
         return graph.vertex(ref.strip())
     except LaneError as exc:
-        raise InstanceError(option, f"{exc.field}: {exc.reason}") from None
+        raise FloorOptionError(option, f"{exc.field}: {exc.reason}") from None
 
 
 def _draw_tasks(floor: FloorGraph, graph: LaneGraph, depot: int, count: int, seed: int | None,
@@ -98,7 +108,7 @@ def _draw_tasks(floor: FloorGraph, graph: LaneGraph, depot: int, count: int, see
     ok = np.flatnonzero(there & back & ~floor.waypoint)
     ok = ok[ok != depot]
     if count > len(ok):
-        raise InstanceError("--random-tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
+        raise FloorOptionError("--random-tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
                             "be reached from it and back; ask for fewer (or name them with --tasks)")
     rng = np.random.default_rng(seed)
     return np.sort(rng.choice(ok, size=count, replace=False)).astype(np.int64)
@@ -108,10 +118,10 @@ def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, dep
                    tasks: Sequence[str] | None, random_tasks: int | None, seed: int | None,
                    speed: float) -> np.ndarray:
     if tasks is not None and random_tasks is not None:
-        raise InstanceError("--tasks", "give --tasks NAME,… or --random-tasks N, not both")
+        raise FloorOptionError("--tasks", "give --tasks NAME,… or --random-tasks N, not both")
     if tasks is not None:
         if not tasks:
-            raise InstanceError("--tasks", "no task named; give vertex names (or indices) separated by commas")
+            raise FloorOptionError("--tasks", "no task named; give vertex names (or indices) separated by commas")
         if graph is not None:
             return np.array([_vertex(graph, t, "--tasks") for t in tasks], dtype=np.int64)
         return np.array([_row(floor, t, "--tasks") for t in tasks], dtype=np.int64)
@@ -119,14 +129,14 @@ def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, dep
         if isinstance(floor, FloorMatrix):
             rows = np.array([i for i in range(floor.n_vertices) if i != depot])
             if random_tasks > len(rows):
-                raise InstanceError("--random-tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
+                raise FloorOptionError("--random-tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
                                     "besides the depot")
             return np.sort(np.random.default_rng(seed).choice(rows, size=random_tasks, replace=False))
         assert graph is not None and isinstance(floor, FloorGraph)
         return _draw_tasks(floor, graph, depot, random_tasks, seed, speed)
     if isinstance(floor, FloorMatrix):  # every row but the depot
         return np.array([i for i in range(floor.n_vertices) if i != depot], dtype=np.int64)
-    raise InstanceError("--tasks", "a lane-graph floor needs its tasks: --tasks NAME,NAME,… or --random-tasks N")
+    raise FloorOptionError("--tasks", "a lane-graph floor needs its tasks: --tasks NAME,NAME,… or --random-tasks N")
 
 
 def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
@@ -136,7 +146,7 @@ def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
         i = int(ref)
     if i is None:
         shown = ", ".join(repr(s) for s in floor.names[:5])
-        raise InstanceError(option, f"no row named {ref!r} in the matrix; its names: {shown}"
+        raise FloorOptionError(option, f"no row named {ref!r} in the matrix; its names: {shown}"
                             f"{', …' if floor.n_vertices > 5 else ''}")
     return i
 
@@ -175,15 +185,17 @@ def floor_instance(
         allow_wait: as for :func:`beamroute.instance.generate`.
 
     Raises:
-        InstanceError: an unknown vertex, too many random tasks, a task the depot cannot reach
-            (or be reached from), options a matrix floor cannot take.
+        FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
+            cannot take.
+        InstanceError: a task the depot cannot reach (or be reached from), naming the node.
     """
     if random_tasks is not None and (isinstance(random_tasks, bool) or random_tasks < 1):
-        raise InstanceError("--random-tasks", f"must be a whole number >= 1, got {random_tasks!r}")
-    common = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait}
+        raise FloorOptionError("--random-tasks", f"must be a whole number >= 1, got {random_tasks!r}")
+    common: dict[str, Any] = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait}
     if isinstance(floor, FloorMatrix):
         if bs_xy is not None or cell_side is not None:
-            raise InstanceError("--bs", "a travel-time matrix has no positions to put cells on; drop --bs/--cell-side")
+            raise FloorOptionError("--bs", "a travel-time matrix has no positions to put cells on; "
+                                   "drop --bs/--cell-side")
         d = 0 if depot is None else _row(floor, depot, "--depot")
         rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
         idx = np.r_[d, rows]

@@ -245,7 +245,7 @@ def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = N
         FloorError: not YAML, no ``levels``, an unknown ``level``, a vertex without numeric x/y,
             a lane to an unknown vertex, a non-numeric speed limit, a duplicate vertex name, …
     """
-    import yaml  # lazy: only Open-RMF files need YAML
+    import yaml  # type: ignore[import-untyped]  # lazy: only Open-RMF files need YAML
 
     path = Path(path)
     text = _read(path) if text is None else text
@@ -339,22 +339,8 @@ def _rmf_lanes(lanes: Any, n: int, path: Path, part: str) -> tuple[list[tuple[in
 
 
 # ------------------------------------------------------------------ Nav2
-def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
-    """Read a Nav2 route-server graph (GeoJSON; see the module docstring).
-
-    Raises:
-        FloorError: not JSON, not a FeatureCollection, a node without ``id`` or coordinates, a
-            duplicate node id, an edge naming an unknown node, a non-numeric ``cost``, …
-    """
-    path = Path(path)
-    text = _read(path) if text is None else text
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FloorError(path, "<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
-    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
-        raise FloorError(path, "type", "expected a GeoJSON FeatureCollection (a Nav2 route graph)")
-    features = data.get("features")
+def _nav2_features(features: Any, path: Path) -> tuple[list[tuple[int, dict]], list[tuple[int, dict]]]:
+    """The ``(index, feature)`` of the Point nodes and of the (Multi)LineString edges."""
     if not isinstance(features, list):
         raise FloorError(path, "features", "missing; a Nav2 route graph lists its nodes and edges under 'features'")
     nodes, edges = [], []
@@ -371,6 +357,25 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
         raise FloorError(path, "features", "no Point nodes; a route graph needs nodes and edges")
     if not edges:
         raise FloorError(path, "features", "no LineString/MultiLineString edges; a route graph needs edges")
+    return nodes, edges
+
+
+def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
+    """Read a Nav2 route-server graph (GeoJSON; see the module docstring).
+
+    Raises:
+        FloorError: not JSON, not a FeatureCollection, a node without ``id`` or coordinates, a
+            duplicate node id, an edge naming an unknown node, a non-numeric ``cost``, …
+    """
+    path = Path(path)
+    text = _read(path) if text is None else text
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FloorError(path, "<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
+    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
+        raise FloorError(path, "type", "expected a GeoJSON FeatureCollection (a Nav2 route graph)")
+    nodes, edges = _nav2_features(data.get("features"), path)
     ids: dict[Any, int] = {}
     xy = []
     for v, (i, f) in enumerate(nodes):
@@ -459,6 +464,29 @@ def _cell(text: str) -> float | None:
         return None
 
 
+def _csv_names(rows: list[tuple[int, list[str]]], path: Path) -> tuple[list[str] | None, list[tuple[int, list[str]]]]:
+    """The names of a matrix CSV (a header row, a label column, or both; ``None``: neither) and
+    its data rows without them."""
+    names: list[str] | None = None
+    first = rows[0][1]
+    # a header names every column: the first cell (a label column's head, or the depot) and at
+    # least one more are not numbers ("depot,0,5" is a labelled data row, "0,5,x" a bad one)
+    if _cell(first[0]) is None and any(_cell(c) is None for c in first[1:]):
+        names = first
+        rows = rows[1:]
+    labelled = (names is not None and names[0] == "") or (bool(rows) and all(_cell(r[0]) is None for _, r in rows))
+    if not labelled:
+        return names, rows
+    if names is not None and rows and len(names) == len(rows[0][1]):
+        names = names[1:]  # the header names the label column too ("", "name", …)
+    labels = [r[0] for _, r in rows]
+    rows = [(no, r[1:]) for no, r in rows]
+    if names is not None and labels != names:
+        raise FloorError(path, "<header>", "the first column's names differ from the header's; give the same "
+                         "names in the same order (or drop the first column)")
+    return labels if names is None else names, rows
+
+
 def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix:
     """Read a travel-time matrix from CSV: m rows of m seconds, the depot first, optionally a
     header row of m names (and then optionally a first column repeating them). A first row is
@@ -475,25 +503,7 @@ def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix
             if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
     if not rows:
         raise FloorError(path, "<file>", "no rows; give m rows of m travel times in seconds, the depot first")
-    names: list[str] | None = None
-    first = rows[0][1]
-    # a header names every column: the first cell (a label column's head, or the depot) and at
-    # least one more are not numbers ("depot,0,5" is a labelled data row, "0,5,x" a bad one)
-    if _cell(first[0]) is None and any(_cell(c) is None for c in first[1:]):
-        names = first
-        rows = rows[1:]
-    labelled = (names is not None and names[0] == "") or (
-        bool(rows) and all(_cell(r[0]) is None for _, r in rows))
-    if labelled:
-        if names is not None and rows and len(names) == len(rows[0][1]):
-            names = names[1:]  # the header names the label column too ("", "name", …)
-        labels = [r[0] for _, r in rows]
-        rows = [(no, r[1:]) for no, r in rows]
-        if names is None:
-            names = labels
-        elif labels != names:
-            raise FloorError(path, "<header>", "the first column's names differ from the header's; give the same "
-                             "names in the same order (or drop the first column)")
+    names, rows = _csv_names(rows, path)
     m = len(rows)
     if m == 0:
         raise FloorError(path, "<file>", "a header but no rows of travel times")

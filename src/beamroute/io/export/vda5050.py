@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import json
 import math
-from datetime import datetime, timedelta, timezone
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -57,13 +57,15 @@ def parse_start(text: str) -> datetime:
         when = datetime.fromisoformat(text.strip().replace("Z", "+00:00").replace("z", "+00:00"))
     except ValueError:
         raise ValueError(f"--start: expected an ISO 8601 time like 2026-01-31T08:00:00Z, got {text!r}") from None
-    return when if when.tzinfo is not None else when.replace(tzinfo=timezone.utc)
+    return when if when.tzinfo is not None else when.replace(tzinfo=UTC)
 
 
 def _stamp(start: datetime, seconds: float) -> str:
-    """``YYYY-MM-DDTHH:MM:SS.ffZ`` (VDA 5050's form) at ``start + seconds``, in UTC."""
-    t = (start + timedelta(seconds=float(seconds))).astimezone(timezone.utc)
-    return t.strftime("%Y-%m-%dT%H:%M:%S.") + f"{t.microsecond // 10000:02d}Z"
+    """``YYYY-MM-DDTHH:MM:SS.ffZ`` (VDA 5050's form) at ``start + seconds``, in UTC, to the
+    nearest hundredth of a second."""
+    cs = round((start.timestamp() + float(seconds)) * 100)  # to the nearest 1/100 s
+    t = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(seconds=cs // 100)
+    return t.strftime("%Y-%m-%dT%H:%M:%S.") + f"{cs % 100:02d}Z"
 
 
 def _names(instance: Instance) -> list[str]:

@@ -20,7 +20,7 @@ __all__ = ["vrplib_solution_text", "write_vrplib_solution"]
 def vrplib_solution_text(instance: Instance, plan: Plan) -> str:
     """The text of the VRPLIB solution file of ``plan`` (routes of robots that serve nodes, numbered
     1, 2, … in robot order; ``Cost`` the travel time, seconds, to 1 µs)."""
-    lines = []
+    lines: list[str] = []
     for route in plan.routes:
         if route:
             lines.append(f"Route #{len(lines) + 1}: {' '.join(str(v) for v in route)}")

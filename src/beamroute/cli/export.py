@@ -1,0 +1,61 @@
+"""``beamroute export``: a solution file as robot orders (VDA 5050) or a VRPLIB ``.sol`` (issue 15)."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from ..io import read_solution
+from ..io.export import write_vda5050, write_vrplib_solution
+from ..plan import validate
+from .app import EXIT_NO_PLAN, app, fail
+
+__all__ = ["export_cmd", "ExportFormat"]
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+class ExportFormat(str, Enum):
+    vda5050 = "vda5050"
+    vrplib = "vrplib"
+
+
+@app.command("export")
+def export_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (SPEC §8, beamroute solve --json)."),
+    fmt: ExportFormat = typer.Option(..., "--format", help="vda5050: one order per robot in DIR; vrplib: a .sol file."),
+    out: Path = typer.Option(..., "--out", "-o", help="vda5050: the folder DIR (DIR/<serial>.json); vrplib: the file."),
+    manufacturer: str = typer.Option("beamroute", "--manufacturer", help="VDA 5050 header: the AGVs' manufacturer."),
+    serials: str | None = typer.Option(None, "--serials", metavar="S1,S2,...",
+                                       help="VDA 5050: the robots' serial numbers in robot order (default robot1, …)."),
+    map_id: str = typer.Option("map", "--map-id", help="VDA 5050: the mapId of every node position."),
+    start: str = typer.Option("1970-01-01T00:00:00Z", "--start", metavar="ISO-8601",
+                              help="VDA 5050: the wall-clock time of the plan's t = 0 (timestamps, service starts)."),
+    header_id: int = typer.Option(0, "--header-id", min=0, help="VDA 5050: the headerId of every order."),
+) -> None:
+    """Write a plan as VDA 5050 2.1.0 orders (one file per robot) or a VRPLIB solution file
+    (docs/floors.md). The plan is checked with the validator first; an invalid one is exit 1."""
+    try:
+        sol = read_solution(solution)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if sol.plan is None:
+        raise fail("the solution file has no routes to export", EXIT_NO_PLAN)
+    problems = validate(sol.instance, sol.plan, sol.scheme)
+    if problems:
+        raise fail(f"the plan is not valid ({len(problems)} violation(s), first: {problems[0]}); "
+                   "see beamroute validate", EXIT_NO_PLAN)
+    try:
+        if fmt is ExportFormat.vrplib:
+            path = write_vrplib_solution(out, sol.instance, sol.plan)
+            console.print(f"wrote {path}: {sum(1 for r in sol.plan.routes if r)} route(s)")
+            return
+        names = None if serials is None else [s.strip() for s in serials.split(",")]
+        paths = write_vda5050(out, sol.instance, sol.plan, manufacturer=manufacturer, serials=names,
+                              map_id=map_id, start=start, header_id=header_id)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    console.print(f"wrote {len(paths)} VDA 5050 order(s) to {out}: {', '.join(p.name for p in paths)}")

@@ -1,0 +1,44 @@
+"""The floor part of ``beamroute generate`` (``--floor FILE``; issue 15).
+
+The floor file is read by :func:`beamroute.io.floors.read_floor` (format from the file) and the
+instance built by :func:`beamroute.io.floor_instance.floor_instance`; here the command line's
+options are checked against each other and every error becomes one line, exit 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..instance import Instance
+from ..io.floor_instance import floor_instance
+from ..io.floors import read_floor
+from .app import fail
+from .common import parse_xy
+
+__all__ = ["generate_on_floor", "FLOOR_ONLY", "NOT_WITH_FLOOR"]
+
+#: Options that only mean something with ``--floor``.
+FLOOR_ONLY = ("--tasks", "--random-tasks", "--level")
+#: ``generate`` options a floor replaces.
+NOT_WITH_FLOOR = ("--scenario", "--nodes", "--layout", "--rings")
+
+
+def generate_on_floor(floor: Path, robots: int, *, tasks: str | None, random_tasks: int | None, level: str | None,
+                      depot: str | None, bs: str | None, cell_side: float | None, seed: int,
+                      given: dict[str, Any], **params: Any) -> Instance:
+    """The instance of ``generate --floor``; ``given`` holds the :data:`NOT_WITH_FLOOR` options
+    that were set (each an exit-2 error), ``params`` the instance parameters (service, speed,
+    windows, conflicts, beams, allow_wait)."""
+    for option, value in given.items():
+        if value is not None:
+            raise fail(f"{option} does not apply with --floor (the floor's vertices are the nodes); drop it")
+    if tasks is None and random_tasks is None and Path(floor).suffix.lower() not in (".csv", ".tsv", ".txt"):
+        raise fail("--floor needs its tasks: --tasks NAME,NAME,… (vertex names) or --random-tasks N")
+    names = None if tasks is None else [t for t in tasks.split(",")]
+    if names is not None and any(not t.strip() for t in names):
+        raise fail(f"--tasks: an empty name in {tasks!r}; give vertex names separated by commas")
+    fl = read_floor(floor, level=level)
+    bs_xy = None if bs is None else parse_xy(bs, "--bs")
+    return floor_instance(fl, robots, tasks=names, random_tasks=random_tasks, depot=depot, seed=seed, bs_xy=bs_xy,
+                          cell_side=cell_side, name=f"{Path(floor).stem}-k{robots}-s{seed}", **params)
