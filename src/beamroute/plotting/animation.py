@@ -30,6 +30,7 @@ from ..io.atomic import atomic_write_bytes
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
+from .lanes import draw_lanes, route_polyline
 from .motion import positions, served_by, serving, tracks
 from .network import plot_network
 
@@ -137,8 +138,9 @@ class _Panel:
             self.node_bs, self.node_beam = np.r_[0, bs], np.r_[0, beam]  # node v at index v
         pts = np.vstack([instance.depot_xy, instance.xy])
         self.pts = pts
+        graph = draw_lanes(ax, instance)
         for k, route in enumerate(plan.routes):
-            seq = pts[[0, *route, 0]]
+            seq = route_polyline(instance, route) if graph else pts[[0, *route, 0]]
             ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
                     gid="route", label=f"robot {k + 1}")
         rob = plan.robot_of(instance.n)[1:]

@@ -1,10 +1,11 @@
 """Where every robot is, and what it is doing, at any moment (no matplotlib here).
 
 Motion model (the issue's brief; SPEC §4): robot ``k`` leaves the depot at ``e_0`` and drives
-in straight lines at ``instance.speed``. It reaches node ``v`` at ``departure + T_uv``, waits
-there until the service start ``t_v`` (only with ``allow_wait``), is served during
-``[t_v, t_v + w_v)``, then leaves. After its last node it drives back to the depot and stays.
-Positions between knots are linear interpolation.
+in straight lines at ``instance.speed`` — on a lane-graph instance along its shortest lane
+paths (:mod:`beamroute.io.legs`), through each lane vertex at the time its lanes take. It
+reaches node ``v`` at ``departure + T_uv``, waits there until the service start ``t_v`` (only
+with ``allow_wait``), is served during ``[t_v, t_v + w_v)``, then leaves. After its last node
+it drives back to the depot and stays. Positions between knots are linear interpolation.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..instance import Instance
+from ..io.legs import Leg, route_legs
 from ..plan import Plan
 
 __all__ = ["Track", "tracks", "positions", "serving", "served_by"]
@@ -38,23 +40,37 @@ class Track:
         return np.stack([x, y], axis=-1)
 
 
+def _drive(ts: list[float], xs: list, lg: Leg, depart: float, arrive: float) -> None:
+    """Append the knots of leg ``lg`` driven from ``depart`` to ``arrive`` (its lane path's
+    points at their times; squeezed when a bad file's start is before the arrival)."""
+    if len(lg.t) > 2:
+        total = float(lg.t[-1])
+        scale = (arrive - depart) / total if total > 0 else 0.0
+        for tk, xk in zip(lg.t[1:-1], lg.xy[1:-1]):
+            ts.append(max(depart + scale * float(tk), ts[-1]))
+            xs.append(xk)
+    ts.append(max(arrive, ts[-1]))
+    xs.append(lg.xy[-1])
+
+
 def tracks(instance: Instance, plan: Plan) -> list[Track]:
-    """One :class:`Track` per robot of ``plan``."""
+    """One :class:`Track` per robot of ``plan`` (along its lane paths on a lane-graph instance)."""
     pts = np.vstack([instance.depot_xy, instance.xy])  # node v at row v, the depot at row 0
     T, w = instance.travel, instance.all_service
     e0 = float(instance.depot_window[0])
     out = []
     for route, start in zip(plan.routes, plan.start):
         ts, xs = [e0], [pts[0]]
-        prev, depart = 0, e0
-        for v, s in zip(route, start):
-            arrive = min(depart + float(T[prev, v]), s)  # a start before arrival (bad file): jump
-            ts += [max(arrive, ts[-1]), max(s + float(w[v]), ts[-1])]
-            xs += [pts[v], pts[v]]
-            prev, depart = v, ts[-1]
-        if route:
-            ts.append(depart + float(T[prev, instance.end]))
-            xs.append(pts[0])
+        depart = e0
+        legs = route_legs(instance, route)
+        for lg, s in zip(legs, start):
+            arrive = min(depart + float(T[lg.a, lg.b]), s)  # a start before arrival (bad file): jump
+            _drive(ts, xs, lg, depart, arrive)
+            ts.append(max(s + float(w[lg.b]), ts[-1]))
+            xs.append(pts[lg.b])
+            depart = ts[-1]
+        if legs:
+            _drive(ts, xs, legs[-1], depart, depart + float(T[legs[-1].a, instance.end]))
         out.append(Track(np.array(ts), np.array(xs)))
     return out
 

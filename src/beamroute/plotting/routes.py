@@ -13,6 +13,7 @@ from ..plan import collisions as find_collisions
 from ..solvers.result import Result
 from ._draw import draw_depot, draw_nodes, frame_axes
 from ._style import COLLISION_COLOR, get_ax, robot_color
+from .lanes import draw_lanes, route_polyline
 from .network import plot_network
 from .nodes import plot_nodes  # noqa: F401  (also importable from here)
 
@@ -46,9 +47,13 @@ def plot_plan(
         numbers: write each visit node's number next to it.
         legend: add a legend (robots, depot, collisions).
 
+    On a lane-graph instance the lanes are drawn faintly and each route follows its lane paths
+    (:mod:`.lanes`).
+
     Artists (by ``gid``): ``"route"`` one line per robot, ``"route-arrow"`` direction arrows,
     ``"nodes"`` the visit nodes, ``"depot"``, ``"collision"`` one red dashed line with a ring
-    at both nodes per collision, plus those of :func:`plot_network`.
+    at both nodes per collision, ``"lanes"``, ``"lane-vertices"``, ``"lane-one-way"`` on a
+    lane-graph instance, plus those of :func:`plot_network`.
 
     Returns:
         The Axes.
@@ -60,10 +65,10 @@ def plot_plan(
         collisions = find_collisions(instance, plan)
     pts_all = np.vstack([instance.depot_xy, instance.xy])  # node i at row i, depot at row 0
     extent = max(float(np.ptp(pts_all, axis=0).max()), 1e-9)
+    graph = draw_lanes(ax, instance)
     for k, route in enumerate(plan.routes):
         color = robot_color(k)
-        seq = [0, *route, 0]
-        pts = pts_all[seq]
+        pts = route_polyline(instance, route) if graph else pts_all[[0, *route, 0]]
         ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.8, zorder=5, gid="route",
                 label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})")
         for a, b in zip(pts[:-1], pts[1:]):
