@@ -181,3 +181,39 @@ def test_cli_floor_options_need_floor(tmp_path, capsys):
     inst = read_instance(out)
     assert inst.n == 16 and inst.network.layout == "three_cell" and inst.network.cell_side == 50.0
     assert math.isclose(inst.speed, 5.0) and inst.travel_kind == "euclidean"
+
+
+def _dijkstra(floor, src: int, speed: float) -> list[float]:
+    """Shortest-path seconds from ``src`` over the floor file's lanes, written here with heapq
+    (independent of LaneGraph and scipy)."""
+    import heapq
+
+    out = {}
+    adj: dict[int, list[tuple[int, float]]] = {}
+    for (u, v), lim in zip(floor.lanes.tolist(), floor.speed_limit.tolist()):
+        if u != v:
+            d = math.dist(floor.xy[u], floor.xy[v])
+            adj.setdefault(u, []).append((v, d / min(speed, lim)))
+    heap = [(0.0, src)]
+    while heap:
+        t, u = heapq.heappop(heap)
+        if u in out:
+            continue
+        out[u] = t
+        for v, c in adj.get(u, []):
+            if v not in out:
+                heapq.heappush(heap, (t + c, v))
+    return [out.get(i, math.inf) for i in range(floor.n_vertices)]
+
+
+@pytest.mark.parametrize("path, tasks", [(EXAMPLES / "floor_rmf.yaml", 10), (EXAMPLES / "floor_nav2.geojson", 8),
+                                         (OFFICE, 15)])
+def test_travel_equals_independent_shortest_paths(path, tasks):
+    if not path.exists():
+        pytest.skip("floor file not present")
+    floor = read_floor(path)
+    inst = floor_instance(floor, 2, random_tasks=tasks, seed=7, speed_mps=1.3)
+    verts = inst.travel_model.vertices  # depot, tasks, depot
+    for a, va in enumerate(verts):
+        row = _dijkstra(floor, int(va), 1.3)
+        np.testing.assert_allclose(inst.travel[a], [row[int(vb)] for vb in verts], rtol=1e-12, atol=1e-9)
