@@ -265,3 +265,26 @@ def test_format_from_extension_and_content(tmp_path):
     _floor_error(p, "<file>", "not a floor file")
     _floor_error(tmp_path / "missing.yaml", "<file>", "no such file")
     _floor_error(DATA / "matrix_header.csv", "level", "only Open-RMF", level="L1")
+
+
+def test_nav2_older_edge_keys_and_parallel_edges(tmp_path):
+    """Older route graphs name an edge's ends start_node / end_node (and repeat some edges);
+    their drawn coordinates repeat the end nodes, so no waypoint is added."""
+    def edge(eid, a, b, pa, pb):
+        return {"type": "Feature", "properties": {"edge_id": eid, "start_node": a, "end_node": b},
+                "geometry": {"type": "MultiLineString", "coordinates": [[pa, pb]]}}
+    pts = {1: [0.0, 0.0], 2: [1.5, 0.0], 3: [1.5, 2.0]}
+    feats = [{"type": "Feature", "properties": {"id": i}, "geometry": {"type": "Point", "coordinates": c}}
+             for i, c in pts.items()]
+    feats += [edge(10, 1, 2, pts[1], pts[2]), edge(11, 2, 3, pts[2], pts[3]), edge(12, 3, 1, pts[3], pts[1]),
+              edge(13, 1, 2, pts[1], pts[2])]
+    p = tmp_path / "old.geojson"
+    p.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    f = read_floor(p)
+    assert f.names == ("1", "2", "3") and not f.waypoint.any()
+    g = f.lane_graph()
+    assert g.n_lanes == 3  # the repeated 1 -> 2 merged
+    assert g.times_from([g.vertex("2")], 1.0)[0][g.vertex("1")] == pytest.approx(2.0 + 2.5)  # one-way ring
+    feats[-1]["properties"].pop("end_node")
+    p.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    _floor_error(p, "features[6].properties.endid", "missing")

@@ -15,11 +15,11 @@ and content; every malformed part is a :class:`FloorError` naming it (one line; 
   (``level=``, default the first in the file); lifts between levels are not followed.
 * **Nav2 route graph** (GeoJSON, :func:`read_nav2`): a ``FeatureCollection`` of ``Point``
   nodes (``properties.id``) and ``LineString`` / ``MultiLineString`` edges (``properties``
-  ``startid``, ``endid``, optional ``cost``), each edge one direction. An edge without
-  coordinates runs straight between its end nodes; one drawn as a polyline becomes a chain of
-  lanes through added *waypoint* vertices (so its length and shape are the drawn ones; a
-  waypoint is never a task or the depot). ``cost`` is checked (a number ≥ 0) but is not a
-  travel time (it may be 0).
+  ``startid``, ``endid`` — ``start_node``, ``end_node`` in older files — optional ``cost``),
+  each edge one direction. An edge without coordinates runs straight between its end nodes;
+  one drawn as a polyline becomes a chain of lanes through added *waypoint* vertices (so its
+  length and shape are the drawn ones; a waypoint is never a task or the depot). ``cost`` is
+  checked (a number ≥ 0) but is not a travel time (it may be 0).
 * **Travel-time matrix** (CSV, :func:`read_matrix_csv`): an (m × m) table of seconds, the
   depot first, with or without a header row of names.
 
@@ -399,7 +399,7 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
         if cost is not None and _number(cost, path, f"{where}.properties.cost") < 0:
             raise FloorError(path, f"{where}.properties.cost", f"must be >= 0, got {cost!r}")
         chain = [a]
-        label = f["properties"].get("id", f"f{i}")
+        label = f["properties"].get("id", f["properties"].get("edge_id", f"f{i}"))
         for k, p in enumerate(_drawn_points(f["geometry"], xy[a], xy[b], path, f"{where}.geometry")):
             xy.append(p)
             raw_names.append(f"{label}/{k + 1}")
@@ -422,7 +422,15 @@ def _nav2_id(f: dict, key: str, path: Path, where: str) -> Any:
     return value
 
 
+#: Older route-graph files (e.g. ``turtlebot3_world_graph.geojson`` of nav2_route) name an edge's
+#: ends ``start_node`` / ``end_node`` (and its id ``edge_id``).
+_OLD_KEYS = {"startid": "start_node", "endid": "end_node"}
+
+
 def _nav2_ref(f: dict, key: str, ids: dict, path: Path, where: str) -> int:
+    props = f.get("properties")
+    if isinstance(props, dict) and key not in props and _OLD_KEYS[key] in props:
+        key = _OLD_KEYS[key]
     value = _nav2_id(f, key, path, where)
     if value not in ids:
         raise FloorError(path, f"{where}.properties.{key}", f"edge to unknown node {value!r}")
