@@ -260,6 +260,9 @@ def test_format_from_extension_and_content(tmp_path):
         p = tmp_path / "floor"
         p.write_text(text)
         assert floor_format(p) == fmt
+    p = tmp_path / "route.yaml"  # GeoJSON is valid YAML: read as the route graph it is
+    p.write_text((EXAMPLES / "floor_nav2.geojson").read_text())
+    assert read_floor(p).source == "nav2"
     p = tmp_path / "floor.bin"
     p.write_text("hello")
     _floor_error(p, "<file>", "not a floor file")

@@ -138,6 +138,8 @@ def floor_format(path: str | Path, text: str | None = None) -> str:
     path = Path(path)
     ext = path.suffix.lower()
     if ext in (".yaml", ".yml"):
+        if text is not None and text.lstrip().startswith("{") and '"FeatureCollection"' in text[:5000]:
+            return "nav2"  # GeoJSON is also YAML: a route graph saved as .yaml
         return "rmf"
     if ext in (".geojson", ".json"):
         return "nav2"
