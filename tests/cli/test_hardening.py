@@ -183,8 +183,8 @@ def test_bad_solomon_file(path, capsys):
 
 @pytest.mark.slow
 def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys):
-    """`solve … | head -1` still writes --json and --plot; an unwritable --json path is a one-line
-    exit-2 error after the plan is printed; a --plot suffix that cannot be drawn is refused before
+    """`solve … | head -1` still writes --json and --plot; an unwritable --json path (a file where a
+    folder is needed) is a one-line exit-2 error before solving; a --plot suffix that cannot be drawn is refused before
     solving."""
     sol, fig = tmp_path / "p.json", tmp_path / "p.png"
     cmd = (f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} "
@@ -197,8 +197,8 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     (tmp_path / "f.json").write_text("{}")  # a file where a folder is needed
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--json", str(tmp_path / "f.json" / "x.json")]) == 2
     out, err = capsys.readouterr()
-    assert "collisions" in out  # the plan was printed
-    assert err.startswith("error: cannot write --json") and err.count("\n") == 1
+    assert "status" not in out  # refused before solving (issue 14: outputs are checked first)
+    assert err.startswith("error: --json") and "not a folder" in err and err.count("\n") == 1
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--plot", str(tmp_path / "p.txt")]) == 2
     out, err = capsys.readouterr()
     assert "status" not in out  # refused before solving

@@ -396,3 +396,21 @@ def test_file_descriptor_link_output_refused(tmp_path, files, capsys, no_work):
         assert "file descriptor" in msg and "use - for standard output" in msg
         assert "file descriptor" in _one_error(capsys, main(["solve", str(i), "--json", str(link)]))
     assert victim.read_text() == "mine"
+
+
+def test_export_outputs_preflighted_and_dash(tmp_path, files, capsys, monkeypatch):
+    import beamroute.cli.export as cli_export
+
+    i, s = files
+    before = s.read_bytes()
+    assert "is the input file" in _one_error(capsys, main(["export", str(s), "--format", "vrplib", "-o", str(s)]))
+    assert "not a folder" in _one_error(capsys, main(["export", str(s), "--format", "vda5050", "-o", str(i)]))
+    assert "standard output" in _one_error(capsys, main(["export", str(s), "--format", "vda5050", "-o", "-"]))
+    fifo = tmp_path / "f.sol"
+    os.mkfifo(fifo)
+    assert "FIFO" in _one_error(capsys, main(["export", str(s), "--format", "vrplib", "-o", str(fifo)]))
+    assert s.read_bytes() == before
+    assert main(["export", str(s), "--format", "vrplib", "-o", "-"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("Route #1:") and "wrote standard output" in err
+    assert out == cli_export.vrplib_solution_text(read_solution(s).instance, read_solution(s).plan)
