@@ -19,7 +19,7 @@ import numpy as np
 
 from .feasibility import Cause, precheck, subinstance
 from .instance import Instance
-from .solvers import solve
+from .solvers import resolve_engine, solve
 from .solvers.result import Status
 
 __all__ = ["Explanation", "explain"]
@@ -76,6 +76,7 @@ def explain(instance: Instance, scheme: str = "ca", solver: str = "auto", time_l
     causes = precheck(instance)
     if causes:
         return Explanation(False, causes)
+    solver = resolve_engine(solver)  # "auto": its exact engine (the portfolio's heuristic proves no infeasibility)
     count = 0
     complete = True
 

@@ -6,10 +6,11 @@ MILP on HiGHS), ``lns/`` (the ruin-and-recreate heuristic), ``brute.py`` (enumer
 from __future__ import annotations
 
 from .api import check_result, solve, with_max_route_duration
-from .options import EngineParams, SolveError, SolveOptions
+from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import AUTO_ORDER, ENGINES, SCHEMES, Capabilities, Engine, available_engines, resolve_engine
 from .result import LowerBound, Result, Status, Termination
 
 __all__ = ["solve", "check_result", "with_max_route_duration", "SolveOptions", "EngineParams", "SolveError",
-           "ENGINES", "AUTO_ORDER", "SCHEMES", "Capabilities", "Engine", "available_engines", "resolve_engine",
+           "ProgressEvent", "ENGINES", "AUTO_ORDER", "SCHEMES", "Capabilities", "Engine", "available_engines",
+           "resolve_engine",
            "Result", "Status", "Termination", "LowerBound"]

@@ -9,17 +9,22 @@ reported as a solution (status ``error``, the violations in ``message``).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..feasibility import precheck
 from ..instance import Instance
 from ..plan import validate
-from .options import EngineParams, SolveError, SolveOptions
+from . import registry
+from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
-from .result import OPTIMAL_GAP, Result, Status, Termination, map_status, relative_gap
+from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 
-__all__ = ["solve", "with_max_route_duration", "check_result"]
+__all__ = ["solve", "with_max_route_duration", "check_result", "solve_auto", "auto_choice", "AutoChoice",
+           "AutoStats", "AUTO_DEFAULT_TIME_LIMIT", "AUTO_FIRST_PLAN_S", "AUTO_DIRECT_MAX_N", "AUTO_EXACT_MAX_N"]
 
 
 def solve(
@@ -34,8 +39,12 @@ def solve(
     """Solve MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) on ``instance``.
 
     Args:
-        solver: an engine of :data:`~beamroute.solvers.registry.ENGINES` or ``"auto"`` (the
-            fastest exact engine).
+        solver: an engine of :data:`~beamroute.solvers.registry.ENGINES` or ``"auto"``: the
+            portfolio of :func:`solve_auto` (a heuristic plan first, then the exact engine of
+            :data:`~beamroute.solvers.registry.AUTO_ORDER` warm-started from it where proving is
+            within reach, else the heuristic for the whole time; ``docs/auto.md``). With
+            ``params`` given, ``auto`` is the exact engine those knobs belong to (the first
+            importable of ``AUTO_ORDER``), as before the portfolio.
         options: the common options (:class:`SolveOptions`: time limit, seed, threads,
             objective, max route duration, precheck, initial routes).
         params: the engine's own knobs: its params dataclass (e.g.
@@ -52,11 +61,12 @@ def solve(
         SolveError: an unknown engine, scheme, option or knob, or a request the engine's
             capabilities do not cover (e.g. ``brute`` on more than 7 nodes).
     """
-    name = resolve_engine(solver)
+    portfolio = solver == "auto" and params is None
+    name = "auto" if portfolio else resolve_engine(solver)
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
-    check_request(name, instance, scheme, opts)
-    knobs = params_for(name, params)
+    check_request("heuristic" if portfolio else name, instance, scheme, opts)
+    knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
     if opts.check:
@@ -65,6 +75,8 @@ def solve(
             return Result(status=map_status("precheck", "cause_found", False), termination=Termination.INFEASIBLE,
                           scheme=scheme, solver=f"{name}/precheck", message="; ".join(map(str, causes)),
                           objective_spec=opts.objective)
+    if portfolio:
+        return check_result(instance, solve_auto(instance, scheme, opts))
     result = engine(name).load()(instance, scheme, opts, knobs)
     return check_result(instance, result)
 
@@ -114,3 +126,185 @@ def check_result(instance: Instance, result: Result) -> Result:
         result = result.with_(status=Status.FEASIBLE,
                               message=f"{result.message} (gap {result.gap} above {OPTIMAL_GAP:g}: not proven optimal)")
     return result
+
+
+# ------------------------------------------------------------------ solver="auto": the portfolio
+#: seconds ``auto`` gives the heuristic when no exact engine can prove the instance and no time
+#: limit is given (``beamroute solve`` without ``--time-limit``; docs/auto.md)
+AUTO_DEFAULT_TIME_LIMIT = 10.0
+#: seconds of the heuristic's first plan before the exact engine starts (at most a tenth of the
+#: time limit)
+AUTO_FIRST_PLAN_S = 0.5
+#: up to this many visit nodes the exact engine runs alone: CP-SAT proves these in well under a
+#: second (travel time) and warm-starts itself when a round needs a plan (docs/design/cpsat.md)
+AUTO_DIRECT_MAX_N = 20
+#: the most visit nodes the exact engine is run on, by objective: measured with
+#: ``--solver cpsat --time-limit 15`` on scenario A (3 robots, windows [0, 300] s) and scenario B
+#: on 7 cells (horizon 3600 s), MP-CA, seed 0: travel time proven at n = 50 in 4–5 s (with and
+#: without waiting; the horizon made no difference), not at n = 60; makespan proven at n = 10
+#: in 6 s, not at n = 15 (weighted alike) — docs/auto.md
+AUTO_EXACT_MAX_N: dict[str, int] = {"travel_time": 50, "makespan": 12, "weighted": 12}
+#: with ``allow_wait`` the start times are free variables: the limit is lowered to this share
+AUTO_WAIT_SHARE = 0.8
+#: below this time limit (s) the travel-time limit is 40 nodes (n = 50 takes ~5 s)
+AUTO_SHORT_LIMIT_S = 10.0
+
+
+@dataclass(frozen=True)
+class AutoChoice:
+    """What ``auto`` runs on an instance: ``exact`` (an engine name) after a first heuristic
+    plan, or ``None`` (the heuristic alone, with its lower bound); ``direct``: the exact engine
+    alone (small instances); ``reason`` in words."""
+
+    exact: str | None
+    direct: bool
+    reason: str
+
+
+@dataclass
+class AutoPhase:
+    """One engine run of the portfolio: its name, seconds (search + build), status, objective,
+    bound and its own stats."""
+
+    engine: str
+    seconds: float
+    status: str
+    objective: float | None
+    bound: float | None
+    stats: EngineStats | None = None
+
+
+@dataclass
+class AutoStats(EngineStats):
+    """What ``auto`` did: why (:attr:`AutoChoice.reason`) and each phase in order."""
+
+    choice: str = ""
+    phases: list[AutoPhase] = field(default_factory=list)
+
+
+def _exact_engine(instance: Instance, scheme: str, opts: SolveOptions) -> tuple[str | None, str]:
+    """The first engine of ``AUTO_ORDER`` that imports and serves this request, or ``None`` and why."""
+    why = []
+    for name in registry.AUTO_ORDER:  # looked up now: tests put their engine first
+        try:
+            ENGINES[name].load()
+            check_request(name, instance, scheme, dataclasses.replace(opts, initial=None))
+        except ImportError:
+            why.append(f"{name} is not installed")
+            continue
+        except SolveError as exc:
+            why.append(str(exc))
+            continue
+        return name, ""
+    return None, "; ".join(why) or "no exact engine"
+
+
+def auto_choice(instance: Instance, scheme: str, opts: SolveOptions) -> AutoChoice:
+    """Which engines ``auto`` runs, from the instance's size, waiting rule, objective and the time
+    limit (:data:`AUTO_EXACT_MAX_N`; docs/auto.md)."""
+    kind = opts.objective.kind
+    limit = AUTO_EXACT_MAX_N.get(kind, AUTO_EXACT_MAX_N["makespan"])
+    if kind == "travel_time" and opts.time_limit is not None and opts.time_limit < AUTO_SHORT_LIMIT_S:
+        limit = 40
+    if instance.allow_wait:
+        limit = int(limit * AUTO_WAIT_SHARE)
+    n = instance.n
+    if n > limit:
+        return AutoChoice(None, False, f"n = {n} > {limit}: beyond exact proof for {kind}"
+                                       f"{' with waiting' if instance.allow_wait else ''}; heuristic with its bound")
+    exact, why = _exact_engine(instance, scheme, opts)
+    if exact is None:
+        return AutoChoice(None, False, f"no exact engine for this request ({why}); heuristic with its bound")
+    direct = n <= AUTO_DIRECT_MAX_N
+    return AutoChoice(exact, direct, f"n = {n} <= {limit}: {exact} proves within reach"
+                                     + ("" if direct else ", warm-started from the heuristic"))
+
+
+def _relay(progress: Callable[[ProgressEvent], None] | None, offset: float, best: float | None,
+           prefix: str = "") -> Callable[[ProgressEvent], None] | None:
+    """A progress callback for one phase: elapsed from the portfolio's start, the best objective
+    of the phases before kept."""
+    if progress is None:
+        return None
+
+    def relay(ev: ProgressEvent) -> None:
+        objs = [v for v in (ev.objective, best) if v is not None]
+        progress(dataclasses.replace(ev, elapsed=ev.elapsed + offset, phase=prefix + ev.phase,
+                                     objective=min(objs) if objs else None))
+    return relay
+
+
+def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions) -> tuple[Result, AutoPhase]:
+    """Run engine ``name`` with its default knobs; its plan validated (:func:`check_result`)."""
+    r = check_result(instance, engine(name).load()(instance, scheme, opts, params_for(name, None)))
+    return r, AutoPhase(name, round(r.runtime + r.build_time, 4), r.status.value, r.objective, r.bound, r.stats)
+
+
+def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
+    """``solver="auto"``: the best answer in the time given (docs/auto.md).
+
+    * the exact engine alone up to :data:`AUTO_DIRECT_MAX_N` nodes;
+    * within :data:`AUTO_EXACT_MAX_N`: the heuristic for a first plan (:data:`AUTO_FIRST_PLAN_S`),
+      then the exact engine warm-started from it (``initial``) for the rest of the time; the
+      better plan and the larger of the two proven bounds;
+    * beyond: the heuristic for the whole time limit (:data:`AUTO_DEFAULT_TIME_LIMIT` without
+      one), with its lower bound.
+
+    The result's ``solver`` names the engines (``auto(heuristic→cpsat)``), ``stats`` is an
+    :class:`AutoStats`; ``optimal`` only when a bound proves it.
+    """
+    choice = auto_choice(instance, scheme, opts)
+    if choice.exact is not None and choice.direct:
+        r, ph = _phase(choice.exact, instance, scheme, opts)
+        return r.with_(solver=f"auto({choice.exact})", stats=AutoStats(choice.reason, [ph]))
+    t0 = time.perf_counter()
+    if choice.exact is None:
+        tl = opts.time_limit if opts.time_limit is not None else AUTO_DEFAULT_TIME_LIMIT
+        h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(opts, time_limit=tl))
+        message = f"{h.message}; auto: {choice.reason}" + ("" if opts.time_limit is not None else
+                                                            f" (default time limit {tl:g} s)")
+        return h.with_(solver="auto(heuristic)", message=message, stats=AutoStats(choice.reason, [ph]))
+    first = AUTO_FIRST_PLAN_S if opts.time_limit is None else min(AUTO_FIRST_PLAN_S, 0.1 * opts.time_limit)
+    h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(
+        opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, "auto: ")))
+    stats = AutoStats(choice.reason, [ph])
+    interrupted = bool(getattr(h.stats, "interrupted", False))
+    if interrupted or h.status is Status.OPTIMAL:
+        return h.with_(solver="auto(heuristic)", stats=stats)
+    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: not search time
+    spent = time.perf_counter() - t0 - jit
+    rest = None if opts.time_limit is None else opts.time_limit - spent
+    if rest is not None and rest <= 0.05:
+        return h.with_(solver="auto(heuristic)", stats=stats)
+    takes = ENGINES[choice.exact].capabilities.initial
+    initial = [list(r) for r in h.plan.routes] if h.plan is not None and takes else (opts.initial if takes else None)
+    eopts = dataclasses.replace(opts, time_limit=rest, initial=None if initial is None else tuple(map(tuple, initial)),
+                                progress=_relay(opts.progress, time.perf_counter() - t0, h.objective, "auto: "))
+    e, pe = _phase(choice.exact, instance, scheme, eopts)
+    stats.phases.append(pe)
+    return _combine(h, e, choice.exact, stats)
+
+
+def _combine(h: Result, e: Result, exact: str, stats: AutoStats) -> Result:
+    """The portfolio's result from the heuristic's ``h`` and the exact engine's ``e``: the better
+    plan, the larger proven bound, ``optimal`` only if the exact engine proved it or the bound
+    meets the plan."""
+    name = f"auto(heuristic→{exact})"
+    runtime, build = h.runtime + e.runtime, h.build_time + e.build_time
+    bounds = [b for b in (h.bound, e.bound) if b is not None and math.isfinite(b)]
+    if e.plan is None and h.plan is None:
+        return e.with_(solver=name, runtime=runtime, build_time=build, stats=stats)
+    best = e if e.plan is not None and (h.plan is None or e.cost() <= h.cost()) else h
+    bound = max(bounds) if bounds else None
+    if bound is not None and best.objective is not None:
+        bound = min(bound, best.objective)
+    gap = relative_gap(best.objective, bound)
+    proven = (best is e and e.status is Status.OPTIMAL) or (gap is not None and gap <= OPTIMAL_GAP)
+    status = Status.OPTIMAL if proven else Status.FEASIBLE
+    termination = Termination.OPTIMAL if proven else e.termination
+    if best is e:
+        message = f"{e.message} (warm-started from the heuristic's {h.objective:.3f} s plan)" if h.plan else e.message
+    else:
+        message = f"{exact} found no better plan ({e.status.value}: {e.message}); the heuristic's plan"
+    return best.with_(status=status, termination=termination, solver=name, solver_version=e.solver_version,
+                      bound=bound, gap=gap, runtime=runtime, build_time=build, message=message, stats=stats)

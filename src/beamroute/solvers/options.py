@@ -14,7 +14,7 @@ import math
 import tomllib
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
@@ -23,7 +23,7 @@ import numpy as np
 
 from ..objective import Objective, ObjectiveError
 
-__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml"]
+__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "ProgressEvent", "PROGRESS_EVERY_S"]
 
 P = TypeVar("P", bound="EngineParams")
 
@@ -38,6 +38,37 @@ def _unknown(kind: str, key: str, known: list[str]) -> SolveError:
     hint = f"; did you mean {close[0]!r}?" if close else ""
     listed = f"known: {', '.join(sorted(known))}" if known else "there are none"
     return SolveError(f"unknown {kind} {key!r}{hint} ({listed})")
+
+
+#: seconds between two progress reports of an engine's search loop (at most; an engine may
+#: report less often, e.g. CP-SAT only when it finds a solution)
+PROGRESS_EVERY_S = 0.2
+
+
+@dataclass(frozen=True)
+class ProgressEvent:
+    """A snapshot of a running solve, passed to ``SolveOptions.progress``.
+
+    Attributes:
+        elapsed: seconds since the solve started (the portfolio's start for ``auto``).
+        phase: what runs now: ``heuristic``, ``cpsat round 2 (time)``, ``bound``, ….
+        objective: the best valid plan's objective so far (seconds), ``None`` before the first.
+        bound: the best proven lower bound so far (seconds), ``None`` when there is none yet.
+        iterations: the engine's iterations so far (LNS iterations, CP-SAT solutions), if it counts them.
+    """
+
+    elapsed: float
+    phase: str
+    objective: float | None = None
+    bound: float | None = None
+    iterations: int | None = None
+
+    @property
+    def gap(self) -> float | None:
+        """``(objective − bound) / |objective|``, ``None`` without both (as ``Result.gap``)."""
+        if self.objective is None or self.bound is None or not math.isfinite(self.objective) or self.objective == 0:
+            return None
+        return max(0.0, (self.objective - self.bound) / abs(self.objective))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,6 +90,10 @@ class SolveOptions:
         initial: optional starting routes, one list of visit nodes per robot covering every
             visit node once (e.g. an earlier plan's routes), for engines that take them
             (``Capabilities.initial``); they need not be feasible.
+        progress: optional ``callback(ProgressEvent)`` the engines call while they search
+            (the heuristic at most every :data:`PROGRESS_EVERY_S` seconds, CP-SAT on each
+            solution and round); it must return quickly and may be called from a solver thread.
+            It does not change the search (same seed, same plan).
     """
 
     time_limit: float | None = None
@@ -68,6 +103,7 @@ class SolveOptions:
     max_route_duration: float | None = None
     check: bool = True
     initial: tuple[tuple[int, ...], ...] | None = None
+    progress: Callable[[ProgressEvent], None] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         tl = self.time_limit
@@ -99,6 +135,8 @@ class SolveOptions:
             except (TypeError, ValueError):
                 raise SolveError("solve: initial must be a list of routes, each a list of visit-node numbers") from None
             object.__setattr__(self, "initial", routes)
+        if self.progress is not None and not callable(self.progress):
+            raise SolveError(f"solve: progress must be a callable taking a ProgressEvent, got {self.progress!r}")
 
     def initial_routes(self, n: int, robots: int) -> list[list[int]] | None:
         """``initial`` as lists, checked to give one route per robot covering nodes 1..n once."""

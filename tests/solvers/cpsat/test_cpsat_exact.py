@@ -165,5 +165,5 @@ def test_variants_reach_the_same_optimum(params):
 
 def test_auto_picks_cpsat(inst12):
     r = solve(inst12, "ca")
-    assert r.solver == "cpsat" and r.status is Status.OPTIMAL
+    assert r.solver == "auto(cpsat)" and r.status is Status.OPTIMAL
     assert math.isfinite(r.runtime)

@@ -15,14 +15,14 @@ import ortools
 
 from ...instance import Instance
 from ...plan import Plan, validate
-from ..options import SolveOptions
+from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
-from .rounds import _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
+from .rounds import _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
 from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare
 from .warm import _warm_start
 
@@ -92,6 +92,8 @@ class _Loop:
     cut_rounds: int = 0
     status: Status | None = None
     message: str = ""
+    t_start: float = field(default_factory=time.perf_counter)
+    solutions: int = 0  # CP-SAT solutions over all rounds (the progress's iterations)
 
     def consider(self, plan: Plan) -> bool:
         """Is ``plan`` valid for the full problem? If so it becomes the incumbent when better."""
@@ -111,8 +113,20 @@ class _Loop:
         return True
 
     def stop_anytime(self, message: str) -> bool:
-        """Stop with the incumbent (``feasible``) or, without one, ``time_limit_no_solution``."""
-        return self.stop(Status.FEASIBLE if self.best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION, message)
+        """Stop with the incumbent (``feasible``) or, without one, ``time_limit_no_solution``;
+        ``message`` says why it stopped, and this adds what it has."""
+        if self.best_plan is not None:
+            return self.stop(Status.FEASIBLE, f"{message}: the best plan so far, not proven optimal")
+        return self.stop(Status.TIME_LIMIT_NO_SOLUTION, f"{message}, before any plan valid for the full problem")
+
+    def report(self, phase: str, round_bound: float | None = None) -> None:
+        """Tell ``options.progress`` (if any) the incumbent, the bound and the solutions so far."""
+        if self.options.progress is None:
+            return
+        bound = self.bound if round_bound is None else max(self.bound, round_bound)
+        self.options.progress(ProgressEvent(time.perf_counter() - self.t_start, phase,
+                                            self.best_obj if self.best_plan is not None else None,
+                                            bound if math.isfinite(bound) else None, self.solutions))
 
 
 def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
@@ -148,6 +162,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
                _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
                warm_tried=not params.warm_start or d.n < params.warm_min_n)
+    lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
         lp.last_routes = initial  # not valid: still a hint
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
@@ -155,7 +170,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
             if _round(lp, rnd):
                 break
         else:
-            lp.stop_anytime(f"stopped after {params.max_rounds} rounds")
+            lp.stop_anytime(f"CP-SAT: stopped after {params.max_rounds} rounds")
     except KeyboardInterrupt:
         lp.stop(CPSAT_STATUS["UNKNOWN"][0 if lp.best_plan is not None else 1],
                 "interrupted (Ctrl-C): the best plan so far")
@@ -169,18 +184,22 @@ def _round(lp: _Loop, rnd: int) -> bool:
         _warm_step(lp)
     remaining = lp.left()
     if remaining is not None and remaining <= lp.params.round_min_left:
-        return lp.stop_anytime("time limit reached between rounds")
+        return lp.stop_anytime(f"CP-SAT: time limit reached before round {rnd + 1}")
     solver, name, interrupted = _solve_round(lp, rnd, remaining)
     if name in ("OPTIMAL", "FEASIBLE"):
         return _solution_step(lp, solver, name, interrupted, rnd)
     if name == "INFEASIBLE":
         if lp.best_plan is not None:
-            return lp.stop(Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found")
+            return lp.stop(Status.FEASIBLE, f"CP-SAT: round {rnd + 1} has no solution left beside the cuts; the plan "
+                                            "found is kept, not proven optimal")
         return lp.stop(Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
     if interrupted:
         raise KeyboardInterrupt
     with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
-    return lp.stop(with_sol if lp.best_plan is not None else without, f"CP-SAT: {name}")
+    status = with_sol if lp.best_plan is not None else without
+    if status is Status.ERROR:
+        return lp.stop(status, f"CP-SAT: {name} in round {rnd + 1}")
+    return lp.stop_anytime(f"CP-SAT: stopped in round {rnd + 1} ({name}: time limit)")
 
 
 def _warm_step(lp: _Loop) -> None:
@@ -198,6 +217,7 @@ def _warm_step(lp: _Loop) -> None:
     lp.stats.warm_start_objective = warm.objective
     if warm.plan is not None:
         lp.consider(warm.plan)
+    lp.report("cpsat warm start (heuristic)")
     if warm.interrupted:  # Ctrl-C during the warm start: stop here too
         raise KeyboardInterrupt
 
@@ -225,7 +245,17 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     p.log_search_progress = bool(params.verbose)
     if remaining is not None:
         p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
-    st, interrupted = _run(solver, lp.mm.model)
+    phase = f"cpsat round {rnd + 1} ({'time' if lp.with_time else 'routing'})"
+    lp.report(phase)
+    callback, base = None, lp.solutions
+    if lp.options.progress is not None:
+        def on_solution(bound_int: float, solutions: int) -> None:
+            lp.solutions = base + solutions
+            lp.report(phase, _bound_true(bound_int, d, lp.options.objective))
+        callback = _Progress(on_solution, PROGRESS_EVERY_S)
+    st, interrupted = _run(solver, lp.mm.model, callback)
+    if callback is not None:
+        lp.solutions = base + callback.solutions
     name = solver.StatusName(st)
     lp.stats.rounds = rnd + 1
     lp.stats.round_status.append(name)
@@ -252,10 +282,10 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     if interrupted:
         raise KeyboardInterrupt
     if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
-        return lp.stop(Status.FEASIBLE, f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > "
-                                        f"{OPTIMAL_REL_GAP:g}")
+        return lp.stop(Status.FEASIBLE, f"CP-SAT: integer model optimal, but its rounding leaves a true gap {gap:.2e} "
+                                        f"> {OPTIMAL_REL_GAP:g}: not proven optimal")
     if not proven:
-        return lp.stop_anytime(f"CP-SAT: {name} (stopped) in round {rnd + 1}")
+        return lp.stop_anytime(f"CP-SAT: time limit in round {rnd + 1} ({lp.stats.round_kind[-1]})")
     _cut_step(lp, routes, plan)
     return False
 
@@ -364,9 +394,9 @@ def _termination(status: Status | None, message: str, stats: CPSATStats) -> Term
         return Termination.INTERRUPTED
     if status is Status.INFEASIBLE:
         return Termination.INFEASIBLE
-    if status is Status.OPTIMAL or message.startswith("CP-SAT: OPTIMAL"):
+    if status is Status.OPTIMAL or message.startswith(("CP-SAT: OPTIMAL", "CP-SAT: integer model optimal")):
         return Termination.OPTIMAL
-    if message.startswith("stopped after"):
+    if message.startswith("CP-SAT: stopped after"):
         return Termination.ITERATION_LIMIT
     if status is Status.ERROR:
         return Termination.ERROR

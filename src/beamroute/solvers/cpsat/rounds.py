@@ -4,7 +4,8 @@ and plan of its solution (``docs/design/cpsat.md``, "Ctrl-C")."""
 from __future__ import annotations
 
 import threading
-from collections.abc import Mapping
+import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ortools.sat.python import cp_model
@@ -21,7 +22,23 @@ from .scaling import TIME_SCALE, _Data
 _POLL_S = 0.05
 
 
-def _run(solver, model) -> tuple[int, bool]:
+class _Progress(cp_model.CpSolverSolutionCallback):
+    """Calls ``report(best objective bound of the integer model, solutions so far)`` on a
+    solution, at most every ``every`` seconds (from CP-SAT's thread)."""
+
+    def __init__(self, report: Callable[[float, int], None], every: float):
+        super().__init__()
+        self._report, self._every, self._next, self.solutions = report, every, 0.0, 0
+
+    def on_solution_callback(self) -> None:
+        self.solutions += 1
+        now = time.perf_counter()
+        if now >= self._next:
+            self._next = now + self._every
+            self._report(float(self.BestObjectiveBound()), self.solutions)
+
+
+def _run(solver, model, callback: _Progress | None = None) -> tuple[int, bool]:
     """``solver.Solve(model)`` that a Ctrl-C stops cleanly: ``(status, interrupted)``.
 
     CP-SAT's own SIGINT catching is off (it leaves SIGINT at the C default after a solve, so
@@ -32,14 +49,14 @@ def _run(solver, model) -> tuple[int, bool]:
     """
     solver.parameters.catch_sigint_signal = False
     if threading.current_thread() is not threading.main_thread():
-        return solver.Solve(model), False
+        return solver.Solve(model, callback), False
     box: dict = {}
     done = threading.Event()  # not Thread.join: a KeyboardInterrupt inside join() can leave
     # is_alive() False while the thread still runs (CPython 3.11)
 
     def work() -> None:
         try:
-            box["status"] = solver.Solve(model)
+            box["status"] = solver.Solve(model, callback)
         except BaseException as exc:  # pragma: no cover - re-raised below
             box["error"] = exc
         finally:

@@ -10,7 +10,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, TypedDict
@@ -21,7 +21,7 @@ from ..._version import __version__
 from ...instance import Instance, generate
 from ...objective import Objective
 from ...plan import Plan, validate
-from ..options import SolveOptions
+from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
 from . import kernels as kn
 from .bound import BoundStats, heuristic_bound
@@ -109,8 +109,10 @@ class _Run:
     """A search in progress: iterations and accepted moves so far (what a Ctrl-C leaves), and
     the best feasible solution, when the first was found and every improvement."""
 
-    def __init__(self, t_begin: float):
+    def __init__(self, t_begin: float, progress: Callable[[ProgressEvent], None] | None = None):
         self.t_begin = t_begin
+        self.progress = progress
+        self.next_report = 0.0
         self.iterations = 0
         self.accepted = 0
         self.routes: list[list[int]] | None = None
@@ -128,6 +130,13 @@ class _Run:
                 if self.first_feasible is None:
                     self.first_feasible = now
                 self.history.append((round(now, 4), obj))
+
+    def report(self, elapsed: float) -> None:
+        """Call the progress callback, at most every :data:`PROGRESS_EVERY_S` seconds."""
+        if self.progress is not None and elapsed >= self.next_report:
+            self.next_report = elapsed + PROGRESS_EVERY_S
+            self.progress(ProgressEvent(elapsed, "heuristic", None if self.routes is None else self.objective, None,
+                                        self.iterations))
 
 
 def _ruin_size(n: int, p: LNSParams) -> tuple[int, int]:
@@ -172,6 +181,7 @@ def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float
         elapsed = time.perf_counter() - run.t_begin
         if time_limit is not None and elapsed >= time_limit:
             break
+        run.report(elapsed)
         frac = it / iterations if iterations else 0.0
         if time_limit is not None:
             frac = max(frac, elapsed / time_limit)
@@ -237,6 +247,8 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
                       message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
                       rejected_plan=plan)
     obj = options.objective.value(instance, plan)
+    if options.progress is not None and params.bound_time > 0 and not interrupted:
+        options.progress(ProgressEvent(runtime, "bound (CP-SAT relaxation)", obj, None, it))
     # the bound is computed after the search, outside time_limit; its time counts in runtime
     lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=options.seed,
                                       threads=options.threads, bound_time=0.0 if interrupted else params.bound_time)
@@ -271,7 +283,7 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
     S = _start(instance, scheme, options, params, rng, t_begin)
     stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit)
-    run = _Run(t_begin)
+    run = _Run(t_begin, options.progress)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
         _anneal(S, run, iterations, options.time_limit)
     except KeyboardInterrupt:
