@@ -9,6 +9,7 @@ import typer
 from ..io import instance_to_dict, read_solution
 from ..plotting import save_animation
 from .app import app, fail
+from .progress import frame_bar, live_enabled
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
 
@@ -33,6 +34,7 @@ def animate_cmd(
     hold: float = typer.Option(0.6, "--hold", min=0.0, help="Video seconds each collision is held on screen."),
     dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws for the running mean rate."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr (shown on a terminal only)."),
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
@@ -51,9 +53,10 @@ def animate_cmd(
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
         if compare is not None and other is not None and labels[0] == labels[1]:  # other: read from compare
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
-        info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
-                              labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
-                              channel_seed=channel_seed)
+        with frame_bar(1, f"rendering {target.name}", live_enabled(quiet)) as advance:
+            info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
+                                  labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
+                                  channel_seed=channel_seed, on_frame=advance)
     except ValueError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:

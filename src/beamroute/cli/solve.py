@@ -21,6 +21,7 @@ from ..io import write_instance, write_solution
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
+from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (
@@ -36,6 +37,7 @@ from .common import (
     parse_xy,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
@@ -104,6 +106,9 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     console.print(f"objective  {obj} ({result.objective_name})   bound {bound}   gap {gap}")
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
     if result.plan is None:
+        if result.status is Status.TIME_LIMIT_NO_SOLUTION:
+            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a heuristic "
+                          "plan in about a second, then the exact engine where it can prove) or --solver heuristic")
         return
     console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
     table = Table(title=None, show_edge=False, pad_edge=False)
@@ -187,8 +192,12 @@ def _solve_cmd(
     file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
     scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
     solver: str = typer.Option("auto", "--solver",
-                               help=f"Engine: auto (fastest exact), {', '.join(registry.ENGINES)}."),
-    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
+                               help="Engine: auto (a heuristic plan first, then the exact engine where it can prove "
+                                    f"optimality, else the heuristic for the time), {', '.join(registry.ENGINES)}."),
+    time_limit: float | None = typer.Option(
+        None, "--time-limit", min=1e-9,
+        help="Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can prove, "
+             f"{AUTO_DEFAULT_TIME_LIMIT:g} s)."),
     seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
     params_file: Path | None = typer.Option(
@@ -213,6 +222,8 @@ def _solve_cmd(
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
     json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No live progress line on stderr (it is shown only on a "
+                                                            "terminal)."),
     engine_flags: dict | None = None,
 ) -> None:
     """Solve MP-CA or MP-CUA on an instance file or a generated scenario and print the plan."""
@@ -224,8 +235,10 @@ def _solve_cmd(
             raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed, threads=threads,
-                       **_objective_fields(objective, weights))
+        fields = _objective_fields(objective, weights)
+        with SolveProgress(live_enabled(quiet)) as live:
+            result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
+                           threads=threads, progress=live.callback, **fields)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,

@@ -406,10 +406,12 @@ def mp4_available() -> bool:
 
 
 def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare: Plan | None = None,
-                   labels: Sequence[str] | None = None, **options: Unpack[AnimationOptions]) -> AnimationInfo:
+                   labels: Sequence[str] | None = None, on_frame: Callable[[int, int], None] | None = None,
+                   **options: Unpack[AnimationOptions]) -> AnimationInfo:
     """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
-    ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`.
+    ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`;
+    ``on_frame(done, total)`` is called after each frame is rendered (a progress bar).
     The figure is drawn off screen (Agg) and closed afterwards; the folder is created.
 
     Raises:
@@ -430,11 +432,17 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     animator = _animator(instance, plan, compare, labels, options, fig=fig)
     path.parent.mkdir(parents=True, exist_ok=True)
     n, fps = animator.n_frames, animator.fps
+
+    def frames() -> Iterable[np.ndarray]:
+        for i in range(n):
+            yield animator.rgb(i)
+            if on_frame is not None:
+                on_frame(i + 1, n)
     if suffix == ".gif":
         palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
-        _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps, palette)
+        _write_gif(path, frames(), n, fps, palette)
     else:
-        _write_mp4(path, (animator.rgb(i) for i in range(n)), fps)
+        _write_mp4(path, frames(), fps)
     counts = tuple(len(p.collisions) for p in animator.panels)
     return AnimationInfo(path, n, n / fps + END_HOLD, float(animator.speedup), counts,
                          tuple(float(t) for t in animator.times))

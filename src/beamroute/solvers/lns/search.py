@@ -277,6 +277,8 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     if iterations is None and options.time_limit is None:
         iterations = DEFAULT_ITERATIONS
     t_jit = time.perf_counter()
+    if options.progress is not None:
+        options.progress(ProgressEvent(0.0, "heuristic (kernels, construction)"))
     warm_up()  # numba: compiles (or loads from its cache) once per process
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
