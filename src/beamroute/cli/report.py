@@ -1,0 +1,80 @@
+"""``beamroute report``: an interactive HTML page of a solution file (or two side by side)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..evaluate import evaluate
+from ..io import instance_to_dict, read_solution
+from ..io.solution_json import Solution
+from ..plotting.page import DEFAULT_FRAMES, PlanView
+from ..plotting.page_html import write_plan_page
+from .app import app, fail
+from .common import Interference
+
+__all__ = ["report_cmd"]
+
+_SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
+
+
+def _details(sol: Solution) -> dict[str, str]:
+    """The solve's own numbers, as the solution file records them."""
+    out = {"status": sol.status.value, "engine": sol.solver or "—"}
+    if sol.objective is not None:
+        out["objective"] = f"{sol.objective:.4f} s"
+    if sol.bound is not None:
+        out["bound"] = f"{sol.bound:.4f} s"
+    if sol.gap is not None:
+        out["gap"] = f"{100 * sol.gap:.3f} %"
+    out["runtime"] = f"{sol.runtime:.2f} s"
+    return out
+
+
+def _read(path: Path) -> Solution:
+    sol = read_solution(path)
+    if sol.plan is None:
+        raise fail(f"{path} has no routes to show (status {sol.status.value}); solve it again with a longer "
+                   "--time-limit or --solver auto")
+    return sol
+
+
+@app.command("report")
+def report_cmd(
+    solution: Path = typer.Argument(..., help="Solution file (beamroute solve --json) with its instance."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Page to write (.html). Default: SOLUTION with .html."),
+    compare: Path | None = typer.Option(None, "--compare",
+                                        help="A second solution file of the same instance, side by side."),
+    frames: int = typer.Option(DEFAULT_FRAMES, "--frames", min=2, max=2000, help="Frames of the time slider."),
+    interference: Interference = typer.Option(Interference.all, "--interference",
+                                              help="Interference model of the rates in the task table."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rates."),
+) -> None:
+    """Write one self-contained interactive page (plotly, opens offline): the floor, routes, a
+    time slider that moves the robots and lights the beams in service (collisions red), a Gantt
+    chart per robot and the task table."""
+    target = out if out is not None else solution.with_suffix(".html")
+    if target.suffix.lower() not in (".html", ".htm"):
+        raise fail(f"--out {target}: give a file name ending in .html")
+    try:
+        sols = [_read(solution)] + ([_read(compare)] if compare is not None else [])
+        if len(sols) == 2 and instance_to_dict(sols[1].instance) != instance_to_dict(sols[0].instance):
+            raise fail(f"{solution} and {compare} hold different instances; --compare needs the same one")
+        labels = [_SCHEME_LABEL.get(s.scheme, s.scheme) for s in sols]
+        if len(labels) == 2 and labels[0] == labels[1] and compare is not None:
+            labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
+        inst = sols[0].instance
+        views = []
+        for sol, label in zip(sols, labels):
+            assert sol.plan is not None  # _read refuses a file without routes
+            ev = evaluate(inst, sol.plan, seed=channel_seed, interference=interference.value)
+            rate = None if ev.rate_bps is None else ev.rate_bps / 1e6
+            views.append(PlanView(label, sol.plan, f"{label}: {sol.plan.travel_time(inst):.2f} s travel, "
+                                                   f"{len(ev.collisions)} collision(s)", rate))
+        path = write_plan_page(target, inst, views, details=[_details(s) for s in sols], frames=frames)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    except OSError as exc:
+        raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
+    typer.echo(f"wrote {path}: {' vs '.join(labels)}, {frames} frames; open it in a browser (works offline)")
