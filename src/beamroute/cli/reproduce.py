@@ -20,6 +20,7 @@ import typer
 from ..experiments.config import CONFLICT_MODELS, SweepConfig
 from ..experiments.paper import write_all
 from ..experiments.report import build_report, machine_info
+from ..experiments.report_html import build_report_html
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
 from ..solvers import SolveError, registry
@@ -205,7 +206,9 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
                             service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
                             command=command, machine=machine)
         atomic_write_text(out / "report.md", text)
-        typer.echo(f"wrote {len(files)} figure/table files under {out} and {out / 'report.md'}")
+        atomic_write_text(out / "report.html", build_report_html(text, rows, config))
+        typer.echo(f"wrote {len(files)} figure/table files under {out}, {out / 'report.md'} and "
+                   f"{out / 'report.html'} (interactive figures)")
     return EXIT_NO_PLAN if failed else EXIT_OK
 
 

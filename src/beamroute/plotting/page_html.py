@@ -28,6 +28,7 @@ td.collides { color: #e00000; font-weight: bold; }
 .scroll { max-height: 32em; overflow-y: auto; }
 dl.summary { display: grid; grid-template-columns: max-content auto; gap: .1em 1em; font-size: .9em; }
 dl.summary dt { color: #555; } dl.summary dd { margin: 0; }
+img { max-width: 100%; } pre { background: #f6f6f6; padding: .6em; overflow-x: auto; }
 """
 
 
