@@ -146,3 +146,12 @@ def test_large_floors_get_a_valid_plan(n, k, layout):
     r = solve(inst, "ca", time_limit=3.0)
     assert r.solver == "auto(heuristic)" and r.plan is not None and validate(inst, r.plan, "ca") == []
     assert r.status is Status.FEASIBLE and r.bound is not None and 0 < r.bound <= r.objective
+
+
+def test_milp_reports_progress_from_the_highs_callback():
+    inst = generate("A", 6, 2, seed=3)
+    seen: list[ProgressEvent] = []
+    r = solve(inst, "ca", "milp", progress=seen.append)
+    assert r.status is Status.OPTIMAL and seen and all(e.phase.startswith("milp") for e in seen)
+    assert all(e.bound is None or e.bound <= r.objective + 1e-6 for e in seen)
+    assert solve(inst, "ca", "milp").objective == pytest.approx(r.objective, rel=1e-9)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import highspy
@@ -39,7 +40,7 @@ import scipy.sparse as sp
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import Plan
-from .options import SolveOptions
+from .options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from .params import MILPParams
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 
@@ -400,6 +401,8 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     lp.a_matrix_.value_ = model.A.data
     lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous for b in model.integer]
     h.passModel(lp)
+    if options.progress is not None:
+        _report_progress(h, options.progress)
     build_time = time.perf_counter() - t_build
 
     t0 = time.perf_counter()
@@ -445,6 +448,25 @@ def _run_interruptible(h) -> bool:
         except KeyboardInterrupt:
             interrupted = True
             h.cancelSolve()
+
+
+def _report_progress(h, progress: Callable[[ProgressEvent], None]) -> None:
+    """Call ``progress`` from HiGHS's MIP callbacks (an improving solution, and its periodic
+    interrupt check), at most every :data:`PROGRESS_EVERY_S` seconds: incumbent, dual bound, nodes."""
+    t0, due = time.perf_counter(), [0.0]
+
+    def report(kind, message, data_out, data_in, user_data) -> None:
+        now = time.perf_counter() - t0
+        if now < due[0]:
+            return
+        due[0] = now + PROGRESS_EVERY_S
+        primal, dual = float(data_out.mip_primal_bound), float(data_out.mip_dual_bound)
+        progress(ProgressEvent(now, "milp (HiGHS branch and bound)", primal if abs(primal) < 1e30 else None,
+                               dual if abs(dual) < 1e30 else None, int(data_out.mip_node_count) or None))
+
+    h.setCallback(report, None)
+    h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipImprovingSolution)
+    h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipInterrupt)
 
 
 def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
