@@ -107,8 +107,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
     if result.plan is None:
         if result.status is Status.TIME_LIMIT_NO_SOLUTION:
-            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a heuristic "
-                          "plan in about a second, then the exact engine where it can prove) or --solver heuristic")
+            anytime = [n for n, e in registry.ENGINES.items() if not e.capabilities.proves_optimality]
+            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a first "
+                          "plan in about a second, then an exact proof where it is within reach)"
+                          + "".join(f" or --solver {n}" for n in anytime))
         return
     console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
     table = Table(title=None, show_edge=False, pad_edge=False)
@@ -192,8 +194,8 @@ def _solve_cmd(
     file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
     scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
     solver: str = typer.Option("auto", "--solver",
-                               help="Engine: auto (a heuristic plan first, then the exact engine where it can prove "
-                                    f"optimality, else the heuristic for the time), {', '.join(registry.ENGINES)}."),
+                               help="Engine: auto (a first plan at once, then an exact proof where it is within "
+                                    f"reach, else the best plan in the time), {', '.join(registry.ENGINES)}."),
     time_limit: float | None = typer.Option(
         None, "--time-limit", min=1e-9,
         help="Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can prove, "
