@@ -215,7 +215,8 @@ def auto_choice(instance: Instance, scheme: str, opts: SolveOptions) -> AutoChoi
     exact, why = _exact_engine(instance, scheme, opts)
     if exact is None:
         return AutoChoice(None, False, f"no exact engine for this request ({why}); heuristic with its bound")
-    direct = n <= AUTO_DIRECT_MAX_N
+    # alone only if it can also take the caller's starting routes (else the heuristic starts from them)
+    direct = n <= AUTO_DIRECT_MAX_N and (opts.initial is None or ENGINES[exact].capabilities.initial)
     return AutoChoice(exact, direct, f"n = {n} <= {limit}: {exact} proves within reach"
                                      + ("" if direct else ", warm-started from the heuristic"))
 
