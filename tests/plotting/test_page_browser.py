@@ -6,8 +6,8 @@ MP-CUA collision, nodes 12 and 13) is opened from a file; the test checks that n
 or page error occurs, drags the slider grip to a step and checks that the robots moved to that
 step's positions (as the figure's frames give them, which ``test_page`` checks against the motion
 model), then drags it into the collision and checks that MP-CUA's beams turn red there and
-MP-CA's do not. Screenshots go to the test's tmp folder; with ``BEAMROUTE_SCREENSHOTS=1`` also to
-``docs/img/plan_page.png`` (the README's picture).
+MP-CA's do not, and that the play button runs the frames on. Screenshots go to the test's tmp
+folder; with ``BEAMROUTE_SCREENSHOTS=1`` also to ``docs/img/plan_page.png`` (the README's picture).
 """
 
 from __future__ import annotations
@@ -111,8 +111,16 @@ def test_page_in_chromium(page_file, tmp_path):
             red_cua = [v for v in _trace(page, lit_red[1], "x") if v is not None]
             assert red_cua and not red_ca, "MP-CUA's collision is not red on the map (or MP-CA shows one)"
             page.screenshot(path=str(tmp_path / "collision.png"))
+            # the play button runs the frames on from here
+            page.get_by_text("▶ play").click()
+            page.wait_for_timeout(1500)
+            page.get_by_text("❚❚ pause").click()
+            played = int(page.evaluate(f"document.getElementById('{FIGURE_ID}').layout.sliders[0].active"))
+            assert played > active, (played, active)
+            page.wait_for_timeout(300)
             if os.environ.get("BEAMROUTE_SCREENSHOTS"):
                 DOCS_IMG.parent.mkdir(parents=True, exist_ok=True)
+                _drag_to_step(page, hit)
                 page.screenshot(path=str(DOCS_IMG))
             assert problems == [], problems
         finally:

@@ -51,6 +51,8 @@ DEFAULT_FRAMES = 120
 LIT_COLOR = "#f2b705"
 #: robots with a legend entry each (more: hover a route for its robot)
 MAX_LEGEND_ROBOTS = 8
+#: robot rows of a Gantt chart that each get a label
+MAX_GANTT_LABELS = 15
 #: the HTML id of the figure's div (the browser test finds it by this)
 FIGURE_ID = "plan-figure"
 
@@ -174,7 +176,8 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
                               showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS))
     rows = task_rows(instance, view)
     out.append(go.Scatter(x=instance.xy[:, 0], y=instance.xy[:, 1], mode="markers", name="visit nodes",
-                          marker={"size": 7, "color": "white", "line": {"color": "black", "width": 1}},
+                          marker={"size": 7 if instance.n <= 100 else 5 if instance.n <= 400 else 4, "color": "white",
+                                  "line": {"color": "black", "width": 1 if instance.n <= 400 else 0.6}},
                           hovertext=_node_hover(instance, rows), hoverinfo="text", showlegend=first))
     out.append(go.Scatter(x=[instance.depot_xy[0]], y=[instance.depot_xy[1]], mode="markers", name="depot",
                           marker={"symbol": "square", "size": 10, "color": "black"}, hoverinfo="name",
@@ -284,7 +287,9 @@ def plan_figure(instance: Instance, views: Sequence[PlanView], *, frames: int = 
     if frames < 2:
         raise ValueError(f"report: frames must be at least 2, got {frames}")
     P = len(views)
-    fig = make_subplots(rows=2, cols=P, row_heights=[0.7, 0.3], vertical_spacing=0.07, horizontal_spacing=0.05,
+    map_px, gantt_px = _heights(max(v.plan.n_robots for v in views))
+    fig = make_subplots(rows=2, cols=P, row_heights=[map_px / (map_px + gantt_px), gantt_px / (map_px + gantt_px)],
+                        vertical_spacing=0.07, horizontal_spacing=0.05,
                         subplot_titles=[v.summary or v.label for v in views] + [f"{v.label}: service intervals"
                                                                                 for v in views])
     net = instance.network
@@ -357,9 +362,11 @@ def _layout(fig: go.Figure, instance: Instance, views: Sequence[PlanView], panel
         # one time axis: the second Gantt chart's x axis follows the first's (axis number P + 1)
         fig.update_xaxes(range=[e0, t_end * 1.01 + 0.5], title_text="time (s)", row=2, col=p + 1,
                          matches=f"x{len(views) + 1}" if p > 0 else None)
-        fig.update_yaxes(range=[K + 0.7, 0.3], tickvals=list(range(1, K + 1)),
-                         ticktext=[f"robot {k}" for k in range(1, K + 1)], row=2, col=p + 1)
-    height = 820 if instance.n <= 60 else 900
+        every = -(-K // MAX_GANTT_LABELS)  # label every robot, or every 2nd, 3rd … beyond MAX_GANTT_LABELS
+        fig.update_yaxes(range=[K + 0.7, 0.3], tickvals=list(range(1, K + 1, every)),
+                         ticktext=[f"robot {k}" for k in range(1, K + 1, every)], row=2, col=p + 1)
+    map_px, gantt_px = _heights(max(v.plan.n_robots for v in views))
+    height = map_px + gantt_px + 200  # + the legend, titles, slider
     fig.update_layout(
         height=height, barmode="overlay", template="plotly_white", hovermode="closest",
         margin={"l": 60, "r": 20, "t": 90, "b": 110},
@@ -367,3 +374,8 @@ def _layout(fig: go.Figure, instance: Instance, views: Sequence[PlanView], panel
         meta={"robot_traces": [pn.dynamic[2] for pn in panels], "frames": len(fig.frames)},
     )
 
+
+
+def _heights(robots: int) -> tuple[int, int]:
+    """Pixels of the map row and of the Gantt row (about 18 px per robot, at least 180)."""
+    return 560, max(180, 18 * robots + 40)

@@ -32,12 +32,19 @@ img { max-width: 100%; } pre { background: #f6f6f6; padding: .6em; overflow-x: a
 """
 
 
+#: plotly rejects the promise of an animation that the next one interrupts (pause, or the slider
+#: during play) with ``undefined``: expected, so not an error on the console
+_QUIET_INTERRUPTS = """<script>
+window.addEventListener("unhandledrejection", function (e) { if (e.reason === undefined) { e.preventDefault(); } });
+</script>"""
+
+
 def html_page(title: str, body: str) -> str:
     """A complete HTML document around ``body`` (UTF-8, the page's styles)."""
     return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"<title>{html.escape(title)}</title>\n"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<style>{_CSS}</style>\n"
-            f"</head>\n<body>\n{body}\n</body>\n</html>\n")
+            f"{_QUIET_INTERRUPTS}\n</head>\n<body>\n{body}\n</body>\n</html>\n")
 
 
 def plotly_div(fig, div_id: str, include_plotlyjs: bool) -> str:
