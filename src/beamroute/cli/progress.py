@@ -1,5 +1,6 @@
 """Live progress on stderr while a command runs: a status line for ``solve`` (elapsed time, the
-engine's phase, best objective, bound, gap, iterations) and a bar for ``animate``.
+engine's phase, best objective, bound, gap, iterations), a bar for ``animate`` and a spinner for
+``reproduce``'s figures (its tasks have the runner's own bar).
 
 Both draw only when stderr is a terminal and ``--quiet`` is not given, on stderr and transient
 (the line disappears when the command finishes): stdout, a piped output and the ``--json``
@@ -18,11 +19,12 @@ from types import TracebackType
 from rich.console import Console
 from rich.live import Live
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.spinner import Spinner
 from rich.text import Text
 
 from ..solvers.options import ProgressEvent
 
-__all__ = ["SolveProgress", "frame_bar", "live_enabled", "status_line", "REFRESH_PER_S"]
+__all__ = ["SolveProgress", "frame_bar", "spinner", "live_enabled", "status_line", "REFRESH_PER_S"]
 
 #: redraws of the live line per second (the engines report at most every 0.2 s)
 REFRESH_PER_S = 4
@@ -117,3 +119,21 @@ def frame_bar(total: int, description: str, enabled: bool) -> Iterator[Callable[
         def advance(done: int, of: int) -> None:
             bar.update(task, completed=done, total=of)
         yield advance
+
+
+@contextmanager
+def spinner(text: str, enabled: bool) -> Iterator[None]:
+    """A transient spinner with ``text`` and the elapsed time on stderr while a step without
+    countable parts runs (``reproduce`` writing its figures); nothing when disabled."""
+    if not enabled:
+        yield
+        return
+    t0 = time.perf_counter()
+
+    class _Line:
+        def __rich__(self) -> Text:
+            return Text(f"{text} ({time.perf_counter() - t0:.0f} s)", style="cyan")
+
+    with Live(Spinner("dots", text=_Line()), console=Console(stderr=True), refresh_per_second=REFRESH_PER_S,
+              transient=True):
+        yield

@@ -26,6 +26,7 @@ from ..io import atomic_write_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import check_solver
+from .progress import live_enabled, spinner
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
 EXECUTORS = ("local", "dask", "serial")
@@ -200,13 +201,14 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
     typer.echo(f"{outcome.ran} task(s) run, {outcome.skipped} resumed from {out / 'tasks'}, {outcome.failed} failed; "
                f"{main_wall:.1f} s; wrote {outcome.csv_path}")
     if figures and rows:
-        files, info = write_all(rows, config, out)
-        machine = machine_info()
-        text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
-                            service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
-                            command=command, machine=machine)
-        atomic_write_text(out / "report.md", text)
-        atomic_write_text(out / "report.html", build_report_html(text, rows, config))
+        with spinner("writing the figures, tables, report.md and report.html", progress and live_enabled(False)):
+            files, info = write_all(rows, config, out)
+            machine = machine_info()
+            text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
+                                service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
+                                command=command, machine=machine)
+            atomic_write_text(out / "report.md", text)
+            atomic_write_text(out / "report.html", build_report_html(text, rows, config))
         typer.echo(f"wrote {len(files)} figure/table files under {out}, {out / 'report.md'} and "
                    f"{out / 'report.html'} (interactive figures)")
     return EXIT_NO_PLAN if failed else EXIT_OK
