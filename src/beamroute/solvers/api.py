@@ -19,6 +19,7 @@ from ..feasibility import precheck
 from ..instance import Instance
 from ..plan import validate
 from . import registry
+from .bounds import quick_lower_bound
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
@@ -222,17 +223,27 @@ def auto_choice(instance: Instance, scheme: str, opts: SolveOptions) -> AutoChoi
 
 
 def _relay(progress: Callable[[ProgressEvent], None] | None, offset: float, best: float | None,
-           prefix: str = "") -> Callable[[ProgressEvent], None] | None:
+           bound: float | None) -> Callable[[ProgressEvent], None] | None:
     """A progress callback for one phase: elapsed from the portfolio's start, the best objective
-    of the phases before kept."""
+    of the phases before and the quick lower bound kept."""
     if progress is None:
         return None
 
     def relay(ev: ProgressEvent) -> None:
         objs = [v for v in (ev.objective, best) if v is not None]
-        progress(dataclasses.replace(ev, elapsed=ev.elapsed + offset, phase=prefix + ev.phase,
-                                     objective=min(objs) if objs else None))
+        bounds = [v for v in (ev.bound, bound) if v is not None]
+        progress(dataclasses.replace(ev, elapsed=ev.elapsed + offset, phase="auto: " + ev.phase,
+                                     objective=min(objs) if objs else None, bound=max(bounds) if bounds else None))
     return relay
+
+
+def _display_bound(instance: Instance, opts: SolveOptions) -> float | None:
+    """The cheap lower bound the progress line shows from the start (only with a progress
+    callback; ~0.1 s at n = 1000): :func:`~beamroute.solvers.bounds.quick_lower_bound`."""
+    if opts.progress is None:
+        return None
+    lb = quick_lower_bound(instance, opts.objective)
+    return lb.bound if lb is not None and math.isfinite(lb.bound) else None
 
 
 def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions) -> tuple[Result, AutoPhase]:
@@ -259,15 +270,17 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
         r, ph = _phase(choice.exact, instance, scheme, opts)
         return r.with_(solver=f"auto({choice.exact})", stats=AutoStats(choice.reason, [ph]))
     t0 = time.perf_counter()
+    lb0 = _display_bound(instance, opts)
     if choice.exact is None:
         tl = opts.time_limit if opts.time_limit is not None else AUTO_DEFAULT_TIME_LIMIT
-        h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(opts, time_limit=tl))
+        h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(
+            opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)))
         message = f"{h.message}; auto: {choice.reason}" + ("" if opts.time_limit is not None else
                                                             f" (default time limit {tl:g} s)")
         return h.with_(solver="auto(heuristic)", message=message, stats=AutoStats(choice.reason, [ph]))
     first = AUTO_FIRST_PLAN_S if opts.time_limit is None else min(AUTO_FIRST_PLAN_S, 0.1 * opts.time_limit)
     h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(
-        opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, "auto: ")))
+        opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, lb0)))
     stats = AutoStats(choice.reason, [ph])
     interrupted = bool(getattr(h.stats, "interrupted", False))
     if interrupted or h.status is Status.OPTIMAL:
@@ -280,7 +293,8 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
     takes = ENGINES[choice.exact].capabilities.initial
     initial = [list(r) for r in h.plan.routes] if h.plan is not None and takes else (opts.initial if takes else None)
     eopts = dataclasses.replace(opts, time_limit=rest, initial=None if initial is None else tuple(map(tuple, initial)),
-                                progress=_relay(opts.progress, time.perf_counter() - t0, h.objective, "auto: "))
+                                progress=_relay(opts.progress, time.perf_counter() - t0, h.objective,
+                                                max([b for b in (lb0, h.bound) if b is not None], default=None)))
     e, pe = _phase(choice.exact, instance, scheme, eopts)
     stats.phases.append(pe)
     return _combine(h, e, choice.exact, stats)
