@@ -180,3 +180,22 @@ def test_report_html_of_reproduce(tmp_path):
     assert '<div class="figure"' in page and 'id="fig-fig4_rates_A"' in page
     assert '<img src="figures/fig1_system_model.png"' in page  # no interactive form: stays an image
     assert page.count("<script") >= 2 and not re.search(r"<script[^>]+src=", page)
+
+
+def test_page_on_a_floor_follows_the_lanes(tmp_path):
+    from beamroute.io import read_instance
+    from beamroute.plotting.lanes import route_polyline
+
+    f = tmp_path / "wh.json"
+    assert main(["generate", "--floor", "examples/floor_rmf.yaml", "--random-tasks", "6", "-k", "2", "-o",
+                 str(f)]) == 0
+    inst = read_instance(f)
+    plan = Plan.from_routes(inst, [[1, 2, 3], [4, 5, 6]])
+    fig = plan_figure(inst, [PlanView("floor", plan)], frames=8)
+    assert any(t.name == "lanes" for t in fig.data)
+    route = next(t for t in fig.data if t.name == "robot 1 route")
+    assert list(route.x) == pytest.approx(list(route_polyline(inst, [1, 2, 3])[:, 0]))
+    rows = task_rows(inst, PlanView("floor", plan))
+    # node 2 follows node 1 on robot 1: arrival = end of node 1's service + the lane travel time
+    assert rows[1]["arrival"] == pytest.approx(min(plan.start[0][0] + inst.all_service[1] + inst.travel[1, 2],
+                                                   plan.start[0][1]))

@@ -25,6 +25,7 @@ from ..instance import Instance
 from ..network import Network
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
+from ..travel import GraphTravel
 from ._style import (
     AREA_FACE,
     BEAM_LINE,
@@ -38,6 +39,7 @@ from ._style import (
     robot_color,
 )
 from .animation import frame_times
+from .lanes import LANE_COLOR, route_polyline
 from .motion import Track, positions, serving, tracks
 
 if TYPE_CHECKING:  # typing only: plotly loads when a page is made
@@ -133,18 +135,21 @@ def _network_traces(net: Network, show_legend: bool) -> list[go.Scatter]:
     return out
 
 
-def task_rows(instance: Instance, view: PlanView, panel_tracks: list[Track] | None = None) -> list[dict[str, Any]]:
-    """One row per visit node: window (s), arrival and service start (s), robot (1-based),
-    rate (Mbit/s, ``None`` without a network) and whether it collides."""
-    trk = panel_tracks if panel_tracks is not None else tracks(instance, view.plan)
+def task_rows(instance: Instance, view: PlanView) -> list[dict[str, Any]]:
+    """One row per visit node: window (s), arrival (the motion model's: leave the previous stop
+    when its service ends, drive ``T_uv``; s) and service start (s), robot (1-based), rate
+    (Mbit/s, ``None`` without a network) and whether it collides."""
     colliding = {v for c in find_collisions(instance, view.plan) for v in c.nodes}
+    T, w = instance.travel, instance.all_service
     rows: dict[int, dict[str, Any]] = {}
     for k, (route, start) in enumerate(zip(view.plan.routes, view.plan.start)):
-        for pos, (v, s) in enumerate(zip(route, start)):
+        prev, depart = 0, float(instance.depot_window[0])
+        for v, s in zip(route, start):
             rows[v] = {"node": v, "window": tuple(float(t) for t in instance.windows[v - 1]),
-                       "arrival": float(trk[k].t[1 + 2 * pos]), "start": float(s), "robot": k + 1,
+                       "arrival": min(depart + float(T[prev, v]), float(s)), "start": float(s), "robot": k + 1,
                        "rate_mbps": None if view.rate_mbps is None else float(view.rate_mbps[v - 1]),
                        "collides": v in colliding}
+            prev, depart = v, float(s) + float(w[v])
     return [rows[v] for v in sorted(rows)]
 
 
@@ -168,9 +173,14 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
     import plotly.graph_objects as go  # lazy: plotly only when a page is made
 
     out: list[go.Scatter] = _network_traces(instance.network, first) if instance.network is not None else []
+    model = instance.travel_model
+    if isinstance(model, GraphTravel):  # a floor's lanes, faint (as plot_plan draws them)
+        x, y = _segments(list(model.graph.xy[model.graph.lanes]))
+        out.append(go.Scatter(x=x, y=y, mode="lines", line={"color": LANE_COLOR, "width": 3}, opacity=0.25,
+                              name="lanes", hoverinfo="skip", showlegend=first))
     pts = np.vstack([instance.depot_xy, instance.xy])
     for k, route in enumerate(view.plan.routes):
-        seq = pts[[0, *route, 0]]
+        seq = route_polyline(instance, route)  # along the lanes on a floor, else straight from stop to stop
         out.append(go.Scatter(x=seq[:, 0], y=seq[:, 1], mode="lines", line={"color": robot_color(k), "width": 1.6},
                               opacity=0.7, name=f"robot {k + 1} route", legendgroup=f"robot{k}", hoverinfo="name",
                               showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS))
