@@ -414,3 +414,19 @@ def test_export_outputs_preflighted_and_dash(tmp_path, files, capsys, monkeypatc
     out, err = capsys.readouterr()
     assert out.startswith("Route #1:") and "wrote standard output" in err
     assert out == cli_export.vrplib_solution_text(read_solution(s).instance, read_solution(s).plan)
+
+
+def test_report_outputs_preflighted_and_dash(tmp_path, files, capsys):
+    i, s = files
+    before = s.read_bytes()
+    assert "is the input file" in _one_error(capsys, main(["report", str(s), "-o", str(s)]))
+    (tmp_path / "b.html").write_bytes(before)
+    assert "is the input file" in _one_error(capsys, main(["report", str(tmp_path / "b.html")]))
+    assert "ending in .html or .htm" in _one_error(capsys, main(["report", str(s), "-o", str(tmp_path / "x.txt")]))
+    fifo = tmp_path / "p.html"
+    os.mkfifo(fifo)
+    assert "FIFO" in _one_error(capsys, main(["report", str(s), "-o", str(fifo)]))
+    assert s.read_bytes() == before
+    assert main(["report", str(s), "-o", "-", "--frames", "2"]) == 0
+    out, err = capsys.readouterr()
+    assert out.lstrip().lower().startswith("<!doctype html") and "wrote standard output" in err

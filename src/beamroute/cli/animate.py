@@ -11,6 +11,7 @@ from ..plotting import save_animation
 from ..plotting.animation import VIDEO_SUFFIXES
 from .app import app, fail
 from .common import Output, check_outputs
+from .progress import frame_bar, live_enabled
 from .verify import refuse_invalid
 
 _SCHEME_LABEL = {"ca": "MP-CA", "cua": "MP-CUA"}
@@ -37,6 +38,7 @@ def animate_cmd(
     dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0,
                                      help="Seed of the fading draws for the running mean rate."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr (shown on a terminal only)."),
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
@@ -59,9 +61,10 @@ def animate_cmd(
         labels = [_label(sol)] + ([_label(other)] if other is not None else [])
         if compare is not None and other is not None and labels[0] == labels[1]:  # other: read from compare
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
-        info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
-                              labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
-                              channel_seed=channel_seed)
+        with frame_bar(1, f"rendering {target.name}", live_enabled(quiet)) as advance:
+            info = save_animation(target, sol.instance, sol.plan, compare=None if other is None else other.plan,
+                                  labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
+                                  channel_seed=channel_seed, on_frame=advance)
     except ValueError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
