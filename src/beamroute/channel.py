@@ -30,6 +30,9 @@ __all__ = [
     "mean_path_loss",
     "draw_channel",
     "INTERFERENCE_MODES",
+    "InterferenceWeights",
+    "interference_weights",
+    "MIN_WEIGHT_MBPS",
 ]
 
 INTERFERENCE_MODES = ("all", "paired_only")
@@ -173,3 +176,81 @@ def draw_channel(
     fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + dist.shape)
     gain = path_loss(dist, los, params)[None, :, :] * fading
     return ChannelDraw(gain=gain, los=los)
+
+
+#: Pairs whose expected rate loss is below this (Mbit/s) are left out of the weights.
+MIN_WEIGHT_MBPS = 1e-3
+
+
+@dataclass(frozen=True)
+class InterferenceWeights:
+    """The node pairs that may interfere and what serving both at once costs (issue 17).
+
+    Attributes:
+        pairs: ``[P, 2]`` int — visit nodes ``(i, j)``, 1-based, ``i < j``, sorted, served from
+            different BSs, with a weight of at least :data:`MIN_WEIGHT_MBPS`.
+        weights_mbps: ``[P]`` — the expected downlink rate lost, Mbit/s, summed over both nodes,
+            while both are served at once: ``ΔR_i(j) + ΔR_j(i)`` (see :func:`interference_weights`).
+        interference: the interference mode the weights follow (``all`` or ``paired_only``).
+    """
+
+    pairs: np.ndarray
+    weights_mbps: np.ndarray
+    interference: str
+
+
+def interference_weights(
+    network: Network,
+    xy: ArrayLike,
+    params: ChannelParams | None = None,
+    mean_gain: np.ndarray | None = None,
+) -> InterferenceWeights:
+    """Expected rate lost (Mbit/s) when two visit nodes of different BSs are served at once.
+
+    From the mean channel only (no fading draws): with ``L̄`` the LoS-averaged path gain
+    (:func:`mean_path_loss`: LoS probability and both exponents), node i alone gets
+    ``R_i = W log2(1 + p Gm L̄_{i,b_i} / N)`` (paper eqs. sinr, rate with no interferer); while j
+    is served by its BS ``b_j`` it gets ``W log2(1 + p Gm L̄_{i,b_i} / (N + p G_ij L̄_{i,b_j}))``,
+    where ``G_ij`` is the gain of ``b_j``'s active beam towards i: with ``interference="all"``
+    Gm if i lies in that beam's sector and Gs otherwise, with ``"paired_only"`` (the paper) Gm if
+    the two beams form an interfering pair and no interference otherwise. ``ΔR_i(j)`` is the
+    difference; the pair's weight is ``ΔR_i(j) + ΔR_j(i)``, so ``weight × overlap seconds`` is
+    the data (Mbit) not delivered because of the overlap, to first order (third robots and the
+    power split of one BS between its robots are not in the pair weight). Pairs of one BS carry
+    no weight (no inter-beam interference, SPEC §6).
+
+    Args:
+        xy: ``[n, 2]`` metres, the visit nodes.
+        params: channel parameters (default :class:`ChannelParams`); ``params.interference``
+            picks the mode.
+        mean_gain: ``[B, n]`` linear mean path gain from each BS to each node, replacing
+            ``L̄`` (e.g. a radio map); default the analytic :func:`mean_path_loss`.
+    """
+    params = params or ChannelParams()
+    xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+    n = len(xy)
+    bs, beam = network.serve(xy)
+    if mean_gain is None:
+        dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
+        mean_gain = mean_path_loss(dist, params)
+    lbar = np.asarray(mean_gain, dtype=float).T  # [n, B]
+    gm = main_lobe_gain(network.beams, params.side_gain)
+    if params.interference == "paired_only":
+        code = network.beam_code(bs, beam)
+        gain = np.where(network.pair_table[code[:, None], code[None, :]], gm, 0.0)
+    else:
+        in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
+        gain = np.where(in_sector, gm, params.side_gain)
+    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz
+    signal = p * gm * lbar[np.arange(n), bs]  # [n]
+    interf = p * gain * lbar[:, bs]  # [n, n]: at i while j is served
+    alone = np.log2(1.0 + signal / noise)
+    drop = bw / 1e6 * (alone[:, None] - np.log2(1.0 + signal[:, None] / (noise + interf)))  # Mbit/s at i
+    weight = drop + drop.T
+    keep = np.triu((bs[:, None] != bs[None, :]) & (weight >= MIN_WEIGHT_MBPS), k=1)
+    i, j = np.nonzero(keep)
+    pairs = np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
+    w = weight[i, j].astype(float)
+    pairs.setflags(write=False)
+    w.setflags(write=False)
+    return InterferenceWeights(pairs, w, params.interference)

@@ -20,12 +20,13 @@ same seed meet the same channel (common random numbers).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
 from .instance import Instance
+from .objective import Objective
 from .plan import Collision, Plan, collisions
 
 __all__ = ["Evaluation", "evaluate", "channel_for"]
@@ -42,12 +43,16 @@ class Evaluation:
         sinr_db: ``[n]`` dB — the SINR averaged (linearly) over draws and the service
             interval, at visit node i; ``None`` without a network.
         interference: the interference mode used.
+        objective_parts: the parts of the objective asked for (``evaluate(objective=…)``,
+            :meth:`~beamroute.objective.Objective.parts`): ``travel_time_s`` and, for
+            ``rate_aware``, ``interference_mbit`` and ``interference_cost_s``; empty otherwise.
     """
 
     collisions: list[Collision]
     rate_bps: np.ndarray | None
     sinr_db: np.ndarray | None
     interference: str
+    objective_parts: dict[str, float] = field(default_factory=dict)
 
     @property
     def overall_bps(self) -> float | None:
@@ -77,6 +82,7 @@ def evaluate(
     seed: int | np.random.Generator = 0,
     draw: ChannelDraw | None = None,
     interference: str | None = None,
+    objective: Objective | None = None,
 ) -> Evaluation:
     """Collisions, per-node SINR and rate, and the overall rate of ``plan``.
 
@@ -85,7 +91,17 @@ def evaluate(
         seed: seed (or Generator) of the channel draw; ignored when ``draw`` is given.
         draw: a channel draw to reuse (e.g. for both schemes and both interference modes).
         interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
+        objective: if given, its parts for this plan go to ``objective_parts``.
     """
+    ev = _evaluate(instance, plan, channel, seed, draw, interference)
+    if objective is not None:
+        ev = Evaluation(ev.collisions, ev.rate_bps, ev.sinr_db, ev.interference, objective.parts(instance, plan))
+    return ev
+
+
+def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, seed: int | np.random.Generator,
+              draw: ChannelDraw | None, interference: str | None) -> Evaluation:
+    """:func:`evaluate` without the objective's parts."""
     params = channel or ChannelParams()
     if interference is not None:
         params = params.with_(interference=interference)

@@ -3,7 +3,14 @@
 * ``travel_time`` — the paper's objective (eq. 1 of MP-CUA / MP-CA): ``Σ T_ij x_ij`` over the
   used arcs, seconds, service excluded;
 * ``makespan`` — the latest return to the depot, seconds;
-* ``weighted`` — ``a·travel_time + b·makespan`` for ``weights = (a, b)``, both ≥ 0, not both 0.
+* ``weighted`` — ``a·travel_time + b·makespan`` for ``weights = (a, b)``, both ≥ 0, not both 0;
+* ``rate_aware`` — ``travel_time + λ·Σ w_ij·overlap_ij`` (issue 17): over the node pairs that may
+  interfere (served from different BSs, :func:`~beamroute.channel.interference_weights`),
+  ``w_ij`` the expected rate lost while both are served (Mbit/s, mean channel, no fading draws)
+  times the seconds their service intervals overlap — the Mbit not delivered — weighted by
+  ``λ = rate_weight``, **seconds of travel per Mbit lost**. ``λ = 0`` is MP-CUA's objective;
+  with ``interference="paired_only"`` the weighted pairs are the beam pairs, and as ``λ → ∞``
+  the optimum avoids every overlap on them (hard MP-CA) where MP-CA is feasible.
 
 Every engine reads its cost coefficients from :attr:`Objective.coefficients` and every reported
 objective is :meth:`Objective.value` of the returned plan (:func:`beamroute.solvers.solve`
@@ -13,17 +20,23 @@ recomputes it), so there is one definition of each.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .channel import INTERFERENCE_MODES, ChannelParams, InterferenceWeights, interference_weights
+from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["Objective", "OBJECTIVES", "ObjectiveError"]
+__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost"]
 
 #: The objective kinds, in the order the CLI lists them.
-OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted")
+OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted", "rate_aware")
 
 
 class ObjectiveError(ValueError):
@@ -35,13 +48,19 @@ class Objective:
     """An objective kind with its weights.
 
     Attributes:
-        kind: ``travel_time``, ``makespan`` or ``weighted``.
+        kind: ``travel_time``, ``makespan``, ``weighted`` or ``rate_aware``.
         weights: ``(a, b)`` of ``a·travel_time + b·makespan``; only read for ``weighted``
             (the other kinds keep the default ``(1.0, 0.0)``).
+        rate_weight: λ of ``rate_aware``, seconds of travel per Mbit lost to interference
+            (≥ 0, finite); 0 for the other kinds.
+        interference: the interference mode of ``rate_aware``'s weights (``all``: every
+            cross-cell pair, the evaluator's default; ``paired_only``: the beam pairs).
     """
 
     kind: str = "travel_time"
     weights: tuple[float, float] = (1.0, 0.0)
+    rate_weight: float = 0.0
+    interference: str = "all"
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECTIVES:
@@ -53,22 +72,35 @@ class Objective:
         if not (math.isfinite(a) and math.isfinite(b)) or min(a, b) < 0 or a + b <= 0:
             raise ObjectiveError(f"objective weights need finite a, b >= 0, not both 0, got {self.weights!r}")
         object.__setattr__(self, "weights", (a, b))
+        lam = self.rate_weight
+        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(lam) and lam >= 0):
+            raise ObjectiveError(f"rate_weight must be a finite number >= 0 (s per Mbit), got {lam!r}")
+        if lam and self.kind != "rate_aware":
+            raise ObjectiveError(f"rate_weight is the weight of objective 'rate_aware', not of {self.kind!r}")
+        if self.interference not in INTERFERENCE_MODES:
+            raise ObjectiveError(f"unknown interference mode {self.interference!r}; use one of {INTERFERENCE_MODES}")
+        object.__setattr__(self, "rate_weight", float(lam))
 
     @property
     def coefficients(self) -> tuple[float, float]:
-        """``(a, b)`` such that the objective is ``a·travel_time + b·makespan``."""
-        if self.kind == "travel_time":
+        """``(a, b)`` such that the objective is ``a·travel_time + b·makespan`` (for
+        ``rate_aware`` plus the interference term: ``(1, 0)``)."""
+        if self.kind in ("travel_time", "rate_aware"):
             return (1.0, 0.0)
         if self.kind == "makespan":
             return (0.0, 1.0)
         return self.weights
 
-    def combine(self, travel_time: float, makespan: float) -> float:
-        """The objective of a plan with this travel time and makespan (seconds)."""
+    def combine(self, travel_time: float, makespan: float, interference_mbit: float = 0.0) -> float:
+        """The objective of a plan with this travel time and makespan (seconds) and, for
+        ``rate_aware``, this interference (Mbit, :func:`interference_cost`)."""
         if self.kind == "travel_time":
             return travel_time
         if self.kind == "makespan":
             return makespan
+        if self.kind == "rate_aware":
+            return travel_time + self.rate_weight * interference_mbit
         a, b = self.weights
         return a * travel_time + b * makespan
 
@@ -78,9 +110,68 @@ class Objective:
             return plan.travel_time(instance)
         if self.kind == "makespan":
             return plan.makespan()
+        if self.kind == "rate_aware":
+            return self.combine(plan.travel_time(instance), plan.makespan(), interference_cost(instance, plan, self))
         return self.combine(plan.travel_time(instance), plan.makespan())
+
+    def parts(self, instance: Instance, plan: Plan) -> dict[str, float]:
+        """The objective's parts: ``travel_time_s`` and, for ``rate_aware``,
+        ``interference_mbit`` (Σ w_ij·overlap_ij) and ``interference_cost_s`` (λ times it)."""
+        out = {"travel_time_s": plan.travel_time(instance)}
+        if self.kind == "rate_aware":
+            mbit = interference_cost(instance, plan, self)
+            out["interference_mbit"] = mbit
+            out["interference_cost_s"] = self.rate_weight * mbit
+        return out
+
+    def to_dict(self) -> dict[str, object]:
+        """The objective spec of the solution file (``docs/formats.md``)."""
+        out: dict[str, object] = {"kind": self.kind}
+        if self.kind == "weighted":
+            out["weights"] = list(self.weights)
+        if self.kind == "rate_aware":
+            out["rate_weight_s_per_mbit"] = self.rate_weight
+            out["interference"] = self.interference
+        return out
 
     def __str__(self) -> str:
         if self.kind == "weighted":
             return f"weighted({self.weights[0]:g}·travel_time + {self.weights[1]:g}·makespan)"
+        if self.kind == "rate_aware":
+            return f"rate_aware(travel_time + {self.rate_weight:g} s/Mbit·interference, {self.interference})"
         return self.kind
+
+
+#: rate_pairs' cache: instance → {interference mode: weights} (instances are immutable).
+_PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def rate_pairs(instance: Instance, interference: str = "all") -> InterferenceWeights:
+    """The weighted pairs of ``rate_aware`` for ``instance`` (its network and nodes, the default
+    channel, mode ``interference``), computed once per instance and cached.
+
+    Raises:
+        ObjectiveError: the instance has no network.
+    """
+    if instance.network is None:
+        raise ObjectiveError("objective 'rate_aware' needs an instance with a network (the weights come from "
+                             "its channel); use travel_time")
+    cache = _PAIRS.setdefault(instance, {})
+    if interference not in cache:
+        cache[interference] = interference_weights(instance.network, instance.xy,
+                                                   ChannelParams(interference=interference))
+    return cache[interference]
+
+
+def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None) -> float:
+    """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
+    overlapping service of pairs served from different BSs (nodes not visited are skipped)."""
+    mode = objective.interference if objective is not None else "all"
+    rp = rate_pairs(instance, mode)
+    if len(rp.pairs) == 0:
+        return 0.0
+    t = plan.service_start(instance.n)
+    ov, _ = pair_overlaps(t, instance.all_service, rp.pairs[:, 0], rp.pairs[:, 1])
+    with np.errstate(invalid="ignore"):
+        ov = np.where(ov > 0, ov, 0.0)
+    return float(np.dot(rp.weights_mbps, ov))

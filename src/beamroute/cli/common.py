@@ -47,6 +47,7 @@ class ObjectiveKind(str, Enum):
     travel_time = "travel_time"
     makespan = "makespan"
     weighted = "weighted"
+    rate_aware = "rate_aware"
 
 
 class Interference(str, Enum):

@@ -18,6 +18,7 @@ from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..io import write_instance, write_solution
+from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
@@ -121,6 +122,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
             console.print("collisions 0")
         if ev.overall_mbps is not None:
             console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+        if "interference_mbit" in ev.objective_parts:
+            parts = ev.objective_parts
+            console.print(f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
+                          f"for {parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
@@ -147,8 +152,19 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _objective_fields(objective: ObjectiveKind, weights: str) -> dict[str, Any]:
-    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options."""
+def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
+                      interference: str = "all") -> dict[str, Any]:
+    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
+    ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
+    if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
+        raise fail("--rate-weight: only with --objective rate_aware")
+    if objective is ObjectiveKind.rate_aware:
+        if rate_weight is None:
+            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
+        try:
+            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference)}
+        except ObjectiveError as exc:
+            raise fail(f"--rate-weight: {exc}") from None
     if objective is not ObjectiveKind.weighted:
         return {"objective": objective.value}
     try:
@@ -206,6 +222,10 @@ def _solve_cmd(
     objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
     weights: str = typer.Option("1,0", "--weights",
                                 help="With --objective weighted: a,b for a·travel_time + b·makespan."),
+    rate_weight: float | None = typer.Option(
+        None, "--rate-weight", metavar="λ",
+        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference "
+             "(weights follow --interference)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference",
@@ -225,11 +245,11 @@ def _solve_cmd(
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
         result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed, threads=threads,
-                       **_objective_fields(objective, weights))
+                       **_objective_fields(objective, weights, rate_weight, interference.value))
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value)
+                                                   interference=interference.value, objective=result.objective_spec)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     _print_result(inst, result, ev)

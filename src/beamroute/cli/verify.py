@@ -44,6 +44,15 @@ def validate_cmd(
         raise typer.Exit(EXIT_NO_PLAN)
     console.print("valid: every node once, every robot used, times consistent"
                   + (", no collisions" if as_scheme == "ca" else ""))
+    if sol.objective_spec is not None and sol.objective_spec.kind == "rate_aware":
+        _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
+
+
+def _print_parts(parts: dict[str, float]) -> None:
+    """The two parts of a ``rate_aware`` objective (travel, interference), one line."""
+    console.print(f"objective  {parts['travel_time_s'] + parts['interference_cost_s']:.4f} s = "
+                  f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
+                  f"{parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 @app.command("evaluate")
@@ -61,7 +70,7 @@ def evaluate_cmd(
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
-        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
+        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec)
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
@@ -70,6 +79,8 @@ def evaluate_cmd(
     console.print(f"collisions {len(ev.collisions)}")
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+    if "interference_mbit" in ev.objective_parts:
+        _print_parts(ev.objective_parts)
 
 
 @app.command("explain")

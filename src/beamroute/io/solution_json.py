@@ -15,13 +15,14 @@ from typing import Any
 
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError
+from ..objective import Objective, ObjectiveError
 from ..plan import Collision, Plan, PlanError
 from ..solvers.result import Result, Status
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict"]
+           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "objective_from_dict"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
 
@@ -41,6 +42,7 @@ class Solution:
     gap: float | None
     runtime: float
     data: dict[str, Any]
+    objective_spec: Objective | None = None
 
 
 def _round(value: float | None) -> float | None:
@@ -90,7 +92,29 @@ def evaluation_to_dict(evaluation: Evaluation) -> dict:
             "per_node_mbps": [round(float(r) / 1e6, 6) for r in rates],
             "interference": evaluation.interference,
         }
+    if evaluation.objective_parts:
+        out["objective_parts"] = {k: _round(v) for k, v in evaluation.objective_parts.items()}
     return out
+
+
+def objective_from_dict(spec: Any) -> Objective:
+    """The :class:`Objective` of a solution file's ``objective_spec`` (``docs/formats.md``).
+
+    Raises:
+        InstanceError: naming ``objective_spec`` when it is not a valid spec.
+    """
+    if not isinstance(spec, dict):
+        raise InstanceError("objective_spec",
+                            f"expected an object like {{\"kind\": \"rate_aware\", ...}}, got {spec!r}")
+    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference"})
+    if unknown:
+        raise InstanceError("objective_spec", f"unknown field(s) {unknown}; allowed: kind, weights, "
+                            "rate_weight_s_per_mbit, interference")
+    try:
+        return Objective(str(spec.get("kind", "travel_time")), tuple(spec.get("weights", (1.0, 0.0))),
+                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"))
+    except (ObjectiveError, TypeError) as exc:
+        raise InstanceError("objective_spec", str(exc)) from None
 
 
 def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> dict:
@@ -113,6 +137,11 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     if result.plan is not None:
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
+    if result.objective_spec.kind == "rate_aware":  # extension (issue 17): λ and the objective's two parts
+        out["objective_spec"] = result.objective_spec.to_dict()
+        if result.plan is not None:
+            parts = result.objective_spec.parts(instance, result.plan)
+            out["objective_parts"] = {k: _round(v) for k, v in parts.items()}
     if evaluation is not None:
         out.update(evaluation_to_dict(evaluation))
     out["instance"] = instance_to_dict(instance)
@@ -150,5 +179,6 @@ def read_solution(path: str | Path) -> Solution:
         status = Status(data.get("status", "feasible"))
     except ValueError:
         raise InstanceError("status", f"unknown status {data.get('status')!r}") from None
+    spec = objective_from_dict(data["objective_spec"]) if "objective_spec" in data else None
     return Solution(instance, plan, scheme, str(data.get("solver", "")), status, data.get("objective_s"),
-                    data.get("bound_s"), data.get("gap"), float(data.get("runtime_s", 0.0)), data)
+                    data.get("bound_s"), data.get("gap"), float(data.get("runtime_s", 0.0)), data, spec)

@@ -77,7 +77,7 @@ class Engine:
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
            Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
+    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(objectives=_ALL - {"rate_aware"}), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False), LNSParams,
@@ -140,6 +140,12 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if kind not in caps.objectives:
         raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
                          f"use {_who(lambda c: kind in c.objectives)}")
+    if kind == "rate_aware" and instance.network is None:
+        raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
+                         "channel model); use travel_time")
+    if kind == "rate_aware" and instance.allow_wait:
+        raise SolveError("objective 'rate_aware' is for no-wait instances (a wait that shifts an overlap is not "
+                         "searched); drop --allow-wait / allow_wait")
     if instance.allow_wait and scheme not in caps.waiting:
         raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
                          f"use {_who(lambda c: scheme in c.waiting)}")

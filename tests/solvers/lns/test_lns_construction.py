@@ -23,7 +23,7 @@ def test_parallel_sweep_construction_is_collision_free():
     for P in (2, 3, 4):
         S = _state(inst)
         assert construct_parallel(S, P)
-        _, _, _, ov = S.components()
+        ov = S.components()[3]
         assert ov == 0.0 and bool((S.rlen >= 1).all())
         assert sorted(v for k in range(12) for v in S.route(k)) == list(range(1, 401))
         assert int((S.rlen >= 2).sum()) == P

@@ -218,7 +218,8 @@ def test_route_ls_budget_is_the_numpy_budget(work):
                 per_eval += int((S.cptr[hot + 1] - S.cptr[hot]).sum())
             for max_evals in (1, 50, 10**6):
                 expected = (busy_until, max(1, min(max_evals, int(work / per_eval))))
-                assert _ls_budget(S.R, k, m, S.rob, S.tstart, S.w, S.cptr, True, max_evals, work) == expected
+                got = _ls_budget(S.R, k, m, S.rob, S.tstart, S.w, S.cptr, True, max_evals, work, False, S.cptr)
+                assert got == expected
 
 
 def test_time_index_search_is_the_same_search():

@@ -19,7 +19,7 @@ from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .horizon import _too_long_sets
-from .model import _add_pair, _add_set_cut, _build, _hint, _Model
+from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _rate_bound_true, _rate_term, _RateTerm
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
 from .rounds import _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
@@ -92,6 +92,7 @@ class _Loop:
     cut_rounds: int = 0
     status: Status | None = None
     message: str = ""
+    rate: _RateTerm | None = None  # rate_aware's weighted overlaps (None for the other objectives)
 
     def consider(self, plan: Plan) -> bool:
         """Is ``plan`` valid for the full problem? If so it becomes the incumbent when better."""
@@ -147,7 +148,8 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
                CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
                _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
-               warm_tried=not params.warm_start or d.n < params.warm_min_n)
+               warm_tried=not params.warm_start or d.n < params.warm_min_n,
+               rate=_rate_term(instance, d, options.objective))
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
         lp.last_routes = initial  # not valid: still a hint
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
@@ -208,7 +210,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     params, d = lp.params, lp.d
     tb = time.perf_counter()
     if lp.mm is None:
-        lp.mm = _build(d, lp.with_time, lp.options.objective)
+        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate)
         if lp.with_time and not lp.lazy:
             for i, j in d.pairs:
                 _add_pair(lp.mm, d, int(i), int(j))
@@ -238,7 +240,8 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     """A round with a solution: take its bound and plan (repaired if invalid); stop if the
     incumbent meets the bound or the round was stopped, else add cuts. ``True``: stop."""
     assert lp.mm is not None
-    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective))
+    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective) if lp.rate is None
+                   else _rate_bound_true(solver.BestObjectiveBound(), lp.d, lp.rate))
     routes = _routes(solver, lp.mm, lp.d.n)
     lp.last_routes = routes
     plan = _plan_from_solution(lp.instance, lp.d, solver, lp.mm, routes)
@@ -315,7 +318,7 @@ def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
         v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL))
     lp.stats.time_binds = lp.time_binds
     lp.with_time = True
-    mm = lp.mm = _build(lp.d, True, lp.options.objective)
+    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate)
     for S in lp.set_cuts:
         _add_set_cut(mm, S)
     for i, j in (map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad)):

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 from ortools.sat.python import cp_model
 
-from ...objective import Objective
+from ...instance import Instance
+from ...objective import Objective, rate_pairs
 from ...plan import Plan
-from .scaling import _Data, _int_weights
+from .scaling import COST_SCALE, TIME_SCALE, _Data, _int_weights
 
 
 @dataclass
@@ -26,10 +28,70 @@ class _Model:
     pairs_in: set[tuple[int, int]] = field(default_factory=set)
 
 
-def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
+@dataclass(frozen=True)
+class _RateTerm:
+    """``rate_aware`` in integer units: the weighted pairs that can overlap, their integer
+    coefficients per unit of overlap (``round(R·λ·w_p)``), the scale ``R`` of the whole objective
+    (``R·C`` per arc), and the slack (true seconds) the rounding can hide in a bound."""
+
+    pairs: np.ndarray  # [P, 2]
+    coef: np.ndarray  # [P] int
+    R: int
+    slack: float
+
+
+#: largest magnitude the integer rate_aware objective may reach (CP-SAT works in int64).
+_RATE_MAX_OBJ = 2.0 ** 60
+
+
+def _rate_term(ins: Instance, d: _Data, objective: Objective) -> _RateTerm | None:
+    """The integer rate term of ``objective`` (``None`` unless ``rate_aware`` with λ > 0): the
+    weighted pairs whose possible service intervals meet, and an objective scale ``R`` as large
+    as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits."""
+    if objective.kind != "rate_aware" or objective.rate_weight <= 0:
+        return None
+    rp = rate_pairs(ins, objective.interference)
+    p = np.asarray(rp.pairs, dtype=np.int64).reshape(-1, 2)
+    wt = np.asarray(rp.weights_mbps, dtype=float)
+    i, j = p[:, 0], p[:, 1]
+    meet = (d.lo[i] - d.E < d.hi[j] + d.W[j] + d.E) & (d.lo[j] - d.E < d.hi[i] + d.W[i] + d.E)
+    p, wt = p[meet], wt[meet]
+    lam = objective.rate_weight
+    minw = np.minimum(d.W[p[:, 0]], d.W[p[:, 1]]) if len(p) else np.zeros(0)  # integer time units
+    arcs = float(np.abs(np.where(d.arc_ok, d.C, 0)).sum())
+    size = arcs + float(lam * np.dot(wt, minw)) + 1.0
+    R = int(max(1.0, min(1e9, _RATE_MAX_OBJ / size)))
+    coef = np.round(R * lam * wt).astype(np.int64)
+    # true − integer/(R·COST_SCALE): coefficient rounding (≤ 0.5/R per s of overlap) and the
+    # overlap's own rounding (start-time error E on both ends, W rounded up: 2E + 1 units)
+    slack = float(np.sum(0.5 / R * minw / TIME_SCALE + lam * wt * (2 * d.E + 1) / TIME_SCALE))
+    return _RateTerm(p, coef, R, slack)
+
+
+def _add_rate_term(m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar],
+                   rt: _RateTerm) -> cp_model.LinearExpr:
+    """One overlap variable per weighted pair, ``ov = max(0, min(τ_i + W_i, τ_j + W_j) − max(τ_i, τ_j))``
+    (interval intersection; AddMin/AddMaxEquality), and their weighted sum."""
+    terms = []
+    for (i, j), c in zip(rt.pairs.tolist(), rt.coef.tolist()):
+        if c <= 0:
+            continue
+        wi, wj = int(d.W[i]), int(d.W[j])
+        hi = m.new_int_var(int(min(d.lo[i] + wi, d.lo[j] + wj)), int(min(d.hi[i] + wi, d.hi[j] + wj)), f"oe{i}_{j}")
+        lo = m.new_int_var(int(max(d.lo[i], d.lo[j])), int(max(d.hi[i], d.hi[j])), f"os{i}_{j}")
+        m.add_min_equality(hi, [tau[i] + wi, tau[j] + wj])
+        m.add_max_equality(lo, [tau[i], tau[j]])
+        ov = m.new_int_var(0, min(wi, wj), f"ov{i}_{j}")
+        m.add(ov >= hi - lo)  # minimised with a positive weight: ov = max(0, hi − lo)
+        terms.append(c * ov)
+    return sum(terms)
+
+
+def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None) -> _Model:
     """The model of a round: a routing round (``with_time=False``: arcs only, for ``travel_time``)
     or a round with integer start times (windows, return, no-wait or waiting), minimising
-    ``objective`` in integer units (``docs/design/cpsat.md``)."""
+    ``objective`` in integer units (``docs/design/cpsat.md``); ``rate``: the weighted overlaps
+    of ``rate_aware`` (:func:`_rate_term`)."""
     m = cp_model.CpModel()
     x = _arcs(m, d)
     tau = _start_times(m, d, x) if with_time else None
@@ -38,8 +100,19 @@ def _build(d: _Data, with_time: bool, objective: Objective) -> _Model:
         if tau is None:
             raise AssertionError("makespan needs time variables")
         cmax = _makespan(m, d, x, tau)
-    _minimise(m, d, x, cmax, objective)
+    if rate is not None:
+        if tau is None:
+            raise AssertionError("rate_aware needs time variables")
+        m.minimize(rate.R * sum(int(d.C[i, j]) * b for (i, j), b in x.items()) + _add_rate_term(m, d, tau, rate))
+    else:
+        _minimise(m, d, x, cmax, objective)
     return _Model(m, x, tau, cmax, set())
+
+
+def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
+    """A valid lower bound (true seconds) on ``rate_aware`` from CP-SAT's integer bound."""
+    travel_err = (d.n + d.K) * d.cost_err / COST_SCALE
+    return obj_bound_int / (rate.R * COST_SCALE) - travel_err - rate.slack
 
 
 def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVar]:

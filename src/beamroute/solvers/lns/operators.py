@@ -157,10 +157,11 @@ def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
     if p1 < 0:
         return False
     r1, r2 = S.route(k1), S.route(k2)
-    before = S.penalised(S.components()) if S.has_conf else 0.0
+    check = S.has_conf or S.has_rate  # the kernel screened travel, windows, makespan only
+    before = S.penalised(S.components()) if check else 0.0
     S.set_route(k1, r1[:p1] + r2[p2:])
     S.set_route(k2, r2[:p2] + r1[p1:])
-    if S.has_conf and S.penalised(S.components()) >= before - 1e-9:
+    if check and S.penalised(S.components()) >= before - 1e-9:
         S.unassign(S.R[k1, :S.rlen[k1]])
         S.unassign(S.R[k2, :S.rlen[k2]])
         S.set_route(k1, r1)

@@ -4,19 +4,21 @@ and their times, the adaptive penalties and the penalised cost's components."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ...instance import Instance
-from ...objective import Objective
+from ...objective import Objective, rate_pairs
 from .kernels import NO_MATRIX, Kernels, Problem, State, Timing
 from .params import LNSParams
 
 __all__ = ["SearchState", "Components"]
 
-#: ``(travel, makespan, window violation, overlap)`` of a state, seconds.
-Components = tuple[float, float, float, float]
+#: ``(travel, makespan, window violation, overlap)`` of a state, seconds, and for ``rate_aware``
+#: the weighted overlap (Mbit; 0 otherwise).
+Components = tuple[float, float, float, float, float]
 
 
 def _conflict_csr(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -27,6 +29,23 @@ def _conflict_csr(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     cidx = np.ascontiguousarray(dst[order])
     cptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n + 2))]).astype(np.int64)
     return cptr, cidx
+
+
+def _rate_arrays(inst: Instance, objective: Objective) -> dict[str, Any]:
+    """The :class:`Problem` fields of ``rate_aware`` (λ > 0): the weighted pairs as lists and as a
+    symmetric CSR with the weights aligned; empty arrays (``has_rate`` False) otherwise."""
+    if objective.kind == "rate_aware" and objective.rate_weight > 0:
+        rp = rate_pairs(inst, objective.interference)
+        pairs, wts = np.asarray(rp.pairs, dtype=np.int64).reshape(-1, 2), np.asarray(rp.weights_mbps, dtype=float)
+    else:
+        pairs, wts = np.zeros((0, 2), np.int64), np.zeros(0)
+    rptr, ridx = _conflict_csr(pairs, inst.n)
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    rwt = np.concatenate([wts, wts])[np.argsort(src, kind="stable")]
+    return dict(has_rate=len(pairs) > 0, rho=float(objective.rate_weight),
+                ri=_frozen(np.ascontiguousarray(pairs[:, 0])), rj=_frozen(np.ascontiguousarray(pairs[:, 1])),
+                rw=_frozen(np.ascontiguousarray(wts)), rptr=_frozen(rptr), ridx=_frozen(ridx),
+                rwt=_frozen(np.ascontiguousarray(rwt, dtype=np.float64)))
 
 
 def _neighbours(T: np.ndarray, n: int, count: int) -> np.ndarray:
@@ -84,7 +103,7 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
                    cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
                    cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
                    wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
-                   degree=2.0 * len(pairs) / max(n, 1))
+                   degree=2.0 * len(pairs) / max(n, 1), **_rate_arrays(inst, objective))
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
@@ -97,7 +116,7 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
                  ts=np.zeros(n + 2), tn=np.zeros(n + 2, dtype=np.int64), loc=np.zeros(n + 2, dtype=np.int64),
                  coll=np.zeros(max(n_pairs, 1), dtype=np.int64), buf=np.zeros(n + 2), buf2=np.zeros(n + 2),
                  tmp=np.zeros(n + 2, dtype=np.int64), tmp2=np.zeros(n + 2, dtype=np.int64), dtr=np.zeros(n + K + 2),
-                 ck=np.zeros(n + K + 2, dtype=np.int64), cp=np.zeros(n + K + 2, dtype=np.int64))
+                 ck=np.zeros(n + K + 2, dtype=np.int64), cp=np.zeros(n + K + 2, dtype=np.int64), rn=np.zeros(n + 2))
 
 
 class SearchState:
@@ -121,6 +140,7 @@ class SearchState:
         self.kern = Kernels(P, S)
         self.T, self.w, self.e, self.l, self.e0, self.l0, self.wait = P.tm[:7]
         self.a, self.b, self.has_conf, self.pi, self.pj = P.a, P.b, P.has_conf, P.pi, P.pj
+        self.has_rate, self.rho = P.has_rate, P.rho
         self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
         self.cm = P.cm if P.cm is not NO_MATRIX else None
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
@@ -200,18 +220,23 @@ class SearchState:
             return 0.0
         return self.kern.total_overlap()[0]
 
+    def total_rate(self) -> float:
+        """The weighted overlap of ``rate_aware`` (Mbit; 0 without weighted pairs)."""
+        return float(self.kern.total_rate()) if self.has_rate else 0.0
+
     def components(self) -> Components:
         self.ov = self.total_overlap()
-        return float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov
+        return float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov, self.total_rate()
 
     def penalised(self, comp: Components) -> float:
-        travel, mk, tw, ov = comp
-        return self.a * travel + self.b * mk + self.alpha * tw + self.beta * ov
+        travel, mk, tw, ov, rate = comp
+        cost = self.a * travel + self.b * mk + self.alpha * tw + self.beta * ov
+        return cost + self.rho * rate if self.has_rate else cost
 
     def objective(self, comp: Components) -> float:
         """The objective (:meth:`~beamroute.objective.Objective.combine`) of a state's components."""
-        travel, mk, _, _ = comp
-        return self.objective_spec.combine(travel, mk)
+        travel, mk, _, _, rate = comp
+        return self.objective_spec.combine(travel, mk, rate)
 
     def feasible(self, comp: Components) -> bool:
         return (comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all())

@@ -48,9 +48,10 @@ class Kernels:
     two_opt: Callable[..., bool]
     two_opt_star: Callable[..., tuple[int, int]]
     route_ls: Callable[..., int]
+    total_rate: Callable[..., float]
 
     __slots__ = ("apply_route", "total_overlap", "colliding", "time_index", "best_insert", "insert", "alone_costs",
-                 "two_opt", "two_opt_star", "route_ls")
+                 "two_opt", "two_opt_star", "route_ls", "total_rate")
 
     _MODULES = (core, insertion, local_search)
 

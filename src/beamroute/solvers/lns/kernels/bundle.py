@@ -78,6 +78,14 @@ class Problem(NamedTuple):
     wmax: float  #: the longest service time, s
     wmean: float  #: the mean service time of the visit nodes, s
     degree: float  #: the mean number of conflicts of a visit node
+    has_rate: bool  #: objective ``rate_aware`` with λ > 0: weighted pair overlaps cost ``rho`` per Mbit
+    rho: float  #: search cost per Mbit lost (λ of ``rate_aware``, s per Mbit)
+    ri: np.ndarray  #: first node of each weighted (rate) pair
+    rj: np.ndarray  #: second node of each weighted pair
+    rw: np.ndarray  #: ``float64`` weight of each weighted pair, Mbit/s
+    rptr: np.ndarray  #: ``[n + 3]`` CSR row pointers of the weighted pairs
+    ridx: np.ndarray  #: CSR column indices (the other node of each weighted pair)
+    rwt: np.ndarray  #: ``float64`` CSR weights, Mbit/s (aligned with ``ridx``)
 
 
 class State(NamedTuple):
@@ -105,6 +113,7 @@ class State(NamedTuple):
     dtr: np.ndarray  #: ``[n + K + 2]`` insertion positions: travel deltas
     ck: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: routes
     cp: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: positions
+    rn: np.ndarray  #: ``[n + 2]`` per-node weighted overlap (Mbit), refreshed before each insertion
 
 
 #: What an entry kernel may take first: the bundle classes, in this order.

@@ -15,7 +15,8 @@ from numba import njit
 from .bundle import Problem, State, entry, int64
 
 __all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "eval_route", "apply_route", "node_cross",
-           "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding"]
+           "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding", "node_rate", "seq_rate",
+           "total_rate", "node_rates"]
 
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
 EPS = 1e-7
@@ -204,3 +205,57 @@ def colliding(P, S):
             out[c] = q
             c += 1
     return c
+
+
+# ------------------------------------------------------------ rate_aware: weighted pair overlaps
+@njit(cache=True)
+def node_rate(u, su, k, tstart, rob, w, rptr, ridx, rwt):
+    """Weighted overlap (Mbit: weight Mbit/s × overlap s) of node ``u`` served at ``su`` by robot
+    ``k`` with the nodes of its weighted pairs served by other robots (``rate_aware``)."""
+    tot = 0.0
+    for q in range(rptr[u], rptr[u + 1]):
+        j = ridx[q]
+        rj = rob[j]
+        if rj >= 0 and rj != k:
+            tot += rwt[q] * overlap(su, w[u], tstart[j], w[j])
+    return tot
+
+
+@njit(cache=True)
+def seq_rate(seq, m, starts, k, until, tstart, rob, w, rptr, ridx, rwt):
+    """Summed :func:`node_rate` of ``seq[:m]`` served at ``starts[:m]`` by robot ``k``; nodes served
+    from ``until`` on are not checked (as :func:`seq_cross`)."""
+    tot = 0.0
+    for x in range(m):
+        if starts[x] >= until:
+            break
+        tot += node_rate(seq[x], starts[x], k, tstart, rob, w, rptr, ridx, rwt)
+    return tot
+
+
+@entry(Problem, State)
+@njit(cache=True)
+def total_rate(P, S):
+    """Exact weighted overlap (Mbit) over all weighted pairs served by two different robots."""
+    ri, rj, rw, tstart, rob, w = P.ri, P.rj, P.rw, S.tstart, S.rob, P.tm.w
+    tot = 0.0
+    for q in range(len(ri)):
+        tot += rw[q] * _pair_overlap(ri[q], rj[q], tstart, rob, w)
+    return tot
+
+
+@njit(cache=True)
+def node_rates(ri, rj, rw, tstart, rob, w, rn):
+    """``rn[u]``: weighted overlap (Mbit) of node u with its weighted pairs' nodes of other robots;
+    returns the total (each pair once)."""
+    rn[:] = 0.0
+    tot = 0.0
+    for q in range(len(ri)):
+        i = ri[q]
+        j = rj[q]
+        c = rw[q] * _pair_overlap(i, j, tstart, rob, w)
+        if c > 0.0:
+            rn[i] += c
+            rn[j] += c
+            tot += c
+    return tot

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, viol
+from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, node_rate, node_rates, viol
 
 __all__ = ["time_index", "best_insert", "insert", "alone_costs"]
 
@@ -67,6 +67,8 @@ def _positions(P, S, v, alpha, beta, skip_k):
         for q in range(m - 1, -1, -1):
             u = R[k, q]
             acc += alpha * viol(tstart[u], e[u], l[u], wait) + beta * ovn[u]
+            if P.has_rate:
+                acc += P.rho * S.rn[u]
             sfx[k, q] = acc
         prev = 0
         for p in range(m + 1):
@@ -101,6 +103,9 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     use_idx, nts = _time_index(P.has_index, end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
     if has_conf:
         node_overlaps(P.pi, P.pj, tstart, rob, w, ovn)
+    has_rate, rho, rptr, ridx, rwt, rn = P.has_rate, P.rho, P.rptr, P.ridx, P.rwt, S.rn
+    if has_rate:  # rate_aware: the weighted overlaps, and what removing them could still save
+        reduc += rho * node_rates(P.ri, P.rj, P.rw, tstart, rob, w, rn)
     c = _positions(P, S, v, alpha, beta, skip_k)
     dtr, ck, cp = S.dtr, S.ck, S.cp
     order = np.argsort(dtr[:c])
@@ -134,6 +139,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
         if has_conf:
             dov += cross(v, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm)
         cost = base + alpha * dtw + beta * dov
+        if has_rate:
+            cost += rho * node_rate(v, t, k, tstart, rob, w, rptr, ridx, rwt)
         if noise > 0.0:
             cost += noise * np.random.random()
         if cost - sfx[k, p] - 1e-9 >= best:
@@ -157,6 +164,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
                 d2 = cross(u, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm) - ovn[u]
                 dov += d2
                 cost += beta * d2
+            if has_rate:
+                cost += rho * (node_rate(u, t, k, tstart, rob, w, rptr, ridx, rwt) - rn[u])
             pu = u
             if cost - sfx[k, q + 1] - 1e-9 >= best:  # the rest of the cascade cannot win
                 break
@@ -208,6 +217,8 @@ def alone_costs(P, S, k, count, alpha, beta, mk_now):
         cost = P.a * travel + alpha * tw
         if P.has_conf:
             cost += beta * node_cross(v, buf[0], k, S.tstart, S.rob, tm.w, P.cptr, P.cidx)
+        if P.has_rate:
+            cost += P.rho * node_rate(v, buf[0], k, S.tstart, S.rob, tm.w, P.rptr, P.ridx, P.rwt)
         if P.b > 0.0 and ret > mk_now:
             cost += P.b * (ret - mk_now)
         out[x] = cost

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import eval_route, seq_cross
+from .core import eval_route, seq_cross, seq_rate
 
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
 
@@ -65,6 +65,10 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
         for q in range(m):
             buf[q] = tstart[R[k, q]]
         cur += beta * seq_cross(R[k], m, buf, k, np.inf, tstart, rob, w, cptr, cidx)
+    if P.has_rate:
+        for q in range(m):
+            buf[q] = tstart[R[k, q]]
+        cur += P.rho * seq_rate(R[k], m, buf, k, np.inf, tstart, rob, w, P.rptr, P.ridx, P.rwt)
     if b > 0.0:
         cur += b * max(mk_others, S.rret[k])
     best = cur - 1e-9
@@ -83,6 +87,8 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
             continue
         if P.has_conf:
             cost += beta * seq_cross(tmp, m, buf2, k, np.inf, tstart, rob, w, cptr, cidx)
+        if P.has_rate:
+            cost += P.rho * seq_rate(tmp, m, buf2, k, np.inf, tstart, rob, w, P.rptr, P.ridx, P.rwt)
         if cost < best:
             best = cost
             bi = i
@@ -175,15 +181,18 @@ def route_cost(seq, m, k, cx):
     """Penalised cost of route ``k`` if it were ``seq[:m]``: ``a·travel + α·violation +
     β·overlap + b·max(makespan of the others, return)``, ``cx`` the cost context of
     :func:`route_ls` ``(tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob,
-    cptr, cidx, buf)``. Nodes served after ``busy_until`` (the end of the last service of any
-    other robot) cannot overlap and are not checked."""
-    tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf = cx
+    cptr, cidx, buf, rt)``, ``rt = (has_rate, rho, rptr, ridx, rwt)`` the weighted pairs of
+    ``rate_aware`` (``+ rho·weighted overlap``). Nodes served after ``busy_until`` (the end of
+    the last service of any other robot) cannot overlap and are not checked."""
+    tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf, rt = cx
     ret, travel, tw = eval_route(tm, seq, m, buf)
     cost = a * travel + alpha * tw
     if b > 0.0:
         cost += b * max(mk_others, ret)
     if has_conf:
         cost += beta * seq_cross(seq, m, buf, k, busy_until, tstart, rob, tm.w, cptr, cidx)
+    if rt[0]:
+        cost += rt[1] * seq_rate(seq, m, buf, k, busy_until, tstart, rob, tm.w, rt[2], rt[3], rt[4])
     return cost
 
 
@@ -299,21 +308,24 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
 
 
 @njit(cache=True)
-def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work):
+def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work, has_rate, rptr):
     """``(busy_until, evaluations)`` of :func:`route_ls` on route ``k``: the end of the last
     service of any other robot (−inf if none, or without conflicts) and ``max_evals`` capped
     so that the estimated work — the route length plus the conflict lists of the nodes served
     before ``busy_until``, per evaluation — stays within ``work`` (at least one)."""
     busy_until = -np.inf
     per_eval = m
-    if has_conf:
+    if has_conf or has_rate:
         for u in range(len(rob)):
             if rob[u] >= 0 and rob[u] != k:
                 busy_until = max(busy_until, tstart[u] + w[u])
         for x in range(m):
             u = R[k, x]
             if tstart[u] < busy_until:
-                per_eval += cptr[u + 1] - cptr[u]
+                if has_conf:
+                    per_eval += cptr[u + 1] - cptr[u]
+                if has_rate:
+                    per_eval += rptr[u + 1] - rptr[u]
     cap = work / per_eval
     return busy_until, max(1, max_evals if cap >= max_evals else int(cap))
 
@@ -338,8 +350,10 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
     m = S.rlen[k]
     if m < 3:
         return 0
-    busy_until, max_evals = _ls_budget(R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work)
-    cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf)
+    busy_until, max_evals = _ls_budget(R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work,
+                                       P.has_rate, P.rptr)
+    rt = (P.has_rate, P.rho, P.rptr, P.ridx, P.rwt)
+    cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf, rt)
     for x in range(m):
         loc[R[k, x]] = x
     cur = route_cost(R[k], m, k, cx)

@@ -1,0 +1,188 @@
+"""The rate-aware objective (issue 17): the channel's pair weights, the objective's value and
+parts, the engines against brute force, the λ → ∞ limit, and the solution-file extension."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from beamroute.channel import ChannelParams, interference_weights, main_lobe_gain, mean_path_loss
+from beamroute.evaluate import evaluate
+from beamroute.instance import InstanceError, generate
+from beamroute.io.solution_json import objective_from_dict, read_solution, write_solution
+from beamroute.objective import Objective, ObjectiveError, interference_cost, rate_pairs
+from beamroute.plan import Plan, collisions
+from beamroute.solvers import SolveError, solve
+from beamroute.timing import overlap
+
+
+def _small(seed: int):
+    """n = 6, three robots, 30 s service: overlaps are common, MP-CA is feasible."""
+    return generate("A", 6, 3, seed=seed, service_s=30.0)
+
+
+# ------------------------------------------------------------------ weights
+def test_weight_of_one_pair_by_hand():
+    ins = generate("A", 8, 3, seed=4)
+    net, xy = ins.network, ins.xy
+    w = interference_weights(net, xy)
+    i, j = (int(v) for v in w.pairs[0])  # 1-based
+    p = ChannelParams()
+    bs, beam = net.serve(xy)
+    assert bs[i - 1] != bs[j - 1]
+    gm, gs = main_lobe_gain(12, 0.1), 0.1
+
+    def lbar(node, b):
+        return float(mean_path_loss(np.linalg.norm(xy[node] - net.bs_xy[b]), p))
+
+    def drop(a, c):  # Mbit/s lost at node a while node c is served by its BS
+        seen = int(net.beams_seen_from_all(xy[a][None])[0, bs[c]])
+        g = gm if seen == beam[c] else gs
+        s = 0.1 * gm * lbar(a, bs[a])
+        noise = 10 ** (-174 / 10) * 1e-3 * 100e6
+        return 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / (noise + 0.1 * g * lbar(a, bs[c]))))
+
+    assert w.weights_mbps[0] == pytest.approx(drop(i - 1, j - 1) + drop(j - 1, i - 1), rel=1e-9)
+
+
+def test_weights_cover_cross_cell_pairs_and_paired_only_is_the_beam_pairs():
+    ins = generate("A", 18, 3, seed=1)
+    bs, _ = ins.network.serve(ins.xy)
+    w = interference_weights(ins.network, ins.xy)
+    assert np.all(bs[w.pairs[:, 0] - 1] != bs[w.pairs[:, 1] - 1])
+    cross = sum(bs[a] != bs[b] for a, b in itertools.combinations(range(18), 2))
+    assert len(w.pairs) == cross and np.all(w.weights_mbps > 0)
+    paired = interference_weights(ins.network, ins.xy, ChannelParams(interference="paired_only"))
+    assert np.array_equal(paired.pairs, ins.conflicts)  # the beam_pairs conflict graph
+    assert rate_pairs(ins) is rate_pairs(ins)  # cached on the instance
+
+
+def test_a_radio_map_gain_equal_to_the_analytic_one_gives_the_same_weights():
+    ins = generate("B", 10, 3, seed=2)
+    dist = np.linalg.norm(ins.network.bs_xy[:, None, :] - ins.xy[None, :, :], axis=-1)
+    a = interference_weights(ins.network, ins.xy)
+    b = interference_weights(ins.network, ins.xy, mean_gain=mean_path_loss(dist, ChannelParams()))
+    assert np.array_equal(a.pairs, b.pairs) and np.allclose(a.weights_mbps, b.weights_mbps, rtol=1e-12)
+
+
+# ------------------------------------------------------------------ objective
+def test_objective_checks_its_fields():
+    with pytest.raises(ObjectiveError, match="rate_weight"):
+        Objective("rate_aware", rate_weight=-1.0)
+    with pytest.raises(ObjectiveError, match="rate_weight"):
+        Objective("rate_aware", rate_weight=math.inf)
+    with pytest.raises(ObjectiveError, match="rate_aware"):
+        Objective("travel_time", rate_weight=1.0)
+    with pytest.raises(ObjectiveError, match="interference"):
+        Objective("rate_aware", rate_weight=1.0, interference="some")
+    assert Objective("rate_aware", rate_weight=2).coefficients == (1.0, 0.0)
+
+
+def test_value_is_travel_plus_lambda_times_weighted_overlap():
+    ins = _small(0)
+    plan = solve(ins, "cua", "brute").plan
+    rp = rate_pairs(ins)
+    t = plan.service_start(ins.n)
+    w = ins.all_service
+    mbit = sum(float(c) * max(0.0, overlap(t[i], w[i], t[j], w[j])) for (i, j), c in zip(rp.pairs, rp.weights_mbps))
+    assert mbit > 0  # the travel-optimal plan overlaps
+    assert interference_cost(ins, plan) == pytest.approx(mbit, rel=1e-12)
+    ob = Objective("rate_aware", rate_weight=0.002)
+    assert ob.value(ins, plan) == pytest.approx(plan.travel_time(ins) + 0.002 * mbit, rel=1e-12)
+    assert Objective("rate_aware", rate_weight=0.0).value(ins, plan) == plan.travel_time(ins)
+    parts = ob.parts(ins, plan)
+    assert parts["interference_cost_s"] == pytest.approx(0.002 * parts["interference_mbit"])
+    assert evaluate(ins, plan, objective=ob).objective_parts == parts
+    assert evaluate(ins, plan).objective_parts == {}
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), lam=st.floats(0.0, 1.0))
+def test_value_is_monotone_in_lambda_and_never_below_travel(seed, lam):
+    ins = generate("A", 7, 3, seed=seed, service_s=20.0)
+    rng = np.random.default_rng(seed)
+    perm = (rng.permutation(7) + 1).tolist()
+    plan = Plan.from_routes(ins, [perm[:2], perm[2:4], perm[4:]])
+    lo = Objective("rate_aware", rate_weight=lam).value(ins, plan)
+    hi = Objective("rate_aware", rate_weight=lam + 0.5).value(ins, plan)
+    assert plan.travel_time(ins) <= lo <= hi
+
+
+# ------------------------------------------------------------------ engines
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("lam", [1e-4, 1e-3])
+def test_heuristic_and_cpsat_meet_brute(seed, lam):
+    ins = _small(seed)
+    ob = Objective("rate_aware", rate_weight=lam)
+    ref = solve(ins, "cua", "brute", objective=ob)
+    heur = solve(ins, "cua", "heuristic", objective=ob, params={"iterations": 300})
+    exact = solve(ins, "cua", "cpsat", objective=ob, time_limit=30)
+    assert ref.status.value == "optimal"
+    assert heur.objective == pytest.approx(ref.objective, rel=1e-9)
+    assert exact.objective == pytest.approx(ref.objective, rel=1e-9)
+    assert exact.bound <= ref.objective + 1e-9
+
+
+def test_rate_aware_under_ca_keeps_the_hard_pairs_apart():
+    ins = _small(1)
+    ob = Objective("rate_aware", rate_weight=1e-4)
+    ref = solve(ins, "ca", "brute", objective=ob)
+    exact = solve(ins, "ca", "cpsat", objective=ob, time_limit=30)
+    assert collisions(ins, exact.plan) == []
+    assert exact.objective == pytest.approx(ref.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_large_lambda_on_the_beam_pairs_is_hard_mp_ca(seed):
+    """λ → ∞ with the paper's pairs (paired_only weights = beam pairs): no overlap on a beam
+    pair, and the travel of the MP-CA optimum."""
+    ins = _small(seed)
+    ca = solve(ins, "ca", "brute")
+    ob = Objective("rate_aware", rate_weight=10.0, interference="paired_only")
+    for engine in ("brute", "cpsat"):
+        r = solve(ins, "cua", engine, objective=ob, time_limit=30)
+        assert collisions(ins, r.plan) == []
+        assert r.plan.travel_time(ins) == pytest.approx(ca.objective, rel=1e-9)
+
+
+def test_engines_that_cannot_refuse():
+    ins = _small(0)
+    ob = Objective("rate_aware", rate_weight=1e-3)
+    with pytest.raises(SolveError, match="milp"):
+        solve(ins, "cua", "milp", objective=ob)
+    with pytest.raises(SolveError, match="no-wait"):
+        solve(ins.replace(allow_wait=True), "cua", "heuristic", objective=ob)
+    plain = ins.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2)))
+    with pytest.raises(SolveError, match="network"):
+        solve(plain, "cua", "heuristic", objective=ob)
+
+
+# ------------------------------------------------------------------ solution file
+def test_solution_file_carries_lambda_and_the_parts(tmp_path):
+    ins = _small(2)
+    ob = Objective("rate_aware", rate_weight=1e-4)
+    r = solve(ins, "cua", "brute", objective=ob)
+    path = write_solution(tmp_path / "s.json", ins, r, evaluate(ins, r.plan, objective=ob))
+    data = json.loads(path.read_text())
+    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all"}
+    parts = data["objective_parts"]
+    assert parts["travel_time_s"] + parts["interference_cost_s"] == pytest.approx(data["objective_s"], rel=1e-9)
+    sol = read_solution(path)
+    assert sol.objective_spec == ob
+    plain = json.loads(write_solution(tmp_path / "t.json", ins, solve(ins, "cua", "brute")).read_text())
+    assert "objective_spec" not in plain and "objective_parts" not in plain  # old files unchanged
+
+
+def test_bad_objective_spec_names_the_field():
+    with pytest.raises(InstanceError, match="objective_spec"):
+        objective_from_dict({"kind": "rate_aware", "rate_weight_s_per_mbit": -2})
+    with pytest.raises(InstanceError, match="objective_spec"):
+        objective_from_dict({"kind": "rate_aware", "lambda": 2})
+    with pytest.raises(InstanceError, match="objective_spec"):
+        objective_from_dict([1, 2])
