@@ -29,46 +29,78 @@ def _small(seed: int):
 
 # ------------------------------------------------------------------ weights
 def test_weight_of_one_pair_by_hand():
+    """ΔR_i(j) + ΔR_j(i), each averaged over the LoS states of the serving and the interfering link."""
     ins = generate("A", 8, 3, seed=4)
     net, xy = ins.network, ins.xy
     w = interference_weights(net, xy)
-    i, j = (int(v) for v in w.pairs[0])  # 1-based
-    p = ChannelParams()
     bs, beam = net.serve(xy)
-    assert bs[i - 1] != bs[j - 1]
-    gm, gs = main_lobe_gain(12, 0.1), 0.1
+    k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] != bs[c - 1])
+    i, j = (int(v) - 1 for v in w.pairs[k])
+    gm, gs, kappa = main_lobe_gain(12, 0.1), 0.1, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
+    noise = 10 ** (-174 / 10) * 1e-3 * 100e6
 
-    def lbar(node, b):
-        return float(mean_path_loss(np.linalg.norm(xy[node] - net.bs_xy[b]), p))
+    def states(node, b):  # [(probability, path gain)] of the link BS b → node
+        d = float(np.linalg.norm(xy[node] - net.bs_xy[b]))
+        p = math.exp(-d / 141.4)
+        return [(p, kappa * d ** -2), (1 - p, kappa * d ** -4)]
 
     def drop(a, c):  # Mbit/s lost at node a while node c is served by its BS
         seen = int(net.beams_seen_from_all(xy[a][None])[0, bs[c]])
         g = gm if seen == beam[c] else gs
-        s = 0.1 * gm * lbar(a, bs[a])
-        noise = 10 ** (-174 / 10) * 1e-3 * 100e6
-        return 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / (noise + 0.1 * g * lbar(a, bs[c]))))
+        total = 0.0
+        for ps, ls in states(a, bs[a]):
+            s = 0.1 * gm * ls
+            for pq, lq in states(a, bs[c]):
+                total += ps * pq * 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / (noise + 0.1 * g * lq)))
+        return total
 
-    assert w.weights_mbps[0] == pytest.approx(drop(i - 1, j - 1) + drop(j - 1, i - 1), rel=1e-9)
+    assert w.weights_mbps[k] == pytest.approx(drop(i, j) + drop(j, i), rel=1e-9)
 
 
-def test_weights_cover_cross_cell_pairs_and_paired_only_is_the_beam_pairs():
+def test_same_cell_pairs_cost_the_power_split():
+    ins = generate("A", 8, 3, seed=4)
+    net, xy = ins.network, ins.xy
+    bs, _ = net.serve(xy)
+    w = interference_weights(net, xy)
+    k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] == bs[c - 1])
+    kappa = (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
+    noise = 10 ** (-174 / 10) * 1e-3 * 100e6
+
+    def split(a):
+        d = float(np.linalg.norm(xy[a] - net.bs_xy[bs[a]]))
+        p = math.exp(-d / 141.4)
+        return sum(q * 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / 2 / noise))
+                   for q, s in ((p, 0.1 * main_lobe_gain(12) * kappa * d ** -2),
+                                (1 - p, 0.1 * main_lobe_gain(12) * kappa * d ** -4)))
+
+    a, c = (int(v) - 1 for v in w.pairs[k])
+    assert w.weights_mbps[k] == pytest.approx(split(a) + split(c), rel=1e-9)
+
+
+def test_weights_cover_every_pair_and_paired_only_is_the_beam_pairs():
     ins = generate("A", 18, 3, seed=1)
-    bs, _ = ins.network.serve(ins.xy)
     w = interference_weights(ins.network, ins.xy)
-    assert np.all(bs[w.pairs[:, 0] - 1] != bs[w.pairs[:, 1] - 1])
-    cross = sum(bs[a] != bs[b] for a, b in itertools.combinations(range(18), 2))
-    assert len(w.pairs) == cross and np.all(w.weights_mbps > 0)
+    assert len(w.pairs) == len(list(itertools.combinations(range(18), 2))) and np.all(w.weights_mbps > 0)
     paired = interference_weights(ins.network, ins.xy, ChannelParams(interference="paired_only"))
     assert np.array_equal(paired.pairs, ins.conflicts)  # the beam_pairs conflict graph
     assert rate_pairs(ins) is rate_pairs(ins)  # cached on the instance
 
 
-def test_a_radio_map_gain_equal_to_the_analytic_one_gives_the_same_weights():
-    ins = generate("B", 10, 3, seed=2)
-    dist = np.linalg.norm(ins.network.bs_xy[:, None, :] - ins.xy[None, :, :], axis=-1)
-    a = interference_weights(ins.network, ins.xy)
-    b = interference_weights(ins.network, ins.xy, mean_gain=mean_path_loss(dist, ChannelParams()))
-    assert np.array_equal(a.pairs, b.pairs) and np.allclose(a.weights_mbps, b.weights_mbps, rtol=1e-12)
+def test_a_certain_gain_per_link_gives_the_plain_rate_drop():
+    """mean_gain (e.g. a radio map): one state per link, ΔR from that gain alone."""
+    ins = generate("B", 10, 3, seed=2, conflicts="none")
+    net, xy = ins.network, ins.xy
+    dist = np.linalg.norm(net.bs_xy[:, None, :] - xy[None, :, :], axis=-1)
+    g = mean_path_loss(dist, ChannelParams())
+    w = interference_weights(net, xy, ChannelParams(interference="paired_only"), mean_gain=g)
+    ins2 = generate("B", 10, 3, seed=2)
+    bs, _ = net.serve(xy)
+    gm, noise = main_lobe_gain(12), 10 ** (-174 / 10) * 1e-3 * 100e6
+    for (a, c), got in zip(ins2.conflicts - 1, w.weights_mbps):
+        def drop(u, v):
+            s = 0.1 * gm * g[bs[u], u]
+            return 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / (noise + 0.1 * gm * g[bs[v], u])))
+        assert got == pytest.approx(drop(a, c) + drop(c, a), rel=1e-9)
 
 
 # ------------------------------------------------------------------ objective

@@ -199,55 +199,100 @@ class InterferenceWeights:
     interference: str
 
 
+def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
+                 mean_gain: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(prob, gain)``, each ``[S, n, B]``: the states of every link from BS b to node i and their
+    probabilities — LoS and NLoS (``p_L``, ``κD^−α``) for the analytic model, or one certain
+    state of gain ``mean_gain[b, i]`` (e.g. a radio map)."""
+    if mean_gain is not None:
+        g = np.asarray(mean_gain, dtype=float).T[None]
+        return np.ones_like(g), g
+    dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)  # [n, B]
+    p_los = los_probability(dist, params)
+    prob = np.stack([p_los, 1.0 - p_los])
+    gain = np.stack([path_loss(dist, True, params), path_loss(dist, False, params)])
+    return prob, gain
+
+
+def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np.ndarray,
+                   params: ChannelParams, gm: float) -> np.ndarray:
+    """``[n, n]`` Mbit/s: the rate node i loses, averaged over the LoS states of its own link and
+    of the interfering link, while node j is served by its BS with gain ``g_int[i, j]`` towards i."""
+    n = len(bs)
+    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    drop = np.zeros((n, n))
+    for s_sig in range(prob.shape[0]):
+        ps = prob[s_sig, np.arange(n), bs]  # [n]
+        sig = p * gm * gain[s_sig, np.arange(n), bs]
+        alone = np.log2(1.0 + sig / noise)
+        for s_int in range(prob.shape[0]):
+            pq = prob[s_int][:, bs]  # [n, n]: link from BS(j) to i
+            interf = p * g_int * gain[s_int][:, bs]
+            drop += (ps[:, None] * pq) * bw * (alone[:, None] - np.log2(1.0 + sig[:, None] / (noise + interf)))
+    return drop
+
+
+def _split_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams,
+                gm: float) -> np.ndarray:
+    """``[n]`` Mbit/s: the rate node i loses when its BS splits its power with a second robot
+    (half the power each, SPEC §6), averaged over its link's LoS state."""
+    n = len(bs)
+    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    out = np.zeros(n)
+    for st in range(prob.shape[0]):
+        sig = p * gm * gain[st, np.arange(n), bs]
+        out += prob[st, np.arange(n), bs] * bw * (np.log2(1.0 + sig / noise) - np.log2(1.0 + 0.5 * sig / noise))
+    return out
+
+
 def interference_weights(
     network: Network,
     xy: ArrayLike,
     params: ChannelParams | None = None,
     mean_gain: np.ndarray | None = None,
 ) -> InterferenceWeights:
-    """Expected rate lost (Mbit/s) when two visit nodes of different BSs are served at once.
+    """Expected rate lost (Mbit/s) when two visit nodes are served at once (issue 17).
 
-    From the mean channel only (no fading draws): with ``L̄`` the LoS-averaged path gain
-    (:func:`mean_path_loss`: LoS probability and both exponents), node i alone gets
-    ``R_i = W log2(1 + p Gm L̄_{i,b_i} / N)`` (paper eqs. sinr, rate with no interferer); while j
-    is served by its BS ``b_j`` it gets ``W log2(1 + p Gm L̄_{i,b_i} / (N + p G_ij L̄_{i,b_j}))``,
-    where ``G_ij`` is the gain of ``b_j``'s active beam towards i: with ``interference="all"``
-    Gm if i lies in that beam's sector and Gs otherwise, with ``"paired_only"`` (the paper) Gm if
-    the two beams form an interfering pair and no interference otherwise. ``ΔR_i(j)`` is the
-    difference; the pair's weight is ``ΔR_i(j) + ΔR_j(i)``, so ``weight × overlap seconds`` is
-    the data (Mbit) not delivered because of the overlap, to first order (third robots and the
-    power split of one BS between its robots are not in the pair weight). Pairs of one BS carry
-    no weight (no inter-beam interference, SPEC §6).
+    From the mean channel only — path loss, LoS probability and beam gains, no fading draws:
+    node i served alone by its BS ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr,
+    rate); while j is served by another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N +
+    p G_ij L_{i,b_j}))``, ``G_ij`` the gain of ``b_j``'s active beam towards i: with
+    ``interference="all"`` Gm if i lies in that beam's sector and Gs otherwise, with
+    ``"paired_only"`` (the paper) Gm if the two beams form an interfering pair and nothing
+    otherwise. ``ΔR_i(j)`` is the difference averaged over the LoS states of both links
+    (probability ``exp(−D/141.4)`` each, path gains ``κD^−2`` / ``κD^−4``). Under ``all`` two
+    nodes of *one* BS also cost rate: the BS splits its power between them (SPEC §6), so
+    ``ΔR_i(j) = W log2(1 + S/N) − W log2(1 + S/(2N))`` averaged likewise; ``paired_only`` keeps the
+    paper's pairs only (its weights sit on the beam pairs). The pair's weight is
+    ``ΔR_i(j) + ΔR_j(i)``, so ``weight × overlap seconds`` is the data (Mbit) not delivered
+    because of the overlap, to first order (with three or more robots at once the losses are
+    not additive).
 
     Args:
         xy: ``[n, 2]`` metres, the visit nodes.
         params: channel parameters (default :class:`ChannelParams`); ``params.interference``
             picks the mode.
-        mean_gain: ``[B, n]`` linear mean path gain from each BS to each node, replacing
-            ``L̄`` (e.g. a radio map); default the analytic :func:`mean_path_loss`.
+        mean_gain: ``[B, n]`` linear path gain from each BS to each node, replacing the
+            analytic LoS/NLoS model (one certain state per link; e.g. a radio map).
     """
     params = params or ChannelParams()
     xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
-    n = len(xy)
     bs, beam = network.serve(xy)
-    if mean_gain is None:
-        dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
-        mean_gain = mean_path_loss(dist, params)
-    lbar = np.asarray(mean_gain, dtype=float).T  # [n, B]
+    prob, gain = _link_states(network, xy, params, mean_gain)
     gm = main_lobe_gain(network.beams, params.side_gain)
+    other = bs[:, None] != bs[None, :]
     if params.interference == "paired_only":
         code = network.beam_code(bs, beam)
-        gain = np.where(network.pair_table[code[:, None], code[None, :]], gm, 0.0)
+        g_int = np.where(network.pair_table[code[:, None], code[None, :]], gm, 0.0)
     else:
         in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
-        gain = np.where(in_sector, gm, params.side_gain)
-    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz
-    signal = p * gm * lbar[np.arange(n), bs]  # [n]
-    interf = p * gain * lbar[:, bs]  # [n, n]: at i while j is served
-    alone = np.log2(1.0 + signal / noise)
-    drop = bw / 1e6 * (alone[:, None] - np.log2(1.0 + signal[:, None] / (noise + interf)))  # Mbit/s at i
+        g_int = np.where(in_sector, gm, params.side_gain)
+    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm), 0.0)
+    if params.interference == "all":
+        split = _split_drop(prob, gain, bs, params, gm)
+        drop = np.where(other, drop, split[:, None])
     weight = drop + drop.T
-    keep = np.triu((bs[:, None] != bs[None, :]) & (weight >= MIN_WEIGHT_MBPS), k=1)
+    keep = np.triu(weight >= MIN_WEIGHT_MBPS, k=1)
     i, j = np.nonzero(keep)
     pairs = np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
     w = weight[i, j].astype(float)

@@ -1,0 +1,296 @@
+"""The travel–throughput front of one instance (issue 17, ``beamroute pareto``).
+
+Interference-aware planning trades travel for throughput; the paper's two schemes are two
+points of that trade-off. :func:`pareto` computes more of it:
+
+* **MP-CUA** (the travel optimum, no interference constraint) and **MP-CA** on the instance's
+  own conflict graph (the paper's point);
+* **rate_aware** plans (:class:`~beamroute.objective.Objective`, ``travel + λ·Mbit lost``) for a
+  sweep of λ; by default λ is a grid relative to ``λ₀ = travel(CUA) / Mbit lost(CUA)``, the λ at
+  which the CUA plan's interference cost equals its travel, so the grid fits every instance;
+* **MP-CA on wider conflict graphs** (``main_lobe``, ``sinr`` at several thresholds): other hard
+  ways of buying rate with travel.
+
+Every plan is validated (:func:`~beamroute.plan.validate`) and evaluated under the ``all``
+interference model with one channel draw (common random numbers: every plan meets the same
+fading, :func:`~beamroute.evaluate.channel_for`). A point is dominated when another has no more
+travel and no less rate, one of them strictly; :func:`non_dominated` keeps the others.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..channel import ChannelParams
+from ..evaluate import Evaluation, channel_for, evaluate
+from ..instance import Instance, with_conflict_model
+from ..io import write_solution
+from ..io.atomic import atomic_write_text
+from ..objective import Objective, interference_cost
+from ..plan import Plan, validate
+from ..plotting.front import plot_front
+from ..plotting.save import save_figure
+from ..solvers import solve
+from ..solvers.result import Result
+
+__all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
+           "FRONT_COLUMNS"]
+
+#: The default λ grid, in units of λ₀ = travel(CUA) / Mbit lost(CUA) (8 values).
+REL_LAMBDAS: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
+#: The default wider conflict graphs for MP-CA: (model, threshold_db or None).
+CONFLICT_SWEEP: tuple[tuple[str, float | None], ...] = (("main_lobe", None), ("sinr", 20.0), ("sinr", 10.0))
+#: Columns of ``front.csv`` (and ``points.csv``, which adds ``dominated``).
+FRONT_COLUMNS = ("label", "travel_time_s", "rate_mbps", "lambda", "plan", "scheme", "conflicts", "collisions",
+                 "interference_mbit", "extra_travel_pct", "rate_gain_pct")
+
+
+@dataclass(frozen=True)
+class ParetoSettings:
+    """What :func:`pareto` sweeps and how it solves.
+
+    Attributes:
+        lambdas: λ values, s of travel per Mbit lost (absolute); ``None``: ``rel_lambdas × λ₀``.
+        rel_lambdas: the grid relative to λ₀ used when ``lambdas`` is ``None``.
+        conflict_sweep: wider conflict graphs for MP-CA, ``(model, threshold_db)``.
+        solver: the engine of every plan (``heuristic``: anytime, any n; ``cpsat`` for small n).
+        iterations: the heuristic's iterations per plan (deterministic with ``seed``).
+        time_limit: seconds per plan for the other engines (``None``: none).
+        seed: solver seed.
+        channel_seed: seed of the one channel draw every plan is evaluated with.
+        draws: fading draws per link of that evaluation.
+    """
+
+    lambdas: tuple[float, ...] | None = None
+    rel_lambdas: tuple[float, ...] = REL_LAMBDAS
+    conflict_sweep: tuple[tuple[str, float | None], ...] = CONFLICT_SWEEP
+    solver: str = "heuristic"
+    iterations: int = 1500
+    time_limit: float | None = None
+    seed: int = 0
+    channel_seed: int = 0
+    draws: int = 64
+
+    def __post_init__(self) -> None:
+        for name in ("lambdas", "rel_lambdas"):
+            vals = getattr(self, name)
+            if vals is not None and any(not (math.isfinite(v) and v >= 0) for v in vals):
+                raise ValueError(f"pareto: {name} must be finite numbers >= 0, got {vals!r}")
+        if self.iterations < 1:
+            raise ValueError(f"pareto: iterations must be >= 1, got {self.iterations!r}")
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One plan of the sweep, evaluated.
+
+    Attributes:
+        label: ``MP-CUA``, ``MP-CA``, ``rate_aware λ=…`` or ``MP-CA main_lobe`` / ``MP-CA sinr 10 dB``.
+        scheme: the scheme it was solved as (``cua`` / ``ca``).
+        conflicts: the conflict graph of its hard constraints (``none`` for ``cua``).
+        lam: λ of a rate_aware plan, s per Mbit (``None`` otherwise).
+        travel_time_s: its travel time, s.
+        rate_mbps: its mean rate under ``all`` interference and the shared channel draw, Mbit/s.
+        collisions: collisions on the instance's own conflict pairs.
+        interference_mbit: Σ w_ij·overlap_ij (:func:`~beamroute.objective.interference_cost`).
+        plan, result, instance: the plan, its solve result and the instance it was solved on
+            (the instance with the wider conflict graph for those points).
+    """
+
+    label: str
+    scheme: str
+    conflicts: str
+    lam: float | None
+    travel_time_s: float
+    rate_mbps: float
+    collisions: int
+    interference_mbit: float
+    plan: Plan = field(repr=False)
+    result: Result = field(repr=False)
+    instance: Instance = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Front:
+    """The evaluated points (in solve order), which are non-dominated, λ₀, and the seconds spent."""
+
+    points: list[FrontPoint]
+    front: np.ndarray  # bool, per point
+    lambda0: float
+    seconds: float
+    channel: ChannelParams = field(default_factory=ChannelParams)
+    channel_seed: int = 0
+
+    @property
+    def cua(self) -> FrontPoint:
+        return next(p for p in self.points if p.label == "MP-CUA")
+
+    @property
+    def ca(self) -> FrontPoint | None:
+        return next((p for p in self.points if p.label == "MP-CA"), None)
+
+    def on_front(self) -> list[FrontPoint]:
+        """The non-dominated points, by increasing travel."""
+        pts = [p for p, f in zip(self.points, self.front) if f]
+        return sorted(pts, key=lambda p: (p.travel_time_s, -p.rate_mbps))
+
+    def best_within(self, extra_travel_pct: float) -> FrontPoint:
+        """The highest-rate point whose travel is at most ``extra_travel_pct`` % above MP-CUA's."""
+        limit = self.cua.travel_time_s * (1 + extra_travel_pct / 100.0) + 1e-9
+        return max((p for p in self.points if p.travel_time_s <= limit), key=lambda p: p.rate_mbps)
+
+
+def non_dominated(travel: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """``bool`` mask of the points no other point dominates (less travel is better, more rate is
+    better; equal in both: the first is kept)."""
+    travel, rate = np.asarray(travel, dtype=float), np.asarray(rate, dtype=float)
+    keep = np.ones(len(travel), dtype=bool)
+    for a in range(len(travel)):
+        for b in range(len(travel)):
+            if a == b:
+                continue
+            no_worse = travel[b] <= travel[a] and rate[b] >= rate[a]
+            better = travel[b] < travel[a] or rate[b] > rate[a]
+            if no_worse and (better or b < a):
+                keep[a] = False
+                break
+    return keep
+
+
+def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSettings,
+           initial: Plan | None) -> Result:
+    """One plan of the sweep (the heuristic warm-started from ``initial``)."""
+    kw: dict = {"objective": objective, "seed": s.seed}
+    if s.solver == "heuristic":
+        kw["params"] = {"iterations": s.iterations}
+        if initial is not None:
+            kw["initial"] = initial.routes
+    elif s.time_limit is not None:
+        kw["time_limit"] = s.time_limit
+    return solve(instance, scheme, s.solver, **kw)
+
+
+def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r: Result,
+           params: ChannelParams, draw) -> FrontPoint | None:
+    """The evaluated point of a result (``None`` without a plan); the plan must validate on the
+    instance it was solved on and, as MP-CUA, on the base instance."""
+    if r.plan is None:
+        return None
+    problems = validate(solved_on, r.plan, r.scheme) + validate(base, r.plan, "cua")
+    if problems:
+        raise AssertionError(f"pareto: plan {label!r} fails validation: {problems[0]}")
+    ev: Evaluation = evaluate(base, r.plan, channel=params, draw=draw, interference="all")
+    assert ev.overall_mbps is not None  # the base instance has a network (checked by pareto)
+    conflicts = "none" if r.scheme == "cua" else _conflict_name(solved_on)
+    n_coll = len(evaluate(base, r.plan, channel=params, draw=draw).collisions)
+    return FrontPoint(label, r.scheme, conflicts, lam, r.plan.travel_time(base), ev.overall_mbps, n_coll,
+                      interference_cost(base, r.plan), r.plan, r, solved_on)
+
+
+def _conflict_name(instance: Instance) -> str:
+    spec = instance.conflict_spec
+    if "threshold_db" in spec:
+        return f"{spec['model']} {spec['threshold_db']:g} dB"
+    return instance.conflict_label
+
+
+def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
+    """The travel–throughput front of ``instance`` (see the module docstring).
+
+    Raises:
+        ValueError: the instance has no network (no rates), or allows waiting (``rate_aware``
+            is for no-wait instances).
+    """
+    s = settings or ParetoSettings()
+    if instance.network is None:
+        raise ValueError("pareto: the instance has no network, so there are no rates to trade travel for")
+    t0 = time.perf_counter()
+    params = ChannelParams(draws=s.draws, interference="all")
+    draw = channel_for(instance, params, s.channel_seed)
+    points: list[FrontPoint] = []
+
+    def add(p: FrontPoint | None) -> None:
+        if p is not None:
+            points.append(p)
+
+    cua_r = _solve(instance, "cua", Objective(), s, None)
+    cua = _point("MP-CUA", None, instance, instance, cua_r, params, draw)
+    if cua is None:
+        raise ValueError(f"pareto: no MP-CUA plan ({cua_r.status.value}: {cua_r.message})")
+    add(cua)
+    add(_point("MP-CA", None, instance, instance, _solve(instance, "ca", Objective(), s, cua.plan), params, draw))
+    lam0 = cua.travel_time_s / cua.interference_mbit if cua.interference_mbit > 0 else 0.0
+    lambdas = s.lambdas if s.lambdas is not None else tuple(r * lam0 for r in s.rel_lambdas)
+    prev = cua.plan
+    for lam in sorted(set(lambdas)):
+        if lam <= 0:
+            continue
+        r = _solve(instance, "cua", Objective("rate_aware", rate_weight=lam), s, prev)
+        p = _point(f"rate_aware λ={lam:.3g}", lam, instance, instance, r, params, draw)
+        add(p)
+        if p is not None:
+            prev = p.plan
+    for model, thr in s.conflict_sweep:
+        wide = with_conflict_model(instance, model, **({} if thr is None else {"threshold_db": thr}))
+        add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
+                   _solve(wide, "ca", Objective(), s, cua.plan), params, draw))
+    mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array([p.rate_mbps for p in points]))
+    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed)
+
+
+def _slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.]+", "_", label.replace("λ=", "lambda_")).strip("_")
+
+
+def _row(p: FrontPoint, cua: FrontPoint, plan_file: str) -> dict[str, object]:
+    return {
+        "label": p.label, "travel_time_s": f"{p.travel_time_s:.6f}", "rate_mbps": f"{p.rate_mbps:.6f}",
+        "lambda": "" if p.lam is None else f"{p.lam:.6g}", "plan": plan_file, "scheme": p.scheme,
+        "conflicts": p.conflicts, "collisions": p.collisions, "interference_mbit": f"{p.interference_mbit:.3f}",
+        "extra_travel_pct": f"{100 * (p.travel_time_s / cua.travel_time_s - 1):.4f}",
+        "rate_gain_pct": f"{100 * (p.rate_mbps / cua.rate_mbps - 1):.4f}",
+    }
+
+
+def _csv_text(rows: list[dict[str, object]], columns: tuple[str, ...]) -> str:
+    import io  # lazy: only here
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def write_front(front: Front, out: str | Path) -> list[Path]:
+    """Write ``out/front.csv`` (the non-dominated points by travel), ``out/points.csv`` (every
+    point, with ``dominated``), ``out/plans/*.json`` (a solution file per point, evaluated with
+    the shared draw) and ``out/front.png``; returns the paths."""
+    out = Path(out)
+    cua = front.cua
+    files: dict[int, str] = {}
+    written: list[Path] = []
+    for k, p in enumerate(front.points):
+        name = f"plans/{k:02d}_{_slug(p.label)}.json"
+        files[id(p)] = name
+        ev = evaluate(p.instance, p.plan, channel=front.channel, seed=front.channel_seed,
+                      objective=p.result.objective_spec)
+        written.append(write_solution(out / name, p.instance, p.result, ev))
+    rows = [_row(p, cua, files[id(p)]) for p in front.on_front()]
+    written.append(atomic_write_text(out / "front.csv", _csv_text(rows, FRONT_COLUMNS)))
+    all_rows = [{**_row(p, cua, files[id(p)]), "dominated": int(not f)} for p, f in zip(front.points, front.front)]
+    written.append(atomic_write_text(out / "points.csv", _csv_text(all_rows, (*FRONT_COLUMNS, "dominated"))))
+    ax = plot_front([p.travel_time_s for p in front.points], [p.rate_mbps for p in front.points],
+                    [p.label for p in front.points], front.front,
+                    title=f"travel vs rate ({front.channel.interference} interference)")
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    written.append(save_figure(fig, out / "front.png"))
+    return written

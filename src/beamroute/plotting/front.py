@@ -1,0 +1,44 @@
+"""The travel–throughput front of one instance (``beamroute pareto``, issue 17)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ._style import get_ax
+
+if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
+    from matplotlib.axes import Axes
+
+__all__ = ["plot_front"]
+
+_MARKED = {"MP-CUA": ("s", "#1f77b4"), "MP-CA": ("D", "#ff7f0e")}
+
+
+def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[str], front: Sequence[bool],
+               ax: Axes | None = None, title: str | None = None) -> Axes:
+    """Every plan as a point (travel time s, mean rate Mbit/s), the non-dominated ones joined
+    as a step line, MP-CUA and MP-CA marked and labelled."""
+    ax = get_ax(ax, figsize=(6.4, 4.4))
+    x, y = np.asarray(travel, dtype=float), np.asarray(rate, dtype=float)
+    on = np.asarray(front, dtype=bool)
+    ax.scatter(x[~on], y[~on], s=18, color="#b0b0b0", label="dominated", zorder=2)
+    order = np.argsort(x[on], kind="stable")
+    ax.step(x[on][order], y[on][order], where="post", color="#2ca02c", lw=1.2, zorder=3)
+    ax.scatter(x[on], y[on], s=26, color="#2ca02c", label="front", zorder=4)
+    for lab, (marker, color) in _MARKED.items():
+        hit = [k for k, name in enumerate(labels) if name == lab]
+        if hit:
+            k = hit[0]
+            ax.scatter([x[k]], [y[k]], s=70, marker=marker, facecolor="none", edgecolor=color, lw=1.6,
+                       label=lab, zorder=5)
+            ax.annotate(lab, (x[k], y[k]), textcoords="offset points", xytext=(6, -10), fontsize=8, color=color)
+    ax.set_xlabel("travel time (s)")
+    ax.set_ylabel("mean rate (Mbit/s)")
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    return ax
