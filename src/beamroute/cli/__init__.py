@@ -1,7 +1,7 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
 Commands live in :mod:`.solve` (generate, solve), :mod:`.verify` (validate, evaluate,
-explain), :mod:`.animate` and :mod:`.reproduce`, each registering on the one
+explain), :mod:`.animate`, :mod:`.reproduce` and :mod:`.pareto`, each registering on the one
 :data:`~.app.app`; :mod:`.common` holds what they share, :mod:`.engine_flags` the engine
 knobs built from the engines' declarations.
 
@@ -25,6 +25,7 @@ from . import solve  # noqa: F401  (registers generate, solve)
 from . import verify  # noqa: F401  (registers validate, evaluate, explain)
 from . import animate  # noqa: F401  (registers animate)
 from . import reproduce  # noqa: F401  (registers reproduce)
+from . import pareto  # noqa: F401  (registers pareto)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 

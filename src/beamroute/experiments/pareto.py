@@ -288,7 +288,7 @@ def write_front(front: Front, out: str | Path) -> list[Path]:
     all_rows = [{**_row(p, cua, files[id(p)]), "dominated": int(not f)} for p, f in zip(front.points, front.front)]
     written.append(atomic_write_text(out / "points.csv", _csv_text(all_rows, (*FRONT_COLUMNS, "dominated"))))
     ax = plot_front([p.travel_time_s for p in front.points], [p.rate_mbps for p in front.points],
-                    [p.label for p in front.points], front.front,
+                    [p.label for p in front.points], front.front.tolist(),
                     title=f"travel vs rate ({front.channel.interference} interference)")
     fig = ax.get_figure(root=True)
     assert fig is not None

@@ -14,7 +14,7 @@ if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
 
 __all__ = ["plot_front"]
 
-_MARKED = {"MP-CUA": ("s", "#1f77b4"), "MP-CA": ("D", "#ff7f0e")}
+_MARKED = {"MP-CUA": ("s", "#1f77b4", (6, -12)), "MP-CA": ("D", "#ff7f0e", (6, 6))}
 
 
 def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[str], front: Sequence[bool],
@@ -28,13 +28,13 @@ def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[
     order = np.argsort(x[on], kind="stable")
     ax.step(x[on][order], y[on][order], where="post", color="#2ca02c", lw=1.2, zorder=3)
     ax.scatter(x[on], y[on], s=26, color="#2ca02c", label="front", zorder=4)
-    for lab, (marker, color) in _MARKED.items():
+    for lab, (marker, color, offset) in _MARKED.items():
         hit = [k for k, name in enumerate(labels) if name == lab]
         if hit:
             k = hit[0]
             ax.scatter([x[k]], [y[k]], s=70, marker=marker, facecolor="none", edgecolor=color, lw=1.6,
                        label=lab, zorder=5)
-            ax.annotate(lab, (x[k], y[k]), textcoords="offset points", xytext=(6, -10), fontsize=8, color=color)
+            ax.annotate(lab, (x[k], y[k]), textcoords="offset points", xytext=offset, fontsize=8, color=color)
     ax.set_xlabel("travel time (s)")
     ax.set_ylabel("mean rate (Mbit/s)")
     if title:

@@ -1,0 +1,96 @@
+"""``beamroute pareto``: the travel–throughput front of one instance (issue 17)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from ..experiments.pareto import REL_LAMBDAS, ParetoSettings, pareto, write_front
+from .app import EXIT_OK, app, fail
+from .common import FileFormat, check_solver, load_instance_or_solution
+
+__all__ = ["pareto_cmd"]
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+def _numbers(text: str | None, option: str) -> tuple[float, ...] | None:
+    """``"a,b,c"`` → finite numbers ≥ 0, or a one-line error naming ``option``."""
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise fail(f"{option}: expected numbers separated by commas (e.g. 0.001,0.01), got {text!r}") from None
+    if not vals or any(not (math.isfinite(v) and v >= 0) for v in vals):
+        raise fail(f"{option}: expected finite numbers >= 0 separated by commas, got {text!r}")
+    return vals
+
+
+def _conflict_sweep(text: str) -> tuple[tuple[str, float | None], ...]:
+    """``"main_lobe,sinr:10"`` → ``(("main_lobe", None), ("sinr", 10.0))``; ``""``/``none``: none."""
+    out: list[tuple[str, float | None]] = []
+    for part in (p.strip() for p in text.split(",")):
+        if not part or part == "none":
+            continue
+        model, _, thr = part.partition(":")
+        if model not in ("beam_pairs", "main_lobe", "sinr") or (thr and model != "sinr"):
+            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use main_lobe, beam_pairs or "
+                       "sinr:THRESHOLD_DB, separated by commas (or none)")
+        try:
+            value = float(thr) if thr else None
+        except ValueError:
+            raise fail(f"--conflict-sweep: threshold of {part!r} must be a number of dB") from None
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise fail(f"--conflict-sweep: threshold of {part!r} must be a number of dB >= 0")
+        out.append((model, 3.0 if model == "sinr" and value is None else value))
+    return tuple(out)
+
+
+@app.command("pareto")
+def pareto_cmd(
+    file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Folder for front.csv, points.csv, plans/, front.png."),
+    lambdas: str | None = typer.Option(
+        None, "--lambdas", metavar="λ,λ,…",
+        help="λ values of the rate_aware plans, seconds of travel per Mbit lost (default: "
+             f"{', '.join(f'{r:g}' for r in REL_LAMBDAS)} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan)."),
+    conflict_sweep: str = typer.Option(
+        "main_lobe,sinr:20,sinr:10", "--conflict-sweep",
+        help="Wider conflict graphs for MP-CA points: main_lobe, beam_pairs, sinr:THRESHOLD_DB (or none)."),
+    solver: str = typer.Option("heuristic", "--solver", help="Engine of every plan (heuristic, cpsat for small n)."),
+    iterations: int = typer.Option(1500, "--iterations", min=1, help="Heuristic iterations per plan."),
+    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9,
+                                            help="Seconds per plan for engines other than the heuristic."),
+    seed: int = typer.Option(0, "--seed", help="Solver seed."),
+    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the one channel draw of every evaluation."),
+    draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
+    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+) -> None:
+    """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
+    wider conflict graphs, each validated and evaluated under `all` interference with one channel
+    draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
+    try:
+        check_solver(solver)
+        settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
+                                  conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver, iterations=iterations, time_limit=time_limit, seed=seed,
+                                  channel_seed=channel_seed, draws=draws)
+        inst = load_instance_or_solution(file, fmt, robots)
+        front = pareto(inst, settings)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    written = write_front(front, out)
+    cua = front.cua
+    console.print(f"{len(front.points)} plans in {front.seconds:.1f} s (λ0 = {front.lambda0:.3g} s/Mbit); "
+                  f"front of {int(front.front.sum())}:")
+    for p in front.on_front():
+        extra = 100 * (p.travel_time_s / cua.travel_time_s - 1)
+        gain = 100 * (p.rate_mbps / cua.rate_mbps - 1)
+        console.print(f"  {p.label:26s} travel {p.travel_time_s:9.3f} s ({extra:+6.2f} %)   "
+                      f"rate {p.rate_mbps:8.2f} Mbit/s ({gain:+6.2f} %)")
+    console.print(f"wrote {out / 'front.csv'}, {out / 'front.png'} and {len(written) - 3} plan files")
+    raise typer.Exit(EXIT_OK)

@@ -1,0 +1,96 @@
+"""``beamroute pareto`` (issue 17): the front is non-dominated, every plan validates, the rates
+are those of an independent re-evaluation, the best rate is at least MP-CA's."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from beamroute.cli import main
+from beamroute.evaluate import evaluate
+from beamroute.experiments.pareto import FRONT_COLUMNS, ParetoSettings, non_dominated, pareto, write_front
+from beamroute.instance import generate
+from beamroute.io import read_solution, write_instance
+from beamroute.plan import validate
+
+
+@given(st.lists(st.tuples(st.integers(0, 20), st.integers(0, 20)), min_size=1, max_size=25))
+@settings(max_examples=60, deadline=None)
+def test_non_dominated_against_the_definition(pts):
+    travel = np.array([p[0] for p in pts], dtype=float)
+    rate = np.array([p[1] for p in pts], dtype=float)
+    keep = non_dominated(travel, rate)
+    for a in range(len(pts)):
+        dominated = any((travel[b] <= travel[a] and rate[b] >= rate[a]) and (travel[b] < travel[a] or rate[b] > rate[a])
+                        for b in range(len(pts)))
+        duplicate_before = any(travel[b] == travel[a] and rate[b] == rate[a] for b in range(a))
+        assert keep[a] == (not dominated and not duplicate_before)
+
+
+@pytest.fixture(scope="module")
+def front_dir(tmp_path_factory):
+    ins = generate("A", 9, 3, seed=5, service_s=30.0)
+    front = pareto(ins, ParetoSettings(iterations=150, rel_lambdas=(0.1, 1.0, 10.0),
+                                       conflict_sweep=(("main_lobe", None),), draws=16))
+    out = tmp_path_factory.mktemp("pareto")
+    write_front(front, out)
+    return ins, front, out
+
+
+def test_front_is_non_dominated_and_every_plan_validates(front_dir):
+    ins, front, out = front_dir
+    rows = list(csv.DictReader((out / "front.csv").open()))
+    assert rows and set(FRONT_COLUMNS) <= set(rows[0])
+    t = [float(r["travel_time_s"]) for r in rows]
+    rate = [float(r["rate_mbps"]) for r in rows]
+    for a in range(len(rows)):
+        for b in range(len(rows)):
+            if a != b:
+                assert not (t[b] <= t[a] and rate[b] >= rate[a])  # no point dominates another
+    for r in csv.DictReader((out / "points.csv").open()):
+        sol = read_solution(out / r["plan"])
+        assert validate(sol.instance, sol.plan, sol.scheme) == []
+        assert validate(ins, sol.plan, "cua") == []
+        # the rate recomputed independently from the plan file, same channel seed and draws
+        ev = evaluate(ins, sol.plan, channel=front.channel, seed=front.channel_seed)
+        assert ev.overall_mbps == pytest.approx(float(r["rate_mbps"]), abs=1e-5)
+        assert sol.plan.travel_time(ins) == pytest.approx(float(r["travel_time_s"]), abs=1e-5)
+    assert (out / "front.png").stat().st_size > 1000
+
+
+def test_best_rate_at_least_mp_ca_and_mp_cua_is_the_least_travel(front_dir):
+    _, front, out = front_dir
+    rows = list(csv.DictReader((out / "front.csv").open()))
+    best = max(float(r["rate_mbps"]) for r in rows)
+    assert front.ca is not None and best >= front.ca.rate_mbps - 1e-9
+    assert min(float(r["travel_time_s"]) for r in rows) == pytest.approx(front.cua.travel_time_s, abs=1e-6)
+    labels = [p.label for p in front.points]
+    assert labels[:2] == ["MP-CUA", "MP-CA"] and sum(lab.startswith("rate_aware") for lab in labels) == 3
+
+
+def test_cli_pareto_writes_the_front(tmp_path, capsys):
+    inst = tmp_path / "i.json"
+    write_instance(inst, generate("A", 7, 3, seed=1, service_s=30.0))
+    code = main(["pareto", str(inst), "--out", str(tmp_path / "f"), "--iterations", "60",
+                 "--lambdas", "0.0005,0.005", "--conflict-sweep", "none", "--draws", "8"])
+    assert code == 0
+    assert (tmp_path / "f" / "front.csv").exists() and "front of" in capsys.readouterr().out
+    assert len(list((tmp_path / "f" / "plans").glob("*.json"))) == 4
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--lambdas", "a,b"], "--lambdas"),
+    (["--lambdas", "-1"], "--lambdas"),
+    (["--conflict-sweep", "sinr:x"], "--conflict-sweep"),
+    (["--conflict-sweep", "bogus"], "--conflict-sweep"),
+])
+def test_cli_pareto_bad_input_is_one_line(tmp_path, capsys, args, field):
+    inst = tmp_path / "i.json"
+    write_instance(inst, generate("A", 5, 2, seed=1))
+    assert main(["pareto", str(inst), "--out", str(tmp_path / "f"), *args]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
