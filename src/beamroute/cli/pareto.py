@@ -77,7 +77,8 @@ def pareto_cmd(
     try:
         check_solver(solver)
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
-                                  conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver, iterations=iterations, time_limit=time_limit, seed=seed,
+                                  conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
+                                  iterations=iterations, time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws)
         inst = load_instance_or_solution(file, fmt, robots)
         front = pareto(inst, settings)
