@@ -94,3 +94,37 @@ def test_cli_pareto_bad_input_is_one_line(tmp_path, capsys, args, field):
     assert main(["pareto", str(inst), "--out", str(tmp_path / "f"), *args]) == 2
     err = capsys.readouterr().err
     assert field in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_mean_fronts_average_each_key_over_the_runs():
+    from beamroute.experiments.pareto_sweep import mean_fronts, pareto_section
+
+    rows = [
+        {"scenario": "A", "n": 8, "run": 0, "key": "MP-CUA", "extra_travel_pct": 0.0, "rate_gain_pct": 0.0,
+         "on_front": 1, "cua_collides": ""},
+        {"scenario": "A", "n": 8, "run": 0, "key": "λ0×1", "extra_travel_pct": 4.0, "rate_gain_pct": 10.0,
+         "on_front": 1, "cua_collides": ""},
+        {"scenario": "A", "n": 8, "run": 1, "key": "MP-CUA", "extra_travel_pct": 0.0, "rate_gain_pct": 0.0,
+         "on_front": 1, "cua_collides": ""},
+        {"scenario": "A", "n": 8, "run": 1, "key": "λ0×1", "extra_travel_pct": 8.0, "rate_gain_pct": 2.0,
+         "on_front": 0, "cua_collides": ""},
+        {"scenario": "A", "n": 8, "run": 1, "key": "MP-CA main_lobe", "extra_travel_pct": 9.0,
+         "rate_gain_pct": 1.0, "on_front": 0, "cua_collides": 1},
+    ]
+    pts = {p.key: p for p in mean_fronts(rows)[("A", 8)]}
+    assert (pts["λ0×1"].extra_travel_pct, pts["λ0×1"].rate_gain_pct, pts["λ0×1"].runs) == (6.0, 6.0, 2)
+    assert pts["λ0×1"].on_front_share == 0.5 and pts["λ0×1"].on_mean_front
+    assert not pts["MP-CA main_lobe"].on_mean_front and pts["MP-CA main_lobe"].cua_collides_share == 1.0
+    text = "\n".join(pareto_section(rows, 2))
+    assert "Best mean gain within 5 % mean extra travel: **+0.00 %** (MP-CUA" in text
+
+
+def test_reproduce_pareto_writes_the_table_and_the_section(tmp_path):
+    code = main(["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(tmp_path),
+                 "--workers", "1", "--sensitivity-runs", "0", "--no-progress", "--noise-figures", "",
+                 "--pareto", "--pareto-runs", "1", "--pareto-iterations", "30", "--service-s", "30"])
+    assert code == 0
+    rows = list(csv.DictReader((tmp_path / "pareto.csv").open()))
+    assert {r["key"] for r in rows} >= {"MP-CUA", "MP-CA", "λ0×1", "MP-CA main_lobe", "MP-CA cross_cell"}
+    report = (tmp_path / "report.md").read_text()
+    assert "## The travel–throughput front" in report and (tmp_path / "figures" / "pareto_mean.png").exists()

@@ -37,9 +37,9 @@ def _conflict_sweep(text: str) -> tuple[tuple[str, float | None], ...]:
         if not part or part == "none":
             continue
         model, _, thr = part.partition(":")
-        if model not in ("beam_pairs", "main_lobe", "sinr") or (thr and model != "sinr"):
-            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use main_lobe, beam_pairs or "
-                       "sinr:THRESHOLD_DB, separated by commas (or none)")
+        if model not in ("beam_pairs", "main_lobe", "sinr", "cross_cell") or (thr and model != "sinr"):
+            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use main_lobe, beam_pairs, "
+                       "cross_cell or sinr:THRESHOLD_DB, separated by commas (or none)")
         try:
             value = float(thr) if thr else None
         except ValueError:
@@ -60,7 +60,8 @@ def pareto_cmd(
              f"{', '.join(f'{r:g}' for r in REL_LAMBDAS)} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan)."),
     conflict_sweep: str = typer.Option(
         "main_lobe,sinr:20,sinr:10", "--conflict-sweep",
-        help="Wider conflict graphs for MP-CA points: main_lobe, beam_pairs, sinr:THRESHOLD_DB (or none)."),
+        help="Wider conflict graphs for MP-CA points: main_lobe, beam_pairs, sinr:THRESHOLD_DB, cross_cell "
+             "(every pair of different cells), or none."),
     solver: str = typer.Option("heuristic", "--solver", help="Engine of every plan (heuristic, cpsat for small n)."),
     iterations: int = typer.Option(1500, "--iterations", min=1, help="Heuristic iterations per plan."),
     time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9,

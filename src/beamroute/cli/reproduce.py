@@ -19,6 +19,8 @@ import typer
 
 from ..experiments.config import CONFLICT_MODELS, SweepConfig
 from ..experiments.paper import write_all
+from ..experiments.pareto import ParetoSettings
+from ..experiments.pareto_sweep import pareto_rows, write_pareto
 from ..experiments.report import build_report, machine_info
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
@@ -102,6 +104,12 @@ def reproduce_cmd(
     service_s: float = typer.Option(5.0, "--service-s", min=1e-9, help="Service time of every visit node, seconds."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures and write the report."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress (a bar on a terminal)."),
+    pareto: bool = typer.Option(False, "--pareto/--no-pareto",
+                                help="Also the travel–throughput front of the first --pareto-runs runs of every "
+                                     "cell (beamroute pareto, heuristic), its mean in the report."),
+    pareto_runs: int = typer.Option(5, "--pareto-runs", min=1, help="Runs per cell of --pareto."),
+    pareto_iterations: int = typer.Option(500, "--pareto-iterations", min=1,
+                                          help="Heuristic iterations per plan of --pareto."),
 ) -> None:
     """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
 
@@ -124,10 +132,12 @@ def reproduce_cmd(
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
                          task_timeout=task_timeout,
+                         pareto=(pareto_runs, pareto_iterations) if pareto else None,
                          command=_command(runs, sizes, scenarios, robots, config.solver, seed, workers, out, executor,
                                           scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
-                                          service_s))
+                                          service_s) + (f" --pareto --pareto-runs {pareto_runs} --pareto-iterations "
+                                                        f"{pareto_iterations}" if pareto else ""))
     raise typer.Exit(code)
 
 
@@ -158,8 +168,9 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
                   sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
                   sensitivity_service: tuple[float, ...] = (), command: str = "",
-                  task_timeout: float | None = None) -> int:
-    """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
+                  task_timeout: float | None = None, pareto: tuple[int, int] | None = None) -> int:
+    """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report;
+    ``pareto = (runs, iterations)``: also the mean travel–throughput fronts (issue 17)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -188,6 +199,14 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         w_out = sweep(w_cfg, csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
         failed += w_out.failed
         service_sweeps.append((w_cfg, _rows(w_out)))
+    front_rows = None
+    if pareto is not None:
+        tp = time.perf_counter()
+        front_rows = pareto_rows(config, pareto[0], ParetoSettings(iterations=pareto[1],
+                                                                   conflict_sweep=(("main_lobe", None),
+                                                                                   ("cross_cell", None))))
+        typer.echo(f"pareto: {len(front_rows)} points of {pareto[0]} run(s) per cell in "
+                   f"{time.perf_counter() - tp:.1f} s")
     wall = time.perf_counter() - t0
     log = {"started_utc": started, "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
@@ -200,10 +219,13 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
                f"{main_wall:.1f} s; wrote {outcome.csv_path}")
     if figures and rows:
         files, info = write_all(rows, config, out)
+        if front_rows is not None:
+            files += write_pareto(front_rows, out)
         machine = machine_info()
         text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
                             service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
-                            command=command, machine=machine)
+                            command=command, machine=machine,
+                            pareto=None if front_rows is None or pareto is None else (front_rows, pareto[0]))
         atomic_write_text(out / "report.md", text)
         typer.echo(f"wrote {len(files)} figure/table files under {out} and {out / 'report.md'}")
     return EXIT_NO_PLAN if failed else EXIT_OK

@@ -8,8 +8,9 @@ points of that trade-off. :func:`pareto` computes more of it:
 * **rate_aware** plans (:class:`~beamroute.objective.Objective`, ``travel + λ·Mbit lost``) for a
   sweep of λ; by default λ is a grid relative to ``λ₀ = travel(CUA) / Mbit lost(CUA)``, the λ at
   which the CUA plan's interference cost equals its travel, so the grid fits every instance;
-* **MP-CA on wider conflict graphs** (``main_lobe``, ``sinr`` at several thresholds): other hard
-  ways of buying rate with travel.
+* **MP-CA on wider conflict graphs** (``main_lobe``, ``sinr`` at several thresholds, and
+  ``cross_cell``: every pair of nodes of different cells): other hard ways of buying rate with
+  travel.
 
 Every plan is validated (:func:`~beamroute.plan.validate`) and evaluated under the ``all``
 interference model with one channel draw (common random numbers: every plan meets the same
@@ -34,7 +35,7 @@ from ..instance import Instance, with_conflict_model
 from ..io import write_solution
 from ..io.atomic import atomic_write_text
 from ..objective import Objective, interference_cost
-from ..plan import Plan, validate
+from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
@@ -115,6 +116,8 @@ class FrontPoint:
     plan: Plan = field(repr=False)
     result: Result = field(repr=False)
     instance: Instance = field(repr=False)
+    key: str = ""  #: the same point across instances: ``MP-CUA``, ``λ0×0.1``, ``MP-CA main_lobe`` …
+    cua_collides: bool | None = None  #: MP-CA points: the MP-CUA plan collides on this conflict graph
 
 
 @dataclass(frozen=True)
@@ -178,7 +181,7 @@ def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSetti
 
 
 def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r: Result,
-           params: ChannelParams, draw) -> FrontPoint | None:
+           params: ChannelParams, draw, key: str = "", cua_plan: Plan | None = None) -> FrontPoint | None:
     """The evaluated point of a result (``None`` without a plan); the plan must validate on the
     instance it was solved on and, as MP-CUA, on the base instance."""
     if r.plan is None:
@@ -189,12 +192,27 @@ def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r
     ev: Evaluation = evaluate(base, r.plan, channel=params, draw=draw, interference="all")
     assert ev.overall_mbps is not None  # the base instance has a network (checked by pareto)
     conflicts = "none" if r.scheme == "cua" else _conflict_name(solved_on)
-    n_coll = len(evaluate(base, r.plan, channel=params, draw=draw).collisions)
+    n_coll = len(collisions(base, r.plan))
+    hit = None if cua_plan is None else bool(collisions(solved_on, cua_plan))
     return FrontPoint(label, r.scheme, conflicts, lam, r.plan.travel_time(base), ev.overall_mbps, n_coll,
-                      interference_cost(base, r.plan), r.plan, r, solved_on)
+                      interference_cost(base, r.plan), r.plan, r, solved_on, key or label, hit)
+
+
+def _wider(instance: Instance, model: str, threshold_db: float | None) -> Instance:
+    """``instance`` with a wider conflict graph: a model of :mod:`beamroute.conflicts`, or
+    ``cross_cell`` (every pair of nodes served by different BSs)."""
+    if model == "cross_cell":
+        assert instance.network is not None
+        bs, _ = instance.network.serve(instance.xy)
+        i, j = np.nonzero(np.triu(bs[:, None] != bs[None, :], k=1))
+        return instance.replace(conflicts=np.stack([i + 1, j + 1], axis=1).reshape(-1, 2), conflict_spec={},
+                                name=instance.name)
+    return with_conflict_model(instance, model, **({} if threshold_db is None else {"threshold_db": threshold_db}))
 
 
 def _conflict_name(instance: Instance) -> str:
+    if not instance.conflict_spec:
+        return "cross_cell"
     spec = instance.conflict_spec
     if "threshold_db" in spec:
         return f"{spec['model']} {spec['threshold_db']:g} dB"
@@ -229,18 +247,19 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     lam0 = cua.travel_time_s / cua.interference_mbit if cua.interference_mbit > 0 else 0.0
     lambdas = s.lambdas if s.lambdas is not None else tuple(r * lam0 for r in s.rel_lambdas)
     prev = cua.plan
+    keys = ({lam: f"λ0×{rel:g}" for rel, lam in zip(s.rel_lambdas, lambdas)} if s.lambdas is None else {})
     for lam in sorted(set(lambdas)):
         if lam <= 0:
             continue
         r = _solve(instance, "cua", Objective("rate_aware", rate_weight=lam), s, prev)
-        p = _point(f"rate_aware λ={lam:.3g}", lam, instance, instance, r, params, draw)
+        p = _point(f"rate_aware λ={lam:.3g}", lam, instance, instance, r, params, draw, keys.get(lam, ""))
         add(p)
         if p is not None:
             prev = p.plan
     for model, thr in s.conflict_sweep:
-        wide = with_conflict_model(instance, model, **({} if thr is None else {"threshold_db": thr}))
+        wide = _wider(instance, model, thr)
         add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
-                   _solve(wide, "ca", Objective(), s, cua.plan), params, draw))
+                   _solve(wide, "ca", Objective(), s, cua.plan), params, draw, cua_plan=cua.plan))
     mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array([p.rate_mbps for p in points]))
     return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed)
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from .config import SweepConfig
 from .paper import PAPER, _f, gain_table, summarize, travel_table
+from .pareto_sweep import pareto_section
 from .report_findings import findings
 from .report_numbers import (
     ReportData,
@@ -86,13 +87,16 @@ def build_report(
     command: str = "",
     machine: dict[str, str] | None = None,
     figure_dir: str = "figures",
+    pareto: tuple[Sequence[Row], int] | None = None,
 ) -> str:
-    """The Markdown report (SPEC §7 numbers beside ours, each difference with its measured cause)."""
+    """The Markdown report (SPEC §7 numbers beside ours, each difference with its measured cause);
+    ``pareto = (rows of pareto.csv, runs)`` adds the mean travel–throughput fronts (issue 17)."""
     info = info or {}
     data = ReportData(rows, config, info.get("summary") or summarize(rows), info, sensitivity_rows,
                       sensitivity_config, service_sweeps, figure_dir)
     sections = (_title(command), _the_run(data, invocations, machine), _headline(data), _differences(data),
-                _tables(data), _figures(data), _tie_break(data), _sensitivity(data), _failures(rows))
+                _tables(data), _figures(data), _tie_break(data), _sensitivity(data),
+                pareto_section(pareto[0], pareto[1], figure_dir) if pareto else [], _failures(rows))
     return "\n".join(line for section in sections for line in section) + "\n"
 
 

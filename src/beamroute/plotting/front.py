@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -12,7 +12,7 @@ from ._style import get_ax
 if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
     from matplotlib.axes import Axes
 
-__all__ = ["plot_front"]
+__all__ = ["plot_front", "plot_mean_fronts"]
 
 _MARKED = {"MP-CUA": ("s", "#1f77b4", (6, -12)), "MP-CA": ("D", "#ff7f0e", (6, 6))}
 
@@ -39,6 +39,23 @@ def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[
     ax.set_ylabel("mean rate (Mbit/s)")
     if title:
         ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    return ax
+
+
+def plot_mean_fronts(curves: Mapping[str, tuple[Sequence[float], Sequence[float]]], ax: Axes | None = None) -> Axes:
+    """One step line per label: mean extra travel (%) against mean rate gain over MP-CUA (%)
+    (``reproduce --pareto``)."""
+    ax = get_ax(ax, figsize=(6.4, 4.4))
+    colors = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+    for k, (label, (x, y)) in enumerate(curves.items()):
+        xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        order = np.argsort(xs, kind="stable")
+        ax.step(xs[order], ys[order], where="post", marker="o", ms=3, lw=1.2, color=colors[k % len(colors)],
+                label=label)
+    ax.set_xlabel("mean extra travel over MP-CUA (%)")
+    ax.set_ylabel("mean rate gain over MP-CUA (%)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     return ax
