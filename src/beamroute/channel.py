@@ -36,6 +36,8 @@ __all__ = [
 ]
 
 INTERFERENCE_MODES = ("all", "paired_only")
+#: How a node's rate is averaged over a service interval whose set of concurrent robots changes.
+OVERLAP_RULES = ("time_weighted", "worst")
 
 
 def main_lobe_gain(beams: int, side_gain: float = 0.1) -> float:
@@ -65,6 +67,11 @@ class ChannelParams:
         interference: ``"all"`` (every concurrently active BS, Gm inside its active beam
             sector and Gs outside) or ``"paired_only"`` (only the BS whose active beam is the
             mutually interfering partner of the serving beam, with gain Gm, as the paper).
+        power_split: a BS serving several robots at once splits its power equally between them
+            (ours, the paper does not say); ``False``: every robot gets the full power.
+        overlap_rule: ``time_weighted`` (ours): a node's rate is the duration-weighted mean over
+            the pieces of its interval; ``worst``: the rate of its worst piece for the whole
+            interval (a partial overlap counts as a full one).
     """
 
     carrier_hz: float = 28e9
@@ -80,6 +87,8 @@ class ChannelParams:
     nakagami_nlos: float = 2.0
     draws: int = 64
     interference: str = "all"
+    power_split: bool = True
+    overlap_rule: str = "time_weighted"
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -89,6 +98,12 @@ class ChannelParams:
                     raise ValueError(
                         f"channel field 'interference': unknown mode {v!r}; use one of {INTERFERENCE_MODES}"
                     )
+            elif f.name == "overlap_rule":
+                if v not in OVERLAP_RULES:
+                    raise ValueError(f"channel field 'overlap_rule': unknown rule {v!r}; use one of {OVERLAP_RULES}")
+            elif f.name == "power_split":
+                if not isinstance(v, (bool, np.bool_)):
+                    raise ValueError(f"channel field 'power_split': must be true or false, got {v!r}")
             elif not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"channel field '{f.name}': must be a finite number, got {v!r}")
         for name in ("carrier_hz", "bandwidth_hz", "los_scale_m", "nakagami_los", "nakagami_nlos"):
@@ -288,7 +303,7 @@ def interference_weights(
         in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
         g_int = np.where(in_sector, gm, params.side_gain)
     drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm), 0.0)
-    if params.interference == "all":
+    if params.interference == "all" and params.power_split:
         split = _split_drop(prob, gain, bs, params, gm)
         drop = np.where(other, drop, split[:, None])
     weight = drop + drop.T

@@ -128,6 +128,9 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
     start_order = np.argsort(t, kind="stable")
     rate_acc = np.zeros(n)
     sinr_acc = np.zeros(n)
+    worst = params.overlap_rule == "worst"
+    rate_min = np.full(n, np.inf)
+    sinr_min = np.full(n, np.inf)
     active: set[int] = set()
     s_ptr = 0
     for a, b in zip(edges[:-1], edges[1:]):
@@ -140,7 +143,7 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
             continue
         S = np.fromiter(active, dtype=int)
         bS = bs[S]
-        counts = np.bincount(bS, minlength=net.n_bs)
+        counts = np.bincount(bS, minlength=net.n_bs) if params.power_split else np.ones(net.n_bs, dtype=int)
         power = p_w / counts[bS]  # [s] power on each active beam
         signal = power[None, :] * gm * draw.gain[:, bS, S]  # [draws, s]
         # interference at S[u] from the beam serving S[v]: [draws, u, v]
@@ -157,4 +160,9 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
         frac = (b - a) / w[S]
         rate_acc[S] += frac * (bw * np.log2(1.0 + sinr)).mean(axis=0)
         sinr_acc[S] += frac * sinr.mean(axis=0)
+        if worst:  # overlap_rule "worst": the worst piece counts for the whole interval
+            rate_min[S] = np.minimum(rate_min[S], (bw * np.log2(1.0 + sinr)).mean(axis=0))
+            sinr_min[S] = np.minimum(sinr_min[S], sinr.mean(axis=0))
+    if worst:
+        return Evaluation(coll, rate_min, 10.0 * np.log10(sinr_min), params.interference)
     return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)

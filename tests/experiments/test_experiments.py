@@ -108,7 +108,8 @@ def test_report_numbers_match_csv(small):
             for run in (0, 1):
                 u, a = ([r for r in rows if (r["scenario"], r["n"], r["run"], r["scheme"]) == (scen, n, run, s)][0]
                         for s in ("cua", "ca"))
-                per_run.append(100 * (a["rate_all_mbps"] / u["rate_all_mbps"] - 1))
+                per_run.append(100 * (a["rate_paired_mbps"] / u["rate_paired_mbps"] - 1))
+            # the first gain table is the paper's interference model (paired_only), `all` second
             assert shown_gain == pytest.approx(np.mean(per_run), abs=0.006)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from .config import SweepConfig
 from .paper import PAPER, _f, gain_table, summarize, travel_table
 from .pareto_sweep import pareto_section
+from .report_choices import engine_tie_section, open_choices_section, whisker_reading
 from .report_findings import findings
 from .report_numbers import (
     ReportData,
@@ -149,9 +150,11 @@ def _the_run(data: ReportData, invocations: Sequence[dict[str, Any]], machine: d
 def _headline(data: ReportData) -> list[str]:
     """## The paper's numbers beside ours: one table row per number of SPEC §7."""
     L = ["## The paper's numbers beside ours\n",
-         "Ours: overall rate with every concurrently active BS interfering (`all`, SPEC §6 default), "
-         "gain = per-run rate(MP-CA)/rate(MP-CUA) − 1, averaged over runs; the same plans evaluated with "
-         "the paper's paired-beam-only interference are in the tables further down.\n",
+         "Ours, first under **the paper's interference model** (`paired_only`: the only interferer of a "
+         "robot is the paired beam of the adjacent BS, as in the paper's SINR), then under `all` (every "
+         "concurrently active BS interferes, Gm inside its active beam and Gs outside: the physical "
+         "model, SPEC §6 default); gain = per-run rate(MP-CA)/rate(MP-CUA) − 1, averaged over runs. MP-CA "
+         "judged under `all` can lose rate: its conflict graph sees only the paired beams.\n",
          "| quantity (SPEC §7) | paper | ours | measured cause of the difference |",
          "|---|---|---|---|"]
     L += _fig2_row(data)
@@ -220,9 +223,9 @@ def _gain_rows(data: ReportData, s: str) -> list[str]:
                  f"{_f(d['coll_cua']['mean'], 2)} per plan); mean gain {_f(gc, 2)} % over runs with collisions, "
                  f"{_f(gn, 2)} % over runs without; gain over the 2^K equally short CUA plans: mean of min "
                  f"{_f(d['var_gain_min']['mean'], 2)} %, of mean {_f(d['var_gain_mean']['mean'], 2)} %, of max "
-                 f"{_f(d['var_gain_max']['mean'], 2)} %; paired-only interference: "
-                 f"{_f(d['gain_paired']['mean'], 2)} %")
-        L.append(f"| mean rate gain, scenario {s}, n = {n} | {_f(pg, 2, ' %')} | {_f(d['gain']['mean'], 2, ' %')} "
+                 f"{_f(d['var_gain_max']['mean'], 2)} % (under all)")
+        L.append(f"| mean rate gain, scenario {s}, n = {n} | {_f(pg, 2, ' %')} | "
+                 f"{_f(d['gain_paired']['mean'], 2, ' %')} (paired_only); {_f(d['gain']['mean'], 2, ' %')} (all) "
                  f"| {cause} |")
     return L
 
@@ -248,7 +251,7 @@ def _extreme_gain_rows(data: ReportData, s: str) -> list[str]:
                  f"gain exactly 0 (no CUA collision, MP-CA returns the same plan) and {neg} a negative gain: "
                  f"MP-CA removes only the paired-beam overlaps, and its different timing can create other "
                  f"simultaneous transmissions, which interfere under the `all` model; a positive minimum needs "
-                 f"every CUA plan to collide |")
+                 f"every CUA plan to collide; {whisker_reading(data, s)} |")
     return L
 
 
@@ -297,10 +300,10 @@ def _tables(data: ReportData) -> list[str]:
         L.append(f"## Table {no}: mean total travel time, scenario {s}\n")
         L.append(travel_table(data.summary, s) + "\n")
         L.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s}\n")
-        L.append("All interferers (SPEC §6 default):\n")
-        L.append(gain_table(data.summary, s) + "\n")
-        L.append("Paper's paired-beam-only interference (`interference=\"paired_only\"`), same plans and draws:\n")
+        L.append("The paper's paired-beam-only interference (`interference=\"paired_only\"`):\n")
         L.append(gain_table(data.summary, s, "gain_paired") + "\n")
+        L.append("All interferers (`all`, SPEC §6 default), same plans and draws:\n")
+        L.append(gain_table(data.summary, s) + "\n")
     return L
 
 
@@ -367,7 +370,8 @@ def _tie_break(data: ReportData) -> list[str]:
 
 def _sensitivity(data: ReportData) -> list[str]:
     """## Sensitivity: noise figure, conflict model, service time."""
-    return ["## Sensitivity\n", *_noise_figure(data), *_conflict_model(data), *_service_time(data)]
+    return ["## Sensitivity\n", *open_choices_section(data), *engine_tie_section(data), *_noise_figure(data),
+            *_conflict_model(data), *_service_time(data)]
 
 
 def _noise_figure(data: ReportData) -> list[str]:
