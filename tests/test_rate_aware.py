@@ -12,7 +12,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beamroute.channel import ChannelParams, interference_weights, main_lobe_gain, mean_path_loss
+from beamroute.channel import (
+    ChannelParams,
+    RadioMap,
+    RadioMapError,
+    interference_weights,
+    main_lobe_gain,
+    mean_path_loss,
+    path_loss,
+)
 from beamroute.evaluate import evaluate
 from beamroute.instance import InstanceError, generate
 from beamroute.io.solution_json import objective_from_dict, read_solution, write_solution
@@ -218,3 +226,66 @@ def test_bad_objective_spec_names_the_field():
         objective_from_dict({"kind": "rate_aware", "lambda": 2})
     with pytest.raises(InstanceError, match="objective_spec"):
         objective_from_dict([1, 2])
+
+
+# ------------------------------------------------------------------ radio maps
+def _analytic_map(ins, params, step=2.0):
+    """A grid whose gains are the analytic path loss with every link LoS (p_L = 1)."""
+    xs = np.arange(-60.0, 130.0 + step, step)
+    ys = np.arange(-80.0, 130.0 + step, step)
+    gx, gy = np.meshgrid(xs, ys)
+    centers = np.stack([gx, gy], axis=-1)
+    d = np.linalg.norm(centers[None] - ins.network.bs_xy[:, None, None, :], axis=-1)
+    return RadioMap(centers, path_loss(d, True, params))
+
+
+def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
+    params = ChannelParams(los_scale_m=1e15, draws=16)  # p_L = 1: the analytic gain is κD^-2 on every link
+    ins = generate("A", 8, 3, seed=3, service_s=20.0)
+    step = 2.0
+    ins = ins.replace(xy=np.round(ins.xy / step) * step)  # nodes on grid points: interpolation is exact
+    rmap = _analytic_map(ins, params, step)
+    np.savez(tmp_path / "map.npz", cell_centers=rmap.cell_centers, path_gain=rmap.path_gain)
+    loaded = RadioMap.load(tmp_path / "map.npz")
+    plan = solve(ins, "cua", "heuristic", params={"iterations": 50}).plan
+    a = evaluate(ins, plan, channel=params, seed=5)
+    b = evaluate(ins, plan, channel=params, seed=5, radio_map=loaded)
+    assert np.allclose(a.rate_bps, b.rate_bps, rtol=1e-9)
+    # and the rate_aware weights, with the analytic mean gain (p_L = 1) as the map
+    gain = loaded.gain(ins.xy, ins.network)
+    dist = np.linalg.norm(ins.network.bs_xy[:, None, :] - ins.xy[None], axis=-1)
+    assert np.allclose(gain, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2 / dist ** 2, rtol=1e-9)
+    ob = Objective("rate_aware", rate_weight=1e-3, radio_map=loaded)
+    assert ob.value(ins, plan) >= plan.travel_time(ins)
+
+
+def test_radio_map_errors_name_the_field(tmp_path):
+    with pytest.raises(RadioMapError, match="cell_centers"):
+        RadioMap(np.zeros((3, 3)), np.ones((1, 3, 3)))
+    with pytest.raises(RadioMapError, match="path_gain"):
+        RadioMap(np.zeros((3, 3, 2)), np.ones((1, 2, 3)))
+    np.savez(tmp_path / "bad.npz", gains=np.ones(3))
+    with pytest.raises(RadioMapError, match="missing"):
+        RadioMap.load(tmp_path / "bad.npz")
+    ins = generate("A", 4, 2, seed=0)
+    small = _analytic_map(ins, ChannelParams())
+    small = RadioMap(small.cell_centers[:5, :5], small.path_gain[:, :5, :5])
+    with pytest.raises(RadioMapError, match="outside"):
+        small.gain(ins.xy)
+
+
+def test_sinr_conflicts_from_a_radio_map_of_the_mean_path_loss():
+    from beamroute.conflicts import conflict_pairs
+
+    ins = generate("A", 12, 3, seed=6)
+    step = 2.0
+    ins = ins.replace(xy=np.round(ins.xy / step) * step)
+    xs, ys = np.arange(-60.0, 132.0, step), np.arange(-80.0, 132.0, step)
+    gx, gy = np.meshgrid(xs, ys)
+    centers = np.stack([gx, gy], axis=-1)
+    d = np.linalg.norm(centers[None] - ins.network.bs_xy[:, None, None, :], axis=-1)
+    rmap = RadioMap(centers, mean_path_loss(d, ChannelParams()))
+    for thr in (3.0, 10.0, 20.0):
+        a = conflict_pairs(ins.network, ins.xy, "sinr", threshold_db=thr)
+        b = conflict_pairs(ins.network, ins.xy, "sinr", threshold_db=thr, radio_map=rmap)
+        assert np.array_equal(a, b)

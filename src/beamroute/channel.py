@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,8 @@ __all__ = [
     "InterferenceWeights",
     "interference_weights",
     "MIN_WEIGHT_MBPS",
+    "RadioMap",
+    "RadioMapError",
 ]
 
 INTERFERENCE_MODES = ("all", "paired_only")
@@ -170,8 +173,99 @@ class ChannelDraw:
     los: np.ndarray
 
 
+class RadioMapError(ValueError):
+    """A radio map file or array that cannot be used (the field is named)."""
+
+
+@dataclass(frozen=True, eq=False)
+class RadioMap:
+    """A per-BS path-gain grid (issue 17): the mean path gain from each BS over a regular grid of
+    points, e.g. a Sionna RT radio map (its axes: ``cell_centers`` ``[ny, nx, 2]`` metres,
+    ``path_gain`` ``[num_bs, ny, nx]`` linear). Where given it replaces the analytic LoS / NLoS
+    path loss: the gain of a link BS b → point p is the grid's, interpolated linearly in dB
+    between the four surrounding cell centres (:class:`scipy.interpolate.RegularGridInterpolator`).
+
+    Attributes:
+        cell_centers: ``[ny, nx, 2]``, metres; ``x`` along axis 1, ``y`` along axis 0, each
+            strictly monotone and the same in every row / column.
+        path_gain: ``[num_bs, ny, nx]``, linear, > 0 (zeros — no coverage — are floored at 1e-30).
+    """
+
+    cell_centers: np.ndarray
+    path_gain: np.ndarray
+
+    def __post_init__(self) -> None:
+        cc = np.asarray(self.cell_centers, dtype=float)
+        pg = np.asarray(self.path_gain, dtype=float)
+        if cc.ndim != 3 or cc.shape[2] != 2 or min(cc.shape[:2]) < 2:
+            raise RadioMapError(f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, "
+                                f"got {list(cc.shape)}")
+        if pg.ndim != 3 or pg.shape[1:] != cc.shape[:2] or pg.shape[0] < 1:
+            raise RadioMapError(f"radio map field 'path_gain': expected shape [num_bs, {cc.shape[0]}, "
+                                f"{cc.shape[1]}], got {list(pg.shape)}")
+        if not (np.all(np.isfinite(cc)) and np.all(np.isfinite(pg))) or np.any(pg < 0):
+            raise RadioMapError("radio map: 'cell_centers' and 'path_gain' must be finite, the gains >= 0 (linear)")
+        x, y = cc[0, :, 0], cc[:, 0, 1]
+        if not (np.allclose(cc[..., 0], x[None, :]) and np.allclose(cc[..., 1], y[:, None])):
+            raise RadioMapError("radio map field 'cell_centers': not a regular grid (x must vary along axis 1 "
+                                "only, y along axis 0 only)")
+        for name, v in (("x", x), ("y", y)):
+            if not (np.all(np.diff(v) > 0) or np.all(np.diff(v) < 0)):
+                raise RadioMapError(f"radio map field 'cell_centers': the {name} coordinates must be strictly "
+                                    "monotone")
+        object.__setattr__(self, "cell_centers", cc)
+        object.__setattr__(self, "path_gain", np.maximum(pg, 1e-30))
+
+    @property
+    def num_bs(self) -> int:
+        return int(self.path_gain.shape[0])
+
+    @classmethod
+    def load(cls, path: str | Path) -> RadioMap:
+        """Read a ``.npz`` with arrays ``cell_centers`` and ``path_gain``."""
+        try:
+            with np.load(path) as data:
+                missing = [k for k in ("cell_centers", "path_gain") if k not in data.files]
+                if missing:
+                    raise RadioMapError(f"radio map {path}: missing array(s) {missing}; an .npz needs "
+                                        "'cell_centers' [ny, nx, 2] and 'path_gain' [num_bs, ny, nx]")
+                return cls(data["cell_centers"], data["path_gain"])
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, RadioMapError):
+                raise
+            raise RadioMapError(f"radio map {path}: cannot read it as an .npz ({exc})") from None
+
+    def gain(self, xy: ArrayLike, network: Network | None = None) -> np.ndarray:
+        """``[num_bs, n]`` linear: the path gain from every BS to the points ``xy`` (``[n, 2]`` m).
+
+        Raises:
+            RadioMapError: a point outside the grid, or ``network`` with another number of BSs.
+        """
+        from scipy.interpolate import RegularGridInterpolator  # lazy: scipy only with a radio map
+
+        if network is not None and network.n_bs != self.num_bs:
+            raise RadioMapError(f"radio map: {self.num_bs} BS layer(s) but the network has {network.n_bs} BSs")
+        pts = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+        x, y = self.cell_centers[0, :, 0], self.cell_centers[:, 0, 1]
+        xs, ys = (x, slice(None)) if x[1] > x[0] else (x[::-1], slice(None, None, -1))
+        yv, ysl = (y, slice(None)) if y[1] > y[0] else (y[::-1], slice(None, None, -1))
+        grid = np.log10(self.path_gain)[:, ysl, :][:, :, ys]
+        out = np.empty((self.num_bs, len(pts)))
+        inside = ((pts[:, 0] >= xs[0] - 1e-9) & (pts[:, 0] <= xs[-1] + 1e-9) & (pts[:, 1] >= yv[0] - 1e-9)
+                  & (pts[:, 1] <= yv[-1] + 1e-9))
+        if not np.all(inside):
+            k = int(np.flatnonzero(~inside)[0])
+            raise RadioMapError(f"radio map: point {pts[k].tolist()} (node {k + 1}) lies outside the map's grid "
+                                f"x [{xs[0]:g}, {xs[-1]:g}] m, y [{yv[0]:g}, {yv[-1]:g}] m; extend the map")
+        q = np.stack([np.clip(pts[:, 1], yv[0], yv[-1]), np.clip(pts[:, 0], xs[0], xs[-1])], axis=1)
+        for b in range(self.num_bs):
+            out[b] = RegularGridInterpolator((yv, xs), grid[b], method="linear")(q)
+        return np.power(10.0, out)
+
+
 def draw_channel(
-    network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator
+    network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator,
+    radio_map: RadioMap | None = None,
 ) -> ChannelDraw:
     """Draw LoS states and Nakagami fading for every BS–node link.
 
@@ -181,15 +275,22 @@ def draw_channel(
     never on a plan, so two plans of one instance meet the same channel (common random
     numbers).
 
+    With a ``radio_map`` the link's path gain is the map's (:meth:`RadioMap.gain`), which
+    already holds blockage: every link takes the LoS fading (m = ``nakagami_los``) and ``los``
+    is all ``True``; the random numbers are drawn as without a map (same stream).
+
     Args:
         xy: ``[n, 2]``, metres — visit-node positions.
     """
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
     dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
     los = rng.random(dist.shape) < los_probability(dist, params)
+    if radio_map is not None:
+        los = np.ones_like(los)
     shape = np.where(los, params.nakagami_los, params.nakagami_nlos)
     fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + dist.shape)
-    gain = path_loss(dist, los, params)[None, :, :] * fading
+    mean = path_loss(dist, los, params) if radio_map is None else radio_map.gain(xy, network)
+    gain = mean[None, :, :] * fading
     return ChannelDraw(gain=gain, los=los)
 
 

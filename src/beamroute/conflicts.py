@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .channel import ChannelParams, main_lobe_gain, mean_path_loss
+from .channel import ChannelParams, RadioMap, main_lobe_gain, mean_path_loss
 from .network import Network
 
 __all__ = ["CONFLICT_MODELS", "conflict_pairs", "count_pairs", "ConflictError"]
@@ -47,8 +47,10 @@ def conflict_pairs(
     *,
     threshold_db: float = 3.0,
     channel: ChannelParams | None = None,
+    radio_map: RadioMap | None = None,
 ) -> np.ndarray:
-    """Conflict pairs of visit nodes at ``xy`` (``[n, 2]``, metres) under a conflict model.
+    """Conflict pairs of visit nodes at ``xy`` (``[n, 2]``, metres) under a conflict model
+    (``sinr``: with a ``radio_map`` its path gains replace the LoS-averaged ``L̄``).
 
     Returns:
         ``[P, 2]`` int, 1-based node indices, ``i < j``, in lexicographic order.
@@ -75,7 +77,7 @@ def conflict_pairs(
             )
         gm = main_lobe_gain(network.beams, params.side_gain)
         dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)
-        lbar = mean_path_loss(dist, params)  # [n, B]
+        lbar = mean_path_loss(dist, params) if radio_map is None else radio_map.gain(xy, network).T  # [n, B]
         gain = np.where(in_sector, gm, params.side_gain)  # [n, n] at i from j's beam
         interference = params.power_w * gain * lbar[:, bs]  # [n, n] at i when j is served
         drop_db = 10.0 * np.log10(1.0 + interference / params.noise_w)

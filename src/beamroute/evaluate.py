@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
+from .channel import ChannelDraw, ChannelParams, RadioMap, draw_channel, main_lobe_gain
 from .instance import Instance
 from .objective import Objective
 from .plan import Collision, Plan, collisions
@@ -66,12 +66,14 @@ class Evaluation:
         return None if bps is None else bps / 1e6
 
 
-def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator) -> ChannelDraw:
-    """The channel draw of an instance for a seed (``None`` network: error)."""
+def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator,
+                radio_map: RadioMap | None = None) -> ChannelDraw:
+    """The channel draw of an instance for a seed (``None`` network: error); with a radio map
+    its path gains replace the analytic path loss (:func:`~beamroute.channel.draw_channel`)."""
     if instance.network is None:
         raise ValueError("evaluate: the instance has no network, so there is no channel to draw")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    return draw_channel(instance.network, instance.xy, params, rng)
+    return draw_channel(instance.network, instance.xy, params, rng, radio_map)
 
 
 def evaluate(
@@ -83,6 +85,7 @@ def evaluate(
     draw: ChannelDraw | None = None,
     interference: str | None = None,
     objective: Objective | None = None,
+    radio_map: RadioMap | None = None,
 ) -> Evaluation:
     """Collisions, per-node SINR and rate, and the overall rate of ``plan``.
 
@@ -92,7 +95,10 @@ def evaluate(
         draw: a channel draw to reuse (e.g. for both schemes and both interference modes).
         interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
         objective: if given, its parts for this plan go to ``objective_parts``.
+        radio_map: per-BS path gains replacing the analytic path loss (ignored with ``draw``).
     """
+    if draw is None and radio_map is not None and instance.network is not None:
+        draw = channel_for(instance, (channel or ChannelParams()), seed, radio_map)
     ev = _evaluate(instance, plan, channel, seed, draw, interference)
     if objective is not None:
         ev = Evaluation(ev.collisions, ev.rate_bps, ev.sinr_db, ev.interference, objective.parts(instance, plan))

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .channel import INTERFERENCE_MODES, ChannelParams, InterferenceWeights, interference_weights
+from .channel import INTERFERENCE_MODES, ChannelParams, InterferenceWeights, RadioMap, interference_weights
 from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here
@@ -55,12 +55,15 @@ class Objective:
             (≥ 0, finite); 0 for the other kinds.
         interference: the interference mode of ``rate_aware``'s weights (``all``: every
             cross-cell pair, the evaluator's default; ``paired_only``: the beam pairs).
+        radio_map: per-BS path gains for ``rate_aware``'s weights instead of the analytic path
+            loss (:class:`~beamroute.channel.RadioMap`; not written to solution files).
     """
 
     kind: str = "travel_time"
     weights: tuple[float, float] = (1.0, 0.0)
     rate_weight: float = 0.0
     interference: str = "all"
+    radio_map: RadioMap | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECTIVES:
@@ -146,9 +149,11 @@ class Objective:
 _PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def rate_pairs(instance: Instance, interference: str = "all") -> InterferenceWeights:
+def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMap | None = None
+               ) -> InterferenceWeights:
     """The weighted pairs of ``rate_aware`` for ``instance`` (its network and nodes, the default
-    channel, mode ``interference``), computed once per instance and cached.
+    channel, mode ``interference``, the path gains of ``radio_map`` if given), computed once per
+    instance and cached.
 
     Raises:
         ObjectiveError: the instance has no network.
@@ -157,17 +162,19 @@ def rate_pairs(instance: Instance, interference: str = "all") -> InterferenceWei
         raise ObjectiveError("objective 'rate_aware' needs an instance with a network (the weights come from "
                              "its channel); use travel_time")
     cache = _PAIRS.setdefault(instance, {})
-    if interference not in cache:
-        cache[interference] = interference_weights(instance.network, instance.xy,
-                                                   ChannelParams(interference=interference))
-    return cache[interference]
+    key = (interference, None if radio_map is None else id(radio_map))
+    if key not in cache:
+        gain = None if radio_map is None else radio_map.gain(instance.xy, instance.network)
+        cache[key] = (radio_map, interference_weights(instance.network, instance.xy,
+                                                      ChannelParams(interference=interference), gain))
+    return cache[key][1]
 
 
 def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None) -> float:
     """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
     overlapping service of pairs served from different BSs (nodes not visited are skipped)."""
     mode = objective.interference if objective is not None else "all"
-    rp = rate_pairs(instance, mode)
+    rp = rate_pairs(instance, mode, None if objective is None else objective.radio_map)
     if len(rp.pairs) == 0:
         return 0.0
     t = plan.service_start(instance.n)

@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from ..channel import RadioMap
 from ..experiments.pareto import REL_LAMBDAS, ParetoSettings, pareto, write_front
 from .app import EXIT_OK, app, fail
 from .common import FileFormat, check_solver, load_instance_or_solution
@@ -71,6 +72,9 @@ def pareto_cmd(
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
+    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                          help="Per-BS path-gain grid (cell_centers [ny,nx,2] m, path_gain "
+                                               "[num_bs,ny,nx]) for the rates and the rate_aware weights."),
 ) -> None:
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
@@ -80,7 +84,8 @@ def pareto_cmd(
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
                                   conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
                                   iterations=iterations, time_limit=time_limit, seed=seed,
-                                  channel_seed=channel_seed, draws=draws)
+                                  channel_seed=channel_seed, draws=draws,
+                                  radio_map=None if radio_map is None else RadioMap.load(radio_map))
         inst = load_instance_or_solution(file, fmt, robots)
         front = pareto(inst, settings)
     except ValueError as exc:

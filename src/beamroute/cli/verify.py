@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams
+from ..channel import ChannelParams, RadioMap
 from ..evaluate import evaluate
 from ..explain import explain
 from ..io import read_solution
@@ -63,6 +63,8 @@ def evaluate_cmd(
     noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
     interference: Interference = typer.Option(Interference.all, "--interference"),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
+    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                          help="Per-BS path-gain grid replacing the analytic path loss."),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model."""
     try:
@@ -70,7 +72,9 @@ def evaluate_cmd(
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
-        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec)
+        rmap = None if radio_map is None else RadioMap.load(radio_map)
+        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
+                      radio_map=rmap)
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:

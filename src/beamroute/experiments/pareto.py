@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..channel import ChannelParams
+from ..channel import ChannelParams, RadioMap
 from ..evaluate import Evaluation, channel_for, evaluate
 from ..instance import Instance, with_conflict_model
 from ..io import write_solution
@@ -67,6 +67,7 @@ class ParetoSettings:
         seed: solver seed.
         channel_seed: seed of the one channel draw every plan is evaluated with.
         draws: fading draws per link of that evaluation.
+        radio_map: per-BS path gains for the evaluation and the rate_aware weights (issue 17).
     """
 
     lambdas: tuple[float, ...] | None = None
@@ -78,6 +79,7 @@ class ParetoSettings:
     seed: int = 0
     channel_seed: int = 0
     draws: int = 64
+    radio_map: RadioMap | None = None
 
     def __post_init__(self) -> None:
         for name in ("lambdas", "rel_lambdas"):
@@ -130,6 +132,7 @@ class Front:
     seconds: float
     channel: ChannelParams = field(default_factory=ChannelParams)
     channel_seed: int = 0
+    radio_map: RadioMap | None = None
 
     @property
     def cua(self) -> FrontPoint:
@@ -231,7 +234,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
         raise ValueError("pareto: the instance has no network, so there are no rates to trade travel for")
     t0 = time.perf_counter()
     params = ChannelParams(draws=s.draws, interference="all")
-    draw = channel_for(instance, params, s.channel_seed)
+    draw = channel_for(instance, params, s.channel_seed, s.radio_map)
     points: list[FrontPoint] = []
 
     def add(p: FrontPoint | None) -> None:
@@ -251,7 +254,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     for lam in sorted(set(lambdas)):
         if lam <= 0:
             continue
-        r = _solve(instance, "cua", Objective("rate_aware", rate_weight=lam), s, prev)
+        r = _solve(instance, "cua", Objective("rate_aware", rate_weight=lam, radio_map=s.radio_map), s, prev)
         p = _point(f"rate_aware λ={lam:.3g}", lam, instance, instance, r, params, draw, keys.get(lam, ""))
         add(p)
         if p is not None:
@@ -261,7 +264,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
         add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
                    _solve(wide, "ca", Objective(), s, cua.plan), params, draw, cua_plan=cua.plan))
     mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array([p.rate_mbps for p in points]))
-    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed)
+    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed, s.radio_map)
 
 
 def _slug(label: str) -> str:
@@ -300,7 +303,7 @@ def write_front(front: Front, out: str | Path) -> list[Path]:
         name = f"plans/{k:02d}_{_slug(p.label)}.json"
         files[id(p)] = name
         ev = evaluate(p.instance, p.plan, channel=front.channel, seed=front.channel_seed,
-                      objective=p.result.objective_spec)
+                      objective=p.result.objective_spec, radio_map=front.radio_map)
         written.append(write_solution(out / name, p.instance, p.result, ev))
     rows = [_row(p, cua, files[id(p)]) for p in front.on_front()]
     written.append(atomic_write_text(out / "front.csv", _csv_text(rows, FRONT_COLUMNS)))

@@ -47,12 +47,14 @@ def _gain_finding(data: ReportData, s: str, geo: Geometry) -> str:
     cond = [conditional_gain(data.rows, s, n) for n in sorted(sub)]
     wc = [c[0] for c in cond if c[0] is not None]
     return (
-        f"- **Gain, scenario {s}.** Ours {g:.2f} % on average over n (paired-only interference {gp:.2f} %) against "
-        f"the paper's {_f(pgm, 2, ' %')}. Only {coll} of {ok} MP-CUA plans ({100 * coll / max(1, ok):.0f} %) "
+        f"- **Gain, scenario {s}.** Ours {gp:.2f} % on average over n under the paper's interference model "
+        f"(`paired_only`), {g:.2f} % under `all`, against the paper's {_f(pgm, 2, ' %')}. Only {coll} of {ok} "
+        f"MP-CUA plans ({100 * coll / max(1, ok):.0f} %) "
         f"have any collision, so most runs cannot gain; over runs with a collision the mean gain is "
         f"{_f(float(np.mean(wc)) if wc else None, 2, ' %')}. "
-        + ("The paper's smallest gain of 7.34 % means every one of its MP-CUA plans lost rate to collisions: "
-           "its plans collide far more often than ours. " if s == "A" else "")
+        + ("The paper's smallest gain, 7.34 % (+50.4 Mbps), is not a per-run minimum: 50.4 / 0.0734 = 686.6 "
+           "Mbps, the top of its MP-CUA range, so it compares the top whiskers of its box plots. " if s == "A"
+           else "")
         + f"With the SPEC defaults (service {data.config.service_s:g} s, no waiting, 5 m/s) a service interval is "
         f"short against a route"
         + (f"; and {100 * geo[s]['same_robot']:.0f} % of the conflict pairs are served by one robot in our "

@@ -50,7 +50,7 @@ def _rate_term(ins: Instance, d: _Data, objective: Objective) -> _RateTerm | Non
     as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits."""
     if objective.kind != "rate_aware" or objective.rate_weight <= 0:
         return None
-    rp = rate_pairs(ins, objective.interference)
+    rp = rate_pairs(ins, objective.interference, objective.radio_map)
     p = np.asarray(rp.pairs, dtype=np.int64).reshape(-1, 2)
     wt = np.asarray(rp.weights_mbps, dtype=float)
     i, j = p[:, 0], p[:, 1]
