@@ -43,9 +43,10 @@ class Evaluation:
         sinr_db: ``[n]`` dB — the SINR averaged (linearly) over draws and the service
             interval, at visit node i; ``None`` without a network.
         interference: the interference mode used.
-        objective_parts: the parts of the objective asked for (``evaluate(objective=…)``,
-            :meth:`~beamroute.objective.Objective.parts`): ``travel_time_s`` and, for
-            ``rate_aware``, ``interference_mbit`` and ``interference_cost_s``; empty otherwise.
+        objective_parts: the parts of a ``rate_aware`` objective asked for
+            (``evaluate(objective=…)``, :meth:`~beamroute.objective.Objective.parts`):
+            ``travel_time_s``, ``interference_mbit`` and ``interference_cost_s``; empty otherwise
+            (so solution files of the other objectives are unchanged).
     """
 
     collisions: list[Collision]
@@ -94,13 +95,13 @@ def evaluate(
         seed: seed (or Generator) of the channel draw; ignored when ``draw`` is given.
         draw: a channel draw to reuse (e.g. for both schemes and both interference modes).
         interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
-        objective: if given, its parts for this plan go to ``objective_parts``.
+        objective: if given and ``rate_aware``, its parts for this plan go to ``objective_parts``.
         radio_map: per-BS path gains replacing the analytic path loss (ignored with ``draw``).
     """
     if draw is None and radio_map is not None and instance.network is not None:
         draw = channel_for(instance, (channel or ChannelParams()), seed, radio_map)
     ev = _evaluate(instance, plan, channel, seed, draw, interference)
-    if objective is not None:
+    if objective is not None and objective.kind == "rate_aware":
         ev = Evaluation(ev.collisions, ev.rate_bps, ev.sinr_db, ev.interference, objective.parts(instance, plan))
     return ev
 
