@@ -52,7 +52,7 @@ def main() -> None:
         secs = time.perf_counter() - t0
         cua = front.cua
 
-        def pct(p) -> str:
+        def pct(p, cua=cua) -> str:
             return (f"{100 * (p.rate_mbps / cua.rate_mbps - 1):+.2f} "
                     f"({100 * (p.travel_time_s / cua.travel_time_s - 1):+.2f})")
 

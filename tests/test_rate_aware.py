@@ -196,8 +196,8 @@ def test_engines_that_cannot_refuse():
     ob = Objective("rate_aware", rate_weight=1e-3)
     with pytest.raises(SolveError, match="milp"):
         solve(ins, "cua", "milp", objective=ob)
-    with pytest.raises(SolveError, match="no-wait"):
-        solve(ins.replace(allow_wait=True), "cua", "heuristic", objective=ob)
+    with pytest.raises(SolveError, match="waiting"):
+        solve(ins.replace(allow_wait=True), "cua", "brute", objective=ob)
     plain = ins.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2)))
     with pytest.raises(SolveError, match="network"):
         solve(plain, "cua", "heuristic", objective=ob)
@@ -289,3 +289,18 @@ def test_sinr_conflicts_from_a_radio_map_of_the_mean_path_loss():
         a = conflict_pairs(ins.network, ins.xy, "sinr", threshold_db=thr)
         b = conflict_pairs(ins.network, ins.xy, "sinr", threshold_db=thr, radio_map=rmap)
         assert np.array_equal(a, b)
+
+
+def test_rate_aware_with_waiting_heuristic_and_cpsat_agree():
+    """With waiting (windows that open late) the times are the engines' own; CP-SAT's model
+    times are exact, the heuristic's earliest ones are a valid upper bound."""
+    ins = _small(1)
+    win = np.tile([0.0, 300.0], (ins.n, 1))
+    win[0] = [40.0, 300.0]
+    ins = ins.replace(allow_wait=True, windows=win)
+    ob = Objective("rate_aware", rate_weight=1e-4)
+    heur = solve(ins, "cua", "heuristic", objective=ob, params={"iterations": 300})
+    exact = solve(ins, "cua", "cpsat", objective=ob, time_limit=30)
+    for r in (heur, exact):
+        assert r.plan is not None and r.objective == pytest.approx(ob.value(ins, r.plan), rel=1e-9)
+    assert exact.objective <= heur.objective + 1e-6

@@ -128,3 +128,15 @@ def test_reproduce_pareto_writes_the_table_and_the_section(tmp_path):
     assert {r["key"] for r in rows} >= {"MP-CUA", "MP-CA", "λ0×1", "MP-CA main_lobe", "MP-CA cross_cell"}
     report = (tmp_path / "report.md").read_text()
     assert "## The travel–throughput front" in report and (tmp_path / "figures" / "pareto_mean.png").exists()
+
+
+def test_cli_pareto_infeasible_is_exit_1_and_no_network_exit_2(tmp_path, capsys):
+    ins = generate("A", 5, 2, seed=1)
+    bad = tmp_path / "late.json"
+    write_instance(bad, ins.replace(depot_window=[0.0, 1.0]))  # nobody can be back by 1 s
+    assert main(["pareto", str(bad), "--out", str(tmp_path / "f"), "--iterations", "20"]) == 1
+    assert "no MP-CUA plan" in capsys.readouterr().err
+    plain = tmp_path / "plain.json"
+    write_instance(plain, ins.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2))))
+    assert main(["pareto", str(plain), "--out", str(tmp_path / "g")]) == 2
+    assert "network" in capsys.readouterr().err

@@ -9,8 +9,8 @@ import typer
 from rich.console import Console
 
 from ..channel import RadioMap
-from ..experiments.pareto import REL_LAMBDAS, ParetoSettings, pareto, write_front
-from .app import EXIT_OK, app, fail
+from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
+from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import FileFormat, check_solver, load_instance_or_solution
 
 __all__ = ["pareto_cmd"]
@@ -88,6 +88,8 @@ def pareto_cmd(
                                   radio_map=None if radio_map is None else RadioMap.load(radio_map))
         inst = load_instance_or_solution(file, fmt, robots)
         front = pareto(inst, settings)
+    except NoFrontError as exc:
+        raise fail(str(exc), EXIT_NO_PLAN) from None
     except ValueError as exc:
         raise fail(str(exc)) from None
     written = write_front(front, out)

@@ -42,7 +42,7 @@ from ..solvers import solve
 from ..solvers.result import Result
 
 __all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
-           "FRONT_COLUMNS"]
+           "FRONT_COLUMNS", "NoFrontError"]
 
 #: The default λ grid, in units of λ₀ = travel(CUA) / Mbit lost(CUA) (8 values).
 REL_LAMBDAS: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
@@ -51,6 +51,10 @@ CONFLICT_SWEEP: tuple[tuple[str, float | None], ...] = (("main_lobe", None), ("s
 #: Columns of ``front.csv`` (and ``points.csv``, which adds ``dominated``).
 FRONT_COLUMNS = ("label", "travel_time_s", "rate_mbps", "lambda", "plan", "scheme", "conflicts", "collisions",
                  "interference_mbit", "extra_travel_pct", "rate_gain_pct")
+
+
+class NoFrontError(RuntimeError):
+    """A valid instance without an MP-CUA plan (infeasible, or none found): there is no front."""
 
 
 @dataclass(frozen=True)
@@ -226,8 +230,8 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     """The travel–throughput front of ``instance`` (see the module docstring).
 
     Raises:
-        ValueError: the instance has no network (no rates), or allows waiting (``rate_aware``
-            is for no-wait instances).
+        ValueError: the instance has no network (no rates).
+        NoFrontError: no MP-CUA plan (infeasible, or none found by the engine).
     """
     s = settings or ParetoSettings()
     if instance.network is None:
@@ -244,7 +248,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     cua_r = _solve(instance, "cua", Objective(), s, None)
     cua = _point("MP-CUA", None, instance, instance, cua_r, params, draw)
     if cua is None:
-        raise ValueError(f"pareto: no MP-CUA plan ({cua_r.status.value}: {cua_r.message})")
+        raise NoFrontError(f"pareto: no MP-CUA plan, so no front ({cua_r.status.value}: {cua_r.message})")
     add(cua)
     add(_point("MP-CA", None, instance, instance, _solve(instance, "ca", Objective(), s, cua.plan), params, draw))
     lam0 = cua.travel_time_s / cua.interference_mbit if cua.interference_mbit > 0 else 0.0

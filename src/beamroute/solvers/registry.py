@@ -45,6 +45,8 @@ class Capabilities:
         proves_optimality: can prove a plan optimal (an exact engine).
         max_nodes: the most visit nodes it accepts (``None``: no limit).
         max_threads: the most threads it uses (``None``: as many as asked).
+        waiting_objectives: the objectives it solves with ``allow_wait`` (brute's earliest-start
+            timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -56,6 +58,7 @@ class Capabilities:
     proves_optimality: bool = True
     max_nodes: int | None = None
     max_threads: int | None = None
+    waiting_objectives: frozenset[str] = _ALL
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,8 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            Capabilities(initial=True, proves_optimality=False), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
-           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1), BruteParams,
+           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
+                        waiting_objectives=_ALL - {"rate_aware"}), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
 
@@ -143,9 +147,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if kind == "rate_aware" and instance.network is None:
         raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
                          "channel model); use travel_time")
-    if kind == "rate_aware" and instance.allow_wait:
-        raise SolveError("objective 'rate_aware' is for no-wait instances (a wait that shifts an overlap is not "
-                         "searched); drop --allow-wait / allow_wait")
+    if instance.allow_wait and kind not in caps.waiting_objectives:
+        raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
+                         f"use {_who(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
     if instance.allow_wait and scheme not in caps.waiting:
         raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
                          f"use {_who(lambda c: scheme in c.waiting)}")
