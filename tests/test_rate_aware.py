@@ -304,3 +304,21 @@ def test_rate_aware_with_waiting_heuristic_and_cpsat_agree():
     for r in (heur, exact):
         assert r.plan is not None and r.objective == pytest.approx(ob.value(ins, r.plan), rel=1e-9)
     assert exact.objective <= heur.objective + 1e-6
+
+
+def test_cli_solve_and_evaluate_with_a_radio_map(tmp_path, capsys):
+    from beamroute.cli import main
+    from beamroute.io import write_instance
+
+    ins = _small(0)
+    rmap = _analytic_map(ins, ChannelParams())
+    np.savez(tmp_path / "m.npz", cell_centers=rmap.cell_centers, path_gain=rmap.path_gain)
+    write_instance(tmp_path / "i.json", ins)
+    assert main(["solve", str(tmp_path / "i.json"), "--scheme", "cua", "--solver", "brute", "--objective",
+                 "rate_aware", "--rate-weight", "0.001", "--radio-map", str(tmp_path / "m.npz"),
+                 "--json", str(tmp_path / "s.json")]) == 0
+    assert main(["evaluate", str(tmp_path / "s.json"), "--radio-map", str(tmp_path / "m.npz")]) == 0
+    assert "Mbit lost to interference" in capsys.readouterr().out
+    np.savez(tmp_path / "bad.npz", x=np.ones(2))
+    assert main(["evaluate", str(tmp_path / "s.json"), "--radio-map", str(tmp_path / "bad.npz")]) == 2
+    assert "missing" in capsys.readouterr().err

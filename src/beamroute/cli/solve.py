@@ -14,6 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
@@ -153,7 +154,7 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
 
 
 def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
-                      interference: str = "all") -> dict[str, Any]:
+                      interference: str = "all", radio_map: RadioMap | None = None) -> dict[str, Any]:
     """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
     ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
     if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
@@ -162,7 +163,8 @@ def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float
         if rate_weight is None:
             raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
         try:
-            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference)}
+            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference,
+                                           radio_map=radio_map)}
         except ObjectiveError as exc:
             raise fail(f"--rate-weight: {exc}") from None
     if objective is not ObjectiveKind.weighted:
@@ -231,6 +233,9 @@ def _solve_cmd(
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
     channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
+    radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                               help="Per-BS path-gain grid for the rates and the rate_aware "
+                                                    "weights (instead of the analytic path loss)."),
     json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
     engine_flags: dict | None = None,
@@ -244,12 +249,14 @@ def _solve_cmd(
             raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
+        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
         result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed, threads=threads,
-                       **_objective_fields(objective, weights, rate_weight, interference.value))
+                       **_objective_fields(objective, weights, rate_weight, interference.value, rmap))
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value, objective=result.objective_spec)
+                                                   interference=interference.value, objective=result.objective_spec,
+                                                   radio_map=rmap)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     _print_result(inst, result, ev)
