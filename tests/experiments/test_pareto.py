@@ -69,7 +69,13 @@ def test_best_rate_at_least_mp_ca_and_mp_cua_is_the_least_travel(front_dir):
     assert front.ca is not None and best >= front.ca.rate_mbps - 1e-9
     assert min(float(r["travel_time_s"]) for r in rows) == pytest.approx(front.cua.travel_time_s, abs=1e-6)
     labels = [p.label for p in front.points]
-    assert labels[:2] == ["MP-CUA", "MP-CA"] and sum(lab.startswith("rate_aware") for lab in labels) == 3
+    assert labels[:2] == ["MP-CUA", "MP-CA"]
+    assert sum(lab.startswith("rate_aware") and not lab.endswith("(best reversal)") for lab in labels) == 3
+    for p in front.points:  # a best reversal: the same routes, some reversed, the same travel, more rate
+        if p.label.endswith(" (best reversal)"):
+            orig = next(q for q in front.points if q.label == p.label[: -len(" (best reversal)")])
+            assert sorted(map(sorted, p.plan.routes)) == sorted(map(sorted, orig.plan.routes))
+            assert p.travel_time_s == pytest.approx(orig.travel_time_s, abs=1e-9) and p.rate_mbps > orig.rate_mbps
 
 
 def test_cli_pareto_writes_the_front(tmp_path, capsys):
@@ -79,7 +85,7 @@ def test_cli_pareto_writes_the_front(tmp_path, capsys):
                  "--lambdas", "0.0005,0.005", "--conflict-sweep", "none", "--draws", "8"])
     assert code == 0
     assert (tmp_path / "f" / "front.csv").exists() and "front of" in capsys.readouterr().out
-    assert len(list((tmp_path / "f" / "plans").glob("*.json"))) == 4
+    assert len(list((tmp_path / "f" / "plans").glob("*.json"))) >= 4
 
 
 @pytest.mark.parametrize("args, field", [

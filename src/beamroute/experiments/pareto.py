@@ -12,6 +12,11 @@ points of that trade-off. :func:`pareto` computes more of it:
   ``cross_cell``: every pair of nodes of different cells): other hard ways of buying rate with
   travel.
 
+Each plan also brings its best-rate *route reversal* (the same routes, some run backwards: the
+same travel on a symmetric travel matrix, other times, so other overlaps) as a point of its own
+when that reversal is valid and has a higher rate — MP-CUA's best reversal is the best of its
+equally short plans.
+
 Every plan is validated (:func:`~beamroute.plan.validate`) and evaluated under the ``all``
 interference model with one channel draw (common random numbers: every plan meets the same
 fading, :func:`~beamroute.evaluate.channel_for`). A point is dominated when another has no more
@@ -40,6 +45,7 @@ from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
 from ..solvers.result import Result
+from ..timing import reversals
 
 __all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
            "FRONT_COLUMNS", "NoFrontError"]
@@ -205,6 +211,28 @@ def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r
                       interference_cost(base, r.plan), r.plan, r, solved_on, key or label, hit)
 
 
+def _best_reversal(p: FrontPoint, base: Instance, params: ChannelParams, draw) -> FrontPoint | None:
+    """The valid route reversal of ``p``'s plan with the highest rate, as a point, if it beats ``p``."""
+    best: tuple[float, Plan] | None = None
+    for routes in list(reversals([list(r) for r in p.plan.routes]))[1:]:
+        alt = Plan.from_routes(p.instance, routes)
+        if validate(p.instance, alt, p.scheme) or validate(base, alt, "cua"):
+            continue
+        ev = evaluate(base, alt, channel=params, draw=draw, interference="all")
+        assert ev.overall_mbps is not None
+        if ev.overall_mbps > p.rate_mbps + 1e-9 and (best is None or ev.overall_mbps > best[0]):
+            best = (ev.overall_mbps, alt)
+    if best is None:
+        return None
+    rate, alt = best
+    spec = p.result.objective_spec
+    res = p.result.with_(plan=alt, objective=spec.value(p.instance, alt), bound=None, gap=None,
+                         message=f"the best-rate route reversal of {p.label}'s plan")
+    return FrontPoint(f"{p.label} (best reversal)", p.scheme, p.conflicts, p.lam, alt.travel_time(base), rate,
+                      len(collisions(base, alt)), interference_cost(base, alt), alt, res, p.instance,
+                      f"{p.key} (best reversal)", p.cua_collides)
+
+
 def _wider(instance: Instance, model: str, threshold_db: float | None) -> Instance:
     """``instance`` with a wider conflict graph: a model of :mod:`beamroute.conflicts`, or
     ``cross_cell`` (every pair of nodes served by different BSs)."""
@@ -267,6 +295,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
         wide = _wider(instance, model, thr)
         add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
                    _solve(wide, "ca", Objective(), s, cua.plan), params, draw, cua_plan=cua.plan))
+    points += [q for q in (_best_reversal(p, instance, params, draw) for p in list(points)) if q is not None]
     mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array([p.rate_mbps for p in points]))
     return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed, s.radio_map)
 
