@@ -132,6 +132,9 @@ def test_reproduce_pareto_writes_the_table_and_the_section(tmp_path):
     assert code == 0
     rows = list(csv.DictReader((tmp_path / "pareto.csv").open()))
     assert {r["key"] for r in rows} >= {"MP-CUA", "MP-CA", "λ0×1", "MP-CA main_lobe", "MP-CA cross_cell"}
+    keys = {r["key"] for r in rows}
+    assert all(f"{k} (best reversal)" in keys for k in keys if not k.endswith("(best reversal)"))
+    assert len(rows) == len(keys)  # one run: every key once
     report = (tmp_path / "report.md").read_text()
     assert "## The travel–throughput front" in report and (tmp_path / "figures" / "pareto_mean.png").exists()
 

@@ -45,11 +45,16 @@ def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> lis
             s = ParetoSettings(**{**settings.__dict__, "channel_seed": seed, "draws": config.draws})
             front = pareto(inst, s)
             cua = front.cua
-            for p, on in zip(front.points, front.front):
-                rows.append({"scenario": scenario, "n": n, "run": run, "key": p.key, "label": p.label,
+            have = {p.key for p in front.points}
+            # every key in every run: a plan without a better reversal is its own best reversal
+            entries = [(p.key, p, bool(on)) for p, on in zip(front.points, front.front)]
+            entries += [(f"{p.key} (best reversal)", p, bool(on)) for p, on in zip(front.points, front.front)
+                        if not p.key.endswith(" (best reversal)") and f"{p.key} (best reversal)" not in have]
+            for key, p, on in entries:
+                rows.append({"scenario": scenario, "n": n, "run": run, "key": key, "label": p.label,
                              "travel_time_s": p.travel_time_s, "rate_mbps": p.rate_mbps,
                              "extra_travel_pct": 100 * (p.travel_time_s / cua.travel_time_s - 1),
-                             "rate_gain_pct": 100 * (p.rate_mbps / cua.rate_mbps - 1), "on_front": int(bool(on)),
+                             "rate_gain_pct": 100 * (p.rate_mbps / cua.rate_mbps - 1), "on_front": int(on),
                              "cua_collides": "" if p.cua_collides is None else int(p.cua_collides)})
     return rows
 
