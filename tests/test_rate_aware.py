@@ -322,3 +322,12 @@ def test_cli_solve_and_evaluate_with_a_radio_map(tmp_path, capsys):
     np.savez(tmp_path / "bad.npz", x=np.ones(2))
     assert main(["evaluate", str(tmp_path / "s.json"), "--radio-map", str(tmp_path / "bad.npz")]) == 2
     assert "missing" in capsys.readouterr().err
+
+
+def test_rate_aware_refuses_more_nodes_than_it_can_weigh():
+    from beamroute.network import hex_grid
+    from beamroute.objective import RATE_AWARE_MAX_NODES
+
+    ins = generate("B", RATE_AWARE_MAX_NODES + 1, 3, seed=0, network=hex_grid(1), conflicts="none")
+    with pytest.raises(SolveError, match="at most"):
+        solve(ins, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=1e-3))

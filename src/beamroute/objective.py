@@ -33,7 +33,10 @@ if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost"]
+__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost", "RATE_AWARE_MAX_NODES"]
+
+#: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
+RATE_AWARE_MAX_NODES = 2000
 
 #: The objective kinds, in the order the CLI lists them.
 OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted", "rate_aware")

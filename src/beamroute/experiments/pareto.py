@@ -211,8 +211,15 @@ def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r
                       interference_cost(base, r.plan), r.plan, r, solved_on, key or label, hit)
 
 
+#: Route reversals are tried only up to this many multi-node routes (2^K variants).
+MAX_REVERSAL_ROUTES = 6
+
+
 def _best_reversal(p: FrontPoint, base: Instance, params: ChannelParams, draw) -> FrontPoint | None:
-    """The valid route reversal of ``p``'s plan with the highest rate, as a point, if it beats ``p``."""
+    """The valid route reversal of ``p``'s plan with the highest rate, as a point, if it beats ``p``
+    (none for plans of more than :data:`MAX_REVERSAL_ROUTES` routes of two or more nodes)."""
+    if sum(len(r) > 1 for r in p.plan.routes) > MAX_REVERSAL_ROUTES:
+        return None
     best: tuple[float, Plan] | None = None
     for routes in list(reversals([list(r) for r in p.plan.routes]))[1:]:
         alt = Plan.from_routes(p.instance, routes)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
-from ..objective import OBJECTIVES
+from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES
 from .cpsat.params import CPSATParams
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
@@ -147,6 +147,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if kind == "rate_aware" and instance.network is None:
         raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
                          "channel model); use travel_time")
+    if kind == "rate_aware" and instance.n > RATE_AWARE_MAX_NODES:
+        raise SolveError(f"objective 'rate_aware' weighs every pair of nodes; it takes at most {RATE_AWARE_MAX_NODES} "
+                         f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)")
     if instance.allow_wait and kind not in caps.waiting_objectives:
         raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
                          f"use {_who(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
