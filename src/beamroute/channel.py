@@ -189,10 +189,13 @@ class RadioMap:
         cell_centers: ``[ny, nx, 2]``, metres; ``x`` along axis 1, ``y`` along axis 0, each
             strictly monotone and the same in every row / column.
         path_gain: ``[num_bs, ny, nx]``, linear, > 0 (zeros — no coverage — are floored at 1e-30).
+        source: the file it was read from (:meth:`load`; ``""`` for arrays given in memory), what
+            a solution file records to reproduce a ``rate_aware`` objective with this map.
     """
 
     cell_centers: np.ndarray
     path_gain: np.ndarray
+    source: str = ""
 
     def __post_init__(self) -> None:
         cc = np.asarray(self.cell_centers, dtype=float)
@@ -229,7 +232,7 @@ class RadioMap:
                 if missing:
                     raise RadioMapError(f"radio map {path}: missing array(s) {missing}; an .npz needs "
                                         "'cell_centers' [ny, nx, 2] and 'path_gain' [num_bs, ny, nx]")
-                return cls(data["cell_centers"], data["path_gain"])
+                return cls(data["cell_centers"], data["path_gain"], str(Path(path).resolve()))
         except (OSError, ValueError) as exc:
             if isinstance(exc, RadioMapError):
                 raise

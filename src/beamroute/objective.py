@@ -138,6 +138,8 @@ class Objective:
         if self.kind == "rate_aware":
             out["rate_weight_s_per_mbit"] = self.rate_weight
             out["interference"] = self.interference
+            if self.radio_map is not None:
+                out["radio_map"] = self.radio_map.source
         return out
 
     def __str__(self) -> str:

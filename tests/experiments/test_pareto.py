@@ -15,6 +15,7 @@ from beamroute.evaluate import evaluate
 from beamroute.experiments.pareto import FRONT_COLUMNS, ParetoSettings, non_dominated, pareto, write_front
 from beamroute.instance import generate
 from beamroute.io import read_solution, write_instance
+from beamroute.io.solution_json import solution_violations
 from beamroute.plan import validate
 
 
@@ -54,6 +55,7 @@ def test_front_is_non_dominated_and_every_plan_validates(front_dir):
     for r in csv.DictReader((out / "points.csv").open()):
         sol = read_solution(out / r["plan"])
         assert validate(sol.instance, sol.plan, sol.scheme) == []
+        assert solution_violations(sol) == []  # the stated numbers too (beamroute validate)
         assert validate(ins, sol.plan, "cua") == []
         # the rate recomputed independently from the plan file, same channel seed and draws
         ev = evaluate(ins, sol.plan, channel=front.channel, seed=front.channel_seed)

@@ -44,7 +44,7 @@ from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
-from ..solvers.result import Result
+from ..solvers.result import Result, Status
 from ..timing import reversals
 
 __all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
@@ -234,7 +234,7 @@ def _best_reversal(p: FrontPoint, base: Instance, params: ChannelParams, draw) -
     rate, alt = best
     spec = p.result.objective_spec
     res = p.result.with_(plan=alt, objective=spec.value(p.instance, alt), bound=None, gap=None,
-                         message=f"the best-rate route reversal of {p.label}'s plan")
+                         status=Status.FEASIBLE, message=f"the best-rate route reversal of {p.label}'s plan")
     return FrontPoint(f"{p.label} (best reversal)", p.scheme, p.conflicts, p.lam, alt.travel_time(base), rate,
                       len(collisions(base, alt)), interference_cost(base, alt), alt, res, p.instance,
                       f"{p.key} (best reversal)", p.cua_collides)
