@@ -16,11 +16,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..io import instance_to_json
 from ..io.solution_json import solution_to_json
+from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
@@ -164,6 +166,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
             console.print("collisions 0")
         if ev.overall_mbps is not None:
             console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+        if "interference_mbit" in ev.objective_parts:
+            parts = ev.objective_parts
+            console.print(f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
+                          f"for {parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
@@ -190,8 +196,20 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _objective_fields(objective: ObjectiveKind, weights: str) -> dict[str, Any]:
-    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options."""
+def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
+                      interference: str = "all", radio_map: RadioMap | None = None) -> dict[str, Any]:
+    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
+    ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
+    if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
+        raise fail("--rate-weight: only with --objective rate_aware")
+    if objective is ObjectiveKind.rate_aware:
+        if rate_weight is None:
+            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
+        try:
+            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference,
+                                           radio_map=radio_map)}
+        except ObjectiveError as exc:
+            raise fail(f"--rate-weight: {exc}") from None
     if objective is not ObjectiveKind.weighted:
         return {"objective": objective.value}
     try:
@@ -254,12 +272,19 @@ def _solve_cmd(
     objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
     weights: str = typer.Option("1,0", "--weights",
                                 help="With --objective weighted: a,b for a·travel_time + b·makespan."),
+    rate_weight: float | None = typer.Option(
+        None, "--rate-weight", metavar="λ",
+        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference "
+             "(weights follow --interference)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0,
                                      help="Seed of the fading draws of the rate evaluation."),
+    radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                               help="Per-BS path-gain grid for the rates and the rate_aware "
+                                                    "weights (instead of the analytic path loss)."),
     json_out: Path | None = typer.Option(None, "--json",
                                          help="Write the solution file (SPEC §8) here (- for standard output; the "
                                               "plan table then goes to standard error)."),
@@ -275,17 +300,19 @@ def _solve_cmd(
             raise fail("give an instance FILE or --scenario A|B (not both)")
         # before a long solve, not after
         check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
-                      inputs=[file, params_file])
+                      inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        fields = _objective_fields(objective, weights)
+        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
+        fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
                            threads=threads, progress=live.callback, **fields)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value)
+                                                   interference=interference.value, objective=result.objective_spec,
+                                                   radio_map=rmap)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     # with --json -, standard output holds the solution file and nothing else

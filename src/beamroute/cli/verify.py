@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams
+from ..channel import ChannelParams, RadioMap
 from ..evaluate import evaluate
 from ..explain import explain
 from ..io import read_solution
@@ -56,6 +56,15 @@ def validate_cmd(
         raise typer.Exit(EXIT_NO_PLAN)
     console.print("valid: every node once, every robot used, times consistent"
                   + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
+    if sol.objective_spec.kind == "rate_aware" and sol.plan is not None:
+        _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
+
+
+def _print_parts(parts: dict[str, float]) -> None:
+    """The two parts of a ``rate_aware`` objective (travel, interference), one line."""
+    console.print(f"objective  {parts['travel_time_s'] + parts['interference_cost_s']:.4f} s = "
+                  f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
+                  f"{parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
@@ -78,6 +87,8 @@ def evaluate_cmd(
                                           help="Receiver noise figure, dB."),
     interference: Interference = typer.Option(Interference.all, "--interference"),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
+    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                          help="Per-BS path-gain grid replacing the analytic path loss."),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model."""
     try:
@@ -87,7 +98,9 @@ def evaluate_cmd(
         refuse_invalid(sol, solution, "evaluate")
         check_draws_memory(sol.instance, draws)  # before the draw is allocated
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
-        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
+        rmap = None if radio_map is None else RadioMap.load(radio_map)
+        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
+                      radio_map=rmap)
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
@@ -96,6 +109,8 @@ def evaluate_cmd(
     console.print(f"collisions {len(ev.collisions)}")
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+    if "interference_mbit" in ev.objective_parts:
+        _print_parts(ev.objective_parts)
 
 
 @app.command("explain")

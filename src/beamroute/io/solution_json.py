@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..channel import RadioMap, RadioMapError
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError, short_repr
 from ..objective import OBJECTIVES, Objective, ObjectiveError
@@ -26,7 +27,8 @@ from .json_numbers import check_json_numbers, json_path
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
            "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
-           "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S", "solution_to_json"]
+           "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S", "solution_to_json",
+           "objective_from_dict"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
 
@@ -163,7 +165,39 @@ def evaluation_to_dict(evaluation: Evaluation) -> dict:
             "per_node_mbps": [round(float(r) / 1e6, 6) for r in rates],
             "interference": evaluation.interference,
         }
+    if evaluation.objective_parts:
+        out["objective_parts"] = {k: _round(v) for k, v in evaluation.objective_parts.items()}
     return out
+
+
+def objective_from_dict(spec: Any) -> Objective:
+    """The :class:`Objective` of a solution file's ``objective_spec`` (``docs/formats.md``).
+
+    Raises:
+        InstanceError: naming ``objective_spec`` when it is not a valid spec.
+    """
+    if not isinstance(spec, dict):
+        raise InstanceError("objective_spec",
+                            f"expected an object like {{\"kind\": \"rate_aware\", ...}}, got {short_repr(spec)}")
+    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map"})
+    if unknown:
+        raise InstanceError("objective_spec", f"unknown field(s) {unknown}; allowed: kind, weights, "
+                            "rate_weight_s_per_mbit, interference, radio_map")
+    rmap = None
+    if "radio_map" in spec:
+        where = spec["radio_map"]
+        if not isinstance(where, str) or not where:
+            raise InstanceError("objective_spec.radio_map", f"expected the path of the .npz the objective's weights "
+                                f"came from, got {short_repr(where)}")
+        try:
+            rmap = RadioMap.load(where)
+        except RadioMapError as exc:
+            raise InstanceError("objective_spec.radio_map", str(exc)) from None
+    try:
+        return Objective(str(spec.get("kind", "travel_time")), tuple(spec.get("weights", (1.0, 0.0))),
+                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"), rmap)
+    except (ObjectiveError, TypeError) as exc:
+        raise InstanceError("objective_spec", str(exc)) from None
 
 
 def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> dict:
@@ -187,6 +221,11 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     if result.plan is not None:
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
+    if result.objective_spec.kind == "rate_aware":  # extension (issue 17): λ and the objective's two parts
+        out["objective_spec"] = result.objective_spec.to_dict()
+        if result.plan is not None:
+            parts = result.objective_spec.parts(instance, result.plan)
+            out["objective_parts"] = {k: _round(v) for k, v in parts.items()}
     if evaluation is not None:
         out.update(evaluation_to_dict(evaluation))
     out["instance"] = instance_to_dict(instance)
@@ -280,6 +319,16 @@ def _objective_spec(data: Mapping, needed: bool) -> Objective:
     if name not in OBJECTIVES:
         raise InstanceError("objective_name",
                             f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}")
+    if name == "rate_aware" or "objective_spec" in data:  # extension (issue 17): λ and the weights' mode
+        if "objective_spec" not in data:
+            if needed:
+                raise InstanceError("objective_spec", "missing; a 'rate_aware' objective_s is checked with its "
+                                    "rate_weight_s_per_mbit and interference")
+            return Objective(name)
+        spec = objective_from_dict(data["objective_spec"])
+        if spec.kind != name:
+            raise InstanceError("objective_spec", f"kind {spec.kind!r} does not match objective_name {name!r}")
+        return spec
     weights = data.get("objective_weights")
     if name != "weighted":
         return Objective(name)
