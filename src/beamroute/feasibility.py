@@ -16,13 +16,13 @@ search for a small infeasible core (:func:`beamroute.explain.explain`) is built 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .instance import Instance
 
-__all__ = ["Cause", "precheck", "subinstance"]
+__all__ = ["Cause", "precheck", "subinstance", "travel_range"]
 
 
 @dataclass(frozen=True)
@@ -37,26 +37,72 @@ class Cause:
         return self.message
 
 
-def precheck(instance: Instance) -> list[Cause]:
-    """Causes that make every plan impossible, found without solving (empty: none found)."""
+def travel_range(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``, each ``[n + 2, n + 2]`` seconds: the least and the most time any robot
+    that may serve both ends takes on arc i → j (row 0: from that robot's start); ``inf`` /
+    ``-inf`` where no robot may use the arc. A homogeneous fleet returns ``(travel, travel)``,
+    the instance's own matrix."""
+    if instance.is_homogeneous:
+        return instance.travel, instance.travel
+    n2 = instance.n + 2
+    lo, hi = np.full((n2, n2), np.inf), np.full((n2, n2), -np.inf)
+    allowed = instance.allowed
+    for k in range(instance.robots):
+        T = instance.robot_travel(k)
+        if allowed is None:
+            np.minimum(lo, T, out=lo)
+            np.maximum(hi, T, out=hi)
+            continue
+        ok = allowed[k][:, None] & allowed[k][None, :]
+        lo = np.where(ok, np.minimum(lo, T), lo)
+        hi = np.where(ok, np.maximum(hi, T), hi)
+    return lo, hi
+
+
+def _fleet_causes(instance: Instance) -> list[Cause]:
+    """A node no robot may serve, or robots that cannot each get a node of their own (p1)."""
+    allowed = instance.allowed
+    if allowed is None:
+        return []
     out: list[Cause] = []
-    T, w = instance.travel, instance.all_service
+    n = instance.n
+    for v in np.flatnonzero(~allowed[:, 1:n + 1].any(axis=0)) + 1:
+        out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot of the fleet may serve it "
+                                             "(add it to some robot's tasks)"))
+    from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a fleet with task lists
+    from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
+
+    match = maximum_bipartite_matching(csr_matrix(allowed[:, 1:n + 1].astype(np.int8)), perm_type="column")
+    idle = [int(k) + 1 for k in np.flatnonzero(match < 0)]
+    if idle:
+        out.append(Cause("fleet", (), f"robot(s) {idle} cannot each serve a node of their own (every robot must "
+                                      "serve one, p1): their task lists leave too few nodes"))
+    return out
+
+
+def precheck(instance: Instance) -> list[Cause]:
+    """Causes that make every plan impossible, found without solving (empty: none found).
+    With a mixed fleet (``docs/fleet.md``) each node is judged by the robots that may serve it,
+    and ``fleet`` names a node no robot may serve."""
+    out: list[Cause] = _fleet_causes(instance)
+    T, w = travel_range(instance)[0], instance.all_service
     win = instance.all_windows
     e0, l0 = (float(v) for v in instance.depot_window)
     n = instance.n
     V = np.arange(1, n + 1)
+    served = np.isfinite(T[0, V])
     arrive = e0 + T[0, V]
-    for k in V[arrive > win[V, 1] + 1e-9]:
+    for k in V[served & (arrive > win[V, 1] + 1e-9)]:
         out.append(Cause("unreachable", (int(k),), (
             f"node {k} cannot be reached inside its window: straight from the depot the robot arrives at "
             f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s")))
-    start = np.maximum(arrive, win[V, 0])
-    back = start + w[V] + T[V, n + 1]
-    for k in V[(back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
+    back = _earliest_back(instance, e0, win)
+    for k in V[served & (back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
+        start = max(arrive[k - 1], win[k, 0])
         out.append(Cause("no_return", (int(k),), (
-            f"node {k} cannot be served and left in time: service starts at {start[k - 1]:.3f} s at the "
+            f"node {k} cannot be served and left in time: service starts at {start:.3f} s at the "
             f"earliest, so the robot is back at {back[k - 1]:.3f} s, after the depot closes at {l0:g} s")))
-    if n >= 1:
+    if n >= 1 and served.all():
         Tin = T[:n + 1, 1:n + 1].copy()  # arcs from depot or a visit node into each visit node
         Tin[np.arange(1, n + 1), np.arange(n)] = np.inf  # no self-arcs
         need = float(w[V].sum() + Tin.min(axis=0).sum())
@@ -66,6 +112,22 @@ def precheck(instance: Instance) -> list[Cause]:
                 f"the horizon cannot hold all service: {instance.robots} robots have {have:g} s between them, "
                 f"but service alone plus the shortest way into every node needs {need:.3f} s")))
     return out
+
+
+def _earliest_back(instance: Instance, e0: float, win: np.ndarray) -> np.ndarray:
+    """``[n]`` seconds: the earliest return to the depot of a robot that goes straight to node
+    v (starting service no earlier than it arrives and than the window opens) and back — the
+    least over the robots that may serve v (``inf`` if none)."""
+    n, w = instance.n, instance.all_service
+    V = np.arange(1, n + 1)
+    best = np.full(n, np.inf)
+    for k in range(instance.robots if not instance.is_homogeneous else 1):
+        T = instance.robot_travel(k)
+        back = np.maximum(e0 + T[0, V], win[V, 0]) + w[V] + T[V, n + 1]
+        if instance.allowed is not None:
+            back = np.where(instance.allowed[k, 1:n + 1], back, np.inf)
+        best = np.minimum(best, back)
+    return best
 
 
 def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None = None,
@@ -83,9 +145,14 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
     mask = (new_id[src[:, 0]] > 0) & (new_id[src[:, 1]] > 0) if len(src) else np.zeros(0, bool)
     sub_pairs = new_id[src[mask]] if len(src) else np.zeros((0, 2), int)
     win = instance.windows if windows is None else windows
+    fleet = None
+    if instance.fleet is not None:  # the first min(K, m) robots, their tasks renumbered
+        fleet = tuple(replace(rob, tasks=None if rob.tasks is None else tuple(
+            int(new_id[v]) for v in rob.tasks if new_id[v] > 0)) for rob in instance.fleet[:min(instance.robots,
+                                                                                             len(keep))])
     return Instance(
         xy=instance.xy[keep - 1], service=instance.service[keep - 1], windows=win[keep - 1],
         depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
-        conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name,
+        conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
     )

@@ -30,6 +30,7 @@ from .network import Network, three_cell
 
 __all__ = [
     "Instance",
+    "Robot",
     "InstanceError",
     "InstanceWarning",
     "DEFAULTS",
@@ -43,6 +44,7 @@ __all__ = [
     "CONFLICT_PARAMS",
     "finite_array",
     "short_repr",
+    "travel_matrix",
 ]
 
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
@@ -128,6 +130,24 @@ def _read_only(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+@dataclass(frozen=True)
+class Robot:
+    """One robot of a mixed fleet (the instance file's ``fleet[k]``, ``docs/fleet.md``).
+
+    Attributes:
+        speed: m/s, or ``None``: the instance's ``speed``.
+        start_xy: ``[2]`` metres where the robot is at ``e_0``, or ``None``: the depot. Every
+            robot still returns to the depot.
+        tasks: the visit nodes (1-based) it may serve, or ``None``: all of them.
+        name: a label for reports.
+    """
+
+    speed: float | None = None
+    start_xy: tuple[float, float] | None = None
+    tasks: tuple[int, ...] | None = None
+    name: str = ""
+
+
 @dataclass(frozen=True, eq=False)
 class Instance:
     """A frozen, validated instance.
@@ -149,7 +169,11 @@ class Instance:
             these. They are the data every engine, the validator and the evaluation use.
         allow_wait: robots may wait before service (SPEC §4; the paper: no waiting).
         name: a label for reports.
-        travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
+        travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1), at
+            ``speed`` from the depot (the travel of every robot of a homogeneous fleet).
+        fleet: ``None`` (K identical robots at ``speed`` from the depot, serving any node) or one
+            :class:`Robot` per robot: its speed, start and allowed tasks (``docs/fleet.md``).
+            Robot k of the fleet drives route k of a plan.
     """
 
     xy: np.ndarray
@@ -164,7 +188,10 @@ class Instance:
     conflicts: np.ndarray
     allow_wait: bool = False
     name: str = ""
+    fleet: tuple[Robot, ...] | None = None
     travel: np.ndarray = field(init=False, repr=False)
+    _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    _allowed: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         xy = finite_array(self.xy, (None, 2), "nodes")
@@ -200,11 +227,7 @@ class Instance:
                 )
         pairs = _check_pairs(self.conflicts, n, "conflicts.pairs")
 
-        pts = np.vstack([depot_xy, xy, depot_xy])
-        with np.errstate(over="ignore", invalid="ignore"):
-            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
-        if not np.all(np.isfinite(travel)):
-            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
+        travel = travel_matrix(depot_xy, xy, depot_xy, speed, "nodes")
         for name, value in (
             ("xy", xy),
             ("service", service),
@@ -219,6 +242,44 @@ class Instance:
         object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
         object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
+        self._set_fleet(_check_robots(self.fleet, robots, n))
+
+    def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
+        """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
+        allowed mask (:attr:`allowed`)."""
+        object.__setattr__(self, "fleet", fleet)
+        mats: list[np.ndarray] = []
+        cache: dict[tuple, np.ndarray] = {}
+        allowed = None
+        if fleet is not None:
+            for k, rob in enumerate(fleet):
+                speed = self.speed if rob.speed is None else rob.speed
+                start = rob.start_xy
+                key = (speed, start)
+                if speed == self.speed and (start is None or np.array_equal(start, self.depot_xy)):
+                    mats.append(self.travel)
+                    continue
+                if key not in cache:
+                    cache[key] = _read_only(self._travel_for(speed, start, f"fleet[{k}]"))
+                mats.append(cache[key])
+            if any(rob.tasks is not None for rob in fleet):
+                allowed = np.ones((len(fleet), self.n + 2), dtype=bool)
+                for k, rob in enumerate(fleet):
+                    if rob.tasks is not None:
+                        allowed[k, 1:self.n + 1] = False
+                        allowed[k, list(rob.tasks)] = True
+                if allowed.all():
+                    allowed = None
+                else:
+                    allowed = _read_only(allowed)
+        object.__setattr__(self, "_robot_travel", tuple(mats))
+        object.__setattr__(self, "_allowed", allowed)
+
+    def _travel_for(self, speed: float, start_xy: ArrayLike | None, field_name: str) -> np.ndarray:
+        """Robot travel at ``speed`` m/s from ``start_xy`` (``None``: the depot):
+        :func:`travel_matrix` of this instance's travel model."""
+        start = self.depot_xy if start_xy is None else np.asarray(start_xy, dtype=float)
+        return travel_matrix(start, self.xy, self.depot_xy, speed, field_name)
 
     # ------------------------------------------------------------ accessors
     @property
@@ -240,6 +301,36 @@ class Instance:
     def all_windows(self) -> np.ndarray:
         """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies."""
         return np.vstack([self.depot_window, self.windows, self.depot_window])
+
+    @property
+    def is_homogeneous(self) -> bool:
+        """Every robot drives :attr:`travel` and may serve every node: the robots are
+        interchangeable (engines may permute routes and break symmetry)."""
+        return self._allowed is None and all(m is self.travel for m in self._robot_travel)
+
+    @property
+    def allowed(self) -> np.ndarray | None:
+        """``bool [K, n + 2]``: robot k may serve node i (both depot copies ``True``), or
+        ``None`` when every robot may serve every node."""
+        return self._allowed
+
+    def robot_travel(self, k: int) -> np.ndarray:
+        """``[n + 2, n + 2]`` seconds: robot k's travel times, row 0 from its start (the depot
+        unless ``fleet[k].start_xy``), at its speed; column n + 1 is the depot it returns to.
+        Robots without their own speed or start share :attr:`travel` (the same object)."""
+        if not 0 <= k < self.robots:
+            raise IndexError(f"robot {k} of an instance with {self.robots} robots")
+        return self._robot_travel[k] if self._robot_travel else self.travel
+
+    def robot_start(self, k: int) -> np.ndarray:
+        """``[2]`` metres: where robot k is at ``e_0`` (the depot unless ``fleet[k].start_xy``)."""
+        if self.fleet is not None and self.fleet[k].start_xy is not None:
+            return np.asarray(self.fleet[k].start_xy, dtype=float)
+        return self.depot_xy
+
+    def may_serve(self, k: int, v: int) -> bool:
+        """Robot k (0-based) may serve visit node v (1-based)."""
+        return self._allowed is None or bool(self._allowed[k, v])
 
     @property
     def horizon(self) -> float:
@@ -293,6 +384,13 @@ class Instance:
             windows = f"windows open {span(self.windows[:, 0])} s, close {span(self.windows[:, 1])} s"
         lines.append(f"  nodes: {self.n}, service {span(self.service)} s, {windows}")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
+        if self.fleet is not None:
+            for k, rob in enumerate(self.fleet):
+                speed = self.speed if rob.speed is None else rob.speed
+                start = self.robot_start(k)
+                tasks = "all nodes" if rob.tasks is None else f"nodes {list(rob.tasks)}"
+                lines.append(f"  robot {k + 1}{' ' + repr(rob.name) if rob.name else ''}: {speed:g} m/s from "
+                             f"({start[0]:g}, {start[1]:g}) m, {tasks}")
         return "\n".join(lines)
 
     def replace(self, **changes: Any) -> Instance:
@@ -306,7 +404,7 @@ class Instance:
             name: getattr(self, name)
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
-                "network", "conflict_spec", "conflicts", "allow_wait", "name",
+                "network", "conflict_spec", "conflicts", "allow_wait", "name", "fleet",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -333,6 +431,68 @@ def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
     ):
         raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
     return int(robots), float(speed)
+
+
+def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, speed: float,
+                  field_name: str) -> np.ndarray:
+    """``[n + 2, n + 2]`` seconds: Euclidean travel times ``D_ij / v`` at ``speed`` m/s between a
+    robot's start (row / column 0), the visit nodes at ``xy`` (1..n) and the depot (n + 1) — the
+    one function behind :attr:`Instance.travel` (start = depot, the instance's speed) and
+    :meth:`Instance.robot_travel`. An overflow is an :class:`InstanceError` naming ``field_name``."""
+    pts = np.vstack([np.asarray(start_xy, dtype=float), xy, np.asarray(depot_xy, dtype=float)])
+    with np.errstate(over="ignore", invalid="ignore"):
+        travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+    if not np.all(np.isfinite(travel)):
+        raise InstanceError(field_name, "coordinates are so large that distances overflow; use metres of a real floor")
+    return travel
+
+
+def _check_robots(fleet: Any, robots: int, n: int) -> tuple[Robot, ...] | None:
+    """The ``fleet`` checked: ``None`` or one :class:`Robot` per robot, each with a positive
+    finite speed (or ``None``), a finite start (or ``None``) and distinct visit nodes 1..n."""
+    if fleet is None:
+        return None
+    if isinstance(fleet, (str, bytes)) or not hasattr(fleet, "__len__"):
+        raise InstanceError("fleet", f"expected a list of robots, got {short_repr(fleet)}")
+    fleet = tuple(fleet)
+    if len(fleet) != robots:
+        raise InstanceError("fleet", f"lists {len(fleet)} robots but 'robots' is {robots}; give one entry per robot")
+    out = []
+    for k, rob in enumerate(fleet):
+        if not isinstance(rob, Robot):
+            raise InstanceError(f"fleet[{k}]", f"expected a Robot, got {type(rob).__name__}")
+        speed = rob.speed
+        if speed is not None:
+            if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
+                    math.isfinite(speed) and speed > 0):
+                raise InstanceError(f"fleet[{k}].speed_mps",
+                                    f"must be a positive finite speed in m/s, got {short_repr(speed)}")
+            speed = float(speed)
+        start = rob.start_xy
+        if start is not None:
+            xy = finite_array(start, (2,), f"fleet[{k}].start_xy_m")
+            start = (float(xy[0]), float(xy[1]))
+        tasks = rob.tasks
+        if tasks is not None:
+            tasks = _check_tasks(tasks, n, f"fleet[{k}].tasks")
+        out.append(Robot(speed=speed, start_xy=start, tasks=tasks, name=str(rob.name)))
+    return tuple(out)
+
+
+def _check_tasks(tasks: Any, n: int, name: str) -> tuple[int, ...]:
+    """A robot's allowed visit nodes: distinct whole numbers 1..n, as a sorted tuple."""
+    if isinstance(tasks, (str, bytes)) or not hasattr(tasks, "__iter__"):
+        raise InstanceError(name, f"expected a list of visit node numbers, got {short_repr(tasks)}")
+    vals = []
+    for v in tasks:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise InstanceError(name, f"node numbers must be whole numbers, got {short_repr(v)}")
+        if not 1 <= v <= n:
+            raise InstanceError(name, f"node {int(v)} is not a visit node (1..{n}, 1-based)")
+        vals.append(int(v))
+    if len(set(vals)) != len(vals):
+        raise InstanceError(name, "lists a node more than once; list each node once")
+    return tuple(sorted(vals))
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:

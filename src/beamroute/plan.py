@@ -18,7 +18,7 @@ import numpy as np
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
-__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError"]
+__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "robot_travel", "TIME_TOL", "PlanError"]
 
 #: Absolute tolerance on times (seconds) for timing checks and overlaps.
 TIME_TOL = 1e-6
@@ -26,6 +26,13 @@ TIME_TOL = 1e-6
 
 class PlanError(ValueError):
     """A plan that cannot be read or does not fit its instance's shape."""
+
+
+def robot_travel(instance: Instance, k: int) -> np.ndarray:
+    """Route k's travel matrix: robot k's (:meth:`Instance.robot_travel`); a route beyond the
+    fleet (a plan with too many routes, reported by :func:`validate`) is timed with the shared
+    :attr:`Instance.travel`."""
+    return instance.robot_travel(k) if k < instance.robots else instance.travel
 
 
 @dataclass(frozen=True)
@@ -81,10 +88,11 @@ class Plan:
         ``t_j = t_i + w_i + T_ij`` after it. With ``allow_wait``: service starts at
         ``max(arrival, e_j)``. Windows are not checked here (see :func:`validate`).
         """
-        T, w, e = instance.travel, instance.all_service, instance.all_windows[:, 0]
+        w, e = instance.all_service, instance.all_windows[:, 0]
         e0 = float(instance.depot_window[0])
         out_routes, out_start, out_ret = [], [], []
-        for route in routes:
+        for k, route in enumerate(routes):
+            T = robot_travel(instance, k)
             route = [int(v) for v in route]
             for v in route:
                 if not 1 <= v <= instance.n:
@@ -101,11 +109,12 @@ class Plan:
         return len(self.routes)
 
     def travel_time(self, instance: Instance) -> float:
-        """Total travel time ``Σ T_ij`` over used arcs, service excluded (the paper's objective)."""
-        T = instance.travel
+        """Total travel time ``Σ T_ij`` over used arcs, service excluded (the paper's objective);
+        route k at robot k's travel times (:meth:`Instance.robot_travel`)."""
         total = 0.0
-        for r in self.routes:
+        for k, r in enumerate(self.routes):
             if r:
+                T = robot_travel(instance, k)
                 seq = [0, *r, instance.end]
                 total += float(T[seq[:-1], seq[1:]].sum())
         return total
@@ -165,7 +174,7 @@ class Violation:
     ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
     ``robots`` (wrong number of routes, or an empty route), ``timing`` (a start time that
     does not follow from the route), ``window``, ``return`` (back at the depot after ``l_0``),
-    ``collision`` (MP-CA only).
+    ``collision`` (MP-CA only), ``fleet`` (a robot serves a node outside its allowed tasks).
     """
 
     kind: str
@@ -202,7 +211,9 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
 
     Checks (paper constraints in brackets):
 
-    * every robot has exactly one route and serves at least one node [p1, p2];
+    * every robot has exactly one route and serves at least one node [p1, p2]; route k is robot
+      k's: only nodes it may serve (mixed fleets, ``docs/fleet.md``), timed at its own speed
+      from its own start;
     * each visit node is served exactly once [p3];
     * the start times follow from the routes: no-wait equalities ``t = e_0 + T_0i`` and
       ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait`` only ``≥``;
@@ -213,9 +224,9 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     out = _robot_and_coverage_violations(instance, plan)
-    T, w, win = instance.travel, instance.all_service, instance.all_windows
+    w, win = instance.all_service, instance.all_windows
     for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        out += _route_violations(instance, T, w, win, k, r, s, ret, tol)
+        out += _route_violations(instance, robot_travel(instance, k), w, win, k, r, s, ret, tol)
     if scheme == "ca":
         for c in collisions(instance, plan, tol):
             out.append(Violation(
@@ -240,6 +251,9 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
         for v in r:
             if 1 <= v <= n:
                 seen[v] += 1
+                if k < K and not instance.may_serve(k, v):
+                    out.append(Violation("fleet", f"robot {k + 1} serves node {v}, which it may not serve "
+                                                  "(not in its fleet tasks)"))
             else:
                 out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
     for u in np.flatnonzero(seen[1:] == 0) + 1:

@@ -30,6 +30,7 @@ from ..instance import (
     Instance,
     InstanceError,
     InstanceWarning,
+    Robot,
     check_conflict_spec,
     finite_array,
     model_pairs,
@@ -48,6 +49,8 @@ __all__ = [
     "write_instance",
     "network_to_dict",
     "network_from_dict",
+    "fleet_to_list",
+    "fleet_from_list",
     "read_text_file",
     "parse_json",
 ]
@@ -55,9 +58,10 @@ __all__ = [
 INSTANCE_FORMAT = "beamroute.instance/1"
 
 _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-               "conflicts", "allow_wait"}
+               "conflicts", "allow_wait", "fleet"}
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name"}
+_ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 
 
 # ------------------------------------------------------------------ text
@@ -168,7 +172,59 @@ def instance_to_dict(instance: Instance) -> dict:
         ],
         "conflicts": _conflicts_to_dict(instance),
         "allow_wait": instance.allow_wait,
+        **({"fleet": fleet_to_list(instance)} if instance.fleet is not None else {}),
     }
+
+
+def fleet_to_list(instance: Instance) -> list[dict]:
+    """The ``fleet`` list of the instance file: per robot only the keys it sets."""
+    out = []
+    for rob in instance.fleet or ():
+        d: dict[str, Any] = {}
+        if rob.name:
+            d["name"] = rob.name
+        if rob.speed is not None:
+            d["speed_mps"] = rob.speed
+        if rob.start_xy is not None:
+            d["start_xy_m"] = list(rob.start_xy)
+        if rob.tasks is not None:
+            d["tasks"] = list(rob.tasks)
+        out.append(d)
+    return out
+
+
+def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
+    """The ``fleet`` list of an instance file as :class:`~beamroute.instance.Robot`\\ s (``None``
+    when absent); each entry's fields are type-checked here, the rest by the instance."""
+    if data is None:
+        return None
+    if not isinstance(data, list):
+        raise InstanceError("fleet", f"expected a list of robot objects, got {short_repr(data)}")
+    out = []
+    for k, rob in enumerate(data):
+        if not isinstance(rob, Mapping):
+            raise InstanceError(f"fleet[{k}]", "expected an object with optional speed_mps, start_xy_m, tasks, "
+                                f"name; got {short_repr(rob)}")
+        _warn_extra(rob, _ROBOT_FIELDS, f"fleet[{k}]")
+        speed = rob.get("speed_mps")
+        if speed is not None and (isinstance(speed, bool) or not isinstance(speed, (int, float))):
+            raise InstanceError(f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got "
+                                f"{short_repr(speed)}")
+        start = rob.get("start_xy_m")
+        if start is not None:
+            xy = finite_array(start, (2,), f"fleet[{k}].start_xy_m")
+            start = (float(xy[0]), float(xy[1]))
+        tasks = rob.get("tasks")
+        if tasks is not None:
+            if not isinstance(tasks, list):
+                raise InstanceError(f"fleet[{k}].tasks", f"expected a list of visit node numbers, got "
+                                    f"{short_repr(tasks)}")
+            tasks = [int(v) if isinstance(v, float) and v.is_integer() else v for v in tasks]
+        name = rob.get("name", "")
+        if not isinstance(name, str):
+            raise InstanceError(f"fleet[{k}].name", f"expected a string, got {short_repr(name)}")
+        out.append(Robot(speed=speed, start_xy=start, tasks=tasks, name=name))  # type: ignore[arg-type]
+    return tuple(out)
 
 
 def _conflicts_to_dict(instance: Instance) -> dict:
@@ -202,7 +258,8 @@ def instance_from_dict(data: Any) -> Instance:
     _warn_extra(data, _TOP_FIELDS, "instance")
     network = network_from_dict(_require(data, "network"))
     xy, service, windows = _nodes(_require(data, "nodes"))
-    robots = _require(data, "robots")
+    fleet = fleet_from_list(data.get("fleet"))
+    robots = len(fleet) if fleet is not None and "robots" not in data else _require(data, "robots")
     if isinstance(robots, float) and robots.is_integer():
         robots = int(robots)
     speed = _require(data, "speed_mps")
@@ -219,6 +276,7 @@ def instance_from_dict(data: Any) -> Instance:
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
         allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")),
+        fleet=fleet,
     )
 
 

@@ -139,6 +139,8 @@ class _Panel:
         self.pts = pts
         for k, route in enumerate(plan.routes):
             seq = pts[[0, *route, 0]]
+            if k < instance.robots:
+                seq[0] = instance.robot_start(k)  # a mixed fleet: robot k starts at its start position
             ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
                     gid="route", label=f"robot {k + 1}")
         rob = plan.robot_of(instance.n)[1:]

@@ -1,8 +1,8 @@
 """Where every robot is, and what it is doing, at any moment (no matplotlib here).
 
-Motion model (the issue's brief; SPEC §4): robot ``k`` leaves the depot at ``e_0`` and drives
-in straight lines at ``instance.speed``. It reaches node ``v`` at ``departure + T_uv``, waits
-there until the service start ``t_v`` (only with ``allow_wait``), is served during
+Motion model (the issue's brief; SPEC §4): robot ``k`` leaves its start (the depot, or its
+``fleet`` start) at ``e_0`` and drives in straight lines at its speed. It reaches node ``v`` at
+``departure + T_uv``, waits there until the service start ``t_v`` (only with ``allow_wait``), is served during
 ``[t_v, t_v + w_v)``, then leaves. After its last node it drives back to the depot and stays.
 Positions between knots are linear interpolation.
 """
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..instance import Instance
-from ..plan import Plan
+from ..plan import Plan, robot_travel
 
 __all__ = ["Track", "tracks", "positions", "serving", "served_by"]
 
@@ -41,11 +41,12 @@ class Track:
 def tracks(instance: Instance, plan: Plan) -> list[Track]:
     """One :class:`Track` per robot of ``plan``."""
     pts = np.vstack([instance.depot_xy, instance.xy])  # node v at row v, the depot at row 0
-    T, w = instance.travel, instance.all_service
+    w = instance.all_service
     e0 = float(instance.depot_window[0])
     out = []
-    for route, start in zip(plan.routes, plan.start):
-        ts, xs = [e0], [pts[0]]
+    for k, (route, start) in enumerate(zip(plan.routes, plan.start)):
+        T = robot_travel(instance, k)  # a mixed fleet: robot k's speed, from its start
+        ts, xs = [e0], [instance.robot_start(k) if k < instance.robots else pts[0]]
         prev, depart = 0, e0
         for v, s in zip(route, start):
             arrive = min(depart + float(T[prev, v]), s)  # a start before arrival (bad file): jump

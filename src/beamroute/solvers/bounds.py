@@ -28,6 +28,13 @@ measures the heuristic against a proof, not against another heuristic). All valu
 * ``weighted`` (``a·travel + b·makespan``, ``a, b ≥ 0``): ``a·LB_travel + b·LB_makespan`` —
   each part bounds its own term of every plan.
 
+Mixed fleets (``docs/fleet.md``): every ``T_ij`` above is the least time any robot that may
+serve both ends takes on the arc (row 0: from that robot's start; no robot: the arc is
+forbidden), and the no-wait "arrives too early" tests use the most time any such robot takes
+(:func:`beamroute.feasibility.travel_range`): each plan's arcs then cost at least what the
+relaxation charges, and only arcs no robot can use are removed. Robot k's start-to-j time is
+a lower bound on its arrival at j, so ``earliest_j`` stays valid.
+
 Tolerances: :func:`validate` accepts every time to within ``TIME_TOL`` (1 µs) of its exact
 value, and under no-wait the errors can add up along a route; every time comparison here
 therefore gives away ``(n + 3)·TIME_TOL`` (at most a few ms), so the bound holds for every
@@ -49,6 +56,7 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..feasibility import travel_range
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import TIME_TOL
@@ -69,7 +77,7 @@ def _margin(instance: Instance) -> float:
 def _time_bounds(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
     """``[n + 1]`` earliest and latest possible service start of every visit node (index 0 unused),
     exact seconds (without the tolerance margin)."""
-    n, T, w = instance.n, instance.travel, instance.all_service
+    n, T, w = instance.n, travel_range(instance)[0], instance.all_service
     e0, l0 = (float(v) for v in instance.depot_window)
     win = instance.all_windows
     lo = np.maximum(win[: n + 1, 0], e0 + T[0, : n + 1])  # no path to j is shorter than T_0j
@@ -89,7 +97,8 @@ def usable_arcs(instance: Instance) -> np.ndarray | None:
     window opens, and may not wait) and, for a first node, ``e_0 + T_0j < e_j``. Here
     ``lo_i = max(e_i, e_0 + T_0i)`` and ``hi_i = min(l_i, l_0 − w_i − T_i,n+1)``.
     """
-    n, T, w = instance.n, instance.travel, instance.all_service
+    n, w = instance.n, instance.all_service
+    T, T_hi = travel_range(instance)  # a mixed fleet: the least / most time any robot takes (one matrix if not)
     m = _margin(instance)
     lo, hi = _time_bounds(instance)
     if np.any(lo[1:] > hi[1:] + 2 * m):
@@ -100,8 +109,8 @@ def usable_arcs(instance: Instance) -> np.ndarray | None:
     arrive_lo = lo[:, None] + w[: n + 1, None] + T[: n + 1, :]
     ok = arrive_lo <= hi_all[None, :] + 2 * m
     if not instance.allow_wait:
-        arrive_hi = hi[:, None] + w[: n + 1, None] + T[: n + 1, :]
-        arrive_hi[0, :] = lo[0] + T[0, :]  # a first node is served at exactly e_0 + T_0j
+        arrive_hi = hi[:, None] + w[: n + 1, None] + T_hi[: n + 1, :]
+        arrive_hi[0, :] = lo[0] + T_hi[0, :]  # a first node is served at exactly e_0 + T_0j
         ok[:, 1 : n + 1] &= arrive_hi[:, 1 : n + 1] >= e[None, 1 : n + 1] - 2 * m
     return ok & _structural_arcs(n)
 
@@ -124,7 +133,7 @@ def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
     n, K = instance.n, instance.robots
     if n > MAX_BOUND_NODES:
         return None
-    T = instance.travel
+    T = travel_range(instance)[0]
     if prune:
         ok = usable_arcs(instance)
         if ok is None:
@@ -135,8 +144,8 @@ def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
     rows = np.r_[np.zeros(K, dtype=np.int64), np.arange(1, n + 1)]
     cols = np.r_[np.arange(1, n + 1), np.full(K, n + 1, dtype=np.int64)]
     cost = T[np.ix_(rows, cols)]
-    allowed = ok[np.ix_(rows, cols)]
-    big = (n + K + 1) * (float(T.max()) + 1.0)  # more than any matching of allowed cells costs
+    allowed = ok[np.ix_(rows, cols)] & np.isfinite(cost)  # inf: no robot of a mixed fleet may use the arc
+    big = (n + K + 1) * (float(T[np.isfinite(T)].max()) + 1.0)  # more than any matching of allowed cells costs
     cost = np.where(allowed, cost, big)
     r, c = linear_sum_assignment(cost)
     if not np.all(allowed[r, c]):
@@ -150,7 +159,7 @@ def makespan_lower_bound(instance: Instance, travel_bound: float | None = None) 
     valid plan: the max of (a) the earliest return via the hardest node and (b) ``e_0`` plus the
     mean route duration ``(travel_bound + Σ w_i) / K`` (module docstring). Without a
     ``travel_bound`` (b) uses 0 travel."""
-    n, K, T, w = instance.n, instance.robots, instance.travel, instance.all_service
+    n, K, T, w = instance.n, instance.robots, travel_range(instance)[0], instance.all_service
     e0 = float(instance.depot_window[0])
     m = _margin(instance)
     lo, _ = _time_bounds(instance)

@@ -1,8 +1,10 @@
 """Exhaustive enumeration: the exact reference for tiny instances (n ≤ 7).
 
-Enumerates every assignment of visit nodes to K non-empty ordered routes (robots are
-identical, so one representative per unordered set of routes; at most 7 nodes — n = 7, K = 3
-is 5040 orders × 15 cuts, n = 8 already ~850k plans: ``Capabilities.max_nodes``), times each route with the
+Enumerates every assignment of visit nodes to K non-empty ordered routes (identical robots:
+one representative per unordered set of routes; a mixed fleet, ``docs/fleet.md``: route k is
+robot k's, every ordered assignment that gives each robot only nodes it may serve; at most 7
+nodes — n = 7, K = 3 is 5040 orders × 15 cuts, n = 8 already ~850k plans:
+``Capabilities.max_nodes``), times each route with the
 earliest feasible times (no-wait: fixed; with ``allow_wait``: earliest start, which is not
 complete for MP-CA with waiting, so that combination is refused), and keeps the best plan that
 passes :func:`~beamroute.plan.validate`. It shares no code with the other engines beyond the
@@ -54,23 +56,32 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     stats = BruteStats()
     base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="brute",
                   objective_spec=objective, stats=stats)
+    same = instance.is_homogeneous
+    plans = 0
     for perm in itertools.permutations(nodes):
         for parts in _split(perm, instance.robots):
-            key = frozenset(parts)
-            if key in seen:
-                continue
-            seen.add(key)
-            plan = Plan.from_routes(instance, sorted(parts, key=lambda r: r[0]))
+            if same:
+                key = frozenset(parts)
+                if key in seen:
+                    continue
+                seen.add(key)
+                routes = sorted(parts, key=lambda r: r[0])
+            else:  # robots differ: every ordered assignment (each comes once), the allowed ones only
+                plans += 1
+                if not all(instance.may_serve(k, v) for k, r in enumerate(parts) for v in r):
+                    continue
+                routes = parts
+            plan = Plan.from_routes(instance, routes)
             cost = objective.value(instance, plan)
             if cost < best_cost - 1e-12 and not validate(instance, plan, scheme):
                 best, best_cost = plan, cost
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            stats.plans = len(seen)
+            stats.plans = len(seen) + plans
             return base.with_(status=map_status("brute", "time_limit", best is not None),
                               termination=Termination.TIME_LIMIT, objective=best_cost if best else None,
                               runtime=time.perf_counter() - t0, plan=best,
                               message="enumeration stopped at the time limit")
-    stats.plans = len(seen)
+    stats.plans = len(seen) + plans
     runtime = time.perf_counter() - t0
     if best is None:
         return base.with_(status=map_status("brute", "enumerated", False), termination=Termination.INFEASIBLE,

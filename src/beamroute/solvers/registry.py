@@ -45,6 +45,8 @@ class Capabilities:
         proves_optimality: can prove a plan optimal (an exact engine).
         max_nodes: the most visit nodes it accepts (``None``: no limit).
         max_threads: the most threads it uses (``None``: as many as asked).
+        heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
+            ``docs/fleet.md``) with route k as robot k's.
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -56,6 +58,7 @@ class Capabilities:
     proves_optimality: bool = True
     max_nodes: int | None = None
     max_threads: int | None = None
+    heterogeneous_fleet: bool = True
 
 
 @dataclass(frozen=True)
@@ -76,8 +79,9 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
+           Capabilities(initial=True, heterogeneous_fleet=False), CPSATParams,
+           "beamroute.solvers.cpsat.engine:solve_cpsat"),
+    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(heterogeneous_fleet=False), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False), LNSParams,
@@ -151,6 +155,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if caps.max_nodes is not None and instance.n > caps.max_nodes:
         raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
                          f"use {_who(lambda c: c.max_nodes is None)}")
+    if not instance.is_homogeneous and not caps.heterogeneous_fleet:
+        raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
+                         f"use {_who(lambda c: c.heterogeneous_fleet)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
                          f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")

@@ -14,7 +14,7 @@ _times = st.floats(0.0, 1e4, allow_nan=False, allow_infinity=False)
 
 
 def _timing(T, w, e, l, e0, l0, wait):
-    return kn.Timing(T=T, w=w, e=e, l=l, e0=float(e0), l0=float(l0), wait=bool(wait), end=len(w) - 1)
+    return kn.Timing(T=T, w=w, e=e, l=l, e0=float(e0), l0=float(l0), wait=bool(wait), end=len(w) - 1, TK=T[None])
 
 
 @settings(max_examples=200, deadline=None)

@@ -56,7 +56,7 @@ def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objec
     stats.assignment = q
     if q is not None:
         cands["assignment"] = q
-    if bound_time > 0:
+    if bound_time > 0 and instance.is_homogeneous:  # the routing relaxation assumes identical robots
         try:
             lb = lower_bound(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
         except KeyboardInterrupt:  # Ctrl-C while the model is built: keep the plan and the quick bound

@@ -15,7 +15,8 @@ from . import kernels as kn
 from .operators import insert, route_ls, two_opt
 from .state import Components, SearchState
 
-__all__ = ["construct", "construct_chain", "construct_parallel", "construct_spread", "pick_singles", "clash"]
+__all__ = ["construct", "construct_chain", "construct_fleet", "construct_parallel", "construct_spread", "pick_singles",
+           "clash"]
 
 #: Singleton candidates per singleton needed, and beyond that (the nearest nodes to the depot).
 _SINGLE_CANDIDATES = (10, 20)
@@ -278,6 +279,52 @@ def construct_spread(S: SearchState, check_time: bool = True) -> bool:
     return True
 
 
+def _fleet_seeds(S: SearchState) -> list[int]:
+    """One node per robot of a mixed fleet (``S.allowed``), no two alike: robots with the fewest
+    allowed nodes first, each its allowed node farthest from its start; if that greedy strands a
+    robot, a maximum bipartite matching. 0: a robot with no node of its own."""
+    assert S.allowed is not None
+    TK, n = S.prob.tm.TK, S.n
+    allowed = S.allowed[:, 1:n + 1]
+    seeds = [0] * S.K
+    taken = np.zeros(n + 1, dtype=bool)
+    for k in np.argsort(allowed.sum(axis=1), kind="stable").tolist():
+        cand = np.flatnonzero(allowed[k] & ~taken[1:]) + 1
+        if len(cand) == 0:
+            break
+        row = TK[k if len(TK) > 1 else 0, 0]
+        v = int(cand[np.argmax(row[cand])])
+        seeds[k], taken[v] = v, True
+    else:
+        return seeds
+    from scipy.sparse import csr_matrix  # lazy: only for a stranded robot of a mixed fleet
+    from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
+
+    match = maximum_bipartite_matching(csr_matrix(allowed.astype(np.int8)), perm_type="column")
+    return [int(c) + 1 if c >= 0 else 0 for c in match.tolist()]
+
+
+def construct_fleet(S: SearchState, check_time: bool = True) -> bool:
+    """A mixed fleet with task lists: one seed node per robot (:func:`_fleet_seeds`), then
+    far-first cheapest insertion (each node only into routes of robots that may serve it) and
+    2-opt. Returns False if it was abandoned at ``S.deadline``."""
+    p = S.params
+    seeds = _fleet_seeds(S)
+    for k, v in enumerate(seeds):
+        if v:
+            S.set_route(k, [v])
+    S.ov = S.total_overlap()
+    rest = np.setdiff1d(np.arange(1, S.n + 1), [v for v in seeds if v])
+    rest = rest[np.argsort(-S.T[0, rest], kind="stable")]
+    for q, v in enumerate(rest.tolist()):
+        if check_time and q % _SPREAD_CLOCK == 0 and time.perf_counter() > S.deadline:
+            return False
+        insert(S, v)
+    for k in range(S.K):
+        two_opt(S, k, p.spread_two_opt_moves, p.two_opt_tries, p.two_opt_span)
+    return True
+
+
 def _key(S: SearchState, comp: Components) -> tuple[bool, float]:
     """Ranks candidates: feasible (no violation, no overlap) first, then cheapest penalised."""
     return not (comp[2] == 0.0 and comp[3] == 0.0), S.penalised(comp)
@@ -329,7 +376,16 @@ def construct(S: SearchState) -> None:
     With conflicts, the chain is built ``chain_variants`` times, its singletons started from a
     different group of pairwise-colliding nodes near the depot each time (under ``sinr``: a
     different one of the depot's cells), and the cheapest variant is kept: which cell the
-    extra robots serve decides where the long route can start, and no single rule wins."""
+    extra robots serve decides where the long route can start, and no single rule wins.
+
+    A mixed fleet whose robots may not serve every node gets :func:`construct_fleet` instead
+    (the shapes above hand nodes to robots without asking)."""
+    if S.allowed is not None:
+        if not construct_fleet(S):  # abandoned at the deadline: finish it without the clock
+            S.reset()
+            construct_fleet(S, check_time=False)
+        S.ov = S.total_overlap()
+        return
     if S.K >= 1 and S.n > S.K:
         construct_chain(S)
         comp = S.components()

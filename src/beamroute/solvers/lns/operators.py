@@ -39,7 +39,7 @@ def insert(S: SearchState, v: int) -> int:
     reduc, mk = _insert_bounds(S)
     k, dov = S.kern.insert(v, S.alpha, S.beta, mk, reduc, S.blink, S.noise, S.max_eval)
     S.ov = max(0.0, S.ov + dov)
-    return int(k)
+    return int(k)  # −1: no robot may serve v (it stays unassigned; the state is infeasible)
 
 
 def _alone_costs(S: SearchState, k: int, pool: list[int]) -> list[tuple[float, int]]:
@@ -58,8 +58,12 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
     for k in range(S.K):
         if S.rlen[k] or not pool:
             continue
+        mine = pool if S.allowed is None else [v for v in pool if S.allowed[k, v]]
+        if not mine:  # nothing robot k may serve was removed: take one from a longer route
+            _steal(S, k)
+            continue
         best = None
-        for cost, v in _alone_costs(S, k, pool)[:S.params.empty_route_candidates]:
+        for cost, v in _alone_costs(S, k, mine)[:S.params.empty_route_candidates]:
             if len(pool) > 1 and int((S.rlen > 0).sum()) > 0:
                 other = best_insert(S, v, skip_k=k)
                 if other[0] >= 0:
@@ -73,6 +77,23 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
         pool.remove(v)
         S.touched.add(k)
         S.set_route(k, [v])
+
+
+def _steal(S: SearchState, k: int) -> None:
+    """Mixed fleet: give the empty route ``k`` a random node it may serve from a route of two or
+    more nodes (none: the route stays empty, the state infeasible)."""
+    assert S.allowed is not None
+    cands = [v for v in np.flatnonzero(S.allowed[k, 1:S.n + 1]) + 1
+             if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
+    if not cands:
+        return
+    v = int(cands[int(S.rng.integers(0, len(cands)))])
+    j = int(S.rob[v])
+    rest = [u for u in S.route(j) if u != v]
+    S.unassign([v])
+    S.touched.update((j, k))
+    S.set_route(j, rest)
+    S.set_route(k, [v])
 
 
 def recreate(S: SearchState, removed: list[int]) -> None:
@@ -95,7 +116,9 @@ def recreate(S: SearchState, removed: list[int]) -> None:
     for v in arr.tolist():
         if time.perf_counter() > S.stop_at:  # past the time limit: finish the iteration cheaply
             S.max_eval = 1
-        S.touched.add(insert(S, v))
+        k = insert(S, v)
+        if k >= 0:
+            S.touched.add(k)
     S.max_eval = max_eval
 
 
@@ -196,6 +219,9 @@ def _route_and_strings(S: SearchState, q: int, removed: list[int], new_routes: d
     rng = S.rng
     k = int(rng.integers(0, S.K))
     r = S.route(k)
+    if not r:  # an empty route (a mixed fleet that could not fill it): strings elsewhere
+        _strings(S, int(rng.integers(1, S.n + 1)), q, removed, new_routes)
+        return
     cut = min(len(r), max(q, 1))
     start = int(rng.integers(0, len(r) - cut + 1))
     removed.extend(r[start:start + cut])

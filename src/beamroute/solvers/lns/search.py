@@ -200,7 +200,12 @@ def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSPa
         S.stop_at = t_begin + options.time_limit
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
-        S.restore(initial)
+        allowed = instance.allowed
+        if allowed is None:
+            S.restore(initial)
+        else:  # a mixed fleet: nodes given to a robot that may not serve them are re-inserted
+            S.restore([[v for v in r if allowed[k, v]] for k, r in enumerate(initial)])
+            recreate(S, [v for k, r in enumerate(initial) for v in r if not allowed[k, v]])
     else:
         construct(S)
     S.blink = float(params.blink)

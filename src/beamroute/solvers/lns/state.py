@@ -79,12 +79,24 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     a, b = _search_costs(objective, params)
     e, l = np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64)
     tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
-                l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1)
+                l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1,
+                TK=_frozen(_robot_travel(inst, T)))
+    allowed = inst.allowed
     return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
                    cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
                    cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
                    wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
-                   degree=2.0 * len(pairs) / max(n, 1))
+                   degree=2.0 * len(pairs) / max(n, 1), restricted=allowed is not None,
+                   allowed=_frozen(np.ones((1, 1), dtype=np.bool_) if allowed is None
+                                   else np.ascontiguousarray(allowed)))
+
+
+def _robot_travel(inst: Instance, T: np.ndarray) -> np.ndarray:
+    """``Timing.TK``: ``[K, n + 2, n + 2]`` every robot's travel matrix (a mixed fleet), or
+    ``T[None]`` (``[1, n + 2, n + 2]``, no copy) when every robot drives the shared one."""
+    if all(inst.robot_travel(k) is inst.travel for k in range(inst.robots)):
+        return T[None]
+    return np.ascontiguousarray(np.stack([inst.robot_travel(k) for k in range(inst.robots)]), dtype=np.float64)
 
 
 def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
@@ -123,6 +135,7 @@ class SearchState:
         self.a, self.b, self.has_conf, self.pi, self.pj = P.a, P.b, P.has_conf, P.pi, P.pj
         self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
         self.cm = P.cm if P.cm is not NO_MATRIX else None
+        self.allowed = inst.allowed  # bool [K, n + 2] (a mixed fleet's task lists) or None
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
         self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)

@@ -58,6 +58,7 @@ class Timing(NamedTuple):
     l0: float  #: depot closing: the latest return, s
     wait: bool  #: robots may wait for a window to open (SPEC §4)
     end: int  #: the depot's end node, n + 1
+    TK: np.ndarray  #: ``[K, n + 2, n + 2]`` robot k's travel (a mixed fleet), or ``T[None]``: every robot drives ``T``
 
 
 class Problem(NamedTuple):
@@ -78,6 +79,8 @@ class Problem(NamedTuple):
     wmax: float  #: the longest service time, s
     wmean: float  #: the mean service time of the visit nodes, s
     degree: float  #: the mean number of conflicts of a visit node
+    restricted: bool  #: some robot may not serve some node (a mixed fleet's task lists)
+    allowed: np.ndarray  #: ``bool [K, n + 2]`` robot k may serve node i (read when ``restricted``; else ``[1, 1]``)
 
 
 class State(NamedTuple):

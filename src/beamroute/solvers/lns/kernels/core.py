@@ -14,7 +14,7 @@ from numba import njit
 
 from .bundle import Problem, State, entry, int64
 
-__all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "eval_route", "apply_route", "node_cross",
+__all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "robot_T", "eval_route", "apply_route", "node_cross",
            "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding"]
 
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
@@ -57,10 +57,17 @@ def overlap(s1, w1, s2, w2):
 
 
 @njit(cache=True)
-def eval_route(tm, nodes, m, s_out):
-    """Time ``nodes[:m]`` (:func:`beamroute.timing.route_times`; ``tm`` a :class:`~.bundle.Timing`);
-    write the starts to ``s_out``; return (return time, travel, window violation)."""
-    T, w, e, l, wait = tm.T, tm.w, tm.e, tm.l, tm.wait
+def robot_T(tm, k):
+    """Robot ``k``'s travel matrix: ``tm.TK[k]`` in a mixed fleet, else the shared one."""
+    return tm.TK[k if tm.TK.shape[0] > 1 else 0]
+
+
+@njit(cache=True)
+def eval_route(tm, nodes, m, s_out, k=0):
+    """Time ``nodes[:m]`` as robot ``k``'s route (:func:`beamroute.timing.route_times`; ``tm`` a
+    :class:`~.bundle.Timing`); write the starts to ``s_out``; return (return time, travel,
+    window violation)."""
+    T, w, e, l, wait = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait
     t = tm.e0
     prev = 0
     travel = 0.0
@@ -91,7 +98,7 @@ def apply_route(P, S, k):
         S.rtw[k] = 0.0
         S.rret[k] = P.tm.e0
         return
-    ret, travel, tw = eval_route(P.tm, R[k], m, buf)
+    ret, travel, tw = eval_route(P.tm, R[k], m, buf, k)
     tstart, rob, pos = S.tstart, S.rob, S.pos
     for q in range(m):
         u = R[k, q]

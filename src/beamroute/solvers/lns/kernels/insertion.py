@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, viol
+from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, robot_T, viol
 
 __all__ = ["time_index", "best_insert", "insert", "alone_costs"]
 
@@ -55,12 +55,13 @@ def _positions(P, S, v, alpha, beta, skip_k):
     ``S.dtr`` / ``S.ck`` / ``S.cp``; ``S.sfx[k, q]`` gets the most a cascade from position q of
     route k can reduce the penalties. Returns the number of positions."""
     tm = P.tm
-    R, rlen, T, e, l, wait, tstart, ovn, sfx = S.R, S.rlen, tm.T, tm.e, tm.l, tm.wait, S.tstart, S.ovn, S.sfx
+    R, rlen, e, l, wait, tstart, ovn, sfx = S.R, S.rlen, tm.e, tm.l, tm.wait, S.tstart, S.ovn, S.sfx
     K = R.shape[0]
     c = 0
     for k in range(K):
-        if k == skip_k:
+        if k == skip_k or (P.restricted and not P.allowed[k, v]):
             continue
+        T = robot_T(tm, k)
         m = rlen[k]
         acc = alpha * late(S.rret[k], tm.l0) if m > 0 else 0.0
         sfx[k, m] = acc
@@ -95,7 +96,7 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     best found, the position cannot win. When the time index pays (:func:`time_index`) the
     overlaps go through it (:func:`~.core.node_cross_t`); the values are the same."""
     tm = P.tm
-    T, w, e, l, wait, end, e0, l0 = tm.T, tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
+    w, e, l, wait, end, e0, l0 = tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
     R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
     cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
     use_idx, nts = _time_index(P.has_index, end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
@@ -120,6 +121,7 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
         k = ck[i]
         p = cp[i]
         m = rlen[k]
+        T = robot_T(tm, k)
         if p > 0:
             prev = R[k, p - 1]
             t = tstart[prev]
@@ -181,8 +183,10 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
 @njit(cache=True)
 def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;
-    returns (route, Δoverlap)."""
+    returns (route, Δoverlap); route −1 (nothing inserted) if no robot may serve ``v``."""
     k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, -1)
+    if k < 0:  # no robot may serve v (a mixed fleet): v stays unassigned
+        return k, 0.0
     R = S.R
     m = S.rlen[k]
     for x in range(m, p, -1):
@@ -204,7 +208,7 @@ def alone_costs(P, S, k, count, alpha, beta, mk_now):
     for x in range(count):
         v = nodes[x]
         R[k, 0] = v
-        ret, travel, tw = eval_route(tm, R[k], 1, buf)
+        ret, travel, tw = eval_route(tm, R[k], 1, buf, k)
         cost = P.a * travel + alpha * tw
         if P.has_conf:
             cost += beta * node_cross(v, buf[0], k, S.tstart, S.rob, tm.w, P.cptr, P.cidx)

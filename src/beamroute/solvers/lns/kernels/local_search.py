@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import eval_route, seq_cross
+from .core import eval_route, robot_T, seq_cross
 
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
 
@@ -56,7 +56,7 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     cand_d = np.zeros(tries)
     cand_p = np.zeros(tries, dtype=np.int64)
     cand_q = np.zeros(tries, dtype=np.int64)
-    ncand = _reversal_candidates(R, k, m, tm.T, tm.end, span, cand_d, cand_p, cand_q)
+    ncand = _reversal_candidates(R, k, m, robot_T(tm, k), tm.end, span, cand_d, cand_p, cand_q)
     if ncand == 0:
         return False
     # current cost of the route
@@ -75,7 +75,7 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
             tmp[x] = R[k, x]
         for x in range(p, q):
             tmp[x] = R[k, p + q - 1 - x]
-        ret, travel, tw = eval_route(tm, tmp, m, buf2)
+        ret, travel, tw = eval_route(tm, tmp, m, buf2, k)
         cost = a * travel + alpha * tw
         if b > 0.0:
             cost += b * max(mk_others, ret)
@@ -110,10 +110,25 @@ def _join(dst, R, k1, p1, k2, p2, m2):
 
 
 @njit(cache=True)
-def _exchange_candidates(R, k1, m1, k2, m2, T, end, alpha, rtw, cand_d, cand_p, cand_q):
-    """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel,
-    or any while the two routes break windows; returns how many (in ``cand_*``)."""
+def _tails_allowed(R, k, m, to_k, allowed, ok):
+    """``ok[p]``: robot ``to_k`` may serve every node of ``R[k, p:m]`` (p = 0..m)."""
+    ok[m] = True
+    for p in range(m - 1, -1, -1):
+        ok[p] = ok[p + 1] and allowed[to_k, R[k, p]]
+
+
+@njit(cache=True)
+def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, cand_d, cand_p, cand_q, restricted, allowed):
+    """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel
+    (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows; with
+    ``restricted`` only those that give each robot nodes it may serve; returns how many (in
+    ``cand_*``)."""
     nc = 0
+    ok1 = np.ones(m2 + 1, dtype=np.bool_)  # k1 may take k2's tail from p2
+    ok2 = np.ones(m1 + 1, dtype=np.bool_)  # k2 may take k1's tail from p1
+    if restricted:
+        _tails_allowed(R, k2, m2, k1, allowed, ok1)
+        _tails_allowed(R, k1, m1, k2, allowed, ok2)
     for p1 in range(m1 + 1):
         a1 = 0 if p1 == 0 else R[k1, p1 - 1]
         b1 = end if p1 == m1 else R[k1, p1]
@@ -122,9 +137,11 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, end, alpha, rtw, cand_d, cand_p, 
                 continue
             if (p1 == 0 and p2 == 0) or (p1 == m1 and p2 == m2):
                 continue
+            if not (ok1[p2] and ok2[p1]):
+                continue
             a2 = 0 if p2 == 0 else R[k2, p2 - 1]
             b2 = end if p2 == m2 else R[k2, p2]
-            d = T[a1, b2] + T[a2, b1] - T[a1, b1] - T[a2, b2]
+            d = T[a1, b2] + T2[a2, b1] - T[a1, b1] - T2[a2, b2]
             if d < -1e-9 or (alpha > 0.0 and rtw[k1] + rtw[k2] > 0.0):
                 cand_d[nc] = d
                 cand_p[nc] = p1
@@ -145,7 +162,8 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     cand_d = np.empty(size)
     cand_p = np.empty(size, dtype=np.int64)
     cand_q = np.empty(size, dtype=np.int64)
-    nc = _exchange_candidates(R, k1, m1, k2, m2, P.tm.T, P.tm.end, alpha, rtw, cand_d, cand_p, cand_q)
+    nc = _exchange_candidates(R, k1, m1, k2, m2, robot_T(P.tm, k1), robot_T(P.tm, k2), P.tm.end, alpha, rtw, cand_d,
+                              cand_p, cand_q, P.restricted, P.allowed)
     if nc == 0:
         return -1, -1
     order = np.argsort(cand_d[:nc])
@@ -159,8 +177,8 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
         p1, p2 = cand_p[i], cand_q[i]
         n1 = _join(t1, R, k1, p1, k2, p2, m2)
         n2 = _join(t2, R, k2, p2, k1, p1, m1)
-        ret1, tr1, tw1 = eval_route(P.tm, t1, n1, S.buf)
-        ret2, tr2, tw2 = eval_route(P.tm, t2, n2, S.buf)
+        ret1, tr1, tw1 = eval_route(P.tm, t1, n1, S.buf, k1)
+        ret2, tr2, tw2 = eval_route(P.tm, t2, n2, S.buf, k2)
         cost = a * (tr1 + tr2) + alpha * (tw1 + tw2)
         if b > 0.0:
             cost += b * max(mk_others, ret1, ret2)
@@ -178,7 +196,7 @@ def route_cost(seq, m, k, cx):
     cptr, cidx, buf)``. Nodes served after ``busy_until`` (the end of the last service of any
     other robot) cannot overlap and are not checked."""
     tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf = cx
-    ret, travel, tw = eval_route(tm, seq, m, buf)
+    ret, travel, tw = eval_route(tm, seq, m, buf, k)
     cost = a * travel + alpha * tw
     if b > 0.0:
         cost += b * max(mk_others, ret)
@@ -334,7 +352,7 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
     2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick needs repairing
     only where it cut). Returns the number of moves applied; ``S.R[k]`` holds the new order
     (the caller re-times it). Uses ``S.loc``, ``S.buf``, ``S.tmp``."""
-    R, loc, tmp, rob, neigh, T, end = S.R, S.loc, S.tmp, S.rob, P.neigh, P.tm.T, P.tm.end
+    R, loc, tmp, rob, neigh, T, end = S.R, S.loc, S.tmp, S.rob, P.neigh, robot_T(P.tm, k), P.tm.end
     m = S.rlen[k]
     if m < 3:
         return 0

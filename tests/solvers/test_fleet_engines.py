@@ -1,0 +1,83 @@
+"""Mixed fleets on every engine (``docs/fleet.md``): on small random instances with per-robot
+speeds, starts and task lists, each engine's optimum equals brute force's, its plans validate
+and no robot serves a node it may not (hypothesis, bounded)."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from beamroute import Status, generate, solve, validate
+from beamroute.instance import Robot
+from beamroute.solvers import available_engines
+from beamroute.solvers.registry import ENGINES
+
+FLEET_ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()
+                 and ENGINES[e].capabilities.heterogeneous_fleet]
+FAST = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def fleet_instances(draw, n_max=6):
+    """Scenario A/B instances (3–6 nodes, 1–3 robots), each robot with a random speed (or the
+    default), half with a start off the depot, some with a task list; random windows half the time."""
+    n = draw(st.integers(3, n_max))
+    k = draw(st.integers(1, min(3, n)))
+    seed = draw(st.integers(0, 100_000))
+    inst = generate(draw(st.sampled_from("AB")), n, k, seed=seed, allow_wait=draw(st.booleans()))
+    rng = np.random.default_rng(seed)
+    if draw(st.booleans()):
+        lo = rng.uniform(0, 15, n)
+        inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(10, 80, n)], 1))
+    fleet = []
+    for _ in range(k):
+        speed = draw(st.sampled_from([None, 1.5, 3.0, 8.0]))
+        start = tuple(rng.uniform(-60, 60, 2).round(1)) if draw(st.booleans()) else None
+        tasks = None
+        if draw(st.integers(0, 2)) == 0:
+            tasks = sorted(draw(st.sets(st.integers(1, n), min_size=1, max_size=n)))
+        fleet.append(Robot(speed=speed, start_xy=start, tasks=tasks))
+    return inst.replace(fleet=tuple(fleet))
+
+
+def _check(inst, scheme, r):
+    if r.plan is not None:
+        assert validate(inst, r.plan, scheme) == []
+        for k, route in enumerate(r.plan.routes):
+            assert all(inst.may_serve(k, v) for v in route)
+
+
+@pytest.mark.parametrize("engine", FLEET_ENGINES)
+@FAST
+@given(inst=fleet_instances(), scheme=st.sampled_from(["ca", "cua"]))
+def test_engine_optimum_equals_brute_on_mixed_fleets(engine, inst, scheme):
+    if inst.allow_wait and scheme == "ca":
+        scheme = "cua"  # brute's earliest-start timing is complete only for MP-CUA with waiting
+    ref = solve(inst, scheme, "brute")
+    assert ref.status in (Status.OPTIMAL, Status.INFEASIBLE)
+    _check(inst, scheme, ref)
+    params = {"iterations": 400} if engine == "heuristic" else None
+    r = solve(inst, scheme, engine, seed=0, params=params)
+    _check(inst, scheme, r)
+    if ref.status is Status.INFEASIBLE:
+        assert r.plan is None
+        return
+    if engine == "heuristic":  # no proof, but on n <= 6 it finds the optimum
+        assert r.plan is not None and r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
+        assert r.bound is None or r.bound <= ref.objective + 1e-6
+    else:
+        assert r.status is Status.OPTIMAL, r
+        assert r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
+
+
+@pytest.mark.parametrize("engine", FLEET_ENGINES)
+def test_a_robot_never_serves_a_task_it_may_not(engine):
+    """Robot 2 may serve only node 4, the node nearest the depot: every engine must leave the
+    other nodes to robot 1, even though splitting them would travel less."""
+    inst = generate("A", 6, 2, seed=11)
+    near = int(np.argmin(inst.travel[0, 1:7])) + 1
+    inst = inst.replace(fleet=(Robot(), Robot(tasks=(near,), speed=2.0)))
+    params = {"iterations": 300} if engine == "heuristic" else None
+    r = solve(inst, "cua", engine, seed=0, params=params)
+    assert r.plan is not None and r.plan.routes[1] == (near,)
+    assert validate(inst, r.plan, "cua") == []
