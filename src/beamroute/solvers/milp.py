@@ -23,6 +23,13 @@ Every big-M is the tightest value that keeps its row redundant when the binary i
 
 Objectives beyond the paper (``objective="makespan"`` or ``"weighted"``) add one continuous
 variable ``C`` ≥ every robot's return time.
+
+Mixed fleets (``docs/fleet.md``): the model is robot-indexed already, so robot k's arcs cost
+and time at its own travel ``T^k`` (:meth:`~beamroute.instance.Instance.robot_travel`, row 0
+from its start), with big-Ms per robot; ``x_ijk`` is fixed to 0 on arcs into or out of a
+node robot k may not serve; tw_arriv2 and the makespan rows, which the paper sums over k, get
+one row per robot. Route k of the plan is robot k's. Identical robots keep exactly the rows
+above.
 """
 
 from __future__ import annotations
@@ -124,6 +131,13 @@ class _Layout:
     z0: int
     c_col: int | None
     ncols: int
+    TK: np.ndarray  # [K, n+2, n+2] each robot's travel (a mixed fleet), or [1, n+2, n+2]: T for all
+    allowed: np.ndarray | None  # [K, n+2] bool: robot k may serve node i (None: all)
+    het: bool  # a mixed fleet (not Instance.is_homogeneous): rows per robot where the paper sums over k
+
+    def kx(self, kk: np.ndarray) -> np.ndarray:
+        """The ``TK`` index of robots ``kk``: themselves in a mixed fleet, else 0 (the shared T)."""
+        return kk if len(self.TK) > 1 else np.zeros_like(kk)
 
     @property
     def end(self) -> int:
@@ -176,19 +190,27 @@ def _layout(instance: Instance, scheme: str, objective: Objective) -> _Layout:
     if objective.kind in ("makespan", "weighted"):
         c_col = ncols
         ncols += 1
+    shared = all(instance.robot_travel(k) is instance.travel for k in range(K))
+    TK = instance.travel[None] if shared else np.stack([instance.robot_travel(k) for k in range(K)])
     return _Layout(n, K, instance.travel, instance.all_service, win[:, 0], win[:, 1], float(instance.depot_window[0]),
-                   float(instance.depot_window[1]), arcs, inner, n_x, n_x, z_pairs, z0, c_col, ncols)
+                   float(instance.depot_window[1]), arcs, inner, n_x, n_x, z_pairs, z0, c_col, ncols, TK,
+                   instance.allowed, not instance.is_homogeneous)
 
 
 def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Costs (eq. 1: Σ T_ij x_ijk, plus the makespan's weight), bounds (tw4, t ≥ 0) and integrality."""
     c = np.zeros(L.ncols)
     travel_w, makespan_w = objective.coefficients
-    c[:L.n_x] = travel_w * np.tile(L.T[L.arcs[:, 0], L.arcs[:, 1]], L.K)
+    if L.het:  # a mixed fleet: robot k's arcs at robot k's travel times
+        c[:L.n_x] = travel_w * L.TK[L.kx(L.ks)][:, L.arcs[:, 0], L.arcs[:, 1]].ravel()
+    else:
+        c[:L.n_x] = travel_w * np.tile(L.T[L.arcs[:, 0], L.arcs[:, 1]], L.K)
     if L.c_col is not None:
         c[L.c_col] = makespan_w
     lb = np.zeros(L.ncols)
     ub = np.ones(L.ncols)
+    if L.allowed is not None:  # robot k takes no arc into or out of a node it may not serve
+        ub[:L.n_x] = (L.allowed[:, L.arcs[:, 0]] & L.allowed[:, L.arcs[:, 1]]).ravel()
     lb[L.t0:L.t0 + L.n], ub[L.t0:L.t0 + L.n] = np.maximum(L.e[1:L.end], 0.0), L.l[1:L.end]  # tw4 and t ≥ 0
     if L.c_col is not None:
         lb[L.c_col], ub[L.c_col] = L.e0, L.l0
@@ -223,49 +245,59 @@ def _routing_rows(R: _Rows, L: _Layout) -> None:
 
 def _time_rows(R: _Rows, L: _Layout) -> None:
     """tw1–tw3: start times follow the arcs used (big-M), and every robot is back by l_0."""
-    T, w, e, l, e0, l0, end, xcol, tcol = L.T, L.w, L.e, L.l, L.e0, L.l0, L.end, L.xcol, L.tcol
+    T, w, e, l, e0, l0, end, xcol, tcol = L.TK, L.w, L.e, L.l, L.e0, L.l0, L.end, L.xcol, L.tcol
     i, ks, n = L.V, L.ks, L.n
+    # (T[q] is robot q's travel in a mixed fleet, else T[0] is every robot's: index L.kx(kk))
     # tw1: e0 + T_0i ≤ t_i + M(1 − x_0ik)  ⇔  t_i − M x_0ik ≥ e0 + T_0i − M
-    M1 = np.maximum(0.0, e0 + T[0, i] - e[i])
+    M1 = np.maximum(0.0, e0 + T[:, 0, i] - e[i])
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
     R.add("tw1", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), -M1[ia].ravel()]), (e0 + T[0, i[ia]] - M1[ia]).ravel(), np.full(m, _INF))
+          np.concatenate([np.ones(m), -M1[kx, ia].ravel()]), (e0 + T[kx, 0, i[ia]] - M1[kx, ia]).ravel(),
+          np.full(m, _INF))
     # tw2: t_i + w_i + T_ij ≤ t_j + M(1 − x_ijk)  ⇔  t_i − t_j + M x_ijk ≤ M − w_i − T_ij
     pi, pj = L.inner[:, 0], L.inner[:, 1]
-    M2 = np.maximum(0.0, l[pi] + w[pi] + T[pi, pj] - e[pj])
+    M2 = np.maximum(0.0, l[pi] + w[pi] + T[:, pi, pj] - e[pj])
     kk, qa = np.meshgrid(ks, np.arange(len(L.inner)), indexing="ij")
+    kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
     R.add("tw2", np.concatenate([rr, rr, rr]),
           np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(L.a_inner[qa], kk).ravel()]),
-          np.concatenate([np.ones(m), -np.ones(m), M2[qa].ravel()]),
-          np.full(m, -_INF), (M2[qa] - w[pi[qa]] - T[pi[qa], pj[qa]]).ravel())
+          np.concatenate([np.ones(m), -np.ones(m), M2[kx, qa].ravel()]),
+          np.full(m, -_INF), (M2[kx, qa] - w[pi[qa]] - T[kx, pi[qa], pj[qa]]).ravel())
     # tw3: t_i + w_i + T_i,n+1 ≤ x_i,n+1,k (l0 − M) + M  ⇔  t_i + (M − l0) x ≤ M − w_i − T_i,n+1
-    M3 = np.maximum(l0, l[i] + w[i] + T[i, end])
+    M3 = np.maximum(l0, l[i] + w[i] + T[:, i, end])
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
     R.add("tw3", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_toend[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), (M3[ia] - l0).ravel()]), np.full(m, -_INF),
-          (M3[ia] - w[i[ia]] - T[i[ia], end]).ravel())
+          np.concatenate([np.ones(m), (M3[kx, ia] - l0).ravel()]), np.full(m, -_INF),
+          (M3[kx, ia] - w[i[ia]] - T[kx, i[ia], end]).ravel())
 
 
 def _no_wait_rows(R: _Rows, L: _Layout) -> None:
     """tw_arriv1–2 (no waiting, the paper): service starts on arrival."""
-    T, w, e, l, e0, xcol, tcol = L.T, L.w, L.e, L.l, L.e0, L.xcol, L.tcol
+    T, w, e, l, e0, xcol, tcol = L.TK, L.w, L.e, L.l, L.e0, L.xcol, L.tcol
     i, ks, n = L.V, L.ks, L.n
     pi, pj = L.inner[:, 0], L.inner[:, 1]
     # tw_arriv1: t_i ≤ e0 + T_0i + M(1 − x_0ik)  ⇔  t_i + M x_0ik ≤ e0 + T_0i + M
-    Ma1 = np.maximum(0.0, l[i] - e0 - T[0, i])
+    Ma1 = np.maximum(0.0, l[i] - e0 - T[:, 0, i])
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
+    kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
     R.add("tw_arriv1", np.concatenate([rr, rr]),
           np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), Ma1[ia].ravel()]), np.full(m, -_INF),
-          (e0 + T[0, i[ia]] + Ma1[ia]).ravel())
+          np.concatenate([np.ones(m), Ma1[kx, ia].ravel()]), np.full(m, -_INF),
+          (e0 + T[kx, 0, i[ia]] + Ma1[kx, ia]).ravel())
+    if L.het:
+        _no_wait_robot_rows(R, L)
+        return
+    T = L.T
     # tw_arriv2: t_j ≤ t_i + w_i + T_ij + M(1 − Σ_k x_ijk)
     Ma2 = np.maximum(0.0, l[pj] - e[pi] - w[pi] - T[pi, pj])
     q = np.arange(len(L.inner))
@@ -274,6 +306,22 @@ def _no_wait_rows(R: _Rows, L: _Layout) -> None:
           np.concatenate([tcol(pj), tcol(pi), xcol(L.a_inner[qa], kk).ravel()]),
           np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
           np.full(len(q), -_INF), Ma2 + w[pi] + T[pi, pj])
+
+
+def _no_wait_robot_rows(R: _Rows, L: _Layout) -> None:
+    """tw_arriv2 of a mixed fleet, one row per robot (its own travel time):
+    ``t_j ≤ t_i + w_i + T^k_ij + M(1 − x_ijk)``."""
+    T, w, e, l = L.TK, L.w, L.e, L.l
+    pi, pj = L.inner[:, 0], L.inner[:, 1]
+    kk, qa = np.meshgrid(L.ks, np.arange(len(L.inner)), indexing="ij")
+    kx = L.kx(kk)
+    Ma2 = np.maximum(0.0, l[pj[qa]] - e[pi[qa]] - w[pi[qa]] - T[kx, pi[qa], pj[qa]]).ravel()
+    m = kk.size
+    rr = np.arange(m)
+    R.add("tw_arriv2", np.concatenate([rr, rr, rr]),
+          np.concatenate([L.tcol(pj[qa]).ravel(), L.tcol(pi[qa]).ravel(), L.xcol(L.a_inner[qa], kk).ravel()]),
+          np.concatenate([np.ones(m), -np.ones(m), Ma2]), np.full(m, -_INF),
+          Ma2 + (w[pi[qa]] + T[kx, pi[qa], pj[qa]]).ravel())
 
 
 def _collision_rows(R: _Rows, L: _Layout) -> None:
@@ -295,12 +343,30 @@ def _collision_rows(R: _Rows, L: _Layout) -> None:
 def _makespan_rows(R: _Rows, L: _Layout) -> None:
     """C ≥ t_i + w_i + T_i,n+1 − M(1 − Σ_k x_i,n+1,k): C is the latest return."""
     assert L.c_col is not None
+    if L.het:
+        _makespan_robot_rows(R, L)
+        return
     i, n, T, w = L.V, L.n, L.T, L.w
     Mm = np.maximum(0.0, L.l[i] + w[i] + T[i, L.end] - L.e0)
     kk, ia = np.meshgrid(L.ks, np.arange(n), indexing="ij")
     R.add("makespan", np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
           np.concatenate([L.tcol(i), np.full(n, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
           np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]), np.full(n, -_INF), Mm - w[i] - T[i, L.end])
+
+
+def _makespan_robot_rows(R: _Rows, L: _Layout) -> None:
+    """The makespan rows of a mixed fleet, one per robot and node (its own way back):
+    ``C ≥ t_i + w_i + T^k_i,n+1 − M(1 − x_i,n+1,k)``."""
+    assert L.c_col is not None
+    i, w = L.V, L.w
+    kk, ia = np.meshgrid(L.ks, np.arange(L.n), indexing="ij")
+    back = (w[i[ia]] + L.TK[L.kx(kk), i[ia], L.end]).ravel()
+    Mm = np.maximum(0.0, L.l[i[ia]].ravel() + back - L.e0)
+    m = kk.size
+    rr = np.arange(m)
+    R.add("makespan", np.concatenate([rr, rr, rr]),
+          np.concatenate([L.tcol(i[ia]).ravel(), np.full(m, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
+          np.concatenate([np.ones(m), -np.ones(m), Mm]), np.full(m, -_INF), Mm - back)
 
 
 def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | str = "travel_time") -> MilpModel:
@@ -465,8 +531,9 @@ def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
     t = x[model.t0:model.t0 + n]
     earliest = Plan.from_routes(instance, routes)
     start, returns = [], []
-    T, w = instance.travel, instance.all_service
-    for r, s_early in zip(routes, earliest.start):
+    w = instance.all_service
+    for k, (r, s_early) in enumerate(zip(routes, earliest.start)):
+        T = instance.robot_travel(k)
         s = [max(float(t[v - 1]), se) for v, se in zip(r, s_early)]
         # keep the chain consistent after the max (waiting may shift later nodes)
         for q in range(1, len(r)):
