@@ -79,8 +79,7 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, heterogeneous_fleet=False), CPSATParams,
-           "beamroute.solvers.cpsat.engine:solve_cpsat"),
+           Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",

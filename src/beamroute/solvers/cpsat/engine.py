@@ -18,6 +18,7 @@ from ...plan import Plan, validate
 from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
+from .fleet import solve_fleet
 from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
@@ -130,6 +131,8 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     Returns:
         A :class:`Result`; ``objective`` and ``bound`` in true seconds; ``stats`` a :class:`CPSATStats`.
     """
+    if not instance.is_homogeneous:  # robots differ: per-robot circuits, not the cut loop (docs/fleet.md)
+        return solve_fleet(instance, scheme, options, params)
     initial = options.initial_routes(instance.n, instance.robots)
     check_extra(params.cpsat_params)
     t_start = time.perf_counter()

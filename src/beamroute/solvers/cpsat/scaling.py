@@ -53,17 +53,18 @@ class _Data:
     pairs: np.ndarray  # [P, 2] conflict pairs that can collide (scheme ca)
 
 
-def _prepare(ins: Instance, scheme: str) -> _Data:
+def _prepare(ins: Instance, scheme: str, T: np.ndarray | None = None) -> _Data:
     """``ins`` scaled to integers and pruned: durations, costs, earliest / latest starts, usable
-    arcs and the conflict pairs that can collide (``docs/design/cpsat.md``, "Tight bounds")."""
+    arcs and the conflict pairs that can collide (``docs/design/cpsat.md``, "Tight bounds"); with
+    ``T``, for a robot driving that travel matrix (a mixed fleet's :meth:`Instance.robot_travel`)."""
     n, K = ins.n, ins.robots
     end = n + 1
     w, win = ins.all_service, ins.all_windows
     e0, l0 = float(ins.depot_window[0]), float(ins.depot_window[1])
     S = TIME_SCALE
     wait = bool(ins.allow_wait)
-    D, E, wait_err = _durations(ins)
-    C, cost_err = _costs(ins)
+    D, E, wait_err = _durations(ins, T)
+    C, cost_err = _costs(ins, T)
     # windows in integer time; no-wait tightens by E (conservative)
     el = np.r_[0.0, win[1:end, 0]]
     ll = np.r_[0.0, win[1:end, 1]]
@@ -82,12 +83,12 @@ def _merged(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.r_[np.arange(n + 1)], np.r_[n + 1, np.arange(1, n + 1)]
 
 
-def _durations(ins: Instance) -> tuple[np.ndarray, int, float]:
+def _durations(ins: Instance, T: np.ndarray | None = None) -> tuple[np.ndarray, int, float]:
     """``(D, E, wait_err)``: integer durations ``w_i + T_ij`` of the merged graph (row 0: the
     absolute first start ``e_0 + T_0j``; diagonal and ``0 → 0`` infinite), the no-wait error
     bound ``E`` on every start and, with waiting, how much rounding up can add along a route."""
     n = ins.n
-    T, w = ins.travel, ins.all_service
+    T, w = ins.travel if T is None else T, ins.all_service
     e0 = float(ins.depot_window[0])
     idx, tgt = _merged(n)
     x = w[idx][:, None] + T[np.ix_(idx, tgt)]  # [n+1, n+1] seconds
@@ -114,10 +115,10 @@ def _durations(ins: Instance) -> tuple[np.ndarray, int, float]:
     return D, E, wait_err
 
 
-def _costs(ins: Instance) -> tuple[np.ndarray, float]:
+def _costs(ins: Instance, T: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """``(C, cost_err)``: integer travel costs of the merged graph and their largest rounding
-    error (off the diagonal), in units of ``1/COST_SCALE`` s."""
-    T = ins.travel
+    error (off the diagonal), in units of ``1/COST_SCALE`` s (of ``T``, default the instance's)."""
+    T = ins.travel if T is None else T
     idx, tgt = _merged(ins.n)
     C = np.round(T[np.ix_(idx, tgt)] * COST_SCALE)
     cerr = np.abs(C - T[np.ix_(idx, tgt)] * COST_SCALE)

@@ -1,0 +1,315 @@
+"""CP-SAT for mixed fleets (``docs/fleet.md``): robots with their own speed, start or task
+list are not interchangeable, so instead of the cut loop's one multiple circuit
+(:mod:`.model`) every robot k gets its own circuit over the depot and the nodes it may serve,
+with a self-loop literal ``¬y_ki`` that skips node i (an optional node), and
+``Σ_k y_ki = 1`` serves each node once (p3). Integer start times ``τ_i`` follow robot k's own
+scaled durations on its arcs (:func:`.scaling._prepare` with its travel matrix: row 0 from
+its start); ``y_ki`` bounds ``τ_i`` by robot k's earliest / latest start; conflict pairs enter
+all at once (col2–col3, no big-M). One solve; a solution the exact check rejects (a rounding
+artefact) is cut off by a no-good and the model solved again.
+
+No symmetry is broken: route k of the plan is robot k's. Objectives, integer scaling and the
+bound back in seconds are the cut loop's (:mod:`.scaling`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+import ortools
+from ortools.sat.python import cp_model
+
+from ...instance import Instance
+from ...objective import Objective
+from ...plan import Plan, validate
+from ...timing import next_start
+from ..options import SolveOptions
+from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from .params import CPSATParams
+from .rounds import _run, _set_extra, _solver, check_extra
+from .scaling import (
+    CHECK_TOL,
+    OPTIMAL_REL_GAP,
+    TIME_SCALE,
+    _bound_true,
+    _collidable_pairs,
+    _Data,
+    _int_weights,
+    _prepare,
+)
+
+__all__ = ["FleetStats", "solve_fleet"]
+
+_STATUS = engine_statuses("cpsat")
+_ORTOOLS_VERSION: str = ortools.__version__  # type: ignore[attr-defined]
+
+
+@dataclass
+class FleetStats(EngineStats):
+    """What the mixed-fleet model did: solves (the first, then one per no-good), their CP-SAT
+    statuses, the robot arcs and conflict pairs in the model, the scaling error ``E_units`` and
+    whether Ctrl-C ended it."""
+
+    rounds: int = 0
+    round_status: list[str] | None = None
+    arcs: int = 0
+    pairs: int = 0
+    E_units: float = 0.0
+    nogoods: int = 0
+    interrupted: bool = False
+
+
+@dataclass
+class _FleetModel:
+    """The model: arc literals ``x[k, i, j]`` (0 = the depot, start and end), service literals
+    ``y[k, i]``, start times ``tau[i]`` and the makespan ``cmax`` (``None`` if unused)."""
+
+    model: cp_model.CpModel
+    x: dict[tuple[int, int, int], cp_model.IntVar]
+    y: dict[tuple[int, int], cp_model.IntVar]
+    tau: dict[int, cp_model.IntVar]
+    cmax: cp_model.IntVar | None
+
+
+def _robot_data(instance: Instance, scheme: str) -> list[_Data]:
+    """Each robot's scaled, pruned data (robots sharing a travel matrix share it)."""
+    cache: dict[int, _Data] = {}
+    out = []
+    for k in range(instance.robots):
+        T = instance.robot_travel(k)
+        if id(T) not in cache:
+            cache[id(T)] = _prepare(instance, scheme, T)
+        out.append(cache[id(T)])
+    return out
+
+
+def _merged(instance: Instance, ds: list[_Data], scheme: str) -> _Data:
+    """One :class:`_Data` for what the robots share: the widest start bounds of the robots that
+    may serve each node, the largest errors, and the conflict pairs that can collide."""
+    n, K = instance.n, instance.robots
+    allowed = instance.allowed
+    lo, hi = np.full(n + 1, np.inf), np.full(n + 1, -np.inf)
+    for k, d in enumerate(ds):
+        ok = np.ones(n + 1, dtype=bool) if allowed is None else allowed[k, :n + 1].copy()
+        ok &= d.lo <= d.hi
+        lo = np.where(ok, np.minimum(lo, d.lo), lo)
+        hi = np.where(ok, np.maximum(hi, d.hi), hi)
+    E = max(d.E for d in ds)
+    pairs = _collidable_pairs(instance, scheme, lo, hi, ds[0].W, E)
+    return replace(ds[0], K=K, cost_err=max(d.cost_err for d in ds), E=E, wait_err=max(d.wait_err for d in ds),
+                   lo=lo, hi=hi, L0=max(d.L0 for d in ds), pairs=pairs)
+
+
+def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective) -> _FleetModel:
+    """Per-robot circuits with optional nodes, start times, collision pairs and the objective."""
+    n, K = instance.n, instance.robots
+    m = cp_model.CpModel()
+    lo = np.where(np.isfinite(dm.lo), dm.lo, 0)
+    hi = np.where(np.isfinite(dm.hi), dm.hi, -1)
+    tau = {i: m.new_int_var(int(lo[i]), max(int(hi[i]), int(lo[i])), f"t{i}") for i in range(1, n + 1)}
+    x: dict[tuple[int, int, int], cp_model.IntVar] = {}
+    y: dict[tuple[int, int], cp_model.IntVar] = {}
+    for k, d in enumerate(ds):
+        ok = np.array([instance.may_serve(k, i) and d.lo[i] <= d.hi[i] for i in range(n + 1)])
+        ok[0] = True
+        arcs = []
+        for i in range(1, n + 1):
+            y[k, i] = m.new_bool_var(f"y{k}_{i}")
+            if not ok[i]:
+                m.add(y[k, i] == 0)
+            arcs.append((i, i, y[k, i].Not()))
+        for i in range(n + 1):
+            for j in range(n + 1):
+                if i != j and ok[i] and ok[j] and d.arc_ok[i, j]:
+                    b = m.new_bool_var(f"x{k}_{i}_{j}")
+                    x[k, i, j] = b
+                    arcs.append((i, j, b))
+        m.add_circuit(arcs)
+        for i in range(1, n + 1):
+            if ok[i]:  # robot k serving i starts it within its own bounds
+                m.add(tau[i] >= int(d.lo[i])).only_enforce_if(y[k, i])
+                m.add(tau[i] <= int(d.hi[i])).only_enforce_if(y[k, i])
+    for i in range(1, n + 1):
+        m.add_exactly_one(y[k, i] for k in range(K))
+    _times(m, ds, x, tau)
+    for i, j in dm.pairs:
+        _pair(m, ds, dm, x, tau, int(i), int(j))
+    cmax = _makespan(m, ds, dm, x, tau) if objective.coefficients[1] > 0 else None
+    _minimise(m, ds, x, cmax, objective)
+    return _FleetModel(m, x, y, tau, cmax)
+
+
+def _times(m: cp_model.CpModel, ds: list[_Data], x: dict, tau: dict) -> None:
+    """What robot k taking arc i → j implies for the start times, at its own durations: back by
+    l0 (tw3), the first start (tw1 / tw_arriv1), each next one (tw2 / tw_arriv2)."""
+    for (k, i, j), b in x.items():
+        d = ds[k]
+        dij = int(d.D[i, j])
+        if j == 0:
+            m.add(tau[i] + dij <= d.L0).only_enforce_if(b)
+        elif i == 0:
+            (m.add(tau[j] >= dij) if d.wait else m.add(tau[j] == dij)).only_enforce_if(b)
+        else:
+            (m.add(tau[j] >= tau[i] + dij) if d.wait else m.add(tau[j] == tau[i] + dij)).only_enforce_if(b)
+
+
+def _pair(m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dict, i: int, j: int) -> None:
+    """col2–col3 for pair (i, j), as :func:`.model._add_pair` (the margin is waived on a direct
+    successor arc of any robot whose rounded duration is within it)."""
+    z = m.new_bool_var(f"z{i}_{j}")
+    margin = 2 * dm.E
+    first: list = [z]
+    second: list = [z.Not()]
+    for k, d in enumerate(ds):
+        if margin and (k, i, j) in x and d.D[i, j] - d.W[i] < margin:
+            first.append(x[k, i, j].Not())
+        if margin and (k, j, i) in x and d.D[j, i] - d.W[j] < margin:
+            second.append(x[k, j, i].Not())
+    m.add(tau[i] + int(dm.W[i]) + margin <= tau[j]).only_enforce_if(first)
+    m.add(tau[j] + int(dm.W[j]) + margin <= tau[i]).only_enforce_if(second)
+
+
+def _makespan(m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dict) -> cp_model.IntVar:
+    """The makespan: at least every robot's return at its own duration back."""
+    cmax = m.new_int_var(0, int(dm.L0), "makespan")
+    for (k, i, j), b in x.items():
+        if j == 0:
+            m.add(cmax >= tau[i] + int(ds[k].D[i, 0])).only_enforce_if(b)
+    return cmax
+
+
+def _minimise(m: cp_model.CpModel, ds: list[_Data], x: dict, cmax: cp_model.IntVar | None,
+              objective: Objective) -> None:
+    """Travel time (each robot's own integer costs), makespan or the weighted sum (as
+    :func:`.model._minimise`)."""
+    travel = sum(int(ds[k].C[i, j]) * b for (k, i, j), b in x.items())
+    if objective.kind == "travel_time":
+        m.minimize(travel)
+    elif objective.kind == "makespan":
+        assert cmax is not None
+        m.minimize(cmax)
+    else:
+        wa, wb = _int_weights(*objective.coefficients)
+        m.minimize(wa * travel + (wb * cmax if cmax is not None else 0))
+
+
+def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[list[int]]:
+    """Robot k's route (visit nodes, depot omitted) from its arc literals."""
+    routes = []
+    for k in range(K):
+        succ = {i: j for (q, i, j), b in fm.x.items() if q == k and solver.BooleanValue(b)}
+        r: list[int] = []
+        v = succ.get(0, 0)
+        while v != 0 and len(r) <= n:
+            r.append(v)
+            v = succ.get(v, 0)
+        routes.append(r)
+    return routes
+
+
+def _plan(instance: Instance, solver: cp_model.CpSolver, fm: _FleetModel, routes: list[list[int]],
+          scheme: str) -> Plan | None:
+    """The solution's valid plan: earliest times (no-wait: exact), or with waiting the model's
+    starts ``τ / TIME_SCALE`` when the earliest ones are not valid; ``None`` if neither is."""
+    plan = Plan.from_routes(instance, routes)
+    if not validate(instance, plan, scheme, tol=CHECK_TOL):
+        return plan
+    if not instance.allow_wait:
+        return None
+    w = instance.all_service
+    start = [tuple(solver.Value(fm.tau[v]) / TIME_SCALE for v in r) for r in routes]
+    returns = [next_start(s[-1], w[r[-1]], instance.robot_travel(k)[r[-1], instance.end], 0.0, False)
+               for k, (r, s) in enumerate(zip(routes, start))]
+    plan = Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
+    return plan if not validate(instance, plan, scheme, tol=CHECK_TOL) else None
+
+
+def _hint(fm: _FleetModel, routes: list[list[int]]) -> None:
+    """Hint robot k's arcs of ``routes`` (the initial routes)."""
+    used = {(k, a, b) for k, r in enumerate(routes) for a, b in zip([0, *r], [*r, 0])}
+    for key, b in fm.x.items():
+        fm.model.add_hint(b, key in used)
+
+
+def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
+    """MP-CUA / MP-CA exactly on a mixed fleet (module docstring). Reads ``options.time_limit``,
+    ``seed``, ``threads``, ``objective`` and ``initial`` (a hint); of ``params`` the LP level,
+    ``max_rounds`` (solves, each after a no-good), ``verbose`` and ``cpsat_params``."""
+    check_extra(params.cpsat_params)
+    t_start = time.perf_counter()
+    deadline = None if options.time_limit is None else t_start + float(options.time_limit)
+    ds = _robot_data(instance, scheme)
+    dm = _merged(instance, ds, scheme)
+    fm = _build(instance, ds, dm, options.objective)
+    initial = options.initial_routes(instance.n, instance.robots)
+    if initial is not None:
+        _hint(fm, initial)
+    stats = FleetStats(round_status=[], arcs=len(fm.x), pairs=int(len(dm.pairs)), E_units=dm.E)
+    build_time = time.perf_counter() - t_start
+    best: Plan | None = None
+    bound, status, message = -math.inf, Status.ERROR, ""
+    for _ in range(params.max_rounds):
+        solver = _solver(options.threads, options.seed, params.linearization_level)
+        _set_extra(solver.parameters, params.cpsat_params)
+        solver.parameters.log_search_progress = bool(params.verbose)
+        if deadline is not None:
+            solver.parameters.max_time_in_seconds = max(params.round_min_time, deadline - time.perf_counter())
+        st, interrupted = _run(solver, fm.model)
+        name = solver.StatusName(st)
+        stats.rounds += 1
+        assert stats.round_status is not None
+        stats.round_status.append(name)
+        stats.interrupted = interrupted
+        if name not in ("OPTIMAL", "FEASIBLE"):
+            with_sol, without = _STATUS.get(name, (Status.ERROR, Status.ERROR))
+            status, message = without, f"CP-SAT: {name}"
+            break
+        bound = max(bound, _bound_true(solver.BestObjectiveBound(), dm, options.objective))
+        routes = _routes(solver, fm, instance.n, instance.robots)
+        plan = _plan(instance, solver, fm, routes, scheme)
+        if plan is not None:
+            best = plan
+            proven = name == "OPTIMAL" and not interrupted
+            status = Status.OPTIMAL if proven else Status.FEASIBLE
+            message = f"CP-SAT: {name} (mixed fleet, per-robot circuits)"
+            break
+        used = [fm.x[k, a, b] for k, r in enumerate(routes) for a, b in zip([0, *r], [*r, 0])]
+        fm.model.add_bool_or([b.Not() for b in used])  # a rounding artefact: exclude it, solve again
+        stats.nogoods += 1
+        status, message = Status.TIME_LIMIT_NO_SOLUTION, "no plan passed the exact check"
+        if interrupted or (deadline is not None and time.perf_counter() >= deadline):
+            break
+    return _fleet_result(instance, scheme, options, best, bound, status, message, stats, build_time,
+                         time.perf_counter() - t_start - build_time)
+
+
+def _fleet_result(instance: Instance, scheme: str, options: SolveOptions, best: Plan | None, bound: float,
+                  status: Status, message: str, stats: FleetStats, build_time: float, runtime: float) -> Result:
+    """The :class:`Result`: objective recomputed from the plan, bound capped at it."""
+    objective = gap = None
+    b = bound if math.isfinite(bound) else None
+    if best is not None:
+        objective = options.objective.value(instance, best)
+        b = min(bound, objective) if b is not None else None
+        gap = relative_gap(objective, b)
+        if status is Status.OPTIMAL:
+            if gap is not None and gap <= OPTIMAL_REL_GAP:
+                gap = 0.0
+            else:
+                status = Status.FEASIBLE
+    if stats.interrupted:
+        term = Termination.INTERRUPTED
+    elif status is Status.OPTIMAL:
+        term = Termination.OPTIMAL
+    elif status is Status.INFEASIBLE:
+        term = Termination.INFEASIBLE
+    elif status is Status.ERROR:
+        term = Termination.ERROR
+    else:
+        term = Termination.TIME_LIMIT
+    return Result(status=status, termination=term, scheme=scheme, solver="cpsat", solver_version=_ORTOOLS_VERSION,
+                  objective=objective, bound=b, gap=gap, runtime=runtime, build_time=build_time, plan=best,
+                  message=message, objective_spec=options.objective, stats=stats)
