@@ -4,11 +4,15 @@ sub-instances that :mod:`beamroute.explain` re-solves after one.
 :func:`precheck` runs in microseconds and names causes that make any plan impossible:
 
 * ``unreachable`` — node k cannot be reached inside its window even straight from the depot
-  (``e_0 + T_0k > l_k``);
+  (``e_0 + T*_0k > l_k``);
 * ``no_return`` — a robot serving k (starting no earlier than it can arrive and than the
   window opens) cannot be back at the depot by ``l_0``;
 * ``horizon`` — the K robots' time ``K·(l_0 − e_0)`` cannot hold all service plus the least
   travel into every node.
+
+``T*`` is the shortest travel over any chain of legs
+(:meth:`~beamroute.instance.Instance.shortest_travel`): the travel itself unless a travel
+matrix without closure breaks the triangle inequality (then a detour can be faster).
 
 :func:`subinstance` restricts an instance to some of its nodes (and conflict pairs); the
 search for a small infeasible core (:func:`beamroute.explain.explain`) is built on it.
@@ -37,18 +41,20 @@ class Cause:
         return self.message
 
 
-def travel_range(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
+def travel_range(instance: Instance, shortest: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``(lo, hi)``, each ``[n + 2, n + 2]`` seconds: the least and the most time any robot
     that may serve both ends takes on arc i → j (row 0: from that robot's start); ``inf`` /
-    ``-inf`` where no robot may use the arc. A homogeneous fleet returns ``(travel, travel)``,
-    the instance's own matrix."""
+    ``-inf`` where no robot may use the arc. With ``shortest``, of the robots' shortest travel
+    (:meth:`Instance.shortest_travel`: also driving past other nodes). A homogeneous fleet
+    returns the instance's own matrix twice (``travel`` or ``shortest_travel()``)."""
     if instance.is_homogeneous:
-        return instance.travel, instance.travel
+        T0 = instance.shortest_travel() if shortest else instance.travel
+        return T0, T0
     n2 = instance.n + 2
     lo, hi = np.full((n2, n2), np.inf), np.full((n2, n2), -np.inf)
     allowed = instance.allowed
     for k in range(instance.robots):
-        T = instance.robot_travel(k)
+        T = _robot_shortest(instance, k) if shortest else instance.robot_travel(k)
         if allowed is None:
             np.minimum(lo, T, out=lo)
             np.maximum(hi, T, out=hi)
@@ -57,6 +63,13 @@ def travel_range(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
         lo = np.where(ok, np.minimum(lo, T), lo)
         hi = np.where(ok, np.maximum(hi, T), hi)
     return lo, hi
+
+
+def _robot_shortest(instance: Instance, k: int) -> np.ndarray:
+    """Robot k's shortest travel: the instance's (:meth:`Instance.shortest_travel`) when it drives
+    the shared matrix, else its own (euclidean or lane-graph travel: metric already)."""
+    T = instance.robot_travel(k)
+    return instance.shortest_travel() if T is instance.travel else T
 
 
 def _fleet_causes(instance: Instance) -> list[Cause]:
@@ -85,13 +98,13 @@ def precheck(instance: Instance) -> list[Cause]:
     With a mixed fleet (``docs/fleet.md``) each node is judged by the robots that may serve it,
     and ``fleet`` names a node no robot may serve."""
     out: list[Cause] = _fleet_causes(instance)
-    T, w = travel_range(instance)[0], instance.all_service
+    T, Ts, w = travel_range(instance)[0], travel_range(instance, shortest=True)[0], instance.all_service
     win = instance.all_windows
     e0, l0 = (float(v) for v in instance.depot_window)
     n = instance.n
     V = np.arange(1, n + 1)
-    served = np.isfinite(T[0, V])
-    arrive = e0 + T[0, V]
+    served = np.isfinite(Ts[0, V])
+    arrive = e0 + Ts[0, V]
     for k in V[served & (arrive > win[V, 1] + 1e-9)]:
         out.append(Cause("unreachable", (int(k),), (
             f"node {k} cannot be reached inside its window: straight from the depot the robot arrives at "
@@ -122,7 +135,7 @@ def _earliest_back(instance: Instance, e0: float, win: np.ndarray) -> np.ndarray
     V = np.arange(1, n + 1)
     best = np.full(n, np.inf)
     for k in range(instance.robots if not instance.is_homogeneous else 1):
-        T = instance.robot_travel(k)
+        T = _robot_shortest(instance, k)
         back = np.maximum(e0 + T[0, V], win[V, 0]) + w[V] + T[V, n + 1]
         if instance.allowed is not None:
             back = np.where(instance.allowed[k, 1:n + 1], back, np.inf)
@@ -155,4 +168,5 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
         depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
         conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
+        travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
     )
