@@ -185,3 +185,24 @@ def test_subinstance_keeps_the_fleet_and_renumbers_tasks():
     assert sub.fleet[0].tasks == (2,) and sub.fleet[0].speed == 2.0 and sub.robots == 2
     one = subinstance(inst, [3])
     assert one.robots == 1 and one.fleet == (inst.fleet[0].__class__(speed=2.0, tasks=(1,)),)
+
+
+def test_plots_start_each_robot_at_its_start():
+    pytest.importorskip("matplotlib")
+    from beamroute.plotting import plot_plan
+    from beamroute.plotting.motion import tracks
+
+    inst = _line(robots=2).replace(fleet=(Robot(speed=2.0), Robot(start_xy=(25.0, 5.0))))
+    plan = Plan.from_routes(inst, [[1], [3, 2]])
+    ax = plot_plan(inst, plan)
+    routes = [ln for ln in ax.get_lines() if ln.get_gid() == "route"]
+    assert routes[0].get_xydata()[0].tolist() == [0.0, 0.0]
+    assert routes[1].get_xydata()[0].tolist() == [25.0, 5.0]
+    starts = [ln for ln in ax.get_lines() if ln.get_gid() == "robot-start"]
+    assert len(starts) == 1 and starts[0].get_xydata()[0].tolist() == [25.0, 5.0]
+    tr = tracks(inst, plan)
+    assert tr[1].at(0.0).tolist() == [25.0, 5.0]
+    assert tr[0].at(2.5).tolist() == [5.0, 0.0]  # robot 1 drives at 2 m/s
+    arrive = plan.start[1][0]  # robot 2 reaches node 3 from (25, 5) at 1 m/s
+    assert arrive == pytest.approx(math.hypot(5.0, 5.0))
+    assert tr[1].at(arrive).tolist() == pytest.approx([30.0, 0.0])

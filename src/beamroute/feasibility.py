@@ -7,6 +7,8 @@ sub-instances that :mod:`beamroute.explain` re-solves after one.
   (``e_0 + T*_0k > l_k``);
 * ``no_return`` — a robot serving k (starting no earlier than it can arrive and than the
   window opens) cannot be back at the depot by ``l_0``;
+* ``fleet`` — a mixed fleet (``docs/fleet.md``): a node no robot may serve, or robots that
+  cannot each serve a node of their own (p1);
 * ``horizon`` — the K robots' time ``K·(l_0 − e_0)`` cannot hold all service plus the least
   travel into every node.
 
@@ -105,9 +107,10 @@ def precheck(instance: Instance) -> list[Cause]:
     V = np.arange(1, n + 1)
     served = np.isfinite(Ts[0, V])
     arrive = e0 + Ts[0, V]
+    who = "the depot the robot" if instance.is_homogeneous else "its start the quickest robot that may serve it"
     for k in V[served & (arrive > win[V, 1] + 1e-9)]:
         out.append(Cause("unreachable", (int(k),), (
-            f"node {k} cannot be reached inside its window: straight from the depot the robot arrives at "
+            f"node {k} cannot be reached inside its window: straight from {who} arrives at "
             f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s")))
     back = _earliest_back(instance, e0, win)
     for k in V[served & (back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:

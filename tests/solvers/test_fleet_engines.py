@@ -81,3 +81,14 @@ def test_a_robot_never_serves_a_task_it_may_not(engine):
     r = solve(inst, "cua", engine, seed=0, params=params)
     assert r.plan is not None and r.plan.routes[1] == (near,)
     assert validate(inst, r.plan, "cua") == []
+
+
+@pytest.mark.parametrize("engine", [e for e in FLEET_ENGINES if ENGINES[e].capabilities.initial])
+def test_initial_routes_that_break_the_task_lists_are_mended(engine):
+    inst = generate("A", 6, 2, seed=4).replace(fleet=(Robot(tasks=(1, 2, 3)), Robot(speed=3.0, start_xy=(20.0, 0.0))))
+    initial = [[4, 5, 6], [1, 2, 3]]  # robot 1 may serve none of its nodes
+    params = {"iterations": 300} if engine == "heuristic" else None
+    r = solve(inst, "cua", engine, seed=0, initial=initial, params=params)
+    ref = solve(inst, "cua", "brute")
+    assert r.plan is not None and validate(inst, r.plan, "cua") == []
+    assert r.objective == pytest.approx(ref.objective, rel=1e-6)

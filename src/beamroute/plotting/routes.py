@@ -64,8 +64,10 @@ def plot_plan(
         color = robot_color(k)
         seq = [0, *route, 0]
         pts = pts_all[seq]
-        if k < instance.robots:
+        if k < instance.robots and instance.robot_start(k) is not instance.depot_xy:
             pts[0] = instance.robot_start(k)  # a mixed fleet: robot k starts at its start position
+            ax.plot([pts[0, 0]], [pts[0, 1]], linestyle="none", marker="D", markersize=7, color=color,
+                    markeredgecolor="black", zorder=7, gid="robot-start")
         ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.8, zorder=5, gid="route",
                 label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})")
         for a, b in zip(pts[:-1], pts[1:]):
