@@ -6,6 +6,7 @@ The public API, re-exported explicitly. See the README for an example.
 from ._version import __version__
 from .channel import ChannelParams, main_lobe_gain
 from .conflicts import CONFLICT_MODELS, conflict_pairs, count_pairs
+from .fleet import Robot
 from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
 from .io import read_instance, write_instance
 from .network import Network, NetworkError, from_positions, hex_grid, three_cell
@@ -22,6 +23,7 @@ __all__ = [
     "DEFAULTS",
     "Instance",
     "InstanceError",
+    "Robot",
     "InstanceWarning",
     "generate",
     "read_instance",

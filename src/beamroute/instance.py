@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
+from .fleet import FleetError, Robot, allowed_mask, check_fleet
 from .network import Network, three_cell
 from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel, shortest_closure
 
@@ -129,24 +130,6 @@ def _check_window_order(windows: np.ndarray, field_name: str) -> None:
 def _read_only(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
-
-
-@dataclass(frozen=True)
-class Robot:
-    """One robot of a mixed fleet (the instance file's ``fleet[k]``, ``docs/fleet.md``).
-
-    Attributes:
-        speed: m/s, or ``None``: the instance's ``speed``.
-        start_xy: ``[2]`` metres where the robot is at ``e_0``, or ``None``: the depot. Every
-            robot still returns to the depot.
-        tasks: the visit nodes (1-based) it may serve, or ``None``: all of them.
-        name: a label for reports.
-    """
-
-    speed: float | None = None
-    start_xy: tuple[float, float] | None = None
-    tasks: tuple[int, ...] | None = None
-    name: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,7 +236,11 @@ class Instance:
         object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
         object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
-        self._set_fleet(_check_robots(self.fleet, robots, n))
+        try:
+            fleet = check_fleet(self.fleet, robots, n)
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
+        self._set_fleet(fleet)
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
         """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
@@ -273,16 +260,7 @@ class Instance:
                 if key not in cache:
                     cache[key] = _read_only(self._travel_for(speed, start, f"fleet[{k}]"))
                 mats.append(cache[key])
-            if any(rob.tasks is not None for rob in fleet):
-                allowed = np.ones((len(fleet), self.n + 2), dtype=bool)
-                for k, rob in enumerate(fleet):
-                    if rob.tasks is not None:
-                        allowed[k, 1:self.n + 1] = False
-                        allowed[k, list(rob.tasks)] = True
-                if allowed.all():
-                    allowed = None
-                else:
-                    allowed = _read_only(allowed)
+            allowed = allowed_mask(fleet, self.n)
         object.__setattr__(self, "_robot_travel", tuple(mats))
         object.__setattr__(self, "_allowed", allowed)
 
@@ -570,54 +548,6 @@ def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, spee
     if not np.all(np.isfinite(travel)):
         raise InstanceError(field_name, "coordinates are so large that distances overflow; use metres of a real floor")
     return travel
-
-
-def _check_robots(fleet: Any, robots: int, n: int) -> tuple[Robot, ...] | None:
-    """The ``fleet`` checked: ``None`` or one :class:`Robot` per robot, each with a positive
-    finite speed (or ``None``), a finite start (or ``None``) and distinct visit nodes 1..n."""
-    if fleet is None:
-        return None
-    if isinstance(fleet, (str, bytes)) or not hasattr(fleet, "__len__"):
-        raise InstanceError("fleet", f"expected a list of robots, got {short_repr(fleet)}")
-    fleet = tuple(fleet)
-    if len(fleet) != robots:
-        raise InstanceError("fleet", f"lists {len(fleet)} robots but 'robots' is {robots}; give one entry per robot")
-    out = []
-    for k, rob in enumerate(fleet):
-        if not isinstance(rob, Robot):
-            raise InstanceError(f"fleet[{k}]", f"expected a Robot, got {type(rob).__name__}")
-        speed = rob.speed
-        if speed is not None:
-            if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
-                    math.isfinite(speed) and speed > 0):
-                raise InstanceError(f"fleet[{k}].speed_mps",
-                                    f"must be a positive finite speed in m/s, got {short_repr(speed)}")
-            speed = float(speed)
-        start = rob.start_xy
-        if start is not None:
-            xy = finite_array(start, (2,), f"fleet[{k}].start_xy_m")
-            start = (float(xy[0]), float(xy[1]))
-        tasks = rob.tasks
-        if tasks is not None:
-            tasks = _check_tasks(tasks, n, f"fleet[{k}].tasks")
-        out.append(Robot(speed=speed, start_xy=start, tasks=tasks, name=str(rob.name)))
-    return tuple(out)
-
-
-def _check_tasks(tasks: Any, n: int, name: str) -> tuple[int, ...]:
-    """A robot's allowed visit nodes: distinct whole numbers 1..n, as a sorted tuple."""
-    if isinstance(tasks, (str, bytes)) or not hasattr(tasks, "__iter__"):
-        raise InstanceError(name, f"expected a list of visit node numbers, got {short_repr(tasks)}")
-    vals = []
-    for v in tasks:
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise InstanceError(name, f"node numbers must be whole numbers, got {short_repr(v)}")
-        if not 1 <= v <= n:
-            raise InstanceError(name, f"node {int(v)} is not a visit node (1..{n}, 1-based)")
-        vals.append(int(v))
-    if len(set(vals)) != len(vals):
-        raise InstanceError(name, "lists a node more than once; list each node once")
-    return tuple(sorted(vals))
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:

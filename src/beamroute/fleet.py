@@ -1,0 +1,115 @@
+"""Mixed fleets (``docs/fleet.md``): one :class:`Robot` per robot with its own speed, start and
+allowed tasks, checked by :func:`check_fleet`, and the allowed mask :func:`allowed_mask`.
+:class:`~beamroute.instance.Instance` holds the fleet and computes each robot's travel."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask"]
+
+
+class FleetError(ValueError):
+    """An invalid fleet; ``field`` names the part (``fleet[1].tasks``), ``reason`` says what is
+    wrong and the fix (the instance turns it into an ``InstanceError``)."""
+
+    def __init__(self, field_name: str, message: str) -> None:
+        self.field = field_name
+        self.reason = message
+        super().__init__(f"fleet field '{field_name}': {message}")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """One robot of a mixed fleet (the instance file's ``fleet[k]``, ``docs/fleet.md``).
+
+    Attributes:
+        speed: m/s, or ``None``: the instance's ``speed``.
+        start_xy: ``[2]`` metres where the robot is at ``e_0``, or ``None``: the depot. Every
+            robot still returns to the depot.
+        tasks: the visit nodes (1-based) it may serve, or ``None``: all of them.
+        name: a label for reports.
+    """
+
+    speed: float | None = None
+    start_xy: tuple[float, float] | None = None
+    tasks: tuple[int, ...] | None = None
+    name: str = ""
+
+
+def check_fleet(fleet: Any, robots: int, n: int) -> tuple[Robot, ...] | None:
+    """The ``fleet`` checked: ``None`` or one :class:`Robot` per robot (``robots`` of them), each
+    with a positive finite speed (or ``None``), a finite start (or ``None``) and distinct visit
+    nodes 1..n (or ``None``); normalised (floats, sorted tasks). Raises :class:`FleetError`."""
+    if fleet is None:
+        return None
+    if isinstance(fleet, (str, bytes)) or not hasattr(fleet, "__len__"):
+        raise FleetError("fleet", f"expected a list of robots, got {fleet!r:.60}")
+    fleet = tuple(fleet)
+    if len(fleet) != robots:
+        raise FleetError("fleet", f"lists {len(fleet)} robots but 'robots' is {robots}; give one entry per robot")
+    out = []
+    for k, rob in enumerate(fleet):
+        if not isinstance(rob, Robot):
+            raise FleetError(f"fleet[{k}]", f"expected a Robot, got {type(rob).__name__}")
+        speed = rob.speed
+        if speed is not None:
+            if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
+                    math.isfinite(speed) and speed > 0):
+                raise FleetError(f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got {speed!r:.60}")
+            speed = float(speed)
+        start = rob.start_xy
+        if start is not None:
+            start = _point(start, f"fleet[{k}].start_xy_m")
+        tasks = rob.tasks
+        if tasks is not None:
+            tasks = _tasks(tasks, n, f"fleet[{k}].tasks")
+        out.append(Robot(speed=speed, start_xy=start, tasks=tasks, name=str(rob.name)))
+    return tuple(out)
+
+
+def _point(value: Any, name: str) -> tuple[float, float]:
+    """``[x, y]`` metres, finite."""
+    try:
+        xy = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise FleetError(name, f"expected [x, y] in metres, got {value!r:.60}") from None
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+        raise FleetError(name, f"expected [x, y] in metres (two finite numbers), got {value!r:.60}")
+    return float(xy[0]), float(xy[1])
+
+
+def _tasks(tasks: Any, n: int, name: str) -> tuple[int, ...]:
+    """A robot's allowed visit nodes: distinct whole numbers 1..n, as a sorted tuple."""
+    if isinstance(tasks, (str, bytes)) or not hasattr(tasks, "__iter__"):
+        raise FleetError(name, f"expected a list of visit node numbers, got {tasks!r:.60}")
+    vals = []
+    for v in tasks:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise FleetError(name, f"node numbers must be whole numbers, got {v!r:.60}")
+        if not 1 <= v <= n:
+            raise FleetError(name, f"node {int(v)} is not a visit node (1..{n}, 1-based)")
+        vals.append(int(v))
+    if len(set(vals)) != len(vals):
+        raise FleetError(name, "lists a node more than once; list each node once")
+    return tuple(sorted(vals))
+
+
+def allowed_mask(fleet: tuple[Robot, ...] | None, n: int) -> np.ndarray | None:
+    """``bool [K, n + 2]`` read-only: robot k may serve node i (both depot copies ``True``), or
+    ``None`` when every robot may serve every node."""
+    if fleet is None or all(rob.tasks is None for rob in fleet):
+        return None
+    allowed = np.ones((len(fleet), n + 2), dtype=bool)
+    for k, rob in enumerate(fleet):
+        if rob.tasks is not None:
+            allowed[k, 1:n + 1] = False
+            allowed[k, list(rob.tasks)] = True
+    if allowed.all():
+        return None
+    allowed.setflags(write=False)
+    return allowed
