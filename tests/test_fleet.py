@@ -89,6 +89,7 @@ def test_file_round_trip_and_defaults(tmp_path):
     ([{}, {"tasks": [9]}], "fleet[1].tasks"),
     ([{"name": 3}, {}], "fleet[0].name"),
     ([{}], "fleet"),
+    ([], "fleet"),
 ])
 def test_bad_fleet_in_the_file_names_the_field(fleet, field):
     d = instance_to_dict(generate("A", 5, 2, seed=3))

@@ -2,6 +2,8 @@
 speeds, starts and task lists, each engine's optimum equals brute force's, its plans validate
 and no robot serves a node it may not (hypothesis, bounded)."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -9,7 +11,9 @@ from hypothesis import strategies as st
 
 from beamroute import Status, generate, solve, validate
 from beamroute.instance import Robot
+from beamroute.objective import Objective
 from beamroute.solvers import available_engines
+from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.registry import ENGINES
 
 FLEET_ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()
@@ -92,3 +96,15 @@ def test_initial_routes_that_break_the_task_lists_are_mended(engine):
     ref = solve(inst, "cua", "brute")
     assert r.plan is not None and validate(inst, r.plan, "cua") == []
     assert r.objective == pytest.approx(ref.objective, rel=1e-6)
+
+
+@FAST
+@given(inst=fleet_instances(n_max=5), kind=st.sampled_from(["travel_time", "makespan", "weighted"]))
+def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
+    kw = {"objective": kind, **({"weights": (1.0, 0.5)} if kind == "weighted" else {})}
+    ref = solve(inst, "cua", "brute", check=False, **kw)
+    lb = quick_lower_bound(inst, Objective(kind, (1.0, 0.5)) if kind == "weighted" else kind)
+    if ref.status is Status.OPTIMAL:
+        assert lb is not None and lb.bound <= ref.objective + 1e-9
+    elif lb is not None and math.isinf(lb.bound):
+        assert ref.status is Status.INFEASIBLE

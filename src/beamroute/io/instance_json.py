@@ -209,8 +209,8 @@ def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
     when absent); each entry's fields are type-checked here, the rest by the instance."""
     if data is None:
         return None
-    if not isinstance(data, list):
-        raise InstanceError("fleet", f"expected a list of robot objects, got {short_repr(data)}")
+    if not isinstance(data, list) or not data:
+        raise InstanceError("fleet", f"expected a list of robot objects (one per robot), got {short_repr(data)}")
     out = []
     for k, rob in enumerate(data):
         if not isinstance(rob, Mapping):

@@ -64,7 +64,7 @@ def plot_plan(
         color = robot_color(k)
         seq = [0, *route, 0]
         pts = pts_all[seq]
-        if k < instance.robots and instance.robot_start(k) is not instance.depot_xy:
+        if k < instance.robots and not np.array_equal(instance.robot_start(k), instance.depot_xy):
             pts[0] = instance.robot_start(k)  # a mixed fleet: robot k starts at its start position
             ax.plot([pts[0, 0]], [pts[0, 1]], linestyle="none", marker="D", markersize=7, color=color,
                     markeredgecolor="black", zorder=7, gid="robot-start")
