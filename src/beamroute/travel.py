@@ -23,7 +23,7 @@ field under ``travel`` (``matrix_s[3][5]``, ``nodes[2].vertex``); the instance r
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,9 @@ __all__ = ["CLOSURES", "GraphTravel", "MatrixTravel", "TravelError", "TravelMode
 
 #: The closures a travel matrix may name; the first is the default.
 CLOSURES = ("shortest_path", "none")
+#: Largest travel time a matrix entry may give (about 31 years: anything above is a unit error
+#: and would overflow the sums along a route).
+MAX_TRAVEL_S = 1e9
 
 
 class TravelError(ValueError):
@@ -79,6 +82,7 @@ class MatrixTravel:
 
     matrix: np.ndarray
     closure: str = CLOSURES[0]
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         M = _matrix(self.matrix)
@@ -99,18 +103,31 @@ class MatrixTravel:
         """The travel times satisfy the triangle inequality (the closure makes them)."""
         return self.closure == "shortest_path"
 
+    def closed(self) -> np.ndarray:
+        """``[n + 1, n + 1]`` — the shortest-path closure of :attr:`matrix` (computed once)."""
+        if "closed" not in self._cache:
+            closed = shortest_closure(np.asarray(self.matrix, dtype=float))
+            closed.setflags(write=False)
+            self._cache["closed"] = closed
+        return np.asarray(self._cache["closed"])
+
     def times(self, speed: float | None = None) -> np.ndarray:
         """``[n + 2, n + 2]`` seconds over all nodes (``speed`` is not used: the matrix is seconds)."""
-        M = np.asarray(self.matrix, dtype=float)
-        if self.closure == "shortest_path":
-            M = shortest_closure(M)
-        return expand(M)
+        return expand(self.closed() if self.closure == "shortest_path" else np.asarray(self.matrix, dtype=float))
+
+    def shortest_times(self) -> np.ndarray:
+        """``[n + 2, n + 2]`` — the least travel over any chain of legs (the closure's times)."""
+        return expand(self.closed())
+
+    def describe(self) -> str:
+        """One phrase for :meth:`Instance.summary <beamroute.instance.Instance.summary>`."""
+        return f"matrix of seconds, closure {self.closure}"
 
     def restrict(self, keep: ArrayLike) -> MatrixTravel:
         """The model on visit nodes ``keep`` (1-based, in order): the travel among them as in
         this model (after the closure, which a restriction keeps)."""
         idx = np.r_[0, np.asarray(keep, dtype=np.int64)]
-        M = shortest_closure(np.asarray(self.matrix)) if self.closure == "shortest_path" else self.matrix
+        M = self.closed() if self.closure == "shortest_path" else self.matrix
         return MatrixTravel(np.array(M)[np.ix_(idx, idx)], self.closure)
 
 
@@ -131,10 +148,11 @@ def _matrix(value: Any) -> np.ndarray:
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
                 raise TravelError(f"matrix_s[{a}][{b}]", f"expected a number of seconds, got {x!r}")
     M = np.array(rows, dtype=float)
-    bad = ~np.isfinite(M) | (M < 0)
+    bad = ~np.isfinite(M) | (M < 0) | (M > MAX_TRAVEL_S)
     if bad.any():
         a, b = (int(v) for v in np.argwhere(bad)[0])
-        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds >= 0, got {M[a, b]:g}")
+        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds from 0 to {MAX_TRAVEL_S:g}, "
+                          f"got {M[a, b]:g}")
     d = np.flatnonzero(np.diag(M) != 0)
     if len(d):
         a = int(d[0])
@@ -156,6 +174,7 @@ class GraphTravel:
     graph: LaneGraph
     node_vertex: np.ndarray
     depot_vertex: int
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     model = "graph"
 
@@ -195,6 +214,18 @@ class GraphTravel:
         the depot, is a :class:`TravelError` naming the node and its vertex."""
         if speed is None:
             raise TravelError("model", "the graph model needs the robot speed (speed_mps)")
+        key = float(speed)
+        if key not in self._cache:  # Instance.replace builds a new instance on the same model
+            T = self._times(key)
+            T.setflags(write=False)
+            self._cache[key] = T
+        return np.array(self._cache[key])
+
+    def shortest_times(self, speed: float | None = None) -> np.ndarray:
+        """Shortest paths are their own closure: :meth:`times`."""
+        return self.times(speed)
+
+    def _times(self, speed: float) -> np.ndarray:
         g = self.graph
         verts = np.r_[self.depot_vertex, self.node_vertex]
         M = g.time_matrix(verts, float(speed))
@@ -208,6 +239,34 @@ class GraphTravel:
                 raise TravelError(f"nodes[{k - 1}].vertex", f"the depot vertex {name[self.depot_vertex]!r} cannot "
                                   f"be reached from vertex {name[v]!r} along the lanes; add a lane or move the node")
         return expand(M)
+
+    def describe(self) -> str:
+        """One phrase for :meth:`Instance.summary <beamroute.instance.Instance.summary>`."""
+        return f"lane graph of {self.graph.n_vertices} vertices and {self.graph.n_lanes} lanes"
+
+    def check_positions(self, xy: np.ndarray, depot_xy: np.ndarray) -> None:
+        """Every visit node (``xy``, ``[n, 2]`` m) and the depot stand on their vertices, to 1 µm
+        relative; else a :class:`TravelError` naming ``nodes[k].xy_m`` or ``depot_xy_m``."""
+        g = self.graph
+        at = g.xy[self.node_vertex]
+        off = np.flatnonzero(np.any(np.abs(at - xy) > 1e-6 * (1.0 + np.abs(at)), axis=1))
+        if len(off):
+            k = int(off[0])
+            raise TravelError(f"nodes[{k}].xy_m", f"{np.asarray(xy[k]).tolist()} is not the position {at[k].tolist()} "
+                              f"of its vertex {g.names[int(self.node_vertex[k])]!r}; omit xy_m (it is filled in) or "
+                              "give the vertex position")
+        dv = self.depot_vertex
+        if np.any(np.abs(g.xy[dv] - depot_xy) > 1e-6 * (1.0 + np.abs(g.xy[dv]))):
+            raise TravelError("depot_xy_m", f"{np.asarray(depot_xy).tolist()} is not the position "
+                              f"{g.xy[dv].tolist()} of the depot vertex {g.names[dv]!r}; omit depot_xy_m (it is "
+                              "filled in) or give the vertex position")
+
+    def route_path(self, route: ArrayLike, speed: float) -> list[int]:
+        """The vertex sequence a robot drives for ``route`` (visit nodes, 1-based, depot omitted):
+        depot vertex, shortest paths through every node's vertex, back to the depot vertex."""
+        stops = [self.depot_vertex, *(int(self.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)),
+                 self.depot_vertex]
+        return self.graph.path_through(stops, float(speed))
 
     def restrict(self, keep: ArrayLike) -> GraphTravel:
         """The model on visit nodes ``keep`` (1-based, in order)."""

@@ -116,7 +116,7 @@ def test_makespan_optimum_matches_brute_and_the_bound_holds(inst):
 def test_heuristic_plans_are_valid_and_never_below_the_optimum(inst):
     for scheme in ("cua", "ca"):
         ref = opt(inst, scheme, engines_for(inst, scheme)[-1])
-        r = solve(inst, scheme, "heuristic", seed=0, time_limit=2.0)
+        r = solve(inst, scheme, "heuristic", seed=0, time_limit=2.0, params={"iterations": 500})
         if r.plan is None:
             continue
         assert validate(inst, r.plan, scheme) == []
@@ -248,6 +248,17 @@ def test_engines_agree_on_a_one_way_lane_graph(seed, k, wait):
         assert all((v is None) == (vals[0] is None) for v in vals)
         if vals[0] is not None:
             assert all(v == pytest.approx(vals[0], abs=1e-6) for v in vals)
+
+
+def test_two_way_lanes_count_as_symmetric_one_way_lanes_do_not():
+    verts = np.array([5, 6, 10, 3])
+    for one_way in (True, False):
+        ring = ring_floor(one_way)
+        g = LaneGraph(ring.xy, ring.lanes, np.full(ring.n_lanes, np.inf))  # the same limit both ways
+        inst = generate("A", 4, 1, seed=0).replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int),
+                                                   xy=g.xy[verts], depot_xy=g.xy[0],
+                                                   travel_model=GraphTravel(g, verts, 0))
+        assert inst.symmetric is not one_way and inst.metric
 
 
 def test_subinstance_keeps_the_travel_model():
