@@ -5,12 +5,16 @@ allowed tasks, checked by :func:`check_fleet`, and the allowed mask :func:`allow
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-__all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask"]
+from .travel import GraphTravel, MatrixTravel, TravelModel
+
+__all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask", "travel_matrix", "robot_travel_matrix"]
 
 
 class FleetError(ValueError):
@@ -113,3 +117,59 @@ def allowed_mask(fleet: tuple[Robot, ...] | None, n: int) -> np.ndarray | None:
         return None
     allowed.setflags(write=False)
     return allowed
+
+
+def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, speed: float,
+                  field_name: str) -> np.ndarray:
+    """``[n + 2, n + 2]`` seconds: Euclidean travel times ``D_ij / v`` at ``speed`` m/s between a
+    robot's start (row / column 0), the visit nodes at ``xy`` (1..n) and the depot (n + 1) — the
+    one function behind euclidean :attr:`Instance.travel <beamroute.instance.Instance.travel>`
+    (start = depot, the instance's speed) and a robot's own travel. An overflow is a
+    :class:`FleetError` naming ``field_name``."""
+    pts = np.vstack([np.asarray(start_xy, dtype=float), xy, np.asarray(depot_xy, dtype=float)])
+    with np.errstate(over="ignore", invalid="ignore"):
+        travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+    if not np.all(np.isfinite(travel)):
+        raise FleetError(field_name, "coordinates are so large that distances overflow; use metres of a real floor")
+    return travel
+
+
+def robot_travel_matrix(model: TravelModel | None, shared: np.ndarray, base_speed: float, xy: np.ndarray,
+                        depot_xy: np.ndarray, speed: float, start_xy: ArrayLike | None, field_name: str,
+                        at_speed: Callable[[float], np.ndarray]) -> np.ndarray:
+    """``[n + 2, n + 2]`` seconds: the travel of robot ``field_name`` (``fleet[k]``) at ``speed``
+    m/s from ``start_xy`` (``None``: the depot) under travel ``model`` (``None``: euclidean;
+    ``shared`` is the instance's travel at ``base_speed``, ``at_speed(v)`` the model's travel at
+    speed v): euclidean :func:`travel_matrix` from the start; a lane graph's shortest paths at
+    ``min(speed, lane limit)`` with row 0 from the vertex at ``start_xy``; a matrix of seconds
+    takes neither a speed nor a start of its own (``docs/fleet.md``)."""
+    if model is None:
+        return travel_matrix(depot_xy if start_xy is None else start_xy, xy, depot_xy, speed, field_name)
+    if isinstance(model, MatrixTravel):
+        what, own = ("speed_mps", "speed") if speed != base_speed else ("start_xy_m", "start")
+        raise FleetError(f"{field_name}.{what}", f"a travel matrix gives seconds, so a robot cannot have its "
+                         f"own {own}; drop {what} (tasks are fine)")
+    assert isinstance(model, GraphTravel)
+    T = np.array(shared if speed == base_speed else at_speed(speed))
+    if start_xy is not None:
+        T[0] = _graph_start_row(model, start_xy, speed, field_name)
+    return T
+
+
+def _graph_start_row(model: GraphTravel, start_xy: ArrayLike, speed: float, field_name: str) -> np.ndarray:
+    """``[n + 2]`` seconds from the vertex at ``start_xy`` to the depot, every node and the
+    depot again (0 to itself) at ``min(speed, lane limit)``; :class:`FleetError` if no vertex is
+    there or a node cannot be reached from it."""
+    g = model.graph
+    hit = np.flatnonzero(np.all(np.abs(g.xy - np.asarray(start_xy)) <= 1e-6 * (1.0 + np.abs(g.xy)), axis=1))
+    if len(hit) == 0:
+        raise FleetError(f"{field_name}.start_xy_m", f"{np.asarray(start_xy).tolist()} is not the position of a "
+                         "vertex of the lane graph; start the robot on a vertex")
+    row = g.times_from([int(hit[0])], float(speed))[0][model.vertices]
+    bad = np.flatnonzero(~np.isfinite(row))
+    if len(bad):
+        where = "the depot" if bad[0] in (0, len(row) - 1) else f"node {int(bad[0])}"
+        raise FleetError(f"{field_name}.start_xy_m", f"{where} cannot be reached from the start vertex "
+                         f"{g.names[int(hit[0])]!r} along the lanes")
+    row[0] = 0.0
+    return row

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
-from .fleet import FleetError, Robot, allowed_mask, check_fleet
+from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, travel_matrix
 from .network import Network, three_cell
 from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel
 
@@ -266,34 +266,13 @@ class Instance:
 
     def _travel_for(self, speed: float, start_xy: ArrayLike | None, field_name: str) -> np.ndarray:
         """Robot travel at ``speed`` m/s from ``start_xy`` (``None``: the depot) under this
-        instance's travel model — the same functions as :attr:`travel`: euclidean
-        :func:`travel_matrix`; a lane graph's shortest paths at ``min(speed, lane limit)``, row 0
-        from the vertex at ``start_xy``; a matrix of seconds takes neither a speed nor a start of
-        its own (``docs/fleet.md``)."""
-        model = self.travel_model
-        if model is None:
-            start = self.depot_xy if start_xy is None else np.asarray(start_xy, dtype=float)
-            return travel_matrix(start, self.xy, self.depot_xy, speed, field_name)
-        if isinstance(model, MatrixTravel):
-            what, own = ("speed_mps", "speed") if speed != self.speed else ("start_xy_m", "start")
-            raise InstanceError(f"{field_name}.{what}", f"a travel matrix gives seconds, so a robot cannot have its "
-                                f"own {own}; drop {what} (tasks are fine)")
-        assert isinstance(model, GraphTravel)
-        T = np.array(self.travel if speed == self.speed else _travel(model, self.xy, self.depot_xy, speed))
-        if start_xy is not None:
-            g = model.graph
-            hit = np.flatnonzero(np.all(np.abs(g.xy - np.asarray(start_xy)) <= 1e-6 * (1.0 + np.abs(g.xy)), axis=1))
-            if len(hit) == 0:
-                raise InstanceError(f"{field_name}.start_xy_m", f"{np.asarray(start_xy).tolist()} is not the "
-                                    "position of a vertex of the lane graph; start the robot on a vertex")
-            row = g.times_from([int(hit[0])], float(speed))[0][model.vertices]
-            bad = _first(~np.isfinite(row))
-            if bad is not None:
-                raise InstanceError(f"{field_name}.start_xy_m", f"node {bad} cannot be reached from the start vertex "
-                                    f"{g.names[int(hit[0])]!r} along the lanes")
-            T[0] = row
-            T[0, 0] = 0.0
-        return T
+        instance's travel model (:func:`beamroute.fleet.robot_travel_matrix`)."""
+        try:
+            return robot_travel_matrix(self.travel_model, self.travel, self.speed, self.xy, self.depot_xy, speed,
+                                       start_xy, field_name,
+                                       lambda v: _travel(self.travel_model, self.xy, self.depot_xy, v))
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
 
     # ------------------------------------------------------------ accessors
     @property
@@ -474,7 +453,10 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
     checked against the nodes (sizes, graph positions); errors name ``travel.…`` fields."""
     n = len(xy)
     if model is None:
-        return travel_matrix(depot_xy, xy, depot_xy, speed, "nodes")
+        try:
+            return travel_matrix(depot_xy, xy, depot_xy, speed, "nodes")
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
     if not isinstance(model, (MatrixTravel, GraphTravel)):
         raise InstanceError("travel", f"expected a MatrixTravel or GraphTravel (or None), got {type(model).__name__}")
     if isinstance(model, MatrixTravel) and model.n != n:
@@ -509,20 +491,6 @@ def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
     ):
         raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
     return int(robots), float(speed)
-
-
-def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, speed: float,
-                  field_name: str) -> np.ndarray:
-    """``[n + 2, n + 2]`` seconds: Euclidean travel times ``D_ij / v`` at ``speed`` m/s between a
-    robot's start (row / column 0), the visit nodes at ``xy`` (1..n) and the depot (n + 1) — the
-    one function behind :attr:`Instance.travel` (start = depot, the instance's speed) and
-    :meth:`Instance.robot_travel`. An overflow is an :class:`InstanceError` naming ``field_name``."""
-    pts = np.vstack([np.asarray(start_xy, dtype=float), xy, np.asarray(depot_xy, dtype=float)])
-    with np.errstate(over="ignore", invalid="ignore"):
-        travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
-    if not np.all(np.isfinite(travel)):
-        raise InstanceError(field_name, "coordinates are so large that distances overflow; use metres of a real floor")
-    return travel
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
