@@ -207,3 +207,28 @@ def test_plots_start_each_robot_at_its_start():
     arrive = plan.start[1][0]  # robot 2 reaches node 3 from (25, 5) at 1 m/s
     assert arrive == pytest.approx(math.hypot(5.0, 5.0))
     assert tr[1].at(arrive).tolist() == pytest.approx([30.0, 0.0])
+
+
+def test_a_robot_that_reaches_no_node_in_time_is_named_and_no_engine_drops_it():
+    # robot 1 starts 60 m out at 1 m/s: every window closes before it arrives
+    win = np.array([[0.0, 30.0], [0.0, 40.0], [0.0, 50.0]])
+    inst = _line(robots=2).replace(windows=win, fleet=(Robot(start_xy=(-60.0, 0.0)), Robot()))
+    causes = precheck(inst)
+    assert [c.kind for c in causes] == ["fleet"] and "[1]" in causes[0].message
+    for engine in ("brute", "milp", "cpsat", "heuristic"):
+        params = {"iterations": 50} if engine == "heuristic" else None
+        r = solve(inst, "cua", engine, check=False, params=params)
+        assert r.plan is None, engine
+
+
+def test_a_node_only_unreachable_robots_may_serve_is_named():
+    # node 3 (x = 30 m, closes at 20 s): robot 2 (2 m/s) would make it but may not serve it
+    win = np.array([[0.0, 1000.0], [0.0, 1000.0], [0.0, 20.0]])
+    inst = _line(robots=2).replace(windows=win, fleet=(Robot(start_xy=(-5.0, 0.0)), Robot(speed=2.0, tasks=(1, 2))))
+    assert [(c.kind, c.nodes) for c in precheck(inst)] == [("unreachable", (3,))]
+    # robot 1 (from x = 28 m at 0.1 m/s) arrives at 20 s but is back only after 300 s; robot 2 (from
+    # the depot at 1 m/s) would be back by 61 s but arrives at 30 s: neither serves node 3
+    inst2 = _line(robots=2).replace(windows=win, depot_window=np.array([0.0, 70.0]),
+                                    fleet=(Robot(start_xy=(28.0, 0.0), speed=0.1), Robot()))
+    causes = [(c.kind, c.nodes) for c in precheck(inst2)]
+    assert ("fleet", (3,)) in causes and not any(kind in ("unreachable", "no_return") for kind, _ in causes)

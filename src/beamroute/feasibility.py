@@ -7,8 +7,9 @@ sub-instances that :mod:`beamroute.explain` re-solves after one.
   (``e_0 + T*_0k > l_k``);
 * ``no_return`` — a robot serving k (starting no earlier than it can arrive and than the
   window opens) cannot be back at the depot by ``l_0``;
-* ``fleet`` — a mixed fleet (``docs/fleet.md``): a node no robot may serve, or robots that
-  cannot each serve a node of their own (p1);
+* ``fleet`` — a mixed fleet (``docs/fleet.md``): a node no robot may serve, or none of those
+  that may can reach it in its window and return in time, or robots that cannot each serve a
+  node of their own (p1);
 * ``horizon`` — the K robots' time ``K·(l_0 − e_0)`` cannot hold all service plus the least
   travel into every node.
 
@@ -74,24 +75,50 @@ def _robot_shortest(instance: Instance, k: int) -> np.ndarray:
     return instance.shortest_travel() if T is instance.travel else T
 
 
-def _fleet_causes(instance: Instance) -> list[Cause]:
-    """A node no robot may serve, or robots that cannot each get a node of their own (p1)."""
-    allowed = instance.allowed
-    if allowed is None:
+def _capable(instance: Instance) -> np.ndarray:
+    """``bool [K, n]``: robot k may serve node v (index v − 1) and, straight from its start at
+    its shortest travel, reaches v before its window closes and is back by ``l_0`` after it."""
+    n, w, win = instance.n, instance.all_service, instance.all_windows
+    e0, l0 = (float(v) for v in instance.depot_window)
+    V = np.arange(1, n + 1)
+    out = np.zeros((instance.robots, n), dtype=bool)
+    for k in range(instance.robots):
+        T = _robot_shortest(instance, k)
+        arrive = e0 + T[0, V]
+        back = np.maximum(arrive, win[V, 0]) + w[V] + T[V, n + 1]
+        out[k] = (arrive <= win[V, 1] + 1e-9) & (back <= l0 + 1e-9)
+    if instance.allowed is not None:
+        out &= instance.allowed[:, 1:n + 1]
+    return out
+
+
+def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
+    """A mixed fleet's causes: a node no robot may serve; a node (not in ``named``, the nodes
+    other causes name) that no robot allowed to serve it can reach in its window and leave in
+    time; robots that cannot each get a node of their own (p1) among those they can serve."""
+    if instance.is_homogeneous:
         return []
     out: list[Cause] = []
     n = instance.n
-    for v in np.flatnonzero(~allowed[:, 1:n + 1].any(axis=0)) + 1:
+    allowed = instance.allowed
+    for v in np.flatnonzero(~allowed[:, 1:n + 1].any(axis=0)) + 1 if allowed is not None else []:
+        named.add(int(v))
         out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot of the fleet may serve it "
                                              "(add it to some robot's tasks)"))
-    from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a fleet with task lists
+    capable = _capable(instance)
+    for v in np.flatnonzero(~capable.any(axis=0)) + 1:
+        if int(v) not in named:
+            out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot that may serve it reaches it "
+                                                 "inside its window and is back at the depot by l_0"))
+    from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a mixed fleet
     from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
 
-    match = maximum_bipartite_matching(csr_matrix(allowed[:, 1:n + 1].astype(np.int8)), perm_type="column")
+    match = maximum_bipartite_matching(csr_matrix(capable.astype(np.int8)), perm_type="column")
     idle = [int(k) + 1 for k in np.flatnonzero(match < 0)]
     if idle:
         out.append(Cause("fleet", (), f"robot(s) {idle} cannot each serve a node of their own (every robot must "
-                                      "serve one, p1): their task lists leave too few nodes"))
+                                      "serve one, p1): their task lists, speeds and starts leave too few nodes they "
+                                      "can serve in time"))
     return out
 
 
@@ -99,7 +126,7 @@ def precheck(instance: Instance) -> list[Cause]:
     """Causes that make every plan impossible, found without solving (empty: none found).
     With a mixed fleet (``docs/fleet.md``) each node is judged by the robots that may serve it,
     and ``fleet`` names a node no robot may serve."""
-    out: list[Cause] = _fleet_causes(instance)
+    out: list[Cause] = []
     T, Ts, w = travel_range(instance)[0], travel_range(instance, shortest=True)[0], instance.all_service
     win = instance.all_windows
     e0, l0 = (float(v) for v in instance.depot_window)
@@ -118,6 +145,7 @@ def precheck(instance: Instance) -> list[Cause]:
         out.append(Cause("no_return", (int(k),), (
             f"node {k} cannot be served and left in time: service starts at {start:.3f} s at the "
             f"earliest, so the robot is back at {back[k - 1]:.3f} s, after the depot closes at {l0:g} s")))
+    out += _fleet_causes(instance, {v for c in out for v in c.nodes})
     if n >= 1 and served.all():
         Tin = T[:n + 1, 1:n + 1].copy()  # arcs from depot or a visit node into each visit node
         Tin[np.arange(1, n + 1), np.arange(n)] = np.inf  # no self-arcs

@@ -57,11 +57,11 @@ def _check(inst, scheme, r):
 def test_engine_optimum_equals_brute_on_mixed_fleets(engine, inst, scheme):
     if inst.allow_wait and scheme == "ca":
         scheme = "cua"  # brute's earliest-start timing is complete only for MP-CUA with waiting
-    ref = solve(inst, scheme, "brute")
+    ref = solve(inst, scheme, "brute", check=False)  # no precheck: each engine decides alone
     assert ref.status in (Status.OPTIMAL, Status.INFEASIBLE)
     _check(inst, scheme, ref)
     params = {"iterations": 400} if engine == "heuristic" else None
-    r = solve(inst, scheme, engine, seed=0, params=params)
+    r = solve(inst, scheme, engine, seed=0, params=params, check=False)
     _check(inst, scheme, r)
     if ref.status is Status.INFEASIBLE:
         assert r.plan is None

@@ -128,6 +128,9 @@ def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective)
                     x[k, i, j] = b
                     arcs.append((i, j, b))
         m.add_circuit(arcs)
+        # robot k leaves and comes back (p1): without this a robot none of whose arcs out of
+        # the depot is usable would drop out of its circuit and serve nothing
+        m.add_exactly_one([b for (q, i, _), b in x.items() if q == k and i == 0])
         for i in range(1, n + 1):
             if ok[i]:  # robot k serving i starts it within its own bounds
                 m.add(tau[i] >= int(d.lo[i])).only_enforce_if(y[k, i])

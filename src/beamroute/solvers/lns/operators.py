@@ -55,12 +55,14 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
     """Every robot serves a node (paper p1): hand each empty route the node of ``pool`` that
     gains most from being alone (alone cost minus its best insertion elsewhere), taken out of
     ``pool``."""
-    for k in range(S.K):
+    order: list[int] = list(range(S.K))
+    if S.mixed:  # a mixed fleet: robots differ, so which one chooses first matters: vary it
+        order = S.rng.permutation(S.K).tolist()
+    for k in order:
         if S.rlen[k] or not pool:
             continue
         mine = pool if S.allowed is None else [v for v in pool if S.allowed[k, v]]
-        if not mine:  # nothing robot k may serve was removed: take one from a longer route
-            _steal(S, k)
+        if not mine:  # nothing robot k may serve was removed: recreate takes one from a longer route
             continue
         best = None
         for cost, v in _alone_costs(S, k, mine)[:S.params.empty_route_candidates]:
@@ -81,10 +83,10 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
 
 def _steal(S: SearchState, k: int) -> None:
     """Mixed fleet: give the empty route ``k`` a random node it may serve from a route of two or
-    more nodes (none: the route stays empty, the state infeasible)."""
-    assert S.allowed is not None
-    cands = [v for v in np.flatnonzero(S.allowed[k, 1:S.n + 1]) + 1
-             if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
+    more nodes (none: the route stays empty, the state infeasible — the penalised cost does not
+    see an empty route, so one left empty would let the search settle on infeasible states)."""
+    mine = np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1:S.n + 1]) + 1
+    cands = [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
     if not cands:
         return
     v = int(cands[int(S.rng.integers(0, len(cands)))])
@@ -120,6 +122,10 @@ def recreate(S: SearchState, removed: list[int]) -> None:
         if k >= 0:
             S.touched.add(k)
     S.max_eval = max_eval
+    if S.mixed:  # a robot none of the removed nodes suited: it takes one from a longer route (p1)
+        for k in np.flatnonzero(S.rlen == 0).tolist():
+            _steal(S, int(k))
+        S.ov = S.total_overlap()
 
 
 # ------------------------------------------------------------ local search

@@ -136,6 +136,7 @@ class SearchState:
         self.cptr, self.cidx, self.neigh, self.wmax = P.cptr, P.cidx, P.neigh, P.wmax
         self.cm = P.cm if P.cm is not NO_MATRIX else None
         self.allowed = inst.allowed  # bool [K, n + 2] (a mixed fleet's task lists) or None
+        self.mixed = not inst.is_homogeneous  # robots differ (speed, start or tasks): route k is robot k's
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
         self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)

@@ -72,7 +72,8 @@ def _positions(P, S, v, alpha, beta, skip_k):
         prev = 0
         for p in range(m + 1):
             nxt = R[k, p] if p < m else tm.end
-            S.dtr[c] = T[prev, v] + T[v, nxt] - T[prev, nxt]
+            # an empty route travels nothing (a robot starting off the depot has T[0, end] > 0)
+            S.dtr[c] = T[prev, v] + T[v, nxt] - (T[prev, nxt] if m > 0 else 0.0)
             S.ck[c] = k
             S.cp[c] = p
             c += 1
