@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from .travel import GraphTravel, MatrixTravel, TravelModel
 
-__all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask", "travel_matrix", "robot_travel_matrix"]
+__all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask", "travel_matrix", "robot_travel_matrix", "start_vertex"]
 
 
 class FleetError(ValueError):
@@ -156,20 +156,27 @@ def robot_travel_matrix(model: TravelModel | None, shared: np.ndarray, base_spee
     return T
 
 
+def start_vertex(model: GraphTravel, start_xy: ArrayLike, field_name: str = "fleet[].start_xy_m") -> int:
+    """The lane-graph vertex at ``start_xy`` (to 1 µm); :class:`FleetError` if there is none."""
+    g = model.graph
+    hit = np.flatnonzero(np.all(np.abs(g.xy - np.asarray(start_xy)) <= 1e-6 * (1.0 + np.abs(g.xy)), axis=1))
+    if len(hit) == 0:
+        raise FleetError(field_name, f"{np.asarray(start_xy).tolist()} is not the position of a vertex of the lane "
+                         "graph; start the robot on a vertex")
+    return int(hit[0])
+
+
 def _graph_start_row(model: GraphTravel, start_xy: ArrayLike, speed: float, field_name: str) -> np.ndarray:
     """``[n + 2]`` seconds from the vertex at ``start_xy`` to the depot, every node and the
     depot again (0 to itself) at ``min(speed, lane limit)``; :class:`FleetError` if no vertex is
     there or a node cannot be reached from it."""
     g = model.graph
-    hit = np.flatnonzero(np.all(np.abs(g.xy - np.asarray(start_xy)) <= 1e-6 * (1.0 + np.abs(g.xy)), axis=1))
-    if len(hit) == 0:
-        raise FleetError(f"{field_name}.start_xy_m", f"{np.asarray(start_xy).tolist()} is not the position of a "
-                         "vertex of the lane graph; start the robot on a vertex")
-    row = g.times_from([int(hit[0])], float(speed))[0][model.vertices]
+    sv = start_vertex(model, start_xy, f"{field_name}.start_xy_m")
+    row = g.times_from([sv], float(speed))[0][model.vertices]
     bad = np.flatnonzero(~np.isfinite(row))
     if len(bad):
         where = "the depot" if bad[0] in (0, len(row) - 1) else f"node {int(bad[0])}"
         raise FleetError(f"{field_name}.start_xy_m", f"{where} cannot be reached from the start vertex "
-                         f"{g.names[int(hit[0])]!r} along the lanes")
+                         f"{g.names[sv]!r} along the lanes")
     row[0] = 0.0
     return row

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
-from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, travel_matrix
+from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, start_vertex, travel_matrix
 from .network import Network, three_cell
 from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel
 
@@ -320,6 +320,23 @@ class Instance:
         if self.fleet is not None and self.fleet[k].start_xy is not None:
             return np.asarray(self.fleet[k].start_xy, dtype=float)
         return self.depot_xy
+
+    def robot_speed(self, k: int) -> float:
+        """Robot k's speed, m/s (the instance's unless ``fleet[k].speed``)."""
+        own = self.fleet[k].speed if self.fleet is not None else None
+        return self.speed if own is None else own
+
+    def robot_path(self, k: int, route: ArrayLike) -> list[int]:
+        """Lane graph only: the vertices robot k drives for ``route`` (visit nodes, 1-based) — from
+        its start vertex through every node's vertex back to the depot vertex, shortest paths at
+        ``min(its speed, lane limit)``. A :class:`ValueError` for other travel models."""
+        model = self.travel_model
+        if not isinstance(model, GraphTravel):
+            raise ValueError("robot_path: only a lane-graph instance has lane paths")
+        start = self.robot_start(k)
+        sv = model.depot_vertex if start is self.depot_xy else start_vertex(model, start)
+        stops = [sv, *(int(model.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)), model.depot_vertex]
+        return model.graph.path_through(stops, float(self.robot_speed(k)))
 
     def may_serve(self, k: int, v: int) -> bool:
         """Robot k (0-based) may serve visit node v (1-based)."""

@@ -91,3 +91,22 @@ def test_engines_agree_with_brute_on_a_lane_graph_with_a_mixed_fleet(engine, see
     assert r.plan is not None and validate(inst, r.plan, "cua") == []
     assert r.objective == pytest.approx(ref.objective, rel=1e-6)
     assert all(v in tasks for v in r.plan.routes[1])
+
+
+def test_robot_path_drives_from_the_start_vertex_at_the_robots_speed():
+    verts = [3, 5, 7, 10]
+    g, inst = _graph_instance(verts, 2)
+    inst = inst.replace(fleet=(Robot(speed=0.5, start_xy=tuple(g.xy[11])), Robot()))
+    route = [2, 4]
+    for k, speed in ((0, 0.5), (1, 2.0)):
+        path = inst.robot_path(k, route)
+        assert path[0] == (11 if k == 0 else 0) and path[-1] == 0
+        first = path.index(verts[1])
+        assert verts[3] in path[first:]  # node 2's vertex, then node 4's (driving past others is fine)
+        legs = sum(np.hypot(*(g.xy[b] - g.xy[a])) / min(speed, g.speed_limit[g.lane_index(a, b)])
+                   for a, b in zip(path[:-1], path[1:]))
+        T = inst.robot_travel(k)
+        assert legs == pytest.approx(T[0, 2] + T[2, 4] + T[4, 5], rel=1e-9)
+    assert inst.robot_speed(0) == 0.5 and inst.robot_speed(1) == 2.0
+    with pytest.raises(ValueError):
+        generate("A", 3, 1, seed=0).robot_path(0, [1])
