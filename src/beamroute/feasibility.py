@@ -7,6 +7,9 @@ sub-instances that :mod:`beamroute.explain` re-solves after one.
   (``e_0 + T*_0k > l_k``);
 * ``no_return`` — a robot serving k (starting no earlier than it can arrive and than the
   window opens) cannot be back at the depot by ``l_0``;
+* ``fleet`` — a mixed fleet (``docs/fleet.md``): a node no robot may serve, or none of those
+  that may can reach it in its window and return in time, or robots that cannot each serve a
+  node of their own (p1);
 * ``horizon`` — the K robots' time ``K·(l_0 − e_0)`` cannot hold all service plus the least
   travel into every node.
 
@@ -20,13 +23,13 @@ search for a small infeasible core (:func:`beamroute.explain.explain`) is built 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .instance import Instance
 
-__all__ = ["Cause", "precheck", "subinstance"]
+__all__ = ["Cause", "precheck", "subinstance", "travel_range"]
 
 
 @dataclass(frozen=True)
@@ -41,26 +44,109 @@ class Cause:
         return self.message
 
 
-def precheck(instance: Instance) -> list[Cause]:
-    """Causes that make every plan impossible, found without solving (empty: none found)."""
+def travel_range(instance: Instance, shortest: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``, each ``[n + 2, n + 2]`` seconds: the least and the most time any robot
+    that may serve both ends takes on arc i → j (row 0: from that robot's start); ``inf`` /
+    ``-inf`` where no robot may use the arc. With ``shortest``, of the robots' shortest travel
+    (:meth:`Instance.shortest_travel`: also driving past other nodes). A homogeneous fleet
+    returns the instance's own matrix twice (``travel`` or ``shortest_travel()``)."""
+    if instance.is_homogeneous:
+        T0 = instance.shortest_travel() if shortest else instance.travel
+        return T0, T0
+    n2 = instance.n + 2
+    lo, hi = np.full((n2, n2), np.inf), np.full((n2, n2), -np.inf)
+    allowed = instance.allowed
+    for k in range(instance.robots):
+        T = _robot_shortest(instance, k) if shortest else instance.robot_travel(k)
+        if allowed is None:
+            np.minimum(lo, T, out=lo)
+            np.maximum(hi, T, out=hi)
+            continue
+        ok = allowed[k][:, None] & allowed[k][None, :]
+        lo = np.where(ok, np.minimum(lo, T), lo)
+        hi = np.where(ok, np.maximum(hi, T), hi)
+    return lo, hi
+
+
+def _robot_shortest(instance: Instance, k: int) -> np.ndarray:
+    """Robot k's shortest travel: the instance's (:meth:`Instance.shortest_travel`) when it drives
+    the shared matrix, else its own (euclidean or lane-graph travel: metric already)."""
+    T = instance.robot_travel(k)
+    return instance.shortest_travel() if T is instance.travel else T
+
+
+def _capable(instance: Instance) -> np.ndarray:
+    """``bool [K, n]``: robot k may serve node v (index v − 1) and, straight from its start at
+    its shortest travel, reaches v before its window closes and is back by ``l_0`` after it."""
+    n, w, win = instance.n, instance.all_service, instance.all_windows
+    e0, l0 = (float(v) for v in instance.depot_window)
+    V = np.arange(1, n + 1)
+    out = np.zeros((instance.robots, n), dtype=bool)
+    for k in range(instance.robots):
+        T = _robot_shortest(instance, k)
+        arrive = e0 + T[0, V]
+        back = np.maximum(arrive, win[V, 0]) + w[V] + T[V, n + 1]
+        out[k] = (arrive <= win[V, 1] + 1e-9) & (back <= l0 + 1e-9)
+    if instance.allowed is not None:
+        out &= instance.allowed[:, 1:n + 1]
+    return out
+
+
+def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
+    """A mixed fleet's causes: a node no robot may serve; a node (not in ``named``, the nodes
+    other causes name) that no robot allowed to serve it can reach in its window and leave in
+    time; robots that cannot each get a node of their own (p1) among those they can serve."""
+    if instance.is_homogeneous:
+        return []
     out: list[Cause] = []
-    T, Ts, w = instance.travel, instance.shortest_travel(), instance.all_service
+    n = instance.n
+    allowed = instance.allowed
+    for v in np.flatnonzero(~allowed[:, 1:n + 1].any(axis=0)) + 1 if allowed is not None else []:
+        named.add(int(v))
+        out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot of the fleet may serve it "
+                                             "(add it to some robot's tasks)"))
+    capable = _capable(instance)
+    for v in np.flatnonzero(~capable.any(axis=0)) + 1:
+        if int(v) not in named:
+            out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot that may serve it reaches it "
+                                                 "inside its window and is back at the depot by l_0"))
+    from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a mixed fleet
+    from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
+
+    match = maximum_bipartite_matching(csr_matrix(capable.astype(np.int8)), perm_type="column")
+    idle = [int(k) + 1 for k in np.flatnonzero(match < 0)]
+    if idle:
+        out.append(Cause("fleet", (), f"robot(s) {idle} cannot each serve a node of their own (every robot must "
+                                      "serve one, p1): their task lists, speeds and starts leave too few nodes they "
+                                      "can serve in time"))
+    return out
+
+
+def precheck(instance: Instance) -> list[Cause]:
+    """Causes that make every plan impossible, found without solving (empty: none found).
+    With a mixed fleet (``docs/fleet.md``) each node is judged by the robots that may serve it,
+    and ``fleet`` names a node no robot may serve."""
+    out: list[Cause] = []
+    T, Ts, w = travel_range(instance)[0], travel_range(instance, shortest=True)[0], instance.all_service
     win = instance.all_windows
     e0, l0 = (float(v) for v in instance.depot_window)
     n = instance.n
     V = np.arange(1, n + 1)
+    served = np.isfinite(Ts[0, V])
     arrive = e0 + Ts[0, V]
-    for k in V[arrive > win[V, 1] + 1e-9]:
+    who = "the depot the robot" if instance.is_homogeneous else "its start the quickest robot that may serve it"
+    for k in V[served & (arrive > win[V, 1] + 1e-9)]:
         out.append(Cause("unreachable", (int(k),), (
-            f"node {k} cannot be reached inside its window: straight from the depot the robot arrives at "
+            f"node {k} cannot be reached inside its window: straight from {who} arrives at "
             f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s")))
-    start = np.maximum(arrive, win[V, 0])
-    back = start + w[V] + Ts[V, n + 1]
-    for k in V[(back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
+    back = _earliest_back(instance, e0, win)
+    for k in V[served & (back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
+        start = max(arrive[k - 1], win[k, 0])
         out.append(Cause("no_return", (int(k),), (
-            f"node {k} cannot be served and left in time: service starts at {start[k - 1]:.3f} s at the "
+            f"node {k} cannot be served and left in time: service starts at {start:.3f} s at the "
             f"earliest, so the robot is back at {back[k - 1]:.3f} s, after the depot closes at {l0:g} s")))
-    if n >= 1:
+    out += _fleet_causes(instance, {v for c in out for v in c.nodes})
+    if n >= 1 and served.all():
         Tin = T[:n + 1, 1:n + 1].copy()  # arcs from depot or a visit node into each visit node
         Tin[np.arange(1, n + 1), np.arange(n)] = np.inf  # no self-arcs
         need = float(w[V].sum() + Tin.min(axis=0).sum())
@@ -70,6 +156,22 @@ def precheck(instance: Instance) -> list[Cause]:
                 f"the horizon cannot hold all service: {instance.robots} robots have {have:g} s between them, "
                 f"but service alone plus the shortest way into every node needs {need:.3f} s")))
     return out
+
+
+def _earliest_back(instance: Instance, e0: float, win: np.ndarray) -> np.ndarray:
+    """``[n]`` seconds: the earliest return to the depot of a robot that goes straight to node
+    v (starting service no earlier than it arrives and than the window opens) and back — the
+    least over the robots that may serve v (``inf`` if none)."""
+    n, w = instance.n, instance.all_service
+    V = np.arange(1, n + 1)
+    best = np.full(n, np.inf)
+    for k in range(instance.robots if not instance.is_homogeneous else 1):
+        T = _robot_shortest(instance, k)
+        back = np.maximum(e0 + T[0, V], win[V, 0]) + w[V] + T[V, n + 1]
+        if instance.allowed is not None:
+            back = np.where(instance.allowed[k, 1:n + 1], back, np.inf)
+        best = np.minimum(best, back)
+    return best
 
 
 def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None = None,
@@ -87,10 +189,15 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
     mask = (new_id[src[:, 0]] > 0) & (new_id[src[:, 1]] > 0) if len(src) else np.zeros(0, bool)
     sub_pairs = new_id[src[mask]] if len(src) else np.zeros((0, 2), int)
     win = instance.windows if windows is None else windows
+    fleet = None
+    if instance.fleet is not None:  # the first min(K, m) robots, their tasks renumbered
+        fleet = tuple(replace(rob, tasks=None if rob.tasks is None else tuple(
+            int(new_id[v]) for v in rob.tasks if new_id[v] > 0)) for rob in instance.fleet[:min(instance.robots,
+                                                                                             len(keep))])
     return Instance(
         xy=instance.xy[keep - 1], service=instance.service[keep - 1], windows=win[keep - 1],
         depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
-        conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name,
+        conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
     )

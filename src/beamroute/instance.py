@@ -26,11 +26,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
+from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, start_vertex, travel_matrix
 from .network import Network, three_cell
 from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel
 
 __all__ = [
     "Instance",
+    "Robot",
     "InstanceError",
     "InstanceWarning",
     "DEFAULTS",
@@ -44,6 +46,7 @@ __all__ = [
     "CONFLICT_PARAMS",
     "finite_array",
     "short_repr",
+    "travel_matrix",
 ]
 
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
@@ -158,6 +161,11 @@ class Instance:
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
             Asymmetric and (for a matrix with ``closure="none"``) non-metric travel is allowed:
             see :attr:`symmetric` and :meth:`shortest_travel`.
+        travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1), at
+            ``speed`` from the depot (the travel of every robot of a homogeneous fleet).
+        fleet: ``None`` (K identical robots at ``speed`` from the depot, serving any node) or one
+            :class:`Robot` per robot: its speed, start and allowed tasks (``docs/fleet.md``).
+            Robot k of the fleet drives route k of a plan.
     """
 
     xy: np.ndarray
@@ -173,8 +181,11 @@ class Instance:
     allow_wait: bool = False
     name: str = ""
     travel_model: TravelModel | None = None
+    fleet: tuple[Robot, ...] | None = None
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
+    _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    _allowed: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         xy = finite_array(self.xy, (None, 2), "nodes")
@@ -225,6 +236,43 @@ class Instance:
         object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "allow_wait", bool(self.allow_wait))
         object.__setattr__(self, "conflict_spec", check_conflict_spec(self.conflict_spec, self.network))
+        try:
+            fleet = check_fleet(self.fleet, robots, n)
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
+        self._set_fleet(fleet)
+
+    def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
+        """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
+        allowed mask (:attr:`allowed`)."""
+        object.__setattr__(self, "fleet", fleet)
+        mats: list[np.ndarray] = []
+        cache: dict[tuple, np.ndarray] = {}
+        allowed = None
+        if fleet is not None:
+            for k, rob in enumerate(fleet):
+                speed = self.speed if rob.speed is None else rob.speed
+                start = rob.start_xy
+                key = (speed, start)
+                if speed == self.speed and (start is None or np.array_equal(start, self.depot_xy)):
+                    mats.append(self.travel)
+                    continue
+                if key not in cache:
+                    cache[key] = _read_only(self._travel_for(speed, start, f"fleet[{k}]"))
+                mats.append(cache[key])
+            allowed = allowed_mask(fleet, self.n)
+        object.__setattr__(self, "_robot_travel", tuple(mats))
+        object.__setattr__(self, "_allowed", allowed)
+
+    def _travel_for(self, speed: float, start_xy: ArrayLike | None, field_name: str) -> np.ndarray:
+        """Robot travel at ``speed`` m/s from ``start_xy`` (``None``: the depot) under this
+        instance's travel model (:func:`beamroute.fleet.robot_travel_matrix`)."""
+        try:
+            return robot_travel_matrix(self.travel_model, self.travel, self.speed, self.xy, self.depot_xy, speed,
+                                       start_xy, field_name,
+                                       lambda v: _travel(self.travel_model, self.xy, self.depot_xy, v))
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
 
     # ------------------------------------------------------------ accessors
     @property
@@ -246,6 +294,53 @@ class Instance:
     def all_windows(self) -> np.ndarray:
         """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies."""
         return np.vstack([self.depot_window, self.windows, self.depot_window])
+
+    @property
+    def is_homogeneous(self) -> bool:
+        """Every robot drives :attr:`travel` and may serve every node: the robots are
+        interchangeable (engines may permute routes and break symmetry)."""
+        return self._allowed is None and all(m is self.travel for m in self._robot_travel)
+
+    @property
+    def allowed(self) -> np.ndarray | None:
+        """``bool [K, n + 2]``: robot k may serve node i (both depot copies ``True``), or
+        ``None`` when every robot may serve every node."""
+        return self._allowed
+
+    def robot_travel(self, k: int) -> np.ndarray:
+        """``[n + 2, n + 2]`` seconds: robot k's travel times, row 0 from its start (the depot
+        unless ``fleet[k].start_xy``), at its speed; column n + 1 is the depot it returns to.
+        Robots without their own speed or start share :attr:`travel` (the same object)."""
+        if not 0 <= k < self.robots:
+            raise IndexError(f"robot {k} of an instance with {self.robots} robots")
+        return self._robot_travel[k] if self._robot_travel else self.travel
+
+    def robot_start(self, k: int) -> np.ndarray:
+        """``[2]`` metres: where robot k is at ``e_0`` (the depot unless ``fleet[k].start_xy``)."""
+        if self.fleet is not None and self.fleet[k].start_xy is not None:
+            return np.asarray(self.fleet[k].start_xy, dtype=float)
+        return self.depot_xy
+
+    def robot_speed(self, k: int) -> float:
+        """Robot k's speed, m/s (the instance's unless ``fleet[k].speed``)."""
+        own = self.fleet[k].speed if self.fleet is not None else None
+        return self.speed if own is None else own
+
+    def robot_path(self, k: int, route: ArrayLike) -> list[int]:
+        """Lane graph only: the vertices robot k drives for ``route`` (visit nodes, 1-based) — from
+        its start vertex through every node's vertex back to the depot vertex, shortest paths at
+        ``min(its speed, lane limit)``. A :class:`ValueError` for other travel models."""
+        model = self.travel_model
+        if not isinstance(model, GraphTravel):
+            raise ValueError("robot_path: only a lane-graph instance has lane paths")
+        start = self.robot_start(k)
+        sv = model.depot_vertex if start is self.depot_xy else start_vertex(model, start)
+        stops = [sv, *(int(model.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)), model.depot_vertex]
+        return model.graph.path_through(stops, float(self.robot_speed(k)))
+
+    def may_serve(self, k: int, v: int) -> bool:
+        """Robot k (0-based) may serve visit node v (1-based)."""
+        return self._allowed is None or bool(self._allowed[k, v])
 
     @property
     def travel_kind(self) -> str:
@@ -340,6 +435,13 @@ class Instance:
             shape = ("symmetric" if self.symmetric else "asymmetric") + (", metric" if self.metric else ", not metric")
             lines.append(f"  travel: {self.travel_model.describe()} ({shape})")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
+        if self.fleet is not None:
+            for k, rob in enumerate(self.fleet):
+                speed = self.speed if rob.speed is None else rob.speed
+                start = self.robot_start(k)
+                tasks = "all nodes" if rob.tasks is None else f"nodes {list(rob.tasks)}"
+                lines.append(f"  robot {k + 1}{' ' + repr(rob.name) if rob.name else ''}: {speed:g} m/s from "
+                             f"({start[0]:g}, {start[1]:g}) m, {tasks}")
         return "\n".join(lines)
 
     def replace(self, **changes: Any) -> Instance:
@@ -353,7 +455,7 @@ class Instance:
             name: getattr(self, name)
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
-                "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model",
+                "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model", "fleet",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -368,12 +470,10 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
     checked against the nodes (sizes, graph positions); errors name ``travel.…`` fields."""
     n = len(xy)
     if model is None:
-        pts = np.vstack([depot_xy, xy, depot_xy])
-        with np.errstate(over="ignore", invalid="ignore"):
-            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
-        if not np.all(np.isfinite(travel)):
-            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
-        return travel
+        try:
+            return travel_matrix(depot_xy, xy, depot_xy, speed, "nodes")
+        except FleetError as exc:
+            raise InstanceError(exc.field, exc.reason) from None
     if not isinstance(model, (MatrixTravel, GraphTravel)):
         raise InstanceError("travel", f"expected a MatrixTravel or GraphTravel (or None), got {type(model).__name__}")
     if isinstance(model, MatrixTravel) and model.n != n:

@@ -35,6 +35,13 @@ class PlanError(ValueError):
     """A plan that cannot be read or does not fit its instance's shape."""
 
 
+def robot_travel(instance: Instance, k: int) -> np.ndarray:
+    """Route k's travel matrix: robot k's (:meth:`Instance.robot_travel`); a route beyond the
+    fleet (a plan with too many routes, reported by :func:`validate`) is timed with the shared
+    :attr:`Instance.travel`."""
+    return instance.robot_travel(k) if k < instance.robots else instance.travel
+
+
 @dataclass(frozen=True)
 class Collision:
     """A communication collision: conflict pair ``nodes`` served at overlapping times.
@@ -88,10 +95,11 @@ class Plan:
         ``t_j = t_i + w_i + T_ij`` after it. With ``allow_wait``: service starts at
         ``max(arrival, e_j)``. Windows are not checked here (see :func:`validate`).
         """
-        T, w, e = instance.travel, instance.all_service, instance.all_windows[:, 0]
+        w, e = instance.all_service, instance.all_windows[:, 0]
         e0 = float(instance.depot_window[0])
         out_routes, out_start, out_ret = [], [], []
-        for route in routes:
+        for k, route in enumerate(routes):
+            T = robot_travel(instance, k)
             route = [int(v) for v in route]
             for v in route:
                 if not 1 <= v <= instance.n:
@@ -108,11 +116,12 @@ class Plan:
         return len(self.routes)
 
     def travel_time(self, instance: Instance) -> float:
-        """Total travel time ``Σ T_ij`` over used arcs, service excluded (the paper's objective)."""
-        T = instance.travel
+        """Total travel time ``Σ T_ij`` over used arcs, service excluded (the paper's objective);
+        route k at robot k's travel times (:meth:`Instance.robot_travel`)."""
         total = 0.0
-        for r in self.routes:
+        for k, r in enumerate(self.routes):
             if r:
+                T = robot_travel(instance, k)
                 seq = [0, *r, instance.end]
                 total += float(T[seq[:-1], seq[1:]].sum())
         return total
@@ -191,7 +200,8 @@ class Violation:
     return that is not a finite number or not within tolerance of the recomputed one),
     ``window``, ``return`` (back at the depot after ``l_0``), ``collision`` (MP-CA only), and
     for a solution file ``claim`` (a stated objective, bound, gap, status, travel time,
-    makespan or collision list that the plan does not bear out).
+    makespan or collision list that the plan does not bear out), ``fleet`` (a robot serves a
+    node outside its allowed tasks).
     """
 
     kind: str
@@ -221,12 +231,6 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
         Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(ov[k]), float(lo[k]))
         for k in hit
     ]
-
-
-def robot_travel(instance: Instance, k: int) -> np.ndarray:
-    """The ``[n + 2, n + 2]`` travel times (seconds) robot ``k`` (0-based) drives by; every robot
-    drives by the instance's one matrix today (the validator asks through here only)."""
-    return instance.travel
 
 
 def recomputed_times(instance: Instance, k: int, route: Sequence[int],
@@ -264,7 +268,9 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     ``tol`` (seconds; not accumulated along a route). Windows, returns and collisions are judged
     on the recomputed times. Checks (paper constraints in brackets):
 
-    * every robot has exactly one route and serves at least one node [p1, p2];
+    * every robot has exactly one route and serves at least one node [p1, p2]; route k is robot
+      k's: only nodes it may serve (mixed fleets, ``docs/fleet.md``), timed at its own speed
+      from its own start;
     * each visit node is served exactly once [p3];
     * every stated time is a finite number and within ``tol`` of the recomputed one: no-wait
       ``t = e_0 + T_0i``, ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait``
@@ -320,6 +326,9 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
         for v in r:
             if 1 <= v <= n:
                 seen[v] += 1
+                if k < K and not instance.may_serve(k, v):
+                    out.append(Violation("fleet", f"robot {k + 1} serves node {v}, which it may not serve "
+                                                  "(not in its fleet tasks)"))
             else:
                 out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
     for u in np.flatnonzero(seen[1:] == 0) + 1:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..fleet import start_vertex
 from ..instance import Instance
 from ..travel import GraphTravel
 
@@ -47,16 +48,28 @@ def node_vertex(instance: Instance, v: int) -> int | None:
     return int(model.vertices[v])
 
 
-def leg(instance: Instance, a: int, b: int, speed: float | None = None) -> Leg:
-    """The leg from node ``a`` to node ``b`` at ``speed`` (default the instance's robot speed)."""
-    total = float(instance.travel[a, b])
+def leg(instance: Instance, a: int, b: int, speed: float | None = None, robot: int | None = None) -> Leg:
+    """The leg from node ``a`` to node ``b`` at ``speed`` (default the robot's speed).
+
+    ``robot`` (0-based) drives it: its own travel times and speed, and node 0 is its start
+    (a mixed fleet's ``fleet[k].start_xy_m``, ``docs/fleet.md``); ``None`` (or a route beyond the
+    fleet) is the instance's shared robot starting at the depot."""
+    own = robot is not None and 0 <= robot < instance.robots
+    T = instance.robot_travel(robot) if own else instance.travel  # type: ignore[arg-type]
+    total = float(T[a, b])
     pts = np.vstack([instance.depot_xy, instance.xy, instance.depot_xy])
+    start = instance.robot_start(robot) if own else instance.depot_xy  # type: ignore[arg-type]
+    pts[0] = start
     model = instance.travel_model
     if not isinstance(model, GraphTravel):
         return Leg(a, b, None, pts[[a, b]], np.array([0.0, total]))
     g = model.graph
-    v = float(instance.speed if speed is None else speed)
-    path = g.path(int(model.vertices[a]), int(model.vertices[b]), v)
+    v = float((instance.robot_speed(robot) if own else instance.speed)  # type: ignore[arg-type]
+              if speed is None else speed)
+    verts = [int(x) for x in model.vertices]
+    if start is not instance.depot_xy:
+        verts[0] = start_vertex(model, start)
+    path = g.path(verts[a], verts[b], v)
     xy = g.xy[path]
     if len(path) == 1:
         return Leg(a, b, tuple(path), np.vstack([xy, xy]), np.array([0.0, total]))
@@ -66,9 +79,11 @@ def leg(instance: Instance, a: int, b: int, speed: float | None = None) -> Leg:
     return Leg(a, b, tuple(int(x) for x in path), xy, t)
 
 
-def route_legs(instance: Instance, route: tuple[int, ...] | list[int], speed: float | None = None) -> list[Leg]:
-    """The legs of a route ``depot → route[0] → … → depot`` (none for an empty route)."""
+def route_legs(instance: Instance, route: tuple[int, ...] | list[int], speed: float | None = None,
+               robot: int | None = None) -> list[Leg]:
+    """The legs of a route ``start → route[0] → … → depot`` (none for an empty route), driven by
+    ``robot`` (see :func:`leg`)."""
     if not route:
         return []
     seq = [0, *route, instance.end]
-    return [leg(instance, a, b, speed) for a, b in zip(seq[:-1], seq[1:])]
+    return [leg(instance, a, b, speed, robot) for a, b in zip(seq[:-1], seq[1:])]

@@ -148,9 +148,9 @@ class _Panel:
             self.node_bs, self.node_beam = np.r_[0, bs], np.r_[0, beam]  # node v at index v
         pts = np.vstack([instance.depot_xy, instance.xy])
         self.pts = pts
-        graph = draw_lanes(ax, instance)
+        draw_lanes(ax, instance)
         for k, route in enumerate(plan.routes):
-            seq = route_polyline(instance, route) if graph else pts[[0, *route, 0]]
+            seq = route_polyline(instance, route, k)
             ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
                     gid="route", label=f"robot {k + 1}")
         rob = plan.robot_of(instance.n)[1:]

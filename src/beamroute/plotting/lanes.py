@@ -48,10 +48,11 @@ def draw_lanes(ax: Axes, instance: Instance) -> bool:
     return True
 
 
-def route_polyline(instance: Instance, route: tuple[int, ...] | list[int]) -> np.ndarray:
+def route_polyline(instance: Instance, route: tuple[int, ...] | list[int], robot: int | None = None) -> np.ndarray:
     """``[P, 2]``, metres: the way a robot drives ``depot → route → depot`` — along its lane paths
-    on a graph instance, else straight between the stops (the depot alone for an empty route)."""
-    legs = route_legs(instance, route)
+    on a graph instance, else straight between the stops (the depot alone for an empty route);
+    ``robot`` (0-based) starts at its own start (a mixed fleet)."""
+    legs = route_legs(instance, route, robot=robot)
     if not legs:
         return np.asarray(instance.depot_xy, dtype=float).reshape(1, 2)
     return np.vstack([legs[0].xy[:1], *(lg.xy[1:] for lg in legs)])

@@ -180,7 +180,7 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
                               name="lanes", hoverinfo="skip", showlegend=first))
     pts = np.vstack([instance.depot_xy, instance.xy])
     for k, route in enumerate(view.plan.routes):
-        seq = route_polyline(instance, route)  # along the lanes on a floor, else straight from stop to stop
+        seq = route_polyline(instance, route, k)  # along the lanes on a floor, else straight from stop to stop
         out.append(go.Scatter(x=seq[:, 0], y=seq[:, 1], mode="lines", line={"color": robot_color(k), "width": 1.6},
                               opacity=0.7, name=f"robot {k + 1} route", legendgroup=f"robot{k}", hoverinfo="name",
                               showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS))

@@ -65,10 +65,14 @@ def plot_plan(
         collisions = find_collisions(instance, plan)
     pts_all = np.vstack([instance.depot_xy, instance.xy])  # node i at row i, depot at row 0
     extent = max(float(np.ptp(pts_all, axis=0).max()), 1e-9)
-    graph = draw_lanes(ax, instance)
+    draw_lanes(ax, instance)
     for k, route in enumerate(plan.routes):
         color = robot_color(k)
-        pts = route_polyline(instance, route) if graph else pts_all[[0, *route, 0]]
+        pts = route_polyline(instance, route, k)
+        if k < instance.robots and not np.array_equal(instance.robot_start(k), instance.depot_xy):
+            # a mixed fleet: robot k starts at its start position
+            ax.plot([pts[0, 0]], [pts[0, 1]], linestyle="none", marker="D", markersize=7, color=color,
+                    markeredgecolor="black", zorder=7, gid="robot-start")
         ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.8, zorder=5, gid="route",
                 label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})")
         for a, b in zip(pts[:-1], pts[1:]):

@@ -47,6 +47,8 @@ class Capabilities:
         max_threads: the most threads it uses (``None``: as many as asked).
         waiting_objectives: the objectives it solves with ``allow_wait`` (brute's earliest-start
             timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
+        heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
+            ``docs/fleet.md``) with route k as robot k's.
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -59,6 +61,7 @@ class Capabilities:
     max_nodes: int | None = None
     max_threads: int | None = None
     waiting_objectives: frozenset[str] = _ALL
+    heterogeneous_fleet: bool = True
 
 
 @dataclass(frozen=True)
@@ -164,6 +167,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if caps.max_nodes is not None and instance.n > caps.max_nodes:
         raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
                          f"use {_who(lambda c: c.max_nodes is None)}")
+    if not instance.is_homogeneous and not caps.heterogeneous_fleet:
+        raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
+                         f"use {_who(lambda c: c.heterogeneous_fleet)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
                          f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")

@@ -87,20 +87,24 @@ def _serve(order_id: str, v: int, instance: Instance, start: datetime, t: float)
     }
 
 
-def _stops(instance: Instance, route: tuple[int, ...], times: tuple[float, ...]) -> list[dict[str, Any]]:
-    """The driving sequence: points ``{name, xy, serve: [(node, t_i)], edge: (length m, max speed m/s)}``
-    (the first point, the depot, has no edge). Stops on the vertex already reached add no point."""
+def _stops(instance: Instance, k: int, route: tuple[int, ...], times: tuple[float, ...]) -> list[dict[str, Any]]:
+    """Robot ``k``'s driving sequence: points ``{name, xy, serve: [(node, t_i)], edge: (length m,
+    max speed m/s)}`` (the first point, its start — the depot unless a mixed fleet's
+    ``start_xy_m`` — has no edge). Stops on the vertex already reached add no point."""
     model = instance.travel_model
-    speed = float(instance.speed)
+    speed = float(instance.robot_speed(k)) if k < instance.robots else float(instance.speed)
     names = _names(instance)
+    legs = route_legs(instance, route, robot=k)
     if isinstance(model, GraphTravel):
         g = model.graph
-        d = int(model.vertices[0])
+        d = int(legs[0].vertices[0]) if legs and legs[0].vertices else int(model.vertices[0])
         pts: list[dict[str, Any]] = [{"name": g.names[d], "xy": g.xy[d], "serve": []}]
     else:
-        pts = [{"name": names[0], "xy": instance.depot_xy, "serve": []}]
+        first = instance.robot_start(k) if k < instance.robots else instance.depot_xy
+        name = names[0] if first is instance.depot_xy else f"start{k + 1}"
+        pts = [{"name": name, "xy": first, "serve": []}]
     start_of = dict(zip(route, times))
-    for lg in route_legs(instance, route):
+    for lg in legs:
         if isinstance(model, GraphTravel):
             assert lg.vertices is not None
             for u, w in zip(lg.vertices[:-1], lg.vertices[1:]):
@@ -118,7 +122,7 @@ def _stops(instance: Instance, route: tuple[int, ...], times: tuple[float, ...])
 def _order(instance: Instance, plan: Plan, k: int, *, serial: str, manufacturer: str, map_id: str,
            start: datetime, header_id: int, order_prefix: str) -> dict[str, Any]:
     order_id = f"{order_prefix}-{serial}"
-    pts = _stops(instance, plan.routes[k], plan.start[k])
+    pts = _stops(instance, k, plan.routes[k], plan.start[k])
     positions = instance.travel_kind != "matrix"
     nodes, edges = [], []
     for i, p in enumerate(pts):

@@ -58,6 +58,7 @@ class Timing(NamedTuple):
     l0: float  #: depot closing: the latest return, s
     wait: bool  #: robots may wait for a window to open (SPEC §4)
     end: int  #: the depot's end node, n + 1
+    TK: np.ndarray  #: ``[K, n + 2, n + 2]`` robot k's travel (a mixed fleet), or ``T[None]``: every robot drives ``T``
 
 
 class Problem(NamedTuple):
@@ -86,6 +87,8 @@ class Problem(NamedTuple):
     rptr: np.ndarray  #: ``[n + 3]`` CSR row pointers of the weighted pairs
     ridx: np.ndarray  #: CSR column indices (the other node of each weighted pair)
     rwt: np.ndarray  #: ``float64`` CSR weights, Mbit/s (aligned with ``ridx``)
+    restricted: bool  #: some robot may not serve some node (a mixed fleet's task lists)
+    allowed: np.ndarray  #: ``bool [K, n + 2]`` robot k may serve node i (read when ``restricted``; else ``[1, 1]``)
 
 
 class State(NamedTuple):
