@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 
 import typer
 
@@ -88,5 +89,11 @@ def run() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         pass
+    if any(t.name.startswith("beamroute-") and t.is_alive() for t in threading.enumerate()):
+        # a solver thread the engine stopped waiting for (HiGHS or CP-SAT inside a phase
+        # without stop checks, after a Ctrl-C or the time limit): every output is written and
+        # flushed; leave now instead of tearing the interpreter down under it
+        sys.stderr.flush()
+        os._exit(code)
     sys.exit(code)
 

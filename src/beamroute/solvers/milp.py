@@ -27,8 +27,10 @@ variable ``C`` ≥ every robot's return time.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -39,13 +41,21 @@ import scipy.sparse as sp
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import Plan
-from .options import SolveOptions
+from .bounds import time_magnitude
+from .options import SolveError, SolveOptions
 from .params import MILPParams
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 
 __all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
 
 _INF = np.inf
+#: the largest time (window end, depot window end, travel sum) the engine takes, seconds: its
+#: big-M coefficients are of this size, and HiGHS's integrality and feasibility tolerances
+#: (1e-9) times a larger M could let a plan through that misses a window by more than the
+#: validator's 1 µs. Windows beyond every plan's reach are closed first
+#: (:func:`~beamroute.solvers.bounds.clamp_windows`), so only huge opening times or travel
+#: times meet this limit.
+MAX_SECONDS = 1e6
 
 
 @dataclass
@@ -355,14 +365,18 @@ def _highs_version(h) -> str:
 
 @dataclass
 class MILPStats(EngineStats):
-    """The model's size, HiGHS's branch-and-bound nodes and final model status, and whether
-    Ctrl-C ended the solve."""
+    """The model's size, HiGHS's branch-and-bound nodes and final model status, whether Ctrl-C
+    ended the solve, whether the engine stopped waiting for HiGHS (``abandoned``: it did not
+    return within :data:`STOP_GRACE_S` of the deadline or the Ctrl-C) and how often HiGHS
+    called the interrupt callbacks."""
 
     rows: int = 0
     cols: int = 0
     nodes: int = 0
     highs_status: str = ""
     interrupted: bool = False
+    abandoned: bool = False
+    callback_checks: int = 0
 
 
 _TERMINATION = {"kOptimal": Termination.OPTIMAL, "kInfeasible": Termination.INFEASIBLE,
@@ -372,53 +386,50 @@ _TERMINATION = {"kOptimal": Termination.OPTIMAL, "kInfeasible": Termination.INFE
 
 
 def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: MILPParams) -> Result:
-    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS."""
-    time_limit, seed, threads = options.time_limit, options.seed, options.threads
+    """Solve MP-CUA (``scheme="cua"``) or MP-CA (``"ca"``) with the paper's MILP on HiGHS.
+
+    ``options.time_limit`` is the solve's wall-clock budget after the model is built (the
+    build is ``build_time``): HiGHS's own ``time_limit`` and a deadline that HiGHS's interrupt
+    callbacks check (:class:`_Watch`); a Ctrl-C stops the solve the same way. Parts of HiGHS
+    (presolve, the MIP's setup) check neither for tens of seconds at n = 300, so the engine
+    waits at most :data:`STOP_GRACE_S` after the deadline or the Ctrl-C and then returns the
+    incumbent the improving-solution callback kept (``stats.abandoned``; HiGHS stops on its own
+    at its next check)."""
+    big = time_magnitude(instance)
+    if not big <= MAX_SECONDS:
+        raise SolveError(f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
+                         f"big-M rows' range of {MAX_SECONDS:g} s; use --solver heuristic")
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, options.objective)
-    h = new_highs()
-    h.setOptionValue("output_flag", params.verbose)
-    h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("mip_feasibility_tolerance", params.mip_feasibility_tolerance)
-    h.setOptionValue("primal_feasibility_tolerance", params.primal_feasibility_tolerance)
-    h.setOptionValue("random_seed", int(seed))
-    h.setOptionValue("threads", int(threads))
-    if time_limit is not None:
-        h.setOptionValue("time_limit", float(time_limit))
-    lp = highspy.HighsLp()
-    ncols = len(model.c)
-    lp.num_col_ = ncols
-    lp.num_row_ = model.A.shape[0]
-    lp.col_cost_ = model.c
-    lp.col_lower_ = model.lb
-    lp.col_upper_ = model.ub
-    lp.row_lower_ = model.row_lo
-    lp.row_upper_ = model.row_hi
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = model.A.indptr
-    lp.a_matrix_.index_ = model.A.indices
-    lp.a_matrix_.value_ = model.A.data
-    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous for b in model.integer]
-    h.passModel(lp)
+    h = _highs_for(model, options, params)
     build_time = time.perf_counter() - t_build
-
+    version = _highs_version(h)
     t0 = time.perf_counter()
-    interrupted = _run_interruptible(h)
+    watch = _Watch(None if options.time_limit is None else t0 + float(options.time_limit))
+    finished, interrupted = _run_interruptible(h, watch)
     runtime = time.perf_counter() - t0
+    stats = MILPStats(rows=int(model.A.shape[0]), cols=len(model.c), interrupted=interrupted,
+                      abandoned=not finished, callback_checks=watch.checks)
+    base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="milp-highs",
+                  solver_version=version, runtime=runtime,
+                  build_time=build_time, objective_spec=options.objective, stats=stats)
+    if not finished:
+        return _abandoned_result(instance, model, watch, base, interrupted)
     ms = h.getModelStatus()
     name = str(ms).split(".")[-1]
     info = h.getInfo()
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
     with_sol, without = HIGHS_STATUS.get(name, (Status.ERROR, Status.ERROR))
     status = with_sol if has_sol else without
-    version = _highs_version(h)
-    solver_name = "milp-highs"
-    stats = MILPStats(rows=int(model.A.shape[0]), cols=ncols, nodes=int(info.mip_node_count), highs_status=name,
-                      interrupted=interrupted)
-    term = Termination.INTERRUPTED if interrupted else _TERMINATION.get(name, Termination.ERROR)
-    base = Result(status=status, termination=term, scheme=scheme, solver=solver_name, solver_version=version,
-                  runtime=runtime, build_time=build_time, message=f"HiGHS: {h.modelStatusToString(ms)}",
-                  objective_spec=options.objective, stats=stats)
+    if status is Status.ERROR and not has_sol and watch.due():
+        status = Status.TIME_LIMIT_NO_SOLUTION  # stopped (deadline, Ctrl-C) in a phase that reports no status
+    stats.nodes, stats.highs_status = int(info.mip_node_count), name
+    term = _TERMINATION.get(name, Termination.ERROR)
+    if interrupted:
+        term = Termination.INTERRUPTED
+    elif term is Termination.INTERRUPTED:  # our deadline callback, not a Ctrl-C
+        term = Termination.TIME_LIMIT
+    base = base.with_(status=status, termination=term, message=f"HiGHS: {h.modelStatusToString(ms)}")
     if not has_sol:
         return base.with_(bound=float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None)
     x = np.asarray(h.getSolution().col_value)
@@ -431,20 +442,137 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     return base.with_(status=status, objective=obj, bound=bound, gap=gap, plan=plan)
 
 
-def _run_interruptible(h) -> bool:
-    """Run HiGHS in its own thread; Ctrl-C (KeyboardInterrupt) cancels the solve, which then
-    ends with status kInterrupt and keeps its incumbent. Returns whether it was interrupted."""
-    h.HandleUserInterrupt = True
-    h.startSolve()
-    interrupted = False
-    while True:
+def _highs_for(model: MilpModel, options: SolveOptions, params: MILPParams) -> highspy.Highs:
+    """A HiGHS instance holding ``model``, with the options' seed, threads and time limit."""
+    h = new_highs()
+    h.setOptionValue("output_flag", params.verbose)
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("mip_feasibility_tolerance", params.mip_feasibility_tolerance)
+    h.setOptionValue("primal_feasibility_tolerance", params.primal_feasibility_tolerance)
+    h.setOptionValue("random_seed", int(options.seed))
+    h.setOptionValue("threads", int(options.threads))
+    if options.time_limit is not None:
+        h.setOptionValue("time_limit", float(options.time_limit))
+    lp = highspy.HighsLp()
+    lp.num_col_ = len(model.c)
+    lp.num_row_ = model.A.shape[0]
+    lp.col_cost_ = model.c
+    lp.col_lower_ = model.lb
+    lp.col_upper_ = model.ub
+    lp.row_lower_ = model.row_lo
+    lp.row_upper_ = model.row_hi
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = model.A.indptr
+    lp.a_matrix_.index_ = model.A.indices
+    lp.a_matrix_.value_ = model.A.data
+    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous for b in model.integer]
+    h.passModel(lp)
+    return h
+
+
+#: seconds the engine waits for HiGHS to return after the deadline or a Ctrl-C before it
+#: returns without it (the incumbent from the callback; HiGHS stops at its next check).
+STOP_GRACE_S = 0.5
+#: seconds between two looks of the waiting main thread at the running solve.
+_POLL_S = 0.05
+
+
+@dataclass
+class _Watch:
+    """The stop conditions HiGHS's interrupt callbacks check, and the incumbent its
+    improving-solution callback reports (so a solve that does not return in time still has it).
+
+    Attributes:
+        deadline: ``time.perf_counter()`` value at which the solve stops (``None``: none).
+        stop: a Ctrl-C asked the solve to stop.
+        checks: how many times HiGHS called the interrupt callbacks.
+        x, objective, bound: the last improving solution (columns of the original model), its
+            objective and the MIP's dual bound at that moment.
+    """
+
+    deadline: float | None
+    stop: bool = False
+    checks: int = 0
+    x: np.ndarray | None = None
+    objective: float = _INF
+    bound: float = -_INF
+
+    def due(self, now: float | None = None) -> bool:
+        """Should the solve stop now (Ctrl-C or past the deadline)?"""
+        if self.stop:
+            return True
+        return self.deadline is not None and (time.perf_counter() if now is None else now) >= self.deadline
+
+    def on_check(self, event) -> None:
+        """HiGHS's simplex / IPM / MIP interrupt callback: interrupt when :meth:`due`."""
+        self.checks += 1
+        if self.due():
+            event.interrupt()
+
+    def on_solution(self, event) -> None:
+        """HiGHS's improving-solution callback: keep a copy of the solution."""
+        out = event.data_out
+        self.x = np.array(out.mip_solution, dtype=float, copy=True)
+        self.objective = float(out.objective_function_value)
+        self.bound = float(out.mip_dual_bound)
+
+
+def _run_interruptible(h, watch: _Watch, grace: float = STOP_GRACE_S) -> tuple[bool, bool]:
+    """Run HiGHS in a worker thread, stopped by ``watch`` (deadline, Ctrl-C) through its
+    interrupt callbacks: ``(finished, interrupted)``. A KeyboardInterrupt in the waiting main
+    thread sets ``watch.stop``; if HiGHS has not returned ``grace`` seconds after the stop
+    became due (at most 2 % of the time limit for the deadline), the wait ends with
+    ``finished = False`` and HiGHS must not be queried (its thread ends at its next check).
+
+    The thread is ours, not highspy's ``startSolve``: that one guards every ``Highs`` with one
+    class-wide lock, so a solve left running would block every later solve in the process."""
+    h.cbSimplexInterrupt += watch.on_check
+    h.cbIpmInterrupt += watch.on_check
+    h.cbMipInterrupt += watch.on_check
+    h.cbMipImprovingSolution += watch.on_solution
+    done = threading.Event()
+    box: dict = {}
+
+    def work() -> None:
         try:
-            done, _ = h.wait(0.05)
-            if done:
-                return interrupted
+            box["status"] = h.run()
+        except BaseException as exc:  # pragma: no cover - re-raised below
+            box["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=work, daemon=True, name="beamroute-highs").start()
+    interrupted = False
+    give_up = math.inf
+    limit_grace = grace if watch.deadline is None else min(grace, 0.02 * max(0.0, watch.deadline - time.perf_counter()))
+    while not done.is_set():
+        try:
+            done.wait(_POLL_S)
+            now = time.perf_counter()
+            if give_up == math.inf and watch.due(now):
+                give_up = now + (grace if interrupted else limit_grace)
+            if now >= give_up and not done.is_set():
+                return False, interrupted
         except KeyboardInterrupt:
-            interrupted = True
-            h.cancelSolve()
+            interrupted = watch.stop = True
+            give_up = min(give_up, time.perf_counter() + grace)
+    if "error" in box:
+        raise box["error"]
+    return True, interrupted
+
+
+def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base: Result, interrupted: bool) -> Result:
+    """The result of a solve HiGHS did not end within the grace time: the callback's incumbent
+    (``feasible``) or none (``time_limit_no_solution``), bound and gap as the callback saw them."""
+    term = Termination.INTERRUPTED if interrupted else Termination.TIME_LIMIT
+    why = "interrupted (Ctrl-C)" if interrupted else "time limit reached"
+    msg = f"HiGHS: {why}; it did not return within {STOP_GRACE_S:g} s (inside a phase without checks)"
+    bound = watch.bound if np.isfinite(watch.bound) else None
+    if watch.x is None:
+        return base.with_(status=HIGHS_STATUS["kTimeLimit"][1], termination=term, bound=bound, message=msg)
+    obj = watch.objective
+    return base.with_(status=HIGHS_STATUS["kTimeLimit"][0], termination=term, objective=obj, bound=bound,
+                      gap=relative_gap(obj, bound), plan=_extract_plan(instance, model, watch.x), message=msg)
 
 
 def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
