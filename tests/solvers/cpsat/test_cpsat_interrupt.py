@@ -18,8 +18,8 @@ def test_sigint_after_a_cpsat_solve_is_a_keyboard_interrupt(sigint_handled):
     x = m.NewIntVar(0, 10, "x")
     m.Maximize(x)
     solver = cp_model.CpSolver()
-    status, interrupted = _run(solver, m)
-    assert solver.StatusName(status) == "OPTIMAL" and not interrupted
+    status, interrupted, finished = _run(solver, m)
+    assert solver.StatusName(status) == "OPTIMAL" and not interrupted and finished
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(1.0)

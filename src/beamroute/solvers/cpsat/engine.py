@@ -22,8 +22,8 @@ from .horizon import _too_long_sets
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
-from .rounds import _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
-from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare
+from .rounds import _grace, _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
+from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare, check_range
 from .warm import _warm_start
 
 __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
@@ -44,7 +44,9 @@ class CPSATStats(EngineStats):
     """What the cut loop did: rounds (status, seconds, kind ``routing`` / ``time`` of each),
     collision pairs in the model (``lazy_pairs`` of ``pairs`` that can collide), the time
     scaling error ``E_units``, usable arcs, horizon cuts, no-goods, repair and warm-start
-    seconds, the warm start's objective, and whether Ctrl-C ended it."""
+    seconds, the warm start's objective, whether Ctrl-C ended it, and whether a round's solve
+    did not return within the grace time after the deadline or the Ctrl-C (``abandoned``:
+    ``rounds._run``)."""
 
     rounds: int = 0
     lazy: bool = False
@@ -63,6 +65,7 @@ class CPSATStats(EngineStats):
     warm_start_s: float | None = None
     warm_start_objective: float | None = None
     interrupted: bool = False
+    abandoned: bool = False
 
 
 @dataclass
@@ -132,6 +135,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     """
     initial = options.initial_routes(instance.n, instance.robots)
     check_extra(params.cpsat_params)
+    check_range(instance)
     t_start = time.perf_counter()
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     d = _prepare(instance, scheme)
@@ -225,11 +229,13 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     p.log_search_progress = bool(params.verbose)
     if remaining is not None:
         p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
-    st, interrupted = _run(solver, lp.mm.model)
-    name = solver.StatusName(st)
+    t_round = time.perf_counter()
+    st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, _grace(lp.options.time_limit))
+    name = solver.StatusName(st) if finished else "UNKNOWN"  # not finished: the solver must not be read
     lp.stats.rounds = rnd + 1
+    lp.stats.abandoned = lp.stats.abandoned or not finished
     lp.stats.round_status.append(name)
-    lp.stats.round_s.append(round(solver.WallTime(), 3))
+    lp.stats.round_s.append(round(solver.WallTime() if finished else time.perf_counter() - t_round, 3))
     lp.stats.round_kind.append("time" if lp.with_time else "routing")
     return solver, name, interrupted
 

@@ -46,10 +46,10 @@ def _one_route_too_long(ins: Instance, d: _Data, S: frozenset, time_limit: float
     m.add(sum(cost) <= cap_int)
     solver = _solver(1, None, 2)
     solver.parameters.max_time_in_seconds = time_limit
-    st, interrupted = _run(solver, m)
+    st, interrupted, finished = _run(solver, m, time.perf_counter() + time_limit)
     if interrupted:
         raise KeyboardInterrupt
-    return True if solver.StatusName(st) == "INFEASIBLE" else None
+    return True if finished and solver.StatusName(st) == "INFEASIBLE" else None
 
 
 def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None,

@@ -12,10 +12,11 @@ from ...instance import Instance
 from ...objective import Objective
 from ...plan import TIME_TOL
 from ...timing import pair_overlaps
+from ..bounds import clamp_windows
 from ..result import LowerBound
 from .model import _build
-from .rounds import _routes, _run, _solver
-from .scaling import _bound_true, _prepare
+from .rounds import _grace, _routes, _run, _solver
+from .scaling import _bound_true, _prepare, check_range
 
 __all__ = ["lower_bound"]
 
@@ -52,6 +53,8 @@ def lower_bound(
     if scheme not in ("ca", "cua"):
         raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     t0 = time.perf_counter()
+    instance = clamp_windows(instance)  # the same bound, numbers the integer scaling holds
+    check_range(instance)
     d = _prepare(instance, scheme)
     if np.any(d.lo[1:] > d.hi[1:]):
         return LowerBound(math.inf, True, "cpsat")  # no plan at all
@@ -67,7 +70,11 @@ def lower_bound(
     solver = _solver(threads, seed, 2)
     if time_limit is not None:
         solver.parameters.max_time_in_seconds = float(time_limit)
-    name = solver.StatusName(_run(solver, mm.model)[0])
+    deadline = None if time_limit is None else t0 + float(time_limit)
+    st, interrupted, finished = _run(solver, mm.model, deadline, _grace(time_limit))
+    if not finished:  # the solve did not return in time: no bound to read
+        return LowerBound(-math.inf, False, "cpsat", seconds=time.perf_counter() - t0)
+    name = solver.StatusName(st)
     if name == "INFEASIBLE":
         return LowerBound(math.inf, True, "cpsat", seconds=time.perf_counter() - t0)
     routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None

@@ -11,6 +11,8 @@ import numpy as np
 
 from ...instance import Instance
 from ...objective import Objective
+from ..bounds import time_magnitude
+from ..options import SolveError
 from ..result import OPTIMAL_GAP
 
 __all__ = ["CHECK_TOL", "COST_SCALE", "MIN_GAIN", "MIN_IMPROVEMENT", "OPTIMAL_REL_GAP", "SNAP", "TIME_SCALE"]
@@ -29,6 +31,19 @@ CHECK_TOL = 1e-9
 MIN_GAIN = 1e-9
 #: seconds by which a plan must beat the incumbent to replace it.
 MIN_IMPROVEMENT = 1e-12
+#: the largest time (and travel sum) the integer model holds, in integer units: 2^53, exact
+#: in a float and, summed over a route's n + K arcs, far from CP-SAT's int64 overflow checks.
+MAX_UNITS = 2.0**53
+
+
+def check_range(ins: Instance) -> None:
+    """A :class:`SolveError` naming the limit if ``ins``'s times (after
+    :func:`~beamroute.solvers.bounds.clamp_windows`) do not fit the integer scaling:
+    ``MAX_UNITS / TIME_SCALE`` seconds, ≈ 9.0e9 s."""
+    big = time_magnitude(ins)
+    if not big * max(TIME_SCALE, COST_SCALE) <= MAX_UNITS:
+        raise SolveError(f"cpsat: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed "
+                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use --solver heuristic")
 
 
 # ---------------------------------------------------------------------- data
