@@ -11,10 +11,14 @@ from typing import ClassVar
 
 from ..options import EngineParams, SolveError
 
-__all__ = ["LNSParams", "DEFAULT_ITERATIONS"]
+__all__ = ["LNSParams", "DEFAULT_ITERATIONS", "DEFAULT_NO_IMPROVEMENT"]
 
 #: Iterations when neither ``iterations`` nor a time limit is given.
 DEFAULT_ITERATIONS = 3000
+#: Iterations in a row without a new best feasible plan after which the search stops
+#: (``LNSParams.no_improvement``). Above every fixed budget the tests' golden corpus uses
+#: (≤ 300) and above :data:`DEFAULT_ITERATIONS`, so an iteration-limited run is never cut short.
+DEFAULT_NO_IMPROVEMENT = 10000
 
 _INF = math.inf
 
@@ -22,6 +26,7 @@ _INF = math.inf
 #: not checked (they mean "default").
 _RANGES: dict[str, tuple[float, float, bool]] = {
     "iterations": (0, _INF, True),
+    "no_improvement": (0, _INF, True),
     "max_remove": (1, _INF, True),
     "blink": (0.0, 1.0, True),
     "alpha_min": (0.0, _INF, True),
@@ -73,6 +78,13 @@ class LNSParams(EngineParams):
         iterations: ruin-and-recreate iterations (``None``: :data:`DEFAULT_ITERATIONS` without a
             time limit, else unlimited within it). With an iteration limit and no time limit the
             same seed gives the same plan.
+        no_improvement: stop after this many iterations in a row without a new best feasible
+            plan (counted from the start until the first one; PyVRP's ``NoImprovement``;
+            termination ``no_improvement``; 0: never). The default,
+            :data:`DEFAULT_NO_IMPROVEMENT`, is far above the iterations one improvement takes
+            (hundreds at n = 300) and above every fixed iteration budget of the golden corpus
+            and :data:`DEFAULT_ITERATIONS`, so those runs end exactly as before; what it ends is
+            a huge ``--time-limit`` on a small instance (seconds at n = 8).
         temperature: start and end annealing temperature, fractions of the mean arc cost.
         bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
             assignment bound).
@@ -139,6 +151,10 @@ class LNSParams(EngineParams):
         "help": "stop after N ruin-and-recreate iterations (with --time-limit too: whichever comes first); with an "
                 "iteration limit and no time limit the same --seed gives the same plan (default without "
                 f"--time-limit: {DEFAULT_ITERATIONS})"})
+    no_improvement: int = field(default=DEFAULT_NO_IMPROVEMENT, metadata={
+        "cli": "--no-improvement", "metavar": "N",
+        "help": "stop after N iterations in a row without a new best plan (0: never; default "
+                f"{DEFAULT_NO_IMPROVEMENT})"})
     temperature: tuple[float, float] = (0.5, 0.01)
     bound_time: float = field(default=0.0, metadata={
         "cli": "--bound-time", "metavar": "SECONDS",

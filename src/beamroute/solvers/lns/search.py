@@ -117,6 +117,8 @@ class _Run:
         self.objective = math.inf
         self.first_feasible: float | None = None
         self.history: list[tuple[float, float]] = []
+        self.best_iteration = 0  # the iteration of the last new best (0: none yet)
+        self.stalled = False  # the no-improvement stop fired
 
     def record(self, S: SearchState, comp: Components) -> None:
         """Keep the current solution if it is feasible and better than the best."""
@@ -124,6 +126,7 @@ class _Run:
             obj = S.objective(comp)
             if obj < self.objective - 1e-9:
                 self.objective, self.routes = obj, S.snapshot()
+                self.best_iteration = self.iterations
                 now = time.perf_counter() - self.t_begin
                 if self.first_feasible is None:
                     self.first_feasible = now
@@ -156,7 +159,8 @@ def _move(S: SearchState, q: int, mean_arc: float) -> None:
 
 def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float | None) -> None:
     """Simulated annealing over :func:`_move` on the penalised cost until the iteration or time
-    limit, counting in ``run`` and keeping the best feasible solution there (a
+    limit, or ``params.no_improvement`` iterations in a row without a new best feasible plan
+    (``run.stalled``), counting in ``run`` and keeping the best feasible solution there (a
     KeyboardInterrupt propagates; ``run`` is up to date)."""
     rng, p = S.rng, S.params
     comp = S.components()
@@ -168,6 +172,9 @@ def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float
     while True:
         it = run.iterations
         if iterations is not None and it >= iterations:
+            break
+        if p.no_improvement and it - run.best_iteration >= p.no_improvement:
+            run.stalled = True
             break
         elapsed = time.perf_counter() - run.t_begin
         if time_limit is not None and elapsed >= time_limit:
@@ -192,12 +199,13 @@ def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float
 
 
 def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams,
-           rng: np.random.Generator, t_begin: float) -> SearchState:
-    """A search state with its first solution: ``options.initial`` or the construction."""
+           rng: np.random.Generator, t_begin: float, limit: float | None) -> SearchState:
+    """A search state with its first solution: ``options.initial`` or the construction (its
+    slow candidates end at ``construction_share`` of the search's ``limit``, seconds)."""
     S = SearchState(instance, scheme, options.objective, params, rng)
-    if options.time_limit is not None:
-        S.deadline = t_begin + params.construction_share * options.time_limit
-        S.stop_at = t_begin + options.time_limit
+    if limit is not None:
+        S.deadline = t_begin + params.construction_share * limit
+        S.stop_at = t_begin + limit
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
         S.restore(initial)
@@ -225,6 +233,8 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
     it, interrupted = stats.iterations, stats.interrupted
     code = "interrupted" if interrupted else "done"
     stopped = " (interrupted)" if interrupted else ""
+    if term is Termination.NO_IMPROVEMENT:
+        stopped = f" (stopped: no new best in the last {params.no_improvement})"
     common = _Common(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
                      build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
     if run.routes is None:
@@ -237,15 +247,27 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
                       message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
                       rejected_plan=plan)
     obj = options.objective.value(instance, plan)
-    # the bound is computed after the search, outside time_limit; its time counts in runtime
+    # the bound comes after the search, inside the time limit: the CP-SAT bound gets what the
+    # search left (_search_limit reserved it); the assignment bound is O(n³) and not limited
+    bound_time = 0.0 if interrupted else params.bound_time
+    if options.time_limit is not None:
+        bound_time = max(0.0, min(bound_time, options.time_limit - runtime))
     lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=options.seed,
-                                      threads=options.threads, bound_time=0.0 if interrupted else params.bound_time)
+                                      threads=options.threads, bound_time=bound_time)
     common["runtime"] = runtime + stats.bound.seconds
     gap = relative_gap(obj, lb)
     if gap is not None and gap <= OPTIMAL_GAP:
         code, term = "closed_gap", Termination.OPTIMAL  # the bound proves the plan optimal
     return Result(status=map_status("heuristic", code, True), termination=term, **common, objective=obj, bound=lb,
                   gap=gap, plan=plan, message=f"best of {it} ruin-and-recreate iterations{stopped}")
+
+
+def _search_limit(time_limit: float | None, bound_time: float) -> float | None:
+    """The search's seconds within ``time_limit``: all of it, less the CP-SAT bound's
+    ``bound_time`` (at most half of the limit), which runs after the search."""
+    if time_limit is None:
+        return None
+    return time_limit - min(bound_time, 0.5 * time_limit)
 
 
 def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams) -> Result:
@@ -269,11 +291,12 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
-    S = _start(instance, scheme, options, params, rng, t_begin)
+    limit = _search_limit(options.time_limit, params.bound_time)
+    S = _start(instance, scheme, options, params, rng, t_begin, limit)
     stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit)
     run = _Run(t_begin)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
-        _anneal(S, run, iterations, options.time_limit)
+        _anneal(S, run, iterations, limit)
     except KeyboardInterrupt:
         stats.interrupted = True
     runtime = time.perf_counter() - t_begin
@@ -283,6 +306,8 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
         term = Termination.INTERRUPTED
     elif iterations is not None and run.iterations >= iterations:
         term = Termination.ITERATION_LIMIT
+    elif run.stalled:
+        term = Termination.NO_IMPROVEMENT
     else:
         term = Termination.TIME_LIMIT
     return _result(instance, scheme, options, params, run, stats, term, runtime)
