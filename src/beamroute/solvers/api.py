@@ -1,7 +1,8 @@
 """One entry point for every engine: :func:`solve`.
 
 ``solve`` checks the request against the engine's declared capabilities, applies the common
-options (the route-duration cap, the precheck), runs the engine and hands its plan to the
+options (the route-duration cap, windows closed at the reachable horizon —
+:func:`~beamroute.solvers.bounds.clamp_windows` —, the precheck), runs the engine and hands its plan to the
 independent :func:`~beamroute.plan.validate` before returning it; a plan that fails is never
 reported as a solution (status ``error``, the violations in ``message``).
 """
@@ -15,6 +16,7 @@ from typing import Any
 from ..feasibility import precheck
 from ..instance import Instance
 from ..plan import validate
+from .bounds import clamp_windows
 from .options import EngineParams, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, Result, Status, Termination, map_status, relative_gap
@@ -59,6 +61,7 @@ def solve(
     knobs = params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
+    instance = clamp_windows(instance)  # windows beyond any plan's reach: the same optimum, smaller numbers
     if opts.check:
         causes = precheck(instance)
         if causes:

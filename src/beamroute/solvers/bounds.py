@@ -54,11 +54,61 @@ from ..objective import Objective
 from ..plan import TIME_TOL
 from .result import LowerBound
 
-__all__ = ["MAX_BOUND_NODES", "combine", "makespan_lower_bound", "quick", "quick_lower_bound",
-           "travel_lower_bound", "usable_arcs"]
+__all__ = ["CLAMP_FROM", "MAX_BOUND_NODES", "clamp_windows", "reachable_horizon", "time_magnitude",
+           "combine", "makespan_lower_bound", "quick", "quick_lower_bound", "travel_lower_bound", "usable_arcs"]
 
 #: Above this many visit nodes :func:`quick_lower_bound` returns ``None`` (dense O(n²) memory).
 MAX_BOUND_NODES = 3000
+
+
+def reachable_horizon(instance: Instance) -> float:
+    """A service start no plan needs to exceed, seconds: ``max(e_0, max_j e_j) + Σ_j w_j +
+    (n + 1)·max T`` (the latest opening, all the service and the longest possible travel chain).
+
+    Why it is safe, for every scheme, with and without waiting: take any valid plan and fix its
+    routes and, for every conflict pair, which node it serves first. The earliest times that
+    respect those orders and the window openings are no later than the plan's (so they keep
+    every window, the return and the collision order) and do not raise any objective; each is a
+    longest chain of openings, services and travels in which a node appears at most once, so it
+    is at most this horizon. Windows closing later can therefore be closed here
+    (:func:`clamp_windows`) without losing any optimal plan.
+    """
+    n = instance.n
+    e0 = float(instance.depot_window[0])
+    latest_open = max(e0, float(instance.windows[:, 0].max())) if n else e0
+    return latest_open + float(instance.service.sum()) + (n + 1) * float(instance.travel.max())
+
+
+#: windows closing no later than this (seconds, ~11.6 days) are left as they are by
+#: :func:`clamp_windows`: they hold no numerical danger, and leaving them keeps every engine's
+#: model — and so which of several optimal plans it returns — what it was.
+CLAMP_FROM = 1e6
+
+
+def clamp_windows(instance: Instance) -> Instance:
+    """``instance`` with every window that closes later than both :func:`reachable_horizon`
+    and :data:`CLAMP_FROM` closed at the horizon, and such a depot window closed one service
+    and one travel after it; the same object when there is none. Huge or unbounded-like
+    windows (``[0, 1e15]``, a depot window to 1e300 s) become numbers the engines' integer
+    scaling and big-M rows hold; the optimum is unchanged (:func:`reachable_horizon`)."""
+    H = reachable_horizon(instance) + 1.0  # + 1 s: no rounding of the sum can matter
+    back = H + float(instance.all_service.max()) + float(instance.travel.max())
+    e0, l0 = (float(v) for v in instance.depot_window)
+    windows = np.asarray(instance.windows, dtype=float)
+    late = windows[:, 1] > max(H, CLAMP_FROM)
+    depot_late = l0 > max(back, CLAMP_FROM)
+    if not late.any() and not depot_late:
+        return instance
+    clamped = windows.copy()
+    clamped[late, 1] = H
+    return instance.replace(windows=clamped, depot_window=[e0, back if depot_late else l0])
+
+
+def time_magnitude(instance: Instance) -> float:
+    """The largest time an engine handles on ``instance``, seconds: the largest window end or
+    depot window end (absolute) and the longest possible travel sum ``(n + K)·max T``."""
+    win = np.abs(np.asarray(instance.all_windows, dtype=float))
+    return max(float(win.max()), (instance.n + instance.robots) * float(instance.travel.max()))
 
 
 def _margin(instance: Instance) -> float:

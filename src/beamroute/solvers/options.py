@@ -23,7 +23,13 @@ import numpy as np
 
 from ..objective import Objective, ObjectiveError
 
-__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml"]
+__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "MAX_SEED"]
+
+#: the largest seed every engine takes as it is: HiGHS's ``random_seed`` is in
+#: [0, 2147483647], CP-SAT's is an int32, numpy's generators take no negative seed. A seed
+#: outside [0, MAX_SEED] is refused, not folded into the range (two seeds would then give the
+#: same run without a word).
+MAX_SEED = 2**31 - 1
 
 P = TypeVar("P", bound="EngineParams")
 
@@ -47,8 +53,10 @@ class SolveOptions:
     Attributes:
         time_limit: wall-clock seconds for the engine (``None``: no limit, or the engine's own
             budget, e.g. the heuristic's iterations).
-        seed: the engine's random seed (same seed, same plan at one thread).
-        threads: engine threads (1: deterministic).
+        seed: the engine's random seed (same seed, same plan at one thread), a whole number
+            in ``[0, MAX_SEED]``.
+        threads: engine threads (1: deterministic); at most the engine's
+            ``Capabilities.max_threads`` (checked by :func:`~beamroute.solvers.registry.check_request`).
         objective: what to minimise (:class:`~beamroute.objective.Objective`; a kind name is
             accepted and converted).
         max_route_duration: optional cap on every robot's time away from the depot, seconds:
@@ -74,8 +82,11 @@ class SolveOptions:
         if tl is not None and (isinstance(tl, bool) or not isinstance(tl, (int, float))
                                or not (tl > 0 and math.isfinite(tl))):
             raise SolveError(f"solve: time_limit must be a positive number of seconds, got {tl!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise SolveError(f"solve: seed must be a whole number, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not (
+                0 <= self.seed <= MAX_SEED):
+            raise SolveError(f"solve: seed must be a whole number in [0, {MAX_SEED}] (--seed; the engines' 32-bit "
+                             f"seed range), got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
         if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
             raise SolveError(f"solve: threads must be a whole number >= 1, got {self.threads!r}")
         obj = self.objective

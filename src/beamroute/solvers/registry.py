@@ -28,6 +28,10 @@ __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine
            "available_engines", "resolve_engine"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
+#: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
+#: given; beyond it a request is refused (a typo such as ``--threads 10000`` would otherwise
+#: start that many workers).
+MAX_THREADS = 64
 _ALL = frozenset(OBJECTIVES)
 
 
@@ -44,7 +48,8 @@ class Capabilities:
         anytime: returns its best plan so far at a time limit or Ctrl-C.
         proves_optimality: can prove a plan optimal (an exact engine).
         max_nodes: the most visit nodes it accepts (``None``: no limit).
-        max_threads: the most threads it uses (``None``: as many as asked).
+        max_threads: the most threads it accepts (``None``: as many as asked); more is a
+            :class:`SolveError` naming the limit, not a request to start thousands of workers.
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -76,11 +81,12 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
-           "beamroute.solvers.milp:solve_milp"),
+           Capabilities(initial=True, max_threads=MAX_THREADS), CPSATParams,
+           "beamroute.solvers.cpsat.engine:solve_cpsat"),
+    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(max_threads=MAX_THREADS),
+           MILPParams, "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
-           Capabilities(initial=True, proves_optimality=False), LNSParams,
+           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
            Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1), BruteParams,
@@ -152,8 +158,11 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
         raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
                          f"use {_who(lambda c: c.max_nodes is None)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
-        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
-                         f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")
+        more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
+                or e.capabilities.max_threads >= options.threads]
+        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads (--threads) "
+                         f"{options.threads}; give --threads 1..{caps.max_threads}"
+                         + (f" or use {', '.join(more)}" if more else ""))
 
 
 def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:
