@@ -217,3 +217,39 @@ def test_heuristic_honours_both_budgets_deterministically():
     r = solve(inst, "ca", "heuristic", params={"iterations": 40, "bound_time": 0.5})
     assert r.termination in (Termination.ITERATION_LIMIT, Termination.OPTIMAL) and r.stats.iterations == 40
     assert r.stats.bound is not None and np.isfinite(r.bound)
+
+
+def test_run_interruptible_ctrl_c_stops_waiting_for_a_stuck_solve(sigint_handled):
+    import _thread
+
+    from beamroute.solvers.milp import _run_interruptible, _Watch
+
+    h = _StuckHighs()
+    watch = _Watch(deadline=None)
+    timer = threading.Timer(0.2, _thread.interrupt_main)  # a Ctrl-C while HiGHS ignores every stop
+    timer.start()
+    try:
+        finished, interrupted = _run_interruptible(h, watch, grace=0.0)
+    finally:
+        timer.cancel()
+        h.release.set()
+    assert (finished, interrupted) == (False, True) and watch.stop and watch.due()
+
+
+def test_brute_keeps_its_best_plan_on_ctrl_c(monkeypatch):
+    import beamroute.solvers.brute as brute
+
+    inst = generate("A", 6, 2, seed=3)
+    calls = {"n": 0}
+    real_split = brute._split
+
+    def split_then_interrupt(seq, k):
+        calls["n"] += 1  # one call per permutation of the nodes
+        if calls["n"] > 200:
+            raise KeyboardInterrupt
+        return real_split(seq, k)
+
+    monkeypatch.setattr(brute, "_split", split_then_interrupt)
+    r = solve(inst, "ca", "brute")
+    assert r.termination is Termination.INTERRUPTED and "Ctrl-C" in r.message
+    assert r.status is Status.FEASIBLE and validate(inst, r.plan, "ca") == [] and r.stats.plans > 0

@@ -54,22 +54,21 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     stats = BruteStats()
     base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="brute",
                   objective_spec=objective, stats=stats)
-    for perm in itertools.permutations(nodes):
-        for parts in _split(perm, instance.robots):
-            key = frozenset(parts)
-            if key in seen:
-                continue
-            seen.add(key)
-            plan = Plan.from_routes(instance, sorted(parts, key=lambda r: r[0]))
-            cost = objective.value(instance, plan)
-            if cost < best_cost - 1e-12 and not validate(instance, plan, scheme):
-                best, best_cost = plan, cost
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            stats.plans = len(seen)
-            return base.with_(status=map_status("brute", "time_limit", best is not None),
-                              termination=Termination.TIME_LIMIT, objective=best_cost if best else None,
-                              runtime=time.perf_counter() - t0, plan=best,
-                              message="enumeration stopped at the time limit")
+    try:  # Ctrl-C (KeyboardInterrupt): the best plan so far, as at the time limit
+        for perm in itertools.permutations(nodes):
+            for parts in _split(perm, instance.robots):
+                key = frozenset(parts)
+                if key in seen:
+                    continue
+                seen.add(key)
+                plan = Plan.from_routes(instance, sorted(parts, key=lambda r: r[0]))
+                cost = objective.value(instance, plan)
+                if cost < best_cost - 1e-12 and not validate(instance, plan, scheme):
+                    best, best_cost = plan, cost
+            if time_limit is not None and time.perf_counter() - t0 > time_limit:
+                return _stopped(base, stats, seen, best, best_cost, t0, Termination.TIME_LIMIT)
+    except KeyboardInterrupt:
+        return _stopped(base, stats, seen, best, best_cost, t0, Termination.INTERRUPTED)
     stats.plans = len(seen)
     runtime = time.perf_counter() - t0
     if best is None:
@@ -78,3 +77,13 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     return base.with_(status=map_status("brute", "enumerated", True), termination=Termination.OPTIMAL,
                       objective=best_cost, bound=best_cost, gap=0.0, runtime=runtime, plan=best,
                       message="enumerated every plan")
+
+
+def _stopped(base: Result, stats: BruteStats, seen: set, best: Plan | None, best_cost: float, t0: float,
+             term: Termination) -> Result:
+    """The result of an enumeration stopped by the time limit or a Ctrl-C: the best plan so far."""
+    stats.plans = len(seen)
+    why = "the time limit" if term is Termination.TIME_LIMIT else "Ctrl-C (interrupted)"
+    return base.with_(status=map_status("brute", "time_limit", best is not None), termination=term,
+                      objective=best_cost if best else None, runtime=time.perf_counter() - t0, plan=best,
+                      message=f"enumeration stopped at {why}")

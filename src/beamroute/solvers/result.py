@@ -113,7 +113,7 @@ STATUS_TABLE: dict[tuple[str, str], tuple[Status, Status]] = {
     ("heuristic", "closed_gap"): (_O, _E),
     ("heuristic", "invalid_plan"): (_E, _E),
     ("brute", "enumerated"): (_O, _I),
-    ("brute", "time_limit"): (_F, _T),
+    ("brute", "time_limit"): (_F, _T),  # also after a Ctrl-C (termination interrupted)
     ("precheck", "cause_found"): (_E, _I),
 }
 
