@@ -1,20 +1,20 @@
 """Stopping (issue 14): does every engine honour ``--time-limit`` and Ctrl-C?
 
 For each engine on a seeded scenario-A instance (n = 300, K = 3, horizon 5000 s; ``brute`` at
-n = 7, K = 2, default windows), MP-CA, ``threads=1``:
+n = 7, K = 3, default windows), MP-CA, ``threads=1``:
 
-* **time limit** — ``solve(..., time_limit=L)`` in this process for each L of ``--limits``:
-  the wall time of the call, the engine's reported build time (model build, numba loading),
+* **time limit** — ``solve(..., time_limit=L)`` in a fresh process for each L of
+  ``--limits``: the wall time of the call, the engine's reported build time (model build, numba loading),
   and the overrun ratio ``(wall − build) / L`` (goal ≤ 1.10);
 * **Ctrl-C** — ``python -m beamroute solve FILE --solver E --time-limit 600 --json OUT`` in a
   subprocess, SIGINT after ``--sigint-after`` seconds, the seconds from the signal to the
   process's exit (goal ≤ 2 s), its exit code, and whether the solution file was written and
   the status printed.
 
-The baseline is the limit itself, in the same process. Usage (pin it: other work shares the
+The baseline is the limit itself. Usage (pin it: other work shares the
 machine)::
 
-    taskset -c 1 python benchmarks/stopping.py --limits 5,15 --sigint-after 8
+    taskset -c 1 python benchmarks/stopping.py --limits 5,15 --sigint-after 20
 """
 
 from __future__ import annotations
@@ -38,17 +38,33 @@ ENGINES = ("milp", "cpsat", "heuristic", "brute")
 
 def _instance(engine: str, n: int, seed: int):
     if engine == "brute":
-        return generate("A", 7, 2, seed=seed)
+        return generate("A", 7, 3, seed=seed)
     return generate("A", n, 3, seed=seed, window_s=(0.0, 5000.0), depot_window_s=(0.0, 5000.0))
 
 
-def _time_limit_row(engine: str, inst, limit: float, seed: int) -> dict:
-    t0 = time.perf_counter()
-    r = solve(inst, "ca", engine, time_limit=limit, seed=seed, threads=1)
-    wall = time.perf_counter() - t0
-    return {"engine": engine, "n": inst.n, "limit": limit, "wall": wall, "build": r.build_time,
-            "ratio": (wall - r.build_time) / limit, "status": str(r.status), "termination": str(r.termination),
-            "objective": r.objective}
+_CHILD = """
+import json, sys, time
+from beamroute import solve
+from beamroute.io import read_instance
+inst = read_instance(sys.argv[1])
+t0 = time.perf_counter()
+r = solve(inst, "ca", sys.argv[2], time_limit=float(sys.argv[3]), seed=int(sys.argv[4]), threads=1)
+wall = time.perf_counter() - t0
+print(json.dumps({"wall": wall, "build": r.build_time, "status": str(r.status), "termination": str(r.termination),
+                  "objective": r.objective}))
+"""
+
+
+def _time_limit_row(engine: str, inst, limit: float, seed: int, workdir: Path) -> dict:
+    """One ``solve`` with ``time_limit=limit`` in a fresh process (a solver thread a previous
+    run left behind must not share the core with this one); its wall time is measured there,
+    around the ``solve`` call only."""
+    f = workdir / f"{engine}-limit.json"
+    write_instance(f, inst)
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(f), engine, str(limit), str(seed)], capture_output=True,
+                         text=True, timeout=10 * limit + 120, check=True)
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"engine": engine, "n": inst.n, "limit": limit, **row, "ratio": (row["wall"] - row["build"]) / limit}
 
 
 def _sigint_default() -> None:
@@ -89,28 +105,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--limits", default="5,15", help="comma-separated time limits, seconds (empty: none)")
-    ap.add_argument("--sigint-after", type=float, default=8.0, help="seconds before the SIGINT")
+    ap.add_argument("--sigint-after", type=float, default=20.0,
+                    help="seconds from the start of the process to the SIGINT (brute: a quarter of it)")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON too")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
     limits = [float(x) for x in args.limits.split(",") if x]
     print(f"# python {platform.python_version()}, nproc {os.cpu_count()}, load {os.getloadavg()}, "
           f"affinity {sorted(os.sched_getaffinity(0))}", flush=True)
-    solve(generate("A", 5, 2, seed=0), "ca", "heuristic", params={"iterations": 5})  # numba: load kernels once
+    solve(generate("A", 5, 2, seed=0), "ca", "heuristic", params={"iterations": 5})  # numba: fill its disk cache
     rows_t, rows_c = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for engine in engines:
             inst = _instance(engine, args.n, args.seed)
             for limit in limits:
-                row = _time_limit_row(engine, inst, limit, args.seed)
+                row = _time_limit_row(engine, inst, limit, args.seed, Path(tmp))
                 rows_t.append(row)
                 print(f"{engine:9s} n={row['n']:3d} limit {limit:5.1f} s: wall {row['wall']:6.2f} s, build "
                       f"{row['build']:5.2f} s, ratio {row['ratio']:.3f}, {row['status']} / {row['termination']}",
                       flush=True)
-            row = _sigint_row(engine, inst, args.sigint_after, args.seed, Path(tmp))
+            after = args.sigint_after / 4 if engine == "brute" else args.sigint_after  # brute ends in ~20 s
+            row = _sigint_row(engine, inst, after, args.seed, Path(tmp))
             rows_c.append(row)
             lat = "solved first" if row["latency"] is None else f"{row['latency']:.2f} s"
-            print(f"{engine:9s} n={row['n']:3d} SIGINT after {args.sigint_after:g} s: exit after {lat}, code "
+            print(f"{engine:9s} n={row['n']:3d} SIGINT after {after:g} s: exit after {lat}, code "
                   f"{row['exit']}, file {row['written']} ({row['status']}), printed {row['printed']}", flush=True)
     print("\n| engine | n | limit s | wall s | build s | (wall − build) / limit | status |")
     print("|---|---:|---:|---:|---:|---:|---|")

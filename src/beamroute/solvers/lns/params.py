@@ -87,7 +87,8 @@ class LNSParams(EngineParams):
             a huge ``--time-limit`` on a small instance (seconds at n = 8).
         temperature: start and end annealing temperature, fractions of the mean arc cost.
         bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
-            assignment bound).
+            assignment bound); with a time limit they come out of it (at most half of it: the
+            search stops that much earlier and the bound gets what is left).
 
     Ruin:
         max_remove: most nodes removed per iteration (``None``: ``round(remove_share · n)``
@@ -158,8 +159,8 @@ class LNSParams(EngineParams):
     temperature: tuple[float, float] = (0.5, 0.01)
     bound_time: float = field(default=0.0, metadata={
         "cli": "--bound-time", "metavar": "SECONDS",
-        "help": "after the search, spend up to this many seconds of CP-SAT on a stronger lower bound "
-                "(default 0: only the assignment bound)"})
+        "help": "after the search, spend up to this many seconds of CP-SAT on a stronger lower bound; with "
+                "--time-limit they are taken from it (at most half) (default 0: only the assignment bound)"})
     # ruin
     max_remove: int | None = None
     remove_share: float = 0.4
