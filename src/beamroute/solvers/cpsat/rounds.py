@@ -3,6 +3,7 @@ and plan of its solution (``docs/design/cpsat.md``, "Ctrl-C")."""
 
 from __future__ import annotations
 
+import atexit
 import math
 import threading
 import time
@@ -38,7 +39,8 @@ def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE
     large model) react neither to its time limit nor to ``StopSearch()`` for many seconds: if
     the solve has not returned ``grace`` seconds after the stop, the wait ends with
     ``finished = False`` and status ``UNKNOWN``; the solver must then not be read (its thread
-    ends on its own once CP-SAT sees the stop).
+    ends on its own once CP-SAT sees the stop, and the interpreter's exit waits for that:
+    CP-SAT aborts a process that exits under a running solve; the CLI leaves with ``os._exit``).
     """
     solver.parameters.catch_sigint_signal = False
     if threading.current_thread() is not threading.main_thread():
@@ -72,6 +74,9 @@ def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE
             solver.StopSearch()
             give_up = min(give_up, now + grace)
             if now >= give_up and not done.is_set():
+                # CP-SAT aborts the process ("terminate called without an active exception")
+                # if it exits while a solve still runs: the interpreter's exit waits for it
+                atexit.register(done.wait)
                 return int(cp_model.UNKNOWN), interrupted, False
     if "error" in box:
         raise box["error"]
