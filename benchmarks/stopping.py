@@ -1,7 +1,7 @@
 """Stopping (issue 14): does every engine honour ``--time-limit`` and Ctrl-C?
 
 For each engine on a seeded scenario-A instance (n = 300, K = 3, horizon 5000 s; ``brute`` at
-n = 7, K = 3, default windows), MP-CA, ``threads=1``:
+n = 7, K = 2, default windows), MP-CA, ``threads=1``:
 
 * **time limit** — ``solve(..., time_limit=L)`` in a fresh process for each L of
   ``--limits``: the wall time of the call, the engine's reported build time (model build, numba loading),
@@ -38,7 +38,7 @@ ENGINES = ("milp", "cpsat", "heuristic", "brute")
 
 def _instance(engine: str, n: int, seed: int):
     if engine == "brute":
-        return generate("A", 7, 3, seed=seed)
+        return generate("A", 7, 2, seed=seed)
     return generate("A", n, 3, seed=seed, window_s=(0.0, 5000.0), depot_window_s=(0.0, 5000.0))
 
 
@@ -46,12 +46,15 @@ _CHILD = """
 import json, sys, time
 from beamroute import solve
 from beamroute.io import read_instance
+from beamroute.solvers.registry import engine
 inst = read_instance(sys.argv[1])
+t_import = time.perf_counter()
+engine(sys.argv[2]).load()  # the engine's solver library (HiGHS, OR-Tools, numba): process start-up, not solve time
 t0 = time.perf_counter()
 r = solve(inst, "ca", sys.argv[2], time_limit=float(sys.argv[3]), seed=int(sys.argv[4]), threads=1)
 wall = time.perf_counter() - t0
-print(json.dumps({"wall": wall, "build": r.build_time, "status": str(r.status), "termination": str(r.termination),
-                  "objective": r.objective}))
+print(json.dumps({"wall": wall, "import": t0 - t_import, "build": r.build_time, "status": str(r.status),
+                  "termination": str(r.termination), "objective": r.objective}))
 """
 
 
@@ -106,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--limits", default="5,15", help="comma-separated time limits, seconds (empty: none)")
     ap.add_argument("--sigint-after", type=float, default=20.0,
-                    help="seconds from the start of the process to the SIGINT (brute: a quarter of it)")
+                    help="seconds from the start of the process to the SIGINT (brute: an eighth of it)")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON too")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
@@ -121,10 +124,11 @@ def main(argv: list[str] | None = None) -> int:
             for limit in limits:
                 row = _time_limit_row(engine, inst, limit, args.seed, Path(tmp))
                 rows_t.append(row)
-                print(f"{engine:9s} n={row['n']:3d} limit {limit:5.1f} s: wall {row['wall']:6.2f} s, build "
+                print(f"{engine:9s} n={row['n']:3d} limit {limit:5.1f} s: import {row['import']:4.2f} s, wall "
+                      f"{row['wall']:6.2f} s, build "
                       f"{row['build']:5.2f} s, ratio {row['ratio']:.3f}, {row['status']} / {row['termination']}",
                       flush=True)
-            after = args.sigint_after / 4 if engine == "brute" else args.sigint_after  # brute ends in ~20 s
+            after = args.sigint_after / 8 if engine == "brute" else args.sigint_after  # brute ends in ~3 s
             row = _sigint_row(engine, inst, after, args.seed, Path(tmp))
             rows_c.append(row)
             lat = "solved first" if row["latency"] is None else f"{row['latency']:.2f} s"

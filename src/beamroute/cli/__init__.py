@@ -89,10 +89,12 @@ def run() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         pass
-    if any(t.name.startswith("beamroute-") and t.is_alive() for t in threading.enumerate()):
-        # a solver thread the engine stopped waiting for (HiGHS or CP-SAT inside a phase
-        # without stop checks, after a Ctrl-C or the time limit): every output is written and
-        # flushed; leave now instead of tearing the interpreter down under it
+    if solve.OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive()
+                                          for t in threading.enumerate()):
+        # `solve` has written and printed everything, or a solver thread the engine stopped
+        # waiting for is still running (HiGHS or CP-SAT inside a phase without stop checks,
+        # after a Ctrl-C or the time limit): leave now instead of tearing the interpreter down
+        # (a second or more; CP-SAT would abort under a running solve)
         sys.stderr.flush()
         os._exit(code)
     sys.exit(code)

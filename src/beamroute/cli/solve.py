@@ -7,6 +7,7 @@ the engines of the registry, so no engine is named here (``auto`` aside).
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +46,11 @@ console = Console(highlight=False, soft_wrap=True)
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
 #: points to ``beamroute explain``.
 EXPLAIN_MAX_N = 25
+#: set once ``solve`` has written and printed everything: the console script
+#: (:func:`beamroute.cli.run`) then leaves with ``os._exit`` — tearing numba, OR-Tools and HiGHS
+#: down takes a second or more on a loaded machine, which a user pressing Ctrl-C waits for
+#: (issue 14)
+OUTPUTS_DONE = threading.Event()
 
 
 @app.command("generate")
@@ -235,6 +241,7 @@ def _solve_cmd(
     _print_result(inst, result, ev)
     for path in written:
         console.print(f"wrote {path}")
+    OUTPUTS_DONE.set()
     if unwritable:
         raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
     if result.status is Status.INFEASIBLE:
