@@ -128,7 +128,7 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
+@pytest.mark.parametrize("engine, wait", [("milp", 8.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
     from beamroute import hex_grid
@@ -140,6 +140,8 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     else:
         # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute
+        # milp: HiGHS finds its first plan of n = 24 seed 2 after ~6 s (in root heuristics that
+        # check no interrupt for ~4 s); the engine waits at most 1 s after a Ctrl-C (issue 14)
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     write_instance(f, inst)

@@ -472,7 +472,7 @@ def _highs_for(model: MilpModel, options: SolveOptions, params: MILPParams) -> h
 
 #: seconds the engine waits for HiGHS to return after the deadline or a Ctrl-C before it
 #: returns without it (the incumbent from the callback; HiGHS stops at its next check).
-STOP_GRACE_S = 0.5
+STOP_GRACE_S = 1.0
 #: seconds between two looks of the waiting main thread at the running solve.
 _POLL_S = 0.05
 
