@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
 from .network import Network, three_cell
+from .travel import GraphTravel, MatrixTravel, TravelError, TravelModel
 
 __all__ = [
     "Instance",
@@ -149,7 +150,14 @@ class Instance:
             these. They are the data every engine, the validator and the evaluation use.
         allow_wait: robots may wait before service (SPEC §4; the paper: no waiting).
         name: a label for reports.
+        travel_model: how travel times arise (SPEC §8 ``travel``): ``None`` — ``euclidean``,
+            ``T_ij = D_ij / v`` over the positions (today); a
+            :class:`~beamroute.travel.MatrixTravel` (seconds given, optionally closed by
+            shortest paths) or a :class:`~beamroute.travel.GraphTravel` (shortest paths over a
+            lane graph at ``min(v, lane limit)``; node and depot positions must be their vertices').
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
+            Asymmetric and (for a matrix with ``closure="none"``) non-metric travel is allowed:
+            see :attr:`symmetric` and :meth:`shortest_travel`.
     """
 
     xy: np.ndarray
@@ -164,7 +172,9 @@ class Instance:
     conflicts: np.ndarray
     allow_wait: bool = False
     name: str = ""
+    travel_model: TravelModel | None = None
     travel: np.ndarray = field(init=False, repr=False)
+    _derived: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         xy = finite_array(self.xy, (None, 2), "nodes")
@@ -200,11 +210,7 @@ class Instance:
                 )
         pairs = _check_pairs(self.conflicts, n, "conflicts.pairs")
 
-        pts = np.vstack([depot_xy, xy, depot_xy])
-        with np.errstate(over="ignore", invalid="ignore"):
-            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
-        if not np.all(np.isfinite(travel)):
-            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
+        travel = _travel(self.travel_model, xy, depot_xy, speed)
         for name, value in (
             ("xy", xy),
             ("service", service),
@@ -240,6 +246,44 @@ class Instance:
     def all_windows(self) -> np.ndarray:
         """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies."""
         return np.vstack([self.depot_window, self.windows, self.depot_window])
+
+    @property
+    def travel_kind(self) -> str:
+        """The travel model's name: ``euclidean``, ``matrix`` or ``graph``."""
+        return "euclidean" if self.travel_model is None else self.travel_model.model
+
+    @property
+    def symmetric(self) -> bool:
+        """``T_ij == T_ji`` for every pair, to 1e-12 relative (reversing a route keeps its travel
+        time; shortest paths over two-way lanes may differ in the last bits each way)."""
+        if "symmetric" not in self._derived:
+            T = self.travel
+            self._derived["symmetric"] = bool(np.all(np.abs(T - T.T) <= 1e-12 * np.maximum(T, T.T)))
+        return bool(self._derived["symmetric"])
+
+    def shortest_travel(self) -> np.ndarray:
+        """``[n + 2, n + 2]`` seconds — the least travel from i to j over any chain of legs
+        (driving past other nodes without serving them): a lower bound on the travel between two
+        consecutive services of any route, which bounds and cuts use (``≤ travel``).
+
+        For euclidean and graph travel and a closed matrix, that is :attr:`travel` itself (it
+        satisfies the triangle inequality); for a matrix with ``closure="none"`` its
+        Floyd–Warshall closure (computed once).
+        """
+        model = self.travel_model
+        if model is None or model.metric_by_construction:
+            return self.travel
+        if "shortest" not in self._derived:
+            closed = model.shortest_times()  # the model caches the closure
+            closed.setflags(write=False)
+            self._derived["shortest"] = closed
+        return np.asarray(self._derived["shortest"])
+
+    @property
+    def metric(self) -> bool:
+        """The travel times satisfy the triangle inequality (:meth:`shortest_travel` is
+        :attr:`travel`; up to float rounding for euclidean and graph travel)."""
+        return self.shortest_travel() is self.travel or bool(np.array_equal(self.shortest_travel(), self.travel))
 
     @property
     def horizon(self) -> float:
@@ -292,6 +336,9 @@ class Instance:
         else:
             windows = f"windows open {span(self.windows[:, 0])} s, close {span(self.windows[:, 1])} s"
         lines.append(f"  nodes: {self.n}, service {span(self.service)} s, {windows}")
+        if self.travel_model is not None:
+            shape = ("symmetric" if self.symmetric else "asymmetric") + (", metric" if self.metric else ", not metric")
+            lines.append(f"  travel: {self.travel_model.describe()} ({shape})")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
         return "\n".join(lines)
 
@@ -306,7 +353,7 @@ class Instance:
             name: getattr(self, name)
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
-                "network", "conflict_spec", "conflicts", "allow_wait", "name",
+                "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -314,6 +361,34 @@ class Instance:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
         return Instance(**kwargs)
+
+
+def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> np.ndarray:
+    """``[n + 2, n + 2]`` travel seconds of ``model`` (``None``: euclidean, ``D_ij / v``),
+    checked against the nodes (sizes, graph positions); errors name ``travel.…`` fields."""
+    n = len(xy)
+    if model is None:
+        pts = np.vstack([depot_xy, xy, depot_xy])
+        with np.errstate(over="ignore", invalid="ignore"):
+            travel = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) / float(speed)
+        if not np.all(np.isfinite(travel)):
+            raise InstanceError("nodes", "coordinates are so large that distances overflow; use metres of a real floor")
+        return travel
+    if not isinstance(model, (MatrixTravel, GraphTravel)):
+        raise InstanceError("travel", f"expected a MatrixTravel or GraphTravel (or None), got {type(model).__name__}")
+    if isinstance(model, MatrixTravel) and model.n != n:
+        raise InstanceError("travel.matrix_s", f"a {model.n + 1} × {model.n + 1} matrix is for {model.n} visit nodes "
+                            f"but the instance has {n}; give an (n + 1) × (n + 1) matrix, depot first")
+    if isinstance(model, GraphTravel) and model.n != n:
+        raise InstanceError("nodes[].vertex", f"the graph model names {model.n} node vertices but the instance has "
+                            f"{n} nodes; give every node its vertex")
+    try:
+        if isinstance(model, GraphTravel):
+            model.check_positions(xy, depot_xy)
+        return model.times(speed)
+    except TravelError as exc:
+        field_name = exc.field if exc.field.startswith(("nodes[", "depot_xy_m")) else f"travel.{exc.field}"
+        raise InstanceError(field_name, exc.reason) from None
 
 
 def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
@@ -385,7 +460,7 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
     known = tuple(CONFLICT_PARAMS)
     if model is None:
         raise InstanceError("conflicts.model", f"missing; use one of {known} or give 'pairs'")
-    if model not in CONFLICT_PARAMS:
+    if not isinstance(model, str) or model not in CONFLICT_PARAMS:  # (a list or object is no model name)
         raise InstanceError("conflicts.model", f"unknown model {short_repr(model)}; use one of {known}")
     params = {k: v for k, v in spec.items() if k != "model"}
     if "threshold_db" in params and model != "sinr":

@@ -139,7 +139,7 @@ class _StuckSolver:
         self.release = threading.Event()
         self.stops = 0
 
-    def Solve(self, model):  # noqa: N802 - CP-SAT's name
+    def Solve(self, model, callback=None):  # noqa: N802 - CP-SAT's name
         self.release.wait(60)
         return 4
 

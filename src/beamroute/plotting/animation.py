@@ -30,6 +30,7 @@ from ..io.atomic import atomic_write_bytes
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ._style import COLLISION_COLOR, beam_polygon, network_limits, robot_color
+from .lanes import draw_lanes, route_polyline
 from .motion import positions, served_by, serving, tracks
 from .network import plot_network
 
@@ -137,8 +138,9 @@ class _Panel:
             self.node_bs, self.node_beam = np.r_[0, bs], np.r_[0, beam]  # node v at index v
         pts = np.vstack([instance.depot_xy, instance.xy])
         self.pts = pts
+        graph = draw_lanes(ax, instance)
         for k, route in enumerate(plan.routes):
-            seq = pts[[0, *route, 0]]
+            seq = route_polyline(instance, route) if graph else pts[[0, *route, 0]]
             ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
                     gid="route", label=f"robot {k + 1}")
         rob = plan.robot_of(instance.n)[1:]
@@ -406,10 +408,12 @@ def mp4_available() -> bool:
 
 
 def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare: Plan | None = None,
-                   labels: Sequence[str] | None = None, **options: Unpack[AnimationOptions]) -> AnimationInfo:
+                   labels: Sequence[str] | None = None, on_frame: Callable[[int, int], None] | None = None,
+                   **options: Unpack[AnimationOptions]) -> AnimationInfo:
     """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
-    ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`.
+    ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`;
+    ``on_frame(done, total)`` is called after each frame is rendered (a progress bar).
     The figure is drawn off screen (Agg) and closed afterwards; the folder is created.
 
     Raises:
@@ -430,11 +434,17 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     animator = _animator(instance, plan, compare, labels, options, fig=fig)
     path.parent.mkdir(parents=True, exist_ok=True)
     n, fps = animator.n_frames, animator.fps
+
+    def frames() -> Iterable[np.ndarray]:
+        for i in range(n):
+            yield animator.rgb(i)
+            if on_frame is not None:
+                on_frame(i + 1, n)
     if suffix == ".gif":
         palette = _palette([animator.rgb(i) for i in _palette_frames(animator)])
-        _write_gif(path, (animator.rgb(i) for i in range(n)), n, fps, palette)
+        _write_gif(path, frames(), n, fps, palette)
     else:
-        _write_mp4(path, (animator.rgb(i) for i in range(n)), fps)
+        _write_mp4(path, frames(), fps)
     counts = tuple(len(p.collisions) for p in animator.panels)
     return AnimationInfo(path, n, n / fps + END_HOLD, float(animator.speedup), counts,
                          tuple(float(t) for t in animator.times))

@@ -32,6 +32,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import highspy
@@ -42,7 +43,7 @@ from ..instance import Instance
 from ..objective import Objective
 from ..plan import Plan
 from .bounds import time_magnitude
-from .options import SolveError, SolveOptions
+from .options import PROGRESS_EVERY_S, ProgressEvent, SolveError, SolveOptions
 from .params import MILPParams
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 
@@ -402,6 +403,8 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, options.objective)
     h = _highs_for(model, options, params)
+    if options.progress is not None:
+        _report_progress(h, options.progress)
     build_time = time.perf_counter() - t_build
     version = _highs_version(h)
     t0 = time.perf_counter()
@@ -573,6 +576,27 @@ def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base:
     obj = watch.objective
     return base.with_(status=HIGHS_STATUS["kTimeLimit"][0], termination=term, objective=obj, bound=bound,
                       gap=relative_gap(obj, bound), plan=_extract_plan(instance, model, watch.x), message=msg)
+
+
+def _report_progress(h, progress: Callable[[ProgressEvent], None]) -> None:
+    """Call ``progress`` from HiGHS's MIP callbacks (an improving solution, and its periodic
+    interrupt check), at most every :data:`PROGRESS_EVERY_S` seconds: incumbent, dual bound, nodes."""
+    t0, due = time.perf_counter(), [0.0]
+
+    def report(event) -> None:
+        data_out = event.data_out
+        now = time.perf_counter() - t0
+        if now < due[0]:
+            return
+        due[0] = now + PROGRESS_EVERY_S
+        primal, dual = float(data_out.mip_primal_bound), float(data_out.mip_dual_bound)
+        progress(ProgressEvent(now, "milp (HiGHS branch and bound)", primal if abs(primal) < 1e30 else None,
+                               dual if abs(dual) < 1e30 else None, int(data_out.mip_node_count) or None))
+
+    # highspy's subscriptions, not setCallback (which would replace the dispatcher that
+    # :func:`_run_interruptible`'s deadline and Ctrl-C checks are subscribed to)
+    h.cbMipImprovingSolution += report
+    h.cbMipInterrupt += report
 
 
 def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:

@@ -7,7 +7,7 @@ import atexit
 import math
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ortools.sat.python import cp_model
@@ -26,9 +26,26 @@ _POLL_S = 0.05
 STOP_GRACE_S = 0.5
 
 
-def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE_S) -> tuple[int, bool, bool]:
-    """``solver.Solve(model)`` that a Ctrl-C or ``deadline`` stops: ``(status, interrupted,
-    finished)``.
+class _Progress(cp_model.CpSolverSolutionCallback):
+    """Calls ``report(best objective bound of the integer model, solutions so far)`` on a
+    solution, at most every ``every`` seconds (from CP-SAT's thread)."""
+
+    def __init__(self, report: Callable[[float, int], None], every: float):
+        super().__init__()
+        self._report, self._every, self._next, self.solutions = report, every, 0.0, 0
+
+    def on_solution_callback(self) -> None:
+        self.solutions += 1
+        now = time.perf_counter()
+        if now >= self._next:
+            self._next = now + self._every
+            self._report(float(self.BestObjectiveBound()), self.solutions)
+
+
+def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE_S,
+         callback: _Progress | None = None) -> tuple[int, bool, bool]:
+    """``solver.Solve(model, callback)`` that a Ctrl-C or ``deadline`` stops: ``(status,
+    interrupted, finished)``.
 
     CP-SAT's own SIGINT catching is off (it leaves SIGINT at the C default after a solve, so
     a Ctrl-C *between* two solves killed the process without a word, and one that landed
@@ -44,14 +61,14 @@ def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE
     """
     solver.parameters.catch_sigint_signal = False
     if threading.current_thread() is not threading.main_thread():
-        return solver.Solve(model), False, True
+        return solver.Solve(model, callback), False, True
     box: dict = {}
     done = threading.Event()  # not Thread.join: a KeyboardInterrupt inside join() can leave
     # is_alive() False while the thread still runs (CPython 3.11)
 
     def work() -> None:
         try:
-            box["status"] = solver.Solve(model)
+            box["status"] = solver.Solve(model, callback)
         except BaseException as exc:  # pragma: no cover - re-raised below
             box["error"] = exc
         finally:
