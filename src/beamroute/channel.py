@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,9 +31,16 @@ __all__ = [
     "mean_path_loss",
     "draw_channel",
     "INTERFERENCE_MODES",
+    "InterferenceWeights",
+    "interference_weights",
+    "MIN_WEIGHT_MBPS",
+    "RadioMap",
+    "RadioMapError",
 ]
 
 INTERFERENCE_MODES = ("all", "paired_only")
+#: How a node's rate is averaged over a service interval whose set of concurrent robots changes.
+OVERLAP_RULES = ("time_weighted", "worst")
 
 
 def main_lobe_gain(beams: int, side_gain: float = 0.1) -> float:
@@ -62,6 +70,11 @@ class ChannelParams:
         interference: ``"all"`` (every concurrently active BS, Gm inside its active beam
             sector and Gs outside) or ``"paired_only"`` (only the BS whose active beam is the
             mutually interfering partner of the serving beam, with gain Gm, as the paper).
+        power_split: a BS serving several robots at once splits its power equally between them
+            (ours, the paper does not say); ``False``: every robot gets the full power.
+        overlap_rule: ``time_weighted`` (ours): a node's rate is the duration-weighted mean over
+            the pieces of its interval; ``worst``: the rate of its worst piece for the whole
+            interval (a partial overlap counts as a full one).
     """
 
     carrier_hz: float = 28e9
@@ -77,6 +90,8 @@ class ChannelParams:
     nakagami_nlos: float = 2.0
     draws: int = 64
     interference: str = "all"
+    power_split: bool = True
+    overlap_rule: str = "time_weighted"
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -86,6 +101,12 @@ class ChannelParams:
                     raise ValueError(
                         f"channel field 'interference': unknown mode {v!r}; use one of {INTERFERENCE_MODES}"
                     )
+            elif f.name == "overlap_rule":
+                if v not in OVERLAP_RULES:
+                    raise ValueError(f"channel field 'overlap_rule': unknown rule {v!r}; use one of {OVERLAP_RULES}")
+            elif f.name == "power_split":
+                if not isinstance(v, (bool, np.bool_)):
+                    raise ValueError(f"channel field 'power_split': must be true or false, got {v!r}")
             elif not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"channel field '{f.name}': must be a finite number, got {v!r}")
         for name in ("carrier_hz", "bandwidth_hz", "los_scale_m", "nakagami_los", "nakagami_nlos"):
@@ -152,8 +173,102 @@ class ChannelDraw:
     los: np.ndarray
 
 
+class RadioMapError(ValueError):
+    """A radio map file or array that cannot be used (the field is named)."""
+
+
+@dataclass(frozen=True, eq=False)
+class RadioMap:
+    """A per-BS path-gain grid (issue 17): the mean path gain from each BS over a regular grid of
+    points, e.g. a Sionna RT radio map (its axes: ``cell_centers`` ``[ny, nx, 2]`` metres,
+    ``path_gain`` ``[num_bs, ny, nx]`` linear). Where given it replaces the analytic LoS / NLoS
+    path loss: the gain of a link BS b → point p is the grid's, interpolated linearly in dB
+    between the four surrounding cell centres (:class:`scipy.interpolate.RegularGridInterpolator`).
+
+    Attributes:
+        cell_centers: ``[ny, nx, 2]``, metres; ``x`` along axis 1, ``y`` along axis 0, each
+            strictly monotone and the same in every row / column.
+        path_gain: ``[num_bs, ny, nx]``, linear, > 0 (zeros — no coverage — are floored at 1e-30).
+        source: the file it was read from (:meth:`load`; ``""`` for arrays given in memory), what
+            a solution file records to reproduce a ``rate_aware`` objective with this map.
+    """
+
+    cell_centers: np.ndarray
+    path_gain: np.ndarray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        cc = np.asarray(self.cell_centers, dtype=float)
+        pg = np.asarray(self.path_gain, dtype=float)
+        if cc.ndim != 3 or cc.shape[2] != 2 or min(cc.shape[:2]) < 2:
+            raise RadioMapError(f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, "
+                                f"got {list(cc.shape)}")
+        if pg.ndim != 3 or pg.shape[1:] != cc.shape[:2] or pg.shape[0] < 1:
+            raise RadioMapError(f"radio map field 'path_gain': expected shape [num_bs, {cc.shape[0]}, "
+                                f"{cc.shape[1]}], got {list(pg.shape)}")
+        if not (np.all(np.isfinite(cc)) and np.all(np.isfinite(pg))) or np.any(pg < 0):
+            raise RadioMapError("radio map: 'cell_centers' and 'path_gain' must be finite, the gains >= 0 (linear)")
+        x, y = cc[0, :, 0], cc[:, 0, 1]
+        if not (np.allclose(cc[..., 0], x[None, :]) and np.allclose(cc[..., 1], y[:, None])):
+            raise RadioMapError("radio map field 'cell_centers': not a regular grid (x must vary along axis 1 "
+                                "only, y along axis 0 only)")
+        for name, v in (("x", x), ("y", y)):
+            if not (np.all(np.diff(v) > 0) or np.all(np.diff(v) < 0)):
+                raise RadioMapError(f"radio map field 'cell_centers': the {name} coordinates must be strictly "
+                                    "monotone")
+        object.__setattr__(self, "cell_centers", cc)
+        object.__setattr__(self, "path_gain", np.maximum(pg, 1e-30))
+
+    @property
+    def num_bs(self) -> int:
+        return int(self.path_gain.shape[0])
+
+    @classmethod
+    def load(cls, path: str | Path) -> RadioMap:
+        """Read a ``.npz`` with arrays ``cell_centers`` and ``path_gain``."""
+        try:
+            with np.load(path) as data:
+                missing = [k for k in ("cell_centers", "path_gain") if k not in data.files]
+                if missing:
+                    raise RadioMapError(f"radio map {path}: missing array(s) {missing}; an .npz needs "
+                                        "'cell_centers' [ny, nx, 2] and 'path_gain' [num_bs, ny, nx]")
+                return cls(data["cell_centers"], data["path_gain"], str(Path(path).resolve()))
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, RadioMapError):
+                raise
+            raise RadioMapError(f"radio map {path}: cannot read it as an .npz ({exc})") from None
+
+    def gain(self, xy: ArrayLike, network: Network | None = None) -> np.ndarray:
+        """``[num_bs, n]`` linear: the path gain from every BS to the points ``xy`` (``[n, 2]`` m).
+
+        Raises:
+            RadioMapError: a point outside the grid, or ``network`` with another number of BSs.
+        """
+        from scipy.interpolate import RegularGridInterpolator  # lazy: scipy only with a radio map
+
+        if network is not None and network.n_bs != self.num_bs:
+            raise RadioMapError(f"radio map: {self.num_bs} BS layer(s) but the network has {network.n_bs} BSs")
+        pts = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+        x, y = self.cell_centers[0, :, 0], self.cell_centers[:, 0, 1]
+        xs, ys = (x, slice(None)) if x[1] > x[0] else (x[::-1], slice(None, None, -1))
+        yv, ysl = (y, slice(None)) if y[1] > y[0] else (y[::-1], slice(None, None, -1))
+        grid = np.log10(self.path_gain)[:, ysl, :][:, :, ys]
+        out = np.empty((self.num_bs, len(pts)))
+        inside = ((pts[:, 0] >= xs[0] - 1e-9) & (pts[:, 0] <= xs[-1] + 1e-9) & (pts[:, 1] >= yv[0] - 1e-9)
+                  & (pts[:, 1] <= yv[-1] + 1e-9))
+        if not np.all(inside):
+            k = int(np.flatnonzero(~inside)[0])
+            raise RadioMapError(f"radio map: point {pts[k].tolist()} (node {k + 1}) lies outside the map's grid "
+                                f"x [{xs[0]:g}, {xs[-1]:g}] m, y [{yv[0]:g}, {yv[-1]:g}] m; extend the map")
+        q = np.stack([np.clip(pts[:, 1], yv[0], yv[-1]), np.clip(pts[:, 0], xs[0], xs[-1])], axis=1)
+        for b in range(self.num_bs):
+            out[b] = RegularGridInterpolator((yv, xs), grid[b], method="linear")(q)
+        return np.power(10.0, out)
+
+
 def draw_channel(
-    network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator
+    network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator,
+    radio_map: RadioMap | None = None,
 ) -> ChannelDraw:
     """Draw LoS states and Nakagami fading for every BS–node link.
 
@@ -163,13 +278,143 @@ def draw_channel(
     never on a plan, so two plans of one instance meet the same channel (common random
     numbers).
 
+    With a ``radio_map`` the link's path gain is the map's (:meth:`RadioMap.gain`), which
+    already holds blockage: every link takes the LoS fading (m = ``nakagami_los``) and ``los``
+    is all ``True``; the random numbers are drawn as without a map (same stream).
+
     Args:
         xy: ``[n, 2]``, metres — visit-node positions.
     """
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
     dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
     los = rng.random(dist.shape) < los_probability(dist, params)
+    if radio_map is not None:
+        los = np.ones_like(los)
     shape = np.where(los, params.nakagami_los, params.nakagami_nlos)
     fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + dist.shape)
-    gain = path_loss(dist, los, params)[None, :, :] * fading
+    mean = path_loss(dist, los, params) if radio_map is None else radio_map.gain(xy, network)
+    gain = mean[None, :, :] * fading
     return ChannelDraw(gain=gain, los=los)
+
+
+#: Pairs whose expected rate loss is below this (Mbit/s) are left out of the weights.
+MIN_WEIGHT_MBPS = 1e-3
+
+
+@dataclass(frozen=True)
+class InterferenceWeights:
+    """The node pairs that may interfere and what serving both at once costs (issue 17).
+
+    Attributes:
+        pairs: ``[P, 2]`` int — visit nodes ``(i, j)``, 1-based, ``i < j``, sorted, served from
+            different BSs, with a weight of at least :data:`MIN_WEIGHT_MBPS`.
+        weights_mbps: ``[P]`` — the expected downlink rate lost, Mbit/s, summed over both nodes,
+            while both are served at once: ``ΔR_i(j) + ΔR_j(i)`` (see :func:`interference_weights`).
+        interference: the interference mode the weights follow (``all`` or ``paired_only``).
+    """
+
+    pairs: np.ndarray
+    weights_mbps: np.ndarray
+    interference: str
+
+
+def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
+                 mean_gain: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(prob, gain)``, each ``[S, n, B]``: the states of every link from BS b to node i and their
+    probabilities — LoS and NLoS (``p_L``, ``κD^−α``) for the analytic model, or one certain
+    state of gain ``mean_gain[b, i]`` (e.g. a radio map)."""
+    if mean_gain is not None:
+        g = np.asarray(mean_gain, dtype=float).T[None]
+        return np.ones_like(g), g
+    dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)  # [n, B]
+    p_los = los_probability(dist, params)
+    prob = np.stack([p_los, 1.0 - p_los])
+    gain = np.stack([path_loss(dist, True, params), path_loss(dist, False, params)])
+    return prob, gain
+
+
+def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np.ndarray,
+                   params: ChannelParams, gm: float) -> np.ndarray:
+    """``[n, n]`` Mbit/s: the rate node i loses, averaged over the LoS states of its own link and
+    of the interfering link, while node j is served by its BS with gain ``g_int[i, j]`` towards i."""
+    n = len(bs)
+    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    drop = np.zeros((n, n))
+    for s_sig in range(prob.shape[0]):
+        ps = prob[s_sig, np.arange(n), bs]  # [n]
+        sig = p * gm * gain[s_sig, np.arange(n), bs]
+        alone = np.log2(1.0 + sig / noise)
+        for s_int in range(prob.shape[0]):
+            pq = prob[s_int][:, bs]  # [n, n]: link from BS(j) to i
+            interf = p * g_int * gain[s_int][:, bs]
+            drop += (ps[:, None] * pq) * bw * (alone[:, None] - np.log2(1.0 + sig[:, None] / (noise + interf)))
+    return drop
+
+
+def _split_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams,
+                gm: float) -> np.ndarray:
+    """``[n]`` Mbit/s: the rate node i loses when its BS splits its power with a second robot
+    (half the power each, SPEC §6), averaged over its link's LoS state."""
+    n = len(bs)
+    p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    out = np.zeros(n)
+    for st in range(prob.shape[0]):
+        sig = p * gm * gain[st, np.arange(n), bs]
+        out += prob[st, np.arange(n), bs] * bw * (np.log2(1.0 + sig / noise) - np.log2(1.0 + 0.5 * sig / noise))
+    return out
+
+
+def interference_weights(
+    network: Network,
+    xy: ArrayLike,
+    params: ChannelParams | None = None,
+    mean_gain: np.ndarray | None = None,
+) -> InterferenceWeights:
+    """Expected rate lost (Mbit/s) when two visit nodes are served at once (issue 17).
+
+    From the mean channel only — path loss, LoS probability and beam gains, no fading draws:
+    node i served alone by its BS ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr,
+    rate); while j is served by another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N +
+    p G_ij L_{i,b_j}))``, ``G_ij`` the gain of ``b_j``'s active beam towards i: with
+    ``interference="all"`` Gm if i lies in that beam's sector and Gs otherwise, with
+    ``"paired_only"`` (the paper) Gm if the two beams form an interfering pair and nothing
+    otherwise. ``ΔR_i(j)`` is the difference averaged over the LoS states of both links
+    (probability ``exp(−D/141.4)`` each, path gains ``κD^−2`` / ``κD^−4``). Under ``all`` two
+    nodes of *one* BS also cost rate: the BS splits its power between them (SPEC §6), so
+    ``ΔR_i(j) = W log2(1 + S/N) − W log2(1 + S/(2N))`` averaged likewise; ``paired_only`` keeps the
+    paper's pairs only (its weights sit on the beam pairs). The pair's weight is
+    ``ΔR_i(j) + ΔR_j(i)``, so ``weight × overlap seconds`` is the data (Mbit) not delivered
+    because of the overlap, to first order (with three or more robots at once the losses are
+    not additive).
+
+    Args:
+        xy: ``[n, 2]`` metres, the visit nodes.
+        params: channel parameters (default :class:`ChannelParams`); ``params.interference``
+            picks the mode.
+        mean_gain: ``[B, n]`` linear path gain from each BS to each node, replacing the
+            analytic LoS/NLoS model (one certain state per link; e.g. a radio map).
+    """
+    params = params or ChannelParams()
+    xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+    bs, beam = network.serve(xy)
+    prob, gain = _link_states(network, xy, params, mean_gain)
+    gm = main_lobe_gain(network.beams, params.side_gain)
+    other = bs[:, None] != bs[None, :]
+    if params.interference == "paired_only":
+        code = network.beam_code(bs, beam)
+        g_int = np.where(network.pair_table[code[:, None], code[None, :]], gm, 0.0)
+    else:
+        in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
+        g_int = np.where(in_sector, gm, params.side_gain)
+    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm), 0.0)
+    if params.interference == "all" and params.power_split:
+        split = _split_drop(prob, gain, bs, params, gm)
+        drop = np.where(other, drop, split[:, None])
+    weight = drop + drop.T
+    keep = np.triu(weight >= MIN_WEIGHT_MBPS, k=1)
+    i, j = np.nonzero(keep)
+    pairs = np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
+    w = weight[i, j].astype(float)
+    pairs.setflags(write=False)
+    w.setflags(write=False)
+    return InterferenceWeights(pairs, w, params.interference)

@@ -150,3 +150,11 @@ def test_clamp_keeps_the_optimum(seed, n, k, wait, late):
         assert (a.objective is None) == (b.objective is None)
         if a.objective is not None:
             assert b.objective == pytest.approx(a.objective, rel=1e-12, abs=1e-9)
+
+
+def test_clamp_only_where_earlier_starts_never_cost_more():
+    big = _huge(generate("A", 5, 2, seed=1))
+    waiting = big.replace(allow_wait=True)
+    assert clamp_windows(waiting, "rate_aware") is waiting  # an earlier start could add an overlap
+    assert clamp_windows(waiting, "makespan") is not waiting
+    assert clamp_windows(big, "rate_aware") is not big  # no waiting: the routes fix the times

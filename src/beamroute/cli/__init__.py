@@ -1,9 +1,9 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
 Commands live in :mod:`.solve` (generate, solve; the floor part in :mod:`.floor`),
-:mod:`.verify` (validate, evaluate, explain), :mod:`.animate`, :mod:`.report`, :mod:`.export`
-and :mod:`.reproduce`, each registering on the one :data:`~.app.app`; :mod:`.common` holds
-what they share, :mod:`.engine_flags` the engine knobs built from the engines' declarations,
+:mod:`.verify` (validate, evaluate, explain), :mod:`.animate`, :mod:`.report`, :mod:`.export`,
+:mod:`.reproduce` and :mod:`.pareto`, each registering on the one :data:`~.app.app`; :mod:`.common`
+holds what they share, :mod:`.engine_flags` the engine knobs built from the engines' declarations,
 :mod:`.progress` the live progress on stderr.
 
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
@@ -29,6 +29,7 @@ from . import animate  # noqa: F401  (registers animate)
 from . import report  # noqa: F401  (registers report)
 from . import export  # noqa: F401  (registers export)
 from . import reproduce  # noqa: F401  (registers reproduce)
+from . import pareto  # noqa: F401  (registers pareto)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 

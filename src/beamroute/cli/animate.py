@@ -8,7 +8,9 @@ import typer
 
 from ..io import instance_to_dict, read_solution
 from ..plotting import save_animation
+from ..plotting.animation import VIDEO_SUFFIXES
 from .app import app, fail
+from .common import Output, check_outputs
 from .progress import frame_bar, live_enabled
 from .verify import refuse_invalid
 
@@ -34,12 +36,14 @@ def animate_cmd(
                                          help="Simulated seconds per video second (instead of --duration)."),
     hold: float = typer.Option(0.6, "--hold", min=0.0, help="Video seconds each collision is held on screen."),
     dpi: float = typer.Option(80.0, "--dpi", min=20.0, max=400.0, help="Resolution (80: 512×448 pixels per plan)."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws for the running mean rate."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the fading draws for the running mean rate."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar on stderr (shown on a terminal only)."),
 ) -> None:
     """Animate a plan: robots moving, serving beams lit, collisions flashing red, a clock,
     the running collision count and mean rate."""
     target = out if out is not None else solution.with_suffix(".gif")
+    check_outputs([Output("--out", target, "binary", VIDEO_SUFFIXES)], inputs=[solution, compare])
     try:
         sol = read_solution(solution)
         if sol.plan is None:

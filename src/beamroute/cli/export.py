@@ -9,9 +9,11 @@ import typer
 from rich.console import Console
 
 from ..io import read_solution
-from ..io.export import write_vda5050, write_vrplib_solution
+from ..io.export import write_vda5050
+from ..io.export.vrplib_sol import vrplib_solution_text
 from ..plan import validate
 from .app import EXIT_NO_PLAN, app, fail
+from .common import Output, check_outputs, emit_text, is_stdout
 
 __all__ = ["export_cmd", "ExportFormat"]
 
@@ -27,7 +29,9 @@ class ExportFormat(str, Enum):
 def export_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8, beamroute solve --json)."),
     fmt: ExportFormat = typer.Option(..., "--format", help="vda5050: one order per robot in DIR; vrplib: a .sol file."),
-    out: Path = typer.Option(..., "--out", "-o", help="vda5050: the folder DIR (DIR/<serial>.json); vrplib: the file."),
+    out: Path = typer.Option(..., "--out", "-o",
+                             help="vda5050: the folder DIR (DIR/<serial>.json); vrplib: the file (- for standard "
+                                  "output)."),
     manufacturer: str = typer.Option("beamroute", "--manufacturer", help="VDA 5050 header: the AGVs' manufacturer."),
     serials: str | None = typer.Option(None, "--serials", metavar="S1,S2,...",
                                        help="VDA 5050: the robots' serial numbers in robot order (default robot1, …)."),
@@ -38,6 +42,7 @@ def export_cmd(
 ) -> None:
     """Write a plan as VDA 5050 2.1.0 orders (one file per robot) or a VRPLIB solution file
     (docs/floors.md). The plan is checked with the validator first; an invalid one is exit 1."""
+    check_outputs([Output("--out", out, "folder" if fmt is ExportFormat.vda5050 else "text")], inputs=[solution])
     try:
         sol = read_solution(solution)
     except ValueError as exc:
@@ -50,8 +55,9 @@ def export_cmd(
                    "see beamroute validate", EXIT_NO_PLAN)
     try:
         if fmt is ExportFormat.vrplib:
-            path = write_vrplib_solution(out, sol.instance, sol.plan)
-            console.print(f"wrote {path}: {sum(1 for r in sol.plan.routes if r)} route(s)")
+            emit_text(out, vrplib_solution_text(sol.instance, sol.plan))  # '-': standard output
+            typer.echo(f"wrote {'standard output' if is_stdout(out) else out}: "
+                       f"{sum(1 for r in sol.plan.routes if r)} route(s)", err=is_stdout(out))
             return
         names = None if serials is None else [s.strip() for s in serials.split(",")]
         paths = write_vda5050(out, sol.instance, sol.plan, manufacturer=manufacturer, serials=names,

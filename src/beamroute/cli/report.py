@@ -10,9 +10,9 @@ from ..evaluate import evaluate
 from ..io import instance_to_dict, read_solution
 from ..io.solution_json import Solution
 from ..plotting.page import DEFAULT_FRAMES, PlanView
-from ..plotting.page_html import write_plan_page
+from ..plotting.page_html import plan_page
 from .app import app, fail
-from .common import Interference
+from .common import Interference, Output, check_outputs, emit_text, is_stdout
 
 __all__ = ["report_cmd"]
 
@@ -43,20 +43,21 @@ def _read(path: Path) -> Solution:
 @app.command("report")
 def report_cmd(
     solution: Path = typer.Argument(..., help="Solution file (beamroute solve --json) with its instance."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Page to write (.html). Default: SOLUTION with .html."),
+    out: Path | None = typer.Option(None, "--out", "-o",
+                                    help="Page to write (.html; - for standard output). Default: SOLUTION with .html."),
     compare: Path | None = typer.Option(None, "--compare",
                                         help="A second solution file of the same instance, side by side."),
     frames: int = typer.Option(DEFAULT_FRAMES, "--frames", min=2, max=2000, help="Frames of the time slider."),
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates in the task table."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rates."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws of the rates."),
 ) -> None:
     """Write one self-contained interactive page (plotly, opens offline): the floor, routes, a
     time slider that moves the robots and lights the beams in service (collisions red), a Gantt
     chart per robot and the task table."""
     target = out if out is not None else solution.with_suffix(".html")
-    if target.suffix.lower() not in (".html", ".htm"):
-        raise fail(f"--out {target}: give a file name ending in .html")
+    # before reading or drawing anything
+    check_outputs([Output("--out", target, "text", (".html", ".htm"))], inputs=[solution, compare])
     try:
         sols = [_read(solution)] + ([_read(compare)] if compare is not None else [])
         if len(sols) == 2 and instance_to_dict(sols[1].instance) != instance_to_dict(sols[0].instance):
@@ -72,9 +73,10 @@ def report_cmd(
             rate = None if ev.rate_bps is None else ev.rate_bps / 1e6
             views.append(PlanView(label, sol.plan, f"{label}: {sol.plan.travel_time(inst):.2f} s travel, "
                                                    f"{len(ev.collisions)} collision(s)", rate))
-        path = write_plan_page(target, inst, views, details=[_details(s) for s in sols], frames=frames)
+        emit_text(target, plan_page(inst, views, details=[_details(s) for s in sols], frames=frames))
     except ValueError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
         raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
-    typer.echo(f"wrote {path}: {' vs '.join(labels)}, {frames} frames; open it in a browser (works offline)")
+    typer.echo(f"wrote {'standard output' if is_stdout(target) else target}: {' vs '.join(labels)}, {frames} frames; "
+               "open it in a browser (works offline)", err=is_stdout(target))

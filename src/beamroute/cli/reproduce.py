@@ -7,6 +7,8 @@ List options take one comma-separated value: ``--sizes 12,14,16,18``, ``--scenar
 from __future__ import annotations
 
 import json
+import math
+import os
 import shlex
 import time
 from collections.abc import Callable
@@ -17,15 +19,18 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import typer
 
-from ..experiments.config import CONFLICT_MODELS, SweepConfig
+from ..experiments.config import CONFLICT_MODELS, MAX_NF_DB, SweepConfig, sweep_memory
 from ..experiments.paper import write_all
+from ..experiments.pareto import ParetoSettings
+from ..experiments.pareto_sweep import pareto_rows, write_pareto
 from ..experiments.report import build_report, machine_info
 from ..experiments.report_html import build_report_html
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
+from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import check_solver
+from .common import Output, check_memory, check_outputs, check_solver
 from .progress import live_enabled, spinner
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
@@ -68,7 +73,7 @@ def reproduce_cmd(
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
     solver: str = typer.Option("auto", "--solver",
                                help=f"Engine: auto (fastest exact available), {', '.join(registry.ENGINES)}."),
-    seed: int = typer.Option(2024, "--seed",
+    seed: int = typer.Option(2024, "--seed", min=0,
                              help="Master seed; every instance, channel and tie-break seed derives from it."),
     workers: int | None = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
     out: Path = typer.Option(Path("reproduction"), "--out", "-o",
@@ -82,7 +87,7 @@ def reproduce_cmd(
                                               help="A task running longer is taken to hang: recorded failed, its "
                                                    "worker killed (default 6×time-limit+300 s; none without a "
                                                    "limit)."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db",
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
                                           help="Receiver noise figure of the headline rates, dB."),
     noise_figures: str = typer.Option("5,7,10", "--noise-figures",
                                       help="Extra noise figures (dB) at which the same plans are evaluated; '' for "
@@ -104,6 +109,12 @@ def reproduce_cmd(
     service_s: float = typer.Option(5.0, "--service-s", min=1e-9, help="Service time of every visit node, seconds."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures and write the report."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress (a bar on a terminal)."),
+    pareto: bool = typer.Option(False, "--pareto/--no-pareto",
+                                help="Also the travel–throughput front of the first --pareto-runs runs of every "
+                                     "cell (beamroute pareto, heuristic), its mean in the report."),
+    pareto_runs: int = typer.Option(5, "--pareto-runs", min=1, help="Runs per cell of --pareto."),
+    pareto_iterations: int = typer.Option(500, "--pareto-iterations", min=1,
+                                          help="Heuristic iterations per plan of --pareto."),
 ) -> None:
     """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
 
@@ -111,6 +122,7 @@ def reproduce_cmd(
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
     check_solver(solver)
+    check_outputs([Output("--out", out, "folder")])
     try:
         config = SweepConfig(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
@@ -120,16 +132,25 @@ def reproduce_cmd(
             tie_break=tie_break, service_s=service_s,
         ).resolved()
         services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
+        if not all(math.isfinite(w) and w > 0 for w in services):  # not only after the main sweep
+            raise ValueError(f"--sensitivity-service: service times must be positive finite seconds, got "
+                             f"{sensitivity_service!r}")
     except (ValueError, SolveError) as exc:
         raise fail(str(exc)) from None
+    local = (workers or os.cpu_count() or 1) if executor == "local" else 1
+    check_memory(sweep_memory(config, local), f"a sweep of {config.runs} run(s) × {len(config.sizes)} size(s) × "
+                 f"{len(config.scenarios)} scenario(s) up to n = {max(config.sizes)} with {config.draws} draws on "
+                 f"{local} worker(s)", "lower --sizes, --runs, --draws or --workers")
     code = run_reproduce(config, out, executor=executor, workers=workers, scheduler=scheduler,
                          progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
                          task_timeout=task_timeout,
+                         pareto=(pareto_runs, pareto_iterations) if pareto else None,
                          command=_command(runs, sizes, scenarios, robots, config.solver, seed, workers, out, executor,
                                           scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
-                                          service_s))
+                                          service_s) + (f" --pareto --pareto-runs {pareto_runs} --pareto-iterations "
+                                                        f"{pareto_iterations}" if pareto else ""))
     raise typer.Exit(code)
 
 
@@ -160,8 +181,9 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
                   sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
                   sensitivity_service: tuple[float, ...] = (), command: str = "",
-                  task_timeout: float | None = None) -> int:
-    """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report."""
+                  task_timeout: float | None = None, pareto: tuple[int, int] | None = None) -> int:
+    """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report;
+    ``pareto = (runs, iterations)``: also the mean travel–throughput fronts (issue 17)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -190,23 +212,33 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         w_out = sweep(w_cfg, csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
         failed += w_out.failed
         service_sweeps.append((w_cfg, _rows(w_out)))
+    front_rows = None
+    if pareto is not None:
+        tp = time.perf_counter()
+        front_rows = pareto_rows(config, pareto[0], ParetoSettings(iterations=pareto[1],
+                                                                   conflict_sweep=(("main_lobe", None),
+                                                                                   ("cross_cell", None))))
+        typer.echo(f"pareto: {len(front_rows)} points of {pareto[0]} run(s) per cell in "
+                   f"{time.perf_counter() - tp:.1f} s")
     wall = time.perf_counter() - t0
     log = {"started_utc": started, "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "wall_s": wall, "main_sweep_wall_s": main_wall, "ran": outcome.ran, "skipped": outcome.skipped,
            "failed": failed, "executor": executor, "workers": workers, "command": command,
            "config": config.to_dict()}
-    with open(out / "runs.jsonl", "a") as fh:  # one line per invocation (a resumed run has several)
-        fh.write(json.dumps(log) + "\n")
+    atomic_append_text(out / "runs.jsonl", json.dumps(log) + "\n")  # one line per invocation (resumed: several)
     rows = _rows(outcome)
     typer.echo(f"{outcome.ran} task(s) run, {outcome.skipped} resumed from {out / 'tasks'}, {outcome.failed} failed; "
                f"{main_wall:.1f} s; wrote {outcome.csv_path}")
     if figures and rows:
         with spinner("writing the figures, tables, report.md and report.html", progress and live_enabled(False)):
             files, info = write_all(rows, config, out)
+            if front_rows is not None:
+                files += write_pareto(front_rows, out)
             machine = machine_info()
             text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
                                 service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
-                                command=command, machine=machine)
+                                command=command, machine=machine,
+                                pareto=None if front_rows is None or pareto is None else (front_rows, pareto[0]))
             atomic_write_text(out / "report.md", text)
             atomic_write_text(out / "report.html", build_report_html(text, rows, config))
         typer.echo(f"wrote {len(files)} figure/table files under {out}, {out / 'report.md'} and "

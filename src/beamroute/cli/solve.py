@@ -7,6 +7,8 @@ the engines of the registry, so no engine is named here (``auto`` aside).
 
 from __future__ import annotations
 
+import contextlib
+import sys
 import threading
 from pathlib import Path
 from typing import Any
@@ -15,10 +17,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import write_instance, write_solution
+from ..io import instance_to_json
+from ..io.solution_json import solution_to_json
+from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
@@ -30,10 +35,14 @@ from .common import (
     FileFormat,
     Interference,
     ObjectiveKind,
+    Output,
     Scenario,
     Scheme,
     build_network,
+    check_outputs,
     check_solver,
+    emit_text,
+    is_stdout,
     load_instance,
     parse_xy,
 )
@@ -44,6 +53,7 @@ from .progress import SolveProgress, live_enabled
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
 console = Console(highlight=False, soft_wrap=True)
+_stderr = Console(highlight=False, soft_wrap=True, stderr=True)
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
@@ -62,7 +72,7 @@ def generate_cmd(
                                              help="A: nodes in the collision area (default); B: all cells."),
     nodes: int | None = typer.Option(None, "--nodes", "-n", min=1, help="Number of visit nodes (default 16)."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed (same seed, same instance)."),
     layout: str | None = typer.Option(None, "--layout", help="three_cell (paper, default) or hex_grid."),
     rings: int | None = typer.Option(None, "--rings", min=0, help="Rings of the hex_grid layout (default 1: 7 cells)."),
     bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
@@ -92,10 +102,11 @@ def generate_cmd(
     horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON; - for standard output)."),
 ) -> None:
     """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
     JSON (SPEC §8)."""
+    check_outputs([Output("--out", out)], inputs=[floor])
     try:
         kwargs: dict = {}
         if horizon is not None:
@@ -122,10 +133,10 @@ def generate_cmd(
                                 DEFAULTS.cell_side_m if cell_side is None else cell_side, beams, bs)
             inst = generate((scenario or Scenario.A).value, 16 if nodes is None else nodes, robots, seed, network=net,
                             **params)
-        write_instance(out, inst)
+        emit_text(out, instance_to_json(inst) + "\n")
     except ValueError as exc:
         raise fail(str(exc)) from None
-    console.print(f"wrote {out}: {inst!r}")
+    (_stderr if is_stdout(out) else console).print(f"wrote {'standard output' if is_stdout(out) else out}: {inst!r}")
 
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
@@ -161,6 +172,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
             console.print("collisions 0")
         if ev.overall_mbps is not None:
             console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+        if "interference_mbit" in ev.objective_parts:
+            parts = ev.objective_parts
+            console.print(f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
+                          f"for {parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
@@ -187,8 +202,20 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _objective_fields(objective: ObjectiveKind, weights: str) -> dict[str, Any]:
-    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options."""
+def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
+                      interference: str = "all", radio_map: RadioMap | None = None) -> dict[str, Any]:
+    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
+    ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
+    if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
+        raise fail("--rate-weight: only with --objective rate_aware")
+    if objective is ObjectiveKind.rate_aware:
+        if rate_weight is None:
+            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
+        try:
+            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference,
+                                           radio_map=radio_map)}
+        except ObjectiveError as exc:
+            raise fail(f"--rate-weight: {exc}") from None
     if objective is not ObjectiveKind.weighted:
         return {"objective": objective.value}
     try:
@@ -206,8 +233,9 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
     written, unwritable = [], []
     if json_out is not None:
         try:
-            write_solution(json_out, inst, result, ev)
-            written.append(json_out)
+            emit_text(json_out, solution_to_json(inst, result, ev))
+            if not is_stdout(json_out):
+                written.append(json_out)
         except OSError as exc:
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
@@ -250,12 +278,22 @@ def _solve_cmd(
     objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
     weights: str = typer.Option("1,0", "--weights",
                                 help="With --objective weighted: a,b for a·travel_time + b·makespan."),
+    rate_weight: float | None = typer.Option(
+        None, "--rate-weight", metavar="λ",
+        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference "
+             "(weights follow --interference)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
-    json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the fading draws of the rate evaluation."),
+    radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                               help="Per-BS path-gain grid for the rates and the rate_aware "
+                                                    "weights (instead of the analytic path loss)."),
+    json_out: Path | None = typer.Option(None, "--json",
+                                         help="Write the solution file (SPEC §8) here (- for standard output; the "
+                                              "plan table then goes to standard error)."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live progress line on stderr (it is shown only on a "
                                                             "terminal)."),
@@ -266,30 +304,35 @@ def _solve_cmd(
         check_solver(solver)
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
-        if plot is not None and plot.suffix.lower() not in FIGURE_SUFFIXES:  # before a long solve, not after
-            raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
+        # before a long solve, not after
+        check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
+                      inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        fields = _objective_fields(objective, weights)
+        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
+        fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
                            threads=threads, progress=live.callback, **fields)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value)
+                                                   interference=interference.value, objective=result.objective_spec,
+                                                   radio_map=rmap)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
-    _print_result(inst, result, ev)
-    for path in written:
-        console.print(f"wrote {path}")
-    OUTPUTS_DONE.set()
-    if unwritable:
-        raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
-    if result.status is Status.INFEASIBLE:
-        if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
-            _print_cause(inst, scheme.value, file, fmt, max_route_duration)
-        raise typer.Exit(EXIT_NO_PLAN)
+    # with --json -, standard output holds the solution file and nothing else
+    with contextlib.redirect_stdout(sys.stderr) if is_stdout(json_out) else contextlib.nullcontext():
+        _print_result(inst, result, ev)
+        for path in written:
+            console.print(f"wrote {path}")
+        OUTPUTS_DONE.set()
+        if unwritable:
+            raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
+        if result.status is Status.INFEASIBLE:
+            if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
+                _print_cause(inst, scheme.value, file, fmt, max_route_duration)
+            raise typer.Exit(EXIT_NO_PLAN)
     raise typer.Exit(EXIT_OK if result.status.has_plan else EXIT_NO_PLAN)
 
 

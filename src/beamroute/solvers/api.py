@@ -71,7 +71,7 @@ def solve(
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
-    instance = clamp_windows(instance)  # windows beyond any plan's reach: the same optimum, smaller numbers
+    instance = clamp_windows(instance, opts.objective.kind)  # beyond any plan's reach: same optimum, smaller numbers
     if opts.check:
         causes = precheck(instance)
         if causes:

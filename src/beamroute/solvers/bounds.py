@@ -72,7 +72,8 @@ def reachable_horizon(instance: Instance) -> float:
     Why it is safe, for every scheme, with and without waiting: take any valid plan and fix its
     routes and, for every conflict pair, which node it serves first. The earliest times that
     respect those orders and the window openings are no later than the plan's (so they keep
-    every window, the return and the collision order) and do not raise any objective; each is a
+    every window, the return and the collision order) and do not raise the travel time, the
+    makespan or their weighted sum (without waiting the times are fixed by the routes); each is a
     longest chain of openings, services and travels in which a node appears at most once, so it
     is at most this horizon. Windows closing later can therefore be closed here
     (:func:`clamp_windows`) without losing any optimal plan.
@@ -89,12 +90,22 @@ def reachable_horizon(instance: Instance) -> float:
 CLAMP_FROM = 1e6
 
 
-def clamp_windows(instance: Instance) -> Instance:
+#: objectives that starting every service no later never makes worse (the argument of
+#: :func:`reachable_horizon`); others (``rate_aware``: an earlier start can add an overlap)
+#: keep their windows when waiting is allowed.
+_EARLIER_NEVER_WORSE = frozenset({"travel_time", "makespan", "weighted"})
+
+
+def clamp_windows(instance: Instance, objective: str = "travel_time") -> Instance:
     """``instance`` with every window that closes later than both :func:`reachable_horizon`
     and :data:`CLAMP_FROM` closed at the horizon, and such a depot window closed one service
     and one travel after it; the same object when there is none. Huge or unbounded-like
     windows (``[0, 1e15]``, a depot window to 1e300 s) become numbers the engines' integer
-    scaling and big-M rows hold; the optimum is unchanged (:func:`reachable_horizon`)."""
+    scaling and big-M rows hold; the optimum is unchanged (:func:`reachable_horizon`). With
+    waiting and an ``objective`` kind outside travel time, makespan and weighted, that argument
+    does not hold and the instance is returned as it is."""
+    if instance.allow_wait and objective not in _EARLIER_NEVER_WORSE:
+        return instance
     H = reachable_horizon(instance) + 1.0  # + 1 s: no rounding of the sum can matter
     back = H + float(instance.all_service.max()) + float(instance.travel.max())
     e0, l0 = (float(v) for v in instance.depot_window)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
-from ..objective import OBJECTIVES
+from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES
 from .cpsat.params import CPSATParams
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
@@ -50,6 +50,8 @@ class Capabilities:
         max_nodes: the most visit nodes it accepts (``None``: no limit).
         max_threads: the most threads it accepts (``None``: as many as asked); more is a
             :class:`SolveError` naming the limit, not a request to start thousands of workers.
+        waiting_objectives: the objectives it solves with ``allow_wait`` (brute's earliest-start
+            timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -61,6 +63,7 @@ class Capabilities:
     proves_optimality: bool = True
     max_nodes: int | None = None
     max_threads: int | None = None
+    waiting_objectives: frozenset[str] = _ALL
 
 
 @dataclass(frozen=True)
@@ -83,13 +86,15 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
            Capabilities(initial=True, max_threads=MAX_THREADS), CPSATParams,
            "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(max_threads=MAX_THREADS),
-           MILPParams, "beamroute.solvers.milp:solve_milp"),
+    Engine("milp", "exact: the paper's MILP on HiGHS",
+           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS), MILPParams,
+           "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
-           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1), BruteParams,
+           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
+                        waiting_objectives=_ALL - {"rate_aware"}), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
 
@@ -146,6 +151,15 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if kind not in caps.objectives:
         raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
                          f"use {_who(lambda c: kind in c.objectives)}")
+    if kind == "rate_aware" and instance.network is None:
+        raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
+                         "channel model); use travel_time")
+    if kind == "rate_aware" and instance.n > RATE_AWARE_MAX_NODES:
+        raise SolveError(f"objective 'rate_aware' weighs every pair of nodes; it takes at most {RATE_AWARE_MAX_NODES} "
+                         f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)")
+    if instance.allow_wait and kind not in caps.waiting_objectives:
+        raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
+                         f"use {_who(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
     if instance.allow_wait and scheme not in caps.waiting:
         raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
                          f"use {_who(lambda c: scheme in c.waiting)}")
