@@ -1,7 +1,8 @@
 """One entry point for every engine: :func:`solve`.
 
 ``solve`` checks the request against the engine's declared capabilities, applies the common
-options (the route-duration cap, the precheck), runs the engine and hands its plan to the
+options (the route-duration cap, windows closed at the reachable horizon —
+:func:`~beamroute.solvers.bounds.clamp_windows` —, the precheck), runs the engine and hands its plan to the
 independent :func:`~beamroute.plan.validate` before returning it; a plan that fails is never
 reported as a solution (status ``error``, the violations in ``message``).
 """
@@ -19,7 +20,7 @@ from ..feasibility import precheck
 from ..instance import Instance
 from ..plan import validate
 from . import registry
-from .bounds import quick_lower_bound
+from .bounds import clamp_windows, quick_lower_bound
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
@@ -70,6 +71,7 @@ def solve(
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
+    instance = clamp_windows(instance, opts.objective.kind)  # beyond any plan's reach: same optimum, smaller numbers
     if opts.check:
         causes = precheck(instance)
         if causes:
