@@ -108,3 +108,22 @@ def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
         assert lb is not None and lb.bound <= ref.objective + 1e-9
     elif lb is not None and math.isinf(lb.bound):
         assert ref.status is Status.INFEASIBLE
+
+
+def test_rate_aware_on_a_mixed_fleet_is_refused_by_cpsat_and_solved_by_the_others() -> None:
+    """CP-SAT's per-robot model has no overlap term: it must refuse, not report a travel optimum
+    as the rate_aware optimum; brute and the heuristic agree on the optimum."""
+    from beamroute import generate
+    from beamroute.fleet import Robot
+    from beamroute.objective import Objective
+    from beamroute.plan import validate
+    from beamroute.solvers import SolveError, solve
+
+    inst = generate("A", nodes=6, robots=2, seed=1).replace(fleet=(Robot(speed=3.0), Robot(tasks=(1, 2, 3, 4))))
+    obj = Objective("rate_aware", rate_weight=0.01)
+    with pytest.raises(SolveError, match="mixed fleet; use heuristic, brute"):
+        solve(inst, "cua", "cpsat", objective=obj)
+    exact = solve(inst, "cua", "brute", objective=obj)
+    heur = solve(inst, "cua", "heuristic", objective=obj, params={"iterations": 500})
+    assert not validate(inst, heur.plan, "cua")
+    assert heur.objective == pytest.approx(exact.objective, rel=1e-9)

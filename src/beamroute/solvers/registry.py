@@ -54,6 +54,8 @@ class Capabilities:
             timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
         heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
             ``docs/fleet.md``) with route k as robot k's.
+        fleet_objectives: the objectives it optimises on a mixed fleet (CP-SAT's per-robot
+            model has no ``rate_aware`` overlap term).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -67,6 +69,7 @@ class Capabilities:
     max_threads: int | None = None
     waiting_objectives: frozenset[str] = _ALL
     heterogeneous_fleet: bool = True
+    fleet_objectives: frozenset[str] = _ALL
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,7 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS), CPSATParams,
+           Capabilities(initial=True, max_threads=MAX_THREADS, fleet_objectives=_ALL - {"rate_aware"}), CPSATParams,
            "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS",
            Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS), MILPParams,
@@ -177,6 +180,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if not instance.is_homogeneous and not caps.heterogeneous_fleet:
         raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
                          f"use {_who(lambda c: c.heterogeneous_fleet)}")
+    if not instance.is_homogeneous and kind not in caps.fleet_objectives:
+        raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
+                         f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives and kind in c.fleet_objectives)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
                 or e.capabilities.max_threads >= options.threads]

@@ -260,8 +260,13 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
         solver.parameters.log_search_progress = bool(params.verbose)
         if deadline is not None:
             solver.parameters.max_time_in_seconds = max(params.round_min_time, deadline - time.perf_counter())
-        st, interrupted = _run(solver, fm.model)
+        st, interrupted, finished = _run(solver, fm.model, deadline)
         name = solver.StatusName(st)
+        if not finished:  # CP-SAT did not return after the stop: it must not be read
+            status, message = (Status.FEASIBLE if best else Status.TIME_LIMIT_NO_SOLUTION), \
+                f"CP-SAT: stopped ({'Ctrl-C' if interrupted else 'time limit'}) before the solve returned"
+            stats.interrupted = interrupted
+            break
         stats.rounds += 1
         assert stats.round_status is not None
         stats.round_status.append(name)
