@@ -182,7 +182,7 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
                          f"use {_who(lambda c: c.heterogeneous_fleet)}")
     if not instance.is_homogeneous and kind not in caps.fleet_objectives:
         raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
-                         f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives and kind in c.fleet_objectives)}")
+                         f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
                 or e.capabilities.max_threads >= options.threads]
