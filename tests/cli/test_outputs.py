@@ -21,6 +21,7 @@ from beamroute.experiments.config import SweepConfig, sweep_memory
 from beamroute.io import atomic, read_instance, read_solution, write_instance, write_solution
 from beamroute.plotting import plot_plan, save_figure
 from beamroute.plotting.animation import mp4_available
+from full_disk import FullDisk
 
 
 def _one_error(capsys, code: int, expected: int = 2) -> str:
@@ -199,36 +200,12 @@ def test_dash_output_validates(files, tmp_path, capsys):
 
 # --- failures while writing ----------------------------------------------------------------------
 
-class _FullDisk:
-    """A file that takes a few bytes, then fails as a full disk (or a lost permission) does."""
-
-    def __init__(self, fh, error):
-        self.fh, self.error, self.room = fh, error, 16
-
-    def write(self, data):
-        if len(data) > self.room:
-            self.fh.write(data[: self.room])
-            self.fh.flush()
-            raise self.error
-        self.room -= len(data)
-        return self.fh.write(data)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.fh.close()
-
-    def __getattr__(self, name):
-        return getattr(self.fh, name)
-
-
 @pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
                                    PermissionError(errno.EACCES, "Permission denied")], ids=["ENOSPC", "EACCES"])
 def test_failed_write_leaves_nothing_and_one_line(tmp_path, files, capsys, monkeypatch, error):
     i, s = files
     real_open = open
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: _FullDisk(real_open(f, mode, **kw), error),
+    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, error),
                         raising=False)
     for k, suffix in enumerate((".json", ".json", ".png", ".gif")):
         folder = tmp_path / f"out{k}"
@@ -252,7 +229,7 @@ def test_failed_write_leaves_nothing_and_one_line(tmp_path, files, capsys, monke
 def test_failed_task_write_in_reproduce_is_one_line(tmp_path, capsys, monkeypatch):
     real_open = open
     full = OSError(errno.ENOSPC, "No space left on device")
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: _FullDisk(real_open(f, mode, **kw), full),
+    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, full),
                         raising=False)
     out = tmp_path / "rep"
     code = main(["reproduce", "--out", str(out), "--runs", "1", "--sizes", "3", "--scenarios", "A", "--robots", "2",

@@ -20,6 +20,7 @@ from beamroute.io.atomic import (
     atomic_write_text,
     resolve_target,
 )
+from full_disk import FullDisk
 
 
 @pytest.fixture
@@ -124,30 +125,6 @@ def test_dev_null_is_refused_without_writing():
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 
-class _FullDisk:
-    """A file object that takes ``room`` bytes, then fails as a full disk does."""
-
-    def __init__(self, fh, room: int, error: type[BaseException] | OSError):
-        self.fh, self.room, self.error = fh, room, error
-
-    def write(self, data):
-        if len(data) > self.room:
-            self.fh.write(data[: self.room])
-            self.fh.flush()
-            raise self.error
-        self.room -= len(data)
-        return self.fh.write(data)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.fh.close()
-
-    def __getattr__(self, name):
-        return getattr(self.fh, name)
-
-
 @pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
                                    PermissionError(errno.EACCES, "Permission denied"),
                                    KeyboardInterrupt()], ids=["ENOSPC", "EACCES", "Ctrl-C"])
@@ -155,7 +132,7 @@ def test_failure_mid_write_leaves_old_file_and_no_temp(tmp_path, monkeypatch, er
     p = tmp_path / "out.json"
     p.write_text("the old, whole file")
     real_open = open
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: _FullDisk(real_open(f, mode, **kw), 10, error),
+    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 10, error),
                         raising=False)
     with pytest.raises(type(error)) as info:
         atomic_write_text(p, "x" * 1000)
@@ -235,7 +212,7 @@ def test_whole_or_absent_property(tmp_path_factory, old, new, room, fail):
     err = OSError(errno.ENOSPC, "No space left on device")
     with pytest.MonkeyPatch.context() as mp:
         if fails:
-            mp.setattr(atomic, "open", lambda f, mode, **kw: _FullDisk(real_open(f, mode, **kw), room, err),
+            mp.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), room, err),
                        raising=False)
         try:
             atomic_write_bytes(p, new)
