@@ -152,7 +152,7 @@ def floor_format(path: str | Path, text: str | None = None) -> str:
     if "levels:" in head:
         return "rmf"
     first = head.splitlines()[0] if head else ""
-    if "," in first:
+    if "," in first or ";" in first or "\t" in first:
         return "matrix"
     raise FloorError(path, "<file>", "not a floor file this reads: use an Open-RMF nav graph (.yaml), a Nav2 route "
                      "graph (.geojson) or a travel-time matrix (.csv)")
@@ -497,6 +497,23 @@ def _csv_names(rows: list[tuple[int, list[str]]], path: Path) -> tuple[list[str]
     return labels if names is None else names, rows
 
 
+def _csv_delimiter(text: str) -> str:
+    """The delimiter of a matrix CSV, judged on its first line that is neither blank nor a
+    ``#`` comment: a tab without commas, a semicolon (what spreadsheets in locales with a
+    decimal comma write), else a comma."""
+    first = next((ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
+    if "\t" in first and "," not in first:
+        return "\t"
+    if ";" in first:
+        return ";"
+    return ","
+
+
+def _decimal(cell: str, delimiter: str) -> str:
+    """A semicolon file's cell with its decimal comma as a point (``"2,5"`` → ``"2.5"``)."""
+    return cell.replace(",", ".") if delimiter == ";" and cell.count(",") == 1 and _cell(cell) is None else cell
+
+
 def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix:
     """Read a travel-time matrix from CSV: m rows of m seconds, the depot first, optionally a
     header row of m names (and then optionally a first column repeating them). A first row is
@@ -508,8 +525,9 @@ def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix
     """
     path = Path(path)
     text = _read(path) if text is None else text
-    dialect = "excel-tab" if "\t" in text.split("\n", 1)[0] and "," not in text.split("\n", 1)[0] else "excel"
-    rows = [(no, [c.strip() for c in r]) for no, r in enumerate(csv.reader(io.StringIO(text), dialect), start=1)
+    delimiter = _csv_delimiter(text)
+    rows = [(no, [_decimal(c.strip(), delimiter) for c in r])
+            for no, r in enumerate(csv.reader(io.StringIO(text), delimiter=delimiter), start=1)
             if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
     if not rows:
         raise FloorError(path, "<file>", "no rows; give m rows of m travel times in seconds, the depot first")
