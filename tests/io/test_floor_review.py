@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from beamroute.fleet import Robot
+from beamroute.io.floor_instance import floor_instance
 from beamroute.io.floors import FloorMatrix, read_floor
+from beamroute.plan import Plan
+from beamroute.plotting.page import PlanView, task_rows
 
 M = [[0, 12, 7], [14, 0, 3], [6, 3, 0]]
 
@@ -30,3 +36,20 @@ def test_csv_semicolons_with_decimal_commas(tmp_path):
     assert isinstance(floor, FloorMatrix)
     assert floor.names == ("a", "b")
     assert np.array_equal(floor.matrix, np.array([[0, 2.5], [1.25, 0]]))
+
+
+def test_report_task_rows_use_each_robots_own_travel(tmp_path):
+    """The report's task table: a slow robot starting away from the depot arrives when *its*
+    travel says (start vertex, its speed), not at the shared instance speed from the depot."""
+
+    floor = tmp_path / "line.yaml"
+    floor.write_text("levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock, is_charger: true}]\n"
+                     "    - [10, 0, {name: a}]\n    - [20, 0, {name: b}]\n"
+                     "    lanes: [[0, 1], [1, 0], [1, 2], [2, 1]]\n")
+    inst = floor_instance(read_floor(floor), 1, tasks=["a", "b"], seed=0, speed_mps=5.0, allow_wait=True)
+    inst = dataclasses.replace(inst, fleet=(Robot(speed=1.0, start_xy=(20.0, 0.0)),))
+    assert inst.robot_speed(0) == 1.0
+    plan = Plan.from_routes(inst, [[2, 1]])
+    rows = {r["node"]: r for r in task_rows(inst, PlanView("x", plan))}
+    assert rows[2]["arrival"] == pytest.approx(0.0)           # it starts on b
+    assert rows[1]["arrival"] == pytest.approx(0.0 + 5.0 + 10.0)  # b's service, then 10 m at 1 m/s

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..instance import Instance
 from ..network import Network
-from ..plan import Collision, Plan
+from ..plan import Collision, Plan, robot_travel
 from ..plan import collisions as find_collisions
 from ..travel import GraphTravel
 from ._style import (
@@ -140,9 +140,10 @@ def task_rows(instance: Instance, view: PlanView) -> list[dict[str, Any]]:
     when its service ends, drive ``T_uv``; s) and service start (s), robot (1-based), rate
     (Mbit/s, ``None`` without a network) and whether it collides."""
     colliding = {v for c in find_collisions(instance, view.plan) for v in c.nodes}
-    T, w = instance.travel, instance.all_service
+    w = instance.all_service
     rows: dict[int, dict[str, Any]] = {}
     for k, (route, start) in enumerate(zip(view.plan.routes, view.plan.start)):
+        T = robot_travel(instance, k)  # a mixed fleet: robot k's speed, from its start
         prev, depart = 0, float(instance.depot_window[0])
         for v, s in zip(route, start):
             rows[v] = {"node": v, "window": tuple(float(t) for t in instance.windows[v - 1]),
