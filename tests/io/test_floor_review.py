@@ -53,3 +53,28 @@ def test_report_task_rows_use_each_robots_own_travel(tmp_path):
     rows = {r["node"]: r for r in task_rows(inst, PlanView("x", plan))}
     assert rows[2]["arrival"] == pytest.approx(0.0)           # it starts on b
     assert rows[1]["arrival"] == pytest.approx(0.0 + 5.0 + 10.0)  # b's service, then 10 m at 1 m/s
+
+
+def test_tiny_cell_side_is_bad_input_not_a_memory_error(tmp_path):
+    """``--cell-side 0.01`` on a 15 m floor asked for ~176,000 cells and died allocating their
+    [B, B] geometry (internal error, exit 3); it is an option error naming ``--cell-side``."""
+    from beamroute.io.floor_instance import FloorOptionError, hex_cover
+
+    xy = [(0.0, 0.0), (15.0, 6.0)]
+    with pytest.raises(FloorOptionError, match=r"--cell-side: 0.01 m cells would need about"):
+        hex_cover(xy, 0.01)
+    assert len(hex_cover(xy, 1.0)) == 50  # a sane side still works
+
+
+def test_tiny_cell_side_cli_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from beamroute.cli.app import app
+
+    floor = tmp_path / "f.yaml"
+    floor.write_text("levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock}]\n    - [15, 6, {name: a}]\n"
+                     "    lanes: [[0, 1], [1, 0]]\n")
+    r = CliRunner().invoke(app, ["generate", "--floor", str(floor), "--tasks", "a", "--robots", "1",
+                                 "--cell-side", "0.01", "-o", str(tmp_path / "i.json")])
+    assert r.exit_code == 2
+    assert "--cell-side" in r.output and "Traceback" not in r.output

@@ -33,7 +33,7 @@ from ..network import SQRT3, Network, from_positions
 from ..travel import GraphTravel, MatrixTravel
 from .floors import FloorGraph, FloorMatrix
 
-__all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "FloorOptionError"]
+__all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "MAX_HEX_CELLS", "FloorOptionError"]
 
 
 class FloorOptionError(ValueError):
@@ -46,6 +46,9 @@ class FloorOptionError(ValueError):
 
 #: The smallest default cell side, metres (a floor a few metres across still gets real cells).
 MIN_CELL_SIDE_M = 2.0
+#: The most cells :func:`hex_cover` lays out (the network's per-pair geometry is ``[B, B]``):
+#: beyond it a ``--cell-side`` far too small for the floor is bad input, not a memory error.
+MAX_HEX_CELLS = 2_000
 
 
 def default_cell_side(xy: ArrayLike) -> float:
@@ -69,6 +72,11 @@ def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
     side = float(cell_side)
     d = SQRT3 * side
     e1, e2 = np.array([d, 0.0]), np.array([d / 2.0, d * SQRT3 / 2.0])
+    rough = ((hi[1] - lo[1] + 2 * side) / e2[1] + 3) * ((hi[0] - lo[0] + 2 * side) / d + 3)
+    if rough > 2 * MAX_HEX_CELLS:  # the lattice points tried, about twice the cells kept
+        raise FloorOptionError("--cell-side", f"{side:g} m cells would need about {int(rough / 2):,} cells to cover "
+                               f"the {hi[0] - lo[0]:g} m × {hi[1] - lo[1]:g} m floor (at most {MAX_HEX_CELLS:,}); "
+                               "give a larger side, or the base stations with --bs")
     rows = int(math.ceil((hi[1] - lo[1] + 2 * side) / e2[1])) + 1
     out = []
     for r in range(-1, rows + 1):
