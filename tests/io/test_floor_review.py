@@ -78,3 +78,20 @@ def test_tiny_cell_side_cli_exit_2(tmp_path):
                                  "--cell-side", "0.01", "-o", str(tmp_path / "i.json")])
     assert r.exit_code == 2
     assert "--cell-side" in r.output and "Traceback" not in r.output
+
+
+@pytest.mark.parametrize("serial", ["a/b", "../up", ".hidden", "agv 1", "x#", "c+d"])
+def test_vda5050_serial_that_is_a_path_is_refused(tmp_path, serial):
+    """``--serials a/b,c`` wrote ``DIR/a/b.json`` (a sub-folder; ``../x`` escaped DIR); a
+    serial number may only hold VDA 5050's topic-level characters."""
+    from beamroute.instance import generate
+    from beamroute.io.export import write_vda5050
+    from beamroute.solvers import solve
+
+    inst = generate("A", 3, robots=2, seed=1)
+    plan = solve(inst, "ca", "brute").plan
+    with pytest.raises(ValueError, match=r"--serials: .* VDA 5050 does not allow"):
+        write_vda5050(tmp_path / "orders", inst, plan, serials=[serial, "agv-2"])
+    assert not (tmp_path / "up.json").exists() and not (tmp_path / "orders").exists()
+    paths = write_vda5050(tmp_path / "orders", inst, plan, serials=["agv:1", "AGV_2.b"])
+    assert [p.name for p in paths] == ["agv:1.json", "AGV_2.b.json"]

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -153,6 +154,11 @@ def _order(instance: Instance, plan: Plan, k: int, *, serial: str, manufacturer:
     }
 
 
+#: A serial number: VDA 5050's MQTT topic-level characters (A-Z a-z 0-9 _ . : -); it also names
+#: the order's file, so no path separators and no leading dot.
+SERIAL_RE = re.compile(r"[A-Za-z0-9_:\-][A-Za-z0-9_.:\-]*")
+
+
 def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamroute", serial_prefix: str = "robot",
                    serials: list[str] | None = None, map_id: str = "map", start: str | datetime = DEFAULT_START,
                    header_id: int = 0, order_prefix: str | None = None) -> list[dict[str, Any]]:
@@ -170,6 +176,10 @@ def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamr
     names = list(serials) if serials is not None else [f"{serial_prefix}{k + 1}" for k in range(K)]
     if len(names) != K or len(set(names)) != K or any(not s for s in names):
         raise ValueError(f"--serials: give {K} distinct serial numbers (one per robot), got {len(names)}")
+    bad = next((s for s in names if not SERIAL_RE.fullmatch(s)), None)
+    if bad is not None:  # it is the file name DIR/<serial>.json, and an MQTT topic level
+        raise ValueError(f"--serials: {bad!r} has a character VDA 5050 does not allow in a serial number; use only "
+                         "A-Z a-z 0-9 _ . : - (and no leading '.')")
     when = parse_start(start) if isinstance(start, str) else start
     prefix = order_prefix if order_prefix is not None else (instance.name or "beamroute")
     return [_order(instance, plan, k, serial=names[k], manufacturer=manufacturer, map_id=map_id, start=when,
