@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
+import heapq
+import json
+import math
+from pathlib import Path
 
+import jsonschema
 import numpy as np
 import pytest
+import yaml
 
 from beamroute.fleet import Robot
 from beamroute.io.floor_instance import floor_instance
 from beamroute.io.floors import FloorMatrix, read_floor
 from beamroute.plan import Plan
 from beamroute.plotting.page import PlanView, task_rows
+from beamroute.solvers import solve
 
 M = [[0, 12, 7], [14, 0, 3], [6, 3, 0]]
 
@@ -86,7 +93,6 @@ def test_vda5050_serial_that_is_a_path_is_refused(tmp_path, serial):
     serial number may only hold VDA 5050's topic-level characters."""
     from beamroute.instance import generate
     from beamroute.io.export import write_vda5050
-    from beamroute.solvers import solve
 
     inst = generate("A", 3, robots=2, seed=1)
     plan = solve(inst, "ca", "brute").plan
@@ -95,3 +101,81 @@ def test_vda5050_serial_that_is_a_path_is_refused(tmp_path, serial):
     assert not (tmp_path / "up.json").exists() and not (tmp_path / "orders").exists()
     paths = write_vda5050(tmp_path / "orders", inst, plan, serials=["agv:1", "AGV_2.b"])
     assert [p.name for p in paths] == ["agv:1.json", "AGV_2.b.json"]
+
+
+# ------------------------------------------------------------------ end to end, own Dijkstra
+DATA = Path(__file__).parent / "data" / "floors"
+SCHEMA = Path(__file__).resolve().parents[3] / "shared" / "standards" / "vda5050-2.1.0" / "order.schema"
+
+
+def _dijkstra(adj: dict, src, speed: float) -> dict:
+    """Least seconds from ``src`` over ``adj[u] = [(v, metres, limit or None)]`` (own code)."""
+    dist, heap = {src: 0.0}, [(0.0, src)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist[u]:
+            continue
+        for v, length, limit in adj[u]:
+            nd = d + length / (min(speed, limit) if limit else speed)
+            if nd < dist.get(v, math.inf):
+                dist[v] = nd
+                heapq.heappush(heap, (nd, v))
+    return dist
+
+
+def _rmf_adjacency(path: Path, level: str) -> tuple[list[str], dict]:
+    lv = yaml.safe_load(path.read_text())["levels"][level]
+    xy = [(float(v[0]), float(v[1])) for v in lv["vertices"]]
+    names = [((v[2] or {}).get("name") if len(v) > 2 else "") or f"#{i}" for i, v in enumerate(lv["vertices"])]
+    adj: dict = {i: [] for i in range(len(xy))}
+    for a, b, *rest in lv["lanes"]:
+        limit = (rest[0] or {}).get("speed_limit") if rest else None
+        adj[a].append((b, math.dist(xy[a], xy[b]), limit if limit and limit > 0 else None))
+    return names, adj
+
+
+def _nav2_adjacency(path: Path) -> tuple[list[str], dict]:
+    feats = json.loads(path.read_text())["features"]
+    xy = {f["properties"]["id"]: tuple(f["geometry"]["coordinates"]) for f in feats if f["geometry"]["type"] == "Point"}
+    adj: dict = {k: [] for k in xy}
+    for f in feats:
+        g, p = f["geometry"], f["properties"]
+        if g["type"] != "MultiLineString":
+            continue
+        pts = [c for line in g.get("coordinates", []) for c in line] or [xy[p["startid"]], xy[p["endid"]]]
+        adj[p["startid"]].append((p["endid"], sum(math.dist(a, b) for a, b in zip(pts, pts[1:])), None))
+    return [str(k) for k in xy], {str(k): [(str(v), length, lim) for v, length, lim in e] for k, e in adj.items()}
+
+
+@pytest.mark.parametrize("case", ["rmf_L1", "rmf_L2", "nav2"])
+def test_independent_floor_files_end_to_end(case):
+    """Files written the way Open-RMF's and Nav2's tools write them (two levels with lifts,
+    doors, ``graph_idx``, orientation constraints, ``speed_limit: 0``, self-loops; a Nav2 graph
+    with CRS, ``frame``, ``metadata``, ``operations``, edges without coordinates, 0 costs, one-way
+    edges, a drawn polyline, a polygon region): every engine's optimum equals brute, each route's
+    travel time equals my own Dijkstra on the raw file, and every order passes the schema."""
+    from beamroute.io.export import vda5050_orders
+
+    if case == "nav2":
+        path = DATA / "review_nav2_sample_style.geojson"
+        names, adj = _nav2_adjacency(path)
+        tasks, level = ["1", "2", "4", "5", "6"], None
+    else:
+        path, level = DATA / "review_two_levels.yaml", case[-2:]
+        names, adj = _rmf_adjacency(path, level)
+        tasks = ["pick_a", "pick_b", "drop_c", "#1"] if level == "L1" else ["upstairs_pick", "lift_1_L2"]
+        adj = {names[k]: [(names[v], length, lim) for v, length, lim in e] for k, e in adj.items()}
+    inst = floor_instance(read_floor(path, level=level), 2, tasks=tasks, seed=0)
+    depot = inst.travel_model.graph.names[inst.travel_model.depot_vertex]
+    vertex = [depot, *tasks, depot]
+    ref = solve(inst, "ca", "brute")
+    for engine in ("milp", "cpsat", "heuristic"):
+        r = solve(inst, "ca", engine, seed=0, time_limit=5)
+        assert r.objective == pytest.approx(ref.objective, abs=1e-6), engine
+    mine = sum(_dijkstra(adj, vertex[a], inst.speed)[vertex[b]]
+               for route in ref.plan.routes if route for a, b in zip([0, *route], [*route, inst.n + 1]))
+    assert ref.plan.travel_time(inst) == pytest.approx(mine, abs=1e-9)
+    if SCHEMA.exists():
+        schema = json.loads(SCHEMA.read_text())
+        for order in vda5050_orders(inst, ref.plan):
+            jsonschema.validate(order, schema)
