@@ -39,6 +39,7 @@ LAYERS: dict[str, int] = {
     "solvers": 8,
     "explain": 9,
     "evaluate": 10,
+    "operations": 10.5,  # events, state at t, re-plan: above solvers and evaluate, below io
     "io": 11,
     "plotting": 12,
     "experiments": 13,

@@ -12,6 +12,7 @@ from ..channel import ChannelParams
 from ..evaluate import evaluate
 from ..explain import explain
 from ..io import read_solution
+from ..io.operations_json import check_solution_dict
 from ..io.solution_json import evaluation_to_dict
 from ..plan import validate
 from ..solvers import with_max_route_duration
@@ -36,7 +37,13 @@ def validate_cmd(
     if sol.plan is None:
         raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     as_scheme = scheme.value if scheme else sol.scheme
-    problems = validate(sol.instance, sol.plan, as_scheme)
+    if "replan" in sol.data:  # a re-planned plan: checked against its previous plan and events
+        try:
+            problems = check_solution_dict(sol.data, as_scheme)
+        except ValueError as exc:
+            raise fail(str(exc)) from None
+    else:
+        problems = validate(sol.instance, sol.plan, as_scheme)
     if problems:
         for p in problems:
             console.print(str(p))

@@ -1,0 +1,305 @@
+"""The events file ``beamroute.events/1`` (``docs/formats.md``, "Events") and what an event does
+to an instance (``docs/operations.md``).
+
+An event happens at ``at_s`` seconds (the plan's clock) and is one of
+
+* ``new_task`` — a visit node enters: ``xy_m`` (or, on a lane-graph instance, ``vertex``), optional
+  ``service_s`` (default 5 s), ``window_s`` (default ``[at_s, l_0]``), ``conflicts_with`` (visit
+  nodes it conflicts with, for instances whose pairs come without a model); it becomes visit
+  node n + 1 (new tasks are numbered in the order they happen);
+* ``cancel_task`` — visit ``node`` leaves (it must not have started);
+* ``delay`` — ``robot`` stands still ``delay_s`` seconds from ``at_s`` (its current service, if any,
+  lasts that much longer);
+* ``robot_down`` / ``robot_up`` — ``robot`` stops where it is and serves nothing more / resumes;
+* ``window`` — visit ``node``'s window becomes ``window_s`` (it must not have started).
+
+Robots are 1-based and nodes numbered as in solution files. Reading checks the shape of every
+event and names the field of the first bad one (``events field 'events[2].robot': …``);
+whether a robot or node exists is checked against the plan when the events are applied.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..instance import DEFAULTS, Instance, InstanceError, model_pairs
+from ..travel import GraphTravel
+
+__all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_dict", "events_to_dict",
+           "group_by_time", "apply_to_instance"]
+
+EVENTS_FORMAT = "beamroute.events/1"
+#: every event type and the fields it requires / may have (besides ``at_s`` and ``type``)
+EVENT_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "service_s", "window_s", "conflicts_with", "name"})),
+    "cancel_task": (frozenset({"node"}), frozenset()),
+    "delay": (frozenset({"robot", "delay_s"}), frozenset()),
+    "robot_down": (frozenset({"robot"}), frozenset()),
+    "robot_up": (frozenset({"robot"}), frozenset()),
+    "window": (frozenset({"node", "window_s"}), frozenset()),
+}
+
+
+class EventError(ValueError):
+    """A bad events file or an event that does not fit the plan; ``field`` names the part."""
+
+    def __init__(self, field_name: str, message: str) -> None:
+        self.field = field_name
+        super().__init__(f"events field '{field_name}': {message}")
+
+
+@dataclass(frozen=True)
+class Event:
+    """One event (see the module docstring); unused fields are ``None``.
+
+    Attributes:
+        at: seconds on the plan's clock.
+        type: one of :data:`EVENT_TYPES`.
+        index: its position in the file (for messages: ``events[index]``).
+        robot: 1-based robot.
+        node: 1-based visit node.
+        xy: ``(x, y)`` metres of a new task; ``vertex`` a lane-graph vertex name or index instead.
+        service: seconds of a new task's service.
+        window: ``(open, close)`` seconds.
+        delay: seconds.
+        conflicts_with: visit nodes a new task conflicts with (explicit conflict pairs).
+    """
+
+    at: float
+    type: str
+    index: int = 0
+    robot: int | None = None
+    node: int | None = None
+    xy: tuple[float, float] | None = None
+    vertex: str | int | None = None
+    service: float | None = None
+    window: tuple[float, float] | None = None
+    delay: float | None = None
+    conflicts_with: tuple[int, ...] | None = None
+    name: str = ""
+
+    @property
+    def where(self) -> str:
+        """``events[k]`` for messages."""
+        return f"events[{self.index}]"
+
+
+def _number(value: Any, name: str, *, positive: bool = False, minimum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise EventError(name, f"expected a finite number of seconds, got {value!r:.60}")
+    if positive and value <= 0:
+        raise EventError(name, f"must be > 0, got {value:g}")
+    if minimum is not None and value < minimum:
+        raise EventError(name, f"must be >= {minimum:g}, got {value:g}")
+    return float(value)
+
+
+def _whole(value: Any, name: str, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise EventError(name, f"expected a {what} number (1-based, as in solution files), got {value!r:.60}")
+    return int(value)
+
+
+def _window(value: Any, name: str) -> tuple[float, float]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 2:
+        raise EventError(name, f"expected [open, close] in seconds, got {value!r:.60}")
+    a, b = (_number(v, name) for v in value)
+    if a > b:
+        raise EventError(name, f"window opens at {a:g} s after it closes at {b:g} s; give [open, close]")
+    return a, b
+
+
+def _one(k: int, raw: Any) -> Event:
+    where = f"events[{k}]"
+    if not isinstance(raw, Mapping):
+        raise EventError(where, f"expected an object with 'at_s' and 'type', got {raw!r:.60}")
+    kind = raw.get("type")
+    if kind not in EVENT_TYPES:
+        raise EventError(f"{where}.type", f"unknown event type {kind!r:.40}; use one of {', '.join(EVENT_TYPES)}")
+    if "at_s" not in raw:
+        raise EventError(f"{where}.at_s", "missing; give the time of the event in seconds")
+    at = _number(raw["at_s"], f"{where}.at_s")
+    need, may = EVENT_TYPES[kind]
+    for key in sorted(need):
+        if key not in raw:
+            raise EventError(f"{where}.{key}", f"missing; a {kind} event needs {', '.join(sorted(need))}")
+    extra = sorted(set(raw) - need - may - {"at_s", "type"})
+    if extra:
+        raise EventError(f"{where}.{extra[0]}", f"not a field of a {kind} event; allowed: "
+                         f"{', '.join(sorted(need | may | {'at_s', 'type'}))}")
+    fields: dict[str, Any] = {}
+    if "robot" in raw:
+        fields["robot"] = _whole(raw["robot"], f"{where}.robot", "robot")
+    if "node" in raw:
+        fields["node"] = _whole(raw["node"], f"{where}.node", "visit node")
+    if "delay_s" in raw:
+        fields["delay"] = _number(raw["delay_s"], f"{where}.delay_s", positive=True)
+    if "window_s" in raw:
+        fields["window"] = _window(raw["window_s"], f"{where}.window_s")
+    if kind == "new_task":
+        fields.update(_new_task_fields(raw, where))
+    return Event(at=at, type=kind, index=k, **fields)
+
+
+def _new_task_fields(raw: Mapping[str, Any], where: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if ("xy_m" in raw) == ("vertex" in raw):
+        raise EventError(f"{where}.xy_m", "a new_task needs its place: give xy_m (metres) or, on a lane graph, vertex")
+    if "xy_m" in raw:
+        xy = raw["xy_m"]
+        if not isinstance(xy, Sequence) or isinstance(xy, str) or len(xy) != 2:
+            raise EventError(f"{where}.xy_m", f"expected [x, y] in metres, got {xy!r:.60}")
+        out["xy"] = tuple(_number(v, f"{where}.xy_m") for v in xy)
+    else:
+        v = raw["vertex"]
+        if isinstance(v, bool) or not isinstance(v, (str, int)):
+            raise EventError(f"{where}.vertex", f"expected a vertex name or 0-based index, got {v!r:.60}")
+        out["vertex"] = v
+    out["service"] = _number(raw.get("service_s", DEFAULTS.service_s), f"{where}.service_s", positive=True)
+    if "conflicts_with" in raw:
+        cw = raw["conflicts_with"]
+        if not isinstance(cw, Sequence) or isinstance(cw, str):
+            raise EventError(f"{where}.conflicts_with", f"expected a list of visit nodes, got {cw!r:.60}")
+        out["conflicts_with"] = tuple(sorted({_whole(v, f"{where}.conflicts_with", "visit node") for v in cw}))
+    out["name"] = str(raw.get("name", ""))
+    return out
+
+
+def events_from_dict(data: Any) -> tuple[Event, ...]:
+    """The events of an events document, in time order (events at one time in file order).
+
+    Raises:
+        EventError: not ``beamroute.events/1``, or the first malformed event (field named).
+    """
+    if not isinstance(data, Mapping) or data.get("format") != EVENTS_FORMAT:
+        got = data.get("format") if isinstance(data, Mapping) else type(data).__name__
+        raise EventError("format", f"expected an events file ({EVENTS_FORMAT!r}), got {got!r:.60}")
+    raw = data.get("events")
+    if not isinstance(raw, list):
+        raise EventError("events", "missing or not a list; give a list of event objects")
+    events = [_one(k, e) for k, e in enumerate(raw)]
+    return tuple(sorted(events, key=lambda e: (e.at, e.index)))
+
+
+def events_to_dict(events: Sequence[Event]) -> dict[str, Any]:
+    """The events document of ``events`` (only the fields each one sets)."""
+    out = []
+    for e in events:
+        d: dict[str, Any] = {"at_s": e.at, "type": e.type}
+        for key, value in (("robot", e.robot), ("node", e.node), ("delay_s", e.delay), ("vertex", e.vertex),
+                           ("service_s", e.service), ("conflicts_with", e.conflicts_with)):
+            if value is not None:
+                d[key] = list(value) if isinstance(value, tuple) else value
+        if e.xy is not None:
+            d["xy_m"] = list(e.xy)
+        if e.window is not None:
+            d["window_s"] = list(e.window)
+        if e.name:
+            d["name"] = e.name
+        out.append(d)
+    return {"format": EVENTS_FORMAT, "events": out}
+
+
+def group_by_time(events: Sequence[Event]) -> list[tuple[float, tuple[Event, ...]]]:
+    """``[(t, events at t), …]`` in time order."""
+    groups: dict[float, list[Event]] = {}
+    for e in sorted(events, key=lambda e: (e.at, e.index)):
+        groups.setdefault(e.at, []).append(e)
+    return [(t, tuple(g)) for t, g in groups.items()]
+
+
+def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
+    """``instance`` with the events' new tasks appended (visit nodes n + 1, … in event order)
+    and windows changed; cancellations, delays and robots are the re-plan's business. Conflict
+    pairs of a new task: the instance's conflict model when it has one and it gave the old
+    pairs, else the task's ``conflicts_with``.
+
+    Raises:
+        EventError: an unknown node, a ``vertex`` without a lane graph, a new task outside
+            every cell (the field of the event is named).
+    """
+    xy = [np.asarray(row, dtype=float) for row in instance.xy]
+    service = [float(w) for w in instance.service]
+    windows = [tuple(float(v) for v in row) for row in instance.windows]
+    extra_pairs: list[tuple[int, int]] = []
+    vertices: list[int] = []
+    graph = getattr(instance.travel_model, "graph", None)
+    l0 = float(instance.depot_window[1])
+    for e in events:
+        if e.type == "window":
+            assert e.node is not None and e.window is not None
+            if e.node > len(xy):
+                raise EventError(f"{e.where}.node", f"node {e.node} is not a visit node (1..{len(xy)})")
+            windows[e.node - 1] = e.window
+        if e.type != "new_task":
+            continue
+        pt = _new_place(instance, graph, e, vertices)
+        xy.append(pt)
+        service.append(float(e.service if e.service is not None else DEFAULTS.service_s))
+        windows.append(e.window if e.window is not None else (e.at, max(e.at, l0)))
+        new = len(xy)
+        for j in e.conflicts_with or ():
+            if not 1 <= j < new:
+                raise EventError(f"{e.where}.conflicts_with", f"node {j} is not a visit node before this task "
+                                 f"(1..{new - 1})")
+            extra_pairs.append((j, new))
+    if len(xy) == instance.n and not any(e.type == "window" for e in events):
+        return instance
+    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, vertices)
+
+
+def _new_place(instance: Instance, graph: Any, e: Event, vertices: list[int]) -> np.ndarray:
+    """Where new task ``e`` stands (metres); its vertex appended to ``vertices`` on a lane graph."""
+    if graph is None:
+        if e.vertex is not None:
+            raise EventError(f"{e.where}.vertex", "a vertex needs a lane-graph instance (travel model graph); "
+                             "give xy_m")
+        if instance.travel_kind == "matrix":
+            raise EventError(f"{e.where}.type", "a travel-matrix instance has no travel times for a new place; "
+                             "new tasks need euclidean or lane-graph travel")
+        assert e.xy is not None
+        return np.asarray(e.xy, dtype=float)
+    if e.vertex is None:
+        raise EventError(f"{e.where}.xy_m", "on a lane-graph instance a new task stands on a vertex; give vertex "
+                         "(a name or 0-based index)")
+    try:
+        v = graph.vertex(e.vertex)
+    except ValueError as exc:
+        raise EventError(f"{e.where}.vertex", str(exc).split(": ", 1)[-1]) from None
+    vertices.append(v)
+    return np.asarray(graph.xy[v], dtype=float)
+
+
+def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: np.ndarray,
+             extra_pairs: list[tuple[int, int]], vertices: list[int]) -> Instance:
+    """The instance on the grown node list (fleet task lists keep their nodes; new tasks are
+    open to every robot that serves every node)."""
+    n_old = instance.n
+    model = instance.travel_model
+    if isinstance(model, GraphTravel):
+        nv = np.r_[np.asarray(model.node_vertex), np.asarray(vertices, dtype=np.int64)]
+        model = GraphTravel(model.graph, nv, model.depot_vertex)
+    pairs = np.asarray(instance.conflicts).reshape(-1, 2)
+    spec = dict(instance.conflict_spec)
+    try:
+        if spec.get("model") not in (None, "none") and len(xy) > n_old:
+            from_model = model_pairs(spec, instance.network, instance.xy)
+            if np.array_equal(from_model.reshape(-1, 2), pairs):
+                pairs = model_pairs(spec, instance.network, xy)
+            else:
+                spec = {}
+        if extra_pairs:
+            pairs = np.unique(np.vstack([pairs, np.asarray(extra_pairs)]), axis=0)
+        return instance.replace(xy=xy, service=service, windows=windows, conflicts=pairs, conflict_spec=spec,
+                                travel_model=model)
+    except InstanceError as exc:
+        field = exc.field
+        m = field.split("]", 1)
+        if field.startswith("nodes[") and int(m[0][6:]) >= n_old:
+            raise EventError(f"new_task node {int(m[0][6:]) + 1}", str(exc).split(": ", 1)[-1]) from None
+        raise EventError("events", str(exc)) from None

@@ -1,0 +1,311 @@
+"""Re-planning a running plan at the time of events (``docs/operations.md``).
+
+:func:`replan` takes a :class:`Schedule` (a plan with its instance and each robot's track) and
+events; for every time the events happen at, in order, it builds the residual problem
+(:func:`~beamroute.operations.residual.build_residual`), solves it with any engine under the
+plan's scheme and objective, warm-started from the old order, and stitches the frozen prefixes
+back: everything served or started before the events keeps its robot, order and start time.
+:func:`check_replan` re-derives the residual problem of a re-planned schedule from its previous
+one and validates the new part with the independent validator (:func:`beamroute.plan.validate`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..instance import Instance
+from ..objective import Objective
+from ..plan import TIME_TOL, Plan, Violation, validate
+from ..solvers import registry, solve
+from ..solvers.result import Result
+from .events import Event, apply_to_instance, group_by_time
+from .residual import ReplanError, Residual, build_residual
+from .state import Stop, Track, tracks_from_plan
+
+__all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "check_replan",
+           "residual_plan", "changes"]
+
+
+@dataclass(frozen=True)
+class Change:
+    """What a re-plan did to one visit node: ``kind`` is ``moved`` (another robot), ``retimed``
+    (same robot, new start), ``new`` (a new task, now served), ``cancelled``; robots 1-based."""
+
+    node: int
+    kind: str
+    old_robot: int | None = None
+    new_robot: int | None = None
+    old_start_s: float | None = None
+    new_start_s: float | None = None
+
+
+@dataclass(frozen=True)
+class ReplanStep:
+    """How a :class:`Schedule` came about: the events at ``at``, the schedule before, the
+    residual problem and the engine's result on it, the wall time of the whole re-plan."""
+
+    at: float
+    events: tuple[Event, ...]
+    previous: Schedule
+    residual: Residual
+    result: Result
+    runtime: float
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A plan in operation.
+
+    Attributes:
+        instance: every task so far (new tasks appended; cancelled ones stay, unserved).
+        plan: route k = robot k's services (a down robot's end with its last frozen service);
+            ``returns[k]`` of a down robot is when it went down.
+        tracks: each robot's :class:`~beamroute.operations.state.Track`.
+        scheme, objective: what the plan was optimised for.
+        cancelled: cancelled visit nodes; down: robots (0-based) out of service.
+        step: how it came about (``None``: planned from scratch).
+        result: the engine's result (of the residual problem after a re-plan).
+    """
+
+    instance: Instance
+    plan: Plan
+    tracks: tuple[Track, ...]
+    scheme: str = "ca"
+    objective: Objective = field(default_factory=Objective)
+    cancelled: frozenset[int] = frozenset()
+    down: frozenset[int] = frozenset()
+    step: ReplanStep | None = None
+    result: Result | None = None
+
+    @property
+    def travel_time(self) -> float:
+        """Seconds driven by every robot over its whole track (service and waiting excluded)."""
+        total = 0.0
+        for tr in self.tracks:
+            for a, b in zip(tr.stops, tr.stops[1:]):
+                total += max(b.arrive - a.leave, 0.0)  # a task stop's arrival precedes any wait
+        return total
+
+    @property
+    def makespan(self) -> float:
+        """The latest return to the depot (or breakdown), seconds."""
+        return max((tr.stops[-1].arrive for tr in self.tracks), default=0.0)
+
+    @property
+    def objective_value(self) -> float:
+        """The plan's objective over the whole shift so far (:meth:`Objective.combine`)."""
+        return self.objective.combine(self.travel_time, self.makespan)
+
+    @property
+    def root(self) -> Schedule:
+        """The schedule planned from scratch that this one descends from."""
+        s = self
+        while s.step is not None:
+            s = s.step.previous
+        return s
+
+
+def from_plan(instance: Instance, plan: Plan, scheme: str = "ca", objective: Objective | None = None,
+              result: Result | None = None) -> Schedule:
+    """The schedule of a plan made from scratch."""
+    return Schedule(instance, plan, tracks_from_plan(instance, plan), scheme, objective or Objective(),
+                    result=result)
+
+
+def replan(schedule: Schedule, events: Sequence[Event], solver: str = "heuristic", time_limit: float = 1.0,
+           seed: int = 0, warm: bool = True, **options: object) -> Schedule:
+    """Re-plan ``schedule`` at the time of each group of ``events`` (in time order): the result
+    of each re-plan is the schedule the next one starts from. See :func:`replan_once`."""
+    out = schedule
+    for t, group in group_by_time(events):
+        out = replan_once(out, t, group, solver, time_limit, seed, warm, **options)
+    return out
+
+
+def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: str = "heuristic",
+                time_limit: float = 1.0, seed: int = 0, warm: bool = True, **options: object) -> Schedule:
+    """Re-plan ``schedule`` at time ``t`` after ``events`` (all at ``t``).
+
+    Everything served or started by ``t`` is frozen; the remaining and new tasks are assigned
+    to the robots in service, from where each is free, with ``solver`` (``time_limit``
+    seconds, its warm start the old order when the engine takes initial routes) under the
+    schedule's scheme and objective.
+
+    Raises:
+        EventError: an event that does not fit the plan (the field is named).
+        ReplanError: the re-plan cannot be made (:func:`build_residual`); the engine found no
+            plan (its status and message in the text).
+    """
+    clock = time.perf_counter()
+    full = apply_to_instance(schedule.instance, events)
+    res = build_residual(schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down,
+                         schedule.plan)
+    name = registry.resolve_engine(solver)
+    kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective.kind, **options}
+    if schedule.objective.kind == "weighted":
+        kw["weights"] = schedule.objective.weights
+    if warm and registry.engine(name).capabilities.initial:
+        kw["initial"] = res.warm
+    result = solve(res.instance, schedule.scheme, name, **kw)  # type: ignore[arg-type]
+    if result.plan is None:
+        raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): {result.message}")
+    return stitch(schedule, res, events, result, time.perf_counter() - clock)
+
+
+def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Result, runtime: float) -> Schedule:
+    """The whole schedule: each robot's frozen prefix, its resume point and its residual route."""
+    assert result.plan is not None
+    full, rp = res.full, result.plan
+    w = full.all_service
+    routes, starts, returns, tracks = [], [], [], []
+    for k in range(full.robots):
+        rs = res.resumes[k]
+        old = prev.tracks[k]
+        kept = list(old.stops[:rs.cut]) + [rs.stop]
+        nodes, times = list(rs.frozen), list(rs.frozen_starts)
+        if k in res.down:
+            ret = rs.stop.arrive if prev.tracks[k].stops[-1].kind != "down" else prev.plan.returns[k]
+        else:
+            r = res.robot_of.index(k)
+            T = res.instance.robot_travel(r)
+            prev_i, leave = r + 1, rs.stop.leave
+            for i, s in zip(rp.routes[r][1:], rp.start[r][1:]):
+                v = int(res.node_of[i])
+                arrive = leave + float(T[prev_i, i])
+                xy = (float(full.xy[v - 1][0]), float(full.xy[v - 1][1]))
+                vert = None if full.travel_model is None else int(full.travel_model.node_vertex[v - 1])  # type: ignore[union-attr]
+                kept.append(Stop("task", xy, vert, v, min(arrive, s), s, s + float(w[v])))
+                nodes.append(v)
+                times.append(s)
+                prev_i, leave = i, s + float(w[v])
+            ret = rp.returns[r]
+            dxy = (float(full.depot_xy[0]), float(full.depot_xy[1]))
+            dv = None if full.travel_model is None else int(full.travel_model.depot_vertex)  # type: ignore[union-attr]
+            kept.append(Stop("end", dxy, dv, None, ret, ret, math.inf))
+        routes.append(tuple(nodes))
+        starts.append(tuple(times))
+        returns.append(float(ret))
+        tracks.append(Track(k, tuple(kept)))
+    plan = Plan(tuple(routes), tuple(starts), tuple(returns))
+    step = ReplanStep(res.at, tuple(events), prev, res, result, runtime)
+    return Schedule(full, plan, tuple(tracks), prev.scheme, prev.objective, res.cancelled, res.down, step, result)
+
+
+def changes(schedule: Schedule) -> list[Change]:
+    """What the last re-plan changed, node by node (``[]`` for a plan made from scratch)."""
+    step = schedule.step
+    if step is None:
+        return []
+    old, new = step.previous, schedule
+    n_old = old.instance.n
+    old_rob, new_rob = old.plan.robot_of(new.instance.n), new.plan.robot_of(new.instance.n)
+    old_t, new_t = old.plan.service_start(new.instance.n), new.plan.service_start(new.instance.n)
+    out = []
+    for v in range(1, new.instance.n + 1):
+        if v in new.cancelled and v not in old.cancelled:
+            out.append(Change(v, "cancelled", int(old_rob[v]) or None, None, _f(old_t[v]), None))
+        elif v > n_old and new_rob[v]:
+            out.append(Change(v, "new", None, int(new_rob[v]), None, _f(new_t[v])))
+        elif new_rob[v] and old_rob[v] and new_rob[v] != old_rob[v]:
+            out.append(Change(v, "moved", int(old_rob[v]), int(new_rob[v]), _f(old_t[v]), _f(new_t[v])))
+        elif new_rob[v] and abs(new_t[v] - old_t[v]) > TIME_TOL:
+            out.append(Change(v, "retimed", int(old_rob[v]), int(new_rob[v]), _f(old_t[v]), _f(new_t[v])))
+    return out
+
+
+def _f(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+def residual_plan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
+                  tol: float = TIME_TOL) -> tuple[Residual, Plan]:
+    """The residual problem of re-planning ``previous`` at ``at`` after ``events``, and ``plan``'s
+    part in it (each live robot's anchor at the residual opening, then its services after the
+    frozen prefix).
+
+    Raises:
+        ReplanError: ``plan`` does not keep the frozen prefixes, a down robot serves on, or a
+            route serves a frozen, cancelled or unknown node (the robot named).
+    """
+    res, sub, problems = _split(previous, at, events, plan, tol)
+    if problems:
+        raise ReplanError(str(problems[0]), bad_input=True)
+    assert sub is not None
+    return res, sub
+
+
+def _split(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
+           tol: float) -> tuple[Residual, Plan | None, list[Violation]]:
+    full = apply_to_instance(previous.instance, events)
+    res = build_residual(previous.instance, previous.tracks, full, at, events, previous.cancelled, previous.down,
+                         previous.plan)
+    if plan.n_robots != full.robots:
+        return res, None, [Violation("robots", f"plan has {plan.n_robots} routes but the instance has "
+                                               f"{full.robots} robots")]
+    out: list[Violation] = []
+    idx = res.residual_index()
+    r_routes: list[tuple[int, ...]] = []
+    r_starts: list[tuple[float, ...]] = []
+    r_returns: list[float] = []
+    for k in range(full.robots):
+        rs, route, st = res.resumes[k], plan.routes[k], plan.start[k]
+        m = len(rs.frozen)
+        if route[:m] != rs.frozen or any(abs(a - b) > tol for a, b in zip(st[:m], rs.frozen_starts)):
+            out.append(Violation("frozen", f"robot {k + 1} must keep its frozen prefix {list(rs.frozen)} at "
+                                 f"{[round(x, 6) for x in rs.frozen_starts]} s, has {list(route[:m])} at "
+                                 f"{[round(x, 6) for x in st[:m]]} s"))
+            continue
+        if k in res.down:
+            if len(route) > m:
+                out.append(Violation("down", f"robot {k + 1} is down from {at:g} s but serves {list(route[m:])}"))
+            continue
+        bad = [v for v in route[m:] if v not in idx]
+        if bad:
+            out.append(Violation("coverage", f"robot {k + 1} serves {bad}, which are frozen, cancelled or unknown"))
+            continue
+        r = len(r_routes)
+        r_routes.append((r + 1, *(idx[v] for v in route[m:])))
+        r_starts.append((res.open_s, *st[m:]))
+        r_returns.append(plan.returns[k])
+    if out:
+        return res, None, out
+    return res, Plan(tuple(r_routes), tuple(r_starts), tuple(r_returns)), []
+
+
+def check_replan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str,
+                 tol: float = TIME_TOL) -> list[Violation]:
+    """Every violation of ``plan`` as the re-plan of ``previous`` at ``at`` after ``events``:
+    the frozen prefixes (robot, order, start time) must be kept exactly, a down robot serves
+    nothing more, and the rest — re-derived as the residual problem from ``previous`` — must
+    pass :func:`~beamroute.plan.validate` (timing from each robot's resume point, windows,
+    return, every live task once, collisions with the running services under MP-CA)."""
+    res, sub, out = _split(previous, at, events, plan, tol)
+    if sub is None:
+        return out
+    return [Violation(v.kind, _full_names(v.message, res)) for v in validate(res.instance, sub, scheme, tol)]
+
+
+def _full_names(message: str, res: Residual) -> str:
+    """A residual validator message in the full numbering (``node 7`` → full node; anchors named)."""
+    L = len(res.robot_of)
+
+    def node(m: re.Match[str]) -> str:
+        i = int(m.group(1))
+        if 1 <= i <= L:
+            return f"node (robot {res.robot_of[i - 1] + 1}'s resume point)"
+        if i < len(res.node_of):
+            return f"node {int(res.node_of[i])}"
+        return m.group(0)
+
+    def robot(m: re.Match[str]) -> str:
+        r = int(m.group(1))
+        return f"robot {res.robot_of[r - 1] + 1}" if 1 <= r <= L else m.group(0)
+
+    return re.sub(r"robot (\d+)", robot, re.sub(r"node (\d+)", node, message))
+

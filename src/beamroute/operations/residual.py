@@ -1,0 +1,258 @@
+"""The residual problem of a re-plan at time t (``docs/operations.md``, "How a re-plan works").
+
+What was served or started by t is frozen. Each robot still in service becomes a robot of a
+mixed fleet (``docs/fleet.md``) that *starts where it is free* (:class:`Resume`: its position at t
+on a straight-line leg, the next vertex of its lane path, the node whose service it is in, the
+depot if it is back) and serves the remaining tasks. Its ready time enters as an **anchor**
+node: residual node r (1 ≤ r ≤ L, one per live robot) stands at its start, only robot r may serve
+it, its window is ``[t − LEAD, t − LEAD + slack]`` (the residual depot opens at ``t − LEAD``;
+the slack is half the shortest service, so only a first stop starts in time) and its
+service lasts until the robot is ready — so every robot serves its anchor first, every engine
+honours the ready time, and every robot serves a node (paper p1) even if it takes no task. A robot
+in service at t carries that node's conflict pairs on its anchor: the frozen service interval
+stays in the collision check of every engine (MP-CA across the frozen and the new part).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fleet import Robot
+from ..instance import Instance
+from ..plan import Plan
+from ..travel import GraphTravel
+from .events import Event, EventError
+from .state import RobotState, Stop, Track, robot_speed, state_at
+
+__all__ = ["LEAD", "Resume", "Residual", "ReplanError", "build_residual"]
+
+#: seconds between the residual depot's opening and the re-plan time: every anchor's service
+#: (until its robot is ready) is then at least this long, so it is positive.
+LEAD = 1.0
+
+
+class ReplanError(ValueError):
+    """A re-plan that cannot be made: bad input (``bad_input``: a travel-matrix instance, a time
+    after the shift, a plan that does not keep its frozen prefixes) or no plan (every robot down,
+    the engine found none)."""
+
+    def __init__(self, message: str, bad_input: bool = False) -> None:
+        self.bad_input = bad_input
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Where and when robot ``robot`` (0-based) takes up the new plan.
+
+    Attributes:
+        stop: a ``resume`` (live robot) or ``down`` :class:`Stop` (position, vertex, arrive, leave).
+        frozen: its frozen visit nodes (served or started by t), in order, with their starts.
+        carries: the node whose service is still running at t (its conflicts go on the anchor).
+        replaced: the index in the old track of the stop the resume replaces (the old one is cut
+            there).
+    """
+
+    robot: int
+    stop: Stop
+    frozen: tuple[int, ...]
+    frozen_starts: tuple[float, ...]
+    carries: int | None
+    cut: int
+
+
+@dataclass(frozen=True)
+class Residual:
+    """The residual problem at time ``at``.
+
+    Attributes:
+        instance: the residual instance (anchors 1..L, then the remaining tasks).
+        full: the whole instance after the events (new tasks appended).
+        node_of: ``[m + 1]`` int: residual node → full visit node (0 for anchors and index 0).
+        robot_of: residual robot r → full robot (0-based).
+        resumes: per full robot, its :class:`Resume`.
+        remaining: full visit nodes still to serve, ascending.
+        cancelled, down: full nodes cancelled, full robots (0-based) down after the events.
+        warm: warm-start routes in residual numbering (the old order kept).
+    """
+
+    at: float
+    instance: Instance
+    full: Instance
+    node_of: np.ndarray
+    robot_of: tuple[int, ...]
+    resumes: tuple[Resume, ...]
+    remaining: tuple[int, ...]
+    cancelled: frozenset[int]
+    down: frozenset[int]
+    warm: tuple[tuple[int, ...], ...]
+
+    @property
+    def open_s(self) -> float:
+        """The residual depot's opening ``t − LEAD`` (every anchor's start), seconds."""
+        return self.at - LEAD
+
+    def residual_index(self) -> dict[int, int]:
+        """Full visit node → residual node, for the remaining tasks."""
+        return {int(v): i for i, v in enumerate(self.node_of) if v > 0}
+
+
+def _check_events(prev: Instance, full: Instance, states: Sequence[RobotState], events: Sequence[Event],
+                  cancelled: set[int], down: set[int]) -> dict[int, float]:
+    """Apply cancellations and robot events to ``cancelled`` / ``down``; the delays per robot.
+    An event naming a robot or node that does not exist, or a started task, is an
+    :class:`EventError` naming it."""
+    started = {v: s.robot for s in states for v in s.done}
+    delays: dict[int, float] = {}
+    for e in events:
+        if e.robot is not None and e.robot > prev.robots:
+            raise EventError(f"{e.where}.robot", f"robot {e.robot} does not exist (1..{prev.robots})")
+        k = None if e.robot is None else e.robot - 1
+        if e.type in ("cancel_task", "window"):
+            assert e.node is not None
+            if e.node > full.n:
+                raise EventError(f"{e.where}.node", f"node {e.node} is not a visit node (1..{full.n})")
+            what = "cancelled" if e.type == "cancel_task" else "given a new window"
+            if e.node in started:
+                raise EventError(f"{e.where}.node", f"node {e.node} was started by robot {started[e.node]} before "
+                                 f"{e.at:g} s; a started task cannot be {what}")
+            if e.node in cancelled:
+                raise EventError(f"{e.where}.node", f"node {e.node} is cancelled already")
+            if e.type == "cancel_task":
+                cancelled.add(e.node)
+        elif e.type == "robot_down":
+            assert k is not None
+            if k in down:
+                raise EventError(f"{e.where}.robot", f"robot {e.robot} is down already")
+            down.add(k)
+        elif e.type == "robot_up":
+            assert k is not None
+            if k not in down:
+                raise EventError(f"{e.where}.robot", f"robot {e.robot} is not down")
+            down.discard(k)
+        elif e.type == "delay":
+            assert k is not None and e.delay is not None
+            delays[k] = delays.get(k, 0.0) + e.delay
+    for k in delays:
+        if k in down:
+            raise EventError("events", f"robot {k + 1} is down at the re-plan; a delay does not apply to it")
+    return delays
+
+
+def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) -> Resume:
+    """Robot ``track.robot``'s resume (or down) point from its state at t: the old track is kept
+    up to ``cut`` (the leg it is on, or the stop it stands at, is replaced)."""
+    stops = track.stops
+    frozen = tuple(s for s in stops if s.kind == "task" and s.begin <= t)
+    carries = None
+    if st.doing == "idle":
+        cut, arrive = 1, stops[0].leave
+    else:
+        c = max(i for i, s in enumerate(stops) if s.arrive <= t)
+        if st.doing == "in_service":
+            cut, arrive, carries = c + 1, stops[c].leave, stops[c].node
+        elif st.doing == "travelling":
+            cut, arrive = c + 1, st.free_at
+        else:  # waiting at a task not started or at a resume point, returned, down
+            cut, arrive = c, stops[c].arrive
+    ready = math.inf if down else max(arrive, t) + delay
+    stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready)
+    return Resume(track.robot, stop, tuple(s.node for s in frozen if s.node is not None),
+                  tuple(s.begin for s in frozen), carries, cut)
+
+
+def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: float, events: Sequence[Event],
+                   cancelled: frozenset[int], down: frozenset[int], old_plan: Plan) -> Residual:
+    """The residual problem at ``t`` of the schedule ``tracks`` on ``prev`` after ``events``
+    (``full``: ``prev`` with the events' new tasks; ``cancelled`` / ``down`` before the events).
+
+    Raises:
+        EventError: an event that does not fit the plan (named).
+        ReplanError: a travel-matrix instance (no positions between nodes), a re-plan after the
+            depot closes, or no robot left for the remaining tasks.
+    """
+    if full.travel_kind == "matrix":
+        raise ReplanError("re-planning needs robot positions between nodes: euclidean or lane-graph travel, not a "
+                          "travel matrix", bad_input=True)
+    if t - LEAD >= float(full.depot_window[1]):
+        raise ReplanError(f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
+                          bad_input=True)
+    states = state_at(prev, tracks, t)
+    canc, dn = set(cancelled), set(down)
+    delays = _check_events(prev, full, states, events, canc, dn)
+    resumes = tuple(_resume(tr, st, delays.get(tr.robot, 0.0), t, tr.robot in dn) for tr, st in zip(tracks, states))
+    done = {v for r in resumes for v in r.frozen}
+    remaining = tuple(v for v in range(1, full.n + 1) if v not in done and v not in canc)
+    live = tuple(k for k in range(full.robots) if k not in dn)
+    if not live:
+        if remaining:
+            raise ReplanError(f"every robot is down: nobody can serve the {len(remaining)} remaining task(s)")
+        raise ReplanError("every robot is down")
+    inst = _residual_instance(full, t, live, resumes, remaining)
+    node_of = np.r_[np.zeros(len(live) + 1, dtype=np.int64), np.asarray(remaining, dtype=np.int64)]
+    res = Residual(t, inst, full, node_of, live, resumes, remaining, frozenset(canc), frozenset(dn), ())
+    return dataclasses.replace(res, warm=_warm(res, old_plan))
+
+
+def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes: Sequence[Resume],
+                       remaining: tuple[int, ...]) -> Instance:
+    """Anchors 1..L (one per live robot), then ``remaining``; robots start at their resume points."""
+    e0 = t - LEAD
+    L = len(live)
+    rem = np.asarray(remaining, dtype=np.int64)
+    anchors = [resumes[k].stop for k in live]
+    xy = np.vstack([np.array([s.xy for s in anchors], dtype=float).reshape(-1, 2), full.xy[rem - 1]])
+    service = np.r_[[s.leave - e0 for s in anchors], full.service[rem - 1]]
+    # an anchor's window is [e0, e0 + slack]: only first on its route can it start in time (a node
+    # before it ends its service after e0 + slack); a zero-width window trips CP-SAT's scaling
+    slack = 0.5 * min([LEAD, *full.service[rem - 1]])
+    windows = np.vstack([np.tile([e0, e0 + slack], (L, 1)), full.windows[rem - 1]])
+    index = {int(v): L + 1 + i for i, v in enumerate(remaining)}
+    for r, k in enumerate(live):
+        running = resumes[k].carries
+        if running is not None:
+            index.setdefault(-int(running), r + 1)  # negative: the anchor of a running service
+    pairs = []
+    for i, j in np.asarray(full.conflicts).reshape(-1, 2):
+        a = index.get(int(i), index.get(-int(i)))
+        b = index.get(int(j), index.get(-int(j)))
+        if a is not None and b is not None:
+            pairs.append((min(a, b), max(a, b)))
+    fleet = []
+    for r, k in enumerate(live):
+        tasks = (r + 1, *(index[v] for v in remaining if full.may_serve(k, v)))  # own anchor, allowed tasks
+        rob = full.fleet[k] if full.fleet is not None else Robot()
+        fleet.append(Robot(speed=robot_speed(full, k), start_xy=anchors[r].xy, tasks=tasks, name=rob.name))
+    model = full.travel_model
+    if isinstance(model, GraphTravel):
+        verts = np.r_[np.array([s.vertex for s in anchors], dtype=np.int64), np.asarray(model.node_vertex)[rem - 1]]
+        model = GraphTravel(model.graph, verts, model.depot_vertex)
+    return Instance(xy=xy, service=service, windows=windows, depot_xy=full.depot_xy,
+                    depot_window=np.array([e0, float(full.depot_window[1])]), robots=L, speed=full.speed, network=None,
+                    conflict_spec={}, conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
+                    allow_wait=full.allow_wait, name=f"{full.name or 'plan'}@{t:g}s", travel_model=model,
+                    fleet=tuple(fleet))
+
+
+def _warm(res: Residual, old: Plan) -> tuple[tuple[int, ...], ...]:
+    """Warm-start routes in residual numbering: each live robot its anchor and its old remaining
+    order; tasks without a robot (new, or a down robot's) go to the shortest allowed route."""
+    idx = res.residual_index()
+    routes: list[list[int]] = []
+    placed: set[int] = set()
+    for r, k in enumerate(res.robot_of):
+        own = [idx[v] for v in (old.routes[k] if k < len(old.routes) else ()) if v in idx and idx[v] not in placed]
+        placed.update(own)
+        routes.append([r + 1, *own])
+    for i in range(len(res.robot_of) + 1, res.instance.n + 1):
+        if i in placed:
+            continue
+        ok = [r for r in range(len(routes)) if res.instance.may_serve(r, i)] or list(range(len(routes)))
+        best = min(ok, key=lambda r: len(routes[r]))
+        routes[best].append(i)
+    return tuple(tuple(r) for r in routes)

@@ -1,0 +1,46 @@
+"""Channel evaluation of a plan that serves only some visit nodes (cancelled tasks, a robot
+down): :func:`evaluate_served` evaluates the served nodes with :func:`beamroute.evaluate.evaluate`
+and reports per visit node (NaN where not served)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..channel import ChannelParams
+from ..evaluate import evaluate
+from ..feasibility import subinstance
+from ..instance import Instance
+from ..plan import Collision, Plan, collisions
+
+__all__ = ["ServedEvaluation", "evaluate_served"]
+
+
+@dataclass(frozen=True)
+class ServedEvaluation:
+    """Collisions (full numbering), the rate per visit node in bit/s (``[n]``, NaN where not
+    served or without a network) and the overall rate (mean over served nodes, Mbps)."""
+
+    collisions: list[Collision]
+    rate_bps: np.ndarray | None
+    overall_mbps: float | None
+    interference: str
+
+
+def evaluate_served(instance: Instance, plan: Plan, channel: ChannelParams | None = None,
+                    seed: int = 0) -> ServedEvaluation:
+    """Collisions and rates of ``plan`` on the nodes it serves (SPEC §6)."""
+    params = channel or ChannelParams()
+    coll = collisions(instance, plan)
+    served = sorted(v for r in plan.routes for v in r)
+    if instance.network is None or not served:
+        return ServedEvaluation(coll, None, None, params.interference)
+    sub = subinstance(instance.replace(fleet=None, travel_model=None), served)
+    new_id = {v: i + 1 for i, v in enumerate(served)}
+    sub_plan = Plan(tuple(tuple(new_id[v] for v in r) for r in plan.routes), plan.start, plan.returns)
+    ev = evaluate(sub, sub_plan, channel=params, seed=seed)
+    rate = np.full(instance.n, np.nan)
+    assert ev.rate_bps is not None
+    rate[np.asarray(served) - 1] = ev.rate_bps
+    return ServedEvaluation(coll, rate, ev.overall_mbps, ev.interference)

@@ -1,0 +1,212 @@
+"""Where every robot is at time t, from a plan (``docs/operations.md``, "State at time t").
+
+A robot's **track** is its timeline as a list of :class:`Stop`: where it starts (its fleet start,
+leaving at ``e_0``), each visit node (arrival, start of service ``t_i``, end ``t_i + w_i``), a
+*resume* point where a re-plan took it over mid-floor, and the depot at its return — or a *down*
+point where it broke down. Between two stops it drives at its own speed: on a straight line
+(euclidean travel) or along the lanes of the shortest path (lane graph). Under ``allow_wait`` a
+robot that arrives early waits at the node until its service starts.
+
+:func:`state_at` reads the tracks at time t: per robot what is done (services started before or
+at t, finished or not), what it is doing (``in_service``, ``travelling`` with the leg's fraction
+driven, ``waiting``, ``idle`` before it leaves, ``returned``, ``down``), where it is, when it is
+free again and what is left.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..instance import Instance
+from ..plan import Plan, robot_travel
+
+__all__ = ["Stop", "Track", "RobotState", "tracks_from_plan", "state_at", "position_on_leg", "robot_speed",
+           "start_vertex"]
+
+
+@dataclass(frozen=True)
+class Stop:
+    """One stop of a robot's track.
+
+    Attributes:
+        kind: ``start``, ``task``, ``resume``, ``down`` or ``end`` (the depot).
+        xy: where, metres.
+        vertex: the lane-graph vertex (``None`` without a lane graph).
+        node: the visit node of a ``task`` stop (1-based), else ``None``.
+        arrive: when the robot gets there, seconds.
+        begin: start of service (``task``), else ``arrive``.
+        leave: when it drives on (``task``: ``begin + w``; ``down``, ``end``: ``inf``).
+    """
+
+    kind: str
+    xy: tuple[float, float]
+    vertex: int | None
+    node: int | None
+    arrive: float
+    begin: float
+    leave: float
+
+
+@dataclass(frozen=True)
+class Track:
+    """Robot ``robot``'s (0-based) timeline: its stops in order."""
+
+    robot: int
+    stops: tuple[Stop, ...]
+
+    @property
+    def tasks(self) -> tuple[Stop, ...]:
+        return tuple(s for s in self.stops if s.kind == "task")
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """Robot ``robot`` (1-based) at time ``at``.
+
+    Attributes:
+        done: visit nodes whose service started at or before ``at`` (in order; the last may be
+            in service).
+        doing: ``idle`` (not left yet), ``in_service``, ``travelling``, ``waiting`` (at a node
+            before its service), ``returned``, ``down``.
+        node: the node in service, or the node it drives to / waits at (``None``: to the depot).
+        fraction: of the current leg driven, 0…1 (``travelling``), else 0 or 1.
+        xy: its position, metres.
+        vertex: on a lane graph, the vertex it is at or reaches next (``None`` otherwise).
+        free_at: when it can take a new leg at ``vertex`` / ``xy`` of the next vertex (on a lane
+            graph, when it reaches that vertex; in service, when the service ends), seconds.
+        free_xy: where it is free (the next vertex on a lane graph; else ``xy``).
+        left: visit nodes still to serve in the plan, in order.
+    """
+
+    robot: int
+    at: float
+    done: tuple[int, ...]
+    doing: str
+    node: int | None
+    fraction: float
+    xy: tuple[float, float]
+    vertex: int | None
+    free_at: float
+    free_xy: tuple[float, float]
+    left: tuple[int, ...]
+
+
+def robot_speed(instance: Instance, k: int) -> float:
+    """Robot k's speed, m/s (its fleet speed, else the instance's)."""
+    own = None if instance.fleet is None else instance.fleet[k].speed
+    return float(instance.speed if own is None else own)
+
+
+def start_vertex(instance: Instance, k: int) -> int | None:
+    """The lane-graph vertex robot k starts on (``None`` without a lane graph)."""
+    model = instance.travel_model
+    graph = getattr(model, "graph", None)
+    if graph is None:
+        return None
+    xy = instance.robot_start(k)
+    hit = np.flatnonzero(np.all(np.abs(graph.xy - xy) <= 1e-6 * (1.0 + np.abs(graph.xy)), axis=1))
+    return int(hit[0]) if len(hit) else int(model.depot_vertex)  # type: ignore[union-attr]
+
+
+def _node_place(instance: Instance, v: int) -> tuple[tuple[float, float], int | None]:
+    """Position and vertex of node v (0 or n + 1: the depot)."""
+    model = instance.travel_model
+    graph = getattr(model, "graph", None)
+    if 1 <= v <= instance.n:
+        xy = instance.xy[v - 1]
+        vert = None if graph is None else int(model.node_vertex[v - 1])  # type: ignore[union-attr]
+    else:
+        xy = instance.depot_xy
+        vert = None if graph is None else int(model.depot_vertex)  # type: ignore[union-attr]
+    return (float(xy[0]), float(xy[1])), vert
+
+
+def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
+    """Every robot's track under ``plan`` (route k = robot k, from its fleet start at ``e_0``)."""
+    w = instance.all_service
+    e0 = float(instance.depot_window[0])
+    out = []
+    for k, (route, starts, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
+        T = robot_travel(instance, k)
+        sxy = instance.robot_start(k)
+        stops = [Stop("start", (float(sxy[0]), float(sxy[1])), start_vertex(instance, k), None, e0, e0, e0)]
+        prev, leave = 0, e0
+        for v, t in zip(route, starts):
+            xy, vert = _node_place(instance, v)
+            arrive = leave + float(T[prev, v])
+            stops.append(Stop("task", xy, vert, v, min(arrive, t), t, t + float(w[v])))
+            prev, leave = v, t + float(w[v])
+        xy, vert = _node_place(instance, instance.end)
+        stops.append(Stop("end", xy, vert, None, float(ret) if route else e0, float(ret) if route else e0, math.inf))
+        out.append(Track(k, tuple(stops)))
+    return tuple(out)
+
+
+def position_on_leg(instance: Instance, k: int, a: Stop, b: Stop, t: float
+                    ) -> tuple[tuple[float, float], int | None, float, tuple[float, float], float]:
+    """Robot k on the leg from stop ``a`` (left at ``a.leave``) to ``b`` at time ``t``:
+    ``(xy, next vertex, fraction driven, where it is next free, when)``. Euclidean: on the
+    straight line, free where it is; lane graph: between two vertices of the shortest path at
+    the robot's speed, free at the next vertex (it cannot turn mid-lane)."""
+    drive = max(b.arrive - a.leave, 0.0)
+    frac = 1.0 if drive <= 0 else min(max((t - a.leave) / drive, 0.0), 1.0)
+    graph = getattr(instance.travel_model, "graph", None)
+    pa, pb = np.asarray(a.xy), np.asarray(b.xy)
+    if graph is None or a.vertex is None or b.vertex is None:
+        xy = pa + frac * (pb - pa)
+        p = (float(xy[0]), float(xy[1]))
+        return p, None, frac, p, t
+    speed = robot_speed(instance, k)
+    path = graph.path(a.vertex, b.vertex, speed)
+    lane_t = graph.lane_times(speed)
+    clock = a.leave
+    for u, v in zip(path, path[1:]):
+        dt = float(lane_t[graph.lane_index(u, v)])
+        if clock + dt >= t:
+            f = 1.0 if dt <= 0 else (t - clock) / dt
+            xy = graph.xy[u] + f * (graph.xy[v] - graph.xy[u])
+            nxt = (float(graph.xy[v][0]), float(graph.xy[v][1]))
+            return (float(xy[0]), float(xy[1])), int(v), frac, nxt, clock + dt
+        clock += dt
+    return b.xy, b.vertex, 1.0, b.xy, max(t, b.arrive)
+
+
+def state_at(instance: Instance, tracks: Sequence[Track], t: float) -> list[RobotState]:
+    """Every robot's :class:`RobotState` at time ``t`` (seconds) on ``tracks``."""
+    return [_robot_state(instance, tr, t) for tr in tracks]
+
+
+def _robot_state(instance: Instance, tr: Track, t: float) -> RobotState:
+    stops = tr.stops
+    done = tuple(s.node for s in stops if s.kind == "task" and s.begin <= t and s.node is not None)
+    left = tuple(s.node for s in stops if s.kind == "task" and s.begin > t and s.node is not None)
+
+    def make(doing: str, s: Stop, node: int | None, frac: float, free: float, xy: tuple[float, float] | None = None,
+             vertex: int | None = None, free_xy: tuple[float, float] | None = None) -> RobotState:
+        here = s.xy if xy is None else xy
+        return RobotState(tr.robot + 1, t, done, doing, node, frac, here, s.vertex if xy is None else vertex, free,
+                          here if free_xy is None else free_xy, left)
+
+    first = stops[0]
+    if t < first.leave:
+        return make("idle", first, None, 0.0, first.leave)
+    for a, b in zip(stops, stops[1:]):
+        if a.leave <= t < b.arrive:
+            xy, vert, frac, fxy, free = position_on_leg(instance, tr.robot, a, b, t)
+            return make("travelling", a, b.node, frac, free, xy, vert, fxy)
+        if b.arrive <= t < b.leave or b.kind in ("down", "end"):
+            if b.kind == "down":
+                return make("down", b, None, 1.0, math.inf)
+            if b.kind == "end":
+                return make("returned", b, None, 1.0, t)
+            if b.kind == "resume":
+                return make("waiting", b, None, 1.0, max(t, b.leave))
+            if t < b.begin:
+                return make("waiting", b, b.node, 1.0, t)
+            return make("in_service", b, b.node, 1.0, b.leave)
+    last = stops[-1]
+    return make("returned", last, None, 1.0, t)
