@@ -10,6 +10,7 @@ from .fleet import Robot
 from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
 from .io import read_instance, write_instance
 from .network import Network, NetworkError, from_positions, hex_grid, three_cell
+from .operations import Schedule, replan
 from .plan import Collision, Plan, Violation, collisions, validate
 from .solvers import SolveError, solve
 from .solvers.result import Result, Status
@@ -40,6 +41,8 @@ __all__ = [
     "validate",
     "SolveError",
     "solve",
+    "replan",
+    "Schedule",
     "Result",
     "Status",
     "__version__",

@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from ..objective import Objective
 from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
 from ..solvers.result import Result
-from .events import Event, apply_to_instance, group_by_time
+from .events import Event, apply_to_instance, events_from_dict, group_by_time
 from .residual import ReplanError, Residual, build_residual
 from .state import Stop, Track, tracks_from_plan
 
@@ -118,10 +119,22 @@ def from_plan(instance: Instance, plan: Plan, scheme: str = "ca", objective: Obj
                     result=result)
 
 
-def replan(schedule: Schedule, events: Sequence[Event], solver: str = "heuristic", time_limit: float = 1.0,
-           seed: int = 0, warm: bool = True, **options: object) -> Schedule:
+def replan(schedule: Schedule | Instance, events: Sequence[Event] | Mapping[str, Any], solver: str = "heuristic",
+           time_limit: float = 1.0, seed: int = 0, warm: bool = True, *, plan: Plan | None = None,
+           scheme: str = "ca", **options: object) -> Schedule:
     """Re-plan ``schedule`` at the time of each group of ``events`` (in time order): the result
-    of each re-plan is the schedule the next one starts from. See :func:`replan_once`."""
+    of each re-plan is the schedule the next one starts from. See :func:`replan_once`.
+
+    ``schedule`` may also be an instance with its ``plan=`` (and ``scheme=``, objective
+    ``travel_time``); ``events`` an events document (``beamroute.events/1``) or
+    :class:`~beamroute.operations.events.Event` objects.
+    """
+    if isinstance(schedule, Instance):
+        if plan is None:
+            raise ReplanError("replan: give the plan to re-plan (plan=...) with its instance", bad_input=True)
+        schedule = from_plan(schedule, plan, scheme)
+    if isinstance(events, Mapping):
+        events = events_from_dict(events)
     out = schedule
     for t, group in group_by_time(events):
         out = replan_once(out, t, group, solver, time_limit, seed, warm, **options)
