@@ -182,6 +182,7 @@ class Instance:
     name: str = ""
     travel_model: TravelModel | None = None
     fleet: tuple[Robot, ...] | None = None
+    late_weight: np.ndarray | None = None
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -241,6 +242,7 @@ class Instance:
         except FleetError as exc:
             raise InstanceError(exc.field, exc.reason) from None
         self._set_fleet(fleet)
+        object.__setattr__(self, "late_weight", _late_weights(self.late_weight, n))
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
         """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
@@ -292,8 +294,13 @@ class Instance:
 
     @property
     def all_windows(self) -> np.ndarray:
-        """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies."""
-        return np.vstack([self.depot_window, self.windows, self.depot_window])
+        """``[n + 2, 2]``, seconds — windows with the depot window at both depot copies; a soft
+        window's close (``late_weight > 0``, ``docs/operations.md``) is ``inf`` here: service may
+        start late, at a cost in the objective (:mod:`beamroute.objective`)."""
+        win = np.vstack([self.depot_window, self.windows, self.depot_window])
+        if self.late_weight is not None:
+            win[1:-1, 1][self.late_weight > 0] = np.inf
+        return win
 
     @property
     def is_homogeneous(self) -> bool:
@@ -439,6 +446,7 @@ class Instance:
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
                 "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model", "fleet",
+                "late_weight",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -446,6 +454,18 @@ class Instance:
             raise TypeError(f"Instance.replace: unknown field(s) {sorted(unknown)}")
         kwargs.update(changes)
         return Instance(**kwargs)
+
+
+def _late_weights(value: Any, n: int) -> np.ndarray | None:
+    """Soft windows (issue 16): ``[n]`` weights per second late (``>= 0``, finite), read-only;
+    ``None`` when absent or all 0 (every window hard, as always)."""
+    if value is None:
+        return None
+    w = finite_array(value, (n,), "nodes[].late_weight")
+    k = _first(w < 0)
+    if k is not None:
+        raise InstanceError(f"nodes[{k}].late_weight", f"must be >= 0 (cost per second late), got {w[k]:g}")
+    return _read_only(w) if np.any(w > 0) else None
 
 
 def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> np.ndarray:

@@ -5,16 +5,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.console import Console
 
 from ..channel import ChannelParams
 from ..evaluate import evaluate
 from ..explain import explain
+from ..instance import Instance
 from ..io import read_solution
 from ..io.operations_json import check_solution_dict
 from ..io.solution_json import evaluation_to_dict
-from ..plan import validate
+from ..objective import lateness
+from ..plan import Plan, validate
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import FileFormat, Interference, Scheme, check_solver, load_instance_or_solution
@@ -51,6 +54,17 @@ def validate_cmd(
         raise typer.Exit(EXIT_NO_PLAN)
     console.print("valid: every node once, every robot used, times consistent"
                   + (", no collisions" if as_scheme == "ca" else ""))
+    _print_lateness(sol.instance, sol.plan)
+
+
+def _print_lateness(instance: Instance, plan: Plan) -> None:
+    """Soft windows (issue 16): each late task and how late, seconds."""
+    if instance.late_weight is None:
+        return
+    late = lateness(instance, plan)
+    hit = np.flatnonzero(late > 1e-9)
+    console.print(f"lateness {float(late.sum()):.3f} s over {len(hit)} task(s)"
+                  + "".join(f"; node {v + 1} {late[v]:.3f} s late" for v in hit))
 
 
 @app.command("evaluate")
@@ -72,9 +86,13 @@ def evaluate_cmd(
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
-        typer.echo(json.dumps(evaluation_to_dict(ev), indent=1))
+        doc = evaluation_to_dict(ev)
+        if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
+            doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
+        typer.echo(json.dumps(doc, indent=1))
         return
     console.print(f"collisions {len(ev.collisions)}")
+    _print_lateness(sol.instance, sol.plan)
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
 

@@ -61,7 +61,7 @@ INSTANCE_FORMAT = "beamroute.instance/1"
 _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
                "conflicts", "allow_wait", "travel", "fleet"}
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
-_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex"}
+_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 
 
@@ -184,6 +184,8 @@ def _node_to_dict(instance: Instance, k: int) -> dict:
     vertex = node_vertex_name(instance, k)
     if vertex is not None:
         node["vertex"] = vertex
+    if instance.late_weight is not None and instance.late_weight[k] > 0:  # a soft window (issue 16)
+        node["late_weight"] = float(instance.late_weight[k])
     return node
 
 
@@ -290,8 +292,23 @@ def instance_from_dict(data: Any) -> Instance:
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
         allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")), travel_model=travel,
-        fleet=fleet,
+        fleet=fleet, late_weight=_late_weights(data["nodes"]),
     )
+
+
+def _late_weights(nodes: list) -> np.ndarray | None:
+    """``nodes[k].late_weight`` (soft windows, issue 16; absent: 0, a hard window), or ``None``
+    when no node has one; checked by :class:`Instance`."""
+    if not any(isinstance(node, Mapping) and "late_weight" in node for node in nodes):
+        return None
+    out = []
+    for k, node in enumerate(nodes):
+        w = node.get("late_weight", 0.0)
+        if isinstance(w, bool) or not isinstance(w, (int, float)):
+            raise InstanceError(f"nodes[{k}].late_weight", f"expected a number >= 0 per second late, got "
+                                f"{short_repr(w)}")
+        out.append(float(w))
+    return np.array(out)
 
 
 def _check_format(data: Mapping) -> None:

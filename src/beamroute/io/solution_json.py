@@ -13,8 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError
+from ..objective import lateness
 from ..plan import Collision, Plan, PlanError
 from ..solvers.result import Result, Status
 from .atomic import atomic_write_text
@@ -113,6 +116,9 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     if result.plan is not None:
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
+        if instance.late_weight is not None:  # soft windows (issue 16): seconds late per late node
+            late = lateness(instance, result.plan)
+            out["lateness"] = [{"node": int(v) + 1, "late_s": _round(late[v])} for v in np.flatnonzero(late > 1e-9)]
     if evaluation is not None:
         out.update(evaluation_to_dict(evaluation))
     out["instance"] = instance_to_dict(instance)

@@ -36,7 +36,8 @@ __all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_d
 EVENTS_FORMAT = "beamroute.events/1"
 #: every event type and the fields it requires / may have (besides ``at_s`` and ``type``)
 EVENT_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
-    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "service_s", "window_s", "conflicts_with", "name"})),
+    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "service_s", "window_s", "conflicts_with", "name",
+                                         "late_weight"})),
     "cancel_task": (frozenset({"node"}), frozenset()),
     "delay": (frozenset({"robot", "delay_s"}), frozenset()),
     "robot_down": (frozenset({"robot"}), frozenset()),
@@ -82,6 +83,7 @@ class Event:
     delay: float | None = None
     conflicts_with: tuple[int, ...] | None = None
     name: str = ""
+    late_weight: float | None = None
 
     @property
     def where(self) -> str:
@@ -167,6 +169,8 @@ def _new_task_fields(raw: Mapping[str, Any], where: str) -> dict[str, Any]:
             raise EventError(f"{where}.conflicts_with", f"expected a list of visit nodes, got {cw!r:.60}")
         out["conflicts_with"] = tuple(sorted({_whole(v, f"{where}.conflicts_with", "visit node") for v in cw}))
     out["name"] = str(raw.get("name", ""))
+    if "late_weight" in raw:
+        out["late_weight"] = _number(raw["late_weight"], f"{where}.late_weight", minimum=0.0)
     return out
 
 
@@ -192,7 +196,8 @@ def events_to_dict(events: Sequence[Event]) -> dict[str, Any]:
     for e in events:
         d: dict[str, Any] = {"at_s": e.at, "type": e.type}
         for key, value in (("robot", e.robot), ("node", e.node), ("delay_s", e.delay), ("vertex", e.vertex),
-                           ("service_s", e.service), ("conflicts_with", e.conflicts_with)):
+                           ("service_s", e.service), ("conflicts_with", e.conflicts_with),
+                           ("late_weight", e.late_weight)):
             if value is not None:
                 d[key] = list(value) if isinstance(value, tuple) else value
         if e.xy is not None:
@@ -228,6 +233,8 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
     windows = [tuple(float(v) for v in row) for row in instance.windows]
     extra_pairs: list[tuple[int, int]] = []
     vertices: list[int] = []
+    late = [] if instance.late_weight is None else [float(x) for x in instance.late_weight]
+    late += [0.0] * (instance.n - len(late))
     graph = getattr(instance.travel_model, "graph", None)
     l0 = float(instance.depot_window[1])
     for e in events:
@@ -241,6 +248,7 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
         pt = _new_place(instance, graph, e, vertices)
         xy.append(pt)
         service.append(float(e.service if e.service is not None else DEFAULTS.service_s))
+        late.append(float(e.late_weight or 0.0))
         windows.append(e.window if e.window is not None else (e.at, max(e.at, l0)))
         new = len(xy)
         for j in e.conflicts_with or ():
@@ -250,7 +258,8 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
             extra_pairs.append((j, new))
     if len(xy) == instance.n and not any(e.type == "window" for e in events):
         return instance
-    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, vertices)
+    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, vertices,
+                    np.array(late))
 
 
 def _new_place(instance: Instance, graph: Any, e: Event, vertices: list[int]) -> np.ndarray:
@@ -276,7 +285,7 @@ def _new_place(instance: Instance, graph: Any, e: Event, vertices: list[int]) ->
 
 
 def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: np.ndarray,
-             extra_pairs: list[tuple[int, int]], vertices: list[int]) -> Instance:
+             extra_pairs: list[tuple[int, int]], vertices: list[int], late: np.ndarray) -> Instance:
     """The instance on the grown node list (fleet task lists keep their nodes; new tasks are
     open to every robot that serves every node)."""
     n_old = instance.n
@@ -296,7 +305,7 @@ def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: n
         if extra_pairs:
             pairs = np.unique(np.vstack([pairs, np.asarray(extra_pairs)]), axis=0)
         return instance.replace(xy=xy, service=service, windows=windows, conflicts=pairs, conflict_spec=spec,
-                                travel_model=model)
+                                travel_model=model, late_weight=late)
     except InstanceError as exc:
         field = exc.field
         m = field.split("]", 1)

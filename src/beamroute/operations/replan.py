@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..instance import Instance
-from ..objective import Objective
+from ..objective import Objective, lateness_cost
 from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
 from ..solvers.result import Result
@@ -100,8 +100,9 @@ class Schedule:
 
     @property
     def objective_value(self) -> float:
-        """The plan's objective over the whole shift so far (:meth:`Objective.combine`)."""
-        return self.objective.combine(self.travel_time, self.makespan)
+        """The plan's objective over the whole shift so far (:meth:`Objective.combine`, plus the
+        lateness cost of soft windows)."""
+        return self.objective.combine(self.travel_time, self.makespan) + lateness_cost(self.instance, self.plan)
 
     @property
     def root(self) -> Schedule:

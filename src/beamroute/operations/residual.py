@@ -236,7 +236,8 @@ def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes:
                     depot_window=np.array([e0, float(full.depot_window[1])]), robots=L, speed=full.speed, network=None,
                     conflict_spec={}, conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
                     allow_wait=full.allow_wait, name=f"{full.name or 'plan'}@{t:g}s", travel_model=model,
-                    fleet=tuple(fleet))
+                    fleet=tuple(fleet),
+                    late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]])
 
 
 def _warm(res: Residual, old: Plan) -> tuple[tuple[int, ...], ...]:

@@ -47,6 +47,8 @@ class Capabilities:
         max_threads: the most threads it uses (``None``: as many as asked).
         heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
             ``docs/fleet.md``) with route k as robot k's.
+        soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
+            objective, issue 16).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -59,6 +61,7 @@ class Capabilities:
     max_nodes: int | None = None
     max_threads: int | None = None
     heterogeneous_fleet: bool = True
+    soft_windows: bool = False
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,7 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            Capabilities(initial=True, proves_optimality=False), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
-           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1), BruteParams,
+           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1, soft_windows=True), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
 
@@ -157,6 +160,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if not instance.is_homogeneous and not caps.heterogeneous_fleet:
         raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
                          f"use {_who(lambda c: c.heterogeneous_fleet)}")
+    if instance.late_weight is not None and not caps.soft_windows:
+        raise SolveError(f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
+                         f"use {_who(lambda c: c.soft_windows)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
                          f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")
