@@ -1,0 +1,332 @@
+"""A seeded discrete-event simulation of a shift (``docs/operations.md``, "Simulating a shift").
+
+SimPy drives the clock: tasks arrive (a Poisson process, or given arrivals), robots fail and
+recover (exponential times between failures and repairs); on every such event the planner
+re-plans (:func:`~beamroute.operations.replan.replan_once`, any engine, a time budget per
+re-plan) from what *actually* happened. Between events each robot executes its queue with
+random travel and service times: every leg takes its planned time × a gamma factor of mean 1
+and coefficient of variation ``travel_cv`` (``service_cv`` for services), drawn per task up
+front, so two schemes run on the same seed see the same arrivals, failures and factors
+(common random numbers). A robot whose window has closed is late, not stopped.
+
+The outcome (:class:`Outcome`) is what happened: each robot's stops, each service interval,
+the realised collisions and each service's rate under the channel model
+(:func:`~beamroute.operations.served.evaluate_served` on the realised intervals).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import simpy
+
+from ..instance import Instance
+from ..objective import Objective
+from ..plan import TIME_TOL, Plan
+from ..solvers import solve
+from ..timing import pair_overlaps
+from .events import Event
+from .replan import Schedule, replan_once
+from .residual import ReplanError
+from .served import evaluate_served
+from .state import Stop, Track, robot_speed, tracks_from_plan
+
+__all__ = ["SimParams", "Arrival", "Outcome", "simulate", "summary"]
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """A task arriving at ``at`` seconds at ``xy`` (or lane-graph ``vertex``), with its service
+    seconds and window (``None``: ``[at, at + SimParams.task_window_s]``)."""
+
+    at: float
+    xy: tuple[float, float] | None = None
+    vertex: int | None = None
+    service: float = 5.0
+    window: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """The shift.
+
+    Attributes:
+        shift_s: the shift's length, seconds (``None``: the instance's depot window close).
+        arrival_rate_per_h: Poisson arrivals of new tasks per hour (uniform over the cells,
+            or the lane graph's vertices), unless ``arrivals`` are given.
+        arrivals: given arrivals (e.g. from a CSV).
+        task_service_s, task_window_s: a random arrival's service and window length, seconds.
+        travel_cv, service_cv: coefficient of variation of the gamma factor on each leg / service.
+        failures_per_h: each robot's failure rate per hour; repair_s: mean repair time, seconds.
+        scheme, solver, time_limit: the planner (per re-plan, seconds).
+        arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
+            collision area, scenario A) for random arrivals on a network.
+    """
+
+    shift_s: float | None = None
+    arrival_rate_per_h: float = 0.0
+    arrivals: tuple[Arrival, ...] | None = None
+    task_service_s: float = 5.0
+    task_window_s: float = 1800.0
+    travel_cv: float = 0.1
+    service_cv: float = 0.1
+    failures_per_h: float = 0.0
+    repair_s: float = 300.0
+    scheme: str = "ca"
+    solver: str = "heuristic"
+    time_limit: float = 0.3
+    arrival_area: str = "cells"
+
+
+@dataclass
+class Outcome:
+    """What happened in one simulated shift."""
+
+    instance: Instance
+    tracks: tuple[Track, ...]
+    scheme: str
+    replans: int = 0
+    failed_replans: int = 0
+    rejected: list[int] = field(default_factory=list)
+    latency_s: list[float] = field(default_factory=list)
+    services: list[dict] = field(default_factory=list)
+    collisions: list[dict] = field(default_factory=list)
+    overall_mbps: float | None = None
+    shift_s: float = 0.0
+
+
+def _gamma(rng: np.random.Generator, cv: float, size: int) -> np.ndarray:
+    """Factors of mean 1 and coefficient of variation ``cv`` (all 1 for cv = 0)."""
+    if cv <= 0:
+        return np.ones(size)
+    k = 1.0 / cv ** 2
+    return rng.gamma(k, 1.0 / k, size)
+
+
+class _Shift:
+    """The simulation state: the full instance so far, each robot's actual track, the noise."""
+
+    def __init__(self, instance: Instance, params: SimParams, seed: int) -> None:
+        self.p = params
+        self.seed = seed
+        rng = np.random.default_rng(seed)
+        streams = rng.spawn(4)
+        self.shift = float(params.shift_s if params.shift_s is not None else instance.depot_window[1])
+        self.arrivals = params.arrivals if params.arrivals is not None else self._poisson(instance, streams[0])
+        n_max = instance.n + len(self.arrivals) + 1
+        self.f_travel = _gamma(streams[1], params.travel_cv, n_max + instance.robots * 64)
+        self.f_service = _gamma(streams[2], params.service_cv, n_max)
+        self.fail_rng = streams[3]
+        self.home = 0
+
+    def _poisson(self, instance: Instance, rng: np.random.Generator) -> tuple[Arrival, ...]:
+        rate = self.p.arrival_rate_per_h / 3600.0
+        out, t = [], 0.0
+        graph = getattr(instance.travel_model, "graph", None)
+        while rate > 0:
+            t += float(rng.exponential(1.0 / rate))
+            if t >= self.shift:
+                break
+            if graph is not None:
+                out.append(Arrival(t, vertex=int(rng.integers(graph.n_vertices)), service=self.p.task_service_s))
+            elif instance.network is not None:
+                net = instance.network
+                xy = (net.sample_collision_area if self.p.arrival_area == "collision" else net.sample_cells)(rng, 1)[0]
+                out.append(Arrival(t, xy=(float(xy[0]), float(xy[1])), service=self.p.task_service_s))
+            else:
+                lo, hi = instance.xy.min(axis=0), instance.xy.max(axis=0)
+                xy = rng.uniform(lo, hi)
+                out.append(Arrival(t, xy=(float(xy[0]), float(xy[1])), service=self.p.task_service_s))
+        return tuple(out)
+
+    # ------------------------------------------------------------ execution
+    def leg(self, inst: Instance, k: int, a: Stop, xy: tuple[float, float], vertex: int | None) -> float:
+        """Planned seconds for robot k from stop ``a`` to a place."""
+        graph = getattr(inst.travel_model, "graph", None)
+        speed = robot_speed(inst, k)
+        if graph is None or a.vertex is None or vertex is None:
+            return float(math.hypot(xy[0] - a.xy[0], xy[1] - a.xy[1]) / speed)
+        return float(graph.times_from([a.vertex], speed)[0][vertex])
+
+    def execute(self, inst: Instance, k: int, head: list[Stop], queue: Sequence[int]) -> Track:
+        """Robot k's actual track: ``head`` (what happened, ending where it is free), then its
+        queue with random travel and service times, then home."""
+        stops = list(head)
+        w, win = inst.service, inst.windows
+        for v in queue:
+            a = stops[-1]
+            xy = (float(inst.xy[v - 1][0]), float(inst.xy[v - 1][1]))
+            vert = None if a.vertex is None else int(inst.travel_model.node_vertex[v - 1])  # type: ignore[union-attr]
+            arrive = a.leave + self.leg(inst, k, a, xy, vert) * self.f_travel[v]
+            begin = max(arrive, float(win[v - 1, 0])) if inst.allow_wait else arrive
+            stops.append(Stop("task", xy, vert, v, arrive, begin, begin + float(w[v - 1]) * self.f_service[v]))
+        a = stops[-1]
+        dxy = (float(inst.depot_xy[0]), float(inst.depot_xy[1]))
+        dv = None if a.vertex is None else int(inst.travel_model.depot_vertex)  # type: ignore[union-attr]
+        self.home += 1
+        back = a.leave + self.leg(inst, k, a, dxy, dv) * self.f_travel[-1 - (self.home % (len(self.f_travel) // 2))]
+        stops.append(Stop("end", dxy, dv, None, back, back, math.inf))
+        return Track(k, tuple(stops))
+
+
+def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],
+              down: frozenset[int]) -> Schedule:
+    """A schedule whose tracks are what actually happens (its plan lists each robot's tasks)."""
+    routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in tracks)
+    starts = tuple(tuple(s.begin for s in tr.tasks) for tr in tracks)
+    returns = tuple(tr.stops[-1].arrive for tr in tracks)
+    return Schedule(inst, Plan(routes, starts, returns), tuple(tracks), scheme, Objective(), cancelled, down)
+
+
+def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0) -> Outcome:
+    """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``."""
+    p = params or SimParams()
+    sh = _Shift(instance, p, seed)
+    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed)
+    if res0.plan is None:
+        raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
+    planned = tracks_from_plan(instance, res0.plan)
+    tracks = [sh.execute(instance, k, [tr.stops[0]], res0.plan.routes[k]) for k, tr in enumerate(planned)]
+    out = Outcome(instance, tuple(tracks), p.scheme, shift_s=sh.shift)
+    state = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset())}
+    env = simpy.Environment()
+
+    def react(events: list[Event]) -> None:
+        sched: Schedule = state["sched"]
+        t = float(env.now)
+        clock = time.perf_counter()
+        try:
+            new = replan_once(sched, t, events, p.solver, p.time_limit, seed)
+        except ReplanError:
+            out.failed_replans += 1
+            new = _fallback(sched, t, events, p, seed, out)
+            if new is None:
+                return
+        out.latency_s.append(time.perf_counter() - clock)
+        out.replans += 1
+        step = new.step
+        assert step is not None
+        res = step.residual
+        tracks = []
+        for k in range(new.instance.robots):
+            rs = res.resumes[k]
+            head = list(sched.tracks[k].stops[:rs.cut]) + [rs.stop]
+            if k in res.down:
+                tracks.append(Track(k, tuple(head)))
+            else:
+                tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen):]))
+        state["sched"] = _schedule(new.instance, tracks, p.scheme, new.cancelled, new.down)
+
+    def arrivals():
+        for a in sh.arrivals:
+            yield env.timeout(max(a.at - env.now, 0.0))
+            win = a.window or (a.at, min(a.at + p.task_window_s, sh.shift))
+            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, service=a.service, window=win)])
+
+    def failures(k: int):
+        rate = p.failures_per_h / 3600.0
+        while rate > 0:
+            yield env.timeout(float(sh.fail_rng.exponential(1.0 / rate)))
+            if env.now >= sh.shift:
+                return
+            react([Event(at=float(env.now), type="robot_down", robot=k + 1)])
+            yield env.timeout(float(sh.fail_rng.exponential(p.repair_s)))
+            if env.now >= sh.shift:
+                return
+            if k in state["sched"].down:
+                react([Event(at=float(env.now), type="robot_up", robot=k + 1)])
+
+    env.process(arrivals())
+    for k in range(instance.robots):
+        env.process(failures(k))
+    env.run(until=sh.shift)
+    final: Schedule = state["sched"]
+    out.instance, out.tracks = final.instance, final.tracks
+    out.rejected = sorted(final.cancelled)
+    _realised(out)
+    return out
+
+
+def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:
+    """No plan after ``events``: a new task is rejected (cancelled at once); robots keep going."""
+    news = [e for e in events if e.type == "new_task"]
+    if not news:
+        return None
+    rest = [e for e in events if e.type != "new_task"]
+    n0 = sched.instance.n
+    cancel = [Event(at=t, type="cancel_task", node=n0 + i + 1, index=len(events) + i) for i in range(len(news))]
+    try:
+        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.time_limit, seed)
+    except ReplanError:
+        return None
+
+
+def _realised(out: Outcome) -> None:
+    """Services, realised collisions and rates of the shift that happened."""
+    inst = out.instance
+    rows = []
+    t = np.full(inst.n + 1, np.nan)
+    dur = np.array(inst.service, dtype=float)
+    rob = np.zeros(inst.n + 1, dtype=int)
+    for tr in out.tracks:
+        for s in tr.tasks:
+            assert s.node is not None
+            v = s.node
+            t[v], dur[v - 1], rob[v] = s.begin, s.leave - s.begin, tr.robot + 1
+            rows.append({"robot": tr.robot + 1, "node": v, "arrive_s": s.arrive, "start_s": s.begin, "end_s": s.leave,
+                         "window_close_s": float(inst.windows[v - 1, 1]),
+                         "late_s": max(0.0, s.begin - float(inst.windows[v - 1, 1]))})
+    pairs = np.asarray(inst.conflicts).reshape(-1, 2)
+    if len(pairs):
+        w = np.r_[0.0, dur, 0.0]
+        ov, lo = pair_overlaps(np.r_[t, np.nan], w, pairs[:, 0], pairs[:, 1])
+        with np.errstate(invalid="ignore"):
+            hit = np.flatnonzero((ov > TIME_TOL) & (rob[pairs[:, 0]] != rob[pairs[:, 1]]))
+        out.collisions = [{"nodes": [int(pairs[h, 0]), int(pairs[h, 1])], "overlap_s": float(ov[h]),
+                           "at_s": float(lo[h])} for h in hit]
+    served_inst = inst.replace(service=dur, late_weight=None, fleet=None, travel_model=None)
+    routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in out.tracks)
+    plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
+                tuple(tr.stops[-1].arrive for tr in out.tracks))
+    ev = evaluate_served(served_inst, plan)
+    if ev.rate_bps is not None:
+        for r in rows:
+            r["rate_mbps"] = float(ev.rate_bps[r["node"] - 1]) / 1e6
+    out.overall_mbps = ev.overall_mbps
+    out.services = sorted(rows, key=lambda r: (r["start_s"], r["robot"]))
+
+
+def summary(out: Outcome) -> dict:
+    """The summary table of a shift: tasks served, on time %, mean / max lateness, utilisation,
+    realised collisions, mean rate, re-plan latency p50 / p95."""
+    late = np.array([r["late_s"] for r in out.services]) if out.services else np.zeros(0)
+    busy = 0.0
+    for tr in out.tracks:
+        for a, b in zip(tr.stops, tr.stops[1:]):
+            end = min(b.leave if b.kind == "task" else b.arrive, out.shift_s)
+            busy += max(0.0, min(b.arrive, out.shift_s) - min(a.leave, out.shift_s))  # driving
+            if b.kind == "task":
+                busy += max(0.0, end - min(b.begin, out.shift_s))  # serving
+    lat = np.array(out.latency_s) if out.latency_s else np.zeros(1)
+    return {
+        "scheme": out.scheme,
+        "tasks": int(out.instance.n),
+        "served": len(out.services),
+        "rejected": len(out.rejected),
+        "on_time_pct": 100.0 * float(np.mean(late <= TIME_TOL)) if len(late) else 0.0,
+        "mean_late_s": float(late.mean()) if len(late) else 0.0,
+        "max_late_s": float(late.max()) if len(late) else 0.0,
+        "utilisation_pct": float(100.0 * busy / (out.shift_s * out.instance.robots)) if out.shift_s > 0 else 0.0,
+        "collisions": len(out.collisions),
+        "mean_rate_mbps": out.overall_mbps,
+        "replans": out.replans,
+        "failed_replans": out.failed_replans,
+        "replan_p50_s": float(np.percentile(lat, 50)),
+        "replan_p95_s": float(np.percentile(lat, 95)),
+    }
+
+
