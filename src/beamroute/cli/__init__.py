@@ -26,6 +26,7 @@ from . import verify  # noqa: F401  (registers validate, evaluate, explain)
 from . import animate  # noqa: F401  (registers animate)
 from . import reproduce  # noqa: F401  (registers reproduce)
 from . import replan  # noqa: F401  (registers replan)
+from . import simulate  # noqa: F401  (registers simulate)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 

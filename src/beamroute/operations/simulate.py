@@ -63,6 +63,8 @@ class SimParams:
         travel_cv, service_cv: coefficient of variation of the gamma factor on each leg / service.
         failures_per_h: each robot's failure rate per hour; repair_s: mean repair time, seconds.
         scheme, solver, time_limit: the planner (per re-plan, seconds).
+        iterations: the heuristic's ruin-and-recreate iterations per re-plan (``None``: only the
+            time limit; with iterations below the limit the shift is the same on every run).
         arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
             collision area, scenario A) for random arrivals on a network.
     """
@@ -80,6 +82,7 @@ class SimParams:
     solver: str = "heuristic"
     time_limit: float = 0.3
     arrival_area: str = "cells"
+    iterations: int | None = 300
 
 
 @dataclass
@@ -173,6 +176,11 @@ class _Shift:
         return Track(k, tuple(stops))
 
 
+def _knobs(p: SimParams) -> dict:
+    """The engine knobs of a re-plan: the heuristic's iteration cap (deterministic shifts)."""
+    return {"params": {"iterations": p.iterations}} if p.solver == "heuristic" and p.iterations else {}
+
+
 def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],
               down: frozenset[int]) -> Schedule:
     """A schedule whose tracks are what actually happens (its plan lists each robot's tasks)."""
@@ -186,7 +194,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``."""
     p = params or SimParams()
     sh = _Shift(instance, p, seed)
-    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed)
+    knobs = _knobs(p)
+    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, **knobs)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
@@ -199,13 +208,14 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         sched: Schedule = state["sched"]
         t = float(env.now)
         clock = time.perf_counter()
+        new: Schedule | None
         try:
-            new = replan_once(sched, t, events, p.solver, p.time_limit, seed)
+            new = replan_once(sched, t, events, p.solver, p.time_limit, seed, **knobs)
         except ReplanError:
             out.failed_replans += 1
             new = _fallback(sched, t, events, p, seed, out)
-            if new is None:
-                return
+        if new is None:
+            return
         out.latency_s.append(time.perf_counter() - clock)
         out.replans += 1
         step = new.step
@@ -260,7 +270,7 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
     n0 = sched.instance.n
     cancel = [Event(at=t, type="cancel_task", node=n0 + i + 1, index=len(events) + i) for i in range(len(news))]
     try:
-        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.time_limit, seed)
+        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.time_limit, seed, **_knobs(p))
     except ReplanError:
         return None
 
@@ -295,7 +305,7 @@ def _realised(out: Outcome) -> None:
     ev = evaluate_served(served_inst, plan)
     if ev.rate_bps is not None:
         for r in rows:
-            r["rate_mbps"] = float(ev.rate_bps[r["node"] - 1]) / 1e6
+            r["rate_mbps"] = float(ev.rate_bps[int(r["node"]) - 1]) / 1e6
     out.overall_mbps = ev.overall_mbps
     out.services = sorted(rows, key=lambda r: (r["start_s"], r["robot"]))
 

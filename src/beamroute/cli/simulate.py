@@ -1,0 +1,208 @@
+"""``beamroute simulate``: a seeded discrete-event simulation of a shift (``docs/operations.md``)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+
+from ..io.atomic import atomic_write_text
+from ..operations import ReplanError
+from ..operations.simulate import Arrival, Outcome, SimParams, simulate, summary
+from ..plan import Plan
+from ..plotting import plot_timeline, save_figure
+from ..solvers import SolveError
+from .app import app, fail
+from .common import check_solver, load_instance_or_solution
+
+__all__ = ["simulate_cmd"]
+
+console = Console(highlight=False, soft_wrap=True)
+
+_COLUMNS = ("scheme", "served", "rejected", "on_time_pct", "mean_late_s", "max_late_s", "utilisation_pct",
+            "collisions", "mean_rate_mbps")
+
+
+def _csv(rows: list[dict], columns: list[str]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{float(v):.6f}" if isinstance(v, (float, np.floating)) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def read_arrivals(path: Path, service: float) -> tuple[Arrival, ...]:
+    """A CSV of arrivals: ``at_s`` and ``x_m``, ``y_m`` (or ``vertex``), optional ``service_s``,
+    ``window_open_s``, ``window_close_s``; a bad row is a one-line error naming it."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise fail(f"--arrivals: cannot read {path} ({exc.strerror})") from None
+    out = []
+    for k, row in enumerate(csv.DictReader(io.StringIO(text))):
+        try:
+            at = float(row["at_s"])
+            vertex = int(row["vertex"]) if row.get("vertex") not in (None, "") else None
+            xy = None if vertex is not None else (float(row["x_m"]), float(row["y_m"]))
+            w = float(row.get("service_s") or service)
+            win = None
+            if row.get("window_close_s") not in (None, ""):
+                win = (float(row.get("window_open_s") or at), float(row["window_close_s"]))
+        except (KeyError, ValueError, TypeError) as exc:
+            raise fail(f"--arrivals row {k + 2}: needs at_s and x_m, y_m (or vertex) as numbers ({exc})") from None
+        if not all(math.isfinite(v) for v in (at, w, *(xy or ()), *(win or ()))) or w <= 0:
+            raise fail(f"--arrivals row {k + 2}: values must be finite, service_s > 0")
+        out.append(Arrival(at, xy, vertex, w, win))
+    return tuple(sorted(out, key=lambda a: a.at))
+
+
+def _mean_ci(x: np.ndarray) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % t-interval (0 for one value)."""
+    if len(x) < 2:
+        return float(x.mean()) if len(x) else math.nan, 0.0
+    from scipy import stats  # lazy: scipy's t quantile only for a comparison over seeds
+
+    return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+@app.command("simulate")
+def simulate_cmd(
+    instance: Path = typer.Argument(..., help="Instance file (the tasks known at the start of the shift)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of arrivals, failures, travel and service times."),
+    out: Path = typer.Option(..., "--out", help="Folder for the CSVs, summary and figures."),
+    scheme: str = typer.Option("ca", "--scheme", help="ca or cua; --compare runs several on the same shift."),
+    compare: str | None = typer.Option(None, "--compare", help="Schemes to compare on the same shift, e.g. ca,cua."),
+    seeds: int = typer.Option(1, "--seeds", min=1, help="With --compare: seeds S … S+N−1, a 95 % CI over them."),
+    solver: str = typer.Option("heuristic", "--solver", help="Engine of each re-plan."),
+    time_limit: float = typer.Option(0.3, "--time-limit", min=1e-9, help="Seconds per re-plan."),
+    iterations: int = typer.Option(300, "--iterations", min=0,
+                                   help="Heuristic iterations per re-plan (0: only the time limit; not reproducible)."),
+    shift: float | None = typer.Option(None, "--shift-s", min=1e-9, help="Shift length, s (default: depot window)."),
+    rate: float = typer.Option(0.0, "--rate-per-h", min=0.0, help="Poisson task arrivals per hour."),
+    arrivals: Path | None = typer.Option(None, "--arrivals", help="CSV of arrivals (at_s, x_m, y_m, …)."),
+    area: str = typer.Option("cells", "--arrival-area", help="cells or collision: where random tasks arrive."),
+    task_service: float = typer.Option(5.0, "--task-service-s", min=1e-9, help="Service of an arriving task, s."),
+    task_window: float = typer.Option(1800.0, "--task-window-s", min=1e-9, help="Window length of an arrival, s."),
+    travel_cv: float = typer.Option(0.1, "--travel-cv", min=0.0, help="Coefficient of variation of leg times."),
+    service_cv: float = typer.Option(0.1, "--service-cv", min=0.0, help="Coefficient of variation of services."),
+    failures: float = typer.Option(0.0, "--failures-per-h", min=0.0, help="Each robot's failures per hour."),
+    repair: float = typer.Option(300.0, "--repair-s", min=1e-9, help="Mean repair time, s."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Gantt of the shift and rate over time."),
+) -> None:
+    """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
+
+    Writes services_<scheme>.csv, timeline_<scheme>.csv, summary.csv / summary.md and, with
+    --compare, the difference between the schemes on the same shift (common random numbers).
+    """
+    check_solver(solver)
+    schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
+    if not schemes or any(s not in ("ca", "cua") for s in schemes):
+        raise fail(f"--{'compare' if compare else 'scheme'}: use ca, cua or ca,cua; got {compare or scheme!r}")
+    if area not in ("cells", "collision"):
+        raise fail(f"--arrival-area: use cells or collision, got {area!r}")
+    try:
+        inst = load_instance_or_solution(instance)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    given = read_arrivals(arrivals, task_service) if arrivals is not None else None
+    base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
+                     task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
+                     repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
+                     arrival_area=area)
+    rows, outcomes, lat = [], {}, []
+    for sd in range(seed, seed + seeds):
+        for sch in schemes:
+            try:
+                o = simulate(inst, SimParams(**{**base.__dict__, "scheme": sch}), sd)
+            except (ReplanError, SolveError) as exc:
+                raise fail(str(exc), 1 if isinstance(exc, ReplanError) and not exc.bad_input else 2) from None
+            rows.append({**summary(o), "seed": sd})
+            lat += o.latency_s
+            if sd == seed:
+                outcomes[sch] = o
+    _write(out, outcomes, rows, schemes, figures)
+    _report(rows, schemes, seeds, lat)
+
+
+def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: list[str], figures: bool) -> None:
+    """The CSVs of the first seed, the summary of every run; figures."""
+    for sch, o in outcomes.items():
+        atomic_write_text(out / f"services_{sch}.csv", _csv(o.services, ["robot", "node", "arrive_s", "start_s",
+                                                                         "end_s", "window_close_s", "late_s",
+                                                                         "rate_mbps"]))
+        stops = [{"robot": tr.robot + 1, "kind": s.kind, "node": s.node or "", "x_m": s.xy[0], "y_m": s.xy[1],
+                  "arrive_s": s.arrive, "start_s": s.begin, "leave_s": s.leave if math.isfinite(s.leave) else ""}
+                 for tr in o.tracks for s in tr.stops]
+        atomic_write_text(out / f"timeline_{sch}.csv", _csv(stops, ["robot", "kind", "node", "x_m", "y_m", "arrive_s",
+                                                                    "start_s", "leave_s"]))
+        atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
+        if figures:
+            _figures(out, sch, o)
+    cols = ["seed", *_COLUMNS, "tasks", "replans", "failed_replans"]
+    atomic_write_text(out / "summary.csv", _csv(rows, cols))
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join(_cell(r.get(c)) for c in cols) + " |")
+    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
+
+
+def _cell(v: object) -> str:
+    if v is None:
+        return "–"
+    return f"{v:.2f}" if isinstance(v, float) else str(v)
+
+
+def _figures(out: Path, sch: str, o: Outcome) -> None:
+    """Gantt of the realised shift (plotting.timeline) and the rate of each service over time."""
+    inst = o.instance
+    dur = np.array(inst.service, dtype=float)
+    for r in o.services:
+        dur[r["node"] - 1] = r["end_s"] - r["start_s"]
+    real = inst.replace(service=dur, late_weight=None)
+    routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in o.tracks)
+    plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in o.tracks),
+                tuple(tr.stops[-1].arrive if math.isfinite(tr.stops[-1].arrive) else 0.0 for tr in o.tracks))
+    ax = plot_timeline(real, plan, title=f"realised shift ({sch.upper()})", labels=False)
+    fig0 = ax.get_figure()
+    assert fig0 is not None
+    save_figure(fig0, out / f"gantt_{sch}.png")  # type: ignore[arg-type]
+    rated = [r for r in o.services if "rate_mbps" in r]
+    if rated:
+        import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
+
+        fig, ax2 = plt.subplots(figsize=(8, 3))
+        ax2.plot([r["start_s"] for r in rated], [r["rate_mbps"] for r in rated], ".", ms=4)
+        ax2.set_xlabel("start of service, s")
+        ax2.set_ylabel("rate, Mbps")
+        ax2.set_title(f"rate of each service ({sch.upper()})")
+        save_figure(fig, out / f"rate_{sch}.png")
+        plt.close(fig)
+
+
+def _report(rows: list[dict], schemes: list[str], seeds: int, lat: list[float]) -> None:
+    for r in rows:
+        rate = "–" if r["mean_rate_mbps"] is None else f"{r['mean_rate_mbps']:.1f} Mbps"
+        console.print(f"seed {r['seed']} {r['scheme'].upper()}: served {r['served']}/{r['tasks']} "
+                      f"({r['rejected']} rejected), on time {r['on_time_pct']:.1f} %, lateness mean "
+                      f"{r['mean_late_s']:.2f} s max {r['max_late_s']:.2f} s, "
+                      f"utilisation {r['utilisation_pct']:.1f} %, "
+                      f"realised collisions {r['collisions']}, mean rate {rate}")
+    if lat:
+        p50, p95 = np.percentile(lat, [50, 95])
+        console.print(f"re-plan latency p50 {p50:.3f} s, p95 {p95:.3f} s over {len(lat)} re-plans")
+    if len(schemes) == 2:
+        a, b = schemes
+        by = {(r["seed"], r["scheme"]): r for r in rows}
+        keys = sorted({r["seed"] for r in rows})
+        for what, unit in (("mean_rate_mbps", "Mbps"), ("on_time_pct", "points"), ("collisions", "")):
+            d = np.array([(by[(s, a)][what] or 0.0) - (by[(s, b)][what] or 0.0) for s in keys], dtype=float)
+            m, h = _mean_ci(d)
+            ci = f" ± {h:.2f} (95 % CI over {seeds} seeds)" if seeds > 1 else " (one seed; --seeds N for a CI)"
+            console.print(f"{a.upper()} − {b.upper()} {what}: {m:+.2f} {unit}{ci}")

@@ -1,0 +1,77 @@
+"""The simulated shift: reproducible, common random numbers across schemes, exact when nothing
+varies (tests/operations/helpers.py by hand)."""
+
+from __future__ import annotations
+
+import pytest
+
+from beamroute import generate
+from beamroute.cli import main
+from beamroute.io import write_instance
+from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
+
+from .helpers import small, small_plan
+
+
+def test_nothing_varies_the_shift_is_the_plan():
+    inst = small(pairs=())
+    out = simulate(inst, SimParams(travel_cv=0, service_cv=0, solver="brute", shift_s=1000), seed=0)
+    plan = small_plan(inst)  # brute's optimum: robot 1 serves 1 then 2, robot 2 serves 3
+    got = {r["node"]: (r["robot"], r["start_s"], r["end_s"]) for r in out.services}
+    assert got == {1: (1, 10.0, 15.0), 2: (1, 25.0, 30.0), 3: (2, 10.0, 15.0)}
+    assert [tr.stops[-1].arrive for tr in out.tracks] == list(plan.returns)
+    s = summary(out)
+    assert s["served"] == 3 and s["on_time_pct"] == 100.0 and s["replans"] == 0
+    # busy: robot 1 drives 40 s and serves 10 s, robot 2 drives 20 s and serves 5 s, of 2 x 1000 s
+    assert s["utilisation_pct"] == pytest.approx(100 * 75 / 2000)
+
+
+def test_an_arrival_is_served_by_the_robot_that_is_free():
+    inst = small(pairs=())
+    arr = (Arrival(20.0, xy=(0.0, 12.0), service=2.0),)
+    out = simulate(inst, SimParams(travel_cv=0, service_cv=0, solver="brute", arrivals=arr, shift_s=1000), seed=0)
+    got = {r["node"]: (r["robot"], r["start_s"]) for r in out.services}
+    # robot 2 left node 3 (0, 10) at 15 for home; at 20 it is at (0, 5): 7 m to the new task
+    assert got[4] == (2, pytest.approx(27.0))
+    assert summary(out)["replans"] == 1
+
+
+@pytest.fixture(scope="module")
+def inst_a():
+    return generate("A", 8, 3, seed=2, window_s=(0, 900), depot_window_s=(0, 900))
+
+
+def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
+    p = SimParams(arrival_rate_per_h=120, arrival_area="collision", travel_cv=0, service_cv=0, iterations=100,
+                  time_limit=5)
+    ca = simulate(inst_a, p, seed=4)
+    assert ca.collisions == [] and ca.replans > 0
+    cua = simulate(inst_a, SimParams(**{**p.__dict__, "scheme": "cua"}), seed=4)
+    assert cua.instance.n == ca.instance.n  # the same arrivals (common random numbers)
+    assert (cua.instance.xy == ca.instance.xy).all()
+
+
+def test_same_seed_same_files(inst_a, tmp_path):
+    f = tmp_path / "i.json"
+    write_instance(f, inst_a)
+    args = ["simulate", str(f), "--seed", "5", "--compare", "ca,cua", "--rate-per-h", "60", "--failures-per-h", "2",
+            "--repair-s", "100", "--iterations", "100", "--time-limit", "5", "--no-figures"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert "services_ca.csv" in names and "summary.md" in names and "timeline_cua.csv" in names
+    for name in names:
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    assert main([*args[:3], "6", *args[4:], "--out", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "c" / "services_ca.csv").read_bytes() != (tmp_path / "a" / "services_ca.csv").read_bytes()
+
+
+def test_bad_options_exit_2(inst_a, tmp_path, capsys):
+    f = tmp_path / "i.json"
+    write_instance(f, inst_a)
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--compare", "ca,xyz"]) == 2
+    assert "--compare" in capsys.readouterr().err
+    bad = tmp_path / "arr.csv"
+    bad.write_text("at_s,x_m\n1,2\n")
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(bad)]) == 2
+    assert "--arrivals row 2" in capsys.readouterr().err
