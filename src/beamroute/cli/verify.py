@@ -52,8 +52,12 @@ def validate_cmd(
             console.print(str(p))
         console.print(f"{len(problems)} violation(s)")
         raise typer.Exit(EXIT_NO_PLAN)
-    console.print("valid: every node once, every robot used, times consistent"
-                  + (", no collisions" if as_scheme == "ca" else ""))
+    if "replan" in sol.data:
+        console.print("valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
+                      "robot's resume point" + (", no collisions" if as_scheme == "ca" else ""))
+    else:
+        console.print("valid: every node once, every robot used, times consistent"
+                      + (", no collisions" if as_scheme == "ca" else ""))
     _print_lateness(sol.instance, sol.plan)
 
 

@@ -168,7 +168,8 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
         kw["initial"] = res.warm
     result = solve(res.instance, schedule.scheme, name, **kw)  # type: ignore[arg-type]
     if result.plan is None:
-        raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): {result.message}")
+        raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): "
+                          f"{_full_names(result.message, res)}")
     return stitch(schedule, res, events, result, time.perf_counter() - clock)
 
 
