@@ -156,6 +156,9 @@ def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
     left = sorted(set(range(1, 9)) - started)
     if "cancel_task" in kinds and left:
         raw.append({"at_s": t, "type": "cancel_task", "node": int(rng.choice(left))})
+    if not raw:  # nothing left to cancel
+        assert replan(s, ev(), "heuristic", 0.2) is s
+        return
     new = replan(s, ev(*raw), "heuristic", 0.2, seed=seed)
     for k, x in enumerate(states):
         m = len(x.done)
