@@ -168,3 +168,25 @@ def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
     assert served == sorted(set(range(1, new.instance.n + 1)) - new.cancelled)
     assert check_replan(s, t, new.step.events, new.plan, "ca") == []
     assert check_solution_dict(schedule_to_dict(new)) == []
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 300), frac=st.floats(0.1, 0.8), scheme=st.sampled_from(["ca", "cua"]))
+def test_exact_engines_agree_on_the_residual_optimum(seed, frac, scheme):
+    inst = generate("A", 5, 2, seed=seed, window_s=(0, 600), depot_window_s=(0, 600))
+    res = solve(inst, scheme, "brute")
+    if res.plan is None:
+        return
+    s = from_plan(inst, res.plan, scheme)
+    t = frac * res.plan.makespan()
+    xy = inst.network.sample_collision_area(np.random.default_rng(seed), 1)[0].tolist()
+    events = ev({"at_s": t, "type": "new_task", "xy_m": xy}, {"at_s": t, "type": "delay", "robot": 1, "delay_s": 4.0})
+    if len(state_at(inst, s.tracks, t)[0].left) + len(state_at(inst, s.tracks, t)[1].left) + 3 > 7:
+        return  # brute's limit: 2 anchors + remaining + the new task
+    by = {name: replan(s, events, name, 20) for name in ("brute", "cpsat", "milp")}
+    objs = {name: x.step.result.objective for name, x in by.items()}
+    assert objs["cpsat"] == pytest.approx(objs["brute"], rel=1e-6, abs=1e-6), objs
+    assert objs["milp"] == pytest.approx(objs["brute"], rel=1e-6, abs=1e-6), objs
+    for x in by.values():
+        assert check_replan(s, t, x.step.events, x.plan, scheme) == []
+        assert x.objective_value == pytest.approx(by["brute"].objective_value, rel=1e-6, abs=1e-6)

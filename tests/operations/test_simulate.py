@@ -75,3 +75,19 @@ def test_bad_options_exit_2(inst_a, tmp_path, capsys):
     bad.write_text("at_s,x_m\n1,2\n")
     assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(bad)]) == 2
     assert "--arrivals row 2" in capsys.readouterr().err
+
+
+def test_a_shift_on_a_lane_graph():
+    from pathlib import Path
+
+    from beamroute.io import read_instance
+
+    inst = read_instance(Path(__file__).resolve().parents[2] / "docs" / "examples" / "travel_graph.json")
+    p = SimParams(arrival_rate_per_h=60, solver="brute", shift_s=300, task_window_s=250, failures_per_h=2,
+                  repair_s=30)
+    a, b = simulate(inst, p, seed=1), simulate(inst, p, seed=1)
+    assert a.services == b.services and a.replans > 0
+    served = {r["node"] for r in a.services}
+    assert served | set(a.rejected) <= set(range(1, a.instance.n + 1))
+    names = a.instance.travel_model.graph.names
+    assert all(names[int(v)] in names for v in a.instance.travel_model.node_vertex)  # every task on a vertex
