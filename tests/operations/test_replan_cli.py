@@ -85,3 +85,27 @@ def test_every_robot_down_is_exit_1(files, tmp_path, capsys):
         {"at_s": 5.0, "type": "robot_down", "robot": k} for k in (1, 2, 3)]}))
     assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json")]) == 1
     assert "every robot is down" in capsys.readouterr().err
+
+
+def test_an_invalid_plan_is_not_replanned(files, tmp_path, capsys):
+    doc = json.loads((files / "plan.json").read_text())
+    doc["routes"][0]["arrival_s"][0] += 3.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    assert main(["replan", str(bad), "--events", str(files / "ev.json"), "-o", str(tmp_path / "x.json")]) == 2
+    assert "not valid: timing" in capsys.readouterr().err
+
+
+def test_events_before_the_last_replan_are_refused(files, tmp_path, capsys):
+    f = tmp_path / "ev.json"
+    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
+        {"at_s": 40.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}))
+    assert main(["replan", str(files / "new.json"), "--events", str(f), "-o", str(tmp_path / "x.json")]) == 2
+    assert "before the last re-plan at 60 s" in capsys.readouterr().err
+    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
+        {"at_s": 90.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}))
+    assert main(["replan", str(files / "new.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
+                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    assert main(["validate", str(tmp_path / "y.json")]) == 0
+    doc = json.loads((tmp_path / "y.json").read_text())
+    assert doc["replan"]["previous"]["replan"]["previous"]["replan"]["at_s"] == 30.0  # the chain, as read

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 
 from ..io.instance_json import parse_json, read_text_file
-from ..io.operations_json import read_events, schedule_from_dict, write_schedule
+from ..io.operations_json import check_solution_dict, read_events, schedule_from_dict, write_schedule
 from ..operations import ReplanError, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
@@ -38,9 +38,13 @@ def replan_cmd(
     try:
         data = parse_json(read_text_file(solution, "solution file (beamroute solve --json)"))
         schedule = schedule_from_dict(data)
+        problems = check_solution_dict(data)
         evs = read_events(events)
     except (ValueError, ReplanError) as exc:
         raise fail(str(exc)) from None
+    if problems:
+        more = f" (and {len(problems) - 1} more; see beamroute validate)" if len(problems) > 1 else ""
+        raise fail(f"{solution}: the plan to re-plan is not valid: {problems[0]}{more}")
     if not evs:
         raise fail(f"{events}: the events file lists no events; nothing to re-plan")
     try:

@@ -25,7 +25,7 @@ from ..objective import Objective, lateness_cost
 from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
 from ..solvers.result import Result
-from .events import Event, apply_to_instance, events_from_dict, group_by_time
+from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
 from .residual import ReplanError, Residual, build_residual
 from .state import Stop, Track, tracks_from_plan
 
@@ -157,6 +157,11 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
             plan (its status and message in the text).
     """
     clock = time.perf_counter()
+    last = schedule.step.at if schedule.step is not None else -math.inf
+    if t < last:
+        where = events[0].where if events else "events"
+        raise EventError(f"{where}.at_s", f"{t:g} s is before the last re-plan at {last:g} s; events cannot change "
+                         "the past")
     full = apply_to_instance(schedule.instance, events)
     res = build_residual(schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down,
                          schedule.plan)
