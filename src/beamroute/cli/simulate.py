@@ -95,6 +95,8 @@ def simulate_cmd(
     failures: float = typer.Option(0.0, "--failures-per-h", min=0.0, help="Each robot's failures per hour."),
     repair: float = typer.Option(300.0, "--repair-s", min=1e-9, help="Mean repair time, s."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Gantt of the shift and rate over time."),
+    objective: str = typer.Option("travel_time", "--objective",
+                                  help="travel_time (the paper's), makespan, or weighted (1·travel + 1·makespan)."),
 ) -> None:
     """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
 
@@ -105,6 +107,8 @@ def simulate_cmd(
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
     if not schemes or any(s not in ("ca", "cua") for s in schemes):
         raise fail(f"--{'compare' if compare else 'scheme'}: use ca, cua or ca,cua; got {compare or scheme!r}")
+    if objective not in ("travel_time", "makespan", "weighted"):
+        raise fail(f"--objective: use travel_time, makespan or weighted, got {objective!r}")
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
     try:
@@ -115,7 +119,7 @@ def simulate_cmd(
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
-                     arrival_area=area)
+                     arrival_area=area, objective=objective)
     rows, outcomes, lat = [], {}, []
     for sd in range(seed, seed + seeds):
         for sch in schemes:

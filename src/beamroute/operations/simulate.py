@@ -65,6 +65,8 @@ class SimParams:
         scheme, solver, time_limit: the planner (per re-plan, seconds).
         iterations: the heuristic's ruin-and-recreate iterations per re-plan (``None``: only the
             time limit; with iterations below the limit the shift is the same on every run).
+        objective: what each (re-)plan minimises: ``travel_time`` (the paper's; it happily leaves
+            robots idle), ``makespan`` (spreads the work), or ``weighted`` with weights (1, 1).
         arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
             collision area, scenario A) for random arrivals on a network.
     """
@@ -83,6 +85,7 @@ class SimParams:
     time_limit: float = 0.3
     arrival_area: str = "cells"
     iterations: int | None = 300
+    objective: str = "travel_time"
 
 
 @dataclass
@@ -182,12 +185,12 @@ def _knobs(p: SimParams) -> dict:
 
 
 def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],
-              down: frozenset[int]) -> Schedule:
+              down: frozenset[int], objective: Objective) -> Schedule:
     """A schedule whose tracks are what actually happens (its plan lists each robot's tasks)."""
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in tracks)
     starts = tuple(tuple(s.begin for s in tr.tasks) for tr in tracks)
     returns = tuple(tr.stops[-1].arrive for tr in tracks)
-    return Schedule(inst, Plan(routes, starts, returns), tuple(tracks), scheme, Objective(), cancelled, down)
+    return Schedule(inst, Plan(routes, starts, returns), tuple(tracks), scheme, objective, cancelled, down)
 
 
 def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0) -> Outcome:
@@ -195,13 +198,15 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     p = params or SimParams()
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
-    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, **knobs)
+    obj = Objective(p.objective, (1.0, 1.0) if p.objective == "weighted" else (1.0, 0.0))
+    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, objective=obj.kind,
+                 weights=obj.weights, **knobs)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
     tracks = [sh.execute(instance, k, [tr.stops[0]], res0.plan.routes[k]) for k, tr in enumerate(planned)]
     out = Outcome(instance, tuple(tracks), p.scheme, shift_s=sh.shift)
-    state = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset())}
+    state = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
     env = simpy.Environment()
 
     def react(events: list[Event]) -> None:
@@ -229,7 +234,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
                 tracks.append(Track(k, tuple(head)))
             else:
                 tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen):]))
-        state["sched"] = _schedule(new.instance, tracks, p.scheme, new.cancelled, new.down)
+        state["sched"] = _schedule(new.instance, tracks, p.scheme, new.cancelled, new.down, obj)
 
     def arrivals():
         for a in sh.arrivals:
