@@ -46,7 +46,10 @@ class Capabilities:
         max_nodes: the most visit nodes it accepts (``None``: no limit).
         max_threads: the most threads it uses (``None``: as many as asked).
         heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
-            ``docs/fleet.md``) with route k as robot k's.
+            ``docs/fleet.md``) with route k as robot k's. It is all a re-plan needs
+            (``docs/operations.md``: the residual problem is a mixed fleet whose anchors carry the
+            ready times and the running services' conflicts, so frozen intervals stay in the
+            collision check of every engine that has it).
         soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
             objective, issue 16).
     """
