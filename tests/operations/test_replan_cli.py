@@ -109,3 +109,19 @@ def test_events_before_the_last_replan_are_refused(files, tmp_path, capsys):
     assert main(["validate", str(tmp_path / "y.json")]) == 0
     doc = json.loads((tmp_path / "y.json").read_text())
     assert doc["replan"]["previous"]["replan"]["previous"]["replan"]["at_s"] == 30.0  # the chain, as read
+
+
+def test_evaluate_a_replan_with_a_cancelled_task(files, tmp_path, capsys):
+    f = tmp_path / "ev.json"
+    doc = json.loads((files / "plan.json").read_text())
+    last = max((r["nodes"][-1], r["arrival_s"][-1]) for r in doc["routes"] if r["nodes"])  # served late in the plan
+    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
+        {"at_s": 1.0, "type": "cancel_task", "node": last[0]}]}))
+    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "c.json"),
+                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    assert main(["validate", str(tmp_path / "c.json")]) == 0
+    capsys.readouterr()
+    assert main(["evaluate", str(tmp_path / "c.json"), "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["rate"]["per_node_mbps"][last[0] - 1] is None
+    assert sum(r is not None for r in ev["rate"]["per_node_mbps"]) == 9

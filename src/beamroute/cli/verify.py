@@ -10,13 +10,14 @@ import typer
 from rich.console import Console
 
 from ..channel import ChannelParams
-from ..evaluate import evaluate
+from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import Instance
 from ..io import read_solution
 from ..io.operations_json import check_solution_dict
-from ..io.solution_json import evaluation_to_dict
+from ..io.solution_json import collision_to_dict, evaluation_to_dict
 from ..objective import lateness
+from ..operations.served import ServedEvaluation, evaluate_served
 from ..plan import Plan, validate
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
@@ -86,11 +87,13 @@ def evaluate_cmd(
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
-        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed)
+        served = sorted(v for r in sol.plan.routes for v in r) == list(range(1, sol.instance.n + 1))
+        ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed) if served
+              else evaluate_served(sol.instance, sol.plan, params, channel_seed))  # a re-plan: cancelled tasks
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
-        doc = evaluation_to_dict(ev)
+        doc = evaluation_to_dict(ev) if isinstance(ev, Evaluation) else _served_to_dict(ev)
         if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
             doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
         typer.echo(json.dumps(doc, indent=1))
@@ -99,6 +102,15 @@ def evaluate_cmd(
     _print_lateness(sol.instance, sol.plan)
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+
+
+def _served_to_dict(ev: ServedEvaluation) -> dict:
+    """The evaluation of a plan that serves some nodes only (``null`` rate where not served)."""
+    out: dict = {"collisions": [collision_to_dict(c) for c in ev.collisions]}
+    if ev.rate_bps is not None and ev.overall_mbps is not None:
+        out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
+            None if np.isnan(r) else round(float(r) / 1e6, 6) for r in ev.rate_bps], "interference": ev.interference}
+    return out
 
 
 @app.command("explain")
