@@ -96,9 +96,8 @@ class RobotState:
 
 
 def robot_speed(instance: Instance, k: int) -> float:
-    """Robot k's speed, m/s (its fleet speed, else the instance's)."""
-    own = None if instance.fleet is None else instance.fleet[k].speed
-    return float(instance.speed if own is None else own)
+    """Robot k's speed, m/s (:meth:`Instance.robot_speed <beamroute.instance.Instance.robot_speed>`)."""
+    return float(instance.robot_speed(k))
 
 
 def start_vertex(instance: Instance, k: int) -> int | None:
