@@ -20,15 +20,16 @@ same seed meet the same channel (common random numbers).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
+from .channel import ChannelDraw, ChannelParams, RadioMap, draw_channel, main_lobe_gain
 from .instance import Instance
+from .objective import Objective
 from .plan import Collision, Plan, collisions
 
-__all__ = ["Evaluation", "evaluate", "channel_for"]
+__all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory"]
 
 
 @dataclass(frozen=True)
@@ -42,12 +43,17 @@ class Evaluation:
         sinr_db: ``[n]`` dB — the SINR averaged (linearly) over draws and the service
             interval, at visit node i; ``None`` without a network.
         interference: the interference mode used.
+        objective_parts: the parts of a ``rate_aware`` objective asked for
+            (``evaluate(objective=…)``, :meth:`~beamroute.objective.Objective.parts`):
+            ``travel_time_s``, ``interference_mbit`` and ``interference_cost_s``; empty otherwise
+            (so solution files of the other objectives are unchanged).
     """
 
     collisions: list[Collision]
     rate_bps: np.ndarray | None
     sinr_db: np.ndarray | None
     interference: str
+    objective_parts: dict[str, float] = field(default_factory=dict)
 
     @property
     def overall_bps(self) -> float | None:
@@ -61,12 +67,26 @@ class Evaluation:
         return None if bps is None else bps / 1e6
 
 
-def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator) -> ChannelDraw:
-    """The channel draw of an instance for a seed (``None`` network: error)."""
+def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator,
+                radio_map: RadioMap | None = None) -> ChannelDraw:
+    """The channel draw of an instance for a seed (``None`` network: error); with a radio map
+    its path gains replace the analytic path loss (:func:`~beamroute.channel.draw_channel`)."""
     if instance.network is None:
         raise ValueError("evaluate: the instance has no network, so there is no channel to draw")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    return draw_channel(instance.network, instance.xy, params, rng)
+    return draw_channel(instance.network, instance.xy, params, rng, radio_map)
+
+
+def evaluation_memory(n: int, n_bs: int, robots: int, draws: int) -> int:
+    """Bytes :func:`evaluate` of an ``n``-node plan needs at its peak, estimated from the array
+    shapes (float64, 8 bytes), so that a caller can refuse too many ``draws`` before allocating.
+
+    The channel draw holds ``[draws, B, n]`` gains (and, while drawn, the fading and a product of
+    the same shape: 3×); each piece of the time line holds a few ``[draws, s, s]`` arrays with
+    ``s`` ≤ min(n, robots) nodes served at once (a robot serves one node at a time): 6×.
+    """
+    s = min(int(n), int(robots))
+    return 8 * int(draws) * (3 * int(n_bs) * int(n) + 6 * s * s + 4 * s)
 
 
 def evaluate(
@@ -77,6 +97,8 @@ def evaluate(
     seed: int | np.random.Generator = 0,
     draw: ChannelDraw | None = None,
     interference: str | None = None,
+    objective: Objective | None = None,
+    radio_map: RadioMap | None = None,
 ) -> Evaluation:
     """Collisions, per-node SINR and rate, and the overall rate of ``plan``.
 
@@ -85,7 +107,20 @@ def evaluate(
         seed: seed (or Generator) of the channel draw; ignored when ``draw`` is given.
         draw: a channel draw to reuse (e.g. for both schemes and both interference modes).
         interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
+        objective: if given and ``rate_aware``, its parts for this plan go to ``objective_parts``.
+        radio_map: per-BS path gains replacing the analytic path loss (ignored with ``draw``).
     """
+    if draw is None and radio_map is not None and instance.network is not None:
+        draw = channel_for(instance, (channel or ChannelParams()), seed, radio_map)
+    ev = _evaluate(instance, plan, channel, seed, draw, interference)
+    if objective is not None and objective.kind == "rate_aware":
+        ev = Evaluation(ev.collisions, ev.rate_bps, ev.sinr_db, ev.interference, objective.parts(instance, plan))
+    return ev
+
+
+def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, seed: int | np.random.Generator,
+              draw: ChannelDraw | None, interference: str | None) -> Evaluation:
+    """:func:`evaluate` without the objective's parts."""
     params = channel or ChannelParams()
     if interference is not None:
         params = params.with_(interference=interference)
@@ -99,6 +134,8 @@ def evaluate(
     t = plan.service_start(n)[1:]
     if np.any(np.isnan(t)):
         raise ValueError("evaluate: the plan does not visit every node; validate it first")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("evaluate: the plan has a start time that is not a finite number; validate it first")
     w = instance.service
     bs, beam = net.serve(instance.xy)
     gm = main_lobe_gain(net.beams, params.side_gain)
@@ -112,6 +149,9 @@ def evaluate(
     start_order = np.argsort(t, kind="stable")
     rate_acc = np.zeros(n)
     sinr_acc = np.zeros(n)
+    worst = params.overlap_rule == "worst"
+    rate_min = np.full(n, np.inf)
+    sinr_min = np.full(n, np.inf)
     active: set[int] = set()
     s_ptr = 0
     for a, b in zip(edges[:-1], edges[1:]):
@@ -124,7 +164,7 @@ def evaluate(
             continue
         S = np.fromiter(active, dtype=int)
         bS = bs[S]
-        counts = np.bincount(bS, minlength=net.n_bs)
+        counts = np.bincount(bS, minlength=net.n_bs) if params.power_split else np.ones(net.n_bs, dtype=int)
         power = p_w / counts[bS]  # [s] power on each active beam
         signal = power[None, :] * gm * draw.gain[:, bS, S]  # [draws, s]
         # interference at S[u] from the beam serving S[v]: [draws, u, v]
@@ -141,4 +181,9 @@ def evaluate(
         frac = (b - a) / w[S]
         rate_acc[S] += frac * (bw * np.log2(1.0 + sinr)).mean(axis=0)
         sinr_acc[S] += frac * sinr.mean(axis=0)
+        if worst:  # overlap_rule "worst": the worst piece counts for the whole interval
+            rate_min[S] = np.minimum(rate_min[S], (bw * np.log2(1.0 + sinr)).mean(axis=0))
+            sinr_min[S] = np.minimum(sinr_min[S], sinr.mean(axis=0))
+    if worst:
+        return Evaluation(coll, rate_min, 10.0 * np.log10(sinr_min), params.interference)
     return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)

@@ -3,7 +3,14 @@
 * ``travel_time`` — the paper's objective (eq. 1 of MP-CUA / MP-CA): ``Σ T_ij x_ij`` over the
   used arcs, seconds, service excluded;
 * ``makespan`` — the latest return to the depot, seconds;
-* ``weighted`` — ``a·travel_time + b·makespan`` for ``weights = (a, b)``, both ≥ 0, not both 0.
+* ``weighted`` — ``a·travel_time + b·makespan`` for ``weights = (a, b)``, both ≥ 0, not both 0;
+* ``rate_aware`` — ``travel_time + λ·Σ w_ij·overlap_ij`` (issue 17): over the node pairs that may
+  interfere (served from different BSs, :func:`~beamroute.channel.interference_weights`),
+  ``w_ij`` the expected rate lost while both are served (Mbit/s, mean channel, no fading draws)
+  times the seconds their service intervals overlap — the Mbit not delivered — weighted by
+  ``λ = rate_weight``, **seconds of travel per Mbit lost**. ``λ = 0`` is MP-CUA's objective;
+  with ``interference="paired_only"`` the weighted pairs are the beam pairs, and as ``λ → ∞``
+  the optimum avoids every overlap on them (hard MP-CA) where MP-CA is feasible.
 
 Soft windows (issue 16, ``Instance.late_weight``): every kind plus ``Σ_i late_weight_i ·
 max(0, t_i − l_i)`` (:func:`lateness_cost`); without them nothing changes.
@@ -16,19 +23,27 @@ recomputes it), so there is one definition of each.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from .channel import INTERFERENCE_MODES, ChannelParams, InterferenceWeights, RadioMap, interference_weights
+from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "lateness", "lateness_cost"]
+__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost", "RATE_AWARE_MAX_NODES",
+           "lateness", "lateness_cost"]
+
+#: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
+RATE_AWARE_MAX_NODES = 2000
 
 #: The objective kinds, in the order the CLI lists them.
-OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted")
+OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted", "rate_aware")
 
 
 class ObjectiveError(ValueError):
@@ -40,13 +55,22 @@ class Objective:
     """An objective kind with its weights.
 
     Attributes:
-        kind: ``travel_time``, ``makespan`` or ``weighted``.
+        kind: ``travel_time``, ``makespan``, ``weighted`` or ``rate_aware``.
         weights: ``(a, b)`` of ``a·travel_time + b·makespan``; only read for ``weighted``
             (the other kinds keep the default ``(1.0, 0.0)``).
+        rate_weight: λ of ``rate_aware``, seconds of travel per Mbit lost to interference
+            (≥ 0, finite); 0 for the other kinds.
+        interference: the interference mode of ``rate_aware``'s weights (``all``: every
+            cross-cell pair, the evaluator's default; ``paired_only``: the beam pairs).
+        radio_map: per-BS path gains for ``rate_aware``'s weights instead of the analytic path
+            loss (:class:`~beamroute.channel.RadioMap`; not written to solution files).
     """
 
     kind: str = "travel_time"
     weights: tuple[float, float] = (1.0, 0.0)
+    rate_weight: float = 0.0
+    interference: str = "all"
+    radio_map: RadioMap | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECTIVES:
@@ -58,39 +82,86 @@ class Objective:
         if not (math.isfinite(a) and math.isfinite(b)) or min(a, b) < 0 or a + b <= 0:
             raise ObjectiveError(f"objective weights need finite a, b >= 0, not both 0, got {self.weights!r}")
         object.__setattr__(self, "weights", (a, b))
+        lam = self.rate_weight
+        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(lam) and lam >= 0):
+            raise ObjectiveError(f"rate_weight must be a finite number >= 0 (s per Mbit), got {lam!r}")
+        if lam and self.kind != "rate_aware":
+            raise ObjectiveError(f"rate_weight is the weight of objective 'rate_aware', not of {self.kind!r}")
+        if self.interference not in INTERFERENCE_MODES:
+            raise ObjectiveError(f"unknown interference mode {self.interference!r}; use one of {INTERFERENCE_MODES}")
+        object.__setattr__(self, "rate_weight", float(lam))
 
     @property
     def coefficients(self) -> tuple[float, float]:
-        """``(a, b)`` such that the objective is ``a·travel_time + b·makespan``."""
-        if self.kind == "travel_time":
+        """``(a, b)`` such that the objective is ``a·travel_time + b·makespan`` (for
+        ``rate_aware`` plus the interference term: ``(1, 0)``)."""
+        if self.kind in ("travel_time", "rate_aware"):
             return (1.0, 0.0)
         if self.kind == "makespan":
             return (0.0, 1.0)
         return self.weights
 
-    def combine(self, travel_time: float, makespan: float) -> float:
-        """The objective of a plan with this travel time and makespan (seconds)."""
+    def combine(self, travel_time: float, makespan: float, interference_mbit: float = 0.0) -> float:
+        """The objective of a plan with this travel time and makespan (seconds) and, for
+        ``rate_aware``, this interference (Mbit, :func:`interference_cost`)."""
         if self.kind == "travel_time":
             return travel_time
         if self.kind == "makespan":
             return makespan
+        if self.kind == "rate_aware":
+            return travel_time + self.rate_weight * interference_mbit
         a, b = self.weights
         return a * travel_time + b * makespan
 
-    def value(self, instance: Instance, plan: Plan) -> float:
+    def value(self, instance: Instance, plan: Plan, *, travel_time: float | None = None,
+              makespan: float | None = None) -> float:
         """The objective of ``plan`` on ``instance``, seconds (or weighted seconds); with soft
-        windows plus their lateness cost :func:`lateness_cost`."""
-        if self.kind == "travel_time":
-            base = plan.travel_time(instance)
-        elif self.kind == "makespan":
-            base = plan.makespan()
+        windows plus their lateness cost :func:`lateness_cost` (issue 16).
+
+        ``travel_time`` / ``makespan`` (seconds) replace the plan's own when given: a re-planned
+        shift drives legs its routes do not show (a detour from mid-leg, a delay), so its
+        schedule passes what its robots really drove; the interference and lateness terms are
+        always those of the plan's service starts."""
+        travel = plan.travel_time(instance) if travel_time is None and self.kind != "makespan" else travel_time
+        span = plan.makespan() if makespan is None else makespan
+        if self.kind == "rate_aware":
+            assert travel is not None
+            base = self.combine(travel, span, interference_cost(instance, plan, self))
         else:
-            base = self.combine(plan.travel_time(instance), plan.makespan())
+            base = self.combine(0.0 if travel is None else travel, span)
         return base if instance.late_weight is None else base + lateness_cost(instance, plan)
+
+    def parts(self, instance: Instance, plan: Plan) -> dict[str, float]:
+        """The objective's parts: ``travel_time_s`` and, for ``rate_aware``,
+        ``interference_mbit`` (Σ w_ij·overlap_ij) and ``interference_cost_s`` (λ times it); with
+        soft windows ``lateness_cost_s`` (:func:`lateness_cost`)."""
+        out = {"travel_time_s": plan.travel_time(instance)}
+        if self.kind == "rate_aware":
+            mbit = interference_cost(instance, plan, self)
+            out["interference_mbit"] = mbit
+            out["interference_cost_s"] = self.rate_weight * mbit
+        if instance.late_weight is not None:  # soft windows (issue 16)
+            out["lateness_cost_s"] = lateness_cost(instance, plan)
+        return out
+
+    def to_dict(self) -> dict[str, object]:
+        """The objective spec of the solution file (``docs/formats.md``)."""
+        out: dict[str, object] = {"kind": self.kind}
+        if self.kind == "weighted":
+            out["weights"] = list(self.weights)
+        if self.kind == "rate_aware":
+            out["rate_weight_s_per_mbit"] = self.rate_weight
+            out["interference"] = self.interference
+            if self.radio_map is not None:
+                out["radio_map"] = self.radio_map.source
+        return out
 
     def __str__(self) -> str:
         if self.kind == "weighted":
             return f"weighted({self.weights[0]:g}·travel_time + {self.weights[1]:g}·makespan)"
+        if self.kind == "rate_aware":
+            return f"rate_aware(travel_time + {self.rate_weight:g} s/Mbit·interference, {self.interference})"
         return self.kind
 
 
@@ -109,3 +180,42 @@ def lateness_cost(instance: Instance, plan: Plan) -> float:
     if instance.late_weight is None:
         return 0.0
     return float(np.dot(instance.late_weight, lateness(instance, plan)))
+
+
+#: rate_pairs' cache: instance → {interference mode: weights} (instances are immutable).
+_PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMap | None = None
+               ) -> InterferenceWeights:
+    """The weighted pairs of ``rate_aware`` for ``instance`` (its network and nodes, the default
+    channel, mode ``interference``, the path gains of ``radio_map`` if given), computed once per
+    instance and cached.
+
+    Raises:
+        ObjectiveError: the instance has no network.
+    """
+    if instance.network is None:
+        raise ObjectiveError("objective 'rate_aware' needs an instance with a network (the weights come from "
+                             "its channel); use travel_time")
+    cache = _PAIRS.setdefault(instance, {})
+    key = (interference, None if radio_map is None else id(radio_map))
+    if key not in cache:
+        gain = None if radio_map is None else radio_map.gain(instance.xy, instance.network)
+        cache[key] = (radio_map, interference_weights(instance.network, instance.xy,
+                                                      ChannelParams(interference=interference), gain))
+    return cache[key][1]
+
+
+def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None) -> float:
+    """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
+    overlapping service of pairs served from different BSs (nodes not visited are skipped)."""
+    mode = objective.interference if objective is not None else "all"
+    rp = rate_pairs(instance, mode, None if objective is None else objective.radio_map)
+    if len(rp.pairs) == 0:
+        return 0.0
+    t = plan.service_start(instance.n)
+    ov, _ = pair_overlaps(t, instance.all_service, rp.pairs[:, 0], rp.pairs[:, 1])
+    with np.errstate(invalid="ignore"):
+        ov = np.where(ov > 0, ov, 0.0)
+    return float(np.dot(rp.weights_mbps, ov))

@@ -128,7 +128,7 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("engine, wait", [("milp", 4.0), ("cpsat", 4.0), ("heuristic", 12.0)])
+@pytest.mark.parametrize("engine, wait", [("milp", 8.0), ("cpsat", 4.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
     from beamroute import hex_grid
@@ -140,6 +140,8 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         inst = generate("B", 400, 10, seed=1, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
     else:
         # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute
+        # milp: HiGHS finds its first plan of n = 24 seed 2 after ~7.6 s (in a sub-MIP heuristic;
+        # sub-MIPs check no interrupt); the engine waits at most 1 s after a Ctrl-C (issue 14)
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     write_instance(f, inst)
@@ -157,6 +159,11 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     assert "Traceback" not in stderr
     if stdout.splitlines() and "optimal" in stdout.splitlines()[0]:
         pytest.skip("solved before the interrupt")
+    if engine == "milp" and "did not return within" in stdout:
+        # HiGHS was inside a sub-MIP heuristic (they check no interrupt) before its first plan:
+        # after 1 s the engine returns what it has, here nothing — honestly (issue 14)
+        assert proc.returncode == 1 and json.loads(out.read_text())["status"] == "time_limit_no_solution"
+        pytest.skip("HiGHS had no plan yet when the Ctrl-C came (machine under load)")
     assert proc.returncode == 0, (stdout, stderr)
     assert "feasible" in stdout and out.exists()
     data = json.loads(out.read_text())
@@ -183,8 +190,8 @@ def test_bad_solomon_file(path, capsys):
 
 @pytest.mark.slow
 def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys):
-    """`solve … | head -1` still writes --json and --plot; an unwritable --json path is a one-line
-    exit-2 error after the plan is printed; a --plot suffix that cannot be drawn is refused before
+    """`solve … | head -1` still writes --json and --plot; an unwritable --json path (a file where a
+    folder is needed) is a one-line exit-2 error before solving; a --plot suffix that cannot be drawn is refused before
     solving."""
     sol, fig = tmp_path / "p.json", tmp_path / "p.png"
     cmd = (f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} "
@@ -197,8 +204,8 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     (tmp_path / "f.json").write_text("{}")  # a file where a folder is needed
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--json", str(tmp_path / "f.json" / "x.json")]) == 2
     out, err = capsys.readouterr()
-    assert "collisions" in out  # the plan was printed
-    assert err.startswith("error: cannot write --json") and err.count("\n") == 1
+    assert "status" not in out  # refused before solving (issue 14: outputs are checked first)
+    assert err.startswith("error: --json") and "not a folder" in err and err.count("\n") == 1
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--plot", str(tmp_path / "p.txt")]) == 2
     out, err = capsys.readouterr()
     assert "status" not in out  # refused before solving

@@ -1,9 +1,10 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
-Commands live in :mod:`.solve` (generate, solve), :mod:`.verify` (validate, evaluate,
-explain), :mod:`.animate` and :mod:`.reproduce`, each registering on the one
-:data:`~.app.app`; :mod:`.common` holds what they share, :mod:`.engine_flags` the engine
-knobs built from the engines' declarations.
+Commands live in :mod:`.solve` (generate, solve; the floor part in :mod:`.floor`),
+:mod:`.verify` (validate, evaluate, explain), :mod:`.animate`, :mod:`.report`, :mod:`.export`,
+:mod:`.reproduce` and :mod:`.pareto`, each registering on the one :data:`~.app.app`; :mod:`.common`
+holds what they share, :mod:`.engine_flags` the engine knobs built from the engines' declarations,
+:mod:`.progress` the live progress on stderr.
 
 Exit codes: 0 a plan was found (optimal or feasible); 1 the instance is valid but no plan
 exists (infeasible) or none was found in time; 2 bad input (a malformed file, an unknown
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 
 import typer
 
@@ -24,9 +26,12 @@ import typer
 from . import solve  # noqa: F401  (registers generate, solve)
 from . import verify  # noqa: F401  (registers validate, evaluate, explain)
 from . import animate  # noqa: F401  (registers animate)
+from . import report  # noqa: F401  (registers report)
+from . import export  # noqa: F401  (registers export)
 from . import reproduce  # noqa: F401  (registers reproduce)
 from . import replan  # noqa: F401  (registers replan)
 from . import simulate  # noqa: F401  (registers simulate)
+from . import pareto  # noqa: F401  (registers pareto)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 
@@ -90,5 +95,13 @@ def run() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         pass
+    if solve.OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive()
+                                          for t in threading.enumerate()):
+        # `solve` has written and printed everything, or a solver thread the engine stopped
+        # waiting for is still running (HiGHS or CP-SAT inside a phase without stop checks,
+        # after a Ctrl-C or the time limit): leave now instead of tearing the interpreter down
+        # (a second or more; CP-SAT would abort under a running solve)
+        sys.stderr.flush()
+        os._exit(code)
     sys.exit(code)
 

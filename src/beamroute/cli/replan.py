@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
+import sys
 import time
 from pathlib import Path
 
@@ -9,23 +12,23 @@ import typer
 from rich.console import Console
 
 from ..io.instance_json import parse_json, read_text_file
-from ..io.operations_json import check_solution_dict, read_events, schedule_from_dict, write_schedule
-from ..operations import ReplanError, changes, replan
+from ..io.operations_json import file_violations, read_events, schedule_from_dict, schedule_to_dict
+from ..io.solution_json import solution_from_dict
+from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
 from .app import EXIT_NO_PLAN, app, fail
-from .common import check_solver
+from .common import Output, check_outputs, check_solver, emit_text, is_stdout
 
 __all__ = ["replan_cmd"]
-
-console = Console(highlight=False, soft_wrap=True)
 
 
 @app.command("replan")
 def replan_cmd(
     solution: Path = typer.Argument(..., help="The running plan: a solution file (or an earlier re-plan)."),
     events: Path = typer.Option(..., "--events", "-e", help="Events file (beamroute.events/1)."),
-    out: Path = typer.Option(..., "--out", "-o", help="Where to write the re-planned solution file."),
+    out: Path = typer.Option(..., "--out", "-o", help="Where to write the re-planned solution file ('-': standard "
+                             "output, the messages then go to standard error)."),
     solver: str = typer.Option("heuristic", "--solver", help="Engine for the remaining tasks."),
     time_limit: float = typer.Option(0.5, "--time-limit", min=1e-9, help="Seconds per re-plan (each event time)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the engine."),
@@ -35,10 +38,11 @@ def replan_cmd(
     scheme and objective, and write the stitched plan; events at several times apply in order."""
     clock = time.perf_counter()
     check_solver(solver)
+    check_outputs([Output("--out", out)], inputs=[solution, events])  # before any work, never over an input
     try:
         data = parse_json(read_text_file(solution, "solution file (beamroute solve --json)"))
         schedule = schedule_from_dict(data)
-        problems = check_solution_dict(data)
+        problems = file_violations(solution_from_dict(data))  # the plan and every stated number
         evs = read_events(events)
     except (ValueError, ReplanError) as exc:
         raise fail(str(exc)) from None
@@ -58,7 +62,20 @@ def replan_cmd(
     chain = [new]
     while (step := chain[-1].step) is not None and step.previous is not schedule:
         chain.append(step.previous)
-    write_schedule(out, new, {id(schedule): data})
+    text = json.dumps(schedule_to_dict(new, {id(schedule): data}), indent=1) + "\n"
+    try:
+        emit_text(out, text)
+    except OSError as exc:
+        raise fail(f"--out {out}: cannot write the re-planned solution ({exc.strerror or exc}); give a writable "
+                   "path") from None
+    # with -o -, standard output holds the solution file and nothing else
+    with contextlib.redirect_stdout(sys.stderr) if is_stdout(out) else contextlib.nullcontext():
+        _report(new, chain, out, clock)
+
+
+def _report(new: Schedule, chain: list[Schedule], out: Path, clock: float) -> None:
+    """One line per re-plan (events, tasks re-planned, moves, engine, time) and the shift's objective."""
+    console = Console(highlight=False, soft_wrap=True, file=sys.stdout)
     for s in reversed(chain):
         step = s.step
         assert step is not None
@@ -67,6 +84,7 @@ def replan_cmd(
         console.print(f"re-plan at {step.at:g} s: {len(step.events)} event(s), {n_left} task(s) re-planned, "
                       f"{len(moved)} moved between robots, {step.result.solver} "
                       f"{step.result.status.value} in {step.runtime:.3f} s")
-    console.print(f"{new.objective.kind} {new.objective_value:.3f} s; wrote {out} "
+    where = "standard output" if is_stdout(out) else out
+    console.print(f"{new.objective} {new.objective_value:.3f} s; wrote {where} "
                   f"(total {time.perf_counter() - clock:.3f} s)")
 

@@ -19,7 +19,7 @@ from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError
 from .app import app, fail
-from .common import check_solver, load_instance_or_solution
+from .common import Output, check_outputs, check_solver, load_instance_or_solution
 
 __all__ = ["simulate_cmd"]
 
@@ -104,6 +104,7 @@ def simulate_cmd(
     --compare, the difference between the schemes on the same shift (common random numbers).
     """
     check_solver(solver)
+    check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals])  # before any work
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
     if not schemes or any(s not in ("ca", "cua") for s in schemes):
         raise fail(f"--{'compare' if compare else 'scheme'}: use ca, cua or ca,cua; got {compare or scheme!r}")

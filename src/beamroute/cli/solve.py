@@ -7,6 +7,9 @@ the engines of the registry, so no engine is named here (``auto`` aside).
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -14,13 +17,17 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import write_instance, write_solution
+from ..io import instance_to_json
+from ..io.solution_json import solution_to_json
+from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
+from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (
@@ -28,39 +35,64 @@ from .common import (
     FileFormat,
     Interference,
     ObjectiveKind,
+    Output,
     Scenario,
     Scheme,
     build_network,
+    check_outputs,
     check_solver,
+    emit_text,
+    is_stdout,
     load_instance,
     parse_xy,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .floor import FLOOR_ONLY, generate_on_floor
+from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
 console = Console(highlight=False, soft_wrap=True)
+_stderr = Console(highlight=False, soft_wrap=True, stderr=True)
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
 #: points to ``beamroute explain``.
 EXPLAIN_MAX_N = 25
+#: set once ``solve`` has written and printed everything: the console script
+#: (:func:`beamroute.cli.run`) then leaves with ``os._exit`` — tearing numba, OR-Tools and HiGHS
+#: down takes a second or more on a loaded machine, which a user pressing Ctrl-C waits for
+#: (issue 14)
+OUTPUTS_DONE = threading.Event()
 
 
 @app.command("generate")
 def generate_cmd(
-    scenario: Scenario = typer.Option(Scenario.A, "--scenario", help="A: nodes in the collision area; B: all cells."),
-    nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="Number of visit nodes."),
+    scenario: Scenario | None = typer.Option(None, "--scenario",
+                                             help="A: nodes in the collision area (default); B: all cells."),
+    nodes: int | None = typer.Option(None, "--nodes", "-n", min=1, help="Number of visit nodes (default 16)."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same instance)."),
-    layout: str = typer.Option("three_cell", "--layout", help="three_cell (paper) or hex_grid."),
-    rings: int = typer.Option(1, "--rings", min=0, help="Rings of the hex_grid layout (1: 7 cells)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed (same seed, same instance)."),
+    layout: str | None = typer.Option(None, "--layout", help="three_cell (paper, default) or hex_grid."),
+    rings: int | None = typer.Option(None, "--rings", min=0, help="Rings of the hex_grid layout (default 1: 7 cells)."),
     bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
                                   help="Explicit BS positions (m) instead of --layout; neighbours sqrt(3)·side apart."),
     beams: int = typer.Option(DEFAULTS.beams, "--beams", min=1, help="Beams M per BS."),
-    cell_side: float = typer.Option(DEFAULTS.cell_side_m, "--cell-side", min=1e-9, help="Hexagon side l, metres."),
-    depot: str | None = typer.Option(None, "--depot", metavar="X,Y",
-                                     help="Depot position (m); default the layout's junction of three cells."),
+    cell_side: float | None = typer.Option(None, "--cell-side", min=1e-9,
+                                           help=f"Hexagon side l, metres (default {DEFAULTS.cell_side_m:g}; with "
+                                                "--floor a quarter of the floor's longer side, 2-50 m)."),
+    depot: str | None = typer.Option(None, "--depot", metavar="X,Y|NAME",
+                                     help="Depot position (m); default the layout's junction of three cells. With "
+                                          "--floor: a vertex name (default a charger, else a parking spot, else "
+                                          "the first vertex)."),
+    floor: Path | None = typer.Option(None, "--floor", metavar="FILE",
+                                      help="Build the instance on a floor: an Open-RMF nav graph (.yaml), a Nav2 "
+                                           "route graph (.geojson) or a travel-time matrix (.csv); docs/floors.md."),
+    tasks: str | None = typer.Option(None, "--tasks", metavar="NAME,NAME,...",
+                                     help="With --floor: the task vertices (names, or 0-based indices)."),
+    random_tasks: int | None = typer.Option(None, "--random-tasks", min=1, metavar="N",
+                                            help="With --floor: N task vertices drawn with --seed."),
+    level: str | None = typer.Option(None, "--level", help="With an Open-RMF --floor: the level (default the first)."),
     service: float = typer.Option(DEFAULTS.service_s, "--service", min=1e-9, help="Service time w_i, seconds."),
     speed: float = typer.Option(DEFAULTS.speed_mps, "--speed", min=1e-9, help="Robot speed v, m/s."),
     conflicts: ConflictModel = typer.Option(ConflictModel.beam_pairs, "--conflicts", help="Conflict model."),
@@ -70,27 +102,41 @@ def generate_cmd(
     horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON; - for standard output)."),
 ) -> None:
-    """Generate a seeded scenario-A or -B instance and write it as JSON (SPEC §8)."""
+    """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
+    JSON (SPEC §8)."""
+    check_outputs([Output("--out", out)], inputs=[floor])
     try:
         kwargs: dict = {}
         if horizon is not None:
             kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
-        if depot is not None:
-            kwargs["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
         if threshold_db is not None:
             if conflicts is not ConflictModel.sinr:
                 raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
                            "drop it or use --conflicts sinr")
             kwargs["threshold_db"] = threshold_db
-        inst = generate(scenario.value, nodes, robots, seed,
-                        network=build_network(layout, rings, cell_side, beams, bs), conflicts=conflicts.value,
-                        allow_wait=allow_wait, service_s=service, speed_mps=speed, **kwargs)
-        write_instance(out, inst)
+        params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service, "speed_mps": speed,
+                  **kwargs}
+        if floor is not None:
+            given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
+            inst = generate_on_floor(floor, robots, tasks=tasks, random_tasks=random_tasks, level=level, depot=depot,
+                                     bs=bs, cell_side=cell_side, seed=seed, given=given, beams=beams, **params)
+        else:
+            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level)):
+                if value is not None:
+                    raise fail(f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop "
+                               f"{option}")
+            if depot is not None:
+                params["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
+            net = build_network(layout or "three_cell", 1 if rings is None else rings,
+                                DEFAULTS.cell_side_m if cell_side is None else cell_side, beams, bs)
+            inst = generate((scenario or Scenario.A).value, 16 if nodes is None else nodes, robots, seed, network=net,
+                            **params)
+        emit_text(out, instance_to_json(inst) + "\n")
     except ValueError as exc:
         raise fail(str(exc)) from None
-    console.print(f"wrote {out}: {inst!r}")
+    (_stderr if is_stdout(out) else console).print(f"wrote {'standard output' if is_stdout(out) else out}: {inst!r}")
 
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
@@ -104,6 +150,11 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     console.print(f"objective  {obj} ({result.objective_name})   bound {bound}   gap {gap}")
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
     if result.plan is None:
+        if result.status is Status.TIME_LIMIT_NO_SOLUTION:
+            anytime = [n for n, e in registry.ENGINES.items() if not e.capabilities.proves_optimality]
+            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a first "
+                          "plan in about a second, then an exact proof where it is within reach)"
+                          + "".join(f" or --solver {n}" for n in anytime))
         return
     console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
     table = Table(title=None, show_edge=False, pad_edge=False)
@@ -121,6 +172,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
             console.print("collisions 0")
         if ev.overall_mbps is not None:
             console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+        if "interference_mbit" in ev.objective_parts:
+            parts = ev.objective_parts
+            console.print(f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
+                          f"for {parts['interference_mbit']:.1f} Mbit lost to interference")
 
 
 def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
@@ -147,8 +202,20 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _objective_fields(objective: ObjectiveKind, weights: str) -> dict[str, Any]:
-    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options."""
+def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
+                      interference: str = "all", radio_map: RadioMap | None = None) -> dict[str, Any]:
+    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
+    ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
+    if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
+        raise fail("--rate-weight: only with --objective rate_aware")
+    if objective is ObjectiveKind.rate_aware:
+        if rate_weight is None:
+            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
+        try:
+            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference,
+                                           radio_map=radio_map)}
+        except ObjectiveError as exc:
+            raise fail(f"--rate-weight: {exc}") from None
     if objective is not ObjectiveKind.weighted:
         return {"objective": objective.value}
     try:
@@ -166,8 +233,9 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
     written, unwritable = [], []
     if json_out is not None:
         try:
-            write_solution(json_out, inst, result, ev)
-            written.append(json_out)
+            emit_text(json_out, solution_to_json(inst, result, ev))
+            if not is_stdout(json_out):
+                written.append(json_out)
         except OSError as exc:
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
@@ -187,8 +255,12 @@ def _solve_cmd(
     file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
     scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
     solver: str = typer.Option("auto", "--solver",
-                               help=f"Engine: auto (fastest exact), {', '.join(registry.ENGINES)}."),
-    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9, help="Solver time limit, seconds."),
+                               help="Engine: auto (a first plan at once, then an exact proof where it is within "
+                                    f"reach, else the best plan in the time), {', '.join(registry.ENGINES)}."),
+    time_limit: float | None = typer.Option(
+        None, "--time-limit", min=1e-9,
+        help="Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can prove, "
+             f"{AUTO_DEFAULT_TIME_LIMIT:g} s)."),
     seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
     params_file: Path | None = typer.Option(
@@ -206,13 +278,25 @@ def _solve_cmd(
     objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
     weights: str = typer.Option("1,0", "--weights",
                                 help="With --objective weighted: a,b for a·travel_time + b·makespan."),
+    rate_weight: float | None = typer.Option(
+        None, "--rate-weight", metavar="λ",
+        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference "
+             "(weights follow --interference)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds."),
     interference: Interference = typer.Option(Interference.all, "--interference",
                                               help="Interference model of the rates."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws of the rate evaluation."),
-    json_out: Path | None = typer.Option(None, "--json", help="Write the solution file (SPEC §8) here."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the fading draws of the rate evaluation."),
+    radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                               help="Per-BS path-gain grid for the rates and the rate_aware "
+                                                    "weights (instead of the analytic path loss)."),
+    json_out: Path | None = typer.Option(None, "--json",
+                                         help="Write the solution file (SPEC §8) here (- for standard output; the "
+                                              "plan table then goes to standard error)."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No live progress line on stderr (it is shown only on a "
+                                                            "terminal)."),
     engine_flags: dict | None = None,
 ) -> None:
     """Solve MP-CA or MP-CUA on an instance file or a generated scenario and print the plan."""
@@ -220,27 +304,35 @@ def _solve_cmd(
         check_solver(solver)
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
-        if plot is not None and plot.suffix.lower() not in FIGURE_SUFFIXES:  # before a long solve, not after
-            raise fail(f"--plot {plot}: give a file name ending in {', '.join(FIGURE_SUFFIXES)}")
+        # before a long solve, not after
+        check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
+                      inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed, threads=threads,
-                       **_objective_fields(objective, weights))
+        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
+        fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
+        with SolveProgress(live_enabled(quiet)) as live:
+            result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
+                           threads=threads, progress=live.callback, **fields)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value)
+                                                   interference=interference.value, objective=result.objective_spec,
+                                                   radio_map=rmap)
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
-    _print_result(inst, result, ev)
-    for path in written:
-        console.print(f"wrote {path}")
-    if unwritable:
-        raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
-    if result.status is Status.INFEASIBLE:
-        if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
-            _print_cause(inst, scheme.value, file, fmt, max_route_duration)
-        raise typer.Exit(EXIT_NO_PLAN)
+    # with --json -, standard output holds the solution file and nothing else
+    with contextlib.redirect_stdout(sys.stderr) if is_stdout(json_out) else contextlib.nullcontext():
+        _print_result(inst, result, ev)
+        for path in written:
+            console.print(f"wrote {path}")
+        OUTPUTS_DONE.set()
+        if unwritable:
+            raise fail(f"cannot write {' and '.join(unwritable)}; give a writable path (the plan is printed above)")
+        if result.status is Status.INFEASIBLE:
+            if not result.solver.endswith("/precheck"):  # the precheck's message already is the cause
+                _print_cause(inst, scheme.value, file, fmt, max_route_duration)
+            raise typer.Exit(EXIT_NO_PLAN)
     raise typer.Exit(EXIT_OK if result.status.has_plan else EXIT_NO_PLAN)
 
 

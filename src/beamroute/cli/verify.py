@@ -9,21 +9,29 @@ import numpy as np
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams
+from ..channel import ChannelParams, RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import Instance
 from ..io import read_solution
-from ..io.operations_json import check_solution_dict
-from ..io.solution_json import collision_to_dict, evaluation_to_dict
+from ..io.operations_json import file_violations
+from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..objective import lateness
 from ..operations.served import ServedEvaluation, evaluate_served
-from ..plan import Plan, validate
+from ..plan import Plan
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, Interference, Scheme, check_solver, load_instance_or_solution
+from .common import (
+    MAX_NF_DB,
+    FileFormat,
+    Interference,
+    Scheme,
+    check_draws_memory,
+    check_solver,
+    load_instance_or_solution,
+)
 
-__all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd"]
+__all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd", "refuse_invalid"]
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -33,32 +41,38 @@ def validate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8) with its embedded instance."),
     scheme: Scheme | None = typer.Option(None, "--scheme", help="Check as this scheme (default: the file's)."),
 ) -> None:
-    """Check a solution file with the independent validator; exit 1 if it has violations."""
+    """Check a solution file with the independent validator; exit 1 if it has violations.
+
+    The times are recomputed from the routes, and every stated claim (objective, bound, gap,
+    status, travel time, makespan, collisions) is checked against the plan; every violation is
+    listed.
+    """
     try:
         sol = read_solution(solution)
     except ValueError as exc:
         raise fail(str(exc)) from None
-    if sol.plan is None:
-        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     as_scheme = scheme.value if scheme else sol.scheme
-    if "replan" in sol.data:  # a re-planned plan: checked against its previous plan and events
-        try:
-            problems = check_solution_dict(sol.data, as_scheme)
-        except ValueError as exc:
-            raise fail(str(exc)) from None
-    else:
-        problems = validate(sol.instance, sol.plan, as_scheme)
+    try:
+        problems = file_violations(sol, as_scheme)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if sol.plan is None and not problems:
+        raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     if problems:
         for p in problems:
             console.print(str(p))
         console.print(f"{len(problems)} violation(s)")
         raise typer.Exit(EXIT_NO_PLAN)
-    if "replan" in sol.data:
+    assert sol.plan is not None
+    if sol.data.get("replan") is not None:
         console.print("valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
-                      "robot's resume point" + (", no collisions" if as_scheme == "ca" else ""))
+                      "robot's resume point" + (", no collisions" if as_scheme == "ca" else "")
+                      + ", stated numbers match the shift")
     else:
         console.print("valid: every node once, every robot used, times consistent"
-                      + (", no collisions" if as_scheme == "ca" else ""))
+                      + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
+        if sol.objective_spec.kind == "rate_aware":
+            _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
     _print_lateness(sol.instance, sol.plan)
 
 
@@ -72,23 +86,54 @@ def _print_lateness(instance: Instance, plan: Plan) -> None:
                   + "".join(f"; node {v + 1} {late[v]:.3f} s late" for v in hit))
 
 
+def _print_parts(parts: dict[str, float]) -> None:
+    """The parts of a ``rate_aware`` objective (travel, interference, soft windows' lateness), one line."""
+    late = parts.get("lateness_cost_s")
+    total = parts["travel_time_s"] + parts["interference_cost_s"] + (late or 0.0)
+    console.print(f"objective  {total:.4f} s = "
+                  f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
+                  f"{parts['interference_mbit']:.1f} Mbit lost to interference"
+                  + ("" if late is None else f" + {late:.4f} s lateness cost"))
+
+
+def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
+    """Exit 1 with the validator's words (one line) if the solution file at ``path`` has a
+    violation (:func:`~beamroute.io.operations_json.file_violations`: a re-planned file checked
+    as a re-plan): ``evaluate`` and ``animate`` do not work on a plan the validator rejects."""
+    try:
+        problems = file_violations(sol)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if problems:
+        shown = "; ".join(map(str, problems[:3])) + (f"; … {len(problems) - 3} more" if len(problems) > 3 else "")
+        raise fail(f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
+                   f"(see beamroute validate {path})", EXIT_NO_PLAN)
+
+
 @app.command("evaluate")
 def evaluate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the fading draws."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", help="Receiver noise figure, dB."),
+    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
+                                          help="Receiver noise figure, dB."),
     interference: Interference = typer.Option(Interference.all, "--interference"),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
+    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
+                                          help="Per-BS path-gain grid replacing the analytic path loss."),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model."""
     try:
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
+        refuse_invalid(sol, solution, "evaluate")
+        check_draws_memory(sol.instance, draws)  # before the draw is allocated
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
+        rmap = None if radio_map is None else RadioMap.load(radio_map)
         served = sorted(v for r in sol.plan.routes for v in r) == list(range(1, sol.instance.n + 1))
-        ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed) if served
+        ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
+                       radio_map=rmap) if served
               else evaluate_served(sol.instance, sol.plan, params, channel_seed))  # a re-plan: cancelled tasks
     except ValueError as exc:
         raise fail(str(exc)) from None
@@ -102,6 +147,8 @@ def evaluate_cmd(
     _print_lateness(sol.instance, sol.plan)
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+    if isinstance(ev, Evaluation) and "interference_mbit" in ev.objective_parts:
+        _print_parts(ev.objective_parts)
 
 
 def _served_to_dict(ev: ServedEvaluation) -> dict:

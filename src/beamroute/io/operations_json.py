@@ -18,18 +18,29 @@ from pathlib import Path
 from typing import Any
 
 from ..instance import InstanceError
-from ..objective import Objective
+from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
 from ..operations.events import Event, EventError, apply_to_instance
 from ..operations.replan import check_replan, residual_plan, stitch
 from ..operations.served import evaluate_served
-from ..plan import Plan, Violation, validate
+from ..plan import Plan, Violation, collisions
 from ..solvers.result import Result, Status, Termination
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
-from .solution_json import SOLUTION_FORMAT, plan_from_routes_json, routes_to_json, solution_to_dict
+from .solution_json import (
+    SOLUTION_FORMAT,
+    Solution,
+    claim_tol,
+    objective_from_dict,
+    plan_from_routes_json,
+    routes_to_json,
+    solution_from_dict,
+    solution_to_dict,
+    solution_violations,
+)
 
-__all__ = ["read_events", "schedule_to_dict", "write_schedule", "schedule_from_dict", "check_solution_dict"]
+__all__ = ["read_events", "schedule_to_dict", "write_schedule", "schedule_from_dict", "check_solution_dict",
+           "replan_claim_violations", "file_violations"]
 
 
 def read_events(path: str | Path) -> tuple[Event, ...]:
@@ -80,6 +91,13 @@ def schedule_to_dict(schedule: Schedule, known: dict[int, dict[str, Any]] | None
         out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
             None if not math.isfinite(v) else round(float(v) / 1e6, 6) for v in ev.rate_bps],
             "interference": ev.interference}
+    if inst.late_weight is not None:  # soft windows (issue 16): seconds late per late node
+        late = lateness(inst, plan)
+        out["lateness"] = [{"node": int(v) + 1, "late_s": _r(late[v])} for v in range(inst.n) if late[v] > 1e-9]
+    if schedule.objective.kind == "weighted":  # as solution_to_dict: the weights objective_s is checked with
+        out["objective_weights"] = list(schedule.objective.weights)
+    if schedule.objective.kind == "rate_aware":  # issue 17: λ and the weights' mode, checked by the validator
+        out["objective_spec"] = schedule.objective.to_dict()
     out["replan"] = _replan_block(schedule, prev)
     out["instance"] = instance_to_dict(inst)
     return out
@@ -118,13 +136,23 @@ def write_schedule(path: str | Path, schedule: Schedule, known: dict[int, dict[s
     return atomic_write_text(path, json.dumps(schedule_to_dict(schedule, known), indent=1) + "\n")
 
 
-def _objective(data: dict[str, Any]) -> Objective:
+def _objective(data: dict[str, Any], where: str = "") -> Objective:
+    """The document's objective: ``objective_spec`` when it has one (``rate_aware``, issue 17),
+    else ``objective_name`` with the weights of ``objective_weights`` or ``replan.weights``."""
     kind = data.get("objective_name", "travel_time")
-    weights = (data.get("replan") or {}).get("weights", (1.0, 0.0))
+    if "objective_spec" in data:
+        try:
+            spec = objective_from_dict(data["objective_spec"])
+        except InstanceError as exc:
+            raise InstanceError(f"{where}objective_spec", str(exc).split(": ", 1)[-1]) from None
+        if spec.kind != kind:
+            raise InstanceError(f"{where}objective_spec", f"kind {spec.kind!r} does not match objective_name {kind!r}")
+        return spec
+    weights = data.get("objective_weights") or (data.get("replan") or {}).get("weights", (1.0, 0.0))
     try:
         return Objective(kind, tuple(weights))
-    except ValueError as exc:
-        raise InstanceError("objective_name", str(exc)) from None
+    except (TypeError, ValueError) as exc:
+        raise InstanceError(f"{where}objective_name", str(exc)) from None
 
 
 def _plan_of(data: dict[str, Any], where: str) -> Plan:
@@ -161,7 +189,7 @@ def schedule_from_dict(data: Any, where: str = "") -> Schedule:
     if block is None:
         if "instance" not in data:
             raise InstanceError(f"{where}instance", "a solution file must embed its instance under 'instance'")
-        return from_plan(instance_from_dict(data["instance"]), plan, scheme, _objective(data))
+        return from_plan(instance_from_dict(data["instance"]), plan, scheme, _objective(data, where))
     if not isinstance(block, dict) or "previous" not in block or "at_s" not in block:
         raise InstanceError(f"{where}replan", "needs 'at_s', 'events' and 'previous'")
     prev = schedule_from_dict(block["previous"], f"{where}replan.previous.")
@@ -180,14 +208,15 @@ def schedule_from_dict(data: Any, where: str = "") -> Schedule:
 
 def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list[Violation]:
     """Every violation of a solution document: a plan from scratch by
-    :func:`~beamroute.plan.validate`; a re-plan by :func:`~beamroute.operations.check_replan`
-    against its previous solution (checked the same way, down the chain) and its ``instance``
-    must be the previous one with the events' tasks and windows."""
+    :func:`~beamroute.io.solution_json.solution_violations` (the validator and the claims); a
+    re-plan by :func:`~beamroute.operations.check_replan` against its previous solution (checked
+    the same way, down the chain) and its ``instance`` must be the previous one with the events'
+    tasks and windows (its stated numbers: :func:`replan_claim_violations`)."""
     block = data.get("replan")
     plan = _plan_of(data, "")
     as_scheme = scheme or data.get("scheme", "ca")
-    if block is None:
-        return validate(instance_from_dict(data["instance"]), plan, as_scheme)
+    if block is None:  # a plan from scratch: the validator and its stated numbers (claims)
+        return solution_violations(solution_from_dict(data), as_scheme)
     if not isinstance(block, dict) or not isinstance(block.get("previous"), dict):
         raise InstanceError("replan", "needs 'at_s', 'events' and 'previous' (the solution re-planned)")
     out = [Violation(v.kind, f"previous plan: {v.message}") for v in check_solution_dict(block["previous"])]
@@ -204,3 +233,68 @@ def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list
         out.append(Violation("instance", "the embedded instance is not the previous one with the events applied"))
     return out
 
+
+
+def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = None) -> list[Violation]:
+    """Every stated number of a re-planned solution document its shift does not bear out (kind
+    ``claim``): ``objective_s`` is the whole shift's objective (:attr:`Schedule.objective_value`:
+    :meth:`Objective.value` of the stitched plan with the distance really driven, so every kind,
+    ``rate_aware``'s interference and soft windows' lateness included), ``travel_time_s`` and
+    ``makespan_s`` the shift's, ``collisions`` the stitched plan's pairs and ``lateness`` its late
+    nodes, each within :func:`~beamroute.io.solution_json.claim_tol`. ``schedule``: the document's
+    :func:`schedule_from_dict`, if already built."""
+    s = schedule if schedule is not None else schedule_from_dict(data)
+    out: list[Violation] = []
+    stated_obj = _objective(data)  # what the file says it is judged by
+    if stated_obj != s.objective:
+        out.append(Violation("claim", f"the file states objective {stated_obj} but the plan it re-plans was made for "
+                                      f"{s.objective}; a re-plan keeps the plan's objective"))
+    real_obj = stated_obj.value(s.instance, s.plan, travel_time=s.travel_time, makespan=s.makespan)
+    for key, real, what in (("objective_s", real_obj, f"the shift's {stated_obj}"),
+                            ("travel_time_s", s.travel_time, "the shift's travel time"),
+                            ("makespan_s", s.makespan, "the shift's last return")):
+        stated = data.get(key)
+        if stated is None:
+            continue
+        if isinstance(stated, bool) or not isinstance(stated, (int, float)) or not math.isfinite(stated):
+            out.append(Violation("claim", f"{key} is {stated!r}, not a number of seconds"))
+        elif abs(stated - real) > claim_tol(real):
+            out.append(Violation("claim", f"{key} is {stated:.9g} but {what} is {real:.9g}"))
+    if isinstance(data.get("collisions"), list):
+        try:
+            stated_pairs = sorted(tuple(sorted(int(v) for v in c["nodes"])) for c in data["collisions"])
+        except (TypeError, KeyError, ValueError):
+            stated_pairs = None
+        got = sorted(c.nodes for c in collisions(s.instance, s.plan))
+        if stated_pairs is None or [tuple(p) for p in stated_pairs] != got:
+            out.append(Violation("claim", f"collisions lists {len(data['collisions'])} collision(s) but the plan has "
+                                          f"{len(got)}"))
+    if s.instance.late_weight is not None and isinstance(data.get("lateness"), list):
+        late = lateness(s.instance, s.plan)
+        real_late = {v + 1: float(late[v]) for v in range(s.instance.n) if late[v] > 1e-9}
+        try:
+            stated_late = {int(d["node"]): float(d["late_s"]) for d in data["lateness"]}
+        except (TypeError, KeyError, ValueError):
+            stated_late = {}
+        if set(stated_late) != set(real_late) or any(abs(stated_late[v] - x) > claim_tol(x)
+                                                      for v, x in real_late.items()):
+            shown = ", ".join(f"node {v} {x:.3f} s" for v, x in real_late.items())
+            out.append(Violation("claim", f"lateness lists {len(stated_late)} late task(s) but the plan has "
+                                          f"{len(real_late)} ({shown})"))
+    return out
+
+
+def file_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
+    """Everything wrong with a solution file: a re-planned one (it has ``replan``) by
+    :func:`check_solution_dict` and :func:`replan_claim_violations`, any other by
+    :func:`~beamroute.io.solution_json.solution_violations`.
+
+    Raises:
+        InstanceError: a malformed re-plan chain (the field named).
+    """
+    if sol.data.get("replan") is None:
+        return solution_violations(sol, scheme)
+    out = check_solution_dict(sol.data, scheme or sol.scheme)
+    if out:
+        return out
+    return replan_claim_violations(sol.data)

@@ -9,30 +9,47 @@ re-evaluation and validation need nothing else.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..channel import RadioMap, RadioMapError
 from ..evaluate import Evaluation
-from ..instance import Instance, InstanceError
-from ..objective import lateness
-from ..plan import Collision, Plan, PlanError
-from ..solvers.result import Result, Status
+from ..instance import Instance, InstanceError, short_repr
+from ..objective import OBJECTIVES, Objective, ObjectiveError, lateness
+from ..plan import TIME_TOL, Collision, Plan, PlanError, Violation, collisions, recomputed_plan, validate
+from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
+from .json_numbers import check_json_numbers, json_path
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict"]
+           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
+           "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S", "solution_to_json",
+           "objective_from_dict"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
+
+#: Times and objectives are written rounded to this many seconds (9 decimals).
+ROUNDING_S = 1e-9
+#: A stated gap may differ from the one recomputed from the plan's objective and the stated bound
+#: by this much (the gap is a ratio; the file rounds it to 1e-9).
+GAP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
 class Solution:
     """What a solution file holds: its instance, plan (``None`` without routes), the reported
-    numbers, and the whole document as ``data``."""
+    numbers (``None``: not stated), and the whole document as ``data``.
+
+    ``travel_time``, ``makespan`` and ``collision_pairs`` are the file's ``travel_time_s``,
+    ``makespan_s`` and the node pairs of its ``collisions`` list; ``objective_spec`` is its
+    ``objective_name`` (with ``objective_weights``).
+    """
 
     instance: Instance
     plan: Plan | None
@@ -44,10 +61,17 @@ class Solution:
     gap: float | None
     runtime: float
     data: dict[str, Any]
+    objective_spec: Objective = field(default_factory=Objective)
+    travel_time: float | None = None
+    makespan: float | None = None
+    collision_pairs: tuple[tuple[int, int], ...] | None = None
+    rate_mbps: tuple[float, tuple[float, ...]] | None = None
 
 
 def _round(value: float | None) -> float | None:
-    return None if value is None else round(float(value), 9)
+    """A number as written: rounded to 9 decimals; ``None`` (``null``) when missing or not finite
+    (a solution file holds finite numbers only)."""
+    return None if value is None or not math.isfinite(value) else round(float(value), 9)
 
 
 def routes_to_json(plan: Plan) -> list[dict]:
@@ -58,24 +82,74 @@ def routes_to_json(plan: Plan) -> list[dict]:
     ]
 
 
-def plan_from_routes_json(routes: Any) -> Plan:
+def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None = None) -> Plan:
     """The plan of a solution file's ``routes`` list.
 
+    Every node number must be a JSON integer (not ``1.9``, ``"6"`` or ``true``), from 1 to ``n``
+    when ``n`` is given; every time a finite number; ``arrival_s`` as long as ``nodes``. A route's
+    ``robot`` (optional) is an integer from 1 to ``robots``, each robot once; routes are put in
+    robot order.
+
     Raises:
-        PlanError: ``routes`` is not a list of objects with ``nodes``, ``arrival_s``, ``return_s``.
+        PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``).
     """
+    try:
+        return _routes_from_json(routes, n, robots)
+    except InstanceError as exc:
+        raise PlanError(f"solution field '{exc.field}': {str(exc).split(': ', 1)[-1]}") from None
+
+
+def _routes_from_json(routes: Any, n: int | None, robots: int | None) -> Plan:
+    """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field."""
     if not isinstance(routes, list):
-        raise PlanError("solution field 'routes': expected a list of route objects")
-    rs, ss, rets = [], [], []
+        raise InstanceError("routes", f"expected a list of route objects, got {short_repr(routes)}")
+    by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
     for k, r in enumerate(routes):
-        try:
-            rs.append([int(v) for v in r["nodes"]])
-            ss.append([float(t) for t in r["arrival_s"]])
-            rets.append(float(r["return_s"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PlanError(f"solution field 'routes[{k}]': needs 'nodes', 'arrival_s' and 'return_s' "
-                            f"({exc})") from None
-    return Plan(tuple(map(tuple, rs)), tuple(map(tuple, ss)), tuple(rets))
+        where = f"routes[{k}]"
+        if not isinstance(r, Mapping):
+            raise InstanceError(where, f"expected an object with nodes, arrival_s, return_s; got {short_repr(r)}")
+        for key in ("nodes", "arrival_s", "return_s"):
+            if key not in r:
+                raise InstanceError(f"{where}.{key}", "missing; every route needs 'nodes', 'arrival_s' and 'return_s'")
+        nodes, times = r["nodes"], r["arrival_s"]
+        if not isinstance(nodes, list):
+            raise InstanceError(f"{where}.nodes", f"expected a list of node numbers, got {short_repr(nodes)}")
+        if not isinstance(times, list) or len(times) != len(nodes):
+            raise InstanceError(f"{where}.arrival_s", f"expected a list of {len(nodes)} start times (one per node), "
+                                f"got {short_repr(times)}")
+        hi = f"1..{n}" if n is not None else "1 or more"
+        vs = tuple(_whole(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})") for i, v in enumerate(nodes))
+        ts = tuple(_finite(t, f"{where}.arrival_s[{i}]") for i, t in enumerate(times))
+        robot = _whole(r.get("robot", k + 1), f"{where}.robot", 1, robots, "a robot number"
+                       + (f" (1..{robots})" if robots is not None else ""))
+        if robot in by_robot:
+            raise InstanceError(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
+        by_robot[robot] = (vs, ts, _finite(r["return_s"], f"{where}.return_s"))
+    order = sorted(by_robot)
+    return Plan(tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order),
+                tuple(by_robot[k][2] for k in order))
+
+
+def _whole(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
+    """A JSON integer from ``lo`` to ``hi`` (``None``: no upper limit), or an error naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InstanceError(where, f"expected {what} as a JSON integer, got {short_repr(value)}")
+    if value < lo or (hi is not None and value > hi):
+        raise InstanceError(where, f"expected {what}, got {value}")
+    return value
+
+
+def _finite(value: Any, where: str) -> float:
+    """A finite JSON number, or an error naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InstanceError(where, f"expected a number of seconds, got {short_repr(value)}")
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
+    if not math.isfinite(out):
+        raise InstanceError(where, f"must be a finite number of seconds, got {short_repr(value)}")
+    return out
 
 
 def collision_to_dict(collision: Collision) -> dict:
@@ -93,7 +167,39 @@ def evaluation_to_dict(evaluation: Evaluation) -> dict:
             "per_node_mbps": [round(float(r) / 1e6, 6) for r in rates],
             "interference": evaluation.interference,
         }
+    if evaluation.objective_parts:
+        out["objective_parts"] = {k: _round(v) for k, v in evaluation.objective_parts.items()}
     return out
+
+
+def objective_from_dict(spec: Any) -> Objective:
+    """The :class:`Objective` of a solution file's ``objective_spec`` (``docs/formats.md``).
+
+    Raises:
+        InstanceError: naming ``objective_spec`` when it is not a valid spec.
+    """
+    if not isinstance(spec, dict):
+        raise InstanceError("objective_spec",
+                            f"expected an object like {{\"kind\": \"rate_aware\", ...}}, got {short_repr(spec)}")
+    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map"})
+    if unknown:
+        raise InstanceError("objective_spec", f"unknown field(s) {unknown}; allowed: kind, weights, "
+                            "rate_weight_s_per_mbit, interference, radio_map")
+    rmap = None
+    if "radio_map" in spec:
+        where = spec["radio_map"]
+        if not isinstance(where, str) or not where:
+            raise InstanceError("objective_spec.radio_map", f"expected the path of the .npz the objective's weights "
+                                f"came from, got {short_repr(where)}")
+        try:
+            rmap = RadioMap.load(where)
+        except RadioMapError as exc:
+            raise InstanceError("objective_spec.radio_map", str(exc)) from None
+    try:
+        return Objective(str(spec.get("kind", "travel_time")), tuple(spec.get("weights", (1.0, 0.0))),
+                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"), rmap)
+    except (ObjectiveError, TypeError) as exc:
+        raise InstanceError("objective_spec", str(exc)) from None
 
 
 def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> dict:
@@ -105,6 +211,7 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         "solver_version": result.solver_version,
         "status": result.status.value,
         "objective_name": result.objective_name,
+        **({"objective_weights": list(result.objective_spec.weights)} if result.objective_name == "weighted" else {}),
         "objective_s": _round(result.objective),
         "bound_s": _round(result.bound),
         "gap": _round(result.gap),
@@ -119,42 +226,256 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         if instance.late_weight is not None:  # soft windows (issue 16): seconds late per late node
             late = lateness(instance, result.plan)
             out["lateness"] = [{"node": int(v) + 1, "late_s": _round(late[v])} for v in np.flatnonzero(late > 1e-9)]
+    if result.objective_spec.kind == "rate_aware":  # extension (issue 17): λ and the objective's two parts
+        out["objective_spec"] = result.objective_spec.to_dict()
+        if result.plan is not None:
+            parts = result.objective_spec.parts(instance, result.plan)
+            out["objective_parts"] = {k: _round(v) for k, v in parts.items()}
     if evaluation is not None:
         out.update(evaluation_to_dict(evaluation))
     out["instance"] = instance_to_dict(instance)
     return out
 
 
+def solution_to_json(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> str:
+    """The solution file's text (indented JSON and a final newline), as :func:`write_solution` writes it."""
+    return json.dumps(solution_to_dict(instance, result, evaluation), indent=1) + "\n"
+
+
 def write_solution(path: str | Path, instance: Instance, result: Result,
                    evaluation: Evaluation | None = None) -> Path:
     """Write the solution file of a result (atomically; the folder is created); returns the path."""
-    return atomic_write_text(path, json.dumps(solution_to_dict(instance, result, evaluation), indent=1) + "\n")
+    return atomic_write_text(path, solution_to_json(instance, result, evaluation))
 
 
 def read_solution(path: str | Path) -> Solution:
     """Read a solution file: its instance, plan and reported numbers.
 
+    Every number must be finite, every node and robot number a JSON integer in range, every
+    stated claim a number or ``null`` (see ``docs/formats.md``). The claims are read, not
+    judged: :func:`solution_violations` checks them against the plan.
+
     Raises:
-        InstanceError: not a solution file, no embedded instance, malformed routes, an unknown
-            scheme or status, or an invalid embedded instance (the field is named).
+        InstanceError: not a solution file, no embedded instance, malformed routes or claims, an
+            unknown scheme, status or objective, or an invalid embedded instance (the field is
+            named).
     """
-    data = parse_json(read_text_file(path, "solution file (beamroute solve --json)"))
+    return solution_from_dict(parse_json(read_text_file(path, "solution file (beamroute solve --json)")))
+
+
+def solution_from_dict(data: Any) -> Solution:
+    """:func:`read_solution` of a parsed document (the same checks)."""
+    check_json_numbers(data)
     if not isinstance(data, dict) or data.get("format") != SOLUTION_FORMAT:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {got!r}")
+        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(got)}")
     if "instance" not in data:
         raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
     instance = instance_from_dict(data["instance"])
-    try:
-        plan = plan_from_routes_json(data["routes"]) if data.get("routes") else None
-    except PlanError as exc:
-        raise InstanceError("routes", str(exc).split(": ", 1)[-1]) from None
+    routes = data.get("routes")
+    plan = None if routes is None or routes == [] else _routes_from_json(routes, instance.n, instance.robots)
     scheme = data.get("scheme", "ca")
     if scheme not in ("ca", "cua"):
-        raise InstanceError("scheme", f"unknown scheme {scheme!r}; use 'ca' or 'cua'")
+        raise InstanceError("scheme", f"unknown scheme {short_repr(scheme)}; use 'ca' or 'cua'")
     try:
         status = Status(data.get("status", "feasible"))
-    except ValueError:
-        raise InstanceError("status", f"unknown status {data.get('status')!r}") from None
-    return Solution(instance, plan, scheme, str(data.get("solver", "")), status, data.get("objective_s"),
-                    data.get("bound_s"), data.get("gap"), float(data.get("runtime_s", 0.0)), data)
+    except (TypeError, ValueError):
+        raise InstanceError("status", f"unknown status {short_repr(data.get('status'))}; use one of "
+                            f"{', '.join(s.value for s in Status)}") from None
+    objective = _claim(data, "objective_s")
+    runtime = _claim(data, "runtime_s")
+    return Solution(instance, plan, scheme, str(data.get("solver", "")), status, objective, _claim(data, "bound_s"),
+                    _claim(data, "gap"), 0.0 if runtime is None else runtime, data,
+                    objective_spec=_objective_spec(data, objective is not None),
+                    travel_time=_claim(data, "travel_time_s"), makespan=_claim(data, "makespan_s"),
+                    collision_pairs=_collision_pairs(data.get("collisions"), instance.n),
+                    rate_mbps=_rate(data.get("rate")))
+
+
+def _rate(value: Any) -> tuple[float, tuple[float, ...]] | None:
+    """``(overall_mbps, per_node_mbps)`` of the file's ``rate`` (``None`` when it has none)."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise InstanceError("rate", f"expected an object with overall_mbps and per_node_mbps, got {short_repr(value)}")
+    if value.get("interference", "all") not in ("all", "paired_only"):
+        raise InstanceError("rate.interference", f"unknown {short_repr(value.get('interference'))}; use 'all' or "
+                            "'paired_only'")
+    per = value.get("per_node_mbps")
+    if not isinstance(per, list):
+        raise InstanceError("rate.per_node_mbps", f"expected a list of rates in Mbps, got {short_repr(per)}")
+    overall = value.get("overall_mbps")
+    if overall is None:
+        raise InstanceError("rate.overall_mbps", "missing; the rate needs its overall_mbps")
+    return (_finite(overall, "rate.overall_mbps"),  # null: a node the plan does not serve (a re-plan's cancelled)
+            tuple(math.nan if r is None else _finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)))
+
+
+def _claim(data: Mapping, key: str) -> float | None:
+    """A stated number of the file (``None`` when absent or ``null``); anything else is bad input."""
+    value = data.get(key)
+    return None if value is None else _finite(value, key)
+
+
+def _objective_spec(data: Mapping, needed: bool) -> Objective:
+    """The file's ``objective_name`` (default ``travel_time``) and, for ``weighted``, its
+    ``objective_weights`` (required when there is an objective to check)."""
+    name = data.get("objective_name", "travel_time")
+    if name not in OBJECTIVES:
+        raise InstanceError("objective_name",
+                            f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}")
+    if name == "rate_aware" or "objective_spec" in data:  # extension (issue 17): λ and the weights' mode
+        if "objective_spec" not in data:
+            if needed:
+                raise InstanceError("objective_spec", "missing; a 'rate_aware' objective_s is checked with its "
+                                    "rate_weight_s_per_mbit and interference")
+            return Objective(name)
+        spec = objective_from_dict(data["objective_spec"])
+        if spec.kind != name:
+            raise InstanceError("objective_spec", f"kind {spec.kind!r} does not match objective_name {name!r}")
+        return spec
+    weights = data.get("objective_weights")
+    if name != "weighted":
+        return Objective(name)
+    if weights is None:
+        if needed:
+            raise InstanceError("objective_weights", "missing; a 'weighted' objective_s is checked with its "
+                                "weights [a, b] (a·travel_time + b·makespan)")
+        return Objective(name, (1.0, 0.0))
+    if not isinstance(weights, list) or len(weights) != 2:
+        raise InstanceError("objective_weights", f"expected [a, b], got {short_repr(weights)}")
+    try:
+        return Objective(name, (_finite(weights[0], "objective_weights[0]"),
+                                _finite(weights[1], "objective_weights[1]")))
+    except ObjectiveError as exc:
+        raise InstanceError("objective_weights", str(exc)) from None
+
+
+def _collision_pairs(value: Any, n: int) -> tuple[tuple[int, int], ...] | None:
+    """The node pairs of the file's ``collisions`` list (``None`` when the file has none)."""
+    if value is None:
+        return None
+    if not isinstance(value, list):
+        raise InstanceError("collisions", f"expected a list of collision objects, got {short_repr(value)}")
+    out = []
+    for k, c in enumerate(value):
+        where = f"collisions[{k}]"
+        nodes = c.get("nodes") if isinstance(c, Mapping) else None
+        if not isinstance(nodes, list) or len(nodes) != 2:
+            raise InstanceError(json_path(where, "nodes"), f"expected a pair [i, j] of visit nodes, got "
+                                f"{short_repr(nodes if isinstance(c, Mapping) else c)}")
+        i, j = (_whole(v, f"{where}.nodes[{q}]", 1, n, f"a visit node number (1..{n})") for q, v in enumerate(nodes))
+        out.append((min(i, j), max(i, j)))
+    return tuple(sorted(out))
+
+
+# ------------------------------------------------------------------ claims
+def claim_tol(value: float) -> float:
+    """How far a stated objective, bound, travel time or makespan may be from the recomputed
+    ``value``: :data:`~beamroute.plan.TIME_TOL` seconds, relative above 1 s
+    (``1e-6 · max(1, |value|)``)."""
+    return TIME_TOL * max(1.0, abs(value))
+
+
+def claim_violations(sol: Solution) -> list[Violation]:
+    """Every stated claim of a solution file that its plan does not bear out (kind ``claim``).
+
+    On the plan's recomputed times (:func:`~beamroute.plan.recomputed_plan`): ``objective_s``
+    is :meth:`Objective.value` within :func:`claim_tol`; ``bound_s`` is not above it; ``gap`` is
+    :func:`~beamroute.solvers.result.relative_gap` of that objective and the bound within
+    :data:`GAP_TOL`; ``optimal`` needs that gap ≤ :data:`~beamroute.solvers.result.OPTIMAL_GAP`
+    (the bound given :data:`ROUNDING_S` of slack); a status with a plan needs routes and one
+    without needs none; ``travel_time_s``, ``makespan_s`` and the ``collisions`` pairs match.
+    Claims the file leaves out (or ``null``) are not checked.
+    """
+    out: list[Violation] = []
+
+    def claim(text: str) -> None:
+        out.append(Violation("claim", text))
+
+    if sol.plan is None:
+        if sol.status.has_plan:
+            claim(f"status {sol.status.value!r} says there is a plan, but the file has no routes")
+        if sol.objective is not None:
+            claim(f"objective_s {sol.objective:g} is stated, but the file has no routes")
+        return out
+    if not sol.status.has_plan:
+        claim(f"status {sol.status.value!r} says there is no plan, but the file has routes")
+    inst, real = sol.instance, recomputed_plan(sol.instance, sol.plan)
+    obj = sol.objective_spec.value(inst, real)
+    name = str(sol.objective_spec)
+    if sol.objective is not None and abs(sol.objective - obj) > claim_tol(obj):
+        claim(f"objective_s is {sol.objective:.9g} but the plan's {name} is {obj:.9g}")
+    if sol.bound is not None and sol.bound > obj + claim_tol(obj):
+        claim(f"bound_s {sol.bound:.9g} is above the plan's {name} {obj:.9g}; a lower bound cannot be")
+    gap = relative_gap(obj, sol.bound)
+    if sol.gap is not None:
+        if gap is None:
+            claim(f"gap {sol.gap:g} is stated without a bound_s to have it from")
+        elif abs(sol.gap - gap) > GAP_TOL:
+            claim(f"gap is {sol.gap:.9g} but (objective − bound)/objective is {gap:.9g}")
+    if sol.status is Status.OPTIMAL:
+        slack = None if sol.bound is None else relative_gap(obj, min(obj, sol.bound + ROUNDING_S))
+        if slack is None or slack > OPTIMAL_GAP:
+            why = "no bound_s" if sol.bound is None else f"the gap {gap:.3g}"
+            claim(f"status 'optimal' needs a gap of at most {OPTIMAL_GAP:g}, but the file has {why}")
+    out += _measure_claims(sol, real)
+    return out
+
+
+def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
+    """:func:`claim_violations` of ``travel_time_s``, ``makespan_s`` and ``collisions``."""
+    out = []
+    travel, makespan = real.travel_time(sol.instance), real.makespan()
+    if sol.travel_time is not None and abs(sol.travel_time - travel) > claim_tol(travel):
+        out.append(Violation("claim", f"travel_time_s is {sol.travel_time:.9g} but the plan travels {travel:.9g} s"))
+    if sol.makespan is not None and abs(sol.makespan - makespan) > claim_tol(makespan):
+        out.append(Violation("claim", f"makespan_s is {sol.makespan:.9g} but the plan's last return is "
+                                      f"{makespan:.9g} s"))
+    if sol.collision_pairs is not None:
+        got = tuple(sorted(c.nodes for c in collisions(sol.instance, real)))
+        if got != sol.collision_pairs:
+            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
+                                          f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
+                                          f"{_pairs_text(got)}"))
+    out += _rate_claims(sol)
+    return out
+
+
+def _rate_claims(sol: Solution) -> list[Violation]:
+    """The ``rate`` claim, as far as the file allows (its channel seed is not recorded, so the
+    rates themselves are not recomputed): one non-negative rate per visit node (``null`` for one
+    the plan does not serve), and the overall rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""
+    if sol.rate_mbps is None:
+        return []
+    overall, per = sol.rate_mbps
+    n = sol.instance.n
+    if len(per) != n:
+        return [Violation("claim", f"rate.per_node_mbps has {len(per)} rates but the instance has {n} visit nodes")]
+    out = []
+    served = set() if sol.plan is None else {v for r in sol.plan.routes for v in r}
+    blank = [v for v in range(1, n + 1) if math.isnan(per[v - 1]) and v in served]
+    if blank:
+        return [Violation("claim", f"rate.per_node_mbps is null for node(s) {blank[:5]} the plan serves")]
+    got = [r for r in per if not math.isnan(r)]
+    if not got:
+        return [Violation("claim", "rate.per_node_mbps has no rate (every entry null)")]
+    if min(got) < 0 or overall < 0:
+        out.append(Violation("claim", "rate: a rate is negative"))
+    mean = sum(got) / len(got)
+    if abs(overall - mean) > 2e-6 + 1e-12 * abs(mean):
+        out.append(Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is "
+                                      f"{mean:.6f}"))
+    return out
+
+
+def _pairs_text(pairs: tuple[tuple[int, int], ...]) -> str:
+    shown = ", ".join(f"{i}–{j}" for i, j in pairs[:5])
+    return f" ({shown}{', …' if len(pairs) > 5 else ''})" if pairs else ""
+
+
+def solution_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
+    """Everything wrong with a solution file: :func:`~beamroute.plan.validate` of its plan (as
+    ``scheme``, default the file's) and :func:`claim_violations` of its stated numbers."""
+    out = [] if sol.plan is None else validate(sol.instance, sol.plan, scheme or sol.scheme)
+    return out + claim_violations(sol)

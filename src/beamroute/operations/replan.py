@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..instance import Instance
-from ..objective import Objective, lateness_cost
+from ..objective import Objective
 from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
 from ..solvers.result import Result
@@ -100,9 +100,12 @@ class Schedule:
 
     @property
     def objective_value(self) -> float:
-        """The plan's objective over the whole shift so far (:meth:`Objective.combine`, plus the
-        lateness cost of soft windows)."""
-        return self.objective.combine(self.travel_time, self.makespan) + lateness_cost(self.instance, self.plan)
+        """The plan's objective over the whole shift so far: :meth:`Objective.value` of the
+        stitched plan with the seconds really driven (:attr:`travel_time`, which a detour from
+        mid-leg or a delay makes differ from the routes' arcs) and :attr:`makespan`; so
+        ``rate_aware``'s interference over frozen and new services and the lateness cost of soft
+        windows are in it."""
+        return self.objective.value(self.instance, self.plan, travel_time=self.travel_time, makespan=self.makespan)
 
     @property
     def root(self) -> Schedule:
@@ -166,16 +169,25 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     res = build_residual(schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down,
                          schedule.plan)
     name = registry.resolve_engine(solver)
-    kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective.kind, **options}
-    if schedule.objective.kind == "weighted":
-        kw["weights"] = schedule.objective.weights
+    kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}
     if warm and registry.engine(name).capabilities.initial:
         kw["initial"] = res.warm
-    result = solve(res.instance, schedule.scheme, name, **kw)  # type: ignore[arg-type]
+    result = solve(_solved_instance(res, schedule.objective), schedule.scheme, name, **kw)  # type: ignore[arg-type]
     if result.plan is None:
         raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): "
                           f"{_full_names(result.message, res)}")
     return stitch(schedule, res, events, result, time.perf_counter() - clock)
+
+
+def _solved_instance(res: Residual, objective: Objective) -> Instance:
+    """The residual instance the engine solves: for ``rate_aware`` with the floor's network, so
+    its interference weights exist (issue 17). Anchors then count as services at their resume
+    points for ``[opening, ready]`` — exact for a running service (its anchor is at its node),
+    an over-count for a robot that is only finishing a leg; the whole shift's objective
+    (:attr:`Schedule.objective_value`) is computed on the stitched plan, without anchors."""
+    if objective.kind == "rate_aware" and res.full.network is not None and res.instance.network is None:
+        return res.instance.replace(network=res.full.network)
+    return res.instance
 
 
 def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Result, runtime: float) -> Schedule:

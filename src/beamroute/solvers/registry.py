@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
-from ..objective import OBJECTIVES
+from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES
 from .cpsat.params import CPSATParams
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
@@ -28,6 +28,10 @@ __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine
            "available_engines", "resolve_engine"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
+#: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
+#: given; beyond it a request is refused (a typo such as ``--threads 10000`` would otherwise
+#: start that many workers).
+MAX_THREADS = 64
 _ALL = frozenset(OBJECTIVES)
 
 
@@ -44,12 +48,18 @@ class Capabilities:
         anytime: returns its best plan so far at a time limit or Ctrl-C.
         proves_optimality: can prove a plan optimal (an exact engine).
         max_nodes: the most visit nodes it accepts (``None``: no limit).
-        max_threads: the most threads it uses (``None``: as many as asked).
+        max_threads: the most threads it accepts (``None``: as many as asked); more is a
+            :class:`SolveError` naming the limit, not a request to start thousands of workers.
+        waiting_objectives: the objectives it solves with ``allow_wait`` (brute's earliest-start
+            timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
         heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
             ``docs/fleet.md``) with route k as robot k's. It is all a re-plan needs
             (``docs/operations.md``: the residual problem is a mixed fleet whose anchors carry the
             ready times and the running services' conflicts, so frozen intervals stay in the
             collision check of every engine that has it).
+        fleet_objectives: the objectives it optimises on a mixed fleet (CP-SAT's per-robot
+            model has no ``rate_aware`` overlap term); a re-plan's residual problem is a mixed
+            fleet, so this also limits the objectives a re-plan can use on the engine.
         soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
             objective, issue 16).
     """
@@ -63,7 +73,9 @@ class Capabilities:
     proves_optimality: bool = True
     max_nodes: int | None = None
     max_threads: int | None = None
+    waiting_objectives: frozenset[str] = _ALL
     heterogeneous_fleet: bool = True
+    fleet_objectives: frozenset[str] = _ALL
     soft_windows: bool = False
 
 
@@ -85,14 +97,17 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True), CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS", Capabilities(), MILPParams,
+           Capabilities(initial=True, max_threads=MAX_THREADS, fleet_objectives=_ALL - {"rate_aware"}), CPSATParams,
+           "beamroute.solvers.cpsat.engine:solve_cpsat"),
+    Engine("milp", "exact: the paper's MILP on HiGHS",
+           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
-           Capabilities(initial=True, proves_optimality=False), LNSParams,
+           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
-           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1, soft_windows=True), BruteParams,
+           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
+                        waiting_objectives=_ALL - {"rate_aware"}, soft_windows=True), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
 
@@ -149,6 +164,15 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if kind not in caps.objectives:
         raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
                          f"use {_who(lambda c: kind in c.objectives)}")
+    if kind == "rate_aware" and instance.network is None:
+        raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
+                         "channel model); use travel_time")
+    if kind == "rate_aware" and instance.n > RATE_AWARE_MAX_NODES:
+        raise SolveError(f"objective 'rate_aware' weighs every pair of nodes; it takes at most {RATE_AWARE_MAX_NODES} "
+                         f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)")
+    if instance.allow_wait and kind not in caps.waiting_objectives:
+        raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
+                         f"use {_who(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
     if instance.allow_wait and scheme not in caps.waiting:
         raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
                          f"use {_who(lambda c: scheme in c.waiting)}")
@@ -166,9 +190,15 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if instance.late_weight is not None and not caps.soft_windows:
         raise SolveError(f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
                          f"use {_who(lambda c: c.soft_windows)}")
+    if not instance.is_homogeneous and kind not in caps.fleet_objectives:
+        raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
+                         f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
-        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads="
-                         f"{options.threads}; drop --threads or use {_who(lambda c: c.max_threads is None)}")
+        more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
+                or e.capabilities.max_threads >= options.threads]
+        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads (--threads) "
+                         f"{options.threads}; give --threads 1..{caps.max_threads}"
+                         + (f" or use {', '.join(more)}" if more else ""))
 
 
 def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:

@@ -15,16 +15,16 @@ import ortools
 
 from ...instance import Instance
 from ...plan import Plan, validate
-from ..options import SolveOptions
+from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .fleet import solve_fleet
 from .horizon import _too_long_sets
-from .model import _add_pair, _add_set_cut, _build, _hint, _Model
+from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _rate_bound_true, _rate_term, _RateTerm
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
-from .rounds import _plan_from_solution, _routes, _run, _set_extra, _solver, check_extra
-from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare
+from .rounds import _grace, _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
+from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare, check_range
 from .warm import _warm_start
 
 __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
@@ -45,7 +45,9 @@ class CPSATStats(EngineStats):
     """What the cut loop did: rounds (status, seconds, kind ``routing`` / ``time`` of each),
     collision pairs in the model (``lazy_pairs`` of ``pairs`` that can collide), the time
     scaling error ``E_units``, usable arcs, horizon cuts, no-goods, repair and warm-start
-    seconds, the warm start's objective, and whether Ctrl-C ended it."""
+    seconds, the warm start's objective, whether Ctrl-C ended it, and whether a round's solve
+    did not return within the grace time after the deadline or the Ctrl-C (``abandoned``:
+    ``rounds._run``)."""
 
     rounds: int = 0
     lazy: bool = False
@@ -64,6 +66,7 @@ class CPSATStats(EngineStats):
     warm_start_s: float | None = None
     warm_start_objective: float | None = None
     interrupted: bool = False
+    abandoned: bool = False
 
 
 @dataclass
@@ -93,6 +96,9 @@ class _Loop:
     cut_rounds: int = 0
     status: Status | None = None
     message: str = ""
+    t_start: float = field(default_factory=time.perf_counter)
+    solutions: int = 0  # CP-SAT solutions over all rounds (the progress's iterations)
+    rate: _RateTerm | None = None  # rate_aware's weighted overlaps (None for the other objectives)
 
     def consider(self, plan: Plan) -> bool:
         """Is ``plan`` valid for the full problem? If so it becomes the incumbent when better."""
@@ -112,8 +118,20 @@ class _Loop:
         return True
 
     def stop_anytime(self, message: str) -> bool:
-        """Stop with the incumbent (``feasible``) or, without one, ``time_limit_no_solution``."""
-        return self.stop(Status.FEASIBLE if self.best_plan is not None else Status.TIME_LIMIT_NO_SOLUTION, message)
+        """Stop with the incumbent (``feasible``) or, without one, ``time_limit_no_solution``;
+        ``message`` says why it stopped, and this adds what it has."""
+        if self.best_plan is not None:
+            return self.stop(Status.FEASIBLE, f"{message}: the best plan so far, not proven optimal")
+        return self.stop(Status.TIME_LIMIT_NO_SOLUTION, f"{message}, before any plan valid for the full problem")
+
+    def report(self, phase: str, round_bound: float | None = None) -> None:
+        """Tell ``options.progress`` (if any) the incumbent, the bound and the solutions so far."""
+        if self.options.progress is None:
+            return
+        bound = self.bound if round_bound is None else max(self.bound, round_bound)
+        self.options.progress(ProgressEvent(time.perf_counter() - self.t_start, phase,
+                                            self.best_obj if self.best_plan is not None else None,
+                                            bound if math.isfinite(bound) else None, self.solutions))
 
 
 def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
@@ -135,6 +153,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         return solve_fleet(instance, scheme, options, params)
     initial = options.initial_routes(instance.n, instance.robots)
     check_extra(params.cpsat_params)
+    check_range(instance)
     t_start = time.perf_counter()
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     d = _prepare(instance, scheme)
@@ -150,7 +169,9 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
                CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
                _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
-               warm_tried=not params.warm_start or d.n < params.warm_min_n)
+               warm_tried=not params.warm_start or d.n < params.warm_min_n,
+               rate=_rate_term(instance, d, options.objective))
+    lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
         lp.last_routes = initial  # not valid: still a hint
     try:  # Ctrl-C: inside a solve _run stops it (and the round ends here); else KeyboardInterrupt
@@ -158,7 +179,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
             if _round(lp, rnd):
                 break
         else:
-            lp.stop_anytime(f"stopped after {params.max_rounds} rounds")
+            lp.stop_anytime(f"CP-SAT: stopped after {params.max_rounds} rounds")
     except KeyboardInterrupt:
         lp.stop(CPSAT_STATUS["UNKNOWN"][0 if lp.best_plan is not None else 1],
                 "interrupted (Ctrl-C): the best plan so far")
@@ -172,18 +193,22 @@ def _round(lp: _Loop, rnd: int) -> bool:
         _warm_step(lp)
     remaining = lp.left()
     if remaining is not None and remaining <= lp.params.round_min_left:
-        return lp.stop_anytime("time limit reached between rounds")
+        return lp.stop_anytime(f"CP-SAT: time limit reached before round {rnd + 1}")
     solver, name, interrupted = _solve_round(lp, rnd, remaining)
     if name in ("OPTIMAL", "FEASIBLE"):
         return _solution_step(lp, solver, name, interrupted, rnd)
     if name == "INFEASIBLE":
         if lp.best_plan is not None:
-            return lp.stop(Status.FEASIBLE, "CP-SAT: INFEASIBLE after a plan was found")
+            return lp.stop(Status.FEASIBLE, f"CP-SAT: round {rnd + 1} has no solution left beside the cuts; the plan "
+                                            "found is kept, not proven optimal")
         return lp.stop(Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
     if interrupted:
         raise KeyboardInterrupt
     with_sol, without = CPSAT_STATUS.get(name, (Status.ERROR, Status.ERROR))
-    return lp.stop(with_sol if lp.best_plan is not None else without, f"CP-SAT: {name}")
+    status = with_sol if lp.best_plan is not None else without
+    if status is Status.ERROR:
+        return lp.stop(status, f"CP-SAT: {name} in round {rnd + 1}")
+    return lp.stop_anytime(f"CP-SAT: stopped in round {rnd + 1} ({name}: time limit)")
 
 
 def _warm_step(lp: _Loop) -> None:
@@ -201,6 +226,7 @@ def _warm_step(lp: _Loop) -> None:
     lp.stats.warm_start_objective = warm.objective
     if warm.plan is not None:
         lp.consider(warm.plan)
+    lp.report("cpsat warm start (heuristic)")
     if warm.interrupted:  # Ctrl-C during the warm start: stop here too
         raise KeyboardInterrupt
 
@@ -211,7 +237,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     params, d = lp.params, lp.d
     tb = time.perf_counter()
     if lp.mm is None:
-        lp.mm = _build(d, lp.with_time, lp.options.objective)
+        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate)
         if lp.with_time and not lp.lazy:
             for i, j in d.pairs:
                 _add_pair(lp.mm, d, int(i), int(j))
@@ -228,11 +254,23 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     p.log_search_progress = bool(params.verbose)
     if remaining is not None:
         p.max_time_in_seconds = max(params.round_min_time, remaining - params.round_margin)
-    st, interrupted = _run(solver, lp.mm.model)
-    name = solver.StatusName(st)
+    phase = f"cpsat round {rnd + 1} ({'time' if lp.with_time else 'routing'})"
+    lp.report(phase)
+    callback, base = None, lp.solutions
+    if lp.options.progress is not None:
+        def on_solution(bound_int: float, solutions: int) -> None:
+            lp.solutions = base + solutions
+            lp.report(phase, _bound_true(bound_int, d, lp.options.objective))
+        callback = _Progress(on_solution, PROGRESS_EVERY_S)
+    t_round = time.perf_counter()
+    st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, _grace(lp.options.time_limit), callback)
+    if callback is not None:
+        lp.solutions = base + callback.solutions
+    name = solver.StatusName(st) if finished else "UNKNOWN"  # not finished: the solver must not be read
     lp.stats.rounds = rnd + 1
+    lp.stats.abandoned = lp.stats.abandoned or not finished
     lp.stats.round_status.append(name)
-    lp.stats.round_s.append(round(solver.WallTime(), 3))
+    lp.stats.round_s.append(round(solver.WallTime() if finished else time.perf_counter() - t_round, 3))
     lp.stats.round_kind.append("time" if lp.with_time else "routing")
     return solver, name, interrupted
 
@@ -241,7 +279,8 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     """A round with a solution: take its bound and plan (repaired if invalid); stop if the
     incumbent meets the bound or the round was stopped, else add cuts. ``True``: stop."""
     assert lp.mm is not None
-    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective))
+    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective) if lp.rate is None
+                   else _rate_bound_true(solver.BestObjectiveBound(), lp.d, lp.rate))
     routes = _routes(solver, lp.mm, lp.d.n)
     lp.last_routes = routes
     plan = _plan_from_solution(lp.instance, lp.d, solver, lp.mm, routes)
@@ -255,10 +294,10 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     if interrupted:
         raise KeyboardInterrupt
     if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
-        return lp.stop(Status.FEASIBLE, f"CP-SAT: OPTIMAL for the integer model, true gap {gap:.2e} > "
-                                        f"{OPTIMAL_REL_GAP:g}")
+        return lp.stop(Status.FEASIBLE, f"CP-SAT: integer model optimal, but its rounding leaves a true gap {gap:.2e} "
+                                        f"> {OPTIMAL_REL_GAP:g}: not proven optimal")
     if not proven:
-        return lp.stop_anytime(f"CP-SAT: {name} (stopped) in round {rnd + 1}")
+        return lp.stop_anytime(f"CP-SAT: time limit in round {rnd + 1} ({lp.stats.round_kind[-1]})")
     _cut_step(lp, routes, plan)
     return False
 
@@ -318,7 +357,7 @@ def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
         v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL))
     lp.stats.time_binds = lp.time_binds
     lp.with_time = True
-    mm = lp.mm = _build(lp.d, True, lp.options.objective)
+    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate)
     for S in lp.set_cuts:
         _add_set_cut(mm, S)
     for i, j in (map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad)):
@@ -367,9 +406,9 @@ def _termination(status: Status | None, message: str, stats: CPSATStats) -> Term
         return Termination.INTERRUPTED
     if status is Status.INFEASIBLE:
         return Termination.INFEASIBLE
-    if status is Status.OPTIMAL or message.startswith("CP-SAT: OPTIMAL"):
+    if status is Status.OPTIMAL or message.startswith(("CP-SAT: OPTIMAL", "CP-SAT: integer model optimal")):
         return Termination.OPTIMAL
-    if message.startswith("stopped after"):
+    if message.startswith("CP-SAT: stopped after"):
         return Termination.ITERATION_LIMIT
     if status is Status.ERROR:
         return Termination.ERROR

@@ -10,7 +10,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, TypedDict
@@ -21,7 +21,7 @@ from ..._version import __version__
 from ...instance import Instance, generate
 from ...objective import Objective
 from ...plan import Plan, validate
-from ..options import SolveOptions
+from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
 from . import kernels as kn
 from .bound import BoundStats, heuristic_bound
@@ -109,14 +109,18 @@ class _Run:
     """A search in progress: iterations and accepted moves so far (what a Ctrl-C leaves), and
     the best feasible solution, when the first was found and every improvement."""
 
-    def __init__(self, t_begin: float):
+    def __init__(self, t_begin: float, progress: Callable[[ProgressEvent], None] | None = None):
         self.t_begin = t_begin
+        self.progress = progress
+        self.next_report = 0.0
         self.iterations = 0
         self.accepted = 0
         self.routes: list[list[int]] | None = None
         self.objective = math.inf
         self.first_feasible: float | None = None
         self.history: list[tuple[float, float]] = []
+        self.best_iteration = 0  # the iteration of the last new best (0: none yet)
+        self.stalled = False  # the no-improvement stop fired
 
     def record(self, S: SearchState, comp: Components) -> None:
         """Keep the current solution if it is feasible and better than the best."""
@@ -124,10 +128,18 @@ class _Run:
             obj = S.objective(comp)
             if obj < self.objective - 1e-9:
                 self.objective, self.routes = obj, S.snapshot()
+                self.best_iteration = self.iterations
                 now = time.perf_counter() - self.t_begin
                 if self.first_feasible is None:
                     self.first_feasible = now
                 self.history.append((round(now, 4), obj))
+
+    def report(self, elapsed: float) -> None:
+        """Call the progress callback, at most every :data:`PROGRESS_EVERY_S` seconds."""
+        if self.progress is not None and elapsed >= self.next_report:
+            self.next_report = elapsed + PROGRESS_EVERY_S
+            self.progress(ProgressEvent(elapsed, "heuristic", None if self.routes is None else self.objective, None,
+                                        self.iterations))
 
 
 def _ruin_size(n: int, p: LNSParams) -> tuple[int, int]:
@@ -156,7 +168,8 @@ def _move(S: SearchState, q: int, mean_arc: float) -> None:
 
 def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float | None) -> None:
     """Simulated annealing over :func:`_move` on the penalised cost until the iteration or time
-    limit, counting in ``run`` and keeping the best feasible solution there (a
+    limit, or ``params.no_improvement`` iterations in a row without a new best feasible plan
+    (``run.stalled``), counting in ``run`` and keeping the best feasible solution there (a
     KeyboardInterrupt propagates; ``run`` is up to date)."""
     rng, p = S.rng, S.params
     comp = S.components()
@@ -169,9 +182,13 @@ def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float
         it = run.iterations
         if iterations is not None and it >= iterations:
             break
+        if p.no_improvement and it - run.best_iteration >= p.no_improvement:
+            run.stalled = True
+            break
         elapsed = time.perf_counter() - run.t_begin
         if time_limit is not None and elapsed >= time_limit:
             break
+        run.report(elapsed)
         frac = it / iterations if iterations else 0.0
         if time_limit is not None:
             frac = max(frac, elapsed / time_limit)
@@ -192,12 +209,13 @@ def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float
 
 
 def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams,
-           rng: np.random.Generator, t_begin: float) -> SearchState:
-    """A search state with its first solution: ``options.initial`` or the construction."""
+           rng: np.random.Generator, t_begin: float, limit: float | None) -> SearchState:
+    """A search state with its first solution: ``options.initial`` or the construction (its
+    slow candidates end at ``construction_share`` of the search's ``limit``, seconds)."""
     S = SearchState(instance, scheme, options.objective, params, rng)
-    if options.time_limit is not None:
-        S.deadline = t_begin + params.construction_share * options.time_limit
-        S.stop_at = t_begin + options.time_limit
+    if limit is not None:
+        S.deadline = t_begin + params.construction_share * limit
+        S.stop_at = t_begin + limit
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
         allowed = instance.allowed
@@ -230,6 +248,8 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
     it, interrupted = stats.iterations, stats.interrupted
     code = "interrupted" if interrupted else "done"
     stopped = " (interrupted)" if interrupted else ""
+    if term is Termination.NO_IMPROVEMENT:
+        stopped = f" (stopped: no new best in the last {params.no_improvement})"
     common = _Common(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
                      build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
     if run.routes is None:
@@ -242,15 +262,29 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
                       message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
                       rejected_plan=plan)
     obj = options.objective.value(instance, plan)
-    # the bound is computed after the search, outside time_limit; its time counts in runtime
+    # the bound comes after the search, inside the time limit: the CP-SAT bound gets what the
+    # search left (_search_limit reserved it); the assignment bound is O(n³) and not limited
+    bound_time = 0.0 if interrupted else params.bound_time
+    if options.time_limit is not None:
+        bound_time = max(0.0, min(bound_time, options.time_limit - runtime))
+    if options.progress is not None and bound_time > 0:
+        options.progress(ProgressEvent(runtime, "bound (CP-SAT relaxation)", obj, None, it))
     lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=options.seed,
-                                      threads=options.threads, bound_time=0.0 if interrupted else params.bound_time)
+                                      threads=options.threads, bound_time=bound_time)
     common["runtime"] = runtime + stats.bound.seconds
     gap = relative_gap(obj, lb)
     if gap is not None and gap <= OPTIMAL_GAP:
         code, term = "closed_gap", Termination.OPTIMAL  # the bound proves the plan optimal
     return Result(status=map_status("heuristic", code, True), termination=term, **common, objective=obj, bound=lb,
                   gap=gap, plan=plan, message=f"best of {it} ruin-and-recreate iterations{stopped}")
+
+
+def _search_limit(time_limit: float | None, bound_time: float) -> float | None:
+    """The search's seconds within ``time_limit``: all of it, less the CP-SAT bound's
+    ``bound_time`` (at most half of the limit), which runs after the search."""
+    if time_limit is None:
+        return None
+    return time_limit - min(bound_time, 0.5 * time_limit)
 
 
 def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams) -> Result:
@@ -270,15 +304,18 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     if iterations is None and options.time_limit is None:
         iterations = DEFAULT_ITERATIONS
     t_jit = time.perf_counter()
+    if options.progress is not None:
+        options.progress(ProgressEvent(0.0, "heuristic (kernels, construction)"))
     warm_up()  # numba: compiles (or loads from its cache) once per process
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
-    S = _start(instance, scheme, options, params, rng, t_begin)
+    limit = _search_limit(options.time_limit, params.bound_time)
+    S = _start(instance, scheme, options, params, rng, t_begin, limit)
     stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit)
-    run = _Run(t_begin)
+    run = _Run(t_begin, options.progress)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
-        _anneal(S, run, iterations, options.time_limit)
+        _anneal(S, run, iterations, limit)
     except KeyboardInterrupt:
         stats.interrupted = True
     runtime = time.perf_counter() - t_begin
@@ -288,6 +325,8 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
         term = Termination.INTERRUPTED
     elif iterations is not None and run.iterations >= iterations:
         term = Termination.ITERATION_LIMIT
+    elif run.stalled:
+        term = Termination.NO_IMPROVEMENT
     else:
         term = Termination.TIME_LIMIT
     return _result(instance, scheme, options, params, run, stats, term, runtime)
