@@ -12,6 +12,9 @@
   with ``interference="paired_only"`` the weighted pairs are the beam pairs, and as ``λ → ∞``
   the optimum avoids every overlap on them (hard MP-CA) where MP-CA is feasible.
 
+Soft windows (issue 16, ``Instance.late_weight``): every kind plus ``Σ_i late_weight_i ·
+max(0, t_i − l_i)`` (:func:`lateness_cost`); without them nothing changes.
+
 Every engine reads its cost coefficients from :attr:`Objective.coefficients` and every reported
 objective is :meth:`Objective.value` of the returned plan (:func:`beamroute.solvers.solve`
 recomputes it), so there is one definition of each.
@@ -33,7 +36,8 @@ if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost", "RATE_AWARE_MAX_NODES"]
+__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost", "RATE_AWARE_MAX_NODES",
+           "lateness", "lateness_cost"]
 
 #: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
 RATE_AWARE_MAX_NODES = 2000
@@ -110,24 +114,35 @@ class Objective:
         a, b = self.weights
         return a * travel_time + b * makespan
 
-    def value(self, instance: Instance, plan: Plan) -> float:
-        """The objective of ``plan`` on ``instance``, seconds (or weighted seconds)."""
-        if self.kind == "travel_time":
-            return plan.travel_time(instance)
-        if self.kind == "makespan":
-            return plan.makespan()
+    def value(self, instance: Instance, plan: Plan, *, travel_time: float | None = None,
+              makespan: float | None = None) -> float:
+        """The objective of ``plan`` on ``instance``, seconds (or weighted seconds); with soft
+        windows plus their lateness cost :func:`lateness_cost` (issue 16).
+
+        ``travel_time`` / ``makespan`` (seconds) replace the plan's own when given: a re-planned
+        shift drives legs its routes do not show (a detour from mid-leg, a delay), so its
+        schedule passes what its robots really drove; the interference and lateness terms are
+        always those of the plan's service starts."""
+        travel = plan.travel_time(instance) if travel_time is None and self.kind != "makespan" else travel_time
+        span = plan.makespan() if makespan is None else makespan
         if self.kind == "rate_aware":
-            return self.combine(plan.travel_time(instance), plan.makespan(), interference_cost(instance, plan, self))
-        return self.combine(plan.travel_time(instance), plan.makespan())
+            assert travel is not None
+            base = self.combine(travel, span, interference_cost(instance, plan, self))
+        else:
+            base = self.combine(0.0 if travel is None else travel, span)
+        return base if instance.late_weight is None else base + lateness_cost(instance, plan)
 
     def parts(self, instance: Instance, plan: Plan) -> dict[str, float]:
         """The objective's parts: ``travel_time_s`` and, for ``rate_aware``,
-        ``interference_mbit`` (Σ w_ij·overlap_ij) and ``interference_cost_s`` (λ times it)."""
+        ``interference_mbit`` (Σ w_ij·overlap_ij) and ``interference_cost_s`` (λ times it); with
+        soft windows ``lateness_cost_s`` (:func:`lateness_cost`)."""
         out = {"travel_time_s": plan.travel_time(instance)}
         if self.kind == "rate_aware":
             mbit = interference_cost(instance, plan, self)
             out["interference_mbit"] = mbit
             out["interference_cost_s"] = self.rate_weight * mbit
+        if instance.late_weight is not None:  # soft windows (issue 16)
+            out["lateness_cost_s"] = lateness_cost(instance, plan)
         return out
 
     def to_dict(self) -> dict[str, object]:
@@ -148,6 +163,23 @@ class Objective:
         if self.kind == "rate_aware":
             return f"rate_aware(travel_time + {self.rate_weight:g} s/Mbit·interference, {self.interference})"
         return self.kind
+
+
+def lateness(instance: Instance, plan: Plan) -> np.ndarray:
+    """``[n]`` seconds: how late each visit node's service starts after its window closes
+    (``max(0, t_i − l_i)``; 0 for unserved nodes), soft and hard windows alike."""
+    t = plan.service_start(instance.n)[1:]
+    with np.errstate(invalid="ignore"):
+        late = np.where(np.isnan(t), 0.0, np.maximum(t - instance.windows[:, 1], 0.0))
+    return late
+
+
+def lateness_cost(instance: Instance, plan: Plan) -> float:
+    """Soft windows (issue 16): ``Σ_i late_weight_i · max(0, t_i − l_i)`` (0 without soft
+    windows); added to every objective kind by :meth:`Objective.value`."""
+    if instance.late_weight is None:
+        return 0.0
+    return float(np.dot(instance.late_weight, lateness(instance, plan)))
 
 
 #: rate_pairs' cache: instance → {interference mode: weights} (instances are immutable).

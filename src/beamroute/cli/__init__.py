@@ -29,6 +29,8 @@ from . import animate  # noqa: F401  (registers animate)
 from . import report  # noqa: F401  (registers report)
 from . import export  # noqa: F401  (registers export)
 from . import reproduce  # noqa: F401  (registers reproduce)
+from . import replan  # noqa: F401  (registers replan)
+from . import simulate  # noqa: F401  (registers simulate)
 from . import pareto  # noqa: F401  (registers pareto)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail

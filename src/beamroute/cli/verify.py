@@ -5,14 +5,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.console import Console
 
 from ..channel import ChannelParams, RadioMap
-from ..evaluate import evaluate
+from ..evaluate import Evaluation, evaluate
 from ..explain import explain
+from ..instance import Instance
 from ..io import read_solution
-from ..io.solution_json import Solution, evaluation_to_dict, solution_violations
+from ..io.operations_json import file_violations
+from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
+from ..objective import lateness
+from ..operations.served import ServedEvaluation, evaluate_served
+from ..plan import Plan
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (
@@ -46,7 +52,10 @@ def validate_cmd(
     except ValueError as exc:
         raise fail(str(exc)) from None
     as_scheme = scheme.value if scheme else sol.scheme
-    problems = solution_violations(sol, as_scheme)
+    try:
+        problems = file_violations(sol, as_scheme)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
     if sol.plan is None and not problems:
         raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     if problems:
@@ -54,24 +63,47 @@ def validate_cmd(
             console.print(str(p))
         console.print(f"{len(problems)} violation(s)")
         raise typer.Exit(EXIT_NO_PLAN)
-    console.print("valid: every node once, every robot used, times consistent"
-                  + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
-    if sol.objective_spec.kind == "rate_aware" and sol.plan is not None:
-        _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
+    assert sol.plan is not None
+    if sol.data.get("replan") is not None:
+        console.print("valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
+                      "robot's resume point" + (", no collisions" if as_scheme == "ca" else "")
+                      + ", stated numbers match the shift")
+    else:
+        console.print("valid: every node once, every robot used, times consistent"
+                      + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
+        if sol.objective_spec.kind == "rate_aware":
+            _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
+    _print_lateness(sol.instance, sol.plan)
+
+
+def _print_lateness(instance: Instance, plan: Plan) -> None:
+    """Soft windows (issue 16): each late task and how late, seconds."""
+    if instance.late_weight is None:
+        return
+    late = lateness(instance, plan)
+    hit = np.flatnonzero(late > 1e-9)
+    console.print(f"lateness {float(late.sum()):.3f} s over {len(hit)} task(s)"
+                  + "".join(f"; node {v + 1} {late[v]:.3f} s late" for v in hit))
 
 
 def _print_parts(parts: dict[str, float]) -> None:
-    """The two parts of a ``rate_aware`` objective (travel, interference), one line."""
-    console.print(f"objective  {parts['travel_time_s'] + parts['interference_cost_s']:.4f} s = "
+    """The parts of a ``rate_aware`` objective (travel, interference, soft windows' lateness), one line."""
+    late = parts.get("lateness_cost_s")
+    total = parts["travel_time_s"] + parts["interference_cost_s"] + (late or 0.0)
+    console.print(f"objective  {total:.4f} s = "
                   f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
-                  f"{parts['interference_mbit']:.1f} Mbit lost to interference")
+                  f"{parts['interference_mbit']:.1f} Mbit lost to interference"
+                  + ("" if late is None else f" + {late:.4f} s lateness cost"))
 
 
 def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
     """Exit 1 with the validator's words (one line) if the solution file at ``path`` has a
-    violation (:func:`~beamroute.io.solution_json.solution_violations`): ``evaluate`` and
-    ``animate`` do not work on a plan the validator rejects."""
-    problems = solution_violations(sol)
+    violation (:func:`~beamroute.io.operations_json.file_violations`: a re-planned file checked
+    as a re-plan): ``evaluate`` and ``animate`` do not work on a plan the validator rejects."""
+    try:
+        problems = file_violations(sol)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
     if problems:
         shown = "; ".join(map(str, problems[:3])) + (f"; … {len(problems) - 3} more" if len(problems) > 3 else "")
         raise fail(f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
@@ -99,18 +131,33 @@ def evaluate_cmd(
         check_draws_memory(sol.instance, draws)  # before the draw is allocated
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
         rmap = None if radio_map is None else RadioMap.load(radio_map)
-        ev = evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
-                      radio_map=rmap)
+        served = sorted(v for r in sol.plan.routes for v in r) == list(range(1, sol.instance.n + 1))
+        ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
+                       radio_map=rmap) if served
+              else evaluate_served(sol.instance, sol.plan, params, channel_seed))  # a re-plan: cancelled tasks
     except ValueError as exc:
         raise fail(str(exc)) from None
     if as_json:
-        typer.echo(json.dumps(evaluation_to_dict(ev), indent=1))
+        doc = evaluation_to_dict(ev) if isinstance(ev, Evaluation) else _served_to_dict(ev)
+        if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
+            doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
+        typer.echo(json.dumps(doc, indent=1))
         return
     console.print(f"collisions {len(ev.collisions)}")
+    _print_lateness(sol.instance, sol.plan)
     if ev.overall_mbps is not None:
         console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
-    if "interference_mbit" in ev.objective_parts:
+    if isinstance(ev, Evaluation) and "interference_mbit" in ev.objective_parts:
         _print_parts(ev.objective_parts)
+
+
+def _served_to_dict(ev: ServedEvaluation) -> dict:
+    """The evaluation of a plan that serves some nodes only (``null`` rate where not served)."""
+    out: dict = {"collisions": [collision_to_dict(c) for c in ev.collisions]}
+    if ev.rate_bps is not None and ev.overall_mbps is not None:
+        out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
+            None if np.isnan(r) else round(float(r) / 1e6, 6) for r in ev.rate_bps], "interference": ev.interference}
+    return out
 
 
 @app.command("explain")

@@ -15,10 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..channel import RadioMap, RadioMapError
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError, short_repr
-from ..objective import OBJECTIVES, Objective, ObjectiveError
+from ..objective import OBJECTIVES, Objective, ObjectiveError, lateness
 from ..plan import TIME_TOL, Collision, Plan, PlanError, Violation, collisions, recomputed_plan, validate
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .atomic import atomic_write_text
@@ -221,6 +223,9 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     if result.plan is not None:
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
+        if instance.late_weight is not None:  # soft windows (issue 16): seconds late per late node
+            late = lateness(instance, result.plan)
+            out["lateness"] = [{"node": int(v) + 1, "late_s": _round(late[v])} for v in np.flatnonzero(late > 1e-9)]
     if result.objective_spec.kind == "rate_aware":  # extension (issue 17): λ and the objective's two parts
         out["objective_spec"] = result.objective_spec.to_dict()
         if result.plan is not None:
@@ -302,8 +307,8 @@ def _rate(value: Any) -> tuple[float, tuple[float, ...]] | None:
     overall = value.get("overall_mbps")
     if overall is None:
         raise InstanceError("rate.overall_mbps", "missing; the rate needs its overall_mbps")
-    return (_finite(overall, "rate.overall_mbps"),
-            tuple(_finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)))
+    return (_finite(overall, "rate.overall_mbps"),  # null: a node the plan does not serve (a re-plan's cancelled)
+            tuple(math.nan if r is None else _finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)))
 
 
 def _claim(data: Mapping, key: str) -> float | None:
@@ -439,8 +444,8 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
 
 def _rate_claims(sol: Solution) -> list[Violation]:
     """The ``rate`` claim, as far as the file allows (its channel seed is not recorded, so the
-    rates themselves are not recomputed): one non-negative rate per visit node, and the overall
-    rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""
+    rates themselves are not recomputed): one non-negative rate per visit node (``null`` for one
+    the plan does not serve), and the overall rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""
     if sol.rate_mbps is None:
         return []
     overall, per = sol.rate_mbps
@@ -448,9 +453,16 @@ def _rate_claims(sol: Solution) -> list[Violation]:
     if len(per) != n:
         return [Violation("claim", f"rate.per_node_mbps has {len(per)} rates but the instance has {n} visit nodes")]
     out = []
-    if min(per) < 0 or overall < 0:
+    served = set() if sol.plan is None else {v for r in sol.plan.routes for v in r}
+    blank = [v for v in range(1, n + 1) if math.isnan(per[v - 1]) and v in served]
+    if blank:
+        return [Violation("claim", f"rate.per_node_mbps is null for node(s) {blank[:5]} the plan serves")]
+    got = [r for r in per if not math.isnan(r)]
+    if not got:
+        return [Violation("claim", "rate.per_node_mbps has no rate (every entry null)")]
+    if min(got) < 0 or overall < 0:
         out.append(Violation("claim", "rate: a rate is negative"))
-    mean = sum(per) / n
+    mean = sum(got) / len(got)
     if abs(overall - mean) > 2e-6 + 1e-12 * abs(mean):
         out.append(Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is "
                                       f"{mean:.6f}"))

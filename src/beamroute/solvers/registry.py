@@ -53,9 +53,15 @@ class Capabilities:
         waiting_objectives: the objectives it solves with ``allow_wait`` (brute's earliest-start
             timing is not optimal for ``rate_aware`` when a wait could shift an overlap).
         heterogeneous_fleet: solves mixed fleets (per-robot speed, start, allowed tasks;
-            ``docs/fleet.md``) with route k as robot k's.
+            ``docs/fleet.md``) with route k as robot k's. It is all a re-plan needs
+            (``docs/operations.md``: the residual problem is a mixed fleet whose anchors carry the
+            ready times and the running services' conflicts, so frozen intervals stay in the
+            collision check of every engine that has it).
         fleet_objectives: the objectives it optimises on a mixed fleet (CP-SAT's per-robot
-            model has no ``rate_aware`` overlap term).
+            model has no ``rate_aware`` overlap term); a re-plan's residual problem is a mixed
+            fleet, so this also limits the objectives a re-plan can use on the engine.
+        soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
+            objective, issue 16).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -70,6 +76,7 @@ class Capabilities:
     waiting_objectives: frozenset[str] = _ALL
     heterogeneous_fleet: bool = True
     fleet_objectives: frozenset[str] = _ALL
+    soft_windows: bool = False
 
 
 @dataclass(frozen=True)
@@ -100,7 +107,7 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
            Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
-                        waiting_objectives=_ALL - {"rate_aware"}), BruteParams,
+                        waiting_objectives=_ALL - {"rate_aware"}, soft_windows=True), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
 
@@ -180,6 +187,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if not instance.is_homogeneous and not caps.heterogeneous_fleet:
         raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
                          f"use {_who(lambda c: c.heterogeneous_fleet)}")
+    if instance.late_weight is not None and not caps.soft_windows:
+        raise SolveError(f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
+                         f"use {_who(lambda c: c.soft_windows)}")
     if not instance.is_homogeneous and kind not in caps.fleet_objectives:
         raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
                          f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
