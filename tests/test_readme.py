@@ -78,6 +78,21 @@ def test_every_file_the_commands_read_exists_or_is_made_before():
         made |= outs
 
 
+def test_every_output_the_commands_name_is_git_ignored():
+    """Fast tier twin of the verbatim run's last check: each ``-o``/``--out``/``--json``/``--plot``/``>``
+    target of the README's commands is git-ignored here (``pareto --out front/`` once was not)."""
+    for line in [fresh_machine_commands()[0].split(" && ")[-1], *command_lines()]:
+        words = shlex.split(line.split("  #")[0].replace(" > ", " --redirect "))
+        for i, w in enumerate(words[:-1]):
+            out = words[i + 1]
+            if w not in ("-o", "--out", "--json", "--plot", "--redirect") or out == "-":
+                continue
+            top = out.split("/")[0]
+            name = f"{top}/" if out.endswith("/") or "/" in out.rstrip("/") else top
+            ignored = subprocess.run(["git", "check-ignore", "-q", "--no-index", name], cwd=ROOT).returncode == 0
+            assert ignored, f"README: {line!r} writes {out}, which .gitignore does not ignore"
+
+
 def _fake_venv(copy: Path) -> None:
     """``.venv/bin/beamroute`` (this checkout's package, this Python) and ``.venv/bin/activate``."""
     bin_dir = copy / ".venv" / "bin"
