@@ -117,6 +117,10 @@ def test_objective_checks_its_fields():
         Objective("rate_aware", rate_weight=-1.0)
     with pytest.raises(ObjectiveError, match="rate_weight"):
         Objective("rate_aware", rate_weight=math.inf)
+    with pytest.raises(ObjectiveError, match="rate_weight"):  # λ·Mbit overflowed: brute "infeasible", cpsat exit 3
+        Objective("rate_aware", rate_weight=1e308)
+    assert Objective("rate_aware", rate_weight=1e6).rate_weight == 1e6
+    assert math.copysign(1.0, Objective("rate_aware", rate_weight=-0.0).rate_weight) == 1.0  # printed "+ -0.0000 s"
     with pytest.raises(ObjectiveError, match="rate_aware"):
         Objective("travel_time", rate_weight=1.0)
     with pytest.raises(ObjectiveError, match="interference"):
@@ -331,3 +335,17 @@ def test_rate_aware_refuses_more_nodes_than_it_can_weigh():
     ins = generate("B", RATE_AWARE_MAX_NODES + 1, 3, seed=0, network=hex_grid(1), conflicts="none")
     with pytest.raises(SolveError, match="at most"):
         solve(ins, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=1e-3))
+
+
+@pytest.mark.parametrize("solver", ["brute", "cpsat", "heuristic", "auto"])
+def test_cli_a_lambda_that_overflows_is_bad_input_on_every_engine(tmp_path, capsys, solver):
+    """λ = 1e308 made λ·Mbit infinite: brute said "infeasible", cpsat crashed (exit 3), the
+    heuristic found "no plan" on an instance with plans; now exit 2 naming --rate-weight."""
+    from beamroute.cli import main
+    from beamroute.io import write_instance
+
+    write_instance(tmp_path / "i.json", _small(0))
+    assert main(["solve", str(tmp_path / "i.json"), "--scheme", "cua", "--solver", solver, "--objective",
+                 "rate_aware", "--rate-weight", "1e308", "--time-limit", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "--rate-weight" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

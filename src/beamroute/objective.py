@@ -41,6 +41,11 @@ RATE_AWARE_MAX_NODES = 2000
 #: The objective kinds, in the order the CLI lists them.
 OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted", "rate_aware")
 
+#: largest ``rate_weight`` λ (s per Mbit): far past any trade-off (1 s of travel per bit lost), and
+#: small enough that λ × the Mbit an instance can lose stays finite in every engine (CP-SAT's int64
+#: scaling, the heuristic's and brute's float sums); the hard limit λ → ∞ is ``--scheme ca``.
+RATE_WEIGHT_MAX: float = 1e6
+
 
 class ObjectiveError(ValueError):
     """An unknown objective kind or invalid weights."""
@@ -80,13 +85,14 @@ class Objective:
         object.__setattr__(self, "weights", (a, b))
         lam = self.rate_weight
         if isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(lam) and lam >= 0):
-            raise ObjectiveError(f"rate_weight must be a finite number >= 0 (s per Mbit), got {lam!r}")
+                math.isfinite(lam) and 0 <= lam <= RATE_WEIGHT_MAX):
+            raise ObjectiveError(f"rate_weight must be a number in [0, {RATE_WEIGHT_MAX:g}] (s per Mbit; "
+                                 f"for the limit λ → ∞ use scheme 'ca'), got {lam!r}")
         if lam and self.kind != "rate_aware":
             raise ObjectiveError(f"rate_weight is the weight of objective 'rate_aware', not of {self.kind!r}")
         if self.interference not in INTERFERENCE_MODES:
             raise ObjectiveError(f"unknown interference mode {self.interference!r}; use one of {INTERFERENCE_MODES}")
-        object.__setattr__(self, "rate_weight", float(lam))
+        object.__setattr__(self, "rate_weight", float(lam) + 0.0)  # + 0.0: -0.0 is 0
 
     @property
     def coefficients(self) -> tuple[float, float]:

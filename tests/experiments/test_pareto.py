@@ -93,6 +93,7 @@ def test_cli_pareto_writes_the_front(tmp_path, capsys):
 @pytest.mark.parametrize("args, field", [
     (["--lambdas", "a,b"], "--lambdas"),
     (["--lambdas", "-1"], "--lambdas"),
+    (["--lambdas", "1,1e308"], "--lambdas"),  # λ·Mbit overflowed every engine
     (["--conflict-sweep", "sinr:x"], "--conflict-sweep"),
     (["--conflict-sweep", "bogus"], "--conflict-sweep"),
 ])

@@ -10,6 +10,7 @@ from rich.console import Console
 
 from ..channel import RadioMap
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
+from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import FileFormat, check_solver, load_instance_or_solution
 
@@ -26,8 +27,8 @@ def _numbers(text: str | None, option: str) -> tuple[float, ...] | None:
         vals = tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise fail(f"{option}: expected numbers separated by commas (e.g. 0.001,0.01), got {text!r}") from None
-    if not vals or any(not (math.isfinite(v) and v >= 0) for v in vals):
-        raise fail(f"{option}: expected finite numbers >= 0 separated by commas, got {text!r}")
+    if not vals or any(not (math.isfinite(v) and 0 <= v <= RATE_WEIGHT_MAX) for v in vals):
+        raise fail(f"{option}: expected numbers in [0, {RATE_WEIGHT_MAX:g}] separated by commas, got {text!r}")
     return vals
 
 

@@ -39,7 +39,7 @@ from ..evaluate import Evaluation, channel_for, evaluate
 from ..instance import Instance, with_conflict_model
 from ..io import write_solution
 from ..io.atomic import atomic_write_text
-from ..objective import Objective, interference_cost
+from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
 from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
@@ -96,6 +96,9 @@ class ParetoSettings:
             vals = getattr(self, name)
             if vals is not None and any(not (math.isfinite(v) and v >= 0) for v in vals):
                 raise ValueError(f"pareto: {name} must be finite numbers >= 0, got {vals!r}")
+        if self.lambdas is not None and any(v > RATE_WEIGHT_MAX for v in self.lambdas):
+            raise ValueError(f"pareto: lambdas must be at most {RATE_WEIGHT_MAX:g} s per Mbit (MP-CA is the "
+                             f"limit λ → ∞ and is always on the sweep), got {self.lambdas!r}")
         if self.iterations < 1:
             raise ValueError(f"pareto: iterations must be >= 1, got {self.iterations!r}")
 
@@ -287,7 +290,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     add(cua)
     add(_point("MP-CA", None, instance, instance, _solve(instance, "ca", Objective(), s, cua.plan), params, draw))
     lam0 = cua.travel_time_s / cua.interference_mbit if cua.interference_mbit > 0 else 0.0
-    lambdas = s.lambdas if s.lambdas is not None else tuple(r * lam0 for r in s.rel_lambdas)
+    lambdas = s.lambdas if s.lambdas is not None else tuple(min(r * lam0, RATE_WEIGHT_MAX) for r in s.rel_lambdas)
     prev = cua.plan
     keys = ({lam: f"λ0×{rel:g}" for rel, lam in zip(s.rel_lambdas, lambdas)} if s.lambdas is None else {})
     for lam in sorted(set(lambdas)):
