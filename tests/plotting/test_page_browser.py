@@ -127,3 +127,24 @@ def test_page_in_chromium(page_file, tmp_path):
             browser.close()
     for name in ("start.png", "middle.png", "collision.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_a_two_row_legend_stays_clear_of_the_mode_bar(tmp_path):
+    """Eight robots give a legend of two rows; its first row once ran under plotly's mode bar
+    (top right), hiding "robot 7 route" and "robot 8 route"."""
+    inst = generate("A", 16, 8, 3)
+    plan = Plan.from_routes(inst, tuple((2 * k + 1, 2 * k + 2) for k in range(8)))
+    path = write_plan_page(tmp_path / "p.html", inst, [PlanView("MP-CA", plan, "eight robots")])
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.goto(path.as_uri())
+            page.wait_for_selector(f"#{FIGURE_ID} .main-svg", timeout=60_000)
+            page.hover(f"#{FIGURE_ID} .nsewdrag")  # the mode bar shows on hover
+            legend = page.locator(f"#{FIGURE_ID} .legend").first.bounding_box()
+            bar = page.locator(f"#{FIGURE_ID} .modebar").first.bounding_box()
+            assert legend is not None and bar is not None
+            assert legend["y"] >= bar["y"] + bar["height"] - 1, (legend, bar)
+        finally:
+            browser.close()

@@ -376,10 +376,11 @@ def _layout(fig: go.Figure, instance: Instance, views: Sequence[PlanView], panel
         fig.update_yaxes(range=[K + 0.7, 0.3], tickvals=list(range(1, K + 1, every)),
                          ticktext=[f"robot {k}" for k in range(1, K + 1, every)], row=2, col=p + 1)
     map_px, gantt_px = _heights(max(v.plan.n_robots for v in views))
-    height = map_px + gantt_px + 200  # + the legend, titles, slider
+    height = map_px + gantt_px + 230  # + the legend, titles, slider
     fig.update_layout(
         height=height, barmode="overlay", template="plotly_white", hovermode="closest",
-        margin={"l": 60, "r": 20, "t": 90, "b": 110},
+        # t: a legend of two rows (8 robots) stays below the mode bar in the top-right corner
+        margin={"l": 60, "r": 20, "t": 120, "b": 110},
         legend={"orientation": "h", "yanchor": "bottom", "y": 1.04, "x": 0.0, "font": {"size": 10}},
         meta={"robot_traces": [pn.dynamic[2] for pn in panels], "frames": len(fig.frames)},
     )
