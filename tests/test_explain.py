@@ -59,3 +59,25 @@ def test_subinstance_keeps_the_model_only_with_the_instances_own_pairs():
     np.testing.assert_array_equal(sub.xy, inst.xy[[1, 4, 6]])
     explicit = subinstance(inst, [2, 5, 7], pairs=np.array([[2, 7]]))
     assert explicit.conflict_spec == {} and explicit.conflicts.tolist() == [[1, 3]]
+
+
+def test_a_solve_that_times_out_without_a_plan_is_undecided_not_feasible(monkeypatch, tmp_path, capsys):
+    """The first solve hitting its limit with no plan once printed "the instance is feasible"
+    (exit 0) for a 1,000-node instance nobody had solved."""
+    import beamroute.explain as ex_mod
+    from beamroute.cli import main
+    from beamroute.io import write_instance
+    from beamroute.solvers.result import Result, Status, Termination
+
+    def timed_out(instance, scheme, solver, **kw):
+        return Result(status=Status.TIME_LIMIT_NO_SOLUTION, termination=Termination.TIME_LIMIT, scheme=scheme,
+                      solver="fake", solver_version="1", runtime=0.0, message="no plan in time")
+
+    monkeypatch.setattr(ex_mod, "solve", timed_out)
+    inst = generate("A", 6, 2, seed=1)
+    ex = explain(inst)
+    assert ex.undecided and "undecided" in ex.lines()[0] and "feasible:" not in ex.lines()[0]
+    write_instance(tmp_path / "i.json", inst)
+    assert main(["explain", str(tmp_path / "i.json")]) == 1
+    assert "undecided" in capsys.readouterr().out
+    assert not Explanation(True).undecided

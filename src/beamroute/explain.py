@@ -30,7 +30,9 @@ class Explanation:
     """What :func:`explain` found.
 
     Attributes:
-        feasible: the instance has a plan after all (nothing to explain).
+        feasible: the instance has a plan after all (nothing to explain) — or, with
+            ``complete`` False, the first solve hit its limit without a plan or a proof:
+            :attr:`undecided`.
         causes: precheck causes (if any, the core search is skipped).
         nodes: a small set of visit nodes (original numbering) that is infeasible on its own.
         pairs: conflict pairs among ``nodes`` that the core needs (MP-CA); empty if the
@@ -49,8 +51,17 @@ class Explanation:
     solves: int = 0
     complete: bool = True
 
+    @property
+    def undecided(self) -> bool:
+        """True when the first solve hit its time limit with no plan and no proof of
+        infeasibility: nothing is known (not "feasible")."""
+        return self.feasible and not self.complete
+
     def lines(self) -> list[str]:
         """Readable sentences."""
+        if self.undecided:
+            return ["undecided: the solve hit its time limit with neither a plan nor a proof of infeasibility; "
+                    "try a longer --time-limit"]
         if self.feasible:
             return ["the instance is feasible: nothing to explain"]
         if self.causes:

@@ -126,7 +126,8 @@ def explain_cmd(
 ) -> None:
     """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
 
-    Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed.
+    Exit 0 if the instance turns out feasible, 1 when an explanation of its infeasibility is printed
+    or the solve hit --time-limit undecided.
     """
     try:
         check_solver(solver)
@@ -139,4 +140,4 @@ def explain_cmd(
     for line in ex.lines():
         console.print(line)
     console.print(f"({ex.solves} solves)")
-    raise typer.Exit(EXIT_OK if ex.feasible else EXIT_NO_PLAN)
+    raise typer.Exit(EXIT_OK if ex.feasible and not ex.undecided else EXIT_NO_PLAN)
