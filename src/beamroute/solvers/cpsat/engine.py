@@ -294,7 +294,8 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     if interrupted:
         raise KeyboardInterrupt
     if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
-        return lp.stop(Status.FEASIBLE, f"CP-SAT: integer model optimal, but its rounding leaves a true gap {gap:.2e} "
+        shown = "unknown" if gap is None else f"{gap:.2e}"  # None: a non-finite objective or bound
+        return lp.stop(Status.FEASIBLE, f"CP-SAT: integer model optimal, but its rounding leaves a true gap {shown} "
                                         f"> {OPTIMAL_REL_GAP:g}: not proven optimal")
     if not proven:
         return lp.stop_anytime(f"CP-SAT: time limit in round {rnd + 1} ({lp.stats.round_kind[-1]})")
