@@ -88,9 +88,28 @@ class InstanceWarning(UserWarning):
     """Something in an instance file that is accepted but probably not meant (extra fields)."""
 
 
+def _check_number_leaves(value: Any, name: str) -> None:
+    """Refuse a string or a boolean among the entries of nested lists ``value`` (``np.array``
+    would turn ``"1e3"`` into 1000.0 and ``true`` into 1.0 without a word)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "bUS":
+            raise InstanceError(name, f"expected numbers, got an array of {value.dtype}")
+        if value.dtype.kind != "O":
+            return
+        value = value.ravel().tolist()
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend(v)
+        elif isinstance(v, (bool, np.bool_, str, bytes)):
+            raise InstanceError(name, f"expected numbers, got {short_repr(v)} in {short_repr(value)}")
+
+
 def finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
     """``value`` as a float array of ``shape`` (``None``: any length) with finite entries, or an
-    :class:`InstanceError` naming field ``name``."""
+    :class:`InstanceError` naming field ``name`` (strings and booleans are not numbers)."""
+    _check_number_leaves(value, name)
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -511,6 +530,7 @@ def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:
+    _check_number_leaves(value, name)
     try:
         raw = np.array(value if len(value) else np.zeros((0, 2)), dtype=float)
     except (TypeError, ValueError):

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -38,7 +40,8 @@ from ..instance import (
     short_repr,
 )
 from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
-from .atomic import atomic_write_text
+from ..resources import MemoryLimitError, require_memory
+from .atomic import atomic_write_text, file_kind
 from .json_numbers import MAX_JSON_DEPTH, check_json_numbers
 from .travel_json import graph_positions, is_graph_travel, node_vertex_name, travel_from_dict, travel_to_dict
 
@@ -54,6 +57,7 @@ __all__ = [
     "fleet_to_list",
     "fleet_from_list",
     "read_text_file",
+    "MAX_INPUT_BYTES",
     "parse_json",
 ]
 
@@ -67,20 +71,70 @@ _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 
 
 # ------------------------------------------------------------------ text
+#: Largest input file beamroute reads (bytes): a 10,000-node instance with its conflict pairs is
+#: tens of MB; more is refused before it is read, and a pipe is read no further than this.
+MAX_INPUT_BYTES = 1 << 30
+#: Memory needed to parse a file, per byte of it: a JSON list of node pairs takes ~11 bytes of
+#: Python objects per byte of text (floats ~2); checked with :func:`beamroute.resources.require_memory`.
+PARSE_BYTES_PER_BYTE = 12
+
+
 def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
-    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem (missing file,
-    a directory, not text) and what was expected (``kind``)."""
+    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem and what was
+    expected (``kind``): a missing file, a folder, a device (``/dev/zero``) or socket, a file
+    larger than :data:`MAX_INPUT_BYTES` or than the memory to parse it, text that is not UTF-8.
+    A pipe (``/dev/stdin``, a FIFO) is read to its end, at most :data:`MAX_INPUT_BYTES`; a FIFO
+    nobody writes to reads as empty (it is opened without waiting for a writer)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
-    except IsADirectoryError:
-        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}") from None
+    except OSError as exc:
+        raise InstanceError("<file>", f"cannot open {str(path)!r} ({exc.strerror}); give a {kind}") from None
+    try:
+        raw = _read_capped(fd, path, kind)
+    finally:
+        os.close(fd)
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
+
+
+def _read_capped(fd: int, path: Path, kind: str) -> bytes:
+    """The bytes of the open file ``fd``: a regular file or a pipe, at most ``MAX_INPUT_BYTES``."""
+    st = os.fstat(fd)
+    if stat.S_ISDIR(st.st_mode):
+        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}")
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISFIFO(st.st_mode)):
+        raise InstanceError("<file>", f"{str(path)!r} is {file_kind(st.st_mode)}, not a file; give a {kind}")
+    too_big = (f"{str(path)!r} is larger than {MAX_INPUT_BYTES >> 20} MiB, the most beamroute reads; "
+               f"give a {kind}")
+    if stat.S_ISREG(st.st_mode):
+        if st.st_size > MAX_INPUT_BYTES:
+            raise InstanceError("<file>", too_big)
+        try:
+            require_memory(PARSE_BYTES_PER_BYTE * st.st_size, f"reading {str(path)!r} ({st.st_size >> 20} MiB)",
+                           "give a smaller file")
+        except MemoryLimitError as exc:
+            raise InstanceError("<file>", str(exc)) from None
+    os.set_blocking(fd, True)
+    chunks: list[bytes] = []
+    size = 0
+    while size <= MAX_INPUT_BYTES:
+        try:
+            chunk = os.read(fd, 1 << 20)
+        except OSError as exc:
+            raise InstanceError("<file>", f"cannot read {str(path)!r} ({exc.strerror}); give a {kind}") from None
+        if not chunk:
+            if not size and stat.S_ISFIFO(st.st_mode):
+                raise InstanceError("<file>", f"{str(path)!r} is a pipe that gave no data (nothing writes to it); "
+                                    f"give a {kind}")
+            return b"".join(chunks)
+        chunks.append(chunk)
+        size += len(chunk)
+    raise InstanceError("<file>", too_big)
 
 
 def parse_json(text: str) -> Any:
@@ -295,12 +349,15 @@ def instance_from_dict(data: Any) -> Instance:
     spec, pairs = _conflicts_from_dict(data.get("conflicts", {"model": DEFAULTS.conflicts}), network)
     if len(xy) == 0:
         raise InstanceError("nodes", "an instance needs at least one visit node")
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise InstanceError("name", f"expected a string, got {short_repr(name)}")
     if pairs is None:
         pairs = model_pairs(spec, network, xy)
     return Instance(
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
-        allow_wait=data.get("allow_wait", False), name=str(data.get("name", "")), travel_model=travel,
+        allow_wait=data.get("allow_wait", False), name=name, travel_model=travel,
         fleet=fleet,
     )
 

@@ -20,8 +20,9 @@ A VRPLIB ``.vrp`` file (:func:`read_vrplib`) becomes the same kind of instance: 
 its other nodes as visit nodes in file order, ``TIME_WINDOW_SECTION`` and service times if it
 has them.
 
-The parsing itself is done by the ``vrplib`` package (``vrplib.read_instance(path,
-instance_format="solomon")``, or ``"vrplib"``). Before that, the text is checked here line by line so that a
+The file is read once (``read_text_file``: a device is refused, the size is capped) and the
+text parsed by the ``vrplib`` package (``vrplib.parse.parse_solomon``, ``parse_vrplib``,
+``parse_solution``). Before that, the text is checked here line by line so that a
 malformed file raises :class:`~beamroute.instance.InstanceError` naming the line and what is
 wrong, rather than a bare parser error.
 """
@@ -32,7 +33,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-import vrplib
+from vrplib.parse import parse_solomon, parse_solution, parse_vrplib
 
 from ..instance import Instance, InstanceError
 from .instance_json import read_text_file
@@ -43,9 +44,13 @@ __all__ = ["read_solomon", "read_vrplib", "read_vrplib_solution", "SOLOMON_COLUM
 SOLOMON_COLUMNS = ("CUST", "NO.", "XCOORD.", "YCOORD.", "DEMAND", "READY", "TIME", "DUE", "DATE", "SERVICE")
 
 
-def _lines(path: Path) -> list[tuple[int, str]]:
+#: Largest magnitude of a Solomon number: integers beyond 2**53 have no exact float (and vrplib
+#: reads them as C longs).
+MAX_SOLOMON_INT = 2 ** 53
+
+
+def _lines(text: str) -> list[tuple[int, str]]:
     """Non-empty, stripped, non-comment lines with their 1-based line numbers (as vrplib reads them)."""
-    text = read_text_file(path, "Solomon instance file")
     out = []
     for no, line in enumerate(text.splitlines(), start=1):
         s = line.strip()
@@ -54,9 +59,9 @@ def _lines(path: Path) -> list[tuple[int, str]]:
     return out
 
 
-def _check_solomon_text(path: Path) -> int:
-    """Check the layout of a Solomon file; return the number of data rows (depot + customers)."""
-    lines = _lines(path)
+def _check_solomon_text(path: Path, text: str) -> int:
+    """Check the layout of a Solomon file's ``text``; return the number of data rows (depot + customers)."""
+    lines = _lines(text)
     where = f"{path.name}"
     if not lines:
         raise InstanceError("<file>", f"{where} is empty; a Solomon file starts with the instance name")
@@ -74,7 +79,7 @@ def _check_solomon_text(path: Path) -> int:
         no, s = lines[idx]
         if test is None:
             parts = s.split()
-            if len(parts) != 2 or not all(p.isdigit() for p in parts):
+            if len(parts) != 2 or not all(p.isascii() and p.isdigit() for p in parts):
                 raise InstanceError("vehicle", f"{where} line {no}: expected two whole numbers "
                                     f"(vehicle count and capacity), got {s[:60]!r}")
         elif not test(s):
@@ -89,19 +94,29 @@ def _check_solomon_text(path: Path) -> int:
             raise InstanceError("nodes", f"{where} line {no}: a customer row has 7 numbers (number, x, y, demand, "
                                 f"ready time, due date, service time), got {len(parts)}: {s[:60]!r}")
         for p in parts:
-            try:
-                int(p)
-            except ValueError:
-                try:
-                    float(p)
-                except ValueError:
-                    raise InstanceError("nodes", f"{where} line {no}: {p!r} is not a number") from None
-                raise InstanceError("nodes", f"{where} line {no}: {p!r} is not a whole number "
-                                    "(the Solomon format, as vrplib reads it, holds integers)") from None
+            _solomon_int(p, f"{where} line {no}")
         if int(parts[0]) != k:
             raise InstanceError("nodes", f"{where} line {no}: customer number {parts[0]} out of order; rows must "
                                 f"number the depot 0 and the customers 1, 2, … in order (expected {k})")
     return len(rows)
+
+
+def _solomon_int(token: str, where: str) -> int:
+    """A number of a Solomon data row: an ASCII integer of at most :data:`MAX_SOLOMON_INT`."""
+    shown = repr(token) if len(token) <= 20 else f"{token[:20]!r}… ({len(token)} characters)"
+    if token.isascii() and token.lstrip("+-").isdigit():
+        if len(token) > 20 or abs(int(token)) > MAX_SOLOMON_INT:
+            raise InstanceError("nodes", f"{where}: {shown} is too large; numbers of a Solomon file are at most "
+                                f"{MAX_SOLOMON_INT:.3g} in magnitude")
+        return int(token)
+    try:
+        if not token.isascii():
+            raise ValueError(token)
+        float(token)
+    except ValueError:
+        raise InstanceError("nodes", f"{where}: {shown} is not a number") from None
+    raise InstanceError("nodes", f"{where}: {shown} is not a whole number "
+                        "(the Solomon format, as vrplib reads it, holds integers)")
 
 
 def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name: str | None = None) -> Instance:
@@ -123,9 +138,10 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
             the customer.
     """
     path = Path(path)
-    n_rows = _check_solomon_text(path)
+    text = read_text_file(path, "Solomon instance file")
+    n_rows = _check_solomon_text(path, text)
     try:
-        data = vrplib.read_instance(path, instance_format="solomon", compute_edge_weights=False)
+        data = parse_solomon(text, compute_edge_weights=False)
     except (RuntimeError, ValueError, IndexError) as exc:
         raise InstanceError("<file>", f"{path.name}: vrplib cannot read it as a Solomon instance ({exc})") from None
     try:
@@ -181,7 +197,7 @@ def _numbers(value, section: str, path: Path) -> np.ndarray:
     """``value`` as a float array, or an InstanceError naming the section."""
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an integer beyond a float
         raise InstanceError(section, f"{path.name}: {section} holds something that is not a number") from None
     if not np.isfinite(arr).all():
         raise InstanceError(section, f"{path.name}: {section} must hold finite numbers")
@@ -191,7 +207,7 @@ def _numbers(value, section: str, path: Path) -> np.ndarray:
 def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name: str | None = None) -> Instance:
     """Read a VRPLIB (TSPLIB-style ``.vrp``) instance as a plain routing instance.
 
-    What is read, by ``vrplib.read_instance`` (format ``"vrplib"``):
+    What is read, by ``vrplib.parse.parse_vrplib``:
 
     * ``NODE_COORD_SECTION`` (required: beamroute plans on floor positions, so a file that gives
       only an explicit ``EDGE_WEIGHT_SECTION`` is refused). Travel time = Euclidean distance at
@@ -220,7 +236,7 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
     if not text.strip():
         raise InstanceError("<file>", f"{path.name} is empty; a VRPLIB file starts with 'NAME : …' lines")
     try:
-        data = vrplib.read_instance(path, instance_format="vrplib", compute_edge_weights=False)
+        data = parse_vrplib(text, compute_edge_weights=False)
     except (RuntimeError, ValueError, IndexError, KeyError, TypeError, AttributeError) as exc:  # vrplib's kinds
         raise InstanceError("<file>", f"{path.name}: vrplib cannot read it as a VRPLIB instance "
                             f"({type(exc).__name__}: {str(exc)[:80]})") from None
@@ -274,7 +290,8 @@ def read_vrplib_solution(path: str | Path) -> dict:
         InstanceError: missing file, no routes, or a route entry that is not a whole number.
     """
     path = Path(path)
-    lines = _lines(path)
+    text = read_text_file(path, "VRPLIB solution file")
+    lines = _lines(text)
     if not any("Route" in s for _, s in lines):
         raise InstanceError("<file>", f"{path.name}: no 'Route #k: …' line; not a VRPLIB solution file")
     for no, s in lines:
@@ -283,7 +300,7 @@ def read_vrplib_solution(path: str | Path) -> dict:
             for tok in body.split():
                 if not tok.isdigit():
                     raise InstanceError("routes", f"{path.name} line {no}: {tok!r} is not a customer number")
-    sol = vrplib.read_solution(path)
+    sol = parse_solution(text)
     routes = [list(map(int, r)) for r in sol.get("routes", [])]
     cost = sol.get("cost")
     try:
