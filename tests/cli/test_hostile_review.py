@@ -177,3 +177,13 @@ def test_instance_strings_and_booleans_are_not_converted(files, tmp_path, capsys
     path.write_text(json.dumps(doc))
     code, _, err = _run(["solve", str(path), "-q"], capsys)
     _one_line_error(code, err, f"'{field}'")
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "fifo"])
+def test_params_file_that_is_not_a_file_is_refused(files, tmp_path, capsys, device):
+    """`solve --params /dev/zero` (or a FIFO) used to read for ever."""
+    if device == "fifo":
+        device = str(tmp_path / "p.fifo")
+        os.mkfifo(device)
+    code, _, err = _run(["solve", str(files / "inst.json"), "--params", device, "-q"], capsys)
+    _one_line_error(code, err, "not a regular file")

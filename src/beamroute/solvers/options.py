@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
+import stat
 import tomllib
 import types
 import typing
@@ -326,7 +328,13 @@ def load_params_toml(path: str | Path) -> dict[str, dict[str, Any]]:
     (:func:`beamroute.solvers.registry.params_for`).
     """
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a device (/dev/zero) or FIFO would be read for ever
+            raise SolveError(f"params file {path}: not a regular file; give a .toml file")
+        if os.stat(path).st_size > 1 << 20:
+            raise SolveError(f"params file {path}: larger than 1 MiB; a params file is a few lines of TOML")
         text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise SolveError(f"params file {path}: not UTF-8 text") from None
     except OSError as exc:
         raise SolveError(f"params file {path}: cannot read it ({exc.strerror or exc})") from None
     try:
