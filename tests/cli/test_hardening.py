@@ -159,10 +159,11 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     assert "Traceback" not in stderr
     if stdout.splitlines() and "optimal" in stdout.splitlines()[0]:
         pytest.skip("solved before the interrupt")
-    if engine == "milp" and "did not return within" in stdout:
+    if engine == "milp" and "did not return within" in stdout and proc.returncode == 1:
         # HiGHS was inside a sub-MIP heuristic (they check no interrupt) before its first plan:
-        # after 1 s the engine returns what it has, here nothing — honestly (issue 14)
-        assert proc.returncode == 1 and json.loads(out.read_text())["status"] == "time_limit_no_solution"
+        # after 1 s the engine returns what it has, here nothing — honestly (issue 14). With a
+        # plan already found (a quiet machine) it returns that plan: the checks below
+        assert json.loads(out.read_text())["status"] == "time_limit_no_solution"
         pytest.skip("HiGHS had no plan yet when the Ctrl-C came (machine under load)")
     assert proc.returncode == 0, (stdout, stderr)
     assert "feasible" in stdout and out.exists()
