@@ -50,7 +50,7 @@ FACADE = 15
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options`` →
 #: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
-#: ``lns/*`` → ``brute``, ``milp`` → ``api`` → the package itself.
+#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options"),
     ("params", "lns.params", "cpsat.params"),
@@ -58,6 +58,7 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("bounds",),
     ("cpsat",),
     ("lns",),
+    ("milp_model",),
     ("brute", "milp"),
     ("api",),
     ("",),
