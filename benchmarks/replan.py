@@ -2,40 +2,97 @@
 
 For each size (``--sizes n:K``, scenario B on hex_grid(1) = 7 cells, windows and depot window
 ``[0, --horizon]``) the plan is made once with the heuristic (``--plan-time`` s), then
-``--events`` events of each kind (new task, delay, robot down, cancel) happen at seeded random
-times inside the plan; each is re-planned from the same plan with the heuristic
-(``--replan-time`` s budget) and the re-planned schedule is validated
-(:func:`beamroute.operations.check_replan`). Latency is the wall time of ``replan`` (build the
-residual problem, solve, stitch), reported as p50 / p95 / max per kind; ``--scratch`` also
-solves each residual problem from scratch for ``--scratch-time`` s and reports the re-plan's
-objective relative to it (the residual travel, not the frozen part).
+``--events`` events of each of the six kinds (new task, delay, robot down, robot up, cancel,
+window) happen at seeded random times inside the plan; each is re-planned from the same plan
+with the heuristic (``--replan-time`` s budget) and the re-planned schedule is validated
+(:func:`beamroute.operations.check_replan`). A ``robot_up`` is re-planned from the schedule in
+which that robot went down 60–300 s earlier (that first re-plan is not timed); a ``window``
+event moves a task's close to a random time between now and its old close. Latency is the
+wall time of ``replan`` (build the residual problem, solve, stitch), reported as p50 / p95 /
+max per kind; ``--scratch N`` also solves the first N residual problems of each kind from
+scratch for ``--scratch-time`` s and reports the re-plan's objective relative to it (the
+residual problem's objective, not the frozen part). ``--cli N`` times N ``beamroute replan``
+processes (a delay event each) from the shell's view: wall time of the process against the
+``runtime_s`` it writes.
 
-    taskset -c 1 python benchmarks/replan.py --sizes 50:5,200:10 --events 50
+    taskset -c 1 python benchmarks/replan.py --sizes 50:5,200:10 --events 50 --scratch 8 --cli 10
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from beamroute import generate, hex_grid, solve
+from beamroute.io import write_solution
 from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
 
-KINDS = ("new_task", "delay", "robot_down", "cancel_task")
+KINDS = ("new_task", "delay", "robot_down", "robot_up", "cancel_task", "window")
+
+
+def _doc(*events: dict) -> list:
+    return events_from_dict({"format": "beamroute.events/1", "events": list(events)})
 
 
 def _event(kind: str, inst, sched, t: float, rng) -> dict:
+    robot = int(rng.integers(1, inst.robots + 1))
     if kind == "new_task":
         return {"at_s": t, "type": kind, "xy_m": inst.network.sample_cells(rng, 1)[0].tolist()}
     if kind == "delay":
-        return {"at_s": t, "type": kind, "robot": int(rng.integers(1, inst.robots + 1)), "delay_s": 20.0}
-    if kind == "robot_down":
-        return {"at_s": t, "type": kind, "robot": int(rng.integers(1, inst.robots + 1))}
+        return {"at_s": t, "type": kind, "robot": robot, "delay_s": 20.0}
+    if kind in ("robot_down", "robot_up"):
+        return {"at_s": t, "type": kind, "robot": robot}
     started = {v for s in state_at(inst, sched.tracks, t) for v in s.done}
-    left = sorted(set(range(1, inst.n + 1)) - started)
-    return {"at_s": t, "type": kind, "node": int(rng.choice(left))}
+    node = int(rng.choice(sorted(set(range(1, inst.n + 1)) - started)))
+    if kind == "cancel_task":
+        return {"at_s": t, "type": kind, "node": node}
+    lo, hi = inst.windows[node]
+    close = float(rng.uniform(max(t, lo) + 1.0, max(hi, t + 2.0)))
+    return {"at_s": t, "type": kind, "node": node, "window_s": [float(lo), close]}
+
+
+def _start(kind: str, inst, sched, t: float, rng, args):
+    """The schedule an event of ``kind`` at ``t`` is re-planned from, and the event: a robot_up
+    comes after that robot went down earlier (that re-plan is set-up, not timed)."""
+    ev = _event(kind, inst, sched, t, rng)
+    if kind != "robot_up":
+        return sched, ev
+    t_down = max(t - float(rng.uniform(60.0, 300.0)), 1.0)
+    down = replan(sched, _doc({"at_s": t_down, "type": "robot_down", "robot": ev["robot"]}), "heuristic",
+                  args.replan_time, seed=args.seed)
+    return down, ev
+
+
+def cli_latency(inst, plan_res, args) -> None:
+    """Wall time of ``beamroute replan`` processes (a cold interpreter each) against their
+    ``runtime_s``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        plan = Path(tmp) / "plan.json"
+        write_solution(plan, inst, plan_res)
+        rng = np.random.default_rng(args.seed + 1)
+        wall, rt = [], []
+        for i in range(args.cli):
+            t = float(rng.uniform(0.05, 0.6) * plan_res.plan.makespan())
+            ev = Path(tmp) / f"ev{i}.json"
+            ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [
+                {"at_s": t, "type": "delay", "robot": int(rng.integers(1, inst.robots + 1)), "delay_s": 20.0}]}))
+            out = Path(tmp) / f"new{i}.json"
+            clock = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "beamroute", "replan", str(plan), "--events", str(ev), "-o",
+                            str(out), "--solver", "heuristic", "--time-limit", str(args.replan_time)],
+                           check=True, capture_output=True)
+            wall.append(time.perf_counter() - clock)
+            rt.append(json.loads(out.read_text())["runtime_s"])
+        print(f"\nCLI `beamroute replan` ({args.cli} processes, delay events): wall p50 {np.median(wall):.2f} s, "
+              f"p95 {np.percentile(wall, 95):.2f} s; runtime_s p50 {np.median(rt):.3f} s, "
+              f"p95 {np.percentile(rt, 95):.3f} s", flush=True)
 
 
 def run(n: int, k: int, args) -> None:
@@ -44,8 +101,7 @@ def run(n: int, k: int, args) -> None:
     res = solve(inst, "ca", "heuristic", time_limit=args.plan_time, seed=args.seed)
     assert res.plan is not None, res.message
     sched = from_plan(inst, res.plan, "ca")
-    replan(sched, events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1.0}]}), "heuristic", 0.05)  # warm the kernels
+    replan(sched, _doc({"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1.0}), "heuristic", 0.05)  # warm up
     rng = np.random.default_rng(args.seed)
     print(f"\n### n = {n}, K = {k}: plan {res.objective:.1f} s travel, makespan {res.plan.makespan():.1f} s\n")
     print("| event | re-plans | valid | latency p50 s | p95 s | max s |" + (" vs scratch p50 | worst |" if args.scratch
@@ -53,14 +109,15 @@ def run(n: int, k: int, args) -> None:
     print("|---|---|---|---|---|---|" + ("---|---|" if args.scratch else ""))
     for kind in KINDS:
         lat, ok, ratio = [], 0, []
-        for _ in range(args.events):
+        for i in range(args.events):
             t = float(rng.uniform(0.05, 0.6) * res.plan.makespan())
-            evs = events_from_dict({"format": "beamroute.events/1", "events": [_event(kind, inst, sched, t, rng)]})
+            base, ev = _start(kind, inst, sched, t, rng, args)
+            evs = _doc(ev)
             clock = time.perf_counter()
-            new = replan(sched, evs, "heuristic", args.replan_time, seed=args.seed)
+            new = replan(base, evs, "heuristic", args.replan_time, seed=args.seed)
             lat.append(time.perf_counter() - clock)
-            ok += check_replan(sched, t, evs, new.plan, "ca") == []
-            if args.scratch:
+            ok += check_replan(base, t, evs, new.plan, "ca") == []
+            if i < args.scratch:
                 step = new.step
                 cold = solve(step.residual.instance, "ca", "heuristic", time_limit=args.scratch_time, seed=args.seed)
                 if cold.objective:
@@ -70,6 +127,8 @@ def run(n: int, k: int, args) -> None:
         if args.scratch:
             row += f" {100 * np.median(ratio):+.2f} % | {100 * max(ratio):+.2f} % |"
         print(row, flush=True)
+    if args.cli:
+        cli_latency(inst, res, args)
 
 
 def main() -> None:
@@ -79,8 +138,9 @@ def main() -> None:
     ap.add_argument("--horizon", type=float, default=3600.0)
     ap.add_argument("--plan-time", type=float, default=10.0)
     ap.add_argument("--replan-time", type=float, default=0.3)
-    ap.add_argument("--scratch", action="store_true")
+    ap.add_argument("--scratch", type=int, default=0, help="residual problems per kind also solved from scratch")
     ap.add_argument("--scratch-time", type=float, default=10.0)
+    ap.add_argument("--cli", type=int, default=0, help="beamroute replan processes timed (per size)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     for part in args.sizes.split(","):

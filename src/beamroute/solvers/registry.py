@@ -94,6 +94,16 @@ class Engine:
         module, _, func = self.entry.partition(":")
         return getattr(importlib.import_module(module), func)  # lazy: heavy solver libraries
 
+    def prepare(self) -> None:
+        """Load the engine once per process before it is timed: its module and solver library
+        and, when the module has a ``warm_up`` (the heuristic's numba kernels, from their on-disk
+        cache: ≈ 0.7 s in a cold process), that too. A planner that stays up pays this once; a
+        re-plan's ``runtime_s`` (``docs/operations.md``) is measured after it."""
+        self.load()
+        warm = getattr(importlib.import_module(self.entry.partition(":")[0]), "warm_up", None)
+        if callable(warm):
+            warm()
+
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
