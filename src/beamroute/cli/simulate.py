@@ -6,20 +6,29 @@ import csv
 import io
 import json
 import math
+import os
+from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import typer
 from rich.console import Console
 
+from ..experiments.runner import make_executor
+from ..instance import Instance
 from ..io.atomic import atomic_write_text
-from ..operations import ReplanError
-from ..operations.simulate import Arrival, Outcome, SimParams, simulate, summary
+from ..objective import OBJECTIVES, Objective, ObjectiveError
+from ..operations.simulate import Arrival, Outcome, SimJob, SimParams, objective_of, run_job, soft_windows
 from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
-from ..solvers import SolveError
-from .app import app, fail
+from ..solvers import SolveError, registry
+from ..solvers.options import SolveOptions
+from ..solvers.registry import Capabilities
+from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, check_solver, load_instance_or_solution
+from .reproduce import ExecutorName
 
 __all__ = ["simulate_cmd"]
 
@@ -79,7 +88,13 @@ def simulate_cmd(
     out: Path = typer.Option(..., "--out", help="Folder for the CSVs, summary and figures."),
     scheme: str = typer.Option("ca", "--scheme", help="ca or cua; --compare runs several on the same shift."),
     compare: str | None = typer.Option(None, "--compare", help="Schemes to compare on the same shift, e.g. ca,cua."),
-    seeds: int = typer.Option(1, "--seeds", min=1, help="With --compare: seeds S … S+N−1, a 95 % CI over them."),
+    seeds: int = typer.Option(1, "--seeds", min=1, help="Seeds S … S+N−1 (with --compare a 95 % CI over them)."),
+    workers: int | None = typer.Option(None, "--workers", min=1,
+                                       help="Worker processes for the runs (default: all cores; capped at the runs)."),
+    executor: ExecutorName = typer.Option("local", "--executor",
+                                          help="local: process pool; dask: Dask distributed; serial: this process."),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="Address of a running Dask scheduler (--executor dask)."),
     solver: str = typer.Option("heuristic", "--solver", help="Engine of each re-plan."),
     time_limit: float = typer.Option(0.3, "--time-limit", min=1e-9, help="Seconds per re-plan."),
     iterations: int = typer.Option(300, "--iterations", min=0,
@@ -96,22 +111,30 @@ def simulate_cmd(
     repair: float = typer.Option(300.0, "--repair-s", min=1e-9, help="Mean repair time, s."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Gantt of the shift and rate over time."),
     objective: str = typer.Option("travel_time", "--objective",
-                                  help="travel_time (the paper's), makespan, or weighted (1·travel + 1·makespan)."),
+                                  help="travel_time (the paper's), makespan, weighted (1·travel + 1·makespan) or "
+                                       "rate_aware (travel + λ·Mbit lost, with --rate-weight)."),
+    rate_weight: float | None = typer.Option(None, "--rate-weight", metavar="λ",
+                                             help="With --objective rate_aware: seconds of travel worth one Mbit "
+                                                  "lost to interference."),
+    late_weight: float = typer.Option(0.0, "--late-weight", min=0.0,
+                                      help="Soft windows: cost per second late of every task (0: hard windows)."),
 ) -> None:
     """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
 
     Writes services_<scheme>.csv, timeline_<scheme>.csv, summary.csv / summary.md and, with
     --compare, the difference between the schemes on the same shift (common random numbers).
+    The runs (seeds × schemes) go through the executors of `beamroute reproduce`; the results
+    do not depend on --workers or --executor. Exit 1 if a run found no plan (after writing the
+    others).
     """
     check_solver(solver)
     check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals])  # before any work
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
-    if not schemes or any(s not in ("ca", "cua") for s in schemes):
+    if not schemes or any(s not in ("ca", "cua") for s in schemes) or len(set(schemes)) < len(schemes):
         raise fail(f"--{'compare' if compare else 'scheme'}: use ca, cua or ca,cua; got {compare or scheme!r}")
-    if objective not in ("travel_time", "makespan", "weighted"):
-        raise fail(f"--objective: use travel_time, makespan or weighted, got {objective!r}")
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
+    _check_objective(objective, rate_weight, late_weight)
     try:
         inst = load_instance_or_solution(instance)
     except ValueError as exc:
@@ -120,20 +143,108 @@ def simulate_cmd(
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
-                     arrival_area=area, objective=objective)
-    rows, outcomes, lat = [], {}, []
-    for sd in range(seed, seed + seeds):
+                     arrival_area=area, objective=objective, rate_weight=rate_weight or 0.0, late_weight=late_weight)
+    _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base))
+    jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
+            for sd in range(seed, seed + seeds) for sch in schemes]
+    results = _run(jobs, executor, workers, scheduler)
+    rows, outcomes, lat, failed = _collect(jobs, results)
+    if rows:
+        _write(out, outcomes, rows, schemes, figures)
+        _report(rows, schemes, lat)
+    if failed:
+        # bad input first (exit 2), else the first run that found no plan (exit 1)
+        sd, sch, cause, bad = next((f for f in failed if f[3]), failed[0])
+        more = len(failed) - 1
+        also = "; ".join(([f"{more} more run(s) failed"] if more else [])
+                         + ([f"the {len(rows)} finished run(s) are in {out}"] if rows else []))
+        also = f" ({also})" if also else ""
+        raise fail(f"seed {sd} {sch.upper()}: {cause}{also}", EXIT_BAD_INPUT if bad else EXIT_NO_PLAN)
+
+
+def _check_objective(objective: str, rate_weight: float | None, late_weight: float) -> None:
+    """The objective options (``--objective``, ``--rate-weight``, ``--late-weight``); one-line exit 2."""
+    if objective not in OBJECTIVES:
+        raise fail(f"--objective: use {', '.join(OBJECTIVES)}, got {objective!r}")
+    if rate_weight is not None and objective != "rate_aware":
+        raise fail("--rate-weight: only with --objective rate_aware")
+    if objective == "rate_aware":
+        if rate_weight is None:
+            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
+        try:
+            Objective("rate_aware", rate_weight=rate_weight)
+        except ObjectiveError as exc:
+            raise fail(f"--rate-weight: {exc}") from None
+    if not (math.isfinite(late_weight) and late_weight >= 0):
+        raise fail(f"--late-weight: give a finite cost >= 0 per second late (0: hard windows), got {late_weight!r}")
+
+
+def _engines(test: Callable[[Capabilities], bool]) -> str:
+    return ", ".join(n for n, e in registry.ENGINES.items() if test(e.capabilities)) or "none"
+
+
+def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objective) -> None:
+    """Refuse up front what the engine cannot do in this shift: the first plan's request
+    (:func:`~beamroute.solvers.registry.check_request`), and on the mixed fleet of every re-plan
+    (``docs/operations.md``) the objective (``Capabilities.fleet_objectives``) and soft windows."""
+    try:
+        name = registry.resolve_engine(solver)
+        caps = registry.engine(name).capabilities
+        kind = obj.kind
+        if not (caps.heterogeneous_fleet and kind in caps.objectives & caps.fleet_objectives):
+            what = "on the mixed fleet of a re-plan" if kind in caps.objectives else "at all"
+            raise fail(f"--objective {kind}: solver {name!r} does not optimise it {what}; "
+                       f"use {_engines(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
+        if inst.late_weight is not None and not caps.soft_windows:
+            raise fail(f"--late-weight: solver {name!r} does not optimise soft windows (late_weight); "
+                       f"use {_engines(lambda c: c.soft_windows)}")
         for sch in schemes:
-            try:
-                o = simulate(inst, SimParams(**{**base.__dict__, "scheme": sch}), sd)
-            except (ReplanError, SolveError) as exc:
-                raise fail(str(exc), 1 if isinstance(exc, ReplanError) and not exc.bad_input else 2) from None
-            rows.append({**summary(o), "seed": sd})
-            lat += o.latency_s
-            if sd == seed:
-                outcomes[sch] = o
-    _write(out, outcomes, rows, schemes, figures)
-    _report(rows, schemes, seeds, lat)
+            registry.check_request(name, inst, sch, SolveOptions(objective=obj))
+    except SolveError as exc:
+        raise fail(str(exc)) from None
+
+
+def _run(jobs: list[SimJob], executor: str, workers: int | None, scheduler: str | None) -> dict[int, Any]:
+    """Every job through :func:`~beamroute.experiments.runner.make_executor` (``local``: at most
+    one worker process per job; a single run stays in this process): index → :func:`run_job`'s
+    record, or the exception the executor reported."""
+    kind = "serial" if executor == "local" and len(jobs) == 1 else executor
+    try:
+        ex = make_executor(kind, min(workers or os.cpu_count() or 1, len(jobs)), scheduler)
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise fail(f"--executor {executor}: {exc}") from None
+    index = {id(j): i for i, j in enumerate(jobs)}
+    results: dict[int, Any] = {}
+    try:
+        # the executors are typed for reproduce's tasks; any picklable job with a key() runs
+        for job, res in ex.run(cast(Any, run_job), cast(Any, jobs)):
+            results[index[id(job)]] = res
+    finally:
+        ex.close()
+    return results
+
+
+def _collect(jobs: list[SimJob], results: dict[int, Any]
+             ) -> tuple[list[dict], dict[str, Outcome], list[float], list[tuple[int, str, str, bool]]]:
+    """Summary rows by seed then scheme, the first seed's outcomes, every re-plan latency, and
+    the failed runs ``(seed, scheme, cause, bad input)``."""
+    rows: list[dict] = []
+    outcomes: dict[str, Outcome] = {}
+    lat: list[float] = []
+    failed: list[tuple[int, str, str, bool]] = []
+    for i, job in enumerate(jobs):
+        sd, sch = job.seed, job.params.scheme
+        res = results.get(i)
+        if not isinstance(res, dict):
+            failed.append((sd, sch, "not run" if res is None else f"{type(res).__name__}: {res}", False))
+        elif "error" in res:
+            failed.append((sd, sch, res["error"], bool(res["bad_input"])))
+        else:
+            rows.append({**res["summary"], "seed": sd})
+            lat += res["latency_s"]
+            if res["outcome"] is not None:
+                outcomes[sch] = res["outcome"]
+    return rows, outcomes, lat, failed
 
 
 def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: list[str], figures: bool) -> None:
@@ -191,7 +302,7 @@ def _figures(out: Path, sch: str, o: Outcome) -> None:
         plt.close(fig)
 
 
-def _report(rows: list[dict], schemes: list[str], seeds: int, lat: list[float]) -> None:
+def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
     for r in rows:
         rate = "–" if r["mean_rate_mbps"] is None else f"{r['mean_rate_mbps']:.1f} Mbps"
         console.print(f"seed {r['seed']} {r['scheme'].upper()}: served {r['served']}/{r['tasks']} "
@@ -205,7 +316,10 @@ def _report(rows: list[dict], schemes: list[str], seeds: int, lat: list[float]) 
     if len(schemes) == 2:
         a, b = schemes
         by = {(r["seed"], r["scheme"]): r for r in rows}
-        keys = sorted({r["seed"] for r in rows})
+        keys = sorted(s for s in {r["seed"] for r in rows} if (s, a) in by and (s, b) in by)  # both finished
+        seeds = len(keys)
+        if not seeds:
+            return
         for what, unit in (("mean_rate_mbps", "Mbps"), ("on_time_pct", "points"), ("collisions", "")):
             d = np.array([(by[(s, a)][what] or 0.0) - (by[(s, b)][what] or 0.0) for s in keys], dtype=float)
             m, h = _mean_ci(d)

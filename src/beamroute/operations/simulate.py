@@ -7,7 +7,12 @@ re-plan) from what *actually* happened. Between events each robot executes its q
 random travel and service times: every leg takes its planned time × a gamma factor of mean 1
 and coefficient of variation ``travel_cv`` (``service_cv`` for services), drawn per task up
 front, so two schemes run on the same seed see the same arrivals, failures and factors
-(common random numbers). A robot whose window has closed is late, not stopped.
+(common random numbers). A robot whose window has closed is late, not stopped; with soft
+windows (``SimParams.late_weight``) the planner plans it late rather than rejecting the task.
+
+Many shifts (seeds × schemes) run as :class:`SimJob` through :func:`run_job`, a module-level
+function the executors of ``beamroute reproduce`` (process pool, Dask, serial) call in their
+workers: the SimPy clock and the engines run there, the result comes back as plain data.
 
 The outcome (:class:`Outcome`) is what happened: each robot's stops, each service interval,
 the realised collisions and each service's rate under the channel model
@@ -16,10 +21,13 @@ the realised collisions and each service's rate under the channel model
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import simpy
@@ -27,15 +35,15 @@ import simpy
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
-from ..solvers import solve
+from ..solvers import SolveError, solve
 from ..timing import pair_overlaps
-from .events import Event
+from .events import Event, apply_to_instance
 from .replan import Schedule, replan_once
 from .residual import ReplanError
 from .served import evaluate_served
 from .state import Stop, Track, robot_speed, tracks_from_plan
 
-__all__ = ["SimParams", "Arrival", "Outcome", "simulate", "summary"]
+__all__ = ["SimParams", "Arrival", "Outcome", "SimJob", "simulate", "summary", "run_job", "objective_of"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,12 @@ class SimParams:
         iterations: the heuristic's ruin-and-recreate iterations per re-plan (``None``: only the
             time limit; with iterations below the limit the shift is the same on every run).
         objective: what each (re-)plan minimises: ``travel_time`` (the paper's; it happily leaves
-            robots idle), ``makespan`` (spreads the work), or ``weighted`` with weights (1, 1).
+            robots idle), ``makespan`` (spreads the work), ``weighted`` with weights (1, 1), or
+            ``rate_aware`` (travel + ``rate_weight`` · Mbit lost to interference, issue 17).
+        rate_weight: λ of ``rate_aware``, seconds of travel per Mbit lost (0 for the other kinds).
+        late_weight: soft windows (issue 16): every task, the instance's and every arrival, costs
+            this much per second its service starts after its window closes (``0``: hard
+            windows, the instance's own ``late_weight`` if it has one).
         arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
             collision area, scenario A) for random arrivals on a network.
     """
@@ -86,6 +99,14 @@ class SimParams:
     arrival_area: str = "cells"
     iterations: int | None = 300
     objective: str = "travel_time"
+    rate_weight: float = 0.0
+    late_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        lw = self.late_weight
+        if isinstance(lw, bool) or not isinstance(lw, (int, float)) or not (math.isfinite(lw) and lw >= 0):
+            raise ValueError(f"late_weight must be a finite cost >= 0 per second late, got {lw!r}")
+        objective_of(self)  # an ObjectiveError (a ValueError) for a bad kind or rate_weight
 
 
 @dataclass
@@ -193,14 +214,30 @@ def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: f
     return Schedule(inst, Plan(routes, starts, returns), tuple(tracks), scheme, objective, cancelled, down)
 
 
+def objective_of(p: SimParams) -> Objective:
+    """What every plan and re-plan of the shift minimises (``weighted``: 1 · travel + 1 · makespan).
+
+    Raises:
+        ObjectiveError: an unknown kind, or a ``rate_weight`` out of range or without ``rate_aware``.
+    """
+    return Objective(p.objective, (1.0, 1.0) if p.objective == "weighted" else (1.0, 0.0), rate_weight=p.rate_weight)
+
+
+def soft_windows(instance: Instance, late_weight: float) -> Instance:
+    """``instance`` with every task's window soft at ``late_weight`` per second late (``0``: as it is)."""
+    if late_weight <= 0:
+        return instance
+    return instance.replace(late_weight=np.full(instance.n, float(late_weight)))
+
+
 def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0) -> Outcome:
     """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``."""
     p = params or SimParams()
+    instance = soft_windows(instance, p.late_weight)
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
-    obj = Objective(p.objective, (1.0, 1.0) if p.objective == "weighted" else (1.0, 0.0))
-    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, objective=obj.kind,
-                 weights=obj.weights, **knobs)
+    obj = objective_of(p)
+    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, objective=obj, **knobs)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
@@ -221,26 +258,19 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
             new = _fallback(sched, t, events, p, seed, out)
         if new is None:
             return
+        if new.step is sched.step:  # the arrivals rejected without a re-plan: robots keep their queues
+            state["sched"] = new
+            return
         out.latency_s.append(time.perf_counter() - clock)
         out.replans += 1
-        step = new.step
-        assert step is not None
-        res = step.residual
-        tracks = []
-        for k in range(new.instance.robots):
-            rs = res.resumes[k]
-            head = list(sched.tracks[k].stops[:rs.cut]) + [rs.stop]
-            if k in res.down:
-                tracks.append(Track(k, tuple(head)))
-            else:
-                tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen):]))
-        state["sched"] = _schedule(new.instance, tracks, p.scheme, new.cancelled, new.down, obj)
+        state["sched"] = _executed(sh, sched, new)
 
     def arrivals():
         for a in sh.arrivals:
             yield env.timeout(max(a.at - env.now, 0.0))
             win = a.window or (a.at, min(a.at + p.task_window_s, sh.shift))
-            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, service=a.service, window=win)])
+            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, service=a.service, window=win,
+                         late_weight=p.late_weight if p.late_weight > 0 else None)])
 
     def failures(k: int):
         rate = p.failures_per_h / 3600.0
@@ -266,8 +296,28 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     return out
 
 
+def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
+    """The re-planned schedule ``new`` as it is carried out: each robot's track so far (up to
+    where it was free), then its new queue with the shift's random travel and service times."""
+    step = new.step
+    assert step is not None
+    res = step.residual
+    tracks = []
+    for k in range(new.instance.robots):
+        rs = res.resumes[k]
+        head = list(sched.tracks[k].stops[:rs.cut]) + [rs.stop]
+        if k in res.down:
+            tracks.append(Track(k, tuple(head)))
+        else:
+            tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen):]))
+    return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
+
+
 def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:
-    """No plan after ``events``: a new task is rejected (cancelled at once); robots keep going."""
+    """No plan after ``events``: a new task is rejected (cancelled at once) and the rest
+    re-planned; if even that finds no plan (realised delays broke a hard window), the new tasks
+    are recorded as rejected and the robots keep their queues (the schedule's ``step`` is then
+    the old one). ``None``: nothing arrived, nothing changes."""
     news = [e for e in events if e.type == "new_task"]
     if not news:
         return None
@@ -277,7 +327,9 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
     try:
         return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.time_limit, seed, **_knobs(p))
     except ReplanError:
-        return None
+        rejected = frozenset(range(n0 + 1, n0 + len(news) + 1))
+        return dataclasses.replace(sched, instance=apply_to_instance(sched.instance, news),
+                                   cancelled=sched.cancelled | rejected)
 
 
 def _realised(out: Outcome) -> None:
@@ -345,3 +397,41 @@ def summary(out: Outcome) -> dict:
     }
 
 
+
+
+@dataclass(frozen=True)
+class SimJob:
+    """One shift of a batch (a seed and a scheme): :func:`simulate` of ``instance`` under
+    ``params`` on ``seed``; ``keep``: :func:`run_job` returns the whole :class:`Outcome` (for the
+    CSVs and figures), not only its :func:`summary`."""
+
+    instance: Instance
+    params: SimParams
+    seed: int
+    keep: bool = False
+
+    def key(self) -> str:
+        """A name unique to the job's inputs (the Dask executor names its futures with it)."""
+        inst = self.instance
+        h = hashlib.sha256(repr((self.params, self.seed, self.keep, inst.robots, inst.allow_wait)).encode())
+        for a in (inst.xy, inst.service, inst.windows, inst.depot_xy, inst.depot_window, inst.conflicts):
+            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        return f"simulate-{self.params.scheme}-{self.seed}-{h.hexdigest()[:16]}"
+
+
+def run_job(job: SimJob) -> dict[str, Any]:
+    """Run one shift of a batch, in whichever process the executor chose.
+
+    Returns plain data: ``seed``, ``scheme`` and either ``summary`` (:func:`summary`),
+    ``latency_s`` (each re-plan's wall seconds) and ``outcome`` (``None`` unless ``job.keep``),
+    or ``error`` (the message) with ``bad_input`` (an engine that cannot take the request, a
+    re-plan refused as bad input) — an exception's extra fields do not survive pickling, so the
+    cause travels as text. Any other exception propagates (the executor reports it)."""
+    head = {"seed": job.seed, "scheme": job.params.scheme}
+    try:
+        out = simulate(job.instance, job.params, job.seed)
+    except SolveError as exc:
+        return {**head, "error": str(exc), "bad_input": True}
+    except ReplanError as exc:
+        return {**head, "error": str(exc), "bad_input": bool(exc.bad_input)}
+    return {**head, "summary": summary(out), "latency_s": list(out.latency_s), "outcome": out if job.keep else None}
