@@ -150,3 +150,16 @@ def test_bad_pool_options_exit_2(inst_file, tmp_path, capsys, args, words):
     assert main(["simulate", str(inst_file), "--out", str(tmp_path / "o"), *args]) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1, err
+
+
+def test_the_time_limit_is_a_safety_cap_under_an_iteration_cap():
+    from beamroute.operations.simulate import REPLAN_TIME_S, SAFETY_CAP_S
+
+    assert SimParams().replan_time() == SAFETY_CAP_S  # heuristic, 300 iterations: the iterations end the search
+    assert SimParams(iterations=None).replan_time() == REPLAN_TIME_S
+    assert SimParams(solver="cpsat").replan_time() == REPLAN_TIME_S
+    assert SimParams(time_limit=0.5).replan_time() == 0.5
+    with pytest.raises(ValueError, match="late_weight"):
+        SimParams(late_weight=-1.0)
+    with pytest.raises(ValueError, match="rate_weight"):
+        SimParams(rate_weight=0.1)  # only with rate_aware

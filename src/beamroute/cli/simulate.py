@@ -20,7 +20,17 @@ from ..experiments.runner import make_executor
 from ..instance import Instance
 from ..io.atomic import atomic_write_text
 from ..objective import OBJECTIVES, Objective, ObjectiveError
-from ..operations.simulate import Arrival, Outcome, SimJob, SimParams, objective_of, run_job, soft_windows
+from ..operations.simulate import (
+    REPLAN_TIME_S,
+    SAFETY_CAP_S,
+    Arrival,
+    Outcome,
+    SimJob,
+    SimParams,
+    objective_of,
+    run_job,
+    soft_windows,
+)
 from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError, registry
@@ -96,7 +106,10 @@ def simulate_cmd(
     scheduler: str | None = typer.Option(None, "--scheduler",
                                          help="Address of a running Dask scheduler (--executor dask)."),
     solver: str = typer.Option("heuristic", "--solver", help="Engine of each re-plan."),
-    time_limit: float = typer.Option(0.3, "--time-limit", min=1e-9, help="Seconds per re-plan."),
+    time_limit: float | None = typer.Option(
+        None, "--time-limit", min=1e-9,
+        help=f"Seconds per re-plan (default {REPLAN_TIME_S:g}; with the heuristic's --iterations a {SAFETY_CAP_S:g} s "
+             "safety cap, so the iterations end each search and the shift does not depend on the machine's load)."),
     iterations: int = typer.Option(300, "--iterations", min=0,
                                    help="Heuristic iterations per re-plan (0: only the time limit; not reproducible)."),
     shift: float | None = typer.Option(None, "--shift-s", min=1e-9, help="Shift length, s (default: depot window)."),

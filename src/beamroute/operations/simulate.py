@@ -43,7 +43,8 @@ from .residual import ReplanError
 from .served import evaluate_served
 from .state import Stop, Track, robot_speed, tracks_from_plan
 
-__all__ = ["SimParams", "Arrival", "Outcome", "SimJob", "simulate", "summary", "run_job", "objective_of"]
+__all__ = ["REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob", "simulate", "summary",
+           "run_job", "objective_of", "soft_windows"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,14 @@ class Arrival:
     window: tuple[float, float] | None = None
 
 
+#: seconds per re-plan of an engine without an iteration cap (``SimParams.time_limit=None``).
+REPLAN_TIME_S = 0.3
+#: seconds per re-plan of the heuristic with an iteration cap: only a safety cap. 300 iterations
+#: take ≈ 0.2 s on the docs' 10-task shifts; the cap leaves a margin of ~50× for a loaded machine
+#: or parallel workers, so the same seed gives the same shift.
+SAFETY_CAP_S = 10.0
+
+
 @dataclass(frozen=True)
 class SimParams:
     """The shift.
@@ -70,9 +79,13 @@ class SimParams:
         task_service_s, task_window_s: a random arrival's service and window length, seconds.
         travel_cv, service_cv: coefficient of variation of the gamma factor on each leg / service.
         failures_per_h: each robot's failure rate per hour; repair_s: mean repair time, seconds.
-        scheme, solver, time_limit: the planner (per re-plan, seconds).
+        scheme, solver, time_limit: the planner (per re-plan, seconds; ``None``:
+            :data:`REPLAN_TIME_S`, or with the heuristic's iteration cap the safety cap
+            :data:`SAFETY_CAP_S`, :meth:`replan_time`).
         iterations: the heuristic's ruin-and-recreate iterations per re-plan (``None``: only the
-            time limit; with iterations below the limit the shift is the same on every run).
+            time limit). The shift is the same on every run, whatever the machine's load or the
+            number of workers, only while the time limit never binds: the heuristic's cooling
+            follows the larger of its iteration and its time fraction.
         objective: what each (re-)plan minimises: ``travel_time`` (the paper's; it happily leaves
             robots idle), ``makespan`` (spreads the work), ``weighted`` with weights (1, 1), or
             ``rate_aware`` (travel + ``rate_weight`` · Mbit lost to interference, issue 17).
@@ -95,7 +108,7 @@ class SimParams:
     repair_s: float = 300.0
     scheme: str = "ca"
     solver: str = "heuristic"
-    time_limit: float = 0.3
+    time_limit: float | None = None
     arrival_area: str = "cells"
     iterations: int | None = 300
     objective: str = "travel_time"
@@ -107,6 +120,14 @@ class SimParams:
         if isinstance(lw, bool) or not isinstance(lw, (int, float)) or not (math.isfinite(lw) and lw >= 0):
             raise ValueError(f"late_weight must be a finite cost >= 0 per second late, got {lw!r}")
         objective_of(self)  # an ObjectiveError (a ValueError) for a bad kind or rate_weight
+
+    def replan_time(self) -> float:
+        """Seconds per re-plan: ``time_limit``, else :data:`SAFETY_CAP_S` for the heuristic with
+        an iteration cap (so the cap, not the clock, ends every search) and :data:`REPLAN_TIME_S`
+        otherwise."""
+        if self.time_limit is not None:
+            return float(self.time_limit)
+        return SAFETY_CAP_S if self.solver == "heuristic" and self.iterations else REPLAN_TIME_S
 
 
 @dataclass
@@ -237,7 +258,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
     obj = objective_of(p)
-    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.time_limit, 1.0), seed=seed, objective=obj, **knobs)
+    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.replan_time(), 1.0), seed=seed, objective=obj, **knobs)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
@@ -252,7 +273,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         clock = time.perf_counter()
         new: Schedule | None
         try:
-            new = replan_once(sched, t, events, p.solver, p.time_limit, seed, **knobs)
+            new = replan_once(sched, t, events, p.solver, p.replan_time(), seed, **knobs)
         except ReplanError:
             out.failed_replans += 1
             new = _fallback(sched, t, events, p, seed, out)
@@ -325,7 +346,7 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
     n0 = sched.instance.n
     cancel = [Event(at=t, type="cancel_task", node=n0 + i + 1, index=len(events) + i) for i in range(len(news))]
     try:
-        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.time_limit, seed, **_knobs(p))
+        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.replan_time(), seed, **_knobs(p))
     except ReplanError:
         rejected = frozenset(range(n0 + 1, n0 + len(news) + 1))
         return dataclasses.replace(sched, instance=apply_to_instance(sched.instance, news),
