@@ -145,6 +145,10 @@ def test_every_run_failing_writes_nothing(inst_file, tmp_path, capsys, monkeypat
     (["--executor", "threads"], "--executor"),
     (["--compare", "ca,ca"], "--compare"),
     (["--seeds", "0"], "--seeds"),
+    (["--seeds", "1000000000"], "--seeds"),
+    (["--seed", "-1"], "--seed"),
+    (["--seeds", "100000", "--compare", "ca,cua", "--workers", "100000"], "--workers"),
+    (["--seed", "2147483647", "--seeds", "2"], "--seeds"),
 ])
 def test_bad_pool_options_exit_2(inst_file, tmp_path, capsys, args, words):
     assert main(["simulate", str(inst_file), "--out", str(tmp_path / "o"), *args]) == 2

@@ -16,6 +16,7 @@ import numpy as np
 import typer
 from rich.console import Console
 
+from ..experiments.config import WORKER_BASE_BYTES
 from ..experiments.runner import make_executor
 from ..instance import Instance
 from ..io.atomic import atomic_write_text
@@ -34,13 +35,16 @@ from ..operations.simulate import (
 from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError, registry
-from ..solvers.options import SolveOptions
+from ..solvers.options import MAX_SEED, SolveOptions
 from ..solvers.registry import Capabilities
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, app, fail
-from .common import Output, check_outputs, check_solver, load_instance_or_solution
+from .common import Output, check_memory, check_outputs, check_solver, load_instance_or_solution
 from .reproduce import ExecutorName
 
 __all__ = ["simulate_cmd"]
+
+#: the most shifts ``--seeds`` asks for (each a whole simulated shift per scheme).
+MAX_RUNS = 100_000
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -94,11 +98,13 @@ def _mean_ci(x: np.ndarray) -> tuple[float, float]:
 @app.command("simulate")
 def simulate_cmd(
     instance: Path = typer.Argument(..., help="Instance file (the tasks known at the start of the shift)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of arrivals, failures, travel and service times."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED,
+                             help="Seed of arrivals, failures, travel and service times (and of each re-plan)."),
     out: Path = typer.Option(..., "--out", help="Folder for the CSVs, summary and figures."),
     scheme: str = typer.Option("ca", "--scheme", help="ca or cua; --compare runs several on the same shift."),
     compare: str | None = typer.Option(None, "--compare", help="Schemes to compare on the same shift, e.g. ca,cua."),
-    seeds: int = typer.Option(1, "--seeds", min=1, help="Seeds S … S+N−1 (with --compare a 95 % CI over them)."),
+    seeds: int = typer.Option(1, "--seeds", min=1, max=MAX_RUNS,
+                              help="Seeds S … S+N−1 (with --compare a 95 % CI over them)."),
     workers: int | None = typer.Option(None, "--workers", min=1,
                                        help="Worker processes for the runs (default: all cores; capped at the runs)."),
     executor: ExecutorName = typer.Option("local", "--executor",
@@ -141,6 +147,8 @@ def simulate_cmd(
     others).
     """
     check_solver(solver)
+    if seed + seeds - 1 > MAX_SEED:
+        raise fail(f"--seeds: the last seed {seed + seeds - 1} is past {MAX_SEED}; lower --seed or --seeds")
     check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals])  # before any work
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
     if not schemes or any(s not in ("ca", "cua") for s in schemes) or len(set(schemes)) < len(schemes):
@@ -204,12 +212,13 @@ def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objectiv
         name = registry.resolve_engine(solver)
         caps = registry.engine(name).capabilities
         kind = obj.kind
+        who = repr(name) if name == solver else f"{solver!r} (re-plans with {name})"
         if not (caps.heterogeneous_fleet and kind in caps.objectives & caps.fleet_objectives):
             what = "on the mixed fleet of a re-plan" if kind in caps.objectives else "at all"
-            raise fail(f"--objective {kind}: solver {name!r} does not optimise it {what}; "
+            raise fail(f"--objective {kind}: solver {who} does not optimise it {what}; "
                        f"use {_engines(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
         if inst.late_weight is not None and not caps.soft_windows:
-            raise fail(f"--late-weight: solver {name!r} does not optimise soft windows (late_weight); "
+            raise fail(f"--late-weight: solver {who} does not optimise soft windows (late_weight); "
                        f"use {_engines(lambda c: c.soft_windows)}")
         for sch in schemes:
             registry.check_request(name, inst, sch, SolveOptions(objective=obj))
@@ -222,8 +231,11 @@ def _run(jobs: list[SimJob], executor: str, workers: int | None, scheduler: str 
     one worker process per job; a single run stays in this process): index → :func:`run_job`'s
     record, or the exception the executor reported."""
     kind = "serial" if executor == "local" and len(jobs) == 1 else executor
+    n = min(workers or os.cpu_count() or 1, len(jobs))
+    if kind == "local" or (kind == "dask" and scheduler is None):
+        check_memory(n * WORKER_BASE_BYTES, f"{n} worker process(es) for {len(jobs)} run(s)", "lower --workers")
     try:
-        ex = make_executor(kind, min(workers or os.cpu_count() or 1, len(jobs)), scheduler)
+        ex = make_executor(kind, n, scheduler)
     except (RuntimeError, ValueError, OSError) as exc:
         raise fail(f"--executor {executor}: {exc}") from None
     index = {id(j): i for i, j in enumerate(jobs)}
