@@ -64,6 +64,18 @@ def test_rate_aware_replans_the_shift(inst4):
                             for v, s in zip(r, st)}
 
 
+def test_the_heuristic_replans_rate_aware_on_the_mixed_fleet_like_brute(inst4):
+    # two arrivals, two re-plans of a residual mixed fleet: the heuristic's shift is brute's (exact)
+    arr = (Arrival(5.0, xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0),
+           Arrival(30.0, xy=(5.0, -20.0), service=5.0))
+    p = SimParams(scheme="cua", shift_s=600, objective="rate_aware", rate_weight=1.0, arrivals=arr, task_window_s=500,
+                  **STILL)
+    exact = simulate(inst4, SimParams(**{**p.__dict__, "solver": "brute"}), seed=0)
+    heur = simulate(inst4, p, seed=0)
+    assert heur.replans == exact.replans == 2 and len(heur.services) == 6
+    assert _starts(heur) == {v: (k, pytest.approx(s)) for v, (k, s) in _starts(exact).items()}
+
+
 @pytest.fixture
 def tight():
     # node 2 at (20, 0) cannot start before 20 s; its window closes at 15 s (hard: no plan)
@@ -148,3 +160,19 @@ def test_soft_windows_refused_up_front_by_an_engine_without_them(tight, tmp_path
     assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", names[-1], "--late-weight", "1"]) == 2
     err = capsys.readouterr().err
     assert "--late-weight" in err and "soft windows" in err and "brute" in err and err.count("\n") == 1
+
+
+def test_an_instance_with_its_own_soft_windows_names_them(tight, tmp_path, capsys):
+    names = [n for n, e in registry.ENGINES.items() if not e.capabilities.soft_windows]
+    if not names:
+        pytest.skip("every engine optimises soft windows")
+    f = tmp_path / "i.json"
+    write_instance(f, tight.replace(late_weight=[0.0, 2.0, 0.0]))
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", names[-1]]) == 2
+    err = capsys.readouterr().err
+    assert "nodes[].late_weight" in err and "--late-weight" not in err and err.count("\n") == 1
+    # brute honours the file's own soft windows (--late-weight 0 keeps them): the late shift
+    assert main(["simulate", str(f), "--out", str(tmp_path / "b"), "--solver", "brute", "--travel-cv", "0",
+                 "--service-cv", "0", "--no-figures"]) == 0
+    row, = csv.DictReader((tmp_path / "b" / "summary.csv").open())
+    assert float(row["max_late_s"]) == 5.0

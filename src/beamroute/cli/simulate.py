@@ -165,7 +165,7 @@ def simulate_cmd(
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
                      arrival_area=area, objective=objective, rate_weight=rate_weight or 0.0, late_weight=late_weight)
-    _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base))
+    _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
     jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
             for sd in range(seed, seed + seeds) for sch in schemes]
     results = _run(jobs, executor, workers, scheduler)
@@ -204,10 +204,11 @@ def _engines(test: Callable[[Capabilities], bool]) -> str:
     return ", ".join(n for n, e in registry.ENGINES.items() if test(e.capabilities)) or "none"
 
 
-def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objective) -> None:
+def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objective, soft: bool) -> None:
     """Refuse up front what the engine cannot do in this shift: the first plan's request
     (:func:`~beamroute.solvers.registry.check_request`), and on the mixed fleet of every re-plan
-    (``docs/operations.md``) the objective (``Capabilities.fleet_objectives``) and soft windows."""
+    (``docs/operations.md``) the objective (``Capabilities.fleet_objectives``) and soft windows
+    (``soft``: asked for with ``--late-weight``, else the instance's own)."""
     try:
         name = registry.resolve_engine(solver)
         caps = registry.engine(name).capabilities
@@ -218,7 +219,8 @@ def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objectiv
             raise fail(f"--objective {kind}: solver {who} does not optimise it {what}; "
                        f"use {_engines(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
         if inst.late_weight is not None and not caps.soft_windows:
-            raise fail(f"--late-weight: solver {who} does not optimise soft windows (late_weight); "
+            where = "--late-weight" if soft else "the instance's nodes[].late_weight"
+            raise fail(f"{where}: solver {who} does not optimise soft windows; "
                        f"use {_engines(lambda c: c.soft_windows)}")
         for sch in schemes:
             registry.check_request(name, inst, sch, SolveOptions(objective=obj))
