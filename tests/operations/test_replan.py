@@ -107,17 +107,6 @@ def test_events_that_do_not_fit(sched, event, field):
         replan(sched, ev(event), "cpsat", 5)
 
 
-def test_matrix_travel_is_refused():
-    inst = small(pairs=())
-    from beamroute.travel import MatrixTravel
-
-    m = inst.replace(travel_model=MatrixTravel(np.asarray(inst.travel)[:-1, :-1]))
-    with pytest.raises(ReplanError, match="travel matrix") as exc:
-        replan(from_plan(m, Plan.from_routes(m, [[1, 2], [3]])), ev({"at_s": 12.0, "type": "robot_down",
-                                                                     "robot": 1}))
-    assert exc.value.bad_input
-
-
 def test_events_at_two_times_and_the_file_chain(sched):
     events = ev({"at_s": 12.0, "type": "new_task", "xy_m": [0.0, 12.0], "service_s": 2.0},
                 {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 3.0})

@@ -21,18 +21,20 @@ from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
 from ..operations.events import Event, EventError, apply_to_instance
-from ..operations.replan import check_replan, residual_plan, stitch
+from ..operations.replan import check_replan, residual_plan, shift_status, stitch
 from ..operations.served import evaluate_served
 from ..plan import Plan, Violation, collisions
-from ..solvers.result import Result, Status, Termination
+from ..solvers.result import Result, Status, Termination, relative_gap
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
 from .solution_json import (
     SOLUTION_FORMAT,
     Solution,
     claim_tol,
+    objective_claims,
     objective_from_dict,
     plan_from_routes_json,
+    rate_claims,
     routes_to_json,
     solution_from_dict,
     solution_to_dict,
@@ -77,10 +79,13 @@ def schedule_to_dict(schedule: Schedule, known: dict[int, dict[str, Any]] | None
     inst, plan = schedule.instance, schedule.plan
     ev = evaluate_served(inst, plan)
     r = step.result
+    status, bound = shift_status(schedule)  # the shift's claims: optimal only with a shift bound that shows it
+    obj = schedule.objective_value
+    gap = relative_gap(obj, bound)
     out: dict[str, Any] = {
         "format": SOLUTION_FORMAT, "scheme": schedule.scheme, "solver": r.solver, "solver_version": r.solver_version,
-        "status": r.status.value, "objective_name": schedule.objective.kind,
-        "objective_s": _r(schedule.objective_value), "bound_s": None, "gap": None,
+        "status": status.value, "objective_name": schedule.objective.kind,
+        "objective_s": _r(obj), "bound_s": _r(bound), "gap": None if gap is None else round(gap, 9),
         "runtime_s": round(step.runtime, 6), "build_time_s": round(r.build_time, 6),
         "message": f"re-plan at {step.at:g} s: {r.message}".strip(),
         "routes": routes_to_json(plan), "travel_time_s": _r(schedule.travel_time), "makespan_s": _r(schedule.makespan),
@@ -113,6 +118,8 @@ def _replan_block(schedule: Schedule, prev: dict[str, Any]) -> dict[str, Any]:
                              "at_s": _r(rs.stop.arrive), "ready_s": _r(rs.stop.leave)}
         if rs.stop.vertex is not None:
             d["vertex"] = rs.stop.vertex
+        if rs.stop.place is not None:  # travel matrix: the node it resumes at (0: the depot)
+            d["at_node"] = rs.stop.place
         if rs.robot in res.down:
             d["down"] = True
         resumes.append(d)
@@ -219,7 +226,7 @@ def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list
         return solution_violations(solution_from_dict(data), as_scheme)
     if not isinstance(block, dict) or not isinstance(block.get("previous"), dict):
         raise InstanceError("replan", "needs 'at_s', 'events' and 'previous' (the solution re-planned)")
-    out = [Violation(v.kind, f"previous plan: {v.message}") for v in check_solution_dict(block["previous"])]
+    out = [Violation(v.kind, f"previous plan: {v.message}") for v in _document_violations(block["previous"])]
     if out:  # the chain below is broken: this re-plan cannot be re-derived from it
         return out
     prev = schedule_from_dict(block["previous"], "replan.previous.")
@@ -235,53 +242,63 @@ def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list
 
 
 
-def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = None) -> list[Violation]:
+def _document_violations(data: Any) -> list[Violation]:
+    """Everything wrong with a solution document (:func:`file_violations` of it): a previous
+    solution down a chain is judged like a file of its own — plan and stated numbers."""
+    return file_violations(solution_from_dict(data))
+
+
+def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = None,
+                            sol: Solution | None = None) -> list[Violation]:
     """Every stated number of a re-planned solution document its shift does not bear out (kind
-    ``claim``): ``objective_s`` is the whole shift's objective (:attr:`Schedule.objective_value`:
+    ``claim``), judged as a plan from scratch is
+    (:func:`~beamroute.io.solution_json.objective_claims`, ``rate_claims``) but against the
+    whole shift: ``objective_s`` is its objective (:attr:`Schedule.objective_value`:
     :meth:`Objective.value` of the stitched plan with the distance really driven, so every kind,
-    ``rate_aware``'s interference and soft windows' lateness included), ``travel_time_s`` and
-    ``makespan_s`` the shift's, ``collisions`` the stitched plan's pairs and ``lateness`` its late
-    nodes, each within :func:`~beamroute.io.solution_json.claim_tol`. ``schedule``: the document's
-    :func:`schedule_from_dict`, if already built."""
+    ``rate_aware``'s interference and soft windows' lateness included); ``bound_s`` not above
+    it, ``gap`` the one of that objective and bound, ``optimal`` only with a gap of at most
+    ``OPTIMAL_GAP``, a status with a plan; ``travel_time_s`` and ``makespan_s`` the shift's,
+    ``collisions`` the stitched plan's pairs, ``lateness`` its late nodes, ``rate`` one rate per
+    served node with their mean; each within :func:`~beamroute.io.solution_json.claim_tol`.
+    ``schedule``: the document's :func:`schedule_from_dict`, ``sol`` its
+    :func:`~beamroute.io.solution_json.solution_from_dict`, if already built."""
     s = schedule if schedule is not None else schedule_from_dict(data)
+    sol = sol if sol is not None else solution_from_dict(data)
     out: list[Violation] = []
     stated_obj = _objective(data)  # what the file says it is judged by
     if stated_obj != s.objective:
         out.append(Violation("claim", f"the file states objective {stated_obj} but the plan it re-plans was made for "
                                       f"{s.objective}; a re-plan keeps the plan's objective"))
     real_obj = stated_obj.value(s.instance, s.plan, travel_time=s.travel_time, makespan=s.makespan)
-    for key, real, what in (("objective_s", real_obj, f"the shift's {stated_obj}"),
-                            ("travel_time_s", s.travel_time, "the shift's travel time"),
-                            ("makespan_s", s.makespan, "the shift's last return")):
-        stated = data.get(key)
-        if stated is None:
-            continue
-        if isinstance(stated, bool) or not isinstance(stated, (int, float)) or not math.isfinite(stated):
-            out.append(Violation("claim", f"{key} is {stated!r}, not a number of seconds"))
-        elif abs(stated - real) > claim_tol(real):
+    out += objective_claims(sol.status, sol.objective, sol.bound, sol.gap, real_obj, f"the shift's {stated_obj}")
+    for key, stated, real, what in (("travel_time_s", sol.travel_time, s.travel_time, "the shift's travel time"),
+                                    ("makespan_s", sol.makespan, s.makespan, "the shift's last return")):
+        if stated is not None and abs(stated - real) > claim_tol(real):
             out.append(Violation("claim", f"{key} is {stated:.9g} but {what} is {real:.9g}"))
-    if isinstance(data.get("collisions"), list):
-        try:
-            stated_pairs = sorted(tuple(sorted(int(v) for v in c["nodes"])) for c in data["collisions"])
-        except (TypeError, KeyError, ValueError):
-            stated_pairs = None
+    if sol.collision_pairs is not None:
         got = sorted(c.nodes for c in collisions(s.instance, s.plan))
-        if stated_pairs is None or [tuple(p) for p in stated_pairs] != got:
-            out.append(Violation("claim", f"collisions lists {len(data['collisions'])} collision(s) but the plan has "
+        if list(sol.collision_pairs) != got:
+            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has "
                                           f"{len(got)}"))
-    if s.instance.late_weight is not None and isinstance(data.get("lateness"), list):
-        late = lateness(s.instance, s.plan)
-        real_late = {v + 1: float(late[v]) for v in range(s.instance.n) if late[v] > 1e-9}
-        try:
-            stated_late = {int(d["node"]): float(d["late_s"]) for d in data["lateness"]}
-        except (TypeError, KeyError, ValueError):
-            stated_late = {}
-        if set(stated_late) != set(real_late) or any(abs(stated_late[v] - x) > claim_tol(x)
-                                                      for v, x in real_late.items()):
-            shown = ", ".join(f"node {v} {x:.3f} s" for v, x in real_late.items())
-            out.append(Violation("claim", f"lateness lists {len(stated_late)} late task(s) but the plan has "
-                                          f"{len(real_late)} ({shown})"))
-    return out
+    out += _lateness_claims(data, s)
+    return out + rate_claims(sol)
+
+
+def _lateness_claims(data: dict[str, Any], s: Schedule) -> list[Violation]:
+    """The ``lateness`` list of a re-planned file with soft windows: exactly the shift's late nodes."""
+    if s.instance.late_weight is None or not isinstance(data.get("lateness"), list):
+        return []
+    late = lateness(s.instance, s.plan)
+    real_late = {v + 1: float(late[v]) for v in range(s.instance.n) if late[v] > 1e-9}
+    try:
+        stated_late = {int(d["node"]): float(d["late_s"]) for d in data["lateness"]}
+    except (TypeError, KeyError, ValueError):
+        stated_late = {}
+    if set(stated_late) != set(real_late) or any(abs(stated_late[v] - x) > claim_tol(x) for v, x in real_late.items()):
+        shown = ", ".join(f"node {v} {x:.3f} s" for v, x in real_late.items())
+        return [Violation("claim", f"lateness lists {len(stated_late)} late task(s) but the plan has "
+                                   f"{len(real_late)} ({shown})")]
+    return []
 
 
 def file_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
@@ -297,4 +314,4 @@ def file_violations(sol: Solution, scheme: str | None = None) -> list[Violation]
     out = check_solution_dict(sol.data, scheme or sol.scheme)
     if out:
         return out
-    return replan_claim_violations(sol.data)
+    return replan_claim_violations(sol.data, sol=sol)

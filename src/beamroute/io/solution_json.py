@@ -30,7 +30,7 @@ from .json_numbers import check_json_numbers, json_path
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
            "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
            "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S", "solution_to_json",
-           "objective_from_dict"]
+           "objective_from_dict", "objective_claims", "rate_claims"]
 
 SOLUTION_FORMAT = "beamroute.solution/1"
 
@@ -399,27 +399,45 @@ def claim_violations(sol: Solution) -> list[Violation]:
         if sol.objective is not None:
             claim(f"objective_s {sol.objective:g} is stated, but the file has no routes")
         return out
-    if not sol.status.has_plan:
-        claim(f"status {sol.status.value!r} says there is no plan, but the file has routes")
     inst, real = sol.instance, recomputed_plan(sol.instance, sol.plan)
-    obj = sol.objective_spec.value(inst, real)
-    name = str(sol.objective_spec)
-    if sol.objective is not None and abs(sol.objective - obj) > claim_tol(obj):
-        claim(f"objective_s is {sol.objective:.9g} but the plan's {name} is {obj:.9g}")
-    if sol.bound is not None and sol.bound > obj + claim_tol(obj):
-        claim(f"bound_s {sol.bound:.9g} is above the plan's {name} {obj:.9g}; a lower bound cannot be")
-    gap = relative_gap(obj, sol.bound)
-    if sol.gap is not None:
-        if gap is None:
-            claim(f"gap {sol.gap:g} is stated without a bound_s to have it from")
-        elif abs(sol.gap - gap) > GAP_TOL:
-            claim(f"gap is {sol.gap:.9g} but (objective − bound)/objective is {gap:.9g}")
-    if sol.status is Status.OPTIMAL:
-        slack = None if sol.bound is None else relative_gap(obj, min(obj, sol.bound + ROUNDING_S))
-        if slack is None or slack > OPTIMAL_GAP:
-            why = "no bound_s" if sol.bound is None else f"the gap {gap:.3g}"
-            claim(f"status 'optimal' needs a gap of at most {OPTIMAL_GAP:g}, but the file has {why}")
+    out += objective_claims(sol.status, sol.objective, sol.bound, sol.gap, sol.objective_spec.value(inst, real),
+                            f"the plan's {sol.objective_spec}")
     out += _measure_claims(sol, real)
+    return out
+
+
+def objective_claims(status: Status, objective: float | None, bound: float | None, gap: float | None,
+                     real: float, what: str) -> list[Violation]:
+    """The claims of a file with routes about its objective (kind ``claim``), judged against the
+    ``real`` objective (``what`` names it in the messages, e.g. ``the plan's travel_time``): the
+    status says there is a plan; ``objective_s`` is ``real`` within :func:`claim_tol`;
+    ``bound_s`` is not above it; ``gap`` is :func:`~beamroute.solvers.result.relative_gap` of
+    ``real`` and the bound within :data:`GAP_TOL`; ``optimal`` needs that gap ≤
+    :data:`~beamroute.solvers.result.OPTIMAL_GAP` (the bound given :data:`ROUNDING_S` of slack).
+    ``None``: not stated, not checked. Plans from scratch (:func:`claim_violations`) and
+    re-planned shifts (:func:`beamroute.io.operations_json.replan_claim_violations`) share it."""
+    out: list[Violation] = []
+
+    def claim(text: str) -> None:
+        out.append(Violation("claim", text))
+
+    if not status.has_plan:
+        claim(f"status {status.value!r} says there is no plan, but the file has routes")
+    if objective is not None and abs(objective - real) > claim_tol(real):
+        claim(f"objective_s is {objective:.9g} but {what} is {real:.9g}")
+    if bound is not None and bound > real + claim_tol(real):
+        claim(f"bound_s {bound:.9g} is above {what} {real:.9g}; a lower bound cannot be")
+    real_gap = relative_gap(real, bound)
+    if gap is not None:
+        if real_gap is None:
+            claim(f"gap {gap:g} is stated without a bound_s to have it from")
+        elif abs(gap - real_gap) > GAP_TOL:
+            claim(f"gap is {gap:.9g} but (objective − bound)/objective is {real_gap:.9g}")
+    if status is Status.OPTIMAL:
+        slack = None if bound is None else relative_gap(real, min(real, bound + ROUNDING_S))
+        if slack is None or slack > OPTIMAL_GAP:
+            why = "no bound_s" if bound is None else f"the gap {real_gap:.3g}"
+            claim(f"status 'optimal' needs a gap of at most {OPTIMAL_GAP:g}, but the file has {why}")
     return out
 
 
@@ -438,11 +456,11 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
                                           f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
                                           f"{_pairs_text(got)}"))
-    out += _rate_claims(sol)
+    out += rate_claims(sol)
     return out
 
 
-def _rate_claims(sol: Solution) -> list[Violation]:
+def rate_claims(sol: Solution) -> list[Violation]:
     """The ``rate`` claim, as far as the file allows (its channel seed is not recorded, so the
     rates themselves are not recomputed): one non-negative rate per visit node (``null`` for one
     the plan does not serve), and the overall rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""

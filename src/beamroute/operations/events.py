@@ -3,7 +3,9 @@ to an instance (``docs/operations.md``).
 
 An event happens at ``at_s`` seconds (the plan's clock) and is one of
 
-* ``new_task`` — a visit node enters: ``xy_m`` (or, on a lane-graph instance, ``vertex``), optional
+* ``new_task`` — a visit node enters: ``xy_m`` (or, on a lane-graph instance, ``vertex``; or
+  ``at_node`` j: where node j is — on a travel-matrix instance, which has no coordinates to measure
+  from, the only way: the task gets node j's row and column of the matrix), optional
   ``service_s`` (default 5 s), ``window_s`` (default ``[at_s, l_0]``), ``conflicts_with`` (visit
   nodes it conflicts with, for instances whose pairs come without a model); it becomes visit
   node n + 1 (new tasks are numbered in the order they happen);
@@ -28,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..instance import DEFAULTS, Instance, InstanceError, model_pairs
-from ..travel import GraphTravel
+from ..travel import GraphTravel, MatrixTravel
 
 __all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_dict", "events_to_dict",
            "group_by_time", "apply_to_instance"]
@@ -36,8 +38,8 @@ __all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_d
 EVENTS_FORMAT = "beamroute.events/1"
 #: every event type and the fields it requires / may have (besides ``at_s`` and ``type``)
 EVENT_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
-    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "service_s", "window_s", "conflicts_with", "name",
-                                         "late_weight"})),
+    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "at_node", "service_s", "window_s", "conflicts_with",
+                                         "name", "late_weight"})),
     "cancel_task": (frozenset({"node"}), frozenset()),
     "delay": (frozenset({"robot", "delay_s"}), frozenset()),
     "robot_down": (frozenset({"robot"}), frozenset()),
@@ -64,7 +66,8 @@ class Event:
         index: its position in the file (for messages: ``events[index]``).
         robot: 1-based robot.
         node: 1-based visit node.
-        xy: ``(x, y)`` metres of a new task; ``vertex`` a lane-graph vertex name or index instead.
+        xy: ``(x, y)`` metres of a new task; ``vertex`` a lane-graph vertex name or index instead;
+            ``at_node`` an existing node (0: the depot) whose place it takes instead.
         service: seconds of a new task's service.
         window: ``(open, close)`` seconds.
         delay: seconds.
@@ -84,6 +87,7 @@ class Event:
     conflicts_with: tuple[int, ...] | None = None
     name: str = ""
     late_weight: float | None = None
+    at_node: int | None = None
 
     @property
     def where(self) -> str:
@@ -150,9 +154,19 @@ def _one(k: int, raw: Any) -> Event:
 
 def _new_task_fields(raw: Mapping[str, Any], where: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    if ("xy_m" in raw) == ("vertex" in raw):
-        raise EventError(f"{where}.xy_m", "a new_task needs its place: give xy_m (metres) or, on a lane graph, vertex")
-    if "xy_m" in raw:
+    given = [key for key in ("xy_m", "vertex", "at_node") if key in raw]
+    if not given:
+        raise EventError(f"{where}.xy_m", "a new_task needs its place: give xy_m (metres), on a lane graph vertex, or "
+                         "at_node (an existing node: on a travel matrix the only way)")
+    if len(given) > 1:
+        raise EventError(f"{where}.{given[1]}", f"a new_task has one place; give only one of {', '.join(given)}")
+    if "at_node" in raw:
+        j = raw["at_node"]
+        if isinstance(j, bool) or not isinstance(j, int) or j < 0:
+            raise EventError(f"{where}.at_node", f"expected a node number (0 = the depot, 1.. visit nodes as in "
+                             f"solution files), got {j!r:.60}")
+        out["at_node"] = int(j)
+    elif "xy_m" in raw:
         xy = raw["xy_m"]
         if not isinstance(xy, Sequence) or isinstance(xy, str) or len(xy) != 2:
             raise EventError(f"{where}.xy_m", f"expected [x, y] in metres, got {xy!r:.60}")
@@ -196,6 +210,7 @@ def events_to_dict(events: Sequence[Event]) -> dict[str, Any]:
     for e in events:
         d: dict[str, Any] = {"at_s": e.at, "type": e.type}
         for key, value in (("robot", e.robot), ("node", e.node), ("delay_s", e.delay), ("vertex", e.vertex),
+                           ("at_node", e.at_node),
                            ("service_s", e.service), ("conflicts_with", e.conflicts_with),
                            ("late_weight", e.late_weight)):
             if value is not None:
@@ -225,14 +240,15 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
     pairs, else the task's ``conflicts_with``.
 
     Raises:
-        EventError: an unknown node, a ``vertex`` without a lane graph, a new task outside
-            every cell (the field of the event is named).
+        EventError: an unknown node, a ``vertex`` without a lane graph, ``xy_m`` or ``vertex``
+            on a travel matrix (``at_node`` is needed), a new task outside every cell (the field
+            of the event is named).
     """
     xy = [np.asarray(row, dtype=float) for row in instance.xy]
     service = [float(w) for w in instance.service]
     windows = [tuple(float(v) for v in row) for row in instance.windows]
     extra_pairs: list[tuple[int, int]] = []
-    vertices: list[int] = []
+    places: list[int] = []  # per new task: its lane-graph vertex or matrix row
     late = [] if instance.late_weight is None else [float(x) for x in instance.late_weight]
     late += [0.0] * (instance.n - len(late))
     graph = getattr(instance.travel_model, "graph", None)
@@ -245,7 +261,7 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
             windows[e.node - 1] = e.window
         if e.type != "new_task":
             continue
-        pt = _new_place(instance, graph, e, vertices)
+        pt = _new_place(instance, graph, e, xy, places)
         xy.append(pt)
         service.append(float(e.service if e.service is not None else DEFAULTS.service_s))
         late.append(float(e.late_weight or 0.0))
@@ -258,41 +274,71 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
             extra_pairs.append((j, new))
     if len(xy) == instance.n and not any(e.type == "window" for e in events):
         return instance
-    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, vertices,
+    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, places,
                     np.array(late))
 
 
-def _new_place(instance: Instance, graph: Any, e: Event, vertices: list[int]) -> np.ndarray:
-    """Where new task ``e`` stands (metres); its vertex appended to ``vertices`` on a lane graph."""
+def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], places: list[int]) -> np.ndarray:
+    """Where new task ``e`` stands (metres, to append to ``xy``, the nodes so far). On a lane graph
+    its vertex, on a travel matrix the matrix row (and column) it takes, is appended to ``places``
+    (one per new task). ``at_node`` j: node j's position, vertex or matrix row (0: the depot)."""
+    matrix = instance.travel_kind == "matrix"
+    n_old = instance.n
+    if e.at_node is not None:
+        j = e.at_node
+        if j > len(xy):
+            raise EventError(f"{e.where}.at_node", f"node {j} does not exist; give 0 (the depot) or a visit node "
+                             f"1..{len(xy)}")
+        if graph is not None:
+            places.append(_vertex_of(instance, j, places))
+        elif matrix:
+            places.append(j if j <= n_old else places[j - n_old - 1])
+        return np.asarray(instance.depot_xy if j == 0 else xy[j - 1], dtype=float)
+    if matrix:
+        field = "vertex" if e.vertex is not None else "xy_m"
+        raise EventError(f"{e.where}.{field}", f"a travel-matrix instance has no travel times from a new {field} "
+                         "(no coordinates to measure from); give at_node: j instead (the task stands where node j "
+                         "is, with its row and column of the matrix; 0 = the depot)")
     if graph is None:
         if e.vertex is not None:
             raise EventError(f"{e.where}.vertex", "a vertex needs a lane-graph instance (travel model graph); "
-                             "give xy_m")
-        if instance.travel_kind == "matrix":
-            raise EventError(f"{e.where}.type", "a travel-matrix instance has no travel times for a new place; "
-                             "new tasks need euclidean or lane-graph travel")
+                             "give xy_m or at_node")
         assert e.xy is not None
         return np.asarray(e.xy, dtype=float)
     if e.vertex is None:
         raise EventError(f"{e.where}.xy_m", "on a lane-graph instance a new task stands on a vertex; give vertex "
-                         "(a name or 0-based index)")
+                         "(a name or 0-based index) or at_node")
     try:
         v = graph.vertex(e.vertex)
     except ValueError as exc:
         raise EventError(f"{e.where}.vertex", str(exc).split(": ", 1)[-1]) from None
-    vertices.append(v)
+    places.append(v)
     return np.asarray(graph.xy[v], dtype=float)
 
 
+def _vertex_of(instance: Instance, j: int, places: list[int]) -> int:
+    """The lane-graph vertex of node j (0: the depot) of ``instance`` grown by new tasks at ``places``."""
+    model = instance.travel_model
+    assert isinstance(model, GraphTravel)
+    if j == 0:
+        return int(model.depot_vertex)
+    return int(model.node_vertex[j - 1]) if j <= instance.n else places[j - instance.n - 1]
+
+
 def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: np.ndarray,
-             extra_pairs: list[tuple[int, int]], vertices: list[int], late: np.ndarray) -> Instance:
+             extra_pairs: list[tuple[int, int]], places: list[int], late: np.ndarray) -> Instance:
     """The instance on the grown node list (fleet task lists keep their nodes; new tasks are
-    open to every robot that serves every node)."""
+    open to every robot that serves every node). A travel matrix grows by a copy of the row and
+    column of the node each new task stands at (0 s between the two: the same place; the
+    closure of the grown matrix is the grown closure)."""
     n_old = instance.n
     model = instance.travel_model
     if isinstance(model, GraphTravel):
-        nv = np.r_[np.asarray(model.node_vertex), np.asarray(vertices, dtype=np.int64)]
+        nv = np.r_[np.asarray(model.node_vertex), np.asarray(places, dtype=np.int64)]
         model = GraphTravel(model.graph, nv, model.depot_vertex)
+    elif isinstance(model, MatrixTravel) and places:
+        idx = np.r_[np.arange(n_old + 1), np.asarray(places, dtype=np.int64)]
+        model = MatrixTravel(np.asarray(model.matrix)[np.ix_(idx, idx)], model.closure)
     pairs = np.asarray(instance.conflicts).reshape(-1, 2)
     spec = dict(instance.conflict_spec)
     try:

@@ -21,16 +21,16 @@ from typing import Any
 import numpy as np
 
 from ..instance import Instance
-from ..objective import Objective
+from ..objective import Objective, lateness_cost
 from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
-from ..solvers.result import Result
+from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
 from .residual import ReplanError, Residual, build_residual
-from .state import Stop, Track, tracks_from_plan
+from .state import Stop, Track, node_place, tracks_from_plan
 
 __all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "check_replan",
-           "residual_plan", "changes"]
+           "residual_plan", "changes", "shift_bound", "shift_status"]
 
 
 @dataclass(frozen=True)
@@ -210,16 +210,14 @@ def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Resul
             for i, s in zip(rp.routes[r][1:], rp.start[r][1:]):
                 v = int(res.node_of[i])
                 arrive = leave + float(T[prev_i, i])
-                xy = (float(full.xy[v - 1][0]), float(full.xy[v - 1][1]))
-                vert = None if full.travel_model is None else int(full.travel_model.node_vertex[v - 1])  # type: ignore[union-attr]
-                kept.append(Stop("task", xy, vert, v, min(arrive, s), s, s + float(w[v])))
+                xy, vert, place = node_place(full, v)
+                kept.append(Stop("task", xy, vert, v, min(arrive, s), s, s + float(w[v]), place))
                 nodes.append(v)
                 times.append(s)
                 prev_i, leave = i, s + float(w[v])
             ret = rp.returns[r]
-            dxy = (float(full.depot_xy[0]), float(full.depot_xy[1]))
-            dv = None if full.travel_model is None else int(full.travel_model.depot_vertex)  # type: ignore[union-attr]
-            kept.append(Stop("end", dxy, dv, None, ret, ret, math.inf))
+            dxy, dv, dp = node_place(full, full.end)
+            kept.append(Stop("end", dxy, dv, None, ret, ret, math.inf, dp))
         routes.append(tuple(nodes))
         starts.append(tuple(times))
         returns.append(float(ret))
@@ -227,6 +225,46 @@ def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Resul
     plan = Plan(tuple(routes), tuple(starts), tuple(returns))
     step = ReplanStep(res.at, tuple(events), prev, res, result, runtime)
     return Schedule(full, plan, tuple(tracks), prev.scheme, prev.objective, res.cancelled, res.down, step, result)
+
+
+def shift_bound(schedule: Schedule) -> float | None:
+    """A lower bound on the whole shift's objective (:attr:`Schedule.objective_value`) given
+    what is frozen — from the residual solve's bound ``B`` (``None`` without one, and for
+    ``rate_aware``, whose residual objective counts the anchors' interference). With the
+    objective's coefficients ``(a, b)`` (``a·travel + b·makespan``): the shift drives ``F``
+    frozen seconds (to every resume point) on top of the residual routes, its frozen services
+    cost ``L`` lateness, and its makespan is at least the residual one and every down robot's
+    stop ``D``; so the shift's objective is at least ``a·F + L + B`` and, for ``a = 0``,
+    ``L + max(B, b·D)``. A plan from scratch: its engine's bound."""
+    step = schedule.step
+    if step is None:
+        return None if schedule.result is None else schedule.result.bound
+    r, res = step.result, step.residual
+    bound = r.bound
+    if r.plan is None or bound is None or not math.isfinite(bound) or schedule.objective.kind == "rate_aware":
+        return None
+    a, b = schedule.objective.coefficients
+    frozen_travel = schedule.travel_time - r.plan.travel_time(res.instance)
+    frozen_late = lateness_cost(schedule.instance, schedule.plan) - lateness_cost(res.instance, r.plan)
+    out = a * frozen_travel + frozen_late + bound
+    if a == 0:
+        downs = [schedule.tracks[k].stops[-1].arrive for k in res.down]
+        out = frozen_late + max([bound, *(b * d for d in downs)])
+    return min(out, schedule.objective_value)  # never above the plan (float noise)
+
+
+def shift_status(schedule: Schedule) -> tuple[Status, float | None]:
+    """The status and bound a re-planned shift may claim (:func:`shift_bound`): the residual
+    solve's status, but ``optimal`` only when the shift's gap is at most ``OPTIMAL_GAP``
+    (else ``feasible``: the residual optimum is not the shift's)."""
+    step = schedule.step
+    status = step.result.status if step is not None else (schedule.result.status if schedule.result else
+                                                           Status.FEASIBLE)
+    bound = shift_bound(schedule)
+    gap = relative_gap(schedule.objective_value, bound)
+    if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
+        status = Status.FEASIBLE
+    return status, bound
 
 
 def changes(schedule: Schedule) -> list[Change]:

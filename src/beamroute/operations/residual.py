@@ -2,8 +2,10 @@
 
 What was served or started by t is frozen. Each robot still in service becomes a robot of a
 mixed fleet (``docs/fleet.md``) that *starts where it is free* (:class:`Resume`: its position at t
-on a straight-line leg, the next vertex of its lane path, the node whose service it is in, the
-depot if it is back) and serves the remaining tasks. Its ready time enters as an **anchor**
+on a straight-line leg, the next vertex of its lane path, the node it drives to on a travel
+matrix, the node whose service it is in, the depot if it is back) and serves the remaining
+tasks; on a travel matrix the residual matrix takes each anchor's row and column from the node
+it resumes at (:func:`matrix_residual`). Its ready time enters as an **anchor**
 node: residual node r (1 ≤ r ≤ L, one per live robot) stands at its start, only robot r may serve
 it, its window is ``[t − LEAD, t − LEAD + slack]`` (the residual depot opens at ``t − LEAD``;
 the slack is half the shortest service, so only a first stop starts in time) and its
@@ -25,11 +27,11 @@ import numpy as np
 from ..fleet import Robot
 from ..instance import Instance
 from ..plan import Plan
-from ..travel import GraphTravel
+from ..travel import GraphTravel, MatrixTravel
 from .events import Event, EventError
 from .state import RobotState, Stop, Track, robot_speed, state_at
 
-__all__ = ["LEAD", "Resume", "Residual", "ReplanError", "build_residual"]
+__all__ = ["LEAD", "Resume", "Residual", "ReplanError", "build_residual", "matrix_residual"]
 
 #: seconds between the residual depot's opening and the re-plan time: every anchor's service
 #: (until its robot is ready) is then at least this long, so it is positive.
@@ -37,9 +39,8 @@ LEAD = 1.0
 
 
 class ReplanError(ValueError):
-    """A re-plan that cannot be made: bad input (``bad_input``: a travel-matrix instance, a time
-    after the shift, a plan that does not keep its frozen prefixes) or no plan (every robot down,
-    the engine found none)."""
+    """A re-plan that cannot be made: bad input (``bad_input``: a time after the shift, a plan
+    that does not keep its frozen prefixes) or no plan (every robot down, the engine found none)."""
 
     def __init__(self, message: str, bad_input: bool = False) -> None:
         self.bad_input = bad_input
@@ -146,22 +147,28 @@ def _check_events(prev: Instance, full: Instance, states: Sequence[RobotState], 
 
 def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) -> Resume:
     """Robot ``track.robot``'s resume (or down) point from its state at t: the old track is kept
-    up to ``cut`` (the leg it is on, or the stop it stands at, is replaced)."""
+    up to ``cut`` (the leg it is on, or the stop it stands at, is replaced). A robot held at an
+    earlier resume point (a delay not yet over) stays held until then."""
     stops = track.stops
     frozen = tuple(s for s in stops if s.kind == "task" and s.begin <= t)
     carries = None
     if st.doing == "idle":
         cut, arrive = 1, stops[0].leave
+        hold = arrive
     else:
         c = max(i for i, s in enumerate(stops) if s.arrive <= t)
         if st.doing == "in_service":
             cut, arrive, carries = c + 1, stops[c].leave, stops[c].node
+            hold = arrive
         elif st.doing == "travelling":
             cut, arrive = c + 1, st.free_at
+            nxt = stops[c + 1]  # a leg ending at an earlier resume point: held there until it was ready
+            hold = nxt.leave if nxt.kind == "resume" and arrive >= nxt.arrive - 1e-9 else arrive
         else:  # waiting at a task not started or at a resume point, returned, down
             cut, arrive = c, stops[c].arrive
-    ready = math.inf if down else max(arrive, t) + delay
-    stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready)
+            hold = stops[c].leave if stops[c].kind == "resume" else arrive
+    ready = math.inf if down else max(hold, t) + delay
+    stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready, st.place)
     return Resume(track.robot, stop, tuple(s.node for s in frozen if s.node is not None),
                   tuple(s.begin for s in frozen), carries, cut)
 
@@ -173,12 +180,8 @@ def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: f
 
     Raises:
         EventError: an event that does not fit the plan (named).
-        ReplanError: a travel-matrix instance (no positions between nodes), a re-plan after the
-            depot closes, or no robot left for the remaining tasks.
+        ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
-    if full.travel_kind == "matrix":
-        raise ReplanError("re-planning needs robot positions between nodes: euclidean or lane-graph travel, not a "
-                          "travel matrix", bad_input=True)
     if t - LEAD >= float(full.depot_window[1]):
         raise ReplanError(f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
                           bad_input=True)
@@ -223,21 +226,43 @@ def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes:
         b = index.get(int(j), index.get(-int(j)))
         if a is not None and b is not None:
             pairs.append((min(a, b), max(a, b)))
+    matrix = isinstance(full.travel_model, MatrixTravel)
     fleet = []
     for r, k in enumerate(live):
         tasks = (r + 1, *(index[v] for v in remaining if full.may_serve(k, v)))  # own anchor, allowed tasks
         rob = full.fleet[k] if full.fleet is not None else Robot()
-        fleet.append(Robot(speed=robot_speed(full, k), start_xy=anchors[r].xy, tasks=tasks, name=rob.name))
+        if matrix:  # seconds given: no speed or start of its own; it reaches its anchor at once (matrix_residual)
+            fleet.append(Robot(tasks=tasks, name=rob.name))
+        else:
+            fleet.append(Robot(speed=robot_speed(full, k), start_xy=anchors[r].xy, tasks=tasks, name=rob.name))
     model = full.travel_model
     if isinstance(model, GraphTravel):
         verts = np.r_[np.array([s.vertex for s in anchors], dtype=np.int64), np.asarray(model.node_vertex)[rem - 1]]
         model = GraphTravel(model.graph, verts, model.depot_vertex)
+    elif isinstance(model, MatrixTravel):
+        model = matrix_residual(full, [s.place for s in anchors], rem)
     return Instance(xy=xy, service=service, windows=windows, depot_xy=full.depot_xy,
                     depot_window=np.array([e0, float(full.depot_window[1])]), robots=L, speed=full.speed, network=None,
                     conflict_spec={}, conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
                     allow_wait=full.allow_wait, name=f"{full.name or 'plan'}@{t:g}s", travel_model=model,
                     fleet=tuple(fleet),
                     late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]])
+
+
+def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.ndarray) -> MatrixTravel:
+    """The residual travel matrix of a travel-matrix instance: depot first, then one anchor per
+    live robot at the node it resumes at (``places``: 0 the depot, else a visit node), then the
+    ``remaining`` visit nodes — every row and column that of its node in ``full``'s travel
+    (after the closure: the seconds the robots really drive). The residual robots start at the
+    depot at ``t − LEAD`` (a matrix gives no robot a start of its own), so the depot row is 0
+    to every anchor: each robot is at its anchor at once, then drives the matrix's seconds from
+    its resume node. ``closure="none"``: the closure of that row (a free hop from the depot
+    to any anchor) is no road; the engines' bounds use it as the valid, weaker lower bound it is."""
+    assert all(p is not None for p in places), "a resume point on a travel-matrix instance names its node"
+    idx = np.r_[0, np.asarray(places, dtype=np.int64), np.asarray(remaining, dtype=np.int64)]
+    M = np.array(np.asarray(full.travel)[np.ix_(idx, idx)], dtype=float)
+    M[0, 1:len(places) + 1] = 0.0
+    return MatrixTravel(M, "none")
 
 
 def _warm(res: Residual, old: Plan) -> tuple[tuple[int, ...], ...]:

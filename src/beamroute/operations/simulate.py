@@ -194,7 +194,14 @@ def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: f
 
 
 def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0) -> Outcome:
-    """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``."""
+    """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``.
+
+    Raises:
+        ReplanError: a travel-matrix instance (bad input): arrivals are placed by position or
+            vertex and varied legs are timed between positions, which a matrix does not have
+            (re-plan it event by event with ``beamroute replan``, new tasks ``at_node``).
+    """
+    _check_simulable(instance)
     p = params or SimParams()
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
@@ -264,6 +271,15 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     out.rejected = sorted(final.cancelled)
     _realised(out)
     return out
+
+
+def _check_simulable(instance: Instance) -> None:
+    """A travel-matrix instance cannot be simulated (:class:`ReplanError`, bad input)."""
+    if instance.travel_kind == "matrix":
+        raise ReplanError("simulate needs positions: arrivals are placed by xy_m or vertex and every varied leg is "
+                          "timed between positions, but a travel-matrix instance has none; simulate a euclidean or "
+                          "lane-graph instance, or re-plan the matrix one with beamroute replan (new tasks at_node)",
+                          bad_input=True)
 
 
 def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:

@@ -4,8 +4,10 @@ A robot's **track** is its timeline as a list of :class:`Stop`: where it starts 
 leaving at ``e_0``), each visit node (arrival, start of service ``t_i``, end ``t_i + w_i``), a
 *resume* point where a re-plan took it over mid-floor, and the depot at its return — or a *down*
 point where it broke down. Between two stops it drives at its own speed: on a straight line
-(euclidean travel) or along the lanes of the shortest path (lane graph). Under ``allow_wait`` a
-robot that arrives early waits at the node until its service starts.
+(euclidean travel) or along the lanes of the shortest path (lane graph); on a travel matrix it
+takes the matrix's seconds and has no position between the two nodes (every stop then names the
+matrix node it stands at, :attr:`Stop.place`). Under ``allow_wait`` a robot that arrives early
+waits at the node until its service starts.
 
 :func:`state_at` reads the tracks at time t: per robot what is done (services started before or
 at t, finished or not), what it is doing (``in_service``, ``travelling`` with the leg's fraction
@@ -25,7 +27,7 @@ from ..instance import Instance
 from ..plan import Plan, robot_travel
 
 __all__ = ["Stop", "Track", "RobotState", "tracks_from_plan", "state_at", "position_on_leg", "robot_speed",
-           "start_vertex"]
+           "start_vertex", "node_place", "matrix_place"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,9 @@ class Stop:
         arrive: when the robot gets there, seconds.
         begin: start of service (``task``), else ``arrive``.
         leave: when it drives on (``task``: ``begin + w``; ``down``, ``end``: ``inf``).
+        place: on a travel-matrix instance, the node whose matrix row and column the stop is at
+            (0: the depot, else a visit node; a ``resume`` or ``down`` stop is at the node the
+            robot drove to or served); ``None`` under the other travel models.
     """
 
     kind: str
@@ -49,6 +54,7 @@ class Stop:
     arrive: float
     begin: float
     leave: float
+    place: int | None = None
 
 
 @dataclass(frozen=True)
@@ -74,12 +80,17 @@ class RobotState:
             before its service), ``returned``, ``down``.
         node: the node in service, or the node it drives to / waits at (``None``: to the depot).
         fraction: of the current leg driven, 0…1 (``travelling``), else 0 or 1.
-        xy: its position, metres.
+        xy: its position, metres (on a travel matrix, mid-leg: a point on the straight line
+            between the two nodes' ``xy_m``, for display only — the matrix has no positions).
         vertex: on a lane graph, the vertex it is at or reaches next (``None`` otherwise).
         free_at: when it can take a new leg at ``vertex`` / ``xy`` of the next vertex (on a lane
-            graph, when it reaches that vertex; in service, when the service ends), seconds.
-        free_xy: where it is free (the next vertex on a lane graph; else ``xy``).
+            graph, when it reaches that vertex; on a travel matrix, when it reaches the node it
+            drives to; in service, when the service ends), seconds.
+        free_xy: where it is free (the next vertex on a lane graph, the node driven to on a
+            travel matrix; else ``xy``).
         left: visit nodes still to serve in the plan, in order.
+        place: on a travel matrix, the node it is at or drives to (0: the depot), where it is
+            free; ``None`` under the other travel models.
     """
 
     robot: int
@@ -93,6 +104,7 @@ class RobotState:
     free_at: float
     free_xy: tuple[float, float]
     left: tuple[int, ...]
+    place: int | None = None
 
 
 def robot_speed(instance: Instance, k: int) -> float:
@@ -111,8 +123,16 @@ def start_vertex(instance: Instance, k: int) -> int | None:
     return int(hit[0]) if len(hit) else int(model.depot_vertex)  # type: ignore[union-attr]
 
 
-def _node_place(instance: Instance, v: int) -> tuple[tuple[float, float], int | None]:
-    """Position and vertex of node v (0 or n + 1: the depot)."""
+def matrix_place(instance: Instance, v: int) -> int | None:
+    """The matrix node of node v (0 or n + 1: the depot, 0) on a travel-matrix instance, else ``None``."""
+    if instance.travel_kind != "matrix":
+        return None
+    return v if 1 <= v <= instance.n else 0
+
+
+def node_place(instance: Instance, v: int) -> tuple[tuple[float, float], int | None, int | None]:
+    """Position, lane-graph vertex and matrix place (:attr:`Stop.place`) of node v (0 or n + 1:
+    the depot)."""
     model = instance.travel_model
     graph = getattr(model, "graph", None)
     if 1 <= v <= instance.n:
@@ -121,7 +141,7 @@ def _node_place(instance: Instance, v: int) -> tuple[tuple[float, float], int | 
     else:
         xy = instance.depot_xy
         vert = None if graph is None else int(model.depot_vertex)  # type: ignore[union-attr]
-    return (float(xy[0]), float(xy[1])), vert
+    return (float(xy[0]), float(xy[1])), vert, matrix_place(instance, v)
 
 
 def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
@@ -132,15 +152,17 @@ def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
     for k, (route, starts, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
         T = robot_travel(instance, k)
         sxy = instance.robot_start(k)
-        stops = [Stop("start", (float(sxy[0]), float(sxy[1])), start_vertex(instance, k), None, e0, e0, e0)]
+        home = matrix_place(instance, 0)  # a matrix robot starts at the depot (no start of its own)
+        stops = [Stop("start", (float(sxy[0]), float(sxy[1])), start_vertex(instance, k), None, e0, e0, e0, home)]
         prev, leave = 0, e0
         for v, t in zip(route, starts):
-            xy, vert = _node_place(instance, v)
+            xy, vert, place = node_place(instance, v)
             arrive = leave + float(T[prev, v])
-            stops.append(Stop("task", xy, vert, v, min(arrive, t), t, t + float(w[v])))
+            stops.append(Stop("task", xy, vert, v, min(arrive, t), t, t + float(w[v]), place))
             prev, leave = v, t + float(w[v])
-        xy, vert = _node_place(instance, instance.end)
-        stops.append(Stop("end", xy, vert, None, float(ret) if route else e0, float(ret) if route else e0, math.inf))
+        xy, vert, place = node_place(instance, instance.end)
+        back = float(ret) if route else e0
+        stops.append(Stop("end", xy, vert, None, back, back, math.inf, place))
         out.append(Track(k, tuple(stops)))
     return tuple(out)
 
@@ -150,11 +172,16 @@ def position_on_leg(instance: Instance, k: int, a: Stop, b: Stop, t: float
     """Robot k on the leg from stop ``a`` (left at ``a.leave``) to ``b`` at time ``t``:
     ``(xy, next vertex, fraction driven, where it is next free, when)``. Euclidean: on the
     straight line, free where it is; lane graph: between two vertices of the shortest path at
-    the robot's speed, free at the next vertex (it cannot turn mid-lane)."""
+    the robot's speed, free at the next vertex (it cannot turn mid-lane); travel matrix: free at
+    ``b`` when it gets there (``b.arrive``: there is no place between two nodes to turn at; the
+    ``xy`` on the straight line is for display only)."""
     drive = max(b.arrive - a.leave, 0.0)
     frac = 1.0 if drive <= 0 else min(max((t - a.leave) / drive, 0.0), 1.0)
     graph = getattr(instance.travel_model, "graph", None)
     pa, pb = np.asarray(a.xy), np.asarray(b.xy)
+    if instance.travel_kind == "matrix":
+        xy = pa + frac * (pb - pa)
+        return (float(xy[0]), float(xy[1])), None, frac, b.xy, max(t, b.arrive)
     if graph is None or a.vertex is None or b.vertex is None:
         xy = pa + frac * (pb - pa)
         p = (float(xy[0]), float(xy[1]))
@@ -188,7 +215,7 @@ def _robot_state(instance: Instance, tr: Track, t: float) -> RobotState:
              vertex: int | None = None, free_xy: tuple[float, float] | None = None) -> RobotState:
         here = s.xy if xy is None else xy
         return RobotState(tr.robot + 1, t, done, doing, node, frac, here, s.vertex if xy is None else vertex, free,
-                          here if free_xy is None else free_xy, left)
+                          here if free_xy is None else free_xy, left, s.place)
 
     first = stops[0]
     if t < first.leave:
@@ -196,7 +223,7 @@ def _robot_state(instance: Instance, tr: Track, t: float) -> RobotState:
     for a, b in zip(stops, stops[1:]):
         if a.leave <= t < b.arrive:
             xy, vert, frac, fxy, free = position_on_leg(instance, tr.robot, a, b, t)
-            return make("travelling", a, b.node, frac, free, xy, vert, fxy)
+            return make("travelling", b, b.node, frac, free, xy, vert, fxy)
         if b.arrive <= t < b.leave or b.kind in ("down", "end"):
             if b.kind == "down":
                 return make("down", b, None, 1.0, math.inf)
