@@ -196,6 +196,19 @@ def test_like_euclidean_where_the_robot_is_at_a_node():
     valid(b, sm, 20.0)
 
 
+def test_an_early_replan_does_not_open_before_zero():
+    """At 0.5 s the residual opens at 0.25 s (not −0.5 s): the MILP (t ≥ 0) finds the optimum too."""
+    s = plan_by_hand()
+    events = ev({"at_s": 0.5, "type": "delay", "robot": 1, "delay_s": 4.0})
+    by = {name: replan(s, events, name, 10) for name in ("milp", "cpsat", "brute")}
+    assert by["milp"].step.residual.open_s == 0.25
+    # nothing has started: robot 1 reaches node 1 at 10 (free at 14) and need not serve it there;
+    # one optimum: robot 1 home from node 1 (10 + 12), robot 2 3, 4, 2, 1 (15 + 7 + 16 + 9 + 12)
+    for new in by.values():
+        assert new.objective_value == pytest.approx(81.0)
+        valid(new, s, 0.5)
+
+
 @pytest.mark.parametrize("event, field, needle", [
     ({"at_s": 18.0, "type": "new_task", "xy_m": [1.0, 2.0]}, "events[0].xy_m", "at_node"),
     ({"at_s": 18.0, "type": "new_task", "vertex": "B"}, "events[0].vertex", "at_node"),

@@ -7,7 +7,8 @@ matrix, the node whose service it is in, the depot if it is back) and serves the
 tasks; on a travel matrix the residual matrix takes each anchor's row and column from the node
 it resumes at (:func:`matrix_residual`). Its ready time enters as an **anchor**
 node: residual node r (1 ≤ r ≤ L, one per live robot) stands at its start, only robot r may serve
-it, its window is ``[t − LEAD, t − LEAD + slack]`` (the residual depot opens at ``t − LEAD``;
+it, its window is ``[t − LEAD, t − LEAD + slack]`` (the residual depot opens at ``t − LEAD``,
+:func:`lead_s`, less in the first seconds;
 the slack is half the shortest service, so only a first stop starts in time) and its
 service lasts until the robot is ready — so every robot serves its anchor first, every engine
 honours the ready time, and every robot serves a node (paper p1) even if it takes no task. A robot
@@ -31,11 +32,21 @@ from ..travel import GraphTravel, MatrixTravel
 from .events import Event, EventError
 from .state import RobotState, Stop, Track, robot_speed, state_at
 
-__all__ = ["LEAD", "Resume", "Residual", "ReplanError", "build_residual", "matrix_residual"]
+__all__ = ["LEAD", "MIN_LEAD", "lead_s", "Resume", "Residual", "ReplanError", "build_residual", "matrix_residual"]
 
 #: seconds between the residual depot's opening and the re-plan time: every anchor's service
 #: (until its robot is ready) is then at least this long, so it is positive.
 LEAD = 1.0
+#: the least lead (:func:`lead_s`) of a re-plan in the first ``2 · LEAD`` seconds.
+MIN_LEAD = 0.05
+
+
+def lead_s(t: float) -> float:
+    """The lead of a re-plan at ``t`` seconds: :data:`LEAD`, or ``t / 2`` when that is less (but
+    at least :data:`MIN_LEAD`), so that a re-plan early in the shift does not open the residual
+    depot before time 0 (the paper's MILP has ``t ≥ 0``)."""
+    half = 0.5 * t
+    return half if MIN_LEAD <= half < LEAD else LEAD
 
 
 class ReplanError(ValueError):
@@ -95,8 +106,8 @@ class Residual:
 
     @property
     def open_s(self) -> float:
-        """The residual depot's opening ``t − LEAD`` (every anchor's start), seconds."""
-        return self.at - LEAD
+        """The residual depot's opening ``t − lead`` (every anchor's start), seconds."""
+        return self.at - lead_s(self.at)
 
     def residual_index(self) -> dict[int, int]:
         """Full visit node → residual node, for the remaining tasks."""
@@ -182,7 +193,7 @@ def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: f
         EventError: an event that does not fit the plan (named).
         ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
-    if t - LEAD >= float(full.depot_window[1]):
+    if t - lead_s(t) >= float(full.depot_window[1]):
         raise ReplanError(f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
                           bad_input=True)
     states = state_at(prev, tracks, t)
@@ -205,7 +216,8 @@ def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: f
 def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes: Sequence[Resume],
                        remaining: tuple[int, ...]) -> Instance:
     """Anchors 1..L (one per live robot), then ``remaining``; robots start at their resume points."""
-    e0 = t - LEAD
+    lead = lead_s(t)
+    e0 = t - lead
     L = len(live)
     rem = np.asarray(remaining, dtype=np.int64)
     anchors = [resumes[k].stop for k in live]
@@ -213,7 +225,7 @@ def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes:
     service = np.r_[[s.leave - e0 for s in anchors], full.service[rem - 1]]
     # an anchor's window is [e0, e0 + slack]: only first on its route can it start in time (a node
     # before it ends its service after e0 + slack); a zero-width window trips CP-SAT's scaling
-    slack = 0.5 * min([LEAD, *full.service[rem - 1]])
+    slack = 0.5 * min([lead, *full.service[rem - 1]])
     windows = np.vstack([np.tile([e0, e0 + slack], (L, 1)), full.windows[rem - 1]])
     index = {int(v): L + 1 + i for i, v in enumerate(remaining)}
     for r, k in enumerate(live):
@@ -254,7 +266,7 @@ def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.
     live robot at the node it resumes at (``places``: 0 the depot, else a visit node), then the
     ``remaining`` visit nodes — every row and column that of its node in ``full``'s travel
     (after the closure: the seconds the robots really drive). The residual robots start at the
-    depot at ``t − LEAD`` (a matrix gives no robot a start of its own), so the depot row is 0
+    depot at ``t − lead`` (a matrix gives no robot a start of its own), so the depot row is 0
     to every anchor: each robot is at its anchor at once, then drives the matrix's seconds from
     its resume node. ``closure="none"``: the closure of that row (a free hop from the depot
     to any anchor) is no road; the engines' bounds use it as the valid, weaker lower bound it is."""
