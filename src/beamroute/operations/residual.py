@@ -271,6 +271,9 @@ def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.
     its resume node. ``closure="none"``: the closure of that row (a free hop from the depot
     to any anchor) is no road; the engines' bounds use it as the valid, weaker lower bound it is."""
     assert all(p is not None for p in places), "a resume point on a travel-matrix instance names its node"
+    if any(full.robot_travel(k) is not full.travel for k in range(full.robots)):  # fleet.robot_travel_matrix
+        raise ReplanError("a travel matrix with travel of a robot's own cannot be re-planned; the residual matrix "
+                          "is built from the instance's one", bad_input=True)
     idx = np.r_[0, np.asarray(places, dtype=np.int64), np.asarray(remaining, dtype=np.int64)]
     M = np.array(np.asarray(full.travel)[np.ix_(idx, idx)], dtype=float)
     M[0, 1:len(places) + 1] = 0.0
