@@ -66,7 +66,7 @@ from ..objective import Objective
 from ..plan import TIME_TOL
 from .result import LowerBound
 
-__all__ = ["CLAMP_FROM", "MAX_BOUND_NODES", "clamp_windows", "reachable_horizon", "time_magnitude",
+__all__ = ["CLAMP_FROM", "MAX_BOUND_NODES", "clamp_windows", "reachable_horizon", "time_magnitude", "latest_starts",
            "combine", "makespan_lower_bound", "quick", "quick_lower_bound", "travel_lower_bound", "usable_arcs"]
 
 #: Above this many visit nodes :func:`quick_lower_bound` returns ``None`` (dense O(n²) memory).
@@ -129,9 +129,20 @@ def clamp_windows(instance: Instance, objective: str = "travel_time") -> Instanc
 
 def time_magnitude(instance: Instance) -> float:
     """The largest time an engine handles on ``instance``, seconds: the largest window end or
-    depot window end (absolute) and the longest possible travel sum ``(n + K)·max T``."""
-    win = np.abs(np.asarray(instance.all_windows, dtype=float))
+    depot window end (absolute) and the longest possible travel sum ``(n + K)·max T``. A soft
+    window's close (issue 16) counts as its finite ``l_i`` (where lateness starts): its service
+    still starts before the depot closes."""
+    win = np.abs(np.vstack([np.asarray(instance.depot_window, dtype=float)[None], instance.windows]))
     return max(float(win.max()), (instance.n + instance.robots) * float(instance.travel.max()))
+
+
+def latest_starts(instance: Instance) -> np.ndarray:
+    """``[n]`` seconds: no valid plan starts visit node i later than this — its window close
+    and, for every node, the depot close ``l_0`` minus its service and the shortest way back
+    (:func:`beamroute.feasibility.travel_range`; a mixed fleet: the fastest robot). For a soft
+    window (``Instance.late_weight > 0``, issue 16: close ``inf`` in ``all_windows``) it is the
+    reachable end the exact engines' big-M rows and integer domains use."""
+    return _time_bounds(instance)[1][1:]
 
 
 def _margin(instance: Instance) -> float:

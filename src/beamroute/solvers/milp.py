@@ -15,6 +15,7 @@ import highspy
 import numpy as np
 
 from ..instance import Instance
+from ..objective import Objective
 from ..plan import Plan
 from .bounds import time_magnitude
 from .milp_model import MilpModel, build_milp
@@ -138,7 +139,7 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
         return base.with_(bound=float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None)
     x = np.asarray(h.getSolution().col_value)
     plan = _extract_plan(instance, model, x)
-    obj = float(info.objective_function_value)
+    obj = _plan_objective(instance, options.objective, plan, float(info.objective_function_value))
     bound = float(info.mip_dual_bound)
     gap = relative_gap(obj, bound)
     if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
@@ -274,9 +275,17 @@ def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base:
     bound = watch.bound if np.isfinite(watch.bound) else None
     if watch.x is None:
         return base.with_(status=HIGHS_STATUS["kTimeLimit"][1], termination=term, bound=bound, message=msg)
-    obj = watch.objective
+    plan = _extract_plan(instance, model, watch.x)
+    obj = _plan_objective(instance, base.objective_spec, plan, watch.objective)
     return base.with_(status=HIGHS_STATUS["kTimeLimit"][0], termination=term, objective=obj, bound=bound,
-                      gap=relative_gap(obj, bound), plan=_extract_plan(instance, model, watch.x), message=msg)
+                      gap=relative_gap(obj, bound), plan=plan, message=msg)
+
+
+def _plan_objective(instance: Instance, objective: Objective, plan: Plan, highs_objective: float) -> float:
+    """The objective to report: HiGHS's, or with soft windows (issue 16) the plan's own
+    (:meth:`~beamroute.objective.Objective.value`): an incumbent's lateness columns ``L_i`` need
+    only be at least the lateness, so HiGHS's value can lie above what its plan costs."""
+    return highs_objective if instance.late_weight is None else objective.value(instance, plan)
 
 
 def _report_progress(h, progress: Callable[[ProgressEvent], None]) -> None:

@@ -25,6 +25,12 @@ Every big-M is the tightest value that keeps its row redundant when the binary i
 Objectives beyond the paper (``objective="makespan"`` or ``"weighted"``) add one continuous
 variable ``C`` ≥ every robot's return time.
 
+Soft windows (issue 16, ``Instance.late_weight``): for every soft node a lateness column
+``L_i ≥ 0`` with ``L_i ≥ t_i − l_i``, costing ``late_weight_i`` per second in every objective;
+its window close (tw4) is dropped, and in the big-M rows its latest start is the reachable end
+:func:`~beamroute.solvers.bounds.latest_starts` (back at the depot by ``l_0``), which no valid
+plan exceeds, so every M stays valid and finite.
+
 Mixed fleets (``docs/fleet.md``): the model is robot-indexed already, so robot k's arcs cost
 and time at its own travel ``T^k`` (:meth:`~beamroute.instance.Instance.robot_travel`, row 0
 from its start), with big-Ms per robot; ``x_ijk`` is fixed to 0 on arcs into or out of a
@@ -42,6 +48,7 @@ import scipy.sparse as sp
 
 from ..instance import Instance
 from ..objective import Objective
+from .bounds import latest_starts
 
 __all__ = ["MilpModel", "build_milp"]
 
@@ -66,6 +73,8 @@ class MilpModel:
     z0: int
     c_col: int | None  # makespan column or None
     row_names: list[tuple[str, int]]  # (constraint family, row count)
+    late_nodes: np.ndarray | None = None  # soft-window visit nodes (issue 16), their L_i from late0
+    late0: int = 0
 
 
 class _Rows:
@@ -106,7 +115,9 @@ class _Rows:
 class _Layout:
     """The instance's data and the MILP's column layout: x_ijk (arc a of A without (0, n+1),
     robot k at column ``k·|A| + a``), then t_i (i = 1..n), then z_ij (MP-CA: one per ordered
-    conflict pair), then the makespan C (makespan / weighted objectives only)."""
+    conflict pair), then the makespan C (makespan / weighted objectives only), then the
+    lateness L_i of each soft-window node (issue 16). ``l`` is each node's latest start: its
+    window close, for a soft node the reachable end (:func:`~beamroute.solvers.bounds.latest_starts`)."""
 
     n: int
     K: int
@@ -127,6 +138,10 @@ class _Layout:
     TK: np.ndarray  # [K, n+2, n+2] each robot's travel (a mixed fleet), or [1, n+2, n+2]: T for all
     allowed: np.ndarray | None  # [K, n+2] bool: robot k may serve node i (None: all)
     het: bool  # a mixed fleet (not Instance.is_homogeneous): rows per robot where the paper sums over k
+    late_nodes: np.ndarray  # [m] soft-window visit nodes (issue 16; empty without soft windows)
+    late_w: np.ndarray  # [m] their late_weight, cost per second late
+    late_close: np.ndarray  # [m] their l_i, seconds: where lateness starts
+    late0: int  # the column of L of late_nodes[0]
 
     def kx(self, kk: np.ndarray) -> np.ndarray:
         """The ``TK`` index of robots ``kk``: themselves in a mixed fleet, else 0 (the shared T)."""
@@ -183,11 +198,20 @@ def _layout(instance: Instance, scheme: str, objective: Objective) -> _Layout:
     if objective.kind in ("makespan", "weighted"):
         c_col = ncols
         ncols += 1
+    close = win[:, 1].copy()
+    late_nodes = np.zeros(0, dtype=int)
+    if instance.late_weight is not None:  # soft windows: the reachable end instead of inf
+        late_nodes = np.flatnonzero(instance.late_weight > 0) + 1
+        close[late_nodes] = np.maximum(latest_starts(instance)[late_nodes - 1], win[late_nodes, 0])
+    late0 = ncols
+    ncols += len(late_nodes)
+    late_w = np.zeros(0) if instance.late_weight is None else instance.late_weight[late_nodes - 1]
     shared = all(instance.robot_travel(k) is instance.travel for k in range(K))
     TK = instance.travel[None] if shared else np.stack([instance.robot_travel(k) for k in range(K)])
-    return _Layout(n, K, instance.travel, instance.all_service, win[:, 0], win[:, 1], float(instance.depot_window[0]),
+    return _Layout(n, K, instance.travel, instance.all_service, win[:, 0], close, float(instance.depot_window[0]),
                    float(instance.depot_window[1]), arcs, inner, n_x, n_x, z_pairs, z0, c_col, ncols, TK,
-                   instance.allowed, not instance.is_homogeneous)
+                   instance.allowed, not instance.is_homogeneous, late_nodes, late_w,
+                   instance.windows[late_nodes - 1, 1].astype(float), late0)
 
 
 def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -207,6 +231,9 @@ def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, 
     lb[L.t0:L.t0 + L.n], ub[L.t0:L.t0 + L.n] = np.maximum(L.e[1:L.end], 0.0), L.l[1:L.end]  # tw4 and t ≥ 0
     if L.c_col is not None:
         lb[L.c_col], ub[L.c_col] = L.e0, L.l0
+    late = L.late0 + np.arange(len(L.late_nodes))  # L_i ∈ [0, latest start − l_i]: soft windows
+    c[late] = L.late_w
+    ub[late] = np.maximum(L.l[L.late_nodes] - L.late_close, 0.0)
     integer = np.zeros(L.ncols, dtype=bool)
     integer[:L.n_x] = True
     integer[L.z0:L.z0 + len(L.z_pairs)] = True
@@ -362,6 +389,14 @@ def _makespan_robot_rows(R: _Rows, L: _Layout) -> None:
           np.concatenate([np.ones(m), -np.ones(m), Mm]), np.full(m, -_INF), Mm - back)
 
 
+def _lateness_rows(R: _Rows, L: _Layout) -> None:
+    """Soft windows (issue 16): ``L_i ≥ t_i − l_i``  ⇔  ``L_i − t_i ≥ −l_i`` per soft node."""
+    m = len(L.late_nodes)
+    rr = np.arange(m)
+    R.add("late", np.concatenate([rr, rr]), np.concatenate([L.late0 + rr, L.tcol(L.late_nodes)]),
+          np.concatenate([np.ones(m), -np.ones(m)]), -L.late_close, np.full(m, _INF))
+
+
 def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | str = "travel_time") -> MilpModel:
     """Build the paper's MILP as sparse matrices (see the module docstring)."""
     obj = objective if isinstance(objective, Objective) else Objective(objective)
@@ -376,6 +411,8 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | st
         _collision_rows(R, L)
     if L.c_col is not None:
         _makespan_rows(R, L)
+    if len(L.late_nodes):
+        _lateness_rows(R, L)
     A, row_lo, row_hi = R.matrix(L.ncols)
     return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, L.arcs, L.n_x, L.t0, L.z_pairs, L.z0, L.c_col,
-                     R.families)
+                     R.families, L.late_nodes if len(L.late_nodes) else None, L.late0)

@@ -97,10 +97,11 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS, fleet_objectives=_ALL - {"rate_aware"}), CPSATParams,
+           Capabilities(initial=True, max_threads=MAX_THREADS, fleet_objectives=_ALL - {"rate_aware"},
+                        soft_windows=True), CPSATParams,
            "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS",
-           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS), MILPParams,
+           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS), LNSParams,

@@ -20,11 +20,12 @@ from ..result import EngineStats, Result, Status, Termination, engine_statuses, 
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .fleet import solve_fleet
 from .horizon import _too_long_sets
-from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _rate_bound_true, _rate_term, _RateTerm
+from .lateness import _LateTerm
+from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _objective_bound, _RateTerm, _terms
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
 from .rounds import _grace, _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
-from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _bound_true, _Data, _prepare, check_range
+from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _Data, _prepare, check_range
 from .warm import _warm_start
 
 __all__ = ["CPSAT_STATUS", "CPSATStats", "solve_cpsat"]
@@ -99,6 +100,11 @@ class _Loop:
     t_start: float = field(default_factory=time.perf_counter)
     solutions: int = 0  # CP-SAT solutions over all rounds (the progress's iterations)
     rate: _RateTerm | None = None  # rate_aware's weighted overlaps (None for the other objectives)
+    late: _LateTerm | None = None  # soft windows' lateness (issue 16; None without them)
+
+    def true_bound(self, bound_int: float) -> float:
+        """CP-SAT's integer bound of a round as a valid bound in true seconds."""
+        return _objective_bound(bound_int, self.d, self.options.objective, self.rate, self.late)
 
     def consider(self, plan: Plan) -> bool:
         """Is ``plan`` valid for the full problem? If so it becomes the incumbent when better."""
@@ -165,12 +171,14 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                       solver_version=_ORTOOLS_VERSION, build_time=build_time, objective_spec=options.objective,
                       message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
                       stats=CPSATStats())
-    needs_time = options.objective.kind != "travel_time" or not params.routing_first
+    # soft windows (issue 16): lateness needs the times from the first round
+    needs_time = options.objective.kind != "travel_time" or not params.routing_first or instance.late_weight is not None
+    rate, late = _terms(instance, d, options.objective)
     lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
                CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
                _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
                warm_tried=not params.warm_start or d.n < params.warm_min_n,
-               rate=_rate_term(instance, d, options.objective))
+               rate=rate, late=late)
     lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
         lp.last_routes = initial  # not valid: still a hint
@@ -237,7 +245,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     params, d = lp.params, lp.d
     tb = time.perf_counter()
     if lp.mm is None:
-        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate)
+        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate, lp.late)
         if lp.with_time and not lp.lazy:
             for i, j in d.pairs:
                 _add_pair(lp.mm, d, int(i), int(j))
@@ -260,7 +268,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     if lp.options.progress is not None:
         def on_solution(bound_int: float, solutions: int) -> None:
             lp.solutions = base + solutions
-            lp.report(phase, _bound_true(bound_int, d, lp.options.objective))
+            lp.report(phase, lp.true_bound(bound_int))
         callback = _Progress(on_solution, PROGRESS_EVERY_S)
     t_round = time.perf_counter()
     st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, _grace(lp.options.time_limit), callback)
@@ -279,8 +287,7 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
     """A round with a solution: take its bound and plan (repaired if invalid); stop if the
     incumbent meets the bound or the round was stopped, else add cuts. ``True``: stop."""
     assert lp.mm is not None
-    lp.bound = max(lp.bound, _bound_true(solver.BestObjectiveBound(), lp.d, lp.options.objective) if lp.rate is None
-                   else _rate_bound_true(solver.BestObjectiveBound(), lp.d, lp.rate))
+    lp.bound = max(lp.bound, lp.true_bound(solver.BestObjectiveBound()))
     routes = _routes(solver, lp.mm, lp.d.n)
     lp.last_routes = routes
     plan = _plan_from_solution(lp.instance, lp.d, solver, lp.mm, routes)
@@ -358,7 +365,7 @@ def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
         v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL))
     lp.stats.time_binds = lp.time_binds
     lp.with_time = True
-    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate)
+    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate, lp.late)
     for S in lp.set_cuts:
         _add_set_cut(mm, S)
     for i, j in (map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad)):

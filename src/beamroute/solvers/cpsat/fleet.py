@@ -28,13 +28,14 @@ from ...plan import Plan, validate
 from ...timing import next_start
 from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from .lateness import _LateTerm, add_late_term, base_size, late_term
+from .model import _objective_bound
 from .params import CPSATParams
 from .rounds import _run, _set_extra, _solver, check_extra
 from .scaling import (
     CHECK_TOL,
     OPTIMAL_REL_GAP,
     TIME_SCALE,
-    _bound_true,
     _collidable_pairs,
     _Data,
     _int_weights,
@@ -103,8 +104,10 @@ def _merged(instance: Instance, ds: list[_Data], scheme: str) -> _Data:
                    lo=lo, hi=hi, L0=max(d.L0 for d in ds), pairs=pairs)
 
 
-def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective) -> _FleetModel:
-    """Per-robot circuits with optional nodes, start times, collision pairs and the objective."""
+def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective,
+           late: _LateTerm | None = None) -> _FleetModel:
+    """Per-robot circuits with optional nodes, start times, collision pairs and the objective
+    (with soft windows' lateness ``late``, :mod:`.lateness`)."""
     n, K = instance.n, instance.robots
     m = cp_model.CpModel()
     lo = np.where(np.isfinite(dm.lo), dm.lo, 0)
@@ -141,7 +144,7 @@ def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective)
     for i, j in dm.pairs:
         _pair(m, ds, dm, x, tau, int(i), int(j))
     cmax = _makespan(m, ds, dm, x, tau) if objective.coefficients[1] > 0 else None
-    _minimise(m, ds, x, cmax, objective)
+    _minimise(m, ds, x, cmax, objective, None if late is None else (late, add_late_term(m, tau, late)))
     return _FleetModel(m, x, y, tau, cmax)
 
 
@@ -185,18 +188,20 @@ def _makespan(m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dic
 
 
 def _minimise(m: cp_model.CpModel, ds: list[_Data], x: dict, cmax: cp_model.IntVar | None,
-              objective: Objective) -> None:
+              objective: Objective, late: tuple[_LateTerm, cp_model.LinearExpr] | None = None) -> None:
     """Travel time (each robot's own integer costs), makespan or the weighted sum (as
-    :func:`.model._minimise`)."""
+    :func:`.model._base_objective`); with ``late`` (its term and lateness sum) ``R`` times that
+    plus the lateness."""
     travel = sum(int(ds[k].C[i, j]) * b for (k, i, j), b in x.items())
     if objective.kind == "travel_time":
-        m.minimize(travel)
+        obj = travel
     elif objective.kind == "makespan":
         assert cmax is not None
-        m.minimize(cmax)
+        obj = cmax
     else:
         wa, wb = _int_weights(*objective.coefficients)
-        m.minimize(wa * travel + (wb * cmax if cmax is not None else 0))
+        obj = wa * travel + (wb * cmax if cmax is not None else 0)
+    m.minimize(obj if late is None else late[0].R * obj + late[1])
 
 
 def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[list[int]]:
@@ -246,7 +251,9 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     ds = _robot_data(instance, scheme)
     dm = _merged(instance, ds, scheme)
-    fm = _build(instance, ds, dm, options.objective)
+    late = late_term(instance, dm, options.objective,
+                     base=max(base_size(d, options.objective) for d in ds) * instance.robots)
+    fm = _build(instance, ds, dm, options.objective, late)
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
         _hint(fm, initial)
@@ -275,7 +282,7 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
             with_sol, without = _STATUS.get(name, (Status.ERROR, Status.ERROR))
             status, message = without, f"CP-SAT: {name}"
             break
-        bound = max(bound, _bound_true(solver.BestObjectiveBound(), dm, options.objective))
+        bound = max(bound, _objective_bound(solver.BestObjectiveBound(), dm, options.objective, None, late))
         routes = _routes(solver, fm, instance.n, instance.robots)
         plan = _plan(instance, solver, fm, routes, scheme)
         if plan is not None:

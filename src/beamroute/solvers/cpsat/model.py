@@ -12,7 +12,8 @@ from ortools.sat.python import cp_model
 from ...instance import Instance
 from ...objective import Objective, rate_pairs
 from ...plan import Plan
-from .scaling import COST_SCALE, TIME_SCALE, _Data, _int_weights
+from .lateness import _LateTerm, add_late_term, late_size, late_term
+from .scaling import COST_SCALE, TIME_SCALE, _bound_true, _Data, _int_weights
 
 
 @dataclass
@@ -44,10 +45,11 @@ class _RateTerm:
 _RATE_MAX_OBJ = 2.0 ** 60
 
 
-def _rate_term(ins: Instance, d: _Data, objective: Objective) -> _RateTerm | None:
+def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0) -> _RateTerm | None:
     """The integer rate term of ``objective`` (``None`` unless ``rate_aware`` with λ > 0): the
     weighted pairs whose possible service intervals meet, and an objective scale ``R`` as large
-    as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits."""
+    as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits; ``extra``: the
+    integer units per unit of ``R`` other terms add (soft windows' lateness, :mod:`.lateness`)."""
     if objective.kind != "rate_aware" or objective.rate_weight <= 0:
         return None
     rp = rate_pairs(ins, objective.interference, objective.radio_map)
@@ -59,7 +61,7 @@ def _rate_term(ins: Instance, d: _Data, objective: Objective) -> _RateTerm | Non
     lam = objective.rate_weight
     minw = np.minimum(d.W[p[:, 0]], d.W[p[:, 1]]) if len(p) else np.zeros(0)  # integer time units
     arcs = float(np.abs(np.where(d.arc_ok, d.C, 0)).sum())
-    size = arcs + float(lam * np.dot(wt, minw)) + 1.0
+    size = arcs + float(lam * np.dot(wt, minw)) + 1.0 + extra
     R = int(max(1.0, min(1e9, _RATE_MAX_OBJ / size)))
     coef = np.round(R * lam * wt).astype(np.int64)
     # true − integer/(R·COST_SCALE): coefficient rounding (≤ 0.5/R per s of overlap) and the
@@ -87,11 +89,12 @@ def _add_rate_term(m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar
     return sum(terms)
 
 
-def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None) -> _Model:
+def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None,
+           late: _LateTerm | None = None) -> _Model:
     """The model of a round: a routing round (``with_time=False``: arcs only, for ``travel_time``)
     or a round with integer start times (windows, return, no-wait or waiting), minimising
     ``objective`` in integer units (``docs/design/cpsat.md``); ``rate``: the weighted overlaps
-    of ``rate_aware`` (:func:`_rate_term`)."""
+    of ``rate_aware`` (:func:`_rate_term`); ``late``: soft windows' lateness (:mod:`.lateness`)."""
     m = cp_model.CpModel()
     x = _arcs(m, d)
     tau = _start_times(m, d, x) if with_time else None
@@ -100,12 +103,18 @@ def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | No
         if tau is None:
             raise AssertionError("makespan needs time variables")
         cmax = _makespan(m, d, x, tau)
-    if rate is not None:
+    if rate is not None or late is not None:
         if tau is None:
-            raise AssertionError("rate_aware needs time variables")
-        m.minimize(rate.R * sum(int(d.C[i, j]) * b for (i, j), b in x.items()) + _add_rate_term(m, d, tau, rate))
+            raise AssertionError("rate_aware and soft windows need time variables")
+        obj: cp_model.LinearExpr | int
+        if rate is not None:
+            obj = rate.R * sum(int(d.C[i, j]) * b for (i, j), b in x.items()) + _add_rate_term(m, d, tau, rate)
+        else:
+            assert late is not None
+            obj = late.R * _base_objective(d, x, cmax, objective)
+        m.minimize(obj if late is None else obj + add_late_term(m, tau, late))
     else:
-        _minimise(m, d, x, cmax, objective)
+        m.minimize(_base_objective(d, x, cmax, objective))
     return _Model(m, x, tau, cmax, set())
 
 
@@ -113,6 +122,25 @@ def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
     """A valid lower bound (true seconds) on ``rate_aware`` from CP-SAT's integer bound."""
     travel_err = (d.n + d.K) * d.cost_err / COST_SCALE
     return obj_bound_int / (rate.R * COST_SCALE) - travel_err - rate.slack
+
+
+def _terms(ins: Instance, d: _Data, objective: Objective) -> tuple[_RateTerm | None, _LateTerm | None]:
+    """The objective's terms beyond travel, makespan and weights, in integer units:
+    ``rate_aware``'s overlaps and soft windows' lateness (sharing one multiplier ``R``)."""
+    rate = _rate_term(ins, d, objective, late_size(ins, d, objective))
+    return rate, late_term(ins, d, objective, None if rate is None else rate.R)
+
+
+def _objective_bound(obj_bound_int: float, d: _Data, objective: Objective, rate: _RateTerm | None = None,
+                     late: _LateTerm | None = None) -> float:
+    """A valid lower bound (true seconds) on ``objective`` from CP-SAT's integer bound of a
+    model built with these terms (:func:`_terms`): the lateness term's rounding ``late.err``
+    comes off first, then the base (or rate) objective's own conversion (``docs/design/cpsat.md``)."""
+    if late is not None:
+        obj_bound_int -= late.err
+    if rate is not None:
+        return _rate_bound_true(obj_bound_int, d, rate)
+    return _bound_true(obj_bound_int / (1 if late is None else late.R), d, objective)
 
 
 def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVar]:
@@ -166,24 +194,23 @@ def _makespan(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.I
     return cmax
 
 
-def _minimise(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar], cmax: cp_model.IntVar | None,
-              objective: Objective) -> None:
-    """Set the objective: travel time, makespan, or the weighted sum, in integer units."""
+def _base_objective(d: _Data, x: dict[tuple[int, int], cp_model.IntVar], cmax: cp_model.IntVar | None,
+                    objective: Objective) -> cp_model.LinearExpr | int:
+    """The objective: travel time, makespan, or the weighted sum, in integer units."""
     travel_w, mk_w = objective.coefficients
     if objective.kind == "travel_time":
-        m.minimize(sum(int(d.C[i, j]) * b for (i, j), b in x.items()))
-    elif objective.kind == "makespan":
+        return sum(int(d.C[i, j]) * b for (i, j), b in x.items())
+    if objective.kind == "makespan":
         if cmax is None:
             raise AssertionError("makespan objective without a makespan variable")
-        m.minimize(cmax)
-    else:
-        # weighted: a·travel + b·makespan in units of 1/COST_SCALE s; weights kept to 1e-3
-        # of the larger weight by scaling both to integers (COST_SCALE == TIME_SCALE).
-        wa, wb = _int_weights(travel_w, mk_w)
-        obj = sum(wa * int(d.C[i, j]) * b for (i, j), b in x.items())
-        if cmax is not None:  # mk_w > 0
-            obj = obj + wb * cmax
-        m.minimize(obj)
+        return cmax
+    # weighted: a·travel + b·makespan in units of 1/COST_SCALE s; weights kept to 1e-3
+    # of the larger weight by scaling both to integers (COST_SCALE == TIME_SCALE).
+    wa, wb = _int_weights(travel_w, mk_w)
+    obj = sum(wa * int(d.C[i, j]) * b for (i, j), b in x.items())
+    if cmax is not None:  # mk_w > 0
+        obj = obj + wb * cmax
+    return obj
 
 
 def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:

@@ -172,10 +172,15 @@ def _earliest(D: np.ndarray, el: np.ndarray, e0: float, E: int, wait: bool) -> t
 def _latest(D: np.ndarray, ll: np.ndarray, Lmax: int, E: int) -> np.ndarray:
     """Latest start per node: inside its window (``ll``, seconds, tightened by ``E``) and still
     back at the depot by ``Lmax``, directly or via a successor (greatest fixpoint from above,
-    so every iterate is a valid upper bound)."""
+    so every iterate is a valid upper bound). A soft window's close (``inf``, issue 16) starts
+    at ``Lmax`` minus the node's shortest leg out (every way back begins with one)."""
     n = len(D) - 1
     hi = np.full(n + 1, np.inf)
     win_hi = _down(ll[1:] * TIME_SCALE) - E
+    soft = ~np.isfinite(win_hi)
+    if soft.any():
+        first_leg = np.min(np.where(np.isfinite(D[1:, :]), D[1:, :], np.inf), axis=1)
+        win_hi = np.where(soft, Lmax - first_leg, win_hi)
     hi[1:] = win_hi
     Dn = np.where(np.isfinite(D[1:, 1:]), D[1:, 1:], np.inf)
     for _ in range(n + 1):
