@@ -43,9 +43,12 @@ def test_a_late_plan_not_infeasible(tight):
 
 
 def test_engines_without_soft_windows_refuse(tight):
+    from beamroute.solvers.registry import ENGINES
+
     soft = tight.replace(late_weight=[0.0, 2.0, 0.0])
-    for name in ("heuristic", "cpsat", "milp"):
-        with pytest.raises(SolveError, match="soft windows.*use brute"):
+    assert ENGINES["cpsat"].capabilities.soft_windows and ENGINES["milp"].capabilities.soft_windows  # issue 16
+    for name in [n for n, e in ENGINES.items() if not e.capabilities.soft_windows]:
+        with pytest.raises(SolveError, match="soft windows.*use .*brute"):
             solve(soft, "ca", name)
 
 

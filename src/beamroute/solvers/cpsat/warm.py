@@ -10,6 +10,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from ...instance import Instance
 from ...plan import Plan
 from ..options import SolveOptions
@@ -39,8 +41,24 @@ def _warm_start(instance: Instance, scheme: str, options: SolveOptions, params: 
     budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
     heuristic = ENGINES["heuristic"]
     run = heuristic.load()  # lazy: the heuristic's numba kernels load only for a warm start
-    h = run(instance, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
+    searched = instance
+    if instance.late_weight is not None and not heuristic.capabilities.soft_windows:
+        searched = _hardened(instance)
+    h = run(searched, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
             heuristic.params.from_dict({"iterations": params.warm_iterations}))
     jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)
-    return _Warm(h.plan, h.objective, round(time.perf_counter() - t0 - jit, 3), jit,
+    objective = None if h.plan is None else options.objective.value(instance, h.plan)  # with the lateness cost
+    return _Warm(h.plan, objective, round(time.perf_counter() - t0 - jit, 3), jit,
                  bool(getattr(h.stats, "interrupted", False)))
+
+
+def _hardened(instance: Instance) -> Instance:
+    """Soft windows (issue 16) for a heuristic that does not optimise them: every soft window
+    closed at the depot's close ``l_0`` (no service starts later and still returns), lateness
+    weights dropped. Its plans are valid on ``instance`` (whose soft closes are open); the cut
+    loop values them with the lateness cost."""
+    assert instance.late_weight is not None
+    windows = np.array(instance.windows, dtype=float)
+    soft = instance.late_weight > 0
+    windows[soft, 1] = np.maximum(windows[soft, 0], float(instance.depot_window[1]))
+    return instance.replace(windows=windows, late_weight=None)
