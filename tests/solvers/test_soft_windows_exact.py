@@ -127,11 +127,21 @@ def test_exact_engines_equal_brute_with_soft_windows(inst, scheme, objective):
     _agree(inst, scheme, objective, EXACT)
 
 
-@pytest.mark.skipif("cpsat" not in EXACT, reason="ortools not installed")
 @SOFT
 @given(inst=soft_instances(fleet=True), scheme=st.sampled_from(["ca", "cua"]), objective=_objectives())
-def test_cpsat_fleet_model_equals_brute_with_soft_windows(inst, scheme, objective):
-    _agree(inst, scheme, objective, ["cpsat"])
+def test_mixed_fleets_equal_brute_with_soft_windows(inst, scheme, objective):
+    """CP-SAT's per-robot model (``cpsat/fleet.py``) and the robot-indexed MILP."""
+    _agree(inst, scheme, objective, EXACT)
+
+
+@pytest.mark.skipif("cpsat" not in EXACT, reason="ortools not installed")
+@SOFT
+@given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]), lam=st.sampled_from([1e-4, 1e-2]))
+def test_cpsat_rate_aware_with_soft_windows_equals_brute(inst, scheme, lam):
+    """The rate term and the lateness share one multiplier ``R`` (no waiting: brute's timing is
+    optimal for rate_aware only there)."""
+    inst = inst.replace(allow_wait=False)
+    _agree(inst, scheme, Objective("rate_aware", rate_weight=lam), ["cpsat"])
 
 
 @pytest.mark.parametrize("engine", EXACT)
