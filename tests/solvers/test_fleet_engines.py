@@ -110,20 +110,41 @@ def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
         assert ref.status is Status.INFEASIBLE
 
 
-def test_rate_aware_on_a_mixed_fleet_is_refused_by_cpsat_and_solved_by_the_others() -> None:
-    """CP-SAT's per-robot model has no overlap term: it must refuse, not report a travel optimum
-    as the rate_aware optimum; brute and the heuristic agree on the optimum."""
-    from beamroute import generate
-    from beamroute.fleet import Robot
-    from beamroute.objective import Objective
-    from beamroute.plan import validate
-    from beamroute.solvers import SolveError, solve
-
+def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
+    """CP-SAT's per-robot model has the overlap term (issue 16): the same plan as brute force
+    without waiting (proven optimal at a small λ, within the rate term's rounding gap above);
+    with waiting (brute refuses rate_aware there) it waits to keep services apart and beats the
+    heuristic's earliest-start plan, whose objective stays above CP-SAT's bound."""
     inst = generate("A", nodes=6, robots=2, seed=1).replace(fleet=(Robot(speed=3.0), Robot(tasks=(1, 2, 3, 4))))
+    for lam, status in ((0.001, Status.OPTIMAL), (0.01, Status.FEASIBLE)):
+        obj = Objective("rate_aware", rate_weight=lam)
+        exact = solve(inst, "ca", "brute", objective=obj)
+        r = solve(inst, "ca", "cpsat", objective=obj, seed=0)
+        assert r.status is status and r.gap <= 1e-5
+        assert r.plan.routes == exact.plan.routes and r.objective == pytest.approx(exact.objective, rel=1e-12)
+        heur = solve(inst, "ca", "heuristic", objective=obj, params={"iterations": 500})
+        assert not validate(inst, heur.plan, "ca")
+        assert heur.objective == pytest.approx(exact.objective, rel=1e-9)
+    waiting = inst.replace(allow_wait=True)
     obj = Objective("rate_aware", rate_weight=0.01)
-    with pytest.raises(SolveError, match="mixed fleet; use heuristic, brute"):
-        solve(inst, "cua", "cpsat", objective=obj)
-    exact = solve(inst, "cua", "brute", objective=obj)
-    heur = solve(inst, "cua", "heuristic", objective=obj, params={"iterations": 500})
-    assert not validate(inst, heur.plan, "cua")
-    assert heur.objective == pytest.approx(exact.objective, rel=1e-9)
+    r = solve(waiting, "cua", "cpsat", objective=obj, seed=0)
+    heur = solve(waiting, "cua", "heuristic", objective=obj, params={"iterations": 500})
+    assert r.status is Status.OPTIMAL and not validate(waiting, r.plan, "cua")
+    assert r.objective == pytest.approx(obj.value(waiting, r.plan), rel=1e-12)
+    assert r.bound <= heur.objective and r.objective < heur.objective - 1.0
+
+
+@pytest.mark.skipif("cpsat" not in FLEET_ENGINES, reason="ortools not installed")
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])  # ~half have no plan
+@given(inst=fleet_instances(n_max=5), scheme=st.sampled_from(["ca", "cua"]), lam=st.sampled_from([1e-4, 1e-3]))
+def test_cpsat_rate_aware_on_mixed_fleets_equals_brute(inst, scheme, lam):
+    inst = inst.replace(allow_wait=False)  # brute's timing is optimal for rate_aware only without waiting
+    obj = Objective("rate_aware", rate_weight=lam)
+    ref = solve(inst, scheme, "brute", objective=obj, check=False)
+    r = solve(inst, scheme, "cpsat", objective=obj, seed=0, check=False)
+    _check(inst, scheme, r)
+    assert (r.plan is None) == (ref.plan is None), (r, ref)
+    if ref.plan is not None:
+        assert r.status in (Status.OPTIMAL, Status.FEASIBLE) and r.gap <= 1e-5, r
+        assert r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
+        assert r.objective == pytest.approx(obj.value(inst, r.plan), rel=1e-12)

@@ -166,6 +166,28 @@ def test_a_late_replan_with_anchors(engine):
     assert lateness(new.instance, new.plan)[[3, 4]] == pytest.approx([5.8, 4.25], abs=0.01)
 
 
+@pytest.mark.skipif("cpsat" not in EXACT, reason="ortools not installed")
+@pytest.mark.parametrize("soft", [False, True])
+def test_a_rate_aware_replan_on_cpsat(soft):
+    """The residual problem is a mixed fleet: CP-SAT's per-robot model with the overlap term
+    (and the lateness) gives brute's re-plan (the same routes and shift objective)."""
+    from beamroute.operations import events_from_dict, from_plan, replan
+
+    inst = generate("A", 5, 2, seed=2)
+    if soft:
+        inst = inst.replace(windows=np.column_stack([np.zeros(5), np.full(5, 35.0)]),
+                            late_weight=[1.0, 2.0, 0.0, 1.0, 0.5])
+    obj = Objective("rate_aware", rate_weight=0.001)
+    start = solve(inst, "ca", "brute", objective=obj)
+    events = events_from_dict({"format": "beamroute.events/1", "events": [
+        {"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 30.0}]})
+    ref = replan(from_plan(inst, start.plan, "ca", obj), events, "brute")
+    new = replan(from_plan(inst, start.plan, "ca", obj), events, "cpsat")
+    assert new.step.result.status in (Status.OPTIMAL, Status.FEASIBLE) and new.step.result.gap <= PROOF_GAP
+    assert new.plan.routes == ref.plan.routes
+    assert new.objective_value == pytest.approx(ref.objective_value, rel=1e-9)
+
+
 def test_the_cpsat_warm_start_works_with_soft_windows():
     """n = 10 (the warm start's smallest size) with tight windows: the heuristic's plan becomes
     the first incumbent, valid on the soft instance, valued with its lateness cost."""

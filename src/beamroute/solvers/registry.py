@@ -57,9 +57,10 @@ class Capabilities:
             (``docs/operations.md``: the residual problem is a mixed fleet whose anchors carry the
             ready times and the running services' conflicts, so frozen intervals stay in the
             collision check of every engine that has it).
-        fleet_objectives: the objectives it optimises on a mixed fleet (CP-SAT's per-robot
-            model has no ``rate_aware`` overlap term); a re-plan's residual problem is a mixed
-            fleet, so this also limits the objectives a re-plan can use on the engine.
+        fleet_objectives: the objectives it optimises on a mixed fleet (every engine: all of
+            its objectives; CP-SAT's per-robot model has the ``rate_aware`` overlap term since
+            issue 16); a re-plan's residual problem is a mixed fleet, so this also limits the
+            objectives a re-plan can use on the engine.
         soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
             objective, issue 16).
     """
@@ -97,8 +98,7 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS, fleet_objectives=_ALL - {"rate_aware"},
-                        soft_windows=True), CPSATParams,
+           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True), CPSATParams,
            "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS",
            Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True), MILPParams,

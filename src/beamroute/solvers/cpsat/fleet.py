@@ -9,7 +9,9 @@ all at once (col2–col3, no big-M). One solve; a solution the exact check rejec
 artefact) is cut off by a no-good and the model solved again.
 
 No symmetry is broken: route k of the plan is robot k's. Objectives, integer scaling and the
-bound back in seconds are the cut loop's (:mod:`.scaling`).
+bound back in seconds are the cut loop's (:mod:`.scaling`), ``rate_aware``'s overlap term
+(:func:`.model._rate_term`) and soft windows' lateness (:mod:`.lateness`) included, on the
+robots' shared start times ``τ_i`` and widest bounds.
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ from ...plan import Plan, validate
 from ...timing import next_start
 from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
-from .lateness import _LateTerm, add_late_term, base_size, late_term
-from .model import _objective_bound
+from .lateness import _LateTerm, add_late_term, base_size
+from .model import _add_rate_term, _objective_bound, _RateTerm, _terms
 from .params import CPSATParams
 from .rounds import _run, _set_extra, _solver, check_extra
 from .scaling import (
@@ -104,10 +106,10 @@ def _merged(instance: Instance, ds: list[_Data], scheme: str) -> _Data:
                    lo=lo, hi=hi, L0=max(d.L0 for d in ds), pairs=pairs)
 
 
-def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective,
+def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective, rate: _RateTerm | None = None,
            late: _LateTerm | None = None) -> _FleetModel:
     """Per-robot circuits with optional nodes, start times, collision pairs and the objective
-    (with soft windows' lateness ``late``, :mod:`.lateness`)."""
+    (with ``rate_aware``'s overlaps ``rate`` and soft windows' lateness ``late``: :func:`.model._terms`)."""
     n, K = instance.n, instance.robots
     m = cp_model.CpModel()
     lo = np.where(np.isfinite(dm.lo), dm.lo, 0)
@@ -144,7 +146,11 @@ def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective,
     for i, j in dm.pairs:
         _pair(m, ds, dm, x, tau, int(i), int(j))
     cmax = _makespan(m, ds, dm, x, tau) if objective.coefficients[1] > 0 else None
-    _minimise(m, ds, x, cmax, objective, None if late is None else (late, add_late_term(m, tau, late)))
+    extra = None
+    if rate is not None or late is not None:
+        extra = _Extra(rate, None if rate is None else _add_rate_term(m, dm, tau, rate),
+                       late, None if late is None else add_late_term(m, tau, late))
+    _minimise(m, ds, x, cmax, objective, extra)
     return _FleetModel(m, x, y, tau, cmax)
 
 
@@ -187,13 +193,28 @@ def _makespan(m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dic
     return cmax
 
 
+@dataclass(frozen=True)
+class _Extra:
+    """The objective's terms beyond travel, makespan and weights and their sums in the model:
+    ``rate_aware``'s overlaps and soft windows' lateness (one multiplier ``R``)."""
+
+    rate: _RateTerm | None
+    rate_sum: cp_model.LinearExpr | int | None
+    late: _LateTerm | None
+    late_sum: cp_model.LinearExpr | int | None
+
+
 def _minimise(m: cp_model.CpModel, ds: list[_Data], x: dict, cmax: cp_model.IntVar | None,
-              objective: Objective, late: tuple[_LateTerm, cp_model.LinearExpr] | None = None) -> None:
+              objective: Objective, extra: _Extra | None = None) -> None:
     """Travel time (each robot's own integer costs), makespan or the weighted sum (as
-    :func:`.model._base_objective`); with ``late`` (its term and lateness sum) ``R`` times that
-    plus the lateness."""
+    :func:`.model._base_objective`); with ``extra``: ``R`` times that (``rate_aware``: the
+    travel) plus the weighted overlaps and the lateness (as :func:`.model._build`)."""
     travel = sum(int(ds[k].C[i, j]) * b for (k, i, j), b in x.items())
-    if objective.kind == "travel_time":
+    obj: cp_model.LinearExpr | int
+    if extra is not None and extra.rate is not None:
+        assert extra.rate_sum is not None
+        obj = extra.rate.R * travel + extra.rate_sum
+    elif objective.kind == "travel_time":
         obj = travel
     elif objective.kind == "makespan":
         assert cmax is not None
@@ -201,7 +222,10 @@ def _minimise(m: cp_model.CpModel, ds: list[_Data], x: dict, cmax: cp_model.IntV
     else:
         wa, wb = _int_weights(*objective.coefficients)
         obj = wa * travel + (wb * cmax if cmax is not None else 0)
-    m.minimize(obj if late is None else late[0].R * obj + late[1])
+    if extra is not None and extra.late is not None:
+        assert extra.late_sum is not None
+        obj = (obj if extra.rate is not None else extra.late.R * obj) + extra.late_sum
+    m.minimize(obj)
 
 
 def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[list[int]]:
@@ -219,12 +243,15 @@ def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[
 
 
 def _plan(instance: Instance, solver: cp_model.CpSolver, fm: _FleetModel, routes: list[list[int]],
-          scheme: str) -> Plan | None:
+          scheme: str, rate: Objective | None = None) -> Plan | None:
     """The solution's valid plan: earliest times (no-wait: exact), or with waiting the model's
-    starts ``τ / TIME_SCALE`` when the earliest ones are not valid; ``None`` if neither is."""
+    starts ``τ / TIME_SCALE`` when the earliest ones are not valid; ``None`` if neither is. With
+    ``rate`` (a ``rate_aware`` objective) and waiting, whichever valid one it values lower: the
+    model may wait on purpose to keep two services apart."""
     plan = Plan.from_routes(instance, routes)
-    if not validate(instance, plan, scheme, tol=CHECK_TOL):
-        return plan
+    early = plan if not validate(instance, plan, scheme, tol=CHECK_TOL) else None
+    if early is not None and (rate is None or not instance.allow_wait):
+        return early
     if not instance.allow_wait:
         return None
     w = instance.all_service
@@ -232,7 +259,10 @@ def _plan(instance: Instance, solver: cp_model.CpSolver, fm: _FleetModel, routes
     returns = [next_start(s[-1], w[r[-1]], instance.robot_travel(k)[r[-1], instance.end], 0.0, False)
                for k, (r, s) in enumerate(zip(routes, start))]
     plan = Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
-    return plan if not validate(instance, plan, scheme, tol=CHECK_TOL) else None
+    timed = plan if not validate(instance, plan, scheme, tol=CHECK_TOL) else None
+    if early is None or timed is None or rate is None:
+        return timed if timed is not None else early
+    return timed if rate.value(instance, timed) < rate.value(instance, early) else early
 
 
 def _hint(fm: _FleetModel, routes: list[list[int]]) -> None:
@@ -251,9 +281,9 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     ds = _robot_data(instance, scheme)
     dm = _merged(instance, ds, scheme)
-    late = late_term(instance, dm, options.objective,
-                     base=max(base_size(d, options.objective) for d in ds) * instance.robots)
-    fm = _build(instance, ds, dm, options.objective, late)
+    rate, late = _terms(instance, dm, options.objective,
+                        max(base_size(d, options.objective) for d in ds) * instance.robots)
+    fm = _build(instance, ds, dm, options.objective, rate, late)
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
         _hint(fm, initial)
@@ -282,9 +312,9 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
             with_sol, without = _STATUS.get(name, (Status.ERROR, Status.ERROR))
             status, message = without, f"CP-SAT: {name}"
             break
-        bound = max(bound, _objective_bound(solver.BestObjectiveBound(), dm, options.objective, None, late))
+        bound = max(bound, _objective_bound(solver.BestObjectiveBound(), dm, options.objective, rate, late))
         routes = _routes(solver, fm, instance.n, instance.robots)
-        plan = _plan(instance, solver, fm, routes, scheme)
+        plan = _plan(instance, solver, fm, routes, scheme, None if rate is None else options.objective)
         if plan is not None:
             best = plan
             proven = name == "OPTIMAL" and not interrupted

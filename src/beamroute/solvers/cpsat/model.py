@@ -45,11 +45,14 @@ class _RateTerm:
 _RATE_MAX_OBJ = 2.0 ** 60
 
 
-def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0) -> _RateTerm | None:
+def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0,
+               travel: float | None = None) -> _RateTerm | None:
     """The integer rate term of ``objective`` (``None`` unless ``rate_aware`` with λ > 0): the
     weighted pairs whose possible service intervals meet, and an objective scale ``R`` as large
     as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits; ``extra``: the
-    integer units per unit of ``R`` other terms add (soft windows' lateness, :mod:`.lateness`)."""
+    integer units per unit of ``R`` other terms add (soft windows' lateness, :mod:`.lateness`);
+    ``travel``: a bound on the integer travel (default: every usable arc of ``d``; a mixed fleet's
+    robots each have their own)."""
     if objective.kind != "rate_aware" or objective.rate_weight <= 0:
         return None
     rp = rate_pairs(ins, objective.interference, objective.radio_map)
@@ -60,7 +63,7 @@ def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0
     p, wt = p[meet], wt[meet]
     lam = objective.rate_weight
     minw = np.minimum(d.W[p[:, 0]], d.W[p[:, 1]]) if len(p) else np.zeros(0)  # integer time units
-    arcs = float(np.abs(np.where(d.arc_ok, d.C, 0)).sum())
+    arcs = float(np.abs(np.where(d.arc_ok, d.C, 0)).sum()) if travel is None else travel
     size = arcs + float(lam * np.dot(wt, minw)) + 1.0 + extra
     R = int(max(1.0, min(1e9, _RATE_MAX_OBJ / size)))
     coef = np.round(R * lam * wt).astype(np.int64)
@@ -124,11 +127,13 @@ def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
     return obj_bound_int / (rate.R * COST_SCALE) - travel_err - rate.slack
 
 
-def _terms(ins: Instance, d: _Data, objective: Objective) -> tuple[_RateTerm | None, _LateTerm | None]:
+def _terms(ins: Instance, d: _Data, objective: Objective,
+           base: float | None = None) -> tuple[_RateTerm | None, _LateTerm | None]:
     """The objective's terms beyond travel, makespan and weights, in integer units:
-    ``rate_aware``'s overlaps and soft windows' lateness (sharing one multiplier ``R``)."""
-    rate = _rate_term(ins, d, objective, late_size(ins, d, objective))
-    return rate, late_term(ins, d, objective, None if rate is None else rate.R)
+    ``rate_aware``'s overlaps and soft windows' lateness (sharing one multiplier ``R``);
+    ``base``: a bound on the base objective's integer units (default: from ``d``'s arcs)."""
+    rate = _rate_term(ins, d, objective, late_size(ins, d, objective), base)
+    return rate, late_term(ins, d, objective, None if rate is None else rate.R, base)
 
 
 def _objective_bound(obj_bound_int: float, d: _Data, objective: Objective, rate: _RateTerm | None = None,
