@@ -134,6 +134,32 @@ def test_mixed_fleets_equal_brute_with_soft_windows(inst, scheme, objective):
     _agree(inst, scheme, objective, EXACT)
 
 
+@SOFT
+@given(inst=soft_instances(), odd=st.floats(0.05, 7.0), objective=st.sampled_from([
+    Objective(), Objective("makespan"), Objective("weighted", (1.0, 0.37)), Objective("rate_aware", rate_weight=3e-3)]))
+def test_the_engines_own_bound_never_exceeds_the_optimum(inst, objective, odd):
+    """The bound as the engine states it (before ``solve`` caps it at the plan's objective):
+    never above brute force's optimum, with weights no power of ten makes whole (CP-SAT's
+    coefficient rounding) and weighted weights not exact in thousandths."""
+    from beamroute.solvers.bounds import clamp_windows
+    from beamroute.solvers.options import SolveOptions
+    from beamroute.solvers.registry import ENGINES, params_for
+
+    lw = np.array(inst.late_weight)
+    lw[lw > 0] *= odd
+    inst = inst.replace(late_weight=lw, allow_wait=inst.allow_wait and objective.kind != "rate_aware")
+    scheme = "cua" if inst.allow_wait else "ca"
+    ref = solve(inst, scheme, "brute", objective=objective, check=False)
+    if ref.plan is None:
+        return
+    clamped = clamp_windows(inst, objective.kind)
+    for engine in EXACT:
+        if objective.kind == "rate_aware" and engine == "milp":
+            continue
+        r = ENGINES[engine].load()(clamped, scheme, SolveOptions(objective=objective, seed=0), params_for(engine, None))
+        assert r.bound is not None and r.bound <= ref.objective + 1e-9 * max(1.0, ref.objective), (engine, r, ref)
+
+
 @pytest.mark.skipif("cpsat" not in EXACT, reason="ortools not installed")
 @SOFT
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]), lam=st.sampled_from([1e-4, 1e-2]))
