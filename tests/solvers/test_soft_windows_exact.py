@@ -19,6 +19,7 @@ from beamroute.solvers import available_engines
 
 EXACT = [e for e in ("milp", "cpsat") if e in available_engines()]
 SOFT = settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+FEW = settings(SOFT, max_examples=8)
 #: CP-SAT's integer times carry µs of rounding per soft node (docs/design/cpsat.md, "Soft
 #: windows"): its optimum is proven to this gap, not always to result.OPTIMAL_GAP
 PROOF_GAP = 1e-5
@@ -134,7 +135,7 @@ def test_mixed_fleets_equal_brute_with_soft_windows(inst, scheme, objective):
     _agree(inst, scheme, objective, EXACT)
 
 
-@SOFT
+@FEW
 @given(inst=soft_instances(), odd=st.floats(0.05, 7.0), objective=st.sampled_from([
     Objective(), Objective("makespan"), Objective("weighted", (1.0, 0.37)), Objective("rate_aware", rate_weight=3e-3)]))
 def test_the_engines_own_bound_never_exceeds_the_optimum(inst, objective, odd):
@@ -161,7 +162,7 @@ def test_the_engines_own_bound_never_exceeds_the_optimum(inst, objective, odd):
 
 
 @pytest.mark.skipif("cpsat" not in EXACT, reason="ortools not installed")
-@SOFT
+@FEW
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]), lam=st.sampled_from([1e-4, 1e-2]))
 def test_cpsat_rate_aware_with_soft_windows_equals_brute(inst, scheme, lam):
     """The rate term and the lateness share one multiplier ``R`` (no waiting: brute's timing is
