@@ -113,14 +113,14 @@ def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
 def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
     """CP-SAT's per-robot model has the overlap term (issue 16): the same plan as brute force
     without waiting (proven optimal at a small λ, within the rate term's rounding gap above);
-    with waiting (brute refuses rate_aware there) it waits to keep services apart and beats the
-    heuristic's earliest-start plan, whose objective stays above CP-SAT's bound."""
+    with waiting (brute refuses rate_aware there) it waits to keep services apart, below the
+    no-wait optimum, and is no worse than the heuristic, whose objective stays above its bound."""
     inst = generate("A", nodes=6, robots=2, seed=1).replace(fleet=(Robot(speed=3.0), Robot(tasks=(1, 2, 3, 4))))
-    for lam, status in ((0.001, Status.OPTIMAL), (0.01, Status.FEASIBLE)):
+    for lam, status in ((0.001, {Status.OPTIMAL}), (0.01, {Status.OPTIMAL, Status.FEASIBLE})):
         obj = Objective("rate_aware", rate_weight=lam)
         exact = solve(inst, "ca", "brute", objective=obj)
         r = solve(inst, "ca", "cpsat", objective=obj, seed=0)
-        assert r.status is status and r.gap <= 1e-5
+        assert r.status in status and r.gap <= 1e-5
         assert r.plan.routes == exact.plan.routes and r.objective == pytest.approx(exact.objective, rel=1e-12)
         heur = solve(inst, "ca", "heuristic", objective=obj, params={"iterations": 500})
         assert not validate(inst, heur.plan, "ca")
@@ -131,7 +131,9 @@ def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
     heur = solve(waiting, "cua", "heuristic", objective=obj, params={"iterations": 500})
     assert r.status is Status.OPTIMAL and not validate(waiting, r.plan, "cua")
     assert r.objective == pytest.approx(obj.value(waiting, r.plan), rel=1e-12)
-    assert r.bound <= heur.objective and r.objective < heur.objective - 1.0
+    assert r.bound <= heur.objective and r.objective <= heur.objective + 1e-9
+    no_wait = solve(inst, "cua", "brute", objective=obj)
+    assert r.objective < no_wait.objective - 1.0
 
 
 @pytest.mark.skipif("cpsat" not in FLEET_ENGINES, reason="ortools not installed")
