@@ -48,7 +48,7 @@ class _LateTerm:
     can hide (subtracted from CP-SAT's bound before it becomes seconds)."""
 
     nodes: np.ndarray  # [m] visit nodes 1..n with late_weight > 0
-    close: np.ndarray  # [m] int: ⌈l_i·TIME_SCALE⌉
+    close: np.ndarray  # [m] int: ⌈l_i·TIME_SCALE⌉ + δ (_parts)
     cap: np.ndarray  # [m] int: hi_i − close_i (≥ 0)
     coef: np.ndarray  # [m] int
     R: int
