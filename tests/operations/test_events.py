@@ -34,7 +34,8 @@ def test_the_example_replans_a_slow_plan():
     # 4 robots at 0.5 m/s: at 120 s nothing of node 3 or 7 has started
     inst = generate("B", 10, 4, seed=3, speed_mps=0.5, window_s=(0, 3600), depot_window_s=(0, 3600))
     plan = Plan.from_routes(inst, [[1, 2, 3], [4, 5], [6, 7, 8], [9, 10]])
-    new = replan(from_plan(inst, plan, "cua"), json.loads(EXAMPLE.read_text()), "heuristic", 0.3)
+    new = replan(from_plan(inst, plan, "cua"), json.loads(EXAMPLE.read_text()), "heuristic", 10.0,
+                 params={"iterations": 300})  # an iteration cap, not the wall clock: the same under load
     assert new.step.at == 300.0 and new.instance.n == 11 and new.cancelled == frozenset({7})
     assert new.plan.service_start(11)[3] <= 200.0 + 1e-6
     assert 7 not in {v for r in new.plan.routes for v in r}
