@@ -288,14 +288,6 @@ def test_cli_hostile_events_exit_2(cli_files, tmp_path, event, needle, capsys):
     assert not (tmp_path / "x.json").exists()
 
 
-def test_cli_simulate_refuses_a_matrix(cli_files, tmp_path, capsys):
-    capsys.readouterr()
-    rc = main(["simulate", str(cli_files / "inst.json"), "--out", str(tmp_path / "shift")])
-    err = capsys.readouterr().err
-    assert rc == 2 and "travel-matrix" in err and "at_node" in err
-    assert not (tmp_path / "shift").exists()
-
-
 # ------------------------------------------------------------------ random matrix instances
 @st.composite
 def matrix_case(draw):

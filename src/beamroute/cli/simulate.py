@@ -61,29 +61,55 @@ def _csv(rows: list[dict], columns: list[str]) -> str:
     return buf.getvalue()
 
 
-def read_arrivals(path: Path, service: float) -> tuple[Arrival, ...]:
-    """A CSV of arrivals: ``at_s`` and ``x_m``, ``y_m`` (or ``vertex``), optional ``service_s``,
-    ``window_open_s``, ``window_close_s``; a bad row is a one-line error naming it."""
+def read_arrivals(path: Path, service: float, instance: Instance | None = None) -> tuple[Arrival, ...]:
+    """A CSV of arrivals: ``at_s`` and ``x_m``, ``y_m`` (or ``vertex``, or ``at_node``: where node
+    j of ``instance`` is, 0 the depot — on a travel-matrix instance the only way), optional
+    ``service_s``, ``window_open_s``, ``window_close_s``; a bad row is a one-line error naming it
+    (and the column)."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise fail(f"--arrivals: cannot read {path} ({exc.strerror})") from None
     out = []
     for k, row in enumerate(csv.DictReader(io.StringIO(text))):
+        at_node = _at_node(row, k, instance)
         try:
             at = float(row["at_s"])
-            vertex = int(row["vertex"]) if row.get("vertex") not in (None, "") else None
-            xy = None if vertex is not None else (float(row["x_m"]), float(row["y_m"]))
+            vertex = int(row["vertex"]) if at_node is None and row.get("vertex") not in (None, "") else None
+            xy = None if vertex is not None or at_node is not None else (float(row["x_m"]), float(row["y_m"]))
             w = float(row.get("service_s") or service)
             win = None
             if row.get("window_close_s") not in (None, ""):
                 win = (float(row.get("window_open_s") or at), float(row["window_close_s"]))
         except (KeyError, ValueError, TypeError) as exc:
-            raise fail(f"--arrivals row {k + 2}: needs at_s and x_m, y_m (or vertex) as numbers ({exc})") from None
+            raise fail(f"--arrivals row {k + 2}: needs at_s and x_m, y_m (or vertex, or at_node) as numbers "
+                       f"({exc})") from None
         if not all(math.isfinite(v) for v in (at, w, *(xy or ()), *(win or ()))) or w <= 0:
             raise fail(f"--arrivals row {k + 2}: values must be finite, service_s > 0")
-        out.append(Arrival(at, xy, vertex, w, win))
+        out.append(Arrival(at, xy, vertex, w, win, at_node))
     return tuple(sorted(out, key=lambda a: a.at))
+
+
+def _at_node(row: dict, k: int, instance: Instance | None) -> int | None:
+    """Row k's ``at_node`` (``None``: empty or no such column): a whole number 0..n of
+    ``instance``; on a travel-matrix instance a row without one is refused, naming the column."""
+    raw = row.get("at_node")
+    if raw in (None, ""):
+        if instance is not None and instance.travel_kind == "matrix":
+            raise fail(f"--arrivals row {k + 2}: at_node is needed on a travel-matrix instance (it has no travel times "
+                       "from x_m, y_m or a vertex); add an at_node column: the node the task stands at, 0 = the "
+                       f"depot, 1..{instance.n} a visit node")
+        return None
+    n = None if instance is None else instance.n
+    try:
+        j = int(str(raw).strip())
+    except ValueError:
+        j = -1
+    if j < 0 or (n is not None and j > n):
+        span = "a visit node" if n is None else f"1..{n} a visit node"
+        raise fail(f"--arrivals row {k + 2}: at_node must be a node of the instance (0 = the depot, {span}), "
+                   f"got {raw!r}")
+    return j
 
 
 def _mean_ci(x: np.ndarray) -> tuple[float, float]:
@@ -120,7 +146,8 @@ def simulate_cmd(
                                    help="Heuristic iterations per re-plan (0: only the time limit; not reproducible)."),
     shift: float | None = typer.Option(None, "--shift-s", min=1e-9, help="Shift length, s (default: depot window)."),
     rate: float = typer.Option(0.0, "--rate-per-h", min=0.0, help="Poisson task arrivals per hour."),
-    arrivals: Path | None = typer.Option(None, "--arrivals", help="CSV of arrivals (at_s, x_m, y_m, …)."),
+    arrivals: Path | None = typer.Option(None, "--arrivals",
+                                         help="CSV of arrivals (at_s, x_m, y_m or vertex or at_node, …)."),
     area: str = typer.Option("cells", "--arrival-area", help="cells or collision: where random tasks arrive."),
     task_service: float = typer.Option(5.0, "--task-service-s", min=1e-9, help="Service of an arriving task, s."),
     task_window: float = typer.Option(1800.0, "--task-window-s", min=1e-9, help="Window length of an arrival, s."),
@@ -160,7 +187,7 @@ def simulate_cmd(
         inst = load_instance_or_solution(instance)
     except ValueError as exc:
         raise fail(str(exc)) from None
-    given = read_arrivals(arrivals, task_service) if arrivals is not None else None
+    given = read_arrivals(arrivals, task_service, inst) if arrivals is not None else None
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
@@ -281,10 +308,12 @@ def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: l
                                                                          "end_s", "window_close_s", "late_s",
                                                                          "rate_mbps"]))
         stops = [{"robot": tr.robot + 1, "kind": s.kind, "node": s.node or "", "x_m": s.xy[0], "y_m": s.xy[1],
-                  "arrive_s": s.arrive, "start_s": s.begin, "leave_s": s.leave if math.isfinite(s.leave) else ""}
+                  "at_node": "" if s.place is None else s.place, "arrive_s": s.arrive, "start_s": s.begin,
+                  "leave_s": s.leave if math.isfinite(s.leave) else ""}
                  for tr in o.tracks for s in tr.stops]
-        atomic_write_text(out / f"timeline_{sch}.csv", _csv(stops, ["robot", "kind", "node", "x_m", "y_m", "arrive_s",
-                                                                    "start_s", "leave_s"]))
+        where = ["at_node"] if o.instance.travel_kind == "matrix" else []  # the matrix node of every stop
+        atomic_write_text(out / f"timeline_{sch}.csv", _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where,
+                                                                    "arrive_s", "start_s", "leave_s"]))
         atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)

@@ -10,6 +10,12 @@ front, so two schemes run on the same seed see the same arrivals, failures and f
 (common random numbers). A robot whose window has closed is late, not stopped; with soft
 windows (``SimParams.late_weight``) the planner plans it late rather than rejecting the task.
 
+On a travel-matrix instance every stop names its matrix node (:attr:`~beamroute.operations.state.Stop.place`):
+a leg takes the matrix's seconds from the node the robot is at × the factor, an arrival stands
+``at_node`` (a random one at a uniformly random visit node of the instance), and a re-plan
+takes a robot mid-leg up at the node it drives to, when it gets there (the residual code's
+rule, :func:`~beamroute.operations.state.position_on_leg`).
+
 Many shifts (seeds × schemes) run as :class:`SimJob` through :func:`run_job`, a module-level
 function the executors of ``beamroute reproduce`` (process pool, Dask, serial) call in their
 workers: the SimPy clock and the engines run there, the result comes back as plain data.
@@ -41,22 +47,24 @@ from .events import Event, apply_to_instance
 from .replan import Schedule, replan_once
 from .residual import ReplanError
 from .served import evaluate_served
-from .state import Stop, Track, robot_speed, tracks_from_plan
+from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
 __all__ = ["REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob", "simulate", "summary",
-           "run_job", "objective_of", "soft_windows"]
+           "run_job", "objective_of", "soft_windows", "check_arrivals"]
 
 
 @dataclass(frozen=True)
 class Arrival:
-    """A task arriving at ``at`` seconds at ``xy`` (or lane-graph ``vertex``), with its service
-    seconds and window (``None``: ``[at, at + SimParams.task_window_s]``)."""
+    """A task arriving at ``at`` seconds at ``xy`` (or lane-graph ``vertex``, or ``at_node`` j:
+    where node j of the instance is, 0 the depot — on a travel matrix the only way), with its
+    service seconds and window (``None``: ``[at, at + SimParams.task_window_s]``)."""
 
     at: float
     xy: tuple[float, float] | None = None
     vertex: int | None = None
     service: float = 5.0
     window: tuple[float, float] | None = None
+    at_node: int | None = None
 
 
 #: seconds per re-plan of an engine without an iteration cap (``SimParams.time_limit=None``).
@@ -74,7 +82,8 @@ class SimParams:
     Attributes:
         shift_s: the shift's length, seconds (``None``: the instance's depot window close).
         arrival_rate_per_h: Poisson arrivals of new tasks per hour (uniform over the cells,
-            or the lane graph's vertices), unless ``arrivals`` are given.
+            the lane graph's vertices, or on a travel matrix the instance's visit nodes, each
+            arrival ``at_node``), unless ``arrivals`` are given.
         arrivals: given arrivals (e.g. from a CSV).
         task_service_s, task_window_s: a random arrival's service and window length, seconds.
         travel_cv, service_cv: coefficient of variation of the gamma factor on each leg / service.
@@ -179,7 +188,10 @@ class _Shift:
             t += float(rng.exponential(1.0 / rate))
             if t >= self.shift:
                 break
-            if graph is not None:
+            if instance.travel_kind == "matrix":  # no positions: at a visit node (the depot if there is none)
+                at = int(rng.integers(1, instance.n + 1)) if instance.n else 0
+                out.append(Arrival(t, at_node=at, service=self.p.task_service_s))
+            elif graph is not None:
                 out.append(Arrival(t, vertex=int(rng.integers(graph.n_vertices)), service=self.p.task_service_s))
             elif instance.network is not None:
                 net = instance.network
@@ -192,8 +204,12 @@ class _Shift:
         return tuple(out)
 
     # ------------------------------------------------------------ execution
-    def leg(self, inst: Instance, k: int, a: Stop, xy: tuple[float, float], vertex: int | None) -> float:
-        """Planned seconds for robot k from stop ``a`` to a place."""
+    def leg(self, inst: Instance, k: int, a: Stop, v: int, xy: tuple[float, float], vertex: int | None) -> float:
+        """Planned seconds for robot k from stop ``a`` to node v (``n + 1``: the depot) at ``xy``
+        (``vertex``): on a travel matrix the matrix's seconds from the node ``a`` is at."""
+        if inst.travel_kind == "matrix":
+            assert a.place is not None, "a stop on a travel-matrix instance names its node"
+            return float(inst.robot_travel(k)[a.place, v])
         graph = getattr(inst.travel_model, "graph", None)
         speed = robot_speed(inst, k)
         if graph is None or a.vertex is None or vertex is None:
@@ -207,18 +223,22 @@ class _Shift:
         w, win = inst.service, inst.windows
         for v in queue:
             a = stops[-1]
-            xy = (float(inst.xy[v - 1][0]), float(inst.xy[v - 1][1]))
-            vert = None if a.vertex is None else int(inst.travel_model.node_vertex[v - 1])  # type: ignore[union-attr]
-            arrive = a.leave + self.leg(inst, k, a, xy, vert) * self.f_travel[v]
+            xy, vert, place = node_place(inst, v)
+            vert = None if a.vertex is None else vert
+            arrive = a.leave + self.leg(inst, k, a, v, xy, vert) * self.f_travel[v]
             begin = max(arrive, float(win[v - 1, 0])) if inst.allow_wait else arrive
-            stops.append(Stop("task", xy, vert, v, arrive, begin, begin + float(w[v - 1]) * self.f_service[v]))
+            stops.append(Stop("task", xy, vert, v, arrive, begin, begin + float(w[v - 1]) * self.f_service[v], place))
         a = stops[-1]
-        dxy = (float(inst.depot_xy[0]), float(inst.depot_xy[1]))
-        dv = None if a.vertex is None else int(inst.travel_model.depot_vertex)  # type: ignore[union-attr]
+        dxy, dv, home = node_place(inst, inst.end)
+        dv = None if a.vertex is None else dv
         self.home += 1
-        back = a.leave + self.leg(inst, k, a, dxy, dv) * self.f_travel[-1 - (self.home % (len(self.f_travel) // 2))]
-        stops.append(Stop("end", dxy, dv, None, back, back, math.inf))
+        back = a.leave + self.leg(inst, k, a, inst.end, dxy, dv) * self.f_travel[self.home_factor()]
+        stops.append(Stop("end", dxy, dv, None, back, back, math.inf, home))
         return Track(k, tuple(stops))
+
+    def home_factor(self) -> int:
+        """The index in ``f_travel`` of the factor of the return leg just counted (``self.home``)."""
+        return -1 - (self.home % (len(self.f_travel) // 2))
 
 
 def _knobs(p: SimParams) -> dict:
@@ -255,12 +275,13 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     """Simulate one shift on ``instance`` (its tasks known at the start) with ``params``.
 
     Raises:
-        ReplanError: a travel-matrix instance (bad input): arrivals are placed by position or
-            vertex and varied legs are timed between positions, which a matrix does not have
-            (re-plan it event by event with ``beamroute replan``, new tasks ``at_node``).
+        ReplanError: bad input (``bad_input``): a given arrival ``at_node`` that is not a node
+            of ``instance``, or one by ``xy`` / ``vertex`` on a travel-matrix instance (no
+            coordinates to time legs from); no plan for the tasks known at the start.
     """
-    _check_simulable(instance)
     p = params or SimParams()
+    if p.arrivals is not None:
+        check_arrivals(instance, p.arrivals)
     instance = soft_windows(instance, p.late_weight)
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
@@ -297,8 +318,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         for a in sh.arrivals:
             yield env.timeout(max(a.at - env.now, 0.0))
             win = a.window or (a.at, min(a.at + p.task_window_s, sh.shift))
-            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, service=a.service, window=win,
-                         late_weight=p.late_weight if p.late_weight > 0 else None)])
+            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, at_node=a.at_node, service=a.service,
+                         window=win, late_weight=p.late_weight if p.late_weight > 0 else None)])
 
     def failures(k: int):
         rate = p.failures_per_h / 3600.0
@@ -341,13 +362,21 @@ def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
     return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
 
 
-def _check_simulable(instance: Instance) -> None:
-    """A travel-matrix instance cannot be simulated (:class:`ReplanError`, bad input)."""
-    if instance.travel_kind == "matrix":
-        raise ReplanError("simulate needs positions: arrivals are placed by xy_m or vertex and every varied leg is "
-                          "timed between positions, but a travel-matrix instance has none; simulate a euclidean or "
-                          "lane-graph instance, or re-plan the matrix one with beamroute replan (new tasks at_node)",
-                          bad_input=True)
+def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
+    """Given arrivals fit ``instance``: each ``at_node`` is 0 (the depot) or a visit node 1..n of
+    it, and on a travel matrix every arrival is ``at_node`` (a matrix has no travel times from a
+    position or vertex). A :class:`ReplanError` (bad input) naming the first that does not."""
+    matrix = instance.travel_kind == "matrix"
+    for i, a in enumerate(arrivals):
+        if a.at_node is not None:
+            if isinstance(a.at_node, bool) or not 0 <= a.at_node <= instance.n:
+                raise ReplanError(f"arrivals[{i}].at_node: {a.at_node!r} is not a node of the instance; give 0 (the "
+                                  f"depot) or a visit node 1..{instance.n}", bad_input=True)
+        elif matrix:
+            field = "vertex" if a.vertex is not None else "xy"
+            raise ReplanError(f"arrivals[{i}].{field}: a travel-matrix instance has no travel times from a position "
+                              "or vertex; give at_node (the task stands where that node is, 0 = the depot)",
+                              bad_input=True)
 
 
 def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:
@@ -453,6 +482,8 @@ class SimJob:
         h = hashlib.sha256(repr((self.params, self.seed, self.keep, inst.robots, inst.allow_wait)).encode())
         for a in (inst.xy, inst.service, inst.windows, inst.depot_xy, inst.depot_window, inst.conflicts):
             h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        if inst.travel_kind == "matrix":  # the seconds are the instance, not its (display) positions
+            h.update(np.ascontiguousarray(inst.travel, dtype=float).tobytes())
         return f"simulate-{self.params.scheme}-{self.seed}-{h.hexdigest()[:16]}"
 
 
