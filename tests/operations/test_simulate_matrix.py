@@ -166,6 +166,8 @@ def test_random_matrix_shifts_follow_the_matrix(case):
     (Arrival(5.0, vertex=3), "arrivals[0].vertex"),
     (Arrival(5.0, at_node=9), "arrivals[0].at_node"),
     (Arrival(5.0, at_node=-1), "arrivals[0].at_node"),
+    (Arrival(5.0, at_node=2.5), "arrivals[0].at_node"),  # type: ignore[arg-type]
+    (Arrival(5.0, at_node=True), "arrivals[0].at_node"),
 ])
 def test_bad_arrivals_are_bad_input(arrival, needle):
     with pytest.raises(ReplanError) as exc:

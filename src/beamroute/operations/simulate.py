@@ -369,7 +369,8 @@ def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
     matrix = instance.travel_kind == "matrix"
     for i, a in enumerate(arrivals):
         if a.at_node is not None:
-            if isinstance(a.at_node, bool) or not 0 <= a.at_node <= instance.n:
+            j = a.at_node
+            if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j <= instance.n:
                 raise ReplanError(f"arrivals[{i}].at_node: {a.at_node!r} is not a node of the instance; give 0 (the "
                                   f"depot) or a visit node 1..{instance.n}", bad_input=True)
         elif matrix:
