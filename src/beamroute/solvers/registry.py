@@ -103,7 +103,7 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
            Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
-           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS), LNSParams,
+           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
            Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,

@@ -188,7 +188,7 @@ def test_alone_costs_are_the_python_loop(objective, wait):
     expected = []
     for v in pool:
         S.R[k, 0] = v
-        ret, travel, tw = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
+        ret, travel, tw, _ = kn.eval_route(S.prob.tm, S.R[k], 1, S.st.buf)
         cost = S.a * travel + S.alpha * tw
         cost += S.beta * kn.node_cross(v, S.st.buf[0], k, S.tstart, S.rob, S.w, S.cptr, S.cidx)
         if S.b > 0 and ret > mk:

@@ -6,12 +6,14 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ...instance import Instance
 from ...objective import Objective
 from ..bounds import combine, quick
 from ..cpsat.relaxation import lower_bound
 
-__all__ = ["BoundStats", "heuristic_bound"]
+__all__ = ["BoundStats", "heuristic_bound", "opened"]
 
 
 @dataclass
@@ -36,6 +38,21 @@ class BoundStats:
     rejected: dict[str, float] = field(default_factory=dict)
 
 
+def opened(instance: Instance) -> Instance:
+    """``instance`` with every soft window (issue 16, ``late_weight > 0``) hard but closing no
+    earlier than a second after the depot closes, and no ``late_weight``: the same plans pass
+    the validator (a service must start before the robot's return, which is hard), so a lower
+    bound on its objective bounds the soft instance's objective without its lateness cost
+    (≥ 0) — a valid bound, from finite numbers (the relaxations need no ``inf`` close). Without
+    soft windows ``instance`` itself."""
+    if instance.late_weight is None:
+        return instance
+    win = np.array(instance.windows, dtype=float)
+    soft = instance.late_weight > 0
+    win[soft, 1] = np.maximum(win[soft, 1], float(instance.depot_window[1]) + 1.0)
+    return instance.replace(windows=win, late_weight=None)
+
+
 def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objective_value: float, *,
                     bound_time: float = 0.0, seed: int = 0, threads: int = 1) -> tuple[float | None, BoundStats]:
     """The lower bound a heuristic result reports, and where it came from.
@@ -47,8 +64,10 @@ def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objec
     ``objective_value`` (beyond rounding) would contradict the plan just found: it is not
     reported (``rejected``) rather than turned into a gap of 0. (CP-SAT's bound is proven for
     the problem tightened by its integer scaling, tens of µs — ``docs/design/cpsat.md``.)
+    With soft windows both bound the objective without the lateness cost, on :func:`opened`.
     """
     t0 = time.perf_counter()
+    instance = opened(instance)
     stats = BoundStats()
     a, b = objective.coefficients
     cands: dict[str, float] = {}

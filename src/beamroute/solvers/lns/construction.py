@@ -371,7 +371,8 @@ def construct(S: SearchState) -> None:
     """:func:`construct_chain`; if that breaks a window (the horizon is too short for one
     long route), :func:`construct_parallel` with P = 2, 3, … robots sweeping in parallel, and
     :func:`construct_spread` only if none of those is feasible (abandoned at ``S.deadline``);
-    the cheapest in penalised cost is kept.
+    the cheapest in penalised cost is kept. A chain late on soft windows (issue 16) is
+    compared with the sweeps the same way (lateness cost in the penalised cost).
 
     With conflicts, the chain is built ``chain_variants`` times, its singletons started from a
     different group of pairwise-colliding nodes near the depot each time (under ``sinr``: a
@@ -389,7 +390,7 @@ def construct(S: SearchState) -> None:
     if S.K >= 1 and S.n > S.K:
         construct_chain(S)
         comp = S.components()
-        if comp[2] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps
+        if comp[2] == 0.0 and comp[5] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps
             if S.has_conf and S.K > 1:
                 _best_chain(S, comp)
             return

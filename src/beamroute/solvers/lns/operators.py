@@ -30,8 +30,12 @@ def best_insert(S: SearchState, v: int, skip_k: int = -1) -> tuple[int, int, flo
 
 def _insert_bounds(S: SearchState) -> tuple[float, float]:
     """What an insertion's pruning needs: the largest reduction of penalties still possible
-    (the current violation and overlap) and the makespan (0 when it costs nothing)."""
-    return S.alpha * float(S.rtw.sum()) + S.beta * S.ov + 1e-9, S.makespan() if S.b > 0 else 0.0
+    (the current violation and overlap, and the soft windows' lateness cost) and the makespan
+    (0 when it costs nothing)."""
+    reduc = S.alpha * float(S.rtw.sum()) + S.beta * S.ov + 1e-9
+    if S.soft:
+        reduc += S.lateness_cost()
+    return reduc, S.makespan() if S.b > 0 else 0.0
 
 
 def insert(S: SearchState, v: int) -> int:
@@ -113,7 +117,7 @@ def recreate(S: SearchState, removed: list[int]) -> None:
     elif order == 1:
         arr = arr[np.argsort(-S.T[0, arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
     else:
-        arr = arr[np.argsort(S.l[arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
+        arr = arr[np.argsort(S.close[arr] + 1e-9 * rng.random(len(arr)), kind="stable")]
     max_eval = S.max_eval
     for v in arr.tolist():
         if time.perf_counter() > S.stop_at:  # past the time limit: finish the iteration cheaply
@@ -241,7 +245,7 @@ def _related(S: SearchState, q: int) -> list[int]:
     rng = S.rng
     c = int(rng.integers(1, S.n + 1))
     idx = np.arange(1, S.n + 1)
-    rel = (S.T[c, idx] / S.tmax + (np.abs(S.e[idx] - S.e[c]) + np.abs(S.l[idx] - S.l[c])) / S.wscale)
+    rel = (S.T[c, idx] / S.tmax + (np.abs(S.e[idx] - S.e[c]) + np.abs(S.close[idx] - S.close[c])) / S.wscale)
     near = idx[np.argsort(rel, kind="stable")[: min(S.n, 2 * q)]]
     return rng.choice(near, size=min(q, len(near)), replace=False).tolist()
 

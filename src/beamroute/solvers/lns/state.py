@@ -16,9 +16,10 @@ from .params import LNSParams
 
 __all__ = ["SearchState", "Components"]
 
-#: ``(travel, makespan, window violation, overlap)`` of a state, seconds, and for ``rate_aware``
-#: the weighted overlap (Mbit; 0 otherwise).
-Components = tuple[float, float, float, float, float]
+#: ``(travel, makespan, window violation, overlap)`` of a state, seconds, for ``rate_aware``
+#: the weighted overlap (Mbit; 0 otherwise), and the soft windows' lateness cost
+#: (:func:`~beamroute.objective.lateness_cost`, objective units; 0 without soft windows).
+Components = tuple[float, float, float, float, float, float]
 
 
 def _conflict_csr(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +100,7 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     e, l = np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64)
     tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
                 l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1,
-                TK=_frozen(_robot_travel(inst, T)))
+                TK=_frozen(_robot_travel(inst, T)), **_soft_arrays(inst, l))
     allowed = inst.allowed
     return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
                    cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
@@ -108,6 +109,19 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
                    degree=2.0 * len(pairs) / max(n, 1), restricted=allowed is not None,
                    allowed=_frozen(np.ones((1, 1), dtype=np.bool_) if allowed is None
                                    else np.ascontiguousarray(allowed)), **_rate_arrays(inst, objective))
+
+
+def _soft_arrays(inst: Instance, l: np.ndarray) -> dict[str, Any]:
+    """The :class:`Timing` fields of soft windows (issue 16): ``lw`` the cost per second late
+    (0 at hard windows and the depot) and ``ls`` the soft closes (``l`` is ``inf`` there,
+    :attr:`~beamroute.instance.Instance.all_windows`); without soft windows ``soft`` is False,
+    ``lw`` zeros and ``ls`` the closes ``l`` themselves."""
+    if inst.late_weight is None:
+        return dict(soft=False, lw=_frozen(np.zeros(inst.n + 2)), ls=_frozen(l))
+    lw = np.concatenate([[0.0], inst.late_weight, [0.0]]).astype(np.float64)
+    ls = l.copy()
+    ls[1:inst.n + 1] = inst.windows[:, 1]
+    return dict(soft=True, lw=_frozen(lw), ls=_frozen(np.ascontiguousarray(ls)))
 
 
 def _robot_travel(inst: Instance, T: np.ndarray) -> np.ndarray:
@@ -124,7 +138,7 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
     tstart[0] = e0
     return State(R=np.zeros((K, n + 1), dtype=np.int64), rlen=np.zeros(K, dtype=np.int64), tstart=tstart,
                  rob=np.full(n + 2, -1, dtype=np.int64), pos=np.zeros(n + 2, dtype=np.int64), rtravel=np.zeros(K),
-                 rtw=np.zeros(K), rret=np.full(K, e0), ovn=np.zeros(n + 2), sfx=np.zeros((K, n + 2)),
+                 rtw=np.zeros(K), rlc=np.zeros(K), rret=np.full(K, e0), ovn=np.zeros(n + 2), sfx=np.zeros((K, n + 2)),
                  ts=np.zeros(n + 2), tn=np.zeros(n + 2, dtype=np.int64), loc=np.zeros(n + 2, dtype=np.int64),
                  coll=np.zeros(max(n_pairs, 1), dtype=np.int64), buf=np.zeros(n + 2), buf2=np.zeros(n + 2),
                  tmp=np.zeros(n + 2, dtype=np.int64), tmp2=np.zeros(n + 2, dtype=np.int64), dtr=np.zeros(n + K + 2),
@@ -139,7 +153,9 @@ class SearchState:
 
     The arrays of both bundles are also attributes (``S.R``, ``S.T``, …: the same objects).
     Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
-    ``(a, b)`` from the objective's coefficients.
+    ``(a, b)`` from the objective's coefficients, plus ``ρ·weighted overlap`` (``rate_aware``)
+    and the soft windows' lateness cost (issue 16: a soft window's lateness is no violation, it
+    is a part of the objective, weighted 1 as in :meth:`~beamroute.objective.Objective.value`).
     """
 
     def __init__(self, inst: Instance, scheme: str, objective: Objective, params: LNSParams,
@@ -158,7 +174,10 @@ class SearchState:
         self.allowed = inst.allowed  # bool [K, n + 2] (a mixed fleet's task lists) or None
         self.mixed = not inst.is_homogeneous  # robots differ (speed, start or tasks): route k is robot k's
         self.R, self.rlen, self.tstart, self.rob, self.pos = S.R, S.rlen, S.tstart, S.rob, S.pos
-        self.rtravel, self.rtw, self.rret = S.rtravel, S.rtw, S.rret
+        self.rtravel, self.rtw, self.rret, self.rlc = S.rtravel, S.rtw, S.rret, S.rlc
+        self.soft = P.tm.soft  # soft windows: per-route lateness cost rlc in the search cost
+        # the windows' closes for relatedness and deadline order: a soft window's own close, not inf
+        self.close = P.tm.ls if self.soft else self.l
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
         self.alpha = params.alpha_start  # window-violation penalty per second
         self.beta = params.beta_start  # overlap penalty per second
@@ -171,7 +190,7 @@ class SearchState:
         self.stop_at = math.inf  # search: the time limit (the last iteration ends cheaply)
         # relatedness scale for Shaw removal: distance and window differences
         self.tmax = max(float(self.T.max()), 1e-9)
-        self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.l[1:n + 1])), 1e-9)
+        self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.close[1:n + 1])), 1e-9)
 
     # ------------------------------------------------------------ routes
     def route(self, k: int) -> list[int]:
@@ -238,19 +257,28 @@ class SearchState:
         """The weighted overlap of ``rate_aware`` (Mbit; 0 without weighted pairs)."""
         return float(self.kern.total_rate()) if self.has_rate else 0.0
 
+    def lateness_cost(self) -> float:
+        """The soft windows' lateness cost of the routes (0.0 without soft windows)."""
+        return float(self.rlc.sum()) if self.soft else 0.0
+
     def components(self) -> Components:
         self.ov = self.total_overlap()
-        return float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov, self.total_rate()
+        return (float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov, self.total_rate(),
+                self.lateness_cost())
 
     def penalised(self, comp: Components) -> float:
-        travel, mk, tw, ov, rate = comp
+        travel, mk, tw, ov, rate, late = comp
         cost = self.a * travel + self.b * mk + self.alpha * tw + self.beta * ov
-        return cost + self.rho * rate if self.has_rate else cost
+        if self.has_rate:
+            cost += self.rho * rate
+        return cost + late if self.soft else cost
 
     def objective(self, comp: Components) -> float:
-        """The objective (:meth:`~beamroute.objective.Objective.combine`) of a state's components."""
-        travel, mk, _, _, rate = comp
-        return self.objective_spec.combine(travel, mk, rate)
+        """The objective (:meth:`~beamroute.objective.Objective.combine`, plus the soft windows'
+        lateness cost as :meth:`~beamroute.objective.Objective.value`) of a state's components."""
+        travel, mk, _, _, rate, late = comp
+        base = self.objective_spec.combine(travel, mk, rate)
+        return base + late if self.soft else base
 
     def feasible(self, comp: Components) -> bool:
         return (comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all())

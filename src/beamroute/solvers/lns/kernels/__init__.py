@@ -19,6 +19,7 @@ from .core import (
     cross,
     eval_route,
     late,
+    late_cost,
     node_cross,
     node_cross_t,
     node_overlaps,
@@ -36,6 +37,6 @@ from .insertion import alone_costs, best_insert, insert, time_index
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
 
 __all__ = ["Kernels", "NO_MATRIX", "Problem", "State", "Timing", "entry", "EPS", "apply_route", "colliding", "cross",
-           "eval_route", "late", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels", "seq_cross",
-           "total_overlap", "viol", "time_index", "best_insert", "insert", "alone_costs", "route_cost", "route_ls",
-           "two_opt", "two_opt_star", "node_rate", "node_rates", "seq_rate", "total_rate"]
+           "eval_route", "late", "late_cost", "node_cross", "node_cross_t", "node_overlaps", "overlap", "seed_kernels",
+           "seq_cross", "total_overlap", "viol", "time_index", "best_insert", "insert", "alone_costs", "route_cost",
+           "route_ls", "two_opt", "two_opt_star", "node_rate", "node_rates", "seq_rate", "total_rate"]

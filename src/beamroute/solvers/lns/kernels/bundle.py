@@ -48,7 +48,10 @@ NO_MATRIX.flags.writeable = False
 
 class Timing(NamedTuple):
     """What the forward pass of a route reads (:func:`~.core.eval_route`). Node ``0`` is the
-    depot's start, ``end = n + 1`` its end; ``float64`` arrays."""
+    depot's start, ``end = n + 1`` its end; ``float64`` arrays. A soft window (issue 16) has
+    ``l = inf`` (as :attr:`~beamroute.instance.Instance.all_windows`) and its close in ``ls``:
+    a start past it is no violation but costs ``lw`` per second
+    (:func:`~beamroute.objective.lateness_cost`)."""
 
     T: np.ndarray  #: ``[n + 2, n + 2]`` travel times, s
     w: np.ndarray  #: ``[n + 2]`` service times, s (0 at the depot)
@@ -59,6 +62,9 @@ class Timing(NamedTuple):
     wait: bool  #: robots may wait for a window to open (SPEC §4)
     end: int  #: the depot's end node, n + 1
     TK: np.ndarray  #: ``[K, n + 2, n + 2]`` robot k's travel (a mixed fleet), or ``T[None]``: every robot drives ``T``
+    soft: bool  #: some node has a soft window (``Instance.late_weight``, issue 16)
+    lw: np.ndarray  #: ``[n + 2]`` cost per second late past ``ls`` (0: a hard window, and the depot)
+    ls: np.ndarray  #: ``[n + 2]`` the soft windows' closes, s (``l`` is ``inf`` there: lateness is no violation)
 
 
 class Problem(NamedTuple):
@@ -102,6 +108,7 @@ class State(NamedTuple):
     pos: np.ndarray  #: ``int64 [n + 2]`` position of each node in its route
     rtravel: np.ndarray  #: ``[K]`` travel time per route, s
     rtw: np.ndarray  #: ``[K]`` window violation per route, s
+    rlc: np.ndarray  #: ``[K]`` lateness cost per route (soft windows: Σ lw·(t − ls)⁺, objective units)
     rret: np.ndarray  #: ``[K]`` return time per route, s (``e0`` when empty)
     ovn: np.ndarray  #: ``[n + 2]`` per-node overlap, refreshed before each insertion
     sfx: np.ndarray  #: ``[K, n + 2]`` suffix penalty bounds of the insertion

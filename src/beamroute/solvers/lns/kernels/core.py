@@ -14,9 +14,9 @@ from numba import njit
 
 from .bundle import Problem, State, entry, int64
 
-__all__ = ["EPS", "seed_kernels", "viol", "late", "overlap", "robot_T", "eval_route", "apply_route", "node_cross",
-           "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding", "node_rate", "seq_rate",
-           "total_rate", "node_rates"]
+__all__ = ["EPS", "seed_kernels", "viol", "late", "late_cost", "overlap", "robot_T", "eval_route", "apply_route",
+           "node_cross", "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding",
+           "node_rate", "seq_rate", "total_rate", "node_rates"]
 
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
 EPS = 1e-7
@@ -50,6 +50,14 @@ def late(t, lim):
 
 
 @njit(cache=True)
+def late_cost(t, lw_u, ls_u):
+    """Soft window (issue 16): the cost ``lw_u · max(0, t − ls_u)`` of a start at ``t``
+    (:func:`beamroute.objective.lateness_cost` of one node, without a tolerance)."""
+    x = t - ls_u
+    return lw_u * x if x > 0.0 else 0.0
+
+
+@njit(cache=True)
 def overlap(s1, w1, s2, w2):
     """Overlap (s) of the service intervals ``[s1, s1 + w1)`` and ``[s2, s2 + w2)``
     (:func:`beamroute.timing.overlap`) if it exceeds :data:`EPS`, else 0."""
@@ -67,25 +75,28 @@ def robot_T(tm, k):
 def eval_route(tm, nodes, m, s_out, k=0):
     """Time ``nodes[:m]`` as robot ``k``'s route (:func:`beamroute.timing.route_times`; ``tm`` a
     :class:`~.bundle.Timing`); write the starts to ``s_out``; return (return time, travel,
-    window violation)."""
-    T, w, e, l, wait = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait
+    window violation, lateness cost of the soft windows — 0 without them)."""
+    T, w, e, l, wait, soft, lw, ls = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait, tm.soft, tm.lw, tm.ls
     t = tm.e0
     prev = 0
     travel = 0.0
     tw = 0.0
+    lc = 0.0
     for q in range(m):
         u = nodes[q]
         t = t + w[prev] + T[prev, u]
         if wait and t < e[u]:
             t = e[u]
         tw += viol(t, e[u], l[u], wait)
+        if soft:
+            lc += late_cost(t, lw[u], ls[u])
         travel += T[prev, u]
         s_out[q] = t
         prev = u
     ret = t + w[prev] + T[prev, tm.end]
     travel += T[prev, tm.end]
     tw += late(ret, tm.l0)
-    return ret, travel, tw
+    return ret, travel, tw, lc
 
 
 @entry(Problem, State, int64)
@@ -97,9 +108,10 @@ def apply_route(P, S, k):
     if m == 0:
         S.rtravel[k] = 0.0
         S.rtw[k] = 0.0
+        S.rlc[k] = 0.0
         S.rret[k] = P.tm.e0
         return
-    ret, travel, tw = eval_route(P.tm, R[k], m, buf, k)
+    ret, travel, tw, lc = eval_route(P.tm, R[k], m, buf, k)
     tstart, rob, pos = S.tstart, S.rob, S.pos
     for q in range(m):
         u = R[k, q]
@@ -108,6 +120,7 @@ def apply_route(P, S, k):
         pos[u] = q
     S.rtravel[k] = travel
     S.rtw[k] = tw
+    S.rlc[k] = lc
     S.rret[k] = ret
 
 

@@ -8,7 +8,19 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import apply_route, cross, eval_route, late, node_cross, node_overlaps, node_rate, node_rates, robot_T, viol
+from .core import (
+    apply_route,
+    cross,
+    eval_route,
+    late,
+    late_cost,
+    node_cross,
+    node_overlaps,
+    node_rate,
+    node_rates,
+    robot_T,
+    viol,
+)
 
 __all__ = ["time_index", "best_insert", "insert", "alone_costs"]
 
@@ -53,9 +65,11 @@ def time_index(P, S):
 def _positions(P, S, v, alpha, beta, skip_k):
     """Every position of ``v`` (all routes but ``skip_k``): travel delta, route and position in
     ``S.dtr`` / ``S.ck`` / ``S.cp``; ``S.sfx[k, q]`` gets the most a cascade from position q of
-    route k can reduce the penalties. Returns the number of positions."""
+    route k can reduce the penalties (and the soft windows' lateness cost). Returns the number
+    of positions."""
     tm = P.tm
     R, rlen, e, l, wait, tstart, ovn, sfx = S.R, S.rlen, tm.e, tm.l, tm.wait, S.tstart, S.ovn, S.sfx
+    soft, lw, ls = tm.soft, tm.lw, tm.ls
     K = R.shape[0]
     c = 0
     for k in range(K):
@@ -70,6 +84,8 @@ def _positions(P, S, v, alpha, beta, skip_k):
             acc += alpha * viol(tstart[u], e[u], l[u], wait) + beta * ovn[u]
             if P.has_rate:
                 acc += P.rho * S.rn[u]
+            if soft:
+                acc += late_cost(tstart[u], lw[u], ls[u])
             sfx[k, q] = acc
         prev = 0
         for p in range(m + 1):
@@ -93,13 +109,15 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     position is skipped with probability ``blink`` (SISR's blinks), except the first evaluated;
     ``noise`` adds a uniform [0, noise) term to each position's cost (Ropke–Pisinger noise); both
     leave the pruning valid. At most ``max_eval`` positions get the cascade. ``reduc`` is the
-    largest reduction of penalties still possible (the current violation and overlap);
+    largest reduction of penalties still possible (the current violation and overlap, and the
+    soft windows' lateness cost, which a position's cost includes for v and its cascade);
     ``S.ovn[u]`` gets node u's current overlap and ``S.sfx[k, q]`` the most a cascade from
     position q of route k can reduce the penalties: once a cost, minus that bound, reaches the
     best found, the position cannot win. When the time index pays (:func:`time_index`) the
     overlaps go through it (:func:`~.core.node_cross_t`); the values are the same."""
     tm = P.tm
     w, e, l, wait, end, e0, l0 = tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
+    soft, lw, ls = tm.soft, tm.lw, tm.ls
     R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
     cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
     use_idx, nts = _time_index(P.has_index, end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
@@ -142,6 +160,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
         if has_conf:
             dov += cross(v, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm)
         cost = base + alpha * dtw + beta * dov
+        if soft:
+            cost += late_cost(t, lw[v], ls[v])
         if has_rate:
             cost += rho * node_rate(v, t, k, tstart, rob, w, rptr, ridx, rwt)
         if noise > 0.0:
@@ -163,6 +183,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
             d1 = viol(t, e[u], l[u], wait) - viol(old, e[u], l[u], wait)
             dtw += d1
             cost += alpha * d1
+            if soft:
+                cost += late_cost(t, lw[u], ls[u]) - late_cost(old, lw[u], ls[u])
             if has_conf:
                 d2 = cross(u, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm) - ovn[u]
                 dov += d2
@@ -211,15 +233,15 @@ def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
 @njit(cache=True)
 def alone_costs(P, S, k, count, alpha, beta, mk_now):
     """Penalised cost of each of the nodes ``S.tmp2[:count]`` served alone by the empty route
-    ``k``, into ``S.buf2[:count]``: ``a·travel + α·violation``, plus β·overlap with the other
+    ``k``, into ``S.buf2[:count]``: ``a·travel + α·violation`` + its lateness cost, plus β·overlap with the other
     robots and ``b·(return − mk_now)`` if it returns after the makespan ``mk_now``. Uses
     ``S.buf``; leaves ``S.R[k, 0]`` at the last node (the route stays empty)."""
     tm, R, buf, nodes, out = P.tm, S.R, S.buf, S.tmp2, S.buf2
     for x in range(count):
         v = nodes[x]
         R[k, 0] = v
-        ret, travel, tw = eval_route(tm, R[k], 1, buf, k)
-        cost = P.a * travel + alpha * tw
+        ret, travel, tw, lc = eval_route(tm, R[k], 1, buf, k)
+        cost = P.a * travel + alpha * tw + lc
         if P.has_conf:
             cost += beta * node_cross(v, buf[0], k, S.tstart, S.rob, tm.w, P.cptr, P.cidx)
         if P.has_rate:

@@ -60,7 +60,7 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     if ncand == 0:
         return False
     # current cost of the route
-    cur = a * S.rtravel[k] + alpha * S.rtw[k]
+    cur = a * S.rtravel[k] + alpha * S.rtw[k] + S.rlc[k]
     if P.has_conf:
         for q in range(m):
             buf[q] = tstart[R[k, q]]
@@ -79,8 +79,8 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
             tmp[x] = R[k, x]
         for x in range(p, q):
             tmp[x] = R[k, p + q - 1 - x]
-        ret, travel, tw = eval_route(tm, tmp, m, buf2, k)
-        cost = a * travel + alpha * tw
+        ret, travel, tw, lc = eval_route(tm, tmp, m, buf2, k)
+        cost = a * travel + alpha * tw + lc
         if b > 0.0:
             cost += b * max(mk_others, ret)
         if cost >= best:
@@ -124,9 +124,10 @@ def _tails_allowed(R, k, m, to_k, allowed, ok):
 
 
 @njit(cache=True)
-def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, cand_d, cand_p, cand_q, restricted, allowed):
+def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed):
     """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel
-    (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows; with
+    (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows or are late
+    on soft windows (``rlc``); with
     ``restricted`` only those that give each robot nodes it may serve; returns how many (in
     ``cand_*``)."""
     nc = 0
@@ -148,7 +149,7 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, cand_d, cand
             a2 = 0 if p2 == 0 else R[k2, p2 - 1]
             b2 = end if p2 == m2 else R[k2, p2]
             d = T[a1, b2] + T2[a2, b1] - T[a1, b1] - T2[a2, b2]
-            if d < -1e-9 or (alpha > 0.0 and rtw[k1] + rtw[k2] > 0.0):
+            if d < -1e-9 or (alpha > 0.0 and rtw[k1] + rtw[k2] > 0.0) or rlc[k1] + rlc[k2] > 0.0:
                 cand_d[nc] = d
                 cand_p[nc] = p1
                 cand_q[nc] = p2
@@ -160,20 +161,20 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, cand_d, cand
 @njit(cache=True)
 def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
-    violation and makespan (conflicts are checked by the caller). Returns (p1, p2) or (-1, -1).
+    violation, lateness cost and makespan (conflicts are checked by the caller). Returns (p1, p2) or (-1, -1).
     Uses ``S.buf``, ``S.tmp``, ``S.tmp2``."""
-    R, a, b, rtravel, rtw, rret, t1, t2 = S.R, P.a, P.b, S.rtravel, S.rtw, S.rret, S.tmp, S.tmp2
+    R, a, b, rtravel, rtw, rlc, rret, t1, t2 = S.R, P.a, P.b, S.rtravel, S.rtw, S.rlc, S.rret, S.tmp, S.tmp2
     m1, m2 = S.rlen[k1], S.rlen[k2]
     size = (m1 + 1) * (m2 + 1)
     cand_d = np.empty(size)
     cand_p = np.empty(size, dtype=np.int64)
     cand_q = np.empty(size, dtype=np.int64)
-    nc = _exchange_candidates(R, k1, m1, k2, m2, robot_T(P.tm, k1), robot_T(P.tm, k2), P.tm.end, alpha, rtw, cand_d,
-                              cand_p, cand_q, P.restricted, P.allowed)
+    nc = _exchange_candidates(R, k1, m1, k2, m2, robot_T(P.tm, k1), robot_T(P.tm, k2), P.tm.end, alpha, rtw, rlc,
+                              cand_d, cand_p, cand_q, P.restricted, P.allowed)
     if nc == 0:
         return -1, -1
     order = np.argsort(cand_d[:nc])
-    cur = a * (rtravel[k1] + rtravel[k2]) + alpha * (rtw[k1] + rtw[k2])
+    cur = a * (rtravel[k1] + rtravel[k2]) + alpha * (rtw[k1] + rtw[k2]) + (rlc[k1] + rlc[k2])
     if b > 0.0:
         cur += b * max(mk_others, rret[k1], rret[k2])
     best = cur - 1e-9
@@ -183,9 +184,9 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
         p1, p2 = cand_p[i], cand_q[i]
         n1 = _join(t1, R, k1, p1, k2, p2, m2)
         n2 = _join(t2, R, k2, p2, k1, p1, m1)
-        ret1, tr1, tw1 = eval_route(P.tm, t1, n1, S.buf, k1)
-        ret2, tr2, tw2 = eval_route(P.tm, t2, n2, S.buf, k2)
-        cost = a * (tr1 + tr2) + alpha * (tw1 + tw2)
+        ret1, tr1, tw1, lc1 = eval_route(P.tm, t1, n1, S.buf, k1)
+        ret2, tr2, tw2, lc2 = eval_route(P.tm, t2, n2, S.buf, k2)
+        cost = a * (tr1 + tr2) + alpha * (tw1 + tw2) + (lc1 + lc2)
         if b > 0.0:
             cost += b * max(mk_others, ret1, ret2)
         if cost < best:
@@ -197,14 +198,14 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
 @njit(cache=True)
 def route_cost(seq, m, k, cx):
     """Penalised cost of route ``k`` if it were ``seq[:m]``: ``a·travel + α·violation +
-    β·overlap + b·max(makespan of the others, return)``, ``cx`` the cost context of
+    lateness cost + β·overlap + b·max(makespan of the others, return)``, ``cx`` the cost context of
     :func:`route_ls` ``(tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob,
     cptr, cidx, buf, rt)``, ``rt = (has_rate, rho, rptr, ridx, rwt)`` the weighted pairs of
     ``rate_aware`` (``+ rho·weighted overlap``). Nodes served after ``busy_until`` (the end of
     the last service of any other robot) cannot overlap and are not checked."""
     tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf, rt = cx
-    ret, travel, tw = eval_route(tm, seq, m, buf, k)
-    cost = a * travel + alpha * tw
+    ret, travel, tw, lc = eval_route(tm, seq, m, buf, k)
+    cost = a * travel + alpha * tw + lc
     if b > 0.0:
         cost += b * max(mk_others, ret)
     if has_conf:
