@@ -44,8 +44,8 @@ def test_a_late_plan_not_infeasible(tight):
 
 def test_engines_without_soft_windows_refuse(tight):
     soft = tight.replace(late_weight=[0.0, 2.0, 0.0])
-    for name in ("heuristic", "cpsat", "milp"):
-        with pytest.raises(SolveError, match="soft windows.*use brute"):
+    for name in ("cpsat", "milp"):  # the heuristic optimises them too: tests/solvers/lns/test_lns_soft_windows.py
+        with pytest.raises(SolveError, match="soft windows.*use heuristic, brute"):
             solve(soft, "ca", name)
 
 

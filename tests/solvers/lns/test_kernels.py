@@ -31,7 +31,8 @@ def test_eval_route_is_route_times(n, seed, wait, e0, data):
     route = data.draw(st.permutations(list(range(1, n + 1))))[: data.draw(st.integers(1, n))]
     starts, ret = timing.route_times(T, w, e, e0, n + 1, route, wait)
     out = np.zeros(n + 2)
-    k_ret, _, _, _ = kn.eval_route(_timing(T, w, e, l, e0, l[0], wait), np.asarray(route, dtype=np.int64), len(route), out)
+    k_ret, _, _, _ = kn.eval_route(_timing(T, w, e, l, e0, l[0], wait), np.asarray(route, dtype=np.int64), len(route),
+                                   out)
     assert out[:len(route)].tolist() == starts  # bit for bit
     assert k_ret == ret
 
