@@ -41,6 +41,7 @@ def soft_instances(draw, n_max=6, fleet=False):
     rng = np.random.default_rng(seed)
     lo = rng.uniform(0, 15, n)
     weights = draw(st.lists(st.sampled_from([0.0, 0.5, 1.0, 3.0]), min_size=n, max_size=n))
+    weights[draw(st.integers(0, n - 1))] = draw(st.sampled_from([0.5, 1.0, 3.0]))  # at least one soft window
     inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(4, 40, n)], 1), late_weight=weights)
     if fleet:
         robots = []
@@ -91,7 +92,9 @@ def test_heuristic_finds_brute_optimum_with_soft_windows(inst, scheme, kind):
 @FAST
 @given(inst=soft_instances(fleet=True), scheme=st.sampled_from(["ca", "cua"]), kind=st.integers(0, 2))
 def test_mixed_fleets_with_soft_windows_equal_brute(inst, scheme, kind):
-    ref, r = _against_brute(inst, scheme, OBJECTIVES[kind])
+    """1000 iterations: with 400 one of 200 seeded trials missed (a robot whose task list the
+    search leaves empty for a while, as with hard windows); with 1000 none did."""
+    ref, r = _against_brute(inst, scheme, OBJECTIVES[kind], iterations=1000)
     if ref.plan is not None:
         assert r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
         for k, route in enumerate(r.plan.routes):
