@@ -298,3 +298,17 @@ def test_local_search_never_raises_the_cost_with_lateness(objective):
                 two_opt_star(S, k, (k + 1) % S.K, 12)
             assert S.penalised(S.components()) <= before + 1e-9
     assert S.penalised(S.components()) < start
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_soft_windows_with_rate_aware_equal_brute(seed):
+    """``rate_aware`` + lateness: both parts of the objective outside the violations, priced
+    together in the search (no waiting: brute's timing is complete there)."""
+    inst = generate("A", 5, 2, seed=seed)
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0, 10, 5)
+    soft = inst.replace(windows=np.stack([lo, lo + rng.uniform(2, 20, 5)], 1), late_weight=[0.0, 1.0, 2.0, 0.5, 1.0])
+    for scheme in ("ca", "cua"):
+        ref, r = _against_brute(soft, scheme, Objective("rate_aware", rate_weight=0.05))
+        if ref.plan is not None:
+            assert r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
