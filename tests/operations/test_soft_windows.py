@@ -1,5 +1,5 @@
 """Soft windows: a lateness cost instead of infeasibility (checked by hand on the three-node
-instance of tests/operations/helpers.py; brute is the engine that optimises them)."""
+instance of tests/operations/helpers.py; every engine optimises them, brute is the reference)."""
 
 from __future__ import annotations
 
@@ -42,14 +42,25 @@ def test_a_late_plan_not_infeasible(tight):
     assert validate(tight, other)[0].kind == "window"  # hard: a violation
 
 
-def test_engines_without_soft_windows_refuse(tight):
-    from beamroute.solvers.registry import ENGINES
-
+@pytest.mark.parametrize("name", ["heuristic", "cpsat", "milp"])
+def test_every_engine_optimises_soft_windows_as_brute_does(tight, name):
     soft = tight.replace(late_weight=[0.0, 2.0, 0.0])
-    assert ENGINES["cpsat"].capabilities.soft_windows and ENGINES["milp"].capabilities.soft_windows  # issue 16
-    for name in [n for n, e in ENGINES.items() if not e.capabilities.soft_windows]:
-        with pytest.raises(SolveError, match="soft windows.*use .*brute"):
-            solve(soft, "ca", name)
+    ref = solve(soft, "ca", "brute")
+    r = solve(soft, "ca", name, time_limit=30, seed=0)
+    assert r.plan is not None and validate(soft, r.plan) == []
+    assert r.objective == pytest.approx(ref.objective, abs=1e-5)
+    assert r.objective == pytest.approx(Objective().value(soft, r.plan), abs=1e-9)  # the stated cost is the real one
+
+
+def test_an_engine_without_soft_windows_is_refused_naming_those_with(tight, monkeypatch):
+    from dataclasses import replace
+
+    from beamroute.solvers import registry
+
+    monkeypatch.setitem(registry.ENGINES, "milp", replace(registry.ENGINES["milp"], capabilities=replace(
+        registry.ENGINES["milp"].capabilities, soft_windows=False)))
+    with pytest.raises(SolveError, match="soft windows.*use cpsat, heuristic, brute"):
+        solve(tight.replace(late_weight=[0.0, 2.0, 0.0]), "ca", "milp")
 
 
 def test_file_round_trip_and_cli(tight, tmp_path, capsys):
