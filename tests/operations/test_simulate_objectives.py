@@ -1,10 +1,7 @@
 """``simulate --objective rate_aware`` and ``--late-weight`` (soft windows): what the plans and
 re-plans minimise, checked against brute (exact) on tiny instances and by hand on the
-three-node instance of tests/operations/helpers.py.
-
-After the heuristic optimises soft windows (``Capabilities.soft_windows``), the brute-only
-soft-window shifts here should also run with ``solver="heuristic"`` (same expected numbers:
-they are optima the heuristic finds on n <= 4)."""
+three-node instance of tests/operations/helpers.py. The soft-window shifts run on brute and on
+the heuristic (the same expected numbers: optima the heuristic finds on n <= 4)."""
 
 from __future__ import annotations
 
@@ -82,8 +79,9 @@ def tight():
     return small(pairs=()).replace(windows=[[0, 1000], [0, 15], [0, 1000]])
 
 
-def test_soft_windows_give_a_late_shift_instead_of_none(tight):
-    p = SimParams(solver="brute", shift_s=1000, **STILL)
+@pytest.mark.parametrize("solver", ["brute", "heuristic"])
+def test_soft_windows_give_a_late_shift_instead_of_none(tight, solver):
+    p = SimParams(solver=solver, shift_s=1000, **STILL)
     with pytest.raises(ReplanError, match="no plan for the tasks known at the start"):
         simulate(tight, p, seed=0)
     out = simulate(tight, SimParams(**{**p.__dict__, "late_weight": 2.0}), seed=0)
@@ -94,11 +92,12 @@ def test_soft_windows_give_a_late_shift_instead_of_none(tight):
     assert s["mean_late_s"] == pytest.approx(5 / 3)
 
 
-def test_a_late_arrival_is_served_late_not_rejected():
+@pytest.mark.parametrize("solver", ["brute", "heuristic"])
+def test_a_late_arrival_is_served_late_not_rejected(solver):
     inst = small(pairs=())
     # at 20 s robot 2 is at (0, 5) on its way home: 7 m to the task at (0, 12), its window [20, 23]
     arr = (Arrival(20.0, xy=(0.0, 12.0), service=2.0),)
-    p = SimParams(solver="brute", shift_s=1000, arrivals=arr, task_window_s=3.0, **STILL)
+    p = SimParams(solver=solver, shift_s=1000, arrivals=arr, task_window_s=3.0, **STILL)
     hard = simulate(inst, p, seed=0)
     assert hard.rejected == [4] and summary(hard)["on_time_pct"] == 100.0
     soft = simulate(inst, SimParams(**{**p.__dict__, "late_weight": 2.0}), seed=0)
@@ -108,10 +107,11 @@ def test_a_late_arrival_is_served_late_not_rejected():
     assert s["max_late_s"] == pytest.approx(4.0) and s["mean_late_s"] == pytest.approx(1.0)
 
 
-def test_late_weight_on_the_command_line(tight, tmp_path, capsys):
+@pytest.mark.parametrize("solver", ["brute", "heuristic"])
+def test_late_weight_on_the_command_line(tight, tmp_path, capsys, solver):
     f = tmp_path / "i.json"
     write_instance(f, tight)
-    base = ["simulate", str(f), "--solver", "brute", "--travel-cv", "0", "--service-cv", "0", "--no-figures"]
+    base = ["simulate", str(f), "--solver", solver, "--travel-cv", "0", "--service-cv", "0", "--no-figures"]
     assert main([*base, "--out", str(tmp_path / "hard")]) == 1
     assert "no plan for the tasks known at the start" in capsys.readouterr().err
     assert main([*base, "--late-weight", "2", "--out", str(tmp_path / "soft")]) == 0
@@ -130,8 +130,7 @@ def test_late_weight_on_the_command_line(tight, tmp_path, capsys):
     (["--objective", "rate_aware", "--rate-weight", "-1"], "--rate-weight"),
     (["--objective", "rate_aware", "--rate-weight", "inf"], "--rate-weight"),
     (["--objective", "fastest"], "--objective"),
-    (["--objective", "rate_aware", "--rate-weight", "0.1", "--solver", "cpsat"], "mixed fleet of a re-plan"),
-    (["--objective", "rate_aware", "--rate-weight", "0.1", "--solver", "milp"], "--objective rate_aware"),
+    (["--objective", "rate_aware", "--rate-weight", "0.1", "--solver", "milp"], "does not optimise it at all"),
 ])
 def test_bad_objective_options_exit_2(inst4, tmp_path, capsys, args, words):
     f = tmp_path / "i.json"
@@ -151,24 +150,29 @@ def test_rate_aware_needs_a_network(tmp_path, capsys):
     assert "network" in err and err.count("\n") == 1
 
 
-def test_soft_windows_refused_up_front_by_an_engine_without_them(tight, tmp_path, capsys):
-    names = [n for n, e in registry.ENGINES.items() if not e.capabilities.soft_windows]
-    if not names:
-        pytest.skip("every engine optimises soft windows")
+@pytest.fixture
+def milp_without_soft_windows(monkeypatch):
+    """Every engine optimises soft windows; the refusal path is checked on a milp that does not."""
+    from dataclasses import replace
+
+    e = registry.ENGINES["milp"]
+    monkeypatch.setitem(registry.ENGINES, "milp", replace(e, capabilities=replace(e.capabilities, soft_windows=False)))
+    return "milp"
+
+
+def test_soft_windows_refused_up_front_by_an_engine_without_them(tight, tmp_path, capsys, milp_without_soft_windows):
     f = tmp_path / "i.json"
     write_instance(f, tight)
-    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", names[-1], "--late-weight", "1"]) == 2
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", milp_without_soft_windows,
+                 "--late-weight", "1"]) == 2
     err = capsys.readouterr().err
     assert "--late-weight" in err and "soft windows" in err and "brute" in err and err.count("\n") == 1
 
 
-def test_an_instance_with_its_own_soft_windows_names_them(tight, tmp_path, capsys):
-    names = [n for n, e in registry.ENGINES.items() if not e.capabilities.soft_windows]
-    if not names:
-        pytest.skip("every engine optimises soft windows")
+def test_an_instance_with_its_own_soft_windows_names_them(tight, tmp_path, capsys, milp_without_soft_windows):
     f = tmp_path / "i.json"
     write_instance(f, tight.replace(late_weight=[0.0, 2.0, 0.0]))
-    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", names[-1]]) == 2
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", milp_without_soft_windows]) == 2
     err = capsys.readouterr().err
     assert "nodes[].late_weight" in err and "--late-weight" not in err and err.count("\n") == 1
     # brute honours the file's own soft windows (--late-weight 0 keeps them): the late shift
