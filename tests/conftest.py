@@ -76,3 +76,31 @@ def sigint_handled():
     signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, inherited)
+
+
+def check_cheapest_insertion(S, v, removed=None) -> None:
+    """Take visit node ``v`` out of the LNS state ``S``, then check that ``best_insert`` prices
+    its cheapest position exactly: equal to brute force over every position of every route of
+    the exact penalised cost (``S.penalised(S.components())``); ``v`` is inserted again.
+    ``removed(S, base)`` says whether what must hold once ``v`` is out does (``base``: the penalised cost)."""
+    from beamroute.solvers.lns.operators import best_insert, insert
+
+    k0 = int(S.rob[v])
+    S.unassign([v])
+    S.set_route(k0, [x for x in S.route(k0) if x != v])
+    S.ov = S.total_overlap()
+    base = S.penalised(S.components())
+    if removed is not None:
+        assert removed(S, base), "the precondition once v is out"
+    _, _, cost, _, _ = best_insert(S, v)
+    brute = float("inf")
+    routes = S.snapshot()
+    for kk in range(S.K):
+        for pp in range(len(routes[kk]) + 1):
+            S.set_route(kk, routes[kk][:pp] + [v] + routes[kk][pp:])
+            brute = min(brute, S.penalised(S.components()) - base)
+            S.unassign([v])
+            S.set_route(kk, routes[kk])
+    S.ov = S.total_overlap()
+    assert abs(cost - brute) <= 1e-6, (cost, brute)
+    insert(S, v)

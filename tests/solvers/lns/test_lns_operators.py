@@ -15,10 +15,10 @@ from beamroute.solvers import solve
 from beamroute.solvers.lns import kernels as kn
 from beamroute.solvers.lns.construction import construct, construct_spread
 from beamroute.solvers.lns.kernels.local_search import _ls_budget
-from beamroute.solvers.lns.operators import _alone_costs, best_insert, bridge, insert, recreate, route_ls, ruin
+from beamroute.solvers.lns.operators import _alone_costs, bridge, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
-from conftest import line_instance
+from conftest import check_cheapest_insertion, line_instance
 
 
 def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
@@ -38,24 +38,8 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
     S.max_eval = 10_000
     rng = np.random.default_rng(seed)
     for v in rng.choice(np.arange(1, 41), size=6, replace=False).tolist():
-        k0 = int(S.rob[v])
-        S.unassign([v])
-        S.set_route(k0, [x for x in S.route(k0) if x != v])
-        S.ov = S.total_overlap()
-        base = S.penalised(S.components())
-        assert base > S.components()[0]  # penalties present: the bound is not trivial
-        _, _, cost, _, _ = best_insert(S, v)
-        brute = np.inf
-        routes = S.snapshot()
-        for kk in range(S.K):
-            for pp in range(len(routes[kk]) + 1):
-                S.set_route(kk, routes[kk][:pp] + [v] + routes[kk][pp:])
-                brute = min(brute, S.penalised(S.components()) - base)
-                S.unassign([v])
-                S.set_route(kk, routes[kk])
-        S.ov = S.total_overlap()
-        assert cost == pytest.approx(brute, abs=1e-6)
-        insert(S, v)
+        # penalties present once v is out: the bound is not trivial
+        check_cheapest_insertion(S, v, lambda S, base: base > S.components()[0])
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -21,9 +21,10 @@ from beamroute.network import hex_grid
 from beamroute.objective import Objective, lateness, lateness_cost
 from beamroute.solvers.lns.bound import opened
 from beamroute.solvers.lns.construction import construct_spread
-from beamroute.solvers.lns.operators import best_insert, insert, route_ls, two_opt, two_opt_star
+from beamroute.solvers.lns.operators import route_ls, two_opt, two_opt_star
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
+from conftest import check_cheapest_insertion
 
 FAST = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 OBJECTIVES = [Objective("travel_time"), Objective("makespan"), Objective("weighted", (1.0, 0.5))]
@@ -257,24 +258,7 @@ def test_pruned_insertion_prices_lateness(seed, wait):
     S.max_eval = 10_000
     rng = np.random.default_rng(seed)
     for v in rng.choice(np.arange(1, 41), size=6, replace=False).tolist():
-        k0 = int(S.rob[v])
-        S.unassign([v])
-        S.set_route(k0, [x for x in S.route(k0) if x != v])
-        S.ov = S.total_overlap()
-        base = S.penalised(S.components())
-        assert S.components()[5] > 0
-        _, _, cost, _, _ = best_insert(S, v)
-        brute = np.inf
-        routes = S.snapshot()
-        for kk in range(S.K):
-            for pp in range(len(routes[kk]) + 1):
-                S.set_route(kk, routes[kk][:pp] + [v] + routes[kk][pp:])
-                brute = min(brute, S.penalised(S.components()) - base)
-                S.unassign([v])
-                S.set_route(kk, routes[kk])
-        S.ov = S.total_overlap()
-        assert cost == pytest.approx(brute, abs=1e-6)
-        insert(S, v)
+        check_cheapest_insertion(S, v, lambda S, base: S.components()[5] > 0)  # lateness present
 
 
 @pytest.mark.parametrize("objective", ["travel_time", "makespan"])
