@@ -20,6 +20,7 @@ from ..solvers import SolveError
 from ..solvers.registry import engine
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, check_solver, emit_text, is_stdout
+from .replan_follow import follow
 
 __all__ = ["replan_cmd"]
 
@@ -27,34 +28,42 @@ __all__ = ["replan_cmd"]
 @app.command("replan")
 def replan_cmd(
     solution: Path = typer.Argument(..., help="The running plan: a solution file (or an earlier re-plan)."),
-    events: Path = typer.Option(..., "--events", "-e", help="Events file (beamroute.events/1)."),
+    events: Path = typer.Option(..., "--events", "-e", help="Events file (beamroute.events/1); with --follow JSON "
+                                "Lines, one events document or event per line."),
     out: Path = typer.Option(..., "--out", "-o", help="Where to write the re-planned solution file ('-': standard "
                              "output, the messages then go to standard error)."),
     solver: str = typer.Option("heuristic", "--solver", help="Engine for the remaining tasks."),
     time_limit: float = typer.Option(0.5, "--time-limit", min=1e-9, help="Seconds per re-plan (each event time)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the engine."),
     warm: bool = typer.Option(True, "--warm/--no-warm", help="Warm-start from the old order (engines that take it)."),
+    follow_: bool = typer.Option(False, "--follow", help="Stay up: read --events as JSON Lines (- for standard input, "
+                                 "or a named pipe) and re-plan and rewrite -o after every line."),
 ) -> None:
     """Freeze what was served or started before the events, re-optimise the rest under the plan's
     scheme and objective, and write the stitched plan; events at several times apply in order."""
     clock = time.perf_counter()
     check_solver(solver)
-    check_outputs([Output("--out", out)], inputs=[solution, events])  # before any work, never over an input
+    if follow_ and is_stdout(out):
+        raise fail("--follow rewrites -o after every event line; give a file, not -")
+    streamed = follow_ and str(events) == "-"
+    check_outputs([Output("--out", out)], inputs=[solution, None if streamed else events])  # before any work
     try:
         data = parse_json(read_text_file(solution, "solution file (beamroute solve --json)"))
         schedule = schedule_from_dict(data)
         problems = file_violations(solution_from_dict(data))  # the plan and every stated number
-        evs = read_events(events)
+        evs = () if follow_ else read_events(events)
     except (ValueError, ReplanError) as exc:
         raise fail(str(exc)) from None
     if problems:
         more = f" (and {len(problems) - 1} more; see beamroute validate)" if len(problems) > 1 else ""
         raise fail(f"{solution}: the plan to re-plan is not valid: {problems[0]}{more}")
-    if not evs:
+    if not evs and not follow_:
         raise fail(f"{events}: the events file lists no events; nothing to re-plan")
     try:
         if solver != "auto":
             engine(solver).prepare()  # loaded before the re-plan's clock starts (runtime_s: the re-plan)
+        if follow_:
+            raise typer.Exit(follow(schedule, data, events, out, solver, time_limit, seed, warm))
         new = replan(schedule, evs, solver, time_limit, seed, warm)
     except EventError as exc:
         raise fail(str(exc)) from None
