@@ -13,7 +13,8 @@ max per kind; ``--scratch N`` also solves the first N residual problems of each 
 scratch for ``--scratch-time`` s and reports the re-plan's objective relative to it (the
 residual problem's objective, not the frozen part). ``--cli N`` times N ``beamroute replan``
 processes (a delay event each) from the shell's view: wall time of the process against the
-``runtime_s`` it writes.
+``runtime_s`` it writes, and one ``beamroute replan --follow`` process fed N event lines
+(from writing a line to reading that the re-planned file is written).
 
     taskset -c 1 python benchmarks/replan.py --sizes 50:5,200:10 --events 50 --scratch 8 --cli 10
 """
@@ -93,6 +94,32 @@ def cli_latency(inst, plan_res, args) -> None:
         print(f"\nCLI `beamroute replan` ({args.cli} processes, delay events): wall p50 {np.median(wall):.2f} s, "
               f"p95 {np.percentile(wall, 95):.2f} s; runtime_s p50 {np.median(rt):.3f} s, "
               f"p95 {np.percentile(rt, 95):.3f} s", flush=True)
+        follow_latency(plan, plan_res, Path(tmp) / "live.json", rng, args)
+
+
+def follow_latency(plan: Path, plan_res, out: Path, rng, args) -> None:
+    """``beamroute replan --follow``: from writing an event line to its stdin to reading the
+    line that says the re-planned file is written (a delay event each, at increasing times)."""
+    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "replan", str(plan), "--events", "-", "--follow",
+                             "-o", str(out), "--solver", "heuristic", "--time-limit", str(args.replan_time)],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+    assert proc.stdin is not None and proc.stdout is not None
+    assert proc.stdout.readline().startswith("ready")  # the engine is loaded
+    times = np.sort(rng.uniform(0.05, 0.6, args.cli)) * plan_res.plan.makespan()
+    lat, robots = [], len(plan_res.plan.routes)
+    for t in times:
+        robot = int(rng.integers(1, robots + 1))
+        line = json.dumps({"at_s": float(t), "type": "delay", "robot": robot, "delay_s": 20.0})
+        clock = time.perf_counter()
+        proc.stdin.write(line + "\n")
+        proc.stdin.flush()
+        reply = proc.stdout.readline()
+        lat.append(time.perf_counter() - clock)
+        assert "wrote" in reply, reply
+    proc.stdin.close()
+    assert proc.wait() == 0
+    print(f"CLI `beamroute replan --follow` ({args.cli} lines, one process): line → file written p50 "
+          f"{np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s", flush=True)
 
 
 def run(n: int, k: int, args) -> None:

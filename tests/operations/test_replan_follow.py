@@ -46,7 +46,7 @@ def test_every_line_is_replanned_and_written_as_one_chain(plan, tmp_path, monkey
     out = tmp_path / "live.json"
     assert main(["replan", str(plan), "--events", "-", "--follow", "-o", str(out), "--solver", "brute"]) == 0
     printed = capsys.readouterr().out
-    assert [ln.split(":")[0] for ln in printed.splitlines()] == ["line 1", "line 2", "line 3"]
+    assert [ln.split(":")[0] for ln in printed.splitlines()] == ["ready", "line 1", "line 2", "line 3"]
     doc = json.loads(out.read_text())
     assert _chain(doc) == [30.0, 40.0, 60.0]
     assert main(["validate", str(out)]) == 0

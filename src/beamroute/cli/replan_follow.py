@@ -89,6 +89,7 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
     known: dict[int, dict] = {id(schedule): data}  # documents already made: each write adds one level
     current, worst = schedule, 0
     stream = _open(events)
+    console.print(f"ready: re-planning after every line of {events} (writing {out})")
     try:
         for number, line in _lines(stream):
             clock = time.perf_counter()
