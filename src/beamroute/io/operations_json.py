@@ -201,16 +201,41 @@ def schedule_from_dict(data: Any, where: str = "") -> Schedule:
         raise InstanceError(f"{where}replan", "needs 'at_s', 'events' and 'previous'")
     prev = schedule_from_dict(block["previous"], f"{where}replan.previous.")
     events = _events_of(block, where)
-    at = block["at_s"]
-    if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at):
-        raise InstanceError(f"{where}replan.at_s", "expected the re-plan time in seconds")
+    at = _at_of(block, where)
     try:
-        res, sub = residual_plan(prev, float(at), events, plan)
+        res, sub = residual_plan(prev, at, events, plan)
     except (EventError, ValueError) as exc:
         raise InstanceError(f"{where}replan", str(exc)) from None
     result = Result(status=Status.FEASIBLE, termination=Termination.ITERATION_LIMIT, scheme=scheme,
                     solver=str(data.get("solver", "")), plan=sub)
     return stitch(prev, res, events, result, float(data.get("runtime_s", 0.0)))
+
+
+def _at_of(block: dict[str, Any], where: str) -> float:
+    """The block's ``at_s``: a finite JSON number of seconds."""
+    at = block.get("at_s")
+    if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at):
+        raise InstanceError(f"{where}replan.at_s", f"expected the re-plan time in seconds, got {at!r:.40}")
+    return float(at)
+
+
+def _chain_violations(data: dict[str, Any], prev_data: dict[str, Any], prev: Schedule, at: float,
+                      events: tuple[Event, ...]) -> list[Violation]:
+    """What makes a re-plan step inconsistent with its chain (kind ``events``): an event at
+    another time than the block's ``at_s`` (a re-plan applies the events at its time), a re-plan
+    before the previous one (the past is frozen, as ``beamroute replan`` refuses), and a scheme
+    other than the previous plan's (a re-plan keeps it: a CA plan re-planned as CUA would have
+    its collisions unchecked)."""
+    out = [Violation("events", f"replan.events[{k}] is at {e.at:g} s but the re-plan is at {at:g} s; every event "
+                               "of a re-plan is at its at_s") for k, e in enumerate(events) if e.at != at]
+    if prev.step is not None and at < prev.step.at:
+        out.append(Violation("events", f"the re-plan at {at:g} s is before the previous re-plan at {prev.step.at:g} s;"
+                                       " events cannot change the past"))
+    scheme, prev_scheme = data.get("scheme", "ca"), prev_data.get("scheme", "ca")
+    if scheme != prev_scheme:
+        out.append(Violation("events", f"the file states scheme {scheme!r} but the plan it re-plans is "
+                                       f"{prev_scheme!r}; a re-plan keeps the plan's scheme"))
+    return out
 
 
 def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list[Violation]:
@@ -231,8 +256,12 @@ def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list
         return out
     prev = schedule_from_dict(block["previous"], "replan.previous.")
     events = _events_of(block, "")
+    at = _at_of(block, "")
+    out += _chain_violations(data, block["previous"], prev, at, events)
+    if out:
+        return out
     try:
-        out += check_replan(prev, float(block["at_s"]), events, plan, as_scheme)
+        out += check_replan(prev, at, events, plan, as_scheme)
         full = apply_to_instance(prev.instance, events)
     except (EventError, ValueError) as exc:
         return out + [Violation("events", str(exc))]
@@ -281,7 +310,45 @@ def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = No
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has "
                                           f"{len(got)}"))
     out += _lateness_claims(data, s)
-    return out + rate_claims(sol)
+    return out + _block_claims(data, s) + rate_claims(sol)
+
+
+#: The fields of a ``replan`` block re-derived from ``previous`` and ``events`` (and the plan);
+#: ``residual``'s status, objective, bound and runtime are the solve's and are not re-derived.
+DERIVED = ("weights", "robots", "cancelled", "down", "changes")
+
+
+def _block_claims(data: dict[str, Any], s: Schedule) -> list[Violation]:
+    """The ``replan`` block's fields for people — resume points (``robots``: frozen nodes,
+    ``xy_m`` / ``vertex`` / ``at_node``, ``at_s``, ``ready_s``, ``down``), ``cancelled``,
+    ``down``, ``changes``, ``residual.nodes`` / ``robots`` — must be what the shift re-derives
+    (kind ``claim``; numbers within :func:`claim_tol`); a field left out is not checked."""
+    block = data["replan"]
+    real = _replan_block(s, {})
+    stated = {k: block[k] for k in DERIVED if k in block}
+    res = block.get("residual")
+    if isinstance(res, dict):
+        stated.update({f"residual.{k}": res[k] for k in ("nodes", "robots") if k in res})
+    out = []
+    for key, value in stated.items():
+        want = real["residual"][key.split(".")[1]] if key.startswith("residual.") else real[key]
+        if not _same(value, want):
+            out.append(Violation("claim", f"replan.{key} is {json.dumps(value)[:80]} but the re-plan re-derived "
+                                          f"from previous and events has {json.dumps(want)[:80]}"))
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """``a`` and ``b`` are the same JSON value, numbers within :func:`claim_tol`."""
+    if isinstance(a, bool) or isinstance(b, bool) or a is None or b is None or isinstance(a, str):
+        return type(a) is type(b) and a == b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isfinite(a) and abs(a - b) <= claim_tol(b)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return False
 
 
 def _lateness_claims(data: dict[str, Any], s: Schedule) -> list[Violation]:
