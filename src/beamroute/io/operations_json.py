@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,7 @@ from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
 from ..operations.events import Event, EventError, apply_to_instance
+from ..operations.replan import _solved_instance as solved_instance  # the instance the engine solved
 from ..operations.replan import check_replan, residual_plan, shift_status, stitch
 from ..operations.served import evaluate_served
 from ..plan import Plan, Violation, collisions
@@ -30,6 +32,7 @@ from .instance_json import instance_from_dict, instance_to_dict, parse_json, rea
 from .solution_json import (
     SOLUTION_FORMAT,
     Solution,
+    _finite,
     claim_tol,
     objective_claims,
     objective_from_dict,
@@ -310,7 +313,36 @@ def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = No
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has "
                                           f"{len(got)}"))
     out += _lateness_claims(data, s)
-    return out + _block_claims(data, s) + rate_claims(sol)
+    return out + _block_claims(data, s) + _residual_claims(data, s, sol) + rate_claims(sol)
+
+
+def _residual_claims(data: dict[str, Any], s: Schedule, sol: Solution) -> list[Violation]:
+    """``replan.residual``'s status, objective and bound (the residual solve's), judged as a
+    plan's (:func:`~beamroute.io.solution_json.objective_claims`) against the residual part of
+    the file's plan on the re-derived residual problem; and the shift's ``status`` and
+    ``bound_s`` must be what :func:`~beamroute.operations.replan.shift_status` makes of them
+    (``optimal`` only when the residual solve is, the shift bound from the residual one)."""
+    res, step = data["replan"].get("residual"), s.step
+    if not isinstance(res, dict) or step is None or step.result.plan is None:
+        return []
+    where = "replan.residual."
+    try:
+        status = Status(res.get("status", "feasible"))
+    except (TypeError, ValueError):
+        raise InstanceError(f"{where}status", f"unknown status {str(res.get('status'))[:40]!r}") from None
+    obj, bound = (None if res.get(k) is None else _finite(res[k], f"{where}{k}") for k in ("objective_s", "bound_s"))
+    real = s.objective.value(solved_instance(step.residual, s.objective), step.result.plan)
+    out = [Violation("claim", f"{where}{v.message}")
+           for v in objective_claims(status, obj, bound, None, real, "the residual plan's objective")]
+    shift = replace(s, step=replace(step, result=replace(step.result, status=status, bound=bound)))
+    real_status, real_bound = shift_status(shift)
+    if sol.status is Status.OPTIMAL and real_status is not Status.OPTIMAL:
+        out.append(Violation("claim", f"status 'optimal' but the residual solve is {status.value!r} with bound "
+                                      f"{bound}: the shift's status is {real_status.value!r}"))
+    if sol.bound is not None and (real_bound is None or sol.bound > real_bound + claim_tol(real_bound)):
+        out.append(Violation("claim", f"bound_s {sol.bound:.9g} is above the shift bound {real_bound} made of the "
+                                      f"residual solve's bound {bound}"))
+    return out
 
 
 #: The fields of a ``replan`` block re-derived from ``previous`` and ``events`` (and the plan);
