@@ -313,15 +313,16 @@ def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = No
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has "
                                           f"{len(got)}"))
     out += _lateness_claims(data, s)
-    return out + _block_claims(data, s) + _residual_claims(data, s, sol) + rate_claims(sol)
+    return out + _block_claims(data, s) + _residual_claims(data, s, sol, [v.message for v in out]) + rate_claims(sol)
 
 
-def _residual_claims(data: dict[str, Any], s: Schedule, sol: Solution) -> list[Violation]:
+def _residual_claims(data: dict[str, Any], s: Schedule, sol: Solution, said: list[str]) -> list[Violation]:
     """``replan.residual``'s status, objective and bound (the residual solve's), judged as a
     plan's (:func:`~beamroute.io.solution_json.objective_claims`) against the residual part of
     the file's plan on the re-derived residual problem; and the shift's ``status`` and
     ``bound_s`` must be what :func:`~beamroute.operations.replan.shift_status` makes of them
-    (``optimal`` only when the residual solve is, the shift bound from the residual one)."""
+    (``optimal`` only when the residual solve is, the shift bound from the residual one) —
+    unless ``said`` (the messages so far) already faults the status or the bound."""
     res, step = data["replan"].get("residual"), s.step
     if not isinstance(res, dict) or step is None or step.result.plan is None:
         return []
@@ -336,10 +337,11 @@ def _residual_claims(data: dict[str, Any], s: Schedule, sol: Solution) -> list[V
            for v in objective_claims(status, obj, bound, None, real, "the residual plan's objective")]
     shift = replace(s, step=replace(step, result=replace(step.result, status=status, bound=bound)))
     real_status, real_bound = shift_status(shift)
-    if sol.status is Status.OPTIMAL and real_status is not Status.OPTIMAL:
+    if sol.status is Status.OPTIMAL and real_status is not Status.OPTIMAL and not any("'optimal'" in m for m in said):
         out.append(Violation("claim", f"status 'optimal' but the residual solve is {status.value!r} with bound "
                                       f"{bound}: the shift's status is {real_status.value!r}"))
-    if sol.bound is not None and (real_bound is None or sol.bound > real_bound + claim_tol(real_bound)):
+    if sol.bound is not None and not any(m.startswith("bound_s") for m in said) and (
+            real_bound is None or sol.bound > real_bound + claim_tol(real_bound)):
         out.append(Violation("claim", f"bound_s {sol.bound:.9g} is above the shift bound {real_bound} made of the "
                                       f"residual solve's bound {bound}"))
     return out
