@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 
 from ..io.instance_json import parse_json, read_text_file
-from ..io.operations_json import file_violations, read_events, schedule_from_dict, schedule_to_dict
+from ..io.operations_json import chain_room, file_violations, read_events, schedule_from_dict, schedule_to_dict
 from ..io.solution_json import solution_from_dict
 from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
@@ -59,6 +59,8 @@ def replan_cmd(
         raise fail(f"{solution}: the plan to re-plan is not valid: {problems[0]}{more}")
     if not evs and not follow_:
         raise fail(f"{events}: the events file lists no events; nothing to re-plan")
+    if (full := chain_room(schedule, evs)) is not None:
+        raise fail(f"{solution}: {full}")
     try:
         if solver != "auto":
             engine(solver).prepare()  # loaded before the re-plan's clock starts (runtime_s: the re-plan)

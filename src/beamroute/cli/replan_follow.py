@@ -24,7 +24,7 @@ from typing import IO, Any
 from rich.console import Console
 
 from ..io.instance_json import parse_json
-from ..io.operations_json import schedule_to_dict
+from ..io.operations_json import chain_room, schedule_to_dict
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
@@ -94,7 +94,10 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
         for number, line in _lines(stream):
             clock = time.perf_counter()
             try:
-                new = replan(current, _events(line, number), solver, time_limit, seed, warm)
+                evs = _events(line, number)
+                if (full := chain_room(current, evs)) is not None:
+                    raise EventError(f"line {number}", full)
+                new = replan(current, evs, solver, time_limit, seed, warm)
             except (EventError, SolveError) as exc:
                 print(f"error: --events line {number}: {exc}; the plan stays as it was", file=sys.stderr)
                 worst = max(worst, EXIT_BAD_INPUT)

@@ -16,11 +16,19 @@ from typing import Any
 
 from ..instance import InstanceError
 
-__all__ = ["MAX_JSON_DEPTH", "check_json_numbers", "json_path"]
+__all__ = ["MAX_JSON_DEPTH", "MAX_REPLAN_CHAIN", "check_json_numbers", "json_path"]
 
 #: Deepest nesting of objects and lists a beamroute file may have (a solution file needs 5:
 #: ``instance.nodes[k].xy_m[0]``); deeper is refused before anything else reads the document.
+#: A re-planned solution embeds its previous solution at ``replan.previous``: the depth counts
+#: from 1 again in each embedded solution, whose number is capped by :data:`MAX_REPLAN_CHAIN`.
 MAX_JSON_DEPTH = 64
+
+#: The most re-plans one re-planned file may chain (``replan.previous`` inside
+#: ``replan.previous`` …; ``docs/formats.md``, "Re-planned solutions"). Each level is 2 more
+#: levels of JSON nesting and a few Python frames in the readers; 250 keeps a whole chain well
+#: inside Python's recursion limit.
+MAX_REPLAN_CHAIN = 250
 
 
 def json_path(parent: str, key: str | int) -> str:
@@ -38,20 +46,31 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
     Args:
         data: the document (``dict``/``list``/``str``/``int``/``float``/``bool``/``None``).
         root: the path of ``data`` itself (``""`` for a whole file).
-        max_depth: levels of objects and lists allowed (the top-level value is level 1).
+        max_depth: levels of objects and lists allowed (the top-level value is level 1; an
+            embedded previous solution, ``replan.previous``, is level 1 again and its fields
+            are named ``replan.previous^k.…``, k re-plans back).
 
     Raises:
         InstanceError: the field (its path, or ``<file>`` at the top) and what is wrong with it.
     """
-    stack: list[tuple[Any, str, int]] = [(data, root, 1)]
+    stack: list[tuple[Any, str, int, int]] = [(data, root, 1, 0)]
     while stack:
-        value, path, depth = stack.pop()
+        value, path, depth, back = stack.pop()
         if isinstance(value, (dict, list)):
             if depth > max_depth:
                 raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
                                     "a beamroute file is a few levels deep")
             items = list(value.items() if isinstance(value, dict) else enumerate(value))
-            stack.extend((v, json_path(path, k), depth + 1) for k, v in reversed(items))  # first on top
+            if isinstance(value, dict) and depth == 2 and (path == "replan" or path.endswith(".replan")) and isinstance(
+                    value.get("previous"), dict):  # an embedded previous solution: its own depth count
+                if back + 1 > MAX_REPLAN_CHAIN:
+                    raise InstanceError(f"{path}.previous", f"a chain of more than {MAX_REPLAN_CHAIN} re-plans; a "
+                                        f"re-planned file holds at most {MAX_REPLAN_CHAIN} (docs/formats.md)")
+                stack.extend((v, f"replan.previous^{back + 1}" if k == "previous" else json_path(path, k),
+                              1 if k == "previous" else depth + 1, back + 1 if k == "previous" else back)
+                             for k, v in reversed(items))
+                continue
+            stack.extend((v, json_path(path, k), depth + 1, back) for k, v in reversed(items))  # first on top
         elif isinstance(value, float):
             if not math.isfinite(value):
                 raise InstanceError(path or "<file>", f"must be a finite number, got {value!r} "

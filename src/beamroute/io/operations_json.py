@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -21,7 +23,7 @@ from typing import Any
 from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
-from ..operations.events import Event, EventError, apply_to_instance
+from ..operations.events import Event, EventError, apply_to_instance, group_by_time
 from ..operations.replan import _solved_instance as solved_instance  # the instance the engine solved
 from ..operations.replan import check_replan, residual_plan, shift_status, stitch
 from ..operations.served import evaluate_served
@@ -29,6 +31,7 @@ from ..plan import Plan, Violation, collisions
 from ..solvers.result import Result, Status, Termination, relative_gap
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
+from .json_numbers import MAX_REPLAN_CHAIN
 from .solution_json import (
     SOLUTION_FORMAT,
     Solution,
@@ -45,7 +48,7 @@ from .solution_json import (
 )
 
 __all__ = ["read_events", "schedule_to_dict", "write_schedule", "schedule_from_dict", "check_solution_dict",
-           "replan_claim_violations", "file_violations"]
+           "chain_room", "replan_claim_violations", "file_violations"]
 
 
 def read_events(path: str | Path) -> tuple[Event, ...]:
@@ -181,6 +184,40 @@ def _events_of(block: dict[str, Any], where: str) -> tuple[Event, ...]:
         raise InstanceError(f"{where}replan.{exc.field}", str(exc).split(": ", 1)[-1]) from None
 
 
+#: schedules rebuilt from documents while one check runs (:func:`_one_check`), by ``id`` of the
+#: document (kept with it, so an ``id`` is never mistaken for a later object's): checking a chain
+#: of k re-plans rebuilds each level once, not once per level above it (k² residual problems).
+#: It is emptied when the outermost check ends, so a document changed afterwards is rebuilt.
+_SCHEDULES: dict[int, tuple[dict[str, Any], Schedule]] = {}
+_CHECKS = [0]  # checks running (nested calls share one cache)
+
+
+@contextmanager
+def _one_check() -> Iterator[None]:
+    """The scope of one check: schedules rebuilt inside it are reused until it ends."""
+    _CHECKS[0] += 1
+    try:
+        yield
+    finally:
+        _CHECKS[0] -= 1
+        if _CHECKS[0] == 0:
+            _SCHEDULES.clear()
+
+
+def chain_room(schedule: Schedule, events: Sequence[Event]) -> str | None:
+    """Why re-planning ``schedule`` after ``events`` would write a file ``validate`` cannot read
+    (a chain of more than :data:`~beamroute.io.json_numbers.MAX_REPLAN_CHAIN` re-plans), or
+    ``None``."""
+    depth, s = 0, schedule
+    while s.step is not None:
+        depth, s = depth + 1, s.step.previous
+    more = len(group_by_time(events))
+    if depth + more <= MAX_REPLAN_CHAIN:
+        return None
+    return (f"the re-planned file would chain {depth + more} re-plans ({depth} already); a re-planned file holds at "
+            f"most {MAX_REPLAN_CHAIN} (each embeds the one before, docs/formats.md)")
+
+
 def schedule_from_dict(data: Any, where: str = "") -> Schedule:
     """The :class:`Schedule` of a solution document. A re-plan is rebuilt from its previous
     solution and its events (the resume points and frozen prefixes are re-derived, not read);
@@ -189,6 +226,17 @@ def schedule_from_dict(data: Any, where: str = "") -> Schedule:
     Raises:
         InstanceError: a malformed document (the field named, ``replan.previous.…`` inside).
     """
+    hit = _SCHEDULES.get(id(data))
+    if hit is not None and hit[0] is data:
+        return hit[1]
+    with _one_check():
+        schedule = _schedule_from_dict(data, where)
+        if _CHECKS[0] > 1:  # inside a check: the document does not change until it ends
+            _SCHEDULES[id(data)] = (data, schedule)
+    return schedule
+
+
+def _schedule_from_dict(data: Any, where: str) -> Schedule:
     if not isinstance(data, dict) or data.get("format") != SOLUTION_FORMAT:
         raise InstanceError(f"{where}format", f"expected a solution file ({SOLUTION_FORMAT!r})")
     plan = _plan_of(data, where)
@@ -247,30 +295,31 @@ def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list
     re-plan by :func:`~beamroute.operations.check_replan` against its previous solution (checked
     the same way, down the chain) and its ``instance`` must be the previous one with the events'
     tasks and windows (its stated numbers: :func:`replan_claim_violations`)."""
-    block = data.get("replan")
-    plan = _plan_of(data, "")
-    as_scheme = scheme or data.get("scheme", "ca")
-    if block is None:  # a plan from scratch: the validator and its stated numbers (claims)
-        return solution_violations(solution_from_dict(data), as_scheme)
-    if not isinstance(block, dict) or not isinstance(block.get("previous"), dict):
-        raise InstanceError("replan", "needs 'at_s', 'events' and 'previous' (the solution re-planned)")
-    out = [Violation(v.kind, f"previous plan: {v.message}") for v in _document_violations(block["previous"])]
-    if out:  # the chain below is broken: this re-plan cannot be re-derived from it
+    with _one_check():  # one cache of rebuilt schedules for the whole chain
+        block = data.get("replan")
+        plan = _plan_of(data, "")
+        as_scheme = scheme or data.get("scheme", "ca")
+        if block is None:  # a plan from scratch: the validator and its stated numbers (claims)
+            return solution_violations(solution_from_dict(data), as_scheme)
+        if not isinstance(block, dict) or not isinstance(block.get("previous"), dict):
+            raise InstanceError("replan", "needs 'at_s', 'events' and 'previous' (the solution re-planned)")
+        out = [Violation(v.kind, f"previous plan: {v.message}") for v in _document_violations(block["previous"])]
+        if out:  # the chain below is broken: this re-plan cannot be re-derived from it
+            return out
+        prev = schedule_from_dict(block["previous"], "replan.previous.")
+        events = _events_of(block, "")
+        at = _at_of(block, "")
+        out += _chain_violations(data, block["previous"], prev, at, events)
+        if out:
+            return out
+        try:
+            out += check_replan(prev, at, events, plan, as_scheme)
+            full = apply_to_instance(prev.instance, events)
+        except (EventError, ValueError) as exc:
+            return out + [Violation("events", str(exc))]
+        if instance_to_dict(full) != data.get("instance"):
+            out.append(Violation("instance", "the embedded instance is not the previous one with the events applied"))
         return out
-    prev = schedule_from_dict(block["previous"], "replan.previous.")
-    events = _events_of(block, "")
-    at = _at_of(block, "")
-    out += _chain_violations(data, block["previous"], prev, at, events)
-    if out:
-        return out
-    try:
-        out += check_replan(prev, at, events, plan, as_scheme)
-        full = apply_to_instance(prev.instance, events)
-    except (EventError, ValueError) as exc:
-        return out + [Violation("events", str(exc))]
-    if instance_to_dict(full) != data.get("instance"):
-        out.append(Violation("instance", "the embedded instance is not the previous one with the events applied"))
-    return out
 
 
 
@@ -410,9 +459,10 @@ def file_violations(sol: Solution, scheme: str | None = None) -> list[Violation]
     Raises:
         InstanceError: a malformed re-plan chain (the field named).
     """
-    if sol.data.get("replan") is None:
-        return solution_violations(sol, scheme)
-    out = check_solution_dict(sol.data, scheme or sol.scheme)
-    if out:
-        return out
-    return replan_claim_violations(sol.data, sol=sol)
+    with _one_check():  # one cache of rebuilt schedules for the whole chain
+        if sol.data.get("replan") is None:
+            return solution_violations(sol, scheme)
+        out = check_solution_dict(sol.data, scheme or sol.scheme)
+        if out:
+            return out
+        return replan_claim_violations(sol.data, sol=sol)
