@@ -8,6 +8,7 @@ import pytest
 from beamroute import generate
 from beamroute.cli import main
 from beamroute.io import write_instance
+from beamroute.operations.residual import ReplanError
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
 
 from .helpers import small, small_plan
@@ -91,3 +92,31 @@ def test_a_shift_on_a_lane_graph():
     assert served | set(a.rejected) <= set(range(1, a.instance.n + 1))
     names = a.instance.travel_model.graph.names
     assert all(names[int(v)] in names for v in a.instance.travel_model.node_vertex)  # every task on a vertex
+
+
+def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
+    """Acceptance (issue 16): a negative time, a binary file and an arrival outside every cell are
+    bad input (exit 2, one line) — the last used to crash inside SimPy (exit 1, TypeError)."""
+    f = tmp_path / "i.json"
+    write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300)))
+    cases = [(b"at_s,x_m,y_m\n-5,-14,-12\n", "at_s must be >= 0"),
+             (b"\xff\xfe\x00garbage\n", "not a UTF-8 text CSV"),
+             (b"at_s,x_m,y_m\n5,1e9,1e9\n", "outside every cell")]
+    for k, (data, want) in enumerate(cases):
+        bad = tmp_path / f"a{k}.csv"
+        bad.write_bytes(data)
+        code = main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(bad), "--no-figures",
+                     "--shift-s", "60", "--iterations", "50"])
+        err = capsys.readouterr().err.strip()
+        assert code == 2, err
+        assert want in err and len(err.splitlines()) == 1, err
+
+
+def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
+    inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
+    with pytest.raises(ReplanError, match="outside every cell") as info:
+        simulate(inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, iterations=50), seed=1)
+    assert info.value.bad_input
+    with pytest.raises(ReplanError, match=r"arrivals\[0\]\.at") as info:
+        simulate(inst, SimParams(arrivals=(Arrival(-1.0, xy=(1.0, 1.0)),), shift_s=60), seed=1)
+    assert info.value.bad_input

@@ -70,6 +70,8 @@ def read_arrivals(path: Path, service: float, instance: Instance | None = None) 
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise fail(f"--arrivals: cannot read {path} ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise fail(f"--arrivals: {path} is not a UTF-8 text CSV; give a CSV of at_s, x_m, y_m, …") from None
     out = []
     for k, row in enumerate(csv.DictReader(io.StringIO(text))):
         at_node = _at_node(row, k, instance)
@@ -86,6 +88,8 @@ def read_arrivals(path: Path, service: float, instance: Instance | None = None) 
                        f"({exc})") from None
         if not all(math.isfinite(v) for v in (at, w, *(xy or ()), *(win or ()))) or w <= 0:
             raise fail(f"--arrivals row {k + 2}: values must be finite, service_s > 0")
+        if at < 0:
+            raise fail(f"--arrivals row {k + 2}: at_s must be >= 0 (seconds into the shift), got {at:g}")
         out.append(Arrival(at, xy, vertex, w, win, at_node))
     return tuple(sorted(out, key=lambda a: a.at))
 

@@ -31,7 +31,7 @@ import dataclasses
 import hashlib
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,7 +43,7 @@ from ..objective import Objective
 from ..plan import TIME_TOL, Plan
 from ..solvers import SolveError, solve
 from ..timing import pair_overlaps
-from .events import Event, apply_to_instance
+from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
 from .residual import ReplanError
 from .served import evaluate_served
@@ -277,7 +277,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     Raises:
         ReplanError: bad input (``bad_input``): a given arrival ``at_node`` that is not a node
             of ``instance``, or one by ``xy`` / ``vertex`` on a travel-matrix instance (no
-            coordinates to time legs from); no plan for the tasks known at the start.
+            coordinates to time legs from), an arrival the floor refuses (outside every cell);
+            no plan for the tasks known at the start.
     """
     p = params or SimParams()
     if p.arrivals is not None:
@@ -292,10 +293,10 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     planned = tracks_from_plan(instance, res0.plan)
     tracks = [sh.execute(instance, k, [tr.stops[0]], res0.plan.routes[k]) for k, tr in enumerate(planned)]
     out = Outcome(instance, tuple(tracks), p.scheme, shift_s=sh.shift)
-    state = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
+    state: dict[str, Any] = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
     env = simpy.Environment()
 
-    def react(events: list[Event]) -> None:
+    def replan(events: list[Event]) -> None:
         sched: Schedule = state["sched"]
         t = float(env.now)
         clock = time.perf_counter()
@@ -313,6 +314,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         out.latency_s.append(time.perf_counter() - clock)
         out.replans += 1
         state["sched"] = _executed(sh, sched, new)
+
+    react = _keeping_event_errors(replan, state)
 
     def arrivals():
         for a in sh.arrivals:
@@ -338,6 +341,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     for k in range(instance.robots):
         env.process(failures(k))
     env.run(until=sh.shift)
+    _raise_kept(state)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
@@ -362,12 +366,38 @@ def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
     return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
 
 
+def _keeping_event_errors(replan: Callable[[list[Event]], None], state: dict[str, Any]
+                          ) -> Callable[[list[Event]], None]:
+    """``replan`` that keeps an :class:`EventError` in ``state["error"]`` (and does nothing after
+    one): SimPy re-creates an exception leaving a process as ``type(exc)(*exc.args)``, which an
+    EventError (two arguments) does not survive; :func:`_raise_kept` raises it after the run."""
+    def react(events: list[Event]) -> None:
+        if "error" in state:
+            return
+        try:
+            replan(events)
+        except EventError as exc:
+            state["error"] = exc
+    return react
+
+
+def _raise_kept(state: dict[str, Any]) -> None:
+    """The kept :class:`EventError` (an arrival the floor refuses, e.g. outside every cell) as a
+    :class:`ReplanError` (bad input)."""
+    if "error" in state:
+        raise ReplanError(f"an arrival does not fit the instance: {state['error']}", bad_input=True)
+
+
 def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
     """Given arrivals fit ``instance``: each ``at_node`` is 0 (the depot) or a visit node 1..n of
-    it, and on a travel matrix every arrival is ``at_node`` (a matrix has no travel times from a
-    position or vertex). A :class:`ReplanError` (bad input) naming the first that does not."""
+    it, every time ``at`` is finite and >= 0, and on a travel matrix every arrival is ``at_node``
+    (a matrix has no travel times from a position or vertex). A :class:`ReplanError` (bad
+    input) naming the first that does not."""
     matrix = instance.travel_kind == "matrix"
     for i, a in enumerate(arrivals):
+        if not (math.isfinite(a.at) and a.at >= 0):
+            raise ReplanError(f"arrivals[{i}].at: {a.at!r} is not a time of the shift; give seconds >= 0",
+                              bad_input=True)
         if a.at_node is not None:
             j = a.at_node
             if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j <= instance.n:
