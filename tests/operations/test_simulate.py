@@ -120,3 +120,26 @@ def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
     with pytest.raises(ReplanError, match=r"arrivals\[0\]\.at") as info:
         simulate(inst, SimParams(arrivals=(Arrival(-1.0, xy=(1.0, 1.0)),), shift_s=60), seed=1)
     assert info.value.bad_input
+
+
+def test_more_arrivals_than_an_instance_holds_is_bad_input(tmp_path, capsys, monkeypatch):
+    """A huge --arrivals file or Poisson rate is refused before the shift (it ran for ever)."""
+    import beamroute.cli.simulate as cli_sim
+    import beamroute.operations.simulate as op_sim
+
+    monkeypatch.setattr(cli_sim, "MAX_NODES", 10)
+    monkeypatch.setattr(op_sim, "MAX_NODES", 10)
+    inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
+    f = tmp_path / "i.json"
+    write_instance(f, inst)
+    big = tmp_path / "big.csv"
+    big.write_text("at_s,x_m,y_m\n" + "".join(f"{i},-14,-12\n" for i in range(7)))
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(big), "--no-figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "more than 6 rows" in err and len(err.splitlines()) == 1
+    with pytest.raises(ReplanError, match="arrival_rate_per_h") as info:
+        simulate(inst, SimParams(arrival_rate_per_h=1e9, shift_s=60), seed=1)
+    assert info.value.bad_input
+    with pytest.raises(ReplanError, match="10 tasks") as info:
+        simulate(inst, SimParams(arrivals=tuple(Arrival(float(i), xy=(-14.0, -12.0)) for i in range(7))), seed=1)
+    assert info.value.bad_input

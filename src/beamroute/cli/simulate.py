@@ -18,7 +18,7 @@ from rich.console import Console
 
 from ..experiments.config import WORKER_BASE_BYTES
 from ..experiments.runner import make_executor
-from ..instance import Instance
+from ..instance import MAX_NODES, Instance
 from ..io.atomic import atomic_write_text
 from ..objective import OBJECTIVES, Objective, ObjectiveError
 from ..operations.simulate import (
@@ -73,7 +73,11 @@ def read_arrivals(path: Path, service: float, instance: Instance | None = None) 
     except UnicodeDecodeError:
         raise fail(f"--arrivals: {path} is not a UTF-8 text CSV; give a CSV of at_s, x_m, y_m, …") from None
     out = []
+    room = MAX_NODES - (instance.n if instance is not None else 0)  # the grown instance's nodes
     for k, row in enumerate(csv.DictReader(io.StringIO(text))):
+        if k >= room:
+            raise fail(f"--arrivals: more than {room} rows; an instance holds at most {MAX_NODES} tasks in all "
+                       "(its own and every arrival); split the shift")
         at_node = _at_node(row, k, instance)
         try:
             at = float(row["at_s"])

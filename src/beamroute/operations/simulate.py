@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import simpy
 
-from ..instance import Instance
+from ..instance import MAX_NODES, Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
 from ..solvers import SolveError, solve
@@ -182,12 +182,17 @@ class _Shift:
 
     def _poisson(self, instance: Instance, rng: np.random.Generator) -> tuple[Arrival, ...]:
         rate = self.p.arrival_rate_per_h / 3600.0
-        out, t = [], 0.0
+        out: list[Arrival] = []
+        t = 0.0
         graph = getattr(instance.travel_model, "graph", None)
         while rate > 0:
             t += float(rng.exponential(1.0 / rate))
             if t >= self.shift:
                 break
+            if instance.n + len(out) >= MAX_NODES:
+                raise ReplanError(f"arrival_rate_per_h: {self.p.arrival_rate_per_h:g} per hour brings more than "
+                                  f"{MAX_NODES} tasks (an instance's limit) into the shift; lower the rate or "
+                                  "shorten the shift", bad_input=True)
             if instance.travel_kind == "matrix":  # no positions: at a visit node (the depot if there is none)
                 at = int(rng.integers(1, instance.n + 1)) if instance.n else 0
                 out.append(Arrival(t, at_node=at, service=self.p.task_service_s))
@@ -390,10 +395,14 @@ def _raise_kept(state: dict[str, Any]) -> None:
 
 def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
     """Given arrivals fit ``instance``: each ``at_node`` is 0 (the depot) or a visit node 1..n of
-    it, every time ``at`` is finite and >= 0, and on a travel matrix every arrival is ``at_node``
+    it, every time ``at`` is finite and >= 0, at most ``MAX_NODES`` tasks in all, and on a travel
+    matrix every arrival is ``at_node``
     (a matrix has no travel times from a position or vertex). A :class:`ReplanError` (bad
     input) naming the first that does not."""
     matrix = instance.travel_kind == "matrix"
+    if instance.n + len(arrivals) > MAX_NODES:
+        raise ReplanError(f"arrivals: {len(arrivals)} arrivals and the instance's {instance.n} tasks are more than "
+                          f"{MAX_NODES} tasks (an instance's limit); split the shift", bad_input=True)
     for i, a in enumerate(arrivals):
         if not (math.isfinite(a.at) and a.at >= 0):
             raise ReplanError(f"arrivals[{i}].at: {a.at!r} is not a time of the shift; give seconds >= 0",
