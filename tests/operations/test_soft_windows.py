@@ -98,3 +98,29 @@ def test_a_delay_makes_a_late_replan_not_infeasible():
     assert new.plan.start[0][1] == pytest.approx(32.0)
     assert lateness(new.instance, new.plan)[1] == pytest.approx(5.0)
     assert new.objective_value == pytest.approx(60.0 + 7.5)
+
+
+@pytest.mark.parametrize("stated, ok", [
+    ([{"node": 2, "late_s": 5.0}], True),  # the truth (node 2 at 20 s, closes at 15 s)
+    (None, True),  # not stated: nothing to check
+    ([], False),  # hides the late task
+    ([{"node": 2, "late_s": 1.0}], False),  # wrong seconds
+    ([{"node": 2, "late_s": 5.0}, {"node": 1, "late_s": 0.5}], False),  # an on-time task listed late
+    ([{"node": "x"}], False),  # garbage
+    ("late", False),
+])
+def test_validate_checks_the_stated_lateness(tight, tmp_path, capsys, stated, ok):
+    """Acceptance (issue 16): a solution file's ``lateness`` is a claim like ``collisions``; a
+    wrong one was reported as 'stated numbers match the plan'."""
+    write_instance(tmp_path / "i.json", tight.replace(late_weight=[0.0, 2.0, 0.0]))
+    assert main(["solve", str(tmp_path / "i.json"), "--solver", "brute", "--json", str(tmp_path / "s.json")]) == 0
+    sol = json.loads((tmp_path / "s.json").read_text())
+    if stated is None:
+        del sol["lateness"]
+    else:
+        sol["lateness"] = stated
+    (tmp_path / "t.json").write_text(json.dumps(sol))
+    capsys.readouterr()
+    assert main(["validate", str(tmp_path / "t.json")]) == (0 if ok else 1)
+    out = capsys.readouterr().out
+    assert ("claim: lateness" in out) is not ok, out

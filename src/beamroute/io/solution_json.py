@@ -456,8 +456,27 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
             out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
                                           f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
                                           f"{_pairs_text(got)}"))
+    out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
     out += rate_claims(sol)
     return out
+
+
+def lateness_claims(stated: Any, instance: Instance, real: Plan) -> list[Violation]:
+    """The ``lateness`` claim (``[{"node", "late_s"}]``, soft windows; ``None``: not stated):
+    exactly the plan's late nodes, each within :func:`claim_tol` of its seconds late."""
+    if stated is None:
+        return []
+    late = lateness(instance, real)
+    real_late = {v + 1: float(late[v]) for v in range(instance.n) if late[v] > 1e-9}
+    try:
+        given = {int(d["node"]): float(d["late_s"]) for d in stated}
+    except (TypeError, KeyError, ValueError):
+        return [Violation("claim", "lateness must list {\"node\", \"late_s\"} objects (the late tasks)")]
+    if set(given) != set(real_late) or any(abs(given[v] - x) > claim_tol(x) for v, x in real_late.items()):
+        shown = ", ".join(f"node {v} {x:.6g} s" for v, x in real_late.items()) or "none"
+        return [Violation("claim", f"lateness lists {len(given)} late task(s) but the plan has {len(real_late)} "
+                                   f"({shown})")]
+    return []
 
 
 def rate_claims(sol: Solution) -> list[Violation]:
