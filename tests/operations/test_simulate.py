@@ -8,6 +8,7 @@ import pytest
 from beamroute import generate
 from beamroute.cli import main
 from beamroute.io import write_instance
+from beamroute.operations.residual import ReplanError
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
 
 from .helpers import small, small_plan
@@ -91,3 +92,54 @@ def test_a_shift_on_a_lane_graph():
     assert served | set(a.rejected) <= set(range(1, a.instance.n + 1))
     names = a.instance.travel_model.graph.names
     assert all(names[int(v)] in names for v in a.instance.travel_model.node_vertex)  # every task on a vertex
+
+
+def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
+    """Acceptance (issue 16): a negative time, a binary file and an arrival outside every cell are
+    bad input (exit 2, one line) — the last used to crash inside SimPy (exit 1, TypeError)."""
+    f = tmp_path / "i.json"
+    write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300)))
+    cases = [(b"at_s,x_m,y_m\n-5,-14,-12\n", "at_s must be >= 0"),
+             (b"\xff\xfe\x00garbage\n", "not a UTF-8 text CSV"),
+             (b"at_s,x_m,y_m\n5,1e9,1e9\n", "outside every cell")]
+    for k, (data, want) in enumerate(cases):
+        bad = tmp_path / f"a{k}.csv"
+        bad.write_bytes(data)
+        code = main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(bad), "--no-figures",
+                     "--shift-s", "60", "--iterations", "50"])
+        err = capsys.readouterr().err.strip()
+        assert code == 2, err
+        assert want in err and len(err.splitlines()) == 1, err
+
+
+def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
+    inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
+    with pytest.raises(ReplanError, match="outside every cell") as info:
+        simulate(inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, iterations=50), seed=1)
+    assert info.value.bad_input
+    with pytest.raises(ReplanError, match=r"arrivals\[0\]\.at") as info:
+        simulate(inst, SimParams(arrivals=(Arrival(-1.0, xy=(1.0, 1.0)),), shift_s=60), seed=1)
+    assert info.value.bad_input
+
+
+def test_more_arrivals_than_an_instance_holds_is_bad_input(tmp_path, capsys, monkeypatch):
+    """A huge --arrivals file or Poisson rate is refused before the shift (it ran for ever)."""
+    import beamroute.cli.simulate as cli_sim
+    import beamroute.operations.simulate as op_sim
+
+    monkeypatch.setattr(cli_sim, "MAX_NODES", 10)
+    monkeypatch.setattr(op_sim, "MAX_NODES", 10)
+    inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
+    f = tmp_path / "i.json"
+    write_instance(f, inst)
+    big = tmp_path / "big.csv"
+    big.write_text("at_s,x_m,y_m\n" + "".join(f"{i},-14,-12\n" for i in range(7)))
+    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(big), "--no-figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "more than 6 rows" in err and len(err.splitlines()) == 1
+    with pytest.raises(ReplanError, match="arrival_rate_per_h") as info:
+        simulate(inst, SimParams(arrival_rate_per_h=1e9, shift_s=60), seed=1)
+    assert info.value.bad_input
+    with pytest.raises(ReplanError, match="10 tasks") as info:
+        simulate(inst, SimParams(arrivals=tuple(Arrival(float(i), xy=(-14.0, -12.0)) for i in range(7))), seed=1)
+    assert info.value.bad_input

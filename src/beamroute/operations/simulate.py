@@ -31,19 +31,19 @@ import dataclasses
 import hashlib
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import simpy
 
-from ..instance import Instance
+from ..instance import MAX_NODES, Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
 from ..solvers import SolveError, solve
 from ..timing import pair_overlaps
-from .events import Event, apply_to_instance
+from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
 from .residual import ReplanError
 from .served import evaluate_served
@@ -182,12 +182,17 @@ class _Shift:
 
     def _poisson(self, instance: Instance, rng: np.random.Generator) -> tuple[Arrival, ...]:
         rate = self.p.arrival_rate_per_h / 3600.0
-        out, t = [], 0.0
+        out: list[Arrival] = []
+        t = 0.0
         graph = getattr(instance.travel_model, "graph", None)
         while rate > 0:
             t += float(rng.exponential(1.0 / rate))
             if t >= self.shift:
                 break
+            if instance.n + len(out) >= MAX_NODES:
+                raise ReplanError(f"arrival_rate_per_h: {self.p.arrival_rate_per_h:g} per hour brings more than "
+                                  f"{MAX_NODES} tasks (an instance's limit) into the shift; lower the rate or "
+                                  "shorten the shift", bad_input=True)
             if instance.travel_kind == "matrix":  # no positions: at a visit node (the depot if there is none)
                 at = int(rng.integers(1, instance.n + 1)) if instance.n else 0
                 out.append(Arrival(t, at_node=at, service=self.p.task_service_s))
@@ -277,7 +282,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     Raises:
         ReplanError: bad input (``bad_input``): a given arrival ``at_node`` that is not a node
             of ``instance``, or one by ``xy`` / ``vertex`` on a travel-matrix instance (no
-            coordinates to time legs from); no plan for the tasks known at the start.
+            coordinates to time legs from), an arrival the floor refuses (outside every cell);
+            no plan for the tasks known at the start.
     """
     p = params or SimParams()
     if p.arrivals is not None:
@@ -292,10 +298,10 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     planned = tracks_from_plan(instance, res0.plan)
     tracks = [sh.execute(instance, k, [tr.stops[0]], res0.plan.routes[k]) for k, tr in enumerate(planned)]
     out = Outcome(instance, tuple(tracks), p.scheme, shift_s=sh.shift)
-    state = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
+    state: dict[str, Any] = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
     env = simpy.Environment()
 
-    def react(events: list[Event]) -> None:
+    def replan(events: list[Event]) -> None:
         sched: Schedule = state["sched"]
         t = float(env.now)
         clock = time.perf_counter()
@@ -313,6 +319,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         out.latency_s.append(time.perf_counter() - clock)
         out.replans += 1
         state["sched"] = _executed(sh, sched, new)
+
+    react = _keeping_event_errors(replan, state)
 
     def arrivals():
         for a in sh.arrivals:
@@ -338,6 +346,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     for k in range(instance.robots):
         env.process(failures(k))
     env.run(until=sh.shift)
+    _raise_kept(state)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
@@ -362,12 +371,42 @@ def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
     return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
 
 
+def _keeping_event_errors(replan: Callable[[list[Event]], None], state: dict[str, Any]
+                          ) -> Callable[[list[Event]], None]:
+    """``replan`` that keeps an :class:`EventError` in ``state["error"]`` (and does nothing after
+    one): SimPy re-creates an exception leaving a process as ``type(exc)(*exc.args)``, which an
+    EventError (two arguments) does not survive; :func:`_raise_kept` raises it after the run."""
+    def react(events: list[Event]) -> None:
+        if "error" in state:
+            return
+        try:
+            replan(events)
+        except EventError as exc:
+            state["error"] = exc
+    return react
+
+
+def _raise_kept(state: dict[str, Any]) -> None:
+    """The kept :class:`EventError` (an arrival the floor refuses, e.g. outside every cell) as a
+    :class:`ReplanError` (bad input)."""
+    if "error" in state:
+        raise ReplanError(f"an arrival does not fit the instance: {state['error']}", bad_input=True)
+
+
 def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
     """Given arrivals fit ``instance``: each ``at_node`` is 0 (the depot) or a visit node 1..n of
-    it, and on a travel matrix every arrival is ``at_node`` (a matrix has no travel times from a
-    position or vertex). A :class:`ReplanError` (bad input) naming the first that does not."""
+    it, every time ``at`` is finite and >= 0, at most ``MAX_NODES`` tasks in all, and on a travel
+    matrix every arrival is ``at_node``
+    (a matrix has no travel times from a position or vertex). A :class:`ReplanError` (bad
+    input) naming the first that does not."""
     matrix = instance.travel_kind == "matrix"
+    if instance.n + len(arrivals) > MAX_NODES:
+        raise ReplanError(f"arrivals: {len(arrivals)} arrivals and the instance's {instance.n} tasks are more than "
+                          f"{MAX_NODES} tasks (an instance's limit); split the shift", bad_input=True)
     for i, a in enumerate(arrivals):
+        if not (math.isfinite(a.at) and a.at >= 0):
+            raise ReplanError(f"arrivals[{i}].at: {a.at!r} is not a time of the shift; give seconds >= 0",
+                              bad_input=True)
         if a.at_node is not None:
             j = a.at_node
             if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j <= instance.n:
