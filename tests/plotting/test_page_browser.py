@@ -113,9 +113,10 @@ def test_page_in_chromium(page_file, tmp_path):
             page.screenshot(path=str(tmp_path / "collision.png"))
             # the play button runs the frames on from here
             page.get_by_text("▶ play").click()
-            page.wait_for_timeout(1500)
+            slider = f"document.getElementById('{FIGURE_ID}').layout.sliders[0].active"
+            page.wait_for_function(f"{slider} > {active}", timeout=30_000)  # a loaded machine plays slowly
             page.get_by_text("❚❚ pause").click()
-            played = int(page.evaluate(f"document.getElementById('{FIGURE_ID}').layout.sliders[0].active"))
+            played = int(page.evaluate(slider))
             assert played > active, (played, active)
             page.wait_for_timeout(300)
             if os.environ.get("BEAMROUTE_SCREENSHOTS"):
