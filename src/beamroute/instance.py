@@ -492,15 +492,22 @@ class Instance:
         return Instance(**kwargs)
 
 
+#: the largest soft-window weight (cost per second late; ``docs/formats.md``): a million times a
+#: second of travel already makes lateness a last resort, and larger weights overflow the exact
+#: engines' integer objectives (CP-SAT) and the float sums (1e308 · seconds is inf).
+LATE_WEIGHT_MAX: float = 1e6
+
+
 def _late_weights(value: Any, n: int) -> np.ndarray | None:
     """Soft windows (issue 16): ``[n]`` weights per second late (``>= 0``, finite), read-only;
     ``None`` when absent or all 0 (every window hard, as always)."""
     if value is None:
         return None
     w = finite_array(value, (n,), "nodes[].late_weight")
-    k = _first(w < 0)
+    k = _first((w < 0) | (w > LATE_WEIGHT_MAX))
     if k is not None:
-        raise InstanceError(f"nodes[{k}].late_weight", f"must be >= 0 (cost per second late), got {w[k]:g}")
+        raise InstanceError(f"nodes[{k}].late_weight", f"must be in [0, {LATE_WEIGHT_MAX:g}] (cost per second "
+                            f"late), got {w[k]:g}")
     return _read_only(w) if np.any(w > 0) else None
 
 

@@ -124,3 +124,19 @@ def test_validate_checks_the_stated_lateness(tight, tmp_path, capsys, stated, ok
     assert main(["validate", str(tmp_path / "t.json")]) == (0 if ok else 1)
     out = capsys.readouterr().out
     assert ("claim: lateness" in out) is not ok, out
+
+
+@pytest.mark.parametrize("weight", [1e6 * 1.0001, 1e308])
+def test_a_weight_beyond_the_cap_is_refused(tight, tmp_path, capsys, weight):
+    # beyond LATE_WEIGHT_MAX the exact engines' integer objectives overflow (1e308: CP-SAT "feasible" without routes)
+    d = instance_to_dict(tight.replace(late_weight=[0.0, 2.0, 0.0]))
+    d["nodes"][1]["late_weight"] = weight
+    f = tmp_path / "i.json"
+    f.write_text(json.dumps(d))
+    assert main(["solve", str(f), "--solver", "cpsat"]) == 2
+    err = capsys.readouterr().err
+    assert "nodes[1].late_weight" in err and "[0, 1e+06]" in err and err.count("\n") == 1
+    d["nodes"][1]["late_weight"] = 1e6  # the cap itself is a valid weight: every engine agrees with brute
+    f.write_text(json.dumps(d))
+    ref = solve(instance_from_dict(d), "ca", "brute")
+    assert solve(instance_from_dict(d), "ca", "cpsat", time_limit=30).objective == pytest.approx(ref.objective)
