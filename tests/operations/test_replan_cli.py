@@ -125,3 +125,20 @@ def test_evaluate_a_replan_with_a_cancelled_task(files, tmp_path, capsys):
     ev = json.loads(capsys.readouterr().out)
     assert ev["rate"]["per_node_mbps"][last[0] - 1] is None
     assert sum(r is not None for r in ev["rate"]["per_node_mbps"]) == 9
+
+
+@pytest.mark.parametrize("at", [0.0, 0.05, -3.0])
+def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsys):
+    # a re-plan before 0.1 s opens the residual depot before 0; the MILP's times start at 0, so it
+    # found "no plan (infeasible)" for a feasible problem: now bad input naming the engines that can
+    f = tmp_path / "ev.json"
+    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
+        {"at_s": at, "type": "new_task", "xy_m": [12.5, 31.25]}]}))
+    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json"),
+                 "--solver", "milp"]) == 2
+    err = capsys.readouterr().err
+    assert "milp engine cannot re-plan" in err and "--solver cpsat" in err
+    assert not (tmp_path / "x.json").exists()
+    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
+                 "--solver", "cpsat", "--time-limit", "2"]) == 0
+    assert main(["validate", str(tmp_path / "y.json")]) == 0

@@ -26,7 +26,7 @@ from ..plan import TIME_TOL, Plan, Violation, validate
 from ..solvers import registry, solve
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
-from .residual import ReplanError, Residual, build_residual
+from .residual import MIN_LEAD, ReplanError, Residual, build_residual
 from .state import Stop, Track, node_place, tracks_from_plan
 
 __all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "check_replan",
@@ -169,6 +169,11 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     res = build_residual(schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down,
                          schedule.plan)
     name = registry.resolve_engine(solver)
+    opens = float(res.instance.depot_window[0])
+    if name == "milp" and opens < 0:  # the paper's MILP has t >= 0 (milp_model clamps every start at 0)
+        raise ReplanError(f"the milp engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
+                          f"problem opens at {opens:g} s (a re-plan before {2 * MIN_LEAD:g} s opens before 0); "
+                          "use --solver cpsat or heuristic", bad_input=True)
     kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}
     if warm and registry.engine(name).capabilities.initial:
         kw["initial"] = res.warm
