@@ -142,3 +142,22 @@ def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsy
     assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
                  "--solver", "cpsat", "--time-limit", "2"]) == 0
     assert main(["validate", str(tmp_path / "y.json")]) == 0
+
+
+def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypatch):
+    # runtime_s is the re-plan's time: with --solver auto the resolved engine's library used to be
+    # imported inside it (0.4-0.5 s of CP-SAT import on a 0.05 s re-plan)
+    import beamroute.cli.replan as cli_replan
+    from beamroute.solvers.registry import resolve_engine
+
+    prepared: list[str] = []
+    real = cli_replan.engine
+
+    def spy(name):
+        prepared.append(name)
+        return real(name)
+
+    monkeypatch.setattr(cli_replan, "engine", spy)
+    assert main(["replan", str(files / "plan.json"), "--events", str(files / "ev.json"), "-o",
+                 str(tmp_path / "x.json"), "--solver", "auto", "--time-limit", "2"]) == 0
+    assert prepared == [resolve_engine("auto")]

@@ -17,7 +17,7 @@ from ..io.solution_json import solution_from_dict
 from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
-from ..solvers.registry import engine
+from ..solvers.registry import engine, resolve_engine
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, check_solver, emit_text, is_stdout
 
@@ -53,8 +53,8 @@ def replan_cmd(
     if not evs:
         raise fail(f"{events}: the events file lists no events; nothing to re-plan")
     try:
-        if solver != "auto":
-            engine(solver).prepare()  # loaded before the re-plan's clock starts (runtime_s: the re-plan)
+        # loaded before the re-plan's clock starts (runtime_s: the re-plan), auto's engine too
+        engine(resolve_engine(solver)).prepare()
         new = replan(schedule, evs, solver, time_limit, seed, warm)
     except EventError as exc:
         raise fail(str(exc)) from None
