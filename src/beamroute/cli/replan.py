@@ -17,7 +17,7 @@ from ..io.solution_json import solution_from_dict
 from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
-from ..solvers.registry import engine
+from ..solvers.registry import engine, resolve_engine
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, check_solver, emit_text, is_stdout
 from .replan_follow import follow
@@ -62,8 +62,8 @@ def replan_cmd(
     if (full := chain_room(schedule, evs)) is not None:
         raise fail(f"{solution}: {full}")
     try:
-        if solver != "auto":
-            engine(solver).prepare()  # loaded before the re-plan's clock starts (runtime_s: the re-plan)
+        # loaded before the re-plan's clock starts (runtime_s: the re-plan), auto's engine too
+        engine(resolve_engine(solver)).prepare()
         if follow_:
             raise typer.Exit(follow(schedule, data, events, out, solver, time_limit, seed, warm))
         new = replan(schedule, evs, solver, time_limit, seed, warm)
