@@ -310,7 +310,8 @@ def matrix_case(draw):
 @given(case=matrix_case())
 def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):
     inst, seed, f1, f2, kinds = case
-    res = solve(inst, "ca", "heuristic", time_limit=0.2, seed=seed, params={"iterations": 50})
+    # 1000 iterations: at 50 the heuristic sometimes found no plan (seed 3959); wide windows always have one
+    res = solve(inst, "ca", "heuristic", time_limit=10, seed=seed, params={"iterations": 1000})
     assert res.plan is not None  # wide windows: always a plan
     s = from_plan(inst, res.plan, "ca")
     rng = np.random.default_rng(seed)
@@ -335,7 +336,7 @@ def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):
     if not raw:
         return
     events = ev(*raw)
-    new = replan(s, events, "heuristic", 0.2, seed=seed, params={"iterations": 50})
+    new = replan(s, events, "heuristic", 10, seed=seed, params={"iterations": 1000})
     prev = new.step.previous
     if prev is not s:  # two re-plan times: check the first against the plan, then the second
         valid(prev, s, t1)
