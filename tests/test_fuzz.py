@@ -36,7 +36,8 @@ from fuzz_cases import (
 ENGINES = [e for e in ("brute", "milp", "cpsat", "heuristic") if e in available_engines()]
 FAST = settings(max_examples=12, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-LONG = settings(max_examples=80, deadline=None, derandomize=True, database=None,
+# the slow profile: 50 cases (the 10,000-instance run is benchmarks/fuzz_long.py); the suite stays under 10 min
+LONG = settings(max_examples=50, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 

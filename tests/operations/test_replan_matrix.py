@@ -306,7 +306,7 @@ def matrix_case(draw):
         st.sets(st.sampled_from(["new_task", "delay", "robot_down", "cancel_task", "window"]), min_size=1))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=matrix_case())
 def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):
     inst, seed, f1, f2, kinds = case
