@@ -32,7 +32,7 @@ LAYERS: dict[str, int] = {
     "_version": 1, "units": 1, "network": 1, "lanes": 1, "resources": 1,
     "channel": 2,
     "conflicts": 3,
-    "instance": 4, "travel": 4, "fleet": 4,
+    "instance": 4, "instance_fields": 4, "travel": 4, "fleet": 4,
     "timing": 5, "objective": 5,
     "plan": 6,
     "feasibility": 7,
