@@ -7,7 +7,6 @@ import io
 import json
 import math
 import os
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, cast
@@ -36,7 +35,6 @@ from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError, registry
 from ..solvers.options import MAX_SEED, SolveOptions
-from ..solvers.registry import Capabilities
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, app, fail
 from .common import Output, check_memory, check_outputs, check_solver, load_instance_or_solution
 from .reproduce import ExecutorName
@@ -235,10 +233,6 @@ def _check_objective(objective: str, rate_weight: float | None, late_weight: flo
         raise fail(f"--late-weight: give a finite cost >= 0 per second late (0: hard windows), got {late_weight!r}")
 
 
-def _engines(test: Callable[[Capabilities], bool]) -> str:
-    return ", ".join(n for n, e in registry.ENGINES.items() if test(e.capabilities)) or "none"
-
-
 def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objective, soft: bool) -> None:
     """Refuse up front what the engine cannot do in this shift: the first plan's request
     (:func:`~beamroute.solvers.registry.check_request`), and on the mixed fleet of every re-plan
@@ -249,14 +243,14 @@ def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objectiv
         caps = registry.engine(name).capabilities
         kind = obj.kind
         who = repr(name) if name == solver else f"{solver!r} (re-plans with {name})"
-        if not (caps.heterogeneous_fleet and kind in caps.objectives & caps.fleet_objectives):
+        if not registry.on_a_fleet(kind)(caps):
             what = "on the mixed fleet of a re-plan" if kind in caps.objectives else "at all"
             raise fail(f"--objective {kind}: solver {who} does not optimise it {what}; "
-                       f"use {_engines(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
+                       f"use {registry.engines_with(registry.on_a_fleet(kind))}")
         if inst.late_weight is not None and not caps.soft_windows:
             where = "--late-weight" if soft else "the instance's nodes[].late_weight"
             raise fail(f"{where}: solver {who} does not optimise soft windows; "
-                       f"use {_engines(lambda c: c.soft_windows)}")
+                       f"use {registry.engines_with(lambda c: c.soft_windows)}")
         for sch in schemes:
             registry.check_request(name, inst, sch, SolveOptions(objective=obj))
     except SolveError as exc:

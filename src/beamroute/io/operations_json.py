@@ -24,8 +24,7 @@ from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
 from ..operations.events import Event, EventError, apply_to_instance, group_by_time
-from ..operations.replan import _solved_instance as solved_instance  # the instance the engine solved
-from ..operations.replan import check_replan, residual_plan, shift_status, stitch
+from ..operations.replan import check_replan, residual_plan, shift_status, solved_instance, stitch
 from ..operations.served import evaluate_served
 from ..plan import Plan, Violation, collisions
 from ..solvers.result import Result, Status, Termination, relative_gap

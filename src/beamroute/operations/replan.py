@@ -177,14 +177,14 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}
     if warm and registry.engine(name).capabilities.initial:
         kw["initial"] = res.warm
-    result = solve(_solved_instance(res, schedule.objective), schedule.scheme, name, **kw)  # type: ignore[arg-type]
+    result = solve(solved_instance(res, schedule.objective), schedule.scheme, name, **kw)  # type: ignore[arg-type]
     if result.plan is None:
         raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): "
                           f"{_full_names(result.message, res)}")
     return stitch(schedule, res, events, result, time.perf_counter() - clock)
 
 
-def _solved_instance(res: Residual, objective: Objective) -> Instance:
+def solved_instance(res: Residual, objective: Objective) -> Instance:
     """The residual instance the engine solves: for ``rate_aware`` with the floor's network, so
     its interference weights exist (issue 17). Anchors then count as services at their resume
     points for ``[opening, ready]`` — exact for a running service (its anchor is at its node),

@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from .result import Result
 
 __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
-           "available_engines", "resolve_engine"]
+           "available_engines", "resolve_engine", "engines_with",
+           "on_a_fleet"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
 #: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
@@ -158,7 +159,13 @@ def resolve_engine(solver: str) -> str:
     return engine(solver).name
 
 
-def _who(test: Callable[[Capabilities], bool]) -> str:
+def on_a_fleet(kind: str) -> Callable[[Capabilities], bool]:
+    """The test "optimises objective ``kind`` on a mixed fleet" (a re-plan's residual problem)."""
+    return lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives
+
+
+def engines_with(test: Callable[[Capabilities], bool]) -> str:
+    """The engines whose capabilities pass ``test``, as a list for a message (``none`` if none)."""
     names = [n for n, e in ENGINES.items() if test(e.capabilities)]
     return ", ".join(names) if names else "none"
 
@@ -170,11 +177,12 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if scheme not in SCHEMES:
         raise SolveError(f"solve: unknown scheme {scheme!r}; use 'ca' (MP-CA) or 'cua' (MP-CUA)")
     if scheme not in caps.schemes:
-        raise SolveError(f"solver {name!r} does not solve scheme {scheme!r}; use {_who(lambda c: scheme in c.schemes)}")
+        raise SolveError(f"solver {name!r} does not solve scheme {scheme!r}; "
+                         f"use {engines_with(lambda c: scheme in c.schemes)}")
     kind = options.objective.kind
     if kind not in caps.objectives:
         raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
-                         f"use {_who(lambda c: kind in c.objectives)}")
+                         f"use {engines_with(lambda c: kind in c.objectives)}")
     if kind == "rate_aware" and instance.network is None:
         raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
                          "channel model); use travel_time")
@@ -183,27 +191,27 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
                          f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)")
     if instance.allow_wait and kind not in caps.waiting_objectives:
         raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
-                         f"use {_who(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
+                         f"use {engines_with(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
     if instance.allow_wait and scheme not in caps.waiting:
         raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
-                         f"use {_who(lambda c: scheme in c.waiting)}")
+                         f"use {engines_with(lambda c: scheme in c.waiting)}")
     if options.max_route_duration is not None and not caps.max_route_duration:
         raise SolveError(f"solver {name!r} does not honour max_route_duration; "
-                         f"use {_who(lambda c: c.max_route_duration)}")
+                         f"use {engines_with(lambda c: c.max_route_duration)}")
     if options.initial is not None and not caps.initial:
-        raise SolveError(f"solver {name!r} does not take initial routes; use {_who(lambda c: c.initial)}")
+        raise SolveError(f"solver {name!r} does not take initial routes; use {engines_with(lambda c: c.initial)}")
     if caps.max_nodes is not None and instance.n > caps.max_nodes:
         raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
-                         f"use {_who(lambda c: c.max_nodes is None)}")
+                         f"use {engines_with(lambda c: c.max_nodes is None)}")
     if not instance.is_homogeneous and not caps.heterogeneous_fleet:
         raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
-                         f"use {_who(lambda c: c.heterogeneous_fleet)}")
+                         f"use {engines_with(lambda c: c.heterogeneous_fleet)}")
     if instance.late_weight is not None and not caps.soft_windows:
         raise SolveError(f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
-                         f"use {_who(lambda c: c.soft_windows)}")
+                         f"use {engines_with(lambda c: c.soft_windows)}")
     if not instance.is_homogeneous and kind not in caps.fleet_objectives:
         raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
-                         f"use {_who(lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives)}")
+                         f"use {engines_with(on_a_fleet(kind))}")
     if caps.max_threads is not None and options.threads > caps.max_threads:
         more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
                 or e.capabilities.max_threads >= options.threads]
