@@ -146,4 +146,4 @@ def add_late_term(m: cp_model.CpModel, tau: dict[int, cp_model.IntVar], lt: _Lat
         late = m.new_int_var(0, int(cap), f"late{i}")
         m.add(late >= tau[i] - int(close))
         terms.append(c * late)
-    return sum(terms)
+    return cp_model.LinearExpr.sum(terms)  # a LinearExpr also when empty (sum([]) is 0)

@@ -89,7 +89,7 @@ def _add_rate_term(m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar
         ov = m.new_int_var(0, min(wi, wj), f"ov{i}_{j}")
         m.add(ov >= hi - lo)  # minimised with a positive weight: ov = max(0, hi − lo)
         terms.append(c * ov)
-    return sum(terms)
+    return cp_model.LinearExpr.sum(terms)  # a LinearExpr also when empty (sum([]) is 0)
 
 
 def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None,
