@@ -59,8 +59,12 @@ def test_two_commands_for_a_fresh_machine_and_ci_runs_the_second():
     install, tests = fresh_machine_commands()  # exactly two
     ci = [ln for ln in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines() if ln.strip()]
     assert ci[-1] == tests, "the README's test command and .ci/run's last line differ"
-    assert install.startswith("python3 -m venv .venv && .venv/bin/pip install -q -e . && .venv/bin/beamroute ")
-    assert tests.startswith("python3 -m venv .venv && .venv/bin/pip install -q -e \".[test")
+    # both install the locked packages (hashes checked), then the project itself without its deps
+    project = " && .venv/bin/pip install -q --no-deps --no-build-isolation -e . && "
+    assert install.startswith("python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r "
+                              "requirements/runtime.txt" + project + ".venv/bin/beamroute ")
+    assert tests.startswith("python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r "
+                            "requirements/ci.txt" + project)
 
 
 def test_every_file_the_commands_read_exists_or_is_made_before():
