@@ -1,6 +1,7 @@
 """The ``beamroute`` command line: thin, over the Python API.
 
-Commands live in :mod:`.solve` (generate, solve; the floor part in :mod:`.floor`),
+Commands load lazily (:data:`~.app.COMMANDS`). They live in :mod:`.solve` (generate, solve; the
+floor part in :mod:`.floor`),
 :mod:`.verify` (validate, evaluate, explain), :mod:`.animate`, :mod:`.report`, :mod:`.export`,
 :mod:`.reproduce` and :mod:`.pareto`, each registering on the one :data:`~.app.app`; :mod:`.common`
 holds what they share, :mod:`.engine_flags` the engine knobs built from the engines' declarations,
@@ -19,30 +20,11 @@ import sys
 import threading
 
 import typer
+from typer._click import exceptions as _cx  # typer (>= 0.26) carries its own copy of click
 
-# each command module registers its commands on `app`, in the order `--help` lists them, so
-# these imports stay in that order (not sorted)
-# isort: off
-from . import solve  # noqa: F401  (registers generate, solve)
-from . import verify  # noqa: F401  (registers validate, evaluate, explain)
-from . import animate  # noqa: F401  (registers animate)
-from . import report  # noqa: F401  (registers report)
-from . import export  # noqa: F401  (registers export)
-from . import reproduce  # noqa: F401  (registers reproduce)
-from . import replan  # noqa: F401  (registers replan)
-from . import simulate  # noqa: F401  (registers simulate)
-from . import pareto  # noqa: F401  (registers pareto)
-# isort: on
-from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
+from .app import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
 
-__all__ = ["main", "run", "app", "fail", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
-
-try:  # typer >= 0.25 carries its own copy of click
-    from typer._click import exceptions as _cx
-except ImportError:  # pragma: no cover - older typer on top of click
-    # the same module under its older name: mypy cannot type a name bound by either of two imports
-    from click import exceptions as _cx  # type: ignore[no-redef]
-
+__all__ = ["main", "run", "app", "fail", "COMMANDS", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning usage errors into one line and exit code 2."""
@@ -95,7 +77,7 @@ def run() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         pass
-    if solve.OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive()
+    if OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive()
                                           for t in threading.enumerate()):
         # `solve` has written and printed everything, or a solver thread the engine stopped
         # waiting for is still running (HiGHS or CP-SAT inside a phase without stop checks,

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import sys
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,7 @@ from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
 from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
 from ..solvers.result import Result, Status
-from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .app import EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
 from .common import (
     ConflictModel,
     FileFormat,
@@ -59,11 +58,6 @@ _stderr = Console(highlight=False, soft_wrap=True, stderr=True)
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
 #: points to ``beamroute explain``.
 EXPLAIN_MAX_N = 25
-#: set once ``solve`` has written and printed everything: the console script
-#: (:func:`beamroute.cli.run`) then leaves with ``os._exit`` — tearing numba, OR-Tools and HiGHS
-#: down takes a second or more on a loaded machine, which a user pressing Ctrl-C waits for
-#: (issue 14)
-OUTPUTS_DONE = threading.Event()
 
 
 @app.command("generate")
