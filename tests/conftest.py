@@ -13,6 +13,18 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from beamroute import Instance, generate, three_cell  # noqa: E402
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the heuristic's numba kernels once, in the main process, before any worker starts
+    (pytest-xdist): the workers and the CLI's subprocesses then load them from numba's on-disk
+    cache, so no test pays for a cold compile (or sees its notice on stderr) and two workers never
+    compile the same kernels side by side."""
+    if hasattr(config, "workerinput"):  # a pytest-xdist worker: the main process did it
+        return
+    from beamroute.solvers.lns.search import warm_up
+
+    warm_up()
+
+
 def line_instance(xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=(0.0, 1000.0),
                   pairs=(), speed=1.0, allow_wait=False) -> Instance:
     """Visit nodes on the x axis at ``xs`` (metres), depot at the origin, no network."""

@@ -214,10 +214,11 @@ def test_ctrl_c_during_a_cold_kernel_compile_is_a_clean_interrupt(tmp_path, sigi
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     try:
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=400)  # a cold compile: ~20 s idle, minutes beside other work
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
     assert proc.returncode == 130, err
     assert "internal error" not in err and "Traceback" not in err
+    assert "compiling the heuristic's kernels, first run only" in err  # said, without a terminal

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypedDict
 
 import numpy as np
+from numba.core import event as numba_event
 
 from ..._version import __version__
 from ...instance import Instance, generate
@@ -61,15 +63,69 @@ def _sigint_held() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
-def warm_up() -> None:
+#: About how long a cold compile of every kernel takes on this project's reference machine
+#: (2 cores; ``benchmarks/README.md``, "Cold start"), said before it starts.
+COLD_COMPILE_S = 10
+
+
+def warm_up(on_compile: Callable[[], None] | None = None) -> float:
     """Compile the kernels once (from the on-disk cache when there is one) on a tiny instance;
-    a Ctrl-C meanwhile is raised when the compilation is over (:func:`_sigint_held`)."""
+    a Ctrl-C meanwhile is raised when the compilation is over (:func:`_sigint_held`).
+
+    When numba has to compile (an empty or stale cache: the first run of a checkout or an
+    install), one line on stderr says so before it starts, and one how long it took, whether or
+    not stderr is a terminal; ``on_compile`` is called then too (the live progress line).
+
+    Returns:
+        The seconds spent compiling (0.0 when every kernel came from the cache, or was loaded).
+    """
     global _WARM
     if _WARM:
-        return
-    with _sigint_held():
+        return 0.0
+    notice = _CompileNotice(on_compile)
+    with numba_event.install_listener("numba:compile", notice), _sigint_held():
         _compile_kernels()
     _WARM = True
+    return notice.done()
+
+
+class _CompileNotice(numba_event.Listener):
+    """Says once on stderr that numba compiles: numba's ``numba:compile`` event fires only for a
+    real compilation, not for a kernel loaded from its on-disk cache."""
+
+    def __init__(self, on_compile: Callable[[], None] | None) -> None:
+        self.on_compile = on_compile
+        self.started: float | None = None
+
+    def on_start(self, event: numba_event.Event) -> None:
+        if self.started is not None:
+            return
+        self.started = time.perf_counter()
+        cache = getattr(getattr((event.data or {}).get("dispatcher"), "_cache", None), "_cache_path", None)
+        where = f" (cached in {cache})" if cache else ""
+        _say(f"compiling the heuristic's kernels, first run only, about {COLD_COMPILE_S} s{where}")
+        if self.on_compile is not None:
+            self.on_compile()
+
+    def on_end(self, event: numba_event.Event) -> None:
+        pass
+
+    def done(self) -> float:
+        """The seconds spent compiling (0.0: none), said on stderr when there were any."""
+        if self.started is None:
+            return 0.0
+        seconds = time.perf_counter() - self.started
+        _say(f"compiled the heuristic's kernels in {seconds:.1f} s; later runs load them from the cache")
+        return seconds
+
+
+def _say(line: str) -> None:
+    """One line on stderr, flushed (a pipe or a log file sees it at once)."""
+    try:
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):  # stderr closed: nothing to say it on
+        pass
 
 
 def _compile_kernels() -> None:
@@ -92,7 +148,8 @@ def _compile_kernels() -> None:
 class LNSStats(EngineStats):
     """What one LNS run did: iterations, accepted moves, when the first feasible plan was found
     (s from the start of the search), every improvement ``(time s, objective)``, the
-    construction and kernel-loading times (s), whether Ctrl-C ended it, and the lower bound's
+    construction and kernel-loading times (s; `compile_s` of the latter compiling: first run only),
+    whether Ctrl-C ended it, and the lower bound's
     provenance (:func:`~beamroute.solvers.lns.bound.heuristic_bound`)."""
 
     iterations: int = 0
@@ -102,6 +159,7 @@ class LNSStats(EngineStats):
     construction_s: float = 0.0
     interrupted: bool = False
     jit_s: float = 0.0
+    compile_s: float = 0.0
     bound: BoundStats | None = None
 
 
@@ -304,15 +362,17 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     if iterations is None and options.time_limit is None:
         iterations = DEFAULT_ITERATIONS
     t_jit = time.perf_counter()
-    if options.progress is not None:
-        options.progress(ProgressEvent(0.0, "heuristic (kernels, construction)"))
-    warm_up()  # numba: compiles (or loads from its cache) once per process
+    progress = options.progress
+    if progress is not None:
+        progress(ProgressEvent(0.0, "heuristic (loading kernels, construction)"))
+    compiled = warm_up(None if progress is None else  # numba: compiles (or loads from its cache) once per process
+                       lambda: progress(ProgressEvent(0.0, "heuristic (compiling kernels, first run only)")))
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
     limit = _search_limit(options.time_limit, params.bound_time)
     S = _start(instance, scheme, options, params, rng, t_begin, limit)
-    stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit)
+    stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit, compile_s=compiled)
     run = _Run(t_begin, options.progress)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
         _anneal(S, run, iterations, limit)

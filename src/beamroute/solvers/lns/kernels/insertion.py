@@ -31,22 +31,26 @@ def _time_index(has_index, n, rob, tstart, wmax, wmean, degree, ts, tn):
     if not has_index:
         return False, 0
     nts = 0
+    first, last = np.inf, -np.inf
     for u in range(1, n + 1):  # the assigned nodes, in node order (the stable sort keeps it for ties)
         if rob[u] >= 0:
             tn[nts] = u
             ts[nts] = tstart[u]
+            first, last = min(first, tstart[u]), max(last, tstart[u])
             nts += 1
     if nts < 2:
         return False, nts
-    starts = ts[:nts]
-    span = (starts.max() - starts.min()) + wmax
+    span = (last - first) + wmax
     if nts * (wmax + wmean) / span >= 0.5 * degree:
         return False, nts
-    order = np.argsort(starts, kind="mergesort")
-    nodes = tn[:nts][order]
-    starts = starts[order]
-    tn[:nts] = nodes
-    ts[:nts] = starts
+    # plain loops, not fancy indexing: numpy's take and its shape errors cost seconds of compile
+    order = np.argsort(ts[:nts], kind="mergesort")
+    nodes = np.empty(nts, dtype=np.int64)
+    starts = np.empty(nts)
+    for i in range(nts):
+        nodes[i], starts[i] = tn[order[i]], ts[order[i]]
+    for i in range(nts):
+        tn[i], ts[i] = nodes[i], starts[i]
     return True, nts
 
 
