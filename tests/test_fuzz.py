@@ -69,6 +69,7 @@ def _check_case(case: Case, pick: int) -> None:
         assert checked > rejected > 0
 
 
+@pytest.mark.slow
 @FAST
 @given(case=cases(), pick=st.integers(0, 3))
 def test_every_engine_plan_validates_and_every_corruption_is_judged_right(case, pick):
@@ -124,6 +125,7 @@ def valid_doc():
     return solution_doc(case, result)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())

@@ -39,12 +39,14 @@ def test_generate_solve_validate(tmp_path, capsys):
     assert "timing" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_solve_scenario_in_one_go(capsys):
     assert main(["solve", "--scenario", "A", "--nodes", "7", "--seed", "7", "--scheme", "cua", "--solver", "milp"]) == 0
     out = capsys.readouterr().out
     assert "optimal" in out and "Mbps" in out
 
 
+@pytest.mark.slow
 def test_evaluate_json(tmp_path, capsys):
     sol_f = tmp_path / "s.json"
     assert main(["solve", "--scenario", "B", "--nodes", "6", "--seed", "1", "--solver", "milp",
@@ -65,6 +67,7 @@ def test_overrides(tmp_path, capsys):
     assert out.count("→") >= 2 and "makespan" in out
 
 
+@pytest.mark.slow
 def test_generate_general_networks(tmp_path, capsys):
     """generate: beams, cell side, explicit BS positions, the depot anywhere, service, speed and the
     sinr threshold reach the instance file; the same options through the API give the same file."""

@@ -9,6 +9,7 @@ import importlib.metadata
 import subprocess
 import sys
 
+import pytest
 import typer
 
 from beamroute.cli import COMMANDS, app, main
@@ -34,6 +35,7 @@ def test_help_and_version_load_no_heavy_library() -> None:
         assert not {m for m in loaded if m.split(".")[0] in HEAVY}, argv
 
 
+@pytest.mark.slow
 def test_a_command_loads_its_own_module_only() -> None:
     loaded = _modules_after("from beamroute.cli import main\nimport contextlib, io\n"
                             "with contextlib.redirect_stdout(io.StringIO()): main(['validate', '--help'])")

@@ -200,6 +200,7 @@ def test_dash_output_validates(files, tmp_path, capsys):
 
 # --- failures while writing ----------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
                                    PermissionError(errno.EACCES, "Permission denied")], ids=["ENOSPC", "EACCES"])
 def test_failed_write_leaves_nothing_and_one_line(tmp_path, files, capsys, monkeypatch, error):
@@ -241,6 +242,7 @@ def test_failed_task_write_in_reproduce_is_one_line(tmp_path, capsys, monkeypatc
 
 # --- modes under the umask -----------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mask", [0o022, 0o077])
 def test_every_output_kind_follows_umask(tmp_path, files, capsys, umask, mask):
     i, s = files
@@ -393,6 +395,7 @@ def test_export_outputs_preflighted_and_dash(tmp_path, files, capsys, monkeypatc
     assert out == cli_export.vrplib_solution_text(read_solution(s).instance, read_solution(s).plan)
 
 
+@pytest.mark.slow
 def test_report_outputs_preflighted_and_dash(tmp_path, files, capsys):
     i, s = files
     before = s.read_bytes()

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from rich.console import Console
 
 from beamroute import generate, write_instance
@@ -44,6 +45,7 @@ def test_enabled_progress_records_and_renders():
         assert "best 61.500" in str(live.__rich__()) and live.events == 1
 
 
+@pytest.mark.slow
 def test_progress_goes_to_the_terminal_never_to_stdout(tmp_path):
     inst = write_instance(tmp_path / "i.json", generate("B", 60, 3, seed=1))
     master, slave = pty.openpty()

@@ -13,6 +13,7 @@ from beamroute.solvers import available_engines
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example, travel", [("travel_matrix.json", 45.0), ("travel_graph.json", 45.0)])
 def test_solve_validate_evaluate_explain(tmp_path, capsys, example, travel):
     inst = EXAMPLES / example

@@ -42,6 +42,7 @@ def front_dir(tmp_path_factory):
     return ins, front, out
 
 
+@pytest.mark.slow
 def test_front_is_non_dominated_and_every_plan_validates(front_dir):
     ins, front, out = front_dir
     rows = list(csv.DictReader((out / "front.csv").open()))
@@ -128,6 +129,7 @@ def test_mean_fronts_average_each_key_over_the_runs():
     assert "Best mean gain within 5 % mean extra travel: **+0.00 %** (MP-CUA" in text
 
 
+@pytest.mark.slow
 def test_reproduce_pareto_writes_the_table_and_the_section(tmp_path):
     code = main(["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(tmp_path),
                  "--workers", "1", "--sensitivity-runs", "0", "--no-progress", "--noise-figures", "",

@@ -146,6 +146,7 @@ def test_orders_nav2_with_waypoints_and_office(validator):
         _check_orders(inst, plan, vda5050_orders(inst, plan), validator)
 
 
+@pytest.mark.slow
 def test_orders_euclidean_nodes_are_the_stops(validator):
     inst = generate("B", 7, 2, seed=3)
     res = solve(inst, "ca", "brute")

@@ -147,6 +147,7 @@ def _nav2_adjacency(path: Path) -> tuple[list[str], dict]:
     return [str(k) for k in xy], {str(k): [(str(v), length, lim) for v, length, lim in e] for k, e in adj.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["rmf_L1", "rmf_L2", "nav2"])
 def test_independent_floor_files_end_to_end(case):
     """Files written the way Open-RMF's and Nav2's tools write them (two levels with lifts,

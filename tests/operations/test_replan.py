@@ -75,6 +75,7 @@ def test_cancel_and_new_task(sched):
     assert {c.kind for c in changes(new)} == {"cancelled", "new"}
 
 
+@pytest.mark.slow
 def test_frozen_service_stays_in_the_collision_check():
     inst = small(pairs=(), allow_wait=True).replace(service=[30.0, 5.0, 5.0])  # node 1 served 10..40
     s = from_plan(inst, Plan.from_routes(inst, [[1, 2], [3]]), "ca")
@@ -122,6 +123,7 @@ def test_events_at_two_times_and_the_file_chain(sched):
     assert any(v.kind in ("frozen", "timing") for v in check_solution_dict(doc))
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 500), frac=st.floats(0.05, 0.95), kinds=st.sets(
     st.sampled_from(["new_task", "delay", "robot_down", "cancel_task"]), min_size=1))
@@ -159,6 +161,7 @@ def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
     assert check_solution_dict(schedule_to_dict(new)) == []
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 300), frac=st.floats(0.1, 0.8), scheme=st.sampled_from(["ca", "cua"]))
 def test_exact_engines_agree_on_the_residual_optimum(seed, frac, scheme):

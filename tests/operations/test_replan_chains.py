@@ -35,6 +35,7 @@ def deep(tmp_path_factory):
     return f
 
 
+@pytest.mark.slow
 def test_a_long_honest_chain_validates_and_replans(deep, tmp_path, capsys):
     assert main(["validate", str(deep)]) == 0
     ev = tmp_path / "ev.json"

@@ -127,6 +127,7 @@ def test_evaluate_a_replan_with_a_cancelled_task(files, tmp_path, capsys):
     assert sum(r is not None for r in ev["rate"]["per_node_mbps"]) == 9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("at", [0.0, 0.05, -3.0])
 def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsys):
     # a re-plan before 0.1 s opens the residual depot before 0; the MILP's times start at 0, so it

@@ -384,6 +384,7 @@ def check_rejected(capsys, tmp_path, doc, name):
 CASES = [(b, n) for n in FORGERIES for b in BASES]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FORGERIES))
 def test_every_forgery_is_rejected_on_some_instance(bases, capsys, tmp_path, name):
     """Each forgery on the first instance it applies to (the fast tier)."""
@@ -412,6 +413,7 @@ def test_harmless_edits_still_validate(bases, capsys, tmp_path, name):
     assert rc == 0, text
 
 
+@pytest.mark.slow
 def test_specific_verdicts(bases, capsys, tmp_path):
     """A few forgeries and the violation each must produce (the message names the cause)."""
     for base, name, needle in [

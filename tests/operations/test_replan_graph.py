@@ -29,6 +29,7 @@ def test_state_mid_lane(sched):
     assert r.free_at == pytest.approx(35.0) and r.free_xy == (20.0, 10.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["cpsat", "heuristic", "brute"])
 def test_new_task_on_a_vertex(sched, solver):
     ev = events_from_dict({"format": "beamroute.events/1", "events": [

@@ -94,6 +94,7 @@ def test_state_on_a_leg_is_free_at_the_node_it_drives_to():
     assert (r1.doing, r1.place, r1.free_at) == ("idle", 0, 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["cpsat", "heuristic", "milp"])
 def test_a_delay_mid_leg_holds_the_robot_at_the_next_node(solver):
     s = plan_by_hand()
@@ -306,6 +307,7 @@ def matrix_case(draw):
         st.sets(st.sampled_from(["new_task", "delay", "robot_down", "cancel_task", "window"]), min_size=1))
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=matrix_case())
 def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):

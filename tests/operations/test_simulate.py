@@ -42,6 +42,7 @@ def inst_a():
     return generate("A", 8, 3, seed=2, window_s=(0, 900), depot_window_s=(0, 900))
 
 
+@pytest.mark.slow
 def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
     p = SimParams(arrival_rate_per_h=120, arrival_area="collision", travel_cv=0, service_cv=0, iterations=100,
                   time_limit=5)
@@ -52,6 +53,7 @@ def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
     assert (cua.instance.xy == ca.instance.xy).all()
 
 
+@pytest.mark.slow
 def test_same_seed_same_files(inst_a, tmp_path):
     f = tmp_path / "i.json"
     write_instance(f, inst_a)

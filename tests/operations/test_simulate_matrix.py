@@ -92,6 +92,7 @@ def shifts():
                   for s in ("ca", "cua")}
 
 
+@pytest.mark.slow
 def test_a_varied_shift_follows_the_matrix_under_both_schemes(shifts):
     inst, runs = shifts
     for p, out in runs.values():
@@ -151,6 +152,7 @@ def matrix_case(draw):
     return matrix_instance(mat, horizon=600.0), draw(st.integers(0, 1000)), draw(st.sampled_from(["ca", "cua"]))
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=matrix_case())
 def test_random_matrix_shifts_follow_the_matrix(case):
@@ -188,6 +190,7 @@ def files(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_cli_same_seed_same_files_with_at_node_arrivals(files, tmp_path):
     args = ["simulate", str(files / "inst.json"), *ARGS, "--arrivals", str(files / "arr.csv"), "--rate-per-h", "30",
             "--executor", "serial"]
@@ -214,6 +217,7 @@ def test_cli_same_seed_same_files_with_at_node_arrivals(files, tmp_path):
         assert (drive > 1e-6) == (grown[int(a[5]), int(b[5])] > 0)
 
 
+@pytest.mark.slow
 def test_cli_pool_writes_what_serial_writes(files, tmp_path):
     args = ["simulate", str(files / "inst.json"), *ARGS, "--rate-per-h", "60", "--seeds", "2", "--no-figures"]
     assert main([*args, "--executor", "serial", "--out", str(tmp_path / "s")]) == 0
@@ -253,6 +257,7 @@ def test_cli_at_node_on_a_euclidean_instance(tmp_path):
     assert len((tmp_path / "o" / "services_ca.csv").read_text().splitlines()) == 1 + 5
 
 
+@pytest.mark.slow
 def test_cli_a_matrix_floor_from_generate(tmp_path):
     """``beamroute generate --floor times.csv`` (a matrix floor: no positions, xy_m 0) simulated."""
     rows = ["depot,a,b,c,d", "0,12,20,9,30", "14,0,6,25,18", "22,7,0,11,35", "10,28,13,0,8", "31,19,15,6,0"]

@@ -43,6 +43,7 @@ def test_rate_aware_plans_the_shift(inst4):
                             for v, s in zip(r, st)}
 
 
+@pytest.mark.slow
 def test_rate_aware_replans_the_shift(inst4):
     lam = Objective("rate_aware", rate_weight=1.0)
     new = Event(at=5.0, type="new_task", xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0,
@@ -61,6 +62,7 @@ def test_rate_aware_replans_the_shift(inst4):
                             for v, s in zip(r, st)}
 
 
+@pytest.mark.slow
 def test_the_heuristic_replans_rate_aware_on_the_mixed_fleet_like_brute(inst4):
     # two arrivals, two re-plans of a residual mixed fleet: the heuristic's shift is brute's (exact)
     arr = (Arrival(5.0, xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0),
@@ -92,6 +94,7 @@ def test_soft_windows_give_a_late_shift_instead_of_none(tight, solver):
     assert s["mean_late_s"] == pytest.approx(5 / 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["brute", "heuristic"])
 def test_a_late_arrival_is_served_late_not_rejected(solver):
     inst = small(pairs=())

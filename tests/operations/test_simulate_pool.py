@@ -43,12 +43,14 @@ def serial(inst_file, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_rows_by_seed_then_scheme(serial):
     assert [(r["seed"], r["scheme"]) for r in _rows(serial)] == [
         ("3", "ca"), ("3", "cua"), ("4", "ca"), ("4", "cua"), ("5", "ca"), ("5", "cua")]
     assert {"services_ca.csv", "services_cua.csv", "timeline_ca.csv", "collisions_cua.json"} <= set(_files(serial))
 
 
+@pytest.mark.slow
 def test_common_random_numbers_every_arrival_counted(serial):
     rows = _rows(serial)
     by = {(r["seed"], r["scheme"]): r for r in rows}
@@ -60,6 +62,7 @@ def test_common_random_numbers_every_arrival_counted(serial):
     assert any(int(r["failed_replans"]) > 0 and int(r["rejected"]) > 0 for r in rows)
 
 
+@pytest.mark.slow
 def test_the_serial_runs_are_the_library_runs(serial, inst_file):
     from beamroute.io import read_instance
 
@@ -73,6 +76,7 @@ def test_the_serial_runs_are_the_library_runs(serial, inst_file):
     assert float(row["utilisation_pct"]) == pytest.approx(s["utilisation_pct"], abs=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_the_process_pool_writes_the_same_files(serial, inst_file, tmp_path, workers):
     out = tmp_path / "pool"
@@ -111,6 +115,7 @@ def _failing(seed, exc):
     return fake
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exc, code, words", [
     (ReplanError("the re-plan at 12 s found no plan (infeasible)"), 1, "found no plan"),
     (ReplanError("a time after the shift", bad_input=True), 2, "a time after the shift"),
@@ -140,6 +145,7 @@ def test_every_run_failing_writes_nothing(inst_file, tmp_path, capsys, monkeypat
     assert not (out / "summary.csv").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, words", [
     (["--workers", "0"], "--workers"),
     (["--executor", "threads"], "--executor"),

@@ -42,6 +42,7 @@ def test_a_late_plan_not_infeasible(tight):
     assert validate(tight, other)[0].kind == "window"  # hard: a violation
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["heuristic", "cpsat", "milp"])
 def test_every_engine_optimises_soft_windows_as_brute_does(tight, name):
     soft = tight.replace(late_weight=[0.0, 2.0, 0.0])

@@ -133,6 +133,7 @@ def _solution(tmp_path, inst, plan, scheme, name):
     return write_solution(tmp_path / name, inst, result, evaluate(inst, plan))
 
 
+@pytest.mark.slow
 def test_report_command(tmp_path, inst, plans, capsys):
     ca, cua = plans
     a = _solution(tmp_path, inst, ca, "ca", "ca.json")

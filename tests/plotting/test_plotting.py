@@ -14,12 +14,12 @@ import subprocess
 import sys
 
 import matplotlib
+import pytest
 
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pytest  # noqa: E402
 from matplotlib.animation import FuncAnimation  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
@@ -177,6 +177,7 @@ def test_plot_nodes(inst):
     assert by_gid(ax, "beam-boundaries") == []
 
 
+@pytest.mark.slow
 def test_save_figure_png_pdf_creates_folder_and_closes(tmp_path, inst, cua):
     for name in ("a/b/plan.png", "plan.pdf"):
         ax = plot_plan(inst, cua)
@@ -197,6 +198,7 @@ def _result(inst, plan, scheme: str, status: Status = Status.OPTIMAL) -> Result:
                   objective=obj, bound=obj, gap=None if obj is None else 0.0, plan=plan)
 
 
+@pytest.mark.slow
 def test_plot_result_and_animate_take_the_plan_as_an_argument(tmp_path, inst, cua):
     ax = plot_plan(inst, cua)
     assert len(by_gid(ax, "route")) == 3
@@ -222,6 +224,7 @@ def test_plot_result_and_animate_take_the_plan_as_an_argument(tmp_path, inst, cu
     assert "0%" in repr(res.with_(bound=res.objective, gap=1e-14))
 
 
+@pytest.mark.slow
 def test_importing_beamroute_does_not_import_matplotlib():
     code = (
         "import sys, beamroute\n"
@@ -265,6 +268,7 @@ def test_motion_waits_at_a_node_until_its_window_opens():
     assert np.hypot(*(track.at(65.0 + 1.0) - inst.xy[0])) == pytest.approx(inst.speed * 1.0)
 
 
+@pytest.mark.slow
 def test_animation_without_network(tmp_path, inst, cua):
     bare = inst.replace(network=None, conflict_spec={})
     info = save_animation(tmp_path / "bare.gif", bare, cua, **FAST)
@@ -321,6 +325,7 @@ def test_side_by_side_has_red_only_on_the_colliding_side(tmp_path, inst, cua, ca
     assert red_pixels(frames[k][:, width // 2 :]) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not mp4_available(), reason="imageio-ffmpeg is not installed")
 def test_mp4(tmp_path, inst, cua):
     info = save_animation(tmp_path / "v.mp4", inst, cua, fps=4, duration=1.0, hold=0, dpi=41)

@@ -112,6 +112,7 @@ def test_params_with_auto_go_to_its_exact_engine():
         solve(inst, "ca", params={"iterations": 5})
 
 
+@pytest.mark.slow
 def test_progress_events_and_plans_unchanged(inst30):
     events: list[ProgressEvent] = []
     r = solve(inst30, "ca", time_limit=60, progress=events.append)
@@ -148,6 +149,7 @@ def test_large_floors_get_a_valid_plan(n, k, layout):
     assert r.status is Status.FEASIBLE and r.bound is not None and 0 < r.bound <= r.objective
 
 
+@pytest.mark.slow
 def test_milp_reports_progress_from_the_highs_callback():
     inst = generate("A", 6, 2, seed=3)
     seen: list[ProgressEvent] = []

@@ -22,6 +22,7 @@ def qlb(inst, kind="travel_time", weights=(1.0, 0.0)):
     return None if lb is None else lb.bound
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=small_instances(seed_max=100_000, lo_max=15, span_min=4, draw_wait=True))
 def test_quick_bound_never_exceeds_the_proven_optimum(inst):

@@ -86,6 +86,7 @@ def _huge(inst, window=(0.0, 1e15), depot=(0.0, 1e300)):
     return inst.replace(windows=np.tile(np.asarray(window, float), (inst.n, 1)), depot_window=list(depot))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ALL)
 @pytest.mark.parametrize("seed", [0, 3])
 def test_huge_windows_solved_like_enumeration(engine, seed):
@@ -130,6 +131,7 @@ def test_clamp_keeps_ordinary_instances_untouched():
     assert np.array_equal(c.windows[:, 0], big.windows[:, 0])
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 500), n=st.integers(3, 6), k=st.integers(1, 3), wait=st.booleans(),
        late=st.floats(0.0, 200.0))

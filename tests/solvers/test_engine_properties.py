@@ -35,6 +35,7 @@ def opt(inst, scheme, engine):
     return r.objective if r.status is Status.OPTIMAL else None
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=instances())
 def test_exact_engines_agree_and_ca_not_below_cua(inst):
@@ -95,6 +96,7 @@ def test_relabelling_nodes_and_robots_changes_nothing(inst, perm_seed):
         np.testing.assert_allclose(evaluate(inst, swapped, seed=3).rate_bps, evaluate(inst, r.plan, seed=3).rate_bps)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HEURISTIC, reason="heuristic engine not installed")
 @FAST
 @given(inst=instances())
@@ -110,6 +112,7 @@ def test_heuristic_never_below_a_proven_optimum(inst):
                 assert h.objective == pytest.approx(best, rel=1e-6, abs=1e-6)
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=instances())
 def test_same_seed_same_plan_and_rates(inst):

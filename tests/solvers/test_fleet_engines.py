@@ -51,6 +51,7 @@ def _check(inst, scheme, r):
             assert all(inst.may_serve(k, v) for v in route)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", FLEET_ENGINES)
 @FAST
 @given(inst=fleet_instances(), scheme=st.sampled_from(["ca", "cua"]))
@@ -110,6 +111,7 @@ def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
         assert ref.status is Status.INFEASIBLE
 
 
+@pytest.mark.slow
 def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
     """CP-SAT's per-robot model has the overlap term (issue 16): the same plan as brute force
     without waiting (proven optimal at a small λ, within the rate term's rounding gap above);
@@ -136,6 +138,7 @@ def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
     assert r.objective < no_wait.objective - 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif("cpsat" not in FLEET_ENGINES, reason="ortools not installed")
 # ~half of these have no plan without waiting: more examples
 @settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

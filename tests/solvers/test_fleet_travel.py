@@ -72,6 +72,7 @@ def test_a_matrix_refuses_a_robot_speed_or_start_but_takes_tasks():
     assert r.plan is not None and r.plan.routes[0] == (1,)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), wait=st.booleans())

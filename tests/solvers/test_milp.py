@@ -105,6 +105,7 @@ def test_time_limit_is_honest():
         assert r.status in (Status.TIME_LIMIT_NO_SOLUTION, Status.OPTIMAL)
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=small_instances(seed_max=10_000, lo_max=20, span_min=5))
 def test_milp_matches_enumeration(inst: Instance):

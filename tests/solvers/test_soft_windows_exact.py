@@ -122,12 +122,14 @@ def _agree(inst: Instance, scheme: str, objective: Objective, engines) -> None:
             assert value == pytest.approx(ref_value, rel=1e-6, abs=1e-6), (engine, r, ref)
 
 
+@pytest.mark.slow
 @SOFT
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]), objective=_objectives())
 def test_exact_engines_equal_brute_with_soft_windows(inst, scheme, objective):
     _agree(inst, scheme, objective, EXACT)
 
 
+@pytest.mark.slow
 @SOFT
 @given(inst=soft_instances(fleet=True), scheme=st.sampled_from(["ca", "cua"]), objective=_objectives())
 def test_mixed_fleets_equal_brute_with_soft_windows(inst, scheme, objective):
@@ -215,6 +217,7 @@ def test_a_rate_aware_replan_on_cpsat(soft):
     assert new.objective_value == pytest.approx(ref.objective_value, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_the_cpsat_warm_start_works_with_soft_windows():
     """n = 10 (the warm start's smallest size) with tight windows: the heuristic's plan becomes
     the first incumbent, valid on the soft instance, valued with its lateness cost."""

@@ -93,6 +93,7 @@ def test_run_interruptible_gives_up_on_a_solve_that_ignores_the_deadline():
     assert h.cbMipInterrupt == [watch.on_check] and h.cbMipImprovingSolution == [watch.on_solution]
 
 
+@pytest.mark.slow
 def test_milp_callbacks_are_called_and_the_callback_incumbent_is_the_plan():
     from beamroute.solvers.milp import (
         STOP_GRACE_S,

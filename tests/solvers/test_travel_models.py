@@ -76,6 +76,7 @@ def test_the_random_matrices_really_are_asymmetric_and_not_metric():
     assert np.all(inst.shortest_travel() <= inst.travel) and np.any(inst.shortest_travel() < inst.travel)
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=matrix_instances())
 def test_exact_engines_agree_with_brute_on_matrices(inst):
@@ -94,6 +95,7 @@ def test_exact_engines_agree_with_brute_on_matrices(inst):
             assert precheck(inst) == []
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=matrix_instances(n_max=5))
 def test_makespan_optimum_matches_brute_and_the_bound_holds(inst):
@@ -110,6 +112,7 @@ def test_makespan_optimum_matches_brute_and_the_bound_holds(inst):
         assert makespan_lower_bound(inst, travel_lower_bound(inst)) <= ref + 1e-6
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HEURISTIC, reason="heuristic engine not installed")
 @FAST
 @given(inst=matrix_instances())
@@ -221,6 +224,7 @@ def ring_floor(one_way=True):
     return LaneGraph(xy, lanes, limit)
 
 
+@pytest.mark.slow
 @FAST
 @given(seed=st.integers(0, 10_000), k=st.integers(1, 2), wait=st.booleans())
 def test_engines_agree_on_a_one_way_lane_graph(seed, k, wait):

@@ -26,6 +26,7 @@ def test_agrees_with_milp_and_brute(spec, scheme):
     same(cp, solve(inst, scheme, "brute"))
 
 
+@pytest.mark.slow
 @settings(**SETTINGS)
 @given(INSTANCES, st.sampled_from(["ca", "cua"]))
 def test_allow_wait_agrees_with_milp(spec, scheme):
@@ -40,6 +41,7 @@ def test_allow_wait_agrees_with_milp(spec, scheme):
     same(cp, solve(inst, scheme, "milp"))
 
 
+@pytest.mark.slow
 @settings(**{**SETTINGS, "max_examples": 12})
 @given(INSTANCES, st.sampled_from(["ca", "cua"]), st.sampled_from(["makespan", "weighted"]))
 def test_other_objectives_agree_with_milp(spec, scheme, objective):
@@ -62,6 +64,7 @@ def test_generated_n12_agrees_with_milp(inst12):
         same(cp, solve(inst12, scheme, "milp"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [pytest.param(2, marks=pytest.mark.slow), 3])
 def test_cut_loop_agrees_with_milp(seed):
     # n = 10 instances whose MP-CUA optimum collides: the lazy loop needs several rounds
@@ -122,6 +125,7 @@ def test_infeasible_window_is_infeasible():
     assert solve(tight, "cua", "cpsat").status is Status.INFEASIBLE
 
 
+@pytest.mark.slow
 def test_ca_never_below_cua():
     for seed in range(4):
         inst = generate("A", 14, 3, seed=seed)
@@ -154,6 +158,7 @@ def test_deterministic_with_one_worker():
     assert a.plan.routes == b.plan.routes and a.objective == b.objective
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("params", [{"lazy": False}, {"routing_first": False}, {"repair": False, "reversal": False}])
 def test_variants_reach_the_same_optimum(params):
     inst = generate("A", 12, 3, seed=2)

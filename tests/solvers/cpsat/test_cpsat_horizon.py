@@ -14,6 +14,7 @@ from beamroute.solvers.cpsat.params import CPSATParams
 from beamroute.solvers.cpsat.scaling import _prepare
 
 
+@pytest.mark.slow
 @settings(**SETTINGS)
 @given(st.sampled_from(["A", "B"]), st.integers(0, 10_000), st.integers(2, 6), st.floats(10.0, 80.0))
 def test_horizon_cut_proofs_are_sound(scenario, seed, size, horizon):

@@ -13,6 +13,7 @@ from beamroute.solvers.cpsat.relaxation import lower_bound
 from conftest import line_instance
 
 
+@pytest.mark.slow
 @settings(**SETTINGS)
 @given(INSTANCES, st.sampled_from(["ca", "cua"]))
 def test_lower_bound_is_below_the_optimum(spec, scheme):

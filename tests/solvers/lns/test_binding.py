@@ -36,6 +36,7 @@ def test_bound_kernels_skip_the_dispatcher():
         assert tuple(sig[len(bound.args):]) == dispatcher.entry_args[len(bound.args):]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["A", "B"])
 def test_bound_search_is_the_dispatcher_search(scenario, monkeypatch):
     """Fixed iterations: the same routes, iterations and objective through the entry points

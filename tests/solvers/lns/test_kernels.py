@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,6 +19,7 @@ def _timing(T, w, e, l, e0, l0, wait):
                      soft=False, lw=np.zeros(len(w)), ls=l)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), wait=st.booleans(), e0=_times,
        data=st.data())

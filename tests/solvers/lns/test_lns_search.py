@@ -75,6 +75,7 @@ def test_never_below_brute_optimum_and_finds_it(seed, scheme):
     assert res.objective == pytest.approx(opt.objective, abs=1e-6)  # tiny instance: finds the optimum
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["ca", "cua"])
 def test_never_below_milp_optimum(scheme):
     inst = generate("A", 8, 3, seed=5)

@@ -80,6 +80,7 @@ def _against_brute(inst: Instance, scheme: str, obj: Objective, iterations: int 
     return ref, r
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]), kind=st.integers(0, 2))
 def test_heuristic_finds_brute_optimum_with_soft_windows(inst, scheme, kind):
@@ -90,6 +91,7 @@ def test_heuristic_finds_brute_optimum_with_soft_windows(inst, scheme, kind):
         assert r.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
 
 
+@pytest.mark.slow
 @FAST
 @given(inst=soft_instances(fleet=True), scheme=st.sampled_from(["ca", "cua"]), kind=st.integers(0, 2))
 def test_mixed_fleets_with_soft_windows_equal_brute(inst, scheme, kind):
@@ -102,6 +104,7 @@ def test_mixed_fleets_with_soft_windows_equal_brute(inst, scheme, kind):
             assert all(inst.may_serve(k, v) for v in route)
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]))
 def test_few_iterations_never_beat_brute(inst, scheme):
@@ -148,6 +151,7 @@ def test_weight_zero_is_a_hard_window():
     assert solve(tight, "ca", "brute", check=False).plan is None
 
 
+@pytest.mark.slow
 def test_the_bound_ignores_lateness_and_stays_valid():
     """Both of the heuristic's bounds (assignment and CP-SAT's routing relaxation) are of the
     opened instance: never above brute's optimum, even when every plan is late."""
@@ -172,6 +176,7 @@ def test_auto_falls_back_to_the_heuristic():
     assert r.objective == pytest.approx(solve(_detour(0.1), "ca", "brute").objective)
 
 
+@pytest.mark.slow
 def test_soft_windows_with_conflicts_under_ca():
     """Windows closing at 8 s, every one soft: plans are late, and under MP-CA still free of
     collisions (``_against_brute`` validates them); the heuristic meets brute's optimum."""
@@ -284,6 +289,7 @@ def test_local_search_never_raises_the_cost_with_lateness(objective):
     assert S.penalised(S.components()) < start
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_soft_windows_with_rate_aware_equal_brute(seed):
     """``rate_aware`` + lateness: both parts of the objective outside the violations, priced
