@@ -22,9 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike
-from scipy.sparse.csgraph import dijkstra
 
 __all__ = ["LaneGraph", "LaneError"]
 
@@ -203,7 +201,10 @@ class LaneGraph:
             raise LaneError("speed", f"must be a positive finite speed in m/s, got {speed!r}")
         return self.lane_lengths() / np.minimum(float(speed), self.speed_limit)
 
-    def _matrix(self, speed: float, reverse: bool = False) -> sp.csr_matrix:
+    def _matrix(self, speed: float, reverse: bool = False) -> Any:
+        """The lanes as a ``scipy.sparse.csr_matrix`` of seconds (``reverse``: every lane turned)."""
+        import scipy.sparse as sp  # lazy: scipy's graphs only for a lane graph (0.1-0.3 s of every start)
+
         u, v = self.lanes[:, 0], self.lanes[:, 1]
         if reverse:
             u, v = v, u
@@ -225,7 +226,7 @@ class LaneGraph:
         idx = self._sources(sources)
         if len(idx) == 0:
             return np.zeros((0, self.n_vertices))
-        return np.asarray(dijkstra(self._matrix(speed), directed=True, indices=idx)).reshape(len(idx), -1)
+        return np.asarray(_dijkstra(self._matrix(speed), indices=idx)).reshape(len(idx), -1)
 
     def times_to(self, targets: ArrayLike, speed: float) -> np.ndarray:
         """``[len(targets), V]`` seconds: row ``i``, column ``u`` is the shortest-path time from
@@ -233,7 +234,7 @@ class LaneGraph:
         idx = self._sources(targets)
         if len(idx) == 0:
             return np.zeros((0, self.n_vertices))
-        return np.asarray(dijkstra(self._matrix(speed, reverse=True), directed=True, indices=idx)).reshape(
+        return np.asarray(_dijkstra(self._matrix(speed, reverse=True), indices=idx)).reshape(
             len(idx), -1)
 
     def time_matrix(self, vertices: ArrayLike, speed: float) -> np.ndarray:
@@ -244,7 +245,7 @@ class LaneGraph:
         graph = self._matrix(speed)
         out = np.empty((len(uniq), len(idx)))
         for lo in range(0, len(uniq), _CHUNK):  # a few sources at a time: small, cache-warm rows
-            rows = dijkstra(graph, directed=True, indices=uniq[lo:lo + _CHUNK])
+            rows = _dijkstra(graph, uniq[lo:lo + _CHUNK])
             out[lo:lo + _CHUNK] = np.asarray(rows).reshape(-1, self.n_vertices)[:, idx]
         return out[inv]
 
@@ -254,7 +255,7 @@ class LaneGraph:
         src, dst = (int(x) for x in self._sources([u, v]))
         if src == dst:
             return [src]
-        _, pred = dijkstra(self._matrix(speed), directed=True, indices=src, return_predecessors=True)
+        _, pred = _dijkstra(self._matrix(speed), src, return_predecessors=True)
         if pred[dst] < 0:
             raise LaneError(f"vertex {self.names[dst]!r}", f"cannot be reached from vertex {self.names[src]!r}")
         out = [dst]
@@ -292,3 +293,10 @@ def _dedupe(lanes: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarra
     np.maximum.at(best, inv, limit)
     order = np.argsort(first, kind="stable")
     return np.ascontiguousarray(lanes[first[order]]), best[order]
+
+
+def _dijkstra(graph: Any, indices: Any, **options: Any) -> Any:
+    """:func:`scipy.sparse.csgraph.dijkstra` on a directed graph from ``indices``."""
+    from scipy.sparse.csgraph import dijkstra  # lazy: as in LaneGraph._matrix
+
+    return dijkstra(graph, directed=True, indices=indices, **options)

@@ -27,9 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike
-from scipy.sparse.csgraph import floyd_warshall
 
 from .lanes import LaneGraph
 
@@ -64,6 +62,9 @@ def shortest_closure(T: np.ndarray) -> np.ndarray:
     """The shortest-path closure of a dense matrix of non-negative seconds: entry ``[i, j]`` is
     the least sum of entries along any chain ``i → … → j`` (Floyd–Warshall). Zero entries off
     the diagonal are legs of zero seconds, not missing ones (a sparse graph keeps them)."""
+    import scipy.sparse as sp  # lazy: scipy's graphs only for a travel matrix (0.1-0.3 s of every start)
+    from scipy.sparse.csgraph import floyd_warshall  # lazy: as above
+
     i, j = np.nonzero(~np.eye(len(T), dtype=bool))
     graph = sp.csr_matrix((T[i, j], (i, j)), shape=T.shape)
     return np.minimum(np.asarray(floyd_warshall(graph, directed=True)), T)

@@ -66,3 +66,25 @@ def test_an_unknown_command_is_bad_input(capsys) -> None:
     assert main(["frobnicate"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "frobnicate" in err
+
+
+@pytest.mark.slow
+def test_a_heuristic_replan_process_imports_no_ortools_or_pandas(tmp_path) -> None:
+    """OR-Tools (and the pandas it imports, ~0.4 s of a start) load only for CP-SAT; the
+    heuristic's bound loads CP-SAT's relaxation only when asked for (``bound_time``)."""
+    code = f"""
+import json
+from beamroute import generate, solve
+from beamroute.io import write_solution
+inst = generate("A", 10, 2, seed=1)
+res = solve(inst, "ca", "heuristic", params={{"iterations": 200}}, seed=0)
+write_solution({str(tmp_path / "plan.json")!r}, inst, res)
+json.dump({{"format": "beamroute.events/1", "events": [{{"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 3.0}}]}},
+          open({str(tmp_path / 'ev.json')!r}, "w"))
+from beamroute.cli import main
+assert main(["replan", {str(tmp_path / 'plan.json')!r}, "--events", {str(tmp_path / 'ev.json')!r}, "-o",
+             {str(tmp_path / 'new.json')!r}, "--solver", "heuristic", "--time-limit", "0.2"]) == 0
+"""
+    loaded = _modules_after(code)
+    assert "beamroute.solvers.lns.search" in loaded  # the heuristic ran
+    assert not {m for m in loaded if m.split(".")[0] in ("ortools", "pandas", "matplotlib", "plotly")}

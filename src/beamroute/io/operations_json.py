@@ -20,6 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from .._version import __version__
 from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..operations import Schedule, changes, events_from_dict, events_to_dict, from_plan
@@ -89,6 +90,7 @@ def schedule_to_dict(schedule: Schedule, known: dict[int, dict[str, Any]] | None
     gap = relative_gap(obj, bound)
     out: dict[str, Any] = {
         "format": SOLUTION_FORMAT, "scheme": schedule.scheme, "solver": r.solver, "solver_version": r.solver_version,
+        "beamroute_version": __version__,
         "status": status.value, "objective_name": schedule.objective.kind,
         "objective_s": _r(obj), "bound_s": _r(bound), "gap": None if gap is None else round(gap, 9),
         "runtime_s": round(step.runtime, 6), "build_time_s": round(r.build_time, 6),

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .._version import __version__
 from ..channel import RadioMap, RadioMapError
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError, short_repr
@@ -209,6 +210,7 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         "scheme": result.scheme,
         "solver": result.solver,
         "solver_version": result.solver_version,
+        "beamroute_version": __version__,
         "status": result.status.value,
         "objective_name": result.objective_name,
         **({"objective_weights": list(result.objective_spec.weights)} if result.objective_name == "weighted" else {}),

@@ -22,11 +22,10 @@ from .options import EngineParams, SolveError, SolveOptions
 from .params import BruteParams, MILPParams
 
 if TYPE_CHECKING:
-    from .result import Result
+    from .result import LowerBound, Result
 
 __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
-           "available_engines", "resolve_engine", "engines_with",
-           "on_a_fleet"]
+           "available_engines", "resolve_engine", "engines_with", "on_a_fleet", "routing_relaxation"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
 #: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
@@ -122,6 +121,13 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
                         waiting_objectives=_ALL - {"rate_aware"}, soft_windows=True), BruteParams,
            "beamroute.solvers.brute:solve_brute"),
 )}
+
+def routing_relaxation() -> Callable[..., LowerBound]:
+    """CP-SAT's routing relaxation (:func:`beamroute.solvers.cpsat.relaxation.lower_bound`, the
+    heuristic's ``bound_time`` bound), loaded on first use like an engine: OR-Tools (and the
+    pandas it imports) load only in a run that asks for that bound, not in every heuristic run."""
+    return importlib.import_module("beamroute.solvers.cpsat.relaxation").lower_bound  # lazy: OR-Tools
+
 
 #: what ``solver="auto"`` tries, fastest exact engine first.
 AUTO_ORDER: tuple[str, ...] = ("cpsat", "milp")

@@ -11,7 +11,7 @@ import numpy as np
 from ...instance import Instance
 from ...objective import Objective
 from ..bounds import combine, quick
-from ..cpsat.relaxation import lower_bound
+from ..registry import routing_relaxation
 
 __all__ = ["BoundStats", "heuristic_bound", "opened"]
 
@@ -77,7 +77,7 @@ def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objec
         cands["assignment"] = q
     if bound_time > 0 and instance.is_homogeneous:  # the routing relaxation assumes identical robots
         try:
-            lb = lower_bound(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
+            lb = routing_relaxation()(instance, scheme, time_limit=bound_time, seed=seed, threads=threads)
         except KeyboardInterrupt:  # Ctrl-C while the model is built: keep the plan and the quick bound
             stats.cpsat_interrupted = True
         else:
