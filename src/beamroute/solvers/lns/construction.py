@@ -48,7 +48,7 @@ def _single_starts(S: SearchState, count: int) -> tuple[list[int], dict[int, flo
     per, extra = _SINGLE_CANDIDATES
     for v in near[: min(n, per * count + extra)] if count > 0 else []:
         S.R[0, 0] = v
-        kn.eval_route(S.prob.tm, S.R[0], 1, S.st.buf)
+        kn.eval_route(S.prob.tm, S.R[0], 1, S.st.buf, 0)  # k given: the one compiled signature
         single_t[v] = float(S.st.buf[0])
     return near, single_t
 

@@ -220,7 +220,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
 def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;
     returns (route, Δoverlap); route −1 (nothing inserted) if no robot may serve ``v``."""
-    k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, -1)
+    # an int64, not the literal -1: numba compiles a second best_insert (seconds) for a literal argument
+    k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, np.int64(-1))
     if k < 0:  # no robot may serve v (a mixed fleet): v stays unassigned
         return k, 0.0
     R = S.R
@@ -244,7 +245,7 @@ def alone_costs(P, S, k, count, alpha, beta, mk_now):
     for x in range(count):
         v = nodes[x]
         R[k, 0] = v
-        ret, travel, tw, lc = eval_route(tm, R[k], 1, buf, k)
+        ret, travel, tw, lc = eval_route(tm, R[k], np.int64(1), buf, k)  # int64: no literal specialisation
         cost = P.a * travel + alpha * tw + lc
         if P.has_conf:
             cost += beta * node_cross(v, buf[0], k, S.tstart, S.rob, tm.w, P.cptr, P.cidx)

@@ -376,8 +376,8 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
     for x in range(m):
         loc[R[k, x]] = x
     cur = route_cost(R[k], m, k, cx)
-    moves = 0
-    evals = 0
+    moves = np.int64(0)  # int64, not a literal 0: a literal argument costs a second compile of _or_opt
+    evals = np.int64(0)
     improved = True
     while improved and moves < max_moves and evals < max_evals:
         improved = False
