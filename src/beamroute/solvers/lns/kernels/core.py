@@ -22,13 +22,13 @@ __all__ = ["EPS", "seed_kernels", "viol", "late", "late_cost", "overlap", "robot
 EPS = 1e-7
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seed_kernels(seed):
     """Seed the kernels' generator (blinks and noise of the insertion)."""
     np.random.seed(seed)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def viol(t, e_u, l_u, wait):
     """Window violation (s) of a start at ``t``: late, and under no-wait also early."""
     v = 0.0
@@ -42,14 +42,14 @@ def viol(t, e_u, l_u, wait):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def late(t, lim):
     """Lateness (s) of ``t`` past ``lim`` if it exceeds :data:`EPS`, else 0."""
     x = t - lim
     return x if x > EPS else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def late_cost(t, lw_u, ls_u):
     """Soft window (issue 16): the cost ``lw_u · max(0, t − ls_u)`` of a start at ``t``
     (:func:`beamroute.objective.lateness_cost` of one node, without a tolerance)."""
@@ -57,7 +57,7 @@ def late_cost(t, lw_u, ls_u):
     return lw_u * x if x > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def overlap(s1, w1, s2, w2):
     """Overlap (s) of the service intervals ``[s1, s1 + w1)`` and ``[s2, s2 + w2)``
     (:func:`beamroute.timing.overlap`) if it exceeds :data:`EPS`, else 0."""
@@ -65,13 +65,13 @@ def overlap(s1, w1, s2, w2):
     return ov if ov > EPS else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def robot_T(tm, k):
     """Robot ``k``'s travel matrix: ``tm.TK[k]`` in a mixed fleet, else the shared one."""
     return tm.TK[k if tm.TK.shape[0] > 1 else 0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eval_route(tm, nodes, m, s_out, k=0):
     """Time ``nodes[:m]`` as robot ``k``'s route (:func:`beamroute.timing.route_times`; ``tm`` a
     :class:`~.bundle.Timing`); write the starts to ``s_out``; return (return time, travel,
@@ -100,7 +100,7 @@ def eval_route(tm, nodes, m, s_out, k=0):
 
 
 @entry(Problem, State, int64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def apply_route(P, S, k):
     """Re-time route ``k`` and write its nodes' start, robot and position (``S.buf`` is used)."""
     R, buf = S.R, S.buf
@@ -124,7 +124,7 @@ def apply_route(P, S, k):
     S.rret[k] = ret
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_cross(u, su, k, tstart, rob, w, cptr, cidx):
     """Overlap (s) of node ``u`` served at ``su`` by robot ``k`` with conflicting nodes of other robots."""
     tot = 0.0
@@ -136,7 +136,7 @@ def node_cross(u, su, k, tstart, rob, w, cptr, cidx):
     return tot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_cross_t(u, su, k, rob, w, ts, tn, nts, wmax, cm):
     """:func:`node_cross` through a time index: ``tn[:nts]`` are the assigned nodes sorted by
     their start ``ts``; only those whose service can meet ``[su, su + w_u)`` (a start within
@@ -154,7 +154,7 @@ def node_cross_t(u, su, k, rob, w, ts, tn, nts, wmax, cm):
     return tot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cross(u, su, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm):
     """:func:`node_cross_t` with the time index (``use_idx``), else :func:`node_cross`."""
     if use_idx:
@@ -162,7 +162,7 @@ def cross(u, su, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm):
     return node_cross(u, su, k, tstart, rob, w, cptr, cidx)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seq_cross(seq, m, starts, k, until, tstart, rob, w, cptr, cidx):
     """Summed :func:`node_cross` of ``seq[:m]`` served at ``starts[:m]`` by robot ``k``; nodes
     served from ``until`` on (after every other robot's last service) are not checked."""
@@ -174,7 +174,7 @@ def seq_cross(seq, m, starts, k, until, tstart, rob, w, cptr, cidx):
     return tot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pair_overlap(i, j, tstart, rob, w):
     """Overlap (s) of the service intervals of i and j if two different robots serve them
     and it exceeds :data:`EPS`, else 0."""
@@ -186,7 +186,7 @@ def _pair_overlap(i, j, tstart, rob, w):
 
 
 @entry(Problem, State)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def total_overlap(P, S):
     """Exact total overlap (s) over all conflict pairs served by two different robots, and the count."""
     pi, pj, tstart, rob, w = P.pi, P.pj, S.tstart, S.rob, P.tm.w
@@ -200,7 +200,7 @@ def total_overlap(P, S):
     return tot, cnt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_overlaps(pi, pj, tstart, rob, w, ovn):
     """``ovn[u]``: summed overlap (s) of node u with conflicting nodes of other robots."""
     ovn[:] = 0.0
@@ -214,7 +214,7 @@ def node_overlaps(pi, pj, tstart, rob, w, ovn):
 
 
 @entry(Problem, State)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def colliding(P, S):
     """Write the indices of the colliding conflict pairs to ``S.coll``; return their count."""
     pi, pj, tstart, rob, w, out = P.pi, P.pj, S.tstart, S.rob, P.tm.w, S.coll
@@ -228,7 +228,7 @@ def colliding(P, S):
 
 
 # ------------------------------------------------------------ rate_aware: weighted pair overlaps
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_rate(u, su, k, tstart, rob, w, rptr, ridx, rwt):
     """Weighted overlap (Mbit: weight Mbit/s × overlap s) of node ``u`` served at ``su`` by robot
     ``k`` with the nodes of its weighted pairs served by other robots (``rate_aware``)."""
@@ -241,7 +241,7 @@ def node_rate(u, su, k, tstart, rob, w, rptr, ridx, rwt):
     return tot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seq_rate(seq, m, starts, k, until, tstart, rob, w, rptr, ridx, rwt):
     """Summed :func:`node_rate` of ``seq[:m]`` served at ``starts[:m]`` by robot ``k``; nodes served
     from ``until`` on are not checked (as :func:`seq_cross`)."""
@@ -254,7 +254,7 @@ def seq_rate(seq, m, starts, k, until, tstart, rob, w, rptr, ridx, rwt):
 
 
 @entry(Problem, State)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def total_rate(P, S):
     """Exact weighted overlap (Mbit) over all weighted pairs served by two different robots."""
     ri, rj, rw, tstart, rob, w = P.ri, P.rj, P.rw, S.tstart, S.rob, P.tm.w
@@ -264,7 +264,7 @@ def total_rate(P, S):
     return tot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_rates(ri, rj, rw, tstart, rob, w, rn):
     """``rn[u]``: weighted overlap (Mbit) of node u with its weighted pairs' nodes of other robots;
     returns the total (each pair once)."""

@@ -25,7 +25,7 @@ from .core import (
 __all__ = ["time_index", "best_insert", "insert", "alone_costs"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _time_index(has_index, n, rob, tstart, wmax, wmean, degree, ts, tn):
     """:func:`time_index` on plain arrays (``n`` visit nodes)."""
     if not has_index:
@@ -55,7 +55,7 @@ def _time_index(has_index, n, rob, tstart, wmax, wmean, degree, ts, tn):
 
 
 @entry(Problem, State)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def time_index(P, S):
     """Sort the assigned nodes by start time into ``S.ts`` / ``S.tn`` when that makes the
     insertions' overlap checks cheaper than the conflict lists (``P.has_index``): when fewer
@@ -65,7 +65,7 @@ def time_index(P, S):
     return _time_index(P.has_index, P.tm.end - 1, S.rob, S.tstart, P.wmax, P.wmean, P.degree, S.ts, S.tn)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _positions(P, S, v, alpha, beta, skip_k):
     """Every position of ``v`` (all routes but ``skip_k``): travel delta, route and position in
     ``S.dtr`` / ``S.ck`` / ``S.cp``; ``S.sfx[k, q]`` gets the most a cascade from position q of
@@ -104,7 +104,7 @@ def _positions(P, S, v, alpha, beta, skip_k):
 
 
 @entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64, int64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, skip_k):
     """Cheapest position of ``v`` in penalised cost: (route, position, cost, Δviolation, Δoverlap).
 
@@ -216,7 +216,7 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
 
 
 @entry(Problem, State, int64, float64, float64, float64, float64, float64, float64, int64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     """Insert ``v`` at its cheapest position (:func:`best_insert`) and re-time its route;
     returns (route, Δoverlap); route −1 (nothing inserted) if no robot may serve ``v``."""
@@ -235,7 +235,7 @@ def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
 
 
 @entry(Problem, State, int64, int64, float64, float64, float64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def alone_costs(P, S, k, count, alpha, beta, mk_now):
     """Penalised cost of each of the nodes ``S.tmp2[:count]`` served alone by the empty route
     ``k``, into ``S.buf2[:count]``: ``a·travel + α·violation`` + its lateness cost, plus β·overlap with the other

@@ -13,7 +13,7 @@ from .core import eval_route, robot_T, seq_cross, seq_rate
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reversal_candidates(R, k, m, T, end, span, cand_d, cand_p, cand_q):
     """The ``len(cand_d)`` most negative travel deltas of reversing ``R[k, p:q]`` (q − p ≤
     ``span`` + 1), sorted, in ``cand_*``; returns how many there are."""
@@ -43,7 +43,7 @@ def _reversal_candidates(R, k, m, T, end, span, cand_d, cand_p, cand_q):
 
 
 @entry(Problem, State, int64, float64, float64, float64, int64, int64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     """Best-of-``tries`` improving segment reversal of route ``k``; apply it to ``S.R`` (the
     caller re-times it); return True if there was one. Uses ``S.buf``, ``S.buf2``, ``S.tmp``."""
@@ -102,7 +102,7 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _join(dst, R, k1, p1, k2, p2, m2):
     """``dst`` ← ``R[k1, :p1]`` followed by ``R[k2, p2:m2]``; returns the length."""
     n = 0
@@ -115,7 +115,7 @@ def _join(dst, R, k1, p1, k2, p2, m2):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tails_allowed(R, k, m, to_k, allowed, ok):
     """``ok[p]``: robot ``to_k`` may serve every node of ``R[k, p:m]`` (p = 0..m)."""
     ok[m] = True
@@ -123,7 +123,7 @@ def _tails_allowed(R, k, m, to_k, allowed, ok):
         ok[p] = ok[p + 1] and allowed[to_k, R[k, p]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed):
     """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel
     (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows or are late
@@ -158,7 +158,7 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d,
 
 
 @entry(Problem, State, int64, int64, float64, float64, int64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
     violation, lateness cost and makespan (conflicts are checked by the caller). Returns (p1, p2) or (-1, -1).
@@ -195,7 +195,7 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     return bp, bq
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def route_cost(seq, m, k, cx):
     """Penalised cost of route ``k`` if it were ``seq[:m]``: ``a·travel + α·violation +
     lateness cost + β·overlap + b·max(makespan of the others, return)``, ``cx`` the cost context of
@@ -215,7 +215,7 @@ def route_cost(seq, m, k, cx):
     return cost
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _moved_string(R, k, m, i, L, j, rev, tmp):
     """``tmp`` ← route ``k`` with the string ``R[k, i:i+L]`` (reversed if ``rev``) moved before
     position ``j`` of the rest."""
@@ -230,7 +230,7 @@ def _moved_string(R, k, m, i, L, j, rev, tmp):
             q += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _string_gain(R, k, m, i, L, T, end):
     """Travel saved by taking the string ``R[k, i:i+L]`` out of route ``k`` (≥ 0 on a metric;
     0 when its ends are in line with their neighbours, common on a grid)."""
@@ -239,7 +239,7 @@ def _string_gain(R, k, m, i, L, T, end):
     return T[pr, R[k, i]] + T[R[k, i + L - 1], nx] - T[pr, nx]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
     """First improving move of the string ``R[k, i:i+L]`` (whose removal saves ``gain``,
     :func:`_string_gain`) next to a neighbour of one of its ends (either side, either
@@ -283,7 +283,7 @@ def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, m
     return False, cur, evals
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves, evals, max_moves, max_evals):
     """2-opt moves that make the node at position ``i`` adjacent to one of its neighbours by
     reversing the segment between them, applied while they improve. Returns (cost, moves,
@@ -326,7 +326,7 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
     return cur, moves, evals, improved
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work, has_rate, rptr):
     """``(busy_until, evaluations)`` of :func:`route_ls` on route ``k``: the end of the last
     service of any other robot (−inf if none, or without conflicts) and ``max_evals`` capped
@@ -350,7 +350,7 @@ def _ls_budget(R, k, m, rob, tstart, w, cptr, has_conf, max_evals, work, has_rat
 
 
 @entry(Problem, State, int64, float64, float64, float64, int64, int64, int64, int64, float64)
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, work):
     """Local search inside route ``k`` to a local optimum (or ``max_moves`` applied moves /
     ``max_evals`` exact evaluations): or-opt (a string of 1–3 nodes moved next to a
