@@ -43,6 +43,7 @@ LAYERS: dict[str, int] = {
     "io": 11,
     "plotting": 12,
     "experiments": 13,
+    "service": 13.5,  # the HTTP service: above everything it serves, below the command line
     "cli": 14,
 }
 #: ``beamroute/__init__.py`` (the public API) and ``__main__``: above every layer, imported by none.

@@ -32,6 +32,7 @@ from . import reproduce  # noqa: F401  (registers reproduce)
 from . import replan  # noqa: F401  (registers replan)
 from . import simulate  # noqa: F401  (registers simulate)
 from . import pareto  # noqa: F401  (registers pareto)
+from . import serve  # noqa: F401  (registers serve; FastAPI and uvicorn load when it runs)
 # isort: on
 from .app import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, app, fail
 

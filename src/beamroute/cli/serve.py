@@ -1,0 +1,63 @@
+"""``beamroute serve``: the planner as an HTTP service (``docs/service.md``).
+
+Thin: the settings go to :class:`~beamroute.service.ServiceConfig` (checked here, so a bad
+flag is one line and exit 2), and uvicorn loads the application by name. FastAPI and uvicorn
+are the ``service`` extra and are imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import typer
+
+from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
+from .app import app, fail
+
+__all__ = ["serve_cmd"]
+
+
+@app.command("serve")
+def serve_cmd(
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on; beyond loopback needs --token-file."),
+    port: int = typer.Option(DEFAULT_PORT, "--port", min=0, max=65535, help="TCP port."),
+    db: Path = typer.Option(Path("beamroute.sqlite"), "--db", help="SQLite file of every plan, revision, event and "
+                            "order (created; a restart on it finds them)."),
+    workers: int = typer.Option(2, "--workers", min=1, max=256, help="Solve processes (one more re-plans)."),
+    token_file: Path | None = typer.Option(None, "--token-file", help="Bearer tokens, one per line: every /v1 call "
+                                           "then needs 'Authorization: Bearer TOKEN'."),
+    max_body_bytes: int = typer.Option(8 * 2**20, "--max-body-bytes", min=1, help="Largest request body (413)."),
+    max_nodes: int = typer.Option(1000, "--max-nodes", min=1, help="Largest instance, visit nodes (422)."),
+    max_time_limit: float = typer.Option(300.0, "--max-time-limit", min=1e-3, help="Longest solve a request may "
+                                         "ask for, seconds (422)."),
+    time_limit: float = typer.Option(10.0, "--time-limit", min=1e-3, help="A plan's solve time when the request "
+                                     "gives none, seconds."),
+    replan_time_limit: float = typer.Option(0.3, "--replan-time-limit", min=1e-3, help="A re-plan's engine time "
+                                            "when the request gives none, seconds."),
+    max_jobs: int = typer.Option(64, "--max-jobs", min=1, help="Solves queued or running at once; more is 429."),
+    max_plans: int = typer.Option(100_000, "--max-plans", min=1, help="Plans stored; more is 429."),
+    log_level: str = typer.Option("warning", "--log-level", help="uvicorn's log level (info logs every request)."),
+) -> None:
+    """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
+    POST events to re-plan, VDA 5050 orders; OpenAPI at /openapi.json, docs at /docs."""
+    try:
+        import fastapi  # noqa: F401  # lazy: the service extra (pip install 'beamroute[service]')
+        import uvicorn  # lazy: the service extra, only when serving
+    except ImportError:
+        raise fail("beamroute serve needs FastAPI and uvicorn: pip install 'beamroute[service]'") from None
+    config = ServiceConfig(db=str(db), workers=workers, host=host, port=port,
+                           token_file=None if token_file is None else str(token_file), max_body_bytes=max_body_bytes,
+                           max_nodes=max_nodes, max_time_limit_s=max_time_limit, default_time_limit_s=time_limit,
+                           replan_time_limit_s=replan_time_limit, max_jobs=max_jobs, max_plans=max_plans)
+    try:
+        config.checked()
+        if db.exists() and not db.is_file():
+            raise ConfigError(f"--db {db}: not a file; give the path of an SQLite file")
+    except ConfigError as exc:
+        raise fail(str(exc)) from None
+    os.environ[CONFIG_ENV] = config.to_json()
+    typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {workers} worker(s)"
+               f"{', bearer tokens' if token_file else ''})", err=True)
+    uvicorn.run("beamroute.service.app:app_from_env", factory=True, host=host, port=port, log_level=log_level,
+                workers=1, timeout_graceful_shutdown=15)

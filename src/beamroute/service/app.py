@@ -1,0 +1,495 @@
+"""The FastAPI application of ``beamroute serve`` (``docs/service.md``).
+
+Routes: ``/health``, ``/metrics``, and under ``/v1`` (bearer token when the server has a token
+file) plans, their events and revisions, the stream of new plans, VDA 5050 orders, validation
+and explanation. Bad input is 400 / 413 / 422 with one line (``message``) and the field
+(``detail[].loc``), never a traceback, and nothing is stored; an internal error is one line, 500.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import json
+import re
+import uuid
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+import anyio
+from fastapi import APIRouter, Depends, FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
+from fastapi.security import HTTPBearer
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .._version import __version__
+from ..instance import InstanceError
+from ..io.instance_json import instance_from_dict
+from . import jobs
+from .config import ServiceConfig
+from .manager import Manager, QueueFull
+from .models import (
+    ErrorOut,
+    EventsDoc,
+    ExplainOut,
+    ExplainRequest,
+    ObjectiveSpec,
+    OrdersOut,
+    PlanAccepted,
+    PlanOut,
+    PlanRequest,
+    RevisionOut,
+    RevisionsOut,
+    SolutionDoc,
+    ValidateOut,
+)
+from .names import NameError_, needs_names, resolve_events, serials_for, task_names
+from .store import Store
+
+__all__ = ["create_app", "app_from_env", "ApiError"]
+
+_HAS_PLAN = ("optimal", "feasible")
+
+
+class ApiError(Exception):
+    """An error answer: status, one line, and the field (a path of the request) if any."""
+
+    def __init__(self, status: int, message: str, loc: list[Any] | None = None, kind: str = "bad_input",
+                 headers: dict[str, str] | None = None):
+        self.status, self.message, self.loc, self.kind, self.headers = status, message, loc, kind, headers
+        super().__init__(message)
+
+
+def _one_line(text: str, limit: int = 600) -> str:
+    return " ".join(str(text).split())[:limit]
+
+
+def _loc(field: str | None, prefix: list[Any]) -> list[Any]:
+    """``nodes[3].window_s`` → ``[*prefix, "nodes", 3, "window_s"]``."""
+    out = list(prefix)
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", field or ""):
+        out.append(int(part[1:-1]) if part.startswith("[") else part)
+    return out
+
+
+def _failure(f: jobs.JobFailure, prefix: list[Any]) -> ApiError:
+    return ApiError(422, _one_line(f.message), _loc(f.field, prefix) if f.field else prefix, f.kind)
+
+
+def _error_body(message: str, detail: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    return {"message": message, "detail": detail or []}
+
+
+# ------------------------------------------------------------------ ASGI middleware: body size and tokens
+class Guard:
+    """Before any route: the bearer token for ``/v1`` (401 without a valid one) and the body
+    size (413 above ``--max-body-bytes``; the body is read once, up to the limit, and replayed)."""
+
+    def __init__(self, app: ASGIApp, config: ServiceConfig):
+        self.app, self.config = app, config
+        self._tokens = [t.encode() for t in config.tokens]
+
+    def _authorised(self, scope: Scope) -> bool:
+        if not self._tokens:
+            return True
+        header = dict(scope.get("headers") or []).get(b"authorization", b"")
+        kind, _, token = header.partition(b" ")
+        ok = False
+        for t in self._tokens:  # every token compared, in constant time
+            ok |= hmac.compare_digest(token.strip(), t)
+        return kind.lower() == b"bearer" and ok
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path = scope.get("path", "")
+        if (path == "/v1" or path.startswith("/v1/")) and not self._authorised(scope):
+            await _send_json(send, 401, _error_body("a valid bearer token is needed (Authorization: Bearer TOKEN)"),
+                             {"www-authenticate": "Bearer"})
+            return
+        limit = self.config.max_body_bytes
+        length = dict(scope.get("headers") or []).get(b"content-length")
+        if length is not None and (not length.isdigit() or int(length) > limit):
+            await _send_json(send, 413, _error_body(f"the request body is larger than {limit} bytes "
+                                                    "(--max-body-bytes)"))
+            return
+        if scope.get("method") not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send)
+            return
+        chunks, total = [], 0
+        while True:
+            msg = await receive()
+            if msg["type"] == "http.disconnect":
+                return
+            body = msg.get("body", b"")
+            total += len(body)
+            if total > limit:
+                await _send_json(send, 413, _error_body(f"the request body is larger than {limit} bytes "
+                                                        "(--max-body-bytes)"))
+                return
+            chunks.append(body)
+            if not msg.get("more_body"):
+                break
+        whole = b"".join(chunks)
+        done = False
+
+        async def replay() -> Message:
+            nonlocal done
+            if not done:
+                done = True
+                return {"type": "http.request", "body": whole, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+
+async def _send_json(send: Send, status: int, body: dict[str, Any], headers: dict[str, str] | None = None) -> None:
+    raw = json.dumps(body).encode()
+    hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(raw)).encode())]
+    hdrs += [(k.encode(), v.encode()) for k, v in (headers or {}).items()]
+    await send({"type": "http.response.start", "status": status, "headers": hdrs})
+    await send({"type": "http.response.body", "body": raw})
+
+
+# ------------------------------------------------------------------ the app
+def create_app(config: ServiceConfig | None = None) -> FastAPI:
+    """The application for ``config`` (checked: tokens read); the store and the pools open in
+    its lifespan."""
+    config = (config or ServiceConfig()).checked()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = Store(config.db)
+        store.recover()
+        manager = Manager(config, store)
+        await manager.start()
+        app.state.store, app.state.manager = store, manager
+        try:
+            yield
+        finally:
+            await manager.close()
+            store.close()
+
+    app = FastAPI(title="beamroute", version=__version__, lifespan=lifespan,
+                  description="Interference-aware route planning for mobile robots as a service: plans as async "
+                              "jobs, re-plans by events, VDA 5050 orders (docs/service.md).")
+
+    app.state.config = config
+    app.add_exception_handler(ApiError, _api_error)  # type: ignore[arg-type]
+    app.add_exception_handler(RequestValidationError, _invalid)  # type: ignore[arg-type]
+    app.add_exception_handler(StarletteHTTPException, _http)  # type: ignore[arg-type]
+    app.add_exception_handler(Exception, _internal)
+    app.include_router(service)
+    app.include_router(v1)
+    app.add_middleware(Guard, config=config)
+    return app
+
+
+
+
+# ------------------------------------------------------------------ errors
+async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
+    detail = [] if exc.loc is None else [{"loc": exc.loc, "msg": exc.message, "type": exc.kind}]
+    return JSONResponse(_error_body(exc.message, detail), status_code=exc.status, headers=exc.headers)
+
+async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+    detail = [{"loc": list(e.get("loc", ())), "msg": _one_line(e.get("msg", "")), "type": e.get("type", "")}
+              for e in exc.errors()]
+    first = detail[0] if detail else {"loc": [], "msg": "invalid request"}
+    where = ".".join(str(p) for p in first["loc"][1:] if p != "body") or "body"
+    more = f" (and {len(detail) - 1} more)" if len(detail) > 1 else ""
+    return JSONResponse(_error_body(f"{where}: {first['msg']}{more}", detail), status_code=422)
+
+async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    return JSONResponse(_error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
+                        headers=getattr(exc, "headers", None))
+
+async def _internal(request: Request, exc: Exception) -> JSONResponse:
+    return JSONResponse(_error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"),
+                        status_code=500)
+
+
+# ------------------------------------------------------------------ routes
+def _store(request: Request) -> Store:
+    return request.app.state.store
+
+
+def _mgr(request: Request) -> Manager:
+    return request.app.state.manager
+
+
+def _cfg(request: Request) -> ServiceConfig:
+    return request.app.state.config
+
+
+service = APIRouter()
+
+
+@service.get("/health", tags=["service"])
+async def health(request: Request) -> dict[str, Any]:
+    """The server answers (200)."""
+    return {"status": "ok", "version": __version__, "workers": _cfg(request).workers}
+
+@service.get("/metrics", tags=["service"], response_class=PlainTextResponse)
+async def metrics(request: Request) -> PlainTextResponse:
+    """Prometheus text format: plans by state, solve seconds, re-plan latency."""
+    text = await anyio.to_thread.run_sync(_mgr(request).metrics)
+    return PlainTextResponse(text, media_type="text/plain; version=0.0.4; charset=utf-8")
+
+v1 = APIRouter(prefix="/v1", dependencies=[Depends(HTTPBearer(auto_error=False))])
+errors: dict[int | str, dict[str, Any]] = {401: {"model": ErrorOut}, 404: {"model": ErrorOut}, 422: {"model": ErrorOut}}
+
+def head_or_404(request: Request, plan_id: str) -> Any:
+    head = _store(request).plan_head(plan_id)
+    if head is None:
+        raise ApiError(404, f"no plan {plan_id[:80]!r}", ["path", "plan_id"], "not_found")
+    return head
+
+# -------------------------------------------------------------- plans
+@v1.post("/plans", status_code=202, response_model=PlanAccepted, responses={**errors, 429: {"model": ErrorOut}},
+         tags=["plans"])
+async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
+    """Queue a plan: 202 with its id; poll ``GET /v1/plans/{id}``."""
+    instance = body.instance.model_dump(exclude_unset=True)
+    if len(instance["nodes"]) > _cfg(request).max_nodes:
+        raise ApiError(422, f"instance.nodes: {len(instance['nodes'])} tasks; the server takes at most "
+                            f"{_cfg(request).max_nodes} (--max-nodes)", ["body", "instance", "nodes"])
+    limit = body.time_limit_s if body.time_limit_s is not None else _cfg(request).default_time_limit_s
+    if limit > _cfg(request).max_time_limit_s:
+        raise ApiError(422, f"time_limit_s: {limit:g} s is above the server's limit of "
+                            f"{_cfg(request).max_time_limit_s:g} s (--max-time-limit)", ["body", "time_limit_s"])
+    objective = body.objective
+    obj = objective.model_dump(exclude_none=True) if isinstance(objective, ObjectiveSpec) else objective
+    try:
+        await anyio.to_thread.run_sync(_check_instance, instance)
+        jobs.objective_of(obj)
+        serials = serials_for(instance, None if body.fleet is None else [r.model_dump() for r in body.fleet])
+    except NameError_ as exc:
+        raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
+    except InstanceError as exc:
+        raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body", "instance"])) from None
+    except ValueError as exc:
+        raise ApiError(422, _one_line(str(exc)), ["body", "objective"]) from None
+    if _store(request).count_plans() >= _cfg(request).max_plans:
+        raise ApiError(429, f"the server stores its limit of {_cfg(request).max_plans} plans (--max-plans)",
+                       kind="full", headers={"Retry-After": "3600"})
+    mgr = _mgr(request)
+    try:
+        mgr.check_room()
+    except QueueFull as exc:
+        raise ApiError(429, str(exc), kind="busy", headers={"Retry-After": str(exc.retry_after)}) from None
+    plan_id = uuid.uuid4().hex
+    name = body.name if body.name is not None else str(instance.get("name") or "")
+    job = {"instance": instance, "scheme": body.scheme, "solver": body.solver, "time_limit_s": limit,
+           "objective": obj, "seed": body.seed}
+    _store(request).add_plan(plan_id, name, job, serials)
+    mgr.submit_plan(plan_id, job)
+    return PlanAccepted(id=plan_id, state="queued")
+
+@v1.get("/plans", tags=["plans"])
+async def list_plans(request: Request, limit: int = Query(100, ge=1, le=1000),
+                     offset: int = Query(0, ge=0)) -> dict[str, Any]:
+    """Stored plans, newest first: id, name, state."""
+    return {"plans": [{"id": i, "name": n, "state": s} for i, n, s in _store(request).plans(limit, offset)]}
+
+@v1.get("/plans/{plan_id}", response_model=PlanOut, responses=errors, tags=["plans"])
+async def get_plan(request: Request, plan_id: str) -> Response:
+    """The plan's state, latest revision and its solution (while running: the best so far)."""
+    head = head_or_404(request, plan_id)
+    latest = _store(request).latest(plan_id)
+    return _raw(_plan_text(head, latest))
+
+@v1.delete("/plans/{plan_id}", response_model=PlanAccepted, responses=errors, tags=["plans"])
+async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
+    """Stop a queued or running solve; its best plan so far is kept (``state: stopped``)."""
+    head_or_404(request, plan_id)
+    mgr = _mgr(request)
+    if mgr.stop(plan_id):
+        for _ in range(100):  # a running engine ends its search within a few tenths of a second
+            if not mgr.running(plan_id):
+                break
+            await asyncio.sleep(0.05)
+    head = head_or_404(request, plan_id)
+    return PlanAccepted(id=plan_id, state=head.state)
+
+# -------------------------------------------------------------- events and revisions
+@v1.post("/plans/{plan_id}/events", status_code=201, response_model=RevisionOut,
+         responses={**errors, 409: {"model": ErrorOut}}, tags=["revisions"])
+async def post_events(request: Request, plan_id: str, body: EventsDoc,
+                      solver: str = Query("heuristic", pattern="^(auto|cpsat|milp|heuristic|brute)$"),
+                      time_limit_s: float | None = Query(None, gt=0), seed: int = Query(0, ge=0, le=2**31 - 1),
+                      ) -> Response:
+    """Re-plan the latest revision after these events (as ``beamroute replan``): 201 with the
+    new revision."""
+    head = head_or_404(request, plan_id)
+    mgr = _mgr(request)
+    if head.state in ("queued", "running"):
+        raise ApiError(409, "the plan is still being solved; wait for it or stop it (DELETE) first",
+                       ["path", "plan_id"], "busy")
+    limit = time_limit_s if time_limit_s is not None else _cfg(request).replan_time_limit_s
+    if limit > _cfg(request).max_time_limit_s:
+        raise ApiError(422, f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
+                       ["query", "time_limit_s"])
+    received = body.model_dump(exclude_unset=True)
+    clock = asyncio.get_running_loop().time()
+    async with mgr.replan_lock(plan_id):
+        latest = _store(request).latest(plan_id)
+        if latest is None or latest.status not in _HAS_PLAN:
+            raise ApiError(409, "the plan has no solution to re-plan", ["path", "plan_id"], "no_plan")
+        doc = received
+        if needs_names(received):
+            names, n = await anyio.to_thread.run_sync(_task_names_of, latest.solution)
+            try:
+                doc = resolve_events(received, head.serials, names, n)
+            except NameError_ as exc:
+                raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
+        out = await mgr.light(jobs.replan_job, plan_id, latest.revision, latest.solution, doc, solver, limit,
+                              seed, True, _cfg(request).max_nodes)
+        if "failure" in out:
+            raise _failure(out["failure"], ["body"])
+        revision = latest.revision + 1
+        _store(request).add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
+                             out["runtime_s"], json.dumps(doc), json.dumps(received))
+    mgr.replan_seconds.observe(asyncio.get_running_loop().time() - clock)
+    mgr.notify_revision(plan_id, revision)
+    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{out["solution"]}}}', 201)
+
+@v1.get("/plans/{plan_id}/revisions", response_model=RevisionsOut, responses=errors, tags=["revisions"])
+async def get_revisions(request: Request, plan_id: str) -> RevisionsOut:
+    """Every revision: number, status, objective, runtime, time, and the events that made it."""
+    head_or_404(request, plan_id)
+    return RevisionsOut(id=plan_id, revisions=_store(request).revisions(plan_id))
+
+@v1.get("/plans/{plan_id}/revisions/{revision}", response_model=RevisionOut, responses=errors,
+        tags=["revisions"])
+async def get_revision(request: Request, plan_id: str, revision: int) -> Response:
+    """One revision's solution document."""
+    head_or_404(request, plan_id)
+    row = _store(request).revision(plan_id, revision)
+    if row is None:
+        raise ApiError(404, f"plan {plan_id!r} has no revision {revision}", ["path", "revision"], "not_found")
+    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{row.solution}}}')
+
+@v1.get("/plans/{plan_id}/stream", responses=errors, tags=["revisions"],
+        response_class=StreamingResponse)
+async def stream(request: Request, plan_id: str,
+                 max_events: int | None = Query(None, ge=1, le=10_000)) -> StreamingResponse:
+    """Server-sent events: ``plan`` (the plan now, then every new best plan), ``progress``,
+    ``state``, ``revision`` (every re-plan); a comment every 15 s keeps the line open.
+    ``max_events``: end the stream after that many events."""
+    head_or_404(request, plan_id)
+    mgr = _mgr(request)
+    q = mgr.subscribe(plan_id)
+
+    async def events() -> AsyncIterator[str]:
+        sent = 0
+        try:
+            latest = _store(request).latest(plan_id)
+            yield _sse("plan", _plan_text(head_or_404(request, plan_id), latest))
+            sent += 1
+            while max_events is None or sent < max_events:
+                try:
+                    kind, data = await asyncio.wait_for(q.get(), 15)
+                except TimeoutError:
+                    yield ": keep-alive\n\n"
+                    continue
+                if kind == "revision":
+                    row = _store(request).revision(plan_id, int(data))
+                    if row is None:
+                        continue
+                    yield _sse("revision", f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},'
+                                           f'"solution":{row.solution}}}')
+                elif kind == "progress":
+                    yield _sse("progress", json.dumps({"id": plan_id, **data}))
+                else:  # plan, state
+                    yield _sse(kind, _plan_text(head_or_404(request, plan_id), _store(request).latest(plan_id)))
+                sent += 1
+        finally:
+            mgr.unsubscribe(plan_id, q)
+
+    return StreamingResponse(events(), media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+# -------------------------------------------------------------- orders
+@v1.get("/plans/{plan_id}/orders", response_model=OrdersOut, responses={**errors, 409: {"model": ErrorOut}},
+        tags=["orders"])
+async def get_orders(request: Request, plan_id: str, format: str = Query("vda5050", pattern="^vda5050$"),  # noqa: A002
+                     serials: str | None = Query(None, max_length=20_000),
+                     revision: int | None = Query(None, ge=0)) -> Response:
+    """VDA 5050 2.1.0 orders of the latest revision (or ``revision``), one per robot; every
+    revision keeps a robot's ``orderId`` and raises ``orderUpdateId``."""
+    head = head_or_404(request, plan_id)
+    row = _store(request).latest(plan_id) if revision is None else _store(request).revision(plan_id, revision)
+    if row is None:
+        raise ApiError(404 if revision is not None else 409, "no such revision" if revision is not None
+                       else "the plan has no solution yet", ["query", "revision"], "no_plan")
+    if row.status not in _HAS_PLAN:
+        raise ApiError(409, "the plan has no routes to send as orders", ["path", "plan_id"], "no_plan")
+    names = head.serials if serials is None else [s.strip() for s in serials.split(",")]
+    cached = _store(request).orders(plan_id, row.revision, names)
+    if cached is None:
+        out = await _mgr(request).light(jobs.orders_job, row.solution, names, plan_id, row.revision)
+        if "failure" in out:
+            raise _failure(out["failure"], ["query"])
+        cached = json.dumps(out["orders"])
+        _store(request).put_orders(plan_id, row.revision, names, cached)
+    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"orders":{cached}}}')
+
+# -------------------------------------------------------------- validate, explain
+@v1.post("/validate", response_model=ValidateOut, responses=errors, tags=["tools"])
+async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
+    """``beamroute validate`` of a solution document (a re-plan checked down its chain)."""
+    out = await _mgr(request).light(jobs.validate_job, body.model_dump(exclude_unset=True))
+    if "failure" in out:
+        raise _failure(out["failure"], ["body"])
+    return ValidateOut(**out)
+
+@v1.post("/explain", response_model=ExplainOut, responses={**errors, 429: {"model": ErrorOut}}, tags=["tools"])
+async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
+    """``beamroute explain``: why an instance has no plan."""
+    instance = body.instance.model_dump(exclude_unset=True)
+    if len(instance["nodes"]) > _cfg(request).max_nodes:
+        raise ApiError(422, f"instance.nodes: more than {_cfg(request).max_nodes} tasks (--max-nodes)",
+                       ["body", "instance", "nodes"])
+    limit = min(body.time_limit_s or 10.0, _cfg(request).max_time_limit_s)
+    try:
+        out = await _mgr(request).solve_pool(jobs.explain_job, instance, body.scheme, body.solver, limit)
+    except QueueFull as exc:
+        raise ApiError(429, str(exc), kind="busy", headers={"Retry-After": str(exc.retry_after)}) from None
+    if "failure" in out:
+        raise _failure(out["failure"], ["body", "instance"])
+    return ExplainOut(**out)
+
+
+def _check_instance(instance: dict[str, Any]) -> None:
+    """The library reads the instance (every rule of the format); bad input raises InstanceError."""
+    instance_from_dict(instance)
+
+
+def _task_names_of(solution: str) -> tuple[dict[str, int], int]:
+    inst = json.loads(solution).get("instance") or {}
+    return task_names(inst), len(inst.get("nodes") or [])
+
+
+def _plan_text(head: Any, latest: Any) -> str:
+    """The JSON of ``GET /v1/plans/{id}``, the stored document spliced in as written."""
+    top = {"id": head.id, "name": head.name, "state": head.state, "revision": None if latest is None
+           else latest.revision, "message": head.message, "progress": head.progress, "serials": head.serials}
+    return json.dumps(top)[:-1] + f',"solution":{"null" if latest is None else latest.solution}}}'
+
+
+def _raw(text: str, status: int = 200) -> Response:
+    return Response(text, status_code=status, media_type="application/json")
+
+
+def _sse(event: str, data: str) -> str:
+    return f"event: {event}\ndata: {data.replace(chr(10), '')}\n\n"
+
+
+def app_from_env() -> FastAPI:
+    """The uvicorn factory of ``beamroute serve``: the configuration from the environment."""
+    return create_app(ServiceConfig.from_env())
