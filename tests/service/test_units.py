@@ -45,13 +45,13 @@ def test_tokens_and_loopback(tmp_path):
 def test_store_transactions_and_recovery(tmp_path):
     db = tmp_path / "s.sqlite"
     s = Store(db)
-    s.add_plan("p1", "one", {"instance": {}}, ["r1"])
-    s.add_plan("p2", "two", {"instance": {}}, ["r1"])
+    s.add_plan("p1", "one", {"instance": {}}, ["r1"], ["a", None])
+    s.add_plan("p2", "two", {"instance": {}}, ["r1"], [])
     s.set_state("p1", "running")
     assert s.put_first("p1", '{"a": 1}', "feasible", 10.0, None)
     assert s.put_first("p1", '{"a": 2}', "feasible", 9.0, None)  # a better plan so far replaces it
     s.set_state("p1", "done")
-    s.add_revision("p1", 1, '{"b": 1}', "feasible", 8.0, 0.1, '{"events": []}', '{"events": ["x"]}')
+    s.add_revision("p1", 1, '{"b": 1}', "feasible", 8.0, 0.1, '{"events": []}', '{"events": ["x"]}', ["a", None, "c"])
     assert not s.put_first("p1", '{"a": 3}', "feasible", 1.0, None)  # never under a re-plan
     with pytest.raises(sqlite3.IntegrityError):  # the same revision twice: neither row of the second is kept
         s.add_revision("p1", 1, '{"c": 1}', "feasible", 7.0, 0.1, "{}", "{}")
@@ -63,7 +63,7 @@ def test_store_transactions_and_recovery(tmp_path):
     assert s.recover() == ["p2"]
     assert s.plan("p2").state == "stopped" and "before this plan had a solution" in s.plan("p2").message
     assert s.plan("p1").state == "done" and s.latest("p1").solution == '{"b": 1}'
-    assert s.revision("p1", 0).solution == '{"a": 2}'
+    assert s.revision("p1", 0).solution == '{"a": 2}' and s.plan_head("p1").tasks == ["a", None, "c"]
     assert s.counts_by_state()["stopped"] == 1 and s.count_plans() == 2
     s.put_orders("p1", 1, ["r1"], '[{"orderId": "x"}]')
     assert s.orders("p1", 1, ["r1"]) == '[{"orderId": "x"}]' and s.orders("p1", 1, ["r2"]) is None

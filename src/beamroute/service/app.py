@@ -46,7 +46,7 @@ from .models import (
     SolutionDoc,
     ValidateOut,
 )
-from .names import NameError_, needs_names, resolve_events, serials_for, task_names
+from .names import NameError_, needs_names, resolve_events, serials_for, task_list, task_names, tasks_after
 from .store import Store
 
 __all__ = ["create_app", "app_from_env", "ApiError"]
@@ -286,7 +286,7 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     name = body.name if body.name is not None else str(instance.get("name") or "")
     job = {"instance": instance, "scheme": body.scheme, "solver": body.solver, "time_limit_s": limit,
            "objective": obj, "seed": body.seed}
-    _store(request).add_plan(plan_id, name, job, serials)
+    _store(request).add_plan(plan_id, name, job, serials, task_list(instance))
     mgr.submit_plan(plan_id, job)
     return PlanAccepted(id=plan_id, state="queued")
 
@@ -340,11 +340,11 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
         latest = _store(request).latest(plan_id)
         if latest is None or latest.status not in _HAS_PLAN:
             raise ApiError(409, "the plan has no solution to re-plan", ["path", "plan_id"], "no_plan")
+        head = head_or_404(request, plan_id)  # the task names of the latest revision
         doc = received
         if needs_names(received):
-            names, n = await anyio.to_thread.run_sync(_task_names_of, latest.solution)
             try:
-                doc = resolve_events(received, head.serials, names, n)
+                doc = resolve_events(received, head.serials, task_names(head.tasks), len(head.tasks))
             except NameError_ as exc:
                 raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
         out = await mgr.light(jobs.replan_job, plan_id, latest.revision, latest.solution, doc, solver, limit,
@@ -353,7 +353,8 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
             raise _failure(out["failure"], ["body"])
         revision = latest.revision + 1
         _store(request).add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
-                             out["runtime_s"], json.dumps(doc), json.dumps(received))
+                                     out["runtime_s"], json.dumps(doc), json.dumps(received),
+                                     tasks_after(head.tasks, doc))
     mgr.replan_seconds.observe(asyncio.get_running_loop().time() - clock)
     mgr.notify_revision(plan_id, revision)
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{out["solution"]}}}', 201)
@@ -470,15 +471,11 @@ def _check_instance(instance: dict[str, Any]) -> None:
     instance_from_dict(instance)
 
 
-def _task_names_of(solution: str) -> tuple[dict[str, int], int]:
-    inst = json.loads(solution).get("instance") or {}
-    return task_names(inst), len(inst.get("nodes") or [])
-
-
 def _plan_text(head: Any, latest: Any) -> str:
     """The JSON of ``GET /v1/plans/{id}``, the stored document spliced in as written."""
     top = {"id": head.id, "name": head.name, "state": head.state, "revision": None if latest is None
-           else latest.revision, "message": head.message, "progress": head.progress, "serials": head.serials}
+           else latest.revision, "message": head.message, "progress": head.progress, "serials": head.serials,
+           "tasks": head.tasks}
     return json.dumps(top)[:-1] + f',"solution":{"null" if latest is None else latest.solution}}}'
 
 

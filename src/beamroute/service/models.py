@@ -150,6 +150,7 @@ class PlanOut(BaseModel):
     message: str = ""
     progress: dict[str, Any] | None = None
     serials: list[str] = []
+    tasks: list[str | None] = []
     solution: SolutionDoc | None
 
 

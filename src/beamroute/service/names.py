@@ -17,7 +17,7 @@ from typing import Any
 from ..io.export.vda5050 import SERIAL_RE
 from ..operations.events import EventError
 
-__all__ = ["serials_for", "task_names", "resolve_events", "NameError_"]
+__all__ = ["serials_for", "task_list", "task_names", "tasks_after", "resolve_events", "needs_names", "NameError_"]
 
 
 class NameError_(EventError):  # noqa: N801 — an EventError naming the field, for names
@@ -61,14 +61,32 @@ def serials_for(instance: dict[str, Any], fleet: list[dict[str, Any]] | None) ->
     return [f"robot{k + 1}" for k in range(K)]
 
 
-def task_names(instance: dict[str, Any]) -> dict[str, int]:
-    """Task name → visit node (1-based) of an instance document (named nodes only)."""
-    out: dict[str, int] = {}
-    for k, node in enumerate(instance.get("nodes") or []):
+def task_list(instance: dict[str, Any]) -> list[str | None]:
+    """The task names of an instance document, node order (``None``: unnamed)."""
+    out: list[str | None] = []
+    for node in instance.get("nodes") or []:
         name = node.get("name") if isinstance(node, dict) else None
-        if isinstance(name, str) and name and name not in out:
+        out.append(name if isinstance(name, str) and name else None)
+    return out
+
+
+def task_names(tasks: list[str | None] | dict[str, Any]) -> dict[str, int]:
+    """Task name → visit node (1-based) of a task list (or an instance document); the first
+    node of a name wins."""
+    names = task_list(tasks) if isinstance(tasks, dict) else tasks
+    out: dict[str, int] = {}
+    for k, name in enumerate(names):
+        if name and name not in out:
             out[name] = k + 1
     return out
+
+
+def tasks_after(tasks: list[str | None], events: dict[str, Any]) -> list[str | None]:
+    """The task list after an events document (numbers already resolved): its new tasks
+    appended in time order (as the library numbers them), with their names."""
+    new = sorted((e.get("at_s", 0.0), k, e.get("name")) for k, e in enumerate(events.get("events") or [])
+                 if isinstance(e, dict) and e.get("type") == "new_task")
+    return [*tasks, *((name if isinstance(name, str) and name else None) for _, _, name in new)]
 
 
 def _needs_names(doc: Any) -> bool:

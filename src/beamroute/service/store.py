@@ -34,6 +34,7 @@ CREATE TABLE IF NOT EXISTS plans (
     state TEXT NOT NULL,
     request TEXT NOT NULL,          -- the request (JSON): instance, scheme, solver, limits, fleet
     serials TEXT NOT NULL,          -- the robots' serial numbers, robot order (JSON list)
+    tasks TEXT NOT NULL,            -- the task names of the latest revision, node order (JSON list, null: unnamed)
     message TEXT NOT NULL DEFAULT '',
     progress TEXT,                  -- the last progress snapshot (JSON) while solving
     solve_s REAL,                   -- wall time of the solve
@@ -90,6 +91,7 @@ class PlanHead:
     message: str
     progress: dict[str, Any] | None
     serials: list[str]
+    tasks: list[str | None]
 
 
 @dataclass(frozen=True)
@@ -149,11 +151,13 @@ class Store:
                       "had a solution' END WHERE state IN ('queued', 'running')", (time.time(),))
         return ids
 
-    def add_plan(self, plan_id: str, name: str, request: dict[str, Any], serials: list[str]) -> None:
+    def add_plan(self, plan_id: str, name: str, request: dict[str, Any], serials: list[str],
+                 tasks: list[str | None]) -> None:
         now = time.time()
         with self._tx() as c:
-            c.execute("INSERT INTO plans (id, name, state, request, serials, created_s, updated_s) VALUES (?, ?, "
-                      "'queued', ?, ?, ?, ?)", (plan_id, name, json.dumps(request), json.dumps(serials), now, now))
+            c.execute("INSERT INTO plans (id, name, state, request, serials, tasks, created_s, updated_s) VALUES "
+                      "(?, ?, 'queued', ?, ?, ?, ?, ?)", (plan_id, name, json.dumps(request), json.dumps(serials),
+                                                         json.dumps(tasks), now, now))
 
     def set_state(self, plan_id: str, state: str, message: str | None = None, solve_s: float | None = None,
                   only_from: tuple[str, ...] | None = None) -> bool:
@@ -195,10 +199,10 @@ class Store:
     def plan_head(self, plan_id: str) -> PlanHead | None:
         """A plan without its request (the cheap read)."""
         with self._lock:
-            r = self._conn.execute("SELECT name, state, message, progress, serials FROM plans WHERE id = ?",
+            r = self._conn.execute("SELECT name, state, message, progress, serials, tasks FROM plans WHERE id = ?",
                                    (plan_id,)).fetchone()
         return None if r is None else PlanHead(plan_id, r[0], r[1], r[2], None if r[3] is None else json.loads(r[3]),
-                                               json.loads(r[4]))
+                                               json.loads(r[4]), json.loads(r[5]))
 
     def plans(self, limit: int = 100, offset: int = 0) -> list[tuple[str, str, str]]:
         """``(id, name, state)`` of stored plans, newest first."""
@@ -229,8 +233,9 @@ class Store:
             return True
 
     def add_revision(self, plan_id: str, revision: int, solution: str, status: str, objective: float | None,
-                     runtime: float | None, events: str, received: str) -> None:
-        """A re-plan: its revision and the events that made it, in one transaction (both or neither)."""
+                     runtime: float | None, events: str, received: str, tasks: list[str | None] | None = None) -> None:
+        """A re-plan: its revision, the events that made it and the task names after it, in one
+        transaction (all or nothing)."""
         now = time.time()
         with self._tx() as c:
             c.execute("INSERT INTO revisions (plan_id, revision, solution, status, objective_s, runtime_s, created_s) "
@@ -238,6 +243,8 @@ class Store:
             c.execute("INSERT INTO events (plan_id, revision, body, received, created_s) VALUES (?, ?, ?, ?, ?)",
                       (plan_id, revision, events, received, now))
             c.execute("UPDATE plans SET updated_s = ? WHERE id = ?", (now, plan_id))
+            if tasks is not None:
+                c.execute("UPDATE plans SET tasks = ? WHERE id = ?", (json.dumps(tasks), plan_id))
 
     def latest(self, plan_id: str) -> RevisionRow | None:
         with self._lock:
