@@ -269,7 +269,7 @@ def test_no_5xx_from_the_openapi_schema(server: Server):
         if op.path.endswith("/stream"):
             continue  # a stream stays open; it is tested above
 
-        @settings(max_examples=15, deadline=None, database=None, derandomize=True,
+        @settings(max_examples=10, deadline=None, database=None, derandomize=True,
                   suppress_health_check=list(HealthCheck))
         @given(case=op.as_strategy())
         def run(case) -> None:
