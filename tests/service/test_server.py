@@ -279,3 +279,28 @@ def test_no_5xx_from_the_openapi_schema(server: Server):
         run()
         checked += 1
     assert checked >= 10
+
+
+@pytest.mark.slow
+def test_a_task_list_on_a_floor_planned_and_read_back(server: Server, tmp_path: Path):
+    from .test_units import TASKS_CSV, _floor
+
+    with server.client() as c:
+        r = c.post("/v1/tasks", json={"instance": _floor(), "tasks_csv": TASKS_CSV})
+        assert r.status_code == 200 and r.json()["tasks"][2] == "order-18"
+        bad = c.post("/v1/tasks", json={"instance": _floor(), "tasks_csv": TASKS_CSV.replace("pick_c1", "nowhere")})
+        assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:3] == ["body", "instance", "nodes"]
+        pid = c.post("/v1/plans", json={"instance": _floor(), "tasks_csv": TASKS_CSV, "scheme": "ca",
+                                        "time_limit_s": 1, "fleet": [{"serial": "tug-1"}, {"serial": "tug-2"}]}
+                     ).json()["id"]
+        got = wait_plan(c, pid)
+        assert got["state"] == "done" and got["tasks"] == ["order-17 line 1", "order-17 line 2", "order-18"]
+        table = c.get(f"/v1/plans/{pid}/tasks").json()["tasks"]
+        assert {t["robot"] for t in table} <= {"tug-1", "tug-2"} and table[1]["vertex"] == "pick_c1"
+        text = c.get(f"/v1/plans/{pid}/tasks", params={"format": "csv"}).text
+        assert text.splitlines()[0].startswith("node,name,vertex") and "order-17 line 2" in text
+        r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
+            {"at_s": 1.0, "type": "cancel_task", "node": "order-18"}]})
+        assert r.status_code == 201, r.text
+        assert r.json()["solution"]["replan"]["cancelled"] == [3]
+        assert validate_file(tmp_path, r.json()["solution"]).returncode == 0

@@ -136,3 +136,43 @@ def test_serve_refuses_an_open_host_without_tokens(tmp_path):
                           str(tmp_path / "x.sqlite")], capture_output=True, text=True, timeout=120)
     assert got.returncode == 2 and got.stderr.count("\n") == 1 and "--token-file" in got.stderr
     assert not (tmp_path / "x.sqlite").exists()
+
+
+def _floor() -> dict:
+    from beamroute.io import instance_to_dict
+    from beamroute.io.floor_instance import floor_instance
+    from beamroute.io.floors import read_floor
+
+    return instance_to_dict(floor_instance(read_floor(ROOT / "examples" / "floor_rmf.yaml"), 2,
+                                           tasks=["pick_a1", "pick_b2", "dock_in"]))
+
+
+TASKS_CSV = """name,station,window_open_s,window_close_s,service_s,penalty_s
+order-17 line 1,pick_a2,0,200,20,
+order-17 line 2,pick_c1,0,250,15,2
+order-18,dock_out,20,280,30,
+"""
+
+
+def test_a_task_list_onto_a_floor():
+    from beamroute.io import instance_from_dict
+    from beamroute.service.names import TaskListError, apply_tasks, parse_tasks_csv, task_list
+
+    floor = _floor()
+    rows = parse_tasks_csv(TASKS_CSV)
+    assert rows[1] == {"name": "order-17 line 2", "station": "pick_c1", "window_s": [0.0, 250.0], "service_s": 15.0,
+                       "penalty_s": 2.0}
+    inst = apply_tasks(floor, rows)
+    assert task_list(inst) == ["order-17 line 1", "order-17 line 2", "order-18"]
+    assert [n["vertex"] for n in inst["nodes"]] == ["pick_a2", "pick_c1", "dock_out"]
+    got = instance_from_dict(inst)  # the library reads it as any instance
+    assert got.n == 3 and got.late_weight is not None and float(got.late_weight[1]) == 2.0
+    with pytest.raises(TaskListError, match=r"tasks_csv\[0\].window_open_s"):
+        parse_tasks_csv("name,station,window_open_s,window_close_s,service_s\na,pick_a1,soon,5,1\n")
+    with pytest.raises(TaskListError, match="unknown column"):
+        parse_tasks_csv("name,where\na,b\n")
+    with pytest.raises(TaskListError, match=r"tasks\[1\].name.*twice"):
+        apply_tasks(floor, rows[:1] * 2)
+    plain = {"nodes": [], "travel": None}
+    with pytest.raises(TaskListError, match="lane graph"):
+        apply_tasks(plain, rows[:1])

@@ -44,9 +44,24 @@ from .models import (
     RevisionOut,
     RevisionsOut,
     SolutionDoc,
+    TaskRow,
+    TasksRequest,
     ValidateOut,
 )
-from .names import NameError_, needs_names, resolve_events, serials_for, task_list, task_names, tasks_after
+from .names import (
+    NameError_,
+    TaskListError,
+    apply_tasks,
+    needs_names,
+    parse_tasks_csv,
+    resolve_events,
+    serials_for,
+    task_list,
+    task_names,
+    tasks_after,
+    tasks_table,
+    tasks_to_csv,
+)
 from .store import Store
 
 __all__ = ["create_app", "app_from_env", "ApiError"]
@@ -254,7 +269,7 @@ def head_or_404(request: Request, plan_id: str) -> Any:
          tags=["plans"])
 async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     """Queue a plan: 202 with its id; poll ``GET /v1/plans/{id}``."""
-    instance = body.instance.model_dump(exclude_unset=True)
+    instance = _with_tasks(body.instance.model_dump(exclude_unset=True), body.tasks, body.tasks_csv)
     if len(instance["nodes"]) > _cfg(request).max_nodes:
         raise ApiError(422, f"instance.nodes: {len(instance['nodes'])} tasks; the server takes at most "
                             f"{_cfg(request).max_nodes} (--max-nodes)", ["body", "instance", "nodes"])
@@ -440,6 +455,39 @@ async def get_orders(request: Request, plan_id: str, format: str = Query("vda505
         _store(request).put_orders(plan_id, row.revision, names, cached)
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"orders":{cached}}}')
 
+# -------------------------------------------------------------- task lists
+@v1.post("/tasks", responses=errors, tags=["tasks"])
+async def post_tasks(request: Request, body: TasksRequest) -> dict[str, Any]:
+    """A task list (JSON rows or CSV: name, station | xy_m | vertex, window, service_s, penalty_s)
+    onto an instance (a floor's): the instance to post as a plan, checked by the library."""
+    instance = _with_tasks(body.instance.model_dump(exclude_unset=True), body.tasks, body.tasks_csv)
+    if body.tasks is None and body.tasks_csv is None:
+        raise ApiError(422, "tasks: give the task list as tasks (JSON rows) or tasks_csv", ["body", "tasks"])
+    if len(instance["nodes"]) > _cfg(request).max_nodes:
+        raise ApiError(422, f"tasks: more than {_cfg(request).max_nodes} tasks (--max-nodes)", ["body", "tasks"])
+    try:
+        await anyio.to_thread.run_sync(_check_instance, instance)
+    except InstanceError as exc:
+        raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body", "instance"])) from None
+    return {"instance": instance, "tasks": task_list(instance)}
+
+
+@v1.get("/plans/{plan_id}/tasks", responses=errors, tags=["tasks"])
+async def get_tasks(request: Request, plan_id: str, format: str = Query("json", pattern="^(json|csv)$"),  # noqa: A002
+                    revision: int | None = Query(None, ge=0)) -> Response:
+    """The plan's task list (latest revision, or ``revision``): per task its name, place,
+    window, service, penalty, and the robot (serial) and start the plan gives it."""
+    head = head_or_404(request, plan_id)
+    row = _store(request).latest(plan_id) if revision is None else _store(request).revision(plan_id, revision)
+    if row is None:
+        raise ApiError(404, "no such revision" if revision is not None else "the plan has no solution yet",
+                       ["query", "revision"], "not_found")
+    table = await anyio.to_thread.run_sync(lambda: tasks_table(json.loads(row.solution), head.tasks, head.serials))
+    if format == "csv":
+        return Response(tasks_to_csv(table), media_type="text/csv")
+    return _raw(json.dumps({"id": plan_id, "revision": row.revision, "tasks": table}))
+
+
 # -------------------------------------------------------------- validate, explain
 @v1.post("/validate", response_model=ValidateOut, responses=errors, tags=["tools"])
 async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
@@ -464,6 +512,20 @@ async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
     if "failure" in out:
         raise _failure(out["failure"], ["body", "instance"])
     return ExplainOut(**out)
+
+
+def _with_tasks(instance: dict[str, Any], rows: list[TaskRow] | None, text: str | None) -> dict[str, Any]:
+    """The instance with a posted task list (JSON rows or CSV) as its nodes, if one is given."""
+    if rows is not None and text is not None:
+        raise ApiError(422, "tasks: give tasks or tasks_csv, not both", ["body", "tasks_csv"])
+    try:
+        if text is not None:
+            return apply_tasks(instance, parse_tasks_csv(text))
+        if rows is not None:
+            return apply_tasks(instance, [r.model_dump(exclude_none=True) for r in rows])
+    except TaskListError as exc:
+        raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
+    return instance
 
 
 def _check_instance(instance: dict[str, Any]) -> None:

@@ -120,6 +120,20 @@ class RobotRef(BaseModel):
     serial: str | None = Field(None, max_length=100)
 
 
+class TaskRow(BaseModel):
+    """One task of a task list (``POST /v1/tasks``): a name, where it is (a floor ``station``
+    — a vertex name —, ``xy_m`` or ``vertex``), its window, service and optional late penalty."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1, max_length=200)
+    station: str | None = None
+    xy_m: list[Number] | None = Field(None, min_length=2, max_length=2)
+    vertex: str | int | None = None
+    window_s: list[Number] = Field(min_length=2, max_length=2)
+    service_s: Number = Field(gt=0)
+    penalty_s: Number | None = Field(None, ge=0)
+
+
 class PlanRequest(BaseModel):
     """``POST /v1/plans``: what to plan."""
 
@@ -132,6 +146,9 @@ class PlanRequest(BaseModel):
     name: str | None = Field(None, max_length=200)
     fleet: list[RobotRef] | None = None
     seed: int = Field(0, ge=0, le=2**31 - 1)
+    tasks: list[TaskRow] | None = Field(None, min_length=1, description="A task list replacing the instance's "
+                                        "nodes (named tasks at floor stations, points or vertices).")
+    tasks_csv: str | None = Field(None, description="The same task list as CSV (docs/service.md, 'Task lists').")
 
 
 class PlanAccepted(BaseModel):
@@ -203,22 +220,10 @@ class ErrorOut(BaseModel):
     detail: list[dict[str, Any]] = []
 
 
-class TaskRow(BaseModel):
-    """One task of a task list (``POST /v1/tasks``): a name, where it is (a floor ``station``
-    — a vertex name —, ``xy_m`` or ``vertex``), its window, service and optional late penalty."""
-
-    model_config = ConfigDict(extra="forbid")
-    name: str = Field(min_length=1, max_length=200)
-    station: str | None = None
-    xy_m: list[Number] | None = Field(None, min_length=2, max_length=2)
-    vertex: str | int | None = None
-    window_s: list[Number] = Field(min_length=2, max_length=2)
-    service_s: Number = Field(gt=0)
-    penalty_s: Number | None = Field(None, ge=0)
-
-
 class TasksRequest(BaseModel):
+    """``POST /v1/tasks``: a task list (JSON rows or CSV) onto an instance, e.g. a floor's."""
+
     model_config = ConfigDict(extra="forbid")
     instance: InstanceDoc
-    tasks: list[TaskRow] | None = None
-    csv: str | None = None
+    tasks: list[TaskRow] | None = Field(None, min_length=1)
+    tasks_csv: str | None = None

@@ -12,12 +12,15 @@ numbers of the events format before the library reads the document, so the store
 from __future__ import annotations
 
 import copy
+import csv
+import io
 from typing import Any
 
 from ..io.export.vda5050 import SERIAL_RE
 from ..operations.events import EventError
 
-__all__ = ["serials_for", "task_list", "task_names", "tasks_after", "resolve_events", "needs_names", "NameError_"]
+__all__ = ["serials_for", "task_list", "task_names", "tasks_after", "resolve_events", "needs_names", "NameError_",
+           "TASK_COLUMNS", "TaskListError", "parse_tasks_csv", "apply_tasks", "tasks_table", "tasks_to_csv"]
 
 
 class NameError_(EventError):  # noqa: N801 — an EventError naming the field, for names
@@ -149,3 +152,157 @@ def resolve_events(doc: Any, serials: list[str], tasks: dict[str, int], n_nodes:
         if isinstance(e.get("conflicts_with"), list):
             e["conflicts_with"] = [task(v, f"{where}.conflicts_with[{q}]") for q, v in enumerate(e["conflicts_with"])]
     return out
+
+
+# ------------------------------------------------------------------ task lists
+#: the columns of a task list in CSV (``docs/service.md``, "Task lists"): a place is one of
+#: ``station`` (a floor vertex name), ``x_m`` + ``y_m``, or ``vertex`` (name or 0-based index)
+TASK_COLUMNS = ("name", "station", "x_m", "y_m", "vertex", "window_open_s", "window_close_s", "service_s",
+                "penalty_s")
+
+
+class TaskListError(NameError_):
+    """A bad task list (the row and column named)."""
+
+
+def _num(value: str, where: str) -> float:
+    try:
+        out = float(value)
+    except ValueError:
+        raise TaskListError(where, f"expected a number, got {value[:40]!r}") from None
+    if out != out or out in (float("inf"), float("-inf")):
+        raise TaskListError(where, f"expected a finite number, got {value[:40]!r}")
+    return out
+
+
+def parse_tasks_csv(text: str) -> list[dict[str, Any]]:
+    """The rows of a task list in CSV (a header row of :data:`TASK_COLUMNS`, in any order;
+    ``name``, a place, ``window_open_s``, ``window_close_s`` and ``service_s`` required) as the
+    JSON task rows ``{name, station | xy_m | vertex, window_s, service_s, penalty_s?}``.
+
+    Raises:
+        TaskListError: an unknown or missing column, a bad number (``tasks_csv[row].column``).
+    """
+    reader = csv.DictReader(io.StringIO(text))
+    header = [h.strip() for h in reader.fieldnames or []]
+    unknown = [h for h in header if h not in TASK_COLUMNS]
+    if unknown or not header:
+        raise TaskListError("tasks_csv", f"unknown column(s) {unknown[:5]}; use {', '.join(TASK_COLUMNS)}"
+                            if unknown else "no header row; the first line names the columns")
+    for need in ("name", "window_open_s", "window_close_s", "service_s"):
+        if need not in header:
+            raise TaskListError("tasks_csv", f"missing column {need!r}")
+    rows = []
+    for k, raw in enumerate(reader):
+        cell = {(key or "").strip(): (v or "").strip() for key, v in raw.items() if key}
+        where = f"tasks_csv[{k}]"
+        row: dict[str, Any] = {"name": cell.get("name", "")}
+        if not row["name"]:
+            raise TaskListError(f"{where}.name", "every task needs a name")
+        if cell.get("station"):
+            row["station"] = cell["station"]
+        elif cell.get("x_m") or cell.get("y_m"):
+            row["xy_m"] = [_num(cell.get("x_m", ""), f"{where}.x_m"), _num(cell.get("y_m", ""), f"{where}.y_m")]
+        elif cell.get("vertex"):
+            v = cell["vertex"]
+            row["vertex"] = int(v) if v.isdigit() else v
+        else:
+            raise TaskListError(where, "give the task's place: station, x_m and y_m, or vertex")
+        row["window_s"] = [_num(cell.get("window_open_s", ""), f"{where}.window_open_s"),
+                           _num(cell.get("window_close_s", ""), f"{where}.window_close_s")]
+        row["service_s"] = _num(cell.get("service_s", ""), f"{where}.service_s")
+        if cell.get("penalty_s"):
+            row["penalty_s"] = _num(cell["penalty_s"], f"{where}.penalty_s")
+        rows.append(row)
+    if not rows:
+        raise TaskListError("tasks_csv", "no task rows")
+    return rows
+
+
+def apply_tasks(instance: dict[str, Any], rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The instance document with its tasks replaced by a task list: node k is row k, named;
+    ``station`` is the floor vertex of that name (``vertex``), ``penalty_s`` the seconds of
+    objective per second late (``late_weight``: a soft window). Conflict pairs given for the old
+    nodes are dropped (the model, if any, computes the new ones). The library then reads the
+    document as any instance (every rule of the format).
+
+    Raises:
+        TaskListError: two tasks with one name, a station on an instance without a lane graph.
+    """
+    out = dict(instance)
+    nodes, seen = [], set()
+    graph = (instance.get("travel") or {}).get("model") == "graph"
+    for k, row in enumerate(rows):
+        where = f"tasks[{k}]"
+        name = row["name"]
+        if name in seen:
+            raise TaskListError(f"{where}.name", f"{name[:40]!r} is given twice; every task needs its own name")
+        seen.add(name)
+        node: dict[str, Any] = {"name": name, "service_s": row["service_s"], "window_s": list(row["window_s"])}
+        if row.get("station") is not None:
+            if not graph:
+                raise TaskListError(f"{where}.station", "a station is a floor vertex: the instance needs a lane graph "
+                                    "(travel model 'graph', e.g. from beamroute generate --floor); give xy_m instead")
+            node["vertex"] = row["station"]
+        elif row.get("vertex") is not None:
+            node["vertex"] = row["vertex"]
+        elif row.get("xy_m") is not None:
+            node["xy_m"] = list(row["xy_m"])
+        else:
+            raise TaskListError(where, "give the task's place: station, xy_m or vertex")
+        if row.get("penalty_s") is not None:
+            node["late_weight"] = row["penalty_s"]
+        nodes.append(node)
+    out["nodes"] = nodes
+    conflicts = instance.get("conflicts")
+    if isinstance(conflicts, dict) and "pairs" in conflicts:
+        rest = {k: v for k, v in conflicts.items() if k != "pairs"}
+        if rest:
+            out["conflicts"] = rest
+        else:
+            out.pop("conflicts")
+    fleet = instance.get("fleet")
+    if isinstance(fleet, list):
+        out["fleet"] = [{k: v for k, v in r.items() if k != "tasks"} if isinstance(r, dict) else r for r in fleet]
+    return out
+
+
+def tasks_table(solution: dict[str, Any], tasks: list[str | None], serials: list[str]) -> list[dict[str, Any]]:
+    """The task list of a plan's solution document: per visit node its name, place, window,
+    service, and the robot (serial) and start of service the plan gives it (``None``: not
+    served — cancelled, or no plan)."""
+    inst = solution.get("instance") or {}
+    served: dict[int, tuple[int, float]] = {}
+    for k, route in enumerate(solution.get("routes") or []):
+        for v, t in zip(route.get("nodes") or [], route.get("arrival_s") or []):
+            served[int(v)] = (int(route.get("robot", k + 1)) - 1, float(t))
+    out = []
+    for k, node in enumerate(inst.get("nodes") or []):
+        robot: int | None
+        start: float | None
+        robot, start = served.get(k + 1, (None, None))
+        row: dict[str, Any] = {"node": k + 1, "name": tasks[k] if k < len(tasks) else None}
+        if "vertex" in node:
+            row["vertex"] = node["vertex"]
+        row["xy_m"] = node.get("xy_m")
+        row.update({"window_s": node.get("window_s"), "service_s": node.get("service_s"),
+                    "penalty_s": node.get("late_weight"),
+                    "robot": None if robot is None else (serials[robot] if robot < len(serials) else robot + 1),
+                    "start_s": start})
+        out.append(row)
+    return out
+
+
+def tasks_to_csv(rows: list[dict[str, Any]]) -> str:
+    """:func:`tasks_table` as CSV (``x_m``, ``y_m``, ``window_open_s``, ``window_close_s``)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["node", "name", "vertex", "x_m", "y_m", "window_open_s", "window_close_s", "service_s", "penalty_s",
+                "robot", "start_s"])
+    for r in rows:
+        xy = r.get("xy_m") or ["", ""]
+        win = r.get("window_s") or ["", ""]
+        w.writerow([r["node"], r["name"] or "", r.get("vertex", ""), xy[0], xy[1], win[0], win[1], r["service_s"],
+                    "" if r["penalty_s"] is None else r["penalty_s"], "" if r["robot"] is None else r["robot"],
+                    "" if r["start_s"] is None else r["start_s"]])
+    return buf.getvalue()
