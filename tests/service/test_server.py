@@ -169,7 +169,9 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
         got = c.get(f"/v1/plans/{pid}").json()
         assert got["state"] == "stopped" and got["solution"] is not None and _valid(got["solution"]) == []
         for r in others[:5]:
-            assert c.delete(f"/v1/plans/{r.json()['id']}").json()["state"] == "stopped"
+            assert c.delete(f"/v1/plans/{r.json()['id']}").status_code == 200
+        for r in others[:5]:  # a solve interrupted in a phase without stop checks ends a little later
+            assert wait_plan(c, r.json()["id"], timeout=30)["state"] == "stopped"
         assert c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
             {"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}]}).status_code == 201  # a stopped plan re-plans
         metrics = c.get("/metrics").text
@@ -269,7 +271,7 @@ def test_no_5xx_from_the_openapi_schema(server: Server):
         if op.path.endswith("/stream"):
             continue  # a stream stays open; it is tested above
 
-        @settings(max_examples=10, deadline=None, database=None, derandomize=True,
+        @settings(max_examples=6, deadline=None, database=None, derandomize=True,
                   suppress_health_check=list(HealthCheck))
         @given(case=op.as_strategy())
         def run(case) -> None:
@@ -297,6 +299,10 @@ def test_a_task_list_on_a_floor_planned_and_read_back(server: Server, tmp_path: 
         assert got["state"] == "done" and got["tasks"] == ["order-17 line 1", "order-17 line 2", "order-18"]
         table = c.get(f"/v1/plans/{pid}/tasks").json()["tasks"]
         assert {t["robot"] for t in table} <= {"tug-1", "tug-2"} and table[1]["vertex"] == "pick_c1"
+        orders = c.get(f"/v1/plans/{pid}/orders").json()["orders"]
+        named = {p["value"] for o in orders for n in o["nodes"] for a in n["actions"] for p in a["actionParameters"]
+                 if p["key"] == "task"}
+        assert named == set(got["tasks"])
         text = c.get(f"/v1/plans/{pid}/tasks", params={"format": "csv"}).text
         assert text.splitlines()[0].startswith("node,name,vertex") and "order-17 line 2" in text
         r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [

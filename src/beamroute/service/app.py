@@ -18,7 +18,7 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 import anyio
-from fastapi import APIRouter, Depends, FastAPI, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 from fastapi.security import HTTPBearer
@@ -307,7 +307,7 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
 
 @v1.get("/plans", tags=["plans"])
 async def list_plans(request: Request, limit: int = Query(100, ge=1, le=1000),
-                     offset: int = Query(0, ge=0)) -> dict[str, Any]:
+                     offset: int = Query(0, ge=0, le=2**31)) -> dict[str, Any]:
     """Stored plans, newest first: id, name, state."""
     return {"plans": [{"id": i, "name": n, "state": s} for i, n, s in _store(request).plans(limit, offset)]}
 
@@ -324,7 +324,7 @@ async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
     head_or_404(request, plan_id)
     mgr = _mgr(request)
     if mgr.stop(plan_id):
-        for _ in range(100):  # a running engine ends its search within a few tenths of a second
+        for _ in range(200):  # a running engine ends its search within a few tenths of a second
             if not mgr.running(plan_id):
                 break
             await asyncio.sleep(0.05)
@@ -382,7 +382,7 @@ async def get_revisions(request: Request, plan_id: str) -> RevisionsOut:
 
 @v1.get("/plans/{plan_id}/revisions/{revision}", response_model=RevisionOut, responses=errors,
         tags=["revisions"])
-async def get_revision(request: Request, plan_id: str, revision: int) -> Response:
+async def get_revision(request: Request, plan_id: str, revision: int = Path(ge=0, le=2**31)) -> Response:
     """One revision's solution document."""
     head_or_404(request, plan_id)
     row = _store(request).revision(plan_id, revision)
@@ -435,7 +435,7 @@ async def stream(request: Request, plan_id: str,
         tags=["orders"])
 async def get_orders(request: Request, plan_id: str, format: str = Query("vda5050", pattern="^vda5050$"),  # noqa: A002
                      serials: str | None = Query(None, max_length=20_000),
-                     revision: int | None = Query(None, ge=0)) -> Response:
+                     revision: int | None = Query(None, ge=0, le=2**31)) -> Response:
     """VDA 5050 2.1.0 orders of the latest revision (or ``revision``), one per robot; every
     revision keeps a robot's ``orderId`` and raises ``orderUpdateId``."""
     head = head_or_404(request, plan_id)
@@ -448,7 +448,7 @@ async def get_orders(request: Request, plan_id: str, format: str = Query("vda505
     names = head.serials if serials is None else [s.strip() for s in serials.split(",")]
     cached = _store(request).orders(plan_id, row.revision, names)
     if cached is None:
-        out = await _mgr(request).light(jobs.orders_job, row.solution, names, plan_id, row.revision)
+        out = await _mgr(request).light(jobs.orders_job, row.solution, names, plan_id, row.revision, head.tasks)
         if "failure" in out:
             raise _failure(out["failure"], ["query"])
         cached = json.dumps(out["orders"])
@@ -474,7 +474,7 @@ async def post_tasks(request: Request, body: TasksRequest) -> dict[str, Any]:
 
 @v1.get("/plans/{plan_id}/tasks", responses=errors, tags=["tasks"])
 async def get_tasks(request: Request, plan_id: str, format: str = Query("json", pattern="^(json|csv)$"),  # noqa: A002
-                    revision: int | None = Query(None, ge=0)) -> Response:
+                    revision: int | None = Query(None, ge=0, le=2**31)) -> Response:
     """The plan's task list (latest revision, or ``revision``): per task its name, place,
     window, service, penalty, and the robot (serial) and start the plan gives it."""
     head = head_or_404(request, plan_id)

@@ -279,10 +279,12 @@ def explain_job(instance: dict[str, Any], scheme: str, solver: str, time_limit: 
             "windows": list(ex.windows)}
 
 
-def orders_job(text: str, serials: list[str], order_prefix: str, revision: int) -> dict[str, Any]:
+def orders_job(text: str, serials: list[str], order_prefix: str, revision: int,
+               tasks: list[str | None] | None = None) -> dict[str, Any]:
     """``beamroute export --format vda5050`` of a stored revision: one order per robot. Every
     revision of a plan keeps each robot's ``orderId`` and raises ``orderUpdateId`` (and
-    ``headerId``) to the revision number."""
+    ``headerId``) to the revision number; a named task's serve action also carries its name
+    (action parameter ``task``)."""
     sol = solution_from_dict(parse_json(text))
     if sol.plan is None:
         return {"failure": JobFailure("no_plan", "the plan has no routes to send as orders")}
@@ -293,6 +295,12 @@ def orders_job(text: str, serials: list[str], order_prefix: str, revision: int) 
         return {"failure": JobFailure("bad_input", str(exc), "serials")}
     for order in orders:
         order["orderUpdateId"] = revision
+        for node in order["nodes"]:
+            for action in node["actions"]:
+                params = {p["key"]: p["value"] for p in action.get("actionParameters", [])}
+                v = params.get("node")
+                if tasks and isinstance(v, int) and 0 < v <= len(tasks) and tasks[v - 1]:
+                    action["actionParameters"].append({"key": "task", "value": tasks[v - 1]})
     return {"orders": orders}
 
 
