@@ -352,8 +352,8 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
     received = body.model_dump(exclude_unset=True)
     clock = asyncio.get_running_loop().time()
     async with mgr.replan_lock(plan_id):
-        latest = _store(request).latest(plan_id)
-        if latest is None or latest.status not in _HAS_PLAN:
+        latest = _store(request).latest_status(plan_id)
+        if latest is None or latest[1] not in _HAS_PLAN:
             raise ApiError(409, "the plan has no solution to re-plan", ["path", "plan_id"], "no_plan")
         head = head_or_404(request, plan_id)  # the task names of the latest revision
         doc = received
@@ -362,11 +362,11 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
                 doc = resolve_events(received, head.serials, task_names(head.tasks), len(head.tasks))
             except NameError_ as exc:
                 raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
-        out = await mgr.light(jobs.replan_job, plan_id, latest.revision, latest.solution, doc, solver, limit,
+        out = await mgr.light(jobs.replan_job, plan_id, latest[0], doc, solver, limit,
                               seed, True, _cfg(request).max_nodes)
         if "failure" in out:
             raise _failure(out["failure"], ["body"])
-        revision = latest.revision + 1
+        revision = latest[0] + 1
         _store(request).add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
                                      out["runtime_s"], json.dumps(doc), json.dumps(received),
                                      tasks_after(head.tasks, doc))

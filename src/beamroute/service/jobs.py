@@ -48,6 +48,7 @@ from ..solvers import SolveError, solve
 from ..solvers.options import ProgressEvent
 from ..solvers.registry import engine, resolve_engine
 from ..solvers.result import Result
+from .store import read_solution_text
 
 __all__ = ["init_worker", "warm", "solve_job", "replan_job", "validate_job", "explain_job", "orders_job",
            "JobFailure", "FIRST_PLAN_S", "objective_of"]
@@ -57,7 +58,7 @@ FIRST_PLAN_S = 0.5
 #: progress messages per second at most (each is a database write on the server)
 PROGRESS_HZ = 4.0
 
-_STATE: dict[str, Any] = {"queue": None, "stop_dir": None, "current": None}
+_STATE: dict[str, Any] = {"queue": None, "stop_dir": None, "db": None, "current": None}
 #: schedules this process made or checked, by (plan id, revision): the next event on a plan
 #: re-plans from it without rebuilding and re-checking the chain
 _SCHEDULES: OrderedDict[tuple[str, int], tuple[Schedule, dict[str, Any]]] = OrderedDict()
@@ -74,10 +75,11 @@ class JobFailure:
     field: str | None = None
 
 
-def init_worker(queue: Any, stop_dir: str) -> None:
-    """Pool initializer: where progress goes, where stop files are; SIGINT ignored outside a
-    stoppable solve (the server's own Ctrl-C reaches the whole process group)."""
-    _STATE["queue"], _STATE["stop_dir"] = queue, stop_dir
+def init_worker(queue: Any, stop_dir: str, db: str) -> None:
+    """Pool initializer: where progress goes, where stop files are, the database (read-only
+    here); SIGINT ignored outside a stoppable solve (the server's own Ctrl-C reaches the whole
+    process group)."""
+    _STATE["queue"], _STATE["stop_dir"], _STATE["db"] = queue, stop_dir, db
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     warnings.simplefilter("ignore")  # InstanceWarning etc.: a request's extra fields are not an error
 
@@ -199,13 +201,17 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ re-plan
-def _schedule(plan_id: str, revision: int, text: str) -> tuple[Schedule, dict[str, Any]]:
+def _schedule(plan_id: str, revision: int) -> tuple[Schedule, dict[str, Any]]:
     """The schedule of a stored revision, checked as ``beamroute replan`` checks its input
-    (:func:`file_violations`); from this process's cache when it made or checked it."""
+    (:func:`file_violations`); from this process's cache when it made or checked it, else
+    read from the database."""
     hit = _SCHEDULES.get((plan_id, revision))
     if hit is not None:
         _SCHEDULES.move_to_end((plan_id, revision))
         return hit
+    text = read_solution_text(_STATE["db"], plan_id, revision)
+    if text is None:
+        raise ReplanError(f"plan {plan_id} has no revision {revision}", bad_input=True)
     data = parse_json(text)
     schedule = schedule_from_dict(data)
     problems = file_violations(solution_from_dict(data))
@@ -222,16 +228,16 @@ def _remember(key: tuple[str, int], schedule: Schedule, data: dict[str, Any]) ->
     return schedule, data
 
 
-def replan_job(plan_id: str, revision: int, text: str, events: dict[str, Any], solver: str, time_limit: float,
+def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str, time_limit: float,
                seed: int = 0, warm_start: bool = True, max_nodes: int | None = None) -> dict[str, Any]:
-    """Re-plan revision ``revision`` (its document ``text``) after an events document: returns
+    """Re-plan revision ``revision`` of a stored plan after an events document: returns
     ``{solution, status, objective_s, runtime_s, replan_s}`` for revision + 1, or ``{failure}``."""
     clock = time.perf_counter()
     try:
         evs = events_from_dict(events)
         if not evs:
             raise EventError("events", "the events document lists no events; nothing to re-plan")
-        schedule, data = _schedule(plan_id, revision, text)
+        schedule, data = _schedule(plan_id, revision)
         if (full := chain_room(schedule, evs)) is not None:
             raise EventError("events", full)
         if max_nodes is not None:

@@ -106,7 +106,7 @@ class Manager:
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(workers, mp_context=self._ctx, initializer=jobs.init_worker,
-                                   initargs=(self._queue, self._stop_dir))
+                                   initargs=(self._queue, self._stop_dir, str(self.store.path)))
 
     async def close(self) -> None:
         """Stop the running solves (their best plans are kept) and the pools."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Store", "PlanRow", "PlanHead", "RevisionRow", "STATES", "TERMINAL"]
+__all__ = ["Store", "read_solution_text", "PlanRow", "PlanHead", "RevisionRow", "STATES", "TERMINAL"]
 
 #: a plan's states; ``done``, ``stopped`` and ``failed`` are final for its solve
 STATES = ("queued", "running", "done", "stopped", "failed")
@@ -253,6 +253,13 @@ class Store:
                                    (plan_id,)).fetchone()
         return None if r is None else RevisionRow(*r)
 
+    def latest_status(self, plan_id: str) -> tuple[int, str] | None:
+        """``(revision, status)`` of a plan's latest revision, without its document."""
+        with self._lock:
+            r = self._conn.execute("SELECT revision, status FROM revisions WHERE plan_id = ? ORDER BY revision DESC "
+                                   "LIMIT 1", (plan_id,)).fetchone()
+        return None if r is None else (int(r[0]), str(r[1]))
+
     def revision(self, plan_id: str, revision: int) -> RevisionRow | None:
         with self._lock:
             r = self._conn.execute("SELECT plan_id, revision, solution, status, objective_s, runtime_s, created_s "
@@ -281,3 +288,15 @@ class Store:
         with self._tx() as c:
             c.execute("INSERT OR IGNORE INTO orders (plan_id, revision, serials, body, created_s) VALUES (?, ?, ?, ?, "
                       "?)", (plan_id, revision, json.dumps(serials), body, time.time()))
+
+
+def read_solution_text(db: str | Path, plan_id: str, revision: int) -> str | None:
+    """A revision's solution document, read-only (the worker processes read it themselves
+    rather than receive it: a re-plan chain grows with every revision)."""
+    conn = sqlite3.connect(f"file:{Path(db).resolve()}?mode=ro", uri=True, timeout=30)
+    try:
+        r = conn.execute("SELECT solution FROM revisions WHERE plan_id = ? AND revision = ?",
+                         (plan_id, revision)).fetchone()
+    finally:
+        conn.close()
+    return None if r is None else str(r[0])
