@@ -153,6 +153,8 @@ def main() -> None:
               f"p50 {np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s; "
               f"last revision {'valid' if not bad else bad[0]}")
 
+        if args.plans <= 0:
+            return
         small = [instance_to_dict(generate("B", 50, 5, seed=args.seed + s, network=hex_grid(1), window_s=(0, 3600),
                                            depot_window_s=(0, 3600))) for s in range(args.plans)]
         ids: list[str] = []

@@ -252,7 +252,9 @@ def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str,
     except ReplanError as exc:
         return {"failure": JobFailure("bad_input" if exc.bad_input else "no_plan", str(exc))}
     doc = schedule_to_dict(new, {id(schedule): data})
-    text_out = json.dumps(doc, indent=1) + "\n"
+    # compact: the C encoder (json.dumps with indent runs in Python, and a re-plan embeds the whole
+    # chain before it: 0.6 s instead of 0.03 s at 3 MB)
+    text_out = json.dumps(doc, separators=(",", ":")) + "\n"
     _remember((plan_id, revision + 1), new, doc)
     return {"solution": text_out, "status": doc["status"], "objective_s": doc["objective_s"],
             "runtime_s": doc["runtime_s"], "replan_s": time.perf_counter() - clock}
