@@ -14,6 +14,7 @@ import json
 import re
 import uuid
 from collections.abc import AsyncIterator
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -197,6 +198,7 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
     app.add_exception_handler(ApiError, _api_error)  # type: ignore[arg-type]
     app.add_exception_handler(RequestValidationError, _invalid)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, _http)  # type: ignore[arg-type]
+    app.add_exception_handler(BrokenProcessPool, _broken)  # type: ignore[arg-type]
     app.add_exception_handler(Exception, _internal)
     app.include_router(service)
     app.include_router(v1)
@@ -222,6 +224,11 @@ async def _invalid(request: Request, exc: RequestValidationError) -> JSONRespons
 async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
     return JSONResponse(_error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
                         headers=getattr(exc, "headers", None))
+
+async def _broken(request: Request, exc: BrokenProcessPool) -> JSONResponse:
+    return JSONResponse(_error_body("a worker process died (killed or out of memory); a new one is starting, "
+                                    "retry"), status_code=503, headers={"Retry-After": "5"})
+
 
 async def _internal(request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse(_error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"),
@@ -269,7 +276,7 @@ def head_or_404(request: Request, plan_id: str) -> Any:
          tags=["plans"])
 async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     """Queue a plan: 202 with its id; poll ``GET /v1/plans/{id}``."""
-    instance = _with_tasks(body.instance.model_dump(exclude_unset=True), body.tasks, body.tasks_csv)
+    instance = _with_tasks((await _raw_body(request))["instance"], body.tasks, body.tasks_csv)
     if len(instance["nodes"]) > _cfg(request).max_nodes:
         raise ApiError(422, f"instance.nodes: {len(instance['nodes'])} tasks; the server takes at most "
                             f"{_cfg(request).max_nodes} (--max-nodes)", ["body", "instance", "nodes"])
@@ -349,7 +356,7 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
     if limit > _cfg(request).max_time_limit_s:
         raise ApiError(422, f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
                        ["query", "time_limit_s"])
-    received = body.model_dump(exclude_unset=True)
+    received = await _raw_body(request)
     clock = asyncio.get_running_loop().time()
     async with mgr.replan_lock(plan_id):
         latest = _store(request).latest_status(plan_id)
@@ -460,7 +467,7 @@ async def get_orders(request: Request, plan_id: str, format: str = Query("vda505
 async def post_tasks(request: Request, body: TasksRequest) -> dict[str, Any]:
     """A task list (JSON rows or CSV: name, station | xy_m | vertex, window, service_s, penalty_s)
     onto an instance (a floor's): the instance to post as a plan, checked by the library."""
-    instance = _with_tasks(body.instance.model_dump(exclude_unset=True), body.tasks, body.tasks_csv)
+    instance = _with_tasks((await _raw_body(request))["instance"], body.tasks, body.tasks_csv)
     if body.tasks is None and body.tasks_csv is None:
         raise ApiError(422, "tasks: give the task list as tasks (JSON rows) or tasks_csv", ["body", "tasks"])
     if len(instance["nodes"]) > _cfg(request).max_nodes:
@@ -492,7 +499,7 @@ async def get_tasks(request: Request, plan_id: str, format: str = Query("json", 
 @v1.post("/validate", response_model=ValidateOut, responses=errors, tags=["tools"])
 async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
     """``beamroute validate`` of a solution document (a re-plan checked down its chain)."""
-    out = await _mgr(request).light(jobs.validate_job, body.model_dump(exclude_unset=True))
+    out = await _mgr(request).light(jobs.validate_job, await _raw_body(request))
     if "failure" in out:
         raise _failure(out["failure"], ["body"])
     return ValidateOut(**out)
@@ -500,7 +507,7 @@ async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
 @v1.post("/explain", response_model=ExplainOut, responses={**errors, 429: {"model": ErrorOut}}, tags=["tools"])
 async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
     """``beamroute explain``: why an instance has no plan."""
-    instance = body.instance.model_dump(exclude_unset=True)
+    instance = (await _raw_body(request))["instance"]
     if len(instance["nodes"]) > _cfg(request).max_nodes:
         raise ApiError(422, f"instance.nodes: more than {_cfg(request).max_nodes} tasks (--max-nodes)",
                        ["body", "instance", "nodes"])
@@ -512,6 +519,12 @@ async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
     if "failure" in out:
         raise _failure(out["failure"], ["body", "instance"])
     return ExplainOut(**out)
+
+
+async def _raw_body(request: Request) -> Any:
+    """The request's JSON as sent (the pydantic model has checked its shape): the library reads
+    the documents themselves, with no coercion on the way."""
+    return await request.json()
 
 
 def _with_tasks(instance: dict[str, Any], rows: list[TaskRow] | None, text: str | None) -> dict[str, Any]:

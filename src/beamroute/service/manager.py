@@ -170,7 +170,11 @@ class Manager:
             self.store.set_state(plan_id, "stopped", "stopped before it started", only_from=("queued", "running"))
         else:
             exc = fut.exception()
-            if exc is not None:
+            if exc is not None and self._closing:  # the server is stopping (its workers signalled with it)
+                self.store.set_state(plan_id, "stopped", "the server stopped while this plan was solved"
+                                     + ("; its best plan so far is kept" if self.store.latest_status(plan_id) else ""),
+                                     only_from=("queued", "running"))
+            elif exc is not None:
                 why = ("a worker process died (killed or out of memory)" if isinstance(exc, BrokenProcessPool)
                        else f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
                 self.store.set_state(plan_id, "failed", why, only_from=("queued", "running"))
@@ -265,7 +269,12 @@ class Manager:
         """Run a re-plan, validation or orders job in the light process and await it."""
         assert self._light is not None
         fut = self._submit(self._light, fn, *args)
-        return await asyncio.wrap_future(fut)
+        try:
+            return await asyncio.wrap_future(fut)
+        except BrokenProcessPool:  # the process died (killed, out of memory): a new one for the next call
+            if self._light is not None and not self._closing:
+                self._light = self._pool(1)
+            raise
 
     async def solve_pool(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Run a job (``explain``) in the solve pool, counted against ``--max-jobs``."""

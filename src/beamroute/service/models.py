@@ -24,7 +24,7 @@ Pair = list[Number]
 
 
 class _Doc(BaseModel):
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", strict=True)  # no coercion ("3" is no number)
 
 
 class NodeDoc(_Doc):
@@ -106,7 +106,7 @@ class ObjectiveSpec(BaseModel):
     """An objective: its kind, with ``weights`` (weighted) or ``rate_weight_s_per_mbit`` and
     ``interference`` (rate_aware). Radio maps are files on the server and not taken."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     kind: Literal["travel_time", "makespan", "weighted", "rate_aware"]
     weights: list[Number] | None = Field(None, min_length=2, max_length=2)
     rate_weight_s_per_mbit: Number | None = None
@@ -116,7 +116,7 @@ class ObjectiveSpec(BaseModel):
 class RobotRef(BaseModel):
     """A robot of the plan, in robot order: its serial number (orders, events)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     serial: str | None = Field(None, max_length=100)
 
 
@@ -124,7 +124,7 @@ class TaskRow(BaseModel):
     """One task of a task list (``POST /v1/tasks``): a name, where it is (a floor ``station``
     — a vertex name —, ``xy_m`` or ``vertex``), its window, service and optional late penalty."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     name: str = Field(min_length=1, max_length=200)
     station: str | None = None
     xy_m: list[Number] | None = Field(None, min_length=2, max_length=2)
@@ -137,7 +137,7 @@ class TaskRow(BaseModel):
 class PlanRequest(BaseModel):
     """``POST /v1/plans``: what to plan."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     instance: InstanceDoc
     scheme: Literal["ca", "cua"]
     solver: Literal["auto", "cpsat", "milp", "heuristic", "brute"] = "auto"
@@ -195,7 +195,7 @@ class ValidateOut(BaseModel):
 
 
 class ExplainRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     instance: InstanceDoc
     scheme: Literal["ca", "cua"] = "ca"
     solver: Literal["auto", "cpsat", "milp", "brute"] = "auto"
@@ -223,7 +223,7 @@ class ErrorOut(BaseModel):
 class TasksRequest(BaseModel):
     """``POST /v1/tasks``: a task list (JSON rows or CSV) onto an instance, e.g. a floor's."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     instance: InstanceDoc
     tasks: list[TaskRow] | None = Field(None, min_length=1)
     tasks_csv: str | None = None
