@@ -45,13 +45,21 @@ class Server:
         headers = {"Authorization": f"Bearer {tok}"} if tok else {}
         return httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
 
-    def kill(self, sig: int = signal.SIGKILL) -> None:
-        """Signal the server's process group (the server and its worker processes)."""
+    def kill(self, sig: int = signal.SIGKILL, group: bool = True) -> None:
+        """Signal the server's process group (the server and its worker processes), or with
+        ``group=False`` the server process alone."""
         try:
-            os.killpg(self.proc.pid, sig)
+            if group:
+                os.killpg(self.proc.pid, sig)
+            else:
+                os.kill(self.proc.pid, sig)
         except ProcessLookupError:
             pass
         self.proc.wait(timeout=30)
+
+    def children(self) -> list[int]:
+        out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(self.proc.pid)], capture_output=True, text=True)
+        return [int(p) for p in out.stdout.split()]
 
 
 def start_server(tmp: Path, db: Path | None = None, workers: int = 1, token: str | None = TOKEN,

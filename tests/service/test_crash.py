@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +14,14 @@ from beamroute.io.operations_json import file_violations
 from beamroute.io.solution_json import solution_from_dict
 
 from .conftest import small_instance, start_server, wait_plan
+
+
+def _alive(pid: int) -> bool:
+    """A process that exists and is no zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 @pytest.mark.slow
@@ -38,8 +47,9 @@ def test_kill_9_mid_solve_and_restart(tmp_path):
                     break
                 time.sleep(0.1)
             assert mid["state"] == "running" and mid["solution"] is not None
+        workers = srv.children()
     finally:
-        srv.kill(signal.SIGKILL)  # the server and its workers, no clean-up
+        srv.kill(signal.SIGKILL, group=False)  # kill -9 of the server: no clean-up
     srv = start_server(tmp_path, db=srv.db, workers=1)
     try:
         with srv.client() as c:
@@ -54,5 +64,9 @@ def test_kill_9_mid_solve_and_restart(tmp_path):
             r = c.post(f"/v1/plans/{done['id']}/events", json={"format": "beamroute.events/1", "events": [
                 {"at_s": 25.0, "type": "robot_up", "robot": "A3"}]})
             assert r.status_code == 201 and r.json()["revision"] == 2
+        deadline = time.monotonic() + 10  # the killed server's workers end themselves
+        while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in workers):
+            time.sleep(0.2)
+        assert workers and not [p for p in workers if _alive(p)]
     finally:
         srv.kill(signal.SIGTERM)

@@ -26,6 +26,7 @@ import json
 import math
 import os
 import signal
+import threading
 import time
 import warnings
 from collections import OrderedDict
@@ -81,7 +82,18 @@ def init_worker(queue: Any, stop_dir: str, db: str) -> None:
     process group)."""
     _STATE["queue"], _STATE["stop_dir"], _STATE["db"] = queue, stop_dir, db
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    threading.Thread(target=_orphan_watch, args=(parent,), name="beamroute-orphan-watch", daemon=True).start()
     warnings.simplefilter("ignore")  # InstanceWarning etc.: a request's extra fields are not an error
+
+
+def _orphan_watch(parent: int) -> None:
+    """End this worker when the server is gone (``kill -9`` leaves no one to stop it): a solve
+    of an orphan would run to its time limit for no one."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            os._exit(0)
 
 
 def warm(engines: tuple[str, ...] = ("heuristic",)) -> int:
