@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 from pathlib import Path
@@ -14,6 +15,8 @@ from beamroute.io.solution_json import solution_from_dict
 
 from .conftest import ROOT, Server, small_instance, start_server, validate_file, wait_plan
 
+#: examples per operation of the schemathesis test (BEAMROUTE_SCHEMA_EXAMPLES=40 for a longer hunt)
+EXAMPLES = int(os.environ.get("BEAMROUTE_SCHEMA_EXAMPLES", "6"))
 SCHEMA = ROOT.parent / "shared" / "standards" / "vda5050-2.1.0" / "order.schema"
 
 
@@ -272,7 +275,7 @@ def test_no_5xx_from_the_openapi_schema(server: Server):
         if op.path.endswith("/stream"):
             continue  # a stream stays open; it is tested above
 
-        @settings(max_examples=6, deadline=None, database=None, derandomize=True,
+        @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
                   suppress_health_check=list(HealthCheck))
         @given(case=op.as_strategy())
         def run(case) -> None:
