@@ -247,6 +247,10 @@ class Manager:
 
     def _message(self, msg: tuple[Any, ...]) -> None:
         kind, plan_id = msg[0], msg[1]
+        with self._lock:
+            fut = self._futures.get(plan_id)
+        if fut is None or fut.done():  # a late message of a finished job: its final plan stands
+            return
         if kind == "started":
             with self._lock:
                 self._pids[plan_id] = int(msg[2])
