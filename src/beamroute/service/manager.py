@@ -180,6 +180,8 @@ class Manager:
                 self.store.set_state(plan_id, "failed", why, only_from=("queued", "running"))
             else:
                 self._finish(plan_id, fut.result())
+        with self._lock:  # the future holds the solution text: let it go
+            self._futures.pop(plan_id, None)
         self._notify(plan_id, "state")
 
     def _finish(self, plan_id: str, out: dict[str, Any]) -> None:
