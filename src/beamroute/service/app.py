@@ -207,11 +207,11 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
 
 
 
-
 # ------------------------------------------------------------------ errors
 async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
     detail = [] if exc.loc is None else [{"loc": exc.loc, "msg": exc.message, "type": exc.kind}]
     return JSONResponse(_error_body(exc.message, detail), status_code=exc.status, headers=exc.headers)
+
 
 async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
     detail = [{"loc": list(e.get("loc", ())), "msg": _one_line(e.get("msg", "")), "type": e.get("type", "")}
@@ -221,9 +221,11 @@ async def _invalid(request: Request, exc: RequestValidationError) -> JSONRespons
     more = f" (and {len(detail) - 1} more)" if len(detail) > 1 else ""
     return JSONResponse(_error_body(f"{where}: {first['msg']}{more}", detail), status_code=422)
 
+
 async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
     return JSONResponse(_error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
                         headers=getattr(exc, "headers", None))
+
 
 async def _broken(request: Request, exc: BrokenProcessPool) -> JSONResponse:
     return JSONResponse(_error_body("a worker process died (killed or out of memory); a new one is starting, "
@@ -256,14 +258,17 @@ async def health(request: Request) -> dict[str, Any]:
     """The server answers (200)."""
     return {"status": "ok", "version": __version__, "workers": _cfg(request).workers}
 
+
 @service.get("/metrics", tags=["service"], response_class=PlainTextResponse)
 async def metrics(request: Request) -> PlainTextResponse:
     """Prometheus text format: plans by state, solve seconds, re-plan latency."""
     text = await anyio.to_thread.run_sync(_mgr(request).metrics)
     return PlainTextResponse(text, media_type="text/plain; version=0.0.4; charset=utf-8")
 
+
 v1 = APIRouter(prefix="/v1", dependencies=[Depends(HTTPBearer(auto_error=False))])
 errors: dict[int | str, dict[str, Any]] = {401: {"model": ErrorOut}, 404: {"model": ErrorOut}, 422: {"model": ErrorOut}}
+
 
 def head_or_404(request: Request, plan_id: str) -> Any:
     head = _store(request).plan_head(plan_id)
@@ -271,7 +276,8 @@ def head_or_404(request: Request, plan_id: str) -> Any:
         raise ApiError(404, f"no plan {plan_id[:80]!r}", ["path", "plan_id"], "not_found")
     return head
 
-# -------------------------------------------------------------- plans
+
+# ------------------------------------------------------------------ plans
 @v1.post("/plans", status_code=202, response_model=PlanAccepted, responses={**errors, 429: {"model": ErrorOut}},
          tags=["plans"])
 async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
@@ -287,15 +293,16 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     objective = body.objective
     obj = objective.model_dump(exclude_none=True) if isinstance(objective, ObjectiveSpec) else objective
     try:
-        await anyio.to_thread.run_sync(_check_instance, instance)
         jobs.objective_of(obj)
+    except ValueError as exc:
+        raise ApiError(422, _one_line(str(exc)), ["body", "objective"]) from None
+    try:
+        await anyio.to_thread.run_sync(_check_instance, instance)
         serials = serials_for(instance, None if body.fleet is None else [r.model_dump() for r in body.fleet])
     except NameError_ as exc:
         raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
     except InstanceError as exc:
         raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body", "instance"])) from None
-    except ValueError as exc:
-        raise ApiError(422, _one_line(str(exc)), ["body", "objective"]) from None
     if _store(request).count_plans() >= _cfg(request).max_plans:
         raise ApiError(429, f"the server stores its limit of {_cfg(request).max_plans} plans (--max-plans)",
                        kind="full", headers={"Retry-After": "3600"})
@@ -312,11 +319,13 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     mgr.submit_plan(plan_id, job)
     return PlanAccepted(id=plan_id, state="queued")
 
+
 @v1.get("/plans", tags=["plans"])
 async def list_plans(request: Request, limit: int = Query(100, ge=1, le=1000),
                      offset: int = Query(0, ge=0, le=2**31)) -> dict[str, Any]:
     """Stored plans, newest first: id, name, state."""
     return {"plans": [{"id": i, "name": n, "state": s} for i, n, s in _store(request).plans(limit, offset)]}
+
 
 @v1.get("/plans/{plan_id}", response_model=PlanOut, responses=errors, tags=["plans"])
 async def get_plan(request: Request, plan_id: str) -> Response:
@@ -324,6 +333,7 @@ async def get_plan(request: Request, plan_id: str) -> Response:
     head = head_or_404(request, plan_id)
     latest = _store(request).latest(plan_id)
     return _raw(_plan_text(head, latest))
+
 
 @v1.delete("/plans/{plan_id}", response_model=PlanAccepted, responses=errors, tags=["plans"])
 async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
@@ -338,7 +348,8 @@ async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
     head = head_or_404(request, plan_id)
     return PlanAccepted(id=plan_id, state=head.state)
 
-# -------------------------------------------------------------- events and revisions
+
+# ------------------------------------------------------------------ events and revisions
 @v1.post("/plans/{plan_id}/events", status_code=201, response_model=RevisionOut,
          responses={**errors, 409: {"model": ErrorOut}}, tags=["revisions"])
 async def post_events(request: Request, plan_id: str, body: EventsDoc,
@@ -381,11 +392,13 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
     mgr.notify_revision(plan_id, revision)
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{out["solution"]}}}', 201)
 
+
 @v1.get("/plans/{plan_id}/revisions", response_model=RevisionsOut, responses=errors, tags=["revisions"])
 async def get_revisions(request: Request, plan_id: str) -> RevisionsOut:
     """Every revision: number, status, objective, runtime, time, and the events that made it."""
     head_or_404(request, plan_id)
     return RevisionsOut(id=plan_id, revisions=_store(request).revisions(plan_id))
+
 
 @v1.get("/plans/{plan_id}/revisions/{revision}", response_model=RevisionOut, responses=errors,
         tags=["revisions"])
@@ -396,6 +409,7 @@ async def get_revision(request: Request, plan_id: str, revision: int = Path(ge=0
     if row is None:
         raise ApiError(404, f"plan {plan_id!r} has no revision {revision}", ["path", "revision"], "not_found")
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{row.solution}}}')
+
 
 @v1.get("/plans/{plan_id}/stream", responses=errors, tags=["revisions"],
         response_class=StreamingResponse)
@@ -437,7 +451,8 @@ async def stream(request: Request, plan_id: str,
     return StreamingResponse(events(), media_type="text/event-stream",
                              headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
-# -------------------------------------------------------------- orders
+
+# ------------------------------------------------------------------ orders
 @v1.get("/plans/{plan_id}/orders", response_model=OrdersOut, responses={**errors, 409: {"model": ErrorOut}},
         tags=["orders"])
 async def get_orders(request: Request, plan_id: str, format: str = Query("vda5050", pattern="^vda5050$"),  # noqa: A002
@@ -462,7 +477,8 @@ async def get_orders(request: Request, plan_id: str, format: str = Query("vda505
         _store(request).put_orders(plan_id, row.revision, names, cached)
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"orders":{cached}}}')
 
-# -------------------------------------------------------------- task lists
+
+# ------------------------------------------------------------------ task lists
 @v1.post("/tasks", responses=errors, tags=["tasks"])
 async def post_tasks(request: Request, body: TasksRequest) -> dict[str, Any]:
     """A task list (JSON rows or CSV: name, station | xy_m | vertex, window, service_s, penalty_s)
@@ -495,7 +511,7 @@ async def get_tasks(request: Request, plan_id: str, format: str = Query("json", 
     return _raw(json.dumps({"id": plan_id, "revision": row.revision, "tasks": table}))
 
 
-# -------------------------------------------------------------- validate, explain
+# ------------------------------------------------------------------ validate, explain
 @v1.post("/validate", response_model=ValidateOut, responses=errors, tags=["tools"])
 async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
     """``beamroute validate`` of a solution document (a re-plan checked down its chain)."""
@@ -503,6 +519,7 @@ async def validate(request: Request, body: SolutionDoc) -> ValidateOut:
     if "failure" in out:
         raise _failure(out["failure"], ["body"])
     return ValidateOut(**out)
+
 
 @v1.post("/explain", response_model=ExplainOut, responses={**errors, 429: {"model": ErrorOut}}, tags=["tools"])
 async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
