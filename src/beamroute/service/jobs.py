@@ -178,7 +178,7 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
     try:
         with _stoppable(key):
             try:
-                if limit >= 2 * FIRST_PLAN_S and solver not in ("heuristic", "brute") and inst.n > 7:
+                if limit >= 2 * FIRST_PLAN_S and solver != "brute" and inst.n > 7:
                     first = solve(inst, scheme, "heuristic", time_limit=FIRST_PLAN_S, seed=seed, objective=objective)
                     if first.plan is not None:
                         best.append(first)
