@@ -1,7 +1,7 @@
 """A real ``beamroute serve`` in a subprocess on a free loopback port, and an httpx client.
 
-``server`` is one server for the module that asks for it (with a token file); ``start_server``
-starts more (the crash test kills one with SIGKILL and restarts it on the same database).
+``start_server`` starts one (with a token file unless told otherwise): ``test_server.py`` shares
+one per module, the crash test kills one with SIGKILL and restarts it on the same database.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,13 +88,6 @@ def start_server(tmp: Path, db: Path | None = None, workers: int = 1, token: str
         time.sleep(0.2)
     srv.kill()
     raise RuntimeError(f"beamroute serve did not answer in 60 s: {log.read_text()[-2000:]}")
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    srv = start_server(tmp_path_factory.mktemp("serve"), workers=2)
-    yield srv
-    srv.kill(signal.SIGTERM)
 
 
 def small_instance(nodes: int = 12, robots: int = 3, seed: int = 7) -> dict:
