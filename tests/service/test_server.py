@@ -162,6 +162,16 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
                 break
             time.sleep(0.1)
         assert got["state"] == "running" and got["revision"] == 0 and _valid(got["solution"]) == []
+        # an event on a running plan stops its solve and re-plans its best plan so far
+        ev = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
+            {"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}]})
+        assert ev.status_code == 201 and ev.json()["revision"] == 1, ev.text
+        stopped = c.get(f"/v1/plans/{pid}").json()
+        assert stopped["state"] == "stopped" and stopped["revision"] == 1
+        assert c.get(f"/v1/plans/{pid}/revisions/0").json()["solution"] == ev.json()["solution"]["replan"]["previous"]
+        pid = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto",
+                                        "time_limit_s": 100}).json()["id"]
+        time.sleep(0.5)
         others = [c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 100})
                   for _ in range(6)]
         assert [r.status_code for r in others[:5]] == [202] * 5

@@ -339,12 +339,7 @@ async def get_plan(request: Request, plan_id: str) -> Response:
 async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
     """Stop a queued or running solve; its best plan so far is kept (``state: stopped``)."""
     head_or_404(request, plan_id)
-    mgr = _mgr(request)
-    if mgr.stop(plan_id):
-        for _ in range(200):  # a running engine ends its search within a few tenths of a second
-            if not mgr.running(plan_id):
-                break
-            await asyncio.sleep(0.05)
+    await _stop_and_wait(_mgr(request), plan_id)
     head = head_or_404(request, plan_id)
     return PlanAccepted(id=plan_id, state=head.state)
 
@@ -361,8 +356,15 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
     head = head_or_404(request, plan_id)
     mgr = _mgr(request)
     if head.state in ("queued", "running"):
-        raise ApiError(409, "the plan is still being solved; wait for it or stop it (DELETE) first",
-                       ["path", "plan_id"], "busy")
+        # events mean the plan is in operation: its solve stops, and the best plan so far is the
+        # one re-planned (a plan still without one cannot take events)
+        if _store(request).latest_status(plan_id) is None:
+            raise ApiError(409, "the plan has no solution yet; wait for its first plan (or stop it with DELETE)",
+                           ["path", "plan_id"], "busy")
+        await _stop_and_wait(mgr, plan_id)
+        if mgr.running(plan_id):
+            raise ApiError(409, "the plan's solve is still stopping; retry in a moment", ["path", "plan_id"], "busy",
+                           headers={"Retry-After": "1"})
     limit = time_limit_s if time_limit_s is not None else _cfg(request).replan_time_limit_s
     if limit > _cfg(request).max_time_limit_s:
         raise ApiError(422, f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
@@ -536,6 +538,14 @@ async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
     if "failure" in out:
         raise _failure(out["failure"], ["body", "instance"])
     return ExplainOut(**out)
+
+
+async def _stop_and_wait(mgr: Manager, plan_id: str, seconds: float = 10.0) -> None:
+    """Stop a plan's solve and wait (up to ``seconds``) until it has ended and stored its plan."""
+    if mgr.stop(plan_id):
+        deadline = asyncio.get_running_loop().time() + seconds
+        while mgr.running(plan_id) and asyncio.get_running_loop().time() < deadline:
+            await asyncio.sleep(0.05)  # a running engine ends its search within a few tenths of a second
 
 
 async def _raw_body(request: Request) -> Any:

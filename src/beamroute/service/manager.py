@@ -301,9 +301,10 @@ class Manager:
         return self._replan_locks.setdefault(plan_id, asyncio.Lock())
 
     def running(self, plan_id: str) -> bool:
+        """The plan's solve is queued or running, or has ended and its plan is not stored yet
+        (its entry goes when :meth:`_solved` has stored everything)."""
         with self._lock:
-            fut = self._futures.get(plan_id)
-        return fut is not None and not fut.done()
+            return plan_id in self._futures
 
     # ------------------------------------------------------------------ stream
     def subscribe(self, plan_id: str) -> asyncio.Queue:
