@@ -37,6 +37,10 @@ def serve_cmd(
                                             "when the request gives none, seconds."),
     max_jobs: int = typer.Option(64, "--max-jobs", min=1, help="Solves queued or running at once; more is 429."),
     max_plans: int = typer.Option(100_000, "--max-plans", min=1, help="Plans stored; more is 429."),
+    executor: str = typer.Option("local", "--executor", help="local: the process pool of --workers; dask: solves "
+                                 "on the Dask cluster at --scheduler (needs beamroute[dask])."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="The Dask scheduler, e.g. "
+                                         "tcp://10.0.0.5:8786 (with --executor dask)."),
     log_level: str = typer.Option("warning", "--log-level", help="uvicorn's log level (info logs every request)."),
 ) -> None:
     """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
@@ -49,7 +53,8 @@ def serve_cmd(
     config = ServiceConfig(db=str(db), workers=workers, host=host, port=port,
                            token_file=None if token_file is None else str(token_file), max_body_bytes=max_body_bytes,
                            max_nodes=max_nodes, max_time_limit_s=max_time_limit, default_time_limit_s=time_limit,
-                           replan_time_limit_s=replan_time_limit, max_jobs=max_jobs, max_plans=max_plans)
+                           replan_time_limit_s=replan_time_limit, max_jobs=max_jobs, max_plans=max_plans,
+                           executor=executor, scheduler=scheduler)
     try:
         config.checked()
         if db.exists() and not db.is_file():
@@ -57,7 +62,8 @@ def serve_cmd(
     except ConfigError as exc:
         raise fail(str(exc)) from None
     os.environ[CONFIG_ENV] = config.to_json()
-    typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {workers} worker(s)"
+    where = f"solves on the Dask cluster at {scheduler}" if executor == "dask" else f"{workers} worker(s)"
+    typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
                f"{', bearer tokens' if token_file else ''})", err=True)
     uvicorn.run("beamroute.service.app:app_from_env", factory=True, host=host, port=port, log_level=log_level,
                 workers=1, timeout_graceful_shutdown=15)

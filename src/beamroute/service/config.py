@@ -41,6 +41,8 @@ class ServiceConfig:
         replan_time_limit_s: a re-plan's engine time when the request gives none.
         max_jobs: solves queued or running at once; one more is 429 with ``Retry-After``.
         max_plans: plans stored; one more is 429 (delete plans or use another ``--db``).
+        executor: ``local`` (the process pool) or ``dask``: solves go to the Dask cluster at
+            ``scheduler`` (re-plans, validation and orders stay in the local process).
     """
 
     db: str = "beamroute.sqlite"
@@ -55,6 +57,8 @@ class ServiceConfig:
     replan_time_limit_s: float = 0.3
     max_jobs: int = 64
     max_plans: int = 100_000
+    executor: str = "local"
+    scheduler: str | None = None
     tokens: tuple[str, ...] = field(default=(), repr=False)
 
     def checked(self) -> ServiceConfig:
@@ -72,6 +76,12 @@ class ServiceConfig:
         if self.default_time_limit_s > self.max_time_limit_s:
             raise ConfigError(f"--time-limit {self.default_time_limit_s:g} is above --max-time-limit "
                               f"{self.max_time_limit_s:g}")
+        if self.executor not in ("local", "dask"):
+            raise ConfigError(f"--executor: expected local or dask, got {self.executor!r}")
+        if self.executor == "dask" and not self.scheduler:
+            raise ConfigError("--executor dask: give the cluster's --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
+        if self.executor == "local" and self.scheduler:
+            raise ConfigError("--scheduler: only with --executor dask")
         tokens = read_tokens(self.token_file) if self.token_file is not None else ()
         if not tokens and not is_loopback(self.host):
             raise ConfigError(f"--host {self.host}: binding beyond the loopback interface needs --token-file "

@@ -126,7 +126,11 @@ def _on_sigint(signum: int, frame: Any) -> None:
 
 @contextmanager
 def _stoppable(key: str) -> Iterator[None]:
-    """While inside, SIGINT with ``key``'s stop file interrupts (KeyboardInterrupt)."""
+    """While inside, SIGINT with ``key``'s stop file interrupts (KeyboardInterrupt). Only in a
+    pool process's main thread (a Dask worker runs tasks in threads, which take no signals)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     _STATE["current"] = key
     signal.signal(signal.SIGINT, _on_sigint)
     try:

@@ -77,6 +77,7 @@ class Manager:
         self._queue: Any = None
         self._stop_dir = ""
         self._solve: ProcessPoolExecutor | None = None
+        self._client: Any = None  # a distributed.Client with --executor dask
         self._light: ProcessPoolExecutor | None = None
         self._futures: dict[str, Future] = {}  # plan id → its solve
         self._pids: dict[str, int] = {}  # plan id → the worker solving it
@@ -95,13 +96,18 @@ class Manager:
         self.loop = asyncio.get_running_loop()
         self._queue = self._ctx.Queue()
         self._stop_dir = tempfile.mkdtemp(prefix="beamroute-stop-")
-        self._solve = self._pool(self.config.workers)
         self._light = self._pool(1)
+        if self.config.executor == "dask":
+            self._client = await asyncio.to_thread(_dask_client, str(self.config.scheduler))
+        else:
+            self._solve = self._pool(self.config.workers)
         self._listener = threading.Thread(target=self._listen, name="beamroute-service-progress", daemon=True)
         self._listener.start()
         # start every worker now (the pool spawns lazily) and load the engines there
-        for fut in [self._solve.submit(jobs.warm) for _ in range(self.config.workers)] + [
-                self._light.submit(jobs.warm)]:
+        warm = [self._light.submit(jobs.warm)]
+        if self._solve is not None:
+            warm += [self._solve.submit(jobs.warm) for _ in range(self.config.workers)]
+        for fut in warm:
             fut.add_done_callback(lambda f: f.exception())
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
@@ -120,6 +126,8 @@ class Manager:
         for pool in (self._solve, self._light):
             if pool is not None:
                 pool.shutdown(wait=False, cancel_futures=True)
+        if self._client is not None:
+            await asyncio.to_thread(self._client.close)
         if self._queue is not None:
             self._queue.put(None)
         shutil.rmtree(self._stop_dir, ignore_errors=True)
@@ -139,12 +147,19 @@ class Manager:
 
     def submit_plan(self, plan_id: str, request: dict[str, Any]) -> None:
         """Queue the solve of a stored plan (its row exists, state ``queued``)."""
-        assert self._solve is not None
         self.check_room()
-        fut = self._submit(self._solve, jobs.solve_job, plan_id, request)
+        fut = self._submit_solve(jobs.solve_job, plan_id, request)
         with self._lock:
             self._futures[plan_id] = fut
         fut.add_done_callback(lambda f: self._solved(plan_id, f))
+
+    def _submit_solve(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """A solve (or explain) job: to the Dask cluster, or the solve pool. Both futures have
+        ``done``, ``cancel``, ``cancelled``, ``exception``, ``result``, ``add_done_callback``."""
+        if self._client is not None:
+            return self._client.submit(fn, *args, pure=False)
+        assert self._solve is not None
+        return self._submit(self._solve, fn, *args)
 
     def _submit(self, pool: ProcessPoolExecutor, fn: Callable[..., Any], *args: Any) -> Future:
         try:
@@ -167,7 +182,9 @@ class Manager:
         except OSError:
             pass
         if fut.cancelled():
-            self.store.set_state(plan_id, "stopped", "stopped before it started", only_from=("queued", "running"))
+            self.store.set_state(plan_id, "stopped", "stopped before it started" if self._client is None else
+                                 "stopped (on a Dask cluster a stopped solve is abandoned, its plan not kept)",
+                                 only_from=("queued", "running"))
         else:
             exc = fut.exception()
             if exc is not None and self._closing:  # the server is stopping (its workers signalled with it)
@@ -212,6 +229,9 @@ class Manager:
             fut = self._futures.get(plan_id)
         if fut is None or fut.done():
             return False
+        if self._client is not None:  # Dask: no signal reaches a task; the future is dropped
+            fut.cancel()
+            return True
         Path(self._stop_dir, plan_id).touch()
         if fut.cancel():
             return True
@@ -283,14 +303,15 @@ class Manager:
             raise
 
     async def solve_pool(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run a job (``explain``) in the solve pool, counted against ``--max-jobs``."""
-        assert self._solve is not None
+        """Run a job (``explain``) where solves run, counted against ``--max-jobs``."""
         self.check_room()
-        fut = self._submit(self._solve, fn, *args)
+        fut = self._submit_solve(fn, *args)
         key = f"_job-{id(fut)}"
         with self._lock:
             self._futures[key] = fut
         try:
+            if self._client is not None:
+                return await asyncio.to_thread(fut.result)
             return await asyncio.wrap_future(fut)
         finally:
             with self._lock:
@@ -355,6 +376,13 @@ class Manager:
         lines += self.replan_seconds.lines("beamroute_replan_seconds",
                                            "Latency of each event from request to stored revision.")
         return "\n".join(lines) + "\n"
+
+
+def _dask_client(address: str) -> Any:
+    """A client of the Dask cluster at ``address`` (its workers need beamroute installed)."""
+    import distributed  # lazy: the dask extra, only with --executor dask
+
+    return distributed.Client(address, timeout=30)
 
 
 def is_terminal(state: str) -> bool:
