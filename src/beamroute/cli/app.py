@@ -54,6 +54,7 @@ COMMANDS: dict[str, Command] = {
     "replan": Command("replan", "Re-plan a running plan after events."),
     "simulate": Command("simulate", "Simulate a shift: tasks arrive, times vary, robots fail."),
     "pareto": Command("pareto", "The travel vs throughput front."),
+    "serve": Command("serve", "Run the planner as an HTTP service (docs/service.md)."),
     "warmup": Command("warmup", "Compile the heuristic's kernels ahead of time (images, CI)."),
 }
 
