@@ -9,6 +9,7 @@ frozen dataclass that runs them, and the file formats (``io/``) use the same one
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 import numpy as np
@@ -71,9 +72,19 @@ def finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.nda
     return arr
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxlong, _REPR.maxother = 3, 50, 40, 50
+_REPR.maxtuple = _REPR.maxlist = _REPR.maxarray = _REPR.maxdict = _REPR.maxset = _REPR.maxfrozenset = 4
+
+
 def short_repr(value: Any) -> str:
-    """``repr(value)`` cut to 60 characters, for error messages."""
-    text = repr(value)
+    """A ``repr`` of ``value`` cut to 60 characters, for error messages: bounded work whatever
+    the value (``reprlib``: a few items per level, a few levels — a YAML file's nested aliases
+    make a value of billions of items that a plain ``repr`` would build in full)."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a value whose own __repr__ fails: name its type
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= 60 else text[:57] + "..."
 
 

@@ -94,9 +94,9 @@ def test_a_pipe_is_still_read(files, capsys, monkeypatch):
 
 
 def test_a_file_too_large_is_refused_before_reading(tmp_path, capsys, monkeypatch):
-    from beamroute.io import instance_json
+    from beamroute.io import inputs
 
-    monkeypatch.setattr(instance_json, "MAX_INPUT_BYTES", 1000)
+    monkeypatch.setattr(inputs, "MAX_INPUT_BYTES", 1000)
     big = tmp_path / "big.json"
     big.write_text(" " * 2000 + "{}")
     code, _, err = _run(["validate", str(big)], capsys)

@@ -150,7 +150,7 @@ def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, dep
 def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
     ref = ref.strip()
     i = floor.index(ref)
-    if i is None and ref.isdigit() and int(ref) < floor.n_vertices:
+    if i is None and ref.isascii() and ref.isdigit() and int(ref) < floor.n_vertices:
         i = int(ref)
     if i is None:
         shown = ", ".join(repr(s) for s in floor.names[:5])

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,9 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from ..instance import short_repr
+from ..instance import InstanceError, short_repr
 from ..lanes import LaneGraph
-from .instance_json import read_text_file
+from .floor_yaml import YamlError, load_yaml
+from .inputs import PARSE_COST, read_text_file
+from .instance_json import parse_json
 
 __all__ = ["FloorError", "FloorGraph", "FloorMatrix", "read_floor", "read_rmf", "read_nav2", "read_matrix_csv",
            "floor_format", "FLOOR_FORMATS"]
@@ -132,20 +133,27 @@ class FloorMatrix:
 
 
 # ------------------------------------------------------------------ dispatch
-def floor_format(path: str | Path, text: str | None = None) -> str:
-    """The format of a floor file (one of :data:`FLOOR_FORMATS`): by extension (``.yaml``/``.yml``:
-    rmf, ``.geojson``/``.json``: nav2, ``.csv``: matrix), else by content."""
-    path = Path(path)
+def _by_extension(path: Path) -> str | None:
     ext = path.suffix.lower()
     if ext in (".yaml", ".yml"):
-        if text is not None and text.lstrip().startswith("{") and '"FeatureCollection"' in text[:5000]:
-            return "nav2"  # GeoJSON is also YAML: a route graph saved as .yaml
         return "rmf"
     if ext in (".geojson", ".json"):
         return "nav2"
     if ext in (".csv", ".tsv", ".txt"):
         return "matrix"
-    text = read_text_file(path, "floor file") if text is None else text
+    return None
+
+
+def floor_format(path: str | Path, text: str | None = None) -> str:
+    """The format of a floor file (one of :data:`FLOOR_FORMATS`): by extension (``.yaml``/``.yml``:
+    rmf, ``.geojson``/``.json``: nav2, ``.csv``: matrix), else by content."""
+    path = Path(path)
+    fmt = _by_extension(path)
+    if fmt == "rmf" and text is not None and text.lstrip().startswith("{") and '"FeatureCollection"' in text[:5000]:
+        return "nav2"  # GeoJSON is also YAML: a route graph saved as .yaml
+    if fmt is not None:
+        return fmt
+    text = _read(path) if text is None else text
     head = text.lstrip()[:2000]
     if head.startswith("{"):
         return "nav2"
@@ -180,9 +188,17 @@ def read_floor(path: str | Path, level: str | None = None) -> FloorGraph | Floor
     return read_matrix_csv(path, text=text)
 
 
-def _read(path: Path) -> str:
+#: the reader's memory per byte of file (``inputs.PARSE_COST``) of each floor format
+_COST = {"yaml": PARSE_COST["yaml"], "geojson": PARSE_COST["geojson"], "csv": PARSE_COST["csv"]}
+
+
+def _read(path: Path, fmt: str | None = None) -> str:
+    """The text of a floor file, its memory checked for format ``fmt`` (by extension when
+    ``None``: the costliest when unknown)."""
+    if fmt is None:
+        fmt = {"rmf": "yaml", "nav2": "geojson", "matrix": "csv"}.get(_by_extension(path) or "", "yaml")
     try:
-        return read_text_file(path, "floor file (.yaml, .geojson or .csv)")
+        return read_text_file(path, "floor file (.yaml, .geojson or .csv)", _COST[fmt])
     except ValueError as exc:
         raise FloorError(path, "<file>", str(exc).split(": ", 1)[-1]) from None
 
@@ -192,7 +208,10 @@ def _number(value: Any, path: Path, part: str, what: str = "a number") -> float:
     """``value`` as a finite float, or a :class:`FloorError` naming ``part``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise FloorError(path, part, f"expected {what}, got {short_repr(value)}")
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer beyond ±1.8e308
+        out = math.inf
     if not math.isfinite(out):
         raise FloorError(path, part, f"expected a finite number, got {short_repr(value)}")
     return out
@@ -247,16 +266,12 @@ def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = N
         FloorError: not YAML, no ``levels``, an unknown ``level``, a vertex without numeric x/y,
             a lane to an unknown vertex, a non-numeric speed limit, a duplicate vertex name, …
     """
-    import yaml  # type: ignore[import-untyped]  # lazy: only Open-RMF files need YAML
-
     path = Path(path)
-    text = _read(path) if text is None else text
+    text = _read(path, "yaml") if text is None else text
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise FloorError(path, "<file>", f"not valid YAML{where}; fix the syntax") from None
+        data = load_yaml(text)
+    except YamlError as exc:
+        raise FloorError(path, exc.part, str(exc)) from None
     if not isinstance(data, dict) or "levels" not in data:
         raise FloorError(path, "levels", "missing; an Open-RMF nav graph has levels.<name>.vertices and .lanes")
     levels = data["levels"]
@@ -370,11 +385,11 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
             duplicate node id, an edge naming an unknown node, a non-numeric ``cost``, …
     """
     path = Path(path)
-    text = _read(path) if text is None else text
+    text = _read(path, "geojson") if text is None else text
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FloorError(path, "<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
+        data = parse_json(text)
+    except InstanceError as exc:
+        raise FloorError(path, exc.field, str(exc).split(": ", 1)[-1]) from None
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise FloorError(path, "type", "expected a GeoJSON FeatureCollection (a Nav2 route graph)")
     nodes, edges = _nav2_features(data.get("features"), path)
@@ -468,6 +483,9 @@ def _drawn_points(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> list
 
 # ------------------------------------------------------------------ CSV matrix
 def _cell(text: str) -> float | None:
+    """A cell as a number (ASCII only: ``float`` would read ``'١٢'`` and ``'1_0'``), else ``None``."""
+    if not text.isascii() or "_" in text:
+        return None
     try:
         return float(text)
     except ValueError:
@@ -514,6 +532,33 @@ def _decimal(cell: str, delimiter: str) -> str:
     return cell.replace(",", ".") if delimiter == ";" and cell.count(",") == 1 and _cell(cell) is None else cell
 
 
+#: the longest cell of a matrix CSV (the ``csv`` module's own limit): a travel time or a name
+MAX_CSV_CELL = 128 * 1024
+
+
+def _csv_rows(text: str, delimiter: str, path: Path) -> list[tuple[int, list[str]]]:
+    """The numbered rows of a matrix CSV that are neither blank nor ``#`` comments, each cell
+    stripped (a decimal comma made a point); a cell over :data:`MAX_CSV_CELL` or a CSV syntax
+    error is a :class:`FloorError` naming the line."""
+    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
+    rows = []
+    no = 0
+    while True:
+        try:
+            r = next(reader)
+        except StopIteration:
+            return rows
+        except csv.Error as exc:
+            line = reader.line_num
+            if "field larger than field limit" in str(exc):
+                raise FloorError(path, f"line {line}", f"a cell longer than {MAX_CSV_CELL // 1024} KiB; a cell is a "
+                                 "travel time in seconds or a name") from None
+            raise FloorError(path, f"line {line}", f"not valid CSV ({exc}); fix the quoting") from None
+        no += 1
+        if any(c.strip() for c in r) and not r[0].lstrip().startswith("#"):
+            rows.append((no, [_decimal(c.strip(), delimiter) for c in r]))
+
+
 def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix:
     """Read a travel-time matrix from CSV: m rows of m seconds, the depot first, optionally a
     header row of m names (and then optionally a first column repeating them). A first row is
@@ -524,11 +569,10 @@ def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix
             non-square matrix, a non-zero diagonal entry, duplicate names.
     """
     path = Path(path)
-    text = _read(path) if text is None else text
+    text = _read(path, "csv") if text is None else text
+    text = text[1:] if text.startswith("\ufeff") else text  # a byte-order mark (spreadsheets write one)
     delimiter = _csv_delimiter(text)
-    rows = [(no, [_decimal(c.strip(), delimiter) for c in r])
-            for no, r in enumerate(csv.reader(io.StringIO(text), delimiter=delimiter), start=1)
-            if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    rows = _csv_rows(text, delimiter, path)
     if not rows:
         raise FloorError(path, "<file>", "no rows; give m rows of m travel times in seconds, the depot first")
     names, rows = _csv_names(rows, path)

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import stat
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -40,9 +38,9 @@ from ..instance import (
     short_repr,
 )
 from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
-from ..resources import MemoryLimitError, require_memory
-from .atomic import atomic_write_text, file_kind
-from .json_numbers import MAX_JSON_DEPTH, check_json_numbers
+from .atomic import atomic_write_text
+from .inputs import MAX_INPUT_BYTES, read_text_file
+from .json_numbers import MAX_JSON_DEPTH, check_json_numbers, unique_keys
 from .travel_json import graph_positions, is_graph_travel, node_vertex_name, travel_from_dict, travel_to_dict
 
 __all__ = [
@@ -71,78 +69,16 @@ _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 
 
 # ------------------------------------------------------------------ text
-#: Largest input file beamroute reads (bytes): a 10,000-node instance with its conflict pairs is
-#: tens of MB; more is refused before it is read, and a pipe is read no further than this.
-MAX_INPUT_BYTES = 1 << 30
-#: Memory needed to parse a file, per byte of it: a JSON list of node pairs takes ~11 bytes of
-#: Python objects per byte of text (floats ~2); checked with :func:`beamroute.resources.require_memory`.
-PARSE_BYTES_PER_BYTE = 12
-
-
-def read_text_file(path: str | Path, kind: str = "JSON instance file") -> str:
-    """The UTF-8 text of a file, or an :class:`InstanceError` naming the problem and what was
-    expected (``kind``): a missing file, a folder, a device (``/dev/zero``) or socket, a file
-    larger than :data:`MAX_INPUT_BYTES` or than the memory to parse it, text that is not UTF-8.
-    A pipe (``/dev/stdin``, a FIFO) is read to its end, at most :data:`MAX_INPUT_BYTES`; a FIFO
-    nobody writes to reads as empty (it is opened without waiting for a writer)."""
-    path = Path(path)
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
-        raise InstanceError("<file>", f"no such file {str(path)!r}; give the path of a {kind}") from None
-    except OSError as exc:
-        raise InstanceError("<file>", f"cannot open {str(path)!r} ({exc.strerror}); give a {kind}") from None
-    try:
-        raw = _read_capped(fd, path, kind)
-    finally:
-        os.close(fd)
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InstanceError("<file>", f"{str(path)!r} is not UTF-8 text; give a {kind}") from None
-
-
-def _read_capped(fd: int, path: Path, kind: str) -> bytes:
-    """The bytes of the open file ``fd``: a regular file or a pipe, at most ``MAX_INPUT_BYTES``."""
-    st = os.fstat(fd)
-    if stat.S_ISDIR(st.st_mode):
-        raise InstanceError("<file>", f"{str(path)!r} is a directory, not a {kind}")
-    if not (stat.S_ISREG(st.st_mode) or stat.S_ISFIFO(st.st_mode)):
-        raise InstanceError("<file>", f"{str(path)!r} is {file_kind(st.st_mode)}, not a file; give a {kind}")
-    too_big = (f"{str(path)!r} is larger than {MAX_INPUT_BYTES >> 20} MiB, the most beamroute reads; "
-               f"give a {kind}")
-    if stat.S_ISREG(st.st_mode):
-        if st.st_size > MAX_INPUT_BYTES:
-            raise InstanceError("<file>", too_big)
-        try:
-            require_memory(PARSE_BYTES_PER_BYTE * st.st_size, f"reading {str(path)!r} ({st.st_size >> 20} MiB)",
-                           "give a smaller file")
-        except MemoryLimitError as exc:
-            raise InstanceError("<file>", str(exc)) from None
-    os.set_blocking(fd, True)
-    chunks: list[bytes] = []
-    size = 0
-    while size <= MAX_INPUT_BYTES:
-        try:
-            chunk = os.read(fd, 1 << 20)
-        except OSError as exc:
-            raise InstanceError("<file>", f"cannot read {str(path)!r} ({exc.strerror}); give a {kind}") from None
-        if not chunk:
-            if not size and stat.S_ISFIFO(st.st_mode):
-                raise InstanceError("<file>", f"{str(path)!r} is a pipe that gave no data (nothing writes to it); "
-                                    f"give a {kind}")
-            return b"".join(chunks)
-        chunks.append(chunk)
-        size += len(chunk)
-    raise InstanceError("<file>", too_big)
+# read_text_file, MAX_INPUT_BYTES: the one guarded entry of every input file (``inputs``), kept here
+# under their old names
 
 
 def parse_json(text: str) -> Any:
     """``json.loads(text)``, or an :class:`InstanceError` naming the line of the syntax error, or
-    the field holding a non-finite number, an integer too large for a float, or nesting too deep
-    (:func:`~beamroute.io.json_numbers.check_json_numbers`)."""
+    the field holding a non-finite number, an integer too large for a float, nesting too deep or
+    a key given twice (:func:`~beamroute.io.json_numbers.check_json_numbers`)."""
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=unique_keys)
     except json.JSONDecodeError as exc:
         raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
     except RecursionError:

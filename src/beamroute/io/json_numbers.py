@@ -16,7 +16,7 @@ from typing import Any
 
 from ..instance import InstanceError
 
-__all__ = ["MAX_JSON_DEPTH", "MAX_REPLAN_CHAIN", "check_json_numbers", "json_path"]
+__all__ = ["MAX_JSON_DEPTH", "MAX_REPLAN_CHAIN", "check_json_numbers", "json_path", "unique_keys"]
 
 #: Deepest nesting of objects and lists a beamroute file may have (a solution file needs 5:
 #: ``instance.nodes[k].xy_m[0]``); deeper is refused before anything else reads the document.
@@ -31,6 +31,30 @@ MAX_JSON_DEPTH = 64
 MAX_REPLAN_CHAIN = 250
 
 
+class _Duplicated(dict):
+    """An object of a parsed document that names a key twice (``duplicate``: the first such key);
+    :func:`check_json_numbers` refuses it with the key's path."""
+
+    __slots__ = ("duplicate",)
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` of :func:`json.loads`: the object as a ``dict``, marked when a key
+    appears twice (Python keeps the last silently, other readers the first: two readers would
+    see two plans), so that :func:`check_json_numbers` names it."""
+    out = dict(pairs)
+    if len(out) == len(pairs):
+        return out
+    seen: set[str] = set()
+    for key, _ in pairs:
+        if key in seen:
+            break
+        seen.add(key)
+    marked = _Duplicated(out)
+    marked.duplicate = key
+    return marked
+
+
 def json_path(parent: str, key: str | int) -> str:
     """The path of member ``key`` of the value at ``parent``: ``a.b`` for an object member,
     ``a[3]`` for a list item, ``key`` alone at the top level."""
@@ -40,8 +64,9 @@ def json_path(parent: str, key: str | int) -> str:
 
 
 def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPTH) -> None:
-    """Refuse non-finite numbers, integers too large for a float, and nesting deeper than
-    ``max_depth`` anywhere in a parsed JSON document.
+    """Refuse non-finite numbers, integers too large for a float, nesting deeper than
+    ``max_depth`` and (in a document parsed with :func:`unique_keys`) a key given twice in one
+    object, anywhere in a parsed JSON document.
 
     Args:
         data: the document (``dict``/``list``/``str``/``int``/``float``/``bool``/``None``).
@@ -57,6 +82,9 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
     while stack:
         value, path, depth, back = stack.pop()
         if isinstance(value, (dict, list)):
+            if isinstance(value, _Duplicated):
+                raise InstanceError(json_path(path, value.duplicate), "given twice in one object; give each field "
+                                    "once (readers differ on which one counts)")
             if depth > max_depth:
                 raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
                                     "a beamroute file is a few levels deep")

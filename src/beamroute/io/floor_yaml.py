@@ -1,0 +1,134 @@
+"""YAML as the floor files need it: safe, bounded, strict about keys, YAML 1.2 numbers.
+
+:func:`load_yaml` parses with libyaml's C parser when PyYAML has it (``yaml.CSafeLoader``, about
+four times faster than the pure-Python one), the safe constructor (tags run nothing), and, on
+the composed document before any Python object is built:
+
+* **aliases are bounded**: the document, counted with every alias expanded, may hold at most
+  :data:`MAX_ALIAS_NODES` nodes more than the file itself writes (a 491-byte "billion laughs"
+  expands to 10⁹); a recursive alias (``&a [*a]``) is refused;
+* **duplicate keys are refused**, naming the map (YAML forbids them; PyYAML keeps the last
+  silently, so a second level ``L1`` replaced the first);
+* **YAML 1.2 floats** (``1e3``, ``-2E-1``: YAML 1.1 wants a dot, so PyYAML read them as text)
+  are numbers.
+
+Errors are :class:`YamlError` (a ``ValueError``) with ``part``, the path of what is wrong
+(``levels.L1``), and a message.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import yaml  # type: ignore[import-untyped]
+
+__all__ = ["YamlError", "load_yaml", "MAX_ALIAS_NODES", "C_LOADER"]
+
+#: the most nodes aliases may add to a document (counted expanded): anchors for shared options
+#: stay well below; a billion laughs is refused while composing, before anything is built
+MAX_ALIAS_NODES = 1_000_000
+
+_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: whether the C parser is used
+C_LOADER = _BASE is not yaml.SafeLoader
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+class YamlError(ValueError):
+    """A YAML document this refuses; ``part`` names where (``<file>`` for the syntax)."""
+
+    def __init__(self, part: str, message: str) -> None:
+        self.part = part
+        super().__init__(message)
+
+
+class _Loader(_BASE):  # type: ignore[misc,valid-type]
+    """The safe loader (C parser when present) with YAML 1.2's float syntax."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def _key(node: yaml.Node) -> str:
+    return str(node.value) if isinstance(node, yaml.ScalarNode) else "<key>"
+
+
+def _child(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def _check(root: yaml.Node) -> None:
+    """Refuse duplicate keys, recursive aliases and more than :data:`MAX_ALIAS_NODES` nodes added
+    by aliases (one pass over the distinct nodes, no recursion)."""
+    size: dict[int, int] = {}  # expanded node count of each finished node
+    open_: set[int] = set()
+    stack: list[tuple[yaml.Node, str, bool]] = [(root, "", False)]
+    distinct = 0
+    while stack:
+        node, path, done = stack.pop()
+        nid = id(node)
+        if done:
+            kids = (node.value if isinstance(node, yaml.SequenceNode)
+                    else [n for kv in node.value for n in kv])
+            size[nid] = 1 + sum(size[id(k)] for k in kids)
+            open_.discard(nid)
+            if size[nid] > distinct + MAX_ALIAS_NODES:
+                raise YamlError(path or "<file>", f"aliases expand to more than {MAX_ALIAS_NODES:,} extra values; "
+                                "write the values out (or use fewer nested aliases)")
+            continue
+        if nid in size:
+            continue
+        if nid in open_:
+            raise YamlError(path or "<file>", "a recursive alias (a value containing itself); remove it")
+        distinct += 1
+        if isinstance(node, yaml.ScalarNode):
+            size[nid] = 1
+            continue
+        open_.add(nid)
+        stack.append((node, path, True))
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((v, _child(path, i), False) for i, v in reversed(list(enumerate(node.value))))
+            continue
+        seen: set[tuple[str, str]] = set()
+        for k, _ in node.value:
+            if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE:
+                if (k.tag, k.value) in seen:
+                    raise YamlError(_child(path, _key(k)), "given twice in one map; give each key once (a second "
+                                    "entry would silently replace the first)")
+                seen.add((k.tag, k.value))
+        for k, v in reversed(node.value):
+            stack.append((v, _child(path, _key(k)), False))
+            stack.append((k, path, False))
+
+
+def load_yaml(text: str) -> Any:
+    """The Python value of the YAML document ``text`` (module docstring), or a :class:`YamlError`."""
+    loader = _Loader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise YamlError("<file>", f"not valid YAML{where}; fix the syntax") from None
+        if node is None:
+            return None
+        _check(node)
+        try:
+            return loader.construct_document(node)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise YamlError("<file>", f"a value the safe loader cannot build{where} "
+                            f"({' '.join(str(getattr(exc, 'problem', '') or 'unknown tag').split())[:80]}); "
+                            "use plain maps, lists, numbers and text") from None
+        except (ValueError, OverflowError, RecursionError):  # a timestamp or number out of range
+            raise YamlError("<file>", "a value out of range (a date or number Python cannot hold); fix it") from None
+    finally:
+        loader.dispose()
