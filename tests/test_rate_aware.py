@@ -23,6 +23,7 @@ from beamroute.channel import (
 )
 from beamroute.evaluate import evaluate
 from beamroute.instance import InstanceError, generate
+from beamroute.io.radio_map import read_radio_map
 from beamroute.io.solution_json import objective_from_dict, read_solution, write_solution
 from beamroute.objective import Objective, ObjectiveError, interference_cost, rate_pairs
 from beamroute.plan import Plan, collisions
@@ -250,7 +251,7 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
     ins = ins.replace(xy=np.round(ins.xy / step) * step)  # nodes on grid points: interpolation is exact
     rmap = _analytic_map(ins, params, step)
     np.savez(tmp_path / "map.npz", cell_centers=rmap.cell_centers, path_gain=rmap.path_gain)
-    loaded = RadioMap.load(tmp_path / "map.npz")
+    loaded = read_radio_map(tmp_path / "map.npz")
     plan = solve(ins, "cua", "heuristic", params={"iterations": 50}).plan
     a = evaluate(ins, plan, channel=params, seed=5)
     b = evaluate(ins, plan, channel=params, seed=5, radio_map=loaded)
@@ -270,7 +271,7 @@ def test_radio_map_errors_name_the_field(tmp_path):
         RadioMap(np.zeros((3, 3, 2)), np.ones((1, 2, 3)))
     np.savez(tmp_path / "bad.npz", gains=np.ones(3))
     with pytest.raises(RadioMapError, match="missing"):
-        RadioMap.load(tmp_path / "bad.npz")
+        read_radio_map(tmp_path / "bad.npz")
     ins = generate("A", 4, 2, seed=0)
     small = _analytic_map(ins, ChannelParams())
     small = RadioMap(small.cell_centers[:5, :5], small.path_gain[:, :5, :5])

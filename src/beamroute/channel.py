@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -189,7 +188,7 @@ class RadioMap:
         cell_centers: ``[ny, nx, 2]``, metres; ``x`` along axis 1, ``y`` along axis 0, each
             strictly monotone and the same in every row / column.
         path_gain: ``[num_bs, ny, nx]``, linear, > 0 (zeros — no coverage — are floored at 1e-30).
-        source: the file it was read from (:meth:`load`; ``""`` for arrays given in memory), what
+        source: the file it was read from (:func:`beamroute.io.read_radio_map`; ``""`` for arrays given in memory), what
             a solution file records to reproduce a ``rate_aware`` objective with this map.
     """
 
@@ -208,6 +207,11 @@ class RadioMap:
                                 f"{cc.shape[1]}], got {list(pg.shape)}")
         if not (np.all(np.isfinite(cc)) and np.all(np.isfinite(pg))) or np.any(pg < 0):
             raise RadioMapError("radio map: 'cell_centers' and 'path_gain' must be finite, the gains >= 0 (linear)")
+        if np.any(pg > 1):
+            raise RadioMapError(f"radio map field 'path_gain': a linear path gain is at most 1 (a passive channel "
+                                f"adds no power), got {float(pg.max()):.6g}; give gains in [0, 1], not dB")
+        if np.any(np.abs(cc) > 1e15):
+            raise RadioMapError("radio map field 'cell_centers': coordinates beyond ±1e15 m; give metres on the floor")
         x, y = cc[0, :, 0], cc[:, 0, 1]
         if not (np.allclose(cc[..., 0], x[None, :]) and np.allclose(cc[..., 1], y[:, None])):
             raise RadioMapError("radio map field 'cell_centers': not a regular grid (x must vary along axis 1 "
@@ -222,21 +226,6 @@ class RadioMap:
     @property
     def num_bs(self) -> int:
         return int(self.path_gain.shape[0])
-
-    @classmethod
-    def load(cls, path: str | Path) -> RadioMap:
-        """Read a ``.npz`` with arrays ``cell_centers`` and ``path_gain``."""
-        try:
-            with np.load(path) as data:
-                missing = [k for k in ("cell_centers", "path_gain") if k not in data.files]
-                if missing:
-                    raise RadioMapError(f"radio map {path}: missing array(s) {missing}; an .npz needs "
-                                        "'cell_centers' [ny, nx, 2] and 'path_gain' [num_bs, ny, nx]")
-                return cls(data["cell_centers"], data["path_gain"], str(Path(path).resolve()))
-        except (OSError, ValueError) as exc:
-            if isinstance(exc, RadioMapError):
-                raise
-            raise RadioMapError(f"radio map {path}: cannot read it as an .npz ({exc})") from None
 
     def gain(self, xy: ArrayLike, network: Network | None = None) -> np.ndarray:
         """``[num_bs, n]`` linear: the path gain from every BS to the points ``xy`` (``[n, 2]`` m).

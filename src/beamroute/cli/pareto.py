@@ -8,8 +8,8 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..channel import RadioMap
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
+from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import FileFormat, check_solver, load_instance_or_solution
@@ -86,7 +86,7 @@ def pareto_cmd(
                                   conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
                                   iterations=iterations, time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws,
-                                  radio_map=None if radio_map is None else RadioMap.load(radio_map))
+                                  radio_map=None if radio_map is None else read_radio_map(radio_map))
         inst = load_instance_or_solution(file, fmt, robots)
         front = pareto(inst, settings)
     except NoFrontError as exc:

@@ -21,7 +21,7 @@ from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import instance_to_json
+from ..io import instance_to_json, read_radio_map
 from ..io.solution_json import solution_to_json
 from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
@@ -309,7 +309,7 @@ def _solve_cmd(
                       inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
+        rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
         fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,

@@ -9,11 +9,11 @@ import numpy as np
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams, RadioMap
+from ..channel import ChannelParams
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import Instance
-from ..io import read_solution
+from ..io import read_radio_map, read_solution
 from ..io.operations_json import file_violations
 from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..objective import lateness
@@ -130,7 +130,7 @@ def evaluate_cmd(
         refuse_invalid(sol, solution, "evaluate")
         check_draws_memory(sol.instance, draws)  # before the draw is allocated
         params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
-        rmap = None if radio_map is None else RadioMap.load(radio_map)
+        rmap = None if radio_map is None else read_radio_map(radio_map)
         served = sorted(v for r in sol.plan.routes for v in r) == list(range(1, sol.instance.n + 1))
         ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
                        radio_map=rmap) if served

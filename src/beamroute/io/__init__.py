@@ -5,6 +5,8 @@
 * :mod:`.solution_json` — the solution file: :func:`read_solution`, :func:`write_solution`;
 * :mod:`.vrplib` — Solomon and VRPLIB instances (and VRPLIB solution files):
   :func:`read_solomon`, :func:`read_vrplib`, :func:`read_vrplib_solution`;
+* :mod:`.inputs` — the one guarded entry of every input file (:func:`~.inputs.read_text_file`);
+* :mod:`.radio_map` — radio maps (``.npz``): :func:`read_radio_map`, member by member;
 * :mod:`.atomic` — the one writer of every output: :func:`atomic_write_text`,
   :func:`atomic_write_bytes`, :func:`atomic_open`, :func:`atomic_path` (a reader never sees half a
   file; a folder, device or FIFO is never replaced: :class:`NotRegularFileError`).
@@ -19,6 +21,7 @@ from .instance_json import (
     read_instance,
     write_instance,
 )
+from .radio_map import read_radio_map
 from .solution_json import SOLUTION_FORMAT, Solution, read_solution, solution_to_dict, write_solution
 from .vrplib import read_solomon, read_vrplib, read_vrplib_solution
 
@@ -42,4 +45,5 @@ __all__ = [
     "atomic_open",
     "atomic_path",
     "NotRegularFileError",
+    "read_radio_map",
 ]

@@ -72,9 +72,11 @@ def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
     side = float(cell_side)
     d = SQRT3 * side
     e1, e2 = np.array([d, 0.0]), np.array([d / 2.0, d * SQRT3 / 2.0])
-    rough = ((hi[1] - lo[1] + 2 * side) / e2[1] + 3) * ((hi[0] - lo[0] + 2 * side) / d + 3)
-    if rough > 2 * MAX_HEX_CELLS:  # the lattice points tried, about twice the cells kept
-        raise FloorOptionError("--cell-side", f"{side:g} m cells would need about {int(rough / 2):,} cells to cover "
+    with np.errstate(over="ignore", invalid="ignore"):  # an absurd extent is judged, not warned about
+        rough = float(((hi[1] - lo[1] + 2 * side) / e2[1] + 3) * ((hi[0] - lo[0] + 2 * side) / d + 3))
+    if not rough <= 2 * MAX_HEX_CELLS:  # the lattice points tried, about twice the cells kept (or NaN, inf)
+        many = f"{rough / 2:.3g}" if rough < 1e15 or not math.isfinite(rough) else f"{rough / 2:.1e}"
+        raise FloorOptionError("--cell-side", f"{side:g} m cells would need about {many} cells to cover "
                                f"the {hi[0] - lo[0]:g} m × {hi[1] - lo[1]:g} m floor (at most {MAX_HEX_CELLS:,}); "
                                "give a larger side, or the base stations with --bs")
     rows = int(math.ceil((hi[1] - lo[1] + 2 * side) / e2[1])) + 1

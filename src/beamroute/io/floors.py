@@ -204,6 +204,20 @@ def _read(path: Path, fmt: str | None = None) -> str:
 
 
 # ------------------------------------------------------------------ shared checks
+#: the largest coordinate a floor file may give (metres): any real floor is far smaller, and
+#: distances and areas of larger ones overflow
+MAX_COORD_M = 1e9
+
+
+def _coord(value: Any, path: Path, part: str, what: str) -> float:
+    """A coordinate in metres: finite and within ±:data:`MAX_COORD_M`."""
+    out = _number(value, path, part, what)
+    if abs(out) > MAX_COORD_M:
+        raise FloorError(path, part, f"{out:g} m is beyond ±{MAX_COORD_M:g} m; give coordinates in metres of a real "
+                         "floor")
+    return out
+
+
 def _number(value: Any, path: Path, part: str, what: str = "a number") -> float:
     """``value`` as a finite float, or a :class:`FloorError` naming ``part``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -311,8 +325,8 @@ def _rmf_vertices(vertices: Any, path: Path, part: str) -> tuple[list, list[str]
         where = f"{part}[{i}]"
         if not isinstance(v, list) or len(v) < 2:
             raise FloorError(path, where, f"expected [x, y, {{options}}], got {short_repr(v)}")
-        x = _number(v[0], path, f"{where}.x", "x in metres")
-        y = _number(v[1], path, f"{where}.y", "y in metres")
+        x = _coord(v[0], path, f"{where}.x", "x in metres")
+        y = _coord(v[1], path, f"{where}.y", "y in metres")
         opts = _options(v, 2, path, where)
         name = opts.get("name", "")
         if name is None:
@@ -404,8 +418,8 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
         coords = f["geometry"].get("coordinates")
         if not isinstance(coords, list) or len(coords) < 2:
             raise FloorError(path, f"{where}.geometry.coordinates", f"a node needs [x, y], got {short_repr(coords)}")
-        xy.append((_number(coords[0], path, f"{where}.geometry.coordinates[0]", "x in metres"),
-                   _number(coords[1], path, f"{where}.geometry.coordinates[1]", "y in metres")))
+        xy.append((_coord(coords[0], path, f"{where}.geometry.coordinates[0]", "x in metres"),
+                   _coord(coords[1], path, f"{where}.geometry.coordinates[1]", "y in metres")))
     lanes: list[tuple[int, int]] = []
     raw_names = [str(k) for k in ids]
     waypoint = [False] * len(xy)
@@ -469,10 +483,11 @@ def _drawn_points(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> list
                 if isinstance(p[0], bool) or isinstance(p[1], bool):
                     raise TypeError
                 pts.append((float(p[0]), float(p[1])))
-    except (TypeError, ValueError, IndexError, KeyError):
+    except (TypeError, ValueError, IndexError, KeyError, OverflowError):
         raise FloorError(path, f"{part}.coordinates", "expected [[x, y], …] points in metres") from None
-    if not np.all(np.isfinite(np.array(pts, dtype=float))):
-        raise FloorError(path, f"{part}.coordinates", "coordinates must be finite numbers")
+    if not np.all(np.abs(np.array(pts, dtype=float)) <= MAX_COORD_M):  # NaN and infinities too
+        raise FloorError(path, f"{part}.coordinates", f"coordinates must be finite numbers of metres within "
+                         f"±{MAX_COORD_M:g}")
     out: list[tuple[float, float]] = []
     for p in pts:
         last = out[-1] if out else a

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..channel import RadioMap, RadioMapError
+from ..channel import RadioMapError
 from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError, short_repr
 from ..objective import OBJECTIVES, Objective, ObjectiveError, lateness
@@ -26,6 +26,7 @@ from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
 from .json_numbers import check_json_numbers, json_path
+from .radio_map import read_radio_map
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
            "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
@@ -192,7 +193,7 @@ def objective_from_dict(spec: Any) -> Objective:
             raise InstanceError("objective_spec.radio_map", f"expected the path of the .npz the objective's weights "
                                 f"came from, got {short_repr(where)}")
         try:
-            rmap = RadioMap.load(where)
+            rmap = read_radio_map(where)
         except RadioMapError as exc:
             raise InstanceError("objective_spec.radio_map", str(exc)) from None
     try:
