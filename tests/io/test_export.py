@@ -177,7 +177,7 @@ def test_orders_property_random_tasks(validator, seed, n, k):
 def test_serials_checked():
     inst = generate("A", 3, 2, seed=0)
     plan = _partition_plan(inst, 0)
-    with pytest.raises(ValueError, match="2 distinct serial numbers"):
+    with pytest.raises(ValueError, match="'a' is given twice"):
         vda5050_orders(inst, plan, serials=["a", "a"])
     with pytest.raises(ValueError, match="ISO 8601"):
         vda5050_orders(inst, plan, start="yesterday")

@@ -22,7 +22,7 @@ from ..evaluate import evaluation_memory
 from ..experiments.config import MAX_NF_DB
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
 from ..io import atomic_write_text, read_instance, read_solomon, read_solution, read_vrplib
-from ..io.atomic import file_kind, is_fd_link
+from ..io.atomic import file_kind, is_fd_link, planted_link
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
@@ -213,6 +213,10 @@ def _check_one(out: Output) -> None:
         raise fail(f"{out.option} {out.path} is a file descriptor link, not a file; {hint}")
     if out.suffixes and out.path.suffix.lower() not in out.suffixes:
         raise fail(f"{out.option} {out.path}: give a file name ending in {_one_of(out.suffixes)}")
+    planted = planted_link(out.path)
+    if planted is not None:
+        raise fail(f"{out.option} {out.path}: {planted} is a symbolic link of another user in a sticky world-writable "
+                   "folder; it is not followed (as the kernel refuses for >); remove it or give another path")
     target = Path(os.path.realpath(out.path))
     try:  # the path itself: the kernel follows /proc's links (/dev/stdout → a pipe or a terminal)
         st: os.stat_result | None = os.stat(out.path)

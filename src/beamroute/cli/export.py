@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from enum import Enum
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from rich.console import Console
 
 from ..io import read_solution
 from ..io.export import write_vda5050
+from ..io.export.vda5050 import MAX_HEADER_ID, check_serials, earlier_orders, order_file_names
 from ..io.export.vrplib_sol import vrplib_solution_text
 from ..plan import validate
 from .app import EXIT_NO_PLAN, app, fail
@@ -17,7 +19,7 @@ from .common import Output, check_outputs, emit_text, is_stdout
 
 __all__ = ["export_cmd", "ExportFormat"]
 
-console = Console(highlight=False, soft_wrap=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 
 class ExportFormat(str, Enum):
@@ -38,15 +40,31 @@ def export_cmd(
     map_id: str = typer.Option("map", "--map-id", help="VDA 5050: the mapId of every node position."),
     start: str = typer.Option("1970-01-01T00:00:00Z", "--start", metavar="ISO-8601",
                               help="VDA 5050: the wall-clock time of the plan's t = 0 (timestamps, service starts)."),
-    header_id: int = typer.Option(0, "--header-id", min=0, help="VDA 5050: the headerId of every order."),
+    header_id: int = typer.Option(0, "--header-id", min=0, max=MAX_HEADER_ID,
+                                  help="VDA 5050: the headerId of every order (a uint32)."),
 ) -> None:
     """Write a plan as VDA 5050 2.1.0 orders (one file per robot) or a VRPLIB solution file
     (docs/floors.md). The plan is checked with the validator first; an invalid one is exit 1."""
-    check_outputs([Output("--out", out, "folder" if fmt is ExportFormat.vda5050 else "text")], inputs=[solution])
+    vda = fmt is ExportFormat.vda5050
+    check_outputs([Output("--out", out, "folder" if vda else "text")], inputs=[solution])
+    names = None if serials is None else [s.strip() for s in serials.split(",")]
+    earlier: list[Path] = []
     try:
+        if vda:  # every file the export writes, against every input, before any work
+            if Path(os.path.realpath(solution)).parent == Path(os.path.realpath(out)):
+                raise fail(f"--out {out} holds the input file {solution}; the export replaces that folder as a whole, "
+                           "so give another folder (nothing was written)")
+            if names is not None:
+                check_serials(names)
+                check_outputs([Output("--out", out / f) for f in order_file_names(names)], inputs=[solution])
+            earlier = earlier_orders(out)
         sol = read_solution(solution)
     except ValueError as exc:
         raise fail(str(exc)) from None
+    if vda and names is None:
+        check_outputs([Output("--out", out / f) for f in order_file_names([f"robot{k + 1}" for k in
+                                                                           range(sol.instance.robots)])],
+                      inputs=[solution])
     if sol.plan is None:
         raise fail("the solution file has no routes to export", EXIT_NO_PLAN)
     problems = validate(sol.instance, sol.plan, sol.scheme)
@@ -59,9 +77,13 @@ def export_cmd(
             typer.echo(f"wrote {'standard output' if is_stdout(out) else out}: "
                        f"{sum(1 for r in sol.plan.routes if r)} route(s)", err=is_stdout(out))
             return
-        names = None if serials is None else [s.strip() for s in serials.split(",")]
         paths = write_vda5050(out, sol.instance, sol.plan, manufacturer=manufacturer, serials=names,
                               map_id=map_id, start=start, header_id=header_id)
     except ValueError as exc:
         raise fail(str(exc)) from None
-    console.print(f"wrote {len(paths)} VDA 5050 order(s) to {out}: {', '.join(p.name for p in paths)}")
+    except OSError as exc:
+        raise fail(f"--out {out}: cannot write the orders ({exc.strerror or exc}); nothing was changed there; give a "
+                   "folder you can write") from None
+    stale = sorted({p.name for p in earlier} - {p.name for p in paths})
+    console.print(f"wrote {len(paths)} VDA 5050 order(s) to {out}: {', '.join(p.name for p in paths)}"
+                  + (f"; removed {len(stale)} order(s) of an earlier export: {', '.join(stale)}" if stale else ""))

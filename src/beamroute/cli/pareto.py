@@ -16,7 +16,7 @@ from .common import FileFormat, check_solver, load_instance_or_solution
 
 __all__ = ["pareto_cmd"]
 
-console = Console(highlight=False, soft_wrap=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 
 def _numbers(text: str | None, option: str) -> tuple[float, ...] | None:

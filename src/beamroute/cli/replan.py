@@ -89,7 +89,7 @@ def replan_cmd(
 
 def _report(new: Schedule, chain: list[Schedule], out: Path, clock: float) -> None:
     """One line per re-plan (events, tasks re-planned, moves, engine, time) and the shift's objective."""
-    console = Console(highlight=False, soft_wrap=True, file=sys.stdout)
+    console = Console(highlight=False, soft_wrap=True, file=sys.stdout, markup=False)  # paths are text
     for s in reversed(chain):
         step = s.step
         assert step is not None

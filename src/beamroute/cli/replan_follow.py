@@ -85,7 +85,7 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
     """Re-plan ``schedule`` (read from the document ``data``) after every line of ``events`` and
     rewrite ``out`` each time; returns the exit code (0, or 2 if a line was bad input, else 1 if
     a re-plan found no plan)."""
-    console = Console(highlight=False, soft_wrap=True, file=sys.stdout)
+    console = Console(highlight=False, soft_wrap=True, file=sys.stdout, markup=False)  # paths are text
     known: dict[int, dict] = {id(schedule): data}  # documents already made: each write adds one level
     current, worst = schedule, 0
     stream = _open(events)

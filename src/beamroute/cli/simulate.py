@@ -44,7 +44,7 @@ __all__ = ["simulate_cmd"]
 #: the most shifts ``--seeds`` asks for (each a whole simulated shift per scheme).
 MAX_RUNS = 100_000
 
-console = Console(highlight=False, soft_wrap=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 _COLUMNS = ("scheme", "served", "rejected", "on_time_pct", "mean_late_s", "max_late_s", "utilisation_pct",
             "collisions", "mean_rate_mbps")

@@ -52,8 +52,8 @@ from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
-console = Console(highlight=False, soft_wrap=True)
-_stderr = Console(highlight=False, soft_wrap=True, stderr=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
+_stderr = Console(highlight=False, soft_wrap=True, stderr=True, markup=False)
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
@@ -141,7 +141,7 @@ def generate_cmd(
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
     engine = f"{result.solver} {result.solver_version}".strip()
-    console.print(f"[bold]status[/bold]     {result.status.value}   ({engine})")
+    console.print(f"status     {result.status.value}   ({engine})")
     if result.message:
         console.print(f"message    {result.message}")
     obj = "—" if result.objective is None else f"{result.objective:.4f} s"

@@ -33,7 +33,7 @@ from .common import (
 
 __all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd", "refuse_invalid"]
 
-console = Console(highlight=False, soft_wrap=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 
 @app.command("validate")

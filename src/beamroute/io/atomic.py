@@ -3,8 +3,10 @@
 Every file beamroute writes (instance and solution JSON, CSV, Markdown, figures, GIF/MP4,
 sweep task files) goes through :func:`atomic_path`:
 
-1. the target is resolved through symbolic links (a link keeps pointing at the new file) and,
-   when it exists, must be a regular file — a folder, a device (``/dev/null``), a FIFO or a
+1. the target is resolved through symbolic links (a link keeps pointing at the new file) — but
+   not through one another user planted in a sticky world-writable folder such as ``/tmp``
+   (:class:`PlantedLinkError`, the kernel's ``protected_symlinks`` rule) — and, when it
+   exists, must be a regular file — a folder, a device (``/dev/null``), a FIFO or a
    socket is refused with :class:`NotRegularFileError` before anything is written;
 2. the missing folders above it are created;
 3. the bytes go to a new temporary file in the target's folder (same file system), named
@@ -36,7 +38,7 @@ from pathlib import Path
 from typing import IO, Literal
 
 __all__ = ["atomic_path", "atomic_open", "atomic_write_bytes", "atomic_write_text", "atomic_append_text",
-           "resolve_target", "NotRegularFileError", "file_kind", "is_fd_link"]
+           "resolve_target", "NotRegularFileError", "PlantedLinkError", "file_kind", "is_fd_link", "planted_link"]
 
 #: characters of the target's name kept in the temporary name (NAME_MAX is 255 bytes)
 _NAME_KEEP = 80
@@ -46,6 +48,11 @@ _ATTEMPTS = 100
 
 class NotRegularFileError(OSError):
     """The target exists and is not a regular file (a folder, a device, a FIFO, a socket)."""
+
+
+class PlantedLinkError(OSError):
+    """The path leads through a symbolic link another user planted in a sticky world-writable
+    folder (``/tmp``): it is not followed, as the kernel's ``protected_symlinks`` rule refuses."""
 
 
 def file_kind(mode: int) -> str:
@@ -80,15 +87,64 @@ def is_fd_link(path: str | os.PathLike[str]) -> bool:
     return False
 
 
+def planted_link(path: str | os.PathLike[str]) -> str | None:
+    """The first symbolic link on the way to ``path`` that the kernel's ``protected_symlinks``
+    rule would not follow — one in a sticky, world-writable folder (``/tmp``) owned neither by
+    this user nor by the folder's owner — or ``None``. ``atomic_path`` resolves the link itself
+    before its rename, so without this check the kernel's rule would never apply to it."""
+    cur = os.path.abspath(os.fspath(path))
+    todo = list(Path(cur).parts[1:])
+    cur = Path(cur).anchor or "/"
+    hops = 0
+    while todo:
+        name = todo.pop(0)
+        if name in ("", "."):
+            continue
+        if name == "..":
+            cur = os.path.dirname(cur)
+            continue
+        nxt = os.path.join(cur, name)
+        try:
+            st = os.lstat(nxt)
+        except OSError:  # missing (created by the write) or not searchable: nothing to follow
+            cur = nxt
+            continue
+        if not stat.S_ISLNK(st.st_mode):
+            cur = nxt
+            continue
+        hops += 1
+        try:
+            folder = os.stat(cur)
+            target = os.readlink(nxt)
+        except OSError:
+            return None
+        if (folder.st_mode & stat.S_ISVTX and folder.st_mode & stat.S_IWOTH and st.st_uid != os.geteuid()
+                and st.st_uid != folder.st_uid):
+            return nxt
+        if hops > 40:  # a loop: the write itself reports it
+            return None
+        if os.path.isabs(target):
+            cur = "/"
+        todo[:0] = [p for p in Path(target).parts if p != "/"]
+    return None
+
+
 def resolve_target(path: str | os.PathLike[str]) -> Path:
     """The file a write to ``path`` replaces: ``path`` through its symbolic links, made absolute.
 
     Raises:
         NotRegularFileError: it exists and is not a regular file (``filename`` is ``path``).
+        PlantedLinkError: it leads through a link another user planted in ``/tmp`` or a folder
+            like it (:func:`planted_link`).
     """
     if is_fd_link(path):
         raise NotRegularFileError(errno.EEXIST, "is a file descriptor link (as /dev/stdout), not a file; nothing "
                                   "was written to it", os.fspath(path))
+    planted = planted_link(path)
+    if planted is not None:
+        raise PlantedLinkError(errno.EACCES, f"leads through {planted}, a symbolic link of another user in a sticky "
+                               "world-writable folder; it is not followed (the kernel's protected_symlinks rule) and "
+                               "nothing was written", os.fspath(path))
     target = Path(os.path.realpath(os.fspath(path)))
     try:  # the path itself, so that the kernel follows /proc's links (/dev/stdout → a pipe)
         st = os.stat(path)

@@ -30,9 +30,17 @@ wall-clock time of the plan's t = 0, default ``1970-01-01T00:00:00Z``) + the dep
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import ctypes.util
+import errno
 import json
 import math
+import os
 import re
+import secrets
+import shutil
+import stat
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -40,10 +48,14 @@ from typing import Any
 from ...instance import Instance
 from ...plan import Plan
 from ...travel import GraphTravel
-from ..atomic import atomic_write_text
+from ..atomic import PlantedLinkError, file_kind, planted_link
 from ..legs import route_legs
 
-__all__ = ["VDA5050_VERSION", "SERVE_ACTION", "DEFAULT_START", "vda5050_orders", "write_vda5050", "parse_start"]
+__all__ = ["VDA5050_VERSION", "SERVE_ACTION", "DEFAULT_START", "vda5050_orders", "write_vda5050", "parse_start",
+           "earlier_orders", "check_serials", "MAX_HEADER_ID", "order_file_names"]
+
+#: VDA 5050's ``headerId`` is a uint32
+MAX_HEADER_ID = 2**32 - 1
 
 VDA5050_VERSION = "2.1.0"
 #: The node action that serves a visit node (manufacturer-specific: VDA 5050 §6.8).
@@ -159,6 +171,47 @@ def _order(instance: Instance, plan: Plan, k: int, *, serial: str, manufacturer:
 SERIAL_RE = re.compile(r"[A-Za-z0-9_:\-][A-Za-z0-9_.:\-]*")
 
 
+def check_serials(names: list[str], robots: int | None = None) -> None:
+    """Refuse serial numbers that cannot name ``robots`` orders (``None``: any number): a
+    ValueError naming ``--serials`` and what is wrong, one thing at a time."""
+    if robots is not None and len(names) != robots:
+        raise ValueError(f"--serials: the plan has {robots} robot(s) but {len(names)} serial number(s) were given; "
+                         f"give {robots}, one per robot, in robot order")
+    if any(not s for s in names):
+        raise ValueError("--serials: an empty serial number; give one name per robot, separated by commas")
+    dup = next((s for i, s in enumerate(names) if s in names[:i]), None)
+    if dup is not None:
+        raise ValueError(f"--serials: {dup!r} is given twice; every robot needs its own serial number")
+    bad = next((s for s in names if not SERIAL_RE.fullmatch(s)), None)
+    if bad is not None:  # it is the file name DIR/<serial>.json, and an MQTT topic level
+        raise ValueError(f"--serials: {bad[:40]!r} has a character VDA 5050 does not allow in a serial number; use "
+                         "only A-Z a-z 0-9 _ . : - (and no leading '.')")
+    if any(len(s) > 200 for s in names):
+        raise ValueError("--serials: a serial number longer than 200 characters; it names a file, give a shorter one")
+
+
+def order_file_names(names: list[str]) -> list[str]:
+    """The file name of each serial's order in the export folder."""
+    return [f"{s}.json" for s in names]
+
+
+#: the first and last instants a VDA 5050 timestamp (ISO 8601, four-digit year) can state
+_FIRST, _LAST = datetime(1, 1, 2, tzinfo=UTC), datetime(9999, 12, 30, tzinfo=UTC)
+
+
+def _check_times(when: datetime, instance: Instance, plan: Plan) -> None:
+    """Refuse a ``start`` that puts a timestamp of the orders before year 1 or after 9999."""
+    times = [float(instance.depot_window[0])] + [float(t) for ts in plan.start for t in ts]
+    lo, hi = min(times), max(times)
+    try:
+        ok = _FIRST <= when + timedelta(seconds=lo) and when + timedelta(seconds=hi) <= _LAST
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise ValueError(f"--start: {when.isoformat()} puts the orders' times (t = {lo:g} … {hi:g} s) outside the "
+                         "years 1–9999 an ISO 8601 timestamp can state; give a start such as 2026-01-31T08:00:00Z")
+
+
 def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamroute", serial_prefix: str = "robot",
                    serials: list[str] | None = None, map_id: str = "map", start: str | datetime = DEFAULT_START,
                    header_id: int = 0, order_prefix: str | None = None) -> list[dict[str, Any]]:
@@ -174,23 +227,138 @@ def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamr
     """
     K = plan.n_robots
     names = list(serials) if serials is not None else [f"{serial_prefix}{k + 1}" for k in range(K)]
-    if len(names) != K or len(set(names)) != K or any(not s for s in names):
-        raise ValueError(f"--serials: give {K} distinct serial numbers (one per robot), got {len(names)}")
-    bad = next((s for s in names if not SERIAL_RE.fullmatch(s)), None)
-    if bad is not None:  # it is the file name DIR/<serial>.json, and an MQTT topic level
-        raise ValueError(f"--serials: {bad!r} has a character VDA 5050 does not allow in a serial number; use only "
-                         "A-Z a-z 0-9 _ . : - (and no leading '.')")
+    check_serials(names, K)
+    if isinstance(header_id, bool) or not isinstance(header_id, int) or not 0 <= header_id <= MAX_HEADER_ID:
+        raise ValueError(f"--header-id: VDA 5050's headerId is a uint32, 0 to {MAX_HEADER_ID}; got {header_id!r}")
     when = parse_start(start) if isinstance(start, str) else start
+    _check_times(when, instance, plan)
     prefix = order_prefix if order_prefix is not None else (instance.name or "beamroute")
     return [_order(instance, plan, k, serial=names[k], manufacturer=manufacturer, map_id=map_id, start=when,
                    header_id=header_id, order_prefix=prefix) for k in range(K)]
 
 
-def write_vda5050(folder: str | Path, instance: Instance, plan: Plan, **options: Any) -> list[Path]:
-    """Write :func:`vda5050_orders` as ``folder/<serialNumber>.json`` (atomically; the folder is
-    created); returns the paths, robot by robot."""
+def _is_order(path: Path) -> bool:
+    """``path`` is a regular ``<serial>.json`` file holding a VDA 5050 order (an earlier export)."""
+    if not (path.name.endswith(".json") and SERIAL_RE.fullmatch(path.name[:-5])):
+        return False
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > 64 * 2**20:
+            return False
+        with open(path, "rb") as fh:
+            doc = json.loads(fh.read())
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(doc, dict) and {"orderId", "serialNumber", "nodes", "edges"} <= set(doc)
+
+
+def earlier_orders(folder: str | Path) -> list[Path]:
+    """The files of an existing export folder, each an order of an earlier export (they are
+    replaced with the folder), or a ValueError naming the first that is not — a folder holding
+    anything else is refused, never emptied. ``[]``: the folder is missing or empty.
+
+    Raises:
+        ValueError: ``folder`` holds something that is not an earlier order, or is not a folder.
+    """
     folder = Path(folder)
-    out = []
-    for order in vda5050_orders(instance, plan, **options):
-        out.append(atomic_write_text(folder / f"{order['serialNumber']}.json", json.dumps(order, indent=1) + "\n"))
-    return out
+    try:
+        st = os.stat(folder)
+    except FileNotFoundError:
+        return []
+    if not stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"--out {folder} exists and is {file_kind(st.st_mode)}, not a folder; give a folder")
+    if Path(os.path.realpath(folder)).parent == Path(os.path.realpath(folder)):
+        raise ValueError(f"--out {folder} is the root folder; give a folder of its own for the orders")
+    found = []
+    for entry in sorted(folder.iterdir()):
+        if not _is_order(entry):
+            raise ValueError(f"--out {folder} holds {entry.name[:60]!r}, which is not a VDA 5050 order of an earlier "
+                             "export; the folder is written as one unit (its old orders replaced), so give a new or "
+                             "empty folder, or one holding only orders")
+        found.append(entry)
+    return found
+
+
+_RENAME_EXCHANGE = 2
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` in one step (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` when
+    the system has no such call (the caller then renames twice)."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd = -100
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL):
+        return False
+    raise OSError(code, os.strerror(code), os.fspath(b))
+
+
+def _fsync_dir(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def write_vda5050(folder: str | Path, instance: Instance, plan: Plan, **options: Any) -> list[Path]:
+    """Write :func:`vda5050_orders` as ``folder/<serialNumber>.json``, the folder as one unit:
+    the orders go to a new folder beside it (``.NAME.XXXXXXXX.tmp``), which then replaces
+    ``folder`` in one rename (swapped with an existing one, whose earlier orders are removed —
+    :func:`earlier_orders`: a folder holding anything else is refused). A failure leaves
+    ``folder`` as it was. Returns the paths, robot by robot.
+
+    Raises:
+        ValueError: bad options (:func:`vda5050_orders`) or a folder that is not an export's.
+        OSError: the folder cannot be written (``filename`` names it).
+    """
+    orders = vda5050_orders(instance, plan, **options)
+    folder = Path(folder)
+    planted = planted_link(folder)
+    if planted is not None:
+        raise PlantedLinkError(errno.EACCES, f"leads through {planted}, a symbolic link of another user in a sticky "
+                               "world-writable folder; it is not followed", os.fspath(folder))
+    earlier = earlier_orders(folder)
+    target = Path(os.path.realpath(folder))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        stage = target.with_name(f".{target.name[:80]}.{secrets.token_hex(4)}.tmp")
+        os.mkdir(stage, 0o777)
+    except OSError as exc:
+        raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc), os.fspath(folder)) from exc
+    try:
+        for order in orders:
+            fd = os.open(stage / f"{order['serialNumber']}.json", os.O_WRONLY | os.O_CREAT | os.O_EXCL
+                         | getattr(os, "O_CLOEXEC", 0), 0o666)
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(json.dumps(order, indent=1) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+        _fsync_dir(stage)
+        if earlier and _exchange(stage, target):
+            shutil.rmtree(stage, ignore_errors=True)  # it now holds the earlier orders
+        elif earlier:
+            old = target.with_name(f".{target.name[:80]}.{secrets.token_hex(4)}.old")
+            os.rename(target, old)
+            try:
+                os.rename(stage, target)
+            except BaseException:
+                os.rename(old, target)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(stage, target)  # replaces an empty folder
+        _fsync_dir(target.parent)
+    except BaseException as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc), os.fspath(folder)) from exc
+        raise
+    return [folder / f"{order['serialNumber']}.json" for order in orders]
