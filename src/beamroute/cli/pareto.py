@@ -12,7 +12,7 @@ from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pare
 from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, check_solver, load_instance_or_solution
+from .common import FileFormat, Output, check_draws_memory, check_outputs, check_solver, load_instance_or_solution
 
 __all__ = ["pareto_cmd"]
 
@@ -80,6 +80,7 @@ def pareto_cmd(
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
     draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
+    check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map])  # before the sweep, not after
     try:
         check_solver(solver)
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
@@ -88,6 +89,7 @@ def pareto_cmd(
                                   channel_seed=channel_seed, draws=draws,
                                   radio_map=None if radio_map is None else read_radio_map(radio_map))
         inst = load_instance_or_solution(file, fmt, robots)
+        check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)
     except NoFrontError as exc:
         raise fail(str(exc), EXIT_NO_PLAN) from None

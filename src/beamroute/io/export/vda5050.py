@@ -196,7 +196,7 @@ def order_file_names(names: list[str]) -> list[str]:
 
 
 #: the first and last instants a VDA 5050 timestamp (ISO 8601, four-digit year) can state
-_FIRST, _LAST = datetime(1, 1, 2, tzinfo=UTC), datetime(9999, 12, 30, tzinfo=UTC)
+_FIRST, _LAST = datetime(1, 1, 1, tzinfo=UTC), datetime(9999, 12, 31, 23, 59, 59, tzinfo=UTC)
 
 
 def _check_times(when: datetime, instance: Instance, plan: Plan) -> None:
