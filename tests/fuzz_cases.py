@@ -346,3 +346,102 @@ def corruption_mismatches(doc: dict, inst: Instance) -> tuple[int, int, list[str
         if got != want:
             bad.append(f"{name}: expected {want}, got {got} {words[:160]}")
     return checked, rejected, bad
+
+
+# ------------------------------------------------------------------ hostile input files (the "trust" audit)
+def _laughs(levels: int = 9) -> str:
+    """A "billion laughs" YAML: ``levels`` levels of nine aliases each (491 bytes expand to 10⁹)."""
+    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, levels):
+        prev, cur = chr(96 + i), chr(97 + i)
+        lines.append(f"{cur}: &{cur} [{','.join(['*' + prev] * 9)}]")
+    return "\n".join(lines) + f"\nlevels: {{L1: {{vertices: *{chr(96 + levels)}, lanes: []}}}}\n"
+
+
+#: One text of each class of hostile input the audit found, for every reader: bombs, nesting,
+#: duplicate keys, encodings, numbers at the edge, tags, over-long cells.
+HOSTILE_TEXTS: tuple[str | bytes, ...] = (
+    _laughs(),
+    "levels: &a {L1: *a}\n",  # a recursive alias
+    "levels: !!python/object/apply:os.system [echo hi]\n",
+    "levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n  L1: {vertices: [[1, 1]], lanes: []}\n",
+    '{"format": "beamroute.solution/1", "routes": [], "routes": [{"robot": 1, "nodes": [1]}]}',
+    "[" * 50_000 + "]" * 50_000,
+    '{"type": "FeatureCollection", "features": ' + "[" * 5000 + "]" * 5000 + "}",
+    b"\xef\xbb\xbf" + b'{"format": "beamroute.instance/1"}',
+    b"\xff\xfe\x00{\x00}",
+    b"0,5\x00\n5,0\n",
+    "0,5\n5," + "9" * 200_000 + "\n",
+    "0,\u00b2\n\u0665,0\n",
+    '{"nodes": [{"xy_m": [1e308, -1e308]}], "x": 1e400, "y": ' + "9" * 5000 + "}",
+    "levels: {L1: {vertices: [[1e308, 0], [-1e308, 0]], lanes: [[0, 1], [1, 0]]}}\n",
+    "levels: {L1: {vertices: [[1e3, 2E-1, {name: a}]], lanes: []}}\n",
+    "levels: {L1: {vertices: [[" + "9" * 400 + ", 0]], lanes: []}}\n",
+    "0;1,5\r\n1,5;0\r\n",
+    "",
+    "\n\n\n",
+    "PK\x03\x04" + "\x00" * 100,
+)
+
+
+def garbage_value(rng: np.random.Generator, depth: int = 0) -> Any:
+    """A random JSON value: numbers at the edge, strings of control and non-ASCII characters,
+    deep or wide lists and objects."""
+    kind = rng.integers(0, 10 if depth < 4 else 6)
+    if kind == 0:
+        return None
+    if kind == 1:
+        return bool(rng.integers(0, 2))
+    if kind == 2:
+        return int(rng.choice([0, -1, 1, 2**31, 2**53 + 1, -(2**63), 10**30]))
+    if kind == 3:
+        return float(rng.choice([0.0, -0.0, 1e-320, 1e308, -1e308, 0.5, 3.0, 1e16]))
+    if kind == 4:
+        return "".join(rng.choice(list("a1 ,.;:[]{}\"'\\\t\u00b2\u0665é\u202e\ufeff"), size=rng.integers(0, 12)))
+    if kind == 5:
+        return rng.choice(["depot", "node1", "L1", "FeatureCollection", "Point", "LineString", "delay", "new_task",
+                           "ca", "cua", "optimal", "beamroute.solution/1", "beamroute.instance/1",
+                           "beamroute.events/1"]).item()
+    if kind <= 7:
+        return [garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))]
+    keys = ["format", "routes", "nodes", "robot", "xy_m", "type", "features", "levels", "vertices", "lanes",
+            "at_s", "events", "instance", "window_s", "geometry", "properties", "coordinates", "id"]
+    return {str(rng.choice(keys)): garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))}
+
+
+def _paths(doc: Any, prefix: tuple = ()) -> Iterator[tuple]:
+    yield prefix
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc[:6]):
+            yield from _paths(v, (*prefix, i))
+
+
+def mutated_documents(doc: Any, seed: int, count: int = 3) -> Iterator[Any]:
+    """``count`` copies of the valid document ``doc``, each with one value somewhere inside
+    replaced by :func:`garbage_value`, dropped, or duplicated into a list of itself."""
+    rng = np.random.default_rng(seed)
+    paths = [p for p in _paths(doc) if p]
+    for _ in range(count):
+        out = copy.deepcopy(doc)
+        path = paths[int(rng.integers(0, len(paths)))]
+        parent = out
+        for key in path[:-1]:
+            parent = parent[key]
+        how = rng.integers(0, 4)
+        if how == 0 and isinstance(parent, dict):
+            del parent[path[-1]]
+        elif how == 1:
+            parent[path[-1]] = [parent[path[-1]]] * int(rng.integers(0, 4))
+        else:
+            parent[path[-1]] = garbage_value(rng)
+        yield out
+
+
+def yaml_text(value: Any) -> str:
+    """``value`` as YAML (flow style for a scalar or a list at the top)."""
+    import yaml  # type: ignore[import-untyped]  # lazy: only the YAML cases need it
+
+    return yaml.safe_dump(value, allow_unicode=True, default_flow_style=None)

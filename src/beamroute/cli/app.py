@@ -8,6 +8,8 @@ line, and the traceback when ``BEAMROUTE_DEBUG=1``).
 
 from __future__ import annotations
 
+import warnings
+
 import typer
 
 __all__ = ["app", "fail", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
@@ -22,6 +24,19 @@ app = typer.Typer(
 )
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                      file: object = None, line: str | None = None) -> None:
+    """Warnings on the command line: never Python's two-line form with a source line. A
+    ``RuntimeWarning`` (numpy's overflow or invalid value at the edge of a bad input, which the
+    checks then refuse in their own one line) is not shown; any other is one ``warning:`` line."""
+    if issubclass(category, RuntimeWarning):
+        return
+    typer.echo(f"warning: {' '.join(str(message).split())}", err=True)
+
+
+warnings.showwarning = _one_line_warning
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:

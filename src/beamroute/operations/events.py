@@ -125,7 +125,7 @@ def _one(k: int, raw: Any) -> Event:
     if not isinstance(raw, Mapping):
         raise EventError(where, f"expected an object with 'at_s' and 'type', got {raw!r:.60}")
     kind = raw.get("type")
-    if kind not in EVENT_TYPES:
+    if not isinstance(kind, str) or kind not in EVENT_TYPES:
         raise EventError(f"{where}.type", f"unknown event type {kind!r:.40}; use one of {', '.join(EVENT_TYPES)}")
     if "at_s" not in raw:
         raise EventError(f"{where}.at_s", "missing; give the time of the event in seconds")
