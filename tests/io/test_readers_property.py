@@ -26,8 +26,8 @@ from fuzz_cases import HOSTILE_TEXTS, garbage_value, mutated_documents, yaml_tex
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 #: examples per reader (TRUST_EXAMPLES=400 for a longer run; 400 found nothing more than 40)
-FAST = settings(max_examples=int(os.environ.get("TRUST_EXAMPLES", "40")), deadline=None, derandomize=True, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+FAST = settings(max_examples=int(os.environ.get("TRUST_EXAMPLES", "40")), deadline=None, derandomize=True,
+                database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.function_scoped_fixture])
 
 READERS = {

@@ -202,11 +202,11 @@ def test_memory_costs_are_per_format(tmp_path, monkeypatch):
     f.write_text("0,5\n5,0\n" + " " * 100_000)
     size = f.stat().st_size
     # room for the JSON cost of this file but not the CSV one: the CSV reader refuses it
-    monkeypatch.setattr(resources, "available_memory", lambda: int(PARSE_COST["json"] * size * 2))
+    monkeypatch.setattr(resources, "available_memory", lambda: int(1.5 * PARSE_COST["json"] * size))
     read_text_file(f, "x", PARSE_COST["json"])
     with pytest.raises(FloorError, match="memory"):
         read_floor(f)
-    assert PARSE_COST["yaml"] >= 100 and PARSE_COST["csv"] >= 54
+    assert PARSE_COST["yaml"] >= 263 and PARSE_COST["csv"] >= 54 and PARSE_COST["json"] >= 28
 
 
 # ------------------------------------------------------------------ radio maps

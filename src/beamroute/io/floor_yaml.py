@@ -53,58 +53,76 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def _key(node: yaml.Node) -> str:
-    return str(node.value) if isinstance(node, yaml.ScalarNode) else "<key>"
+_SCALAR, _SEQ = yaml.ScalarNode, yaml.SequenceNode
 
 
-def _child(path: str, key: str | int) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else key
+def _where(parent: dict[int, tuple[int | None, str | int]], nid: int | None) -> str:
+    """The path (``levels.L1.lanes[3]``) of the node ``nid`` from the parent links."""
+    keys: list[str | int] = []
+    while nid is not None and nid in parent:
+        nid, key = parent[nid]
+        if nid is not None:
+            keys.append(key)
+    path = ""
+    for key in reversed(keys):
+        path = f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else str(key))
+    return path or "<file>"
 
 
 def _check(root: yaml.Node) -> None:
     """Refuse duplicate keys, recursive aliases and more than :data:`MAX_ALIAS_NODES` nodes added
-    by aliases (one pass over the distinct nodes, no recursion)."""
-    size: dict[int, int] = {}  # expanded node count of each finished node
+    by aliases: one pass over the distinct nodes, no recursion, paths built only for an error."""
+    size: dict[int, int] = {}  # expanded node count of each finished collection
     open_: set[int] = set()
-    stack: list[tuple[yaml.Node, str, bool]] = [(root, "", False)]
+    parent: dict[int, tuple[int | None, str | int]] = {id(root): (None, "")}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
     distinct = 0
     while stack:
-        node, path, done = stack.pop()
+        node, done = stack.pop()
         nid = id(node)
         if done:
-            kids = (node.value if isinstance(node, yaml.SequenceNode)
-                    else [n for kv in node.value for n in kv])
-            size[nid] = 1 + sum(size[id(k)] for k in kids)
+            total = 1
+            kids = node.value if node.__class__ is _SEQ else [n for kv in node.value for n in kv]
+            for k in kids:
+                total += 1 if k.__class__ is _SCALAR else size[id(k)]
+            size[nid] = total
             open_.discard(nid)
-            if size[nid] > distinct + MAX_ALIAS_NODES:
-                raise YamlError(path or "<file>", f"aliases expand to more than {MAX_ALIAS_NODES:,} extra values; "
+            if total > distinct + MAX_ALIAS_NODES:
+                raise YamlError(_where(parent, nid), f"aliases expand to more than {MAX_ALIAS_NODES:,} extra values; "
                                 "write the values out (or use fewer nested aliases)")
             continue
-        if nid in size:
+        if nid in size or node.__class__ is _SCALAR:
             continue
         if nid in open_:
-            raise YamlError(path or "<file>", "a recursive alias (a value containing itself); remove it")
-        distinct += 1
-        if isinstance(node, yaml.ScalarNode):
-            size[nid] = 1
-            continue
+            raise YamlError(_where(parent, nid), "a recursive alias (a value containing itself); remove it")
         open_.add(nid)
-        stack.append((node, path, True))
-        if isinstance(node, yaml.SequenceNode):
-            stack.extend((v, _child(path, i), False) for i, v in reversed(list(enumerate(node.value))))
+        stack.append((node, True))
+        if node.__class__ is _SEQ:
+            distinct += 1 + len(node.value)
+            for i, v in enumerate(node.value):
+                if v.__class__ is not _SCALAR:
+                    parent.setdefault(id(v), (nid, i))
+                    stack.append((v, False))
             continue
+        distinct += 1 + 2 * len(node.value)
         seen: set[tuple[str, str]] = set()
-        for k, _ in node.value:
-            if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE:
-                if (k.tag, k.value) in seen:
-                    raise YamlError(_child(path, _key(k)), "given twice in one map; give each key once (a second "
-                                    "entry would silently replace the first)")
-                seen.add((k.tag, k.value))
-        for k, v in reversed(node.value):
-            stack.append((v, _child(path, _key(k)), False))
-            stack.append((k, path, False))
+        for k, v in node.value:
+            if k.__class__ is _SCALAR:
+                label: str | int = str(k.value)
+                if k.tag != _MERGE:
+                    key = (k.tag, k.value)
+                    if key in seen:
+                        path = _where(parent, nid)
+                        raise YamlError(f"{path}.{label}" if path != "<file>" else label, "given twice in one map; "
+                                        "give each key once (a second entry would silently replace the first)")
+                    seen.add(key)
+            else:
+                label = "<key>"
+                parent.setdefault(id(k), (nid, label))
+                stack.append((k, False))
+            if v.__class__ is not _SCALAR:
+                parent.setdefault(id(v), (nid, label))
+                stack.append((v, False))
 
 
 def load_yaml(text: str) -> Any:

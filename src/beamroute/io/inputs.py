@@ -32,13 +32,14 @@ __all__ = ["MAX_INPUT_BYTES", "PARSE_COST", "read_input_bytes", "read_text_file"
 #: tens of MB; more is refused before it is read, and a pipe is read no further than this.
 MAX_INPUT_BYTES = 1 << 30
 
-#: Peak memory of each reader per byte of its file (measured on large files of each kind,
-#: ``benchmarks``-style: peak RSS growth / file size, rounded up with a margin of about 1.5):
-#: a JSON instance or solution (lists of numbers: ~11), a Nav2 GeoJSON (~14), an Open-RMF YAML
-#: nav graph (the C loader: ~80 — a YAML node, then a Python object, per scalar), a CSV matrix
-#: (~50: a Python string per cell before the matrix), Solomon / VRPLIB text (~10), a radio
-#: map's ``.npz`` (its arrays are checked member by member: the file itself ~2).
-PARSE_COST: dict[str, int] = {"json": 16, "geojson": 20, "yaml": 120, "csv": 75, "text": 16, "npz": 2}
+#: Peak memory of each reader per byte of its file, bytes (``benchmarks/reader_memory.py``: peak
+#: RSS above the baseline / file size, worst layout measured, with a margin): JSON — 9 for lists
+#: of numbers, 28 at worst (lists of empty lists); a Nav2 GeoJSON the same plus its graph; an
+#: Open-RMF YAML nav graph through the C loader — 82 to 123 in block style, 263 in compact
+#: flow style (a YAML node with its marks, then a Python object, per scalar); a CSV matrix — 9
+#: to 29 (the audit measured 54 with the old reader); Solomon / VRPLIB text; a radio map's
+#: ``.npz`` (its arrays are checked member by member, ``beamroute.io.radio_map``).
+PARSE_COST: dict[str, int] = {"json": 40, "geojson": 48, "yaml": 300, "csv": 75, "text": 30, "npz": 2}
 
 
 def _fail(path: Path, message: str) -> InstanceError:

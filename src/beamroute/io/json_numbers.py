@@ -12,6 +12,7 @@ to slip through (a ``NaN`` time makes every comparison false) or end in a crash 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import Any
 
 from ..instance import InstanceError
@@ -78,34 +79,65 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
     Raises:
         InstanceError: the field (its path, or ``<file>`` at the top) and what is wrong with it.
     """
-    stack: list[tuple[Any, str, int, int]] = [(data, root, 1, 0)]
+    if not isinstance(data, (dict, list)):
+        _check_leaf(data, root)
+        return
+    _enter(data, root, 1, max_depth)
+    # depth first with each container's iterator kept on the stack: fields are judged in file
+    # order, and only containers get a path built and a stack entry (a list of a million numbers
+    # costs no million paths)
+    stack: list[tuple[Iterator[tuple[Any, Any]], str, int, int, bool]] = [
+        (_items(data), root, 1, 0, _holds_previous(data, root, 1))]
     while stack:
-        value, path, depth, back = stack.pop()
-        if isinstance(value, (dict, list)):
-            if isinstance(value, _Duplicated):
-                raise InstanceError(json_path(path, value.duplicate), "given twice in one object; give each field "
-                                    "once (readers differ on which one counts)")
-            if depth > max_depth:
-                raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
-                                    "a beamroute file is a few levels deep")
-            items = list(value.items() if isinstance(value, dict) else enumerate(value))
-            if isinstance(value, dict) and depth == 2 and (path == "replan" or path.endswith(".replan")) and isinstance(
-                    value.get("previous"), dict):  # an embedded previous solution: its own depth count
-                if back + 1 > MAX_REPLAN_CHAIN:
-                    raise InstanceError(f"{path}.previous", f"a chain of more than {MAX_REPLAN_CHAIN} re-plans; a "
-                                        f"re-planned file holds at most {MAX_REPLAN_CHAIN} (docs/formats.md)")
-                stack.extend((v, f"replan.previous^{back + 1}" if k == "previous" else json_path(path, k),
-                              1 if k == "previous" else depth + 1, back + 1 if k == "previous" else back)
-                             for k, v in reversed(items))
-                continue
-            stack.extend((v, json_path(path, k), depth + 1, back) for k, v in reversed(items))  # first on top
-        elif isinstance(value, float):
-            if not math.isfinite(value):
-                raise InstanceError(path or "<file>", f"must be a finite number, got {value!r} "
-                                    "(NaN, Infinity and numbers beyond ±1.8e308 are not allowed)")
-        elif isinstance(value, int) and not isinstance(value, bool):
-            try:
-                float(value)
-            except OverflowError:
-                raise InstanceError(path or "<file>", f"integer with {len(str(abs(value)))} digits is too large "
-                                    "for a float (at most ±1.8e308)") from None
+        items, path, depth, back, chain = stack[-1]
+        for k, v in items:
+            if isinstance(v, (dict, list)):
+                if chain and k == "previous":  # an embedded previous solution: its own depth count
+                    if back + 1 > MAX_REPLAN_CHAIN:
+                        raise InstanceError(f"{path}.previous", f"a chain of more than {MAX_REPLAN_CHAIN} re-plans; a "
+                                            f"re-planned file holds at most {MAX_REPLAN_CHAIN} (docs/formats.md)")
+                    child, cdepth, cback = f"replan.previous^{back + 1}", 1, back + 1
+                else:
+                    child, cdepth, cback = json_path(path, k), depth + 1, back
+                _enter(v, child, cdepth, max_depth)
+                stack.append((_items(v), child, cdepth, cback, _holds_previous(v, child, cdepth)))
+                break
+            if isinstance(v, float):
+                if not math.isfinite(v):
+                    _check_leaf(v, json_path(path, k))
+            elif isinstance(v, int) and not isinstance(v, bool) and not -(2**1023) < v < 2**1023:
+                _check_leaf(v, json_path(path, k))
+        else:
+            stack.pop()
+
+
+def _items(value: dict | list) -> Iterator[tuple[Any, Any]]:
+    return iter(value.items()) if isinstance(value, dict) else enumerate(value)
+
+
+def _holds_previous(value: Any, path: str, depth: int) -> bool:
+    """``value`` is a ``replan`` object embedding a previous solution."""
+    return (isinstance(value, dict) and depth == 2 and (path == "replan" or path.endswith(".replan"))
+            and isinstance(value.get("previous"), dict))
+
+
+def _enter(value: dict | list, path: str, depth: int, max_depth: int) -> None:
+    if isinstance(value, _Duplicated):
+        raise InstanceError(json_path(path, value.duplicate), "given twice in one object; give each field "
+                            "once (readers differ on which one counts)")
+    if depth > max_depth:
+        raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
+                            "a beamroute file is a few levels deep")
+
+
+def _check_leaf(value: Any, path: str) -> None:
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise InstanceError(path or "<file>", f"must be a finite number, got {value!r} "
+                                "(NaN, Infinity and numbers beyond ±1.8e308 are not allowed)")
+    elif isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            raise InstanceError(path or "<file>", f"integer with {len(str(abs(value)))} digits is too large "
+                                "for a float (at most ±1.8e308)") from None

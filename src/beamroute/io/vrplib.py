@@ -36,7 +36,7 @@ import numpy as np
 from vrplib.parse import parse_solomon, parse_solution, parse_vrplib
 
 from ..instance import Instance, InstanceError
-from .instance_json import read_text_file
+from .inputs import PARSE_COST, read_text_file
 
 __all__ = ["read_solomon", "read_vrplib", "read_vrplib_solution", "SOLOMON_COLUMNS"]
 
@@ -138,7 +138,7 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
             the customer.
     """
     path = Path(path)
-    text = read_text_file(path, "Solomon instance file")
+    text = read_text_file(path, "Solomon instance file", PARSE_COST["text"])
     n_rows = _check_solomon_text(path, text)
     try:
         data = parse_solomon(text, compute_edge_weights=False)
@@ -232,7 +232,7 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
             the section and the fix.
     """
     path = Path(path)
-    text = read_text_file(path, "VRPLIB instance file (.vrp)")
+    text = read_text_file(path, "VRPLIB instance file (.vrp)", PARSE_COST["text"])
     if not text.strip():
         raise InstanceError("<file>", f"{path.name} is empty; a VRPLIB file starts with 'NAME : …' lines")
     try:
@@ -290,7 +290,7 @@ def read_vrplib_solution(path: str | Path) -> dict:
         InstanceError: missing file, no routes, or a route entry that is not a whole number.
     """
     path = Path(path)
-    text = read_text_file(path, "VRPLIB solution file")
+    text = read_text_file(path, "VRPLIB solution file", PARSE_COST["text"])
     lines = _lines(text)
     if not any("Route" in s for _, s in lines):
         raise InstanceError("<file>", f"{path.name}: no 'Route #k: …' line; not a VRPLIB solution file")
