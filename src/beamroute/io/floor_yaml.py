@@ -113,8 +113,8 @@ def _check(root: yaml.Node) -> None:
                     key = (k.tag, k.value)
                     if key in seen:
                         path = _where(parent, nid)
-                        raise YamlError(f"{path}.{label}" if path != "<file>" else label, "given twice in one map; "
-                                        "give each key once (a second entry would silently replace the first)")
+                        raise YamlError(f"{path}.{label}" if path != "<file>" else str(label), "given twice in one "
+                                        "map; give each key once (a second entry would silently replace the first)")
                     seen.add(key)
             else:
                 label = "<key>"

@@ -556,7 +556,7 @@ def _csv_rows(text: str, delimiter: str, path: Path) -> list[tuple[int, list[str
     stripped (a decimal comma made a point); a cell over :data:`MAX_CSV_CELL` or a CSV syntax
     error is a :class:`FloorError` naming the line."""
     reader = csv.reader(io.StringIO(text), delimiter=delimiter)
-    rows = []
+    rows: list[tuple[int, list[str]]] = []
     no = 0
     while True:
         try:

@@ -37,6 +37,7 @@ class _Duplicated(dict):
     :func:`check_json_numbers` refuses it with the key's path."""
 
     __slots__ = ("duplicate",)
+    duplicate: str
 
 
 def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
