@@ -241,3 +241,26 @@ def test_output_folders_keep_modes_of_the_umask(tmp_path, files):
         os.umask(old)
     assert stat.S_IMODE(os.stat(tmp_path / "o").st_mode) == 0o750
     assert stat.S_IMODE(os.stat(paths[0]).st_mode) == 0o640
+
+
+def test_pareto_channel_seed_is_range_checked(files, tmp_path, capsys):
+    code, _, err = _run(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--channel-seed", "-1"],
+                        capsys)
+    _one_line_error(code, err, "--channel-seed")
+
+
+def test_warnings_on_the_command_line_are_one_line_and_numpy_ones_silent(capsys):
+    import importlib
+    import warnings
+
+    import numpy as np
+
+    cli_app = importlib.import_module("beamroute.cli.app")  # the module (beamroute.cli.app is also the Typer app)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = cli_app._one_line_warning
+        with np.errstate(over="warn"):
+            np.float64(1e308) * 10
+        warnings.warn("something\naccepted", UserWarning, stacklevel=1)
+    err = capsys.readouterr().err
+    assert err == "warning: something accepted\n"
