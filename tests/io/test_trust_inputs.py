@@ -209,6 +209,21 @@ def test_memory_costs_are_per_format(tmp_path, monkeypatch):
     assert PARSE_COST["yaml"] >= 263 and PARSE_COST["csv"] >= 54 and PARSE_COST["json"] >= 28
 
 
+def test_a_10k_square_csv_is_refused_by_the_guard_before_it_is_read(tmp_path, monkeypatch):
+    """A 10,000² matrix (≈ 600 MB of CSV, ~15 GB to parse) passed the assumed 12 B/B guard on a
+    16 GiB machine; it is refused from its size alone (a sparse file: nothing is read)."""
+    from beamroute import resources
+
+    f = tmp_path / "big.csv"
+    with open(f, "wb") as fh:
+        fh.truncate(600 * 2**20)
+    monkeypatch.setattr(resources, "available_memory", lambda: 16 * 2**30)
+    t0 = time.perf_counter()
+    with pytest.raises(FloorError, match="memory"):
+        read_floor(f)
+    assert time.perf_counter() - t0 < 1
+
+
 # ------------------------------------------------------------------ radio maps
 def _npy(shape, data=b"", dtype="<f8"):
     buf = io.BytesIO()

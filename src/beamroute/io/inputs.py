@@ -38,8 +38,10 @@ MAX_INPUT_BYTES = 1 << 30
 #: Open-RMF YAML nav graph through the C loader — 82 to 123 in block style, 263 in compact
 #: flow style (a YAML node with its marks, then a Python object, per scalar); a CSV matrix — 9
 #: to 29 (the audit measured 54 with the old reader); Solomon / VRPLIB text; a radio map's
-#: ``.npz`` (its arrays are checked member by member, ``beamroute.io.radio_map``).
-PARSE_COST: dict[str, int] = {"json": 40, "geojson": 48, "yaml": 300, "csv": 75, "text": 30, "npz": 2}
+#: ``.npz`` — ``zipfile`` holds its whole central directory (about 10 bytes of ``ZipInfo`` per
+#: byte of a directory of tiny members); its arrays are checked member by member
+#: (``beamroute.io.radio_map``).
+PARSE_COST: dict[str, int] = {"json": 40, "geojson": 48, "yaml": 300, "csv": 75, "text": 30, "npz": 12}
 
 
 def _fail(path: Path, message: str) -> InstanceError:
