@@ -444,4 +444,5 @@ def yaml_text(value: Any) -> str:
     """``value`` as YAML (flow style for a scalar or a list at the top)."""
     import yaml  # type: ignore[import-untyped]  # lazy: only the YAML cases need it
 
-    return yaml.safe_dump(value, allow_unicode=True, default_flow_style=None)
+    return yaml.dump(value, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), allow_unicode=True,
+                     default_flow_style=None)

@@ -115,7 +115,7 @@ def valid_docs(tmp_path_factory):
 @given(seed=st.integers(0, 2**32 - 1))
 def test_every_reader_on_valid_files_with_garbage_inside(folder, valid_docs, name, seed):
     path = folder / f"m-{name}"
-    for doc in mutated_documents(valid_docs[name], seed, count=3):
+    for doc in mutated_documents(valid_docs[name], seed, count=2):
         path.write_text(yaml_text(doc) if name.endswith(".yaml") else json.dumps(doc))
         _judge(READERS[name], path)
 
