@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml  # type: ignore[import-untyped]
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -107,7 +108,7 @@ def valid_docs(tmp_path_factory):
     return {"solution.json": sol, "instance.json": sol["instance"],
             "events.json": json.loads((EXAMPLES / "events.json").read_text()),
             "floor.geojson": json.loads((EXAMPLES / "floor_nav2.geojson").read_text()),
-            "floor.yaml": __import__("yaml").safe_load((EXAMPLES / "floor_rmf.yaml").read_text())}
+            "floor.yaml": yaml.safe_load((EXAMPLES / "floor_rmf.yaml").read_text())}
 
 
 @pytest.mark.parametrize("name", ["instance.json", "solution.json", "events.json", "floor.geojson", "floor.yaml"])
