@@ -75,6 +75,7 @@ def test_never_below_brute_optimum_and_finds_it(seed, scheme):
     assert res.objective == pytest.approx(opt.objective, abs=1e-6)  # tiny instance: finds the optimum
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["ca", "cua"])
 def test_never_below_milp_optimum(scheme):
     inst = generate("A", 8, 3, seed=5)
@@ -214,10 +215,11 @@ def test_ctrl_c_during_a_cold_kernel_compile_is_a_clean_interrupt(tmp_path, sigi
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     try:
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=400)  # a cold compile: ~20 s idle, minutes beside other work
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
     assert proc.returncode == 130, err
     assert "internal error" not in err and "Traceback" not in err
+    assert "compiling the heuristic's kernels, first run only" in err  # said, without a terminal
