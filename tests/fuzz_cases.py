@@ -349,39 +349,82 @@ def corruption_mismatches(doc: dict, inst: Instance) -> tuple[int, int, list[str
 
 
 # ------------------------------------------------------------------ hostile input files (the "trust" audit)
-def _laughs(levels: int = 9) -> str:
-    """A "billion laughs" YAML: ``levels`` levels of nine aliases each (491 bytes expand to 10⁹)."""
-    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+def _laughs(levels: int = 9, width: int = 9) -> str:
+    """A "billion laughs" YAML: ``levels`` levels of ``width`` aliases each (9 × 9: 491 bytes that
+    expand to 10⁹ strings)."""
+    lines = ["a: &a [" + ",".join(['"lol"'] * width) + "]"]
     for i in range(1, levels):
         prev, cur = chr(96 + i), chr(97 + i)
-        lines.append(f"{cur}: &{cur} [{','.join(['*' + prev] * 9)}]")
+        lines.append(f"{cur}: &{cur} [{','.join(['*' + prev] * width)}]")
     return "\n".join(lines) + f"\nlevels: {{L1: {{vertices: *{chr(96 + levels)}, lanes: []}}}}\n"
 
 
-#: One text of each class of hostile input the audit found, for every reader: bombs, nesting,
-#: duplicate keys, encodings, numbers at the edge, tags, over-long cells.
-HOSTILE_TEXTS: tuple[str | bytes, ...] = (
-    _laughs(),
-    "levels: &a {L1: *a}\n",  # a recursive alias
-    "levels: !!python/object/apply:os.system [echo hi]\n",
-    "levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n  L1: {vertices: [[1, 1]], lanes: []}\n",
-    '{"format": "beamroute.solution/1", "routes": [], "routes": [{"robot": 1, "nodes": [1]}]}',
-    "[" * 50_000 + "]" * 50_000,
-    '{"type": "FeatureCollection", "features": ' + "[" * 5000 + "]" * 5000 + "}",
-    b"\xef\xbb\xbf" + b'{"format": "beamroute.instance/1"}',
-    b"\xff\xfe\x00{\x00}",
-    b"0,5\x00\n5,0\n",
-    "0,5\n5," + "9" * 200_000 + "\n",
-    "0,\u00b2\n\u0665,0\n",
-    '{"nodes": [{"xy_m": [1e308, -1e308]}], "x": 1e400, "y": ' + "9" * 5000 + "}",
-    "levels: {L1: {vertices: [[1e308, 0], [-1e308, 0]], lanes: [[0, 1], [1, 0]]}}\n",
-    "levels: {L1: {vertices: [[1e3, 2E-1, {name: a}]], lanes: []}}\n",
-    "levels: {L1: {vertices: [[" + "9" * 400 + ", 0]], lanes: []}}\n",
-    "0;1,5\r\n1,5;0\r\n",
-    "",
-    "\n\n\n",
-    "PK\x03\x04" + "\x00" * 100,
-)
+def _npy_header(shape: tuple[int, ...], descr: str = "<f8") -> bytes:
+    import io as _io
+
+    buf = _io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": descr, "fortran_order": False, "shape": shape})
+    return buf.getvalue()
+
+
+def _zip(members: dict[str, bytes]) -> bytes:
+    import io as _io
+    import zipfile
+
+    buf = _io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return buf.getvalue()
+
+
+def hostile_files(seed: int) -> list[tuple[str, bytes]]:
+    """One file of each class of hostile input the "trust" audit found, drawn with ``seed``
+    (sizes, depths, positions vary), as ``(class, bytes)``: bombs (nested aliases, npz headers
+    declaring GiB), nesting, duplicate keys, encodings (BOM, invalid UTF-8, NUL), numbers at
+    the edge, tags, recursive aliases, over-long cells, non-ASCII digits. Every reader must
+    refuse each with a ``ValueError`` (exit 2) or read it, in bounded time and memory."""
+    rng = np.random.default_rng(seed)
+    deep = int(rng.integers(100, 60_000))
+    big = 10 ** int(rng.integers(300, 400))
+    cell = int(rng.integers(131_073, 300_000))
+    sol = '{"format": "beamroute.solution/1", "routes": [], "routes": [{"robot": 1, "nodes": [1]}]}'
+    inst = '{"format": "beamroute.instance/1", "nodes": [{"xy_m": [1, 2], "xy_m": [3, 4]}]}'
+    bad_utf8 = bytearray(b'{"format": "beamroute.events/1", "events": []}')
+    bad_utf8.insert(int(rng.integers(0, len(bad_utf8))), int(rng.integers(0x80, 0x100)))
+    ny, nx = (int(v) for v in rng.integers(2, 60_000, size=2))
+    cc = np.zeros((3, 3, 2)).tobytes()
+    return [
+        ("billion laughs", _laughs(int(rng.integers(7, 11)), int(rng.integers(8, 12))).encode()),
+        ("recursive alias", b"levels: &a {L1: *a}\n"),
+        ("yaml tag", b"levels: !!python/object/apply:os.system [echo hi]\n"),
+        ("yaml duplicate level", b"levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n"
+                                 b"  L1: {vertices: [[1, 1]], lanes: []}\n"),
+        ("json duplicate key", (sol if rng.integers(0, 2) else inst).encode()),
+        ("deep json", ("[" * deep + "]" * deep).encode()),
+        ("deep geojson", ('{"type": "FeatureCollection", "features": ' + "[" * deep + "]" * deep + "}").encode()),
+        ("deep yaml", ("levels: " + "[" * deep + "]" * deep).encode()),
+        ("bom", b"\xef\xbb\xbf" + rng.choice([b'{"format": "beamroute.instance/1"}', b"0,5\n5,0\n"]).item()),
+        ("invalid utf-8", bytes(bad_utf8)),
+        ("nul bytes", b"0,5\x00\n5,0\n"),
+        ("long csv cell", ("0,5\n5," + "9" * cell + "\n").encode()),
+        ("unicode digits", "0,\u00b2\n\u0665,0\n".encode()),
+        ("huge numbers", ('{"nodes": [{"xy_m": [1e308, -1e308]}], "x": 1e400, "y": ' + str(big) + "}").encode()),
+        ("far floor", f"levels: {{L1: {{vertices: [[{big}, 0], [-1e308, 0]], lanes: [[0, 1], [1, 0]]}}}}\n".encode()),
+        ("yaml 1.2 floats", b"levels: {L1: {vertices: [[1e3, 2E-1, {name: a}]], lanes: []}}\n"),
+        ("npz declaring GiB", _zip({"cell_centers.npy": _npy_header((ny, nx, 2)) + cc,
+                                    "path_gain.npy": _npy_header((int(rng.integers(1, 9)), ny, nx)) + b"\0" * 64})),
+        ("npz gain above 1", _zip({"cell_centers.npy": _npy_header((3, 3, 2)) + cc,
+                                   "path_gain.npy": _npy_header((1, 3, 3)) + np.full(9, 10.0).tobytes()})),
+        ("npz objects", _zip({"cell_centers.npy": _npy_header((3, 3, 2), "|O"),
+                              "path_gain.npy": _npy_header((1, 3, 3))})),
+        ("empty", b""),
+        ("random bytes", rng.bytes(int(rng.integers(1, 2000)))),
+    ]
+
+
+#: :func:`hostile_files` of seed 0, the texts alone (the parametrized cases of the reader tests)
+HOSTILE_TEXTS: tuple[bytes, ...] = tuple(data for _, data in hostile_files(0))
 
 
 def garbage_value(rng: np.random.Generator, depth: int = 0) -> Any:

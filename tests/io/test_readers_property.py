@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import time
 import warnings
 import zipfile
 from pathlib import Path
@@ -23,7 +24,7 @@ from beamroute.cli.replan_follow import _events
 from beamroute.io import read_instance, read_radio_map, read_solomon, read_solution, read_vrplib, read_vrplib_solution
 from beamroute.io.floors import read_floor
 from beamroute.io.operations_json import read_events
-from fuzz_cases import HOSTILE_TEXTS, garbage_value, mutated_documents, yaml_text
+from fuzz_cases import HOSTILE_TEXTS, garbage_value, hostile_files, mutated_documents, yaml_text
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 #: examples per reader (TRUST_EXAMPLES=400 for a longer run; 400 found nothing more than 40)
@@ -84,8 +85,21 @@ def test_every_reader_on_random_bytes(folder, name, data):
 @pytest.mark.parametrize("text", HOSTILE_TEXTS, ids=range(len(HOSTILE_TEXTS)))
 def test_every_reader_on_each_hostile_class(folder, name, text):
     path = folder / f"h-{name}"
-    path.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8", "surrogatepass"))
+    path.write_bytes(text)
     _judge(READERS[name], path)
+
+
+@pytest.mark.parametrize("name", sorted(READERS))
+@settings(max_examples=4, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(1, 2**32 - 1))
+def test_every_reader_on_hostile_classes_of_random_sizes(folder, name, seed):
+    for label, data in hostile_files(seed):
+        path = folder / f"r-{name}"
+        path.write_bytes(data)
+        t0 = time.perf_counter()
+        _judge(READERS[name], path)
+        assert time.perf_counter() - t0 < 20, label
 
 
 @pytest.mark.parametrize("name", ["instance.json", "solution.json", "events.json", "floor.geojson", "floor.yaml"])
