@@ -264,3 +264,39 @@ def test_warnings_on_the_command_line_are_one_line_and_numpy_ones_silent(capsys)
         warnings.warn("something\naccepted", UserWarning, stacklevel=1)
     err = capsys.readouterr().err
     assert err == "warning: something accepted\n"
+
+
+# ------------------------------------------------------------------ simulate --arrivals (a CSV reader too)
+@pytest.mark.parametrize("content, words", [
+    ("at_s,vertex\n10,\u00b2\n", ["row 2", "vertex", "whole number"]),
+    ("at_s,x_m,y_m\n10,\u0665,2\n", ["row 2", "x_m"]),
+    ("at_s,x_m,y_m\n10," + "1" * 200_000 + ",2\n", ["line 2"]),
+    ("at_s,x_m\n10,2\n", ["row 2", "y_m"]),
+    (b"at_s,x_m,y_m\n\xff,1,2\n", ["not UTF-8"]),
+])
+def test_arrivals_go_through_the_guarded_entry(tmp_path, files, capsys, content, words):
+    f = tmp_path / "arr.csv"
+    f.write_bytes(content if isinstance(content, bytes) else content.encode())
+    code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
+                         "--shift-s", "300"], capsys)
+    _one_line_error(code, err, "--arrivals", *words)
+    assert "invalid literal" not in err
+
+
+def test_arrivals_from_a_fifo_or_device_are_refused_without_waiting(tmp_path, files, capsys):
+    fifo = tmp_path / "arr.csv"
+    os.mkfifo(fifo)
+    for path in (fifo, "/dev/zero"):
+        t0 = time.perf_counter()
+        code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals",
+                             str(path), "--shift-s", "300"], capsys)
+        _one_line_error(code, err, "--arrivals")
+        assert time.perf_counter() - t0 < 10
+
+
+def test_arrivals_with_a_bom_are_read(tmp_path, files, capsys):
+    f = tmp_path / "arr.csv"
+    f.write_bytes(b"\xef\xbb\xbfat_s,x_m,y_m\n10,5,2\n")
+    code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
+                         "--shift-s", "300", "--no-figures"], capsys)
+    assert code == 0, err

@@ -102,7 +102,7 @@ def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300)))
     cases = [(b"at_s,x_m,y_m\n-5,-14,-12\n", "at_s must be >= 0"),
-             (b"\xff\xfe\x00garbage\n", "not a UTF-8 text CSV"),
+             (b"\xff\xfe\x00garbage\n", "not UTF-8 text"),
              (b"at_s,x_m,y_m\n5,1e9,1e9\n", "outside every cell")]
     for k, (data, want) in enumerate(cases):
         bad = tmp_path / f"a{k}.csv"

@@ -557,18 +557,19 @@ def _csv_rows(text: str, delimiter: str, path: Path) -> list[tuple[int, list[str
     error is a :class:`FloorError` naming the line."""
     reader = csv.reader(io.StringIO(text), delimiter=delimiter)
     rows: list[tuple[int, list[str]]] = []
-    no = 0
+    no = done = 0  # records read; lines read whole (the bad record starts on the next)
     while True:
         try:
             r = next(reader)
         except StopIteration:
             return rows
         except csv.Error as exc:
-            line = reader.line_num
+            line = done + 1
             if "field larger than field limit" in str(exc):
                 raise FloorError(path, f"line {line}", f"a cell longer than {MAX_CSV_CELL // 1024} KiB; a cell is a "
                                  "travel time in seconds or a name") from None
             raise FloorError(path, f"line {line}", f"not valid CSV ({exc}); fix the quoting") from None
+        done = reader.line_num
         no += 1
         if any(c.strip() for c in r) and not r[0].lstrip().startswith("#"):
             rows.append((no, [_decimal(c.strip(), delimiter) for c in r]))
