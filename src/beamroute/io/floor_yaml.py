@@ -43,14 +43,36 @@ class YamlError(ValueError):
         super().__init__(message)
 
 
+_INT, _FLOAT, _STR = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:str"
+#: plain scalars whose tag is known at a glance (a nav graph is mostly these): decimal integers,
+#: decimal fractions, and names that start with a letter no implicit resolver claims
+_FAST_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
+_FAST_FLOAT = re.compile(r"[-+]?[0-9]+\.[0-9]*\Z")
+_FAST_STR = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
 class _Loader(_BASE):  # type: ignore[misc,valid-type]
-    """The safe loader (C parser when present) with YAML 1.2's float syntax."""
+    """The safe loader (C parser when present) with YAML 1.2's float syntax, and a fast path
+    for the plain scalars that make up most of a nav graph (PyYAML's resolver tries every
+    implicit pattern in Python, a third of the parse)."""
+
+    def resolve(self, kind: type, value: str, implicit: tuple[bool, bool]) -> str:
+        if kind is yaml.ScalarNode and implicit[0] and not self.yaml_path_resolvers:
+            if _FAST_INT.match(value):
+                return _INT
+            if _FAST_FLOAT.match(value):
+                return _FLOAT
+            if _FAST_STR.match(value) and value[0] not in _CLAIMED:
+                return _STR
+        return str(super().resolve(kind, value, implicit))
 
 
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
     list("-+0123456789."))
+#: first characters some implicit resolver claims (yes/no/on/off/true/null/~/…): never fast-pathed
+_CLAIMED = frozenset(k for k in _Loader.yaml_implicit_resolvers if k is not None)
 
 
 _SCALAR, _SEQ = yaml.ScalarNode, yaml.SequenceNode
