@@ -179,7 +179,7 @@ class LaneGraph:
         if isinstance(ref, str):
             if ref in self._index:
                 return self._index[ref]
-            if ref.strip().isdigit():
+            if ref.strip().isascii() and ref.strip().isdigit():  # not "²": int() would refuse it
                 ref = int(ref.strip())
             else:
                 raise LaneError(f"vertex {ref!r}", f"no vertex has this name; {self._known()}")

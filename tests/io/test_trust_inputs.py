@@ -22,12 +22,13 @@ from beamroute import generate, solve
 from beamroute.channel import RadioMap, RadioMapError
 from beamroute.cli import main
 from beamroute.instance import InstanceError, short_repr
-from beamroute.io import read_radio_map, write_solution
+from beamroute.io import read_radio_map, read_vrplib_solution, write_solution
 from beamroute.io.floor_yaml import MAX_ALIAS_NODES, load_yaml
 from beamroute.io.floors import FloorError, read_floor
 from beamroute.io.inputs import PARSE_COST, read_text_file
 from beamroute.io.instance_json import parse_json
 
+EXAMPLES = Path(__file__).parents[2] / "examples"
 RMF = """levels:
   L1:
     vertices:
@@ -189,6 +190,14 @@ def test_unicode_digits_are_not_numbers(tmp_path, capsys):
                         capsys)
     _one_line_error(code, err, "--tasks")
     assert "invalid literal" not in err
+    code, _, err = _run(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "\u00b2", "-o",
+                         str(tmp_path / "i.json")], capsys)  # a lane graph: was "invalid literal for int()"
+    _one_line_error(code, err, "--tasks", "'\u00b2'")
+    assert "invalid literal" not in err
+    sol = tmp_path / "s.sol"
+    sol.write_text("Route #1: 1 \u00b2\nCost 5\n")
+    with pytest.raises(InstanceError, match="not a customer number"):
+        read_vrplib_solution(sol)
     g = tmp_path / "arabic.csv"
     g.write_text("0,\u0665\n5,0\n")
     with pytest.raises(FloorError, match="column 2"):

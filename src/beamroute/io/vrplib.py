@@ -298,7 +298,7 @@ def read_vrplib_solution(path: str | Path) -> dict:
         if "Route" in s:
             body = s.split(":", 1)[1] if ":" in s else ""
             for tok in body.split():
-                if not tok.isdigit():
+                if not (tok.isascii() and tok.isdigit()):
                     raise InstanceError("routes", f"{path.name} line {no}: {tok!r} is not a customer number")
     sol = parse_solution(text)
     routes = [list(map(int, r)) for r in sol.get("routes", [])]
