@@ -346,3 +346,146 @@ def corruption_mismatches(doc: dict, inst: Instance) -> tuple[int, int, list[str
         if got != want:
             bad.append(f"{name}: expected {want}, got {got} {words[:160]}")
     return checked, rejected, bad
+
+
+# ------------------------------------------------------------------ hostile input files (the "trust" audit)
+def _laughs(levels: int = 9, width: int = 9) -> str:
+    """A "billion laughs" YAML: ``levels`` levels of ``width`` aliases each (9 × 9: 491 bytes that
+    expand to 10⁹ strings)."""
+    lines = ["a: &a [" + ",".join(['"lol"'] * width) + "]"]
+    for i in range(1, levels):
+        prev, cur = chr(96 + i), chr(97 + i)
+        lines.append(f"{cur}: &{cur} [{','.join(['*' + prev] * width)}]")
+    return "\n".join(lines) + f"\nlevels: {{L1: {{vertices: *{chr(96 + levels)}, lanes: []}}}}\n"
+
+
+def _npy_header(shape: tuple[int, ...], descr: str = "<f8") -> bytes:
+    import io as _io
+
+    buf = _io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": descr, "fortran_order": False, "shape": shape})
+    return buf.getvalue()
+
+
+def _zip(members: dict[str, bytes]) -> bytes:
+    import io as _io
+    import zipfile
+
+    buf = _io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return buf.getvalue()
+
+
+def hostile_files(seed: int) -> list[tuple[str, bytes]]:
+    """One file of each class of hostile input the "trust" audit found, drawn with ``seed``
+    (sizes, depths, positions vary), as ``(class, bytes)``: bombs (nested aliases, npz headers
+    declaring GiB), nesting, duplicate keys, encodings (BOM, invalid UTF-8, NUL), numbers at
+    the edge, tags, recursive aliases, over-long cells, non-ASCII digits. Every reader must
+    refuse each with a ``ValueError`` (exit 2) or read it, in bounded time and memory."""
+    rng = np.random.default_rng(seed)
+    deep = int(rng.integers(100, 60_000))
+    big = 10 ** int(rng.integers(300, 400))
+    cell = int(rng.integers(131_073, 300_000))
+    sol = '{"format": "beamroute.solution/1", "routes": [], "routes": [{"robot": 1, "nodes": [1]}]}'
+    inst = '{"format": "beamroute.instance/1", "nodes": [{"xy_m": [1, 2], "xy_m": [3, 4]}]}'
+    bad_utf8 = bytearray(b'{"format": "beamroute.events/1", "events": []}')
+    bad_utf8.insert(int(rng.integers(0, len(bad_utf8))), int(rng.integers(0x80, 0x100)))
+    ny, nx = (int(v) for v in rng.integers(2, 60_000, size=2))
+    cc = np.zeros((3, 3, 2)).tobytes()
+    return [
+        ("billion laughs", _laughs(int(rng.integers(7, 11)), int(rng.integers(8, 12))).encode()),
+        ("recursive alias", b"levels: &a {L1: *a}\n"),
+        ("yaml tag", b"levels: !!python/object/apply:os.system [echo hi]\n"),
+        ("yaml duplicate level", b"levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n"
+                                 b"  L1: {vertices: [[1, 1]], lanes: []}\n"),
+        ("json duplicate key", (sol if rng.integers(0, 2) else inst).encode()),
+        ("deep json", ("[" * deep + "]" * deep).encode()),
+        ("deep geojson", ('{"type": "FeatureCollection", "features": ' + "[" * deep + "]" * deep + "}").encode()),
+        ("deep yaml", ("levels: " + "[" * deep + "]" * deep).encode()),
+        ("bom", b"\xef\xbb\xbf" + rng.choice([b'{"format": "beamroute.instance/1"}', b"0,5\n5,0\n"]).item()),
+        ("invalid utf-8", bytes(bad_utf8)),
+        ("nul bytes", b"0,5\x00\n5,0\n"),
+        ("long csv cell", ("0,5\n5," + "9" * cell + "\n").encode()),
+        ("unicode digits", "0,\u00b2\n\u0665,0\n".encode()),
+        ("huge numbers", ('{"nodes": [{"xy_m": [1e308, -1e308]}], "x": 1e400, "y": ' + str(big) + "}").encode()),
+        ("far floor", f"levels: {{L1: {{vertices: [[{big}, 0], [-1e308, 0]], lanes: [[0, 1], [1, 0]]}}}}\n".encode()),
+        ("yaml 1.2 floats", b"levels: {L1: {vertices: [[1e3, 2E-1, {name: a}]], lanes: []}}\n"),
+        ("npz declaring GiB", _zip({"cell_centers.npy": _npy_header((ny, nx, 2)) + cc,
+                                    "path_gain.npy": _npy_header((int(rng.integers(1, 9)), ny, nx)) + b"\0" * 64})),
+        ("npz gain above 1", _zip({"cell_centers.npy": _npy_header((3, 3, 2)) + cc,
+                                   "path_gain.npy": _npy_header((1, 3, 3)) + np.full(9, 10.0).tobytes()})),
+        ("npz objects", _zip({"cell_centers.npy": _npy_header((3, 3, 2), "|O"),
+                              "path_gain.npy": _npy_header((1, 3, 3))})),
+        ("empty", b""),
+        ("random bytes", rng.bytes(int(rng.integers(1, 2000)))),
+    ]
+
+
+#: :func:`hostile_files` of seed 0, the texts alone (the parametrized cases of the reader tests)
+HOSTILE_TEXTS: tuple[bytes, ...] = tuple(data for _, data in hostile_files(0))
+
+
+def garbage_value(rng: np.random.Generator, depth: int = 0) -> Any:
+    """A random JSON value: numbers at the edge, strings of control and non-ASCII characters,
+    deep or wide lists and objects."""
+    kind = rng.integers(0, 10 if depth < 4 else 6)
+    if kind == 0:
+        return None
+    if kind == 1:
+        return bool(rng.integers(0, 2))
+    if kind == 2:
+        return int(rng.choice([0, -1, 1, 2**31, 2**53 + 1, -(2**63), 10**30]))
+    if kind == 3:
+        return float(rng.choice([0.0, -0.0, 1e-320, 1e308, -1e308, 0.5, 3.0, 1e16]))
+    if kind == 4:
+        return "".join(rng.choice(list("a1 ,.;:[]{}\"'\\\t\u00b2\u0665é\u202e\ufeff"), size=rng.integers(0, 12)))
+    if kind == 5:
+        return rng.choice(["depot", "node1", "L1", "FeatureCollection", "Point", "LineString", "delay", "new_task",
+                           "ca", "cua", "optimal", "beamroute.solution/1", "beamroute.instance/1",
+                           "beamroute.events/1"]).item()
+    if kind <= 7:
+        return [garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))]
+    keys = ["format", "routes", "nodes", "robot", "xy_m", "type", "features", "levels", "vertices", "lanes",
+            "at_s", "events", "instance", "window_s", "geometry", "properties", "coordinates", "id"]
+    return {str(rng.choice(keys)): garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))}
+
+
+def _paths(doc: Any, prefix: tuple = ()) -> Iterator[tuple]:
+    yield prefix
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc[:6]):
+            yield from _paths(v, (*prefix, i))
+
+
+def mutated_documents(doc: Any, seed: int, count: int = 3) -> Iterator[Any]:
+    """``count`` copies of the valid document ``doc``, each with one value somewhere inside
+    replaced by :func:`garbage_value`, dropped, or duplicated into a list of itself."""
+    rng = np.random.default_rng(seed)
+    paths = [p for p in _paths(doc) if p]
+    for _ in range(count):
+        out = copy.deepcopy(doc)
+        path = paths[int(rng.integers(0, len(paths)))]
+        parent = out
+        for key in path[:-1]:
+            parent = parent[key]
+        how = rng.integers(0, 4)
+        if how == 0 and isinstance(parent, dict):
+            del parent[path[-1]]
+        elif how == 1:
+            parent[path[-1]] = [parent[path[-1]]] * int(rng.integers(0, 4))
+        else:
+            parent[path[-1]] = garbage_value(rng)
+        yield out
+
+
+def yaml_text(value: Any) -> str:
+    """``value`` as YAML (flow style for a scalar or a list at the top)."""
+    import yaml  # type: ignore[import-untyped]  # lazy: only the YAML cases need it
+
+    return yaml.dump(value, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), allow_unicode=True,
+                     default_flow_style=None)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import threading
+import warnings
 from typing import Any, NamedTuple
 
 import typer
@@ -104,6 +105,19 @@ def _root(
                                  help="Print beamroute's version and exit."),
 ) -> None:
     """Interference-aware path planning for mobile robots in mmWave multi-cell networks."""
+
+
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                      file: object = None, line: str | None = None) -> None:
+    """Warnings on the command line: never Python's two-line form with a source line. A
+    ``RuntimeWarning`` (numpy's overflow or invalid value at the edge of a bad input, which the
+    checks then refuse in their own one line) is not shown; any other is one ``warning:`` line."""
+    if issubclass(category, RuntimeWarning):
+        return
+    typer.echo(f"warning: {' '.join(str(message).split())}", err=True)
+
+
+warnings.showwarning = _one_line_warning
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:

@@ -8,15 +8,15 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..channel import RadioMap
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
+from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, check_solver, load_instance_or_solution
+from .common import FileFormat, Output, check_draws_memory, check_outputs, check_solver, load_instance_or_solution
 
 __all__ = ["pareto_cmd"]
 
-console = Console(highlight=False, soft_wrap=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 
 def _numbers(text: str | None, option: str) -> tuple[float, ...] | None:
@@ -69,7 +69,8 @@ def pareto_cmd(
     time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9,
                                             help="Seconds per plan for engines other than the heuristic."),
     seed: int = typer.Option(0, "--seed", help="Solver seed."),
-    channel_seed: int = typer.Option(0, "--channel-seed", help="Seed of the one channel draw of every evaluation."),
+    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
+                                     help="Seed of the one channel draw of every evaluation."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
     fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
@@ -80,14 +81,16 @@ def pareto_cmd(
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
     draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
+    check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map])  # before the sweep, not after
     try:
         check_solver(solver)
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
                                   conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
                                   iterations=iterations, time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws,
-                                  radio_map=None if radio_map is None else RadioMap.load(radio_map))
+                                  radio_map=None if radio_map is None else read_radio_map(radio_map))
         inst = load_instance_or_solution(file, fmt, robots)
+        check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)
     except NoFrontError as exc:
         raise fail(str(exc), EXIT_NO_PLAN) from None

@@ -20,7 +20,7 @@ from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import instance_to_json
+from ..io import instance_to_json, read_radio_map
 from ..io.solution_json import solution_to_json
 from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
@@ -51,8 +51,8 @@ from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 
-console = Console(highlight=False, soft_wrap=True)
-_stderr = Console(highlight=False, soft_wrap=True, stderr=True)
+console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
+_stderr = Console(highlight=False, soft_wrap=True, stderr=True, markup=False)
 
 #: ``solve`` names the cause of a proven infeasibility itself up to this many visit nodes
 #: (:func:`beamroute.explain.explain`, a deletion filter of ~n solves); above it, it
@@ -135,7 +135,7 @@ def generate_cmd(
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
     engine = f"{result.solver} {result.solver_version}".strip()
-    console.print(f"[bold]status[/bold]     {result.status.value}   ({engine})")
+    console.print(f"status     {result.status.value}   ({engine})")
     if result.message:
         console.print(f"message    {result.message}")
     obj = "—" if result.objective is None else f"{result.objective:.4f} s"
@@ -303,7 +303,7 @@ def _solve_cmd(
                       inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
-        rmap = None if radio_map_file is None else RadioMap.load(radio_map_file)
+        rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
         fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
