@@ -43,7 +43,8 @@ print(time.perf_counter() - t, status("VmHWM:") - base, ok)
 
 def rmf(path: Path, n: int) -> None:
     lines = ["levels:", "  L1:", "    vertices:"]
-    lines += [f"    - [{i % 1000 * 1.5:.3f}, {i // 1000 * 1.5:.3f}, {{name: v{i}, is_charger: false}}]" for i in range(n)]
+    lines += [f"    - [{i % 1000 * 1.5:.3f}, {i // 1000 * 1.5:.3f}, {{name: v{i}, is_charger: false}}]"
+              for i in range(n)]
     lines.append("    lanes:")
     for i in range(n - 1):
         lines += [f"    - [{i}, {i + 1}, {{speed_limit: 1.0}}]", f"    - [{i + 1}, {i}, {{}}]"]
