@@ -345,7 +345,10 @@ def test_a_deflate_bomb_radio_map_is_refused_in_bounded_time_and_memory(tmp_path
     assert f.stat().st_size < 12 * 2 ** 20
     code = ("import resource, sys, time\nfrom beamroute.io import read_radio_map\nt = time.perf_counter()\n"
             f"try:\n    read_radio_map({str(f)!r})\nexcept ValueError as e:\n    print('refused', e)\n"
-            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+            # the peak of this process's own memory: VmHWM starts afresh at exec, while ru_maxrss
+            # keeps the parent's peak (a large pytest-xdist worker) across fork and exec
+            "hwm = [ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM:')]\n"
+            "print(time.perf_counter() - t, hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
     assert out.startswith("refused"), out
     seconds, rss_kib = out.split("\n")[-2].split()

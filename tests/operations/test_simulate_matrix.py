@@ -234,7 +234,7 @@ def test_cli_pool_writes_what_serial_writes(files, tmp_path):
     ("at_s,at_node\n20,-1\n", "row 2: at_node must be a node"),
     ("at_s,at_node\n20,1.5\n", "row 2: at_node must be a node"),
     ("at_s,at_node\n20,one\n", "row 2: at_node must be a node"),
-    ("at_s,at_node\nsoon,1\n", "row 2: needs at_s"),
+    ("at_s,at_node\nsoon,1\n", "row 2: at_s 'soon' is not a number"),
 ])
 def test_cli_hostile_arrivals_exit_2(files, tmp_path, text, needle, capsys):
     (tmp_path / "bad.csv").write_text(text)
