@@ -12,12 +12,23 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 from beamroute import Instance, generate, three_cell  # noqa: E402
 
+#: True in the fast tier (``-m "not slow"``): :func:`examples` then runs a quarter of the examples
+FAST_TIER = False
+
+
+def examples(n: int) -> int:
+    """A hypothesis test's ``max_examples``: ``n`` in the full run (CI), a quarter of it (at
+    least 3) in the fast tier, the edit loop (``docs/development.md``, "Tests")."""
+    return max(3, n // 4) if FAST_TIER else n
+
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Compile the heuristic's numba kernels once, in the main process, before any worker starts
-    (pytest-xdist): the workers and the CLI's subprocesses then load them from numba's on-disk
-    cache, so no test pays for a cold compile (or sees its notice on stderr) and two workers never
-    compile the same kernels side by side."""
+    """Note the fast tier for :func:`examples`; compile the heuristic's numba kernels once, in
+    the main process, before any worker starts (pytest-xdist): the workers and the CLI's
+    subprocesses then load them from numba's on-disk cache, so no test pays for a cold compile
+    (or sees its notice on stderr) and two workers never compile the same kernels side by side."""
+    global FAST_TIER
+    FAST_TIER = " ".join(str(config.getoption("markexpr", "")).split()) == "not slow"
     if hasattr(config, "workerinput"):  # a pytest-xdist worker: the main process did it
         return
     from beamroute.solvers.lns.search import warm_up

@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from beamroute import conflict_pairs, count_pairs, hex_grid, three_cell
 from beamroute.conflicts import ConflictError
+from conftest import examples
 
 
 def _point(net, bs, azimuth_deg, dist):
@@ -52,7 +53,7 @@ def test_pairs_sorted_unique(inst12):
     assert p.tolist() == sorted(p.tolist())
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(seed=st.integers(0, 10_000), lo=st.floats(0.0, 10.0), hi=st.floats(0.0, 10.0))
 def test_sinr_threshold_monotone(seed, lo, hi):
     lo, hi = min(lo, hi), max(lo, hi)

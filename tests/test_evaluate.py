@@ -10,6 +10,7 @@ from beamroute.channel import draw_channel, los_probability, path_gain_ref, path
 from beamroute.evaluate import channel_for, evaluate
 from beamroute.io.solution_json import evaluation_to_dict
 from beamroute.units import db_to_lin, dbm_to_watt
+from conftest import examples
 
 
 def two_node_instance(xy, allow_wait=True):
@@ -90,7 +91,7 @@ def test_rate_with_interferer_matches_reference():
     assert ev_po.rate_bps[0] == pytest.approx((2 / 5) * alone.mean() + (3 / 5) * hit_po.mean(), rel=1e-12)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=examples(20), deadline=None)
 @given(seed=st.integers(0, 100_000), shift=st.floats(0.0, 4.9))
 def test_an_interferer_never_raises_a_rate(seed, shift):
     net = three_cell()

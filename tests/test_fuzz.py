@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute.solvers import available_engines
+from conftest import examples
 from fuzz_cases import (
     CAPS,
     LAYOUTS,
@@ -34,10 +35,10 @@ from fuzz_cases import (
 )
 
 ENGINES = [e for e in ("brute", "milp", "cpsat", "heuristic") if e in available_engines()]
-FAST = settings(max_examples=12, deadline=None, derandomize=True, database=None,
+FAST = settings(max_examples=examples(12), deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 # the slow profile: 50 cases (the 10,000-instance run is benchmarks/fuzz_long.py); the suite stays under 10 min
-LONG = settings(max_examples=50, deadline=None, derandomize=True, database=None,
+LONG = settings(max_examples=examples(50), deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -126,7 +127,7 @@ def valid_doc():
 
 
 @pytest.mark.slow
-@settings(max_examples=150, deadline=None, derandomize=True, database=None,
+@settings(max_examples=examples(150), deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_any_value_anywhere_is_judged_never_a_crash(valid_doc, data):

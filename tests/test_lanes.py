@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import floyd_warshall
 
 from beamroute.lanes import LaneError, LaneGraph
+from conftest import examples
 
 INF = math.inf
 
@@ -132,7 +133,7 @@ def test_bad_speed_and_source():
         g.times_from([9], 1.0)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(st.integers(2, 9), st.integers(0, 10_000), st.floats(0.3, 6.0))
 def test_random_graphs_match_floyd_warshall(V, seed, speed):
     rng = np.random.default_rng(seed)

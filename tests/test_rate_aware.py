@@ -29,6 +29,7 @@ from beamroute.objective import Objective, ObjectiveError, interference_cost, ra
 from beamroute.plan import Plan, collisions
 from beamroute.solvers import SolveError, solve
 from beamroute.timing import overlap
+from conftest import examples
 
 
 def _small(seed: int):
@@ -147,7 +148,7 @@ def test_value_is_travel_plus_lambda_times_weighted_overlap():
     assert evaluate(ins, plan).objective_parts == {}
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(seed=st.integers(0, 10_000), lam=st.floats(0.0, 1.0))
 def test_value_is_monotone_in_lambda_and_never_below_travel(seed, lam):
     ins = generate("A", 7, 3, seed=seed, service_s=20.0)

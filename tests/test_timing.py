@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from beamroute import Plan, generate
 from beamroute.timing import overlap, pair_overlaps, reversals, route_times
-from conftest import line_instance
+from conftest import examples, line_instance
 
 
 def test_route_times_by_hand():
@@ -37,7 +37,7 @@ def test_reversals_skip_single_node_flips():
     assert len(list(reversals([[1, 2], [3, 4], [5, 6]]))) == 8
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(n=st.integers(2, 9), k=st.integers(1, 3), seed=st.integers(0, 10_000), wait=st.booleans())
 def test_plan_from_routes_is_the_forward_pass(n, k, seed, wait):
     inst = generate("B", n, min(k, n), seed=seed, allow_wait=wait)

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from beamroute.lanes import LaneGraph
 from beamroute.travel import GraphTravel, MatrixTravel, TravelError, expand, shortest_closure
+from conftest import examples
 
 
 def test_closure_by_hand_keeps_zero_legs():
@@ -20,7 +21,7 @@ def test_closure_by_hand_keeps_zero_legs():
     np.testing.assert_array_equal(MatrixTravel(M, "none").times(), expand(M))
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(st.integers(1, 7), st.integers(0, 10_000))
 def test_closure_is_the_least_chain_and_metric(n, seed):
     rng = np.random.default_rng(seed)

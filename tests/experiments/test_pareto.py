@@ -17,10 +17,11 @@ from beamroute.instance import generate
 from beamroute.io import read_solution, write_instance
 from beamroute.io.solution_json import solution_violations
 from beamroute.plan import validate
+from conftest import examples
 
 
 @given(st.lists(st.tuples(st.integers(0, 20), st.integers(0, 20)), min_size=1, max_size=25))
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 def test_non_dominated_against_the_definition(pts):
     travel = np.array([p[0] for p in pts], dtype=float)
     rate = np.array([p[1] for p in pts], dtype=float)

@@ -20,6 +20,7 @@ from beamroute.io.atomic import (
     atomic_write_text,
     resolve_target,
 )
+from conftest import examples
 from full_disk import FullDisk
 
 
@@ -197,7 +198,7 @@ def test_open_mode_checked(tmp_path):
             pass
 
 
-@settings(max_examples=60, deadline=None, derandomize=True,
+@settings(max_examples=examples(60), deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(old=st.binary(max_size=300), new=st.binary(max_size=3000), room=st.integers(0, 3000),
        fail=st.booleans())

@@ -28,6 +28,7 @@ from beamroute.io.floors import read_floor
 from beamroute.plan import Plan
 from beamroute.solvers import solve
 from beamroute.travel import GraphTravel
+from conftest import examples
 
 jsonschema = pytest.importorskip("jsonschema")
 
@@ -166,7 +167,7 @@ def test_orders_matrix_have_no_positions(validator, tmp_path):
     assert all("nodePosition" not in n for o in orders for n in o["nodes"])
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 12), k=st.integers(1, 3))
 def test_orders_property_random_tasks(validator, seed, n, k):
     floor = read_floor(EXAMPLES / "floor_rmf.yaml")

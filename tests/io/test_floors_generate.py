@@ -18,6 +18,7 @@ from beamroute.io.floor_instance import FloorOptionError, default_cell_side, flo
 from beamroute.io.floors import read_floor
 from beamroute.network import from_positions
 from beamroute.travel import GraphTravel, MatrixTravel
+from conftest import examples
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -97,7 +98,7 @@ def test_hex_cover_default_side():
     assert default_cell_side([[0, 0], [1, 1]]) == 2.0 and default_cell_side([[0, 0], [900, 0]]) == 50.0
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(w=st.floats(0.0, 100.0), h=st.floats(0.0, 100.0), side=st.floats(4.0, 60.0), x0=st.floats(-500, 500))
 def test_hex_cover_covers_the_box(w, h, side, x0):
     box = np.array([[x0, -h / 2], [x0 + w, h / 2]])

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from beamroute import InstanceError, InstanceWarning, conflict_pairs, from_positions, generate, hex_grid, three_cell
 from beamroute.instance import pairs_match_model
 from beamroute.io import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
+from conftest import examples
 
 DATA = Path(__file__).parent / "data"
 CORPUS = Path(__file__).resolve().parents[1] / "golden" / "corpus.json"
@@ -56,7 +57,7 @@ def instances(draw):
     return inst
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=instances())
 def test_round_trip_is_the_identity(inst):
     d = instance_to_dict(inst)

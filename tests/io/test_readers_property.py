@@ -24,11 +24,12 @@ from beamroute.cli.replan_follow import _events
 from beamroute.io import read_instance, read_radio_map, read_solomon, read_solution, read_vrplib, read_vrplib_solution
 from beamroute.io.floors import read_floor
 from beamroute.io.operations_json import read_events
+from conftest import examples
 from fuzz_cases import HOSTILE_TEXTS, garbage_value, hostile_files, mutated_documents, yaml_text
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 #: examples per reader (TRUST_EXAMPLES=400 for a longer run; 400 found nothing more than 40)
-FAST = settings(max_examples=int(os.environ.get("TRUST_EXAMPLES", "40")), deadline=None, derandomize=True,
+FAST = settings(max_examples=examples(int(os.environ.get("TRUST_EXAMPLES", "40"))), deadline=None, derandomize=True,
                 database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.function_scoped_fixture])
 
@@ -90,7 +91,7 @@ def test_every_reader_on_each_hostile_class(folder, name, text):
 
 
 @pytest.mark.parametrize("name", sorted(READERS))
-@settings(max_examples=4, deadline=None, derandomize=True, database=None,
+@settings(max_examples=examples(4), deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(1, 2**32 - 1))
 def test_every_reader_on_hostile_classes_of_random_sizes(folder, name, seed):

@@ -24,6 +24,7 @@ from beamroute.operations import (
     state_at,
 )
 from beamroute.plan import Plan
+from conftest import examples
 
 from .helpers import small, small_plan
 
@@ -124,7 +125,7 @@ def test_events_at_two_times_and_the_file_chain(sched):
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 500), frac=st.floats(0.05, 0.95), kinds=st.sets(
     st.sampled_from(["new_task", "delay", "robot_down", "cancel_task"]), min_size=1))
 def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
@@ -162,7 +163,7 @@ def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
 
 
 @pytest.mark.slow
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(10), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 300), frac=st.floats(0.1, 0.8), scheme=st.sampled_from(["ca", "cua"]))
 def test_exact_engines_agree_on_the_residual_optimum(seed, frac, scheme):
     inst = generate("A", 5, 2, seed=seed, window_s=(0, 600), depot_window_s=(0, 600))

@@ -29,6 +29,7 @@ from beamroute.operations import (
 )
 from beamroute.plan import Plan
 from beamroute.travel import MatrixTravel
+from conftest import examples
 
 from .helpers import small
 
@@ -308,7 +309,7 @@ def matrix_case(draw):
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=matrix_case())
 def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):
     inst, seed, f1, f2, kinds = case

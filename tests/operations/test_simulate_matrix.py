@@ -18,6 +18,7 @@ from beamroute.io import read_instance, write_instance
 from beamroute.operations import ReplanError
 from beamroute.operations.simulate import Arrival, Outcome, SimParams, _Shift, simulate, soft_windows, summary
 from beamroute.travel import MatrixTravel
+from conftest import examples
 
 #: seconds, depot first; asymmetric; with closure "none" 2 → 4 is 40 s although 2 → 3 → 4 is 18 s
 M = np.array([[0, 10, 20, 15, 30],
@@ -153,7 +154,7 @@ def matrix_case(draw):
 
 
 @pytest.mark.slow
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(8), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=matrix_case())
 def test_random_matrix_shifts_follow_the_matrix(case):
     inst, seed, scheme = case

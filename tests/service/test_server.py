@@ -33,6 +33,7 @@ def _valid(solution: dict) -> list:
     return file_violations(solution_from_dict(solution))
 
 
+@pytest.mark.slow  # a real server: ~15 s of start-up and a solve
 def test_smoke_health_token_plan(server: Server):
     """The quick one: health, 401 without a token, a small plan solved and valid."""
     with server.client(token=None) as anon:

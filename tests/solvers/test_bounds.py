@@ -11,7 +11,7 @@ from beamroute import Status, solve
 from beamroute.objective import Objective
 from beamroute.solvers import bounds
 from beamroute.solvers.bounds import quick_lower_bound, travel_lower_bound, usable_arcs
-from conftest import line_instance, small_instances
+from conftest import examples, line_instance, small_instances
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 
@@ -23,7 +23,7 @@ def qlb(inst, kind="travel_time", weights=(1.0, 0.0)):
 
 
 @pytest.mark.slow
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(10), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=small_instances(seed_max=100_000, lo_max=15, span_min=4, draw_wait=True))
 def test_quick_bound_never_exceeds_the_proven_optimum(inst):
     for scheme in ("cua", "ca"):

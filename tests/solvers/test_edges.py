@@ -16,6 +16,7 @@ from beamroute.solvers.brute import solve_brute
 from beamroute.solvers.options import MAX_SEED, SolveError, SolveOptions
 from beamroute.solvers.params import BruteParams
 from beamroute.solvers.registry import ENGINES, MAX_THREADS, check_request
+from conftest import examples
 
 EXACT = [e for e in ("milp", "cpsat") if e in available_engines()]
 ALL = [*EXACT, "heuristic", "brute"]
@@ -132,7 +133,7 @@ def test_clamp_keeps_ordinary_instances_untouched():
 
 
 @pytest.mark.slow
-@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 500), n=st.integers(3, 6), k=st.integers(1, 3), wait=st.booleans(),
        late=st.floats(0.0, 200.0))
 def test_clamp_keeps_the_optimum(seed, n, k, wait, late):

@@ -8,10 +8,11 @@ from hypothesis import strategies as st
 from beamroute import Plan, Status, generate, solve, validate
 from beamroute.evaluate import evaluate
 from beamroute.solvers import available_engines
+from conftest import examples
 
 EXACT = [e for e in ("brute", "milp", "cpsat") if e in available_engines()]
 HEURISTIC = "heuristic" in available_engines()
-FAST = settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=examples(8), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite

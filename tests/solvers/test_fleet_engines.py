@@ -15,10 +15,11 @@ from beamroute.objective import Objective
 from beamroute.solvers import available_engines
 from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.registry import ENGINES
+from conftest import examples
 
 FLEET_ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()
                  and ENGINES[e].capabilities.heterogeneous_fleet]
-FAST = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=examples(10), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite
@@ -141,7 +142,7 @@ def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
 @pytest.mark.slow
 @pytest.mark.skipif("cpsat" not in FLEET_ENGINES, reason="ortools not installed")
 # ~half of these have no plan without waiting: more examples
-@settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(20), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=fleet_instances(n_max=5), scheme=st.sampled_from(["ca", "cua"]), lam=st.sampled_from([1e-4, 1e-3]))
 def test_cpsat_rate_aware_on_mixed_fleets_equals_brute(inst, scheme, lam):
     inst = inst.replace(allow_wait=False)  # brute's timing is optimal for rate_aware only without waiting

@@ -15,6 +15,7 @@ from beamroute.instance import InstanceError, Robot
 from beamroute.io.instance_json import instance_from_dict, instance_to_dict
 from beamroute.solvers import available_engines
 from beamroute.travel import GraphTravel, MatrixTravel
+from conftest import examples
 
 ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()]
 
@@ -74,7 +75,7 @@ def test_a_matrix_refuses_a_robot_speed_or_start_but_takes_tasks():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(6), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), wait=st.booleans())
 def test_engines_agree_with_brute_on_a_lane_graph_with_a_mixed_fleet(engine, seed, wait):
     rng = np.random.default_rng(seed)

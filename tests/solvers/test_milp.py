@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 
 from beamroute import Instance, Status, collisions, generate, solve, validate
 from beamroute.solvers.milp import HIGHS_STATUS, build_milp
-from conftest import line_instance, small_instances
+from conftest import examples, line_instance, small_instances
 
 
 def test_hand_checked_cua_and_ca():
@@ -106,7 +106,7 @@ def test_time_limit_is_honest():
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=small_instances(seed_max=10_000, lo_max=20, span_min=5))
 def test_milp_matches_enumeration(inst: Instance):
     for scheme in ("cua", "ca"):

@@ -16,10 +16,12 @@ from beamroute import Instance, Plan, Status, generate, solve, validate
 from beamroute.instance import Robot
 from beamroute.objective import Objective, lateness
 from beamroute.solvers import available_engines
+from conftest import examples
 
 EXACT = [e for e in ("milp", "cpsat") if e in available_engines()]
-SOFT = settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-FEW = settings(SOFT, max_examples=8)
+SOFT = settings(max_examples=examples(15), deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.too_slow])
+FEW = settings(SOFT, max_examples=examples(8))
 #: CP-SAT's integer times carry µs of rounding per soft node (docs/design/cpsat.md, "Soft
 #: windows"): its optimum is proven to this gap, not always to result.OPTIMAL_GAP
 PROOF_GAP = 1e-5

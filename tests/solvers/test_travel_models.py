@@ -22,10 +22,11 @@ from beamroute.solvers.cpsat.horizon import _one_route_too_long
 from beamroute.solvers.cpsat.repair import _by_travel, _Checker, _two_opts
 from beamroute.solvers.cpsat.scaling import _prepare
 from beamroute.travel import GraphTravel, MatrixTravel
+from conftest import examples
 
 EXACT = [e for e in ("brute", "milp", "cpsat") if e in available_engines()]
 HEURISTIC = "heuristic" in available_engines()
-FAST = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=examples(10), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def random_matrix(rng, n, closure_free=True):

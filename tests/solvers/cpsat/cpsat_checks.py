@@ -7,10 +7,11 @@ from hypothesis import strategies as st
 
 from beamroute import Status, generate, validate
 from beamroute.solvers.cpsat.scaling import OPTIMAL_REL_GAP
+from conftest import examples
 
 REL = 1e-6  # "the same optimum": relative agreement of two exact engines
 
-SETTINGS = dict(max_examples=25, deadline=None, derandomize=True,
+SETTINGS = dict(max_examples=examples(25), deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 #: (scenario, n, robots, seed, l_0): 30 s and 45 s horizons often make the horizon bind.

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from beamroute import timing
 from beamroute.instance import generate
 from beamroute.solvers.lns import kernels as kn
+from conftest import examples
 
 _times = st.floats(0.0, 1e4, allow_nan=False, allow_infinity=False)
 
@@ -20,7 +21,7 @@ def _timing(T, w, e, l, e0, l0, wait):
 
 
 @pytest.mark.slow
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), wait=st.booleans(), e0=_times,
        data=st.data())
 def test_eval_route_is_route_times(n, seed, wait, e0, data):
@@ -39,7 +40,7 @@ def test_eval_route_is_route_times(n, seed, wait, e0, data):
     assert k_ret == ret
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(seed=st.integers(0, 10_000), wait=st.booleans(), scenario=st.sampled_from(["A", "B"]))
 def test_eval_route_is_route_times_on_instances(seed, wait, scenario):
     inst = generate(scenario, 9, 2, seed=seed, allow_wait=wait)
@@ -55,7 +56,7 @@ def test_eval_route_is_route_times_on_instances(seed, wait, scenario):
     assert out[:inst.n].tolist() == starts and k_ret == ret
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(s1=_times, w1=_times, s2=_times, w2=_times)
 def test_overlap_is_timing_overlap(s1, w1, s2, w2):
     o = timing.overlap(s1, w1, s2, w2)

@@ -18,7 +18,7 @@ from beamroute.solvers.lns.kernels.local_search import _ls_budget
 from beamroute.solvers.lns.operators import _alone_costs, bridge, recreate, route_ls, ruin
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
-from conftest import check_cheapest_insertion, line_instance
+from conftest import check_cheapest_insertion, examples, line_instance
 
 
 def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
@@ -42,7 +42,7 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
         check_cheapest_insertion(S, v, lambda S, base: base > S.components()[0])
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(30), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     n=st.integers(4, 40),
     robots=st.integers(1, 4),
@@ -86,7 +86,7 @@ def test_route_local_search_untangles_a_line():
     assert S.rtravel[0] == pytest.approx(2 * 60.0)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(50, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans())
 def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
     """The insertions' time index (node_cross_t) gives the same overlap as the CSR scan
@@ -130,7 +130,7 @@ def _numpy_time_index(S):
     return True, nts, starts[order], idx[order]
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(15), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(30, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans(),
        force=st.booleans())
 def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):

@@ -23,9 +23,10 @@ from beamroute.solvers import SolveError, solve
 from beamroute.solvers.lns.params import DEFAULT_ITERATIONS, LNSParams
 from beamroute.solvers.lns.search import LNSStats
 from beamroute.solvers.result import OPTIMAL_GAP, Status, Termination
+from conftest import examples
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     scenario=st.sampled_from(["A", "B"]),
     n=st.integers(2, 9),

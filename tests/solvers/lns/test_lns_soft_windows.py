@@ -24,9 +24,9 @@ from beamroute.solvers.lns.construction import construct_spread
 from beamroute.solvers.lns.operators import route_ls, two_opt, two_opt_star
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.lns.state import SearchState
-from conftest import check_cheapest_insertion
+from conftest import check_cheapest_insertion, examples
 
-FAST = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 OBJECTIVES = [Objective("travel_time"), Objective("makespan"), Objective("weighted", (1.0, 0.5))]
 
 
@@ -105,7 +105,7 @@ def test_mixed_fleets_with_soft_windows_equal_brute(inst, scheme, kind):
 
 
 @pytest.mark.slow
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(6), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=soft_instances(), scheme=st.sampled_from(["ca", "cua"]))
 def test_few_iterations_never_beat_brute(inst, scheme):
     """A short search (20 iterations) may miss the optimum (or every plan), but never reports a
