@@ -56,6 +56,7 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options"),
     ("params", "lns.params", "cpsat.params"),
     ("registry",),
+    ("assignment",),
     ("bounds",),
     ("cpsat",),
     ("lns",),
@@ -244,7 +245,7 @@ def test_the_checker_resolves_imports_and_finds_cycles(tmp_path):
     assert find_cycle([("x", "y"), ("y", "z"), ("z", "x")]) == ["x", "y", "z", "x"]
     assert find_cycle([("x", "y"), ("y", "z")]) is None
     assert layer(f"{ROOT}.io.vrplib") == 11 and layer(ROOT) == FACADE
-    assert solver_rank(f"{ROOT}.solvers.lns.params") == 1 and solver_rank(f"{ROOT}.solvers.lns.search") == 5
+    assert solver_rank(f"{ROOT}.solvers.lns.params") == 1 and solver_rank(f"{ROOT}.solvers.lns.search") == 6
     assert solver_rank(f"{ROOT}.solvers") == len(SOLVER_ORDER) - 1
 
 

@@ -13,7 +13,8 @@ measures the heuristic against a proof, not against another heuristic). All valu
   one node (p1; SPEC §3: the arc ``0 → n+1`` is not allowed, so departure → return cells are
   forbidden) — is such a matching with the same cost; the matching may also close subtours,
   which is all it relaxes (and the times). Solved exactly by
-  :func:`scipy.optimize.linear_sum_assignment`, O((n + K)³) worst case, ~40 ms at n = 1000.
+  :func:`~beamroute.solvers.assignment.assignment` (compiled; the algorithm of
+  :func:`scipy.optimize.linear_sum_assignment`), O((n + K)³) worst case, ~90 ms at n = 1000.
   Arcs that no valid plan can use because of the windows are forbidden as well
   (:func:`usable_arcs`): only provably unusable arcs, with the validator's tolerances.
   Forbidden cells get a finite cost above any matching of allowed ones; a matching that
@@ -58,12 +59,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ..feasibility import travel_range
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import TIME_TOL
+from .assignment import assignment
 from .result import LowerBound
 
 __all__ = ["CLAMP_FROM", "MAX_BOUND_NODES", "clamp_windows", "reachable_horizon", "time_magnitude", "latest_starts",
@@ -225,7 +226,9 @@ def travel_lower_bound(instance: Instance, prune: bool = True) -> float | None:
     allowed = ok[np.ix_(rows, cols)] & np.isfinite(cost)  # inf: no robot of a mixed fleet may use the arc
     big = (n + K + 1) * (float(T[np.isfinite(T)].max()) + 1.0)  # more than any matching of allowed cells costs
     cost = np.where(allowed, cost, big)
-    r, c = linear_sum_assignment(cost)
+    c = assignment(cost)  # every cell finite (big, not inf): a perfect matching exists
+    assert c is not None
+    r = np.arange(len(cost))
     if not np.all(allowed[r, c]):
         # no matching of usable arcs: with pruning, no plan can exist (without, n >= K always has one)
         return math.inf if prune else None

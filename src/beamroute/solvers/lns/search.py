@@ -23,6 +23,7 @@ from ..._version import __version__
 from ...instance import Instance, generate
 from ...objective import Objective
 from ...plan import Plan, validate
+from ..assignment import assignment
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
 from . import kernels as kn
@@ -129,6 +130,7 @@ def _say(line: str) -> None:
 
 
 def _compile_kernels() -> None:
+    assignment(np.zeros((2, 2)))  # the assignment bound's solver (every heuristic result has that bound)
     inst = generate("A", 4, 2, seed=0)
     params = LNSParams()
     for wait in (False, True):
