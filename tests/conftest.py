@@ -36,6 +36,26 @@ def pytest_configure(config: pytest.Config) -> None:
     warm_up()
 
 
+def run_cli(argv, capsys):
+    """``beamroute ARGV`` in this process: (exit code, stdout, stderr), never a traceback or an
+    internal error."""
+    from beamroute.cli import main
+
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err and "internal error" not in err, err
+    return code, out, err
+
+
+def one_line_error(code, err, *words):
+    """Bad input: exit 2 and one ``error:`` line on stderr holding every word of ``words``."""
+    assert code == 2, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), err
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
 def line_instance(xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=(0.0, 1000.0),
                   pairs=(), speed=1.0, allow_wait=False) -> Instance:
     """Visit nodes on the x axis at ``xs`` (metres), depot at the origin, no network."""

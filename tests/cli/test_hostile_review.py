@@ -11,8 +11,8 @@ import stat
 import pytest
 
 from beamroute import generate, solve
-from beamroute.cli import main
 from beamroute.io import write_instance, write_solution
+from conftest import one_line_error, run_cli
 
 SOLOMON = """TINY3
 
@@ -30,19 +30,8 @@ CUST NO.  XCOORD.    YCOORD.    DEMAND   READY TIME  DUE DATE   SERVICE TIME
 """
 
 
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return code, out, err
 
 
-def _one_line_error(code, err, *words):
-    assert code == 2, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:"), err
-    for word in words:
-        assert word in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -60,15 +49,15 @@ def files(tmp_path_factory):
 @pytest.mark.parametrize("command", ["validate", "solve", "evaluate"])
 def test_a_device_as_input_is_refused_unread(command, capsys):
     """/dev/zero as input used to be read forever (memory growing without bound)."""
-    code, _, err = _run([command, "/dev/zero"], capsys)
-    _one_line_error(code, err, "/dev/zero", "a device")
+    code, _, err = run_cli([command, "/dev/zero"], capsys)
+    one_line_error(code, err, "/dev/zero", "a device")
 
 
 def test_a_symlink_to_a_device_is_refused(tmp_path, capsys):
     link = tmp_path / "sol.json"
     link.symlink_to("/dev/zero")
-    code, _, err = _run(["validate", str(link)], capsys)
-    _one_line_error(code, err, "a device")
+    code, _, err = run_cli(["validate", str(link)], capsys)
+    one_line_error(code, err, "a device")
 
 
 @pytest.mark.parametrize("fmt", ["json", "solomon", "vrplib"])
@@ -76,8 +65,8 @@ def test_a_fifo_nobody_writes_to_does_not_hang(tmp_path, capsys, fmt):
     """A FIFO without a writer used to block in open() for ever; it now reads as no data."""
     fifo = tmp_path / "in.fifo"
     os.mkfifo(fifo)
-    code, _, err = _run(["solve", str(fifo), "--format", fmt, "-k", "2", "-q"], capsys)
-    _one_line_error(code, err, "pipe that gave no data")
+    code, _, err = run_cli(["solve", str(fifo), "--format", fmt, "-k", "2", "-q"], capsys)
+    one_line_error(code, err, "pipe that gave no data")
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
 
 
@@ -87,7 +76,7 @@ def test_a_pipe_is_still_read(files, capsys, monkeypatch):
     os.write(w, (files / "sol.json").read_bytes())
     os.close(w)
     try:
-        code, out, _ = _run(["validate", f"/proc/self/fd/{r}"], capsys)
+        code, out, _ = run_cli(["validate", f"/proc/self/fd/{r}"], capsys)
     finally:
         os.close(r)
     assert code == 0 and out.startswith("valid:")
@@ -99,8 +88,8 @@ def test_a_file_too_large_is_refused_before_reading(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(inputs, "MAX_INPUT_BYTES", 1000)
     big = tmp_path / "big.json"
     big.write_text(" " * 2000 + "{}")
-    code, _, err = _run(["validate", str(big)], capsys)
-    _one_line_error(code, err, "larger than")
+    code, _, err = run_cli(["validate", str(big)], capsys)
+    one_line_error(code, err, "larger than")
 
 
 def test_a_file_needing_more_memory_than_available_is_refused(tmp_path, capsys, monkeypatch):
@@ -109,8 +98,8 @@ def test_a_file_needing_more_memory_than_available_is_refused(tmp_path, capsys, 
     monkeypatch.setattr(resources, "available_memory", lambda: 10_000)
     big = tmp_path / "big.json"
     big.write_text(" " * 5000 + "{}")
-    code, _, err = _run(["solve", str(big), "-q"], capsys)
-    _one_line_error(code, err, "memory")
+    code, _, err = run_cli(["solve", str(big), "-q"], capsys)
+    one_line_error(code, err, "memory")
 
 
 # ------------------------------------------------------------------ Solomon / VRPLIB numbers
@@ -125,16 +114,16 @@ def test_solomon_integer_too_large_is_bad_input(tmp_path, capsys, token):
     """A 400-digit integer used to end in exit 3 (OverflowError inside vrplib); a 5000-digit one
     printed all its digits."""
     path = _solomon(tmp_path, SOLOMON.replace("900", token, 1))
-    code, _, err = _run(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
-    _one_line_error(code, err, "too large", "line 11")
+    code, _, err = run_cli(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
+    one_line_error(code, err, "too large", "line 11")
     assert len(err) < 300
 
 
 def test_solomon_non_ascii_digits_are_not_numbers(tmp_path, capsys):
     """int('２７') is 27 in Python; a Solomon file holds ASCII integers."""
     path = _solomon(tmp_path, SOLOMON.replace("27         68", "２７         68"))
-    code, _, err = _run(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
-    _one_line_error(code, err, "is not a number")
+    code, _, err = run_cli(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
+    one_line_error(code, err, "is not a number")
 
 
 def test_vrplib_integer_too_large_for_a_float_is_bad_input(tmp_path, capsys):
@@ -142,8 +131,8 @@ def test_vrplib_integer_too_large_for_a_float_is_bad_input(tmp_path, capsys):
             f"1 0 0\n2 {'9' * 400} 1\n3 2 2\nSERVICE_TIME_SECTION\n1 0\n2 5\n3 5\nDEPOT_SECTION\n1\n-1\nEOF\n")
     path = tmp_path / "t.vrp"
     path.write_text(text)
-    code, _, err = _run(["solve", str(path), "--format", "vrplib", "-k", "1", "-q"], capsys)
-    _one_line_error(code, err, "NODE_COORD_SECTION")
+    code, _, err = run_cli(["solve", str(path), "--format", "vrplib", "-k", "1", "-q"], capsys)
+    one_line_error(code, err, "NODE_COORD_SECTION")
 
 
 def test_solomon_file_is_read_once(capsys):
@@ -153,7 +142,7 @@ def test_solomon_file_is_read_once(capsys):
     os.write(w, SOLOMON.encode())
     os.close(w)
     try:
-        code, out, _ = _run(["solve", f"/proc/self/fd/{r}", "--format", "solomon", "-k", "2", "--solver", "cpsat",
+        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--format", "solomon", "-k", "2", "--solver", "cpsat",
                              "-q"], capsys)
     finally:
         os.close(r)
@@ -175,8 +164,8 @@ def test_instance_strings_and_booleans_are_not_converted(files, tmp_path, capsys
     edit(doc)
     path = tmp_path / "i.json"
     path.write_text(json.dumps(doc))
-    code, _, err = _run(["solve", str(path), "-q"], capsys)
-    _one_line_error(code, err, f"'{field}'")
+    code, _, err = run_cli(["solve", str(path), "-q"], capsys)
+    one_line_error(code, err, f"'{field}'")
 
 
 @pytest.mark.parametrize("device", ["/dev/zero", "fifo"])
@@ -185,5 +174,5 @@ def test_params_file_that_is_not_a_file_is_refused(files, tmp_path, capsys, devi
     if device == "fifo":
         device = str(tmp_path / "p.fifo")
         os.mkfifo(device)
-    code, _, err = _run(["solve", str(files / "inst.json"), "--params", device, "-q"], capsys)
-    _one_line_error(code, err, "not a regular file")
+    code, _, err = run_cli(["solve", str(files / "inst.json"), "--params", device, "-q"], capsys)
+    one_line_error(code, err, "not a regular file")

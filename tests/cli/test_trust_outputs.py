@@ -16,23 +16,13 @@ from beamroute.cli import main
 from beamroute.io import atomic_write_text, write_solution
 from beamroute.io.atomic import PlantedLinkError, planted_link
 from beamroute.io.export import vda5050 as vda
+from conftest import one_line_error, run_cli
 
 LINE = {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0}
 
 
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err and "internal error" not in err, err
-    return code, out, err
 
 
-def _one_line_error(code, err, *words):
-    assert code == 2, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:"), err
-    for word in words:
-        assert word in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -58,9 +48,9 @@ def test_a_link_planted_by_another_user_in_a_sticky_folder_is_refused(tmp_path, 
     link.symlink_to(victim)
     os.lchown(link, 65534, 65534)  # nobody's link
     assert planted_link(link) == str(link)
-    code, _, err = _run(["solve", str(files / "inst.json"), "--solver", "heuristic", "--iterations", "20", "-q",
+    code, _, err = run_cli(["solve", str(files / "inst.json"), "--solver", "heuristic", "--iterations", "20", "-q",
                          "--json", str(link)], capsys)
-    _one_line_error(code, err, "symbolic link of another user", "sticky")
+    one_line_error(code, err, "symbolic link of another user", "sticky")
     with pytest.raises(PlantedLinkError):
         atomic_write_text(link, "x")
     assert victim.read_text() == "precious\n"
@@ -86,10 +76,10 @@ def test_export_into_the_inputs_folder_does_not_overwrite_it(tmp_path, files, ca
     cwd = os.getcwd()
     os.chdir(tmp_path)
     try:
-        code, _, err = _run(["export", "robot1.json", "--format", "vda5050", "-o", "."], capsys)
+        code, _, err = run_cli(["export", "robot1.json", "--format", "vda5050", "-o", "."], capsys)
     finally:
         os.chdir(cwd)
-    _one_line_error(code, err, "input file", "robot1.json")
+    one_line_error(code, err, "input file", "robot1.json")
     assert src.read_bytes() == before
 
 
@@ -97,29 +87,29 @@ def test_export_serials_naming_the_input_are_refused(tmp_path, files, capsys):
     src = tmp_path / "plan.json"
     src.write_bytes((files / "plan.json").read_bytes())
     out = tmp_path / "orders"
-    code, _, err = _run(["export", str(src), "--format", "vda5050", "-o", str(out), "--serials", "a,b,c"], capsys)
+    code, _, err = run_cli(["export", str(src), "--format", "vda5050", "-o", str(out), "--serials", "a,b,c"], capsys)
     assert code == 0, err
     link = out / "b.json"
     link.unlink()
     link.symlink_to(src)  # an order file that is a link to the input
-    code, _, err = _run(["export", str(src), "--format", "vda5050", "-o", str(out), "--serials", "a,b,c"], capsys)
-    _one_line_error(code, err, "input file")
+    code, _, err = run_cli(["export", str(src), "--format", "vda5050", "-o", str(out), "--serials", "a,b,c"], capsys)
+    one_line_error(code, err, "input file")
     assert json.loads(src.read_text())["format"] == "beamroute.solution/1"
 
 
 def test_an_export_folder_is_one_unit_stale_orders_removed_and_named(tmp_path, files, capsys):
     out = tmp_path / "orders"
-    code, printed, err = _run(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
+    code, printed, err = run_cli(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
     assert code == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["robot1.json", "robot2.json", "robot3.json"]
-    code, printed, err = _run(["export", str(files / "two.json"), "--format", "vda5050", "-o", str(out)], capsys)
+    code, printed, err = run_cli(["export", str(files / "two.json"), "--format", "vda5050", "-o", str(out)], capsys)
     assert code == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["robot1.json", "robot2.json"]
     assert "removed 1 order(s) of an earlier export: robot3.json" in printed
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
     (out / "notes.txt").write_text("mine")
-    code, _, err = _run(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
-    _one_line_error(code, err, "notes.txt", "not a VDA 5050 order")
+    code, _, err = run_cli(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
+    one_line_error(code, err, "notes.txt", "not a VDA 5050 order")
     assert (out / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "robot1.json", "robot2.json"]
 
@@ -137,8 +127,8 @@ def test_a_failure_at_order_k_leaves_the_folder_as_it_was(tmp_path, files, capsy
         return real(fd)
 
     monkeypatch.setattr(os, "fsync", flaky)
-    code, _, err = _run(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
-    _one_line_error(code, err, "--out", "No space left")
+    code, _, err = run_cli(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)], capsys)
+    one_line_error(code, err, "--out", "No space left")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
@@ -151,12 +141,12 @@ def test_a_failure_at_order_k_leaves_the_folder_as_it_was(tmp_path, files, capsy
     (["--serials", "a,b"], ["3 robot(s) but 2"]),
 ])
 def test_export_options_are_range_checked(tmp_path, files, capsys, argv, words):
-    code, _, err = _run(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(tmp_path / "o"),
+    code, _, err = run_cli(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(tmp_path / "o"),
                          *argv], capsys)
     if not words:
         assert code == 0, err
         return
-    _one_line_error(code, err, *words)
+    one_line_error(code, err, *words)
     assert "got 3" not in err or "but 2" in err
     assert not (tmp_path / "o").exists()
 
@@ -190,7 +180,7 @@ def test_output_paths_are_never_markup(tmp_path, files, capsys, monkeypatch, com
         argv = ["replan", str(files / "plan.json"), "--events", str(ev), "-o", str(out) + ".json", "--solver", "brute"]
         if command == "follow":
             argv.append("--follow")
-    code, printed, err = _run(argv, capsys)
+    code, printed, err = run_cli(argv, capsys)
     assert code == 0, err
     assert "[/]" in printed
 
@@ -207,7 +197,7 @@ def test_follow_survives_invalid_utf8_long_lines_and_garbage(tmp_path, files, ca
     ev.write_bytes(b"\n".join(lines) + b"\n")
     out = tmp_path / "live.json"
     t0 = time.perf_counter()
-    code, printed, err = _run(["replan", str(files / "plan.json"), "--events", str(ev), "--follow", "-o", str(out),
+    code, printed, err = run_cli(["replan", str(files / "plan.json"), "--events", str(ev), "--follow", "-o", str(out),
                                "--solver", "brute"], capsys)
     assert time.perf_counter() - t0 < 60
     assert code == 2
@@ -224,11 +214,11 @@ def test_pareto_checks_out_and_draws_before_the_sweep(tmp_path, files, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     t0 = time.perf_counter()
-    code, _, err = _run(["pareto", str(files / "inst.json"), "--out", str(blocker)], capsys)
-    _one_line_error(code, err, "--out")
-    code, _, err = _run(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--draws", "1000000000"],
+    code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(blocker)], capsys)
+    one_line_error(code, err, "--out")
+    code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--draws", "1000000000"],
                         capsys)
-    _one_line_error(code, err, "--draws", "memory")
+    one_line_error(code, err, "--draws", "memory")
     assert time.perf_counter() - t0 < 20
     assert not (tmp_path / "f").exists()
 
@@ -244,9 +234,9 @@ def test_output_folders_keep_modes_of_the_umask(tmp_path, files):
 
 
 def test_pareto_channel_seed_is_range_checked(files, tmp_path, capsys):
-    code, _, err = _run(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--channel-seed", "-1"],
+    code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--channel-seed", "-1"],
                         capsys)
-    _one_line_error(code, err, "--channel-seed")
+    one_line_error(code, err, "--channel-seed")
 
 
 def test_warnings_on_the_command_line_are_one_line_and_numpy_ones_silent(capsys):
@@ -277,9 +267,9 @@ def test_warnings_on_the_command_line_are_one_line_and_numpy_ones_silent(capsys)
 def test_arrivals_go_through_the_guarded_entry(tmp_path, files, capsys, content, words):
     f = tmp_path / "arr.csv"
     f.write_bytes(content if isinstance(content, bytes) else content.encode())
-    code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
+    code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
                          "--shift-s", "300"], capsys)
-    _one_line_error(code, err, "--arrivals", *words)
+    one_line_error(code, err, "--arrivals", *words)
     assert "invalid literal" not in err
 
 
@@ -288,15 +278,15 @@ def test_arrivals_from_a_fifo_or_device_are_refused_without_waiting(tmp_path, fi
     os.mkfifo(fifo)
     for path in (fifo, "/dev/zero"):
         t0 = time.perf_counter()
-        code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals",
+        code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals",
                              str(path), "--shift-s", "300"], capsys)
-        _one_line_error(code, err, "--arrivals")
+        one_line_error(code, err, "--arrivals")
         assert time.perf_counter() - t0 < 10
 
 
 def test_arrivals_with_a_bom_are_read(tmp_path, files, capsys):
     f = tmp_path / "arr.csv"
     f.write_bytes(b"\xef\xbb\xbfat_s,x_m,y_m\n10,5,2\n")
-    code, _, err = _run(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
+    code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
                          "--shift-s", "300", "--no-figures"], capsys)
     assert code == 0, err

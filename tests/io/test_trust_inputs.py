@@ -20,13 +20,13 @@ import pytest
 
 from beamroute import generate, solve
 from beamroute.channel import RadioMap, RadioMapError
-from beamroute.cli import main
 from beamroute.instance import InstanceError, short_repr
 from beamroute.io import read_radio_map, read_vrplib_solution, write_solution
 from beamroute.io.floor_yaml import MAX_ALIAS_NODES, load_yaml
 from beamroute.io.floors import FloorError, read_floor
 from beamroute.io.inputs import PARSE_COST, read_text_file
 from beamroute.io.instance_json import parse_json
+from conftest import one_line_error, run_cli
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 RMF = """levels:
@@ -48,19 +48,8 @@ LAUGHS = "a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"
     "levels: {L1: {vertices: *i, lanes: []}}\n"
 
 
-def _run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err and "internal error" not in err, err
-    return code, out, err
 
 
-def _one_line_error(code, err, *words):
-    assert code == 2, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:"), err
-    for word in words:
-        assert word in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +70,9 @@ def test_a_billion_laughs_is_refused_in_bounded_time_and_memory(tmp_path, capsys
         read_floor(f)
     assert time.perf_counter() - t0 < 5  # was 54 s and a MemoryError
     assert len(str(info.value)) < 300
-    code, _, err = _run(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")], capsys)
-    _one_line_error(code, err, "aliases")
+    code, _, err = run_cli(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")],
+                           capsys)
+    one_line_error(code, err, "aliases")
 
 
 def test_a_recursive_alias_is_refused():
@@ -135,13 +125,13 @@ def test_huge_coordinates_are_a_floor_error_not_a_crash(tmp_path, capsys):
     f = tmp_path / "far.yaml"
     f.write_text(RMF.replace("[10, 0, {name: a}]", "[1e308, 0, {name: a}]").replace("[0, 0, {name: depot}]",
                                                                                     "[-1e308, 0, {name: depot}]"))
-    code, _, err = _run(["generate", "--floor", str(f), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
-    _one_line_error(code, err, "levels.L1.vertices[0].x", "metres")
+    code, _, err = run_cli(["generate", "--floor", str(f), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
+    one_line_error(code, err, "levels.L1.vertices[0].x", "metres")
     g = tmp_path / "far2.yaml"  # each lane short, the floor absurdly large: was an OverflowError (exit 3)
     g.write_text(RMF.replace("[10, 0, {name: a}]", "[1e300, 1e300, {name: a}]").replace(
         "[0, 0, {name: depot}]", "[1e300, 1.0000001e300, {name: depot}]").replace("[10, 10,", "[1e300, 0.9999999e300,"))
-    code, _, err = _run(["generate", "--floor", str(g), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
-    _one_line_error(code, err, "vertices[0].x")
+    code, _, err = run_cli(["generate", "--floor", str(g), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
+    one_line_error(code, err, "vertices[0].x")
     assert "Warning" not in err
 
 
@@ -151,8 +141,8 @@ def test_json_duplicate_keys_are_refused_with_the_path(sol, tmp_path, capsys):
     i = text.index('"routes"')
     dup = tmp_path / "dup.json"
     dup.write_text(text[:i] + '"routes": [],\n ' + text[i:])
-    code, _, err = _run(["validate", str(dup)], capsys)
-    _one_line_error(code, err, "'routes'", "twice")
+    code, _, err = run_cli(["validate", str(dup)], capsys)
+    one_line_error(code, err, "'routes'", "twice")
     with pytest.raises(InstanceError) as info:
         parse_json('{"a": {"b": [{"c": 1, "c": 2}]}}')
     assert info.value.field == "a.b[0].c"
@@ -163,8 +153,9 @@ def test_a_deeply_nested_nav2_file_is_a_floor_error(tmp_path, capsys):
     f.write_text('{"type": "FeatureCollection", "features": ' + "[" * 100_000 + "]" * 100_000 + "}")
     with pytest.raises(FloorError, match="nested"):
         read_floor(f)
-    code, _, err = _run(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")], capsys)
-    _one_line_error(code, err, "nested")
+    code, _, err = run_cli(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")],
+                           capsys)
+    one_line_error(code, err, "nested")
 
 
 # ------------------------------------------------------------------ CSV
@@ -179,20 +170,20 @@ def test_a_csv_cell_over_128_kib_names_the_line(tmp_path, capsys):
     f.write_text("0,5\n5," + "1" * 200_000 + "\n")
     with pytest.raises(FloorError, match="line 2.*longer than 128 KiB"):
         read_floor(f)
-    code, _, err = _run(["generate", "--floor", str(f), "-o", str(tmp_path / "i.json")], capsys)
-    _one_line_error(code, err, "line 2")
+    code, _, err = run_cli(["generate", "--floor", str(f), "-o", str(tmp_path / "i.json")], capsys)
+    one_line_error(code, err, "line 2")
 
 
 def test_unicode_digits_are_not_numbers(tmp_path, capsys):
     f = tmp_path / "u.csv"
     f.write_text("0,5\n5,0\n")
-    code, _, err = _run(["generate", "--floor", str(f), "--tasks", "\u00b2", "-o", str(tmp_path / "i.json")],
+    code, _, err = run_cli(["generate", "--floor", str(f), "--tasks", "\u00b2", "-o", str(tmp_path / "i.json")],
                         capsys)
-    _one_line_error(code, err, "--tasks")
+    one_line_error(code, err, "--tasks")
     assert "invalid literal" not in err
-    code, _, err = _run(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "\u00b2", "-o",
+    code, _, err = run_cli(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "\u00b2", "-o",
                          str(tmp_path / "i.json")], capsys)  # a lane graph: was "invalid literal for int()"
-    _one_line_error(code, err, "--tasks", "'\u00b2'")
+    one_line_error(code, err, "--tasks", "'\u00b2'")
     assert "invalid literal" not in err
     sol = tmp_path / "s.sol"
     sol.write_text("Route #1: 1 \u00b2\nCost 5\n")
@@ -268,8 +259,8 @@ def test_a_radio_map_declaring_36_gib_is_refused_unread(tmp_path, sol, capsys):
     doc["objective_spec"] = {"kind": "travel_time", "radio_map": str(f)}
     s = tmp_path / "s.json"
     s.write_text(json.dumps(doc))
-    code, _, err = _run(["validate", str(s)], capsys)
-    _one_line_error(code, err, "objective_spec.radio_map")
+    code, _, err = run_cli(["validate", str(s)], capsys)
+    one_line_error(code, err, "objective_spec.radio_map")
 
 
 def test_a_consistent_radio_map_declaring_more_than_the_cap_is_refused_before_inflating(tmp_path):
@@ -291,11 +282,11 @@ def test_a_radio_map_that_is_a_fifo_is_refused_without_waiting(tmp_path, sol, ca
     s = tmp_path / "s.json"
     s.write_text(json.dumps(doc))
     t0 = time.perf_counter()
-    code, _, err = _run(["validate", str(s)], capsys)
-    _one_line_error(code, err, "objective_spec.radio_map", "FIFO")
+    code, _, err = run_cli(["validate", str(s)], capsys)
+    one_line_error(code, err, "objective_spec.radio_map", "FIFO")
     assert time.perf_counter() - t0 < 10
-    code, _, err = _run(["evaluate", str(sol), "--radio-map", "/dev/zero"], capsys)
-    _one_line_error(code, err, "radio map")
+    code, _, err = run_cli(["evaluate", str(sol), "--radio-map", "/dev/zero"], capsys)
+    one_line_error(code, err, "radio map")
 
 
 @pytest.mark.parametrize("case", ["gain above 1", "object array", "not a zip", "truncated", "missing", "1-d",
