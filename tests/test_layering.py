@@ -30,7 +30,7 @@ ROOT = "beamroute"
 #: with a smaller number, never a larger one.
 LAYERS: dict[str, int] = {
     "_version": 1, "units": 1, "network": 1, "lanes": 1, "resources": 1,
-    "channel": 2,
+    "channel": 2, "channel_models": 2,
     "conflicts": 3,
     "instance": 4, "instance_fields": 4, "travel": 4, "fleet": 4,
     "timing": 5, "objective": 5,

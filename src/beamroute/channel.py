@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .channel_models import ChannelModel, PaperChannel
 from .network import Network
 from .units import SPEED_OF_LIGHT_MPS, db_to_lin, dbm_to_watt
 
@@ -74,6 +75,9 @@ class ChannelParams:
         overlap_rule: ``time_weighted`` (ours): a node's rate is the duration-weighted mean over
             the pieces of its interval; ``worst``: the rate of its worst piece for the whole
             interval (a partial overlap counts as a full one).
+        model: the propagation model (:func:`~beamroute.channel_models.channel_model`: path loss,
+            LoS probability, shadowing); ``None`` (default): the paper's, from ``carrier_hz``,
+            ``los_scale_m``, ``alpha_los`` and ``alpha_nlos`` above (which a given model replaces).
     """
 
     carrier_hz: float = 28e9
@@ -91,11 +95,16 @@ class ChannelParams:
     interference: str = "all"
     power_split: bool = True
     overlap_rule: str = "time_weighted"
+    model: ChannelModel | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "interference":
+            if f.name == "model":
+                if v is not None and not isinstance(v, ChannelModel):
+                    raise ValueError(f"channel field 'model': not a channel model, got {v!r}; use "
+                                     "beamroute.channel_models.channel_model(name)")
+            elif f.name == "interference":
                 if v not in INTERFERENCE_MODES:
                     raise ValueError(
                         f"channel field 'interference': unknown mode {v!r}; use one of {INTERFERENCE_MODES}"
@@ -119,6 +128,18 @@ class ChannelParams:
     def with_(self, **changes: Any) -> ChannelParams:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+    @property
+    def propagation(self) -> ChannelModel:
+        """The propagation model in force: ``model``, or the paper's from this object's fields."""
+        if self.model is not None:
+            return self.model
+        return PaperChannel(self.carrier_hz, self.los_scale_m, self.alpha_los, self.alpha_nlos)
+
+    @property
+    def model_name(self) -> str:
+        """The name of the propagation model (``paper`` by default)."""
+        return self.propagation.name
 
     @property
     def power_w(self) -> float:
@@ -261,6 +282,9 @@ def draw_channel(
 ) -> ChannelDraw:
     """Draw LoS states and Nakagami fading for every BS–node link.
 
+    The propagation is ``params.propagation`` (:mod:`beamroute.channel_models`: the paper's by
+    default, as described here; a TR 38.901 InF model draws its LoS states spatially consistent
+    and adds shadow fading before the fading draws).
     The LoS state is drawn once per link with probability ``exp(−D/141.4)``; the fading power
     ``|h|²`` is Gamma(m, 1/m) (unit mean) with m = 3 on LoS and 2 on NLoS links, ``draws``
     times per link. The draw depends only on the network, the node positions and ``rng``,
@@ -275,13 +299,14 @@ def draw_channel(
         xy: ``[n, 2]``, metres — visit-node positions.
     """
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
-    dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
-    los = rng.random(dist.shape) < los_probability(dist, params)
+    model = params.propagation
+    los, mean = model.draw_links(network.bs_xy, xy, rng)  # [B, n]
     if radio_map is not None:
         los = np.ones_like(los)
-    shape = np.where(los, params.nakagami_los, params.nakagami_nlos)
-    fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + dist.shape)
-    mean = path_loss(dist, los, params) if radio_map is None else radio_map.gain(xy, network)
+    shape = model.fading_m(los, params)
+    fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + los.shape)
+    if radio_map is not None:
+        mean = radio_map.gain(xy, network)
     gain = mean[None, :, :] * fading
     return ChannelDraw(gain=gain, los=los)
 
@@ -315,10 +340,9 @@ def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
     if mean_gain is not None:
         g = np.asarray(mean_gain, dtype=float).T[None]
         return np.ones_like(g), g
-    dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)  # [n, B]
-    p_los = los_probability(dist, params)
-    prob = np.stack([p_los, 1.0 - p_los])
-    gain = np.stack([path_loss(dist, True, params), path_loss(dist, False, params)])
+    p_los, g_los, g_nlos = params.propagation.mean_gains(network.bs_xy, xy)  # [B, n] each
+    prob = np.stack([p_los.T, 1.0 - p_los.T])
+    gain = np.stack([g_los.T, g_nlos.T])
     return prob, gain
 
 

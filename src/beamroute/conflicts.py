@@ -77,7 +77,13 @@ def conflict_pairs(
             )
         gm = main_lobe_gain(network.beams, params.side_gain)
         dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)
-        lbar = mean_path_loss(dist, params) if radio_map is None else radio_map.gain(xy, network).T  # [n, B]
+        if radio_map is not None:
+            lbar = radio_map.gain(xy, network).T  # [n, B]
+        elif params.model is None:
+            lbar = mean_path_loss(dist, params)
+        else:  # a plug-in model: LoS-averaged median path gain
+            p_los, g_los, g_nlos = params.model.mean_gains(network.bs_xy, xy)
+            lbar = (p_los * g_los + (1.0 - p_los) * g_nlos).T
         gain = np.where(in_sector, gm, params.side_gain)  # [n, n] at i from j's beam
         interference = params.power_w * gain * lbar[:, bs]  # [n, n] at i when j is served
         drop_db = 10.0 * np.log10(1.0 + interference / params.noise_w)
