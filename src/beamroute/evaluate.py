@@ -20,6 +20,7 @@ same seed meet the same channel (common random numbers).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +30,8 @@ from .instance import Instance
 from .objective import Objective
 from .plan import Collision, Plan, collisions
 
-__all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory"]
+__all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory", "RateInterval", "expected_rate",
+           "realisation_seeds"]
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,7 @@ def evaluate(
     interference: str | None = None,
     objective: Objective | None = None,
     radio_map: RadioMap | None = None,
+    coordination: bool = False,
 ) -> Evaluation:
     """Collisions, per-node SINR and rate, and the overall rate of ``plan``.
 
@@ -109,17 +112,20 @@ def evaluate(
         interference: overrides ``channel.interference`` (``"all"`` or ``"paired_only"``).
         objective: if given and ``rate_aware``, its parts for this plan go to ``objective_parts``.
         radio_map: per-BS path gains replacing the analytic path loss (ignored with ``draw``).
+        coordination: the base stations schedule their own beams (:func:`_coordinated`): in a
+            piece of time where robots of a conflict pair are served at once, the piece is
+            time-shared between conflict-free groups when that delivers more in sum.
     """
     if draw is None and radio_map is not None and instance.network is not None:
         draw = channel_for(instance, (channel or ChannelParams()), seed, radio_map)
-    ev = _evaluate(instance, plan, channel, seed, draw, interference)
+    ev = _evaluate(instance, plan, channel, seed, draw, interference, coordination)
     if objective is not None and objective.kind == "rate_aware":
         ev = Evaluation(ev.collisions, ev.rate_bps, ev.sinr_db, ev.interference, objective.parts(instance, plan))
     return ev
 
 
 def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, seed: int | np.random.Generator,
-              draw: ChannelDraw | None, interference: str | None) -> Evaluation:
+              draw: ChannelDraw | None, interference: str | None, coordination: bool = False) -> Evaluation:
     """:func:`evaluate` without the objective's parts."""
     params = channel or ChannelParams()
     if interference is not None:
@@ -128,6 +134,7 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
     net = instance.network
     if net is None:
         return Evaluation(coll, None, None, params.interference)
+    assert net is not None
     if draw is None:
         draw = channel_for(instance, params, seed)
     n = instance.n
@@ -152,17 +159,13 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
     worst = params.overlap_rule == "worst"
     rate_min = np.full(n, np.inf)
     sinr_min = np.full(n, np.inf)
-    active: set[int] = set()
-    s_ptr = 0
-    for a, b in zip(edges[:-1], edges[1:]):
-        # nodes whose interval covers [a, b)
-        while s_ptr < n and t[start_order[s_ptr]] <= a + 1e-12:
-            active.add(int(start_order[s_ptr]))
-            s_ptr += 1
-        active = {i for i in active if t[i] + w[i] > a + 1e-12}
-        if not active or b - a <= 0:
-            continue
-        S = np.fromiter(active, dtype=int)
+    conflict = np.zeros((n, n), dtype=bool)
+    if coordination and len(instance.conflicts):
+        cp = np.asarray(instance.conflicts) - 1
+        conflict[cp[:, 0], cp[:, 1]] = conflict[cp[:, 1], cp[:, 0]] = True
+
+    def piece(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(rate [draws, s], sinr [draws, s])`` of the nodes ``S`` served at once."""
         bS = bs[S]
         counts = np.bincount(bS, minlength=net.n_bs) if params.power_split else np.ones(net.n_bs, dtype=int)
         power = p_w / counts[bS]  # [s] power on each active beam
@@ -178,12 +181,129 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
         link = draw.gain[:, bS[None, :], S[:, None]]  # [draws, u, v]: BS of v → node u
         interf = (power[None, None, :] * g[None] * link * mask[None]).sum(axis=2)
         sinr = signal / (noise + interf)
+        return bw * np.log2(1.0 + sinr), sinr
+
+    active: set[int] = set()
+    s_ptr = 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        # nodes whose interval covers [a, b)
+        while s_ptr < n and t[start_order[s_ptr]] <= a + 1e-12:
+            active.add(int(start_order[s_ptr]))
+            s_ptr += 1
+        active = {i for i in active if t[i] + w[i] > a + 1e-12}
+        if not active or b - a <= 0:
+            continue
+        S = np.fromiter(active, dtype=int)
+        r_draws, sinr = piece(S)
+        rate, sinr_m = r_draws.mean(axis=0), sinr.mean(axis=0)
+        if coordination and conflict[np.ix_(S, S)].any():
+            rate, sinr_m = _coordinated(S, conflict, piece, rate, sinr_m)
         frac = (b - a) / w[S]
-        rate_acc[S] += frac * (bw * np.log2(1.0 + sinr)).mean(axis=0)
-        sinr_acc[S] += frac * sinr.mean(axis=0)
+        rate_acc[S] += frac * rate
+        sinr_acc[S] += frac * sinr_m
         if worst:  # overlap_rule "worst": the worst piece counts for the whole interval
-            rate_min[S] = np.minimum(rate_min[S], (bw * np.log2(1.0 + sinr)).mean(axis=0))
-            sinr_min[S] = np.minimum(sinr_min[S], sinr.mean(axis=0))
+            rate_min[S] = np.minimum(rate_min[S], rate)
+            sinr_min[S] = np.minimum(sinr_min[S], sinr_m)
     if worst:
         return Evaluation(coll, rate_min, 10.0 * np.log10(sinr_min), params.interference)
     return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)
+
+
+def _coordinated(S: np.ndarray, conflict: np.ndarray,
+                 piece: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                 rate: np.ndarray, sinr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """BS coordination on one piece of time (``evaluate(coordination=True)``).
+
+    The rule: colour the conflict graph (the instance's conflict pairs, the pairs MP-CA keeps
+    apart) among the served nodes ``S`` greedily — nodes in increasing index, each the smallest
+    group with no conflict partner in it; the piece is then cut into equal slots, one per group,
+    and in its slot a group is served alone (the others wait: the BSs pick who they serve). A
+    node gets ``rate_in_its_slot / groups``. The network takes this time-sharing only if it
+    delivers more in sum over ``S`` (mean over the fading draws) than serving everyone at once
+    (``rate``, ``sinr``); else the piece stays as it is. The SINR reported is the one while served.
+    """
+    groups: list[list[int]] = []
+    for u in np.argsort(S, kind="stable"):
+        for grp in groups:
+            if not conflict[S[u], S[grp]].any():
+                grp.append(int(u))
+                break
+        else:
+            groups.append([int(u)])
+    shared = np.empty(len(S))
+    shared_sinr = np.empty(len(S))
+    for grp in groups:
+        idx = np.asarray(sorted(grp))
+        r, q = piece(S[idx])
+        shared[idx] = r.mean(axis=0) / len(groups)
+        shared_sinr[idx] = q.mean(axis=0)
+    if shared.sum() > rate.sum():
+        return shared, shared_sinr
+    return rate, sinr
+
+
+@dataclass(frozen=True)
+class RateInterval:
+    """The overall rate over independent channel realisations (:func:`expected_rate`).
+
+    Attributes:
+        expected_mbps: the mean over realisations of the overall rate, Mbit/s.
+        ci95_mbps: ``(low, high)``, the 95 % confidence interval of that mean (Student t,
+            ``R − 1`` degrees of freedom); ``(mean, mean)`` for one realisation.
+        realisations_mbps: ``[R]`` the overall rate of each realisation.
+        per_node_mbps: ``[n]`` the mean over realisations of each node's rate.
+    """
+
+    expected_mbps: float
+    ci95_mbps: tuple[float, float]
+    realisations_mbps: np.ndarray
+    per_node_mbps: np.ndarray
+
+
+def realisation_seeds(seed: int, realisations: int) -> list[np.random.Generator]:
+    """One independent generator per realisation, spawned from ``seed`` (``SeedSequence.spawn``):
+    none of them is the single draw's ``default_rng(seed)``, so the realisations never repeat it."""
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(int(realisations))]
+
+
+def expected_rate(
+    instance: Instance,
+    plan: Plan,
+    *,
+    realisations: int = 30,
+    channel: ChannelParams | None = None,
+    seed: int = 0,
+    interference: str | None = None,
+    radio_map: RadioMap | None = None,
+    coordination: bool = False,
+) -> RateInterval:
+    """The overall rate averaged over ``realisations`` independent channel realisations (each a
+    new LoS / shadowing draw and new fading draws, :func:`realisation_seeds`), with a 95 %
+    confidence interval. Realisation r is the same for every plan of the instance (common random
+    numbers), so two plans' expected rates are compared on the same channels.
+
+    Raises:
+        ValueError: ``realisations`` < 1, or what :func:`evaluate` raises.
+    """
+    if isinstance(realisations, bool) or int(realisations) != realisations or realisations < 1:
+        raise ValueError(f"evaluate: 'realisations' must be a whole number >= 1, got {realisations!r}")
+    params = channel or ChannelParams()
+    overall = []
+    nodes = []
+    for rng in realisation_seeds(seed, int(realisations)):
+        draw = channel_for(instance, params, rng, radio_map) if instance.network is not None else None
+        ev = _evaluate(instance, plan, params, rng, draw, interference, coordination)
+        if ev.rate_bps is None:
+            raise ValueError("evaluate: the instance has no network, so there is no rate to average")
+        overall.append(ev.rate_bps.mean() / 1e6)
+        nodes.append(ev.rate_bps / 1e6)
+    x = np.asarray(overall, dtype=float)
+    mean = float(x.mean())
+    if len(x) < 2:
+        ci = (mean, mean)
+    else:
+        from scipy.stats import t as student_t  # lazy: scipy.stats only for an interval
+
+        half = float(student_t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+        ci = (mean - half, mean + half)
+    return RateInterval(mean, ci, x, np.mean(nodes, axis=0))

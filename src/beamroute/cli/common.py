@@ -18,6 +18,7 @@ from typing import Literal
 
 import typer
 
+from ..channel_models import CHANNEL_MODELS, ChannelModel, ChannelModelError, parse_channel
 from ..evaluate import evaluation_memory
 from ..experiments.config import MAX_NF_DB
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
@@ -31,7 +32,23 @@ from .app import fail
 __all__ = ["Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind", "Interference", "solver_names",
            "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network",
            "Output", "check_outputs", "emit_text", "is_stdout", "check_memory", "available_memory",
-           "check_draws_memory", "MAX_NF_DB"]
+           "check_draws_memory", "MAX_NF_DB", "CHANNEL_HELP", "parse_channel_option"]
+
+#: The help of every command's ``--channel``.
+CHANNEL_HELP = (f"Channel model: {', '.join(CHANNEL_MODELS)} (default paper), parameters as NAME:key=value,... "
+                "e.g. inf-dh:clutter_density=0.4 (docs/channels.md).")
+
+
+def parse_channel_option(spec: str | None, option: str = "--channel") -> ChannelModel | None:
+    """The model of ``--channel SPEC`` (``None`` for the default ``paper`` without parameters: the
+    paper's model from :class:`~beamroute.channel.ChannelParams`, bit for bit); a bad spec exits 2
+    with one line naming the option and the fix."""
+    if spec is None or spec.strip().lower() == "paper":
+        return None
+    try:
+        return parse_channel(spec)
+    except ChannelModelError as exc:
+        raise fail(f"{option} {spec!r}: {exc} (e.g. {option} inf-sl or {option} inf-dh:clutter_density=0.4)") from None
 
 
 class Scheme(str, Enum):

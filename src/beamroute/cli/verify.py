@@ -3,25 +3,27 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams
-from ..evaluate import Evaluation, evaluate
+from ..channel import ChannelParams, RadioMap
+from ..evaluate import Evaluation, RateInterval, evaluate, expected_rate
 from ..explain import explain
 from ..instance import Instance
 from ..io import read_radio_map, read_solution
 from ..io.operations_json import file_violations
 from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..objective import lateness
-from ..operations.served import ServedEvaluation, evaluate_served
+from ..operations.served import ServedEvaluation, evaluate_served, served_subproblem
 from ..plan import Plan
 from ..solvers import with_max_route_duration
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (
+    CHANNEL_HELP,
     MAX_NF_DB,
     FileFormat,
     Interference,
@@ -29,7 +31,12 @@ from .common import (
     check_draws_memory,
     check_solver,
     load_instance_or_solution,
+    parse_channel_option,
 )
+
+#: ``evaluate --realisations``: the default number of independent channel realisations, and the most.
+REALISATIONS_DEFAULT = 30
+REALISATIONS_MAX = 100_000
 
 __all__ = ["validate_cmd", "evaluate_cmd", "explain_cmd", "refuse_invalid"]
 
@@ -121,34 +128,127 @@ def evaluate_cmd(
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
     radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
                                           help="Per-BS path-gain grid replacing the analytic path loss."),
+    channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
+    realisations: int = typer.Option(REALISATIONS_DEFAULT, "--realisations",
+                                     help="Independent LoS + fading realisations for the expected rate and its "
+                                          "95 % interval (0: the single draw only)."),
+    bs_coordination: bool = typer.Option(False, "--bs-coordination",
+                                         help="Also evaluate with the base stations scheduling their own beams "
+                                              "(time-sharing conflict pairs; docs/channels.md)."),
 ) -> None:
-    """Re-evaluate the collisions and rates of a solution file under the channel model."""
+    """Re-evaluate the collisions and rates of a solution file under the channel model.
+
+    The single draw of --channel-seed gives rate.overall_mbps as before; --realisations R adds the
+    expected rate over R independent channel realisations with its 95 % confidence interval.
+    """
+    if not 0 <= realisations <= REALISATIONS_MAX:
+        raise fail(f"--realisations {realisations}: must be a whole number from 0 to {REALISATIONS_MAX} "
+                   f"(default {REALISATIONS_DEFAULT}; 0 for the single draw only)")
+    model = parse_channel_option(channel)
+    if model is not None and radio_map is not None:
+        raise fail(f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
+                   "give one of them")
     try:
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
         refuse_invalid(sol, solution, "evaluate")
         check_draws_memory(sol.instance, draws)  # before the draw is allocated
-        params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value)
+        params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value,
+                               model=model)
         rmap = None if radio_map is None else read_radio_map(radio_map)
-        served = sorted(v for r in sol.plan.routes for v in r) == list(range(1, sol.instance.n + 1))
-        ev = (evaluate(sol.instance, sol.plan, channel=params, seed=channel_seed, objective=sol.objective_spec,
-                       radio_map=rmap) if served
-              else evaluate_served(sol.instance, sol.plan, params, channel_seed))  # a re-plan: cancelled tasks
+        runs = _RateRuns.of(sol, params, channel_seed, rmap, realisations, bs_coordination)
     except ValueError as exc:
         raise fail(str(exc)) from None
+    assert sol.plan is not None
+    ev = runs.single
     if as_json:
-        doc = evaluation_to_dict(ev) if isinstance(ev, Evaluation) else _served_to_dict(ev)
-        if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
-            doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
-        typer.echo(json.dumps(doc, indent=1))
+        typer.echo(json.dumps(runs.to_dict(sol, params), indent=1))
         return
     console.print(f"collisions {len(ev.collisions)}")
     _print_lateness(sol.instance, sol.plan)
     if ev.overall_mbps is not None:
-        console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
+        shown = "" if params.model is None else f", channel {params.model_name}"
+        console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference{shown})")
+        if runs.interval is not None:
+            console.print(_interval_line("expected", runs.interval))
+        if runs.coord is not None and runs.coord.overall_mbps is not None:
+            console.print(f"coordinated {runs.coord.overall_mbps:.1f} Mbps overall with the BSs scheduling their "
+                          f"beams ({runs.coord.overall_mbps - ev.overall_mbps:+.1f} Mbps)")
+            if runs.coord_interval is not None:
+                console.print(_interval_line("coord. exp.", runs.coord_interval))
     if isinstance(ev, Evaluation) and "interference_mbit" in ev.objective_parts:
         _print_parts(ev.objective_parts)
+
+
+@dataclass(frozen=True)
+class _RateRuns:
+    """What ``evaluate`` computes: the single draw (as before), with ``--bs-coordination`` the same
+    draw with the BSs scheduling their beams, and with ``--realisations`` the expected rates."""
+
+    single: Evaluation | ServedEvaluation
+    coord: Evaluation | ServedEvaluation | None
+    interval: RateInterval | None
+    coord_interval: RateInterval | None
+
+    @staticmethod
+    def of(sol: Solution, params: ChannelParams, seed: int, rmap: RadioMap | None, realisations: int,
+           coordination: bool) -> _RateRuns:
+        assert sol.plan is not None
+        the_plan = sol.plan
+        full = sorted(v for r in the_plan.routes for v in r) == list(range(1, sol.instance.n + 1))
+
+        def one(coordinated: bool) -> Evaluation | ServedEvaluation:
+            if full:
+                return evaluate(sol.instance, the_plan, channel=params, seed=seed, radio_map=rmap,
+                                objective=None if coordinated else sol.objective_spec, coordination=coordinated)
+            return evaluate_served(sol.instance, the_plan, params, seed, coordination=coordinated)  # a re-plan
+
+        single = one(False)
+        coord = one(True) if coordination else None
+        interval = coord_interval = None
+        if realisations and sol.instance.network is not None and sol.plan.routes:
+            inst, plan = (sol.instance, sol.plan) if full else served_subproblem(sol.instance, sol.plan)[:2]
+            interval = expected_rate(inst, plan, realisations=realisations, channel=params, seed=seed, radio_map=rmap)
+            if coordination:
+                coord_interval = expected_rate(inst, plan, realisations=realisations, channel=params, seed=seed,
+                                               radio_map=rmap, coordination=True)
+        return _RateRuns(single, coord, interval, coord_interval)
+
+    def to_dict(self, sol: Solution, params: ChannelParams) -> dict:
+        """The JSON of ``evaluate --json``: the single draw's keys where they were, and beside them in
+        ``rate`` the channel (when not the paper's), the interval and ``bs_coordination``."""
+        assert sol.plan is not None
+        ev = self.single
+        doc = evaluation_to_dict(ev) if isinstance(ev, Evaluation) else _served_to_dict(ev)
+        if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
+            doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
+        if "rate" not in doc:
+            return doc
+        if params.model is not None:
+            doc["rate"]["channel"] = params.model_name
+        if self.interval is not None:
+            doc["rate"].update(_interval_to_dict(self.interval))
+        if self.coord is not None:
+            c = self.coord
+            cdoc = (evaluation_to_dict(c) if isinstance(c, Evaluation) else _served_to_dict(c))["rate"]
+            cdoc.pop("interference", None)
+            if self.coord_interval is not None:
+                cdoc.update(_interval_to_dict(self.coord_interval))
+            doc["rate"]["bs_coordination"] = cdoc
+        return doc
+
+
+def _interval_to_dict(iv: RateInterval) -> dict:
+    """``expected_mbps``, ``ci95_mbps`` ([low, high]) and ``realisations`` of the JSON's rate."""
+    return {"expected_mbps": round(iv.expected_mbps, 6), "ci95_mbps": [round(x, 6) for x in iv.ci95_mbps],
+            "realisations": len(iv.realisations_mbps)}
+
+
+def _interval_line(label: str, iv: RateInterval) -> str:
+    lo, hi = iv.ci95_mbps
+    return (f"{label:<10} {iv.expected_mbps:.1f} Mbps overall, 95 % CI [{lo:.1f}, {hi:.1f}] over "
+            f"{len(iv.realisations_mbps)} channel realisations")
 
 
 def _served_to_dict(ev: ServedEvaluation) -> dict:

@@ -14,7 +14,7 @@ from ..feasibility import subinstance
 from ..instance import Instance
 from ..plan import Collision, Plan, collisions
 
-__all__ = ["ServedEvaluation", "evaluate_served"]
+__all__ = ["ServedEvaluation", "evaluate_served", "served_subproblem"]
 
 
 @dataclass(frozen=True)
@@ -28,18 +28,26 @@ class ServedEvaluation:
     interference: str
 
 
+def served_subproblem(instance: Instance, plan: Plan) -> tuple[Instance, Plan, list[int]]:
+    """The instance of the served nodes only, the plan renumbered on it, and the served nodes
+    (1-based, sorted) — what :func:`evaluate_served` evaluates."""
+    served = sorted(v for r in plan.routes for v in r)
+    sub = subinstance(instance.replace(fleet=None, travel_model=None), served)
+    new_id = {v: i + 1 for i, v in enumerate(served)}
+    sub_plan = Plan(tuple(tuple(new_id[v] for v in r) for r in plan.routes), plan.start, plan.returns)
+    return sub, sub_plan, served
+
+
 def evaluate_served(instance: Instance, plan: Plan, channel: ChannelParams | None = None,
-                    seed: int = 0) -> ServedEvaluation:
+                    seed: int = 0, coordination: bool = False) -> ServedEvaluation:
     """Collisions and rates of ``plan`` on the nodes it serves (SPEC §6)."""
     params = channel or ChannelParams()
     coll = collisions(instance, plan)
     served = sorted(v for r in plan.routes for v in r)
     if instance.network is None or not served:
         return ServedEvaluation(coll, None, None, params.interference)
-    sub = subinstance(instance.replace(fleet=None, travel_model=None), served)
-    new_id = {v: i + 1 for i, v in enumerate(served)}
-    sub_plan = Plan(tuple(tuple(new_id[v] for v in r) for r in plan.routes), plan.start, plan.returns)
-    ev = evaluate(sub, sub_plan, channel=params, seed=seed)
+    sub, sub_plan, served = served_subproblem(instance, plan)
+    ev = evaluate(sub, sub_plan, channel=params, seed=seed, coordination=coordination)
     rate = np.full(instance.n, np.nan)
     assert ev.rate_bps is not None
     rate[np.asarray(served) - 1] = ev.rate_bps
