@@ -41,7 +41,7 @@ def test_weight_of_one_pair_by_hand():
     """ΔR_i(j) + ΔR_j(i), each averaged over the LoS states of the serving and the interfering link."""
     ins = generate("A", 8, 3, seed=4)
     net, xy = ins.network, ins.xy
-    w = interference_weights(net, xy)
+    w = interference_weights(net, xy, fading="mean")  # the mean channel: the weights before 0.8.0
     bs, beam = net.serve(xy)
     k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] != bs[c - 1])
     i, j = (int(v) - 1 for v in w.pairs[k])
@@ -66,11 +66,53 @@ def test_weight_of_one_pair_by_hand():
     assert w.weights_mbps[k] == pytest.approx(drop(i, j) + drop(j, i), rel=1e-9)
 
 
+def test_quadrature_weights_average_the_fading_like_monte_carlo():
+    """The default weights average the rates over the Gamma fading powers of both links: the same
+    numbers as a large Monte-Carlo average of the drop, and below the mean channel's (Jensen)."""
+    from beamroute.channel import gamma_quadrature
+
+    for m in (2.0, 3.0):
+        x, wq = gamma_quadrature(m)
+        assert wq.sum() == pytest.approx(1.0, rel=1e-12)
+        assert np.dot(wq, x) == pytest.approx(1.0, rel=1e-12) and np.dot(wq, x * x) == pytest.approx(1 + 1 / m)
+    ins = generate("A", 8, 3, seed=4)
+    net, xy = ins.network, ins.xy
+    quad = interference_weights(net, xy)
+    mean = interference_weights(net, xy, fading="mean")
+    assert np.array_equal(quad.pairs, mean.pairs) or len(quad.pairs) <= len(mean.pairs)
+    bs, beam = net.serve(xy)
+    k = next(q for q, (a, c) in enumerate(quad.pairs) if bs[a - 1] != bs[c - 1])
+    i, j = (int(v) - 1 for v in quad.pairs[k])
+    gm, kappa = main_lobe_gain(12, 0.1), (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
+    noise = 10 ** (-174 / 10) * 1e-3 * 100e6
+    rng = np.random.default_rng(0)
+    N = 400_000
+
+    def drop(a, c):
+        seen = int(net.beams_seen_from_all(xy[a][None])[0, bs[c]])
+        g = gm if seen == beam[c] else 0.1
+        total = 0.0
+        for los_s, m_s in ((True, 3.0), (False, 2.0)):
+            d = float(np.linalg.norm(xy[a] - net.bs_xy[bs[a]]))
+            p = math.exp(-d / 141.4) if los_s else 1 - math.exp(-d / 141.4)
+            s = 0.1 * gm * kappa * d ** (-2 if los_s else -4) * rng.gamma(m_s, 1 / m_s, N)
+            for los_q, m_q in ((True, 3.0), (False, 2.0)):
+                dq = float(np.linalg.norm(xy[a] - net.bs_xy[bs[c]]))
+                q = math.exp(-dq / 141.4) if los_q else 1 - math.exp(-dq / 141.4)
+                i_pow = 0.1 * g * kappa * dq ** (-2 if los_q else -4) * rng.gamma(m_q, 1 / m_q, N)
+                total += p * q * 100.0 * float(np.mean(np.log2(1 + s / noise) - np.log2(1 + s / (noise + i_pow))))
+        return total
+
+    assert quad.weights_mbps[k] == pytest.approx(drop(i, j) + drop(j, i), rel=5e-3)
+    both = np.isin(mean.pairs, quad.pairs).all(axis=1)
+    assert quad.weights_mbps.sum() < mean.weights_mbps[both].sum()
+
+
 def test_same_cell_pairs_cost_the_power_split():
     ins = generate("A", 8, 3, seed=4)
     net, xy = ins.network, ins.xy
     bs, _ = net.serve(xy)
-    w = interference_weights(net, xy)
+    w = interference_weights(net, xy, fading="mean")  # by hand on the mean channel
     k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] == bs[c - 1])
     kappa = (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
     noise = 10 ** (-174 / 10) * 1e-3 * 100e6
@@ -215,7 +257,8 @@ def test_solution_file_carries_lambda_and_the_parts(tmp_path):
     r = solve(ins, "cua", "brute", objective=ob)
     path = write_solution(tmp_path / "s.json", ins, r, evaluate(ins, r.plan, objective=ob))
     data = json.loads(path.read_text())
-    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all"}
+    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all",
+                                      "weights_fading": "quadrature"}
     parts = data["objective_parts"]
     assert parts["travel_time_s"] + parts["interference_cost_s"] == pytest.approx(data["objective_s"], rel=1e-9)
     sol = read_solution(path)

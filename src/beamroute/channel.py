@@ -34,6 +34,8 @@ __all__ = [
     "InterferenceWeights",
     "interference_weights",
     "MIN_WEIGHT_MBPS",
+    "WEIGHT_FADING",
+    "gamma_quadrature",
     "RadioMap",
     "RadioMapError",
 ]
@@ -346,34 +348,71 @@ def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
     return prob, gain
 
 
+#: How :func:`interference_weights` treats the small-scale fading: ``quadrature`` (default) averages
+#: the rate over the Gamma fading powers by Gauss–Laguerre quadrature; ``mean`` takes the rate of
+#: the mean channel (the weights before 0.8.0, which Jensen's inequality puts 5–8 % high).
+WEIGHT_FADING = ("quadrature", "mean")
+#: Gauss–Laguerre nodes per fading variable (2-D for a signal and an interferer).
+QUADRATURE_NODES = 12
+
+
+def gamma_quadrature(m: float, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, w)``: points and weights with ``Σ w·f(x) ≈ E f(X)`` for ``X ~ Gamma(m, 1/m)`` (unit mean)
+    — generalised Gauss–Laguerre with ``α = m − 1`` on ``y = m x``, exact for polynomials of degree
+    ``2·nodes − 1``; ``w`` sums to 1."""
+    from scipy.special import gammaln, roots_genlaguerre  # lazy: scipy.special only for the weights
+
+    y, w = roots_genlaguerre(int(nodes), float(m) - 1.0)
+    return y / float(m), w / math.exp(gammaln(float(m)))
+
+
+def _fading_points(params: ChannelParams, states: int, fading: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per LoS state (LoS, NLoS; one certain state: LoS's m), the fading power's quadrature points,
+    or the single point 1 (``fading="mean"``)."""
+    if fading == "mean":
+        return [(np.ones(1), np.ones(1))] * states
+    ms = [params.nakagami_los, params.nakagami_nlos][:states]
+    return [gamma_quadrature(m) for m in ms]
+
+
 def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np.ndarray,
-                   params: ChannelParams, gm: float) -> np.ndarray:
+                   params: ChannelParams, gm: float, fading: str = "quadrature") -> np.ndarray:
     """``[n, n]`` Mbit/s: the rate node i loses, averaged over the LoS states of its own link and
-    of the interfering link, while node j is served by its BS with gain ``g_int[i, j]`` towards i."""
+    of the interfering link (and, ``fading="quadrature"``, over both links' fading powers), while
+    node j is served by its BS with gain ``g_int[i, j]`` towards i."""
     n = len(bs)
     p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    pts = _fading_points(params, prob.shape[0], fading)
     drop = np.zeros((n, n))
     for s_sig in range(prob.shape[0]):
         ps = prob[s_sig, np.arange(n), bs]  # [n]
         sig = p * gm * gain[s_sig, np.arange(n), bs]
-        alone = np.log2(1.0 + sig / noise)
         for s_int in range(prob.shape[0]):
             pq = prob[s_int][:, bs]  # [n, n]: link from BS(j) to i
             interf = p * g_int * gain[s_int][:, bs]
-            drop += (ps[:, None] * pq) * bw * (alone[:, None] - np.log2(1.0 + sig[:, None] / (noise + interf)))
+            acc = np.zeros((n, n))
+            for x, wx in zip(*pts[s_sig]):
+                alone = np.log2(1.0 + x * sig / noise)
+                for y, wy in zip(*pts[s_int]):
+                    acc += (wx * wy) * (alone[:, None] - np.log2(1.0 + x * sig[:, None] / (noise + y * interf)))
+            drop += (ps[:, None] * pq) * bw * acc
     return drop
 
 
 def _split_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams,
-                gm: float) -> np.ndarray:
+                gm: float, fading: str = "quadrature") -> np.ndarray:
     """``[n]`` Mbit/s: the rate node i loses when its BS splits its power with a second robot
-    (half the power each, SPEC §6), averaged over its link's LoS state."""
+    (half the power each, SPEC §6), averaged over its link's LoS state (and fading)."""
     n = len(bs)
     p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    pts = _fading_points(params, prob.shape[0], fading)
     out = np.zeros(n)
     for st in range(prob.shape[0]):
         sig = p * gm * gain[st, np.arange(n), bs]
-        out += prob[st, np.arange(n), bs] * bw * (np.log2(1.0 + sig / noise) - np.log2(1.0 + 0.5 * sig / noise))
+        acc = np.zeros(n)
+        for x, wx in zip(*pts[st]):
+            acc += wx * (np.log2(1.0 + x * sig / noise) - np.log2(1.0 + 0.5 * x * sig / noise))
+        out += prob[st, np.arange(n), bs] * bw * acc
     return out
 
 
@@ -382,13 +421,15 @@ def interference_weights(
     xy: ArrayLike,
     params: ChannelParams | None = None,
     mean_gain: np.ndarray | None = None,
+    fading: str = "quadrature",
 ) -> InterferenceWeights:
     """Expected rate lost (Mbit/s) when two visit nodes are served at once (issue 17).
 
-    From the mean channel only — path loss, LoS probability and beam gains, no fading draws:
-    node i served alone by its BS ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr,
-    rate); while j is served by another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N +
-    p G_ij L_{i,b_j}))``, ``G_ij`` the gain of ``b_j``'s active beam towards i: with
+    From the channel's statistics — path loss, LoS probability, beam gains and (by quadrature,
+    ``fading="quadrature"``) the Nakagami fading, no random draws: node i served alone by its BS
+    ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr, rate); while j is served by
+    another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N + p G_ij L_{i,b_j}))``, ``G_ij``
+    the gain of ``b_j``'s active beam towards i: with
     ``interference="all"`` Gm if i lies in that beam's sector and Gs otherwise, with
     ``"paired_only"`` (the paper) Gm if the two beams form an interfering pair and nothing
     otherwise. ``ΔR_i(j)`` is the difference averaged over the LoS states of both links
@@ -406,8 +447,14 @@ def interference_weights(
             picks the mode.
         mean_gain: ``[B, n]`` linear path gain from each BS to each node, replacing the
             analytic LoS/NLoS model (one certain state per link; e.g. a radio map).
+        fading: ``quadrature`` (default): every rate above is also averaged over the Nakagami
+            fading of the serving and the interfering link (Gamma(m, 1/m) powers, m of the
+            link's LoS state; Gauss–Laguerre, :data:`QUADRATURE_NODES` points per link);
+            ``mean``: the rates of the mean channel (before 0.8.0).
     """
     params = params or ChannelParams()
+    if fading not in WEIGHT_FADING:
+        raise ValueError(f"interference weights field 'fading': unknown {fading!r}; use one of {WEIGHT_FADING}")
     xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
     bs, beam = network.serve(xy)
     prob, gain = _link_states(network, xy, params, mean_gain)
@@ -419,9 +466,9 @@ def interference_weights(
     else:
         in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
         g_int = np.where(in_sector, gm, params.side_gain)
-    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm), 0.0)
+    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm, fading), 0.0)
     if params.interference == "all" and params.power_split:
-        split = _split_drop(prob, gain, bs, params, gm)
+        split = _split_drop(prob, gain, bs, params, gm, fading)
         drop = np.where(other, drop, split[:, None])
     weight = drop + drop.T
     keep = np.triu(weight >= MIN_WEIGHT_MBPS, k=1)

@@ -29,7 +29,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .channel import INTERFERENCE_MODES, ChannelParams, InterferenceWeights, RadioMap, interference_weights
+from .channel import (
+    INTERFERENCE_MODES,
+    WEIGHT_FADING,
+    ChannelParams,
+    InterferenceWeights,
+    RadioMap,
+    interference_weights,
+)
 from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here
@@ -69,6 +76,10 @@ class Objective:
             cross-cell pair, the evaluator's default; ``paired_only``: the beam pairs).
         radio_map: per-BS path gains for ``rate_aware``'s weights instead of the analytic path
             loss (:class:`~beamroute.channel.RadioMap`; not written to solution files).
+        weights_fading: how ``rate_aware``'s weights treat the fading
+            (:func:`~beamroute.channel.interference_weights`): ``quadrature`` (default, averaged
+            over it) or ``mean`` (the mean channel's rates, the weights before 0.8.0; what a
+            solution file without the field was solved with).
     """
 
     kind: str = "travel_time"
@@ -76,6 +87,7 @@ class Objective:
     rate_weight: float = 0.0
     interference: str = "all"
     radio_map: RadioMap | None = field(default=None, repr=False)
+    weights_fading: str = "quadrature"
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECTIVES:
@@ -97,6 +109,8 @@ class Objective:
         if self.interference not in INTERFERENCE_MODES:
             raise ObjectiveError(f"unknown interference mode {self.interference!r}; use one of {INTERFERENCE_MODES}")
         object.__setattr__(self, "rate_weight", float(lam) + 0.0)  # + 0.0: -0.0 is 0
+        if self.weights_fading not in WEIGHT_FADING:
+            raise ObjectiveError(f"unknown weights_fading {self.weights_fading!r}; use one of {WEIGHT_FADING}")
 
     @property
     def coefficients(self) -> tuple[float, float]:
@@ -159,6 +173,7 @@ class Objective:
         if self.kind == "rate_aware":
             out["rate_weight_s_per_mbit"] = self.rate_weight
             out["interference"] = self.interference
+            out["weights_fading"] = self.weights_fading
             if self.radio_map is not None:
                 out["radio_map"] = self.radio_map.source
         return out
@@ -192,11 +207,11 @@ def lateness_cost(instance: Instance, plan: Plan) -> float:
 _PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMap | None = None
-               ) -> InterferenceWeights:
+def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMap | None = None,
+               fading: str = "quadrature") -> InterferenceWeights:
     """The weighted pairs of ``rate_aware`` for ``instance`` (its network and nodes, the default
-    channel, mode ``interference``, the path gains of ``radio_map`` if given), computed once per
-    instance and cached.
+    channel, mode ``interference``, the path gains of ``radio_map`` if given, the fading treated
+    as ``fading`` says), computed once per instance and cached.
 
     Raises:
         ObjectiveError: the instance has no network.
@@ -205,11 +220,11 @@ def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMa
         raise ObjectiveError("objective 'rate_aware' needs an instance with a network (the weights come from "
                              "its channel); use travel_time")
     cache = _PAIRS.setdefault(instance, {})
-    key = (interference, None if radio_map is None else id(radio_map))
+    key = (interference, None if radio_map is None else id(radio_map), fading)
     if key not in cache:
         gain = None if radio_map is None else radio_map.gain(instance.xy, instance.network)
         cache[key] = (radio_map, interference_weights(instance.network, instance.xy,
-                                                      ChannelParams(interference=interference), gain))
+                                                      ChannelParams(interference=interference), gain, fading))
     return cache[key][1]
 
 
@@ -217,7 +232,8 @@ def interference_cost(instance: Instance, plan: Plan, objective: Objective | Non
     """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
     overlapping service of pairs served from different BSs (nodes not visited are skipped)."""
     mode = objective.interference if objective is not None else "all"
-    rp = rate_pairs(instance, mode, None if objective is None else objective.radio_map)
+    rp = rate_pairs(instance, mode, None if objective is None else objective.radio_map,
+                    "quadrature" if objective is None else objective.weights_fading)
     if len(rp.pairs) == 0:
         return 0.0
     t = plan.service_start(instance.n)

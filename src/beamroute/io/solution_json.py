@@ -183,10 +183,11 @@ def objective_from_dict(spec: Any) -> Objective:
     if not isinstance(spec, dict):
         raise InstanceError("objective_spec",
                             f"expected an object like {{\"kind\": \"rate_aware\", ...}}, got {short_repr(spec)}")
-    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map"})
+    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map",
+                                  "weights_fading"})
     if unknown:
         raise InstanceError("objective_spec", f"unknown field(s) {unknown}; allowed: kind, weights, "
-                            "rate_weight_s_per_mbit, interference, radio_map")
+                            "rate_weight_s_per_mbit, interference, radio_map, weights_fading")
     rmap = None
     if "radio_map" in spec:
         where = spec["radio_map"]
@@ -199,7 +200,9 @@ def objective_from_dict(spec: Any) -> Objective:
             raise InstanceError("objective_spec.radio_map", str(exc)) from None
     try:
         return Objective(str(spec.get("kind", "travel_time")), tuple(spec.get("weights", (1.0, 0.0))),
-                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"), rmap)
+                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"), rmap,
+                         # a file without the field was solved with the weights before 0.8.0
+                         spec.get("weights_fading", "mean"))
     except (ObjectiveError, TypeError) as exc:
         raise InstanceError("objective_spec", str(exc)) from None
 

@@ -55,7 +55,7 @@ def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0
     robots each have their own)."""
     if objective.kind != "rate_aware" or objective.rate_weight <= 0:
         return None
-    rp = rate_pairs(ins, objective.interference, objective.radio_map)
+    rp = rate_pairs(ins, objective.interference, objective.radio_map, objective.weights_fading)
     p = np.asarray(rp.pairs, dtype=np.int64).reshape(-1, 2)
     wt = np.asarray(rp.weights_mbps, dtype=float)
     i, j = p[:, 0], p[:, 1]

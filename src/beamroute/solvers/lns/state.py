@@ -36,7 +36,7 @@ def _rate_arrays(inst: Instance, objective: Objective) -> dict[str, Any]:
     """The :class:`Problem` fields of ``rate_aware`` (λ > 0): the weighted pairs as lists and as a
     symmetric CSR with the weights aligned; empty arrays (``has_rate`` False) otherwise."""
     if objective.kind == "rate_aware" and objective.rate_weight > 0:
-        rp = rate_pairs(inst, objective.interference, objective.radio_map)
+        rp = rate_pairs(inst, objective.interference, objective.radio_map, objective.weights_fading)
         pairs, wts = np.asarray(rp.pairs, dtype=np.int64).reshape(-1, 2), np.asarray(rp.weights_mbps, dtype=float)
     else:
         pairs, wts = np.zeros((0, 2), np.int64), np.zeros(0)
