@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .channel import ChannelParams
+from .channel_models import ChannelModelError, parse_channel
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
 from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, start_vertex, travel_matrix
 from .instance_fields import (
@@ -69,7 +71,7 @@ __all__ = [
 #: The conflict models an instance names (those of :mod:`beamroute.conflicts` and ``none``)
 #: and the parameters each takes (SPEC §2).
 CONFLICT_PARAMS: dict[str, frozenset[str]] = {
-    **{m: frozenset() for m in CONFLICT_MODELS}, "sinr": frozenset({"threshold_db"}), "none": frozenset(),
+    **{m: frozenset() for m in CONFLICT_MODELS}, "sinr": frozenset({"threshold_db", "channel"}), "none": frozenset(),
 }
 
 
@@ -469,6 +471,16 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
                 math.isfinite(t) and t >= 0):
             raise InstanceError("conflicts.threshold_db", f"must be a number of dB >= 0, got {short_repr(t)}")
         out["threshold_db"] = float(t)
+    if "channel" in params:  # sinr: the propagation model of L̄ (docs/channels.md), NAME[:key=value,...]
+        c = params["channel"]
+        if not isinstance(c, str):
+            raise InstanceError("conflicts.channel", f"expected a channel spec like \"inf-sl\", got {short_repr(c)}")
+        try:
+            parse_channel(c)
+        except ChannelModelError as exc:
+            raise InstanceError("conflicts.channel", str(exc)) from None
+        if c.strip().lower() != "paper":
+            out["channel"] = c.strip()
     if model != "none" and network is None:
         raise InstanceError("conflicts.model", f"model {model!r} needs a network; give a 'network' or use explicit "
                             "'pairs' or model 'none'")
@@ -484,7 +496,9 @@ def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray
     if spec["model"] == "none":
         return np.zeros((0, 2), dtype=np.int64)
     assert network is not None  # check_conflict_spec wants a network for every model but none
-    params = {k: v for k, v in spec.items() if k != "model"}
+    params: dict[str, Any] = {k: v for k, v in spec.items() if k != "model"}
+    if "channel" in params:
+        params["channel"] = ChannelParams(model=parse_channel(params["channel"]))
     try:
         return conflict_pairs(network, np.asarray(xy, dtype=float), spec["model"], **params)
     except ConflictError as exc:
@@ -527,12 +541,15 @@ def generate(
     speed_mps: float = DEFAULTS.speed_mps,
     depot_xy: ArrayLike | None = None,
     allow_wait: bool = False,
+    channel: str | None = None,
 ) -> Instance:
     """A seeded random instance of scenario A or B (SPEC §3).
 
     Scenario A places visit nodes uniformly in the collision area, scenario B uniformly over
     all cells; the same seed gives the same instance. The network defaults to the paper's
-    three cells; the depot to the network's junction.
+    three cells; the depot to the network's junction. ``channel`` (``sinr`` conflicts only): the
+    propagation model of the mean path gain, a spec of
+    :func:`~beamroute.channel_models.parse_channel` (default the paper's).
     """
     if scenario not in ("A", "B"):
         raise InstanceError("scenario", f"unknown scenario {scenario!r}; use 'A' (collision area) or 'B' (all cells)")
@@ -544,6 +561,8 @@ def generate(
     spec: dict[str, Any] = {"model": conflicts}
     if threshold_db is not None:
         spec["threshold_db"] = threshold_db
+    if channel is not None:
+        spec["channel"] = channel
     spec = check_conflict_spec(spec, net)
     return Instance(
         xy=xy,

@@ -12,7 +12,16 @@ from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pare
 from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import FileFormat, Output, check_draws_memory, check_outputs, check_solver, load_instance_or_solution
+from .common import (
+    CHANNEL_HELP,
+    FileFormat,
+    Output,
+    check_draws_memory,
+    check_outputs,
+    check_solver,
+    load_instance_or_solution,
+    parse_channel_option,
+)
 
 __all__ = ["pareto_cmd"]
 
@@ -77,18 +86,24 @@ def pareto_cmd(
     radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
                                           help="Per-BS path-gain grid (cell_centers [ny,nx,2] m, path_gain "
                                                "[num_bs,ny,nx]) for the rates and the rate_aware weights."),
+    channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
 ) -> None:
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
     draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
     check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map])  # before the sweep, not after
+    model = parse_channel_option(channel)
+    if model is not None and radio_map is not None:
+        raise fail(f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
+                   "give one of them")
     try:
         check_solver(solver)
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
                                   conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
                                   iterations=iterations, time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws,
-                                  radio_map=None if radio_map is None else read_radio_map(radio_map))
+                                  radio_map=None if radio_map is None else read_radio_map(radio_map),
+                                  channel_model=model)
         inst = load_instance_or_solution(file, fmt, robots)
         check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)

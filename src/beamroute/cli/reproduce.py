@@ -30,7 +30,7 @@ from ..io import atomic_write_text
 from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import Output, check_memory, check_outputs, check_solver
+from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option
 from .progress import live_enabled, spinner
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
@@ -115,6 +115,7 @@ def reproduce_cmd(
     pareto_runs: int = typer.Option(5, "--pareto-runs", min=1, help="Runs per cell of --pareto."),
     pareto_iterations: int = typer.Option(500, "--pareto-iterations", min=1,
                                           help="Heuristic iterations per plan of --pareto."),
+    channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
 ) -> None:
     """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
 
@@ -123,13 +124,14 @@ def reproduce_cmd(
     """
     check_solver(solver)
     check_outputs([Output("--out", out, "folder")])
+    parse_channel_option(channel)  # a bad spec: one line naming --channel
     try:
         config = SweepConfig(
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
             robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts,
             draws=draws, noise_figure_db=noise_figure_db,
             noise_figures_db=_list(noise_figures, float, "noise-figures", allow_empty=True),
-            tie_break=tie_break, service_s=service_s,
+            tie_break=tie_break, service_s=service_s, channel=channel,
         ).resolved()
         services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
         if not all(math.isfinite(w) and w > 0 for w in services):  # not only after the main sweep
@@ -150,7 +152,8 @@ def reproduce_cmd(
                                           scheduler, time_limit, noise_figure_db, noise_figures, conflicts, draws,
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
                                           service_s) + (f" --pareto --pareto-runs {pareto_runs} --pareto-iterations "
-                                                        f"{pareto_iterations}" if pareto else ""))
+                                                        f"{pareto_iterations}" if pareto else "")
+                         + ("" if config.channel_model is None else f" --channel {channel}"))
     raise typer.Exit(code)
 
 

@@ -37,7 +37,15 @@ from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError, registry
 from ..solvers.options import MAX_SEED, SolveOptions
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, app, fail
-from .common import Output, check_memory, check_outputs, check_solver, load_instance_or_solution
+from .common import (
+    CHANNEL_HELP,
+    Output,
+    check_memory,
+    check_outputs,
+    check_solver,
+    load_instance_or_solution,
+    parse_channel_option,
+)
 from .reproduce import ExecutorName
 
 __all__ = ["simulate_cmd"]
@@ -207,6 +215,7 @@ def simulate_cmd(
                                                   "lost to interference."),
     late_weight: float = typer.Option(0.0, "--late-weight", min=0.0,
                                       help="Soft windows: cost per second late of every task (0: hard windows)."),
+    channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
 ) -> None:
     """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
 
@@ -226,6 +235,7 @@ def simulate_cmd(
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
     _check_objective(objective, rate_weight, late_weight)
+    parse_channel_option(channel)  # a bad spec: one line naming --channel
     try:
         inst = load_instance_or_solution(instance)
     except ValueError as exc:
@@ -234,7 +244,8 @@ def simulate_cmd(
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
-                     arrival_area=area, objective=objective, rate_weight=rate_weight or 0.0, late_weight=late_weight)
+                     arrival_area=area, objective=objective, rate_weight=rate_weight or 0.0, late_weight=late_weight,
+                     channel=channel)
     _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
     jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
             for sd in range(seed, seed + seeds) for sch in schemes]

@@ -43,6 +43,7 @@ from .common import (
     emit_text,
     is_stdout,
     load_instance,
+    parse_channel_option,
     parse_xy,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
@@ -97,6 +98,9 @@ def generate_cmd(
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
     out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON; - for standard output)."),
+    channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]",
+                                       help="With --conflicts sinr: the channel model of the mean path gain "
+                                            "(paper, inf-sl, inf-dl, inf-sh, inf-dh; docs/channels.md)."),
 ) -> None:
     """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
     JSON (SPEC §8)."""
@@ -110,6 +114,12 @@ def generate_cmd(
                 raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
                            "drop it or use --conflicts sinr")
             kwargs["threshold_db"] = threshold_db
+        if channel is not None:
+            if conflicts is not ConflictModel.sinr:
+                raise fail(f"--channel is a parameter of --conflicts sinr (its mean path gain), not "
+                           f"{conflicts.value}; drop it or use --conflicts sinr")
+            parse_channel_option(channel)  # a bad spec: one line naming --channel
+            kwargs["channel"] = channel
         params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service, "speed_mps": speed,
                   **kwargs}
         if floor is not None:

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..channel_models import ChannelModel, ChannelModelError, parse_channel
 from ..conflicts import CONFLICT_MODELS
 from ..evaluate import evaluation_memory
 from ..instance import MAX_NODES
@@ -116,6 +117,9 @@ class SweepConfig:
             the orientations the engine returned.
         service_s: service time ``w_i`` of every visit node, seconds (SPEC §3 default 5; the
             paper gives none) — longer service means more overlapping service intervals.
+        channel: the propagation model of the rates, a spec of
+            :func:`~beamroute.channel_models.parse_channel` (``paper``, ``inf-sl``, …; default
+            ``paper``, which leaves every task key as before).
     """
 
     runs: int = 100
@@ -132,6 +136,12 @@ class SweepConfig:
     noise_figures_db: tuple[float, ...] = (5.0, 7.0, 10.0)
     tie_break: str = "seeded"
     service_s: float = 5.0
+    channel: str = "paper"
+
+    @property
+    def channel_model(self) -> ChannelModel | None:
+        """The model of :attr:`channel` (``None`` for the paper's: ``ChannelParams``' own fields)."""
+        return None if self.channel.strip().lower() == "paper" else parse_channel(self.channel)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sizes", tuple(int(s) for s in self.sizes))
@@ -159,6 +169,12 @@ class SweepConfig:
             raise ValueError(f"sweep: service_s must be positive finite seconds, got {self.service_s}")
         if self.draws < 1:
             raise ValueError(f"sweep: draws must be >= 1, got {self.draws}")
+        if not isinstance(self.channel, str):
+            raise ValueError(f"sweep: channel must be a channel spec like 'inf-sl', got {self.channel!r}")
+        try:
+            parse_channel(self.channel)
+        except ChannelModelError as exc:
+            raise ValueError(f"sweep: {exc}") from None
         nfs = (self.noise_figure_db, *self.noise_figures_db)
         if not all(math.isfinite(x) and abs(x) <= MAX_NF_DB for x in nfs):
             raise ValueError(f"sweep: noise figures must be finite dB within ±{MAX_NF_DB:g}, got {list(nfs)}")
@@ -188,6 +204,7 @@ class SweepConfig:
             "noise_figures_db": list(self.noise_figures_db),
             "tie_break": self.tie_break,
             "service_s": self.service_s,
+            **({} if self.channel.strip().lower() == "paper" else {"channel": self.channel}),
         }
 
     def tasks(self) -> list[Task]:

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..channel import ChannelParams, RadioMap
+from ..channel_models import ChannelModel
 from ..evaluate import Evaluation, channel_for, evaluate
 from ..instance import Instance, with_conflict_model
 from ..io import write_solution
@@ -78,6 +79,9 @@ class ParetoSettings:
         channel_seed: seed of the one channel draw every plan is evaluated with.
         draws: fading draws per link of that evaluation.
         radio_map: per-BS path gains for the evaluation and the rate_aware weights (issue 17).
+        channel_model: the propagation model of the evaluation
+            (:func:`~beamroute.channel_models.channel_model`; ``None``: the paper's). The
+            rate_aware weights stay on the paper's model.
     """
 
     lambdas: tuple[float, ...] | None = None
@@ -90,6 +94,7 @@ class ParetoSettings:
     channel_seed: int = 0
     draws: int = 64
     radio_map: RadioMap | None = None
+    channel_model: ChannelModel | None = None
 
     def __post_init__(self) -> None:
         for name in ("lambdas", "rel_lambdas"):
@@ -275,7 +280,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     if instance.network is None:
         raise ValueError("pareto: the instance has no network, so there are no rates to trade travel for")
     t0 = time.perf_counter()
-    params = ChannelParams(draws=s.draws, interference="all")
+    params = ChannelParams(draws=s.draws, interference="all", model=s.channel_model)
     draw = channel_for(instance, params, s.channel_seed, s.radio_map)
     points: list[FrontPoint] = []
 

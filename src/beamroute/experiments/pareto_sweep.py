@@ -42,7 +42,8 @@ def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> lis
         for run in range(min(runs, config.runs)):
             inst = build_instance(task_of(config, scenario, n, run))
             seed = int(channel_seed(config.master_seed, scenario, n, run).generate_state(1)[0])
-            s = ParetoSettings(**{**settings.__dict__, "channel_seed": seed, "draws": config.draws})
+            s = ParetoSettings(**{**settings.__dict__, "channel_seed": seed, "draws": config.draws,
+                                  "channel_model": config.channel_model})
             front = pareto(inst, s)
             cua = front.cua
             have = {p.key for p in front.points}

@@ -57,7 +57,8 @@ def choice_gains(data: ReportData, scenario: str, n: int, runs: int) -> list[dic
         cases.append((inst, run, Plan.from_routes(inst, _routes(cua["routes"])),
                       Plan.from_routes(inst, _routes(ca["routes"]))))
     for _, changes in OPEN_CHOICES:
-        params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db).with_(**changes)
+        params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db,
+                               model=cfg.channel_model).with_(**changes)
         res: dict[str, list[float]] = {"cua_all": [], "gain_all": [], "gain_paired": []}
         for inst, run, p_cua, p_ca in cases:
             draw = channel_for(inst, params, np.random.default_rng(channel_seed(cfg.master_seed, scenario, n, run)))
@@ -109,7 +110,7 @@ def engine_tie_section(data: ReportData) -> list[str]:
          "| scenario | n | MP-CUA plans with a collision: seeded rule | engine's own choice | mean gain over "
          "the seeded CUA plan (paired_only / all) | over the engine's own (paired_only / all) |",
          "|---|---:|---:|---:|---|---|"]
-    params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db)
+    params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db, model=cfg.channel_model)
     for s in data.scenarios:
         for n in sorted(data.summary[s]):
             seeded = own = total = 0

@@ -178,7 +178,7 @@ def _solve_task(task: Task) -> dict[str, Any]:
         if scheme == "cua":
             variants = options
 
-    params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db)
+    params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db, model=cfg.channel_model)
     draw = channel_for(inst, params,
                        np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
     schemes = {}

@@ -180,6 +180,7 @@ def floor_instance(
     speed_mps: float = DEFAULTS.speed_mps,
     allow_wait: bool = False,
     name: str | None = None,
+    channel: str | None = None,
 ) -> Instance:
     """An instance on ``floor`` (see the module docstring).
 
@@ -192,7 +193,7 @@ def floor_instance(
         bs_xy: ``[B, 2]`` base stations, metres; default :func:`hex_cover` of the floor.
         cell_side: hexagon side ``l``, metres; default :func:`default_cell_side`.
         beams, conflicts, threshold_db, service_s, window_s, depot_window_s, speed_mps,
-        allow_wait: as for :func:`beamroute.instance.generate`.
+        allow_wait, channel: as for :func:`beamroute.instance.generate`.
 
     Raises:
         FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
@@ -224,6 +225,8 @@ def floor_instance(
         spec: dict = {"model": conflicts}
         if threshold_db is not None:
             spec["threshold_db"] = threshold_db
+        if channel is not None:
+            spec["channel"] = channel
         spec = check_conflict_spec(spec, net)
         xy = graph.xy[verts]
         common.update(network=net, conflict_spec=spec, conflicts=model_pairs(spec, net, xy) if _inside(net, xy) else

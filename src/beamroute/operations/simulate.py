@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 import simpy
 
+from ..channel import ChannelParams
+from ..channel_models import ChannelModel, parse_channel
 from ..instance import MAX_NODES, Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
@@ -104,6 +106,8 @@ class SimParams:
             windows, the instance's own ``late_weight`` if it has one).
         arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
             collision area, scenario A) for random arrivals on a network.
+        channel: the propagation model of the realised rates, a spec of
+            :func:`~beamroute.channel_models.parse_channel` (default ``paper``).
     """
 
     shift_s: float | None = None
@@ -123,8 +127,12 @@ class SimParams:
     objective: str = "travel_time"
     rate_weight: float = 0.0
     late_weight: float = 0.0
+    channel: str = "paper"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.channel, str):
+            raise ValueError(f"channel must be a channel spec like 'inf-sl', got {self.channel!r}")
+        parse_channel(self.channel)  # a ChannelModelError (a ValueError) naming the parameter
         lw = self.late_weight
         if isinstance(lw, bool) or not isinstance(lw, (int, float)) or not (math.isfinite(lw) and lw >= 0):
             raise ValueError(f"late_weight must be a finite cost >= 0 per second late, got {lw!r}")
@@ -350,7 +358,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
-    _realised(out)
+    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel))
     return out
 
 
@@ -438,8 +446,9 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
                                    cancelled=sched.cancelled | rejected)
 
 
-def _realised(out: Outcome) -> None:
-    """Services, realised collisions and rates of the shift that happened."""
+def _realised(out: Outcome, model: ChannelModel | None = None) -> None:
+    """Services, realised collisions and rates of the shift that happened (rates under ``model``,
+    the paper's by default)."""
     inst = out.instance
     rows = []
     t = np.full(inst.n + 1, np.nan)
@@ -465,7 +474,7 @@ def _realised(out: Outcome) -> None:
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in out.tracks)
     plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
                 tuple(tr.stops[-1].arrive for tr in out.tracks))
-    ev = evaluate_served(served_inst, plan)
+    ev = evaluate_served(served_inst, plan, None if model is None else ChannelParams(model=model))
     if ev.rate_bps is not None:
         for r in rows:
             r["rate_mbps"] = float(ev.rate_bps[int(r["node"]) - 1]) / 1e6
