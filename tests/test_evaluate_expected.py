@@ -126,3 +126,16 @@ def test_cli_evaluate_bad_options_exit_2_in_one_line(tmp_path, capsys, colliding
     assert main(["evaluate", str(f), *args]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1
+
+
+def test_cli_evaluate_reports_multiway_overlaps_charged_once(tmp_path, capsys):
+    from beamroute.objective import Objective
+
+    inst = br.generate("A", 9, 3, seed=2, service_s=30.0)
+    r = br.solve(inst, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=1e-4), seed=0,
+                 params={"iterations": 200})
+    f = tmp_path / "ra.json"
+    write_solution(f, inst, r)
+    assert main(["evaluate", str(f), "--json", "--realisations", "0"]) == 0
+    parts = json.loads(capsys.readouterr().out)["objective_parts"]
+    assert 0 < parts["interference_mbit_once"] <= parts["interference_mbit"] + 1e-9

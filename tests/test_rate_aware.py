@@ -393,3 +393,39 @@ def test_cli_a_lambda_that_overflows_is_bad_input_on_every_engine(tmp_path, caps
                  "rate_aware", "--rate-weight", "1e308", "--time-limit", "2"]) == 2
     err = capsys.readouterr().err
     assert "--rate-weight" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ multi-way overlaps
+def test_joint_loss_factor_is_one_for_one_interferer_and_about_0_8_for_two():
+    from beamroute.channel import joint_loss_factor
+
+    ins = generate("A", 12, 3, seed=1)
+    net, xy = ins.network, ins.xy
+    bs, _ = net.serve(xy)
+    seen = []
+    for i in range(ins.n):
+        others = [j for j in range(ins.n) if bs[j] != bs[i]]
+        a = next(j for j in others if bs[j] == min(bs[others]))
+        c = next(j for j in others if bs[j] == max(bs[others]))
+        assert joint_loss_factor(net, xy, i, [a]) == 1.0
+        f = joint_loss_factor(net, xy, i, [a, c])
+        assert 0 < f <= 1
+        seen.append(f)
+    assert 0.7 < float(np.median(seen)) < 0.9  # the audit's 0.82
+
+
+def test_once_equals_pairs_without_multiway_overlaps_and_is_lower_with_them():
+    from beamroute.objective import interference_cost
+
+    ins = generate("A", 9, 3, seed=2, service_s=30.0)
+    r = solve(ins, "cua", "cpsat", time_limit=5, threads=1)
+    obj = Objective("rate_aware", rate_weight=1e-3)
+    pairs, once = (interference_cost(ins, r.plan, obj, overlaps=o) for o in ("pairs", "once"))
+    assert 0 < once < pairs
+    # the same nodes, two robots: at most two served at once, so nothing to charge once
+    ins2 = generate("A", 6, 2, seed=2, service_s=30.0)
+    r2 = solve(ins2, "cua", "cpsat", time_limit=5, threads=1)
+    assert interference_cost(ins2, r2.plan, obj, overlaps="once") == pytest.approx(
+        interference_cost(ins2, r2.plan, obj), rel=1e-12)
+    with pytest.raises(ValueError, match="overlaps"):
+        interference_cost(ins, r.plan, obj, overlaps="twice")

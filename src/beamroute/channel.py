@@ -35,6 +35,7 @@ __all__ = [
     "interference_weights",
     "MIN_WEIGHT_MBPS",
     "WEIGHT_FADING",
+    "joint_loss_factor",
     "gamma_quadrature",
     "RadioMap",
     "RadioMapError",
@@ -332,6 +333,8 @@ class InterferenceWeights:
     pairs: np.ndarray
     weights_mbps: np.ndarray
     interference: str
+    #: ``[P, 2]`` Mbit/s, the two directions of each weight: ``ΔR_i(j)``, ``ΔR_j(i)``.
+    drops_mbps: np.ndarray | None = None
 
 
 def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
@@ -475,6 +478,60 @@ def interference_weights(
     i, j = np.nonzero(keep)
     pairs = np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
     w = weight[i, j].astype(float)
+    d = np.stack([drop[i, j], drop[j, i]], axis=1).astype(float).reshape(-1, 2)
     pairs.setflags(write=False)
     w.setflags(write=False)
-    return InterferenceWeights(pairs, w, params.interference)
+    d.setflags(write=False)
+    return InterferenceWeights(pairs, w, params.interference, d)
+
+
+def joint_loss_factor(network: Network, xy: ArrayLike, node: int, others: ArrayLike,
+                      params: ChannelParams | None = None, mean_gain: np.ndarray | None = None) -> float:
+    """How much less node ``node`` loses to the interferers ``others`` at once than the sum of what
+    it loses to each alone: ``F(J) / Σ_j F({j})`` ≤ 1 on the mean channel, where
+    ``F(J) = E[W log2(1 + S/N) − W log2(1 + S/(N + Σ_{j∈J} I_j))]`` over the LoS states of the
+    serving link and of every interfering link (independent), ``I_j`` with the beam gain of the
+    weights (:func:`interference_weights`). 1 for one interferer (or none). What a multi-way
+    overlap's charge is scaled by so that it is charged once, as one joint interference, rather
+    than as the sum of its pairs (:func:`beamroute.objective.interference_cost`).
+
+    Args:
+        xy: ``[n, 2]`` the visit nodes; ``node`` and ``others``: 0-based indices into them.
+        mean_gain: ``[B, n]`` as for :func:`interference_weights`.
+    """
+    params = params or ChannelParams()
+    js = [int(v) for v in np.atleast_1d(np.asarray(others, dtype=int)) if int(v) != int(node)]
+    if len(js) < 2:
+        return 1.0
+    xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+    idx = np.asarray([int(node), *js])
+    sub = xy[idx]
+    bs, beam = network.serve(sub)
+    gm = main_lobe_gain(network.beams, params.side_gain)
+    if params.interference == "paired_only":
+        code = network.beam_code(bs, beam)
+        g = np.where(network.pair_table[code[0], code[1:]], gm, 0.0)
+    else:
+        g = np.where(network.beams_seen_from_all(sub[:1])[0, bs[1:]] == beam[1:], gm, params.side_gain)
+    g = np.where(bs[1:] != bs[0], g, 0.0)  # a same-BS partner is a power split, not interference
+    prob, gain = _link_states(network, sub, params, None if mean_gain is None else np.asarray(mean_gain)[:, idx])
+    p, noise = params.power_w, params.noise_w
+    S = prob.shape[0]
+    k = len(js)
+    own_p, own_g = prob[:, 0, bs[0]], gain[:, 0, bs[0]]  # [S]
+    int_p = prob[:, 0, :][:, bs[1:]]  # [S, k]: link BS(j) → node
+    int_pow = p * g[None, :] * gain[:, 0, :][:, bs[1:]]  # [S, k]
+    joint = 0.0
+    single = np.zeros(k)
+    for s_own in range(S):
+        sig = p * gm * own_g[s_own]
+        alone = math.log2(1.0 + sig / noise)
+        for u in range(k):
+            for s_u in range(S):
+                single[u] += own_p[s_own] * int_p[s_u, u] * (alone - math.log2(1.0 + sig / (noise + int_pow[s_u, u])))
+        for combo in np.ndindex(*([S] * k)):
+            pr = own_p[s_own] * float(np.prod([int_p[c, u] for u, c in enumerate(combo)]))
+            tot = sum(int_pow[c, u] for u, c in enumerate(combo))
+            joint += pr * (alone - math.log2(1.0 + sig / (noise + tot)))
+    den = float(single.sum())
+    return 1.0 if den <= 0 else min(1.0, joint / den)

@@ -36,6 +36,7 @@ from .channel import (
     InterferenceWeights,
     RadioMap,
     interference_weights,
+    joint_loss_factor,
 )
 from .timing import pair_overlaps
 
@@ -43,8 +44,8 @@ if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost", "RATE_AWARE_MAX_NODES",
-           "lateness", "lateness_cost"]
+__all__ = ["OVERLAP_CHARGES", "Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost",
+           "RATE_AWARE_MAX_NODES", "lateness", "lateness_cost"]
 
 #: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
 RATE_AWARE_MAX_NODES = 2000
@@ -228,16 +229,71 @@ def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMa
     return cache[key][1]
 
 
-def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None) -> float:
+#: How :func:`interference_cost` charges a moment when three or more robots are served at once.
+OVERLAP_CHARGES = ("pairs", "once")
+
+
+def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None,
+                      overlaps: str = "pairs") -> float:
     """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
-    overlapping service of pairs served from different BSs (nodes not visited are skipped)."""
+    overlapping service of pairs served from different BSs (nodes not visited are skipped).
+
+    ``overlaps="pairs"`` (what every engine optimises, and the objective's value) charges a
+    moment when a node is interfered by several others as the sum of its pairs. ``"once"``
+    charges it once, as one joint interference: on every piece of the time line the node's
+    pairwise losses ``Σ_j ΔR_i(j)`` (cross-BS partners served in the piece) are scaled by
+    :func:`~beamroute.channel.joint_loss_factor` of that set (≈ 0.8 for two interferers; 1 for
+    one, so without multi-way overlaps both give the same Mbit); power-split partners of the
+    same BS are charged as they are."""
+    if overlaps not in OVERLAP_CHARGES:
+        raise ObjectiveError(f"interference_cost: unknown overlaps {overlaps!r}; use one of {OVERLAP_CHARGES}")
     mode = objective.interference if objective is not None else "all"
-    rp = rate_pairs(instance, mode, None if objective is None else objective.radio_map,
-                    "quadrature" if objective is None else objective.weights_fading)
+    rmap = None if objective is None else objective.radio_map
+    rp = rate_pairs(instance, mode, rmap, "quadrature" if objective is None else objective.weights_fading)
     if len(rp.pairs) == 0:
         return 0.0
     t = plan.service_start(instance.n)
+    if overlaps == "once":
+        return _cost_once(instance, t, rp, mode, rmap)
     ov, _ = pair_overlaps(t, instance.all_service, rp.pairs[:, 0], rp.pairs[:, 1])
     with np.errstate(invalid="ignore"):
         ov = np.where(ov > 0, ov, 0.0)
     return float(np.dot(rp.weights_mbps, ov))
+
+
+def _cost_once(instance: Instance, t: np.ndarray, rp: InterferenceWeights, mode: str,
+               radio_map: RadioMap | None) -> float:
+    """:func:`interference_cost` with ``overlaps="once"``: a sweep over the pieces of the time line."""
+    assert instance.network is not None and rp.drops_mbps is not None
+    net = instance.network
+    start = t[1:instance.n + 1]
+    w = instance.service
+    served = ~np.isnan(start)
+    edges = np.unique(np.concatenate([start[served], start[served] + w[served]]))
+    bs, _ = net.serve(instance.xy)
+    pi, pj = rp.pairs[:, 0] - 1, rp.pairs[:, 1] - 1
+    params = ChannelParams(interference=mode)
+    gain = None if radio_map is None else radio_map.gain(instance.xy, net)
+    factors: dict[tuple[int, tuple[int, ...]], float] = {}
+    total = 0.0
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b - a <= 0:
+            continue
+        with np.errstate(invalid="ignore"):
+            on = served & (start <= a + 1e-12) & (start + w > a + 1e-12)
+        live = np.flatnonzero(on[pi] & on[pj])
+        if not len(live):
+            continue
+        for node in np.unique(np.concatenate([pi[live], pj[live]])):
+            as_i, as_j = live[pi[live] == node], live[pj[live] == node]
+            partners = np.concatenate([pj[as_i], pi[as_j]])
+            drops = np.concatenate([rp.drops_mbps[as_i, 0], rp.drops_mbps[as_j, 1]])
+            cross = bs[partners] != bs[node]
+            f = 1.0
+            if cross.sum() >= 2:
+                key = (int(node), tuple(sorted(int(v) for v in partners[cross])))
+                if key not in factors:
+                    factors[key] = joint_loss_factor(net, instance.xy, key[0], key[1], params, gain)
+                f = factors[key]
+            total += (b - a) * (f * float(drops[cross].sum()) + float(drops[~cross].sum()))
+    return total

@@ -17,7 +17,7 @@ from ..instance import Instance
 from ..io import read_radio_map, read_solution
 from ..io.operations_json import file_violations
 from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
-from ..objective import lateness
+from ..objective import interference_cost, lateness
 from ..operations.served import ServedEvaluation, evaluate_served, served_subproblem
 from ..plan import Plan
 from ..solvers import with_max_route_duration
@@ -223,6 +223,9 @@ class _RateRuns:
         doc = evaluation_to_dict(ev) if isinstance(ev, Evaluation) else _served_to_dict(ev)
         if sol.instance.late_weight is not None:  # soft windows: seconds late per visit node
             doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
+        if "interference_mbit" in doc.get("objective_parts", {}):  # rate_aware: multi-way overlaps charged once
+            doc["objective_parts"]["interference_mbit_once"] = round(
+                interference_cost(sol.instance, sol.plan, sol.objective_spec, overlaps="once"), 9)
         if "rate" not in doc:
             return doc
         if params.model is not None:
