@@ -287,7 +287,7 @@ def _analytic_map(ins, params, step=2.0):
     return RadioMap(centers, path_loss(d, True, params))
 
 
-def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
+def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path, capsys):
     params = ChannelParams(los_scale_m=1e15, draws=16)  # p_L = 1: the analytic gain is κD^-2 on every link
     ins = generate("A", 8, 3, seed=3, service_s=20.0)
     step = 2.0
@@ -305,6 +305,30 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
     assert np.allclose(gain, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2 / dist ** 2, rtol=1e-9)
     ob = Objective("rate_aware", rate_weight=1e-3, radio_map=loaded)
     assert ob.value(ins, plan) >= plan.travel_time(ins)
+    # the map as one more channel model: the same numbers as radio_map=, bit for bit
+    from beamroute.channel import RadioMapChannel
+    from beamroute.channel_models import ChannelModel
+
+    model = RadioMapChannel(loaded)
+    assert isinstance(model, ChannelModel)
+    c = evaluate(ins, plan, channel=params.with_(model=model), seed=5)
+    assert np.array_equal(b.rate_bps, c.rate_bps) and np.array_equal(b.sinr_db, c.sinr_db)
+    with pytest.raises(ValueError, match="position"):
+        model.path_loss_db(10.0, True)
+    f = tmp_path / "p.json"
+    from beamroute.io import write_solution
+
+    write_solution(f, ins, solve(ins, "cua", "heuristic", params={"iterations": 50}))
+    from beamroute.cli import main
+
+    capsys.readouterr()
+    assert main(["evaluate", str(f), "--json", "--realisations", "0", "--radio-map", str(tmp_path / "map.npz")]) == 0
+    by_option = json.loads(capsys.readouterr().out)["rate"]
+    assert main(["evaluate", str(f), "--json", "--realisations", "0", "--channel",
+                 f"radio-map:path={tmp_path / 'map.npz'}"]) == 0
+    by_model = json.loads(capsys.readouterr().out)["rate"]
+    assert by_model.pop("channel") == "radio-map" and by_model == by_option
+    assert main(["evaluate", str(f), "--channel", "radio-map:file=x"]) == 2
 
 
 def test_radio_map_errors_name_the_field(tmp_path):

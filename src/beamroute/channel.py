@@ -38,6 +38,7 @@ __all__ = [
     "joint_loss_factor",
     "gamma_quadrature",
     "RadioMap",
+    "RadioMapChannel",
     "RadioMapError",
 ]
 
@@ -277,6 +278,47 @@ class RadioMap:
         for b in range(self.num_bs):
             out[b] = RegularGridInterpolator((yv, xs), grid[b], method="linear")(q)
         return np.power(10.0, out)
+
+
+@dataclass(frozen=True, eq=False)
+class RadioMapChannel:
+    """A radio map as a channel model (:class:`~beamroute.channel_models.ChannelModel`): the
+    link gains are the map's (:meth:`RadioMap.gain`), which already hold blockage, so every link
+    counts as LoS (Nakagami m of LoS, no shadowing). It draws as ``evaluate(radio_map=…)`` does
+    (one uniform per link, unused, then the fading: the same stream), so both give the same
+    numbers. ``path_loss_db`` and ``p_los`` of a distance have no meaning for a map: the loss
+    depends on where, not how far (:meth:`mean_gains`)."""
+
+    radio_map: RadioMap
+    name: str = "radio-map"
+
+    def _gain(self, bs_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        if len(bs_xy) != self.radio_map.num_bs:
+            raise RadioMapError(f"radio map: {self.radio_map.num_bs} BS layer(s) but the network has "
+                                f"{len(bs_xy)} BSs")
+        return self.radio_map.gain(xy)
+
+    def path_loss_db(self, d3d_m: ArrayLike, los: ArrayLike) -> np.ndarray:
+        raise RadioMapError("radio map: the path loss depends on the position, not the distance; use mean_gains")
+
+    def p_los(self, d2d_m: ArrayLike) -> np.ndarray:
+        return np.ones(np.shape(d2d_m))
+
+    def shadow_sigma_db(self, los: ArrayLike) -> np.ndarray:
+        return np.zeros(np.shape(los))
+
+    def fading_m(self, los: ArrayLike, params: ChannelParams) -> np.ndarray:
+        return np.full(np.shape(los), params.nakagami_los)
+
+    def mean_gains(self, bs_xy: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = self._gain(bs_xy, xy)
+        return np.ones_like(g), g, g
+
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        g = self._gain(bs_xy, xy)
+        rng.random(g.shape)  # the LoS uniforms of the analytic model: the same stream as radio_map=
+        return np.ones(g.shape, dtype=bool), g
 
 
 def draw_channel(

@@ -18,11 +18,12 @@ from typing import Literal
 
 import typer
 
+from ..channel import RadioMapChannel
 from ..channel_models import CHANNEL_MODELS, ChannelModel, ChannelModelError, parse_channel
 from ..evaluate import evaluation_memory
 from ..experiments.config import MAX_NF_DB
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
-from ..io import atomic_write_text, read_instance, read_solomon, read_solution, read_vrplib
+from ..io import atomic_write_text, read_instance, read_radio_map, read_solomon, read_solution, read_vrplib
 from ..io.atomic import file_kind, is_fd_link, planted_link
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..resources import MemoryLimitError, available_memory, require_memory
@@ -36,7 +37,7 @@ __all__ = ["Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind",
 
 #: The help of every command's ``--channel``.
 CHANNEL_HELP = (f"Channel model: {', '.join(CHANNEL_MODELS)} (default paper), parameters as NAME:key=value,... "
-                "e.g. inf-dh:clutter_density=0.4 (docs/channels.md).")
+                "e.g. inf-dh:clutter_density=0.4; or radio-map:path=MAP.npz (docs/channels.md).")
 
 
 def parse_channel_option(spec: str | None, option: str = "--channel") -> ChannelModel | None:
@@ -45,6 +46,15 @@ def parse_channel_option(spec: str | None, option: str = "--channel") -> Channel
     with one line naming the option and the fix."""
     if spec is None or spec.strip().lower() == "paper":
         return None
+    name, _, rest = spec.partition(":")
+    if name.strip().lower() == "radio-map":  # a radio map file as one more model
+        key, eq, path = rest.partition("=")
+        if key.strip() != "path" or not eq or not path.strip():
+            raise fail(f"{option} {spec!r}: a radio map model takes its file: {option} radio-map:path=MAP.npz")
+        try:
+            return RadioMapChannel(read_radio_map(Path(path.strip())))
+        except ValueError as exc:
+            raise fail(f"{option} {spec!r}: {exc}") from None
     try:
         return parse_channel(spec)
     except ChannelModelError as exc:
