@@ -295,11 +295,7 @@ class InFChannel:
         z = rng.standard_normal((count, n))
         if not self.spatially_consistent or n < 2:
             return z
-        dd = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
-        cov = np.exp(-dd / corr_m)
-        w, v = np.linalg.eigh(cov)  # positive semi-definite: coincident nodes give zero eigenvalues
-        root = v * np.sqrt(np.clip(w, 0.0, None))[None, :]
-        return z @ root.T
+        return z @ _correlation_root(xy, corr_m).T
 
     def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -316,6 +312,25 @@ class InFChannel:
         sf = self._field(xy, _INF_SF_CORR_M, rng, b) * self.shadow_sigma_db(los)
         gain = np.power(10.0, -(self.path_loss_db(self.d3d(d2), los) + sf) / 10.0)
         return los, np.minimum(gain, 1.0)
+
+
+#: :func:`_correlation_root`'s last few results (the same nodes are drawn once per realisation).
+_ROOTS: dict[tuple[bytes, float], np.ndarray] = {}
+
+
+def _correlation_root(xy: np.ndarray, corr_m: float) -> np.ndarray:
+    """``R`` with ``R Rᵀ = C``, ``C_ij = exp(−|x_i − x_j| / corr_m)`` (an eigen-decomposition: ``C`` is
+    only positive semi-definite when nodes coincide), cached for the last node set (its two distances)."""
+    key = (np.ascontiguousarray(xy).tobytes(), float(corr_m))
+    root = _ROOTS.get(key)
+    if root is None:
+        dd = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+        w, v = np.linalg.eigh(np.exp(-dd / corr_m))
+        root = v * np.sqrt(np.clip(w, 0.0, None))[None, :]
+        if len(_ROOTS) >= 2:
+            _ROOTS.pop(next(iter(_ROOTS)))
+        _ROOTS[key] = root
+    return root
 
 
 def channel_model(name: str, **params: Any) -> ChannelModel:
