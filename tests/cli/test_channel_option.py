@@ -67,8 +67,12 @@ def test_commands_run_under_an_inf_channel(tmp_path, capsys):
                  "--no-figures", "--out", str(tmp_path / "r"), "--channel", "inf-sh", "--executor", "serial",
                  "--noise-figures", ""]) == 0
     capsys.readouterr()
-    rows = (tmp_path / "r" / "results.csv").read_text()
-    assert rows.count("\n") >= 2
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "r" / "results.csv").open()))
+    assert len(rows) == 2
+    for r in rows:  # coordination never lowers the overall rate (equal service times)
+        assert float(r["rate_coord_mbps"]) >= float(r["rate_all_mbps"]) - 1e-9
     doc = json.loads((tmp_path / "r" / "manifest.json").read_text()) if (tmp_path / "r" / "manifest.json").exists() \
         else None
     assert doc is None or doc.get("config", {}).get("channel", "inf-sh") == "inf-sh"

@@ -442,7 +442,7 @@ CSV_COLUMNS = [
     "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "variant_mask",
     "solver_variant_mask", "variants", "same_as_cua", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
     "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
-    "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key",
+    "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key", "rate_coord_mbps",
 ]
 
 
@@ -501,6 +501,7 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
                 "task_wall_s": rec.get("task_wall_s"),
                 "error": (rec.get("error") or s.get("message") or "").replace("\n", " ")[:300],
                 "task_key": rec.get("key"),
+                "rate_coord_mbps": s.get("rate_coord_mbps"),
             }
             if scheme == "cua":
                 row.update(zip(("var_collisions_min", "var_collisions_mean", "var_collisions_max"), vc))

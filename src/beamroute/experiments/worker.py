@@ -131,6 +131,9 @@ def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
         "collision_pairs": [list(c.nodes) for c in ev_all.collisions],
         "rate_all_mbps": ev_all.overall_mbps,
         "rate_paired_mbps": ev_pair.overall_mbps,
+        # the same plan and draw on a network that time-shares its conflict pairs (docs/channels.md)
+        "rate_coord_mbps": evaluate(instance, plan, channel=params, draw=draw, interference="all",
+                                    coordination=True).overall_mbps,
         "rate_nf_all_mbps": {},
     }
     for nf in noise_figures:
