@@ -42,7 +42,7 @@ def test_weight_of_one_pair_by_hand():
     """ΔR_i(j) + ΔR_j(i), each averaged over the LoS states of the serving and the interfering link."""
     ins = generate("A", 8, 3, seed=4)
     net, xy = ins.network, ins.xy
-    w = interference_weights(net, xy)
+    w = interference_weights(net, xy, fading="mean")  # the mean channel: the weights before 0.8.0
     bs, beam = net.serve(xy)
     k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] != bs[c - 1])
     i, j = (int(v) - 1 for v in w.pairs[k])
@@ -67,11 +67,53 @@ def test_weight_of_one_pair_by_hand():
     assert w.weights_mbps[k] == pytest.approx(drop(i, j) + drop(j, i), rel=1e-9)
 
 
+def test_quadrature_weights_average_the_fading_like_monte_carlo():
+    """The default weights average the rates over the Gamma fading powers of both links: the same
+    numbers as a large Monte-Carlo average of the drop, and below the mean channel's (Jensen)."""
+    from beamroute.channel import gamma_quadrature
+
+    for m in (2.0, 3.0):
+        x, wq = gamma_quadrature(m)
+        assert wq.sum() == pytest.approx(1.0, rel=1e-12)
+        assert np.dot(wq, x) == pytest.approx(1.0, rel=1e-12) and np.dot(wq, x * x) == pytest.approx(1 + 1 / m)
+    ins = generate("A", 8, 3, seed=4)
+    net, xy = ins.network, ins.xy
+    quad = interference_weights(net, xy)
+    mean = interference_weights(net, xy, fading="mean")
+    assert np.array_equal(quad.pairs, mean.pairs) or len(quad.pairs) <= len(mean.pairs)
+    bs, beam = net.serve(xy)
+    k = next(q for q, (a, c) in enumerate(quad.pairs) if bs[a - 1] != bs[c - 1])
+    i, j = (int(v) - 1 for v in quad.pairs[k])
+    gm, kappa = main_lobe_gain(12, 0.1), (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
+    noise = 10 ** (-174 / 10) * 1e-3 * 100e6
+    rng = np.random.default_rng(0)
+    N = 400_000
+
+    def drop(a, c):
+        seen = int(net.beams_seen_from_all(xy[a][None])[0, bs[c]])
+        g = gm if seen == beam[c] else 0.1
+        total = 0.0
+        for los_s, m_s in ((True, 3.0), (False, 2.0)):
+            d = float(np.linalg.norm(xy[a] - net.bs_xy[bs[a]]))
+            p = math.exp(-d / 141.4) if los_s else 1 - math.exp(-d / 141.4)
+            s = 0.1 * gm * kappa * d ** (-2 if los_s else -4) * rng.gamma(m_s, 1 / m_s, N)
+            for los_q, m_q in ((True, 3.0), (False, 2.0)):
+                dq = float(np.linalg.norm(xy[a] - net.bs_xy[bs[c]]))
+                q = math.exp(-dq / 141.4) if los_q else 1 - math.exp(-dq / 141.4)
+                i_pow = 0.1 * g * kappa * dq ** (-2 if los_q else -4) * rng.gamma(m_q, 1 / m_q, N)
+                total += p * q * 100.0 * float(np.mean(np.log2(1 + s / noise) - np.log2(1 + s / (noise + i_pow))))
+        return total
+
+    assert quad.weights_mbps[k] == pytest.approx(drop(i, j) + drop(j, i), rel=5e-3)
+    both = np.isin(mean.pairs, quad.pairs).all(axis=1)
+    assert quad.weights_mbps.sum() < mean.weights_mbps[both].sum()
+
+
 def test_same_cell_pairs_cost_the_power_split():
     ins = generate("A", 8, 3, seed=4)
     net, xy = ins.network, ins.xy
     bs, _ = net.serve(xy)
-    w = interference_weights(net, xy)
+    w = interference_weights(net, xy, fading="mean")  # by hand on the mean channel
     k = next(q for q, (a, c) in enumerate(w.pairs) if bs[a - 1] == bs[c - 1])
     kappa = (299_792_458.0 / (4 * math.pi * 28e9)) ** 2
     noise = 10 ** (-174 / 10) * 1e-3 * 100e6
@@ -216,7 +258,8 @@ def test_solution_file_carries_lambda_and_the_parts(tmp_path):
     r = solve(ins, "cua", "brute", objective=ob)
     path = write_solution(tmp_path / "s.json", ins, r, evaluate(ins, r.plan, objective=ob))
     data = json.loads(path.read_text())
-    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all"}
+    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all",
+                                      "weights_fading": "quadrature"}
     parts = data["objective_parts"]
     assert parts["travel_time_s"] + parts["interference_cost_s"] == pytest.approx(data["objective_s"], rel=1e-9)
     sol = read_solution(path)
@@ -245,7 +288,7 @@ def _analytic_map(ins, params, step=2.0):
     return RadioMap(centers, path_loss(d, True, params))
 
 
-def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
+def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path, capsys):
     params = ChannelParams(los_scale_m=1e15, draws=16)  # p_L = 1: the analytic gain is κD^-2 on every link
     ins = generate("A", 8, 3, seed=3, service_s=20.0)
     step = 2.0
@@ -263,6 +306,30 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path):
     assert np.allclose(gain, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2 / dist ** 2, rtol=1e-9)
     ob = Objective("rate_aware", rate_weight=1e-3, radio_map=loaded)
     assert ob.value(ins, plan) >= plan.travel_time(ins)
+    # the map as one more channel model: the same numbers as radio_map=, bit for bit
+    from beamroute.channel import RadioMapChannel
+    from beamroute.channel_models import ChannelModel
+
+    model = RadioMapChannel(loaded)
+    assert isinstance(model, ChannelModel)
+    c = evaluate(ins, plan, channel=params.with_(model=model), seed=5)
+    assert np.array_equal(b.rate_bps, c.rate_bps) and np.array_equal(b.sinr_db, c.sinr_db)
+    with pytest.raises(ValueError, match="position"):
+        model.path_loss_db(10.0, True)
+    f = tmp_path / "p.json"
+    from beamroute.io import write_solution
+
+    write_solution(f, ins, solve(ins, "cua", "heuristic", params={"iterations": 50}))
+    from beamroute.cli import main
+
+    capsys.readouterr()
+    assert main(["evaluate", str(f), "--json", "--realisations", "0", "--radio-map", str(tmp_path / "map.npz")]) == 0
+    by_option = json.loads(capsys.readouterr().out)["rate"]
+    assert main(["evaluate", str(f), "--json", "--realisations", "0", "--channel",
+                 f"radio-map:path={tmp_path / 'map.npz'}"]) == 0
+    by_model = json.loads(capsys.readouterr().out)["rate"]
+    assert by_model.pop("channel") == "radio-map" and by_model == by_option
+    assert main(["evaluate", str(f), "--channel", "radio-map:file=x"]) == 2
 
 
 def test_radio_map_errors_name_the_field(tmp_path):
@@ -351,3 +418,39 @@ def test_cli_a_lambda_that_overflows_is_bad_input_on_every_engine(tmp_path, caps
                  "rate_aware", "--rate-weight", "1e308", "--time-limit", "2"]) == 2
     err = capsys.readouterr().err
     assert "--rate-weight" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ multi-way overlaps
+def test_joint_loss_factor_is_one_for_one_interferer_and_about_0_8_for_two():
+    from beamroute.channel import joint_loss_factor
+
+    ins = generate("A", 12, 3, seed=1)
+    net, xy = ins.network, ins.xy
+    bs, _ = net.serve(xy)
+    seen = []
+    for i in range(ins.n):
+        others = [j for j in range(ins.n) if bs[j] != bs[i]]
+        a = next(j for j in others if bs[j] == min(bs[others]))
+        c = next(j for j in others if bs[j] == max(bs[others]))
+        assert joint_loss_factor(net, xy, i, [a]) == 1.0
+        f = joint_loss_factor(net, xy, i, [a, c])
+        assert 0 < f <= 1
+        seen.append(f)
+    assert 0.7 < float(np.median(seen)) < 0.9  # the audit's 0.82
+
+
+def test_once_equals_pairs_without_multiway_overlaps_and_is_lower_with_them():
+    from beamroute.objective import interference_cost
+
+    ins = generate("A", 9, 3, seed=2, service_s=30.0)
+    r = solve(ins, "cua", "cpsat", time_limit=5, threads=1)
+    obj = Objective("rate_aware", rate_weight=1e-3)
+    pairs, once = (interference_cost(ins, r.plan, obj, overlaps=o) for o in ("pairs", "once"))
+    assert 0 < once < pairs
+    # the same nodes, two robots: at most two served at once, so nothing to charge once
+    ins2 = generate("A", 6, 2, seed=2, service_s=30.0)
+    r2 = solve(ins2, "cua", "cpsat", time_limit=5, threads=1)
+    assert interference_cost(ins2, r2.plan, obj, overlaps="once") == pytest.approx(
+        interference_cost(ins2, r2.plan, obj), rel=1e-12)
+    with pytest.raises(ValueError, match="overlaps"):
+        interference_cost(ins, r.plan, obj, overlaps="twice")

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .channel_models import ChannelModel, PaperChannel
 from .network import Network
 from .units import SPEED_OF_LIGHT_MPS, db_to_lin, dbm_to_watt
 
@@ -33,7 +34,11 @@ __all__ = [
     "InterferenceWeights",
     "interference_weights",
     "MIN_WEIGHT_MBPS",
+    "WEIGHT_FADING",
+    "joint_loss_factor",
+    "gamma_quadrature",
     "RadioMap",
+    "RadioMapChannel",
     "RadioMapError",
 ]
 
@@ -74,6 +79,9 @@ class ChannelParams:
         overlap_rule: ``time_weighted`` (ours): a node's rate is the duration-weighted mean over
             the pieces of its interval; ``worst``: the rate of its worst piece for the whole
             interval (a partial overlap counts as a full one).
+        model: the propagation model (:func:`~beamroute.channel_models.channel_model`: path loss,
+            LoS probability, shadowing); ``None`` (default): the paper's, from ``carrier_hz``,
+            ``los_scale_m``, ``alpha_los`` and ``alpha_nlos`` above (which a given model replaces).
     """
 
     carrier_hz: float = 28e9
@@ -91,11 +99,16 @@ class ChannelParams:
     interference: str = "all"
     power_split: bool = True
     overlap_rule: str = "time_weighted"
+    model: ChannelModel | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "interference":
+            if f.name == "model":
+                if v is not None and not isinstance(v, ChannelModel):
+                    raise ValueError(f"channel field 'model': not a channel model, got {v!r}; use "
+                                     "beamroute.channel_models.channel_model(name)")
+            elif f.name == "interference":
                 if v not in INTERFERENCE_MODES:
                     raise ValueError(
                         f"channel field 'interference': unknown mode {v!r}; use one of {INTERFERENCE_MODES}"
@@ -119,6 +132,18 @@ class ChannelParams:
     def with_(self, **changes: Any) -> ChannelParams:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+    @property
+    def propagation(self) -> ChannelModel:
+        """The propagation model in force: ``model``, or the paper's from this object's fields."""
+        if self.model is not None:
+            return self.model
+        return PaperChannel(self.carrier_hz, self.los_scale_m, self.alpha_los, self.alpha_nlos)
+
+    @property
+    def model_name(self) -> str:
+        """The name of the propagation model (``paper`` by default)."""
+        return self.propagation.name
 
     @property
     def power_w(self) -> float:
@@ -255,12 +280,56 @@ class RadioMap:
         return np.power(10.0, out)
 
 
+@dataclass(frozen=True, eq=False)
+class RadioMapChannel:
+    """A radio map as a channel model (:class:`~beamroute.channel_models.ChannelModel`): the
+    link gains are the map's (:meth:`RadioMap.gain`), which already hold blockage, so every link
+    counts as LoS (Nakagami m of LoS, no shadowing). It draws as ``evaluate(radio_map=…)`` does
+    (one uniform per link, unused, then the fading: the same stream), so both give the same
+    numbers. ``path_loss_db`` and ``p_los`` of a distance have no meaning for a map: the loss
+    depends on where, not how far (:meth:`mean_gains`)."""
+
+    radio_map: RadioMap
+    name: str = "radio-map"
+
+    def _gain(self, bs_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        if len(bs_xy) != self.radio_map.num_bs:
+            raise RadioMapError(f"radio map: {self.radio_map.num_bs} BS layer(s) but the network has "
+                                f"{len(bs_xy)} BSs")
+        return self.radio_map.gain(xy)
+
+    def path_loss_db(self, d3d_m: ArrayLike, los: ArrayLike) -> np.ndarray:
+        raise RadioMapError("radio map: the path loss depends on the position, not the distance; use mean_gains")
+
+    def p_los(self, d2d_m: ArrayLike) -> np.ndarray:
+        return np.ones(np.shape(d2d_m))
+
+    def shadow_sigma_db(self, los: ArrayLike) -> np.ndarray:
+        return np.zeros(np.shape(los))
+
+    def fading_m(self, los: ArrayLike, params: ChannelParams) -> np.ndarray:
+        return np.full(np.shape(los), params.nakagami_los)
+
+    def mean_gains(self, bs_xy: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = self._gain(bs_xy, xy)
+        return np.ones_like(g), g, g
+
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        g = self._gain(bs_xy, xy)
+        rng.random(g.shape)  # the LoS uniforms of the analytic model: the same stream as radio_map=
+        return np.ones(g.shape, dtype=bool), g
+
+
 def draw_channel(
     network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator,
     radio_map: RadioMap | None = None,
 ) -> ChannelDraw:
     """Draw LoS states and Nakagami fading for every BS–node link.
 
+    The propagation is ``params.propagation`` (:mod:`beamroute.channel_models`: the paper's by
+    default, as described here; a TR 38.901 InF model draws its LoS states spatially consistent
+    and adds shadow fading before the fading draws).
     The LoS state is drawn once per link with probability ``exp(−D/141.4)``; the fading power
     ``|h|²`` is Gamma(m, 1/m) (unit mean) with m = 3 on LoS and 2 on NLoS links, ``draws``
     times per link. The draw depends only on the network, the node positions and ``rng``,
@@ -275,13 +344,14 @@ def draw_channel(
         xy: ``[n, 2]``, metres — visit-node positions.
     """
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
-    dist = np.linalg.norm(network.bs_xy[:, None, :] - xy[None, :, :], axis=-1)  # [B, n]
-    los = rng.random(dist.shape) < los_probability(dist, params)
+    model = params.propagation
+    los, mean = model.draw_links(network.bs_xy, xy, rng)  # [B, n]
     if radio_map is not None:
         los = np.ones_like(los)
-    shape = np.where(los, params.nakagami_los, params.nakagami_nlos)
-    fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + dist.shape)
-    mean = path_loss(dist, los, params) if radio_map is None else radio_map.gain(xy, network)
+    shape = model.fading_m(los, params)
+    fading = rng.gamma(shape, 1.0 / shape, size=(int(params.draws),) + los.shape)
+    if radio_map is not None:
+        mean = radio_map.gain(xy, network)
     gain = mean[None, :, :] * fading
     return ChannelDraw(gain=gain, los=los)
 
@@ -305,6 +375,8 @@ class InterferenceWeights:
     pairs: np.ndarray
     weights_mbps: np.ndarray
     interference: str
+    #: ``[P, 2]`` Mbit/s, the two directions of each weight: ``ΔR_i(j)``, ``ΔR_j(i)``.
+    drops_mbps: np.ndarray | None = None
 
 
 def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
@@ -315,41 +387,77 @@ def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
     if mean_gain is not None:
         g = np.asarray(mean_gain, dtype=float).T[None]
         return np.ones_like(g), g
-    dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)  # [n, B]
-    p_los = los_probability(dist, params)
-    prob = np.stack([p_los, 1.0 - p_los])
-    gain = np.stack([path_loss(dist, True, params), path_loss(dist, False, params)])
+    p_los, g_los, g_nlos = params.propagation.mean_gains(network.bs_xy, xy)  # [B, n] each
+    prob = np.stack([p_los.T, 1.0 - p_los.T])
+    gain = np.stack([g_los.T, g_nlos.T])
     return prob, gain
 
 
+#: How :func:`interference_weights` treats the small-scale fading: ``quadrature`` (default) averages
+#: the rate over the Gamma fading powers by Gauss–Laguerre quadrature; ``mean`` takes the rate of
+#: the mean channel (the weights before 0.8.0, which Jensen's inequality puts 5–8 % high).
+WEIGHT_FADING = ("quadrature", "mean")
+#: Gauss–Laguerre nodes per fading variable (2-D for a signal and an interferer).
+QUADRATURE_NODES = 12
+
+
+def gamma_quadrature(m: float, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, w)``: points and weights with ``Σ w·f(x) ≈ E f(X)`` for ``X ~ Gamma(m, 1/m)`` (unit mean)
+    — generalised Gauss–Laguerre with ``α = m − 1`` on ``y = m x``, exact for polynomials of degree
+    ``2·nodes − 1``; ``w`` sums to 1."""
+    from scipy.special import gammaln, roots_genlaguerre  # lazy: scipy.special only for the weights
+
+    y, w = roots_genlaguerre(int(nodes), float(m) - 1.0)
+    return y / float(m), w / math.exp(gammaln(float(m)))
+
+
+def _fading_points(params: ChannelParams, states: int, fading: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per LoS state (LoS, NLoS; one certain state: LoS's m), the fading power's quadrature points,
+    or the single point 1 (``fading="mean"``)."""
+    if fading == "mean":
+        return [(np.ones(1), np.ones(1))] * states
+    ms = [params.nakagami_los, params.nakagami_nlos][:states]
+    return [gamma_quadrature(m) for m in ms]
+
+
 def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np.ndarray,
-                   params: ChannelParams, gm: float) -> np.ndarray:
+                   params: ChannelParams, gm: float, fading: str = "quadrature") -> np.ndarray:
     """``[n, n]`` Mbit/s: the rate node i loses, averaged over the LoS states of its own link and
-    of the interfering link, while node j is served by its BS with gain ``g_int[i, j]`` towards i."""
+    of the interfering link (and, ``fading="quadrature"``, over both links' fading powers), while
+    node j is served by its BS with gain ``g_int[i, j]`` towards i."""
     n = len(bs)
     p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    pts = _fading_points(params, prob.shape[0], fading)
     drop = np.zeros((n, n))
     for s_sig in range(prob.shape[0]):
         ps = prob[s_sig, np.arange(n), bs]  # [n]
         sig = p * gm * gain[s_sig, np.arange(n), bs]
-        alone = np.log2(1.0 + sig / noise)
         for s_int in range(prob.shape[0]):
             pq = prob[s_int][:, bs]  # [n, n]: link from BS(j) to i
             interf = p * g_int * gain[s_int][:, bs]
-            drop += (ps[:, None] * pq) * bw * (alone[:, None] - np.log2(1.0 + sig[:, None] / (noise + interf)))
+            acc = np.zeros((n, n))
+            for x, wx in zip(*pts[s_sig]):
+                alone = np.log2(1.0 + x * sig / noise)
+                for y, wy in zip(*pts[s_int]):
+                    acc += (wx * wy) * (alone[:, None] - np.log2(1.0 + x * sig[:, None] / (noise + y * interf)))
+            drop += (ps[:, None] * pq) * bw * acc
     return drop
 
 
 def _split_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams,
-                gm: float) -> np.ndarray:
+                gm: float, fading: str = "quadrature") -> np.ndarray:
     """``[n]`` Mbit/s: the rate node i loses when its BS splits its power with a second robot
-    (half the power each, SPEC §6), averaged over its link's LoS state."""
+    (half the power each, SPEC §6), averaged over its link's LoS state (and fading)."""
     n = len(bs)
     p, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz / 1e6
+    pts = _fading_points(params, prob.shape[0], fading)
     out = np.zeros(n)
     for st in range(prob.shape[0]):
         sig = p * gm * gain[st, np.arange(n), bs]
-        out += prob[st, np.arange(n), bs] * bw * (np.log2(1.0 + sig / noise) - np.log2(1.0 + 0.5 * sig / noise))
+        acc = np.zeros(n)
+        for x, wx in zip(*pts[st]):
+            acc += wx * (np.log2(1.0 + x * sig / noise) - np.log2(1.0 + 0.5 * x * sig / noise))
+        out += prob[st, np.arange(n), bs] * bw * acc
     return out
 
 
@@ -358,13 +466,15 @@ def interference_weights(
     xy: ArrayLike,
     params: ChannelParams | None = None,
     mean_gain: np.ndarray | None = None,
+    fading: str = "quadrature",
 ) -> InterferenceWeights:
     """Expected rate lost (Mbit/s) when two visit nodes are served at once (issue 17).
 
-    From the mean channel only — path loss, LoS probability and beam gains, no fading draws:
-    node i served alone by its BS ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr,
-    rate); while j is served by another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N +
-    p G_ij L_{i,b_j}))``, ``G_ij`` the gain of ``b_j``'s active beam towards i: with
+    From the channel's statistics — path loss, LoS probability, beam gains and (by quadrature,
+    ``fading="quadrature"``) the Nakagami fading, no random draws: node i served alone by its BS
+    ``b_i`` gets ``W log2(1 + p Gm L_{i,b_i} / N)`` (paper eqs. sinr, rate); while j is served by
+    another BS ``b_j`` it gets ``W log2(1 + p Gm L_{i,b_i} / (N + p G_ij L_{i,b_j}))``, ``G_ij``
+    the gain of ``b_j``'s active beam towards i: with
     ``interference="all"`` Gm if i lies in that beam's sector and Gs otherwise, with
     ``"paired_only"`` (the paper) Gm if the two beams form an interfering pair and nothing
     otherwise. ``ΔR_i(j)`` is the difference averaged over the LoS states of both links
@@ -382,8 +492,14 @@ def interference_weights(
             picks the mode.
         mean_gain: ``[B, n]`` linear path gain from each BS to each node, replacing the
             analytic LoS/NLoS model (one certain state per link; e.g. a radio map).
+        fading: ``quadrature`` (default): every rate above is also averaged over the Nakagami
+            fading of the serving and the interfering link (Gamma(m, 1/m) powers, m of the
+            link's LoS state; Gauss–Laguerre, :data:`QUADRATURE_NODES` points per link);
+            ``mean``: the rates of the mean channel (before 0.8.0).
     """
     params = params or ChannelParams()
+    if fading not in WEIGHT_FADING:
+        raise ValueError(f"interference weights field 'fading': unknown {fading!r}; use one of {WEIGHT_FADING}")
     xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
     bs, beam = network.serve(xy)
     prob, gain = _link_states(network, xy, params, mean_gain)
@@ -395,15 +511,69 @@ def interference_weights(
     else:
         in_sector = network.beams_seen_from_all(xy)[:, bs] == beam[None, :]  # i in the beam serving j
         g_int = np.where(in_sector, gm, params.side_gain)
-    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm), 0.0)
+    drop = np.where(other, _expected_drop(prob, gain, bs, g_int, params, gm, fading), 0.0)
     if params.interference == "all" and params.power_split:
-        split = _split_drop(prob, gain, bs, params, gm)
+        split = _split_drop(prob, gain, bs, params, gm, fading)
         drop = np.where(other, drop, split[:, None])
     weight = drop + drop.T
     keep = np.triu(weight >= MIN_WEIGHT_MBPS, k=1)
     i, j = np.nonzero(keep)
     pairs = np.stack([i + 1, j + 1], axis=1).astype(np.int64).reshape(-1, 2)
     w = weight[i, j].astype(float)
+    d = np.stack([drop[i, j], drop[j, i]], axis=1).astype(float).reshape(-1, 2)
     pairs.setflags(write=False)
     w.setflags(write=False)
-    return InterferenceWeights(pairs, w, params.interference)
+    d.setflags(write=False)
+    return InterferenceWeights(pairs, w, params.interference, d)
+
+
+def joint_loss_factor(network: Network, xy: ArrayLike, node: int, others: ArrayLike,
+                      params: ChannelParams | None = None, mean_gain: np.ndarray | None = None) -> float:
+    """How much less node ``node`` loses to the interferers ``others`` at once than the sum of what
+    it loses to each alone: ``F(J) / Σ_j F({j})`` ≤ 1 on the mean channel, where
+    ``F(J) = E[W log2(1 + S/N) − W log2(1 + S/(N + Σ_{j∈J} I_j))]`` over the LoS states of the
+    serving link and of every interfering link (independent), ``I_j`` with the beam gain of the
+    weights (:func:`interference_weights`). 1 for one interferer (or none). What a multi-way
+    overlap's charge is scaled by so that it is charged once, as one joint interference, rather
+    than as the sum of its pairs (:func:`beamroute.objective.interference_cost`).
+
+    Args:
+        xy: ``[n, 2]`` the visit nodes; ``node`` and ``others``: 0-based indices into them.
+        mean_gain: ``[B, n]`` as for :func:`interference_weights`.
+    """
+    params = params or ChannelParams()
+    js = [int(v) for v in np.atleast_1d(np.asarray(others, dtype=int)) if int(v) != int(node)]
+    if len(js) < 2:
+        return 1.0
+    xy = np.atleast_2d(np.asarray(xy, dtype=float)).reshape(-1, 2)
+    idx = np.asarray([int(node), *js])
+    sub = xy[idx]
+    bs, beam = network.serve(sub)
+    gm = main_lobe_gain(network.beams, params.side_gain)
+    if params.interference == "paired_only":
+        code = network.beam_code(bs, beam)
+        g = np.where(network.pair_table[code[0], code[1:]], gm, 0.0)
+    else:
+        g = np.where(network.beams_seen_from_all(sub[:1])[0, bs[1:]] == beam[1:], gm, params.side_gain)
+    g = np.where(bs[1:] != bs[0], g, 0.0)  # a same-BS partner is a power split, not interference
+    prob, gain = _link_states(network, sub, params, None if mean_gain is None else np.asarray(mean_gain)[:, idx])
+    p, noise = params.power_w, params.noise_w
+    S = prob.shape[0]
+    k = len(js)
+    own_p, own_g = prob[:, 0, bs[0]], gain[:, 0, bs[0]]  # [S]
+    int_p = prob[:, 0, :][:, bs[1:]]  # [S, k]: link BS(j) → node
+    int_pow = p * g[None, :] * gain[:, 0, :][:, bs[1:]]  # [S, k]
+    joint = 0.0
+    single = np.zeros(k)
+    for s_own in range(S):
+        sig = p * gm * own_g[s_own]
+        alone = math.log2(1.0 + sig / noise)
+        for u in range(k):
+            for s_u in range(S):
+                single[u] += own_p[s_own] * int_p[s_u, u] * (alone - math.log2(1.0 + sig / (noise + int_pow[s_u, u])))
+        for combo in np.ndindex(*([S] * k)):
+            pr = own_p[s_own] * float(np.prod([int_p[c, u] for u, c in enumerate(combo)]))
+            tot = sum(int_pow[c, u] for u, c in enumerate(combo))
+            joint += pr * (alone - math.log2(1.0 + sig / (noise + tot)))
+    den = float(single.sum())
+    return 1.0 if den <= 0 else min(1.0, joint / den)
