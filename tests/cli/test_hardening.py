@@ -128,9 +128,11 @@ def test_cli_solver_proven_infeasible_names_cause(tmp_path, capsys, monkeypatch)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("engine, wait", [("milp", 8.0), ("cpsat", 4.0), ("heuristic", 12.0)])
+@pytest.mark.parametrize("engine, wait", [("milp", 8.0), ("cpsat", 10.0), ("heuristic", 12.0)])
 def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
-    """SIGINT during a long solve: the CLI prints and saves the best plan so far."""
+    """SIGINT during a long solve: the CLI prints and saves the best plan so far. The waits leave
+    room for a loaded machine (the full run's pytest-xdist workers beside it): cpsat's first plan
+    of n = 50 comes after imports, the model and the heuristic's warm start, ~4 s when idle."""
     from beamroute import hex_grid
 
     if engine == "heuristic":
