@@ -56,6 +56,7 @@ COMMANDS: dict[str, Command] = {
     "simulate": Command("simulate", "Simulate a shift: tasks arrive, times vary, robots fail."),
     "pareto": Command("pareto", "The travel vs throughput front."),
     "serve": Command("serve", "Run the planner as an HTTP service (docs/service.md)."),
+    "fleet-sim": Command("fleet_sim", "Virtual AGVs speaking VDA 5050 over MQTT (docs/fleet_link.md)."),
     "warmup": Command("warmup", "Compile the heuristic's kernels ahead of time (images, CI)."),
 }
 
