@@ -41,7 +41,7 @@ class Bus:
             c.tls_set_context(ctx)
         if will is not None:
             c.will_set(will[0], will[1], qos=1, retain=True)
-        c.reconnect_delay_set(min_delay=0.05, max_delay=1)
+        c.reconnect_delay_set(min_delay=1, max_delay=2)
         c.on_connect = self._connected
         c.on_disconnect = self._disconnected
         c.on_message = self._message

@@ -15,6 +15,7 @@ Lines.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import random
@@ -80,6 +81,10 @@ class Vehicle:
         return self.header[name]
 
 
+def _no_log(rec: dict[str, Any]) -> None:
+    pass
+
+
 class FleetSim:
     """The virtual fleet. :meth:`run` until :meth:`stop` (or ``duration_s`` wall seconds)."""
 
@@ -90,7 +95,7 @@ class FleetSim:
         self.manufacturer, self.interface, self.major = manufacturer, interface, major
         self.speedup, self.tick_s = float(speedup), tick_s
         self.rng = random.Random(seed)
-        self._log = log or (lambda rec: None)
+        self._log: Callable[[dict[str, Any]], None] = log or _no_log
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.wall0 = time.time()
@@ -105,7 +110,7 @@ class FleetSim:
         for s in serials:
             will = (self._topic(s, "connection"), json.dumps(self._connection(self.vehicles[s], "CONNECTIONBROKEN")))
             self.buses[s] = Bus(broker, f"beamroute-sim-{manufacturer}-{s}-{self.rng.getrandbits(32):08x}",
-                                self._received, lambda s=s: self._online(s), ca_file=ca_file, will=will)
+                                self._received, functools.partial(self._online, s), ca_file=ca_file, will=will)
             self.buses[s].subscribe(self._topic(s, "order"))
             self.buses[s].subscribe(self._topic(s, "instantActions"))
 

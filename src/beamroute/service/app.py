@@ -13,9 +13,9 @@ import hmac
 import json
 import re
 import uuid
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable, Sequence
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import asynccontextmanager
+from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from typing import Any
 
 import anyio
@@ -37,6 +37,7 @@ from .models import (
     EventsDoc,
     ExplainOut,
     ExplainRequest,
+    LiveFleet,
     ObjectiveSpec,
     OrdersOut,
     PlanAccepted,
@@ -65,7 +66,7 @@ from .names import (
 )
 from .store import Store
 
-__all__ = ["create_app", "app_from_env", "ApiError"]
+__all__ = ["create_app", "app_from_env", "ApiError", "apply_events", "revision_orders", "Extension"]
 
 _HAS_PLAN = ("optimal", "feasible")
 
@@ -172,9 +173,13 @@ async def _send_json(send: Send, status: int, body: dict[str, Any], headers: dic
 
 
 # ------------------------------------------------------------------ the app
-def create_app(config: ServiceConfig | None = None) -> FastAPI:
+#: an extension of the app (the fleet link): entered once the store and the pools are open
+Extension = Callable[[FastAPI], AbstractAsyncContextManager[None]]
+
+
+def create_app(config: ServiceConfig | None = None, extensions: Sequence[Extension] = ()) -> FastAPI:
     """The application for ``config`` (checked: tokens read); the store and the pools open in
-    its lifespan."""
+    its lifespan, then each of ``extensions`` (closed first on the way out)."""
     config = (config or ServiceConfig()).checked()
 
     @asynccontextmanager
@@ -185,7 +190,10 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
         await manager.start()
         app.state.store, app.state.manager = store, manager
         try:
-            yield
+            async with AsyncExitStack() as stack:
+                for ext in extensions:
+                    await stack.enter_async_context(ext(app))
+                yield
         finally:
             await manager.close()
             store.close()
@@ -195,6 +203,7 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
                               "jobs, re-plans by events, VDA 5050 orders (docs/service.md).")
 
     app.state.config = config
+    app.state.plan_extra = None  # plan id → more fields of GET /v1/plans/{id} (the fleet link's)
     app.add_exception_handler(ApiError, _api_error)  # type: ignore[arg-type]
     app.add_exception_handler(RequestValidationError, _invalid)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, _http)  # type: ignore[arg-type]
@@ -298,7 +307,10 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
         raise ApiError(422, _one_line(str(exc)), ["body", "objective"]) from None
     try:
         await anyio.to_thread.run_sync(_check_instance, instance)
-        serials = serials_for(instance, None if body.fleet is None else [r.model_dump() for r in body.fleet])
+        live = body.fleet if isinstance(body.fleet, LiveFleet) else None
+        refs = ([{"serial": s} for s in live.serials] if live is not None else
+                None if body.fleet is None else [r.model_dump() for r in body.fleet])  # type: ignore[union-attr]
+        serials = serials_for(instance, refs)
     except NameError_ as exc:
         raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
     except InstanceError as exc:
@@ -315,6 +327,12 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     name = body.name if body.name is not None else str(instance.get("name") or "")
     job = {"instance": instance, "scheme": body.scheme, "solver": body.solver, "time_limit_s": limit,
            "objective": obj, "seed": body.seed}
+    if live is not None:
+        if _cfg(request).mqtt is None:
+            raise ApiError(422, "fleet: a live fleet (interface, manufacturer, serials) needs a server started with "
+                           "--mqtt", ["body", "fleet"])
+        job["fleet_link"] = {"interface": live.interface or _cfg(request).mqtt_interface,
+                             "manufacturer": live.manufacturer, "serials": serials}
     _store(request).add_plan(plan_id, name, job, serials, task_list(instance))
     mgr.submit_plan(plan_id, job)
     return PlanAccepted(id=plan_id, state="queued")
@@ -332,7 +350,8 @@ async def get_plan(request: Request, plan_id: str) -> Response:
     """The plan's state, latest revision and its solution (while running: the best so far)."""
     head = head_or_404(request, plan_id)
     latest = _store(request).latest(plan_id)
-    return _raw(_plan_text(head, latest))
+    extra = request.app.state.plan_extra
+    return _raw(_plan_text(head, latest, None if extra is None else extra(plan_id)))
 
 
 @v1.delete("/plans/{plan_id}", response_model=PlanAccepted, responses=errors, tags=["plans"])
@@ -370,12 +389,23 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
         raise ApiError(422, f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
                        ["query", "time_limit_s"])
     received = await _raw_body(request)
+    revision, solution = await apply_events(request.app, plan_id, received, solver, limit, seed)
+    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{solution}}}', 201)
+
+
+async def apply_events(app: FastAPI, plan_id: str, received: Any, solver: str = "heuristic",
+                       limit: float | None = None, seed: int = 0) -> tuple[int, str]:
+    """Re-plan the latest revision of a plan after an events document (names resolved) and store
+    the new revision: ``(revision, solution text)``; an :class:`ApiError` when it cannot be.
+    The one path of ``POST …/events`` and the fleet link."""
+    store, mgr, cfg = app.state.store, app.state.manager, app.state.config
+    limit = cfg.replan_time_limit_s if limit is None else limit
     clock = asyncio.get_running_loop().time()
     async with mgr.replan_lock(plan_id):
-        latest = _store(request).latest_status(plan_id)
+        latest = store.latest_status(plan_id)
         if latest is None or latest[1] not in _HAS_PLAN:
             raise ApiError(409, "the plan has no solution to re-plan", ["path", "plan_id"], "no_plan")
-        head = head_or_404(request, plan_id)  # the task names of the latest revision
+        head = store.plan_head(plan_id)  # the task names of the latest revision
         doc = received
         if needs_names(received):
             try:
@@ -383,16 +413,16 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
             except NameError_ as exc:
                 raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
         out = await mgr.light(jobs.replan_job, plan_id, latest[0], doc, solver, limit,
-                              seed, True, _cfg(request).max_nodes)
+                              seed, True, cfg.max_nodes)
         if "failure" in out:
             raise _failure(out["failure"], ["body"])
         revision = latest[0] + 1
-        _store(request).add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
-                                     out["runtime_s"], json.dumps(doc), json.dumps(received),
-                                     tasks_after(head.tasks, doc))
+        store.add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
+                           out["runtime_s"], json.dumps(doc), json.dumps(received),
+                           tasks_after(head.tasks, doc))
     mgr.replan_seconds.observe(asyncio.get_running_loop().time() - clock)
     mgr.notify_revision(plan_id, revision)
-    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{out["solution"]}}}', 201)
+    return revision, out["solution"]
 
 
 @v1.get("/plans/{plan_id}/revisions", response_model=RevisionsOut, responses=errors, tags=["revisions"])
@@ -470,14 +500,22 @@ async def get_orders(request: Request, plan_id: str, format: str = Query("vda505
     if row.status not in _HAS_PLAN:
         raise ApiError(409, "the plan has no routes to send as orders", ["path", "plan_id"], "no_plan")
     names = head.serials if serials is None else [s.strip() for s in serials.split(",")]
-    cached = _store(request).orders(plan_id, row.revision, names)
+    cached = await revision_orders(request.app, plan_id, row, names, head.tasks)
+    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"orders":{cached}}}')
+
+
+async def revision_orders(app: FastAPI, plan_id: str, row: Any, names: list[str], tasks: list[str | None]) -> str:
+    """The VDA 5050 orders (JSON text) of a stored revision ``row`` for serials ``names``: from the
+    store, else made by ``orders_job`` and stored. The one path of ``GET …/orders`` and the fleet link."""
+    store = app.state.store
+    cached = store.orders(plan_id, row.revision, names)
     if cached is None:
-        out = await _mgr(request).light(jobs.orders_job, row.solution, names, plan_id, row.revision, head.tasks)
+        out = await app.state.manager.light(jobs.orders_job, row.solution, names, plan_id, row.revision, tasks)
         if "failure" in out:
             raise _failure(out["failure"], ["query"])
         cached = json.dumps(out["orders"])
-        _store(request).put_orders(plan_id, row.revision, names, cached)
-    return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"orders":{cached}}}')
+        store.put_orders(plan_id, row.revision, names, cached)
+    return str(cached)
 
 
 # ------------------------------------------------------------------ task lists
@@ -573,11 +611,11 @@ def _check_instance(instance: dict[str, Any]) -> None:
     instance_from_dict(instance)
 
 
-def _plan_text(head: Any, latest: Any) -> str:
+def _plan_text(head: Any, latest: Any, extra: dict[str, Any] | None = None) -> str:
     """The JSON of ``GET /v1/plans/{id}``, the stored document spliced in as written."""
     top = {"id": head.id, "name": head.name, "state": head.state, "revision": None if latest is None
            else latest.revision, "message": head.message, "progress": head.progress, "serials": head.serials,
-           "tasks": head.tasks}
+           "tasks": head.tasks, **(extra or {})}
     return json.dumps(top)[:-1] + f',"solution":{"null" if latest is None else latest.solution}}}'
 
 

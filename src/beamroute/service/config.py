@@ -43,6 +43,11 @@ class ServiceConfig:
         max_plans: plans stored; one more is 429 (delete plans or use another ``--db``).
         executor: ``local`` (the process pool) or ``dask``: solves go to the Dask cluster at
             ``scheduler`` (re-plans, validation and orders stay in the local process).
+        mqtt: the broker of the fleet link (``mqtt://HOST:PORT``; ``docs/fleet_link.md``), with
+            the topics' ``mqtt_interface`` and ``mqtt_major``, a user and password file, a CA
+            file for TLS; ``fleet_delay_s``: plan seconds behind its plan before a vehicle's
+            lateness is a ``delay`` event; ``fleet_silent_s``: wall seconds without a vehicle's
+            state after its order before it is taken as down.
     """
 
     db: str = "beamroute.sqlite"
@@ -59,6 +64,14 @@ class ServiceConfig:
     max_plans: int = 100_000
     executor: str = "local"
     scheduler: str | None = None
+    mqtt: str | None = None
+    mqtt_interface: str = "uagv"
+    mqtt_major: str = "v2"
+    mqtt_username: str | None = None
+    mqtt_password_file: str | None = None
+    mqtt_ca_file: str | None = None
+    fleet_delay_s: float = 10.0
+    fleet_silent_s: float = 10.0
     tokens: tuple[str, ...] = field(default=(), repr=False)
 
     def checked(self) -> ServiceConfig:
@@ -82,6 +95,9 @@ class ServiceConfig:
             raise ConfigError("--executor dask: give the cluster's --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
         if self.executor == "local" and self.scheduler:
             raise ConfigError("--scheduler: only with --executor dask")
+        for flag, t in (("--delay-threshold", self.fleet_delay_s), ("--vehicle-timeout", self.fleet_silent_s)):
+            if not t > 0:
+                raise ConfigError(f"{flag}: expected a positive number of seconds, got {t}")
         tokens = read_tokens(self.token_file) if self.token_file is not None else ()
         if not tokens and not is_loopback(self.host):
             raise ConfigError(f"--host {self.host}: binding beyond the loopback interface needs --token-file "

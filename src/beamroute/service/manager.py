@@ -90,6 +90,8 @@ class Manager:
         self.solve_seconds = Histogram((0.5, 1, 2, 5, 10, 30, 60, 120, 300, 600))
         self.replan_seconds = Histogram((0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1, 2, 5, 10))
         self.rejected = 0  # 429s
+        #: called as ``listener(plan_id, kind)`` on every notification (any thread): the fleet link
+        self.listeners: list[Callable[[str, str], None]] = []
 
     # ------------------------------------------------------------------ life cycle
     async def start(self) -> None:
@@ -341,7 +343,12 @@ class Manager:
                 self._subscribers.pop(plan_id, None)
 
     def _notify(self, plan_id: str, kind: str, data: Any = None) -> None:
-        """Tell the plan's ``/stream`` subscribers (from any thread)."""
+        """Tell the plan's ``/stream`` subscribers and the listeners (from any thread)."""
+        for listener in list(self.listeners):
+            try:
+                listener(plan_id, kind)
+            except Exception:  # noqa: BLE001 — a listener's bug must not break the service
+                pass
         if self.loop is None or plan_id not in self._subscribers:
             return
 

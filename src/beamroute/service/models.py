@@ -120,6 +120,16 @@ class RobotRef(BaseModel):
     serial: str | None = Field(None, max_length=100)
 
 
+class LiveFleet(BaseModel):
+    """A plan's vehicles on the broker of ``beamroute serve --mqtt`` (``docs/fleet_link.md``): the
+    plan is then live — its orders go to these vehicles, their state re-plans it."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+    interface: str | None = Field(None, max_length=200, description="The topics' interface (default --interface).")
+    manufacturer: str = Field(min_length=1, max_length=200)
+    serials: list[str] = Field(min_length=1, description="The vehicles' serial numbers, in robot order.")
+
+
 class TaskRow(BaseModel):
     """One task of a task list (``POST /v1/tasks``): a name, where it is (a floor ``station``
     — a vertex name —, ``xy_m`` or ``vertex``), its window, service and optional late penalty."""
@@ -144,7 +154,7 @@ class PlanRequest(BaseModel):
     time_limit_s: Number | None = Field(None, gt=0)
     objective: Literal["travel_time", "makespan", "weighted", "rate_aware"] | ObjectiveSpec | None = None
     name: str | None = Field(None, max_length=200)
-    fleet: list[RobotRef] | None = None
+    fleet: list[RobotRef] | LiveFleet | None = None
     seed: int = Field(0, ge=0, le=2**31 - 1)
     tasks: list[TaskRow] | None = Field(None, min_length=1, description="A task list replacing the instance's "
                                         "nodes (named tasks at floor stations, points or vertices).")
@@ -168,6 +178,8 @@ class PlanOut(BaseModel):
     progress: dict[str, Any] | None = None
     serials: list[str] = []
     tasks: list[str | None] = []
+    fleet_state: Literal["dispatched", "running", "finished"] | None = None
+    fleet: dict[str, Any] | None = None
     solution: SolutionDoc | None
 
 
