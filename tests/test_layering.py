@@ -44,6 +44,7 @@ LAYERS: dict[str, int] = {
     "plotting": 12,
     "experiments": 13,
     "service": 13.5,  # the HTTP service: above everything it serves, below the command line
+    "fleet_link": 13.6,  # VDA 5050 over MQTT for the service and the virtual fleet: above service, below cli
     "cli": 14,
 }
 #: ``beamroute/__init__.py`` (the public API) and ``__main__``: above every layer, imported by none.

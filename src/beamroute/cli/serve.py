@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 
+from ..fleet_link.wire import check_level, parse_broker
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
 
@@ -42,6 +43,19 @@ def serve_cmd(
     scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="The Dask scheduler, e.g. "
                                          "tcp://10.0.0.5:8786 (with --executor dask)."),
     log_level: str = typer.Option("warning", "--log-level", help="uvicorn's log level (info logs every request)."),
+    mqtt: str | None = typer.Option(None, "--mqtt", metavar="URL", help="Fleet link: the MQTT broker "
+                                    "(mqtt://HOST:PORT, mqtts:// for TLS); plans with a live fleet go to their "
+                                    "vehicles (docs/fleet_link.md)."),
+    interface: str = typer.Option("uagv", "--interface", help="Fleet link: the VDA 5050 topics' interface name."),
+    major: str = typer.Option("v2", "--major", help="Fleet link: the topics' major version."),
+    mqtt_username: str | None = typer.Option(None, "--mqtt-username", help="Fleet link: the broker user."),
+    mqtt_password_file: Path | None = typer.Option(None, "--mqtt-password-file", help="Fleet link: a file holding "
+                                                   "the broker password."),
+    mqtt_ca_file: Path | None = typer.Option(None, "--mqtt-ca-file", help="Fleet link: CA certificates for mqtts://."),
+    delay_threshold: float = typer.Option(10.0, "--delay-threshold", min=1e-3, help="Fleet link: plan seconds a "
+                                          "service may start late before it is a delay event (a re-plan)."),
+    vehicle_timeout: float = typer.Option(10.0, "--vehicle-timeout", min=1e-3, help="Fleet link: wall seconds "
+                                          "without a vehicle's state before it is taken as down."),
 ) -> None:
     """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
     POST events to re-plan, VDA 5050 orders; OpenAPI at /openapi.json, docs at /docs."""
@@ -54,9 +68,27 @@ def serve_cmd(
                            token_file=None if token_file is None else str(token_file), max_body_bytes=max_body_bytes,
                            max_nodes=max_nodes, max_time_limit_s=max_time_limit, default_time_limit_s=time_limit,
                            replan_time_limit_s=replan_time_limit, max_jobs=max_jobs, max_plans=max_plans,
-                           executor=executor, scheduler=scheduler)
+                           executor=executor, scheduler=scheduler, mqtt=mqtt, mqtt_interface=interface,
+                           mqtt_major=major, mqtt_username=mqtt_username,
+                           mqtt_password_file=None if mqtt_password_file is None else str(mqtt_password_file),
+                           mqtt_ca_file=None if mqtt_ca_file is None else str(mqtt_ca_file),
+                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout)
     try:
         config.checked()
+        if mqtt is not None:
+            try:
+                parse_broker(mqtt)
+                check_level(interface, "--interface")
+                check_level(major, "--major")
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
+            try:
+                import jsonschema  # noqa: F401  # lazy: the service extra, only with --mqtt
+                import paho.mqtt  # noqa: F401  # lazy: the service extra, only with --mqtt
+            except ImportError:
+                raise ConfigError("--mqtt needs paho-mqtt and jsonschema: pip install 'beamroute[service]'") from None
+            if mqtt_password_file is not None and not mqtt_password_file.is_file():
+                raise ConfigError(f"--mqtt-password-file {mqtt_password_file}: not a file")
         if db.exists() and not db.is_file():
             raise ConfigError(f"--db {db}: not a file; give the path of an SQLite file")
     except ConfigError as exc:
@@ -65,5 +97,8 @@ def serve_cmd(
     where = f"solves on the Dask cluster at {scheduler}" if executor == "dask" else f"{workers} worker(s)"
     typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
                f"{', bearer tokens' if token_file else ''})", err=True)
-    uvicorn.run("beamroute.service.app:app_from_env", factory=True, host=host, port=port, log_level=log_level,
+    if mqtt is not None:
+        typer.echo(f"beamroute serve: fleet link on {mqtt} (topics {interface}/{major}/...)", err=True)
+    factory = "beamroute.fleet_link.link:app_from_env" if mqtt is not None else "beamroute.service.app:app_from_env"
+    uvicorn.run(factory, factory=True, host=host, port=port, log_level=log_level,
                 workers=1, timeout_graceful_shutdown=15)

@@ -1,0 +1,563 @@
+"""The service side of the fleet link (``beamroute serve --mqtt``; ``docs/fleet_link.md``).
+
+A plan posted with ``fleet: {interface, manufacturer, serials}`` is *live*. The link subscribes
+to its vehicles' ``state``, ``connection`` and ``factsheet``; when the plan's solve has ended it
+publishes one ``order`` per vehicle and from then on, every tick, extends each base by the
+release rule (:mod:`.release`) with order updates (same ``orderId``, ``orderUpdateId`` + 1,
+stitched at the last base node). The wire becomes events (:data:`EVENTS` below), re-planned by
+the service's own path (:func:`beamroute.service.app.apply_events`), and each new revision goes
+out as order updates — or ``cancelOrder`` and a new order where a released base changed.
+
+Everything runs on the service's event loop; paho's thread only hands messages over. A message
+is checked against its official schema first (:func:`.wire.decode`); one that fails is logged
+and dropped. Nothing from a vehicle names a file: serials are matched against the plans' own.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import json
+import logging
+import time
+from contextlib import asynccontextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..service.app import ApiError, apply_events, create_app, revision_orders
+from ..service.config import ServiceConfig
+from .bus import Bus
+from .release import Service, release_index, same_base, services_of, wire_nodes
+from .wire import VERSION, BrokerUrl, WireError, decode, parse_broker, parse_stamp, parse_topic, stamp, topic
+
+__all__ = ["FleetLink", "link_lifespan", "app_from_env", "Clock", "EVENTS"]
+
+log = logging.getLogger("beamroute.fleet_link")
+
+#: how the wire becomes events (docs/fleet_link.md, "Events")
+EVENTS = {
+    "FATAL error in state, connection OFFLINE / CONNECTIONBROKEN, no state for --vehicle-timeout": "robot_down",
+    "back ONLINE and no FATAL error": "robot_up",
+    "a service starts more than --delay-threshold plan seconds after its plan": "delay",
+    "a service cut short by a fault": "new_task at the same node (served again by another vehicle)",
+}
+TICK_S = 0.05
+
+
+class Clock:
+    """The plan's clock from the vehicles' state time stamps: the latest stamp, run on at the
+    rate the stamps advance against the wall clock (a virtual fleet may run faster)."""
+
+    def __init__(self) -> None:
+        self.first: tuple[float, float] | None = None  # (stamp, wall)
+        self.last: tuple[float, float] | None = None
+        self.rate = 1.0
+        self._high = 0.0
+
+    def seen(self, stamp_s: float, wall: float) -> None:
+        if self.first is None:
+            self.first = (stamp_s, wall)
+        if self.last is None or stamp_s >= self.last[0]:
+            self.last = (stamp_s, wall)
+        s0, w0 = self.first
+        s1, w1 = self.last
+        if w1 - w0 > 1.0 and s1 > s0:
+            self.rate = (s1 - s0) / (w1 - w0)
+
+    def now(self, wall: float | None = None) -> float:
+        wall = time.time() if wall is None else wall
+        t = wall if self.last is None else self.last[0] + self.rate * (wall - self.last[1])
+        self._high = max(self._high, t)
+        return self._high
+
+
+@dataclass
+class Vehicle:
+    """A live plan's vehicle as the link sees it."""
+
+    serial: str
+    robot: int  # 0-based
+    status: str = "dispatched"  # dispatched | running | back | down | silent
+    order: dict[str, Any] | None = None  # the full order of the current revision
+    services: list[Service] = field(default_factory=list)
+    order_id: str = ""
+    update_id: int = -1
+    first: int = 0  # index of the wire order's first node in the full order
+    released: int = -1  # index of the last released node in the full order
+    needs_new_order: bool = False
+    cancel_id: str | None = None
+    dirty: bool = False
+    headers: dict[str, int] = field(default_factory=dict)
+    state: dict[str, Any] | None = None
+    state_wall: float | None = None
+    sent_wall: float | None = None
+    online: bool | None = None
+    fatal: bool = False
+    speed_max: float | None = None
+    down_posted: bool = False
+    actions: dict[str, str] = field(default_factory=dict)  # actionId → status on the wire
+
+    def header(self, name: str) -> int:
+        self.headers[name] = self.headers.get(name, -1) + 1
+        return self.headers[name]
+
+
+@dataclass
+class Live:
+    """A live plan."""
+
+    plan_id: str
+    interface: str
+    manufacturer: str
+    vehicles: dict[str, Vehicle]
+    origin: float | None = None  # the vehicles' clock at the plan's t = 0
+    revision: int = -1
+    state: str = "waiting"  # waiting (for its plan) | dispatched | running | finished
+    conflicts: dict[int, set[int]] = field(default_factory=dict)
+    starts: dict[int, float] = field(default_factory=dict)  # node → planned start (plan s), this revision
+    robot_of: dict[int, str] = field(default_factory=dict)  # node → serial, this revision
+    served: dict[int, dict[str, Any]] = field(default_factory=dict)  # node → {serial, start_s, end_s}
+    failed: dict[int, str] = field(default_factory=dict)  # node → serial whose fault cut it short
+    redo: dict[int, int] = field(default_factory=dict)  # new node → the original node
+    action_node: dict[str, int] = field(default_factory=dict)  # serve actionId → node
+    late_posted: set[int] = field(default_factory=set)
+    pending: list[tuple[dict[str, Any], float]] = field(default_factory=list)  # (event, wall of its message)
+    last_at: float = 0.0
+    n_nodes: int = 0
+    reactions: list[float] = field(default_factory=list)  # message → order updates out, wall seconds
+    replans: int = 0
+    orders_sent: int = 0
+    worker: asyncio.Task | None = None
+    wake: asyncio.Event = field(default_factory=asyncio.Event)
+
+
+class FleetLink:
+    """The link of one service: one MQTT connection, the live plans."""
+
+    def __init__(self, app: Any, config: ServiceConfig, broker: BrokerUrl):
+        self.app, self.config, self.broker = app, config, broker
+        self.major = config.mqtt_major
+        self.live: dict[str, Live] = {}
+        self.by_vehicle: dict[tuple[str, str, str], str] = {}  # (interface, manufacturer, serial) → plan id
+        self.clock = Clock()
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.dropped = 0
+        self._ticker: asyncio.Task | None = None
+        self.bus = Bus(broker, f"beamroute-serve-{int(time.time() * 1000) % 10**9}", self._received,
+                       self._reconnected, ca_file=config.mqtt_ca_file)
+
+    # ------------------------------------------------------------------ life cycle
+    async def start(self) -> None:
+        self.loop = asyncio.get_running_loop()
+        self.app.state.manager.listeners.append(self._notified)
+        self.app.state.plan_extra = self.plan_extra
+        await asyncio.to_thread(self.bus.start, 5.0)
+        self._ticker = asyncio.create_task(self._tick())
+
+    async def close(self) -> None:
+        if self._ticker is not None:
+            self._ticker.cancel()
+        for live in self.live.values():
+            if live.worker is not None:
+                live.worker.cancel()
+        await asyncio.to_thread(self.bus.stop)
+
+    def _notified(self, plan_id: str, kind: str) -> None:
+        """The manager's notifications (any thread): a plan's solve changed state."""
+        if kind in ("state", "plan") and self.loop is not None:
+            self.loop.call_soon_threadsafe(self._consider, plan_id)
+
+    def _consider(self, plan_id: str) -> None:
+        """A plan that names a live fleet: subscribe to its vehicles; dispatch once it is solved."""
+        live = self.live.get(plan_id)
+        if live is None:
+            row = self.app.state.store.plan(plan_id)
+            fl = None if row is None else row.request.get("fleet_link")
+            if not isinstance(fl, dict):
+                return
+            serials = [str(s) for s in fl.get("serials", [])]
+            live = Live(plan_id, str(fl["interface"]), str(fl["manufacturer"]),
+                        {s: Vehicle(s, k) for k, s in enumerate(serials)})
+            self.live[plan_id] = live
+            for s in serials:
+                key = (live.interface, live.manufacturer, s)
+                self.by_vehicle[key] = plan_id
+                for name in ("state", "connection", "factsheet"):
+                    self.bus.subscribe(topic(live.interface, self.major, live.manufacturer, s, name))
+            live.worker = asyncio.create_task(self._work(live))
+        if live.state == "waiting":
+            head = self.app.state.store.plan_head(plan_id)
+            if head is not None and head.state in ("done", "stopped") and not self.app.state.manager.running(plan_id):
+                if self.app.state.store.latest_status(plan_id) is not None:
+                    live.wake.set()
+
+    # ------------------------------------------------------------------ messages in
+    def _received(self, topic_text: str, payload: bytes) -> None:
+        wall = time.time()
+        if self.loop is not None:
+            self.loop.call_soon_threadsafe(self._message, topic_text, payload, wall)
+
+    def _reconnected(self) -> None:
+        """After a broker restart: every vehicle's order state is re-sent only if an update is due."""
+        if self.loop is not None:
+            self.loop.call_soon_threadsafe(self._mark_all)
+
+    def _mark_all(self) -> None:
+        for live in self.live.values():
+            for v in live.vehicles.values():
+                if v.update_id < 0 and v.order is not None:
+                    v.dirty = True
+
+    def _message(self, topic_text: str, payload: bytes, wall: float) -> None:
+        parts = parse_topic(topic_text)
+        if parts is None or parts[1] != self.major:
+            return
+        interface, _, manufacturer, serial, name = parts
+        plan_id = self.by_vehicle.get((interface, manufacturer, serial))
+        if plan_id is None or name not in ("state", "connection", "factsheet"):
+            return
+        live = self.live[plan_id]
+        v = live.vehicles[serial]
+        try:
+            doc = decode(name, payload)
+            if doc["serialNumber"] != serial or doc["manufacturer"] != manufacturer:
+                raise WireError(f"{name}: serialNumber / manufacturer do not match the topic")
+        except WireError as exc:
+            self.dropped += 1
+            log.warning("fleet link: dropped a message on %s: %s", topic_text[:200], exc)
+            return
+        try:
+            if name == "state":
+                self._state(live, v, doc, wall)
+            elif name == "connection":
+                self._connection(live, v, doc, wall)
+            else:
+                speed = doc.get("physicalParameters", {}).get("speedMax")
+                v.speed_max = float(speed) if isinstance(speed, (int, float)) else None
+        except (KeyError, TypeError, ValueError) as exc:  # valid under the schema, yet unusable
+            self.dropped += 1
+            log.warning("fleet link: ignored a %s message of %s: %s", name, serial, exc)
+
+    def _plan_t(self, live: Live, stamp_s: float | None = None) -> float:
+        now = self.clock.now() if stamp_s is None else stamp_s
+        return now - (live.origin if live.origin is not None else now)
+
+    def _state(self, live: Live, v: Vehicle, doc: dict[str, Any], wall: float) -> None:
+        ts = parse_stamp(doc["timestamp"])
+        if ts is not None:
+            self.clock.seen(ts, wall)
+        v.state, v.state_wall = doc, wall
+        if live.origin is None or v.order is None:
+            return
+        t = self._plan_t(live, ts)
+        fatal = any(e.get("errorLevel") == "FATAL" for e in doc["errors"])
+        if doc["orderId"] == v.order_id and v.cancel_id is not None:
+            for a in doc["actionStates"]:
+                if a["actionId"] == v.cancel_id and a["actionStatus"] in ("FINISHED", "FAILED"):
+                    v.cancel_id, v.needs_new_order, v.dirty = None, True, True
+        self._actions(live, v, doc, t, wall, fatal)
+        if fatal and not v.fatal:
+            v.fatal = True
+            self._down(live, v, wall, "FATAL error")
+        elif not fatal and v.fatal:
+            v.fatal = False
+            if v.online is not False:
+                self._up(live, v, wall)
+        if v.status in ("dispatched", "running") and v.order is not None:
+            last = v.order["nodes"][-1]
+            done = (doc["orderId"] == v.order_id and doc["lastNodeSequenceId"] == last["sequenceId"]
+                    and not doc["driving"] and v.released == len(v.order["nodes"]) - 1
+                    and not any(a["actionStatus"] in ("RUNNING", "WAITING", "INITIALIZING")
+                                for a in doc["actionStates"] if a["actionId"] in live.action_node))
+            v.status = "back" if done else "running"
+
+    def _actions(self, live: Live, v: Vehicle, doc: dict[str, Any], t: float, wall: float, fatal: bool) -> None:
+        """Services started, finished or cut short (serve actionIds name plan, vehicle and node:
+        the same in every order of the plan), and lateness as a delay."""
+        for a in doc["actionStates"]:
+            node = live.action_node.get(a["actionId"])
+            status = a["actionStatus"]
+            if node is None or v.actions.get(a["actionId"]) == status:
+                continue
+            v.actions[a["actionId"]] = status
+            if status == "RUNNING":
+                live.served.setdefault(node, {"serial": v.serial, "start_s": t})
+                if live.state == "dispatched":
+                    live.state = "running"
+                planned = live.starts.get(node)
+                if (planned is not None and t - planned > self.config.fleet_delay_s
+                        and node not in live.late_posted and not fatal):
+                    live.late_posted.add(node)
+                    self._post(live, {"type": "delay", "robot": v.serial, "delay_s": round(t - planned, 3)},
+                               wall)
+            elif status == "FINISHED":
+                live.served.setdefault(node, {"serial": v.serial, "start_s": t})["end_s"] = t
+            elif status == "FAILED" and node in live.served and "end_s" not in live.served[node]:
+                live.served.pop(node)
+                live.failed[node] = v.serial
+        if doc["driving"] and live.state == "dispatched":
+            live.state = "running"
+
+    def _connection(self, live: Live, v: Vehicle, doc: dict[str, Any], wall: float) -> None:
+        what = doc["connectionState"]
+        if what == "ONLINE":
+            v.online = True
+            if v.status in ("down", "silent") and not v.fatal and live.origin is not None:
+                self._up(live, v, wall)
+        else:
+            v.online = False
+            if live.origin is not None:
+                self._down(live, v, wall, f"connection {what}")
+
+    def _down(self, live: Live, v: Vehicle, wall: float, why: str) -> None:
+        if v.status in ("down", "silent") or v.down_posted:
+            return
+        v.status, v.down_posted = ("silent" if why == "silent" else "down"), True
+        log.warning("fleet link: %s of plan %s is down (%s)", v.serial, live.plan_id, why)
+        self._post(live, {"type": "robot_down", "robot": v.serial}, wall)
+
+    def _up(self, live: Live, v: Vehicle, wall: float) -> None:
+        if not v.down_posted:
+            return
+        v.down_posted, v.status, v.needs_new_order = False, "running", True
+        self._post(live, {"type": "robot_up", "robot": v.serial}, wall)
+
+    def _post(self, live: Live, event: dict[str, Any], wall: float) -> None:
+        live.pending.append((event, wall))
+        live.wake.set()
+
+    # ------------------------------------------------------------------ re-plans and orders
+    async def _work(self, live: Live) -> None:
+        """One live plan: dispatch when solved, then each batch of events one re-plan."""
+        while True:
+            await live.wake.wait()
+            live.wake.clear()
+            try:
+                if live.state == "waiting":
+                    if self.app.state.store.latest_status(live.plan_id) is None:
+                        continue
+                    await self._dispatch(live)
+                elif live.pending:
+                    await self._replan(live)
+            except asyncio.CancelledError:
+                raise
+            except Exception as exc:  # noqa: BLE001 — a live plan's trouble must not end the link
+                log.error("fleet link: plan %s: %s: %s", live.plan_id, type(exc).__name__, exc)
+            if live.pending:
+                live.wake.set()
+
+    async def _dispatch(self, live: Live) -> None:
+        deadline = time.monotonic() + 2.0
+        while self.clock.last is None and time.monotonic() < deadline:  # the vehicles' clock, if they talk
+            await asyncio.sleep(0.05)
+        live.origin = self.clock.now()
+        await self._load(live)
+        live.state = "dispatched"
+        now = time.time()
+        for v in live.vehicles.values():
+            v.sent_wall = now
+        self._publish_due(live)
+
+    async def _load(self, live: Live) -> None:
+        """The latest revision's orders into the vehicles (their bases reconciled)."""
+        store = self.app.state.store
+        row = store.latest(live.plan_id)
+        head = store.plan_head(live.plan_id)
+        text = await revision_orders(self.app, live.plan_id, row, head.serials, head.tasks)
+        orders = json.loads(text)
+        data = json.loads(row.solution)
+        inst = data.get("instance", {})
+        live.n_nodes = len(inst.get("nodes", []))
+        live.conflicts = {}
+        for i, j in (inst.get("conflicts") or {}).get("pairs", []):
+            live.conflicts.setdefault(int(i), set()).add(int(j))
+            live.conflicts.setdefault(int(j), set()).add(int(i))
+        live.revision = row.revision
+        live.starts, live.robot_of = {}, {}
+        for order, v in zip(orders, live.vehicles.values()):
+            services = services_of(order)
+            for s in services:
+                live.starts[s.node], live.robot_of[s.node] = s.start_s, v.serial
+                live.action_node[s.action_id] = s.node
+            if v.order is None:
+                v.order, v.services, v.dirty = order, services, True
+                v.order_id = f"{live.plan_id}-{v.serial}"
+                continue
+            if v.status in ("down", "silent"):
+                v.order, v.services = order, services
+                continue
+            if v.needs_new_order or same_base(v.order, order, v.released):
+                v.order, v.services, v.dirty = order, services, True
+            else:  # the released base changed: VDA 5050 needs the order cancelled first
+                v.order, v.services = order, services
+                self._cancel(live, v)
+
+    def _cancel(self, live: Live, v: Vehicle) -> None:
+        v.cancel_id = f"{v.order_id}-cancel-{live.revision}"
+        doc = {"headerId": v.header("instantActions"), "timestamp": stamp(self.clock.now()), "version": VERSION,
+               "manufacturer": live.manufacturer, "serialNumber": v.serial,
+               "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}]}
+        self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc, qos=1)
+        live.orders_sent += 1
+
+    async def _replan(self, live: Live) -> None:
+        batch, live.pending = live.pending, []
+        at = max(self._plan_t(live), live.last_at)
+        events: list[dict[str, Any]] = []
+        for ev, _wall in batch:
+            events.append({"at_s": round(at, 3), **ev})
+            if ev["type"] == "robot_down":  # a service cut short is served again, at the same node
+                for node, serial in list(live.failed.items()):
+                    if serial == ev["robot"]:
+                        live.failed.pop(node)
+                        orig = live.redo.get(node, node)
+                        dur = self._duration(live, node)
+                        events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
+                                       "service_s": dur})
+                        live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = orig
+        try:
+            await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
+        except ApiError as exc:
+            log.error("fleet link: plan %s: the re-plan after %s failed: %s", live.plan_id,
+                      [e["type"] for e in events], exc.message)
+            return
+        live.last_at, live.replans = at, live.replans + 1
+        await self._load(live)
+        self._publish_due(live)
+        done = time.time()
+        live.reactions += [done - w for _, w in batch]
+
+    def _duration(self, live: Live, node: int) -> float:
+        for v in live.vehicles.values():
+            for s in v.services:
+                if s.node == node:
+                    return s.duration_s
+        return 5.0
+
+    def _cleared(self, live: Live, v: Vehicle, s: Service) -> bool:
+        for u in live.conflicts.get(s.node, ()):
+            owner = live.robot_of.get(u)
+            if owner is None or owner == v.serial or live.starts.get(u, float("inf")) >= s.start_s:
+                continue
+            if live.vehicles[owner].status in ("down", "silent"):
+                continue
+            got = live.served.get(u)
+            if got is None or "end_s" not in got:
+                return False
+        return True
+
+    def _publish_due(self, live: Live) -> None:
+        """Extend every vehicle's base as the release rule allows now; publish what changed."""
+        if live.origin is None:
+            return
+        t = self._plan_t(live)
+        for v in live.vehicles.values():
+            if v.order is None or v.status in ("down", "silent") or v.cancel_id is not None:
+                continue
+            if v.needs_new_order:
+                self._new_order(live, v)
+            r = release_index(v.order, v.services, t, functools.partial(self._cleared, live, v), max(v.released, 0))
+            if r > v.released or v.dirty:
+                self._send(live, v, r)
+
+    def _new_order(self, live: Live, v: Vehicle) -> None:
+        """After a cancel (or a vehicle back up): a new order from the node the vehicle stands at."""
+        assert v.order is not None
+        seq = v.state["lastNodeSequenceId"] if v.state is not None else 0
+        first = next((i for i, n in enumerate(v.order["nodes"]) if n["sequenceId"] >= seq), 0)
+        v.first, v.released, v.update_id = first, first, -1
+        v.order_id = f"{live.plan_id}-{v.serial}-{live.revision}"
+        v.needs_new_order, v.dirty = False, True
+        node = v.order["nodes"][first]
+        node["actions"] = [a for a in node.get("actions", []) if a["actionId"] not in v.actions]
+        if v.state is not None and v.state.get("lastNodeId"):
+            node["nodeId"] = v.state["lastNodeId"]
+
+    def _rename(self, live: Live) -> dict[str, str]:
+        return {f"node{new}": f"node{orig}" for new, orig in live.redo.items()}
+
+    def _send(self, live: Live, v: Vehicle, released: int) -> None:
+        assert v.order is not None and live.origin is not None
+        stitch = v.first if v.update_id < 0 else max(v.released, v.first)
+        nodes, edges = wire_nodes(v.order, stitch, released, self._rename(live), live.origin)
+        for n in nodes:  # the wire names the original task of a re-served one
+            for a in n.get("actions", []):
+                for p in a.get("actionParameters", []):
+                    if p["key"] == "node" and p["value"] in live.redo:
+                        p["value"] = live.redo[p["value"]]
+        doc = {"headerId": v.header("order"), "timestamp": stamp(self.clock.now()), "version": VERSION,
+               "manufacturer": live.manufacturer, "serialNumber": v.serial, "orderId": v.order_id,
+               "orderUpdateId": v.update_id + 1, "nodes": nodes, "edges": edges}
+        if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "order"), doc, qos=1):
+            v.update_id += 1
+            v.released, v.dirty = released, False
+            live.orders_sent += 1
+        else:
+            v.headers["order"] -= 1  # not sent: the same header next time
+
+    async def _tick(self) -> None:
+        while True:
+            await asyncio.sleep(TICK_S)
+            now = time.time()
+            for live in list(self.live.values()):
+                try:
+                    self._publish_due(live)
+                    self._watch(live, now)
+                except Exception as exc:  # noqa: BLE001 — one plan's trouble must not stop the others
+                    log.error("fleet link: plan %s: %s: %s", live.plan_id, type(exc).__name__, exc)
+
+    def _watch(self, live: Live, now: float) -> None:
+        if live.origin is None:
+            return
+        for v in live.vehicles.values():
+            heard = v.state_wall if v.state_wall is not None else v.sent_wall
+            if v.status not in ("down", "silent") and heard is not None and now - heard > self.config.fleet_silent_s:
+                self._down(live, v, now, "silent")
+        if live.state in ("dispatched", "running") and not live.pending and all(
+                v.status in ("back", "down", "silent") for v in live.vehicles.values()):
+            live.state = "finished"
+
+    # ------------------------------------------------------------------ GET /v1/plans/{id}
+    def plan_extra(self, plan_id: str) -> dict[str, Any] | None:
+        live = self.live.get(plan_id)
+        if live is None:
+            return None
+        state = None if live.state == "waiting" else live.state
+        reactions = sorted(live.reactions)
+        return {"fleet_state": state, "fleet": {
+            "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
+            "plan_t_s": None if live.origin is None else round(self._plan_t(live), 3),
+            "clock_rate": round(self.clock.rate, 3),
+            "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
+            "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
+            "reaction_s": reactions,
+            "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
+                             "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
+                             "online": v.online, "speed_max": v.speed_max}
+                         for s, v in live.vehicles.items()}}}
+
+
+@asynccontextmanager
+async def link_lifespan(app: Any) -> Any:
+    """The app extension of ``serve --mqtt``: the link up while the service runs."""
+    config: ServiceConfig = app.state.config
+    assert config.mqtt is not None
+    broker = parse_broker(config.mqtt)
+    if config.mqtt_username is not None or config.mqtt_password_file is not None:
+        secret = None
+        if config.mqtt_password_file is not None:
+            with open(config.mqtt_password_file, encoding="utf-8") as fh:
+                secret = fh.read().strip()
+        broker = BrokerUrl(broker.host, broker.port, broker.tls, config.mqtt_username or broker.username, secret)
+    link = FleetLink(app, config, broker)
+    app.state.fleet_link = link
+    await link.start()
+    try:
+        yield
+    finally:
+        await link.close()
+
+
+def app_from_env() -> Any:
+    """The uvicorn factory of ``beamroute serve --mqtt``: the service's app with the link."""
+    return create_app(ServiceConfig.from_env(), extensions=[link_lifespan])
