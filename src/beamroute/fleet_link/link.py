@@ -24,6 +24,7 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..io.instance_json import instance_from_dict
 from ..service.app import ApiError, apply_events, create_app, revision_orders
 from ..service.config import ServiceConfig
 from .bus import Bus
@@ -42,6 +43,9 @@ EVENTS = {
     "a service cut short by a fault": "new_task at the same node (served again by another vehicle)",
 }
 TICK_S = 0.05
+#: a last will (CONNECTIONBROKEN) stands when this many wall seconds pass without the link losing
+#: the broker itself and without a word from the vehicle
+BROKEN_GRACE_S = 0.4
 
 
 class Clock:
@@ -131,6 +135,12 @@ class Live:
     wake: asyncio.Event = field(default_factory=asyncio.Event)
 
 
+def conflict_pairs(instance: dict[str, Any]) -> list[tuple[int, int]]:
+    """The conflict pairs of an instance document, as the library reads it (a model's pairs are
+    computed, not stored)."""
+    return [(int(i), int(j)) for i, j in instance_from_dict(instance).conflicts.tolist()]
+
+
 class FleetLink:
     """The link of one service: one MQTT connection, the live plans."""
 
@@ -142,6 +152,7 @@ class FleetLink:
         self.clock = Clock()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.dropped = 0
+        self.connected_since = time.time()  # silence is counted from here after a reconnect
         self._ticker: asyncio.Task | None = None
         self.bus = Bus(broker, f"beamroute-serve-{int(time.time() * 1000) % 10**9}", self._received,
                        self._reconnected, ca_file=config.mqtt_ca_file)
@@ -203,6 +214,7 @@ class FleetLink:
             self.loop.call_soon_threadsafe(self._mark_all)
 
     def _mark_all(self) -> None:
+        self.connected_since = time.time()
         for live in self.live.values():
             for v in live.vehicles.values():
                 if v.update_id < 0 and v.order is not None:
@@ -263,6 +275,8 @@ class FleetLink:
             v.fatal = False
             if v.online is not False:
                 self._up(live, v, wall)
+        elif v.status == "silent" and not fatal:  # it speaks again
+            self._up(live, v, wall)
         if v.status in ("dispatched", "running") and v.order is not None:
             last = v.order["nodes"][-1]
             done = (doc["orderId"] == v.order_id and doc["lastNodeSequenceId"] == last["sequenceId"]
@@ -304,10 +318,24 @@ class FleetLink:
             v.online = True
             if v.status in ("down", "silent") and not v.fatal and live.origin is not None:
                 self._up(live, v, wall)
-        else:
+        elif what == "OFFLINE":
             v.online = False
             if live.origin is not None:
-                self._down(live, v, wall, f"connection {what}")
+                self._down(live, v, wall, "connection OFFLINE")
+        elif self.loop is not None:  # CONNECTIONBROKEN: a last will — the broker's too when it shuts down
+            connects = self.bus.connects
+            self.loop.call_later(BROKEN_GRACE_S, self._broken, live, v, wall, connects)
+
+    def _broken(self, live: Live, v: Vehicle, wall: float, connects: int) -> None:
+        """A last will stands when the link kept its own connection meanwhile and the vehicle
+        said nothing since (a broker going down sends every will, then drops the link too)."""
+        if not self.bus.connected.is_set() or self.bus.connects != connects:
+            return
+        if v.state_wall is not None and v.state_wall > wall:
+            return
+        v.online = False
+        if live.origin is not None:
+            self._down(live, v, wall, "connection CONNECTIONBROKEN")
 
     def _down(self, live: Live, v: Vehicle, wall: float, why: str) -> None:
         if v.status in ("down", "silent") or v.down_posted:
@@ -319,7 +347,11 @@ class FleetLink:
     def _up(self, live: Live, v: Vehicle, wall: float) -> None:
         if not v.down_posted:
             return
-        v.down_posted, v.status, v.needs_new_order = False, "running", True
+        v.down_posted, v.status = False, "running"
+        if v.state is not None and v.state.get("orderId") == v.order_id and v.state.get("nodeStates"):
+            self._cancel(live, v)  # it still holds the base it had: cancelled first, then a new order
+        else:
+            v.needs_new_order = True
         self._post(live, {"type": "robot_up", "robot": v.serial}, wall)
 
     def _post(self, live: Live, event: dict[str, Any], wall: float) -> None:
@@ -369,7 +401,7 @@ class FleetLink:
         inst = data.get("instance", {})
         live.n_nodes = len(inst.get("nodes", []))
         live.conflicts = {}
-        for i, j in (inst.get("conflicts") or {}).get("pairs", []):
+        for i, j in await asyncio.to_thread(conflict_pairs, inst):
             live.conflicts.setdefault(int(i), set()).add(int(j))
             live.conflicts.setdefault(int(j), set()).add(int(i))
         live.revision = row.revision
@@ -406,15 +438,14 @@ class FleetLink:
         events: list[dict[str, Any]] = []
         for ev, _wall in batch:
             events.append({"at_s": round(at, 3), **ev})
-            if ev["type"] == "robot_down":  # a service cut short is served again, at the same node
-                for node, serial in list(live.failed.items()):
-                    if serial == ev["robot"]:
-                        live.failed.pop(node)
-                        orig = live.redo.get(node, node)
-                        dur = self._duration(live, node)
-                        events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
-                                       "service_s": dur})
-                        live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = orig
+            if ev["type"] == "robot_down":
+                # what the plan takes as started by now on that robot but the wire has not seen
+                # served (cut short by the fault, or never begun) is served again, at the same node
+                for node in self._unserved_started(live, ev["robot"], at):
+                    live.failed.pop(node, None)
+                    events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
+                                   "service_s": self._duration(live, node)})
+                    live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = live.redo.get(node, node)
         try:
             await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
         except ApiError as exc:
@@ -426,6 +457,16 @@ class FleetLink:
         self._publish_due(live)
         done = time.time()
         live.reactions += [done - w for _, w in batch]
+
+    def _unserved_started(self, live: Live, serial: str, at: float) -> list[int]:
+        """Nodes of ``serial``'s route planned to start by ``at`` that the wire shows not served."""
+        out = [node for node, owner in live.failed.items() if owner == serial]
+        for node, owner in live.robot_of.items():
+            done = live.served.get(node)
+            if (owner == serial and live.starts.get(node, float("inf")) <= at and node not in out
+                    and (done is None or "end_s" not in done)):
+                out.append(node)
+        return sorted(out)
 
     def _duration(self, live: Live, node: int) -> float:
         for v in live.vehicles.values():
@@ -510,7 +551,9 @@ class FleetLink:
         if live.origin is None:
             return
         for v in live.vehicles.values():
-            heard = v.state_wall if v.state_wall is not None else v.sent_wall
+            if not self.bus.connected.is_set():
+                return  # the link cannot hear anyone: no one is silent
+            heard = max(v.state_wall or 0.0, v.sent_wall or 0.0, self.connected_since)
             if v.status not in ("down", "silent") and heard is not None and now - heard > self.config.fleet_silent_s:
                 self._down(live, v, now, "silent")
         if live.state in ("dispatched", "running") and not live.pending and all(

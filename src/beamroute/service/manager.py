@@ -154,6 +154,7 @@ class Manager:
         with self._lock:
             self._futures[plan_id] = fut
         fut.add_done_callback(lambda f: self._solved(plan_id, f))
+        self._notify(plan_id, "state")  # queued (the fleet link subscribes to a live plan's vehicles now)
 
     def _submit_solve(self, fn: Callable[..., Any], *args: Any) -> Any:
         """A solve (or explain) job: to the Dask cluster, or the solve pool. Both futures have

@@ -1,0 +1,129 @@
+"""Record the wire and check it (the tests and ``benchmarks/fleet.py``; ``docs/fleet_link.md``).
+
+:class:`Recorder` subscribes to every VDA 5050 topic of a manufacturer and keeps each message
+with its arrival time. :func:`check_wire` judges a recording on its own, from the messages
+alone: every message passes the official schema of its topic; every task is served (its
+``beamroute:serve`` action FINISHED) exactly once; no conflicting pair of tasks is served at
+overlapping times (from the vehicles' state stamps); nothing is served by a vehicle after its
+FATAL error; and how long after each FATAL error a new order (update) went to another vehicle.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from .bus import Bus
+from .wire import BrokerUrl, WireError, check_message, parse_stamp
+
+__all__ = ["Recorder", "WireReport", "check_wire"]
+
+
+class Recorder:
+    """Every message under ``{interface}/{major}/{manufacturer}/#``: ``(wall, topic, payload)``."""
+
+    def __init__(self, broker: BrokerUrl, manufacturer: str, interface: str = "uagv", major: str = "v2"):
+        self.messages: list[tuple[float, str, bytes]] = []
+        self._lock = threading.Lock()
+        self.bus = Bus(broker, f"beamroute-recorder-{time.time_ns() % 10**9}", self._got)
+        self.bus.subscribe(f"{interface}/{major}/{manufacturer}/#")
+
+    def _got(self, topic: str, payload: bytes) -> None:
+        with self._lock:
+            self.messages.append((time.time(), topic, payload))
+
+    def start(self) -> Recorder:
+        if not self.bus.start(10.0):
+            raise RuntimeError("the recorder could not connect to the broker")
+        time.sleep(0.2)  # the subscription is on its way
+        return self
+
+    def stop(self) -> list[tuple[float, str, bytes]]:
+        self.bus.stop()
+        with self._lock:
+            return list(self.messages)
+
+
+@dataclass
+class WireReport:
+    """What :func:`check_wire` found."""
+
+    messages: int = 0
+    invalid: list[str] = field(default_factory=list)
+    served: dict[int, list[tuple[str, float, float]]] = field(default_factory=dict)  # node → [(serial, start, end)]
+    missing: list[int] = field(default_factory=list)
+    twice: list[int] = field(default_factory=list)
+    overlaps: list[tuple[int, int]] = field(default_factory=list)
+    after_fault: list[tuple[str, int]] = field(default_factory=list)
+    reassign_s: list[float] = field(default_factory=list)  # FATAL error → next order to another vehicle (wall)
+
+    @property
+    def ok(self) -> bool:
+        return not (self.invalid or self.missing or self.twice or self.overlaps or self.after_fault)
+
+    def summary(self) -> dict[str, Any]:
+        return {"messages": self.messages, "invalid": len(self.invalid), "served": len(self.served),
+                "missing": self.missing, "twice": self.twice, "overlaps": self.overlaps,
+                "after_fault": self.after_fault, "reassign_s": [round(x, 3) for x in self.reassign_s]}
+
+
+def check_wire(messages: list[tuple[float, str, bytes]], tasks: int, conflicts: list[tuple[int, int]]) -> WireReport:
+    """Judge a recording (see the module docstring); ``tasks``: visit nodes 1..tasks; ``conflicts``:
+    the instance's pairs."""
+    rep = WireReport(messages=len(messages))
+    action_node: dict[str, int] = {}
+    running: dict[str, tuple[str, float]] = {}
+    finished: set[str] = set()
+    fault_at: dict[str, tuple[float, float]] = {}  # serial → (stamp, wall) of its first FATAL state
+    order_walls: list[tuple[float, str]] = []
+    for wall, topic, payload in messages:
+        name, serial = topic.split("/")[-1], topic.split("/")[-2]
+        try:
+            doc = json.loads(payload)
+            check_message(name, doc)
+        except (ValueError, WireError) as exc:
+            rep.invalid.append(f"{topic}: {exc}"[:300])
+            continue
+        if name == "order":
+            order_walls.append((wall, serial))
+            for n in doc["nodes"]:
+                for a in n.get("actions", []):
+                    if a["actionType"] == "beamroute:serve":
+                        p = {q["key"]: q["value"] for q in a.get("actionParameters", [])}
+                        action_node[a["actionId"]] = int(p["node"])
+        elif name == "state":
+            ts = parse_stamp(doc["timestamp"]) or 0.0
+            if any(e["errorLevel"] == "FATAL" for e in doc["errors"]) and serial not in fault_at:
+                fault_at[serial] = (ts, wall)
+            for a in doc["actionStates"]:
+                aid = a["actionId"]
+                if aid not in action_node:
+                    continue
+                if a["actionStatus"] == "RUNNING" and aid not in running:
+                    running[aid] = (serial, ts)
+                elif a["actionStatus"] == "FINISHED" and aid not in finished:
+                    finished.add(aid)
+                    who, start = running.get(aid, (serial, ts))
+                    rep.served.setdefault(action_node[aid], []).append((who, start, ts))
+                    if who in fault_at and start >= fault_at[who][0]:
+                        rep.after_fault.append((who, action_node[aid]))
+    _judge(rep, tasks, conflicts, fault_at, order_walls)
+    return rep
+
+
+def _judge(rep: WireReport, tasks: int, conflicts: list[tuple[int, int]], fault_at: dict[str, tuple[float, float]],
+           order_walls: list[tuple[float, str]]) -> None:
+    rep.missing = [v for v in range(1, tasks + 1) if v not in rep.served]
+    rep.twice = [v for v, got in rep.served.items() if len(got) > 1]
+    for i, j in conflicts:
+        for _, a0, a1 in rep.served.get(i, []):
+            for _, b0, b1 in rep.served.get(j, []):
+                if a0 < b1 and b0 < a1:
+                    rep.overlaps.append((i, j))
+    for serial, (_, wall) in fault_at.items():
+        later = [w for w, s in order_walls if s != serial and w >= wall]
+        if later:
+            rep.reassign_s.append(min(later) - wall)

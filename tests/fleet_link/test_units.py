@@ -1,0 +1,113 @@
+"""The fleet link's pieces without a broker: addresses, topics, the schema check of incoming
+messages, time stamps, the release rule, the clock."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("jsonschema")
+
+from beamroute.fleet_link.link import Clock  # noqa: E402
+from beamroute.fleet_link.release import release_index, same_base, services_of, wire_nodes  # noqa: E402
+from beamroute.fleet_link.sim import parse_fail  # noqa: E402
+from beamroute.fleet_link.wire import WireError, decode, parse_broker, parse_stamp, parse_topic, stamp  # noqa: E402
+
+
+def test_broker_urls():
+    b = parse_broker("mqtt://127.0.0.1:1884")
+    assert (b.host, b.port, b.tls) == ("127.0.0.1", 1884, False)
+    assert parse_broker("mqtts://u:p%40ss@broker.example").port == 8883
+    assert parse_broker("mqtts://u:p%40ss@broker.example").password == "p@ss"
+    for bad in ("http://x:1", "mqtt://", "mqtt://h:1/path", "mqtt://h:99999"):
+        with pytest.raises(ValueError, match="--mqtt"):
+            parse_broker(bad)
+
+
+def test_topics():
+    assert parse_topic("uagv/v2/M/amr-1/state") == ("uagv", "v2", "M", "amr-1", "state")
+    for bad in ("uagv/v2/M/amr-1/secrets", "uagv/v2/M/../state", "uagv/v2/M/a/b/state", "uagv/v2/M/.x/state"):
+        assert parse_topic(bad) is None
+
+
+def _state(**over) -> dict:
+    doc = {"headerId": 1, "timestamp": "2026-01-01T00:00:00.000Z", "version": "2.1.0", "manufacturer": "M",
+           "serialNumber": "a", "orderId": "", "orderUpdateId": 0, "lastNodeId": "", "lastNodeSequenceId": 0,
+           "nodeStates": [], "edgeStates": [], "driving": False, "actionStates": [],
+           "batteryState": {"batteryCharge": 100.0, "charging": False}, "operatingMode": "AUTOMATIC", "errors": [],
+           "safetyState": {"eStop": "NONE", "fieldViolation": False}}
+    doc.update(over)
+    return doc
+
+
+def test_decode_takes_valid_messages_only():
+    assert decode("state", json.dumps(_state()).encode())["serialNumber"] == "a"
+    for payload in (b"\xff\xfe", b"not json", b"[1, 2]", b'{"headerId": NaN}',
+                    json.dumps(_state(driving="yes")).encode(),
+                    json.dumps({k: v for k, v in _state().items() if k != "errors"}).encode(),
+                    b"[" * 100_000, b" " * (5 * 2**20)):
+        with pytest.raises(WireError):
+            decode("state", payload)
+
+
+def test_stamps_round_trip():
+    assert stamp(0) == "1970-01-01T00:00:00.000Z"
+    assert parse_stamp(stamp(1767225600.25)) == pytest.approx(1767225600.25)
+    assert parse_stamp("yesterday") is None and parse_stamp(5) is None
+
+
+def _order() -> dict:
+    def serve(v: int, t: str) -> dict:
+        return {"actionType": "beamroute:serve", "actionId": f"o-serve-{v}", "blockingType": "SOFT",
+                "actionParameters": [{"key": "duration", "value": 5.0}, {"key": "startTime", "value": t},
+                                     {"key": "node", "value": v}]}
+    nodes = [{"nodeId": "depot", "sequenceId": 0, "released": True, "actions": []},
+             {"nodeId": "node1", "sequenceId": 2, "released": True, "actions": [serve(1, "1970-01-01T00:00:10.00Z")]},
+             {"nodeId": "node2", "sequenceId": 4, "released": True, "actions": [serve(2, "1970-01-01T00:00:30.00Z")]},
+             {"nodeId": "depot", "sequenceId": 6, "released": True, "actions": []}]
+    edges = [{"edgeId": f"{a['nodeId']}->{b['nodeId']}", "sequenceId": a["sequenceId"] + 1, "released": True,
+              "startNodeId": a["nodeId"], "endNodeId": b["nodeId"], "maxSpeed": 2.0, "length": 10.0, "actions": []}
+             for a, b in zip(nodes, nodes[1:])]
+    return {"nodes": nodes, "edges": edges}
+
+
+def test_release_rule_waits_for_the_planned_start_and_the_conflicts():
+    order = _order()
+    services = services_of(order)
+    assert [(s.node, s.start_s, s.drive_s) for s in services] == [(1, 10.0, 5.0), (2, 30.0, 5.0)]
+    always = lambda s: True  # noqa: E731
+    assert release_index(order, services, 0.0, always) == 0  # node1 not before 10 - 5 s
+    assert release_index(order, services, 5.0, always) == 1
+    assert release_index(order, services, 24.9, always) == 1
+    assert release_index(order, services, 25.0, always) == 3  # node2, then the depot
+    assert release_index(order, services, 25.0, lambda s: s.node != 2) == 1  # a conflicting service still runs
+    assert release_index(order, services, 0.0, always, at_least=1) == 1  # a base never shrinks
+    assert release_index(order, services, 0.0, always, at_least=2) == 3  # and runs on to the next service
+
+
+def test_wire_nodes_and_bases():
+    order = _order()
+    nodes, edges = wire_nodes(order, 1, 2, start_s=1000.0)
+    assert [(n["nodeId"], n["released"]) for n in nodes] == [("node1", True), ("node2", True), ("depot", False)]
+    assert [e["released"] for e in edges] == [True, False]
+    assert nodes[1]["actions"][0]["actionParameters"][1]["value"] == "1970-01-01T00:17:10.000Z"
+    other = json.loads(json.dumps(order))
+    other["nodes"][2]["actions"][0]["actionId"] = "o2-serve-2"
+    assert same_base(order, other, 1) and not same_base(order, other, 2)
+
+
+def test_clock_follows_a_fast_fleet():
+    c = Clock()
+    c.seen(1000.0, 0.0)
+    c.seen(1040.0, 2.0)
+    assert c.rate == pytest.approx(20.0)
+    assert c.now(3.0) == pytest.approx(1060.0)
+    assert c.now(2.5) == pytest.approx(1060.0)  # never backwards
+
+
+def test_fail_option():
+    assert parse_fail(["b@25"], ["a", "b"]) == {"b": 25.0}
+    for bad in ("c@3", "b", "b@-1", "b@x"):
+        with pytest.raises(ValueError, match="--fail"):
+            parse_fail([bad], ["a", "b"])
