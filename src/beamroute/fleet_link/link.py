@@ -128,8 +128,10 @@ class Live:
     pending: list[tuple[dict[str, Any], float]] = field(default_factory=list)  # (event, wall of its message)
     last_at: float = 0.0
     n_nodes: int = 0
+    conflict_n: int = 0  # the nodes ``conflicts`` covers
     reactions: list[float] = field(default_factory=list)  # message → order updates out, wall seconds
     replans: int = 0
+    timings: list[tuple[float, float, float]] = field(default_factory=list)  # re-plan, orders, publish (s)
     orders_sent: int = 0
     worker: asyncio.Task | None = None
     wake: asyncio.Event = field(default_factory=asyncio.Event)
@@ -399,11 +401,19 @@ class FleetLink:
         orders = json.loads(text)
         data = json.loads(row.solution)
         inst = data.get("instance", {})
-        live.n_nodes = len(inst.get("nodes", []))
-        live.conflicts = {}
-        for i, j in await asyncio.to_thread(conflict_pairs, inst):
-            live.conflicts.setdefault(int(i), set()).add(int(j))
-            live.conflicts.setdefault(int(j), set()).add(int(i))
+        n_old, live.n_nodes = live.conflict_n, len(inst.get("nodes", []))
+        if live.n_nodes != n_old:
+            if n_old and all(w in live.redo for w in range(n_old + 1, live.n_nodes + 1)):
+                for w in range(n_old + 1, live.n_nodes + 1):  # served again where it was: the same pairs
+                    live.conflicts[w] = set(live.conflicts.get(live.redo[w], ()))
+                    for u in live.conflicts[w]:
+                        live.conflicts.setdefault(u, set()).add(w)
+            else:
+                live.conflicts = {}
+                for i, j in await asyncio.to_thread(conflict_pairs, inst):
+                    live.conflicts.setdefault(int(i), set()).add(int(j))
+                    live.conflicts.setdefault(int(j), set()).add(int(i))
+            live.conflict_n = live.n_nodes
         live.revision = row.revision
         live.starts, live.robot_of = {}, {}
         for order, v in zip(orders, live.vehicles.values()):
@@ -446,6 +456,7 @@ class FleetLink:
                     events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
                                    "service_s": self._duration(live, node)})
                     live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = live.redo.get(node, node)
+        clock = time.perf_counter()
         try:
             await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
         except ApiError as exc:
@@ -453,8 +464,12 @@ class FleetLink:
                       [e["type"] for e in events], exc.message)
             return
         live.last_at, live.replans = at, live.replans + 1
+        replanned = time.perf_counter()
         await self._load(live)
+        loaded = time.perf_counter()
         self._publish_due(live)
+        live.timings.append((round(replanned - clock, 3), round(loaded - replanned, 3),
+                             round(time.perf_counter() - loaded, 3)))
         done = time.time()
         live.reactions += [done - w for _, w in batch]
 
@@ -573,7 +588,7 @@ class FleetLink:
             "clock_rate": round(self.clock.rate, 3),
             "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
             "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
-            "reaction_s": reactions,
+            "reaction_s": reactions, "replan_timings_s": live.timings,
             "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
                              "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
                              "online": v.online, "speed_max": v.speed_max}
