@@ -116,6 +116,7 @@ def main() -> None:
         fleet = got.get("fleet") or {}
         report = check_wire(wire, args.tasks, conflict_pairs(doc))
         reactions = fleet.get("reaction_s", [])
+        downs = (fleet.get("reaction_by_event_s") or {}).get("robot_down", [])
         out = {
             "agvs": args.agvs, "tasks": args.tasks, "failures": fails, "speedup": args.speedup,
             "fleet_state": got.get("fleet_state"), "wall_s": round(wall, 1), "plan_t_s": fleet.get("plan_t_s"),
@@ -126,6 +127,8 @@ def main() -> None:
             "reaction_s": {"n": len(reactions), "p50": round(percentile(reactions, 0.5), 3),
                            "p95": round(percentile(reactions, 0.95), 3),
                            "max": round(max(reactions), 3) if reactions else None},
+            "failure_reaction_s": {"n": len(downs), "p50": round(percentile(downs, 0.5), 3),
+                                   "p95": round(percentile(downs, 0.95), 3), "max": max(downs) if downs else None},
             "replan_timings_s": fleet.get("replan_timings_s"),
             "fault_to_other_order_s": [round(x, 3) for x in report.reassign_s],
             "ok": report.ok and got.get("fleet_state") == "finished",

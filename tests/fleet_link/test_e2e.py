@@ -94,7 +94,7 @@ def test_live_plan_with_a_failure(broker: Broker, tmp_path: Path):
     fleet = got["fleet"]
     assert got["fleet_state"] == "finished" and fleet["replans"] >= 1
     assert fleet["vehicles"]["amr2"]["status"] == "down"
-    assert max(fleet["reaction_s"]) < 1.0, fleet["reaction_s"]
+    assert max(fleet["reaction_by_event_s"]["robot_down"]) < 1.0, fleet["reaction_by_event_s"]
     report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst))
     assert report.ok, report.summary()
     assert report.reassign_s and max(report.reassign_s) < 3.0

@@ -129,7 +129,7 @@ class Live:
     last_at: float = 0.0
     n_nodes: int = 0
     conflict_n: int = 0  # the nodes ``conflicts`` covers
-    reactions: list[float] = field(default_factory=list)  # message → order updates out, wall seconds
+    reactions: list[tuple[str, float]] = field(default_factory=list)  # (event, message → updates out, wall s)
     replans: int = 0
     timings: list[tuple[float, float, float]] = field(default_factory=list)  # re-plan, orders, publish (s)
     orders_sent: int = 0
@@ -471,7 +471,7 @@ class FleetLink:
         live.timings.append((round(replanned - clock, 3), round(loaded - replanned, 3),
                              round(time.perf_counter() - loaded, 3)))
         done = time.time()
-        live.reactions += [done - w for _, w in batch]
+        live.reactions += [(ev["type"], done - w) for ev, w in batch]
 
     def _unserved_started(self, live: Live, serial: str, at: float) -> list[int]:
         """Nodes of ``serial``'s route planned to start by ``at`` that the wire shows not served."""
@@ -581,14 +581,17 @@ class FleetLink:
         if live is None:
             return None
         state = None if live.state == "waiting" else live.state
-        reactions = sorted(live.reactions)
+        reactions = sorted(round(x, 3) for _, x in live.reactions)
+        by_type: dict[str, list[float]] = {}
+        for kind, x in live.reactions:
+            by_type.setdefault(kind, []).append(round(x, 3))
         return {"fleet_state": state, "fleet": {
             "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
             "plan_t_s": None if live.origin is None else round(self._plan_t(live), 3),
             "clock_rate": round(self.clock.rate, 3),
             "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
             "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
-            "reaction_s": reactions, "replan_timings_s": live.timings,
+            "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
             "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
                              "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
                              "online": v.online, "speed_max": v.speed_max}
