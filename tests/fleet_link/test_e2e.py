@@ -145,3 +145,25 @@ def test_garbage_broker_restart_and_a_silent_vehicle(broker: Broker, tmp_path: P
     report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst))
     assert len(report.invalid) == 4 * len(evil), report.invalid[:3]  # only the garbage sent above
     assert not report.overlaps, report.summary()
+
+
+@pytest.mark.slow
+def test_a_fleet_that_starts_late_gets_its_orders(broker: Broker, tmp_path: Path):
+    """The vehicles connect after the plan went out (its orders unheard): each gets its order
+    again, whole, once its state shows it has none, and the shift completes."""
+    inst, path = _instance(tmp_path, nodes=6, robots=2, seed=2)
+    srv = serve(tmp_path, broker, "--vehicle-timeout", "30")
+    sim = None
+    try:
+        with srv.client() as c:
+            plan_id = _post_live(c, inst, ["a", "b"], limit=0.5)
+            deadline = time.monotonic() + 30
+            while c.get(f"/v1/plans/{plan_id}").json().get("fleet_state") is None and time.monotonic() < deadline:
+                time.sleep(0.1)
+            sim, _ = start_sim(tmp_path, broker, ["a", "b"], path, 20.0)
+            got = _wait_finished(c, plan_id, 40)
+    finally:
+        if sim is not None:
+            stop(sim)
+        srv.kill()
+    assert {int(k) for k in got["fleet"]["served"]} == set(range(1, 7))

@@ -111,3 +111,24 @@ def test_fail_option():
     for bad in ("c@3", "b", "b@-1", "b@x"):
         with pytest.raises(ValueError, match="--fail"):
             parse_fail([bad], ["a", "b"])
+
+
+def test_cli_refuses_bad_options(tmp_path):
+    from typer.testing import CliRunner
+
+    from beamroute.cli.app import app
+
+    inst = tmp_path / "inst.json"
+    inst.write_text("{}")
+    runner = CliRunner()
+    for args, needle in (
+            (["fleet-sim", "--mqtt", "http://x", "--manufacturer", "M", "--serials", "a", "--instance", str(inst)],
+             "--mqtt"),
+            (["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M", "--serials", "a,a", "--instance", str(inst)],
+             "--serials"),
+            (["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M/#", "--serials", "a", "--instance", str(inst)],
+             "--manufacturer"),
+            (["serve", "--mqtt", "mqtt://h:1", "--major", "v+", "--db", str(tmp_path / "x.sqlite")], "--major")):
+        got = runner.invoke(app, args)
+        assert got.exit_code == 2, (args, got.output)
+        assert needle in got.output

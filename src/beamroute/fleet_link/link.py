@@ -46,6 +46,9 @@ TICK_S = 0.05
 #: a last will (CONNECTIONBROKEN) stands when this many wall seconds pass without the link losing
 #: the broker itself and without a word from the vehicle
 BROKEN_GRACE_S = 0.4
+#: a vehicle whose state shows no sign of its order this many wall seconds after it was sent gets
+#: the order again, whole
+RESEND_S = 1.0
 
 
 class Clock:
@@ -89,6 +92,8 @@ class Vehicle:
     first: int = 0  # index of the wire order's first node in the full order
     released: int = -1  # index of the last released node in the full order
     needs_new_order: bool = False
+    resend: bool = False
+    last_send: float = 0.0  # wall time of the last order message
     cancel_id: str | None = None
     dirty: bool = False
     headers: dict[str, int] = field(default_factory=dict)
@@ -263,6 +268,9 @@ class FleetLink:
         v.state, v.state_wall = doc, wall
         if live.origin is None or v.order is None:
             return
+        if (v.update_id >= 0 and v.cancel_id is None and doc["orderId"] != v.order_id
+                and v.status not in ("down", "silent") and wall - v.last_send > RESEND_S):
+            v.resend = True  # it never got its order (it subscribed late, or the message was lost)
         t = self._plan_t(live, ts)
         fatal = any(e.get("errorLevel") == "FATAL" for e in doc["errors"])
         if doc["orderId"] == v.order_id and v.cancel_id is not None:
@@ -513,7 +521,7 @@ class FleetLink:
             if v.needs_new_order:
                 self._new_order(live, v)
             r = release_index(v.order, v.services, t, functools.partial(self._cleared, live, v), max(v.released, 0))
-            if r > v.released or v.dirty:
+            if r > v.released or v.dirty or v.resend:
                 self._send(live, v, r)
 
     def _new_order(self, live: Live, v: Vehicle) -> None:
@@ -534,7 +542,7 @@ class FleetLink:
 
     def _send(self, live: Live, v: Vehicle, released: int) -> None:
         assert v.order is not None and live.origin is not None
-        stitch = v.first if v.update_id < 0 else max(v.released, v.first)
+        stitch = v.first if v.update_id < 0 or v.resend else max(v.released, v.first)
         nodes, edges = wire_nodes(v.order, stitch, released, self._rename(live), live.origin)
         for n in nodes:  # the wire names the original task of a re-served one
             for a in n.get("actions", []):
@@ -546,7 +554,7 @@ class FleetLink:
                "orderUpdateId": v.update_id + 1, "nodes": nodes, "edges": edges}
         if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "order"), doc, qos=1):
             v.update_id += 1
-            v.released, v.dirty = released, False
+            v.released, v.dirty, v.resend, v.last_send = released, False, False, time.time()
             live.orders_sent += 1
         else:
             v.headers["order"] -= 1  # not sent: the same header next time
