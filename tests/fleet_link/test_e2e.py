@@ -167,3 +167,55 @@ def test_a_fleet_that_starts_late_gets_its_orders(broker: Broker, tmp_path: Path
             stop(sim)
         srv.kill()
     assert {int(k) for k in got["fleet"]["served"]} == set(range(1, 7))
+
+
+@pytest.mark.slow
+def test_virtual_vehicle_takes_updates_and_cancel_order(broker: Broker, tmp_path: Path):
+    """A vehicle stops at its last base node, drives on after an update stitched there, refuses
+    an update that does not start at its base's end, and after cancelOrder stops and takes a
+    new order."""
+    _, path = _instance(tmp_path, nodes=4, robots=1, seed=1)
+    import beamroute as br
+    from beamroute.fleet_link.release import wire_nodes
+    from beamroute.io.export.vda5050 import vda5050_orders
+
+    instance = read_instance(path)
+    full = vda5050_orders(instance, br.solve(instance, "ca", "heuristic", time_limit=0.5).plan, manufacturer="M",
+                          serials=["a"])[0]
+    sim = FleetSim(parse_broker(broker.url), "M", ["a"], instance, speedup=50.0)
+    th = threading.Thread(target=sim.run, args=(30.0,), daemon=True)
+    th.start()
+    rec = Recorder(parse_broker(broker.url), "M").start()
+    assert sim.buses["a"].connected.wait(10)
+    time.sleep(0.3)
+    v = sim.vehicles["a"]
+
+    def send(first: int, released: int, update: int, order_id: str = full["orderId"]) -> None:
+        nodes, edges = wire_nodes(full, first, released)
+        rec.bus.publish("uagv/v2/M/a/order", {**full, "orderId": order_id, "orderUpdateId": update, "nodes": nodes,
+                                              "edges": edges}, qos=1)
+
+    def wait(cond, s: float = 10.0) -> None:  # noqa: ANN001
+        deadline = time.monotonic() + s
+        while not cond() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert cond()
+
+    send(0, 1, 0)
+    wait(lambda: v.at == 1 and v.serving is None and not v.driving)  # served node 1, waits there
+    send(2, 3, 1)  # does not start at the base's end: refused
+    wait(lambda: any(e["errorType"] == "orderUpdateError" for e in v.errors))
+    assert v.update_id == 0
+    send(1, 2, 2)
+    wait(lambda: v.at == 2 and v.serving is None and not v.driving)
+    rec.bus.publish("uagv/v2/M/a/instantActions", {
+        "headerId": 0, "timestamp": "2026-01-01T00:00:00.00Z", "version": "2.1.0", "manufacturer": "M",
+        "serialNumber": "a", "actions": [{"actionType": "cancelOrder", "actionId": "c1", "blockingType": "HARD"}]},
+        qos=1)
+    wait(lambda: v.actions.get("c1", {}).get("actionStatus") == "FINISHED")
+    send(2, len(full["nodes"]) - 1, 0, order_id="second")
+    wait(lambda: v.order_id == "second" and v.at == len(v.nodes) - 1 and not v.driving and v.serving is None)
+    sim.stop()
+    th.join(10)
+    report = check_wire(rec.stop(), 0, [])
+    assert not report.invalid, report.invalid[:3]
