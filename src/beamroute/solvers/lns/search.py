@@ -66,7 +66,7 @@ def _sigint_held() -> Iterator[None]:
 
 #: About how long a cold compile of every kernel takes on this project's reference machine
 #: (2 cores; ``benchmarks/README.md``, "Start-up and the first run"), said before it starts.
-COLD_COMPILE_S = 20
+COLD_COMPILE_S = 30
 
 
 def warm_up(on_compile: Callable[[], None] | None = None) -> float:
