@@ -9,7 +9,6 @@ and explanation. Bad input is 400 / 413 / 422 with one line (``message``) and th
 from __future__ import annotations
 
 import asyncio
-import hmac
 import json
 import re
 import uuid
@@ -24,13 +23,13 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 from fastapi.security import HTTPBearer
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .._version import __version__
 from ..instance import InstanceError
 from ..io.instance_json import instance_from_dict
 from . import jobs
 from .config import ServiceConfig
+from .guard import Guard, error_body
 from .manager import Manager, QueueFull
 from .models import (
     ErrorOut,
@@ -96,82 +95,6 @@ def _failure(f: jobs.JobFailure, prefix: list[Any]) -> ApiError:
     return ApiError(422, _one_line(f.message), _loc(f.field, prefix) if f.field else prefix, f.kind)
 
 
-def _error_body(message: str, detail: list[dict[str, Any]] | None = None) -> dict[str, Any]:
-    return {"message": message, "detail": detail or []}
-
-
-# ------------------------------------------------------------------ ASGI middleware: body size and tokens
-class Guard:
-    """Before any route: the bearer token for ``/v1`` (401 without a valid one) and the body
-    size (413 above ``--max-body-bytes``; the body is read once, up to the limit, and replayed)."""
-
-    def __init__(self, app: ASGIApp, config: ServiceConfig):
-        self.app, self.config = app, config
-        self._tokens = [t.encode() for t in config.tokens]
-
-    def _authorised(self, scope: Scope) -> bool:
-        if not self._tokens:
-            return True
-        header = dict(scope.get("headers") or []).get(b"authorization", b"")
-        kind, _, token = header.partition(b" ")
-        ok = False
-        for t in self._tokens:  # every token compared, in constant time
-            ok |= hmac.compare_digest(token.strip(), t)
-        return kind.lower() == b"bearer" and ok
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        path = scope.get("path", "")
-        if (path == "/v1" or path.startswith("/v1/")) and not self._authorised(scope):
-            await _send_json(send, 401, _error_body("a valid bearer token is needed (Authorization: Bearer TOKEN)"),
-                             {"www-authenticate": "Bearer"})
-            return
-        limit = self.config.max_body_bytes
-        length = dict(scope.get("headers") or []).get(b"content-length")
-        if length is not None and (not length.isdigit() or int(length) > limit):
-            await _send_json(send, 413, _error_body(f"the request body is larger than {limit} bytes "
-                                                    "(--max-body-bytes)"))
-            return
-        if scope.get("method") not in ("POST", "PUT", "PATCH"):
-            await self.app(scope, receive, send)
-            return
-        chunks, total = [], 0
-        while True:
-            msg = await receive()
-            if msg["type"] == "http.disconnect":
-                return
-            body = msg.get("body", b"")
-            total += len(body)
-            if total > limit:
-                await _send_json(send, 413, _error_body(f"the request body is larger than {limit} bytes "
-                                                        "(--max-body-bytes)"))
-                return
-            chunks.append(body)
-            if not msg.get("more_body"):
-                break
-        whole = b"".join(chunks)
-        done = False
-
-        async def replay() -> Message:
-            nonlocal done
-            if not done:
-                done = True
-                return {"type": "http.request", "body": whole, "more_body": False}
-            return await receive()
-
-        await self.app(scope, replay, send)
-
-
-async def _send_json(send: Send, status: int, body: dict[str, Any], headers: dict[str, str] | None = None) -> None:
-    raw = json.dumps(body).encode()
-    hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(raw)).encode())]
-    hdrs += [(k.encode(), v.encode()) for k, v in (headers or {}).items()]
-    await send({"type": "http.response.start", "status": status, "headers": hdrs})
-    await send({"type": "http.response.body", "body": raw})
-
-
 # ------------------------------------------------------------------ the app
 #: an extension of the app (the fleet link): entered once the store and the pools are open
 Extension = Callable[[FastAPI], AbstractAsyncContextManager[None]]
@@ -219,7 +142,7 @@ def create_app(config: ServiceConfig | None = None, extensions: Sequence[Extensi
 # ------------------------------------------------------------------ errors
 async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
     detail = [] if exc.loc is None else [{"loc": exc.loc, "msg": exc.message, "type": exc.kind}]
-    return JSONResponse(_error_body(exc.message, detail), status_code=exc.status, headers=exc.headers)
+    return JSONResponse(error_body(exc.message, detail), status_code=exc.status, headers=exc.headers)
 
 
 async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -228,21 +151,21 @@ async def _invalid(request: Request, exc: RequestValidationError) -> JSONRespons
     first = detail[0] if detail else {"loc": [], "msg": "invalid request"}
     where = ".".join(str(p) for p in first["loc"][1:] if p != "body") or "body"
     more = f" (and {len(detail) - 1} more)" if len(detail) > 1 else ""
-    return JSONResponse(_error_body(f"{where}: {first['msg']}{more}", detail), status_code=422)
+    return JSONResponse(error_body(f"{where}: {first['msg']}{more}", detail), status_code=422)
 
 
 async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-    return JSONResponse(_error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
+    return JSONResponse(error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
                         headers=getattr(exc, "headers", None))
 
 
 async def _broken(request: Request, exc: BrokenProcessPool) -> JSONResponse:
-    return JSONResponse(_error_body("a worker process died (killed or out of memory); a new one is starting, "
+    return JSONResponse(error_body("a worker process died (killed or out of memory); a new one is starting, "
                                     "retry"), status_code=503, headers={"Retry-After": "5"})
 
 
 async def _internal(request: Request, exc: Exception) -> JSONResponse:
-    return JSONResponse(_error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"),
+    return JSONResponse(error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"),
                         status_code=500)
 
 
