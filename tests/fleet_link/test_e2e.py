@@ -15,7 +15,7 @@ import pytest
 from tests.fleet_link.conftest import Broker, serve, start_sim, stop
 from tests.service.conftest import small_instance
 
-from beamroute.fleet_link.link import conflict_pairs
+from beamroute.fleet_link.live import conflict_pairs
 from beamroute.fleet_link.record import Recorder, check_wire
 from beamroute.fleet_link.sim import FleetSim
 from beamroute.fleet_link.wire import parse_broker

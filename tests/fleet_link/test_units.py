@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("jsonschema")
 
-from beamroute.fleet_link.link import Clock  # noqa: E402
+from beamroute.fleet_link.live import Clock  # noqa: E402
 from beamroute.fleet_link.release import release_index, same_base, services_of, wire_nodes  # noqa: E402
 from beamroute.fleet_link.sim import parse_fail  # noqa: E402
 from beamroute.fleet_link.wire import WireError, decode, parse_broker, parse_stamp, parse_topic, stamp  # noqa: E402
