@@ -5,6 +5,7 @@ and the report's numbers against the CSV."""
 from __future__ import annotations
 
 import csv
+import json
 import os
 import re
 import signal
@@ -145,7 +146,9 @@ def test_resume_after_sigkill_is_identical(tmp_path):
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool workers
     proc.wait()
-    partial = len(list((out / "tasks").glob("*.json")))
+    # finished tasks only: a worker killed a moment before the CLI may leave a 'failed' record,
+    # which a resume runs again
+    partial = sum(json.loads(f.read_text()).get("state") == "done" for f in (out / "tasks").glob("*.json"))
     assert 1 <= partial < 6, "the kill should land mid-sweep"
     assert not (out / "results.csv").exists()
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
