@@ -29,6 +29,7 @@ def _instance(tmp: Path, nodes: int = 12, robots: int = 3, seed: int = 7) -> tup
     return inst, path
 
 
+@pytest.mark.slow  # broker + service + virtual fleet: seconds
 def test_smoke_virtual_fleet_serves_an_order(broker: Broker, tmp_path: Path):
     """One vehicle, one exported order: it drives, serves, comes back; every message is valid."""
     inst, path = _instance(tmp_path, nodes=3, robots=1)

@@ -38,8 +38,9 @@ def _chromium() -> str | None:
 
 
 CHROMIUM = _chromium()
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no system Chromium found (chromium, chromium-browser or "
-                                                        "google-chrome on the PATH; .ci/run installs it with apt-get)")
+pytestmark = [pytest.mark.slow,  # a real browser: ~20 s, the slow tier
+              pytest.mark.skipif(CHROMIUM is None, reason="no system Chromium found (chromium, chromium-browser or "
+                                                        "google-chrome on the PATH; .ci/run installs it with apt-get)")]
 
 
 @pytest.fixture(scope="module")
