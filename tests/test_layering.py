@@ -29,7 +29,7 @@ ROOT = "beamroute"
 #: The table of docs/design/architecture.md: a module may import its own layer and the layers
 #: with a smaller number, never a larger one.
 LAYERS: dict[str, int] = {
-    "_version": 1, "units": 1, "network": 1, "lanes": 1, "resources": 1,
+    "_version": 1, "errors": 1, "checks": 1, "units": 1, "network": 1, "lanes": 1, "resources": 1,
     "channel": 2, "channel_models": 2,
     "conflicts": 3,
     "instance": 4, "instance_fields": 4, "travel": 4, "fleet": 4,

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .channel_models import ChannelModel, PaperChannel
+from .errors import BeamrouteError
 from .network import Network
 from .units import SPEED_OF_LIGHT_MPS, db_to_lin, dbm_to_watt
 
@@ -197,7 +198,7 @@ class ChannelDraw:
     los: np.ndarray
 
 
-class RadioMapError(ValueError):
+class RadioMapError(BeamrouteError, ValueError):
     """A radio map file or array that cannot be used (the field is named)."""
 
 

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import BeamrouteError
 from .units import SPEED_OF_LIGHT_MPS
 
 if TYPE_CHECKING:  # typing only: channel imports this module
@@ -48,7 +49,7 @@ __all__ = [
 CHANNEL_MODELS: tuple[str, ...] = ("paper", "inf-sl", "inf-dl", "inf-sh", "inf-dh")
 
 
-class ChannelModelError(ValueError):
+class ChannelModelError(BeamrouteError, ValueError):
     """An unknown channel model or a bad parameter of one (the field is named)."""
 
 

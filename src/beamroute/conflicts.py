@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .channel import ChannelParams, RadioMap, main_lobe_gain, mean_path_loss
+from .errors import NamedFieldError
 from .network import Network
 
 __all__ = ["CONFLICT_MODELS", "conflict_pairs", "count_pairs", "ConflictError"]
@@ -31,8 +32,11 @@ __all__ = ["CONFLICT_MODELS", "conflict_pairs", "count_pairs", "ConflictError"]
 CONFLICT_MODELS = ("beam_pairs", "main_lobe", "sinr")
 
 
-class ConflictError(ValueError):
-    """An invalid conflict specification."""
+class ConflictError(NamedFieldError):
+    """An invalid conflict specification: ``field`` names the part (``model``, ``threshold_db``),
+    ``reason`` what is wrong (``conflicts field 'model': …``)."""
+
+    label = "conflicts"
 
 
 def _as_pairs(mask: np.ndarray) -> np.ndarray:
@@ -72,9 +76,7 @@ def conflict_pairs(
     if model == "sinr":
         params = channel or ChannelParams()
         if not np.isfinite(threshold_db) or threshold_db < 0:
-            raise ConflictError(
-                f"conflicts field 'threshold_db': must be a non-negative number of dB, got {threshold_db!r}"
-            )
+            raise ConflictError("threshold_db", f"must be a non-negative number of dB, got {threshold_db!r}")
         gm = main_lobe_gain(network.beams, params.side_gain)
         dist = np.linalg.norm(xy[:, None, :] - network.bs_xy[None, :, :], axis=-1)
         if radio_map is not None:
@@ -89,7 +91,7 @@ def conflict_pairs(
         drop_db = 10.0 * np.log10(1.0 + interference / params.noise_w)
         hit = (drop_db > threshold_db) & other_bs
         return _as_pairs(hit | hit.T)
-    raise ConflictError(f"conflicts field 'model': unknown model {model!r}; use one of {CONFLICT_MODELS}")
+    raise ConflictError("model", f"unknown model {model!r}; use one of {CONFLICT_MODELS}")
 
 
 def count_pairs(network: Network, xy: ArrayLike, **kwargs: Any) -> dict[str, int]:

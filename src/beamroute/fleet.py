@@ -4,7 +4,6 @@ allowed tasks, checked by :func:`check_fleet`, and the allowed mask :func:`allow
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -12,19 +11,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .checks import positive
+from .errors import NamedFieldError
 from .travel import GraphTravel, MatrixTravel, TravelModel
 
 __all__ = ["Robot", "FleetError", "check_fleet", "allowed_mask", "travel_matrix", "robot_travel_matrix", "start_vertex"]
 
 
-class FleetError(ValueError):
+class FleetError(NamedFieldError):
     """An invalid fleet; ``field`` names the part (``fleet[1].tasks``), ``reason`` says what is
     wrong and the fix (the instance turns it into an ``InstanceError``)."""
 
-    def __init__(self, field_name: str, message: str) -> None:
-        self.field = field_name
-        self.reason = message
-        super().__init__(f"fleet field '{field_name}': {message}")
+    label = "fleet"
 
 
 @dataclass(frozen=True)
@@ -62,10 +60,7 @@ def check_fleet(fleet: Any, robots: int, n: int) -> tuple[Robot, ...] | None:
             raise FleetError(f"fleet[{k}]", f"expected a Robot, got {type(rob).__name__}")
         speed = rob.speed
         if speed is not None:
-            if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
-                    math.isfinite(speed) and speed > 0):
-                raise FleetError(f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got {speed!r:.60}")
-            speed = float(speed)
+            speed = positive(speed, f"fleet[{k}].speed_mps", "speed in m/s", error=FleetError)
         start = rob.start_xy
         if start is not None:
             start = _point(start, f"fleet[{k}].start_xy_m")

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from .channel import ChannelParams
 from .channel_models import ChannelModelError, parse_channel
+from .checks import size, whole
 from .conflicts import CONFLICT_MODELS, ConflictError, conflict_pairs
 from .fleet import FleetError, Robot, allowed_mask, check_fleet, robot_travel_matrix, start_vertex, travel_matrix
 from .instance_fields import (
@@ -153,8 +154,7 @@ class Instance:
         n = len(xy)
         if n == 0:
             raise InstanceError("nodes", "an instance needs at least one visit node")
-        if n > MAX_NODES:
-            raise InstanceError("nodes", f"{n} visit nodes is more than the {MAX_NODES} beamroute accepts")
+        size(n, "nodes", MAX_NODES, "visit nodes", error=InstanceError)
         service = finite_array(self.service, (n,), "nodes[].service_s")
         k = _first(service <= 0)
         if k is not None:
@@ -502,7 +502,7 @@ def model_pairs(spec: Mapping[str, Any], network: Network | None, xy: np.ndarray
     try:
         return conflict_pairs(network, np.asarray(xy, dtype=float), spec["model"], **params)
     except ConflictError as exc:
-        raise InstanceError("conflicts.model", str(exc).split(": ", 1)[-1]) from None
+        raise InstanceError(f"conflicts.{exc.field}", exc.reason) from None
 
 
 def pairs_match_model(instance: Instance) -> bool:
@@ -553,8 +553,7 @@ def generate(
     """
     if scenario not in ("A", "B"):
         raise InstanceError("scenario", f"unknown scenario {scenario!r}; use 'A' (collision area) or 'B' (all cells)")
-    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or not 1 <= nodes <= MAX_NODES:
-        raise InstanceError("nodes", f"number of nodes must be a whole number from 1 to {MAX_NODES}, got {nodes!r}")
+    nodes = whole(nodes, "nodes", lo=1, hi=MAX_NODES, error=InstanceError)
     net = network if network is not None else three_cell(DEFAULTS.cell_side_m, DEFAULTS.beams)
     rng = np.random.default_rng(seed)
     xy = net.sample_collision_area(rng, int(nodes)) if scenario == "A" else net.sample_cells(rng, int(nodes))

@@ -8,13 +8,13 @@ frozen dataclass that runs them, and the file formats (``io/``) use the same one
 
 from __future__ import annotations
 
-import math
-import reprlib
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .checks import positive, short_repr, size, whole, window_order
+from .errors import NamedFieldError
 from .fleet import FleetError, travel_matrix
 from .travel import GraphTravel, MatrixTravel, TravelError
 
@@ -26,12 +26,11 @@ MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
 MAX_ROBOTS = 10_000
 
 
-class InstanceError(ValueError):
-    """An invalid instance; ``field`` names the offending field (as in the JSON file)."""
+class InstanceError(NamedFieldError):
+    """An invalid instance; ``field`` names the offending field (as in the JSON file), ``reason``
+    says what is wrong and the fix: ``instance field 'robots': must be …``."""
 
-    def __init__(self, field_name: str, message: str) -> None:
-        self.field = field_name
-        super().__init__(f"instance field '{field_name}': {message}")
+    label = "instance"
 
 
 class InstanceWarning(UserWarning):
@@ -72,22 +71,6 @@ def finite_array(value: Any, shape: tuple[int | None, ...], name: str) -> np.nda
     return arr
 
 
-_REPR = reprlib.Repr()
-_REPR.maxlevel, _REPR.maxstring, _REPR.maxlong, _REPR.maxother = 3, 50, 40, 50
-_REPR.maxtuple = _REPR.maxlist = _REPR.maxarray = _REPR.maxdict = _REPR.maxset = _REPR.maxfrozenset = 4
-
-
-def short_repr(value: Any) -> str:
-    """A ``repr`` of ``value`` cut to 60 characters, for error messages: bounded work whatever
-    the value (``reprlib``: a few items per level, a few levels — a YAML file's nested aliases
-    make a value of billions of items that a plain ``repr`` would build in full)."""
-    try:
-        text = _REPR.repr(value)
-    except Exception:  # a value whose own __repr__ fails: name its type
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _first(mask: ArrayLike) -> int | None:
     """The index of the first ``True`` of ``mask`` (the first offending entry), or ``None``."""
     hits = np.flatnonzero(mask)
@@ -97,13 +80,7 @@ def _first(mask: ArrayLike) -> int | None:
 def _check_window_order(windows: np.ndarray, field_name: str) -> None:
     """Every ``[open, close]`` row of ``windows`` (``[m, 2]``, seconds) opens no later than it
     closes; else an :class:`InstanceError` naming ``field_name`` (``{k}``: the first bad row)."""
-    k = _first(windows[:, 0] > windows[:, 1])
-    if k is not None:
-        raise InstanceError(
-            field_name.format(k=k),
-            f"window opens at {windows[k, 0]:g} s after it closes at {windows[k, 1]:g} s; "
-            "give [open, close] with open <= close",
-        )
+    window_order(windows, field_name, error=InstanceError)
 
 
 def _read_only(arr: np.ndarray) -> np.ndarray:
@@ -158,21 +135,15 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
 
 def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
     """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1), a positive finite speed."""
-    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-        raise InstanceError("robots", f"must be a whole number >= 1, got {short_repr(robots)}")
-    if robots > MAX_ROBOTS:
-        raise InstanceError("robots", f"{robots} robots is more than the {MAX_ROBOTS} beamroute accepts")
+    robots = size(whole(robots, "robots", lo=1, error=InstanceError), "robots", MAX_ROBOTS, "robots",
+                  error=InstanceError)
     if robots > n:
         raise InstanceError(
             "robots",
             f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
             "(paper p1), so use at most as many robots as nodes",
         )
-    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not (
-        math.isfinite(speed) and speed > 0
-    ):
-        raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
-    return int(robots), float(speed)
+    return robots, positive(speed, "speed_mps", "speed in m/s", error=InstanceError)
 
 
 def _check_pairs(value: Any, n: int, name: str) -> np.ndarray:

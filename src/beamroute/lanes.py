@@ -16,13 +16,15 @@ of first occurrence. Errors are :class:`LaneError`, naming the field (``lanes[3]
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from .checks import positive
+from .errors import FieldError
 
 __all__ = ["LaneGraph", "LaneError"]
 
@@ -31,14 +33,17 @@ __all__ = ["LaneGraph", "LaneError"]
 _CHUNK = 32
 
 
-class LaneError(ValueError):
+class LaneError(FieldError):
     """An invalid lane graph or query; ``field`` names the offending part (``lanes[3]``,
-    ``xy``, ``vertex 'A7'``) and the message says what is wrong and the fix."""
+    ``xy``, ``vertex 'A7'``) and ``reason`` says what is wrong and the fix."""
 
-    def __init__(self, field_name: str, message: str) -> None:
-        self.field = field_name
-        self.reason = message
-        super().__init__(f"lane graph {field_name}: {message}")
+    field: str
+
+    def __init__(self, field_name: str, reason: str) -> None:
+        super().__init__(field_name, reason)
+
+    def render(self) -> str:
+        return f"lane graph {self.field}: {self.reason}"
 
 
 def _first(mask: np.ndarray) -> int | None:
@@ -197,9 +202,8 @@ class LaneGraph:
     # ------------------------------------------------------------ shortest paths
     def lane_times(self, speed: float) -> np.ndarray:
         """``[L]`` seconds to drive each lane at ``min(speed, limit)``."""
-        if not (isinstance(speed, (int, float, np.floating, np.integer)) and math.isfinite(speed) and speed > 0):
-            raise LaneError("speed", f"must be a positive finite speed in m/s, got {speed!r}")
-        return self.lane_lengths() / np.minimum(float(speed), self.speed_limit)
+        speed = positive(speed, "speed", "speed in m/s", error=LaneError)
+        return self.lane_lengths() / np.minimum(speed, self.speed_limit)
 
     def _matrix(self, speed: float, reverse: bool = False) -> Any:
         """The lanes as a ``scipy.sparse.csr_matrix`` of seconds (``reverse``: every lane turned)."""

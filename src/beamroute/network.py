@@ -25,6 +25,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .checks import positive, whole
+from .errors import NamedFieldError
+
 __all__ = [
     "Network",
     "NetworkError",
@@ -38,12 +41,21 @@ SQRT3 = math.sqrt(3.0)
 _TWO_PI = 2.0 * math.pi
 #: Relative tolerance used to decide that two BSs are neighbours (distance sqrt(3)·l).
 _ADJ_RTOL = 1e-3
+#: The most beams per base station and rings of a hexagonal grid a network may have.
+MAX_BEAMS = 3600
+MAX_RINGS = 30
 #: Beam overlaps narrower than this fraction of a beam width are rounding slivers.
 _SLIVER = 0.01
 
 
-class NetworkError(ValueError):
-    """An invalid network description (names the field and the problem)."""
+class NetworkError(NamedFieldError):
+    """An invalid network description: ``field`` names the field (``cell_side_m``), ``reason``
+    the problem (``network field 'cell_side_m': …``); with an empty field ``network: reason``."""
+
+    label = "network"
+
+    def render(self) -> str:
+        return super().render() if self.field else f"network: {self.reason}"
 
 
 def _wrap_2pi(a: np.ndarray) -> np.ndarray:
@@ -76,28 +88,17 @@ class Network:
     def __post_init__(self) -> None:
         bs = np.array(self.bs_xy, dtype=float)
         if bs.ndim != 2 or bs.shape[1] != 2 or bs.shape[0] < 1:
-            raise NetworkError(
-                "network field 'base_stations_xy_m': expected a non-empty list of [x, y] pairs"
-            )
+            raise NetworkError("base_stations_xy_m", "expected a non-empty list of [x, y] pairs")
         if not np.all(np.isfinite(bs)):
-            raise NetworkError("network field 'base_stations_xy_m': coordinates must be finite numbers")
-        l = float(self.cell_side)
-        if not math.isfinite(l) or l <= 0:
-            raise NetworkError(
-                f"network field 'cell_side_m': must be a positive number of metres, got {self.cell_side!r}"
-            )
-        if isinstance(self.beams, bool) or int(self.beams) != self.beams or not 1 <= int(self.beams) <= 3600:
-            raise NetworkError(
-                f"network field 'beams': must be a whole number of beams from 1 to 3600, got {self.beams!r}"
-            )
+            raise NetworkError("base_stations_xy_m", "coordinates must be finite numbers")
+        l = positive(self.cell_side, "cell_side_m", "number of metres", error=NetworkError)
+        whole(self.beams, "beams", lo=1, hi=MAX_BEAMS, of="beams", integral_floats=True, error=NetworkError)
         if len(bs) > 1:
             d = np.linalg.norm(bs[:, None, :] - bs[None, :, :], axis=-1)
             np.fill_diagonal(d, np.inf)
             if d.min() < SQRT3 * l * (1 - _ADJ_RTOL):
-                raise NetworkError(
-                    "network field 'base_stations_xy_m': two base stations are closer than "
-                    f"sqrt(3)·cell_side = {SQRT3 * l:.3f} m, so their hexagonal cells would overlap"
-                )
+                raise NetworkError("base_stations_xy_m", "two base stations are closer than "
+                                   f"sqrt(3)·cell_side = {SQRT3 * l:.3f} m, so their hexagonal cells would overlap")
         bs.setflags(write=False)
         junction = np.array(self.junction, dtype=float).reshape(2)
         junction.setflags(write=False)
@@ -291,7 +292,7 @@ class Network:
         """``[n, 2]``, metres: points uniform over the collision area (scenario A)."""
         tri = self.collision_triangles
         if len(tri) == 0:
-            raise NetworkError("network: a single cell has no collision area; scenario A needs two or more cells")
+            raise NetworkError("", "a single cell has no collision area; scenario A needs two or more cells")
         return _uniform_in_triangles(rng, tri, n)
 
     def sample_cells(self, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -332,9 +333,7 @@ def hex_grid(rings: int, cell_side: float = 50.0, beams: int = 12) -> Network:
     The default depot (``junction``) is the bottom vertex ``(0, -l)`` of the central cell, a
     junction of three cells when ``R ≥ 1``.
     """
-    if isinstance(rings, bool) or int(rings) != rings or not 0 <= int(rings) <= 30:
-        raise NetworkError(f"network field 'rings': must be a whole number from 0 to 30, got {rings!r}")
-    rings = int(rings)
+    rings = whole(rings, "rings", lo=0, hi=MAX_RINGS, integral_floats=True, error=NetworkError)
     d = SQRT3 * cell_side
     # axial lattice basis: neighbours at azimuths 0° and 60°
     e1 = np.array([d, 0.0])
@@ -361,8 +360,6 @@ def from_positions(
     bs = np.asarray(bs_xy, dtype=float)
     if junction is None:
         if bs.ndim != 2 or bs.shape[-1] != 2 or len(bs) == 0:
-            raise NetworkError(
-                "network field 'base_stations_xy_m': expected a non-empty list of [x, y] pairs"
-            )
+            raise NetworkError("base_stations_xy_m", "expected a non-empty list of [x, y] pairs")
         junction = bs[0] + np.array([0.0, -float(cell_side)])
     return Network(bs, cell_side, beams, layout="explicit", rings=None, junction=np.asarray(junction))

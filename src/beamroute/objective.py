@@ -38,6 +38,7 @@ from .channel import (
     interference_weights,
     joint_loss_factor,
 )
+from .errors import BeamrouteError
 from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here
@@ -59,7 +60,7 @@ OBJECTIVES: tuple[str, ...] = ("travel_time", "makespan", "weighted", "rate_awar
 RATE_WEIGHT_MAX: float = 1e6
 
 
-class ObjectiveError(ValueError):
+class ObjectiveError(BeamrouteError, ValueError):
     """An unknown objective kind or invalid weights."""
 
 

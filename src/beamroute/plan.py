@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import BeamrouteError
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
@@ -31,7 +32,7 @@ __all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL
 TIME_TOL = 1e-6
 
 
-class PlanError(ValueError):
+class PlanError(BeamrouteError, ValueError):
     """A plan that cannot be read or does not fit its instance's shape."""
 
 

@@ -11,13 +11,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from .errors import BeamrouteError
+
 __all__ = ["available_memory", "require_memory", "MemoryLimitError", "MEMORY_SHARE"]
 
 #: the share of the available memory a request may plan to use (the rest is the margin)
 MEMORY_SHARE = 0.8
 
 
-class MemoryLimitError(ValueError):
+class MemoryLimitError(BeamrouteError, ValueError):
     """A request would need more memory than the machine has available."""
 
 

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import NamedFieldError
 from .lanes import LaneGraph
 
 __all__ = ["CLOSURES", "GraphTravel", "MatrixTravel", "TravelError", "TravelModel", "expand", "shortest_closure"]
@@ -40,14 +41,11 @@ CLOSURES = ("shortest_path", "none")
 MAX_TRAVEL_S = 1e9
 
 
-class TravelError(ValueError):
+class TravelError(NamedFieldError):
     """An invalid travel model; ``field`` names the part (``matrix_s[3][5]``; the instance
     prefixes ``travel.``), ``reason`` says what is wrong and the fix."""
 
-    def __init__(self, field_name: str, message: str) -> None:
-        self.field = field_name
-        self.reason = message
-        super().__init__(f"travel field '{field_name}': {message}")
+    label = "travel"
 
 
 def expand(M: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ def test_broker_urls():
     assert parse_broker("mqtts://u:p%40ss@broker.example").port == 8883
     assert parse_broker("mqtts://u:p%40ss@broker.example").password == "p@ss"
     for bad in ("http://x:1", "mqtt://", "mqtt://h:1/path", "mqtt://h:99999"):
-        with pytest.raises(ValueError, match="--mqtt"):
+        with pytest.raises(ValueError, match="^mqtt: "):
             parse_broker(bad)
 
 
@@ -109,7 +109,7 @@ def test_clock_follows_a_fast_fleet():
 def test_fail_option():
     assert parse_fail(["b@25"], ["a", "b"]) == {"b": 25.0}
     for bad in ("c@3", "b", "b@-1", "b@x"):
-        with pytest.raises(ValueError, match="--fail"):
+        with pytest.raises(ValueError, match="^fail: "):
             parse_fail([bad], ["a", "b"])
 
 

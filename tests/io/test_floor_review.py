@@ -68,7 +68,7 @@ def test_tiny_cell_side_is_bad_input_not_a_memory_error(tmp_path):
     from beamroute.io.floor_instance import FloorOptionError, hex_cover
 
     xy = [(0.0, 0.0), (15.0, 6.0)]
-    with pytest.raises(FloorOptionError, match=r"--cell-side: 0.01 m cells would need about"):
+    with pytest.raises(FloorOptionError, match=r"^cell_side: 0.01 m cells would need about"):
         hex_cover(xy, 0.01)
     assert len(hex_cover(xy, 1.0)) == 50  # a sane side still works
 
@@ -96,7 +96,7 @@ def test_vda5050_serial_that_is_a_path_is_refused(tmp_path, serial):
 
     inst = generate("A", 3, robots=2, seed=1)
     plan = solve(inst, "ca", "brute").plan
-    with pytest.raises(ValueError, match=r"--serials: .* VDA 5050 does not allow"):
+    with pytest.raises(ValueError, match=r"^serials: .* VDA 5050 does not allow"):
         write_vda5050(tmp_path / "orders", inst, plan, serials=[serial, "agv-2"])
     assert not (tmp_path / "up.json").exists() and not (tmp_path / "orders").exists()
     paths = write_vda5050(tmp_path / "orders", inst, plan, serials=["agv:1", "AGV_2.b"])

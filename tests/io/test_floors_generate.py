@@ -87,8 +87,9 @@ def test_matrix_floor_tasks_subset_and_depot(tmp_path):
     inst = floor_instance(floor, 1, tasks=["hub"], depot="b")
     assert inst.travel_model.matrix.tolist() == [[0, 9], [9, 0]]
     assert floor_instance(floor, 3).n == 3
-    with pytest.raises(FloorOptionError, match="--bs"):
+    with pytest.raises(FloorOptionError, match="cell_side: a travel-time matrix has no positions") as err:
         floor_instance(floor, 1, cell_side=3.0)
+    assert err.value.field == "cell_side" and err.value.argument and "--" not in str(err.value)
     with pytest.raises(FloorOptionError, match="no row named 'z'"):
         floor_instance(floor, 1, tasks=["z"])
 

@@ -30,8 +30,10 @@ def _solve(inst, scheme, engine, **kw):
 # ------------------------------------------------------------------ seeds
 @pytest.mark.parametrize("seed", [-1, MAX_SEED + 1, 2**64, 10**30])
 def test_seed_out_of_range_is_refused_naming_the_range(seed):
-    with pytest.raises(SolveError, match=rf"seed must be a whole number in \[0, {MAX_SEED}\] \(--seed"):
+    range_words = rf"^solve: seed must be a whole number in \[0, {MAX_SEED}\] \(the engines'"
+    with pytest.raises(SolveError, match=range_words) as err:
         SolveOptions(seed=seed)
+    assert err.value.field == "seed" and "--seed" not in str(err.value)
 
 
 @pytest.mark.parametrize("engine", ALL)
@@ -61,8 +63,8 @@ def test_threads_beyond_the_engine_limit_are_refused(engine):
     limit = ENGINES[engine].capabilities.max_threads
     assert limit is not None and limit <= MAX_THREADS
     check_request(engine, inst, "cua", SolveOptions(threads=limit))
-    with pytest.raises(SolveError, match=rf"at most {limit} thread\(s\), got threads \(--threads\) {limit + 1}; "
-                                         rf"give --threads 1\.\.{limit}"):
+    with pytest.raises(SolveError, match=rf"^solve: threads must be 1\.\.{limit}: solver '{engine}' runs on at most "
+                                         rf"{limit} thread\(s\), got {limit + 1}"):
         check_request(engine, inst, "cua", SolveOptions(threads=limit + 1))
     for bad in (0, -2):
         with pytest.raises(SolveError, match="threads must be a whole number >= 1"):
@@ -105,7 +107,7 @@ def test_huge_windows_solved_like_enumeration(engine, seed):
 def test_huge_opening_times_are_refused_naming_the_limit(engine):
     inst = _huge(generate("A", 5, 2, seed=1), window=(1e15, 1e15 + 100), depot=(0.0, 1e300)).replace(
         allow_wait=True)
-    with pytest.raises(SolveError, match=rf"{engine}: times up to 1e\+15 s .* range of .*; use --solver heuristic"):
+    with pytest.raises(SolveError, match=rf"{engine}: times up to 1e\+15 s .* range of .*; use the heuristic engine"):
         _solve(inst, "cua", engine)
     h = _solve(inst, "cua", "heuristic")  # floats: the heuristic solves it
     assert h.status is Status.FEASIBLE and validate(inst, h.plan, "cua") == []

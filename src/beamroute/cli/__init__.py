@@ -22,7 +22,9 @@ import threading
 import typer
 from typer._click import exceptions as _cx  # typer (>= 0.26) carries its own copy of click
 
+from ..errors import BeamrouteError
 from .app import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
+from .errors import exit_code, message
 
 __all__ = ["main", "run", "app", "fail", "COMMANDS", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
 
@@ -52,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         typer.echo("error: interrupted", err=True)
         return 130
+    except BeamrouteError as exc:  # one no command caught: still one line, the exit by its kind
+        typer.echo(f"error: {message(exc)}", err=True)
+        return exit_code(exc)
     except Exception as exc:  # a bug, not bad input — unless it is a path the user gave
         if isinstance(exc, OSError) and exc.filename is not None:
             # cannot be read or written (a missing folder, a file where a folder is needed, no

@@ -66,7 +66,7 @@ def animate_cmd(
                                   labels=labels, fps=fps, duration=duration, speedup=speedup, hold=hold, dpi=dpi,
                                   channel_seed=channel_seed, on_frame=advance)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     except OSError as exc:
         raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
     coll = ", ".join(f"{lab} {n}" for lab, n in zip(labels, info.collisions))

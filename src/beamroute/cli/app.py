@@ -22,6 +22,7 @@ import typer
 from typer.core import TyperGroup
 
 from .._version import __version__
+from .errors import exit_code, message
 
 __all__ = ["app", "fail", "COMMANDS", "OUTPUTS_DONE", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
 
@@ -121,7 +122,10 @@ def _one_line_warning(message: Warning | str, category: type[Warning], filename:
 warnings.showwarning = _one_line_warning
 
 
-def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
-    """Print ``error: message`` as one line on stderr and return the exit to raise."""
-    typer.echo(f"error: {' '.join(str(message).split())}", err=True)
-    return typer.Exit(code)
+def fail(error: str | BaseException, code: int | None = None) -> typer.Exit:
+    """Print ``error: …`` as one line on stderr and return the exit to raise: ``error`` is a
+    message, or an exception printed by :func:`.errors.message` (an argument's field as its
+    flag); ``code`` defaults to the error's kind (:func:`.errors.exit_code`: 2 bad input, 1 no
+    plan)."""
+    typer.echo(f"error: {message(error)}", err=True)
+    return typer.Exit(exit_code(error) if code is None else code)

@@ -327,7 +327,7 @@ def check_memory(need_bytes: float, what: str, fix: str) -> None:
     try:
         require_memory(need_bytes, what, fix)
     except MemoryLimitError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
 
 
 def check_draws_memory(instance: Instance, draws: int, option: str = "--draws") -> None:

@@ -60,7 +60,7 @@ def export_cmd(
             earlier = earlier_orders(out)
         sol = read_solution(solution)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     if vda and names is None:
         check_outputs([Output("--out", out / f) for f in order_file_names([f"robot{k + 1}" for k in
                                                                            range(sol.instance.robots)])],
@@ -80,7 +80,7 @@ def export_cmd(
         paths = write_vda5050(out, sol.instance, sol.plan, manufacturer=manufacturer, serials=names,
                               map_id=map_id, start=start, header_id=header_id)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     except OSError as exc:
         raise fail(f"--out {out}: cannot write the orders ({exc.strerror or exc}); nothing was changed there; give a "
                    "folder you can write") from None

@@ -54,7 +54,7 @@ def fleet_sim_cmd(
             check_level(level, what)
         fails = parse_fail(fail_at, names)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     try:
         import paho.mqtt  # noqa: F401  # lazy: the service extra, only when the command runs
     except ImportError:

@@ -11,7 +11,7 @@ from rich.console import Console
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
 from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
-from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .app import EXIT_OK, app, fail
 from .common import (
     CHANNEL_HELP,
     FileFormat,
@@ -108,9 +108,9 @@ def pareto_cmd(
         check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)
     except NoFrontError as exc:
-        raise fail(str(exc), EXIT_NO_PLAN) from None
+        raise fail(exc) from None
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     written = write_front(front, out)
     cua = front.cua
     console.print(f"{len(front.points)} plans in {front.seconds:.1f} s (λ0 = {front.lambda0:.3g} s/Mbit); "

@@ -18,7 +18,7 @@ from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
 from ..solvers.registry import engine, resolve_engine
-from .app import EXIT_NO_PLAN, app, fail
+from .app import EXIT_BAD_INPUT, app, fail
 from .common import Output, check_outputs, check_solver, emit_text, is_stdout
 from .replan_follow import follow
 
@@ -53,7 +53,7 @@ def replan_cmd(
         problems = file_violations(solution_from_dict(data))  # the plan and every stated number
         evs = () if follow_ else read_events(events)
     except (ValueError, ReplanError) as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc, EXIT_BAD_INPUT) from None
     if problems:
         more = f" (and {len(problems) - 1} more; see beamroute validate)" if len(problems) > 1 else ""
         raise fail(f"{solution}: the plan to re-plan is not valid: {problems[0]}{more}")
@@ -68,11 +68,11 @@ def replan_cmd(
             raise typer.Exit(follow(schedule, data, events, out, solver, time_limit, seed, warm))
         new = replan(schedule, evs, solver, time_limit, seed, warm)
     except EventError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     except ReplanError as exc:
-        raise fail(str(exc), 2 if exc.bad_input else EXIT_NO_PLAN) from None
+        raise fail(exc) from None
     except SolveError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     chain = [new]
     while (step := chain[-1].step) is not None and step.previous is not schedule:
         chain.append(step.previous)

@@ -24,6 +24,7 @@ from typing import IO, Any
 
 from rich.console import Console
 
+from ..instance import InstanceError
 from ..io.instance_json import parse_json
 from ..io.operations_json import chain_room, schedule_to_dict
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
@@ -112,8 +113,8 @@ def _events(line: str, number: int) -> list:
     """The events of one line: an events document, or one event object (wrapped in one)."""
     try:
         data: Any = parse_json(line)
-    except ValueError as exc:
-        raise EventError(f"line {number}", str(exc).split(": ", 1)[-1]) from None
+    except InstanceError as exc:  # not JSON: the reason, at the line
+        raise EventError(f"line {number}", exc.reason) from None
     if isinstance(data, dict) and "format" not in data and "type" in data:
         data = {"format": "beamroute.events/1", "events": [data]}
     return list(events_from_dict(data))

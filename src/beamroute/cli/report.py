@@ -75,7 +75,7 @@ def report_cmd(
                                                    f"{len(ev.collisions)} collision(s)", rate))
         emit_text(target, plan_page(inst, views, details=[_details(s) for s in sols], frames=frames))
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     except OSError as exc:
         raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
     typer.echo(f"wrote {'standard output' if is_stdout(target) else target}: {' vs '.join(labels)}, {frames} frames; "

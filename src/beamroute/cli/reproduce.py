@@ -29,7 +29,7 @@ from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
 from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
-from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
+from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option
 from .progress import live_enabled, spinner
 
@@ -138,7 +138,7 @@ def reproduce_cmd(
             raise ValueError(f"--sensitivity-service: service times must be positive finite seconds, got "
                              f"{sensitivity_service!r}")
     except (ValueError, SolveError) as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     local = (workers or os.cpu_count() or 1) if executor == "local" else 1
     check_memory(sweep_memory(config, local), f"a sweep of {config.runs} run(s) × {len(config.sizes)} size(s) × "
                  f"{len(config.scenarios)} scenario(s) up to n = {max(config.sizes)} with {config.draws} draws on "
@@ -196,7 +196,7 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
     try:
         outcome = sweep(config)
     except (RuntimeError, OSError) as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc, EXIT_BAD_INPUT) from None
     main_wall = time.perf_counter() - t0
     failed = outcome.failed
     sens_cfg = sens_rows = None

@@ -15,6 +15,7 @@ import typer
 from ..fleet_link.wire import check_level, parse_broker
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
+from .errors import message
 
 __all__ = ["serve_cmd"]
 
@@ -81,7 +82,7 @@ def serve_cmd(
                 check_level(interface, "--interface")
                 check_level(major, "--major")
             except ValueError as exc:
-                raise ConfigError(str(exc)) from None
+                raise ConfigError(message(exc)) from None
             try:
                 import jsonschema  # noqa: F401  # lazy: the service extra, only with --mqtt
                 import paho.mqtt  # noqa: F401  # lazy: the service extra, only with --mqtt
@@ -92,7 +93,7 @@ def serve_cmd(
         if db.exists() and not db.is_file():
             raise ConfigError(f"--db {db}: not a file; give the path of an SQLite file")
     except ConfigError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     os.environ[CONFIG_ENV] = config.to_json()
     where = f"solves on the Dask cluster at {scheduler}" if executor == "dask" else f"{workers} worker(s)"
     typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"

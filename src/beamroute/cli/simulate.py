@@ -17,7 +17,7 @@ from rich.console import Console
 
 from ..experiments.config import WORKER_BASE_BYTES
 from ..experiments.runner import make_executor
-from ..instance import MAX_NODES, Instance
+from ..instance import MAX_NODES, Instance, InstanceError
 from ..io.atomic import atomic_write_text
 from ..io.inputs import PARSE_COST, read_text_file
 from ..objective import OBJECTIVES, Objective, ObjectiveError
@@ -75,8 +75,8 @@ def read_arrivals(path: Path, service: float, instance: Instance | None = None) 
     (and the column)."""
     try:  # the guarded entry of every input file (a FIFO, /dev/zero, a huge file: refused)
         text = read_text_file(path, "CSV of arrivals (at_s, x_m, y_m, …)", PARSE_COST["csv"])
-    except ValueError as exc:
-        raise fail(f"--arrivals: {str(exc).split(': ', 1)[-1]}") from None
+    except InstanceError as exc:
+        raise fail(f"--arrivals: {exc.reason}") from None
     out = []
     room = MAX_NODES - (instance.n if instance is not None else 0)  # the grown instance's nodes
     for k, row in enumerate(_rows(text)):
@@ -239,7 +239,7 @@ def simulate_cmd(
     try:
         inst = load_instance_or_solution(instance)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     given = read_arrivals(arrivals, task_service, inst) if arrivals is not None else None
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
@@ -302,7 +302,7 @@ def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objectiv
         for sch in schemes:
             registry.check_request(name, inst, sch, SolveOptions(objective=obj))
     except SolveError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
 
 
 def _run(jobs: list[SimJob], executor: str, workers: int | None, scheduler: str | None) -> dict[int, Any]:

@@ -139,7 +139,7 @@ def generate_cmd(
                             **params)
         emit_text(out, instance_to_json(inst) + "\n")
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     (_stderr if is_stdout(out) else console).print(f"wrote {'standard output' if is_stdout(out) else out}: {inst!r}")
 
 
@@ -319,7 +319,7 @@ def _solve_cmd(
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
                            threads=threads, progress=live.callback, **fields)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
                                                    interference=interference.value, objective=result.objective_spec,
                                                    radio_map=rmap)

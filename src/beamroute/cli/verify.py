@@ -57,12 +57,12 @@ def validate_cmd(
     try:
         sol = read_solution(solution)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     as_scheme = scheme.value if scheme else sol.scheme
     try:
         problems = file_violations(sol, as_scheme)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     if sol.plan is None and not problems:
         raise fail("the solution file has no routes to validate", EXIT_NO_PLAN)
     if problems:
@@ -110,7 +110,7 @@ def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
     try:
         problems = file_violations(sol)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     if problems:
         shown = "; ".join(map(str, problems[:3])) + (f"; … {len(problems) - 3} more" if len(problems) > 3 else "")
         raise fail(f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
@@ -159,7 +159,7 @@ def evaluate_cmd(
         rmap = None if radio_map is None else read_radio_map(radio_map)
         runs = _RateRuns.of(sol, params, channel_seed, rmap, realisations, bs_coordination)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     assert sol.plan is not None
     ev = runs.single
     if as_json:
@@ -286,7 +286,7 @@ def explain_cmd(
             inst = with_max_route_duration(inst, max_route_duration)
         ex = explain(inst, scheme.value, solver, time_limit)
     except ValueError as exc:
-        raise fail(str(exc)) from None
+        raise fail(exc) from None
     for line in ex.lines():
         console.print(line)
     console.print(f"({ex.solves} solves)")

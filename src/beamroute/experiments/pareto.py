@@ -36,6 +36,7 @@ import numpy as np
 
 from ..channel import ChannelParams, RadioMap
 from ..channel_models import ChannelModel
+from ..errors import BeamrouteError, ErrorKind
 from ..evaluate import Evaluation, channel_for, evaluate
 from ..instance import Instance, with_conflict_model
 from ..io import write_solution
@@ -60,8 +61,10 @@ FRONT_COLUMNS = ("label", "travel_time_s", "rate_mbps", "lambda", "plan", "schem
                  "interference_mbit", "extra_travel_pct", "rate_gain_pct")
 
 
-class NoFrontError(RuntimeError):
+class NoFrontError(BeamrouteError, RuntimeError):
     """A valid instance without an MP-CUA plan (infeasible, or none found): there is no front."""
+
+    default_kind = ErrorKind.NO_PLAN
 
 
 @dataclass(frozen=True)

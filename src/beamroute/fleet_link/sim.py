@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..errors import ArgumentError
 from .bus import Bus
 from .wire import VERSION, BrokerUrl, WireError, decode, parse_topic, stamp, topic
 
@@ -45,8 +46,8 @@ def parse_fail(items: list[str], serials: list[str]) -> dict[str, float]:
         except ValueError:
             when = math.nan
         if not sep or serial not in serials or not math.isfinite(when) or when < 0:
-            raise ValueError(f"--fail: {item[:60]!r}: expected SERIAL@SECONDS with a serial of --serials "
-                             "(e.g. amr2@25)")
+            raise ArgumentError("fail", f"{item[:60]!r}: expected SERIAL@SECONDS with one of the fleet's serials "
+                                        "(e.g. amr2@25)")
         out[serial] = when
     return out
 

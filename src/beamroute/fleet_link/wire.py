@@ -18,6 +18,8 @@ from importlib import resources
 from typing import Any
 from urllib.parse import unquote, urlsplit
 
+from ..errors import ArgumentError, BeamrouteError
+
 __all__ = ["BrokerUrl", "WireError", "parse_broker", "topic", "parse_topic", "decode", "stamp", "parse_stamp",
            "check_message", "MAX_MESSAGE_BYTES", "TOPICS", "VERSION", "SERIAL_RE"]
 
@@ -32,7 +34,7 @@ SERIAL_RE = re.compile(r"[A-Za-z0-9_:\-][A-Za-z0-9_.:\-]{0,199}")
 _LEVEL_RE = re.compile(r"[A-Za-z0-9_.:\-]{1,200}")
 
 
-class WireError(ValueError):
+class WireError(BeamrouteError, ValueError):
     """A message that is not a VDA 5050 message of its topic (one line: what is wrong)."""
 
 
@@ -54,11 +56,11 @@ def parse_broker(url: str) -> BrokerUrl:
         parts = urlsplit(url.strip())
         port = parts.port
     except ValueError as exc:
-        raise ValueError(f"--mqtt: {url[:80]!r} is not a broker address ({exc}); give mqtt://HOST:PORT") from None
+        raise ArgumentError("mqtt", f"{url[:80]!r} is not a broker address ({exc}); give mqtt://HOST:PORT") from None
     if parts.scheme not in ("mqtt", "mqtts", "tcp", "ssl") or not parts.hostname:
-        raise ValueError(f"--mqtt: {url[:80]!r} is not a broker address; give mqtt://HOST:PORT (mqtts:// for TLS)")
+        raise ArgumentError("mqtt", f"{url[:80]!r} is not a broker address; give mqtt://HOST:PORT (mqtts:// for TLS)")
     if parts.path not in ("", "/") or parts.query:
-        raise ValueError(f"--mqtt: {url[:80]!r} has a path or query; give mqtt://HOST:PORT")
+        raise ArgumentError("mqtt", f"{url[:80]!r} has a path or query; give mqtt://HOST:PORT")
     tls = parts.scheme in ("mqtts", "ssl")
     return BrokerUrl(parts.hostname, port or (8883 if tls else 1883), tls,
                      unquote(parts.username) if parts.username else None,

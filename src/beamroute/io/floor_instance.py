@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..checks import whole
+from ..errors import FieldError
 from ..instance import DEFAULTS, Instance, check_conflict_spec, model_pairs
 from ..lanes import LaneError, LaneGraph
 from ..network import SQRT3, Network, from_positions
@@ -36,13 +38,17 @@ from .floors import FloorGraph, FloorMatrix
 __all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "MAX_HEX_CELLS", "FloorOptionError"]
 
 
-class FloorOptionError(ValueError):
-    """A choice of tasks, depot or cells that does not fit the floor; ``option`` names it
-    (``--tasks``, ``--depot``, ``--random-tasks``, ``--bs``: the CLI's names)."""
+class FloorOptionError(FieldError):
+    """A choice of tasks, depot or cells that does not fit the floor; ``field`` names the argument
+    of :func:`floor_instance` (``tasks``, ``depot``, ``random_tasks``, ``bs_xy``, ``cell_side``),
+    ``reason`` what is wrong: ``random_tasks: must be …``."""
 
-    def __init__(self, option: str, message: str) -> None:
-        self.option = option
-        super().__init__(f"{option}: {message}")
+    argument = True
+
+    @property
+    def option(self) -> str:
+        """The argument at fault (the same as ``field``)."""
+        return str(self.field)
 
 #: The smallest default cell side, metres (a floor a few metres across still gets real cells).
 MIN_CELL_SIDE_M = 2.0
@@ -76,9 +82,9 @@ def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
         rough = float(((hi[1] - lo[1] + 2 * side) / e2[1] + 3) * ((hi[0] - lo[0] + 2 * side) / d + 3))
     if not rough <= 2 * MAX_HEX_CELLS:  # the lattice points tried, about twice the cells kept (or NaN, inf)
         many = f"{rough / 2:.3g}" if rough < 1e15 or not math.isfinite(rough) else f"{rough / 2:.1e}"
-        raise FloorOptionError("--cell-side", f"{side:g} m cells would need about {many} cells to cover "
+        raise FloorOptionError("cell_side", f"{side:g} m cells would need about {many} cells to cover "
                                f"the {hi[0] - lo[0]:g} m × {hi[1] - lo[1]:g} m floor (at most {MAX_HEX_CELLS:,}); "
-                               "give a larger side, or the base stations with --bs")
+                               "give a larger side, or the base stations")
     rows = int(math.ceil((hi[1] - lo[1] + 2 * side) / e2[1])) + 1
     out = []
     for r in range(-1, rows + 1):
@@ -95,7 +101,7 @@ def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
 
 def _depot_vertex(floor: FloorGraph, graph: LaneGraph, depot: str | None) -> int:
     if depot is not None:
-        return _vertex(graph, depot, "--depot")
+        return _vertex(graph, depot, "depot")
     for flag in (floor.charger, floor.parking):
         hits = np.flatnonzero(flag & ~floor.waypoint)
         if len(hits):
@@ -118,8 +124,8 @@ def _draw_tasks(floor: FloorGraph, graph: LaneGraph, depot: int, count: int, see
     ok = np.flatnonzero(there & back & ~floor.waypoint)
     ok = ok[ok != depot]
     if count > len(ok):
-        raise FloorOptionError("--random-tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
-                            "be reached from it and back; ask for fewer (or name them with --tasks)")
+        raise FloorOptionError("random_tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
+                               "be reached from it and back; ask for fewer (or name the tasks)")
     rng = np.random.default_rng(seed)
     return np.sort(rng.choice(ok, size=count, replace=False)).astype(np.int64)
 
@@ -128,25 +134,25 @@ def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, dep
                    tasks: Sequence[str] | None, random_tasks: int | None, seed: int | None,
                    speed: float) -> np.ndarray:
     if tasks is not None and random_tasks is not None:
-        raise FloorOptionError("--tasks", "give --tasks NAME,… or --random-tasks N, not both")
+        raise FloorOptionError("tasks", "give the tasks by name or a number of random tasks, not both")
     if tasks is not None:
         if not tasks:
-            raise FloorOptionError("--tasks", "no task named; give vertex names (or indices) separated by commas")
+            raise FloorOptionError("tasks", "no task named; give vertex names (or indices) separated by commas")
         if graph is not None:
-            return np.array([_vertex(graph, t, "--tasks") for t in tasks], dtype=np.int64)
-        return np.array([_row(floor, t, "--tasks") for t in tasks], dtype=np.int64)
+            return np.array([_vertex(graph, t, "tasks") for t in tasks], dtype=np.int64)
+        return np.array([_row(floor, t, "tasks") for t in tasks], dtype=np.int64)
     if random_tasks is not None:
         if isinstance(floor, FloorMatrix):
             rows = np.array([i for i in range(floor.n_vertices) if i != depot])
             if random_tasks > len(rows):
-                raise FloorOptionError("--random-tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
-                                    "besides the depot")
+                raise FloorOptionError("random_tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
+                                       "besides the depot")
             return np.sort(np.random.default_rng(seed).choice(rows, size=random_tasks, replace=False))
         assert graph is not None and isinstance(floor, FloorGraph)
         return _draw_tasks(floor, graph, depot, random_tasks, seed, speed)
     if isinstance(floor, FloorMatrix):  # every row but the depot
         return np.array([i for i in range(floor.n_vertices) if i != depot], dtype=np.int64)
-    raise FloorOptionError("--tasks", "a lane-graph floor needs its tasks: --tasks NAME,NAME,… or --random-tasks N")
+    raise FloorOptionError("tasks", "a lane-graph floor needs its tasks: name them or ask for a number of random ones")
 
 
 def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
@@ -157,7 +163,7 @@ def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
     if i is None:
         shown = ", ".join(repr(s) for s in floor.names[:5])
         raise FloorOptionError(option, f"no row named {ref!r} in the matrix; its names: {shown}"
-                            f"{', …' if floor.n_vertices > 5 else ''}")
+                               f"{', …' if floor.n_vertices > 5 else ''}")
     return i
 
 
@@ -200,14 +206,15 @@ def floor_instance(
             cannot take.
         InstanceError: a task the depot cannot reach (or be reached from), naming the node.
     """
-    if random_tasks is not None and (isinstance(random_tasks, bool) or random_tasks < 1):
-        raise FloorOptionError("--random-tasks", f"must be a whole number >= 1, got {random_tasks!r}")
+    if random_tasks is not None:
+        random_tasks = whole(random_tasks, "random_tasks", lo=1, error=FloorOptionError)
     common: dict[str, Any] = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait}
     if isinstance(floor, FloorMatrix):
         if bs_xy is not None or cell_side is not None:
-            raise FloorOptionError("--bs", "a travel-time matrix has no positions to put cells on; "
-                                   "drop --bs/--cell-side")
-        d = 0 if depot is None else _row(floor, depot, "--depot")
+            raise FloorOptionError("bs_xy" if bs_xy is not None else "cell_side",
+                                   "a travel-time matrix has no positions to put cells on; drop the base stations "
+                                   "and the cell side")
+        d = 0 if depot is None else _row(floor, depot, "depot")
         rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
         idx = np.r_[d, rows]
         n = len(rows)

@@ -23,6 +23,8 @@ from typing import Any
 
 import yaml  # type: ignore[import-untyped]
 
+from ..errors import FieldError
+
 __all__ = ["YamlError", "load_yaml", "MAX_ALIAS_NODES", "C_LOADER"]
 
 #: the most nodes aliases may add to a document (counted expanded): anchors for shared options
@@ -35,12 +37,17 @@ C_LOADER = _BASE is not yaml.SafeLoader
 _MERGE = "tag:yaml.org,2002:merge"
 
 
-class YamlError(ValueError):
-    """A YAML document this refuses; ``part`` names where (``<file>`` for the syntax)."""
+class YamlError(FieldError):
+    """A YAML document this refuses; ``field`` names where (``<file>`` for the syntax); the
+    message is the reason alone (the floor reader names the file and the part)."""
 
-    def __init__(self, part: str, message: str) -> None:
-        self.part = part
-        super().__init__(message)
+    def render(self) -> str:
+        return self.reason
+
+    @property
+    def part(self) -> str:
+        """Where (the same as ``field``)."""
+        return str(self.field)
 
 
 _INT, _FLOAT, _STR = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:str"

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import finite
+from ..errors import BeamrouteError, FieldError
 from ..instance import InstanceError, short_repr
 from ..lanes import LaneGraph
 from .floor_yaml import YamlError, load_yaml
@@ -52,12 +54,21 @@ __all__ = ["FloorError", "FloorGraph", "FloorMatrix", "read_floor", "read_rmf", 
 FLOOR_FORMATS = ("rmf", "nav2", "matrix")
 
 
-class FloorError(ValueError):
-    """A floor file that cannot be read; ``part`` names the offending part (``levels.L1.lanes[3]``)."""
+class FloorError(FieldError):
+    """A floor file that cannot be read; ``field`` names the offending part (``levels.L1.lanes[3]``),
+    ``file`` the file: ``floor file office.yaml: levels.L1.lanes[3]: …``."""
 
     def __init__(self, path: str | Path, part: str, message: str) -> None:
-        self.part = part
-        super().__init__(f"floor file {Path(path).name}: {part}: {message}")
+        self.file = Path(path).name
+        super().__init__(part, message)
+
+    def render(self) -> str:
+        return f"floor file {self.file}: {self.field}: {self.reason}"
+
+    @property
+    def part(self) -> str:
+        """The offending part (the same as ``field``)."""
+        return str(self.field)
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,7 +211,7 @@ def _read(path: Path, fmt: str | None = None) -> str:
     try:
         return read_text_file(path, "floor file (.yaml, .geojson or .csv)", _COST[fmt])
     except ValueError as exc:
-        raise FloorError(path, "<file>", str(exc).split(": ", 1)[-1]) from None
+        raise FloorError(path, "<file>", exc.reason if isinstance(exc, BeamrouteError) else str(exc)) from None
 
 
 # ------------------------------------------------------------------ shared checks
@@ -218,17 +229,9 @@ def _coord(value: Any, path: Path, part: str, what: str) -> float:
     return out
 
 
-def _number(value: Any, path: Path, part: str, what: str = "a number") -> float:
-    """``value`` as a finite float, or a :class:`FloorError` naming ``part``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise FloorError(path, part, f"expected {what}, got {short_repr(value)}")
-    try:
-        out = float(value)
-    except OverflowError:  # an integer beyond ±1.8e308
-        out = math.inf
-    if not math.isfinite(out):
-        raise FloorError(path, part, f"expected a finite number, got {short_repr(value)}")
-    return out
+def _number(value: Any, path: Path, part: str, what: str = "a finite number") -> float:
+    """``value`` as a finite float, or a :class:`FloorError` naming ``part`` (``expected {what}``)."""
+    return finite(value, part, what, error=lambda field, reason: FloorError(path, field, reason))
 
 
 def _flag(options: dict, key: str, path: Path, part: str) -> bool:
@@ -285,7 +288,7 @@ def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = N
     try:
         data = load_yaml(text)
     except YamlError as exc:
-        raise FloorError(path, exc.part, str(exc)) from None
+        raise FloorError(path, exc.part, exc.reason) from None
     if not isinstance(data, dict) or "levels" not in data:
         raise FloorError(path, "levels", "missing; an Open-RMF nav graph has levels.<name>.vertices and .lanes")
     levels = data["levels"]
@@ -325,8 +328,8 @@ def _rmf_vertices(vertices: Any, path: Path, part: str) -> tuple[list, list[str]
         where = f"{part}[{i}]"
         if not isinstance(v, list) or len(v) < 2:
             raise FloorError(path, where, f"expected [x, y, {{options}}], got {short_repr(v)}")
-        x = _coord(v[0], path, f"{where}.x", "x in metres")
-        y = _coord(v[1], path, f"{where}.y", "y in metres")
+        x = _coord(v[0], path, f"{where}.x", "a finite x in metres")
+        y = _coord(v[1], path, f"{where}.y", "a finite y in metres")
         opts = _options(v, 2, path, where)
         name = opts.get("name", "")
         if name is None:
@@ -362,7 +365,7 @@ def _rmf_lanes(lanes: Any, n: int, path: Path, part: str) -> tuple[list[tuple[in
         opts = _options(lane, 2, path, where)
         limit = math.inf
         if opts.get("speed_limit") is not None:
-            value = _number(opts["speed_limit"], path, f"{where}.speed_limit", "a speed limit in m/s")
+            value = _number(opts["speed_limit"], path, f"{where}.speed_limit", "a finite speed limit in m/s")
             limit = value if value > 0 else math.inf  # rmf: a limit <= 0 means none
         out.append((a, b))
         limits.append(limit)
@@ -403,7 +406,7 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
     try:
         data = parse_json(text)
     except InstanceError as exc:
-        raise FloorError(path, exc.field, str(exc).split(": ", 1)[-1]) from None
+        raise FloorError(path, exc.field, exc.reason) from None
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise FloorError(path, "type", "expected a GeoJSON FeatureCollection (a Nav2 route graph)")
     nodes, edges = _nav2_features(data.get("features"), path)
@@ -418,8 +421,8 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
         coords = f["geometry"].get("coordinates")
         if not isinstance(coords, list) or len(coords) < 2:
             raise FloorError(path, f"{where}.geometry.coordinates", f"a node needs [x, y], got {short_repr(coords)}")
-        xy.append((_coord(coords[0], path, f"{where}.geometry.coordinates[0]", "x in metres"),
-                   _coord(coords[1], path, f"{where}.geometry.coordinates[1]", "y in metres")))
+        xy.append((_coord(coords[0], path, f"{where}.geometry.coordinates[0]", "a finite x in metres"),
+                   _coord(coords[1], path, f"{where}.geometry.coordinates[1]", "a finite y in metres")))
     lanes: list[tuple[int, int]] = []
     raw_names = [str(k) for k in ids]
     waypoint = [False] * len(xy)

@@ -15,7 +15,6 @@ not, and the pairs alone when the instance has no model.
 from __future__ import annotations
 
 import json
-import math
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import number, positive, whole
 from ..instance import (
     CONFLICT_PARAMS,
     DEFAULTS,
@@ -37,7 +37,7 @@ from ..instance import (
     pairs_match_model,
     short_repr,
 )
-from ..network import Network, NetworkError, from_positions, hex_grid, three_cell
+from ..network import MAX_BEAMS, MAX_RINGS, Network, NetworkError, from_positions, hex_grid, three_cell
 from .atomic import atomic_write_text
 from .inputs import MAX_INPUT_BYTES, read_text_file
 from .json_numbers import MAX_JSON_DEPTH, check_json_numbers, unique_keys
@@ -113,19 +113,14 @@ def network_from_dict(data: Any) -> Network | None:
     _warn_extra(data, _NETWORK_FIELDS, "network")
     side = data.get("cell_side_m", DEFAULTS.cell_side_m)
     beams = data.get("beams", DEFAULTS.beams)
-    if isinstance(side, bool) or not isinstance(side, (int, float)) or not math.isfinite(side) or side <= 0:
-        raise InstanceError("network.cell_side_m", f"must be a positive number of metres, got {short_repr(side)}")
-    if isinstance(beams, bool) or not isinstance(beams, int) or not 1 <= beams <= 3600:
-        raise InstanceError("network.beams",
-                            f"must be a whole number of beams from 1 to 3600, got {short_repr(beams)}")
+    side = positive(side, "network.cell_side_m", "number of metres", error=InstanceError)
+    beams = whole(beams, "network.beams", lo=1, hi=MAX_BEAMS, of="beams", error=InstanceError)
     try:
         if "base_stations_xy_m" in data:
-            return _explicit_network(data, float(side), beams)
-        return _named_network(data, float(side), beams)
+            return _explicit_network(data, side, beams)
+        return _named_network(data, side, beams)
     except NetworkError as exc:
-        field_name, _, msg = str(exc).partition(": ")
-        raise InstanceError(field_name.replace("network field ", "network.").strip("'").replace("'", ""),
-                            msg) from None
+        raise InstanceError(f"network.{exc.field}" if exc.field else "network", exc.reason) from None
 
 
 def _explicit_network(data: Mapping, side: float, beams: int) -> Network:
@@ -145,9 +140,7 @@ def _named_network(data: Mapping, side: float, beams: int) -> Network:
         rings = data.get("rings")
         if rings is None:
             raise InstanceError("network.rings", "layout 'hex_grid' needs 'rings' (1 gives 7 cells, 2 gives 19)")
-        if isinstance(rings, bool) or not isinstance(rings, int) or not 0 <= rings <= 30:
-            raise InstanceError("network.rings", f"must be a whole number from 0 to 30, got {short_repr(rings)}")
-        return hex_grid(rings, side, beams)
+        return hex_grid(whole(rings, "network.rings", lo=0, hi=MAX_RINGS, error=InstanceError), side, beams)
     if layout is None:
         raise InstanceError(
             "network.layout", "missing; give 'three_cell', 'hex_grid' (with 'rings') or 'base_stations_xy_m'"
@@ -223,7 +216,7 @@ def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
         speed = rob.get("speed_mps")
         if speed is not None and (isinstance(speed, bool) or not isinstance(speed, (int, float))):
             raise InstanceError(f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got "
-                                f"{short_repr(speed)}")
+                                f"{short_repr(speed)}")  # a type guard: the value is judged by the fleet
         start = rob.get("start_xy_m")
         if start is not None:
             xy = finite_array(start, (2,), f"fleet[{k}].start_xy_m")
@@ -279,7 +272,7 @@ def instance_from_dict(data: Any) -> Instance:
     if isinstance(robots, float) and robots.is_integer():
         robots = int(robots)
     speed = _require(data, "speed_mps")
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
+    if isinstance(speed, bool) or not isinstance(speed, (int, float)):  # a type guard: judged by the instance
         raise InstanceError("speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}")
     depot_window = _require(data, "depot_window_s")
     depot_xy = data.get("depot_xy_m") if graph_model else _require(data, "depot_xy_m")
@@ -308,10 +301,7 @@ def _late_weights(nodes: list) -> np.ndarray | None:
     out = []
     for k, node in enumerate(nodes):
         w = node.get("late_weight", 0.0)
-        if isinstance(w, bool) or not isinstance(w, (int, float)):
-            raise InstanceError(f"nodes[{k}].late_weight", f"expected a number >= 0 per second late, got "
-                                f"{short_repr(w)}")
-        out.append(float(w))
+        out.append(number(w, f"nodes[{k}].late_weight", "a number >= 0 per second late", error=InstanceError))
     return np.array(out)
 
 
@@ -386,6 +376,4 @@ def _require_node(node: Mapping, k: int, key: str) -> Any:
 
 
 def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(name, f"expected a number, got {short_repr(value)}")
-    return float(value)
+    return number(value, name, error=InstanceError)

@@ -102,7 +102,7 @@ def read_radio_map(path: str | Path) -> RadioMap:
     try:
         fh = open_regular_file(path, _KIND)
     except InstanceError as exc:
-        raise RadioMapError(f"radio map {path}: {str(exc).split(': ', 1)[-1]}") from None
+        raise RadioMapError(f"radio map {path}: {exc.reason}") from None
     with fh:
         try:
             zf = zipfile.ZipFile(fh)

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import positive
 from ..instance import Instance, InstanceError, InstanceWarning, finite_array, short_repr
 from ..lanes import LaneError, LaneGraph
 from ..travel import CLOSURES, GraphTravel, MatrixTravel, TravelError, TravelModel
@@ -163,11 +164,8 @@ def _lanes(value: Any, graph: LaneGraph) -> tuple[np.ndarray, np.ndarray]:
                 raise InstanceError(f"{where}.{key}", "missing; a lane goes from one vertex to another")
         ends.append((_ref(graph, lane["from"], f"{where}.from"), _ref(graph, lane["to"], f"{where}.to")))
         s = lane.get("speed_limit_mps")
-        if s is not None and (isinstance(s, bool) or not isinstance(s, (int, float))
-                              or not (math.isfinite(s) and s > 0)):
-            raise InstanceError(f"{where}.speed_limit_mps", f"must be a positive finite speed in m/s (omit it for no "
-                                f"limit), got {short_repr(s)}")
-        limits.append(math.inf if s is None else float(s))
+        limits.append(math.inf if s is None else positive(s, f"{where}.speed_limit_mps", "speed in m/s",
+                                                          " (omit it for no limit)", error=InstanceError))
     return np.array(ends, dtype=np.int64).reshape(-1, 2), np.array(limits, dtype=float)
 
 

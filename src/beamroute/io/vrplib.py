@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from vrplib.parse import parse_solomon, parse_solution, parse_vrplib
 
+from ..checks import whole
 from ..instance import Instance, InstanceError
 from .inputs import PARSE_COST, read_text_file
 
@@ -172,8 +173,7 @@ def _routing_instance(path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray
         raise InstanceError(f"nodes[{k - 1}].service_s",
                             f"{path.name}: customer {k} has service time {st[k]:g}; beamroute needs a positive one")
     n = n_rows - 1
-    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-        raise InstanceError("robots", f"must be a whole number >= 1, got {robots!r}")
+    robots = whole(robots, "robots", lo=1, error=InstanceError)
     if robots > n:
         raise InstanceError("robots", f"{robots} robots but {path.name} has only {n} customers; every robot "
                             "must serve at least one (paper p1)")

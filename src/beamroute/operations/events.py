@@ -22,14 +22,16 @@ whether a robot or node exists is checked against the plan when the events are a
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..checks import finite, window
+from ..errors import NamedFieldError
 from ..instance import DEFAULTS, Instance, InstanceError, model_pairs
+from ..lanes import LaneError
 from ..travel import GraphTravel, MatrixTravel
 
 __all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_dict", "events_to_dict",
@@ -48,12 +50,11 @@ EVENT_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
 }
 
 
-class EventError(ValueError):
-    """A bad events file or an event that does not fit the plan; ``field`` names the part."""
+class EventError(NamedFieldError):
+    """A bad events file or an event that does not fit the plan; ``field`` names the part,
+    ``reason`` what is wrong: ``events field 'events[2].at_s': …``."""
 
-    def __init__(self, field_name: str, message: str) -> None:
-        self.field = field_name
-        super().__init__(f"events field '{field_name}': {message}")
+    label = "events"
 
 
 @dataclass(frozen=True)
@@ -96,13 +97,8 @@ class Event:
 
 
 def _number(value: Any, name: str, *, positive: bool = False, minimum: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise EventError(name, f"expected a finite number of seconds, got {value!r:.60}")
-    if positive and value <= 0:
-        raise EventError(name, f"must be > 0, got {value:g}")
-    if minimum is not None and value < minimum:
-        raise EventError(name, f"must be >= {minimum:g}, got {value:g}")
-    return float(value)
+    return finite(value, name, "a finite number of seconds", minimum=minimum, above=0.0 if positive else None,
+                  error=EventError)
 
 
 def _whole(value: Any, name: str, what: str) -> int:
@@ -112,12 +108,7 @@ def _whole(value: Any, name: str, what: str) -> int:
 
 
 def _window(value: Any, name: str) -> tuple[float, float]:
-    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 2:
-        raise EventError(name, f"expected [open, close] in seconds, got {value!r:.60}")
-    a, b = (_number(v, name) for v in value)
-    if a > b:
-        raise EventError(name, f"window opens at {a:g} s after it closes at {b:g} s; give [open, close]")
-    return a, b
+    return window(value, name, error=EventError)
 
 
 def _one(k: int, raw: Any) -> Event:
@@ -310,8 +301,8 @@ def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], p
                          "(a name or 0-based index) or at_node")
     try:
         v = graph.vertex(e.vertex)
-    except ValueError as exc:
-        raise EventError(f"{e.where}.vertex", str(exc).split(": ", 1)[-1]) from None
+    except LaneError as exc:
+        raise EventError(f"{e.where}.vertex", exc.reason) from None
     places.append(v)
     return np.asarray(graph.xy[v], dtype=float)
 
@@ -356,5 +347,5 @@ def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: n
         field = exc.field
         m = field.split("]", 1)
         if field.startswith("nodes[") and int(m[0][6:]) >= n_old:
-            raise EventError(f"new_task node {int(m[0][6:]) + 1}", str(exc).split(": ", 1)[-1]) from None
+            raise EventError(f"new_task node {int(m[0][6:]) + 1}", exc.reason) from None
         raise EventError("events", str(exc)) from None

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import BeamrouteError, ErrorKind
 from ..fleet import Robot
 from ..instance import Instance
 from ..plan import Plan
@@ -49,13 +50,16 @@ def lead_s(t: float) -> float:
     return half if MIN_LEAD <= half < LEAD else LEAD
 
 
-class ReplanError(ValueError):
+class ReplanError(BeamrouteError, ValueError):
     """A re-plan that cannot be made: bad input (``bad_input``: a time after the shift, a plan
-    that does not keep its frozen prefixes) or no plan (every robot down, the engine found none)."""
+    that does not keep its frozen prefixes; kind ``bad_input``) or no plan (every robot down, the
+    engine found none; kind ``no_plan``)."""
 
-    def __init__(self, message: str, bad_input: bool = False) -> None:
+    default_kind = ErrorKind.NO_PLAN
+
+    def __init__(self, message: str, bad_input: bool = False, *, field: str | None = None) -> None:
         self.bad_input = bad_input
-        super().__init__(message)
+        super().__init__(message, field=field, kind=ErrorKind.BAD_INPUT if bad_input else None)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..errors import BeamrouteError
+
 __all__ = ["ServiceConfig", "ConfigError", "CONFIG_ENV", "read_tokens", "is_loopback", "DEFAULT_PORT"]
 
 #: the environment variable that carries the JSON of a :class:`ServiceConfig` to the app factory
@@ -20,7 +22,7 @@ CONFIG_ENV = "BEAMROUTE_SERVICE_CONFIG"
 DEFAULT_PORT = 8750
 
 
-class ConfigError(ValueError):
+class ConfigError(BeamrouteError, ValueError):
     """A setting that cannot be served (one line, naming the flag)."""
 
 

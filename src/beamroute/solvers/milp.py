@@ -101,7 +101,7 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     big = time_magnitude(instance)
     if not big <= MAX_SECONDS:
         raise SolveError(f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
-                         f"big-M rows' range of {MAX_SECONDS:g} s; use --solver heuristic")
+                         f"big-M rows' range of {MAX_SECONDS:g} s; use the heuristic engine")
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, options.objective)
     h = _highs_for(model, options, params)

@@ -23,6 +23,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from ..errors import BeamrouteError
 from ..objective import Objective, ObjectiveError
 
 __all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "ProgressEvent", "PROGRESS_EVERY_S",
@@ -37,9 +38,17 @@ MAX_SEED = 2**31 - 1
 P = TypeVar("P", bound="EngineParams")
 
 
-class SolveError(ValueError):
+class SolveError(BeamrouteError, ValueError):
     """A bad argument to :func:`~beamroute.solvers.solve` (unknown engine, scheme, option,
-    an objective or capability the engine lacks, …). The CLI prints it in one line, exit 2."""
+    an objective or capability the engine lacks, …). The CLI prints it in one line, exit 2.
+
+    ``SolveError(reason)``, or ``SolveError(reason, field="seed")`` naming the argument at
+    fault (rendered ``solve: seed must be …``; the CLI prints ``--seed: must be …``)."""
+
+    argument = True
+
+    def render(self) -> str:
+        return f"solve: {self.field} {self.reason}" if self.field else self.reason
 
 
 def _unknown(kind: str, key: str, known: list[str]) -> SolveError:
@@ -123,8 +132,8 @@ class SolveOptions:
             raise SolveError(f"solve: time_limit must be a positive number of seconds, got {tl!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not (
                 0 <= self.seed <= MAX_SEED):
-            raise SolveError(f"solve: seed must be a whole number in [0, {MAX_SEED}] (--seed; the engines' 32-bit "
-                             f"seed range), got {self.seed!r}")
+            raise SolveError(f"must be a whole number in [0, {MAX_SEED}] (the engines' 32-bit seed range), got "
+                             f"{self.seed!r}", field="seed")
         object.__setattr__(self, "seed", int(self.seed))
         if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
             raise SolveError(f"solve: threads must be a whole number >= 1, got {self.threads!r}")
@@ -139,8 +148,7 @@ class SolveOptions:
             raise SolveError(f"solve: objective must be an Objective or a kind name, got {obj!r}")
         d = self.max_route_duration
         if d is not None and (isinstance(d, bool) or not isinstance(d, (int, float)) or not 0 < d < math.inf):
-            raise SolveError(f"solve: max_route_duration (--max-route-duration) must be a positive finite number of "
-                             f"seconds, got {d!r}")
+            raise SolveError(f"must be a positive finite number of seconds, got {d!r}", field="max_route_duration")
         if not isinstance(self.check, bool):
             raise SolveError(f"solve: check must be True or False, got {self.check!r}")
         if self.initial is not None:

@@ -221,9 +221,9 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if caps.max_threads is not None and options.threads > caps.max_threads:
         more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
                 or e.capabilities.max_threads >= options.threads]
-        raise SolveError(f"solver {name!r} runs on at most {caps.max_threads} thread(s), got threads (--threads) "
-                         f"{options.threads}; give --threads 1..{caps.max_threads}"
-                         + (f" or use {', '.join(more)}" if more else ""))
+        raise SolveError(f"must be 1..{caps.max_threads}: solver {name!r} runs on at most {caps.max_threads} "
+                         f"thread(s), got {options.threads}" + (f"; or use {', '.join(more)}" if more else ""),
+                         field="threads")
 
 
 def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:

@@ -45,6 +45,7 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
+from ...errors import ArgumentError
 from ...instance import Instance
 from ...plan import Plan
 from ...travel import GraphTravel
@@ -69,7 +70,7 @@ def parse_start(text: str) -> datetime:
     try:
         when = datetime.fromisoformat(text.strip().replace("Z", "+00:00").replace("z", "+00:00"))
     except ValueError:
-        raise ValueError(f"--start: expected an ISO 8601 time like 2026-01-31T08:00:00Z, got {text!r}") from None
+        raise ArgumentError("start", f"expected an ISO 8601 time like 2026-01-31T08:00:00Z, got {text!r}") from None
     return when if when.tzinfo is not None else when.replace(tzinfo=UTC)
 
 
@@ -173,21 +174,22 @@ SERIAL_RE = re.compile(r"[A-Za-z0-9_:\-][A-Za-z0-9_.:\-]*")
 
 def check_serials(names: list[str], robots: int | None = None) -> None:
     """Refuse serial numbers that cannot name ``robots`` orders (``None``: any number): a
-    ValueError naming ``--serials`` and what is wrong, one thing at a time."""
+    :class:`~beamroute.errors.ArgumentError` naming ``serials`` and what is wrong, one thing at a time."""
     if robots is not None and len(names) != robots:
-        raise ValueError(f"--serials: the plan has {robots} robot(s) but {len(names)} serial number(s) were given; "
+        raise ArgumentError("serials", f"the plan has {robots} robot(s) but {len(names)} serial number(s) were given; "
                          f"give {robots}, one per robot, in robot order")
     if any(not s for s in names):
-        raise ValueError("--serials: an empty serial number; give one name per robot, separated by commas")
+        raise ArgumentError("serials", "an empty serial number; give one name per robot, separated by commas")
     dup = next((s for i, s in enumerate(names) if s in names[:i]), None)
     if dup is not None:
-        raise ValueError(f"--serials: {dup!r} is given twice; every robot needs its own serial number")
+        raise ArgumentError("serials", f"{dup!r} is given twice; every robot needs its own serial number")
     bad = next((s for s in names if not SERIAL_RE.fullmatch(s)), None)
     if bad is not None:  # it is the file name DIR/<serial>.json, and an MQTT topic level
-        raise ValueError(f"--serials: {bad[:40]!r} has a character VDA 5050 does not allow in a serial number; use "
+        raise ArgumentError("serials", f"{bad[:40]!r} has a character VDA 5050 does not allow in a serial number; use "
                          "only A-Z a-z 0-9 _ . : - (and no leading '.')")
     if any(len(s) > 200 for s in names):
-        raise ValueError("--serials: a serial number longer than 200 characters; it names a file, give a shorter one")
+        raise ArgumentError("serials", "a serial number longer than 200 characters; it names a file, give a shorter "
+                            "one")
 
 
 def order_file_names(names: list[str]) -> list[str]:
@@ -208,7 +210,7 @@ def _check_times(when: datetime, instance: Instance, plan: Plan) -> None:
     except OverflowError:
         ok = False
     if not ok:
-        raise ValueError(f"--start: {when.isoformat()} puts the orders' times (t = {lo:g} … {hi:g} s) outside the "
+        raise ArgumentError("start", f"{when.isoformat()} puts the orders' times (t = {lo:g} … {hi:g} s) outside the "
                          "years 1–9999 an ISO 8601 timestamp can state; give a start such as 2026-01-31T08:00:00Z")
 
 
@@ -229,7 +231,7 @@ def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamr
     names = list(serials) if serials is not None else [f"{serial_prefix}{k + 1}" for k in range(K)]
     check_serials(names, K)
     if isinstance(header_id, bool) or not isinstance(header_id, int) or not 0 <= header_id <= MAX_HEADER_ID:
-        raise ValueError(f"--header-id: VDA 5050's headerId is a uint32, 0 to {MAX_HEADER_ID}; got {header_id!r}")
+        raise ArgumentError("header_id", f"VDA 5050's headerId is a uint32, 0 to {MAX_HEADER_ID}; got {header_id!r}")
     when = parse_start(start) if isinstance(start, str) else start
     _check_times(when, instance, plan)
     prefix = order_prefix if order_prefix is not None else (instance.name or "beamroute")
@@ -266,15 +268,15 @@ def earlier_orders(folder: str | Path) -> list[Path]:
     except FileNotFoundError:
         return []
     if not stat.S_ISDIR(st.st_mode):
-        raise ValueError(f"--out {folder} exists and is {file_kind(st.st_mode)}, not a folder; give a folder")
+        raise ArgumentError("out", f"{folder} exists and is {file_kind(st.st_mode)}, not a folder; give a folder")
     if Path(os.path.realpath(folder)).parent == Path(os.path.realpath(folder)):
-        raise ValueError(f"--out {folder} is the root folder; give a folder of its own for the orders")
+        raise ArgumentError("out", f"{folder} is the root folder; give a folder of its own for the orders")
     found = []
     for entry in sorted(folder.iterdir()):
         if not _is_order(entry):
-            raise ValueError(f"--out {folder} holds {entry.name[:60]!r}, which is not a VDA 5050 order of an earlier "
-                             "export; the folder is written as one unit (its old orders replaced), so give a new or "
-                             "empty folder, or one holding only orders")
+            raise ArgumentError("out", f"{folder} holds {entry.name[:60]!r}, which is not a VDA 5050 order of an "
+                                "earlier export; the folder is written as one unit (its old orders replaced), so give "
+                                "a new or empty folder, or one holding only orders")
         found.append(entry)
     return found
 

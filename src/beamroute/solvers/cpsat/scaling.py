@@ -43,7 +43,7 @@ def check_range(ins: Instance) -> None:
     big = time_magnitude(ins)
     if not big * max(TIME_SCALE, COST_SCALE) <= MAX_UNITS:
         raise SolveError(f"cpsat: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed "
-                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use --solver heuristic")
+                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use the heuristic engine")
 
 
 # ---------------------------------------------------------------------- data
