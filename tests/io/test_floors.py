@@ -117,6 +117,8 @@ def test_rmf_malformed_parts(name, part, words):
     ("levels:\n  L:\n    vertices: [[0, 0], [1, 0, {is_charger: maybe}]]\n    lanes: [[0, 1]]\n",
      "levels.L.vertices[1].is_charger"),
     ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1.5]]\n", "levels.L.lanes[0].to"),
+    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, .inf]]\n", "levels.L.lanes[0].to"),  # was a crash
+    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[.nan, 1]]\n", "levels.L.lanes[0].from"),
     ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[true, 1]]\n", "levels.L.lanes[0].from"),
     ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1, [1]]]\n", "levels.L.lanes[0]"),
     ("levels:\n  L: [\n", "<file>"),

@@ -218,7 +218,7 @@ class DaskExecutor:
         try:
             from distributed import Client, LocalCluster  # lazy: Dask is an optional extra (beamroute[dask])
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise RuntimeError("--executor dask needs the optional extra: pip install 'beamroute[dask]'") from exc
+            raise RuntimeError("the dask executor needs the optional extra: pip install 'beamroute[dask]'") from exc
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self._cluster = None
         if scheduler:

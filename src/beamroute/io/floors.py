@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ..checks import finite
+from ..checks import finite, whole
 from ..errors import BeamrouteError, FieldError
 from ..instance import InstanceError, short_repr
 from ..lanes import LaneGraph
@@ -344,9 +344,10 @@ def _rmf_vertices(vertices: Any, path: Path, part: str) -> tuple[list, list[str]
 
 
 def _index(value: Any, n: int, path: Path, part: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
-        raise FloorError(path, part, f"expected a vertex index (a whole number), got {short_repr(value)}")
-    i = int(value)
+    def error(field: str, reason: str) -> FloorError:  # the check's rule, this reader's words
+        return FloorError(path, field, f"expected a vertex index (a whole number), got {short_repr(value)}")
+
+    i = whole(value, part, integral_floats=True, error=error)
     if not 0 <= i < n:
         raise FloorError(path, part, f"lane to unknown vertex {i}; the level has vertices 0..{n - 1}")
     return i
