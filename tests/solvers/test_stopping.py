@@ -151,7 +151,8 @@ class _StuckSolver:
 def test_cpsat_run_stops_at_the_deadline_and_gives_up_after_the_grace():
     from ortools.sat.python import cp_model
 
-    from beamroute.solvers.cpsat.rounds import _grace, _run
+    from beamroute.solvers.cpsat.rounds import _run
+    from beamroute.solvers.runner import stop_grace
 
     s = _StuckSolver()
     try:
@@ -160,7 +161,7 @@ def test_cpsat_run_stops_at_the_deadline_and_gives_up_after_the_grace():
         s.release.set()
     assert (status, interrupted, finished) == (cp_model.UNKNOWN, False, False)
     assert s.stops >= 1 and s.parameters.catch_sigint_signal is False
-    assert _grace(None) == 0.5 and _grace(5.0) == pytest.approx(0.1) and _grace(100.0) == 0.5
+    assert stop_grace(None) == 0.5 and stop_grace(5.0) == pytest.approx(0.1) and stop_grace(100.0) == 0.5
 
 
 # ------------------------------------------------------------------ the heuristic

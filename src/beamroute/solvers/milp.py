@@ -3,10 +3,8 @@ progress, status and plan extraction (SPEC §5)."""
 
 from __future__ import annotations
 
-import math
 import os
 import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +20,7 @@ from .milp_model import MilpModel, build_milp
 from .options import PROGRESS_EVERY_S, ProgressEvent, SolveError, SolveOptions
 from .params import MILPParams
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from .runner import STOP_GRACE_S, run_interruptible, stop_grace
 
 __all__ = ["solve_milp", "build_milp", "HIGHS_STATUS"]
 
@@ -70,8 +69,8 @@ def _highs_version(h) -> str:
 class MILPStats(EngineStats):
     """The model's size, HiGHS's branch-and-bound nodes and final model status, whether Ctrl-C
     ended the solve, whether the engine stopped waiting for HiGHS (``abandoned``: it did not
-    return within :data:`STOP_GRACE_S` of the deadline or the Ctrl-C) and how often HiGHS
-    called the interrupt callbacks."""
+    return within the grace time, :func:`~.runner.stop_grace`, of the deadline or the Ctrl-C)
+    and how often HiGHS called the interrupt callbacks."""
 
     rows: int = 0
     cols: int = 0
@@ -95,9 +94,9 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     build is ``build_time``): HiGHS's own ``time_limit`` and a deadline that HiGHS's interrupt
     callbacks check (:class:`_Watch`); a Ctrl-C stops the solve the same way. Parts of HiGHS
     (presolve, the MIP's setup) check neither for tens of seconds at n = 300, so the engine
-    waits at most :data:`STOP_GRACE_S` after the deadline or the Ctrl-C and then returns the
-    incumbent the improving-solution callback kept (``stats.abandoned``; HiGHS stops on its own
-    at its next check)."""
+    waits at most the grace time (:func:`~.runner.stop_grace`) after the deadline or the
+    Ctrl-C and then returns the incumbent the improving-solution callback kept
+    (``stats.abandoned``; HiGHS stops on its own at its next check)."""
     big = time_magnitude(instance)
     if not big <= MAX_SECONDS:
         raise SolveError(f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
@@ -111,7 +110,8 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     version = _highs_version(h)
     t0 = time.perf_counter()
     watch = _Watch(None if options.time_limit is None else t0 + float(options.time_limit))
-    finished, interrupted = _run_interruptible(h, watch)
+    grace = stop_grace(options.time_limit)
+    finished, interrupted = _run_interruptible(h, watch, grace)
     runtime = time.perf_counter() - t0
     stats = MILPStats(rows=int(model.A.shape[0]), cols=len(model.c), interrupted=interrupted,
                       abandoned=not finished, callback_checks=watch.checks)
@@ -119,7 +119,7 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
                   solver_version=version, runtime=runtime,
                   build_time=build_time, objective_spec=options.objective, stats=stats)
     if not finished:
-        return _abandoned_result(instance, model, watch, base, interrupted)
+        return _abandoned_result(instance, model, watch, base, interrupted, grace)
     ms = h.getModelStatus()
     name = str(ms).split(".")[-1]
     info = h.getInfo()
@@ -175,13 +175,6 @@ def _highs_for(model: MilpModel, options: SolveOptions, params: MILPParams) -> h
     return h
 
 
-#: seconds the engine waits for HiGHS to return after the deadline or a Ctrl-C before it
-#: returns without it (the incumbent from the callback; HiGHS stops at its next check).
-STOP_GRACE_S = 1.0
-#: seconds between two looks of the waiting main thread at the running solve.
-_POLL_S = 0.05
-
-
 @dataclass
 class _Watch:
     """The stop conditions HiGHS's interrupt callbacks check, and the incumbent its
@@ -201,6 +194,10 @@ class _Watch:
     x: np.ndarray | None = None
     objective: float = _INF
     bound: float = -_INF
+
+    def request_stop(self) -> None:
+        """The runner's stop hook: the callbacks interrupt HiGHS at their next check."""
+        self.stop = True
 
     def due(self, now: float | None = None) -> bool:
         """Should the solve stop now (Ctrl-C or past the deadline)?"""
@@ -223,55 +220,25 @@ class _Watch:
 
 
 def _run_interruptible(h, watch: _Watch, grace: float = STOP_GRACE_S) -> tuple[bool, bool]:
-    """Run HiGHS in a worker thread, stopped by ``watch`` (deadline, Ctrl-C) through its
-    interrupt callbacks: ``(finished, interrupted)``. A KeyboardInterrupt in the waiting main
-    thread sets ``watch.stop``; if HiGHS has not returned ``grace`` seconds after the stop
-    became due (at most 2 % of the time limit for the deadline), the wait ends with
-    ``finished = False`` and HiGHS must not be queried (its thread ends at its next check).
-
-    The thread is ours, not highspy's ``startSolve``: that one guards every ``Highs`` with one
-    class-wide lock, so a solve left running would block every later solve in the process."""
+    """Run HiGHS through the engines' one runner (:func:`~beamroute.solvers.runner.run_interruptible`),
+    stopped by ``watch`` (deadline, Ctrl-C) through its interrupt callbacks: ``(finished,
+    interrupted)``. A Ctrl-C sets ``watch.stop``; with ``finished = False`` (HiGHS did not
+    return ``grace`` seconds after the stop became due) HiGHS must not be queried."""
     h.cbSimplexInterrupt += watch.on_check
     h.cbIpmInterrupt += watch.on_check
     h.cbMipInterrupt += watch.on_check
     h.cbMipImprovingSolution += watch.on_solution
-    done = threading.Event()
-    box: dict = {}
-
-    def work() -> None:
-        try:
-            box["status"] = h.run()
-        except BaseException as exc:  # pragma: no cover - re-raised below
-            box["error"] = exc
-        finally:
-            done.set()
-
-    threading.Thread(target=work, daemon=True, name="beamroute-highs").start()
-    interrupted = False
-    give_up = math.inf
-    limit_grace = grace if watch.deadline is None else min(grace, 0.02 * max(0.0, watch.deadline - time.perf_counter()))
-    while not done.is_set():
-        try:
-            done.wait(_POLL_S)
-            now = time.perf_counter()
-            if give_up == math.inf and watch.due(now):
-                give_up = now + (grace if interrupted else limit_grace)
-            if now >= give_up and not done.is_set():
-                return False, interrupted
-        except KeyboardInterrupt:
-            interrupted = watch.stop = True
-            give_up = min(give_up, time.perf_counter() + grace)
-    if "error" in box:
-        raise box["error"]
-    return True, interrupted
+    out = run_interruptible(h.run, watch.request_stop, watch.deadline, grace, name="beamroute-highs")
+    return out.finished, out.interrupted
 
 
-def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base: Result, interrupted: bool) -> Result:
+def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base: Result, interrupted: bool,
+                      grace: float = STOP_GRACE_S) -> Result:
     """The result of a solve HiGHS did not end within the grace time: the callback's incumbent
     (``feasible``) or none (``time_limit_no_solution``), bound and gap as the callback saw them."""
     term = Termination.INTERRUPTED if interrupted else Termination.TIME_LIMIT
     why = "interrupted (Ctrl-C)" if interrupted else "time limit reached"
-    msg = f"HiGHS: {why}; it did not return within {STOP_GRACE_S:g} s (inside a phase without checks)"
+    msg = f"HiGHS: {why}; it did not return within {grace:g} s (inside a phase without checks)"
     bound = watch.bound if np.isfinite(watch.bound) else None
     if watch.x is None:
         return base.with_(status=HIGHS_STATUS["kTimeLimit"][1], termination=term, bound=bound, message=msg)

@@ -17,6 +17,7 @@ from ...instance import Instance
 from ...plan import Plan, validate
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from ..runner import stop_grace
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .fleet import solve_fleet
 from .horizon import _too_long_sets
@@ -24,7 +25,7 @@ from .lateness import _LateTerm
 from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _objective_bound, _RateTerm, _terms
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
-from .rounds import _grace, _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
+from .rounds import _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
 from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _Data, _prepare, check_range
 from .warm import _warm_start
 
@@ -271,7 +272,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
             lp.report(phase, lp.true_bound(bound_int))
         callback = _Progress(on_solution, PROGRESS_EVERY_S)
     t_round = time.perf_counter()
-    st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, _grace(lp.options.time_limit), callback)
+    st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, stop_grace(lp.options.time_limit), callback)
     if callback is not None:
         lp.solutions = base + callback.solutions
     name = solver.StatusName(st) if finished else "UNKNOWN"  # not finished: the solver must not be read

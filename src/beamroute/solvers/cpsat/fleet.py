@@ -30,6 +30,7 @@ from ...plan import Plan, validate
 from ...timing import next_start
 from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
+from ..runner import stop_grace
 from .lateness import _LateTerm, add_late_term, base_size
 from .model import _add_rate_term, _objective_bound, _RateTerm, _terms
 from .params import CPSATParams
@@ -297,7 +298,7 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
         solver.parameters.log_search_progress = bool(params.verbose)
         if deadline is not None:
             solver.parameters.max_time_in_seconds = max(params.round_min_time, deadline - time.perf_counter())
-        st, interrupted, finished = _run(solver, fm.model, deadline)
+        st, interrupted, finished = _run(solver, fm.model, deadline, stop_grace(options.time_limit))
         name = solver.StatusName(st)
         if not finished:  # CP-SAT did not return after the stop: it must not be read
             status, message = (Status.FEASIBLE if best else Status.TIME_LIMIT_NO_SOLUTION), \

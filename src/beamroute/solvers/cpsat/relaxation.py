@@ -14,8 +14,9 @@ from ...plan import TIME_TOL
 from ...timing import pair_overlaps
 from ..bounds import clamp_windows
 from ..result import LowerBound
+from ..runner import stop_grace
 from .model import _build
-from .rounds import _grace, _routes, _run, _solver
+from .rounds import _routes, _run, _solver
 from .scaling import _bound_true, _prepare, check_range
 
 __all__ = ["lower_bound"]
@@ -71,7 +72,7 @@ def lower_bound(
     if time_limit is not None:
         solver.parameters.max_time_in_seconds = float(time_limit)
     deadline = None if time_limit is None else t0 + float(time_limit)
-    st, interrupted, finished = _run(solver, mm.model, deadline, _grace(time_limit))
+    st, interrupted, finished = _run(solver, mm.model, deadline, stop_grace(time_limit))
     if not finished:  # the solve did not return in time: no bound to read
         return LowerBound(-math.inf, False, "cpsat", seconds=time.perf_counter() - t0)
     name = solver.StatusName(st)

@@ -3,9 +3,6 @@ and plan of its solution (``docs/design/cpsat.md``, "Ctrl-C")."""
 
 from __future__ import annotations
 
-import atexit
-import math
-import threading
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -16,14 +13,9 @@ from ...instance import Instance
 from ...plan import Plan
 from ...timing import next_start
 from ..options import SolveError
+from ..runner import STOP_GRACE_S, run_interruptible
 from .model import _Model
 from .scaling import TIME_SCALE, _Data
-
-#: seconds between two looks of the waiting main thread at a running solve (how soon a Ctrl-C
-#: reaches StopSearch()).
-_POLL_S = 0.05
-#: seconds :func:`_run` waits for a stopped solve to return before it returns without it.
-STOP_GRACE_S = 0.5
 
 
 class _Progress(cp_model.CpSolverSolutionCallback):
@@ -44,66 +36,22 @@ class _Progress(cp_model.CpSolverSolutionCallback):
 
 def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE_S,
          callback: _Progress | None = None) -> tuple[int, bool, bool]:
-    """``solver.Solve(model, callback)`` that a Ctrl-C or ``deadline`` stops: ``(status,
-    interrupted, finished)``.
+    """``solver.Solve(model, callback)`` through the engines' one runner
+    (:func:`~beamroute.solvers.runner.run_interruptible`, ``StopSearch()`` its stop hook), so a
+    Ctrl-C or ``deadline`` stops it: ``(status, interrupted, finished)``.
 
     CP-SAT's own SIGINT catching is off (it leaves SIGINT at the C default after a solve, so
     a Ctrl-C *between* two solves killed the process without a word, and one that landed
-    just as a solve finished was lost). Instead the solve runs in a worker thread while the
-    main thread waits; a ``KeyboardInterrupt`` there, or the ``deadline``
-    (``time.perf_counter()`` value) passing, calls ``StopSearch()`` and the solve returns what
-    it has; ``interrupted`` tells the caller to stop. Some of CP-SAT's phases (presolve of a
-    large model) react neither to its time limit nor to ``StopSearch()`` for many seconds: if
-    the solve has not returned ``grace`` seconds after the stop, the wait ends with
-    ``finished = False`` and status ``UNKNOWN``; the solver must then not be read (its thread
-    ends on its own once CP-SAT sees the stop, and the interpreter's exit waits for that:
-    CP-SAT aborts a process that exits under a running solve; the CLI leaves with ``os._exit``).
+    just as a solve finished was lost); ``interrupted`` tells the caller to stop. Some of
+    CP-SAT's phases (presolve of a large model) react neither to its time limit nor to
+    ``StopSearch()`` for many seconds: if the solve has not returned ``grace`` seconds after the
+    stop, ``finished`` is ``False`` and the status ``UNKNOWN``; the solver must then not be read.
     """
     solver.parameters.catch_sigint_signal = False
-    if threading.current_thread() is not threading.main_thread():
-        return solver.Solve(model, callback), False, True
-    box: dict = {}
-    done = threading.Event()  # not Thread.join: a KeyboardInterrupt inside join() can leave
-    # is_alive() False while the thread still runs (CPython 3.11)
-
-    def work() -> None:
-        try:
-            box["status"] = solver.Solve(model, callback)
-        except BaseException as exc:  # pragma: no cover - re-raised below
-            box["error"] = exc
-        finally:
-            done.set()
-
-    threading.Thread(target=work, daemon=True, name="beamroute-cpsat").start()
-    interrupted = False
-    give_up = math.inf
-    while not done.is_set():
-        try:
-            done.wait(_POLL_S)
-        except KeyboardInterrupt:
-            interrupted = True
-        now = time.perf_counter()
-        stop = interrupted or (deadline is not None and now >= deadline)
-        if stop:
-            # again on every wake-up: a StopSearch() that lands before the worker has
-            # entered Solve() is a no-op (seen under load: the solve then ran on to its
-            # time limit and the Ctrl-C test timed out)
-            solver.StopSearch()
-            give_up = min(give_up, now + grace)
-            if now >= give_up and not done.is_set():
-                # CP-SAT aborts the process ("terminate called without an active exception")
-                # if it exits while a solve still runs: the interpreter's exit waits for it
-                atexit.register(done.wait)
-                return int(cp_model.UNKNOWN), interrupted, False
-    if "error" in box:
-        raise box["error"]
-    return box["status"], interrupted, True
-
-
-def _grace(time_limit: float | None) -> float:
-    """How long :func:`_run` waits past a deadline: :data:`STOP_GRACE_S`, at most 2 % of the
-    time limit (the limit is honoured within 10 %)."""
-    return STOP_GRACE_S if time_limit is None else min(STOP_GRACE_S, 0.02 * float(time_limit))
+    out = run_interruptible(lambda: solver.Solve(model, callback), solver.StopSearch, deadline, grace,
+                            name="beamroute-cpsat")
+    status = int(cp_model.UNKNOWN) if out.value is None else out.value
+    return status, out.interrupted, out.finished
 
 
 # ------------------------------------------------------------------ helpers
