@@ -9,7 +9,7 @@ import pytest
 
 from beamroute import Status, generate, solve
 from beamroute.objective import Objective
-from beamroute.solvers import ENGINES, SolveError, SolveOptions, Termination
+from beamroute.solvers import ENGINES, SolveError, SolveOptions, Termination, registry
 from beamroute.solvers.cpsat.params import CPSATParams
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.options import load_params_toml
@@ -169,3 +169,33 @@ def test_brute_optimises_every_objective(objective):
         o = solve(inst, "cua", other, **kw)
         assert o.status is Status.OPTIMAL
         assert b.objective == pytest.approx(o.objective, rel=1e-6, abs=1e-6)
+
+
+def test_solve_gives_the_heuristic_warm_start_only_to_engines_that_take_one():
+    from beamroute.solvers.api import heuristic_warm_start, with_warm_start
+
+    opts = SolveOptions()
+    for name, e in ENGINES.items():
+        given = with_warm_start(name, opts).warm_start
+        assert (given is heuristic_warm_start) == e.capabilities.warm_start, name
+    assert [n for n, e in ENGINES.items() if e.capabilities.warm_start] == ["cpsat"]
+
+    def mine(instance, scheme, options, iterations):
+        raise AssertionError("not called here")
+
+    assert with_warm_start("cpsat", SolveOptions(warm_start=mine)).warm_start is mine  # the caller's stays
+    with pytest.raises(SolveError, match="warm_start must be a callable"):
+        SolveOptions(warm_start=3)
+
+
+def test_capabilities_say_what_engine_names_used_to():
+    from dataclasses import fields
+
+    for name, e in ENGINES.items():
+        assert e.capabilities.iteration_limit == ("iterations" in {f.name for f in fields(e.params)}), name
+    assert [n for n, e in ENGINES.items() if not e.capabilities.negative_times] == ["milp"]
+    assert registry.offers("heuristic", lambda c: c.iteration_limit)
+    assert not registry.offers("auto", lambda c: c.iteration_limit)
+    assert not registry.offers("cpsat", lambda c: c.iteration_limit)
+    with pytest.raises(SolveError, match="unknown solver"):
+        registry.offers("simplex", lambda c: True)

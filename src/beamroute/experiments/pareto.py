@@ -45,6 +45,7 @@ from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
+from ..solvers.registry import offers
 from ..solvers.result import Result, Status
 from ..timing import reversals
 
@@ -192,9 +193,9 @@ def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSetti
            initial: Plan | None) -> Result:
     """One plan of the sweep (the heuristic warm-started from ``initial``)."""
     kw: dict = {"objective": objective, "seed": s.seed}
-    if s.solver == "heuristic":
+    if offers(s.solver, lambda c: c.iteration_limit):
         kw["params"] = {"iterations": s.iterations}
-        if initial is not None:
+        if initial is not None and offers(s.solver, lambda c: c.initial):
             kw["initial"] = initial.routes
     elif s.time_limit is not None:
         kw["time_limit"] = s.time_limit

@@ -170,8 +170,8 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
                          schedule.plan)
     name = registry.resolve_engine(solver)
     opens = float(res.instance.depot_window[0])
-    if name == "milp" and opens < 0:  # the paper's MILP has t >= 0 (milp_model clamps every start at 0)
-        raise ReplanError(f"the milp engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
+    if opens < 0 and not registry.engine(name).capabilities.negative_times:  # e.g. the paper's MILP: t >= 0
+        raise ReplanError(f"the {name} engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
                           f"problem opens at {opens:g} s (a re-plan before {2 * MIN_LEAD:g} s opens before 0); "
                           "use --solver cpsat or heuristic", bad_input=True)
     kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}

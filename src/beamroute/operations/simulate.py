@@ -44,6 +44,7 @@ from ..instance import MAX_NODES, Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
 from ..solvers import SolveError, solve
+from ..solvers.registry import offers
 from ..timing import pair_overlaps
 from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
@@ -144,7 +145,7 @@ class SimParams:
         otherwise."""
         if self.time_limit is not None:
             return float(self.time_limit)
-        return SAFETY_CAP_S if self.solver == "heuristic" and self.iterations else REPLAN_TIME_S
+        return SAFETY_CAP_S if self.iterations and offers(self.solver, lambda c: c.iteration_limit) else REPLAN_TIME_S
 
 
 @dataclass
@@ -256,7 +257,8 @@ class _Shift:
 
 def _knobs(p: SimParams) -> dict:
     """The engine knobs of a re-plan: the heuristic's iteration cap (deterministic shifts)."""
-    return {"params": {"iterations": p.iterations}} if p.solver == "heuristic" and p.iterations else {}
+    return {"params": {"iterations": p.iterations}} if p.iterations and offers(p.solver, lambda c: c.iteration_limit) \
+        else {}
 
 
 def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],

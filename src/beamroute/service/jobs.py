@@ -47,7 +47,7 @@ from ..operations import ReplanError, Schedule, events_from_dict, replan
 from ..operations.events import EventError
 from ..solvers import SolveError, solve
 from ..solvers.options import ProgressEvent
-from ..solvers.registry import engine, resolve_engine
+from ..solvers.registry import engine, offers, resolve_engine
 from ..solvers.result import Result
 from .store import read_solution_text
 
@@ -182,7 +182,7 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
     try:
         with _stoppable(key):
             try:
-                if limit >= 2 * FIRST_PLAN_S and solver != "brute" and inst.n > 7:
+                if limit >= 2 * FIRST_PLAN_S and inst.n > 7 and not offers(solver, lambda c: c.max_nodes is not None):
                     first = solve(inst, scheme, "heuristic", time_limit=FIRST_PLAN_S, seed=seed, objective=objective)
                     if first.plan is not None:
                         best.append(first)

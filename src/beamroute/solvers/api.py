@@ -26,7 +26,8 @@ from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 
 __all__ = ["solve", "with_max_route_duration", "check_result", "solve_auto", "auto_choice", "AutoChoice",
-           "AutoStats", "AUTO_DEFAULT_TIME_LIMIT", "AUTO_FIRST_PLAN_S", "AUTO_DIRECT_MAX_N", "AUTO_EXACT_MAX_N"]
+           "AutoStats", "heuristic_warm_start", "with_warm_start",
+           "AUTO_DEFAULT_TIME_LIMIT", "AUTO_FIRST_PLAN_S", "AUTO_DIRECT_MAX_N", "AUTO_EXACT_MAX_N"]
 
 
 def solve(
@@ -67,7 +68,7 @@ def solve(
     name = "auto" if portfolio else resolve_engine(solver)
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
-    check_request("heuristic" if portfolio else name, instance, scheme, opts)
+    check_request(registry.HEURISTIC if portfolio else name, instance, scheme, opts)
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
@@ -80,8 +81,26 @@ def solve(
                           objective_spec=opts.objective)
     if portfolio:
         return check_result(instance, solve_auto(instance, scheme, opts))
-    result = engine(name).load()(instance, scheme, opts, knobs)
+    result = engine(name).load()(instance, scheme, with_warm_start(name, opts), knobs)
     return check_result(instance, result)
+
+
+def heuristic_warm_start(instance: Instance, scheme: str, options: SolveOptions, iterations: int) -> Result:
+    """The warm start :func:`solve` gives an engine with ``Capabilities.warm_start``
+    (``SolveOptions.warm_start``): the registry's heuristic (:data:`~.registry.HEURISTIC`) with
+    ``options`` (its time limit, seed and objective) for at most ``iterations`` iterations; its
+    plan is not validated here (the engine checks every plan it takes)."""
+    heuristic = engine(registry.HEURISTIC)
+    run = heuristic.load()  # lazy: the heuristic's numba kernels load only for a warm start
+    return run(instance, scheme, options, heuristic.params.from_dict({"iterations": iterations}))
+
+
+def with_warm_start(name: str, opts: SolveOptions) -> SolveOptions:
+    """``opts`` with :func:`heuristic_warm_start` for engine ``name`` if it takes a warm start
+    and the caller gave none."""
+    if opts.warm_start is None and engine(name).capabilities.warm_start:
+        return dataclasses.replace(opts, warm_start=heuristic_warm_start)
+    return opts
 
 
 def _no_knobs_as_options(name: str, fields: Mapping[str, Any]) -> None:
@@ -250,7 +269,8 @@ def _display_bound(instance: Instance, opts: SolveOptions) -> float | None:
 
 def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions) -> tuple[Result, AutoPhase]:
     """Run engine ``name`` with its default knobs; its plan validated (:func:`check_result`)."""
-    r = check_result(instance, engine(name).load()(instance, scheme, opts, params_for(name, None)))
+    r = check_result(instance, engine(name).load()(instance, scheme, with_warm_start(name, opts),
+                                                   params_for(name, None)))
     return r, AutoPhase(name, round(r.runtime + r.build_time, 4), r.status.value, r.objective, r.bound, r.stats)
 
 
@@ -275,17 +295,16 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
     lb0 = _display_bound(instance, opts)
     if choice.exact is None:
         tl = opts.time_limit if opts.time_limit is not None else AUTO_DEFAULT_TIME_LIMIT
-        h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(
+        h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
             opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)))
         message = f"{h.message}; auto: {choice.reason}" + ("" if opts.time_limit is not None else
                                                             f" (default time limit {tl:g} s)")
         return h.with_(solver="auto(heuristic)", message=message, stats=AutoStats(choice.reason, [ph]))
     first = AUTO_FIRST_PLAN_S if opts.time_limit is None else min(AUTO_FIRST_PLAN_S, 0.1 * opts.time_limit)
-    h, ph = _phase("heuristic", instance, scheme, dataclasses.replace(
+    h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
         opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, lb0)))
     stats = AutoStats(choice.reason, [ph])
-    interrupted = bool(getattr(h.stats, "interrupted", False))
-    if interrupted or h.status is Status.OPTIMAL:
+    if h.termination is Termination.INTERRUPTED or h.status is Status.OPTIMAL:
         return h.with_(solver="auto(heuristic)", stats=stats)
     jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: not search time
     spent = time.perf_counter() - t0 - jit

@@ -19,14 +19,18 @@ import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
 from ..objective import Objective, ObjectiveError
 
+if TYPE_CHECKING:
+    from ..instance import Instance
+    from .result import Result
+
 __all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "ProgressEvent", "PROGRESS_EVERY_S",
-           "MAX_SEED"]
+           "MAX_SEED", "WarmStart"]
 
 #: the largest seed every engine takes as it is: HiGHS's ``random_seed`` is in
 #: [0, 2147483647], CP-SAT's is an int32, numpy's generators take no negative seed. A seed
@@ -35,6 +39,9 @@ __all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "Pr
 MAX_SEED = 2**31 - 1
 
 P = TypeVar("P", bound="EngineParams")
+
+#: a warm start (``SolveOptions.warm_start``): ``(instance, scheme, options, iterations) -> Result``
+WarmStart = Callable[["Instance", str, "SolveOptions", int], "Result"]
 
 
 class SolveError(ValueError):
@@ -105,6 +112,12 @@ class SolveOptions:
             (the heuristic at most every :data:`PROGRESS_EVERY_S` seconds, CP-SAT on each
             solution and round); it must return quickly and may be called from a solver thread.
             It does not change the search (same seed, same plan).
+        warm_start: optional ``warm_start(instance, scheme, options, iterations) -> Result``, a
+            short heuristic run (``options``: its time limit, seed and objective; at most
+            ``iterations`` iterations) that an engine with ``Capabilities.warm_start`` calls when
+            it has no plan and finding one is hard. :func:`~beamroute.solvers.api.solve` (and
+            the portfolio ``auto``) injects the registry's heuristic, so no engine loads another;
+            ``None``: no warm start.
     """
 
     time_limit: float | None = None
@@ -115,6 +128,7 @@ class SolveOptions:
     check: bool = True
     initial: tuple[tuple[int, ...], ...] | None = None
     progress: Callable[[ProgressEvent], None] | None = field(default=None, compare=False, repr=False)
+    warm_start: WarmStart | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         tl = self.time_limit
@@ -151,6 +165,9 @@ class SolveOptions:
             object.__setattr__(self, "initial", routes)
         if self.progress is not None and not callable(self.progress):
             raise SolveError(f"solve: progress must be a callable taking a ProgressEvent, got {self.progress!r}")
+        if self.warm_start is not None and not callable(self.warm_start):
+            raise SolveError(f"solve: warm_start must be a callable (instance, scheme, options, iterations) -> "
+                             f"Result, got {self.warm_start!r}")
 
     def initial_routes(self, n: int, robots: int) -> list[list[int]] | None:
         """``initial`` as lists, checked to give one route per robot covering nodes 1..n once."""

@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from .result import LowerBound, Result
 
 __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
-           "available_engines", "resolve_engine", "engines_with", "on_a_fleet", "routing_relaxation"]
+           "available_engines", "resolve_engine", "engines_with", "on_a_fleet", "routing_relaxation", "HEURISTIC",
+           "offers"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
 #: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
@@ -63,6 +64,12 @@ class Capabilities:
             objectives a re-plan can use on the engine.
         soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
             objective, issue 16).
+        negative_times: takes instances whose times open before 0 (a re-plan's residual
+            problem before ``2 · MIN_LEAD`` s; the paper's MILP has ``t >= 0``).
+        iteration_limit: its params have ``iterations``, a budget that gives the same plan on
+            every machine (a re-plan or a sweep uses it instead of the clock).
+        warm_start: calls ``SolveOptions.warm_start`` (a short heuristic run, injected by
+            :func:`~beamroute.solvers.api.solve`) when it has no plan and finding one is hard.
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -78,6 +85,9 @@ class Capabilities:
     heterogeneous_fleet: bool = True
     fleet_objectives: frozenset[str] = _ALL
     soft_windows: bool = False
+    negative_times: bool = True
+    iteration_limit: bool = False
+    warm_start: bool = False
 
 
 @dataclass(frozen=True)
@@ -108,13 +118,15 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True), CPSATParams,
+           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True), CPSATParams,
            "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS",
-           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True), MILPParams,
+           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True,
+                        negative_times=False), MILPParams,
            "beamroute.solvers.milp:solve_milp"),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
-           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True), LNSParams,
+           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True,
+                        iteration_limit=True), LNSParams,
            "beamroute.solvers.lns.search:solve_lns"),
     Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
            Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
@@ -131,6 +143,15 @@ def routing_relaxation() -> Callable[..., LowerBound]:
 
 #: what ``solver="auto"`` tries, fastest exact engine first.
 AUTO_ORDER: tuple[str, ...] = ("cpsat", "milp")
+#: the engine of ``auto``'s first plan (and its whole run beyond exact reach) and of the warm
+#: start :func:`~beamroute.solvers.api.solve` gives the engines with ``Capabilities.warm_start``.
+HEURISTIC = "heuristic"
+
+
+def offers(solver: str, test: Callable[[Capabilities], bool]) -> bool:
+    """Does engine ``solver`` pass ``test`` on its capabilities? ``auto`` (the portfolio, no one
+    engine) passes none; an unknown name is a :class:`SolveError`."""
+    return solver != "auto" and test(engine(solver).capabilities)
 
 
 def engine(name: str) -> Engine:

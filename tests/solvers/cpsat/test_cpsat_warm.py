@@ -1,7 +1,6 @@
 """The warm start from the heuristic and starting routes (``options.initial``)."""
 
 import time
-import types
 from pathlib import Path
 
 import pytest
@@ -9,7 +8,9 @@ from cpsat_checks import check
 
 from beamroute import Status, generate, solve
 from beamroute.io import read_instance
-from beamroute.solvers import ENGINES, SolveError
+from beamroute.solvers import SolveError, Termination
+from beamroute.solvers.api import heuristic_warm_start
+from beamroute.solvers.cpsat.params import CPSATParams
 
 DATA = Path(__file__).parents[2] / "data"
 
@@ -63,23 +64,22 @@ def test_warm_start_when_the_horizon_binds():
     check(inst, r, "ca")
 
 
-def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat(monkeypatch):
+def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat():
     """The warm start's heuristic catches a Ctrl-C itself and returns its plan; the engine must
     then stop too (with that plan), not go on with its rounds."""
-    real = ENGINES["heuristic"]
+    calls = []
 
-    def interrupted(instance, scheme, options, params):
-        r = real.load()(instance, scheme, options, params.replace(iterations=20))
-        r.stats.interrupted = True  # what the heuristic reports after a Ctrl-C
-        return r
+    def interrupted(instance, scheme, options, iterations):
+        calls.append(iterations)
+        r = heuristic_warm_start(instance, scheme, options, 20)
+        return r.with_(termination=Termination.INTERRUPTED)  # what the heuristic reports after a Ctrl-C
 
-    # the warm start finds the heuristic through the registry
-    monkeypatch.setitem(ENGINES, "heuristic", types.SimpleNamespace(load=lambda: interrupted, params=real.params))
     inst = _hard_weighted()
     t0 = time.perf_counter()
     r = solve(inst, "ca", "cpsat", time_limit=60, objective="weighted", weights=(1.0, 0.5),
-              params={"warm_min_left": 0.0})
+              params={"warm_min_left": 0.0}, warm_start=interrupted)  # the caller's warm start, not the default
     assert time.perf_counter() - t0 < 20  # not the 60 s limit
+    assert calls == [CPSATParams().warm_iterations]
     assert r.stats.interrupted and "interrupted" in r.message
     assert r.status is Status.FEASIBLE and r.plan is not None
     check(inst, r, "ca")

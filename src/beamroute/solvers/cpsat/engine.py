@@ -178,7 +178,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
                CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
                _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
-               warm_tried=not params.warm_start or d.n < params.warm_min_n,
+               warm_tried=not params.warm_start or options.warm_start is None or d.n < params.warm_min_n,
                rate=rate, late=late)
     lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
@@ -227,7 +227,8 @@ def _warm_step(lp: _Loop) -> None:
     left = lp.left()
     if left is not None and left < lp.params.warm_min_left:
         return
-    warm = _warm_start(lp.instance, lp.scheme, lp.options, lp.params, left)
+    assert lp.options.warm_start is not None  # warm_tried is set without one
+    warm = _warm_start(lp.options.warm_start, lp.instance, lp.scheme, lp.options, lp.params, left)
     lp.build_time += warm.jit_s
     if lp.deadline is not None:
         lp.deadline += warm.jit_s

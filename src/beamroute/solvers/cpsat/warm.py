@@ -1,8 +1,9 @@
 """The warm start: when the cut loop is about to solve a hard round without any plan, a short
 run of the heuristic gives it an incumbent and a hint (``docs/design/cpsat.md``, "Warm start").
 
-The heuristic is loaded through the engine registry, so ``cpsat/`` imports nothing from
-``lns/`` (``docs/design/architecture.md``).
+The heuristic comes in through ``SolveOptions.warm_start`` (:func:`~beamroute.solvers.solve`
+gives it to the engines with ``Capabilities.warm_start``), so ``cpsat/`` neither imports
+``lns/`` nor loads it (``docs/design/architecture.md``); without one there is no warm start.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ from dataclasses import dataclass
 
 from ...instance import Instance
 from ...plan import Plan
-from ..options import SolveOptions
-from ..registry import ENGINES
+from ..options import SolveOptions, WarmStart
+from ..result import Termination
 from .params import CPSATParams
 
 
@@ -30,19 +31,16 @@ class _Warm:
     interrupted: bool
 
 
-def _warm_start(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams,
+def _warm_start(warm: WarmStart, instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams,
                 left: float | None) -> _Warm:
-    """Run the heuristic for at most ``params.warm_iterations`` iterations and the smaller of
+    """Run the heuristic ``warm`` for at most ``params.warm_iterations`` iterations and the smaller of
     ``params.warm_max_s`` and ``params.warm_frac`` of the ``left`` seconds (all of
     ``warm_max_s`` without a time limit), with the engine's seed and objective."""
     t0 = time.perf_counter()
     budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
-    heuristic = ENGINES["heuristic"]
-    run = heuristic.load()  # lazy: the heuristic's numba kernels load only for a warm start
-    h = run(instance, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
-            heuristic.params.from_dict({"iterations": params.warm_iterations}))
-    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)
+    h = warm(instance, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
+             params.warm_iterations)
+    jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: build time, not search
     objective = None if h.plan is None else options.objective.value(instance, h.plan)  # with the lateness cost
     return _Warm(h.plan, objective, round(time.perf_counter() - t0 - jit, 3), jit,
-                 bool(getattr(h.stats, "interrupted", False)))
-
+                 h.termination is Termination.INTERRUPTED)

@@ -333,8 +333,10 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
                                       threads=options.threads, bound_time=bound_time)
     common["runtime"] = runtime + stats.bound.seconds
     gap = relative_gap(obj, lb)
-    if gap is not None and gap <= OPTIMAL_GAP:
-        code, term = "closed_gap", Termination.OPTIMAL  # the bound proves the plan optimal
+    if gap is not None and gap <= OPTIMAL_GAP:  # the bound proves the plan optimal
+        code = "closed_gap"
+        if not interrupted:  # a Ctrl-C stays why it stopped (a warm start or auto's first plan stops on it)
+            term = Termination.OPTIMAL
     return Result(status=map_status("heuristic", code, True), termination=term, **common, objective=obj, bound=lb,
                   gap=gap, plan=plan, message=f"best of {it} ruin-and-recreate iterations{stopped}")
 
