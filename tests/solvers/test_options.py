@@ -88,10 +88,13 @@ def test_params_type_and_range_checks():
         LNSParams(bound_time=-1.0)
     with pytest.raises(SolveError, match="lazy must be"):
         CPSATParams(lazy="sometimes")
-    assert LNSParams(temperature=[0.4, 0.02]).temperature == (0.4, 0.02)  # a TOML list becomes the tuple
-    assert LNSParams(blink=0).blink == 0.0 and isinstance(LNSParams(blink=0).blink, float)
+    assert LNSParams(temperature=[0.4, 0.02]).annealing.temperature == (0.4, 0.02)  # a TOML list becomes the tuple
+    blink = LNSParams(blink=0).recreate.blink
+    assert blink == 0.0 and isinstance(blink, float)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        LNSParams().kick = 0.5  # type: ignore[misc]
+        LNSParams().local_search.kick = 0.5  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        LNSParams().budget = None  # type: ignore[misc,assignment]
 
 
 def test_params_of_another_engine_are_refused(inst6):
@@ -105,7 +108,7 @@ def test_params_from_toml(tmp_path, inst6):
     f.write_text('[heuristic]\niterations = 50\nkick = 0.0\ntemperature = [0.4, 0.02]\n\n[cpsat]\nwarm_start = false\n')
     tables = load_params_toml(f)
     h = params_for("heuristic", tables["heuristic"])
-    assert (h.iterations, h.kick, h.temperature) == (50, 0.0, (0.4, 0.02))
+    assert (h.budget.iterations, h.local_search.kick, h.annealing.temperature) == (50, 0.0, (0.4, 0.02))
     r = solve(inst6, "ca", "heuristic", params=tables["heuristic"])
     assert r.stats.iterations == 50 and r.termination is Termination.ITERATION_LIMIT
     assert params_for("cpsat", tables["cpsat"]).warm_start is False
@@ -189,10 +192,8 @@ def test_solve_gives_the_heuristic_warm_start_only_to_engines_that_take_one():
 
 
 def test_capabilities_say_what_engine_names_used_to():
-    from dataclasses import fields
-
     for name, e in ENGINES.items():
-        assert e.capabilities.iteration_limit == ("iterations" in {f.name for f in fields(e.params)}), name
+        assert e.capabilities.iteration_limit == ("iterations" in e.params.knobs()), name
     assert [n for n, e in ENGINES.items() if not e.capabilities.negative_times] == ["milp"]
     assert registry.offers("heuristic", lambda c: c.iteration_limit)
     assert not registry.offers("auto", lambda c: c.iteration_limit)

@@ -186,7 +186,7 @@ def test_no_improvement_default_never_cuts_an_iteration_budget_short():
 
 
 def test_no_improvement_knob_is_checked():
-    assert LNSParams().no_improvement == DEFAULT_NO_IMPROVEMENT
+    assert LNSParams().budget.no_improvement == DEFAULT_NO_IMPROVEMENT
     with pytest.raises(SolveError, match=r"no_improvement \(--no-improvement\)"):
         LNSParams(no_improvement=-1)
     with pytest.raises(SolveError, match="whole number"):

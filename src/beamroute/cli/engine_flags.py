@@ -45,9 +45,9 @@ class EngineFlag:
     param: str
 
 
-def _scalar(cls: type, name: str) -> type:
+def _scalar(cls: type[EngineParams], name: str) -> type:
     """The command-line type of field ``name`` of params class ``cls`` (``int | None`` → ``int``)."""
-    hint = typing.get_type_hints(cls)[name]
+    hint = typing.get_type_hints(cls.knobs()[name][0])[name]  # the declaring class (a table of grouped params)
     args = [a for a in typing.get_args(hint) if a is not type(None)] if typing.get_origin(hint) in (
         typing.Union, types.UnionType) else [hint]
     if len(args) != 1 or args[0] not in _SCALARS:
@@ -59,7 +59,7 @@ def _scalar(cls: type, name: str) -> type:
 def cli_fields(params: type[EngineParams]) -> dict[str, dataclasses.Field]:
     """The fields of a params class offered on the command line, by flag (``--iterations``)."""
     out = {}
-    for f in dataclasses.fields(params):
+    for _, f in params.knobs().values():
         flag = f.metadata.get("cli")
         if flag is None:
             continue

@@ -110,7 +110,7 @@ def _no_knobs_as_options(name: str, fields: Mapping[str, Any]) -> None:
     for key in fields:
         if key in common:
             continue
-        owners = [e.name for e in ENGINES.values() if key in {f.name for f in dataclasses.fields(e.params)}]
+        owners = [e.name for e in ENGINES.values() if key in e.params.knobs()]
         if owners:
             where = "" if name in owners else f" (solver {name!r} has no such knob)"
             raise SolveError(f"solve: {key!r} is a knob of the {' / '.join(owners)} engine, not a solve option: "

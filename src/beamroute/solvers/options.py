@@ -311,6 +311,13 @@ class EngineParams:
         """Checks beyond :attr:`ranges` (relations between knobs; raise :class:`SolveError`)."""
 
     @classmethod
+    def knobs(cls) -> dict[str, tuple[type[EngineParams], dataclasses.Field]]:
+        """The flat view of the knobs: each by name, with the class that declares it (params
+        grouped in tables, like the heuristic's, list their tables' knobs). The command-line
+        flags and :func:`~beamroute.solvers.solve`'s checks read this, not the fields."""
+        return {f.name: (cls, f) for f in dataclasses.fields(cls)}
+
+    @classmethod
     def from_dict(cls: type[P], data: Mapping[str, Any]) -> P:
         """Params from a mapping (e.g. a TOML table); an unknown key is a :class:`SolveError`."""
         known = [f.name for f in dataclasses.fields(cls)]

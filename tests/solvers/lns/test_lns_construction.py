@@ -36,7 +36,7 @@ def test_chain_variants_start_from_other_groups_and_the_cheapest_is_kept():
                     window_s=(0, 3600), depot_window_s=(0, 3600))
     S = _state(inst)
     firsts, costs = [], []
-    for rank in range(S.params.chain_variants):
+    for rank in range(S.params.construction.chain_variants):
         singles = pick_singles(S, 9, sets=True, rank=rank)
         assert singles is not None and len(singles) == 9
         firsts.append(singles[0])

@@ -23,7 +23,7 @@ _SINGLE_CANDIDATES = (10, 20)
 #: The 2-opt of a construction's long routes: at most min(this × nodes, the cap) moves.
 _LONG_TWO_OPT_PER_NODE, _LONG_TWO_OPT_CAP, _LONG_TWO_OPT_TRIES = 4, 400, 4
 #: The chain's route local search: moves and evaluations per node, and its work cap in
-#: multiples of ``params.ls_work``.
+#: multiples of ``params.local_search.ls_work``.
 _CHAIN_LS_MOVES, _CHAIN_LS_EVALS, _CHAIN_LS_WORK = 50, 500, 100
 #: Construction steps between two looks at the clock (spread insertions, sweep nodes).
 _SPREAD_CLOCK, _SWEEP_CLOCK = 16, 32
@@ -111,7 +111,7 @@ def _chain_order(S: SearchState, chosen: list[Entry]) -> list[int]:
         d = np.where(left, T[u], np.inf)
         nxt = int(np.argmin(d))
         if S.has_conf and t + w[u] < busy_until:
-            for j in np.argsort(d, kind="stable")[:S.params.chain_lookahead].tolist():
+            for j in np.argsort(d, kind="stable")[:S.params.construction.chain_lookahead].tolist():
                 if not left[j]:
                     break
                 if not clash(S, j, timing.next_start(t, w[u], T[u, j], S.e[j], S.wait), chosen):
@@ -147,7 +147,7 @@ def construct_chain(S: SearchState, rank: int = 0) -> bool:
     S.set_route(K - 1, chain)
     S.ov = S.total_overlap()
     _long_two_opt(S, K - 1, n)
-    route_ls(S, K - 1, _CHAIN_LS_MOVES * n, _CHAIN_LS_EVALS * n, work=_CHAIN_LS_WORK * S.params.ls_work)
+    route_ls(S, K - 1, _CHAIN_LS_MOVES * n, _CHAIN_LS_EVALS * n, work=_CHAIN_LS_WORK * S.params.local_search.ls_work)
     return True
 
 
@@ -247,7 +247,7 @@ def construct_parallel(S: SearchState, P: int, check_time: bool = True) -> bool:
         S.set_route(K - P + r, routes[r])
     S.ov = S.total_overlap()
     beta = S.beta
-    S.beta = max(beta, S.params.sweep_beta)  # the 2-opt below must not trade a collision for travel
+    S.beta = max(beta, S.params.construction.sweep_beta)  # the 2-opt below must not trade a collision for travel
     for r in range(P):
         _long_two_opt(S, K - P + r, len(routes[r]))
     S.beta = beta
@@ -275,7 +275,7 @@ def construct_spread(S: SearchState, check_time: bool = True) -> bool:
             return False
         insert(S, v)
     for k in range(K):
-        two_opt(S, k, p.spread_two_opt_moves, p.two_opt_tries, p.two_opt_span)
+        two_opt(S, k, p.construction.spread_two_opt_moves, p.local_search.two_opt_tries, p.local_search.two_opt_span)
     return True
 
 
@@ -321,7 +321,7 @@ def construct_fleet(S: SearchState, check_time: bool = True) -> bool:
             return False
         insert(S, v)
     for k in range(S.K):
-        two_opt(S, k, p.spread_two_opt_moves, p.two_opt_tries, p.two_opt_span)
+        two_opt(S, k, p.construction.spread_two_opt_moves, p.local_search.two_opt_tries, p.local_search.two_opt_span)
     return True
 
 
@@ -334,7 +334,7 @@ def _best_chain(S: SearchState, comp: Components) -> None:
     """With conflicts, the chain built ``chain_variants`` times, its singletons from another
     group of pairwise-colliding nodes each time; the cheapest that fits the windows is kept."""
     best_chain = (S.penalised(comp), S.snapshot())
-    for rank in range(1, S.params.chain_variants):
+    for rank in range(1, S.params.construction.chain_variants):
         if time.perf_counter() > S.deadline:
             break
         S.reset()
@@ -351,7 +351,7 @@ def _fallbacks(S: SearchState, comp: Components) -> None:
     is feasible and costs more than a smaller P's), the spread only if none is feasible; the
     best candidate (:func:`_key`) is kept."""
     best = (_key(S, comp), S.snapshot())
-    for P in range(2, min(S.K, S.params.max_sweeps) + 1):
+    for P in range(2, min(S.K, S.params.construction.max_sweeps) + 1):
         S.reset()
         if not construct_parallel(S, P):
             break

@@ -6,18 +6,18 @@ measurements are in ``docs/design/lns.md``."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
+from .params import RUIN_OPERATORS
 from .state import SearchState
 
-__all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate"]
+__all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate",
+           "RUIN_TABLE", "RuinOperator"]
 
 #: The kick's repair: route local search moves and evaluations per position of its window.
 _KICK_LS_MOVES, _KICK_LS_EVALS = 4, 40
-
-_OPS = ("string", "related", "random", "route")
-_OPS_CONFLICT = _OPS + ("conflict",)
 
 
 # ------------------------------------------------------------ recreate
@@ -69,7 +69,7 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
         if not mine:  # nothing robot k may serve was removed: recreate takes one from a longer route
             continue
         best = None
-        for cost, v in _alone_costs(S, k, mine)[:S.params.empty_route_candidates]:
+        for cost, v in _alone_costs(S, k, mine)[:S.params.recreate.empty_route_candidates]:
             if len(pool) > 1 and int((S.rlen > 0).sum()) > 0:
                 other = best_insert(S, v, skip_k=k)
                 if other[0] >= 0:
@@ -78,7 +78,7 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
                 cost += S.noise * S.rng.random()
             if best is None or cost < best[0]:
                 best = (cost, v)
-        assert best is not None  # pool is not empty and params.empty_route_candidates >= 1
+        assert best is not None  # pool is not empty and params.recreate.empty_route_candidates >= 1
         v = best[1]
         pool.remove(v)
         S.touched.add(k)
@@ -147,13 +147,13 @@ def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0
     """Or-opt and neighbour-list 2-opt inside route ``k`` (:func:`.kernels.route_ls`); re-times it.
     The exact evaluations are also capped so that their estimated work (route length plus
     the conflict lists of the nodes served while another robot is busy, per evaluation)
-    stays within ``work`` operations (default ``params.ls_work``)."""
+    stays within ``work`` operations (default ``params.local_search.ls_work``)."""
     m = int(S.rlen[k])
     if m < 3:
         return 0
     mk_others = S.makespan(k) if S.b > 0 else 0.0
     moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, lo, m if hi is None else hi, max_moves, max_evals,
-                            S.params.ls_work if work is None else work)
+                            S.params.local_search.ls_work if work is None else work)
     if moves:
         S.apply(k)
     return int(moves)
@@ -166,13 +166,13 @@ def bridge(S: SearchState) -> bool:
     2-opt or or-opt move makes in one step, then :func:`route_ls` repairs the region around
     the window. Returns False if no route is long enough."""
     rng = S.rng
-    long_k = np.flatnonzero(S.rlen >= S.params.kick_min_nodes)
+    long_k = np.flatnonzero(S.rlen >= S.params.local_search.kick_min_nodes)
     if len(long_k) == 0:
         return False
     k = int(long_k[rng.choice(len(long_k), p=S.rlen[long_k] / S.rlen[long_k].sum())])
     r = S.route(k)
     m = len(r)
-    span = min(m, S.params.kick_span)
+    span = min(m, S.params.local_search.kick_span)
     lo = int(rng.integers(0, m - span + 1))
     p1, p2, p3 = sorted((lo + rng.choice(span - 1, size=3, replace=False) + 1).tolist())
     S.touched.add(k)
@@ -210,7 +210,7 @@ def _strings(S: SearchState, c: int, q: int, removed: list[int], new_routes: dic
     """String removal around ``c``: from each route near ``c`` (not yet cut) a string of
     consecutive nodes through the nearest node of that route, until ``q`` nodes are removed."""
     rng = S.rng
-    lmax = int(max(1, min(S.params.max_string, round(S.n / S.K))))
+    lmax = int(max(1, min(S.params.ruin.max_string, round(S.n / S.K))))
     for u in [c, *S.neigh[c].tolist()]:
         if len(removed) >= q:
             break
@@ -259,7 +259,7 @@ def _conflicting(S: SearchState, q: int, ncoll: int) -> list[int]:
     picks = []
     for u in nodes[: max(1, q // 2)].tolist():
         picks.append(u)
-        if rng.random() < S.params.conflict_successor:
+        if rng.random() < S.params.ruin.conflict_successor:
             k = int(S.rob[u])
             p = int(S.pos[u])
             if p + 1 < S.rlen[k]:
@@ -267,31 +267,70 @@ def _conflicting(S: SearchState, q: int, ncoll: int) -> list[int]:
     return list(dict.fromkeys(picks))[:q]
 
 
-def ruin(S: SearchState, q: int) -> list[int]:
-    """Remove about ``q`` nodes by one removal operator, drawn by ``params.ruin_weights`` (with
-    conflict removal, ``ruin_weights_conflict``, while pairs collide); returns them."""
-    rng = S.rng
-    ncoll = S.kern.colliding() if S.has_conf else 0
-    ops, probs = (_OPS_CONFLICT, S.params.ruin_weights_conflict) if ncoll else (_OPS, S.params.ruin_weights)
-    op = ops[int(rng.choice(len(ops), p=probs))]
+def _string_removal(S: SearchState, q: int, ncoll: int) -> tuple[list[int], dict[int, list[int]]]:
+    """SISR's string removal around a random seed node."""
     removed: list[int] = []
     new_routes: dict[int, list[int]] = {}
-    if op == "string":
-        _strings(S, int(rng.integers(1, S.n + 1)), q, removed, new_routes)
-    elif op == "route":
-        _route_and_strings(S, q, removed, new_routes)
-    else:
-        if op == "random":
-            removed = (rng.choice(S.n, size=min(q, S.n), replace=False) + 1).tolist()
-        elif op == "related":
-            removed = _related(S, q)
-        else:
-            removed = _conflicting(S, q, ncoll)
-        drop = set(removed)
-        for u in removed:
-            k = int(S.rob[u])
-            if k >= 0 and k not in new_routes:
-                new_routes[k] = [x for x in S.route(k) if x not in drop]
+    _strings(S, int(S.rng.integers(1, S.n + 1)), q, removed, new_routes)
+    return removed, new_routes
+
+
+def _route_removal(S: SearchState, q: int, ncoll: int) -> tuple[list[int], dict[int, list[int]]]:
+    """A piece of a random route, then strings around its first node."""
+    removed: list[int] = []
+    new_routes: dict[int, list[int]] = {}
+    _route_and_strings(S, q, removed, new_routes)
+    return removed, new_routes
+
+
+def _dropped(S: SearchState, removed: list[int]) -> tuple[list[int], dict[int, list[int]]]:
+    """``removed`` and the routes without them."""
+    drop = set(removed)
+    new_routes: dict[int, list[int]] = {}
+    for u in removed:
+        k = int(S.rob[u])
+        if k >= 0 and k not in new_routes:
+            new_routes[k] = [x for x in S.route(k) if x not in drop]
+    return removed, new_routes
+
+
+def _random_removal(S: SearchState, q: int, ncoll: int) -> tuple[list[int], dict[int, list[int]]]:
+    """``q`` nodes drawn uniformly."""
+    return _dropped(S, (S.rng.choice(S.n, size=min(q, S.n), replace=False) + 1).tolist())
+
+
+def _related_removal(S: SearchState, q: int, ncoll: int) -> tuple[list[int], dict[int, list[int]]]:
+    """Shaw removal (:func:`_related`)."""
+    return _dropped(S, _related(S, q))
+
+
+def _conflict_removal(S: SearchState, q: int, ncoll: int) -> tuple[list[int], dict[int, list[int]]]:
+    """Nodes of the ``ncoll`` colliding pairs (:func:`_conflicting`)."""
+    return _dropped(S, _conflicting(S, q, ncoll))
+
+
+#: A ruin operator: ``(state, about how many nodes, colliding pairs) -> (removed nodes, the
+#: changed routes without them)``.
+RuinOperator = Callable[[SearchState, int, int], tuple[list[int], dict[int, list[int]]]]
+#: The ruin operators by name (``Ruin.weights`` / ``Ruin.weights_conflict`` draw them by
+#: these names, in this order: :data:`~.params.RUIN_OPERATORS`).
+RUIN_TABLE: dict[str, RuinOperator] = {
+    "string": _string_removal,
+    "related": _related_removal,
+    "random": _random_removal,
+    "route": _route_removal,
+    "conflict": _conflict_removal,
+}
+assert tuple(RUIN_TABLE) == RUIN_OPERATORS, "the table and the params' operator names must agree"
+
+
+def ruin(S: SearchState, q: int) -> list[int]:
+    """Remove about ``q`` nodes by one operator of :data:`RUIN_TABLE`, drawn by the params'
+    ``ruin.weights`` (``ruin.weights_conflict`` while pairs collide); returns them."""
+    ncoll = S.kern.colliding() if S.has_conf else 0
+    names, probs = S.params.ruin.draw(bool(ncoll))
+    op = names[int(S.rng.choice(len(names), p=probs))]
+    removed, new_routes = RUIN_TABLE[op](S, q, ncoll)
     S.unassign(removed)
     for k, r in new_routes.items():
         S.touched.add(k)

@@ -26,6 +26,7 @@ from ...plan import Plan, validate
 from ..assignment import assignment
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
+from ..stop import FirstOf, SearchProgress, stop_criteria
 from . import kernels as kn
 from .bound import BoundStats, heuristic_bound
 from .construction import construct
@@ -139,9 +140,10 @@ def _compile_kernels() -> None:
         construct(S)
         for q in (1, 2, 3):  # several ruin sizes: every removal operator gets compiled
             recreate(S, ruin(S, q))
-        two_opt(S, 0, params.spread_two_opt_moves, params.two_opt_tries, params.two_opt_span)
+        ls = params.local_search
+        two_opt(S, 0, params.construction.spread_two_opt_moves, ls.two_opt_tries, ls.two_opt_span)
         route_ls(S, 0, 10, 100)
-        two_opt_star(S, 0, 1, params.two_opt_star_tries)
+        two_opt_star(S, 0, 1, params.local_search.two_opt_star_tries)
         S.components()
         S.total_overlap()
 
@@ -180,7 +182,7 @@ class _Run:
         self.first_feasible: float | None = None
         self.history: list[tuple[float, float]] = []
         self.best_iteration = 0  # the iteration of the last new best (0: none yet)
-        self.stalled = False  # the no-improvement stop fired
+        self.stopped: Termination | None = None  # the stop criterion that fired
 
     def record(self, S: SearchState, comp: Components) -> None:
         """Keep the current solution if it is feasible and better than the best."""
@@ -204,55 +206,51 @@ class _Run:
 
 def _ruin_size(n: int, p: LNSParams) -> tuple[int, int]:
     """``(qmin, qmax)``: the fewest and most nodes one ruin removes."""
-    qmax = int(p.max_remove) if p.max_remove else int(np.clip(round(p.remove_share * n), p.remove_min, p.remove_max))
+    r = p.ruin
+    qmax = int(r.max_remove) if r.max_remove else int(np.clip(round(r.remove_share * n), r.remove_min, r.remove_max))
     qmax = max(1, min(qmax, n))
-    return min(p.min_remove, qmax), qmax
+    return min(r.min_remove, qmax), qmax
 
 
 def _move(S: SearchState, q: int, mean_arc: float) -> None:
     """One iteration's move: a kick or a ruin-and-recreate of ``q`` nodes, then 2-opt, the
     route local search and 2-opt* on the changed routes."""
     rng, p = S.rng, S.params
-    S.noise = p.noise * mean_arc if rng.random() < p.noise_share else 0.0
-    if not (p.kick > 0 and rng.random() < p.kick and bridge(S)):
+    S.noise = p.recreate.noise * mean_arc if rng.random() < p.recreate.noise_share else 0.0
+    if not (p.local_search.kick > 0 and rng.random() < p.local_search.kick and bridge(S)):
         recreate(S, ruin(S, q))
     ks = sorted(S.touched)
     for k in ks:
-        two_opt(S, k, p.two_opt_moves, p.two_opt_tries, p.two_opt_span)
-        route_ls(S, k, p.ls_moves, p.ls_evals)
+        two_opt(S, k, p.local_search.two_opt_moves, p.local_search.two_opt_tries, p.local_search.two_opt_span)
+        route_ls(S, k, p.local_search.ls_moves, p.local_search.ls_evals)
     if S.K > 1:
         for k1 in ks:
             k2 = int(rng.integers(0, S.K - 1))
-            two_opt_star(S, k1, k2 + (k2 >= k1), p.two_opt_star_tries)
+            two_opt_star(S, k1, k2 + (k2 >= k1), p.local_search.two_opt_star_tries)
 
 
-def _anneal(S: SearchState, run: _Run, iterations: int | None, time_limit: float | None) -> None:
-    """Simulated annealing over :func:`_move` on the penalised cost until the iteration or time
-    limit, or ``params.no_improvement`` iterations in a row without a new best feasible plan
-    (``run.stalled``), counting in ``run`` and keeping the best feasible solution there (a
-    KeyboardInterrupt propagates; ``run`` is up to date)."""
+def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
+    """Simulated annealing over :func:`_move` on the penalised cost until a ``stop`` criterion
+    fires (its termination in ``run.stopped``: the iteration or time limit, or
+    ``budget.no_improvement`` iterations in a row without a new best feasible plan), counting
+    in ``run`` and keeping the best feasible solution there (a KeyboardInterrupt propagates;
+    ``run`` is up to date). The temperature falls with the share of the budget used."""
     rng, p = S.rng, S.params
     comp = S.components()
     cur = S.penalised(comp)
     run.record(S, comp)
     qmin, qmax = _ruin_size(S.n, p)
     mean_arc = max(comp[0] / (S.n + S.K), 1e-9)
-    t_hi, t_lo = p.temperature[0] * mean_arc, max(p.temperature[1] * mean_arc, 1e-12)
+    t_hi, t_lo = p.annealing.temperature[0] * mean_arc, max(p.annealing.temperature[1] * mean_arc, 1e-12)
     while True:
         it = run.iterations
-        if iterations is not None and it >= iterations:
-            break
-        if p.no_improvement and it - run.best_iteration >= p.no_improvement:
-            run.stalled = True
-            break
         elapsed = time.perf_counter() - run.t_begin
-        if time_limit is not None and elapsed >= time_limit:
+        at = SearchProgress(it, it - run.best_iteration, elapsed)
+        run.stopped = stop(at)
+        if run.stopped is not None:
             break
         run.report(elapsed)
-        frac = it / iterations if iterations else 0.0
-        if time_limit is not None:
-            frac = max(frac, elapsed / time_limit)
-        temp = t_hi * (t_lo / t_hi) ** min(frac, 1.0)
+        temp = t_hi * (t_lo / t_hi) ** min(stop.share(at), 1.0)
         S.touched = set()
         old_R, old_len = S.R.copy(), S.rlen.copy()
         _move(S, int(rng.integers(qmin, qmax + 1)), mean_arc)
@@ -274,7 +272,7 @@ def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSPa
     slow candidates end at ``construction_share`` of the search's ``limit``, seconds)."""
     S = SearchState(instance, scheme, options.objective, params, rng)
     if limit is not None:
-        S.deadline = t_begin + params.construction_share * limit
+        S.deadline = t_begin + params.construction.construction_share * limit
         S.stop_at = t_begin + limit
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
@@ -286,7 +284,7 @@ def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSPa
             recreate(S, [v for k, r in enumerate(initial) for v in r if not allowed[k, v]])
     else:
         construct(S)
-    S.blink = float(params.blink)
+    S.blink = float(params.recreate.blink)
     return S
 
 
@@ -309,7 +307,7 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
     code = "interrupted" if interrupted else "done"
     stopped = " (interrupted)" if interrupted else ""
     if term is Termination.NO_IMPROVEMENT:
-        stopped = f" (stopped: no new best in the last {params.no_improvement})"
+        stopped = f" (stopped: no new best in the last {params.budget.no_improvement})"
     common = _Common(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
                      build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
     if run.routes is None:
@@ -324,7 +322,7 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
     obj = options.objective.value(instance, plan)
     # the bound comes after the search, inside the time limit: the CP-SAT bound gets what the
     # search left (_search_limit reserved it); the assignment bound is O(n³) and not limited
-    bound_time = 0.0 if interrupted else params.bound_time
+    bound_time = 0.0 if interrupted else params.budget.bound_time
     if options.time_limit is not None:
         bound_time = max(0.0, min(bound_time, options.time_limit - runtime))
     if options.progress is not None and bound_time > 0:
@@ -353,16 +351,16 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     """MP-CA (``scheme="ca"``) or MP-CUA (``"cua"``) by ruin-and-recreate LNS (``docs/design/lns.md``).
 
     Reads ``options.time_limit`` (the best plan found by then is returned), ``options.seed``
-    (with ``params.iterations`` and no time limit the run is deterministic), ``options.objective``
+    (with ``params.budget.iterations`` and no time limit the run is deterministic), ``options.objective``
     and ``options.initial`` (starting routes instead of the construction; need not be feasible);
-    ``options.threads`` only reaches the CP-SAT bound of ``params.bound_time``.
+    ``options.threads`` only reaches the CP-SAT bound of ``params.budget.bound_time``.
 
     Returns:
         A :class:`Result` with status ``feasible`` (``optimal`` when the lower bound meets the
         plan), the best valid plan and a lower ``bound``, or ``time_limit_no_solution`` when no
         feasible plan was found within the budget; ``stats`` is an :class:`LNSStats`.
     """
-    iterations = params.iterations
+    iterations = params.budget.iterations
     if iterations is None and options.time_limit is None:
         iterations = DEFAULT_ITERATIONS
     t_jit = time.perf_counter()
@@ -374,23 +372,17 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
-    limit = _search_limit(options.time_limit, params.bound_time)
+    limit = _search_limit(options.time_limit, params.budget.bound_time)
     S = _start(instance, scheme, options, params, rng, t_begin, limit)
     stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit, compile_s=compiled)
     run = _Run(t_begin, options.progress)
+    stop = stop_criteria(iterations, params.budget.no_improvement, limit)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
-        _anneal(S, run, iterations, limit)
+        _anneal(S, run, stop)
     except KeyboardInterrupt:
         stats.interrupted = True
     runtime = time.perf_counter() - t_begin
     stats.iterations, stats.accepted = run.iterations, run.accepted
     stats.first_feasible_s, stats.history = run.first_feasible, run.history
-    if stats.interrupted:
-        term = Termination.INTERRUPTED
-    elif iterations is not None and run.iterations >= iterations:
-        term = Termination.ITERATION_LIMIT
-    elif run.stalled:
-        term = Termination.NO_IMPROVEMENT
-    else:
-        term = Termination.TIME_LIMIT
+    term = Termination.INTERRUPTED if stats.interrupted or run.stopped is None else run.stopped
     return _result(instance, scheme, options, params, run, stats, term, runtime)

@@ -66,7 +66,7 @@ def _search_costs(objective: Objective, params: LNSParams) -> tuple[float, float
     with a small travel weight under ``makespan`` that breaks ties between equal makespans."""
     a, b = objective.coefficients
     if objective.kind == "makespan":
-        a = params.makespan_tie_weight
+        a = params.penalties.makespan_tie_weight
     return float(a), float(b)
 
 
@@ -92,7 +92,8 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
     cm = NO_MATRIX
     # the insertions' time index needs a dense conflict matrix (n² bytes, an eighth of the travel
     # matrix), worth it when a node has many conflicts
-    if has_conf and 2.0 * len(pairs) / max(n, 1) >= params.time_index_min_degree and n <= params.time_index_max_n:
+    rc = params.recreate
+    if has_conf and 2.0 * len(pairs) / max(n, 1) >= rc.time_index_min_degree and n <= rc.time_index_max_n:
         cm = np.zeros((n + 2, n + 2), dtype=np.bool_)
         cm[pi, pj] = True
         cm[pj, pi] = True
@@ -103,7 +104,7 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
                 TK=_frozen(_robot_travel(inst, T)), **_soft_arrays(inst, l))
     allowed = inst.allowed
     return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
-                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.neighbours)),
+                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.ruin.neighbours)),
                    cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
                    wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
                    degree=2.0 * len(pairs) / max(n, 1), restricted=allowed is not None,
@@ -179,13 +180,13 @@ class SearchState:
         # the windows' closes for relatedness and deadline order: a soft window's own close, not inf
         self.close = P.tm.ls if self.soft else self.l
         self.xy = np.vstack([inst.depot_xy, inst.xy, inst.depot_xy]).astype(np.float64)
-        self.alpha = params.alpha_start  # window-violation penalty per second
-        self.beta = params.beta_start  # overlap penalty per second
+        self.alpha = params.penalties.alpha_start  # window-violation penalty per second
+        self.beta = params.penalties.beta_start  # overlap penalty per second
         self.ov = 0.0  # running total overlap (resynchronised every iteration)
         self.touched: set[int] = set()
         self.blink = 0.0
         self.noise = 0.0
-        self.max_eval = params.max_eval
+        self.max_eval = params.recreate.max_eval
         self.deadline = math.inf  # construction: give up the slow candidates after this
         self.stop_at = math.inf  # search: the time limit (the last iteration ends cheaply)
         # relatedness scale for Shaw removal: distance and window differences
@@ -288,11 +289,11 @@ class SearchState:
         """α and β grow while the current solution breaks windows / collides and shrink to their
         floors while it does not."""
         p = self.params
-        self.alpha = (min(self.alpha * p.penalty_growth, p.penalty_max) if comp[2] > 0
-                      else max(self.alpha / p.penalty_decay, p.alpha_min))
+        self.alpha = (min(self.alpha * p.penalties.penalty_growth, p.penalties.penalty_max) if comp[2] > 0
+                      else max(self.alpha / p.penalties.penalty_decay, p.penalties.alpha_min))
         if self.has_conf:
-            self.beta = (min(self.beta * p.penalty_growth, p.penalty_max) if comp[3] > 0
-                         else max(self.beta / p.penalty_decay, p.beta_min))
+            self.beta = (min(self.beta * p.penalties.penalty_growth, p.penalties.penalty_max) if comp[3] > 0
+                         else max(self.beta / p.penalties.penalty_decay, p.penalties.beta_min))
 
     # ------------------------------------------------------------ time index
     def time_index(self) -> tuple[bool, int]:
