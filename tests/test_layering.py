@@ -50,11 +50,11 @@ LAYERS: dict[str, int] = {
 #: ``beamroute/__init__.py`` (the public API) and ``__main__``: above every layer, imported by none.
 FACADE = 15
 
-#: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options`` →
+#: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
 #: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
-    ("result", "options"),
+    ("result", "options", "runner", "stop"),
     ("params", "lns.params", "cpsat.params"),
     ("registry",),
     ("assignment",),

@@ -24,6 +24,7 @@ from .bounds import clamp_windows, quick_lower_bound
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
+from .stop import MaxRuntime
 
 __all__ = ["solve", "with_max_route_duration", "check_result", "solve_auto", "auto_choice", "AutoChoice",
            "AutoStats", "heuristic_warm_start", "with_warm_start",
@@ -308,7 +309,7 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
         return h.with_(solver="auto(heuristic)", stats=stats)
     jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: not search time
     spent = time.perf_counter() - t0 - jit
-    rest = None if opts.time_limit is None else opts.time_limit - spent
+    rest = None if opts.time_limit is None else MaxRuntime(opts.time_limit).left(spent)
     if rest is not None and rest <= 0.05:
         return h.with_(solver="auto(heuristic)", stats=stats)
     takes = ENGINES[choice.exact].capabilities.initial
