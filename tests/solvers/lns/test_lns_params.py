@@ -121,3 +121,19 @@ def test_the_same_weights_written_in_another_order_give_the_same_plan():
     c = solve(inst, "ca", "heuristic", params={"iterations": 60, "weights": {"random": 1.0}}, seed=3)
     assert a.plan.routes == b.plan.routes and a.objective == b.objective
     assert c.stats.iterations == 60 and c.plan is not None
+
+
+@pytest.mark.slow
+def test_the_cli_reads_the_tables_and_its_flags_override_them(tmp_path, capsys):
+    from beamroute.cli import main
+    from beamroute.io import write_instance
+
+    f = tmp_path / "i.json"
+    write_instance(f, generate("A", 6, 2, seed=1))
+    assert main(["solve", str(f), "--solver", "heuristic", "--params", str(EXAMPLE), "--iterations", "30"]) == 0
+    assert "best of 30 ruin-and-recreate iterations" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[heuristic.ruin]\nweights = { string = 0.5, strings = 0.5 }\n")
+    assert main(["solve", str(f), "--solver", "heuristic", "--params", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "did you mean 'string'" in err
