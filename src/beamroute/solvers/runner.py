@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
-__all__ = ["STOP_GRACE_S", "POLL_S", "Outcome", "stop_grace", "run_interruptible"]
+__all__ = ["STOP_GRACE_S", "GRACE_SHARE", "POLL_S", "Outcome", "stop_grace", "run_interruptible"]
 
 T = TypeVar("T")
 
