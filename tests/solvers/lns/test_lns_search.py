@@ -224,3 +224,22 @@ def test_ctrl_c_during_a_cold_kernel_compile_is_a_clean_interrupt(tmp_path, sigi
     assert proc.returncode == 130, err
     assert "internal error" not in err and "Traceback" not in err
     assert "compiling the heuristic's kernels, first run only" in err  # said, without a terminal
+
+
+def test_a_ctrl_c_stays_the_termination_when_the_bound_then_proves_the_plan(monkeypatch):
+    """Callers (the CP-SAT warm start, auto's first plan) stop on ``Termination.INTERRUPTED``; a
+    bound that closes the gap after the Ctrl-C makes the plan optimal, not the Ctrl-C go away."""
+    import beamroute.solvers.lns.search as search
+    from beamroute.solvers.stop import stop_criteria
+
+    real = search._anneal
+
+    def then_ctrl_c(S, run, stop):
+        real(S, run, stop_criteria(iterations=20))
+        raise KeyboardInterrupt
+
+    inst = generate("A", 3, 2, seed=0)
+    assert solve(inst, "ca", "heuristic", params={"iterations": 20}).termination is Termination.OPTIMAL
+    monkeypatch.setattr(search, "_anneal", then_ctrl_c)
+    r = solve(inst, "ca", "heuristic", params={"iterations": 20})
+    assert r.status is Status.OPTIMAL and r.termination is Termination.INTERRUPTED and r.stats.interrupted
