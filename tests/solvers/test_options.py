@@ -9,7 +9,7 @@ import pytest
 
 from beamroute import Status, generate, solve
 from beamroute.objective import Objective
-from beamroute.solvers import ENGINES, SolveError, SolveOptions, Termination
+from beamroute.solvers import ENGINES, SolveError, SolveOptions, Termination, registry
 from beamroute.solvers.cpsat.params import CPSATParams
 from beamroute.solvers.lns.params import LNSParams
 from beamroute.solvers.options import load_params_toml
@@ -88,10 +88,13 @@ def test_params_type_and_range_checks():
         LNSParams(bound_time=-1.0)
     with pytest.raises(SolveError, match="lazy must be"):
         CPSATParams(lazy="sometimes")
-    assert LNSParams(temperature=[0.4, 0.02]).temperature == (0.4, 0.02)  # a TOML list becomes the tuple
-    assert LNSParams(blink=0).blink == 0.0 and isinstance(LNSParams(blink=0).blink, float)
+    assert LNSParams(temperature=[0.4, 0.02]).annealing.temperature == (0.4, 0.02)  # a TOML list becomes the tuple
+    blink = LNSParams(blink=0).recreate.blink
+    assert blink == 0.0 and isinstance(blink, float)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        LNSParams().kick = 0.5  # type: ignore[misc]
+        LNSParams().local_search.kick = 0.5  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        LNSParams().budget = None  # type: ignore[misc,assignment]
 
 
 def test_params_of_another_engine_are_refused(inst6):
@@ -105,7 +108,7 @@ def test_params_from_toml(tmp_path, inst6):
     f.write_text('[heuristic]\niterations = 50\nkick = 0.0\ntemperature = [0.4, 0.02]\n\n[cpsat]\nwarm_start = false\n')
     tables = load_params_toml(f)
     h = params_for("heuristic", tables["heuristic"])
-    assert (h.iterations, h.kick, h.temperature) == (50, 0.0, (0.4, 0.02))
+    assert (h.budget.iterations, h.local_search.kick, h.annealing.temperature) == (50, 0.0, (0.4, 0.02))
     r = solve(inst6, "ca", "heuristic", params=tables["heuristic"])
     assert r.stats.iterations == 50 and r.termination is Termination.ITERATION_LIMIT
     assert params_for("cpsat", tables["cpsat"]).warm_start is False
@@ -169,3 +172,31 @@ def test_brute_optimises_every_objective(objective):
         o = solve(inst, "cua", other, **kw)
         assert o.status is Status.OPTIMAL
         assert b.objective == pytest.approx(o.objective, rel=1e-6, abs=1e-6)
+
+
+def test_solve_gives_the_heuristic_warm_start_only_to_engines_that_take_one():
+    from beamroute.solvers.api import heuristic_warm_start, with_warm_start
+
+    opts = SolveOptions()
+    for name, e in ENGINES.items():
+        given = with_warm_start(name, opts).warm_start
+        assert (given is heuristic_warm_start) == e.capabilities.warm_start, name
+    assert [n for n, e in ENGINES.items() if e.capabilities.warm_start] == ["cpsat"]
+
+    def mine(instance, scheme, options, iterations):
+        raise AssertionError("not called here")
+
+    assert with_warm_start("cpsat", SolveOptions(warm_start=mine)).warm_start is mine  # the caller's stays
+    with pytest.raises(SolveError, match="warm_start must be a callable"):
+        SolveOptions(warm_start=3)
+
+
+def test_capabilities_say_what_engine_names_used_to():
+    for name, e in ENGINES.items():
+        assert e.capabilities.iteration_limit == ("iterations" in e.params.knobs()), name
+    assert [n for n, e in ENGINES.items() if not e.capabilities.negative_times] == ["milp"]
+    assert registry.offers("heuristic", lambda c: c.iteration_limit)
+    assert not registry.offers("auto", lambda c: c.iteration_limit)
+    assert not registry.offers("cpsat", lambda c: c.iteration_limit)
+    with pytest.raises(SolveError, match="unknown solver"):
+        registry.offers("simplex", lambda c: True)
