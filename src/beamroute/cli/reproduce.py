@@ -23,9 +23,11 @@ from ..experiments.config import CONFLICT_MODELS, MAX_NF_DB, SweepConfig, sweep_
 from ..experiments.paper import write_all
 from ..experiments.pareto import ParetoSettings
 from ..experiments.pareto_sweep import pareto_rows, write_pareto
+from ..experiments.regime import regime_section
 from ..experiments.report import build_report, machine_info
 from ..experiments.report_html import build_report_html
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
+from ..experiments.study import Study, StudyError, load_study
 from ..io import atomic_write_text
 from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
@@ -65,8 +67,18 @@ def _list(text: str, kind: Callable[[str], Any], name: str, *, allow_empty: bool
     return vals
 
 
+#: the options a study file sets (``--study`` refuses them beside it): option name → its section and key
+STUDY_OPTIONS = {"runs": "[study] runs", "sizes": "[study] sizes", "scenarios": "[study] scenarios",
+                 "robots": "[study] robots", "solver": "[solver] name", "seed": "[study] seed",
+                 "time_limit": "[solver] time_limit", "noise_figure_db": "[channel] noise_figure_db",
+                 "noise_figures": "[channel] noise_figures_db", "conflicts": "[conflicts] model",
+                 "draws": "[channel] draws", "tie_break": "[study] tie_break", "service_s": "[study] service_s",
+                 "channel": "[channel] model"}
+
+
 @app.command("reproduce")
 def reproduce_cmd(
+    ctx: typer.Context,
     runs: int = typer.Option(100, "--runs", min=1, help="Monte-Carlo runs per (scenario, n)."),
     sizes: str = typer.Option("12,14,16,18", "--sizes", help="Numbers of visit nodes, comma-separated: 12,14,16,18."),
     scenarios: str = typer.Option("A,B", "--scenarios", help="Scenarios, comma-separated: A,B."),
@@ -116,12 +128,28 @@ def reproduce_cmd(
     pareto_iterations: int = typer.Option(500, "--pareto-iterations", min=1,
                                           help="Heuristic iterations per plan of --pareto."),
     channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
+    study: Path | None = typer.Option(None, "--study", metavar="FILE.toml",
+                                      help="A study file (network, channel, conflicts, solver, runs; a [regime] "
+                                           "section adds the regime table); it replaces the sweep options above "
+                                           "(docs/reproduction.md)."),
 ) -> None:
     """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
 
     Every finished task is written at once to OUT/tasks/<hash>.json; running the same command
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
+    if study is not None:
+        # by name: typer's click and an imported click may be two copies of ParameterSource
+        given = [name for name in STUDY_OPTIONS
+                 if getattr(ctx.get_parameter_source(name), "name", "DEFAULT") not in ("DEFAULT", "DEFAULT_MAP")]
+        if given:
+            raise fail(f"--{given[0].replace('_', '-')}: set it in the study file ({STUDY_OPTIONS[given[0]]}), not "
+                       "beside --study")
+        _reproduce_study(study, out=out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+                         figures=figures, sensitivity_runs=sensitivity_runs,
+                         sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=sensitivity_service,
+                         task_timeout=task_timeout, pareto=(pareto_runs, pareto_iterations) if pareto else None)
+        return
     check_solver(solver)
     check_outputs([Output("--out", out, "folder")])
     parse_channel_option(channel)  # a bad spec: one line naming --channel
@@ -157,6 +185,47 @@ def reproduce_cmd(
     raise typer.Exit(code)
 
 
+def _reproduce_study(path: Path, *, out: Path, executor: str, workers: int | None, scheduler: str | None,
+                     progress: bool, figures: bool, sensitivity_runs: int, sensitivity_conflicts: str | None,
+                     sensitivity_service: str, task_timeout: float | None, pareto: tuple[int, int] | None) -> None:
+    """``reproduce --study FILE``: the sweep of a study file, its settings in the report."""
+    try:
+        st = load_study(path)
+        st = Study(st.config.resolved(), st.regime_service_s, st.source)
+        services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
+    except (StudyError, SolveError) as exc:
+        raise fail(str(exc)) from None
+    check_solver(st.config.solver)
+    check_outputs([Output("--out", out, "folder")])
+    config = st.config
+    local = (workers or os.cpu_count() or 1) if executor == "local" else 1
+    check_memory(sweep_memory(config, local), f"the study {path.name} ({config.runs} run(s) × {len(config.sizes)} "
+                 f"size(s) × {len(config.scenarios)} scenario(s) up to n = {max(config.sizes)}) on {local} worker(s)",
+                 "lower runs, sizes or draws in the study file, or --workers")
+    parts = ["beamroute", "reproduce", "--study", str(path), "--out", str(out), "--executor", executor,
+             "--sensitivity-runs", str(sensitivity_runs)]
+    if workers:
+        parts += ["--workers", str(workers)]
+    if sensitivity_service:
+        parts += ["--sensitivity-service", sensitivity_service]
+    if pareto:
+        parts += ["--pareto", "--pareto-runs", str(pareto[0]), "--pareto-iterations", str(pareto[1])]
+    text = path.read_text(encoding="utf-8", errors="replace")
+    code = run_reproduce(config, out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+                         figures=figures, sensitivity_runs=sensitivity_runs,
+                         sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
+                         task_timeout=task_timeout, pareto=pareto, command=" ".join(shlex.quote(p) for p in parts),
+                         study=(path.name, text), regime_service_s=st.regime_service_s)
+    raise typer.Exit(code)
+
+
+def _study_section(name: str, text: str, config: SweepConfig) -> list[str]:
+    """## The study: the file as run and every setting of the sweep it made."""
+    settings = ", ".join(f"{k} = {v!r}" for k, v in config.to_dict().items())
+    return ["## The study\n", f"Study file `{name}` (copied to `study.toml` beside this report):\n",
+            "```toml\n" + text.rstrip() + "\n```\n", f"Settings of the sweep (with defaults): {settings}.\n"]
+
+
 def _command(runs, sizes, scenarios, robots, solver, seed, workers, out, executor, scheduler, time_limit,
              noise_figure_db, noise_figures, conflicts, draws, tie_break, sensitivity_runs, sensitivity_conflicts,
              sensitivity_service, service_s) -> str:
@@ -184,11 +253,16 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
                   scheduler: str | None = None, progress: bool = True, figures: bool = True,
                   sensitivity_runs: int = 0, sensitivity_conflicts: str | None = None,
                   sensitivity_service: tuple[float, ...] = (), command: str = "",
-                  task_timeout: float | None = None, pareto: tuple[int, int] | None = None) -> int:
+                  task_timeout: float | None = None, pareto: tuple[int, int] | None = None,
+                  study: tuple[str, str] | None = None, regime_service_s: tuple[float, ...] = ()) -> int:
     """The body of ``beamroute reproduce`` (callable from Python): sweep, figures, report;
-    ``pareto = (runs, iterations)``: also the mean travel–throughput fronts (issue 17)."""
+    ``pareto = (runs, iterations)``: also the mean travel–throughput fronts; ``study = (file
+    name, text)``: the study file in the report; ``regime_service_s``: one sweep per service time
+    (``config.realisations`` > 0) and the regime table of them in the report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if study is not None:
+        atomic_write_text(out / "study.toml", study[1])
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     sweep = partial(run_sweep, out=out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
@@ -215,6 +289,15 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         w_out = sweep(w_cfg, csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
         failed += w_out.failed
         service_sweeps.append((w_cfg, _rows(w_out)))
+    regime = []
+    for w in regime_service_s:
+        if w == config.service_s:
+            regime.append((config, outcome.records))
+            continue
+        r_out = sweep(replace(config, service_s=float(w)), csv_name=f"results_regime_service{w:g}s.csv",
+                      label=f"regime (service {w:g} s)")
+        failed += r_out.failed
+        regime.append((r_out.config, r_out.records))
     front_rows = None
     if pareto is not None:
         tp = time.perf_counter()
@@ -238,10 +321,12 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
             if front_rows is not None:
                 files += write_pareto(front_rows, out)
             machine = machine_info()
+            extra = ([_study_section(*study, config)] if study else []) + [regime_section(regime, command)]
             text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
                                 service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
                                 command=command, machine=machine,
-                                pareto=None if front_rows is None or pareto is None else (front_rows, pareto[0]))
+                                pareto=None if front_rows is None or pareto is None else (front_rows, pareto[0]),
+                                extra_sections=extra)
             atomic_write_text(out / "report.md", text)
             atomic_write_text(out / "report.html", build_report_html(text, rows, config))
         typer.echo(f"wrote {len(files)} figure/table files under {out}, {out / 'report.md'} and "

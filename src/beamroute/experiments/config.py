@@ -21,10 +21,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,7 +30,8 @@ import numpy as np
 from ..channel_models import ChannelModel, ChannelModelError, parse_channel
 from ..conflicts import CONFLICT_MODELS
 from ..evaluate import evaluation_memory
-from ..instance import MAX_NODES
+from ..instance import DEFAULTS, MAX_NODES
+from ..network import Network, NetworkError, hex_grid, three_cell
 from ..solvers import resolve_engine
 
 __all__ = [
@@ -45,6 +44,10 @@ __all__ = [
     "tie_break_seed",
     "CHANNEL_STREAM",
     "TIE_BREAK_STREAM",
+    "REALISATION_STREAM",
+    "realisation_seed",
+    "LAYOUTS",
+    "NETWORK_DEFAULTS",
     "TASK_FORMAT",
     "MAX_SEEDED_ROBOTS",
     "MAX_NF_DB",
@@ -56,6 +59,15 @@ SCENARIOS = ("A", "B")
 #: last spawn-key element of the channel draw and of the tie-break rule.
 CHANNEL_STREAM = 1
 TIE_BREAK_STREAM = 2
+#: last spawn-key element of the independent realisations of the expected rates
+REALISATION_STREAM = 3
+#: ``layout``: the networks a sweep can build (:func:`~beamroute.network.three_cell`,
+#: :func:`~beamroute.network.hex_grid`)
+LAYOUTS = ("three_cell", "hex_grid")
+#: the network fields of a sweep and their defaults (a default is left out of a task's key, so
+#: the keys of the paper's network are those of earlier versions)
+NETWORK_DEFAULTS: dict[str, Any] = {"beams": DEFAULTS.beams, "cell_side_m": DEFAULTS.cell_side_m,
+                                    "layout": "three_cell", "rings": 1}
 #: version of the task record; bump it when the worker computes something different.
 TASK_FORMAT = "beamroute.task/3"
 #: receiver noise figures beyond ±this many dB are refused (the noise power would overflow)
@@ -91,6 +103,14 @@ def tie_break_seed(master: int, scenario: str, n: int, run: int) -> np.random.Se
     return np.random.SeedSequence(int(master), spawn_key=(*_key(scenario, n, run), TIE_BREAK_STREAM))
 
 
+def realisation_seed(master: int, scenario: str, n: int, run: int) -> int:
+    """The seed of the independent channel realisations of a task's expected rates
+    (:func:`~beamroute.evaluate.expected_rate`): its own stream, so no realisation is the
+    single draw of :func:`channel_seed` nor anything a plan was chosen on."""
+    seq = np.random.SeedSequence(int(master), spawn_key=(*_key(scenario, n, run), REALISATION_STREAM))
+    return int(seq.generate_state(1, dtype=np.uint32)[0])
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     """The study: what varies and what is held fixed.
@@ -120,6 +140,20 @@ class SweepConfig:
         channel: the propagation model of the rates, a spec of
             :func:`~beamroute.channel_models.parse_channel` (``paper``, ``inf-sl``, …; default
             ``paper``, which leaves every task key as before).
+        beams: beams per base station M (paper: 12).
+        cell_side_m: side of the hexagonal cells, metres (paper: 50).
+        layout: ``three_cell`` (the paper's) or ``hex_grid`` (``rings`` rings of cells around a
+            central one).
+        rings: rings of ``hex_grid`` (ignored by ``three_cell``).
+        realisations: independent channel realisations of the expected rates of each task's
+            plans (0: none, only the single draw's rates). With R > 0 every plan of the task is
+            also scored by :func:`~beamroute.evaluate.expected_rate` over R realisations of its
+            own seed stream (:func:`realisation_seed`), with a 95 % interval, together with the
+            ceiling (every node served alone) and the coordinated network.
+        rate_aware: λ values of rate_aware plans (``travel + λ·Mbit lost``), in units of
+            ``λ₀ = travel(CUA) / Mbit lost(CUA)``, solved by the heuristic warm-started from the
+            MP-CUA plan (``realisations`` > 0 only): candidates of the best plan within 5 % travel.
+        rate_aware_iterations: the heuristic's iterations per rate_aware plan.
     """
 
     runs: int = 100
@@ -137,6 +171,19 @@ class SweepConfig:
     tie_break: str = "seeded"
     service_s: float = 5.0
     channel: str = "paper"
+    beams: int = DEFAULTS.beams
+    cell_side_m: float = DEFAULTS.cell_side_m
+    layout: str = "three_cell"
+    rings: int = 1
+    realisations: int = 0
+    rate_aware: tuple[float, ...] = ()
+    rate_aware_iterations: int = 300
+
+    def network(self) -> Network:
+        """The network every instance of the sweep lies in."""
+        if self.layout == "hex_grid":
+            return hex_grid(self.rings, self.cell_side_m, self.beams)
+        return three_cell(self.cell_side_m, self.beams)
 
     @property
     def channel_model(self) -> ChannelModel | None:
@@ -147,6 +194,7 @@ class SweepConfig:
         object.__setattr__(self, "sizes", tuple(int(s) for s in self.sizes))
         object.__setattr__(self, "scenarios", tuple(str(s) for s in self.scenarios))
         object.__setattr__(self, "noise_figures_db", tuple(float(x) for x in self.noise_figures_db))
+        object.__setattr__(self, "rate_aware", tuple(float(x) for x in self.rate_aware))
         if self.runs < 1:
             raise ValueError(f"sweep: runs must be >= 1, got {self.runs}")
         if not self.sizes or any(not 1 <= s <= MAX_NODES for s in self.sizes):
@@ -175,12 +223,30 @@ class SweepConfig:
             parse_channel(self.channel)
         except ChannelModelError as exc:
             raise ValueError(f"sweep: {exc}") from None
+        self._check_study()
         nfs = (self.noise_figure_db, *self.noise_figures_db)
         if not all(math.isfinite(x) and abs(x) <= MAX_NF_DB for x in nfs):
             raise ValueError(f"sweep: noise figures must be finite dB within ±{MAX_NF_DB:g}, got {list(nfs)}")
         if self.tie_break == "seeded" and self.robots > MAX_SEEDED_ROBOTS:
             raise ValueError(f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
                              f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'")
+
+    def _check_study(self) -> None:
+        """The network and realisation fields (a one-line ``ValueError`` naming the field)."""
+        if self.layout not in LAYOUTS:
+            raise ValueError(f"sweep: layout must be one of {', '.join(LAYOUTS)}, got {self.layout!r}")
+        if isinstance(self.realisations, bool) or not isinstance(self.realisations, int) or self.realisations < 0:
+            raise ValueError(f"sweep: realisations must be a whole number >= 0, got {self.realisations!r}")
+        if self.realisations == 1:
+            raise ValueError("sweep: realisations must be 0 (none) or at least 2 (an interval needs two)")
+        if not all(math.isfinite(x) and x > 0 for x in self.rate_aware):
+            raise ValueError(f"sweep: rate_aware must be positive λ/λ₀ values, got {list(self.rate_aware)}")
+        if self.rate_aware_iterations < 1:
+            raise ValueError(f"sweep: rate_aware_iterations must be >= 1, got {self.rate_aware_iterations}")
+        try:
+            self.network()
+        except (NetworkError, TypeError) as exc:
+            raise ValueError(f"sweep: {exc}") from None
 
     # ------------------------------------------------------------ derived
     def resolved(self) -> SweepConfig:
@@ -205,6 +271,10 @@ class SweepConfig:
             "tie_break": self.tie_break,
             "service_s": self.service_s,
             **({} if self.channel.strip().lower() == "paper" else {"channel": self.channel}),
+            **{k: getattr(self, k) for k, v in NETWORK_DEFAULTS.items() if getattr(self, k) != v},
+            **({"realisations": self.realisations} if self.realisations else {}),
+            **({"rate_aware": list(self.rate_aware), "rate_aware_iterations": self.rate_aware_iterations}
+               if self.rate_aware and self.realisations else {}),
         }
 
     def tasks(self) -> list[Task]:
@@ -216,6 +286,7 @@ class SweepConfig:
         d["sizes"] = list(self.sizes)
         d["scenarios"] = list(self.scenarios)
         d["noise_figures_db"] = list(self.noise_figures_db)
+        d["rate_aware"] = list(self.rate_aware)
         return d
 
     @classmethod
@@ -228,12 +299,6 @@ class SweepConfig:
         kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         return cls(**kwargs)
 
-    @classmethod
-    def from_toml(cls, path: str | Path) -> SweepConfig:
-        """Read a sweep from a TOML file whose keys are the fields of :class:`SweepConfig`."""
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-        return cls.from_dict(data.get("sweep", data))
 
 
 @dataclass(frozen=True)
@@ -269,14 +334,15 @@ def iter_grid(config: SweepConfig) -> Iterator[tuple[str, int]]:
             yield s, n
 
 
-def sweep_memory(config: SweepConfig, workers: int, n_bs: int = 3) -> int:
+def sweep_memory(config: SweepConfig, workers: int, n_bs: int | None = None) -> int:
     """Bytes a sweep needs at its peak, estimated from array shapes, to refuse one that cannot fit
     before it starts: ``workers`` processes each at the largest task (:data:`WORKER_BASE_BYTES`,
     :data:`DENSE_BYTES` × (n + 2)², and :func:`~beamroute.evaluate.evaluation_memory` with the
     sweep's ``draws``), plus :data:`TASK_BYTES` per task kept by the runner. ``n_bs``: base
-    stations of the layout (the paper's three cells). An engine's model beyond its dense
+    stations of the layout (default: the sweep's network's). An engine's model beyond its dense
     matrices is not counted."""
     n = max(config.sizes)
+    n_bs = config.network().n_bs if n_bs is None else n_bs
     per_task = DENSE_BYTES * (n + 2) ** 2 + evaluation_memory(n, n_bs, config.robots, config.draws)
     n_tasks = config.runs * len(config.sizes) * len(config.scenarios)
     return max(1, min(int(workers), n_tasks)) * (WORKER_BASE_BYTES + per_task) + TASK_BYTES * n_tasks

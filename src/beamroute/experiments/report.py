@@ -89,13 +89,16 @@ def build_report(
     machine: dict[str, str] | None = None,
     figure_dir: str = "figures",
     pareto: tuple[Sequence[Row], int] | None = None,
+    extra_sections: Sequence[list[str]] = (),
 ) -> str:
     """The Markdown report (SPEC §7 numbers beside ours, each difference with its measured cause);
-    ``pareto = (rows of pareto.csv, runs)`` adds the mean travel–throughput fronts (issue 17)."""
+    ``pareto = (rows of pareto.csv, runs)`` adds the mean travel–throughput fronts;
+    ``extra_sections`` (Markdown lines each: a study's settings, the regime table) follow the run."""
     info = info or {}
     data = ReportData(rows, config, info.get("summary") or summarize(rows), info, sensitivity_rows,
                       sensitivity_config, service_sweeps, figure_dir)
-    sections = (_title(command), _the_run(data, invocations, machine), _headline(data), _differences(data),
+    sections = (_title(command), _the_run(data, invocations, machine), *extra_sections, _headline(data),
+                _differences(data),
                 _tables(data), _figures(data), _tie_break(data), _sensitivity(data),
                 pareto_section(pareto[0], pareto[1], figure_dir) if pareto else [], _failures(rows))
     return "\n".join(line for section in sections for line in section) + "\n"
@@ -125,6 +128,11 @@ def _the_run(data: ReportData, invocations: Sequence[dict[str, Any]], machine: d
              f"conflicts `{config.conflicts}`; engine `{config.solver}` (one thread, seed {config.solver_seed}, "
              f"time limit {config.time_limit or 'none'} s); {config.draws} fading draws per link; noise figure "
              f"{config.noise_figure_db:g} dB; CUA tie-break `{config.tie_break}`.")
+    L.append(f"- network: `{config.layout}`{f' ({config.rings} rings)' if config.layout == 'hex_grid' else ''}, "
+             f"M = {config.beams} beams, {config.cell_side_m:g} m cells; channel `{config.channel}`; service "
+             f"{config.service_s:g} s per node"
+             + (f"; expected rates over {config.realisations} independent realisations per task."
+                if config.realisations else "; rates on one channel draw per task."))
     L.append(f"- tasks finished: {done} of {total} ({total - done} failed or missing); solves: {len(runtimes)}.")
     if runtimes:
         L.append(f"- solve time per solve: median {np.median(runtimes):.3f} s, mean {np.mean(runtimes):.3f} s, "

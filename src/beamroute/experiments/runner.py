@@ -42,7 +42,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from ..io.atomic import atomic_write_text
-from .config import SweepConfig, Task
+from .config import NETWORK_DEFAULTS, SweepConfig, Task
 from .worker import _THREAD_VARS, limit_threads, run_task
 
 __all__ = [
@@ -424,6 +424,34 @@ def run_sweep(
 
 # ------------------------------------------------------------------ the table
 TIMING_COLUMNS = ("runtime_s", "task_wall_s")
+#: the settings recorded on every row: a task input, or its default when the key left it out
+SETTING_COLUMNS = ("service_s", "robots", "beams", "cell_side_m", "layout", "rings", "channel", "noise_figure_db",
+                   "draws", "realisations")
+_SETTING_DEFAULTS: dict[str, Any] = {**NETWORK_DEFAULTS, "channel": "paper", "realisations": 0}
+
+
+def _settings(inp: dict[str, Any]) -> dict[str, Any]:
+    return {k: inp.get(k, _SETTING_DEFAULTS.get(k)) for k in SETTING_COLUMNS}
+
+
+def _expected_columns(rec: Record, scheme: str, nf_cols: list[str]) -> dict[str, Any]:
+    """The expected-rate columns of one scheme's row (empty without realisations)."""
+    exp = rec.get("expected")
+    if not exp:
+        return {}
+    head = exp.get(f"{rec['inputs'].get('noise_figure_db', 0.0):g}", {})
+    mine = head.get(scheme, {})
+    out: dict[str, Any] = {
+        "expected_mbps": mine.get("mbps"),
+        "ci95_low_mbps": (mine.get("ci95") or [None, None])[0],
+        "ci95_high_mbps": (mine.get("ci95") or [None, None])[1],
+        "expected_coord_mbps": head.get("cua_coord", {}).get("mbps") if scheme == "cua" else None,
+        "expected_ceiling_mbps": head.get("ceiling", {}).get("mbps"),
+    }
+    for col in nf_cols:
+        key = col[len("rate_nf"):-len("db_all_mbps")]
+        out[f"expected_nf{key}db_mbps"] = exp.get(key, {}).get(scheme, {}).get("mbps")
+    return out
 
 
 def _nf_columns(records: Iterable[Record]) -> list[str]:
@@ -443,6 +471,10 @@ CSV_COLUMNS = [
     "solver_variant_mask", "variants", "same_as_cua", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
     "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
     "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key", "rate_coord_mbps",
+    # the study's settings (every row names the network, channel and service it was run with)
+    *SETTING_COLUMNS,
+    # expected rates over independent realisations (``realisations`` > 0), at the headline noise figure
+    "expected_mbps", "ci95_low_mbps", "ci95_high_mbps", "expected_coord_mbps", "expected_ceiling_mbps",
 ]
 
 
@@ -470,6 +502,7 @@ def _stats(values: list[float]) -> tuple[Any, Any, Any]:
 def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
     """Task records → CSV rows (two per task: MP-CUA then MP-CA; one ``failed`` row per scheme)."""
     nf_cols = _nf_columns(records)
+    exp_cols = [f"expected_nf{c[len('rate_nf'):-len('db_all_mbps')]}db_mbps" for c in nf_cols]
     rows = []
     for rec in records:
         inp = rec["inputs"]
@@ -511,7 +544,9 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
             for col in nf_cols:
                 key = col[len("rate_nf"):-len("db_all_mbps")]
                 row[col] = nf.get(key)
-            rows.append({k: _fmt(row.get(k)) for k in CSV_COLUMNS + nf_cols})
+            row.update(_settings(inp))
+            row.update(_expected_columns(rec, scheme, nf_cols))
+            rows.append({k: _fmt(row.get(k)) for k in CSV_COLUMNS + nf_cols + exp_cols})
     return rows
 
 
@@ -525,9 +560,10 @@ def write_csv(path: str | Path, rows: list[dict[str, str]]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "variant_mask", "solver_variant_mask", "variants"}
+_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "variant_mask", "solver_variant_mask", "variants",
+        "robots", "beams", "rings", "draws", "realisations"}
 _STR = {"scenario", "scheme", "state", "status", "solver", "conflicts", "instance_spawn_key", "channel_spawn_key",
-        "tie_break", "routes", "collision_pairs", "error", "task_key"}
+        "tie_break", "routes", "collision_pairs", "error", "task_key", "layout", "channel"}
 
 
 def read_csv(path: str | Path) -> list[dict[str, Any]]:

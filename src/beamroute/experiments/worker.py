@@ -33,11 +33,13 @@ from typing import Any
 import numpy as np
 
 from ..channel import ChannelParams
-from ..evaluate import channel_for, evaluate
+from ..evaluate import channel_for, evaluate, realisation_seeds
 from ..instance import Instance, generate
+from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
 from ..plan import Plan, validate
 from ..solvers import solve
-from .config import Task, channel_seed, instance_seed, tie_break_seed
+from .config import NETWORK_DEFAULTS, Task, channel_seed, instance_seed, realisation_seed, tie_break_seed
+from .regime import mean_ci
 
 __all__ = ["run_task", "build_instance", "reversal_variants", "canonical_routes", "limit_threads"]
 
@@ -53,8 +55,11 @@ def limit_threads() -> None:
 def build_instance(task: Task) -> Instance:
     """The instance of a task (same task, same instance, in any process)."""
     cfg = task.config
+    paper_net = all(getattr(cfg, k) == v for k, v in NETWORK_DEFAULTS.items())
+    sinr_channel = cfg.channel if cfg.conflicts == "sinr" and cfg.channel_model is not None else None
     return generate(task.scenario, task.n, cfg.robots, instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
-                    conflicts=cfg.conflicts, service_s=cfg.service_s)
+                    network=None if paper_net else cfg.network(), conflicts=cfg.conflicts, service_s=cfg.service_s,
+                    channel=sinr_channel)
 
 
 def canonical_routes(routes: Iterable[Sequence[int]]) -> list[tuple[int, ...]]:
@@ -208,8 +213,71 @@ def _solve_task(task: Task) -> dict[str, Any]:
             "gain_paired": None if ca_pair is None else ca_pair / ep.overall_mbps - 1.0,
         })
     rec["variants"] = var_rows
+    if cfg.realisations:
+        best, rec["best5"] = _best_within(task, inst, plans, params, draw)
+        rec["expected"] = _expected(task, inst, {**plans, "best5": best}, params)
     return rec
 
+
+#: the travel budget of the regime table's best plan, % above MP-CUA's travel
+BEST_WITHIN_PCT = 5.0
+
+
+def _best_within(task: Task, inst: Instance, plans: dict[str, Any], params: ChannelParams,
+                 draw) -> tuple[Plan | None, dict[str, Any]]:
+    """The highest-rate plan on the task's single ``draw`` among MP-CUA, MP-CA and the rate_aware
+    plans of ``config.rate_aware`` whose travel is within :data:`BEST_WITHIN_PCT` % of MP-CUA's
+    (scored afterwards on independent realisations, so the pick does not flatter itself)."""
+    cfg = task.config
+    cua = plans["cua"]
+    if cua is None:
+        return None, {}
+    cands: list[tuple[str, Plan]] = [("MP-CUA", cua)] + ([("MP-CA", plans["ca"])] if plans["ca"] is not None else [])
+    lost = interference_cost(inst, cua)
+    lam0 = cua.travel_time(inst) / lost if lost > 0 else 0.0
+    prev = cua
+    for rel in sorted(cfg.rate_aware) if lam0 > 0 else ():
+        lam = min(rel * lam0, RATE_WEIGHT_MAX)
+        r = solve(inst, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=lam), seed=cfg.solver_seed,
+                  threads=1, initial=prev.routes, params={"iterations": cfg.rate_aware_iterations})
+        if r.plan is not None and not validate(inst, r.plan, "cua"):
+            cands.append((f"rate_aware λ0×{rel:g}", r.plan))
+            prev = r.plan
+    limit = cua.travel_time(inst) * (1 + BEST_WITHIN_PCT / 100.0) + 1e-9
+    scored = [(evaluate(inst, p, channel=params, draw=draw, interference="all").overall_mbps or 0.0, name, p)
+              for name, p in cands if p.travel_time(inst) <= limit]
+    rate, name, plan = max(scored, key=lambda x: x[0])
+    return plan, {"label": name, "travel_s": plan.travel_time(inst), "draw_mbps": rate, "candidates": len(cands)}
+
+
+def _expected(task: Task, inst: Instance, plans: dict[str, Any], params: ChannelParams) -> dict[str, Any]:
+    """Expected rates over ``realisations`` independent channels (their own seed stream,
+    :func:`~beamroute.evaluate.realisation_seeds`: the realisations of
+    :func:`~beamroute.evaluate.expected_rate`, drawn once and shared by every plan): each scheme's
+    plan and the best plan within 5 % travel (``all`` interference, at every noise figure), the
+    MP-CUA plan on a coordinated network (``cua_coord``), and the ceiling, every node served alone
+    (one robot visiting them all: no two served at once, so no interference and the full power),
+    which no planner can beat. Each is ``{"mbps", "ci95"}`` (Student t over the realisations),
+    under the noise figure's key (``"0"``, ``"7.3"``)."""
+    cfg = task.config
+    seed = realisation_seed(cfg.master_seed, task.scenario, task.n, task.run)
+    draws = [channel_for(inst, params, rng) for rng in realisation_seeds(seed, cfg.realisations)]
+    alone = Plan.from_routes(inst, [list(range(1, inst.n + 1))] + [[] for _ in range(inst.robots - 1)])
+    scored = (("cua", plans["cua"], False), ("ca", plans["ca"], False), ("best5", plans.get("best5"), False),
+              ("cua_coord", plans["cua"], True), ("ceiling", alone, False))
+    out: dict[str, Any] = {"realisations": cfg.realisations, "seed": seed}
+    for nf in (cfg.noise_figure_db, *cfg.noise_figures_db):
+        p = params.with_(noise_figure_db=nf)
+        block: dict[str, Any] = {}
+        for name, plan, coord in scored:
+            if plan is None:
+                continue
+            x = [evaluate(inst, plan, channel=p, draw=d, interference="all", coordination=coord).overall_mbps or 0.0
+                 for d in draws]
+            mean, half = mean_ci(x)
+            block[name] = {"mbps": mean, "ci95": [mean - half, mean + half]}
+        out[f"{nf:g}"] = block
+    return out
 
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task; return its record (``state`` ``done`` or ``failed``), never raise.
