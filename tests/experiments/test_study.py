@@ -154,3 +154,26 @@ def test_reproduce_study_errors_are_one_line(tmp_path, capsys):
     one_line_error(*run_cli(["reproduce", "--study", str(tmp_path / "broken.toml"), "--out", str(tmp_path / "o")],
                             capsys)[::2], "not valid TOML")
     assert not (tmp_path / "o").exists()
+
+
+def test_the_sweep_holds_solve_options_and_engine_params():
+    import json
+
+    from beamroute.solvers import SolveOptions
+    from beamroute.solvers.lns.params import LNSParams
+
+    plain = SweepConfig(runs=1, sizes=(6,), scenarios=("A",), solver="heuristic")
+    assert plain.options == SolveOptions() and plain.time_limit is None and plain.solver_seed == 0
+    timed = SweepConfig.with_solver(time_limit=2.0, seed=3, runs=1, sizes=(6,), scenarios=("A",), solver="heuristic")
+    assert (timed.time_limit, timed.solver_seed) == (2.0, 3)
+    assert {"time_limit": 2.0, "solver_seed": 3}.items() <= timed.result_params().items()
+    knobs = SweepConfig(runs=1, sizes=(6,), scenarios=("A",), solver="heuristic", params=LNSParams(iterations=40))
+    assert knobs.result_params()["params"]["iterations"] == 40
+    assert Task("A", 6, 0, knobs).key() != Task("A", 6, 0, plain).key()
+    json.dumps(knobs.to_dict())  # the runs log takes it
+    rec = run_task(Task("A", 6, 0, knobs))
+    assert rec["state"] == "done", rec.get("error")
+    with pytest.raises(ValueError, match="one thread"):
+        SweepConfig(options=SolveOptions(threads=2))
+    with pytest.raises(ValueError, match="time_limit"):
+        SweepConfig.with_solver(time_limit=-1.0)

@@ -154,9 +154,10 @@ def reproduce_cmd(
     check_outputs([Output("--out", out, "folder")])
     parse_channel_option(channel)  # a bad spec: one line naming --channel
     try:
-        config = SweepConfig(
+        config = SweepConfig.with_solver(
+            time_limit=time_limit,
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
-            robots=robots, master_seed=seed, solver=solver, time_limit=time_limit, conflicts=conflicts,
+            robots=robots, master_seed=seed, solver=solver, conflicts=conflicts,
             draws=draws, noise_figure_db=noise_figure_db,
             noise_figures_db=_list(noise_figures, float, "noise-figures", allow_empty=True),
             tie_break=tie_break, service_s=service_s, channel=channel,

@@ -32,7 +32,8 @@ from ..conflicts import CONFLICT_MODELS
 from ..evaluate import evaluation_memory
 from ..instance import DEFAULTS, MAX_NODES
 from ..network import Network, NetworkError, hex_grid, three_cell
-from ..solvers import resolve_engine
+from ..solvers import SolveError, SolveOptions, resolve_engine
+from ..solvers.options import EngineParams
 
 __all__ = [
     "SCENARIOS",
@@ -123,8 +124,12 @@ class SweepConfig:
         master_seed: the one seed every instance, channel and tie-break seed derives from.
         solver: engine name; ``"auto"`` is resolved to a concrete engine *before* hashing
             (see :meth:`resolved`), so a task's key names the engine that solved it.
-        time_limit: per solve, seconds (``None``: none).
-        solver_seed: the engines' random seed; engines run with one thread.
+        options: the engines' common options (:class:`~beamroute.solvers.SolveOptions`): time
+            limit per solve, seed, objective, max route duration. One thread (a sweep is
+            deterministic); no starting routes or progress callback. :attr:`time_limit` and
+            :attr:`solver_seed` read it.
+        params: the engine's own knobs (its :class:`~beamroute.solvers.options.EngineParams`
+            subclass, e.g. ``LNSParams(iterations=2000)``), or ``None`` for its defaults.
         conflicts: conflict model of the instances (SPEC §2).
         draws: fading draws per link (``ChannelParams.draws``).
         noise_figure_db: receiver noise figure of the headline rates (paper: none, 0 dB).
@@ -162,8 +167,8 @@ class SweepConfig:
     robots: int = 3
     master_seed: int = 2024
     solver: str = "auto"
-    time_limit: float | None = None
-    solver_seed: int = 0
+    options: SolveOptions = field(default_factory=SolveOptions)
+    params: EngineParams | None = None
     conflicts: str = "beam_pairs"
     draws: int = 64
     noise_figure_db: float = 0.0
@@ -178,6 +183,16 @@ class SweepConfig:
     realisations: int = 0
     rate_aware: tuple[float, ...] = ()
     rate_aware_iterations: int = 300
+
+    @property
+    def time_limit(self) -> float | None:
+        """Seconds per solve (``options.time_limit``; ``None``: none)."""
+        return self.options.time_limit
+
+    @property
+    def solver_seed(self) -> int:
+        """The engines' random seed (``options.seed``)."""
+        return self.options.seed
 
     def network(self) -> Network:
         """The network every instance of the sweep lies in."""
@@ -211,8 +226,7 @@ class SweepConfig:
             raise ValueError(f"sweep: unknown conflict model {self.conflicts!r}; use one of {CONFLICT_MODELS}")
         if self.tie_break not in ("seeded", "solver"):
             raise ValueError(f"sweep: tie_break must be 'seeded' or 'solver', got {self.tie_break!r}")
-        if self.time_limit is not None and not 0 < self.time_limit < math.inf:
-            raise ValueError(f"sweep: time_limit must be positive finite seconds (or none), got {self.time_limit}")
+        self._check_solver()
         if not 0 < self.service_s < math.inf:
             raise ValueError(f"sweep: service_s must be positive finite seconds, got {self.service_s}")
         if self.draws < 1:
@@ -230,6 +244,19 @@ class SweepConfig:
         if self.tie_break == "seeded" and self.robots > MAX_SEEDED_ROBOTS:
             raise ValueError(f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
                              f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'")
+
+    def _check_solver(self) -> None:
+        """``options`` and ``params``: what a deterministic, resumable sweep can take."""
+        if not isinstance(self.options, SolveOptions):
+            raise ValueError(f"sweep: options must be a SolveOptions, got {self.options!r}")
+        if self.options.threads != 1 or self.options.initial is not None or self.options.progress is not None:
+            raise ValueError("sweep: options must run one thread, with no initial routes and no progress callback "
+                             "(every task is deterministic and runs in its own process)")
+        if self.time_limit is not None and not math.isfinite(self.time_limit):
+            raise ValueError(f"sweep: time_limit must be positive finite seconds (or none), got {self.time_limit}")
+        if self.params is not None and not isinstance(self.params, EngineParams):
+            raise ValueError(f"sweep: params must be an engine's params dataclass (e.g. LNSParams), got "
+                             f"{self.params!r}")
 
     def _check_study(self) -> None:
         """The network and realisation fields (a one-line ``ValueError`` naming the field)."""
@@ -273,16 +300,38 @@ class SweepConfig:
             **({} if self.channel.strip().lower() == "paper" else {"channel": self.channel}),
             **{k: getattr(self, k) for k, v in NETWORK_DEFAULTS.items() if getattr(self, k) != v},
             **({"realisations": self.realisations} if self.realisations else {}),
+            **self._solver_extras(),
             **({"rate_aware": list(self.rate_aware), "rate_aware_iterations": self.rate_aware_iterations}
                if self.rate_aware and self.realisations else {}),
         }
+
+    def _solver_extras(self) -> dict[str, Any]:
+        """The options and params beyond time limit and seed that change a result (none by default)."""
+        out: dict[str, Any] = {}
+        o = self.options
+        if o.objective != SolveOptions().objective:
+            out["objective"] = {"kind": o.objective.kind, **{k: v for k, v in asdict(o.objective).items()
+                                                             if k != "kind" and isinstance(v, (int, float, str,
+                                                                                               tuple, type(None)))}}
+        if o.max_route_duration is not None:
+            out["max_route_duration"] = o.max_route_duration
+        if not o.check:
+            out["check"] = False
+        if self.params is not None:
+            out["params"] = {"engine": self.params.engine, **asdict(self.params)}
+        return out
 
     def tasks(self) -> list[Task]:
         """One task per (scenario, n, run), in a fixed order (scenario, n, run)."""
         return [Task(s, n, r, self) for s in self.scenarios for n in self.sizes for r in range(self.runs)]
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        """The sweep as JSON-able data (the runs log and the report): its fields, with ``options``
+        and ``params`` as their hashed values."""
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("options", "params")}
+        d["time_limit"] = self.time_limit
+        d["solver_seed"] = self.solver_seed
+        d.update(self._solver_extras())
         d["sizes"] = list(self.sizes)
         d["scenarios"] = list(self.scenarios)
         d["noise_figures_db"] = list(self.noise_figures_db)
@@ -290,14 +339,17 @@ class SweepConfig:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SweepConfig:
-        known = {f.name for f in fields(cls)}
-        extra = set(data) - known
-        if extra:
-            raise ValueError(f"sweep: unknown field(s) {sorted(extra)}; known: {sorted(known)}")
-        # values of any type: __post_init__ checks them
-        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        return cls(**kwargs)
+    def with_solver(cls, *, time_limit: float | None = None, seed: int = 0, **fields: Any) -> SweepConfig:
+        """A sweep whose ``options`` have this time limit and seed (one thread); ``fields``: the others.
+
+        Raises:
+            ValueError: a bad time limit or seed (a :class:`~beamroute.solvers.SolveError`), or field.
+        """
+        try:
+            options = SolveOptions(time_limit=time_limit, seed=seed)
+        except SolveError as exc:
+            raise ValueError(f"sweep: {str(exc).removeprefix('solve: ')}") from None
+        return cls(options=options, **fields)
 
 
 

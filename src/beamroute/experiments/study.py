@@ -151,7 +151,8 @@ def study_from_dict(data: dict[str, Any], source: str = "study") -> Study:
         if field != "channel":
             _check_alone(where_of[field], field, value)
     try:
-        config = SweepConfig(**kwargs)
+        config = SweepConfig.with_solver(time_limit=kwargs.pop("time_limit", None),
+                                         seed=kwargs.pop("solver_seed", 0), **kwargs)
     except ValueError as exc:
         raise StudyError(f"{source}: {exc}") from None
     regime = data.get("regime", {}).get("service_s", [])
@@ -173,7 +174,10 @@ def _check_alone(where: str, field: str, value: Any) -> None:
     if field == "robots":  # robots is checked against sizes: give it sizes it fits
         base = replace(base, sizes=(max(int(value), 1),) if isinstance(value, int) and value >= 1 else base.sizes)
     try:
-        replace(base, **{field: value})
+        if field in ("time_limit", "solver_seed"):  # fields of the engines' SolveOptions
+            SweepConfig.with_solver(**{"time_limit" if field == "time_limit" else "seed": value})
+        else:
+            replace(base, **{field: value})
     except ValueError as exc:
         raise StudyError(f"{where}: {str(exc).removeprefix('sweep: ')}") from None
 

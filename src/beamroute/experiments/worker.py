@@ -153,7 +153,7 @@ def _solve_task(task: Task) -> dict[str, Any]:
     rec: dict[str, Any] = {"n_conflicts": int(len(inst.conflicts))}
     results = {}
     for scheme in ("cua", "ca"):
-        results[scheme] = solve(inst, scheme, cfg.solver, time_limit=cfg.time_limit, seed=cfg.solver_seed, threads=1)
+        results[scheme] = solve(inst, scheme, cfg.solver, cfg.options, params=cfg.params)
 
     # --- tie-break among equally optimal plans (route reversals), one seeded rule for both schemes
     rng = np.random.default_rng(tie_break_seed(cfg.master_seed, task.scenario, task.n, task.run))
