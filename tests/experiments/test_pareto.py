@@ -127,7 +127,8 @@ def test_mean_fronts_average_each_key_over_the_runs():
     assert pts["λ0×1"].on_front_share == 0.5 and pts["λ0×1"].on_mean_front
     assert not pts["MP-CA main_lobe"].on_mean_front and pts["MP-CA main_lobe"].cua_collides_share == 1.0
     text = "\n".join(pareto_section(rows, 2))
-    assert "Best mean gain within 5 % mean extra travel: **+0.00 %** (MP-CUA" in text
+    assert "Best mean gain within 5 % mean extra travel: **+0.00 %** ± 0.00 % (MP-CUA" in text
+    assert pts["λ0×1"].rate_gain_half_pct == pytest.approx(12.706205 * np.std([10.0, 2.0], ddof=1) / np.sqrt(2))
 
 
 @pytest.mark.slow
@@ -155,3 +156,20 @@ def test_cli_pareto_infeasible_is_exit_1_and_no_network_exit_2(tmp_path, capsys)
     write_instance(plain, ins.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2))))
     assert main(["pareto", str(plain), "--out", str(tmp_path / "g")]) == 2
     assert "network" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_reproduce_fronts_use_expected_rates_with_realisations():
+    from beamroute.experiments.config import SweepConfig
+    from beamroute.experiments.pareto import ParetoSettings
+    from beamroute.experiments.pareto_sweep import mean_fronts, pareto_rows, pareto_section
+
+    cfg = SweepConfig(runs=2, sizes=(6,), scenarios=("A",), solver="brute", realisations=3, draws=4, service_s=30.0)
+    rows = pareto_rows(cfg, 2, ParetoSettings(iterations=20, conflict_sweep=(("main_lobe", None),)))
+    assert {r["realisations"] for r in rows} == {3} and {r["run"] for r in rows} == {0, 1}
+    cua = [r for r in rows if r["key"] == "MP-CUA"]
+    assert all(r["rate_gain_pct"] == 0.0 for r in cua)
+    assert any(r["rate_mbps"] != r["rate_draw_mbps"] for r in cua)  # expected, not the single draw
+    pts = {p.key: p for p in mean_fronts(rows)[("A", 6)]}
+    assert pts["MP-CUA"].rate_gain_half_pct == 0.0 and pts["MP-CA"].runs == 2
+    assert "expected rate over 3 independent channel realisations" in "\n".join(pareto_section(rows, 2))

@@ -124,7 +124,8 @@ def reproduce_cmd(
     pareto: bool = typer.Option(False, "--pareto/--no-pareto",
                                 help="Also the travel–throughput front of the first --pareto-runs runs of every "
                                      "cell (beamroute pareto, heuristic), its mean in the report."),
-    pareto_runs: int = typer.Option(5, "--pareto-runs", min=1, help="Runs per cell of --pareto."),
+    pareto_runs: int = typer.Option(20, "--pareto-runs", min=1,
+                                    help="Runs per cell of --pareto (20: enough for an interval)."),
     pareto_iterations: int = typer.Option(500, "--pareto-iterations", min=1,
                                           help="Heuristic iterations per plan of --pareto."),
     channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),

@@ -1,12 +1,15 @@
-"""``reproduce --pareto`` (issue 17): the travel–throughput front of every Monte-Carlo instance,
-and its mean per scenario and n.
+"""``reproduce --pareto``: the travel–throughput front of every Monte-Carlo instance, and its
+mean per scenario and n.
 
 Each instance of the study (the same seeds as ``results.csv``) gets :func:`~.pareto.pareto`
 with the study's channel seed; every point is recorded as its rate gain over that instance's
-MP-CUA plan and its extra travel, both in %. The *mean front* of a (scenario, n) averages, per
-point key (``MP-CA``, ``λ0×0.1``, ``MP-CA main_lobe``, …; λ relative to each instance's λ₀ so
-the keys line up), the gain and the extra travel over the instances, and keeps the
-non-dominated means.
+MP-CUA plan and its extra travel, both in %. With ``config.realisations`` > 0 every point's rate
+is its expected rate over the task's independent realisations (the seed stream of
+:func:`~.config.realisation_seed`, the same as ``results.csv``'s expected rates), so the best
+route reversals, picked on the front's single draw, are scored on channels they were not picked
+on. The *mean front* of a (scenario, n) averages, per point key (``MP-CA``, ``λ0×0.1``,
+``MP-CA main_lobe``, …; λ relative to each instance's λ₀ so the keys line up), the gain (with
+its 95 % interval over the instances) and the extra travel, and keeps the non-dominated means.
 """
 
 from __future__ import annotations
@@ -20,19 +23,31 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluate import channel_for, evaluate, realisation_seeds
+from ..instance import Instance
 from ..io.atomic import atomic_write_text
 from ..plotting.front import plot_mean_fronts
 from ..plotting.save import save_figure
-from .config import SweepConfig, channel_seed, iter_grid
+from .config import SweepConfig, channel_seed, iter_grid, realisation_seed
 from .paper import task_of
-from .pareto import ParetoSettings, non_dominated, pareto
+from .pareto import Front, ParetoSettings, non_dominated, pareto
+from .regime import mean_ci
 from .worker import build_instance
 
 __all__ = ["PARETO_COLUMNS", "pareto_rows", "mean_fronts", "write_pareto", "pareto_section"]
 
 #: Columns of ``pareto.csv``: one row per point per instance.
 PARETO_COLUMNS = ("scenario", "n", "run", "key", "label", "travel_time_s", "rate_mbps", "extra_travel_pct",
-                  "rate_gain_pct", "on_front", "cua_collides")
+                  "rate_gain_pct", "on_front", "cua_collides", "rate_draw_mbps", "realisations")
+
+
+def _expected_rates(inst: Instance, front: Front, config: SweepConfig, scenario: str, n: int,
+                    run: int) -> list[float]:
+    """Each point's expected rate over the task's independent realisations (the same for all)."""
+    seed = realisation_seed(config.master_seed, scenario, n, run)
+    draws = [channel_for(inst, front.channel, rng) for rng in realisation_seeds(seed, config.realisations)]
+    return [float(np.mean([evaluate(inst, p.plan, channel=front.channel, draw=d, interference="all").overall_mbps
+                           or 0.0 for d in draws])) for p in front.points]
 
 
 def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> list[dict[str, Any]]:
@@ -45,18 +60,24 @@ def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> lis
             s = ParetoSettings(**{**settings.__dict__, "channel_seed": seed, "draws": config.draws,
                                   "channel_model": config.channel_model})
             front = pareto(inst, s)
+            rates = ([p.rate_mbps for p in front.points] if not config.realisations
+                     else _expected_rates(inst, front, config, scenario, n, run))
+            rate = {id(p): r for p, r in zip(front.points, rates)}
+            on_front = (front.front if not config.realisations else
+                        non_dominated(np.array([p.travel_time_s for p in front.points]), np.array(rates)))
             cua = front.cua
             have = {p.key for p in front.points}
             # every key in every run: a plan without a better reversal is its own best reversal
-            entries = [(p.key, p, bool(on)) for p, on in zip(front.points, front.front)]
-            entries += [(f"{p.key} (best reversal)", p, bool(on)) for p, on in zip(front.points, front.front)
+            entries = [(p.key, p, bool(on)) for p, on in zip(front.points, on_front)]
+            entries += [(f"{p.key} (best reversal)", p, bool(on)) for p, on in zip(front.points, on_front)
                         if not p.key.endswith(" (best reversal)") and f"{p.key} (best reversal)" not in have]
             for key, p, on in entries:
                 rows.append({"scenario": scenario, "n": n, "run": run, "key": key, "label": p.label,
-                             "travel_time_s": p.travel_time_s, "rate_mbps": p.rate_mbps,
+                             "travel_time_s": p.travel_time_s, "rate_mbps": rate[id(p)],
                              "extra_travel_pct": 100 * (p.travel_time_s / cua.travel_time_s - 1),
-                             "rate_gain_pct": 100 * (p.rate_mbps / cua.rate_mbps - 1), "on_front": int(on),
-                             "cua_collides": "" if p.cua_collides is None else int(p.cua_collides)})
+                             "rate_gain_pct": 100 * (rate[id(p)] / rate[id(cua)] - 1), "on_front": int(on),
+                             "cua_collides": "" if p.cua_collides is None else int(p.cua_collides),
+                             "rate_draw_mbps": p.rate_mbps, "realisations": config.realisations})
     return rows
 
 
@@ -71,6 +92,7 @@ class MeanPoint:
     on_front_share: float  # of the instances, how often this key was non-dominated
     cua_collides_share: float | None  # MP-CA keys: how often the MP-CUA plan collides on that graph
     on_mean_front: bool
+    rate_gain_half_pct: float = float("nan")  # half-width of the gain's 95 % interval over the instances
 
 
 def mean_fronts(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, int], list[MeanPoint]]:
@@ -89,7 +111,8 @@ def mean_fronts(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, int], list[Me
                         float(np.mean([int(r["on_front"]) for r in kr])),
                         float(np.mean(coll)) if coll else None))
         mask = non_dominated(np.array([p[1] for p in pts]), np.array([p[2] for p in pts]))
-        out[cell] = [MeanPoint(*p, bool(m)) for p, m in zip(pts, mask)]
+        halves = [mean_ci([float(r["rate_gain_pct"]) for r in sub if str(r["key"]) == p[0]])[1] for p in pts]
+        out[cell] = [MeanPoint(*p, bool(m), h) for p, m, h in zip(pts, mask, halves)]
     return out
 
 
@@ -117,13 +140,18 @@ def pareto_section(rows: Sequence[dict[str, Any]], runs: int, figure_dir: str = 
     """The report's section on the mean fronts: per (scenario, n) a table of the mean points, the
     best mean gain within ``budget_pct`` % mean extra travel, and the figure."""
     fronts = mean_fronts(rows)
+    real = {int(r.get("realisations") or 0) for r in rows}
+    rated = (f"every plan's expected rate over {max(real)} independent channel realisations (the best "
+             "route reversals are picked on the run's single draw, so they do not flatter themselves)"
+             if max(real, default=0) else "every plan on the run's single channel draw (the best route "
+             "reversals picked on that same draw: set realisations in a study for expected rates)")
     L = ["## The travel–throughput front (`reproduce --pareto`)\n",
          f"For the first {runs} runs of every (scenario, n), `beamroute pareto` on the same instance (same "
          "seeds as `results.csv`, the run's channel seed): MP-CUA, MP-CA, the `rate_aware` objective at λ = "
          "λ0 × {0.003 … 10} (λ0 = travel / Mbit lost of that instance's MP-CUA plan), and MP-CA on wider "
-         "conflict graphs; every plan evaluated under `all`. Below, each point's gain in mean rate over MP-CUA "
-         "and its extra travel, averaged over the runs (`pareto.csv` has every point of every run); "
-         "**bold**: on the front of the means.\n"]
+         f"conflict graphs; every plan evaluated under `all`, {rated}. Below, each point's gain in mean rate over "
+         "MP-CUA (± its 95 % interval over the runs) and its extra travel, averaged over the runs (`pareto.csv` "
+         "has every point of every run); **bold**: on the front of the means.\n"]
     for (s, n), pts in fronts.items():
         L.append(f"**Scenario {s}, n = {n}**\n")
         L.append("| point | mean extra travel | mean rate gain over MP-CUA | on the run's front | MP-CUA plan "
@@ -132,12 +160,16 @@ def pareto_section(rows: Sequence[dict[str, Any]], runs: int, figure_dir: str = 
         for p in pts:
             name = f"**{p.key}**" if p.on_mean_front else p.key
             coll = "" if p.cua_collides_share is None else f"{100 * p.cua_collides_share:.0f} %"
-            L.append(f"| {name} | {p.extra_travel_pct:+.2f} % | {p.rate_gain_pct:+.2f} % | "
+            gain = (f"{p.rate_gain_pct:+.2f} %" if not np.isfinite(p.rate_gain_half_pct)
+                    else f"{p.rate_gain_pct:+.2f} ± {p.rate_gain_half_pct:.2f} %")
+            L.append(f"| {name} | {p.extra_travel_pct:+.2f} % | {gain} | "
                      f"{100 * p.on_front_share:.0f} % | {coll} | {p.runs} |")
         within = [p for p in pts if p.extra_travel_pct <= budget_pct + 1e-9]
         best = max(within, key=lambda p: p.rate_gain_pct)
-        L.append(f"\nBest mean gain within {budget_pct:g} % mean extra travel: **{best.rate_gain_pct:+.2f} %** "
-                 f"({best.key}, {best.extra_travel_pct:+.2f} % travel); the paper claims ≈ +15 %.\n")
+        half = "" if not np.isfinite(best.rate_gain_half_pct) else f" ± {best.rate_gain_half_pct:.2f} %"
+        L.append(f"\nBest mean gain within {budget_pct:g} % mean extra travel: **{best.rate_gain_pct:+.2f} %**{half} "
+                 f"({best.key}, {best.extra_travel_pct:+.2f} % travel; picked on these means, so it flatters "
+                 f"itself a little: the regime table's pick does not); the paper claims ≈ +15 %.\n")
     L.append(f"![mean fronts]({figure_dir}/pareto_mean.png)\n\n*Mean front per scenario and n: mean rate gain "
              "over MP-CUA against mean extra travel (non-dominated means only).*\n")
     return L
