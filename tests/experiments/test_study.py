@@ -177,3 +177,10 @@ def test_the_sweep_holds_solve_options_and_engine_params():
         SweepConfig(options=SolveOptions(threads=2))
     with pytest.raises(ValueError, match="time_limit"):
         SweepConfig.with_solver(time_limit=-1.0)
+
+
+def test_reproduce_study_with_an_unknown_engine_names_the_key(tmp_path, capsys):
+    bad = tmp_path / "engine.toml"
+    bad.write_text('[solver]\nname = "gurobi"\n')
+    one_line_error(*run_cli(["reproduce", "--study", str(bad), "--out", str(tmp_path / "o")], capsys)[::2],
+                   "engine.toml: [solver] name", "gurobi")

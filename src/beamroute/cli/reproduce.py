@@ -32,7 +32,7 @@ from ..io import atomic_write_text
 from ..io.atomic import atomic_append_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option
+from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option, solver_names
 from .progress import live_enabled, spinner
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
@@ -193,11 +193,16 @@ def _reproduce_study(path: Path, *, out: Path, executor: str, workers: int | Non
     """``reproduce --study FILE``: the sweep of a study file, its settings in the report."""
     try:
         st = load_study(path)
-        st = Study(st.config.resolved(), st.regime_service_s, st.source)
-        services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
-    except (StudyError, SolveError) as exc:
+    except StudyError as exc:
         raise fail(str(exc)) from None
-    check_solver(st.config.solver)
+    try:
+        if st.config.solver not in solver_names():
+            raise SolveError(f"unknown engine {st.config.solver!r}")
+        st = Study(st.config.resolved(), st.regime_service_s, st.source)
+    except SolveError as exc:
+        raise fail(f"{st.source}: [solver] name: {str(exc).removeprefix('solve: ')}; use one of "
+                   f"{', '.join(solver_names())}") from None
+    services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
     check_outputs([Output("--out", out, "folder")])
     config = st.config
     local = (workers or os.cpu_count() or 1) if executor == "local" else 1
@@ -291,15 +296,8 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         w_out = sweep(w_cfg, csv_name=f"results_service{w:g}s.csv", label=f"sensitivity (service {w:g} s)")
         failed += w_out.failed
         service_sweeps.append((w_cfg, _rows(w_out)))
-    regime = []
-    for w in regime_service_s:
-        if w == config.service_s:
-            regime.append((config, outcome.records))
-            continue
-        r_out = sweep(replace(config, service_s=float(w)), csv_name=f"results_regime_service{w:g}s.csv",
-                      label=f"regime (service {w:g} s)")
-        failed += r_out.failed
-        regime.append((r_out.config, r_out.records))
+    regime = _regime_sweeps(outcome, regime_service_s, sweep)
+    failed += sum(o.failed for o in regime if o is not outcome)
     front_rows = None
     if pareto is not None:
         tp = time.perf_counter()
@@ -323,7 +321,8 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
             if front_rows is not None:
                 files += write_pareto(front_rows, out)
             machine = machine_info()
-            extra = ([_study_section(*study, config)] if study else []) + [regime_section(regime, command)]
+            extra = ([_study_section(*study, config)] if study else []) + [
+                regime_section([(o.config, o.records) for o in regime], command)]
             text = build_report(rows, config, info=info, sensitivity_rows=sens_rows, sensitivity_config=sens_cfg,
                                 service_sweeps=service_sweeps, invocations=_invocations(out / "runs.jsonl", config),
                                 command=command, machine=machine,
@@ -334,6 +333,20 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
         typer.echo(f"wrote {len(files)} figure/table files under {out}, {out / 'report.md'} and "
                    f"{out / 'report.html'} (interactive figures)")
     return EXIT_NO_PLAN if failed else EXIT_OK
+
+
+def _regime_sweeps(outcome: SweepOutcome, services: tuple[float, ...],
+                   sweep: Callable[..., SweepOutcome]) -> list[SweepOutcome]:
+    """The sweeps of the regime table: the main one where its service time is listed, one more
+    (``results_regime_service<W>s.csv``) for every other service time."""
+    out = []
+    for w in services:
+        if w == outcome.config.service_s:
+            out.append(outcome)
+            continue
+        out.append(sweep(replace(outcome.config, service_s=float(w)), csv_name=f"results_regime_service{w:g}s.csv",
+                         label=f"regime (service {w:g} s)"))
+    return out
 
 
 def _rows(outcome: SweepOutcome) -> list[dict[str, Any]]:
