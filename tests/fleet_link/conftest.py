@@ -77,9 +77,9 @@ def broker(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Broker]:
 
 
 def start_sim(tmp: Path, broker: Broker, serials: list[str], instance: Path, speedup: float, *extra: str,
-              manufacturer: str = "M") -> tuple[subprocess.Popen, Path]:
+              manufacturer: str = "M", url: str | None = None) -> tuple[subprocess.Popen, Path]:
     log = tmp / f"sim-{time.time_ns()}.jsonl"
-    args = [sys.executable, "-m", "beamroute", "fleet-sim", "--mqtt", broker.url, "--manufacturer", manufacturer,
+    args = [sys.executable, "-m", "beamroute", "fleet-sim", "--mqtt", url or broker.url, "--manufacturer", manufacturer,
             "--serials", ",".join(serials), "--instance", str(instance), "--speedup", str(speedup),
             "--log", str(log), *extra]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=open(tmp / "sim.err", "ab"),  # noqa: SIM115

@@ -12,7 +12,16 @@ pytest.importorskip("jsonschema")
 from beamroute.fleet_link.live import Clock  # noqa: E402
 from beamroute.fleet_link.release import release_index, same_base, services_of, wire_nodes  # noqa: E402
 from beamroute.fleet_link.sim import parse_fail  # noqa: E402
-from beamroute.fleet_link.wire import WireError, decode, parse_broker, parse_stamp, parse_topic, stamp  # noqa: E402
+from beamroute.fleet_link.wire import (  # noqa: E402
+    WireError,
+    decode,
+    parse_broker,
+    parse_stamp,
+    parse_topic,
+    redact,
+    stamp,
+    with_credentials,
+)
 
 
 def test_broker_urls():
@@ -23,6 +32,19 @@ def test_broker_urls():
     for bad in ("http://x:1", "mqtt://", "mqtt://h:1/path", "mqtt://h:99999"):
         with pytest.raises(ValueError, match="--mqtt"):
             parse_broker(bad)
+
+
+def test_credentials_and_redaction(tmp_path):
+    secret = tmp_path / "pw"
+    secret.write_text("  from the file \nsecond line\n")
+    url = parse_broker("mqtts://alice:in%20url@h:8884")
+    assert with_credentials(url, None, None) == url
+    got = with_credentials(url, "bob", str(secret))
+    assert (got.username, got.password, got.tls, got.port) == ("bob", "from the file", True, 8884)
+    assert with_credentials(url, None, str(secret)).username == "alice"
+    assert redact("mqtts://alice:in%20url@h:8884") == "mqtts://alice:***@h:8884"
+    assert redact("mqtt://h:1883") == "mqtt://h:1883"
+    assert "in%20url" not in redact("mqtt://alice:in%20url@h")
 
 
 def test_topics():

@@ -11,14 +11,13 @@ import json
 import signal
 import sys
 import threading
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from ..fleet_link.sim import FleetSim, parse_fail
-from ..fleet_link.wire import check_level, parse_broker
+from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..io.export.vda5050 import check_serials
 from .app import app, fail
 from .common import load_instance
@@ -59,10 +58,20 @@ def fleet_sim_cmd(
         import paho.mqtt  # noqa: F401  # lazy: the service extra, only when the command runs
     except ImportError:
         raise fail("beamroute fleet-sim needs paho-mqtt: pip install 'beamroute[service]'") from None
+    try:
+        broker = with_credentials(broker, username, None if password_file is None else str(password_file))
+    except OSError as exc:
+        raise fail(f"--password-file {password_file}: {exc.strerror or exc}") from None
+    if ca_file is not None and not ca_file.is_file():
+        raise fail(f"--ca-file {ca_file}: not a file")
     inst = load_instance(instance)
-    if username is not None or password_file is not None:
-        secret = password_file.read_text(encoding="utf-8").strip() if password_file is not None else None
-        broker = replace(broker, username=username or broker.username, password=secret)
+    from ..fleet_link.bus import probe
+
+    kind, why = probe(broker, None if ca_file is None else str(ca_file))
+    if kind == "refused":
+        raise fail(f"--mqtt {redact(mqtt)}: {why}")
+    if kind == "unreachable":
+        typer.echo(f"beamroute fleet-sim: warning: --mqtt {redact(mqtt)}: {why}; the vehicles keep trying", err=True)
     out = open(log, "a", encoding="utf-8") if log is not None else sys.stdout  # noqa: SIM115
     lock = threading.Lock()
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from ..fleet_link.wire import check_level, parse_broker
+from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
 
@@ -89,6 +89,9 @@ def serve_cmd(
                 raise ConfigError("--mqtt needs paho-mqtt and jsonschema: pip install 'beamroute[service]'") from None
             if mqtt_password_file is not None and not mqtt_password_file.is_file():
                 raise ConfigError(f"--mqtt-password-file {mqtt_password_file}: not a file")
+            if mqtt_ca_file is not None and not mqtt_ca_file.is_file():
+                raise ConfigError(f"--mqtt-ca-file {mqtt_ca_file}: not a file")
+            _check_broker(config)
         if db.exists() and not db.is_file():
             raise ConfigError(f"--db {db}: not a file; give the path of an SQLite file")
     except ConfigError as exc:
@@ -98,7 +101,25 @@ def serve_cmd(
     typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
                f"{', bearer tokens' if token_file else ''})", err=True)
     if mqtt is not None:
-        typer.echo(f"beamroute serve: fleet link on {mqtt} (topics {interface}/{major}/...)", err=True)
+        typer.echo(f"beamroute serve: fleet link on {redact(mqtt)} (topics {interface}/{major}/...)", err=True)
     factory = "beamroute.fleet_link.link:app_from_env" if mqtt is not None else "beamroute.service.app:app_from_env"
     uvicorn.run(factory, factory=True, host=host, port=port, log_level=log_level,
                 workers=1, timeout_graceful_shutdown=15)
+
+
+def _check_broker(config: ServiceConfig) -> None:
+    """Try the broker once before serving: a refusal (credentials, TLS) is a ``ConfigError``; a
+    broker not up yet is a warning (the link keeps trying)."""
+    from ..fleet_link.bus import probe  # lazy: paho-mqtt, only with --mqtt
+
+    assert config.mqtt is not None
+    try:
+        broker = with_credentials(parse_broker(config.mqtt), config.mqtt_username, config.mqtt_password_file)
+    except OSError as exc:
+        raise ConfigError(f"--mqtt-password-file {config.mqtt_password_file}: {exc.strerror or exc}") from None
+    kind, why = probe(broker, config.mqtt_ca_file)
+    if kind == "refused":
+        raise ConfigError(f"--mqtt {redact(config.mqtt)}: {why}")
+    if kind == "unreachable":
+        typer.echo(f"beamroute serve: warning: --mqtt {redact(config.mqtt)}: {why}; the fleet link keeps trying",
+                   err=True)

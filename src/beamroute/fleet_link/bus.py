@@ -1,11 +1,15 @@
 """One MQTT connection (paho-mqtt 2.x, its network loop in a thread): connect and reconnect,
-subscriptions renewed on every (re)connect, a last will, JSON out. Shared by the service's
-fleet link and the virtual fleet.
+subscriptions renewed on every (re)connect, a last will, JSON out, TLS and a user / password.
+Shared by the service's fleet link and the virtual fleet. :func:`probe` tries a broker once
+(the commands check their address, credentials and certificates with it before they start).
 """
 
 from __future__ import annotations
 
 import json
+import logging
+import os
+import socket
 import ssl
 import threading
 from collections.abc import Callable
@@ -13,7 +17,69 @@ from typing import Any
 
 from .wire import BrokerUrl
 
-__all__ = ["Bus"]
+__all__ = ["Bus", "probe"]
+
+log = logging.getLogger("beamroute.fleet_link")
+
+
+def _client(broker: BrokerUrl, client_id: str, ca_file: str | None) -> Any:
+    """A paho client for ``broker``: MQTT 3.1.1, a clean session, the user and password, TLS
+    (the system's CAs or ``ca_file``; the host name checked) for ``mqtts://``."""
+    import paho.mqtt.client as mqtt  # lazy: the service extra (paho-mqtt), only with --mqtt / fleet-sim
+
+    c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id, protocol=mqtt.MQTTv311,
+                    clean_session=True)
+    if broker.username is not None:
+        c.username_pw_set(broker.username, broker.password)
+    if broker.tls:
+        c.tls_set_context(ssl.create_default_context(cafile=ca_file))
+    return c
+
+
+def probe(broker: BrokerUrl, ca_file: str | None = None, timeout_s: float = 5.0) -> tuple[str, str]:
+    """Connect to ``broker`` once and leave: ``("ok", "")``, ``("refused", why)`` when the broker
+    or its TLS certificate said no (wrong user or password, not authorised, certificate not
+    trusted, TLS against a plain listener), or ``("unreachable", why)`` (nothing listening, no
+    answer: the broker may come up later)."""
+    c = _client(broker, f"beamroute-probe-{os.getpid()}-{threading.get_ident() % 10**6}", ca_file)
+    got: dict[str, Any] = {}
+    done = threading.Event()
+
+    def connected(client: Any, userdata: Any, flags: Any, reason: Any, properties: Any = None) -> None:
+        got["reason"] = reason
+        done.set()
+
+    def disconnected(client: Any, userdata: Any, flags: Any, reason: Any, properties: Any = None) -> None:
+        done.set()
+
+    c.on_connect, c.on_disconnect = connected, disconnected
+    try:
+        c.connect(broker.host, broker.port, keepalive=10)
+    except ssl.SSLCertVerificationError as exc:
+        return "refused", f"TLS: the broker's certificate is not trusted ({exc.verify_message}); give its CA " \
+                          "with the CA file option"
+    except ssl.SSLError as exc:
+        return "refused", f"TLS handshake failed ({exc.reason or exc}); is it a TLS listener? (mqtts:// is TLS)"
+    except (ConnectionResetError, BrokenPipeError) as exc:
+        if broker.tls:  # a plain listener hangs up on a TLS hello
+            return "refused", f"{broker.host}:{broker.port} hung up on the TLS handshake; is it a TLS listener? " \
+                              "(mqtt:// is plain)"
+        return "unreachable", f"{broker.host}:{broker.port} hung up ({exc.strerror or exc})"
+    except (OSError, ValueError) as exc:
+        return "unreachable", f"cannot connect to {broker.host}:{broker.port} ({getattr(exc, 'strerror', None) or exc})"
+    c.loop_start()
+    try:
+        done.wait(timeout_s)
+        c.disconnect()
+    finally:
+        c.loop_stop()
+    reason = got.get("reason")
+    if reason is None:
+        hint = "" if broker.tls else "; a TLS listener needs mqtts://"
+        return "unreachable", f"{broker.host}:{broker.port} did not answer as an MQTT broker{hint}"
+    if getattr(reason, "is_failure", False):
+        return "refused", f"the broker refused the connection: {reason}"
+    return "ok", ""
 
 
 class Bus:
@@ -31,14 +97,10 @@ class Bus:
         self._lock = threading.Lock()
         self.connected = threading.Event()
         self.connects = 0
+        #: the broker's last refusal (wrong password, not authorised), ``None`` once it took us
+        self.refused: str | None = None
         self._on_message, self._on_connect = on_message, on_connect
-        c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id, protocol=mqtt.MQTTv311,
-                        clean_session=True)
-        if broker.username is not None:
-            c.username_pw_set(broker.username, broker.password)
-        if broker.tls:
-            ctx = ssl.create_default_context(cafile=ca_file)
-            c.tls_set_context(ctx)
+        c = _client(broker, client_id, ca_file)
         if will is not None:
             c.will_set(will[0], will[1], qos=1, retain=True)
         c.reconnect_delay_set(min_delay=1, max_delay=2)
@@ -66,6 +128,23 @@ class Bus:
         self._client.disconnect()
         self._client.loop_stop()
 
+    def cut(self) -> None:
+        """Break the connection as a failing network would (no DISCONNECT: the broker sends the
+        last will) and stay cut off until :meth:`resume` (the virtual fleet's ``--drop``)."""
+        self._client.loop_stop()
+        self.connected.clear()
+        sock = self._client.socket()
+        if sock is not None:
+            try:
+                sock.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+
+    def resume(self) -> None:
+        """Reconnect after :meth:`cut` (subscriptions renewed, ``on_connect`` called)."""
+        self._client.connect_async(self.broker.host, self.broker.port, keepalive=self._keepalive)
+        self._client.loop_start()
+
     def subscribe(self, pattern: str) -> None:
         with self._lock:
             new = pattern not in self._subs
@@ -90,7 +169,11 @@ class Bus:
     # paho's callbacks (its thread)
     def _connected(self, client: Any, userdata: Any, flags: Any, reason: Any, properties: Any = None) -> None:
         if getattr(reason, "is_failure", False):
+            if self.refused != str(reason):
+                log.warning("MQTT %s:%s refused the connection: %s", self.broker.host, self.broker.port, reason)
+            self.refused = str(reason)
             return
+        self.refused = None
         with self._lock:
             subs = sorted(self._subs)
         for s in subs:

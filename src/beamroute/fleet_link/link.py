@@ -28,9 +28,20 @@ from ..service.config import ServiceConfig
 from .bus import Bus
 from .live import Clock, Live, Vehicle, conflict_pairs
 from .release import Service, release_index, same_base, services_of, wire_nodes
-from .wire import VERSION, BrokerUrl, WireError, decode, parse_broker, parse_stamp, parse_topic, stamp, topic
+from .wire import (
+    VERSION,
+    BrokerUrl,
+    WireError,
+    decode,
+    parse_broker,
+    parse_stamp,
+    parse_topic,
+    stamp,
+    topic,
+    with_credentials,
+)
 
-__all__ = ["FleetLink", "link_lifespan", "app_from_env", "EVENTS"]
+__all__ = ["FleetLink", "link_lifespan", "link_broker", "app_from_env", "EVENTS"]
 
 log = logging.getLogger("beamroute.fleet_link")
 
@@ -512,21 +523,19 @@ class FleetLink:
 async def link_lifespan(app: Any) -> Any:
     """The app extension of ``serve --mqtt``: the link up while the service runs."""
     config: ServiceConfig = app.state.config
-    assert config.mqtt is not None
-    broker = parse_broker(config.mqtt)
-    if config.mqtt_username is not None or config.mqtt_password_file is not None:
-        secret = None
-        if config.mqtt_password_file is not None:
-            with open(config.mqtt_password_file, encoding="utf-8") as fh:
-                secret = fh.read().strip()
-        broker = BrokerUrl(broker.host, broker.port, broker.tls, config.mqtt_username or broker.username, secret)
-    link = FleetLink(app, config, broker)
+    link = FleetLink(app, config, link_broker(config))
     app.state.fleet_link = link
     await link.start()
     try:
         yield
     finally:
         await link.close()
+
+
+def link_broker(config: ServiceConfig) -> BrokerUrl:
+    """The broker of ``serve --mqtt``: the URL with ``--mqtt-username`` / ``--mqtt-password-file``."""
+    assert config.mqtt is not None
+    return with_credentials(parse_broker(config.mqtt), config.mqtt_username, config.mqtt_password_file)
 
 
 def app_from_env() -> Any:

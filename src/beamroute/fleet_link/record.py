@@ -25,10 +25,11 @@ __all__ = ["Recorder", "WireReport", "check_wire"]
 class Recorder:
     """Every message under ``{interface}/{major}/{manufacturer}/#``: ``(wall, topic, payload)``."""
 
-    def __init__(self, broker: BrokerUrl, manufacturer: str, interface: str = "uagv", major: str = "v2"):
+    def __init__(self, broker: BrokerUrl, manufacturer: str, interface: str = "uagv", major: str = "v2",
+                 ca_file: str | None = None):
         self.messages: list[tuple[float, str, bytes]] = []
         self._lock = threading.Lock()
-        self.bus = Bus(broker, f"beamroute-recorder-{time.time_ns() % 10**9}", self._got)
+        self.bus = Bus(broker, f"beamroute-recorder-{time.time_ns() % 10**9}", self._got, ca_file=ca_file)
         self.bus.subscribe(f"{interface}/{major}/{manufacturer}/#")
 
     def _got(self, topic: str, payload: bytes) -> None:

@@ -18,7 +18,8 @@ from importlib import resources
 from typing import Any
 from urllib.parse import unquote, urlsplit
 
-__all__ = ["BrokerUrl", "WireError", "parse_broker", "topic", "parse_topic", "decode", "stamp", "parse_stamp",
+__all__ = ["BrokerUrl", "WireError", "parse_broker", "with_credentials", "redact", "topic", "parse_topic", "decode",
+           "stamp", "parse_stamp",
            "check_message", "MAX_MESSAGE_BYTES", "TOPICS", "VERSION", "SERIAL_RE"]
 
 VERSION = "2.1.0"
@@ -63,6 +64,30 @@ def parse_broker(url: str) -> BrokerUrl:
     return BrokerUrl(parts.hostname, port or (8883 if tls else 1883), tls,
                      unquote(parts.username) if parts.username else None,
                      unquote(parts.password) if parts.password else None)
+
+
+def with_credentials(broker: BrokerUrl, username: str | None, password_file: str | None) -> BrokerUrl:
+    """``broker`` with the user of ``--…-username`` and the password held in ``password_file``
+    (its first line, stripped); either left as in the URL when not given. An unreadable file is
+    an ``OSError`` the caller reports."""
+    secret = broker.password
+    if password_file is not None:
+        with open(password_file, encoding="utf-8") as fh:
+            secret = fh.readline().strip()
+    return BrokerUrl(broker.host, broker.port, broker.tls, username or broker.username, secret)
+
+
+def redact(url: str) -> str:
+    """A broker URL fit to print: a password in it becomes ``***``."""
+    try:
+        parts = urlsplit(url.strip())
+        if parts.password is None:
+            return url.strip()
+        user = parts.username or ""
+        host = parts.netloc.rpartition("@")[2]
+        return parts._replace(netloc=f"{user}:***@{host}").geturl()
+    except ValueError:
+        return "the --mqtt address"
 
 
 def check_level(value: str, what: str) -> str:
