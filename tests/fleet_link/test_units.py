@@ -154,3 +154,56 @@ def test_cli_refuses_bad_options(tmp_path):
         got = runner.invoke(app, args)
         assert got.exit_code == 2, (args, got.output)
         assert needle in got.output
+
+
+def _lost_vehicle():
+    from beamroute.fleet_link.live import Live, Vehicle
+
+    order = _order()
+    v = Vehicle("b", 1, order=order, services=services_of(order), order_id="o-b", update_id=0, released=1,
+                acked=True)
+    live = Live("p", "uagv", "M", {"b": v}, conflicts={1: {7}, 7: {1}})
+    return live, v
+
+
+def _b_state(order_id: str, status: str | None, *, base: bool, driving: bool = False) -> dict:
+    actions = [] if status is None else [{"actionId": "o-serve-1", "actionType": "beamroute:serve",
+                                          "actionStatus": status}]
+    nodes = [{"nodeId": "node1", "sequenceId": 2, "released": base}]
+    return _state(orderId=order_id, actionStates=actions, nodeStates=nodes, driving=driving)
+
+
+def test_a_lost_vehicle_holds_its_released_services_until_the_wire_says():
+    from beamroute.fleet_link.hold import blocks, expired, hold_services, to_hand_on
+
+    live, v = _lost_vehicle()
+    assert hold_services(live, v) == [1]  # node1 is released (index 1), node2 is not
+    assert blocks(live, "a", 7) and not blocks(live, "b", 7) and not blocks(live, "a", 3)
+    assert to_hand_on(live, v, _b_state("o-b", "RUNNING", base=True)) == [] and 1 in live.held
+    assert to_hand_on(live, v, _b_state("o-b", "WAITING", base=True)) == [] and 1 in live.held
+    live.served[1] = {"serial": "b", "start_s": 1.0, "end_s": 6.0}
+    assert to_hand_on(live, v, _b_state("o-b", "FINISHED", base=True)) == [] and not live.held  # served by b
+    for doc in (_b_state("o-b", "FAILED", base=True), _b_state("other", None, base=False),
+                _b_state("o-b", "WAITING", base=False)):
+        live, v = _lost_vehicle()
+        hold_services(live, v)
+        assert to_hand_on(live, v, doc) == [(1, 5.0)] and not live.held
+    live, v = _lost_vehicle()
+    hold_services(live, v)
+    v.hold_until = 100.0
+    assert expired(live, v, 99.0) == [] and expired(live, v, 100.0) == [(1, 5.0)] and not live.held
+    live, v = _lost_vehicle()
+    v.acked = False  # it never showed the order: it cannot be serving it
+    assert hold_services(live, v) == [] and not live.held
+    live, v = _lost_vehicle()
+    v.actions["o-serve-1"] = "FINISHED"
+    assert hold_services(live, v) == []
+
+
+def test_drop_option():
+    from beamroute.fleet_link.sim import Drop, parse_drop
+
+    assert parse_drop(["b@20", "a@s2+30"], ["a", "b"]) == {"b": Drop(20.0, None, None), "a": Drop(None, 2, 30.0)}
+    for bad in ("c@3", "b", "b@-1", "b@s0", "b@sx", "b@3+0", "b@3+x"):
+        with pytest.raises(ValueError, match="--drop"):
+            parse_drop([bad], ["a", "b"])

@@ -16,7 +16,7 @@ from typing import Any
 
 import typer
 
-from ..fleet_link.sim import FleetSim, parse_fail
+from ..fleet_link.sim import FleetSim, parse_drop, parse_fail
 from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..io.export.vda5050 import check_serials
 from .app import app, fail
@@ -36,6 +36,10 @@ def fleet_sim_cmd(
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the client ids."),
     fail_at: list[str] = typer.Option([], "--fail", metavar="SERIAL@T", help="That vehicle stops T simulated "
                                       "seconds after its first order and reports a FATAL error (repeatable)."),
+    drop_at: list[str] = typer.Option([], "--drop", metavar="SERIAL@T[+R]", help="That vehicle's connection "
+                                      "breaks T simulated seconds after its first order (sN: as its N-th service "
+                                      "starts; the broker sends its last will) while it drives on; back after R "
+                                      "more seconds (repeatable)."),
     interface: str = typer.Option("uagv", "--interface", help="The topics' interface name."),
     major: str = typer.Option("v2", "--major", help="The topics' major version."),
     username: str | None = typer.Option(None, "--username", help="Broker user name."),
@@ -52,6 +56,7 @@ def fleet_sim_cmd(
         for what, level in (("--manufacturer", manufacturer), ("--interface", interface), ("--major", major)):
             check_level(level, what)
         fails = parse_fail(fail_at, names)
+        drops = parse_drop(drop_at, names)
     except ValueError as exc:
         raise fail(str(exc)) from None
     try:
@@ -81,7 +86,7 @@ def fleet_sim_cmd(
             out.flush()
 
     sim = FleetSim(broker, manufacturer, names, inst, interface=interface, major=major, speedup=speedup, seed=seed,
-                   fail=fails, log=write, ca_file=None if ca_file is None else str(ca_file))
+                   fail=fails, log=write, ca_file=None if ca_file is None else str(ca_file), drop=drops)
     signal.signal(signal.SIGTERM, lambda *a: sim.stop())
     try:
         sim.run(duration)

@@ -56,6 +56,9 @@ def serve_cmd(
                                           "service may start late before it is a delay event (a re-plan)."),
     vehicle_timeout: float = typer.Option(10.0, "--vehicle-timeout", min=1e-3, help="Fleet link: wall seconds "
                                           "without a vehicle's state before it is taken as down."),
+    hold_timeout: float = typer.Option(30.0, "--hold-timeout", min=1e-3, help="Fleet link: wall seconds the "
+                                       "released services of a vehicle lost by its connection stay with it "
+                                       "before they go to others."),
 ) -> None:
     """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
     POST events to re-plan, VDA 5050 orders; OpenAPI at /openapi.json, docs at /docs."""
@@ -72,7 +75,8 @@ def serve_cmd(
                            mqtt_major=major, mqtt_username=mqtt_username,
                            mqtt_password_file=None if mqtt_password_file is None else str(mqtt_password_file),
                            mqtt_ca_file=None if mqtt_ca_file is None else str(mqtt_ca_file),
-                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout)
+                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout,
+                           fleet_hold_s=hold_timeout)
     try:
         config.checked()
         if mqtt is not None:

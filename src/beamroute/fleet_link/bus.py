@@ -109,6 +109,7 @@ class Bus:
         c.on_message = self._message
         self._client = c
         self._keepalive = keepalive
+        self._stopper: threading.Thread | None = None
 
     def start(self, wait_s: float = 10.0) -> bool:
         """Connect (in the background: a broker not up yet is retried) and start the loop;
@@ -131,9 +132,12 @@ class Bus:
     def cut(self) -> None:
         """Break the connection as a failing network would (no DISCONNECT: the broker sends the
         last will) and stay cut off until :meth:`resume` (the virtual fleet's ``--drop``)."""
-        self._client.loop_stop()
         self.connected.clear()
         sock = self._client.socket()
+        # the network thread stops in the background (it may sit in select for a second): the
+        # caller — the virtual fleet's clock — does not wait for it
+        self._stopper = threading.Thread(target=self._client.loop_stop, daemon=True)
+        self._stopper.start()
         if sock is not None:
             try:
                 sock.shutdown(socket.SHUT_RDWR)
@@ -142,6 +146,9 @@ class Bus:
 
     def resume(self) -> None:
         """Reconnect after :meth:`cut` (subscriptions renewed, ``on_connect`` called)."""
+        if self._stopper is not None:
+            self._stopper.join(5.0)
+            self._stopper = None
         self._client.connect_async(self.broker.host, self.broker.port, keepalive=self._keepalive)
         self._client.loop_start()
 

@@ -26,6 +26,7 @@ from typing import Any
 from ..service.app import ApiError, apply_events, create_app, revision_orders
 from ..service.config import ServiceConfig
 from .bus import Bus
+from .hold import LOST, blocks, expired, hold_services, to_hand_on
 from .live import Clock, Live, Vehicle, conflict_pairs
 from .release import Service, release_index, same_base, services_of, wire_nodes
 from .wire import (
@@ -181,6 +182,8 @@ class FleetLink:
         v.state, v.state_wall = doc, wall
         if live.origin is None or v.order is None:
             return
+        if v.update_id >= 0 and doc["orderId"] == v.order_id:
+            v.acked = True
         if (v.update_id >= 0 and v.cancel_id is None and doc["orderId"] != v.order_id
                 and v.status not in ("down", "silent") and wall - v.last_send > RESEND_S):
             v.resend = True  # it never got its order (it subscribed late, or the message was lost)
@@ -191,6 +194,10 @@ class FleetLink:
                 if a["actionId"] == v.cancel_id and a["actionStatus"] in ("FINISHED", "FAILED"):
                     v.cancel_id, v.needs_new_order, v.dirty = None, True, True
         self._actions(live, v, doc, t, wall, fatal)
+        for node, duration in to_hand_on(live, v, doc):
+            log.warning("fleet link: %s of plan %s will not serve node %s it held: handed on", v.serial,
+                        live.plan_id, live.redo.get(node, node))
+            self._hand_on(live, node, duration, wall)
         if fatal and not v.fatal:
             v.fatal = True
             self._down(live, v, wall, "FATAL error")
@@ -265,12 +272,19 @@ class FleetLink:
             return
         v.status, v.down_posted = ("silent" if why == "silent" else "down"), True
         log.warning("fleet link: %s of plan %s is down (%s)", v.serial, live.plan_id, why)
+        if why in LOST and hold_services(live, v):  # it may drive on: its released services stay with it
+            v.hold_until = wall + self.config.fleet_hold_s
+            self._cancel(live, v)  # reaches it if it still hears the broker
         self._post(live, {"type": "robot_down", "robot": v.serial}, wall)
+
+    def _hand_on(self, live: Live, node: int, duration: float, wall: float) -> None:
+        """A held service the lost vehicle will not serve: served again by another, at the same node."""
+        self._post(live, {"type": "new_task", "at_node": node, "service_s": duration}, wall)
 
     def _up(self, live: Live, v: Vehicle, wall: float) -> None:
         if not v.down_posted:
             return
-        v.down_posted, v.status = False, "running"
+        v.down_posted, v.status, v.cancel_id = False, "running", None
         if v.state is not None and v.state.get("orderId") == v.order_id and v.state.get("nodeStates"):
             self._cancel(live, v)  # it still holds the base it had: cancelled first, then a new order
         else:
@@ -365,18 +379,30 @@ class FleetLink:
 
     async def _replan(self, live: Live) -> None:
         batch, live.pending = live.pending, []
+        going_down = {ev["robot"] for ev, _ in batch if ev["type"] == "robot_down"}
+        # a vehicle late and then down in one moment is down: a delay does not apply to a down robot
+        batch = [(ev, w) for ev, w in batch if not (ev["type"] == "delay" and ev["robot"] in going_down)]
         at = max(self._plan_t(live), live.last_at)
         events: list[dict[str, Any]] = []
         for ev, _wall in batch:
             events.append({"at_s": round(at, 3), **ev})
             if ev["type"] == "robot_down":
                 # what the plan takes as started by now on that robot but the wire has not seen
-                # served (cut short by the fault, or never begun) is served again, at the same node
+                # served (cut short by the fault, or never begun) is served again, at the same node;
+                # a service held by a lost vehicle stays with it (out of the plan's hands)
                 for node in self._unserved_started(live, ev["robot"], at):
                     live.failed.pop(node, None)
-                    events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
-                                   "service_s": self._duration(live, node)})
-                    live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = live.redo.get(node, node)
+                    if node not in live.held:
+                        events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
+                                       "service_s": self._duration(live, node)})
+                events += [{"at_s": round(at, 3), "type": "cancel_task", "node": node}
+                           for node, h in live.held.items()
+                           if h[0] == ev["robot"] and live.starts.get(node, -1.0) > at]
+        added = 0
+        for e in events:  # a task served again is the original task on the wire
+            if e["type"] == "new_task" and "at_node" in e:
+                added += 1
+                live.redo[live.n_nodes + added] = live.redo.get(e["at_node"], e["at_node"])
         clock = time.perf_counter()
         try:
             await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
@@ -412,6 +438,8 @@ class FleetLink:
         return 5.0
 
     def _cleared(self, live: Live, v: Vehicle, s: Service) -> bool:
+        if blocks(live, v.serial, s.node):
+            return False
         for u in live.conflicts.get(s.node, ()):
             owner = live.robot_of.get(u)
             if owner is None or owner == v.serial or live.starts.get(u, float("inf")) >= s.start_s:
@@ -492,7 +520,11 @@ class FleetLink:
             heard = max(v.state_wall or 0.0, v.sent_wall or 0.0, self.connected_since)
             if v.status not in ("down", "silent") and heard is not None and now - heard > self.config.fleet_silent_s:
                 self._down(live, v, now, "silent")
-        if live.state in ("dispatched", "running") and not live.pending and all(
+            for node, duration in expired(live, v, now):
+                log.warning("fleet link: %s of plan %s held node %s for --hold-timeout without a word: handed on "
+                            "(served twice if it drives on unheard)", v.serial, live.plan_id, live.redo.get(node, node))
+                self._hand_on(live, node, duration, now)
+        if live.state in ("dispatched", "running") and not live.pending and not live.held and all(
                 v.status in ("back", "down", "silent") for v in live.vehicles.values()):
             live.state = "finished"
 
@@ -512,6 +544,7 @@ class FleetLink:
             "clock_rate": round(self.clock.rate, 3),
             "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
             "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
+            "held": {str(live.redo.get(k, k)): h[0] for k, h in sorted(live.held.items())},
             "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
             "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
                              "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),

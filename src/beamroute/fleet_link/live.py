@@ -68,6 +68,9 @@ class Vehicle:
     fatal: bool = False
     speed_max: float | None = None
     down_posted: bool = False
+    acked: bool = False  # its state has shown an order of the link's
+    hold_until: float | None = None  # wall time its held services go to others (lost by its connection)
+    hold_order: str = ""  # the orderId its held services are in
     actions: dict[str, str] = field(default_factory=dict)  # actionId → status on the wire
 
     def header(self, name: str) -> int:
@@ -92,6 +95,8 @@ class Live:
     served: dict[int, dict[str, Any]] = field(default_factory=dict)  # node → {serial, start_s, end_s}
     failed: dict[int, str] = field(default_factory=dict)  # node → serial whose fault cut it short
     redo: dict[int, int] = field(default_factory=dict)  # new node → the original node
+    #: node → (serial, actionId, duration) of a service held by a vehicle lost by its connection
+    held: dict[int, tuple[str, str, float]] = field(default_factory=dict)
     action_node: dict[str, int] = field(default_factory=dict)  # serve actionId → node
     late_posted: set[int] = field(default_factory=set)
     pending: list[tuple[dict[str, Any], float]] = field(default_factory=list)  # (event, wall of its message)

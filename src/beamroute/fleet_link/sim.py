@@ -9,8 +9,10 @@ first). It publishes ``state`` on every change and at least once a second, ``con
 (ONLINE; OFFLINE on exit; CONNECTIONBROKEN as its last will) and a ``factsheet``. Times are
 simulated: the clock starts at the wall-clock time of the start and runs ``speedup`` times as
 fast; every time stamp is on that clock. ``fail`` makes a vehicle stop that many simulated
-seconds after its first order and report a FATAL error. What it does goes to ``log`` as JSON
-Lines.
+seconds after its first order and report a FATAL error; ``drop`` breaks a vehicle's connection
+(no DISCONNECT: the broker sends its last will) that many simulated seconds after its first order
+while it drives on and serves its base, for good or for a while. What it does goes to ``log``
+as JSON Lines.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Any
 from .bus import Bus
 from .wire import VERSION, BrokerUrl, WireError, decode, parse_topic, stamp, topic
 
-__all__ = ["FleetSim", "Vehicle", "SERVE_ACTION", "parse_fail"]
+__all__ = ["FleetSim", "Vehicle", "Drop", "SERVE_ACTION", "parse_fail", "parse_drop"]
 
 SERVE_ACTION = "beamroute:serve"
 #: a vehicle's state goes out at least this often (wall seconds), and on every change
@@ -51,6 +53,41 @@ def parse_fail(items: list[str], serials: list[str]) -> dict[str, float]:
     return out
 
 
+@dataclass(frozen=True)
+class Drop:
+    """When a vehicle's connection breaks: ``after_s`` simulated seconds after its first order,
+    or as its ``at_service``-th service starts; back ``back_s`` later (``None``: for good)."""
+
+    after_s: float | None
+    at_service: int | None
+    back_s: float | None
+
+
+def parse_drop(items: list[str], serials: list[str]) -> dict[str, Drop]:
+    """``SERIAL@T`` (simulated seconds after the vehicle's first order) or ``SERIAL@sN`` (as its
+    N-th service starts), each optionally ``+R`` (back after R simulated seconds) → ``{serial: Drop}``."""
+    out: dict[str, Drop] = {}
+    for item in items:
+        serial, sep, rest = item.partition("@")
+        when, plus, back = rest.partition("+")
+        t: float | None = None
+        k: int | None = None
+        try:
+            if when.startswith("s"):
+                k = int(when[1:])
+            else:
+                t = float(when)
+            r = float(back) if plus else None
+        except ValueError:
+            t, k, r = math.nan, None, None
+        good = (k is not None and k >= 1) or (t is not None and math.isfinite(t) and t >= 0)
+        if not sep or serial not in serials or not good or (r is not None and not (math.isfinite(r) and r > 0)):
+            raise ValueError(f"--drop: {item[:60]!r}: expected SERIAL@SECONDS or SERIAL@sN (its N-th service), "
+                             "optionally +SECONDS back, with a serial of --serials (e.g. amr2@20, amr2@s2+30)")
+        out[serial] = Drop(t, k, r)
+    return out
+
+
 @dataclass
 class Vehicle:
     """One virtual AGV: position, order, progress, actions."""
@@ -59,6 +96,9 @@ class Vehicle:
     speed: float
     xy: tuple[float, float]
     fail_after: float | None = None
+    drop: Drop | None = None  # when its connection breaks (--drop)
+    cut_at: float | None = None  # simulated time its connection broke (None: connected)
+    services_started: int = 0
     order_id: str = ""
     update_id: int = 0
     nodes: list[dict[str, Any]] = field(default_factory=list)
@@ -91,7 +131,8 @@ class FleetSim:
     def __init__(self, broker: BrokerUrl, manufacturer: str, serials: list[str], instance: Any, *,
                  interface: str = "uagv", major: str = "v2", speedup: float = 1.0, seed: int = 0,
                  fail: dict[str, float] | None = None, log: Callable[[dict[str, Any]], None] | None = None,
-                 ca_file: str | None = None, tick_s: float = 0.01):
+                 ca_file: str | None = None, tick_s: float = 0.01,
+                 drop: dict[str, Drop] | None = None):
         self.manufacturer, self.interface, self.major = manufacturer, interface, major
         self.speedup, self.tick_s = float(speedup), tick_s
         self.rng = random.Random(seed)
@@ -104,7 +145,8 @@ class FleetSim:
         for k, s in enumerate(serials):
             speed = float(instance.robot_speed(k)) if k < instance.robots else float(instance.speed)
             start = instance.robot_start(k) if k < instance.robots else instance.depot_xy
-            self.vehicles[s] = Vehicle(s, speed, (float(start[0]), float(start[1])), fail.get(s))
+            self.vehicles[s] = Vehicle(s, speed, (float(start[0]), float(start[1])), fail.get(s),
+                                       (drop or {}).get(s))
         self._inbox: list[tuple[str, bytes]] = []
         self.buses: dict[str, Bus] = {}
         for s in serials:
@@ -348,6 +390,7 @@ class FleetSim:
                     duration = 0.0
                 st["actionStatus"] = "RUNNING"
                 v.serving = (a["actionId"], now + duration)
+                v.services_started += 1
                 v.driving, v.dirty = False, True
                 self.log("serve", v.serial, actionId=a["actionId"], node=params.get("node"),
                          task=params.get("task"), nodeId=node["nodeId"], duration_s=duration)
@@ -372,6 +415,7 @@ class FleetSim:
                 now = self.now()
                 dt, last = now - last, now
                 out = []
+                links = self._links(now)
                 for v in self.vehicles.values():
                     self._step(v, now, dt)
                     wall = time.monotonic()
@@ -379,6 +423,11 @@ class FleetSim:
                         out.append((v.serial, self._state(v)))
                         v.dirty = False
                         sent[v.serial] = wall
+            for s, cut in links:  # outside the lock: paho's thread may be waiting for it
+                if cut:
+                    self.buses[s].cut()
+                else:
+                    self.buses[s].resume()
             for s, doc in out:
                 self.buses[s].publish(self._topic(s, "state"), doc, qos=0)
             time.sleep(self.tick_s)
@@ -387,6 +436,25 @@ class FleetSim:
                 off = json.dumps(self._connection(v, "OFFLINE"))
             self.buses[s].stop(last=(self._topic(s, "connection"), off))
         self.log("stop")
+
+    def _links(self, now: float) -> list[tuple[str, bool]]:
+        """The connections to break (``True``) or restore now (``--drop``)."""
+        out = []
+        for v in self.vehicles.values():
+            if v.drop is None or v.first_order_t is None:
+                continue
+            d = v.drop
+            due = (v.services_started >= d.at_service if d.at_service is not None
+                   else d.after_s is not None and now - v.first_order_t >= d.after_s)
+            if v.cut_at is None and due:
+                v.cut_at = now
+                out.append((v.serial, True))
+                self.log("connection_lost", v.serial, lastNodeId=v.last_node, back_after_s=d.back_s)
+            elif v.cut_at is not None and d.back_s is not None and now - v.cut_at >= d.back_s:
+                v.drop, v.cut_at, v.dirty = None, None, True
+                out.append((v.serial, False))
+                self.log("reconnect", v.serial, lastNodeId=v.last_node)
+        return out
 
     def stop(self) -> None:
         self._stop.set()

@@ -47,7 +47,9 @@ class ServiceConfig:
             the topics' ``mqtt_interface`` and ``mqtt_major``, a user and password file, a CA
             file for TLS; ``fleet_delay_s``: plan seconds behind its plan before a vehicle's
             lateness is a ``delay`` event; ``fleet_silent_s``: wall seconds without a vehicle's
-            state after its order before it is taken as down.
+            state after its order before it is taken as down; ``fleet_hold_s``: wall seconds the
+            released services of a vehicle lost by its connection stay with it before they go
+            to others.
     """
 
     db: str = "beamroute.sqlite"
@@ -72,6 +74,7 @@ class ServiceConfig:
     mqtt_ca_file: str | None = None
     fleet_delay_s: float = 10.0
     fleet_silent_s: float = 10.0
+    fleet_hold_s: float = 30.0
     tokens: tuple[str, ...] = field(default=(), repr=False)
 
     def checked(self) -> ServiceConfig:
@@ -95,7 +98,8 @@ class ServiceConfig:
             raise ConfigError("--executor dask: give the cluster's --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
         if self.executor == "local" and self.scheduler:
             raise ConfigError("--scheduler: only with --executor dask")
-        for flag, t in (("--delay-threshold", self.fleet_delay_s), ("--vehicle-timeout", self.fleet_silent_s)):
+        for flag, t in (("--delay-threshold", self.fleet_delay_s), ("--vehicle-timeout", self.fleet_silent_s),
+                        ("--hold-timeout", self.fleet_hold_s)):
             if not t > 0:
                 raise ConfigError(f"{flag}: expected a positive number of seconds, got {t}")
         tokens = read_tokens(self.token_file) if self.token_file is not None else ()

@@ -1,0 +1,71 @@
+"""A vehicle lost by its connection while it serves (``fleet-sim --drop``) over a real broker:
+its released services stay with it — nobody else serves them — and the truth of what was
+served is the virtual fleet's own log (it serves unheard while cut off)."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from tests.fleet_link.conftest import Broker, read_log, serve, start_sim, stop
+from tests.fleet_link.test_e2e import _instance, _post_live, _wait_finished
+
+from beamroute.fleet_link.live import conflict_pairs
+from beamroute.fleet_link.record import Recorder, check_wire
+from beamroute.fleet_link.wire import parse_broker
+
+
+def _served_by_log(log: list[dict]) -> Counter:
+    """node → how many times a vehicle finished serving it (from the fleet's log)."""
+    node_of = {(r["serial"], r["actionId"]): r["node"] for r in log if r["event"] == "serve"}
+    return Counter(int(node_of[(r["serial"], r["actionId"])]) for r in log if r["event"] == "served")
+
+
+@pytest.mark.slow  # broker + service + virtual fleet
+def test_a_vehicle_cut_off_while_serving_keeps_its_task(broker: Broker, tmp_path: Path):
+    """b's connection breaks as its first service starts and comes back 20 simulated seconds
+    later: the link takes it as down (its will), holds what b was given, re-plans the rest and,
+    once b reports the service finished, counts it b's — every task served once, by the log."""
+    inst, _ = _instance(tmp_path, nodes=12, robots=3, seed=4)
+    for node in inst["nodes"]:  # services long enough (2 s wall) for the link to act while b serves unheard
+        node["service_s"] = 20.0
+    path = tmp_path / "inst.json"
+    path.write_text(json.dumps(inst))
+    srv = serve(tmp_path, broker, "--hold-timeout", "30")
+    sim, log_path = start_sim(tmp_path, broker, ["a", "b", "c"], path, 10.0, "--drop", "b@s1+20")
+    rec = Recorder(parse_broker(broker.url), "M").start()
+    held_seen: dict = {}
+    try:
+        with srv.client() as c:
+            plan_id = _post_live(c, inst, ["a", "b", "c"])
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                got = c.get(f"/v1/plans/{plan_id}").json()
+                held_seen.update((got.get("fleet") or {}).get("held") or {})
+                if got.get("fleet_state") == "finished":
+                    break
+                time.sleep(0.05)
+            got = _wait_finished(c, plan_id, 5)
+    finally:
+        wire = rec.stop()
+        stop(sim)
+        srv.kill()
+    log = read_log(log_path)
+    events = [r["event"] for r in log if r.get("serial") == "b"]
+    assert "connection_lost" in events and "reconnect" in events
+    assert held_seen and set(held_seen.values()) == {"b"}, held_seen  # what b was serving was held
+    counts = _served_by_log(log)
+    n = len(inst["nodes"])
+    assert set(counts) == set(range(1, n + 1)) and max(counts.values()) == 1, counts
+    fleet = got["fleet"]
+    assert fleet["replans"] >= 2 and not fleet["held"]
+    assert {int(k) for k in fleet["served"]} == set(range(1, n + 1))
+    for node in held_seen:
+        assert fleet["served"][node]["serial"] == "b"
+    report = check_wire(wire, n, conflict_pairs(inst))
+    assert not report.invalid and not report.twice and not report.overlaps, report.summary()
+    instant = [json.loads(p) for _, t, p in wire if t.endswith("/b/instantActions")]
+    assert any(a["actionType"] == "cancelOrder" for m in instant for a in m["actions"])
