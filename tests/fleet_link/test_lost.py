@@ -69,3 +69,28 @@ def test_a_vehicle_cut_off_while_serving_keeps_its_task(broker: Broker, tmp_path
     assert not report.invalid and not report.twice and not report.overlaps, report.summary()
     instant = [json.loads(p) for _, t, p in wire if t.endswith("/b/instantActions")]
     assert any(a["actionType"] == "cancelOrder" for m in instant for a in m["actions"])
+    _cancel_then_new_order(wire, "b")
+
+
+def _cancel_then_new_order(wire: list, serial: str) -> None:
+    """Where the link needs a new order (b back with its base): ``cancelOrder`` goes out, no
+    order follows until the vehicle's state reports the cancel FINISHED, then a new ``orderId``
+    from ``orderUpdateId`` 0 (every message already passed its official schema)."""
+    msgs = sorted((w, t.split("/")[-1], json.loads(p)) for w, t, p in wire if f"/M/{serial}/" in t)
+    orders = [(w, d) for w, name, d in msgs if name == "order"]
+    cancels = [(w, a["actionId"]) for w, name, d in msgs if name == "instantActions"
+               for a in d["actions"] if a["actionType"] == "cancelOrder"]
+    done: dict[str, float] = {}
+    for w, name, d in msgs:
+        if name == "state":
+            for a in d["actionStates"]:
+                if a["actionStatus"] == "FINISHED":
+                    done.setdefault(a["actionId"], w)
+    answered = [(w, c) for w, c in cancels if c in done]
+    assert answered, (cancels, sorted(done)[:5])
+    sent, cancel_id = answered[-1]
+    before = [d for w, d in orders if w < sent][-1]
+    after = next(d for w, d in orders if w > done[cancel_id])
+    assert not [d for w, d in orders if sent < w < done[cancel_id]]  # nothing while the cancel runs
+    assert after["orderId"] != before["orderId"] and after["orderUpdateId"] == 0
+    assert after["nodes"][0]["released"]

@@ -207,3 +207,24 @@ def test_drop_option():
     for bad in ("c@3", "b", "b@-1", "b@s0", "b@sx", "b@3+0", "b@3+x"):
         with pytest.raises(ValueError, match="--drop"):
             parse_drop([bad], ["a", "b"])
+
+
+def test_link_state_round_trip():
+    from beamroute.fleet_link.persist import overlay, restore, snapshot
+
+    live, v = _lost_vehicle()
+    live.origin, live.state, live.served = 1000.0, "running", {1: {"serial": "b", "start_s": 1.0}}
+    live.redo, live.held, live.late_posted = {13: 1}, {2: ("b", "o-serve-2", 5.0)}, {1}
+    v.first = 1
+    v.header("order")
+    v.header("order")
+    v.order["nodes"][1]["nodeId"] = "where-it-stood"  # a new order started where the vehicle was
+    got, kept = restore(snapshot(live))
+    assert (got.origin, got.state, got.served, got.redo, got.held, got.late_posted) == (
+        1000.0, "running", live.served, {13: 1}, live.held, {1})
+    assert got.vehicles["b"].order is None  # the orders come from the stored revision
+    got.vehicles["b"].order = _order()
+    overlay(got, kept)
+    w = got.vehicles["b"]
+    assert (w.order_id, w.update_id, w.released, w.first, w.acked, w.headers) == ("o-b", 0, 1, 1, True, {"order": 1})
+    assert w.order["nodes"][1]["nodeId"] == "where-it-stood" and w.restored and not w.dirty

@@ -16,6 +16,7 @@ from typing import Any
 
 import typer
 
+from ..fleet_link.bus import probe
 from ..fleet_link.sim import FleetSim, parse_drop, parse_fail
 from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..io.export.vda5050 import check_serials
@@ -70,8 +71,6 @@ def fleet_sim_cmd(
     if ca_file is not None and not ca_file.is_file():
         raise fail(f"--ca-file {ca_file}: not a file")
     inst = load_instance(instance)
-    from ..fleet_link.bus import probe
-
     kind, why = probe(broker, None if ca_file is None else str(ca_file))
     if kind == "refused":
         raise fail(f"--mqtt {redact(mqtt)}: {why}")

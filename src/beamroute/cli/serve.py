@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 
+from ..fleet_link.bus import probe
 from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
@@ -114,8 +115,6 @@ def serve_cmd(
 def _check_broker(config: ServiceConfig) -> None:
     """Try the broker once before serving: a refusal (credentials, TLS) is a ``ConfigError``; a
     broker not up yet is a warning (the link keeps trying)."""
-    from ..fleet_link.bus import probe  # lazy: paho-mqtt, only with --mqtt
-
     assert config.mqtt is not None
     try:
         broker = with_credentials(parse_broker(config.mqtt), config.mqtt_username, config.mqtt_password_file)

@@ -27,7 +27,8 @@ from ..service.app import ApiError, apply_events, create_app, revision_orders
 from ..service.config import ServiceConfig
 from .bus import Bus
 from .hold import LOST, blocks, expired, hold_services, to_hand_on
-from .live import Clock, Live, Vehicle, conflict_pairs
+from .live import Clock, Live, Vehicle, conflict_pairs, fleet_view
+from .persist import overlay, restore, snapshot
 from .release import Service, release_index, same_base, services_of, wire_nodes
 from .wire import (
     VERSION,
@@ -60,6 +61,8 @@ BROKEN_GRACE_S = 0.4
 #: a vehicle whose state shows no sign of its order this many wall seconds after it was sent gets
 #: the order again, whole
 RESEND_S = 1.0
+#: a live plan's link state is written at most this often (wall seconds) — and whenever orders went out
+SAVE_S = 0.5
 
 
 class FleetLink:
@@ -83,8 +86,49 @@ class FleetLink:
         self.loop = asyncio.get_running_loop()
         self.app.state.manager.listeners.append(self._notified)
         self.app.state.plan_extra = self.plan_extra
+        await self._resume()
         await asyncio.to_thread(self.bus.start, 5.0)
         self._ticker = asyncio.create_task(self._tick())
+
+    async def _resume(self) -> None:
+        """The live plans a previous run of the service left unfinished carry on: the same
+        orderIds and orderUpdateIds, the base as released (``docs/fleet_link.md``, "Restarts")."""
+        store = self.app.state.store
+        for plan_id, text in await asyncio.to_thread(store.links):
+            try:
+                live, kept = restore(text)
+            except (ValueError, KeyError, TypeError, IndexError) as exc:
+                log.error("fleet link: plan %s: its kept link state is unreadable (%s); not resumed", plan_id, exc)
+                continue
+            if live.state in ("waiting", "finished") or store.latest(plan_id) is None:
+                continue
+            self._attach(live)
+            await self._load(live)
+            overlay(live, kept)
+            live.saved = text
+            log.warning("fleet link: plan %s resumed (revision %s, %s vehicles)", plan_id, live.revision,
+                        len(live.vehicles))
+
+    def _attach(self, live: Live) -> None:
+        """Subscribe to a live plan's vehicles and start its worker."""
+        self.live[live.plan_id] = live
+        for s in live.vehicles:
+            self.by_vehicle[(live.interface, live.manufacturer, s)] = live.plan_id
+            for name in ("state", "connection", "factsheet"):
+                self.bus.subscribe(topic(live.interface, self.major, live.manufacturer, s, name))
+        live.worker = asyncio.create_task(self._work(live))
+
+    def _save(self, live: Live) -> None:
+        """Keep the link state of a dispatched plan in the database when it changed (right after
+        orders go out, so that a restart never repeats an orderUpdateId)."""
+        now = time.monotonic()
+        if live.origin is None or (live.orders_sent == live.saved_sent and now - live.saved_at < SAVE_S):
+            return
+        text = snapshot(live)
+        if text != live.saved:
+            self.app.state.store.put_link(live.plan_id, text)
+            live.saved = text
+        live.saved_sent, live.saved_at = live.orders_sent, now
 
     async def close(self) -> None:
         if self._ticker is not None:
@@ -110,13 +154,7 @@ class FleetLink:
             serials = [str(s) for s in fl.get("serials", [])]
             live = Live(plan_id, str(fl["interface"]), str(fl["manufacturer"]),
                         {s: Vehicle(s, k) for k, s in enumerate(serials)})
-            self.live[plan_id] = live
-            for s in serials:
-                key = (live.interface, live.manufacturer, s)
-                self.by_vehicle[key] = plan_id
-                for name in ("state", "connection", "factsheet"):
-                    self.bus.subscribe(topic(live.interface, self.major, live.manufacturer, s, name))
-            live.worker = asyncio.create_task(self._work(live))
+            self._attach(live)
         if live.state == "waiting":
             head = self.app.state.store.plan_head(plan_id)
             if head is not None and head.state in ("done", "stopped") and not self.app.state.manager.running(plan_id):
@@ -179,7 +217,7 @@ class FleetLink:
         ts = parse_stamp(doc["timestamp"])
         if ts is not None:
             self.clock.seen(ts, wall)
-        v.state, v.state_wall = doc, wall
+        v.state, v.state_wall, v.restored = doc, wall, False
         if live.origin is None or v.order is None:
             return
         if v.update_id >= 0 and doc["orderId"] == v.order_id:
@@ -326,6 +364,7 @@ class FleetLink:
         for v in live.vehicles.values():
             v.sent_wall = now
         self._publish_due(live)
+        self._save(live)
 
     async def _load(self, live: Live) -> None:
         """The latest revision's orders into the vehicles (their bases reconciled)."""
@@ -415,6 +454,7 @@ class FleetLink:
         await self._load(live)
         loaded = time.perf_counter()
         self._publish_due(live)
+        self._save(live)
         live.timings.append((round(replanned - clock, 3), round(loaded - replanned, 3),
                              round(time.perf_counter() - loaded, 3)))
         done = time.time()
@@ -457,7 +497,7 @@ class FleetLink:
             return
         t = self._plan_t(live)
         for v in live.vehicles.values():
-            if v.order is None or v.status in ("down", "silent") or v.cancel_id is not None:
+            if v.order is None or v.status in ("down", "silent") or v.cancel_id is not None or v.restored:
                 continue
             if v.needs_new_order:
                 self._new_order(live, v)
@@ -508,6 +548,7 @@ class FleetLink:
                 try:
                     self._publish_due(live)
                     self._watch(live, now)
+                    self._save(live)
                 except Exception as exc:  # noqa: BLE001 — one plan's trouble must not stop the others
                     log.error("fleet link: plan %s: %s: %s", live.plan_id, type(exc).__name__, exc)
 
@@ -533,23 +574,8 @@ class FleetLink:
         live = self.live.get(plan_id)
         if live is None:
             return None
-        state = None if live.state == "waiting" else live.state
-        reactions = sorted(round(x, 3) for _, x in live.reactions)
-        by_type: dict[str, list[float]] = {}
-        for kind, x in live.reactions:
-            by_type.setdefault(kind, []).append(round(x, 3))
-        return {"fleet_state": state, "fleet": {
-            "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
-            "plan_t_s": None if live.origin is None else round(self._plan_t(live), 3),
-            "clock_rate": round(self.clock.rate, 3),
-            "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
-            "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
-            "held": {str(live.redo.get(k, k)): h[0] for k, h in sorted(live.held.items())},
-            "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
-            "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
-                             "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
-                             "online": v.online, "speed_max": v.speed_max}
-                         for s, v in live.vehicles.items()}}}
+        plan_t = None if live.origin is None else round(self._plan_t(live), 3)
+        return fleet_view(live, plan_t, self.clock.rate, self.dropped)
 
 
 @asynccontextmanager

@@ -12,7 +12,7 @@ from typing import Any
 from ..io.instance_json import instance_from_dict
 from .release import Service
 
-__all__ = ["Clock", "Vehicle", "Live", "conflict_pairs"]
+__all__ = ["Clock", "Vehicle", "Live", "conflict_pairs", "fleet_view"]
 
 
 class Clock:
@@ -69,6 +69,7 @@ class Vehicle:
     speed_max: float | None = None
     down_posted: bool = False
     acked: bool = False  # its state has shown an order of the link's
+    restored: bool = False  # resumed after a restart and not heard since: nothing is sent to it
     hold_until: float | None = None  # wall time its held services go to others (lost by its connection)
     hold_order: str = ""  # the orderId its held services are in
     actions: dict[str, str] = field(default_factory=dict)  # actionId → status on the wire
@@ -108,6 +109,9 @@ class Live:
     timings: list[tuple[float, float, float]] = field(default_factory=list)  # re-plan, orders, publish (s)
     orders_sent: int = 0
     worker: asyncio.Task | None = None
+    saved: str = ""  # the link state last written to the database
+    saved_sent: int = -1  # orders_sent then
+    saved_at: float = 0.0  # and when (monotonic s)
     wake: asyncio.Event = field(default_factory=asyncio.Event)
 
 
@@ -115,3 +119,23 @@ def conflict_pairs(instance: dict[str, Any]) -> list[tuple[int, int]]:
     """The conflict pairs of an instance document, as the library reads it (a model's pairs are
     computed, not stored)."""
     return [(int(i), int(j)) for i, j in instance_from_dict(instance).conflicts.tolist()]
+
+
+def fleet_view(live: Live, plan_t: float | None, clock_rate: float, dropped: int) -> dict[str, Any]:
+    """What ``GET /v1/plans/{id}`` adds for a live plan: ``fleet_state`` and ``fleet``."""
+    state = None if live.state == "waiting" else live.state
+    reactions = sorted(round(x, 3) for _, x in live.reactions)
+    by_type: dict[str, list[float]] = {}
+    for kind, x in live.reactions:
+        by_type.setdefault(kind, []).append(round(x, 3))
+    return {"fleet_state": state, "fleet": {
+        "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
+        "plan_t_s": plan_t, "clock_rate": round(clock_rate, 3),
+        "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
+        "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": dropped,
+        "held": {str(live.redo.get(k, k)): h[0] for k, h in sorted(live.held.items())},
+        "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
+        "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
+                         "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
+                         "online": v.online, "speed_max": v.speed_max}
+                     for s, v in live.vehicles.items()}}}

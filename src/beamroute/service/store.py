@@ -67,6 +67,11 @@ CREATE TABLE IF NOT EXISTS orders (
     created_s REAL NOT NULL,
     PRIMARY KEY (plan_id, revision, serials)
 );
+CREATE TABLE IF NOT EXISTS fleet_links (
+    plan_id TEXT PRIMARY KEY REFERENCES plans(id),
+    state TEXT NOT NULL,            -- the fleet link's state of a live plan (JSON, docs/fleet_link.md)
+    updated_s REAL NOT NULL
+);
 """
 
 
@@ -288,6 +293,20 @@ class Store:
         with self._tx() as c:
             c.execute("INSERT OR IGNORE INTO orders (plan_id, revision, serials, body, created_s) VALUES (?, ?, ?, ?, "
                       "?)", (plan_id, revision, json.dumps(serials), body, time.time()))
+
+
+    # ------------------------------------------------------------------ the fleet link's hook
+    def put_link(self, plan_id: str, state: str) -> None:
+        """Keep the fleet link's state of a live plan (a JSON text it alone reads)."""
+        with self._tx() as c:
+            c.execute("INSERT INTO fleet_links (plan_id, state, updated_s) VALUES (?, ?, ?) ON CONFLICT(plan_id) "
+                      "DO UPDATE SET state = excluded.state, updated_s = excluded.updated_s",
+                      (plan_id, state, time.time()))
+
+    def links(self) -> list[tuple[str, str]]:
+        """Every kept fleet link state: ``(plan_id, state)``."""
+        with self._lock:
+            return [(str(r[0]), str(r[1])) for r in self._conn.execute("SELECT plan_id, state FROM fleet_links")]
 
 
 def read_solution_text(db: str | Path, plan_id: str, revision: int) -> str | None:
