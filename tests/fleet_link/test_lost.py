@@ -94,3 +94,44 @@ def _cancel_then_new_order(wire: list, serial: str) -> None:
     assert not [d for w, d in orders if sent < w < done[cancel_id]]  # nothing while the cancel runs
     assert after["orderId"] != before["orderId"] and after["orderUpdateId"] == 0
     assert after["nodes"][0]["released"]
+
+
+@pytest.mark.slow
+def test_a_vehicle_lost_for_good_is_handed_on_after_the_hold_timeout(broker: Broker, tmp_path: Path):
+    """b's connection breaks for good as its first service starts: what it held goes to the
+    others once --hold-timeout passes (and not before), and the shift finishes without it."""
+    inst, _ = _instance(tmp_path, nodes=10, robots=3, seed=4)
+    for node in inst["nodes"]:
+        node["service_s"] = 20.0
+    path = tmp_path / "inst.json"
+    path.write_text(json.dumps(inst))
+    srv = serve(tmp_path, broker, "--hold-timeout", "4")
+    sim, log_path = start_sim(tmp_path, broker, ["a", "b", "c"], path, 10.0, "--drop", "b@s1")
+    held_at: dict[str, float] = {}
+    released = -1.0
+    try:
+        with srv.client() as c:
+            plan_id = _post_live(c, inst, ["a", "b", "c"])
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                got = c.get(f"/v1/plans/{plan_id}").json()
+                for node in (got.get("fleet") or {}).get("held") or {}:
+                    held_at.setdefault(node, time.monotonic())
+                if held_at and not got["fleet"]["held"]:
+                    released = time.monotonic()
+                    break
+                time.sleep(0.05)
+            got = _wait_finished(c, plan_id, 60)
+    finally:
+        stop(sim)
+        srv.kill()
+    assert held_at and released > 0, (held_at, released)
+    assert released - min(held_at.values()) >= 3.5  # held for --hold-timeout, not handed on at once
+    fleet = got["fleet"]
+    assert fleet["vehicles"]["b"]["status"] == "down" and not fleet["held"]
+    n = len(inst["nodes"])
+    assert {int(k) for k in fleet["served"]} == set(range(1, n + 1))
+    for node in held_at:  # served again by another vehicle: b was never heard to finish it
+        assert fleet["served"][node]["serial"] != "b"
+    log = read_log(log_path)
+    assert any(r["event"] == "connection_lost" and r["serial"] == "b" for r in log)
