@@ -454,11 +454,11 @@ class FleetLink:
         await self._load(live)
         loaded = time.perf_counter()
         self._publish_due(live)
-        self._save(live)
         live.timings.append((round(replanned - clock, 3), round(loaded - replanned, 3),
                              round(time.perf_counter() - loaded, 3)))
         done = time.time()
         live.reactions += [(ev["type"], done - w) for ev, w in batch]
+        self._save(live)  # after the reaction is measured: the orders are out
 
     def _unserved_started(self, live: Live, serial: str, at: float) -> list[int]:
         """Nodes of ``serial``'s route planned to start by ``at`` that the wire shows not served."""
