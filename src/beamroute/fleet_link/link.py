@@ -27,7 +27,7 @@ from ..service.app import ApiError, apply_events, create_app, revision_orders
 from ..service.config import ServiceConfig
 from .bus import Bus
 from .hold import LOST, blocks, expired, hold_services, to_hand_on
-from .live import Clock, Live, Vehicle, conflict_pairs, fleet_view
+from .live import Clock, Live, Vehicle, conflict_pairs, fleet_view, service_time, unserved_started
 from .persist import overlay, restore, snapshot
 from .release import Service, release_index, same_base, services_of, wire_nodes
 from .wire import (
@@ -178,6 +178,8 @@ class FleetLink:
             for v in live.vehicles.values():
                 if v.update_id < 0 and v.order is not None:
                     v.dirty = True
+                if v.cancel_id is not None:
+                    v.cancel_sent = False  # it may have been lost with the broker
 
     def _message(self, topic_text: str, payload: bytes, wall: float) -> None:
         parts = parse_topic(topic_text)
@@ -409,12 +411,22 @@ class FleetLink:
                 self._cancel(live, v)
 
     def _cancel(self, live: Live, v: Vehicle) -> None:
-        v.cancel_id = f"{v.order_id}-cancel-{live.revision}"
+        v.cancel_id, v.cancel_sent = f"{v.order_id}-cancel-{live.revision}", False
+        self._send_cancel(live, v)
+
+    def _send_cancel(self, live: Live, v: Vehicle) -> None:
+        """Publish ``v``'s pending cancelOrder; one not published (the broker away) or not heard
+        of goes again on a later tick (``_publish_due``), under the same actionId."""
+        assert v.cancel_id is not None
         doc = {"headerId": v.header("instantActions"), "timestamp": stamp(self.clock.now()), "version": VERSION,
                "manufacturer": live.manufacturer, "serialNumber": v.serial,
                "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}]}
-        self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc, qos=1)
-        live.orders_sent += 1
+        if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc,
+                            qos=1):
+            v.cancel_sent, v.cancel_wall = True, time.time()
+            live.orders_sent += 1
+        else:
+            v.headers["instantActions"] -= 1
 
     async def _replan(self, live: Live) -> None:
         batch, live.pending = live.pending, []
@@ -429,11 +441,11 @@ class FleetLink:
                 # what the plan takes as started by now on that robot but the wire has not seen
                 # served (cut short by the fault, or never begun) is served again, at the same node;
                 # a service held by a lost vehicle stays with it (out of the plan's hands)
-                for node in self._unserved_started(live, ev["robot"], at):
+                for node in unserved_started(live, ev["robot"], at):
                     live.failed.pop(node, None)
                     if node not in live.held:
                         events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
-                                       "service_s": self._duration(live, node)})
+                                       "service_s": service_time(live, node)})
                 events += [{"at_s": round(at, 3), "type": "cancel_task", "node": node}
                            for node, h in live.held.items()
                            if h[0] == ev["robot"] and live.starts.get(node, -1.0) > at]
@@ -460,23 +472,6 @@ class FleetLink:
         live.reactions += [(ev["type"], done - w) for ev, w in batch]
         self._save(live)  # after the reaction is measured: the orders are out
 
-    def _unserved_started(self, live: Live, serial: str, at: float) -> list[int]:
-        """Nodes of ``serial``'s route planned to start by ``at`` that the wire shows not served."""
-        out = [node for node, owner in live.failed.items() if owner == serial]
-        for node, owner in live.robot_of.items():
-            done = live.served.get(node)
-            if (owner == serial and live.starts.get(node, float("inf")) <= at and node not in out
-                    and (done is None or "end_s" not in done)):
-                out.append(node)
-        return sorted(out)
-
-    def _duration(self, live: Live, node: int) -> float:
-        for v in live.vehicles.values():
-            for s in v.services:
-                if s.node == node:
-                    return s.duration_s
-        return 5.0
-
     def _cleared(self, live: Live, v: Vehicle, s: Service) -> bool:
         if blocks(live, v.serial, s.node):
             return False
@@ -497,7 +492,13 @@ class FleetLink:
             return
         t = self._plan_t(live)
         for v in live.vehicles.values():
-            if v.order is None or v.status in ("down", "silent") or v.cancel_id is not None or v.restored:
+            if v.order is None or v.status in ("down", "silent") or v.restored:
+                continue
+            if v.cancel_id is not None:
+                heard = v.state is not None and (v.state_wall or 0.0) > v.cancel_wall + RESEND_S
+                if not v.cancel_sent or (heard and v.state is not None and all(
+                        a["actionId"] != v.cancel_id for a in v.state["actionStates"])):
+                    self._send_cancel(live, v)  # not out yet, or the vehicle shows no sign of it
                 continue
             if v.needs_new_order:
                 self._new_order(live, v)

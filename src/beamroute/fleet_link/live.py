@@ -12,7 +12,7 @@ from typing import Any
 from ..io.instance_json import instance_from_dict
 from .release import Service
 
-__all__ = ["Clock", "Vehicle", "Live", "conflict_pairs", "fleet_view"]
+__all__ = ["Clock", "Vehicle", "Live", "conflict_pairs", "fleet_view", "unserved_started", "service_time"]
 
 
 class Clock:
@@ -59,6 +59,8 @@ class Vehicle:
     resend: bool = False
     last_send: float = 0.0  # wall time of the last order message
     cancel_id: str | None = None
+    cancel_sent: bool = False  # the pending cancelOrder was published
+    cancel_wall: float = 0.0  # when (wall s)
     dirty: bool = False
     headers: dict[str, int] = field(default_factory=dict)
     state: dict[str, Any] | None = None
@@ -139,3 +141,24 @@ def fleet_view(live: Live, plan_t: float | None, clock_rate: float, dropped: int
                          "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
                          "online": v.online, "speed_max": v.speed_max}
                      for s, v in live.vehicles.items()}}}
+
+
+def unserved_started(live: Live, serial: str, at: float) -> list[int]:
+    """Nodes of ``serial``'s route planned to start by ``at`` (plan s) that the wire shows not
+    served (cut short by a fault, or never begun)."""
+    out = [node for node, owner in live.failed.items() if owner == serial]
+    for node, owner in live.robot_of.items():
+        done = live.served.get(node)
+        if (owner == serial and live.starts.get(node, float("inf")) <= at and node not in out
+                and (done is None or "end_s" not in done)):
+            out.append(node)
+    return sorted(out)
+
+
+def service_time(live: Live, node: int) -> float:
+    """The service duration of ``node`` in the current orders (5 s when no order has it)."""
+    for v in live.vehicles.values():
+        for s in v.services:
+            if s.node == node:
+                return s.duration_s
+    return 5.0
