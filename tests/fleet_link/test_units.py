@@ -12,7 +12,16 @@ pytest.importorskip("jsonschema")
 from beamroute.fleet_link.live import Clock  # noqa: E402
 from beamroute.fleet_link.release import release_index, same_base, services_of, wire_nodes  # noqa: E402
 from beamroute.fleet_link.sim import parse_fail  # noqa: E402
-from beamroute.fleet_link.wire import WireError, decode, parse_broker, parse_stamp, parse_topic, stamp  # noqa: E402
+from beamroute.fleet_link.wire import (  # noqa: E402
+    WireError,
+    decode,
+    parse_broker,
+    parse_stamp,
+    parse_topic,
+    redact,
+    stamp,
+    with_credentials,
+)
 
 
 def test_broker_urls():
@@ -23,6 +32,19 @@ def test_broker_urls():
     for bad in ("http://x:1", "mqtt://", "mqtt://h:1/path", "mqtt://h:99999"):
         with pytest.raises(ValueError, match="^mqtt: "):
             parse_broker(bad)
+
+
+def test_credentials_and_redaction(tmp_path):
+    secret = tmp_path / "pw"
+    secret.write_text("  from the file \nsecond line\n")
+    url = parse_broker("mqtts://alice:in%20url@h:8884")
+    assert with_credentials(url, None, None) == url
+    got = with_credentials(url, "bob", str(secret))
+    assert (got.username, got.password, got.tls, got.port) == ("bob", "from the file", True, 8884)
+    assert with_credentials(url, None, str(secret)).username == "alice"
+    assert redact("mqtts://alice:in%20url@h:8884") == "mqtts://alice:***@h:8884"
+    assert redact("mqtt://h:1883") == "mqtt://h:1883"
+    assert "in%20url" not in redact("mqtt://alice:in%20url@h")
 
 
 def test_topics():
@@ -132,3 +154,77 @@ def test_cli_refuses_bad_options(tmp_path):
         got = runner.invoke(app, args)
         assert got.exit_code == 2, (args, got.output)
         assert needle in got.output
+
+
+def _lost_vehicle():
+    from beamroute.fleet_link.live import Live, Vehicle
+
+    order = _order()
+    v = Vehicle("b", 1, order=order, services=services_of(order), order_id="o-b", update_id=0, released=1,
+                acked=True)
+    live = Live("p", "uagv", "M", {"b": v}, conflicts={1: {7}, 7: {1}})
+    return live, v
+
+
+def _b_state(order_id: str, status: str | None, *, base: bool, driving: bool = False) -> dict:
+    actions = [] if status is None else [{"actionId": "o-serve-1", "actionType": "beamroute:serve",
+                                          "actionStatus": status}]
+    nodes = [{"nodeId": "node1", "sequenceId": 2, "released": base}]
+    return _state(orderId=order_id, actionStates=actions, nodeStates=nodes, driving=driving)
+
+
+def test_a_lost_vehicle_holds_its_released_services_until_the_wire_says():
+    from beamroute.fleet_link.hold import blocks, expired, hold_services, to_hand_on
+
+    live, v = _lost_vehicle()
+    assert hold_services(live, v) == [1]  # node1 is released (index 1), node2 is not
+    assert blocks(live, "a", 7) and not blocks(live, "b", 7) and not blocks(live, "a", 3)
+    assert to_hand_on(live, v, _b_state("o-b", "RUNNING", base=True)) == [] and 1 in live.held
+    assert to_hand_on(live, v, _b_state("o-b", "WAITING", base=True)) == [] and 1 in live.held
+    live.served[1] = {"serial": "b", "start_s": 1.0, "end_s": 6.0}
+    assert to_hand_on(live, v, _b_state("o-b", "FINISHED", base=True)) == [] and not live.held  # served by b
+    for doc in (_b_state("o-b", "FAILED", base=True), _b_state("other", None, base=False),
+                _b_state("o-b", "WAITING", base=False)):
+        live, v = _lost_vehicle()
+        hold_services(live, v)
+        assert to_hand_on(live, v, doc) == [(1, 5.0)] and not live.held
+    live, v = _lost_vehicle()
+    hold_services(live, v)
+    v.hold_until = 100.0
+    assert expired(live, v, 99.0) == [] and expired(live, v, 100.0) == [(1, 5.0)] and not live.held
+    live, v = _lost_vehicle()
+    v.acked = False  # it never showed the order: it cannot be serving it
+    assert hold_services(live, v) == [] and not live.held
+    live, v = _lost_vehicle()
+    v.actions["o-serve-1"] = "FINISHED"
+    assert hold_services(live, v) == []
+
+
+def test_drop_option():
+    from beamroute.fleet_link.sim import Drop, parse_drop
+
+    assert parse_drop(["b@20", "a@s2+30"], ["a", "b"]) == {"b": Drop(20.0, None, None), "a": Drop(None, 2, 30.0)}
+    for bad in ("c@3", "b", "b@-1", "b@s0", "b@sx", "b@3+0", "b@3+x"):
+        with pytest.raises(ValueError, match="--drop"):
+            parse_drop([bad], ["a", "b"])
+
+
+def test_link_state_round_trip():
+    from beamroute.fleet_link.persist import overlay, restore, snapshot
+
+    live, v = _lost_vehicle()
+    live.origin, live.state, live.served = 1000.0, "running", {1: {"serial": "b", "start_s": 1.0}}
+    live.redo, live.held, live.late_posted = {13: 1}, {2: ("b", "o-serve-2", 5.0)}, {1}
+    v.first = 1
+    v.header("order")
+    v.header("order")
+    v.order["nodes"][1]["nodeId"] = "where-it-stood"  # a new order started where the vehicle was
+    got, kept = restore(snapshot(live))
+    assert (got.origin, got.state, got.served, got.redo, got.held, got.late_posted) == (
+        1000.0, "running", live.served, {13: 1}, live.held, {1})
+    assert got.vehicles["b"].order is None  # the orders come from the stored revision
+    got.vehicles["b"].order = _order()
+    overlay(got, kept)
+    w = got.vehicles["b"]
+    assert (w.order_id, w.update_id, w.released, w.first, w.acked, w.headers) == ("o-b", 0, 1, 1, True, {"order": 1})
+    assert w.order["nodes"][1]["nodeId"] == "where-it-stood" and w.restored and not w.dirty

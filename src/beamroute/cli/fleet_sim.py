@@ -11,14 +11,14 @@ import json
 import signal
 import sys
 import threading
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import typer
 
-from ..fleet_link.sim import FleetSim, parse_fail
-from ..fleet_link.wire import check_level, parse_broker
+from ..fleet_link.bus import probe
+from ..fleet_link.sim import FleetSim, parse_drop, parse_fail
+from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..io.export.vda5050 import check_serials
 from .app import app, fail
 from .common import load_instance
@@ -37,6 +37,10 @@ def fleet_sim_cmd(
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the client ids."),
     fail_at: list[str] = typer.Option([], "--fail", metavar="SERIAL@T", help="That vehicle stops T simulated "
                                       "seconds after its first order and reports a FATAL error (repeatable)."),
+    drop_at: list[str] = typer.Option([], "--drop", metavar="SERIAL@T[+R]", help="That vehicle's connection "
+                                      "breaks T simulated seconds after its first order (sN: as its N-th service "
+                                      "starts; the broker sends its last will) while it drives on; back after R "
+                                      "more seconds (repeatable)."),
     interface: str = typer.Option("uagv", "--interface", help="The topics' interface name."),
     major: str = typer.Option("v2", "--major", help="The topics' major version."),
     username: str | None = typer.Option(None, "--username", help="Broker user name."),
@@ -53,16 +57,25 @@ def fleet_sim_cmd(
         for what, level in (("--manufacturer", manufacturer), ("--interface", interface), ("--major", major)):
             check_level(level, what)
         fails = parse_fail(fail_at, names)
+        drops = parse_drop(drop_at, names)
     except ValueError as exc:
         raise fail(exc) from None
     try:
         import paho.mqtt  # noqa: F401  # lazy: the service extra, only when the command runs
     except ImportError:
         raise fail("beamroute fleet-sim needs paho-mqtt: pip install 'beamroute[service]'") from None
+    try:
+        broker = with_credentials(broker, username, None if password_file is None else str(password_file))
+    except OSError as exc:
+        raise fail(f"--password-file {password_file}: {exc.strerror or exc}") from None
+    if ca_file is not None and not ca_file.is_file():
+        raise fail(f"--ca-file {ca_file}: not a file")
     inst = load_instance(instance)
-    if username is not None or password_file is not None:
-        secret = password_file.read_text(encoding="utf-8").strip() if password_file is not None else None
-        broker = replace(broker, username=username or broker.username, password=secret)
+    kind, why = probe(broker, None if ca_file is None else str(ca_file))
+    if kind == "refused":
+        raise fail(f"--mqtt {redact(mqtt)}: {why}")
+    if kind == "unreachable":
+        typer.echo(f"beamroute fleet-sim: warning: --mqtt {redact(mqtt)}: {why}; the vehicles keep trying", err=True)
     out = open(log, "a", encoding="utf-8") if log is not None else sys.stdout  # noqa: SIM115
     lock = threading.Lock()
 
@@ -72,7 +85,7 @@ def fleet_sim_cmd(
             out.flush()
 
     sim = FleetSim(broker, manufacturer, names, inst, interface=interface, major=major, speedup=speedup, seed=seed,
-                   fail=fails, log=write, ca_file=None if ca_file is None else str(ca_file))
+                   fail=fails, log=write, ca_file=None if ca_file is None else str(ca_file), drop=drops)
     signal.signal(signal.SIGTERM, lambda *a: sim.stop())
     try:
         sim.run(duration)

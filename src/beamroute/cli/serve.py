@@ -12,7 +12,8 @@ from pathlib import Path
 
 import typer
 
-from ..fleet_link.wire import check_level, parse_broker
+from ..fleet_link.bus import probe
+from ..fleet_link.wire import check_level, parse_broker, redact, with_credentials
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
 from .errors import message
@@ -57,6 +58,9 @@ def serve_cmd(
                                           "service may start late before it is a delay event (a re-plan)."),
     vehicle_timeout: float = typer.Option(10.0, "--vehicle-timeout", min=1e-3, help="Fleet link: wall seconds "
                                           "without a vehicle's state before it is taken as down."),
+    hold_timeout: float = typer.Option(30.0, "--hold-timeout", min=1e-3, help="Fleet link: wall seconds the "
+                                       "released services of a vehicle lost by its connection stay with it "
+                                       "before they go to others."),
 ) -> None:
     """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
     POST events to re-plan, VDA 5050 orders; OpenAPI at /openapi.json, docs at /docs."""
@@ -73,7 +77,8 @@ def serve_cmd(
                            mqtt_major=major, mqtt_username=mqtt_username,
                            mqtt_password_file=None if mqtt_password_file is None else str(mqtt_password_file),
                            mqtt_ca_file=None if mqtt_ca_file is None else str(mqtt_ca_file),
-                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout)
+                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout,
+                           fleet_hold_s=hold_timeout)
     try:
         config.checked()
         if mqtt is not None:
@@ -90,6 +95,9 @@ def serve_cmd(
                 raise ConfigError("--mqtt needs paho-mqtt and jsonschema: pip install 'beamroute[service]'") from None
             if mqtt_password_file is not None and not mqtt_password_file.is_file():
                 raise ConfigError(f"--mqtt-password-file {mqtt_password_file}: not a file")
+            if mqtt_ca_file is not None and not mqtt_ca_file.is_file():
+                raise ConfigError(f"--mqtt-ca-file {mqtt_ca_file}: not a file")
+            _check_broker(config)
         if db.exists() and not db.is_file():
             raise ConfigError(f"--db {db}: not a file; give the path of an SQLite file")
     except ConfigError as exc:
@@ -99,7 +107,23 @@ def serve_cmd(
     typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
                f"{', bearer tokens' if token_file else ''})", err=True)
     if mqtt is not None:
-        typer.echo(f"beamroute serve: fleet link on {mqtt} (topics {interface}/{major}/...)", err=True)
+        typer.echo(f"beamroute serve: fleet link on {redact(mqtt)} (topics {interface}/{major}/...)", err=True)
     factory = "beamroute.fleet_link.link:app_from_env" if mqtt is not None else "beamroute.service.app:app_from_env"
     uvicorn.run(factory, factory=True, host=host, port=port, log_level=log_level,
                 workers=1, timeout_graceful_shutdown=15)
+
+
+def _check_broker(config: ServiceConfig) -> None:
+    """Try the broker once before serving: a refusal (credentials, TLS) is a ``ConfigError``; a
+    broker not up yet is a warning (the link keeps trying)."""
+    assert config.mqtt is not None
+    try:
+        broker = with_credentials(parse_broker(config.mqtt), config.mqtt_username, config.mqtt_password_file)
+    except OSError as exc:
+        raise ConfigError(f"--mqtt-password-file {config.mqtt_password_file}: {exc.strerror or exc}") from None
+    kind, why = probe(broker, config.mqtt_ca_file)
+    if kind == "refused":
+        raise ConfigError(f"--mqtt {redact(config.mqtt)}: {why}")
+    if kind == "unreachable":
+        typer.echo(f"beamroute serve: warning: --mqtt {redact(config.mqtt)}: {why}; the fleet link keeps trying",
+                   err=True)

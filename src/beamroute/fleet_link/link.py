@@ -26,11 +26,24 @@ from typing import Any
 from ..service.app import ApiError, apply_events, create_app, revision_orders
 from ..service.config import ServiceConfig
 from .bus import Bus
-from .live import Clock, Live, Vehicle, conflict_pairs
+from .hold import LOST, blocks, expired, hold_services, to_hand_on
+from .live import Clock, Live, Vehicle, conflict_pairs, fleet_view, service_time, unserved_started
+from .persist import overlay, restore, snapshot
 from .release import Service, release_index, same_base, services_of, wire_nodes
-from .wire import VERSION, BrokerUrl, WireError, decode, parse_broker, parse_stamp, parse_topic, stamp, topic
+from .wire import (
+    VERSION,
+    BrokerUrl,
+    WireError,
+    decode,
+    parse_broker,
+    parse_stamp,
+    parse_topic,
+    stamp,
+    topic,
+    with_credentials,
+)
 
-__all__ = ["FleetLink", "link_lifespan", "app_from_env", "EVENTS"]
+__all__ = ["FleetLink", "link_lifespan", "link_broker", "app_from_env", "EVENTS"]
 
 log = logging.getLogger("beamroute.fleet_link")
 
@@ -48,6 +61,8 @@ BROKEN_GRACE_S = 0.4
 #: a vehicle whose state shows no sign of its order this many wall seconds after it was sent gets
 #: the order again, whole
 RESEND_S = 1.0
+#: a live plan's link state is written at most this often (wall seconds) — and whenever orders went out
+SAVE_S = 0.5
 
 
 class FleetLink:
@@ -71,8 +86,49 @@ class FleetLink:
         self.loop = asyncio.get_running_loop()
         self.app.state.manager.listeners.append(self._notified)
         self.app.state.plan_extra = self.plan_extra
+        await self._resume()
         await asyncio.to_thread(self.bus.start, 5.0)
         self._ticker = asyncio.create_task(self._tick())
+
+    async def _resume(self) -> None:
+        """The live plans a previous run of the service left unfinished carry on: the same
+        orderIds and orderUpdateIds, the base as released (``docs/fleet_link.md``, "Restarts")."""
+        store = self.app.state.store
+        for plan_id, text in await asyncio.to_thread(store.links):
+            try:
+                live, kept = restore(text)
+            except (ValueError, KeyError, TypeError, IndexError) as exc:
+                log.error("fleet link: plan %s: its kept link state is unreadable (%s); not resumed", plan_id, exc)
+                continue
+            if live.state in ("waiting", "finished") or store.latest(plan_id) is None:
+                continue
+            self._attach(live)
+            await self._load(live)
+            overlay(live, kept)
+            live.saved = text
+            log.warning("fleet link: plan %s resumed (revision %s, %s vehicles)", plan_id, live.revision,
+                        len(live.vehicles))
+
+    def _attach(self, live: Live) -> None:
+        """Subscribe to a live plan's vehicles and start its worker."""
+        self.live[live.plan_id] = live
+        for s in live.vehicles:
+            self.by_vehicle[(live.interface, live.manufacturer, s)] = live.plan_id
+            for name in ("state", "connection", "factsheet"):
+                self.bus.subscribe(topic(live.interface, self.major, live.manufacturer, s, name))
+        live.worker = asyncio.create_task(self._work(live))
+
+    def _save(self, live: Live) -> None:
+        """Keep the link state of a dispatched plan in the database when it changed (right after
+        orders go out, so that a restart never repeats an orderUpdateId)."""
+        now = time.monotonic()
+        if live.origin is None or (live.orders_sent == live.saved_sent and now - live.saved_at < SAVE_S):
+            return
+        text = snapshot(live)
+        if text != live.saved:
+            self.app.state.store.put_link(live.plan_id, text)
+            live.saved = text
+        live.saved_sent, live.saved_at = live.orders_sent, now
 
     async def close(self) -> None:
         if self._ticker is not None:
@@ -98,13 +154,7 @@ class FleetLink:
             serials = [str(s) for s in fl.get("serials", [])]
             live = Live(plan_id, str(fl["interface"]), str(fl["manufacturer"]),
                         {s: Vehicle(s, k) for k, s in enumerate(serials)})
-            self.live[plan_id] = live
-            for s in serials:
-                key = (live.interface, live.manufacturer, s)
-                self.by_vehicle[key] = plan_id
-                for name in ("state", "connection", "factsheet"):
-                    self.bus.subscribe(topic(live.interface, self.major, live.manufacturer, s, name))
-            live.worker = asyncio.create_task(self._work(live))
+            self._attach(live)
         if live.state == "waiting":
             head = self.app.state.store.plan_head(plan_id)
             if head is not None and head.state in ("done", "stopped") and not self.app.state.manager.running(plan_id):
@@ -128,6 +178,8 @@ class FleetLink:
             for v in live.vehicles.values():
                 if v.update_id < 0 and v.order is not None:
                     v.dirty = True
+                if v.cancel_id is not None:
+                    v.cancel_sent = False  # it may have been lost with the broker
 
     def _message(self, topic_text: str, payload: bytes, wall: float) -> None:
         parts = parse_topic(topic_text)
@@ -167,9 +219,11 @@ class FleetLink:
         ts = parse_stamp(doc["timestamp"])
         if ts is not None:
             self.clock.seen(ts, wall)
-        v.state, v.state_wall = doc, wall
+        v.state, v.state_wall, v.restored = doc, wall, False
         if live.origin is None or v.order is None:
             return
+        if v.update_id >= 0 and doc["orderId"] == v.order_id:
+            v.acked = True
         if (v.update_id >= 0 and v.cancel_id is None and doc["orderId"] != v.order_id
                 and v.status not in ("down", "silent") and wall - v.last_send > RESEND_S):
             v.resend = True  # it never got its order (it subscribed late, or the message was lost)
@@ -180,6 +234,10 @@ class FleetLink:
                 if a["actionId"] == v.cancel_id and a["actionStatus"] in ("FINISHED", "FAILED"):
                     v.cancel_id, v.needs_new_order, v.dirty = None, True, True
         self._actions(live, v, doc, t, wall, fatal)
+        for node, duration in to_hand_on(live, v, doc):
+            log.warning("fleet link: %s of plan %s will not serve node %s it held: handed on", v.serial,
+                        live.plan_id, live.redo.get(node, node))
+            self._hand_on(live, node, duration, wall)
         if fatal and not v.fatal:
             v.fatal = True
             self._down(live, v, wall, "FATAL error")
@@ -254,12 +312,19 @@ class FleetLink:
             return
         v.status, v.down_posted = ("silent" if why == "silent" else "down"), True
         log.warning("fleet link: %s of plan %s is down (%s)", v.serial, live.plan_id, why)
+        if why in LOST and hold_services(live, v):  # it may drive on: its released services stay with it
+            v.hold_until = wall + self.config.fleet_hold_s
+            self._cancel(live, v)  # reaches it if it still hears the broker
         self._post(live, {"type": "robot_down", "robot": v.serial}, wall)
+
+    def _hand_on(self, live: Live, node: int, duration: float, wall: float) -> None:
+        """A held service the lost vehicle will not serve: served again by another, at the same node."""
+        self._post(live, {"type": "new_task", "at_node": node, "service_s": duration}, wall)
 
     def _up(self, live: Live, v: Vehicle, wall: float) -> None:
         if not v.down_posted:
             return
-        v.down_posted, v.status = False, "running"
+        v.down_posted, v.status, v.cancel_id = False, "running", None
         if v.state is not None and v.state.get("orderId") == v.order_id and v.state.get("nodeStates"):
             self._cancel(live, v)  # it still holds the base it had: cancelled first, then a new order
         else:
@@ -301,6 +366,7 @@ class FleetLink:
         for v in live.vehicles.values():
             v.sent_wall = now
         self._publish_due(live)
+        self._save(live)
 
     async def _load(self, live: Live) -> None:
         """The latest revision's orders into the vehicles (their bases reconciled)."""
@@ -345,27 +411,49 @@ class FleetLink:
                 self._cancel(live, v)
 
     def _cancel(self, live: Live, v: Vehicle) -> None:
-        v.cancel_id = f"{v.order_id}-cancel-{live.revision}"
+        v.cancel_id, v.cancel_sent = f"{v.order_id}-cancel-{live.revision}", False
+        self._send_cancel(live, v)
+
+    def _send_cancel(self, live: Live, v: Vehicle) -> None:
+        """Publish ``v``'s pending cancelOrder; one not published (the broker away) or not heard
+        of goes again on a later tick (``_publish_due``), under the same actionId."""
+        assert v.cancel_id is not None
         doc = {"headerId": v.header("instantActions"), "timestamp": stamp(self.clock.now()), "version": VERSION,
                "manufacturer": live.manufacturer, "serialNumber": v.serial,
                "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}]}
-        self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc, qos=1)
-        live.orders_sent += 1
+        if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc,
+                            qos=1):
+            v.cancel_sent, v.cancel_wall = True, time.time()
+            live.orders_sent += 1
+        else:
+            v.headers["instantActions"] -= 1
 
     async def _replan(self, live: Live) -> None:
         batch, live.pending = live.pending, []
+        going_down = {ev["robot"] for ev, _ in batch if ev["type"] == "robot_down"}
+        # a vehicle late and then down in one moment is down: a delay does not apply to a down robot
+        batch = [(ev, w) for ev, w in batch if not (ev["type"] == "delay" and ev["robot"] in going_down)]
         at = max(self._plan_t(live), live.last_at)
         events: list[dict[str, Any]] = []
         for ev, _wall in batch:
             events.append({"at_s": round(at, 3), **ev})
             if ev["type"] == "robot_down":
                 # what the plan takes as started by now on that robot but the wire has not seen
-                # served (cut short by the fault, or never begun) is served again, at the same node
-                for node in self._unserved_started(live, ev["robot"], at):
+                # served (cut short by the fault, or never begun) is served again, at the same node;
+                # a service held by a lost vehicle stays with it (out of the plan's hands)
+                for node in unserved_started(live, ev["robot"], at):
                     live.failed.pop(node, None)
-                    events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
-                                   "service_s": self._duration(live, node)})
-                    live.redo[live.n_nodes + sum(e["type"] == "new_task" for e in events)] = live.redo.get(node, node)
+                    if node not in live.held:
+                        events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
+                                       "service_s": service_time(live, node)})
+                events += [{"at_s": round(at, 3), "type": "cancel_task", "node": node}
+                           for node, h in live.held.items()
+                           if h[0] == ev["robot"] and live.starts.get(node, -1.0) > at]
+        added = 0
+        for e in events:  # a task served again is the original task on the wire
+            if e["type"] == "new_task" and "at_node" in e:
+                added += 1
+                live.redo[live.n_nodes + added] = live.redo.get(e["at_node"], e["at_node"])
         clock = time.perf_counter()
         try:
             await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
@@ -382,25 +470,11 @@ class FleetLink:
                              round(time.perf_counter() - loaded, 3)))
         done = time.time()
         live.reactions += [(ev["type"], done - w) for ev, w in batch]
-
-    def _unserved_started(self, live: Live, serial: str, at: float) -> list[int]:
-        """Nodes of ``serial``'s route planned to start by ``at`` that the wire shows not served."""
-        out = [node for node, owner in live.failed.items() if owner == serial]
-        for node, owner in live.robot_of.items():
-            done = live.served.get(node)
-            if (owner == serial and live.starts.get(node, float("inf")) <= at and node not in out
-                    and (done is None or "end_s" not in done)):
-                out.append(node)
-        return sorted(out)
-
-    def _duration(self, live: Live, node: int) -> float:
-        for v in live.vehicles.values():
-            for s in v.services:
-                if s.node == node:
-                    return s.duration_s
-        return 5.0
+        self._save(live)  # after the reaction is measured: the orders are out
 
     def _cleared(self, live: Live, v: Vehicle, s: Service) -> bool:
+        if blocks(live, v.serial, s.node):
+            return False
         for u in live.conflicts.get(s.node, ()):
             owner = live.robot_of.get(u)
             if owner is None or owner == v.serial or live.starts.get(u, float("inf")) >= s.start_s:
@@ -418,7 +492,13 @@ class FleetLink:
             return
         t = self._plan_t(live)
         for v in live.vehicles.values():
-            if v.order is None or v.status in ("down", "silent") or v.cancel_id is not None:
+            if v.order is None or v.status in ("down", "silent") or v.restored:
+                continue
+            if v.cancel_id is not None:
+                heard = v.state is not None and (v.state_wall or 0.0) > v.cancel_wall + RESEND_S
+                if not v.cancel_sent or (heard and v.state is not None and all(
+                        a["actionId"] != v.cancel_id for a in v.state["actionStates"])):
+                    self._send_cancel(live, v)  # not out yet, or the vehicle shows no sign of it
                 continue
             if v.needs_new_order:
                 self._new_order(live, v)
@@ -469,6 +549,7 @@ class FleetLink:
                 try:
                     self._publish_due(live)
                     self._watch(live, now)
+                    self._save(live)
                 except Exception as exc:  # noqa: BLE001 — one plan's trouble must not stop the others
                     log.error("fleet link: plan %s: %s: %s", live.plan_id, type(exc).__name__, exc)
 
@@ -481,7 +562,11 @@ class FleetLink:
             heard = max(v.state_wall or 0.0, v.sent_wall or 0.0, self.connected_since)
             if v.status not in ("down", "silent") and heard is not None and now - heard > self.config.fleet_silent_s:
                 self._down(live, v, now, "silent")
-        if live.state in ("dispatched", "running") and not live.pending and all(
+            for node, duration in expired(live, v, now):
+                log.warning("fleet link: %s of plan %s held node %s for --hold-timeout without a word: handed on "
+                            "(served twice if it drives on unheard)", v.serial, live.plan_id, live.redo.get(node, node))
+                self._hand_on(live, node, duration, now)
+        if live.state in ("dispatched", "running") and not live.pending and not live.held and all(
                 v.status in ("back", "down", "silent") for v in live.vehicles.values()):
             live.state = "finished"
 
@@ -490,43 +575,27 @@ class FleetLink:
         live = self.live.get(plan_id)
         if live is None:
             return None
-        state = None if live.state == "waiting" else live.state
-        reactions = sorted(round(x, 3) for _, x in live.reactions)
-        by_type: dict[str, list[float]] = {}
-        for kind, x in live.reactions:
-            by_type.setdefault(kind, []).append(round(x, 3))
-        return {"fleet_state": state, "fleet": {
-            "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
-            "plan_t_s": None if live.origin is None else round(self._plan_t(live), 3),
-            "clock_rate": round(self.clock.rate, 3),
-            "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
-            "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": self.dropped,
-            "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
-            "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
-                             "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
-                             "online": v.online, "speed_max": v.speed_max}
-                         for s, v in live.vehicles.items()}}}
+        plan_t = None if live.origin is None else round(self._plan_t(live), 3)
+        return fleet_view(live, plan_t, self.clock.rate, self.dropped)
 
 
 @asynccontextmanager
 async def link_lifespan(app: Any) -> Any:
     """The app extension of ``serve --mqtt``: the link up while the service runs."""
     config: ServiceConfig = app.state.config
-    assert config.mqtt is not None
-    broker = parse_broker(config.mqtt)
-    if config.mqtt_username is not None or config.mqtt_password_file is not None:
-        secret = None
-        if config.mqtt_password_file is not None:
-            with open(config.mqtt_password_file, encoding="utf-8") as fh:
-                secret = fh.read().strip()
-        broker = BrokerUrl(broker.host, broker.port, broker.tls, config.mqtt_username or broker.username, secret)
-    link = FleetLink(app, config, broker)
+    link = FleetLink(app, config, link_broker(config))
     app.state.fleet_link = link
     await link.start()
     try:
         yield
     finally:
         await link.close()
+
+
+def link_broker(config: ServiceConfig) -> BrokerUrl:
+    """The broker of ``serve --mqtt``: the URL with ``--mqtt-username`` / ``--mqtt-password-file``."""
+    assert config.mqtt is not None
+    return with_credentials(parse_broker(config.mqtt), config.mqtt_username, config.mqtt_password_file)
 
 
 def app_from_env() -> Any:
