@@ -184,7 +184,7 @@ def test_bad_solomon_file(path, capsys):
     with pytest.raises(InstanceError) as info:
         read_solomon(path, 3)
     assert "\n" not in str(info.value) and str(info.value).startswith("instance field '")
-    code = main(["solve", str(path), "--format", "solomon", "--robots", "3", "--solver", "heuristic"])
+    code = main(["solve", str(path), "--input-format", "solomon", "--robots", "3", "--solver", "heuristic"])
     _, err = capsys.readouterr()
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err

@@ -65,7 +65,7 @@ def test_a_fifo_nobody_writes_to_does_not_hang(tmp_path, capsys, fmt):
     """A FIFO without a writer used to block in open() for ever; it now reads as no data."""
     fifo = tmp_path / "in.fifo"
     os.mkfifo(fifo)
-    code, _, err = run_cli(["solve", str(fifo), "--format", fmt, "-k", "2", "-q"], capsys)
+    code, _, err = run_cli(["solve", str(fifo), "--input-format", fmt, "-k", "2", "-q"], capsys)
     one_line_error(code, err, "pipe that gave no data")
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
 
@@ -114,7 +114,7 @@ def test_solomon_integer_too_large_is_bad_input(tmp_path, capsys, token):
     """A 400-digit integer used to end in exit 3 (OverflowError inside vrplib); a 5000-digit one
     printed all its digits."""
     path = _solomon(tmp_path, SOLOMON.replace("900", token, 1))
-    code, _, err = run_cli(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
+    code, _, err = run_cli(["solve", str(path), "--input-format", "solomon", "-k", "2", "-q"], capsys)
     one_line_error(code, err, "too large", "line 11")
     assert len(err) < 300
 
@@ -122,7 +122,7 @@ def test_solomon_integer_too_large_is_bad_input(tmp_path, capsys, token):
 def test_solomon_non_ascii_digits_are_not_numbers(tmp_path, capsys):
     """int('２７') is 27 in Python; a Solomon file holds ASCII integers."""
     path = _solomon(tmp_path, SOLOMON.replace("27         68", "２７         68"))
-    code, _, err = run_cli(["solve", str(path), "--format", "solomon", "-k", "2", "-q"], capsys)
+    code, _, err = run_cli(["solve", str(path), "--input-format", "solomon", "-k", "2", "-q"], capsys)
     one_line_error(code, err, "is not a number")
 
 
@@ -131,7 +131,7 @@ def test_vrplib_integer_too_large_for_a_float_is_bad_input(tmp_path, capsys):
             f"1 0 0\n2 {'9' * 400} 1\n3 2 2\nSERVICE_TIME_SECTION\n1 0\n2 5\n3 5\nDEPOT_SECTION\n1\n-1\nEOF\n")
     path = tmp_path / "t.vrp"
     path.write_text(text)
-    code, _, err = run_cli(["solve", str(path), "--format", "vrplib", "-k", "1", "-q"], capsys)
+    code, _, err = run_cli(["solve", str(path), "--input-format", "vrplib", "-k", "1", "-q"], capsys)
     one_line_error(code, err, "NODE_COORD_SECTION")
 
 
@@ -142,7 +142,7 @@ def test_solomon_file_is_read_once(capsys):
     os.write(w, SOLOMON.encode())
     os.close(w)
     try:
-        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--format", "solomon", "-k", "2", "--solver", "cpsat",
+        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--input-format", "solomon", "-k", "2", "--solver", "cpsat",
                              "-q"], capsys)
     finally:
         os.close(r)

@@ -264,13 +264,13 @@ def test_cli_vrplib_format(tmp_path, c201, capsys):
     p = tmp_path / "C201.vrp"
     p.write_text(_vrp_text(c201))
     out = tmp_path / "sol.json"
-    base = ["solve", str(p), "--format", "vrplib", "--solver", "heuristic", "--iterations", "50"]
+    base = ["solve", str(p), "--input-format", "vrplib", "--solver", "heuristic", "--iterations", "50"]
     assert main([*base, "--robots", "3", "--json", str(out)]) == 0
     assert main(["validate", str(out)]) == 0
     capsys.readouterr()
     assert main(base) == 2  # no --robots
     err = capsys.readouterr().err
-    assert "--format vrplib needs --robots" in err and err.count("\n") == 1
+    assert "--input-format vrplib needs --robots" in err and err.count("\n") == 1
     p.write_text("NAME : x\nNODE_COORD_SECTION\n1 a b\n")
     assert main([*base, "--robots", "3"]) == 2
     err = capsys.readouterr().err

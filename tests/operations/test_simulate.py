@@ -10,6 +10,7 @@ from beamroute.cli import main
 from beamroute.io import write_instance
 from beamroute.operations.residual import ReplanError
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
+from beamroute.solvers import SolveOptions
 
 from .helpers import small, small_plan
 
@@ -44,8 +45,8 @@ def inst_a():
 
 @pytest.mark.slow
 def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
-    p = SimParams(arrival_rate_per_h=120, arrival_area="collision", travel_cv=0, service_cv=0, iterations=100,
-                  time_limit=5)
+    p = SimParams(arrival_rate_per_h=120, arrival_area="collision", travel_cv=0, service_cv=0,
+                  params={"iterations": 100}, options=SolveOptions(time_limit=5))
     ca = simulate(inst_a, p, seed=4)
     assert ca.collisions == [] and ca.replans > 0
     cua = simulate(inst_a, SimParams(**{**p.__dict__, "scheme": "cua"}), seed=4)
@@ -117,7 +118,8 @@ def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
 def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
     inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
     with pytest.raises(ReplanError, match="outside every cell") as info:
-        simulate(inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, iterations=50), seed=1)
+        simulate(inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, params={"iterations": 50}),
+                 seed=1)
     assert info.value.bad_input
     with pytest.raises(ReplanError, match=r"arrivals\[0\]\.at") as info:
         simulate(inst, SimParams(arrivals=(Arrival(-1.0, xy=(1.0, 1.0)),), shift_s=60), seed=1)

@@ -15,8 +15,10 @@ from hypothesis import strategies as st
 from beamroute import Instance, generate
 from beamroute.cli import main
 from beamroute.io import read_instance, write_instance
+from beamroute.objective import Objective
 from beamroute.operations import ReplanError
 from beamroute.operations.simulate import Arrival, Outcome, SimParams, _Shift, simulate, soft_windows, summary
+from beamroute.solvers import SolveOptions
 from beamroute.travel import MatrixTravel
 from conftest import examples
 
@@ -88,7 +90,7 @@ def shifts():
     """One seed under CA and CUA: Poisson arrivals, failures, varied legs and services."""
     inst = matrix_instance(horizon=900.0)
     base = dict(arrival_rate_per_h=90, failures_per_h=12, repair_s=40, shift_s=900, task_window_s=400,
-                iterations=60, travel_cv=0.3, service_cv=0.2)
+                params={"iterations": 60}, travel_cv=0.3, service_cv=0.2)
     return inst, {s: (SimParams(**base, scheme=s), simulate(inst, SimParams(**base, scheme=s), seed=3))
                   for s in ("ca", "cua")}
 
@@ -111,7 +113,7 @@ def test_a_robot_down_stops_at_the_node_it_drives_to():
     """Robot failures at a high rate on the hand matrix: every ``down`` point is a node of the
     matrix reached by a matrix leg (check_shift), and a down robot serves nothing after it."""
     inst = matrix_instance()
-    p = SimParams(failures_per_h=40, repair_s=1e6, shift_s=400, iterations=40, travel_cv=0.2)
+    p = SimParams(failures_per_h=40, repair_s=1e6, shift_s=400, params={"iterations": 40}, travel_cv=0.2)
     mid_leg = 0
     for seed in range(6):
         out = simulate(inst, p, seed=seed)
@@ -132,8 +134,9 @@ def test_soft_windows_and_rate_aware_on_a_matrix_with_cells():
     T = np.asarray(base.travel)[: base.n + 1, : base.n + 1]
     skew = 1.0 + 0.3 * np.triu(np.ones_like(T), 1)  # i → j slower than j → i above the diagonal
     inst = base.replace(travel_model=MatrixTravel(T * skew, "none"))
-    p = SimParams(arrival_rate_per_h=40, shift_s=500, task_window_s=20, objective="rate_aware", rate_weight=0.01,
-                  iterations=60, travel_cv=0.2)
+    p = SimParams(arrival_rate_per_h=40, shift_s=500, task_window_s=20,
+                  options=SolveOptions(objective=Objective("rate_aware", rate_weight=0.01)),
+                  params={"iterations": 60}, travel_cv=0.2)
     out = simulate(inst, p, seed=1)
     check_shift(out, p, 1, inst)
     assert out.services and all("rate_mbps" in r for r in out.services) and out.overall_mbps is not None
@@ -159,7 +162,7 @@ def matrix_case(draw):
 def test_random_matrix_shifts_follow_the_matrix(case):
     inst, seed, scheme = case
     p = SimParams(arrival_rate_per_h=60, failures_per_h=10, repair_s=60, shift_s=600, task_window_s=300,
-                  iterations=30, scheme=scheme, travel_cv=0.3)
+                  params={"iterations": 30}, scheme=scheme, travel_cv=0.3)
     check_shift(simulate(inst, p, seed=seed), p, seed, inst)
 
 

@@ -15,7 +15,7 @@ from beamroute.io import write_instance
 from beamroute.objective import Objective
 from beamroute.operations import Event, ReplanError, from_plan, replan_once
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
-from beamroute.solvers import registry
+from beamroute.solvers import SolveOptions, registry
 
 from .helpers import small
 
@@ -37,8 +37,8 @@ def test_rate_aware_plans_the_shift(inst4):
     lam = Objective("rate_aware", rate_weight=1.0)
     want = solve(inst4, "cua", "brute", objective=lam).plan
     assert want.routes != solve(inst4, "cua", "brute").plan.routes  # the objective matters here
-    out = simulate(inst4, SimParams(scheme="cua", solver="brute", shift_s=600, objective="rate_aware",
-                                    rate_weight=1.0, **STILL), seed=0)
+    out = simulate(inst4, SimParams(scheme="cua", solver="brute", shift_s=600, options=SolveOptions(objective=lam),
+                                    **STILL), seed=0)
     assert _starts(out) == {v: (k + 1, pytest.approx(s)) for k, (r, st) in enumerate(zip(want.routes, want.start))
                             for v, s in zip(r, st)}
 
@@ -48,7 +48,7 @@ def test_rate_aware_replans_the_shift(inst4):
     lam = Objective("rate_aware", rate_weight=1.0)
     new = Event(at=5.0, type="new_task", xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0,
                 window=(5.0, 600.0))
-    p = SimParams(scheme="cua", solver="brute", shift_s=600, objective="rate_aware", rate_weight=1.0,
+    p = SimParams(scheme="cua", solver="brute", shift_s=600, options=SolveOptions(objective=lam),
                   arrivals=(Arrival(5.0, xy=new.xy, service=5.0),), task_window_s=595, **STILL)
     out = simulate(inst4, p, seed=0)
     assert out.replans == 1 and not out.rejected
@@ -67,8 +67,8 @@ def test_the_heuristic_replans_rate_aware_on_the_mixed_fleet_like_brute(inst4):
     # two arrivals, two re-plans of a residual mixed fleet: the heuristic's shift is brute's (exact)
     arr = (Arrival(5.0, xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0),
            Arrival(30.0, xy=(5.0, -20.0), service=5.0))
-    p = SimParams(scheme="cua", shift_s=600, objective="rate_aware", rate_weight=1.0, arrivals=arr, task_window_s=500,
-                  **STILL)
+    p = SimParams(scheme="cua", shift_s=600, options=SolveOptions(objective=Objective("rate_aware", rate_weight=1.0)),
+                  arrivals=arr, task_window_s=500, **STILL)
     exact = simulate(inst4, SimParams(**{**p.__dict__, "solver": "brute"}), seed=0)
     heur = simulate(inst4, p, seed=0)
     assert heur.replans == exact.replans == 2 and len(heur.services) == 6

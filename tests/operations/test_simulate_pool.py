@@ -15,6 +15,7 @@ from beamroute.io import write_instance
 from beamroute.operations import ReplanError
 from beamroute.operations import simulate as simulate_module
 from beamroute.operations.simulate import SimJob, SimParams, run_job, simulate, summary
+from beamroute.solvers import SolveOptions
 
 TINY = ["--rate-per-h", "300", "--arrival-area", "collision", "--shift-s", "300", "--iterations", "40",
         "--time-limit", "5", "--failures-per-h", "4", "--repair-s", "60", "--no-figures"]
@@ -67,7 +68,8 @@ def test_the_serial_runs_are_the_library_runs(serial, inst_file):
     from beamroute.io import read_instance
 
     inst = read_instance(inst_file)
-    p = SimParams(arrival_rate_per_h=300, arrival_area="collision", shift_s=300, iterations=40, time_limit=5,
+    p = SimParams(arrival_rate_per_h=300, arrival_area="collision", shift_s=300, params={"iterations": 40},
+                  options=SolveOptions(time_limit=5),
                   failures_per_h=4, repair_s=60, scheme="cua")
     s = summary(simulate(inst, p, seed=4))
     row = _rows(serial)[3]
@@ -97,7 +99,8 @@ def test_dask_writes_the_same_files(serial, inst_file, tmp_path):
 def test_a_job_and_its_record_pickle(inst_file):
     from beamroute.io import read_instance
 
-    job = SimJob(read_instance(inst_file), SimParams(shift_s=100, iterations=20, time_limit=5), 1, keep=True)
+    job = SimJob(read_instance(inst_file), SimParams(shift_s=100, params={"iterations": 20},
+                                                     options=SolveOptions(time_limit=5)), 1, keep=True)
     assert pickle.loads(pickle.dumps(job)).key() == job.key()
     assert job.key() != SimJob(job.instance, job.params, 2, keep=True).key()
     rec = pickle.loads(pickle.dumps(run_job(job)))
@@ -166,10 +169,12 @@ def test_the_time_limit_is_a_safety_cap_under_an_iteration_cap():
     from beamroute.operations.simulate import REPLAN_TIME_S, SAFETY_CAP_S
 
     assert SimParams().replan_time() == SAFETY_CAP_S  # heuristic, 300 iterations: the iterations end the search
-    assert SimParams(iterations=None).replan_time() == REPLAN_TIME_S
+    assert SimParams(params={"iterations": None}).replan_time() == REPLAN_TIME_S
     assert SimParams(solver="cpsat").replan_time() == REPLAN_TIME_S
-    assert SimParams(time_limit=0.5).replan_time() == 0.5
+    assert SimParams(options=SolveOptions(time_limit=0.5)).replan_time() == 0.5
     with pytest.raises(ValueError, match="late_weight"):
         SimParams(late_weight=-1.0)
-    with pytest.raises(ValueError, match="rate_weight"):
-        SimParams(rate_weight=0.1)  # only with rate_aware
+    with pytest.raises(ValueError, match="options"):
+        SimParams(options="travel_time")  # type: ignore[arg-type]  # a SolveOptions, not a kind name
+    with pytest.raises(ValueError, match="iterations"):
+        SimParams(params={"iterations": -1})  # the engine's own range check, up front

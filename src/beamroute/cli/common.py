@@ -14,23 +14,27 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, TypeAlias
 
 import typer
 
-from ..channel import RadioMapChannel
+from ..channel import INTERFERENCE_MODES, RadioMapChannel
 from ..channel_models import CHANNEL_MODELS, ChannelModel, ChannelModelError, parse_channel
+from ..conflicts import CONFLICT_MODELS
 from ..evaluate import evaluation_memory
-from ..experiments.config import MAX_NF_DB
+from ..experiments.config import MAX_NF_DB, SCENARIOS
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
 from ..io import atomic_write_text, read_instance, read_radio_map, read_solomon, read_solution, read_vrplib
 from ..io.atomic import file_kind, is_fd_link, planted_link
 from ..network import Network, from_positions, hex_grid, three_cell
+from ..objective import OBJECTIVES
 from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
+from ..solvers.registry import SCHEMES
 from .app import fail
 
-__all__ = ["Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind", "Interference", "solver_names",
+__all__ = ["Choice", "choices", "READERS", "Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind",
+           "Interference", "solver_names",
            "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network",
            "Output", "check_outputs", "emit_text", "is_stdout", "check_memory", "available_memory",
            "check_draws_memory", "MAX_NF_DB", "CHANNEL_HELP", "parse_channel_option"]
@@ -61,39 +65,34 @@ def parse_channel_option(spec: str | None, option: str = "--channel") -> Channel
         raise fail(f"{option} {spec!r}: {exc} (e.g. {option} inf-sl or {option} inf-dh:clutter_density=0.4)") from None
 
 
-class Scheme(str, Enum):
-    ca = "ca"
-    cua = "cua"
+class Choice(str, Enum):
+    """The base of every option's choices: an enum whose members are a core tuple's names
+    (:func:`choices`), so a choice cannot drift from the library."""
 
 
-class Scenario(str, Enum):
-    A = "A"
-    B = "B"
+def choices(name: str, values: Sequence[str]) -> type[Choice]:
+    """An option's choices: the :class:`Choice` enum ``name`` with one member per value."""
+    return Choice(name, [(v, v) for v in values])  # type: ignore[call-overload]
 
 
-class FileFormat(str, Enum):
-    json = "json"
-    solomon = "solomon"
-    vrplib = "vrplib"
+#: the readers of an instance FILE, by ``--input-format``
+READERS = {"json": read_instance, "solomon": read_solomon, "vrplib": read_vrplib}
 
-
-class ConflictModel(str, Enum):
-    beam_pairs = "beam_pairs"
-    main_lobe = "main_lobe"
-    sinr = "sinr"
-    none = "none"
-
-
-class ObjectiveKind(str, Enum):
-    travel_time = "travel_time"
-    makespan = "makespan"
-    weighted = "weighted"
-    rate_aware = "rate_aware"
-
-
-class Interference(str, Enum):
-    all = "all"
-    paired_only = "paired_only"
+# typer reads the members; a type checker sees the base (it cannot read members built from a tuple)
+if TYPE_CHECKING:
+    Scheme: TypeAlias = Choice
+    Scenario: TypeAlias = Choice
+    FileFormat: TypeAlias = Choice
+    ConflictModel: TypeAlias = Choice
+    ObjectiveKind: TypeAlias = Choice
+    Interference: TypeAlias = Choice
+else:
+    Scheme = choices("Scheme", SCHEMES)
+    Scenario = choices("Scenario", SCENARIOS)
+    FileFormat = choices("FileFormat", tuple(READERS))
+    ConflictModel = choices("ConflictModel", (*CONFLICT_MODELS, "none"))  # none: no conflict pairs
+    ObjectiveKind = choices("ObjectiveKind", OBJECTIVES)
+    Interference = choices("Interference", INTERFERENCE_MODES)
 
 
 def solver_names() -> list[str]:
@@ -108,15 +107,15 @@ def check_solver(solver: str) -> str:
     return solver
 
 
-def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | None = None) -> Instance:
+def load_instance(path: Path, fmt: FileFormat = FileFormat("json"), robots: int | None = None) -> Instance:
     """Read an instance file in the given format (warnings for ignored fields go to stderr)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InstanceWarning)
-        if fmt is not FileFormat.json:
+        if fmt.value != "json":
             if robots is None:
-                raise fail(f"--format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for this "
-                           "problem)")
-            inst = (read_solomon if fmt is FileFormat.solomon else read_vrplib)(path, robots)
+                raise fail(f"--input-format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for "
+                           "this problem)")
+            inst = READERS[fmt.value](path, robots)  # type: ignore[operator]
         else:
             inst = read_instance(path)
     for w in caught:
@@ -124,7 +123,7 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat.json, robots: int | N
     return inst
 
 
-def load_instance_or_solution(path: Path, fmt: FileFormat = FileFormat.json, robots: int | None = None) -> Instance:
+def load_instance_or_solution(path: Path, fmt: FileFormat = FileFormat("json"), robots: int | None = None) -> Instance:
     """An instance file, or the instance embedded in a solution file."""
     try:
         return load_instance(path, fmt, robots)

@@ -2,8 +2,9 @@
 
 Every field of an engine's :class:`~beamroute.solvers.options.EngineParams` dataclass with
 ``metadata["cli"]`` (e.g. the heuristic's ``iterations`` → ``--iterations``) becomes an
-option of ``beamroute solve``; :func:`add_engine_flags` adds them to a typer command's
-signature, so no engine name is written in the CLI. A flag given with an engine that does not
+option of every command that runs an engine (``solve``, ``replan``, ``simulate``, ``pareto``,
+``reproduce``); :func:`add_engine_flags` adds them to a typer command's signature, so no
+engine name is written in the CLI. A flag given with an engine that does not
 declare it is a one-line error naming the engines that do; ``--params FILE.toml`` gives any
 knob, one table per engine (:func:`~beamroute.solvers.options.load_params_toml`), and the
 flags override the file.
@@ -75,8 +76,10 @@ def declaring(flag: str, engines: Mapping[str, Engine] | None = None) -> list[st
     return [name for name, e in engines.items() if flag in cli_fields(e.params)]
 
 
-def engine_flags(engines: Mapping[str, Engine] | None = None) -> list[EngineFlag]:
-    """One flag per distinct ``metadata["cli"]`` over the engines' params classes.
+def engine_flags(engines: Mapping[str, Engine] | None = None, notes: Mapping[str, str] | None = None
+                 ) -> list[EngineFlag]:
+    """One flag per distinct ``metadata["cli"]`` over the engines' params classes; ``notes``
+    adds a command's own words to a flag's help (``{"--iterations": "Here: per re-plan, …"}``).
 
     Raises:
         TypeError: a declaration that is not a scalar knob, or one flag declared with two types.
@@ -92,7 +95,8 @@ def engine_flags(engines: Mapping[str, Engine] | None = None) -> list[EngineFlag
                 continue
             names = " / ".join(declaring(flag, engines))
             text = str(f.metadata.get("help", f.name.replace("_", " ")))
-            found[flag] = EngineFlag(flag, kind, f"With --solver {names}: {text}.", f.metadata.get("metavar"),
+            note = f" {notes[flag]}" if notes and flag in notes else ""
+            found[flag] = EngineFlag(flag, kind, f"With --solver {names}: {text}.{note}", f.metadata.get("metavar"),
                                      "engine_" + flag[2:].replace("-", "_"))
     return sorted(found.values(), key=lambda x: x.name)
 
@@ -154,29 +158,32 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     return tables
 
 
-def engine_knobs(solver: str, flags: Mapping[str, Any], params_file: str | Path | None = None
-                 ) -> tuple[str, EngineParams | None]:
+def engine_knobs(solver: str, flags: Mapping[str, Any], params_file: str | Path | None = None,
+                 defaults: Mapping[str, Any] | None = None) -> tuple[str, EngineParams | None]:
     """The engine to run and its params from the flags given and the ``--params`` file.
 
     ``solver="auto"`` is resolved only when knobs are given (they must fit the engine it
-    picks). Returns ``(engine name or "auto", params or None for the engine's defaults)``.
+    picks). ``defaults``: a command's own defaults of flags (``{"--iterations": 1500}``), for
+    an engine that declares them, below the file and the flags. Returns ``(engine name or
+    "auto", params or None for the engine's defaults)``.
 
     Raises:
         SolveError: a flag the engine does not declare ("--iterations is only for --solver
             heuristic"), a bad params file, or a bad value.
     """
     tables = load_params_file(params_file) if params_file is not None else {}
-    if not flags and not tables:
+    if not flags and not tables and not defaults:
         return solver, None
     name = registry.resolve_engine(solver)
     fields = cli_fields(registry.ENGINES[name].params)
+    base = {fields[flag].name: value for flag, value in (defaults or {}).items() if flag in fields}
     for flag in flags:
         if flag not in fields:
             owners = declaring(flag)
             picked = f" (auto picks {name})" if solver == "auto" else ""
             raise SolveError(f"{flag} is only for --solver {' or '.join(owners)}{picked}; drop {flag} or use "
                              f"--solver {owners[0]}")
-    knobs = {**tables.get(name, {}), **{fields[flag].name: value for flag, value in flags.items()}}
+    knobs = {**base, **tables.get(name, {}), **{fields[flag].name: value for flag, value in flags.items()}}
     if not knobs:
         return name, None
     return name, registry.ENGINES[name].params.from_dict(knobs)

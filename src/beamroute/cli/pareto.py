@@ -1,4 +1,4 @@
-"""``beamroute pareto``: the travel–throughput front of one instance (issue 17)."""
+"""``beamroute pareto``: the travel–throughput front of one instance."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from ..conflicts import CONFLICT_MODELS
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
 from ..io import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
@@ -18,14 +19,30 @@ from .common import (
     Output,
     check_draws_memory,
     check_outputs,
-    check_solver,
     load_instance_or_solution,
     parse_channel_option,
+)
+from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .options import (
+    FORMAT_ALIASES,
+    add_aliases,
+    anytime_help,
+    input_format_option,
+    out_option,
+    params_file_option,
+    resolve_anytime,
+    seed_option,
+    solver_option,
+    time_limit_option,
 )
 
 __all__ = ["pareto_cmd"]
 
 console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
+
+
+#: the default λ grid relative to λ0, for the help
+_REL_LAMBDAS = ", ".join(f"{v:g}" for v in REL_LAMBDAS)
 
 
 def _numbers(text: str | None, option: str) -> tuple[float, ...] | None:
@@ -48,9 +65,10 @@ def _conflict_sweep(text: str) -> tuple[tuple[str, float | None], ...]:
         if not part or part == "none":
             continue
         model, _, thr = part.partition(":")
-        if model not in ("beam_pairs", "main_lobe", "sinr", "cross_cell") or (thr and model != "sinr"):
-            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use main_lobe, beam_pairs, "
-                       "cross_cell or sinr:THRESHOLD_DB, separated by commas (or none)")
+        if model not in (*CONFLICT_MODELS, CROSS_CELL) or (thr and model != "sinr"):
+            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use "
+                       f"{', '.join(m for m in CONFLICT_MODELS if m != 'sinr')}, {CROSS_CELL} or sinr:THRESHOLD_DB, "
+                       "separated by commas (or none)")
         try:
             value = float(thr) if thr else None
         except ValueError:
@@ -61,46 +79,49 @@ def _conflict_sweep(text: str) -> tuple[tuple[str, float | None], ...]:
     return tuple(out)
 
 
-@app.command("pareto")
-def pareto_cmd(
+def _pareto_cmd(
     file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
-    out: Path = typer.Option(..., "--out", "-o", help="Folder for front.csv, points.csv, plans/, front.png."),
+    out: Path = out_option("Folder for front.csv, points.csv, plans/, front.png."),
     lambdas: str | None = typer.Option(
         None, "--lambdas", metavar="λ,λ,…",
         help="λ values of the rate_aware plans, seconds of travel per Mbit lost (default: "
-             f"{', '.join(f'{r:g}' for r in REL_LAMBDAS)} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan)."),
+             f"{_REL_LAMBDAS} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan)."),
     conflict_sweep: str = typer.Option(
         "main_lobe,sinr:20,sinr:10", "--conflict-sweep",
         help="Wider conflict graphs for MP-CA points: main_lobe, beam_pairs, sinr:THRESHOLD_DB, cross_cell "
              "(every pair of different cells), or none."),
-    solver: str = typer.Option("heuristic", "--solver", help="Engine of every plan (heuristic, cpsat for small n)."),
-    iterations: int = typer.Option(1500, "--iterations", min=1, help="Heuristic iterations per plan."),
-    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9,
-                                            help="Seconds per plan for engines other than the heuristic."),
-    seed: int = typer.Option(0, "--seed", help="Solver seed."),
+    solver: str = solver_option(anytime_help()),
+    time_limit: float | None = time_limit_option(None, "Seconds per plan for engines with a time limit (default: "
+                                                       "none; an iteration-capped engine runs its iterations)."),
+    seed: int = seed_option(0, "Solver seed."),
+    params_file: Path | None = params_file_option(),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0,
                                      help="Seed of the one channel draw of every evaluation."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
-    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    fmt: FileFormat = input_format_option(),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
     radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
                                           help="Per-BS path-gain grid (cell_centers [ny,nx,2] m, path_gain "
                                                "[num_bs,ny,nx]) for the rates and the rate_aware weights."),
     channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
+    engine_flags: dict | None = None,
 ) -> None:
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
     draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
-    check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map])  # before the sweep, not after
+    check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map, params_file])  # before the sweep
     model = parse_channel_option(channel)
     if model is not None and radio_map is not None:
         raise fail(f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
                    "give one of them")
     try:
-        check_solver(solver)
+        solver, knobs = engine_knobs(resolve_anytime(solver), engine_flags or {}, params_file,
+                                     defaults={"--iterations": ITERATIONS})
+        iterations = getattr(knobs, "iterations", None)
         settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
                                   conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
-                                  iterations=iterations, time_limit=time_limit, seed=seed,
+                                  iterations=ITERATIONS if iterations is None else iterations, params=knobs,
+                                  time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws,
                                   radio_map=None if radio_map is None else read_radio_map(radio_map),
                                   channel_model=model)
@@ -122,3 +143,13 @@ def pareto_cmd(
                       f"rate {p.rate_mbps:8.2f} Mbit/s ({gain:+6.2f} %)")
     console.print(f"wrote {out / 'front.csv'}, {out / 'front.png'} and {len(written) - 3} plan files")
     raise typer.Exit(EXIT_OK)
+
+
+#: the heuristic's iterations per plan unless --iterations says otherwise
+ITERATIONS = ParetoSettings().iterations
+#: the conflict graph of every pair of nodes of different cells (beyond the library's models)
+CROSS_CELL = "cross_cell"
+
+#: the command: the options above, the engines' knobs and the old --format
+pareto_cmd = app.command("pareto")(add_aliases(add_engine_flags(_pareto_cmd, engine_flags(notes={
+    "--iterations": f"Here: per plan, default {ITERATIONS}."})), FORMAT_ALIASES))

@@ -19,40 +19,52 @@ from ..operations.events import EventError
 from ..solvers import SolveError
 from ..solvers.registry import engine, resolve_engine
 from .app import EXIT_NO_PLAN, app, fail
-from .common import Output, check_outputs, check_solver, emit_text, is_stdout
+from .common import Output, check_outputs, emit_text, is_stdout
+from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .options import (
+    anytime_help,
+    out_option,
+    params_file_option,
+    resolve_anytime,
+    seed_option,
+    solver_option,
+    time_limit_option,
+)
 from .replan_follow import follow
 
 __all__ = ["replan_cmd"]
 
 
-@app.command("replan")
-def replan_cmd(
+def _replan_cmd(
     solution: Path = typer.Argument(..., help="The running plan: a solution file (or an earlier re-plan)."),
     events: Path = typer.Option(..., "--events", "-e", help="Events file (beamroute.events/1); with --follow JSON "
                                 "Lines, one events document or event per line."),
-    out: Path = typer.Option(..., "--out", "-o", help="Where to write the re-planned solution file ('-': standard "
-                             "output, the messages then go to standard error)."),
-    solver: str = typer.Option("heuristic", "--solver", help="Engine for the remaining tasks."),
-    time_limit: float = typer.Option(0.5, "--time-limit", min=1e-9, help="Seconds per re-plan (each event time)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the engine."),
+    out: Path = out_option("Where to write the re-planned solution file ('-': standard output, the messages then go "
+                           "to standard error)."),
+    solver: str = solver_option(anytime_help()),
+    time_limit: float = time_limit_option(0.5, "Seconds per re-plan (each event time)."),
+    seed: int = seed_option(0, "Seed of the engine."),
+    params_file: Path | None = params_file_option(),
     warm: bool = typer.Option(True, "--warm/--no-warm", help="Warm-start from the old order (engines that take it)."),
     follow_: bool = typer.Option(False, "--follow", help="Stay up: read --events as JSON Lines (- for standard input, "
                                  "or a named pipe) and re-plan and rewrite -o after every line."),
+    engine_flags: dict | None = None,
 ) -> None:
     """Freeze what was served or started before the events, re-optimise the rest under the plan's
     scheme and objective, and write the stitched plan; events at several times apply in order."""
     clock = time.perf_counter()
-    check_solver(solver)
+    solver = resolve_anytime(solver)
     if follow_ and is_stdout(out):
         raise fail("--follow rewrites -o after every event line; give a file, not -")
     streamed = follow_ and str(events) == "-"
-    check_outputs([Output("--out", out)], inputs=[solution, None if streamed else events])  # before any work
+    check_outputs([Output("--out", out)], inputs=[solution, None if streamed else events, params_file])
     try:
+        solver, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         data = parse_json(read_text_file(solution, "solution file (beamroute solve --json)"))
         schedule = schedule_from_dict(data)
         problems = file_violations(solution_from_dict(data))  # the plan and every stated number
         evs = () if follow_ else read_events(events)
-    except (ValueError, ReplanError) as exc:
+    except (ValueError, ReplanError, SolveError) as exc:
         raise fail(str(exc)) from None
     if problems:
         more = f" (and {len(problems) - 1} more; see beamroute validate)" if len(problems) > 1 else ""
@@ -65,8 +77,8 @@ def replan_cmd(
         # loaded before the re-plan's clock starts (runtime_s: the re-plan), auto's engine too
         engine(resolve_engine(solver)).prepare()
         if follow_:
-            raise typer.Exit(follow(schedule, data, events, out, solver, time_limit, seed, warm))
-        new = replan(schedule, evs, solver, time_limit, seed, warm)
+            raise typer.Exit(follow(schedule, data, events, out, solver, time_limit, seed, warm, knobs))
+        new = replan(schedule, evs, solver, time_limit, seed, warm, params=knobs)
     except EventError as exc:
         raise fail(str(exc)) from None
     except ReplanError as exc:
@@ -85,6 +97,10 @@ def replan_cmd(
     # with -o -, standard output holds the solution file and nothing else
     with contextlib.redirect_stdout(sys.stderr) if is_stdout(out) else contextlib.nullcontext():
         _report(new, chain, out, clock)
+
+
+#: the command: the options above and the engines' knobs (``--iterations``, …)
+replan_cmd = app.command("replan")(add_engine_flags(_replan_cmd, engine_flags()))
 
 
 def _report(new: Schedule, chain: list[Schedule], out: Path, clock: float) -> None:

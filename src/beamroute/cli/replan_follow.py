@@ -29,6 +29,7 @@ from ..io.operations_json import chain_room, schedule_to_dict
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
 from ..operations.events import EventError
 from ..solvers import SolveError
+from ..solvers.options import EngineParams
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, fail
 from .common import emit_text
 
@@ -120,10 +121,10 @@ def _events(line: str, number: int) -> list:
 
 
 def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str, time_limit: float, seed: int,
-           warm: bool) -> int:
+           warm: bool, params: EngineParams | None = None) -> int:
     """Re-plan ``schedule`` (read from the document ``data``) after every line of ``events`` and
-    rewrite ``out`` each time; returns the exit code (0, or 2 if a line was bad input, else 1 if
-    a re-plan found no plan)."""
+    rewrite ``out`` each time (``params``: the engine's knobs); returns the exit code (0, or 2 if a
+    line was bad input, else 1 if a re-plan found no plan)."""
     console = Console(highlight=False, soft_wrap=True, file=sys.stdout, markup=False)  # paths are text
     known: dict[int, dict] = {id(schedule): data}  # documents already made: each write adds one level
     current, worst = schedule, 0
@@ -141,7 +142,7 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
                 evs = _events(line, number)
                 if (full := chain_room(current, evs)) is not None:
                     raise EventError(f"line {number}", full)
-                new = replan(current, evs, solver, time_limit, seed, warm)
+                new = replan(current, evs, solver, time_limit, seed, warm, params=params)
             except ReplanError as exc:
                 print(f"error: --events line {number}: {_one_line(exc)}; the plan stays as it was", file=sys.stderr)
                 worst = max(worst, EXIT_BAD_INPUT if exc.bad_input else EXIT_NO_PLAN)

@@ -13,6 +13,7 @@ from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail
 from .common import Interference, Output, check_outputs, emit_text, is_stdout
+from .options import interference_option
 
 __all__ = ["report_cmd"]
 
@@ -48,8 +49,7 @@ def report_cmd(
     compare: Path | None = typer.Option(None, "--compare",
                                         help="A second solution file of the same instance, side by side."),
     frames: int = typer.Option(DEFAULT_FRAMES, "--frames", min=2, max=2000, help="Frames of the time slider."),
-    interference: Interference = typer.Option(Interference.all, "--interference",
-                                              help="Interference model of the rates in the task table."),
+    interference: Interference = interference_option("Interference model of the rates in the task table."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws of the rates."),
 ) -> None:
     """Write one self-contained interactive page (plotly, opens offline): the floor, routes, a

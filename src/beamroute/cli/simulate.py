@@ -20,8 +20,9 @@ from ..experiments.runner import make_executor
 from ..instance import MAX_NODES, Instance
 from ..io.atomic import atomic_write_text
 from ..io.inputs import PARSE_COST, read_text_file
-from ..objective import OBJECTIVES, Objective, ObjectiveError
+from ..objective import Objective
 from ..operations.simulate import (
+    REPLAN_ITERATIONS,
     REPLAN_TIME_S,
     SAFETY_CAP_S,
     Arrival,
@@ -36,15 +37,33 @@ from ..plan import Plan
 from ..plotting import plot_timeline, save_figure
 from ..solvers import SolveError, registry
 from ..solvers.options import MAX_SEED, SolveOptions
+from ..solvers.registry import SCHEMES
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, app, fail
 from .common import (
     CHANNEL_HELP,
+    ObjectiveKind,
     Output,
     check_memory,
     check_outputs,
-    check_solver,
     load_instance_or_solution,
     parse_channel_option,
+)
+from .engine_flags import add_engine_flags, engine_flags, engine_knobs
+from .options import (
+    SERVICE_ALIASES,
+    add_aliases,
+    anytime_help,
+    objective_from_options,
+    objective_option,
+    out_option,
+    params_file_option,
+    rate_weight_option,
+    resolve_anytime,
+    seed_option,
+    service_option,
+    solver_option,
+    time_limit_option,
+    weights_option,
 )
 from .reproduce import ExecutorName
 
@@ -172,14 +191,14 @@ def _mean_ci(x: np.ndarray) -> tuple[float, float]:
     return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
 
 
-@app.command("simulate")
-def simulate_cmd(
+def _simulate_cmd(
     instance: Path = typer.Argument(..., help="Instance file (the tasks known at the start of the shift)."),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED,
-                             help="Seed of arrivals, failures, travel and service times (and of each re-plan)."),
-    out: Path = typer.Option(..., "--out", help="Folder for the CSVs, summary and figures."),
-    scheme: str = typer.Option("ca", "--scheme", help="ca or cua; --compare runs several on the same shift."),
-    compare: str | None = typer.Option(None, "--compare", help="Schemes to compare on the same shift, e.g. ca,cua."),
+    seed: int = seed_option(0, "Seed of arrivals, failures, travel and service times (and of each re-plan)."),
+    out: Path = out_option("Folder for the CSVs, summary and figures."),
+    scheme: str = typer.Option(SCHEMES[0], "--scheme",
+                               help=f"{' or '.join(SCHEMES)}; --compare runs several on the same shift."),
+    compare: str | None = typer.Option(None, "--compare",
+                                       help=f"Schemes to compare on the same shift, e.g. {','.join(SCHEMES)}."),
     seeds: int = typer.Option(1, "--seeds", min=1, max=MAX_RUNS,
                               help="Seeds S … S+N−1 (with --compare a 95 % CI over them)."),
     workers: int | None = typer.Option(None, "--workers", min=1,
@@ -188,34 +207,30 @@ def simulate_cmd(
                                           help="local: process pool; dask: Dask distributed; serial: this process."),
     scheduler: str | None = typer.Option(None, "--scheduler",
                                          help="Address of a running Dask scheduler (--executor dask)."),
-    solver: str = typer.Option("heuristic", "--solver", help="Engine of each re-plan."),
-    time_limit: float | None = typer.Option(
-        None, "--time-limit", min=1e-9,
-        help=f"Seconds per re-plan (default {REPLAN_TIME_S:g}; with the heuristic's --iterations a {SAFETY_CAP_S:g} s "
-             "safety cap, so the iterations end each search and the shift does not depend on the machine's load)."),
-    iterations: int = typer.Option(300, "--iterations", min=0,
-                                   help="Heuristic iterations per re-plan (0: only the time limit; not reproducible)."),
+    solver: str = solver_option(anytime_help()),
+    time_limit: float | None = time_limit_option(
+        None, f"Seconds per re-plan (default {REPLAN_TIME_S:g}; with an engine's --iterations a {SAFETY_CAP_S:g} s "
+              "safety cap, so the iterations end each search and the shift does not depend on the machine's load)."),
+    params_file: Path | None = params_file_option(),
     shift: float | None = typer.Option(None, "--shift-s", min=1e-9, help="Shift length, s (default: depot window)."),
     rate: float = typer.Option(0.0, "--rate-per-h", min=0.0, help="Poisson task arrivals per hour."),
     arrivals: Path | None = typer.Option(None, "--arrivals",
                                          help="CSV of arrivals (at_s, x_m, y_m or vertex or at_node, …)."),
     area: str = typer.Option("cells", "--arrival-area", help="cells or collision: where random tasks arrive."),
-    task_service: float = typer.Option(5.0, "--task-service-s", min=1e-9, help="Service of an arriving task, s."),
+    service_s: float = service_option(5.0, "Service time of an arriving task, seconds."),
     task_window: float = typer.Option(1800.0, "--task-window-s", min=1e-9, help="Window length of an arrival, s."),
     travel_cv: float = typer.Option(0.1, "--travel-cv", min=0.0, help="Coefficient of variation of leg times."),
     service_cv: float = typer.Option(0.1, "--service-cv", min=0.0, help="Coefficient of variation of services."),
     failures: float = typer.Option(0.0, "--failures-per-h", min=0.0, help="Each robot's failures per hour."),
     repair: float = typer.Option(300.0, "--repair-s", min=1e-9, help="Mean repair time, s."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Gantt of the shift and rate over time."),
-    objective: str = typer.Option("travel_time", "--objective",
-                                  help="travel_time (the paper's), makespan, weighted (1·travel + 1·makespan) or "
-                                       "rate_aware (travel + λ·Mbit lost, with --rate-weight)."),
-    rate_weight: float | None = typer.Option(None, "--rate-weight", metavar="λ",
-                                             help="With --objective rate_aware: seconds of travel worth one Mbit "
-                                                  "lost to interference."),
+    objective: ObjectiveKind = objective_option(),
+    weights: str = weights_option(),
+    rate_weight: float | None = rate_weight_option(),
     late_weight: float = typer.Option(0.0, "--late-weight", min=0.0,
                                       help="Soft windows: cost per second late of every task (0: hard windows)."),
     channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
+    engine_flags: dict | None = None,
 ) -> None:
     """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
 
@@ -225,27 +240,33 @@ def simulate_cmd(
     do not depend on --workers or --executor. Exit 1 if a run found no plan (after writing the
     others).
     """
-    check_solver(solver)
+    solver = resolve_anytime(solver)
     if seed + seeds - 1 > MAX_SEED:
         raise fail(f"--seeds: the last seed {seed + seeds - 1} is past {MAX_SEED}; lower --seed or --seeds")
-    check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals])  # before any work
+    check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals, params_file])  # before any work
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
-    if not schemes or any(s not in ("ca", "cua") for s in schemes) or len(set(schemes)) < len(schemes):
-        raise fail(f"--{'compare' if compare else 'scheme'}: use ca, cua or ca,cua; got {compare or scheme!r}")
+    if not schemes or any(s not in SCHEMES for s in schemes) or len(set(schemes)) < len(schemes):
+        raise fail(f"--{'compare' if compare else 'scheme'}: use {', '.join(SCHEMES)} or {','.join(SCHEMES)}; got "
+                   f"{compare or scheme!r}")
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
-    _check_objective(objective, rate_weight, late_weight)
+    goal = objective_from_options(objective, weights, rate_weight)
+    _check_late_weight(late_weight)
     parse_channel_option(channel)  # a bad spec: one line naming --channel
+    flags = dict(engine_flags or {})
+    if flags.get("--iterations") == 0:  # no iteration cap: only the time limit
+        flags["--iterations"] = None
     try:
+        solver, knobs = engine_knobs(solver, flags, params_file)
+        options = SolveOptions(time_limit=time_limit, objective=goal)
         inst = load_instance_or_solution(instance)
     except ValueError as exc:
         raise fail(str(exc)) from None
-    given = read_arrivals(arrivals, task_service, inst) if arrivals is not None else None
-    base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=task_service,
+    given = read_arrivals(arrivals, service_s, inst) if arrivals is not None else None
+    base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=service_s,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
-                     repair_s=repair, solver=solver, time_limit=time_limit, iterations=iterations or None,
-                     arrival_area=area, objective=objective, rate_weight=rate_weight or 0.0, late_weight=late_weight,
-                     channel=channel)
+                     repair_s=repair, solver=solver, options=options, params=knobs, arrival_area=area,
+                     late_weight=late_weight, channel=channel)
     _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
     jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
             for sd in range(seed, seed + seeds) for sch in schemes]
@@ -264,19 +285,15 @@ def simulate_cmd(
         raise fail(f"seed {sd} {sch.upper()}: {cause}{also}", EXIT_BAD_INPUT if bad else EXIT_NO_PLAN)
 
 
-def _check_objective(objective: str, rate_weight: float | None, late_weight: float) -> None:
-    """The objective options (``--objective``, ``--rate-weight``, ``--late-weight``); one-line exit 2."""
-    if objective not in OBJECTIVES:
-        raise fail(f"--objective: use {', '.join(OBJECTIVES)}, got {objective!r}")
-    if rate_weight is not None and objective != "rate_aware":
-        raise fail("--rate-weight: only with --objective rate_aware")
-    if objective == "rate_aware":
-        if rate_weight is None:
-            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
-        try:
-            Objective("rate_aware", rate_weight=rate_weight)
-        except ObjectiveError as exc:
-            raise fail(f"--rate-weight: {exc}") from None
+#: the command: the options above, the engines' knobs (``--iterations``: per re-plan, default
+#: :data:`~beamroute.operations.simulate.REPLAN_ITERATIONS`) and the old --task-service-s
+simulate_cmd = app.command("simulate")(add_aliases(add_engine_flags(_simulate_cmd, engine_flags(notes={
+    "--iterations": f"Here: per re-plan, default {REPLAN_ITERATIONS}; 0: only the time limit (not reproducible)."})),
+    SERVICE_ALIASES[1:]))
+
+
+def _check_late_weight(late_weight: float) -> None:
+    """``--late-weight``: a finite cost >= 0 per second late; one-line exit 2."""
     if not (math.isfinite(late_weight) and late_weight >= 0):
         raise fail(f"--late-weight: give a finite cost >= 0 per second late (0: hard windows), got {late_weight!r}")
 

@@ -16,17 +16,19 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..channel import RadioMap
+from ..channel_models import CHANNEL_MODELS
+from ..conflicts import CONFLICT_MODELS
 from ..evaluate import Evaluation, evaluate
+from ..experiments.config import SCENARIOS
 from ..explain import explain
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..io import instance_to_json, read_radio_map
 from ..io.solution_json import solution_to_json
-from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
 from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
+from ..solvers.registry import SCHEMES
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
 from .common import (
@@ -39,7 +41,6 @@ from .common import (
     Scheme,
     build_network,
     check_outputs,
-    check_solver,
     emit_text,
     is_stdout,
     load_instance,
@@ -48,6 +49,24 @@ from .common import (
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
 from .floor import FLOOR_ONLY, generate_on_floor
+from .options import (
+    FORMAT_ALIASES,
+    SERVICE_ALIASES,
+    add_aliases,
+    input_format_option,
+    interference_option,
+    objective_from_options,
+    objective_option,
+    out_option,
+    params_file_option,
+    quiet_option,
+    rate_weight_option,
+    seed_option,
+    service_option,
+    solver_option,
+    time_limit_option,
+    weights_option,
+)
 from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
@@ -61,13 +80,12 @@ _stderr = Console(highlight=False, soft_wrap=True, stderr=True, markup=False)
 EXPLAIN_MAX_N = 25
 
 
-@app.command("generate")
-def generate_cmd(
+def _generate_cmd(
     scenario: Scenario | None = typer.Option(None, "--scenario",
                                              help="A: nodes in the collision area (default); B: all cells."),
     nodes: int | None = typer.Option(None, "--nodes", "-n", min=1, help="Number of visit nodes (default 16)."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Random seed (same seed, same instance)."),
+    seed: int = seed_option(0, "Random seed (same seed, same instance)."),
     layout: str | None = typer.Option(None, "--layout", help="three_cell (paper, default) or hex_grid."),
     rings: int | None = typer.Option(None, "--rings", min=0, help="Rings of the hex_grid layout (default 1: 7 cells)."),
     bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
@@ -88,19 +106,19 @@ def generate_cmd(
     random_tasks: int | None = typer.Option(None, "--random-tasks", min=1, metavar="N",
                                             help="With --floor: N task vertices drawn with --seed."),
     level: str | None = typer.Option(None, "--level", help="With an Open-RMF --floor: the level (default the first)."),
-    service: float = typer.Option(DEFAULTS.service_s, "--service", min=1e-9, help="Service time w_i, seconds."),
+    service_s: float = service_option(DEFAULTS.service_s, "Service time w_i of every visit node, seconds."),
     speed: float = typer.Option(DEFAULTS.speed_mps, "--speed", min=1e-9, help="Robot speed v, m/s."),
-    conflicts: ConflictModel = typer.Option(ConflictModel.beam_pairs, "--conflicts", help="Conflict model."),
+    conflicts: ConflictModel = typer.Option(ConflictModel(CONFLICT_MODELS[0]), "--conflicts", help="Conflict model."),
     threshold_db: float | None = typer.Option(None, "--threshold-db",
                                               help="With --conflicts sinr: the SINR drop that makes a conflict, dB "
                                                    "(default 3)."),
     horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    out: Path = typer.Option(..., "--out", "-o", help="Instance file to write (JSON; - for standard output)."),
+    out: Path = out_option("Instance file to write (JSON; - for standard output)."),
     channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]",
                                        help="With --conflicts sinr: the channel model of the mean path gain "
-                                            "(paper, inf-sl, inf-dl, inf-sh, inf-dh; docs/channels.md)."),
+                                            f"({', '.join(CHANNEL_MODELS)}; docs/channels.md)."),
 ) -> None:
     """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
     JSON (SPEC §8)."""
@@ -110,17 +128,17 @@ def generate_cmd(
         if horizon is not None:
             kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
         if threshold_db is not None:
-            if conflicts is not ConflictModel.sinr:
+            if conflicts.value != "sinr":
                 raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
                            "drop it or use --conflicts sinr")
             kwargs["threshold_db"] = threshold_db
         if channel is not None:
-            if conflicts is not ConflictModel.sinr:
+            if conflicts.value != "sinr":
                 raise fail(f"--channel is a parameter of --conflicts sinr (its mean path gain), not "
                            f"{conflicts.value}; drop it or use --conflicts sinr")
             parse_channel_option(channel)  # a bad spec: one line naming --channel
             kwargs["channel"] = channel
-        params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service, "speed_mps": speed,
+        params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service_s, "speed_mps": speed,
                   **kwargs}
         if floor is not None:
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
@@ -135,12 +153,16 @@ def generate_cmd(
                 params["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
             net = build_network(layout or "three_cell", 1 if rings is None else rings,
                                 DEFAULTS.cell_side_m if cell_side is None else cell_side, beams, bs)
-            inst = generate((scenario or Scenario.A).value, 16 if nodes is None else nodes, robots, seed, network=net,
-                            **params)
+            which = scenario.value if scenario is not None else SCENARIOS[0]
+            inst = generate(which, 16 if nodes is None else nodes, robots, seed, network=net, **params)
         emit_text(out, instance_to_json(inst) + "\n")
     except ValueError as exc:
         raise fail(str(exc)) from None
     (_stderr if is_stdout(out) else console).print(f"wrote {'standard output' if is_stdout(out) else out}: {inst!r}")
+
+
+#: the command: its options and the old spelling of --service-s
+generate_cmd = app.command("generate")(add_aliases(_generate_cmd, SERVICE_ALIASES[:1]))
 
 
 def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
@@ -206,31 +228,6 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _objective_fields(objective: ObjectiveKind, weights: str, rate_weight: float | None = None,
-                      interference: str = "all", radio_map: RadioMap | None = None) -> dict[str, Any]:
-    """``objective=`` (and ``weights=`` for ``weighted``) of :func:`solve` from the options;
-    ``rate_aware`` takes ``--rate-weight`` λ (s per Mbit) and the ``--interference`` mode."""
-    if rate_weight is not None and objective is not ObjectiveKind.rate_aware:
-        raise fail("--rate-weight: only with --objective rate_aware")
-    if objective is ObjectiveKind.rate_aware:
-        if rate_weight is None:
-            raise fail("--objective rate_aware needs --rate-weight λ (seconds of travel per Mbit lost, e.g. 0.001)")
-        try:
-            return {"objective": Objective("rate_aware", rate_weight=rate_weight, interference=interference,
-                                           radio_map=radio_map)}
-        except ObjectiveError as exc:
-            raise fail(f"--rate-weight: {exc}") from None
-    if objective is not ObjectiveKind.weighted:
-        return {"objective": objective.value}
-    try:
-        a, b = (float(v) for v in weights.split(","))
-    except ValueError:
-        raise fail(f"--weights: expected two numbers a,b (e.g. 1,0.5), got {weights!r}") from None
-    if min(a, b) < 0 or a + b <= 0:
-        raise fail(f"--weights: need a, b >= 0 and not both 0, got {weights!r}")
-    return {"objective": objective.value, "weights": (a, b)}
-
-
 def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme: Scheme,
                    json_out: Path | None, plot: Path | None) -> tuple[list[Path], list[str]]:
     """Write ``--json`` and ``--plot``; returns (paths written, what could not be written)."""
@@ -244,7 +241,7 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
         ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
-                       title=f"{'MP-CA' if scheme is Scheme.ca else 'MP-CUA'}: {result.objective:.3f} s")
+                       title=f"{'MP-CA' if scheme.value == 'ca' else 'MP-CUA'}: {result.objective:.3f} s")
         fig = ax.get_figure(root=True)
         assert fig is not None  # plot_plan draws on a figure of its own
         try:
@@ -257,21 +254,16 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
 
 def _solve_cmd(
     file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
-    scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
-    solver: str = typer.Option("auto", "--solver",
-                               help="Engine: auto (a first plan at once, then an exact proof where it is within "
-                                    f"reach, else the best plan in the time), {', '.join(registry.ENGINES)}."),
-    time_limit: float | None = typer.Option(
-        None, "--time-limit", min=1e-9,
-        help="Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can prove, "
-             f"{AUTO_DEFAULT_TIME_LIMIT:g} s)."),
-    seed: int = typer.Option(0, "--seed", help="Solver seed; with --scenario also the instance seed."),
+    scheme: Scheme = typer.Option(Scheme(SCHEMES[0]), "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
+    solver: str = solver_option("a first plan at once, then an exact proof where it is within reach, else the best "
+                                "plan in the time"),
+    time_limit: float | None = time_limit_option(
+        None, "Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can "
+              f"prove, {AUTO_DEFAULT_TIME_LIMIT:g} s)."),
+    seed: int = seed_option(0, "Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
-    params_file: Path | None = typer.Option(
-        None, "--params", metavar="FILE.toml",
-        help="Engine knobs from TOML: a table [ENGINE] of knob = value per engine (unknown knobs are an error); "
-             "the engine flags below win."),
-    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    params_file: Path | None = params_file_option(),
+    fmt: FileFormat = input_format_option(),
     scenario: Scenario | None = typer.Option(None, "--scenario",
                                              help="Generate the instance instead of reading FILE."),
     nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="With --scenario: number of visit nodes."),
@@ -279,17 +271,12 @@ def _solve_cmd(
     allow_wait: bool | None = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
     conflicts: ConflictModel | None = typer.Option(None, "--conflicts",
                                                    help="Recompute the conflict pairs with this model."),
-    objective: ObjectiveKind = typer.Option(ObjectiveKind.travel_time, "--objective", help="What to minimise."),
-    weights: str = typer.Option("1,0", "--weights",
-                                help="With --objective weighted: a,b for a·travel_time + b·makespan."),
-    rate_weight: float | None = typer.Option(
-        None, "--rate-weight", metavar="λ",
-        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference "
-             "(weights follow --interference)."),
+    objective: ObjectiveKind = objective_option(),
+    weights: str = weights_option(),
+    rate_weight: float | None = rate_weight_option(),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds."),
-    interference: Interference = typer.Option(Interference.all, "--interference",
-                                              help="Interference model of the rates."),
+    interference: Interference = interference_option(),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0,
                                      help="Seed of the fading draws of the rate evaluation."),
     radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
@@ -299,13 +286,11 @@ def _solve_cmd(
                                          help="Write the solution file (SPEC §8) here (- for standard output; the "
                                               "plan table then goes to standard error)."),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No live progress line on stderr (it is shown only on a "
-                                                            "terminal)."),
+    quiet: bool = quiet_option("live progress line"),
     engine_flags: dict | None = None,
 ) -> None:
     """Solve MP-CA or MP-CUA on an instance file or a generated scenario and print the plan."""
     try:
-        check_solver(solver)
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
         # before a long solve, not after
@@ -314,10 +299,10 @@ def _solve_cmd(
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
         rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
-        fields = _objective_fields(objective, weights, rate_weight, interference.value, rmap)
+        goal = objective_from_options(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
-                           threads=threads, progress=live.callback, **fields)
+                           threads=threads, progress=live.callback, objective=goal)
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(str(exc)) from None
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
@@ -341,10 +326,10 @@ def _solve_cmd(
 
 
 #: the command: the options above and one per engine knob the engines declare for the CLI
-solve_cmd = app.command("solve")(add_engine_flags(_solve_cmd, engine_flags()))
+solve_cmd = app.command("solve")(add_aliases(add_engine_flags(_solve_cmd, engine_flags()), FORMAT_ALIASES))
 
 
-def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat = FileFormat.json,
+def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat | None = None,
                  max_route_duration: float | None = None) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
@@ -357,8 +342,8 @@ def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat
                 console.print(f"cause      {line}")
             return
     where = str(file) if file is not None else "FILE (write the instance with beamroute generate -o FILE)"
-    if fmt is not FileFormat.json:
-        where += f" --format {fmt.value} --robots {inst.robots}"
+    if fmt is not None and fmt.value != "json":
+        where += f" --input-format {fmt.value} --robots {inst.robots}"
     if max_route_duration is not None:
         where += f" --max-route-duration {max_route_duration:g}"
     console.print(f"cause      not analysed here (n = {inst.n}); run: beamroute explain {where} --scheme {scheme}")

@@ -33,6 +33,7 @@ from .common import (
     load_instance_or_solution,
     parse_channel_option,
 )
+from .options import FORMAT_ALIASES, aliased, input_format_option, interference_option, solver_option, time_limit_option
 
 #: ``evaluate --realisations``: the default number of independent channel realisations, and the most.
 REALISATIONS_DEFAULT = 30
@@ -124,7 +125,7 @@ def evaluate_cmd(
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
     noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
                                           help="Receiver noise figure, dB."),
-    interference: Interference = typer.Option(Interference.all, "--interference"),
+    interference: Interference = interference_option(),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
     radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
                                           help="Per-BS path-gain grid replacing the analytic path loss."),
@@ -264,12 +265,13 @@ def _served_to_dict(ev: ServedEvaluation) -> dict:
 
 
 @app.command("explain")
+@aliased(FORMAT_ALIASES)
 def explain_cmd(
     file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
-    scheme: Scheme = typer.Option(Scheme.ca, "--scheme", help="The problem that has no plan."),
-    solver: str = typer.Option("auto", "--solver", help="Exact engine for the sub-solves."),
-    time_limit: float = typer.Option(10.0, "--time-limit", min=1e-9, help="Limit per sub-solve, seconds."),
-    fmt: FileFormat = typer.Option(FileFormat.json, "--format", help="Input format of FILE."),
+    scheme: Scheme = typer.Option(Scheme("ca"), "--scheme", help="The problem that has no plan."),
+    solver: str = solver_option("the fastest exact engine, for the sub-solves"),
+    time_limit: float = time_limit_option(10.0, "Limit per sub-solve, seconds."),
+    fmt: FileFormat = input_format_option(),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
     max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
                                                     help="Cap on each robot's time away, seconds (as in solve)."),

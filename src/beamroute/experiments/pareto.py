@@ -45,6 +45,7 @@ from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
+from ..solvers.options import EngineParams
 from ..solvers.result import Result, Status
 from ..timing import reversals
 
@@ -74,6 +75,7 @@ class ParetoSettings:
         conflict_sweep: wider conflict graphs for MP-CA, ``(model, threshold_db)``.
         solver: the engine of every plan (``heuristic``: anytime, any n; ``cpsat`` for small n).
         iterations: the heuristic's iterations per plan (deterministic with ``seed``).
+        params: the engine's knobs (``None``: ``iterations`` for the heuristic, else its defaults).
         time_limit: seconds per plan for the other engines (``None``: none).
         seed: solver seed.
         channel_seed: seed of the one channel draw every plan is evaluated with.
@@ -89,6 +91,7 @@ class ParetoSettings:
     conflict_sweep: tuple[tuple[str, float | None], ...] = CONFLICT_SWEEP
     solver: str = "heuristic"
     iterations: int = 1500
+    params: EngineParams | None = None
     time_limit: float | None = None
     seed: int = 0
     channel_seed: int = 0
@@ -193,11 +196,14 @@ def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSetti
     """One plan of the sweep (the heuristic warm-started from ``initial``)."""
     kw: dict = {"objective": objective, "seed": s.seed}
     if s.solver == "heuristic":
-        kw["params"] = {"iterations": s.iterations}
+        kw["params"] = s.params if s.params is not None else {"iterations": s.iterations}
         if initial is not None:
             kw["initial"] = initial.routes
-    elif s.time_limit is not None:
-        kw["time_limit"] = s.time_limit
+    else:
+        if s.params is not None:
+            kw["params"] = s.params
+        if s.time_limit is not None:
+            kw["time_limit"] = s.time_limit
     return solve(instance, scheme, s.solver, **kw)
 
 

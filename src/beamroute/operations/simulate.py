@@ -31,7 +31,7 @@ import dataclasses
 import hashlib
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,7 +43,9 @@ from ..channel_models import ChannelModel, parse_channel
 from ..instance import MAX_NODES, Instance
 from ..objective import Objective
 from ..plan import TIME_TOL, Plan
-from ..solvers import SolveError, solve
+from ..solvers import SolveError, registry, solve
+from ..solvers.options import EngineParams, SolveOptions
+from ..solvers.registry import params_for
 from ..timing import pair_overlaps
 from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
@@ -51,8 +53,8 @@ from .residual import ReplanError
 from .served import evaluate_served
 from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
-__all__ = ["REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob", "simulate", "summary",
-           "run_job", "objective_of", "soft_windows", "check_arrivals"]
+__all__ = ["REPLAN_ITERATIONS", "REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob",
+           "simulate", "summary", "run_job", "objective_of", "soft_windows", "check_arrivals"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,10 @@ class Arrival:
     at_node: int | None = None
 
 
-#: seconds per re-plan of an engine without an iteration cap (``SimParams.time_limit=None``).
+#: iterations per re-plan of an engine with an iteration knob (the heuristic) by default: the
+#: docs' 10-task shifts re-plan in ≈ 0.2 s, the same on every run.
+REPLAN_ITERATIONS = 300
+#: seconds per re-plan of an engine without an iteration cap (``SimParams.options.time_limit=None``).
 REPLAN_TIME_S = 0.3
 #: seconds per re-plan of the heuristic with an iteration cap: only a safety cap. 300 iterations
 #: take ≈ 0.2 s on the docs' 10-task shifts; the cap leaves a margin of ~50× for a loaded machine
@@ -79,7 +84,7 @@ SAFETY_CAP_S = 10.0
 
 @dataclass(frozen=True)
 class SimParams:
-    """The shift.
+    """The shift, and the planner of every (re-)plan as the solve API takes it.
 
     Attributes:
         shift_s: the shift's length, seconds (``None``: the instance's depot window close).
@@ -90,20 +95,21 @@ class SimParams:
         task_service_s, task_window_s: a random arrival's service and window length, seconds.
         travel_cv, service_cv: coefficient of variation of the gamma factor on each leg / service.
         failures_per_h: each robot's failure rate per hour; repair_s: mean repair time, seconds.
-        scheme, solver, time_limit: the planner (per re-plan, seconds; ``None``:
-            :data:`REPLAN_TIME_S`, or with the heuristic's iteration cap the safety cap
-            :data:`SAFETY_CAP_S`, :meth:`replan_time`).
-        iterations: the heuristic's ruin-and-recreate iterations per re-plan (``None``: only the
-            time limit). The shift is the same on every run, whatever the machine's load or the
-            number of workers, only while the time limit never binds: the heuristic's cooling
-            follows the larger of its iteration and its time fraction.
-        objective: what each (re-)plan minimises: ``travel_time`` (the paper's; it happily leaves
-            robots idle), ``makespan`` (spreads the work), ``weighted`` with weights (1, 1), or
-            ``rate_aware`` (travel + ``rate_weight`` · Mbit lost to interference, issue 17).
-        rate_weight: λ of ``rate_aware``, seconds of travel per Mbit lost (0 for the other kinds).
-        late_weight: soft windows (issue 16): every task, the instance's and every arrival, costs
-            this much per second its service starts after its window closes (``0``: hard
-            windows, the instance's own ``late_weight`` if it has one).
+        scheme, solver: the planner's scheme and engine (a registry name or ``auto``).
+        options: the :class:`~beamroute.solvers.SolveOptions` of every plan: ``objective``
+            (what each (re-)plan minimises: ``travel_time``, the paper's, happily leaves robots
+            idle; ``makespan`` spreads the work; ``weighted``; ``rate_aware``), ``time_limit``
+            per re-plan (``None``: :meth:`replan_time`'s rule), ``threads``. Its ``seed`` is
+            replaced by each run's seed.
+        params: the engine's knobs (its params dataclass or a mapping; ``None``: the re-plan
+            defaults, :data:`REPLAN_ITERATIONS` iterations for an engine with an iteration
+            knob, else the engine's defaults). The shift is the same on every run, whatever
+            the machine's load or the number of workers, only while the time limit never
+            binds: the heuristic's cooling follows the larger of its iteration and its time
+            fraction.
+        late_weight: soft windows: every task, the instance's and every arrival, costs this
+            much per second its service starts after its window closes (``0``: hard windows,
+            the instance's own ``late_weight`` if it has one).
         arrival_area: ``cells`` (uniform over all cells, scenario B) or ``collision`` (the
             collision area, scenario A) for random arrivals on a network.
         channel: the propagation model of the realised rates, a spec of
@@ -121,11 +127,9 @@ class SimParams:
     repair_s: float = 300.0
     scheme: str = "ca"
     solver: str = "heuristic"
-    time_limit: float | None = None
+    options: SolveOptions = field(default_factory=SolveOptions)
+    params: EngineParams | Mapping[str, Any] | None = None
     arrival_area: str = "cells"
-    iterations: int | None = 300
-    objective: str = "travel_time"
-    rate_weight: float = 0.0
     late_weight: float = 0.0
     channel: str = "paper"
 
@@ -136,15 +140,32 @@ class SimParams:
         lw = self.late_weight
         if isinstance(lw, bool) or not isinstance(lw, (int, float)) or not (math.isfinite(lw) and lw >= 0):
             raise ValueError(f"late_weight must be a finite cost >= 0 per second late, got {lw!r}")
-        objective_of(self)  # an ObjectiveError (a ValueError) for a bad kind or rate_weight
+        if not isinstance(self.options, SolveOptions):
+            raise ValueError(f"options must be a SolveOptions, got {type(self.options).__name__}")
+        params_for(registry.resolve_engine(self.solver), self.engine_params())  # a SolveError for a bad knob
+
+    def engine_params(self) -> EngineParams | Mapping[str, Any] | None:
+        """The knobs every (re-)plan passes to ``solve(params=…)``: ``params``, or ``None``'s
+        re-plan defaults (see the class)."""
+        if self.params is not None:
+            return self.params
+        cls = registry.engine(registry.resolve_engine(self.solver)).params
+        return {"iterations": REPLAN_ITERATIONS} if "iterations" in {f.name for f in dataclasses.fields(cls)} else None
+
+    @property
+    def iterations(self) -> int | None:
+        """The engine's iteration cap per re-plan (``None``: none, only the time limit)."""
+        knobs = self.engine_params()
+        value = knobs.get("iterations") if isinstance(knobs, Mapping) else getattr(knobs, "iterations", None)
+        return None if value is None else int(value)
 
     def replan_time(self) -> float:
-        """Seconds per re-plan: ``time_limit``, else :data:`SAFETY_CAP_S` for the heuristic with
-        an iteration cap (so the cap, not the clock, ends every search) and :data:`REPLAN_TIME_S`
-        otherwise."""
-        if self.time_limit is not None:
-            return float(self.time_limit)
-        return SAFETY_CAP_S if self.solver == "heuristic" and self.iterations else REPLAN_TIME_S
+        """Seconds per re-plan: ``options.time_limit``, else :data:`SAFETY_CAP_S` for an engine
+        with an iteration cap (so the cap, not the clock, ends every search) and
+        :data:`REPLAN_TIME_S` otherwise."""
+        if self.options.time_limit is not None:
+            return float(self.options.time_limit)
+        return SAFETY_CAP_S if self.iterations else REPLAN_TIME_S
 
 
 @dataclass
@@ -255,8 +276,9 @@ class _Shift:
 
 
 def _knobs(p: SimParams) -> dict:
-    """The engine knobs of a re-plan: the heuristic's iteration cap (deterministic shifts)."""
-    return {"params": {"iterations": p.iterations}} if p.solver == "heuristic" and p.iterations else {}
+    """The engine knobs of a re-plan (``solve(params=…)``), when there are any."""
+    knobs = p.engine_params()
+    return {} if knobs is None else {"params": knobs}
 
 
 def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],
@@ -269,12 +291,8 @@ def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: f
 
 
 def objective_of(p: SimParams) -> Objective:
-    """What every plan and re-plan of the shift minimises (``weighted``: 1 · travel + 1 · makespan).
-
-    Raises:
-        ObjectiveError: an unknown kind, or a ``rate_weight`` out of range or without ``rate_aware``.
-    """
-    return Objective(p.objective, (1.0, 1.0) if p.objective == "weighted" else (1.0, 0.0), rate_weight=p.rate_weight)
+    """What every plan and re-plan of the shift minimises (``p.options.objective``)."""
+    return p.options.objective
 
 
 def soft_windows(instance: Instance, late_weight: float) -> Instance:
@@ -300,7 +318,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     sh = _Shift(instance, p, seed)
     knobs = _knobs(p)
     obj = objective_of(p)
-    res0 = solve(instance, p.scheme, p.solver, time_limit=max(p.replan_time(), 1.0), seed=seed, objective=obj, **knobs)
+    first = dataclasses.replace(p.options, time_limit=max(p.replan_time(), 1.0), seed=seed)
+    res0 = solve(instance, p.scheme, p.solver, first, **knobs)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
