@@ -28,10 +28,20 @@ from ..experiments.report_html import build_report_html
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
 from ..io import atomic_write_text
 from ..io.atomic import atomic_append_text
-from ..solvers import SolveError, registry
+from ..solvers import SolveError
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
-from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option
-from .progress import live_enabled, spinner
+from .common import CHANNEL_HELP, Output, check_memory, check_outputs, parse_channel_option
+from .options import (
+    QUIET_ALIASES,
+    aliased,
+    out_option,
+    quiet_option,
+    seed_option,
+    service_option,
+    solver_option,
+    time_limit_option,
+)
+from .progress import TaskBar, live_enabled, spinner
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
 EXECUTORS = ("local", "dask", "serial")
@@ -66,23 +76,21 @@ def _list(text: str, kind: Callable[[str], Any], name: str, *, allow_empty: bool
 
 
 @app.command("reproduce")
+@aliased(QUIET_ALIASES)
 def reproduce_cmd(
     runs: int = typer.Option(100, "--runs", min=1, help="Monte-Carlo runs per (scenario, n)."),
     sizes: str = typer.Option("12,14,16,18", "--sizes", help="Numbers of visit nodes, comma-separated: 12,14,16,18."),
     scenarios: str = typer.Option("A,B", "--scenarios", help="Scenarios, comma-separated: A,B."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots K."),
-    solver: str = typer.Option("auto", "--solver",
-                               help=f"Engine: auto (fastest exact available), {', '.join(registry.ENGINES)}."),
-    seed: int = typer.Option(2024, "--seed", min=0,
-                             help="Master seed; every instance, channel and tie-break seed derives from it."),
+    solver: str = solver_option("the fastest exact engine available"),
+    seed: int = seed_option(2024, "Master seed; every instance, channel and tie-break seed derives from it."),
     workers: int | None = typer.Option(None, "--workers", min=1, help="Worker processes (default: all cores)."),
-    out: Path = typer.Option(Path("reproduction"), "--out", "-o",
-                             help="Output folder (resumes if it holds finished tasks)."),
+    out: Path = out_option("Output folder (resumes if it holds finished tasks).", Path("reproduction")),
     executor: ExecutorName = typer.Option("local", "--executor",
                                           help="local: process pool; dask: Dask distributed; serial: this process."),
     scheduler: str | None = typer.Option(None, "--scheduler",
                                          help="Address of a running Dask scheduler (--executor dask)."),
-    time_limit: float | None = typer.Option(None, "--time-limit", min=1e-9, help="Time limit per solve, seconds."),
+    time_limit: float | None = time_limit_option(None, "Time limit per solve, seconds."),
     task_timeout: float | None = typer.Option(None, "--task-timeout", min=1e-9,
                                               help="A task running longer is taken to hang: recorded failed, its "
                                                    "worker killed (default 6×time-limit+300 s; none without a "
@@ -106,9 +114,9 @@ def reproduce_cmd(
     sensitivity_service: str = typer.Option("", "--sensitivity-service",
                                             help="Service times (s), comma-separated, of extra sweeps of "
                                                  "--sensitivity-runs runs each (e.g. 15,30); '' for none."),
-    service_s: float = typer.Option(5.0, "--service-s", min=1e-9, help="Service time of every visit node, seconds."),
+    service_s: float = service_option(5.0, "Service time of every visit node, seconds."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures and write the report."),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress (a bar on a terminal)."),
+    quiet: bool = quiet_option("progress (a bar on a terminal, else a line every 30 s)"),
     pareto: bool = typer.Option(False, "--pareto/--no-pareto",
                                 help="Also the travel–throughput front of the first --pareto-runs runs of every "
                                      "cell (beamroute pareto, heuristic), its mean in the report."),
@@ -122,7 +130,6 @@ def reproduce_cmd(
     Every finished task is written at once to OUT/tasks/<hash>.json; running the same command
     again skips them, so an interrupted run resumes. Exit code 1 if some task failed.
     """
-    check_solver(solver)
     check_outputs([Output("--out", out, "folder")])
     parse_channel_option(channel)  # a bad spec: one line naming --channel
     try:
@@ -144,7 +151,7 @@ def reproduce_cmd(
                  f"{len(config.scenarios)} scenario(s) up to n = {max(config.sizes)} with {config.draws} draws on "
                  f"{local} worker(s)", "lower --sizes, --runs, --draws or --workers")
     code = run_reproduce(config, out, executor=executor, workers=workers, scheduler=scheduler,
-                         progress=progress, figures=figures, sensitivity_runs=sensitivity_runs,
+                         progress=not quiet, figures=figures, sensitivity_runs=sensitivity_runs,
                          sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=services,
                          task_timeout=task_timeout,
                          pareto=(pareto_runs, pareto_iterations) if pareto else None,
@@ -191,7 +198,8 @@ def run_reproduce(config: SweepConfig, out: Path, *, executor: str = "local", wo
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    sweep = partial(run_sweep, out=out, executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+    sweep = partial(run_sweep, out=out, executor=executor, workers=workers, scheduler=scheduler,
+                    progress=TaskBar.for_sweep(progress),
                     task_timeout=task_timeout)
     try:
         outcome = sweep(config)

@@ -29,17 +29,14 @@ import json
 import math
 import multiprocessing
 import os
-import sys
 import time
 from collections.abc import Callable, Generator, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
-
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from ..io.atomic import atomic_write_text
 from .config import SweepConfig, Task
@@ -52,6 +49,7 @@ __all__ = [
     "SerialExecutor",
     "make_executor",
     "run_sweep",
+    "SweepProgress",
     "SweepOutcome",
     "load_records",
     "records_to_rows",
@@ -296,59 +294,13 @@ def _failed(task: Task, exc: BaseException) -> Record:
 
 
 # ------------------------------------------------------------------ progress
-class _Progress:
-    """A rich progress bar on a terminal; a plain line every ``every`` seconds otherwise."""
+class SweepProgress(Protocol):
+    """What :func:`run_sweep` reports progress to: ``progress(label, total, done)`` opens a
+    report of ``total`` tasks of which ``done`` are already finished (resumed); it is a context
+    manager whose value is called ``advance(done, failed)`` after every task. The command
+    line's bar (:class:`beamroute.cli.progress.TaskBar`) is one; the library draws nothing."""
 
-    def __init__(self, total: int, done: int, enabled: bool, label: str, every: float = 30.0) -> None:
-        self.total, self.done, self.start_done = total, done, done
-        self.enabled, self.every, self.label = enabled, every, label
-        self.t0 = self.last = time.perf_counter()
-        self.failed = 0
-        self._bar = None
-        if enabled:
-            console = Console(stderr=True)
-            if console.is_terminal:
-                self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                     TextColumn("{task.fields[rate]}"), TextColumn("ETA"), TimeRemainingColumn(),
-                                     TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("{task.fields[failed]}"),
-                                     console=console, transient=False)
-                self._bar.start()
-                self._id = self._bar.add_task(label, total=total, completed=done, rate="", failed="")
-            else:
-                self._line(force=True)
-
-    def _rate(self) -> float:
-        dt = time.perf_counter() - self.t0
-        return (self.done - self.start_done) / dt if dt > 0 else 0.0
-
-    def _line(self, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not force and now - self.last < self.every and self.done < self.total:
-            return
-        self.last = now
-        self._printed = self.done
-        rate = self._rate()
-        eta = (self.total - self.done) / rate if rate > 0 else math.inf
-        eta_s = "?" if not math.isfinite(eta) else time.strftime("%H:%M:%S", time.gmtime(eta))
-        print(f"{self.label}: {self.done}/{self.total} tasks, {rate:.2f} tasks/s, ETA {eta_s}, "
-              f"elapsed {now - self.t0:.0f} s, failed {self.failed}", file=sys.stderr, flush=True)
-
-    def advance(self, failed: bool) -> None:
-        self.done += 1
-        self.failed += int(failed)
-        if not self.enabled:
-            return
-        if self._bar is not None:
-            self._bar.update(self._id, completed=self.done, rate=f"{self._rate():.2f} tasks/s",
-                             failed=f"failed {self.failed}" if self.failed else "")
-        else:
-            self._line()
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-        elif self.enabled and getattr(self, "_printed", None) != self.done:
-            self._line(force=True)
+    def __call__(self, label: str, total: int, done: int) -> AbstractContextManager[Callable[[int, int], None]]: ...
 
 
 # ------------------------------------------------------------------ the sweep
@@ -373,12 +325,15 @@ def run_sweep(
     executor: str | Executor = "local",
     workers: int | None = None,
     scheduler: str | None = None,
-    progress: bool = True,
+    progress: SweepProgress | None = None,
     csv_name: str = "results.csv",
     label: str = "reproduce",
     task_timeout: float | None = None,
 ) -> SweepOutcome:
     """Run (or resume) a sweep into ``out``; write ``out/tasks/*.json`` and ``out/<csv_name>``.
+
+    ``progress``: where to report each finished task (:class:`SweepProgress`; ``None`` or
+    ``False``: nowhere), under ``label``.
 
     ``task_timeout``: seconds after which a running task counts as hung and is recorded failed
     (local pool); default ``6 × time_limit + 300`` with a solver time limit, else no watchdog
@@ -398,21 +353,20 @@ def run_sweep(
             todo.append(t)
     skipped = len(records)
     t0 = time.perf_counter()
-    bar = _Progress(len(tasks), skipped, progress, label)
     failed = 0
     if task_timeout is None:
         task_timeout = 6 * config.time_limit + 300 if config.time_limit else None
     ex = make_executor(executor, workers, scheduler, task_timeout) if isinstance(executor, str) else executor
+    report = progress(label, len(tasks), skipped) if progress else nullcontext(lambda done, failed: None)
     try:
-        for t, res in ex.run(run_task, todo):
-            rec = res if isinstance(res, dict) else _failed(t, res)
-            atomic_write_text(task_path(out, t), json.dumps(rec, indent=1, sort_keys=True) + "\n")
-            records[t.key()] = rec
-            bad = rec.get("state") != "done"
-            failed += int(bad)
-            bar.advance(bad)
+        with report as advance:
+            for t, res in ex.run(run_task, todo):
+                rec = res if isinstance(res, dict) else _failed(t, res)
+                atomic_write_text(task_path(out, t), json.dumps(rec, indent=1, sort_keys=True) + "\n")
+                records[t.key()] = rec
+                failed += int(rec.get("state") != "done")
+                advance(len(records), failed)
     finally:
-        bar.close()
         if isinstance(executor, str):
             ex.close()
     wall = time.perf_counter() - t0
