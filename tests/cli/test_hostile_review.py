@@ -142,8 +142,8 @@ def test_solomon_file_is_read_once(capsys):
     os.write(w, SOLOMON.encode())
     os.close(w)
     try:
-        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--input-format", "solomon", "-k", "2", "--solver", "cpsat",
-                             "-q"], capsys)
+        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--input-format", "solomon", "-k", "2", "--solver",
+                                "cpsat", "-q"], capsys)
     finally:
         os.close(r)
     assert code == 0 and "optimal" in out

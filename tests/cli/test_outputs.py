@@ -235,7 +235,7 @@ def test_failed_task_write_in_reproduce_is_one_line(tmp_path, capsys, monkeypatc
     out = tmp_path / "rep"
     code = main(["reproduce", "--out", str(out), "--runs", "1", "--sizes", "3", "--scenarios", "A", "--robots", "2",
                  "--solver", "cpsat", "--executor", "serial", "--sensitivity-runs", "0", "--no-figures",
-                 "--no-progress", "--noise-figures", ""])
+                 "-q", "--noise-figures", ""])
     assert "No space left on device" in _one_error(capsys, code)
     assert os.listdir(out / "tasks") == []
 
@@ -269,7 +269,7 @@ def test_reproduce_outputs_follow_umask(tmp_path, capsys, umask, mask):
     umask(mask)
     out = tmp_path / "rep"
     code = main(["reproduce", "--out", str(out), "--runs", "1", "--sizes", "3", "--scenarios", "A", "--robots", "2",
-                 "--solver", "cpsat", "--executor", "serial", "--sensitivity-runs", "0", "--no-progress",
+                 "--solver", "cpsat", "--executor", "serial", "--sensitivity-runs", "0", "-q",
                  "--noise-figures", ""])
     assert code == 0, capsys.readouterr()
     written = [p for p in out.rglob("*") if p.is_file()]

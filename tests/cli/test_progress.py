@@ -15,7 +15,8 @@ import pytest
 from rich.console import Console
 
 from beamroute import generate, write_instance
-from beamroute.cli.progress import SolveProgress, frame_bar, live_enabled, status_line
+from beamroute.cli.progress import SolveProgress, TaskBar, frame_bar, live_enabled, status_line
+from beamroute.experiments import SweepConfig, run_sweep
 from beamroute.solvers import ProgressEvent
 
 SRC = Path(__file__).resolve().parents[2] / "src"
@@ -43,6 +44,50 @@ def test_enabled_progress_records_and_renders():
         assert live.callback is live
         live(ProgressEvent(0.4, "heuristic", 61.5, None, 40))
         assert "best 61.500" in str(live.__rich__()) and live.events == 1
+
+
+def test_task_bar_off_a_terminal_prints_a_plain_line_at_start_and_end(capsys):
+    with TaskBar("sweep", 4, 1, console=Console(file=io.StringIO())) as advance:
+        advance(2, 0)  # within 30 s of the start: no line
+        advance(4, 1)  # the last task: a line
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2 and lines[0].startswith("sweep: 1/4 tasks") and lines[0].endswith("failed 0")
+    assert lines[1].startswith("sweep: 4/4 tasks") and lines[1].endswith("failed 1")
+    with TaskBar("quiet", 4, enabled=False) as advance:
+        advance(4, 0)
+    with TaskBar("frames", 4, console=Console(file=io.StringIO()), plain_every=None) as advance:
+        advance(4, 0)
+    assert capsys.readouterr().err == ""
+
+
+def test_task_bar_on_a_terminal_draws_the_counts():
+    out = io.StringIO()
+    with TaskBar("sweep", 3, console=Console(file=out, force_terminal=True, width=120)) as advance:
+        advance(3, 1)
+    assert "3/3" in out.getvalue() and "failed 1" in out.getvalue()
+
+
+def test_run_sweep_reports_to_the_progress_it_is_given(tmp_path, capsys):
+    seen: list[tuple] = []
+
+    class Recorder:
+        def __init__(self, label: str, total: int, done: int) -> None:
+            seen.append(("open", label, total, done))
+
+        def __enter__(self):
+            return lambda done, failed: seen.append((done, failed))
+
+        def __exit__(self, *exc) -> None:
+            seen.append(("close",))
+
+    cfg = SweepConfig(runs=1, sizes=(4,), scenarios=("A",), solver="brute")
+    run_sweep(cfg, tmp_path, executor="serial", progress=Recorder, label="x")
+    assert seen == [("open", "x", 1, 0), (1, 0), ("close",)]
+    seen.clear()
+    run_sweep(cfg, tmp_path, executor="serial", progress=Recorder, label="x")  # resumed: nothing left to run
+    assert seen == [("open", "x", 1, 1), ("close",)]
+    run_sweep(cfg, tmp_path, executor="serial")  # the library itself draws nothing
+    assert capsys.readouterr().err == ""
 
 
 @pytest.mark.slow

@@ -38,7 +38,7 @@ def test_choices_reach_the_sweep_and_the_logged_command(tmp_path):
     out = tmp_path / "r"
     code = main(["reproduce", "--runs", "1", "--sizes", "5", "--scenarios", "A", "--solver", "brute",
                  "--executor", "serial", "--conflicts", "main_lobe", "--tie-break", "solver",
-                 "--sensitivity-runs", "1", "--sensitivity-conflicts", "sinr", "--no-figures", "--no-progress",
+                 "--sensitivity-runs", "1", "--sensitivity-conflicts", "sinr", "--no-figures", "-q",
                  "--out", str(out)])
     assert code == 0
     (log,) = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]

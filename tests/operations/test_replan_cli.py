@@ -147,9 +147,9 @@ def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsy
 
 def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypatch):
     # runtime_s is the re-plan's time: with --solver auto the resolved engine's library used to be
-    # imported inside it (0.4-0.5 s of CP-SAT import on a 0.05 s re-plan)
+    # imported inside it (0.4-0.5 s of CP-SAT import on a 0.05 s re-plan, when auto was CP-SAT)
     import beamroute.cli.replan as cli_replan
-    from beamroute.solvers.registry import resolve_engine
+    from beamroute.cli.options import anytime_engine
 
     prepared: list[str] = []
     real = cli_replan.engine
@@ -161,4 +161,4 @@ def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypa
     monkeypatch.setattr(cli_replan, "engine", spy)
     assert main(["replan", str(files / "plan.json"), "--events", str(files / "ev.json"), "-o",
                  str(tmp_path / "x.json"), "--solver", "auto", "--time-limit", "2"]) == 0
-    assert prepared == [resolve_engine("auto")]
+    assert prepared == [anytime_engine()]  # replan's auto: the anytime engine

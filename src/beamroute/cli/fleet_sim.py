@@ -22,11 +22,13 @@ from ..fleet_link.wire import check_level, parse_broker
 from ..io.export.vda5050 import check_serials
 from .app import app, fail
 from .common import load_instance
+from .options import Alias, aliased, out_option, seed_option
 
 __all__ = ["fleet_sim_cmd"]
 
 
 @app.command("fleet-sim")
+@aliased([Alias("--log", "--out", "log", Path)])
 def fleet_sim_cmd(
     mqtt: str = typer.Option(..., "--mqtt", metavar="URL", help="The broker: mqtt://HOST:PORT (mqtts:// for TLS)."),
     manufacturer: str = typer.Option(..., "--manufacturer", help="The vehicles' manufacturer (a topic level)."),
@@ -34,7 +36,7 @@ def fleet_sim_cmd(
                                 "instance's robot order (robot k drives at robot k's speed)."),
     instance: Path = typer.Option(..., "--instance", help="The instance file (beamroute.instance/1): speeds, starts."),
     speedup: float = typer.Option(1.0, "--speedup", min=0.01, max=1000.0, help="Simulated seconds per wall second."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the client ids."),
+    seed: int = seed_option(0, "Seed of the client ids."),
     fail_at: list[str] = typer.Option([], "--fail", metavar="SERIAL@T", help="That vehicle stops T simulated "
                                       "seconds after its first order and reports a FATAL error (repeatable)."),
     interface: str = typer.Option("uagv", "--interface", help="The topics' interface name."),
@@ -42,7 +44,7 @@ def fleet_sim_cmd(
     username: str | None = typer.Option(None, "--username", help="Broker user name."),
     password_file: Path | None = typer.Option(None, "--password-file", help="A file holding the broker password."),
     ca_file: Path | None = typer.Option(None, "--ca-file", help="CA certificates for mqtts:// (default: system)."),
-    log: Path | None = typer.Option(None, "--log", help="JSON Lines of what the vehicles did (default: stdout)."),
+    log: Path | None = out_option("JSON Lines of what the vehicles did (default: stdout).", None),
     duration: float | None = typer.Option(None, "--duration", min=0.0, help="Stop after this many wall seconds."),
 ) -> None:
     """Virtual AGVs: accept orders and updates, drive, serve, publish state, connection, factsheet."""

@@ -15,6 +15,7 @@ import typer
 from ..fleet_link.wire import check_level, parse_broker
 from ..service.config import CONFIG_ENV, DEFAULT_PORT, ConfigError, ServiceConfig
 from .app import app, fail
+from .options import time_limit_option
 
 __all__ = ["serve_cmd"]
 
@@ -32,8 +33,7 @@ def serve_cmd(
     max_nodes: int = typer.Option(1000, "--max-nodes", min=1, help="Largest instance, visit nodes (422)."),
     max_time_limit: float = typer.Option(300.0, "--max-time-limit", min=1e-3, help="Longest solve a request may "
                                          "ask for, seconds (422)."),
-    time_limit: float = typer.Option(10.0, "--time-limit", min=1e-3, help="A plan's solve time when the request "
-                                     "gives none, seconds."),
+    time_limit: float = time_limit_option(10.0, "A plan's solve time when the request gives none, seconds."),
     replan_time_limit: float = typer.Option(0.3, "--replan-time-limit", min=1e-3, help="A re-plan's engine time "
                                             "when the request gives none, seconds."),
     max_jobs: int = typer.Option(64, "--max-jobs", min=1, help="Solves queued or running at once; more is 429."),
