@@ -88,9 +88,16 @@ def time_limit_option(default: float | None, help: str) -> Any:
     return typer.Option(default, "--time-limit", min=1e-9, metavar="SECONDS", help=help)
 
 
+def _check_seed(value: int) -> int:
+    if not 0 <= value <= MAX_SEED:
+        raise fail(f"--seed: give a whole number in [0, {MAX_SEED}] (the engines' seed range), got {value}")
+    return value
+
+
 def seed_option(default: int = 0, help: str = "Solver seed.") -> Any:
-    """``--seed N``, a whole number in the engines' seed range ``[0, MAX_SEED]``."""
-    return typer.Option(default, "--seed", min=0, max=MAX_SEED, help=help)
+    """``--seed N``, a whole number in the engines' seed range ``[0, MAX_SEED]`` (checked while
+    the command line is parsed; one line naming the range)."""
+    return typer.Option(default, "--seed", metavar="N", callback=_check_seed, help=f"{help} [0, {MAX_SEED}]")
 
 
 def objective_option() -> Any:
