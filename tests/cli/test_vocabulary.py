@@ -18,8 +18,9 @@ import beamroute.cli.simulate as cli_simulate
 from beamroute import generate
 from beamroute.cli import main
 from beamroute.cli.app import COMMANDS, app
-from beamroute.cli.options import AUTO, Alias, add_aliases, anytime_engine, resolve_anytime
+from beamroute.cli.options import Alias, add_aliases
 from beamroute.cli.pareto import _conflict_sweep
+from beamroute.cli.solve_options import AUTO, anytime_engine, resolve_anytime
 from beamroute.conflicts import CONFLICT_MODELS
 from beamroute.io import read_instance, write_instance
 from beamroute.solvers import registry

@@ -149,7 +149,7 @@ def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypa
     # runtime_s is the re-plan's time: with --solver auto the resolved engine's library used to be
     # imported inside it (0.4-0.5 s of CP-SAT import on a 0.05 s re-plan, when auto was CP-SAT)
     import beamroute.cli.replan as cli_replan
-    from beamroute.cli.options import anytime_engine
+    from beamroute.cli.solve_options import anytime_engine
 
     prepared: list[str] = []
     real = cli_replan.engine

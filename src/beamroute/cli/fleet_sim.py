@@ -22,7 +22,8 @@ from ..fleet_link.wire import check_level, parse_broker
 from ..io.export.vda5050 import check_serials
 from .app import app, fail
 from .common import load_instance
-from .options import Alias, aliased, out_option, seed_option
+from .options import Alias, aliased, out_option
+from .solve_options import seed_option
 
 __all__ = ["fleet_sim_cmd"]
 

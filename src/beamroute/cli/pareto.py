@@ -23,17 +23,15 @@ from .common import (
     parse_channel_option,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
-from .options import (
+from .options import add_aliases, out_option, time_limit_option
+from .solve_options import (
     FORMAT_ALIASES,
-    add_aliases,
     anytime_help,
     input_format_option,
-    out_option,
     params_file_option,
     resolve_anytime,
     seed_option,
     solver_option,
-    time_limit_option,
 )
 
 __all__ = ["pareto_cmd"]

@@ -21,16 +21,9 @@ from ..solvers.registry import engine, resolve_engine
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, emit_text, is_stdout
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
-from .options import (
-    anytime_help,
-    out_option,
-    params_file_option,
-    resolve_anytime,
-    seed_option,
-    solver_option,
-    time_limit_option,
-)
+from .options import out_option, time_limit_option
 from .replan_follow import follow
+from .solve_options import anytime_help, params_file_option, resolve_anytime, seed_option, solver_option
 
 __all__ = ["replan_cmd"]
 

@@ -13,7 +13,7 @@ from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail
 from .common import Interference, Output, check_outputs, emit_text, is_stdout
-from .options import interference_option
+from .solve_options import interference_option
 
 __all__ = ["report_cmd"]
 

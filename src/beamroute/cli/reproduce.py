@@ -31,17 +31,9 @@ from ..io.atomic import atomic_append_text
 from ..solvers import SolveError
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import CHANNEL_HELP, Output, check_memory, check_outputs, parse_channel_option
-from .options import (
-    QUIET_ALIASES,
-    aliased,
-    out_option,
-    quiet_option,
-    seed_option,
-    service_option,
-    solver_option,
-    time_limit_option,
-)
+from .options import QUIET_ALIASES, aliased, out_option, quiet_option, service_option, time_limit_option
 from .progress import TaskBar, live_enabled, spinner
+from .solve_options import seed_option, solver_option
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
 EXECUTORS = ("local", "dask", "serial")

@@ -49,23 +49,19 @@ from .common import (
     parse_channel_option,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
-from .options import (
-    SERVICE_ALIASES,
-    add_aliases,
+from .options import SERVICE_ALIASES, add_aliases, out_option, service_option, time_limit_option
+from .reproduce import ExecutorName
+from .solve_options import (
     anytime_help,
     objective_from_options,
     objective_option,
-    out_option,
     params_file_option,
     rate_weight_option,
     resolve_anytime,
     seed_option,
-    service_option,
     solver_option,
-    time_limit_option,
     weights_option,
 )
-from .reproduce import ExecutorName
 
 __all__ = ["simulate_cmd"]
 

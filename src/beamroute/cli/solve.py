@@ -49,25 +49,20 @@ from .common import (
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
 from .floor import FLOOR_ONLY, generate_on_floor
-from .options import (
+from .options import SERVICE_ALIASES, add_aliases, out_option, quiet_option, service_option, time_limit_option
+from .progress import SolveProgress, live_enabled
+from .solve_options import (
     FORMAT_ALIASES,
-    SERVICE_ALIASES,
-    add_aliases,
     input_format_option,
     interference_option,
     objective_from_options,
     objective_option,
-    out_option,
     params_file_option,
-    quiet_option,
     rate_weight_option,
     seed_option,
-    service_option,
     solver_option,
-    time_limit_option,
     weights_option,
 )
-from .progress import SolveProgress, live_enabled
 
 __all__ = ["generate_cmd", "solve_cmd", "EXPLAIN_MAX_N"]
 

@@ -33,7 +33,8 @@ from .common import (
     load_instance_or_solution,
     parse_channel_option,
 )
-from .options import FORMAT_ALIASES, aliased, input_format_option, interference_option, solver_option, time_limit_option
+from .options import aliased, time_limit_option
+from .solve_options import FORMAT_ALIASES, input_format_option, interference_option, solver_option
 
 #: ``evaluate --realisations``: the default number of independent channel realisations, and the most.
 REALISATIONS_DEFAULT = 30
