@@ -142,7 +142,8 @@ class SimParams:
             raise ValueError(f"late_weight must be a finite cost >= 0 per second late, got {lw!r}")
         if not isinstance(self.options, SolveOptions):
             raise ValueError(f"options must be a SolveOptions, got {type(self.options).__name__}")
-        params_for(registry.resolve_engine(self.solver), self.engine_params())  # a SolveError for a bad knob
+        if self.params is not None:  # a SolveError for a bad knob, up front (a params object: its type)
+            params_for(registry.resolve_engine(self.solver), self.params)
 
     def engine_params(self) -> EngineParams | Mapping[str, Any] | None:
         """The knobs every (re-)plan passes to ``solve(params=…)``: ``params``, or ``None``'s
