@@ -83,7 +83,7 @@ def test_input_format_and_output_format_are_two_words(helps):
 
 def test_engine_flags_on_every_command_that_runs_an_engine(helps):
     flags = {f for e in registry.ENGINES.values() for f in
-             (fl.metadata.get("cli") for fl in e.params.__dataclass_fields__.values()) if f}
+             (fl.metadata.get("cli") for _, fl in e.params.knobs().values()) if f}
     assert flags
     for name in ("solve", "replan", "simulate", "pareto"):
         assert flags <= _options(helps[name]), name
@@ -168,7 +168,7 @@ def test_simulate_engine_flags_and_objective_group(tmp_path, capsys, monkeypatch
     assert p.iterations is None and p.replan_time() == 0.7  # 0: no iteration cap
     assert p.options.objective.kind == "weighted" and p.options.objective.weights == (1.0, 2.0)
     main([*base, "--no-improvement", "5"])
-    assert seen[-1].params.iterations is None and seen[-1].params.params.no_improvement == 5
+    assert seen[-1].params.iterations is None and seen[-1].params.params.budget.no_improvement == 5
     capsys.readouterr()
     assert main([*base, "--solver", "brute", "--iterations", "5"]) == 2
     err = capsys.readouterr().err

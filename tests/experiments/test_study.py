@@ -168,7 +168,7 @@ def test_the_sweep_holds_solve_options_and_engine_params():
     assert (timed.time_limit, timed.solver_seed) == (2.0, 3)
     assert {"time_limit": 2.0, "solver_seed": 3}.items() <= timed.result_params().items()
     knobs = SweepConfig(runs=1, sizes=(6,), scenarios=("A",), solver="heuristic", params=LNSParams(iterations=40))
-    assert knobs.result_params()["params"]["iterations"] == 40
+    assert knobs.result_params()["params"]["budget"]["iterations"] == 40
     assert Task("A", 6, 0, knobs).key() != Task("A", 6, 0, plain).key()
     json.dumps(knobs.to_dict())  # the runs log takes it
     rec = run_task(Task("A", 6, 0, knobs))
