@@ -34,7 +34,7 @@ import beamroute as br
 from beamroute.fleet_link.link import conflict_pairs
 from beamroute.fleet_link.record import Recorder, check_wire
 from beamroute.fleet_link.wire import parse_broker
-from beamroute.io import instance_to_dict
+from beamroute.formats import instance_to_dict
 
 
 def free_port() -> int:

@@ -9,7 +9,7 @@ aisle without a speed limit, aisles are limited to 1.5 m/s and the short links b
 Parts (``--parts``):
 
 * ``build`` — building the instance with ``--tasks`` task vertices drawn with ``--seed``
-  (:func:`beamroute.io.floor_instance.floor_instance`: the lane graph, Dijkstra from the depot and
+  (:func:`beamroute.formats.floor_instance.floor_instance`: the lane graph, Dijkstra from the depot and
   task vertices only, the hex cells covering the floor, the conflict pairs, the validated
   instance), median of ``--repeats``; beside it, in the same process, the same instance with
   euclidean travel (the baseline). Issue 15 asks for ≤ 2 s.
@@ -33,8 +33,8 @@ import time
 
 import numpy as np
 
-from beamroute.io.floor_instance import floor_instance
-from beamroute.io.floors import FloorGraph
+from beamroute.formats.floor_instance import floor_instance
+from beamroute.formats.floors import FloorGraph
 from beamroute.plan import validate
 from beamroute.solvers import solve
 

@@ -227,7 +227,7 @@ def part_bound(args) -> list[dict]:
 
 
 def part_solomon(args) -> list[dict]:
-    from beamroute.io import read_solomon, read_vrplib_solution
+    from beamroute.formats import read_solomon, read_vrplib_solution
 
     rows = []
     d = Path(args.solomon_dir)

@@ -1,5 +1,5 @@
 """Peak memory and time of each reader per byte of its file: the numbers behind
-``beamroute.io.inputs.PARSE_COST`` (``docs/formats.md``, "Reading").
+``beamroute.formats.inputs.PARSE_COST`` (``docs/formats.md``, "Reading").
 
 Each case writes a large file of one format, reads it in a fresh process and reports the peak
 RSS above the process's baseline (imports done; Linux: ``VmHWM`` reset through
@@ -19,8 +19,8 @@ import numpy as np
 
 READ = """
 import sys, time, warnings
-from beamroute.io.floors import read_floor
-from beamroute.io import read_instance, read_solution
+from beamroute.formats.floors import read_floor
+from beamroute.formats import read_instance, read_solution
 import yaml
 def status(key):
     for line in open("/proc/self/status"):
@@ -68,7 +68,7 @@ def csv(path: Path, m: int) -> None:
 
 def instance(path: Path, n: int) -> None:
     from beamroute import generate
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     write_instance(path, generate("B", n, 10, seed=0))
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from beamroute import generate, hex_grid, solve
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
 
 KINDS = ("new_task", "delay", "robot_down", "robot_up", "cancel_task", "window")

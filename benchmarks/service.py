@@ -34,9 +34,9 @@ import httpx
 import numpy as np
 
 from beamroute import generate, hex_grid
-from beamroute.io import instance_to_dict
-from beamroute.io.operations_json import file_violations
-from beamroute.io.solution_json import solution_from_dict
+from beamroute.formats import instance_to_dict
+from beamroute.formats.operations_json import file_violations
+from beamroute.formats.solution_json import solution_from_dict
 
 
 def _port() -> int:

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from beamroute import generate, hex_grid, solve
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 
 BEAMROUTE = [sys.executable, "-m", "beamroute"]
 

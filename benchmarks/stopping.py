@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from beamroute import generate, solve
-from beamroute.io import write_instance
+from beamroute.formats import write_instance
 
 ENGINES = ("milp", "cpsat", "heuristic", "brute")
 
@@ -45,7 +45,7 @@ def _instance(engine: str, n: int, seed: int):
 _CHILD = """
 import json, sys, time
 from beamroute import solve
-from beamroute.io import read_instance
+from beamroute.formats import read_instance
 from beamroute.solvers.registry import engine
 inst = read_instance(sys.argv[1])
 t_import = time.perf_counter()

@@ -1,5 +1,5 @@
 """A file object that fails part-way as a full disk or a lost permission does (the atomic-write
-tests of tests/io/test_atomic.py and tests/cli/test_outputs.py)."""
+tests of tests/formats/test_atomic.py and tests/cli/test_outputs.py)."""
 
 from __future__ import annotations
 

@@ -28,8 +28,8 @@ import numpy as np
 
 from beamroute import Instance, InstanceError, InstanceWarning, generate, hex_grid, three_cell
 from beamroute.evaluate import evaluate
-from beamroute.io.instance_json import parse_json
-from beamroute.io.solution_json import (
+from beamroute.formats.instance_json import parse_json
+from beamroute.formats.solution_json import (
     GAP_TOL,
     ROUNDING_S,
     claim_tol,

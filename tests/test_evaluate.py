@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from beamroute import ChannelParams, Instance, Plan, solve, three_cell
 from beamroute.channel import draw_channel, los_probability, path_gain_ref, path_loss
 from beamroute.evaluate import channel_for, evaluate
-from beamroute.io.solution_json import evaluation_to_dict
+from beamroute.formats.solution_json import evaluation_to_dict
 from beamroute.units import db_to_lin, dbm_to_watt
 from conftest import examples
 

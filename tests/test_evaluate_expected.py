@@ -10,7 +10,7 @@ from beamroute import ChannelParams
 from beamroute.channel_models import channel_model
 from beamroute.cli import main
 from beamroute.evaluate import evaluate, expected_rate, realisation_seeds
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 
 
 @pytest.fixture(scope="module")

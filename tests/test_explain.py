@@ -66,7 +66,7 @@ def test_a_solve_that_times_out_without_a_plan_is_undecided_not_feasible(monkeyp
     (exit 0) for a 1,000-node instance nobody had solved."""
     import beamroute.explain as ex_mod
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
     from beamroute.solvers.result import Result, Status, Termination
 
     def timed_out(instance, scheme, solver, **kw):

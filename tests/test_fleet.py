@@ -9,8 +9,8 @@ import pytest
 
 from beamroute import Plan, generate, solve, validate
 from beamroute.feasibility import precheck, subinstance, travel_range
+from beamroute.formats.instance_json import instance_from_dict, instance_to_dict, read_instance, write_instance
 from beamroute.instance import InstanceError, Robot
-from beamroute.io.instance_json import instance_from_dict, instance_to_dict, read_instance, write_instance
 from beamroute.solvers.bounds import quick_lower_bound
 from conftest import line_instance
 

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 
 from beamroute import solve
-from beamroute.io import instance_from_dict
+from beamroute.formats import instance_from_dict
 from beamroute.solvers import SolveError
 from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.cpsat.relaxation import lower_bound
@@ -86,7 +86,7 @@ def test_golden_bounds(name: str) -> None:
 
 def test_instance_round_trip_is_identity() -> None:
     """Every corpus instance reads and writes back to the same dict."""
-    from beamroute.io import instance_to_dict
+    from beamroute.formats import instance_to_dict
 
     for case in CORPUS.values():
         assert instance_to_dict(instance_from_dict(case["instance"])) == case["instance"]

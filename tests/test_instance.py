@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from beamroute import DEFAULTS, InstanceError, InstanceWarning, conflict_pairs, generate, hex_grid
+from beamroute.formats import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 from beamroute.instance import pairs_match_model, with_conflict_model
-from beamroute.io import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 
 
 def test_generate_is_seeded():

@@ -39,8 +39,8 @@ LAYERS: dict[str, int] = {
     "solvers": 8,
     "explain": 9,
     "evaluate": 10,
-    "operations": 10.5,  # events, state at t, re-plan: above solvers and evaluate, below io
-    "io": 11,
+    "operations": 10.5,  # events, state at t, re-plan: above solvers and evaluate, below formats
+    "formats": 11,
     "plotting": 12,
     "experiments": 13,
     "service": 13.5,  # the HTTP service: above everything it serves, below the command line
@@ -245,7 +245,7 @@ def test_the_checker_resolves_imports_and_finds_cycles(tmp_path):
     assert got[f"{ROOT}.sub.b"] == [(f"{ROOT}.a", False), (f"{ROOT}.c", False)]
     assert find_cycle([("x", "y"), ("y", "z"), ("z", "x")]) == ["x", "y", "z", "x"]
     assert find_cycle([("x", "y"), ("y", "z")]) is None
-    assert layer(f"{ROOT}.io.vrplib") == 11 and layer(ROOT) == FACADE
+    assert layer(f"{ROOT}.formats.vrplib") == 11 and layer(ROOT) == FACADE
     assert solver_rank(f"{ROOT}.solvers.lns.params") == 1 and solver_rank(f"{ROOT}.solvers.lns.search") == 6
     assert solver_rank(f"{ROOT}.solvers") == len(SOLVER_ORDER) - 1
 

@@ -22,9 +22,9 @@ from beamroute.channel import (
     path_loss,
 )
 from beamroute.evaluate import evaluate
+from beamroute.formats.radio_map import read_radio_map
+from beamroute.formats.solution_json import objective_from_dict, read_solution, write_solution
 from beamroute.instance import InstanceError, generate
-from beamroute.io.radio_map import read_radio_map
-from beamroute.io.solution_json import objective_from_dict, read_solution, write_solution
 from beamroute.objective import Objective, ObjectiveError, interference_cost, rate_pairs
 from beamroute.plan import Plan, collisions
 from beamroute.solvers import SolveError, solve
@@ -317,7 +317,7 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path, 
     with pytest.raises(ValueError, match="position"):
         model.path_loss_db(10.0, True)
     f = tmp_path / "p.json"
-    from beamroute.io import write_solution
+    from beamroute.formats import write_solution
 
     write_solution(f, ins, solve(ins, "cua", "heuristic", params={"iterations": 50}))
     from beamroute.cli import main
@@ -381,7 +381,7 @@ def test_rate_aware_with_waiting_heuristic_and_cpsat_agree():
 
 def test_cli_solve_and_evaluate_with_a_radio_map(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     ins = _small(0)
     rmap = _analytic_map(ins, ChannelParams())
@@ -411,7 +411,7 @@ def test_cli_a_lambda_that_overflows_is_bad_input_on_every_engine(tmp_path, caps
     """λ = 1e308 made λ·Mbit infinite: brute said "infeasible", cpsat crashed (exit 3), the
     heuristic found "no plan" on an instance with plans; now exit 2 naming --rate-weight."""
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     write_instance(tmp_path / "i.json", _small(0))
     assert main(["solve", str(tmp_path / "i.json"), "--scheme", "cua", "--solver", solver, "--objective",

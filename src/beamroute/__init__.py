@@ -19,8 +19,8 @@ if TYPE_CHECKING:
     from .channel import ChannelParams, main_lobe_gain
     from .conflicts import CONFLICT_MODELS, conflict_pairs, count_pairs
     from .fleet import Robot
+    from .formats import read_instance, write_instance
     from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
-    from .io import read_instance, write_instance
     from .network import Network, NetworkError, from_positions, hex_grid, three_cell
     from .operations import Schedule, replan
     from .plan import Collision, Plan, Violation, collisions, validate
@@ -33,7 +33,7 @@ _WHERE: dict[str, str] = {
     **dict.fromkeys(["CONFLICT_MODELS", "conflict_pairs", "count_pairs"], "conflicts"),
     "Robot": "fleet",
     **dict.fromkeys(["DEFAULTS", "Instance", "InstanceError", "InstanceWarning", "generate"], "instance"),
-    **dict.fromkeys(["read_instance", "write_instance"], "io"),
+    **dict.fromkeys(["read_instance", "write_instance"], "formats"),
     **dict.fromkeys(["Network", "NetworkError", "from_positions", "hex_grid", "three_cell"], "network"),
     **dict.fromkeys(["Schedule", "replan"], "operations"),
     **dict.fromkeys(["Collision", "Plan", "Violation", "collisions", "validate"], "plan"),

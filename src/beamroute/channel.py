@@ -213,8 +213,8 @@ class RadioMap:
         cell_centers: ``[ny, nx, 2]``, metres; ``x`` along axis 1, ``y`` along axis 0, each
             strictly monotone and the same in every row / column.
         path_gain: ``[num_bs, ny, nx]``, linear, > 0 (zeros — no coverage — are floored at 1e-30).
-        source: the file it was read from (:func:`beamroute.io.read_radio_map`; ``""`` for arrays given in memory), what
-            a solution file records to reproduce a ``rate_aware`` objective with this map.
+        source: the file it was read from (:func:`beamroute.formats.read_radio_map`; ``""`` for arrays given
+            in memory), what a solution file records to reproduce a ``rate_aware`` objective with this map.
     """
 
     cell_centers: np.ndarray

@@ -3,7 +3,7 @@ raises (:class:`InstanceError` naming the field as in the JSON file), finite num
 windows in order, node pairs, the fleet, the travel model and the soft windows' weights.
 
 Split from ``instance.py`` (which re-exports the public names): the checks stand below the
-frozen dataclass that runs them, and the file formats (``io/``) use the same ones.
+frozen dataclass that runs them, and the file formats (``formats/``) use the same ones.
 """
 
 from __future__ import annotations

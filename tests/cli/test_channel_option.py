@@ -8,8 +8,8 @@ import pytest
 import beamroute as br
 from beamroute.cli import main
 from beamroute.experiments.config import SweepConfig
+from beamroute.formats import instance_from_dict, instance_to_dict
 from beamroute.instance import InstanceError
-from beamroute.io import instance_from_dict, instance_to_dict
 from beamroute.operations.simulate import SimParams
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from beamroute import generate
 from beamroute.cli import main
-from beamroute.io import instance_to_dict, read_instance, read_solution, write_instance
+from beamroute.formats import instance_to_dict, read_instance, read_solution, write_instance
 
 
 @pytest.mark.slow

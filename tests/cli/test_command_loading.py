@@ -75,7 +75,7 @@ def test_a_heuristic_replan_process_imports_no_ortools_or_pandas(tmp_path) -> No
     code = f"""
 import json
 from beamroute import generate, solve
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 inst = generate("A", 10, 2, seed=1)
 res = solve(inst, "ca", "heuristic", params={{"iterations": 200}}, seed=0)
 write_solution({str(tmp_path / "plan.json")!r}, inst, res)

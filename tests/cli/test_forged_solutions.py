@@ -10,7 +10,7 @@ import pytest
 from beamroute import generate, solve
 from beamroute.cli import main
 from beamroute.evaluate import evaluate
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 
 
 @pytest.fixture(scope="module")

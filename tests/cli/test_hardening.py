@@ -13,7 +13,7 @@ from beamroute import InstanceError, Status, generate, solve
 from beamroute.cli import main
 from beamroute.explain import explain
 from beamroute.feasibility import precheck
-from beamroute.io import read_instance, write_instance
+from beamroute.formats import read_instance, write_instance
 from conftest import line_instance
 
 BAD = sorted((Path(__file__).parents[1] / "data" / "bad").glob("*.json"))
@@ -179,7 +179,7 @@ BAD_SOLOMON = sorted((Path(__file__).parents[1] / "data" / "bad" / "solomon").gl
 
 @pytest.mark.parametrize("path", BAD_SOLOMON, ids=[p.stem for p in BAD_SOLOMON])
 def test_bad_solomon_file(path, capsys):
-    from beamroute.io import read_solomon
+    from beamroute.formats import read_solomon
 
     with pytest.raises(InstanceError) as info:
         read_solomon(path, 3)

@@ -11,7 +11,7 @@ import stat
 import pytest
 
 from beamroute import generate, solve
-from beamroute.io import write_instance, write_solution
+from beamroute.formats import write_instance, write_solution
 from conftest import one_line_error, run_cli
 
 SOLOMON = """TINY3
@@ -83,7 +83,7 @@ def test_a_pipe_is_still_read(files, capsys, monkeypatch):
 
 
 def test_a_file_too_large_is_refused_before_reading(tmp_path, capsys, monkeypatch):
-    from beamroute.io import inputs
+    from beamroute.formats import inputs
 
     monkeypatch.setattr(inputs, "MAX_INPUT_BYTES", 1000)
     big = tmp_path / "big.json"

@@ -18,7 +18,7 @@ from beamroute.cli import main
 from beamroute.cli.common import Output, available_memory, check_outputs
 from beamroute.evaluate import evaluation_memory
 from beamroute.experiments.config import SweepConfig, sweep_memory
-from beamroute.io import atomic, read_instance, read_solution, write_instance, write_solution
+from beamroute.formats import atomic, read_instance, read_solution, write_instance, write_solution
 from beamroute.plotting import plot_plan, save_figure
 from beamroute.plotting.animation import mp4_available
 from full_disk import FullDisk

@@ -24,7 +24,7 @@ from beamroute.cli import main
 from beamroute.cli import solve as cli_solve
 from beamroute.cli.app import app
 from beamroute.cli.engine_flags import add_engine_flags, cli_fields, declaring, engine_flags
-from beamroute.io import read_solution, write_instance
+from beamroute.formats import read_solution, write_instance
 from beamroute.solvers import registry
 from beamroute.solvers.options import EngineParams
 from beamroute.solvers.registry import Capabilities, Engine

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from beamroute.cli import main
-from beamroute.io import read_solution
+from beamroute.formats import read_solution
 from beamroute.solvers import available_engines
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"

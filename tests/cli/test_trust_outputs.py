@@ -13,9 +13,9 @@ import pytest
 
 from beamroute import generate, solve
 from beamroute.cli import main
-from beamroute.io import atomic_write_text, write_solution
-from beamroute.io.atomic import PlantedLinkError, planted_link
-from beamroute.io.export import vda5050 as vda
+from beamroute.formats import atomic_write_text, write_solution
+from beamroute.formats.atomic import PlantedLinkError, planted_link
+from beamroute.formats.export import vda5050 as vda
 from conftest import one_line_error, run_cli
 
 LINE = {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0}
@@ -157,7 +157,7 @@ def test_export_accepts_the_largest_header_id(tmp_path, files):
 
 
 def _inst_plan(files):
-    from beamroute.io import read_solution
+    from beamroute.formats import read_solution
 
     sol = read_solution(files / "plan.json")
     return sol.instance, sol.plan

@@ -19,7 +19,7 @@ from beamroute.fleet_link.live import conflict_pairs
 from beamroute.fleet_link.record import Recorder, check_wire
 from beamroute.fleet_link.sim import FleetSim
 from beamroute.fleet_link.wire import parse_broker
-from beamroute.io import read_instance
+from beamroute.formats import read_instance
 
 
 def _instance(tmp: Path, nodes: int = 12, robots: int = 3, seed: int = 7) -> tuple[dict, Path]:
@@ -34,7 +34,7 @@ def test_smoke_virtual_fleet_serves_an_order(broker: Broker, tmp_path: Path):
     """One vehicle, one exported order: it drives, serves, comes back; every message is valid."""
     inst, path = _instance(tmp_path, nodes=3, robots=1)
     import beamroute as br
-    from beamroute.io.export.vda5050 import vda5050_orders
+    from beamroute.formats.export.vda5050 import vda5050_orders
 
     instance = read_instance(path)
     result = br.solve(instance, "ca", "heuristic", time_limit=0.5)
@@ -178,7 +178,7 @@ def test_virtual_vehicle_takes_updates_and_cancel_order(broker: Broker, tmp_path
     _, path = _instance(tmp_path, nodes=4, robots=1, seed=1)
     import beamroute as br
     from beamroute.fleet_link.release import wire_nodes
-    from beamroute.io.export.vda5050 import vda5050_orders
+    from beamroute.formats.export.vda5050 import vda5050_orders
 
     instance = read_instance(path)
     full = vda5050_orders(instance, br.solve(instance, "ca", "heuristic", time_limit=0.5).plan, manufacturer="M",

@@ -121,7 +121,7 @@ def bounds_case(inst: Any) -> dict:
 
 
 def instance_dict(inst: Any) -> dict:
-    from beamroute.io import instance_to_dict
+    from beamroute.formats import instance_to_dict
 
     return instance_to_dict(inst)
 

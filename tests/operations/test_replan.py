@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute import generate, solve
-from beamroute.io.operations_json import check_solution_dict, schedule_from_dict, schedule_to_dict
+from beamroute.formats.operations_json import check_solution_dict, schedule_from_dict, schedule_to_dict
 from beamroute.operations import (
     EventError,
     ReplanError,

@@ -1,6 +1,6 @@
 """Long chains of re-plans: every level is checked once (not once per level above it), the JSON
 depth limit counts within each embedded solution, and a file never chains more re-plans than
-``validate`` reads (``io.json_numbers.MAX_REPLAN_CHAIN``)."""
+``validate`` reads (``formats.json_numbers.MAX_REPLAN_CHAIN``)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ import pytest
 
 from beamroute import generate, solve
 from beamroute.cli import main
+from beamroute.formats import json_numbers, operations_json
+from beamroute.formats.json_numbers import MAX_JSON_DEPTH, check_json_numbers
+from beamroute.formats.operations_json import chain_room, check_solution_dict, schedule_from_dict, schedule_to_dict
 from beamroute.instance import InstanceError
-from beamroute.io import json_numbers, operations_json
-from beamroute.io.json_numbers import MAX_JSON_DEPTH, check_json_numbers
-from beamroute.io.operations_json import chain_room, check_solution_dict, schedule_from_dict, schedule_to_dict
 from beamroute.operations import events_from_dict, from_plan, replan
 
 

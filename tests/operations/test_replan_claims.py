@@ -9,8 +9,8 @@ import json
 import pytest
 
 from beamroute.cli import main
-from beamroute.io.operations_json import file_violations, schedule_to_dict
-from beamroute.io.solution_json import solution_from_dict
+from beamroute.formats.operations_json import file_violations, schedule_to_dict
+from beamroute.formats.solution_json import solution_from_dict
 from beamroute.objective import Objective
 from beamroute.operations import events_from_dict, from_plan, replan
 from beamroute.operations.replan import shift_bound

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from beamroute.cli import main
-from beamroute.io.operations_json import schedule_to_dict
+from beamroute.formats.operations_json import schedule_to_dict
 from beamroute.operations import replan
 
 from .test_replan_matrix import ev, plan_by_hand

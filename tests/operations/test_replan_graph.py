@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from beamroute.io import read_instance
-from beamroute.io.operations_json import check_solution_dict, schedule_to_dict
+from beamroute.formats import read_instance
+from beamroute.formats.operations_json import check_solution_dict, schedule_to_dict
 from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
 from beamroute.plan import Plan
 

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from beamroute import Instance, solve
 from beamroute.cli import main
 from beamroute.fleet import Robot
-from beamroute.io.operations_json import check_solution_dict, file_violations, schedule_to_dict
-from beamroute.io.solution_json import solution_from_dict
+from beamroute.formats.operations_json import check_solution_dict, file_violations, schedule_to_dict
+from beamroute.formats.solution_json import solution_from_dict
 from beamroute.operations import (
     EventError,
     ReplanError,

@@ -11,10 +11,10 @@ import pytest
 
 from beamroute import solve
 from beamroute.cli import main
+from beamroute.formats import read_solution, write_instance
+from beamroute.formats.operations_json import file_violations, schedule_to_dict
+from beamroute.formats.solution_json import solution_from_dict
 from beamroute.instance import generate as generate_scenario
-from beamroute.io import read_solution, write_instance
-from beamroute.io.operations_json import file_violations, schedule_to_dict
-from beamroute.io.solution_json import solution_from_dict
 from beamroute.objective import Objective, interference_cost, lateness_cost
 from beamroute.operations import events_from_dict, from_plan, replan
 from beamroute.plan import Plan

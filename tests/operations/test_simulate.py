@@ -7,7 +7,7 @@ import pytest
 
 from beamroute import generate
 from beamroute.cli import main
-from beamroute.io import write_instance
+from beamroute.formats import write_instance
 from beamroute.operations.residual import ReplanError
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary
 
@@ -83,7 +83,7 @@ def test_bad_options_exit_2(inst_a, tmp_path, capsys):
 def test_a_shift_on_a_lane_graph():
     from pathlib import Path
 
-    from beamroute.io import read_instance
+    from beamroute.formats import read_instance
 
     inst = read_instance(Path(__file__).resolve().parents[2] / "docs" / "examples" / "travel_graph.json")
     p = SimParams(arrival_rate_per_h=60, solver="brute", shift_s=300, task_window_s=250, failures_per_h=2,

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from beamroute import Instance, generate
 from beamroute.cli import main
-from beamroute.io import read_instance, write_instance
+from beamroute.formats import read_instance, write_instance
 from beamroute.operations import ReplanError
 from beamroute.operations.simulate import Arrival, Outcome, SimParams, _Shift, simulate, soft_windows, summary
 from beamroute.travel import MatrixTravel

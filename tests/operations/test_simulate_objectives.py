@@ -11,7 +11,7 @@ import pytest
 
 from beamroute import generate, solve
 from beamroute.cli import main
-from beamroute.io import write_instance
+from beamroute.formats import write_instance
 from beamroute.objective import Objective
 from beamroute.operations import Event, ReplanError, from_plan, replan_once
 from beamroute.operations.simulate import Arrival, SimParams, simulate, summary

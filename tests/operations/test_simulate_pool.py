@@ -11,7 +11,7 @@ import pytest
 
 from beamroute import generate
 from beamroute.cli import main
-from beamroute.io import write_instance
+from beamroute.formats import write_instance
 from beamroute.operations import ReplanError
 from beamroute.operations import simulate as simulate_module
 from beamroute.operations.simulate import SimJob, SimParams, run_job, simulate, summary
@@ -64,7 +64,7 @@ def test_common_random_numbers_every_arrival_counted(serial):
 
 @pytest.mark.slow
 def test_the_serial_runs_are_the_library_runs(serial, inst_file):
-    from beamroute.io import read_instance
+    from beamroute.formats import read_instance
 
     inst = read_instance(inst_file)
     p = SimParams(arrival_rate_per_h=300, arrival_area="collision", shift_s=300, iterations=40, time_limit=5,
@@ -95,7 +95,7 @@ def test_dask_writes_the_same_files(serial, inst_file, tmp_path):
 
 
 def test_a_job_and_its_record_pickle(inst_file):
-    from beamroute.io import read_instance
+    from beamroute.formats import read_instance
 
     job = SimJob(read_instance(inst_file), SimParams(shift_s=100, iterations=20, time_limit=5), 1, keep=True)
     assert pickle.loads(pickle.dumps(job)).key() == job.key()

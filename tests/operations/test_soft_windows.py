@@ -10,7 +10,7 @@ import pytest
 
 from beamroute import SolveError, solve
 from beamroute.cli import main
-from beamroute.io import instance_from_dict, instance_to_dict, write_instance
+from beamroute.formats import instance_from_dict, instance_to_dict, write_instance
 from beamroute.objective import Objective, lateness, lateness_cost
 from beamroute.plan import Plan, validate
 

@@ -12,9 +12,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from beamroute.formats.floor_instance import floor_instance  # noqa: E402
+from beamroute.formats.floors import read_floor  # noqa: E402
 from beamroute.instance import generate  # noqa: E402
-from beamroute.io.floor_instance import floor_instance  # noqa: E402
-from beamroute.io.floors import read_floor  # noqa: E402
 from beamroute.plan import Plan  # noqa: E402
 from beamroute.plotting import plot_plan  # noqa: E402
 from beamroute.plotting.animation import PlanAnimator  # noqa: E402

@@ -17,7 +17,7 @@ import pytest
 from beamroute import Plan, collisions, generate, write_instance
 from beamroute.cli import main
 from beamroute.evaluate import evaluate
-from beamroute.io import read_solomon, write_solution
+from beamroute.formats import read_solomon, write_solution
 from beamroute.plotting._style import COLLISION_COLOR, beam_polygon
 from beamroute.plotting.page import FIGURE_ID, LIT_COLOR, PlanView, plan_figure, task_rows
 from beamroute.plotting.page_html import plan_page
@@ -184,7 +184,7 @@ def test_report_html_of_reproduce(tmp_path):
 
 
 def test_page_on_a_floor_follows_the_lanes(tmp_path):
-    from beamroute.io import read_instance
+    from beamroute.formats import read_instance
     from beamroute.plotting.lanes import route_polyline
 
     f = tmp_path / "wh.json"

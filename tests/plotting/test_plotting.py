@@ -27,7 +27,7 @@ from PIL import Image  # noqa: E402
 
 from beamroute import Plan, collisions, generate, hex_grid, three_cell  # noqa: E402
 from beamroute.cli import main  # noqa: E402
-from beamroute.io import write_solution  # noqa: E402
+from beamroute.formats import write_solution  # noqa: E402
 from beamroute.plotting import (  # noqa: E402
     animate,
     frame_times,

@@ -92,7 +92,7 @@ def start_server(tmp: Path, db: Path | None = None, workers: int = 1, token: str
 
 def small_instance(nodes: int = 12, robots: int = 3, seed: int = 7) -> dict:
     import beamroute as br
-    from beamroute.io import instance_to_dict
+    from beamroute.formats import instance_to_dict
 
     return instance_to_dict(br.generate("A", nodes=nodes, robots=robots, seed=seed))
 

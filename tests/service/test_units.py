@@ -141,9 +141,9 @@ def test_serve_refuses_an_open_host_without_tokens(tmp_path):
 
 
 def _floor() -> dict:
-    from beamroute.io import instance_to_dict
-    from beamroute.io.floor_instance import floor_instance
-    from beamroute.io.floors import read_floor
+    from beamroute.formats import instance_to_dict
+    from beamroute.formats.floor_instance import floor_instance
+    from beamroute.formats.floors import read_floor
 
     return instance_to_dict(floor_instance(read_floor(ROOT / "examples" / "floor_rmf.yaml"), 2,
                                            tasks=["pick_a1", "pick_b2", "dock_in"]))
@@ -157,7 +157,7 @@ order-18,dock_out,20,280,30,
 
 
 def test_a_task_list_onto_a_floor():
-    from beamroute.io import instance_from_dict
+    from beamroute.formats import instance_from_dict
     from beamroute.service.names import TaskListError, apply_tasks, parse_tasks_csv, task_list
 
     floor = _floor()

@@ -44,7 +44,7 @@ def test_every_engine_takes_the_largest_seed(engine):
 
 def test_bad_seed_on_the_command_line(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 5, 2, seed=1))
@@ -71,7 +71,7 @@ def test_threads_beyond_the_engine_limit_are_refused(engine):
 
 def test_threads_errors_on_the_command_line(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 5, 2, seed=1))

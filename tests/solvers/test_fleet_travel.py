@@ -11,8 +11,8 @@ from scipy.sparse.csgraph import floyd_warshall
 from test_travel_models import ring_floor
 
 from beamroute import Status, generate, solve, validate
+from beamroute.formats.instance_json import instance_from_dict, instance_to_dict
 from beamroute.instance import InstanceError, Robot
-from beamroute.io.instance_json import instance_from_dict, instance_to_dict
 from beamroute.solvers import available_engines
 from beamroute.travel import GraphTravel, MatrixTravel
 from conftest import examples

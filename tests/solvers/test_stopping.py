@@ -194,7 +194,7 @@ def test_no_improvement_knob_is_checked():
 
 def test_no_improvement_is_a_cli_flag(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 6, 2, seed=1))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ..io import instance_to_dict, read_solution
+from ..formats import instance_to_dict, read_solution
 from ..plotting import save_animation
 from ..plotting.animation import VIDEO_SUFFIXES
 from .app import app, fail

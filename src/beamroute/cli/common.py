@@ -22,9 +22,9 @@ from ..channel import RadioMapChannel
 from ..channel_models import CHANNEL_MODELS, ChannelModel, ChannelModelError, parse_channel
 from ..evaluate import evaluation_memory
 from ..experiments.config import MAX_NF_DB
+from ..formats import atomic_write_text, read_instance, read_radio_map, read_solomon, read_solution, read_vrplib
+from ..formats.atomic import file_kind, is_fd_link, planted_link
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
-from ..io import atomic_write_text, read_instance, read_radio_map, read_solomon, read_solution, read_vrplib
-from ..io.atomic import file_kind, is_fd_link, planted_link
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
@@ -287,7 +287,7 @@ def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path | None] = ())
     cannot be created (a missing folder is created by the write, as ``docs/formats.md`` says).
 
     Then write each output with :func:`emit_text` (text, ``-`` included) or the library writers
-    (:mod:`beamroute.io.atomic` underneath).
+    (:mod:`beamroute.formats.atomic` underneath).
     """
     given = [o for o in outputs if o.path is not None]
     files = [o for o in given if not is_stdout(o.path)]

@@ -9,10 +9,10 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..io import read_solution
-from ..io.export import write_vda5050
-from ..io.export.vda5050 import MAX_HEADER_ID, check_serials, earlier_orders, order_file_names
-from ..io.export.vrplib_sol import vrplib_solution_text
+from ..formats import read_solution
+from ..formats.export import write_vda5050
+from ..formats.export.vda5050 import MAX_HEADER_ID, check_serials, earlier_orders, order_file_names
+from ..formats.export.vrplib_sol import vrplib_solution_text
 from ..plan import validate
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, emit_text, is_stdout

@@ -19,7 +19,7 @@ import typer
 
 from ..fleet_link.sim import FleetSim, parse_fail
 from ..fleet_link.wire import check_level, parse_broker
-from ..io.export.vda5050 import check_serials
+from ..formats.export.vda5050 import check_serials
 from .app import app, fail
 from .common import load_instance
 

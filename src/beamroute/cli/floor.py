@@ -1,7 +1,7 @@
 """The floor part of ``beamroute generate`` (``--floor FILE``; issue 15).
 
-The floor file is read by :func:`beamroute.io.floors.read_floor` (format from the file) and the
-instance built by :func:`beamroute.io.floor_instance.floor_instance`; here the command line's
+The floor file is read by :func:`beamroute.formats.floors.read_floor` (format from the file) and the
+instance built by :func:`beamroute.formats.floor_instance.floor_instance`; here the command line's
 options are checked against each other and every error becomes one line, exit 2.
 """
 
@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..formats.floor_instance import floor_instance
+from ..formats.floors import read_floor
 from ..instance import Instance
-from ..io.floor_instance import floor_instance
-from ..io.floors import read_floor
 from .app import fail
 from .common import parse_xy
 

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
-from ..io import read_radio_map
+from ..formats import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (

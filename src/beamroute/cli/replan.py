@@ -11,9 +11,9 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from ..io.instance_json import parse_json, read_text_file
-from ..io.operations_json import chain_room, file_violations, read_events, schedule_from_dict, schedule_to_dict
-from ..io.solution_json import solution_from_dict
+from ..formats.instance_json import parse_json, read_text_file
+from ..formats.operations_json import chain_room, file_violations, read_events, schedule_from_dict, schedule_to_dict
+from ..formats.solution_json import solution_from_dict
 from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.events import EventError
 from ..solvers import SolveError

@@ -24,8 +24,8 @@ from typing import IO, Any
 
 from rich.console import Console
 
-from ..io.instance_json import parse_json
-from ..io.operations_json import chain_room, schedule_to_dict
+from ..formats.instance_json import parse_json
+from ..formats.operations_json import chain_room, schedule_to_dict
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
 from ..operations.events import EventError
 from ..solvers import SolveError

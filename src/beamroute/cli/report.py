@@ -7,8 +7,8 @@ from pathlib import Path
 import typer
 
 from ..evaluate import evaluate
-from ..io import instance_to_dict, read_solution
-from ..io.solution_json import Solution
+from ..formats import instance_to_dict, read_solution
+from ..formats.solution_json import Solution
 from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail

@@ -26,8 +26,8 @@ from ..experiments.pareto_sweep import pareto_rows, write_pareto
 from ..experiments.report import build_report, machine_info
 from ..experiments.report_html import build_report_html
 from ..experiments.runner import SweepOutcome, read_csv, run_sweep
-from ..io import atomic_write_text
-from ..io.atomic import atomic_append_text
+from ..formats import atomic_write_text
+from ..formats.atomic import atomic_append_text
 from ..solvers import SolveError, registry
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import CHANNEL_HELP, Output, check_memory, check_outputs, check_solver, parse_channel_option

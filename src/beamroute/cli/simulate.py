@@ -17,9 +17,9 @@ from rich.console import Console
 
 from ..experiments.config import WORKER_BASE_BYTES
 from ..experiments.runner import make_executor
+from ..formats.atomic import atomic_write_text
+from ..formats.inputs import PARSE_COST, read_text_file
 from ..instance import MAX_NODES, Instance
-from ..io.atomic import atomic_write_text
-from ..io.inputs import PARSE_COST, read_text_file
 from ..objective import OBJECTIVES, Objective, ObjectiveError
 from ..operations.simulate import (
     REPLAN_TIME_S,

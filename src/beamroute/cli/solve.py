@@ -19,9 +19,9 @@ from rich.table import Table
 from ..channel import RadioMap
 from ..evaluate import Evaluation, evaluate
 from ..explain import explain
+from ..formats import instance_to_json, read_radio_map
+from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import instance_to_json, read_radio_map
-from ..io.solution_json import solution_to_json
 from ..objective import Objective, ObjectiveError
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES

@@ -13,10 +13,10 @@ from rich.console import Console
 from ..channel import ChannelParams, RadioMap
 from ..evaluate import Evaluation, RateInterval, evaluate, expected_rate
 from ..explain import explain
+from ..formats import read_radio_map, read_solution
+from ..formats.operations_json import file_violations
+from ..formats.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..instance import Instance
-from ..io import read_radio_map, read_solution
-from ..io.operations_json import file_violations
-from ..io.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..objective import interference_cost, lateness
 from ..operations.served import ServedEvaluation, evaluate_served, served_subproblem
 from ..plan import Plan
@@ -105,7 +105,7 @@ def _print_parts(parts: dict[str, float]) -> None:
 
 def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
     """Exit 1 with the validator's words (one line) if the solution file at ``path`` has a
-    violation (:func:`~beamroute.io.operations_json.file_violations`: a re-planned file checked
+    violation (:func:`~beamroute.formats.operations_json.file_violations`: a re-planned file checked
     as a re-plan): ``evaluate`` and ``animate`` do not work on a plan the validator rejects."""
     try:
         problems = file_violations(sol)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import plotting
-from ..io.atomic import atomic_write_text
+from ..formats.atomic import atomic_write_text
 from ..network import three_cell
 from ..plan import Plan, collisions
 from ..plotting.boxplots import gain_boxplot, noise_figure_plot, rate_boxplot, variant_gain_plot

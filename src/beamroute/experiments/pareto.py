@@ -37,9 +37,9 @@ import numpy as np
 from ..channel import ChannelParams, RadioMap
 from ..channel_models import ChannelModel
 from ..evaluate import Evaluation, channel_for, evaluate
+from ..formats import write_solution
+from ..formats.atomic import atomic_write_text
 from ..instance import Instance, with_conflict_model
-from ..io import write_solution
-from ..io.atomic import atomic_write_text
 from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
 from ..plan import Plan, collisions, validate
 from ..plotting.front import plot_front

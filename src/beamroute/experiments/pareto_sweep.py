@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io.atomic import atomic_write_text
+from ..formats.atomic import atomic_write_text
 from ..plotting.front import plot_mean_fronts
 from ..plotting.save import save_figure
 from .config import SweepConfig, channel_seed, iter_grid

@@ -41,7 +41,7 @@ from typing import Any, Protocol
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from ..io.atomic import atomic_write_text
+from ..formats.atomic import atomic_write_text
 from .config import SweepConfig, Task
 from .worker import _THREAD_VARS, limit_threads, run_task
 

@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..io.instance_json import instance_from_dict
+from ..formats.instance_json import instance_from_dict
 from .release import Service
 
 __all__ = ["Clock", "Vehicle", "Live", "conflict_pairs"]

@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING, TypedDict, Unpack
 import numpy as np
 
 from ..evaluate import evaluate
+from ..formats.atomic import atomic_path, atomic_write_bytes, resolve_target
 from ..instance import Instance
-from ..io.atomic import atomic_path, atomic_write_bytes, resolve_target
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ..resources import require_memory
@@ -425,7 +425,7 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`;
     ``on_frame(done, total)`` is called after each frame is rendered (a progress bar).
     The figure is drawn off screen (Agg) and closed afterwards; the file is written atomically
-    (:mod:`beamroute.io.atomic`: the folder is created, a failure leaves nothing behind).
+    (:mod:`beamroute.formats.atomic`: the folder is created, a failure leaves nothing behind).
 
     Raises:
         ValueError: an unknown suffix, MP4 without imageio-ffmpeg, or bad timing options.

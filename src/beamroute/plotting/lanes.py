@@ -2,7 +2,7 @@
 
 On an instance with the ``graph`` travel model the route maps and animations draw every lane
 faintly (``gid="lanes"``) with its vertices (``gid="lane-vertices"``), and each robot's route
-along its lane paths (:func:`route_polyline`, the legs of :mod:`beamroute.io.legs`); on other
+along its lane paths (:func:`route_polyline`, the legs of :mod:`beamroute.formats.legs`); on other
 instances nothing is added and routes stay straight from stop to stop.
 """
 
@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..formats.legs import route_legs
 from ..instance import Instance
-from ..io.legs import route_legs
 from ..travel import GraphTravel
 
 if TYPE_CHECKING:  # typing only: matplotlib loads when drawing

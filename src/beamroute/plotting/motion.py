@@ -2,7 +2,7 @@
 
 Motion model (the issue's brief; SPEC §4): robot ``k`` leaves its start (the depot, or its
 ``fleet`` start) at ``e_0`` and drives in straight lines at its speed — on a lane-graph instance
-along its shortest lane paths (:mod:`beamroute.io.legs`), through each lane vertex at the time
+along its shortest lane paths (:mod:`beamroute.formats.legs`), through each lane vertex at the time
 its lanes take. It reaches node ``v`` at ``departure + T_uv``, waits there until the service
 start ``t_v`` (only with ``allow_wait``), is served during ``[t_v, t_v + w_v)``, then leaves.
 After its last node it drives back to the depot and stays. Positions between knots are linear
@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..formats.legs import Leg, route_legs
 from ..instance import Instance
-from ..io.legs import Leg, route_legs
 from ..plan import Plan, robot_travel
 
 __all__ = ["Track", "tracks", "positions", "serving", "served_by"]

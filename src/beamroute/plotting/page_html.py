@@ -9,8 +9,8 @@ import html
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..formats.atomic import atomic_write_text
 from ..instance import Instance
-from ..io.atomic import atomic_write_text
 from ..plan import collisions as find_collisions
 from .page import DEFAULT_FRAMES, FIGURE_ID, PlanView, plan_figure, task_rows
 
@@ -99,5 +99,5 @@ def plan_page(instance: Instance, views: Sequence[PlanView], *, title: str | Non
 
 
 def write_plan_page(path: str | Path, instance: Instance, views: Sequence[PlanView], **kwargs) -> Path:
-    """Write :func:`plan_page` to ``path`` atomically (:func:`~beamroute.io.atomic.atomic_write_text`)."""
+    """Write :func:`plan_page` to ``path`` atomically (:func:`~beamroute.formats.atomic.atomic_write_text`)."""
     return atomic_write_text(path, plan_page(instance, views, **kwargs))

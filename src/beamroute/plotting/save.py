@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io.atomic import atomic_open, resolve_target
+from ..formats.atomic import atomic_open, resolve_target
 
 if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
     from matplotlib.figure import Figure
@@ -19,7 +19,7 @@ def save_figure(fig: Figure, path: str | Path, dpi: float = 150, *, close: bool 
     """Write ``fig`` as PNG, PDF or SVG (by the suffix of ``path``) and close it (unless ``close``
     is false).
 
-    The file is written atomically (:mod:`beamroute.io.atomic`: a temporary file in the folder,
+    The file is written atomically (:mod:`beamroute.formats.atomic`: a temporary file in the folder,
     which is created, renamed over ``path``; a failure leaves no file behind).
 
     Raises:

@@ -25,8 +25,8 @@ from fastapi.security import HTTPBearer
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .._version import __version__
+from ..formats.instance_json import instance_from_dict
 from ..instance import InstanceError
-from ..io.instance_json import instance_from_dict
 from . import jobs
 from .config import ServiceConfig
 from .guard import Guard, error_body

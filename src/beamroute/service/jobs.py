@@ -2,15 +2,15 @@
 functions the command line calls, and returns JSON text or plain data (picklable).
 
 * :func:`solve_job` — ``beamroute solve``: :func:`~beamroute.solvers.solve` and the solution
-  file of :func:`~beamroute.io.solution_json.solution_to_json` with the channel evaluation.
+  file of :func:`~beamroute.formats.solution_json.solution_to_json` with the channel evaluation.
   While it runs the best plan so far goes to the server: a first plan from the heuristic
   (a short run), then the requested engine warm-started from it where the engine takes
   initial routes; every progress event (objective, bound, gap) too.
 * :func:`replan_job` — ``beamroute replan``: the plan's schedule
-  (:func:`~beamroute.io.operations_json.schedule_from_dict`), the checks of the plan
-  (:func:`~beamroute.io.operations_json.file_violations`) and of the chain
-  (:func:`~beamroute.io.operations_json.chain_room`), :func:`~beamroute.operations.replan`,
-  and the document of :func:`~beamroute.io.operations_json.schedule_to_dict`.
+  (:func:`~beamroute.formats.operations_json.schedule_from_dict`), the checks of the plan
+  (:func:`~beamroute.formats.operations_json.file_violations`) and of the chain
+  (:func:`~beamroute.formats.operations_json.chain_room`), :func:`~beamroute.operations.replan`,
+  and the document of :func:`~beamroute.formats.operations_json.schedule_to_dict`.
 * :func:`validate_job`, :func:`explain_job`, :func:`orders_job` — ``validate``, ``explain``
   and ``export --format vda5050``.
 
@@ -37,11 +37,11 @@ from typing import Any
 
 from ..evaluate import evaluate
 from ..explain import explain
+from ..formats.export.vda5050 import vda5050_orders
+from ..formats.instance_json import instance_from_dict, parse_json
+from ..formats.operations_json import chain_room, file_violations, schedule_from_dict, schedule_to_dict
+from ..formats.solution_json import objective_from_dict, solution_from_dict, solution_to_json
 from ..instance import Instance, InstanceError
-from ..io.export.vda5050 import vda5050_orders
-from ..io.instance_json import instance_from_dict, parse_json
-from ..io.operations_json import chain_room, file_violations, schedule_from_dict, schedule_to_dict
-from ..io.solution_json import objective_from_dict, solution_from_dict, solution_to_json
 from ..objective import Objective
 from ..operations import ReplanError, Schedule, events_from_dict, replan
 from ..operations.events import EventError

@@ -3,7 +3,7 @@ events and solution documents as the file formats define them (``docs/formats.md
 
 The document models check the shape a client sends (types, required fields, the ``format``
 tag) so that ``/openapi.json`` describes the formats; they allow the formats' extra fields.
-The library then reads the document itself (:func:`~beamroute.io.instance_json.instance_from_dict`,
+The library then reads the document itself (:func:`~beamroute.formats.instance_json.instance_from_dict`,
 :func:`~beamroute.operations.events_from_dict`, …) with every rule of the format — the
 service never re-implements them. ``tests/service/test_models.py`` checks the models against
 the example and golden files.

@@ -16,7 +16,7 @@ import csv
 import io
 from typing import Any
 
-from ..io.export.vda5050 import SERIAL_RE
+from ..formats.export.vda5050 import SERIAL_RE
 from ..operations.events import EventError
 
 __all__ = ["serials_for", "task_list", "task_names", "tasks_after", "resolve_events", "needs_names", "NameError_",

@@ -8,7 +8,7 @@ import pytest
 from cpsat_checks import check
 
 from beamroute import Status, generate, solve
-from beamroute.io import read_instance
+from beamroute.formats import read_instance
 from beamroute.solvers import ENGINES, SolveError
 
 DATA = Path(__file__).parents[2] / "data"

@@ -15,8 +15,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute.cli import main
+from beamroute.formats import write_instance
 from beamroute.instance import generate
-from beamroute.io import write_instance
 from beamroute.network import hex_grid
 from beamroute.plan import collisions, validate
 from beamroute.solvers import SolveError, solve

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from beamroute import Instance, Plan, Status, generate, solve, validate
 from beamroute.cli import main
+from beamroute.formats import write_instance
 from beamroute.instance import Robot
-from beamroute.io import write_instance
 from beamroute.network import hex_grid
 from beamroute.objective import Objective, lateness, lateness_cost
 from beamroute.solvers.lns.bound import opened

@@ -1,4 +1,4 @@
-"""beamroute.io.atomic: a write is whole or absent, never over a device, modes from the umask
+"""beamroute.formats.atomic: a write is whole or absent, never over a device, modes from the umask
 (issue 14, item 4)."""
 
 import errno
@@ -10,8 +10,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from beamroute.io import atomic
-from beamroute.io.atomic import (
+from beamroute.formats import atomic
+from beamroute.formats.atomic import (
     NotRegularFileError,
     atomic_append_text,
     atomic_open,

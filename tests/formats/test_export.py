@@ -20,11 +20,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamroute.formats import read_vrplib_solution, write_solution
+from beamroute.formats.export import SERVE_ACTION, vda5050_orders, write_vda5050, write_vrplib_solution
+from beamroute.formats.floor_instance import floor_instance
+from beamroute.formats.floors import read_floor
 from beamroute.instance import generate
-from beamroute.io import read_vrplib_solution, write_solution
-from beamroute.io.export import SERVE_ACTION, vda5050_orders, write_vda5050, write_vrplib_solution
-from beamroute.io.floor_instance import floor_instance
-from beamroute.io.floors import read_floor
 from beamroute.plan import Plan
 from beamroute.solvers import solve
 from beamroute.travel import GraphTravel

@@ -40,7 +40,7 @@ MAX_INPUT_BYTES = 1 << 30
 #: to 29 (the audit measured 54 with the old reader); Solomon / VRPLIB text; a radio map's
 #: ``.npz`` — ``zipfile`` holds its whole central directory (about 10 bytes of ``ZipInfo`` per
 #: byte of a directory of tiny members); its arrays are checked member by member
-#: (``beamroute.io.radio_map``).
+#: (``beamroute.formats.radio_map``).
 PARSE_COST: dict[str, int] = {"json": 40, "geojson": 48, "yaml": 300, "csv": 75, "text": 30, "npz": 12}
 
 

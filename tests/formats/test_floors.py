@@ -1,6 +1,6 @@
 """Reading floor files (issue 15): Open-RMF nav graphs, Nav2 route graphs, matrix CSVs.
 
-Values are checked by hand against the small files (``examples/floor_*``, ``tests/io/data/floors``)
+Values are checked by hand against the small files (``examples/floor_*``, ``tests/formats/data/floors``)
 and against the real Open-RMF office graph in ``../shared/standards`` when it is there.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beamroute.io.floors import FloorError, FloorGraph, FloorMatrix, floor_format, read_floor
+from beamroute.formats.floors import FloorError, FloorGraph, FloorMatrix, floor_format, read_floor
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).parent / "data" / "floors"

@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute import InstanceError, InstanceWarning, conflict_pairs, from_positions, generate, hex_grid, three_cell
+from beamroute.formats import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 from beamroute.instance import pairs_match_model
-from beamroute.io import instance_from_dict, instance_to_dict, instance_to_json, read_instance, write_instance
 from conftest import examples
 
 DATA = Path(__file__).parent / "data"

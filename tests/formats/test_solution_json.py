@@ -11,7 +11,7 @@ import pytest
 
 from beamroute import InstanceError, Plan, generate
 from beamroute.evaluate import evaluate
-from beamroute.io import (
+from beamroute.formats import (
     atomic_write_bytes,
     atomic_write_text,
     instance_to_dict,
@@ -19,7 +19,7 @@ from beamroute.io import (
     solution_to_dict,
     write_solution,
 )
-from beamroute.io.solution_json import claim_violations, plan_from_routes_json, routes_to_json, solution_violations
+from beamroute.formats.solution_json import claim_violations, plan_from_routes_json, routes_to_json, solution_violations
 from beamroute.objective import Objective
 from beamroute.plan import PlanError
 from beamroute.solvers.result import Result, Status, Termination

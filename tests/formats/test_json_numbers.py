@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from beamroute import InstanceError
-from beamroute.io.instance_json import parse_json
-from beamroute.io.json_numbers import MAX_JSON_DEPTH, check_json_numbers, json_path
+from beamroute.formats.instance_json import parse_json
+from beamroute.formats.json_numbers import MAX_JSON_DEPTH, check_json_numbers, json_path
 
 
 @pytest.mark.parametrize("text, field", [

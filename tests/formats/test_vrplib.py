@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from beamroute.formats.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 from beamroute.instance import InstanceError
-from beamroute.io.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 from beamroute.plan import Plan, validate
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status

@@ -1,6 +1,6 @@
 """A plan as a VRPLIB solution file (issue 15; ``beamroute export --format vrplib``).
 
-The format the VRPLIB benchmark sets use (and :func:`beamroute.io.vrplib.read_vrplib_solution`
+The format the VRPLIB benchmark sets use (and :func:`beamroute.formats.vrplib.read_vrplib_solution`
 reads): one line ``Route #k: c1 c2 …`` per robot that serves a node, customers numbered as the
 visit nodes 1..n (the depot is implicit at both ends), then ``Cost x`` with the plan's total
 travel time in seconds (the paper's objective, ``Plan.travel_time``).

@@ -76,7 +76,7 @@ _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 def parse_json(text: str) -> Any:
     """``json.loads(text)``, or an :class:`InstanceError` naming the line of the syntax error, or
     the field holding a non-finite number, an integer too large for a float, nesting too deep or
-    a key given twice (:func:`~beamroute.io.json_numbers.check_json_numbers`)."""
+    a key given twice (:func:`~beamroute.formats.json_numbers.check_json_numbers`)."""
     try:
         data = json.loads(text, object_pairs_hook=unique_keys)
     except json.JSONDecodeError as exc:

@@ -20,12 +20,12 @@ import pytest
 
 from beamroute import generate, solve
 from beamroute.channel import RadioMap, RadioMapError
+from beamroute.formats import read_radio_map, read_vrplib_solution, write_solution
+from beamroute.formats.floor_yaml import MAX_ALIAS_NODES, load_yaml
+from beamroute.formats.floors import FloorError, read_floor
+from beamroute.formats.inputs import PARSE_COST, read_text_file
+from beamroute.formats.instance_json import parse_json
 from beamroute.instance import InstanceError, short_repr
-from beamroute.io import read_radio_map, read_vrplib_solution, write_solution
-from beamroute.io.floor_yaml import MAX_ALIAS_NODES, load_yaml
-from beamroute.io.floors import FloorError, read_floor
-from beamroute.io.inputs import PARSE_COST, read_text_file
-from beamroute.io.instance_json import parse_json
 from conftest import one_line_error, run_cli
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
@@ -334,7 +334,7 @@ def test_a_deflate_bomb_radio_map_is_refused_in_bounded_time_and_memory(tmp_path
             for _ in range(128):  # 2 GiB of zeros
                 m.write(zero)
     assert f.stat().st_size < 12 * 2 ** 20
-    code = ("import resource, sys, time\nfrom beamroute.io import read_radio_map\nt = time.perf_counter()\n"
+    code = ("import resource, sys, time\nfrom beamroute.formats import read_radio_map\nt = time.perf_counter()\n"
             f"try:\n    read_radio_map({str(f)!r})\nexcept ValueError as e:\n    print('refused', e)\n"
             # the peak of this process's own memory: VmHWM starts afresh at exec, while ru_maxrss
             # keeps the parent's peak (a large pytest-xdist worker) across fork and exec

@@ -207,7 +207,7 @@ def _one_check() -> Iterator[None]:
 
 def chain_room(schedule: Schedule, events: Sequence[Event]) -> str | None:
     """Why re-planning ``schedule`` after ``events`` would write a file ``validate`` cannot read
-    (a chain of more than :data:`~beamroute.io.json_numbers.MAX_REPLAN_CHAIN` re-plans), or
+    (a chain of more than :data:`~beamroute.formats.json_numbers.MAX_REPLAN_CHAIN` re-plans), or
     ``None``."""
     depth, s = 0, schedule
     while s.step is not None:
@@ -292,7 +292,7 @@ def _chain_violations(data: dict[str, Any], prev_data: dict[str, Any], prev: Sch
 
 def check_solution_dict(data: dict[str, Any], scheme: str | None = None) -> list[Violation]:
     """Every violation of a solution document: a plan from scratch by
-    :func:`~beamroute.io.solution_json.solution_violations` (the validator and the claims); a
+    :func:`~beamroute.formats.solution_json.solution_violations` (the validator and the claims); a
     re-plan by :func:`~beamroute.operations.check_replan` against its previous solution (checked
     the same way, down the chain) and its ``instance`` must be the previous one with the events'
     tasks and windows (its stated numbers: :func:`replan_claim_violations`)."""
@@ -334,16 +334,16 @@ def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = No
                             sol: Solution | None = None) -> list[Violation]:
     """Every stated number of a re-planned solution document its shift does not bear out (kind
     ``claim``), judged as a plan from scratch is
-    (:func:`~beamroute.io.solution_json.objective_claims`, ``rate_claims``) but against the
+    (:func:`~beamroute.formats.solution_json.objective_claims`, ``rate_claims``) but against the
     whole shift: ``objective_s`` is its objective (:attr:`Schedule.objective_value`:
     :meth:`Objective.value` of the stitched plan with the distance really driven, so every kind,
     ``rate_aware``'s interference and soft windows' lateness included); ``bound_s`` not above
     it, ``gap`` the one of that objective and bound, ``optimal`` only with a gap of at most
     ``OPTIMAL_GAP``, a status with a plan; ``travel_time_s`` and ``makespan_s`` the shift's,
     ``collisions`` the stitched plan's pairs, ``lateness`` its late nodes, ``rate`` one rate per
-    served node with their mean; each within :func:`~beamroute.io.solution_json.claim_tol`.
+    served node with their mean; each within :func:`~beamroute.formats.solution_json.claim_tol`.
     ``schedule``: the document's :func:`schedule_from_dict`, ``sol`` its
-    :func:`~beamroute.io.solution_json.solution_from_dict`, if already built."""
+    :func:`~beamroute.formats.solution_json.solution_from_dict`, if already built."""
     s = schedule if schedule is not None else schedule_from_dict(data)
     sol = sol if sol is not None else solution_from_dict(data)
     out: list[Violation] = []
@@ -368,7 +368,7 @@ def replan_claim_violations(data: dict[str, Any], schedule: Schedule | None = No
 
 def _residual_claims(data: dict[str, Any], s: Schedule, sol: Solution, said: list[str]) -> list[Violation]:
     """``replan.residual``'s status, objective and bound (the residual solve's), judged as a
-    plan's (:func:`~beamroute.io.solution_json.objective_claims`) against the residual part of
+    plan's (:func:`~beamroute.formats.solution_json.objective_claims`) against the residual part of
     the file's plan on the re-derived residual problem; and the shift's ``status`` and
     ``bound_s`` must be what :func:`~beamroute.operations.replan.shift_status` makes of them
     (``optimal`` only when the residual solve is, the shift bound from the residual one) —
@@ -455,7 +455,7 @@ def _lateness_claims(data: dict[str, Any], s: Schedule) -> list[Violation]:
 def file_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
     """Everything wrong with a solution file: a re-planned one (it has ``replan``) by
     :func:`check_solution_dict` and :func:`replan_claim_violations`, any other by
-    :func:`~beamroute.io.solution_json.solution_violations`.
+    :func:`~beamroute.formats.solution_json.solution_violations`.
 
     Raises:
         InstanceError: a malformed re-plan chain (the field named).

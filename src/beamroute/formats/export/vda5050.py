@@ -6,7 +6,7 @@ VDA 5050 is the interface between a fleet's master control and its AGVs (VDA/VDM
 depot back to the depot:
 
 * **nodes** are the stops and, on a lane-graph instance, every lane vertex passed between them
-  (the shortest lane path of :mod:`beamroute.io.legs`, the same the plan was timed with);
+  (the shortest lane path of :mod:`beamroute.formats.legs`, the same the plan was timed with);
   ``nodeId`` is the vertex name (euclidean: ``depot`` or ``node<i>``), ``nodePosition`` its
   ``x``, ``y`` (metres) on ``map_id`` (a matrix instance has no positions: no
   ``nodePosition``). A vertex passed twice appears twice, with another ``sequenceId``.

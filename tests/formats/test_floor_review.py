@@ -14,8 +14,8 @@ import pytest
 import yaml
 
 from beamroute.fleet import Robot
-from beamroute.io.floor_instance import floor_instance
-from beamroute.io.floors import FloorMatrix, read_floor
+from beamroute.formats.floor_instance import floor_instance
+from beamroute.formats.floors import FloorMatrix, read_floor
 from beamroute.plan import Plan
 from beamroute.plotting.page import PlanView, task_rows
 from beamroute.solvers import solve
@@ -65,7 +65,7 @@ def test_report_task_rows_use_each_robots_own_travel(tmp_path):
 def test_tiny_cell_side_is_bad_input_not_a_memory_error(tmp_path):
     """``--cell-side 0.01`` on a 15 m floor asked for ~176,000 cells and died allocating their
     [B, B] geometry (internal error, exit 3); it is an option error naming ``--cell-side``."""
-    from beamroute.io.floor_instance import FloorOptionError, hex_cover
+    from beamroute.formats.floor_instance import FloorOptionError, hex_cover
 
     xy = [(0.0, 0.0), (15.0, 6.0)]
     with pytest.raises(FloorOptionError, match=r"--cell-side: 0.01 m cells would need about"):
@@ -91,8 +91,8 @@ def test_tiny_cell_side_cli_exit_2(tmp_path):
 def test_vda5050_serial_that_is_a_path_is_refused(tmp_path, serial):
     """``--serials a/b,c`` wrote ``DIR/a/b.json`` (a sub-folder; ``../x`` escaped DIR); a
     serial number may only hold VDA 5050's topic-level characters."""
+    from beamroute.formats.export import write_vda5050
     from beamroute.instance import generate
-    from beamroute.io.export import write_vda5050
 
     inst = generate("A", 3, robots=2, seed=1)
     plan = solve(inst, "ca", "brute").plan
@@ -155,7 +155,7 @@ def test_independent_floor_files_end_to_end(case):
     with CRS, ``frame``, ``metadata``, ``operations``, edges without coordinates, 0 costs, one-way
     edges, a drawn polyline, a polygon region): every engine's optimum equals brute, each route's
     travel time equals my own Dijkstra on the raw file, and every order passes the schema."""
-    from beamroute.io.export import vda5050_orders
+    from beamroute.formats.export import vda5050_orders
 
     if case == "nav2":
         path = DATA / "review_nav2_sample_style.geojson"

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from beamroute import generate, solve
+from beamroute.formats import instance_from_dict, instance_to_dict, read_instance, read_solution, write_solution
 from beamroute.instance import InstanceError, InstanceWarning
-from beamroute.io import instance_from_dict, instance_to_dict, read_instance, read_solution, write_solution
 from beamroute.travel import GraphTravel, MatrixTravel
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"

@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamroute.cli import main
+from beamroute.formats import read_instance
+from beamroute.formats.floor_instance import FloorOptionError, default_cell_side, floor_instance, hex_cover
+from beamroute.formats.floors import read_floor
 from beamroute.instance import InstanceError
-from beamroute.io import read_instance
-from beamroute.io.floor_instance import FloorOptionError, default_cell_side, floor_instance, hex_cover
-from beamroute.io.floors import read_floor
 from beamroute.network import from_positions
 from beamroute.travel import GraphTravel, MatrixTravel
 from conftest import examples

@@ -2,7 +2,7 @@
 in one JSON document.
 
 A solution file stands alone: it embeds its instance under ``"instance"`` (the instance
-format of :mod:`beamroute.io.instance_json`), so that ``beamroute animate plan.json``,
+format of :mod:`beamroute.formats.instance_json`), so that ``beamroute animate plan.json``,
 re-evaluation and validation need nothing else.
 """
 
@@ -421,7 +421,7 @@ def objective_claims(status: Status, objective: float | None, bound: float | Non
     ``real`` and the bound within :data:`GAP_TOL`; ``optimal`` needs that gap ≤
     :data:`~beamroute.solvers.result.OPTIMAL_GAP` (the bound given :data:`ROUNDING_S` of slack).
     ``None``: not stated, not checked. Plans from scratch (:func:`claim_violations`) and
-    re-planned shifts (:func:`beamroute.io.operations_json.replan_claim_violations`) share it."""
+    re-planned shifts (:func:`beamroute.formats.operations_json.replan_claim_violations`) share it."""
     out: list[Violation] = []
 
     def claim(text: str) -> None:

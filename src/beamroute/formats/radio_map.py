@@ -4,8 +4,8 @@ guards, member by member.
 ``np.load`` trusts the file: it opens a FIFO and waits for ever, allocates whatever shape a
 7.5 KB header declares (36 GiB) and inflates a deflate bomb before any shape is checked.
 :func:`read_radio_map` instead opens the file through
-:func:`~beamroute.io.inputs.open_regular_file` (a regular file, not larger than
-:data:`~beamroute.io.inputs.MAX_INPUT_BYTES`, or refused unread), reads the ``.npy`` header of
+:func:`~beamroute.formats.inputs.open_regular_file` (a regular file, not larger than
+:data:`~beamroute.formats.inputs.MAX_INPUT_BYTES`, or refused unread), reads the ``.npy`` header of
 ``cell_centers`` and ``path_gain`` alone — dtype (real numbers, no objects), shapes
 (``[ny, nx, 2]`` and ``[num_bs, ny, nx]``, consistent), the bytes they declare (at most
 :data:`MAX_RADIO_MAP_BYTES` together) and the memory to use them — and only then inflates

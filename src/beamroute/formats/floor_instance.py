@@ -1,7 +1,7 @@
 """An instance on a real floor (issue 15; ``beamroute generate --floor``).
 
 :func:`floor_instance` puts tasks and the depot on the vertices of a floor read by
-:func:`beamroute.io.floors.read_floor` and returns an :class:`~beamroute.instance.Instance`
+:func:`beamroute.formats.floors.read_floor` and returns an :class:`~beamroute.instance.Instance`
 with the floor's travel model:
 
 * a lane graph (Open-RMF, Nav2) gives the ``graph`` model
@@ -185,7 +185,7 @@ def floor_instance(
     """An instance on ``floor`` (see the module docstring).
 
     Args:
-        floor: from :func:`beamroute.io.floors.read_floor`.
+        floor: from :func:`beamroute.formats.floors.read_floor`.
         robots: K.
         tasks: vertex names (or 0-based indices as text) of the tasks, in visit-node order.
         random_tasks: draw this many task vertices instead (seeded by ``seed``).

@@ -21,9 +21,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute.cli.replan_follow import _events
-from beamroute.io import read_instance, read_radio_map, read_solomon, read_solution, read_vrplib, read_vrplib_solution
-from beamroute.io.floors import read_floor
-from beamroute.io.operations_json import read_events
+from beamroute.formats import (
+    read_instance,
+    read_radio_map,
+    read_solomon,
+    read_solution,
+    read_vrplib,
+    read_vrplib_solution,
+)
+from beamroute.formats.floors import read_floor
+from beamroute.formats.operations_json import read_events
 from conftest import examples
 from fuzz_cases import HOSTILE_TEXTS, garbage_value, hostile_files, mutated_documents, yaml_text
 
@@ -115,7 +122,7 @@ def test_every_json_and_yaml_reader_on_structured_garbage(folder, name, value):
 @pytest.fixture(scope="module")
 def valid_docs(tmp_path_factory):
     from beamroute import generate, solve
-    from beamroute.io.solution_json import solution_to_dict
+    from beamroute.formats.solution_json import solution_to_dict
 
     inst = generate("A", 5, 2, seed=3)
     result = solve(inst, "ca", "heuristic", params={"iterations": 30})
