@@ -35,8 +35,8 @@ import numpy as np
 
 from beamroute.formats.floor_instance import floor_instance
 from beamroute.formats.floors import FloorGraph
-from beamroute.plan import validate
 from beamroute.solvers import solve
+from beamroute.verify.plan_checks import validate
 
 
 def warehouse_floor(aisles: int = 100, slots: int = 50, aisle_gap: float = 3.0, slot_gap: float = 2.0,

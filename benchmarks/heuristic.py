@@ -43,10 +43,11 @@ import numpy as np
 
 from beamroute.instance import generate
 from beamroute.network import hex_grid
-from beamroute.plan import Plan, collisions, validate
+from beamroute.plan import Plan, collisions
 from beamroute.solvers import ENGINES, available_engines, solve
 from beamroute.solvers.cpsat.relaxation import lower_bound
 from beamroute.solvers.lns.search import warm_up
+from beamroute.verify.plan_checks import validate
 
 
 # ---------------------------------------------------------------- OR-Tools reference

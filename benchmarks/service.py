@@ -35,8 +35,8 @@ import numpy as np
 
 from beamroute import generate, hex_grid
 from beamroute.formats import instance_to_dict
-from beamroute.formats.operations_json import file_violations
 from beamroute.formats.solution_json import solution_from_dict
+from beamroute.verify.files import file_violations
 
 
 def _port() -> int:

@@ -19,11 +19,12 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from beamroute.instance import Instance
-from beamroute.plan import TIME_TOL, Plan, validate
+from beamroute.plan import TIME_TOL, Plan
 from beamroute.solvers import registry
 from beamroute.solvers.options import EngineParams, SolveError, SolveOptions
 from beamroute.solvers.registry import Capabilities, Engine
 from beamroute.solvers.result import Result, Status, Termination
+from beamroute.verify.plan_checks import validate
 
 __all__ = ["FakeParams", "solve_fake", "register", "CALLS", "MAX_NODES"]
 

@@ -29,18 +29,13 @@ import numpy as np
 from beamroute import Instance, InstanceError, InstanceWarning, generate, hex_grid, three_cell
 from beamroute.evaluate import evaluate
 from beamroute.formats.instance_json import parse_json
-from beamroute.formats.solution_json import (
-    GAP_TOL,
-    ROUNDING_S,
-    claim_tol,
-    solution_from_dict,
-    solution_to_dict,
-    solution_violations,
-)
-from beamroute.plan import TIME_TOL, validate
+from beamroute.formats.solution_json import ROUNDING_S, solution_from_dict, solution_to_dict
+from beamroute.plan import TIME_TOL
 from beamroute.solvers import Result, SolveError, Status, solve, with_max_route_duration
 from beamroute.solvers.result import OPTIMAL_GAP, relative_gap
 from beamroute.timing import next_start
+from beamroute.verify.claims import GAP_TOL, claim_tol, solution_violations
+from beamroute.verify.plan_checks import validate
 
 LAYOUTS = ("three_cell", "hex_grid", "none")
 MODELS = ("beam_pairs", "main_lobe", "sinr", "none")

@@ -35,20 +35,21 @@ LAYERS: dict[str, int] = {
     "instance": 4, "instance_fields": 4, "travel": 4, "fleet": 4,
     "timing": 5, "objective": 5,
     "plan": 6,
-    "feasibility": 7,
+    "feasibility": 7, "verify.plan_checks": 7,  # the plan's feasibility: every engine's plan passes it
     "solvers": 8,
-    "explain": 9,
-    "evaluate": 10,
-    "operations": 10.5,  # events, state at t, re-plan: above solvers and evaluate, below formats
-    "formats": 11,
-    "plotting": 12,
-    "experiments": 13,
-    "service": 13.5,  # the HTTP service: above everything it serves, below the command line
-    "fleet_link": 13.6,  # VDA 5050 over MQTT for the service and the virtual fleet: above service, below cli
-    "cli": 14,
+    "formats": 9,  # every file format: parse <-> dataclasses, below everything that judges or runs a plan
+    "explain": 10,
+    "evaluate": 11,
+    "operations": 12,  # events, state at t, re-plan: above solvers, formats and evaluate
+    "verify": 13,  # the one validator's upper part: claims, re-plans, files
+    "plotting": 14,
+    "experiments": 15,
+    "service": 16,  # the HTTP service: above everything it serves, below the command line
+    "fleet_link": 17,  # VDA 5050 over MQTT for the service and the virtual fleet: above service, below cli
+    "cli": 18,
 }
 #: ``beamroute/__init__.py`` (the public API) and ``__main__``: above every layer, imported by none.
-FACADE = 15
+FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options`` →
 #: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
@@ -158,6 +159,8 @@ def layer(name: str) -> int:
     parts = name.split("(")[0].split(".")
     if parts == [ROOT] or parts == [ROOT, "__main__"]:
         return FACADE
+    if ".".join(parts[1:3]) in LAYERS:  # a module with a layer of its own (verify.plan_checks)
+        return LAYERS[".".join(parts[1:3])]
     return LAYERS[parts[1]]
 
 
@@ -245,7 +248,8 @@ def test_the_checker_resolves_imports_and_finds_cycles(tmp_path):
     assert got[f"{ROOT}.sub.b"] == [(f"{ROOT}.a", False), (f"{ROOT}.c", False)]
     assert find_cycle([("x", "y"), ("y", "z"), ("z", "x")]) == ["x", "y", "z", "x"]
     assert find_cycle([("x", "y"), ("y", "z")]) is None
-    assert layer(f"{ROOT}.formats.vrplib") == 11 and layer(ROOT) == FACADE
+    assert layer(f"{ROOT}.formats.vrplib") == 9 and layer(ROOT) == FACADE
+    assert layer(f"{ROOT}.verify.plan_checks") == 7 and layer(f"{ROOT}.verify.replan") == 13
     assert solver_rank(f"{ROOT}.solvers.lns.params") == 1 and solver_rank(f"{ROOT}.solvers.lns.search") == 6
     assert solver_rank(f"{ROOT}.solvers") == len(SOLVER_ORDER) - 1
 
@@ -255,6 +259,39 @@ def test_every_module_has_a_layer():
     missing = [m for m in MODULES if m.split(".")[1:2] and m.split("(")[0].split(".")[1] not in LAYERS
                and m.split("(")[0] != f"{ROOT}.__main__"]
     assert not missing, f"modules missing from the layer table: {missing}"
+
+
+ARCHITECTURE = Path(__file__).resolve().parents[1] / "docs" / "design" / "architecture.md"
+
+
+def documented_layers(text: str) -> dict[str, str]:
+    """The layer table of architecture.md: each module (a cell's backquoted names) → its layer
+    cell as written."""
+    out: dict[str, str] = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) < 4 or not cells[1] or cells[1] in ("layer", "---"):
+            continue
+        for name in cells[2].split(","):
+            out[name.strip().strip("`")] = cells[1]
+    return out
+
+
+def test_the_documented_table_is_the_checked_one():
+    """architecture.md's layer table names the same modules as :data:`LAYERS`, at the same
+    layers, every one a whole number."""
+    table = documented_layers(ARCHITECTURE.read_text(encoding="utf-8").split("## Layers", 1)[1].split("\n## ", 1)[0])
+    assert all(v.isdigit() for v in table.values()), f"layers must be whole numbers: {table}"
+    assert {k: int(v) for k, v in table.items()} == LAYERS
+
+
+def test_formats_imports_no_engine_operation_evaluation_or_verification():
+    """The file formats parse and write; they never run or judge a plan (``solvers.result``,
+    the result's dataclasses, is the one module of ``solvers`` they read)."""
+    bad = [_where(e) for e in INTERNAL if e.source.startswith(f"{ROOT}.formats") and (
+        e.target.split(".")[1] in ("operations", "evaluate", "verify", "explain", "experiments", "plotting")
+        or (e.target.split(".")[1] == "solvers" and e.target != f"{ROOT}.solvers.result"))]
+    assert not bad, "formats imports what it must not:\n" + "\n".join(bad)
 
 
 def test_no_import_cycles():

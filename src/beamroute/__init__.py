@@ -23,9 +23,10 @@ if TYPE_CHECKING:
     from .instance import DEFAULTS, Instance, InstanceError, InstanceWarning, generate
     from .network import Network, NetworkError, from_positions, hex_grid, three_cell
     from .operations import Schedule, replan
-    from .plan import Collision, Plan, Violation, collisions, validate
+    from .plan import Collision, Plan, collisions
     from .solvers import SolveError, solve
     from .solvers.result import Result, Status
+    from .verify.plan_checks import Violation, validate
 
 #: each public name → the module (under ``beamroute``) that defines it
 _WHERE: dict[str, str] = {
@@ -36,7 +37,8 @@ _WHERE: dict[str, str] = {
     **dict.fromkeys(["read_instance", "write_instance"], "formats"),
     **dict.fromkeys(["Network", "NetworkError", "from_positions", "hex_grid", "three_cell"], "network"),
     **dict.fromkeys(["Schedule", "replan"], "operations"),
-    **dict.fromkeys(["Collision", "Plan", "Violation", "collisions", "validate"], "plan"),
+    **dict.fromkeys(["Collision", "Plan", "collisions"], "plan"),
+    **dict.fromkeys(["Violation", "validate"], "verify.plan_checks"),
     **dict.fromkeys(["SolveError", "solve"], "solvers"),
     **dict.fromkeys(["Result", "Status"], "solvers.result"),
 }

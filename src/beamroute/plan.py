@@ -1,14 +1,10 @@
-"""Plans, their collisions, and the one independent validator (SPEC §4–§6).
+"""Plans and their collisions (SPEC §4–§6).
 
 A :class:`Plan` holds each robot's visit-node sequence and the start of service at every
-node. :func:`validate` checks a plan against an instance without knowing which solver made
-it, and returns *every* violation it finds. :func:`collisions` lists the communication
-collisions of a plan (SPEC §6): conflict pairs served at overlapping times by two robots.
-
-The validator trusts nothing a plan states: it recomputes every time from the routes
-(:func:`recomputed_times`) and compares each stated time with its recomputed one under the one
-absolute tolerance :data:`TIME_TOL` seconds (never accumulated along a route); windows, returns
-and collisions are judged on the recomputed times.
+node. :func:`collisions` lists the communication collisions of a plan (SPEC §6): conflict pairs
+served at overlapping times by two robots. :func:`recomputed_times` and :func:`recomputed_plan`
+give the times a plan's routes really have, which the one independent validator
+(:func:`beamroute.verify.plan_checks.validate`) judges a plan on.
 """
 
 from __future__ import annotations
@@ -23,7 +19,7 @@ import numpy as np
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
-__all__ = ["Plan", "Violation", "Collision", "validate", "collisions", "TIME_TOL", "PlanError", "recomputed_times",
+__all__ = ["Plan", "Collision", "collisions", "TIME_TOL", "PlanError", "recomputed_times",
            "recomputed_plan", "robot_travel"]
 
 #: Absolute tolerance on times (seconds) for timing checks and overlaps: each stated time may
@@ -191,26 +187,6 @@ def _time(t: object) -> float:
     raise PlanError(f"plan: times must be numbers of seconds, got {t!r}")
 
 
-@dataclass(frozen=True)
-class Violation:
-    """One thing wrong with a plan.
-
-    ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
-    ``robots`` (wrong number of routes, or an empty route), ``timing`` (a stated start or
-    return that is not a finite number or not within tolerance of the recomputed one),
-    ``window``, ``return`` (back at the depot after ``l_0``), ``collision`` (MP-CA only), and
-    for a solution file ``claim`` (a stated objective, bound, gap, status, travel time,
-    makespan or collision list that the plan does not bear out), ``fleet`` (a robot serves a
-    node outside its allowed tasks).
-    """
-
-    kind: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.kind}: {self.message}"
-
-
 def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Collision]:
     """Communication collisions of a plan (SPEC §6).
 
@@ -260,42 +236,6 @@ def recomputed_times(instance: Instance, k: int, route: Sequence[int],
     return out, (next_start(ready, w[prev], T[prev, instance.end], 0.0, False) if route else e0)
 
 
-def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TIME_TOL) -> list[Violation]:
-    """Check a plan against an instance; return every violation found (empty: valid).
-
-    The times are recomputed from the routes alone (:func:`recomputed_times`) and every stated
-    start and return is compared with its recomputed one under the one absolute tolerance
-    ``tol`` (seconds; not accumulated along a route). Windows, returns and collisions are judged
-    on the recomputed times. Checks (paper constraints in brackets):
-
-    * every robot has exactly one route and serves at least one node [p1, p2]; route k is robot
-      k's: only nodes it may serve (mixed fleets, ``docs/fleet.md``), timed at its own speed
-      from its own start;
-    * each visit node is served exactly once [p3];
-    * every stated time is a finite number and within ``tol`` of the recomputed one: no-wait
-      ``t = e_0 + T_0i``, ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait``
-      no start before the robot can be there; the return ``t_last + w_last + T_last,0``;
-    * every start lies in its window [tw4]; every robot is back by ``l_0`` [tw3];
-    * for ``scheme="ca"``: no communication collision [col1–col4].
-    """
-    if scheme not in ("ca", "cua"):
-        raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
-    out = _robot_and_coverage_violations(instance, plan)
-    real = recomputed_plan(instance, plan)
-    for k, (r, s, ret, t_star, back) in enumerate(zip(plan.routes, plan.start, plan.returns, real.start,
-                                                      real.returns)):
-        if all(1 <= v <= instance.n for v in r):  # else reported already, and not timed
-            out += _route_violations(instance, k, r, s, ret, t_star, back, tol)
-    if scheme == "ca":
-        for c in collisions(instance, real, tol):
-            out.append(Violation(
-                "collision",
-                f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
-                f"{c.overlap:.6f} s at once",
-            ))
-    return out
-
-
 def recomputed_plan(instance: Instance, plan: Plan) -> Plan:
     """``plan`` with the times :func:`recomputed_times` gives its routes: the times the plan
     really has, which :func:`validate` judges (a route with a node outside ``1..n`` keeps its
@@ -310,60 +250,3 @@ def recomputed_plan(instance: Instance, plan: Plan) -> Plan:
             starts.append(s)
             backs.append(ret)
     return Plan(plan.routes, tuple(starts), tuple(backs))
-
-
-def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Violation]:
-    """:func:`validate`'s route count, empty routes and unknown nodes [p1, p2], and every visit
-    node served exactly once [p3]."""
-    out: list[Violation] = []
-    n, K = instance.n, instance.robots
-    if plan.n_robots != K:
-        out.append(Violation("robots", f"plan has {plan.n_robots} routes but the instance has {K} robots"))
-    seen = np.zeros(n + 1, dtype=int)
-    for k, r in enumerate(plan.routes):
-        if len(r) == 0:
-            out.append(Violation("robots", f"robot {k + 1} serves no node (every robot must serve one, p1)"))
-        for v in r:
-            if 1 <= v <= n:
-                seen[v] += 1
-                if k < K and not instance.may_serve(k, v):
-                    out.append(Violation("fleet", f"robot {k + 1} serves node {v}, which it may not serve "
-                                                  "(not in its fleet tasks)"))
-            else:
-                out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
-    for u in np.flatnonzero(seen[1:] == 0) + 1:
-        out.append(Violation("coverage", f"node {u} is not visited"))
-    for u in np.flatnonzero(seen[1:] > 1) + 1:
-        out.append(Violation("coverage", f"node {u} is visited {seen[u]} times"))
-    return out
-
-
-def _route_violations(instance: Instance, k: int, r: tuple[int, ...], s: tuple[float, ...], ret: float,
-                      t_star: Sequence[float], back: float, tol: float) -> list[Violation]:
-    """:func:`validate`'s checks of robot ``k``'s route ``r``, stated starts ``s`` and return
-    ``ret`` against the recomputed ``t_star`` and ``back``: times [tw1, tw2, tw_arriv1–2],
-    windows [tw4] and the return [tw3], these two on the recomputed times."""
-    out: list[Violation] = []
-    win, l0 = instance.all_windows, float(instance.depot_window[1])
-    for v, tv, tr in zip(r, s, t_star):
-        if not math.isfinite(tv):
-            out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv!r}, not a finite time"))
-        elif not abs(tv - tr) <= tol:
-            how = (f"before it can be there ({tr:.9f} s)" if instance.allow_wait
-                   else f"but the route reaches it at {tr:.9f} s (no waiting allowed)")
-            out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv:.9f} s {how}: off by "
-                                           f"{abs(tv - tr):.3g} s, tolerance {tol:g} s"))
-        if tr < win[v, 0] - tol or tr > win[v, 1] + tol:
-            out.append(Violation(
-                "window", f"node {v} served at {tr:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
-            ))
-    if not r:
-        return out
-    if not math.isfinite(ret):
-        out.append(Violation("timing", f"robot {k + 1} returns at {ret!r}, not a finite time"))
-    elif not abs(ret - back) <= tol:
-        out.append(Violation("timing", f"robot {k + 1} returns at {ret:.9f} s but the route is back at "
-                                       f"{back:.9f} s (off by {abs(ret - back):.3g} s, tolerance {tol:g} s)"))
-    if back > l0 + tol:
-        out.append(Violation("return", f"robot {k + 1} is back at {back:.6f} s, after l_0 = {l0:g} s"))
-    return out

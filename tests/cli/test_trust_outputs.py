@@ -206,7 +206,7 @@ def test_follow_survives_invalid_utf8_long_lines_and_garbage(tmp_path, files, ca
     assert "not UTF-8" in errors[0] and "longer than" in errors[1]
     assert all(ln.endswith("the plan stays as it was") for ln in errors)
     assert f"line {len(lines)}: re-plan at 30 s" in printed  # the last, good line is re-planned
-    assert json.loads(out.read_text())["replan"]["at_s"] == 30.0
+    assert json.loads(out.read_text())["history"][-1]["at_s"] == 30.0
 
 
 # ------------------------------------------------------------------ pareto

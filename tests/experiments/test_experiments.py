@@ -22,7 +22,8 @@ from beamroute.experiments import worker as worker_mod
 from beamroute.experiments.config import Task, instance_seed
 from beamroute.experiments.runner import TIMING_COLUMNS, SerialExecutor
 from beamroute.experiments.worker import build_instance, canonical_routes, reversal_variants
-from beamroute.plan import Plan, validate
+from beamroute.plan import Plan
+from beamroute.verify.plan_checks import validate
 
 SMALL = dict(runs=2, sizes=(5, 6), solver="brute")
 

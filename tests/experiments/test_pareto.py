@@ -14,9 +14,9 @@ from beamroute.cli import main
 from beamroute.evaluate import evaluate
 from beamroute.experiments.pareto import FRONT_COLUMNS, ParetoSettings, non_dominated, pareto, write_front
 from beamroute.formats import read_solution, write_instance
-from beamroute.formats.solution_json import solution_violations
 from beamroute.instance import generate
-from beamroute.plan import validate
+from beamroute.verify.claims import solution_violations
+from beamroute.verify.plan_checks import validate
 from conftest import examples
 
 

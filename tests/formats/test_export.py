@@ -237,7 +237,7 @@ def test_cli_export_refuses_invalid_or_empty_plan(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data))
     assert _cli("export", str(bad), "--format", "vrplib", "-o", str(tmp_path / "b.sol")) == 1
-    assert "not valid" in capsys.readouterr().err
+    assert "cannot export an invalid plan" in capsys.readouterr().err
     data["routes"] = []
     bad.write_text(json.dumps(data))
     assert _cli("export", str(bad), "--format", "vda5050", "-o", str(tmp_path / "e")) == 1

@@ -30,7 +30,7 @@ from beamroute.formats import (
     read_vrplib_solution,
 )
 from beamroute.formats.floors import read_floor
-from beamroute.formats.operations_json import read_events
+from beamroute.operations.document import read_events
 from conftest import examples
 from fuzz_cases import HOSTILE_TEXTS, garbage_value, hostile_files, mutated_documents, yaml_text
 

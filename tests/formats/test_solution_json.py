@@ -19,10 +19,11 @@ from beamroute.formats import (
     solution_to_dict,
     write_solution,
 )
-from beamroute.formats.solution_json import claim_violations, plan_from_routes_json, routes_to_json, solution_violations
+from beamroute.formats.solution_json import plan_from_routes_json, routes_to_json
 from beamroute.objective import Objective
 from beamroute.plan import PlanError
 from beamroute.solvers.result import Result, Status, Termination
+from beamroute.verify.claims import claim_violations, solution_violations
 from conftest import line_instance
 
 

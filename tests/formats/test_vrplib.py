@@ -11,9 +11,10 @@ import pytest
 
 from beamroute.formats.vrplib import read_solomon, read_vrplib, read_vrplib_solution
 from beamroute.instance import InstanceError
-from beamroute.plan import Plan, validate
+from beamroute.plan import Plan
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status
+from beamroute.verify.plan_checks import validate
 
 _REPO = Path(__file__).resolve().parents[2]
 _CANDIDATES = [

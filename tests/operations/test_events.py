@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from beamroute import conflict_pairs, generate
-from beamroute.formats.operations_json import read_events
 from beamroute.operations import EventError, events_from_dict, events_to_dict, from_plan, replan
+from beamroute.operations.document import read_events
 from beamroute.operations.events import apply_to_instance, group_by_time
 from beamroute.plan import Plan
 

@@ -12,18 +12,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute import generate, solve
-from beamroute.formats.operations_json import check_solution_dict, schedule_from_dict, schedule_to_dict
 from beamroute.operations import (
     EventError,
     ReplanError,
     changes,
-    check_replan,
     events_from_dict,
     from_plan,
     replan,
     state_at,
 )
+from beamroute.operations.document import schedule_from_dict, schedule_to_dict
 from beamroute.plan import Plan
+from beamroute.verify.files import check_solution_dict
+from beamroute.verify.replan import check_replan
 from conftest import examples
 
 from .helpers import small, small_plan
@@ -115,12 +116,12 @@ def test_events_at_two_times_and_the_file_chain(sched):
     new = replan(sched, events, "cpsat", 5)
     assert new.step.at == 30.0 and new.step.previous.step.at == 12.0
     doc = schedule_to_dict(new)
-    assert doc["replan"]["previous"]["replan"]["at_s"] == 12.0
+    assert [e["at_s"] for e in doc["history"]] == [12.0, 30.0] and "replan" not in doc
     assert check_solution_dict(doc) == []
     again = schedule_from_dict(doc)
     assert again.plan.routes == new.plan.routes and again.travel_time == pytest.approx(new.travel_time)
     # forging the frozen part of the intermediate plan is caught down the chain
-    doc["replan"]["previous"]["routes"][0]["arrival_s"][0] += 1.0
+    doc["history"][0]["routes"][0]["arrival_s"][0] += 1.0
     assert any(v.kind in ("frozen", "timing") for v in check_solution_dict(doc))
 
 

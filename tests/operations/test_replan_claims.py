@@ -9,13 +9,14 @@ import json
 import pytest
 
 from beamroute.cli import main
-from beamroute.formats.operations_json import file_violations, schedule_to_dict
 from beamroute.formats.solution_json import solution_from_dict
 from beamroute.objective import Objective
 from beamroute.operations import events_from_dict, from_plan, replan
+from beamroute.operations.document import schedule_to_dict
 from beamroute.operations.replan import shift_bound
 from beamroute.plan import Plan
 from beamroute.solvers.result import OPTIMAL_GAP
+from beamroute.verify.files import file_violations
 
 from .helpers import small
 from .test_replan_matrix import plan_by_hand
@@ -43,7 +44,7 @@ def doc(request):
 
 
 def test_an_exact_replan_states_optimal_with_the_shift_bound(doc):
-    assert doc["status"] == "optimal" and doc["replan"]["residual"]["status"] == "optimal"
+    assert doc["status"] == "optimal" and doc["history"][-1]["residual"]["status"] == "optimal"
     # travel_time: the shift's bound is the frozen driving plus the residual bound, here the optimum
     assert doc["bound_s"] == pytest.approx(doc["objective_s"], rel=1e-6) and doc["gap"] <= OPTIMAL_GAP
     assert claims(doc) == []
@@ -73,10 +74,10 @@ def test_a_corrupted_claim_down_the_chain_fails():
     new = replan(s, ev({"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
                        {"at_s": 25.0, "type": "cancel_task", "node": 4}), "cpsat", 10)
     doc = schedule_to_dict(new)
-    assert claims(doc) == [] and doc["replan"]["previous"]["status"] == "optimal"
-    doc["replan"]["previous"]["gap"] = 0.5
+    assert claims(doc) == [] and doc["history"][-2]["status"] == "optimal"
+    doc["history"][-2]["gap"] = 0.5
     got = claims(doc)
-    assert got and got[0].startswith("previous plan: gap is 0.5"), got
+    assert got and got[0].startswith("re-plan 1 of 2 (at 18 s): history[0].gap is 0.5"), got
 
 
 def test_validate_exit_1_on_a_forged_status(doc, tmp_path, capsys):

@@ -32,12 +32,12 @@ def files(tmp_path_factory):
 def test_replan_file_validates_and_embeds_its_problem(files, capsys):
     assert main(["validate", str(files / "new.json")]) == 0
     doc = json.loads((files / "new.json").read_text())
-    block = doc["replan"]
-    assert block["at_s"] == 60.0 and block["previous"]["replan"]["at_s"] == 30.0
+    block = doc["history"][-1]
+    assert block["at_s"] == 60.0 and doc["history"][-2]["at_s"] == 30.0 and "replan" not in doc
     assert len(doc["instance"]["nodes"]) == 11  # the new task is node 11
     assert sorted(v for r in doc["routes"] for v in r["nodes"]) == list(range(1, 12))
     old = json.loads((files / "plan.json").read_text())
-    first = block["previous"]["replan"]["robots"]
+    first = doc["history"][-2]["robots"]
     for k, r in enumerate(first):  # frozen prefixes at 30 s: exactly the old plan's
         m = len(r["frozen"])
         assert doc["routes"][k]["nodes"][:m] == old["routes"][k]["nodes"][:m]
@@ -53,7 +53,8 @@ def test_forged_replan_files_fail(files, tmp_path, forge, capsys):
     elif forge == "frozen":
         doc["routes"][0]["arrival_s"][0] += 0.5
     elif forge == "cancelled_node":
-        doc["replan"]["events"].append({"at_s": 60.0, "type": "cancel_task", "node": doc["routes"][0]["nodes"][-1]})
+        doc["history"][-1]["events"].append({"at_s": 60.0, "type": "cancel_task",
+                                             "node": doc["routes"][0]["nodes"][-1]})
     else:
         doc["instance"]["nodes"][0]["service_s"] = 9.0
     bad = tmp_path / "bad.json"
@@ -108,7 +109,7 @@ def test_events_before_the_last_replan_are_refused(files, tmp_path, capsys):
                  "--solver", "cpsat", "--time-limit", "5"]) == 0
     assert main(["validate", str(tmp_path / "y.json")]) == 0
     doc = json.loads((tmp_path / "y.json").read_text())
-    assert doc["replan"]["previous"]["replan"]["previous"]["replan"]["at_s"] == 30.0  # the chain, as read
+    assert doc["history"][-3]["at_s"] == 30.0  # the history, as read
 
 
 def test_evaluate_a_replan_with_a_cancelled_task(files, tmp_path, capsys):

@@ -34,11 +34,7 @@ def _stdin(monkeypatch, lines: list[str]) -> None:
 
 
 def _chain(doc: dict) -> list[float]:
-    times = []
-    while "replan" in doc:
-        times.append(doc["replan"]["at_s"])
-        doc = doc["replan"]["previous"]
-    return times[::-1]
+    return [e["at_s"] for e in doc.get("history", [])]
 
 
 def test_every_line_is_replanned_and_written_as_one_chain(plan, tmp_path, monkeypatch, capsys):

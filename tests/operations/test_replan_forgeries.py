@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 
 from beamroute.cli import main
-from beamroute.formats.operations_json import schedule_to_dict
 from beamroute.operations import replan
+from beamroute.operations.document import schedule_to_dict
 
 from .test_replan_matrix import ev, plan_by_hand
 
@@ -99,27 +99,35 @@ def bases(tmp_path_factory) -> dict[str, dict]:
 
 # ------------------------------------------------------------------ forgeries
 def root(d):
-    while "replan" in d:
-        d = d["replan"]["previous"]
-    return d
+    """The original plan (from scratch)."""
+    return d["original"]
+
+
+def last(d):
+    """The last re-plan of the history."""
+    return d["history"][-1]
+
+
+def prev_doc(d):
+    """What the last re-plan re-planned: the re-plan before it, or the original plan."""
+    return d["history"][-2] if len(d["history"]) > 1 else d["original"]
 
 
 def live(d):
     """(route index, position) of the first new (not frozen) service of a live robot."""
-    frozen = {r["robot"]: len(r["frozen"]) for r in d["replan"]["robots"]}
+    frozen = {r["robot"]: len(r["frozen"]) for r in last(d)["robots"]}
     for k, r in enumerate(d["routes"]):
-        if r["robot"] not in d["replan"]["down"] and len(r["nodes"]) > frozen[r["robot"]]:
+        if r["robot"] not in last(d)["down"] and len(r["nodes"]) > frozen[r["robot"]]:
             return k, frozen[r["robot"]]
     raise LookupError("no live service")
 
 
 def event(d, kind):
-    """The first event of ``kind`` down the chain (from the last re-plan)."""
-    while "replan" in d:
-        found = [e for e in d["replan"]["events"] if e["type"] == kind]
+    """The first event of ``kind`` in the history, from the last re-plan back."""
+    for entry in reversed(d["history"]):
+        found = [e for e in entry["events"] if e["type"] == kind]
         if found:
             return found[0]
-        d = d["replan"]["previous"]
     raise LookupError(kind)
 
 
@@ -160,20 +168,20 @@ def _down_serves(d):
     k, _ = live(d)
     r = d["routes"][k]
     v, _t = r["nodes"].pop(), r["arrival_s"].pop()
-    rd = d["routes"][first(d["replan"]["down"]) - 1]
+    rd = d["routes"][first(last(d)["down"]) - 1]
     rd["nodes"].append(v)
     rd["arrival_s"].append(rd["return_s"] + 50)
     rd["return_s"] += 100
 
 
 def _shift_events(d, dt):
-    for e in d["replan"]["events"]:
+    for e in last(d)["events"]:
         e["at_s"] += dt
 
 
 def _at(d, t):
-    d["replan"]["at_s"] = t
-    for e in d["replan"]["events"]:
+    last(d)["at_s"] = t
+    for e in last(d)["events"]:
         e["at_s"] = t
 
 
@@ -232,7 +240,7 @@ def _new_task_place(d):
 
 def _optimal_lie(d):
     d.update(status="optimal", bound_s=d["objective_s"], gap=0.0)
-    res = d["replan"]["residual"]
+    res = last(d)["residual"]
     if res["bound_s"] is not None:
         res["bound_s"] *= 0.8
 
@@ -240,16 +248,16 @@ def _optimal_lie(d):
 def _residual_feasible(d):
     if d["status"] != "optimal":
         raise LookupError("already feasible")
-    res = d["replan"]["residual"]
+    res = last(d)["residual"]
     res["status"] = "feasible"
     res["bound_s"] *= 0.9
 
 
 def _prev_replan(d):
-    p = d["replan"]["previous"]
-    if "replan" not in p:
+    """The re-plan before the last one."""
+    if len(d["history"]) < 2:
         raise LookupError("previous is from scratch")
-    return p
+    return d["history"][-2]
 
 
 FORGERIES = {
@@ -260,21 +268,21 @@ FORGERIES = {
                                                                  enumerate(d["routes"])],
     "live_task_dropped": _drop_live,
     "live_task_twice": _dup_live,
-    "cancelled_task_served": lambda d: _serve(d, first(d["replan"]["cancelled"])),
+    "cancelled_task_served": lambda d: _serve(d, first(last(d)["cancelled"])),
     "down_robot_serves": _down_serves,
     "live_start_earlier": lambda d: d["routes"][live(d)[0]]["arrival_s"].__setitem__(
         live(d)[1], d["routes"][live(d)[0]]["arrival_s"][live(d)[1]] - 5),
     "live_return_earlier": lambda d: d["routes"][live(d)[0]].update(return_s=d["routes"][live(d)[0]]["return_s"] - 5),
     "fleet_task_list_broken": _fleet_task,
-    "previous_frozen_start": lambda d: d["replan"]["previous"]["routes"][0]["arrival_s"].__setitem__(
-        0, d["replan"]["previous"]["routes"][0]["arrival_s"][0] + 0.5),
+    "previous_frozen_start": lambda d: prev_doc(d)["routes"][0]["arrival_s"].__setitem__(
+        0, prev_doc(d)["routes"][0]["arrival_s"][0] + 0.5),
     # the events and the chain
-    "last_event_deleted": lambda d: d["replan"]["events"].pop(),
-    "events_emptied": lambda d: d["replan"].update(events=[]),
+    "last_event_deleted": lambda d: last(d)["events"].pop(),
+    "events_emptied": lambda d: last(d).update(events=[]),
     "event_times_later": lambda d: _shift_events(d, 3.0),
-    "replan_at_later": lambda d: d["replan"].update(at_s=d["replan"]["at_s"] + 3),
-    "replan_at_earlier": lambda d: d["replan"].update(at_s=d["replan"]["at_s"] - 3),
-    "replan_before_previous_replan": lambda d: _at(d, _prev_replan(d)["replan"]["at_s"] - 1),
+    "replan_at_later": lambda d: last(d).update(at_s=last(d)["at_s"] + 3),
+    "replan_at_earlier": lambda d: last(d).update(at_s=last(d)["at_s"] - 3),
+    "replan_before_previous_replan": lambda d: _at(d, _prev_replan(d)["at_s"] - 1),
     "replan_at_negative": lambda d: _at(d, -50.0),
     "replan_after_depot_closes": lambda d: _at(d, 1e5),
     "delay_shorter": lambda d: _halve(event(d, "delay"), "delay_s"),
@@ -283,13 +291,13 @@ FORGERIES = {
     "new_task_elsewhere": _new_task_place,
     "new_task_shorter_service": lambda d: event(d, "new_task").update(service_s=0.5),
     "new_task_late_weight_lower": lambda d: _set(event(d, "new_task"), late_weight=0.01),
-    "previous_skipped": lambda d: d["replan"].update(previous=_prev_replan(d)["replan"]["previous"]),
+    "previous_skipped": lambda d: d["history"].remove(_prev_replan(d)),
     "scheme_cua": lambda d: d.update(scheme="cua"),
-    "previous_scheme_cua": lambda d: d["replan"]["previous"].update(scheme="cua"),
+    "previous_scheme_cua": lambda d: root(d).update(scheme="cua"),
     # the embedded instances
     "instance_windows_wider": lambda d: _windows(d["instance"]),
     "root_windows_wider": lambda d: _windows(root(d)["instance"]),
-    "previous_windows_wider": lambda d: _windows(_prev_replan(d)["instance"]),
+    "previous_windows_wider": lambda d: _set(event(d, "window"), window_s=[0, 5000]),
     "root_conflicts_dropped": lambda d: root(d)["instance"].update(conflicts={"model": "none"}),
     "root_late_weights_lower": lambda d: _late_weights(root(d)["instance"]),
     "root_matrix_row_halved": lambda d: _matrix_row(root(d)["instance"]),
@@ -312,62 +320,66 @@ FORGERIES = {
     "lateness_emptied": lambda d: first(d.get("lateness")) and d.update(lateness=[]),
     "rate_per_node": lambda d: d["rate"]["per_node_mbps"].__setitem__(0, d["rate"]["per_node_mbps"][0] + 100),
     "rate_overall": lambda d: d["rate"].update(overall_mbps=d["rate"]["overall_mbps"] + 100),
-    "previous_objective_higher": lambda d: d["replan"]["previous"].update(
-        objective_s=d["replan"]["previous"]["objective_s"] + 1),
+    "previous_objective_higher": lambda d: prev_doc(d).update(objective_s=prev_doc(d)["objective_s"] + 1),
     "objective_name_makespan": lambda d: d.update(objective_name="makespan"),
     "objective_weights_changed": lambda d: _set(d, objective_weights=[1.0, 1.0]),
     "rate_weight_zero": lambda d: _set(d["objective_spec"], rate_weight_s_per_mbit=0.0),
     "objective_spec_removed": lambda d: d.pop("objective_spec"),
     # the replan block's fields for people
-    "resume_at_node": lambda d: [r.update(at_node=0 if r.get("at_node") else 1) for r in d["replan"]["robots"]],
-    "resume_xy": lambda d: d["replan"]["robots"][0].update(xy_m=[999.0, 999.0]),
-    "resume_ready": lambda d: d["replan"]["robots"][0].update(ready_s=0.0),
-    "resume_frozen": lambda d: d["replan"]["robots"][0].update(frozen=[]),
-    "cancelled_list": lambda d: d["replan"].update(cancelled=[first(d["replan"]["cancelled"])] and []),
-    "down_list": lambda d: d["replan"].update(down=[first(d["replan"]["down"])] and []),
-    "changes_of_previous": lambda d: _prev_replan(d)["replan"].update(
-        changes=[first(_prev_replan(d)["replan"]["changes"])] and []),
-    "resume_of_previous": lambda d: _prev_replan(d)["replan"]["robots"][0].update(
-        at_s=_prev_replan(d)["replan"]["robots"][0]["at_s"] + 7),
-    "replan_weights": lambda d: d["replan"].update(weights=[2.0, 1.0]),
-    "residual_nodes": lambda d: d["replan"]["residual"].update(nodes=99),
-    "residual_objective_lower": lambda d: d["replan"]["residual"].update(
-        objective_s=d["replan"]["residual"]["objective_s"] - 1),
-    "residual_optimal_bound_high": lambda d: d["replan"]["residual"].update(
-        status="optimal", bound_s=2 * d["replan"]["residual"]["objective_s"]),
+    "resume_at_node": lambda d: [r.update(at_node=0 if r.get("at_node") else 1) for r in last(d)["robots"]],
+    "resume_xy": lambda d: last(d)["robots"][0].update(xy_m=[999.0, 999.0]),
+    "resume_ready": lambda d: last(d)["robots"][0].update(ready_s=0.0),
+    "resume_frozen": lambda d: last(d)["robots"][0].update(frozen=[]),
+    "cancelled_list": lambda d: last(d).update(cancelled=[first(last(d)["cancelled"])] and []),
+    "down_list": lambda d: last(d).update(down=[first(last(d)["down"])] and []),
+    "changes_of_previous": lambda d: _prev_replan(d).update(changes=[first(_prev_replan(d)["changes"])] and []),
+    "resume_of_previous": lambda d: _prev_replan(d)["robots"][0].update(at_s=_prev_replan(d)["robots"][0]["at_s"] + 7),
+    "replan_weights": lambda d: last(d).update(weights=[2.0, 1.0]),
+    "residual_nodes": lambda d: last(d)["residual"].update(nodes=99),
+    "residual_objective_lower": lambda d: last(d)["residual"].update(
+        objective_s=last(d)["residual"]["objective_s"] - 1),
+    "residual_optimal_bound_high": lambda d: last(d)["residual"].update(
+        status="optimal", bound_s=2 * last(d)["residual"]["objective_s"]),
     # malformed
-    "replan_removed": lambda d: d.pop("replan"),
-    "replan_null": lambda d: d.update(replan=None),
-    "replan_a_list": lambda d: d.update(replan=[]),
-    "previous_an_int": lambda d: d["replan"].update(previous=5),
-    "previous_missing": lambda d: d["replan"].pop("previous"),
-    "events_a_string": lambda d: d["replan"].update(events="x"),
-    "at_s_a_string": lambda d: d["replan"].update(at_s="10"),
-    "at_s_nan": lambda d: d["replan"].update(at_s=float("nan")),
-    "at_s_huge": lambda d: d["replan"].update(at_s=1e308),
+    "replan_removed": lambda d: d.pop("history"),
+    "replan_null": lambda d: d.update(history=None),
+    "replan_a_list": lambda d: d.update(history={}),
+    "previous_an_int": lambda d: d.update(original=5),
+    "previous_missing": lambda d: d.pop("original"),
+    "history_emptied": lambda d: d.update(history=[]),
+    "history_entry_an_int": lambda d: d["history"].__setitem__(0, 5),
+    "original_replanned": lambda d: root(d).update(history=copy.deepcopy(d["history"])),
+    "events_a_string": lambda d: last(d).update(events="x"),
+    "at_s_a_string": lambda d: last(d).update(at_s="10"),
+    "at_s_nan": lambda d: last(d).update(at_s=float("nan")),
+    "at_s_huge": lambda d: last(d).update(at_s=1e308),
     "arrival_infinite": lambda d: d["routes"][0]["arrival_s"].__setitem__(-1, 1e400),
-    "unknown_event_field": lambda d: d["replan"]["events"][0].update(zzz=1),
+    "unknown_event_field": lambda d: last(d)["events"][0].update(zzz=1),
     "route_of_a_third_robot": lambda d: d["routes"].append({"robot": 3, "nodes": [], "arrival_s": [], "return_s": 0}),
     "routes_emptied": lambda d: d.update(routes=[]),
-    "residual_status_unknown": lambda d: d["replan"]["residual"].update(status="great"),
+    "residual_status_unknown": lambda d: last(d)["residual"].update(status="great"),
 }
 
 #: Truly harmless edits: they change nothing the file asserts about the shift, as for a plan
 #: from scratch (unknown fields are ignored there too; a claim left out is not checked).
 HARMLESS = {
     "unknown_top_field": lambda d: d.update(zzz={"a": 1}),
-    "unknown_replan_field": lambda d: d["replan"].update(zzz=1),
+    "unknown_replan_field": lambda d: last(d).update(zzz=1),
     "lateness_left_out": lambda d: first(d.get("lateness")) and d.pop("lateness"),
-    "residual_runtime": lambda d: d["replan"]["residual"].update(runtime_s=123.0),
+    "residual_runtime": lambda d: last(d)["residual"].update(runtime_s=123.0),
 }
 
 BASES = ("euc", "soft", "rmf", "mat", "wt", "ra")
 
 
 def forged(bases, base, fn):
+    """``fn`` applied to a copy of a base file; the routes at the top are the last re-plan's, so a
+    forged plan is copied there too (``None``: the forgery does not apply)."""
     doc = copy.deepcopy(bases[base])
     try:
         fn(doc)
+        if isinstance(doc.get("history"), list) and doc["history"] and isinstance(doc["history"][-1], dict):
+            doc["history"][-1]["routes"] = copy.deepcopy(doc["routes"])
     except (LookupError, TypeError, AttributeError):
         return None
     return None if doc == bases[base] else doc
@@ -418,39 +430,42 @@ def test_specific_verdicts(bases, capsys, tmp_path):
     """A few forgeries and the violation each must produce (the message names the cause)."""
     for base, name, needle in [
         ("euc", "replan_before_previous_replan", "is before the previous re-plan at 20 s"),
-        ("rmf", "event_times_later", "replan.events[0] is at 28 s but the re-plan is at 25 s"),
+        ("rmf", "event_times_later", "history[2].events[0] is at 28 s but the re-plan is at 25 s"),
         ("euc", "scheme_cua", "a re-plan keeps the plan's scheme"),
-        ("mat", "resume_at_node", "replan.robots is"),
+        ("mat", "resume_at_node", "].robots is"),
         ("soft", "optimal_but_residual_feasible", "status 'optimal' but the residual solve is 'feasible'"),
-        ("euc", "residual_objective_lower", "replan.residual.objective_s is"),
+        ("euc", "residual_objective_lower", "].residual.objective_s is"),
         ("wt", "fleet_task_list_broken", "fleet: robot 2 serves node"),
         ("euc", "cancelled_task_served", "frozen, cancelled or unknown"),
-        ("mat", "root_matrix_row_halved", "timing: previous plan: previous plan: previous plan:"),
+        ("mat", "root_matrix_row_halved", "timing: original plan:"),
     ]:
         doc = forged(bases, base, FORGERIES[name])
         rc, text = run(capsys, tmp_path, doc)
         assert rc == 1 and needle in text, (name, text)
 
 
-def test_a_file_without_its_replan_block_is_judged_as_a_plan_from_scratch(bases, capsys, tmp_path):
-    """Removing ``replan`` leaves a plain file: a cancelled task unserved, a robot down
-    mid-shift, a frozen detour — each fails the plain validator."""
+def test_a_file_without_its_history_is_judged_as_a_plan_from_scratch(bases, capsys, tmp_path):
+    """Removing ``history`` and ``original`` leaves a plain file: a cancelled task unserved, a
+    robot down mid-shift, a frozen detour — each fails the plain validator."""
     for b in ("euc", "soft", "rmf", "mat"):
         doc = copy.deepcopy(bases[b])
-        del doc["replan"]
+        del doc["history"], doc["original"]
         rc, text = run(capsys, tmp_path, doc)
         assert rc == 1, (b, text)
 
 
 def test_a_plain_file_posing_as_a_replan(bases, capsys, tmp_path):
     plain = bases["plain"]
-    late = {**copy.deepcopy(plain), "replan": {"at_s": 1000.0, "events": [], "previous": copy.deepcopy(plain)}}
-    assert run(capsys, tmp_path, late)[0] == 1  # after the depot closes
+    def posing(at):
+        return {**copy.deepcopy(plain), "format": "beamroute.solution/2", "original": copy.deepcopy(plain),
+                "history": [{"at_s": at, "events": [], "routes": copy.deepcopy(plain["routes"])}]}
+
+    assert run(capsys, tmp_path, posing(1000.0))[0] == 1  # after the depot closes
     # a re-plan at 0 s with no events of a valid plan, giving the same plan, is true: it validates
-    at0 = {**copy.deepcopy(plain), "replan": {"at_s": 0.0, "events": [], "previous": copy.deepcopy(plain)}}
+    at0 = posing(0.0)
     assert run(capsys, tmp_path, at0)[0] == 0
     stale = copy.deepcopy(at0)
-    stale["replan"]["previous"]["routes"][0]["arrival_s"][0] += 1.0  # its previous plan is not valid
+    stale["original"]["routes"][0]["arrival_s"][0] += 1.0  # its original plan is not valid
     assert run(capsys, tmp_path, stale)[0] == 1
 
 

@@ -7,9 +7,11 @@ from pathlib import Path
 import pytest
 
 from beamroute.formats import read_instance
-from beamroute.formats.operations_json import check_solution_dict, schedule_to_dict
-from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
+from beamroute.operations import events_from_dict, from_plan, replan, state_at
+from beamroute.operations.document import schedule_to_dict
 from beamroute.plan import Plan
+from beamroute.verify.files import check_solution_dict
+from beamroute.verify.replan import check_replan
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "travel_graph.json"
 

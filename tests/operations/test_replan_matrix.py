@@ -15,20 +15,21 @@ from hypothesis import strategies as st
 from beamroute import Instance, solve
 from beamroute.cli import main
 from beamroute.fleet import Robot
-from beamroute.formats.operations_json import check_solution_dict, file_violations, schedule_to_dict
 from beamroute.formats.solution_json import solution_from_dict
 from beamroute.operations import (
     EventError,
     ReplanError,
     changes,
-    check_replan,
     events_from_dict,
     from_plan,
     replan,
     state_at,
 )
+from beamroute.operations.document import schedule_to_dict
 from beamroute.plan import Plan
 from beamroute.travel import MatrixTravel
+from beamroute.verify.files import check_solution_dict, file_violations
+from beamroute.verify.replan import check_replan
 from conftest import examples
 
 from .helpers import small
@@ -110,7 +111,7 @@ def test_a_delay_mid_leg_holds_the_robot_at_the_next_node(solver):
     assert new.travel_time == pytest.approx(90.0)  # standing still is not driving
     assert [(c.node, c.kind) for c in changes(new)] == [(2, "retimed")]
     doc = valid(new, s, 18.0)
-    assert doc["replan"]["robots"][0]["at_node"] == 2 and doc["replan"]["robots"][0]["ready_s"] == 27.0
+    assert doc["history"][-1]["robots"][0]["at_node"] == 2 and doc["history"][-1]["robots"][0]["ready_s"] == 27.0
 
 
 def test_a_new_task_at_a_node_takes_its_row_and_column():
@@ -145,7 +146,7 @@ def test_a_robot_down_mid_leg_stops_at_the_node_it_drives_to_and_comes_back():
     assert up.plan.routes == ((1, 2), (3, 4)) and up.plan.start[0] == (10.0, pytest.approx(30.0))
     assert up.travel_time == pytest.approx(90.0)
     doc = valid(up, new, 30.0)
-    assert doc["replan"]["previous"]["replan"]["at_s"] == 18.0
+    assert doc["history"][-2]["at_s"] == 18.0
 
 
 def test_cancel_and_window():
@@ -270,10 +271,10 @@ def test_cli_replan_chain_validates(cli_files, capsys):
     capsys.readouterr()
     assert main(["validate", str(cli_files / "new.json")]) == 0
     doc = json.loads((cli_files / "new.json").read_text())
-    assert doc["replan"]["previous"]["replan"]["previous"]["replan"]["at_s"] == 18.0
+    assert doc["history"][-3]["at_s"] == 18.0
     assert sorted(v for r in doc["routes"] for v in r["nodes"]) == [1, 2, 3, 4, 5]
     assert doc["instance"]["travel"]["matrix_s"][5] == [28.0, 20.0, 16.0, 6.0, 0.0, 0.0]
-    assert all("at_node" in r for r in doc["replan"]["robots"])
+    assert all("at_node" in r for r in doc["history"][-1]["robots"])
 
 
 @pytest.mark.parametrize("event, needle", [

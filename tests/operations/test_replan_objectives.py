@@ -12,12 +12,13 @@ import pytest
 from beamroute import solve
 from beamroute.cli import main
 from beamroute.formats import read_solution, write_instance
-from beamroute.formats.operations_json import file_violations, schedule_to_dict
 from beamroute.formats.solution_json import solution_from_dict
 from beamroute.instance import generate as generate_scenario
 from beamroute.objective import Objective, interference_cost, lateness_cost
 from beamroute.operations import events_from_dict, from_plan, replan
+from beamroute.operations.document import schedule_to_dict
 from beamroute.plan import Plan
+from beamroute.verify.files import file_violations
 
 from .helpers import small
 
@@ -124,7 +125,7 @@ def test_replan_to_stdout_writes_the_file_only(plan_files, capsys):
                  "--solver", "brute"]) == 0
     cap = capsys.readouterr()
     doc = json.loads(cap.out)  # standard output is the solution file and nothing else
-    assert doc["replan"]["at_s"] == 12.0 and "re-plan at 12 s" in cap.err
+    assert doc["history"][-1]["at_s"] == 12.0 and "re-plan at 12 s" in cap.err
     assert file_violations(solution_from_dict(doc)) == []
 
 

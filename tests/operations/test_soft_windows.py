@@ -12,7 +12,8 @@ from beamroute import SolveError, solve
 from beamroute.cli import main
 from beamroute.formats import instance_from_dict, instance_to_dict, write_instance
 from beamroute.objective import Objective, lateness, lateness_cost
-from beamroute.plan import Plan, validate
+from beamroute.plan import Plan
+from beamroute.verify.plan_checks import validate
 
 from .helpers import small
 

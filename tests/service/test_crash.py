@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from beamroute.formats.operations_json import file_violations
 from beamroute.formats.solution_json import solution_from_dict
+from beamroute.verify.files import file_violations
 
 from .conftest import small_instance, start_server, wait_plan
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from beamroute.formats.operations_json import file_violations
 from beamroute.formats.solution_json import solution_from_dict
+from beamroute.verify.files import file_violations
 
 from .conftest import ROOT, Server, small_instance, start_server, validate_file, wait_plan
 
@@ -83,7 +83,7 @@ def test_replan_by_names_orders_and_revisions(server: Server, tmp_path: Path):
         assert rev["revision"] == 1
         sol = rev["solution"]
         assert validate_file(tmp_path, sol).returncode == 0
-        for robot in sol["replan"]["robots"]:  # the frozen services kept exactly
+        for robot in sol["history"][-1]["robots"]:  # the frozen services kept exactly
             k = robot["robot"] - 1
             old = first["solution"]["routes"][k]
             assert sol["routes"][k]["nodes"][: len(robot["frozen"])] == robot["frozen"] == \
@@ -169,7 +169,7 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
         assert ev.status_code == 201 and ev.json()["revision"] == 1, ev.text
         stopped = c.get(f"/v1/plans/{pid}").json()
         assert stopped["state"] == "stopped" and stopped["revision"] == 1
-        assert c.get(f"/v1/plans/{pid}/revisions/0").json()["solution"] == ev.json()["solution"]["replan"]["previous"]
+        assert c.get(f"/v1/plans/{pid}/revisions/0").json()["solution"] == ev.json()["solution"]["original"]
         pid = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto",
                                         "time_limit_s": 100}).json()["id"]
         time.sleep(0.5)
@@ -221,7 +221,7 @@ def test_stream_pushes_plans_and_revisions(server: Server):
         t.join(30)
         kinds = [k for k, _ in seen]
         assert kinds[0] == "plan" and "revision" in kinds, kinds
-        assert seen[-1][1]["revision"] == 1 and seen[-1][1]["solution"]["replan"]["at_s"] == 1.0
+        assert seen[-1][1]["revision"] == 1 and seen[-1][1]["solution"]["history"][-1]["at_s"] == 1.0
         assert any(k in ("state", "plan") and d.get("state") == "done" for k, d in seen) or first["state"] == "done"
 
 
@@ -323,5 +323,5 @@ def test_a_task_list_on_a_floor_planned_and_read_back(server: Server, tmp_path: 
         r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
             {"at_s": 1.0, "type": "cancel_task", "node": "order-18"}]})
         assert r.status_code == 201, r.text
-        assert r.json()["solution"]["replan"]["cancelled"] == [3]
+        assert r.json()["solution"]["history"][-1]["cancelled"] == [3]
         assert validate_file(tmp_path, r.json()["solution"]).returncode == 0

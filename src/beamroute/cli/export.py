@@ -13,9 +13,9 @@ from ..formats import read_solution
 from ..formats.export import write_vda5050
 from ..formats.export.vda5050 import MAX_HEADER_ID, check_serials, earlier_orders, order_file_names
 from ..formats.export.vrplib_sol import vrplib_solution_text
-from ..plan import validate
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, emit_text, is_stdout
+from .verify import refuse_invalid
 
 __all__ = ["export_cmd", "ExportFormat"]
 
@@ -67,10 +67,7 @@ def export_cmd(
                       inputs=[solution])
     if sol.plan is None:
         raise fail("the solution file has no routes to export", EXIT_NO_PLAN)
-    problems = validate(sol.instance, sol.plan, sol.scheme)
-    if problems:
-        raise fail(f"the plan is not valid ({len(problems)} violation(s), first: {problems[0]}); "
-                   "see beamroute validate", EXIT_NO_PLAN)
+    refuse_invalid(sol, solution, "export")  # the one validator: a re-planned file is judged as a re-plan
     try:
         if fmt is ExportFormat.vrplib:
             emit_text(out, vrplib_solution_text(sol.instance, sol.plan))  # '-': standard output

@@ -12,12 +12,13 @@ import typer
 from rich.console import Console
 
 from ..formats.instance_json import parse_json, read_text_file
-from ..formats.operations_json import chain_room, file_violations, read_events, schedule_from_dict, schedule_to_dict
-from ..formats.solution_json import solution_from_dict
+from ..instance import InstanceError
 from ..operations import ReplanError, Schedule, changes, replan
+from ..operations.document import read_events, schedule_to_dict
 from ..operations.events import EventError
 from ..solvers import SolveError
 from ..solvers.registry import engine, resolve_engine
+from ..verify.files import document_violations
 from .app import EXIT_NO_PLAN, app, fail
 from .common import Output, check_outputs, check_solver, emit_text, is_stdout
 from .replan_follow import follow
@@ -49,18 +50,18 @@ def replan_cmd(
     check_outputs([Output("--out", out)], inputs=[solution, None if streamed else events])  # before any work
     try:
         data = parse_json(read_text_file(solution, "solution file (beamroute solve --json)"))
-        schedule = schedule_from_dict(data)
-        problems = file_violations(solution_from_dict(data))  # the plan and every stated number
+        sol, problems, checked = document_violations(data)  # the plan and every stated number, the schedule
         evs = () if follow_ else read_events(events)
     except (ValueError, ReplanError) as exc:
         raise fail(str(exc)) from None
     if problems:
         more = f" (and {len(problems) - 1} more; see beamroute validate)" if len(problems) > 1 else ""
         raise fail(f"{solution}: the plan to re-plan is not valid: {problems[0]}{more}")
+    if checked is None:
+        raise fail(str(InstanceError("routes", "a solution to re-plan needs routes (a plan)")))
+    schedule = checked
     if not evs and not follow_:
         raise fail(f"{events}: the events file lists no events; nothing to re-plan")
-    if (full := chain_room(schedule, evs)) is not None:
-        raise fail(f"{solution}: {full}")
     try:
         # loaded before the re-plan's clock starts (runtime_s: the re-plan), auto's engine too
         engine(resolve_engine(solver)).prepare()
@@ -76,7 +77,7 @@ def replan_cmd(
     chain = [new]
     while (step := chain[-1].step) is not None and step.previous is not schedule:
         chain.append(step.previous)
-    text = json.dumps(schedule_to_dict(new, {id(schedule): data}), indent=1) + "\n"
+    text = json.dumps(schedule_to_dict(new, data), indent=1) + "\n"
     try:
         emit_text(out, text)
     except OSError as exc:

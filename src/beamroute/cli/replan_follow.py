@@ -25,8 +25,8 @@ from typing import IO, Any
 from rich.console import Console
 
 from ..formats.instance_json import parse_json
-from ..formats.operations_json import chain_room, schedule_to_dict
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
+from ..operations.document import schedule_to_dict
 from ..operations.events import EventError
 from ..solvers import SolveError
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, fail
@@ -125,8 +125,7 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
     rewrite ``out`` each time; returns the exit code (0, or 2 if a line was bad input, else 1 if
     a re-plan found no plan)."""
     console = Console(highlight=False, soft_wrap=True, file=sys.stdout, markup=False)  # paths are text
-    known: dict[int, dict] = {id(schedule): data}  # documents already made: each write adds one level
-    current, worst = schedule, 0
+    base, current, worst = data, schedule, 0  # the document last written: each write adds its re-plans
     stream = _open(events)
     console.print(f"ready: re-planning after every line of {events} (writing {out})")
     stdin = str(events) == "-"
@@ -139,8 +138,6 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
                 continue
             try:
                 evs = _events(line, number)
-                if (full := chain_room(current, evs)) is not None:
-                    raise EventError(f"line {number}", full)
                 new = replan(current, evs, solver, time_limit, seed, warm)
             except ReplanError as exc:
                 print(f"error: --events line {number}: {_one_line(exc)}; the plan stays as it was", file=sys.stderr)
@@ -152,8 +149,8 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
                 continue
             if new is current:  # nothing to re-plan (no events on the line)
                 continue
-            doc = schedule_to_dict(new, known)
-            known[id(new)] = doc
+            doc = schedule_to_dict(new, base)
+            base = doc
             emit_text(out, json.dumps(doc, indent=1) + "\n")
             current = new
             step = new.step

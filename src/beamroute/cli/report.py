@@ -13,6 +13,7 @@ from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail
 from .common import Interference, Output, check_outputs, emit_text, is_stdout
+from .verify import refuse_invalid
 
 __all__ = ["report_cmd"]
 
@@ -37,6 +38,7 @@ def _read(path: Path) -> Solution:
     if sol.plan is None:
         raise fail(f"{path} has no routes to show (status {sol.status.value}); solve it again with a longer "
                    "--time-limit or --solver auto")
+    refuse_invalid(sol, path, "show")  # the one validator: a re-planned file is judged as a re-plan
     return sol
 
 

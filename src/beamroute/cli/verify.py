@@ -14,13 +14,14 @@ from ..channel import ChannelParams, RadioMap
 from ..evaluate import Evaluation, RateInterval, evaluate, expected_rate
 from ..explain import explain
 from ..formats import read_radio_map, read_solution
-from ..formats.operations_json import file_violations
+from ..formats.history import is_replanned
 from ..formats.solution_json import Solution, collision_to_dict, evaluation_to_dict
 from ..instance import Instance
 from ..objective import interference_cost, lateness
 from ..operations.served import ServedEvaluation, evaluate_served, served_subproblem
 from ..plan import Plan
 from ..solvers import with_max_route_duration
+from ..verify.files import file_violations
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import (
     CHANNEL_HELP,
@@ -71,7 +72,7 @@ def validate_cmd(
         console.print(f"{len(problems)} violation(s)")
         raise typer.Exit(EXIT_NO_PLAN)
     assert sol.plan is not None
-    if sol.data.get("replan") is not None:
+    if is_replanned(sol.data):
         console.print("valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
                       "robot's resume point" + (", no collisions" if as_scheme == "ca" else "")
                       + ", stated numbers match the shift")
@@ -105,8 +106,8 @@ def _print_parts(parts: dict[str, float]) -> None:
 
 def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
     """Exit 1 with the validator's words (one line) if the solution file at ``path`` has a
-    violation (:func:`~beamroute.formats.operations_json.file_violations`: a re-planned file checked
-    as a re-plan): ``evaluate`` and ``animate`` do not work on a plan the validator rejects."""
+    violation (:func:`~beamroute.verify.files.file_violations`: a re-planned file checked
+    as a re-plan): ``evaluate``, ``animate``, ``export`` and ``report`` do not work on a plan the validator rejects."""
     try:
         problems = file_violations(sol)
     except ValueError as exc:

@@ -17,7 +17,7 @@ same travel on a symmetric travel matrix, other times, so other overlaps) as a p
 when that reversal is valid and has a higher rate — MP-CUA's best reversal is the best of its
 equally short plans.
 
-Every plan is validated (:func:`~beamroute.plan.validate`) and evaluated under the ``all``
+Every plan is validated (:func:`~beamroute.verify.plan_checks.validate`) and evaluated under the ``all``
 interference model with one channel draw (common random numbers: every plan meets the same
 fading, :func:`~beamroute.evaluate.channel_for`). A point is dominated when another has no more
 travel and no less rate, one of them strictly; :func:`non_dominated` keeps the others.
@@ -41,12 +41,13 @@ from ..formats import write_solution
 from ..formats.atomic import atomic_write_text
 from ..instance import Instance, with_conflict_model
 from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
-from ..plan import Plan, collisions, validate
+from ..plan import Plan, collisions
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
 from ..solvers import solve
 from ..solvers.result import Result, Status
 from ..timing import reversals
+from ..verify.plan_checks import validate
 
 __all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
            "FRONT_COLUMNS", "NoFrontError"]

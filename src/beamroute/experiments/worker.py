@@ -35,8 +35,9 @@ import numpy as np
 from ..channel import ChannelParams
 from ..evaluate import channel_for, evaluate
 from ..instance import Instance, generate
-from ..plan import Plan, validate
+from ..plan import Plan
 from ..solvers import solve
+from ..verify.plan_checks import validate
 from .config import Task, channel_seed, instance_seed, tie_break_seed
 
 __all__ = ["run_task", "build_instance", "reversal_variants", "canonical_routes", "limit_threads"]

@@ -17,19 +17,12 @@ from typing import Any
 
 from ..instance import InstanceError
 
-__all__ = ["MAX_JSON_DEPTH", "MAX_REPLAN_CHAIN", "check_json_numbers", "json_path", "unique_keys"]
+__all__ = ["MAX_JSON_DEPTH", "check_json_numbers", "json_path", "unique_keys"]
 
 #: Deepest nesting of objects and lists a beamroute file may have (a solution file needs 5:
-#: ``instance.nodes[k].xy_m[0]``); deeper is refused before anything else reads the document.
-#: A re-planned solution embeds its previous solution at ``replan.previous``: the depth counts
-#: from 1 again in each embedded solution, whose number is capped by :data:`MAX_REPLAN_CHAIN`.
+#: ``instance.nodes[k].xy_m[0]``; a re-planned one 7: ``original.instance.nodes[k].xy_m[0]``);
+#: deeper is refused before anything else reads the document.
 MAX_JSON_DEPTH = 64
-
-#: The most re-plans one re-planned file may chain (``replan.previous`` inside
-#: ``replan.previous`` …; ``docs/formats.md``, "Re-planned solutions"). Each level is 2 more
-#: levels of JSON nesting and a few Python frames in the readers; 250 keeps a whole chain well
-#: inside Python's recursion limit.
-MAX_REPLAN_CHAIN = 250
 
 
 class _Duplicated(dict):
@@ -73,9 +66,7 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
     Args:
         data: the document (``dict``/``list``/``str``/``int``/``float``/``bool``/``None``).
         root: the path of ``data`` itself (``""`` for a whole file).
-        max_depth: levels of objects and lists allowed (the top-level value is level 1; an
-            embedded previous solution, ``replan.previous``, is level 1 again and its fields
-            are named ``replan.previous^k.…``, k re-plans back).
+        max_depth: levels of objects and lists allowed (the top-level value is level 1).
 
     Raises:
         InstanceError: the field (its path, or ``<file>`` at the top) and what is wrong with it.
@@ -87,21 +78,14 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
     # depth first with each container's iterator kept on the stack: fields are judged in file
     # order, and only containers get a path built and a stack entry (a list of a million numbers
     # costs no million paths)
-    stack: list[tuple[Iterator[tuple[Any, Any]], str, int, int, bool]] = [
-        (_items(data), root, 1, 0, _holds_previous(data, root, 1))]
+    stack: list[tuple[Iterator[tuple[Any, Any]], str, int]] = [(_items(data), root, 1)]
     while stack:
-        items, path, depth, back, chain = stack[-1]
+        items, path, depth = stack[-1]
         for k, v in items:
             if isinstance(v, (dict, list)):
-                if chain and k == "previous":  # an embedded previous solution: its own depth count
-                    if back + 1 > MAX_REPLAN_CHAIN:
-                        raise InstanceError(f"{path}.previous", f"a chain of more than {MAX_REPLAN_CHAIN} re-plans; a "
-                                            f"re-planned file holds at most {MAX_REPLAN_CHAIN} (docs/formats.md)")
-                    child, cdepth, cback = f"replan.previous^{back + 1}", 1, back + 1
-                else:
-                    child, cdepth, cback = json_path(path, k), depth + 1, back
-                _enter(v, child, cdepth, max_depth)
-                stack.append((_items(v), child, cdepth, cback, _holds_previous(v, child, cdepth)))
+                child = json_path(path, k)
+                _enter(v, child, depth + 1, max_depth)
+                stack.append((_items(v), child, depth + 1))
                 break
             if isinstance(v, float):
                 if not math.isfinite(v):
@@ -114,12 +98,6 @@ def check_json_numbers(data: Any, root: str = "", max_depth: int = MAX_JSON_DEPT
 
 def _items(value: dict | list) -> Iterator[tuple[Any, Any]]:
     return iter(value.items()) if isinstance(value, dict) else enumerate(value)
-
-
-def _holds_previous(value: Any, path: str, depth: int) -> bool:
-    """``value`` is a ``replan`` object embedding a previous solution."""
-    return (isinstance(value, dict) and depth == 2 and (path == "replan" or path.endswith(".replan"))
-            and isinstance(value.get("previous"), dict))
 
 
 def _enter(value: dict | list, path: str, depth: int, max_depth: int) -> None:

@@ -13,34 +13,33 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._version import __version__
 from ..channel import RadioMapError
-from ..evaluate import Evaluation
 from ..instance import Instance, InstanceError, short_repr
 from ..objective import OBJECTIVES, Objective, ObjectiveError, lateness
-from ..plan import TIME_TOL, Collision, Plan, PlanError, Violation, collisions, recomputed_plan, validate
-from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
+from ..plan import Collision, Plan, PlanError
+from ..solvers.result import Status
 from .atomic import atomic_write_text
 from .instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
-from .json_numbers import check_json_numbers, json_path
+from .json_numbers import json_path
+from .nested import SOLUTION_FORMAT, SOLUTION_FORMATS, check_solution_numbers, flat_document
 from .radio_map import read_radio_map
 
-__all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "collision_to_dict", "evaluation_to_dict", "claim_violations",
-           "solution_violations", "solution_from_dict", "claim_tol", "GAP_TOL", "ROUNDING_S", "solution_to_json",
-           "objective_from_dict", "objective_claims", "rate_claims"]
+if TYPE_CHECKING:  # annotations only: a file format imports no evaluation and no engine
+    from ..evaluate import Evaluation
+    from ..solvers.result import Result
 
-SOLUTION_FORMAT = "beamroute.solution/1"
+__all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
+           "plan_from_routes_json", "routes_from_json", "collision_to_dict", "evaluation_to_dict", "solution_from_dict",
+           "ROUNDING_S", "solution_to_json", "objective_from_dict"]
+
 
 #: Times and objectives are written rounded to this many seconds (9 decimals).
 ROUNDING_S = 1e-9
-#: A stated gap may differ from the one recomputed from the plan's objective and the stated bound
-#: by this much (the gap is a ratio; the file rounds it to 1e-9).
-GAP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -96,18 +95,19 @@ def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None 
         PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``).
     """
     try:
-        return _routes_from_json(routes, n, robots)
+        return routes_from_json(routes, n, robots)
     except InstanceError as exc:
         raise PlanError(f"solution field '{exc.field}': {str(exc).split(': ', 1)[-1]}") from None
 
 
-def _routes_from_json(routes: Any, n: int | None, robots: int | None) -> Plan:
-    """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field."""
+def routes_from_json(routes: Any, n: int | None = None, robots: int | None = None, root: str = "routes") -> Plan:
+    """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field (under
+    ``root``, the path of the routes list: ``history[2].routes``)."""
     if not isinstance(routes, list):
-        raise InstanceError("routes", f"expected a list of route objects, got {short_repr(routes)}")
+        raise InstanceError(root, f"expected a list of route objects, got {short_repr(routes)}")
     by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
     for k, r in enumerate(routes):
-        where = f"routes[{k}]"
+        where = f"{root}[{k}]"
         if not isinstance(r, Mapping):
             raise InstanceError(where, f"expected an object with nodes, arrival_s, return_s; got {short_repr(r)}")
         for key in ("nodes", "arrival_s", "return_s"):
@@ -271,15 +271,17 @@ def read_solution(path: str | Path) -> Solution:
 
 def solution_from_dict(data: Any) -> Solution:
     """:func:`read_solution` of a parsed document (the same checks)."""
-    check_json_numbers(data)
-    if not isinstance(data, dict) or data.get("format") != SOLUTION_FORMAT:
+    check_solution_numbers(data)
+    if not isinstance(data, dict) or data.get("format") not in SOLUTION_FORMATS:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(got)}")
+        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}, or a re-planned one "
+                            f"{SOLUTION_FORMATS[1]!r}), got {short_repr(got)}")
+    data = flat_document(data)
     if "instance" not in data:
         raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
     instance = instance_from_dict(data["instance"])
     routes = data.get("routes")
-    plan = None if routes is None or routes == [] else _routes_from_json(routes, instance.n, instance.robots)
+    plan = None if routes is None or routes == [] else routes_from_json(routes, instance.n, instance.robots)
     scheme = data.get("scheme", "ca")
     if scheme not in ("ca", "cua"):
         raise InstanceError("scheme", f"unknown scheme {short_repr(scheme)}; use 'ca' or 'cua'")
@@ -373,152 +375,3 @@ def _collision_pairs(value: Any, n: int) -> tuple[tuple[int, int], ...] | None:
         i, j = (_whole(v, f"{where}.nodes[{q}]", 1, n, f"a visit node number (1..{n})") for q, v in enumerate(nodes))
         out.append((min(i, j), max(i, j)))
     return tuple(sorted(out))
-
-
-# ------------------------------------------------------------------ claims
-def claim_tol(value: float) -> float:
-    """How far a stated objective, bound, travel time or makespan may be from the recomputed
-    ``value``: :data:`~beamroute.plan.TIME_TOL` seconds, relative above 1 s
-    (``1e-6 · max(1, |value|)``)."""
-    return TIME_TOL * max(1.0, abs(value))
-
-
-def claim_violations(sol: Solution) -> list[Violation]:
-    """Every stated claim of a solution file that its plan does not bear out (kind ``claim``).
-
-    On the plan's recomputed times (:func:`~beamroute.plan.recomputed_plan`): ``objective_s``
-    is :meth:`Objective.value` within :func:`claim_tol`; ``bound_s`` is not above it; ``gap`` is
-    :func:`~beamroute.solvers.result.relative_gap` of that objective and the bound within
-    :data:`GAP_TOL`; ``optimal`` needs that gap ≤ :data:`~beamroute.solvers.result.OPTIMAL_GAP`
-    (the bound given :data:`ROUNDING_S` of slack); a status with a plan needs routes and one
-    without needs none; ``travel_time_s``, ``makespan_s`` and the ``collisions`` pairs match.
-    Claims the file leaves out (or ``null``) are not checked.
-    """
-    out: list[Violation] = []
-
-    def claim(text: str) -> None:
-        out.append(Violation("claim", text))
-
-    if sol.plan is None:
-        if sol.status.has_plan:
-            claim(f"status {sol.status.value!r} says there is a plan, but the file has no routes")
-        if sol.objective is not None:
-            claim(f"objective_s {sol.objective:g} is stated, but the file has no routes")
-        return out
-    inst, real = sol.instance, recomputed_plan(sol.instance, sol.plan)
-    out += objective_claims(sol.status, sol.objective, sol.bound, sol.gap, sol.objective_spec.value(inst, real),
-                            f"the plan's {sol.objective_spec}")
-    out += _measure_claims(sol, real)
-    return out
-
-
-def objective_claims(status: Status, objective: float | None, bound: float | None, gap: float | None,
-                     real: float, what: str) -> list[Violation]:
-    """The claims of a file with routes about its objective (kind ``claim``), judged against the
-    ``real`` objective (``what`` names it in the messages, e.g. ``the plan's travel_time``): the
-    status says there is a plan; ``objective_s`` is ``real`` within :func:`claim_tol`;
-    ``bound_s`` is not above it; ``gap`` is :func:`~beamroute.solvers.result.relative_gap` of
-    ``real`` and the bound within :data:`GAP_TOL`; ``optimal`` needs that gap ≤
-    :data:`~beamroute.solvers.result.OPTIMAL_GAP` (the bound given :data:`ROUNDING_S` of slack).
-    ``None``: not stated, not checked. Plans from scratch (:func:`claim_violations`) and
-    re-planned shifts (:func:`beamroute.formats.operations_json.replan_claim_violations`) share it."""
-    out: list[Violation] = []
-
-    def claim(text: str) -> None:
-        out.append(Violation("claim", text))
-
-    if not status.has_plan:
-        claim(f"status {status.value!r} says there is no plan, but the file has routes")
-    if objective is not None and abs(objective - real) > claim_tol(real):
-        claim(f"objective_s is {objective:.9g} but {what} is {real:.9g}")
-    if bound is not None and bound > real + claim_tol(real):
-        claim(f"bound_s {bound:.9g} is above {what} {real:.9g}; a lower bound cannot be")
-    real_gap = relative_gap(real, bound)
-    if gap is not None:
-        if real_gap is None:
-            claim(f"gap {gap:g} is stated without a bound_s to have it from")
-        elif abs(gap - real_gap) > GAP_TOL:
-            claim(f"gap is {gap:.9g} but (objective − bound)/objective is {real_gap:.9g}")
-    if status is Status.OPTIMAL:
-        slack = None if bound is None else relative_gap(real, min(real, bound + ROUNDING_S))
-        if slack is None or slack > OPTIMAL_GAP:
-            why = "no bound_s" if bound is None else f"the gap {real_gap:.3g}"
-            claim(f"status 'optimal' needs a gap of at most {OPTIMAL_GAP:g}, but the file has {why}")
-    return out
-
-
-def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
-    """:func:`claim_violations` of ``travel_time_s``, ``makespan_s`` and ``collisions``."""
-    out = []
-    travel, makespan = real.travel_time(sol.instance), real.makespan()
-    if sol.travel_time is not None and abs(sol.travel_time - travel) > claim_tol(travel):
-        out.append(Violation("claim", f"travel_time_s is {sol.travel_time:.9g} but the plan travels {travel:.9g} s"))
-    if sol.makespan is not None and abs(sol.makespan - makespan) > claim_tol(makespan):
-        out.append(Violation("claim", f"makespan_s is {sol.makespan:.9g} but the plan's last return is "
-                                      f"{makespan:.9g} s"))
-    if sol.collision_pairs is not None:
-        got = tuple(sorted(c.nodes for c in collisions(sol.instance, real)))
-        if got != sol.collision_pairs:
-            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
-                                          f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
-                                          f"{_pairs_text(got)}"))
-    out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
-    out += rate_claims(sol)
-    return out
-
-
-def lateness_claims(stated: Any, instance: Instance, real: Plan) -> list[Violation]:
-    """The ``lateness`` claim (``[{"node", "late_s"}]``, soft windows; ``None``: not stated):
-    exactly the plan's late nodes, each within :func:`claim_tol` of its seconds late."""
-    if stated is None:
-        return []
-    late = lateness(instance, real)
-    real_late = {v + 1: float(late[v]) for v in range(instance.n) if late[v] > 1e-9}
-    try:
-        given = {int(d["node"]): float(d["late_s"]) for d in stated}
-    except (TypeError, KeyError, ValueError):
-        return [Violation("claim", "lateness must list {\"node\", \"late_s\"} objects (the late tasks)")]
-    if set(given) != set(real_late) or any(abs(given[v] - x) > claim_tol(x) for v, x in real_late.items()):
-        shown = ", ".join(f"node {v} {x:.6g} s" for v, x in real_late.items()) or "none"
-        return [Violation("claim", f"lateness lists {len(given)} late task(s) but the plan has {len(real_late)} "
-                                   f"({shown})")]
-    return []
-
-
-def rate_claims(sol: Solution) -> list[Violation]:
-    """The ``rate`` claim, as far as the file allows (its channel seed is not recorded, so the
-    rates themselves are not recomputed): one non-negative rate per visit node (``null`` for one
-    the plan does not serve), and the overall rate their mean (within 2e-6 Mbps: the file rounds each to 1e-6 Mbps)."""
-    if sol.rate_mbps is None:
-        return []
-    overall, per = sol.rate_mbps
-    n = sol.instance.n
-    if len(per) != n:
-        return [Violation("claim", f"rate.per_node_mbps has {len(per)} rates but the instance has {n} visit nodes")]
-    out = []
-    served = set() if sol.plan is None else {v for r in sol.plan.routes for v in r}
-    blank = [v for v in range(1, n + 1) if math.isnan(per[v - 1]) and v in served]
-    if blank:
-        return [Violation("claim", f"rate.per_node_mbps is null for node(s) {blank[:5]} the plan serves")]
-    got = [r for r in per if not math.isnan(r)]
-    if not got:
-        return [Violation("claim", "rate.per_node_mbps has no rate (every entry null)")]
-    if min(got) < 0 or overall < 0:
-        out.append(Violation("claim", "rate: a rate is negative"))
-    mean = sum(got) / len(got)
-    if abs(overall - mean) > 2e-6 + 1e-12 * abs(mean):
-        out.append(Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is "
-                                      f"{mean:.6f}"))
-    return out
-
-
-def _pairs_text(pairs: tuple[tuple[int, int], ...]) -> str:
-    shown = ", ".join(f"{i}–{j}" for i, j in pairs[:5])
-    return f" ({shown}{', …' if len(pairs) > 5 else ''})" if pairs else ""
-
-
-def solution_violations(sol: Solution, scheme: str | None = None) -> list[Violation]:
-    """Everything wrong with a solution file: :func:`~beamroute.plan.validate` of its plan (as
-    ``scheme``, default the file's) and :func:`claim_violations` of its stated numbers."""
-    out = [] if sol.plan is None else validate(sol.instance, sol.plan, scheme or sol.scheme)
-    return out + claim_violations(sol)

@@ -10,11 +10,11 @@ Layer 10.5 (``docs/design/architecture.md``): above the solvers and the evaluati
 """
 
 from .events import EVENT_TYPES, EVENTS_FORMAT, Event, EventError, events_from_dict, events_to_dict
-from .replan import Change, ReplanStep, Schedule, changes, check_replan, from_plan, replan, replan_once
+from .replan import Change, ReplanStep, Schedule, changes, from_plan, replan, replan_once
 from .residual import LEAD, ReplanError, Residual, build_residual
 from .state import RobotState, Stop, Track, state_at, tracks_from_plan
 
 __all__ = ["EVENT_TYPES", "EVENTS_FORMAT", "Event", "EventError", "events_from_dict", "events_to_dict", "Change",
-           "ReplanStep", "Schedule", "changes", "check_replan", "from_plan", "replan", "replan_once", "LEAD",
+           "ReplanStep", "Schedule", "changes", "from_plan", "replan", "replan_once", "LEAD",
            "Residual", "ReplanError", "build_residual", "RobotState", "Stop", "Track", "state_at",
            "tracks_from_plan"]

@@ -5,8 +5,9 @@ events; for every time the events happen at, in order, it builds the residual pr
 (:func:`~beamroute.operations.residual.build_residual`), solves it with any engine under the
 plan's scheme and objective, warm-started from the old order, and stitches the frozen prefixes
 back: everything served or started before the events keeps its robot, order and start time.
-:func:`check_replan` re-derives the residual problem of a re-planned schedule from its previous
-one and validates the new part with the independent validator (:func:`beamroute.plan.validate`).
+:func:`split_replan` re-derives the residual problem of a re-planned plan from the schedule
+before it; :func:`beamroute.verify.replan.check_replan` validates the new part with the
+independent validator.
 """
 
 from __future__ import annotations
@@ -22,15 +23,16 @@ import numpy as np
 
 from ..instance import Instance
 from ..objective import Objective, lateness_cost
-from ..plan import TIME_TOL, Plan, Violation, validate
+from ..plan import TIME_TOL, Plan
 from ..solvers import registry, solve
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
+from ..verify.plan_checks import Violation
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
 from .residual import MIN_LEAD, ReplanError, Residual, build_residual
 from .state import Stop, Track, node_place, tracks_from_plan
 
-__all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "check_replan",
-           "residual_plan", "changes", "shift_bound", "shift_status"]
+__all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "residual_plan",
+           "split_replan", "full_names", "changes", "shift_bound", "shift_status"]
 
 
 @dataclass(frozen=True)
@@ -180,7 +182,7 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     result = solve(solved_instance(res, schedule.objective), schedule.scheme, name, **kw)  # type: ignore[arg-type]
     if result.plan is None:
         raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): "
-                          f"{_full_names(result.message, res)}")
+                          f"{full_names(result.message, res)}")
     return stitch(schedule, res, events, result, time.perf_counter() - clock)
 
 
@@ -308,15 +310,19 @@ def residual_plan(previous: Schedule, at: float, events: Sequence[Event], plan: 
         ReplanError: ``plan`` does not keep the frozen prefixes, a down robot serves on, or a
             route serves a frozen, cancelled or unknown node (the robot named).
     """
-    res, sub, problems = _split(previous, at, events, plan, tol)
+    res, sub, problems = split_replan(previous, at, events, plan, tol)
     if problems:
         raise ReplanError(str(problems[0]), bad_input=True)
     assert sub is not None
     return res, sub
 
 
-def _split(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
-           tol: float) -> tuple[Residual, Plan | None, list[Violation]]:
+def split_replan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
+                 tol: float = TIME_TOL) -> tuple[Residual, Plan | None, list[Violation]]:
+    """The residual problem of re-planning ``previous`` at ``at`` after ``events``, ``plan``'s
+    part in it (``None`` when it has none) and what keeps it from being one: a frozen prefix not
+    kept (kind ``frozen``), a down robot serving on (``down``), a route serving a frozen,
+    cancelled or unknown node (``coverage``), the wrong number of routes (``robots``)."""
     full = apply_to_instance(previous.instance, events)
     res = build_residual(previous.instance, previous.tracks, full, at, events, previous.cancelled, previous.down,
                          previous.plan)
@@ -353,20 +359,7 @@ def _split(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
     return res, Plan(tuple(r_routes), tuple(r_starts), tuple(r_returns)), []
 
 
-def check_replan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str,
-                 tol: float = TIME_TOL) -> list[Violation]:
-    """Every violation of ``plan`` as the re-plan of ``previous`` at ``at`` after ``events``:
-    the frozen prefixes (robot, order, start time) must be kept exactly, a down robot serves
-    nothing more, and the rest — re-derived as the residual problem from ``previous`` — must
-    pass :func:`~beamroute.plan.validate` (timing from each robot's resume point, windows,
-    return, every live task once, collisions with the running services under MP-CA)."""
-    res, sub, out = _split(previous, at, events, plan, tol)
-    if sub is None:
-        return out
-    return [Violation(v.kind, _full_names(v.message, res)) for v in validate(res.instance, sub, scheme, tol)]
-
-
-def _full_names(message: str, res: Residual) -> str:
+def full_names(message: str, res: Residual) -> str:
     """A residual validator message in the full numbering (``node 7`` → full node; anchors named)."""
     L = len(res.robot_of)
 

@@ -6,11 +6,10 @@ functions the command line calls, and returns JSON text or plain data (picklable
   While it runs the best plan so far goes to the server: a first plan from the heuristic
   (a short run), then the requested engine warm-started from it where the engine takes
   initial routes; every progress event (objective, bound, gap) too.
-* :func:`replan_job` — ``beamroute replan``: the plan's schedule
-  (:func:`~beamroute.formats.operations_json.schedule_from_dict`), the checks of the plan
-  (:func:`~beamroute.formats.operations_json.file_violations`) and of the chain
-  (:func:`~beamroute.formats.operations_json.chain_room`), :func:`~beamroute.operations.replan`,
-  and the document of :func:`~beamroute.formats.operations_json.schedule_to_dict`.
+* :func:`replan_job` — ``beamroute replan``: the plan checked and its schedule rebuilt
+  (:func:`~beamroute.verify.files.document_violations`), :func:`~beamroute.operations.replan`,
+  and the document of :func:`~beamroute.operations.document.schedule_to_dict` (the history
+  stored, plus the new re-plans).
 * :func:`validate_job`, :func:`explain_job`, :func:`orders_job` — ``validate``, ``explain``
   and ``export --format vda5050``.
 
@@ -39,16 +38,17 @@ from ..evaluate import evaluate
 from ..explain import explain
 from ..formats.export.vda5050 import vda5050_orders
 from ..formats.instance_json import instance_from_dict, parse_json
-from ..formats.operations_json import chain_room, file_violations, schedule_from_dict, schedule_to_dict
 from ..formats.solution_json import objective_from_dict, solution_from_dict, solution_to_json
 from ..instance import Instance, InstanceError
 from ..objective import Objective
 from ..operations import ReplanError, Schedule, events_from_dict, replan
+from ..operations.document import schedule_to_dict
 from ..operations.events import EventError
 from ..solvers import SolveError, solve
 from ..solvers.options import ProgressEvent
 from ..solvers.registry import engine, resolve_engine
 from ..solvers.result import Result
+from ..verify.files import document_violations, file_violations
 from .store import read_solution_text
 
 __all__ = ["init_worker", "warm", "solve_job", "replan_job", "validate_job", "explain_job", "orders_job",
@@ -219,7 +219,7 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
 # ------------------------------------------------------------------ re-plan
 def _schedule(plan_id: str, revision: int) -> tuple[Schedule, dict[str, Any]]:
     """The schedule of a stored revision, checked as ``beamroute replan`` checks its input
-    (:func:`file_violations`); from this process's cache when it made or checked it, else
+    (:func:`document_violations`); from this process's cache when it made or checked it, else
     read from the database."""
     hit = _SCHEDULES.get((plan_id, revision))
     if hit is not None:
@@ -229,11 +229,12 @@ def _schedule(plan_id: str, revision: int) -> tuple[Schedule, dict[str, Any]]:
     if text is None:
         raise ReplanError(f"plan {plan_id} has no revision {revision}", bad_input=True)
     data = parse_json(text)
-    schedule = schedule_from_dict(data)
-    problems = file_violations(solution_from_dict(data))
+    _sol, problems, schedule = document_violations(data)
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise ReplanError(f"the stored plan to re-plan is not valid: {problems[0]}{more}", bad_input=True)
+    if schedule is None:
+        raise InstanceError("routes", "a solution to re-plan needs routes (a plan)")
     return _remember((plan_id, revision), schedule, data)
 
 
@@ -254,8 +255,6 @@ def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str,
         if not evs:
             raise EventError("events", "the events document lists no events; nothing to re-plan")
         schedule, data = _schedule(plan_id, revision)
-        if (full := chain_room(schedule, evs)) is not None:
-            raise EventError("events", full)
         if max_nodes is not None:
             new_tasks = sum(e.type == "new_task" for e in evs)
             if schedule.instance.n + new_tasks > max_nodes:
@@ -267,9 +266,8 @@ def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str,
         return {"failure": JobFailure("bad_input", str(exc), _field(exc))}
     except ReplanError as exc:
         return {"failure": JobFailure("bad_input" if exc.bad_input else "no_plan", str(exc))}
-    doc = schedule_to_dict(new, {id(schedule): data})
-    # compact: the C encoder (json.dumps with indent runs in Python, and a re-plan embeds the whole
-    # chain before it: 0.6 s instead of 0.03 s at 3 MB)
+    doc = schedule_to_dict(new, data)
+    # compact: the C encoder (json.dumps with indent runs in Python)
     text_out = json.dumps(doc, separators=(",", ":")) + "\n"
     _remember((plan_id, revision + 1), new, doc)
     return {"solution": text_out, "status": doc["status"], "objective_s": doc["objective_s"],

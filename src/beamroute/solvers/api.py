@@ -3,7 +3,7 @@
 ``solve`` checks the request against the engine's declared capabilities, applies the common
 options (the route-duration cap, windows closed at the reachable horizon —
 :func:`~beamroute.solvers.bounds.clamp_windows` —, the precheck), runs the engine and hands its plan to the
-independent :func:`~beamroute.plan.validate` before returning it; a plan that fails is never
+independent :func:`~beamroute.verify.plan_checks.validate` before returning it; a plan that fails is never
 reported as a solution (status ``error``, the violations in ``message``).
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 
 from ..feasibility import precheck
 from ..instance import Instance
-from ..plan import validate
+from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions

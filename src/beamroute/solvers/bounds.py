@@ -1,7 +1,7 @@
 """Cheap, valid lower bounds on the objective of any plan, for the engines that prove nothing.
 
 :func:`quick_lower_bound` bounds the total travel time, the makespan or their weighted sum of
-*every* plan that passes :func:`beamroute.plan.validate` — under MP-CUA and MP-CA (MP-CA only
+*every* plan that passes :func:`beamroute.verify.plan_checks.validate` — under MP-CUA and MP-CA (MP-CA only
 adds the collision constraints col1–col4, so a bound of MP-CUA holds for MP-CA), with and
 without waiting (SPEC §4). It is what the heuristic reports as ``bound`` (the gap then
 measures the heuristic against a proof, not against another heuristic). All values in seconds.

@@ -7,7 +7,7 @@ nodes — n = 7, K = 3 is 5040 orders × 15 cuts, n = 8 already ~850k plans:
 ``Capabilities.max_nodes``), times each route with the
 earliest feasible times (no-wait: fixed; with ``allow_wait``: earliest start, which is not
 complete for MP-CA with waiting, so that combination is refused), and keeps the best plan that
-passes :func:`~beamroute.plan.validate`. It shares no code with the other engines beyond the
+passes :func:`~beamroute.verify.plan_checks.validate`. It shares no code with the other engines beyond the
 instance and the validator, which makes it the independent cross-check of the tests.
 """
 
@@ -18,7 +18,8 @@ import time
 from dataclasses import dataclass
 
 from ..instance import Instance
-from ..plan import Plan, validate
+from ..plan import Plan
+from ..verify.plan_checks import validate
 from .options import SolveOptions
 from .params import BruteParams
 from .result import EngineStats, Result, Status, Termination, map_status

@@ -18,11 +18,12 @@ from beamroute.cli import main
 from beamroute.formats import write_instance
 from beamroute.instance import generate
 from beamroute.network import hex_grid
-from beamroute.plan import collisions, validate
+from beamroute.plan import collisions
 from beamroute.solvers import SolveError, solve
 from beamroute.solvers.lns.params import DEFAULT_ITERATIONS, LNSParams
 from beamroute.solvers.lns.search import LNSStats
 from beamroute.solvers.result import OPTIMAL_GAP, Status, Termination
+from beamroute.verify.plan_checks import validate
 from conftest import examples
 
 

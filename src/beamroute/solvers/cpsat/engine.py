@@ -14,7 +14,8 @@ import numpy as np
 import ortools
 
 from ...instance import Instance
-from ...plan import Plan, validate
+from ...plan import Plan
+from ...verify.plan_checks import validate
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions

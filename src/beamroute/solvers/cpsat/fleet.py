@@ -26,8 +26,9 @@ from ortools.sat.python import cp_model
 
 from ...instance import Instance
 from ...objective import Objective
-from ...plan import Plan, validate
+from ...plan import Plan
 from ...timing import next_start
+from ...verify.plan_checks import validate
 from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .lateness import _LateTerm, add_late_term, base_size

@@ -14,8 +14,9 @@ import time
 import numpy as np
 
 from ...instance import Instance
-from ...plan import Plan, validate
+from ...plan import Plan
 from ...timing import next_start, pair_overlaps, reversals
+from ...verify.plan_checks import validate
 from .params import CPSATParams
 from .scaling import CHECK_TOL, MIN_GAIN
 

@@ -22,7 +22,8 @@ from numba.core import event as numba_event
 from ..._version import __version__
 from ...instance import Instance, generate
 from ...objective import Objective
-from ...plan import Plan, validate
+from ...plan import Plan
+from ...verify.plan_checks import validate
 from ..assignment import assignment
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
