@@ -4,11 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 
+from ..channel import ChannelParams
 from ..evaluate import evaluate
 from ..formats import instance_to_dict, read_solution
 from ..formats.solution_json import Solution
+from ..instance import Instance
+from ..operations.served import evaluate_served
+from ..plan import Plan
 from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail
@@ -31,6 +36,16 @@ def _details(sol: Solution) -> dict[str, str]:
         out["gap"] = f"{100 * sol.gap:.3f} %"
     out["runtime"] = f"{sol.runtime:.2f} s"
     return out
+
+
+def _rates(inst: Instance, plan: Plan, seed: int, interference: str) -> tuple[np.ndarray | None, int]:
+    """Each node's rate (bit/s; NaN for a node the plan does not serve: a re-plan's cancelled
+    task) and the number of collisions."""
+    if sorted(v for r in plan.routes for v in r) == list(range(1, inst.n + 1)):
+        ev = evaluate(inst, plan, seed=seed, interference=interference)
+        return ev.rate_bps, len(ev.collisions)
+    served = evaluate_served(inst, plan, ChannelParams(interference=interference), seed)  # a re-plan
+    return served.rate_bps, len(served.collisions)
 
 
 def _read(path: Path) -> Solution:
@@ -71,10 +86,10 @@ def report_cmd(
         views = []
         for sol, label in zip(sols, labels):
             assert sol.plan is not None  # _read refuses a file without routes
-            ev = evaluate(inst, sol.plan, seed=channel_seed, interference=interference.value)
-            rate = None if ev.rate_bps is None else ev.rate_bps / 1e6
+            rate_bps, n_collisions = _rates(inst, sol.plan, channel_seed, interference.value)
+            rate = None if rate_bps is None else rate_bps / 1e6
             views.append(PlanView(label, sol.plan, f"{label}: {sol.plan.travel_time(inst):.2f} s travel, "
-                                                   f"{len(ev.collisions)} collision(s)", rate))
+                                                   f"{n_collisions} collision(s)", rate))
         emit_text(target, plan_page(inst, views, details=[_details(s) for s in sols], frames=frames))
     except ValueError as exc:
         raise fail(str(exc)) from None
