@@ -1,8 +1,12 @@
-"""Every file beamroute reads or writes (layer 11 of ``docs/design/architecture.md``).
+"""Every file format beamroute reads or writes, parse ⇄ dataclasses (layer 9 of
+``docs/design/architecture.md``: no engine, operation, evaluation or verification is imported;
+:mod:`beamroute.verify` judges what is read here).
 
 * :mod:`.instance_json` — the instance file (SPEC §8, ``docs/formats.md``):
   :func:`read_instance`, :func:`write_instance`, :func:`instance_to_dict`, :func:`instance_from_dict`;
 * :mod:`.solution_json` — the solution file: :func:`read_solution`, :func:`write_solution`;
+* :mod:`.history` — a re-planned solution's flat history (``beamroute.solution/2``), and
+  :mod:`.nested` — the versions, and the nested re-plan files of ``/1`` converted on read;
 * :mod:`.vrplib` — Solomon and VRPLIB instances (and VRPLIB solution files):
   :func:`read_solomon`, :func:`read_vrplib`, :func:`read_vrplib_solution`;
 * :mod:`.inputs` — the one guarded entry of every input file (:func:`~.inputs.read_text_file`);

@@ -3,10 +3,11 @@
 * :mod:`.events` — the events file ``beamroute.events/1`` and what an event does to an instance;
 * :mod:`.state` — each robot's track, and its state at time t;
 * :mod:`.residual` — the residual problem of a re-plan (robots start where they are free);
-* :mod:`.replan` — :func:`replan`: freeze what started, re-optimise the rest, stitch; and
-  :func:`check_replan`, the validator of a re-planned plan.
+* :mod:`.replan` — :func:`replan`: freeze what started, re-optimise the rest, stitch;
+* :mod:`.document` — a schedule as a solution document (the flat re-plan history) and back.
 
-Layer 10.5 (``docs/design/architecture.md``): above the solvers and the evaluation, below io.
+Layer 12 (``docs/design/architecture.md``): above the solvers, the file formats and the
+evaluation; below the verification (:mod:`beamroute.verify`), which judges re-plans.
 """
 
 from .events import EVENT_TYPES, EVENTS_FORMAT, Event, EventError, events_from_dict, events_to_dict
