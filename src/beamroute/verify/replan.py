@@ -73,13 +73,14 @@ def history_violations(sol: Solution, scheme: str | None = None) -> tuple[list[V
     data = sol.data
     as_scheme = scheme or sol.scheme
     orig = solution_from_dict(original_of(data))
+    if orig.plan is None:
+        raise InstanceError("original.routes", "the original plan needs routes (a plan) to be re-planned")
     out = [Violation(v.kind, f"original plan: {v.message}") for v in solution_violations(orig)]
     if out:  # the history cannot be re-derived from a plan that is not one
         return out, None
     if orig.scheme != sol.scheme:
         return [Violation("events", f"the file states scheme {sol.scheme!r} but the plan it re-plans is "
                                     f"{orig.scheme!r}; a re-plan keeps the plan's scheme")], None
-    assert orig.plan is not None  # a plan with no violations has routes
     s = from_plan(orig.instance, orig.plan, orig.scheme, objective_of(original_of(data), "original."))
     stated = objective_of(data)
     if stated != s.objective:
