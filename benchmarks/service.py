@@ -72,8 +72,9 @@ def _events(rng: random.Random, sol: dict, at: float, n_nodes: int, k: int) -> l
     """Seeded events at time ``at``: one of the six kinds."""
     kind = rng.choice(["new_task", "delay", "robot_down", "robot_up", "cancel_task", "window"])
     started = {v for r in sol["routes"] for v, t in zip(r["nodes"], r["arrival_s"]) if t <= at}
-    cancelled = set(sol.get("replan", {}).get("cancelled", []))
-    down = set(sol.get("replan", {}).get("down", []))
+    last = (sol.get("history") or [{}])[-1]  # the last re-plan (beamroute.solution/2)
+    cancelled = set(last.get("cancelled", []))
+    down = set(last.get("down", []))
     open_nodes = [v for v in range(1, n_nodes + 1) if v not in started and v not in cancelled and
                   any(v in r["nodes"] for r in sol["routes"])]
     robot = rng.randrange(1, k + 1)
