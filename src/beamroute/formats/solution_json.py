@@ -95,38 +95,56 @@ def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None 
         PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``).
     """
     try:
-        return routes_from_json(routes, n, robots)
-    except InstanceError as exc:
-        raise PlanError(f"solution field '{exc.field}': {str(exc).split(': ', 1)[-1]}") from None
+        return _routes(routes, n, robots, "routes")
+    except _Bad as exc:
+        raise PlanError(f"solution field '{exc.field}': {exc.reason}") from None
 
 
 def routes_from_json(routes: Any, n: int | None = None, robots: int | None = None, root: str = "routes") -> Plan:
     """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field (under
     ``root``, the path of the routes list: ``history[2].routes``)."""
+    try:
+        return _routes(routes, n, robots, root)
+    except _Bad as exc:
+        raise InstanceError(exc.field, exc.reason) from None
+
+
+class _Bad(ValueError):
+    """A wrong field of a routes list or a claim: its path and what is wrong (each reader names it
+    in its own error class)."""
+
+    def __init__(self, field_name: str, reason: str) -> None:
+        self.field, self.reason = field_name, reason
+        super().__init__(f"{field_name}: {reason}")
+
+
+def _routes(routes: Any, n: int | None, robots: int | None, root: str) -> Plan:
+    """:func:`routes_from_json`, raising :class:`_Bad`."""
     if not isinstance(routes, list):
-        raise InstanceError(root, f"expected a list of route objects, got {short_repr(routes)}")
+        raise _Bad(root, f"expected a list of route objects, got {short_repr(routes)}")
     by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
     for k, r in enumerate(routes):
         where = f"{root}[{k}]"
         if not isinstance(r, Mapping):
-            raise InstanceError(where, f"expected an object with nodes, arrival_s, return_s; got {short_repr(r)}")
+            raise _Bad(where, f"expected an object with nodes, arrival_s, return_s; got {short_repr(r)}")
         for key in ("nodes", "arrival_s", "return_s"):
             if key not in r:
-                raise InstanceError(f"{where}.{key}", "missing; every route needs 'nodes', 'arrival_s' and 'return_s'")
+                raise _Bad(f"{where}.{key}", "missing; every route needs 'nodes', 'arrival_s' and 'return_s'")
         nodes, times = r["nodes"], r["arrival_s"]
         if not isinstance(nodes, list):
-            raise InstanceError(f"{where}.nodes", f"expected a list of node numbers, got {short_repr(nodes)}")
+            raise _Bad(f"{where}.nodes", f"expected a list of node numbers, got {short_repr(nodes)}")
         if not isinstance(times, list) or len(times) != len(nodes):
-            raise InstanceError(f"{where}.arrival_s", f"expected a list of {len(nodes)} start times (one per node), "
+            raise _Bad(f"{where}.arrival_s", f"expected a list of {len(nodes)} start times (one per node), "
                                 f"got {short_repr(times)}")
         hi = f"1..{n}" if n is not None else "1 or more"
-        vs = tuple(_whole(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})") for i, v in enumerate(nodes))
-        ts = tuple(_finite(t, f"{where}.arrival_s[{i}]") for i, t in enumerate(times))
-        robot = _whole(r.get("robot", k + 1), f"{where}.robot", 1, robots, "a robot number"
+        vs = tuple(_whole_bad(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})")
+                   for i, v in enumerate(nodes))
+        ts = tuple(_finite_bad(t, f"{where}.arrival_s[{i}]") for i, t in enumerate(times))
+        robot = _whole_bad(r.get("robot", k + 1), f"{where}.robot", 1, robots, "a robot number"
                        + (f" (1..{robots})" if robots is not None else ""))
         if robot in by_robot:
-            raise InstanceError(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
-        by_robot[robot] = (vs, ts, _finite(r["return_s"], f"{where}.return_s"))
+            raise _Bad(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
+        by_robot[robot] = (vs, ts, _finite_bad(r["return_s"], f"{where}.return_s"))
     order = sorted(by_robot)
     return Plan(tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order),
                 tuple(by_robot[k][2] for k in order))
@@ -134,23 +152,37 @@ def routes_from_json(routes: Any, n: int | None = None, robots: int | None = Non
 
 def _whole(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
     """A JSON integer from ``lo`` to ``hi`` (``None``: no upper limit), or an error naming ``where``."""
+    try:
+        return _whole_bad(value, where, lo, hi, what)
+    except _Bad as exc:
+        raise InstanceError(exc.field, exc.reason) from None
+
+
+def _whole_bad(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise InstanceError(where, f"expected {what} as a JSON integer, got {short_repr(value)}")
+        raise _Bad(where, f"expected {what} as a JSON integer, got {short_repr(value)}")
     if value < lo or (hi is not None and value > hi):
-        raise InstanceError(where, f"expected {what}, got {value}")
+        raise _Bad(where, f"expected {what}, got {value}")
     return value
 
 
 def _finite(value: Any, where: str) -> float:
     """A finite JSON number, or an error naming ``where``."""
+    try:
+        return _finite_bad(value, where)
+    except _Bad as exc:
+        raise InstanceError(exc.field, exc.reason) from None
+
+
+def _finite_bad(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(where, f"expected a number of seconds, got {short_repr(value)}")
+        raise _Bad(where, f"expected a number of seconds, got {short_repr(value)}")
     try:
         out = float(value)
     except OverflowError:
         out = math.inf
     if not math.isfinite(out):
-        raise InstanceError(where, f"must be a finite number of seconds, got {short_repr(value)}")
+        raise _Bad(where, f"must be a finite number of seconds, got {short_repr(value)}")
     return out
 
 
