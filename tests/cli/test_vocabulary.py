@@ -22,7 +22,7 @@ from beamroute.cli.options import Alias, add_aliases
 from beamroute.cli.pareto import _conflict_sweep
 from beamroute.cli.solve_options import AUTO, anytime_engine, resolve_anytime
 from beamroute.conflicts import CONFLICT_MODELS
-from beamroute.io import read_instance, write_instance
+from beamroute.formats import read_instance, write_instance
 from beamroute.solvers import registry
 
 

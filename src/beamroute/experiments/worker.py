@@ -36,8 +36,9 @@ from ..channel import ChannelParams
 from ..evaluate import channel_for, evaluate, realisation_seeds
 from ..instance import Instance, generate
 from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
-from ..plan import Plan, validate
+from ..plan import Plan
 from ..solvers import solve
+from ..verify.plan_checks import validate
 from .config import NETWORK_DEFAULTS, Task, channel_seed, instance_seed, realisation_seed, tie_break_seed
 from .regime import mean_ci
 

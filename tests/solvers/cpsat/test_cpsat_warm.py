@@ -7,7 +7,7 @@ import pytest
 from cpsat_checks import check
 
 from beamroute import Status, generate, solve
-from beamroute.io import read_instance
+from beamroute.formats import read_instance
 from beamroute.solvers import SolveError, Termination
 from beamroute.solvers.api import heuristic_warm_start
 from beamroute.solvers.cpsat.params import CPSATParams

@@ -126,7 +126,7 @@ def test_the_same_weights_written_in_another_order_give_the_same_plan():
 @pytest.mark.slow
 def test_the_cli_reads_the_tables_and_its_flags_override_them(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 6, 2, seed=1))
