@@ -262,7 +262,8 @@ def part_structure(args) -> list[dict]:
     inst = _large_instance(n, K, 1, "sinr", args.horizon, args.seed)
     T, w = inst.travel, inst.all_service
     bs = np.asarray(inst.network.serving_bs(inst.xy))
-    H = inst.conflict_matrix()  # h_ij over all nodes
+    H = np.zeros((n + 2, n + 2), dtype=bool)  # h_ij over all nodes
+    H[inst.conflicts[:, 0], inst.conflicts[:, 1]] = H[inst.conflicts[:, 1], inst.conflicts[:, 0]] = True
     near = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:24]
     cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] != bs[b - 1]]
     same = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] == bs[b - 1]]

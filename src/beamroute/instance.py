@@ -352,14 +352,6 @@ class Instance:
         """Latest return time ``l_0``, seconds."""
         return float(self.depot_window[1])
 
-    def conflict_matrix(self) -> np.ndarray:
-        """``[n + 2, n + 2]`` bool — the paper's ``h_ij`` over all nodes (depots never conflict)."""
-        h = np.zeros((self.n + 2, self.n + 2), dtype=bool)
-        if len(self.conflicts):
-            h[self.conflicts[:, 0], self.conflicts[:, 1]] = True
-            h[self.conflicts[:, 1], self.conflicts[:, 0]] = True
-        return h
-
     def __repr__(self) -> str:
         net = "none" if self.network is None else f"{self.network.layout}/{self.network.n_bs} cells"
         label = f"{self.name!r}, " if self.name else ""

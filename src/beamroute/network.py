@@ -155,10 +155,6 @@ class Network:
         bs = self.serving_bs(xy)
         return bs, self.beam_at(self.azimuth(bs, xy))
 
-    def in_beam(self, bs: ArrayLike, beam: ArrayLike, xy: ArrayLike) -> np.ndarray:
-        """``[N]`` bool: point ``xy[k]`` lies in the sector of beam ``beam[k]`` of BS ``bs[k]``."""
-        return self.beam_at(self.azimuth(bs, xy)) == np.asarray(beam)
-
     # ------------------------------------------------------------------ cells
     def hexagon(self, b: int) -> np.ndarray:
         """``[6, 2]``, metres: the vertices of cell ``b`` (azimuths 30°, 90°, …, 330°)."""
