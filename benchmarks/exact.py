@@ -1,4 +1,4 @@
-"""Exact engines (issue 4): CP-SAT (``cpsat``) against the paper's MILP on HiGHS (``milp``).
+"""Exact engines: CP-SAT (``cpsat``) against the paper's MILP on HiGHS (``milp``).
 
 For every size n and scheme, on seeded scenario-A instances (K robots, service 5 s), it
 reports the median and largest wall time of ``solve(..., "cpsat")`` (model building,

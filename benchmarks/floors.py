@@ -1,4 +1,4 @@
-"""Benchmark: planning on a warehouse floor (issue 15, item 6).
+"""Benchmark: planning on a warehouse floor.
 
 A seeded warehouse-like lane graph — ``--aisles`` vertical aisles (``--aisle-gap`` m apart)
 of ``--slots`` vertices (``--slot-gap`` m apart), every vertex joined to its neighbours in the
@@ -12,7 +12,7 @@ Parts (``--parts``):
   (:func:`beamroute.formats.floor_instance.floor_instance`: the lane graph, Dijkstra from the depot and
   task vertices only, the hex cells covering the floor, the conflict pairs, the validated
   instance), median of ``--repeats``; beside it, in the same process, the same instance with
-  euclidean travel (the baseline). Issue 15 asks for ≤ 2 s.
+  euclidean travel (the baseline). The target is ≤ 2 s.
 * ``heuristic`` — the heuristic (MP-CA) at n = 200 (K = 10) and n = 1000 (K = 30) on the floor
   and on the euclidean instance with the same tasks, network and windows, with a fixed number of
   iterations (``--iters-200``, ``--iters-1000``; no time limit, so the same seed gives the same
@@ -97,7 +97,7 @@ def part_build(floor: FloorGraph, args) -> dict:
     def verdict(x: float) -> str:
         return "meets" if x <= 2.0 else "MISSES"
 
-    print(f"issue 15 target ≤ 2 s: wall {verdict(out['build_s'])}, CPU {verdict(out['build_cpu_s'])} (the wall "
+    print(f"target ≤ 2 s: wall {verdict(out['build_s'])}, CPU {verdict(out['build_cpu_s'])} (the wall "
           f"time is the CPU time stretched by the machine's load)")
     return out
 

@@ -1,4 +1,4 @@
-"""The long fuzz run (issue 14, item 5): many random valid problems, every engine, the validator
+"""The long fuzz run: many random valid problems, every engine, the validator
 on every plan, and every valid solution file corrupted field by field.
 
 Instance ``i`` is drawn from ``numpy.random.default_rng([seed, i])`` by

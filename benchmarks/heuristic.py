@@ -1,4 +1,4 @@
-"""Benchmarks for the heuristic engine and scale (issue 5).
+"""Benchmarks for the heuristic engine and scale.
 
 Parts (``--parts``, comma-separated):
 
@@ -18,7 +18,7 @@ Parts (``--parts``, comma-separated):
   *proven* lower bound on MP-CA (:func:`beamroute.solvers.cpsat.relaxation.lower_bound`: routing
   relaxation + first-node conflicts, ``--bound-time`` s) beside the heuristic's MP-CA and
   OR-Tools' MP-CUA at ``--budgets[0]`` s. A bound above 1.02 × OR-Tools proves that no plan
-  can meet issue 5's n = 200 ratio target on that instance.
+  can meet the n = 200 ratio target on that instance.
 
 Every run is seeded (``--seed``). Results are printed as Markdown tables and, with
 ``--json``, written to a file. Run heavy parts one at a time on a shared machine.
@@ -248,7 +248,7 @@ def part_solomon(args) -> list[dict]:
 
 
 def part_structure(args) -> list[dict]:
-    """Why MP-CA costs more than MP-CUA on n = 200 ``sinr`` (README, issue 5): conflicts near
+    """Why MP-CA costs more than MP-CUA on n = 200 ``sinr`` (README): conflicts near
     the depot, the cost of each extra robot, and the best one-route-plus-singletons plans.
 
     The singleton estimate is *not* a bound: it takes the heuristic K = 1 route (a TSP path),

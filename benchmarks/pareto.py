@@ -1,4 +1,4 @@
-"""Benchmark of ``beamroute pareto`` (issue 17): time of the front and the goal point.
+"""Benchmark of ``beamroute pareto``: time of the front and the goal point.
 
 For each seed: scenario A, three cells, n = ``--nodes`` (18), K = 3, ``--service`` s (30) of
 service, no waiting, ``beam_pairs``; :func:`beamroute.experiments.pareto.pareto` with the default

@@ -1,4 +1,4 @@
-"""Re-plan latency (issue 16): how long ``beamroute.operations.replan`` takes after one event.
+"""Re-plan latency: how long ``beamroute.operations.replan`` takes after one event.
 
 For each size (``--sizes n:K``, scenario B on hex_grid(1) = 7 cells, windows and depot window
 ``[0, --horizon]``) the plan is made once with the heuristic (``--plan-time`` s), then

@@ -1,4 +1,4 @@
-"""Stopping (issue 14): does every engine honour ``--time-limit`` and Ctrl-C?
+"""Stopping: does every engine honour ``--time-limit`` and Ctrl-C?
 
 For each engine on a seeded scenario-A instance (n = 300, K = 3, horizon 5000 s; ``brute`` at
 n = 7, K = 2, default windows), MP-CA, ``threads=1``:

@@ -204,7 +204,7 @@ class RadioMapError(BeamrouteError, ValueError):
 
 @dataclass(frozen=True, eq=False)
 class RadioMap:
-    """A per-BS path-gain grid (issue 17): the mean path gain from each BS over a regular grid of
+    """A per-BS path-gain grid: the mean path gain from each BS over a regular grid of
     points, e.g. a Sionna RT radio map (its axes: ``cell_centers`` ``[ny, nx, 2]`` metres,
     ``path_gain`` ``[num_bs, ny, nx]`` linear). Where given it replaces the analytic LoS / NLoS
     path loss: the gain of a link BS b → point p is the grid's, interpolated linearly in dB
@@ -363,7 +363,7 @@ MIN_WEIGHT_MBPS = 1e-3
 
 @dataclass(frozen=True)
 class InterferenceWeights:
-    """The node pairs that may interfere and what serving both at once costs (issue 17).
+    """The node pairs that may interfere and what serving both at once costs.
 
     Attributes:
         pairs: ``[P, 2]`` int — visit nodes ``(i, j)``, 1-based, ``i < j``, sorted, served from
@@ -469,7 +469,7 @@ def interference_weights(
     mean_gain: np.ndarray | None = None,
     fading: str = "quadrature",
 ) -> InterferenceWeights:
-    """Expected rate lost (Mbit/s) when two visit nodes are served at once (issue 17).
+    """Expected rate lost (Mbit/s) when two visit nodes are served at once.
 
     From the channel's statistics — path loss, LoS probability, beam gains and (by quadrature,
     ``fading="quadrature"``) the Nakagami fading, no random draws: node i served alone by its BS

@@ -95,7 +95,7 @@ LATE_WEIGHT_MAX: float = 1e6
 
 
 def _late_weights(value: Any, n: int) -> np.ndarray | None:
-    """Soft windows (issue 16): ``[n]`` weights per second late (``>= 0``, finite), read-only;
+    """Soft windows: ``[n]`` weights per second late (``>= 0``, finite), read-only;
     ``None`` when absent or all 0 (every window hard, as always)."""
     if value is None:
         return None

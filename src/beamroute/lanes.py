@@ -1,5 +1,5 @@
 """A floor as a graph of lanes: vertices with positions, directed lanes with speed limits
-(issue 15; the ``graph`` travel model of SPEC §8, ``docs/formats.md``).
+(the ``graph`` travel model of SPEC §8, ``docs/formats.md``).
 
 This is how Open-RMF nav graphs, Nav2 route graphs, openTCS plant models and the VDMA LIF
 describe a factory floor. A robot drives a lane ``u → v`` (length ``‖xy_v − xy_u‖``, metres)

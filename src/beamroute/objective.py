@@ -4,7 +4,7 @@
   used arcs, seconds, service excluded;
 * ``makespan`` — the latest return to the depot, seconds;
 * ``weighted`` — ``a·travel_time + b·makespan`` for ``weights = (a, b)``, both ≥ 0, not both 0;
-* ``rate_aware`` — ``travel_time + λ·Σ w_ij·overlap_ij`` (issue 17): over the node pairs that may
+* ``rate_aware`` — ``travel_time + λ·Σ w_ij·overlap_ij``: over the node pairs that may
   interfere (served from different BSs, :func:`~beamroute.channel.interference_weights`),
   ``w_ij`` the expected rate lost while both are served (Mbit/s, mean channel, no fading draws)
   times the seconds their service intervals overlap — the Mbit not delivered — weighted by
@@ -12,7 +12,7 @@
   with ``interference="paired_only"`` the weighted pairs are the beam pairs, and as ``λ → ∞``
   the optimum avoids every overlap on them (hard MP-CA) where MP-CA is feasible.
 
-Soft windows (issue 16, ``Instance.late_weight``): every kind plus ``Σ_i late_weight_i ·
+Soft windows (``Instance.late_weight``): every kind plus ``Σ_i late_weight_i ·
 max(0, t_i − l_i)`` (:func:`lateness_cost`); without them nothing changes.
 
 Every engine reads its cost coefficients from :attr:`Objective.coefficients` and every reported
@@ -139,7 +139,7 @@ class Objective:
     def value(self, instance: Instance, plan: Plan, *, travel_time: float | None = None,
               makespan: float | None = None) -> float:
         """The objective of ``plan`` on ``instance``, seconds (or weighted seconds); with soft
-        windows plus their lateness cost :func:`lateness_cost` (issue 16).
+        windows plus their lateness cost :func:`lateness_cost`.
 
         ``travel_time`` / ``makespan`` (seconds) replace the plan's own when given: a re-planned
         shift drives legs its routes do not show (a detour from mid-leg, a delay), so its
@@ -163,7 +163,7 @@ class Objective:
             mbit = interference_cost(instance, plan, self)
             out["interference_mbit"] = mbit
             out["interference_cost_s"] = self.rate_weight * mbit
-        if instance.late_weight is not None:  # soft windows (issue 16)
+        if instance.late_weight is not None:  # soft windows
             out["lateness_cost_s"] = lateness_cost(instance, plan)
         return out
 
@@ -198,7 +198,7 @@ def lateness(instance: Instance, plan: Plan) -> np.ndarray:
 
 
 def lateness_cost(instance: Instance, plan: Plan) -> float:
-    """Soft windows (issue 16): ``Σ_i late_weight_i · max(0, t_i − l_i)`` (0 without soft
+    """Soft windows: ``Σ_i late_weight_i · max(0, t_i − l_i)`` (0 without soft
     windows); added to every objective kind by :meth:`Objective.value`."""
     if instance.late_weight is None:
         return 0.0

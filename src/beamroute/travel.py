@@ -1,4 +1,4 @@
-"""Travel models of an instance (SPEC §8 ``travel``, ``docs/formats.md``; issue 15): how the
+"""Travel models of an instance (SPEC §8 ``travel``, ``docs/formats.md``): how the
 travel times ``T_ij`` (seconds) between the depot and the visit nodes arise.
 
 * ``euclidean`` (no model object, ``Instance.travel_model is None``): ``T_ij = D_ij / v``

@@ -1,4 +1,4 @@
-"""``beamroute export``: a solution file as robot orders (VDA 5050) or a VRPLIB ``.sol`` (issue 15)."""
+"""``beamroute export``: a solution file as robot orders (VDA 5050) or a VRPLIB ``.sol``."""
 
 from __future__ import annotations
 

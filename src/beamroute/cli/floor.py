@@ -1,4 +1,4 @@
-"""The floor part of ``beamroute generate`` (``--floor FILE``; issue 15).
+"""The floor part of ``beamroute generate`` (``--floor FILE``).
 
 The floor file is read by :func:`beamroute.formats.floors.read_floor` (format from the file) and the
 instance built by :func:`beamroute.formats.floor_instance.floor_instance`; here the command line's

@@ -87,7 +87,7 @@ def validate_cmd(
 
 
 def _print_lateness(instance: Instance, plan: Plan) -> None:
-    """Soft windows (issue 16): each late task and how late, seconds."""
+    """Soft windows: each late task and how late, seconds."""
     if instance.late_weight is None:
         return
     late = lateness(instance, plan)

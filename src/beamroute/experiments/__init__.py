@@ -1,4 +1,4 @@
-"""Monte-Carlo experiments: the paper's study as data, run in parallel, resumable (issue #3).
+"""Monte-Carlo experiments: the paper's study as data, run in parallel, resumable.
 
 * :mod:`.config` — :class:`SweepConfig` (the study as data) and :class:`Task`, seeds derived;
 * :mod:`.worker` — :func:`run_task`: one instance, both schemes, the CUA tie-break, rates;

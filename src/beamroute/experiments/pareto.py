@@ -1,4 +1,4 @@
-"""The travel–throughput front of one instance (issue 17, ``beamroute pareto``).
+"""The travel–throughput front of one instance (``beamroute pareto``).
 
 Interference-aware planning trades travel for throughput; the paper's two schemes are two
 points of that trade-off. :func:`pareto` computes more of it:
@@ -85,7 +85,7 @@ class ParetoSettings:
         seed: solver seed.
         channel_seed: seed of the one channel draw every plan is evaluated with.
         draws: fading draws per link of that evaluation.
-        radio_map: per-BS path gains for the evaluation and the rate_aware weights (issue 17).
+        radio_map: per-BS path gains for the evaluation and the rate_aware weights.
         channel_model: the propagation model of the evaluation
             (:func:`~beamroute.channel_models.channel_model`; ``None``: the paper's). The
             rate_aware weights stay on the paper's model.

@@ -1,4 +1,4 @@
-"""Sections of ``report.md`` on what the paper leaves open (issue 17): the choices of our channel
+"""Sections of ``report.md`` on what the paper leaves open: the choices of our channel
 model with the effect of each measured, the engine's own tie choice beside the seeded rule, and
 the reading of the paper's minimum gain.
 

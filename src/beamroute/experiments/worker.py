@@ -3,7 +3,7 @@
 :func:`run_task` never raises: whatever goes wrong is returned as a record with
 ``"state": "failed"`` and the error, so one bad task never stops a sweep.
 
-What a task does (SPEC §7, issue #3):
+What a task does (SPEC §7):
 
 1. generate the instance of (scenario, n, run) from its derived seed;
 2. solve MP-CUA and MP-CA on it (one thread, fixed solver seed: deterministic);

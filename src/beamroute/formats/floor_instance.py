@@ -1,4 +1,4 @@
-"""An instance on a real floor (issue 15; ``beamroute generate --floor``).
+"""An instance on a real floor (``beamroute generate --floor``).
 
 :func:`floor_instance` puts tasks and the depot on the vertices of a floor read by
 :func:`beamroute.formats.floors.read_floor` and returns an :class:`~beamroute.instance.Instance`

@@ -1,6 +1,6 @@
 """Reading standard floor files: Open-RMF nav graphs, Nav2 route graphs, travel-time matrices.
 
-A floor is what a fleet drives on (issue 15): vertices with positions in metres and directed
+A floor is what a fleet drives on: vertices with positions in metres and directed
 lanes between them (:class:`FloorGraph`, the constructor arguments of
 :class:`beamroute.lanes.LaneGraph`), or, for a CSV file, a square matrix of travel seconds
 (:class:`FloorMatrix`). :func:`read_floor` recognises the format from the file's extension

@@ -178,7 +178,7 @@ def _node_to_dict(instance: Instance, k: int) -> dict:
     vertex = node_vertex_name(instance, k)
     if vertex is not None:
         node["vertex"] = vertex
-    if instance.late_weight is not None and instance.late_weight[k] > 0:  # a soft window (issue 16)
+    if instance.late_weight is not None and instance.late_weight[k] > 0:  # a soft window
         node["late_weight"] = float(instance.late_weight[k])
     return node
 
@@ -294,7 +294,7 @@ def instance_from_dict(data: Any) -> Instance:
 
 
 def _late_weights(nodes: list) -> np.ndarray | None:
-    """``nodes[k].late_weight`` (soft windows, issue 16; absent: 0, a hard window), or ``None``
+    """``nodes[k].late_weight`` (soft windows; absent: 0, a hard window), or ``None``
     when no node has one; checked by :class:`Instance`."""
     if not any(isinstance(node, Mapping) and "late_weight" in node for node in nodes):
         return None

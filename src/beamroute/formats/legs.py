@@ -1,4 +1,4 @@
-"""The way a robot drives between two stops: along the lanes, or straight (issue 15).
+"""The way a robot drives between two stops: along the lanes, or straight.
 
 A *leg* is the drive from node ``a`` to node ``b`` (0 and n + 1: the depot). On an instance
 with the ``graph`` travel model it follows a shortest lane path

@@ -261,10 +261,10 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
     if result.plan is not None:
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
-        if instance.late_weight is not None:  # soft windows (issue 16): seconds late per late node
+        if instance.late_weight is not None:  # soft windows: seconds late per late node
             late = lateness(instance, result.plan)
             out["lateness"] = [{"node": int(v) + 1, "late_s": _round(late[v])} for v in np.flatnonzero(late > 1e-9)]
-    if result.objective_spec.kind == "rate_aware":  # extension (issue 17): λ and the objective's two parts
+    if result.objective_spec.kind == "rate_aware":  # extension: λ and the objective's two parts
         out["objective_spec"] = result.objective_spec.to_dict()
         if result.plan is not None:
             parts = result.objective_spec.parts(instance, result.plan)
@@ -364,7 +364,7 @@ def _objective_spec(data: Mapping, needed: bool) -> Objective:
     if name not in OBJECTIVES:
         raise InstanceError("objective_name",
                             f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}")
-    if name == "rate_aware" or "objective_spec" in data:  # extension (issue 17): λ and the weights' mode
+    if name == "rate_aware" or "objective_spec" in data:  # extension: λ and the weights' mode
         if "objective_spec" not in data:
             if needed:
                 raise InstanceError("objective_spec", "missing; a 'rate_aware' objective_s is checked with its "

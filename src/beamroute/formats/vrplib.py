@@ -1,4 +1,4 @@
-"""Reading Solomon VRPTW and VRPLIB (``.vrp``) instances and VRPLIB solution files (issue 5).
+"""Reading Solomon VRPTW and VRPLIB (``.vrp``) instances and VRPLIB solution files.
 
 A Solomon file (e.g. C201–C208) becomes a plain routing :class:`~beamroute.instance.Instance`:
 

@@ -188,7 +188,7 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
 
 def solved_instance(res: Residual, objective: Objective) -> Instance:
     """The residual instance the engine solves: for ``rate_aware`` with the floor's network, so
-    its interference weights exist (issue 17). Anchors then count as services at their resume
+    its interference weights exist. Anchors then count as services at their resume
     points for ``[opening, ready]`` — exact for a running service (its anchor is at its node),
     an over-count for a robot that is only finishing a leg; the whole shift's objective
     (:attr:`Schedule.objective_value`) is computed on the stitched plan, without anchors."""

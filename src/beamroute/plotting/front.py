@@ -1,4 +1,4 @@
-"""The travel–throughput front of one instance (``beamroute pareto``, issue 17)."""
+"""The travel–throughput front of one instance (``beamroute pareto``)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The floor's lane graph under a plan, and the polylines robots drive along it (issue 15).
+"""The floor's lane graph under a plan, and the polylines robots drive along it.
 
 On an instance with the ``graph`` travel model the route maps and animations draw every lane
 faintly (``gid="lanes"``) with its vertices (``gid="lane-vertices"``), and each robot's route

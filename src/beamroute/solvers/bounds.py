@@ -131,7 +131,7 @@ def clamp_windows(instance: Instance, objective: str = "travel_time") -> Instanc
 def time_magnitude(instance: Instance) -> float:
     """The largest time an engine handles on ``instance``, seconds: the largest window end or
     depot window end (absolute) and the longest possible travel sum ``(n + K)·max T``. A soft
-    window's close (issue 16) counts as its finite ``l_i`` (where lateness starts): its service
+    window's close counts as its finite ``l_i`` (where lateness starts): its service
     still starts before the depot closes."""
     win = np.abs(np.vstack([np.asarray(instance.depot_window, dtype=float)[None], instance.windows]))
     return max(float(win.max()), (instance.n + instance.robots) * float(instance.travel.max()))
@@ -141,7 +141,7 @@ def latest_starts(instance: Instance) -> np.ndarray:
     """``[n]`` seconds: no valid plan starts visit node i later than this — its window close
     and, for every node, the depot close ``l_0`` minus its service and the shortest way back
     (:func:`beamroute.feasibility.travel_range`; a mixed fleet: the fastest robot). For a soft
-    window (``Instance.late_weight > 0``, issue 16: close ``inf`` in ``all_windows``) it is the
+    window (``Instance.late_weight > 0``: close ``inf`` in ``all_windows``) it is the
     reachable end the exact engines' big-M rows and integer domains use."""
     return _time_bounds(instance)[1][1:]
 

@@ -249,7 +249,7 @@ def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base:
 
 
 def _plan_objective(instance: Instance, objective: Objective, plan: Plan, highs_objective: float) -> float:
-    """The objective to report: HiGHS's, or with soft windows (issue 16) the plan's own
+    """The objective to report: HiGHS's, or with soft windows the plan's own
     (:meth:`~beamroute.objective.Objective.value`): an incumbent's lateness columns ``L_i`` need
     only be at least the lateness, so HiGHS's value can lie above what its plan costs."""
     return highs_objective if instance.late_weight is None else objective.value(instance, plan)

@@ -25,7 +25,7 @@ Every big-M is the tightest value that keeps its row redundant when the binary i
 Objectives beyond the paper (``objective="makespan"`` or ``"weighted"``) add one continuous
 variable ``C`` ≥ every robot's return time.
 
-Soft windows (issue 16, ``Instance.late_weight``): for every soft node a lateness column
+Soft windows (``Instance.late_weight``): for every soft node a lateness column
 ``L_i ≥ 0`` with ``L_i ≥ t_i − l_i``, costing ``late_weight_i`` per second in every objective;
 its window close (tw4) is dropped, and in the big-M rows its latest start is the reachable end
 :func:`~beamroute.solvers.bounds.latest_starts` (back at the depot by ``l_0``), which no valid
@@ -73,7 +73,7 @@ class MilpModel:
     z0: int
     c_col: int | None  # makespan column or None
     row_names: list[tuple[str, int]]  # (constraint family, row count)
-    late_nodes: np.ndarray | None = None  # soft-window visit nodes (issue 16), their L_i from late0
+    late_nodes: np.ndarray | None = None  # soft-window visit nodes, their L_i from late0
     late0: int = 0
 
 
@@ -116,7 +116,7 @@ class _Layout:
     """The instance's data and the MILP's column layout: x_ijk (arc a of A without (0, n+1),
     robot k at column ``k·|A| + a``), then t_i (i = 1..n), then z_ij (MP-CA: one per ordered
     conflict pair), then the makespan C (makespan / weighted objectives only), then the
-    lateness L_i of each soft-window node (issue 16). ``l`` is each node's latest start: its
+    lateness L_i of each soft-window node. ``l`` is each node's latest start: its
     window close, for a soft node the reachable end (:func:`~beamroute.solvers.bounds.latest_starts`)."""
 
     n: int
@@ -138,7 +138,7 @@ class _Layout:
     TK: np.ndarray  # [K, n+2, n+2] each robot's travel (a mixed fleet), or [1, n+2, n+2]: T for all
     allowed: np.ndarray | None  # [K, n+2] bool: robot k may serve node i (None: all)
     het: bool  # a mixed fleet (not Instance.is_homogeneous): rows per robot where the paper sums over k
-    late_nodes: np.ndarray  # [m] soft-window visit nodes (issue 16; empty without soft windows)
+    late_nodes: np.ndarray  # [m] soft-window visit nodes (empty without soft windows)
     late_w: np.ndarray  # [m] their late_weight, cost per second late
     late_close: np.ndarray  # [m] their l_i, seconds: where lateness starts
     late0: int  # the column of L of late_nodes[0]
@@ -390,7 +390,7 @@ def _makespan_robot_rows(R: _Rows, L: _Layout) -> None:
 
 
 def _lateness_rows(R: _Rows, L: _Layout) -> None:
-    """Soft windows (issue 16): ``L_i ≥ t_i − l_i``  ⇔  ``L_i − t_i ≥ −l_i`` per soft node."""
+    """Soft windows: ``L_i ≥ t_i − l_i``  ⇔  ``L_i − t_i ≥ −l_i`` per soft node."""
     m = len(L.late_nodes)
     rr = np.arange(m)
     R.add("late", np.concatenate([rr, rr]), np.concatenate([L.late0 + rr, L.tcol(L.late_nodes)]),

@@ -59,11 +59,11 @@ class Capabilities:
             ready times and the running services' conflicts, so frozen intervals stay in the
             collision check of every engine that has it).
         fleet_objectives: the objectives it optimises on a mixed fleet (every engine: all of
-            its objectives; CP-SAT's per-robot model has the ``rate_aware`` overlap term since
-            issue 16); a re-plan's residual problem is a mixed fleet, so this also limits the
+            its objectives; CP-SAT's per-robot model has the ``rate_aware`` overlap
+            term); a re-plan's residual problem is a mixed fleet, so this also limits the
             objectives a re-plan can use on the engine.
         soft_windows: optimises soft windows (``Instance.late_weight``: lateness cost in the
-            objective, issue 16).
+            objective).
         negative_times: takes instances whose times open before 0 (a re-plan's residual
             problem before ``2 · MIN_LEAD`` s; the paper's MILP has ``t >= 0``).
         iteration_limit: its params have ``iterations``, a budget that gives the same plan on

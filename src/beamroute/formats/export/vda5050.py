@@ -1,4 +1,4 @@
-"""A plan as VDA 5050 2.1.0 orders, one per robot (issue 15; ``beamroute export --format vda5050``).
+"""A plan as VDA 5050 2.1.0 orders, one per robot (``beamroute export --format vda5050``).
 
 VDA 5050 is the interface between a fleet's master control and its AGVs (VDA/VDMA); an
 ``order`` is a base of released nodes and the edges between them (the official schema is

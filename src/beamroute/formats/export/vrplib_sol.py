@@ -1,4 +1,4 @@
-"""A plan as a VRPLIB solution file (issue 15; ``beamroute export --format vrplib``).
+"""A plan as a VRPLIB solution file (``beamroute export --format vrplib``).
 
 The format the VRPLIB benchmark sets use (and :func:`beamroute.formats.vrplib.read_vrplib_solution`
 reads): one line ``Route #k: c1 c2 …`` per robot that serves a node, customers numbered as the

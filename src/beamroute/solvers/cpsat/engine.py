@@ -102,7 +102,7 @@ class _Loop:
     t_start: float = field(default_factory=time.perf_counter)
     solutions: int = 0  # CP-SAT solutions over all rounds (the progress's iterations)
     rate: _RateTerm | None = None  # rate_aware's weighted overlaps (None for the other objectives)
-    late: _LateTerm | None = None  # soft windows' lateness (issue 16; None without them)
+    late: _LateTerm | None = None  # soft windows' lateness (None without them)
 
     def true_bound(self, bound_int: float) -> float:
         """CP-SAT's integer bound of a round as a valid bound in true seconds."""
@@ -173,7 +173,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
                       solver_version=_ORTOOLS_VERSION, build_time=build_time, objective_spec=options.objective,
                       message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
                       stats=CPSATStats())
-    # soft windows (issue 16): lateness needs the times from the first round
+    # soft windows: lateness needs the times from the first round
     needs_time = options.objective.kind != "travel_time" or not params.routing_first or instance.late_weight is not None
     rate, late = _terms(instance, d, options.objective)
     lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,

@@ -1,4 +1,4 @@
-"""Soft windows in the CP-SAT models (issue 16): one lateness variable per soft node, its integer
+"""Soft windows in the CP-SAT models: one lateness variable per soft node, its integer
 cost, and what the rounding can hide in a bound (``docs/design/cpsat.md``, "Soft windows").
 
 The objective of every kind is ``base + Σ_i late_weight_i · max(0, t_i − l_i)``

@@ -172,7 +172,7 @@ def _earliest(D: np.ndarray, el: np.ndarray, e0: float, E: int, wait: bool) -> t
 def _latest(D: np.ndarray, ll: np.ndarray, Lmax: int, E: int) -> np.ndarray:
     """Latest start per node: inside its window (``ll``, seconds, tightened by ``E``) and still
     back at the depot by ``Lmax``, directly or via a successor (greatest fixpoint from above,
-    so every iterate is a valid upper bound). A soft window's close (``inf``, issue 16) starts
+    so every iterate is a valid upper bound). A soft window's close (``inf``) starts
     at ``Lmax`` minus the node's shortest leg out (every way back begins with one)."""
     n = len(D) - 1
     hi = np.full(n + 1, np.inf)

@@ -39,7 +39,7 @@ class BoundStats:
 
 
 def opened(instance: Instance) -> Instance:
-    """``instance`` with every soft window (issue 16, ``late_weight > 0``) hard but closing no
+    """``instance`` with every soft window (``late_weight > 0``) hard but closing no
     earlier than a second after the depot closes, and no ``late_weight``: the same plans pass
     the validator (a service must start before the robot's return, which is hard), so a lower
     bound on its objective bounds the soft instance's objective without its lateness cost

@@ -371,7 +371,7 @@ def construct(S: SearchState) -> None:
     """:func:`construct_chain`; if that breaks a window (the horizon is too short for one
     long route), :func:`construct_parallel` with P = 2, 3, … robots sweeping in parallel, and
     :func:`construct_spread` only if none of those is feasible (abandoned at ``S.deadline``);
-    the cheapest in penalised cost is kept. A chain late on soft windows (issue 16) is
+    the cheapest in penalised cost is kept. A chain late on soft windows is
     compared with the sweeps the same way (lateness cost in the penalised cost).
 
     With conflicts, the chain is built ``chain_variants`` times, its singletons started from a

@@ -113,7 +113,7 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
 
 
 def _soft_arrays(inst: Instance, l: np.ndarray) -> dict[str, Any]:
-    """The :class:`Timing` fields of soft windows (issue 16): ``lw`` the cost per second late
+    """The :class:`Timing` fields of soft windows: ``lw`` the cost per second late
     (0 at hard windows and the depot) and ``ls`` the soft closes (``l`` is ``inf`` there,
     :attr:`~beamroute.instance.Instance.all_windows`); without soft windows ``soft`` is False,
     ``lw`` zeros and ``ls`` the closes ``l`` themselves."""
@@ -155,7 +155,7 @@ class SearchState:
     The arrays of both bundles are also attributes (``S.R``, ``S.T``, …: the same objects).
     Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
     ``(a, b)`` from the objective's coefficients, plus ``ρ·weighted overlap`` (``rate_aware``)
-    and the soft windows' lateness cost (issue 16: a soft window's lateness is no violation, it
+    and the soft windows' lateness cost (a soft window's lateness is no violation, it
     is a part of the objective, weighted 1 as in :meth:`~beamroute.objective.Objective.value`).
     """
 

@@ -48,7 +48,7 @@ NO_MATRIX.flags.writeable = False
 
 class Timing(NamedTuple):
     """What the forward pass of a route reads (:func:`~.core.eval_route`). Node ``0`` is the
-    depot's start, ``end = n + 1`` its end; ``float64`` arrays. A soft window (issue 16) has
+    depot's start, ``end = n + 1`` its end; ``float64`` arrays. A soft window has
     ``l = inf`` (as :attr:`~beamroute.instance.Instance.all_windows`) and its close in ``ls``:
     a start past it is no violation but costs ``lw`` per second
     (:func:`~beamroute.objective.lateness_cost`)."""
@@ -62,7 +62,7 @@ class Timing(NamedTuple):
     wait: bool  #: robots may wait for a window to open (SPEC §4)
     end: int  #: the depot's end node, n + 1
     TK: np.ndarray  #: ``[K, n + 2, n + 2]`` robot k's travel (a mixed fleet), or ``T[None]``: every robot drives ``T``
-    soft: bool  #: some node has a soft window (``Instance.late_weight``, issue 16)
+    soft: bool  #: some node has a soft window (``Instance.late_weight``)
     lw: np.ndarray  #: ``[n + 2]`` cost per second late past ``ls`` (0: a hard window, and the depot)
     ls: np.ndarray  #: ``[n + 2]`` the soft windows' closes, s (``l`` is ``inf`` there: lateness is no violation)
 

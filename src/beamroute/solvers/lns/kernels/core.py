@@ -51,7 +51,7 @@ def late(t, lim):
 
 @njit(cache=True, error_model="numpy")
 def late_cost(t, lw_u, ls_u):
-    """Soft window (issue 16): the cost ``lw_u · max(0, t − ls_u)`` of a start at ``t``
+    """Soft window: the cost ``lw_u · max(0, t − ls_u)`` of a start at ``t``
     (:func:`beamroute.objective.lateness_cost` of one node, without a tolerance)."""
     x = t - ls_u
     return lw_u * x if x > 0.0 else 0.0
