@@ -1,4 +1,4 @@
-"""Property tests at volume (issue 14, item 5): random valid problems across layouts, conflict
+"""Property tests at volume: random valid problems across layouts, conflict
 models, waiting, objectives and route caps, solved by every engine, every plan checked by the
 validator; and each valid solution file corrupted field by field, each corruption rejected
 (bad input or a violation) or, when it is harmless, accepted (``tests/fuzz_cases.py`` says

@@ -1,4 +1,4 @@
-"""The rate-aware objective (issue 17): the channel's pair weights, the objective's value and
+"""The rate-aware objective: the channel's pair weights, the objective's value and
 parts, the engines against brute force, the λ → ∞ limit, and the solution-file extension."""
 
 from __future__ import annotations

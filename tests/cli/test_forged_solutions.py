@@ -1,4 +1,4 @@
-"""Forged solution files through the CLI (issue 14): bad input exit 2 in one line, a forged plan
+"""Forged solution files through the CLI: bad input exit 2 in one line, a forged plan
 or claim exit 1 naming every violation, ``evaluate``/``animate`` refusing an invalid plan."""
 
 from __future__ import annotations

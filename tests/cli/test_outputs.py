@@ -1,5 +1,5 @@
 """Every output of every command: preflighted before any work, written whole or not at all,
-``-`` for standard output, modes from the umask, memory refused before allocating (issue 14)."""
+``-`` for standard output, modes from the umask, memory refused before allocating."""
 
 import errno
 import json

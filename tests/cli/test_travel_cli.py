@@ -1,4 +1,4 @@
-"""The CLI on matrix and lane-graph instances (issue 15): solve with every engine, validate,
+"""The CLI on matrix and lane-graph instances: solve with every engine, validate,
 evaluate, explain; a malformed travel model or an unreachable vertex exits 2 with one line."""
 
 import json

@@ -1,4 +1,4 @@
-"""`beamroute reproduce` and the experiments package (issue #3): small sweeps end to end,
+"""`beamroute reproduce` and the experiments package: small sweeps end to end,
 resumption after deleted task files and after SIGKILL, the Dask executor, the CUA tie-break,
 and the report's numbers against the CSV."""
 

@@ -1,4 +1,4 @@
-"""``beamroute pareto`` (issue 17): the front is non-dominated, every plan validates, the rates
+"""``beamroute pareto``: the front is non-dominated, every plan validates, the rates
 are those of an independent re-evaluation, the best rate is at least MP-CA's."""
 
 from __future__ import annotations

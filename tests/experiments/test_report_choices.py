@@ -1,4 +1,4 @@
-"""The report's sections on the paper's open choices (issue 17): recomputed from results.csv,
+"""The report's sections on the paper's open choices: recomputed from results.csv,
 the unchanged choice gives the CSV's own numbers, and each alternative changes the evaluation."""
 
 from __future__ import annotations

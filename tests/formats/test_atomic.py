@@ -1,5 +1,5 @@
 """beamroute.formats.atomic: a write is whole or absent, never over a device, modes from the umask
-(issue 14, item 4)."""
+(item 4)."""
 
 import errno
 import os

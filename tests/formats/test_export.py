@@ -1,4 +1,4 @@
-"""Plans out (issue 15): VDA 5050 2.1.0 orders checked with ``jsonschema`` against the official
+"""Plans out: VDA 5050 2.1.0 orders checked with ``jsonschema`` against the official
 schema, and VRPLIB ``.sol`` files read back with :func:`read_vrplib_solution`.
 
 The drive of every order is checked independently of the export: each edge must be a lane of

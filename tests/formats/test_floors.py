@@ -1,4 +1,4 @@
-"""Reading floor files (issue 15): Open-RMF nav graphs, Nav2 route graphs, matrix CSVs.
+"""Reading floor files: Open-RMF nav graphs, Nav2 route graphs, matrix CSVs.
 
 Values are checked by hand against the small files (``examples/floor_*``, ``tests/formats/data/floors``)
 and against the real Open-RMF office graph in ``../shared/standards`` when it is there.

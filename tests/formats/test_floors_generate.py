@@ -1,4 +1,4 @@
-"""``beamroute generate --floor`` and :func:`floor_instance` (issue 15): tasks and depot on
+"""``beamroute generate --floor`` and :func:`floor_instance`: tasks and depot on
 vertices, the travel model, the cells covering the floor, and one-line errors (exit 2)."""
 
 from __future__ import annotations

@@ -116,7 +116,7 @@ def test_atomic_writes_replace_whole_files_and_leave_no_temporaries(tmp_path, mo
     assert sorted(p.name for p in target.parent.iterdir()) == ["b.txt"]
 
 
-# ------------------------------------------------------------------ issue 14: strict reading, claims
+# ------------------------------------------------------------------ strict reading, claims
 def _claims_file(tmp_path, inst, result, edit=None):
     data = solution_to_dict(inst, result)
     if edit is not None:

@@ -1,4 +1,4 @@
-"""Solomon / VRPLIB import (issue 5)."""
+"""Solomon / VRPLIB import."""
 
 from __future__ import annotations
 

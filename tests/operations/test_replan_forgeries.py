@@ -1,4 +1,4 @@
-"""Forged re-planned solution files (issue 16, acceptance): ``beamroute validate`` must reject
+"""Forged re-planned solution files (acceptance): ``beamroute validate`` must reject
 every forgery — exit 1 (a violation) or 2 (malformed: one line, no traceback) — and
 ``beamroute replan`` must refuse a forged plan to re-plan (exit 2).
 

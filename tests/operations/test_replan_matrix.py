@@ -1,4 +1,4 @@
-"""Re-planning on travel-matrix instances (issue 16): a robot on a leg resumes at the node it
+"""Re-planning on travel-matrix instances: a robot on a leg resumes at the node it
 drives to when it gets there; new tasks stand ``at_node``. Every number below is worked out by
 hand on the asymmetric 4-node matrix ``M`` (see ``plan_by_hand``)."""
 

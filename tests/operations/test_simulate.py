@@ -98,7 +98,7 @@ def test_a_shift_on_a_lane_graph():
 
 
 def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
-    """Acceptance (issue 16): a negative time, a binary file and an arrival outside every cell are
+    """Acceptance: a negative time, a binary file and an arrival outside every cell are
     bad input (exit 2, one line) — the last used to crash inside SimPy (exit 1, TypeError)."""
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300)))

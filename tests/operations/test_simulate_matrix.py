@@ -1,4 +1,4 @@
-"""``simulate`` on travel-matrix instances (issue 16, "on any instance or floor"): every leg takes
+"""``simulate`` on travel-matrix instances ("on any instance or floor"): every leg takes
 the matrix's seconds from the node the robot is at × its gamma factor, a re-plan takes a robot
 mid-leg up at the node it drives to when it gets there, arrivals stand ``at_node``. The numbers
 of the hand-worked shift come from the asymmetric matrix ``M`` (closure none) below."""

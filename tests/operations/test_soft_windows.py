@@ -112,7 +112,7 @@ def test_a_delay_makes_a_late_replan_not_infeasible():
     ("late", False),
 ])
 def test_validate_checks_the_stated_lateness(tight, tmp_path, capsys, stated, ok):
-    """Acceptance (issue 16): a solution file's ``lateness`` is a claim like ``collisions``; a
+    """Acceptance: a solution file's ``lateness`` is a claim like ``collisions``; a
     wrong one was reported as 'stated numbers match the plan'."""
     write_instance(tmp_path / "i.json", tight.replace(late_weight=[0.0, 2.0, 0.0]))
     assert main(["solve", str(tmp_path / "i.json"), "--solver", "brute", "--json", str(tmp_path / "s.json")]) == 0

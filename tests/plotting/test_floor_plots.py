@@ -1,4 +1,4 @@
-"""Plots and animations on a floor (issue 15): lanes drawn, routes and robots along lane paths."""
+"""Plots and animations on a floor: lanes drawn, routes and robots along lane paths."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Figures, animations and the ``animate`` command (issue #7).
+"""Figures, animations and the ``animate`` command.
 
 Figures are checked through their artists (found by ``gid``), not by pixels; the animation
 test reads the written GIF back and looks for red (the collision colour, used for nothing

@@ -1,4 +1,4 @@
-"""``solver="auto"``: the portfolio of :func:`beamroute.solvers.api.solve_auto` (issue 18).
+"""``solver="auto"``: the portfolio of :func:`beamroute.solvers.api.solve_auto`.
 
 Checked against the engines named explicitly: where auto runs CP-SAT it reaches the same proven
 optimum, where it cannot prove it returns the heuristic's valid plan with a bound below it and

@@ -1,4 +1,4 @@
-"""Numbers at the edge, engine side (issue 14): seeds and threads outside what the engines take
+"""Numbers at the edge, engine side: seeds and threads outside what the engines take
 are refused naming the range; huge windows and horizons are solved correctly (checked against
 enumeration) or refused naming the limit — never ``status error``."""
 

@@ -114,7 +114,7 @@ def test_quick_bound_never_exceeds_the_mixed_fleet_optimum(inst, kind):
 
 @pytest.mark.slow
 def test_rate_aware_on_a_mixed_fleet_cpsat_brute_and_heuristic_agree() -> None:
-    """CP-SAT's per-robot model has the overlap term (issue 16): the same plan as brute force
+    """CP-SAT's per-robot model has the overlap term: the same plan as brute force
     without waiting (proven optimal at a small λ, within the rate term's rounding gap above);
     with waiting (brute refuses rate_aware there) it waits to keep services apart, below the
     no-wait optimum, and is no worse than the heuristic, whose objective stays above its bound."""

@@ -124,7 +124,7 @@ def test_milp_matches_enumeration(inst: Instance):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 3])
 def test_n12_optimum_matches_independent_engine(seed):
-    """Issue 2's check: at n = 12, K = 3 the MILP reaches the optimum an independent exact engine proves."""
+    """The baseline's check: at n = 12, K = 3 the MILP reaches the optimum an independent exact engine proves."""
     from beamroute.solvers import available_engines
 
     if "cpsat" not in available_engines():

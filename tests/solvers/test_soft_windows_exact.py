@@ -1,4 +1,4 @@
-"""Soft windows (issue 16) in the exact engines CP-SAT and the MILP: the same optimum as brute
+"""Soft windows in the exact engines CP-SAT and the MILP: the same optimum as brute
 force on small random instances (identical robots and mixed fleets, both schemes, with and
 without waiting), a hand-checked trade-off between lateness and a detour, weight 0 as a hard
 window, and a re-plan's residual problem (a mixed fleet with anchors)."""

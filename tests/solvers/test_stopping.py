@@ -1,4 +1,4 @@
-"""Stopping is honoured everywhere (issue 14), tested without timing: the HiGHS callbacks and
+"""Stopping is honoured everywhere, tested without timing: the HiGHS callbacks and
 the deadline logic, the waits that give up on a solve that does not return, the heuristic's
 no-improvement stop and its CP-SAT bound inside the limit."""
 

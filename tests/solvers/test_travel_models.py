@@ -1,4 +1,4 @@
-"""Every engine on every travel model (issue 15): random asymmetric and non-metric travel
+"""Every engine on every travel model: random asymmetric and non-metric travel
 matrices (no closure), closed matrices and lane graphs, against ``brute``; and the pieces that
 used to assume Euclidean travel (precheck, bounds, horizon cuts, reversals), checked on small
 matrices worked out by hand."""

@@ -1,4 +1,4 @@
-"""The CP-SAT engine (issue 4) against the paper's MILP and exhaustive enumeration."""
+"""The CP-SAT engine against the paper's MILP and exhaustive enumeration."""
 
 import math
 import time

@@ -1,4 +1,4 @@
-"""Horizon cuts (issue 4, n = 50): the "no single route can serve S" proofs and the cut rounds."""
+"""Horizon cuts (n = 50): the "no single route can serve S" proofs and the cut rounds."""
 
 import itertools
 

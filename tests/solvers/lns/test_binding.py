@@ -57,7 +57,7 @@ def test_every_instance_gives_the_problem_one_type():
     not, waiting or not, soft windows or not) needs another compiled overload than warm_up's tiny instance."""
     insts = [generate("A", 4, 2, seed=0), generate("A", 3, 2, seed=1), generate("A", 30, 3, seed=1, allow_wait=True),
              generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800)),
-             generate("A", 8, 2, seed=2).replace(late_weight=[0.0, 1.0] * 4)]  # soft windows (issue 16)
+             generate("A", 8, 2, seed=2).replace(late_weight=[0.0, 1.0] * 4)]  # soft windows
     kinds = {str(typeof(SearchState(i, scheme, Objective(), LNSParams(), np.random.default_rng(0)).prob))
              for i in insts for scheme in ("ca", "cua")}
     assert len(kinds) == 1

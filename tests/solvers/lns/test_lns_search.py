@@ -1,4 +1,4 @@
-"""The LNS heuristic end to end (issue 5): validity, optimality cross-checks, determinism, scale."""
+"""The LNS heuristic end to end: validity, optimality cross-checks, determinism, scale."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Soft windows in the heuristic (issue 16): a soft window's lateness is a cost in the search,
+"""Soft windows in the heuristic: a soft window's lateness is a cost in the search,
 not a violation. Checked against brute force (which enumerates every plan) on small random
 instances, identical and mixed fleets, and by hand on an instance where being late is cheaper
 than a detour."""

@@ -1,4 +1,4 @@
-"""Acceptance review of issue 15's floor readers: files written as independent authors would."""
+"""The floor readers on files written as independent authors would write them."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reproductions of the input findings of the "trust" audit: every reader through one guarded
+"""Inputs that used to get through: every reader through one guarded
 entry, bounded YAML, unique keys, radio maps checked member by member. Each test is a case
 that hung, ran out of memory, crashed (exit 3) or silently read something else, and is now a
 one-line error naming the field (exit 2) or the right answer."""

@@ -1,4 +1,4 @@
-"""Bad input, infeasibility explained, interrupts (issue: hardening)."""
+"""Bad input, infeasibility explained, interrupts."""
 
 import json
 import signal
@@ -143,7 +143,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
     else:
         # cpsat: n = 50 seed 12 MP-CA is one of the instances it cannot prove within a minute
         # milp: HiGHS finds its first plan of n = 24 seed 2 after ~7.6 s (in a sub-MIP heuristic;
-        # sub-MIPs check no interrupt); the engine waits at most 1 s after a Ctrl-C (issue 14)
+        # sub-MIPs check no interrupt); the engine waits at most 1 s after a Ctrl-C
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     write_instance(f, inst)
@@ -163,7 +163,7 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         pytest.skip("solved before the interrupt")
     if engine == "milp" and "did not return within" in stdout and proc.returncode == 1:
         # HiGHS was inside a sub-MIP heuristic (they check no interrupt) before its first plan:
-        # after 1 s the engine returns what it has, here nothing — honestly (issue 14). With a
+        # after 1 s the engine returns what it has, here nothing — honestly. With a
         # plan already found (a quiet machine) it returns that plan: the checks below
         assert json.loads(out.read_text())["status"] == "time_limit_no_solution"
         pytest.skip("HiGHS had no plan yet when the Ctrl-C came (machine under load)")
@@ -207,7 +207,7 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     (tmp_path / "f.json").write_text("{}")  # a file where a folder is needed
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--json", str(tmp_path / "f.json" / "x.json")]) == 2
     out, err = capsys.readouterr()
-    assert "status" not in out  # refused before solving (issue 14: outputs are checked first)
+    assert "status" not in out  # refused before solving (outputs are checked first)
     assert err.startswith("error: --json") and "not a folder" in err and err.count("\n") == 1
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--plot", str(tmp_path / "p.txt")]) == 2
     out, err = capsys.readouterr()

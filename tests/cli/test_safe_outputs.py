@@ -1,4 +1,4 @@
-"""Reproductions of the output and ``--follow`` findings of the "trust" audit: a planted link
+"""Outputs and ``--follow`` that used to go wrong: a planted link
 followed, an export overwriting its input or leaving old orders behind, paths read as markup,
 a planner stopped by one line, numeric options without their range check."""
 

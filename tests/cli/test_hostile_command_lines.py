@@ -1,6 +1,5 @@
-"""Regressions of the hostile acceptance review of issue 14 (branch accept-trust): each test is a
-case that broke through the command line — a hang, an exit 3, a silent conversion — and is
-now a one-line error with exit 2 (or the right answer)."""
+"""Hostile command lines: each test is a case that broke through the command line — a hang,
+an exit 3, a silent conversion — and is now a one-line error with exit 2 (or the right answer)."""
 
 from __future__ import annotations
 
