@@ -1,4 +1,4 @@
-"""Mixed fleets on the travel models : on a lane graph a robot drives
+"""Mixed fleets on the travel models: on a lane graph a robot drives
 at min(its speed, lane limit) from its start vertex, recomputed here independently
 (Floyd–Warshall on the lanes); a travel matrix refuses a robot speed or start; and every engine
 agrees with brute force on a one-way lane graph with a mixed fleet."""
