@@ -85,7 +85,7 @@ def test_engine_flags_on_every_command_that_runs_an_engine(helps):
     flags = {f for e in registry.ENGINES.values() for f in
              (fl.metadata.get("cli") for _, fl in e.params.knobs().values()) if f}
     assert flags
-    for name in ("solve", "replan", "simulate", "pareto"):
+    for name in ("solve", "replan", "simulate", "pareto", "reproduce"):
         assert flags <= _options(helps[name]), name
         assert "--params" in _options(helps[name]), name
     assert "default 300" in " ".join(helps["simulate"].split())  # per re-plan, as before
@@ -173,6 +173,23 @@ def test_simulate_engine_flags_and_objective_group(tmp_path, capsys, monkeypatch
     assert main([*base, "--solver", "brute", "--iterations", "5"]) == 2
     err = capsys.readouterr().err
     assert "--iterations is only for --solver" in err and err.count("\n") == 1
+
+
+def test_reproduce_passes_engine_flags_to_every_task(tmp_path, capsys, monkeypatch):
+    seen = []
+    monkeypatch.setattr(cli_reproduce, "run_reproduce", lambda config, *a, **k: seen.append(config) or 0)
+    base = ["reproduce", "--runs", "1", "--sizes", "4", "--out", str(tmp_path / "r")]
+    assert main([*base, "--solver", "heuristic", "--iterations", "30", "--no-improvement", "7"]) == 0
+    params = seen[-1].params
+    assert params.budget.iterations == 30 and params.budget.no_improvement == 7
+    capsys.readouterr()
+    assert main([*base, "--solver", "cpsat", "--iterations", "30"]) == 2
+    err = capsys.readouterr().err
+    assert "--iterations is only for --solver heuristic" in err and err.count("\n") == 1
+    study = tmp_path / "s.toml"
+    study.write_text("[study]\n")
+    assert main(["reproduce", "--study", str(study), "--iterations", "30", "--out", str(tmp_path / "s")]) == 2
+    assert "beside --study" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -33,9 +33,10 @@ from ..formats.atomic import atomic_append_text
 from ..solvers import SolveError
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK, app, fail
 from .common import CHANNEL_HELP, Output, check_memory, check_outputs, parse_channel_option, solver_names
+from .engine_flags import add_engine_flags, engine_flags, engine_knobs
 from .options import QUIET_ALIASES, aliased, out_option, quiet_option, service_option, time_limit_option
 from .progress import TaskBar, live_enabled, spinner
-from .solve_options import seed_option, solver_option
+from .solve_options import params_file_option, seed_option, solver_option
 
 #: ``--executor``: the executors :func:`~beamroute.experiments.runner.make_executor` makes.
 EXECUTORS = ("local", "dask", "serial")
@@ -78,9 +79,7 @@ STUDY_OPTIONS = {"runs": "[study] runs", "sizes": "[study] sizes", "scenarios": 
                  "channel": "[channel] model"}
 
 
-@app.command("reproduce")
-@aliased(QUIET_ALIASES)
-def reproduce_cmd(
+def _reproduce_cmd(
     ctx: typer.Context,
     runs: int = typer.Option(100, "--runs", min=1, help="Monte-Carlo runs per (scenario, n)."),
     sizes: str = typer.Option("12,14,16,18", "--sizes", help="Numbers of visit nodes, comma-separated: 12,14,16,18."),
@@ -133,6 +132,8 @@ def reproduce_cmd(
                                       help="A study file (network, channel, conflicts, solver, runs; a [regime] "
                                            "section adds the regime table); it replaces the sweep options above "
                                            "(docs/reproduction.md)."),
+    params_file: Path | None = params_file_option(),
+    engine_flags: dict | None = None,
 ) -> None:
     """Run the paper's Monte-Carlo study into OUT: results.csv, figures, tables.md, report.md.
 
@@ -143,6 +144,10 @@ def reproduce_cmd(
         # by name: typer's click and an imported click may be two copies of ParameterSource
         given = [name for name in STUDY_OPTIONS
                  if getattr(ctx.get_parameter_source(name), "name", "DEFAULT") not in ("DEFAULT", "DEFAULT_MAP")]
+        if engine_flags or params_file is not None:
+            given = [*(engine_flags or {}), "--params"][:1]
+            raise fail(f"{given[0]}: beside --study the engine's knobs are the study's ([solver]); give them "
+                       "without --study")
         if given:
             raise fail(f"--{given[0].replace('_', '-')}: set it in the study file ({STUDY_OPTIONS[given[0]]}), not "
                        "beside --study")
@@ -151,16 +156,17 @@ def reproduce_cmd(
                          sensitivity_conflicts=sensitivity_conflicts, sensitivity_service=sensitivity_service,
                          task_timeout=task_timeout, pareto=(pareto_runs, pareto_iterations) if pareto else None)
         return
-    check_outputs([Output("--out", out, "folder")])
+    check_outputs([Output("--out", out, "folder")], inputs=[params_file])
     parse_channel_option(channel)  # a bad spec: one line naming --channel
     try:
+        solver, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         config = SweepConfig.with_solver(
             time_limit=time_limit,
             runs=runs, sizes=_list(sizes, int, "sizes"), scenarios=_list(scenarios, str.upper, "scenarios"),
             robots=robots, master_seed=seed, solver=solver, conflicts=conflicts,
             draws=draws, noise_figure_db=noise_figure_db,
             noise_figures_db=_list(noise_figures, float, "noise-figures", allow_empty=True),
-            tie_break=tie_break, service_s=service_s, channel=channel,
+            tie_break=tie_break, service_s=service_s, channel=channel, params=knobs,
         ).resolved()
         services = _list(sensitivity_service, float, "sensitivity-service", allow_empty=True)
         if not all(math.isfinite(w) and w > 0 for w in services):  # not only after the main sweep
@@ -182,7 +188,9 @@ def reproduce_cmd(
                                           tie_break, sensitivity_runs, sensitivity_conflicts, sensitivity_service,
                                           service_s) + (f" --pareto --pareto-runs {pareto_runs} --pareto-iterations "
                                                         f"{pareto_iterations}" if pareto else "")
-                         + ("" if config.channel_model is None else f" --channel {channel}"))
+                         + ("" if config.channel_model is None else f" --channel {channel}")
+                         + "".join(f" {flag} {shlex.quote(str(value))}" for flag, value in (engine_flags or {}).items())
+                         + ("" if params_file is None else f" --params {shlex.quote(str(params_file))}"))
     raise typer.Exit(code)
 
 
@@ -366,3 +374,7 @@ def _invocations(path: Path, config: SweepConfig) -> list[dict]:
     except (OSError, ValueError):
         return []
     return out
+
+
+#: the command: the options above and the engines' knobs (per solve of every task)
+reproduce_cmd = app.command("reproduce")(aliased(QUIET_ALIASES)(add_engine_flags(_reproduce_cmd, engine_flags())))
