@@ -200,4 +200,5 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
         conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
+        task_names=None if instance.task_names is None else tuple(instance.task_names[v - 1] for v in keep),
     )

@@ -43,6 +43,7 @@ from .instance_fields import (
     _late_weights,
     _read_only,
     _travel,
+    check_task_names,
     finite_array,
     short_repr,
 )
@@ -119,14 +120,16 @@ class Instance:
             :class:`~beamroute.travel.MatrixTravel` (seconds given, optionally closed by
             shortest paths) or a :class:`~beamroute.travel.GraphTravel` (shortest paths over a
             lane graph at ``min(v, lane limit)``; node and depot positions must be their vertices').
-        travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1).
-            Asymmetric and (for a matrix with ``closure="none"``) non-metric travel is allowed:
-            see :attr:`symmetric` and :meth:`shortest_travel`.
         travel: ``[n + 2, n + 2]``, seconds — ``T_ij`` over all nodes (depot at 0 and n + 1), at
             ``speed`` from the depot (the travel of every robot of a homogeneous fleet).
+            Asymmetric and (for a matrix with ``closure="none"``) non-metric travel is allowed:
+            see :attr:`symmetric` and :meth:`shortest_travel`.
         fleet: ``None`` (K identical robots at ``speed`` from the depot, serving any node) or one
             :class:`Robot` per robot: its speed, start and allowed tasks (``docs/fleet.md``).
             Robot k of the fleet drives route k of a plan.
+        late_weight: ``[n]`` cost per second late of soft windows, or ``None`` (all hard).
+        task_names: one label per visit node (``""``: unnamed; a floor station or an order line),
+            or ``None``: shown by plans, pages, orders and the service (``docs/formats.md``).
     """
 
     xy: np.ndarray
@@ -144,6 +147,7 @@ class Instance:
     travel_model: TravelModel | None = None
     fleet: tuple[Robot, ...] | None = None
     late_weight: np.ndarray | None = None
+    task_names: tuple[str, ...] | None = None
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -203,6 +207,7 @@ class Instance:
             raise InstanceError(exc.field, exc.reason) from None
         self._set_fleet(fleet)
         object.__setattr__(self, "late_weight", _late_weights(self.late_weight, n))
+        object.__setattr__(self, "task_names", check_task_names(self.task_names, n))
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
         """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
@@ -403,6 +408,15 @@ class Instance:
                              f"({start[0]:g}, {start[1]:g}) m, {tasks}")
         return "\n".join(lines)
 
+    def task_label(self, v: int) -> str:
+        """The name of visit node ``v`` (1-based) for people: its task name, else its lane-graph
+        vertex name, else ``""``."""
+        if self.task_names is not None and self.task_names[v - 1]:
+            return self.task_names[v - 1]
+        if isinstance(self.travel_model, GraphTravel):
+            return str(self.travel_model.graph.names[int(self.travel_model.node_vertex[v - 1])])
+        return ""
+
     def replace(self, **changes: Any) -> Instance:
         """A validated copy with some fields changed.
 
@@ -415,7 +429,7 @@ class Instance:
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
                 "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model", "fleet",
-                "late_weight",
+                "late_weight", "task_names",
             )
         }
         unknown = set(changes) - set(kwargs)

@@ -18,8 +18,8 @@ from .errors import NamedFieldError
 from .fleet import FleetError, travel_matrix
 from .travel import GraphTravel, MatrixTravel, TravelError
 
-__all__ = ["InstanceError", "InstanceWarning", "MAX_NODES", "MAX_ROBOTS", "LATE_WEIGHT_MAX", "finite_array",
-           "short_repr"]
+__all__ = ["InstanceError", "InstanceWarning", "MAX_NODES", "MAX_ROBOTS", "LATE_WEIGHT_MAX", "TASK_NAME_MAX",
+           "finite_array", "check_task_names", "short_repr"]
 
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
 MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
@@ -105,6 +105,35 @@ def _late_weights(value: Any, n: int) -> np.ndarray | None:
         raise InstanceError(f"nodes[{k}].late_weight", f"must be in [0, {LATE_WEIGHT_MAX:g}] (cost per second "
                             f"late), got {w[k]:g}")
     return _read_only(w) if np.any(w > 0) else None
+
+
+#: the longest task name (characters): a floor station or an order line, not a document
+TASK_NAME_MAX = 200
+
+
+def check_task_names(value: Any, n: int) -> tuple[str, ...] | None:
+    """Task names: one string per visit node (``""``: unnamed), at most :data:`TASK_NAME_MAX`
+    characters and no control characters (they reach pages, CSV files and orders); ``None``
+    when absent or all unnamed. Names are labels: two tasks may share one (an order line twice
+    at a station)."""
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise InstanceError("nodes[].name", f"expected one name per visit node, got {short_repr(value)}")
+    if len(value) != n:
+        raise InstanceError("nodes[].name", f"{len(value)} task names for {n} visit nodes; give one per node "
+                            "(\"\" for an unnamed one)")
+    for k, name in enumerate(value):
+        if not isinstance(name, str):
+            raise InstanceError(f"nodes[{k}].name", f"expected a string, got {short_repr(name)}")
+        if len(name) > TASK_NAME_MAX:
+            raise InstanceError(f"nodes[{k}].name", f"{len(name)} characters; a task name has at most "
+                                f"{TASK_NAME_MAX}")
+        if any(ord(c) < 32 or 127 <= ord(c) < 160 for c in name):
+            raise InstanceError(f"nodes[{k}].name", f"contains a control character ({name!r:.60}); use "
+                                "printable text")
+    names = tuple(value)
+    return names if any(names) else None
 
 
 def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> np.ndarray:

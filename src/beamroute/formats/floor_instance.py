@@ -220,7 +220,9 @@ def floor_instance(
         n = len(rows)
         common.update(network=None, conflict_spec={"model": "none"}, conflicts=np.zeros((0, 2)),
                       travel_model=MatrixTravel(floor.matrix[np.ix_(idx, idx)]), xy=np.zeros((n, 2)),
-                      depot_xy=np.zeros(2))
+                      depot_xy=np.zeros(2),
+                      task_names=None if floor.names == tuple(map(str, range(len(floor.names)))) else  # no header
+                      tuple(floor.names[r] for r in rows))
     else:
         graph = floor.lane_graph()
         d = _depot_vertex(floor, graph, depot)

@@ -175,6 +175,8 @@ def instance_to_dict(instance: Instance) -> dict:
 def _node_to_dict(instance: Instance, k: int) -> dict:
     node = {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
             "window_s": instance.windows[k].tolist()}
+    if instance.task_names is not None and instance.task_names[k]:
+        node["name"] = instance.task_names[k]
     vertex = node_vertex_name(instance, k)
     if vertex is not None:
         node["vertex"] = vertex
@@ -289,8 +291,16 @@ def instance_from_dict(data: Any) -> Instance:
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
         allow_wait=data.get("allow_wait", False), name=name, travel_model=travel,
-        fleet=fleet, late_weight=_late_weights(data["nodes"]),
+        fleet=fleet, late_weight=_late_weights(data["nodes"]), task_names=_task_names(data["nodes"]),
     )
+
+
+def _task_names(nodes: list) -> tuple[Any, ...] | None:
+    """``nodes[k].name`` (absent: ``""``, unnamed), or ``None`` when no node has one; checked
+    by :class:`Instance`."""
+    if not any(isinstance(node, Mapping) and "name" in node for node in nodes):
+        return None
+    return tuple(node.get("name", "") if isinstance(node, Mapping) else "" for node in nodes)
 
 
 def _late_weights(nodes: list) -> np.ndarray | None:

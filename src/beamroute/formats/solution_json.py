@@ -35,7 +35,7 @@ if TYPE_CHECKING:  # annotations only: a file format imports no evaluation and n
 
 __all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
            "plan_from_routes_json", "routes_from_json", "collision_to_dict", "evaluation_to_dict", "solution_from_dict",
-           "ROUNDING_S", "solution_to_json", "objective_from_dict"]
+           "ROUNDING_S", "solution_to_json", "objective_from_dict", "route_names"]
 
 
 #: Times and objectives are written rounded to this many seconds (9 decimals).
@@ -239,6 +239,15 @@ def objective_from_dict(spec: Any) -> Objective:
         raise InstanceError("objective_spec", str(exc)) from None
 
 
+def route_names(instance: Instance, plan: Plan) -> dict[str, list[list[str]]]:
+    """``{"route_names": [...]}``, the routes as task labels (:meth:`Instance.task_label`:
+    the task name, else the lane-graph vertex, else ``""``), when some task has one; ``{}``
+    otherwise (an extension of SPEC §8 for people: ``routes`` stays the data)."""
+    if not any(instance.task_label(v) for v in range(1, instance.n + 1)):
+        return {}
+    return {"route_names": [[instance.task_label(v) for v in route] for route in plan.routes]}
+
+
 def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation | None = None) -> dict:
     """The SPEC §8 solution document of a result (and its evaluation, if given)."""
     out: dict[str, Any] = {
@@ -259,6 +268,7 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         "routes": [] if result.plan is None else routes_to_json(result.plan),
     }
     if result.plan is not None:
+        out.update(route_names(instance, result.plan))
         out["travel_time_s"] = _round(result.plan.travel_time(instance))
         out["makespan_s"] = _round(result.plan.makespan())
         if instance.late_weight is not None:  # soft windows: seconds late per late node

@@ -25,6 +25,7 @@ from ..formats.nested import flat_document
 from ..formats.solution_json import (
     collision_to_dict,
     objective_from_dict,
+    route_names,
     routes_from_json,
     routes_to_json,
     solution_to_dict,
@@ -125,7 +126,7 @@ def _shift(schedule: Schedule) -> dict[str, Any]:
     ev = evaluate_served(inst, plan)
     out: dict[str, Any] = {"format": SOLUTION_FORMAT_2, "scheme": schedule.scheme, "beamroute_version": __version__,
                            "objective_name": schedule.objective.kind, **_claims(schedule),
-                           "collisions": [collision_to_dict(c) for c in ev.collisions]}
+                           **route_names(inst, plan), "collisions": [collision_to_dict(c) for c in ev.collisions]}
     if ev.rate_bps is not None and ev.overall_mbps is not None:
         out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
             None if not math.isfinite(v) else round(float(v) / 1e6, 6) for v in ev.rate_bps],

@@ -31,6 +31,7 @@ import numpy as np
 from ..checks import finite, window
 from ..errors import NamedFieldError
 from ..instance import DEFAULTS, Instance, InstanceError, model_pairs
+from ..instance_fields import check_task_names
 from ..lanes import LaneError
 from ..travel import GraphTravel, MatrixTravel
 
@@ -173,7 +174,12 @@ def _new_task_fields(raw: Mapping[str, Any], where: str) -> dict[str, Any]:
         if not isinstance(cw, Sequence) or isinstance(cw, str):
             raise EventError(f"{where}.conflicts_with", f"expected a list of visit nodes, got {cw!r:.60}")
         out["conflicts_with"] = tuple(sorted({_whole(v, f"{where}.conflicts_with", "visit node") for v in cw}))
-    out["name"] = str(raw.get("name", ""))
+    name = raw.get("name", "")
+    try:
+        check_task_names([name], 1)
+    except InstanceError as exc:
+        raise EventError(f"{where}.name", exc.reason) from None
+    out["name"] = name
     if "late_weight" in raw:
         out["late_weight"] = _number(raw["late_weight"], f"{where}.late_weight", minimum=0.0)
     return out
@@ -242,6 +248,7 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
     places: list[int] = []  # per new task: its lane-graph vertex or matrix row
     late = [] if instance.late_weight is None else [float(x) for x in instance.late_weight]
     late += [0.0] * (instance.n - len(late))
+    names = list(instance.task_names or [""] * instance.n)
     graph = getattr(instance.travel_model, "graph", None)
     l0 = float(instance.depot_window[1])
     for e in events:
@@ -256,6 +263,7 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
         xy.append(pt)
         service.append(float(e.service if e.service is not None else DEFAULTS.service_s))
         late.append(float(e.late_weight or 0.0))
+        names.append(e.name)
         windows.append(e.window if e.window is not None else (e.at, max(e.at, l0)))
         new = len(xy)
         for j in e.conflicts_with or ():
@@ -266,7 +274,7 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
     if len(xy) == instance.n and not any(e.type == "window" for e in events):
         return instance
     return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, places,
-                    np.array(late))
+                    np.array(late), names)
 
 
 def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], places: list[int]) -> np.ndarray:
@@ -317,7 +325,8 @@ def _vertex_of(instance: Instance, j: int, places: list[int]) -> int:
 
 
 def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: np.ndarray,
-             extra_pairs: list[tuple[int, int]], places: list[int], late: np.ndarray) -> Instance:
+             extra_pairs: list[tuple[int, int]], places: list[int], late: np.ndarray,
+             names: list[str]) -> Instance:
     """The instance on the grown node list (fleet task lists keep their nodes; new tasks are
     open to every robot that serves every node). A travel matrix grows by a copy of the row and
     column of the node each new task stands at (0 s between the two: the same place; the
@@ -342,7 +351,7 @@ def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: n
         if extra_pairs:
             pairs = np.unique(np.vstack([pairs, np.asarray(extra_pairs)]), axis=0)
         return instance.replace(xy=xy, service=service, windows=windows, conflicts=pairs, conflict_spec=spec,
-                                travel_model=model, late_weight=late)
+                                travel_model=model, late_weight=late, task_names=tuple(names))
     except InstanceError as exc:
         field = exc.field
         m = field.split("]", 1)

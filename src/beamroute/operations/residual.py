@@ -262,7 +262,9 @@ def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes:
                     conflict_spec={}, conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
                     allow_wait=full.allow_wait, name=f"{full.name or 'plan'}@{t:g}s", travel_model=model,
                     fleet=tuple(fleet),
-                    late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]])
+                    late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]],
+                    task_names=None if full.task_names is None else
+                    (*([""] * L), *(full.task_names[v - 1] for v in rem)))
 
 
 def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.ndarray) -> MatrixTravel:

@@ -15,6 +15,7 @@ that of the matplotlib figures (:func:`~._style.beam_polygon`, :func:`~._style.b
 
 from __future__ import annotations
 
+import html
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -154,16 +155,23 @@ def task_rows(instance: Instance, view: PlanView) -> list[dict[str, Any]]:
     return [rows[v] for v in sorted(rows)]
 
 
+def _node_label(instance: Instance, v: int) -> str:
+    """``node v`` and its task or vertex name (HTML-escaped: hover texts are HTML)."""
+    name = instance.task_label(v) if 1 <= v <= instance.n else ""
+    return f"node {v}" + (f" · {html.escape(name)}" if name else "")
+
+
 def _node_hover(instance: Instance, rows: list[dict[str, Any]]) -> list[str]:
     by_node = {r["node"]: r for r in rows}
     out = []
     for v in range(1, instance.n + 1):
         r = by_node.get(v)
         if r is None:
-            out.append(f"node {v}: not served")
+            out.append(f"{_node_label(instance, v)}: not served")
             continue
         rate = "" if r["rate_mbps"] is None else f"<br>rate {r['rate_mbps']:.1f} Mbit/s"
-        out.append(f"node {v} (robot {r['robot']})<br>window [{r['window'][0]:g}, {r['window'][1]:g}] s<br>"
+        out.append(f"{_node_label(instance, v)} (robot {r['robot']})<br>"
+                   f"window [{r['window'][0]:g}, {r['window'][1]:g}] s<br>"
                    f"arrival {r['arrival']:.2f} s, service {r['start']:.2f} s{rate}"
                    + ("<br><b>collides</b>" if r["collides"] else ""))
     return out
@@ -211,7 +219,7 @@ def _gantt_traces(instance: Instance, view: PlanView, collisions: list[Collision
         out.append(go.Bar(orientation="h", y=[k + 1] * len(route), base=list(map(float, start)),
                           x=[float(w[v]) for v in route], width=0.6, marker={"color": robot_color(k)},
                           name=f"robot {k + 1}", legendgroup=f"robot{k}", showlegend=False,
-                          hovertext=[f"robot {k + 1}, node {v}: [{s:.2f}, {s + w[v]:.2f}) s"
+                          hovertext=[f"robot {k + 1}, {_node_label(instance, v)}: [{s:.2f}, {s + w[v]:.2f}) s"
                                      for v, s in zip(route, start)],
                           hoverinfo="text"))
     ys, base, dur, text = [], [], [], []
@@ -246,7 +254,8 @@ def _dynamic(instance: Instance, panel: _Panel, t: float) -> list[dict[str, Any]
     rx, ry = _polys(red)
     pts = np.vstack([instance.depot_xy, instance.xy])
     sx, sy = _segments([pts[list(c.nodes)] for c in hot])
-    text = [f"robot {k + 1}" + (f": serving node {v}" if v else "") for k, v in enumerate(served)]
+    text = [f"robot {k + 1}" + (f": serving {_node_label(instance, int(v))}" if v else "")
+            for k, v in enumerate(served)]
     edge = [COLLISION_COLOR if int(v) in hot_nodes else "black" for v in served]
     return [
         {"x": lx or [None], "y": ly or [None]},

@@ -56,12 +56,15 @@ def plotly_div(fig, div_id: str, include_plotlyjs: bool) -> str:
 def _task_table(instance: Instance, view: PlanView) -> str:
     rows = task_rows(instance, view)
     rate = view.rate_mbps is not None
-    head = ("<tr><th>node</th><th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
+    named = any(instance.task_label(v) for v in range(1, instance.n + 1))  # a task column only then
+    head = ("<tr><th>node</th>" + ("<th>task</th>" if named else "")
+            + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
             + ("<th>rate (Mbit/s)</th>" if rate else "") + "<th>collision</th></tr>")
     body = []
     for r in rows:
         cls = ' class="collides"' if r["collides"] else ""
-        body.append(f"<tr><td>{r['node']}</td><td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
+        task = f"<td>{html.escape(instance.task_label(r['node']))}</td>" if named else ""
+        body.append(f"<tr><td>{r['node']}</td>{task}<td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
                     f"<td>{r['arrival']:.2f}</td><td>{r['start']:.2f}</td><td>{r['robot']}</td>"
                     + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
                     + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>")

@@ -88,15 +88,18 @@ def _names(instance: Instance) -> list[str]:
 
 
 def _serve(order_id: str, v: int, instance: Instance, start: datetime, t: float) -> dict[str, Any]:
+    name = instance.task_names[v - 1] if instance.task_names is not None else ""
     return {
         "actionType": SERVE_ACTION,
         "actionId": f"{order_id}-serve-{v}",
-        "actionDescription": f"serve visit node {v} for {float(instance.service[v - 1]):g} s",
+        "actionDescription": f"serve visit node {v}{f' ({name})' if name else ''} for "
+                             f"{float(instance.service[v - 1]):g} s",
         "blockingType": "SOFT",
         "actionParameters": [
             {"key": "duration", "value": float(instance.service[v - 1])},
             {"key": "startTime", "value": _stamp(start, t)},
             {"key": "node", "value": int(v)},
+            *([{"key": "task", "value": name}] if name else []),
         ],
     }
 
