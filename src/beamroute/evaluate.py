@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .channel import ChannelDraw, ChannelParams, RadioMap, draw_channel, main_lobe_gain
 from .instance import Instance
@@ -31,7 +32,7 @@ from .objective import Objective
 from .plan import Collision, Plan, collisions
 
 __all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory", "RateInterval", "expected_rate",
-           "realisation_seeds"]
+           "realisation_seeds", "mean_ci95"]
 
 
 @dataclass(frozen=True)
@@ -298,12 +299,18 @@ def expected_rate(
         overall.append(ev.rate_bps.mean() / 1e6)
         nodes.append(ev.rate_bps / 1e6)
     x = np.asarray(overall, dtype=float)
+    mean, ci = mean_ci95(x)
+    return RateInterval(mean, ci, x, np.mean(nodes, axis=0))
+
+
+def mean_ci95(x: ArrayLike) -> tuple[float, tuple[float, float]]:
+    """The mean of ``x`` and its 95 % confidence interval ``(low, high)`` (Student t, ``len − 1``
+    degrees of freedom); ``(mean, mean)`` for one value."""
+    x = np.asarray(x, dtype=float)
     mean = float(x.mean())
     if len(x) < 2:
-        ci = (mean, mean)
-    else:
-        from scipy.stats import t as student_t  # lazy: scipy.stats only for an interval
+        return mean, (mean, mean)
+    from scipy.stats import t as student_t  # lazy: scipy.stats only for an interval
 
-        half = float(student_t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
-        ci = (mean - half, mean + half)
-    return RateInterval(mean, ci, x, np.mean(nodes, axis=0))
+    half = float(student_t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return mean, (mean - half, mean + half)

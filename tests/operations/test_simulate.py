@@ -58,8 +58,9 @@ def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
 def test_same_seed_same_files(inst_a, tmp_path):
     f = tmp_path / "i.json"
     write_instance(f, inst_a)
-    args = ["simulate", str(f), "--seed", "5", "--compare", "ca,cua", "--rate-per-h", "60", "--failures-per-h", "2",
-            "--repair-s", "100", "--iterations", "100", "--time-limit", "5", "--no-figures", "--executor", "serial"]
+    args = ["simulate", str(f), "--seed", "5", "--compare", "ca,cua", "--seeds", "1", "--rate-per-h", "60",
+            "--failures-per-h", "2", "--repair-s", "100", "--iterations", "100", "--time-limit", "5", "--no-figures",
+            "--executor", "serial"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     names = sorted(p.name for p in (tmp_path / "a").iterdir())

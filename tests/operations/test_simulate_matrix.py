@@ -182,8 +182,8 @@ def test_bad_arrivals_are_bad_input(arrival, needle):
 
 
 # ------------------------------------------------------------------ the CLI
-ARGS = ["--seed", "2", "--compare", "ca,cua", "--shift-s", "600", "--task-window-s", "300", "--failures-per-h", "10",
-        "--repair-s", "50", "--iterations", "40", "--travel-cv", "0.3"]
+ARGS = ["--seed", "2", "--compare", "ca,cua", "--seeds", "1", "--shift-s", "600", "--task-window-s", "300",
+        "--failures-per-h", "10", "--repair-s", "50", "--iterations", "40", "--travel-cv", "0.3"]
 
 
 @pytest.fixture(scope="module")
@@ -270,7 +270,8 @@ def test_cli_a_matrix_floor_from_generate(tmp_path):
     assert main(["generate", "--floor", str(tmp_path / "times.csv"), "-k", "2", "-o", str(inst)]) == 0
     assert read_instance(inst).travel_kind == "matrix"
     args = ["simulate", str(inst), "--rate-per-h", "40", "--failures-per-h", "6", "--repair-s", "60", "--shift-s",
-            "900", "--task-window-s", "400", "--iterations", "30", "--compare", "ca,cua", "--no-figures"]
+            "900", "--task-window-s", "400", "--iterations", "30", "--compare", "ca,cua", "--seeds", "1",
+            "--no-figures"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     for f in sorted((tmp_path / "a").iterdir()):

@@ -15,6 +15,7 @@ import numpy as np
 import typer
 from rich.console import Console
 
+from ..evaluate import mean_ci95
 from ..experiments.config import WORKER_BASE_BYTES
 from ..experiments.runner import make_executor
 from ..formats.atomic import atomic_write_text
@@ -71,7 +72,10 @@ MAX_RUNS = 100_000
 console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
 _COLUMNS = ("scheme", "served", "rejected", "on_time_pct", "mean_late_s", "max_late_s", "utilisation_pct",
-            "collisions", "mean_rate_mbps")
+            "collisions", "mean_rate_mbps", "rate_ci95_low_mbps", "rate_ci95_high_mbps")
+#: ``--seeds`` by default with ``--compare``: a difference of ~5 Mbps between the schemes needs
+#: about 19 paired seeds to show (docs/operations.md); one seed without ``--compare``
+COMPARE_SEEDS = 20
 
 
 def _csv(rows: list[dict], columns: list[str]) -> str:
@@ -178,13 +182,16 @@ def _at_node(row: dict, k: int, instance: Instance | None) -> int | None:
     return j
 
 
-def _mean_ci(x: np.ndarray) -> tuple[float, float]:
-    """Mean and the half-width of its 95 % t-interval (0 for one value)."""
-    if len(x) < 2:
-        return float(x.mean()) if len(x) else math.nan, 0.0
-    from scipy import stats  # lazy: scipy's t quantile only for a comparison over seeds
+def paired_test(d: np.ndarray) -> tuple[float, float, float | None]:
+    """The paired t-test of per-seed differences ``d`` (scheme a − scheme b on the same shift):
+    the mean difference, the half-width of its 95 % t-interval and the two-sided p-value of
+    "no difference" (``None`` for fewer than two seeds or no spread)."""
+    mean, (lo, _) = mean_ci95(d)
+    if len(d) < 2 or not np.ptp(d) > 0:
+        return mean, mean - lo, None
+    from scipy import stats  # lazy: scipy only for a comparison over seeds
 
-    return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+    return mean, mean - lo, float(stats.ttest_1samp(d, 0.0).pvalue)
 
 
 def _simulate_cmd(
@@ -195,8 +202,12 @@ def _simulate_cmd(
                                help=f"{' or '.join(SCHEMES)}; --compare runs several on the same shift."),
     compare: str | None = typer.Option(None, "--compare",
                                        help=f"Schemes to compare on the same shift, e.g. {','.join(SCHEMES)}."),
-    seeds: int = typer.Option(1, "--seeds", min=1, max=MAX_RUNS,
-                              help="Seeds S … S+N−1 (with --compare a 95 % CI over them)."),
+    seeds: int | None = typer.Option(None, "--seeds", min=1, max=MAX_RUNS, show_default=False,
+                                     help=f"Seeds S … S+N−1 (default 1; with --compare {COMPARE_SEEDS}, and a paired "
+                                          "t-test over them)."),
+    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
+                                     help="Rates: expected over R channel realisations, each node with its own "
+                                          "channel, with a 95 % interval (0: one draw)."),
     workers: int | None = typer.Option(None, "--workers", min=1,
                                        help="Worker processes for the runs (default: all cores; capped at the runs)."),
     executor: ExecutorName = typer.Option("local", "--executor",
@@ -237,6 +248,7 @@ def _simulate_cmd(
     others).
     """
     solver = resolve_anytime(solver)
+    seeds = seeds if seeds is not None else COMPARE_SEEDS if compare else 1
     if seed + seeds - 1 > MAX_SEED:
         raise fail(f"--seeds: the last seed {seed + seeds - 1} is past {MAX_SEED}; lower --seed or --seeds")
     check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals, params_file])  # before any work
@@ -262,7 +274,7 @@ def _simulate_cmd(
     base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=service_s,
                      task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
                      repair_s=repair, solver=solver, options=options, params=knobs, arrival_area=area,
-                     late_weight=late_weight, channel=channel)
+                     late_weight=late_weight, channel=channel, realisations=realisations)
     _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
     jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
             for sd in range(seed, seed + seeds) for sch in schemes]
@@ -441,6 +453,10 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
             return
         for what, unit in (("mean_rate_mbps", "Mbps"), ("on_time_pct", "points"), ("collisions", "")):
             d = np.array([(by[(s, a)][what] or 0.0) - (by[(s, b)][what] or 0.0) for s in keys], dtype=float)
-            m, h = _mean_ci(d)
-            ci = f" ± {h:.2f} (95 % CI over {seeds} seeds)" if seeds > 1 else " (one seed; --seeds N for a CI)"
-            console.print(f"{a.upper()} − {b.upper()} {what}: {m:+.2f} {unit}{ci}")
+            m, h, pv = paired_test(d)
+            test = (f" ± {h:.2f} (95 % CI, paired t-test over {seeds} seeds: "
+                    + ("no spread)" if pv is None else f"p = {pv:.3g})")) if seeds > 1 \
+                else " (one seed; --seeds N for a paired test)"
+            note = (" (MP-CA plans none, so a difference here is by construction, not a finding)"
+                    if what == "collisions" and "ca" in schemes else "")
+            console.print(f"{a.upper()} − {b.upper()} {what}: {m:+.2f}{' ' + unit if unit else ''}{test}{note}")

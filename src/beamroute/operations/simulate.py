@@ -50,7 +50,7 @@ from ..timing import pair_overlaps
 from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
 from .residual import ReplanError
-from .served import evaluate_served
+from .served import evaluate_served, expected_served
 from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
 __all__ = ["REPLAN_ITERATIONS", "REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob",
@@ -114,6 +114,10 @@ class SimParams:
             collision area, scenario A) for random arrivals on a network.
         channel: the propagation model of the realised rates, a spec of
             :func:`~beamroute.channel_models.parse_channel` (default ``paper``).
+        realisations: the rates are expected rates over this many independent channel
+            realisations (seeded by the run's seed, the same for every scheme), each visit
+            node with its own channel (:func:`~beamroute.operations.served.expected_served`);
+            ``0``: one draw of the served nodes, as 0.8 did.
     """
 
     shift_s: float | None = None
@@ -132,8 +136,12 @@ class SimParams:
     arrival_area: str = "cells"
     late_weight: float = 0.0
     channel: str = "paper"
+    realisations: int = 30
 
     def __post_init__(self) -> None:
+        r = self.realisations
+        if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+            raise ValueError(f"realisations must be a whole number >= 0, got {r!r}")
         if not isinstance(self.channel, str):
             raise ValueError(f"channel must be a channel spec like 'inf-sl', got {self.channel!r}")
         parse_channel(self.channel)  # a ChannelModelError (a ValueError) naming the parameter
@@ -183,6 +191,7 @@ class Outcome:
     services: list[dict] = field(default_factory=list)
     collisions: list[dict] = field(default_factory=list)
     overall_mbps: float | None = None
+    ci95_mbps: tuple[float, float] | None = None
     shift_s: float = 0.0
 
 
@@ -378,7 +387,8 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
-    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel))
+    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel), seed,
+              p.realisations)
     return out
 
 
@@ -466,9 +476,9 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
                                    cancelled=sched.cancelled | rejected)
 
 
-def _realised(out: Outcome, model: ChannelModel | None = None) -> None:
+def _realised(out: Outcome, model: ChannelModel | None = None, seed: int = 0, realisations: int = 0) -> None:
     """Services, realised collisions and rates of the shift that happened (rates under ``model``,
-    the paper's by default)."""
+    the paper's by default: expected over ``realisations`` seeded by ``seed``, or one draw)."""
     inst = out.instance
     rows = []
     t = np.full(inst.n + 1, np.nan)
@@ -494,11 +504,17 @@ def _realised(out: Outcome, model: ChannelModel | None = None) -> None:
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in out.tracks)
     plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
                 tuple(tr.stops[-1].arrive for tr in out.tracks))
-    ev = evaluate_served(served_inst, plan, None if model is None else ChannelParams(model=model))
-    if ev.rate_bps is not None:
+    params = None if model is None else ChannelParams(model=model)
+    if realisations:
+        rate = expected_served(served_inst, plan, params, seed, realisations)
+        per_node = None if rate is None else rate.per_node_mbps * 1e6
+        out.overall_mbps, out.ci95_mbps = (None, None) if rate is None else (rate.expected_mbps, rate.ci95_mbps)
+    else:
+        ev = evaluate_served(served_inst, plan, params)
+        per_node, out.overall_mbps = ev.rate_bps, ev.overall_mbps
+    if per_node is not None:
         for r in rows:
-            r["rate_mbps"] = float(ev.rate_bps[int(r["node"]) - 1]) / 1e6
-    out.overall_mbps = ev.overall_mbps
+            r["rate_mbps"] = float(per_node[int(r["node"]) - 1]) / 1e6
     out.services = sorted(rows, key=lambda r: (r["start_s"], r["robot"]))
 
 
@@ -525,6 +541,8 @@ def summary(out: Outcome) -> dict:
         "utilisation_pct": float(100.0 * busy / (out.shift_s * out.instance.robots)) if out.shift_s > 0 else 0.0,
         "collisions": len(out.collisions),
         "mean_rate_mbps": out.overall_mbps,
+        "rate_ci95_low_mbps": None if out.ci95_mbps is None else out.ci95_mbps[0],
+        "rate_ci95_high_mbps": None if out.ci95_mbps is None else out.ci95_mbps[1],
         "replans": out.replans,
         "failed_replans": out.failed_replans,
         "replan_p50_s": float(np.percentile(lat, 50)),
