@@ -3,11 +3,13 @@
 For each seed: scenario A, three cells, n = ``--nodes`` (18), K = 3, ``--service`` s (30) of
 service, no waiting, ``beam_pairs``; :func:`beamroute.experiments.pareto.pareto` with the default
 8 λ values (relative to λ₀) and no wider conflict graphs, heuristic ``--iterations`` per plan,
-seed 0, one channel draw (seed 0, 64 draws). Printed per seed: the seconds of the front (numba
-loaded before, in the same process: the baseline is the first, warm-up run, not timed), the
-best mean rate within 5 % extra travel over MP-CUA (under ``all``), the best rate of the front
-at any travel, and the *ceiling*: the mean rate if every node were served alone (one robot
-serving all nodes in a row, no concurrency at all) — no plan of any travel can exceed it.
+seed 0, the reversals picked on one channel draw (seed 0, 64 draws) and every rate the expected
+rate over 30 independent realisations (``ParetoSettings.realisations``). Printed per seed: the
+seconds of the front (numba loaded before, in the same process: the baseline is the first,
+warm-up run, not timed), the best expected rate within 5 % extra travel over MP-CUA (under
+``all``), the best rate of the front at any travel, and the *ceiling*: the expected rate on the
+same realisations if every node were served alone (one robot serving all nodes in a row, no
+concurrency at all) — no plan of any travel can exceed it.
 
     taskset -c 1 python benchmarks/pareto.py --seeds 0,1,2,3,4
 """
@@ -20,15 +22,19 @@ import time
 import numpy as np
 
 from beamroute.evaluate import evaluate
-from beamroute.experiments.pareto import ParetoSettings, pareto
+from beamroute.experiments.pareto import Front, ParetoSettings, expected_rates, pareto
 from beamroute.instance import generate
 from beamroute.plan import Plan
 
 
-def ceiling(ins) -> float:
-    """Mean rate (Mbit/s, ``all``, channel seed 0) with no two nodes served at once."""
+def ceiling(ins, front: Front) -> float:
+    """Mean rate (Mbit/s, ``all``) with no two nodes served at once, on the front's channels:
+    its realisations (each node meets the same channel as in the front's plans), else its draw."""
     long = ins.replace(robots=1, depot_window=[0, 1e6], windows=np.tile([0.0, 1e6], (ins.n, 1)))
-    ev = evaluate(long, Plan.from_routes(long, [list(range(1, ins.n + 1))]), seed=0)
+    plan = Plan.from_routes(long, [list(range(1, ins.n + 1))])
+    if front.expected is not None:
+        return expected_rates(long, [plan], front.channel, front.channel_seed, front.realisations)[0][0]
+    ev = evaluate(long, plan, channel=front.channel, seed=front.channel_seed)
     assert ev.overall_mbps is not None
     return ev.overall_mbps
 
@@ -52,14 +58,14 @@ def main() -> None:
         secs = time.perf_counter() - t0
         cua = front.cua
 
-        def pct(p, cua=cua) -> str:
-            return (f"{100 * (p.rate_mbps / cua.rate_mbps - 1):+.2f} "
+        def pct(p, cua=cua, front=front) -> str:
+            return (f"{100 * (front.rate(p) / front.rate(cua) - 1):+.2f} "
                     f"({100 * (p.travel_time_s / cua.travel_time_s - 1):+.2f})")
 
         best5 = front.best_within(5.0)
-        top = max(front.on_front(), key=lambda p: p.rate_mbps)
-        print(f"| {seed} | {len(front.points)} | {secs:.1f} | {cua.rate_mbps:.1f} | {pct(best5)} | {pct(top)} | "
-              f"{100 * (ceiling(ins) / cua.rate_mbps - 1):+.2f} |", flush=True)
+        top = max(front.on_front(), key=front.rate)
+        print(f"| {seed} | {len(front.points)} | {secs:.1f} | {front.rate(cua):.1f} | {pct(best5)} | {pct(top)} | "
+              f"{100 * (ceiling(ins, front) / front.rate(cua) - 1):+.2f} |", flush=True)
 
 
 if __name__ == "__main__":

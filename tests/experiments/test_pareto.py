@@ -1,5 +1,6 @@
-"""``beamroute pareto``: the front is non-dominated, every plan validates, the rates
-are those of an independent re-evaluation, the best rate is at least MP-CA's."""
+"""``beamroute pareto``: the front is non-dominated in expected rate, every plan validates, the
+rates are those of an independent re-evaluation (the draw's and the expected ones over the
+realisations), the best rate is at least MP-CA's."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamroute.cli import main
-from beamroute.evaluate import evaluate
+from beamroute.evaluate import evaluate, expected_rate
 from beamroute.experiments.pareto import FRONT_COLUMNS, ParetoSettings, non_dominated, pareto, write_front
 from beamroute.formats import read_solution, write_instance
 from beamroute.instance import generate
@@ -49,7 +50,7 @@ def test_front_is_non_dominated_and_every_plan_validates(front_dir):
     rows = list(csv.DictReader((out / "front.csv").open()))
     assert rows and set(FRONT_COLUMNS) <= set(rows[0])
     t = [float(r["travel_time_s"]) for r in rows]
-    rate = [float(r["rate_mbps"]) for r in rows]
+    rate = [float(r["expected_rate_mbps"]) for r in rows]  # the front is judged on the expected rates
     for a in range(len(rows)):
         for b in range(len(rows)):
             if a != b:
@@ -62,6 +63,11 @@ def test_front_is_non_dominated_and_every_plan_validates(front_dir):
         # the rate recomputed independently from the plan file, same channel seed and draws
         ev = evaluate(ins, sol.plan, channel=front.channel, seed=front.channel_seed)
         assert ev.overall_mbps == pytest.approx(float(r["rate_mbps"]), abs=1e-5)
+        # the expected rate: evaluate's own expected_rate on the same seed gives the same interval
+        iv = expected_rate(ins, sol.plan, realisations=front.realisations, channel=front.channel,
+                           seed=front.channel_seed)
+        assert iv.expected_mbps == pytest.approx(float(r["expected_rate_mbps"]), abs=1e-5)
+        assert iv.ci95_mbps == pytest.approx((float(r["ci95_low_mbps"]), float(r["ci95_high_mbps"])), abs=1e-5)
         assert sol.plan.travel_time(ins) == pytest.approx(float(r["travel_time_s"]), abs=1e-5)
     assert (out / "front.png").stat().st_size > 1000
 
@@ -69,8 +75,9 @@ def test_front_is_non_dominated_and_every_plan_validates(front_dir):
 def test_best_rate_at_least_mp_ca_and_mp_cua_is_the_least_travel(front_dir):
     _, front, out = front_dir
     rows = list(csv.DictReader((out / "front.csv").open()))
-    best = max(float(r["rate_mbps"]) for r in rows)
-    assert front.ca is not None and best >= front.ca.rate_mbps - 1e-9
+    best = max(float(r["expected_rate_mbps"]) for r in rows)
+    assert front.ca is not None and best >= front.rate(front.ca) - 1e-9
+    assert front.realisations == 30 and front.expected is not None
     assert min(float(r["travel_time_s"]) for r in rows) == pytest.approx(front.cua.travel_time_s, abs=1e-6)
     labels = [p.label for p in front.points]
     assert labels[:2] == ["MP-CUA", "MP-CA"]
@@ -90,6 +97,15 @@ def test_cli_pareto_writes_the_front(tmp_path, capsys):
     assert code == 0
     assert (tmp_path / "f" / "front.csv").exists() and "front of" in capsys.readouterr().out
     assert len(list((tmp_path / "f" / "plans").glob("*.json"))) >= 4
+    rows = list(csv.DictReader((tmp_path / "f" / "points.csv").open()))
+    for r in rows:  # scored on 30 realisations by default: a real interval around the mean
+        assert float(r["ci95_low_mbps"]) < float(r["expected_rate_mbps"]) < float(r["ci95_high_mbps"])
+    assert float(next(r for r in rows if r["label"] == "MP-CUA")["expected_gain_pct"]) == 0.0
+    code = main(["pareto", str(inst), "--out", str(tmp_path / "g"), "--iterations", "60", "--lambdas", "0.005",
+                 "--conflict-sweep", "none", "--draws", "8", "--realisations", "0"])
+    assert code == 0 and "one channel draw" in capsys.readouterr().out
+    rows = list(csv.DictReader((tmp_path / "g" / "front.csv").open()))
+    assert rows and all(r["expected_rate_mbps"] == "" for r in rows)  # the one draw only, as before
 
 
 @pytest.mark.parametrize("args, field", [
@@ -98,6 +114,7 @@ def test_cli_pareto_writes_the_front(tmp_path, capsys):
     (["--lambdas", "1,1e308"], "--lambdas"),  # λ·Mbit overflowed every engine
     (["--conflict-sweep", "sinr:x"], "--conflict-sweep"),
     (["--conflict-sweep", "bogus"], "--conflict-sweep"),
+    (["--realisations", "-1"], "--realisations"),
 ])
 def test_cli_pareto_bad_input_is_one_line(tmp_path, capsys, args, field):
     inst = tmp_path / "i.json"

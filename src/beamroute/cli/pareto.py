@@ -96,6 +96,9 @@ def _pareto_cmd(
     channel_seed: int = typer.Option(0, "--channel-seed", min=0,
                                      help="Seed of the one channel draw of every evaluation."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
+    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
+                                     help="Score every point on R independent channel realisations (expected rate, "
+                                          "95 % interval; the front is judged on them); 0: the one draw only."),
     fmt: FileFormat = input_format_option(),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
     radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
@@ -106,7 +109,8 @@ def _pareto_cmd(
 ) -> None:
     """The travel vs throughput front: MP-CUA, MP-CA, rate_aware plans for a sweep of λ and MP-CA on
     wider conflict graphs, each validated and evaluated under `all` interference with one channel
-    draw; writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
+    draw (reversals are picked on it), then scored on --realisations independent realisations;
+    writes the non-dominated points to OUT/front.csv and the figure OUT/front.png."""
     check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map, params_file])  # before the sweep
     model = parse_channel_option(channel)
     if model is not None and radio_map is not None:
@@ -122,7 +126,7 @@ def _pareto_cmd(
                                   time_limit=time_limit, seed=seed,
                                   channel_seed=channel_seed, draws=draws,
                                   radio_map=None if radio_map is None else read_radio_map(radio_map),
-                                  channel_model=model)
+                                  channel_model=model, realisations=realisations)
         inst = load_instance_or_solution(file, fmt, robots)
         check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)
@@ -134,11 +138,16 @@ def _pareto_cmd(
     cua = front.cua
     console.print(f"{len(front.points)} plans in {front.seconds:.1f} s (λ0 = {front.lambda0:.3g} s/Mbit); "
                   f"front of {int(front.front.sum())}:")
+    how = (f"expected over {front.realisations} realisations, 95 % interval" if front.expected is not None
+           else "one channel draw")
+    console.print(f"  rates: {how}")
     for p in front.on_front():
         extra = 100 * (p.travel_time_s / cua.travel_time_s - 1)
-        gain = 100 * (p.rate_mbps / cua.rate_mbps - 1)
+        gain = 100 * (front.rate(p) / front.rate(cua) - 1)
+        e = front.interval(p)
+        ci = "" if e is None else f" [{e[1]:.2f}, {e[2]:.2f}]"
         console.print(f"  {p.label:26s} travel {p.travel_time_s:9.3f} s ({extra:+6.2f} %)   "
-                      f"rate {p.rate_mbps:8.2f} Mbit/s ({gain:+6.2f} %)")
+                      f"rate {front.rate(p):8.2f} Mbit/s{ci} ({gain:+6.2f} %)")
     console.print(f"wrote {out / 'front.csv'}, {out / 'front.png'} and {len(written) - 3} plan files")
     raise typer.Exit(EXIT_OK)
 

@@ -19,8 +19,12 @@ equally short plans.
 
 Every plan is validated (:func:`~beamroute.verify.plan_checks.validate`) and evaluated under the ``all``
 interference model with one channel draw (common random numbers: every plan meets the same
-fading, :func:`~beamroute.evaluate.channel_for`). A point is dominated when another has no more
-travel and no less rate, one of them strictly; :func:`non_dominated` keeps the others.
+fading, :func:`~beamroute.evaluate.channel_for`); the reversals are picked on that draw. Then
+every point is scored on ``realisations`` independent channel realisations (a seed stream no
+plan was chosen on, :func:`~beamroute.evaluate.realisation_seeds`), the same for every point:
+its expected rate and 95 % interval. A point is dominated when another has no more travel and
+no less rate — the expected rate when there are realisations, else the draw's —, one of them
+strictly; :func:`non_dominated` keeps the others.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ import numpy as np
 from ..channel import ChannelParams, RadioMap
 from ..channel_models import ChannelModel
 from ..errors import BeamrouteError, ErrorKind
-from ..evaluate import Evaluation, channel_for, evaluate
+from ..evaluate import Evaluation, channel_for, evaluate, mean_ci95, realisation_seeds
 from ..formats import write_solution
 from ..formats.atomic import atomic_write_text
 from ..instance import Instance, with_conflict_model
@@ -61,7 +65,8 @@ REL_LAMBDAS: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 CONFLICT_SWEEP: tuple[tuple[str, float | None], ...] = (("main_lobe", None), ("sinr", 20.0), ("sinr", 10.0))
 #: Columns of ``front.csv`` (and ``points.csv``, which adds ``dominated``).
 FRONT_COLUMNS = ("label", "travel_time_s", "rate_mbps", "lambda", "plan", "scheme", "conflicts", "collisions",
-                 "interference_mbit", "extra_travel_pct", "rate_gain_pct")
+                 "interference_mbit", "extra_travel_pct", "rate_gain_pct", "expected_rate_mbps", "ci95_low_mbps",
+                 "ci95_high_mbps", "expected_gain_pct")
 
 
 class NoFrontError(BeamrouteError, RuntimeError):
@@ -89,6 +94,11 @@ class ParetoSettings:
         channel_model: the propagation model of the evaluation
             (:func:`~beamroute.channel_models.channel_model`; ``None``: the paper's). The
             rate_aware weights stay on the paper's model.
+        realisations: independent channel realisations every point is scored on (its expected
+            rate and 95 % interval; the front is judged on the expected rates); ``0``: the one
+            draw only.
+        realisation_seed: the seed of those realisations (``None``: ``channel_seed``; its
+            spawned streams never repeat the one draw).
     """
 
     lambdas: tuple[float, ...] | None = None
@@ -103,8 +113,13 @@ class ParetoSettings:
     draws: int = 64
     radio_map: RadioMap | None = None
     channel_model: ChannelModel | None = None
+    realisations: int = 30
+    realisation_seed: int | None = None
 
     def __post_init__(self) -> None:
+        r = self.realisations
+        if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+            raise ValueError(f"pareto: realisations must be a whole number >= 0, got {r!r}")
         for name in ("lambdas", "rel_lambdas"):
             vals = getattr(self, name)
             if vals is not None and any(not (math.isfinite(v) and v >= 0) for v in vals):
@@ -159,6 +174,23 @@ class Front:
     channel: ChannelParams = field(default_factory=ChannelParams)
     channel_seed: int = 0
     radio_map: RadioMap | None = None
+    #: per point, its expected rate and 95 % interval ``(mean, low, high)`` Mbit/s over the
+    #: independent realisations (``None``: ``realisations`` 0)
+    expected: list[tuple[float, float, float]] | None = None
+    realisations: int = 0  #: how many realisations ``expected`` is over
+
+    def rates(self) -> list[float]:
+        """Per point, the rate the front is judged on: the expected rate, else the one draw's."""
+        return [p.rate_mbps for p in self.points] if self.expected is None else [e[0] for e in self.expected]
+
+    def rate(self, point: FrontPoint) -> float:
+        """The rate the front judges ``point`` on (:meth:`rates`), Mbit/s."""
+        return self.rates()[next(i for i, q in enumerate(self.points) if q is point)]
+
+    def interval(self, point: FrontPoint) -> tuple[float, float, float] | None:
+        """``point``'s expected rate and 95 % interval ``(mean, low, high)`` Mbit/s, if scored."""
+        return None if self.expected is None else self.expected[next(i for i, q in enumerate(self.points)
+                                                                     if q is point)]
 
     @property
     def cua(self) -> FrontPoint:
@@ -170,13 +202,15 @@ class Front:
 
     def on_front(self) -> list[FrontPoint]:
         """The non-dominated points, by increasing travel."""
-        pts = [p for p, f in zip(self.points, self.front) if f]
-        return sorted(pts, key=lambda p: (p.travel_time_s, -p.rate_mbps))
+        pts = [(p, r) for p, f, r in zip(self.points, self.front, self.rates()) if f]
+        return [p for p, _ in sorted(pts, key=lambda pr: (pr[0].travel_time_s, -pr[1]))]
 
     def best_within(self, extra_travel_pct: float) -> FrontPoint:
-        """The highest-rate point whose travel is at most ``extra_travel_pct`` % above MP-CUA's."""
+        """The highest-rate point (:meth:`rates`) whose travel is at most ``extra_travel_pct`` %
+        above MP-CUA's."""
         limit = self.cua.travel_time_s * (1 + extra_travel_pct / 100.0) + 1e-9
-        return max((p for p in self.points if p.travel_time_s <= limit), key=lambda p: p.rate_mbps)
+        return max((pr for pr in zip(self.points, self.rates()) if pr[0].travel_time_s <= limit),
+                   key=lambda pr: pr[1])[0]
 
 
 def non_dominated(travel: np.ndarray, rate: np.ndarray) -> np.ndarray:
@@ -322,21 +356,47 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
         add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
                    _solve(wide, "ca", Objective(), s, cua.plan), params, draw, cua_plan=cua.plan))
     points += [q for q in (_best_reversal(p, instance, params, draw) for p in list(points)) if q is not None]
-    mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array([p.rate_mbps for p in points]))
-    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed, s.radio_map)
+    expected = None
+    if s.realisations:
+        seed = s.channel_seed if s.realisation_seed is None else s.realisation_seed
+        expected = expected_rates(instance, [p.plan for p in points], params, seed, s.realisations, s.radio_map)
+    rates = [p.rate_mbps for p in points] if expected is None else [e[0] for e in expected]
+    mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array(rates))
+    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed, s.radio_map, expected,
+                 s.realisations if expected is not None else 0)
+
+
+def expected_rates(instance: Instance, plans: list[Plan], params: ChannelParams, seed: int, realisations: int,
+                   radio_map: RadioMap | None = None) -> list[tuple[float, float, float]]:
+    """Each plan's expected overall rate under ``all`` interference over ``realisations``
+    independent channel realisations of ``seed`` (:func:`~beamroute.evaluate.realisation_seeds`),
+    every plan on the same ones, with its 95 % interval: ``(mean, low, high)`` Mbit/s."""
+    draws = [channel_for(instance, params, rng, radio_map) for rng in realisation_seeds(seed, realisations)]
+    out = []
+    for plan in plans:
+        x = [evaluate(instance, plan, channel=params, draw=d, interference="all").overall_mbps or 0.0 for d in draws]
+        mean, (lo, hi) = mean_ci95(x)
+        out.append((mean, lo, hi))
+    return out
 
 
 def _slug(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9.]+", "_", label.replace("λ=", "lambda_")).strip("_")
 
 
-def _row(p: FrontPoint, cua: FrontPoint, plan_file: str) -> dict[str, object]:
+def _row(p: FrontPoint, cua: FrontPoint, plan_file: str, e: tuple[float, float, float] | None,
+         e_cua: tuple[float, float, float] | None) -> dict[str, object]:
+    expected: dict[str, object] = {"expected_rate_mbps": "", "ci95_low_mbps": "", "ci95_high_mbps": "",
+                                   "expected_gain_pct": ""}
+    if e is not None and e_cua is not None:
+        expected = {"expected_rate_mbps": f"{e[0]:.6f}", "ci95_low_mbps": f"{e[1]:.6f}",
+                    "ci95_high_mbps": f"{e[2]:.6f}", "expected_gain_pct": f"{100 * (e[0] / e_cua[0] - 1):.4f}"}
     return {
         "label": p.label, "travel_time_s": f"{p.travel_time_s:.6f}", "rate_mbps": f"{p.rate_mbps:.6f}",
         "lambda": "" if p.lam is None else f"{p.lam:.6g}", "plan": plan_file, "scheme": p.scheme,
         "conflicts": p.conflicts, "collisions": p.collisions, "interference_mbit": f"{p.interference_mbit:.3f}",
         "extra_travel_pct": f"{100 * (p.travel_time_s / cua.travel_time_s - 1):.4f}",
-        "rate_gain_pct": f"{100 * (p.rate_mbps / cua.rate_mbps - 1):.4f}",
+        "rate_gain_pct": f"{100 * (p.rate_mbps / cua.rate_mbps - 1):.4f}", **expected,
     }
 
 
@@ -364,13 +424,17 @@ def write_front(front: Front, out: str | Path) -> list[Path]:
         ev = evaluate(p.instance, p.plan, channel=front.channel, seed=front.channel_seed,
                       objective=p.result.objective_spec, radio_map=front.radio_map)
         written.append(write_solution(out / name, p.instance, p.result, ev))
-    rows = [_row(p, cua, files[id(p)]) for p in front.on_front()]
+    e_cua = front.interval(cua)
+    rows = [_row(p, cua, files[id(p)], front.interval(p), e_cua) for p in front.on_front()]
     written.append(atomic_write_text(out / "front.csv", _csv_text(rows, FRONT_COLUMNS)))
-    all_rows = [{**_row(p, cua, files[id(p)]), "dominated": int(not f)} for p, f in zip(front.points, front.front)]
+    all_rows = [{**_row(p, cua, files[id(p)], front.interval(p), e_cua), "dominated": int(not f)}
+                for p, f in zip(front.points, front.front)]
     written.append(atomic_write_text(out / "points.csv", _csv_text(all_rows, (*FRONT_COLUMNS, "dominated"))))
-    ax = plot_front([p.travel_time_s for p in front.points], [p.rate_mbps for p in front.points],
-                    [p.label for p in front.points], front.front.tolist(),
-                    title=f"travel vs rate ({front.channel.interference} interference)")
+    scored = front.expected is not None
+    how = f"expected over {front.realisations} realisations, 95 % intervals" if scored else "one channel draw"
+    ax = plot_front([p.travel_time_s for p in front.points], front.rates(), [p.label for p in front.points],
+                    front.front.tolist(), title=f"travel vs rate ({front.channel.interference} interference; {how})",
+                    interval=None if front.expected is None else [(e[1], e[2]) for e in front.expected])
     fig = ax.get_figure(root=True)
     assert fig is not None
     written.append(save_figure(fig, out / "front.png"))

@@ -23,14 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from ..evaluate import channel_for, evaluate, realisation_seeds
 from ..formats.atomic import atomic_write_text
-from ..instance import Instance
 from ..plotting.front import plot_mean_fronts
 from ..plotting.save import save_figure
 from .config import SweepConfig, channel_seed, iter_grid, realisation_seed
 from .paper import task_of
-from .pareto import Front, ParetoSettings, non_dominated, pareto
+from .pareto import ParetoSettings, non_dominated, pareto
 from .regime import mean_ci
 from .worker import build_instance
 
@@ -41,15 +39,6 @@ PARETO_COLUMNS = ("scenario", "n", "run", "key", "label", "travel_time_s", "rate
                   "rate_gain_pct", "on_front", "cua_collides", "rate_draw_mbps", "realisations")
 
 
-def _expected_rates(inst: Instance, front: Front, config: SweepConfig, scenario: str, n: int,
-                    run: int) -> list[float]:
-    """Each point's expected rate over the task's independent realisations (the same for all)."""
-    seed = realisation_seed(config.master_seed, scenario, n, run)
-    draws = [channel_for(inst, front.channel, rng) for rng in realisation_seeds(seed, config.realisations)]
-    return [float(np.mean([evaluate(inst, p.plan, channel=front.channel, draw=d, interference="all").overall_mbps
-                           or 0.0 for d in draws])) for p in front.points]
-
-
 def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> list[dict[str, Any]]:
     """The front of runs ``0 … runs − 1`` of every (scenario, n) of ``config``, one row per point."""
     rows = []
@@ -58,13 +47,11 @@ def pareto_rows(config: SweepConfig, runs: int, settings: ParetoSettings) -> lis
             inst = build_instance(task_of(config, scenario, n, run))
             seed = int(channel_seed(config.master_seed, scenario, n, run).generate_state(1)[0])
             s = ParetoSettings(**{**settings.__dict__, "channel_seed": seed, "draws": config.draws,
-                                  "channel_model": config.channel_model})
-            front = pareto(inst, s)
-            rates = ([p.rate_mbps for p in front.points] if not config.realisations
-                     else _expected_rates(inst, front, config, scenario, n, run))
-            rate = {id(p): r for p, r in zip(front.points, rates)}
-            on_front = (front.front if not config.realisations else
-                        non_dominated(np.array([p.travel_time_s for p in front.points]), np.array(rates)))
+                                  "channel_model": config.channel_model, "realisations": config.realisations,
+                                  "realisation_seed": realisation_seed(config.master_seed, scenario, n, run)})
+            front = pareto(inst, s)  # scored on the task's independent realisations, as results.csv
+            rate = {id(p): r for p, r in zip(front.points, front.rates())}
+            on_front = front.front
             cua = front.cua
             have = {p.key for p in front.points}
             # every key in every run: a plan without a better reversal is its own best reversal

@@ -18,12 +18,18 @@ _MARKED = {"MP-CUA": ("s", "#1f77b4", (6, -12)), "MP-CA": ("D", "#ff7f0e", (6, 6
 
 
 def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[str], front: Sequence[bool],
-               ax: Axes | None = None, title: str | None = None) -> Axes:
+               ax: Axes | None = None, title: str | None = None,
+               interval: Sequence[tuple[float, float]] | None = None) -> Axes:
     """Every plan as a point (travel time s, mean rate Mbit/s), the non-dominated ones joined
-    as a step line, MP-CUA and MP-CA marked and labelled."""
+    as a step line, MP-CUA and MP-CA marked and labelled; ``interval``: per point the 95 %
+    interval ``(low, high)`` of its rate, drawn as an error bar."""
     ax = get_ax(ax, figsize=(6.4, 4.4))
     x, y = np.asarray(travel, dtype=float), np.asarray(rate, dtype=float)
     on = np.asarray(front, dtype=bool)
+    if interval is not None:
+        lo, hi = np.asarray(interval, dtype=float).reshape(-1, 2).T
+        ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="none", ecolor="#9a9a9a", elinewidth=0.8, capsize=2,
+                    zorder=1)
     ax.scatter(x[~on], y[~on], s=18, color="#b0b0b0", label="dominated", zorder=2)
     order = np.argsort(x[on], kind="stable")
     ax.step(x[on][order], y[on][order], where="post", color="#2ca02c", lw=1.2, zorder=3)
