@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from beamroute import Plan, collisions, generate, write_instance
+from beamroute.channel import ChannelParams
 from beamroute.cli import main
-from beamroute.evaluate import evaluate
+from beamroute.evaluate import evaluate, expected_rate
 from beamroute.formats import read_solomon, write_solution
 from beamroute.plotting._style import COLLISION_COLOR, beam_polygon
 from beamroute.plotting.page import FIGURE_ID, LIT_COLOR, PlanView, plan_figure, task_rows
@@ -143,6 +144,13 @@ def test_report_command(tmp_path, inst, plans, capsys):
     text = out.read_text(encoding="utf-8")
     assert "MP-CA" in text and "MP-CUA" in text and "wrote" in capsys.readouterr().out
     assert main(["report", str(a)]) == 0 and (tmp_path / "ca.html").is_file()  # default: SOLUTION.html
+    # the rates are expected over 30 realisations by default, with the interval on the page
+    iv = expected_rate(inst, ca, realisations=30, channel=ChannelParams(interference="all"), seed=0)
+    lo, hi = iv.ci95_mbps
+    page = (tmp_path / "ca.html").read_text(encoding="utf-8")
+    assert f"{iv.expected_mbps:.1f} Mbit/s, 95 % interval [{lo:.1f}, {hi:.1f}] over 30 realisations" in page
+    assert main(["report", str(a), "-o", str(tmp_path / "one.html"), "--realisations", "0"]) == 0
+    assert "realisations" not in (tmp_path / "one.html").read_text(encoding="utf-8")
 
 
 def test_report_errors_are_one_line(tmp_path, inst, plans, capsys):

@@ -12,8 +12,8 @@ from ..evaluate import evaluate
 from ..formats import instance_to_dict, read_solution
 from ..formats.solution_json import Solution
 from ..instance import Instance
-from ..operations.served import evaluate_served
-from ..plan import Plan
+from ..operations.served import evaluate_served, expected_served
+from ..plan import Plan, collisions
 from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
 from .app import app, fail
@@ -39,14 +39,22 @@ def _details(sol: Solution) -> dict[str, str]:
     return out
 
 
-def _rates(inst: Instance, plan: Plan, seed: int, interference: str) -> tuple[np.ndarray | None, int]:
+def _rates(inst: Instance, plan: Plan, seed: int, interference: str,
+           realisations: int) -> tuple[np.ndarray | None, int, str | None]:
     """Each node's rate (bit/s; NaN for a node the plan does not serve: a re-plan's cancelled
-    task) and the number of collisions."""
+    task), the number of collisions and, over ``realisations`` > 0, the expected overall rate
+    with its 95 % interval in words (the rates are then the expected ones)."""
+    if realisations and inst.network is not None and any(plan.routes):
+        iv = expected_served(inst, plan, ChannelParams(interference=interference), seed, realisations)
+        assert iv is not None
+        lo, hi = iv.ci95_mbps
+        return (iv.per_node_mbps * 1e6, len(collisions(inst, plan)),
+                f"{iv.expected_mbps:.1f} Mbit/s, 95 % interval [{lo:.1f}, {hi:.1f}] over {realisations} realisations")
     if sorted(v for r in plan.routes for v in r) == list(range(1, inst.n + 1)):
         ev = evaluate(inst, plan, seed=seed, interference=interference)
-        return ev.rate_bps, len(ev.collisions)
+        return ev.rate_bps, len(ev.collisions), None
     served = evaluate_served(inst, plan, ChannelParams(interference=interference), seed)  # a re-plan
-    return served.rate_bps, len(served.collisions)
+    return served.rate_bps, len(served.collisions), None
 
 
 def _read(path: Path) -> Solution:
@@ -68,6 +76,9 @@ def report_cmd(
     frames: int = typer.Option(DEFAULT_FRAMES, "--frames", min=2, max=2000, help="Frames of the time slider."),
     interference: Interference = interference_option("Interference model of the rates in the task table."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws of the rates."),
+    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
+                                     help="Rates expected over R independent channel realisations, with a 95 % "
+                                          "interval (0: one draw of --channel-seed)."),
 ) -> None:
     """Write one self-contained interactive page (plotly, opens offline): the floor, routes, a
     time slider that moves the robots and lights the beams in service (collisions red), a Gantt
@@ -83,14 +94,15 @@ def report_cmd(
         if len(labels) == 2 and labels[0] == labels[1] and compare is not None:
             labels = [f"{labels[0]} ({solution.name})", f"{labels[1]} ({compare.name})"]
         inst = sols[0].instance
-        views = []
+        views, details = [], []
         for sol, label in zip(sols, labels):
             assert sol.plan is not None  # _read refuses a file without routes
-            rate_bps, n_collisions = _rates(inst, sol.plan, channel_seed, interference.value)
+            rate_bps, n_collisions, expected = _rates(inst, sol.plan, channel_seed, interference.value, realisations)
             rate = None if rate_bps is None else rate_bps / 1e6
             views.append(PlanView(label, sol.plan, f"{label}: {sol.plan.travel_time(inst):.2f} s travel, "
                                                    f"{n_collisions} collision(s)", rate))
-        emit_text(target, plan_page(inst, views, details=[_details(s) for s in sols], frames=frames))
+            details.append(_details(sol) | ({} if expected is None else {"expected rate": expected}))
+        emit_text(target, plan_page(inst, views, details=details, frames=frames))
     except ValueError as exc:
         raise fail(exc) from None
     except OSError as exc:

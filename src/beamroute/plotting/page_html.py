@@ -9,6 +9,8 @@ import html
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from ..formats.atomic import atomic_write_text
 from ..instance import Instance
 from ..plan import collisions as find_collisions
@@ -78,7 +80,7 @@ def _summary(instance: Instance, view: PlanView, details: dict[str, str] | None)
     items = {"travel": f"{plan.travel_time(instance):.3f} s", "makespan": f"{plan.makespan():.3f} s",
              "collisions": str(len(find_collisions(instance, plan)))}
     if view.rate_mbps is not None and len(view.rate_mbps):
-        items["overall rate"] = f"{float(view.rate_mbps.mean()):.1f} Mbit/s"
+        items["overall rate"] = f"{float(np.nanmean(view.rate_mbps)):.1f} Mbit/s"  # NaN: a cancelled task
     items.update(details or {})
     dl = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in items.items())
     return f"<div><h2>{html.escape(view.label)}</h2><dl class=\"summary\">{dl}</dl></div>"
