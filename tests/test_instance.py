@@ -93,7 +93,7 @@ def test_conflict_spec_is_metadata_only(inst12):
 def test_extra_fields_warn(tmp_path):
     data = instance_to_dict(generate("A", 4, 2, seed=0))
     data["colour"] = "blue"
-    data["nodes"][0]["priority"] = 3
+    data["nodes"][0]["colour"] = "red"
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         instance_from_dict(data)

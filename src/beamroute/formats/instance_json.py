@@ -66,6 +66,19 @@ _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps",
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
+#: fields of planning rules this version does not implement (docs/formats.md, "Rules not yet
+#: planned"): a plan that ignored one could break it while the run said it succeeded, so a file
+#: that carries one is refused, not warned about. ``robots_may_idle: false`` is the paper's rule.
+UNPLANNED_RULES: dict[str, str] = {
+    "resources": "shared resources (at most `capacity` overlapping services of their nodes)",
+    "chargers": "chargers and charging stops",
+    "pickup_delivery": "pickup–delivery pairs",
+    "robots_may_idle": "robots that may idle (only false, the paper's every-robot rule, is planned)",
+    "robot_defaults": "robot defaults such as batteries",
+    "battery": "batteries and their energy reserve",
+    "penalty_s": "optional tasks dropped at a penalty",
+    "priority": "task priorities (optional tasks)",
+}
 
 
 # ------------------------------------------------------------------ text
@@ -368,7 +381,16 @@ def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]
 
 
 def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
-    extra = sorted(set(data) - known)
+    """Warn about fields the format does not know — after refusing one of
+    :data:`UNPLANNED_RULES`, which would change what a valid plan is."""
+    for key in sorted(set(data) & set(UNPLANNED_RULES)):
+        if key == "robots_may_idle" and data[key] is False:
+            continue
+        at = key if where == "instance" else f"{where}.{key}"
+        raise InstanceError(at, f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
+                                "could break the rule while the run reports success; remove the field to plan "
+                                "without it")
+    extra = sorted(set(data) - known - {"robots_may_idle"})
     if extra:
         warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
 

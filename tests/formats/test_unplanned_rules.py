@@ -1,0 +1,59 @@
+"""Fields of planning rules beamroute does not plan yet are refused, never ignored: a run that
+dropped a dock's capacity or a battery would report success on a plan that breaks it."""
+
+import json
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import beamroute as br
+from beamroute.cli import main
+from beamroute.errors import BeamrouteError
+from beamroute.formats import instance_from_dict, instance_to_dict
+from beamroute.formats.instance_json import UNPLANNED_RULES
+from conftest import examples
+
+BASE = instance_to_dict(br.generate("A", nodes=5, robots=2, seed=2))
+WHERE = {"resources": "instance", "chargers": "instance", "pickup_delivery": "instance",
+         "robots_may_idle": "instance", "robot_defaults": "instance", "battery": "fleet", "penalty_s": "nodes",
+         "priority": "nodes"}
+
+
+def _with(key: str, value: object) -> dict:
+    doc = json.loads(json.dumps(BASE))
+    if WHERE[key] == "instance":
+        doc[key] = value
+    elif WHERE[key] == "nodes":
+        doc["nodes"][3][key] = value
+    else:
+        doc["fleet"] = [{"speed_mps": 2.0}, {"speed_mps": 2.0, key: value}]
+    return doc
+
+
+def test_every_rule_field_has_a_place():
+    assert set(WHERE) == set(UNPLANNED_RULES)
+
+
+@given(key=st.sampled_from(sorted(UNPLANNED_RULES)),
+       value=st.one_of(st.just(True), st.integers(0, 9), st.lists(st.integers(1, 5), max_size=3),
+                       st.fixed_dictionaries({"capacity_wh": st.floats(1, 100)})))
+@settings(max_examples=examples(40), deadline=None)
+def test_a_rule_field_is_refused_naming_its_path(key, value):
+    with pytest.raises(BeamrouteError) as exc:
+        instance_from_dict(_with(key, value))
+    field = {"instance": key, "nodes": f"nodes[3].{key}", "fleet": f"fleet[1].{key}"}[WHERE[key]]
+    assert exc.value.field == field and "remove the field" in str(exc.value)
+
+
+def test_robots_may_idle_false_is_the_papers_rule_and_reads():
+    inst = instance_from_dict(_with("robots_may_idle", False))
+    assert inst.n == 5
+
+
+def test_the_cli_exits_2_on_a_resource_before_solving(tmp_path, capsys):
+    f = tmp_path / "docks.json"
+    f.write_text(json.dumps(_with("resources", [{"name": "dock", "capacity": 1, "nodes": [1, 2]}])))
+    assert main(["solve", str(f), "--solver", "heuristic", "--time-limit", "0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'resources'" in err[0] and "Traceback" not in err[0]
