@@ -53,7 +53,7 @@ FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
 #: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
-#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp`` → ``api`` → the package itself.
+#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop"),
     ("params", "lns.params", "cpsat.params"),
@@ -63,7 +63,7 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("cpsat",),
     ("lns",),
     ("milp_model",),
-    ("brute", "milp"),
+    ("brute", "milp", "idle"),
     ("api",),
     ("",),
 )

@@ -110,6 +110,8 @@ def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
         if int(v) not in named:
             out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot that may serve it reaches it "
                                                  "inside its window and is back at the depot by l_0"))
+    if instance.robots_may_idle:
+        return out  # a robot without a node of its own stays at the depot
     from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a mixed fleet
     from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
 
@@ -180,7 +182,7 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
 
     Conflict pairs among the kept nodes are kept, with the instance's conflict model as
     metadata (or ``pairs`` in the original numbering, without a model); the number of robots
-    becomes ``min(K, m)`` (every robot must serve a node).
+    becomes ``min(K, m)`` (every robot must serve a node; K when robots may idle).
     """
     keep = np.asarray(nodes, dtype=int)
     new_id = np.zeros(instance.n + 1, dtype=int)
@@ -189,16 +191,17 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
     mask = (new_id[src[:, 0]] > 0) & (new_id[src[:, 1]] > 0) if len(src) else np.zeros(0, bool)
     sub_pairs = new_id[src[mask]] if len(src) else np.zeros((0, 2), int)
     win = instance.windows if windows is None else windows
+    robots = instance.robots if instance.robots_may_idle else min(instance.robots, len(keep))
     fleet = None
-    if instance.fleet is not None:  # the first min(K, m) robots, their tasks renumbered
+    if instance.fleet is not None:  # the first ``robots`` robots, their tasks renumbered
         fleet = tuple(replace(rob, tasks=None if rob.tasks is None else tuple(
-            int(new_id[v]) for v in rob.tasks if new_id[v] > 0)) for rob in instance.fleet[:min(instance.robots,
-                                                                                             len(keep))])
+            int(new_id[v]) for v in rob.tasks if new_id[v] > 0)) for rob in instance.fleet[:robots])
     return Instance(
         xy=instance.xy[keep - 1], service=instance.service[keep - 1], windows=win[keep - 1],
-        depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=min(instance.robots, len(keep)),
+        depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=robots,
         speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
         conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
         task_names=None if instance.task_names is None else tuple(instance.task_names[v - 1] for v in keep),
+        robots_may_idle=instance.robots_may_idle,
     )

@@ -105,7 +105,8 @@ class Instance:
         depot_xy: ``[2]``, metres.
         depot_window: ``[2]``, seconds — ``[e_0, l_0]``: all robots leave at ``e_0`` and must be
             back by ``l_0``.
-        robots: number of robots K (each must serve at least one node, paper p1).
+        robots: number of robots K (each must serve at least one node, paper p1, unless
+            ``robots_may_idle``).
         speed: robot speed v, m/s (``T_ij = D_ij / v``).
         network: the mmWave network, or ``None`` for a plain routing instance (no rates).
         conflict_spec: metadata: ``{"model": name, ...params}``, the conflict model the pairs came
@@ -130,6 +131,8 @@ class Instance:
         late_weight: ``[n]`` cost per second late of soft windows, or ``None`` (all hard).
         task_names: one label per visit node (``""``: unnamed; a floor station or an order line),
             or ``None``: shown by plans, pages, orders and the service (``docs/formats.md``).
+        robots_may_idle: lifts the paper's every-robot rule (p1): a robot may serve no node and
+            stay at the depot (its route is empty), and K may exceed n (``docs/formats.md``).
     """
 
     xy: np.ndarray
@@ -148,6 +151,7 @@ class Instance:
     fleet: tuple[Robot, ...] | None = None
     late_weight: np.ndarray | None = None
     task_names: tuple[str, ...] | None = None
+    robots_may_idle: bool = False
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -171,7 +175,10 @@ class Instance:
         depot_xy = finite_array(self.depot_xy, (2,), "depot_xy_m")
         dw = finite_array(self.depot_window, (2,), "depot_window_s")
         _check_window_order(dw.reshape(1, 2), "depot_window_s")
-        robots, speed = _check_fleet(self.robots, self.speed, n)
+        if not isinstance(self.robots_may_idle, (bool, np.bool_)):
+            raise InstanceError("robots_may_idle", f"must be true or false, got {short_repr(self.robots_may_idle)}")
+        object.__setattr__(self, "robots_may_idle", bool(self.robots_may_idle))
+        robots, speed = _check_fleet(self.robots, self.speed, n, self.robots_may_idle)
         if not isinstance(self.allow_wait, (bool, np.bool_)):
             raise InstanceError("allow_wait", f"must be true or false, got {short_repr(self.allow_wait)}")
         if self.network is not None and not isinstance(self.network, Network):
@@ -429,7 +436,7 @@ class Instance:
             for name in (
                 "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
                 "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model", "fleet",
-                "late_weight", "task_names",
+                "late_weight", "task_names", "robots_may_idle",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -548,6 +555,7 @@ def generate(
     depot_xy: ArrayLike | None = None,
     allow_wait: bool = False,
     channel: str | None = None,
+    robots_may_idle: bool = False,
 ) -> Instance:
     """A seeded random instance of scenario A or B (SPEC §3).
 
@@ -555,7 +563,8 @@ def generate(
     all cells; the same seed gives the same instance. The network defaults to the paper's
     three cells; the depot to the network's junction. ``channel`` (``sinr`` conflicts only): the
     propagation model of the mean path gain, a spec of
-    :func:`~beamroute.channel_models.parse_channel` (default the paper's).
+    :func:`~beamroute.channel_models.parse_channel` (default the paper's). ``robots_may_idle``:
+    lift the every-robot rule p1 (:class:`Instance`; then ``robots`` may exceed ``nodes``).
     """
     if scenario not in ("A", "B"):
         raise InstanceError("scenario", f"unknown scenario {scenario!r}; use 'A' (collision area) or 'B' (all cells)")
@@ -582,4 +591,5 @@ def generate(
         conflicts=model_pairs(spec, net, xy),
         allow_wait=allow_wait,
         name=f"{scenario}-n{nodes}-k{robots}-s{seed if isinstance(seed, int) else 'seq'}",
+        robots_may_idle=robots_may_idle,
     )

@@ -162,15 +162,17 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
         raise InstanceError(field_name, exc.reason) from None
 
 
-def _check_fleet(robots: Any, speed: Any, n: int) -> tuple[int, float]:
-    """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1), a positive finite speed."""
+def _check_fleet(robots: Any, speed: Any, n: int, may_idle: bool = False) -> tuple[int, float]:
+    """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1; any K ≥ 1 when robots may
+    idle), a positive finite speed."""
     robots = size(whole(robots, "robots", lo=1, error=InstanceError), "robots", MAX_ROBOTS, "robots",
                   error=InstanceError)
-    if robots > n:
+    if robots > n and not may_idle:
         raise InstanceError(
             "robots",
             f"{robots} robots but only {n} visit nodes; every robot must serve at least one node "
-            "(paper p1), so use at most as many robots as nodes",
+            "(paper p1), so use at most as many robots as nodes, or let robots idle (robots_may_idle: true, "
+            "--allow-idle)",
         )
     return robots, positive(speed, "speed_mps", "speed in m/s", error=InstanceError)
 

@@ -123,8 +123,8 @@ class MatrixTravel:
         return f"matrix of seconds, closure {self.closure}"
 
     def restrict(self, keep: ArrayLike) -> MatrixTravel:
-        """The model on visit nodes ``keep`` (1-based, in order): the travel among them as in
-        this model (after the closure, which a restriction keeps)."""
+        """The model on visit nodes ``keep`` (1-based, in order; 0: a node at the depot): the
+        travel among them as in this model (after the closure, which a restriction keeps)."""
         idx = np.r_[0, np.asarray(keep, dtype=np.int64)]
         M = self.closed() if self.closure == "shortest_path" else self.matrix
         return MatrixTravel(np.array(M)[np.ix_(idx, idx)], self.closure)
@@ -268,8 +268,10 @@ class GraphTravel:
         return self.graph.path_through(stops, float(speed))
 
     def restrict(self, keep: ArrayLike) -> GraphTravel:
-        """The model on visit nodes ``keep`` (1-based, in order)."""
-        return GraphTravel(self.graph, self.node_vertex[np.asarray(keep, dtype=np.int64) - 1], self.depot_vertex)
+        """The model on visit nodes ``keep`` (1-based, in order; 0: a node on the depot's vertex)."""
+        keep = np.asarray(keep, dtype=np.int64)
+        vertex = np.where(keep > 0, np.asarray(self.node_vertex)[np.maximum(keep, 1) - 1], self.depot_vertex)
+        return GraphTravel(self.graph, vertex, self.depot_vertex)
 
 
 #: A travel model object (``None`` on an instance: euclidean).

@@ -16,7 +16,7 @@ from conftest import examples
 
 BASE = instance_to_dict(br.generate("A", nodes=5, robots=2, seed=2))
 WHERE = {"resources": "instance", "chargers": "instance", "pickup_delivery": "instance",
-         "robots_may_idle": "instance", "robot_defaults": "instance", "battery": "fleet", "penalty_s": "nodes",
+         "robot_defaults": "instance", "battery": "fleet", "penalty_s": "nodes",
          "priority": "nodes"}
 
 
@@ -44,11 +44,6 @@ def test_a_rule_field_is_refused_naming_its_path(key, value):
         instance_from_dict(_with(key, value))
     field = {"instance": key, "nodes": f"nodes[3].{key}", "fleet": f"fleet[1].{key}"}[WHERE[key]]
     assert exc.value.field == field and "remove the field" in str(exc.value)
-
-
-def test_robots_may_idle_false_is_the_papers_rule_and_reads():
-    inst = instance_from_dict(_with("robots_may_idle", False))
-    assert inst.n == 5
 
 
 def test_the_cli_exits_2_on_a_resource_before_solving(tmp_path, capsys):

@@ -110,6 +110,9 @@ def _generate_cmd(
     horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
                                          help="Window and depot window [0, H] s (default 300)."),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
+    allow_idle: bool = typer.Option(False, "--allow-idle/--no-idle",
+                                    help="Let robots serve nothing and stay at the depot (lifts the paper's "
+                                         "every-robot rule; more robots than tasks)."),
     out: Path = out_option("Instance file to write (JSON; - for standard output)."),
     channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]",
                                        help="With --conflicts sinr: the channel model of the mean path gain "
@@ -134,7 +137,7 @@ def _generate_cmd(
             parse_channel_option(channel)  # a bad spec: one line naming --channel
             kwargs["channel"] = channel
         params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service_s, "speed_mps": speed,
-                  **kwargs}
+                  "robots_may_idle": allow_idle, **kwargs}
         if floor is not None:
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
             inst = generate_on_floor(floor, robots, tasks=tasks, random_tasks=random_tasks, level=level, depot=depot,
@@ -201,15 +204,17 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
 
 def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
              robots: int | None, allow_wait: bool | None, conflicts: ConflictModel | None,
-             max_route_duration: float | None) -> Instance:
+             max_route_duration: float | None, allow_idle: bool | None = None) -> Instance:
     """The instance solved: read or generated, with the command line's overrides applied (so the
     solution file embeds exactly the problem solved)."""
     if scenario is not None:
-        inst = generate(scenario.value, nodes, robots or DEFAULTS.robots, seed)
+        inst = generate(scenario.value, nodes, robots or DEFAULTS.robots, seed, robots_may_idle=bool(allow_idle))
     else:
         assert file is not None  # _solve_cmd asks for FILE or --scenario
         inst = load_instance(file, fmt, robots)
     changes: dict[str, Any] = {}
+    if allow_idle is not None and allow_idle != inst.robots_may_idle:
+        changes["robots_may_idle"] = allow_idle
     if robots is not None and robots != inst.robots:
         changes["robots"] = robots
     if allow_wait is not None and allow_wait != inst.allow_wait:
@@ -264,6 +269,9 @@ def _solve_cmd(
     nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="With --scenario: number of visit nodes."),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (overrides the file)."),
     allow_wait: bool | None = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
+    allow_idle: bool | None = typer.Option(None, "--allow-idle/--no-idle",
+                                           help="Override the file's idle rule: robots may serve nothing and stay "
+                                                "at the depot (robots_may_idle)."),
     conflicts: ConflictModel | None = typer.Option(None, "--conflicts",
                                                    help="Recompute the conflict pairs with this model."),
     objective: ObjectiveKind = objective_option(),
@@ -292,7 +300,8 @@ def _solve_cmd(
         check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
                       inputs=[file, params_file, radio_map_file])
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
-        inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration)
+        inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration,
+                        allow_idle)
         rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
         goal = objective_from_options(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:

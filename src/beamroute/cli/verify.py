@@ -79,7 +79,9 @@ def validate_cmd(
                       "robot's resume point" + (", no collisions" if as_scheme == "ca" else "")
                       + ", stated numbers match the shift")
     else:
-        console.print("valid: every node once, every robot used, times consistent"
+        idle = sum(not r for r in sol.plan.routes)
+        robots = f"{idle} robot(s) idle (robots may idle)" if sol.instance.robots_may_idle else "every robot used"
+        console.print(f"valid: every node once, {robots}, times consistent"
                       + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
         if sol.objective_spec.kind == "rate_aware":
             _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))

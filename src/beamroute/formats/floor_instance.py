@@ -187,6 +187,7 @@ def floor_instance(
     allow_wait: bool = False,
     name: str | None = None,
     channel: str | None = None,
+    robots_may_idle: bool = False,
 ) -> Instance:
     """An instance on ``floor`` (see the module docstring).
 
@@ -199,7 +200,7 @@ def floor_instance(
         bs_xy: ``[B, 2]`` base stations, metres; default :func:`hex_cover` of the floor.
         cell_side: hexagon side ``l``, metres; default :func:`default_cell_side`.
         beams, conflicts, threshold_db, service_s, window_s, depot_window_s, speed_mps,
-        allow_wait, channel: as for :func:`beamroute.instance.generate`.
+        allow_wait, channel, robots_may_idle: as for :func:`beamroute.instance.generate`.
 
     Raises:
         FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
@@ -208,7 +209,8 @@ def floor_instance(
     """
     if random_tasks is not None:
         random_tasks = whole(random_tasks, "random_tasks", lo=1, error=FloorOptionError)
-    common: dict[str, Any] = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait}
+    common: dict[str, Any] = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait,
+                              "robots_may_idle": robots_may_idle}
     if isinstance(floor, FloorMatrix):
         if bs_xy is not None or cell_side is not None:
             raise FloorOptionError("bs_xy" if bs_xy is not None else "cell_side",

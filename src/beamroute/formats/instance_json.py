@@ -62,18 +62,17 @@ __all__ = [
 INSTANCE_FORMAT = "beamroute.instance/1"
 
 _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-               "conflicts", "allow_wait", "travel", "fleet"}
+               "conflicts", "allow_wait", "travel", "fleet", "robots_may_idle"}
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 #: fields of planning rules this version does not implement (docs/formats.md, "Rules not yet
 #: planned"): a plan that ignored one could break it while the run said it succeeded, so a file
-#: that carries one is refused, not warned about. ``robots_may_idle: false`` is the paper's rule.
+#: that carries one is refused, not warned about.
 UNPLANNED_RULES: dict[str, str] = {
     "resources": "shared resources (at most `capacity` overlapping services of their nodes)",
     "chargers": "chargers and charging stops",
     "pickup_delivery": "pickup–delivery pairs",
-    "robots_may_idle": "robots that may idle (only false, the paper's every-robot rule, is planned)",
     "robot_defaults": "robot defaults such as batteries",
     "battery": "batteries and their energy reserve",
     "penalty_s": "optional tasks dropped at a penalty",
@@ -179,6 +178,7 @@ def instance_to_dict(instance: Instance) -> dict:
         "conflicts": _conflicts_to_dict(instance),
         "allow_wait": instance.allow_wait,
         **({"fleet": fleet_to_list(instance)} if instance.fleet is not None else {}),
+        **({"robots_may_idle": True} if instance.robots_may_idle else {}),
     }
     if travel is not None:
         out["travel"] = travel
@@ -305,6 +305,7 @@ def instance_from_dict(data: Any) -> Instance:
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
         allow_wait=data.get("allow_wait", False), name=name, travel_model=travel,
         fleet=fleet, late_weight=_late_weights(data["nodes"]), task_names=_task_names(data["nodes"]),
+        robots_may_idle=data.get("robots_may_idle", False),
     )
 
 
@@ -384,13 +385,11 @@ def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
     """Warn about fields the format does not know — after refusing one of
     :data:`UNPLANNED_RULES`, which would change what a valid plan is."""
     for key in sorted(set(data) & set(UNPLANNED_RULES)):
-        if key == "robots_may_idle" and data[key] is False:
-            continue
         at = key if where == "instance" else f"{where}.{key}"
         raise InstanceError(at, f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
                                 "could break the rule while the run reports success; remove the field to plan "
                                 "without it")
-    extra = sorted(set(data) - known - {"robots_may_idle"})
+    extra = sorted(set(data) - known)
     if extra:
         warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
 

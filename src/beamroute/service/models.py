@@ -53,6 +53,7 @@ class InstanceDoc(_Doc):
     allow_wait: bool | None = None
     travel: dict[str, Any] | None = None
     fleet: list[dict[str, Any]] | None = None
+    robots_may_idle: bool | None = None
 
 
 class EventDoc(_Doc):

@@ -21,6 +21,7 @@ from ..instance import Instance
 from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
+from .idle import slotted_routes, with_idle_slots, without_idle_slots
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
@@ -69,6 +70,11 @@ def solve(
     name = "auto" if portfolio else resolve_engine(solver)
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
+    if instance.robots_may_idle:  # one exact reduction to the paper's every-robot rule, for every engine
+        if opts.initial is not None:
+            opts = dataclasses.replace(opts, initial=slotted_routes(opts.initial, instance.n))
+        result = solve(with_idle_slots(instance), scheme, solver, opts, params=params)
+        return check_result(instance, without_idle_slots(result, instance))
     check_request(registry.HEURISTIC if portfolio else name, instance, scheme, opts)
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:

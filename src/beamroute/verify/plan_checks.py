@@ -55,7 +55,8 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     ``tol`` (seconds; not accumulated along a route). Windows, returns and collisions are judged
     on the recomputed times. Checks (paper constraints in brackets):
 
-    * every robot has exactly one route and serves at least one node [p1, p2]; route k is robot
+    * every robot has exactly one route and serves at least one node [p1, p2] (an empty route
+      when ``robots_may_idle``: the robot stays at the depot); route k is robot
       k's: only nodes it may serve (mixed fleets, ``docs/fleet.md``), timed at its own speed
       from its own start;
     * each visit node is served exactly once [p3];
@@ -92,7 +93,7 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
         out.append(Violation("robots", f"plan has {plan.n_robots} routes but the instance has {K} robots"))
     seen = np.zeros(n + 1, dtype=int)
     for k, r in enumerate(plan.routes):
-        if len(r) == 0:
+        if len(r) == 0 and not instance.robots_may_idle:
             out.append(Violation("robots", f"robot {k + 1} serves no node (every robot must serve one, p1)"))
         for v in r:
             if 1 <= v <= n:
