@@ -160,7 +160,21 @@ def _generate_cmd(
 generate_cmd = app.command("generate")(add_aliases(_generate_cmd, SERVICE_ALIASES[:1]))
 
 
-def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
+def no_plan_hint(ran: str, result: Result, n: int) -> str:
+    """The hint after a run of ``--solver ran`` ended with no plan in its time: a longer time
+    limit, and the engines that would bring something new (:func:`~beamroute.solvers.registry.
+    fallbacks`): never ``ran`` nor an engine the portfolio already ran."""
+    done = {ran, *(ph.engine for ph in getattr(result.stats, "phases", ()))}
+    others = registry.fallbacks(done, n)
+    text = "no plan in the time given: raise --time-limit"
+    if others:
+        text += ", or use " + " or ".join(f"--solver {name}" for name in others)
+    if not any(registry.offers(name, lambda c: c.proves_optimality) for name in done):
+        text += f" ({' / '.join(sorted(done))} proves no infeasibility: no plan found is not a proof there is none)"
+    return text
+
+
+def _print_result(inst: Instance, result: Result, ev: Evaluation | None, ran: str = "auto") -> None:
     engine = f"{result.solver} {result.solver_version}".strip()
     console.print(f"status     {result.status.value}   ({engine})")
     if result.message:
@@ -172,10 +186,7 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
     if result.plan is None:
         if result.status is Status.TIME_LIMIT_NO_SOLUTION:
-            anytime = [n for n, e in registry.ENGINES.items() if not e.capabilities.proves_optimality]
-            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a first "
-                          "plan in about a second, then an exact proof where it is within reach)"
-                          + "".join(f" or --solver {n}" for n in anytime))
+            console.print(f"hint       {no_plan_hint(ran, result, inst.n)}")
         return
     console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
     table = Table(title=None, show_edge=False, pad_edge=False)
@@ -307,7 +318,7 @@ def _solve_cmd(
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     # with --json -, standard output holds the solution file and nothing else
     with contextlib.redirect_stdout(sys.stderr) if is_stdout(json_out) else contextlib.nullcontext():
-        _print_result(inst, result, ev)
+        _print_result(inst, result, ev, engine)
         for path in written:
             console.print(f"wrote {path}")
         OUTPUTS_DONE.set()

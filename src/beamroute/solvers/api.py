@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,7 +23,7 @@ from ..plan import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
-from .registry import ENGINES, check_request, engine, params_for, resolve_engine
+from .registry import ENGINES, check_load, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 from .stop import MaxRuntime
 
@@ -63,13 +64,22 @@ def solve(
 
     Raises:
         SolveError: an unknown engine, scheme, option or knob, or a request the engine's
-            capabilities do not cover (e.g. ``brute`` on more than 7 nodes).
+            capabilities do not cover (e.g. ``brute`` on more than 7 nodes), or one whose memory
+            estimate cannot fit this machine (:func:`~beamroute.solvers.registry.check_load`).
+
+    Warns:
+        LoadWarning: before the run, a request beyond the engine's reach or memory comfort
+            (e.g. ``milp`` at n = 500), with the memory it will need and the engines that fit.
     """
     portfolio = solver == "auto" and params is None
     name = "auto" if portfolio else resolve_engine(solver)
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
     check_request(registry.HEURISTIC if portfolio else name, instance, scheme, opts)
+    if not portfolio:  # before anything is built: too large a request warns, one that cannot fit is refused
+        load = check_load(name, instance, scheme, opts)
+        if load is not None:
+            warnings.warn(load, stacklevel=2)
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)

@@ -19,6 +19,7 @@ from .bounds import time_magnitude
 from .milp_model import MilpModel, build_milp
 from .options import PROGRESS_EVERY_S, ProgressEvent, SolveError, SolveOptions
 from .params import MILPParams
+from .registry import HEURISTIC
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from .runner import STOP_GRACE_S, run_interruptible, stop_grace
 
@@ -100,7 +101,7 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     big = time_magnitude(instance)
     if not big <= MAX_SECONDS:
         raise SolveError(f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
-                         f"big-M rows' range of {MAX_SECONDS:g} s; use the heuristic engine")
+                         f"big-M rows' range of {MAX_SECONDS:g} s; use the {HEURISTIC} engine")
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, options.objective)
     h = _highs_for(model, options, params)

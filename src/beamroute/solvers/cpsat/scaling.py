@@ -13,6 +13,7 @@ from ...instance import Instance
 from ...objective import Objective
 from ..bounds import time_magnitude
 from ..options import SolveError
+from ..registry import HEURISTIC
 from ..result import OPTIMAL_GAP
 
 __all__ = ["CHECK_TOL", "COST_SCALE", "MIN_GAIN", "MIN_IMPROVEMENT", "OPTIMAL_REL_GAP", "SNAP", "TIME_SCALE"]
@@ -43,7 +44,7 @@ def check_range(ins: Instance) -> None:
     big = time_magnitude(ins)
     if not big * max(TIME_SCALE, COST_SCALE) <= MAX_UNITS:
         raise SolveError(f"cpsat: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed "
-                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use the heuristic engine")
+                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use the {HEURISTIC} engine")
 
 
 # ---------------------------------------------------------------------- data
