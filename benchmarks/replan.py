@@ -1,4 +1,4 @@
-"""Re-plan latency (issue 16): how long ``beamroute.operations.replan`` takes after one event.
+"""Re-plan latency: how long ``beamroute.operations.replan`` takes after one event.
 
 For each size (``--sizes n:K``, scenario B on hex_grid(1) = 7 cells, windows and depot window
 ``[0, --horizon]``) the plan is made once with the heuristic (``--plan-time`` s), then
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from beamroute import generate, hex_grid, solve
-from beamroute.io import write_solution
+from beamroute.formats import write_solution
 from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
 
 KINDS = ("new_task", "delay", "robot_down", "robot_up", "cancel_task", "window")

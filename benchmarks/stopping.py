@@ -1,4 +1,4 @@
-"""Stopping (issue 14): does every engine honour ``--time-limit`` and Ctrl-C?
+"""Stopping: does every engine honour ``--time-limit`` and Ctrl-C?
 
 For each engine on a seeded scenario-A instance (n = 300, K = 3, horizon 5000 s; ``brute`` at
 n = 7, K = 2, default windows), MP-CA, ``threads=1``:
@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from beamroute import generate, solve
-from beamroute.io import write_instance
+from beamroute.formats import write_instance
 
 ENGINES = ("milp", "cpsat", "heuristic", "brute")
 
@@ -45,7 +45,7 @@ def _instance(engine: str, n: int, seed: int):
 _CHILD = """
 import json, sys, time
 from beamroute import solve
-from beamroute.io import read_instance
+from beamroute.formats import read_instance
 from beamroute.solvers.registry import engine
 inst = read_instance(sys.argv[1])
 t_import = time.perf_counter()

@@ -1,5 +1,5 @@
 """Every output of every command: preflighted before any work, written whole or not at all,
-``-`` for standard output, modes from the umask, memory refused before allocating (issue 14)."""
+``-`` for standard output, modes from the umask, memory refused before allocating."""
 
 import errno
 import json
@@ -18,7 +18,7 @@ from beamroute.cli import main
 from beamroute.cli.common import Output, available_memory, check_outputs
 from beamroute.evaluate import evaluation_memory
 from beamroute.experiments.config import SweepConfig, sweep_memory
-from beamroute.io import atomic, read_instance, read_solution, write_instance, write_solution
+from beamroute.formats import atomic, read_instance, read_solution, write_instance, write_solution
 from beamroute.plotting import plot_plan, save_figure
 from beamroute.plotting.animation import mp4_available
 from full_disk import FullDisk

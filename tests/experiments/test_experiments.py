@@ -1,4 +1,4 @@
-"""`beamroute reproduce` and the experiments package (issue #3): small sweeps end to end,
+"""`beamroute reproduce` and the experiments package: small sweeps end to end,
 resumption after deleted task files and after SIGKILL, the Dask executor, the CUA tie-break,
 and the report's numbers against the CSV."""
 
@@ -22,7 +22,8 @@ from beamroute.experiments import worker as worker_mod
 from beamroute.experiments.config import Task, instance_seed
 from beamroute.experiments.runner import TIMING_COLUMNS, SerialExecutor
 from beamroute.experiments.worker import build_instance, canonical_routes, reversal_variants
-from beamroute.plan import Plan, validate
+from beamroute.plan import Plan
+from beamroute.verify.plan_checks import validate
 
 SMALL = dict(runs=2, sizes=(5, 6), solver="brute")
 

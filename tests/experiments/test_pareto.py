@@ -1,4 +1,4 @@
-"""``beamroute pareto`` (issue 17): the front is non-dominated, every plan validates, the rates
+"""``beamroute pareto``: the front is non-dominated, every plan validates, the rates
 are those of an independent re-evaluation, the best rate is at least MP-CA's."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from hypothesis import strategies as st
 from beamroute.cli import main
 from beamroute.evaluate import evaluate
 from beamroute.experiments.pareto import FRONT_COLUMNS, ParetoSettings, non_dominated, pareto, write_front
+from beamroute.formats import read_solution, write_instance
 from beamroute.instance import generate
-from beamroute.io import read_solution, write_instance
-from beamroute.io.solution_json import solution_violations
-from beamroute.plan import validate
+from beamroute.verify.claims import solution_violations
+from beamroute.verify.plan_checks import validate
 from conftest import examples
 
 

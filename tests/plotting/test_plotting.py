@@ -1,4 +1,4 @@
-"""Figures, animations and the ``animate`` command (issue #7).
+"""Figures, animations and the ``animate`` command.
 
 Figures are checked through their artists (found by ``gid``), not by pixels; the animation
 test reads the written GIF back and looks for red (the collision colour, used for nothing
@@ -27,7 +27,7 @@ from PIL import Image  # noqa: E402
 
 from beamroute import Plan, collisions, generate, hex_grid, three_cell  # noqa: E402
 from beamroute.cli import main  # noqa: E402
-from beamroute.io import write_solution  # noqa: E402
+from beamroute.formats import write_solution  # noqa: E402
 from beamroute.plotting import (  # noqa: E402
     animate,
     frame_times,

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from ..io.atomic import atomic_write_text
+from ..formats.atomic import atomic_write_text
 from .config import NETWORK_DEFAULTS, SweepConfig, Task
 from .worker import _THREAD_VARS, limit_threads, run_task
 

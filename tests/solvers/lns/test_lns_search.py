@@ -1,4 +1,4 @@
-"""The LNS heuristic end to end (issue 5): validity, optimality cross-checks, determinism, scale."""
+"""The LNS heuristic end to end: validity, optimality cross-checks, determinism, scale."""
 
 from __future__ import annotations
 
@@ -15,14 +15,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from beamroute.cli import main
+from beamroute.formats import write_instance
 from beamroute.instance import generate
-from beamroute.io import write_instance
 from beamroute.network import hex_grid
-from beamroute.plan import collisions, validate
+from beamroute.plan import collisions
 from beamroute.solvers import SolveError, solve
 from beamroute.solvers.lns.params import DEFAULT_ITERATIONS, LNSParams
 from beamroute.solvers.lns.search import LNSStats
 from beamroute.solvers.result import OPTIMAL_GAP, Status, Termination
+from beamroute.verify.plan_checks import validate
 from conftest import examples
 
 
