@@ -52,13 +52,14 @@ LAYERS: dict[str, int] = {
 FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
-#: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
+#: ``params``, ``lns/params``, ``cpsat/params``, ``footprint`` → ``registry`` → ``assignment``,
+#: ``load`` → ``bounds`` → ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop"),
-    ("params", "lns.params", "cpsat.params"),
+    ("params", "lns.params", "cpsat.params", "footprint"),
     ("registry",),
-    ("assignment",),
+    ("assignment", "load"),
     ("bounds",),
     ("cpsat",),
     ("lns",),

@@ -139,7 +139,7 @@ def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsy
     assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json"),
                  "--solver", "milp"]) == 2
     err = capsys.readouterr().err
-    assert "milp engine cannot re-plan" in err and "--solver cpsat" in err
+    assert "milp engine cannot re-plan" in err and "may start before 0: cpsat, heuristic" in err
     assert not (tmp_path / "x.json").exists()
     assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
                  "--solver", "cpsat", "--time-limit", "2"]) == 0

@@ -16,6 +16,7 @@ from ..operations.served import evaluate_served
 from ..plan import Plan
 from ..plotting.page import DEFAULT_FRAMES, PlanView
 from ..plotting.page_html import plan_page
+from ..solvers.load import engines_named, fallbacks
 from .app import app, fail
 from .common import Interference, Output, check_outputs, emit_text, is_stdout
 from .solve_options import interference_option
@@ -52,8 +53,9 @@ def _rates(inst: Instance, plan: Plan, seed: int, interference: str) -> tuple[np
 def _read(path: Path) -> Solution:
     sol = read_solution(path)
     if sol.plan is None:
+        others = "".join(f" or --solver {name}" for name in fallbacks(engines_named(sol.solver), sol.instance.n))
         raise fail(f"{path} has no routes to show (status {sol.status.value}); solve it again with a longer "
-                   "--time-limit or --solver auto")
+                   f"--time-limit{others}")
     refuse_invalid(sol, path, "show")  # the one validator: a re-planned file is judged as a re-plan
     return sol
 

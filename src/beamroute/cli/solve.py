@@ -26,8 +26,9 @@ from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
-from ..solvers import SolveError, registry, solve, with_max_route_duration
+from ..solvers import SolveError, solve, with_max_route_duration
 from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
+from ..solvers.load import engines_named, no_plan_advice
 from ..solvers.registry import SCHEMES
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
@@ -161,16 +162,19 @@ generate_cmd = app.command("generate")(add_aliases(_generate_cmd, SERVICE_ALIASE
 
 
 def no_plan_hint(ran: str, result: Result, n: int) -> str:
-    """The hint after a run of ``--solver ran`` ended with no plan in its time: a longer time
-    limit, and the engines that would bring something new (:func:`~beamroute.solvers.registry.
-    fallbacks`): never ``ran`` nor an engine the portfolio already ran."""
-    done = {ran, *(ph.engine for ph in getattr(result.stats, "phases", ()))}
-    others = registry.fallbacks(done, n)
+    """The hint after a run of ``--solver ran`` ended with no plan in its time
+    (:func:`~beamroute.solvers.load.no_plan_advice`): a longer time limit and the engines that
+    would bring something new, never ``ran`` nor an engine the portfolio already ran."""
+    done = {ran, *engines_named(result.solver), *(ph.engine for ph in getattr(result.stats, "phases", ()))}
+    advice = no_plan_advice(done, n)
     text = "no plan in the time given: raise --time-limit"
-    if others:
-        text += ", or use " + " or ".join(f"--solver {name}" for name in others)
-    if not any(registry.offers(name, lambda c: c.proves_optimality) for name in done):
-        text += f" ({' / '.join(sorted(done))} proves no infeasibility: no plan found is not a proof there is none)"
+    if advice.engines:
+        text += ", or use " + " or ".join(f"--solver {name}" for name in advice.engines)
+    elif advice.beyond:
+        text += " (no exact engine reaches n = " + f"{n}: " + ", ".join(
+            f"{name} up to {reach}" for name, reach in advice.beyond) + ")"
+    if not advice.exact_ran:
+        text += (f"; {' / '.join(advice.ran)} proves no infeasibility: no plan found is not a proof there is none")
     return text
 
 

@@ -175,7 +175,8 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     if opens < 0 and not registry.engine(name).capabilities.negative_times:  # e.g. the paper's MILP: t >= 0
         raise ReplanError(f"the {name} engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
                           f"problem opens at {opens:g} s (a re-plan before {2 * MIN_LEAD:g} s opens before 0); "
-                          f"use --solver {registry.engines_with(lambda c: c.negative_times, ran=name)}", bad_input=True)
+                          f"use an engine whose times may start before 0: "
+                          f"{registry.engines_with(lambda c: c.negative_times, ran=name)}", bad_input=True)
     kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}
     if warm and registry.engine(name).capabilities.initial:
         kw["initial"] = res.warm

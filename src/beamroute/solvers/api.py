@@ -22,8 +22,9 @@ from ..instance import Instance
 from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
+from .load import check_load
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
-from .registry import ENGINES, check_load, check_request, engine, params_for, resolve_engine
+from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 from .stop import MaxRuntime
 
@@ -65,7 +66,7 @@ def solve(
     Raises:
         SolveError: an unknown engine, scheme, option or knob, or a request the engine's
             capabilities do not cover (e.g. ``brute`` on more than 7 nodes), or one whose memory
-            estimate cannot fit this machine (:func:`~beamroute.solvers.registry.check_load`).
+            floor cannot fit this machine (:func:`~beamroute.solvers.load.check_load`).
 
     Warns:
         LoadWarning: before the run, a request beyond the engine's reach or memory comfort
@@ -76,10 +77,6 @@ def solve(
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
     check_request(registry.HEURISTIC if portfolio else name, instance, scheme, opts)
-    if not portfolio:  # before anything is built: too large a request warns, one that cannot fit is refused
-        load = check_load(name, instance, scheme, opts)
-        if load is not None:
-            warnings.warn(load, stacklevel=2)
     knobs = None if portfolio else params_for(name, params)
     if opts.max_route_duration is not None:
         instance = with_max_route_duration(instance, opts.max_route_duration)
@@ -92,6 +89,9 @@ def solve(
                           objective_spec=opts.objective)
     if portfolio:
         return check_result(instance, solve_auto(instance, scheme, opts))
+    load = check_load(name, instance, scheme, opts)  # before anything is built: warn, or refuse what cannot fit
+    if load is not None:
+        warnings.warn(load, stacklevel=2)
     result = engine(name).load()(instance, scheme, with_warm_start(name, opts), knobs)
     return check_result(instance, result)
 

@@ -2,22 +2,25 @@
 
 :func:`milp_size` counts the rows, columns and nonzeros of the paper's MILP
 (:mod:`.milp_model`) in closed form, from ``n``, ``K``, the conflict pairs and the objective,
-without building it (at n = 500 the model alone is millions of nonzeros). :func:`milp_memory`
-turns that into bytes, calibrated on this project's machine: peak resident memory of
-``--solver milp`` (HiGHS 1.x) above the process after import, scenario B, 3 robots, MP-CA —
+without building it (at n = 500 the model alone is millions of nonzeros); the tests check it
+equal to the built model's shape. :func:`milp_need` turns that into two memory figures,
+measured on this project's 2-core machine (HiGHS 1.x, one thread, resident memory above the
+process after import, scenario B, 3 robots, MP-CA; ``docs/engines.md``, "Refusals"):
 
-====  =========  ==========  ==================
- n    nonzeros   after 4 s   after 12 s
-====  =========  ==========  ==================
- 20      9 430     75 MiB     (proven in < 4 s)
- 40     37 270    145 MiB
- 80    148 210    195 MiB
-120    332 930    213 MiB     515 MiB
-====  =========  ==========  ==================
+====================  =========  ====================  ===============================
+ instance             nonzeros   model + first LP      later
+====================  =========  ====================  ===============================
+ n = 120, no wait       332 930   145–195 MiB (4 s)     515 MiB (12 s)
+ n = 300, waiting     1 626 790   0.65 GB (4–14 s)      1.76 GB (30 s)
+ n = 500, waiting     4 514 970   1.1 GB (4–12 s)       1.71 GB (60 s)
+ n = 500, no wait     5 765 470   —                     4.4 GB (46 s, measured for the issue)
+====================  =========  ====================  ===============================
 
-HiGHS's memory grows with its search tree, so the estimate is the 12-s rate
-(:data:`MILP_BYTES_PER_NONZERO` above :data:`MILP_BASE_BYTES`): the memory the model and its
-first seconds of search take, a floor for a long run, not a ceiling.
+* the *floor* (:data:`MILP_FLOOR_BYTES_PER_NONZERO`, the lowest early rate above): what the
+  model and its first LP take before any search, so a request whose floor cannot fit is refused;
+* the *estimate* (:data:`MILP_BYTES_PER_NONZERO`, the highest rate seen within a minute):
+  HiGHS's memory grows with its search tree, so this is what a run of a minute or so takes,
+  not a ceiling for a long run.
 """
 
 from __future__ import annotations
@@ -27,13 +30,28 @@ from dataclasses import dataclass
 from ..instance import Instance
 from ..objective import Objective
 
-__all__ = ["MilpSize", "milp_size", "milp_memory", "MILP_BYTES_PER_NONZERO", "MILP_BASE_BYTES"]
+__all__ = ["MilpSize", "Need", "milp_size", "milp_need", "MILP_BYTES_PER_NONZERO", "MILP_FLOOR_BYTES_PER_NONZERO",
+           "MILP_BASE_BYTES"]
 
-#: bytes of HiGHS's peak memory per nonzero of the MILP (n = 120 after 12 s: (515 − 75) MiB /
-#: 333 k nonzeros ≈ 1.4 kB; module docstring)
+#: bytes of HiGHS's memory per nonzero within its first minute (n = 120 after 12 s: (515 − 75)
+#: MiB / 333 k nonzeros ≈ 1.4 kB, the highest rate measured; module docstring)
 MILP_BYTES_PER_NONZERO = 1400
+#: bytes per nonzero the model and its first LP take before any search (n = 500 with waiting:
+#: (1.26 − 0.17) GB / 4.5 M nonzeros ≈ 240 B, the lowest rate measured; module docstring)
+MILP_FLOOR_BYTES_PER_NONZERO = 240
 #: bytes HiGHS takes for any model (n = 20: 75 MiB)
 MILP_BASE_BYTES = 75 * 2 ** 20
+
+
+@dataclass(frozen=True)
+class Need:
+    """What a request will take of an engine before it runs: ``floor`` bytes it cannot start
+    without, ``bytes`` it is estimated to hold in a run of a minute or so, and ``what`` in words
+    (the model's size)."""
+
+    floor: float
+    bytes: float
+    what: str
 
 
 @dataclass(frozen=True)
@@ -78,6 +96,9 @@ def milp_size(instance: Instance, scheme: str = "ca", objective: Objective | str
     return MilpSize(rows, cols, nnz)
 
 
-def milp_memory(size: MilpSize) -> float:
-    """Bytes HiGHS is estimated to hold for a model of ``size`` (module docstring)."""
-    return MILP_BASE_BYTES + MILP_BYTES_PER_NONZERO * size.nonzeros
+def milp_need(instance: Instance, scheme: str, objective: Objective | str = "travel_time") -> Need:
+    """The memory the MILP engine will take for this request (module docstring), from
+    :func:`milp_size` alone: nothing is built."""
+    size = milp_size(instance, scheme, objective)
+    return Need(MILP_BASE_BYTES + MILP_FLOOR_BYTES_PER_NONZERO * size.nonzeros,
+                MILP_BASE_BYTES + MILP_BYTES_PER_NONZERO * size.nonzeros, f"the MILP has {size}")

@@ -10,15 +10,14 @@ stay fast. Every entry has the signature ``(instance, scheme, options, params) -
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
 from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES, Objective
-from ..resources import MEMORY_SHARE, available_memory
 from .cpsat.params import CPSATParams
-from .footprint import milp_memory, milp_size
+from .footprint import Need, milp_need
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
 from .params import BruteParams, MILPParams
@@ -28,7 +27,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
            "available_engines", "resolve_engine", "engines_with", "on_a_fleet", "routing_relaxation", "HEURISTIC",
-           "offers", "fallbacks", "Need", "LoadWarning", "check_load", "WARN_MEMORY_SHARE"]
+           "offers"]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
 #: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
@@ -73,8 +72,8 @@ class Capabilities:
         warm_start: calls ``SolveOptions.warm_start`` (a short heuristic run, injected by
             :func:`~beamroute.solvers.api.solve`) when it has no plan and finding one is hard.
         reach: the most visit nodes it is expected to finish on in a short run (measured, see
-            ``docs/engines.md``); beyond it :func:`check_load` warns before the run and names the
-            engines that fit (``None``: no such limit).
+            ``docs/engines.md``, "Refusals"); beyond it :func:`~.load.check_load` warns before
+            the run and names the engines that fit (``None``: no such limit).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -97,24 +96,10 @@ class Capabilities:
 
 
 @dataclass(frozen=True)
-class Need:
-    """What a request will take of an engine: ``bytes`` of memory and ``what`` in words (the
-    model's size)."""
-
-    bytes: float
-    what: str
-
-
-def _milp_need(instance: Instance, scheme: str, objective: Objective) -> Need:
-    size = milp_size(instance, scheme, objective)
-    return Need(milp_memory(size), f"the MILP has {size}")
-
-
-@dataclass(frozen=True)
 class Engine:
     """An engine: its name, one line on what it is, capabilities, params class and entry;
-    ``need``: its memory estimate for a request, computed before anything is built (``None``:
-    the engine's memory is not the limit)."""
+    ``need``: its memory for a request, computed before anything is built (:mod:`.footprint`;
+    ``None``: the engine's memory is not the limit)."""
 
     name: str
     summary: str
@@ -146,7 +131,7 @@ ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("milp", "exact: the paper's MILP on HiGHS",
            Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True,
                         negative_times=False, reach=30), MILPParams,
-           "beamroute.solvers.milp:solve_milp", _milp_need),
+           "beamroute.solvers.milp:solve_milp", milp_need),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True,
                         iteration_limit=True), LNSParams,
@@ -221,19 +206,6 @@ def engines_with(test: Callable[[Capabilities], bool], ran: str | None = None) -
     return ", ".join(names) if names else "none"
 
 
-def fallbacks(ran: Iterable[str], n: int) -> list[str]:
-    """What else to try after the engines ``ran`` found no plan on ``n`` visit nodes: the other
-    anytime engines within their ``reach`` and ``max_nodes``, then ``auto`` when it did not run
-    and one of those is exact (it would bring a proof, not the same search again). Never an
-    engine of ``ran``."""
-    done = set(ran)
-    out = [name for name, e in ENGINES.items() if name not in done and e.capabilities.anytime
-           and all(limit is None or n <= limit for limit in (e.capabilities.reach, e.capabilities.max_nodes))]
-    if "auto" not in done and any(ENGINES[name].capabilities.proves_optimality for name in out):
-        out.append("auto")
-    return out
-
-
 def check_request(name: str, instance: Instance, scheme: str, options: SolveOptions) -> None:
     """Raise :class:`SolveError` if engine ``name`` cannot serve this request, naming the
     engines that can."""
@@ -282,77 +254,6 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
         raise SolveError(f"must be 1..{caps.max_threads}: solver {name!r} runs on at most {caps.max_threads} "
                          f"thread(s), got {options.threads}" + (f"; or use {', '.join(more)}" if more else ""),
                          field="threads")
-
-
-#: above this share of the available memory a run is warned about before it starts (above
-#: :data:`~beamroute.resources.MEMORY_SHARE` it is refused)
-WARN_MEMORY_SHARE = 0.25
-
-
-class LoadWarning(UserWarning):
-    """An engine was asked for more than it is expected to handle (``docs/engines.md``,
-    "Refusals"): ``engine``, the visit nodes ``n``, the estimated ``need_bytes`` and the
-    machine's ``available_bytes`` (``None`` when unknown) and the engines that ``fit``."""
-
-    def __init__(self, message: str, engine: str, n: int, need_bytes: float | None, available_bytes: int | None,
-                 fit: tuple[str, ...]) -> None:
-        super().__init__(message)
-        self.engine, self.n, self.need_bytes, self.available_bytes, self.fit = (engine, n, need_bytes,
-                                                                               available_bytes, fit)
-
-
-def _gib(nbytes: float) -> str:
-    return f"{nbytes / 2 ** 30:.3g} GiB"
-
-
-def _fitting(name: str, instance: Instance, scheme: str, options: SolveOptions, avail: int | None) -> tuple[str, ...]:
-    """The engines other than ``name`` that serve this request within their reach and memory,
-    then ``auto`` (the portfolio picks for itself)."""
-    out = []
-    for other, e in ENGINES.items():
-        caps = e.capabilities
-        if other == name or (caps.reach is not None and instance.n > caps.reach):
-            continue
-        try:
-            check_request(other, instance, scheme, options)
-        except SolveError:
-            continue
-        if e.need is not None and avail is not None and \
-                e.need(instance, scheme, options.objective).bytes > WARN_MEMORY_SHARE * avail:
-            continue
-        out.append(other)
-    return (*out, "auto")
-
-
-def check_load(name: str, instance: Instance, scheme: str, options: SolveOptions) -> LoadWarning | None:
-    """Before engine ``name`` starts: a :class:`LoadWarning` when the request is beyond its
-    ``reach`` or its memory estimate (``Engine.need``) is above :data:`WARN_MEMORY_SHARE` of the
-    available memory, ``None`` when it is within both. It says the memory it will need, the
-    memory the machine has and the engines that fit (never ``name``).
-
-    Raises:
-        SolveError: the estimate is above :data:`~beamroute.resources.MEMORY_SHARE` of the
-            available memory: the run cannot fit at all.
-    """
-    e = engine(name)
-    reach, n = e.capabilities.reach, instance.n
-    need = None if e.need is None else e.need(instance, scheme, options.objective)
-    avail = available_memory() if need is not None else None
-    heavy = need is not None and avail is not None and need.bytes > WARN_MEMORY_SHARE * avail
-    far = reach is not None and n > reach
-    if not (heavy or far):
-        return None
-    fit = _fitting(name, instance, scheme, options, avail)
-    parts = [f"solver {name!r} at n = {n} ({instance.robots} robot(s))"]
-    if need is not None:
-        has = "unknown" if avail is None else f"{_gib(avail)} available"
-        parts.append(f"{need.what}: it will need about {_gib(need.bytes)} of memory (this machine: {has})")
-    if far:
-        parts.append(f"beyond n = {reach} it is not expected to finish in a short run")
-    text = "; ".join(parts) + f"; use {' or '.join(fit)}"
-    if need is not None and avail is not None and need.bytes > MEMORY_SHARE * avail:
-        raise SolveError(f"{text} (it cannot fit: more than {MEMORY_SHARE:.0%} of the available memory)")
-    return LoadWarning(text, name, n, None if need is None else need.bytes, avail, fit)
 
 
 def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:
