@@ -211,3 +211,16 @@ def test_engines_named_reads_result_labels():
     assert engines_named("milp/precheck") == {"milp"}
     assert engines_named("milp-highs") == {"milp"}
     assert engines_named("heuristic-lns") == {"heuristic"}
+
+
+def test_report_on_a_file_without_routes_names_other_engines(tmp_path, capsys):
+    from beamroute.formats import write_instance
+
+    inst = write_instance(tmp_path / "two.json", line_instance([10.0, -10.0], robots=1, window=(10.0, 11.0)))
+    sol = tmp_path / "sol.json"
+    code, out, err = run_cli(["solve", str(inst), "--solver", "heuristic", "--time-limit", "0.3", "--quiet",
+                              "--json", str(sol)], capsys)
+    assert code == EXIT_NO_PLAN and "--solver heuristic" not in out, out
+    code, _, err = run_cli(["report", str(sol)], capsys)
+    one_line_error(code, err, "no routes", "--solver cpsat")
+    assert "--solver heuristic" not in err

@@ -66,6 +66,19 @@ _TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps",
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
+#: fields of planning rules this version does not implement (docs/formats.md, "Rules not yet
+#: planned"): a plan that ignored one could break it while the run said it succeeded, so a file
+#: that carries one is refused, not warned about. ``robots_may_idle: false`` is the paper's rule.
+UNPLANNED_RULES: dict[str, str] = {
+    "resources": "shared resources (at most `capacity` overlapping services of their nodes)",
+    "chargers": "chargers and charging stops",
+    "pickup_delivery": "pickup–delivery pairs",
+    "robots_may_idle": "robots that may idle (only false, the paper's every-robot rule, is planned)",
+    "robot_defaults": "robot defaults such as batteries",
+    "battery": "batteries and their energy reserve",
+    "penalty_s": "optional tasks dropped at a penalty",
+    "priority": "task priorities (optional tasks)",
+}
 
 
 # ------------------------------------------------------------------ text
@@ -175,6 +188,8 @@ def instance_to_dict(instance: Instance) -> dict:
 def _node_to_dict(instance: Instance, k: int) -> dict:
     node = {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
             "window_s": instance.windows[k].tolist()}
+    if instance.task_names is not None and instance.task_names[k]:
+        node["name"] = instance.task_names[k]
     vertex = node_vertex_name(instance, k)
     if vertex is not None:
         node["vertex"] = vertex
@@ -289,8 +304,16 @@ def instance_from_dict(data: Any) -> Instance:
         xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
         speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
         allow_wait=data.get("allow_wait", False), name=name, travel_model=travel,
-        fleet=fleet, late_weight=_late_weights(data["nodes"]),
+        fleet=fleet, late_weight=_late_weights(data["nodes"]), task_names=_task_names(data["nodes"]),
     )
+
+
+def _task_names(nodes: list) -> tuple[Any, ...] | None:
+    """``nodes[k].name`` (absent: ``""``, unnamed), or ``None`` when no node has one; checked
+    by :class:`Instance`."""
+    if not any(isinstance(node, Mapping) and "name" in node for node in nodes):
+        return None
+    return tuple(node.get("name", "") if isinstance(node, Mapping) else "" for node in nodes)
 
 
 def _late_weights(nodes: list) -> np.ndarray | None:
@@ -358,7 +381,16 @@ def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]
 
 
 def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
-    extra = sorted(set(data) - known)
+    """Warn about fields the format does not know — after refusing one of
+    :data:`UNPLANNED_RULES`, which would change what a valid plan is."""
+    for key in sorted(set(data) & set(UNPLANNED_RULES)):
+        if key == "robots_may_idle" and data[key] is False:
+            continue
+        at = key if where == "instance" else f"{where}.{key}"
+        raise InstanceError(at, f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
+                                "could break the rule while the run reports success; remove the field to plan "
+                                "without it")
+    extra = sorted(set(data) - known - {"robots_may_idle"})
     if extra:
         warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
 

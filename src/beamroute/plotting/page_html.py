@@ -9,6 +9,8 @@ import html
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from ..formats.atomic import atomic_write_text
 from ..instance import Instance
 from ..plan import collisions as find_collisions
@@ -56,12 +58,15 @@ def plotly_div(fig, div_id: str, include_plotlyjs: bool) -> str:
 def _task_table(instance: Instance, view: PlanView) -> str:
     rows = task_rows(instance, view)
     rate = view.rate_mbps is not None
-    head = ("<tr><th>node</th><th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
+    named = any(instance.task_label(v) for v in range(1, instance.n + 1))  # a task column only then
+    head = ("<tr><th>node</th>" + ("<th>task</th>" if named else "")
+            + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
             + ("<th>rate (Mbit/s)</th>" if rate else "") + "<th>collision</th></tr>")
     body = []
     for r in rows:
         cls = ' class="collides"' if r["collides"] else ""
-        body.append(f"<tr><td>{r['node']}</td><td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
+        task = f"<td>{html.escape(instance.task_label(r['node']))}</td>" if named else ""
+        body.append(f"<tr><td>{r['node']}</td>{task}<td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
                     f"<td>{r['arrival']:.2f}</td><td>{r['start']:.2f}</td><td>{r['robot']}</td>"
                     + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
                     + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>")
@@ -75,7 +80,7 @@ def _summary(instance: Instance, view: PlanView, details: dict[str, str] | None)
     items = {"travel": f"{plan.travel_time(instance):.3f} s", "makespan": f"{plan.makespan():.3f} s",
              "collisions": str(len(find_collisions(instance, plan)))}
     if view.rate_mbps is not None and len(view.rate_mbps):
-        items["overall rate"] = f"{float(view.rate_mbps.mean()):.1f} Mbit/s"
+        items["overall rate"] = f"{float(np.nanmean(view.rate_mbps)):.1f} Mbit/s"  # NaN: a cancelled task
     items.update(details or {})
     dl = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in items.items())
     return f"<div><h2>{html.escape(view.label)}</h2><dl class=\"summary\">{dl}</dl></div>"
