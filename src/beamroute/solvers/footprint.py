@@ -7,14 +7,15 @@ equal to the built model's shape. :func:`milp_need` turns that into two memory f
 measured on this project's 2-core machine (HiGHS 1.x, one thread, resident memory above the
 process after import, scenario B, 3 robots, MP-CA; ``docs/engines.md``, "Refusals"):
 
-====================  =========  ====================  ===============================
+====================  =========  ====================  =====================================
  instance             nonzeros   model + first LP      later
-====================  =========  ====================  ===============================
+====================  =========  ====================  =====================================
  n = 120, no wait       332 930   145–195 MiB (4 s)     515 MiB (12 s)
  n = 300, waiting     1 626 790   0.65 GB (4–14 s)      1.76 GB (30 s)
  n = 500, waiting     4 514 970   1.1 GB (4–12 s)       1.71 GB (60 s)
  n = 500, no wait     5 765 470   —                     4.4 GB (46 s, measured for the issue)
-====================  =========  ====================  ===============================
+ n = 500, no wait     5 765 470   1.27 GiB (8 s)        1.68 GiB (48 s; horizon 20 000 s)
+====================  =========  ====================  =====================================
 
 * the *floor* (:data:`MILP_FLOOR_BYTES_PER_NONZERO`, the lowest early rate above): what the
   model and its first LP take before any search, so a request whose floor cannot fit is refused;
