@@ -26,8 +26,9 @@ from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
-from ..solvers import SolveError, registry, solve, with_max_route_duration
+from ..solvers import SolveError, solve, with_max_route_duration
 from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
+from ..solvers.load import engines_named, no_plan_advice
 from ..solvers.registry import SCHEMES
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
@@ -163,7 +164,24 @@ def _generate_cmd(
 generate_cmd = app.command("generate")(add_aliases(_generate_cmd, SERVICE_ALIASES[:1]))
 
 
-def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None:
+def no_plan_hint(ran: str, result: Result, n: int) -> str:
+    """The hint after a run of ``--solver ran`` ended with no plan in its time
+    (:func:`~beamroute.solvers.load.no_plan_advice`): a longer time limit and the engines that
+    would bring something new, never ``ran`` nor an engine the portfolio already ran."""
+    done = {ran, *engines_named(result.solver), *(ph.engine for ph in getattr(result.stats, "phases", ()))}
+    advice = no_plan_advice(done, n)
+    text = "no plan in the time given: raise --time-limit"
+    if advice.engines:
+        text += ", or use " + " or ".join(f"--solver {name}" for name in advice.engines)
+    elif advice.beyond:
+        text += " (no exact engine reaches n = " + f"{n}: " + ", ".join(
+            f"{name} up to {reach}" for name, reach in advice.beyond) + ")"
+    if not advice.exact_ran:
+        text += (f"; {' / '.join(advice.ran)} proves no infeasibility: no plan found is not a proof there is none")
+    return text
+
+
+def _print_result(inst: Instance, result: Result, ev: Evaluation | None, ran: str = "auto") -> None:
     engine = f"{result.solver} {result.solver_version}".strip()
     console.print(f"status     {result.status.value}   ({engine})")
     if result.message:
@@ -175,10 +193,7 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")
     if result.plan is None:
         if result.status is Status.TIME_LIMIT_NO_SOLUTION:
-            anytime = [n for n, e in registry.ENGINES.items() if not e.capabilities.proves_optimality]
-            console.print("hint       no plan in the time given: raise --time-limit, or use --solver auto (a first "
-                          "plan in about a second, then an exact proof where it is within reach)"
-                          + "".join(f" or --solver {n}" for n in anytime))
+            console.print(f"hint       {no_plan_hint(ran, result, inst.n)}")
         return
     console.print(f"travel     {result.plan.travel_time(inst):.4f} s total, makespan {result.plan.makespan():.4f} s")
     table = Table(title=None, show_edge=False, pad_edge=False)
@@ -316,7 +331,7 @@ def _solve_cmd(
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     # with --json -, standard output holds the solution file and nothing else
     with contextlib.redirect_stdout(sys.stderr) if is_stdout(json_out) else contextlib.nullcontext():
-        _print_result(inst, result, ev)
+        _print_result(inst, result, ev, engine)
         for path in written:
             console.print(f"wrote {path}")
         OUTPUTS_DONE.set()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,6 +23,7 @@ from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
 from .idle import slotted_routes, with_idle_slots, without_idle_slots
+from .load import check_load
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
@@ -64,7 +66,12 @@ def solve(
 
     Raises:
         SolveError: an unknown engine, scheme, option or knob, or a request the engine's
-            capabilities do not cover (e.g. ``brute`` on more than 7 nodes).
+            capabilities do not cover (e.g. ``brute`` on more than 7 nodes), or one whose memory
+            floor cannot fit this machine (:func:`~beamroute.solvers.load.check_load`).
+
+    Warns:
+        LoadWarning: before the run, a request beyond the engine's reach or memory comfort
+            (e.g. ``milp`` at n = 500), with the memory it will need and the engines that fit.
     """
     portfolio = solver == "auto" and params is None
     name = "auto" if portfolio else resolve_engine(solver)
@@ -88,6 +95,9 @@ def solve(
                           objective_spec=opts.objective)
     if portfolio:
         return check_result(instance, solve_auto(instance, scheme, opts))
+    load = check_load(name, instance, scheme, opts)  # before anything is built: warn, or refuse what cannot fit
+    if load is not None:
+        warnings.warn(load, stacklevel=2)
     result = engine(name).load()(instance, scheme, with_warm_start(name, opts), knobs)
     return check_result(instance, result)
 

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..instance import Instance
-from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES
+from ..objective import OBJECTIVES, RATE_AWARE_MAX_NODES, Objective
 from .cpsat.params import CPSATParams
+from .footprint import Need, milp_need
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
 from .params import BruteParams, MILPParams
@@ -70,6 +71,9 @@ class Capabilities:
             every machine (a re-plan or a sweep uses it instead of the clock).
         warm_start: calls ``SolveOptions.warm_start`` (a short heuristic run, injected by
             :func:`~beamroute.solvers.api.solve`) when it has no plan and finding one is hard.
+        reach: the most visit nodes it is expected to finish on in a short run (measured, see
+            ``docs/engines.md``, "Refusals"); beyond it :func:`~.load.check_load` warns before
+            the run and names the engines that fit (``None``: no such limit).
     """
 
     schemes: frozenset[str] = frozenset(SCHEMES)
@@ -88,17 +92,21 @@ class Capabilities:
     negative_times: bool = True
     iteration_limit: bool = False
     warm_start: bool = False
+    reach: int | None = None
 
 
 @dataclass(frozen=True)
 class Engine:
-    """An engine: its name, one line on what it is, capabilities, params class and entry."""
+    """An engine: its name, one line on what it is, capabilities, params class and entry;
+    ``need``: its memory for a request, computed before anything is built (:mod:`.footprint`;
+    ``None``: the engine's memory is not the limit)."""
 
     name: str
     summary: str
     capabilities: Capabilities
     params: type[EngineParams]
     entry: str
+    need: Callable[[Instance, str, Objective], Need] | None = None
 
     def load(self) -> Callable[[Instance, str, SolveOptions, Any], Result]:
         """The engine's solve function (imports the engine module and its solver library)."""
@@ -118,12 +126,12 @@ class Engine:
 
 ENGINES: dict[str, Engine] = {e.name: e for e in (
     Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True), CPSATParams,
-           "beamroute.solvers.cpsat.engine:solve_cpsat"),
+           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True, reach=50),
+           CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
     Engine("milp", "exact: the paper's MILP on HiGHS",
            Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True,
-                        negative_times=False), MILPParams,
-           "beamroute.solvers.milp:solve_milp"),
+                        negative_times=False, reach=30), MILPParams,
+           "beamroute.solvers.milp:solve_milp", milp_need),
     Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
            Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True,
                         iteration_limit=True), LNSParams,
@@ -191,9 +199,10 @@ def on_a_fleet(kind: str) -> Callable[[Capabilities], bool]:
     return lambda c: c.heterogeneous_fleet and kind in c.objectives & c.fleet_objectives
 
 
-def engines_with(test: Callable[[Capabilities], bool]) -> str:
-    """The engines whose capabilities pass ``test``, as a list for a message (``none`` if none)."""
-    names = [n for n, e in ENGINES.items() if test(e.capabilities)]
+def engines_with(test: Callable[[Capabilities], bool], ran: str | None = None) -> str:
+    """The engines whose capabilities pass ``test``, as a list for a message (``none`` if none);
+    never ``ran``, the engine whose run the message is about."""
+    names = [n for n, e in ENGINES.items() if n != ran and test(e.capabilities)]
     return ", ".join(names) if names else "none"
 
 
