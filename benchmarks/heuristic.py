@@ -1,4 +1,4 @@
-"""Benchmarks for the heuristic engine and scale (issue 5).
+"""Benchmarks for the heuristic engine and scale.
 
 Parts (``--parts``, comma-separated):
 
@@ -18,7 +18,7 @@ Parts (``--parts``, comma-separated):
   *proven* lower bound on MP-CA (:func:`beamroute.solvers.cpsat.relaxation.lower_bound`: routing
   relaxation + first-node conflicts, ``--bound-time`` s) beside the heuristic's MP-CA and
   OR-Tools' MP-CUA at ``--budgets[0]`` s. A bound above 1.02 × OR-Tools proves that no plan
-  can meet issue 5's n = 200 ratio target on that instance.
+  can meet the n = 200 ratio target on that instance.
 
 Every run is seeded (``--seed``). Results are printed as Markdown tables and, with
 ``--json``, written to a file. Run heavy parts one at a time on a shared machine.
@@ -43,10 +43,11 @@ import numpy as np
 
 from beamroute.instance import generate
 from beamroute.network import hex_grid
-from beamroute.plan import Plan, collisions, validate
+from beamroute.plan import Plan, collisions
 from beamroute.solvers import ENGINES, available_engines, solve
 from beamroute.solvers.cpsat.relaxation import lower_bound
 from beamroute.solvers.lns.search import warm_up
+from beamroute.verify.plan_checks import validate
 
 
 # ---------------------------------------------------------------- OR-Tools reference
@@ -227,7 +228,7 @@ def part_bound(args) -> list[dict]:
 
 
 def part_solomon(args) -> list[dict]:
-    from beamroute.io import read_solomon, read_vrplib_solution
+    from beamroute.formats import read_solomon, read_vrplib_solution
 
     rows = []
     d = Path(args.solomon_dir)
@@ -247,7 +248,7 @@ def part_solomon(args) -> list[dict]:
 
 
 def part_structure(args) -> list[dict]:
-    """Why MP-CA costs more than MP-CUA on n = 200 ``sinr`` (README, issue 5): conflicts near
+    """Why MP-CA costs more than MP-CUA on n = 200 ``sinr`` (README): conflicts near
     the depot, the cost of each extra robot, and the best one-route-plus-singletons plans.
 
     The singleton estimate is *not* a bound: it takes the heuristic K = 1 route (a TSP path),
@@ -261,7 +262,8 @@ def part_structure(args) -> list[dict]:
     inst = _large_instance(n, K, 1, "sinr", args.horizon, args.seed)
     T, w = inst.travel, inst.all_service
     bs = np.asarray(inst.network.serving_bs(inst.xy))
-    H = inst.conflict_matrix()  # h_ij over all nodes
+    H = np.zeros((n + 2, n + 2), dtype=bool)  # h_ij over all nodes
+    H[inst.conflicts[:, 0], inst.conflicts[:, 1]] = H[inst.conflicts[:, 1], inst.conflicts[:, 0]] = True
     near = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:24]
     cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] != bs[b - 1]]
     same = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] == bs[b - 1]]

@@ -14,9 +14,9 @@ from beamroute.conflicts import ConflictError
 from beamroute.errors import BeamrouteError, ErrorKind, FieldError, error_kind
 from beamroute.experiments.pareto import NoFrontError
 from beamroute.fleet import FleetError
+from beamroute.formats.floor_instance import FloorOptionError
+from beamroute.formats.floors import FloorError
 from beamroute.instance import InstanceError, generate
-from beamroute.io.floor_instance import FloorOptionError
-from beamroute.io.floors import FloorError
 from beamroute.lanes import LaneError
 from beamroute.network import NetworkError, hex_grid
 from beamroute.operations.events import EventError
@@ -74,14 +74,10 @@ def test_real_errors_name_the_field_and_the_reason_apart():
 
 # the two files that still re-parse error text are rewritten on another branch (the verify/
 # package); delete this allowance once that branch is merged
-_ALLOWED = {"io/operations_json.py", "io/solution_json.py"}
-
-
 def test_no_error_text_is_parsed_in_src():
     """An error's field and reason are attributes: no code splits a message at ``": "``."""
     pattern = re.compile(r"""\.(split|partition|rpartition)\(\s*(?:": "|': ')""")
     hits = [f"{p.relative_to(SRC)}:{n}" for p in sorted(SRC.rglob("*.py"))
-            if p.relative_to(SRC).as_posix() not in _ALLOWED
             for n, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
     assert hits == []
 

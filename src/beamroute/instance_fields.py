@@ -3,7 +3,7 @@ raises (:class:`InstanceError` naming the field as in the JSON file), finite num
 windows in order, node pairs, the fleet, the travel model and the soft windows' weights.
 
 Split from ``instance.py`` (which re-exports the public names): the checks stand below the
-frozen dataclass that runs them, and the file formats (``io/``) use the same ones.
+frozen dataclass that runs them, and the file formats (``formats/``) use the same ones.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ LATE_WEIGHT_MAX: float = 1e6
 
 
 def _late_weights(value: Any, n: int) -> np.ndarray | None:
-    """Soft windows (issue 16): ``[n]`` weights per second late (``>= 0``, finite), read-only;
+    """Soft windows: ``[n]`` weights per second late (``>= 0``, finite), read-only;
     ``None`` when absent or all 0 (every window hard, as always)."""
     if value is None:
         return None

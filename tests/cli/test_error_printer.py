@@ -10,9 +10,9 @@ import pytest
 from beamroute.cli import main
 from beamroute.cli.errors import exit_code, flag_of, message
 from beamroute.errors import ArgumentError, ErrorKind, FieldError
+from beamroute.formats import write_instance
+from beamroute.formats.floor_instance import FloorOptionError
 from beamroute.instance import InstanceError, generate
-from beamroute.io import write_instance
-from beamroute.io.floor_instance import FloorOptionError
 from beamroute.operations.residual import ReplanError
 from beamroute.solvers import SolveError
 

@@ -1,4 +1,4 @@
-"""The CLI on matrix and lane-graph instances (issue 15): solve with every engine, validate,
+"""The CLI on matrix and lane-graph instances: solve with every engine, validate,
 evaluate, explain; a malformed travel model or an unreachable vertex exits 2 with one line."""
 
 import json
@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from beamroute.cli import main
-from beamroute.io import read_solution
+from beamroute.formats import read_solution
 from beamroute.solvers import available_engines
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"

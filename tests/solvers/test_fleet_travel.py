@@ -1,4 +1,4 @@
-"""Mixed fleets on the travel models (issue 15 items 1 and 4): on a lane graph a robot drives
+"""Mixed fleets on the travel models: on a lane graph a robot drives
 at min(its speed, lane limit) from its start vertex, recomputed here independently
 (Floyd–Warshall on the lanes); a travel matrix refuses a robot speed or start; and every engine
 agrees with brute force on a one-way lane graph with a mixed fleet."""
@@ -11,8 +11,8 @@ from scipy.sparse.csgraph import floyd_warshall
 from test_travel_models import ring_floor
 
 from beamroute import Status, generate, solve, validate
+from beamroute.formats.instance_json import instance_from_dict, instance_to_dict
 from beamroute.instance import InstanceError, Robot
-from beamroute.io.instance_json import instance_from_dict, instance_to_dict
 from beamroute.solvers import available_engines
 from beamroute.travel import GraphTravel, MatrixTravel
 from conftest import examples

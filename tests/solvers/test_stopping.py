@@ -1,4 +1,4 @@
-"""Stopping is honoured everywhere (issue 14), tested without timing: the HiGHS callbacks and
+"""Stopping is honoured everywhere, tested without timing: the HiGHS callbacks and
 the deadline logic, the waits that give up on a solve that does not return, the heuristic's
 no-improvement stop and its CP-SAT bound inside the limit."""
 
@@ -195,7 +195,7 @@ def test_no_improvement_knob_is_checked():
 
 def test_no_improvement_is_a_cli_flag(tmp_path, capsys):
     from beamroute.cli import main
-    from beamroute.io import write_instance
+    from beamroute.formats import write_instance
 
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 6, 2, seed=1))

@@ -10,7 +10,7 @@ from rich.console import Console
 
 from ..conflicts import CONFLICT_MODELS
 from ..experiments.pareto import REL_LAMBDAS, NoFrontError, ParetoSettings, pareto, write_front
-from ..io import read_radio_map
+from ..formats import read_radio_map
 from ..objective import RATE_WEIGHT_MAX
 from .app import EXIT_OK, app, fail
 from .common import (

@@ -21,9 +21,9 @@ from ..conflicts import CONFLICT_MODELS
 from ..evaluate import Evaluation, evaluate
 from ..experiments.config import SCENARIOS
 from ..explain import explain
+from ..formats import instance_to_json, read_radio_map
+from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..io import instance_to_json, read_radio_map
-from ..io.solution_json import solution_to_json
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration

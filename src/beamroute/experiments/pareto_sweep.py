@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from ..evaluate import channel_for, evaluate, realisation_seeds
+from ..formats.atomic import atomic_write_text
 from ..instance import Instance
-from ..io.atomic import atomic_write_text
 from ..plotting.front import plot_mean_fronts
 from ..plotting.save import save_figure
 from .config import SweepConfig, channel_seed, iter_grid, realisation_seed

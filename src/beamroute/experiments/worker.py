@@ -3,7 +3,7 @@
 :func:`run_task` never raises: whatever goes wrong is returned as a record with
 ``"state": "failed"`` and the error, so one bad task never stops a sweep.
 
-What a task does (SPEC §7, issue #3):
+What a task does (SPEC §7):
 
 1. generate the instance of (scenario, n, run) from its derived seed;
 2. solve MP-CUA and MP-CA on it (one thread, fixed solver seed: deterministic);
@@ -36,8 +36,9 @@ from ..channel import ChannelParams
 from ..evaluate import channel_for, evaluate, realisation_seeds
 from ..instance import Instance, generate
 from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
-from ..plan import Plan, validate
+from ..plan import Plan
 from ..solvers import solve
+from ..verify.plan_checks import validate
 from .config import NETWORK_DEFAULTS, Task, channel_seed, instance_seed, realisation_seed, tie_break_seed
 from .regime import mean_ci
 

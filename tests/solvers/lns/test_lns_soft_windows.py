@@ -1,4 +1,4 @@
-"""Soft windows in the heuristic (issue 16): a soft window's lateness is a cost in the search,
+"""Soft windows in the heuristic: a soft window's lateness is a cost in the search,
 not a violation. Checked against brute force (which enumerates every plan) on small random
 instances, identical and mixed fleets, and by hand on an instance where being late is cheaper
 than a detour."""
@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from beamroute import Instance, Plan, Status, generate, solve, validate
 from beamroute.cli import main
+from beamroute.formats import write_instance
 from beamroute.instance import Robot
-from beamroute.io import write_instance
 from beamroute.network import hex_grid
 from beamroute.objective import Objective, lateness, lateness_cost
 from beamroute.solvers.lns.bound import opened
