@@ -52,7 +52,7 @@ LAYERS: dict[str, int] = {
 FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
-#: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``cpsat/*`` →
+#: ``params``, ``lns/params``, ``cpsat/params`` → ``registry`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop"),
@@ -60,7 +60,7 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("registry",),
     ("assignment",),
     ("bounds",),
-    ("cpsat",),
+    ("colgen", "cpsat"),
     ("lns",),
     ("milp_model",),
     ("brute", "milp"),

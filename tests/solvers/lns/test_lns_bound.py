@@ -1,5 +1,5 @@
-"""The heuristic's lower bound (lns/bound.py, BoundStats): reported with its gap, CP-SAT's
-routing relaxation with --bound-time."""
+"""The heuristic's lower bound (lns/bound.py, BoundStats): reported with its gap, the column
+generation's bound and CP-SAT's routing relaxation with --bound-time."""
 
 from __future__ import annotations
 
@@ -31,21 +31,36 @@ def test_heuristic_reports_bound_and_gap(objective, weights):
     assert r.bound == pytest.approx(quick_lower_bound(inst, Objective(objective, weights)).bound)
 
 
-def test_heuristic_bound_time_adds_the_cpsat_bound():
+def test_heuristic_bound_time_adds_the_colgen_bound():
     inst = generate("A", 8, 3, seed=1)
     quick = solve(inst, "ca", "heuristic", params={"iterations": 200}, seed=0)
     strong = solve(inst, "ca", "heuristic", params={"iterations": 200, "bound_time": 5.0}, seed=0)
     assert strong.objective == pytest.approx(quick.objective)  # same search, same plan
-    assert strong.stats.bound.cpsat is not None and strong.stats.bound.kind in ("cpsat", "assignment")
+    assert quick.stats.bound.colgen is None and quick.stats.bound.kind == "assignment"
+    assert strong.stats.bound.colgen is not None and strong.stats.bound.kind == "colgen"
     assert quick.bound <= strong.bound <= strong.objective
-    assert strong.runtime >= strong.stats.bound.seconds
-    # here CP-SAT's bound meets the plan: the heuristic's plan is then proven optimal
+    assert strong.runtime >= strong.stats.bound.seconds >= strong.stats.bound.colgen_seconds
+    # here the column generation's bound meets the plan: the heuristic's plan is then proven
+    # optimal, and CP-SAT's relaxation is not run
     exact = solve(inst, "ca", "cpsat")
     assert strong.objective == pytest.approx(exact.objective, rel=1e-6)
-    assert strong.gap <= OPTIMAL_GAP and strong.status is Status.OPTIMAL
+    assert strong.gap <= OPTIMAL_GAP and strong.status is Status.OPTIMAL and strong.stats.bound.cpsat is None
     assert quick.status is Status.FEASIBLE and quick.gap > OPTIMAL_GAP
     with pytest.raises(SolveError, match="bound_time"):
         solve(inst, "ca", "heuristic", params={"iterations": 10, "bound_time": -1.0})
+
+
+def test_heuristic_bound_time_gives_cpsat_what_colgen_leaves():
+    # makespan has no travel part: no column generation, CP-SAT's relaxation gets the time
+    inst = generate("A", 8, 3, seed=1)
+    r = solve(inst, "ca", "heuristic", objective="makespan", params={"iterations": 200, "bound_time": 3.0}, seed=0)
+    assert r.stats.bound.colgen is None and r.stats.bound.cpsat is not None
+    assert r.stats.bound.kind in ("cpsat", "assignment") and r.bound <= r.objective
+    # the weighted objective: the travel bound of the column generation lifts both parts
+    w = solve(inst, "ca", "heuristic", objective="weighted", weights=(1.0, 0.5),
+              params={"iterations": 200, "bound_time": 3.0}, seed=0)
+    assert w.stats.bound.colgen is not None and w.stats.bound.colgen >= w.stats.bound.assignment - 1e-9
+    assert w.bound <= w.objective
 
 
 @pytest.mark.slow

@@ -5,6 +5,6 @@ the capacity-free VRPTW relaxation (``docs/engines.md``, "Lower bounds").
 :mod:`.master` the HiGHS restricted master, :mod:`.bound` the loop and its Lagrangian bound.
 """
 
-from .bound import ColgenStats, colgen_lower_bound, colgen_travel_bound
+from .bound import MAX_COLGEN_NODES, ColgenStats, colgen_lower_bound, colgen_travel_bound, default_ng_size
 
-__all__ = ["ColgenStats", "colgen_lower_bound", "colgen_travel_bound"]
+__all__ = ["MAX_COLGEN_NODES", "ColgenStats", "colgen_lower_bound", "colgen_travel_bound", "default_ng_size"]

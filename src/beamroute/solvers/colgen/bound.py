@@ -23,20 +23,22 @@ MP-CA alike; it bounds the travel time, hence the ``travel_time`` and ``rate_awa
 from __future__ import annotations
 
 import math
+import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...instance import Instance
 from ...objective import Objective
-from ..bounds import MAX_BOUND_NODES, combine
+from ..bounds import combine
 from ..result import LowerBound
-from .master import Master
+from .master import Master, assignment_duals
 from .network import Network, network
-from .pricing import ng_neighbourhoods, price
+from .pricing import Pricing, ng_neighbourhoods, price
 
-__all__ = ["ColgenStats", "colgen_lower_bound", "colgen_travel_bound"]
+__all__ = ["ColgenStats", "MAX_COLGEN_NODES", "colgen_lower_bound", "colgen_travel_bound", "default_ng_size"]
 
 #: name of the bound (``LowerBound.kind``)
 KIND = "colgen"
@@ -62,75 +64,154 @@ class ColgenStats:
     exact_rounds: int = 0
 
 
-def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int = 8, routes_per_round: int = 30,
-                        target: float | None = None) -> tuple[LowerBound | None, ColgenStats]:
+#: labels one exact pricing may create at most (~100 bytes each)
+MAX_LABELS = 3_000_000
+#: labels per second first assumed for the label budget of a pricing (then measured)
+FIRST_RATE = 1.0e6
+#: Wentges smoothing: the pricing's duals are this share of the best Lagrangian bound's plus
+#: the rest of the master's (0: no stabilization)
+SMOOTHING = 0.7
+#: the most visit nodes the column generation runs on (its pricing is exponential in the worst case)
+MAX_COLGEN_NODES = 400
+#: up to this many visit nodes the ng-neighbourhoods hold 8 nodes, beyond 4 (:func:`default_ng_size`)
+NG_SMALL_N = 50
+#: the most columns one round adds
+ROUTES_CAP = 200
+#: routes taken from a pricing per column added (most are then filtered out at the master's duals)
+CANDIDATES = 3
+_DEBUG = bool(os.environ.get("BEAMROUTE_COLGEN_DEBUG"))
+
+
+def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int | None = None,
+                        routes_per_round: int = 200, target: float | None = None,
+                        routes: Sequence[Sequence[int]] = (),
+                        max_rounds: int | None = None) -> tuple[LowerBound | None, ColgenStats]:
     """Column-generation lower bound on the total travel time of every valid plan, seconds.
 
     Args:
-        time_limit: seconds for the whole loop (the pricing stops at it).
-        ng_size: the ng-neighbourhood size (1: elementary only on direct returns, weaker and
-            faster; larger: closer to elementary routes, stronger and slower).
+        time_limit: seconds for the whole loop (a pricing gets a label budget of what is left
+            at the labels per second measured so far).
+        ng_size: the ng-neighbourhood size (1: no memory, weaker and faster; larger: closer to
+            elementary routes, stronger and slower; at most 64); ``None``:
+            :func:`default_ng_size`.
         routes_per_round: columns added per round at most.
         target: stop once the bound reaches it (e.g. a plan's travel: nothing more to prove).
+        routes: first columns (visit-node routes, e.g. a plan's), the single-node round trips
+            are added as well; routes the network cannot serve are left out.
+        max_rounds: stop after this many master solves (an early stop: the best Lagrangian
+            bound so far is returned, not proven).
 
     Returns:
-        ``(bound, stats)``: ``bound`` is ``None`` when no pricing round finished in time (or
-        above :data:`~beamroute.solvers.bounds.MAX_BOUND_NODES` nodes), ``math.inf`` when the
-        windows leave no plan; ``proven`` means the LP relaxation was solved to the end.
+        ``(bound, stats)``: ``bound`` is ``None`` when no exact pricing finished in time (or
+        above :data:`MAX_COLGEN_NODES` nodes), ``math.inf`` when the windows leave no plan;
+        ``proven`` means the LP relaxation was solved to the end.
     """
     t0 = time.perf_counter()
     stats = ColgenStats()
     n, K = instance.n, instance.robots
-    if n == 0 or n > MAX_BOUND_NODES:
+    if n == 0 or n > MAX_COLGEN_NODES:
         return None, stats
     net = network(instance)
     if net is None:
         return LowerBound(math.inf, True, KIND, time.perf_counter() - t0), stats
-    deadline = t0 + max(0.0, time_limit)
-    master = Master(n, K, _artificial_cost(net))
-    for i in range(1, n + 1):
-        if net.n + 1 in net.succ[i] and i in net.succ[0]:
-            master.add((i,), net.route_travel((i,)))
-    ng = ng_neighbourhoods(net, ng_size)
-    best: float | None = None
-    while True:
-        z, pi, mu = master.solve()
-        stats.rounds += 1
-        stats.lp_value = z
-        tol = 1e-9 * max(1.0, abs(z))
-        found = price(net, pi, ng, threshold=mu - tol, max_routes=routes_per_round, deadline=deadline)
-        stats.labels += found.labels
-        if found.exact:
-            stats.exact_rounds += 1
-            lag = _lagrangian(pi, K, found.min_cost)
-            best = lag if best is None else max(best, lag)
-        added = sum(master.add(r, net.route_travel(r)) for r in found.routes)
-        stats.columns += added
-        if found.exact and not added:
-            stats.converged = True
-            break
-        if not found.exact or time.perf_counter() > deadline:
-            break
-        if target is not None and best is not None and best >= target:
-            break
-    seconds = time.perf_counter() - t0
-    if best is None:
+    start = assignment_duals(net.travel, net.arc_ok, K)
+    if start is None:  # no assignment of usable arcs: no plan (as travel_lower_bound finds)
+        return LowerBound(math.inf, True, KIND, time.perf_counter() - t0), stats
+    loop = _Loop(net, K, default_ng_size(n) if ng_size is None else ng_size, t0 + max(0.0, time_limit), stats)
+    for r in [*((i,) for i in range(1, n + 1)), *(tuple(int(v) for v in r) for r in routes)]:
+        if r and net.serves(r):
+            loop.master.add(r, net.route_travel(r))
+    if loop.price_at(start[0]) is not None:  # the centre: the assignment relaxation's duals
+        while not loop.round(min(routes_per_round, ROUTES_CAP)):
+            if target is not None and loop.best is not None and loop.best >= target:
+                break
+            if max_rounds is not None and stats.rounds >= max_rounds:
+                break
+    if loop.best is None:
         return None, stats
-    return LowerBound(best, stats.converged, KIND, seconds), stats
+    return LowerBound(loop.best, stats.converged, KIND, time.perf_counter() - t0), stats
+
+
+def default_ng_size(n: int) -> int:
+    """The ng-neighbourhood size for ``n`` visit nodes: 8 up to :data:`NG_SMALL_N` nodes, else 4
+    (at n = 100 the pricing with 8 takes ~1.5 s a round and the bound stalls 15 % below the
+    plan in 60 s; with 4 the LP converges to within 0.1 % of its value; benchmarks/README.md)."""
+    return 8 if n <= NG_SMALL_N else 4
+
+
+class _Loop:
+    """The column generation's state: the master, the best Lagrangian bound and its duals
+    (the stability centre of Wentges' smoothing), the measured pricing speed."""
+
+    def __init__(self, net: Network, robots: int, ng_size: int, deadline: float, stats: ColgenStats) -> None:
+        self.net, self.robots, self.deadline, self.stats = net, robots, deadline, stats
+        self.master = Master(net.n, robots, _artificial_cost(net))
+        self.ng = ng_neighbourhoods(net, ng_size)
+        self.best: float | None = None
+        self.center: np.ndarray | None = None
+        self.rate = FIRST_RATE
+
+    def price_at(self, duals: np.ndarray) -> Pricing | None:
+        """One exact pricing at ``duals`` (its Lagrangian bound kept if it is the best);
+        ``None`` when the deadline stopped it."""
+        left = self.deadline - time.perf_counter()
+        if left <= 0:
+            return None
+        budget = int(min(MAX_LABELS, max(1000.0, self.rate * left)))
+        tp = time.perf_counter()
+        found = price(self.net, duals, self.ng, max_routes=CANDIDATES * ROUTES_CAP, max_labels=budget)
+        dt = time.perf_counter() - tp
+        if found.labels > 10_000 and dt > 0:
+            self.rate = found.labels / dt
+        self.stats.labels += found.labels
+        if not found.exact:
+            return None
+        self.stats.exact_rounds += 1
+        lag = _lagrangian(duals, self.robots, found.min_cost)
+        if self.best is None or lag > self.best:
+            self.best, self.center = lag, duals
+        return found
+
+    def round(self, per_round: int) -> bool:
+        """Solve the master, price at the smoothed duals (again at the master's own if that
+        finds no column), add the columns; ``True`` when done (converged or out of time)."""
+        z, pi, mu = self.master.solve()
+        self.stats.rounds += 1
+        self.stats.lp_value = z
+        tol = 1e-9 * max(1.0, abs(z))
+        for a in (SMOOTHING, 0.0):
+            sep = pi if a == 0.0 or self.center is None else a * self.center + (1.0 - a) * pi
+            found = self.price_at(sep)
+            if found is None:
+                return True
+            new = [r for r in found.routes if self.net.route_travel(r) - float(pi[list(r)].sum()) - mu < -tol]
+            added = sum(self.master.add(r, self.net.route_travel(r)) for r in new[:per_round])
+            self.stats.columns += added
+            if _DEBUG:
+                print(f"  r{self.stats.rounds} z={z:.3f} a={a:.2f} lab={found.labels} min={found.min_cost:.3f} "
+                      f"mu={mu:.3f} add={added} best={self.best:.3f}")
+            if added:
+                return False
+            if sep is pi:
+                break
+        self.stats.converged = True
+        return True
 
 
 def colgen_lower_bound(instance: Instance, objective: str | Objective = "travel_time", *,
-                       time_limit: float = 10.0, ng_size: int = 8, target: float | None = None) -> LowerBound | None:
+                       time_limit: float = 10.0, ng_size: int | None = None, target: float | None = None,
+                       routes: Sequence[Sequence[int]] = ()) -> LowerBound | None:
     """The column-generation bound on ``objective`` for every valid plan (module docstring):
     ``travel_time``, ``rate_aware`` and ``weighted`` with a travel weight ``a > 0``; ``None``
     for the others and when no pricing round finished in ``time_limit`` seconds.
-    ``target``: a value of the objective at which to stop (a plan's)."""
+    ``target``: a value of the objective at which to stop (a plan's); ``routes``: a plan's
+    routes as first columns (:func:`colgen_travel_bound`)."""
     obj = objective if isinstance(objective, Objective) else Objective(objective)
     a, b = obj.coefficients
     if not (a > 0 and math.isfinite(a) and math.isfinite(b) and b >= 0):
         return None
     travel_target = None if target is None else target / a  # b·makespan ≥ 0: the travel needs no more
-    lb, _ = colgen_travel_bound(instance, time_limit, ng_size=ng_size, target=travel_target)
+    lb, _ = colgen_travel_bound(instance, time_limit, ng_size=ng_size, target=travel_target, routes=routes)
     if lb is None or math.isinf(lb.bound):
         return lb
     value = combine(instance, lb.bound, a, b)
@@ -138,7 +219,10 @@ def colgen_lower_bound(instance: Instance, objective: str | Objective = "travel_
 
 
 def _lagrangian(pi: np.ndarray, robots: int, min_cost: float) -> float:
-    """``Σ π + K·min reduced cost``, less a rounding margin (the sums are of floats)."""
+    """``Σ π + K·min reduced cost``, less a rounding margin (the sums are of floats);
+    ``inf`` when no route exists at all (then no plan does)."""
+    if math.isinf(min_cost):
+        return math.inf
     raw = float(np.sum(pi)) + robots * float(min_cost)
     scale = float(np.sum(np.abs(pi))) + robots * abs(min_cost)
     return float(raw - 1e-9 * max(1.0, scale))

@@ -1,7 +1,9 @@
 """The restricted master LP of the column generation, on HiGHS.
 
 Rows: one per visit node, ``Σ_r a_ir λ_r = 1`` (``a_ir``: how often route r visits i; an
-ng-route may visit a node twice), and ``Σ_r λ_r = K`` (every robot serves a node, SPEC p1).
+ng-route may visit a node twice), and ``Σ_r λ_r = K`` (every robot serves a node, SPEC p1). The
+rows are equalities (set partitioning): with ``≥ 1`` (covering) the K row would let the LP
+cover a node twice to use its K routes, a weaker bound (n = 3, K = 3: singles only).
 Every row also has an artificial column of a large cost, so the LP is feasible from the first
 round on; the Lagrangian bound
 (:mod:`.bound`) holds for any duals, so the artificial columns never make it invalid.
@@ -15,7 +17,7 @@ import sys
 import highspy
 import numpy as np
 
-__all__ = ["Master", "quiet_highs"]
+__all__ = ["Master", "assignment_duals", "quiet_highs"]
 
 
 def quiet_highs() -> highspy.Highs:
@@ -42,7 +44,8 @@ class Master:
         self.h = quiet_highs()
         self.h.setOptionValue("threads", 1)
         inf = highspy.kHighsInf
-        lower = upper = np.r_[np.ones(n), float(robots)]
+        lower = np.r_[np.ones(n), float(robots)]
+        upper = lower  # set partitioning: ``= 1`` (covering, ``≥ 1``, is weaker with the K row)
         self.h.addRows(n + 1, lower, upper, 0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32),
                        np.zeros(0))
         idx = np.arange(n + 1, dtype=np.int32)
@@ -75,3 +78,36 @@ class Master:
         dual = np.asarray(sol.row_dual, dtype=float)
         value = float(self.h.getInfo().objective_function_value)
         return value, np.r_[0.0, dual[: self.n]], float(dual[self.n])
+
+
+def assignment_duals(travel: np.ndarray, arc_ok: np.ndarray, robots: int) -> tuple[np.ndarray, float] | None:
+    """Cover duals ``π [n + 1]`` (``π_0 = 0``) whose Lagrangian bound is at least the assignment
+    relaxation's value, from that relaxation's LP on HiGHS; ``None`` if it has no solution.
+
+    The LP: arcs ``x_ij ≥ 0`` on the usable arcs (``arc_ok [n + 1, n + 2]``), one out and one in
+    per visit node, ``robots`` out of the start depot and into the end depot. With its duals
+    ``u`` (out rows) and ``v`` (in rows), ``π_i = u_i + v_i`` gives every route (ng-route or
+    not) a reduced cost ``Σ_arcs (T_ab − u_a − v_b) + u_0 + v_{n+1} ≥ u_0 + v_{n+1}`` (the LP's
+    reduced arc costs are ≥ 0), so ``Σ π + K·min ≥`` the LP's value: a stability centre that
+    starts the column generation where :func:`~beamroute.solvers.bounds.travel_lower_bound`
+    ends. Returns ``(π, LP value)``.
+    """
+    n = arc_ok.shape[0] - 1
+    src, dst = np.nonzero(arc_ok)
+    m = len(src)
+    h = quiet_highs()
+    h.setOptionValue("threads", 1)
+    rhs = np.r_[float(robots), np.ones(n), np.ones(n), float(robots)]  # out 0..n, in 1..n+1
+    h.addRows(2 * n + 2, rhs, rhs, 0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
+    rows = np.empty(2 * m, dtype=np.int32)
+    rows[0::2] = src
+    rows[1::2] = n + dst  # in row of j is n + j (j = 1..n + 1)
+    starts = np.arange(0, 2 * m, 2, dtype=np.int32)
+    h.addCols(m, travel[src, dst].astype(float), np.zeros(m), np.full(m, highspy.kHighsInf), 2 * m, starts, rows,
+              np.ones(2 * m))
+    h.run()
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    dual = np.asarray(h.getSolution().row_dual, dtype=float)
+    pi = np.r_[0.0, dual[1 : n + 1] + dual[n + 1 : 2 * n + 1]]
+    return pi, float(h.getInfo().objective_function_value)

@@ -7,9 +7,14 @@ waiting, on any fleet, is K routes of this network covering every visit node onc
 * each arc a plan uses is one :func:`~beamroute.solvers.bounds.usable_arcs` keeps, and it costs
   at least the least time any robot takes on it (:func:`~beamroute.feasibility.travel_range`);
 * timing every route by ``t_j = max(e_j, t_i + w_i + T_ij)`` from ``e_0`` with those least
-  times gives, by induction along the route, service starts no later than the plan's (no-wait
-  plans start at ``t_i + w_i + T_ij`` exactly, waiting plans no earlier), so every latest start
-  (:func:`~beamroute.solvers.bounds.latest_starts`) and the depot close still hold;
+  times gives, by induction along the route, service starts no later than the plan's (with or
+  without waiting: a no-wait plan never arrives before ``e_j``, so its starts are these
+  maxima of its own, longer or equal, times), so every latest start
+  (:func:`~beamroute.solvers.bounds.latest_starts`) and the depot close still hold. The
+  network therefore always lets robots wait: without waiting that relaxes the rule (a
+  weaker, still valid bound), and it lets the pricing's dominance compare times by ``≤``
+  (an exact-time rule would keep almost every label). The no-wait "arrives too early" arc
+  pruning of :func:`~beamroute.solvers.bounds.usable_arcs` stays;
 * every comparison gives away the validator's tolerance summed along a route, as the other
   bounds do (``(n + 3)·TIME_TOL`` twice).
 
@@ -44,7 +49,7 @@ class Network:
         latest: ``[n + 2]`` latest service starts with the tolerance given away; the end
             depot's entry is the latest return.
         start: the departure time ``e_0``.
-        succ: per node ``0..n``, the usable successors (visit nodes and ``n + 1``).
+        arc_ok: ``[n + 1, n + 2]`` bool, the usable arcs (visit nodes and ``n + 1``).
     """
 
     n: int
@@ -53,12 +58,29 @@ class Network:
     opens: list[float]
     latest: list[float]
     start: float
-    succ: list[list[int]]
+    arc_ok: np.ndarray
 
     def route_travel(self, route: tuple[int, ...]) -> float:
         """The travel time of ``0 → route → n + 1``, seconds."""
         path = (0, *route, self.n + 1)
         return float(sum(self.travel[a, b] for a, b in zip(path, path[1:])))
+
+    def serves(self, route: tuple[int, ...]) -> bool:
+        """Is ``0 → route → n + 1`` a route of this network (usable arcs, service starts
+        ``max(e_j, arrival)`` no later than the latest starts)?"""
+        path = (0, *route, self.n + 1)
+        if any(not 0 < v <= self.n for v in route):
+            return False
+        t = self.start
+        for a, b in zip(path, path[1:]):
+            if not self.arc_ok[a, b]:
+                return False
+            t = t + self.service[a] + float(self.travel[a, b])
+            if b <= self.n:
+                t = max(t, self.opens[b])
+            if t > self.latest[b]:
+                return False
+        return True
 
 
 def network(instance: Instance) -> Network | None:
@@ -74,6 +96,5 @@ def network(instance: Instance) -> Network | None:
     e0, l0 = (float(v) for v in instance.depot_window)
     latest = [e0, *(float(v) + slack for v in latest_starts(instance)), l0 + slack]
     opens = [float(v) for v in instance.all_windows[:, 0]]
-    succ = [[int(j) for j in np.flatnonzero(ok[i])] for i in range(n + 1)]
     return Network(n, np.where(np.isfinite(T), T, 0.0), [float(v) for v in instance.all_service],
-                   opens, latest, e0, succ)
+                   opens, latest, e0, np.ascontiguousarray(ok))

@@ -1,32 +1,40 @@
 """Pricing for the column generation: a shortest path with resource constraints over ng-routes.
 
 The routes priced are those of the capacity-free VRPTW relaxation (:mod:`.network`): from the
-start depot through visit nodes to the end depot, on arcs :func:`~beamroute.solvers.bounds.usable_arcs`
-keeps, service starting at ``max(e_j, arrival)`` (waiting allowed: a relaxation of no-wait
-too) and no later than the node's latest start. A label is ``(node, time, reduced cost,
-memory)``; the memory is the ng-route set (Baldacci, Mingozzi and Roberti, 2011): a route may
-not return to node ``j`` while ``j`` is in its memory, and on entering node ``i`` the memory
-keeps only the nodes of ``i``'s neighbourhood ``N_i`` (its nearest nodes, itself included).
-Every elementary route is an ng-route, so the minimum reduced cost over ng-routes is a lower
-bound on the minimum over elementary ones — which is what the Lagrangian bound needs.
+start depot through visit nodes to the end depot, on the arcs the network keeps; service
+starts at ``max(e_j, arrival)`` (the network lets robots wait), no later than the node's
+latest start.
 
-Dominance (exact for ng-routes): at one node, label A dominates B when ``t_A ≤ t_B``,
-``c_A ≤ c_B`` and ``memory_A ⊆ memory_B``. Labels are extended in order of time (a heap), so
-the search is a label-setting one; ``deadline`` stops it (the result is then not exact and
-must not be used for a bound).
+A label is ``(node, time, reduced cost, memory)``; the memory is the **ng-route** set
+(Baldacci, Mingozzi and Roberti, 2011): a route may not enter node ``j`` while ``j`` is in its
+memory, and on entering ``j`` the memory keeps only the nodes of ``j``'s neighbourhood ``N_j``
+(its ``size − 1`` nearest nodes and itself). Every elementary route is an ng-route, so the
+least reduced cost over ng-routes is at most the least over elementary ones: the Lagrangian
+bound (:mod:`.bound`) built on it stays valid. ``N_j`` holds at most 64 nodes, so a memory is
+one ``uint64`` over the positions in ``N_j``.
+
+Dominance at one node: label A dominates B when ``c_A ≤ c_B``, ``memory_A ⊆ memory_B`` and
+``t_A ≤ t_B`` (A can wait to B's time). Labels are extended in the order of their time (a binary heap), a label-setting
+search compiled with numba (``cache=True``, like the assignment bound's kernel).
+
+Two modes: **exact** (the search above: ``Pricing.exact`` when it ran to the end within its
+label budget) and **heuristic** (memory left out of the dominance: far fewer labels, still
+valid ng-routes as columns, but its minimum says nothing and gives no bound).
 """
 
 from __future__ import annotations
 
-import heapq
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .network import Network
 
-__all__ = ["Pricing", "ng_neighbourhoods", "price"]
+__all__ = ["Pricing", "ng_neighbourhoods", "price", "MAX_NG"]
+
+#: the largest ng-neighbourhood (a memory is one 64-bit word over its positions)
+MAX_NG = 64
 
 
 @dataclass
@@ -34,11 +42,11 @@ class Pricing:
     """One pricing round's outcome.
 
     Attributes:
-        exact: the search ran to the end: ``min_cost`` is the minimum reduced cost over every
-            ng-route (else it stopped at the deadline and ``min_cost`` means nothing).
-        min_cost: the least ``Σ T − Σ π`` over the routes seen (the Lagrangian bound's term).
-        routes: up to ``max_routes`` distinct routes (visit nodes) of most negative reduced
-            cost below ``threshold``, most negative first.
+        exact: the exact search ran to the end: ``min_cost`` is the least reduced cost
+            ``Σ T − Σ π`` over every ng-route (else it means nothing for a bound).
+        min_cost: the least reduced cost over the routes completed.
+        routes: up to ``max_routes`` distinct routes (visit nodes) of least reduced cost,
+            most negative first.
         labels: labels created.
     """
 
@@ -48,115 +56,192 @@ class Pricing:
     labels: int = 0
 
 
-def ng_neighbourhoods(net: Network, size: int) -> list[int]:
-    """Bit masks ``N_i`` (bit ``j`` for visit node ``j``; index 0 unused): node ``i`` and its
-    ``size − 1`` nearest visit nodes by the travel time both ways."""
+def ng_neighbourhoods(net: Network, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(nodes [n + 1, s], pos [n + 1, n + 2])``: ``nodes[i]`` node ``i`` first, then its
+    ``s − 1`` nearest visit nodes by the travel time both ways (``s = min(size, n, 64)``);
+    ``pos[i, j]`` the position of ``j`` in ``nodes[i]`` or −1. Row 0 (the start depot) is empty."""
     n = net.n
-    masks = [0] * (n + 1)
+    s = max(1, min(size, n, MAX_NG))
+    nodes = np.full((n + 1, s), -1, dtype=np.int64)
+    pos = np.full((n + 1, n + 2), -1, dtype=np.int64)
     if n == 0:
-        return masks
+        return nodes, pos
     T = net.travel[1 : n + 1, 1 : n + 1]
-    d = np.where(np.isfinite(T), T, np.inf) + np.where(np.isfinite(T.T), T.T, np.inf)
+    d = T + T.T
     for i in range(n):
         d[i, i] = -1.0  # itself first
-        order = np.argsort(d[i], kind="stable")[: max(1, size)]
-        m = 0
-        for j in order:
-            m |= 1 << (int(j) + 1)
-        masks[i + 1] = m
-    return masks
+        order = np.argsort(d[i], kind="stable")[:s]
+        for p, j in enumerate(order):
+            nodes[i + 1, p] = j + 1
+            pos[i + 1, j + 1] = p
+    return nodes, pos
 
 
-def price(net: Network, duals: np.ndarray, ng: list[int], *, threshold: float, max_routes: int,
-          deadline: float | None = None) -> Pricing:
-    """Search every ng-route for the least reduced cost ``Σ_arcs T − Σ_visits π``.
+def price(net: Network, duals: np.ndarray, ng: tuple[np.ndarray, np.ndarray], *, max_routes: int,
+          max_labels: int, heuristic: bool = False) -> Pricing:
+    """Search the ng-routes for the least reduced cost ``Σ_arcs T − Σ_visits π``.
 
     Args:
         net: the routing network (arcs, times, windows).
         duals: ``[n + 1]`` the cover rows' duals ``π`` (index 0 unused).
         ng: the neighbourhoods of :func:`ng_neighbourhoods`.
-        threshold: routes of reduced cost below it are returned as columns.
-        max_routes: at most this many routes are returned.
-        deadline: a ``time.perf_counter()`` value at which to give up (result not exact).
+        max_routes: at most this many routes are returned, those of least reduced cost.
+        max_labels: the search stops (not exact) after creating this many labels.
+        heuristic: dominance without the memory (columns only, never exact).
     """
-    n, end = net.n, net.n + 1
-    T, w, e, hi, succ = net.travel, net.service, net.opens, net.latest, net.succ
-    pi = [0.0, *(float(v) for v in duals[1:])]
-    l_node: list[int] = [0]
-    l_t: list[float] = [net.start]
-    l_c: list[float] = [0.0]
-    l_m: list[int] = [0]
-    l_par: list[int] = [-1]
-    alive: list[bool] = [True]
-    bucket: list[list[int]] = [[] for _ in range(n + 1)]
-    heap: list[tuple[float, int]] = [(net.start, 0)]
-    done: list[tuple[float, int]] = []  # (reduced cost, last label)
-    best = float("inf")
-    popped = 0
-    while heap:
-        t, lid = heapq.heappop(heap)
+    nodes, pos = ng
+    pi = np.asarray(duals, dtype=np.float64)
+    n_lab, stopped, node, parent, rc_end = _label(
+        net.travel, net.arc_ok, np.asarray(net.service), np.asarray(net.opens), np.asarray(net.latest), pi, nodes,
+        pos, net.start, max(16, int(max_labels)), heuristic)
+    done = rc_end[:n_lab]
+    best = float(done.min()) if n_lab and np.isfinite(done).any() else float("inf")
+    cand = np.flatnonzero(np.isfinite(done))
+    if len(cand) > 4 * max_routes:  # the routes end at distinct labels, some share a node sequence
+        cand = cand[np.argpartition(done[cand], 4 * max_routes)[: 4 * max_routes]]
+    cand = cand[np.argsort(done[cand], kind="stable")]
+    return Pricing(not stopped and not heuristic, best, _routes(cand, node, parent, max_routes), int(n_lab))
+
+
+@njit(cache=True, error_model="numpy")
+def _pop(heap_t, heap_id, hn):  # pragma: no cover - compiled
+    """Take the earliest entry off the binary heap of ``hn`` entries: ``(time, label, hn − 1)``."""
+    t, lid = heap_t[0], heap_id[0]
+    hn -= 1
+    if hn > 0:  # sift the last entry down from the root
+        lt, li = heap_t[hn], heap_id[hn]
+        k = 0
+        while True:
+            c1 = 2 * k + 1
+            if c1 >= hn:
+                break
+            if c1 + 1 < hn and heap_t[c1 + 1] < heap_t[c1]:
+                c1 += 1
+            if heap_t[c1] >= lt:
+                break
+            heap_t[k], heap_id[k] = heap_t[c1], heap_id[c1]
+            k = c1
+        heap_t[k], heap_id[k] = lt, li
+    return t, lid, hn
+
+
+@njit(cache=True, error_model="numpy")
+def _push(heap_t, heap_id, hn, t, lid):  # pragma: no cover - compiled
+    """Put label ``lid`` of time ``t`` on the heap of ``hn`` entries; returns ``hn + 1``."""
+    k = hn
+    while k > 0:
+        par = (k - 1) // 2
+        if heap_t[par] <= t:
+            break
+        heap_t[k], heap_id[k] = heap_t[par], heap_id[par]
+        k = par
+    heap_t[k], heap_id[k] = t, lid
+    return hn + 1
+
+
+@njit(cache=True, error_model="numpy")
+def _memory(m, i, j, nodes, pos):  # pragma: no cover - compiled
+    """The ng-memory on entering ``j`` from ``i`` with memory ``m`` (over ``N_i``'s positions):
+    ``j`` itself and the nodes of ``m`` that are in ``N_j``, over ``N_j``'s positions."""
+    one = np.uint64(1)
+    mj = one  # j itself, position 0 of N_j
+    if i > 0:
+        for q in range(nodes.shape[1]):
+            if (m >> np.uint64(q)) & one:
+                pj = pos[j, nodes[i, q]]
+                if pj >= 0:
+                    mj |= one << np.uint64(pj)
+    return mj
+
+
+@njit(cache=True, error_model="numpy")
+def _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic):  # pragma: no cover - compiled
+    """Is a label ``(tj, cj, mj)`` at ``j`` dominated by one there? Labels it dominates are
+    marked dead (and unlinked from ``j``'s list on the way)."""
+    prev = -1
+    k = head[j]
+    while k >= 0:
+        if not alive[k]:  # unlink labels dominated earlier
+            k2 = nxt[k]
+            if prev < 0:
+                head[j] = k2
+            else:
+                nxt[prev] = k2
+            k = k2
+            continue
+        if l_t[k] <= tj and l_c[k] <= cj and (heuristic or (l_m[k] & ~mj) == 0):
+            return True
+        if tj <= l_t[k] and cj <= l_c[k] and (heuristic or (mj & ~l_m[k]) == 0):
+            alive[k] = False
+        prev = k
+        k = nxt[k]
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def _label(T, arc_ok, w, e, hi, pi, nodes, pos, start, cap, heuristic):  # pragma: no cover - compiled
+    """The labelling (module docstring). Returns ``(labels, stopped, node, parent, rc_end)``:
+    per label its node, its parent label (−1 for the root) and the reduced cost of closing its
+    route at the end depot (``inf`` where it cannot)."""
+    n = T.shape[0] - 2
+    l_node = np.empty(cap, dtype=np.int64)
+    l_t = np.empty(cap)
+    l_c = np.empty(cap)
+    l_m = np.empty(cap, dtype=np.uint64)
+    l_par = np.empty(cap, dtype=np.int64)
+    alive = np.empty(cap, dtype=np.bool_)
+    nxt = np.full(cap, -1, dtype=np.int64)  # the next label at the same node (a linked list)
+    head = np.full(n + 2, -1, dtype=np.int64)
+    heap_t = np.empty(cap)
+    heap_id = np.empty(cap, dtype=np.int64)
+    l_node[0], l_t[0], l_c[0], l_m[0], l_par[0], alive[0] = 0, start, 0.0, np.uint64(0), -1, True
+    heap_t[0], heap_id[0] = start, 0
+    hn, count, stopped = 1, 1, False
+    one = np.uint64(1)
+    while hn > 0 and not stopped:
+        t, lid, hn = _pop(heap_t, heap_id, hn)
         if not alive[lid]:
             continue
-        popped += 1
-        if deadline is not None and popped % 256 == 0 and time.perf_counter() > deadline:
-            return Pricing(False, best, _routes(done, l_node, l_par, max_routes), len(l_node))
         i, c, m = l_node[lid], l_c[lid], l_m[lid]
-        Ti, ti = T[i], t + w[i]
-        for j in succ[i]:
-            arrive = ti + Ti[j]
-            if j == end:
-                if arrive <= hi[end]:
-                    rc = c + Ti[j]
-                    if rc < best:
-                        best = rc
-                    if rc < threshold:
-                        done.append((rc, lid))
+        for j in range(1, n + 1):
+            if not arc_ok[i, j]:
                 continue
-            if (m >> j) & 1:
+            if i > 0 and pos[i, j] >= 0 and (m >> np.uint64(pos[i, j])) & one:
+                continue  # j is in the memory
+            arrive = t + w[i] + T[i, j]
+            if arrive > hi[j]:
                 continue
             tj = arrive if arrive > e[j] else e[j]
-            if tj > hi[j]:
+            cj = c + T[i, j] - pi[j]
+            mj = _memory(m, i, j, nodes, pos)
+            if _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic):
                 continue
-            cj = c + Ti[j] - pi[j]
-            mj = (m & ng[j]) | (1 << j)
-            bj = bucket[j]
-            dominated = False
-            for k in bj:
-                if l_t[k] <= tj and l_c[k] <= cj and not (l_m[k] & ~mj):
-                    dominated = True
-                    break
-            if dominated:
-                continue
-            keep = []
-            for k in bj:
-                if tj <= l_t[k] and cj <= l_c[k] and not (mj & ~l_m[k]):
-                    alive[k] = False
-                else:
-                    keep.append(k)
-            new = len(l_node)
-            keep.append(new)
-            bucket[j] = keep
-            l_node.append(j)
-            l_t.append(tj)
-            l_c.append(cj)
-            l_m.append(mj)
-            l_par.append(lid)
-            alive.append(True)
-            heapq.heappush(heap, (tj, new))
-    return Pricing(True, best, _routes(done, l_node, l_par, max_routes), len(l_node))
+            if count >= cap:
+                stopped = True
+                break
+            l_node[count], l_t[count], l_c[count], l_m[count], l_par[count], alive[count] = j, tj, cj, mj, lid, True
+            nxt[count] = head[j]
+            head[j] = count
+            hn = _push(heap_t, heap_id, hn, tj, count)
+            count += 1
+    rc_end = np.full(count, np.inf)
+    for k in range(1, count):
+        i = l_node[k]
+        if arc_ok[i, n + 1] and l_t[k] + w[i] + T[i, n + 1] <= hi[n + 1]:
+            rc_end[k] = l_c[k] + T[i, n + 1]
+    return count, stopped, l_node[:count].copy(), l_par[:count].copy(), rc_end
 
 
-def _routes(done: list[tuple[float, int]], node: list[int], parent: list[int], limit: int) -> list[tuple[int, ...]]:
-    """The distinct routes of the most negative completed labels, with their node sequences."""
-    done.sort()
+def _routes(cand: np.ndarray, node: np.ndarray, parent: np.ndarray, limit: int) -> list[tuple[int, ...]]:
+    """The distinct routes of the labels ``cand`` (best first), as visit-node sequences."""
     out: list[tuple[int, ...]] = []
     seen: set[tuple[int, ...]] = set()
-    for _, lid in done:
+    for lid in cand:
         seq = []
-        k = lid
+        k = int(lid)
         while k > 0:
-            seq.append(node[k])
-            k = parent[k]
+            seq.append(int(node[k]))
+            k = int(parent[k])
         route = tuple(reversed(seq))
         if route in seen:
             continue

@@ -59,9 +59,10 @@ class Budget(_Table):
             (hundreds at n = 300) and above every fixed iteration budget of the golden corpus
             and :data:`DEFAULT_ITERATIONS`, so those runs end exactly as before; what it ends is
             a huge ``--time-limit`` on a small instance (seconds at n = 8).
-        bound_time: seconds of CP-SAT for a stronger lower bound after the search (0: only the
-            assignment bound); with a time limit they come out of it (at most half of it: the
-            search stops that much earlier and the bound gets what is left).
+        bound_time: seconds for a stronger lower bound after the search: the column-generation
+            bound, then CP-SAT's routing relaxation with what it leaves (0: only the assignment
+            bound); with a time limit they come out of it (at most half of it: the search stops
+            that much earlier and the bound gets what is left).
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
@@ -77,8 +78,9 @@ class Budget(_Table):
                 f"{DEFAULT_NO_IMPROVEMENT})"})
     bound_time: float = field(default=0.0, metadata={
         "cli": "--bound-time", "metavar": "SECONDS",
-        "help": "after the search, spend up to this many seconds of CP-SAT on a stronger lower bound; with "
-                "--time-limit they are taken from it (at most half) (default 0: only the assignment bound)"})
+        "help": "after the search, spend up to this many seconds on a stronger lower bound (column generation, "
+                "then CP-SAT); with --time-limit they are taken from it (at most half) (default 0: only the "
+                "assignment bound)"})
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -327,9 +327,9 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
     if options.time_limit is not None:
         bound_time = max(0.0, min(bound_time, options.time_limit - runtime))
     if options.progress is not None and bound_time > 0:
-        options.progress(ProgressEvent(runtime, "bound (CP-SAT relaxation)", obj, None, it))
+        options.progress(ProgressEvent(runtime, "bound (column generation / CP-SAT relaxation)", obj, None, it))
     lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=options.seed,
-                                      threads=options.threads, bound_time=bound_time)
+                                      threads=options.threads, bound_time=bound_time, routes=run.routes)
     common["runtime"] = runtime + stats.bound.seconds
     gap = relative_gap(obj, lb)
     if gap is not None and gap <= OPTIMAL_GAP:  # the bound proves the plan optimal
