@@ -52,6 +52,20 @@ def test_beyond_reach_the_heuristic_runs_with_its_bound():
     assert "beyond exact proof" in r.message
 
 
+def test_beyond_reach_the_column_generation_bound_takes_a_share_of_the_time():
+    inst = generate("A", 60, 3, seed=0)
+    r = solve(inst, "ca", time_limit=8.0)
+    assert r.solver == "auto(heuristic)" and r.plan is not None
+    bstats = r.stats.phases[0].stats.bound
+    assert bstats.colgen is not None and bstats.colgen >= bstats.assignment - 1e-9  # never below the quick bound
+    assert bstats.colgen_seconds <= auto.AUTO_BOUND_SHARE * 8.0 + 1.0
+    assert auto.bound_source(r) == r.stats.bound_source == bstats.kind
+    assert bstats.kind == "colgen" and r.bound == pytest.approx(bstats.colgen) and r.bound <= r.objective
+    # makespan has no travel part: no column generation, the heuristic's default knobs
+    m = solve(inst, "ca", objective="makespan", time_limit=2.0)
+    assert m.stats.phases[0].stats.bound.colgen is None and auto.bound_source(m) == "assignment"
+
+
 def test_default_time_limit_when_none_is_given(monkeypatch):
     monkeypatch.setattr(auto, "AUTO_DEFAULT_TIME_LIMIT", 0.3)
     inst = generate("B", 80, 4, seed=0)

@@ -27,7 +27,7 @@ from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, registry, solve, with_max_route_duration
-from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT
+from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT, bound_source
 from ..solvers.registry import SCHEMES
 from ..solvers.result import Result, Status
 from .app import EXIT_NO_PLAN, EXIT_OK, OUTPUTS_DONE, app, fail
@@ -166,7 +166,8 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None) -> None
     if result.message:
         console.print(f"message    {result.message}")
     obj = "—" if result.objective is None else f"{result.objective:.4f} s"
-    bound = "—" if result.bound is None else f"{result.bound:.4f} s"
+    source = bound_source(result)
+    bound = "—" if result.bound is None else f"{result.bound:.4f} s" + (f" ({source})" if source else "")
     gap = "—" if result.gap is None else f"{100 * result.gap:.4f} %"
     console.print(f"objective  {obj} ({result.objective_name})   bound {bound}   gap {gap}")
     console.print(f"runtime    {result.runtime:.3f} s solve + {result.build_time:.3f} s build")

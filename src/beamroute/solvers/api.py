@@ -21,13 +21,14 @@ from ..instance import Instance
 from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
+from .colgen import MAX_COLGEN_NODES
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 from .stop import MaxRuntime
 
 __all__ = ["solve", "with_max_route_duration", "check_result", "solve_auto", "auto_choice", "AutoChoice",
-           "AutoStats", "heuristic_warm_start", "with_warm_start",
+           "AutoStats", "bound_source", "heuristic_warm_start", "with_warm_start", "AUTO_BOUND_SHARE",
            "AUTO_DEFAULT_TIME_LIMIT", "AUTO_FIRST_PLAN_S", "AUTO_DIRECT_MAX_N", "AUTO_EXACT_MAX_N"]
 
 
@@ -171,6 +172,10 @@ AUTO_EXACT_MAX_N: dict[str, int] = {"travel_time": 50, "makespan": 12, "weighted
 AUTO_WAIT_SHARE = 0.8
 #: below this time limit (s) the travel-time limit is 40 nodes (n = 50 takes ~5 s)
 AUTO_SHORT_LIMIT_S = 10.0
+#: beyond exact reach, this share of the time limit goes to the heuristic's stronger bound (its
+#: ``bound_time``: the column generation, docs/design/bounds.md) on objectives with a travel
+#: part, up to ``MAX_COLGEN_NODES`` nodes; the search gets the rest
+AUTO_BOUND_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -199,10 +204,25 @@ class AutoPhase:
 
 @dataclass
 class AutoStats(EngineStats):
-    """What ``auto`` did: why (:attr:`AutoChoice.reason`) and each phase in order."""
+    """What ``auto`` did: why (:attr:`AutoChoice.reason`), each phase in order and where the
+    reported bound came from (:func:`bound_source`)."""
 
     choice: str = ""
     phases: list[AutoPhase] = field(default_factory=list)
+    bound_source: str | None = None
+
+
+def bound_source(result: Result) -> str | None:
+    """Where ``result.bound`` came from: ``assignment``, ``colgen`` or ``cpsat`` (the
+    heuristic's bounds, ``BoundStats.kind``), an exact engine's name (its own proof), ``auto``'s
+    choice among them (:attr:`AutoStats.bound_source`); ``None`` without a bound."""
+    if result.bound is None:
+        return None
+    stats = result.stats
+    if isinstance(stats, AutoStats):
+        return stats.bound_source
+    kind = getattr(getattr(stats, "bound", None), "kind", None)  # the heuristic's BoundStats
+    return str(kind) if kind is not None else result.solver
 
 
 def _exact_engine(instance: Instance, scheme: str, opts: SolveOptions) -> tuple[str | None, str]:
@@ -259,6 +279,15 @@ def _relay(progress: Callable[[ProgressEvent], None] | None, offset: float, best
     return relay
 
 
+def _bound_knobs(instance: Instance, opts: SolveOptions, time_limit: float) -> dict[str, Any] | None:
+    """The heuristic's knobs beyond exact reach: :data:`AUTO_BOUND_SHARE` of the time limit for
+    its stronger bound where the column generation applies (a travel part, n ≤
+    ``MAX_COLGEN_NODES``), else its defaults (``None``)."""
+    if opts.objective.coefficients[0] <= 0 or instance.n > MAX_COLGEN_NODES:
+        return None
+    return {"bound_time": AUTO_BOUND_SHARE * time_limit}
+
+
 def _display_bound(instance: Instance, opts: SolveOptions) -> float | None:
     """The cheap lower bound the progress line shows from the start (only with a progress
     callback; ~0.1 s at n = 1000): :func:`~beamroute.solvers.bounds.quick_lower_bound`."""
@@ -268,10 +297,12 @@ def _display_bound(instance: Instance, opts: SolveOptions) -> float | None:
     return lb.bound if lb is not None and math.isfinite(lb.bound) else None
 
 
-def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions) -> tuple[Result, AutoPhase]:
-    """Run engine ``name`` with its default knobs; its plan validated (:func:`check_result`)."""
+def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions,
+           knobs: Mapping[str, Any] | None = None) -> tuple[Result, AutoPhase]:
+    """Run engine ``name`` with its default knobs (or ``knobs``); its plan validated
+    (:func:`check_result`)."""
     r = check_result(instance, engine(name).load()(instance, scheme, with_warm_start(name, opts),
-                                                   params_for(name, None)))
+                                                   params_for(name, knobs)))
     return r, AutoPhase(name, round(r.runtime + r.build_time, 4), r.status.value, r.objective, r.bound, r.stats)
 
 
@@ -291,20 +322,21 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
     choice = auto_choice(instance, scheme, opts)
     if choice.exact is not None and choice.direct:
         r, ph = _phase(choice.exact, instance, scheme, opts)
-        return r.with_(solver=f"auto({choice.exact})", stats=AutoStats(choice.reason, [ph]))
+        return r.with_(solver=f"auto({choice.exact})", stats=AutoStats(choice.reason, [ph], bound_source(r)))
     t0 = time.perf_counter()
     lb0 = _display_bound(instance, opts)
     if choice.exact is None:
         tl = opts.time_limit if opts.time_limit is not None else AUTO_DEFAULT_TIME_LIMIT
         h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
-            opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)))
+            opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)), _bound_knobs(instance, opts, tl))
         message = f"{h.message}; auto: {choice.reason}" + ("" if opts.time_limit is not None else
                                                             f" (default time limit {tl:g} s)")
-        return h.with_(solver="auto(heuristic)", message=message, stats=AutoStats(choice.reason, [ph]))
+        return h.with_(solver="auto(heuristic)", message=message,
+                       stats=AutoStats(choice.reason, [ph], bound_source(h)))
     first = AUTO_FIRST_PLAN_S if opts.time_limit is None else min(AUTO_FIRST_PLAN_S, 0.1 * opts.time_limit)
     h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
         opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, lb0)))
-    stats = AutoStats(choice.reason, [ph])
+    stats = AutoStats(choice.reason, [ph], bound_source(h))
     if h.termination is Termination.INTERRUPTED or h.status is Status.OPTIMAL:
         return h.with_(solver="auto(heuristic)", stats=stats)
     jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: not search time
@@ -333,6 +365,7 @@ def _combine(h: Result, e: Result, exact: str, stats: AutoStats) -> Result:
         return e.with_(solver=name, runtime=runtime, build_time=build, stats=stats)
     best = e if e.plan is not None and (h.plan is None or e.cost() <= h.cost()) else h
     bound = max(bounds) if bounds else None
+    stats.bound_source = None if bound is None else (bound_source(e) if e.bound == bound else bound_source(h))
     if bound is not None and best.objective is not None:
         bound = min(bound, best.objective)
     gap = relative_gap(best.objective, bound)

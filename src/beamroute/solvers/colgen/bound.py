@@ -194,6 +194,9 @@ class _Loop:
                 return False
             if sep is pi:
                 break
+        if not self.master.partitioning:  # the covering LP is solved: on to the partitioning LP
+            self.master.partition()
+            return False
         self.stats.converged = True
         return True
 

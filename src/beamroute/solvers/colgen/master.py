@@ -2,8 +2,10 @@
 
 Rows: one per visit node, ``Σ_r a_ir λ_r = 1`` (``a_ir``: how often route r visits i; an
 ng-route may visit a node twice), and ``Σ_r λ_r = K`` (every robot serves a node, SPEC p1). The
-rows are equalities (set partitioning): with ``≥ 1`` (covering) the K row would let the LP
-cover a node twice to use its K routes, a weaker bound (n = 3, K = 3: singles only).
+cover rows start as ``≥ 1`` (set covering: duals ``π ≥ 0``, a steadier column generation) and
+become ``= 1`` (set partitioning, :meth:`Master.partition`) once that LP is solved: with the K
+row the covering LP may cover a node twice to use its K routes, a weaker bound (n = 3, K = 3:
+the plans are three single-node routes, the covering LP mixes in longer ones).
 Every row also has an artificial column of a large cost, so the LP is feasible from the first
 round on; the Lagrangian bound
 (:mod:`.bound`) holds for any duals, so the artificial columns never make it invalid.
@@ -45,15 +47,22 @@ class Master:
         self.h.setOptionValue("threads", 1)
         inf = highspy.kHighsInf
         lower = np.r_[np.ones(n), float(robots)]
-        upper = lower  # set partitioning: ``= 1`` (covering, ``≥ 1``, is weaker with the K row)
+        upper = np.r_[np.full(n, highspy.kHighsInf), float(robots)]  # covering first (:meth:`partition`)
         self.h.addRows(n + 1, lower, upper, 0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32),
                        np.zeros(0))
         idx = np.arange(n + 1, dtype=np.int32)
         self.h.addCols(n + 1, np.full(n + 1, artificial_cost), np.zeros(n + 1), np.full(n + 1, inf), n + 1, idx,
                        idx, np.ones(n + 1))
+        self.partitioning = False
         self.routes: list[tuple[int, ...]] = []
         self.costs: list[float] = []
         self._known: set[tuple[int, ...]] = set()
+
+    def partition(self) -> None:
+        """Make the cover rows equalities (module docstring)."""
+        for i in range(self.n):
+            self.h.changeRowBounds(i, 1.0, 1.0)
+        self.partitioning = True
 
     def add(self, route: tuple[int, ...], cost: float) -> bool:
         """Add a route (visit nodes, 1-based) of travel ``cost``; ``False`` if it is already in."""
