@@ -53,7 +53,7 @@ FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
 #: ``params``, ``lns/params``, ``cpsat/params``, ``footprint`` → ``registry`` → ``assignment``,
-#: ``load`` → ``bounds`` → ``cpsat/*`` →
+#: ``load`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop"),
@@ -61,7 +61,7 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("registry",),
     ("assignment", "load"),
     ("bounds",),
-    ("cpsat",),
+    ("colgen", "cpsat"),
     ("lns",),
     ("milp_model",),
     ("brute", "milp", "idle"),
