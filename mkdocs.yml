@@ -38,6 +38,7 @@ nav:
   - Floors: floors.md
   - Fleets: fleet.md
   - The auto solver: auto.md
+  - Engines: engines.md
   - The plan page: report.md
   - Operations: operations.md
   - Service: service.md
@@ -48,6 +49,8 @@ nav:
       - Architecture: design/architecture.md
       - CP-SAT engine: design/cpsat.md
       - Heuristic: design/lns.md
+      - Lower bounds: design/bounds.md
+      - Errors: design/errors.md
   - API:
       - beamroute: api/beamroute.md
       - beamroute.instance: api/beamroute.instance.md

@@ -51,12 +51,12 @@ LAYERS: dict[str, int] = {
 #: ``beamroute/__init__.py`` (the public API) and ``__main__``: above every layer, imported by none.
 FACADE = 19
 
-#: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop`` →
+#: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop``, ``jit`` →
 #: ``params``, ``lns/params``, ``cpsat/params``, ``footprint`` → ``registry`` → ``assignment``,
 #: ``load`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
-    ("result", "options", "runner", "stop"),
+    ("result", "options", "runner", "stop", "jit"),
     ("params", "lns.params", "cpsat.params", "footprint"),
     ("registry",),
     ("assignment", "load"),

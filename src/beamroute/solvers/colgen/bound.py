@@ -30,15 +30,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...instance import Instance
+from ...instance import Instance, generate
 from ...objective import Objective
 from ..bounds import combine
+from ..jit import CompileNotice, compiling
 from ..result import LowerBound
 from .master import Master, assignment_duals
 from .network import Network, network
 from .pricing import Pricing, ng_neighbourhoods, price
 
-__all__ = ["ColgenStats", "MAX_COLGEN_NODES", "colgen_lower_bound", "colgen_travel_bound", "default_ng_size"]
+__all__ = ["ColgenStats", "MAX_COLGEN_NODES", "colgen_lower_bound", "colgen_travel_bound", "default_ng_size", "warm_up"]
 
 #: name of the bound (``LowerBound.kind``)
 KIND = "colgen"
@@ -111,6 +112,7 @@ def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int |
     n, K = instance.n, instance.robots
     if n == 0 or n > MAX_COLGEN_NODES:
         return None, stats
+    warm_up()
     net = network(instance)
     if net is None:
         return LowerBound(math.inf, True, KIND, time.perf_counter() - t0), stats
@@ -130,6 +132,24 @@ def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int |
     if loop.best is None:
         return None, stats
     return LowerBound(loop.best, stats.converged, KIND, time.perf_counter() - t0), stats
+
+
+#: About how long a cold compile of the pricing kernel takes on the reference machine (3.6 s idle)
+COLD_COMPILE_S = 4
+_WARM = False
+
+
+def warm_up() -> float:
+    """Compile the pricing kernel once per process (from numba's on-disk cache when there is
+    one) on a tiny instance, said on stderr when it really compiles and safe from a Ctrl-C
+    (:func:`~beamroute.solvers.jit.compiling`). Returns the seconds spent compiling."""
+    global _WARM
+    if _WARM:
+        return 0.0
+    _WARM = True
+    with compiling(CompileNotice("the column generation's pricing kernel", COLD_COMPILE_S)) as notice:
+        colgen_travel_bound(generate("A", 4, 2, seed=0), 5.0)
+    return notice.done()
 
 
 def default_ng_size(n: int) -> int:

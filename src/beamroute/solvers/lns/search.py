@@ -7,17 +7,12 @@ it, are in ``docs/design/lns.md``."""
 from __future__ import annotations
 
 import math
-import signal
-import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, TypedDict
+from typing import TypedDict
 
 import numpy as np
-from numba.core import event as numba_event
 
 from ..._version import __version__
 from ...instance import Instance, generate
@@ -25,6 +20,7 @@ from ...objective import Objective
 from ...plan import Plan
 from ...verify.plan_checks import validate
 from ..assignment import assignment
+from ..jit import CompileNotice, compiling
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
 from ..stop import FirstOf, SearchProgress, stop_criteria
@@ -40,32 +36,6 @@ __all__ = ["LNSStats", "solve_lns", "warm_up"]
 _WARM = False
 
 
-@contextmanager
-def _sigint_held() -> Iterator[None]:
-    """Hold a Ctrl-C that comes while numba compiles until the compilation is over, then raise it.
-
-    An interrupt inside LLVM leaves numba's compiler state broken: the process crashed
-    (SIGSEGV) or the next kernel call failed with "no compiled object yet". A cold compile of
-    the kernels takes ~20 s once per checkout (then numba's on-disk cache loads them in ~0.3 s).
-    Only the main thread can set signal handlers; elsewhere nothing changes.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught: list[int] = []
-
-    def hold(signum: int, frame: Any) -> None:
-        caught.append(signum)
-
-    previous = signal.signal(signal.SIGINT, hold)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
-    if caught:
-        raise KeyboardInterrupt
-
-
 #: About how long a cold compile of every kernel takes on this project's reference machine
 #: (2 cores; ``benchmarks/README.md``, "Start-up and the first run"), said before it starts.
 COLD_COMPILE_S = 30
@@ -73,7 +43,7 @@ COLD_COMPILE_S = 30
 
 def warm_up(on_compile: Callable[[], None] | None = None) -> float:
     """Compile the kernels once (from the on-disk cache when there is one) on a tiny instance;
-    a Ctrl-C meanwhile is raised when the compilation is over (:func:`_sigint_held`).
+    a Ctrl-C meanwhile is raised when the compilation is over (:func:`~beamroute.solvers.jit.sigint_held`).
 
     When numba has to compile (an empty or stale cache: the first run of a checkout or an
     install), one line on stderr says so before it starts, and one how long it took, whether or
@@ -85,50 +55,11 @@ def warm_up(on_compile: Callable[[], None] | None = None) -> float:
     global _WARM
     if _WARM:
         return 0.0
-    notice = _CompileNotice(on_compile)
-    with numba_event.install_listener("numba:compile", notice), _sigint_held():
+    notice = CompileNotice("the heuristic's kernels", COLD_COMPILE_S, on_compile)
+    with compiling(notice):
         _compile_kernels()
     _WARM = True
     return notice.done()
-
-
-class _CompileNotice(numba_event.Listener):
-    """Says once on stderr that numba compiles: numba's ``numba:compile`` event fires only for a
-    real compilation, not for a kernel loaded from its on-disk cache."""
-
-    def __init__(self, on_compile: Callable[[], None] | None) -> None:
-        self.on_compile = on_compile
-        self.started: float | None = None
-
-    def on_start(self, event: numba_event.Event) -> None:
-        if self.started is not None:
-            return
-        self.started = time.perf_counter()
-        cache = getattr(getattr((event.data or {}).get("dispatcher"), "_cache", None), "_cache_path", None)
-        where = f" (cached in {cache})" if cache else ""
-        _say(f"compiling the heuristic's kernels, first run only, about {COLD_COMPILE_S} s{where}")
-        if self.on_compile is not None:
-            self.on_compile()
-
-    def on_end(self, event: numba_event.Event) -> None:
-        pass
-
-    def done(self) -> float:
-        """The seconds spent compiling (0.0: none), said on stderr when there were any."""
-        if self.started is None:
-            return 0.0
-        seconds = time.perf_counter() - self.started
-        _say(f"compiled the heuristic's kernels in {seconds:.1f} s; later runs load them from the cache")
-        return seconds
-
-
-def _say(line: str) -> None:
-    """One line on stderr, flushed (a pipe or a log file sees it at once)."""
-    try:
-        sys.stderr.write(line + "\n")
-        sys.stderr.flush()
-    except (OSError, ValueError):  # stderr closed: nothing to say it on
-        pass
 
 
 def _compile_kernels() -> None:
