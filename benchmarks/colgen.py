@@ -62,9 +62,19 @@ def run(name: str, budget: float, heuristic_s: float) -> dict:
     lb, stats = colgen_travel_bound(inst, budget, routes=h.plan.routes if h.plan else ())
     seconds = time.perf_counter() - t0
     plan = h.objective
-    row = {"instance": name, "n": inst.n, "K": inst.robots, "plan": plan, "best_known": best_known,
-           "assignment": quick.bound if quick else None, "colgen": lb.bound if lb else None, "seconds": seconds,
-           "rounds": stats.rounds, "columns": stats.columns, "converged": stats.converged}
+    row = {
+        "instance": name,
+        "n": inst.n,
+        "K": inst.robots,
+        "plan": plan,
+        "best_known": best_known,
+        "assignment": quick.bound if quick else None,
+        "colgen": lb.bound if lb else None,
+        "seconds": seconds,
+        "rounds": stats.rounds,
+        "columns": stats.columns,
+        "converged": stats.converged,
+    }
     for key in ("assignment", "colgen"):
         if row[key] is not None and plan:
             row[f"gap_{key}"] = (plan - row[key]) / plan

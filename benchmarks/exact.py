@@ -56,8 +56,10 @@ def main(argv=None) -> int:
     if any(n <= args.milp_max_n for n in sizes):
         solve(warm, "ca", "milp")
 
-    print(f"# python {platform.python_version()}, {platform.machine()}, scenario {args.scenario}, "
-          f"K={args.robots}, seeds {seeds[0]}..{seeds[-1]}, time limit {args.time_limit:g} s, threads 1")
+    print(
+        f"# python {platform.python_version()}, {platform.machine()}, scenario {args.scenario}, "
+        f"K={args.robots}, seeds {seeds[0]}..{seeds[-1]}, time limit {args.time_limit:g} s, threads 1"
+    )
     rows, runs = [], []
     for n in sizes:
         for scheme in schemes:
@@ -70,9 +72,17 @@ def main(argv=None) -> int:
                 cp_t.append(dt)
                 if not proven:
                     gaps.append(r.gap if r.gap is not None else float("inf"))
-                run = {"n": n, "scheme": scheme, "seed": seed, "cpsat_status": str(r.status), "cpsat_s": dt,
-                       "cpsat_obj": r.objective, "cpsat_bound": r.bound, "cpsat_gap": r.gap,
-                       "rounds": getattr(r.stats, "rounds", None)}  # CPSATStats; None after a precheck
+                run = {
+                    "n": n,
+                    "scheme": scheme,
+                    "seed": seed,
+                    "cpsat_status": str(r.status),
+                    "cpsat_s": dt,
+                    "cpsat_obj": r.objective,
+                    "cpsat_bound": r.bound,
+                    "cpsat_gap": r.gap,
+                    "rounds": getattr(r.stats, "rounds", None),
+                }  # CPSATStats; None after a precheck
                 if n <= args.milp_max_n:
                     m, mt = _run(inst, scheme, "milp", args.milp_time_limit, seed)
                     run.update(milp_status=str(m.status), milp_s=mt, milp_obj=m.objective)
@@ -83,18 +93,27 @@ def main(argv=None) -> int:
                         ratio.append(mt / dt)
                         agree += abs(m.objective - r.objective) <= 1e-6 * max(1.0, abs(m.objective))
                 runs.append(run)
-                print(f"  n={n:3d} {scheme:3s} seed={seed:3d} cpsat {str(r.status):9s} {dt:8.3f}s "
-                      f"obj={r.objective if r.objective is not None else float('nan'):.6f}"
-                      + (f" | milp {run['milp_status']:9s} {run['milp_s']:8.3f}s" if "milp_s" in run else ""),
-                      file=sys.stderr, flush=True)
-            rows.append({
-                "n": n, "scheme": scheme, "seeds": len(seeds), "proven": cp_ok / len(seeds),
-                "median": statistics.median(cp_t), "max": max(cp_t),
-                "milp_median": statistics.median(mi_t) if mi_t else None,
-                "speedup": statistics.median(ratio) if ratio else None,
-                "agree": f"{agree}/{both}" if n <= args.milp_max_n else "—",
-                "open_gap": statistics.median(gaps) if gaps else None,
-            })
+                print(
+                    f"  n={n:3d} {scheme:3s} seed={seed:3d} cpsat {str(r.status):9s} {dt:8.3f}s "
+                    f"obj={r.objective if r.objective is not None else float('nan'):.6f}"
+                    + (f" | milp {run['milp_status']:9s} {run['milp_s']:8.3f}s" if "milp_s" in run else ""),
+                    file=sys.stderr,
+                    flush=True,
+                )
+            rows.append(
+                {
+                    "n": n,
+                    "scheme": scheme,
+                    "seeds": len(seeds),
+                    "proven": cp_ok / len(seeds),
+                    "median": statistics.median(cp_t),
+                    "max": max(cp_t),
+                    "milp_median": statistics.median(mi_t) if mi_t else None,
+                    "speedup": statistics.median(ratio) if ratio else None,
+                    "agree": f"{agree}/{both}" if n <= args.milp_max_n else "—",
+                    "open_gap": statistics.median(gaps) if gaps else None,
+                }
+            )
             _print_row(rows[-1], header=len(rows) == 1)
     if args.json:
         with open(args.json, "w") as fh:
@@ -108,16 +127,22 @@ def _fmt(v, spec):
 
 def _print_row(row, header=False):
     if header:
-        print("|   n | scheme | seeds | proven | median s | max s | MILP median s | speed-up | optima agree "
-              "| gap unproven |")
-        print("|----:|:------:|------:|-------:|---------:|------:|--------------:|---------:|:------------:"
-              "|-------------:|")
+        print(
+            "|   n | scheme | seeds | proven | median s | max s | MILP median s | speed-up | optima agree "
+            "| gap unproven |"
+        )
+        print(
+            "|----:|:------:|------:|-------:|---------:|------:|--------------:|---------:|:------------:"
+            "|-------------:|"
+        )
     open_gap = "—" if row["open_gap"] is None else _fmt(100 * row["open_gap"], ".2f") + "%"
-    print(f"| {row['n']:3d} | {row['scheme']:^6s} | {row['seeds']:5d} | {100 * row['proven']:5.0f}% "
-          f"| {row['median']:8.3f} | {row['max']:5.2f} | {_fmt(row['milp_median'], '.2f'):>13s} "
-          f"| {_fmt(row['speedup'], '7.0f') + '×' if row['speedup'] else '—':>8s} | {row['agree']:^12s} "
-          f"| {open_gap:>12s} |",
-          flush=True)
+    print(
+        f"| {row['n']:3d} | {row['scheme']:^6s} | {row['seeds']:5d} | {100 * row['proven']:5.0f}% "
+        f"| {row['median']:8.3f} | {row['max']:5.2f} | {_fmt(row['milp_median'], '.2f'):>13s} "
+        f"| {_fmt(row['speedup'], '7.0f') + '×' if row['speedup'] else '—':>8s} | {row['agree']:^12s} "
+        f"| {open_gap:>12s} |",
+        flush=True,
+    )
 
 
 if __name__ == "__main__":

@@ -67,28 +67,78 @@ def main() -> None:
     try:
         port = free_port()
         (tmp / "mosquitto.conf").write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\n")
-        procs.append(subprocess.Popen([mosquitto, "-c", str(tmp / "mosquitto.conf")], stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [mosquitto, "-c", str(tmp / "mosquitto.conf")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+            )
+        )
         url = f"mqtt://127.0.0.1:{port}"
-        inst = br.generate("B", args.tasks, args.agvs, seed=args.seed, network=br.hex_grid(1), window_s=(0, 3600),
-                           depot_window_s=(0, 3600))
+        inst = br.generate(
+            "B",
+            args.tasks,
+            args.agvs,
+            seed=args.seed,
+            network=br.hex_grid(1),
+            window_s=(0, 3600),
+            depot_window_s=(0, 3600),
+        )
         doc = instance_to_dict(inst)
         (tmp / "inst.json").write_text(json.dumps(doc))
         serials = [f"amr{k + 1}" for k in range(args.agvs)]
         http_port = free_port()
-        procs.append(subprocess.Popen([sys.executable, "-m", "beamroute", "serve", "--port", str(http_port), "--db",
-                                       str(tmp / "db.sqlite"), "--workers", "1", "--mqtt", url],
-                                      stdout=open(tmp / "serve.log", "wb"), stderr=subprocess.STDOUT,  # noqa: SIM115
-                                      start_new_session=True))
-        fails = [f"{serials[(k * args.agvs) // max(args.failures, 1)]}@{args.fail_at * (1 + k)}"
-                 for k in range(args.failures)]
-        sim = [sys.executable, "-m", "beamroute", "fleet-sim", "--mqtt", url, "--manufacturer", "bench", "--serials",
-               ",".join(serials), "--instance", str(tmp / "inst.json"), "--speedup", str(args.speedup),
-               "--log", str(tmp / "sim.jsonl")]
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "beamroute",
+                    "serve",
+                    "--port",
+                    str(http_port),
+                    "--db",
+                    str(tmp / "db.sqlite"),
+                    "--workers",
+                    "1",
+                    "--mqtt",
+                    url,
+                ],
+                stdout=open(tmp / "serve.log", "wb"),
+                stderr=subprocess.STDOUT,  # noqa: SIM115
+                start_new_session=True,
+            )
+        )
+        fails = [
+            f"{serials[(k * args.agvs) // max(args.failures, 1)]}@{args.fail_at * (1 + k)}"
+            for k in range(args.failures)
+        ]
+        sim = [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "fleet-sim",
+            "--mqtt",
+            url,
+            "--manufacturer",
+            "bench",
+            "--serials",
+            ",".join(serials),
+            "--instance",
+            str(tmp / "inst.json"),
+            "--speedup",
+            str(args.speedup),
+            "--log",
+            str(tmp / "sim.jsonl"),
+        ]
         for f in fails:
             sim += ["--fail", f]
-        procs.append(subprocess.Popen(sim, stdout=subprocess.DEVNULL, stderr=open(tmp / "sim.err", "wb"),  # noqa: SIM115
-                                      start_new_session=True))
+        procs.append(
+            subprocess.Popen(
+                sim,
+                stdout=subprocess.DEVNULL,
+                stderr=open(tmp / "sim.err", "wb"),  # noqa: SIM115
+                start_new_session=True,
+            )
+        )
         base = f"http://127.0.0.1:{http_port}"
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -99,9 +149,17 @@ def main() -> None:
                 time.sleep(0.2)
         rec = Recorder(parse_broker(url), "bench").start()
         clock = time.monotonic()
-        r = httpx.post(f"{base}/v1/plans", json={"instance": doc, "scheme": "ca", "solver": "heuristic",
-                                                  "time_limit_s": args.plan_time,
-                                                  "fleet": {"manufacturer": "bench", "serials": serials}}, timeout=60)
+        r = httpx.post(
+            f"{base}/v1/plans",
+            json={
+                "instance": doc,
+                "scheme": "ca",
+                "solver": "heuristic",
+                "time_limit_s": args.plan_time,
+                "fleet": {"manufacturer": "bench", "serials": serials},
+            },
+            timeout=60,
+        )
         r.raise_for_status()
         plan_id = r.json()["id"]
         got: dict = {}
@@ -118,17 +176,34 @@ def main() -> None:
         reactions = fleet.get("reaction_s", [])
         downs = (fleet.get("reaction_by_event_s") or {}).get("robot_down", [])
         out = {
-            "agvs": args.agvs, "tasks": args.tasks, "failures": fails, "speedup": args.speedup,
-            "fleet_state": got.get("fleet_state"), "wall_s": round(wall, 1), "plan_t_s": fleet.get("plan_t_s"),
-            "revisions": fleet.get("revision"), "replans": fleet.get("replans"), "messages": report.messages,
-            "invalid_messages": len(report.invalid), "tasks_served": len(report.served), "missing": report.missing,
-            "served_twice": report.twice, "interfering_overlaps": len(report.overlaps),
+            "agvs": args.agvs,
+            "tasks": args.tasks,
+            "failures": fails,
+            "speedup": args.speedup,
+            "fleet_state": got.get("fleet_state"),
+            "wall_s": round(wall, 1),
+            "plan_t_s": fleet.get("plan_t_s"),
+            "revisions": fleet.get("revision"),
+            "replans": fleet.get("replans"),
+            "messages": report.messages,
+            "invalid_messages": len(report.invalid),
+            "tasks_served": len(report.served),
+            "missing": report.missing,
+            "served_twice": report.twice,
+            "interfering_overlaps": len(report.overlaps),
             "served_after_fault": report.after_fault,
-            "reaction_s": {"n": len(reactions), "p50": round(percentile(reactions, 0.5), 3),
-                           "p95": round(percentile(reactions, 0.95), 3),
-                           "max": round(max(reactions), 3) if reactions else None},
-            "failure_reaction_s": {"n": len(downs), "p50": round(percentile(downs, 0.5), 3),
-                                   "p95": round(percentile(downs, 0.95), 3), "max": max(downs) if downs else None},
+            "reaction_s": {
+                "n": len(reactions),
+                "p50": round(percentile(reactions, 0.5), 3),
+                "p95": round(percentile(reactions, 0.95), 3),
+                "max": round(max(reactions), 3) if reactions else None,
+            },
+            "failure_reaction_s": {
+                "n": len(downs),
+                "p50": round(percentile(downs, 0.5), 3),
+                "p95": round(percentile(downs, 0.95), 3),
+                "max": max(downs) if downs else None,
+            },
             "replan_timings_s": fleet.get("replan_timings_s"),
             "fault_to_other_order_s": [round(x, 3) for x in report.reassign_s],
             "ok": report.ok and got.get("fleet_state") == "finished",

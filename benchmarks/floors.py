@@ -39,13 +39,14 @@ from beamroute.solvers import solve
 from beamroute.verify.plan_checks import validate
 
 
-def warehouse_floor(aisles: int = 100, slots: int = 50, aisle_gap: float = 3.0, slot_gap: float = 2.0,
-                    cross_every: int = 10) -> FloorGraph:
+def warehouse_floor(
+    aisles: int = 100, slots: int = 50, aisle_gap: float = 3.0, slot_gap: float = 2.0, cross_every: int = 10
+) -> FloorGraph:
     """The warehouse lane graph of the module docstring (vertex ``a * slots + s`` is slot ``s`` of
     aisle ``a``; the depot, a charger, is vertex 0)."""
     a, s = np.meshgrid(np.arange(aisles), np.arange(slots), indexing="ij")
     xy = np.column_stack([a.ravel() * aisle_gap, s.ravel() * slot_gap])
-    vid = (a * slots + s)
+    vid = a * slots + s
     along = np.column_stack([vid[:, :-1].ravel(), vid[:, 1:].ravel()])  # up the aisles
     across = np.column_stack([vid[:-1, :].ravel(), vid[1:, :].ravel()])  # to the next aisle
     cross = (s[:-1, :].ravel() % cross_every) == 0
@@ -55,13 +56,22 @@ def warehouse_floor(aisles: int = 100, slots: int = 50, aisle_gap: float = 3.0, 
     charger = np.zeros(V, dtype=bool)
     charger[0] = True
     names = tuple(f"a{i // slots}s{i % slots}" for i in range(V))
-    return FloorGraph(xy=xy, lanes=lanes, speed_limit=limit, names=names, charger=charger,
-                      parking=np.zeros(V, dtype=bool), waypoint=np.zeros(V, dtype=bool), source="warehouse")
+    return FloorGraph(
+        xy=xy,
+        lanes=lanes,
+        speed_limit=limit,
+        names=names,
+        charger=charger,
+        parking=np.zeros(V, dtype=bool),
+        waypoint=np.zeros(V, dtype=bool),
+        source="warehouse",
+    )
 
 
 def _instance(floor: FloorGraph, n: int, k: int, seed: int, horizon: float):
-    return floor_instance(floor, k, random_tasks=n, seed=seed, speed_mps=2.0, window_s=(0.0, horizon),
-                          depot_window_s=(0.0, horizon))
+    return floor_instance(
+        floor, k, random_tasks=n, seed=seed, speed_mps=2.0, window_s=(0.0, horizon), depot_window_s=(0.0, horizon)
+    )
 
 
 def part_build(floor: FloorGraph, args) -> dict:
@@ -81,24 +91,39 @@ def part_build(floor: FloorGraph, args) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     g.time_matrix(np.r_[inst.travel_model.depot_vertex, inst.travel_model.node_vertex], inst.speed)
     dijkstra, dijkstra_cpu = time.perf_counter() - t0, time.process_time() - c0
-    out = {"vertices": g.n_vertices, "lanes": g.n_lanes, "tasks": inst.n, "cells": inst.network.n_bs,
-           "conflict_pairs": int(len(inst.conflicts)), "build_s": float(np.median(times)),
-           "build_all_s": [round(t, 4) for t in times],
-           "build_cpu_s": float(np.median(cpu)), "dijkstra_s": dijkstra, "dijkstra_cpu_s": dijkstra_cpu,
-           "euclidean_build_s": float(np.median(eu))}
-    print(f"\nfloor: {out['vertices']} vertices, {out['lanes']} lanes; {out['tasks']} tasks, {out['cells']} cells, "
-          f"{out['conflict_pairs']} conflict pairs")
+    out = {
+        "vertices": g.n_vertices,
+        "lanes": g.n_lanes,
+        "tasks": inst.n,
+        "cells": inst.network.n_bs,
+        "conflict_pairs": int(len(inst.conflicts)),
+        "build_s": float(np.median(times)),
+        "build_all_s": [round(t, 4) for t in times],
+        "build_cpu_s": float(np.median(cpu)),
+        "dijkstra_s": dijkstra,
+        "dijkstra_cpu_s": dijkstra_cpu,
+        "euclidean_build_s": float(np.median(eu)),
+    }
+    print(
+        f"\nfloor: {out['vertices']} vertices, {out['lanes']} lanes; {out['tasks']} tasks, {out['cells']} cells, "
+        f"{out['conflict_pairs']} conflict pairs"
+    )
     print(f"| step | median wall s (of {args.repeats}) | median CPU s |")
     print("|---|---|---|")
-    print(f"| floor instance: lane graph + Dijkstra from {inst.n + 1} vertices + cells + conflicts + checks "
-          f"| {out['build_s']:.3f} | {out['build_cpu_s']:.3f} |")
+    print(
+        f"| floor instance: lane graph + Dijkstra from {inst.n + 1} vertices + cells + conflicts + checks "
+        f"| {out['build_s']:.3f} | {out['build_cpu_s']:.3f} |"
+    )
     print(f"| of which the shortest-path matrix alone (once) | {dijkstra:.3f} | {dijkstra_cpu:.3f} |")
     print(f"| the same instance with euclidean travel (baseline) | {out['euclidean_build_s']:.3f} | |")
+
     def verdict(x: float) -> str:
         return "meets" if x <= 2.0 else "MISSES"
 
-    print(f"target ≤ 2 s: wall {verdict(out['build_s'])}, CPU {verdict(out['build_cpu_s'])} (the wall "
-          f"time is the CPU time stretched by the machine's load)")
+    print(
+        f"target ≤ 2 s: wall {verdict(out['build_s'])}, CPU {verdict(out['build_cpu_s'])} (the wall "
+        f"time is the CPU time stretched by the machine's load)"
+    )
     return out
 
 
@@ -112,13 +137,23 @@ def part_heuristic(floor: FloorGraph, args) -> list[dict]:
         for label, inst in (("graph", floor_inst), ("euclidean", floor_inst.replace(travel_model=None))):
             res = solve(inst, "ca", "heuristic", seed=args.seed, params={"iterations": iters})
             problems = validate(inst, res.plan, "ca") if res.plan is not None else ["no plan"]
-            row = {"n": n, "K": k, "travel": label, "pairs": int(len(inst.conflicts)), "iterations": iters,
-                   "objective_s": res.objective, "runtime_s": res.runtime, "valid": not problems,
-                   "status": res.status.value}
+            row = {
+                "n": n,
+                "K": k,
+                "travel": label,
+                "pairs": int(len(inst.conflicts)),
+                "iterations": iters,
+                "objective_s": res.objective,
+                "runtime_s": res.runtime,
+                "valid": not problems,
+                "status": res.status.value,
+            }
             rows.append(row)
             obj = "—" if res.objective is None else f"{res.objective:.1f}"
-            print(f"| {n}, {k} | {label} | {row['pairs']} | {iters} | {obj} | {res.runtime:.2f} | "
-                  f"{'yes' if not problems else problems[0]} |")
+            print(
+                f"| {n}, {k} | {label} | {row['pairs']} | {iters} | {obj} | {res.runtime:.2f} | "
+                f"{'yes' if not problems else problems[0]} |"
+            )
     return rows
 
 
@@ -139,8 +174,10 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     load = os.getloadavg()
-    print(f"python {platform.python_version()}, {os.cpu_count()} cpus, affinity {sorted(os.sched_getaffinity(0))}, "
-          f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(
+        f"python {platform.python_version()}, {os.cpu_count()} cpus, affinity {sorted(os.sched_getaffinity(0))}, "
+        f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
     floor = warehouse_floor(args.aisles, args.slots, args.aisle_gap, args.slot_gap, args.cross_every)
     out: dict = {"load": load, "args": vars(args)}
     parts = args.parts.split(",")

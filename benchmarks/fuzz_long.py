@@ -67,8 +67,11 @@ def run_instance(index: int, seed: int, engines: list[str], n_max: int, time_lim
         try:
             result = run_engine(case, engine, time_limit)
         except Exception as exc:  # a crash is a finding, not the end of the run
-            rec["engines"][engine] = {"outcome": "error", "detail": f"{type(exc).__name__}: {exc}"[:300],
-                                      "trace": traceback.format_exc(limit=3)[-600:]}
+            rec["engines"][engine] = {
+                "outcome": "error",
+                "detail": f"{type(exc).__name__}: {exc}"[:300],
+                "trace": traceback.format_exc(limit=3)[-600:],
+            }
             continue
         seconds = round(time.perf_counter() - t0, 3)
         if result is None:
@@ -81,16 +84,25 @@ def run_instance(index: int, seed: int, engines: list[str], n_max: int, time_lim
             outcome = "invalid"
         else:
             outcome = "valid" if result.plan is not None else "no_plan"
-        rec["engines"][engine] = {"outcome": outcome, "status": result.status.value, "seconds": seconds,
-                                  **({"detail": "; ".join(problems)[:300]} if problems else {}),
-                                  **({"message": result.message[:200]} if outcome == "error" else {})}
+        rec["engines"][engine] = {
+            "outcome": outcome,
+            "status": result.status.value,
+            "seconds": seconds,
+            **({"detail": "; ".join(problems)[:300]} if problems else {}),
+            **({"message": result.message[:200]} if outcome == "error" else {}),
+        }
         if outcome == "valid":
             docs.append((engine, solution_doc(case, result)))
     if docs:
         engine, doc = docs[index % len(docs)]
         checked, rejected, bad = corruption_mismatches(doc, case.problem)
-        rec["corruptions"] = {"engine": engine, "checked": checked, "rejected": rejected, "wrong": len(bad),
-                              **({"detail": bad[:5]} if bad else {})}
+        rec["corruptions"] = {
+            "engine": engine,
+            "checked": checked,
+            "rejected": rejected,
+            "wrong": len(bad),
+            **({"detail": bad[:5]} if bad else {}),
+        }
     return rec
 
 
@@ -131,9 +143,11 @@ def print_summary(s: dict) -> None:
     for engine, counts in sorted(s["engines"].items()):
         print(f"{engine:<10}" + "".join(f"{counts.get(c, 0):>16}" for c in cols))
     c = s["corruptions"]
-    print(f"corruptions: {c.get('checked', 0)} checked on {c.get('plans', 0)} solution files, "
-          f"{c.get('rejected', 0)} rejected, {c.get('checked', 0) - c.get('rejected', 0)} harmless accepted, "
-          f"{c.get('wrong', 0)} judged wrong")
+    print(
+        f"corruptions: {c.get('checked', 0)} checked on {c.get('plans', 0)} solution files, "
+        f"{c.get('rejected', 0)} rejected, {c.get('checked', 0) - c.get('rejected', 0)} harmless accepted, "
+        f"{c.get('wrong', 0)} judged wrong"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,10 +155,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--instances", type=int, default=10_000, help="instances 0 .. N-1")
     ap.add_argument("--seed", type=int, default=0, help="base seed (instance i uses [seed, i])")
     ap.add_argument("--out", type=Path, default=Path("fuzz_long.jsonl"), help="JSON-lines checkpoint / result file")
-    ap.add_argument("--shard", default="0/1", help="I/M: only instances with index %% M == I (one process per core, "
-                                                   "each with its own --out)")
-    ap.add_argument("--merge", type=Path, action="append", default=[],
-                    help="with --summary: more JSON-lines files to count with --out (the other shards)")
+    ap.add_argument(
+        "--shard",
+        default="0/1",
+        help="I/M: only instances with index %% M == I (one process per core, each with its own --out)",
+    )
+    ap.add_argument(
+        "--merge",
+        type=Path,
+        action="append",
+        default=[],
+        help="with --summary: more JSON-lines files to count with --out (the other shards)",
+    )
     ap.add_argument("--engines", default=",".join(ENGINES), help="comma-separated engines")
     ap.add_argument("--n-max", type=int, default=6, help="most visit nodes per instance (brute takes <= 7)")
     ap.add_argument("--time-limit", type=float, default=20.0, help="per solve, seconds")
@@ -160,8 +182,10 @@ def main(argv: list[str] | None = None) -> int:
     shard, shards = (int(v) for v in args.shard.split("/"))
     engines = [e for e in args.engines.split(",") if e in available_engines()]
     todo = [i for i in range(args.instances) if i not in done and i % shards == shard]
-    print(f"fuzz_long: seed {args.seed}, engines {','.join(engines)}, {len(done)} done, {len(todo)} to go -> "
-          f"{args.out}", flush=True)
+    print(
+        f"fuzz_long: seed {args.seed}, engines {','.join(engines)}, {len(done)} done, {len(todo)} to go -> {args.out}",
+        flush=True,
+    )
     t0 = time.perf_counter()
     with args.out.open("a") as fh:
         for q, i in enumerate(todo, 1):
@@ -171,12 +195,17 @@ def main(argv: list[str] | None = None) -> int:
             fh.flush()
             bad = [f"{e}:{v['outcome']}" for e, v in rec["engines"].items() if v["outcome"] in ("invalid", "error")]
             if bad or rec.get("corruptions", {}).get("wrong"):
-                print(f"  instance {i} ({rec['case']}): {' '.join(bad)} "
-                      f"{rec.get('corruptions', {}).get('detail', '')}", flush=True)
+                print(
+                    f"  instance {i} ({rec['case']}): {' '.join(bad)} {rec.get('corruptions', {}).get('detail', '')}",
+                    flush=True,
+                )
             if q % args.every == 0 or q == len(todo):
                 rate = q / (time.perf_counter() - t0)
-                print(f"{len(done)} done (this shard: {q}/{len(todo)}), {rate:.3f} instances/s, "
-                      f"eta {(len(todo) - q) / rate / 3600:.2f} h", flush=True)
+                print(
+                    f"{len(done)} done (this shard: {q}/{len(todo)}), {rate:.3f} instances/s, "
+                    f"eta {(len(todo) - q) / rate / 3600:.2f} h",
+                    flush=True,
+                )
     s = summary(done)
     print_summary(s)
     wrong = s["corruptions"].get("wrong", 0) + sum(v.get("invalid", 0) for v in s["engines"].values())

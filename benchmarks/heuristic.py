@@ -98,14 +98,19 @@ def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
     # equal consecutive groups.
     ang = np.arctan2(inst.xy[:, 1] - inst.depot_xy[1], inst.xy[:, 0] - inst.depot_xy[0])
     order = (np.argsort(ang, kind="stable") + 1).tolist()
-    sweep = [order[q * n // K:(q + 1) * n // K] for q in range(K)]
+    sweep = [order[q * n // K : (q + 1) * n // K] for q in range(K)]
     routing.CloseModelWithParameters(params)
     initial = routing.ReadAssignmentFromRoutes(sweep, True)
     sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial is not None else None
     rt = time.perf_counter() - t0
     if sol is None:
-        return {"objective": None, "runtime_s": rt, "valid_cua": False, "collisions": None,
-                "start_from_sweep": initial is not None}
+        return {
+            "objective": None,
+            "runtime_s": rt,
+            "valid_cua": False,
+            "collisions": None,
+            "start_from_sweep": initial is not None,
+        }
     routes = []
     for v in range(K):
         idx = routing.Start(v)
@@ -116,9 +121,14 @@ def ortools_cua(inst, time_limit: float, seed: int = 0) -> dict:
             idx = sol.Value(routing.NextVar(idx))
         routes.append(r)
     plan = Plan.from_routes(inst, routes)
-    return {"objective": plan.travel_time(inst), "runtime_s": rt, "valid_cua": not validate(inst, plan, "cua"),
-            "collisions": len(collisions(inst, plan)),
-            "sweep_objective": Plan.from_routes(inst, sweep).travel_time(inst), "routes": [len(r) for r in routes]}
+    return {
+        "objective": plan.travel_time(inst),
+        "runtime_s": rt,
+        "valid_cua": not validate(inst, plan, "cua"),
+        "collisions": len(collisions(inst, plan)),
+        "sweep_objective": Plan.from_routes(inst, sweep).travel_time(inst),
+        "routes": [len(r) for r in routes],
+    }
 
 
 # ---------------------------------------------------------------- parts
@@ -138,17 +148,37 @@ def part_small(args) -> list[dict]:
                 gap = None
                 if ex.status.value == "optimal" and he.objective is not None:
                     gap = (he.objective - ex.objective) / ex.objective
-                rows.append({"n": n, "seed": args.seed + s, "scheme": scheme, "exact_engine": eng,
-                             "exact_status": ex.status.value, "optimum": ex.objective,
-                             "heuristic": he.objective, "heuristic_status": he.status.value, "gap": gap})
-                print(f"small n={n} seed={args.seed + s} {scheme}: opt={ex.objective} heur={he.objective} "
-                      f"gap={gap}", flush=True)
+                rows.append(
+                    {
+                        "n": n,
+                        "seed": args.seed + s,
+                        "scheme": scheme,
+                        "exact_engine": eng,
+                        "exact_status": ex.status.value,
+                        "optimum": ex.objective,
+                        "heuristic": he.objective,
+                        "heuristic_status": he.status.value,
+                        "gap": gap,
+                    }
+                )
+                print(
+                    f"small n={n} seed={args.seed + s} {scheme}: opt={ex.objective} heur={he.objective} gap={gap}",
+                    flush=True,
+                )
     return rows
 
 
 def _large_instance(n, K, rings, conflicts, horizon, seed):
-    return generate("B", n, K, seed=seed, network=hex_grid(rings), conflicts=conflicts,
-                    window_s=(0.0, horizon), depot_window_s=(0.0, horizon))
+    return generate(
+        "B",
+        n,
+        K,
+        seed=seed,
+        network=hex_grid(rings),
+        conflicts=conflicts,
+        window_s=(0.0, horizon),
+        depot_window_s=(0.0, horizon),
+    )
 
 
 def _heur_child(q, n, K, rings, conflicts, horizon, seed, budget, scheme):
@@ -159,12 +189,20 @@ def _heur_child(q, n, K, rings, conflicts, horizon, seed, budget, scheme):
     res = solve(inst, scheme, "heuristic", time_limit=budget, seed=seed)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     stats = res.stats  # LNSStats
-    q.put({"objective": res.objective, "status": res.status.value,
-           "first_feasible_s": stats.first_feasible_s if stats else None,
-           "iterations": stats.iterations if stats else None, "runtime_s": res.runtime, "instance_build_s": t_inst,
-           "pairs": int(len(inst.conflicts)), "peak_rss_mb": peak_mb,
-           "collisions": None if res.plan is None else len(collisions(inst, res.plan)),
-           "routes": None if res.plan is None else [len(r) for r in res.plan.routes]})
+    q.put(
+        {
+            "objective": res.objective,
+            "status": res.status.value,
+            "first_feasible_s": stats.first_feasible_s if stats else None,
+            "iterations": stats.iterations if stats else None,
+            "runtime_s": res.runtime,
+            "instance_build_s": t_inst,
+            "pairs": int(len(inst.conflicts)),
+            "peak_rss_mb": peak_mb,
+            "collisions": None if res.plan is None else len(collisions(inst, res.plan)),
+            "routes": None if res.plan is None else [len(r) for r in res.plan.routes],
+        }
+    )
 
 
 def _ort_child(q, n, K, rings, conflicts, horizon, seed, budget):
@@ -193,13 +231,31 @@ def part_large(args) -> list[dict]:
             for budget in args.budgets:
                 for scheme in args.large_schemes if args.heuristic else []:
                     h = _in_child(_heur_child, n, K, rings, conflicts, args.horizon, args.seed, budget, scheme)
-                    rows.append({"n": n, "K": K, "cells": 1 + 3 * rings * (rings + 1), "conflicts": conflicts,
-                                 "budget_s": budget, "engine": f"heuristic-{scheme}", **h})
+                    rows.append(
+                        {
+                            "n": n,
+                            "K": K,
+                            "cells": 1 + 3 * rings * (rings + 1),
+                            "conflicts": conflicts,
+                            "budget_s": budget,
+                            "engine": f"heuristic-{scheme}",
+                            **h,
+                        }
+                    )
                     print("large", rows[-1], flush=True)
                 if args.ortools:
                     o = _in_child(_ort_child, n, K, rings, conflicts, args.horizon, args.seed, budget)
-                    rows.append({"n": n, "K": K, "cells": 1 + 3 * rings * (rings + 1), "conflicts": conflicts,
-                                 "budget_s": budget, "engine": "ortools-cua", **o})
+                    rows.append(
+                        {
+                            "n": n,
+                            "K": K,
+                            "cells": 1 + 3 * rings * (rings + 1),
+                            "conflicts": conflicts,
+                            "budget_s": budget,
+                            "engine": "ortools-cua",
+                            **o,
+                        }
+                    )
                     print("large", rows[-1], flush=True)
     return rows
 
@@ -218,11 +274,25 @@ def part_bound(args) -> list[dict]:
             h = _in_child(_heur_child, 200, 10, 1, conflicts, args.horizon, seed, budget, "ca")
             o = _in_child(_ort_child, 200, 10, 1, conflicts, args.horizon, seed, budget)
             # the relaxation's solution (collides after the first nodes) as the heuristic's start
-            warm = None if routes is None else solve(inst, "ca", "heuristic", time_limit=budget, seed=seed,
-                                                     initial=routes).objective
-            rows.append({"n": 200, "conflicts": conflicts, "seed": seed, "lower_bound": lb, "lb_proven": proven,
-                         "lb_s": t_lb, "heuristic_ca": h["objective"], "ortools_cua": o["objective"],
-                         "heuristic_ca_warm": warm, "budget_s": budget})
+            warm = (
+                None
+                if routes is None
+                else solve(inst, "ca", "heuristic", time_limit=budget, seed=seed, initial=routes).objective
+            )
+            rows.append(
+                {
+                    "n": 200,
+                    "conflicts": conflicts,
+                    "seed": seed,
+                    "lower_bound": lb,
+                    "lb_proven": proven,
+                    "lb_s": t_lb,
+                    "heuristic_ca": h["objective"],
+                    "ortools_cua": o["objective"],
+                    "heuristic_ca_warm": warm,
+                    "budget_s": budget,
+                }
+            )
             print("bound", rows[-1], flush=True)
     return rows
 
@@ -240,9 +310,17 @@ def part_solomon(args) -> list[dict]:
         best = bplan.travel_time(inst)
         res = solve(inst, "cua", "heuristic", time_limit=args.solomon_time, seed=args.seed)
         t_hit = next((t for t, obj in res.stats.history if obj <= best * 1.02), None)
-        rows.append({"instance": name, "best_known": best, "heuristic": res.objective,
-                     "gap": None if res.objective is None else (res.objective - best) / best,
-                     "time_to_2pct_s": t_hit, "iterations": res.stats.iterations, "budget_s": args.solomon_time})
+        rows.append(
+            {
+                "instance": name,
+                "best_known": best,
+                "heuristic": res.objective,
+                "gap": None if res.objective is None else (res.objective - best) / best,
+                "time_to_2pct_s": t_hit,
+                "iterations": res.stats.iterations,
+                "budget_s": args.solomon_time,
+            }
+        )
         print("solomon", rows[-1], flush=True)
     return rows
 
@@ -264,13 +342,20 @@ def part_structure(args) -> list[dict]:
     bs = np.asarray(inst.network.serving_bs(inst.xy))
     H = np.zeros((n + 2, n + 2), dtype=bool)  # h_ij over all nodes
     H[inst.conflicts[:, 0], inst.conflicts[:, 1]] = H[inst.conflicts[:, 1], inst.conflicts[:, 0]] = True
-    near = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:24]
-    cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] != bs[b - 1]]
-    same = [(a, b) for q, a in enumerate(near) for b in near[q + 1:] if bs[a - 1] == bs[b - 1]]
-    rows = [{"what": "nearest 24 nodes", "max_T0_s": float(T[0, near[-1]]),
-             "cells": sorted({int(bs[v - 1]) for v in near}),
-             "cross_cell_pairs": len(cross), "cross_cell_conflicting": sum(bool(H[a, b]) for a, b in cross),
-             "same_cell_pairs": len(same), "same_cell_conflicting": sum(bool(H[a, b]) for a, b in same)}]
+    near = (np.argsort(T[0, 1 : n + 1], kind="stable") + 1)[:24]
+    cross = [(a, b) for q, a in enumerate(near) for b in near[q + 1 :] if bs[a - 1] != bs[b - 1]]
+    same = [(a, b) for q, a in enumerate(near) for b in near[q + 1 :] if bs[a - 1] == bs[b - 1]]
+    rows = [
+        {
+            "what": "nearest 24 nodes",
+            "max_T0_s": float(T[0, near[-1]]),
+            "cells": sorted({int(bs[v - 1]) for v in near}),
+            "cross_cell_pairs": len(cross),
+            "cross_cell_conflicting": sum(bool(H[a, b]) for a, b in cross),
+            "same_cell_pairs": len(same),
+            "same_cell_conflicting": sum(bool(H[a, b]) for a, b in same),
+        }
+    ]
     print("structure", rows[-1], flush=True)
     tsp = None
     for k in (1, 4, 7, 10):
@@ -284,9 +369,11 @@ def part_structure(args) -> list[dict]:
         rows.append(row)
         print("structure", row, flush=True)
     tour = [0, *tsp[1], n + 1]
-    save = {tour[q]: T[tour[q - 1], tour[q]] + T[tour[q], tour[q + 1]] - T[tour[q - 1], tour[q + 1]]
-            for q in range(1, len(tour) - 1)}
-    cand = (np.argsort(T[0, 1:n + 1], kind="stable") + 1)[:60].tolist()
+    save = {
+        tour[q]: T[tour[q - 1], tour[q]] + T[tour[q], tour[q + 1]] - T[tour[q - 1], tour[q + 1]]
+        for q in range(1, len(tour) - 1)
+    }
+    cand = (np.argsort(T[0, 1 : n + 1], kind="stable") + 1)[:60].tolist()
     net = {v: 2 * T[0, v] - save[v] for v in cand}
     for ca in (False, True):
         m = cp_model.CpModel()
@@ -294,7 +381,7 @@ def part_structure(args) -> list[dict]:
         m.Add(sum(x.values()) == K - 1)
         if ca:
             for q, a in enumerate(cand):
-                for b in cand[q + 1:]:
+                for b in cand[q + 1 :]:
                     if H[a, b] and min(T[0, a] + w[a], T[0, b] + w[b]) - max(T[0, a], T[0, b]) > 1e-9:
                         m.AddBoolOr([x[a].Not(), x[b].Not()])
         m.Minimize(sum(round(1e4 * float(net[v])) * x[v] for v in cand))
@@ -303,9 +390,17 @@ def part_structure(args) -> list[dict]:
         sol.parameters.max_time_in_seconds = 60
         st = sol.Solve(m)
         pick = [v for v in cand if sol.Value(x[v])]
-        rows.append({"what": "singleton estimate", "scheme": "ca" if ca else "cua", "cp_status": sol.StatusName(st),
-                     "tsp_path": tsp[0], "singletons_net": sum(net[v] for v in pick),
-                     "estimate": tsp[0] + sum(net[v] for v in pick), "cells": sorted({int(bs[v - 1]) for v in pick})})
+        rows.append(
+            {
+                "what": "singleton estimate",
+                "scheme": "ca" if ca else "cua",
+                "cp_status": sol.StatusName(st),
+                "tsp_path": tsp[0],
+                "singletons_net": sum(net[v] for v in pick),
+                "estimate": tsp[0] + sum(net[v] for v in pick),
+                "cells": sorted({int(bs[v - 1]) for v in pick}),
+            }
+        )
         print("structure", rows[-1], flush=True)
     return rows
 
@@ -317,8 +412,12 @@ def machine() -> dict:
         except Exception:  # pragma: no cover
             return ""
 
-    return {"nproc": sh("nproc"), "lscpu": sh("lscpu | head -15"), "python": platform.python_version(),
-            "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    return {
+        "nproc": sh("nproc"),
+        "lscpu": sh("lscpu | head -15"),
+        "python": platform.python_version(),
+        "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
+    }
 
 
 def main(argv=None) -> int:
@@ -335,8 +434,9 @@ def main(argv=None) -> int:
     ap.add_argument("--large-schemes", type=lambda s: s.split(","), default=["ca"])
     ap.add_argument("--horizon", type=float, default=3600.0)
     ap.add_argument("--no-ortools", dest="ortools", action="store_false")
-    ap.add_argument("--no-heuristic", dest="heuristic", action="store_false",
-                    help="large part: only the OR-Tools reference")
+    ap.add_argument(
+        "--no-heuristic", dest="heuristic", action="store_false", help="large part: only the OR-Tools reference"
+    )
     ap.add_argument("--solomon", type=lambda s: s.split(","), default=[f"C20{k}" for k in range(1, 9)])
     ap.add_argument("--solomon-time", type=float, default=30.0)
     ap.add_argument("--solomon-dir", default=os.environ.get("BEAMROUTE_SOLOMON_DIR", "/work/shared/benchmarks/solomon"))
@@ -348,8 +448,13 @@ def main(argv=None) -> int:
     warm_up()
     out = {"machine": machine(), "args": {k: v for k, v in vars(args).items()}}
     for part in args.parts.split(","):
-        out[part] = {"small": part_small, "large": part_large, "solomon": part_solomon,
-                     "structure": part_structure, "bound": part_bound}[part](args)
+        out[part] = {
+            "small": part_small,
+            "large": part_large,
+            "solomon": part_solomon,
+            "structure": part_structure,
+            "bound": part_bound,
+        }[part](args)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str))
     summarise(out)
@@ -358,42 +463,55 @@ def main(argv=None) -> int:
 
 def summarise(out: dict) -> None:
     if "bound" in out:
-        print("\n| conflicts | seed | MP-CA lower bound | heuristic MP-CA | OR-Tools MP-CUA | bound / OR-Tools "
-              "| heuristic / bound | heuristic from the relaxation's plan |")
+        print(
+            "\n| conflicts | seed | MP-CA lower bound | heuristic MP-CA | OR-Tools MP-CUA | bound / OR-Tools "
+            "| heuristic / bound | heuristic from the relaxation's plan |"
+        )
         print("|---|---|---|---|---|---|---|---|")
         for r in out["bound"]:
             lb, h, o, hw = r["lower_bound"], r["heuristic_ca"], r["ortools_cua"], r.get("heuristic_ca_warm")
             ratio = f"{lb / o:.3f}" if o else "—"
             hb = f"{h / lb:.3f}" if h else "—"
-            print(f"| {r['conflicts']} | {r['seed']} | {lb:.1f} | {h if h is None else round(h, 1)} | "
-                  f"{o if o is None else round(o, 1)} | {ratio} | {hb} | {hw if hw is None else round(hw, 1)} |")
+            print(
+                f"| {r['conflicts']} | {r['seed']} | {lb:.1f} | {h if h is None else round(h, 1)} | "
+                f"{o if o is None else round(o, 1)} | {ratio} | {hb} | {hw if hw is None else round(hw, 1)} |"
+            )
     if "small" in out:
         print("\n| n | scheme | instances proven | mean gap | max gap |\n|---|---|---|---|---|")
         rows = out["small"]
         for n in sorted({r["n"] for r in rows}):
             for scheme in ("cua", "ca"):
                 # |gap| < 1e-9: float noise between two exact travel-time sums (shown as 0)
-                g = [0.0 if abs(r["gap"]) < 1e-9 else r["gap"] for r in rows
-                     if r["n"] == n and r["scheme"] == scheme and r["gap"] is not None]
+                g = [
+                    0.0 if abs(r["gap"]) < 1e-9 else r["gap"]
+                    for r in rows
+                    if r["n"] == n and r["scheme"] == scheme and r["gap"] is not None
+                ]
                 tot = sum(1 for r in rows if r["n"] == n and r["scheme"] == scheme)
                 if g:
                     print(f"| {n} | {scheme} | {len(g)}/{tot} | {100 * np.mean(g):.3f} % | {100 * np.max(g):.3f} % |")
     if "large" in out:
-        print("\n| n | conflicts | pairs | budget | engine | objective | first feasible | collisions | iterations "
-              "| peak RSS |")
+        print(
+            "\n| n | conflicts | pairs | budget | engine | objective | first feasible | collisions | iterations "
+            "| peak RSS |"
+        )
         print("|---|---|---|---|---|---|---|---|---|---|")
         for r in out["large"]:
             obj = "—" if r.get("objective") is None else f"{r['objective']:.1f}"
             ff = r.get("first_feasible_s")
-            print(f"| {r['n']} | {r['conflicts']} | {r.get('pairs', '')} | {r['budget_s']:g} s | {r['engine']} "
-                  f"| {obj} | {'—' if ff is None else f'{ff:.2f} s'} | {r.get('collisions')} "
-                  f"| {r.get('iterations', '')} | {r['peak_rss_mb']:.0f} MB |")
+            print(
+                f"| {r['n']} | {r['conflicts']} | {r.get('pairs', '')} | {r['budget_s']:g} s | {r['engine']} "
+                f"| {obj} | {'—' if ff is None else f'{ff:.2f} s'} | {r.get('collisions')} "
+                f"| {r.get('iterations', '')} | {r['peak_rss_mb']:.0f} MB |"
+            )
     if "solomon" in out:
         print("\n| instance | best known (unrounded) | heuristic | gap | time to ≤ 2 % |\n|---|---|---|---|---|")
         for r in out["solomon"]:
             t = r["time_to_2pct_s"]
-            print(f"| {r['instance']} | {r['best_known']:.2f} | {r['heuristic']:.2f} | {100 * r['gap']:.2f} % | "
-                  f"{'—' if t is None else f'{t:.2f} s'} |")
+            print(
+                f"| {r['instance']} | {r['best_known']:.2f} | {r['heuristic']:.2f} | {100 * r['gap']:.2f} % | "
+                f"{'—' if t is None else f'{t:.2f} s'} |"
+            )
 
 
 if __name__ == "__main__":

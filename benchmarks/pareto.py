@@ -48,8 +48,10 @@ def main() -> None:
     args = ap.parse_args()
     settings = ParetoSettings(iterations=args.iterations, conflict_sweep=())
     pareto(generate("A", 6, 3, seed=0, service_s=args.service), ParetoSettings(iterations=10, conflict_sweep=()))
-    print("| seed | plans | seconds | CUA Mbit/s | best ≤ 5 % travel: gain % (travel %) | best of front: gain % "
-          "(travel %) | ceiling gain % |")
+    print(
+        "| seed | plans | seconds | CUA Mbit/s | best ≤ 5 % travel: gain % (travel %) | best of front: gain % "
+        "(travel %) | ceiling gain % |"
+    )
     print("|---:|---:|---:|---:|---|---|---:|")
     for seed in (int(s) for s in args.seeds.split(",")):
         ins = generate("A", args.nodes, 3, seed=seed, service_s=args.service)
@@ -59,13 +61,18 @@ def main() -> None:
         cua = front.cua
 
         def pct(p, cua=cua, front=front) -> str:
-            return (f"{100 * (front.rate(p) / front.rate(cua) - 1):+.2f} "
-                    f"({100 * (p.travel_time_s / cua.travel_time_s - 1):+.2f})")
+            return (
+                f"{100 * (front.rate(p) / front.rate(cua) - 1):+.2f} "
+                f"({100 * (p.travel_time_s / cua.travel_time_s - 1):+.2f})"
+            )
 
         best5 = front.best_within(5.0)
         top = max(front.on_front(), key=front.rate)
-        print(f"| {seed} | {len(front.points)} | {secs:.1f} | {front.rate(cua):.1f} | {pct(best5)} | {pct(top)} | "
-              f"{100 * (ceiling(ins, front) / front.rate(cua) - 1):+.2f} |", flush=True)
+        print(
+            f"| {seed} | {len(front.points)} | {secs:.1f} | {front.rate(cua):.1f} | {pct(best5)} | {pct(top)} | "
+            f"{100 * (ceiling(ins, front) / front.rate(cua) - 1):+.2f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

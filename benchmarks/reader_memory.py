@@ -43,8 +43,9 @@ print(time.perf_counter() - t, status("VmHWM:") - base, ok)
 
 def rmf(path: Path, n: int) -> None:
     lines = ["levels:", "  L1:", "    vertices:"]
-    lines += [f"    - [{i % 1000 * 1.5:.3f}, {i // 1000 * 1.5:.3f}, {{name: v{i}, is_charger: false}}]"
-              for i in range(n)]
+    lines += [
+        f"    - [{i % 1000 * 1.5:.3f}, {i // 1000 * 1.5:.3f}, {{name: v{i}, is_charger: false}}]" for i in range(n)
+    ]
     lines.append("    lanes:")
     for i in range(n - 1):
         lines += [f"    - [{i}, {i + 1}, {{speed_limit: 1.0}}]", f"    - [{i + 1}, {i}, {{}}]"]
@@ -52,10 +53,22 @@ def rmf(path: Path, n: int) -> None:
 
 
 def nav2(path: Path, n: int) -> None:
-    feats = [{"type": "Feature", "geometry": {"type": "Point", "coordinates": [i % 1000 * 1.5, i // 1000 * 1.5]},
-              "properties": {"id": i, "frame": "map"}} for i in range(n)]
-    feats += [{"type": "Feature", "geometry": {"type": "MultiLineString", "coordinates": []},
-               "properties": {"id": n + i, "startid": i, "endid": i + 1, "cost": 1.0}} for i in range(n - 1)]
+    feats = [
+        {
+            "type": "Feature",
+            "geometry": {"type": "Point", "coordinates": [i % 1000 * 1.5, i // 1000 * 1.5]},
+            "properties": {"id": i, "frame": "map"},
+        }
+        for i in range(n)
+    ]
+    feats += [
+        {
+            "type": "Feature",
+            "geometry": {"type": "MultiLineString", "coordinates": []},
+            "properties": {"id": n + i, "startid": i, "endid": i + 1, "cost": 1.0},
+        }
+        for i in range(n - 1)
+    ]
     path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}, indent=1))
 
 
@@ -74,19 +87,25 @@ def instance(path: Path, n: int) -> None:
 
 
 def main(scale: float = 1.0) -> None:
-    cases = [("floor", "rmf.yaml", rmf, int(150_000 * scale)), ("floor", "nav2.geojson", nav2, int(100_000 * scale)),
-             ("floor", "matrix.csv", csv, int(2000 * scale ** 0.5)), ("instance", "inst.json", instance,
-                                                                       int(3000 * scale ** 0.5))]
+    cases = [
+        ("floor", "rmf.yaml", rmf, int(150_000 * scale)),
+        ("floor", "nav2.geojson", nav2, int(100_000 * scale)),
+        ("floor", "matrix.csv", csv, int(2000 * scale**0.5)),
+        ("instance", "inst.json", instance, int(3000 * scale**0.5)),
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         for kind, name, make, size in cases:
             path = Path(tmp) / name
             make(path, size)
             mb = path.stat().st_size
-            out = subprocess.run([sys.executable, "-c", READ, kind, str(path)], capture_output=True, text=True,
-                                 check=False).stdout.split(maxsplit=2)
+            out = subprocess.run(
+                [sys.executable, "-c", READ, kind, str(path)], capture_output=True, text=True, check=False
+            ).stdout.split(maxsplit=2)
             seconds, peak, verdict = float(out[0]), int(out[1]), out[2].strip()
-            print(f"{name:14s} {mb / 2 ** 20:7.1f} MiB  {seconds:6.1f} s  peak {peak / 2 ** 20:7.0f} MiB  "
-                  f"{peak / mb:5.1f} B/B  {verdict}")
+            print(
+                f"{name:14s} {mb / 2**20:7.1f} MiB  {seconds:6.1f} s  peak {peak / 2**20:7.0f} MiB  "
+                f"{peak / mb:5.1f} B/B  {verdict}"
+            )
 
 
 if __name__ == "__main__":

@@ -66,8 +66,13 @@ def _start(kind: str, inst, sched, t: float, rng, args):
     if kind != "robot_up":
         return sched, ev
     t_down = max(t - float(rng.uniform(60.0, 300.0)), 1.0)
-    down = replan(sched, _doc({"at_s": t_down, "type": "robot_down", "robot": ev["robot"]}), "heuristic",
-                  args.replan_time, seed=args.seed)
+    down = replan(
+        sched,
+        _doc({"at_s": t_down, "type": "robot_down", "robot": ev["robot"]}),
+        "heuristic",
+        args.replan_time,
+        seed=args.seed,
+    )
     return down, ev
 
 
@@ -82,27 +87,78 @@ def cli_latency(inst, plan_res, args) -> None:
         for i in range(args.cli):
             t = float(rng.uniform(0.05, 0.6) * plan_res.plan.makespan())
             ev = Path(tmp) / f"ev{i}.json"
-            ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-                {"at_s": t, "type": "delay", "robot": int(rng.integers(1, inst.robots + 1)), "delay_s": 20.0}]}))
+            ev.write_text(
+                json.dumps(
+                    {
+                        "format": "beamroute.events/1",
+                        "events": [
+                            {
+                                "at_s": t,
+                                "type": "delay",
+                                "robot": int(rng.integers(1, inst.robots + 1)),
+                                "delay_s": 20.0,
+                            }
+                        ],
+                    }
+                )
+            )
             out = Path(tmp) / f"new{i}.json"
             clock = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "beamroute", "replan", str(plan), "--events", str(ev), "-o",
-                            str(out), "--solver", "heuristic", "--time-limit", str(args.replan_time)],
-                           check=True, capture_output=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "beamroute",
+                    "replan",
+                    str(plan),
+                    "--events",
+                    str(ev),
+                    "-o",
+                    str(out),
+                    "--solver",
+                    "heuristic",
+                    "--time-limit",
+                    str(args.replan_time),
+                ],
+                check=True,
+                capture_output=True,
+            )
             wall.append(time.perf_counter() - clock)
             rt.append(json.loads(out.read_text())["runtime_s"])
-        print(f"\nCLI `beamroute replan` ({args.cli} processes, delay events): wall p50 {np.median(wall):.2f} s, "
-              f"p95 {np.percentile(wall, 95):.2f} s; runtime_s p50 {np.median(rt):.3f} s, "
-              f"p95 {np.percentile(rt, 95):.3f} s", flush=True)
+        print(
+            f"\nCLI `beamroute replan` ({args.cli} processes, delay events): wall p50 {np.median(wall):.2f} s, "
+            f"p95 {np.percentile(wall, 95):.2f} s; runtime_s p50 {np.median(rt):.3f} s, "
+            f"p95 {np.percentile(rt, 95):.3f} s",
+            flush=True,
+        )
         follow_latency(plan, plan_res, Path(tmp) / "live.json", rng, args)
 
 
 def follow_latency(plan: Path, plan_res, out: Path, rng, args) -> None:
     """``beamroute replan --follow``: from writing an event line to its stdin to reading the
     line that says the re-planned file is written (a delay event each, at increasing times)."""
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "replan", str(plan), "--events", "-", "--follow",
-                             "-o", str(out), "--solver", "heuristic", "--time-limit", str(args.replan_time)],
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "replan",
+            str(plan),
+            "--events",
+            "-",
+            "--follow",
+            "-o",
+            str(out),
+            "--solver",
+            "heuristic",
+            "--time-limit",
+            str(args.replan_time),
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        bufsize=1,
+    )
     assert proc.stdin is not None and proc.stdout is not None
     assert proc.stdout.readline().startswith("ready")  # the engine is loaded
     times = np.sort(rng.uniform(0.05, 0.6, args.cli)) * plan_res.plan.makespan()
@@ -118,21 +174,27 @@ def follow_latency(plan: Path, plan_res, out: Path, rng, args) -> None:
         assert "wrote" in reply, reply
     proc.stdin.close()
     assert proc.wait() == 0
-    print(f"CLI `beamroute replan --follow` ({args.cli} lines, one process): line → file written p50 "
-          f"{np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s", flush=True)
+    print(
+        f"CLI `beamroute replan --follow` ({args.cli} lines, one process): line → file written p50 "
+        f"{np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s",
+        flush=True,
+    )
 
 
 def run(n: int, k: int, args) -> None:
-    inst = generate("B", n, k, seed=args.seed, network=hex_grid(1), window_s=(0, args.horizon),
-                    depot_window_s=(0, args.horizon))
+    inst = generate(
+        "B", n, k, seed=args.seed, network=hex_grid(1), window_s=(0, args.horizon), depot_window_s=(0, args.horizon)
+    )
     res = solve(inst, "ca", "heuristic", time_limit=args.plan_time, seed=args.seed)
     assert res.plan is not None, res.message
     sched = from_plan(inst, res.plan, "ca")
     replan(sched, _doc({"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1.0}), "heuristic", 0.05)  # warm up
     rng = np.random.default_rng(args.seed)
     print(f"\n### n = {n}, K = {k}: plan {res.objective:.1f} s travel, makespan {res.plan.makespan():.1f} s\n")
-    print("| event | re-plans | valid | latency p50 s | p95 s | max s |" + (" vs scratch p50 | worst |" if args.scratch
-                                                                                  else ""))
+    print(
+        "| event | re-plans | valid | latency p50 s | p95 s | max s |"
+        + (" vs scratch p50 | worst |" if args.scratch else "")
+    )
     print("|---|---|---|---|---|---|" + ("---|---|" if args.scratch else ""))
     for kind in KINDS:
         lat, ok, ratio = [], 0, []

@@ -75,8 +75,11 @@ def _events(rng: random.Random, sol: dict, at: float, n_nodes: int, k: int) -> l
     last = (sol.get("history") or [{}])[-1]  # the last re-plan (beamroute.solution/2)
     cancelled = set(last.get("cancelled", []))
     down = set(last.get("down", []))
-    open_nodes = [v for v in range(1, n_nodes + 1) if v not in started and v not in cancelled and
-                  any(v in r["nodes"] for r in sol["routes"])]
+    open_nodes = [
+        v
+        for v in range(1, n_nodes + 1)
+        if v not in started and v not in cancelled and any(v in r["nodes"] for r in sol["routes"])
+    ]
     robot = rng.randrange(1, k + 1)
     if kind == "robot_up" and down:
         return [{"at_s": at, "type": "robot_up", "robot": sorted(down)[0]}]
@@ -103,9 +106,23 @@ def main() -> None:
     rng = random.Random(args.seed)
     tmp = Path(tempfile.mkdtemp(prefix="beamroute-bench-"))
     port = _port()
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "serve", "--port", str(port), "--db",
-                             str(tmp / "bench.sqlite"), "--workers", "2"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "serve",
+            "--port",
+            str(port),
+            "--db",
+            str(tmp / "bench.sqlite"),
+            "--workers",
+            "2",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         c = httpx.Client(base_url=url, timeout=120)
@@ -119,19 +136,28 @@ def main() -> None:
         tiny = instance_to_dict(generate("A", nodes=8, robots=2, seed=args.seed))
         t = c.post("/v1/plans", json={"instance": tiny, "scheme": "ca", "time_limit_s": 0.5}).json()["id"]
         _wait(c, t)
-        c.post(f"/v1/plans/{t}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1.0}]})
+        c.post(
+            f"/v1/plans/{t}/events",
+            json={
+                "format": "beamroute.events/1",
+                "events": [{"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1.0}],
+            },
+        )
         time.sleep(2)
         workers = _children(proc.pid)
         rss = _rss_mb(proc.pid)
         rss_workers = [_rss_mb(p) for p in workers]
-        print(f"idle RSS: server {rss:.0f} MB; {len(rss_workers)} child processes "
-              f"{', '.join(f'{r:.0f}' for r in rss_workers)} MB (total {rss + sum(rss_workers):.0f} MB)")
+        print(
+            f"idle RSS: server {rss:.0f} MB; {len(rss_workers)} child processes "
+            f"{', '.join(f'{r:.0f}' for r in rss_workers)} MB (total {rss + sum(rss_workers):.0f} MB)"
+        )
 
-        inst = instance_to_dict(generate("B", 200, 10, seed=args.seed, network=hex_grid(1), window_s=(0, 3600),
-                                         depot_window_s=(0, 3600)))
-        pid = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "heuristic",
-                                        "time_limit_s": args.plan_time}).json()["id"]
+        inst = instance_to_dict(
+            generate("B", 200, 10, seed=args.seed, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600))
+        )
+        pid = c.post(
+            "/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "heuristic", "time_limit_s": args.plan_time}
+        ).json()["id"]
         sol = _wait(c, pid)["solution"]
         horizon = max(r["return_s"] for r in sol["routes"])
         at = 0.05 * horizon
@@ -150,14 +176,22 @@ def main() -> None:
                 lat.append(took)
         bad = file_violations(solution_from_dict(sol))
         last = c.get(f"/v1/plans/{pid}").json()["revision"]
-        print(f"event → revision, n = 200, K = 10 ({len(lat)} events timed, revision {last}): "
-              f"p50 {np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s; "
-              f"last revision {'valid' if not bad else bad[0]}")
+        print(
+            f"event → revision, n = 200, K = 10 ({len(lat)} events timed, revision {last}): "
+            f"p50 {np.median(lat):.3f} s, p95 {np.percentile(lat, 95):.3f} s, max {max(lat):.3f} s; "
+            f"last revision {'valid' if not bad else bad[0]}"
+        )
 
         if args.plans <= 0:
             return
-        small = [instance_to_dict(generate("B", 50, 5, seed=args.seed + s, network=hex_grid(1), window_s=(0, 3600),
-                                           depot_window_s=(0, 3600))) for s in range(args.plans)]
+        small = [
+            instance_to_dict(
+                generate(
+                    "B", 50, 5, seed=args.seed + s, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600)
+                )
+            )
+            for s in range(args.plans)
+        ]
         ids: list[str] = []
         gets: list[float] = []
         stop = threading.Event()
@@ -175,8 +209,16 @@ def main() -> None:
         clock = time.perf_counter()
 
         def post(i: int) -> None:
-            r = c.post("/v1/plans", json={"instance": small[i], "scheme": "ca", "solver": "heuristic",
-                                          "time_limit_s": args.plans_time, "seed": i})
+            r = c.post(
+                "/v1/plans",
+                json={
+                    "instance": small[i],
+                    "scheme": "ca",
+                    "solver": "heuristic",
+                    "time_limit_s": args.plans_time,
+                    "seed": i,
+                },
+            )
             assert r.status_code == 202, r.text
             ids.append(r.json()["id"])
 
@@ -191,9 +233,11 @@ def main() -> None:
         stop.set()
         poller.join()
         valid = sum(d["state"] == "done" and not file_violations(solution_from_dict(d["solution"])) for d in done)
-        print(f"{args.plans} plans of n = 50 posted at once: {valid}/{len(done)} done and valid in {wall:.1f} s; "
-              f"GET /v1/plans/{{id}} meanwhile ({len(gets)} requests): p50 {1e3 * np.median(gets):.1f} ms, "
-              f"p95 {1e3 * np.percentile(gets, 95):.1f} ms, max {1e3 * max(gets):.1f} ms")
+        print(
+            f"{args.plans} plans of n = 50 posted at once: {valid}/{len(done)} done and valid in {wall:.1f} s; "
+            f"GET /v1/plans/{{id}} meanwhile ({len(gets)} requests): p50 {1e3 * np.median(gets):.1f} ms, "
+            f"p95 {1e3 * np.percentile(gets, 95):.1f} ms, max {1e3 * max(gets):.1f} ms"
+        )
         print(json.dumps({"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]}))
     finally:
         os.killpg(proc.pid, 15)

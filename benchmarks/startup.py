@@ -60,8 +60,9 @@ def main() -> None:
     print("| process | wall p50 s | p95 s | vs baseline |\n|---|---|---|---|")
     _row("`beamroute --help`", [_wall([*BEAMROUTE, "--help"]) for _ in range(args.repeat)], b50)
     _row("`beamroute --version`", [_wall([*BEAMROUTE, "--version"]) for _ in range(args.repeat)], b50)
-    inst = generate("B", args.n, args.k, seed=args.seed, network=hex_grid(1), window_s=(0, 3600),
-                    depot_window_s=(0, 3600))
+    inst = generate(
+        "B", args.n, args.k, seed=args.seed, network=hex_grid(1), window_s=(0, 3600), depot_window_s=(0, 3600)
+    )
     res = solve(inst, "ca", "heuristic", time_limit=args.plan_time, seed=args.seed)
     assert res.plan is not None, res.message
     rng = np.random.default_rng(args.seed)
@@ -71,16 +72,45 @@ def main() -> None:
         walls, runtimes = [], []
         for i in range(args.repeat):
             ev = Path(tmp) / f"ev{i}.json"
-            ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-                {"at_s": float(rng.uniform(0.05, 0.6) * res.plan.makespan()), "type": "delay",
-                 "robot": int(rng.integers(1, args.k + 1)), "delay_s": 20.0}]}))
+            ev.write_text(
+                json.dumps(
+                    {
+                        "format": "beamroute.events/1",
+                        "events": [
+                            {
+                                "at_s": float(rng.uniform(0.05, 0.6) * res.plan.makespan()),
+                                "type": "delay",
+                                "robot": int(rng.integers(1, args.k + 1)),
+                                "delay_s": 20.0,
+                            }
+                        ],
+                    }
+                )
+            )
             out = Path(tmp) / f"new{i}.json"
-            walls.append(_wall([*BEAMROUTE, "replan", str(plan), "--events", str(ev), "-o", str(out), "--solver",
-                                "heuristic", "--time-limit", str(args.replan_time)]))
+            walls.append(
+                _wall(
+                    [
+                        *BEAMROUTE,
+                        "replan",
+                        str(plan),
+                        "--events",
+                        str(ev),
+                        "-o",
+                        str(out),
+                        "--solver",
+                        "heuristic",
+                        "--time-limit",
+                        str(args.replan_time),
+                    ]
+                )
+            )
             runtimes.append(json.loads(out.read_text())["runtime_s"])
         _row(f"`beamroute replan` (one delay, n = {args.n}, K = {args.k}, {args.replan_time:g} s)", walls, b50)
-        print(f"\nreplan runtime_s (the re-plan alone): p50 {np.median(runtimes):.3f} s; the process's rest "
-              f"p50 {np.median(walls) - np.median(runtimes):.3f} s")
+        print(
+            f"\nreplan runtime_s (the re-plan alone): p50 {np.median(runtimes):.3f} s; the process's rest "
+            f"p50 {np.median(walls) - np.median(runtimes):.3f} s"
+        )
         if args.cold:
             env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
             cold = _wall([*BEAMROUTE, "warmup"], env)

@@ -64,8 +64,13 @@ def _time_limit_row(engine: str, inst, limit: float, seed: int, workdir: Path) -
     around the ``solve`` call only."""
     f = workdir / f"{engine}-limit.json"
     write_instance(f, inst)
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(f), engine, str(limit), str(seed)], capture_output=True,
-                         text=True, timeout=10 * limit + 120, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(f), engine, str(limit), str(seed)],
+        capture_output=True,
+        text=True,
+        timeout=10 * limit + 120,
+        check=True,
+    )
     row = json.loads(out.stdout.strip().splitlines()[-1])
     return {"engine": engine, "n": inst.n, "limit": limit, **row, "ratio": (row["wall"] - row["build"]) / limit}
 
@@ -80,9 +85,27 @@ def _sigint_row(engine: str, inst, after: float, seed: int, workdir: Path) -> di
     f, out = workdir / f"{engine}.json", workdir / f"{engine}-sol.json"
     write_instance(f, inst)
     out.unlink(missing_ok=True)
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine, "--seed",
-                             str(seed), "--time-limit", "600", "--json", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "solve",
+            str(f),
+            "--solver",
+            engine,
+            "--seed",
+            str(seed),
+            "--time-limit",
+            "600",
+            "--json",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_sigint_default,
+    )
     time.sleep(after)
     early = proc.poll() is not None
     t_sig = time.perf_counter()
@@ -96,10 +119,17 @@ def _sigint_row(engine: str, inst, after: float, seed: int, workdir: Path) -> di
             stdout, stderr = proc.communicate()
     latency = time.perf_counter() - t_sig
     first = stdout.splitlines()[0] if stdout.splitlines() else ""
-    return {"engine": engine, "n": inst.n, "after": after, "latency": None if early else latency,
-            "exit": proc.returncode, "written": out.exists(), "printed": first.startswith("status"),
-            "status": json.loads(out.read_text())["status"] if out.exists() else None,
-            "traceback": "Traceback" in stderr}
+    return {
+        "engine": engine,
+        "n": inst.n,
+        "after": after,
+        "latency": None if early else latency,
+        "exit": proc.returncode,
+        "written": out.exists(),
+        "printed": first.startswith("status"),
+        "status": json.loads(out.read_text())["status"] if out.exists() else None,
+        "traceback": "Traceback" in stderr,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,14 +138,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--limits", default="5,15", help="comma-separated time limits, seconds (empty: none)")
-    ap.add_argument("--sigint-after", type=float, default=20.0,
-                    help="seconds from the start of the process to the SIGINT (brute: an eighth of it)")
+    ap.add_argument(
+        "--sigint-after",
+        type=float,
+        default=20.0,
+        help="seconds from the start of the process to the SIGINT (brute: an eighth of it)",
+    )
     ap.add_argument("--json", action="store_true", help="print the rows as JSON too")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
     limits = [float(x) for x in args.limits.split(",") if x]
-    print(f"# python {platform.python_version()}, nproc {os.cpu_count()}, load {os.getloadavg()}, "
-          f"affinity {sorted(os.sched_getaffinity(0))}", flush=True)
+    print(
+        f"# python {platform.python_version()}, nproc {os.cpu_count()}, load {os.getloadavg()}, "
+        f"affinity {sorted(os.sched_getaffinity(0))}",
+        flush=True,
+    )
     solve(generate("A", 5, 2, seed=0), "ca", "heuristic", params={"iterations": 5})  # numba: fill its disk cache
     rows_t, rows_c = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,27 +161,36 @@ def main(argv: list[str] | None = None) -> int:
             for limit in limits:
                 row = _time_limit_row(engine, inst, limit, args.seed, Path(tmp))
                 rows_t.append(row)
-                print(f"{engine:9s} n={row['n']:3d} limit {limit:5.1f} s: import {row['import']:4.2f} s, wall "
-                      f"{row['wall']:6.2f} s, build "
-                      f"{row['build']:5.2f} s, ratio {row['ratio']:.3f}, {row['status']} / {row['termination']}",
-                      flush=True)
+                print(
+                    f"{engine:9s} n={row['n']:3d} limit {limit:5.1f} s: import {row['import']:4.2f} s, wall "
+                    f"{row['wall']:6.2f} s, build "
+                    f"{row['build']:5.2f} s, ratio {row['ratio']:.3f}, {row['status']} / {row['termination']}",
+                    flush=True,
+                )
             after = args.sigint_after / 8 if engine == "brute" else args.sigint_after  # brute ends in ~3 s
             row = _sigint_row(engine, inst, after, args.seed, Path(tmp))
             rows_c.append(row)
             lat = "solved first" if row["latency"] is None else f"{row['latency']:.2f} s"
-            print(f"{engine:9s} n={row['n']:3d} SIGINT after {after:g} s: exit after {lat}, code "
-                  f"{row['exit']}, file {row['written']} ({row['status']}), printed {row['printed']}", flush=True)
+            print(
+                f"{engine:9s} n={row['n']:3d} SIGINT after {after:g} s: exit after {lat}, code "
+                f"{row['exit']}, file {row['written']} ({row['status']}), printed {row['printed']}",
+                flush=True,
+            )
     print("\n| engine | n | limit s | wall s | build s | (wall − build) / limit | status |")
     print("|---|---:|---:|---:|---:|---:|---|")
     for r in rows_t:
-        print(f"| {r['engine']} | {r['n']} | {r['limit']:g} | {r['wall']:.2f} | {r['build']:.2f} | {r['ratio']:.3f} "
-              f"| {r['status']} |")
+        print(
+            f"| {r['engine']} | {r['n']} | {r['limit']:g} | {r['wall']:.2f} | {r['build']:.2f} | {r['ratio']:.3f} "
+            f"| {r['status']} |"
+        )
     print("\n| engine | n | SIGINT after s | exit after s | exit code | solution file | printed |")
     print("|---|---:|---:|---:|---:|---|---|")
     for r in rows_c:
         lat = "—" if r["latency"] is None else f"{r['latency']:.2f}"
-        print(f"| {r['engine']} | {r['n']} | {r['after']:g} | {lat} | {r['exit']} | {r['status'] or 'none'} "
-              f"| {r['printed']} |")
+        print(
+            f"| {r['engine']} | {r['n']} | {r['after']:g} | {lat} | {r['exit']} | {r['status'] or 'none'} "
+            f"| {r['printed']} |"
+        )
     if args.json:
         print(json.dumps({"time_limit": rows_t, "sigint": rows_c}, indent=1))
     return 0

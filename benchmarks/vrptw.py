@@ -76,8 +76,12 @@ def pyvrp_routes(inst: Instance, time_limit: float, seed: int) -> list[list[int]
     m.add_depot(locs[0], tw_early=e0, tw_late=l0)
     for i in range(n):
         lo, hi = inst.windows[i]
-        m.add_client(locs[i + 1], service_duration=int(math.ceil(inst.service[i] * SCALE)),
-                     tw_early=int(math.ceil(lo * SCALE)), tw_late=int(math.floor(hi * SCALE)))
+        m.add_client(
+            locs[i + 1],
+            service_duration=int(math.ceil(inst.service[i] * SCALE)),
+            tw_early=int(math.ceil(lo * SCALE)),
+            tw_late=int(math.floor(hi * SCALE)),
+        )
     m.add_vehicle_type(num_available=inst.robots, tw_early=e0, tw_late=l0)
     for a in range(n + 1):
         for b in range(n + 1):
@@ -117,9 +121,19 @@ def run_file(path: Path, robots: int | None, time_limit: float, seed: int) -> di
     routes = pyvrp_routes(inst, time_limit, seed)
     t_py = time.perf_counter() - t0
     ours, theirs = res.objective, priced(inst, routes)
-    return {"file": path.name, "n": inst.n, "K": K, "beamroute": ours, "bound": res.bound, "bound_gap": res.gap,
-            "pyvrp": theirs, "pyvrp_routes": len(routes), "ratio": None if ours is None or theirs is None
-            else ours / theirs, "beamroute_s": round(t_br, 2), "pyvrp_s": round(t_py, 2)}
+    return {
+        "file": path.name,
+        "n": inst.n,
+        "K": K,
+        "beamroute": ours,
+        "bound": res.bound,
+        "bound_gap": res.gap,
+        "pyvrp": theirs,
+        "pyvrp_routes": len(routes),
+        "ratio": None if ours is None or theirs is None else ours / theirs,
+        "beamroute_s": round(t_br, 2),
+        "pyvrp_s": round(t_py, 2),
+    }
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -128,18 +142,24 @@ def _fmt(v: float | None, spec: str) -> str:
 
 def report(rows: list[dict]) -> str:
     """The Markdown table and the summary lines."""
-    out = ["| file | n | K | beamroute | PyVRP (routes) | ratio | beamroute bound | bound gap |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out = [
+        "| file | n | K | beamroute | PyVRP (routes) | ratio | beamroute bound | bound gap |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for r in rows:
         gap = None if r["bound_gap"] is None else 100 * r["bound_gap"]
-        out.append(f"| {r['file']} | {r['n']} | {r['K']} | {_fmt(r['beamroute'], '.2f')} | "
-                   f"{_fmt(r['pyvrp'], '.2f')} ({r['pyvrp_routes']}) | {_fmt(r['ratio'], '.4f')} | "
-                   f"{_fmt(r['bound'], '.2f')} | {_fmt(gap, '.2f')} % |")
+        out.append(
+            f"| {r['file']} | {r['n']} | {r['K']} | {_fmt(r['beamroute'], '.2f')} | "
+            f"{_fmt(r['pyvrp'], '.2f')} ({r['pyvrp_routes']}) | {_fmt(r['ratio'], '.4f')} | "
+            f"{_fmt(r['bound'], '.2f')} | {_fmt(gap, '.2f')} % |"
+        )
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     if ratios:
         worst = max(rows, key=lambda r: -math.inf if r["ratio"] is None else r["ratio"])
-        out.append(f"\ngeometric mean ratio {math.exp(sum(map(math.log, ratios)) / len(ratios)):.4f} over "
-                   f"{len(ratios)} file(s); worst {worst['ratio']:.4f} ({worst['file']})")
+        out.append(
+            f"\ngeometric mean ratio {math.exp(sum(map(math.log, ratios)) / len(ratios)):.4f} over "
+            f"{len(ratios)} file(s); worst {worst['ratio']:.4f} ({worst['file']})"
+        )
     missing = [r["file"] for r in rows if r["ratio"] is None]
     if missing:
         out.append(f"no ratio (a solver found no plan): {', '.join(missing)}")
@@ -157,14 +177,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         import pyvrp
     except ImportError:
-        print("vrptw.py: PyVRP is not installed (it is not a beamroute dependency): uv pip install pyvrp",
-              file=sys.stderr)
+        print(
+            "vrptw.py: PyVRP is not installed (it is not a beamroute dependency): uv pip install pyvrp", file=sys.stderr
+        )
         return 2
     from importlib.metadata import version
 
     ENGINES["heuristic"].prepare()  # the kernels load outside the clock
-    print(f"# beamroute heuristic vs PyVRP {version('pyvrp')} ({pyvrp.__name__}), {args.time_limit:g} s each, "
-          f"seed {args.seed}, {platform.machine()} Python {platform.python_version()}", flush=True)
+    print(
+        f"# beamroute heuristic vs PyVRP {version('pyvrp')} ({pyvrp.__name__}), {args.time_limit:g} s each, "
+        f"seed {args.seed}, {platform.machine()} Python {platform.python_version()}",
+        flush=True,
+    )
     rows = []
     for path in args.files:
         rows.append(run_file(path, args.robots, args.time_limit, args.seed))

@@ -52,8 +52,10 @@ def main() -> None:
     rates = {s: evaluate(inst, r.plan, seed=0).overall_mbps for s, r in results.items()}
     gain = 100.0 * (rates["ca"] / rates["cua"] - 1.0)
     extra = results["ca"].objective - results["cua"].objective
-    print(f"overall rate: MP-CUA {rates['cua']:.1f} Mbps, MP-CA {rates['ca']:.1f} Mbps ({gain:+.2f} %); "
-          f"MP-CA travels {extra:+.3f} s more")
+    print(
+        f"overall rate: MP-CUA {rates['cua']:.1f} Mbps, MP-CA {rates['ca']:.1f} Mbps ({gain:+.2f} %); "
+        f"MP-CA travels {extra:+.3f} s more"
+    )
 
     # figures: the network, the two route maps side by side, the two timelines
     out = args.out
@@ -68,10 +70,20 @@ def main() -> None:
     save_figure(fig, out / "timeline.png")
 
     # animation: both plans on one clock; collisions flash red
-    info = save_animation(out / "plans.gif", inst, results["cua"].plan, compare=results["ca"].plan,
-                          labels=[NAMES["cua"], NAMES["ca"]], fps=8, duration=8.0, dpi=64)
-    print(f"wrote {out}/network.png, routes.png, timeline.png and plans.gif ({info.frames} frames, "
-          f"{info.path.stat().st_size / 1e6:.2f} MB) in {time.perf_counter() - started:.1f} s")
+    info = save_animation(
+        out / "plans.gif",
+        inst,
+        results["cua"].plan,
+        compare=results["ca"].plan,
+        labels=[NAMES["cua"], NAMES["ca"]],
+        fps=8,
+        duration=8.0,
+        dpi=64,
+    )
+    print(
+        f"wrote {out}/network.png, routes.png, timeline.png and plans.gif ({info.frames} frames, "
+        f"{info.path.stat().st_size / 1e6:.2f} MB) in {time.perf_counter() - started:.1f} s"
+    )
 
 
 if __name__ == "__main__":

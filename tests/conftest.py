@@ -56,8 +56,9 @@ def one_line_error(code, err, *words):
         assert word in lines[0], lines[0]
 
 
-def line_instance(xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=(0.0, 1000.0),
-                  pairs=(), speed=1.0, allow_wait=False) -> Instance:
+def line_instance(
+    xs, robots=1, service=1.0, window=(0.0, 1000.0), depot_window=(0.0, 1000.0), pairs=(), speed=1.0, allow_wait=False
+) -> Instance:
     """Visit nodes on the x axis at ``xs`` (metres), depot at the origin, no network."""
     n = len(xs)
     return Instance(

@@ -39,10 +39,10 @@ class FakeParams(EngineParams):
     heuristic's (the same flags), ``depth_first`` only in a params file."""
 
     engine: ClassVar[str] = "fake"
-    iterations: int | None = field(default=None, metadata={"cli": "--iterations", "metavar": "N",
-                                                           "help": "ignored: the fake engine enumerates"})
-    bound_time: float = field(default=0.0, metadata={"cli": "--bound-time", "metavar": "SECONDS",
-                                                     "help": "ignored"})
+    iterations: int | None = field(
+        default=None, metadata={"cli": "--iterations", "metavar": "N", "help": "ignored: the fake engine enumerates"}
+    )
+    bound_time: float = field(default=0.0, metadata={"cli": "--bound-time", "metavar": "SECONDS", "help": "ignored"})
     depth_first: bool = True
 
     def check(self) -> None:
@@ -99,17 +99,36 @@ def solve_fake(instance: Instance, scheme: str, options: SolveOptions, params: F
     t0 = time.perf_counter()
     plan = _search(instance, scheme, options)
     if plan is None:
-        return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver="fake",
-                      solver_version="1", runtime=time.perf_counter() - t0, objective_spec=options.objective,
-                      message="enumerated: no plan")
+        return Result(
+            status=Status.INFEASIBLE,
+            termination=Termination.INFEASIBLE,
+            scheme=scheme,
+            solver="fake",
+            solver_version="1",
+            runtime=time.perf_counter() - t0,
+            objective_spec=options.objective,
+            message="enumerated: no plan",
+        )
     value = options.objective.value(instance, plan)
-    return Result(status=Status.OPTIMAL, termination=Termination.OPTIMAL, scheme=scheme, solver="fake",
-                  solver_version="1", objective=value, bound=value, gap=0.0, runtime=time.perf_counter() - t0,
-                  plan=plan, objective_spec=options.objective, message="enumerated")
+    return Result(
+        status=Status.OPTIMAL,
+        termination=Termination.OPTIMAL,
+        scheme=scheme,
+        solver="fake",
+        solver_version="1",
+        objective=value,
+        bound=value,
+        gap=0.0,
+        runtime=time.perf_counter() - t0,
+        plan=plan,
+        objective_spec=options.objective,
+        message="enumerated",
+    )
 
 
-ENGINE = Engine("fake", "exact enumeration for tests", Capabilities(max_nodes=MAX_NODES), FakeParams,
-                f"{__name__}:solve_fake")
+ENGINE = Engine(
+    "fake", "exact enumeration for tests", Capabilities(max_nodes=MAX_NODES), FakeParams, f"{__name__}:solve_fake"
+)
 
 
 def register(monkeypatch) -> Engine:

@@ -65,22 +65,44 @@ class Case:
     def label(self) -> str:
         net = "none" if self.instance.network is None else self.instance.network.layout
         model = self.instance.conflict_spec.get("model", "pairs")
-        return (f"{self.instance.name} {net}/{model} wait={self.instance.allow_wait} {self.scheme} "
-                f"{self.objective} cap={self.cap}")
+        return (
+            f"{self.instance.name} {net}/{model} wait={self.instance.allow_wait} {self.scheme} "
+            f"{self.objective} cap={self.cap}"
+        )
 
 
-def build_case(layout: str, n: int, k: int, model: str, wait: bool, windows: bool, scheme: str, objective: str,
-               cap: float | None, seed: int) -> Case:
+def build_case(
+    layout: str,
+    n: int,
+    k: int,
+    model: str,
+    wait: bool,
+    windows: bool,
+    scheme: str,
+    objective: str,
+    cap: float | None,
+    seed: int,
+) -> Case:
     """The :class:`Case` of these choices; ``seed`` fixes the positions, windows and pairs."""
     rng = np.random.default_rng(seed)
     if layout == "none":
         xy = rng.uniform(-40.0, 40.0, (n, 2))
         cand = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
         pairs = [cand[q] for q in np.flatnonzero(rng.random(len(cand)) < 0.3)]
-        inst = Instance(xy=xy, service=np.full(n, 5.0), windows=np.tile([0.0, 300.0], (n, 1)), depot_xy=np.zeros(2),
-                        depot_window=np.array([0.0, 300.0]), robots=k, speed=5.0, network=None, conflict_spec={},
-                        conflicts=np.asarray(pairs, dtype=int).reshape(-1, 2), allow_wait=wait,
-                        name=f"none-n{n}-k{k}-s{seed}")
+        inst = Instance(
+            xy=xy,
+            service=np.full(n, 5.0),
+            windows=np.tile([0.0, 300.0], (n, 1)),
+            depot_xy=np.zeros(2),
+            depot_window=np.array([0.0, 300.0]),
+            robots=k,
+            speed=5.0,
+            network=None,
+            conflict_spec={},
+            conflicts=np.asarray(pairs, dtype=int).reshape(-1, 2),
+            allow_wait=wait,
+            name=f"none-n{n}-k{k}-s{seed}",
+        )
     else:
         net = three_cell() if layout == "three_cell" else hex_grid(1)
         inst = generate(str(rng.choice(["A", "B"])), n, k, seed=seed, network=net, conflicts=model, allow_wait=wait)
@@ -95,10 +117,18 @@ def draw_case(rng: np.random.Generator, n_max: int = 6) -> Case:
     """A random :class:`Case` (the long run's drawer; the hypothesis strategy draws the same choices)."""
     n = int(rng.integers(3, n_max + 1))
     layout = str(rng.choice(LAYOUTS))
-    return build_case(layout, n, int(rng.integers(1, min(3, n) + 1)),
-                      "none" if layout == "none" else str(rng.choice(MODELS)), bool(rng.integers(2)),
-                      bool(rng.integers(2)), str(rng.choice(["ca", "cua"])), str(rng.choice(OBJECTIVE_KINDS)),
-                      CAPS[int(rng.integers(len(CAPS)))], int(rng.integers(0, 2**31)))
+    return build_case(
+        layout,
+        n,
+        int(rng.integers(1, min(3, n) + 1)),
+        "none" if layout == "none" else str(rng.choice(MODELS)),
+        bool(rng.integers(2)),
+        bool(rng.integers(2)),
+        str(rng.choice(["ca", "cua"])),
+        str(rng.choice(OBJECTIVE_KINDS)),
+        CAPS[int(rng.integers(len(CAPS)))],
+        int(rng.integers(0, 2**31)),
+    )
 
 
 def run_engine(case: Case, engine: str, time_limit: float = 20.0) -> Result | None:
@@ -163,6 +193,7 @@ def _set(path: tuple, value: Any):
         for key in path[:-1]:
             d = d[key]
         d[path[-1]] = value
+
     return fn
 
 
@@ -170,6 +201,7 @@ def _drop(k: int, i: int):
     def fn(d):
         d["routes"][k]["nodes"].pop(i)
         d["routes"][k]["arrival_s"].pop(i)
+
     return fn
 
 
@@ -209,29 +241,44 @@ def route_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
             yield f"{at}.nodes[{i}]={other}", _edit(doc, _set(("routes", k, "nodes", i), other)), "violation"
             yield f"{at} drops node {v}", _edit(doc, _drop(k, i)), "violation"
             early = arrive[i] - 100 * TIME_TOL
-            yield f"{at}.arrival_s[{i}] before arrival", _edit(doc, _set(("routes", k, "arrival_s", i), early)), \
-                "violation"
+            yield (
+                f"{at}.arrival_s[{i}] before arrival",
+                _edit(doc, _set(("routes", k, "arrival_s", i), early)),
+                "violation",
+            )
             if not wait or i == last:  # a later start: no-wait forbids it; at the last node the return moves
                 late = tv + 100 * TIME_TOL
                 yield f"{at}.arrival_s[{i}] late", _edit(doc, _set(("routes", k, "arrival_s", i), late)), "violation"
             if not wait:
                 for d in (0.4, -0.4):
-                    yield f"{at}.arrival_s[{i}]{d:+}tol", _edit(doc, _set(("routes", k, "arrival_s", i),
-                                                                          tv + d * TIME_TOL)), "ok"
+                    yield (
+                        f"{at}.arrival_s[{i}]{d:+}tol",
+                        _edit(doc, _set(("routes", k, "arrival_s", i), tv + d * TIME_TOL)),
+                        "ok",
+                    )
             elif tv - arrive[i] <= ROUNDING_S:  # no wait here: a little earlier is still "on arrival"
-                yield f"{at}.arrival_s[{i}]-0.4tol", _edit(doc, _set(("routes", k, "arrival_s", i),
-                                                                     tv - 0.4 * TIME_TOL)), "ok"
+                yield (
+                    f"{at}.arrival_s[{i}]-0.4tol",
+                    _edit(doc, _set(("routes", k, "arrival_s", i), tv - 0.4 * TIME_TOL)),
+                    "ok",
+                )
             if not wait and i < last:
                 u = r["nodes"][i + 1]
-                yield f"{at} swaps nodes {v},{u}", _edit(doc, _set(("routes", k, "nodes", slice(i, i + 2)), [u, v])), \
-                    "violation"
+                yield (
+                    f"{at} swaps nodes {v},{u}",
+                    _edit(doc, _set(("routes", k, "nodes", slice(i, i + 2)), [u, v])),
+                    "violation",
+                )
         ret = r["return_s"]
         for bad in BAD_NUMBERS:
             yield f"{at}.return_s={bad!r:.12}", _edit(doc, _set(("routes", k, "return_s"), bad)), "input"
         for d, kind in ((100, "violation"), (-100, "violation"), (0.4, "ok"), (-0.4, "ok")):
             yield f"{at}.return_s{d:+}tol", _edit(doc, _set(("routes", k, "return_s"), ret + d * TIME_TOL)), kind
-        yield f"{at}.arrival_s one too many", _edit(doc, lambda d, k=k: d["routes"][k]["arrival_s"].append(1.0)), \
-            "input"
+        yield (
+            f"{at}.arrival_s one too many",
+            _edit(doc, lambda d, k=k: d["routes"][k]["arrival_s"].append(1.0)),
+            "input",
+        )
         yield f"{at}.nodes not a list", _edit(doc, _set(("routes", k, "nodes"), 3)), "input"
         yield f"{at} not an object", _edit(doc, _set(("routes", k), [1, 2])), "input"
         for bad in (0, inst.robots + 1, "1", 1.0, True):
@@ -247,8 +294,12 @@ def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
     big = lambda x: 10 * claim_tol(x) + 1e-3  # noqa: E731  (well beyond the tolerance)
     for key in ("objective_s", "travel_time_s", "makespan_s"):
         x = doc[key]
-        for d, kind in ((big(x), "violation"), (-big(x), "violation"), (0.4 * claim_tol(x), "ok"),
-                        (-0.4 * claim_tol(x), "ok")):
+        for d, kind in (
+            (big(x), "violation"),
+            (-big(x), "violation"),
+            (0.4 * claim_tol(x), "ok"),
+            (-0.4 * claim_tol(x), "ok"),
+        ):
             yield f"{key}{d:+.3g}", _edit(doc, _set((key,), x + d)), kind
         for bad in BAD_NUMBERS[:5]:
             yield f"{key}={bad!r}", _edit(doc, _set((key,), bad)), "input"
@@ -257,8 +308,11 @@ def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
         yield "objective_s=1.0", _edit(doc, _set(("objective_s",), 1.0)), "violation"
     over = obj + big(obj)
     yield "bound_s above objective", _edit(doc, lambda d: d.update(bound_s=over, gap=None)), "violation"
-    yield "bound_s and gap dropped", _edit(doc, lambda d: d.update(bound_s=None, gap=None)), \
-        "violation" if status == "optimal" else "ok"
+    yield (
+        "bound_s and gap dropped",
+        _edit(doc, lambda d: d.update(bound_s=None, gap=None)),
+        "violation" if status == "optimal" else "ok",
+    )
     yield "gap without bound", _edit(doc, lambda d: d.update(bound_s=None, gap=0.0)), "violation"
     if bound is not None:
         gap = doc["gap"]
@@ -267,11 +321,17 @@ def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
         for d in (0.4, -0.4):
             yield f"gap{d:+}GAP_TOL", _edit(doc, _set(("gap",), gap + d * GAP_TOL)), "ok"
         lower = bound - 0.1 * abs(obj) - 1.0
-        yield "optimal with a gap", _edit(doc, lambda d: d.update(
-            status="optimal", bound_s=lower, gap=relative_gap(obj, lower))), "violation"
+        yield (
+            "optimal with a gap",
+            _edit(doc, lambda d: d.update(status="optimal", bound_s=lower, gap=relative_gap(obj, lower))),
+            "violation",
+        )
     real_gap = None if bound is None else relative_gap(obj, min(obj, bound + ROUNDING_S))
-    yield "status optimal", _edit(doc, _set(("status",), "optimal")), \
-        "ok" if real_gap is not None and real_gap <= OPTIMAL_GAP else "violation"
+    yield (
+        "status optimal",
+        _edit(doc, _set(("status",), "optimal")),
+        "ok" if real_gap is not None and real_gap <= OPTIMAL_GAP else "violation",
+    )
     yield "status feasible", _edit(doc, _set(("status",), "feasible")), "ok"
     for s in ("infeasible", "time_limit_no_solution", "error"):
         yield f"status {s}", _edit(doc, _set(("status",), s)), "violation"
@@ -286,8 +346,11 @@ def claim_corruptions(doc: dict, inst: Instance) -> Iterator[tuple[str, dict, st
     else:
         other = "makespan" if doc["objective_name"] == "travel_time" else "travel_time"
         x = doc["makespan_s" if other == "makespan" else "travel_time_s"]
-        yield f"objective_name {other}", _edit(doc, _set(("objective_name",), other)), \
-            "ok" if abs(x - obj) <= claim_tol(x) else "violation"
+        yield (
+            f"objective_name {other}",
+            _edit(doc, _set(("objective_name",), other)),
+            "ok" if abs(x - obj) <= claim_tol(x) else "violation",
+        )
     yield from _collision_corruptions(doc, inst)
     yield "unknown field", _edit(doc, _set(("note",), "hand-edited")), "ok"
     yield "deep nesting", _edit(doc, _set(("note",), json.loads("[" * 80 + "]" * 80))), "input"
@@ -393,8 +456,10 @@ def hostile_files(seed: int) -> list[tuple[str, bytes]]:
         ("billion laughs", _laughs(int(rng.integers(7, 11)), int(rng.integers(8, 12))).encode()),
         ("recursive alias", b"levels: &a {L1: *a}\n"),
         ("yaml tag", b"levels: !!python/object/apply:os.system [echo hi]\n"),
-        ("yaml duplicate level", b"levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n"
-                                 b"  L1: {vertices: [[1, 1]], lanes: []}\n"),
+        (
+            "yaml duplicate level",
+            b"levels:\n  L1: {vertices: [[0, 0]], lanes: []}\n  L1: {vertices: [[1, 1]], lanes: []}\n",
+        ),
         ("json duplicate key", (sol if rng.integers(0, 2) else inst).encode()),
         ("deep json", ("[" * deep + "]" * deep).encode()),
         ("deep geojson", ('{"type": "FeatureCollection", "features": ' + "[" * deep + "]" * deep + "}").encode()),
@@ -407,12 +472,28 @@ def hostile_files(seed: int) -> list[tuple[str, bytes]]:
         ("huge numbers", ('{"nodes": [{"xy_m": [1e308, -1e308]}], "x": 1e400, "y": ' + str(big) + "}").encode()),
         ("far floor", f"levels: {{L1: {{vertices: [[{big}, 0], [-1e308, 0]], lanes: [[0, 1], [1, 0]]}}}}\n".encode()),
         ("yaml 1.2 floats", b"levels: {L1: {vertices: [[1e3, 2E-1, {name: a}]], lanes: []}}\n"),
-        ("npz declaring GiB", _zip({"cell_centers.npy": _npy_header((ny, nx, 2)) + cc,
-                                    "path_gain.npy": _npy_header((int(rng.integers(1, 9)), ny, nx)) + b"\0" * 64})),
-        ("npz gain above 1", _zip({"cell_centers.npy": _npy_header((3, 3, 2)) + cc,
-                                   "path_gain.npy": _npy_header((1, 3, 3)) + np.full(9, 10.0).tobytes()})),
-        ("npz objects", _zip({"cell_centers.npy": _npy_header((3, 3, 2), "|O"),
-                              "path_gain.npy": _npy_header((1, 3, 3))})),
+        (
+            "npz declaring GiB",
+            _zip(
+                {
+                    "cell_centers.npy": _npy_header((ny, nx, 2)) + cc,
+                    "path_gain.npy": _npy_header((int(rng.integers(1, 9)), ny, nx)) + b"\0" * 64,
+                }
+            ),
+        ),
+        (
+            "npz gain above 1",
+            _zip(
+                {
+                    "cell_centers.npy": _npy_header((3, 3, 2)) + cc,
+                    "path_gain.npy": _npy_header((1, 3, 3)) + np.full(9, 10.0).tobytes(),
+                }
+            ),
+        ),
+        (
+            "npz objects",
+            _zip({"cell_centers.npy": _npy_header((3, 3, 2), "|O"), "path_gain.npy": _npy_header((1, 3, 3))}),
+        ),
         ("empty", b""),
         ("random bytes", rng.bytes(int(rng.integers(1, 2000)))),
     ]
@@ -437,13 +518,46 @@ def garbage_value(rng: np.random.Generator, depth: int = 0) -> Any:
     if kind == 4:
         return "".join(rng.choice(list("a1 ,.;:[]{}\"'\\\t\u00b2\u0665é\u202e\ufeff"), size=rng.integers(0, 12)))
     if kind == 5:
-        return rng.choice(["depot", "node1", "L1", "FeatureCollection", "Point", "LineString", "delay", "new_task",
-                           "ca", "cua", "optimal", "beamroute.solution/1", "beamroute.instance/1",
-                           "beamroute.events/1"]).item()
+        return rng.choice(
+            [
+                "depot",
+                "node1",
+                "L1",
+                "FeatureCollection",
+                "Point",
+                "LineString",
+                "delay",
+                "new_task",
+                "ca",
+                "cua",
+                "optimal",
+                "beamroute.solution/1",
+                "beamroute.instance/1",
+                "beamroute.events/1",
+            ]
+        ).item()
     if kind <= 7:
         return [garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))]
-    keys = ["format", "routes", "nodes", "robot", "xy_m", "type", "features", "levels", "vertices", "lanes",
-            "at_s", "events", "instance", "window_s", "geometry", "properties", "coordinates", "id"]
+    keys = [
+        "format",
+        "routes",
+        "nodes",
+        "robot",
+        "xy_m",
+        "type",
+        "features",
+        "levels",
+        "vertices",
+        "lanes",
+        "at_s",
+        "events",
+        "instance",
+        "window_s",
+        "geometry",
+        "properties",
+        "coordinates",
+        "id",
+    ]
     return {str(rng.choice(keys)): garbage_value(rng, depth + 1) for _ in range(rng.integers(0, 5))}
 
 
@@ -482,5 +596,6 @@ def yaml_text(value: Any) -> str:
     """``value`` as YAML (flow style for a scalar or a list at the top)."""
     import yaml  # type: ignore[import-untyped]  # lazy: only the YAML cases need it
 
-    return yaml.dump(value, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), allow_unicode=True,
-                     default_flow_style=None)
+    return yaml.dump(
+        value, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), allow_unicode=True, default_flow_style=None
+    )

@@ -33,7 +33,8 @@ def test_paper_model_is_the_legacy_formulas():
     assert np.array_equal(m.p_los(d), los_probability(d, p))
     for los in (True, False):
         assert np.array_equal(10 ** (-m.path_loss_db(d, los) / 10), path_loss(d, los, p)) or np.allclose(
-            10 ** (-m.path_loss_db(d, los) / 10), path_loss(d, los, p), rtol=1e-12)
+            10 ** (-m.path_loss_db(d, los) / 10), path_loss(d, los, p), rtol=1e-12
+        )
     # 28 GHz free space at 1 m: 20 log10(4π f / c) = 61.39 dB; NLoS at 10 m: + 40 dB
     fs = 20 * math.log10(4 * math.pi * 28e9 / 299_792_458)
     assert fs == pytest.approx(61.391, abs=1e-3)
@@ -54,20 +55,23 @@ def test_inf_los_path_loss(d):
         assert channel_model(name).path_loss_db(d, True) == pytest.approx(_los(d), abs=1e-9)
 
 
-@pytest.mark.parametrize(("name", "d", "want"), [
-    # 1 m: LOS 59.3360, SL' 61.9432 → SL' wins
-    ("inf-sl", 1.0, 33.0 + 20 * LOG28),
-    ("inf-sl", 10.0, 33.0 + 25.5 + 20 * LOG28),          # 87.4432
-    ("inf-sl", 100.0, 33.0 + 51.0 + 20 * LOG28),         # 112.9432
-    # DL: max(LOS, SL', DL'); at 1 m SL' (61.94) > DL' (47.54), at 100 m DL' 118.94 > SL' 112.94
-    ("inf-dl", 1.0, 33.0 + 20 * LOG28),
-    ("inf-dl", 10.0, 33.0 + 25.5 + 20 * LOG28),          # SL' 87.44 > DL' 83.24
-    ("inf-dl", 100.0, 18.6 + 71.4 + 20 * LOG28),
-    ("inf-sh", 1.0, 32.4 + 20 * LOG28),                  # 61.3432 > LOS 59.3360
-    ("inf-sh", 100.0, 32.4 + 46.0 + 20 * LOG28),         # 107.3432
-    ("inf-dh", 1.0, 33.63 + 20 * LOG28),                 # 62.5732
-    ("inf-dh", 100.0, 33.63 + 43.8 + 20 * LOG28),        # 106.3732 > LOS 102.336
-])
+@pytest.mark.parametrize(
+    ("name", "d", "want"),
+    [
+        # 1 m: LOS 59.3360, SL' 61.9432 → SL' wins
+        ("inf-sl", 1.0, 33.0 + 20 * LOG28),
+        ("inf-sl", 10.0, 33.0 + 25.5 + 20 * LOG28),  # 87.4432
+        ("inf-sl", 100.0, 33.0 + 51.0 + 20 * LOG28),  # 112.9432
+        # DL: max(LOS, SL', DL'); at 1 m SL' (61.94) > DL' (47.54), at 100 m DL' 118.94 > SL' 112.94
+        ("inf-dl", 1.0, 33.0 + 20 * LOG28),
+        ("inf-dl", 10.0, 33.0 + 25.5 + 20 * LOG28),  # SL' 87.44 > DL' 83.24
+        ("inf-dl", 100.0, 18.6 + 71.4 + 20 * LOG28),
+        ("inf-sh", 1.0, 32.4 + 20 * LOG28),  # 61.3432 > LOS 59.3360
+        ("inf-sh", 100.0, 32.4 + 46.0 + 20 * LOG28),  # 107.3432
+        ("inf-dh", 1.0, 33.63 + 20 * LOG28),  # 62.5732
+        ("inf-dh", 100.0, 33.63 + 43.8 + 20 * LOG28),  # 106.3732 > LOS 102.336
+    ],
+)
 def test_inf_nlos_path_loss(name, d, want):
     assert channel_model(name).path_loss_db(d, False) == pytest.approx(want, abs=1e-9)
 
@@ -80,25 +84,35 @@ def test_inf_nlos_is_never_below_los_and_distances_under_1_m_clamp():
         assert m.path_loss_db(0.2, False) == m.path_loss_db(1.0, False)
 
 
-@pytest.mark.parametrize(("name", "d", "want"), [
-    # exp(−d/k), k = −d_clutter/ln(1 − r): p = (1 − r)^(d / d_clutter)
-    ("inf-sl", 20.0, 0.8 ** 2),                          # r 0.2, d_clutter 10 m
-    ("inf-sl", 5.0, 0.8 ** 0.5),
-    ("inf-dl", 4.0, 0.4 ** 2),                           # r 0.6, d_clutter 2 m
-    ("inf-dl", 1.0, 0.4 ** 0.5),
-    # SH / DH: k × (h_BS − h_UT)/(h_c − h_UT): SH (8 − 1.5)/(2 − 1.5) = 13, DH 6.5/4.5
-    ("inf-sh", 130.0, 0.8),
-    ("inf-sh", 260.0, 0.64),
-    ("inf-dh", 2.0 * 6.5 / 4.5, 0.4),
-    ("inf-dh", 10.0, 0.4 ** (10.0 / (2.0 * 6.5 / 4.5))),
-])
+@pytest.mark.parametrize(
+    ("name", "d", "want"),
+    [
+        # exp(−d/k), k = −d_clutter/ln(1 − r): p = (1 − r)^(d / d_clutter)
+        ("inf-sl", 20.0, 0.8**2),  # r 0.2, d_clutter 10 m
+        ("inf-sl", 5.0, 0.8**0.5),
+        ("inf-dl", 4.0, 0.4**2),  # r 0.6, d_clutter 2 m
+        ("inf-dl", 1.0, 0.4**0.5),
+        # SH / DH: k × (h_BS − h_UT)/(h_c − h_UT): SH (8 − 1.5)/(2 − 1.5) = 13, DH 6.5/4.5
+        ("inf-sh", 130.0, 0.8),
+        ("inf-sh", 260.0, 0.64),
+        ("inf-dh", 2.0 * 6.5 / 4.5, 0.4),
+        ("inf-dh", 10.0, 0.4 ** (10.0 / (2.0 * 6.5 / 4.5))),
+    ],
+)
 def test_inf_los_probability(name, d, want):
     assert channel_model(name).p_los(d) == pytest.approx(want, rel=1e-12)
 
 
 def test_inf_keywords_change_the_formulas():
-    m = channel_model("inf-dh", carrier_ghz=60, clutter_density=0.4, clutter_size_m=4, clutter_height_m=5,
-                      bs_height_m=10, robot_height_m=1)
+    m = channel_model(
+        "inf-dh",
+        carrier_ghz=60,
+        clutter_density=0.4,
+        clutter_size_m=4,
+        clutter_height_m=5,
+        bs_height_m=10,
+        robot_height_m=1,
+    )
     k = -4 / math.log(0.6) * (10 - 1) / (5 - 1)
     assert m.p_los(7.0) == pytest.approx(math.exp(-7 / k), rel=1e-12)
     assert m.path_loss_db(50.0, True) == pytest.approx(31.84 + 21.5 * math.log10(50) + 19 * math.log10(60))
@@ -116,19 +130,22 @@ def test_table_7_8_7_defaults():
     assert dl.shadow_sigma_db(False) == 7.2 and sh.shadow_sigma_db(False) == 5.9 and dh.shadow_sigma_db(False) == 4.0
 
 
-@pytest.mark.parametrize(("spec", "match"), [
-    ("inf-xx", "unknown model"),
-    ("inf-sl:clutter=0.2", "unknown parameter 'clutter'"),
-    ("inf-sl:clutter_density=1.2", "clutter_density"),
-    ("inf-sl:clutter_density=abc", "clutter_density"),
-    ("inf-sl:carrier_ghz=200", "carrier_ghz"),
-    ("inf-sl:bs_height_m=5", "bs_height_m"),
-    ("inf-dh:clutter_height_m=9", "high-BS"),
-    ("inf-sh:robot_height_m=-1", "robot_height_m"),
-    ("inf-sl:clutter_size_m", "key=value"),
-    ("paper:alpha_los=0", "alpha_los"),
-    ("paper:clutter_density=0.2", "unknown parameter"),
-])
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ("inf-xx", "unknown model"),
+        ("inf-sl:clutter=0.2", "unknown parameter 'clutter'"),
+        ("inf-sl:clutter_density=1.2", "clutter_density"),
+        ("inf-sl:clutter_density=abc", "clutter_density"),
+        ("inf-sl:carrier_ghz=200", "carrier_ghz"),
+        ("inf-sl:bs_height_m=5", "bs_height_m"),
+        ("inf-dh:clutter_height_m=9", "high-BS"),
+        ("inf-sh:robot_height_m=-1", "robot_height_m"),
+        ("inf-sl:clutter_size_m", "key=value"),
+        ("paper:alpha_los=0", "alpha_los"),
+        ("paper:clutter_density=0.2", "unknown parameter"),
+    ],
+)
 def test_bad_parameters_name_the_field(spec, match):
     with pytest.raises(ChannelModelError, match=match):
         parse_channel(spec)
@@ -180,5 +197,4 @@ def test_params_refuse_what_is_not_a_model_and_weights_follow_the_model():
     net, xy = _floor(8)
     paper = interference_weights(net, xy, ChannelParams())
     inf = interference_weights(net, xy, ChannelParams(model=channel_model("inf-dh")))
-    assert paper.weights_mbps.shape != inf.weights_mbps.shape or not np.allclose(paper.weights_mbps,
-                                                                                 inf.weights_mbps)
+    assert paper.weights_mbps.shape != inf.weights_mbps.shape or not np.allclose(paper.weights_mbps, inf.weights_mbps)

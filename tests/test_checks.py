@@ -17,8 +17,9 @@ from beamroute.instance import InstanceError
 
 FIELD = "nodes[3].window_s"
 
-not_numbers = st.one_of(st.booleans(), st.text(max_size=5), st.none(), st.lists(st.integers(), max_size=3),
-                        st.just(np.bool_(True)))
+not_numbers = st.one_of(
+    st.booleans(), st.text(max_size=5), st.none(), st.lists(st.integers(), max_size=3), st.just(np.bool_(True))
+)
 non_finite_floats = st.sampled_from([math.nan, math.inf, -math.inf])
 non_finite = non_finite_floats | st.sampled_from([10**400, -(10**400)])  # integers beyond a float
 huge = st.integers(min_value=2**1024, max_value=2**1100)
@@ -97,7 +98,8 @@ def test_size(count, limit):
         assert size(count, FIELD, limit, "robots") == count
     else:
         assert _raises(lambda v, f, error: size(v, f, limit, "robots", error=error), count).reason == (
-            f"{count} robots is more than the {limit} beamroute accepts")
+            f"{count} robots is more than the {limit} beamroute accepts"
+        )
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False), st.floats(allow_nan=False, allow_infinity=False))
@@ -111,8 +113,18 @@ def test_window(a, b):
             window_order(np.array([[0.0, 1.0], [a, b]])[::-1], "nodes[{k}].window_s")
 
 
-@given(st.one_of(st.booleans(), st.text(max_size=5), st.none(), non_finite, st.lists(st.floats(), min_size=3),
-                 st.tuples(st.floats(), non_finite), st.just([1.0, "2"]), st.just([True, 2.0])))
+@given(
+    st.one_of(
+        st.booleans(),
+        st.text(max_size=5),
+        st.none(),
+        non_finite,
+        st.lists(st.floats(), min_size=3),
+        st.tuples(st.floats(), non_finite),
+        st.just([1.0, "2"]),
+        st.just([True, 2.0]),
+    )
+)
 def test_window_refuses_what_is_not_two_finite_numbers(value):
     reason = _raises(window, value).reason
     assert reason.startswith(("expected [open, close] in seconds", "expected a finite number of seconds"))

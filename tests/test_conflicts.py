@@ -17,8 +17,7 @@ def test_beam_pairs_hand_placed(paper_net):
     net = paper_net
     # node 1 in beam 9 of BS0 (azimuth 280°), node 2 in beam 4 of BS2 (azimuth 140°): a pair;
     # node 3 in beam 10 of BS0 (310°): pairs with beam 3 of BS2, not with node 2.
-    xy = np.array([_point(net, 0, 280, 20), _point(net, 2, 140, 20), _point(net, 0, 310, 20),
-                   _point(net, 2, 100, 20)])
+    xy = np.array([_point(net, 0, 280, 20), _point(net, 2, 140, 20), _point(net, 0, 310, 20), _point(net, 2, 100, 20)])
     bs, beam = net.serve(xy)
     assert list(zip(bs, beam)) == [(0, 9), (2, 4), (0, 10), (2, 3)]
     pairs = conflict_pairs(net, xy, "beam_pairs")

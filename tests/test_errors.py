@@ -28,20 +28,23 @@ from beamroute.travel import TravelError
 SRC = Path(__file__).resolve().parents[1] / "src" / "beamroute"
 
 
-@pytest.mark.parametrize(("exc", "field", "text"), [
-    (InstanceError("nodes[3].window_s", "bad"), "nodes[3].window_s", "instance field 'nodes[3].window_s': bad"),
-    (EventError("events[0].at_s", "bad"), "events[0].at_s", "events field 'events[0].at_s': bad"),
-    (TravelError("matrix_s[1][2]", "bad"), "matrix_s[1][2]", "travel field 'matrix_s[1][2]': bad"),
-    (FleetError("fleet[1].tasks", "bad"), "fleet[1].tasks", "fleet field 'fleet[1].tasks': bad"),
-    (LaneError("lanes[3]", "bad"), "lanes[3]", "lane graph lanes[3]: bad"),
-    (ConflictError("model", "bad"), "model", "conflicts field 'model': bad"),
-    (NetworkError("beams", "bad"), "beams", "network field 'beams': bad"),
-    (FloorError("/x/office.yaml", "levels.L1", "bad"), "levels.L1", "floor file office.yaml: levels.L1: bad"),
-    (FloorOptionError("random_tasks", "bad"), "random_tasks", "random_tasks: bad"),
-    (SolveError("bad", field="seed"), "seed", "solve: seed bad"),
-    (SolveError("unknown engine"), None, "unknown engine"),
-    (RadioMapError("radio map x: bad"), None, "radio map x: bad"),
-])
+@pytest.mark.parametrize(
+    ("exc", "field", "text"),
+    [
+        (InstanceError("nodes[3].window_s", "bad"), "nodes[3].window_s", "instance field 'nodes[3].window_s': bad"),
+        (EventError("events[0].at_s", "bad"), "events[0].at_s", "events field 'events[0].at_s': bad"),
+        (TravelError("matrix_s[1][2]", "bad"), "matrix_s[1][2]", "travel field 'matrix_s[1][2]': bad"),
+        (FleetError("fleet[1].tasks", "bad"), "fleet[1].tasks", "fleet field 'fleet[1].tasks': bad"),
+        (LaneError("lanes[3]", "bad"), "lanes[3]", "lane graph lanes[3]: bad"),
+        (ConflictError("model", "bad"), "model", "conflicts field 'model': bad"),
+        (NetworkError("beams", "bad"), "beams", "network field 'beams': bad"),
+        (FloorError("/x/office.yaml", "levels.L1", "bad"), "levels.L1", "floor file office.yaml: levels.L1: bad"),
+        (FloorOptionError("random_tasks", "bad"), "random_tasks", "random_tasks: bad"),
+        (SolveError("bad", field="seed"), "seed", "solve: seed bad"),
+        (SolveError("unknown engine"), None, "unknown engine"),
+        (RadioMapError("radio map x: bad"), None, "radio map x: bad"),
+    ],
+)
 def test_every_member_carries_field_and_reason_and_renders_as_before(exc, field, text):
     assert isinstance(exc, BeamrouteError) and isinstance(exc, ValueError)
     assert exc.field == field and text.endswith(exc.reason)
@@ -77,8 +80,12 @@ def test_real_errors_name_the_field_and_the_reason_apart():
 def test_no_error_text_is_parsed_in_src():
     """An error's field and reason are attributes: no code splits a message at ``": "``."""
     pattern = re.compile(r"""\.(split|partition|rpartition)\(\s*(?:": "|': ')""")
-    hits = [f"{p.relative_to(SRC)}:{n}" for p in sorted(SRC.rglob("*.py"))
-            for n, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    hits = [
+        f"{p.relative_to(SRC)}:{n}"
+        for p in sorted(SRC.rglob("*.py"))
+        for n, line in enumerate(p.read_text().splitlines(), 1)
+        if pattern.search(line)
+    ]
     assert hits == []
 
 
@@ -86,6 +93,9 @@ def test_the_library_names_no_command_line_flags_in_errors():
     """``raise …Error("… --flag …")`` outside the CLI and the service's own settings."""
     flag = re.compile(r"""raise \w*Error\([^)]*?["'][^"']*\s--[a-z][a-z-]+""", re.S)
     skip = ("cli/", "service/", "operations/replan.py")  # replan.py: rewritten on another branch
-    hits = [str(p.relative_to(SRC)) for p in sorted(SRC.rglob("*.py"))
-            if not p.relative_to(SRC).as_posix().startswith(skip) and flag.search(p.read_text())]
+    hits = [
+        str(p.relative_to(SRC))
+        for p in sorted(SRC.rglob("*.py"))
+        if not p.relative_to(SRC).as_posix().startswith(skip) and flag.search(p.read_text())
+    ]
     assert hits == []

@@ -15,17 +15,28 @@ from conftest import examples
 
 def two_node_instance(xy, allow_wait=True):
     net = three_cell()
-    return Instance(xy=np.asarray(xy, float), service=np.full(len(xy), 5.0),
-                    windows=np.tile([0.0, 300.0], (len(xy), 1)),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 300.0]), robots=len(xy), speed=5.0,
-                    network=net, conflict_spec={"model": "beam_pairs"}, conflicts=np.zeros((0, 2), int),
-                    allow_wait=allow_wait)
+    return Instance(
+        xy=np.asarray(xy, float),
+        service=np.full(len(xy), 5.0),
+        windows=np.tile([0.0, 300.0], (len(xy), 1)),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 300.0]),
+        robots=len(xy),
+        speed=5.0,
+        network=net,
+        conflict_spec={"model": "beam_pairs"},
+        conflicts=np.zeros((0, 2), int),
+        allow_wait=allow_wait,
+    )
 
 
 def manual_plan(inst, starts):
     T, w = inst.travel, inst.all_service
-    return Plan(tuple((i + 1,) for i in range(inst.n)), tuple((s,) for s in starts),
-                tuple(s + w[i + 1] + T[i + 1, inst.n + 1] for i, s in enumerate(starts)))
+    return Plan(
+        tuple((i + 1,) for i in range(inst.n)),
+        tuple((s,) for s in starts),
+        tuple(s + w[i + 1] + T[i + 1, inst.n + 1] for i, s in enumerate(starts)),
+    )
 
 
 def test_constants():
@@ -72,8 +83,12 @@ def test_rate_with_interferer_matches_reference():
     net = three_cell()
     # node 1 in beam 9 of BS0, node 2 in beam 4 of BS2: a mutually interfering pair
     a = np.deg2rad([280.0, 140.0])
-    xy = np.array([net.bs_xy[0] + 30 * np.array([np.cos(a[0]), np.sin(a[0])]),
-                   net.bs_xy[2] + 30 * np.array([np.cos(a[1]), np.sin(a[1])])])
+    xy = np.array(
+        [
+            net.bs_xy[0] + 30 * np.array([np.cos(a[0]), np.sin(a[0])]),
+            net.bs_xy[2] + 30 * np.array([np.cos(a[1]), np.sin(a[1])]),
+        ]
+    )
     inst = two_node_instance(xy)
     p = ChannelParams(draws=16)
     draw = channel_for(inst, p, 0)

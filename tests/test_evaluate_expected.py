@@ -97,8 +97,7 @@ def test_cli_evaluate_realisations_json_has_a_positive_interval(tmp_path, capsys
     write_solution(f, inst, r)
     assert main(["evaluate", str(f), "--json"]) == 0
     before = json.loads(capsys.readouterr().out)
-    assert main(["evaluate", str(f), "--realisations", "30", "--json", "--bs-coordination",
-                 "--channel", "inf-dh"]) == 0
+    assert main(["evaluate", str(f), "--realisations", "30", "--json", "--bs-coordination", "--channel", "inf-dh"]) == 0
     doc = json.loads(capsys.readouterr().out)["rate"]
     lo, hi = doc["ci95_mbps"]
     assert hi - lo > 0 and lo < doc["expected_mbps"] < hi and doc["realisations"] == 30
@@ -113,12 +112,15 @@ def test_cli_evaluate_realisations_json_has_a_positive_interval(tmp_path, capsys
     assert "expected" in out and "95 % CI" in out and "coordinated" in out
 
 
-@pytest.mark.parametrize(("args", "match"), [
-    (["--channel", "inf-zz"], "--channel 'inf-zz'"),
-    (["--channel", "inf-sl:clutter_density=0"], "clutter_density"),
-    (["--realisations", "-2"], "--realisations -2"),
-    (["--channel", "inf-sl", "--radio-map", "x.npz"], "give one of them"),
-])
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--channel", "inf-zz"], "--channel 'inf-zz'"),
+        (["--channel", "inf-sl:clutter_density=0"], "clutter_density"),
+        (["--realisations", "-2"], "--realisations -2"),
+        (["--channel", "inf-sl", "--radio-map", "x.npz"], "give one of them"),
+    ],
+)
 def test_cli_evaluate_bad_options_exit_2_in_one_line(tmp_path, capsys, colliding, args, match):
     inst, r = colliding
     f = tmp_path / "cua.json"
@@ -132,8 +134,14 @@ def test_cli_evaluate_reports_multiway_overlaps_charged_once(tmp_path, capsys):
     from beamroute.objective import Objective
 
     inst = br.generate("A", 9, 3, seed=2, service_s=30.0)
-    r = br.solve(inst, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=1e-4), seed=0,
-                 params={"iterations": 200})
+    r = br.solve(
+        inst,
+        "cua",
+        "heuristic",
+        objective=Objective("rate_aware", rate_weight=1e-4),
+        seed=0,
+        params={"iterations": 200},
+    )
     f = tmp_path / "ra.json"
     write_solution(f, inst, r)
     assert main(["evaluate", str(f), "--json", "--realisations", "0"]) == 0

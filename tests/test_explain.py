@@ -70,8 +70,15 @@ def test_a_solve_that_times_out_without_a_plan_is_undecided_not_feasible(monkeyp
     from beamroute.solvers.result import Result, Status, Termination
 
     def timed_out(instance, scheme, solver, **kw):
-        return Result(status=Status.TIME_LIMIT_NO_SOLUTION, termination=Termination.TIME_LIMIT, scheme=scheme,
-                      solver="fake", solver_version="1", runtime=0.0, message="no plan in time")
+        return Result(
+            status=Status.TIME_LIMIT_NO_SOLUTION,
+            termination=Termination.TIME_LIMIT,
+            scheme=scheme,
+            solver="fake",
+            solver_version="1",
+            runtime=0.0,
+            message="no plan in time",
+        )
 
     monkeypatch.setattr(ex_mod, "solve", timed_out)
     inst = generate("A", 6, 2, seed=1)

@@ -48,16 +48,19 @@ def test_allowed_mask_from_task_lists():
     assert not inst.is_homogeneous and inst.robot_travel(0) is inst.travel
 
 
-@pytest.mark.parametrize("fleet, field", [
-    ((Robot(),), "fleet"),
-    ((Robot(speed=0.0), Robot()), "fleet[0].speed_mps"),
-    ((Robot(), Robot(speed=math.inf)), "fleet[1].speed_mps"),
-    ((Robot(start_xy=(1.0, math.nan)), Robot()), "fleet[0].start_xy_m"),
-    ((Robot(tasks=(0,)), Robot()), "fleet[0].tasks"),
-    ((Robot(tasks=(4,)), Robot()), "fleet[0].tasks"),
-    ((Robot(), Robot(tasks=(1, 1))), "fleet[1].tasks"),
-    ((Robot(), Robot(tasks=(1.5,))), "fleet[1].tasks"),
-])
+@pytest.mark.parametrize(
+    "fleet, field",
+    [
+        ((Robot(),), "fleet"),
+        ((Robot(speed=0.0), Robot()), "fleet[0].speed_mps"),
+        ((Robot(), Robot(speed=math.inf)), "fleet[1].speed_mps"),
+        ((Robot(start_xy=(1.0, math.nan)), Robot()), "fleet[0].start_xy_m"),
+        ((Robot(tasks=(0,)), Robot()), "fleet[0].tasks"),
+        ((Robot(tasks=(4,)), Robot()), "fleet[0].tasks"),
+        ((Robot(), Robot(tasks=(1, 1))), "fleet[1].tasks"),
+        ((Robot(), Robot(tasks=(1.5,))), "fleet[1].tasks"),
+    ],
+)
 def test_bad_fleet_names_the_field(fleet, field):
     with pytest.raises(InstanceError) as err:
         _line(robots=2).replace(fleet=fleet)
@@ -80,17 +83,20 @@ def test_file_round_trip_and_defaults(tmp_path):
     assert instance_from_dict(no_robots).robots == 2
 
 
-@pytest.mark.parametrize("fleet, field", [
-    ("fast", "fleet"),
-    (["fast", {}], "fleet[0]"),
-    ([{"speed_mps": "2"}, {}], "fleet[0].speed_mps"),
-    ([{}, {"start_xy_m": [1]}], "fleet[1].start_xy_m"),
-    ([{}, {"tasks": 3}], "fleet[1].tasks"),
-    ([{}, {"tasks": [9]}], "fleet[1].tasks"),
-    ([{"name": 3}, {}], "fleet[0].name"),
-    ([{}], "fleet"),
-    ([], "fleet"),
-])
+@pytest.mark.parametrize(
+    "fleet, field",
+    [
+        ("fast", "fleet"),
+        (["fast", {}], "fleet[0]"),
+        ([{"speed_mps": "2"}, {}], "fleet[0].speed_mps"),
+        ([{}, {"start_xy_m": [1]}], "fleet[1].start_xy_m"),
+        ([{}, {"tasks": 3}], "fleet[1].tasks"),
+        ([{}, {"tasks": [9]}], "fleet[1].tasks"),
+        ([{"name": 3}, {}], "fleet[0].name"),
+        ([{}], "fleet"),
+        ([], "fleet"),
+    ],
+)
 def test_bad_fleet_in_the_file_names_the_field(fleet, field):
     d = instance_to_dict(generate("A", 5, 2, seed=3))
     d["fleet"] = fleet
@@ -131,8 +137,7 @@ def test_precheck_names_a_task_no_robot_may_serve():
 
 
 def test_precheck_robots_that_cannot_each_get_a_node():
-    inst = line_instance([10.0, 20.0, 30.0], robots=3).replace(
-        fleet=(Robot(tasks=(1,)), Robot(tasks=(1,)), Robot()))
+    inst = line_instance([10.0, 20.0, 30.0], robots=3).replace(fleet=(Robot(tasks=(1,)), Robot(tasks=(1,)), Robot()))
     causes = precheck(inst)
     assert [c.kind for c in causes] == ["fleet"] and "[2]" in causes[0].message
 
@@ -172,8 +177,12 @@ def test_quick_bound_stays_below_the_brute_optimum_on_mixed_fleets():
     rng = np.random.default_rng(5)
     for seed in range(6):
         base = generate("A", 5, 2, seed=seed)
-        inst = base.replace(fleet=(Robot(speed=float(rng.uniform(1, 8)), start_xy=tuple(rng.uniform(-40, 40, 2))),
-                                   Robot(speed=float(rng.uniform(1, 8)), tasks=(1, 2, 3))))
+        inst = base.replace(
+            fleet=(
+                Robot(speed=float(rng.uniform(1, 8)), start_xy=tuple(rng.uniform(-40, 40, 2))),
+                Robot(speed=float(rng.uniform(1, 8)), tasks=(1, 2, 3)),
+            )
+        )
         for kind in ("travel_time", "makespan"):
             r = solve(inst, "ca", "brute", objective=kind)
             if r.objective is not None:
@@ -228,7 +237,8 @@ def test_a_node_only_unreachable_robots_may_serve_is_named():
     assert [(c.kind, c.nodes) for c in precheck(inst)] == [("unreachable", (3,))]
     # robot 1 (from x = 28 m at 0.1 m/s) arrives at 20 s but is back only after 300 s; robot 2 (from
     # the depot at 1 m/s) would be back by 61 s but arrives at 30 s: neither serves node 3
-    inst2 = _line(robots=2).replace(windows=win, depot_window=np.array([0.0, 70.0]),
-                                    fleet=(Robot(start_xy=(28.0, 0.0), speed=0.1), Robot()))
+    inst2 = _line(robots=2).replace(
+        windows=win, depot_window=np.array([0.0, 70.0]), fleet=(Robot(start_xy=(28.0, 0.0), speed=0.1), Robot())
+    )
     causes = [(c.kind, c.nodes) for c in precheck(inst2)]
     assert ("fleet", (3,)) in causes and not any(kind in ("unreachable", "no_return") for kind, _ in causes)

@@ -35,11 +35,21 @@ from fuzz_cases import (
 )
 
 ENGINES = [e for e in ("brute", "milp", "cpsat", "heuristic") if e in available_engines()]
-FAST = settings(max_examples=examples(12), deadline=None, derandomize=True, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+FAST = settings(
+    max_examples=examples(12),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 # the slow profile: 50 cases (the 10,000-instance run is benchmarks/fuzz_long.py); the suite stays under 10 min
-LONG = settings(max_examples=examples(50), deadline=None, derandomize=True, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+LONG = settings(
+    max_examples=examples(50),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 
 @st.composite
@@ -47,9 +57,18 @@ def cases(draw, n_max: int = 5) -> Case:
     n = draw(st.integers(3, n_max))
     layout = draw(st.sampled_from(LAYOUTS))
     model = "none" if layout == "none" else draw(st.sampled_from(MODELS))
-    return build_case(layout, n, draw(st.integers(1, min(3, n))), model, draw(st.booleans()), draw(st.booleans()),
-                      draw(st.sampled_from(["ca", "cua"])), draw(st.sampled_from(OBJECTIVE_KINDS)),
-                      draw(st.sampled_from(CAPS)), draw(st.integers(0, 2**31 - 1)))
+    return build_case(
+        layout,
+        n,
+        draw(st.integers(1, min(3, n))),
+        model,
+        draw(st.booleans()),
+        draw(st.booleans()),
+        draw(st.sampled_from(["ca", "cua"])),
+        draw(st.sampled_from(OBJECTIVE_KINDS)),
+        draw(st.sampled_from(CAPS)),
+        draw(st.integers(0, 2**31 - 1)),
+    )
 
 
 def _check_case(case: Case, pick: int) -> None:
@@ -100,7 +119,10 @@ def test_corruptions_cover_every_route_field_and_claim():
 
 
 JSON_VALUES = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**400, 10**400) | st.floats(allow_nan=True, allow_infinity=True)
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**400), 10**400)
+    | st.floats(allow_nan=True, allow_infinity=True)
     | st.text(max_size=5),
     lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner, max_size=3),
     max_leaves=6,
@@ -127,8 +149,13 @@ def valid_doc():
 
 
 @pytest.mark.slow
-@settings(max_examples=examples(150), deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    max_examples=examples(150),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 @given(data=st.data())
 def test_any_value_anywhere_is_judged_never_a_crash(valid_doc, data):
     """Whatever JSON value replaces whatever field: bad input, a violation or valid — never

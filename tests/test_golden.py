@@ -52,8 +52,12 @@ def run_case(inst: Any, run: dict) -> dict:
     return _clean(out)
 
 
-CASES = [(name, i) for name, case in CORPUS.items() for i, run in enumerate(case["runs"])
-         if not _FIXED.get(run["run"]["engine"], lambda r: False)(run["run"])]
+CASES = [
+    (name, i)
+    for name, case in CORPUS.items()
+    for i, run in enumerate(case["runs"])
+    if not _FIXED.get(run["run"]["engine"], lambda r: False)(run["run"])
+]
 
 
 def _id(c: tuple[str, int]) -> str:

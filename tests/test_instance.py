@@ -71,9 +71,12 @@ def test_with_conflict_model_recomputes_the_pairs(inst12):
     np.testing.assert_array_equal(sinr.conflicts, conflict_pairs(inst12.network, inst12.xy, "sinr", threshold_db=6))
     assert pairs_match_model(sinr) and not pairs_match_model(inst12.replace(conflicts=[[1, 2]]))
     assert not pairs_match_model(inst12.replace(conflict_spec={}))
-    for model, params, field in (("psychic", {}, "conflicts.model"),
-                                 ("beam_pairs", {"threshold_db": 3}, "threshold_db"),
-                                 ("sinr", {"threshold_db": -1}, "threshold_db"), ("sinr", {"gain": 2}, "conflicts")):
+    for model, params, field in (
+        ("psychic", {}, "conflicts.model"),
+        ("beam_pairs", {"threshold_db": 3}, "threshold_db"),
+        ("sinr", {"threshold_db": -1}, "threshold_db"),
+        ("sinr", {"gain": 2}, "conflicts"),
+    ):
         with pytest.raises(InstanceError, match=field):
             with_conflict_model(inst12, model, **params)
     bare = inst12.replace(network=None, conflict_spec={})

@@ -52,8 +52,11 @@ def test_speed_limit_caps_the_robot_speed_per_lane():
 
 def test_a_faster_detour_wins_and_its_path_is_returned():
     # A→C direct at 1 m/s (≈14.1 s) vs A→B→C unlimited at 5 m/s (4 s)
-    g = LaneGraph(xy=np.array([[0, 0], [10, 0], [10, 10]], float), lanes=np.array([[0, 2], [0, 1], [1, 2]]),
-                  speed_limit=np.array([1.0, INF, INF]))
+    g = LaneGraph(
+        xy=np.array([[0, 0], [10, 0], [10, 10]], float),
+        lanes=np.array([[0, 2], [0, 1], [1, 2]]),
+        speed_limit=np.array([1.0, INF, INF]),
+    )
     assert g.times_from([0], 5.0)[0, 2] == pytest.approx(4.0)
     assert g.path(0, 2, 5.0) == [0, 1, 2]
     assert g.names == ("0", "1", "2")
@@ -61,8 +64,9 @@ def test_a_faster_detour_wins_and_its_path_is_returned():
 
 def test_unreachable_is_inf_and_path_says_which_vertex():
     g = square()
-    g2 = LaneGraph(xy=np.vstack([g.xy, [[50, 50]]]), lanes=g.lanes, speed_limit=g.speed_limit,
-                   names=("A", "B", "C", "D", "far"))
+    g2 = LaneGraph(
+        xy=np.vstack([g.xy, [[50, 50]]]), lanes=g.lanes, speed_limit=g.speed_limit, names=("A", "B", "C", "D", "far")
+    )
     assert np.isinf(g2.times_from([0], 1.0)[0, 4])
     assert np.isinf(g2.times_to([0], 1.0)[0, 4])
     with pytest.raises(LaneError, match="'far'.*cannot be reached"):
@@ -70,16 +74,19 @@ def test_unreachable_is_inf_and_path_says_which_vertex():
 
 
 def test_zero_length_lane_is_an_edge_of_zero_seconds():
-    g = LaneGraph(xy=np.array([[0, 0], [0, 0], [3, 4]], float), lanes=np.array([[0, 1], [1, 2]]),
-                  speed_limit=np.array([INF, INF]))
+    g = LaneGraph(
+        xy=np.array([[0, 0], [0, 0], [3, 4]], float), lanes=np.array([[0, 1], [1, 2]]), speed_limit=np.array([INF, INF])
+    )
     np.testing.assert_allclose(g.times_from([0], 1.0)[0], [0, 0, 5])
     assert g.path(0, 2, 1.0) == [0, 1, 2]
 
 
 def test_self_loops_dropped_parallel_lanes_keep_the_fastest():
-    g = LaneGraph(xy=np.array([[0, 0], [10, 0]], float),
-                  lanes=np.array([[0, 0], [0, 1], [1, 0], [0, 1]]),
-                  speed_limit=np.array([1.0, 1.0, 2.0, 5.0]))
+    g = LaneGraph(
+        xy=np.array([[0, 0], [10, 0]], float),
+        lanes=np.array([[0, 0], [0, 1], [1, 0], [0, 1]]),
+        speed_limit=np.array([1.0, 1.0, 2.0, 5.0]),
+    )
     assert g.lanes.tolist() == [[0, 1], [1, 0]]
     assert g.speed_limit.tolist() == [5.0, 2.0]
     assert g.lane_index(1, 0) == 1 and g.lane_length(0) == 10.0
@@ -89,8 +96,7 @@ def test_self_loops_dropped_parallel_lanes_keep_the_fastest():
 
 
 def test_vertex_by_name_then_index():
-    g = LaneGraph(xy=np.zeros((3, 2)), lanes=np.zeros((0, 2), int), speed_limit=np.zeros(0),
-                  names=("dock", "", "2x"))
+    g = LaneGraph(xy=np.zeros((3, 2)), lanes=np.zeros((0, 2), int), speed_limit=np.zeros(0), names=("dock", "", "2x"))
     assert g.vertex("dock") == 0 and g.vertex("1") == 1 and g.vertex(2) == 2 and g.vertex("2x") == 2
     with pytest.raises(LaneError, match="vertex 'nope'.*no vertex has this name.*'dock'"):
         g.vertex("nope")
@@ -101,27 +107,35 @@ def test_vertex_by_name_then_index():
     assert h.vertex("0") == 1 and h.vertex(0) == 0
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"xy": [[0, 0], [np.nan, 1]]}, "xy[1]"),
-    ({"xy": [[0, 0, 0]]}, "xy"),
-    ({"lanes": [[0, 5]]}, "lanes[0]"),
-    ({"lanes": [[0, 1], [-1, 0]], "speed_limit": [1.0, 1.0]}, "lanes[1]"),
-    ({"lanes": [[0, 1.5]]}, "lanes[0]"),
-    ({"xy": [[-1e308, 0], [1e308, 0]]}, "lanes[0]"),
-    ({"speed_limit": [0.0]}, "speed_limit[0]"),
-    ({"speed_limit": [np.nan]}, "speed_limit[0]"),
-    ({"speed_limit": [1.0, 2.0]}, "speed_limit"),
-    ({"names": ("a", "a")}, "names[1]"),
-    ({"names": ("", "0")}, "names[1]"),  # vertex 0 unnamed is "0"
-    ({"names": ("a",)}, "names"),
-    ({"flags": {"charger": [True]}}, "flags['charger']"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"xy": [[0, 0], [np.nan, 1]]}, "xy[1]"),
+        ({"xy": [[0, 0, 0]]}, "xy"),
+        ({"lanes": [[0, 5]]}, "lanes[0]"),
+        ({"lanes": [[0, 1], [-1, 0]], "speed_limit": [1.0, 1.0]}, "lanes[1]"),
+        ({"lanes": [[0, 1.5]]}, "lanes[0]"),
+        ({"xy": [[-1e308, 0], [1e308, 0]]}, "lanes[0]"),
+        ({"speed_limit": [0.0]}, "speed_limit[0]"),
+        ({"speed_limit": [np.nan]}, "speed_limit[0]"),
+        ({"speed_limit": [1.0, 2.0]}, "speed_limit"),
+        ({"names": ("a", "a")}, "names[1]"),
+        ({"names": ("", "0")}, "names[1]"),  # vertex 0 unnamed is "0"
+        ({"names": ("a",)}, "names"),
+        ({"flags": {"charger": [True]}}, "flags['charger']"),
+    ],
+)
 def test_bad_graphs_name_the_field(kwargs, field):
     base = {"xy": [[0, 0], [1, 0]], "lanes": [[0, 1]], "speed_limit": [INF], "names": (), "flags": {}}
     base.update(kwargs)
     with pytest.raises(LaneError) as err:
-        LaneGraph(xy=np.asarray(base["xy"], float), lanes=np.asarray(base["lanes"]),
-                  speed_limit=np.asarray(base["speed_limit"], float), names=base["names"], flags=base["flags"])
+        LaneGraph(
+            xy=np.asarray(base["xy"], float),
+            lanes=np.asarray(base["lanes"]),
+            speed_limit=np.asarray(base["speed_limit"], float),
+            names=base["names"],
+            flags=base["flags"],
+        )
     assert err.value.field == field
 
 

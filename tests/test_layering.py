@@ -29,13 +29,25 @@ ROOT = "beamroute"
 #: The table of docs/design/architecture.md: a module may import its own layer and the layers
 #: with a smaller number, never a larger one.
 LAYERS: dict[str, int] = {
-    "_version": 1, "errors": 1, "checks": 1, "units": 1, "network": 1, "lanes": 1, "resources": 1,
-    "channel": 2, "channel_models": 2,
+    "_version": 1,
+    "errors": 1,
+    "checks": 1,
+    "units": 1,
+    "network": 1,
+    "lanes": 1,
+    "resources": 1,
+    "channel": 2,
+    "channel_models": 2,
     "conflicts": 3,
-    "instance": 4, "instance_fields": 4, "travel": 4, "fleet": 4,
-    "timing": 5, "objective": 5,
+    "instance": 4,
+    "instance_fields": 4,
+    "travel": 4,
+    "fleet": 4,
+    "timing": 5,
+    "objective": 5,
     "plan": 6,
-    "feasibility": 7, "verify.plan_checks": 7,  # the plan's feasibility: every engine's plan passes it
+    "feasibility": 7,
+    "verify.plan_checks": 7,  # the plan's feasibility: every engine's plan passes it
     "solvers": 8,
     "formats": 9,  # every file format: parse <-> dataclasses, below everything that judges or runs a plan
     "explain": 10,
@@ -104,7 +116,8 @@ def discover(src: Path = SRC) -> dict[str, Module]:
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _base(module: Module, level: int, name: str | None) -> str:
@@ -133,7 +146,7 @@ def imports_of(module: Module, source: str, known: set[str]) -> list[Import]:
 
     def visit_stmt(child: ast.AST, in_function: bool) -> None:
         if isinstance(child, (ast.Import, ast.ImportFrom)):
-            text = "\n".join(lines[child.lineno - 1: child.end_lineno])
+            text = "\n".join(lines[child.lineno - 1 : child.end_lineno])
             for target in _targets(module, child, known):
                 found.append(Import(module.name, target, child.lineno, text, in_function))
             return
@@ -211,7 +224,7 @@ def find_cycle(edges: list[tuple[str, str]]) -> list[str] | None:
         stack.append(v)
         for w in sorted(graph.get(v, ())):
             if state.get(w) == 1:
-                return stack[stack.index(w):] + [w]
+                return stack[stack.index(w) :] + [w]
             if w not in state:
                 found = dfs(w)
                 if found:
@@ -234,17 +247,25 @@ def test_the_checker_resolves_imports_and_finds_cycles(tmp_path):
     (pkg / "sub").mkdir(parents=True)
     (pkg / "__init__.py").write_text("")
     (pkg / "sub" / "__init__.py").write_text("from . import b\n")
-    (pkg / "a.py").write_text("from typing import TYPE_CHECKING\nfrom .sub import b, VALUE\nif TYPE_CHECKING:\n"
-                              "    from . import c\n\ndef f():\n    import numpy  # lazy: heavy\n"
-                              "    from .c import g\n")
+    (pkg / "a.py").write_text(
+        "from typing import TYPE_CHECKING\nfrom .sub import b, VALUE\nif TYPE_CHECKING:\n"
+        "    from . import c\n\ndef f():\n    import numpy  # lazy: heavy\n"
+        "    from .c import g\n"
+    )
     (pkg / "sub" / "b.py").write_text("from ..a import thing\nimport beamroute.c\n")
     (pkg / "c.py").write_text("")
     mods = discover(tmp_path)
     known = set(mods)
-    got = {name: [(i.target, i.in_function) for i in imports_of(m, m.path.read_text(), known)]
-           for name, m in mods.items()}
-    assert got[f"{ROOT}.a"] == [("typing", False), (f"{ROOT}.sub.b", False), (f"{ROOT}.sub", False),
-                                ("numpy", True), (f"{ROOT}.c", True)]
+    got = {
+        name: [(i.target, i.in_function) for i in imports_of(m, m.path.read_text(), known)] for name, m in mods.items()
+    }
+    assert got[f"{ROOT}.a"] == [
+        ("typing", False),
+        (f"{ROOT}.sub.b", False),
+        (f"{ROOT}.sub", False),
+        ("numpy", True),
+        (f"{ROOT}.c", True),
+    ]
     assert got[f"{ROOT}.sub"] == [(f"{ROOT}.sub.b", False)]
     assert got[f"{ROOT}.sub.b"] == [(f"{ROOT}.a", False), (f"{ROOT}.c", False)]
     assert find_cycle([("x", "y"), ("y", "z"), ("z", "x")]) == ["x", "y", "z", "x"]
@@ -257,8 +278,11 @@ def test_the_checker_resolves_imports_and_finds_cycles(tmp_path):
 
 # ---------------------------------------------------------------- the whole package
 def test_every_module_has_a_layer():
-    missing = [m for m in MODULES if m.split(".")[1:2] and m.split("(")[0].split(".")[1] not in LAYERS
-               and m.split("(")[0] != f"{ROOT}.__main__"]
+    missing = [
+        m
+        for m in MODULES
+        if m.split(".")[1:2] and m.split("(")[0].split(".")[1] not in LAYERS and m.split("(")[0] != f"{ROOT}.__main__"
+    ]
     assert not missing, f"modules missing from the layer table: {missing}"
 
 
@@ -289,9 +313,15 @@ def test_the_documented_table_is_the_checked_one():
 def test_formats_imports_no_engine_operation_evaluation_or_verification():
     """The file formats parse and write; they never run or judge a plan (``solvers.result``,
     the result's dataclasses, is the one module of ``solvers`` they read)."""
-    bad = [_where(e) for e in INTERNAL if e.source.startswith(f"{ROOT}.formats") and (
-        e.target.split(".")[1] in ("operations", "evaluate", "verify", "explain", "experiments", "plotting")
-        or (e.target.split(".")[1] == "solvers" and e.target != f"{ROOT}.solvers.result"))]
+    bad = [
+        _where(e)
+        for e in INTERNAL
+        if e.source.startswith(f"{ROOT}.formats")
+        and (
+            e.target.split(".")[1] in ("operations", "evaluate", "verify", "explain", "experiments", "plotting")
+            or (e.target.split(".")[1] == "solvers" and e.target != f"{ROOT}.solvers.result")
+        )
+    ]
     assert not bad, "formats imports what it must not:\n" + "\n".join(bad)
 
 
@@ -302,8 +332,13 @@ def test_no_import_cycles():
 
 
 def test_imports_point_to_the_same_or_a_lower_layer():
-    bad = list(dict.fromkeys(f"{_where(e)}  (layer {layer(e.source)} imports layer {layer(e.target)})"
-                             for e in INTERNAL if not e.in_function and layer(e.target) > layer(e.source)))
+    bad = list(
+        dict.fromkeys(
+            f"{_where(e)}  (layer {layer(e.source)} imports layer {layer(e.target)})"
+            for e in INTERNAL
+            if not e.in_function and layer(e.target) > layer(e.source)
+        )
+    )
     assert not bad, "imports that point up:\n" + "\n".join(bad)
 
 
@@ -349,7 +384,9 @@ HEAVY = ("matplotlib", "ortools", "highspy", "numba", "distributed", "dask", "im
 def test_cli_start_loads_no_heavy_library():
     """``beamroute --help`` builds the commands without matplotlib, the solver libraries, Dask
     or the video writers (they load when a command needs them)."""
-    code = ("import sys, typer\nfrom beamroute.cli import app\ntyper.main.get_command(app)\n"
-            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n")
+    code = (
+        "import sys, typer\nfrom beamroute.cli import app\ntyper.main.get_command(app)\n"
+        f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

@@ -63,8 +63,12 @@ def test_each_collision_triangle_spans_two_beams(paper_net):
 
 def test_serving_beam_of_points(paper_net):
     # a point straight below BS0 (towards J) at azimuth 270°+ε is in beam 9; 270°−ε in beam 8
-    p = paper_net.bs_xy[0] + 10 * np.array([[math.cos(math.radians(271)), math.sin(math.radians(271))],
-                                            [math.cos(math.radians(269)), math.sin(math.radians(269))]])
+    p = paper_net.bs_xy[0] + 10 * np.array(
+        [
+            [math.cos(math.radians(271)), math.sin(math.radians(271))],
+            [math.cos(math.radians(269)), math.sin(math.radians(269))],
+        ]
+    )
     bs, beam = paper_net.serve(p)
     assert bs.tolist() == [0, 0] and beam.tolist() == [9, 8]
 

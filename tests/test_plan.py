@@ -90,8 +90,14 @@ def test_drift_within_tolerance_per_stop_does_not_accumulate(wait):
     # 1,000 stops, each stated 0.9 µs later than the one before allows: every step is within the
     # 1 µs tolerance, the route as a whole is 0.9 ms off, so (from the second stop on) it fails
     n = 1000
-    inst = line_instance([float(x) for x in range(1, n + 1)], robots=1, service=1.0, window=(0.0, 1e5),
-                         depot_window=(0.0, 1e5), allow_wait=wait)
+    inst = line_instance(
+        [float(x) for x in range(1, n + 1)],
+        robots=1,
+        service=1.0,
+        window=(0.0, 1e5),
+        depot_window=(0.0, 1e5),
+        allow_wait=wait,
+    )
     good = Plan.from_routes(inst, [list(range(1, n + 1))])
     assert validate(inst, good) == []
     early = _drifted(good, -0.9e-6)  # too early: both rules refuse it
@@ -106,8 +112,9 @@ def test_drift_within_tolerance_per_stop_does_not_accumulate(wait):
 @pytest.mark.slow
 def test_5000_stop_route_drifting_1_microsecond_per_stop_fails():
     n = 5000
-    inst = line_instance([float(x % 50) for x in range(n)], robots=1, service=1.0, window=(0.0, 1e6),
-                         depot_window=(0.0, 1e6))
+    inst = line_instance(
+        [float(x % 50) for x in range(n)], robots=1, service=1.0, window=(0.0, 1e6), depot_window=(0.0, 1e6)
+    )
     good = Plan.from_routes(inst, [list(range(1, n + 1))])
     assert validate(inst, good) == []
     bad = validate(inst, _drifted(good, 1e-6))
@@ -116,8 +123,9 @@ def test_5000_stop_route_drifting_1_microsecond_per_stop_fails():
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
 def test_non_finite_times_are_violations(value):
-    inst = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0, window=(0.0, 5.0), depot_window=(0, 100),
-                         pairs=[(1, 3)])
+    inst = line_instance(
+        [3.0, 5.0, 10.0], robots=2, service=1.0, window=(0.0, 5.0), depot_window=(0, 100), pairs=[(1, 3)]
+    )
     good = Plan.from_routes(inst, [[1, 2], [3]])
     nan_start = Plan(good.routes, ((value, value), (value,)), good.returns)
     v = validate(inst, nan_start)
@@ -125,7 +133,8 @@ def test_non_finite_times_are_violations(value):
     assert "window" in kinds(v)  # node 3 is reached at 10 s, outside [0, 5], whatever is stated
     nan_return = Plan(good.routes, good.start, (value, good.returns[1]))
     assert [x.message for x in validate(inst, nan_return) if x.kind == "timing"] == [
-        f"robot 1 returns at {value!r}, not a finite time"]
+        f"robot 1 returns at {value!r}, not a finite time"
+    ]
     wait = inst.replace(allow_wait=True)
     assert "timing" in kinds(validate(wait, nan_start))
 

@@ -52,7 +52,7 @@ def test_weight_of_one_pair_by_hand():
     def states(node, b):  # [(probability, path gain)] of the link BS b → node
         d = float(np.linalg.norm(xy[node] - net.bs_xy[b]))
         p = math.exp(-d / 141.4)
-        return [(p, kappa * d ** -2), (1 - p, kappa * d ** -4)]
+        return [(p, kappa * d**-2), (1 - p, kappa * d**-4)]
 
     def drop(a, c):  # Mbit/s lost at node a while node c is served by its BS
         seen = int(net.beams_seen_from_all(xy[a][None])[0, bs[c]])
@@ -121,9 +121,13 @@ def test_same_cell_pairs_cost_the_power_split():
     def split(a):
         d = float(np.linalg.norm(xy[a] - net.bs_xy[bs[a]]))
         p = math.exp(-d / 141.4)
-        return sum(q * 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / 2 / noise))
-                   for q, s in ((p, 0.1 * main_lobe_gain(12) * kappa * d ** -2),
-                                (1 - p, 0.1 * main_lobe_gain(12) * kappa * d ** -4)))
+        return sum(
+            q * 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / 2 / noise))
+            for q, s in (
+                (p, 0.1 * main_lobe_gain(12) * kappa * d**-2),
+                (1 - p, 0.1 * main_lobe_gain(12) * kappa * d**-4),
+            )
+        )
 
     a, c = (int(v) - 1 for v in w.pairs[k])
     assert w.weights_mbps[k] == pytest.approx(split(a) + split(c), rel=1e-9)
@@ -149,9 +153,11 @@ def test_a_certain_gain_per_link_gives_the_plain_rate_drop():
     bs, _ = net.serve(xy)
     gm, noise = main_lobe_gain(12), 10 ** (-174 / 10) * 1e-3 * 100e6
     for (a, c), got in zip(ins2.conflicts - 1, w.weights_mbps):
+
         def drop(u, v):
             s = 0.1 * gm * g[bs[u], u]
             return 100.0 * (math.log2(1 + s / noise) - math.log2(1 + s / (noise + 0.1 * gm * g[bs[v], u])))
+
         assert got == pytest.approx(drop(a, c) + drop(c, a), rel=1e-9)
 
 
@@ -258,8 +264,12 @@ def test_solution_file_carries_lambda_and_the_parts(tmp_path):
     r = solve(ins, "cua", "brute", objective=ob)
     path = write_solution(tmp_path / "s.json", ins, r, evaluate(ins, r.plan, objective=ob))
     data = json.loads(path.read_text())
-    assert data["objective_spec"] == {"kind": "rate_aware", "rate_weight_s_per_mbit": 1e-4, "interference": "all",
-                                      "weights_fading": "quadrature"}
+    assert data["objective_spec"] == {
+        "kind": "rate_aware",
+        "rate_weight_s_per_mbit": 1e-4,
+        "interference": "all",
+        "weights_fading": "quadrature",
+    }
     parts = data["objective_parts"]
     assert parts["travel_time_s"] + parts["interference_cost_s"] == pytest.approx(data["objective_s"], rel=1e-9)
     sol = read_solution(path)
@@ -303,7 +313,7 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path, 
     # and the rate_aware weights, with the analytic mean gain (p_L = 1) as the map
     gain = loaded.gain(ins.xy, ins.network)
     dist = np.linalg.norm(ins.network.bs_xy[:, None, :] - ins.xy[None], axis=-1)
-    assert np.allclose(gain, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2 / dist ** 2, rtol=1e-9)
+    assert np.allclose(gain, (299_792_458.0 / (4 * math.pi * 28e9)) ** 2 / dist**2, rtol=1e-9)
     ob = Objective("rate_aware", rate_weight=1e-3, radio_map=loaded)
     assert ob.value(ins, plan) >= plan.travel_time(ins)
     # the map as one more channel model: the same numbers as radio_map=, bit for bit
@@ -325,8 +335,12 @@ def test_a_radio_map_equal_to_the_analytic_model_gives_the_same_rates(tmp_path, 
     capsys.readouterr()
     assert main(["evaluate", str(f), "--json", "--realisations", "0", "--radio-map", str(tmp_path / "map.npz")]) == 0
     by_option = json.loads(capsys.readouterr().out)["rate"]
-    assert main(["evaluate", str(f), "--json", "--realisations", "0", "--channel",
-                 f"radio-map:path={tmp_path / 'map.npz'}"]) == 0
+    assert (
+        main(
+            ["evaluate", str(f), "--json", "--realisations", "0", "--channel", f"radio-map:path={tmp_path / 'map.npz'}"]
+        )
+        == 0
+    )
     by_model = json.loads(capsys.readouterr().out)["rate"]
     assert by_model.pop("channel") == "radio-map" and by_model == by_option
     assert main(["evaluate", str(f), "--channel", "radio-map:file=x"]) == 2
@@ -387,9 +401,27 @@ def test_cli_solve_and_evaluate_with_a_radio_map(tmp_path, capsys):
     rmap = _analytic_map(ins, ChannelParams())
     np.savez(tmp_path / "m.npz", cell_centers=rmap.cell_centers, path_gain=rmap.path_gain)
     write_instance(tmp_path / "i.json", ins)
-    assert main(["solve", str(tmp_path / "i.json"), "--scheme", "cua", "--solver", "brute", "--objective",
-                 "rate_aware", "--rate-weight", "0.001", "--radio-map", str(tmp_path / "m.npz"),
-                 "--json", str(tmp_path / "s.json")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(tmp_path / "i.json"),
+                "--scheme",
+                "cua",
+                "--solver",
+                "brute",
+                "--objective",
+                "rate_aware",
+                "--rate-weight",
+                "0.001",
+                "--radio-map",
+                str(tmp_path / "m.npz"),
+                "--json",
+                str(tmp_path / "s.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["evaluate", str(tmp_path / "s.json"), "--radio-map", str(tmp_path / "m.npz")]) == 0
     assert "Mbit lost to interference" in capsys.readouterr().out
     np.savez(tmp_path / "bad.npz", x=np.ones(2))
@@ -414,8 +446,25 @@ def test_cli_a_lambda_that_overflows_is_bad_input_on_every_engine(tmp_path, caps
     from beamroute.formats import write_instance
 
     write_instance(tmp_path / "i.json", _small(0))
-    assert main(["solve", str(tmp_path / "i.json"), "--scheme", "cua", "--solver", solver, "--objective",
-                 "rate_aware", "--rate-weight", "1e308", "--time-limit", "2"]) == 2
+    assert (
+        main(
+            [
+                "solve",
+                str(tmp_path / "i.json"),
+                "--scheme",
+                "cua",
+                "--solver",
+                solver,
+                "--objective",
+                "rate_aware",
+                "--rate-weight",
+                "1e308",
+                "--time-limit",
+                "2",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "--rate-weight" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
@@ -451,6 +500,7 @@ def test_once_equals_pairs_without_multiway_overlaps_and_is_lower_with_them():
     ins2 = generate("A", 6, 2, seed=2, service_s=30.0)
     r2 = solve(ins2, "cua", "cpsat", time_limit=5, threads=1)
     assert interference_cost(ins2, r2.plan, obj, overlaps="once") == pytest.approx(
-        interference_cost(ins2, r2.plan, obj), rel=1e-12)
+        interference_cost(ins2, r2.plan, obj), rel=1e-12
+    )
     with pytest.raises(ValueError, match="overlaps"):
         interference_cost(ins, r.plan, obj, overlaps="twice")

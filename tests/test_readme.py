@@ -30,7 +30,7 @@ _BLOCK = re.compile(r"```bash\n(.*?)```", re.S)
 def _section(text: str, title: str) -> str:
     start = text.index(f"## {title}\n")
     end = text.find("\n## ", start + 3)
-    return text[start:end if end >= 0 else None]
+    return text[start : end if end >= 0 else None]
 
 
 def _blocks(text: str) -> list[str]:
@@ -61,10 +61,13 @@ def test_two_commands_for_a_fresh_machine_and_ci_runs_the_second():
     assert ci[-1] == tests, "the README's test command and .ci/run's last line differ"
     # both install the locked packages (hashes checked), then the project itself without its deps
     project = " && .venv/bin/pip install -q --no-deps --no-build-isolation -e . && "
-    assert install.startswith("python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r "
-                              "requirements/runtime.txt" + project + ".venv/bin/beamroute ")
-    assert tests.startswith("python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r "
-                            "requirements/ci.txt" + project)
+    assert install.startswith(
+        "python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r "
+        "requirements/runtime.txt" + project + ".venv/bin/beamroute "
+    )
+    assert tests.startswith(
+        "python3 -m venv .venv && .venv/bin/pip install -q --require-hashes -r requirements/ci.txt" + project
+    )
 
 
 def test_every_file_the_commands_read_exists_or_is_made_before():
@@ -74,8 +77,9 @@ def test_every_file_the_commands_read_exists_or_is_made_before():
     for line in [fresh_machine_commands()[0].split(" && ")[-1], *command_lines()]:
         code = line.split("  #")[0]
         words = shlex.split(code.replace(" > ", " --redirect "))
-        outs = {words[i + 1] for i, w in enumerate(words[:-1]) if w in ("-o", "--out", "--json", "--plot",
-                                                                           "--redirect")}
+        outs = {
+            words[i + 1] for i, w in enumerate(words[:-1]) if w in ("-o", "--out", "--json", "--plot", "--redirect")
+        }
         for w in words:
             if re.fullmatch(r"[\w./-]+\.(json|vrp|txt|toml|yaml)", w) and w not in outs:
                 assert w in made or (ROOT / w).is_file(), f"README: {line!r} reads {w}, which nothing makes"
@@ -102,15 +106,21 @@ def _fake_venv(copy: Path) -> None:
     bin_dir = copy / ".venv" / "bin"
     bin_dir.mkdir(parents=True)
     exe = bin_dir / "beamroute"
-    exe.write_text(f"#!/bin/sh\nPYTHONPATH={shlex.quote(str(ROOT / 'src'))} exec {shlex.quote(sys.executable)} "
-                   "-m beamroute \"$@\"\n")
+    exe.write_text(
+        f'#!/bin/sh\nPYTHONPATH={shlex.quote(str(ROOT / "src"))} exec {shlex.quote(sys.executable)} -m beamroute "$@"\n'
+    )
     exe.chmod(0o755)
-    (bin_dir / "activate").write_text(f"export PATH={shlex.quote(str(bin_dir))}:\"$PATH\"\n")
+    (bin_dir / "activate").write_text(f'export PATH={shlex.quote(str(bin_dir))}:"$PATH"\n')
 
 
 def _copy_repo(dest: Path) -> None:
-    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                           capture_output=True, text=True, check=True).stdout.splitlines()
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()
     for f in files:
         src = ROOT / f
         if src.is_file():
@@ -129,18 +139,30 @@ def test_readme_commands_run_verbatim_in_order(tmp_path):
     lines = [install[-1], *command_lines()]
     script = ["cd " + shlex.quote(str(copy))]
     for k, line in enumerate(lines):
-        script += [line, f"rc=$?; if [ $rc -ne 0 ]; then echo \"README command {k} failed (exit $rc)\" >&2; exit 1; fi"]
+        script += [line, f'rc=$?; if [ $rc -ne 0 ]; then echo "README command {k} failed (exit $rc)" >&2; exit 1; fi']
     env = {**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "120"}
     env.pop("PYTHONPATH", None)
     proc = subprocess.run(["bash", "-c", "\n".join(script)], env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, f"{proc.stderr[-3000:]}\n--- stdout ---\n{proc.stdout[-2000:]}"
     assert "Traceback" not in proc.stderr
-    for name in ("plan.json", "cua.json", "plan.png", "plan.html", "plan.gif", "floor_plan.json",
-                 "results/report.html"):
+    for name in (
+        "plan.json",
+        "cua.json",
+        "plan.png",
+        "plan.html",
+        "plan.gif",
+        "floor_plan.json",
+        "results/report.html",
+    ):
         assert (copy / name).is_file(), name
     # what the commands wrote in the repository's folder is git-ignored there
-    new = sorted({p.relative_to(copy).parts[0] for p in copy.rglob("*")
-                  if p.relative_to(copy) not in before and p.relative_to(copy).parts[0] != ".venv"})
+    new = sorted(
+        {
+            p.relative_to(copy).parts[0]
+            for p in copy.rglob("*")
+            if p.relative_to(copy) not in before and p.relative_to(copy).parts[0] != ".venv"
+        }
+    )
     for top in new:
         name = f"{top}/" if (copy / top).is_dir() else str(top)  # "/results/" matches a folder only
         ignored = subprocess.run(["git", "check-ignore", "-q", "--no-index", name], cwd=ROOT).returncode == 0

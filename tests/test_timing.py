@@ -47,6 +47,7 @@ def test_plan_from_routes_is_the_forward_pass(n, k, seed, wait):
     routes = [perm[a:b] for a, b in zip([0, *cuts], [*cuts, n])]
     plan = Plan.from_routes(inst, routes)
     for r, s, back in zip(routes, plan.start, plan.returns):
-        t, ret = route_times(inst.travel, inst.all_service, inst.all_windows[:, 0], float(inst.depot_window[0]),
-                             inst.end, r, wait)
+        t, ret = route_times(
+            inst.travel, inst.all_service, inst.all_windows[:, 0], float(inst.depot_window[0]), inst.end, r, wait
+        )
         assert tuple(t) == s and ret == back

@@ -38,15 +38,18 @@ def test_closure_is_the_least_chain_and_metric(n, seed):
     np.testing.assert_allclose(sub.times(), MatrixTravel(M).times()[np.ix_(np.r_[0, keep, 0], np.r_[0, keep, 0])])
 
 
-@pytest.mark.parametrize(("value", "field"), [
-    ([[0, 1], [1, 1]], "matrix_s[1][1]"),
-    ([[0, -1], [1, 0]], "matrix_s[0][1]"),
-    ([[0, float("inf")], [1, 0]], "matrix_s[0][1]"),
-    ([[0, 1, 2], [1, 0]], "matrix_s[0]"),
-    ([[0]], "matrix_s"),
-    ("x", "matrix_s"),
-    ([[0, True], [1, 0]], "matrix_s[0][1]"),
-])
+@pytest.mark.parametrize(
+    ("value", "field"),
+    [
+        ([[0, 1], [1, 1]], "matrix_s[1][1]"),
+        ([[0, -1], [1, 0]], "matrix_s[0][1]"),
+        ([[0, float("inf")], [1, 0]], "matrix_s[0][1]"),
+        ([[0, 1, 2], [1, 0]], "matrix_s[0]"),
+        ([[0]], "matrix_s"),
+        ("x", "matrix_s"),
+        ([[0, True], [1, 0]], "matrix_s[0][1]"),
+    ],
+)
 def test_bad_matrices(value, field):
     with pytest.raises(TravelError) as err:
         MatrixTravel(value)
@@ -59,8 +62,12 @@ def test_bad_closure():
 
 
 def test_graph_model_times_restrict_and_unreachable():
-    g = LaneGraph(np.array([[0, 0], [10, 0], [10, 10], [50, 50]], float), np.array([[0, 1], [1, 2], [2, 0], [0, 3]]),
-                  np.array([np.inf, np.inf, 1.0, np.inf]), names=("d", "a", "b", "c"))
+    g = LaneGraph(
+        np.array([[0, 0], [10, 0], [10, 10], [50, 50]], float),
+        np.array([[0, 1], [1, 2], [2, 0], [0, 3]]),
+        np.array([np.inf, np.inf, 1.0, np.inf]),
+        names=("d", "a", "b", "c"),
+    )
     m = GraphTravel(g, np.array([1, 2]), 0)
     T = m.times(5.0)
     np.testing.assert_allclose(T[0, 1:3], [2.0, 4.0])

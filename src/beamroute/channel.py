@@ -107,8 +107,10 @@ class ChannelParams:
             v = getattr(self, f.name)
             if f.name == "model":
                 if v is not None and not isinstance(v, ChannelModel):
-                    raise ValueError(f"channel field 'model': not a channel model, got {v!r}; use "
-                                     "beamroute.channel_models.channel_model(name)")
+                    raise ValueError(
+                        f"channel field 'model': not a channel model, got {v!r}; use "
+                        "beamroute.channel_models.channel_model(name)"
+                    )
             elif f.name == "interference":
                 if v not in INTERFERENCE_MODES:
                     raise ValueError(
@@ -226,26 +228,32 @@ class RadioMap:
         cc = np.asarray(self.cell_centers, dtype=float)
         pg = np.asarray(self.path_gain, dtype=float)
         if cc.ndim != 3 or cc.shape[2] != 2 or min(cc.shape[:2]) < 2:
-            raise RadioMapError(f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, "
-                                f"got {list(cc.shape)}")
+            raise RadioMapError(
+                f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, got {list(cc.shape)}"
+            )
         if pg.ndim != 3 or pg.shape[1:] != cc.shape[:2] or pg.shape[0] < 1:
-            raise RadioMapError(f"radio map field 'path_gain': expected shape [num_bs, {cc.shape[0]}, "
-                                f"{cc.shape[1]}], got {list(pg.shape)}")
+            raise RadioMapError(
+                f"radio map field 'path_gain': expected shape [num_bs, {cc.shape[0]}, "
+                f"{cc.shape[1]}], got {list(pg.shape)}"
+            )
         if not (np.all(np.isfinite(cc)) and np.all(np.isfinite(pg))) or np.any(pg < 0):
             raise RadioMapError("radio map: 'cell_centers' and 'path_gain' must be finite, the gains >= 0 (linear)")
         if np.any(pg > 1):
-            raise RadioMapError(f"radio map field 'path_gain': a linear path gain is at most 1 (a passive channel "
-                                f"adds no power), got {float(pg.max()):.6g}; give gains in [0, 1], not dB")
+            raise RadioMapError(
+                f"radio map field 'path_gain': a linear path gain is at most 1 (a passive channel "
+                f"adds no power), got {float(pg.max()):.6g}; give gains in [0, 1], not dB"
+            )
         if np.any(np.abs(cc) > 1e15):
             raise RadioMapError("radio map field 'cell_centers': coordinates beyond ±1e15 m; give metres on the floor")
         x, y = cc[0, :, 0], cc[:, 0, 1]
         if not (np.allclose(cc[..., 0], x[None, :]) and np.allclose(cc[..., 1], y[:, None])):
-            raise RadioMapError("radio map field 'cell_centers': not a regular grid (x must vary along axis 1 "
-                                "only, y along axis 0 only)")
+            raise RadioMapError(
+                "radio map field 'cell_centers': not a regular grid (x must vary along axis 1 "
+                "only, y along axis 0 only)"
+            )
         for name, v in (("x", x), ("y", y)):
             if not (np.all(np.diff(v) > 0) or np.all(np.diff(v) < 0)):
-                raise RadioMapError(f"radio map field 'cell_centers': the {name} coordinates must be strictly "
-                                    "monotone")
+                raise RadioMapError(f"radio map field 'cell_centers': the {name} coordinates must be strictly monotone")
         object.__setattr__(self, "cell_centers", cc)
         object.__setattr__(self, "path_gain", np.maximum(pg, 1e-30))
 
@@ -269,12 +277,18 @@ class RadioMap:
         yv, ysl = (y, slice(None)) if y[1] > y[0] else (y[::-1], slice(None, None, -1))
         grid = np.log10(self.path_gain)[:, ysl, :][:, :, ys]
         out = np.empty((self.num_bs, len(pts)))
-        inside = ((pts[:, 0] >= xs[0] - 1e-9) & (pts[:, 0] <= xs[-1] + 1e-9) & (pts[:, 1] >= yv[0] - 1e-9)
-                  & (pts[:, 1] <= yv[-1] + 1e-9))
+        inside = (
+            (pts[:, 0] >= xs[0] - 1e-9)
+            & (pts[:, 0] <= xs[-1] + 1e-9)
+            & (pts[:, 1] >= yv[0] - 1e-9)
+            & (pts[:, 1] <= yv[-1] + 1e-9)
+        )
         if not np.all(inside):
             k = int(np.flatnonzero(~inside)[0])
-            raise RadioMapError(f"radio map: point {pts[k].tolist()} (node {k + 1}) lies outside the map's grid "
-                                f"x [{xs[0]:g}, {xs[-1]:g}] m, y [{yv[0]:g}, {yv[-1]:g}] m; extend the map")
+            raise RadioMapError(
+                f"radio map: point {pts[k].tolist()} (node {k + 1}) lies outside the map's grid "
+                f"x [{xs[0]:g}, {xs[-1]:g}] m, y [{yv[0]:g}, {yv[-1]:g}] m; extend the map"
+            )
         q = np.stack([np.clip(pts[:, 1], yv[0], yv[-1]), np.clip(pts[:, 0], xs[0], xs[-1])], axis=1)
         for b in range(self.num_bs):
             out[b] = RegularGridInterpolator((yv, xs), grid[b], method="linear")(q)
@@ -295,8 +309,7 @@ class RadioMapChannel:
 
     def _gain(self, bs_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
         if len(bs_xy) != self.radio_map.num_bs:
-            raise RadioMapError(f"radio map: {self.radio_map.num_bs} BS layer(s) but the network has "
-                                f"{len(bs_xy)} BSs")
+            raise RadioMapError(f"radio map: {self.radio_map.num_bs} BS layer(s) but the network has {len(bs_xy)} BSs")
         return self.radio_map.gain(xy)
 
     def path_loss_db(self, d3d_m: ArrayLike, los: ArrayLike) -> np.ndarray:
@@ -315,15 +328,17 @@ class RadioMapChannel:
         g = self._gain(bs_xy, xy)
         return np.ones_like(g), g, g
 
-    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         g = self._gain(bs_xy, xy)
         rng.random(g.shape)  # the LoS uniforms of the analytic model: the same stream as radio_map=
         return np.ones(g.shape, dtype=bool), g
 
 
 def draw_channel(
-    network: Network, xy: ArrayLike, params: ChannelParams, rng: np.random.Generator,
+    network: Network,
+    xy: ArrayLike,
+    params: ChannelParams,
+    rng: np.random.Generator,
     radio_map: RadioMap | None = None,
 ) -> ChannelDraw:
     """Draw LoS states and Nakagami fading for every BS–node link.
@@ -380,8 +395,9 @@ class InterferenceWeights:
     drops_mbps: np.ndarray | None = None
 
 
-def _link_states(network: Network, xy: np.ndarray, params: ChannelParams,
-                 mean_gain: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def _link_states(
+    network: Network, xy: np.ndarray, params: ChannelParams, mean_gain: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """``(prob, gain)``, each ``[S, n, B]``: the states of every link from BS b to node i and their
     probabilities — LoS and NLoS (``p_L``, ``κD^−α``) for the analytic model, or one certain
     state of gain ``mean_gain[b, i]`` (e.g. a radio map)."""
@@ -421,8 +437,15 @@ def _fading_points(params: ChannelParams, states: int, fading: str) -> list[tupl
     return [gamma_quadrature(m) for m in ms]
 
 
-def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np.ndarray,
-                   params: ChannelParams, gm: float, fading: str = "quadrature") -> np.ndarray:
+def _expected_drop(
+    prob: np.ndarray,
+    gain: np.ndarray,
+    bs: np.ndarray,
+    g_int: np.ndarray,
+    params: ChannelParams,
+    gm: float,
+    fading: str = "quadrature",
+) -> np.ndarray:
     """``[n, n]`` Mbit/s: the rate node i loses, averaged over the LoS states of its own link and
     of the interfering link (and, ``fading="quadrature"``, over both links' fading powers), while
     node j is served by its BS with gain ``g_int[i, j]`` towards i."""
@@ -445,8 +468,9 @@ def _expected_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, g_int: np
     return drop
 
 
-def _split_drop(prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams,
-                gm: float, fading: str = "quadrature") -> np.ndarray:
+def _split_drop(
+    prob: np.ndarray, gain: np.ndarray, bs: np.ndarray, params: ChannelParams, gm: float, fading: str = "quadrature"
+) -> np.ndarray:
     """``[n]`` Mbit/s: the rate node i loses when its BS splits its power with a second robot
     (half the power each, SPEC §6), averaged over its link's LoS state (and fading)."""
     n = len(bs)
@@ -528,8 +552,14 @@ def interference_weights(
     return InterferenceWeights(pairs, w, params.interference, d)
 
 
-def joint_loss_factor(network: Network, xy: ArrayLike, node: int, others: ArrayLike,
-                      params: ChannelParams | None = None, mean_gain: np.ndarray | None = None) -> float:
+def joint_loss_factor(
+    network: Network,
+    xy: ArrayLike,
+    node: int,
+    others: ArrayLike,
+    params: ChannelParams | None = None,
+    mean_gain: np.ndarray | None = None,
+) -> float:
     """How much less node ``node`` loses to the interferers ``others`` at once than the sum of what
     it loses to each alone: ``F(J) / Σ_j F({j})`` ≤ 1 on the mean channel, where
     ``F(J) = E[W log2(1 + S/N) − W log2(1 + S/(N + Σ_{j∈J} I_j))]`` over the LoS states of the

@@ -84,8 +84,7 @@ class ChannelModel(Protocol):
         gain (median: shadowing not applied) of every link from BS b to node i in each state."""
         ...
 
-    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """``(los, gain)``, each ``[B, n]``: one realisation of every link's LoS state and its
         linear path gain (shadowing included), drawn from ``rng``."""
         ...
@@ -93,8 +92,7 @@ class ChannelModel(Protocol):
 
 def _floor_distance(bs_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """``[B, n]`` metres between every BS and every node on the floor."""
-    return np.linalg.norm(np.asarray(bs_xy, dtype=float)[:, None, :] - np.asarray(xy, dtype=float)[None, :, :],
-                          axis=-1)
+    return np.linalg.norm(np.asarray(bs_xy, dtype=float)[:, None, :] - np.asarray(xy, dtype=float)[None, :, :], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -121,8 +119,9 @@ class PaperChannel:
                 raise ChannelModelError(f"channel 'paper' field '{f.name}': must be a finite number, got {v!r}")
         for name in ("carrier_hz", "los_scale_m", "alpha_los", "alpha_nlos"):
             if getattr(self, name) <= 0:
-                raise ChannelModelError(f"channel 'paper' field '{name}': must be positive, "
-                                        f"got {getattr(self, name)!r}")
+                raise ChannelModelError(
+                    f"channel 'paper' field '{name}': must be positive, got {getattr(self, name)!r}"
+                )
 
     @property
     def kappa(self) -> float:
@@ -151,8 +150,7 @@ class PaperChannel:
         d = _floor_distance(bs_xy, xy)
         return self.p_los(d), self.path_gain(d, True), self.path_gain(d, False)
 
-    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         d = _floor_distance(bs_xy, xy)
         los = rng.random(d.shape) < self.p_los(d)  # one uniform per link, as before the plug-in
         return los, self.path_gain(d, los)
@@ -208,37 +206,46 @@ class InFChannel:
 
     def __post_init__(self) -> None:
         if self.name not in _INF_NLOS:
-            raise ChannelModelError(f"channel: unknown InF sub-scenario {self.name!r}; use one of "
-                                    f"{', '.join(_INF_NLOS)}")
+            raise ChannelModelError(
+                f"channel: unknown InF sub-scenario {self.name!r}; use one of {', '.join(_INF_NLOS)}"
+            )
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in ("name", "spatially_consistent"):
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ChannelModelError(f"channel '{self.name}' parameter '{f.name}': must be a finite number, "
-                                        f"got {v!r}")
+                raise ChannelModelError(
+                    f"channel '{self.name}' parameter '{f.name}': must be a finite number, got {v!r}"
+                )
         if not 0.5 <= self.carrier_ghz <= 100:
-            raise ChannelModelError(f"channel '{self.name}' parameter 'carrier_ghz': TR 38.901 covers 0.5 to 100 "
-                                    f"GHz, got {self.carrier_ghz!r}")
+            raise ChannelModelError(
+                f"channel '{self.name}' parameter 'carrier_ghz': TR 38.901 covers 0.5 to 100 "
+                f"GHz, got {self.carrier_ghz!r}"
+            )
         if not 0 < self.clutter_density < 1:
-            raise ChannelModelError(f"channel '{self.name}' parameter 'clutter_density': must be in (0, 1) (a "
-                                    f"fraction of the floor), got {self.clutter_density!r}")
+            raise ChannelModelError(
+                f"channel '{self.name}' parameter 'clutter_density': must be in (0, 1) (a "
+                f"fraction of the floor), got {self.clutter_density!r}"
+            )
         for key in ("clutter_size_m", "clutter_height_m", "bs_height_m", "robot_height_m"):
             if getattr(self, key) <= 0:
-                raise ChannelModelError(f"channel '{self.name}' parameter '{key}': must be positive metres, "
-                                        f"got {getattr(self, key)!r}")
+                raise ChannelModelError(
+                    f"channel '{self.name}' parameter '{key}': must be positive metres, got {getattr(self, key)!r}"
+                )
         high = self.name in ("inf-sh", "inf-dh")
         if high and not self.robot_height_m < self.clutter_height_m < self.bs_height_m:
             raise ChannelModelError(
                 f"channel '{self.name}' parameters: a high-BS sub-scenario needs robot_height_m < "
                 f"clutter_height_m < bs_height_m (Table 7.4.2-1), got {self.robot_height_m:g} / "
                 f"{self.clutter_height_m:g} / {self.bs_height_m:g} m; lower the clutter or use "
-                f"{'inf-sl' if self.name == 'inf-sh' else 'inf-dl'}")
+                f"{'inf-sl' if self.name == 'inf-sh' else 'inf-dl'}"
+            )
         if not high and self.bs_height_m > self.clutter_height_m:
             raise ChannelModelError(
                 f"channel '{self.name}' parameter 'bs_height_m': a low-BS sub-scenario has the BS below the "
                 f"clutter height ({self.clutter_height_m:g} m), got {self.bs_height_m:g} m; use "
-                f"{'inf-sh' if self.name == 'inf-sl' else 'inf-dh'} for a BS above the clutter")
+                f"{'inf-sh' if self.name == 'inf-sl' else 'inf-dh'} for a BS above the clutter"
+            )
 
     @property
     def k_subsce_m(self) -> float:
@@ -286,8 +293,11 @@ class InFChannel:
     def mean_gains(self, bs_xy: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d2 = _floor_distance(bs_xy, xy)
         d3 = self.d3d(d2)
-        return (self.p_los(d2), np.power(10.0, -self.path_loss_db(d3, True) / 10.0),
-                np.power(10.0, -self.path_loss_db(d3, False) / 10.0))
+        return (
+            self.p_los(d2),
+            np.power(10.0, -self.path_loss_db(d3, True) / 10.0),
+            np.power(10.0, -self.path_loss_db(d3, False) / 10.0),
+        )
 
     def _field(self, xy: np.ndarray, corr_m: float, rng: np.random.Generator, count: int) -> np.ndarray:
         """``[count, n]`` standard normal, correlated ``exp(−Δd / corr_m)`` over the nodes (one
@@ -298,8 +308,7 @@ class InFChannel:
             return z
         return z @ _correlation_root(xy, corr_m).T
 
-    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def draw_links(self, bs_xy: np.ndarray, xy: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """LoS: a spatially consistent uniform (Φ of a correlated Gaussian field, correlation
         distance d_clutter/2) below ``p_los``; shadow fading: a correlated Gaussian field
         (10 m) times σ_SF of the link's state, added to the path loss."""
@@ -365,8 +374,9 @@ def channel_model(name: str, **params: Any) -> ChannelModel:
             raise ChannelModelError(f"channel '{key}': unknown parameter {bad[0]!r}; use {', '.join(sorted(allowed))}")
         sc = params.get("spatially_consistent", True)
         if not isinstance(sc, (bool, np.bool_)):
-            raise ChannelModelError(f"channel '{key}' parameter 'spatially_consistent': must be true or false, "
-                                    f"got {sc!r}")
+            raise ChannelModelError(
+                f"channel '{key}' parameter 'spatially_consistent': must be true or false, got {sc!r}"
+            )
         return InFChannel(name=key, **{**INF_DEFAULTS[key], **params})
     raise ChannelModelError(f"channel: unknown model {name!r}; use one of {', '.join(CHANNEL_MODELS)}")
 

@@ -58,8 +58,15 @@ def number(value: Any, field: str, what: str = "a number", *, error: ErrorFactor
         return math.inf if value > 0 else -math.inf
 
 
-def finite(value: Any, field: str, what: str = "a finite number", *, minimum: float | None = None,
-           above: float | None = None, error: ErrorFactory = FieldError) -> float:
+def finite(
+    value: Any,
+    field: str,
+    what: str = "a finite number",
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    error: ErrorFactory = FieldError,
+) -> float:
     """``value`` as a finite float, at least ``minimum`` and greater than ``above`` when given.
 
     Raises (through ``error``): ``expected {what}, got …`` (not a number, NaN, infinite; ``what``:
@@ -75,8 +82,9 @@ def finite(value: Any, field: str, what: str = "a finite number", *, minimum: fl
     return out
 
 
-def positive(value: Any, field: str, what: str = "number", note: str = "", *,
-             error: ErrorFactory = FieldError) -> float:
+def positive(
+    value: Any, field: str, what: str = "number", note: str = "", *, error: ErrorFactory = FieldError
+) -> float:
     """``value`` as a finite float > 0, else ``error(field, "must be a positive finite {what}{note},
     got …")`` (``what``: ``speed in m/s``, ``number of metres``; ``note``: e.g. `` (omit it for no
     limit)``)."""
@@ -100,8 +108,16 @@ def _range_words(lo: int | None, hi: int | None) -> str:
     return f" <= {hi}" if hi is not None else ""
 
 
-def whole(value: Any, field: str, *, lo: int | None = None, hi: int | None = None, of: str = "",
-          integral_floats: bool = False, error: ErrorFactory = FieldError) -> int:
+def whole(
+    value: Any,
+    field: str,
+    *,
+    lo: int | None = None,
+    hi: int | None = None,
+    of: str = "",
+    integral_floats: bool = False,
+    error: ErrorFactory = FieldError,
+) -> int:
     """``value`` as an ``int`` in ``lo..hi`` (either end open when ``None``), else ``error(field,
     "must be a whole number{ of <of>}{ range}, got …")``.
 
@@ -133,8 +149,7 @@ def window(value: Any, field: str, *, error: ErrorFactory = FieldError) -> tuple
         raise error(field, f"expected [open, close] in seconds, got {short_repr(value)}")
     a, b = (finite(v, field, "a finite number of seconds", error=error) for v in value)
     if a > b:
-        raise error(field, f"window opens at {a:g} s after it closes at {b:g} s; give [open, close] with "
-                    "open <= close")
+        raise error(field, f"window opens at {a:g} s after it closes at {b:g} s; give [open, close] with open <= close")
     return a, b
 
 
@@ -144,5 +159,8 @@ def window_order(windows: np.ndarray, field: str, *, error: ErrorFactory = Field
     bad = np.flatnonzero(windows[:, 0] > windows[:, 1])
     if len(bad):
         k = int(bad[0])
-        raise error(field.format(k=k), f"window opens at {windows[k, 0]:g} s after it closes at "
-                    f"{windows[k, 1]:g} s; give [open, close] with open <= close")
+        raise error(
+            field.format(k=k),
+            f"window opens at {windows[k, 0]:g} s after it closes at "
+            f"{windows[k, 1]:g} s; give [open, close] with open <= close",
+        )

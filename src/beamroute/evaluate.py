@@ -31,8 +31,16 @@ from .instance import Instance
 from .objective import Objective
 from .plan import Collision, Plan, collisions
 
-__all__ = ["Evaluation", "evaluate", "channel_for", "evaluation_memory", "RateInterval", "expected_rate",
-           "realisation_seeds", "mean_ci95"]
+__all__ = [
+    "Evaluation",
+    "evaluate",
+    "channel_for",
+    "evaluation_memory",
+    "RateInterval",
+    "expected_rate",
+    "realisation_seeds",
+    "mean_ci95",
+]
 
 
 @dataclass(frozen=True)
@@ -70,8 +78,9 @@ class Evaluation:
         return None if bps is None else bps / 1e6
 
 
-def channel_for(instance: Instance, params: ChannelParams, seed: int | np.random.Generator,
-                radio_map: RadioMap | None = None) -> ChannelDraw:
+def channel_for(
+    instance: Instance, params: ChannelParams, seed: int | np.random.Generator, radio_map: RadioMap | None = None
+) -> ChannelDraw:
     """The channel draw of an instance for a seed (``None`` network: error); with a radio map
     its path gains replace the analytic path loss (:func:`~beamroute.channel.draw_channel`)."""
     if instance.network is None:
@@ -125,8 +134,15 @@ def evaluate(
     return ev
 
 
-def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, seed: int | np.random.Generator,
-              draw: ChannelDraw | None, interference: str | None, coordination: bool = False) -> Evaluation:
+def _evaluate(
+    instance: Instance,
+    plan: Plan,
+    channel: ChannelParams | None,
+    seed: int | np.random.Generator,
+    draw: ChannelDraw | None,
+    interference: str | None,
+    coordination: bool = False,
+) -> Evaluation:
     """:func:`evaluate` without the objective's parts."""
     params = channel or ChannelParams()
     if interference is not None:
@@ -210,9 +226,13 @@ def _evaluate(instance: Instance, plan: Plan, channel: ChannelParams | None, see
     return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)
 
 
-def _coordinated(S: np.ndarray, conflict: np.ndarray,
-                 piece: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-                 rate: np.ndarray, sinr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _coordinated(
+    S: np.ndarray,
+    conflict: np.ndarray,
+    piece: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    rate: np.ndarray,
+    sinr: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """BS coordination on one piece of time (``evaluate(coordination=True)``).
 
     The rule: colour the conflict graph (the instance's conflict pairs, the pairs MP-CA keeps

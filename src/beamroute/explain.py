@@ -60,14 +60,18 @@ class Explanation:
     def lines(self) -> list[str]:
         """Readable sentences."""
         if self.undecided:
-            return ["undecided: the solve hit its time limit with neither a plan nor a proof of infeasibility; "
-                    "try a longer --time-limit"]
+            return [
+                "undecided: the solve hit its time limit with neither a plan nor a proof of infeasibility; "
+                "try a longer --time-limit"
+            ]
         if self.feasible:
             return ["the instance is feasible: nothing to explain"]
         if self.causes:
             return [str(c) for c in self.causes]
-        out = [f"nodes {list(self.nodes)} cannot all be served on their own"
-               + ("" if not self.pairs else f" without serving conflict pairs {[list(p) for p in self.pairs]} at once")]
+        out = [
+            f"nodes {list(self.nodes)} cannot all be served on their own"
+            + ("" if not self.pairs else f" without serving conflict pairs {[list(p) for p in self.pairs]} at once")
+        ]
         if self.windows:
             out.append(f"widening the window of node(s) {list(self.windows)} to the depot window makes them feasible")
         if not self.complete:
@@ -110,8 +114,7 @@ def explain(instance: Instance, scheme: str = "ca", solver: str = "auto", time_l
         trial = [u for u in nodes if u != v]
         if trial and infeasible(subinstance(instance, trial), sch):
             nodes = trial
-    pairs = [(int(p[0]), int(p[1])) for p in instance.conflicts
-             if p[0] in nodes and p[1] in nodes] if use_pairs else []
+    pairs = [(int(p[0]), int(p[1])) for p in instance.conflicts if p[0] in nodes and p[1] in nodes] if use_pairs else []
     for p in list(pairs):
         trial_pairs = [q for q in pairs if q != p]
         if infeasible(subinstance(instance, nodes, np.array(trial_pairs, dtype=int).reshape(-1, 2)), sch):

@@ -88,7 +88,7 @@ def _capable(instance: Instance) -> np.ndarray:
         back = np.maximum(arrive, win[V, 0]) + w[V] + T[V, n + 1]
         out[k] = (arrive <= win[V, 1] + 1e-9) & (back <= l0 + 1e-9)
     if instance.allowed is not None:
-        out &= instance.allowed[:, 1:n + 1]
+        out &= instance.allowed[:, 1 : n + 1]
     return out
 
 
@@ -101,15 +101,26 @@ def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
     out: list[Cause] = []
     n = instance.n
     allowed = instance.allowed
-    for v in np.flatnonzero(~allowed[:, 1:n + 1].any(axis=0)) + 1 if allowed is not None else []:
+    for v in np.flatnonzero(~allowed[:, 1 : n + 1].any(axis=0)) + 1 if allowed is not None else []:
         named.add(int(v))
-        out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot of the fleet may serve it "
-                                             "(add it to some robot's tasks)"))
+        out.append(
+            Cause(
+                "fleet",
+                (int(v),),
+                f"node {v} cannot be served: no robot of the fleet may serve it (add it to some robot's tasks)",
+            )
+        )
     capable = _capable(instance)
     for v in np.flatnonzero(~capable.any(axis=0)) + 1:
         if int(v) not in named:
-            out.append(Cause("fleet", (int(v),), f"node {v} cannot be served: no robot that may serve it reaches it "
-                                                 "inside its window and is back at the depot by l_0"))
+            out.append(
+                Cause(
+                    "fleet",
+                    (int(v),),
+                    f"node {v} cannot be served: no robot that may serve it reaches it "
+                    "inside its window and is back at the depot by l_0",
+                )
+            )
     if instance.robots_may_idle:
         return out  # a robot without a node of its own stays at the depot
     from scipy.sparse import csr_matrix  # lazy: scipy's sparse graphs only for a mixed fleet
@@ -118,9 +129,15 @@ def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
     match = maximum_bipartite_matching(csr_matrix(capable.astype(np.int8)), perm_type="column")
     idle = [int(k) + 1 for k in np.flatnonzero(match < 0)]
     if idle:
-        out.append(Cause("fleet", (), f"robot(s) {idle} cannot each serve a node of their own (every robot must "
-                                      "serve one, p1): their task lists, speeds and starts leave too few nodes they "
-                                      "can serve in time"))
+        out.append(
+            Cause(
+                "fleet",
+                (),
+                f"robot(s) {idle} cannot each serve a node of their own (every robot must "
+                "serve one, p1): their task lists, speeds and starts leave too few nodes they "
+                "can serve in time",
+            )
+        )
     return out
 
 
@@ -138,25 +155,46 @@ def precheck(instance: Instance) -> list[Cause]:
     arrive = e0 + Ts[0, V]
     who = "the depot the robot" if instance.is_homogeneous else "its start the quickest robot that may serve it"
     for k in V[served & (arrive > win[V, 1] + 1e-9)]:
-        out.append(Cause("unreachable", (int(k),), (
-            f"node {k} cannot be reached inside its window: straight from {who} arrives at "
-            f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s")))
+        out.append(
+            Cause(
+                "unreachable",
+                (int(k),),
+                (
+                    f"node {k} cannot be reached inside its window: straight from {who} arrives at "
+                    f"{arrive[k - 1]:.3f} s but the window closes at {win[k, 1]:g} s"
+                ),
+            )
+        )
     back = _earliest_back(instance, e0, win)
     for k in V[served & (back > l0 + 1e-9) & (arrive <= win[V, 1] + 1e-9)]:
         start = max(arrive[k - 1], win[k, 0])
-        out.append(Cause("no_return", (int(k),), (
-            f"node {k} cannot be served and left in time: service starts at {start:.3f} s at the "
-            f"earliest, so the robot is back at {back[k - 1]:.3f} s, after the depot closes at {l0:g} s")))
+        out.append(
+            Cause(
+                "no_return",
+                (int(k),),
+                (
+                    f"node {k} cannot be served and left in time: service starts at {start:.3f} s at the "
+                    f"earliest, so the robot is back at {back[k - 1]:.3f} s, after the depot closes at {l0:g} s"
+                ),
+            )
+        )
     out += _fleet_causes(instance, {v for c in out for v in c.nodes})
     if n >= 1 and served.all():
-        Tin = T[:n + 1, 1:n + 1].copy()  # arcs from depot or a visit node into each visit node
+        Tin = T[: n + 1, 1 : n + 1].copy()  # arcs from depot or a visit node into each visit node
         Tin[np.arange(1, n + 1), np.arange(n)] = np.inf  # no self-arcs
         need = float(w[V].sum() + Tin.min(axis=0).sum())
         have = instance.robots * (l0 - e0)
         if need > have + 1e-9:
-            out.append(Cause("horizon", tuple(int(v) for v in V), (
-                f"the horizon cannot hold all service: {instance.robots} robots have {have:g} s between them, "
-                f"but service alone plus the shortest way into every node needs {need:.3f} s")))
+            out.append(
+                Cause(
+                    "horizon",
+                    tuple(int(v) for v in V),
+                    (
+                        f"the horizon cannot hold all service: {instance.robots} robots have {have:g} s between them, "
+                        f"but service alone plus the shortest way into every node needs {need:.3f} s"
+                    ),
+                )
+            )
     return out
 
 
@@ -171,13 +209,14 @@ def _earliest_back(instance: Instance, e0: float, win: np.ndarray) -> np.ndarray
         T = _robot_shortest(instance, k)
         back = np.maximum(e0 + T[0, V], win[V, 0]) + w[V] + T[V, n + 1]
         if instance.allowed is not None:
-            back = np.where(instance.allowed[k, 1:n + 1], back, np.inf)
+            back = np.where(instance.allowed[k, 1 : n + 1], back, np.inf)
         best = np.minimum(best, back)
     return best
 
 
-def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None = None,
-                windows: np.ndarray | None = None) -> Instance:
+def subinstance(
+    instance: Instance, nodes: list[int], pairs: np.ndarray | None = None, windows: np.ndarray | None = None
+) -> Instance:
     """The instance restricted to visit nodes ``nodes`` (1-based, in order), renumbered 1..m.
 
     Conflict pairs among the kept nodes are kept, with the instance's conflict model as
@@ -194,13 +233,24 @@ def subinstance(instance: Instance, nodes: list[int], pairs: np.ndarray | None =
     robots = instance.robots if instance.robots_may_idle else min(instance.robots, len(keep))
     fleet = None
     if instance.fleet is not None:  # the first ``robots`` robots, their tasks renumbered
-        fleet = tuple(replace(rob, tasks=None if rob.tasks is None else tuple(
-            int(new_id[v]) for v in rob.tasks if new_id[v] > 0)) for rob in instance.fleet[:robots])
+        fleet = tuple(
+            replace(rob, tasks=None if rob.tasks is None else tuple(int(new_id[v]) for v in rob.tasks if new_id[v] > 0))
+            for rob in instance.fleet[:robots]
+        )
     return Instance(
-        xy=instance.xy[keep - 1], service=instance.service[keep - 1], windows=win[keep - 1],
-        depot_xy=instance.depot_xy, depot_window=instance.depot_window, robots=robots,
-        speed=instance.speed, network=instance.network, conflict_spec=instance.conflict_spec if pairs is None else {},
-        conflicts=sub_pairs, allow_wait=instance.allow_wait, name=instance.name, fleet=fleet,
+        xy=instance.xy[keep - 1],
+        service=instance.service[keep - 1],
+        windows=win[keep - 1],
+        depot_xy=instance.depot_xy,
+        depot_window=instance.depot_window,
+        robots=robots,
+        speed=instance.speed,
+        network=instance.network,
+        conflict_spec=instance.conflict_spec if pairs is None else {},
+        conflicts=sub_pairs,
+        allow_wait=instance.allow_wait,
+        name=instance.name,
+        fleet=fleet,
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
         task_names=None if instance.task_names is None else tuple(instance.task_names[v - 1] for v in keep),
         robots_may_idle=instance.robots_may_idle,

@@ -106,7 +106,7 @@ def allowed_mask(fleet: tuple[Robot, ...] | None, n: int) -> np.ndarray | None:
     allowed = np.ones((len(fleet), n + 2), dtype=bool)
     for k, rob in enumerate(fleet):
         if rob.tasks is not None:
-            allowed[k, 1:n + 1] = False
+            allowed[k, 1 : n + 1] = False
             allowed[k, list(rob.tasks)] = True
     if allowed.all():
         return None
@@ -114,8 +114,9 @@ def allowed_mask(fleet: tuple[Robot, ...] | None, n: int) -> np.ndarray | None:
     return allowed
 
 
-def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, speed: float,
-                  field_name: str) -> np.ndarray:
+def travel_matrix(
+    start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, speed: float, field_name: str
+) -> np.ndarray:
     """``[n + 2, n + 2]`` seconds: Euclidean travel times ``D_ij / v`` at ``speed`` m/s between a
     robot's start (row / column 0), the visit nodes at ``xy`` (1..n) and the depot (n + 1) — the
     one function behind euclidean :attr:`Instance.travel <beamroute.instance.Instance.travel>`
@@ -129,9 +130,17 @@ def travel_matrix(start_xy: ArrayLike, xy: np.ndarray, depot_xy: ArrayLike, spee
     return travel
 
 
-def robot_travel_matrix(model: TravelModel | None, shared: np.ndarray, base_speed: float, xy: np.ndarray,
-                        depot_xy: np.ndarray, speed: float, start_xy: ArrayLike | None, field_name: str,
-                        at_speed: Callable[[float], np.ndarray]) -> np.ndarray:
+def robot_travel_matrix(
+    model: TravelModel | None,
+    shared: np.ndarray,
+    base_speed: float,
+    xy: np.ndarray,
+    depot_xy: np.ndarray,
+    speed: float,
+    start_xy: ArrayLike | None,
+    field_name: str,
+    at_speed: Callable[[float], np.ndarray],
+) -> np.ndarray:
     """``[n + 2, n + 2]`` seconds: the travel of robot ``field_name`` (``fleet[k]``) at ``speed``
     m/s from ``start_xy`` (``None``: the depot) under travel ``model`` (``None``: euclidean;
     ``shared`` is the instance's travel at ``base_speed``, ``at_speed(v)`` the model's travel at
@@ -142,8 +151,10 @@ def robot_travel_matrix(model: TravelModel | None, shared: np.ndarray, base_spee
         return travel_matrix(depot_xy if start_xy is None else start_xy, xy, depot_xy, speed, field_name)
     if isinstance(model, MatrixTravel):
         what, own = ("speed_mps", "speed") if speed != base_speed else ("start_xy_m", "start")
-        raise FleetError(f"{field_name}.{what}", f"a travel matrix gives seconds, so a robot cannot have its "
-                         f"own {own}; drop {what} (tasks are fine)")
+        raise FleetError(
+            f"{field_name}.{what}",
+            f"a travel matrix gives seconds, so a robot cannot have its own {own}; drop {what} (tasks are fine)",
+        )
     assert isinstance(model, GraphTravel)
     T = np.array(shared if speed == base_speed else at_speed(speed))
     if start_xy is not None:
@@ -156,8 +167,11 @@ def start_vertex(model: GraphTravel, start_xy: ArrayLike, field_name: str = "fle
     g = model.graph
     hit = np.flatnonzero(np.all(np.abs(g.xy - np.asarray(start_xy)) <= 1e-6 * (1.0 + np.abs(g.xy)), axis=1))
     if len(hit) == 0:
-        raise FleetError(field_name, f"{np.asarray(start_xy).tolist()} is not the position of a vertex of the lane "
-                         "graph; start the robot on a vertex")
+        raise FleetError(
+            field_name,
+            f"{np.asarray(start_xy).tolist()} is not the position of a vertex of the lane "
+            "graph; start the robot on a vertex",
+        )
     return int(hit[0])
 
 
@@ -171,7 +185,9 @@ def _graph_start_row(model: GraphTravel, start_xy: ArrayLike, speed: float, fiel
     bad = np.flatnonzero(~np.isfinite(row))
     if len(bad):
         where = "the depot" if bad[0] in (0, len(row) - 1) else f"node {int(bad[0])}"
-        raise FleetError(f"{field_name}.start_xy_m", f"{where} cannot be reached from the start vertex "
-                         f"{g.names[sv]!r} along the lanes")
+        raise FleetError(
+            f"{field_name}.start_xy_m",
+            f"{where} cannot be reached from the start vertex {g.names[sv]!r} along the lanes",
+        )
     row[0] = 0.0
     return row

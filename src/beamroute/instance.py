@@ -73,7 +73,9 @@ __all__ = [
 #: The conflict models an instance names (those of :mod:`beamroute.conflicts` and ``none``)
 #: and the parameters each takes (SPEC §2).
 CONFLICT_PARAMS: dict[str, frozenset[str]] = {
-    **{m: frozenset() for m in CONFLICT_MODELS}, "sinr": frozenset({"threshold_db", "channel"}), "none": frozenset(),
+    **{m: frozenset() for m in CONFLICT_MODELS},
+    "sinr": frozenset({"threshold_db", "channel"}),
+    "none": frozenset(),
 }
 
 
@@ -242,9 +244,17 @@ class Instance:
         """Robot travel at ``speed`` m/s from ``start_xy`` (``None``: the depot) under this
         instance's travel model (:func:`beamroute.fleet.robot_travel_matrix`)."""
         try:
-            return robot_travel_matrix(self.travel_model, self.travel, self.speed, self.xy, self.depot_xy, speed,
-                                       start_xy, field_name,
-                                       lambda v: _travel(self.travel_model, self.xy, self.depot_xy, v))
+            return robot_travel_matrix(
+                self.travel_model,
+                self.travel,
+                self.speed,
+                self.xy,
+                self.depot_xy,
+                speed,
+                start_xy,
+                field_name,
+                lambda v: _travel(self.travel_model, self.xy, self.depot_xy, v),
+            )
         except FleetError as exc:
             raise InstanceError(exc.field, exc.reason) from None
 
@@ -380,6 +390,7 @@ class Instance:
 
     def summary(self) -> str:
         """A few readable lines describing the instance."""
+
         def span(values: np.ndarray) -> str:
             lo, hi = float(values.min()), float(values.max())
             return f"{lo:g}" if lo == hi else f"{lo:g}–{hi:g}"
@@ -411,8 +422,10 @@ class Instance:
                 speed = self.speed if rob.speed is None else rob.speed
                 start = self.robot_start(k)
                 tasks = "all nodes" if rob.tasks is None else f"nodes {list(rob.tasks)}"
-                lines.append(f"  robot {k + 1}{' ' + repr(rob.name) if rob.name else ''}: {speed:g} m/s from "
-                             f"({start[0]:g}, {start[1]:g}) m, {tasks}")
+                lines.append(
+                    f"  robot {k + 1}{' ' + repr(rob.name) if rob.name else ''}: {speed:g} m/s from "
+                    f"({start[0]:g}, {start[1]:g}) m, {tasks}"
+                )
         return "\n".join(lines)
 
     def task_label(self, v: int) -> str:
@@ -434,9 +447,23 @@ class Instance:
         kwargs = {
             name: getattr(self, name)
             for name in (
-                "xy", "service", "windows", "depot_xy", "depot_window", "robots", "speed",
-                "network", "conflict_spec", "conflicts", "allow_wait", "name", "travel_model", "fleet",
-                "late_weight", "task_names", "robots_may_idle",
+                "xy",
+                "service",
+                "windows",
+                "depot_xy",
+                "depot_window",
+                "robots",
+                "speed",
+                "network",
+                "conflict_spec",
+                "conflicts",
+                "allow_wait",
+                "name",
+                "travel_model",
+                "fleet",
+                "late_weight",
+                "task_names",
+                "robots_may_idle",
             )
         }
         unknown = set(changes) - set(kwargs)
@@ -457,11 +484,13 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
         InstanceError: naming ``conflicts``, ``conflicts.model`` or ``conflicts.threshold_db``.
     """
     if not isinstance(spec, Mapping):
-        raise InstanceError("conflicts",
-                            f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(spec)}")
+        raise InstanceError("conflicts", f'expected an object like {{"model": "beam_pairs"}}, got {short_repr(spec)}')
     if "pairs" in spec:
-        raise InstanceError("conflicts", "conflict pairs are data, not part of the conflict model: give them as "
-                            "Instance(conflicts=...) and keep conflict_spec for the model name and its parameters")
+        raise InstanceError(
+            "conflicts",
+            "conflict pairs are data, not part of the conflict model: give them as "
+            "Instance(conflicts=...) and keep conflict_spec for the model name and its parameters",
+        )
     if not spec:
         return {}
     model = spec.get("model")
@@ -480,14 +509,17 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
     out: dict[str, Any] = {"model": model}
     if "threshold_db" in params:
         t = params["threshold_db"]
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(t) and t >= 0):
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, (int, float, np.integer, np.floating))
+            or not (math.isfinite(t) and t >= 0)
+        ):
             raise InstanceError("conflicts.threshold_db", f"must be a number of dB >= 0, got {short_repr(t)}")
         out["threshold_db"] = float(t)
     if "channel" in params:  # sinr: the propagation model of L̄ (docs/channels.md), NAME[:key=value,...]
         c = params["channel"]
         if not isinstance(c, str):
-            raise InstanceError("conflicts.channel", f"expected a channel spec like \"inf-sl\", got {short_repr(c)}")
+            raise InstanceError("conflicts.channel", f'expected a channel spec like "inf-sl", got {short_repr(c)}')
         try:
             parse_channel(c)
         except ChannelModelError as exc:
@@ -495,8 +527,10 @@ def check_conflict_spec(spec: Any, network: Network | None = None) -> dict:
         if c.strip().lower() != "paper":
             out["channel"] = c.strip()
     if model != "none" and network is None:
-        raise InstanceError("conflicts.model", f"model {model!r} needs a network; give a 'network' or use explicit "
-                            "'pairs' or model 'none'")
+        raise InstanceError(
+            "conflicts.model",
+            f"model {model!r} needs a network; give a 'network' or use explicit 'pairs' or model 'none'",
+        )
     return out
 
 

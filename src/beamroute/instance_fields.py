@@ -18,8 +18,17 @@ from .errors import NamedFieldError
 from .fleet import FleetError, travel_matrix
 from .travel import GraphTravel, MatrixTravel, TravelError
 
-__all__ = ["InstanceError", "InstanceWarning", "MAX_NODES", "MAX_ROBOTS", "LATE_WEIGHT_MAX", "TASK_NAME_MAX",
-           "finite_array", "check_task_names", "short_repr"]
+__all__ = [
+    "InstanceError",
+    "InstanceWarning",
+    "MAX_NODES",
+    "MAX_ROBOTS",
+    "LATE_WEIGHT_MAX",
+    "TASK_NAME_MAX",
+    "finite_array",
+    "check_task_names",
+    "short_repr",
+]
 
 #: Largest instance accepted from a file (visit nodes), to refuse absurd sizes early.
 MAX_NODES = 10_000  # the dense travel matrix is then 0.8 GB
@@ -102,8 +111,9 @@ def _late_weights(value: Any, n: int) -> np.ndarray | None:
     w = finite_array(value, (n,), "nodes[].late_weight")
     k = _first((w < 0) | (w > LATE_WEIGHT_MAX))
     if k is not None:
-        raise InstanceError(f"nodes[{k}].late_weight", f"must be in [0, {LATE_WEIGHT_MAX:g}] (cost per second "
-                            f"late), got {w[k]:g}")
+        raise InstanceError(
+            f"nodes[{k}].late_weight", f"must be in [0, {LATE_WEIGHT_MAX:g}] (cost per second late), got {w[k]:g}"
+        )
     return _read_only(w) if np.any(w > 0) else None
 
 
@@ -121,17 +131,16 @@ def check_task_names(value: Any, n: int) -> tuple[str, ...] | None:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
         raise InstanceError("nodes[].name", f"expected one name per visit node, got {short_repr(value)}")
     if len(value) != n:
-        raise InstanceError("nodes[].name", f"{len(value)} task names for {n} visit nodes; give one per node "
-                            "(\"\" for an unnamed one)")
+        raise InstanceError(
+            "nodes[].name", f'{len(value)} task names for {n} visit nodes; give one per node ("" for an unnamed one)'
+        )
     for k, name in enumerate(value):
         if not isinstance(name, str):
             raise InstanceError(f"nodes[{k}].name", f"expected a string, got {short_repr(name)}")
         if len(name) > TASK_NAME_MAX:
-            raise InstanceError(f"nodes[{k}].name", f"{len(name)} characters; a task name has at most "
-                                f"{TASK_NAME_MAX}")
+            raise InstanceError(f"nodes[{k}].name", f"{len(name)} characters; a task name has at most {TASK_NAME_MAX}")
         if any(ord(c) < 32 or 127 <= ord(c) < 160 for c in name):
-            raise InstanceError(f"nodes[{k}].name", f"contains a control character ({name!r:.60}); use "
-                                "printable text")
+            raise InstanceError(f"nodes[{k}].name", f"contains a control character ({name!r:.60}); use printable text")
     names = tuple(value)
     return names if any(names) else None
 
@@ -148,11 +157,16 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
     if not isinstance(model, (MatrixTravel, GraphTravel)):
         raise InstanceError("travel", f"expected a MatrixTravel or GraphTravel (or None), got {type(model).__name__}")
     if isinstance(model, MatrixTravel) and model.n != n:
-        raise InstanceError("travel.matrix_s", f"a {model.n + 1} × {model.n + 1} matrix is for {model.n} visit nodes "
-                            f"but the instance has {n}; give an (n + 1) × (n + 1) matrix, depot first")
+        raise InstanceError(
+            "travel.matrix_s",
+            f"a {model.n + 1} × {model.n + 1} matrix is for {model.n} visit nodes "
+            f"but the instance has {n}; give an (n + 1) × (n + 1) matrix, depot first",
+        )
     if isinstance(model, GraphTravel) and model.n != n:
-        raise InstanceError("nodes[].vertex", f"the graph model names {model.n} node vertices but the instance has "
-                            f"{n} nodes; give every node its vertex")
+        raise InstanceError(
+            "nodes[].vertex",
+            f"the graph model names {model.n} node vertices but the instance has {n} nodes; give every node its vertex",
+        )
     try:
         if isinstance(model, GraphTravel):
             model.check_positions(xy, depot_xy)
@@ -165,8 +179,9 @@ def _travel(model: Any, xy: np.ndarray, depot_xy: np.ndarray, speed: float) -> n
 def _check_fleet(robots: Any, speed: Any, n: int, may_idle: bool = False) -> tuple[int, float]:
     """``(robots, speed)`` checked: 1 ≤ K ≤ n robots (paper p1; any K ≥ 1 when robots may
     idle), a positive finite speed."""
-    robots = size(whole(robots, "robots", lo=1, error=InstanceError), "robots", MAX_ROBOTS, "robots",
-                  error=InstanceError)
+    robots = size(
+        whole(robots, "robots", lo=1, error=InstanceError), "robots", MAX_ROBOTS, "robots", error=InstanceError
+    )
     if robots > n and not may_idle:
         raise InstanceError(
             "robots",

@@ -117,8 +117,9 @@ class LaneGraph:
             raise LaneError("speed_limit", f"expected one limit per lane ({len(lanes)}), got shape {list(limit.shape)}")
         k = _first(~(limit > 0))  # NaN fails too
         if k is not None:
-            raise LaneError(f"speed_limit[{k}]",
-                            f"a lane's speed limit must be positive m/s (inf: none), got {limit[k]!r}")
+            raise LaneError(
+                f"speed_limit[{k}]", f"a lane's speed limit must be positive m/s (inf: none), got {limit[k]!r}"
+            )
         return lanes, limit
 
     def _checked_names(self, V: int) -> tuple[str, ...]:
@@ -238,8 +239,7 @@ class LaneGraph:
         idx = self._sources(targets)
         if len(idx) == 0:
             return np.zeros((0, self.n_vertices))
-        return np.asarray(_dijkstra(self._matrix(speed, reverse=True), indices=idx)).reshape(
-            len(idx), -1)
+        return np.asarray(_dijkstra(self._matrix(speed, reverse=True), indices=idx)).reshape(len(idx), -1)
 
     def time_matrix(self, vertices: ArrayLike, speed: float) -> np.ndarray:
         """``[m, m]`` seconds: entry ``[a, b]`` is the shortest-path time from ``vertices[a]`` to
@@ -249,8 +249,8 @@ class LaneGraph:
         graph = self._matrix(speed)
         out = np.empty((len(uniq), len(idx)))
         for lo in range(0, len(uniq), _CHUNK):  # a few sources at a time: small, cache-warm rows
-            rows = _dijkstra(graph, uniq[lo:lo + _CHUNK])
-            out[lo:lo + _CHUNK] = np.asarray(rows).reshape(-1, self.n_vertices)[:, idx]
+            rows = _dijkstra(graph, uniq[lo : lo + _CHUNK])
+            out[lo : lo + _CHUNK] = np.asarray(rows).reshape(-1, self.n_vertices)[:, idx]
         return out[inv]
 
     def path(self, u: int, v: int, speed: float) -> list[int]:

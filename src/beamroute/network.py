@@ -97,8 +97,11 @@ class Network:
             d = np.linalg.norm(bs[:, None, :] - bs[None, :, :], axis=-1)
             np.fill_diagonal(d, np.inf)
             if d.min() < SQRT3 * l * (1 - _ADJ_RTOL):
-                raise NetworkError("base_stations_xy_m", "two base stations are closer than "
-                                   f"sqrt(3)·cell_side = {SQRT3 * l:.3f} m, so their hexagonal cells would overlap")
+                raise NetworkError(
+                    "base_stations_xy_m",
+                    "two base stations are closer than "
+                    f"sqrt(3)·cell_side = {SQRT3 * l:.3f} m, so their hexagonal cells would overlap",
+                )
         bs.setflags(write=False)
         junction = np.array(self.junction, dtype=float).reshape(2)
         junction.setflags(write=False)

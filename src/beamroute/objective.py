@@ -45,8 +45,17 @@ if TYPE_CHECKING:  # typing only: plan imports nothing from here
     from .instance import Instance
     from .plan import Plan
 
-__all__ = ["OVERLAP_CHARGES", "Objective", "OBJECTIVES", "ObjectiveError", "rate_pairs", "interference_cost",
-           "RATE_AWARE_MAX_NODES", "lateness", "lateness_cost"]
+__all__ = [
+    "OVERLAP_CHARGES",
+    "Objective",
+    "OBJECTIVES",
+    "ObjectiveError",
+    "rate_pairs",
+    "interference_cost",
+    "RATE_AWARE_MAX_NODES",
+    "lateness",
+    "lateness_cost",
+]
 
 #: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
 RATE_AWARE_MAX_NODES = 2000
@@ -102,10 +111,15 @@ class Objective:
             raise ObjectiveError(f"objective weights need finite a, b >= 0, not both 0, got {self.weights!r}")
         object.__setattr__(self, "weights", (a, b))
         lam = self.rate_weight
-        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(lam) and 0 <= lam <= RATE_WEIGHT_MAX):
-            raise ObjectiveError(f"rate_weight must be a number in [0, {RATE_WEIGHT_MAX:g}] (s per Mbit; "
-                                 f"for the limit λ → ∞ use scheme 'ca'), got {lam!r}")
+        if (
+            isinstance(lam, bool)
+            or not isinstance(lam, (int, float, np.integer, np.floating))
+            or not (math.isfinite(lam) and 0 <= lam <= RATE_WEIGHT_MAX)
+        ):
+            raise ObjectiveError(
+                f"rate_weight must be a number in [0, {RATE_WEIGHT_MAX:g}] (s per Mbit; "
+                f"for the limit λ → ∞ use scheme 'ca'), got {lam!r}"
+            )
         if lam and self.kind != "rate_aware":
             raise ObjectiveError(f"rate_weight is the weight of objective 'rate_aware', not of {self.kind!r}")
         if self.interference not in INTERFERENCE_MODES:
@@ -136,8 +150,9 @@ class Objective:
         a, b = self.weights
         return a * travel_time + b * makespan
 
-    def value(self, instance: Instance, plan: Plan, *, travel_time: float | None = None,
-              makespan: float | None = None) -> float:
+    def value(
+        self, instance: Instance, plan: Plan, *, travel_time: float | None = None, makespan: float | None = None
+    ) -> float:
         """The objective of ``plan`` on ``instance``, seconds (or weighted seconds); with soft
         windows plus their lateness cost :func:`lateness_cost`.
 
@@ -209,8 +224,9 @@ def lateness_cost(instance: Instance, plan: Plan) -> float:
 _PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMap | None = None,
-               fading: str = "quadrature") -> InterferenceWeights:
+def rate_pairs(
+    instance: Instance, interference: str = "all", radio_map: RadioMap | None = None, fading: str = "quadrature"
+) -> InterferenceWeights:
     """The weighted pairs of ``rate_aware`` for ``instance`` (its network and nodes, the default
     channel, mode ``interference``, the path gains of ``radio_map`` if given, the fading treated
     as ``fading`` says), computed once per instance and cached.
@@ -219,14 +235,18 @@ def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMa
         ObjectiveError: the instance has no network.
     """
     if instance.network is None:
-        raise ObjectiveError("objective 'rate_aware' needs an instance with a network (the weights come from "
-                             "its channel); use travel_time")
+        raise ObjectiveError(
+            "objective 'rate_aware' needs an instance with a network (the weights come from "
+            "its channel); use travel_time"
+        )
     cache = _PAIRS.setdefault(instance, {})
     key = (interference, None if radio_map is None else id(radio_map), fading)
     if key not in cache:
         gain = None if radio_map is None else radio_map.gain(instance.xy, instance.network)
-        cache[key] = (radio_map, interference_weights(instance.network, instance.xy,
-                                                      ChannelParams(interference=interference), gain, fading))
+        cache[key] = (
+            radio_map,
+            interference_weights(instance.network, instance.xy, ChannelParams(interference=interference), gain, fading),
+        )
     return cache[key][1]
 
 
@@ -234,8 +254,9 @@ def rate_pairs(instance: Instance, interference: str = "all", radio_map: RadioMa
 OVERLAP_CHARGES = ("pairs", "once")
 
 
-def interference_cost(instance: Instance, plan: Plan, objective: Objective | None = None,
-                      overlaps: str = "pairs") -> float:
+def interference_cost(
+    instance: Instance, plan: Plan, objective: Objective | None = None, overlaps: str = "pairs"
+) -> float:
     """``Σ w_ij·max(0, overlap_ij)`` over :func:`rate_pairs`, Mbit: the expected data lost to
     overlapping service of pairs served from different BSs (nodes not visited are skipped).
 
@@ -262,12 +283,13 @@ def interference_cost(instance: Instance, plan: Plan, objective: Objective | Non
     return float(np.dot(rp.weights_mbps, ov))
 
 
-def _cost_once(instance: Instance, t: np.ndarray, rp: InterferenceWeights, mode: str,
-               radio_map: RadioMap | None) -> float:
+def _cost_once(
+    instance: Instance, t: np.ndarray, rp: InterferenceWeights, mode: str, radio_map: RadioMap | None
+) -> float:
     """:func:`interference_cost` with ``overlaps="once"``: a sweep over the pieces of the time line."""
     assert instance.network is not None and rp.drops_mbps is not None
     net = instance.network
-    start = t[1:instance.n + 1]
+    start = t[1 : instance.n + 1]
     w = instance.service
     served = ~np.isnan(start)
     edges = np.unique(np.concatenate([start[served], start[served] + w[served]]))

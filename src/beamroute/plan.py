@@ -20,8 +20,16 @@ from .errors import BeamrouteError
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
 
-__all__ = ["Plan", "Collision", "collisions", "TIME_TOL", "PlanError", "recomputed_times",
-           "recomputed_plan", "robot_travel"]
+__all__ = [
+    "Plan",
+    "Collision",
+    "collisions",
+    "TIME_TOL",
+    "PlanError",
+    "recomputed_times",
+    "recomputed_plan",
+    "robot_travel",
+]
 
 #: Absolute tolerance on times (seconds) for timing checks and overlaps: each stated time may
 #: differ from the recomputed one by this much, whatever the length of the route.
@@ -205,13 +213,13 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
     with np.errstate(invalid="ignore"):
         hit = np.flatnonzero(ov > tol)
     return [
-        Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(ov[k]), float(lo[k]))
-        for k in hit
+        Collision((int(i[k]), int(j[k])), (int(rob[i[k]]), int(rob[j[k]])), float(ov[k]), float(lo[k])) for k in hit
     ]
 
 
-def recomputed_times(instance: Instance, k: int, route: Sequence[int],
-                     stated: Sequence[float]) -> tuple[list[float], float]:
+def recomputed_times(
+    instance: Instance, k: int, route: Sequence[int], stated: Sequence[float]
+) -> tuple[list[float], float]:
     """The times robot ``k``'s ``route`` really has, from the route alone (SPEC §4).
 
     No waiting: the forward pass of :func:`~beamroute.timing.route_times` (the stated times are

@@ -56,7 +56,7 @@ def available_memory() -> int | None:
 
 
 def _gib(nbytes: float) -> str:
-    return f"{nbytes / 2 ** 30:.3g} GiB"
+    return f"{nbytes / 2**30:.3g} GiB"
 
 
 def require_memory(need_bytes: float, what: str, fix: str) -> None:
@@ -65,5 +65,7 @@ def require_memory(need_bytes: float, what: str, fix: str) -> None:
     what needs it. Unknown available memory: no check."""
     avail = available_memory()
     if avail is not None and need_bytes > MEMORY_SHARE * avail:
-        raise MemoryLimitError(f"{what} needs about {_gib(need_bytes)} of memory, more than this machine can give "
-                               f"({_gib(avail)} available, {MEMORY_SHARE:.0%} of it usable); {fix}")
+        raise MemoryLimitError(
+            f"{what} needs about {_gib(need_bytes)} of memory, more than this machine can give "
+            f"({_gib(avail)} available, {MEMORY_SHARE:.0%} of it usable); {fix}"
+        )

@@ -38,8 +38,9 @@ def next_start(ready: float, w_prev: float, t_prev_v: float, e_v: float, wait: b
     return t
 
 
-def route_times(T: np.ndarray, w: np.ndarray, e: np.ndarray, e0: float, end: int, route: Sequence[int],
-                wait: bool) -> tuple[list[float], float]:
+def route_times(
+    T: np.ndarray, w: np.ndarray, e: np.ndarray, e0: float, end: int, route: Sequence[int], wait: bool
+) -> tuple[list[float], float]:
     """Earliest service starts along ``route`` (visit nodes, depot omitted) and the return time.
 
     Args:

@@ -134,15 +134,19 @@ def _matrix(value: Any) -> np.ndarray:
     """The ``matrix_s`` value checked: square, finite, ≥ 0, zero diagonal (errors name the entry)."""
     rows: Any = value
     if not isinstance(value, np.ndarray) and (
-            not isinstance(value, (list, tuple)) or not all(isinstance(r, (list, tuple, np.ndarray)) for r in value)):
+        not isinstance(value, (list, tuple)) or not all(isinstance(r, (list, tuple, np.ndarray)) for r in value)
+    ):
         raise TravelError("matrix_s", "expected a list of rows of travel seconds, depot first")
     m = len(rows)
     if m < 2:
         raise TravelError("matrix_s", f"expected an (n + 1) × (n + 1) matrix with n >= 1, got {m} row(s)")
     for a, row in enumerate(rows):
         if len(row) != m:
-            raise TravelError(f"matrix_s[{a}]", f"row has {len(row)} entries but the matrix has {m} rows; give a "
-                              "square (n + 1) × (n + 1) matrix, depot first")
+            raise TravelError(
+                f"matrix_s[{a}]",
+                f"row has {len(row)} entries but the matrix has {m} rows; give a "
+                "square (n + 1) × (n + 1) matrix, depot first",
+            )
         for b, x in enumerate(row):
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
                 raise TravelError(f"matrix_s[{a}][{b}]", f"expected a number of seconds, got {x!r}")
@@ -150,13 +154,15 @@ def _matrix(value: Any) -> np.ndarray:
     bad = ~np.isfinite(M) | (M < 0) | (M > MAX_TRAVEL_S)
     if bad.any():
         a, b = (int(v) for v in np.argwhere(bad)[0])
-        raise TravelError(f"matrix_s[{a}][{b}]", f"travel time must be finite seconds from 0 to {MAX_TRAVEL_S:g}, "
-                          f"got {M[a, b]:g}")
+        raise TravelError(
+            f"matrix_s[{a}][{b}]", f"travel time must be finite seconds from 0 to {MAX_TRAVEL_S:g}, got {M[a, b]:g}"
+        )
     d = np.flatnonzero(np.diag(M) != 0)
     if len(d):
         a = int(d[0])
-        raise TravelError(f"matrix_s[{a}][{a}]", f"the diagonal must be 0 (no travel from a node to itself), "
-                          f"got {M[a, a]:g}")
+        raise TravelError(
+            f"matrix_s[{a}][{a}]", f"the diagonal must be 0 (no travel from a node to itself), got {M[a, a]:g}"
+        )
     return M
 
 
@@ -232,11 +238,17 @@ class GraphTravel:
         for k in range(1, len(verts)):
             v = int(verts[k])
             if not np.isfinite(M[0, k]):
-                raise TravelError(f"nodes[{k - 1}].vertex", f"vertex {name[v]!r} cannot be reached from the depot "
-                                  f"vertex {name[self.depot_vertex]!r} along the lanes; add a lane or move the node")
+                raise TravelError(
+                    f"nodes[{k - 1}].vertex",
+                    f"vertex {name[v]!r} cannot be reached from the depot "
+                    f"vertex {name[self.depot_vertex]!r} along the lanes; add a lane or move the node",
+                )
             if not np.isfinite(M[k, 0]):
-                raise TravelError(f"nodes[{k - 1}].vertex", f"the depot vertex {name[self.depot_vertex]!r} cannot "
-                                  f"be reached from vertex {name[v]!r} along the lanes; add a lane or move the node")
+                raise TravelError(
+                    f"nodes[{k - 1}].vertex",
+                    f"the depot vertex {name[self.depot_vertex]!r} cannot "
+                    f"be reached from vertex {name[v]!r} along the lanes; add a lane or move the node",
+                )
         return expand(M)
 
     def describe(self) -> str:
@@ -251,20 +263,29 @@ class GraphTravel:
         off = np.flatnonzero(np.any(np.abs(at - xy) > 1e-6 * (1.0 + np.abs(at)), axis=1))
         if len(off):
             k = int(off[0])
-            raise TravelError(f"nodes[{k}].xy_m", f"{np.asarray(xy[k]).tolist()} is not the position {at[k].tolist()} "
-                              f"of its vertex {g.names[int(self.node_vertex[k])]!r}; omit xy_m (it is filled in) or "
-                              "give the vertex position")
+            raise TravelError(
+                f"nodes[{k}].xy_m",
+                f"{np.asarray(xy[k]).tolist()} is not the position {at[k].tolist()} "
+                f"of its vertex {g.names[int(self.node_vertex[k])]!r}; omit xy_m (it is filled in) or "
+                "give the vertex position",
+            )
         dv = self.depot_vertex
         if np.any(np.abs(g.xy[dv] - depot_xy) > 1e-6 * (1.0 + np.abs(g.xy[dv]))):
-            raise TravelError("depot_xy_m", f"{np.asarray(depot_xy).tolist()} is not the position "
-                              f"{g.xy[dv].tolist()} of the depot vertex {g.names[dv]!r}; omit depot_xy_m (it is "
-                              "filled in) or give the vertex position")
+            raise TravelError(
+                "depot_xy_m",
+                f"{np.asarray(depot_xy).tolist()} is not the position "
+                f"{g.xy[dv].tolist()} of the depot vertex {g.names[dv]!r}; omit depot_xy_m (it is "
+                "filled in) or give the vertex position",
+            )
 
     def route_path(self, route: ArrayLike, speed: float) -> list[int]:
         """The vertex sequence a robot drives for ``route`` (visit nodes, 1-based, depot omitted):
         depot vertex, shortest paths through every node's vertex, back to the depot vertex."""
-        stops = [self.depot_vertex, *(int(self.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)),
-                 self.depot_vertex]
+        stops = [
+            self.depot_vertex,
+            *(int(self.node_vertex[int(v) - 1]) for v in np.asarray(route).reshape(-1)),
+            self.depot_vertex,
+        ]
         return self.graph.path_through(stops, float(speed))
 
     def restrict(self, keep: ArrayLike) -> GraphTravel:

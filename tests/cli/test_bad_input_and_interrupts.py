@@ -47,9 +47,15 @@ def test_bad_options_cli(tmp_path, capsys):
     inst = generate("A", 5, 2, seed=0)
     f = tmp_path / "i.json"
     write_instance(f, inst)
-    for argv in (["solve", str(f), "--bogus"], ["solve", str(f), "--scheme", "xx"],
-                 ["solve", str(f), "--solver", "gurobi"], ["solve", str(f), "--time-limit", "-1"], ["frobnicate"],
-                 ["solve"], ["solve", str(f), "--scenario", "A"]):
+    for argv in (
+        ["solve", str(f), "--bogus"],
+        ["solve", str(f), "--scheme", "xx"],
+        ["solve", str(f), "--solver", "gurobi"],
+        ["solve", str(f), "--time-limit", "-1"],
+        ["frobnicate"],
+        ["solve"],
+        ["solve", str(f), "--scenario", "A"],
+    ):
         code = main(argv)
         out, err = capsys.readouterr()
         lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -147,9 +153,24 @@ def test_ctrl_c_keeps_incumbent(tmp_path, engine, wait, sigint_handled):
         inst = generate("A", 24 if engine == "milp" else 50, 3, seed=2 if engine == "milp" else 12)
     f, out = tmp_path / "big.json", tmp_path / "sol.json"
     write_instance(f, inst)
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", engine,
-                             "--time-limit", "300", "--json", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "solve",
+            str(f),
+            "--solver",
+            engine,
+            "--time-limit",
+            "300",
+            "--json",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(wait)
     proc.send_signal(signal.SIGINT)
     try:
@@ -197,8 +218,7 @@ def test_cli_output_files_survive_a_closed_stdout_and_bad_paths(tmp_path, capsys
     folder is needed) is a one-line exit-2 error before solving; a --plot suffix that cannot be drawn is refused before
     solving."""
     sol, fig = tmp_path / "p.json", tmp_path / "p.png"
-    cmd = (f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} "
-           "| head -1")
+    cmd = f"{sys.executable} -m beamroute solve --scenario A --nodes 8 --seed 3 --json {sol} --plot {fig} | head -1"
     proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=120, check=False)
     assert proc.stdout.startswith("status") and proc.stdout.count("\n") == 1
     assert "Traceback" not in proc.stderr
@@ -221,8 +241,10 @@ def test_cli_unwritable_output_paths_are_bad_input(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")  # a file where a folder is needed
     bad = blocker / "out"
-    for argv in (["generate", "-n", "5", "-o", str(bad / "i.json")],
-                 ["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(bad)]):
+    for argv in (
+        ["generate", "-n", "5", "-o", str(bad / "i.json")],
+        ["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(bad)],
+    ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("error:") and str(blocker) in err and err.count("\n") == 1 and "internal" not in err

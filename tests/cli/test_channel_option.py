@@ -39,13 +39,16 @@ def test_sweep_and_shift_take_a_channel_and_the_paper_keys_stay():
         SimParams(channel="inf-dl:clutter_density=0")
 
 
-@pytest.mark.parametrize("argv", [
-    ["generate", "-n", "5", "--channel", "inf-sl", "-o", "{tmp}/a.json"],
-    ["generate", "-n", "5", "--conflicts", "sinr", "--channel", "inf-sl:size=1", "-o", "{tmp}/a.json"],
-    ["pareto", "{inst}", "--out", "{tmp}/f", "--channel", "nope"],
-    ["simulate", "{inst}", "--out", "{tmp}/s", "--channel", "inf-dh:bs_height_m=2"],
-    ["reproduce", "--runs", "1", "--out", "{tmp}/r", "--channel", "inf-sl:carrier_ghz=500"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["generate", "-n", "5", "--channel", "inf-sl", "-o", "{tmp}/a.json"],
+        ["generate", "-n", "5", "--conflicts", "sinr", "--channel", "inf-sl:size=1", "-o", "{tmp}/a.json"],
+        ["pareto", "{inst}", "--out", "{tmp}/f", "--channel", "nope"],
+        ["simulate", "{inst}", "--out", "{tmp}/s", "--channel", "inf-dh:bs_height_m=2"],
+        ["reproduce", "--runs", "1", "--out", "{tmp}/r", "--channel", "inf-sl:carrier_ghz=500"],
+    ],
+)
 def test_bad_channel_is_one_line_exit_2(tmp_path, capsys, argv):
     inst = tmp_path / "i.json"
     br.write_instance(inst, br.generate("A", 6, 3, seed=1))
@@ -59,13 +62,67 @@ def test_bad_channel_is_one_line_exit_2(tmp_path, capsys, argv):
 def test_commands_run_under_an_inf_channel(tmp_path, capsys):
     inst = tmp_path / "i.json"
     assert main(["generate", "--scenario", "A", "-n", "8", "--seed", "3", "-o", str(inst)]) == 0
-    assert main(["pareto", str(inst), "--out", str(tmp_path / "f"), "--channel", "inf-sl", "--iterations", "100",
-                 "--lambdas", "0.001", "--conflict-sweep", "none"]) == 0
-    assert main(["simulate", str(inst), "--out", str(tmp_path / "s"), "--channel", "inf-dh", "--shift-s", "300",
-                 "--executor", "serial"]) == 0
-    assert main(["reproduce", "--runs", "1", "--sizes", "8", "--scenarios", "A", "--sensitivity-runs", "0",
-                 "--no-figures", "--out", str(tmp_path / "r"), "--channel", "inf-sh", "--executor", "serial",
-                 "--noise-figures", ""]) == 0
+    assert (
+        main(
+            [
+                "pareto",
+                str(inst),
+                "--out",
+                str(tmp_path / "f"),
+                "--channel",
+                "inf-sl",
+                "--iterations",
+                "100",
+                "--lambdas",
+                "0.001",
+                "--conflict-sweep",
+                "none",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "simulate",
+                str(inst),
+                "--out",
+                str(tmp_path / "s"),
+                "--channel",
+                "inf-dh",
+                "--shift-s",
+                "300",
+                "--executor",
+                "serial",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "reproduce",
+                "--runs",
+                "1",
+                "--sizes",
+                "8",
+                "--scenarios",
+                "A",
+                "--sensitivity-runs",
+                "0",
+                "--no-figures",
+                "--out",
+                str(tmp_path / "r"),
+                "--channel",
+                "inf-sh",
+                "--executor",
+                "serial",
+                "--noise-figures",
+                "",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     import csv
 
@@ -73,6 +130,9 @@ def test_commands_run_under_an_inf_channel(tmp_path, capsys):
     assert len(rows) == 2
     for r in rows:  # coordination never lowers the overall rate (equal service times)
         assert float(r["rate_coord_mbps"]) >= float(r["rate_all_mbps"]) - 1e-9
-    doc = json.loads((tmp_path / "r" / "manifest.json").read_text()) if (tmp_path / "r" / "manifest.json").exists() \
+    doc = (
+        json.loads((tmp_path / "r" / "manifest.json").read_text())
+        if (tmp_path / "r" / "manifest.json").exists()
         else None
+    )
     assert doc is None or doc.get("config", {}).get("channel", "inf-sh") == "inf-sh"

@@ -20,8 +20,20 @@ def test_generate_solve_validate(tmp_path, capsys):
     for word in ("status", "optimal", "objective", "bound", "gap", "runtime", "robot", "collisions 0", "Mbps"):
         assert word in out
     data = json.loads(sol_f.read_text())
-    for key in ("format", "scheme", "solver", "status", "objective_s", "bound_s", "gap", "runtime_s", "routes",
-                "collisions", "rate", "instance"):
+    for key in (
+        "format",
+        "scheme",
+        "solver",
+        "status",
+        "objective_s",
+        "bound_s",
+        "gap",
+        "runtime_s",
+        "routes",
+        "collisions",
+        "rate",
+        "instance",
+    ):
         assert key in data
     assert data["format"] == "beamroute.solution/1" and data["status"] == "optimal"
     assert len(data["rate"]["per_node_mbps"]) == 8 and data["collisions"] == []
@@ -49,8 +61,9 @@ def test_solve_scenario_in_one_go(capsys):
 @pytest.mark.slow
 def test_evaluate_json(tmp_path, capsys):
     sol_f = tmp_path / "s.json"
-    assert main(["solve", "--scenario", "B", "--nodes", "6", "--seed", "1", "--solver", "milp",
-                 "--json", str(sol_f)]) == 0
+    assert (
+        main(["solve", "--scenario", "B", "--nodes", "6", "--seed", "1", "--solver", "milp", "--json", str(sol_f)]) == 0
+    )
     capsys.readouterr()
     assert main(["evaluate", str(sol_f), "--json", "--noise-figure-db", "7"]) == 0
     ev = json.loads(capsys.readouterr().out)
@@ -61,8 +74,24 @@ def test_evaluate_json(tmp_path, capsys):
 def test_overrides(tmp_path, capsys):
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 6, 3, seed=2))
-    assert main(["solve", str(f), "--robots", "2", "--conflicts", "none", "--allow-wait", "--solver", "milp",
-                 "--objective", "makespan"]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(f),
+                "--robots",
+                "2",
+                "--conflicts",
+                "none",
+                "--allow-wait",
+                "--solver",
+                "milp",
+                "--objective",
+                "makespan",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert out.count("→") >= 2 and "makespan" in out
 
@@ -74,28 +103,98 @@ def test_generate_general_networks(tmp_path, capsys):
     from beamroute.network import from_positions, hex_grid
 
     f1, f2 = tmp_path / "hex.json", tmp_path / "explicit.json"
-    assert main(["generate", "--scenario", "B", "-n", "30", "-k", "3", "--layout", "hex_grid", "--rings", "2",
-                 "--beams", "8", "--cell-side", "40", "--depot", "10,-5", "--service", "3", "--speed", "2",
-                 "--conflicts", "sinr", "--threshold-db", "6", "--horizon", "900", "--seed", "4", "-o", str(f1)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--scenario",
+                "B",
+                "-n",
+                "30",
+                "-k",
+                "3",
+                "--layout",
+                "hex_grid",
+                "--rings",
+                "2",
+                "--beams",
+                "8",
+                "--cell-side",
+                "40",
+                "--depot",
+                "10,-5",
+                "--service",
+                "3",
+                "--speed",
+                "2",
+                "--conflicts",
+                "sinr",
+                "--threshold-db",
+                "6",
+                "--horizon",
+                "900",
+                "--seed",
+                "4",
+                "-o",
+                str(f1),
+            ]
+        )
+        == 0
+    )
     inst = read_instance(f1)
     net = inst.network
     assert net.n_bs == 19 and net.beams == 8 and net.cell_side == 40.0
     assert inst.depot_xy.tolist() == [10.0, -5.0] and inst.speed == 2.0 and set(inst.service) == {3.0}
     assert inst.conflict_spec == {"model": "sinr", "threshold_db": 6.0}
-    api = generate("B", 30, 3, seed=4, network=hex_grid(2, 40.0, 8), conflicts="sinr", threshold_db=6.0,
-                   service_s=3.0, speed_mps=2.0, depot_xy=(10, -5), window_s=(0, 900), depot_window_s=(0, 900))
+    api = generate(
+        "B",
+        30,
+        3,
+        seed=4,
+        network=hex_grid(2, 40.0, 8),
+        conflicts="sinr",
+        threshold_db=6.0,
+        service_s=3.0,
+        speed_mps=2.0,
+        depot_xy=(10, -5),
+        window_s=(0, 900),
+        depot_window_s=(0, 900),
+    )
     assert instance_to_dict(api) == instance_to_dict(inst)
     bs = [(0.0, 0.0), (86.60254037844386, 0.0), (43.30127018922193, 75.0)]
-    assert main(["generate", "--scenario", "B", "-n", "20", "--bs", ";".join(f"{x},{y}" for x, y in bs),
-                 "--conflicts", "main_lobe", "-o", str(f2)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--scenario",
+                "B",
+                "-n",
+                "20",
+                "--bs",
+                ";".join(f"{x},{y}" for x, y in bs),
+                "--conflicts",
+                "main_lobe",
+                "-o",
+                str(f2),
+            ]
+        )
+        == 0
+    )
     inst2 = read_instance(f2)
     assert inst2.network.n_bs == 3 and inst2.network.layout == "explicit"
-    assert instance_to_dict(inst2) == instance_to_dict(generate("B", 20, 3, seed=0, network=from_positions(bs),
-                                                          conflicts="main_lobe"))
+    assert instance_to_dict(inst2) == instance_to_dict(
+        generate("B", 20, 3, seed=0, network=from_positions(bs), conflicts="main_lobe")
+    )
     capsys.readouterr()
-    for bad, word in ((["--bs", "0,0;1"], "--bs"), (["--depot", "1,2,3"], "--depot"), (["--depot", "nan,1"], "--depot"),
-                      (["--bs", "0,0", "--layout", "hex_grid"], "--bs"), (["--threshold-db", "3"], "--threshold-db"),
-                      (["--beams", "0"], "--beams"), (["--cell-side", "-1"], "--cell-side")):
+    for bad, word in (
+        (["--bs", "0,0;1"], "--bs"),
+        (["--depot", "1,2,3"], "--depot"),
+        (["--depot", "nan,1"], "--depot"),
+        (["--bs", "0,0", "--layout", "hex_grid"], "--bs"),
+        (["--threshold-db", "3"], "--threshold-db"),
+        (["--beams", "0"], "--beams"),
+        (["--cell-side", "-1"], "--cell-side"),
+    ):
         assert main(["generate", "-o", str(tmp_path / "x.json"), *bad]) == 2
         err = capsys.readouterr().err
         assert err.startswith("error:") and word in err and err.count("\n") == 1 and "Traceback" not in err

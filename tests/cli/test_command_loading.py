@@ -18,8 +18,13 @@ HEAVY = ("numpy", "scipy", "numba", "ortools", "highspy", "matplotlib", "plotly"
 
 
 def _modules_after(code: str) -> set[str]:
-    out = subprocess.run([sys.executable, "-c", f"{code}\nimport sys\nprint(' '.join(sys.modules))"],
-                         capture_output=True, text=True, check=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", f"{code}\nimport sys\nprint(' '.join(sys.modules))"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
     return set(out.stdout.split())
 
 
@@ -30,18 +35,24 @@ def test_importing_the_cli_loads_no_heavy_library() -> None:
 
 def test_help_and_version_load_no_heavy_library() -> None:
     for argv in (["--help"], ["--version"]):
-        loaded = _modules_after(f"from beamroute.cli import main\nimport contextlib, io\n"
-                                f"with contextlib.redirect_stdout(io.StringIO()): main({argv!r})")
+        loaded = _modules_after(
+            f"from beamroute.cli import main\nimport contextlib, io\n"
+            f"with contextlib.redirect_stdout(io.StringIO()): main({argv!r})"
+        )
         assert not {m for m in loaded if m.split(".")[0] in HEAVY}, argv
 
 
 @pytest.mark.slow
 def test_a_command_loads_its_own_module_only() -> None:
-    loaded = _modules_after("from beamroute.cli import main\nimport contextlib, io\n"
-                            "with contextlib.redirect_stdout(io.StringIO()): main(['validate', '--help'])")
+    loaded = _modules_after(
+        "from beamroute.cli import main\nimport contextlib, io\n"
+        "with contextlib.redirect_stdout(io.StringIO()): main(['validate', '--help'])"
+    )
     assert "beamroute.cli.verify" in loaded
-    assert not {"beamroute.cli.animate", "beamroute.cli.reproduce", "beamroute.cli.pareto",
-                "beamroute.cli.simulate"} & loaded
+    assert (
+        not {"beamroute.cli.animate", "beamroute.cli.reproduce", "beamroute.cli.pareto", "beamroute.cli.simulate"}
+        & loaded
+    )
     assert not {m for m in loaded if m.split(".")[0] in ("matplotlib", "plotly", "simpy", "ortools")}
 
 
@@ -80,10 +91,10 @@ inst = generate("A", 10, 2, seed=1)
 res = solve(inst, "ca", "heuristic", params={{"iterations": 200}}, seed=0)
 write_solution({str(tmp_path / "plan.json")!r}, inst, res)
 json.dump({{"format": "beamroute.events/1", "events": [{{"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 3.0}}]}},
-          open({str(tmp_path / 'ev.json')!r}, "w"))
+          open({str(tmp_path / "ev.json")!r}, "w"))
 from beamroute.cli import main
-assert main(["replan", {str(tmp_path / 'plan.json')!r}, "--events", {str(tmp_path / 'ev.json')!r}, "-o",
-             {str(tmp_path / 'new.json')!r}, "--solver", "heuristic", "--time-limit", "0.2"]) == 0
+assert main(["replan", {str(tmp_path / "plan.json")!r}, "--events", {str(tmp_path / "ev.json")!r}, "-o",
+             {str(tmp_path / "new.json")!r}, "--solver", "heuristic", "--time-limit", "0.2"]) == 0
 """
     loaded = _modules_after(code)
     assert "beamroute.solvers.lns.search" in loaded  # the heuristic ran

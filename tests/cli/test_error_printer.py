@@ -22,7 +22,8 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 def test_an_argument_field_prints_as_its_flag():
     assert flag_of("random_tasks") == "--random-tasks" and flag_of("bs_xy") == "--bs"
     assert message(FloorOptionError("random_tasks", "must be a whole number >= 1, got 0")) == (
-        "--random-tasks: must be a whole number >= 1, got 0")
+        "--random-tasks: must be a whole number >= 1, got 0"
+    )
     seed = SolveError("must be a whole number, got -1", field="seed")
     assert message(seed) == "--seed: must be a whole number, got -1" and str(seed).startswith("solve: seed must")
     assert message(ArgumentError("serials", "an empty serial number")) == "--serials: an empty serial number"
@@ -36,11 +37,16 @@ def test_a_file_field_prints_as_the_library_renders_it():
     assert message("plain text") == "plain text"
 
 
-@pytest.mark.parametrize(("exc", "code"), [
-    (InstanceError("robots", "bad"), 2), (ReplanError("every robot is down"), 1),
-    (ReplanError("after the shift", bad_input=True), 2), (FieldError("x", "y", kind=ErrorKind.VIOLATION), 1),
-    (ValueError("x"), 2),
-])
+@pytest.mark.parametrize(
+    ("exc", "code"),
+    [
+        (InstanceError("robots", "bad"), 2),
+        (ReplanError("every robot is down"), 1),
+        (ReplanError("after the shift", bad_input=True), 2),
+        (FieldError("x", "y", kind=ErrorKind.VIOLATION), 1),
+        (ValueError("x"), 2),
+    ],
+)
 def test_the_exit_code_follows_the_kind(exc, code):
     assert exit_code(exc) == code
 
@@ -48,8 +54,22 @@ def test_the_exit_code_follows_the_kind(exc, code):
 @pytest.mark.slow
 def test_the_command_line_names_the_flag(tmp_path, capsys):
     out = tmp_path / "x.json"
-    assert main(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--random-tasks", "999", "-k", "1",
-                 "-o", str(out)]) == 2
+    assert (
+        main(
+            [
+                "generate",
+                "--floor",
+                str(EXAMPLES / "floor_rmf.yaml"),
+                "--random-tasks",
+                "999",
+                "-k",
+                "1",
+                "-o",
+                str(out),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: --random-tasks: 999 tasks but only ")
     f = tmp_path / "i.json"

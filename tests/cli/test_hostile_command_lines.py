@@ -29,10 +29,6 @@ CUST NO.  XCOORD.    YCOORD.    DEMAND   READY TIME  DUE DATE   SERVICE TIME
 """
 
 
-
-
-
-
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """An instance file and the solution file of its optimal plan (6 nodes, 2 robots)."""
@@ -126,8 +122,10 @@ def test_solomon_non_ascii_digits_are_not_numbers(tmp_path, capsys):
 
 
 def test_vrplib_integer_too_large_for_a_float_is_bad_input(tmp_path, capsys):
-    text = ("NAME : t\nTYPE : VRPTW\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n"
-            f"1 0 0\n2 {'9' * 400} 1\n3 2 2\nSERVICE_TIME_SECTION\n1 0\n2 5\n3 5\nDEPOT_SECTION\n1\n-1\nEOF\n")
+    text = (
+        "NAME : t\nTYPE : VRPTW\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n"
+        f"1 0 0\n2 {'9' * 400} 1\n3 2 2\nSERVICE_TIME_SECTION\n1 0\n2 5\n3 5\nDEPOT_SECTION\n1\n-1\nEOF\n"
+    )
     path = tmp_path / "t.vrp"
     path.write_text(text)
     code, _, err = run_cli(["solve", str(path), "--input-format", "vrplib", "-k", "1", "-q"], capsys)
@@ -141,22 +139,26 @@ def test_solomon_file_is_read_once(capsys):
     os.write(w, SOLOMON.encode())
     os.close(w)
     try:
-        code, out, _ = run_cli(["solve", f"/proc/self/fd/{r}", "--input-format", "solomon", "-k", "2", "--solver",
-                                "cpsat", "-q"], capsys)
+        code, out, _ = run_cli(
+            ["solve", f"/proc/self/fd/{r}", "--input-format", "solomon", "-k", "2", "--solver", "cpsat", "-q"], capsys
+        )
     finally:
         os.close(r)
     assert code == 0 and "optimal" in out
 
 
 # ------------------------------------------------------------------ instance fields
-@pytest.mark.parametrize("field, edit", [
-    ("conflicts.pairs", lambda d: d.__setitem__("conflicts", {"pairs": [["1", 2]]})),
-    ("conflicts.pairs", lambda d: d.__setitem__("conflicts", {"pairs": [[True, 2]]})),
-    ("nodes[0].xy_m", lambda d: d["nodes"][0].__setitem__("xy_m", ["2.2", 14.3])),
-    ("nodes[0].window_s", lambda d: d["nodes"][0].__setitem__("window_s", [False, 300])),
-    ("depot_xy_m", lambda d: d.__setitem__("depot_xy_m", ["0", "0"])),
-    ("name", lambda d: d.__setitem__("name", ["a"])),
-])
+@pytest.mark.parametrize(
+    "field, edit",
+    [
+        ("conflicts.pairs", lambda d: d.__setitem__("conflicts", {"pairs": [["1", 2]]})),
+        ("conflicts.pairs", lambda d: d.__setitem__("conflicts", {"pairs": [[True, 2]]})),
+        ("nodes[0].xy_m", lambda d: d["nodes"][0].__setitem__("xy_m", ["2.2", 14.3])),
+        ("nodes[0].window_s", lambda d: d["nodes"][0].__setitem__("window_s", [False, 300])),
+        ("depot_xy_m", lambda d: d.__setitem__("depot_xy_m", ["0", "0"])),
+        ("name", lambda d: d.__setitem__("name", ["a"])),
+    ],
+)
 def test_instance_strings_and_booleans_are_not_converted(files, tmp_path, capsys, field, edit):
     """np.array(dtype=float) turned "1" into 1.0 and true into 1.0 without a word."""
     doc = json.loads((files / "inst.json").read_text())

@@ -59,12 +59,18 @@ def files(tmp_path):
 @pytest.fixture
 def no_work(monkeypatch):
     """Make every command's work an error: a refusal must come before it."""
+
     def boom(*a, **k):
         raise AssertionError("the command started working before checking its outputs")
 
-    for mod, name in ((cli_solve, "solve"), (cli_solve, "generate"), (cli_solve, "load_instance"),
-                      (cli_animate, "save_animation"), (cli_animate, "read_solution"),
-                      (cli_reproduce, "run_reproduce")):
+    for mod, name in (
+        (cli_solve, "solve"),
+        (cli_solve, "generate"),
+        (cli_solve, "load_instance"),
+        (cli_animate, "save_animation"),
+        (cli_animate, "read_solution"),
+        (cli_reproduce, "run_reproduce"),
+    ):
         monkeypatch.setattr(mod, name, boom)
 
 
@@ -90,13 +96,16 @@ def _special(tmp_path: Path, kind: str, suffix: str = "") -> Path:
 
 
 def _argvs(i: Path, s: Path, target: Path) -> list[list[str]]:
-    return [["generate", "-n", "5", "-k", "2", "-o", str(target)],
-            ["solve", str(i), "--solver", "cpsat", "--json", str(target)],
-            ["solve", str(i), "--solver", "cpsat", "--plot", str(target)],
-            ["animate", str(s), "-o", str(target), "--duration", "1", "--fps", "2"]]
+    return [
+        ["generate", "-n", "5", "-k", "2", "-o", str(target)],
+        ["solve", str(i), "--solver", "cpsat", "--json", str(target)],
+        ["solve", str(i), "--solver", "cpsat", "--plot", str(target)],
+        ["animate", str(s), "-o", str(target), "--duration", "1", "--fps", "2"],
+    ]
 
 
 # --- refused before any work -------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("kind", ["device", "fifo", "folder"])
 def test_non_regular_outputs_refused_before_work(tmp_path, files, capsys, no_work, kind):
@@ -140,23 +149,27 @@ def test_output_equal_to_input_refused(tmp_path, files, capsys, no_work, monkeyp
     for out in same_inst:
         for argv in (["solve", "inst.json", "--json", out], ["solve", str(link), "--json", out]):
             assert "is the input file" in _one_error(capsys, main(argv))
-    assert "is the input file" in _one_error(capsys, main(["solve", "inst.json", "--params", str(params), "--json",
-                                                           "./knobs.toml"]))
+    assert "is the input file" in _one_error(
+        capsys, main(["solve", "inst.json", "--params", str(params), "--json", "./knobs.toml"])
+    )
     # animate: the solution, the --compare file, and the default name when SOLUTION ends in .gif
     assert "is the input file" in _one_error(capsys, main(["animate", "sol.json", "-o", "./sol.json"]))
     (tmp_path / "b.gif").write_bytes(s.read_bytes())
     assert "is the input file" in _one_error(capsys, main(["animate", "b.gif"]))
-    assert "is the input file" in _one_error(capsys, main(["animate", "sol.json", "--compare", "b.gif", "-o",
-                                                           str(tmp_path / "b.gif")]))
+    assert "is the input file" in _one_error(
+        capsys, main(["animate", "sol.json", "--compare", "b.gif", "-o", str(tmp_path / "b.gif")])
+    )
     assert (i.read_bytes(), s.read_bytes(), params.read_bytes()) == before
 
 
 def test_two_outputs_one_file_and_bad_names_refused(tmp_path, files, capsys, no_work):
     i, s = files
-    assert "same file" in _one_error(capsys, main(["solve", str(i), "--json", str(tmp_path / "x.png"), "--plot",
-                                                   str(tmp_path / "x.png")]))
-    assert "ending in .png, .pdf or .svg" in _one_error(capsys, main(["solve", str(i), "--plot",
-                                                                      str(tmp_path / "x.gif")]))
+    assert "same file" in _one_error(
+        capsys, main(["solve", str(i), "--json", str(tmp_path / "x.png"), "--plot", str(tmp_path / "x.png")])
+    )
+    assert "ending in .png, .pdf or .svg" in _one_error(
+        capsys, main(["solve", str(i), "--plot", str(tmp_path / "x.gif")])
+    )
     assert "ending in .gif or .mp4" in _one_error(capsys, main(["animate", str(s), "-o", "-"]))
     assert "standard output" in _one_error(capsys, main(["solve", str(i), "--plot", "-"]))
     assert "standard output" in _one_error(capsys, main(["reproduce", "--out", "-"]))
@@ -174,6 +187,7 @@ def test_missing_folder_is_created(tmp_path, files, capsys):
 
 
 # --- standard output ----------------------------------------------------------------------------
+
 
 def test_dash_writes_json_to_stdout_and_nothing_else(files, capsys):
     i, s = files
@@ -200,14 +214,19 @@ def test_dash_output_validates(files, tmp_path, capsys):
 
 # --- failures while writing ----------------------------------------------------------------------
 
+
 @pytest.mark.slow
-@pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
-                                   PermissionError(errno.EACCES, "Permission denied")], ids=["ENOSPC", "EACCES"])
+@pytest.mark.parametrize(
+    "error",
+    [OSError(errno.ENOSPC, "No space left on device"), PermissionError(errno.EACCES, "Permission denied")],
+    ids=["ENOSPC", "EACCES"],
+)
 def test_failed_write_leaves_nothing_and_one_line(tmp_path, files, capsys, monkeypatch, error):
     i, s = files
     real_open = open
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, error),
-                        raising=False)
+    monkeypatch.setattr(
+        atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, error), raising=False
+    )
     for k, suffix in enumerate((".json", ".json", ".png", ".gif")):
         folder = tmp_path / f"out{k}"
         folder.mkdir()
@@ -230,17 +249,41 @@ def test_failed_write_leaves_nothing_and_one_line(tmp_path, files, capsys, monke
 def test_failed_task_write_in_reproduce_is_one_line(tmp_path, capsys, monkeypatch):
     real_open = open
     full = OSError(errno.ENOSPC, "No space left on device")
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, full),
-                        raising=False)
+    monkeypatch.setattr(
+        atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 16, full), raising=False
+    )
     out = tmp_path / "rep"
-    code = main(["reproduce", "--out", str(out), "--runs", "1", "--sizes", "3", "--scenarios", "A", "--robots", "2",
-                 "--solver", "cpsat", "--executor", "serial", "--sensitivity-runs", "0", "--no-figures",
-                 "-q", "--noise-figures", ""])
+    code = main(
+        [
+            "reproduce",
+            "--out",
+            str(out),
+            "--runs",
+            "1",
+            "--sizes",
+            "3",
+            "--scenarios",
+            "A",
+            "--robots",
+            "2",
+            "--solver",
+            "cpsat",
+            "--executor",
+            "serial",
+            "--sensitivity-runs",
+            "0",
+            "--no-figures",
+            "-q",
+            "--noise-figures",
+            "",
+        ]
+    )
     assert "No space left on device" in _one_error(capsys, code)
     assert os.listdir(out / "tasks") == []
 
 
 # --- modes under the umask -----------------------------------------------------------------------
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mask", [0o022, 0o077])
@@ -248,8 +291,14 @@ def test_every_output_kind_follows_umask(tmp_path, files, capsys, umask, mask):
     i, s = files
     umask(mask)
     want = 0o666 & ~mask
-    outs = [tmp_path / "g.json", tmp_path / "s.json", tmp_path / "p.png", tmp_path / "p.pdf", tmp_path / "p.svg",
-            tmp_path / "a.gif"]
+    outs = [
+        tmp_path / "g.json",
+        tmp_path / "s.json",
+        tmp_path / "p.png",
+        tmp_path / "p.pdf",
+        tmp_path / "p.svg",
+        tmp_path / "a.gif",
+    ]
     assert main(["generate", "-n", "5", "-k", "2", "-o", str(outs[0])]) == 0
     assert main(["solve", str(i), "--solver", "cpsat", "--json", str(outs[1]), "--plot", str(outs[2])]) == 0
     for p in outs[3:5]:  # the other figure formats, through the same writer as --plot
@@ -268,9 +317,30 @@ def test_every_output_kind_follows_umask(tmp_path, files, capsys, umask, mask):
 def test_reproduce_outputs_follow_umask(tmp_path, capsys, umask, mask):
     umask(mask)
     out = tmp_path / "rep"
-    code = main(["reproduce", "--out", str(out), "--runs", "1", "--sizes", "3", "--scenarios", "A", "--robots", "2",
-                 "--solver", "cpsat", "--executor", "serial", "--sensitivity-runs", "0", "-q",
-                 "--noise-figures", ""])
+    code = main(
+        [
+            "reproduce",
+            "--out",
+            str(out),
+            "--runs",
+            "1",
+            "--sizes",
+            "3",
+            "--scenarios",
+            "A",
+            "--robots",
+            "2",
+            "--solver",
+            "cpsat",
+            "--executor",
+            "serial",
+            "--sensitivity-runs",
+            "0",
+            "-q",
+            "--noise-figures",
+            "",
+        ]
+    )
     assert code == 0, capsys.readouterr()
     written = [p for p in out.rglob("*") if p.is_file()]
     kinds = {p.suffix for p in written}
@@ -280,6 +350,7 @@ def test_reproduce_outputs_follow_umask(tmp_path, capsys, umask, mask):
 
 
 # --- memory --------------------------------------------------------------------------------------
+
 
 def test_evaluate_draws_beyond_memory_refused(files, capsys, monkeypatch):
     i, s = files
@@ -291,7 +362,7 @@ def test_evaluate_draws_beyond_memory_refused(files, capsys, monkeypatch):
     draws = int(2 * avail // evaluation_memory(5, 3, 2, 1)) + 1  # twice all of it (others may free some)
     msg = _one_error(capsys, main(["evaluate", str(s), "--draws", str(draws)]))
     assert f"--draws {draws}" in msg and "GiB" in msg and "available" in msg
-    for huge in ("1000000000", str(10 ** 18)):
+    for huge in ("1000000000", str(10**18)):
         assert "memory" in _one_error(capsys, main(["evaluate", str(s), "--draws", huge]))
     monkeypatch.undo()
     assert main(["evaluate", str(s), "--draws", "8"]) == 0
@@ -304,21 +375,27 @@ def test_evaluation_memory_matches_the_arrays():
 
 
 def test_reproduce_beyond_memory_refused_before_running(tmp_path, capsys, no_work):
-    for argv in (["--runs", str(10 ** 12)], ["--draws", str(10 ** 12)], ["--sizes", "10000", "--workers", "64"],
-                 ["--workers", "100000"]):
+    for argv in (
+        ["--runs", str(10**12)],
+        ["--draws", str(10**12)],
+        ["--sizes", "10000", "--workers", "64"],
+        ["--workers", "100000"],
+    ):
         msg = _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"), *argv]))
         assert "memory" in msg and "available" in msg, msg
     assert not (tmp_path / "r").exists()
-    assert "from 1 to 10000" in _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"),
-                                                         "--sizes", "10001"]))
-    assert "reversal variants" in _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"),
-                                                           "--robots", "20", "--sizes", "20"]))
+    assert "from 1 to 10000" in _one_error(
+        capsys, main(["reproduce", "--out", str(tmp_path / "r"), "--sizes", "10001"])
+    )
+    assert "reversal variants" in _one_error(
+        capsys, main(["reproduce", "--out", str(tmp_path / "r"), "--robots", "20", "--sizes", "20"])
+    )
 
 
 def test_sweep_memory_counts_workers_and_tasks():
     cfg = SweepConfig(runs=10, sizes=(100,), scenarios=("A",), solver="cpsat")
     one, two = sweep_memory(cfg, 1), sweep_memory(cfg, 2)
-    assert two - one == one - 10 * 16 * 2 ** 10  # a second worker adds one more peak task
+    assert two - one == one - 10 * 16 * 2**10  # a second worker adds one more peak task
     assert sweep_memory(cfg, 1000) == sweep_memory(cfg, 10)  # never more workers than tasks
 
 
@@ -326,7 +403,7 @@ def test_gif_beyond_memory_refused_before_drawing(files, tmp_path, capsys, monke
     import beamroute.resources as resources
 
     _, s = files
-    monkeypatch.setattr(resources, "available_memory", lambda: 10 * 2 ** 20)  # a 10 MiB machine
+    monkeypatch.setattr(resources, "available_memory", lambda: 10 * 2**20)  # a 10 MiB machine
     msg = _one_error(capsys, main(["animate", str(s), "-o", str(tmp_path / "a.gif")]))
     assert "frames of" in msg and "available" in msg and "--dpi" in msg
     assert sorted(os.listdir(tmp_path)) == ["inst.json", "sol.json"]
@@ -334,14 +411,25 @@ def test_gif_beyond_memory_refused_before_drawing(files, tmp_path, capsys, monke
 
 # --- numbers at the edge of the options ------------------------------------------------------------
 
-@pytest.mark.parametrize("argv", [
-    ["animate", "SOL", "--duration", "1e308"], ["animate", "SOL", "--hold", "1e308"],
-    ["animate", "SOL", "--hold", "1e6"], ["animate", "SOL", "--fps", "nan"], ["animate", "SOL", "--dpi", "inf"],
-    ["animate", "SOL", "--channel-seed", "-1"], ["evaluate", "SOL", "--channel-seed", "-1"],
-    ["evaluate", "SOL", "--noise-figure-db", "1e308"], ["evaluate", "SOL", "--noise-figure-db", "nan"],
-    ["evaluate", "SOL", "--draws", "0"], ["evaluate", "SOL", "--draws", "-5"],
-    ["solve", "INST", "--channel-seed", "-1"], ["generate", "--seed", "-1"],
-])
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["animate", "SOL", "--duration", "1e308"],
+        ["animate", "SOL", "--hold", "1e308"],
+        ["animate", "SOL", "--hold", "1e6"],
+        ["animate", "SOL", "--fps", "nan"],
+        ["animate", "SOL", "--dpi", "inf"],
+        ["animate", "SOL", "--channel-seed", "-1"],
+        ["evaluate", "SOL", "--channel-seed", "-1"],
+        ["evaluate", "SOL", "--noise-figure-db", "1e308"],
+        ["evaluate", "SOL", "--noise-figure-db", "nan"],
+        ["evaluate", "SOL", "--draws", "0"],
+        ["evaluate", "SOL", "--draws", "-5"],
+        ["solve", "INST", "--channel-seed", "-1"],
+        ["generate", "--seed", "-1"],
+    ],
+)
 def test_edge_numbers_are_one_line_errors(files, tmp_path, capsys, argv):
     i, s = files
     argv = [str(s) if a == "SOL" else str(i) if a == "INST" else a for a in argv]
@@ -351,12 +439,25 @@ def test_edge_numbers_are_one_line_errors(files, tmp_path, capsys, argv):
     assert sorted(os.listdir(tmp_path)) == ["inst.json", "sol.json"]
 
 
-@pytest.mark.parametrize("argv", [
-    ["--noise-figures", "nan"], ["--noise-figures", "5,inf"], ["--noise-figure-db", "inf"],
-    ["--sensitivity-service", "nan"], ["--sensitivity-service", "0"], ["--time-limit", "inf"],
-    ["--service-s", "inf"], ["--seed", "-1"], ["--runs", "0"], ["--draws", "0"], ["--sizes", "0"],
-    ["--sizes", "1e9"], ["--sizes", str(10 ** 30)], ["--robots", str(10 ** 30)],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--noise-figures", "nan"],
+        ["--noise-figures", "5,inf"],
+        ["--noise-figure-db", "inf"],
+        ["--sensitivity-service", "nan"],
+        ["--sensitivity-service", "0"],
+        ["--time-limit", "inf"],
+        ["--service-s", "inf"],
+        ["--seed", "-1"],
+        ["--runs", "0"],
+        ["--draws", "0"],
+        ["--sizes", "0"],
+        ["--sizes", "1e9"],
+        ["--sizes", str(10**30)],
+        ["--robots", str(10**30)],
+    ],
+)
 def test_reproduce_edge_numbers_refused_before_running(tmp_path, capsys, no_work, argv):
     _one_error(capsys, main(["reproduce", "--out", str(tmp_path / "r"), *argv]))
     assert not (tmp_path / "r").exists()

@@ -95,8 +95,22 @@ def test_progress_goes_to_the_terminal_never_to_stdout(tmp_path):
     inst = write_instance(tmp_path / "i.json", generate("B", 60, 3, seed=1))
     master, slave = pty.openpty()
     env = {**os.environ, "PYTHONPATH": str(SRC), "COLUMNS": "150"}
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(inst), "--time-limit", "1.5", "--json",
-                             str(tmp_path / "p.json")], stdout=subprocess.PIPE, stderr=slave, env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "beamroute",
+            "solve",
+            str(inst),
+            "--time-limit",
+            "1.5",
+            "--json",
+            str(tmp_path / "p.json"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        env=env,
+    )
     os.close(slave)
     seen = b""
     while True:
@@ -119,8 +133,13 @@ def test_progress_goes_to_the_terminal_never_to_stdout(tmp_path):
     assert " | best " not in (tmp_path / "p.json").read_text()
     # --quiet: nothing on the terminal but errors
     master, slave = pty.openpty()
-    proc = subprocess.run([sys.executable, "-m", "beamroute", "solve", str(inst), "--time-limit", "0.5", "-q"],
-                          stdout=subprocess.PIPE, stderr=slave, env=env, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "beamroute", "solve", str(inst), "--time-limit", "0.5", "-q"],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        env=env,
+        timeout=120,
+    )
     os.close(slave)
     quiet = b""
     while select.select([master], [], [], 0.1)[0]:

@@ -36,10 +36,33 @@ def test_tie_break_choices_are_the_sweeps():
 
 def test_choices_reach_the_sweep_and_the_logged_command(tmp_path):
     out = tmp_path / "r"
-    code = main(["reproduce", "--runs", "1", "--sizes", "5", "--scenarios", "A", "--solver", "brute",
-                 "--executor", "serial", "--conflicts", "main_lobe", "--tie-break", "solver",
-                 "--sensitivity-runs", "1", "--sensitivity-conflicts", "sinr", "--no-figures", "-q",
-                 "--out", str(out)])
+    code = main(
+        [
+            "reproduce",
+            "--runs",
+            "1",
+            "--sizes",
+            "5",
+            "--scenarios",
+            "A",
+            "--solver",
+            "brute",
+            "--executor",
+            "serial",
+            "--conflicts",
+            "main_lobe",
+            "--tie-break",
+            "solver",
+            "--sensitivity-runs",
+            "1",
+            "--sensitivity-conflicts",
+            "sinr",
+            "--no-figures",
+            "-q",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     (log,) = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     assert log["executor"] == "serial"
@@ -49,8 +72,15 @@ def test_choices_reach_the_sweep_and_the_logged_command(tmp_path):
     assert (out / "results_sinr.csv").exists()
 
 
-@pytest.mark.parametrize("option, value", [("--executor", "threads"), ("--conflicts", "none"),
-                                           ("--tie-break", "random"), ("--sensitivity-conflicts", "none")])
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("--executor", "threads"),
+        ("--conflicts", "none"),
+        ("--tie-break", "random"),
+        ("--sensitivity-conflicts", "none"),
+    ],
+)
 def test_unknown_choice_is_refused(tmp_path, capsys, option, value):
     assert main(["reproduce", option, value, "--out", str(tmp_path / "r")]) == 2
     assert "is not one of" in capsys.readouterr().err

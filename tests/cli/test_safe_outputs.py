@@ -21,15 +21,29 @@ from conftest import one_line_error, run_cli
 LINE = {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0}
 
 
-
-
-
-
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("trust-out")
-    assert main(["generate", "--scenario", "B", "-n", "6", "-k", "3", "--seed", "1", "--horizon", "600",
-                 "-o", str(d / "inst.json")]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--scenario",
+                "B",
+                "-n",
+                "6",
+                "-k",
+                "3",
+                "--seed",
+                "1",
+                "--horizon",
+                "600",
+                "-o",
+                str(d / "inst.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["solve", str(d / "inst.json"), "--solver", "brute", "--json", str(d / "plan.json"), "-q"]) == 0
     two = generate("A", 5, 2, seed=2)
     write_solution(d / "two.json", two, solve(two, "ca", "heuristic", params={"iterations": 50}))
@@ -48,8 +62,10 @@ def test_a_link_planted_by_another_user_in_a_sticky_folder_is_refused(tmp_path, 
     link.symlink_to(victim)
     os.lchown(link, 65534, 65534)  # nobody's link
     assert planted_link(link) == str(link)
-    code, _, err = run_cli(["solve", str(files / "inst.json"), "--solver", "heuristic", "--iterations", "20", "-q",
-                         "--json", str(link)], capsys)
+    code, _, err = run_cli(
+        ["solve", str(files / "inst.json"), "--solver", "heuristic", "--iterations", "20", "-q", "--json", str(link)],
+        capsys,
+    )
     one_line_error(code, err, "symbolic link of another user", "sticky")
     with pytest.raises(PlantedLinkError):
         atomic_write_text(link, "x")
@@ -133,16 +149,20 @@ def test_a_failure_at_order_k_leaves_the_folder_as_it_was(tmp_path, files, capsy
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--header-id", "4294967296"], ["--header-id"]),
-    (["--start", "9999-12-31T23:59:00Z"], ["--start", "9999"]),
-    (["--start", "0001-01-01T00:00:00Z"], []),
-    (["--serials", "a,a,b"], ["'a' is given twice"]),
-    (["--serials", "a,b"], ["3 robot(s) but 2"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--header-id", "4294967296"], ["--header-id"]),
+        (["--start", "9999-12-31T23:59:00Z"], ["--start", "9999"]),
+        (["--start", "0001-01-01T00:00:00Z"], []),
+        (["--serials", "a,a,b"], ["'a' is given twice"]),
+        (["--serials", "a,b"], ["3 robot(s) but 2"]),
+    ],
+)
 def test_export_options_are_range_checked(tmp_path, files, capsys, argv, words):
-    code, _, err = run_cli(["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(tmp_path / "o"),
-                         *argv], capsys)
+    code, _, err = run_cli(
+        ["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(tmp_path / "o"), *argv], capsys
+    )
     if not words:
         assert code == 0, err
         return
@@ -170,13 +190,24 @@ def test_output_paths_are_never_markup(tmp_path, files, capsys, monkeypatch, com
     if command == "export":
         argv = ["export", str(files / "plan.json"), "--format", "vda5050", "-o", str(out)]
     elif command == "solve":
-        argv = ["solve", str(files / "inst.json"), "--solver", "heuristic", "--iterations", "20", "--json",
-                str(out) + ".json"]
+        argv = [
+            "solve",
+            str(files / "inst.json"),
+            "--solver",
+            "heuristic",
+            "--iterations",
+            "20",
+            "--json",
+            str(out) + ".json",
+        ]
     else:
         ev = tmp_path / "[/]ev.json"
         ev.parent.mkdir()
-        ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [LINE]}) if command == "replan"
-                      else json.dumps(LINE) + "\n")
+        ev.write_text(
+            json.dumps({"format": "beamroute.events/1", "events": [LINE]})
+            if command == "replan"
+            else json.dumps(LINE) + "\n"
+        )
         argv = ["replan", str(files / "plan.json"), "--events", str(ev), "-o", str(out) + ".json", "--solver", "brute"]
         if command == "follow":
             argv.append("--follow")
@@ -191,14 +222,25 @@ def test_follow_survives_invalid_utf8_long_lines_and_garbage(tmp_path, files, ca
 
     monkeypatch.setattr(replan_follow, "MAX_LINE_BYTES", 4096)
     ev = tmp_path / "ev.jsonl"
-    lines = [b"\xff\xfe{not utf-8}", b"x" * 10_000, b"[]", b"42", b'{"type": 5}', b'{"at_s": "x", "type": "delay"}',
-             b'{"a": 1, "a": 2}', b"[" * 100 + b"]" * 100, b'{"at_s": 1e400, "type": "delay"}',
-             json.dumps(LINE).encode()]
+    lines = [
+        b"\xff\xfe{not utf-8}",
+        b"x" * 10_000,
+        b"[]",
+        b"42",
+        b'{"type": 5}',
+        b'{"at_s": "x", "type": "delay"}',
+        b'{"a": 1, "a": 2}',
+        b"[" * 100 + b"]" * 100,
+        b'{"at_s": 1e400, "type": "delay"}',
+        json.dumps(LINE).encode(),
+    ]
     ev.write_bytes(b"\n".join(lines) + b"\n")
     out = tmp_path / "live.json"
     t0 = time.perf_counter()
-    code, printed, err = run_cli(["replan", str(files / "plan.json"), "--events", str(ev), "--follow", "-o", str(out),
-                               "--solver", "brute"], capsys)
+    code, printed, err = run_cli(
+        ["replan", str(files / "plan.json"), "--events", str(ev), "--follow", "-o", str(out), "--solver", "brute"],
+        capsys,
+    )
     assert time.perf_counter() - t0 < 60
     assert code == 2
     errors = [ln for ln in err.splitlines() if ln.strip()]
@@ -216,8 +258,9 @@ def test_pareto_checks_out_and_draws_before_the_sweep(tmp_path, files, capsys):
     t0 = time.perf_counter()
     code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(blocker)], capsys)
     one_line_error(code, err, "--out")
-    code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--draws", "1000000000"],
-                        capsys)
+    code, _, err = run_cli(
+        ["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--draws", "1000000000"], capsys
+    )
     one_line_error(code, err, "--draws", "memory")
     assert time.perf_counter() - t0 < 20
     assert not (tmp_path / "f").exists()
@@ -234,8 +277,9 @@ def test_output_folders_keep_modes_of_the_umask(tmp_path, files):
 
 
 def test_pareto_channel_seed_is_range_checked(files, tmp_path, capsys):
-    code, _, err = run_cli(["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--channel-seed", "-1"],
-                        capsys)
+    code, _, err = run_cli(
+        ["pareto", str(files / "inst.json"), "--out", str(tmp_path / "f"), "--channel-seed", "-1"], capsys
+    )
     one_line_error(code, err, "--channel-seed")
 
 
@@ -257,18 +301,23 @@ def test_warnings_on_the_command_line_are_one_line_and_numpy_ones_silent(capsys)
 
 
 # ------------------------------------------------------------------ simulate --arrivals (a CSV reader too)
-@pytest.mark.parametrize("content, words", [
-    ("at_s,vertex\n10,\u00b2\n", ["row 2", "vertex", "whole number"]),
-    ("at_s,x_m,y_m\n10,\u0665,2\n", ["row 2", "x_m"]),
-    ("at_s,x_m,y_m\n10," + "1" * 200_000 + ",2\n", ["line 2"]),
-    ("at_s,x_m\n10,2\n", ["row 2", "y_m"]),
-    (b"at_s,x_m,y_m\n\xff,1,2\n", ["not UTF-8"]),
-])
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        ("at_s,vertex\n10,\u00b2\n", ["row 2", "vertex", "whole number"]),
+        ("at_s,x_m,y_m\n10,\u0665,2\n", ["row 2", "x_m"]),
+        ("at_s,x_m,y_m\n10," + "1" * 200_000 + ",2\n", ["line 2"]),
+        ("at_s,x_m\n10,2\n", ["row 2", "y_m"]),
+        (b"at_s,x_m,y_m\n\xff,1,2\n", ["not UTF-8"]),
+    ],
+)
 def test_arrivals_go_through_the_guarded_entry(tmp_path, files, capsys, content, words):
     f = tmp_path / "arr.csv"
     f.write_bytes(content if isinstance(content, bytes) else content.encode())
-    code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
-                         "--shift-s", "300"], capsys)
+    code, _, err = run_cli(
+        ["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f), "--shift-s", "300"],
+        capsys,
+    )
     one_line_error(code, err, "--arrivals", *words)
     assert "invalid literal" not in err
 
@@ -278,8 +327,19 @@ def test_arrivals_from_a_fifo_or_device_are_refused_without_waiting(tmp_path, fi
     os.mkfifo(fifo)
     for path in (fifo, "/dev/zero"):
         t0 = time.perf_counter()
-        code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals",
-                             str(path), "--shift-s", "300"], capsys)
+        code, _, err = run_cli(
+            [
+                "simulate",
+                str(files / "inst.json"),
+                "--out",
+                str(tmp_path / "o"),
+                "--arrivals",
+                str(path),
+                "--shift-s",
+                "300",
+            ],
+            capsys,
+        )
         one_line_error(code, err, "--arrivals")
         assert time.perf_counter() - t0 < 10
 
@@ -287,6 +347,18 @@ def test_arrivals_from_a_fifo_or_device_are_refused_without_waiting(tmp_path, fi
 def test_arrivals_with_a_bom_are_read(tmp_path, files, capsys):
     f = tmp_path / "arr.csv"
     f.write_bytes(b"\xef\xbb\xbfat_s,x_m,y_m\n10,5,2\n")
-    code, _, err = run_cli(["simulate", str(files / "inst.json"), "--out", str(tmp_path / "o"), "--arrivals", str(f),
-                         "--shift-s", "300", "--no-figures"], capsys)
+    code, _, err = run_cli(
+        [
+            "simulate",
+            str(files / "inst.json"),
+            "--out",
+            str(tmp_path / "o"),
+            "--arrivals",
+            str(f),
+            "--shift-s",
+            "300",
+            "--no-figures",
+        ],
+        capsys,
+    )
     assert code == 0, err

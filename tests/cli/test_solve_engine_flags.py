@@ -81,8 +81,27 @@ def test_auto_must_pick_an_engine_that_takes_the_flag(capsys, inst_file, monkeyp
 
 
 def test_flags_reach_the_engine_params(fake, capsys, inst_file):
-    assert main(["solve", str(inst_file), "--solver", "fake", "--iterations", "7", "--bound-time", "1.5",
-                 "--scheme", "cua", "--seed", "4", "--time-limit", "30"]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(inst_file),
+                "--solver",
+                "fake",
+                "--iterations",
+                "7",
+                "--bound-time",
+                "1.5",
+                "--scheme",
+                "cua",
+                "--seed",
+                "4",
+                "--time-limit",
+                "30",
+            ]
+        )
+        == 0
+    )
     inst, scheme, options, params = fake_engine.CALLS[-1]
     assert params == fake_engine.FakeParams(iterations=7, bound_time=1.5) and scheme == "cua"
     assert options.seed == 4 and options.time_limit == 30 and options.threads == 1
@@ -94,11 +113,14 @@ def test_flags_reach_the_engine_params(fake, capsys, inst_file):
     assert fake_engine.CALLS[-1][3].iterations == 2
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--iterations", "-1"], "iterations must be a whole number >= 0"),
-    (["--bound-time", "inf"], "bound_time (--bound-time) must be a finite number"),
-    (["--iterations", "many"], "--iterations"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--iterations", "-1"], "iterations must be a whole number >= 0"),
+        (["--bound-time", "inf"], "bound_time (--bound-time) must be a finite number"),
+        (["--iterations", "many"], "--iterations"),
+    ],
+)
 def test_bad_knob_values_are_one_line_errors(fake, capsys, inst_file, argv, words):
     assert main(["solve", str(inst_file), "--solver", "fake", *argv]) == 2
     assert words in _one_line_error(capsys)
@@ -110,20 +132,27 @@ def test_params_file_tables_and_flags_override(fake, capsys, inst_file, tmp_path
     toml.write_text("[fake]\niterations = 3\ndepth_first = false\n\n[heuristic]\niterations = 50\n")
     assert main(["solve", str(inst_file), "--solver", "fake", "--scheme", "cua", "--params", str(toml)]) == 0
     assert fake_engine.CALLS[-1][3] == fake_engine.FakeParams(iterations=3, depth_first=False)
-    assert main(["solve", str(inst_file), "--solver", "fake", "--scheme", "cua", "--params", str(toml),
-                 "--iterations", "9"]) == 0
+    assert (
+        main(
+            ["solve", str(inst_file), "--solver", "fake", "--scheme", "cua", "--params", str(toml), "--iterations", "9"]
+        )
+        == 0
+    )
     assert fake_engine.CALLS[-1][3] == fake_engine.FakeParams(iterations=9, depth_first=False)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("[fake]\niteratons = 3\n", "unknown fake parameter 'iteratons'; did you mean 'iterations'?"),
-    ("[heuristic]\nbogus_knob = 1\n", "[heuristic] unknown heuristic parameter 'bogus_knob'"),
-    ("[gurobi]\nthreads = 2\n", "[gurobi] is not an engine"),
-    ("[fake]\niterations = -2\n", "iterations must be a whole number >= 0"),
-    ("[fake]\ndepth_first = 3\n", "depth_first must be true or false"),
-    ("iterations = 3\n", "'iterations' must be a table"),
-    ("[fake\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("[fake]\niteratons = 3\n", "unknown fake parameter 'iteratons'; did you mean 'iterations'?"),
+        ("[heuristic]\nbogus_knob = 1\n", "[heuristic] unknown heuristic parameter 'bogus_knob'"),
+        ("[gurobi]\nthreads = 2\n", "[gurobi] is not an engine"),
+        ("[fake]\niterations = -2\n", "iterations must be a whole number >= 0"),
+        ("[fake]\ndepth_first = 3\n", "depth_first must be true or false"),
+        ("iterations = 3\n", "'iterations' must be a table"),
+        ("[fake\n", "not valid TOML"),
+    ],
+)
 def test_bad_params_files_are_one_line_errors(fake, capsys, inst_file, tmp_path, text, words):
     toml = tmp_path / "p.toml"
     toml.write_text(text)
@@ -156,8 +185,29 @@ def test_a_request_the_engine_cannot_serve_is_a_one_line_error(fake, capsys, tmp
 
 def test_objective_conflicts_and_route_cap_reach_the_solve(fake, capsys, inst_file, tmp_path):
     sol = tmp_path / "s.json"
-    assert main(["solve", str(inst_file), "--solver", "fake", "--objective", "weighted", "--weights", "1,0.5",
-                 "--conflicts", "main_lobe", "--max-route-duration", "250", "--scheme", "cua", "--json", str(sol)]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(inst_file),
+                "--solver",
+                "fake",
+                "--objective",
+                "weighted",
+                "--weights",
+                "1,0.5",
+                "--conflicts",
+                "main_lobe",
+                "--max-route-duration",
+                "250",
+                "--scheme",
+                "cua",
+                "--json",
+                str(sol),
+            ]
+        )
+        == 0
+    )
     inst, scheme, options, _ = fake_engine.CALLS[-1]
     assert options.objective.kind == "weighted" and options.objective.weights == (1.0, 0.5)
     assert inst.conflicts.tolist() == conflict_pairs(inst.network, inst.xy, "main_lobe").tolist()
@@ -174,8 +224,9 @@ def test_objective_conflicts_and_route_cap_reach_the_solve(fake, capsys, inst_fi
 def test_infeasible_instance_exit_1_names_the_cause(fake, capsys, tmp_path):
     from conftest import line_instance
 
-    f = write_instance(tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0),
-                                                             pairs=[(1, 2)]))
+    f = write_instance(
+        tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0), pairs=[(1, 2)])
+    )
     assert main(["solve", str(f), "--solver", "fake"]) == 1
     out = capsys.readouterr().out
     assert "infeasible" in out and "conflict pairs [[1, 2]]" in out
@@ -248,8 +299,9 @@ def test_no_exact_engine_for_the_cause_points_to_explain(fake, capsys, tmp_path,
     from beamroute.solvers.options import SolveError
     from conftest import line_instance
 
-    f = write_instance(tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0),
-                                                             pairs=[(1, 2)]))
+    f = write_instance(
+        tmp_path / "clash.json", line_instance([2.0, 2.0], robots=2, window=(0.0, 100.0), pairs=[(1, 2)])
+    )
 
     def no_auto(*args, **kwargs):
         raise SolveError("solve: no exact engine is available; install ortools or highspy")

@@ -37,12 +37,17 @@ def test_matrix_example_optimum_by_hand(tmp_path):
     assert json.loads(sol.read_text())["routes"][0]["nodes"] == [1, 2, 3]
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda d: d["travel"]["lanes"].pop(3), "instance field 'nodes[0].vertex': the depot vertex 'dock' cannot be "
-     "reached from vertex 'B'"),
-    (lambda d: d["travel"]["lanes"][0].update({"to": "Z"}), "instance field 'travel.lanes[0].to'"),
-    (lambda d: d["nodes"][0].update({"xy_m": [3.0, 3.0]}), "instance field 'nodes[0].xy_m'"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            lambda d: d["travel"]["lanes"].pop(3),
+            "instance field 'nodes[0].vertex': the depot vertex 'dock' cannot be reached from vertex 'B'",
+        ),
+        (lambda d: d["travel"]["lanes"][0].update({"to": "Z"}), "instance field 'travel.lanes[0].to'"),
+        (lambda d: d["nodes"][0].update({"xy_m": [3.0, 3.0]}), "instance field 'nodes[0].xy_m'"),
+    ],
+)
 def test_bad_graph_files_exit_2_with_one_line(tmp_path, capsys, edit, words):
     doc = json.loads((EXAMPLES / "travel_graph.json").read_text())
     edit(doc)

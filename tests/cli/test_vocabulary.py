@@ -55,8 +55,8 @@ def test_solver_has_one_default_everywhere(helps):
     with_solver = {n: t for n, t in helps.items() if "--solver" in _options(t)}
     assert {"solve", "explain", "reproduce", "replan", "simulate", "pareto"} <= set(with_solver)
     for name, text in with_solver.items():
-        block = text[text.index("--solver"):]
-        block = block[:block.index("\n  -", 1)] if "\n  -" in block[1:] else block
+        block = text[text.index("--solver") :]
+        block = block[: block.index("\n  -", 1)] if "\n  -" in block[1:] else block
         assert f"[default: {AUTO}]" in " ".join(block.split()), name
         for engine in registry.ENGINES:  # the choices are the registry's
             assert engine in block, (name, engine)
@@ -82,8 +82,12 @@ def test_input_format_and_output_format_are_two_words(helps):
 
 
 def test_engine_flags_on_every_command_that_runs_an_engine(helps):
-    flags = {f for e in registry.ENGINES.values() for f in
-             (fl.metadata.get("cli") for _, fl in e.params.knobs().values()) if f}
+    flags = {
+        f
+        for e in registry.ENGINES.values()
+        for f in (fl.metadata.get("cli") for _, fl in e.params.knobs().values())
+        if f
+    }
     assert flags
     for name in ("solve", "replan", "simulate", "pareto", "reproduce"):
         assert flags <= _options(helps[name]), name
@@ -100,7 +104,8 @@ def test_auto_of_the_replanning_commands_is_the_anytime_engine():
 
 def test_choices_come_from_the_core_tuples():
     assert _conflict_sweep(",".join(m for m in CONFLICT_MODELS if m != "sinr")) == tuple(
-        (m, None) for m in CONFLICT_MODELS if m != "sinr")
+        (m, None) for m in CONFLICT_MODELS if m != "sinr"
+    )
     with pytest.raises(typer.Exit):
         _conflict_sweep("none_of_these")
 
@@ -197,9 +202,12 @@ def test_reproduce_progress_aliases(tmp_path, capsys, monkeypatch):
     calls = []
     monkeypatch.setattr(cli_reproduce, "run_reproduce", lambda *a, **k: calls.append(k["progress"]) or 0)
     base = ["reproduce", "--runs", "1", "--sizes", "4", "--out", str(tmp_path / "r")]
-    for extra, want, warned in (([], True, []), (["-q"], False, []),
-                                (["--no-progress"], False, ["warning: --no-progress is deprecated; use --quiet"]),
-                                (["--progress"], True, ["warning: --progress is deprecated; use --quiet"])):
+    for extra, want, warned in (
+        ([], True, []),
+        (["-q"], False, []),
+        (["--no-progress"], False, ["warning: --no-progress is deprecated; use --quiet"]),
+        (["--progress"], True, ["warning: --progress is deprecated; use --quiet"]),
+    ):
         assert main([*base, *extra]) == 0
         assert calls[-1] is want and _warnings(capsys.readouterr().err) == warned, extra
 
@@ -218,12 +226,29 @@ def test_replan_auto_gives_the_heuristics_plan(tmp_path, capsys):
     plan = tmp_path / "p.json"
     assert main(["solve", str(inst), "--solver", "heuristic", "--iterations", "50", "--json", str(plan), "-q"]) == 0
     ev = tmp_path / "ev.json"
-    ev.write_text('{"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "delay", "robot": 1, '
-                  '"delay_s": 3.0}]}')
+    ev.write_text(
+        '{"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}'
+    )
     outs = []
     for extra in ([], ["--solver", "heuristic"]):
         out = tmp_path / f"new{len(outs)}.json"
-        assert main(["replan", str(plan), "--events", str(ev), "-o", str(out), "--iterations", "40",
-                     "--time-limit", "30", *extra]) == 0
+        assert (
+            main(
+                [
+                    "replan",
+                    str(plan),
+                    "--events",
+                    str(ev),
+                    "-o",
+                    str(out),
+                    "--iterations",
+                    "40",
+                    "--time-limit",
+                    "30",
+                    *extra,
+                ]
+            )
+            == 0
+        )
         outs.append(re.sub(r'"(runtime_s|build_time_s|runtime)": [0-9.e-]+', "", Path(out).read_text()))
     assert outs[0] == outs[1]

@@ -41,8 +41,24 @@ def _strip(rows):
 def small(tmp_path_factory):
     """`beamroute reproduce --runs 2 --sizes 5,6 --solver brute` on the local process pool."""
     out = tmp_path_factory.mktemp("reproduce")
-    code = main(["reproduce", "--runs", "2", "--sizes", "5,6", "--solver", "brute", "--out", str(out),
-                 "--workers", "2", "--sensitivity-runs", "1", "--no-progress"])
+    code = main(
+        [
+            "reproduce",
+            "--runs",
+            "2",
+            "--sizes",
+            "5,6",
+            "--solver",
+            "brute",
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--sensitivity-runs",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert code == 0
     return out
 
@@ -54,8 +70,18 @@ def test_cli_writes_csv_figures_tables_report(small):
     keys = {(r["scenario"], r["n"], r["run"], r["scheme"]) for r in rows}
     assert len(keys) == len(rows)
     assert all(r["state"] == "done" and r["status"] == "optimal" and r["valid"] == "true" for r in rows)
-    for col in ("objective_s", "bound_s", "gap", "runtime_s", "collisions", "rate_all_mbps", "rate_paired_mbps",
-                "master_seed", "instance_spawn_key", "channel_spawn_key"):
+    for col in (
+        "objective_s",
+        "bound_s",
+        "gap",
+        "runtime_s",
+        "collisions",
+        "rate_all_mbps",
+        "rate_paired_mbps",
+        "master_seed",
+        "instance_spawn_key",
+        "channel_spawn_key",
+    ):
         assert all(r[col] != "" for r in rows), col
     assert len(list((small / "tasks").glob("*.json"))) == 8 + 4  # main sweep + conflict-model sweep
     for stem in ("fig1_system_model", "fig2_routes", "fig3_nodes", "fig4_rates_A", "fig5_rates_B"):
@@ -98,9 +124,10 @@ def test_report_numbers_match_csv(small):
         section = report.split(f"mean total travel time, scenario {scen}")[1]
         line = next(ln for ln in section.splitlines() if ln.startswith("| MP-CUA (ours)"))
         shown = [float(x) for x in re.findall(r"([\d.]+) s", line)]
-        want = [np.mean([r["objective_s"] for r in rows
-                         if r["scenario"] == scen and r["n"] == n and r["scheme"] == "cua"])
-                for n in (5, 6)]
+        want = [
+            np.mean([r["objective_s"] for r in rows if r["scenario"] == scen and r["n"] == n and r["scheme"] == "cua"])
+            for n in (5, 6)
+        ]
         assert shown == pytest.approx(want, abs=1e-4)
         gains = report.split(f"Rate gain of MP-CA over MP-CUA, scenario {scen}")[1]
         for n in (5, 6):
@@ -108,8 +135,10 @@ def test_report_numbers_match_csv(small):
             shown_gain = float(line.split("|")[2].strip().rstrip(" %"))
             per_run = []
             for run in (0, 1):
-                u, a = ([r for r in rows if (r["scenario"], r["n"], r["run"], r["scheme"]) == (scen, n, run, s)][0]
-                        for s in ("cua", "ca"))
+                u, a = (
+                    [r for r in rows if (r["scenario"], r["n"], r["run"], r["scheme"]) == (scen, n, run, s)][0]
+                    for s in ("cua", "ca")
+                )
                 per_run.append(100 * (a["rate_paired_mbps"] / u["rate_paired_mbps"] - 1))
             # the first gain table is the paper's interference model (paired_only), `all` second
             assert shown_gain == pytest.approx(np.mean(per_run), abs=0.006)
@@ -132,14 +161,36 @@ def test_resume_after_deleting_task_files_is_identical(small, tmp_path):
 
 @pytest.mark.slow
 def test_resume_after_sigkill_is_identical(tmp_path):
-    args = ["reproduce", "--runs", "3", "--sizes", "6,7", "--scenarios", "A", "--solver", "brute",
-            "--workers", "2", "--no-figures", "--sensitivity-runs", "0", "--no-progress"]
+    args = [
+        "reproduce",
+        "--runs",
+        "3",
+        "--sizes",
+        "6,7",
+        "--scenarios",
+        "A",
+        "--solver",
+        "brute",
+        "--workers",
+        "2",
+        "--no-figures",
+        "--sensitivity-runs",
+        "0",
+        "--no-progress",
+    ]
     ref = tmp_path / "ref"
-    run_sweep(SweepConfig(runs=3, sizes=(6, 7), scenarios=("A",), solver="brute"), ref, executor="serial",
-              progress=False)
+    run_sweep(
+        SweepConfig(runs=3, sizes=(6, 7), scenarios=("A",), solver="brute"), ref, executor="serial", progress=False
+    )
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-c", "import sys; from beamroute.cli import run; sys.argv[0] = 'beamroute'; run()",
-           *args, "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from beamroute.cli import run; sys.argv[0] = 'beamroute'; run()",
+        *args,
+        "--out",
+        str(out),
+    ]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
@@ -178,8 +229,9 @@ def test_dask_executor_on_a_running_scheduler(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     from beamroute.experiments.runner import DaskExecutor
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
         ex = DaskExecutor(scheduler=cluster.scheduler_address)
         try:
             run_sweep(SweepConfig(**SMALL), tmp_path / "remote", executor=ex, progress=False)

@@ -28,8 +28,10 @@ def test_non_dominated_against_the_definition(pts):
     rate = np.array([p[1] for p in pts], dtype=float)
     keep = non_dominated(travel, rate)
     for a in range(len(pts)):
-        dominated = any((travel[b] <= travel[a] and rate[b] >= rate[a]) and (travel[b] < travel[a] or rate[b] > rate[a])
-                        for b in range(len(pts)))
+        dominated = any(
+            (travel[b] <= travel[a] and rate[b] >= rate[a]) and (travel[b] < travel[a] or rate[b] > rate[a])
+            for b in range(len(pts))
+        )
         duplicate_before = any(travel[b] == travel[a] and rate[b] == rate[a] for b in range(a))
         assert keep[a] == (not dominated and not duplicate_before)
 
@@ -37,8 +39,10 @@ def test_non_dominated_against_the_definition(pts):
 @pytest.fixture(scope="module")
 def front_dir(tmp_path_factory):
     ins = generate("A", 9, 3, seed=5, service_s=30.0)
-    front = pareto(ins, ParetoSettings(iterations=150, rel_lambdas=(0.1, 1.0, 10.0),
-                                       conflict_sweep=(("main_lobe", None),), draws=16))
+    front = pareto(
+        ins,
+        ParetoSettings(iterations=150, rel_lambdas=(0.1, 1.0, 10.0), conflict_sweep=(("main_lobe", None),), draws=16),
+    )
     out = tmp_path_factory.mktemp("pareto")
     write_front(front, out)
     return ins, front, out
@@ -64,8 +68,9 @@ def test_front_is_non_dominated_and_every_plan_validates(front_dir):
         ev = evaluate(ins, sol.plan, channel=front.channel, seed=front.channel_seed)
         assert ev.overall_mbps == pytest.approx(float(r["rate_mbps"]), abs=1e-5)
         # the expected rate: evaluate's own expected_rate on the same seed gives the same interval
-        iv = expected_rate(ins, sol.plan, realisations=front.realisations, channel=front.channel,
-                           seed=front.channel_seed)
+        iv = expected_rate(
+            ins, sol.plan, realisations=front.realisations, channel=front.channel, seed=front.channel_seed
+        )
         assert iv.expected_mbps == pytest.approx(float(r["expected_rate_mbps"]), abs=1e-5)
         assert iv.ci95_mbps == pytest.approx((float(r["ci95_low_mbps"]), float(r["ci95_high_mbps"])), abs=1e-5)
         assert sol.plan.travel_time(ins) == pytest.approx(float(r["travel_time_s"]), abs=1e-5)
@@ -92,8 +97,22 @@ def test_best_rate_at_least_mp_ca_and_mp_cua_is_the_least_travel(front_dir):
 def test_cli_pareto_writes_the_front(tmp_path, capsys):
     inst = tmp_path / "i.json"
     write_instance(inst, generate("A", 7, 3, seed=1, service_s=30.0))
-    code = main(["pareto", str(inst), "--out", str(tmp_path / "f"), "--iterations", "60",
-                 "--lambdas", "0.0005,0.005", "--conflict-sweep", "none", "--draws", "8"])
+    code = main(
+        [
+            "pareto",
+            str(inst),
+            "--out",
+            str(tmp_path / "f"),
+            "--iterations",
+            "60",
+            "--lambdas",
+            "0.0005,0.005",
+            "--conflict-sweep",
+            "none",
+            "--draws",
+            "8",
+        ]
+    )
     assert code == 0
     assert (tmp_path / "f" / "front.csv").exists() and "front of" in capsys.readouterr().out
     assert len(list((tmp_path / "f" / "plans").glob("*.json"))) >= 4
@@ -101,21 +120,40 @@ def test_cli_pareto_writes_the_front(tmp_path, capsys):
     for r in rows:  # scored on 30 realisations by default: a real interval around the mean
         assert float(r["ci95_low_mbps"]) < float(r["expected_rate_mbps"]) < float(r["ci95_high_mbps"])
     assert float(next(r for r in rows if r["label"] == "MP-CUA")["expected_gain_pct"]) == 0.0
-    code = main(["pareto", str(inst), "--out", str(tmp_path / "g"), "--iterations", "60", "--lambdas", "0.005",
-                 "--conflict-sweep", "none", "--draws", "8", "--realisations", "0"])
+    code = main(
+        [
+            "pareto",
+            str(inst),
+            "--out",
+            str(tmp_path / "g"),
+            "--iterations",
+            "60",
+            "--lambdas",
+            "0.005",
+            "--conflict-sweep",
+            "none",
+            "--draws",
+            "8",
+            "--realisations",
+            "0",
+        ]
+    )
     assert code == 0 and "one channel draw" in capsys.readouterr().out
     rows = list(csv.DictReader((tmp_path / "g" / "front.csv").open()))
     assert rows and all(r["expected_rate_mbps"] == "" for r in rows)  # the one draw only, as before
 
 
-@pytest.mark.parametrize("args, field", [
-    (["--lambdas", "a,b"], "--lambdas"),
-    (["--lambdas", "-1"], "--lambdas"),
-    (["--lambdas", "1,1e308"], "--lambdas"),  # λ·Mbit overflowed every engine
-    (["--conflict-sweep", "sinr:x"], "--conflict-sweep"),
-    (["--conflict-sweep", "bogus"], "--conflict-sweep"),
-    (["--realisations", "-1"], "--realisations"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--lambdas", "a,b"], "--lambdas"),
+        (["--lambdas", "-1"], "--lambdas"),
+        (["--lambdas", "1,1e308"], "--lambdas"),  # λ·Mbit overflowed every engine
+        (["--conflict-sweep", "sinr:x"], "--conflict-sweep"),
+        (["--conflict-sweep", "bogus"], "--conflict-sweep"),
+        (["--realisations", "-1"], "--realisations"),
+    ],
+)
 def test_cli_pareto_bad_input_is_one_line(tmp_path, capsys, args, field):
     inst = tmp_path / "i.json"
     write_instance(inst, generate("A", 5, 2, seed=1))
@@ -128,16 +166,56 @@ def test_mean_fronts_average_each_key_over_the_runs():
     from beamroute.experiments.pareto_sweep import mean_fronts, pareto_section
 
     rows = [
-        {"scenario": "A", "n": 8, "run": 0, "key": "MP-CUA", "extra_travel_pct": 0.0, "rate_gain_pct": 0.0,
-         "on_front": 1, "cua_collides": ""},
-        {"scenario": "A", "n": 8, "run": 0, "key": "λ0×1", "extra_travel_pct": 4.0, "rate_gain_pct": 10.0,
-         "on_front": 1, "cua_collides": ""},
-        {"scenario": "A", "n": 8, "run": 1, "key": "MP-CUA", "extra_travel_pct": 0.0, "rate_gain_pct": 0.0,
-         "on_front": 1, "cua_collides": ""},
-        {"scenario": "A", "n": 8, "run": 1, "key": "λ0×1", "extra_travel_pct": 8.0, "rate_gain_pct": 2.0,
-         "on_front": 0, "cua_collides": ""},
-        {"scenario": "A", "n": 8, "run": 1, "key": "MP-CA main_lobe", "extra_travel_pct": 9.0,
-         "rate_gain_pct": 1.0, "on_front": 0, "cua_collides": 1},
+        {
+            "scenario": "A",
+            "n": 8,
+            "run": 0,
+            "key": "MP-CUA",
+            "extra_travel_pct": 0.0,
+            "rate_gain_pct": 0.0,
+            "on_front": 1,
+            "cua_collides": "",
+        },
+        {
+            "scenario": "A",
+            "n": 8,
+            "run": 0,
+            "key": "λ0×1",
+            "extra_travel_pct": 4.0,
+            "rate_gain_pct": 10.0,
+            "on_front": 1,
+            "cua_collides": "",
+        },
+        {
+            "scenario": "A",
+            "n": 8,
+            "run": 1,
+            "key": "MP-CUA",
+            "extra_travel_pct": 0.0,
+            "rate_gain_pct": 0.0,
+            "on_front": 1,
+            "cua_collides": "",
+        },
+        {
+            "scenario": "A",
+            "n": 8,
+            "run": 1,
+            "key": "λ0×1",
+            "extra_travel_pct": 8.0,
+            "rate_gain_pct": 2.0,
+            "on_front": 0,
+            "cua_collides": "",
+        },
+        {
+            "scenario": "A",
+            "n": 8,
+            "run": 1,
+            "key": "MP-CA main_lobe",
+            "extra_travel_pct": 9.0,
+            "rate_gain_pct": 1.0,
+            "on_front": 0,
+            "cua_collides": 1,
+        },
     ]
     pts = {p.key: p for p in mean_fronts(rows)[("A", 8)]}
     assert (pts["λ0×1"].extra_travel_pct, pts["λ0×1"].rate_gain_pct, pts["λ0×1"].runs) == (6.0, 6.0, 2)
@@ -150,9 +228,33 @@ def test_mean_fronts_average_each_key_over_the_runs():
 
 @pytest.mark.slow
 def test_reproduce_pareto_writes_the_table_and_the_section(tmp_path):
-    code = main(["reproduce", "--runs", "1", "--sizes", "6", "--scenarios", "A", "--out", str(tmp_path),
-                 "--workers", "1", "--sensitivity-runs", "0", "--no-progress", "--noise-figures", "",
-                 "--pareto", "--pareto-runs", "1", "--pareto-iterations", "30", "--service-s", "30"])
+    code = main(
+        [
+            "reproduce",
+            "--runs",
+            "1",
+            "--sizes",
+            "6",
+            "--scenarios",
+            "A",
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+            "--sensitivity-runs",
+            "0",
+            "--no-progress",
+            "--noise-figures",
+            "",
+            "--pareto",
+            "--pareto-runs",
+            "1",
+            "--pareto-iterations",
+            "30",
+            "--service-s",
+            "30",
+        ]
+    )
     assert code == 0
     rows = list(csv.DictReader((tmp_path / "pareto.csv").open()))
     assert {r["key"] for r in rows} >= {"MP-CUA", "MP-CA", "λ0×1", "MP-CA main_lobe", "MP-CA cross_cell"}

@@ -19,8 +19,17 @@ from beamroute.plan import Plan
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
-    cfg = SweepConfig(runs=3, sizes=(8,), scenarios=("A",), robots=3, master_seed=7, solver="cpsat", draws=16,
-                      service_s=30.0, noise_figures_db=()).resolved()
+    cfg = SweepConfig(
+        runs=3,
+        sizes=(8,),
+        scenarios=("A",),
+        robots=3,
+        master_seed=7,
+        solver="cpsat",
+        draws=16,
+        service_s=30.0,
+        noise_figures_db=(),
+    ).resolved()
     out = tmp_path_factory.mktemp("sweep")
     run_sweep(cfg, out, executor="serial", progress=False)
     rows = read_csv(out / "results.csv")
@@ -74,4 +83,3 @@ def test_engine_tie_section_and_whisker_reading(data):
     w = whisker_reading(data, "A")
     base = PAPER["A"]["min_increase_mbps"] / (PAPER["A"]["gain_min"] / 100)
     assert f"{base:.1f} Mbps" in w and "686.6" in w and "paired_only" in w
-

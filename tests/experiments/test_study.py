@@ -28,23 +28,26 @@ def test_the_example_studies_load():
     assert regime.config.channel == "paper" and regime.config.noise_figures_db == (7.3,)
 
 
-@pytest.mark.parametrize(("data", "words"), [
-    ({"studdy": {}}, ["unknown section [studdy]"]),
-    ({"network": {"beam": 8}}, ["[network]", "'beam'"]),
-    ({"network": {"beams": "eight"}}, ["[network] beams", "whole number"]),
-    ({"network": {"beams": 0}}, ["[network] beams"]),
-    ({"network": {"layout": "ring"}}, ["[network] layout", "three_cell"]),
-    ({"study": {"runs": 0}}, ["[study] runs", ">= 1"]),
-    ({"study": {"sizes": 12}}, ["[study] sizes", "list"]),
-    ({"study": {"realisations": 1}}, ["[study] realisations"]),
-    ({"channel": {"model": "inf-q"}}, ["[channel]", "inf-q"]),
-    ({"channel": {"model": "inf-dh", "clutter_density": 3}}, ["[channel]", "clutter_density"]),
-    ({"channel": {"model": "inf-dh", "cluter": 1}}, ["[channel]", "cluter"]),
-    ({"conflicts": {"model": "nearby"}}, ["[conflicts] model", "nearby"]),
-    ({"solver": {"time_limit": -1}}, ["[solver] time_limit"]),
-    ({"regime": {"service_s": [5, 30]}}, ["[study] realisations", "regime"]),
-    ({"study": {"realisations": 4}, "regime": {"service_s": [0]}}, ["[regime] service_s", "positive"]),
-])
+@pytest.mark.parametrize(
+    ("data", "words"),
+    [
+        ({"studdy": {}}, ["unknown section [studdy]"]),
+        ({"network": {"beam": 8}}, ["[network]", "'beam'"]),
+        ({"network": {"beams": "eight"}}, ["[network] beams", "whole number"]),
+        ({"network": {"beams": 0}}, ["[network] beams"]),
+        ({"network": {"layout": "ring"}}, ["[network] layout", "three_cell"]),
+        ({"study": {"runs": 0}}, ["[study] runs", ">= 1"]),
+        ({"study": {"sizes": 12}}, ["[study] sizes", "list"]),
+        ({"study": {"realisations": 1}}, ["[study] realisations"]),
+        ({"channel": {"model": "inf-q"}}, ["[channel]", "inf-q"]),
+        ({"channel": {"model": "inf-dh", "clutter_density": 3}}, ["[channel]", "clutter_density"]),
+        ({"channel": {"model": "inf-dh", "cluter": 1}}, ["[channel]", "cluter"]),
+        ({"conflicts": {"model": "nearby"}}, ["[conflicts] model", "nearby"]),
+        ({"solver": {"time_limit": -1}}, ["[solver] time_limit"]),
+        ({"regime": {"service_s": [5, 30]}}, ["[study] realisations", "regime"]),
+        ({"study": {"realisations": 4}, "regime": {"service_s": [0]}}, ["[regime] service_s", "positive"]),
+    ],
+)
 def test_a_bad_study_names_its_key(data, words):
     with pytest.raises(StudyError) as err:
         study_from_dict(data, "s.toml")
@@ -73,15 +76,31 @@ def test_mean_ci_is_the_student_t_interval():
 
 @pytest.mark.slow
 def test_expected_rates_are_independent_realisations_and_the_ceiling_bounds_every_plan():
-    cfg = SweepConfig(runs=1, sizes=(6,), scenarios=("A",), solver="brute", realisations=6, draws=4,
-                      noise_figures_db=(7.3,), service_s=30.0, rate_aware=(1.0,), rate_aware_iterations=30)
+    cfg = SweepConfig(
+        runs=1,
+        sizes=(6,),
+        scenarios=("A",),
+        solver="brute",
+        realisations=6,
+        draws=4,
+        noise_figures_db=(7.3,),
+        service_s=30.0,
+        rate_aware=(1.0,),
+        rate_aware_iterations=30,
+    )
     task = Task("A", 6, 0, cfg)
     rec = run_task(task)
     assert rec["state"] == "done", rec.get("error")
     inst = build_instance(task)
     cua = Plan.from_routes(inst, rec["schemes"]["cua"]["routes"])
-    ri = expected_rate(inst, cua, realisations=6, channel=ChannelParams(draws=4, noise_figure_db=7.3),
-                       seed=realisation_seed(0 + cfg.master_seed, "A", 6, 0), interference="all")
+    ri = expected_rate(
+        inst,
+        cua,
+        realisations=6,
+        channel=ChannelParams(draws=4, noise_figure_db=7.3),
+        seed=realisation_seed(0 + cfg.master_seed, "A", 6, 0),
+        interference="all",
+    )
     block = rec["expected"]["7.3"]
     assert block["cua"]["mbps"] == pytest.approx(ri.expected_mbps, rel=1e-12)
     low, high = block["cua"]["ci95"]
@@ -122,14 +141,32 @@ def test_reproduce_study_records_its_settings(tmp_path, capsys):
     study = tmp_path / "factory.toml"
     study.write_text(STUDY)
     out = tmp_path / "out"
-    code, _, err = run_cli(["reproduce", "--study", str(study), "--out", str(out), "--executor", "serial",
-                            "--sensitivity-runs", "0", "--no-progress"], capsys)
+    code, _, err = run_cli(
+        [
+            "reproduce",
+            "--study",
+            str(study),
+            "--out",
+            str(out),
+            "--executor",
+            "serial",
+            "--sensitivity-runs",
+            "0",
+            "--no-progress",
+        ],
+        capsys,
+    )
     assert code == 0, err
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert len(rows) == 4
     for r in rows:
-        assert (r["beams"], r["cell_side_m"], r["channel"], r["layout"], r["realisations"]) == \
-            ("8", "30.0", "inf-dh", "three_cell", "3")
+        assert (r["beams"], r["cell_side_m"], r["channel"], r["layout"], r["realisations"]) == (
+            "8",
+            "30.0",
+            "inf-dh",
+            "three_cell",
+            "3",
+        )
         assert float(r["ci95_low_mbps"]) < float(r["expected_mbps"]) < float(r["ci95_high_mbps"])
     service30 = list(csv.DictReader(open(out / "results_regime_service30s.csv")))
     assert {r["service_s"] for r in service30} == {"30.0"}
@@ -142,17 +179,26 @@ def test_reproduce_study_records_its_settings(tmp_path, capsys):
 def test_reproduce_study_errors_are_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("[network]\nbeams = 'x'\n")
-    one_line_error(*run_cli(["reproduce", "--study", str(bad), "--out", str(tmp_path / "o")], capsys)[::2],
-                   "bad.toml: [network] beams")
+    one_line_error(
+        *run_cli(["reproduce", "--study", str(bad), "--out", str(tmp_path / "o")], capsys)[::2],
+        "bad.toml: [network] beams",
+    )
     good = tmp_path / "good.toml"
     good.write_text("[study]\nruns = 1\n")
-    one_line_error(*run_cli(["reproduce", "--study", str(good), "--runs", "3", "--out", str(tmp_path / "o")],
-                            capsys)[::2], "--runs", "[study] runs")
-    one_line_error(*run_cli(["reproduce", "--study", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o")],
-                            capsys)[::2], "none.toml")
+    one_line_error(
+        *run_cli(["reproduce", "--study", str(good), "--runs", "3", "--out", str(tmp_path / "o")], capsys)[::2],
+        "--runs",
+        "[study] runs",
+    )
+    one_line_error(
+        *run_cli(["reproduce", "--study", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o")], capsys)[::2],
+        "none.toml",
+    )
     (tmp_path / "broken.toml").write_text("[study\n")
-    one_line_error(*run_cli(["reproduce", "--study", str(tmp_path / "broken.toml"), "--out", str(tmp_path / "o")],
-                            capsys)[::2], "not valid TOML")
+    one_line_error(
+        *run_cli(["reproduce", "--study", str(tmp_path / "broken.toml"), "--out", str(tmp_path / "o")], capsys)[::2],
+        "not valid TOML",
+    )
     assert not (tmp_path / "o").exists()
 
 
@@ -182,5 +228,8 @@ def test_the_sweep_holds_solve_options_and_engine_params():
 def test_reproduce_study_with_an_unknown_engine_names_the_key(tmp_path, capsys):
     bad = tmp_path / "engine.toml"
     bad.write_text('[solver]\nname = "gurobi"\n')
-    one_line_error(*run_cli(["reproduce", "--study", str(bad), "--out", str(tmp_path / "o")], capsys)[::2],
-                   "engine.toml: [solver] name", "gurobi")
+    one_line_error(
+        *run_cli(["reproduce", "--study", str(bad), "--out", str(tmp_path / "o")], capsys)[::2],
+        "engine.toml: [solver] name",
+        "gurobi",
+    )

@@ -76,14 +76,42 @@ def broker(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Broker]:
     b.stop()
 
 
-def start_sim(tmp: Path, broker: Broker, serials: list[str], instance: Path, speedup: float, *extra: str,
-              manufacturer: str = "M", url: str | None = None) -> tuple[subprocess.Popen, Path]:
+def start_sim(
+    tmp: Path,
+    broker: Broker,
+    serials: list[str],
+    instance: Path,
+    speedup: float,
+    *extra: str,
+    manufacturer: str = "M",
+    url: str | None = None,
+) -> tuple[subprocess.Popen, Path]:
     log = tmp / f"sim-{time.time_ns()}.jsonl"
-    args = [sys.executable, "-m", "beamroute", "fleet-sim", "--mqtt", url or broker.url, "--manufacturer", manufacturer,
-            "--serials", ",".join(serials), "--instance", str(instance), "--speedup", str(speedup),
-            "--log", str(log), *extra]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=open(tmp / "sim.err", "ab"),  # noqa: SIM115
-                            start_new_session=True)
+    args = [
+        sys.executable,
+        "-m",
+        "beamroute",
+        "fleet-sim",
+        "--mqtt",
+        url or broker.url,
+        "--manufacturer",
+        manufacturer,
+        "--serials",
+        ",".join(serials),
+        "--instance",
+        str(instance),
+        "--speedup",
+        str(speedup),
+        "--log",
+        str(log),
+        *extra,
+    ]
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=open(tmp / "sim.err", "ab"),  # noqa: SIM115
+        start_new_session=True,
+    )
     return proc, log
 
 

@@ -58,8 +58,16 @@ def test_smoke_virtual_fleet_serves_an_order(broker: Broker, tmp_path: Path):
 
 
 def _post_live(client, inst: dict, serials: list[str], limit: float = 1.0) -> str:
-    r = client.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "heuristic", "time_limit_s": limit,
-                                       "fleet": {"manufacturer": "M", "serials": serials}})
+    r = client.post(
+        "/v1/plans",
+        json={
+            "instance": inst,
+            "scheme": "ca",
+            "solver": "heuristic",
+            "time_limit_s": limit,
+            "fleet": {"manufacturer": "M", "serials": serials},
+        },
+    )
     assert r.status_code == 202, r.text
     return r.json()["id"]
 
@@ -117,8 +125,14 @@ def test_garbage_broker_restart_and_a_silent_vehicle(broker: Broker, tmp_path: P
             deadline = time.monotonic() + 30
             while c.get(f"/v1/plans/{plan_id}").json().get("fleet_state") is None and time.monotonic() < deadline:
                 time.sleep(0.1)
-            evil = [b"\x00garbage", b"{", b"[]", json.dumps({"headerId": -1}).encode(),
-                    json.dumps({"connectionState": "OFFLINE"}).encode(), b"{" * 50_000]
+            evil = [
+                b"\x00garbage",
+                b"{",
+                b"[]",
+                json.dumps({"headerId": -1}).encode(),
+                json.dumps({"connectionState": "OFFLINE"}).encode(),
+                b"{" * 50_000,
+            ]
             for payload in evil:
                 for name in ("state", "connection", "factsheet"):
                     rec.bus.publish(f"uagv/v2/M/a/{name}", payload.decode("latin-1"), qos=1)
@@ -181,8 +195,9 @@ def test_virtual_vehicle_takes_updates_and_cancel_order(broker: Broker, tmp_path
     from beamroute.formats.export.vda5050 import vda5050_orders
 
     instance = read_instance(path)
-    full = vda5050_orders(instance, br.solve(instance, "ca", "heuristic", time_limit=0.5).plan, manufacturer="M",
-                          serials=["a"])[0]
+    full = vda5050_orders(
+        instance, br.solve(instance, "ca", "heuristic", time_limit=0.5).plan, manufacturer="M", serials=["a"]
+    )[0]
     sim = FleetSim(parse_broker(broker.url), "M", ["a"], instance, speedup=50.0)
     th = threading.Thread(target=sim.run, args=(30.0,), daemon=True)
     th.start()
@@ -193,8 +208,11 @@ def test_virtual_vehicle_takes_updates_and_cancel_order(broker: Broker, tmp_path
 
     def send(first: int, released: int, update: int, order_id: str = full["orderId"]) -> None:
         nodes, edges = wire_nodes(full, first, released)
-        rec.bus.publish("uagv/v2/M/a/order", {**full, "orderId": order_id, "orderUpdateId": update, "nodes": nodes,
-                                              "edges": edges}, qos=1)
+        rec.bus.publish(
+            "uagv/v2/M/a/order",
+            {**full, "orderId": order_id, "orderUpdateId": update, "nodes": nodes, "edges": edges},
+            qos=1,
+        )
 
     def wait(cond, s: float = 10.0) -> None:  # noqa: ANN001
         deadline = time.monotonic() + s
@@ -209,10 +227,18 @@ def test_virtual_vehicle_takes_updates_and_cancel_order(broker: Broker, tmp_path
     assert v.update_id == 0
     send(1, 2, 2)
     wait(lambda: v.at == 2 and v.serving is None and not v.driving)
-    rec.bus.publish("uagv/v2/M/a/instantActions", {
-        "headerId": 0, "timestamp": "2026-01-01T00:00:00.00Z", "version": "2.1.0", "manufacturer": "M",
-        "serialNumber": "a", "actions": [{"actionType": "cancelOrder", "actionId": "c1", "blockingType": "HARD"}]},
-        qos=1)
+    rec.bus.publish(
+        "uagv/v2/M/a/instantActions",
+        {
+            "headerId": 0,
+            "timestamp": "2026-01-01T00:00:00.00Z",
+            "version": "2.1.0",
+            "manufacturer": "M",
+            "serialNumber": "a",
+            "actions": [{"actionType": "cancelOrder", "actionId": "c1", "blockingType": "HARD"}],
+        },
+        qos=1,
+    )
     wait(lambda: v.actions.get("c1", {}).get("actionStatus") == "FINISHED")
     send(2, len(full["nodes"]) - 1, 0, order_id="second")
     wait(lambda: v.order_id == "second" and v.at == len(v.nodes) - 1 and not v.driving and v.serving is None)

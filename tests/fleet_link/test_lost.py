@@ -78,8 +78,13 @@ def _cancel_then_new_order(wire: list, serial: str) -> None:
     from ``orderUpdateId`` 0 (every message already passed its official schema)."""
     msgs = sorted((w, t.split("/")[-1], json.loads(p)) for w, t, p in wire if f"/M/{serial}/" in t)
     orders = [(w, d) for w, name, d in msgs if name == "order"]
-    cancels = [(w, a["actionId"]) for w, name, d in msgs if name == "instantActions"
-               for a in d["actions"] if a["actionType"] == "cancelOrder"]
+    cancels = [
+        (w, a["actionId"])
+        for w, name, d in msgs
+        if name == "instantActions"
+        for a in d["actions"]
+        if a["actionType"] == "cancelOrder"
+    ]
     done: dict[str, float] = {}
     for w, name, d in msgs:
         if name == "state":

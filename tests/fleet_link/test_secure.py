@@ -51,19 +51,58 @@ def _certificates(tmp: Path) -> Path:
     def run(*args: str) -> None:
         subprocess.run([OPENSSL, *args], cwd=tmp, check=True, capture_output=True)
 
-    (tmp / "ca.ext").write_text("basicConstraints=critical,CA:TRUE\nkeyUsage=critical,keyCertSign,cRLSign\n"
-                                "subjectKeyIdentifier=hash\n")
-    (tmp / "server.ext").write_text("basicConstraints=critical,CA:FALSE\nkeyUsage=critical,digitalSignature,"
-                                    "keyEncipherment\nextendedKeyUsage=serverAuth\nsubjectAltName=IP:127.0.0.1\n"
-                                    "subjectKeyIdentifier=hash\nauthorityKeyIdentifier=keyid\n")
-    run("req", "-new", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.csr",
-        "-subj", "/CN=beamroute test CA")
-    run("x509", "-req", "-in", "ca.csr", "-signkey", "ca.key", "-out", "ca.crt", "-days", "2",
-        "-extfile", "ca.ext")
-    run("req", "-new", "-newkey", "rsa:2048", "-nodes", "-keyout", "server.key", "-out", "server.csr",
-        "-subj", "/CN=127.0.0.1")
-    run("x509", "-req", "-in", "server.csr", "-CA", "ca.crt", "-CAkey", "ca.key", "-CAcreateserial",
-        "-out", "server.crt", "-days", "2", "-extfile", "server.ext")
+    (tmp / "ca.ext").write_text(
+        "basicConstraints=critical,CA:TRUE\nkeyUsage=critical,keyCertSign,cRLSign\nsubjectKeyIdentifier=hash\n"
+    )
+    (tmp / "server.ext").write_text(
+        "basicConstraints=critical,CA:FALSE\nkeyUsage=critical,digitalSignature,"
+        "keyEncipherment\nextendedKeyUsage=serverAuth\nsubjectAltName=IP:127.0.0.1\n"
+        "subjectKeyIdentifier=hash\nauthorityKeyIdentifier=keyid\n"
+    )
+    run(
+        "req",
+        "-new",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "ca.key",
+        "-out",
+        "ca.csr",
+        "-subj",
+        "/CN=beamroute test CA",
+    )
+    run("x509", "-req", "-in", "ca.csr", "-signkey", "ca.key", "-out", "ca.crt", "-days", "2", "-extfile", "ca.ext")
+    run(
+        "req",
+        "-new",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "server.key",
+        "-out",
+        "server.csr",
+        "-subj",
+        "/CN=127.0.0.1",
+    )
+    run(
+        "x509",
+        "-req",
+        "-in",
+        "server.csr",
+        "-CA",
+        "ca.crt",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "server.crt",
+        "-days",
+        "2",
+        "-extfile",
+        "server.ext",
+    )
     return tmp / "ca.crt"
 
 
@@ -72,8 +111,10 @@ def secure(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Secure]:
     if MOSQUITTO is None or PASSWD is None:
         pytest.skip("mosquitto and mosquitto_passwd are not installed (apt-get install mosquitto)")
     if OPENSSL is None:
-        pytest.skip("openssl is not installed (the cryptography package is not in the lock either): "
-                    "the TLS tests need one of them to make a throw-away CA")
+        pytest.skip(
+            "openssl is not installed (the cryptography package is not in the lock either): "
+            "the TLS tests need one of them to make a throw-away CA"
+        )
     tmp = tmp_path_factory.mktemp("secure")
     ca = _certificates(tmp)
     passwd = tmp / "passwd"
@@ -83,9 +124,11 @@ def secure(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Secure]:
     conf = tmp / "mosquitto.conf"
     # run as root, mosquitto drops to its own user, who cannot read pytest's private temp dir
     user = "user root\n" if os.geteuid() == 0 else ""
-    conf.write_text(f"{user}per_listener_settings false\nallow_anonymous false\npassword_file {passwd}\n"
-                    f"persistence false\nlistener {port} 127.0.0.1\nlistener {tls_port} 127.0.0.1\n"
-                    f"cafile {ca}\ncertfile {tmp / 'server.crt'}\nkeyfile {tmp / 'server.key'}\n")
+    conf.write_text(
+        f"{user}per_listener_settings false\nallow_anonymous false\npassword_file {passwd}\n"
+        f"persistence false\nlistener {port} 127.0.0.1\nlistener {tls_port} 127.0.0.1\n"
+        f"cafile {ca}\ncertfile {tmp / 'server.crt'}\nkeyfile {tmp / 'server.key'}\n"
+    )
     right, wrong = tmp / "right.txt", tmp / "wrong.txt"
     right.write_text(PASSWORD + "\n")
     wrong.write_text("not the password\n")
@@ -117,14 +160,52 @@ def test_a_wrong_password_is_one_line_and_exit_2(secure: Secure, tmp_path: Path,
     inst = tmp_path / "inst.json"
     inst.write_text(json.dumps(small_instance(4, 1, 1)))
     url = f"mqtts://127.0.0.1:{secure.tls_port}"
-    code, _, err = run_cli(["serve", "--db", str(tmp_path / "x.sqlite"), "--mqtt", url, "--mqtt-username", USER,
-                            "--mqtt-password-file", str(secure.wrong), "--mqtt-ca-file", str(secure.ca)], capsys)
+    code, _, err = run_cli(
+        [
+            "serve",
+            "--db",
+            str(tmp_path / "x.sqlite"),
+            "--mqtt",
+            url,
+            "--mqtt-username",
+            USER,
+            "--mqtt-password-file",
+            str(secure.wrong),
+            "--mqtt-ca-file",
+            str(secure.ca),
+        ],
+        capsys,
+    )
     one_line_error(code, err, "--mqtt", "refused")
-    code, _, err = run_cli(["serve", "--db", str(tmp_path / "x.sqlite"), "--mqtt", url, "--mqtt-username", USER,
-                            "--mqtt-password-file", str(secure.right)], capsys)  # no CA: not trusted
+    code, _, err = run_cli(
+        [
+            "serve",
+            "--db",
+            str(tmp_path / "x.sqlite"),
+            "--mqtt",
+            url,
+            "--mqtt-username",
+            USER,
+            "--mqtt-password-file",
+            str(secure.right),
+        ],
+        capsys,
+    )  # no CA: not trusted
     one_line_error(code, err, "--mqtt", "not trusted")
-    code, _, err = run_cli(["fleet-sim", "--mqtt", f"mqtt://{USER}:nope@127.0.0.1:{secure.broker.port}",
-                            "--manufacturer", "M", "--serials", "a", "--instance", str(inst)], capsys)
+    code, _, err = run_cli(
+        [
+            "fleet-sim",
+            "--mqtt",
+            f"mqtt://{USER}:nope@127.0.0.1:{secure.broker.port}",
+            "--manufacturer",
+            "M",
+            "--serials",
+            "a",
+            "--instance",
+            str(inst),
+        ],
+        capsys,
+    )
     one_line_error(code, err, "--mqtt", "refused", "***")
     assert "nope" not in err  # the password is not printed
 
@@ -137,15 +218,47 @@ def test_a_shift_over_tls_with_a_password(secure: Secure, tmp_path: Path):
     path = tmp_path / "inst.json"
     path.write_text(json.dumps(inst))
     url = f"mqtts://127.0.0.1:{secure.tls_port}"
-    srv = start_server(tmp_path, token=None, extra=("--mqtt", url, "--mqtt-username", USER, "--mqtt-password-file",
-                                                    str(secure.right), "--mqtt-ca-file", str(secure.ca)))
-    sim, _ = start_sim(tmp_path, secure.broker, ["a", "b"], path, 20.0, "--username", USER, "--password-file",
-                       str(secure.right), "--ca-file", str(secure.ca), url=url)
+    srv = start_server(
+        tmp_path,
+        token=None,
+        extra=(
+            "--mqtt",
+            url,
+            "--mqtt-username",
+            USER,
+            "--mqtt-password-file",
+            str(secure.right),
+            "--mqtt-ca-file",
+            str(secure.ca),
+        ),
+    )
+    sim, _ = start_sim(
+        tmp_path,
+        secure.broker,
+        ["a", "b"],
+        path,
+        20.0,
+        "--username",
+        USER,
+        "--password-file",
+        str(secure.right),
+        "--ca-file",
+        str(secure.ca),
+        url=url,
+    )
     rec = Recorder(secure.tls(), "M", ca_file=str(secure.ca)).start()
     try:
         with srv.client() as c:
-            r = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "heuristic", "time_limit_s": 0.5,
-                                          "fleet": {"manufacturer": "M", "serials": ["a", "b"]}})
+            r = c.post(
+                "/v1/plans",
+                json={
+                    "instance": inst,
+                    "scheme": "ca",
+                    "solver": "heuristic",
+                    "time_limit_s": 0.5,
+                    "fleet": {"manufacturer": "M", "serials": ["a", "b"]},
+                },
+            )
             assert r.status_code == 202, r.text
             plan_id = r.json()["id"]
             got = _wait_finished(c, plan_id, 40)

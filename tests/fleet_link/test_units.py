@@ -54,21 +54,41 @@ def test_topics():
 
 
 def _state(**over) -> dict:
-    doc = {"headerId": 1, "timestamp": "2026-01-01T00:00:00.000Z", "version": "2.1.0", "manufacturer": "M",
-           "serialNumber": "a", "orderId": "", "orderUpdateId": 0, "lastNodeId": "", "lastNodeSequenceId": 0,
-           "nodeStates": [], "edgeStates": [], "driving": False, "actionStates": [],
-           "batteryState": {"batteryCharge": 100.0, "charging": False}, "operatingMode": "AUTOMATIC", "errors": [],
-           "safetyState": {"eStop": "NONE", "fieldViolation": False}}
+    doc = {
+        "headerId": 1,
+        "timestamp": "2026-01-01T00:00:00.000Z",
+        "version": "2.1.0",
+        "manufacturer": "M",
+        "serialNumber": "a",
+        "orderId": "",
+        "orderUpdateId": 0,
+        "lastNodeId": "",
+        "lastNodeSequenceId": 0,
+        "nodeStates": [],
+        "edgeStates": [],
+        "driving": False,
+        "actionStates": [],
+        "batteryState": {"batteryCharge": 100.0, "charging": False},
+        "operatingMode": "AUTOMATIC",
+        "errors": [],
+        "safetyState": {"eStop": "NONE", "fieldViolation": False},
+    }
     doc.update(over)
     return doc
 
 
 def test_decode_takes_valid_messages_only():
     assert decode("state", json.dumps(_state()).encode())["serialNumber"] == "a"
-    for payload in (b"\xff\xfe", b"not json", b"[1, 2]", b'{"headerId": NaN}',
-                    json.dumps(_state(driving="yes")).encode(),
-                    json.dumps({k: v for k, v in _state().items() if k != "errors"}).encode(),
-                    b"[" * 100_000, b" " * (5 * 2**20)):
+    for payload in (
+        b"\xff\xfe",
+        b"not json",
+        b"[1, 2]",
+        b'{"headerId": NaN}',
+        json.dumps(_state(driving="yes")).encode(),
+        json.dumps({k: v for k, v in _state().items() if k != "errors"}).encode(),
+        b"[" * 100_000,
+        b" " * (5 * 2**20),
+    ):
         with pytest.raises(WireError):
             decode("state", payload)
 
@@ -81,16 +101,36 @@ def test_stamps_round_trip():
 
 def _order() -> dict:
     def serve(v: int, t: str) -> dict:
-        return {"actionType": "beamroute:serve", "actionId": f"o-serve-{v}", "blockingType": "SOFT",
-                "actionParameters": [{"key": "duration", "value": 5.0}, {"key": "startTime", "value": t},
-                                     {"key": "node", "value": v}]}
-    nodes = [{"nodeId": "depot", "sequenceId": 0, "released": True, "actions": []},
-             {"nodeId": "node1", "sequenceId": 2, "released": True, "actions": [serve(1, "1970-01-01T00:00:10.00Z")]},
-             {"nodeId": "node2", "sequenceId": 4, "released": True, "actions": [serve(2, "1970-01-01T00:00:30.00Z")]},
-             {"nodeId": "depot", "sequenceId": 6, "released": True, "actions": []}]
-    edges = [{"edgeId": f"{a['nodeId']}->{b['nodeId']}", "sequenceId": a["sequenceId"] + 1, "released": True,
-              "startNodeId": a["nodeId"], "endNodeId": b["nodeId"], "maxSpeed": 2.0, "length": 10.0, "actions": []}
-             for a, b in zip(nodes, nodes[1:])]
+        return {
+            "actionType": "beamroute:serve",
+            "actionId": f"o-serve-{v}",
+            "blockingType": "SOFT",
+            "actionParameters": [
+                {"key": "duration", "value": 5.0},
+                {"key": "startTime", "value": t},
+                {"key": "node", "value": v},
+            ],
+        }
+
+    nodes = [
+        {"nodeId": "depot", "sequenceId": 0, "released": True, "actions": []},
+        {"nodeId": "node1", "sequenceId": 2, "released": True, "actions": [serve(1, "1970-01-01T00:00:10.00Z")]},
+        {"nodeId": "node2", "sequenceId": 4, "released": True, "actions": [serve(2, "1970-01-01T00:00:30.00Z")]},
+        {"nodeId": "depot", "sequenceId": 6, "released": True, "actions": []},
+    ]
+    edges = [
+        {
+            "edgeId": f"{a['nodeId']}->{b['nodeId']}",
+            "sequenceId": a["sequenceId"] + 1,
+            "released": True,
+            "startNodeId": a["nodeId"],
+            "endNodeId": b["nodeId"],
+            "maxSpeed": 2.0,
+            "length": 10.0,
+            "actions": [],
+        }
+        for a, b in zip(nodes, nodes[1:])
+    ]
     return {"nodes": nodes, "edges": edges}
 
 
@@ -144,13 +184,20 @@ def test_cli_refuses_bad_options(tmp_path):
     inst.write_text("{}")
     runner = CliRunner()
     for args, needle in (
-            (["fleet-sim", "--mqtt", "http://x", "--manufacturer", "M", "--serials", "a", "--instance", str(inst)],
-             "--mqtt"),
-            (["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M", "--serials", "a,a", "--instance", str(inst)],
-             "--serials"),
-            (["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M/#", "--serials", "a", "--instance", str(inst)],
-             "--manufacturer"),
-            (["serve", "--mqtt", "mqtt://h:1", "--major", "v+", "--db", str(tmp_path / "x.sqlite")], "--major")):
+        (
+            ["fleet-sim", "--mqtt", "http://x", "--manufacturer", "M", "--serials", "a", "--instance", str(inst)],
+            "--mqtt",
+        ),
+        (
+            ["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M", "--serials", "a,a", "--instance", str(inst)],
+            "--serials",
+        ),
+        (
+            ["fleet-sim", "--mqtt", "mqtt://h:1", "--manufacturer", "M/#", "--serials", "a", "--instance", str(inst)],
+            "--manufacturer",
+        ),
+        (["serve", "--mqtt", "mqtt://h:1", "--major", "v+", "--db", str(tmp_path / "x.sqlite")], "--major"),
+    ):
         got = runner.invoke(app, args)
         assert got.exit_code == 2, (args, got.output)
         assert needle in got.output
@@ -160,15 +207,15 @@ def _lost_vehicle():
     from beamroute.fleet_link.live import Live, Vehicle
 
     order = _order()
-    v = Vehicle("b", 1, order=order, services=services_of(order), order_id="o-b", update_id=0, released=1,
-                acked=True)
+    v = Vehicle("b", 1, order=order, services=services_of(order), order_id="o-b", update_id=0, released=1, acked=True)
     live = Live("p", "uagv", "M", {"b": v}, conflicts={1: {7}, 7: {1}})
     return live, v
 
 
 def _b_state(order_id: str, status: str | None, *, base: bool, driving: bool = False) -> dict:
-    actions = [] if status is None else [{"actionId": "o-serve-1", "actionType": "beamroute:serve",
-                                          "actionStatus": status}]
+    actions = (
+        [] if status is None else [{"actionId": "o-serve-1", "actionType": "beamroute:serve", "actionStatus": status}]
+    )
     nodes = [{"nodeId": "node1", "sequenceId": 2, "released": base}]
     return _state(orderId=order_id, actionStates=actions, nodeStates=nodes, driving=driving)
 
@@ -183,8 +230,11 @@ def test_a_lost_vehicle_holds_its_released_services_until_the_wire_says():
     assert to_hand_on(live, v, _b_state("o-b", "WAITING", base=True)) == [] and 1 in live.held
     live.served[1] = {"serial": "b", "start_s": 1.0, "end_s": 6.0}
     assert to_hand_on(live, v, _b_state("o-b", "FINISHED", base=True)) == [] and not live.held  # served by b
-    for doc in (_b_state("o-b", "FAILED", base=True), _b_state("other", None, base=False),
-                _b_state("o-b", "WAITING", base=False)):
+    for doc in (
+        _b_state("o-b", "FAILED", base=True),
+        _b_state("other", None, base=False),
+        _b_state("o-b", "WAITING", base=False),
+    ):
         live, v = _lost_vehicle()
         hold_services(live, v)
         assert to_hand_on(live, v, doc) == [(1, 5.0)] and not live.held
@@ -221,7 +271,13 @@ def test_link_state_round_trip():
     v.order["nodes"][1]["nodeId"] = "where-it-stood"  # a new order started where the vehicle was
     got, kept = restore(snapshot(live))
     assert (got.origin, got.state, got.served, got.redo, got.held, got.late_posted) == (
-        1000.0, "running", live.served, {13: 1}, live.held, {1})
+        1000.0,
+        "running",
+        live.served,
+        {13: 1},
+        live.held,
+        {1},
+    )
     assert got.vehicles["b"].order is None  # the orders come from the stored revision
     got.vehicles["b"].order = _order()
     overlay(got, kept)

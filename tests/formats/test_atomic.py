@@ -126,15 +126,22 @@ def test_dev_null_is_refused_without_writing():
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 
-@pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
-                                   PermissionError(errno.EACCES, "Permission denied"),
-                                   KeyboardInterrupt()], ids=["ENOSPC", "EACCES", "Ctrl-C"])
+@pytest.mark.parametrize(
+    "error",
+    [
+        OSError(errno.ENOSPC, "No space left on device"),
+        PermissionError(errno.EACCES, "Permission denied"),
+        KeyboardInterrupt(),
+    ],
+    ids=["ENOSPC", "EACCES", "Ctrl-C"],
+)
 def test_failure_mid_write_leaves_old_file_and_no_temp(tmp_path, monkeypatch, error):
     p = tmp_path / "out.json"
     p.write_text("the old, whole file")
     real_open = open
-    monkeypatch.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 10, error),
-                        raising=False)
+    monkeypatch.setattr(
+        atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), 10, error), raising=False
+    )
     with pytest.raises(type(error)) as info:
         atomic_write_text(p, "x" * 1000)
     if isinstance(error, OSError):
@@ -198,10 +205,13 @@ def test_open_mode_checked(tmp_path):
             pass
 
 
-@settings(max_examples=examples(60), deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(old=st.binary(max_size=300), new=st.binary(max_size=3000), room=st.integers(0, 3000),
-       fail=st.booleans())
+@settings(
+    max_examples=examples(60),
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(old=st.binary(max_size=300), new=st.binary(max_size=3000), room=st.integers(0, 3000), fail=st.booleans())
 def test_whole_or_absent_property(tmp_path_factory, old, new, room, fail):
     """Whatever the data and wherever a write fails, the target holds the old bytes or the new
     ones, and the folder holds nothing else."""
@@ -213,8 +223,9 @@ def test_whole_or_absent_property(tmp_path_factory, old, new, room, fail):
     err = OSError(errno.ENOSPC, "No space left on device")
     with pytest.MonkeyPatch.context() as mp:
         if fails:
-            mp.setattr(atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), room, err),
-                       raising=False)
+            mp.setattr(
+                atomic, "open", lambda f, mode, **kw: FullDisk(real_open(f, mode, **kw), room, err), raising=False
+            )
         try:
             atomic_write_bytes(p, new)
         except OSError:

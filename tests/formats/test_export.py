@@ -107,8 +107,9 @@ def test_orders_on_rmf_floor_solved_by_brute(validator, tmp_path):
     inst = floor_instance(floor, 2, tasks=["pick_a1", "pick_b2", "pick_c1", "dock_in"])
     res = solve(inst, "ca", "brute")
     assert res.plan is not None
-    paths = write_vda5050(tmp_path / "orders", inst, res.plan, serials=["agv-7", "agv-9"], map_id="L1",
-                          start="2026-12-15T08:00:00Z")
+    paths = write_vda5050(
+        tmp_path / "orders", inst, res.plan, serials=["agv-7", "agv-9"], map_id="L1", start="2026-12-15T08:00:00Z"
+    )
     assert [p.name for p in paths] == ["agv-7.json", "agv-9.json"]
     orders = [json.loads(p.read_text()) for p in paths]
     _check_orders(inst, res.plan, orders, validator)
@@ -186,10 +187,13 @@ def test_serials_checked():
 
 
 # ------------------------------------------------------------------ VRPLIB .sol
-@pytest.mark.parametrize("make", [
-    lambda: generate("A", 9, 3, seed=2),
-    lambda: floor_instance(read_floor(EXAMPLES / "floor_nav2.geojson"), 2, random_tasks=6, seed=3),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: generate("A", 9, 3, seed=2),
+        lambda: floor_instance(read_floor(EXAMPLES / "floor_nav2.geojson"), 2, random_tasks=6, seed=3),
+    ],
+)
 def test_vrplib_solution_round_trip(tmp_path, make):
     inst = make()
     plan = _partition_plan(inst, 4)
@@ -205,17 +209,29 @@ def test_vrplib_solution_round_trip(tmp_path, make):
 # ------------------------------------------------------------------ CLI
 def _cli(*args: str) -> int:
     from beamroute.cli import main
+
     return main(list(args))
 
 
 def test_cli_generate_solve_validate_export(tmp_path, capsys, validator):
     inst_path, sol_path = tmp_path / "inst.json", tmp_path / "plan.json"
-    assert _cli("generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "pick_a1,pick_b2,dock_in",
-                "--robots", "2", "-o", str(inst_path)) == 0
+    assert (
+        _cli(
+            "generate",
+            "--floor",
+            str(EXAMPLES / "floor_rmf.yaml"),
+            "--tasks",
+            "pick_a1,pick_b2,dock_in",
+            "--robots",
+            "2",
+            "-o",
+            str(inst_path),
+        )
+        == 0
+    )
     assert _cli("solve", str(inst_path), "--solver", "brute", "--json", str(sol_path)) == 0
     assert _cli("validate", str(sol_path)) == 0
-    assert _cli("export", str(sol_path), "--format", "vda5050", "-o", str(tmp_path / "orders"),
-                "--serials", "a,b") == 0
+    assert _cli("export", str(sol_path), "--format", "vda5050", "-o", str(tmp_path / "orders"), "--serials", "a,b") == 0
     for p in sorted((tmp_path / "orders").glob("*.json")):
         validator.validate(json.loads(p.read_text()))
     assert _cli("export", str(sol_path), "--format", "vrplib", "-o", str(tmp_path / "plan.sol")) == 0

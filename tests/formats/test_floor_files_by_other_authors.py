@@ -23,11 +23,15 @@ from beamroute.solvers import solve
 M = [[0, 12, 7], [14, 0, 3], [6, 3, 0]]
 
 
-@pytest.mark.parametrize("raw", [
-    b"\xef\xbb\xbfname;dock;s1;s2\r\ndock;0;12;7\r\ns1;14;0;3\r\ns2;6;3;0\r\n\r\n\r\n",   # Excel, decimal-comma locale
-    b"dock;s1;s2\n0;12;7\n14;0;3\n6;3;0\n",
-    b"# seconds, depot first\n0\t12\t7\n14\t0\t3\n6\t3\t0\n",                            # comment line with a comma
-])
+@pytest.mark.parametrize(
+    "raw",
+    [
+        # Excel, decimal-comma locale
+        b"\xef\xbb\xbfname;dock;s1;s2\r\ndock;0;12;7\r\ns1;14;0;3\r\ns2;6;3;0\r\n\r\n\r\n",
+        b"dock;s1;s2\n0;12;7\n14;0;3\n6;3;0\n",
+        b"# seconds, depot first\n0\t12\t7\n14\t0\t3\n6\t3\t0\n",  # comment line with a comma
+    ],
+)
 def test_csv_semicolons_and_comment_first_line(tmp_path, raw):
     path = tmp_path / "times.csv"
     path.write_bytes(raw)
@@ -50,15 +54,17 @@ def test_report_task_rows_use_each_robots_own_travel(tmp_path):
     travel says (start vertex, its speed), not at the shared instance speed from the depot."""
 
     floor = tmp_path / "line.yaml"
-    floor.write_text("levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock, is_charger: true}]\n"
-                     "    - [10, 0, {name: a}]\n    - [20, 0, {name: b}]\n"
-                     "    lanes: [[0, 1], [1, 0], [1, 2], [2, 1]]\n")
+    floor.write_text(
+        "levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock, is_charger: true}]\n"
+        "    - [10, 0, {name: a}]\n    - [20, 0, {name: b}]\n"
+        "    lanes: [[0, 1], [1, 0], [1, 2], [2, 1]]\n"
+    )
     inst = floor_instance(read_floor(floor), 1, tasks=["a", "b"], seed=0, speed_mps=5.0, allow_wait=True)
     inst = dataclasses.replace(inst, fleet=(Robot(speed=1.0, start_xy=(20.0, 0.0)),))
     assert inst.robot_speed(0) == 1.0
     plan = Plan.from_routes(inst, [[2, 1]])
     rows = {r["node"]: r for r in task_rows(inst, PlanView("x", plan))}
-    assert rows[2]["arrival"] == pytest.approx(0.0)           # it starts on b
+    assert rows[2]["arrival"] == pytest.approx(0.0)  # it starts on b
     assert rows[1]["arrival"] == pytest.approx(0.0 + 5.0 + 10.0)  # b's service, then 10 m at 1 m/s
 
 
@@ -79,10 +85,26 @@ def test_tiny_cell_side_cli_exit_2(tmp_path):
     from beamroute.cli.app import app
 
     floor = tmp_path / "f.yaml"
-    floor.write_text("levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock}]\n    - [15, 6, {name: a}]\n"
-                     "    lanes: [[0, 1], [1, 0]]\n")
-    r = CliRunner().invoke(app, ["generate", "--floor", str(floor), "--tasks", "a", "--robots", "1",
-                                 "--cell-side", "0.01", "-o", str(tmp_path / "i.json")])
+    floor.write_text(
+        "levels:\n  L1:\n    vertices:\n    - [0, 0, {name: dock}]\n    - [15, 6, {name: a}]\n"
+        "    lanes: [[0, 1], [1, 0]]\n"
+    )
+    r = CliRunner().invoke(
+        app,
+        [
+            "generate",
+            "--floor",
+            str(floor),
+            "--tasks",
+            "a",
+            "--robots",
+            "1",
+            "--cell-side",
+            "0.01",
+            "-o",
+            str(tmp_path / "i.json"),
+        ],
+    )
     assert r.exit_code == 2
     assert "--cell-side" in r.output and "Traceback" not in r.output
 
@@ -173,8 +195,12 @@ def test_independent_floor_files_end_to_end(case):
     for engine in ("milp", "cpsat", "heuristic"):
         r = solve(inst, "ca", engine, seed=0, time_limit=5)
         assert r.objective == pytest.approx(ref.objective, abs=1e-6), engine
-    mine = sum(_dijkstra(adj, vertex[a], inst.speed)[vertex[b]]
-               for route in ref.plan.routes if route for a, b in zip([0, *route], [*route, inst.n + 1]))
+    mine = sum(
+        _dijkstra(adj, vertex[a], inst.speed)[vertex[b]]
+        for route in ref.plan.routes
+        if route
+        for a, b in zip([0, *route], [*route, inst.n + 1])
+    )
     assert ref.plan.travel_time(inst) == pytest.approx(mine, abs=1e-9)
     if SCHEMA.exists():
         schema = json.loads(SCHEMA.read_text())

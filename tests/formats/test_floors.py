@@ -98,31 +98,42 @@ def test_rmf_duplicate_name_and_unnamed_clash(tmp_path):
     assert read_floor(p).names == ("#1", "#1'")
 
 
-@pytest.mark.parametrize("name, part, words", [
-    ("rmf_no_levels.yaml", "levels", ["missing"]),
-    ("rmf_vertex_without_x.yaml", "levels.L1.vertices[1].x", ["x in metres", "None"]),
-    ("rmf_lane_to_unknown.yaml", "levels.L1.lanes[1].to", ["unknown vertex 7", "0..1"]),
-    ("rmf_bad_speed.yaml", "levels.L1.lanes[0].speed_limit", ["'fast'"]),
-])
+@pytest.mark.parametrize(
+    "name, part, words",
+    [
+        ("rmf_no_levels.yaml", "levels", ["missing"]),
+        ("rmf_vertex_without_x.yaml", "levels.L1.vertices[1].x", ["x in metres", "None"]),
+        ("rmf_lane_to_unknown.yaml", "levels.L1.lanes[1].to", ["unknown vertex 7", "0..1"]),
+        ("rmf_bad_speed.yaml", "levels.L1.lanes[0].speed_limit", ["'fast'"]),
+    ],
+)
 def test_rmf_malformed_parts(name, part, words):
     _floor_error(DATA / name, part, *words)
 
 
-@pytest.mark.parametrize("body, part", [
-    ("levels: [1, 2]\n", "levels"),
-    ("levels:\n  L:\n    lanes: [[0, 1]]\n", "levels.L.vertices"),
-    ("levels:\n  L:\n    vertices: [[0, 0]]\n", "levels.L.lanes"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1]]\n    lanes: [[0, 1]]\n", "levels.L.vertices[1]"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, .inf]]\n    lanes: [[0, 1]]\n", "levels.L.vertices[1].y"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0, {is_charger: maybe}]]\n    lanes: [[0, 1]]\n",
-     "levels.L.vertices[1].is_charger"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1.5]]\n", "levels.L.lanes[0].to"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, .inf]]\n", "levels.L.lanes[0].to"),  # was a crash
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[.nan, 1]]\n", "levels.L.lanes[0].from"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[true, 1]]\n", "levels.L.lanes[0].from"),
-    ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1, [1]]]\n", "levels.L.lanes[0]"),
-    ("levels:\n  L: [\n", "<file>"),
-])
+@pytest.mark.parametrize(
+    "body, part",
+    [
+        ("levels: [1, 2]\n", "levels"),
+        ("levels:\n  L:\n    lanes: [[0, 1]]\n", "levels.L.vertices"),
+        ("levels:\n  L:\n    vertices: [[0, 0]]\n", "levels.L.lanes"),
+        ("levels:\n  L:\n    vertices: [[0, 0], [1]]\n    lanes: [[0, 1]]\n", "levels.L.vertices[1]"),
+        ("levels:\n  L:\n    vertices: [[0, 0], [1, .inf]]\n    lanes: [[0, 1]]\n", "levels.L.vertices[1].y"),
+        (
+            "levels:\n  L:\n    vertices: [[0, 0], [1, 0, {is_charger: maybe}]]\n    lanes: [[0, 1]]\n",
+            "levels.L.vertices[1].is_charger",
+        ),
+        ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1.5]]\n", "levels.L.lanes[0].to"),
+        (
+            "levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, .inf]]\n",
+            "levels.L.lanes[0].to",
+        ),  # was a crash
+        ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[.nan, 1]]\n", "levels.L.lanes[0].from"),
+        ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[true, 1]]\n", "levels.L.lanes[0].from"),
+        ("levels:\n  L:\n    vertices: [[0, 0], [1, 0]]\n    lanes: [[0, 1, [1]]]\n", "levels.L.lanes[0]"),
+        ("levels:\n  L: [\n", "<file>"),
+    ],
+)
 def test_rmf_hostile_inline(tmp_path, body, part):
     p = tmp_path / "bad.yaml"
     p.write_text(body)
@@ -151,12 +162,24 @@ def test_nav2_example():
 
 
 def test_nav2_drawn_edge_is_taken_when_shorter(tmp_path):
-    feats = [{"type": "Feature", "geometry": {"type": "Point", "coordinates": c}, "properties": {"id": i}}
-             for i, c in enumerate([[0, 0], [10, 0]])]
-    feats.append({"type": "Feature", "properties": {"id": 5, "startid": 0, "endid": 1, "cost": 0.0},
-                  "geometry": {"type": "LineString", "coordinates": [[0, 0], [5, 5], [10, 0]]}})
-    feats.append({"type": "Feature", "properties": {"id": 6, "startid": 1, "endid": 0},
-                  "geometry": {"type": "MultiLineString", "coordinates": []}})
+    feats = [
+        {"type": "Feature", "geometry": {"type": "Point", "coordinates": c}, "properties": {"id": i}}
+        for i, c in enumerate([[0, 0], [10, 0]])
+    ]
+    feats.append(
+        {
+            "type": "Feature",
+            "properties": {"id": 5, "startid": 0, "endid": 1, "cost": 0.0},
+            "geometry": {"type": "LineString", "coordinates": [[0, 0], [5, 5], [10, 0]]},
+        }
+    )
+    feats.append(
+        {
+            "type": "Feature",
+            "properties": {"id": 6, "startid": 1, "endid": 0},
+            "geometry": {"type": "MultiLineString", "coordinates": []},
+        }
+    )
     p = tmp_path / "g.geojson"
     p.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
     g = read_floor(p).lane_graph()
@@ -165,10 +188,13 @@ def test_nav2_drawn_edge_is_taken_when_shorter(tmp_path):
     assert g.times_from([1], 1.0)[0][0] == pytest.approx(10.0)
 
 
-@pytest.mark.parametrize("name, part, words", [
-    ("nav2_unknown_node.geojson", "features[3].properties.endid", ["unknown node 9"]),
-    ("nav2_bad_cost.geojson", "features[2].properties.cost", ["'cheap'"]),
-])
+@pytest.mark.parametrize(
+    "name, part, words",
+    [
+        ("nav2_unknown_node.geojson", "features[3].properties.endid", ["unknown node 9"]),
+        ("nav2_bad_cost.geojson", "features[2].properties.cost", ["'cheap'"]),
+    ],
+)
 def test_nav2_malformed_parts(name, part, words):
     _floor_error(DATA / name, part, *words)
 
@@ -182,24 +208,33 @@ _P1 = {"type": "Feature", "geometry": {"type": "Point", "coordinates": [1, 0]}, 
 _E = {"type": "Feature", "geometry": {"type": "MultiLineString"}, "properties": {"id": 2, "startid": 0, "endid": 1}}
 
 
-@pytest.mark.parametrize("text, part", [
-    ("[]", "type"),
-    ('{"type": "FeatureCollection"}', "features"),
-    (_fc(_E), "features"),
-    (_fc(_P0, _P1), "features"),
-    (_fc(_P0, {**_P1, "properties": {"id": 0}}, _E), "features[1].properties.id"),
-    (_fc(_P0, {**_P1, "properties": {}}, _E), "features[1].properties.id"),
-    (_fc(_P0, {**_P1, "geometry": {"type": "Point", "coordinates": [1]}}, _E), "features[1].geometry.coordinates"),
-    (_fc(_P0, {**_P1, "geometry": {"type": "Point", "coordinates": ["a", 0]}}, _E),
-     "features[1].geometry.coordinates[0]"),
-    (_fc(_P0, _P1, {**_E, "properties": {"id": 2, "endid": 1}}), "features[2].properties.startid"),
-    (_fc(_P0, _P1, {**_E, "properties": {"id": 2, "startid": 0, "endid": 1, "cost": -1}}),
-     "features[2].properties.cost"),
-    (_fc(_P0, _P1, {**_E, "geometry": {"type": "LineString", "coordinates": [[0, "x"]]}}),
-     "features[2].geometry.coordinates"),
-    (_fc(_P0, _P1, {"type": "Feature"}), "features[2]"),
-    ("{not json", "<file>"),
-])
+@pytest.mark.parametrize(
+    "text, part",
+    [
+        ("[]", "type"),
+        ('{"type": "FeatureCollection"}', "features"),
+        (_fc(_E), "features"),
+        (_fc(_P0, _P1), "features"),
+        (_fc(_P0, {**_P1, "properties": {"id": 0}}, _E), "features[1].properties.id"),
+        (_fc(_P0, {**_P1, "properties": {}}, _E), "features[1].properties.id"),
+        (_fc(_P0, {**_P1, "geometry": {"type": "Point", "coordinates": [1]}}, _E), "features[1].geometry.coordinates"),
+        (
+            _fc(_P0, {**_P1, "geometry": {"type": "Point", "coordinates": ["a", 0]}}, _E),
+            "features[1].geometry.coordinates[0]",
+        ),
+        (_fc(_P0, _P1, {**_E, "properties": {"id": 2, "endid": 1}}), "features[2].properties.startid"),
+        (
+            _fc(_P0, _P1, {**_E, "properties": {"id": 2, "startid": 0, "endid": 1, "cost": -1}}),
+            "features[2].properties.cost",
+        ),
+        (
+            _fc(_P0, _P1, {**_E, "geometry": {"type": "LineString", "coordinates": [[0, "x"]]}}),
+            "features[2].geometry.coordinates",
+        ),
+        (_fc(_P0, _P1, {"type": "Feature"}), "features[2]"),
+        ("{not json", "<file>"),
+    ],
+)
 def test_nav2_hostile_inline(tmp_path, text, part):
     p = tmp_path / "bad.geojson"
     p.write_text(text)
@@ -229,25 +264,31 @@ def test_matrix_with_and_without_header(tmp_path):
     assert read_floor(p).names == ("depot", "x")
 
 
-@pytest.mark.parametrize("name, part, words", [
-    ("matrix_ragged.csv", "line 3", ["2 values, expected 3"]),
-    ("matrix_non_numeric.csv", "line 1 column 3", ["'x'"]),
-])
+@pytest.mark.parametrize(
+    "name, part, words",
+    [
+        ("matrix_ragged.csv", "line 3", ["2 values, expected 3"]),
+        ("matrix_non_numeric.csv", "line 1 column 3", ["'x'"]),
+    ],
+)
 def test_matrix_malformed_files(name, part, words):
     _floor_error(DATA / name, part, *words)
 
 
-@pytest.mark.parametrize("text, part", [
-    ("", "<file>"),
-    ("a,b\n", "<file>"),
-    ("0\n", "<file>"),
-    ("0,1\n1,2\n", "row 2"),
-    ("0,-1\n1,0\n", "line 1 column 2"),
-    ("0,inf\n1,0\n", "line 1 column 2"),
-    ("0,1,2\n1,0,2\n", "line 1"),
-    ("a,b,c\n0,1\n1,0\n", "<header>"),
-    ("a,a\n0,1\n1,0\n", "<header>"),
-])
+@pytest.mark.parametrize(
+    "text, part",
+    [
+        ("", "<file>"),
+        ("a,b\n", "<file>"),
+        ("0\n", "<file>"),
+        ("0,1\n1,2\n", "row 2"),
+        ("0,-1\n1,0\n", "line 1 column 2"),
+        ("0,inf\n1,0\n", "line 1 column 2"),
+        ("0,1,2\n1,0,2\n", "line 1"),
+        ("a,b,c\n0,1\n1,0\n", "<header>"),
+        ("a,a\n0,1\n1,0\n", "<header>"),
+    ],
+)
 def test_matrix_hostile_inline(tmp_path, text, part):
     p = tmp_path / "m.csv"
     p.write_text(text)
@@ -275,14 +316,25 @@ def test_format_from_extension_and_content(tmp_path):
 def test_nav2_older_edge_keys_and_parallel_edges(tmp_path):
     """Older route graphs name an edge's ends start_node / end_node (and repeat some edges);
     their drawn coordinates repeat the end nodes, so no waypoint is added."""
+
     def edge(eid, a, b, pa, pb):
-        return {"type": "Feature", "properties": {"edge_id": eid, "start_node": a, "end_node": b},
-                "geometry": {"type": "MultiLineString", "coordinates": [[pa, pb]]}}
+        return {
+            "type": "Feature",
+            "properties": {"edge_id": eid, "start_node": a, "end_node": b},
+            "geometry": {"type": "MultiLineString", "coordinates": [[pa, pb]]},
+        }
+
     pts = {1: [0.0, 0.0], 2: [1.5, 0.0], 3: [1.5, 2.0]}
-    feats = [{"type": "Feature", "properties": {"id": i}, "geometry": {"type": "Point", "coordinates": c}}
-             for i, c in pts.items()]
-    feats += [edge(10, 1, 2, pts[1], pts[2]), edge(11, 2, 3, pts[2], pts[3]), edge(12, 3, 1, pts[3], pts[1]),
-              edge(13, 1, 2, pts[1], pts[2])]
+    feats = [
+        {"type": "Feature", "properties": {"id": i}, "geometry": {"type": "Point", "coordinates": c}}
+        for i, c in pts.items()
+    ]
+    feats += [
+        edge(10, 1, 2, pts[1], pts[2]),
+        edge(11, 2, 3, pts[2], pts[3]),
+        edge(12, 3, 1, pts[3], pts[1]),
+        edge(13, 1, 2, pts[1], pts[2]),
+    ]
     p = tmp_path / "old.geojson"
     p.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
     f = read_floor(p)

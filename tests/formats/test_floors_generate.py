@@ -44,8 +44,10 @@ def test_named_tasks_depot_default_charger_and_positions():
 
 def test_depot_parking_then_first_vertex_and_named(tmp_path):
     p = tmp_path / "f.yaml"
-    p.write_text("levels:\n  L:\n    vertices: [[0, 0], [3, 0, {name: p, is_parking_spot: true}], [6, 0, {name: q}]]\n"
-                 "    lanes: [[0, 1], [1, 0], [1, 2], [2, 1]]\n")
+    p.write_text(
+        "levels:\n  L:\n    vertices: [[0, 0], [3, 0, {name: p, is_parking_spot: true}], [6, 0, {name: q}]]\n"
+        "    lanes: [[0, 1], [1, 0], [1, 2], [2, 1]]\n"
+    )
     floor = read_floor(p)
     assert floor_instance(floor, 1, tasks=["q"]).travel_model.depot_vertex == 1
     assert floor_instance(floor, 1, tasks=["q"], depot="#0").travel_model.depot_vertex == 0
@@ -68,8 +70,10 @@ def test_random_tasks_seeded_distinct_reachable_no_waypoints():
 
 def test_unreachable_named_task_is_bad_input(tmp_path):
     p = tmp_path / "oneway.yaml"
-    p.write_text("levels:\n  L:\n    vertices: [[0, 0, {name: d, is_charger: true}], [5, 0, {name: t}], "
-                 "[9, 0, {name: u}]]\n    lanes: [[0, 1], [1, 0], [1, 2]]\n")
+    p.write_text(
+        "levels:\n  L:\n    vertices: [[0, 0, {name: d, is_charger: true}], [5, 0, {name: t}], "
+        "[9, 0, {name: u}]]\n    lanes: [[0, 1], [1, 0], [1, 2]]\n"
+    )
     floor = read_floor(p)
     with pytest.raises(InstanceError, match="'u'"):
         floor_instance(floor, 1, tasks=["u"])
@@ -116,8 +120,21 @@ def test_hex_cover_covers_the_box(w, h, side, x0):
 # ------------------------------------------------------------------ CLI
 def test_cli_generate_floor_writes_graph_instance(tmp_path, capsys):
     out = tmp_path / "inst.json"
-    args = ["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "pick_a1,pick_c2", "--robots", "2",
-            "--cell-side", "4", "--speed", "1.5", "-o", str(out)]
+    args = [
+        "generate",
+        "--floor",
+        str(EXAMPLES / "floor_rmf.yaml"),
+        "--tasks",
+        "pick_a1,pick_c2",
+        "--robots",
+        "2",
+        "--cell-side",
+        "4",
+        "--speed",
+        "1.5",
+        "-o",
+        str(out),
+    ]
     assert main(args) == 0
     inst = read_instance(out)
     assert inst.travel_kind == "graph" and inst.network.cell_side == 4.0 and inst.speed == 1.5
@@ -126,16 +143,50 @@ def test_cli_generate_floor_writes_graph_instance(tmp_path, capsys):
     assert inst.travel[0, 1] == pytest.approx(8 / 1.5) and inst.travel[1, 2] == pytest.approx(24 / 1.5)
     bs = tmp_path / "bs.json"
     two = f"5,5;{5 + math.sqrt(3) * 5.7},5"  # two neighbouring cells of side 5.7 m
-    assert main(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "pick_a1,pick_c1", "-k", "1",
-                 "--bs", two, "--cell-side", "5.7", "-o", str(bs)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--floor",
+                str(EXAMPLES / "floor_rmf.yaml"),
+                "--tasks",
+                "pick_a1,pick_c1",
+                "-k",
+                "1",
+                "--bs",
+                two,
+                "--cell-side",
+                "5.7",
+                "-o",
+                str(bs),
+            ]
+        )
+        == 0
+    )
     assert read_instance(bs).network.bs_xy.tolist() == [[5, 5], [pytest.approx(5 + math.sqrt(3) * 5.7), 5]]
 
 
 def test_cli_generate_office_level_and_csv(tmp_path):
     if OFFICE.exists():
         out = tmp_path / "office.json"
-        assert main(["generate", "--floor", str(OFFICE), "--level", "L1", "--tasks", "pantry,lounge,coe",
-                     "-k", "2", "-o", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "generate",
+                    "--floor",
+                    str(OFFICE),
+                    "--level",
+                    "L1",
+                    "--tasks",
+                    "pantry,lounge,coe",
+                    "-k",
+                    "2",
+                    "-o",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         inst = read_instance(out)
         assert inst.depot_xy.tolist() == pytest.approx([11.553368836072618, -11.315970962255989])  # magni1_charger
     out = tmp_path / "m.json"
@@ -143,21 +194,25 @@ def test_cli_generate_office_level_and_csv(tmp_path):
     assert read_instance(out).travel_kind == "matrix"
 
 
-@pytest.mark.parametrize("extra, words", [
-    (["--tasks", "pick_a1,nowhere"], ["--tasks", "'nowhere'"]),
-    ([], ["--tasks", "--random-tasks"]),
-    (["--tasks", "pick_a1,,pick_b1"], ["empty name"]),
-    (["--random-tasks", "3", "--nodes", "4"], ["--nodes"]),
-    (["--random-tasks", "3", "--layout", "hex_grid"], ["--layout"]),
-    (["--random-tasks", "99"], ["--random-tasks"]),
-    (["--random-tasks", "2", "--depot", "5,5"], ["--depot", "'5,5'"]),
-    (["--random-tasks", "2", "--level", "L9"], ["level", "'L9'", "L1"]),
-    (["--random-tasks", "2", "--bs", "0,0;1,1"], ["base station"]),
-    (["--tasks", "pick_a1", "--random-tasks", "2"], ["not both"]),
-])
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--tasks", "pick_a1,nowhere"], ["--tasks", "'nowhere'"]),
+        ([], ["--tasks", "--random-tasks"]),
+        (["--tasks", "pick_a1,,pick_b1"], ["empty name"]),
+        (["--random-tasks", "3", "--nodes", "4"], ["--nodes"]),
+        (["--random-tasks", "3", "--layout", "hex_grid"], ["--layout"]),
+        (["--random-tasks", "99"], ["--random-tasks"]),
+        (["--random-tasks", "2", "--depot", "5,5"], ["--depot", "'5,5'"]),
+        (["--random-tasks", "2", "--level", "L9"], ["level", "'L9'", "L1"]),
+        (["--random-tasks", "2", "--bs", "0,0;1,1"], ["base station"]),
+        (["--tasks", "pick_a1", "--random-tasks", "2"], ["not both"]),
+    ],
+)
 def test_cli_generate_floor_bad_options(tmp_path, capsys, extra, words):
-    code = main(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "-k", "1", "-o", str(tmp_path / "x.json"),
-                 *extra])
+    code = main(
+        ["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "-k", "1", "-o", str(tmp_path / "x.json"), *extra]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, err
     for w in words:
@@ -165,11 +220,13 @@ def test_cli_generate_floor_bad_options(tmp_path, capsys, extra, words):
     assert not (tmp_path / "x.json").exists()
 
 
-@pytest.mark.parametrize("name", ["rmf_no_levels.yaml", "rmf_lane_to_unknown.yaml", "nav2_bad_cost.geojson",
-                                  "matrix_ragged.csv"])
+@pytest.mark.parametrize(
+    "name", ["rmf_no_levels.yaml", "rmf_lane_to_unknown.yaml", "nav2_bad_cost.geojson", "matrix_ragged.csv"]
+)
 def test_cli_generate_malformed_floor_files(tmp_path, capsys, name):
-    code = main(["generate", "--floor", str(DATA / name), "--random-tasks", "1", "-k", "1",
-                 "-o", str(tmp_path / "x.json")])
+    code = main(
+        ["generate", "--floor", str(DATA / name), "--random-tasks", "1", "-k", "1", "-o", str(tmp_path / "x.json")]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and name in err and "Traceback" not in err
 
@@ -208,8 +265,9 @@ def _dijkstra(floor, src: int, speed: float) -> list[float]:
     return [out.get(i, math.inf) for i in range(floor.n_vertices)]
 
 
-@pytest.mark.parametrize("path, tasks", [(EXAMPLES / "floor_rmf.yaml", 10), (EXAMPLES / "floor_nav2.geojson", 8),
-                                         (OFFICE, 15)])
+@pytest.mark.parametrize(
+    "path, tasks", [(EXAMPLES / "floor_rmf.yaml", 10), (EXAMPLES / "floor_nav2.geojson", 8), (OFFICE, 15)]
+)
 def test_travel_equals_independent_shortest_paths(path, tasks):
     if not path.exists():
         pytest.skip("floor file not present")

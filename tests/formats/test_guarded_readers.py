@@ -43,13 +43,11 @@ RMF = """levels:
 """
 
 #: 491 bytes of YAML that expand to 10⁹ strings (nine levels of ten aliases)
-LAUGHS = "a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"]\n" + "".join(
-    f"{chr(98 + i)}: &{chr(98 + i)} [{','.join(['*' + chr(97 + i)] * 9)}]\n" for i in range(8)) + \
-    "levels: {L1: {vertices: *i, lanes: []}}\n"
-
-
-
-
+LAUGHS = (
+    'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
+    + "".join(f"{chr(98 + i)}: &{chr(98 + i)} [{','.join(['*' + chr(97 + i)] * 9)}]\n" for i in range(8))
+    + "levels: {L1: {vertices: *i, lanes: []}}\n"
+)
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +68,9 @@ def test_a_billion_laughs_is_refused_in_bounded_time_and_memory(tmp_path, capsys
         read_floor(f)
     assert time.perf_counter() - t0 < 5  # was 54 s and a MemoryError
     assert len(str(info.value)) < 300
-    code, _, err = run_cli(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")],
-                           capsys)
+    code, _, err = run_cli(
+        ["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")], capsys
+    )
     one_line_error(code, err, "aliases")
 
 
@@ -111,9 +110,17 @@ def test_yaml_12_floats_are_numbers(tmp_path):
     assert load_yaml("x: 1e3\ny: '1e3'\nz: 12\n") == {"x": 1000.0, "y": "1e3", "z": 12}
 
 
-@pytest.mark.parametrize("text", ["levels: !!python/object:os.system [x]\n", "levels: 2001-13-45\n",
-                                  "levels: [" * 5000 + "]" * 5000, "\x00\x01", "levels: {L1: {vertices: [[1e400, 0]]}}",
-                                  "levels: {L1: {vertices: [[" + "9" * 500 + ", 0]], lanes: [[0, 0]]}}"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "levels: !!python/object:os.system [x]\n",
+        "levels: 2001-13-45\n",
+        "levels: [" * 5000 + "]" * 5000,
+        "\x00\x01",
+        "levels: {L1: {vertices: [[1e400, 0]]}}",
+        "levels: {L1: {vertices: [[" + "9" * 500 + ", 0]], lanes: [[0, 0]]}}",
+    ],
+)
 def test_hostile_yaml_is_a_floor_error(tmp_path, text):
     f = tmp_path / "h.yaml"
     f.write_text(text)
@@ -123,13 +130,19 @@ def test_hostile_yaml_is_a_floor_error(tmp_path, text):
 
 def test_huge_coordinates_are_a_floor_error_not_a_crash(tmp_path, capsys):
     f = tmp_path / "far.yaml"
-    f.write_text(RMF.replace("[10, 0, {name: a}]", "[1e308, 0, {name: a}]").replace("[0, 0, {name: depot}]",
-                                                                                    "[-1e308, 0, {name: depot}]"))
+    f.write_text(
+        RMF.replace("[10, 0, {name: a}]", "[1e308, 0, {name: a}]").replace(
+            "[0, 0, {name: depot}]", "[-1e308, 0, {name: depot}]"
+        )
+    )
     code, _, err = run_cli(["generate", "--floor", str(f), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
     one_line_error(code, err, "levels.L1.vertices[0].x", "metres")
     g = tmp_path / "far2.yaml"  # each lane short, the floor absurdly large: was an OverflowError (exit 3)
-    g.write_text(RMF.replace("[10, 0, {name: a}]", "[1e300, 1e300, {name: a}]").replace(
-        "[0, 0, {name: depot}]", "[1e300, 1.0000001e300, {name: depot}]").replace("[10, 10,", "[1e300, 0.9999999e300,"))
+    g.write_text(
+        RMF.replace("[10, 0, {name: a}]", "[1e300, 1e300, {name: a}]")
+        .replace("[0, 0, {name: depot}]", "[1e300, 1.0000001e300, {name: depot}]")
+        .replace("[10, 10,", "[1e300, 0.9999999e300,")
+    )
     code, _, err = run_cli(["generate", "--floor", str(g), "--tasks", "a,b", "-o", str(tmp_path / "i.json")], capsys)
     one_line_error(code, err, "vertices[0].x")
     assert "Warning" not in err
@@ -153,8 +166,9 @@ def test_a_deeply_nested_nav2_file_is_a_floor_error(tmp_path, capsys):
     f.write_text('{"type": "FeatureCollection", "features": ' + "[" * 100_000 + "]" * 100_000 + "}")
     with pytest.raises(FloorError, match="nested"):
         read_floor(f)
-    code, _, err = run_cli(["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")],
-                           capsys)
+    code, _, err = run_cli(
+        ["generate", "--floor", str(f), "--random-tasks", "1", "-o", str(tmp_path / "i.json")], capsys
+    )
     one_line_error(code, err, "nested")
 
 
@@ -177,12 +191,13 @@ def test_a_csv_cell_over_128_kib_names_the_line(tmp_path, capsys):
 def test_unicode_digits_are_not_numbers(tmp_path, capsys):
     f = tmp_path / "u.csv"
     f.write_text("0,5\n5,0\n")
-    code, _, err = run_cli(["generate", "--floor", str(f), "--tasks", "\u00b2", "-o", str(tmp_path / "i.json")],
-                        capsys)
+    code, _, err = run_cli(["generate", "--floor", str(f), "--tasks", "\u00b2", "-o", str(tmp_path / "i.json")], capsys)
     one_line_error(code, err, "--tasks")
     assert "invalid literal" not in err
-    code, _, err = run_cli(["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "\u00b2", "-o",
-                         str(tmp_path / "i.json")], capsys)  # a lane graph: was "invalid literal for int()"
+    code, _, err = run_cli(
+        ["generate", "--floor", str(EXAMPLES / "floor_rmf.yaml"), "--tasks", "\u00b2", "-o", str(tmp_path / "i.json")],
+        capsys,
+    )  # a lane graph: was "invalid literal for int()"
     one_line_error(code, err, "--tasks", "'\u00b2'")
     assert "invalid literal" not in err
     sol = tmp_path / "s.sol"
@@ -289,8 +304,7 @@ def test_a_radio_map_that_is_a_fifo_is_refused_without_waiting(tmp_path, sol, ca
     one_line_error(code, err, "radio map")
 
 
-@pytest.mark.parametrize("case", ["gain above 1", "object array", "not a zip", "truncated", "missing", "1-d",
-                                  "far"])
+@pytest.mark.parametrize("case", ["gain above 1", "object array", "not a zip", "truncated", "missing", "1-d", "far"])
 def test_bad_radio_maps_name_the_field(tmp_path, case):
     cc, pg = _map_arrays()
     f = tmp_path / "bad.npz"
@@ -333,13 +347,15 @@ def test_a_deflate_bomb_radio_map_is_refused_in_bounded_time_and_memory(tmp_path
             zero = b"\0" * (1 << 24)
             for _ in range(128):  # 2 GiB of zeros
                 m.write(zero)
-    assert f.stat().st_size < 12 * 2 ** 20
-    code = ("import resource, sys, time\nfrom beamroute.formats import read_radio_map\nt = time.perf_counter()\n"
-            f"try:\n    read_radio_map({str(f)!r})\nexcept ValueError as e:\n    print('refused', e)\n"
-            # the peak of this process's own memory: VmHWM starts afresh at exec, while ru_maxrss
-            # keeps the parent's peak (a large pytest-xdist worker) across fork and exec
-            "hwm = [ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM:')]\n"
-            "print(time.perf_counter() - t, hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+    assert f.stat().st_size < 12 * 2**20
+    code = (
+        "import resource, sys, time\nfrom beamroute.formats import read_radio_map\nt = time.perf_counter()\n"
+        f"try:\n    read_radio_map({str(f)!r})\nexcept ValueError as e:\n    print('refused', e)\n"
+        # the peak of this process's own memory: VmHWM starts afresh at exec, while ru_maxrss
+        # keeps the parent's peak (a large pytest-xdist worker) across fork and exec
+        "hwm = [ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM:')]\n"
+        "print(time.perf_counter() - t, hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
     assert out.startswith("refused"), out
     seconds, rss_kib = out.split("\n")[-2].split()

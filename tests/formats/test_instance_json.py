@@ -22,10 +22,14 @@ CORPUS = Path(__file__).resolve().parents[1] / "golden" / "corpus.json"
 
 
 def _networks():
-    return st.sampled_from([
-        three_cell(), hex_grid(1), hex_grid(1, 40.0, 8),
-        from_positions([(0.0, 0.0), (86.60254037844386, 0.0), (43.30127018922193, 75.0)]),
-    ])
+    return st.sampled_from(
+        [
+            three_cell(),
+            hex_grid(1),
+            hex_grid(1, 40.0, 8),
+            from_positions([(0.0, 0.0), (86.60254037844386, 0.0), (43.30127018922193, 75.0)]),
+        ]
+    )
 
 
 @st.composite
@@ -36,8 +40,16 @@ def instances(draw):
     k = draw(st.integers(1, min(4, n)))
     model = draw(st.sampled_from(["beam_pairs", "main_lobe", "sinr", "none"]))
     threshold = draw(st.sampled_from([None, 1.5, 6.0])) if model == "sinr" else None
-    inst = generate(draw(st.sampled_from("AB")), n, k, seed=draw(st.integers(0, 10_000)), network=draw(_networks()),
-                    conflicts=model, threshold_db=threshold, allow_wait=draw(st.booleans()))
+    inst = generate(
+        draw(st.sampled_from("AB")),
+        n,
+        k,
+        seed=draw(st.integers(0, 10_000)),
+        network=draw(_networks()),
+        conflicts=model,
+        threshold_db=threshold,
+        allow_wait=draw(st.booleans()),
+    )
     if draw(st.booleans()):
         rng = np.random.default_rng(draw(st.integers(0, 100)))
         lo = rng.uniform(0, 100, n)
@@ -99,16 +111,19 @@ def test_without_pairs_the_model_computes_them_and_with_both_the_pairs_win():
     assert inst.conflict_spec == {} and inst.conflict_label == "explicit" and instance_to_dict(inst) == only
 
 
-@pytest.mark.parametrize("conflicts, field", [
-    ({"model": "beam_pairs", "pairs": [[1, 9]]}, r"conflicts.pairs\[0\]"),
-    ({"model": "psychic", "pairs": [[1, 2]]}, "conflicts.model"),
-    ({"model": "beam_pairs", "threshold_db": 3, "pairs": []}, "conflicts.threshold_db"),
-    ({"model": "sinr", "threshold_db": "loud"}, "conflicts.threshold_db"),
-    ({"model": "sinr", "gain": 3}, "conflicts"),
-    ({"model": "main_lobe", "pairs": "1-2"}, "conflicts.pairs"),
-    ({}, "conflicts.model"),
-    ([["1", "2"]], "conflicts"),
-])
+@pytest.mark.parametrize(
+    "conflicts, field",
+    [
+        ({"model": "beam_pairs", "pairs": [[1, 9]]}, r"conflicts.pairs\[0\]"),
+        ({"model": "psychic", "pairs": [[1, 2]]}, "conflicts.model"),
+        ({"model": "beam_pairs", "threshold_db": 3, "pairs": []}, "conflicts.threshold_db"),
+        ({"model": "sinr", "threshold_db": "loud"}, "conflicts.threshold_db"),
+        ({"model": "sinr", "gain": 3}, "conflicts"),
+        ({"model": "main_lobe", "pairs": "1-2"}, "conflicts.pairs"),
+        ({}, "conflicts.model"),
+        ([["1", "2"]], "conflicts"),
+    ],
+)
 def test_bad_conflicts_name_the_field(conflicts, field):
     data = instance_to_dict(generate("A", 4, 2, seed=0))
     data["conflicts"] = conflicts
@@ -134,7 +149,8 @@ def test_extra_fields_of_explicit_pairs_warn():
         inst = instance_from_dict(data)
     assert inst.conflicts.tolist() == [[1, 2]]
     assert [str(w.message) for w in caught if issubclass(w.category, InstanceWarning)] == [
-        "conflicts: ignoring unknown field(s) ['note']"]
+        "conflicts: ignoring unknown field(s) ['note']"
+    ]
 
 
 @pytest.mark.skipif(not CORPUS.exists(), reason="no golden corpus")

@@ -9,13 +9,16 @@ from beamroute.formats.instance_json import parse_json
 from beamroute.formats.json_numbers import MAX_JSON_DEPTH, check_json_numbers, json_path
 
 
-@pytest.mark.parametrize("text, field", [
-    ('{"routes": [{"arrival_s": [1, 2, 3, NaN]}]}', "routes[0].arrival_s[3]"),
-    ('{"a": {"b": [1, Infinity]}}', "a.b[1]"),
-    ('{"a": [0, {"b": -Infinity}]}', "a[1].b"),
-    ('{"x": 1e400}', "x"),  # a float literal beyond the largest double reads as infinity
-    ('NaN', "<file>"),
-])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"routes": [{"arrival_s": [1, 2, 3, NaN]}]}', "routes[0].arrival_s[3]"),
+        ('{"a": {"b": [1, Infinity]}}', "a.b[1]"),
+        ('{"a": [0, {"b": -Infinity}]}', "a[1].b"),
+        ('{"x": 1e400}', "x"),  # a float literal beyond the largest double reads as infinity
+        ("NaN", "<file>"),
+    ],
+)
 def test_non_finite_numbers_are_refused_naming_the_field(text, field):
     with pytest.raises(InstanceError) as info:
         parse_json(text)

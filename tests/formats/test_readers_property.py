@@ -36,9 +36,13 @@ from fuzz_cases import HOSTILE_TEXTS, garbage_value, hostile_files, mutated_docu
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 #: examples per reader (TRUST_EXAMPLES=400 for a longer run; 400 found nothing more than 40)
-FAST = settings(max_examples=examples(int(os.environ.get("TRUST_EXAMPLES", "40"))), deadline=None, derandomize=True,
-                database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                       HealthCheck.function_scoped_fixture])
+FAST = settings(
+    max_examples=examples(int(os.environ.get("TRUST_EXAMPLES", "40"))),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
 
 READERS = {
     "instance.json": read_instance,
@@ -56,11 +60,18 @@ READERS = {
 
 def json_garbage():
     """Random JSON values (hypothesis: its own recursion, plus the seeded generator of ``fuzz_cases``)."""
-    leaves = st.one_of(st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.floats(allow_nan=False,
-                       allow_infinity=False), st.text(max_size=20))
-    own = st.recursive(leaves, lambda kids: st.one_of(st.lists(kids, max_size=5),
-                                                      st.dictionaries(st.text(max_size=10), kids, max_size=5)),
-                       max_leaves=30)
+    leaves = st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-(2**70), 2**70),
+        st.floats(allow_nan=False, allow_infinity=False),
+        st.text(max_size=20),
+    )
+    own = st.recursive(
+        leaves,
+        lambda kids: st.one_of(st.lists(kids, max_size=5), st.dictionaries(st.text(max_size=10), kids, max_size=5)),
+        max_leaves=30,
+    )
     return st.one_of(own, st.integers(0, 2**32 - 1).map(lambda s: garbage_value(np.random.default_rng(s))))
 
 
@@ -98,8 +109,13 @@ def test_every_reader_on_each_hostile_class(folder, name, text):
 
 
 @pytest.mark.parametrize("name", sorted(READERS))
-@settings(max_examples=examples(4), deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=examples(4),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(seed=st.integers(1, 2**32 - 1))
 def test_every_reader_on_hostile_classes_of_random_sizes(folder, name, seed):
     for label, data in hostile_files(seed):
@@ -127,10 +143,13 @@ def valid_docs(tmp_path_factory):
     inst = generate("A", 5, 2, seed=3)
     result = solve(inst, "ca", "heuristic", params={"iterations": 30})
     sol = solution_to_dict(inst, result)
-    return {"solution.json": sol, "instance.json": sol["instance"],
-            "events.json": json.loads((EXAMPLES / "events.json").read_text()),
-            "floor.geojson": json.loads((EXAMPLES / "floor_nav2.geojson").read_text()),
-            "floor.yaml": yaml.safe_load((EXAMPLES / "floor_rmf.yaml").read_text())}
+    return {
+        "solution.json": sol,
+        "instance.json": sol["instance"],
+        "events.json": json.loads((EXAMPLES / "events.json").read_text()),
+        "floor.geojson": json.loads((EXAMPLES / "floor_nav2.geojson").read_text()),
+        "floor.yaml": yaml.safe_load((EXAMPLES / "floor_rmf.yaml").read_text()),
+    }
 
 
 @pytest.mark.parametrize("name", ["instance.json", "solution.json", "events.json", "floor.geojson", "floor.yaml"])
@@ -162,8 +181,9 @@ def npz_files(draw) -> bytes:
             shape = tuple(draw(st.lists(st.integers(0, 6), max_size=4)))
             dtype = draw(st.sampled_from(["<f8", "<f4", "<i4", "|b1", "<c16", "|O", "<U3", ">f8"]))
             head = io.BytesIO()
-            np.lib.format.write_array_header_1_0(head, {"descr": dtype, "fortran_order": draw(st.booleans()),
-                                                        "shape": shape})
+            np.lib.format.write_array_header_1_0(
+                head, {"descr": dtype, "fortran_order": draw(st.booleans()), "shape": shape}
+            )
             body = draw(st.binary(max_size=300))
             if draw(st.booleans()):
                 body = np.asarray(draw(st.lists(st.floats(allow_nan=True), max_size=40)), dtype=float).tobytes()

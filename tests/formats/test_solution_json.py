@@ -28,8 +28,17 @@ from conftest import line_instance
 
 
 def _result(inst, plan, scheme="cua") -> Result:
-    return Result(status=Status.FEASIBLE, termination=Termination.ITERATION_LIMIT, scheme=scheme, solver="test",
-                  solver_version="0", objective=plan.travel_time(inst), plan=plan, runtime=0.25, message="ok")
+    return Result(
+        status=Status.FEASIBLE,
+        termination=Termination.ITERATION_LIMIT,
+        scheme=scheme,
+        solver="test",
+        solver_version="0",
+        objective=plan.travel_time(inst),
+        plan=plan,
+        runtime=0.25,
+        message="ok",
+    )
 
 
 def test_routes_round_trip_and_errors():
@@ -54,7 +63,8 @@ def test_write_read_solution(tmp_path):
     assert data["format"] == "beamroute.solution/1" and data["instance"] == instance_to_dict(inst)
     assert data["objective_name"] == "travel_time" and data["rate"]["interference"] == "all"
     assert len(data["rate"]["per_node_mbps"]) == 6 and data["collisions"] == [
-        {"nodes": list(c.nodes), "robots": list(c.robots), "overlap_s": round(c.overlap, 9)} for c in ev.collisions]
+        {"nodes": list(c.nodes), "robots": list(c.robots), "overlap_s": round(c.overlap, 9)} for c in ev.collisions
+    ]
     sol = read_solution(path)
     assert sol.plan.routes == plan.routes and sol.scheme == "cua" and sol.status is Status.FEASIBLE
     assert sol.objective == pytest.approx(plan.travel_time(inst)) and sol.runtime == 0.25 and sol.solver == "test"
@@ -70,14 +80,17 @@ def test_solution_without_plan_has_no_routes(tmp_path):
     assert "travel_time_s" not in sol.data and "collisions" not in sol.data
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda d: d.update(format="beamroute.instance/1"), "format"),
-    (lambda d: d.pop("instance"), "instance"),
-    (lambda d: d.update(routes=[{"nodes": [1]}]), "routes[0].arrival_s"),
-    (lambda d: d.update(scheme="xx"), "scheme"),
-    (lambda d: d.update(status="great"), "status"),
-    (lambda d: d["instance"].update(robots=0), "robots"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d.update(format="beamroute.instance/1"), "format"),
+        (lambda d: d.pop("instance"), "instance"),
+        (lambda d: d.update(routes=[{"nodes": [1]}]), "routes[0].arrival_s"),
+        (lambda d: d.update(scheme="xx"), "scheme"),
+        (lambda d: d.update(status="great"), "status"),
+        (lambda d: d["instance"].update(robots=0), "robots"),
+    ],
+)
 def test_bad_solution_files_name_the_field(tmp_path, edit, field):
     inst = generate("A", 4, 2, seed=0)
     plan = Plan.from_routes(inst, [[1, 2], [3, 4]])
@@ -127,14 +140,22 @@ def _claims_file(tmp_path, inst, result, edit=None):
 
 
 def test_routes_are_put_in_robot_order_and_numbers_must_be_integers_in_range():
-    routes = [{"robot": 2, "nodes": [3], "arrival_s": [10.0], "return_s": 21.0},
-              {"robot": 1, "nodes": [1, 2], "arrival_s": [3.0, 6], "return_s": 12}]
+    routes = [
+        {"robot": 2, "nodes": [3], "arrival_s": [10.0], "return_s": 21.0},
+        {"robot": 1, "nodes": [1, 2], "arrival_s": [3.0, 6], "return_s": 12},
+    ]
     plan = plan_from_routes_json(routes, n=3, robots=2)
     assert plan.routes == ((1, 2), (3,)) and plan.start == ((3.0, 6.0), (10.0,))
-    for bad, where in (({"nodes": [1.9]}, "nodes[0]"), ({"nodes": ["1"]}, "nodes[0]"), ({"nodes": [4]}, "nodes[0]"),
-                       ({"robot": 3}, "robot"), ({"robot": True}, "robot"),
-                       ({"arrival_s": [float("nan")]}, "arrival_s"), ({"return_s": float("inf")}, "return_s"),
-                       ({"arrival_s": []}, "arrival_s")):
+    for bad, where in (
+        ({"nodes": [1.9]}, "nodes[0]"),
+        ({"nodes": ["1"]}, "nodes[0]"),
+        ({"nodes": [4]}, "nodes[0]"),
+        ({"robot": 3}, "robot"),
+        ({"robot": True}, "robot"),
+        ({"arrival_s": [float("nan")]}, "arrival_s"),
+        ({"return_s": float("inf")}, "return_s"),
+        ({"arrival_s": []}, "arrival_s"),
+    ):
         r = {"robot": 1, "nodes": [1], "arrival_s": [3.0], "return_s": 7.0, **bad}
         with pytest.raises(PlanError, match=re.escape(f"'routes[0].{where}")):
             plan_from_routes_json([r], n=3, robots=2)
@@ -143,8 +164,16 @@ def test_routes_are_put_in_robot_order_and_numbers_must_be_integers_in_range():
 def test_claims_of_a_true_file_hold_and_forged_ones_are_named(tmp_path):
     inst = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0)
     plan = Plan.from_routes(inst, [[1, 2], [3]])  # travel 10 + 20 = 30 s, back at 12 and 21 s
-    true = Result(status=Status.OPTIMAL, termination=Termination.OPTIMAL, scheme="ca", solver="test",
-                  objective=30.0, bound=30.0, gap=0.0, plan=plan)
+    true = Result(
+        status=Status.OPTIMAL,
+        termination=Termination.OPTIMAL,
+        scheme="ca",
+        solver="test",
+        objective=30.0,
+        bound=30.0,
+        gap=0.0,
+        plan=plan,
+    )
     sol = _claims_file(tmp_path, inst, true)
     assert (sol.travel_time, sol.makespan, sol.collision_pairs) == (30.0, 21.0, None)
     assert solution_violations(sol) == [] and claim_violations(sol) == []
@@ -156,8 +185,10 @@ def test_claims_of_a_true_file_hold_and_forged_ones_are_named(tmp_path):
         (lambda d: d.update(bound_s=None), "needs a gap of at most 1e-06, but the file has no bound_s"),
         (lambda d: d.update(status="error"), "status 'error' says there is no plan"),
         (lambda d: d.update(makespan_s=12.0), "makespan_s is 12 but the plan's last return is 21 s"),
-        (lambda d: d.update(collisions=[{"nodes": [1, 3], "robots": [1, 2], "overlap_s": 1.0}]),
-         "collisions lists 1 collision(s) (1–3) but the plan has 0"),
+        (
+            lambda d: d.update(collisions=[{"nodes": [1, 3], "robots": [1, 2], "overlap_s": 1.0}]),
+            "collisions lists 1 collision(s) (1–3) but the plan has 0",
+        ),
     ]
     for edit, words in cases:
         problems = claim_violations(_claims_file(tmp_path, inst, true, edit))
@@ -165,22 +196,34 @@ def test_claims_of_a_true_file_hold_and_forged_ones_are_named(tmp_path):
         assert any(words in p.message for p in problems), (words, problems)
     # below the tolerances: harmless
     # (the objective's tolerance is 1e-6 relative: 30 µs at 30 s)
-    for edit in (lambda d: d.update(objective_s=30.0 + 2.9e-5), lambda d: d.update(gap=4e-7),
-                 lambda d: d.update(status="feasible"), lambda d: d.update(bound_s=None, gap=None, status="feasible")):
+    for edit in (
+        lambda d: d.update(objective_s=30.0 + 2.9e-5),
+        lambda d: d.update(gap=4e-7),
+        lambda d: d.update(status="feasible"),
+        lambda d: d.update(bound_s=None, gap=None, status="feasible"),
+    ):
         assert claim_violations(_claims_file(tmp_path, inst, true, edit)) == []
     # a file without routes claims no plan
     none = _claims_file(tmp_path, inst, true, lambda d: d.update(routes=[]))
     assert [p.message for p in claim_violations(none)] == [
         "status 'optimal' says there is a plan, but the file has no routes",
-        "objective_s 30 is stated, but the file has no routes"]
+        "objective_s 30 is stated, but the file has no routes",
+    ]
 
 
 def test_the_objective_is_recomputed_with_the_files_objective_and_weights(tmp_path):
     inst = line_instance([3.0, 5.0, 10.0], robots=2, service=1.0)
     plan = Plan.from_routes(inst, [[1, 2], [3]])  # travel 30 s, makespan 21 s
     spec = Objective("weighted", (1.0, 0.5))
-    r = Result(status=Status.FEASIBLE, termination=Termination.TIME_LIMIT, scheme="ca", solver="test",
-               objective=spec.value(inst, plan), plan=plan, objective_spec=spec)
+    r = Result(
+        status=Status.FEASIBLE,
+        termination=Termination.TIME_LIMIT,
+        scheme="ca",
+        solver="test",
+        objective=spec.value(inst, plan),
+        plan=plan,
+        objective_spec=spec,
+    )
     assert solution_to_dict(inst, r)["objective_weights"] == [1.0, 0.5]
     sol = _claims_file(tmp_path, inst, r)
     assert sol.objective_spec == spec and sol.objective == 40.5 and solution_violations(sol) == []
@@ -194,7 +237,8 @@ def test_the_objective_is_recomputed_with_the_files_objective_and_weights(tmp_pa
 
 def test_non_finite_numbers_are_written_as_null(tmp_path):
     inst = generate("A", 4, 2, seed=0)
-    r = Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme="ca", solver="test",
-               bound=float("inf"))
+    r = Result(
+        status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme="ca", solver="test", bound=float("inf")
+    )
     path = write_solution(tmp_path / "s.json", inst, r)
     assert json.loads(path.read_text())["bound_s"] is None and read_solution(path).bound is None

@@ -44,20 +44,32 @@ def test_names_round_trip_through_the_instance_file():
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.lists(st.text(alphabet=st.characters(min_codepoint=32, max_codepoint=0x2FFF,
-                                               blacklist_categories=("Cs",)).filter(
-    lambda c: not 127 <= ord(c) < 160), max_size=12), min_size=3, max_size=3))
+@given(
+    st.lists(
+        st.text(
+            alphabet=st.characters(min_codepoint=32, max_codepoint=0x2FFF, blacklist_categories=("Cs",)).filter(
+                lambda c: not 127 <= ord(c) < 160
+            ),
+            max_size=12,
+        ),
+        min_size=3,
+        max_size=3,
+    )
+)
 def test_any_printable_names_survive_the_file(names):
     inst = _named(tuple(names))
     back = instance_from_dict(json.loads(json.dumps(instance_to_dict(inst))))
     assert (back.task_names or ("",) * 3) == tuple(names)
 
 
-@pytest.mark.parametrize(("name", "field", "words"), [
-    (7, "nodes[1].name", "expected a string"),
-    ("a\nb", "nodes[1].name", "control character"),
-    ("x" * 201, "nodes[1].name", "at most 200"),
-])
+@pytest.mark.parametrize(
+    ("name", "field", "words"),
+    [
+        (7, "nodes[1].name", "expected a string"),
+        ("a\nb", "nodes[1].name", "control character"),
+        ("x" * 201, "nodes[1].name", "at most 200"),
+    ],
+)
 def test_bad_names_are_bad_input_naming_the_node(tmp_path, capsys, name, field, words):
     doc = instance_to_dict(generate("A", 3, 2, seed=1))
     doc["nodes"][1]["name"] = name
@@ -78,13 +90,18 @@ def test_a_sub_instance_keeps_the_names_of_its_nodes():
 
 def test_a_new_task_event_names_the_new_node_and_a_bad_name_is_refused():
     inst = _named()
-    events = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 3, "type": "new_task", "at_node": 1, "name": "rush order 7"}]})
+    events = events_from_dict(
+        {
+            "format": "beamroute.events/1",
+            "events": [{"at_s": 3, "type": "new_task", "at_node": 1, "name": "rush order 7"}],
+        }
+    )
     grown = apply_to_instance(inst, events)
     assert grown.task_names == (*NAMES, "rush order 7")
     with pytest.raises(EventError) as err:
-        events_from_dict({"format": "beamroute.events/1", "events": [
-            {"at_s": 3, "type": "new_task", "at_node": 1, "name": ["x"]}]})
+        events_from_dict(
+            {"format": "beamroute.events/1", "events": [{"at_s": 3, "type": "new_task", "at_node": 1, "name": ["x"]}]}
+        )
     assert err.value.field == "events[0].name"
 
 
@@ -96,15 +113,23 @@ def test_solution_page_and_orders_show_the_names(tmp_path):
     labels = {v: inst.task_label(v) for v in (1, 2, 3)}
     assert doc["route_names"] == [[labels[v] for v in r["nodes"]] for r in doc["routes"]]
     assert read_solution(path).instance.task_names == NAMES
-    assert "route_names" not in json.loads(write_solution(tmp_path / "u.json", generate("A", 3, 2, seed=1),
-                                                          res).read_text())
+    assert "route_names" not in json.loads(
+        write_solution(tmp_path / "u.json", generate("A", 3, 2, seed=1), res).read_text()
+    )
     page = plan_page(inst, [PlanView("MP-CA", res.plan)])
     assert "press-2 &lt;b&gt;" in page and "press-2 <b>" not in page  # escaped: hover texts and table are HTML
     assert "<th>task</th>" in page and "dock A" in page
-    actions = {int(next(p["value"] for p in a["actionParameters"] if p["key"] == "node")): a
-               for o in vda5050_orders(inst, res.plan) for node in o["nodes"] for a in node["actions"]}
-    assert {v: {p["key"]: p["value"] for p in a["actionParameters"]}.get("task") for v, a in actions.items()} == \
-        {1: "press-2 <b>", 2: None, 3: "dock A"}
+    actions = {
+        int(next(p["value"] for p in a["actionParameters"] if p["key"] == "node")): a
+        for o in vda5050_orders(inst, res.plan)
+        for node in o["nodes"]
+        for a in node["actions"]
+    }
+    assert {v: {p["key"]: p["value"] for p in a["actionParameters"]}.get("task") for v, a in actions.items()} == {
+        1: "press-2 <b>",
+        2: None,
+        3: "dock A",
+    }
     assert "(dock A)" in actions[3]["actionDescription"]
 
 
@@ -112,8 +137,14 @@ def test_replan_keeps_the_names_and_names_the_new_task(tmp_path):
     inst = _named()
     sol = write_solution(tmp_path / "s.json", inst, solve(inst, "ca", "brute"))
     events = tmp_path / "e.json"
-    events.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 3, "type": "new_task", "at_node": 2, "service_s": 4, "name": "rush order 7"}]}))
+    events.write_text(
+        json.dumps(
+            {
+                "format": "beamroute.events/1",
+                "events": [{"at_s": 3, "type": "new_task", "at_node": 2, "service_s": 4, "name": "rush order 7"}],
+            }
+        )
+    )
     out = tmp_path / "r.json"
     assert main(["replan", str(sol), "-e", str(events), "-o", str(out), "--solver", "brute"]) == 0
     doc = json.loads(out.read_text())

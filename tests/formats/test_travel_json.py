@@ -100,37 +100,41 @@ def _set(path, value):
             del target[last]
         else:
             target[last] = value
+
     return edit
 
 
-@pytest.mark.parametrize(("doc", "edit", "field"), [
-    (MATRIX, _set(["travel", "matrix_s", 3, 1], -1.0), "travel.matrix_s[3][1]"),
-    (MATRIX, _set(["travel", "matrix_s", 2, 0], float("nan")), "travel.matrix_s[2][0]"),
-    (MATRIX, _set(["travel", "matrix_s", 2, 2], 1.0), "travel.matrix_s[2][2]"),
-    (MATRIX, _set(["travel", "matrix_s", 1, 2], 1e300), "travel.matrix_s[1][2]"),
-    (MATRIX, _set(["travel", "matrix_s", 0, 1], "a"), "travel.matrix_s[0][1]"),
-    (MATRIX, _set(["travel", "matrix_s", 1], [0.0, 1.0]), "travel.matrix_s[1]"),
-    (MATRIX, _set(["travel", "matrix_s"], [[0.0, 1.0], [1.0, 0.0]]), "travel.matrix_s"),
-    (MATRIX, _set(["travel", "matrix_s"], KeyError), "travel.matrix_s"),
-    (MATRIX, _set(["travel", "closure"], "floyd"), "travel.closure"),
-    (MATRIX, _set(["travel", "model"], "taxi"), "travel.model"),
-    (MATRIX, _set(["travel"], [1, 2]), "travel"),
-    (GRAPH, _set(["travel", "lanes", 3, "to"], "Z"), "travel.lanes[3].to"),
-    (GRAPH, _set(["travel", "lanes", 0, "from"], 9), "travel.lanes[0].from"),
-    (GRAPH, _set(["travel", "lanes", 1, "speed_limit_mps"], 0), "travel.lanes[1].speed_limit_mps"),
-    (GRAPH, _set(["travel", "lanes", 1, "to"], KeyError), "travel.lanes[1].to"),
-    (GRAPH, _set(["travel", "lanes"], KeyError), "travel.lanes"),
-    (GRAPH, _set(["travel", "vertices", 2, "name"], "B"), "travel.vertices[2].name"),
-    (GRAPH, _set(["travel", "vertices", 2, "xy_m"], [1.0]), "travel.vertices[2].xy_m"),
-    (GRAPH, _set(["travel", "vertices", 1, "charger"], "yes"), "travel.vertices[1].charger"),
-    (GRAPH, _set(["travel", "vertices"], []), "travel.vertices"),
-    (GRAPH, _set(["travel", "depot_vertex"], "nowhere"), "travel.depot_vertex"),
-    (GRAPH, _set(["travel", "depot_vertex"], KeyError), "travel.depot_vertex"),
-    (GRAPH, _set(["nodes", 1, "vertex"], KeyError), "nodes[1].vertex"),
-    (GRAPH, _set(["nodes", 1, "vertex"], "Q"), "nodes[1].vertex"),
-    (GRAPH, _set(["nodes", 1, "xy_m"], [1.0, 1.0]), "nodes[1].xy_m"),
-    (GRAPH, _set(["depot_xy_m"], [5.0, 5.0]), "depot_xy_m"),
-])
+@pytest.mark.parametrize(
+    ("doc", "edit", "field"),
+    [
+        (MATRIX, _set(["travel", "matrix_s", 3, 1], -1.0), "travel.matrix_s[3][1]"),
+        (MATRIX, _set(["travel", "matrix_s", 2, 0], float("nan")), "travel.matrix_s[2][0]"),
+        (MATRIX, _set(["travel", "matrix_s", 2, 2], 1.0), "travel.matrix_s[2][2]"),
+        (MATRIX, _set(["travel", "matrix_s", 1, 2], 1e300), "travel.matrix_s[1][2]"),
+        (MATRIX, _set(["travel", "matrix_s", 0, 1], "a"), "travel.matrix_s[0][1]"),
+        (MATRIX, _set(["travel", "matrix_s", 1], [0.0, 1.0]), "travel.matrix_s[1]"),
+        (MATRIX, _set(["travel", "matrix_s"], [[0.0, 1.0], [1.0, 0.0]]), "travel.matrix_s"),
+        (MATRIX, _set(["travel", "matrix_s"], KeyError), "travel.matrix_s"),
+        (MATRIX, _set(["travel", "closure"], "floyd"), "travel.closure"),
+        (MATRIX, _set(["travel", "model"], "taxi"), "travel.model"),
+        (MATRIX, _set(["travel"], [1, 2]), "travel"),
+        (GRAPH, _set(["travel", "lanes", 3, "to"], "Z"), "travel.lanes[3].to"),
+        (GRAPH, _set(["travel", "lanes", 0, "from"], 9), "travel.lanes[0].from"),
+        (GRAPH, _set(["travel", "lanes", 1, "speed_limit_mps"], 0), "travel.lanes[1].speed_limit_mps"),
+        (GRAPH, _set(["travel", "lanes", 1, "to"], KeyError), "travel.lanes[1].to"),
+        (GRAPH, _set(["travel", "lanes"], KeyError), "travel.lanes"),
+        (GRAPH, _set(["travel", "vertices", 2, "name"], "B"), "travel.vertices[2].name"),
+        (GRAPH, _set(["travel", "vertices", 2, "xy_m"], [1.0]), "travel.vertices[2].xy_m"),
+        (GRAPH, _set(["travel", "vertices", 1, "charger"], "yes"), "travel.vertices[1].charger"),
+        (GRAPH, _set(["travel", "vertices"], []), "travel.vertices"),
+        (GRAPH, _set(["travel", "depot_vertex"], "nowhere"), "travel.depot_vertex"),
+        (GRAPH, _set(["travel", "depot_vertex"], KeyError), "travel.depot_vertex"),
+        (GRAPH, _set(["nodes", 1, "vertex"], KeyError), "nodes[1].vertex"),
+        (GRAPH, _set(["nodes", 1, "vertex"], "Q"), "nodes[1].vertex"),
+        (GRAPH, _set(["nodes", 1, "xy_m"], [1.0, 1.0]), "nodes[1].xy_m"),
+        (GRAPH, _set(["depot_xy_m"], [5.0, 5.0]), "depot_xy_m"),
+    ],
+)
 def test_malformed_travel_names_the_field(doc, edit, field):
     with pytest.raises(InstanceError) as err:
         instance_from_dict(_bad(doc, edit))

@@ -15,9 +15,15 @@ from beamroute.formats.instance_json import UNPLANNED_RULES
 from conftest import examples
 
 BASE = instance_to_dict(br.generate("A", nodes=5, robots=2, seed=2))
-WHERE = {"resources": "instance", "chargers": "instance", "pickup_delivery": "instance",
-         "robot_defaults": "instance", "battery": "fleet", "penalty_s": "nodes",
-         "priority": "nodes"}
+WHERE = {
+    "resources": "instance",
+    "chargers": "instance",
+    "pickup_delivery": "instance",
+    "robot_defaults": "instance",
+    "battery": "fleet",
+    "penalty_s": "nodes",
+    "priority": "nodes",
+}
 
 
 def _with(key: str, value: object) -> dict:
@@ -35,9 +41,15 @@ def test_every_rule_field_has_a_place():
     assert set(WHERE) == set(UNPLANNED_RULES)
 
 
-@given(key=st.sampled_from(sorted(UNPLANNED_RULES)),
-       value=st.one_of(st.just(True), st.integers(0, 9), st.lists(st.integers(1, 5), max_size=3),
-                       st.fixed_dictionaries({"capacity_wh": st.floats(1, 100)})))
+@given(
+    key=st.sampled_from(sorted(UNPLANNED_RULES)),
+    value=st.one_of(
+        st.just(True),
+        st.integers(0, 9),
+        st.lists(st.integers(1, 5), max_size=3),
+        st.fixed_dictionaries({"capacity_wh": st.floats(1, 100)}),
+    ),
+)
 @settings(max_examples=examples(40), deadline=None)
 def test_a_rule_field_is_refused_naming_its_path(key, value):
     with pytest.raises(BeamrouteError) as exc:

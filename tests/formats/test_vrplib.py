@@ -140,12 +140,15 @@ def test_short_row(tmp_path, c201_path):
         read_solomon(_write(tmp_path, lines), 3)
 
 
-@pytest.mark.parametrize("customer, field, value, match", [
-    (3, 4, "soon", "'soon' is not a number"),
-    (3, 1, "62.5", "whole number"),
-    (5, 6, "0", "customer 5 has service time 0"),
-    (6, 0, "60", "out of order"),
-])
+@pytest.mark.parametrize(
+    "customer, field, value, match",
+    [
+        (3, 4, "soon", "'soon' is not a number"),
+        (3, 1, "62.5", "whole number"),
+        (5, 6, "0", "customer 5 has service time 0"),
+        (6, 0, "60", "out of order"),
+    ],
+)
 def test_bad_field(tmp_path, c201_path, customer, field, value, match):
     """One field of one customer row replaced: a field-naming error."""
     lines = _lines(c201_path)
@@ -194,8 +197,13 @@ def _vrp_text(inst, depot_at: int = 0, windows: bool = True, service: str = "sec
     """A VRPLIB file of ``inst`` (as read from Solomon): the depot as node ``depot_at + 1``."""
     rows = [(inst.xy[i], inst.windows[i], inst.service[i]) for i in range(inst.n)]
     rows.insert(depot_at, (inst.depot_xy, inst.depot_window, 0.0))
-    out = [f"NAME : {inst.name}", "TYPE : VRPTW", f"DIMENSION : {len(rows)}", "EDGE_WEIGHT_TYPE : EUC_2D",
-           "CAPACITY : 700"]
+    out = [
+        f"NAME : {inst.name}",
+        "TYPE : VRPTW",
+        f"DIMENSION : {len(rows)}",
+        "EDGE_WEIGHT_TYPE : EUC_2D",
+        "CAPACITY : 700",
+    ]
     if service == "scalar":
         out.append(f"SERVICE_TIME : {int(inst.service[0])}")
     out.append("NODE_COORD_SECTION")
@@ -235,21 +243,30 @@ def test_vrplib_without_windows_has_a_loose_horizon(tmp_path, c201):
     assert np.all(inst.windows[:, 0] == 0) and inst.depot_window[1] == inst.windows[0, 1]
 
 
-@pytest.mark.parametrize("edit,field", [
-    (lambda t: ("NAME : e\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : "
-                "FULL_MATRIX\nSERVICE_TIME : 5\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nDEPOT_SECTION\n1\n-1\nEOF\n"),
-     "no NODE_COORD_SECTION"),
-    (lambda t: t.replace("NODE_COORD_SECTION", "NODE_COORDS"), "cannot read it as a VRPLIB instance"),
-    (lambda t: t.split("SERVICE_TIME_SECTION")[0] + "TIME_WINDOW_SECTION" + t.split("TIME_WINDOW_SECTION")[1],
-     "SERVICE_TIME_SECTION"),
-    (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n1\n2\n-1"), "DEPOT_SECTION"),
-    (lambda t: t.replace("DIMENSION : 101", "DIMENSION : 99"), "DIMENSION"),
-    (lambda t: t.replace("DIMENSION : 101", "DIMENSION : many"), "DIMENSION is many"),
-    (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n500\n-1"), "found \\[500\\]"),
-    (lambda t: re.sub(r"(TIME_WINDOW_SECTION\n(?:.*\n){4})5 (\d+) (\d+)", r"\g<1>5 \3 \2", t), "ready time"),
-    (lambda t: t.replace("\n3 90\n", "\n3 0\n"), "service time 0"),
-    (lambda t: "", "empty"),
-])
+@pytest.mark.parametrize(
+    "edit,field",
+    [
+        (
+            lambda t: (
+                "NAME : e\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : "
+                "FULL_MATRIX\nSERVICE_TIME : 5\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nDEPOT_SECTION\n1\n-1\nEOF\n"
+            ),
+            "no NODE_COORD_SECTION",
+        ),
+        (lambda t: t.replace("NODE_COORD_SECTION", "NODE_COORDS"), "cannot read it as a VRPLIB instance"),
+        (
+            lambda t: t.split("SERVICE_TIME_SECTION")[0] + "TIME_WINDOW_SECTION" + t.split("TIME_WINDOW_SECTION")[1],
+            "SERVICE_TIME_SECTION",
+        ),
+        (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n1\n2\n-1"), "DEPOT_SECTION"),
+        (lambda t: t.replace("DIMENSION : 101", "DIMENSION : 99"), "DIMENSION"),
+        (lambda t: t.replace("DIMENSION : 101", "DIMENSION : many"), "DIMENSION is many"),
+        (lambda t: t.replace("DEPOT_SECTION\n1\n-1", "DEPOT_SECTION\n500\n-1"), "found \\[500\\]"),
+        (lambda t: re.sub(r"(TIME_WINDOW_SECTION\n(?:.*\n){4})5 (\d+) (\d+)", r"\g<1>5 \3 \2", t), "ready time"),
+        (lambda t: t.replace("\n3 90\n", "\n3 0\n"), "service time 0"),
+        (lambda t: "", "empty"),
+    ],
+)
 def test_vrplib_malformed(tmp_path, c201, edit, field):
     text = _vrp_text(c201)
     p = tmp_path / "bad.vrp"

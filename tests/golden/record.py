@@ -35,27 +35,46 @@ def _instances() -> list[tuple[str, Any]]:
 
     out: list[tuple[str, Any]] = []
     for scen, n, k, seed, conf, wait in [
-        ("A", 5, 2, 0, "beam_pairs", False), ("A", 6, 3, 1, "beam_pairs", False),
-        ("B", 6, 2, 2, "main_lobe", False), ("A", 7, 3, 3, "sinr", False),
-        ("B", 7, 2, 4, "beam_pairs", True), ("A", 7, 2, 5, "main_lobe", True),
-        ("A", 8, 3, 6, "beam_pairs", False), ("B", 8, 3, 7, "sinr", False),
-        ("A", 10, 3, 8, "beam_pairs", False), ("B", 10, 3, 9, "main_lobe", True),
-        ("A", 12, 3, 1, "beam_pairs", False), ("B", 12, 4, 10, "sinr", False),
-        ("A", 14, 3, 11, "main_lobe", False), ("B", 14, 3, 12, "beam_pairs", True),
-        ("A", 16, 3, 7, "beam_pairs", False), ("B", 16, 4, 13, "sinr", True),
-        ("A", 20, 4, 14, "beam_pairs", False), ("B", 20, 5, 15, "sinr", False),
-        ("A", 25, 4, 16, "main_lobe", False), ("B", 30, 5, 17, "sinr", False),
-        ("B", 50, 6, 18, "beam_pairs", False), ("B", 60, 8, 19, "sinr", True),
+        ("A", 5, 2, 0, "beam_pairs", False),
+        ("A", 6, 3, 1, "beam_pairs", False),
+        ("B", 6, 2, 2, "main_lobe", False),
+        ("A", 7, 3, 3, "sinr", False),
+        ("B", 7, 2, 4, "beam_pairs", True),
+        ("A", 7, 2, 5, "main_lobe", True),
+        ("A", 8, 3, 6, "beam_pairs", False),
+        ("B", 8, 3, 7, "sinr", False),
+        ("A", 10, 3, 8, "beam_pairs", False),
+        ("B", 10, 3, 9, "main_lobe", True),
+        ("A", 12, 3, 1, "beam_pairs", False),
+        ("B", 12, 4, 10, "sinr", False),
+        ("A", 14, 3, 11, "main_lobe", False),
+        ("B", 14, 3, 12, "beam_pairs", True),
+        ("A", 16, 3, 7, "beam_pairs", False),
+        ("B", 16, 4, 13, "sinr", True),
+        ("A", 20, 4, 14, "beam_pairs", False),
+        ("B", 20, 5, 15, "sinr", False),
+        ("A", 25, 4, 16, "main_lobe", False),
+        ("B", 30, 5, 17, "sinr", False),
+        ("B", 50, 6, 18, "beam_pairs", False),
+        ("B", 60, 8, 19, "sinr", True),
     ]:
-        out.append((f"{scen}-n{n}-k{k}-s{seed}-{conf}{'-wait' if wait else ''}",
-                    generate(scen, n, k, seed=seed, conflicts=conf, allow_wait=wait)))
+        out.append(
+            (
+                f"{scen}-n{n}-k{k}-s{seed}-{conf}{'-wait' if wait else ''}",
+                generate(scen, n, k, seed=seed, conflicts=conf, allow_wait=wait),
+            )
+        )
     # binding windows
     rng = np.random.default_rng(42)
     for n, k, seed, wait in [(6, 2, 20, False), (8, 3, 21, True), (10, 3, 22, False), (12, 4, 23, True)]:
         inst = generate("A", n, k, seed=seed, allow_wait=wait)
         lo = rng.uniform(0, 40, n)
-        out.append((f"tw-A-n{n}-k{k}-s{seed}{'-wait' if wait else ''}",
-                    inst.replace(windows=np.stack([lo, lo + rng.uniform(20, 80, n)], 1))))
+        out.append(
+            (
+                f"tw-A-n{n}-k{k}-s{seed}{'-wait' if wait else ''}",
+                inst.replace(windows=np.stack([lo, lo + rng.uniform(20, 80, n)], 1)),
+            )
+        )
     # a tight depot window (the horizon binds)
     inst = generate("B", 12, 2, seed=24)
     out.append(("horizon-B-n12-k2-s24", inst.replace(depot_window=[0.0, 230.0])))
@@ -87,12 +106,21 @@ def _runs(name: str, n: int) -> list[dict]:
         if n <= 8:
             runs.append(dict(engine="cpsat", scheme=scheme, objective="weighted", weights=[1.0, 0.5]))
         runs.append(dict(engine="heuristic", scheme=scheme, objective="travel_time", iterations=300, seed=3))
-        runs.append(dict(engine="heuristic", scheme=scheme, objective=objectives[len(name) % 3],
-                         weights=[1.0, 0.25], iterations=150, seed=1))
+        runs.append(
+            dict(
+                engine="heuristic",
+                scheme=scheme,
+                objective=objectives[len(name) % 3],
+                weights=[1.0, 0.25],
+                iterations=150,
+                seed=1,
+            )
+        )
     if n <= 12:
         runs.append(dict(engine="cpsat", scheme="ca", objective="travel_time", max_route_duration=200.0))
-    runs.append(dict(engine="heuristic", scheme="ca", objective="travel_time", iterations=100, seed=0,
-                     max_route_duration=250.0))
+    runs.append(
+        dict(engine="heuristic", scheme="ca", objective="travel_time", iterations=100, seed=0, max_route_duration=250.0)
+    )
     return runs
 
 

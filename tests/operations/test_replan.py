@@ -47,7 +47,8 @@ def test_a_delay_shifts_the_robot(sched):
     assert new.plan.start[0] == (10.0, pytest.approx(32.0)) and new.plan.start[1] == (10.0,)
     assert new.plan.returns[0] == pytest.approx(57.0)
     assert [(c.node, c.kind, c.old_start_s, pytest.approx(c.new_start_s)) for c in changes(new)] == [
-        (2, "retimed", 25.0, 32.0)]
+        (2, "retimed", 25.0, 32.0)
+    ]
     assert check_replan(sched, 20.0, new.step.events, new.plan, "ca") == []
     assert new.travel_time == pytest.approx(sched.travel_time)  # standing still is not driving
 
@@ -67,8 +68,15 @@ def test_a_down_robot_serves_nothing_more(sched):
 
 
 def test_cancel_and_new_task(sched):
-    new = replan(sched, ev({"at_s": 12.0, "type": "cancel_task", "node": 2},
-                           {"at_s": 12.0, "type": "new_task", "xy_m": [0.0, 12.0], "service_s": 2.0}), "cpsat", 10)
+    new = replan(
+        sched,
+        ev(
+            {"at_s": 12.0, "type": "cancel_task", "node": 2},
+            {"at_s": 12.0, "type": "new_task", "xy_m": [0.0, 12.0], "service_s": 2.0},
+        ),
+        "cpsat",
+        10,
+    )
     assert new.instance.n == 4 and new.cancelled == frozenset({2})
     # the new task (node 4) goes to robot 2 right after node 3: at (0, 10) at 15, 2 m away
     assert new.plan.routes == ((1,), (3, 4))
@@ -98,21 +106,26 @@ def test_window_change_without_a_plan(sched):
         replan(sched, ev({"at_s": 12.0, "type": "window", "node": 2, "window_s": [0, 20]}), "cpsat", 5)
 
 
-@pytest.mark.parametrize("event, field", [
-    ({"at_s": 12.0, "type": "cancel_task", "node": 1}, "events[0].node"),  # started at 10
-    ({"at_s": 12.0, "type": "delay", "robot": 5, "delay_s": 1.0}, "events[0].robot"),
-    ({"at_s": 12.0, "type": "robot_up", "robot": 1}, "events[0].robot"),
-    ({"at_s": 12.0, "type": "window", "node": 9, "window_s": [0, 1]}, "events[0].node"),
-    ({"at_s": 12.0, "type": "new_task", "vertex": "B"}, "events[0].vertex"),
-])
+@pytest.mark.parametrize(
+    "event, field",
+    [
+        ({"at_s": 12.0, "type": "cancel_task", "node": 1}, "events[0].node"),  # started at 10
+        ({"at_s": 12.0, "type": "delay", "robot": 5, "delay_s": 1.0}, "events[0].robot"),
+        ({"at_s": 12.0, "type": "robot_up", "robot": 1}, "events[0].robot"),
+        ({"at_s": 12.0, "type": "window", "node": 9, "window_s": [0, 1]}, "events[0].node"),
+        ({"at_s": 12.0, "type": "new_task", "vertex": "B"}, "events[0].vertex"),
+    ],
+)
 def test_events_that_do_not_fit(sched, event, field):
     with pytest.raises(EventError, match=re.escape(f"'{field}'")):
         replan(sched, ev(event), "cpsat", 5)
 
 
 def test_events_at_two_times_and_the_file_chain(sched):
-    events = ev({"at_s": 12.0, "type": "new_task", "xy_m": [0.0, 12.0], "service_s": 2.0},
-                {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 3.0})
+    events = ev(
+        {"at_s": 12.0, "type": "new_task", "xy_m": [0.0, 12.0], "service_s": 2.0},
+        {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 3.0},
+    )
     new = replan(sched, events, "cpsat", 5)
     assert new.step.at == 30.0 and new.step.previous.step.at == 12.0
     doc = schedule_to_dict(new)
@@ -127,8 +140,11 @@ def test_events_at_two_times_and_the_file_chain(sched):
 
 @pytest.mark.slow
 @settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 500), frac=st.floats(0.05, 0.95), kinds=st.sets(
-    st.sampled_from(["new_task", "delay", "robot_down", "cancel_task"]), min_size=1))
+@given(
+    seed=st.integers(0, 500),
+    frac=st.floats(0.05, 0.95),
+    kinds=st.sets(st.sampled_from(["new_task", "delay", "robot_down", "cancel_task"]), min_size=1),
+)
 def test_random_replans_keep_frozen_prefixes_and_validate(seed, frac, kinds):
     inst = generate("B", 8, 3, seed=seed, window_s=(0, 900), depot_window_s=(0, 900))
     res = solve(inst, "ca", "heuristic", time_limit=0.2, seed=seed)

@@ -23,8 +23,14 @@ def _chain(levels: int):
     inst = generate("A", 3, 2, seed=1, window_s=(0, 5000), depot_window_s=(0, 5000))
     res = solve(inst, "ca", "brute")
     s = from_plan(inst, res.plan, "ca", result=res)
-    evs = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 0.5 + 0.01 * i, "type": "delay", "robot": 1 + i % 2, "delay_s": 0.001} for i in range(levels)]})
+    evs = events_from_dict(
+        {
+            "format": "beamroute.events/1",
+            "events": [
+                {"at_s": 0.5 + 0.01 * i, "type": "delay", "robot": 1 + i % 2, "delay_s": 0.001} for i in range(levels)
+            ],
+        }
+    )
     return s, replan(s, evs, "brute", 5)
 
 
@@ -41,8 +47,11 @@ def deep(tmp_path_factory):
 def test_a_long_honest_history_validates_and_replans(deep, tmp_path, capsys):
     assert main(["validate", str(deep)]) == 0
     ev = tmp_path / "ev.json"
-    ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 1.0}]}))
+    ev.write_text(
+        json.dumps(
+            {"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 1.0}]}
+        )
+    )
     assert main(["replan", str(deep), "--events", str(ev), "-o", str(tmp_path / "more.json"), "--solver", "brute"]) == 0
     assert main(["validate", str(tmp_path / "more.json")]) == 0
     more = json.loads((tmp_path / "more.json").read_text())

@@ -50,17 +50,23 @@ def test_an_exact_replan_states_optimal_with_the_shift_bound(doc):
     assert claims(doc) == []
 
 
-@pytest.mark.parametrize("corrupt, needle", [
-    (lambda d: d.update(objective_s=d["objective_s"] + 1.0), "objective_s is"),
-    (lambda d: d.update(bound_s=d["objective_s"] + 5.0, gap=None, status="feasible"), "is above the shift's"),
-    (lambda d: d.update(gap=0.25), "gap is 0.25 but"),
-    (lambda d: d.update(bound_s=0.9 * d["objective_s"], gap=0.1), "status 'optimal' needs a gap of at most"),
-    (lambda d: d.update(bound_s=None, gap=None), "status 'optimal' needs a gap of at most 1e-06, but the file has no"),
-    (lambda d: d.update(bound_s=None), "is stated without a bound_s"),
-    (lambda d: d.update(status="infeasible"), "says there is no plan"),
-    (lambda d: d.update(travel_time_s=d["travel_time_s"] + 2.0), "travel_time_s is"),
-    (lambda d: d.update(makespan_s=d["makespan_s"] - 2.0), "makespan_s is"),
-])
+@pytest.mark.parametrize(
+    "corrupt, needle",
+    [
+        (lambda d: d.update(objective_s=d["objective_s"] + 1.0), "objective_s is"),
+        (lambda d: d.update(bound_s=d["objective_s"] + 5.0, gap=None, status="feasible"), "is above the shift's"),
+        (lambda d: d.update(gap=0.25), "gap is 0.25 but"),
+        (lambda d: d.update(bound_s=0.9 * d["objective_s"], gap=0.1), "status 'optimal' needs a gap of at most"),
+        (
+            lambda d: d.update(bound_s=None, gap=None),
+            "status 'optimal' needs a gap of at most 1e-06, but the file has no",
+        ),
+        (lambda d: d.update(bound_s=None), "is stated without a bound_s"),
+        (lambda d: d.update(status="infeasible"), "says there is no plan"),
+        (lambda d: d.update(travel_time_s=d["travel_time_s"] + 2.0), "travel_time_s is"),
+        (lambda d: d.update(makespan_s=d["makespan_s"] - 2.0), "makespan_s is"),
+    ],
+)
 def test_every_corrupted_claim_fails(doc, corrupt, needle):
     bad = copy.deepcopy(doc)
     corrupt(bad)
@@ -71,8 +77,15 @@ def test_every_corrupted_claim_fails(doc, corrupt, needle):
 
 def test_a_corrupted_claim_down_the_chain_fails():
     s = plan_by_hand()
-    new = replan(s, ev({"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
-                       {"at_s": 25.0, "type": "cancel_task", "node": 4}), "cpsat", 10)
+    new = replan(
+        s,
+        ev(
+            {"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
+            {"at_s": 25.0, "type": "cancel_task", "node": 4},
+        ),
+        "cpsat",
+        10,
+    )
     doc = schedule_to_dict(new)
     assert claims(doc) == [] and doc["history"][-2]["status"] == "optimal"
     doc["history"][-2]["gap"] = 0.5
@@ -90,8 +103,13 @@ def test_validate_exit_1_on_a_forged_status(doc, tmp_path, capsys):
 
 
 def test_the_heuristic_claims_what_its_bound_shows():
-    new = replan(plan_by_hand(), ev({"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0}), "heuristic", 0.3,
-                 params={"iterations": 30})
+    new = replan(
+        plan_by_hand(),
+        ev({"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0}),
+        "heuristic",
+        0.3,
+        params={"iterations": 30},
+    )
     doc = schedule_to_dict(new)
     assert claims(doc) == []
     if doc["status"] == "optimal":  # its lower bound met the residual plan

@@ -8,24 +8,62 @@ import pytest
 
 from beamroute.cli import main
 
-EVENTS = {"format": "beamroute.events/1", "events": [
-    {"at_s": 30.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 600]},
-    {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0},
-    {"at_s": 30.0, "type": "robot_down", "robot": 3},
-    {"at_s": 60.0, "type": "robot_up", "robot": 3},
-]}
+EVENTS = {
+    "format": "beamroute.events/1",
+    "events": [
+        {"at_s": 30.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 600]},
+        {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0},
+        {"at_s": 30.0, "type": "robot_down", "robot": 3},
+        {"at_s": 60.0, "type": "robot_up", "robot": 3},
+    ],
+}
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("replan")
-    assert main(["generate", "--scenario", "B", "-n", "10", "-k", "3", "--seed", "1", "--horizon", "600",
-                 "-o", str(d / "inst.json")]) == 0
-    assert main(["solve", str(d / "inst.json"), "--solver", "cpsat", "--time-limit", "5", "--json",
-                 str(d / "plan.json")]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--scenario",
+                "B",
+                "-n",
+                "10",
+                "-k",
+                "3",
+                "--seed",
+                "1",
+                "--horizon",
+                "600",
+                "-o",
+                str(d / "inst.json"),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(["solve", str(d / "inst.json"), "--solver", "cpsat", "--time-limit", "5", "--json", str(d / "plan.json")])
+        == 0
+    )
     (d / "ev.json").write_text(json.dumps(EVENTS))
-    assert main(["replan", str(d / "plan.json"), "--events", str(d / "ev.json"), "-o", str(d / "new.json"),
-                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    assert (
+        main(
+            [
+                "replan",
+                str(d / "plan.json"),
+                "--events",
+                str(d / "ev.json"),
+                "-o",
+                str(d / "new.json"),
+                "--solver",
+                "cpsat",
+                "--time-limit",
+                "5",
+            ]
+        )
+        == 0
+    )
     return d
 
 
@@ -53,8 +91,9 @@ def test_forged_replan_files_fail(files, tmp_path, forge, capsys):
     elif forge == "frozen":
         doc["routes"][0]["arrival_s"][0] += 0.5
     elif forge == "cancelled_node":
-        doc["history"][-1]["events"].append({"at_s": 60.0, "type": "cancel_task",
-                                             "node": doc["routes"][0]["nodes"][-1]})
+        doc["history"][-1]["events"].append(
+            {"at_s": 60.0, "type": "cancel_task", "node": doc["routes"][0]["nodes"][-1]}
+        )
     else:
         doc["instance"]["nodes"][0]["service_s"] = 9.0
     bad = tmp_path / "bad.json"
@@ -63,15 +102,18 @@ def test_forged_replan_files_fail(files, tmp_path, forge, capsys):
     assert "violation" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("event, needle", [
-    ({"at_s": 1.0, "type": "teleport"}, "events[0].type"),
-    ({"at_s": 1.0, "type": "delay", "robot": 1}, "events[0].delay_s"),
-    ({"at_s": "soon", "type": "robot_down", "robot": 1}, "events[0].at_s"),
-    ({"at_s": 1.0, "type": "delay", "robot": 0, "delay_s": 3}, "events[0].robot"),
-    ({"at_s": 1.0, "type": "window", "node": 2, "window_s": [5, 1]}, "events[0].window_s"),
-    ({"at_s": 1.0, "type": "robot_down", "robot": 9}, "events[0].robot"),
-    ({"at_s": 1.0, "type": "new_task", "xy_m": [9000.0, 0.0]}, "new_task node 11"),
-])
+@pytest.mark.parametrize(
+    "event, needle",
+    [
+        ({"at_s": 1.0, "type": "teleport"}, "events[0].type"),
+        ({"at_s": 1.0, "type": "delay", "robot": 1}, "events[0].delay_s"),
+        ({"at_s": "soon", "type": "robot_down", "robot": 1}, "events[0].at_s"),
+        ({"at_s": 1.0, "type": "delay", "robot": 0, "delay_s": 3}, "events[0].robot"),
+        ({"at_s": 1.0, "type": "window", "node": 2, "window_s": [5, 1]}, "events[0].window_s"),
+        ({"at_s": 1.0, "type": "robot_down", "robot": 9}, "events[0].robot"),
+        ({"at_s": 1.0, "type": "new_task", "xy_m": [9000.0, 0.0]}, "new_task node 11"),
+    ],
+)
 def test_bad_events_exit_2_naming_the_field(files, tmp_path, event, needle, capsys):
     f = tmp_path / "ev.json"
     f.write_text(json.dumps({"format": "beamroute.events/1", "events": [event]}))
@@ -82,8 +124,14 @@ def test_bad_events_exit_2_naming_the_field(files, tmp_path, event, needle, caps
 
 def test_every_robot_down_is_exit_1(files, tmp_path, capsys):
     f = tmp_path / "ev.json"
-    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 5.0, "type": "robot_down", "robot": k} for k in (1, 2, 3)]}))
+    f.write_text(
+        json.dumps(
+            {
+                "format": "beamroute.events/1",
+                "events": [{"at_s": 5.0, "type": "robot_down", "robot": k} for k in (1, 2, 3)],
+            }
+        )
+    )
     assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json")]) == 1
     assert "every robot is down" in capsys.readouterr().err
 
@@ -99,14 +147,35 @@ def test_an_invalid_plan_is_not_replanned(files, tmp_path, capsys):
 
 def test_events_before_the_last_replan_are_refused(files, tmp_path, capsys):
     f = tmp_path / "ev.json"
-    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 40.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}))
+    f.write_text(
+        json.dumps(
+            {"format": "beamroute.events/1", "events": [{"at_s": 40.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}
+        )
+    )
     assert main(["replan", str(files / "new.json"), "--events", str(f), "-o", str(tmp_path / "x.json")]) == 2
     assert "before the last re-plan at 60 s" in capsys.readouterr().err
-    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 90.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}))
-    assert main(["replan", str(files / "new.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
-                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    f.write_text(
+        json.dumps(
+            {"format": "beamroute.events/1", "events": [{"at_s": 90.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}
+        )
+    )
+    assert (
+        main(
+            [
+                "replan",
+                str(files / "new.json"),
+                "--events",
+                str(f),
+                "-o",
+                str(tmp_path / "y.json"),
+                "--solver",
+                "cpsat",
+                "--time-limit",
+                "5",
+            ]
+        )
+        == 0
+    )
     assert main(["validate", str(tmp_path / "y.json")]) == 0
     doc = json.loads((tmp_path / "y.json").read_text())
     assert doc["history"][-3]["at_s"] == 30.0  # the history, as read
@@ -116,10 +185,26 @@ def test_evaluate_a_replan_with_a_cancelled_task(files, tmp_path, capsys):
     f = tmp_path / "ev.json"
     doc = json.loads((files / "plan.json").read_text())
     last = max((r["nodes"][-1], r["arrival_s"][-1]) for r in doc["routes"] if r["nodes"])  # served late in the plan
-    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 1.0, "type": "cancel_task", "node": last[0]}]}))
-    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "c.json"),
-                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    f.write_text(
+        json.dumps({"format": "beamroute.events/1", "events": [{"at_s": 1.0, "type": "cancel_task", "node": last[0]}]})
+    )
+    assert (
+        main(
+            [
+                "replan",
+                str(files / "plan.json"),
+                "--events",
+                str(f),
+                "-o",
+                str(tmp_path / "c.json"),
+                "--solver",
+                "cpsat",
+                "--time-limit",
+                "5",
+            ]
+        )
+        == 0
+    )
     assert main(["validate", str(tmp_path / "c.json")]) == 0
     capsys.readouterr()
     assert main(["evaluate", str(tmp_path / "c.json"), "--json"]) == 0
@@ -134,15 +219,37 @@ def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsy
     # a re-plan before 0.1 s opens the residual depot before 0; the MILP's times start at 0, so it
     # found "no plan (infeasible)" for a feasible problem: now bad input naming the engines that can
     f = tmp_path / "ev.json"
-    f.write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": at, "type": "new_task", "xy_m": [12.5, 31.25]}]}))
-    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json"),
-                 "--solver", "milp"]) == 2
+    f.write_text(
+        json.dumps(
+            {"format": "beamroute.events/1", "events": [{"at_s": at, "type": "new_task", "xy_m": [12.5, 31.25]}]}
+        )
+    )
+    assert (
+        main(
+            ["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "x.json"), "--solver", "milp"]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "milp engine cannot re-plan" in err and "may start before 0: cpsat, heuristic" in err
     assert not (tmp_path / "x.json").exists()
-    assert main(["replan", str(files / "plan.json"), "--events", str(f), "-o", str(tmp_path / "y.json"),
-                 "--solver", "cpsat", "--time-limit", "2"]) == 0
+    assert (
+        main(
+            [
+                "replan",
+                str(files / "plan.json"),
+                "--events",
+                str(f),
+                "-o",
+                str(tmp_path / "y.json"),
+                "--solver",
+                "cpsat",
+                "--time-limit",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert main(["validate", str(tmp_path / "y.json")]) == 0
 
 
@@ -160,6 +267,21 @@ def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypa
         return real(name)
 
     monkeypatch.setattr(cli_replan, "engine", spy)
-    assert main(["replan", str(files / "plan.json"), "--events", str(files / "ev.json"), "-o",
-                 str(tmp_path / "x.json"), "--solver", "auto", "--time-limit", "2"]) == 0
+    assert (
+        main(
+            [
+                "replan",
+                str(files / "plan.json"),
+                "--events",
+                str(files / "ev.json"),
+                "-o",
+                str(tmp_path / "x.json"),
+                "--solver",
+                "auto",
+                "--time-limit",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert prepared == [anytime_engine()]  # replan's auto: the anytime engine

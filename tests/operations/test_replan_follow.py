@@ -13,9 +13,13 @@ from beamroute.cli import main
 
 LINES = [
     {"at_s": 30.0, "type": "delay", "robot": 2, "delay_s": 20.0},
-    {"format": "beamroute.events/1", "events": [
-        {"at_s": 40.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 600]},
-        {"at_s": 40.0, "type": "robot_down", "robot": 3}]},
+    {
+        "format": "beamroute.events/1",
+        "events": [
+            {"at_s": 40.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 600]},
+            {"at_s": 40.0, "type": "robot_down", "robot": 3},
+        ],
+    },
     {"at_s": 60.0, "type": "robot_up", "robot": 3},
 ]
 
@@ -23,8 +27,26 @@ LINES = [
 @pytest.fixture(scope="module")
 def plan(tmp_path_factory):
     d = tmp_path_factory.mktemp("follow")
-    assert main(["generate", "--scenario", "B", "-n", "6", "-k", "3", "--seed", "1", "--horizon", "600",
-                 "-o", str(d / "inst.json")]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--scenario",
+                "B",
+                "-n",
+                "6",
+                "-k",
+                "3",
+                "--seed",
+                "1",
+                "--horizon",
+                "600",
+                "-o",
+                str(d / "inst.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["solve", str(d / "inst.json"), "--solver", "brute", "--json", str(d / "plan.json")]) == 0
     return d / "plan.json"
 
@@ -61,9 +83,16 @@ def test_every_line_is_replanned_and_written_as_one_chain(plan, tmp_path, monkey
 
 
 def test_a_bad_line_is_reported_and_the_plan_stays(plan, tmp_path, monkeypatch, capsys):
-    _stdin(monkeypatch, [json.dumps(LINES[0]), "not json", json.dumps({"at_s": 10.0, "type": "delay", "robot": 1,
-                                                                       "delay_s": 1.0}),
-                         json.dumps({"at_s": 50.0, "type": "cancel_task", "node": 99}), json.dumps(LINES[2])])
+    _stdin(
+        monkeypatch,
+        [
+            json.dumps(LINES[0]),
+            "not json",
+            json.dumps({"at_s": 10.0, "type": "delay", "robot": 1, "delay_s": 1.0}),
+            json.dumps({"at_s": 50.0, "type": "cancel_task", "node": 99}),
+            json.dumps(LINES[2]),
+        ],
+    )
     out = tmp_path / "live.json"
     assert main(["replan", str(plan), "--events", "-", "--follow", "-o", str(out), "--solver", "brute"]) == 2
     err = capsys.readouterr().err.splitlines()
@@ -76,8 +105,10 @@ def test_a_bad_line_is_reported_and_the_plan_stays(plan, tmp_path, monkeypatch, 
 
 
 def test_a_line_without_a_plan_exits_1_after_the_rest(plan, tmp_path, monkeypatch, capsys):
-    down = {"format": "beamroute.events/1", "events": [
-        {"at_s": 20.0, "type": "robot_down", "robot": r} for r in (1, 2, 3)]}
+    down = {
+        "format": "beamroute.events/1",
+        "events": [{"at_s": 20.0, "type": "robot_down", "robot": r} for r in (1, 2, 3)],
+    }
     _stdin(monkeypatch, [json.dumps(down), json.dumps(LINES[0])])
     out = tmp_path / "live.json"
     assert main(["replan", str(plan), "--events", "-", "--follow", "-o", str(out), "--solver", "brute"]) == 1
@@ -103,11 +134,14 @@ def test_a_named_pipe_is_read_as_lines_arrive(plan, tmp_path, capsys):
     assert _chain(json.loads(out.read_text())) == [30.0, 40.0, 60.0]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--events", "-", "--follow", "-o", "-"], "give a file, not -"),
-    (["--events", "/dev/zero", "--follow", "-o", "{tmp}/x.json"], "not a file or a named pipe"),
-    (["--events", "{tmp}/missing.jsonl", "--follow", "-o", "{tmp}/x.json"], "missing.jsonl"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--events", "-", "--follow", "-o", "-"], "give a file, not -"),
+        (["--events", "/dev/zero", "--follow", "-o", "{tmp}/x.json"], "not a file or a named pipe"),
+        (["--events", "{tmp}/missing.jsonl", "--follow", "-o", "{tmp}/x.json"], "missing.jsonl"),
+    ],
+)
 def test_follow_refuses_what_it_cannot_do(plan, tmp_path, capsys, args, words):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     assert main(["replan", str(plan), *args]) == 2

@@ -43,37 +43,70 @@ def _write(path: Path, data) -> str:
 def _instances(d: Path) -> dict[str, tuple[str, list[str], dict, list[str]]]:
     """name -> (instance file, solve options, events, replan options)."""
     assert main(["generate", "--scenario", "A", "-n", "6", "-k", "2", "--seed", "1", "-o", str(d / "euc.json")]) == 0
-    assert main(["generate", "--floor", str(ROOT / "examples" / "floor_rmf.yaml"), "--random-tasks", "5", "-k", "2",
-                 "--seed", "3", "-o", str(d / "rmf.json")]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--floor",
+                str(ROOT / "examples" / "floor_rmf.yaml"),
+                "--random-tasks",
+                "5",
+                "-k",
+                "2",
+                "--seed",
+                "3",
+                "-o",
+                str(d / "rmf.json"),
+            ]
+        )
+        == 0
+    )
     euc = json.loads((d / "euc.json").read_text())
     soft = copy.deepcopy(euc)
     for k, n in enumerate(soft["nodes"]):
         n["late_weight"] = [0.5, 1.0, 2.0, 0, 1.0, 0][k]
         n["window_s"] = [0, [300, 25, 40, 300, 20, 300][k]]
-    soft["fleet"] = [{"name": "tug", "speed_mps": euc["speed_mps"] * 1.5},
-                     {"name": "slow", "speed_mps": euc["speed_mps"] * 0.8}]
+    soft["fleet"] = [
+        {"name": "tug", "speed_mps": euc["speed_mps"] * 1.5},
+        {"name": "slow", "speed_mps": euc["speed_mps"] * 0.8},
+    ]
     fleet = copy.deepcopy(euc)
     fleet["fleet"] = [{"name": "a"}, {"name": "b", "speed_mps": euc["speed_mps"] * 0.7, "tasks": [1, 4, 5, 6]}]
-    chain = [{"at_s": 10.0, "type": "new_task", "xy_m": [12.0, 20.0], "service_s": 4.0, "window_s": [10, 200],
-              "late_weight": 1.5},
-             {"at_s": 10.0, "type": "delay", "robot": 1, "delay_s": 15.0},
-             {"at_s": 20.0, "type": "cancel_task", "node": 1},
-             {"at_s": 20.0, "type": "robot_down", "robot": 2},
-             {"at_s": 30.0, "type": "window", "node": 3, "window_s": [0, 120]}]
+    chain = [
+        {
+            "at_s": 10.0,
+            "type": "new_task",
+            "xy_m": [12.0, 20.0],
+            "service_s": 4.0,
+            "window_s": [10, 200],
+            "late_weight": 1.5,
+        },
+        {"at_s": 10.0, "type": "delay", "robot": 1, "delay_s": 15.0},
+        {"at_s": 20.0, "type": "cancel_task", "node": 1},
+        {"at_s": 20.0, "type": "robot_down", "robot": 2},
+        {"at_s": 30.0, "type": "window", "node": 3, "window_s": [0, 120]},
+    ]
     soft_chain = copy.deepcopy(chain)
     soft_chain[2]["node"], soft_chain[4]["window_s"] = 4, [0, 35]
-    short = [{"at_s": 10.0, "type": "delay", "robot": 2, "delay_s": 5.0},
-             {"at_s": 18.0, "type": "new_task", "xy_m": [5.0, 5.0], "service_s": 3.0}]
-    rmf = [{"at_s": 5.0, "type": "new_task", "at_node": 2, "service_s": 2.0},
-           {"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 6.0},
-           {"at_s": 20.0, "type": "robot_down", "robot": 1}, {"at_s": 25.0, "type": "robot_up", "robot": 1}]
+    short = [
+        {"at_s": 10.0, "type": "delay", "robot": 2, "delay_s": 5.0},
+        {"at_s": 18.0, "type": "new_task", "xy_m": [5.0, 5.0], "service_s": 3.0},
+    ]
+    rmf = [
+        {"at_s": 5.0, "type": "new_task", "at_node": 2, "service_s": 2.0},
+        {"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 6.0},
+        {"at_s": 20.0, "type": "robot_down", "robot": 1},
+        {"at_s": 25.0, "type": "robot_up", "robot": 1},
+    ]
     cp = ["--solver", "cpsat", "--time-limit", "5"]
     heur = ["--solver", "heuristic", "--time-limit", "0.5"]
-    return {"euc": (str(d / "euc.json"), cp, chain, cp),
-            "soft": (_write(d / "soft.json", soft), cp, soft_chain, cp),
-            "rmf": (str(d / "rmf.json"), cp, rmf, cp),
-            "wt": (_write(d / "fleet.json", fleet), [*cp, "--objective", "weighted"], short, cp),
-            "ra": (str(d / "euc.json"), [*heur, "--objective", "rate_aware", "--rate-weight", "0.01"], short, heur)}
+    return {
+        "euc": (str(d / "euc.json"), cp, chain, cp),
+        "soft": (_write(d / "soft.json", soft), cp, soft_chain, cp),
+        "rmf": (str(d / "rmf.json"), cp, rmf, cp),
+        "wt": (_write(d / "fleet.json", fleet), [*cp, "--objective", "weighted"], short, cp),
+        "ra": (str(d / "euc.json"), [*heur, "--objective", "rate_aware", "--rate-weight", "0.01"], short, heur),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -83,13 +116,22 @@ def bases(tmp_path_factory) -> dict[str, dict]:
     for name, (inst, solve_opts, events, replan_opts) in _instances(d).items():
         assert main(["solve", inst, *solve_opts, "--json", str(d / f"{name}_plan.json")]) == 0
         evs = _write(d / f"{name}_ev.json", {"format": "beamroute.events/1", "events": events})
-        assert main(["replan", str(d / f"{name}_plan.json"), "-e", evs, "-o", str(d / f"{name}_re.json"),
-                     *replan_opts]) == 0, name
+        assert (
+            main(["replan", str(d / f"{name}_plan.json"), "-e", evs, "-o", str(d / f"{name}_re.json"), *replan_opts])
+            == 0
+        ), name
         out[name] = json.loads((d / f"{name}_re.json").read_text())
-    new = replan(plan_by_hand(), ev({"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
-                                    {"at_s": 18.0, "type": "new_task", "at_node": 3, "service_s": 2.0},
-                                    {"at_s": 25.0, "type": "cancel_task", "node": 4},
-                                    {"at_s": 30.0, "type": "robot_down", "robot": 1}), "cpsat", 5)
+    new = replan(
+        plan_by_hand(),
+        ev(
+            {"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
+            {"at_s": 18.0, "type": "new_task", "at_node": 3, "service_s": 2.0},
+            {"at_s": 25.0, "type": "cancel_task", "node": 4},
+            {"at_s": 30.0, "type": "robot_down", "robot": 1},
+        ),
+        "cpsat",
+        5,
+    )
     out["mat"] = json.loads(json.dumps(schedule_to_dict(new)))
     for name, doc in out.items():
         assert main(["validate", _write(d / "check.json", doc)]) == 0, name
@@ -264,18 +306,21 @@ FORGERIES = {
     # the plan
     "frozen_start": lambda d: d["routes"][0]["arrival_s"].__setitem__(0, d["routes"][0]["arrival_s"][0] + 0.5),
     "frozen_moved_to_other_robot": _move_frozen,
-    "routes_robots_swapped": lambda d: d["routes"].reverse() or [r.update(robot=k + 1) for k, r in
-                                                                 enumerate(d["routes"])],
+    "routes_robots_swapped": lambda d: (
+        d["routes"].reverse() or [r.update(robot=k + 1) for k, r in enumerate(d["routes"])]
+    ),
     "live_task_dropped": _drop_live,
     "live_task_twice": _dup_live,
     "cancelled_task_served": lambda d: _serve(d, first(last(d)["cancelled"])),
     "down_robot_serves": _down_serves,
     "live_start_earlier": lambda d: d["routes"][live(d)[0]]["arrival_s"].__setitem__(
-        live(d)[1], d["routes"][live(d)[0]]["arrival_s"][live(d)[1]] - 5),
+        live(d)[1], d["routes"][live(d)[0]]["arrival_s"][live(d)[1]] - 5
+    ),
     "live_return_earlier": lambda d: d["routes"][live(d)[0]].update(return_s=d["routes"][live(d)[0]]["return_s"] - 5),
     "fleet_task_list_broken": _fleet_task,
     "previous_frozen_start": lambda d: prev_doc(d)["routes"][0]["arrival_s"].__setitem__(
-        0, prev_doc(d)["routes"][0]["arrival_s"][0] + 0.5),
+        0, prev_doc(d)["routes"][0]["arrival_s"][0] + 0.5
+    ),
     # the events and the chain
     "last_event_deleted": lambda d: last(d)["events"].pop(),
     "events_emptied": lambda d: last(d).update(events=[]),
@@ -303,15 +348,17 @@ FORGERIES = {
     "root_matrix_row_halved": lambda d: _matrix_row(root(d)["instance"]),
     "root_fleet_faster": lambda d: _faster(root(d)["instance"]),
     "instance_fleet_faster": lambda d: _faster(d["instance"]),
-    "root_fleet_tasks_dropped": lambda d: [r.pop("tasks") for r in root(d)["instance"]["fleet"] if "tasks" in r]
-    or first([]),
+    "root_fleet_tasks_dropped": lambda d: (
+        [r.pop("tasks") for r in root(d)["instance"]["fleet"] if "tasks" in r] or first([])
+    ),
     # the stated numbers
     "objective_lower": lambda d: d.update(objective_s=d["objective_s"] - 1),
     "objective_huge": lambda d: d.update(objective_s=1e308),
     "travel_lower": lambda d: d.update(travel_time_s=d["travel_time_s"] - 1),
     "makespan_lower": lambda d: d.update(makespan_s=d["makespan_s"] - 1),
-    "optimal_with_wrong_bound": lambda d: d.update(status="optimal", bound_s=d["objective_s"] - 2, gap=0.0,
-                                                   objective_s=d["objective_s"] - 2),
+    "optimal_with_wrong_bound": lambda d: d.update(
+        status="optimal", bound_s=d["objective_s"] - 2, gap=0.0, objective_s=d["objective_s"] - 2
+    ),
     "bound_above_objective": lambda d: d.update(bound_s=d["objective_s"] * 1.01, gap=None),
     "optimal_and_bound_lie": _optimal_lie,
     "optimal_but_residual_feasible": _residual_feasible,
@@ -337,9 +384,11 @@ FORGERIES = {
     "replan_weights": lambda d: last(d).update(weights=[2.0, 1.0]),
     "residual_nodes": lambda d: last(d)["residual"].update(nodes=99),
     "residual_objective_lower": lambda d: last(d)["residual"].update(
-        objective_s=last(d)["residual"]["objective_s"] - 1),
+        objective_s=last(d)["residual"]["objective_s"] - 1
+    ),
     "residual_optimal_bound_high": lambda d: last(d)["residual"].update(
-        status="optimal", bound_s=2 * last(d)["residual"]["objective_s"]),
+        status="optimal", bound_s=2 * last(d)["residual"]["objective_s"]
+    ),
     # malformed
     "replan_removed": lambda d: d.pop("history"),
     "replan_null": lambda d: d.update(history=None),
@@ -456,9 +505,14 @@ def test_a_file_without_its_history_is_judged_as_a_plan_from_scratch(bases, caps
 
 def test_a_plain_file_posing_as_a_replan(bases, capsys, tmp_path):
     plain = bases["plain"]
+
     def posing(at):
-        return {**copy.deepcopy(plain), "format": "beamroute.solution/2", "original": copy.deepcopy(plain),
-                "history": [{"at_s": at, "events": [], "routes": copy.deepcopy(plain["routes"])}]}
+        return {
+            **copy.deepcopy(plain),
+            "format": "beamroute.solution/2",
+            "original": copy.deepcopy(plain),
+            "history": [{"at_s": at, "events": [], "routes": copy.deepcopy(plain["routes"])}],
+        }
 
     assert run(capsys, tmp_path, posing(1000.0))[0] == 1  # after the depot closes
     # a re-plan at 0 s with no events of a valid plan, giving the same plan, is true: it validates
@@ -475,14 +529,38 @@ def test_deep_nesting_is_one_line(bases, capsys, tmp_path):
     assert rc == 2 and len(out.strip().splitlines()) == 1 and "nested" in out
 
 
-@pytest.mark.parametrize("name", ["frozen_start", "objective_lower", "scheme_cua", "resume_at_node",
-                                  "event_times_later", "last_event_deleted", "optimal_and_bound_lie"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "frozen_start",
+        "objective_lower",
+        "scheme_cua",
+        "resume_at_node",
+        "event_times_later",
+        "last_event_deleted",
+        "optimal_and_bound_lie",
+    ],
+)
 def test_replan_refuses_a_forged_plan(bases, capsys, tmp_path, name):
-    evs = _write(tmp_path / "ev.json", {"format": "beamroute.events/1", "events": [
-        {"at_s": 40.0, "type": "delay", "robot": 2, "delay_s": 1.0}]})
+    evs = _write(
+        tmp_path / "ev.json",
+        {"format": "beamroute.events/1", "events": [{"at_s": 40.0, "type": "delay", "robot": 2, "delay_s": 1.0}]},
+    )
     doc = forged(bases, "rmf", FORGERIES[name])
     assert doc is not None
-    rc, text = run(capsys, tmp_path, doc, "replan", "-e", evs, "-o", str(tmp_path / "out.json"), "--solver", "cpsat",
-                   "--time-limit", "1")
+    rc, text = run(
+        capsys,
+        tmp_path,
+        doc,
+        "replan",
+        "-e",
+        evs,
+        "-o",
+        str(tmp_path / "out.json"),
+        "--solver",
+        "cpsat",
+        "--time-limit",
+        "1",
+    )
     assert rc == 2 and not (tmp_path / "out.json").exists(), text
     assert "Traceback" not in text

@@ -34,8 +34,12 @@ def test_state_mid_lane(sched):
 @pytest.mark.slow
 @pytest.mark.parametrize("solver", ["cpsat", "heuristic", "brute"])
 def test_new_task_on_a_vertex(sched, solver):
-    ev = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 20.0, "type": "new_task", "vertex": "D", "service_s": 1.0}]})
+    ev = events_from_dict(
+        {
+            "format": "beamroute.events/1",
+            "events": [{"at_s": 20.0, "type": "new_task", "vertex": "D", "service_s": 1.0}],
+        }
+    )
     new = replan(sched, ev, solver, 2)
     # on to C (reached at 35, served 35..40), D 10 s later (50..51), the dock 5 s after
     assert new.plan.routes == ((1, 2, 3),)

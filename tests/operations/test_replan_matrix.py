@@ -35,19 +35,28 @@ from conftest import examples
 from .helpers import small
 
 #: seconds, depot first; asymmetric; with closure "none" 2 → 4 is 40 s although 2 → 3 → 4 is 18 s
-M = np.array([[0, 10, 20, 15, 30],
-              [12, 0, 8, 25, 18],
-              [22, 9, 0, 11, 40],
-              [14, 30, 13, 0, 7],
-              [28, 20, 16, 6, 0]], dtype=float)
+M = np.array(
+    [[0, 10, 20, 15, 30], [12, 0, 8, 25, 18], [22, 9, 0, 11, 40], [14, 30, 13, 0, 7], [28, 20, 16, 6, 0]], dtype=float
+)
 
 
 def matrix_instance(closure: str = "none", fleet=None, allow_wait: bool = False) -> Instance:
     """2 robots, service 5 s, windows [0, 1000], nodes 2 and 3 conflict; no positions (xy 0)."""
-    return Instance(xy=np.zeros((4, 2)), service=np.full(4, 5.0), windows=np.tile([0.0, 1000.0], (4, 1)),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 1000.0]), robots=2, speed=1.0, network=None,
-                    conflict_spec={}, conflicts=np.array([[2, 3]]), allow_wait=allow_wait,
-                    travel_model=MatrixTravel(M, closure), fleet=fleet)
+    return Instance(
+        xy=np.zeros((4, 2)),
+        service=np.full(4, 5.0),
+        windows=np.tile([0.0, 1000.0], (4, 1)),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 1000.0]),
+        robots=2,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.array([[2, 3]]),
+        allow_wait=allow_wait,
+        travel_model=MatrixTravel(M, closure),
+        fleet=fleet,
+    )
 
 
 def ev(*events):
@@ -151,8 +160,15 @@ def test_a_robot_down_mid_leg_stops_at_the_node_it_drives_to_and_comes_back():
 
 def test_cancel_and_window():
     s = plan_by_hand()
-    new = replan(s, ev({"at_s": 18.0, "type": "cancel_task", "node": 4},
-                       {"at_s": 18.0, "type": "window", "node": 2, "window_s": [0, 24]}), "cpsat", 5)
+    new = replan(
+        s,
+        ev(
+            {"at_s": 18.0, "type": "cancel_task", "node": 4},
+            {"at_s": 18.0, "type": "window", "node": 2, "window_s": [0, 24]},
+        ),
+        "cpsat",
+        5,
+    )
     # robot 2 goes home from node 3 (14 s); robot 1 serves 2 at 23, inside its new window
     assert new.plan.routes == ((1, 2), (3,)) and new.cancelled == frozenset({4})
     assert new.travel_time == pytest.approx(40.0 + 29.0)
@@ -212,25 +228,31 @@ def test_an_early_replan_does_not_open_before_zero():
         valid(new, s, 0.5)
 
 
-@pytest.mark.parametrize("event, field, needle", [
-    ({"at_s": 18.0, "type": "new_task", "xy_m": [1.0, 2.0]}, "events[0].xy_m", "at_node"),
-    ({"at_s": 18.0, "type": "new_task", "vertex": "B"}, "events[0].vertex", "at_node"),
-    ({"at_s": 18.0, "type": "new_task", "at_node": 5}, "events[0].at_node", "1..4"),
-    ({"at_s": 18.0, "type": "new_task", "at_node": 99}, "events[0].at_node", "does not exist"),
-])
+@pytest.mark.parametrize(
+    "event, field, needle",
+    [
+        ({"at_s": 18.0, "type": "new_task", "xy_m": [1.0, 2.0]}, "events[0].xy_m", "at_node"),
+        ({"at_s": 18.0, "type": "new_task", "vertex": "B"}, "events[0].vertex", "at_node"),
+        ({"at_s": 18.0, "type": "new_task", "at_node": 5}, "events[0].at_node", "1..4"),
+        ({"at_s": 18.0, "type": "new_task", "at_node": 99}, "events[0].at_node", "does not exist"),
+    ],
+)
 def test_new_tasks_a_matrix_cannot_place(event, field, needle):
     with pytest.raises(EventError, match=re.escape(f"'{field}'")) as exc:
         replan(plan_by_hand(), ev(event), "cpsat", 5)
     assert needle in str(exc.value)
 
 
-@pytest.mark.parametrize("raw, field", [
-    ({"at_s": 1, "type": "new_task", "at_node": -1}, "events[0].at_node"),
-    ({"at_s": 1, "type": "new_task", "at_node": 1.5}, "events[0].at_node"),
-    ({"at_s": 1, "type": "new_task", "at_node": True}, "events[0].at_node"),
-    ({"at_s": 1, "type": "new_task", "at_node": "2"}, "events[0].at_node"),
-    ({"at_s": 1, "type": "new_task", "at_node": 2, "xy_m": [0, 0]}, "events[0].at_node"),
-])
+@pytest.mark.parametrize(
+    "raw, field",
+    [
+        ({"at_s": 1, "type": "new_task", "at_node": -1}, "events[0].at_node"),
+        ({"at_s": 1, "type": "new_task", "at_node": 1.5}, "events[0].at_node"),
+        ({"at_s": 1, "type": "new_task", "at_node": True}, "events[0].at_node"),
+        ({"at_s": 1, "type": "new_task", "at_node": "2"}, "events[0].at_node"),
+        ({"at_s": 1, "type": "new_task", "at_node": 2, "xy_m": [0, 0]}, "events[0].at_node"),
+    ],
+)
 def test_malformed_at_node(raw, field):
     with pytest.raises(EventError, match=re.escape(f"'{field}'")):
         ev(raw)
@@ -248,22 +270,55 @@ def test_at_node_on_euclidean_and_lane_graph_instances():
 @pytest.fixture(scope="module")
 def cli_files(tmp_path_factory):
     d = tmp_path_factory.mktemp("matrix")
-    doc = {"format": "beamroute.instance/1", "name": "m4", "network": None, "depot_xy_m": [0.0, 0.0], "robots": 2,
-           "speed_mps": 1.0, "depot_window_s": [0.0, 1000.0],
-           "nodes": [{"xy_m": [0.0, 0.0], "service_s": 5.0, "window_s": [0.0, 1000.0]} for _ in range(4)],
-           "conflicts": {"pairs": [[2, 3]]}, "allow_wait": False,
-           "travel": {"model": "matrix", "matrix_s": M.tolist(), "closure": "none"}}
+    doc = {
+        "format": "beamroute.instance/1",
+        "name": "m4",
+        "network": None,
+        "depot_xy_m": [0.0, 0.0],
+        "robots": 2,
+        "speed_mps": 1.0,
+        "depot_window_s": [0.0, 1000.0],
+        "nodes": [{"xy_m": [0.0, 0.0], "service_s": 5.0, "window_s": [0.0, 1000.0]} for _ in range(4)],
+        "conflicts": {"pairs": [[2, 3]]},
+        "allow_wait": False,
+        "travel": {"model": "matrix", "matrix_s": M.tolist(), "closure": "none"},
+    }
     (d / "inst.json").write_text(json.dumps(doc))
-    assert main(["solve", str(d / "inst.json"), "--solver", "cpsat", "--time-limit", "5", "--json",
-                 str(d / "plan.json")]) == 0
-    (d / "ev.json").write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
-        {"at_s": 18.0, "type": "new_task", "at_node": 4, "service_s": 3.0},
-        {"at_s": 29.0, "type": "robot_down", "robot": 2},
-        {"at_s": 40.0, "type": "robot_up", "robot": 2},
-        {"at_s": 40.0, "type": "window", "node": 5, "window_s": [0, 900]}]}))
-    assert main(["replan", str(d / "plan.json"), "--events", str(d / "ev.json"), "-o", str(d / "new.json"),
-                 "--solver", "cpsat", "--time-limit", "5"]) == 0
+    assert (
+        main(["solve", str(d / "inst.json"), "--solver", "cpsat", "--time-limit", "5", "--json", str(d / "plan.json")])
+        == 0
+    )
+    (d / "ev.json").write_text(
+        json.dumps(
+            {
+                "format": "beamroute.events/1",
+                "events": [
+                    {"at_s": 18.0, "type": "delay", "robot": 1, "delay_s": 4.0},
+                    {"at_s": 18.0, "type": "new_task", "at_node": 4, "service_s": 3.0},
+                    {"at_s": 29.0, "type": "robot_down", "robot": 2},
+                    {"at_s": 40.0, "type": "robot_up", "robot": 2},
+                    {"at_s": 40.0, "type": "window", "node": 5, "window_s": [0, 900]},
+                ],
+            }
+        )
+    )
+    assert (
+        main(
+            [
+                "replan",
+                str(d / "plan.json"),
+                "--events",
+                str(d / "ev.json"),
+                "-o",
+                str(d / "new.json"),
+                "--solver",
+                "cpsat",
+                "--time-limit",
+                "5",
+            ]
+        )
+        == 0
+    )
     return d
 
 
@@ -277,15 +332,19 @@ def test_cli_replan_chain_validates(cli_files, capsys):
     assert all("at_node" in r for r in doc["history"][-1]["robots"])
 
 
-@pytest.mark.parametrize("event, needle", [
-    ({"at_s": 18.0, "type": "new_task", "xy_m": [1.0, 2.0]}, "'events[0].xy_m'"),
-    ({"at_s": 18.0, "type": "new_task", "at_node": 7}, "'events[0].at_node'"),
-])
+@pytest.mark.parametrize(
+    "event, needle",
+    [
+        ({"at_s": 18.0, "type": "new_task", "xy_m": [1.0, 2.0]}, "'events[0].xy_m'"),
+        ({"at_s": 18.0, "type": "new_task", "at_node": 7}, "'events[0].at_node'"),
+    ],
+)
 def test_cli_hostile_events_exit_2(cli_files, tmp_path, event, needle, capsys):
     (tmp_path / "ev.json").write_text(json.dumps({"format": "beamroute.events/1", "events": [event]}))
     capsys.readouterr()
-    rc = main(["replan", str(cli_files / "plan.json"), "--events", str(tmp_path / "ev.json"), "-o",
-               str(tmp_path / "x.json")])
+    rc = main(
+        ["replan", str(cli_files / "plan.json"), "--events", str(tmp_path / "ev.json"), "-o", str(tmp_path / "x.json")]
+    )
     err = capsys.readouterr().err
     assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "x.json").exists()
@@ -301,12 +360,27 @@ def matrix_case(draw):
     np.fill_diagonal(mat, 0.0)
     closure = draw(st.sampled_from(["none", "shortest_path"]))
     pairs = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1) if rng.random() < 0.2]
-    inst = Instance(xy=np.zeros((n, 2)), service=rng.uniform(2, 8, n).round(1), windows=np.tile([0.0, 5000.0], (n, 1)),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 5000.0]), robots=2, speed=1.0, network=None,
-                    conflict_spec={}, conflicts=np.array(pairs, dtype=int).reshape(-1, 2),
-                    allow_wait=draw(st.booleans()), travel_model=MatrixTravel(mat, closure))
-    return inst, seed, draw(st.floats(0.0, 1.0)), draw(st.floats(0.0, 1.0)), draw(
-        st.sets(st.sampled_from(["new_task", "delay", "robot_down", "cancel_task", "window"]), min_size=1))
+    inst = Instance(
+        xy=np.zeros((n, 2)),
+        service=rng.uniform(2, 8, n).round(1),
+        windows=np.tile([0.0, 5000.0], (n, 1)),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 5000.0]),
+        robots=2,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.array(pairs, dtype=int).reshape(-1, 2),
+        allow_wait=draw(st.booleans()),
+        travel_model=MatrixTravel(mat, closure),
+    )
+    return (
+        inst,
+        seed,
+        draw(st.floats(0.0, 1.0)),
+        draw(st.floats(0.0, 1.0)),
+        draw(st.sets(st.sampled_from(["new_task", "delay", "robot_down", "cancel_task", "window"]), min_size=1)),
+    )
 
 
 @pytest.mark.slow

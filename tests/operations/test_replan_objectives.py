@@ -24,9 +24,13 @@ from .helpers import small
 
 LAM = 0.05  # s per Mbit: small, so MP-CUA plans keep overlaps and the term is not 0
 
-EVENTS = {"format": "beamroute.events/1", "events": [
-    {"at_s": 20.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 3600]},
-    {"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 15.0}]}
+EVENTS = {
+    "format": "beamroute.events/1",
+    "events": [
+        {"at_s": 20.0, "type": "new_task", "xy_m": [12.5, 31.25], "service_s": 5.0, "window_s": [0, 3600]},
+        {"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 15.0},
+    ],
+}
 
 
 @pytest.fixture(scope="module")
@@ -80,15 +84,21 @@ def test_soft_windows_compose_with_rate_aware():
     assert obj.value(soft, plan) == pytest.approx(obj.value(inst, plan) + late)
     parts = obj.parts(soft, plan)
     assert parts["travel_time_s"] + parts["interference_cost_s"] + parts["lateness_cost_s"] == pytest.approx(
-        obj.value(soft, plan))
+        obj.value(soft, plan)
+    )
 
 
 def test_weighted_replan_with_soft_windows_validates(tmp_path):
     inst = small(pairs=()).replace(windows=[[0, 1000], [0, 27], [0, 1000]], late_weight=[0.0, 1.5, 0.0])
     obj = Objective("weighted", (1.0, 0.5))
     s = from_plan(inst, Plan.from_routes(inst, [[1, 2], [3]]), "ca", obj)
-    new = replan(s, events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]}), "brute")
+    new = replan(
+        s,
+        events_from_dict(
+            {"format": "beamroute.events/1", "events": [{"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]}
+        ),
+        "brute",
+    )
     # node 2 at 32 (5 s late, cost 7.5); travel 60 s, last return 57 s
     assert new.objective_value == pytest.approx(60.0 + 0.5 * 57.0 + 7.5)
     doc = schedule_to_dict(new)
@@ -104,16 +114,27 @@ def plan_files(tmp_path_factory):
     inst = small(pairs=())
     write_instance(d / "inst.json", inst)
     assert main(["solve", str(d / "inst.json"), "--solver", "brute", "--json", str(d / "plan.json")]) == 0
-    (d / "ev.json").write_text(json.dumps({"format": "beamroute.events/1", "events": [
-        {"at_s": 12.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}))
+    (d / "ev.json").write_text(
+        json.dumps(
+            {"format": "beamroute.events/1", "events": [{"at_s": 12.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}
+        )
+    )
     return d
 
 
 @pytest.mark.parametrize("which", ["plan.json", "ev.json"])
 def test_replan_refuses_to_write_over_an_input(plan_files, which, capsys):
     before = (plan_files / which).read_text()
-    args = ["replan", str(plan_files / "plan.json"), "--events", str(plan_files / "ev.json"),
-            "-o", str(plan_files / which), "--solver", "brute"]
+    args = [
+        "replan",
+        str(plan_files / "plan.json"),
+        "--events",
+        str(plan_files / "ev.json"),
+        "-o",
+        str(plan_files / which),
+        "--solver",
+        "brute",
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "is the input file" in err and "Traceback" not in err
@@ -121,8 +142,21 @@ def test_replan_refuses_to_write_over_an_input(plan_files, which, capsys):
 
 
 def test_replan_to_stdout_writes_the_file_only(plan_files, capsys):
-    assert main(["replan", str(plan_files / "plan.json"), "--events", str(plan_files / "ev.json"), "-o", "-",
-                 "--solver", "brute"]) == 0
+    assert (
+        main(
+            [
+                "replan",
+                str(plan_files / "plan.json"),
+                "--events",
+                str(plan_files / "ev.json"),
+                "-o",
+                "-",
+                "--solver",
+                "brute",
+            ]
+        )
+        == 0
+    )
     cap = capsys.readouterr()
     doc = json.loads(cap.out)  # standard output is the solution file and nothing else
     assert doc["history"][-1]["at_s"] == 12.0 and "re-plan at 12 s" in cap.err
@@ -130,8 +164,21 @@ def test_replan_to_stdout_writes_the_file_only(plan_files, capsys):
 
 
 def test_replan_refuses_a_folder_output_before_solving(plan_files, capsys):
-    assert main(["replan", str(plan_files / "plan.json"), "--events", str(plan_files / "ev.json"), "-o",
-                 str(plan_files), "--solver", "brute"]) == 2
+    assert (
+        main(
+            [
+                "replan",
+                str(plan_files / "plan.json"),
+                "--events",
+                str(plan_files / "ev.json"),
+                "-o",
+                str(plan_files),
+                "--solver",
+                "brute",
+            ]
+        )
+        == 2
+    )
     assert "not a regular file" in capsys.readouterr().err
 
 
@@ -144,7 +191,20 @@ def test_simulate_checks_its_folder_first(plan_files, capsys):
 
 
 def test_validate_reads_a_replan_file_with_unserved_nodes(plan_files, tmp_path):
-    assert main(["replan", str(plan_files / "plan.json"), "--events", str(plan_files / "ev.json"), "-o",
-                 str(tmp_path / "new.json"), "--solver", "brute"]) == 0
+    assert (
+        main(
+            [
+                "replan",
+                str(plan_files / "plan.json"),
+                "--events",
+                str(plan_files / "ev.json"),
+                "-o",
+                str(tmp_path / "new.json"),
+                "--solver",
+                "brute",
+            ]
+        )
+        == 0
+    )
     sol = read_solution(tmp_path / "new.json")
     assert file_violations(sol) == []

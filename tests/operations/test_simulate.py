@@ -45,8 +45,14 @@ def inst_a():
 
 @pytest.mark.slow
 def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
-    p = SimParams(arrival_rate_per_h=120, arrival_area="collision", travel_cv=0, service_cv=0,
-                  params={"iterations": 100}, options=SolveOptions(time_limit=5))
+    p = SimParams(
+        arrival_rate_per_h=120,
+        arrival_area="collision",
+        travel_cv=0,
+        service_cv=0,
+        params={"iterations": 100},
+        options=SolveOptions(time_limit=5),
+    )
     ca = simulate(inst_a, p, seed=4)
     assert ca.collisions == [] and ca.replans > 0
     cua = simulate(inst_a, SimParams(**{**p.__dict__, "scheme": "cua"}), seed=4)
@@ -58,9 +64,29 @@ def test_ca_realises_no_collision_when_times_do_not_vary(inst_a):
 def test_same_seed_same_files(inst_a, tmp_path):
     f = tmp_path / "i.json"
     write_instance(f, inst_a)
-    args = ["simulate", str(f), "--seed", "5", "--compare", "ca,cua", "--seeds", "1", "--rate-per-h", "60",
-            "--failures-per-h", "2", "--repair-s", "100", "--iterations", "100", "--time-limit", "5", "--no-figures",
-            "--executor", "serial"]
+    args = [
+        "simulate",
+        str(f),
+        "--seed",
+        "5",
+        "--compare",
+        "ca,cua",
+        "--seeds",
+        "1",
+        "--rate-per-h",
+        "60",
+        "--failures-per-h",
+        "2",
+        "--repair-s",
+        "100",
+        "--iterations",
+        "100",
+        "--time-limit",
+        "5",
+        "--no-figures",
+        "--executor",
+        "serial",
+    ]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     names = sorted(p.name for p in (tmp_path / "a").iterdir())
@@ -88,8 +114,7 @@ def test_a_shift_on_a_lane_graph():
     from beamroute.formats import read_instance
 
     inst = read_instance(Path(__file__).resolve().parents[2] / "docs" / "examples" / "travel_graph.json")
-    p = SimParams(arrival_rate_per_h=60, solver="brute", shift_s=300, task_window_s=250, failures_per_h=2,
-                  repair_s=30)
+    p = SimParams(arrival_rate_per_h=60, solver="brute", shift_s=300, task_window_s=250, failures_per_h=2, repair_s=30)
     a, b = simulate(inst, p, seed=1), simulate(inst, p, seed=1)
     assert a.services == b.services and a.replans > 0
     served = {r["node"] for r in a.services}
@@ -103,14 +128,29 @@ def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
     bad input (exit 2, one line) — the last used to crash inside SimPy (exit 1, TypeError)."""
     f = tmp_path / "i.json"
     write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300)))
-    cases = [(b"at_s,x_m,y_m\n-5,-14,-12\n", "at_s must be >= 0"),
-             (b"\xff\xfe\x00garbage\n", "not UTF-8 text"),
-             (b"at_s,x_m,y_m\n5,1e9,1e9\n", "outside every cell")]
+    cases = [
+        (b"at_s,x_m,y_m\n-5,-14,-12\n", "at_s must be >= 0"),
+        (b"\xff\xfe\x00garbage\n", "not UTF-8 text"),
+        (b"at_s,x_m,y_m\n5,1e9,1e9\n", "outside every cell"),
+    ]
     for k, (data, want) in enumerate(cases):
         bad = tmp_path / f"a{k}.csv"
         bad.write_bytes(data)
-        code = main(["simulate", str(f), "--out", str(tmp_path / "o"), "--arrivals", str(bad), "--no-figures",
-                     "--shift-s", "60", "--iterations", "50"])
+        code = main(
+            [
+                "simulate",
+                str(f),
+                "--out",
+                str(tmp_path / "o"),
+                "--arrivals",
+                str(bad),
+                "--no-figures",
+                "--shift-s",
+                "60",
+                "--iterations",
+                "50",
+            ]
+        )
         err = capsys.readouterr().err.strip()
         assert code == 2, err
         assert want in err and len(err.splitlines()) == 1, err
@@ -119,8 +159,9 @@ def test_hostile_arrival_csvs_exit_2_one_line(tmp_path, capsys):
 def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
     inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
     with pytest.raises(ReplanError, match="outside every cell") as info:
-        simulate(inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, params={"iterations": 50}),
-                 seed=1)
+        simulate(
+            inst, SimParams(arrivals=(Arrival(5.0, xy=(1e9, 1e9)),), shift_s=60, params={"iterations": 50}), seed=1
+        )
     assert info.value.bad_input
     with pytest.raises(ReplanError, match=r"arrivals\[0\]\.at") as info:
         simulate(inst, SimParams(arrivals=(Arrival(-1.0, xy=(1.0, 1.0)),), shift_s=60), seed=1)

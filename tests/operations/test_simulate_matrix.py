@@ -23,21 +23,29 @@ from beamroute.travel import MatrixTravel
 from conftest import examples
 
 #: seconds, depot first; asymmetric; with closure "none" 2 → 4 is 40 s although 2 → 3 → 4 is 18 s
-M = np.array([[0, 10, 20, 15, 30],
-              [12, 0, 8, 25, 18],
-              [22, 9, 0, 11, 40],
-              [14, 30, 13, 0, 7],
-              [28, 20, 16, 6, 0]], dtype=float)
+M = np.array(
+    [[0, 10, 20, 15, 30], [12, 0, 8, 25, 18], [22, 9, 0, 11, 40], [14, 30, 13, 0, 7], [28, 20, 16, 6, 0]], dtype=float
+)
 
 
 def matrix_instance(matrix: np.ndarray = M, horizon: float = 1000.0, robots: int = 2) -> Instance:
     """K robots, service 5 s, windows [0, horizon], nodes 2 and 3 conflict; xy_m for display."""
     n = len(matrix) - 1
     xy = np.array([[10.0 * (i % 3), 10.0 * (i // 3 + 1)] for i in range(n)])
-    return Instance(xy=xy, service=np.full(n, 5.0), windows=np.tile([0.0, horizon], (n, 1)), depot_xy=np.zeros(2),
-                    depot_window=np.array([0.0, horizon]), robots=robots, speed=1.0, network=None, conflict_spec={},
-                    conflicts=np.array([[2, 3]]) if n >= 3 else np.zeros((0, 2)), allow_wait=False,
-                    travel_model=MatrixTravel(matrix, "none"))
+    return Instance(
+        xy=xy,
+        service=np.full(n, 5.0),
+        windows=np.tile([0.0, horizon], (n, 1)),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, horizon]),
+        robots=robots,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.array([[2, 3]]) if n >= 3 else np.zeros((0, 2)),
+        allow_wait=False,
+        travel_model=MatrixTravel(matrix, "none"),
+    )
 
 
 def check_shift(out: Outcome, params: SimParams, seed: int, instance: Instance) -> None:
@@ -69,16 +77,24 @@ def test_nothing_varies_the_shift_is_the_matrix_plan_and_a_mid_leg_robot_resumes
     3 (15–20), 4 (+7 s: 27–32), the arrival at 4's place (0 s: 32–34), 2 (4 → 2: 16 s, 50–55), home
     (2 → 0: 22 s, at 77 s) — travel 22 + 60 = 82 s against 90 s with 2 on robot 1."""
     inst = matrix_instance()
-    p = SimParams(travel_cv=0, service_cv=0, solver="brute", shift_s=1000,
-                  arrivals=(Arrival(12.0, at_node=4, service=2.0),))
+    p = SimParams(
+        travel_cv=0, service_cv=0, solver="brute", shift_s=1000, arrivals=(Arrival(12.0, at_node=4, service=2.0),)
+    )
     out = simulate(inst, p, seed=0)
     got = {r["node"]: (r["robot"], r["start_s"], r["end_s"]) for r in out.services}
     assert got == {1: (1, 10.0, 15.0), 3: (2, 15.0, 20.0), 4: (2, 27.0, 32.0), 5: (2, 32.0, 34.0), 2: (2, 50.0, 55.0)}
     r1, r2 = out.tracks
-    assert [(s.kind, s.place, s.arrive) for s in r1.stops] == [("start", 0, 0.0), ("task", 1, 10.0),
-                                                             ("resume", 1, 15.0), ("end", 0, 27.0)]
-    assert [(s.kind, s.place, s.arrive) for s in r2.stops[:3]] == [("start", 0, 0.0), ("resume", 3, 15.0),
-                                                                  ("task", 3, 15.0)]
+    assert [(s.kind, s.place, s.arrive) for s in r1.stops] == [
+        ("start", 0, 0.0),
+        ("task", 1, 10.0),
+        ("resume", 1, 15.0),
+        ("end", 0, 27.0),
+    ]
+    assert [(s.kind, s.place, s.arrive) for s in r2.stops[:3]] == [
+        ("start", 0, 0.0),
+        ("resume", 3, 15.0),
+        ("task", 3, 15.0),
+    ]
     assert r2.stops[-1].arrive == 77.0
     assert out.instance.travel[5].tolist() == out.instance.travel[4].tolist()  # the arrival takes 4's row
     assert summary(out)["replans"] == 1 and out.collisions == []
@@ -89,10 +105,19 @@ def test_nothing_varies_the_shift_is_the_matrix_plan_and_a_mid_leg_robot_resumes
 def shifts():
     """One seed under CA and CUA: Poisson arrivals, failures, varied legs and services."""
     inst = matrix_instance(horizon=900.0)
-    base = dict(arrival_rate_per_h=90, failures_per_h=12, repair_s=40, shift_s=900, task_window_s=400,
-                params={"iterations": 60}, travel_cv=0.3, service_cv=0.2)
-    return inst, {s: (SimParams(**base, scheme=s), simulate(inst, SimParams(**base, scheme=s), seed=3))
-                  for s in ("ca", "cua")}
+    base = dict(
+        arrival_rate_per_h=90,
+        failures_per_h=12,
+        repair_s=40,
+        shift_s=900,
+        task_window_s=400,
+        params={"iterations": 60},
+        travel_cv=0.3,
+        service_cv=0.2,
+    )
+    return inst, {
+        s: (SimParams(**base, scheme=s), simulate(inst, SimParams(**base, scheme=s), seed=3)) for s in ("ca", "cua")
+    }
 
 
 @pytest.mark.slow
@@ -100,8 +125,12 @@ def test_a_varied_shift_follows_the_matrix_under_both_schemes(shifts):
     inst, runs = shifts
     for p, out in runs.values():
         check_shift(out, p, 3, inst)
-        mid = [b for tr in out.tracks for a, b in zip(tr.stops, tr.stops[1:])
-               if b.kind == "resume" and b.arrive - a.leave > 0 and b.place > 0]
+        mid = [
+            b
+            for tr in out.tracks
+            for a, b in zip(tr.stops, tr.stops[1:])
+            if b.kind == "resume" and b.arrive - a.leave > 0 and b.place > 0
+        ]
         assert mid and out.replans > 5  # robots taken up mid-leg, at the visit node they drove to
     ca, cua = runs["ca"][1], runs["cua"][1]
     # common random numbers: the same arrivals at the same nodes (the same grown matrix)
@@ -134,14 +163,20 @@ def test_soft_windows_and_rate_aware_on_a_matrix_with_cells():
     T = np.asarray(base.travel)[: base.n + 1, : base.n + 1]
     skew = 1.0 + 0.3 * np.triu(np.ones_like(T), 1)  # i → j slower than j → i above the diagonal
     inst = base.replace(travel_model=MatrixTravel(T * skew, "none"))
-    p = SimParams(arrival_rate_per_h=40, shift_s=500, task_window_s=20,
-                  options=SolveOptions(objective=Objective("rate_aware", rate_weight=0.01)),
-                  params={"iterations": 60}, travel_cv=0.2)
+    p = SimParams(
+        arrival_rate_per_h=40,
+        shift_s=500,
+        task_window_s=20,
+        options=SolveOptions(objective=Objective("rate_aware", rate_weight=0.01)),
+        params={"iterations": 60},
+        travel_cv=0.2,
+    )
     out = simulate(inst, p, seed=1)
     check_shift(out, p, 1, inst)
     assert out.services and all("rate_mbps" in r for r in out.services) and out.overall_mbps is not None
-    soft = SimParams(arrival_rate_per_h=40, shift_s=500, task_window_s=1, solver="brute", late_weight=1.0,
-                     travel_cv=0.2)
+    soft = SimParams(
+        arrival_rate_per_h=40, shift_s=500, task_window_s=1, solver="brute", late_weight=1.0, travel_cv=0.2
+    )
     late = simulate(inst, soft, seed=1)
     check_shift(late, soft, 1, inst)
     assert late.rejected == [] and any(r["late_s"] > 0 for r in late.services)
@@ -161,20 +196,31 @@ def matrix_case(draw):
 @given(case=matrix_case())
 def test_random_matrix_shifts_follow_the_matrix(case):
     inst, seed, scheme = case
-    p = SimParams(arrival_rate_per_h=60, failures_per_h=10, repair_s=60, shift_s=600, task_window_s=300,
-                  params={"iterations": 30}, scheme=scheme, travel_cv=0.3)
+    p = SimParams(
+        arrival_rate_per_h=60,
+        failures_per_h=10,
+        repair_s=60,
+        shift_s=600,
+        task_window_s=300,
+        params={"iterations": 30},
+        scheme=scheme,
+        travel_cv=0.3,
+    )
     check_shift(simulate(inst, p, seed=seed), p, seed, inst)
 
 
 # ------------------------------------------------------------------ the API refuses what a matrix cannot take
-@pytest.mark.parametrize("arrival, needle", [
-    (Arrival(5.0, xy=(1.0, 2.0)), "arrivals[0].xy"),
-    (Arrival(5.0, vertex=3), "arrivals[0].vertex"),
-    (Arrival(5.0, at_node=9), "arrivals[0].at_node"),
-    (Arrival(5.0, at_node=-1), "arrivals[0].at_node"),
-    (Arrival(5.0, at_node=2.5), "arrivals[0].at_node"),  # type: ignore[arg-type]
-    (Arrival(5.0, at_node=True), "arrivals[0].at_node"),
-])
+@pytest.mark.parametrize(
+    "arrival, needle",
+    [
+        (Arrival(5.0, xy=(1.0, 2.0)), "arrivals[0].xy"),
+        (Arrival(5.0, vertex=3), "arrivals[0].vertex"),
+        (Arrival(5.0, at_node=9), "arrivals[0].at_node"),
+        (Arrival(5.0, at_node=-1), "arrivals[0].at_node"),
+        (Arrival(5.0, at_node=2.5), "arrivals[0].at_node"),  # type: ignore[arg-type]
+        (Arrival(5.0, at_node=True), "arrivals[0].at_node"),
+    ],
+)
 def test_bad_arrivals_are_bad_input(arrival, needle):
     with pytest.raises(ReplanError) as exc:
         simulate(matrix_instance(), SimParams(arrivals=(arrival,), solver="brute"))
@@ -182,8 +228,26 @@ def test_bad_arrivals_are_bad_input(arrival, needle):
 
 
 # ------------------------------------------------------------------ the CLI
-ARGS = ["--seed", "2", "--compare", "ca,cua", "--seeds", "1", "--shift-s", "600", "--task-window-s", "300",
-        "--failures-per-h", "10", "--repair-s", "50", "--iterations", "40", "--travel-cv", "0.3"]
+ARGS = [
+    "--seed",
+    "2",
+    "--compare",
+    "ca,cua",
+    "--seeds",
+    "1",
+    "--shift-s",
+    "600",
+    "--task-window-s",
+    "300",
+    "--failures-per-h",
+    "10",
+    "--repair-s",
+    "50",
+    "--iterations",
+    "40",
+    "--travel-cv",
+    "0.3",
+]
 
 
 @pytest.fixture(scope="module")
@@ -196,8 +260,17 @@ def files(tmp_path_factory):
 
 @pytest.mark.slow
 def test_cli_same_seed_same_files_with_at_node_arrivals(files, tmp_path):
-    args = ["simulate", str(files / "inst.json"), *ARGS, "--arrivals", str(files / "arr.csv"), "--rate-per-h", "30",
-            "--executor", "serial"]
+    args = [
+        "simulate",
+        str(files / "inst.json"),
+        *ARGS,
+        "--arrivals",
+        str(files / "arr.csv"),
+        "--rate-per-h",
+        "30",
+        "--executor",
+        "serial",
+    ]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     names = sorted(p.name for p in (tmp_path / "a").iterdir())
@@ -230,21 +303,25 @@ def test_cli_pool_writes_what_serial_writes(files, tmp_path):
         assert f.read_bytes() == (tmp_path / "p" / f.name).read_bytes(), f.name
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("at_s,x_m,y_m\n20,2,3\n", "row 2: at_node is needed"),
-    ("at_s,vertex\n20,1\n", "row 2: at_node is needed"),
-    ("at_s,at_node\n20,1\n30,\n", "row 3: at_node is needed"),
-    ("at_s,at_node\n20,5\n", "row 2: at_node must be a node"),
-    ("at_s,at_node\n20,-1\n", "row 2: at_node must be a node"),
-    ("at_s,at_node\n20,1.5\n", "row 2: at_node must be a node"),
-    ("at_s,at_node\n20,one\n", "row 2: at_node must be a node"),
-    ("at_s,at_node\nsoon,1\n", "row 2: at_s 'soon' is not a number"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("at_s,x_m,y_m\n20,2,3\n", "row 2: at_node is needed"),
+        ("at_s,vertex\n20,1\n", "row 2: at_node is needed"),
+        ("at_s,at_node\n20,1\n30,\n", "row 3: at_node is needed"),
+        ("at_s,at_node\n20,5\n", "row 2: at_node must be a node"),
+        ("at_s,at_node\n20,-1\n", "row 2: at_node must be a node"),
+        ("at_s,at_node\n20,1.5\n", "row 2: at_node must be a node"),
+        ("at_s,at_node\n20,one\n", "row 2: at_node must be a node"),
+        ("at_s,at_node\nsoon,1\n", "row 2: at_s 'soon' is not a number"),
+    ],
+)
 def test_cli_hostile_arrivals_exit_2(files, tmp_path, text, needle, capsys):
     (tmp_path / "bad.csv").write_text(text)
     capsys.readouterr()
-    rc = main(["simulate", str(files / "inst.json"), "--arrivals", str(tmp_path / "bad.csv"), "--out",
-               str(tmp_path / "o")])
+    rc = main(
+        ["simulate", str(files / "inst.json"), "--arrivals", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "o")]
+    )
     err = capsys.readouterr().err
     assert rc == 2 and "--arrivals" in err and needle in err and "at_node" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
@@ -256,8 +333,24 @@ def test_cli_at_node_on_a_euclidean_instance(tmp_path):
     f = tmp_path / "e.json"
     write_instance(f, generate("A", 4, 2, seed=1, window_s=(0, 400), depot_window_s=(0, 400)))
     (tmp_path / "arr.csv").write_text("at_s,at_node\n20,3\n")
-    assert main(["simulate", str(f), "--arrivals", str(tmp_path / "arr.csv"), "--shift-s", "400", "--iterations", "30",
-                 "--no-figures", "--out", str(tmp_path / "o")]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(f),
+                "--arrivals",
+                str(tmp_path / "arr.csv"),
+                "--shift-s",
+                "400",
+                "--iterations",
+                "30",
+                "--no-figures",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 0
+    )
     assert len((tmp_path / "o" / "services_ca.csv").read_text().splitlines()) == 1 + 5
 
 
@@ -269,9 +362,27 @@ def test_cli_a_matrix_floor_from_generate(tmp_path):
     inst = tmp_path / "floor.json"
     assert main(["generate", "--floor", str(tmp_path / "times.csv"), "-k", "2", "-o", str(inst)]) == 0
     assert read_instance(inst).travel_kind == "matrix"
-    args = ["simulate", str(inst), "--rate-per-h", "40", "--failures-per-h", "6", "--repair-s", "60", "--shift-s",
-            "900", "--task-window-s", "400", "--iterations", "30", "--compare", "ca,cua", "--seeds", "1",
-            "--no-figures"]
+    args = [
+        "simulate",
+        str(inst),
+        "--rate-per-h",
+        "40",
+        "--failures-per-h",
+        "6",
+        "--repair-s",
+        "60",
+        "--shift-s",
+        "900",
+        "--task-window-s",
+        "400",
+        "--iterations",
+        "30",
+        "--compare",
+        "ca,cua",
+        "--seeds",
+        "1",
+        "--no-figures",
+    ]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     for f in sorted((tmp_path / "a").iterdir()):

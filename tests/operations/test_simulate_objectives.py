@@ -37,19 +37,31 @@ def test_rate_aware_plans_the_shift(inst4):
     lam = Objective("rate_aware", rate_weight=1.0)
     want = solve(inst4, "cua", "brute", objective=lam).plan
     assert want.routes != solve(inst4, "cua", "brute").plan.routes  # the objective matters here
-    out = simulate(inst4, SimParams(scheme="cua", solver="brute", shift_s=600, options=SolveOptions(objective=lam),
-                                    **STILL), seed=0)
-    assert _starts(out) == {v: (k + 1, pytest.approx(s)) for k, (r, st) in enumerate(zip(want.routes, want.start))
-                            for v, s in zip(r, st)}
+    out = simulate(
+        inst4,
+        SimParams(scheme="cua", solver="brute", shift_s=600, options=SolveOptions(objective=lam), **STILL),
+        seed=0,
+    )
+    assert _starts(out) == {
+        v: (k + 1, pytest.approx(s)) for k, (r, st) in enumerate(zip(want.routes, want.start)) for v, s in zip(r, st)
+    }
 
 
 @pytest.mark.slow
 def test_rate_aware_replans_the_shift(inst4):
     lam = Objective("rate_aware", rate_weight=1.0)
-    new = Event(at=5.0, type="new_task", xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0,
-                window=(5.0, 600.0))
-    p = SimParams(scheme="cua", solver="brute", shift_s=600, options=SolveOptions(objective=lam),
-                  arrivals=(Arrival(5.0, xy=new.xy, service=5.0),), task_window_s=595, **STILL)
+    new = Event(
+        at=5.0, type="new_task", xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0, window=(5.0, 600.0)
+    )
+    p = SimParams(
+        scheme="cua",
+        solver="brute",
+        shift_s=600,
+        options=SolveOptions(objective=lam),
+        arrivals=(Arrival(5.0, xy=new.xy, service=5.0),),
+        task_window_s=595,
+        **STILL,
+    )
     out = simulate(inst4, p, seed=0)
     assert out.replans == 1 and not out.rejected
     # the same re-plan made by hand from the rate_aware plan, with the rate_aware objective: robot 1
@@ -58,17 +70,26 @@ def test_rate_aware_replans_the_shift(inst4):
     want = replan_once(from_plan(inst4, plan0, "cua", lam), 5.0, [new], "brute").plan
     assert want.routes == ((1, 2, 5, 4), (3,))
     assert replan_once(from_plan(inst4, plan0, "cua"), 5.0, [new], "brute").plan.routes == ((1, 2, 4), (3, 5))
-    assert _starts(out) == {v: (k + 1, pytest.approx(s)) for k, (r, st) in enumerate(zip(want.routes, want.start))
-                            for v, s in zip(r, st)}
+    assert _starts(out) == {
+        v: (k + 1, pytest.approx(s)) for k, (r, st) in enumerate(zip(want.routes, want.start)) for v, s in zip(r, st)
+    }
 
 
 @pytest.mark.slow
 def test_the_heuristic_replans_rate_aware_on_the_mixed_fleet_like_brute(inst4):
     # two arrivals, two re-plans of a residual mixed fleet: the heuristic's shift is brute's (exact)
-    arr = (Arrival(5.0, xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0),
-           Arrival(30.0, xy=(5.0, -20.0), service=5.0))
-    p = SimParams(scheme="cua", shift_s=600, options=SolveOptions(objective=Objective("rate_aware", rate_weight=1.0)),
-                  arrivals=arr, task_window_s=500, **STILL)
+    arr = (
+        Arrival(5.0, xy=(float(inst4.xy[0, 0]), float(inst4.xy[2, 1])), service=5.0),
+        Arrival(30.0, xy=(5.0, -20.0), service=5.0),
+    )
+    p = SimParams(
+        scheme="cua",
+        shift_s=600,
+        options=SolveOptions(objective=Objective("rate_aware", rate_weight=1.0)),
+        arrivals=arr,
+        task_window_s=500,
+        **STILL,
+    )
     exact = simulate(inst4, SimParams(**{**p.__dict__, "solver": "brute"}), seed=0)
     heur = simulate(inst4, p, seed=0)
     assert heur.replans == exact.replans == 2 and len(heur.services) == 6
@@ -118,23 +139,26 @@ def test_late_weight_on_the_command_line(tight, tmp_path, capsys, solver):
     assert main([*base, "--out", str(tmp_path / "hard")]) == 1
     assert "no plan for the tasks known at the start" in capsys.readouterr().err
     assert main([*base, "--late-weight", "2", "--out", str(tmp_path / "soft")]) == 0
-    row, = csv.DictReader((tmp_path / "soft" / "summary.csv").open())
+    (row,) = csv.DictReader((tmp_path / "soft" / "summary.csv").open())
     assert float(row["on_time_pct"]) == pytest.approx(200 / 3) and float(row["max_late_s"]) == 5.0
     late = {r["node"]: float(r["late_s"]) for r in csv.DictReader((tmp_path / "soft" / "services_ca.csv").open())}
     assert late == {"1": 0.0, "2": 5.0, "3": 0.0}
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--late-weight", "-1"], "--late-weight"),
-    (["--late-weight", "nan"], "--late-weight"),
-    (["--late-weight", "inf"], "--late-weight"),
-    (["--objective", "rate_aware"], "--rate-weight"),
-    (["--rate-weight", "0.1"], "only with --objective rate_aware"),
-    (["--objective", "rate_aware", "--rate-weight", "-1"], "--rate-weight"),
-    (["--objective", "rate_aware", "--rate-weight", "inf"], "--rate-weight"),
-    (["--objective", "fastest"], "--objective"),
-    (["--objective", "rate_aware", "--rate-weight", "0.1", "--solver", "milp"], "does not optimise it at all"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--late-weight", "-1"], "--late-weight"),
+        (["--late-weight", "nan"], "--late-weight"),
+        (["--late-weight", "inf"], "--late-weight"),
+        (["--objective", "rate_aware"], "--rate-weight"),
+        (["--rate-weight", "0.1"], "only with --objective rate_aware"),
+        (["--objective", "rate_aware", "--rate-weight", "-1"], "--rate-weight"),
+        (["--objective", "rate_aware", "--rate-weight", "inf"], "--rate-weight"),
+        (["--objective", "fastest"], "--objective"),
+        (["--objective", "rate_aware", "--rate-weight", "0.1", "--solver", "milp"], "does not optimise it at all"),
+    ],
+)
 def test_bad_objective_options_exit_2(inst4, tmp_path, capsys, args, words):
     f = tmp_path / "i.json"
     write_instance(f, inst4)
@@ -147,8 +171,10 @@ def test_bad_objective_options_exit_2(inst4, tmp_path, capsys, args, words):
 def test_rate_aware_needs_a_network(tmp_path, capsys):
     f = tmp_path / "i.json"
     write_instance(f, small(pairs=()))
-    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--objective", "rate_aware",
-                 "--rate-weight", "0.1"]) == 2
+    assert (
+        main(["simulate", str(f), "--out", str(tmp_path / "o"), "--objective", "rate_aware", "--rate-weight", "0.1"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "network" in err and err.count("\n") == 1
 
@@ -166,8 +192,21 @@ def milp_without_soft_windows(monkeypatch):
 def test_soft_windows_refused_up_front_by_an_engine_without_them(tight, tmp_path, capsys, milp_without_soft_windows):
     f = tmp_path / "i.json"
     write_instance(f, tight)
-    assert main(["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", milp_without_soft_windows,
-                 "--late-weight", "1"]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                str(f),
+                "--out",
+                str(tmp_path / "o"),
+                "--solver",
+                milp_without_soft_windows,
+                "--late-weight",
+                "1",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "--late-weight" in err and "soft windows" in err and "brute" in err and err.count("\n") == 1
 
@@ -179,7 +218,23 @@ def test_an_instance_with_its_own_soft_windows_names_them(tight, tmp_path, capsy
     err = capsys.readouterr().err
     assert "nodes[].late_weight" in err and "--late-weight" not in err and err.count("\n") == 1
     # brute honours the file's own soft windows (--late-weight 0 keeps them): the late shift
-    assert main(["simulate", str(f), "--out", str(tmp_path / "b"), "--solver", "brute", "--travel-cv", "0",
-                 "--service-cv", "0", "--no-figures"]) == 0
-    row, = csv.DictReader((tmp_path / "b" / "summary.csv").open())
+    assert (
+        main(
+            [
+                "simulate",
+                str(f),
+                "--out",
+                str(tmp_path / "b"),
+                "--solver",
+                "brute",
+                "--travel-cv",
+                "0",
+                "--service-cv",
+                "0",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    (row,) = csv.DictReader((tmp_path / "b" / "summary.csv").open())
     assert float(row["max_late_s"]) == 5.0

@@ -17,8 +17,23 @@ from beamroute.operations import simulate as simulate_module
 from beamroute.operations.simulate import SimJob, SimParams, run_job, simulate, summary
 from beamroute.solvers import SolveOptions
 
-TINY = ["--rate-per-h", "300", "--arrival-area", "collision", "--shift-s", "300", "--iterations", "40",
-        "--time-limit", "5", "--failures-per-h", "4", "--repair-s", "60", "--no-figures"]
+TINY = [
+    "--rate-per-h",
+    "300",
+    "--arrival-area",
+    "collision",
+    "--shift-s",
+    "300",
+    "--iterations",
+    "40",
+    "--time-limit",
+    "5",
+    "--failures-per-h",
+    "4",
+    "--repair-s",
+    "60",
+    "--no-figures",
+]
 
 
 @pytest.fixture(scope="module")
@@ -39,15 +54,39 @@ def _rows(folder):
 @pytest.fixture(scope="module")
 def serial(inst_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    assert main(["simulate", str(inst_file), "--seed", "3", "--seeds", "3", "--compare", "ca,cua", *TINY,
-                 "--executor", "serial", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(inst_file),
+                "--seed",
+                "3",
+                "--seeds",
+                "3",
+                "--compare",
+                "ca,cua",
+                *TINY,
+                "--executor",
+                "serial",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out
 
 
 @pytest.mark.slow
 def test_rows_by_seed_then_scheme(serial):
     assert [(r["seed"], r["scheme"]) for r in _rows(serial)] == [
-        ("3", "ca"), ("3", "cua"), ("4", "ca"), ("4", "cua"), ("5", "ca"), ("5", "cua")]
+        ("3", "ca"),
+        ("3", "cua"),
+        ("4", "ca"),
+        ("4", "cua"),
+        ("5", "ca"),
+        ("5", "cua"),
+    ]
     assert {"services_ca.csv", "services_cua.csv", "timeline_ca.csv", "collisions_cua.json"} <= set(_files(serial))
 
 
@@ -68,9 +107,16 @@ def test_the_serial_runs_are_the_library_runs(serial, inst_file):
     from beamroute.formats import read_instance
 
     inst = read_instance(inst_file)
-    p = SimParams(arrival_rate_per_h=300, arrival_area="collision", shift_s=300, params={"iterations": 40},
-                  options=SolveOptions(time_limit=5),
-                  failures_per_h=4, repair_s=60, scheme="cua")
+    p = SimParams(
+        arrival_rate_per_h=300,
+        arrival_area="collision",
+        shift_s=300,
+        params={"iterations": 40},
+        options=SolveOptions(time_limit=5),
+        failures_per_h=4,
+        repair_s=60,
+        scheme="cua",
+    )
     s = summary(simulate(inst, p, seed=4))
     row = _rows(serial)[3]
     assert row["seed"] == "4" and row["scheme"] == "cua"
@@ -82,8 +128,28 @@ def test_the_serial_runs_are_the_library_runs(serial, inst_file):
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_the_process_pool_writes_the_same_files(serial, inst_file, tmp_path, workers):
     out = tmp_path / "pool"
-    assert main(["simulate", str(inst_file), "--seed", "3", "--seeds", "3", "--compare", "ca,cua", *TINY,
-                 "--executor", "local", "--workers", workers, "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(inst_file),
+                "--seed",
+                "3",
+                "--seeds",
+                "3",
+                "--compare",
+                "ca,cua",
+                *TINY,
+                "--executor",
+                "local",
+                "--workers",
+                workers,
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert _files(out) == _files(serial)
 
 
@@ -91,16 +157,40 @@ def test_the_process_pool_writes_the_same_files(serial, inst_file, tmp_path, wor
 def test_dask_writes_the_same_files(serial, inst_file, tmp_path):
     pytest.importorskip("distributed")
     out = tmp_path / "dask"
-    assert main(["simulate", str(inst_file), "--seed", "3", "--seeds", "3", "--compare", "ca,cua", *TINY,
-                 "--executor", "dask", "--workers", "2", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(inst_file),
+                "--seed",
+                "3",
+                "--seeds",
+                "3",
+                "--compare",
+                "ca,cua",
+                *TINY,
+                "--executor",
+                "dask",
+                "--workers",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert _files(out) == _files(serial)
 
 
 def test_a_job_and_its_record_pickle(inst_file):
     from beamroute.formats import read_instance
 
-    job = SimJob(read_instance(inst_file), SimParams(shift_s=100, params={"iterations": 20},
-                                                     options=SolveOptions(time_limit=5)), 1, keep=True)
+    job = SimJob(
+        read_instance(inst_file),
+        SimParams(shift_s=100, params={"iterations": 20}, options=SolveOptions(time_limit=5)),
+        1,
+        keep=True,
+    )
     assert pickle.loads(pickle.dumps(job)).key() == job.key()
     assert job.key() != SimJob(job.instance, job.params, 2, keep=True).key()
     rec = pickle.loads(pickle.dumps(run_job(job)))
@@ -115,20 +205,40 @@ def _failing(seed, exc):
         if s == seed:
             raise exc
         return real(instance, params, s)
+
     return fake
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("exc, code, words", [
-    (ReplanError("the re-plan at 12 s found no plan (infeasible)"), 1, "found no plan"),
-    (ReplanError("a time after the shift", bad_input=True), 2, "a time after the shift"),
-    (RuntimeError("boom"), 1, "RuntimeError: boom"),
-])
+@pytest.mark.parametrize(
+    "exc, code, words",
+    [
+        (ReplanError("the re-plan at 12 s found no plan (infeasible)"), 1, "found no plan"),
+        (ReplanError("a time after the shift", bad_input=True), 2, "a time after the shift"),
+        (RuntimeError("boom"), 1, "RuntimeError: boom"),
+    ],
+)
 def test_a_failing_seed_keeps_the_others(inst_file, tmp_path, capsys, monkeypatch, exc, code, words):
     monkeypatch.setattr(simulate_module, "simulate", _failing(4, exc))  # serial: run_job runs here
     out = tmp_path / "o"
-    assert main(["simulate", str(inst_file), "--seed", "3", "--seeds", "3", *TINY, "--executor", "serial",
-                 "--out", str(out)]) == code
+    assert (
+        main(
+            [
+                "simulate",
+                str(inst_file),
+                "--seed",
+                "3",
+                "--seeds",
+                "3",
+                *TINY,
+                "--executor",
+                "serial",
+                "--out",
+                str(out),
+            ]
+        )
+        == code
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: seed 4 CA: ") and words in err
     assert "the 2 finished run(s) are in" in err
@@ -149,16 +259,19 @@ def test_every_run_failing_writes_nothing(inst_file, tmp_path, capsys, monkeypat
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("args, words", [
-    (["--workers", "0"], "--workers"),
-    (["--executor", "threads"], "--executor"),
-    (["--compare", "ca,ca"], "--compare"),
-    (["--seeds", "0"], "--seeds"),
-    (["--seeds", "1000000000"], "--seeds"),
-    (["--seed", "-1"], "--seed"),
-    (["--seeds", "100000", "--compare", "ca,cua", "--workers", "100000"], "--workers"),
-    (["--seed", "2147483647", "--seeds", "2"], "--seeds"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--workers", "0"], "--workers"),
+        (["--executor", "threads"], "--executor"),
+        (["--compare", "ca,ca"], "--compare"),
+        (["--seeds", "0"], "--seeds"),
+        (["--seeds", "1000000000"], "--seeds"),
+        (["--seed", "-1"], "--seed"),
+        (["--seeds", "100000", "--compare", "ca,cua", "--workers", "100000"], "--workers"),
+        (["--seed", "2147483647", "--seeds", "2"], "--seeds"),
+    ],
+)
 def test_bad_pool_options_exit_2(inst_file, tmp_path, capsys, args, words):
     assert main(["simulate", str(inst_file), "--out", str(tmp_path / "o"), *args]) == 2
     err = capsys.readouterr().err

@@ -71,8 +71,19 @@ def test_simulate_reports_an_interval_and_refuses_negative_realisations(tmp_path
     inst = br.generate("A", nodes=6, robots=2, seed=3)
     f = tmp_path / "i.json"
     write_instance(f, inst)
-    base = ["simulate", str(f), "--rate-per-h", "20", "--shift-s", "300", "--iterations", "20", "--no-figures",
-            "--executor", "serial"]
+    base = [
+        "simulate",
+        str(f),
+        "--rate-per-h",
+        "20",
+        "--shift-s",
+        "300",
+        "--iterations",
+        "20",
+        "--no-figures",
+        "--executor",
+        "serial",
+    ]
     assert main([*base, "--realisations", "-1", "--out", str(tmp_path / "x")]) == 2
     assert "--realisations" in capsys.readouterr().err
     assert main([*base, "--realisations", "6", "--out", str(tmp_path / "a")]) == 0

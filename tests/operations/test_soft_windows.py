@@ -59,8 +59,13 @@ def test_an_engine_without_soft_windows_is_refused_naming_those_with(tight, monk
 
     from beamroute.solvers import registry
 
-    monkeypatch.setitem(registry.ENGINES, "milp", replace(registry.ENGINES["milp"], capabilities=replace(
-        registry.ENGINES["milp"].capabilities, soft_windows=False)))
+    monkeypatch.setitem(
+        registry.ENGINES,
+        "milp",
+        replace(
+            registry.ENGINES["milp"], capabilities=replace(registry.ENGINES["milp"].capabilities, soft_windows=False)
+        ),
+    )
     with pytest.raises(SolveError, match="soft windows.*use cpsat, heuristic, brute"):
         solve(tight.replace(late_weight=[0.0, 2.0, 0.0]), "ca", "milp")
 
@@ -89,8 +94,9 @@ def test_a_delay_makes_a_late_replan_not_infeasible():
     from beamroute.operations import ReplanError, events_from_dict, from_plan, replan
 
     hard = small(pairs=()).replace(windows=[[0, 1000], [0, 27], [0, 1000]])  # node 2 planned at 25
-    delay = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]})
+    delay = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]}
+    )
     with pytest.raises(ReplanError, match="no plan"):
         replan(from_plan(hard, Plan.from_routes(hard, [[1, 2], [3]])), delay, "brute")
     soft = hard.replace(late_weight=[0.0, 1.5, 0.0])
@@ -102,15 +108,18 @@ def test_a_delay_makes_a_late_replan_not_infeasible():
     assert new.objective_value == pytest.approx(60.0 + 7.5)
 
 
-@pytest.mark.parametrize("stated, ok", [
-    ([{"node": 2, "late_s": 5.0}], True),  # the truth (node 2 at 20 s, closes at 15 s)
-    (None, True),  # not stated: nothing to check
-    ([], False),  # hides the late task
-    ([{"node": 2, "late_s": 1.0}], False),  # wrong seconds
-    ([{"node": 2, "late_s": 5.0}, {"node": 1, "late_s": 0.5}], False),  # an on-time task listed late
-    ([{"node": "x"}], False),  # garbage
-    ("late", False),
-])
+@pytest.mark.parametrize(
+    "stated, ok",
+    [
+        ([{"node": 2, "late_s": 5.0}], True),  # the truth (node 2 at 20 s, closes at 15 s)
+        (None, True),  # not stated: nothing to check
+        ([], False),  # hides the late task
+        ([{"node": 2, "late_s": 1.0}], False),  # wrong seconds
+        ([{"node": 2, "late_s": 5.0}, {"node": 1, "late_s": 0.5}], False),  # an on-time task listed late
+        ([{"node": "x"}], False),  # garbage
+        ("late", False),
+    ],
+)
 def test_validate_checks_the_stated_lateness(tight, tmp_path, capsys, stated, ok):
     """Acceptance: a solution file's ``lateness`` is a claim like ``collisions``; a
     wrong one was reported as 'stated numbers match the plan'."""

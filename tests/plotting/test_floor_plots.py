@@ -27,8 +27,14 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 @pytest.fixture(scope="module")
 def floor_case():
     floor = read_floor(EXAMPLES / "floor_rmf.yaml")
-    inst = floor_instance(floor, 2, tasks=["pick_b2", "pick_b1", "dock_in"], speed_mps=1.0,
-                          window_s=(0.0, 900.0), depot_window_s=(0.0, 900.0))
+    inst = floor_instance(
+        floor,
+        2,
+        tasks=["pick_b2", "pick_b1", "dock_in"],
+        speed_mps=1.0,
+        window_s=(0.0, 900.0),
+        depot_window_s=(0.0, 900.0),
+    )
     return inst, Plan.from_routes(inst, [[1, 2], [3]])
 
 

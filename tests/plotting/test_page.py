@@ -129,8 +129,16 @@ def test_page_without_a_network():
 
 def _solution(tmp_path, inst, plan, scheme, name):
     obj = plan.travel_time(inst)
-    result = Result(status=Status.OPTIMAL, termination=Termination.OPTIMAL, scheme=scheme, solver="fixed",
-                    objective=obj, bound=obj, gap=0.0, plan=plan)
+    result = Result(
+        status=Status.OPTIMAL,
+        termination=Termination.OPTIMAL,
+        scheme=scheme,
+        solver="fixed",
+        objective=obj,
+        bound=obj,
+        gap=0.0,
+        plan=plan,
+    )
     return write_solution(tmp_path / name, inst, result, evaluate(inst, plan))
 
 
@@ -158,9 +166,11 @@ def test_report_errors_are_one_line(tmp_path, inst, plans, capsys):
     a = _solution(tmp_path, inst, ca, "ca", "ca.json")
     other = generate("A", 16, 3, 3)
     b = _solution(tmp_path, other, Plan.from_routes(other, CA_ROUTES), "ca", "other.json")
-    for argv, words in ((["report", str(a), "--compare", str(b)], "different instances"),
-                        (["report", str(a), "-o", str(tmp_path / "x.png")], "ending in .html"),
-                        (["report", str(tmp_path / "missing.json")], "missing.json")):
+    for argv, words in (
+        (["report", str(a), "--compare", str(b)], "different instances"),
+        (["report", str(a), "-o", str(tmp_path / "x.png")], "ending in .html"),
+        (["report", str(tmp_path / "missing.json")], "missing.json"),
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0] and "Traceback" not in err[0], err
@@ -182,8 +192,20 @@ def test_report_html_of_reproduce(tmp_path):
     cfg = SweepConfig(sizes=(12,), runs=1, scenarios=("A",))
     rows = []
     for scheme, routes in (("ca", "1-2-3-4-5-6|7-8-9|10-11-12"), ("cua", "1-2-3-4-5-6|7-8-9|10-11-12")):
-        rows.append({"scenario": "A", "n": 12, "run": 0, "scheme": scheme, "state": "done", "routes": routes,
-                     "collisions": 0, "objective_s": 1.0, "rate_all_mbps": 900.0, "rate_paired_mbps": 950.0})
+        rows.append(
+            {
+                "scenario": "A",
+                "n": 12,
+                "run": 0,
+                "scheme": scheme,
+                "state": "done",
+                "routes": routes,
+                "collisions": 0,
+                "objective_s": 1.0,
+                "rate_all_mbps": 900.0,
+                "rate_paired_mbps": 950.0,
+            }
+        )
     md = "# Report\n\n![Fig. 4](figures/fig4_rates_A.png)\n\n![fig1](figures/fig1_system_model.png)\n"
     page = build_report_html(md, rows, cfg)
     assert '<div class="figure"' in page and 'id="fig-fig4_rates_A"' in page
@@ -196,8 +218,7 @@ def test_page_on_a_floor_follows_the_lanes(tmp_path):
     from beamroute.plotting.lanes import route_polyline
 
     f = tmp_path / "wh.json"
-    assert main(["generate", "--floor", "examples/floor_rmf.yaml", "--random-tasks", "6", "-k", "2", "-o",
-                 str(f)]) == 0
+    assert main(["generate", "--floor", "examples/floor_rmf.yaml", "--random-tasks", "6", "-k", "2", "-o", str(f)]) == 0
     inst = read_instance(f)
     plan = Plan.from_routes(inst, [[1, 2, 3], [4, 5, 6]])
     fig = plan_figure(inst, [PlanView("floor", plan)], frames=8)
@@ -206,5 +227,6 @@ def test_page_on_a_floor_follows_the_lanes(tmp_path):
     assert list(route.x) == pytest.approx(list(route_polyline(inst, [1, 2, 3])[:, 0]))
     rows = task_rows(inst, PlanView("floor", plan))
     # node 2 follows node 1 on robot 1: arrival = end of node 1's service + the lane travel time
-    assert rows[1]["arrival"] == pytest.approx(min(plan.start[0][0] + inst.all_service[1] + inst.travel[1, 2],
-                                                   plan.start[0][1]))
+    assert rows[1]["arrival"] == pytest.approx(
+        min(plan.start[0][0] + inst.all_service[1] + inst.travel[1, 2], plan.start[0][1])
+    )

@@ -38,9 +38,14 @@ def _chromium() -> str | None:
 
 
 CHROMIUM = _chromium()
-pytestmark = [pytest.mark.slow,  # a real browser: ~20 s, the slow tier
-              pytest.mark.skipif(CHROMIUM is None, reason="no system Chromium found (chromium, chromium-browser or "
-                                                        "google-chrome on the PATH; .ci/run installs it with apt-get)")]
+pytestmark = [
+    pytest.mark.slow,  # a real browser: ~20 s, the slow tier
+    pytest.mark.skipif(
+        CHROMIUM is None,
+        reason="no system Chromium found (chromium, chromium-browser or "
+        "google-chrome on the PATH; .ci/run installs it with apt-get)",
+    ),
+]
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +107,8 @@ def test_page_in_chromium(page_file, tmp_path):
             for k in range(len(robots)):
                 frame_trace = want[4 * k + 2]  # each panel's frame data: lit, red, robots, cursor
                 assert moved[k][0] == pytest.approx(list(frame_trace.x)) and moved[k][1] == pytest.approx(
-                    list(frame_trace.y))
+                    list(frame_trace.y)
+                )
             page.screenshot(path=str(tmp_path / "middle.png"))
 
             hit = next(k for k, t in enumerate(times) if coll.start <= t < coll.start + coll.overlap)

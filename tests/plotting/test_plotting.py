@@ -194,8 +194,16 @@ def test_save_figure_png_pdf_creates_folder_and_closes(tmp_path, inst, cua):
 # ------------------------------------------------------- notebook-friendly API
 def _result(inst, plan, scheme: str, status: Status = Status.OPTIMAL) -> Result:
     obj = None if plan is None else plan.travel_time(inst)  # optimal: the bound meets it (gap 0)
-    return Result(status=status, termination=Termination.OPTIMAL, scheme=scheme, solver="test",
-                  objective=obj, bound=obj, gap=None if obj is None else 0.0, plan=plan)
+    return Result(
+        status=status,
+        termination=Termination.OPTIMAL,
+        scheme=scheme,
+        solver="test",
+        objective=obj,
+        bound=obj,
+        gap=None if obj is None else 0.0,
+        plan=plan,
+    )
 
 
 @pytest.mark.slow

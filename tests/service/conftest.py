@@ -61,20 +61,38 @@ class Server:
         return [int(p) for p in out.stdout.split()]
 
 
-def start_server(tmp: Path, db: Path | None = None, workers: int = 1, token: str | None = TOKEN,
-                 extra: tuple[str, ...] = ()) -> Server:
+def start_server(
+    tmp: Path, db: Path | None = None, workers: int = 1, token: str | None = TOKEN, extra: tuple[str, ...] = ()
+) -> Server:
     port = free_port()
     db = db or tmp / "service.sqlite"
-    args = [sys.executable, "-m", "beamroute", "serve", "--port", str(port), "--db", str(db),
-            "--workers", str(workers), *extra]
+    args = [
+        sys.executable,
+        "-m",
+        "beamroute",
+        "serve",
+        "--port",
+        str(port),
+        "--db",
+        str(db),
+        "--workers",
+        str(workers),
+        *extra,
+    ]
     if token:
         tf = tmp / "tokens.txt"
         tf.write_text(f"# test\n{token}\n")
         args += ["--token-file", str(tf)]
     log = tmp / f"server-{port}.log"
     with open(log, "wb") as out:
-        proc = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, cwd=tmp, start_new_session=True,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        proc = subprocess.Popen(
+            args,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            cwd=tmp,
+            start_new_session=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
     srv = Server(proc, f"http://127.0.0.1:{port}", db, token, log)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -111,5 +129,6 @@ def validate_file(tmp: Path, solution: dict) -> subprocess.CompletedProcess:
     """``beamroute validate`` (the command line) on a solution document."""
     path = tmp / f"sol-{time.monotonic_ns()}.json"
     path.write_text(json.dumps(solution))
-    return subprocess.run([sys.executable, "-m", "beamroute", "validate", str(path)], capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "beamroute", "validate", str(path)], capture_output=True, text=True, timeout=120
+    )

@@ -29,17 +29,28 @@ def test_kill_9_mid_solve_and_restart(tmp_path):
     srv = start_server(tmp_path, workers=1)
     try:
         with srv.client() as c:
-            done = c.post("/v1/plans", json={"instance": small_instance(12), "scheme": "ca", "time_limit_s": 1,
-                                             "fleet": [{"serial": "A1"}, {"serial": "A2"}, {"serial": "A3"}]}).json()
+            done = c.post(
+                "/v1/plans",
+                json={
+                    "instance": small_instance(12),
+                    "scheme": "ca",
+                    "time_limit_s": 1,
+                    "fleet": [{"serial": "A1"}, {"serial": "A2"}, {"serial": "A3"}],
+                },
+            ).json()
             wait_plan(c, done["id"])
-            r = c.post(f"/v1/plans/{done['id']}/events", json={"format": "beamroute.events/1", "events": [
-                {"at_s": 20.0, "type": "robot_down", "robot": "A3"}]})
+            r = c.post(
+                f"/v1/plans/{done['id']}/events",
+                json={"format": "beamroute.events/1", "events": [{"at_s": 20.0, "type": "robot_down", "robot": "A3"}]},
+            )
             assert r.status_code == 201, r.text
             before = c.get(f"/v1/plans/{done['id']}").json()
             before_revs = c.get(f"/v1/plans/{done['id']}/revisions").json()
             orders = c.get(f"/v1/plans/{done['id']}/orders").json()
-            running = c.post("/v1/plans", json={"instance": small_instance(60, robots=4, seed=5), "scheme": "ca",
-                                                "time_limit_s": 120}).json()["id"]
+            running = c.post(
+                "/v1/plans",
+                json={"instance": small_instance(60, robots=4, seed=5), "scheme": "ca", "time_limit_s": 120},
+            ).json()["id"]
             deadline = time.monotonic() + 30
             while time.monotonic() < deadline:
                 mid = c.get(f"/v1/plans/{running}").json()
@@ -61,8 +72,10 @@ def test_kill_9_mid_solve_and_restart(tmp_path):
             assert back["state"] == "stopped" and back["revision"] == 0 and "best plan" in back["message"]
             assert file_violations(solution_from_dict(back["solution"])) == []
             assert back["solution"]["objective_s"] <= mid["solution"]["objective_s"] + 1e-9
-            r = c.post(f"/v1/plans/{done['id']}/events", json={"format": "beamroute.events/1", "events": [
-                {"at_s": 25.0, "type": "robot_up", "robot": "A3"}]})
+            r = c.post(
+                f"/v1/plans/{done['id']}/events",
+                json={"format": "beamroute.events/1", "events": [{"at_s": 25.0, "type": "robot_up", "robot": "A3"}]},
+            )
             assert r.status_code == 201 and r.json()["revision"] == 2
         deadline = time.monotonic() + 10  # the killed server's workers end themselves
         while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in workers):

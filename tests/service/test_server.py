@@ -22,9 +22,11 @@ SCHEMA = ROOT.parent / "shared" / "standards" / "vda5050-2.1.0" / "order.schema"
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory):
-    srv = start_server(tmp_path_factory.mktemp("serve"), workers=2,
-                       extra=("--max-jobs", "6", "--max-nodes", "300", "--max-body-bytes", str(2 * 2**20),
-                              "--max-time-limit", "120"))
+    srv = start_server(
+        tmp_path_factory.mktemp("serve"),
+        workers=2,
+        extra=("--max-jobs", "6", "--max-nodes", "300", "--max-body-bytes", str(2 * 2**20), "--max-time-limit", "120"),
+    )
     yield srv
     srv.kill(15)
 
@@ -45,8 +47,9 @@ def test_smoke_health_token_plan(server: Server):
         assert anon.get("/v1/plans", headers={"Authorization": "Bearer wrong-token-0123456789"}).status_code == 401
         assert "/v1/plans/{plan_id}/events" in anon.get("/openapi.json").json()["paths"]
     with server.client() as c:
-        r = c.post("/v1/plans", json={"instance": small_instance(10), "scheme": "ca", "time_limit_s": 1,
-                                      "name": "smoke"})
+        r = c.post(
+            "/v1/plans", json={"instance": small_instance(10), "scheme": "ca", "time_limit_s": 1, "name": "smoke"}
+        )
         assert r.status_code == 202 and r.json()["state"] == "queued"
         got = wait_plan(c, r.json()["id"])
         assert got["state"] == "done" and got["revision"] == 0 and got["name"] == "smoke"
@@ -65,18 +68,34 @@ def _named(n: int) -> dict:
 def test_replan_by_names_orders_and_revisions(server: Server, tmp_path: Path):
     jsonschema = pytest.importorskip("jsonschema")
     with server.client() as c:
-        r = c.post("/v1/plans", json={"instance": _named(20), "scheme": "ca", "solver": "heuristic",
-                                      "time_limit_s": 1, "fleet": [{"serial": "AGV-1"}, {"serial": "AGV-2"},
-                                                                   {"serial": "AGV-3"}]})
+        r = c.post(
+            "/v1/plans",
+            json={
+                "instance": _named(20),
+                "scheme": "ca",
+                "solver": "heuristic",
+                "time_limit_s": 1,
+                "fleet": [{"serial": "AGV-1"}, {"serial": "AGV-2"}, {"serial": "AGV-3"}],
+            },
+        )
         pid = r.json()["id"]
         first = wait_plan(c, pid)
         assert first["serials"] == ["AGV-1", "AGV-2", "AGV-3"]
         assert validate_file(tmp_path, first["solution"]).returncode == 0
         at = 0.35 * max(rt["return_s"] for rt in first["solution"]["routes"])
-        events = {"format": "beamroute.events/1", "events": [
-            {"at_s": at, "type": "robot_down", "robot": "AGV-2"},
-            {"at_s": at, "type": "new_task", "xy_m": first["solution"]["instance"]["nodes"][0]["xy_m"],
-             "service_s": 5.0, "name": "rush_order"}]}
+        events = {
+            "format": "beamroute.events/1",
+            "events": [
+                {"at_s": at, "type": "robot_down", "robot": "AGV-2"},
+                {
+                    "at_s": at,
+                    "type": "new_task",
+                    "xy_m": first["solution"]["instance"]["nodes"][0]["xy_m"],
+                    "service_s": 5.0,
+                    "name": "rush_order",
+                },
+            ],
+        }
         r = c.post(f"/v1/plans/{pid}/events", json=events)
         assert r.status_code == 201, r.text
         rev = r.json()
@@ -86,23 +105,35 @@ def test_replan_by_names_orders_and_revisions(server: Server, tmp_path: Path):
         for robot in sol["history"][-1]["robots"]:  # the frozen services kept exactly
             k = robot["robot"] - 1
             old = first["solution"]["routes"][k]
-            assert sol["routes"][k]["nodes"][: len(robot["frozen"])] == robot["frozen"] == \
-                old["nodes"][: len(robot["frozen"])]
+            assert (
+                sol["routes"][k]["nodes"][: len(robot["frozen"])]
+                == robot["frozen"]
+                == old["nodes"][: len(robot["frozen"])]
+            )
         tasks = c.get(f"/v1/plans/{pid}").json()["tasks"]
         assert tasks[-1] == "rush_order" and tasks[0] == "station_1" and len(tasks) == 21
         # a later event names the new task and a robot
-        r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": at + 1, "type": "delay", "robot": "AGV-1", "delay_s": 3},
-            {"at_s": at + 1, "type": "window", "node": "rush_order", "window_s": [0, 3000]}]})
+        r = c.post(
+            f"/v1/plans/{pid}/events",
+            json={
+                "format": "beamroute.events/1",
+                "events": [
+                    {"at_s": at + 1, "type": "delay", "robot": "AGV-1", "delay_s": 3},
+                    {"at_s": at + 1, "type": "window", "node": "rush_order", "window_s": [0, 3000]},
+                ],
+            },
+        )
         assert r.status_code == 201 and r.json()["revision"] == 2
         assert c.get(f"/v1/plans/{pid}").json()["revision"] == 2
         revs = c.get(f"/v1/plans/{pid}/revisions").json()["revisions"]
         assert [v["revision"] for v in revs] == [0, 1, 2] and revs[1]["events"]["events"][0]["robot"] == "AGV-2"
         # bad events: 422 naming the field, nothing stored
-        for bad, where in (({"at_s": at + 2, "type": "delay", "robot": "AGV-9", "delay_s": 1}, "robot"),
-                           ({"at_s": at + 2, "type": "cancel_task", "node": "nowhere"}, "node"),
-                           ({"at_s": at + 2, "type": "delay", "robot": 2}, "delay_s"),
-                           ({"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1}, "at_s")):
+        for bad, where in (
+            ({"at_s": at + 2, "type": "delay", "robot": "AGV-9", "delay_s": 1}, "robot"),
+            ({"at_s": at + 2, "type": "cancel_task", "node": "nowhere"}, "node"),
+            ({"at_s": at + 2, "type": "delay", "robot": 2}, "delay_s"),
+            ({"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 1}, "at_s"),
+        ):
             r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [bad]})
             assert r.status_code == 422, r.text
             assert "\n" not in r.json()["message"] and where in json.dumps(r.json()["detail"])
@@ -134,15 +165,16 @@ def test_bad_input_is_one_line_naming_the_field_and_stores_nothing(server: Serve
         cases.append(({"instance": no_speed, "scheme": "ca"}, ["instance", "speed_mps"]))
         cases.append(({"instance": inst, "scheme": "xx"}, ["scheme"]))
         cases.append(({"instance": inst, "scheme": "ca", "time_limit_s": 1000}, ["time_limit_s"]))
-        cases.append(({"instance": small_instance(8) | {"nodes": inst["nodes"] * 40}, "scheme": "ca"},
-                      ["instance", "nodes"]))
+        cases.append(
+            ({"instance": small_instance(8) | {"nodes": inst["nodes"] * 40}, "scheme": "ca"}, ["instance", "nodes"])
+        )
         cases.append(({"instance": inst | {"robots": 0}, "scheme": "ca"}, ["instance", "robots"]))
         for body, loc in cases:
             r = c.post("/v1/plans", json=body)
             assert r.status_code == 422, (loc, r.text)
             got = r.json()
             assert "\n" not in got["message"] and "Traceback" not in r.text
-            assert got["detail"][0]["loc"][1: 1 + len(loc)] == loc, (loc, got)
+            assert got["detail"][0]["loc"][1 : 1 + len(loc)] == loc, (loc, got)
         r = c.post("/v1/plans", content=b"{not json", headers={"content-type": "application/json"})
         assert r.status_code == 422 and "Traceback" not in r.text
         r = c.post("/v1/plans", content=b"x" * (3 * 2**20), headers={"content-type": "application/json"})
@@ -154,8 +186,9 @@ def test_bad_input_is_one_line_naming_the_field_and_stores_nothing(server: Serve
 def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
     with server.client() as c:
         inst = small_instance(60, robots=4, seed=5)
-        pid = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto",
-                                        "time_limit_s": 100}).json()["id"]
+        pid = c.post(
+            "/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto", "time_limit_s": 100}
+        ).json()["id"]
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:  # the best plan so far shows while it runs
             got = c.get(f"/v1/plans/{pid}").json()
@@ -164,17 +197,19 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
             time.sleep(0.1)
         assert got["state"] == "running" and got["revision"] == 0 and _valid(got["solution"]) == []
         # an event on a running plan stops its solve and re-plans its best plan so far
-        ev = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}]})
+        ev = c.post(
+            f"/v1/plans/{pid}/events",
+            json={"format": "beamroute.events/1", "events": [{"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}]},
+        )
         assert ev.status_code == 201 and ev.json()["revision"] == 1, ev.text
         stopped = c.get(f"/v1/plans/{pid}").json()
         assert stopped["state"] == "stopped" and stopped["revision"] == 1
         assert c.get(f"/v1/plans/{pid}/revisions/0").json()["solution"] == ev.json()["solution"]["original"]
-        pid = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto",
-                                        "time_limit_s": 100}).json()["id"]
+        pid = c.post(
+            "/v1/plans", json={"instance": inst, "scheme": "ca", "solver": "auto", "time_limit_s": 100}
+        ).json()["id"]
         time.sleep(0.5)
-        others = [c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 100})
-                  for _ in range(6)]
+        others = [c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 100}) for _ in range(6)]
         assert [r.status_code for r in others[:5]] == [202] * 5
         assert others[5].status_code == 429 and int(others[5].headers["retry-after"]) >= 1
         clock = time.monotonic()
@@ -187,8 +222,16 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
             assert c.delete(f"/v1/plans/{r.json()['id']}").status_code == 200
         for r in others[:5]:  # a solve interrupted in a phase without stop checks ends a little later
             assert wait_plan(c, r.json()["id"], timeout=30)["state"] == "stopped"
-        assert c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}]}).status_code == 201  # a stopped plan re-plans
+        assert (
+            c.post(
+                f"/v1/plans/{pid}/events",
+                json={
+                    "format": "beamroute.events/1",
+                    "events": [{"at_s": 1, "type": "delay", "robot": 1, "delay_s": 1}],
+                },
+            ).status_code
+            == 201
+        )  # a stopped plan re-plans
         metrics = c.get("/metrics").text
         assert 'beamroute_plans{state="stopped"}' in metrics and "beamroute_replan_seconds_count" in metrics
         assert "beamroute_jobs_rejected_total 1" in metrics
@@ -197,8 +240,9 @@ def test_stop_keeps_the_best_plan_and_a_full_queue_is_429(server: Server):
 @pytest.mark.slow
 def test_stream_pushes_plans_and_revisions(server: Server):
     with server.client() as c:
-        pid = c.post("/v1/plans", json={"instance": small_instance(10), "scheme": "cua",
-                                        "time_limit_s": 1}).json()["id"]
+        pid = c.post("/v1/plans", json={"instance": small_instance(10), "scheme": "cua", "time_limit_s": 1}).json()[
+            "id"
+        ]
         seen: list[tuple[str, dict]] = []
 
         def listen() -> None:
@@ -215,8 +259,10 @@ def test_stream_pushes_plans_and_revisions(server: Server):
         t = threading.Thread(target=listen, daemon=True)
         t.start()
         first = wait_plan(c, pid)
-        r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 2}]})
+        r = c.post(
+            f"/v1/plans/{pid}/events",
+            json={"format": "beamroute.events/1", "events": [{"at_s": 1.0, "type": "delay", "robot": 1, "delay_s": 2}]},
+        )
         assert r.status_code == 201, r.text
         t.join(30)
         kinds = [k for k, _ in seen]
@@ -232,8 +278,15 @@ def test_twenty_plans_at_once_all_valid(server: Server):
         ids, errs = [], []
 
         def post(seed: int) -> None:
-            r = c.post("/v1/plans", json={"instance": small_instance(10, seed=seed), "scheme": "ca",
-                                          "solver": "heuristic", "time_limit_s": 0.3})
+            r = c.post(
+                "/v1/plans",
+                json={
+                    "instance": small_instance(10, seed=seed),
+                    "scheme": "ca",
+                    "solver": "heuristic",
+                    "time_limit_s": 0.3,
+                },
+            )
             (ids if r.status_code == 202 else errs).append(r.json().get("id", r.text))
 
         # the shared server takes 6 at once (--max-jobs 6): post in waves, as a client told 429 would
@@ -255,8 +308,7 @@ def test_twenty_plans_at_once_all_valid(server: Server):
 @pytest.mark.slow
 def test_validate_and_explain(server: Server):
     with server.client() as c:
-        pid = c.post("/v1/plans", json={"instance": small_instance(8), "scheme": "ca",
-                                        "time_limit_s": 1}).json()["id"]
+        pid = c.post("/v1/plans", json={"instance": small_instance(8), "scheme": "ca", "time_limit_s": 1}).json()["id"]
         sol = wait_plan(c, pid)["solution"]
         assert c.post("/v1/validate", json=sol).json() == {"valid": True, "violations": [], "message": None}
         sol["objective_s"] += 5
@@ -286,8 +338,13 @@ def test_no_5xx_from_the_openapi_schema(server: Server):
         if op.path.endswith("/stream"):
             continue  # a stream stays open; it is tested above
 
-        @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
-                  suppress_health_check=list(HealthCheck))
+        @settings(
+            max_examples=EXAMPLES,
+            deadline=None,
+            database=None,
+            derandomize=True,
+            suppress_health_check=list(HealthCheck),
+        )
         @given(case=op.as_strategy())
         def run(case) -> None:
             r = case.call(base_url=server.url, headers=headers, timeout=60)
@@ -307,21 +364,36 @@ def test_a_task_list_on_a_floor_planned_and_read_back(server: Server, tmp_path: 
         assert r.status_code == 200 and r.json()["tasks"][2] == "order-18"
         bad = c.post("/v1/tasks", json={"instance": _floor(), "tasks_csv": TASKS_CSV.replace("pick_c1", "nowhere")})
         assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:3] == ["body", "instance", "nodes"]
-        pid = c.post("/v1/plans", json={"instance": _floor(), "tasks_csv": TASKS_CSV, "scheme": "ca",
-                                        "time_limit_s": 1, "fleet": [{"serial": "tug-1"}, {"serial": "tug-2"}]}
-                     ).json()["id"]
+        pid = c.post(
+            "/v1/plans",
+            json={
+                "instance": _floor(),
+                "tasks_csv": TASKS_CSV,
+                "scheme": "ca",
+                "time_limit_s": 1,
+                "fleet": [{"serial": "tug-1"}, {"serial": "tug-2"}],
+            },
+        ).json()["id"]
         got = wait_plan(c, pid)
         assert got["state"] == "done" and got["tasks"] == ["order-17 line 1", "order-17 line 2", "order-18"]
         table = c.get(f"/v1/plans/{pid}/tasks").json()["tasks"]
         assert {t["robot"] for t in table} <= {"tug-1", "tug-2"} and table[1]["vertex"] == "pick_c1"
         orders = c.get(f"/v1/plans/{pid}/orders").json()["orders"]
-        named = {p["value"] for o in orders for n in o["nodes"] for a in n["actions"] for p in a["actionParameters"]
-                 if p["key"] == "task"}
+        named = {
+            p["value"]
+            for o in orders
+            for n in o["nodes"]
+            for a in n["actions"]
+            for p in a["actionParameters"]
+            if p["key"] == "task"
+        }
         assert named == set(got["tasks"])
         text = c.get(f"/v1/plans/{pid}/tasks", params={"format": "csv"}).text
         assert text.splitlines()[0].startswith("node,name,vertex") and "order-17 line 2" in text
-        r = c.post(f"/v1/plans/{pid}/events", json={"format": "beamroute.events/1", "events": [
-            {"at_s": 1.0, "type": "cancel_task", "node": "order-18"}]})
+        r = c.post(
+            f"/v1/plans/{pid}/events",
+            json={"format": "beamroute.events/1", "events": [{"at_s": 1.0, "type": "cancel_task", "node": "order-18"}]},
+        )
         assert r.status_code == 201, r.text
         assert r.json()["solution"]["history"][-1]["cancelled"] == [3]
         assert validate_file(tmp_path, r.json()["solution"]).returncode == 0

@@ -83,11 +83,15 @@ def test_serials_and_names():
         serials_for(inst, [{}])
     names = task_names(inst)
     assert names == {"pick_a1": 1, "dock": 3}
-    doc = {"format": "beamroute.events/1", "events": [
-        {"at_s": 10, "type": "robot_down", "robot": "S2"},
-        {"at_s": 10, "type": "new_task", "xy_m": [1, 2], "name": "late_order"},
-        {"at_s": 20, "type": "cancel_task", "node": "late_order"},
-        {"at_s": 10, "type": "window", "node": "dock", "window_s": [0, 50]}]}
+    doc = {
+        "format": "beamroute.events/1",
+        "events": [
+            {"at_s": 10, "type": "robot_down", "robot": "S2"},
+            {"at_s": 10, "type": "new_task", "xy_m": [1, 2], "name": "late_order"},
+            {"at_s": 20, "type": "cancel_task", "node": "late_order"},
+            {"at_s": 10, "type": "window", "node": "dock", "window_s": [0, 50]},
+        ],
+    }
     out = resolve_events(doc, ["S1", "S2"], names, 3)
     assert [e.get("robot") for e in out["events"]] == [2, None, None, None]
     assert out["events"][2]["node"] == 4 and out["events"][3]["node"] == 3
@@ -126,16 +130,22 @@ def test_models_read_the_formats():
 
 def test_the_command_line_does_not_import_the_web_stack():
     # loading the serve command (not only the CLI) imports no web stack; pydantic is typer's own
-    code = ("import sys, beamroute.cli.serve, beamroute.cli; "
-            "assert 'serve' in [c.name for c in beamroute.cli.app.registered_commands]; "
-            "bad = [m for m in ('fastapi', 'uvicorn', 'starlette') if m in sys.modules]; "
-            "assert not bad, bad")
+    code = (
+        "import sys, beamroute.cli.serve, beamroute.cli; "
+        "assert 'serve' in [c.name for c in beamroute.cli.app.registered_commands]; "
+        "bad = [m for m in ('fastapi', 'uvicorn', 'starlette') if m in sys.modules]; "
+        "assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
 def test_serve_refuses_an_open_host_without_tokens(tmp_path):
-    got = subprocess.run([sys.executable, "-m", "beamroute", "serve", "--host", "0.0.0.0", "--db",
-                          str(tmp_path / "x.sqlite")], capture_output=True, text=True, timeout=120)
+    got = subprocess.run(
+        [sys.executable, "-m", "beamroute", "serve", "--host", "0.0.0.0", "--db", str(tmp_path / "x.sqlite")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert got.returncode == 2 and got.stderr.count("\n") == 1 and "--token-file" in got.stderr
     assert not (tmp_path / "x.sqlite").exists()
 
@@ -145,8 +155,9 @@ def _floor() -> dict:
     from beamroute.formats.floor_instance import floor_instance
     from beamroute.formats.floors import read_floor
 
-    return instance_to_dict(floor_instance(read_floor(ROOT / "examples" / "floor_rmf.yaml"), 2,
-                                           tasks=["pick_a1", "pick_b2", "dock_in"]))
+    return instance_to_dict(
+        floor_instance(read_floor(ROOT / "examples" / "floor_rmf.yaml"), 2, tasks=["pick_a1", "pick_b2", "dock_in"])
+    )
 
 
 TASKS_CSV = """name,station,window_open_s,window_close_s,service_s,penalty_s
@@ -162,8 +173,13 @@ def test_a_task_list_onto_a_floor():
 
     floor = _floor()
     rows = parse_tasks_csv(TASKS_CSV)
-    assert rows[1] == {"name": "order-17 line 2", "station": "pick_c1", "window_s": [0.0, 250.0], "service_s": 15.0,
-                       "penalty_s": 2.0}
+    assert rows[1] == {
+        "name": "order-17 line 2",
+        "station": "pick_c1",
+        "window_s": [0.0, 250.0],
+        "service_s": 15.0,
+        "penalty_s": 2.0,
+    }
     inst = apply_tasks(floor, rows)
     assert task_list(inst) == ["order-17 line 1", "order-17 line 2", "order-18"]
     assert [n["vertex"] for n in inst["nodes"]] == ["pick_a2", "pick_c1", "dock_out"]

@@ -63,8 +63,11 @@ def test_threads_beyond_the_engine_limit_are_refused(engine):
     limit = ENGINES[engine].capabilities.max_threads
     assert limit is not None and limit <= MAX_THREADS
     check_request(engine, inst, "cua", SolveOptions(threads=limit))
-    with pytest.raises(SolveError, match=rf"^solve: threads must be 1\.\.{limit}: solver '{engine}' runs on at most "
-                                         rf"{limit} thread\(s\), got {limit + 1}"):
+    with pytest.raises(
+        SolveError,
+        match=rf"^solve: threads must be 1\.\.{limit}: solver '{engine}' runs on at most "
+        rf"{limit} thread\(s\), got {limit + 1}",
+    ):
         check_request(engine, inst, "cua", SolveOptions(threads=limit + 1))
     for bad in (0, -2):
         with pytest.raises(SolveError, match="threads must be a whole number >= 1"):
@@ -105,8 +108,7 @@ def test_huge_windows_solved_like_enumeration(engine, seed):
 
 @pytest.mark.parametrize("engine", EXACT)
 def test_huge_opening_times_are_refused_naming_the_limit(engine):
-    inst = _huge(generate("A", 5, 2, seed=1), window=(1e15, 1e15 + 100), depot=(0.0, 1e300)).replace(
-        allow_wait=True)
+    inst = _huge(generate("A", 5, 2, seed=1), window=(1e15, 1e15 + 100), depot=(0.0, 1e300)).replace(allow_wait=True)
     with pytest.raises(SolveError, match=rf"{engine}: times up to 1e\+15 s .* range of .*; use the heuristic engine"):
         _solve(inst, "cua", engine)
     h = _solve(inst, "cua", "heuristic")  # floats: the heuristic solves it
@@ -136,8 +138,9 @@ def test_clamp_keeps_ordinary_instances_untouched():
 
 @pytest.mark.slow
 @settings(max_examples=examples(25), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 500), n=st.integers(3, 6), k=st.integers(1, 3), wait=st.booleans(),
-       late=st.floats(0.0, 200.0))
+@given(
+    seed=st.integers(0, 500), n=st.integers(3, 6), k=st.integers(1, 3), wait=st.booleans(), late=st.floats(0.0, 200.0)
+)
 def test_clamp_keeps_the_optimum(seed, n, k, wait, late):
     """Enumeration on the instance and on its clamped copy (windows opening up to ``late`` s,
     closing at 1e12 s) gives the same optimum: no plan a solver needs lies beyond the horizon."""
@@ -145,8 +148,7 @@ def test_clamp_keeps_the_optimum(seed, n, k, wait, late):
     base = generate("A", n, k, seed=seed)
     rng = np.random.default_rng(seed)
     opens = rng.uniform(0.0, late, n)
-    inst = base.replace(windows=np.stack([opens, np.full(n, 1e12)], axis=1), depot_window=[0.0, 1e13],
-                        allow_wait=wait)
+    inst = base.replace(windows=np.stack([opens, np.full(n, 1e12)], axis=1), depot_window=[0.0, 1e13], allow_wait=wait)
     scheme = "cua" if wait else "ca"  # brute refuses MP-CA with waiting
     for objective in ("travel_time", "makespan"):
         opts = SolveOptions(objective=objective, check=False)

@@ -80,8 +80,9 @@ def test_relabelling_nodes_and_robots_changes_nothing(inst, perm_seed):
     old_to_new = np.empty(inst.n + 1, int)
     old_to_new[perm + 1] = np.arange(1, inst.n + 1)
     pairs = np.sort(old_to_new[inst.conflicts], axis=1) if len(inst.conflicts) else inst.conflicts
-    relabelled = inst.replace(xy=inst.xy[perm], service=inst.service[perm], windows=inst.windows[perm],
-                              conflict_spec={}, conflicts=pairs)
+    relabelled = inst.replace(
+        xy=inst.xy[perm], service=inst.service[perm], windows=inst.windows[perm], conflict_spec={}, conflicts=pairs
+    )
     for scheme in ("cua", "ca"):
         a, b = opt(inst, scheme, engine), opt(relabelled, scheme, engine)
         assert (a is None) == (b is None)
@@ -90,8 +91,11 @@ def test_relabelling_nodes_and_robots_changes_nothing(inst, perm_seed):
     r = solve(inst, "ca", engine)
     if r.plan is not None:
         order = rng.permutation(inst.robots)
-        swapped = Plan(tuple(r.plan.routes[i] for i in order), tuple(r.plan.start[i] for i in order),
-                       tuple(r.plan.returns[i] for i in order))
+        swapped = Plan(
+            tuple(r.plan.routes[i] for i in order),
+            tuple(r.plan.start[i] for i in order),
+            tuple(r.plan.returns[i] for i in order),
+        )
         assert validate(inst, swapped, "ca") == []
         assert swapped.travel_time(inst) == pytest.approx(r.plan.travel_time(inst))
         np.testing.assert_allclose(evaluate(inst, swapped, seed=3).rate_bps, evaluate(inst, r.plan, seed=3).rate_bps)
@@ -124,5 +128,6 @@ def test_same_seed_same_plan_and_rates(inst):
         assert a.status == b.status
         if a.plan is not None:
             assert a.plan.routes == b.plan.routes and a.plan.start == b.plan.start
-            np.testing.assert_array_equal(evaluate(inst, a.plan, seed=9).rate_bps,
-                                          evaluate(inst, b.plan, seed=9).rate_bps)
+            np.testing.assert_array_equal(
+                evaluate(inst, a.plan, seed=9).rate_bps, evaluate(inst, b.plan, seed=9).rate_bps
+            )

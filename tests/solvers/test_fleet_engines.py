@@ -17,8 +17,11 @@ from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.registry import ENGINES
 from conftest import examples
 
-FLEET_ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()
-                 and ENGINES[e].capabilities.heterogeneous_fleet]
+FLEET_ENGINES = [
+    e
+    for e in ("milp", "cpsat", "heuristic")
+    if e in available_engines() and ENGINES[e].capabilities.heterogeneous_fleet
+]
 FAST = settings(max_examples=examples(10), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -23,9 +23,16 @@ ENGINES = [e for e in ("milp", "cpsat", "heuristic") if e in available_engines()
 def _graph_instance(verts, k, seed=0, speed=2.0):
     g = ring_floor()
     inst = generate("A", len(verts), k, seed=seed)
-    return g, inst.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int), xy=g.xy[verts],
-                           depot_xy=g.xy[0], travel_model=GraphTravel(g, np.asarray(verts), 0), speed=speed,
-                           depot_window=[0.0, 400.0])
+    return g, inst.replace(
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), int),
+        xy=g.xy[verts],
+        depot_xy=g.xy[0],
+        travel_model=GraphTravel(g, np.asarray(verts), 0),
+        speed=speed,
+        depot_window=[0.0, 400.0],
+    )
 
 
 def _shortest(g, speed):
@@ -62,7 +69,8 @@ def test_graph_start_off_every_vertex_is_refused():
 
 def test_a_matrix_refuses_a_robot_speed_or_start_but_takes_tasks():
     inst = generate("A", 3, 2, seed=0).replace(
-        travel_model=MatrixTravel(np.array([[0, 5, 6, 7], [5, 0, 2, 3], [6, 2, 0, 2], [7, 3, 2, 0]], float)))
+        travel_model=MatrixTravel(np.array([[0, 5, 6, 7], [5, 0, 2, 3], [6, 2, 0, 2], [7, 3, 2, 0]], float))
+    )
     for robot, field in ((Robot(speed=9.0), "fleet[0].speed_mps"), (Robot(start_xy=(3.0, 3.0)), "fleet[0].start_xy_m")):
         with pytest.raises(InstanceError) as err:
             inst.replace(fleet=(robot, Robot()))
@@ -105,8 +113,10 @@ def test_robot_path_drives_from_the_start_vertex_at_the_robots_speed():
         assert path[0] == (11 if k == 0 else 0) and path[-1] == 0
         first = path.index(verts[1])
         assert verts[3] in path[first:]  # node 2's vertex, then node 4's (driving past others is fine)
-        legs = sum(np.hypot(*(g.xy[b] - g.xy[a])) / min(speed, g.speed_limit[g.lane_index(a, b)])
-                   for a, b in zip(path[:-1], path[1:]))
+        legs = sum(
+            np.hypot(*(g.xy[b] - g.xy[a])) / min(speed, g.speed_limit[g.lane_index(a, b)])
+            for a, b in zip(path[:-1], path[1:])
+        )
         T = inst.robot_travel(k)
         assert legs == pytest.approx(T[0, 2] + T[2, 4] + T[4, 5], rel=1e-9)
     assert inst.robot_speed(0) == 0.5 and inst.robot_speed(1) == 2.0

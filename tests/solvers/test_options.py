@@ -105,7 +105,7 @@ def test_params_of_another_engine_are_refused(inst6):
 
 def test_params_from_toml(tmp_path, inst6):
     f = tmp_path / "p.toml"
-    f.write_text('[heuristic]\niterations = 50\nkick = 0.0\ntemperature = [0.4, 0.02]\n\n[cpsat]\nwarm_start = false\n')
+    f.write_text("[heuristic]\niterations = 50\nkick = 0.0\ntemperature = [0.4, 0.02]\n\n[cpsat]\nwarm_start = false\n")
     tables = load_params_toml(f)
     h = params_for("heuristic", tables["heuristic"])
     assert (h.budget.iterations, h.local_search.kick, h.annealing.temperature) == (50, 0.0, (0.4, 0.02))

@@ -25,14 +25,16 @@ from beamroute.solvers.options import SolveOptions
 from beamroute.solvers.result import Result, Status, Termination
 from conftest import examples, line_instance, one_line_error, run_cli
 
-GIB = 2 ** 30
+GIB = 2**30
 #: the label each engine puts on its results
 LABELS = {"milp": "milp-highs", "cpsat": "cpsat", "heuristic": "heuristic-lns", "brute": "brute"}
 
 
 # ------------------------------------------------------------------ the MILP's size, not built
-@pytest.mark.parametrize("scenario, n, robots, wait", [("A", 4, 1, False), ("B", 7, 2, True), ("A", 9, 3, False),
-                                                       ("B", 6, 3, True), ("B", 12, 2, False)])
+@pytest.mark.parametrize(
+    "scenario, n, robots, wait",
+    [("A", 4, 1, False), ("B", 7, 2, True), ("A", 9, 3, False), ("B", 6, 3, True), ("B", 12, 2, False)],
+)
 @pytest.mark.parametrize("scheme", ["ca", "cua"])
 @pytest.mark.parametrize("objective", ["travel_time", "makespan", "weighted"])
 def test_milp_size_is_the_built_models_shape(scenario, n, robots, wait, scheme, objective):
@@ -55,8 +57,7 @@ def test_milp_size_on_mixed_fleets_and_soft_windows(fleet, wait, objective):
 
 
 def test_milp_need_grows_with_the_model_and_floor_is_below_the_estimate():
-    small, large = (milp_need(line_instance([float(x) for x in range(1, n + 1)], robots=3), "ca")
-                    for n in (20, 200))
+    small, large = (milp_need(line_instance([float(x) for x in range(1, n + 1)], robots=3), "ca") for n in (20, 200))
     for need in (small, large):
         assert MILP_BASE_BYTES < need.floor < need.bytes
         assert "nonzeros" in need.what
@@ -102,8 +103,11 @@ def test_a_floor_beyond_the_machine_is_refused_naming_the_engines_that_fit(monke
 
 
 @settings(max_examples=examples(40), deadline=None)
-@given(name=st.sampled_from(sorted(registry.ENGINES)), n=st.integers(1, 800),
-       avail=st.sampled_from([None, GIB // 4, 4 * GIB, 64 * GIB]))
+@given(
+    name=st.sampled_from(sorted(registry.ENGINES)),
+    n=st.integers(1, 800),
+    avail=st.sampled_from([None, GIB // 4, 4 * GIB, 64 * GIB]),
+)
 def test_a_load_warning_never_names_the_engine_asked_for(name, n, avail):
     import beamroute.solvers.load as load
 
@@ -130,16 +134,22 @@ def test_a_load_warning_never_names_the_engine_asked_for(name, n, avail):
 def _no_run(instance, scheme, options, params) -> Result:
     """An engine entry that records it ran and finds no plan (the MILP is not built)."""
     warnings.warn("engine started", UserWarning, stacklevel=1)
-    return Result(status=Status.TIME_LIMIT_NO_SOLUTION, termination=Termination.TIME_LIMIT, scheme=scheme,
-                  solver="milp-highs", runtime=0.01)
+    return Result(
+        status=Status.TIME_LIMIT_NO_SOLUTION,
+        termination=Termination.TIME_LIMIT,
+        scheme=scheme,
+        solver="milp-highs",
+        runtime=0.01,
+    )
 
 
 def test_solve_milp_on_500_nodes_warns_on_stderr_before_the_run(monkeypatch, capsys, tmp_path):
     f = tmp_path / "n500.json"
     assert run_cli(["generate", "--scenario", "B", "-n", "500", "--horizon", "20000", "--out", str(f)], capsys)[0] == 0
     cli_app = importlib.import_module("beamroute.cli.app")
-    monkeypatch.setitem(registry.ENGINES, "milp", dataclasses.replace(registry.ENGINES["milp"],
-                                                                      entry=f"{__name__}:_no_run"))
+    monkeypatch.setitem(
+        registry.ENGINES, "milp", dataclasses.replace(registry.ENGINES["milp"], entry=f"{__name__}:_no_run")
+    )
     monkeypatch.setattr("beamroute.solvers.load.available_memory", lambda: 16 * GIB)
     with warnings.catch_warnings():
         warnings.simplefilter("always")
@@ -156,7 +166,7 @@ def test_solve_milp_on_500_nodes_warns_on_stderr_before_the_run(monkeypatch, cap
 
 
 def test_solve_refuses_what_cannot_fit_with_exit_2(monkeypatch, capsys):
-    monkeypatch.setattr("beamroute.solvers.load.available_memory", lambda: 32 * 2 ** 20)
+    monkeypatch.setattr("beamroute.solvers.load.available_memory", lambda: 32 * 2**20)
     code, _, err = run_cli(["solve", "--scenario", "A", "-n", "40", "--solver", "milp", "--quiet"], capsys)
     one_line_error(code, err, "--solver", "milp", "GiB", "cannot fit", "use cpsat or heuristic or auto")
 
@@ -165,10 +175,12 @@ def test_solve_refuses_what_cannot_fit_with_exit_2(monkeypatch, capsys):
 def _hint(ran: str, label: str, n: int, phases: tuple[str, ...] = ()) -> str:
     from beamroute.cli.solve import no_plan_hint
 
-    stats = AutoStats("test", [AutoPhase(p, 1.0, "time_limit_no_solution", None, None) for p in phases]) \
-        if phases else None
-    result = Result(status=Status.TIME_LIMIT_NO_SOLUTION, termination=Termination.TIME_LIMIT, scheme="ca",
-                    solver=label, stats=stats)
+    stats = (
+        AutoStats("test", [AutoPhase(p, 1.0, "time_limit_no_solution", None, None) for p in phases]) if phases else None
+    )
+    result = Result(
+        status=Status.TIME_LIMIT_NO_SOLUTION, termination=Termination.TIME_LIMIT, scheme="ca", solver=label, stats=stats
+    )
     return no_plan_hint(ran, result, n)
 
 
@@ -191,8 +203,11 @@ def test_auto_that_ran_the_heuristic_names_neither():
 
 
 @settings(max_examples=examples(60), deadline=None)
-@given(ran=st.sampled_from([*sorted(registry.ENGINES), AUTO]), n=st.integers(1, 1000),
-       phases=st.lists(st.sampled_from(sorted(registry.ENGINES)), max_size=2, unique=True))
+@given(
+    ran=st.sampled_from([*sorted(registry.ENGINES), AUTO]),
+    n=st.integers(1, 1000),
+    phases=st.lists(st.sampled_from(sorted(registry.ENGINES)), max_size=2, unique=True),
+)
 def test_the_no_plan_hint_never_names_an_engine_that_ran(ran, n, phases):
     phases = phases if ran == AUTO else []
     label = LABELS.get(ran, f"auto({phases[-1]})" if phases else "auto")
@@ -218,8 +233,9 @@ def test_report_on_a_file_without_routes_names_other_engines(tmp_path, capsys):
 
     inst = write_instance(tmp_path / "two.json", line_instance([10.0, -10.0], robots=1, window=(10.0, 11.0)))
     sol = tmp_path / "sol.json"
-    code, out, err = run_cli(["solve", str(inst), "--solver", "heuristic", "--time-limit", "0.3", "--quiet",
-                              "--json", str(sol)], capsys)
+    code, out, err = run_cli(
+        ["solve", str(inst), "--solver", "heuristic", "--time-limit", "0.3", "--quiet", "--json", str(sol)], capsys
+    )
     assert code == EXIT_NO_PLAN and "--solver heuristic" not in out, out
     code, _, err = run_cli(["report", str(sol)], capsys)
     one_line_error(code, err, "no routes", "--solver cpsat")

@@ -18,18 +18,27 @@ from beamroute.verify.plan_checks import validate
 from conftest import examples
 
 
-@given(seed=st.integers(0, 10_000), n=st.integers(2, 4), robots=st.integers(2, 4),
-       scheme=st.sampled_from(["ca", "cua"]), objective=st.sampled_from(["travel_time", "makespan"]))
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(2, 4),
+    robots=st.integers(2, 4),
+    scheme=st.sampled_from(["ca", "cua"]),
+    objective=st.sampled_from(["travel_time", "makespan"]),
+)
 @settings(max_examples=examples(24), deadline=None)
 def test_the_idle_optimum_is_the_best_smaller_fleet(seed, n, robots, scheme, objective):
-    base = br.generate("A", nodes=n, robots=1, seed=seed, window_s=(0.0, 200.0),
-                       depot_window_s=(0.0, 200.0))
+    base = br.generate("A", nodes=n, robots=1, seed=seed, window_s=(0.0, 200.0), depot_window_s=(0.0, 200.0))
     idle = base.replace(robots=robots, robots_may_idle=True)
     got = br.solve(idle, scheme, "brute", objective=objective)
     assert got.plan is not None and validate(idle, got.plan, scheme) == []
     assert len(got.plan.routes) == robots and all(v <= n for r in got.plan.routes for v in r)
-    best = min(r.objective for r in (br.solve(base.replace(robots=k), scheme, "brute", objective=objective)
-                                     for k in range(1, min(n, robots) + 1)) if r.objective is not None)
+    best = min(
+        r.objective
+        for r in (
+            br.solve(base.replace(robots=k), scheme, "brute", objective=objective) for k in range(1, min(n, robots) + 1)
+        )
+        if r.objective is not None
+    )
     assert got.objective == pytest.approx(best, abs=1e-6)
 
 
@@ -37,8 +46,9 @@ def test_every_engine_finds_the_same_idle_optimum():
     inst = br.generate("A", nodes=3, robots=3, seed=4).replace(robots=5, robots_may_idle=True)
     values = {}
     for engine in ("brute", "cpsat", "milp", "heuristic"):
-        r = br.solve(inst, "ca", engine, objective="makespan", seed=0, **({} if engine == "heuristic" else
-                                                                          {"time_limit": 30}))
+        r = br.solve(
+            inst, "ca", engine, objective="makespan", seed=0, **({} if engine == "heuristic" else {"time_limit": 30})
+        )
         assert r.plan is not None and validate(inst, r.plan, "ca") == [], engine
         values[engine] = r.objective
     assert max(values.values()) - min(values.values()) < 1e-6, values

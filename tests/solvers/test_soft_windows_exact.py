@@ -19,8 +19,9 @@ from beamroute.solvers import available_engines
 from conftest import examples
 
 EXACT = [e for e in ("milp", "cpsat") if e in available_engines()]
-SOFT = settings(max_examples=examples(15), deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.too_slow])
+SOFT = settings(
+    max_examples=examples(15), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 FEW = settings(SOFT, max_examples=examples(8))
 #: CP-SAT's integer times carry µs of rounding per soft node (docs/design/cpsat.md, "Soft
 #: windows"): its optimum is proven to this gap, not always to result.OPTIMAL_GAP
@@ -31,10 +32,19 @@ def square(late_weight: float | None, allow_wait: bool = False) -> Instance:
     """One robot (1 m/s, service 5 s), nodes 1 (10, 0), 2 (10, 10), 3 (0, 10): the square tour
     1, 2, 3 (or 3, 2, 1) travels 40 s and starts node 2 at 25 s; node 2's window closes at 20 s,
     so on time it must come first: 2, 1, 3 travels 20√2 + 20 ≈ 48.28 s."""
-    inst = Instance(xy=np.array([[10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]), service=np.full(3, 5.0),
-                    windows=np.array([[0.0, 1000.0], [0.0, 20.0], [0.0, 1000.0]]), depot_xy=np.zeros(2),
-                    depot_window=np.array([0.0, 1000.0]), robots=1, speed=1.0, network=None, conflict_spec={},
-                    conflicts=np.zeros((0, 2), dtype=int), allow_wait=allow_wait)
+    inst = Instance(
+        xy=np.array([[10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]),
+        service=np.full(3, 5.0),
+        windows=np.array([[0.0, 1000.0], [0.0, 20.0], [0.0, 1000.0]]),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 1000.0]),
+        robots=1,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), dtype=int),
+        allow_wait=allow_wait,
+    )
     return inst if late_weight is None else inst.replace(late_weight=[0.0, late_weight, 0.0])
 
 
@@ -140,8 +150,18 @@ def test_mixed_fleets_equal_brute_with_soft_windows(inst, scheme, objective):
 
 
 @FEW
-@given(inst=soft_instances(), odd=st.floats(0.05, 7.0), objective=st.sampled_from([
-    Objective(), Objective("makespan"), Objective("weighted", (1.0, 0.37)), Objective("rate_aware", rate_weight=3e-3)]))
+@given(
+    inst=soft_instances(),
+    odd=st.floats(0.05, 7.0),
+    objective=st.sampled_from(
+        [
+            Objective(),
+            Objective("makespan"),
+            Objective("weighted", (1.0, 0.37)),
+            Objective("rate_aware", rate_weight=3e-3),
+        ]
+    ),
+)
 def test_the_engines_own_bound_never_exceeds_the_optimum(inst, objective, odd):
     """The bound as the engine states it (before ``solve`` caps it at the plan's objective):
     never above brute force's optimum, with weights no power of ten makes whole (CP-SAT's
@@ -187,8 +207,9 @@ def test_a_late_replan_with_anchors(engine):
     inst = inst.replace(windows=np.column_stack([np.zeros(5), np.full(5, 35.0)]), late_weight=[1.0, 2.0, 0.0, 1.0, 0.5])
     start = solve(inst, "ca", "brute")
     assert start.plan is not None and start.plan.routes == ((1,), (2, 4, 3, 5))
-    events = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 30.0}]})
+    events = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 30.0}]}
+    )
     ref = replan(from_plan(inst, start.plan, "ca"), events, "brute")
     new = replan(from_plan(inst, start.plan, "ca"), events, engine)
     assert new.step.result.status is Status.OPTIMAL
@@ -206,12 +227,14 @@ def test_a_rate_aware_replan_on_cpsat(soft):
 
     inst = generate("A", 5, 2, seed=2)
     if soft:
-        inst = inst.replace(windows=np.column_stack([np.zeros(5), np.full(5, 35.0)]),
-                            late_weight=[1.0, 2.0, 0.0, 1.0, 0.5])
+        inst = inst.replace(
+            windows=np.column_stack([np.zeros(5), np.full(5, 35.0)]), late_weight=[1.0, 2.0, 0.0, 1.0, 0.5]
+        )
     obj = Objective("rate_aware", rate_weight=0.001)
     start = solve(inst, "ca", "brute", objective=obj)
-    events = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 30.0}]})
+    events = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "delay", "robot": 2, "delay_s": 30.0}]}
+    )
     ref = replan(from_plan(inst, start.plan, "ca", obj), events, "brute")
     new = replan(from_plan(inst, start.plan, "ca", obj), events, "cpsat")
     assert new.step.result.status in (Status.OPTIMAL, Status.FEASIBLE) and new.step.result.gap <= PROOF_GAP

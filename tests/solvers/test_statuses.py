@@ -19,8 +19,10 @@ def test_every_highs_model_status_is_mapped():
 
 
 def test_every_cpsat_status_is_mapped():
-    codes = {cp_model.CpSolver().status_name(v) for v in (cp_model.OPTIMAL, cp_model.FEASIBLE, cp_model.INFEASIBLE,
-                                                          cp_model.MODEL_INVALID, cp_model.UNKNOWN)}
+    codes = {
+        cp_model.CpSolver().status_name(v)
+        for v in (cp_model.OPTIMAL, cp_model.FEASIBLE, cp_model.INFEASIBLE, cp_model.MODEL_INVALID, cp_model.UNKNOWN)
+    }
     assert codes == set(engine_statuses("cpsat"))
     assert map_status("cpsat", "UNKNOWN", True) is Status.FEASIBLE
     assert map_status("cpsat", "UNKNOWN", False) is Status.TIME_LIMIT_NO_SOLUTION

@@ -176,8 +176,10 @@ def test_no_improvement_stop_ends_a_huge_time_limit():
 def test_no_improvement_default_never_cuts_an_iteration_budget_short():
     assert DEFAULT_NO_IMPROVEMENT > DEFAULT_ITERATIONS and DEFAULT_NO_IMPROVEMENT > 300  # the golden corpus' budgets
     inst = generate("A", 10, 3, seed=0)
-    runs = [solve(inst, "ca", "heuristic", params={"iterations": 300, "no_improvement": k}) for k in
-            (DEFAULT_NO_IMPROVEMENT, 0)]
+    runs = [
+        solve(inst, "ca", "heuristic", params={"iterations": 300, "no_improvement": k})
+        for k in (DEFAULT_NO_IMPROVEMENT, 0)
+    ]
     assert runs[0].termination is Termination.ITERATION_LIMIT and runs[0].stats.iterations == 300
     assert runs[0].plan.routes == runs[1].plan.routes and runs[0].plan.start == runs[1].plan.start
     assert runs[0].objective == runs[1].objective

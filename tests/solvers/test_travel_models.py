@@ -49,7 +49,8 @@ def matrix_instances(draw, n_max=6):
     closure = draw(st.sampled_from(["none", "none", "shortest_path"]))
     inst = generate(draw(st.sampled_from("AB")), n, k, seed=seed).replace(
         travel_model=MatrixTravel(random_matrix(rng, n), closure),
-        depot_window=[0.0, float(draw(st.sampled_from([120.0, 200.0, 300.0])))])
+        depot_window=[0.0, float(draw(st.sampled_from([120.0, 200.0, 300.0])))],
+    )
     if draw(st.booleans()):
         lo = rng.uniform(0, 60, n)
         inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(10, 120, n)], 1))
@@ -234,9 +235,17 @@ def test_engines_agree_on_a_one_way_lane_graph(seed, k, wait):
     verts = rng.choice(np.arange(1, 12), size=5, replace=False)
     model = GraphTravel(g, verts, 0)
     inst = generate("A", 5, k, seed=seed)
-    inst = inst.replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int), xy=g.xy[verts],
-                        depot_xy=g.xy[0], travel_model=model, speed=2.0, allow_wait=wait,
-                        depot_window=[0.0, 200.0])
+    inst = inst.replace(
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), int),
+        xy=g.xy[verts],
+        depot_xy=g.xy[0],
+        travel_model=model,
+        speed=2.0,
+        allow_wait=wait,
+        depot_window=[0.0, 200.0],
+    )
     T = inst.travel
     # a route's travel time is the shortest-path time recomputed independently (Floyd–Warshall)
     dense = np.full((12, 12), np.inf)
@@ -260,9 +269,14 @@ def test_two_way_lanes_count_as_symmetric_one_way_lanes_do_not():
     for one_way in (True, False):
         ring = ring_floor(one_way)
         g = LaneGraph(ring.xy, ring.lanes, np.full(ring.n_lanes, np.inf))  # the same limit both ways
-        inst = generate("A", 4, 1, seed=0).replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int),
-                                                   xy=g.xy[verts], depot_xy=g.xy[0],
-                                                   travel_model=GraphTravel(g, verts, 0))
+        inst = generate("A", 4, 1, seed=0).replace(
+            network=None,
+            conflict_spec={},
+            conflicts=np.zeros((0, 2), int),
+            xy=g.xy[verts],
+            depot_xy=g.xy[0],
+            travel_model=GraphTravel(g, verts, 0),
+        )
         assert inst.symmetric is not one_way and inst.metric
 
 
@@ -273,8 +287,14 @@ def test_subinstance_keeps_the_travel_model():
     np.testing.assert_array_equal(sub.travel, inst.travel[np.ix_([0, 2, 3], [0, 2, 3])])
     g = ring_floor()
     model = GraphTravel(g, np.array([3, 5, 7]), 0)
-    ginst = generate("A", 3, 1, seed=0).replace(network=None, conflict_spec={}, conflicts=np.zeros((0, 2), int),
-                                                xy=g.xy[[3, 5, 7]], depot_xy=g.xy[0], travel_model=model)
+    ginst = generate("A", 3, 1, seed=0).replace(
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), int),
+        xy=g.xy[[3, 5, 7]],
+        depot_xy=g.xy[0],
+        travel_model=model,
+    )
     gsub = subinstance(ginst, [1, 3])
     assert gsub.travel_model.node_vertex.tolist() == [3, 7]
     np.testing.assert_allclose(gsub.travel, ginst.travel[np.ix_([0, 1, 3, 4], [0, 1, 3, 4])])

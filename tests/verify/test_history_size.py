@@ -18,8 +18,10 @@ GROWTH_MAX = 25_000  # bytes per re-plan at n = 40
 
 def _events(i: int) -> dict:
     t = 3.0 + 4.0 * i
-    kinds = [{"type": "new_task", "xy_m": [10.0 + i, 20.0 - i], "service_s": 4.0, "window_s": [0, 7200]},
-             {"type": "delay", "robot": 1 + i % 4, "delay_s": 6.0}]
+    kinds = [
+        {"type": "new_task", "xy_m": [10.0 + i, 20.0 - i], "service_s": 4.0, "window_s": [0, 7200]},
+        {"type": "delay", "robot": 1 + i % 4, "delay_s": 6.0},
+    ]
     return {"format": "beamroute.events/1", "events": [{"at_s": t, **kinds[i % 2]}]}
 
 

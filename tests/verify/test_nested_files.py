@@ -18,9 +18,14 @@ from beamroute.verify.files import check_solution_dict, file_violations
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "replan_v1"
 #: file → (scheme, re-plans)
-FILES = {"chain1_ca.json": ("ca", 1), "readme_chain2_ca.json": ("ca", 2), "chain3_cua.json": ("cua", 3),
-         "chain10_ca.json": ("ca", 10), "rmf_weighted_chain3_ca.json": ("ca", 3),
-         "rate_aware_chain2_ca.json": ("ca", 2)}
+FILES = {
+    "chain1_ca.json": ("ca", 1),
+    "readme_chain2_ca.json": ("ca", 2),
+    "chain3_cua.json": ("cua", 3),
+    "chain10_ca.json": ("ca", 10),
+    "rmf_weighted_chain3_ca.json": ("ca", 3),
+    "rate_aware_chain2_ca.json": ("ca", 2),
+}
 
 
 def _nested(name: str) -> dict:
@@ -83,12 +88,17 @@ def test_a_nested_file_validates_replans_and_exports(name, tmp_path, capsys):
     _orders_pass_the_schema(tmp_path / "orders", robots)
     last = max(e["at_s"] for e in flat_document(_nested(name))["history"])
     ev = tmp_path / "ev.json"
-    event = ({"type": "delay", "robot": 2, "delay_s": 2.0} if name.startswith("rmf") else  # a lane graph
-             {"type": "new_task", "xy_m": [15.0, 20.0], "service_s": 3.0, "window_s": [0, 3600]})
+    event = (
+        {"type": "delay", "robot": 2, "delay_s": 2.0}
+        if name.startswith("rmf")
+        # a lane graph
+        else {"type": "new_task", "xy_m": [15.0, 20.0], "service_s": 3.0, "window_s": [0, 3600]}
+    )
     ev.write_text(json.dumps({"format": "beamroute.events/1", "events": [{"at_s": last + 5.0, **event}]}))
     out = tmp_path / "more.json"
-    assert main(["replan", str(src), "-e", str(ev), "-o", str(out), "--solver", "heuristic",
-                 "--time-limit", "0.2"]) == 0
+    assert (
+        main(["replan", str(src), "-e", str(ev), "-o", str(out), "--solver", "heuristic", "--time-limit", "0.2"]) == 0
+    )
     more = json.loads(out.read_text())
     k = FILES[name][1]
     assert more["format"] == "beamroute.solution/2" and len(more["history"]) == k + 1

@@ -16,8 +16,14 @@ from beamroute.verify.files import file_violations
 from beamroute.verify.plan_checks import validate
 
 ROOT = Path(__file__).resolve().parents[2]
-SCHEMA = next((p for p in (ROOT.parent / "shared", Path("/work/shared"))
-               if (p / "standards" / "vda5050-2.1.0" / "order.schema").exists()), ROOT.parent / "shared")
+SCHEMA = next(
+    (
+        p
+        for p in (ROOT.parent / "shared", Path("/work/shared"))
+        if (p / "standards" / "vda5050-2.1.0" / "order.schema").exists()
+    ),
+    ROOT.parent / "shared",
+)
 jsonschema = pytest.importorskip("jsonschema")
 
 
@@ -26,12 +32,29 @@ def readme(tmp_path_factory) -> Path:
     """The README's commands: ``generate --scenario A --nodes 16 --robots 3 --seed 7``, ``solve
     --scheme ca``, ``replan plan.json --events examples/events.json -o new.json``."""
     d = tmp_path_factory.mktemp("readme")
-    assert main(["generate", "--scenario", "A", "--nodes", "16", "--robots", "3", "--seed", "7",
-                 "-o", str(d / "inst.json")]) == 0
-    assert main(["solve", str(d / "inst.json"), "--scheme", "ca", "--time-limit", "60",
-                 "--json", str(d / "plan.json")]) == 0
-    assert main(["replan", str(d / "plan.json"), "--events", str(ROOT / "examples" / "events.json"),
-                 "-o", str(d / "new.json")]) == 0
+    assert (
+        main(
+            ["generate", "--scenario", "A", "--nodes", "16", "--robots", "3", "--seed", "7", "-o", str(d / "inst.json")]
+        )
+        == 0
+    )
+    assert (
+        main(["solve", str(d / "inst.json"), "--scheme", "ca", "--time-limit", "60", "--json", str(d / "plan.json")])
+        == 0
+    )
+    assert (
+        main(
+            [
+                "replan",
+                str(d / "plan.json"),
+                "--events",
+                str(ROOT / "examples" / "events.json"),
+                "-o",
+                str(d / "new.json"),
+            ]
+        )
+        == 0
+    )
     return d
 
 

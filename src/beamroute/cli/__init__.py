@@ -28,12 +28,12 @@ from .errors import exit_code, message
 
 __all__ = ["main", "run", "app", "fail", "COMMANDS", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
 
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning usage errors into one line and exit code 2."""
     command = typer.main.get_command(app)
     try:
-        rv = command.main(args=argv if argv is not None else sys.argv[1:], prog_name="beamroute",
-                          standalone_mode=False)
+        rv = command.main(args=argv if argv is not None else sys.argv[1:], prog_name="beamroute", standalone_mode=False)
     except _cx.NoArgsIsHelpError as exc:  # bare `beamroute`: show help
         typer.echo(exc.ctx.get_help() if exc.ctx else "")
         return EXIT_OK
@@ -61,13 +61,17 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(exc, OSError) and exc.filename is not None:
             # cannot be read or written (a missing folder, a file where a folder is needed, no
             # permission): bad input, not a bug
-            typer.echo(f"error: {exc.strerror or exc}: {exc.filename!s}; give a path that can be written (or read)",
-                       err=True)
+            typer.echo(
+                f"error: {exc.strerror or exc}: {exc.filename!s}; give a path that can be written (or read)", err=True
+            )
             return EXIT_BAD_INPUT
         if os.environ.get("BEAMROUTE_DEBUG"):
             raise
-        typer.echo(f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
-                   "(a bug in beamroute; rerun with BEAMROUTE_DEBUG=1 for the traceback)", err=True)
+        typer.echo(
+            f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
+            "(a bug in beamroute; rerun with BEAMROUTE_DEBUG=1 for the traceback)",
+            err=True,
+        )
         return EXIT_INTERNAL
     return int(rv) if isinstance(rv, int) else EXIT_OK
 
@@ -82,8 +86,7 @@ def run() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         pass
-    if OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive()
-                                          for t in threading.enumerate()):
+    if OUTPUTS_DONE.is_set() or any(t.name.startswith("beamroute-") and t.is_alive() for t in threading.enumerate()):
         # `solve` has written and printed everything, or a solver thread the engine stopped
         # waiting for is still running (HiGHS or CP-SAT inside a phase without stop checks,
         # after a Ctrl-C or the time limit): leave now instead of tearing the interpreter down
@@ -91,4 +94,3 @@ def run() -> None:
         sys.stderr.flush()
         os._exit(code)
     sys.exit(code)
-

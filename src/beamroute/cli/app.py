@@ -103,14 +103,21 @@ def _print_version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
-                                 help="Print beamroute's version and exit."),
+    version: bool = typer.Option(
+        False, "--version", is_eager=True, callback=_print_version, help="Print beamroute's version and exit."
+    ),
 ) -> None:
     """Interference-aware path planning for mobile robots in mmWave multi-cell networks."""
 
 
-def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
-                      file: object = None, line: str | None = None) -> None:
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: object = None,
+    line: str | None = None,
+) -> None:
     """Warnings on the command line: never Python's two-line form with a source line. A
     ``RuntimeWarning`` (numpy's overflow or invalid value at the edge of a bad input, which the
     checks then refuse in their own one line) is not shown; any other is one ``warning:`` line."""

@@ -33,15 +33,39 @@ from ..solvers import registry
 from ..solvers.registry import SCHEMES
 from .app import fail
 
-__all__ = ["Choice", "choices", "READERS", "Scheme", "Scenario", "FileFormat", "ConflictModel", "ObjectiveKind",
-           "Interference", "solver_names",
-           "check_solver", "load_instance", "load_instance_or_solution", "parse_xy", "build_network",
-           "Output", "check_outputs", "emit_text", "is_stdout", "check_memory", "available_memory",
-           "check_draws_memory", "MAX_NF_DB", "CHANNEL_HELP", "parse_channel_option"]
+__all__ = [
+    "Choice",
+    "choices",
+    "READERS",
+    "Scheme",
+    "Scenario",
+    "FileFormat",
+    "ConflictModel",
+    "ObjectiveKind",
+    "Interference",
+    "solver_names",
+    "check_solver",
+    "load_instance",
+    "load_instance_or_solution",
+    "parse_xy",
+    "build_network",
+    "Output",
+    "check_outputs",
+    "emit_text",
+    "is_stdout",
+    "check_memory",
+    "available_memory",
+    "check_draws_memory",
+    "MAX_NF_DB",
+    "CHANNEL_HELP",
+    "parse_channel_option",
+]
 
 #: The help of every command's ``--channel``.
-CHANNEL_HELP = (f"Channel model: {', '.join(CHANNEL_MODELS)} (default paper), parameters as NAME:key=value,... "
-                "e.g. inf-dh:clutter_density=0.4; or radio-map:path=MAP.npz (docs/channels.md).")
+CHANNEL_HELP = (
+    f"Channel model: {', '.join(CHANNEL_MODELS)} (default paper), parameters as NAME:key=value,... "
+    "e.g. inf-dh:clutter_density=0.4; or radio-map:path=MAP.npz (docs/channels.md)."
+)
 
 
 def parse_channel_option(spec: str | None, option: str = "--channel") -> ChannelModel | None:
@@ -113,8 +137,10 @@ def load_instance(path: Path, fmt: FileFormat = FileFormat("json"), robots: int 
         warnings.simplefilter("always", InstanceWarning)
         if fmt.value != "json":
             if robots is None:
-                raise fail(f"--input-format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for "
-                           "this problem)")
+                raise fail(
+                    f"--input-format {fmt.value} needs --robots K ({fmt.value} files do not fix the fleet for "
+                    "this problem)"
+                )
             inst = READERS[fmt.value](path, robots)  # type: ignore[operator]
         else:
             inst = read_instance(path)
@@ -140,8 +166,9 @@ def parse_xy(text: str, option: str, count: int | None = None) -> list[tuple[flo
         try:
             x, y = (float(v) for v in part.split(","))
         except ValueError:
-            what = ("x,y in metres (e.g. 10,-5)" if count == 1
-                    else "x,y pairs in metres separated by ';' (e.g. 0,0;86.6,0)")
+            what = (
+                "x,y in metres (e.g. 10,-5)" if count == 1 else "x,y pairs in metres separated by ';' (e.g. 0,0;86.6,0)"
+            )
             raise fail(f"{option}: expected {what}, got {part.strip()!r}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise fail(f"{option}: coordinates must be finite numbers, got {part.strip()!r}")
@@ -151,8 +178,9 @@ def parse_xy(text: str, option: str, count: int | None = None) -> list[tuple[flo
     return out
 
 
-def build_network(layout: str, rings: int, cell_side: float = DEFAULTS.cell_side_m, beams: int = DEFAULTS.beams,
-                  bs: str | None = None) -> Network:
+def build_network(
+    layout: str, rings: int, cell_side: float = DEFAULTS.cell_side_m, beams: int = DEFAULTS.beams, bs: str | None = None
+) -> Network:
     """The network of ``generate``'s ``--layout`` / ``--rings`` / ``--bs`` options."""
     if bs is not None:
         if layout != "three_cell":
@@ -215,14 +243,18 @@ def _check_folder_can_hold(out: Output, target: Path) -> None:
     try:
         st = os.stat(parent)
     except OSError as exc:  # a dangling link or no permission to look
-        raise fail(f"{out.option} {out.path}: cannot use folder {parent} ({exc.strerror}); give a path in a folder "
-                   "you can write") from None
+        raise fail(
+            f"{out.option} {out.path}: cannot use folder {parent} ({exc.strerror}); give a path in a folder "
+            "you can write"
+        ) from None
     if not stat.S_ISDIR(st.st_mode):
-        raise fail(f"{out.option} {out.path}: {parent} is {file_kind(st.st_mode)}, not a folder; give a path in a "
-                   "folder") from None
+        raise fail(
+            f"{out.option} {out.path}: {parent} is {file_kind(st.st_mode)}, not a folder; give a path in a folder"
+        ) from None
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise fail(f"{out.option} {out.path}: folder {parent} is not writable; give a path in a folder you can "
-                   "write") from None
+        raise fail(
+            f"{out.option} {out.path}: folder {parent} is not writable; give a path in a folder you can write"
+        ) from None
 
 
 def _check_one(out: Output) -> None:
@@ -241,8 +273,10 @@ def _check_one(out: Output) -> None:
         raise fail(f"{out.option} {out.path}: give a file name ending in {_one_of(out.suffixes)}")
     planted = planted_link(out.path)
     if planted is not None:
-        raise fail(f"{out.option} {out.path}: {planted} is a symbolic link of another user in a sticky world-writable "
-                   "folder; it is not followed (as the kernel refuses for >); remove it or give another path")
+        raise fail(
+            f"{out.option} {out.path}: {planted} is a symbolic link of another user in a sticky world-writable "
+            "folder; it is not followed (as the kernel refuses for >); remove it or give another path"
+        )
     target = Path(os.path.realpath(out.path))
     try:  # the path itself: the kernel follows /proc's links (/dev/stdout → a pipe or a terminal)
         st: os.stat_result | None = os.stat(out.path)
@@ -252,16 +286,20 @@ def _check_one(out: Output) -> None:
         raise fail(f"{out.option} {out.path}: {exc.strerror}; give a path you can write") from None
     if out.kind == "folder":
         if st is not None and not stat.S_ISDIR(st.st_mode):
-            raise fail(f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a folder; give a folder "
-                       "(it is created when missing)")
+            raise fail(
+                f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a folder; give a folder "
+                "(it is created when missing)"
+            )
         if st is not None:
             if not os.access(target, os.W_OK | os.X_OK):
                 raise fail(f"{out.option} {out.path}: folder is not writable; give a folder you can write")
             return
     elif st is not None and not stat.S_ISREG(st.st_mode):
         hint = " (or - for standard output)" if out.kind == "text" else ""
-        raise fail(f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a regular file; give a file "
-                   f"path{hint}; nothing was written")
+        raise fail(
+            f"{out.option} {out.path} exists and is {file_kind(st.st_mode)}, not a regular file; give a file "
+            f"path{hint}; nothing was written"
+        )
     _check_folder_can_hold(out, target)
 
 
@@ -294,15 +332,18 @@ def check_outputs(outputs: Sequence[Output], inputs: Sequence[Path | None] = ())
         assert out.path is not None
         for src in inputs:
             if src is not None and not is_stdout(src) and _same_file(out.path, src):
-                raise fail(f"{out.option} {out.path} is the input file {src}; give another output name (nothing "
-                           "was written)")
+                raise fail(
+                    f"{out.option} {out.path} is the input file {src}; give another output name (nothing was written)"
+                )
     for out in given:
         _check_one(out)
     if sum(is_stdout(o.path) for o in given) > 1:
-        raise fail(f"{' and '.join(o.option for o in given if is_stdout(o.path))} are all '-'; standard output "
-                   "takes one of them")
+        raise fail(
+            f"{' and '.join(o.option for o in given if is_stdout(o.path))} are all '-'; standard output "
+            "takes one of them"
+        )
     for i, a in enumerate(files):
-        for b in files[i + 1:]:
+        for b in files[i + 1 :]:
             assert a.path is not None and b.path is not None
             if _same_file(a.path, b.path):
                 raise fail(f"{a.option} {a.path} and {b.option} {b.path} are the same file; give two names")
@@ -318,6 +359,7 @@ def emit_text(path: Path, text: str) -> None:
 
 
 # --- memory: refuse before allocating ------------------------------------------------------------
+
 
 def check_memory(need_bytes: float, what: str, fix: str) -> None:
     """Refuse (one line, exit 2) when ``need_bytes`` (an estimate from array shapes) is more than

@@ -28,8 +28,15 @@ from ..solvers import registry
 from ..solvers.options import EngineParams, SolveError, load_params_toml
 from ..solvers.registry import Engine
 
-__all__ = ["EngineFlag", "cli_fields", "engine_flags", "declaring", "add_engine_flags", "engine_knobs",
-           "load_params_file"]
+__all__ = [
+    "EngineFlag",
+    "cli_fields",
+    "engine_flags",
+    "declaring",
+    "add_engine_flags",
+    "engine_knobs",
+    "load_params_file",
+]
 
 _SCALARS = (bool, int, float, str)
 
@@ -49,11 +56,16 @@ class EngineFlag:
 def _scalar(cls: type[EngineParams], name: str) -> type:
     """The command-line type of field ``name`` of params class ``cls`` (``int | None`` → ``int``)."""
     hint = typing.get_type_hints(cls.knobs()[name][0])[name]  # the declaring class (a table of grouped params)
-    args = [a for a in typing.get_args(hint) if a is not type(None)] if typing.get_origin(hint) in (
-        typing.Union, types.UnionType) else [hint]
+    args = (
+        [a for a in typing.get_args(hint) if a is not type(None)]
+        if typing.get_origin(hint) in (typing.Union, types.UnionType)
+        else [hint]
+    )
     if len(args) != 1 or args[0] not in _SCALARS:
-        raise TypeError(f"{cls.__name__}.{name} has metadata 'cli' but type {hint}; a command-line knob must be "
-                        "a bool, int, float or str (or Optional of one)")
+        raise TypeError(
+            f"{cls.__name__}.{name} has metadata 'cli' but type {hint}; a command-line knob must be "
+            "a bool, int, float or str (or Optional of one)"
+        )
     return args[0]
 
 
@@ -76,8 +88,9 @@ def declaring(flag: str, engines: Mapping[str, Engine] | None = None) -> list[st
     return [name for name, e in engines.items() if flag in cli_fields(e.params)]
 
 
-def engine_flags(engines: Mapping[str, Engine] | None = None, notes: Mapping[str, str] | None = None
-                 ) -> list[EngineFlag]:
+def engine_flags(
+    engines: Mapping[str, Engine] | None = None, notes: Mapping[str, str] | None = None
+) -> list[EngineFlag]:
     """One flag per distinct ``metadata["cli"]`` over the engines' params classes; ``notes``
     adds a command's own words to a flag's help (``{"--iterations": "Here: per re-plan, …"}``).
 
@@ -96,8 +109,13 @@ def engine_flags(engines: Mapping[str, Engine] | None = None, notes: Mapping[str
             names = " / ".join(declaring(flag, engines))
             text = str(f.metadata.get("help", f.name.replace("_", " ")))
             note = f" {notes[flag]}" if notes and flag in notes else ""
-            found[flag] = EngineFlag(flag, kind, f"With --solver {names}: {text}.{note}", f.metadata.get("metavar"),
-                                     "engine_" + flag[2:].replace("-", "_"))
+            found[flag] = EngineFlag(
+                flag,
+                kind,
+                f"With --solver {names}: {text}.{note}",
+                f.metadata.get("metavar"),
+                "engine_" + flag[2:].replace("-", "_"),
+            )
     return sorted(found.values(), key=lambda x: x.name)
 
 
@@ -126,8 +144,12 @@ def add_engine_flags(func: Callable[..., Any], flags: list[EngineFlag]) -> Calla
     for flag in flags:
         if flag.name in taken:
             raise TypeError(f"engine flag {flag.name} clashes with an option of the command")
-    extra = [inspect.Parameter(f.param, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=_option(f),
-                               annotation=f.type | None) for f in flags]
+    extra = [
+        inspect.Parameter(
+            f.param, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=_option(f), annotation=f.type | None
+        )
+        for f in flags
+    ]
 
     @functools.wraps(func)
     def command(**kwargs: Any) -> Any:
@@ -149,8 +171,10 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     tables = load_params_toml(path)
     for name, table in tables.items():
         if name not in registry.ENGINES:
-            raise SolveError(f"--params {path}: [{name}] is not an engine; give tables named after engines: "
-                             f"{', '.join(registry.ENGINES)}")
+            raise SolveError(
+                f"--params {path}: [{name}] is not an engine; give tables named after engines: "
+                f"{', '.join(registry.ENGINES)}"
+            )
         try:
             registry.ENGINES[name].params.from_dict(table)
         except SolveError as exc:
@@ -158,8 +182,12 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     return tables
 
 
-def engine_knobs(solver: str, flags: Mapping[str, Any], params_file: str | Path | None = None,
-                 defaults: Mapping[str, Any] | None = None) -> tuple[str, EngineParams | None]:
+def engine_knobs(
+    solver: str,
+    flags: Mapping[str, Any],
+    params_file: str | Path | None = None,
+    defaults: Mapping[str, Any] | None = None,
+) -> tuple[str, EngineParams | None]:
     """The engine to run and its params from the flags given and the ``--params`` file.
 
     ``solver="auto"`` is resolved only when knobs are given (they must fit the engine it
@@ -181,8 +209,9 @@ def engine_knobs(solver: str, flags: Mapping[str, Any], params_file: str | Path 
         if flag not in fields:
             owners = declaring(flag)
             picked = f" (auto picks {name})" if solver == "auto" else ""
-            raise SolveError(f"{flag} is only for --solver {' or '.join(owners)}{picked}; drop {flag} or use "
-                             f"--solver {owners[0]}")
+            raise SolveError(
+                f"{flag} is only for --solver {' or '.join(owners)}{picked}; drop {flag} or use --solver {owners[0]}"
+            )
     knobs = {**base, **tables.get(name, {}), **{fields[flag].name: value for flag, value in flags.items()}}
     if not knobs:
         return name, None

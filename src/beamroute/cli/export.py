@@ -31,17 +31,29 @@ class ExportFormat(str, Enum):
 def export_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8, beamroute solve --json)."),
     fmt: ExportFormat = typer.Option(..., "--format", help="vda5050: one order per robot in DIR; vrplib: a .sol file."),
-    out: Path = typer.Option(..., "--out", "-o",
-                             help="vda5050: the folder DIR (DIR/<serial>.json); vrplib: the file (- for standard "
-                                  "output)."),
+    out: Path = typer.Option(
+        ...,
+        "--out",
+        "-o",
+        help="vda5050: the folder DIR (DIR/<serial>.json); vrplib: the file (- for standard output).",
+    ),
     manufacturer: str = typer.Option("beamroute", "--manufacturer", help="VDA 5050 header: the AGVs' manufacturer."),
-    serials: str | None = typer.Option(None, "--serials", metavar="S1,S2,...",
-                                       help="VDA 5050: the robots' serial numbers in robot order (default robot1, …)."),
+    serials: str | None = typer.Option(
+        None,
+        "--serials",
+        metavar="S1,S2,...",
+        help="VDA 5050: the robots' serial numbers in robot order (default robot1, …).",
+    ),
     map_id: str = typer.Option("map", "--map-id", help="VDA 5050: the mapId of every node position."),
-    start: str = typer.Option("1970-01-01T00:00:00Z", "--start", metavar="ISO-8601",
-                              help="VDA 5050: the wall-clock time of the plan's t = 0 (timestamps, service starts)."),
-    header_id: int = typer.Option(0, "--header-id", min=0, max=MAX_HEADER_ID,
-                                  help="VDA 5050: the headerId of every order (a uint32)."),
+    start: str = typer.Option(
+        "1970-01-01T00:00:00Z",
+        "--start",
+        metavar="ISO-8601",
+        help="VDA 5050: the wall-clock time of the plan's t = 0 (timestamps, service starts).",
+    ),
+    header_id: int = typer.Option(
+        0, "--header-id", min=0, max=MAX_HEADER_ID, help="VDA 5050: the headerId of every order (a uint32)."
+    ),
 ) -> None:
     """Write a plan as VDA 5050 2.1.0 orders (one file per robot) or a VRPLIB solution file
     (docs/floors.md). The plan is checked with the validator first; an invalid one is exit 1."""
@@ -52,8 +64,10 @@ def export_cmd(
     try:
         if vda:  # every file the export writes, against every input, before any work
             if Path(os.path.realpath(solution)).parent == Path(os.path.realpath(out)):
-                raise fail(f"--out {out} holds the input file {solution}; the export replaces that folder as a whole, "
-                           "so give another folder (nothing was written)")
+                raise fail(
+                    f"--out {out} holds the input file {solution}; the export replaces that folder as a whole, "
+                    "so give another folder (nothing was written)"
+                )
             if names is not None:
                 check_serials(names)
                 check_outputs([Output("--out", out / f) for f in order_file_names(names)], inputs=[solution])
@@ -62,25 +76,41 @@ def export_cmd(
     except ValueError as exc:
         raise fail(exc) from None
     if vda and names is None:
-        check_outputs([Output("--out", out / f) for f in order_file_names([f"robot{k + 1}" for k in
-                                                                           range(sol.instance.robots)])],
-                      inputs=[solution])
+        check_outputs(
+            [Output("--out", out / f) for f in order_file_names([f"robot{k + 1}" for k in range(sol.instance.robots)])],
+            inputs=[solution],
+        )
     if sol.plan is None:
         raise fail("the solution file has no routes to export", EXIT_NO_PLAN)
     refuse_invalid(sol, solution, "export")  # the one validator: a re-planned file is judged as a re-plan
     try:
         if fmt is ExportFormat.vrplib:
             emit_text(out, vrplib_solution_text(sol.instance, sol.plan))  # '-': standard output
-            typer.echo(f"wrote {'standard output' if is_stdout(out) else out}: "
-                       f"{sum(1 for r in sol.plan.routes if r)} route(s)", err=is_stdout(out))
+            typer.echo(
+                f"wrote {'standard output' if is_stdout(out) else out}: "
+                f"{sum(1 for r in sol.plan.routes if r)} route(s)",
+                err=is_stdout(out),
+            )
             return
-        paths = write_vda5050(out, sol.instance, sol.plan, manufacturer=manufacturer, serials=names,
-                              map_id=map_id, start=start, header_id=header_id)
+        paths = write_vda5050(
+            out,
+            sol.instance,
+            sol.plan,
+            manufacturer=manufacturer,
+            serials=names,
+            map_id=map_id,
+            start=start,
+            header_id=header_id,
+        )
     except ValueError as exc:
         raise fail(exc) from None
     except OSError as exc:
-        raise fail(f"--out {out}: cannot write the orders ({exc.strerror or exc}); nothing was changed there; give a "
-                   "folder you can write") from None
+        raise fail(
+            f"--out {out}: cannot write the orders ({exc.strerror or exc}); nothing was changed there; give a "
+            "folder you can write"
+        ) from None
     stale = sorted({p.name for p in earlier} - {p.name for p in paths})
-    console.print(f"wrote {len(paths)} VDA 5050 order(s) to {out}: {', '.join(p.name for p in paths)}"
-                  + (f"; removed {len(stale)} order(s) of an earlier export: {', '.join(stale)}" if stale else ""))
+    console.print(
+        f"wrote {len(paths)} VDA 5050 order(s) to {out}: {', '.join(p.name for p in paths)}"
+        + (f"; removed {len(stale)} order(s) of an earlier export: {', '.join(stale)}" if stale else "")
+    )

@@ -33,17 +33,30 @@ __all__ = ["fleet_sim_cmd"]
 def fleet_sim_cmd(
     mqtt: str = typer.Option(..., "--mqtt", metavar="URL", help="The broker: mqtt://HOST:PORT (mqtts:// for TLS)."),
     manufacturer: str = typer.Option(..., "--manufacturer", help="The vehicles' manufacturer (a topic level)."),
-    serials: str = typer.Option(..., "--serials", metavar="S1,S2,...", help="The vehicles' serial numbers, in the "
-                                "instance's robot order (robot k drives at robot k's speed)."),
+    serials: str = typer.Option(
+        ...,
+        "--serials",
+        metavar="S1,S2,...",
+        help="The vehicles' serial numbers, in the instance's robot order (robot k drives at robot k's speed).",
+    ),
     instance: Path = typer.Option(..., "--instance", help="The instance file (beamroute.instance/1): speeds, starts."),
     speedup: float = typer.Option(1.0, "--speedup", min=0.01, max=1000.0, help="Simulated seconds per wall second."),
     seed: int = seed_option(0, "Seed of the client ids."),
-    fail_at: list[str] = typer.Option([], "--fail", metavar="SERIAL@T", help="That vehicle stops T simulated "
-                                      "seconds after its first order and reports a FATAL error (repeatable)."),
-    drop_at: list[str] = typer.Option([], "--drop", metavar="SERIAL@T[+R]", help="That vehicle's connection "
-                                      "breaks T simulated seconds after its first order (sN: as its N-th service "
-                                      "starts; the broker sends its last will) while it drives on; back after R "
-                                      "more seconds (repeatable)."),
+    fail_at: list[str] = typer.Option(
+        [],
+        "--fail",
+        metavar="SERIAL@T",
+        help="That vehicle stops T simulated seconds after its first order and reports a FATAL error (repeatable).",
+    ),
+    drop_at: list[str] = typer.Option(
+        [],
+        "--drop",
+        metavar="SERIAL@T[+R]",
+        help="That vehicle's connection "
+        "breaks T simulated seconds after its first order (sN: as its N-th service "
+        "starts; the broker sends its last will) while it drives on; back after R "
+        "more seconds (repeatable).",
+    ),
     interface: str = typer.Option("uagv", "--interface", help="The topics' interface name."),
     major: str = typer.Option("v2", "--major", help="The topics' major version."),
     username: str | None = typer.Option(None, "--username", help="Broker user name."),
@@ -87,8 +100,20 @@ def fleet_sim_cmd(
             out.write(json.dumps(rec) + "\n")
             out.flush()
 
-    sim = FleetSim(broker, manufacturer, names, inst, interface=interface, major=major, speedup=speedup, seed=seed,
-                   fail=fails, log=write, ca_file=None if ca_file is None else str(ca_file), drop=drops)
+    sim = FleetSim(
+        broker,
+        manufacturer,
+        names,
+        inst,
+        interface=interface,
+        major=major,
+        speedup=speedup,
+        seed=seed,
+        fail=fails,
+        log=write,
+        ca_file=None if ca_file is None else str(ca_file),
+        drop=drops,
+    )
     signal.signal(signal.SIGTERM, lambda *a: sim.stop())
     try:
         sim.run(duration)

@@ -24,9 +24,20 @@ FLOOR_ONLY = ("--tasks", "--random-tasks", "--level")
 NOT_WITH_FLOOR = ("--scenario", "--nodes", "--layout", "--rings")
 
 
-def generate_on_floor(floor: Path, robots: int, *, tasks: str | None, random_tasks: int | None, level: str | None,
-                      depot: str | None, bs: str | None, cell_side: float | None, seed: int,
-                      given: dict[str, Any], **params: Any) -> Instance:
+def generate_on_floor(
+    floor: Path,
+    robots: int,
+    *,
+    tasks: str | None,
+    random_tasks: int | None,
+    level: str | None,
+    depot: str | None,
+    bs: str | None,
+    cell_side: float | None,
+    seed: int,
+    given: dict[str, Any],
+    **params: Any,
+) -> Instance:
     """The instance of ``generate --floor``; ``given`` holds the :data:`NOT_WITH_FLOOR` options
     that were set (each an exit-2 error), ``params`` the instance parameters (service, speed,
     windows, conflicts, beams, allow_wait)."""
@@ -40,5 +51,15 @@ def generate_on_floor(floor: Path, robots: int, *, tasks: str | None, random_tas
         raise fail(f"--tasks: an empty name in {tasks!r}; give vertex names separated by commas")
     fl = read_floor(floor, level=level)
     bs_xy = None if bs is None else parse_xy(bs, "--bs")
-    return floor_instance(fl, robots, tasks=names, random_tasks=random_tasks, depot=depot, seed=seed, bs_xy=bs_xy,
-                          cell_side=cell_side, name=f"{Path(floor).stem}-k{robots}-s{seed}", **params)
+    return floor_instance(
+        fl,
+        robots,
+        tasks=names,
+        random_tasks=random_tasks,
+        depot=depot,
+        seed=seed,
+        bs_xy=bs_xy,
+        cell_side=cell_side,
+        name=f"{Path(floor).stem}-k{robots}-s{seed}",
+        **params,
+    )

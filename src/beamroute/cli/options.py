@@ -22,8 +22,18 @@ from typer._click.globals import get_current_context
 
 from .app import fail
 
-__all__ = ["Alias", "add_aliases", "aliased", "time_limit_option", "service_option", "out_option", "quiet_option",
-           "SERVICE_ALIASES", "QUIET_ALIASES"]
+__all__ = [
+    "Alias",
+    "add_aliases",
+    "aliased",
+    "time_limit_option",
+    "service_option",
+    "out_option",
+    "quiet_option",
+    "SERVICE_ALIASES",
+    "QUIET_ALIASES",
+]
+
 
 def time_limit_option(default: float | None, help: str) -> Any:
     """``--time-limit SECONDS`` (> 0) with the command's default and its meaning there."""
@@ -46,6 +56,7 @@ def quiet_option(what: str = "live progress") -> Any:
 
 
 # --- deprecated spellings -------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Alias:
@@ -73,11 +84,17 @@ class Alias:
 
 
 #: ``--service-s``'s old spellings (``generate``, ``simulate``)
-SERVICE_ALIASES = (Alias("--service", "--service-s", "service_s"),
-                   Alias("--task-service-s", "--service-s", "service_s"))
+SERVICE_ALIASES = (
+    Alias("--service", "--service-s", "service_s"),
+    Alias("--task-service-s", "--service-s", "service_s"),
+)
 #: ``--quiet``'s old spellings (``reproduce``: ``--progress/--no-progress``)
-QUIET_ALIASES = (Alias("--no-progress", "--quiet", "quiet", bool, True),
-                 Alias("--progress", "--quiet", "quiet", bool, False))
+QUIET_ALIASES = (
+    Alias("--no-progress", "--quiet", "quiet", bool, True),
+    Alias("--progress", "--quiet", "quiet", bool, False),
+)
+
+
 def _alias_option(alias: Alias) -> Any:
     if alias.type is bool:
         return typer.Option(False, alias.old, hidden=True)
@@ -94,9 +111,15 @@ def add_aliases(func: Callable[..., Any], aliases: Sequence[Alias]) -> Callable[
     for a in aliases:
         if a.param not in names:
             raise TypeError(f"alias {a.old}: the command has no parameter {a.param!r}")
-    extra = [inspect.Parameter(a.key, inspect.Parameter.POSITIONAL_OR_KEYWORD,
-                               default=_alias_option(a), annotation=bool if a.type is bool else a.type | None)
-             for a in aliases]
+    extra = [
+        inspect.Parameter(
+            a.key,
+            inspect.Parameter.POSITIONAL_OR_KEYWORD,
+            default=_alias_option(a),
+            annotation=bool if a.type is bool else a.type | None,
+        )
+        for a in aliases
+    ]
 
     @functools.wraps(func)
     def command(**kwargs: Any) -> Any:

@@ -64,9 +64,11 @@ def _conflict_sweep(text: str) -> tuple[tuple[str, float | None], ...]:
             continue
         model, _, thr = part.partition(":")
         if model not in (*CONFLICT_MODELS, CROSS_CELL) or (thr and model != "sinr"):
-            raise fail(f"--conflict-sweep: {part!r} is not a conflict graph; use "
-                       f"{', '.join(m for m in CONFLICT_MODELS if m != 'sinr')}, {CROSS_CELL} or sinr:THRESHOLD_DB, "
-                       "separated by commas (or none)")
+            raise fail(
+                f"--conflict-sweep: {part!r} is not a conflict graph; use "
+                f"{', '.join(m for m in CONFLICT_MODELS if m != 'sinr')}, {CROSS_CELL} or sinr:THRESHOLD_DB, "
+                "separated by commas (or none)"
+            )
         try:
             value = float(thr) if thr else None
         except ValueError:
@@ -81,29 +83,47 @@ def _pareto_cmd(
     file: Path = typer.Argument(..., help="Instance file (or a solution file: its embedded instance)."),
     out: Path = out_option("Folder for front.csv, points.csv, plans/, front.png."),
     lambdas: str | None = typer.Option(
-        None, "--lambdas", metavar="λ,λ,…",
+        None,
+        "--lambdas",
+        metavar="λ,λ,…",
         help="λ values of the rate_aware plans, seconds of travel per Mbit lost (default: "
-             f"{_REL_LAMBDAS} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan)."),
+        f"{_REL_LAMBDAS} × λ0, λ0 = travel / Mbit lost of the MP-CUA plan).",
+    ),
     conflict_sweep: str = typer.Option(
-        "main_lobe,sinr:20,sinr:10", "--conflict-sweep",
+        "main_lobe,sinr:20,sinr:10",
+        "--conflict-sweep",
         help="Wider conflict graphs for MP-CA points: main_lobe, beam_pairs, sinr:THRESHOLD_DB, cross_cell "
-             "(every pair of different cells), or none."),
+        "(every pair of different cells), or none.",
+    ),
     solver: str = solver_option(anytime_help()),
-    time_limit: float | None = time_limit_option(None, "Seconds per plan for engines with a time limit (default: "
-                                                       "none; an iteration-capped engine runs its iterations)."),
+    time_limit: float | None = time_limit_option(
+        None,
+        "Seconds per plan for engines with a time limit (default: "
+        "none; an iteration-capped engine runs its iterations).",
+    ),
     seed: int = seed_option(0, "Solver seed."),
     params_file: Path | None = params_file_option(),
-    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
-                                     help="Seed of the one channel draw of every evaluation."),
+    channel_seed: int = typer.Option(
+        0, "--channel-seed", min=0, help="Seed of the one channel draw of every evaluation."
+    ),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
-    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
-                                     help="Score every point on R independent channel realisations (expected rate, "
-                                          "95 % interval; the front is judged on them); 0: the one draw only."),
+    realisations: int = typer.Option(
+        30,
+        "--realisations",
+        min=0,
+        max=10_000,
+        help="Score every point on R independent channel realisations (expected rate, "
+        "95 % interval; the front is judged on them); 0: the one draw only.",
+    ),
     fmt: FileFormat = input_format_option(),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
-    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
-                                          help="Per-BS path-gain grid (cell_centers [ny,nx,2] m, path_gain "
-                                               "[num_bs,ny,nx]) for the rates and the rate_aware weights."),
+    radio_map: Path | None = typer.Option(
+        None,
+        "--radio-map",
+        metavar="MAP.npz",
+        help="Per-BS path-gain grid (cell_centers [ny,nx,2] m, path_gain "
+        "[num_bs,ny,nx]) for the rates and the rate_aware weights.",
+    ),
     channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
     engine_flags: dict | None = None,
 ) -> None:
@@ -114,19 +134,29 @@ def _pareto_cmd(
     check_outputs([Output("--out", out, "folder")], inputs=[file, radio_map, params_file])  # before the sweep
     model = parse_channel_option(channel)
     if model is not None and radio_map is not None:
-        raise fail(f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
-                   "give one of them")
+        raise fail(
+            f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
+            "give one of them"
+        )
     try:
-        solver, knobs = engine_knobs(resolve_anytime(solver), engine_flags or {}, params_file,
-                                     defaults={"--iterations": ITERATIONS})
+        solver, knobs = engine_knobs(
+            resolve_anytime(solver), engine_flags or {}, params_file, defaults={"--iterations": ITERATIONS}
+        )
         iterations = getattr(knobs, "iterations", None)
-        settings = ParetoSettings(lambdas=_numbers(lambdas, "--lambdas"),
-                                  conflict_sweep=_conflict_sweep(conflict_sweep), solver=solver,
-                                  iterations=ITERATIONS if iterations is None else iterations, params=knobs,
-                                  time_limit=time_limit, seed=seed,
-                                  channel_seed=channel_seed, draws=draws,
-                                  radio_map=None if radio_map is None else read_radio_map(radio_map),
-                                  channel_model=model, realisations=realisations)
+        settings = ParetoSettings(
+            lambdas=_numbers(lambdas, "--lambdas"),
+            conflict_sweep=_conflict_sweep(conflict_sweep),
+            solver=solver,
+            iterations=ITERATIONS if iterations is None else iterations,
+            params=knobs,
+            time_limit=time_limit,
+            seed=seed,
+            channel_seed=channel_seed,
+            draws=draws,
+            radio_map=None if radio_map is None else read_radio_map(radio_map),
+            channel_model=model,
+            realisations=realisations,
+        )
         inst = load_instance_or_solution(file, fmt, robots)
         check_draws_memory(inst, draws)  # before any plan is solved, as evaluate does
         front = pareto(inst, settings)
@@ -136,18 +166,25 @@ def _pareto_cmd(
         raise fail(exc) from None
     written = write_front(front, out)
     cua = front.cua
-    console.print(f"{len(front.points)} plans in {front.seconds:.1f} s (λ0 = {front.lambda0:.3g} s/Mbit); "
-                  f"front of {int(front.front.sum())}:")
-    how = (f"expected over {front.realisations} realisations, 95 % interval" if front.expected is not None
-           else "one channel draw")
+    console.print(
+        f"{len(front.points)} plans in {front.seconds:.1f} s (λ0 = {front.lambda0:.3g} s/Mbit); "
+        f"front of {int(front.front.sum())}:"
+    )
+    how = (
+        f"expected over {front.realisations} realisations, 95 % interval"
+        if front.expected is not None
+        else "one channel draw"
+    )
     console.print(f"  rates: {how}")
     for p in front.on_front():
         extra = 100 * (p.travel_time_s / cua.travel_time_s - 1)
         gain = 100 * (front.rate(p) / front.rate(cua) - 1)
         e = front.interval(p)
         ci = "" if e is None else f" [{e[1]:.2f}, {e[2]:.2f}]"
-        console.print(f"  {p.label:26s} travel {p.travel_time_s:9.3f} s ({extra:+6.2f} %)   "
-                      f"rate {front.rate(p):8.2f} Mbit/s{ci} ({gain:+6.2f} %)")
+        console.print(
+            f"  {p.label:26s} travel {p.travel_time_s:9.3f} s ({extra:+6.2f} %)   "
+            f"rate {front.rate(p):8.2f} Mbit/s{ci} ({gain:+6.2f} %)"
+        )
     console.print(f"wrote {out / 'front.csv'}, {out / 'front.png'} and {len(written) - 3} plan files")
     raise typer.Exit(EXIT_OK)
 
@@ -158,5 +195,9 @@ ITERATIONS = ParetoSettings().iterations
 CROSS_CELL = "cross_cell"
 
 #: the command: the options above, the engines' knobs and the old --format
-pareto_cmd = app.command("pareto")(add_aliases(add_engine_flags(_pareto_cmd, engine_flags(notes={
-    "--iterations": f"Here: per plan, default {ITERATIONS}."})), FORMAT_ALIASES))
+pareto_cmd = app.command("pareto")(
+    add_aliases(
+        add_engine_flags(_pareto_cmd, engine_flags(notes={"--iterations": f"Here: per plan, default {ITERATIONS}."})),
+        FORMAT_ALIASES,
+    )
+)

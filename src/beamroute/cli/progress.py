@@ -56,8 +56,13 @@ def status_line(elapsed: float, event: ProgressEvent | None) -> str:
     if event is None:
         return f"{elapsed:5.1f} s | starting (loading the engine)"
     gap = event.gap
-    parts = [f"{elapsed:5.1f} s", event.phase, f"best {_seconds(event.objective)}", f"bound {_seconds(event.bound)}",
-             "gap —" if gap is None else f"gap {100 * gap:.2f} %"]
+    parts = [
+        f"{elapsed:5.1f} s",
+        event.phase,
+        f"best {_seconds(event.objective)}",
+        f"bound {_seconds(event.bound)}",
+        "gap —" if gap is None else f"gap {100 * gap:.2f} %",
+    ]
     if event.iterations is not None:
         parts.append(f"it {event.iterations}")
     return " | ".join(parts)
@@ -94,19 +99,25 @@ class SolveProgress:
     def __rich__(self) -> Text:
         with self._lock:
             event = self._event
-        return Text(status_line(time.perf_counter() - self._t0, event), style="cyan", no_wrap=True,
-                    overflow="ellipsis")
+        return Text(status_line(time.perf_counter() - self._t0, event), style="cyan", no_wrap=True, overflow="ellipsis")
 
     def __enter__(self) -> SolveProgress:
         self._t0 = time.perf_counter()
         if self.enabled:
-            self._live = Live(self, console=self._console, refresh_per_second=REFRESH_PER_S, transient=True,
-                              redirect_stdout=False, redirect_stderr=False)
+            self._live = Live(
+                self,
+                console=self._console,
+                refresh_per_second=REFRESH_PER_S,
+                transient=True,
+                redirect_stdout=False,
+                redirect_stderr=False,
+            )
             self._live.start()
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if self._live is not None:
             self._live.stop()
             self._live = None
@@ -122,8 +133,18 @@ class TaskBar:
     (:class:`~beamroute.experiments.runner.SweepProgress`).
     """
 
-    def __init__(self, label: str, total: int, done: int = 0, *, enabled: bool = True, unit: str = "tasks",
-                 transient: bool = False, plain_every: float | None = 30.0, console: Console | None = None):
+    def __init__(
+        self,
+        label: str,
+        total: int,
+        done: int = 0,
+        *,
+        enabled: bool = True,
+        unit: str = "tasks",
+        transient: bool = False,
+        plain_every: float | None = 30.0,
+        console: Console | None = None,
+    ):
         self.label, self.total, self.done, self.start_done = label, total, done, done
         self.unit, self.transient, self.plain_every = unit, transient, plain_every
         self.failed = 0
@@ -136,8 +157,10 @@ class TaskBar:
     @classmethod
     def for_sweep(cls, enabled: bool) -> SweepProgress | None:
         """The ``progress=`` of :func:`~beamroute.experiments.runner.run_sweep` (``None``: quiet)."""
+
         def open_bar(label: str, total: int, done: int) -> TaskBar:
             return cls(label, total, done)
+
         return open_bar if enabled else None
 
     def _rate(self) -> float:
@@ -149,10 +172,19 @@ class TaskBar:
         if not self.enabled:
             return self.advance
         if self._console.is_terminal:
-            self._bar = Progress(TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("{task.fields[rate]}"), TextColumn("ETA"), TimeRemainingColumn(),
-                                 TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("{task.fields[failed]}"),
-                                 console=self._console, transient=self.transient)
+            self._bar = Progress(
+                TextColumn("{task.description}", markup=False),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]}"),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                TextColumn("elapsed"),
+                TimeElapsedColumn(),
+                TextColumn("{task.fields[failed]}"),
+                console=self._console,
+                transient=self.transient,
+            )
             self._bar.start()
             self._id = self._bar.add_task(self.label, total=self.total, completed=self.done, rate="", failed="")
         elif self.plain_every is not None:
@@ -167,8 +199,13 @@ class TaskBar:
         if not self.enabled:
             return
         if self._bar is not None:
-            self._bar.update(self._id, completed=self.done, total=self.total, rate=f"{self._rate():.2f} {self.unit}/s",
-                             failed=f"failed {self.failed}" if self.failed else "")
+            self._bar.update(
+                self._id,
+                completed=self.done,
+                total=self.total,
+                rate=f"{self._rate():.2f} {self.unit}/s",
+                failed=f"failed {self.failed}" if self.failed else "",
+            )
         elif self.plain_every is not None:
             self._line()
 
@@ -181,11 +218,16 @@ class TaskBar:
         rate = self._rate()
         eta = (self.total - self.done) / rate if rate > 0 else math.inf
         eta_s = "?" if not math.isfinite(eta) else time.strftime("%H:%M:%S", time.gmtime(eta))
-        print(f"{self.label}: {self.done}/{self.total} {self.unit}, {rate:.2f} {self.unit}/s, ETA {eta_s}, "
-              f"elapsed {now - self._t0:.0f} s, failed {self.failed}", file=sys.stderr, flush=True)
+        print(
+            f"{self.label}: {self.done}/{self.total} {self.unit}, {rate:.2f} {self.unit}/s, ETA {eta_s}, "
+            f"elapsed {now - self._t0:.0f} s, failed {self.failed}",
+            file=sys.stderr,
+            flush=True,
+        )
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if self._bar is not None:
             self._bar.stop()
             self._bar = None
@@ -197,8 +239,7 @@ class TaskBar:
 def frame_bar(total: int, description: str, enabled: bool) -> Iterator[Callable[[int, int], None]]:
     """A transient :class:`TaskBar` of frames on stderr (a terminal only); yields
     ``advance(done, total)`` (a no-op when disabled)."""
-    bar = TaskBar(description, total, enabled=enabled, unit="frames", transient=True,
-                  plain_every=None)
+    bar = TaskBar(description, total, enabled=enabled, unit="frames", transient=True, plain_every=None)
     with bar:
         yield lambda done, of: bar.advance(done, total=of)
 
@@ -216,6 +257,7 @@ def spinner(text: str, enabled: bool) -> Iterator[None]:
         def __rich__(self) -> Text:
             return Text(f"{text} ({time.perf_counter() - t0:.0f} s)", style="cyan")
 
-    with Live(Spinner("dots", text=_Line()), console=Console(stderr=True), refresh_per_second=REFRESH_PER_S,
-              transient=True):
+    with Live(
+        Spinner("dots", text=_Line()), console=Console(stderr=True), refresh_per_second=REFRESH_PER_S, transient=True
+    ):
         yield

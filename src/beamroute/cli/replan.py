@@ -31,17 +31,26 @@ __all__ = ["replan_cmd"]
 
 def _replan_cmd(
     solution: Path = typer.Argument(..., help="The running plan: a solution file (or an earlier re-plan)."),
-    events: Path = typer.Option(..., "--events", "-e", help="Events file (beamroute.events/1); with --follow JSON "
-                                "Lines, one events document or event per line."),
-    out: Path = out_option("Where to write the re-planned solution file ('-': standard output, the messages then go "
-                           "to standard error)."),
+    events: Path = typer.Option(
+        ...,
+        "--events",
+        "-e",
+        help="Events file (beamroute.events/1); with --follow JSON Lines, one events document or event per line.",
+    ),
+    out: Path = out_option(
+        "Where to write the re-planned solution file ('-': standard output, the messages then go to standard error)."
+    ),
     solver: str = solver_option(anytime_help()),
     time_limit: float = time_limit_option(0.5, "Seconds per re-plan (each event time)."),
     seed: int = seed_option(0, "Seed of the engine."),
     params_file: Path | None = params_file_option(),
     warm: bool = typer.Option(True, "--warm/--no-warm", help="Warm-start from the old order (engines that take it)."),
-    follow_: bool = typer.Option(False, "--follow", help="Stay up: read --events as JSON Lines (- for standard input, "
-                                 "or a named pipe) and re-plan and rewrite -o after every line."),
+    follow_: bool = typer.Option(
+        False,
+        "--follow",
+        help="Stay up: read --events as JSON Lines (- for standard input, "
+        "or a named pipe) and re-plan and rewrite -o after every line.",
+    ),
     engine_flags: dict | None = None,
 ) -> None:
     """Freeze what was served or started before the events, re-optimise the rest under the plan's
@@ -86,8 +95,9 @@ def _replan_cmd(
     try:
         emit_text(out, text)
     except OSError as exc:
-        raise fail(f"--out {out}: cannot write the re-planned solution ({exc.strerror or exc}); give a writable "
-                   "path") from None
+        raise fail(
+            f"--out {out}: cannot write the re-planned solution ({exc.strerror or exc}); give a writable path"
+        ) from None
     # with -o -, standard output holds the solution file and nothing else
     with contextlib.redirect_stdout(sys.stderr) if is_stdout(out) else contextlib.nullcontext():
         _report(new, chain, out, clock)
@@ -105,10 +115,12 @@ def _report(new: Schedule, chain: list[Schedule], out: Path, clock: float) -> No
         assert step is not None
         moved = [c for c in changes(s) if c.kind == "moved"]
         n_left = step.residual.instance.n - step.residual.instance.robots
-        console.print(f"re-plan at {step.at:g} s: {len(step.events)} event(s), {n_left} task(s) re-planned, "
-                      f"{len(moved)} moved between robots, {step.result.solver} "
-                      f"{step.result.status.value} in {step.runtime:.3f} s")
+        console.print(
+            f"re-plan at {step.at:g} s: {len(step.events)} event(s), {n_left} task(s) re-planned, "
+            f"{len(moved)} moved between robots, {step.result.solver} "
+            f"{step.result.status.value} in {step.runtime:.3f} s"
+        )
     where = "standard output" if is_stdout(out) else out
-    console.print(f"{new.objective} {new.objective_value:.3f} s; wrote {where} "
-                  f"(total {time.perf_counter() - clock:.3f} s)")
-
+    console.print(
+        f"{new.objective} {new.objective_value:.3f} s; wrote {where} (total {time.perf_counter() - clock:.3f} s)"
+    )

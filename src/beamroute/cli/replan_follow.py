@@ -54,8 +54,11 @@ def _lines(stream: IO[bytes]) -> Iterator[tuple[int, str | None, str | None]]:
         if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
             while raw and not raw.endswith(b"\n"):  # skip to the end of the line, a chunk at a time
                 raw = stream.readline(1 << 20)
-            yield number, None, (f"longer than {MAX_LINE_BYTES // 2**20} MiB, skipped; give one events document or "
-                                 "event per line")
+            yield (
+                number,
+                None,
+                (f"longer than {MAX_LINE_BYTES // 2**20} MiB, skipped; give one events document or event per line"),
+            )
             continue
         try:
             line = raw.decode("utf-8")
@@ -92,16 +95,21 @@ def _open(events: Path) -> IO[bytes]:
     try:
         mode = os.stat(events).st_mode
     except OSError as exc:
-        raise fail(f"--events {events}: cannot read it ({exc.strerror or exc}); give an events file, a named pipe "
-                   "or - for standard input") from None
+        raise fail(
+            f"--events {events}: cannot read it ({exc.strerror or exc}); give an events file, a named pipe "
+            "or - for standard input"
+        ) from None
     if not (stat.S_ISREG(mode) or stat.S_ISFIFO(mode)):
-        raise fail(f"--events {events}: not a file or a named pipe; give an events file, a named pipe or - for "
-                   "standard input")
+        raise fail(
+            f"--events {events}: not a file or a named pipe; give an events file, a named pipe or - for standard input"
+        )
     try:
         return open(events, "rb")  # noqa: SIM115 — closed by follow()
     except OSError as exc:
-        raise fail(f"--events {events}: cannot read it ({exc.strerror or exc}); give an events file, a named pipe "
-                   "or - for standard input") from None
+        raise fail(
+            f"--events {events}: cannot read it ({exc.strerror or exc}); give an events file, a named pipe "
+            "or - for standard input"
+        ) from None
 
 
 def _one_line(exc: Exception) -> str:
@@ -121,8 +129,17 @@ def _events(line: str, number: int) -> list:
     return list(events_from_dict(data))
 
 
-def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str, time_limit: float, seed: int,
-           warm: bool, params: EngineParams | None = None) -> int:
+def follow(
+    schedule: Schedule,
+    data: dict,
+    events: Path,
+    out: Path,
+    solver: str,
+    time_limit: float,
+    seed: int,
+    warm: bool,
+    params: EngineParams | None = None,
+) -> int:
     """Re-plan ``schedule`` (read from the document ``data``) after every line of ``events`` and
     rewrite ``out`` each time (``params``: the engine's knobs); returns the exit code (0, or 2 if a
     line was bad input, else 1 if a re-plan found no plan)."""
@@ -158,9 +175,11 @@ def follow(schedule: Schedule, data: dict, events: Path, out: Path, solver: str,
             step = new.step
             assert step is not None
             moved = sum(c.kind == "moved" for c in changes(new))
-            console.print(f"line {number}: re-plan at {step.at:g} s, {moved} task(s) moved, "
-                          f"{step.result.status.value} in {step.runtime:.3f} s; {new.objective} "
-                          f"{new.objective_value:.3f} s; wrote {out} ({time.perf_counter() - clock:.3f} s)")
+            console.print(
+                f"line {number}: re-plan at {step.at:g} s, {moved} task(s) moved, "
+                f"{step.result.status.value} in {step.runtime:.3f} s; {new.objective} "
+                f"{new.objective_value:.3f} s; wrote {out} ({time.perf_counter() - clock:.3f} s)"
+            )
     finally:
         if not stdin:
             stream.close()

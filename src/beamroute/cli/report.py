@@ -40,8 +40,9 @@ def _details(sol: Solution) -> dict[str, str]:
     return out
 
 
-def _rates(inst: Instance, plan: Plan, seed: int, interference: str,
-           realisations: int) -> tuple[np.ndarray | None, int, str | None]:
+def _rates(
+    inst: Instance, plan: Plan, seed: int, interference: str, realisations: int
+) -> tuple[np.ndarray | None, int, str | None]:
     """Each node's rate (bit/s; NaN for a node the plan does not serve: a re-plan's cancelled
     task), the number of collisions and, over ``realisations`` > 0, the expected overall rate
     with its 95 % interval in words (the rates are then the expected ones)."""
@@ -49,8 +50,11 @@ def _rates(inst: Instance, plan: Plan, seed: int, interference: str,
         iv = expected_served(inst, plan, ChannelParams(interference=interference), seed, realisations)
         assert iv is not None
         lo, hi = iv.ci95_mbps
-        return (iv.per_node_mbps * 1e6, len(collisions(inst, plan)),
-                f"{iv.expected_mbps:.1f} Mbit/s, 95 % interval [{lo:.1f}, {hi:.1f}] over {realisations} realisations")
+        return (
+            iv.per_node_mbps * 1e6,
+            len(collisions(inst, plan)),
+            f"{iv.expected_mbps:.1f} Mbit/s, 95 % interval [{lo:.1f}, {hi:.1f}] over {realisations} realisations",
+        )
     if sorted(v for r in plan.routes for v in r) == list(range(1, inst.n + 1)):
         ev = evaluate(inst, plan, seed=seed, interference=interference)
         return ev.rate_bps, len(ev.collisions), None
@@ -62,8 +66,10 @@ def _read(path: Path) -> Solution:
     sol = read_solution(path)
     if sol.plan is None:
         others = "".join(f" or --solver {name}" for name in fallbacks(engines_named(sol.solver), sol.instance.n))
-        raise fail(f"{path} has no routes to show (status {sol.status.value}); solve it again with a longer "
-                   f"--time-limit{others}")
+        raise fail(
+            f"{path} has no routes to show (status {sol.status.value}); solve it again with a longer "
+            f"--time-limit{others}"
+        )
     refuse_invalid(sol, path, "show")  # the one validator: a re-planned file is judged as a re-plan
     return sol
 
@@ -71,16 +77,23 @@ def _read(path: Path) -> Solution:
 @app.command("report")
 def report_cmd(
     solution: Path = typer.Argument(..., help="Solution file (beamroute solve --json) with its instance."),
-    out: Path | None = typer.Option(None, "--out", "-o",
-                                    help="Page to write (.html; - for standard output). Default: SOLUTION with .html."),
-    compare: Path | None = typer.Option(None, "--compare",
-                                        help="A second solution file of the same instance, side by side."),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Page to write (.html; - for standard output). Default: SOLUTION with .html."
+    ),
+    compare: Path | None = typer.Option(
+        None, "--compare", help="A second solution file of the same instance, side by side."
+    ),
     frames: int = typer.Option(DEFAULT_FRAMES, "--frames", min=2, max=2000, help="Frames of the time slider."),
     interference: Interference = interference_option("Interference model of the rates in the task table."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws of the rates."),
-    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
-                                     help="Rates expected over R independent channel realisations, with a 95 % "
-                                          "interval (0: one draw of --channel-seed)."),
+    realisations: int = typer.Option(
+        30,
+        "--realisations",
+        min=0,
+        max=10_000,
+        help="Rates expected over R independent channel realisations, with a 95 % "
+        "interval (0: one draw of --channel-seed).",
+    ),
 ) -> None:
     """Write one self-contained interactive page (plotly, opens offline): the floor, routes, a
     time slider that moves the robots and lights the beams in service (collisions red), a Gantt
@@ -101,13 +114,22 @@ def report_cmd(
             assert sol.plan is not None  # _read refuses a file without routes
             rate_bps, n_collisions, expected = _rates(inst, sol.plan, channel_seed, interference.value, realisations)
             rate = None if rate_bps is None else rate_bps / 1e6
-            views.append(PlanView(label, sol.plan, f"{label}: {sol.plan.travel_time(inst):.2f} s travel, "
-                                                   f"{n_collisions} collision(s)", rate))
+            views.append(
+                PlanView(
+                    label,
+                    sol.plan,
+                    f"{label}: {sol.plan.travel_time(inst):.2f} s travel, {n_collisions} collision(s)",
+                    rate,
+                )
+            )
             details.append(_details(sol) | ({} if expected is None else {"expected rate": expected}))
         emit_text(target, plan_page(inst, views, details=details, frames=frames))
     except ValueError as exc:
         raise fail(exc) from None
     except OSError as exc:
         raise fail(f"cannot write {target}: {exc.strerror or exc}") from None
-    typer.echo(f"wrote {'standard output' if is_stdout(target) else target}: {' vs '.join(labels)}, {frames} frames; "
-               "open it in a browser (works offline)", err=is_stdout(target))
+    typer.echo(
+        f"wrote {'standard output' if is_stdout(target) else target}: {' vs '.join(labels)}, {frames} frames; "
+        "open it in a browser (works offline)",
+        err=is_stdout(target),
+    )

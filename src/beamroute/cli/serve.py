@@ -26,41 +26,76 @@ __all__ = ["serve_cmd"]
 def serve_cmd(
     host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on; beyond loopback needs --token-file."),
     port: int = typer.Option(DEFAULT_PORT, "--port", min=0, max=65535, help="TCP port."),
-    db: Path = typer.Option(Path("beamroute.sqlite"), "--db", help="SQLite file of every plan, revision, event and "
-                            "order (created; a restart on it finds them)."),
+    db: Path = typer.Option(
+        Path("beamroute.sqlite"),
+        "--db",
+        help="SQLite file of every plan, revision, event and order (created; a restart on it finds them).",
+    ),
     workers: int = typer.Option(2, "--workers", min=1, max=256, help="Solve processes (one more re-plans)."),
-    token_file: Path | None = typer.Option(None, "--token-file", help="Bearer tokens, one per line: every /v1 call "
-                                           "then needs 'Authorization: Bearer TOKEN'."),
+    token_file: Path | None = typer.Option(
+        None,
+        "--token-file",
+        help="Bearer tokens, one per line: every /v1 call then needs 'Authorization: Bearer TOKEN'.",
+    ),
     max_body_bytes: int = typer.Option(8 * 2**20, "--max-body-bytes", min=1, help="Largest request body (413)."),
     max_nodes: int = typer.Option(1000, "--max-nodes", min=1, help="Largest instance, visit nodes (422)."),
-    max_time_limit: float = typer.Option(300.0, "--max-time-limit", min=1e-3, help="Longest solve a request may "
-                                         "ask for, seconds (422)."),
+    max_time_limit: float = typer.Option(
+        300.0, "--max-time-limit", min=1e-3, help="Longest solve a request may ask for, seconds (422)."
+    ),
     time_limit: float = time_limit_option(10.0, "A plan's solve time when the request gives none, seconds."),
-    replan_time_limit: float = typer.Option(0.3, "--replan-time-limit", min=1e-3, help="A re-plan's engine time "
-                                            "when the request gives none, seconds."),
+    replan_time_limit: float = typer.Option(
+        0.3, "--replan-time-limit", min=1e-3, help="A re-plan's engine time when the request gives none, seconds."
+    ),
     max_jobs: int = typer.Option(64, "--max-jobs", min=1, help="Solves queued or running at once; more is 429."),
     max_plans: int = typer.Option(100_000, "--max-plans", min=1, help="Plans stored; more is 429."),
-    executor: str = typer.Option("local", "--executor", help="local: the process pool of --workers; dask: solves "
-                                 "on the Dask cluster at --scheduler (needs beamroute[dask])."),
-    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="The Dask scheduler, e.g. "
-                                         "tcp://10.0.0.5:8786 (with --executor dask)."),
+    executor: str = typer.Option(
+        "local",
+        "--executor",
+        help="local: the process pool of --workers; dask: solves "
+        "on the Dask cluster at --scheduler (needs beamroute[dask]).",
+    ),
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        metavar="ADDRESS",
+        help="The Dask scheduler, e.g. tcp://10.0.0.5:8786 (with --executor dask).",
+    ),
     log_level: str = typer.Option("warning", "--log-level", help="uvicorn's log level (info logs every request)."),
-    mqtt: str | None = typer.Option(None, "--mqtt", metavar="URL", help="Fleet link: the MQTT broker "
-                                    "(mqtt://HOST:PORT, mqtts:// for TLS); plans with a live fleet go to their "
-                                    "vehicles (docs/fleet_link.md)."),
+    mqtt: str | None = typer.Option(
+        None,
+        "--mqtt",
+        metavar="URL",
+        help="Fleet link: the MQTT broker "
+        "(mqtt://HOST:PORT, mqtts:// for TLS); plans with a live fleet go to their "
+        "vehicles (docs/fleet_link.md).",
+    ),
     interface: str = typer.Option("uagv", "--interface", help="Fleet link: the VDA 5050 topics' interface name."),
     major: str = typer.Option("v2", "--major", help="Fleet link: the topics' major version."),
     mqtt_username: str | None = typer.Option(None, "--mqtt-username", help="Fleet link: the broker user."),
-    mqtt_password_file: Path | None = typer.Option(None, "--mqtt-password-file", help="Fleet link: a file holding "
-                                                   "the broker password."),
+    mqtt_password_file: Path | None = typer.Option(
+        None, "--mqtt-password-file", help="Fleet link: a file holding the broker password."
+    ),
     mqtt_ca_file: Path | None = typer.Option(None, "--mqtt-ca-file", help="Fleet link: CA certificates for mqtts://."),
-    delay_threshold: float = typer.Option(10.0, "--delay-threshold", min=1e-3, help="Fleet link: plan seconds a "
-                                          "service may start late before it is a delay event (a re-plan)."),
-    vehicle_timeout: float = typer.Option(10.0, "--vehicle-timeout", min=1e-3, help="Fleet link: wall seconds "
-                                          "without a vehicle's state before it is taken as down."),
-    hold_timeout: float = typer.Option(30.0, "--hold-timeout", min=1e-3, help="Fleet link: wall seconds the "
-                                       "released services of a vehicle lost by its connection stay with it "
-                                       "before they go to others."),
+    delay_threshold: float = typer.Option(
+        10.0,
+        "--delay-threshold",
+        min=1e-3,
+        help="Fleet link: plan seconds a service may start late before it is a delay event (a re-plan).",
+    ),
+    vehicle_timeout: float = typer.Option(
+        10.0,
+        "--vehicle-timeout",
+        min=1e-3,
+        help="Fleet link: wall seconds without a vehicle's state before it is taken as down.",
+    ),
+    hold_timeout: float = typer.Option(
+        30.0,
+        "--hold-timeout",
+        min=1e-3,
+        help="Fleet link: wall seconds the "
+        "released services of a vehicle lost by its connection stay with it "
+        "before they go to others.",
+    ),
 ) -> None:
     """Serve plans over HTTP: POST /v1/plans (202 + id), GET the best plan so far, DELETE to stop,
     POST events to re-plan, VDA 5050 orders; OpenAPI at /openapi.json, docs at /docs."""
@@ -69,16 +104,31 @@ def serve_cmd(
         import uvicorn  # lazy: the service extra, only when serving
     except ImportError:
         raise fail("beamroute serve needs FastAPI and uvicorn: pip install 'beamroute[service]'") from None
-    config = ServiceConfig(db=str(db), workers=workers, host=host, port=port,
-                           token_file=None if token_file is None else str(token_file), max_body_bytes=max_body_bytes,
-                           max_nodes=max_nodes, max_time_limit_s=max_time_limit, default_time_limit_s=time_limit,
-                           replan_time_limit_s=replan_time_limit, max_jobs=max_jobs, max_plans=max_plans,
-                           executor=executor, scheduler=scheduler, mqtt=mqtt, mqtt_interface=interface,
-                           mqtt_major=major, mqtt_username=mqtt_username,
-                           mqtt_password_file=None if mqtt_password_file is None else str(mqtt_password_file),
-                           mqtt_ca_file=None if mqtt_ca_file is None else str(mqtt_ca_file),
-                           fleet_delay_s=delay_threshold, fleet_silent_s=vehicle_timeout,
-                           fleet_hold_s=hold_timeout)
+    config = ServiceConfig(
+        db=str(db),
+        workers=workers,
+        host=host,
+        port=port,
+        token_file=None if token_file is None else str(token_file),
+        max_body_bytes=max_body_bytes,
+        max_nodes=max_nodes,
+        max_time_limit_s=max_time_limit,
+        default_time_limit_s=time_limit,
+        replan_time_limit_s=replan_time_limit,
+        max_jobs=max_jobs,
+        max_plans=max_plans,
+        executor=executor,
+        scheduler=scheduler,
+        mqtt=mqtt,
+        mqtt_interface=interface,
+        mqtt_major=major,
+        mqtt_username=mqtt_username,
+        mqtt_password_file=None if mqtt_password_file is None else str(mqtt_password_file),
+        mqtt_ca_file=None if mqtt_ca_file is None else str(mqtt_ca_file),
+        fleet_delay_s=delay_threshold,
+        fleet_silent_s=vehicle_timeout,
+        fleet_hold_s=hold_timeout,
+    )
     try:
         config.checked()
         if mqtt is not None:
@@ -104,13 +154,17 @@ def serve_cmd(
         raise fail(exc) from None
     os.environ[CONFIG_ENV] = config.to_json()
     where = f"solves on the Dask cluster at {scheduler}" if executor == "dask" else f"{workers} worker(s)"
-    typer.echo(f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
-               f"{', bearer tokens' if token_file else ''})", err=True)
+    typer.echo(
+        f"beamroute serve: http://{host}:{port} (docs at /docs, database {db}, {where}"
+        f"{', bearer tokens' if token_file else ''})",
+        err=True,
+    )
     if mqtt is not None:
         typer.echo(f"beamroute serve: fleet link on {redact(mqtt)} (topics {interface}/{major}/...)", err=True)
     factory = "beamroute.fleet_link.link:app_from_env" if mqtt is not None else "beamroute.service.app:app_from_env"
-    uvicorn.run(factory, factory=True, host=host, port=port, log_level=log_level,
-                workers=1, timeout_graceful_shutdown=15)
+    uvicorn.run(
+        factory, factory=True, host=host, port=port, log_level=log_level, workers=1, timeout_graceful_shutdown=15
+    )
 
 
 def _check_broker(config: ServiceConfig) -> None:
@@ -125,5 +179,6 @@ def _check_broker(config: ServiceConfig) -> None:
     if kind == "refused":
         raise ConfigError(f"--mqtt {redact(config.mqtt)}: {why}")
     if kind == "unreachable":
-        typer.echo(f"beamroute serve: warning: --mqtt {redact(config.mqtt)}: {why}; the fleet link keeps trying",
-                   err=True)
+        typer.echo(
+            f"beamroute serve: warning: --mqtt {redact(config.mqtt)}: {why}; the fleet link keeps trying", err=True
+        )

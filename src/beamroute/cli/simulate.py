@@ -71,8 +71,19 @@ MAX_RUNS = 100_000
 
 console = Console(highlight=False, soft_wrap=True, markup=False)  # paths and names are text, never markup
 
-_COLUMNS = ("scheme", "served", "rejected", "on_time_pct", "mean_late_s", "max_late_s", "utilisation_pct",
-            "collisions", "mean_rate_mbps", "rate_ci95_low_mbps", "rate_ci95_high_mbps")
+_COLUMNS = (
+    "scheme",
+    "served",
+    "rejected",
+    "on_time_pct",
+    "mean_late_s",
+    "max_late_s",
+    "utilisation_pct",
+    "collisions",
+    "mean_rate_mbps",
+    "rate_ci95_low_mbps",
+    "rate_ci95_high_mbps",
+)
 #: ``--seeds`` by default with ``--compare``: a difference of ~5 Mbps between the schemes needs
 #: about 19 paired seeds to show (docs/operations.md); one seed without ``--compare``
 COMPARE_SEEDS = 20
@@ -100,26 +111,38 @@ def read_arrivals(path: Path, service: float, instance: Instance | None = None) 
     room = MAX_NODES - (instance.n if instance is not None else 0)  # the grown instance's nodes
     for k, row in enumerate(_rows(text)):
         if k >= room:
-            raise fail(f"--arrivals: more than {room} rows; an instance holds at most {MAX_NODES} tasks in all "
-                       "(its own and every arrival); split the shift")
+            raise fail(
+                f"--arrivals: more than {room} rows; an instance holds at most {MAX_NODES} tasks in all "
+                "(its own and every arrival); split the shift"
+            )
         at_node = _at_node(row, k, instance)
         try:
             at = _ascii_number(row["at_s"], "at_s")
-            vertex = (int(_ascii_number(row["vertex"], "vertex", whole=True))
-                      if at_node is None and row.get("vertex") not in (None, "") else None)
-            xy = (None if vertex is not None or at_node is not None
-                  else (_ascii_number(row["x_m"], "x_m"), _ascii_number(row["y_m"], "y_m")))
+            vertex = (
+                int(_ascii_number(row["vertex"], "vertex", whole=True))
+                if at_node is None and row.get("vertex") not in (None, "")
+                else None
+            )
+            xy = (
+                None
+                if vertex is not None or at_node is not None
+                else (_ascii_number(row["x_m"], "x_m"), _ascii_number(row["y_m"], "y_m"))
+            )
             w = _ascii_number(row.get("service_s") or service, "service_s")
             win = None
             if row.get("window_close_s") not in (None, ""):
-                win = (_ascii_number(row.get("window_open_s") or at, "window_open_s"),
-                       _ascii_number(row["window_close_s"], "window_close_s"))
+                win = (
+                    _ascii_number(row.get("window_open_s") or at, "window_open_s"),
+                    _ascii_number(row["window_close_s"], "window_close_s"),
+                )
         except KeyError as exc:
-            raise fail(f"--arrivals row {k + 2}: no {exc.args[0]} column; give at_s and x_m, y_m (or vertex, or "
-                       "at_node)") from None
+            raise fail(
+                f"--arrivals row {k + 2}: no {exc.args[0]} column; give at_s and x_m, y_m (or vertex, or at_node)"
+            ) from None
         except (ValueError, TypeError) as exc:
-            raise fail(f"--arrivals row {k + 2}: {exc}; give at_s and x_m, y_m (or vertex, or at_node) as numbers") \
-                from None
+            raise fail(
+                f"--arrivals row {k + 2}: {exc}; give at_s and x_m, y_m (or vertex, or at_node) as numbers"
+            ) from None
         if not all(math.isfinite(v) for v in (at, w, *(xy or ()), *(win or ()))) or w <= 0:
             raise fail(f"--arrivals row {k + 2}: values must be finite, service_s > 0")
         if at < 0:
@@ -141,8 +164,9 @@ def _rows(text: str) -> Any:
         except StopIteration:
             return
         except csv.Error as exc:
-            raise fail(f"--arrivals line {done + 1}: not a CSV row this reads ({exc}); give plain cells of "
-                       "numbers") from None
+            raise fail(
+                f"--arrivals line {done + 1}: not a CSV row this reads ({exc}); give plain cells of numbers"
+            ) from None
         done = reader.line_num
         yield row
 
@@ -168,17 +192,20 @@ def _at_node(row: dict, k: int, instance: Instance | None) -> int | None:
     raw = row.get("at_node")
     if raw in (None, ""):
         if instance is not None and instance.travel_kind == "matrix":
-            raise fail(f"--arrivals row {k + 2}: at_node is needed on a travel-matrix instance (it has no travel times "
-                       "from x_m, y_m or a vertex); add an at_node column: the node the task stands at, 0 = the "
-                       f"depot, 1..{instance.n} a visit node")
+            raise fail(
+                f"--arrivals row {k + 2}: at_node is needed on a travel-matrix instance (it has no travel times "
+                "from x_m, y_m or a vertex); add an at_node column: the node the task stands at, 0 = the "
+                f"depot, 1..{instance.n} a visit node"
+            )
         return None
     n = None if instance is None else instance.n
     cell = str(raw).strip()
     j = int(cell) if cell.isascii() and cell.isdigit() and len(cell) < 20 else -1
     if j < 0 or (n is not None and j > n):
         span = "a visit node" if n is None else f"1..{n} a visit node"
-        raise fail(f"--arrivals row {k + 2}: at_node must be a node of the instance (0 = the depot, {span}), "
-                   f"got {cell[:20]!r}")
+        raise fail(
+            f"--arrivals row {k + 2}: at_node must be a node of the instance (0 = the depot, {span}), got {cell[:20]!r}"
+        )
     return j
 
 
@@ -198,31 +225,49 @@ def _simulate_cmd(
     instance: Path = typer.Argument(..., help="Instance file (the tasks known at the start of the shift)."),
     seed: int = seed_option(0, "Seed of arrivals, failures, travel and service times (and of each re-plan)."),
     out: Path = out_option("Folder for the CSVs, summary and figures."),
-    scheme: str = typer.Option(SCHEMES[0], "--scheme",
-                               help=f"{' or '.join(SCHEMES)}; --compare runs several on the same shift."),
-    compare: str | None = typer.Option(None, "--compare",
-                                       help=f"Schemes to compare on the same shift, e.g. {','.join(SCHEMES)}."),
-    seeds: int | None = typer.Option(None, "--seeds", min=1, max=MAX_RUNS, show_default=False,
-                                     help=f"Seeds S … S+N−1 (default 1; with --compare {COMPARE_SEEDS}, and a paired "
-                                          "t-test over them)."),
-    realisations: int = typer.Option(30, "--realisations", min=0, max=10_000,
-                                     help="Rates: expected over R channel realisations, each node with its own "
-                                          "channel, with a 95 % interval (0: one draw)."),
-    workers: int | None = typer.Option(None, "--workers", min=1,
-                                       help="Worker processes for the runs (default: all cores; capped at the runs)."),
-    executor: ExecutorName = typer.Option("local", "--executor",
-                                          help="local: process pool; dask: Dask distributed; serial: this process."),
-    scheduler: str | None = typer.Option(None, "--scheduler",
-                                         help="Address of a running Dask scheduler (--executor dask)."),
+    scheme: str = typer.Option(
+        SCHEMES[0], "--scheme", help=f"{' or '.join(SCHEMES)}; --compare runs several on the same shift."
+    ),
+    compare: str | None = typer.Option(
+        None, "--compare", help=f"Schemes to compare on the same shift, e.g. {','.join(SCHEMES)}."
+    ),
+    seeds: int | None = typer.Option(
+        None,
+        "--seeds",
+        min=1,
+        max=MAX_RUNS,
+        show_default=False,
+        help=f"Seeds S … S+N−1 (default 1; with --compare {COMPARE_SEEDS}, and a paired t-test over them).",
+    ),
+    realisations: int = typer.Option(
+        30,
+        "--realisations",
+        min=0,
+        max=10_000,
+        help="Rates: expected over R channel realisations, each node with its own "
+        "channel, with a 95 % interval (0: one draw).",
+    ),
+    workers: int | None = typer.Option(
+        None, "--workers", min=1, help="Worker processes for the runs (default: all cores; capped at the runs)."
+    ),
+    executor: ExecutorName = typer.Option(
+        "local", "--executor", help="local: process pool; dask: Dask distributed; serial: this process."
+    ),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="Address of a running Dask scheduler (--executor dask)."
+    ),
     solver: str = solver_option(anytime_help()),
     time_limit: float | None = time_limit_option(
-        None, f"Seconds per re-plan (default {REPLAN_TIME_S:g}; with an engine's --iterations a {SAFETY_CAP_S:g} s "
-              "safety cap, so the iterations end each search and the shift does not depend on the machine's load)."),
+        None,
+        f"Seconds per re-plan (default {REPLAN_TIME_S:g}; with an engine's --iterations a {SAFETY_CAP_S:g} s "
+        "safety cap, so the iterations end each search and the shift does not depend on the machine's load).",
+    ),
     params_file: Path | None = params_file_option(),
     shift: float | None = typer.Option(None, "--shift-s", min=1e-9, help="Shift length, s (default: depot window)."),
     rate: float = typer.Option(0.0, "--rate-per-h", min=0.0, help="Poisson task arrivals per hour."),
-    arrivals: Path | None = typer.Option(None, "--arrivals",
-                                         help="CSV of arrivals (at_s, x_m, y_m or vertex or at_node, …)."),
+    arrivals: Path | None = typer.Option(
+        None, "--arrivals", help="CSV of arrivals (at_s, x_m, y_m or vertex or at_node, …)."
+    ),
     area: str = typer.Option("cells", "--arrival-area", help="cells or collision: where random tasks arrive."),
     service_s: float = service_option(5.0, "Service time of an arriving task, seconds."),
     task_window: float = typer.Option(1800.0, "--task-window-s", min=1e-9, help="Window length of an arrival, s."),
@@ -234,8 +279,9 @@ def _simulate_cmd(
     objective: ObjectiveKind = objective_option(),
     weights: str = weights_option(),
     rate_weight: float | None = rate_weight_option(),
-    late_weight: float = typer.Option(0.0, "--late-weight", min=0.0,
-                                      help="Soft windows: cost per second late of every task (0: hard windows)."),
+    late_weight: float = typer.Option(
+        0.0, "--late-weight", min=0.0, help="Soft windows: cost per second late of every task (0: hard windows)."
+    ),
     channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
     engine_flags: dict | None = None,
 ) -> None:
@@ -254,8 +300,10 @@ def _simulate_cmd(
     check_outputs([Output("--out", out, "folder")], inputs=[instance, arrivals, params_file])  # before any work
     schemes = [s.strip() for s in (compare or scheme).split(",") if s.strip()]
     if not schemes or any(s not in SCHEMES for s in schemes) or len(set(schemes)) < len(schemes):
-        raise fail(f"--{'compare' if compare else 'scheme'}: use {', '.join(SCHEMES)} or {','.join(SCHEMES)}; got "
-                   f"{compare or scheme!r}")
+        raise fail(
+            f"--{'compare' if compare else 'scheme'}: use {', '.join(SCHEMES)} or {','.join(SCHEMES)}; got "
+            f"{compare or scheme!r}"
+        )
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
     goal = objective_from_options(objective, weights, rate_weight)
@@ -271,13 +319,30 @@ def _simulate_cmd(
     except ValueError as exc:
         raise fail(exc) from None
     given = read_arrivals(arrivals, service_s, inst) if arrivals is not None else None
-    base = SimParams(shift_s=shift, arrival_rate_per_h=rate, arrivals=given, task_service_s=service_s,
-                     task_window_s=task_window, travel_cv=travel_cv, service_cv=service_cv, failures_per_h=failures,
-                     repair_s=repair, solver=solver, options=options, params=knobs, arrival_area=area,
-                     late_weight=late_weight, channel=channel, realisations=realisations)
+    base = SimParams(
+        shift_s=shift,
+        arrival_rate_per_h=rate,
+        arrivals=given,
+        task_service_s=service_s,
+        task_window_s=task_window,
+        travel_cv=travel_cv,
+        service_cv=service_cv,
+        failures_per_h=failures,
+        repair_s=repair,
+        solver=solver,
+        options=options,
+        params=knobs,
+        arrival_area=area,
+        late_weight=late_weight,
+        channel=channel,
+        realisations=realisations,
+    )
     _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
-    jobs = [SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
-            for sd in range(seed, seed + seeds) for sch in schemes]
+    jobs = [
+        SimJob(inst, replace(base, scheme=sch), sd, keep=sd == seed)
+        for sd in range(seed, seed + seeds)
+        for sch in schemes
+    ]
     results = _run(jobs, executor, workers, scheduler)
     rows, outcomes, lat, failed = _collect(jobs, results)
     if rows:
@@ -287,17 +352,30 @@ def _simulate_cmd(
         # bad input first (exit 2), else the first run that found no plan (exit 1)
         sd, sch, cause, bad = next((f for f in failed if f[3]), failed[0])
         more = len(failed) - 1
-        also = "; ".join(([f"{more} more run(s) failed"] if more else [])
-                         + ([f"the {len(rows)} finished run(s) are in {out}"] if rows else []))
+        also = "; ".join(
+            ([f"{more} more run(s) failed"] if more else [])
+            + ([f"the {len(rows)} finished run(s) are in {out}"] if rows else [])
+        )
         also = f" ({also})" if also else ""
         raise fail(f"seed {sd} {sch.upper()}: {cause}{also}", EXIT_BAD_INPUT if bad else EXIT_NO_PLAN)
 
 
 #: the command: the options above, the engines' knobs (``--iterations``: per re-plan, default
 #: :data:`~beamroute.operations.simulate.REPLAN_ITERATIONS`) and the old --task-service-s
-simulate_cmd = app.command("simulate")(add_aliases(add_engine_flags(_simulate_cmd, engine_flags(notes={
-    "--iterations": f"Here: per re-plan, default {REPLAN_ITERATIONS}; 0: only the time limit (not reproducible)."})),
-    SERVICE_ALIASES[1:]))
+simulate_cmd = app.command("simulate")(
+    add_aliases(
+        add_engine_flags(
+            _simulate_cmd,
+            engine_flags(
+                notes={
+                    "--iterations": f"Here: per re-plan, default {REPLAN_ITERATIONS}; "
+                    "0: only the time limit (not reproducible)."
+                }
+            ),
+        ),
+        SERVICE_ALIASES[1:],
+    )
+)
 
 
 def _check_late_weight(late_weight: float) -> None:
@@ -318,12 +396,16 @@ def _check_engine(inst: Instance, solver: str, schemes: list[str], obj: Objectiv
         who = repr(name) if name == solver else f"{solver!r} (re-plans with {name})"
         if not registry.on_a_fleet(kind)(caps):
             what = "on the mixed fleet of a re-plan" if kind in caps.objectives else "at all"
-            raise fail(f"--objective {kind}: solver {who} does not optimise it {what}; "
-                       f"use {registry.engines_with(registry.on_a_fleet(kind))}")
+            raise fail(
+                f"--objective {kind}: solver {who} does not optimise it {what}; "
+                f"use {registry.engines_with(registry.on_a_fleet(kind))}"
+            )
         if inst.late_weight is not None and not caps.soft_windows:
             where = "--late-weight" if soft else "the instance's nodes[].late_weight"
-            raise fail(f"{where}: solver {who} does not optimise soft windows; "
-                       f"use {registry.engines_with(lambda c: c.soft_windows)}")
+            raise fail(
+                f"{where}: solver {who} does not optimise soft windows; "
+                f"use {registry.engines_with(lambda c: c.soft_windows)}"
+            )
         for sch in schemes:
             registry.check_request(name, inst, sch, SolveOptions(objective=obj))
     except SolveError as exc:
@@ -353,8 +435,9 @@ def _run(jobs: list[SimJob], executor: str, workers: int | None, scheduler: str 
     return results
 
 
-def _collect(jobs: list[SimJob], results: dict[int, Any]
-             ) -> tuple[list[dict], dict[str, Outcome], list[float], list[tuple[int, str, str, bool]]]:
+def _collect(
+    jobs: list[SimJob], results: dict[int, Any]
+) -> tuple[list[dict], dict[str, Outcome], list[float], list[tuple[int, str, str, bool]]]:
     """Summary rows by seed then scheme, the first seed's outcomes, every re-plan latency, and
     the failed runs ``(seed, scheme, cause, bad input)``."""
     rows: list[dict] = []
@@ -379,16 +462,32 @@ def _collect(jobs: list[SimJob], results: dict[int, Any]
 def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: list[str], figures: bool) -> None:
     """The CSVs of the first seed, the summary of every run; figures."""
     for sch, o in outcomes.items():
-        atomic_write_text(out / f"services_{sch}.csv", _csv(o.services, ["robot", "node", "arrive_s", "start_s",
-                                                                         "end_s", "window_close_s", "late_s",
-                                                                         "rate_mbps"]))
-        stops = [{"robot": tr.robot + 1, "kind": s.kind, "node": s.node or "", "x_m": s.xy[0], "y_m": s.xy[1],
-                  "at_node": "" if s.place is None else s.place, "arrive_s": s.arrive, "start_s": s.begin,
-                  "leave_s": s.leave if math.isfinite(s.leave) else ""}
-                 for tr in o.tracks for s in tr.stops]
+        atomic_write_text(
+            out / f"services_{sch}.csv",
+            _csv(
+                o.services, ["robot", "node", "arrive_s", "start_s", "end_s", "window_close_s", "late_s", "rate_mbps"]
+            ),
+        )
+        stops = [
+            {
+                "robot": tr.robot + 1,
+                "kind": s.kind,
+                "node": s.node or "",
+                "x_m": s.xy[0],
+                "y_m": s.xy[1],
+                "at_node": "" if s.place is None else s.place,
+                "arrive_s": s.arrive,
+                "start_s": s.begin,
+                "leave_s": s.leave if math.isfinite(s.leave) else "",
+            }
+            for tr in o.tracks
+            for s in tr.stops
+        ]
         where = ["at_node"] if o.instance.travel_kind == "matrix" else []  # the matrix node of every stop
-        atomic_write_text(out / f"timeline_{sch}.csv", _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where,
-                                                                    "arrive_s", "start_s", "leave_s"]))
+        atomic_write_text(
+            out / f"timeline_{sch}.csv",
+            _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where, "arrive_s", "start_s", "leave_s"]),
+        )
         atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)
@@ -414,8 +513,11 @@ def _figures(out: Path, sch: str, o: Outcome) -> None:
         dur[r["node"] - 1] = r["end_s"] - r["start_s"]
     real = inst.replace(service=dur, late_weight=None)
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in o.tracks)
-    plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in o.tracks),
-                tuple(tr.stops[-1].arrive if math.isfinite(tr.stops[-1].arrive) else 0.0 for tr in o.tracks))
+    plan = Plan(
+        routes,
+        tuple(tuple(s.begin for s in tr.tasks) for tr in o.tracks),
+        tuple(tr.stops[-1].arrive if math.isfinite(tr.stops[-1].arrive) else 0.0 for tr in o.tracks),
+    )
     ax = plot_timeline(real, plan, title=f"realised shift ({sch.upper()})", labels=False)
     fig0 = ax.get_figure()
     assert fig0 is not None
@@ -436,11 +538,13 @@ def _figures(out: Path, sch: str, o: Outcome) -> None:
 def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
     for r in rows:
         rate = "–" if r["mean_rate_mbps"] is None else f"{r['mean_rate_mbps']:.1f} Mbps"
-        console.print(f"seed {r['seed']} {r['scheme'].upper()}: served {r['served']}/{r['tasks']} "
-                      f"({r['rejected']} rejected), on time {r['on_time_pct']:.1f} %, lateness mean "
-                      f"{r['mean_late_s']:.2f} s max {r['max_late_s']:.2f} s, "
-                      f"utilisation {r['utilisation_pct']:.1f} %, "
-                      f"realised collisions {r['collisions']}, mean rate {rate}")
+        console.print(
+            f"seed {r['seed']} {r['scheme'].upper()}: served {r['served']}/{r['tasks']} "
+            f"({r['rejected']} rejected), on time {r['on_time_pct']:.1f} %, lateness mean "
+            f"{r['mean_late_s']:.2f} s max {r['max_late_s']:.2f} s, "
+            f"utilisation {r['utilisation_pct']:.1f} %, "
+            f"realised collisions {r['collisions']}, mean rate {rate}"
+        )
     if lat:
         p50, p95 = np.percentile(lat, [50, 95])
         console.print(f"re-plan latency p50 {p50:.3f} s, p95 {p95:.3f} s over {len(lat)} re-plans")
@@ -454,9 +558,17 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
         for what, unit in (("mean_rate_mbps", "Mbps"), ("on_time_pct", "points"), ("collisions", "")):
             d = np.array([(by[(s, a)][what] or 0.0) - (by[(s, b)][what] or 0.0) for s in keys], dtype=float)
             m, h, pv = paired_test(d)
-            test = (f" ± {h:.2f} (95 % CI, paired t-test over {seeds} seeds: "
-                    + ("no spread)" if pv is None else f"p = {pv:.3g})")) if seeds > 1 \
+            test = (
+                (
+                    f" ± {h:.2f} (95 % CI, paired t-test over {seeds} seeds: "
+                    + ("no spread)" if pv is None else f"p = {pv:.3g})")
+                )
+                if seeds > 1
                 else " (one seed; --seeds N for a paired test)"
-            note = (" (MP-CA plans none, so a difference here is by construction, not a finding)"
-                    if what == "collisions" and "ca" in schemes else "")
+            )
+            note = (
+                " (MP-CA plans none, so a difference here is by construction, not a finding)"
+                if what == "collisions" and "ca" in schemes
+                else ""
+            )
             console.print(f"{a.upper()} − {b.upper()} {what}: {m:+.2f}{' ' + unit if unit else ''}{test}{note}")

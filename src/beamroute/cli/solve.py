@@ -77,47 +77,74 @@ EXPLAIN_MAX_N = 25
 
 
 def _generate_cmd(
-    scenario: Scenario | None = typer.Option(None, "--scenario",
-                                             help="A: nodes in the collision area (default); B: all cells."),
+    scenario: Scenario | None = typer.Option(
+        None, "--scenario", help="A: nodes in the collision area (default); B: all cells."
+    ),
     nodes: int | None = typer.Option(None, "--nodes", "-n", min=1, help="Number of visit nodes (default 16)."),
     robots: int = typer.Option(3, "--robots", "-k", min=1, help="Number of robots."),
     seed: int = seed_option(0, "Random seed (same seed, same instance)."),
     layout: str | None = typer.Option(None, "--layout", help="three_cell (paper, default) or hex_grid."),
     rings: int | None = typer.Option(None, "--rings", min=0, help="Rings of the hex_grid layout (default 1: 7 cells)."),
-    bs: str | None = typer.Option(None, "--bs", metavar="X,Y;X,Y;...",
-                                  help="Explicit BS positions (m) instead of --layout; neighbours sqrt(3)·side apart."),
+    bs: str | None = typer.Option(
+        None,
+        "--bs",
+        metavar="X,Y;X,Y;...",
+        help="Explicit BS positions (m) instead of --layout; neighbours sqrt(3)·side apart.",
+    ),
     beams: int = typer.Option(DEFAULTS.beams, "--beams", min=1, help="Beams M per BS."),
-    cell_side: float | None = typer.Option(None, "--cell-side", min=1e-9,
-                                           help=f"Hexagon side l, metres (default {DEFAULTS.cell_side_m:g}; with "
-                                                "--floor a quarter of the floor's longer side, 2-50 m)."),
-    depot: str | None = typer.Option(None, "--depot", metavar="X,Y|NAME",
-                                     help="Depot position (m); default the layout's junction of three cells. With "
-                                          "--floor: a vertex name (default a charger, else a parking spot, else "
-                                          "the first vertex)."),
-    floor: Path | None = typer.Option(None, "--floor", metavar="FILE",
-                                      help="Build the instance on a floor: an Open-RMF nav graph (.yaml), a Nav2 "
-                                           "route graph (.geojson) or a travel-time matrix (.csv); docs/floors.md."),
-    tasks: str | None = typer.Option(None, "--tasks", metavar="NAME,NAME,...",
-                                     help="With --floor: the task vertices (names, or 0-based indices)."),
-    random_tasks: int | None = typer.Option(None, "--random-tasks", min=1, metavar="N",
-                                            help="With --floor: N task vertices drawn with --seed."),
+    cell_side: float | None = typer.Option(
+        None,
+        "--cell-side",
+        min=1e-9,
+        help=f"Hexagon side l, metres (default {DEFAULTS.cell_side_m:g}; with "
+        "--floor a quarter of the floor's longer side, 2-50 m).",
+    ),
+    depot: str | None = typer.Option(
+        None,
+        "--depot",
+        metavar="X,Y|NAME",
+        help="Depot position (m); default the layout's junction of three cells. With "
+        "--floor: a vertex name (default a charger, else a parking spot, else "
+        "the first vertex).",
+    ),
+    floor: Path | None = typer.Option(
+        None,
+        "--floor",
+        metavar="FILE",
+        help="Build the instance on a floor: an Open-RMF nav graph (.yaml), a Nav2 "
+        "route graph (.geojson) or a travel-time matrix (.csv); docs/floors.md.",
+    ),
+    tasks: str | None = typer.Option(
+        None, "--tasks", metavar="NAME,NAME,...", help="With --floor: the task vertices (names, or 0-based indices)."
+    ),
+    random_tasks: int | None = typer.Option(
+        None, "--random-tasks", min=1, metavar="N", help="With --floor: N task vertices drawn with --seed."
+    ),
     level: str | None = typer.Option(None, "--level", help="With an Open-RMF --floor: the level (default the first)."),
     service_s: float = service_option(DEFAULTS.service_s, "Service time w_i of every visit node, seconds."),
     speed: float = typer.Option(DEFAULTS.speed_mps, "--speed", min=1e-9, help="Robot speed v, m/s."),
     conflicts: ConflictModel = typer.Option(ConflictModel(CONFLICT_MODELS[0]), "--conflicts", help="Conflict model."),
-    threshold_db: float | None = typer.Option(None, "--threshold-db",
-                                              help="With --conflicts sinr: the SINR drop that makes a conflict, dB "
-                                                   "(default 3)."),
-    horizon: float | None = typer.Option(None, "--horizon", min=1e-9,
-                                         help="Window and depot window [0, H] s (default 300)."),
+    threshold_db: float | None = typer.Option(
+        None, "--threshold-db", help="With --conflicts sinr: the SINR drop that makes a conflict, dB (default 3)."
+    ),
+    horizon: float | None = typer.Option(
+        None, "--horizon", min=1e-9, help="Window and depot window [0, H] s (default 300)."
+    ),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    allow_idle: bool = typer.Option(False, "--allow-idle/--no-idle",
-                                    help="Let robots serve nothing and stay at the depot (lifts the paper's "
-                                         "every-robot rule; more robots than tasks)."),
+    allow_idle: bool = typer.Option(
+        False,
+        "--allow-idle/--no-idle",
+        help="Let robots serve nothing and stay at the depot (lifts the paper's "
+        "every-robot rule; more robots than tasks).",
+    ),
     out: Path = out_option("Instance file to write (JSON; - for standard output)."),
-    channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]",
-                                       help="With --conflicts sinr: the channel model of the mean path gain "
-                                            f"({', '.join(CHANNEL_MODELS)}; docs/channels.md)."),
+    channel: str | None = typer.Option(
+        None,
+        "--channel",
+        metavar="NAME[:k=v,...]",
+        help="With --conflicts sinr: the channel model of the mean path gain "
+        f"({', '.join(CHANNEL_MODELS)}; docs/channels.md).",
+    ),
 ) -> None:
     """Generate a seeded scenario-A or -B instance, or one on a floor (--floor), and write it as
     JSON (SPEC §8)."""
@@ -128,30 +155,58 @@ def _generate_cmd(
             kwargs = {"window_s": (0.0, horizon), "depot_window_s": (0.0, horizon)}
         if threshold_db is not None:
             if conflicts.value != "sinr":
-                raise fail(f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
-                           "drop it or use --conflicts sinr")
+                raise fail(
+                    f"--threshold-db is a parameter of --conflicts sinr, not {conflicts.value}; "
+                    "drop it or use --conflicts sinr"
+                )
             kwargs["threshold_db"] = threshold_db
         if channel is not None:
             if conflicts.value != "sinr":
-                raise fail(f"--channel is a parameter of --conflicts sinr (its mean path gain), not "
-                           f"{conflicts.value}; drop it or use --conflicts sinr")
+                raise fail(
+                    f"--channel is a parameter of --conflicts sinr (its mean path gain), not "
+                    f"{conflicts.value}; drop it or use --conflicts sinr"
+                )
             parse_channel_option(channel)  # a bad spec: one line naming --channel
             kwargs["channel"] = channel
-        params = {"conflicts": conflicts.value, "allow_wait": allow_wait, "service_s": service_s, "speed_mps": speed,
-                  "robots_may_idle": allow_idle, **kwargs}
+        params = {
+            "conflicts": conflicts.value,
+            "allow_wait": allow_wait,
+            "service_s": service_s,
+            "speed_mps": speed,
+            "robots_may_idle": allow_idle,
+            **kwargs,
+        }
         if floor is not None:
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
-            inst = generate_on_floor(floor, robots, tasks=tasks, random_tasks=random_tasks, level=level, depot=depot,
-                                     bs=bs, cell_side=cell_side, seed=seed, given=given, beams=beams, **params)
+            inst = generate_on_floor(
+                floor,
+                robots,
+                tasks=tasks,
+                random_tasks=random_tasks,
+                level=level,
+                depot=depot,
+                bs=bs,
+                cell_side=cell_side,
+                seed=seed,
+                given=given,
+                beams=beams,
+                **params,
+            )
         else:
             for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level)):
                 if value is not None:
-                    raise fail(f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop "
-                               f"{option}")
+                    raise fail(
+                        f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop {option}"
+                    )
             if depot is not None:
                 params["depot_xy"] = parse_xy(depot, "--depot", 1)[0]
-            net = build_network(layout or "three_cell", 1 if rings is None else rings,
-                                DEFAULTS.cell_side_m if cell_side is None else cell_side, beams, bs)
+            net = build_network(
+                layout or "three_cell",
+                1 if rings is None else rings,
+                DEFAULTS.cell_side_m if cell_side is None else cell_side,
+                beams,
+                bs,
+            )
             which = scenario.value if scenario is not None else SCENARIOS[0]
             inst = generate(which, 16 if nodes is None else nodes, robots, seed, network=net, **params)
         emit_text(out, instance_to_json(inst) + "\n")
@@ -174,10 +229,14 @@ def no_plan_hint(ran: str, result: Result, n: int) -> str:
     if advice.engines:
         text += ", or use " + " or ".join(f"--solver {name}" for name in advice.engines)
     elif advice.beyond:
-        text += " (no exact engine reaches n = " + f"{n}: " + ", ".join(
-            f"{name} up to {reach}" for name, reach in advice.beyond) + ")"
+        text += (
+            " (no exact engine reaches n = "
+            + f"{n}: "
+            + ", ".join(f"{name} up to {reach}" for name, reach in advice.beyond)
+            + ")"
+        )
     if not advice.exact_ran:
-        text += (f"; {' / '.join(advice.ran)} proves no infeasibility: no plan found is not a proof there is none")
+        text += f"; {' / '.join(advice.ran)} proves no infeasibility: no plan found is not a proof there is none"
     return text
 
 
@@ -214,13 +273,24 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None, ran: st
             console.print(f"rate       {ev.overall_mbps:.1f} Mbps overall ({ev.interference} interference)")
         if "interference_mbit" in ev.objective_parts:
             parts = ev.objective_parts
-            console.print(f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
-                          f"for {parts['interference_mbit']:.1f} Mbit lost to interference")
+            console.print(
+                f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
+                f"for {parts['interference_mbit']:.1f} Mbit lost to interference"
+            )
 
 
-def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, nodes: int, seed: int,
-             robots: int | None, allow_wait: bool | None, conflicts: ConflictModel | None,
-             max_route_duration: float | None, allow_idle: bool | None = None) -> Instance:
+def _problem(
+    file: Path | None,
+    fmt: FileFormat,
+    scenario: Scenario | None,
+    nodes: int,
+    seed: int,
+    robots: int | None,
+    allow_wait: bool | None,
+    conflicts: ConflictModel | None,
+    max_route_duration: float | None,
+    allow_idle: bool | None = None,
+) -> Instance:
     """The instance solved: read or generated, with the command line's overrides applied (so the
     solution file embeds exactly the problem solved)."""
     if scenario is not None:
@@ -244,8 +314,9 @@ def _problem(file: Path | None, fmt: FileFormat, scenario: Scenario | None, node
     return inst
 
 
-def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme: Scheme,
-                   json_out: Path | None, plot: Path | None) -> tuple[list[Path], list[str]]:
+def _write_outputs(
+    inst: Instance, result: Result, ev: Evaluation | None, scheme: Scheme, json_out: Path | None, plot: Path | None
+) -> tuple[list[Path], list[str]]:
     """Write ``--json`` and ``--plot``; returns (paths written, what could not be written)."""
     written, unwritable = [], []
     if json_out is not None:
@@ -256,8 +327,12 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
         except OSError as exc:
             unwritable.append(f"--json {json_out} ({exc.strerror or exc})")
     if plot is not None and result.plan is not None:
-        ax = plot_plan(inst, result.plan, collisions=None if ev is None else ev.collisions,
-                       title=f"{'MP-CA' if scheme.value == 'ca' else 'MP-CUA'}: {result.objective:.3f} s")
+        ax = plot_plan(
+            inst,
+            result.plan,
+            collisions=None if ev is None else ev.collisions,
+            title=f"{'MP-CA' if scheme.value == 'ca' else 'MP-CUA'}: {result.objective:.3f} s",
+        )
         fig = ax.get_figure(root=True)
         assert fig is not None  # plot_plan draws on a figure of its own
         try:
@@ -271,39 +346,52 @@ def _write_outputs(inst: Instance, result: Result, ev: Evaluation | None, scheme
 def _solve_cmd(
     file: Path | None = typer.Argument(None, help="Instance file (omit to generate one with --scenario)."),
     scheme: Scheme = typer.Option(Scheme(SCHEMES[0]), "--scheme", help="ca: MP-CA (collision-aware); cua: MP-CUA."),
-    solver: str = solver_option("a first plan at once, then an exact proof where it is within reach, else the best "
-                                "plan in the time"),
+    solver: str = solver_option(
+        "a first plan at once, then an exact proof where it is within reach, else the best plan in the time"
+    ),
     time_limit: float | None = time_limit_option(
-        None, "Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can "
-              f"prove, {AUTO_DEFAULT_TIME_LIMIT:g} s)."),
+        None,
+        "Solver time limit, seconds (default: none; with --solver auto on an instance no exact engine can "
+        f"prove, {AUTO_DEFAULT_TIME_LIMIT:g} s).",
+    ),
     seed: int = seed_option(0, "Solver seed; with --scenario also the instance seed."),
     threads: int = typer.Option(1, "--threads", min=1, help="Solver threads (1: deterministic)."),
     params_file: Path | None = params_file_option(),
     fmt: FileFormat = input_format_option(),
-    scenario: Scenario | None = typer.Option(None, "--scenario",
-                                             help="Generate the instance instead of reading FILE."),
+    scenario: Scenario | None = typer.Option(None, "--scenario", help="Generate the instance instead of reading FILE."),
     nodes: int = typer.Option(16, "--nodes", "-n", min=1, help="With --scenario: number of visit nodes."),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (overrides the file)."),
     allow_wait: bool | None = typer.Option(None, "--allow-wait/--no-wait", help="Override the file's waiting rule."),
-    allow_idle: bool | None = typer.Option(None, "--allow-idle/--no-idle",
-                                           help="Override the file's idle rule: robots may serve nothing and stay "
-                                                "at the depot (robots_may_idle)."),
-    conflicts: ConflictModel | None = typer.Option(None, "--conflicts",
-                                                   help="Recompute the conflict pairs with this model."),
+    allow_idle: bool | None = typer.Option(
+        None,
+        "--allow-idle/--no-idle",
+        help="Override the file's idle rule: robots may serve nothing and stay at the depot (robots_may_idle).",
+    ),
+    conflicts: ConflictModel | None = typer.Option(
+        None, "--conflicts", help="Recompute the conflict pairs with this model."
+    ),
     objective: ObjectiveKind = objective_option(),
     weights: str = weights_option(),
     rate_weight: float | None = rate_weight_option(),
-    max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
-                                                    help="Cap on each robot's time away, seconds."),
+    max_route_duration: float | None = typer.Option(
+        None, "--max-route-duration", min=1e-9, help="Cap on each robot's time away, seconds."
+    ),
     interference: Interference = interference_option(),
-    channel_seed: int = typer.Option(0, "--channel-seed", min=0,
-                                     help="Seed of the fading draws of the rate evaluation."),
-    radio_map_file: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
-                                               help="Per-BS path-gain grid for the rates and the rate_aware "
-                                                    "weights (instead of the analytic path loss)."),
-    json_out: Path | None = typer.Option(None, "--json",
-                                         help="Write the solution file (SPEC §8) here (- for standard output; the "
-                                              "plan table then goes to standard error)."),
+    channel_seed: int = typer.Option(
+        0, "--channel-seed", min=0, help="Seed of the fading draws of the rate evaluation."
+    ),
+    radio_map_file: Path | None = typer.Option(
+        None,
+        "--radio-map",
+        metavar="MAP.npz",
+        help="Per-BS path-gain grid for the rates and the rate_aware weights (instead of the analytic path loss).",
+    ),
+    json_out: Path | None = typer.Option(
+        None,
+        "--json",
+        help="Write the solution file (SPEC §8) here (- for standard output; the "
+        "plan table then goes to standard error).",
+    ),
     plot: Path | None = typer.Option(None, "--plot", help="Draw cells, beams, nodes, routes, collisions (PNG/PDF)."),
     quiet: bool = quiet_option("live progress line"),
     engine_flags: dict | None = None,
@@ -313,21 +401,40 @@ def _solve_cmd(
         if (file is None) == (scenario is None):
             raise fail("give an instance FILE or --scenario A|B (not both)")
         # before a long solve, not after
-        check_outputs([Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
-                      inputs=[file, params_file, radio_map_file])
+        check_outputs(
+            [Output("--json", json_out), Output("--plot", plot, "binary", FIGURE_SUFFIXES)],
+            inputs=[file, params_file, radio_map_file],
+        )
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
-        inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration,
-                        allow_idle)
+        inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration, allow_idle)
         rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
         goal = objective_from_options(objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
-            result = solve(inst, scheme.value, engine, params=knobs, time_limit=time_limit, seed=seed,
-                           threads=threads, progress=live.callback, objective=goal)
+            result = solve(
+                inst,
+                scheme.value,
+                engine,
+                params=knobs,
+                time_limit=time_limit,
+                seed=seed,
+                threads=threads,
+                progress=live.callback,
+                objective=goal,
+            )
     except ValueError as exc:  # InstanceError, SolveError, …: bad input
         raise fail(exc) from None
-    ev = None if result.plan is None else evaluate(inst, result.plan, seed=channel_seed,
-                                                   interference=interference.value, objective=result.objective_spec,
-                                                   radio_map=rmap)
+    ev = (
+        None
+        if result.plan is None
+        else evaluate(
+            inst,
+            result.plan,
+            seed=channel_seed,
+            interference=interference.value,
+            objective=result.objective_spec,
+            radio_map=rmap,
+        )
+    )
     # the files first: a closed stdout (`| head`) must not lose the computed plan
     written, unwritable = _write_outputs(inst, result, ev, scheme, json_out, plot)
     # with --json -, standard output holds the solution file and nothing else
@@ -349,8 +456,13 @@ def _solve_cmd(
 solve_cmd = app.command("solve")(add_aliases(add_engine_flags(_solve_cmd, engine_flags()), FORMAT_ALIASES))
 
 
-def _print_cause(inst: Instance, scheme: str, file: Path | None, fmt: FileFormat | None = None,
-                 max_route_duration: float | None = None) -> None:
+def _print_cause(
+    inst: Instance,
+    scheme: str,
+    file: Path | None,
+    fmt: FileFormat | None = None,
+    max_route_duration: float | None = None,
+) -> None:
     """After a solver proved an instance infeasible: name a minimal cause (small instances)."""
     if inst.n <= EXPLAIN_MAX_N:
         try:

@@ -21,9 +21,23 @@ from .app import fail
 from .common import FileFormat, Interference, ObjectiveKind, check_solver
 from .options import Alias
 
-__all__ = ["AUTO", "WEIGHTS_DEFAULT", "FORMAT_ALIASES", "solver_option", "anytime_engine", "anytime_help",
-           "resolve_anytime", "params_file_option", "seed_option", "objective_option", "weights_option",
-           "rate_weight_option", "objective_from_options", "interference_option", "input_format_option"]
+__all__ = [
+    "AUTO",
+    "WEIGHTS_DEFAULT",
+    "FORMAT_ALIASES",
+    "solver_option",
+    "anytime_engine",
+    "anytime_help",
+    "resolve_anytime",
+    "params_file_option",
+    "seed_option",
+    "objective_option",
+    "weights_option",
+    "rate_weight_option",
+    "objective_from_options",
+    "interference_option",
+    "input_format_option",
+]
 
 #: the one default of ``--solver`` on every command
 AUTO = "auto"
@@ -39,8 +53,13 @@ def _check_solver(value: str) -> str:
 def solver_option(auto: str) -> Any:
     """``--solver ENGINE``: ``auto`` (the default; ``auto`` says what it picks on this command)
     or an engine of the registry (checked while the command line is parsed)."""
-    return typer.Option(AUTO, "--solver", metavar="ENGINE", callback=_check_solver,
-                        help=f"Engine: auto (default: {auto}) or {', '.join(registry.ENGINES)}.")
+    return typer.Option(
+        AUTO,
+        "--solver",
+        metavar="ENGINE",
+        callback=_check_solver,
+        help=f"Engine: auto (default: {auto}) or {', '.join(registry.ENGINES)}.",
+    )
 
 
 def anytime_engine() -> str:
@@ -65,9 +84,13 @@ def resolve_anytime(solver: str) -> str:
 
 def params_file_option() -> Any:
     """``--params FILE.toml``: engine knobs, one table per engine (:mod:`.engine_flags`)."""
-    return typer.Option(None, "--params", metavar="FILE.toml",
-                        help="Engine knobs from TOML: a table [ENGINE] of knob = value per engine (unknown knobs are "
-                             "an error); the engine flags below win.")
+    return typer.Option(
+        None,
+        "--params",
+        metavar="FILE.toml",
+        help="Engine knobs from TOML: a table [ENGINE] of knob = value per engine (unknown knobs are "
+        "an error); the engine flags below win.",
+    )
 
 
 def _check_seed(value: int) -> int:
@@ -84,22 +107,32 @@ def seed_option(default: int = 0, help: str = "Solver seed.") -> Any:
 
 def objective_option() -> Any:
     """``--objective KIND``: what every plan minimises (default ``travel_time``, the paper's)."""
-    return typer.Option(ObjectiveKind("travel_time"), "--objective",
-                        help="What to minimise: travel_time (the paper's), makespan, weighted (--weights) or "
-                             "rate_aware (travel + λ·Mbit lost to interference, --rate-weight).")
+    return typer.Option(
+        ObjectiveKind("travel_time"),
+        "--objective",
+        help="What to minimise: travel_time (the paper's), makespan, weighted (--weights) or "
+        "rate_aware (travel + λ·Mbit lost to interference, --rate-weight).",
+    )
 
 
 def weights_option() -> Any:
     """``--weights a,b`` of ``weighted``."""
-    return typer.Option(WEIGHTS_DEFAULT, "--weights", metavar="A,B",
-                        help="With --objective weighted: a,b for a·travel_time + b·makespan.")
+    return typer.Option(
+        WEIGHTS_DEFAULT,
+        "--weights",
+        metavar="A,B",
+        help="With --objective weighted: a,b for a·travel_time + b·makespan.",
+    )
 
 
 def rate_weight_option() -> Any:
     """``--rate-weight λ`` of ``rate_aware``."""
-    return typer.Option(None, "--rate-weight", metavar="λ",
-                        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to "
-                             "interference.")
+    return typer.Option(
+        None,
+        "--rate-weight",
+        metavar="λ",
+        help="With --objective rate_aware: seconds of travel worth one Mbit of data lost to interference.",
+    )
 
 
 def _weights(text: str) -> tuple[float, float]:
@@ -112,9 +145,13 @@ def _weights(text: str) -> tuple[float, float]:
     return a, b
 
 
-def objective_from_options(kind: ObjectiveKind | str, weights: str = WEIGHTS_DEFAULT,
-                           rate_weight: float | None = None, interference: str = "all",
-                           radio_map: RadioMap | None = None) -> Objective:
+def objective_from_options(
+    kind: ObjectiveKind | str,
+    weights: str = WEIGHTS_DEFAULT,
+    rate_weight: float | None = None,
+    interference: str = "all",
+    radio_map: RadioMap | None = None,
+) -> Objective:
     """The :class:`~beamroute.objective.Objective` of ``--objective`` / ``--weights`` /
     ``--rate-weight`` (``rate_aware`` also under the ``--interference`` mode and a radio map);
     a wrong combination is one line naming the option, exit 2."""

@@ -75,14 +75,20 @@ def validate_cmd(
         raise typer.Exit(EXIT_NO_PLAN)
     assert sol.plan is not None
     if is_replanned(sol.data):
-        console.print("valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
-                      "robot's resume point" + (", no collisions" if as_scheme == "ca" else "")
-                      + ", stated numbers match the shift")
+        console.print(
+            "valid re-plan: frozen prefixes kept, every live task once, times consistent from each "
+            "robot's resume point"
+            + (", no collisions" if as_scheme == "ca" else "")
+            + ", stated numbers match the shift"
+        )
     else:
         idle = sum(not r for r in sol.plan.routes)
         robots = f"{idle} robot(s) idle (robots may idle)" if sol.instance.robots_may_idle else "every robot used"
-        console.print(f"valid: every node once, {robots}, times consistent"
-                      + (", no collisions" if as_scheme == "ca" else "") + ", stated numbers match the plan")
+        console.print(
+            f"valid: every node once, {robots}, times consistent"
+            + (", no collisions" if as_scheme == "ca" else "")
+            + ", stated numbers match the plan"
+        )
         if sol.objective_spec.kind == "rate_aware":
             _print_parts(sol.objective_spec.parts(sol.instance, sol.plan))
     _print_lateness(sol.instance, sol.plan)
@@ -94,18 +100,22 @@ def _print_lateness(instance: Instance, plan: Plan) -> None:
         return
     late = lateness(instance, plan)
     hit = np.flatnonzero(late > 1e-9)
-    console.print(f"lateness {float(late.sum()):.3f} s over {len(hit)} task(s)"
-                  + "".join(f"; node {v + 1} {late[v]:.3f} s late" for v in hit))
+    console.print(
+        f"lateness {float(late.sum()):.3f} s over {len(hit)} task(s)"
+        + "".join(f"; node {v + 1} {late[v]:.3f} s late" for v in hit)
+    )
 
 
 def _print_parts(parts: dict[str, float]) -> None:
     """The parts of a ``rate_aware`` objective (travel, interference, soft windows' lateness), one line."""
     late = parts.get("lateness_cost_s")
     total = parts["travel_time_s"] + parts["interference_cost_s"] + (late or 0.0)
-    console.print(f"objective  {total:.4f} s = "
-                  f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
-                  f"{parts['interference_mbit']:.1f} Mbit lost to interference"
-                  + ("" if late is None else f" + {late:.4f} s lateness cost"))
+    console.print(
+        f"objective  {total:.4f} s = "
+        f"{parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s for "
+        f"{parts['interference_mbit']:.1f} Mbit lost to interference"
+        + ("" if late is None else f" + {late:.4f} s lateness cost")
+    )
 
 
 def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
@@ -118,8 +128,11 @@ def refuse_invalid(sol: Solution, path: Path, action: str) -> None:
         raise fail(exc) from None
     if problems:
         shown = "; ".join(map(str, problems[:3])) + (f"; … {len(problems) - 3} more" if len(problems) > 3 else "")
-        raise fail(f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
-                   f"(see beamroute validate {path})", EXIT_NO_PLAN)
+        raise fail(
+            f"{path}: cannot {action} an invalid plan ({len(problems)} violation(s)): {shown} "
+            f"(see beamroute validate {path})",
+            EXIT_NO_PLAN,
+        )
 
 
 @app.command("evaluate")
@@ -127,19 +140,27 @@ def evaluate_cmd(
     solution: Path = typer.Argument(..., help="Solution file (SPEC §8)."),
     channel_seed: int = typer.Option(0, "--channel-seed", min=0, help="Seed of the fading draws."),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link."),
-    noise_figure_db: float = typer.Option(0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB,
-                                          help="Receiver noise figure, dB."),
+    noise_figure_db: float = typer.Option(
+        0.0, "--noise-figure-db", min=-MAX_NF_DB, max=MAX_NF_DB, help="Receiver noise figure, dB."
+    ),
     interference: Interference = interference_option(),
     as_json: bool = typer.Option(False, "--json", help="Print the evaluation as JSON."),
-    radio_map: Path | None = typer.Option(None, "--radio-map", metavar="MAP.npz",
-                                          help="Per-BS path-gain grid replacing the analytic path loss."),
+    radio_map: Path | None = typer.Option(
+        None, "--radio-map", metavar="MAP.npz", help="Per-BS path-gain grid replacing the analytic path loss."
+    ),
     channel: str | None = typer.Option(None, "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
-    realisations: int = typer.Option(REALISATIONS_DEFAULT, "--realisations",
-                                     help="Independent LoS + fading realisations for the expected rate and its "
-                                          "95 % interval (0: the single draw only)."),
-    bs_coordination: bool = typer.Option(False, "--bs-coordination",
-                                         help="Also evaluate with the base stations scheduling their own beams "
-                                              "(time-sharing conflict pairs; docs/channels.md)."),
+    realisations: int = typer.Option(
+        REALISATIONS_DEFAULT,
+        "--realisations",
+        help="Independent LoS + fading realisations for the expected rate and its "
+        "95 % interval (0: the single draw only).",
+    ),
+    bs_coordination: bool = typer.Option(
+        False,
+        "--bs-coordination",
+        help="Also evaluate with the base stations scheduling their own beams "
+        "(time-sharing conflict pairs; docs/channels.md).",
+    ),
 ) -> None:
     """Re-evaluate the collisions and rates of a solution file under the channel model.
 
@@ -147,20 +168,25 @@ def evaluate_cmd(
     expected rate over R independent channel realisations with its 95 % confidence interval.
     """
     if not 0 <= realisations <= REALISATIONS_MAX:
-        raise fail(f"--realisations {realisations}: must be a whole number from 0 to {REALISATIONS_MAX} "
-                   f"(default {REALISATIONS_DEFAULT}; 0 for the single draw only)")
+        raise fail(
+            f"--realisations {realisations}: must be a whole number from 0 to {REALISATIONS_MAX} "
+            f"(default {REALISATIONS_DEFAULT}; 0 for the single draw only)"
+        )
     model = parse_channel_option(channel)
     if model is not None and radio_map is not None:
-        raise fail(f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
-                   "give one of them")
+        raise fail(
+            f"--channel {channel!r} and --radio-map: a radio map replaces the channel model's path loss; "
+            "give one of them"
+        )
     try:
         sol = read_solution(solution)
         if sol.plan is None:
             raise fail("the solution file has no routes to evaluate", EXIT_NO_PLAN)
         refuse_invalid(sol, solution, "evaluate")
         check_draws_memory(sol.instance, draws)  # before the draw is allocated
-        params = ChannelParams(draws=draws, noise_figure_db=noise_figure_db, interference=interference.value,
-                               model=model)
+        params = ChannelParams(
+            draws=draws, noise_figure_db=noise_figure_db, interference=interference.value, model=model
+        )
         rmap = None if radio_map is None else read_radio_map(radio_map)
         runs = _RateRuns.of(sol, params, channel_seed, rmap, realisations, bs_coordination)
     except ValueError as exc:
@@ -178,8 +204,10 @@ def evaluate_cmd(
         if runs.interval is not None:
             console.print(_interval_line("expected", runs.interval))
         if runs.coord is not None and runs.coord.overall_mbps is not None:
-            console.print(f"coordinated {runs.coord.overall_mbps:.1f} Mbps overall with the BSs scheduling their "
-                          f"beams ({runs.coord.overall_mbps - ev.overall_mbps:+.1f} Mbps)")
+            console.print(
+                f"coordinated {runs.coord.overall_mbps:.1f} Mbps overall with the BSs scheduling their "
+                f"beams ({runs.coord.overall_mbps - ev.overall_mbps:+.1f} Mbps)"
+            )
             if runs.coord_interval is not None:
                 console.print(_interval_line("coord. exp.", runs.coord_interval))
     if isinstance(ev, Evaluation) and "interference_mbit" in ev.objective_parts:
@@ -197,16 +225,24 @@ class _RateRuns:
     coord_interval: RateInterval | None
 
     @staticmethod
-    def of(sol: Solution, params: ChannelParams, seed: int, rmap: RadioMap | None, realisations: int,
-           coordination: bool) -> _RateRuns:
+    def of(
+        sol: Solution, params: ChannelParams, seed: int, rmap: RadioMap | None, realisations: int, coordination: bool
+    ) -> _RateRuns:
         assert sol.plan is not None
         the_plan = sol.plan
         full = sorted(v for r in the_plan.routes for v in r) == list(range(1, sol.instance.n + 1))
 
         def one(coordinated: bool) -> Evaluation | ServedEvaluation:
             if full:
-                return evaluate(sol.instance, the_plan, channel=params, seed=seed, radio_map=rmap,
-                                objective=None if coordinated else sol.objective_spec, coordination=coordinated)
+                return evaluate(
+                    sol.instance,
+                    the_plan,
+                    channel=params,
+                    seed=seed,
+                    radio_map=rmap,
+                    objective=None if coordinated else sol.objective_spec,
+                    coordination=coordinated,
+                )
             return evaluate_served(sol.instance, the_plan, params, seed, coordination=coordinated)  # a re-plan
 
         single = one(False)
@@ -216,8 +252,9 @@ class _RateRuns:
             inst, plan = (sol.instance, sol.plan) if full else served_subproblem(sol.instance, sol.plan)[:2]
             interval = expected_rate(inst, plan, realisations=realisations, channel=params, seed=seed, radio_map=rmap)
             if coordination:
-                coord_interval = expected_rate(inst, plan, realisations=realisations, channel=params, seed=seed,
-                                               radio_map=rmap, coordination=True)
+                coord_interval = expected_rate(
+                    inst, plan, realisations=realisations, channel=params, seed=seed, radio_map=rmap, coordination=True
+                )
         return _RateRuns(single, coord, interval, coord_interval)
 
     def to_dict(self, sol: Solution, params: ChannelParams) -> dict:
@@ -230,7 +267,8 @@ class _RateRuns:
             doc["late_s"] = [round(float(x), 9) for x in lateness(sol.instance, sol.plan)]
         if "interference_mbit" in doc.get("objective_parts", {}):  # rate_aware: multi-way overlaps charged once
             doc["objective_parts"]["interference_mbit_once"] = round(
-                interference_cost(sol.instance, sol.plan, sol.objective_spec, overlaps="once"), 9)
+                interference_cost(sol.instance, sol.plan, sol.objective_spec, overlaps="once"), 9
+            )
         if "rate" not in doc:
             return doc
         if params.model is not None:
@@ -249,22 +287,30 @@ class _RateRuns:
 
 def _interval_to_dict(iv: RateInterval) -> dict:
     """``expected_mbps``, ``ci95_mbps`` ([low, high]) and ``realisations`` of the JSON's rate."""
-    return {"expected_mbps": round(iv.expected_mbps, 6), "ci95_mbps": [round(x, 6) for x in iv.ci95_mbps],
-            "realisations": len(iv.realisations_mbps)}
+    return {
+        "expected_mbps": round(iv.expected_mbps, 6),
+        "ci95_mbps": [round(x, 6) for x in iv.ci95_mbps],
+        "realisations": len(iv.realisations_mbps),
+    }
 
 
 def _interval_line(label: str, iv: RateInterval) -> str:
     lo, hi = iv.ci95_mbps
-    return (f"{label:<10} {iv.expected_mbps:.1f} Mbps overall, 95 % CI [{lo:.1f}, {hi:.1f}] over "
-            f"{len(iv.realisations_mbps)} channel realisations")
+    return (
+        f"{label:<10} {iv.expected_mbps:.1f} Mbps overall, 95 % CI [{lo:.1f}, {hi:.1f}] over "
+        f"{len(iv.realisations_mbps)} channel realisations"
+    )
 
 
 def _served_to_dict(ev: ServedEvaluation) -> dict:
     """The evaluation of a plan that serves some nodes only (``null`` rate where not served)."""
     out: dict = {"collisions": [collision_to_dict(c) for c in ev.collisions]}
     if ev.rate_bps is not None and ev.overall_mbps is not None:
-        out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
-            None if np.isnan(r) else round(float(r) / 1e6, 6) for r in ev.rate_bps], "interference": ev.interference}
+        out["rate"] = {
+            "overall_mbps": round(ev.overall_mbps, 6),
+            "per_node_mbps": [None if np.isnan(r) else round(float(r) / 1e6, 6) for r in ev.rate_bps],
+            "interference": ev.interference,
+        }
     return out
 
 
@@ -277,8 +323,9 @@ def explain_cmd(
     time_limit: float = time_limit_option(10.0, "Limit per sub-solve, seconds."),
     fmt: FileFormat = input_format_option(),
     robots: int | None = typer.Option(None, "--robots", "-k", min=1, help="Number of robots (Solomon files)."),
-    max_route_duration: float | None = typer.Option(None, "--max-route-duration", min=1e-9,
-                                                    help="Cap on each robot's time away, seconds (as in solve)."),
+    max_route_duration: float | None = typer.Option(
+        None, "--max-route-duration", min=1e-9, help="Cap on each robot's time away, seconds (as in solve)."
+    ),
 ) -> None:
     """Say why an instance has no plan: precheck causes, or a small infeasible set of nodes and pairs.
 

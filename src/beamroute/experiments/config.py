@@ -67,8 +67,12 @@ REALISATION_STREAM = 3
 LAYOUTS = ("three_cell", "hex_grid")
 #: the network fields of a sweep and their defaults (a default is left out of a task's key, so
 #: the keys of the paper's network are those of earlier versions)
-NETWORK_DEFAULTS: dict[str, Any] = {"beams": DEFAULTS.beams, "cell_side_m": DEFAULTS.cell_side_m,
-                                    "layout": "three_cell", "rings": 1}
+NETWORK_DEFAULTS: dict[str, Any] = {
+    "beams": DEFAULTS.beams,
+    "cell_side_m": DEFAULTS.cell_side_m,
+    "layout": "three_cell",
+    "rings": 1,
+}
 #: version of the task record; bump it when the worker computes something different.
 TASK_FORMAT = "beamroute.task/3"
 #: receiver noise figures beyond ±this many dB are refused (the noise power would overflow)
@@ -77,9 +81,9 @@ MAX_NF_DB = 100.0
 MAX_SEEDED_ROBOTS = 12
 #: resident memory of one worker process before its first task (Python, numpy, numba, the
 #: engines), bytes (measured ≈ 400 MB)
-WORKER_BASE_BYTES = 400 * 2 ** 20
+WORKER_BASE_BYTES = 400 * 2**20
 #: memory the runner keeps per task (the task, its record, its CSV row), bytes
-TASK_BYTES = 16 * 2 ** 10
+TASK_BYTES = 16 * 2**10
 #: bytes per entry of the ``(n + 2)²`` dense matrices of one solve (the instance's travel times
 #: and conflicts and the engine's own copies: eight float64 matrices)
 DENSE_BYTES = 64
@@ -213,12 +217,11 @@ class SweepConfig:
         if self.runs < 1:
             raise ValueError(f"sweep: runs must be >= 1, got {self.runs}")
         if not self.sizes or any(not 1 <= s <= MAX_NODES for s in self.sizes):
-            raise ValueError(f"sweep: sizes must be numbers of visit nodes from 1 to {MAX_NODES}, got "
-                             f"{list(self.sizes)}")
-        if any(s < self.robots for s in self.sizes):
             raise ValueError(
-                f"sweep: every size must be >= robots ({self.robots}): each robot serves one node (p1)"
+                f"sweep: sizes must be numbers of visit nodes from 1 to {MAX_NODES}, got {list(self.sizes)}"
             )
+        if any(s < self.robots for s in self.sizes):
+            raise ValueError(f"sweep: every size must be >= robots ({self.robots}): each robot serves one node (p1)")
         bad = [s for s in self.scenarios if s not in SCENARIOS]
         if bad or not self.scenarios:
             raise ValueError(f"sweep: unknown scenario(s) {bad}; use A and/or B")
@@ -242,21 +245,26 @@ class SweepConfig:
         if not all(math.isfinite(x) and abs(x) <= MAX_NF_DB for x in nfs):
             raise ValueError(f"sweep: noise figures must be finite dB within ±{MAX_NF_DB:g}, got {list(nfs)}")
         if self.tie_break == "seeded" and self.robots > MAX_SEEDED_ROBOTS:
-            raise ValueError(f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
-                             f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'")
+            raise ValueError(
+                f"sweep: tie_break 'seeded' enumerates 2^{self.robots} reversal variants of every plan; "
+                f"use at most {MAX_SEEDED_ROBOTS} robots or tie_break 'solver'"
+            )
 
     def _check_solver(self) -> None:
         """``options`` and ``params``: what a deterministic, resumable sweep can take."""
         if not isinstance(self.options, SolveOptions):
             raise ValueError(f"sweep: options must be a SolveOptions, got {self.options!r}")
         if self.options.threads != 1 or self.options.initial is not None or self.options.progress is not None:
-            raise ValueError("sweep: options must run one thread, with no initial routes and no progress callback "
-                             "(every task is deterministic and runs in its own process)")
+            raise ValueError(
+                "sweep: options must run one thread, with no initial routes and no progress callback "
+                "(every task is deterministic and runs in its own process)"
+            )
         if self.time_limit is not None and not math.isfinite(self.time_limit):
             raise ValueError(f"sweep: time_limit must be positive finite seconds (or none), got {self.time_limit}")
         if self.params is not None and not isinstance(self.params, EngineParams):
-            raise ValueError(f"sweep: params must be an engine's params dataclass (e.g. LNSParams), got "
-                             f"{self.params!r}")
+            raise ValueError(
+                f"sweep: params must be an engine's params dataclass (e.g. LNSParams), got {self.params!r}"
+            )
 
     def _check_study(self) -> None:
         """The network and realisation fields (a one-line ``ValueError`` naming the field)."""
@@ -301,8 +309,11 @@ class SweepConfig:
             **{k: getattr(self, k) for k, v in NETWORK_DEFAULTS.items() if getattr(self, k) != v},
             **({"realisations": self.realisations} if self.realisations else {}),
             **self._solver_extras(),
-            **({"rate_aware": list(self.rate_aware), "rate_aware_iterations": self.rate_aware_iterations}
-               if self.rate_aware and self.realisations else {}),
+            **(
+                {"rate_aware": list(self.rate_aware), "rate_aware_iterations": self.rate_aware_iterations}
+                if self.rate_aware and self.realisations
+                else {}
+            ),
         }
 
     def _solver_extras(self) -> dict[str, Any]:
@@ -310,9 +321,14 @@ class SweepConfig:
         out: dict[str, Any] = {}
         o = self.options
         if o.objective != SolveOptions().objective:
-            out["objective"] = {"kind": o.objective.kind, **{k: v for k, v in asdict(o.objective).items()
-                                                             if k != "kind" and isinstance(v, (int, float, str,
-                                                                                               tuple, type(None)))}}
+            out["objective"] = {
+                "kind": o.objective.kind,
+                **{
+                    k: v
+                    for k, v in asdict(o.objective).items()
+                    if k != "kind" and isinstance(v, (int, float, str, tuple, type(None)))
+                },
+            }
         if o.max_route_duration is not None:
             out["max_route_duration"] = o.max_route_duration
         if not o.check:
@@ -350,7 +366,6 @@ class SweepConfig:
         except SolveError as exc:
             raise ValueError(f"sweep: {str(exc).removeprefix('solve: ')}") from None
         return cls(options=options, **fields)
-
 
 
 @dataclass(frozen=True)

@@ -52,8 +52,12 @@ PAPER: dict[str, Any] = {
         "travel_cua": {12: 61.4661, 14: 63.0041, 16: 65.3630, 18: 68.4273},
         "travel_ca": {12: 61.4661, 14: 63.0201, 16: 65.3936, 18: 68.4534},
         "gain_mean": {12: 15.86, 14: 13.73, 16: 14.49, 18: 13.71},
-        "gain_max": 31.93, "gain_max_n": 16, "gain_min": 7.34, "min_increase_mbps": 50.4,
-        "cua_range_mbps": (595.0, 685.0), "ca_increase_mbps": 95.0,
+        "gain_max": 31.93,
+        "gain_max_n": 16,
+        "gain_min": 7.34,
+        "min_increase_mbps": 50.4,
+        "cua_range_mbps": (595.0, 685.0),
+        "ca_increase_mbps": 95.0,
     },
     "B": {
         "travel_cua": {12: 61.4661, 14: 63.0041, 16: 76.5636, 18: 79.1342},
@@ -79,8 +83,13 @@ def _stat(vals: Sequence[float | None]) -> dict[str, float | None]:
     v = np.asarray([x for x in vals if x is not None and math.isfinite(x)], dtype=float)
     if len(v) == 0:
         return {"mean": None, "min": None, "max": None, "median": None, "count": 0}
-    return {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max()),
-            "median": float(np.median(v)), "count": int(len(v))}
+    return {
+        "mean": float(v.mean()),
+        "min": float(v.min()),
+        "max": float(v.max()),
+        "median": float(np.median(v)),
+        "count": int(len(v)),
+    }
 
 
 def _percent(x: float | None) -> float | None:
@@ -101,8 +110,10 @@ def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
     """
     out: dict[str, dict[int, dict[str, Any]]] = {}
     scen = sorted({r["scenario"] for r in rows})
-    nf_cols = sorted({k for r in rows[:1] for k in r if k.startswith("rate_nf") and k.endswith("db_all_mbps")},
-                     key=lambda k: float(k[len("rate_nf"):-len("db_all_mbps")]))
+    nf_cols = sorted(
+        {k for r in rows[:1] for k in r if k.startswith("rate_nf") and k.endswith("db_all_mbps")},
+        key=lambda k: float(k[len("rate_nf") : -len("db_all_mbps")]),
+    )
     for s in scen:
         out[s] = {}
         for n in sorted({int(r["n"]) for r in rows if r["scenario"] == s}):
@@ -144,7 +155,7 @@ def summarize(rows: Sequence[Row]) -> dict[str, dict[int, dict[str, Any]]]:
             d["ratio_of_means_gain"] = None if not ru else 100 * (ra / ru - 1)
             d["nf"] = {}
             for col in nf_cols:
-                nf = float(col[len("rate_nf"):-len("db_all_mbps")])
+                nf = float(col[len("rate_nf") : -len("db_all_mbps")])
                 cu = _stat([u[col] for u, a in ok])
                 ca = _stat([a[col] for u, a in ok])
                 g = _stat([100 * (a[col] / u[col] - 1) for u, a in ok if u[col] and a[col]])
@@ -171,19 +182,35 @@ def travel_table(summary: dict, scenario: str, digits: int = 4) -> str:
     sep = "|---|" + "---:|" * len(ns)
     lines = [head, sep]
     for scheme, label in (("cua", "MP-CUA"), ("ca", "MP-CA")):
-        lines.append(f"| {label} (ours) | " + " | ".join(
-            _f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |")
-        lines.append(f"| {label} (paper) | " + " | ".join(
-            _f(paper.get(f"travel_{scheme}", {}).get(n), 4, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, mean (ours) | " + " | ".join(
-        _f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA, max (ours) | " + " | ".join(
-        _f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns) + " |")
-    lines.append("| MP-CA − MP-CUA (paper) | " + " | ".join(
-        _f(None if n not in paper.get("travel_ca", {}) else paper["travel_ca"][n] - paper["travel_cua"][n], 4, " s")
-        for n in ns) + " |")
-    lines.append("| runs (both schemes solved) | " + " | ".join(
-        str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |")
+        lines.append(
+            f"| {label} (ours) | " + " | ".join(_f(sub[n][f"travel_{scheme}"]["mean"], digits, " s") for n in ns) + " |"
+        )
+        lines.append(
+            f"| {label} (paper) | "
+            + " | ".join(_f(paper.get(f"travel_{scheme}", {}).get(n), 4, " s") for n in ns)
+            + " |"
+        )
+    lines.append(
+        "| MP-CA − MP-CUA, mean (ours) | "
+        + " | ".join(_f(sub[n]["travel_diff"]["mean"], digits, " s") for n in ns)
+        + " |"
+    )
+    lines.append(
+        "| MP-CA − MP-CUA, max (ours) | "
+        + " | ".join(_f(sub[n]["travel_diff"]["max"], digits, " s") for n in ns)
+        + " |"
+    )
+    lines.append(
+        "| MP-CA − MP-CUA (paper) | "
+        + " | ".join(
+            _f(None if n not in paper.get("travel_ca", {}) else paper["travel_ca"][n] - paper["travel_cua"][n], 4, " s")
+            for n in ns
+        )
+        + " |"
+    )
+    lines.append(
+        "| runs (both schemes solved) | " + " | ".join(str(sub[n]["runs"] - sub[n]["no_plan"]) for n in ns) + " |"
+    )
     return "\n".join(lines)
 
 
@@ -192,10 +219,12 @@ def gain_table(summary: dict, scenario: str, key: str = "gain") -> str:
     sub = summary.get(scenario, {})
     ns = sorted(sub)
     paper = PAPER.get(scenario, {})
-    lines = ["| n | mean gain (ours) | mean gain (paper) | max gain (ours) | min gain (ours) | "
-             "gain of mean rates (ours) | mean CUA rate (ours) | mean CA rate (ours) | min increase (ours) | "
-             "runs with CUA collisions |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| n | mean gain (ours) | mean gain (paper) | max gain (ours) | min gain (ours) | "
+        "gain of mean rates (ours) | mean CUA rate (ours) | mean CA rate (ours) | min increase (ours) | "
+        "runs with CUA collisions |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for n in ns:
         d = sub[n]
         g = d[key]
@@ -206,10 +235,14 @@ def gain_table(summary: dict, scenario: str, key: str = "gain") -> str:
             f"{_f(d['ratio_of_means_gain'] if key == 'gain' else None, 2, ' %')} | "
             f"{_f(d[rc]['mean'], 1, ' Mbps')} | {_f(d[ra]['mean'], 1, ' Mbps')} | "
             f"{_f(d['increase_mbps']['min'] if key == 'gain' else None, 1, ' Mbps')} | "
-            f"{d['runs_with_collisions']}/{d['runs'] - d['no_plan']} |")
+            f"{d['runs_with_collisions']}/{d['runs'] - d['no_plan']} |"
+        )
     if paper.get("gain_max") is not None:
-        extra = (f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)"
-                 if "gain_min" in paper else "")
+        extra = (
+            f"; min gain {paper['gain_min']} % (min increase {paper['min_increase_mbps']} Mbps)"
+            if "gain_min" in paper
+            else ""
+        )
         lines.append("")
         lines.append(f"Paper, scenario {scenario}: max gain {paper['gain_max']} %{extra}.")
     return "\n".join(lines)
@@ -263,8 +296,9 @@ def _rebuild(config: SweepConfig, rows: Sequence[Row], scenario: str, n: int, ru
 
 
 # ------------------------------------------------------------------ figures
-def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None,
-                      axes: Sequence[Axes] | None = None) -> Sequence[Axes]:
+def fig1_system_model(
+    config: SweepConfig, rows: Sequence[Row] | None = None, axes: Sequence[Axes] | None = None
+) -> Sequence[Axes]:
     """Like the paper's Fig. 1: (a) the three cells, beams, the 6 interfering beam pairs and the
     collision area; (b) robot routes from the depot on one instance (the Fig. 2 instance, MP-CA)."""
     import matplotlib.pyplot as plt  # lazy: matplotlib only when drawing
@@ -277,14 +311,19 @@ def fig1_system_model(config: SweepConfig, rows: Sequence[Row] | None = None,
     if rows and pick is not None:
         inst, plans = _rebuild(config, rows, "A", *pick)
         if "ca" in plans:
-            plotting.plot_plan(inst, plans["ca"], ax=axes[1], collisions=[],
-                               title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, "
-                                     "MP-CA)")
+            plotting.plot_plan(
+                inst,
+                plans["ca"],
+                ax=axes[1],
+                collisions=[],
+                title=f"(b) robot routes from the depot (scenario A, n = {pick[0]}, run {pick[1]}, MP-CA)",
+            )
     return axes
 
 
-def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16,
-                axes: Sequence[Axes] | None = None) -> tuple[Sequence[Axes] | None, dict[str, Any] | None]:
+def fig2_routes(
+    config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n: int = 16, axes: Sequence[Axes] | None = None
+) -> tuple[Sequence[Axes] | None, dict[str, Any] | None]:
     """Fig. 2: one instance's routes under MP-CUA and MP-CA with the collisions marked.
 
     Returns ``(axes, info)`` where ``info`` names the instance (n, run, seeds) and its numbers.
@@ -298,21 +337,33 @@ def fig2_routes(config: SweepConfig, rows: Sequence[Row], scenario: str = "A", n
     inst, plans = _rebuild(config, rows, scenario, m, run)
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), layout="constrained")
-    info: dict[str, Any] = {"scenario": scenario, "n": m, "run": run,
-                            "spawn_key": task_of(config, scenario, m, run).spawn_key(),
-                            "master_seed": config.master_seed}
-    by = {r["scheme"]: r for r in rows
-          if r["scenario"] == scenario and int(r["n"]) == m and int(r["run"]) == run}
+    info: dict[str, Any] = {
+        "scenario": scenario,
+        "n": m,
+        "run": run,
+        "spawn_key": task_of(config, scenario, m, run).spawn_key(),
+        "master_seed": config.master_seed,
+    }
+    by = {r["scheme"]: r for r in rows if r["scenario"] == scenario and int(r["n"]) == m and int(r["run"]) == run}
     for ax, scheme, label in ((axes[0], "cua", "(a) MP-CUA"), (axes[1], "ca", "(b) MP-CA")):
         if scheme not in plans:
             continue
         coll = collisions(inst, plans[scheme])
         r = by[scheme]
-        plotting.plot_plan(inst, plans[scheme], ax=ax, collisions=coll,
-                           title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
-                                 f"{r['rate_all_mbps']:.1f} Mbps")
-        info[scheme] = {"travel_s": plans[scheme].travel_time(inst), "collisions": [c.nodes for c in coll],
-                        "rate_all_mbps": r["rate_all_mbps"], "rate_paired_mbps": r["rate_paired_mbps"]}
+        plotting.plot_plan(
+            inst,
+            plans[scheme],
+            ax=ax,
+            collisions=coll,
+            title=f"{label}: travel {plans[scheme].travel_time(inst):.3f} s, {len(coll)} collision(s), "
+            f"{r['rate_all_mbps']:.1f} Mbps",
+        )
+        info[scheme] = {
+            "travel_s": plans[scheme].travel_time(inst),
+            "collisions": [c.nodes for c in coll],
+            "rate_all_mbps": r["rate_all_mbps"],
+            "rate_paired_mbps": r["rate_paired_mbps"],
+        }
     if "ca" in info and "cua" in info:
         info["extra_travel_s"] = info["ca"]["travel_s"] - info["cua"]["travel_s"]
     return axes, info
@@ -334,8 +385,13 @@ def fig_rates(rows: Sequence[Row], scenario: str, ax: Axes | None = None, column
     """Fig. 4 (scenario A) / Fig. 5 (scenario B): box plots of the overall rate per n."""
     fig_no = {"A": 4, "B": 5}.get(scenario, "")
     mode = "all interferers" if column == "rate_all_mbps" else "paired beam only"
-    return rate_boxplot(rows, scenario, ax=ax, column=column,
-                        title=f"Fig. {fig_no}: overall rate, scenario {scenario} ({mode}; whiskers min/max)")
+    return rate_boxplot(
+        rows,
+        scenario,
+        ax=ax,
+        column=column,
+        title=f"Fig. {fig_no}: overall rate, scenario {scenario} ({mode}; whiskers min/max)",
+    )
 
 
 def _save(fig, folder: Path, stem: str, written: list[Path]) -> None:
@@ -390,10 +446,13 @@ def write_all(rows: Sequence[Row], config: SweepConfig, folder: str | Path) -> t
     for s in scenarios:
         no = {"A": "II", "B": "III"}.get(s, "")
         tables.append(f"## Table {no}: mean total travel time, scenario {s}\n\n{travel_table(summary, s)}\n")
-        tables.append(f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n"
-                      f"{gain_table(summary, s)}\n")
-        tables.append(f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
-                      f"{gain_table(summary, s, 'gain_paired')}\n")
+        tables.append(
+            f"## Rate gain of MP-CA over MP-CUA, scenario {s} (all interferers)\n\n{gain_table(summary, s)}\n"
+        )
+        tables.append(
+            f"## Rate gain, scenario {s}, paper's paired-beam-only interference\n\n"
+            f"{gain_table(summary, s, 'gain_paired')}\n"
+        )
     path = folder / "tables.md"
     atomic_write_text(path, "\n".join(tables))
     written.append(path)

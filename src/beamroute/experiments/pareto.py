@@ -56,17 +56,40 @@ from ..solvers.result import Result, Status
 from ..timing import reversals
 from ..verify.plan_checks import validate
 
-__all__ = ["ParetoSettings", "FrontPoint", "Front", "pareto", "non_dominated", "write_front", "REL_LAMBDAS",
-           "FRONT_COLUMNS", "NoFrontError"]
+__all__ = [
+    "ParetoSettings",
+    "FrontPoint",
+    "Front",
+    "pareto",
+    "non_dominated",
+    "write_front",
+    "REL_LAMBDAS",
+    "FRONT_COLUMNS",
+    "NoFrontError",
+]
 
 #: The default λ grid, in units of λ₀ = travel(CUA) / Mbit lost(CUA) (8 values).
 REL_LAMBDAS: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 #: The default wider conflict graphs for MP-CA: (model, threshold_db or None).
 CONFLICT_SWEEP: tuple[tuple[str, float | None], ...] = (("main_lobe", None), ("sinr", 20.0), ("sinr", 10.0))
 #: Columns of ``front.csv`` (and ``points.csv``, which adds ``dominated``).
-FRONT_COLUMNS = ("label", "travel_time_s", "rate_mbps", "lambda", "plan", "scheme", "conflicts", "collisions",
-                 "interference_mbit", "extra_travel_pct", "rate_gain_pct", "expected_rate_mbps", "ci95_low_mbps",
-                 "ci95_high_mbps", "expected_gain_pct")
+FRONT_COLUMNS = (
+    "label",
+    "travel_time_s",
+    "rate_mbps",
+    "lambda",
+    "plan",
+    "scheme",
+    "conflicts",
+    "collisions",
+    "interference_mbit",
+    "extra_travel_pct",
+    "rate_gain_pct",
+    "expected_rate_mbps",
+    "ci95_low_mbps",
+    "ci95_high_mbps",
+    "expected_gain_pct",
+)
 
 
 class NoFrontError(BeamrouteError, RuntimeError):
@@ -125,8 +148,10 @@ class ParetoSettings:
             if vals is not None and any(not (math.isfinite(v) and v >= 0) for v in vals):
                 raise ValueError(f"pareto: {name} must be finite numbers >= 0, got {vals!r}")
         if self.lambdas is not None and any(v > RATE_WEIGHT_MAX for v in self.lambdas):
-            raise ValueError(f"pareto: lambdas must be at most {RATE_WEIGHT_MAX:g} s per Mbit (MP-CA is the "
-                             f"limit λ → ∞ and is always on the sweep), got {self.lambdas!r}")
+            raise ValueError(
+                f"pareto: lambdas must be at most {RATE_WEIGHT_MAX:g} s per Mbit (MP-CA is the "
+                f"limit λ → ∞ and is always on the sweep), got {self.lambdas!r}"
+            )
         if self.iterations < 1:
             raise ValueError(f"pareto: iterations must be >= 1, got {self.iterations!r}")
 
@@ -189,8 +214,9 @@ class Front:
 
     def interval(self, point: FrontPoint) -> tuple[float, float, float] | None:
         """``point``'s expected rate and 95 % interval ``(mean, low, high)`` Mbit/s, if scored."""
-        return None if self.expected is None else self.expected[next(i for i, q in enumerate(self.points)
-                                                                     if q is point)]
+        return (
+            None if self.expected is None else self.expected[next(i for i, q in enumerate(self.points) if q is point)]
+        )
 
     @property
     def cua(self) -> FrontPoint:
@@ -209,8 +235,9 @@ class Front:
         """The highest-rate point (:meth:`rates`) whose travel is at most ``extra_travel_pct`` %
         above MP-CUA's."""
         limit = self.cua.travel_time_s * (1 + extra_travel_pct / 100.0) + 1e-9
-        return max((pr for pr in zip(self.points, self.rates()) if pr[0].travel_time_s <= limit),
-                   key=lambda pr: pr[1])[0]
+        return max((pr for pr in zip(self.points, self.rates()) if pr[0].travel_time_s <= limit), key=lambda pr: pr[1])[
+            0
+        ]
 
 
 def non_dominated(travel: np.ndarray, rate: np.ndarray) -> np.ndarray:
@@ -230,8 +257,7 @@ def non_dominated(travel: np.ndarray, rate: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSettings,
-           initial: Plan | None) -> Result:
+def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSettings, initial: Plan | None) -> Result:
     """One plan of the sweep (the heuristic warm-started from ``initial``)."""
     kw: dict = {"objective": objective, "seed": s.seed}
     if offers(s.solver, lambda c: c.iteration_limit):
@@ -246,8 +272,17 @@ def _solve(instance: Instance, scheme: str, objective: Objective, s: ParetoSetti
     return solve(instance, scheme, s.solver, **kw)
 
 
-def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r: Result,
-           params: ChannelParams, draw, key: str = "", cua_plan: Plan | None = None) -> FrontPoint | None:
+def _point(
+    label: str,
+    lam: float | None,
+    solved_on: Instance,
+    base: Instance,
+    r: Result,
+    params: ChannelParams,
+    draw,
+    key: str = "",
+    cua_plan: Plan | None = None,
+) -> FrontPoint | None:
     """The evaluated point of a result (``None`` without a plan); the plan must validate on the
     instance it was solved on and, as MP-CUA, on the base instance."""
     if r.plan is None:
@@ -260,8 +295,21 @@ def _point(label: str, lam: float | None, solved_on: Instance, base: Instance, r
     conflicts = "none" if r.scheme == "cua" else _conflict_name(solved_on)
     n_coll = len(collisions(base, r.plan))
     hit = None if cua_plan is None else bool(collisions(solved_on, cua_plan))
-    return FrontPoint(label, r.scheme, conflicts, lam, r.plan.travel_time(base), ev.overall_mbps, n_coll,
-                      interference_cost(base, r.plan), r.plan, r, solved_on, key or label, hit)
+    return FrontPoint(
+        label,
+        r.scheme,
+        conflicts,
+        lam,
+        r.plan.travel_time(base),
+        ev.overall_mbps,
+        n_coll,
+        interference_cost(base, r.plan),
+        r.plan,
+        r,
+        solved_on,
+        key or label,
+        hit,
+    )
 
 
 #: Route reversals are tried only up to this many multi-node routes (2^K variants).
@@ -286,11 +334,29 @@ def _best_reversal(p: FrontPoint, base: Instance, params: ChannelParams, draw) -
         return None
     rate, alt = best
     spec = p.result.objective_spec
-    res = p.result.with_(plan=alt, objective=spec.value(p.instance, alt), bound=None, gap=None,
-                         status=Status.FEASIBLE, message=f"the best-rate route reversal of {p.label}'s plan")
-    return FrontPoint(f"{p.label} (best reversal)", p.scheme, p.conflicts, p.lam, alt.travel_time(base), rate,
-                      len(collisions(base, alt)), interference_cost(base, alt), alt, res, p.instance,
-                      f"{p.key} (best reversal)", p.cua_collides)
+    res = p.result.with_(
+        plan=alt,
+        objective=spec.value(p.instance, alt),
+        bound=None,
+        gap=None,
+        status=Status.FEASIBLE,
+        message=f"the best-rate route reversal of {p.label}'s plan",
+    )
+    return FrontPoint(
+        f"{p.label} (best reversal)",
+        p.scheme,
+        p.conflicts,
+        p.lam,
+        alt.travel_time(base),
+        rate,
+        len(collisions(base, alt)),
+        interference_cost(base, alt),
+        alt,
+        res,
+        p.instance,
+        f"{p.key} (best reversal)",
+        p.cua_collides,
+    )
 
 
 def _wider(instance: Instance, model: str, threshold_db: float | None) -> Instance:
@@ -300,8 +366,9 @@ def _wider(instance: Instance, model: str, threshold_db: float | None) -> Instan
         assert instance.network is not None
         bs, _ = instance.network.serve(instance.xy)
         i, j = np.nonzero(np.triu(bs[:, None] != bs[None, :], k=1))
-        return instance.replace(conflicts=np.stack([i + 1, j + 1], axis=1).reshape(-1, 2), conflict_spec={},
-                                name=instance.name)
+        return instance.replace(
+            conflicts=np.stack([i + 1, j + 1], axis=1).reshape(-1, 2), conflict_spec={}, name=instance.name
+        )
     return with_conflict_model(instance, model, **({} if threshold_db is None else {"threshold_db": threshold_db}))
 
 
@@ -342,7 +409,7 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
     lam0 = cua.travel_time_s / cua.interference_mbit if cua.interference_mbit > 0 else 0.0
     lambdas = s.lambdas if s.lambdas is not None else tuple(min(r * lam0, RATE_WEIGHT_MAX) for r in s.rel_lambdas)
     prev = cua.plan
-    keys = ({lam: f"λ0×{rel:g}" for rel, lam in zip(s.rel_lambdas, lambdas)} if s.lambdas is None else {})
+    keys = {lam: f"λ0×{rel:g}" for rel, lam in zip(s.rel_lambdas, lambdas)} if s.lambdas is None else {}
     for lam in sorted(set(lambdas)):
         if lam <= 0:
             continue
@@ -353,8 +420,18 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
             prev = p.plan
     for model, thr in s.conflict_sweep:
         wide = _wider(instance, model, thr)
-        add(_point(f"MP-CA {_conflict_name(wide)}", None, wide, instance,
-                   _solve(wide, "ca", Objective(), s, cua.plan), params, draw, cua_plan=cua.plan))
+        add(
+            _point(
+                f"MP-CA {_conflict_name(wide)}",
+                None,
+                wide,
+                instance,
+                _solve(wide, "ca", Objective(), s, cua.plan),
+                params,
+                draw,
+                cua_plan=cua.plan,
+            )
+        )
     points += [q for q in (_best_reversal(p, instance, params, draw) for p in list(points)) if q is not None]
     expected = None
     if s.realisations:
@@ -362,12 +439,27 @@ def pareto(instance: Instance, settings: ParetoSettings | None = None) -> Front:
         expected = expected_rates(instance, [p.plan for p in points], params, seed, s.realisations, s.radio_map)
     rates = [p.rate_mbps for p in points] if expected is None else [e[0] for e in expected]
     mask = non_dominated(np.array([p.travel_time_s for p in points]), np.array(rates))
-    return Front(points, mask, lam0, time.perf_counter() - t0, params, s.channel_seed, s.radio_map, expected,
-                 s.realisations if expected is not None else 0)
+    return Front(
+        points,
+        mask,
+        lam0,
+        time.perf_counter() - t0,
+        params,
+        s.channel_seed,
+        s.radio_map,
+        expected,
+        s.realisations if expected is not None else 0,
+    )
 
 
-def expected_rates(instance: Instance, plans: list[Plan], params: ChannelParams, seed: int, realisations: int,
-                   radio_map: RadioMap | None = None) -> list[tuple[float, float, float]]:
+def expected_rates(
+    instance: Instance,
+    plans: list[Plan],
+    params: ChannelParams,
+    seed: int,
+    realisations: int,
+    radio_map: RadioMap | None = None,
+) -> list[tuple[float, float, float]]:
     """Each plan's expected overall rate under ``all`` interference over ``realisations``
     independent channel realisations of ``seed`` (:func:`~beamroute.evaluate.realisation_seeds`),
     every plan on the same ones, with its 95 % interval: ``(mean, low, high)`` Mbit/s."""
@@ -384,19 +476,39 @@ def _slug(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9.]+", "_", label.replace("λ=", "lambda_")).strip("_")
 
 
-def _row(p: FrontPoint, cua: FrontPoint, plan_file: str, e: tuple[float, float, float] | None,
-         e_cua: tuple[float, float, float] | None) -> dict[str, object]:
-    expected: dict[str, object] = {"expected_rate_mbps": "", "ci95_low_mbps": "", "ci95_high_mbps": "",
-                                   "expected_gain_pct": ""}
+def _row(
+    p: FrontPoint,
+    cua: FrontPoint,
+    plan_file: str,
+    e: tuple[float, float, float] | None,
+    e_cua: tuple[float, float, float] | None,
+) -> dict[str, object]:
+    expected: dict[str, object] = {
+        "expected_rate_mbps": "",
+        "ci95_low_mbps": "",
+        "ci95_high_mbps": "",
+        "expected_gain_pct": "",
+    }
     if e is not None and e_cua is not None:
-        expected = {"expected_rate_mbps": f"{e[0]:.6f}", "ci95_low_mbps": f"{e[1]:.6f}",
-                    "ci95_high_mbps": f"{e[2]:.6f}", "expected_gain_pct": f"{100 * (e[0] / e_cua[0] - 1):.4f}"}
+        expected = {
+            "expected_rate_mbps": f"{e[0]:.6f}",
+            "ci95_low_mbps": f"{e[1]:.6f}",
+            "ci95_high_mbps": f"{e[2]:.6f}",
+            "expected_gain_pct": f"{100 * (e[0] / e_cua[0] - 1):.4f}",
+        }
     return {
-        "label": p.label, "travel_time_s": f"{p.travel_time_s:.6f}", "rate_mbps": f"{p.rate_mbps:.6f}",
-        "lambda": "" if p.lam is None else f"{p.lam:.6g}", "plan": plan_file, "scheme": p.scheme,
-        "conflicts": p.conflicts, "collisions": p.collisions, "interference_mbit": f"{p.interference_mbit:.3f}",
+        "label": p.label,
+        "travel_time_s": f"{p.travel_time_s:.6f}",
+        "rate_mbps": f"{p.rate_mbps:.6f}",
+        "lambda": "" if p.lam is None else f"{p.lam:.6g}",
+        "plan": plan_file,
+        "scheme": p.scheme,
+        "conflicts": p.conflicts,
+        "collisions": p.collisions,
+        "interference_mbit": f"{p.interference_mbit:.3f}",
         "extra_travel_pct": f"{100 * (p.travel_time_s / cua.travel_time_s - 1):.4f}",
-        "rate_gain_pct": f"{100 * (p.rate_mbps / cua.rate_mbps - 1):.4f}", **expected,
+        "rate_gain_pct": f"{100 * (p.rate_mbps / cua.rate_mbps - 1):.4f}",
+        **expected,
     }
 
 
@@ -421,20 +533,33 @@ def write_front(front: Front, out: str | Path) -> list[Path]:
     for k, p in enumerate(front.points):
         name = f"plans/{k:02d}_{_slug(p.label)}.json"
         files[id(p)] = name
-        ev = evaluate(p.instance, p.plan, channel=front.channel, seed=front.channel_seed,
-                      objective=p.result.objective_spec, radio_map=front.radio_map)
+        ev = evaluate(
+            p.instance,
+            p.plan,
+            channel=front.channel,
+            seed=front.channel_seed,
+            objective=p.result.objective_spec,
+            radio_map=front.radio_map,
+        )
         written.append(write_solution(out / name, p.instance, p.result, ev))
     e_cua = front.interval(cua)
     rows = [_row(p, cua, files[id(p)], front.interval(p), e_cua) for p in front.on_front()]
     written.append(atomic_write_text(out / "front.csv", _csv_text(rows, FRONT_COLUMNS)))
-    all_rows = [{**_row(p, cua, files[id(p)], front.interval(p), e_cua), "dominated": int(not f)}
-                for p, f in zip(front.points, front.front)]
+    all_rows = [
+        {**_row(p, cua, files[id(p)], front.interval(p), e_cua), "dominated": int(not f)}
+        for p, f in zip(front.points, front.front)
+    ]
     written.append(atomic_write_text(out / "points.csv", _csv_text(all_rows, (*FRONT_COLUMNS, "dominated"))))
     scored = front.expected is not None
     how = f"expected over {front.realisations} realisations, 95 % intervals" if scored else "one channel draw"
-    ax = plot_front([p.travel_time_s for p in front.points], front.rates(), [p.label for p in front.points],
-                    front.front.tolist(), title=f"travel vs rate ({front.channel.interference} interference; {how})",
-                    interval=None if front.expected is None else [(e[1], e[2]) for e in front.expected])
+    ax = plot_front(
+        [p.travel_time_s for p in front.points],
+        front.rates(),
+        [p.label for p in front.points],
+        front.front.tolist(),
+        title=f"travel vs rate ({front.channel.interference} interference; {how})",
+        interval=None if front.expected is None else [(e[1], e[2]) for e in front.expected],
+    )
     fig = ax.get_figure(root=True)
     assert fig is not None
     written.append(save_figure(fig, out / "front.png"))

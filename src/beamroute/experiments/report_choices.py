@@ -54,11 +54,13 @@ def choice_gains(data: ReportData, scenario: str, n: int, runs: int) -> list[dic
     cases = []
     for run, cua, ca in _pairs_of(data.rows, scenario, n, runs):
         inst = build_instance(task_of(cfg, scenario, n, run))
-        cases.append((inst, run, Plan.from_routes(inst, _routes(cua["routes"])),
-                      Plan.from_routes(inst, _routes(ca["routes"]))))
+        cases.append(
+            (inst, run, Plan.from_routes(inst, _routes(cua["routes"])), Plan.from_routes(inst, _routes(ca["routes"])))
+        )
     for _, changes in OPEN_CHOICES:
-        params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db,
-                               model=cfg.channel_model).with_(**changes)
+        params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db, model=cfg.channel_model).with_(
+            **changes
+        )
         res: dict[str, list[float]] = {"cua_all": [], "gain_all": [], "gain_paired": []}
         for inst, run, p_cua, p_ca in cases:
             draw = channel_for(inst, params, np.random.default_rng(channel_seed(cfg.master_seed, scenario, n, run)))
@@ -76,17 +78,21 @@ def choice_gains(data: ReportData, scenario: str, n: int, runs: int) -> list[dic
 def open_choices_section(data: ReportData, runs: int = 20) -> list[str]:
     """### The choices the paper leaves open: each one's effect on the rates and the gain."""
     runs = min(runs, data.config.runs)
-    L = ["### Choices the paper leaves open (same plans, same channel seeds)\n",
-         f"Each row changes one of our choices and re-evaluates the MP-CUA and MP-CA plans of the first {runs} "
-         "runs of every cell (the plans of `results.csv`, the run's channel seed). The paper's gain is the "
-         "`paired_only` column; `all` is the physical model.\n",
-         "| scenario | n | choice | mean MP-CUA rate (all) | mean gain, paired_only | mean gain, all |",
-         "|---|---:|---|---:|---:|---:|"]
+    L = [
+        "### Choices the paper leaves open (same plans, same channel seeds)\n",
+        f"Each row changes one of our choices and re-evaluates the MP-CUA and MP-CA plans of the first {runs} "
+        "runs of every cell (the plans of `results.csv`, the run's channel seed). The paper's gain is the "
+        "`paired_only` column; `all` is the physical model.\n",
+        "| scenario | n | choice | mean MP-CUA rate (all) | mean gain, paired_only | mean gain, all |",
+        "|---|---:|---|---:|---:|---:|",
+    ]
     for s in data.scenarios:
         for n in sorted(data.summary[s]):
             for (what, _), g in zip(OPEN_CHOICES, choice_gains(data, s, n, runs)):
-                L.append(f"| {s} | {n} | {what} | {g['cua_all']:.1f} Mbps | {g['gain_paired']:.2f} % | "
-                         f"{g['gain_all']:.2f} % |")
+                L.append(
+                    f"| {s} | {n} | {what} | {g['cua_all']:.1f} Mbps | {g['gain_paired']:.2f} % | "
+                    f"{g['gain_all']:.2f} % |"
+                )
     L.append("")
     return L
 
@@ -103,13 +109,15 @@ def engine_tie_section(data: ReportData) -> list[str]:
     """### The engine's own tie choice beside the seeded rule: how often each CUA plan collides
     and the gain MP-CA has over it."""
     cfg = data.config
-    L = ["### The engine's own tie choice beside the seeded rule\n",
-         f"Among the equally short MP-CUA plans (route reversals) the study evaluates the one the seeded rule "
-         f"picks; the engine (`{cfg.solver}`) returned one of its own (`solver_variant_mask`). The paper's "
-         "numbers come from its MILP's own choice. Same instances, same channel seeds:\n",
-         "| scenario | n | MP-CUA plans with a collision: seeded rule | engine's own choice | mean gain over "
-         "the seeded CUA plan (paired_only / all) | over the engine's own (paired_only / all) |",
-         "|---|---:|---:|---:|---|---|"]
+    L = [
+        "### The engine's own tie choice beside the seeded rule\n",
+        f"Among the equally short MP-CUA plans (route reversals) the study evaluates the one the seeded rule "
+        f"picks; the engine (`{cfg.solver}`) returned one of its own (`solver_variant_mask`). The paper's "
+        "numbers come from its MILP's own choice. Same instances, same channel seeds:\n",
+        "| scenario | n | MP-CUA plans with a collision: seeded rule | engine's own choice | mean gain over "
+        "the seeded CUA plan (paired_only / all) | over the engine's own (paired_only / all) |",
+        "|---|---:|---:|---:|---|---|",
+    ]
     params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db, model=cfg.channel_model)
     for s in data.scenarios:
         for n in sorted(data.summary[s]):
@@ -135,9 +143,11 @@ def engine_tie_section(data: ReportData) -> list[str]:
                         acc[mode].append(100 * (a / u - 1))
             if not total:
                 continue
-            L.append(f"| {s} | {n} | {seeded}/{total} | {own}/{total} | "
-                     f"{np.mean(g_seed['paired_only']):.2f} % / {np.mean(g_seed['all']):.2f} % | "
-                     f"{np.mean(g_own['paired_only']):.2f} % / {np.mean(g_own['all']):.2f} % |")
+            L.append(
+                f"| {s} | {n} | {seeded}/{total} | {own}/{total} | "
+                f"{np.mean(g_seed['paired_only']):.2f} % / {np.mean(g_seed['all']):.2f} % | "
+                f"{np.mean(g_own['paired_only']):.2f} % / {np.mean(g_own['all']):.2f} % |"
+            )
     L.append("")
     return L
 
@@ -158,13 +168,17 @@ def whisker_reading(data: ReportData, s: str) -> str:
             a = [float(r[col]) for _, _, r in pairs if r.get(col) is not None]
             if u and a:
                 ours.append((col, n, 100 * (max(a) / max(u) - 1), max(a) - max(u)))
-    text = (f"whisker-to-whisker reading: {p['min_increase_mbps']} / {p['gain_min'] / 100:.4f} = {base:.1f} Mbps, "
-            f"the top of the paper's MP-CUA range — so its 7.34 % compares the top whiskers (largest MP-CA rate over "
-            f"largest MP-CUA rate at one n), not a per-run minimum")
+    text = (
+        f"whisker-to-whisker reading: {p['min_increase_mbps']} / {p['gain_min'] / 100:.4f} = {base:.1f} Mbps, "
+        f"the top of the paper's MP-CUA range — so its 7.34 % compares the top whiskers (largest MP-CA rate over "
+        f"largest MP-CUA rate at one n), not a per-run minimum"
+    )
     for col, label in (("rate_paired_mbps", "paired_only"), ("rate_all_mbps", "all")):
         vals = [o for o in ours if o[0] == col]
         if vals:
             low = min(vals, key=lambda o: o[2])
-            text += (f"; ours read so ({label}): smallest over n {low[2]:.2f} % ({low[3]:+.1f} Mbps, n = {low[1]}), "
-                     f"largest {max(o[2] for o in vals):.2f} %")
+            text += (
+                f"; ours read so ({label}): smallest over n {low[2]:.2f} % ({low[3]:+.1f} Mbps, n = {low[1]}), "
+                f"largest {max(o[2] for o in vals):.2f} %"
+            )
     return text

@@ -52,15 +52,24 @@ def _gain_finding(data: ReportData, s: str, geo: Geometry) -> str:
         f"MP-CUA plans ({100 * coll / max(1, ok):.0f} %) "
         f"have any collision, so most runs cannot gain; over runs with a collision the mean gain is "
         f"{_f(float(np.mean(wc)) if wc else None, 2, ' %')}. "
-        + ("The paper's smallest gain, 7.34 % (+50.4 Mbps), is not a per-run minimum: 50.4 / 0.0734 = 686.6 "
-           "Mbps, the top of its MP-CUA range, so it compares the top whiskers of its box plots. " if s == "A"
-           else "")
+        + (
+            "The paper's smallest gain, 7.34 % (+50.4 Mbps), is not a per-run minimum: 50.4 / 0.0734 = 686.6 "
+            "Mbps, the top of its MP-CUA range, so it compares the top whiskers of its box plots. "
+            if s == "A"
+            else ""
+        )
         + f"With the SPEC defaults (service {data.config.service_s:g} s, no waiting, 5 m/s) a service interval is "
         f"short against a route"
-        + (f"; and {100 * geo[s]['same_robot']:.0f} % of the conflict pairs are served by one robot in our "
-           f"MP-CUA plans, which cannot collide with itself (the two nodes of a pair sit in mirror-image beams "
-           f"on both sides of a shared edge, {geo[s]['pair_m']:.1f} m apart on average, a region one route "
-           f"tends to cover)" if s in geo else "") + ".")
+        + (
+            f"; and {100 * geo[s]['same_robot']:.0f} % of the conflict pairs are served by one robot in our "
+            f"MP-CUA plans, which cannot collide with itself (the two nodes of a pair sit in mirror-image beams "
+            f"on both sides of a shared edge, {geo[s]['pair_m']:.1f} m apart on average, a region one route "
+            f"tends to cover)"
+            if s in geo
+            else ""
+        )
+        + "."
+    )
 
 
 def _service_finding(data: ReportData) -> list[str]:
@@ -77,8 +86,11 @@ def _service_finding(data: ReportData) -> list[str]:
         parts.append(f"{w:g} s: {100 * coll / max(1, ok):.0f} % of CUA plans collide, mean gain {gg:.2f} %")
     if not parts:
         return []
-    return ["- **Service time** (scenario A, same instances, fewer runs): " + "; ".join(parts) +
-            ". Longer service makes collisions, and so the gain of MP-CA, more frequent."]
+    return [
+        "- **Service time** (scenario A, same instances, fewer runs): "
+        + "; ".join(parts)
+        + ". Longer service makes collisions, and so the gain of MP-CA, more frequent."
+    ]
 
 
 def _conflict_model_finding(data: ReportData) -> list[str]:
@@ -90,22 +102,29 @@ def _conflict_model_finding(data: ReportData) -> list[str]:
         return []
     gg = mean_of_means(a.values(), "gain")
     coll, ok = collided(a.values())
-    return [f"- **Conflict model** `{data.sensitivity_config.conflicts}` (scenario A): {100 * coll / max(1, ok):.0f} % "
-            f"of CUA plans collide, mean gain {gg:.2f} % — a wider conflict graph catches more of the "
-            f"interference that the `all` evaluation charges."]
+    return [
+        f"- **Conflict model** `{data.sensitivity_config.conflicts}` (scenario A): {100 * coll / max(1, ok):.0f} % "
+        f"of CUA plans collide, mean gain {gg:.2f} % — a wider conflict graph catches more of the "
+        f"interference that the `all` evaluation charges."
+    ]
 
 
 def _tie_break_finding(data: ReportData, s: str) -> list[str]:
     """How far the gain moves over the equally short MP-CUA plans."""
-    spread = [(d["var_gain_min"]["mean"], d["var_gain_max"]["mean"]) for d in data.summary[s].values()
-              if d["var_gain_min"]["mean"] is not None]
+    spread = [
+        (d["var_gain_min"]["mean"], d["var_gain_max"]["mean"])
+        for d in data.summary[s].values()
+        if d["var_gain_min"]["mean"] is not None
+    ]
     if not spread:
         return []
-    return [f"- **Tie-break, scenario {s}.** Over the equally short MP-CUA plans (route reversals) the mean "
-            f"gain ranges from {np.mean([a for a, _ in spread]):.2f} % (the CUA variant with the "
-            f"highest rate) to {np.mean([b for _, b in spread]):.2f} % (the lowest), averaged over n: of the same "
-            f"order as the gain itself, so which optimal CUA plan a solver returns matters as much as collision "
-            f"awareness does at these settings."]
+    return [
+        f"- **Tie-break, scenario {s}.** Over the equally short MP-CUA plans (route reversals) the mean "
+        f"gain ranges from {np.mean([a for a, _ in spread]):.2f} % (the CUA variant with the "
+        f"highest rate) to {np.mean([b for _, b in spread]):.2f} % (the lowest), averaged over n: of the same "
+        f"order as the gain itself, so which optimal CUA plan a solver returns matters as much as collision "
+        f"awareness does at these settings."
+    ]
 
 
 def _travel_a_finding(data: ReportData) -> list[str]:
@@ -119,13 +138,19 @@ def _travel_a_finding(data: ReportData) -> list[str]:
         return []
     diff = [sub[n]["travel_cua"]["mean"] - p[n] for n in common]
     growth = sub[common[-1]]["travel_cua"]["mean"] - sub[common[0]]["travel_cua"]["mean"]
-    return [f"- **Travel time, scenario A.** Ours − paper: "
-            f"{', '.join(f'{x:+.2f} s' for x in diff)} (n = {', '.join(map(str, common))}). "
-            + (f"Growth from n = {common[0]} to {common[-1]}: ours {growth:.2f} s, "
-               f"paper {p[common[-1]] - p[common[0]]:.2f} s. " if len(common) > 1 else "")
-            + "Same model, same geometry as far as the paper states it; the paper publishes neither "
-            "its instances nor its seeds, and the remaining offset is not explained by anything we can "
-            "measure here."]
+    return [
+        f"- **Travel time, scenario A.** Ours − paper: "
+        f"{', '.join(f'{x:+.2f} s' for x in diff)} (n = {', '.join(map(str, common))}). "
+        + (
+            f"Growth from n = {common[0]} to {common[-1]}: ours {growth:.2f} s, "
+            f"paper {p[common[-1]] - p[common[0]]:.2f} s. "
+            if len(common) > 1
+            else ""
+        )
+        + "Same model, same geometry as far as the paper states it; the paper publishes neither "
+        "its instances nor its seeds, and the remaining offset is not explained by anything we can "
+        "measure here."
+    ]
 
 
 def _scenario_b_findings(data: ReportData, geo: Geometry) -> list[str]:
@@ -138,17 +163,19 @@ def _scenario_b_findings(data: ReportData, geo: Geometry) -> list[str]:
     pr = [PAPER["B"]["travel_cua"][n] / PAPER["A"]["travel_cua"][n] for n in ns if n in PAPER["B"]["travel_cua"]]
     nb = np.mean([summary["B"][n]["n_conflicts"]["mean"] for n in ns])
     na = np.mean([summary["A"][n]["n_conflicts"]["mean"] for n in ns])
-    return [f"- **Travel time, scenario B.** Our B nodes lie on average {geo['B']['depot_m']:.1f} m from the "
-            f"depot against {geo['A']['depot_m']:.1f} m in A (nearest neighbour {geo['B']['nearest_m']:.1f} m "
-            f"vs {geo['A']['nearest_m']:.1f} m): uniform over three cells covers three times the area of "
-            f"the collision hexagon. Our B/A travel ratio is {ratio:.2f}; the paper's is "
-            f"{', '.join(f'{x:.2f}' for x in pr)} (n = {', '.join(map(str, ns))}), 1.00 for n = 12 and 14 "
-            f"because its Table III repeats Table II there. The paper's B appears to use a smaller or more "
-            f"central area than 'uniform over all cells' (SPEC §3); its Table III is not reproducible "
-            f"from the text.",
-            f"- **Gain, scenario B vs A.** Ours has {nb:.1f} conflict pairs per B instance against {na:.1f} "
-            f"in A (most B nodes lie outside the collision area), so B gains less; the paper's B gains "
-            f"equal its A gains at n = 12 and 14 to the digit (copied, like its Table III)."]
+    return [
+        f"- **Travel time, scenario B.** Our B nodes lie on average {geo['B']['depot_m']:.1f} m from the "
+        f"depot against {geo['A']['depot_m']:.1f} m in A (nearest neighbour {geo['B']['nearest_m']:.1f} m "
+        f"vs {geo['A']['nearest_m']:.1f} m): uniform over three cells covers three times the area of "
+        f"the collision hexagon. Our B/A travel ratio is {ratio:.2f}; the paper's is "
+        f"{', '.join(f'{x:.2f}' for x in pr)} (n = {', '.join(map(str, ns))}), 1.00 for n = 12 and 14 "
+        f"because its Table III repeats Table II there. The paper's B appears to use a smaller or more "
+        f"central area than 'uniform over all cells' (SPEC §3); its Table III is not reproducible "
+        f"from the text.",
+        f"- **Gain, scenario B vs A.** Ours has {nb:.1f} conflict pairs per B instance against {na:.1f} "
+        f"in A (most B nodes lie outside the collision area), so B gains less; the paper's B gains "
+        f"equal its A gains at n = 12 and 14 to the digit (copied, like its Table III).",
+    ]
 
 
 def _rate_level_finding(data: ReportData, s: str) -> list[str]:
@@ -159,9 +186,11 @@ def _rate_level_finding(data: ReportData, s: str) -> list[str]:
     nf_hi = nf_to_match(data.summary, s, data.config.noise_figure_db, pr[1])
     nf_lo = nf_to_match(data.summary, s, data.config.noise_figure_db, pr[0])
     cu = mean_of_means(data.summary[s].values(), "rate_cua")
-    return [f"- **Rate level, scenario {s}.** Our mean MP-CUA rate is {cu:.0f} Mbps at a "
-            f"{data.config.noise_figure_db:g} dB noise figure, above the paper's {pr[0]:.0f}–{pr[1]:.0f} Mbps. "
-            "The same plans and draws land in the paper's range at a noise figure of "
-            f"{_f(nf_hi, 1, ' dB')} (upper end) to {_f(nf_lo, 1, ' dB')} (lower end), a usual "
-            "receiver noise figure, which the paper does not state; the Nakagami m is also unstated "
-            "(ours 3/2). The gain in percent hardly moves with the noise figure (table below)."]
+    return [
+        f"- **Rate level, scenario {s}.** Our mean MP-CUA rate is {cu:.0f} Mbps at a "
+        f"{data.config.noise_figure_db:g} dB noise figure, above the paper's {pr[0]:.0f}–{pr[1]:.0f} Mbps. "
+        "The same plans and draws land in the paper's range at a noise figure of "
+        f"{_f(nf_hi, 1, ' dB')} (upper end) to {_f(nf_lo, 1, ' dB')} (lower end), a usual "
+        "receiver noise figure, which the paper does not state; the Nakagami m is also unstated "
+        "(ours 3/2). The gain in percent hardly moves with the noise figure (table below)."
+    ]

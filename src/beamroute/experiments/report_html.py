@@ -40,12 +40,27 @@ def _rate_figure(rows: Sequence[Row], scenario: str, column: str) -> Any:
     done = _done(rows, scenario)
     for scheme, label, color in _SCHEMES:
         pts = [(int(r["n"]), float(r[column])) for r in done if r["scheme"] == scheme and r.get(column) is not None]
-        fig.add_trace(go.Box(x=[p[0] for p in pts], y=[p[1] for p in pts], name=label, marker_color=color,
-                             boxpoints="all", jitter=0.3, pointpos=0, hovertemplate="n = %{x}: %{y:.1f} Mbit/s"))
+        fig.add_trace(
+            go.Box(
+                x=[p[0] for p in pts],
+                y=[p[1] for p in pts],
+                name=label,
+                marker_color=color,
+                boxpoints="all",
+                jitter=0.3,
+                pointpos=0,
+                hovertemplate="n = %{x}: %{y:.1f} Mbit/s",
+            )
+        )
     mode = "all interferers" if column == "rate_all_mbps" else "paired beam only"
-    fig.update_layout(boxmode="group", template="plotly_white", height=420,
-                      title=f"overall rate, scenario {scenario} ({mode})", xaxis_title="visit nodes n",
-                      yaxis_title="overall rate (Mbit/s)")
+    fig.update_layout(
+        boxmode="group",
+        template="plotly_white",
+        height=420,
+        title=f"overall rate, scenario {scenario} ({mode})",
+        xaxis_title="visit nodes n",
+        yaxis_title="overall rate (Mbit/s)",
+    )
     return fig
 
 
@@ -63,10 +78,27 @@ def _gain_figure(rows: Sequence[Row], scenario: str) -> Any:
         xs.append(n)
         ys.append(100.0 * (float(r["rate_all_mbps"]) / float(other["rate_all_mbps"]) - 1.0))
         text.append(f"run {run}")
-    fig = go.Figure(go.Box(x=xs, y=ys, text=text, boxpoints="all", jitter=0.3, pointpos=0, name="gain",
-                           marker_color="#2ca02c", hovertemplate="n = %{x}, %{text}: %{y:.2f} %"))
-    fig.update_layout(template="plotly_white", height=420, title=f"per-run gain of MP-CA over MP-CUA, scenario "
-                      f"{scenario}", xaxis_title="visit nodes n", yaxis_title="rate gain (%)", showlegend=False)
+    fig = go.Figure(
+        go.Box(
+            x=xs,
+            y=ys,
+            text=text,
+            boxpoints="all",
+            jitter=0.3,
+            pointpos=0,
+            name="gain",
+            marker_color="#2ca02c",
+            hovertemplate="n = %{x}, %{text}: %{y:.2f} %",
+        )
+    )
+    fig.update_layout(
+        template="plotly_white",
+        height=420,
+        title=f"per-run gain of MP-CA over MP-CUA, scenario {scenario}",
+        xaxis_title="visit nodes n",
+        yaxis_title="rate gain (%)",
+        showlegend=False,
+    )
     return fig
 
 
@@ -78,8 +110,11 @@ def _fig2(rows: Sequence[Row], config: SweepConfig) -> Any:
     if pick is None:
         return None
     inst, plans = _rebuild(config, rows, scenario, *pick)
-    views = [PlanView(label, plans[s], f"{label}: {plans[s].travel_time(inst):.3f} s travel")
-             for s, label in (("cua", "MP-CUA"), ("ca", "MP-CA")) if s in plans]
+    views = [
+        PlanView(label, plans[s], f"{label}: {plans[s].travel_time(inst):.3f} s travel")
+        for s, label in (("cua", "MP-CUA"), ("ca", "MP-CA"))
+        if s in plans
+    ]
     return plan_figure(inst, views) if views else None
 
 
@@ -95,8 +130,15 @@ def _builders(rows: Sequence[Row], config: SweepConfig) -> dict[str, Callable[[]
 
 
 #: the figures of report.md that report.html shows interactively (stems of their PNGs)
-INTERACTIVE_FIGURES = ("fig2_routes", "fig4_rates_A", "fig4_rates_A_paired", "gain_A", "fig5_rates_B",
-                       "fig5_rates_B_paired", "gain_B")
+INTERACTIVE_FIGURES = (
+    "fig2_routes",
+    "fig4_rates_A",
+    "fig4_rates_A_paired",
+    "gain_A",
+    "fig5_rates_B",
+    "fig5_rates_B_paired",
+    "gain_B",
+)
 
 
 def build_report_html(report_md: str, rows: Sequence[Row], config: SweepConfig) -> str:

@@ -67,8 +67,11 @@ def geometry(config: SweepConfig, rows: Sequence[Row]) -> dict[str, dict[str, fl
     """Per scenario, over the instances of the table (rebuilt from their seeds): mean distance of
     a visit node to the depot, mean distance to its nearest other node, mean conflict pairs."""
     out: dict[str, dict[str, float]] = {}
-    routes = {(r["scenario"], int(r["n"]), int(r["run"])): r["routes"] for r in rows
-              if r["scheme"] == "cua" and r.get("routes")}
+    routes = {
+        (r["scenario"], int(r["n"]), int(r["run"])): r["routes"]
+        for r in rows
+        if r["scheme"] == "cua" and r.get("routes")
+    }
     for s in sorted({c[0] for c in routes}):
         dep, nn, pair_d = [], [], []
         same, pairs = 0, 0
@@ -86,30 +89,42 @@ def geometry(config: SweepConfig, rows: Sequence[Row]) -> dict[str, dict[str, fl
                 pairs += 1
                 same += robot[int(i)] == robot[int(j)]
                 pair_d.append(float(d[i - 1, j - 1]))
-        out[s] = {"depot_m": float(np.mean(dep)), "nearest_m": float(np.mean(nn)),
-                  "same_robot": same / pairs if pairs else float("nan"),
-                  "pair_m": float(np.mean(pair_d)) if pair_d else float("nan")}
+        out[s] = {
+            "depot_m": float(np.mean(dep)),
+            "nearest_m": float(np.mean(nn)),
+            "same_robot": same / pairs if pairs else float("nan"),
+            "pair_m": float(np.mean(pair_d)) if pair_d else float("nan"),
+        }
     return out
 
 
-def _by_run(rows: Sequence[Row], scenario: str, n: int | None = None, *,
-            zero_rate: bool = False) -> dict[tuple[int, int], dict[str, Row]]:
+def _by_run(
+    rows: Sequence[Row], scenario: str, n: int | None = None, *, zero_rate: bool = False
+) -> dict[tuple[int, int], dict[str, Row]]:
     """(n, run) → scheme → row, over the done rows of ``scenario`` (and ``n``) that have a rate
     (``zero_rate``: a rate of 0 counts as one)."""
     by: dict[tuple[int, int], dict[str, Row]] = {}
     for r in rows:
         rate = r.get("rate_all_mbps")
-        if (r["scenario"] == scenario and (n is None or int(r["n"]) == n) and r.get("state") == "done"
-                and (rate is not None if zero_rate else bool(rate))):
+        if (
+            r["scenario"] == scenario
+            and (n is None or int(r["n"]) == n)
+            and r.get("state") == "done"
+            and (rate is not None if zero_rate else bool(rate))
+        ):
             by.setdefault((int(r["n"]), int(r["run"])), {})[r["scheme"]] = r
     return by
 
 
-def _both(rows: Sequence[Row], scenario: str, n: int | None = None, *,
-          zero_rate: bool = False) -> list[tuple[Row, Row]]:
+def _both(
+    rows: Sequence[Row], scenario: str, n: int | None = None, *, zero_rate: bool = False
+) -> list[tuple[Row, Row]]:
     """(MP-CUA row, MP-CA row) of every run of :func:`_by_run` that has both."""
-    return [(d["cua"], d["ca"]) for d in _by_run(rows, scenario, n, zero_rate=zero_rate).values()
-            if "cua" in d and "ca" in d]
+    return [
+        (d["cua"], d["ca"])
+        for d in _by_run(rows, scenario, n, zero_rate=zero_rate).values()
+        if "cua" in d and "ca" in d
+    ]
 
 
 def pooled(rows: Sequence[Row], scenario: str, key: str) -> list[float]:
@@ -153,8 +168,11 @@ def negative(rows: Sequence[Row], scenario: str) -> tuple[int, int]:
 
 def travel_sd(rows: Sequence[Row], s: str, n: int) -> float | None:
     """Per-run standard deviation of the MP-CUA travel time of (``s``, ``n``)."""
-    v = [r["objective_s"] for r in rows if r["scenario"] == s and int(r["n"]) == n and r["scheme"] == "cua"
-         and r.get("objective_s") is not None]
+    v = [
+        r["objective_s"]
+        for r in rows
+        if r["scenario"] == s and int(r["n"]) == n and r["scheme"] == "cua" and r.get("objective_s") is not None
+    ]
     return float(np.std(v, ddof=1)) if len(v) > 1 else None
 
 
@@ -183,8 +201,9 @@ def nf_to_match(summary: Summary, scenario: str, base_nf: float, target: float) 
     for nf in list(nfs):
         if nf == base_nf:
             continue
-        vals = [d["nf"][nf]["rate_cua"]["mean"] for d in sub.values()
-                if nf in d["nf"] and d["nf"][nf]["rate_cua"]["mean"]]
+        vals = [
+            d["nf"][nf]["rate_cua"]["mean"] for d in sub.values() if nf in d["nf"] and d["nf"][nf]["rate_cua"]["mean"]
+        ]
         nfs[nf] = np.mean(vals) if vals else np.nan
     xs = sorted(nfs)
     ys = [float(nfs[x]) for x in xs]

@@ -65,11 +65,9 @@ Record = dict[str, Any]
 class Executor(Protocol):
     """Runs ``fn(task)`` for every task; yields ``(task, result or exception)`` as they finish."""
 
-    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
-        ...
+    def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]: ...
 
-    def close(self) -> None:
-        ...
+    def close(self) -> None: ...
 
 
 class SerialExecutor:
@@ -100,8 +98,7 @@ class LocalExecutor:
     task is resubmitted to a fresh pool — a hang costs one task, never the sweep.
     """
 
-    def __init__(self, workers: int | None = None, max_attempts: int = 2,
-                 task_timeout: float | None = None) -> None:
+    def __init__(self, workers: int | None = None, max_attempts: int = 2, task_timeout: float | None = None) -> None:
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self.max_attempts = max_attempts
         self.task_timeout = task_timeout
@@ -113,8 +110,9 @@ class LocalExecutor:
         self._saved_env = {k: os.environ.get(k) for k in _THREAD_VARS}
         for k in _THREAD_VARS:
             os.environ[k] = "1"
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=limit_threads)
+        return ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"), initializer=limit_threads
+        )
 
     def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
         attempts = {id(t): 0 for t in tasks}
@@ -130,8 +128,9 @@ class LocalExecutor:
             broken = False
             running_since: dict[Future[Record], float] = {}
             while pending:
-                done, pending = wait(pending, timeout=None if self.task_timeout is None else 0.5,
-                                     return_when=FIRST_COMPLETED)
+                done, pending = wait(
+                    pending, timeout=None if self.task_timeout is None else 0.5, return_when=FIRST_COMPLETED
+                )
                 if self.task_timeout is not None and not done:
                     now = time.monotonic()
                     for f in pending:
@@ -140,8 +139,12 @@ class LocalExecutor:
                     hung = [f for f in pending if now - running_since.get(f, now) > self.task_timeout]
                     if hung:
                         for f in hung:
-                            yield futures[f], TimeoutError(
-                                f"task ran longer than {self.task_timeout:g} s (hung?); its worker was killed")
+                            yield (
+                                futures[f],
+                                TimeoutError(
+                                    f"task ran longer than {self.task_timeout:g} s (hung?); its worker was killed"
+                                ),
+                            )
                         queue = [futures[f] for f in pending if f not in hung]
                         for t in queue:
                             attempts[id(t)] -= 1  # not their fault
@@ -157,8 +160,13 @@ class LocalExecutor:
             if not broken:
                 break
 
-    def _finished(self, done: set[Future[Record]], futures: dict[Future[Record], Task], attempts: dict[int, int],
-                  queue: list[Task]) -> Generator[tuple[Task, Record | BaseException], None, bool]:
+    def _finished(
+        self,
+        done: set[Future[Record]],
+        futures: dict[Future[Record], Task],
+        attempts: dict[int, int],
+        queue: list[Task],
+    ) -> Generator[tuple[Task, Record | BaseException], None, bool]:
         """Yield ``(task, record or exception)`` for the futures in ``done``; a task whose worker
         died goes back on ``queue`` (unless it has had ``max_attempts``). Returns whether the
         pool broke."""
@@ -222,8 +230,13 @@ class DaskExecutor:
         if scheduler:
             self.client = Client(scheduler)
         else:
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=processes,
-                                         dashboard_address=None, silence_logs=40)
+            self._cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=processes,
+                dashboard_address=None,
+                silence_logs=40,
+            )
             self.client = Client(self._cluster)
 
     def run(self, fn: Callable[[Task], Record], tasks: list[Task]) -> Iterator[tuple[Task, Record | BaseException]]:
@@ -247,8 +260,9 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None,
-                  task_timeout: float | None = None) -> Executor:
+def make_executor(
+    kind: str = "local", workers: int | None = None, scheduler: str | None = None, task_timeout: float | None = None
+) -> Executor:
     """An executor by name: ``local`` (process pool), ``dask`` or ``serial``.
 
     ``task_timeout`` (local pool only): seconds after which a running task counts as hung.
@@ -289,8 +303,13 @@ def load_records(config: SweepConfig, out: str | Path) -> dict[str, Record]:
 
 
 def _failed(task: Task, exc: BaseException) -> Record:
-    return {"format": task.config.result_params()["format"], "key": task.key(), "inputs": task.inputs(),
-            "state": "failed", "error": f"{type(exc).__name__}: {exc}"}
+    return {
+        "format": task.config.result_params()["format"],
+        "key": task.key(),
+        "inputs": task.inputs(),
+        "state": "failed",
+        "error": f"{type(exc).__name__}: {exc}",
+    }
 
 
 # ------------------------------------------------------------------ progress
@@ -379,8 +398,18 @@ def run_sweep(
 # ------------------------------------------------------------------ the table
 TIMING_COLUMNS = ("runtime_s", "task_wall_s")
 #: the settings recorded on every row: a task input, or its default when the key left it out
-SETTING_COLUMNS = ("service_s", "robots", "beams", "cell_side_m", "layout", "rings", "channel", "noise_figure_db",
-                   "draws", "realisations")
+SETTING_COLUMNS = (
+    "service_s",
+    "robots",
+    "beams",
+    "cell_side_m",
+    "layout",
+    "rings",
+    "channel",
+    "noise_figure_db",
+    "draws",
+    "realisations",
+)
 _SETTING_DEFAULTS: dict[str, Any] = {**NETWORK_DEFAULTS, "channel": "paper", "realisations": 0}
 
 
@@ -403,7 +432,7 @@ def _expected_columns(rec: Record, scheme: str, nf_cols: list[str]) -> dict[str,
         "expected_ceiling_mbps": head.get("ceiling", {}).get("mbps"),
     }
     for col in nf_cols:
-        key = col[len("rate_nf"):-len("db_all_mbps")]
+        key = col[len("rate_nf") : -len("db_all_mbps")]
         out[f"expected_nf{key}db_mbps"] = exp.get(key, {}).get(scheme, {}).get("mbps")
     return out
 
@@ -419,16 +448,55 @@ def _nf_columns(records: Iterable[Record]) -> list[str]:
 
 
 CSV_COLUMNS = [
-    "scenario", "n", "run", "scheme", "state", "status", "solver", "objective_s", "bound_s", "gap",
-    "runtime_s", "travel_s", "collisions", "rate_all_mbps", "rate_paired_mbps", "valid", "n_conflicts",
-    "conflicts", "master_seed", "instance_spawn_key", "channel_spawn_key", "tie_break", "variant_mask",
-    "solver_variant_mask", "variants", "same_as_cua", "var_collisions_min", "var_collisions_mean", "var_collisions_max",
-    "var_gain_all_min", "var_gain_all_mean", "var_gain_all_max", "var_gain_paired_min", "var_gain_paired_mean",
-    "var_gain_paired_max", "routes", "collision_pairs", "task_wall_s", "error", "task_key", "rate_coord_mbps",
+    "scenario",
+    "n",
+    "run",
+    "scheme",
+    "state",
+    "status",
+    "solver",
+    "objective_s",
+    "bound_s",
+    "gap",
+    "runtime_s",
+    "travel_s",
+    "collisions",
+    "rate_all_mbps",
+    "rate_paired_mbps",
+    "valid",
+    "n_conflicts",
+    "conflicts",
+    "master_seed",
+    "instance_spawn_key",
+    "channel_spawn_key",
+    "tie_break",
+    "variant_mask",
+    "solver_variant_mask",
+    "variants",
+    "same_as_cua",
+    "var_collisions_min",
+    "var_collisions_mean",
+    "var_collisions_max",
+    "var_gain_all_min",
+    "var_gain_all_mean",
+    "var_gain_all_max",
+    "var_gain_paired_min",
+    "var_gain_paired_mean",
+    "var_gain_paired_max",
+    "routes",
+    "collision_pairs",
+    "task_wall_s",
+    "error",
+    "task_key",
+    "rate_coord_mbps",
     # the study's settings (every row names the network, channel and service it was run with)
     *SETTING_COLUMNS,
     # expected rates over independent realisations (``realisations`` > 0), at the headline noise figure
-    "expected_mbps", "ci95_low_mbps", "ci95_high_mbps", "expected_coord_mbps", "expected_ceiling_mbps",
+    "expected_mbps",
+    "ci95_low_mbps",
+    "ci95_high_mbps",
+    "expected_coord_mbps",
+    "expected_ceiling_mbps",
 ]
 
 
@@ -456,7 +524,7 @@ def _stats(values: list[float]) -> tuple[Any, Any, Any]:
 def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
     """Task records → CSV rows (two per task: MP-CUA then MP-CA; one ``failed`` row per scheme)."""
     nf_cols = _nf_columns(records)
-    exp_cols = [f"expected_nf{c[len('rate_nf'):-len('db_all_mbps')]}db_mbps" for c in nf_cols]
+    exp_cols = [f"expected_nf{c[len('rate_nf') : -len('db_all_mbps')]}db_mbps" for c in nf_cols]
     rows = []
     for rec in records:
         inp = rec["inputs"]
@@ -469,13 +537,25 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
         for scheme in ("cua", "ca"):
             s = rec.get("schemes", {}).get(scheme, {})
             row = {
-                "scenario": inp["scenario"], "n": inp["n"], "run": inp["run"], "scheme": scheme,
-                "state": rec.get("state"), "status": s.get("status"), "solver": s.get("solver", inp.get("solver")),
-                "objective_s": s.get("objective_s"), "bound_s": s.get("bound_s"), "gap": s.get("gap"),
-                "runtime_s": s.get("runtime_s"), "travel_s": s.get("travel_s"), "collisions": s.get("collisions"),
-                "rate_all_mbps": s.get("rate_all_mbps"), "rate_paired_mbps": s.get("rate_paired_mbps"),
-                "valid": s.get("valid") if s else None, "n_conflicts": rec.get("n_conflicts"),
-                "conflicts": inp.get("conflicts"), "master_seed": inp.get("master_seed"),
+                "scenario": inp["scenario"],
+                "n": inp["n"],
+                "run": inp["run"],
+                "scheme": scheme,
+                "state": rec.get("state"),
+                "status": s.get("status"),
+                "solver": s.get("solver", inp.get("solver")),
+                "objective_s": s.get("objective_s"),
+                "bound_s": s.get("bound_s"),
+                "gap": s.get("gap"),
+                "runtime_s": s.get("runtime_s"),
+                "travel_s": s.get("travel_s"),
+                "collisions": s.get("collisions"),
+                "rate_all_mbps": s.get("rate_all_mbps"),
+                "rate_paired_mbps": s.get("rate_paired_mbps"),
+                "valid": s.get("valid") if s else None,
+                "n_conflicts": rec.get("n_conflicts"),
+                "conflicts": inp.get("conflicts"),
+                "master_seed": inp.get("master_seed"),
                 "instance_spawn_key": "/".join(map(str, seeds.get("instance_spawn_key", []))),
                 "channel_spawn_key": "/".join(map(str, seeds.get("channel_spawn_key", []))),
                 "tie_break": tb.get("rule"),
@@ -496,7 +576,7 @@ def records_to_rows(records: list[Record]) -> list[dict[str, str]]:
                 row.update(zip(("var_gain_paired_min", "var_gain_paired_mean", "var_gain_paired_max"), vgp))
             nf = s.get("rate_nf_all_mbps", {})
             for col in nf_cols:
-                key = col[len("rate_nf"):-len("db_all_mbps")]
+                key = col[len("rate_nf") : -len("db_all_mbps")]
                 row[col] = nf.get(key)
             row.update(_settings(inp))
             row.update(_expected_columns(rec, scheme, nf_cols))
@@ -514,10 +594,38 @@ def write_csv(path: str | Path, rows: list[dict[str, str]]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-_INT = {"n", "run", "collisions", "n_conflicts", "master_seed", "variant_mask", "solver_variant_mask", "variants",
-        "robots", "beams", "rings", "draws", "realisations"}
-_STR = {"scenario", "scheme", "state", "status", "solver", "conflicts", "instance_spawn_key", "channel_spawn_key",
-        "tie_break", "routes", "collision_pairs", "error", "task_key", "layout", "channel"}
+_INT = {
+    "n",
+    "run",
+    "collisions",
+    "n_conflicts",
+    "master_seed",
+    "variant_mask",
+    "solver_variant_mask",
+    "variants",
+    "robots",
+    "beams",
+    "rings",
+    "draws",
+    "realisations",
+}
+_STR = {
+    "scenario",
+    "scheme",
+    "state",
+    "status",
+    "solver",
+    "conflicts",
+    "instance_spawn_key",
+    "channel_spawn_key",
+    "tie_break",
+    "routes",
+    "collision_pairs",
+    "error",
+    "task_key",
+    "layout",
+    "channel",
+}
 
 
 def read_csv(path: str | Path) -> list[dict[str, Any]]:

@@ -32,22 +32,52 @@ __all__ = ["Study", "StudyError", "load_study", "study_from_dict", "SECTIONS"]
 
 #: section → {TOML key → SweepConfig field}; ``None``: handled by the loader itself
 SECTIONS: dict[str, dict[str, str | None]] = {
-    "study": {"runs": "runs", "sizes": "sizes", "scenarios": "scenarios", "robots": "robots",
-              "service_s": "service_s", "seed": "master_seed", "realisations": "realisations",
-              "tie_break": "tie_break"},
+    "study": {
+        "runs": "runs",
+        "sizes": "sizes",
+        "scenarios": "scenarios",
+        "robots": "robots",
+        "service_s": "service_s",
+        "seed": "master_seed",
+        "realisations": "realisations",
+        "tie_break": "tie_break",
+    },
     "network": {"beams": "beams", "cell_side_m": "cell_side_m", "layout": "layout", "rings": "rings"},
-    "channel": {"model": None, "draws": "draws", "noise_figure_db": "noise_figure_db",
-                "noise_figures_db": "noise_figures_db"},
+    "channel": {
+        "model": None,
+        "draws": "draws",
+        "noise_figure_db": "noise_figure_db",
+        "noise_figures_db": "noise_figures_db",
+    },
     "conflicts": {"model": "conflicts"},
-    "solver": {"name": "solver", "time_limit": "time_limit", "seed": "solver_seed", "rate_aware": "rate_aware",
-               "rate_aware_iterations": "rate_aware_iterations"},
+    "solver": {
+        "name": "solver",
+        "time_limit": "time_limit",
+        "seed": "solver_seed",
+        "rate_aware": "rate_aware",
+        "rate_aware_iterations": "rate_aware_iterations",
+    },
     "regime": {"service_s": None},
 }
 #: the type each field takes from TOML (TOML integers are accepted where floats are)
 _KINDS: dict[str, type] = {
-    "runs": int, "robots": int, "master_seed": int, "realisations": int, "beams": int, "rings": int,
-    "draws": int, "solver_seed": int, "service_s": float, "cell_side_m": float, "noise_figure_db": float,
-    "time_limit": float, "rate_aware_iterations": int, "tie_break": str, "layout": str, "conflicts": str, "solver": str,
+    "runs": int,
+    "robots": int,
+    "master_seed": int,
+    "realisations": int,
+    "beams": int,
+    "rings": int,
+    "draws": int,
+    "solver_seed": int,
+    "service_s": float,
+    "cell_side_m": float,
+    "noise_figure_db": float,
+    "time_limit": float,
+    "rate_aware_iterations": int,
+    "tie_break": str,
+    "layout": str,
+    "conflicts": str,
+    "solver": str,
 }
 _LISTS: dict[str, type] = {"sizes": int, "scenarios": str, "noise_figures_db": float, "rate_aware": float}
 
@@ -112,13 +142,14 @@ def _channel_spec(where: str, section: dict[str, Any]) -> str:
     """``[channel]``'s model and its parameters as one spec of :func:`parse_channel`."""
     model = section.get("model", "paper")
     if not isinstance(model, str) or not model.strip():
-        raise StudyError(f"{where} model: expected a model name like \"inf-dh\", got {model!r}")
+        raise StudyError(f'{where} model: expected a model name like "inf-dh", got {model!r}')
     params = {k: v for k, v in section.items() if SECTIONS["channel"].get(k, "") == ""}
     for k, v in params.items():
         if isinstance(v, (list, dict)) or (isinstance(v, str) and ("," in v or "=" in v)):
             raise StudyError(f"{where} {k}: expected a number or a word, got {v!r}")
-    spec = model.strip().lower() + (":" + ",".join(f"{k}={_spec_value(v)}" for k, v in params.items())
-                                    if params else "")
+    spec = model.strip().lower() + (
+        ":" + ",".join(f"{k}={_spec_value(v)}" for k, v in params.items()) if params else ""
+    )
     try:
         parse_channel(spec)
     except ChannelModelError as exc:
@@ -151,8 +182,9 @@ def study_from_dict(data: dict[str, Any], source: str = "study") -> Study:
         if field != "channel":
             _check_alone(where_of[field], field, value)
     try:
-        config = SweepConfig.with_solver(time_limit=kwargs.pop("time_limit", None),
-                                         seed=kwargs.pop("solver_seed", 0), **kwargs)
+        config = SweepConfig.with_solver(
+            time_limit=kwargs.pop("time_limit", None), seed=kwargs.pop("solver_seed", 0), **kwargs
+        )
     except ValueError as exc:
         raise StudyError(f"{source}: {exc}") from None
     regime = data.get("regime", {}).get("service_s", [])
@@ -163,8 +195,10 @@ def study_from_dict(data: dict[str, Any], source: str = "study") -> Study:
     if not all(math.isfinite(w) and w > 0 for w in services):
         raise StudyError(f"{where}: service times must be positive finite seconds, got {regime!r}")
     if services and config.realisations < 2:
-        raise StudyError(f"{source}: [study] realisations: the regime table needs expected rates; set "
-                         f"realisations >= 2 (30 or more for tight intervals), got {config.realisations}")
+        raise StudyError(
+            f"{source}: [study] realisations: the regime table needs expected rates; set "
+            f"realisations >= 2 (30 or more for tight intervals), got {config.realisations}"
+        )
     return Study(config, tuple(dict.fromkeys(services)), source)
 
 

@@ -58,9 +58,16 @@ def build_instance(task: Task) -> Instance:
     cfg = task.config
     paper_net = all(getattr(cfg, k) == v for k, v in NETWORK_DEFAULTS.items())
     sinr_channel = cfg.channel if cfg.conflicts == "sinr" and cfg.channel_model is not None else None
-    return generate(task.scenario, task.n, cfg.robots, instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
-                    network=None if paper_net else cfg.network(), conflicts=cfg.conflicts, service_s=cfg.service_s,
-                    channel=sinr_channel)
+    return generate(
+        task.scenario,
+        task.n,
+        cfg.robots,
+        instance_seed(cfg.master_seed, task.scenario, task.n, task.run),
+        network=None if paper_net else cfg.network(),
+        conflicts=cfg.conflicts,
+        service_s=cfg.service_s,
+        channel=sinr_channel,
+    )
 
 
 def canonical_routes(routes: Iterable[Sequence[int]]) -> list[tuple[int, ...]]:
@@ -138,8 +145,9 @@ def _rates(instance, plan, params, draw, noise_figures) -> dict[str, Any]:
         "rate_all_mbps": ev_all.overall_mbps,
         "rate_paired_mbps": ev_pair.overall_mbps,
         # the same plan and draw on a network that time-shares its conflict pairs (docs/channels.md)
-        "rate_coord_mbps": evaluate(instance, plan, channel=params, draw=draw, interference="all",
-                                    coordination=True).overall_mbps,
+        "rate_coord_mbps": evaluate(
+            instance, plan, channel=params, draw=draw, interference="all", coordination=True
+        ).overall_mbps,
         "rate_nf_all_mbps": {},
     }
     for nf in noise_figures:
@@ -174,22 +182,31 @@ def _solve_task(task: Task) -> dict[str, Any]:
         if cfg.tie_break == "seeded" and pick is not None:
             chosen_mask, plans[scheme] = options[pick]
             cua = plans.get("cua")
-            if (scheme == "ca" and cua is not None and results["ca"].objective is not None
-                    and cua.travel_time(inst) <= results["ca"].objective + 1e-9 * max(1.0, results["ca"].objective)
-                    and not validate(inst, cua, "ca")):
+            if (
+                scheme == "ca"
+                and cua is not None
+                and results["ca"].objective is not None
+                and cua.travel_time(inst) <= results["ca"].objective + 1e-9 * max(1.0, results["ca"].objective)
+                and not validate(inst, cua, "ca")
+            ):
                 # the chosen CUA plan is collision-free and no longer, hence an MP-CA optimum: keep it, so
                 # that a run without collisions compares a plan with itself (gain exactly 0)
                 plans[scheme] = cua
                 chosen_mask = _mask_of(cua.routes, reversal_variants(cua.routes))
                 same_as_cua = True
-        rec["tie_break"][scheme] = {"chosen_mask": chosen_mask, "solver_mask": solver_mask, "variants": len(options),
-                                    "same_as_cua": same_as_cua}
+        rec["tie_break"][scheme] = {
+            "chosen_mask": chosen_mask,
+            "solver_mask": solver_mask,
+            "variants": len(options),
+            "same_as_cua": same_as_cua,
+        }
         if scheme == "cua":
             variants = options
 
     params = ChannelParams(draws=cfg.draws, noise_figure_db=cfg.noise_figure_db, model=cfg.channel_model)
-    draw = channel_for(inst, params,
-                       np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run)))
+    draw = channel_for(
+        inst, params, np.random.default_rng(channel_seed(cfg.master_seed, task.scenario, task.n, task.run))
+    )
     schemes = {}
     for scheme in ("cua", "ca"):
         srec = _scheme_record(inst, results[scheme], plans[scheme], scheme)
@@ -205,14 +222,16 @@ def _solve_task(task: Task) -> dict[str, Any]:
     for mask, p in variants:
         ea = evaluate(inst, p, channel=params, draw=draw, interference="all")
         ep = evaluate(inst, p, channel=params, draw=draw, interference="paired_only")
-        var_rows.append({
-            "mask": mask,
-            "collisions": len(ea.collisions),
-            "rate_all_mbps": ea.overall_mbps,
-            "rate_paired_mbps": ep.overall_mbps,
-            "gain_all": None if ca_all is None else ca_all / ea.overall_mbps - 1.0,
-            "gain_paired": None if ca_pair is None else ca_pair / ep.overall_mbps - 1.0,
-        })
+        var_rows.append(
+            {
+                "mask": mask,
+                "collisions": len(ea.collisions),
+                "rate_all_mbps": ea.overall_mbps,
+                "rate_paired_mbps": ep.overall_mbps,
+                "gain_all": None if ca_all is None else ca_all / ea.overall_mbps - 1.0,
+                "gain_paired": None if ca_pair is None else ca_pair / ep.overall_mbps - 1.0,
+            }
+        )
     rec["variants"] = var_rows
     if cfg.realisations:
         best, rec["best5"] = _best_within(task, inst, plans, params, draw)
@@ -224,8 +243,9 @@ def _solve_task(task: Task) -> dict[str, Any]:
 BEST_WITHIN_PCT = 5.0
 
 
-def _best_within(task: Task, inst: Instance, plans: dict[str, Any], params: ChannelParams,
-                 draw) -> tuple[Plan | None, dict[str, Any]]:
+def _best_within(
+    task: Task, inst: Instance, plans: dict[str, Any], params: ChannelParams, draw
+) -> tuple[Plan | None, dict[str, Any]]:
     """The highest-rate plan on the task's single ``draw`` among MP-CUA, MP-CA and the rate_aware
     plans of ``config.rate_aware`` whose travel is within :data:`BEST_WITHIN_PCT` % of MP-CUA's
     (scored afterwards on independent realisations, so the pick does not flatter itself)."""
@@ -239,14 +259,25 @@ def _best_within(task: Task, inst: Instance, plans: dict[str, Any], params: Chan
     prev = cua
     for rel in sorted(cfg.rate_aware) if lam0 > 0 else ():
         lam = min(rel * lam0, RATE_WEIGHT_MAX)
-        r = solve(inst, "cua", "heuristic", objective=Objective("rate_aware", rate_weight=lam), seed=cfg.solver_seed,
-                  threads=1, initial=prev.routes, params={"iterations": cfg.rate_aware_iterations})
+        r = solve(
+            inst,
+            "cua",
+            "heuristic",
+            objective=Objective("rate_aware", rate_weight=lam),
+            seed=cfg.solver_seed,
+            threads=1,
+            initial=prev.routes,
+            params={"iterations": cfg.rate_aware_iterations},
+        )
         if r.plan is not None and not validate(inst, r.plan, "cua"):
             cands.append((f"rate_aware λ0×{rel:g}", r.plan))
             prev = r.plan
     limit = cua.travel_time(inst) * (1 + BEST_WITHIN_PCT / 100.0) + 1e-9
-    scored = [(evaluate(inst, p, channel=params, draw=draw, interference="all").overall_mbps or 0.0, name, p)
-              for name, p in cands if p.travel_time(inst) <= limit]
+    scored = [
+        (evaluate(inst, p, channel=params, draw=draw, interference="all").overall_mbps or 0.0, name, p)
+        for name, p in cands
+        if p.travel_time(inst) <= limit
+    ]
     rate, name, plan = max(scored, key=lambda x: x[0])
     return plan, {"label": name, "travel_s": plan.travel_time(inst), "draw_mbps": rate, "candidates": len(cands)}
 
@@ -264,8 +295,13 @@ def _expected(task: Task, inst: Instance, plans: dict[str, Any], params: Channel
     seed = realisation_seed(cfg.master_seed, task.scenario, task.n, task.run)
     draws = [channel_for(inst, params, rng) for rng in realisation_seeds(seed, cfg.realisations)]
     alone = Plan.from_routes(inst, [list(range(1, inst.n + 1))] + [[] for _ in range(inst.robots - 1)])
-    scored = (("cua", plans["cua"], False), ("ca", plans["ca"], False), ("best5", plans.get("best5"), False),
-              ("cua_coord", plans["cua"], True), ("ceiling", alone, False))
+    scored = (
+        ("cua", plans["cua"], False),
+        ("ca", plans["ca"], False),
+        ("best5", plans.get("best5"), False),
+        ("cua_coord", plans["cua"], True),
+        ("ceiling", alone, False),
+    )
     out: dict[str, Any] = {"realisations": cfg.realisations, "seed": seed}
     for nf in (cfg.noise_figure_db, *cfg.noise_figures_db):
         p = params.with_(noise_figure_db=nf)
@@ -273,12 +309,15 @@ def _expected(task: Task, inst: Instance, plans: dict[str, Any], params: Channel
         for name, plan, coord in scored:
             if plan is None:
                 continue
-            x = [evaluate(inst, plan, channel=p, draw=d, interference="all", coordination=coord).overall_mbps or 0.0
-                 for d in draws]
+            x = [
+                evaluate(inst, plan, channel=p, draw=d, interference="all", coordination=coord).overall_mbps or 0.0
+                for d in draws
+            ]
             mean, half = mean_ci(x)
             block[name] = {"mbps": mean, "ci95": [mean - half, mean + half]}
         out[f"{nf:g}"] = block
     return out
+
 
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task; return its record (``state`` ``done`` or ``failed``), never raise.
@@ -303,7 +342,11 @@ def run_task(task: Task) -> dict[str, Any]:
         rec = _solve_task(task)
         rec.update(base, state="done")
     except Exception as exc:  # noqa: BLE001 - a failing task is recorded, never fatal
-        rec = {**base, "state": "failed", "error": f"{type(exc).__name__}: {exc}",
-               "traceback": traceback.format_exc(limit=8)}
+        rec = {
+            **base,
+            "state": "failed",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(limit=8),
+        }
     rec["task_wall_s"] = round(time.perf_counter() - t0, 6)
     return rec

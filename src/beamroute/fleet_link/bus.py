@@ -27,8 +27,7 @@ def _client(broker: BrokerUrl, client_id: str, ca_file: str | None) -> Any:
     (the system's CAs or ``ca_file``; the host name checked) for ``mqtts://``."""
     import paho.mqtt.client as mqtt  # lazy: the service extra (paho-mqtt), only with --mqtt / fleet-sim
 
-    c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id, protocol=mqtt.MQTTv311,
-                    clean_session=True)
+    c = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id, protocol=mqtt.MQTTv311, clean_session=True)
     if broker.username is not None:
         c.username_pw_set(broker.username, broker.password)
     if broker.tls:
@@ -56,14 +55,18 @@ def probe(broker: BrokerUrl, ca_file: str | None = None, timeout_s: float = 5.0)
     try:
         c.connect(broker.host, broker.port, keepalive=10)
     except ssl.SSLCertVerificationError as exc:
-        return "refused", f"TLS: the broker's certificate is not trusted ({exc.verify_message}); give its CA " \
-                          "with the CA file option"
+        return (
+            "refused",
+            f"TLS: the broker's certificate is not trusted ({exc.verify_message}); give its CA with the CA file option",
+        )
     except ssl.SSLError as exc:
         return "refused", f"TLS handshake failed ({exc.reason or exc}); is it a TLS listener? (mqtts:// is TLS)"
     except (ConnectionResetError, BrokenPipeError) as exc:
         if broker.tls:  # a plain listener hangs up on a TLS hello
-            return "refused", f"{broker.host}:{broker.port} hung up on the TLS handshake; is it a TLS listener? " \
-                              "(mqtt:// is plain)"
+            return (
+                "refused",
+                f"{broker.host}:{broker.port} hung up on the TLS handshake; is it a TLS listener? (mqtt:// is plain)",
+            )
         return "unreachable", f"{broker.host}:{broker.port} hung up ({exc.strerror or exc})"
     except (OSError, ValueError) as exc:
         return "unreachable", f"cannot connect to {broker.host}:{broker.port} ({getattr(exc, 'strerror', None) or exc})"
@@ -86,9 +89,17 @@ class Bus:
     """An MQTT client. ``on_message(topic, payload)`` runs in paho's thread; ``on_connect()``
     after every (re)connect, once the subscriptions are renewed."""
 
-    def __init__(self, broker: BrokerUrl, client_id: str, on_message: Callable[[str, bytes], None],
-                 on_connect: Callable[[], None] | None = None, *, ca_file: str | None = None,
-                 will: tuple[str, str] | None = None, keepalive: int = 10):
+    def __init__(
+        self,
+        broker: BrokerUrl,
+        client_id: str,
+        on_message: Callable[[str, bytes], None],
+        on_connect: Callable[[], None] | None = None,
+        *,
+        ca_file: str | None = None,
+        will: tuple[str, str] | None = None,
+        keepalive: int = 10,
+    ):
         import paho.mqtt.client as mqtt  # lazy: the service extra (paho-mqtt), only with --mqtt / fleet-sim
 
         self._mqtt = mqtt

@@ -78,8 +78,13 @@ class FleetLink:
         self.dropped = 0
         self.connected_since = time.time()  # silence is counted from here after a reconnect
         self._ticker: asyncio.Task | None = None
-        self.bus = Bus(broker, f"beamroute-serve-{int(time.time() * 1000) % 10**9}", self._received,
-                       self._reconnected, ca_file=config.mqtt_ca_file)
+        self.bus = Bus(
+            broker,
+            f"beamroute-serve-{int(time.time() * 1000) % 10**9}",
+            self._received,
+            self._reconnected,
+            ca_file=config.mqtt_ca_file,
+        )
 
     # ------------------------------------------------------------------ life cycle
     async def start(self) -> None:
@@ -106,8 +111,9 @@ class FleetLink:
             await self._load(live)
             overlay(live, kept)
             live.saved = text
-            log.warning("fleet link: plan %s resumed (revision %s, %s vehicles)", plan_id, live.revision,
-                        len(live.vehicles))
+            log.warning(
+                "fleet link: plan %s resumed (revision %s, %s vehicles)", plan_id, live.revision, len(live.vehicles)
+            )
 
     def _attach(self, live: Live) -> None:
         """Subscribe to a live plan's vehicles and start its worker."""
@@ -152,8 +158,12 @@ class FleetLink:
             if not isinstance(fl, dict):
                 return
             serials = [str(s) for s in fl.get("serials", [])]
-            live = Live(plan_id, str(fl["interface"]), str(fl["manufacturer"]),
-                        {s: Vehicle(s, k) for k, s in enumerate(serials)})
+            live = Live(
+                plan_id,
+                str(fl["interface"]),
+                str(fl["manufacturer"]),
+                {s: Vehicle(s, k) for k, s in enumerate(serials)},
+            )
             self._attach(live)
         if live.state == "waiting":
             head = self.app.state.store.plan_head(plan_id)
@@ -224,8 +234,13 @@ class FleetLink:
             return
         if v.update_id >= 0 and doc["orderId"] == v.order_id:
             v.acked = True
-        if (v.update_id >= 0 and v.cancel_id is None and doc["orderId"] != v.order_id
-                and v.status not in ("down", "silent") and wall - v.last_send > RESEND_S):
+        if (
+            v.update_id >= 0
+            and v.cancel_id is None
+            and doc["orderId"] != v.order_id
+            and v.status not in ("down", "silent")
+            and wall - v.last_send > RESEND_S
+        ):
             v.resend = True  # it never got its order (it subscribed late, or the message was lost)
         t = self._plan_t(live, ts)
         fatal = any(e.get("errorLevel") == "FATAL" for e in doc["errors"])
@@ -235,8 +250,12 @@ class FleetLink:
                     v.cancel_id, v.needs_new_order, v.dirty = None, True, True
         self._actions(live, v, doc, t, wall, fatal)
         for node, duration in to_hand_on(live, v, doc):
-            log.warning("fleet link: %s of plan %s will not serve node %s it held: handed on", v.serial,
-                        live.plan_id, live.redo.get(node, node))
+            log.warning(
+                "fleet link: %s of plan %s will not serve node %s it held: handed on",
+                v.serial,
+                live.plan_id,
+                live.redo.get(node, node),
+            )
             self._hand_on(live, node, duration, wall)
         if fatal and not v.fatal:
             v.fatal = True
@@ -249,10 +268,17 @@ class FleetLink:
             self._up(live, v, wall)
         if v.status in ("dispatched", "running") and v.order is not None:
             last = v.order["nodes"][-1]
-            done = (doc["orderId"] == v.order_id and doc["lastNodeSequenceId"] == last["sequenceId"]
-                    and not doc["driving"] and v.released == len(v.order["nodes"]) - 1
-                    and not any(a["actionStatus"] in ("RUNNING", "WAITING", "INITIALIZING")
-                                for a in doc["actionStates"] if a["actionId"] in live.action_node))
+            done = (
+                doc["orderId"] == v.order_id
+                and doc["lastNodeSequenceId"] == last["sequenceId"]
+                and not doc["driving"]
+                and v.released == len(v.order["nodes"]) - 1
+                and not any(
+                    a["actionStatus"] in ("RUNNING", "WAITING", "INITIALIZING")
+                    for a in doc["actionStates"]
+                    if a["actionId"] in live.action_node
+                )
+            )
             v.status = "back" if done else "running"
 
     def _actions(self, live: Live, v: Vehicle, doc: dict[str, Any], t: float, wall: float, fatal: bool) -> None:
@@ -269,11 +295,14 @@ class FleetLink:
                 if live.state == "dispatched":
                     live.state = "running"
                 planned = live.starts.get(node)
-                if (planned is not None and t - planned > self.config.fleet_delay_s
-                        and node not in live.late_posted and not fatal):
+                if (
+                    planned is not None
+                    and t - planned > self.config.fleet_delay_s
+                    and node not in live.late_posted
+                    and not fatal
+                ):
                     live.late_posted.add(node)
-                    self._post(live, {"type": "delay", "robot": v.serial, "delay_s": round(t - planned, 3)},
-                               wall)
+                    self._post(live, {"type": "delay", "robot": v.serial, "delay_s": round(t - planned, 3)}, wall)
             elif status == "FINISHED":
                 live.served.setdefault(node, {"serial": v.serial, "start_s": t})["end_s"] = t
             elif status == "FAILED" and node in live.served and "end_s" not in live.served[node]:
@@ -418,11 +447,17 @@ class FleetLink:
         """Publish ``v``'s pending cancelOrder; one not published (the broker away) or not heard
         of goes again on a later tick (``_publish_due``), under the same actionId."""
         assert v.cancel_id is not None
-        doc = {"headerId": v.header("instantActions"), "timestamp": stamp(self.clock.now()), "version": VERSION,
-               "manufacturer": live.manufacturer, "serialNumber": v.serial,
-               "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}]}
-        if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc,
-                            qos=1):
+        doc = {
+            "headerId": v.header("instantActions"),
+            "timestamp": stamp(self.clock.now()),
+            "version": VERSION,
+            "manufacturer": live.manufacturer,
+            "serialNumber": v.serial,
+            "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}],
+        }
+        if self.bus.publish(
+            topic(live.interface, self.major, live.manufacturer, v.serial, "instantActions"), doc, qos=1
+        ):
             v.cancel_sent, v.cancel_wall = True, time.time()
             live.orders_sent += 1
         else:
@@ -444,11 +479,19 @@ class FleetLink:
                 for node in unserved_started(live, ev["robot"], at):
                     live.failed.pop(node, None)
                     if node not in live.held:
-                        events.append({"at_s": round(at, 3), "type": "new_task", "at_node": node,
-                                       "service_s": service_time(live, node)})
-                events += [{"at_s": round(at, 3), "type": "cancel_task", "node": node}
-                           for node, h in live.held.items()
-                           if h[0] == ev["robot"] and live.starts.get(node, -1.0) > at]
+                        events.append(
+                            {
+                                "at_s": round(at, 3),
+                                "type": "new_task",
+                                "at_node": node,
+                                "service_s": service_time(live, node),
+                            }
+                        )
+                events += [
+                    {"at_s": round(at, 3), "type": "cancel_task", "node": node}
+                    for node, h in live.held.items()
+                    if h[0] == ev["robot"] and live.starts.get(node, -1.0) > at
+                ]
         added = 0
         for e in events:  # a task served again is the original task on the wire
             if e["type"] == "new_task" and "at_node" in e:
@@ -458,16 +501,21 @@ class FleetLink:
         try:
             await apply_events(self.app, live.plan_id, {"format": "beamroute.events/1", "events": events})
         except ApiError as exc:
-            log.error("fleet link: plan %s: the re-plan after %s failed: %s", live.plan_id,
-                      [e["type"] for e in events], exc.message)
+            log.error(
+                "fleet link: plan %s: the re-plan after %s failed: %s",
+                live.plan_id,
+                [e["type"] for e in events],
+                exc.message,
+            )
             return
         live.last_at, live.replans = at, live.replans + 1
         replanned = time.perf_counter()
         await self._load(live)
         loaded = time.perf_counter()
         self._publish_due(live)
-        live.timings.append((round(replanned - clock, 3), round(loaded - replanned, 3),
-                             round(time.perf_counter() - loaded, 3)))
+        live.timings.append(
+            (round(replanned - clock, 3), round(loaded - replanned, 3), round(time.perf_counter() - loaded, 3))
+        )
         done = time.time()
         live.reactions += [(ev["type"], done - w) for ev, w in batch]
         self._save(live)  # after the reaction is measured: the orders are out
@@ -496,8 +544,9 @@ class FleetLink:
                 continue
             if v.cancel_id is not None:
                 heard = v.state is not None and (v.state_wall or 0.0) > v.cancel_wall + RESEND_S
-                if not v.cancel_sent or (heard and v.state is not None and all(
-                        a["actionId"] != v.cancel_id for a in v.state["actionStates"])):
+                if not v.cancel_sent or (
+                    heard and v.state is not None and all(a["actionId"] != v.cancel_id for a in v.state["actionStates"])
+                ):
                     self._send_cancel(live, v)  # not out yet, or the vehicle shows no sign of it
                 continue
             if v.needs_new_order:
@@ -531,9 +580,17 @@ class FleetLink:
                 for p in a.get("actionParameters", []):
                     if p["key"] == "node" and p["value"] in live.redo:
                         p["value"] = live.redo[p["value"]]
-        doc = {"headerId": v.header("order"), "timestamp": stamp(self.clock.now()), "version": VERSION,
-               "manufacturer": live.manufacturer, "serialNumber": v.serial, "orderId": v.order_id,
-               "orderUpdateId": v.update_id + 1, "nodes": nodes, "edges": edges}
+        doc = {
+            "headerId": v.header("order"),
+            "timestamp": stamp(self.clock.now()),
+            "version": VERSION,
+            "manufacturer": live.manufacturer,
+            "serialNumber": v.serial,
+            "orderId": v.order_id,
+            "orderUpdateId": v.update_id + 1,
+            "nodes": nodes,
+            "edges": edges,
+        }
         if self.bus.publish(topic(live.interface, self.major, live.manufacturer, v.serial, "order"), doc, qos=1):
             v.update_id += 1
             v.released, v.dirty, v.resend, v.last_send = released, False, False, time.time()
@@ -563,11 +620,20 @@ class FleetLink:
             if v.status not in ("down", "silent") and heard is not None and now - heard > self.config.fleet_silent_s:
                 self._down(live, v, now, "silent")
             for node, duration in expired(live, v, now):
-                log.warning("fleet link: %s of plan %s held node %s for --hold-timeout without a word: handed on "
-                            "(served twice if it drives on unheard)", v.serial, live.plan_id, live.redo.get(node, node))
+                log.warning(
+                    "fleet link: %s of plan %s held node %s for --hold-timeout without a word: handed on "
+                    "(served twice if it drives on unheard)",
+                    v.serial,
+                    live.plan_id,
+                    live.redo.get(node, node),
+                )
                 self._hand_on(live, node, duration, now)
-        if live.state in ("dispatched", "running") and not live.pending and not live.held and all(
-                v.status in ("back", "down", "silent") for v in live.vehicles.values()):
+        if (
+            live.state in ("dispatched", "running")
+            and not live.pending
+            and not live.held
+            and all(v.status in ("back", "down", "silent") for v in live.vehicles.values())
+        ):
             live.state = "finished"
 
     # ------------------------------------------------------------------ GET /v1/plans/{id}

@@ -130,17 +130,35 @@ def fleet_view(live: Live, plan_t: float | None, clock_rate: float, dropped: int
     by_type: dict[str, list[float]] = {}
     for kind, x in live.reactions:
         by_type.setdefault(kind, []).append(round(x, 3))
-    return {"fleet_state": state, "fleet": {
-        "interface": live.interface, "manufacturer": live.manufacturer, "revision": live.revision,
-        "plan_t_s": plan_t, "clock_rate": round(clock_rate, 3),
-        "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
-        "replans": live.replans, "messages_sent": live.orders_sent, "dropped_messages": dropped,
-        "held": {str(live.redo.get(k, k)): h[0] for k, h in sorted(live.held.items())},
-        "reaction_s": reactions, "reaction_by_event_s": by_type, "replan_timings_s": live.timings,
-        "vehicles": {s: {"status": v.status, "orderId": v.order_id, "orderUpdateId": v.update_id,
-                         "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
-                         "online": v.online, "speed_max": v.speed_max}
-                     for s, v in live.vehicles.items()}}}
+    return {
+        "fleet_state": state,
+        "fleet": {
+            "interface": live.interface,
+            "manufacturer": live.manufacturer,
+            "revision": live.revision,
+            "plan_t_s": plan_t,
+            "clock_rate": round(clock_rate, 3),
+            "served": {str(live.redo.get(k, k)): val for k, val in sorted(live.served.items())},
+            "replans": live.replans,
+            "messages_sent": live.orders_sent,
+            "dropped_messages": dropped,
+            "held": {str(live.redo.get(k, k)): h[0] for k, h in sorted(live.held.items())},
+            "reaction_s": reactions,
+            "reaction_by_event_s": by_type,
+            "replan_timings_s": live.timings,
+            "vehicles": {
+                s: {
+                    "status": v.status,
+                    "orderId": v.order_id,
+                    "orderUpdateId": v.update_id,
+                    "lastNodeId": None if v.state is None else v.state.get("lastNodeId"),
+                    "online": v.online,
+                    "speed_max": v.speed_max,
+                }
+                for s, v in live.vehicles.items()
+            },
+        },
+    }
 
 
 def unserved_started(live: Live, serial: str, at: float) -> list[int]:
@@ -149,8 +167,12 @@ def unserved_started(live: Live, serial: str, at: float) -> list[int]:
     out = [node for node, owner in live.failed.items() if owner == serial]
     for node, owner in live.robot_of.items():
         done = live.served.get(node)
-        if (owner == serial and live.starts.get(node, float("inf")) <= at and node not in out
-                and (done is None or "end_s" not in done)):
+        if (
+            owner == serial
+            and live.starts.get(node, float("inf")) <= at
+            and node not in out
+            and (done is None or "end_s" not in done)
+        ):
             out.append(node)
     return sorted(out)
 

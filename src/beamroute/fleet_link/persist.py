@@ -17,8 +17,23 @@ from .live import Live, Vehicle
 
 __all__ = ["snapshot", "restore", "overlay"]
 
-_VEHICLE = ("status", "order_id", "update_id", "first", "released", "needs_new_order", "cancel_id", "headers",
-            "online", "fatal", "down_posted", "acked", "hold_until", "hold_order", "actions")
+_VEHICLE = (
+    "status",
+    "order_id",
+    "update_id",
+    "first",
+    "released",
+    "needs_new_order",
+    "cancel_id",
+    "headers",
+    "online",
+    "fatal",
+    "down_posted",
+    "acked",
+    "hold_until",
+    "hold_order",
+    "actions",
+)
 
 
 def snapshot(live: Live) -> str:
@@ -30,13 +45,26 @@ def snapshot(live: Live) -> str:
         if v.order is not None and 0 <= v.first < len(v.order["nodes"]):
             doc["first_node"] = v.order["nodes"][v.first]
         vehicles[s] = doc
-    return json.dumps({
-        "plan_id": live.plan_id, "interface": live.interface, "manufacturer": live.manufacturer,
-        "origin": live.origin, "state": live.state, "last_at": live.last_at, "replans": live.replans,
-        "orders_sent": live.orders_sent, "late_posted": sorted(live.late_posted),
-        "served": {str(k): x for k, x in live.served.items()}, "failed": {str(k): x for k, x in live.failed.items()},
-        "redo": {str(k): x for k, x in live.redo.items()}, "held": {str(k): list(x) for k, x in live.held.items()},
-        "vehicles": vehicles}, separators=(",", ":"), sort_keys=True)
+    return json.dumps(
+        {
+            "plan_id": live.plan_id,
+            "interface": live.interface,
+            "manufacturer": live.manufacturer,
+            "origin": live.origin,
+            "state": live.state,
+            "last_at": live.last_at,
+            "replans": live.replans,
+            "orders_sent": live.orders_sent,
+            "late_posted": sorted(live.late_posted),
+            "served": {str(k): x for k, x in live.served.items()},
+            "failed": {str(k): x for k, x in live.failed.items()},
+            "redo": {str(k): x for k, x in live.redo.items()},
+            "held": {str(k): list(x) for k, x in live.held.items()},
+            "vehicles": vehicles,
+        },
+        separators=(",", ":"),
+        sort_keys=True,
+    )
 
 
 def restore(text: str) -> tuple[Live, dict[str, dict[str, Any]]]:
@@ -45,14 +73,22 @@ def restore(text: str) -> tuple[Live, dict[str, dict[str, Any]]]:
     doc = json.loads(text)
     kept = doc["vehicles"]
     vehicles = {s: Vehicle(s, int(v["robot"])) for s, v in sorted(kept.items(), key=lambda kv: kv[1]["robot"])}
-    live = Live(str(doc["plan_id"]), str(doc["interface"]), str(doc["manufacturer"]), vehicles,
-                origin=doc["origin"], state=str(doc["state"]), last_at=float(doc["last_at"]),
-                replans=int(doc["replans"]), orders_sent=int(doc["orders_sent"]),
-                late_posted={int(x) for x in doc["late_posted"]},
-                served={int(k): x for k, x in doc["served"].items()},
-                failed={int(k): str(x) for k, x in doc["failed"].items()},
-                redo={int(k): int(x) for k, x in doc["redo"].items()},
-                held={int(k): (str(x[0]), str(x[1]), float(x[2])) for k, x in doc["held"].items()})
+    live = Live(
+        str(doc["plan_id"]),
+        str(doc["interface"]),
+        str(doc["manufacturer"]),
+        vehicles,
+        origin=doc["origin"],
+        state=str(doc["state"]),
+        last_at=float(doc["last_at"]),
+        replans=int(doc["replans"]),
+        orders_sent=int(doc["orders_sent"]),
+        late_posted={int(x) for x in doc["late_posted"]},
+        served={int(k): x for k, x in doc["served"].items()},
+        failed={int(k): str(x) for k, x in doc["failed"].items()},
+        redo={int(k): int(x) for k, x in doc["redo"].items()},
+        held={int(k): (str(x[0]), str(x[1]), float(x[2])) for k, x in doc["held"].items()},
+    )
     return live, kept
 
 

@@ -25,8 +25,14 @@ __all__ = ["Recorder", "WireReport", "check_wire"]
 class Recorder:
     """Every message under ``{interface}/{major}/{manufacturer}/#``: ``(wall, topic, payload)``."""
 
-    def __init__(self, broker: BrokerUrl, manufacturer: str, interface: str = "uagv", major: str = "v2",
-                 ca_file: str | None = None):
+    def __init__(
+        self,
+        broker: BrokerUrl,
+        manufacturer: str,
+        interface: str = "uagv",
+        major: str = "v2",
+        ca_file: str | None = None,
+    ):
         self.messages: list[tuple[float, str, bytes]] = []
         self._lock = threading.Lock()
         self.bus = Bus(broker, f"beamroute-recorder-{time.time_ns() % 10**9}", self._got, ca_file=ca_file)
@@ -66,9 +72,16 @@ class WireReport:
         return not (self.invalid or self.missing or self.twice or self.overlaps or self.after_fault)
 
     def summary(self) -> dict[str, Any]:
-        return {"messages": self.messages, "invalid": len(self.invalid), "served": len(self.served),
-                "missing": self.missing, "twice": self.twice, "overlaps": self.overlaps,
-                "after_fault": self.after_fault, "reassign_s": [round(x, 3) for x in self.reassign_s]}
+        return {
+            "messages": self.messages,
+            "invalid": len(self.invalid),
+            "served": len(self.served),
+            "missing": self.missing,
+            "twice": self.twice,
+            "overlaps": self.overlaps,
+            "after_fault": self.after_fault,
+            "reassign_s": [round(x, 3) for x in self.reassign_s],
+        }
 
 
 def check_wire(messages: list[tuple[float, str, bytes]], tasks: int, conflicts: list[tuple[int, int]]) -> WireReport:
@@ -115,8 +128,13 @@ def check_wire(messages: list[tuple[float, str, bytes]], tasks: int, conflicts: 
     return rep
 
 
-def _judge(rep: WireReport, tasks: int, conflicts: list[tuple[int, int]], fault_at: dict[str, tuple[float, float]],
-           order_walls: list[tuple[float, str]]) -> None:
+def _judge(
+    rep: WireReport,
+    tasks: int,
+    conflicts: list[tuple[int, int]],
+    fault_at: dict[str, tuple[float, float]],
+    order_walls: list[tuple[float, str]],
+) -> None:
     rep.missing = [v for v in range(1, tasks + 1) if v not in rep.served]
     rep.twice = [v for v, got in rep.served.items() if len(got) > 1]
     for i, j in conflicts:

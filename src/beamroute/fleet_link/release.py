@@ -57,13 +57,22 @@ def services_of(order: dict[str, Any]) -> list[Service]:
             if edge is not None and edge.get("length") is not None and edge.get("maxSpeed"):
                 drive = float(edge["length"]) / float(edge["maxSpeed"])
             start = parse_stamp(params.get("startTime"))
-            out.append(Service(i, int(params["node"]), float(start or 0.0), float(params.get("duration", 0.0)),
-                               drive, a["actionId"]))
+            out.append(
+                Service(
+                    i,
+                    int(params["node"]),
+                    float(start or 0.0),
+                    float(params.get("duration", 0.0)),
+                    drive,
+                    a["actionId"],
+                )
+            )
     return out
 
 
-def release_index(order: dict[str, Any], services: list[Service], now_s: float, cleared: Callable[[Service], bool],
-                  at_least: int = 0) -> int:
+def release_index(
+    order: dict[str, Any], services: list[Service], now_s: float, cleared: Callable[[Service], bool], at_least: int = 0
+) -> int:
     """The index of the last node of the base now: every node up to the first service node that
     may not start yet (the rule of the module docstring). ``cleared(s)``: the conflicting
     services before ``s`` have ended."""
@@ -77,8 +86,9 @@ def release_index(order: dict[str, Any], services: list[Service], now_s: float, 
     return max(limit, at_least, 0)
 
 
-def wire_nodes(order: dict[str, Any], first: int, released: int, rename: dict[str, str] | None = None,
-               start_s: float = 0.0) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def wire_nodes(
+    order: dict[str, Any], first: int, released: int, rename: dict[str, str] | None = None, start_s: float = 0.0
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The nodes ``first..`` of a full order and the edges between them, ``released`` the last
     node of the base (edges released when both ends are); service start times moved by
     ``start_s`` (the wall-clock time of the plan's t = 0); ``rename`` maps nodeIds."""

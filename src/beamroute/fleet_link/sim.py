@@ -48,8 +48,9 @@ def parse_fail(items: list[str], serials: list[str]) -> dict[str, float]:
         except ValueError:
             when = math.nan
         if not sep or serial not in serials or not math.isfinite(when) or when < 0:
-            raise ArgumentError("fail", f"{item[:60]!r}: expected SERIAL@SECONDS with one of the fleet's serials "
-                                        "(e.g. amr2@25)")
+            raise ArgumentError(
+                "fail", f"{item[:60]!r}: expected SERIAL@SECONDS with one of the fleet's serials (e.g. amr2@25)"
+            )
         out[serial] = when
     return out
 
@@ -83,8 +84,10 @@ def parse_drop(items: list[str], serials: list[str]) -> dict[str, Drop]:
             t, k, r = math.nan, None, None
         good = (k is not None and k >= 1) or (t is not None and math.isfinite(t) and t >= 0)
         if not sep or serial not in serials or not good or (r is not None and not (math.isfinite(r) and r > 0)):
-            raise ValueError(f"--drop: {item[:60]!r}: expected SERIAL@SECONDS or SERIAL@sN (its N-th service), "
-                             "optionally +SECONDS back, with a serial of --serials (e.g. amr2@20, amr2@s2+30)")
+            raise ValueError(
+                f"--drop: {item[:60]!r}: expected SERIAL@SECONDS or SERIAL@sN (its N-th service), "
+                "optionally +SECONDS back, with a serial of --serials (e.g. amr2@20, amr2@s2+30)"
+            )
         out[serial] = Drop(t, k, r)
     return out
 
@@ -129,11 +132,23 @@ def _no_log(rec: dict[str, Any]) -> None:
 class FleetSim:
     """The virtual fleet. :meth:`run` until :meth:`stop` (or ``duration_s`` wall seconds)."""
 
-    def __init__(self, broker: BrokerUrl, manufacturer: str, serials: list[str], instance: Any, *,
-                 interface: str = "uagv", major: str = "v2", speedup: float = 1.0, seed: int = 0,
-                 fail: dict[str, float] | None = None, log: Callable[[dict[str, Any]], None] | None = None,
-                 ca_file: str | None = None, tick_s: float = 0.01,
-                 drop: dict[str, Drop] | None = None):
+    def __init__(
+        self,
+        broker: BrokerUrl,
+        manufacturer: str,
+        serials: list[str],
+        instance: Any,
+        *,
+        interface: str = "uagv",
+        major: str = "v2",
+        speedup: float = 1.0,
+        seed: int = 0,
+        fail: dict[str, float] | None = None,
+        log: Callable[[dict[str, Any]], None] | None = None,
+        ca_file: str | None = None,
+        tick_s: float = 0.01,
+        drop: dict[str, Drop] | None = None,
+    ):
         self.manufacturer, self.interface, self.major = manufacturer, interface, major
         self.speedup, self.tick_s = float(speedup), tick_s
         self.rng = random.Random(seed)
@@ -146,14 +161,19 @@ class FleetSim:
         for k, s in enumerate(serials):
             speed = float(instance.robot_speed(k)) if k < instance.robots else float(instance.speed)
             start = instance.robot_start(k) if k < instance.robots else instance.depot_xy
-            self.vehicles[s] = Vehicle(s, speed, (float(start[0]), float(start[1])), fail.get(s),
-                                       (drop or {}).get(s))
+            self.vehicles[s] = Vehicle(s, speed, (float(start[0]), float(start[1])), fail.get(s), (drop or {}).get(s))
         self._inbox: list[tuple[str, bytes]] = []
         self.buses: dict[str, Bus] = {}
         for s in serials:
             will = (self._topic(s, "connection"), json.dumps(self._connection(self.vehicles[s], "CONNECTIONBROKEN")))
-            self.buses[s] = Bus(broker, f"beamroute-sim-{manufacturer}-{s}-{self.rng.getrandbits(32):08x}",
-                                self._received, functools.partial(self._online, s), ca_file=ca_file, will=will)
+            self.buses[s] = Bus(
+                broker,
+                f"beamroute-sim-{manufacturer}-{s}-{self.rng.getrandbits(32):08x}",
+                self._received,
+                functools.partial(self._online, s),
+                ca_file=ca_file,
+                will=will,
+            )
             self.buses[s].subscribe(self._topic(s, "order"))
             self.buses[s].subscribe(self._topic(s, "instantActions"))
 
@@ -173,8 +193,13 @@ class FleetSim:
         self._log(rec)
 
     def _header(self, v: Vehicle, name: str) -> dict[str, Any]:
-        return {"headerId": v.next_header(name), "timestamp": stamp(self.now()), "version": VERSION,
-                "manufacturer": self.manufacturer, "serialNumber": v.serial}
+        return {
+            "headerId": v.next_header(name),
+            "timestamp": stamp(self.now()),
+            "version": VERSION,
+            "manufacturer": self.manufacturer,
+            "serialNumber": v.serial,
+        }
 
     def _connection(self, v: Vehicle, what: str) -> dict[str, Any]:
         return {**self._header(v, "connection"), "connectionState": what}
@@ -193,33 +218,70 @@ class FleetSim:
     def _factsheet(self, v: Vehicle) -> dict[str, Any]:
         return {
             **self._header(v, "factsheet"),
-            "typeSpecification": {"seriesName": "beamroute-virtual", "agvKinematic": "DIFF", "agvClass": "CARRIER",
-                                  "maxLoadMass": 0, "localizationTypes": ["NATURAL"],
-                                  "navigationTypes": ["AUTONOMOUS"]},
-            "physicalParameters": {"speedMin": 0.0, "speedMax": v.speed, "accelerationMax": 10.0,
-                                   "decelerationMax": 10.0, "heightMax": 1.0, "width": 0.6, "length": 0.8},
-            "protocolLimits": {"maxStringLens": {}, "maxArrayLens": {},
-                               "timing": {"minOrderInterval": 0.0, "minStateInterval": 0.0}},
-            "protocolFeatures": {"optionalParameters": [],
-                                 "agvActions": [{"actionType": SERVE_ACTION, "actionScopes": ["NODE"]},
-                                                {"actionType": "cancelOrder", "actionScopes": ["INSTANT"]}]},
-            "agvGeometry": {}, "loadSpecification": {},
+            "typeSpecification": {
+                "seriesName": "beamroute-virtual",
+                "agvKinematic": "DIFF",
+                "agvClass": "CARRIER",
+                "maxLoadMass": 0,
+                "localizationTypes": ["NATURAL"],
+                "navigationTypes": ["AUTONOMOUS"],
+            },
+            "physicalParameters": {
+                "speedMin": 0.0,
+                "speedMax": v.speed,
+                "accelerationMax": 10.0,
+                "decelerationMax": 10.0,
+                "heightMax": 1.0,
+                "width": 0.6,
+                "length": 0.8,
+            },
+            "protocolLimits": {
+                "maxStringLens": {},
+                "maxArrayLens": {},
+                "timing": {"minOrderInterval": 0.0, "minStateInterval": 0.0},
+            },
+            "protocolFeatures": {
+                "optionalParameters": [],
+                "agvActions": [
+                    {"actionType": SERVE_ACTION, "actionScopes": ["NODE"]},
+                    {"actionType": "cancelOrder", "actionScopes": ["INSTANT"]},
+                ],
+            },
+            "agvGeometry": {},
+            "loadSpecification": {},
         }
 
     def _state(self, v: Vehicle) -> dict[str, Any]:
         ahead = range(v.at + 1, len(v.nodes)) if v.at >= 0 else range(len(v.nodes))
-        node_states = [{"nodeId": v.nodes[i]["nodeId"], "sequenceId": v.nodes[i]["sequenceId"],
-                        "released": bool(v.nodes[i].get("released"))} for i in ahead]
+        node_states = [
+            {
+                "nodeId": v.nodes[i]["nodeId"],
+                "sequenceId": v.nodes[i]["sequenceId"],
+                "released": bool(v.nodes[i].get("released")),
+            }
+            for i in ahead
+        ]
         first_edge = v.at if v.at >= 0 else 0
-        edge_states = [{"edgeId": e["edgeId"], "sequenceId": e["sequenceId"], "released": bool(e.get("released"))}
-                       for e in v.edges[first_edge:]]
-        return {**self._header(v, "state"), "orderId": v.order_id, "orderUpdateId": v.update_id,
-                "lastNodeId": v.last_node, "lastNodeSequenceId": v.last_seq, "nodeStates": node_states,
-                "edgeStates": edge_states, "driving": v.driving, "actionStates": list(v.actions.values()),
-                "batteryState": {"batteryCharge": 100.0, "charging": False}, "operatingMode": "AUTOMATIC",
-                "errors": list(v.errors), "safetyState": {"eStop": "NONE", "fieldViolation": False},
-                "agvPosition": {"x": v.xy[0], "y": v.xy[1], "theta": 0.0, "mapId": "map",
-                                "positionInitialized": True}}
+        edge_states = [
+            {"edgeId": e["edgeId"], "sequenceId": e["sequenceId"], "released": bool(e.get("released"))}
+            for e in v.edges[first_edge:]
+        ]
+        return {
+            **self._header(v, "state"),
+            "orderId": v.order_id,
+            "orderUpdateId": v.update_id,
+            "lastNodeId": v.last_node,
+            "lastNodeSequenceId": v.last_seq,
+            "nodeStates": node_states,
+            "edgeStates": edge_states,
+            "driving": v.driving,
+            "actionStates": list(v.actions.values()),
+            "batteryState": {"batteryCharge": 100.0, "charging": False},
+            "operatingMode": "AUTOMATIC",
+            "errors": list(v.errors),
+            "safetyState": {"eStop": "NONE", "fieldViolation": False},
+            "agvPosition": {"x": v.xy[0], "y": v.xy[1], "theta": 0.0, "mapId": "map", "positionInitialized": True},
+        }
 
     # ------------------------------------------------------------------ messages in
     def _received(self, topic_text: str, payload: bytes) -> None:
@@ -259,12 +321,26 @@ class FleetSim:
             # stitch: the update's first node is the last base node of the order so far
             base = [i for i, n in enumerate(v.nodes) if n.get("released")]
             last = v.nodes[base[-1]] if base else None
-            if last is None or not nodes or nodes[0]["sequenceId"] != last["sequenceId"] \
-                    or nodes[0]["nodeId"] != last["nodeId"]:
-                self.log("order_rejected", v.serial, orderId=oid, orderUpdateId=uid,
-                         why="the update does not start at the last base node")
-                v.errors.append({"errorType": "orderUpdateError", "errorLevel": "WARNING",
-                                 "errorDescription": "update does not start at the last base node"})
+            if (
+                last is None
+                or not nodes
+                or nodes[0]["sequenceId"] != last["sequenceId"]
+                or nodes[0]["nodeId"] != last["nodeId"]
+            ):
+                self.log(
+                    "order_rejected",
+                    v.serial,
+                    orderId=oid,
+                    orderUpdateId=uid,
+                    why="the update does not start at the last base node",
+                )
+                v.errors.append(
+                    {
+                        "errorType": "orderUpdateError",
+                        "errorLevel": "WARNING",
+                        "errorDescription": "update does not start at the last base node",
+                    }
+                )
                 v.dirty = True
                 return
             keep = base[-1]
@@ -273,30 +349,51 @@ class FleetSim:
             v.update_id = uid
             for n in nodes[1:]:
                 for a in n.get("actions", []):
-                    v.actions.setdefault(a["actionId"], {"actionId": a["actionId"], "actionType": a["actionType"],
-                                                         "actionStatus": "WAITING"})
-            self.log("order_update", v.serial, orderId=oid, orderUpdateId=uid,
-                     released=[n["nodeId"] for n in nodes if n.get("released")])
+                    v.actions.setdefault(
+                        a["actionId"],
+                        {"actionId": a["actionId"], "actionType": a["actionType"], "actionStatus": "WAITING"},
+                    )
+            self.log(
+                "order_update",
+                v.serial,
+                orderId=oid,
+                orderUpdateId=uid,
+                released=[n["nodeId"] for n in nodes if n.get("released")],
+            )
         else:
             if v.nodes and not self._idle(v):
                 self.log("order_rejected", v.serial, orderId=oid, why="a new order while the last one runs")
-                v.errors.append({"errorType": "orderError", "errorLevel": "WARNING",
-                                 "errorDescription": "new order while the current one is active"})
+                v.errors.append(
+                    {
+                        "errorType": "orderError",
+                        "errorLevel": "WARNING",
+                        "errorDescription": "new order while the current one is active",
+                    }
+                )
                 v.dirty = True
                 return
             v.order_id, v.update_id, v.nodes, v.edges, v.at = oid, uid, nodes, edges, -1
-            v.actions = {a["actionId"]: {"actionId": a["actionId"], "actionType": a["actionType"],
-                                         "actionStatus": "WAITING"} for n in nodes for a in n.get("actions", [])}
+            v.actions = {
+                a["actionId"]: {"actionId": a["actionId"], "actionType": a["actionType"], "actionStatus": "WAITING"}
+                for n in nodes
+                for a in n.get("actions", [])
+            }
             v.errors = [e for e in v.errors if e["errorLevel"] == "FATAL"]
             if v.first_order_t is None:
                 v.first_order_t = self.now()
-            self.log("order", v.serial, orderId=oid, orderUpdateId=uid, nodes=len(nodes),
-                     released=sum(bool(n.get("released")) for n in nodes))
+            self.log(
+                "order",
+                v.serial,
+                orderId=oid,
+                orderUpdateId=uid,
+                nodes=len(nodes),
+                released=sum(bool(n.get("released")) for n in nodes),
+            )
         v.dirty = True
 
     def _idle(self, v: Vehicle) -> bool:
         """No released node ahead and no action running: the order is done (or cancelled)."""
-        ahead = any(n.get("released") for n in v.nodes[v.at + 1:])
+        ahead = any(n.get("released") for n in v.nodes[v.at + 1 :])
         return not ahead and v.serving is None and not v.driving
 
     def _instant(self, v: Vehicle, a: dict[str, Any]) -> None:
@@ -306,19 +403,23 @@ class FleetSim:
             v.cancelling = aid
             # everything after the node being driven to goes; waiting actions fail
             target = v.at + 1 if v.driving else v.at
-            dropped = v.nodes[target + 1:] if target >= 0 else v.nodes
+            dropped = v.nodes[target + 1 :] if target >= 0 else v.nodes
             for n in dropped:
                 for na in n.get("actions", []):
                     st = v.actions.get(na["actionId"])
                     if st is not None and st["actionStatus"] == "WAITING":
                         st["actionStatus"] = "FAILED"
                         st["resultDescription"] = "cancelled"
-            v.nodes = v.nodes[:max(target + 1, 0)]
+            v.nodes = v.nodes[: max(target + 1, 0)]
             v.edges = [e for e in v.edges if v.nodes and e["sequenceId"] < v.nodes[-1]["sequenceId"]]
             self.log("cancel_order", v.serial, orderId=v.order_id)
         else:
-            v.actions[aid] = {"actionId": aid, "actionType": a["actionType"], "actionStatus": "FAILED",
-                              "resultDescription": "not supported"}
+            v.actions[aid] = {
+                "actionId": aid,
+                "actionType": a["actionType"],
+                "actionStatus": "FAILED",
+                "resultDescription": "not supported",
+            }
         v.dirty = True
 
     # ------------------------------------------------------------------ the simulation
@@ -327,8 +428,13 @@ class FleetSim:
             return
         if v.fail_after is not None and v.first_order_t is not None and now - v.first_order_t >= v.fail_after:
             v.failed, v.driving, v.dirty = True, False, True
-            v.errors.append({"errorType": "beamroute:fault", "errorLevel": "FATAL",
-                             "errorDescription": "simulated fault (--fail): the vehicle stopped"})
+            v.errors.append(
+                {
+                    "errorType": "beamroute:fault",
+                    "errorLevel": "FATAL",
+                    "errorDescription": "simulated fault (--fail): the vehicle stopped",
+                }
+            )
             if v.serving is not None:
                 v.actions[v.serving[0]].update(actionStatus="FAILED", resultDescription="vehicle fault")
                 v.serving = None
@@ -370,8 +476,9 @@ class FleetSim:
             v.at, v.last_node, v.last_seq = nxt, node["nodeId"], int(node["sequenceId"])
             v.dirty = True
             self.log("reached", v.serial, nodeId=node["nodeId"], sequenceId=node["sequenceId"])
-            if not self._start_actions(v, node, now) and not (nxt + 1 < len(v.nodes)
-                                                                and v.nodes[nxt + 1].get("released")):
+            if not self._start_actions(v, node, now) and not (
+                nxt + 1 < len(v.nodes) and v.nodes[nxt + 1].get("released")
+            ):
                 v.driving = False
         else:
             f = step / dist
@@ -393,8 +500,15 @@ class FleetSim:
                 v.serving = (a["actionId"], now + duration)
                 v.services_started += 1
                 v.driving, v.dirty = False, True
-                self.log("serve", v.serial, actionId=a["actionId"], node=params.get("node"),
-                         task=params.get("task"), nodeId=node["nodeId"], duration_s=duration)
+                self.log(
+                    "serve",
+                    v.serial,
+                    actionId=a["actionId"],
+                    node=params.get("node"),
+                    task=params.get("task"),
+                    nodeId=node["nodeId"],
+                    duration_s=duration,
+                )
                 return True
             st["actionStatus"] = "FINISHED"
             v.dirty = True
@@ -445,8 +559,11 @@ class FleetSim:
             if v.drop is None or v.first_order_t is None:
                 continue
             d = v.drop
-            due = (v.services_started >= d.at_service if d.at_service is not None
-                   else d.after_s is not None and now - v.first_order_t >= d.after_s)
+            due = (
+                v.services_started >= d.at_service
+                if d.at_service is not None
+                else d.after_s is not None and now - v.first_order_t >= d.after_s
+            )
             if v.cut_at is None and due:
                 v.cut_at = now
                 out.append((v.serial, True))

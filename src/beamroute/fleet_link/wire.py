@@ -20,16 +20,36 @@ from urllib.parse import unquote, urlsplit
 
 from ..errors import ArgumentError, BeamrouteError
 
-__all__ = ["BrokerUrl", "WireError", "parse_broker", "with_credentials", "redact", "topic", "parse_topic", "decode",
-           "stamp", "parse_stamp",
-           "check_message", "MAX_MESSAGE_BYTES", "TOPICS", "VERSION", "SERIAL_RE"]
+__all__ = [
+    "BrokerUrl",
+    "WireError",
+    "parse_broker",
+    "with_credentials",
+    "redact",
+    "topic",
+    "parse_topic",
+    "decode",
+    "stamp",
+    "parse_stamp",
+    "check_message",
+    "MAX_MESSAGE_BYTES",
+    "TOPICS",
+    "VERSION",
+    "SERIAL_RE",
+]
 
 VERSION = "2.1.0"
 #: a message larger than this is dropped unread (an order of 1000 nodes is ≈ 0.5 MB)
 MAX_MESSAGE_BYTES = 4 * 2**20
 #: the topics of VDA 5050 2.1 and their schema files
-TOPICS = {"order": "order", "instantActions": "instantActions", "state": "state", "connection": "connection",
-          "factsheet": "factsheet", "visualization": None}
+TOPICS = {
+    "order": "order",
+    "instantActions": "instantActions",
+    "state": "state",
+    "connection": "connection",
+    "factsheet": "factsheet",
+    "visualization": None,
+}
 #: VDA 5050's topic-level characters (also the service's serials)
 SERIAL_RE = re.compile(r"[A-Za-z0-9_:\-][A-Za-z0-9_.:\-]{0,199}")
 _LEVEL_RE = re.compile(r"[A-Za-z0-9_.:\-]{1,200}")
@@ -63,9 +83,13 @@ def parse_broker(url: str) -> BrokerUrl:
     if parts.path not in ("", "/") or parts.query:
         raise ArgumentError("mqtt", f"{url[:80]!r} has a path or query; give mqtt://HOST:PORT")
     tls = parts.scheme in ("mqtts", "ssl")
-    return BrokerUrl(parts.hostname, port or (8883 if tls else 1883), tls,
-                     unquote(parts.username) if parts.username else None,
-                     unquote(parts.password) if parts.password else None)
+    return BrokerUrl(
+        parts.hostname,
+        port or (8883 if tls else 1883),
+        tls,
+        unquote(parts.username) if parts.username else None,
+        unquote(parts.password) if parts.password else None,
+    )
 
 
 def with_credentials(broker: BrokerUrl, username: str | None, password_file: str | None) -> BrokerUrl:

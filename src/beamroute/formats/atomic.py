@@ -37,8 +37,19 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Literal
 
-__all__ = ["atomic_path", "atomic_open", "atomic_write_bytes", "atomic_write_text", "atomic_append_text",
-           "resolve_target", "NotRegularFileError", "PlantedLinkError", "file_kind", "is_fd_link", "planted_link"]
+__all__ = [
+    "atomic_path",
+    "atomic_open",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "atomic_append_text",
+    "resolve_target",
+    "NotRegularFileError",
+    "PlantedLinkError",
+    "file_kind",
+    "is_fd_link",
+    "planted_link",
+]
 
 #: characters of the target's name kept in the temporary name (NAME_MAX is 255 bytes)
 _NAME_KEEP = 80
@@ -118,8 +129,12 @@ def planted_link(path: str | os.PathLike[str]) -> str | None:
             target = os.readlink(nxt)
         except OSError:
             return None
-        if (folder.st_mode & stat.S_ISVTX and folder.st_mode & stat.S_IWOTH and st.st_uid != os.geteuid()
-                and st.st_uid != folder.st_uid):
+        if (
+            folder.st_mode & stat.S_ISVTX
+            and folder.st_mode & stat.S_IWOTH
+            and st.st_uid != os.geteuid()
+            and st.st_uid != folder.st_uid
+        ):
             return nxt
         if hops > 40:  # a loop: the write itself reports it
             return None
@@ -138,13 +153,20 @@ def resolve_target(path: str | os.PathLike[str]) -> Path:
             like it (:func:`planted_link`).
     """
     if is_fd_link(path):
-        raise NotRegularFileError(errno.EEXIST, "is a file descriptor link (as /dev/stdout), not a file; nothing "
-                                  "was written to it", os.fspath(path))
+        raise NotRegularFileError(
+            errno.EEXIST,
+            "is a file descriptor link (as /dev/stdout), not a file; nothing was written to it",
+            os.fspath(path),
+        )
     planted = planted_link(path)
     if planted is not None:
-        raise PlantedLinkError(errno.EACCES, f"leads through {planted}, a symbolic link of another user in a sticky "
-                               "world-writable folder; it is not followed (the kernel's protected_symlinks rule) and "
-                               "nothing was written", os.fspath(path))
+        raise PlantedLinkError(
+            errno.EACCES,
+            f"leads through {planted}, a symbolic link of another user in a sticky "
+            "world-writable folder; it is not followed (the kernel's protected_symlinks rule) and "
+            "nothing was written",
+            os.fspath(path),
+        )
     target = Path(os.path.realpath(os.fspath(path)))
     try:  # the path itself, so that the kernel follows /proc's links (/dev/stdout → a pipe)
         st = os.stat(path)
@@ -153,9 +175,11 @@ def resolve_target(path: str | os.PathLike[str]) -> Path:
     except NotADirectoryError:  # a file where a folder is needed: the write names it
         return target
     if not stat.S_ISREG(st.st_mode):
-        raise NotRegularFileError(errno.EISDIR if stat.S_ISDIR(st.st_mode) else errno.EEXIST,
-                                  f"exists and is {file_kind(st.st_mode)}, not a regular file "
-                                  "(nothing was written to it)", os.fspath(path))
+        raise NotRegularFileError(
+            errno.EISDIR if stat.S_ISDIR(st.st_mode) else errno.EEXIST,
+            f"exists and is {file_kind(st.st_mode)}, not a regular file (nothing was written to it)",
+            os.fspath(path),
+        )
     return target
 
 
@@ -231,8 +255,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: Literal["w", "wb"] = "w",
-                encoding: str = "utf-8", newline: str | None = None) -> Iterator[IO]:
+def atomic_open(
+    path: str | os.PathLike[str], mode: Literal["w", "wb"] = "w", encoding: str = "utf-8", newline: str | None = None
+) -> Iterator[IO]:
     """Open a file object that replaces ``path`` when the ``with`` block ends without an error.
 
     ``mode`` is ``"w"`` (text, ``encoding``, ``newline``) or ``"wb"``; see :func:`atomic_path`.

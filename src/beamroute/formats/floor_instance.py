@@ -50,6 +50,7 @@ class FloorOptionError(FieldError):
         """The argument at fault (the same as ``field``)."""
         return str(self.field)
 
+
 #: The smallest default cell side, metres (a floor a few metres across still gets real cells).
 MIN_CELL_SIDE_M = 2.0
 #: The most cells :func:`hex_cover` lays out (the network's per-pair geometry is ``[B, B]``):
@@ -82,9 +83,12 @@ def hex_cover(xy: ArrayLike, cell_side: float) -> np.ndarray:
         rough = float(((hi[1] - lo[1] + 2 * side) / e2[1] + 3) * ((hi[0] - lo[0] + 2 * side) / d + 3))
     if not rough <= 2 * MAX_HEX_CELLS:  # the lattice points tried, about twice the cells kept (or NaN, inf)
         many = f"{rough / 2:.3g}" if rough < 1e15 or not math.isfinite(rough) else f"{rough / 2:.1e}"
-        raise FloorOptionError("cell_side", f"{side:g} m cells would need about {many} cells to cover "
-                               f"the {hi[0] - lo[0]:g} m × {hi[1] - lo[1]:g} m floor (at most {MAX_HEX_CELLS:,}); "
-                               "give a larger side, or the base stations")
+        raise FloorOptionError(
+            "cell_side",
+            f"{side:g} m cells would need about {many} cells to cover "
+            f"the {hi[0] - lo[0]:g} m × {hi[1] - lo[1]:g} m floor (at most {MAX_HEX_CELLS:,}); "
+            "give a larger side, or the base stations",
+        )
     rows = int(math.ceil((hi[1] - lo[1] + 2 * side) / e2[1])) + 1
     out = []
     for r in range(-1, rows + 1):
@@ -116,23 +120,33 @@ def _vertex(graph: LaneGraph, ref: str, option: str) -> int:
         raise FloorOptionError(option, f"{exc.field}: {exc.reason}") from None
 
 
-def _draw_tasks(floor: FloorGraph, graph: LaneGraph, depot: int, count: int, seed: int | None,
-                speed: float) -> np.ndarray:
+def _draw_tasks(
+    floor: FloorGraph, graph: LaneGraph, depot: int, count: int, seed: int | None, speed: float
+) -> np.ndarray:
     """``count`` distinct vertices drawn with ``seed`` among those reachable from and to the depot."""
     there = np.isfinite(graph.times_from([depot], speed)[0])
     back = np.isfinite(graph.times_to([depot], speed)[0])
     ok = np.flatnonzero(there & back & ~floor.waypoint)
     ok = ok[ok != depot]
     if count > len(ok):
-        raise FloorOptionError("random_tasks", f"{count} tasks but only {len(ok)} vertices other than the depot can "
-                               "be reached from it and back; ask for fewer (or name the tasks)")
+        raise FloorOptionError(
+            "random_tasks",
+            f"{count} tasks but only {len(ok)} vertices other than the depot can "
+            "be reached from it and back; ask for fewer (or name the tasks)",
+        )
     rng = np.random.default_rng(seed)
     return np.sort(rng.choice(ok, size=count, replace=False)).astype(np.int64)
 
 
-def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, depot: int,
-                   tasks: Sequence[str] | None, random_tasks: int | None, seed: int | None,
-                   speed: float) -> np.ndarray:
+def _task_vertices(
+    floor: FloorGraph | FloorMatrix,
+    graph: LaneGraph | None,
+    depot: int,
+    tasks: Sequence[str] | None,
+    random_tasks: int | None,
+    seed: int | None,
+    speed: float,
+) -> np.ndarray:
     if tasks is not None and random_tasks is not None:
         raise FloorOptionError("tasks", "give the tasks by name or a number of random tasks, not both")
     if tasks is not None:
@@ -145,8 +159,9 @@ def _task_vertices(floor: FloorGraph | FloorMatrix, graph: LaneGraph | None, dep
         if isinstance(floor, FloorMatrix):
             rows = np.array([i for i in range(floor.n_vertices) if i != depot])
             if random_tasks > len(rows):
-                raise FloorOptionError("random_tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows "
-                                       "besides the depot")
+                raise FloorOptionError(
+                    "random_tasks", f"{random_tasks} tasks but the matrix has {len(rows)} rows besides the depot"
+                )
             return np.sort(np.random.default_rng(seed).choice(rows, size=random_tasks, replace=False))
         assert graph is not None and isinstance(floor, FloorGraph)
         return _draw_tasks(floor, graph, depot, random_tasks, seed, speed)
@@ -162,8 +177,9 @@ def _row(floor: FloorGraph | FloorMatrix, ref: str, option: str) -> int:
         i = int(ref)
     if i is None:
         shown = ", ".join(repr(s) for s in floor.names[:5])
-        raise FloorOptionError(option, f"no row named {ref!r} in the matrix; its names: {shown}"
-                               f"{', …' if floor.n_vertices > 5 else ''}")
+        raise FloorOptionError(
+            option, f"no row named {ref!r} in the matrix; its names: {shown}{', …' if floor.n_vertices > 5 else ''}"
+        )
     return i
 
 
@@ -209,22 +225,35 @@ def floor_instance(
     """
     if random_tasks is not None:
         random_tasks = whole(random_tasks, "random_tasks", lo=1, error=FloorOptionError)
-    common: dict[str, Any] = {"service": None, "robots": robots, "speed": speed_mps, "allow_wait": allow_wait,
-                              "robots_may_idle": robots_may_idle}
+    common: dict[str, Any] = {
+        "service": None,
+        "robots": robots,
+        "speed": speed_mps,
+        "allow_wait": allow_wait,
+        "robots_may_idle": robots_may_idle,
+    }
     if isinstance(floor, FloorMatrix):
         if bs_xy is not None or cell_side is not None:
-            raise FloorOptionError("bs_xy" if bs_xy is not None else "cell_side",
-                                   "a travel-time matrix has no positions to put cells on; drop the base stations "
-                                   "and the cell side")
+            raise FloorOptionError(
+                "bs_xy" if bs_xy is not None else "cell_side",
+                "a travel-time matrix has no positions to put cells on; drop the base stations and the cell side",
+            )
         d = 0 if depot is None else _row(floor, depot, "depot")
         rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
         idx = np.r_[d, rows]
         n = len(rows)
-        common.update(network=None, conflict_spec={"model": "none"}, conflicts=np.zeros((0, 2)),
-                      travel_model=MatrixTravel(floor.matrix[np.ix_(idx, idx)]), xy=np.zeros((n, 2)),
-                      depot_xy=np.zeros(2),
-                      task_names=None if floor.names == tuple(map(str, range(len(floor.names)))) else  # no header
-                      tuple(floor.names[r] for r in rows))
+        common.update(
+            network=None,
+            conflict_spec={"model": "none"},
+            conflicts=np.zeros((0, 2)),
+            travel_model=MatrixTravel(floor.matrix[np.ix_(idx, idx)]),
+            xy=np.zeros((n, 2)),
+            depot_xy=np.zeros(2),
+            task_names=None
+            if floor.names == tuple(map(str, range(len(floor.names))))
+            # no header
+            else tuple(floor.names[r] for r in rows),
+        )
     else:
         graph = floor.lane_graph()
         d = _depot_vertex(floor, graph, depot)
@@ -240,11 +269,20 @@ def floor_instance(
             spec["channel"] = channel
         spec = check_conflict_spec(spec, net)
         xy = graph.xy[verts]
-        common.update(network=net, conflict_spec=spec, conflicts=model_pairs(spec, net, xy) if _inside(net, xy) else
-                      np.zeros((0, 2)), travel_model=GraphTravel(graph, verts, d), xy=xy, depot_xy=graph.xy[d])
-    common.update(service=np.full(n, float(service_s)), windows=np.tile(np.asarray(window_s, dtype=float), (n, 1)),
-                  depot_window=np.asarray(depot_window_s, dtype=float),
-                  name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}")
+        common.update(
+            network=net,
+            conflict_spec=spec,
+            conflicts=model_pairs(spec, net, xy) if _inside(net, xy) else np.zeros((0, 2)),
+            travel_model=GraphTravel(graph, verts, d),
+            xy=xy,
+            depot_xy=graph.xy[d],
+        )
+    common.update(
+        service=np.full(n, float(service_s)),
+        windows=np.tile(np.asarray(window_s, dtype=float), (n, 1)),
+        depot_window=np.asarray(depot_window_s, dtype=float),
+        name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}",
+    )
     return Instance(**common)
 
 

@@ -77,7 +77,8 @@ class _Loader(_BASE):  # type: ignore[misc,valid-type]
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
+    list("-+0123456789."),
+)
 #: first characters some implicit resolver claims (yes/no/on/off/true/null/~/…): never fast-pathed
 _CLAIMED = frozenset(k for k in _Loader.yaml_implicit_resolvers if k is not None)
 
@@ -117,8 +118,11 @@ def _check(root: yaml.Node) -> None:
             size[nid] = total
             open_.discard(nid)
             if total > distinct + MAX_ALIAS_NODES:
-                raise YamlError(_where(parent, nid), f"aliases expand to more than {MAX_ALIAS_NODES:,} extra values; "
-                                "write the values out (or use fewer nested aliases)")
+                raise YamlError(
+                    _where(parent, nid),
+                    f"aliases expand to more than {MAX_ALIAS_NODES:,} extra values; "
+                    "write the values out (or use fewer nested aliases)",
+                )
             continue
         if nid in size or node.__class__ is _SCALAR:
             continue
@@ -142,8 +146,11 @@ def _check(root: yaml.Node) -> None:
                     key = (k.tag, k.value)
                     if key in seen:
                         path = _where(parent, nid)
-                        raise YamlError(f"{path}.{label}" if path != "<file>" else str(label), "given twice in one "
-                                        "map; give each key once (a second entry would silently replace the first)")
+                        raise YamlError(
+                            f"{path}.{label}" if path != "<file>" else str(label),
+                            "given twice in one "
+                            "map; give each key once (a second entry would silently replace the first)",
+                        )
                     seen.add(key)
             else:
                 label = "<key>"
@@ -172,9 +179,12 @@ def load_yaml(text: str) -> Any:
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise YamlError("<file>", f"a value the safe loader cannot build{where} "
-                            f"({' '.join(str(getattr(exc, 'problem', '') or 'unknown tag').split())[:80]}); "
-                            "use plain maps, lists, numbers and text") from None
+            raise YamlError(
+                "<file>",
+                f"a value the safe loader cannot build{where} "
+                f"({' '.join(str(getattr(exc, 'problem', '') or 'unknown tag').split())[:80]}); "
+                "use plain maps, lists, numbers and text",
+            ) from None
         except (ValueError, OverflowError, RecursionError):  # a timestamp or number out of range
             raise YamlError("<file>", "a value out of range (a date or number Python cannot hold); fix it") from None
     finally:

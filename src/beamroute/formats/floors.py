@@ -47,8 +47,17 @@ from .floor_yaml import YamlError, load_yaml
 from .inputs import PARSE_COST, read_text_file
 from .instance_json import parse_json
 
-__all__ = ["FloorError", "FloorGraph", "FloorMatrix", "read_floor", "read_rmf", "read_nav2", "read_matrix_csv",
-           "floor_format", "FLOOR_FORMATS"]
+__all__ = [
+    "FloorError",
+    "FloorGraph",
+    "FloorMatrix",
+    "read_floor",
+    "read_rmf",
+    "read_nav2",
+    "read_matrix_csv",
+    "floor_format",
+    "FLOOR_FORMATS",
+]
 
 #: The formats :func:`read_floor` recognises, by the name ``floor_format`` returns.
 FLOOR_FORMATS = ("rmf", "nav2", "matrix")
@@ -112,8 +121,13 @@ class FloorGraph:
     def lane_graph(self) -> LaneGraph:
         """The :class:`~beamroute.lanes.LaneGraph` of this floor (flags ``charger``, ``parking``,
         ``waypoint``)."""
-        return LaneGraph(self.xy, self.lanes, self.speed_limit, self.names,
-                         {"charger": self.charger, "parking": self.parking, "waypoint": self.waypoint})
+        return LaneGraph(
+            self.xy,
+            self.lanes,
+            self.speed_limit,
+            self.names,
+            {"charger": self.charger, "parking": self.parking, "waypoint": self.waypoint},
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,8 +187,12 @@ def floor_format(path: str | Path, text: str | None = None) -> str:
     first = head.splitlines()[0] if head else ""
     if "," in first or ";" in first or "\t" in first:
         return "matrix"
-    raise FloorError(path, "<file>", "not a floor file this reads: use an Open-RMF nav graph (.yaml), a Nav2 route "
-                     "graph (.geojson) or a travel-time matrix (.csv)")
+    raise FloorError(
+        path,
+        "<file>",
+        "not a floor file this reads: use an Open-RMF nav graph (.yaml), a Nav2 route "
+        "graph (.geojson) or a travel-time matrix (.csv)",
+    )
 
 
 def read_floor(path: str | Path, level: str | None = None) -> FloorGraph | FloorMatrix:
@@ -224,8 +242,9 @@ def _coord(value: Any, path: Path, part: str, what: str) -> float:
     """A coordinate in metres: finite and within ±:data:`MAX_COORD_M`."""
     out = _number(value, path, part, what)
     if abs(out) > MAX_COORD_M:
-        raise FloorError(path, part, f"{out:g} m is beyond ±{MAX_COORD_M:g} m; give coordinates in metres of a real "
-                         "floor")
+        raise FloorError(
+            path, part, f"{out:g} m is beyond ±{MAX_COORD_M:g} m; give coordinates in metres of a real floor"
+        )
     return out
 
 
@@ -249,8 +268,11 @@ def _unique_names(raw: list[str], path: Path, part: str) -> tuple[str, ...]:
     for i, name in enumerate(raw):
         if name:
             if name in seen:
-                raise FloorError(path, f"{part}[{i}].name", f"{name!r} is also the name of vertex {seen[name]}; "
-                                 "vertex names must be unique")
+                raise FloorError(
+                    path,
+                    f"{part}[{i}].name",
+                    f"{name!r} is also the name of vertex {seen[name]}; vertex names must be unique",
+                )
             seen[name] = i
     out = []
     for i, name in enumerate(raw):
@@ -263,16 +285,32 @@ def _unique_names(raw: list[str], path: Path, part: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _graph(path: Path, source: str, level: str, xy: list, lanes: list, limits: list, names: tuple[str, ...],
-           charger: list, parking: list, waypoint: list | None = None) -> FloorGraph:
+def _graph(
+    path: Path,
+    source: str,
+    level: str,
+    xy: list,
+    lanes: list,
+    limits: list,
+    names: tuple[str, ...],
+    charger: list,
+    parking: list,
+    waypoint: list | None = None,
+) -> FloorGraph:
     """A :class:`FloorGraph` of checked parts (self-loops and parallel lanes are left to
     :class:`~beamroute.lanes.LaneGraph`)."""
     n = len(xy)
-    return FloorGraph(xy=np.array(xy, dtype=float).reshape(-1, 2), lanes=np.array(lanes, dtype=np.int64).reshape(-1, 2),
-                      speed_limit=np.array(limits, dtype=float), names=names, charger=np.array(charger, dtype=bool),
-                      parking=np.array(parking, dtype=bool),
-                      waypoint=np.array(waypoint if waypoint is not None else [False] * n, dtype=bool),
-                      source=source, level=level)
+    return FloorGraph(
+        xy=np.array(xy, dtype=float).reshape(-1, 2),
+        lanes=np.array(lanes, dtype=np.int64).reshape(-1, 2),
+        speed_limit=np.array(limits, dtype=float),
+        names=names,
+        charger=np.array(charger, dtype=bool),
+        parking=np.array(parking, dtype=bool),
+        waypoint=np.array(waypoint if waypoint is not None else [False] * n, dtype=bool),
+        source=source,
+        level=level,
+    )
 
 
 # ------------------------------------------------------------------ Open-RMF
@@ -422,8 +460,12 @@ def read_nav2(path: str | Path, *, text: str | None = None) -> FloorGraph:
         coords = f["geometry"].get("coordinates")
         if not isinstance(coords, list) or len(coords) < 2:
             raise FloorError(path, f"{where}.geometry.coordinates", f"a node needs [x, y], got {short_repr(coords)}")
-        xy.append((_coord(coords[0], path, f"{where}.geometry.coordinates[0]", "a finite x in metres"),
-                   _coord(coords[1], path, f"{where}.geometry.coordinates[1]", "a finite y in metres")))
+        xy.append(
+            (
+                _coord(coords[0], path, f"{where}.geometry.coordinates[0]", "a finite x in metres"),
+                _coord(coords[1], path, f"{where}.geometry.coordinates[1]", "a finite y in metres"),
+            )
+        )
     lanes: list[tuple[int, int]] = []
     raw_names = [str(k) for k in ids]
     waypoint = [False] * len(xy)
@@ -490,8 +532,9 @@ def _drawn_points(geom: dict, a: tuple, b: tuple, path: Path, part: str) -> list
     except (TypeError, ValueError, IndexError, KeyError, OverflowError):
         raise FloorError(path, f"{part}.coordinates", "expected [[x, y], …] points in metres") from None
     if not np.all(np.abs(np.array(pts, dtype=float)) <= MAX_COORD_M):  # NaN and infinities too
-        raise FloorError(path, f"{part}.coordinates", f"coordinates must be finite numbers of metres within "
-                         f"±{MAX_COORD_M:g}")
+        raise FloorError(
+            path, f"{part}.coordinates", f"coordinates must be finite numbers of metres within ±{MAX_COORD_M:g}"
+        )
     out: list[tuple[float, float]] = []
     for p in pts:
         last = out[-1] if out else a
@@ -529,8 +572,12 @@ def _csv_names(rows: list[tuple[int, list[str]]], path: Path) -> tuple[list[str]
     labels = [r[0] for _, r in rows]
     rows = [(no, r[1:]) for no, r in rows]
     if names is not None and labels != names:
-        raise FloorError(path, "<header>", "the first column's names differ from the header's; give the same "
-                         "names in the same order (or drop the first column)")
+        raise FloorError(
+            path,
+            "<header>",
+            "the first column's names differ from the header's; give the same "
+            "names in the same order (or drop the first column)",
+        )
     return labels if names is None else names, rows
 
 
@@ -570,8 +617,11 @@ def _csv_rows(text: str, delimiter: str, path: Path) -> list[tuple[int, list[str
         except csv.Error as exc:
             line = done + 1
             if "field larger than field limit" in str(exc):
-                raise FloorError(path, f"line {line}", f"a cell longer than {MAX_CSV_CELL // 1024} KiB; a cell is a "
-                                 "travel time in seconds or a name") from None
+                raise FloorError(
+                    path,
+                    f"line {line}",
+                    f"a cell longer than {MAX_CSV_CELL // 1024} KiB; a cell is a travel time in seconds or a name",
+                ) from None
             raise FloorError(path, f"line {line}", f"not valid CSV ({exc}); fix the quoting") from None
         done = reader.line_num
         no += 1
@@ -602,18 +652,21 @@ def read_matrix_csv(path: str | Path, *, text: str | None = None) -> FloorMatrix
     matrix = np.zeros((m, m))
     for r, (no, cells) in enumerate(rows):
         if len(cells) != m:
-            raise FloorError(path, f"line {no}", f"row has {len(cells)} values, expected {m} (a square matrix: one "
-                             "column per row)")
+            raise FloorError(
+                path, f"line {no}", f"row has {len(cells)} values, expected {m} (a square matrix: one column per row)"
+            )
         for c, cell in enumerate(cells):
             value = _cell(cell)
             if value is None or not math.isfinite(value) or value < 0:
-                raise FloorError(path, f"line {no} column {c + 1}", f"expected a travel time in seconds >= 0, "
-                                 f"got {cell!r}")
+                raise FloorError(
+                    path, f"line {no} column {c + 1}", f"expected a travel time in seconds >= 0, got {cell!r}"
+                )
             matrix[r, c] = value
     k = next((i for i in range(m) if matrix[i, i] != 0), None)
     if k is not None:
-        raise FloorError(path, f"row {k + 1}", f"the diagonal must be 0 (no travel from a place to itself), "
-                         f"got {matrix[k, k]:g}")
+        raise FloorError(
+            path, f"row {k + 1}", f"the diagonal must be 0 (no travel from a place to itself), got {matrix[k, k]:g}"
+        )
     if names is not None and len(names) != m:
         raise FloorError(path, "<header>", f"{len(names)} names for {m} rows; give one name per row")
     final = tuple(names) if names is not None else tuple(str(i) for i in range(m))

@@ -31,8 +31,16 @@ from .json_numbers import json_path
 from .nested import ENTRY_CLAIMS, SOLUTION_FORMAT, SOLUTION_FORMAT_2, flat_document
 from .solution_json import routes_from_json
 
-__all__ = ["SOLUTION_FORMAT_2", "HistoryEntry", "ENTRY_CLAIMS", "is_replanned", "flat_document", "history_of",
-           "original_of"]
+__all__ = [
+    "SOLUTION_FORMAT_2",
+    "HistoryEntry",
+    "ENTRY_CLAIMS",
+    "is_replanned",
+    "flat_document",
+    "history_of",
+    "original_of",
+]
+
 
 @dataclass(frozen=True)
 class HistoryEntry:
@@ -49,8 +57,9 @@ class HistoryEntry:
 
 def is_replanned(data: Any) -> bool:
     """``data`` is a re-planned solution document (flat ``history`` or nested ``replan``)."""
-    return isinstance(data, dict) and (data.get("history") is not None or data.get("replan") is not None
-                                       or "original" in data)
+    return isinstance(data, dict) and (
+        data.get("history") is not None or data.get("replan") is not None or "original" in data
+    )
 
 
 def original_of(data: dict[str, Any]) -> dict[str, Any]:
@@ -61,11 +70,14 @@ def original_of(data: dict[str, Any]) -> dict[str, Any]:
     """
     orig = data.get("original")
     if not isinstance(orig, dict) or orig.get("format") != SOLUTION_FORMAT:
-        raise InstanceError("original", f"expected the plan made from scratch, a solution document "
-                            f"({SOLUTION_FORMAT!r}), got {short_repr(orig)}")
+        raise InstanceError(
+            "original",
+            f"expected the plan made from scratch, a solution document ({SOLUTION_FORMAT!r}), got {short_repr(orig)}",
+        )
     if is_replanned(orig):
-        raise InstanceError("original", "the original plan is itself re-planned; a history lists every re-plan "
-                            "once, under 'history'")
+        raise InstanceError(
+            "original", "the original plan is itself re-planned; a history lists every re-plan once, under 'history'"
+        )
     return orig
 
 
@@ -96,4 +108,3 @@ def history_of(data: dict[str, Any]) -> tuple[HistoryEntry, ...]:
         plan = routes_from_json(routes, root=json_path(where, "routes"))
         out.append(HistoryEntry(float(at), events, plan, entry, f"{where}."))
     return tuple(out)
-

@@ -25,8 +25,14 @@ from ..instance import InstanceError
 from ..resources import MemoryLimitError, require_memory
 from .atomic import file_kind
 
-__all__ = ["MAX_INPUT_BYTES", "PARSE_COST", "read_input_bytes", "read_text_file", "open_regular_file",
-           "check_parse_memory"]
+__all__ = [
+    "MAX_INPUT_BYTES",
+    "PARSE_COST",
+    "read_input_bytes",
+    "read_text_file",
+    "open_regular_file",
+    "check_parse_memory",
+]
 
 #: Largest input file beamroute reads (bytes): a 10,000-node instance with its conflict pairs is
 #: tens of MB; more is refused before it is read, and a pipe is read no further than this.
@@ -52,8 +58,12 @@ def check_parse_memory(size: int, path: str | Path, cost: int, kind: str) -> Non
     """Refuse (``InstanceError``) a file of ``size`` bytes whose reader needs ``cost`` bytes per
     byte when that is more than the machine can give (:func:`~beamroute.resources.require_memory`)."""
     try:
-        require_memory(cost * size, f"reading {str(path)!r} ({size / 2 ** 20:.3g} MiB, about {cost} bytes of memory "
-                       "per byte of this kind of file)", f"give a smaller {kind}")
+        require_memory(
+            cost * size,
+            f"reading {str(path)!r} ({size / 2**20:.3g} MiB, about {cost} bytes of memory "
+            "per byte of this kind of file)",
+            f"give a smaller {kind}",
+        )
     except MemoryLimitError as exc:
         raise InstanceError("<file>", str(exc)) from None
 
@@ -125,8 +135,9 @@ def read_text_file(path: str | Path, kind: str = "JSON instance file", cost: int
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
-        raise _fail(Path(path), f"{{path}} is not UTF-8 text (byte {exc.start + 1}, line {line}); "
-                    f"give a {kind} saved as UTF-8") from None
+        raise _fail(
+            Path(path), f"{{path}} is not UTF-8 text (byte {exc.start + 1}, line {line}); give a {kind} saved as UTF-8"
+        ) from None
     return text[1:] if text.startswith("\ufeff") else text
 
 

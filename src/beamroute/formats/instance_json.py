@@ -61,8 +61,21 @@ __all__ = [
 
 INSTANCE_FORMAT = "beamroute.instance/1"
 
-_TOP_FIELDS = {"format", "name", "network", "depot_xy_m", "robots", "speed_mps", "depot_window_s", "nodes",
-               "conflicts", "allow_wait", "travel", "fleet", "robots_may_idle"}
+_TOP_FIELDS = {
+    "format",
+    "name",
+    "network",
+    "depot_xy_m",
+    "robots",
+    "speed_mps",
+    "depot_window_s",
+    "nodes",
+    "conflicts",
+    "allow_wait",
+    "travel",
+    "fleet",
+    "robots_may_idle",
+}
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
@@ -94,11 +107,13 @@ def parse_json(text: str) -> Any:
     except json.JSONDecodeError as exc:
         raise InstanceError("<file>", f"not valid JSON ({exc.msg} at line {exc.lineno}); fix the syntax") from None
     except RecursionError:
-        raise InstanceError("<file>", f"JSON nested too deep; a beamroute file has at most {MAX_JSON_DEPTH} "
-                            "levels") from None
+        raise InstanceError(
+            "<file>", f"JSON nested too deep; a beamroute file has at most {MAX_JSON_DEPTH} levels"
+        ) from None
     except ValueError:  # an integer longer than sys.get_int_max_str_digits() (4300 digits)
-        raise InstanceError("<file>", "an integer in the file has thousands of digits, too large for a float "
-                            "(at most ±1.8e308)") from None
+        raise InstanceError(
+            "<file>", "an integer in the file has thousands of digits, too large for a float (at most ±1.8e308)"
+        ) from None
     check_json_numbers(data)
     return data
 
@@ -111,8 +126,7 @@ def network_to_dict(network: Network | None) -> dict | None:
     if network.layout == "three_cell":
         return {"layout": "three_cell", "cell_side_m": network.cell_side, "beams": network.beams}
     if network.layout == "hex_grid":
-        return {"layout": "hex_grid", "rings": network.rings, "cell_side_m": network.cell_side,
-                "beams": network.beams}
+        return {"layout": "hex_grid", "rings": network.rings, "cell_side_m": network.cell_side, "beams": network.beams}
     return {"base_stations_xy_m": network.bs_xy.tolist(), "cell_side_m": network.cell_side, "beams": network.beams}
 
 
@@ -157,8 +171,10 @@ def _named_network(data: Mapping, side: float, beams: int) -> Network:
         raise InstanceError(
             "network.layout", "missing; give 'three_cell', 'hex_grid' (with 'rings') or 'base_stations_xy_m'"
         )
-    raise InstanceError("network.layout", f"unknown layout {short_repr(layout)}; use 'three_cell' or 'hex_grid', "
-                        "or give 'base_stations_xy_m'")
+    raise InstanceError(
+        "network.layout",
+        f"unknown layout {short_repr(layout)}; use 'three_cell' or 'hex_grid', or give 'base_stations_xy_m'",
+    )
 
 
 # ------------------------------------------------------------------ instance
@@ -186,8 +202,11 @@ def instance_to_dict(instance: Instance) -> dict:
 
 
 def _node_to_dict(instance: Instance, k: int) -> dict:
-    node = {"xy_m": instance.xy[k].tolist(), "service_s": float(instance.service[k]),
-            "window_s": instance.windows[k].tolist()}
+    node = {
+        "xy_m": instance.xy[k].tolist(),
+        "service_s": float(instance.service[k]),
+        "window_s": instance.windows[k].tolist(),
+    }
     if instance.task_names is not None and instance.task_names[k]:
         node["name"] = instance.task_names[k]
     vertex = node_vertex_name(instance, k)
@@ -225,13 +244,16 @@ def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
     out = []
     for k, rob in enumerate(data):
         if not isinstance(rob, Mapping):
-            raise InstanceError(f"fleet[{k}]", "expected an object with optional speed_mps, start_xy_m, tasks, "
-                                f"name; got {short_repr(rob)}")
+            raise InstanceError(
+                f"fleet[{k}]",
+                f"expected an object with optional speed_mps, start_xy_m, tasks, name; got {short_repr(rob)}",
+            )
         _warn_extra(rob, _ROBOT_FIELDS, f"fleet[{k}]")
         speed = rob.get("speed_mps")
         if speed is not None and (isinstance(speed, bool) or not isinstance(speed, (int, float))):
-            raise InstanceError(f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got "
-                                f"{short_repr(speed)}")  # a type guard: the value is judged by the fleet
+            raise InstanceError(
+                f"fleet[{k}].speed_mps", f"must be a positive finite speed in m/s, got {short_repr(speed)}"
+            )  # a type guard: the value is judged by the fleet
         start = rob.get("start_xy_m")
         if start is not None:
             xy = finite_array(start, (2,), f"fleet[{k}].start_xy_m")
@@ -239,8 +261,9 @@ def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
         tasks = rob.get("tasks")
         if tasks is not None:
             if not isinstance(tasks, list):
-                raise InstanceError(f"fleet[{k}].tasks", f"expected a list of visit node numbers, got "
-                                    f"{short_repr(tasks)}")
+                raise InstanceError(
+                    f"fleet[{k}].tasks", f"expected a list of visit node numbers, got {short_repr(tasks)}"
+                )
             tasks = [int(v) if isinstance(v, float) and v.is_integer() else v for v in tasks]
         name = rob.get("name", "")
         if not isinstance(name, str):
@@ -301,10 +324,22 @@ def instance_from_dict(data: Any) -> Instance:
     if pairs is None:
         pairs = model_pairs(spec, network, xy)
     return Instance(
-        xy=xy, service=service, windows=windows, depot_xy=depot_xy, depot_window=depot_window, robots=robots,
-        speed=speed, network=network, conflict_spec=spec, conflicts=pairs,
-        allow_wait=data.get("allow_wait", False), name=name, travel_model=travel,
-        fleet=fleet, late_weight=_late_weights(data["nodes"]), task_names=_task_names(data["nodes"]),
+        xy=xy,
+        service=service,
+        windows=windows,
+        depot_xy=depot_xy,
+        depot_window=depot_window,
+        robots=robots,
+        speed=speed,
+        network=network,
+        conflict_spec=spec,
+        conflicts=pairs,
+        allow_wait=data.get("allow_wait", False),
+        name=name,
+        travel_model=travel,
+        fleet=fleet,
+        late_weight=_late_weights(data["nodes"]),
+        task_names=_task_names(data["nodes"]),
         robots_may_idle=data.get("robots_may_idle", False),
     )
 
@@ -332,10 +367,13 @@ def _late_weights(nodes: list) -> np.ndarray | None:
 def _check_format(data: Mapping) -> None:
     fmt = data.get("format")
     if fmt is None:
-        raise InstanceError("format", f"missing; an instance file starts with \"format\": \"{INSTANCE_FORMAT}\"")
+        raise InstanceError("format", f'missing; an instance file starts with "format": "{INSTANCE_FORMAT}"')
     if fmt != INSTANCE_FORMAT:
-        hint = (" (this is a solution file; its instance is under 'instance')"
-                if str(fmt).startswith("beamroute.solution") else "")
+        hint = (
+            " (this is a solution file; its instance is under 'instance')"
+            if str(fmt).startswith("beamroute.solution")
+            else ""
+        )
         raise InstanceError("format", f"expected {INSTANCE_FORMAT!r}, got {short_repr(fmt)}{hint}")
 
 
@@ -349,8 +387,9 @@ def _nodes(nodes: Any, xy_optional: bool = False) -> tuple[np.ndarray, np.ndarra
     xy, service, windows = [], [], []
     for k, node in enumerate(nodes):
         if not isinstance(node, Mapping):
-            raise InstanceError(f"nodes[{k}]",
-                                f"expected an object with xy_m, service_s, window_s; got {short_repr(node)}")
+            raise InstanceError(
+                f"nodes[{k}]", f"expected an object with xy_m, service_s, window_s; got {short_repr(node)}"
+            )
         _warn_extra(node, _NODE_FIELDS if xy_optional else _NODE_FIELDS - {"vertex"}, f"nodes[{k}]")
         if xy_optional and "xy_m" not in node:
             xy.append(np.full(2, np.nan))
@@ -358,16 +397,18 @@ def _nodes(nodes: Any, xy_optional: bool = False) -> tuple[np.ndarray, np.ndarra
             xy.append(finite_array(_require_node(node, k, "xy_m"), (2,), f"nodes[{k}].xy_m"))
         service.append(_number(_require_node(node, k, "service_s"), f"nodes[{k}].service_s"))
         windows.append(finite_array(_require_node(node, k, "window_s"), (2,), f"nodes[{k}].window_s"))
-    return (np.array(xy, dtype=float).reshape(-1, 2), np.array(service, dtype=float),
-            np.array(windows, dtype=float).reshape(-1, 2))
+    return (
+        np.array(xy, dtype=float).reshape(-1, 2),
+        np.array(service, dtype=float),
+        np.array(windows, dtype=float).reshape(-1, 2),
+    )
 
 
 def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]:
     """The ``conflicts`` object as ``(conflict_spec, pairs or None)``: the file's pairs when it
     gives them (checked by :class:`Instance`), else ``None`` (the model computes them)."""
     if not isinstance(data, Mapping):
-        raise InstanceError("conflicts",
-                            f"expected an object like {{\"model\": \"beam_pairs\"}}, got {short_repr(data)}")
+        raise InstanceError("conflicts", f'expected an object like {{"model": "beam_pairs"}}, got {short_repr(data)}')
     if "pairs" not in data:
         if "model" not in data:
             raise InstanceError("conflicts.model", f"missing; use one of {tuple(CONFLICT_PARAMS)} or give 'pairs'")
@@ -386,9 +427,12 @@ def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
     :data:`UNPLANNED_RULES`, which would change what a valid plan is."""
     for key in sorted(set(data) & set(UNPLANNED_RULES)):
         at = key if where == "instance" else f"{where}.{key}"
-        raise InstanceError(at, f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
-                                "could break the rule while the run reports success; remove the field to plan "
-                                "without it")
+        raise InstanceError(
+            at,
+            f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
+            "could break the rule while the run reports success; remove the field to plan "
+            "without it",
+        )
     extra = sorted(set(data) - known)
     if extra:
         warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
@@ -396,13 +440,13 @@ def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
 
 def _require(data: Mapping, key: str) -> Any:
     if key not in data:
-        raise InstanceError(key, f"missing required field; add \"{key}\" (see the instance format, SPEC §8)")
+        raise InstanceError(key, f'missing required field; add "{key}" (see the instance format, SPEC §8)')
     return data[key]
 
 
 def _require_node(node: Mapping, k: int, key: str) -> Any:
     if key not in node:
-        raise InstanceError(f"nodes[{k}].{key}", f"missing required field; every node needs \"{key}\"")
+        raise InstanceError(f"nodes[{k}].{key}", f'missing required field; every node needs "{key}"')
     return node[key]
 
 

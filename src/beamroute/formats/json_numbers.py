@@ -102,21 +102,28 @@ def _items(value: dict | list) -> Iterator[tuple[Any, Any]]:
 
 def _enter(value: dict | list, path: str, depth: int, max_depth: int) -> None:
     if isinstance(value, _Duplicated):
-        raise InstanceError(json_path(path, value.duplicate), "given twice in one object; give each field "
-                            "once (readers differ on which one counts)")
+        raise InstanceError(
+            json_path(path, value.duplicate),
+            "given twice in one object; give each field once (readers differ on which one counts)",
+        )
     if depth > max_depth:
-        raise InstanceError("<file>", f"JSON nested deeper than {max_depth} levels; "
-                            "a beamroute file is a few levels deep")
+        raise InstanceError(
+            "<file>", f"JSON nested deeper than {max_depth} levels; a beamroute file is a few levels deep"
+        )
 
 
 def _check_leaf(value: Any, path: str) -> None:
     if isinstance(value, float):
         if not math.isfinite(value):
-            raise InstanceError(path or "<file>", f"must be a finite number, got {value!r} "
-                                "(NaN, Infinity and numbers beyond ±1.8e308 are not allowed)")
+            raise InstanceError(
+                path or "<file>",
+                f"must be a finite number, got {value!r} (NaN, Infinity and numbers beyond ±1.8e308 are not allowed)",
+            )
     elif isinstance(value, int) and not isinstance(value, bool):
         try:
             float(value)
         except OverflowError:
-            raise InstanceError(path or "<file>", f"integer with {len(str(abs(value)))} digits is too large "
-                                "for a float (at most ±1.8e308)") from None
+            raise InstanceError(
+                path or "<file>",
+                f"integer with {len(str(abs(value)))} digits is too large for a float (at most ±1.8e308)",
+            ) from None

@@ -64,8 +64,11 @@ def leg(instance: Instance, a: int, b: int, speed: float | None = None, robot: i
     if not isinstance(model, GraphTravel):
         return Leg(a, b, None, pts[[a, b]], np.array([0.0, total]))
     g = model.graph
-    v = float((instance.robot_speed(robot) if own else instance.speed)  # type: ignore[arg-type]
-              if speed is None else speed)
+    v = float(
+        (instance.robot_speed(robot) if own else instance.speed)  # type: ignore[arg-type]
+        if speed is None
+        else speed
+    )
     verts = [int(x) for x in model.vertices]
     if start is not instance.depot_xy:
         verts[0] = start_vertex(model, start)
@@ -79,8 +82,9 @@ def leg(instance: Instance, a: int, b: int, speed: float | None = None, robot: i
     return Leg(a, b, tuple(int(x) for x in path), xy, t)
 
 
-def route_legs(instance: Instance, route: tuple[int, ...] | list[int], speed: float | None = None,
-               robot: int | None = None) -> list[Leg]:
+def route_legs(
+    instance: Instance, route: tuple[int, ...] | list[int], speed: float | None = None, robot: int | None = None
+) -> list[Leg]:
     """The legs of a route ``start → route[0] → … → depot`` (none for an empty route), driven by
     ``robot`` (see :func:`leg`)."""
     if not route:

@@ -14,8 +14,14 @@ from typing import Any
 from ..instance import InstanceError, short_repr
 from .json_numbers import check_json_numbers
 
-__all__ = ["SOLUTION_FORMAT", "SOLUTION_FORMAT_2", "SOLUTION_FORMATS", "ENTRY_CLAIMS", "check_solution_numbers",
-           "flat_document"]
+__all__ = [
+    "SOLUTION_FORMAT",
+    "SOLUTION_FORMAT_2",
+    "SOLUTION_FORMATS",
+    "ENTRY_CLAIMS",
+    "check_solution_numbers",
+    "flat_document",
+]
 
 #: The format of a solution file: a plan made from scratch.
 SOLUTION_FORMAT = "beamroute.solution/1"
@@ -25,8 +31,20 @@ SOLUTION_FORMAT_2 = "beamroute.solution/2"
 
 #: The fields of a solution document that a re-plan entry takes from each level of a nested file:
 #: the routes that re-plan made and the numbers it stated.
-ENTRY_CLAIMS = ("routes", "solver", "solver_version", "status", "objective_s", "bound_s", "gap", "runtime_s",
-                "build_time_s", "message", "travel_time_s", "makespan_s")
+ENTRY_CLAIMS = (
+    "routes",
+    "solver",
+    "solver_version",
+    "status",
+    "objective_s",
+    "bound_s",
+    "gap",
+    "runtime_s",
+    "build_time_s",
+    "message",
+    "travel_time_s",
+    "makespan_s",
+)
 #: Every version a reader accepts.
 SOLUTION_FORMATS = (SOLUTION_FORMAT, SOLUTION_FORMAT_2)
 
@@ -36,8 +54,12 @@ def check_solution_numbers(data: Any) -> None:
     (:func:`~beamroute.formats.json_numbers.check_json_numbers`). A nested re-plan file
     (``beamroute.solution/1`` with ``replan.previous``) is checked level by level, each embedded
     solution named ``replan.previous^k`` (k re-plans back), so that its depth counts per level."""
-    if not (isinstance(data, dict) and data.get("format") == SOLUTION_FORMAT and isinstance(data.get("replan"), dict)
-            and isinstance(data["replan"].get("previous"), dict)):
+    if not (
+        isinstance(data, dict)
+        and data.get("format") == SOLUTION_FORMAT
+        and isinstance(data.get("replan"), dict)
+        and isinstance(data["replan"].get("previous"), dict)
+    ):
         check_json_numbers(data)
         return
     for k, level in enumerate(_levels(data)):
@@ -84,8 +106,10 @@ def flat_document(data: Any) -> Any:
             raise InstanceError(where, "needs 'at_s', 'events' and 'previous' (the solution re-planned)")
     root = levels[-1]
     if root.get("format") != SOLUTION_FORMAT:
-        raise InstanceError(f"replan.previous^{len(levels) - 1}.format",
-                            f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(root.get('format'))}")
+        raise InstanceError(
+            f"replan.previous^{len(levels) - 1}.format",
+            f"expected a solution file ({SOLUTION_FORMAT!r}), got {short_repr(root.get('format'))}",
+        )
     history = []
     for level in reversed(levels[:-1]):
         entry = {k: v for k, v in level["replan"].items() if k != "previous"}

@@ -47,8 +47,10 @@ def _header(zf: zipfile.ZipFile, name: str, path: Path) -> tuple[zipfile.ZipInfo
         info = zf.getinfo(f"{name}.npy")
     except KeyError:
         missing = [a for a in _ARRAYS if f"{a}.npy" not in zf.namelist()]
-        raise RadioMapError(f"radio map {path}: missing array(s) {missing}; an .npz needs 'cell_centers' "
-                            "[ny, nx, 2] and 'path_gain' [num_bs, ny, nx]") from None
+        raise RadioMapError(
+            f"radio map {path}: missing array(s) {missing}; an .npz needs 'cell_centers' "
+            "[ny, nx, 2] and 'path_gain' [num_bs, ny, nx]"
+        ) from None
     try:
         with zf.open(info) as fh:
             version = npy_format.read_magic(fh)
@@ -59,8 +61,10 @@ def _header(zf: zipfile.ZipFile, name: str, path: Path) -> tuple[zipfile.ZipInfo
             else:
                 raise ValueError(f"unsupported .npy version {version}")
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, NotImplementedError, RuntimeError) as exc:
-        raise RadioMapError(f"radio map field {name!r}: not a NumPy array ({' '.join(str(exc).split())[:100]}); "
-                            "save it with numpy.savez") from None
+        raise RadioMapError(
+            f"radio map field {name!r}: not a NumPy array ({' '.join(str(exc).split())[:100]}); "
+            "save it with numpy.savez"
+        ) from None
     if dtype.hasobject or dtype.kind not in "fiub":
         raise RadioMapError(f"radio map field {name!r}: an array of {dtype}, expected real numbers (float64)")
     return info, tuple(int(s) for s in shape), bool(fortran), dtype
@@ -69,11 +73,14 @@ def _header(zf: zipfile.ZipFile, name: str, path: Path) -> tuple[zipfile.ZipInfo
 def _check_shapes(shapes: dict[str, tuple[int, ...]]) -> None:
     cc, pg = shapes["cell_centers"], shapes["path_gain"]
     if len(cc) != 3 or cc[2] != 2 or min(cc[:2]) < 2:
-        raise RadioMapError(f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, got "
-                            f"{list(cc)}")
+        raise RadioMapError(
+            f"radio map field 'cell_centers': expected shape [ny, nx, 2] with ny, nx >= 2, got {list(cc)}"
+        )
     if len(pg) != 3 or pg[1:] != cc[:2] or not 1 <= pg[0] <= MAX_RADIO_MAP_BS:
-        raise RadioMapError(f"radio map field 'path_gain': expected shape [num_bs, {cc[0]}, {cc[1]}] with 1 <= "
-                            f"num_bs <= {MAX_RADIO_MAP_BS}, got {list(pg)}")
+        raise RadioMapError(
+            f"radio map field 'path_gain': expected shape [num_bs, {cc[0]}, {cc[1]}] with 1 <= "
+            f"num_bs <= {MAX_RADIO_MAP_BS}, got {list(pg)}"
+        )
 
 
 def _read_exactly(fh: IO[bytes], nbytes: int, name: str) -> bytearray:
@@ -82,10 +89,11 @@ def _read_exactly(fh: IO[bytes], nbytes: int, name: str) -> bytearray:
     view = memoryview(buf)
     got = 0
     while got < nbytes:
-        n = fh.readinto(view[got:got + (1 << 24)])  # type: ignore[attr-defined]
+        n = fh.readinto(view[got : got + (1 << 24)])  # type: ignore[attr-defined]
         if not n:
-            raise RadioMapError(f"radio map field {name!r}: the array ends early (the file is truncated); save it "
-                                "again")
+            raise RadioMapError(
+                f"radio map field {name!r}: the array ends early (the file is truncated); save it again"
+            )
         got += n
     return buf
 
@@ -107,8 +115,9 @@ def read_radio_map(path: str | Path) -> RadioMap:
         try:
             zf = zipfile.ZipFile(fh)
         except (zipfile.BadZipFile, OSError, ValueError, EOFError):
-            raise RadioMapError(f"radio map {path}: not an .npz file (numpy.savez writes one); give a "
-                                f"{_KIND}") from None
+            raise RadioMapError(
+                f"radio map {path}: not an .npz file (numpy.savez writes one); give a {_KIND}"
+            ) from None
         with zf:
             heads = {name: _header(zf, name, path) for name in _ARRAYS}
             shapes = {name: h[1] for name, h in heads.items()}
@@ -116,8 +125,10 @@ def read_radio_map(path: str | Path) -> RadioMap:
             declared = sum(math.prod(h[1]) * h[3].itemsize for h in heads.values())
             values = sum(math.prod(s) for s in shapes.values())
             if declared > MAX_RADIO_MAP_BYTES:
-                raise RadioMapError(f"radio map {path}: its arrays declare {declared / 2 ** 30:.3g} GiB, more than the "
-                                    f"{MAX_RADIO_MAP_BYTES >> 20} MiB beamroute reads; give a coarser grid")
+                raise RadioMapError(
+                    f"radio map {path}: its arrays declare {declared / 2**30:.3g} GiB, more than the "
+                    f"{MAX_RADIO_MAP_BYTES >> 20} MiB beamroute reads; give a coarser grid"
+                )
             try:
                 require_memory(values * RADIO_MAP_COST, f"radio map {path} ({values:,} values)", "give a coarser grid")
             except MemoryLimitError as exc:
@@ -127,14 +138,16 @@ def read_radio_map(path: str | Path) -> RadioMap:
                 try:
                     with zf.open(info) as member:
                         version = npy_format.read_magic(member)
-                        (npy_format.read_array_header_1_0 if version == (1, 0)
-                         else npy_format.read_array_header_2_0)(member)
+                        (npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0)(
+                            member
+                        )
                         raw = _read_exactly(member, math.prod(shape) * dtype.itemsize, name)
                 except (OSError, EOFError, zipfile.BadZipFile, ValueError, RuntimeError) as exc:
                     if isinstance(exc, RadioMapError):
                         raise
-                    raise RadioMapError(f"radio map field {name!r}: cannot read it "
-                                        f"({' '.join(str(exc).split())[:100]}); save it again") from None
+                    raise RadioMapError(
+                        f"radio map field {name!r}: cannot read it ({' '.join(str(exc).split())[:100]}); save it again"
+                    ) from None
                 arr = np.frombuffer(raw, dtype=dtype).reshape(shape, order="F" if fortran else "C")
                 arrays[name] = arr.astype(float)
     return RadioMap(arrays["cell_centers"], arrays["path_gain"], str(path.resolve()))

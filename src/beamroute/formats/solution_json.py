@@ -33,9 +33,23 @@ if TYPE_CHECKING:  # annotations only: a file format imports no evaluation and n
     from ..evaluate import Evaluation
     from ..solvers.result import Result
 
-__all__ = ["SOLUTION_FORMAT", "Solution", "solution_to_dict", "write_solution", "read_solution", "routes_to_json",
-           "plan_from_routes_json", "routes_from_json", "collision_to_dict", "evaluation_to_dict", "solution_from_dict",
-           "ROUNDING_S", "solution_to_json", "objective_from_dict", "route_names"]
+__all__ = [
+    "SOLUTION_FORMAT",
+    "Solution",
+    "solution_to_dict",
+    "write_solution",
+    "read_solution",
+    "routes_to_json",
+    "plan_from_routes_json",
+    "routes_from_json",
+    "collision_to_dict",
+    "evaluation_to_dict",
+    "solution_from_dict",
+    "ROUNDING_S",
+    "solution_to_json",
+    "objective_from_dict",
+    "route_names",
+]
 
 
 #: Times and objectives are written rounded to this many seconds (9 decimals).
@@ -134,20 +148,29 @@ def _routes(routes: Any, n: int | None, robots: int | None, root: str) -> Plan:
         if not isinstance(nodes, list):
             raise _Bad(f"{where}.nodes", f"expected a list of node numbers, got {short_repr(nodes)}")
         if not isinstance(times, list) or len(times) != len(nodes):
-            raise _Bad(f"{where}.arrival_s", f"expected a list of {len(nodes)} start times (one per node), "
-                                f"got {short_repr(times)}")
+            raise _Bad(
+                f"{where}.arrival_s",
+                f"expected a list of {len(nodes)} start times (one per node), got {short_repr(times)}",
+            )
         hi = f"1..{n}" if n is not None else "1 or more"
-        vs = tuple(_whole_bad(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})")
-                   for i, v in enumerate(nodes))
+        vs = tuple(
+            _whole_bad(v, f"{where}.nodes[{i}]", 1, n, f"a visit node number ({hi})") for i, v in enumerate(nodes)
+        )
         ts = tuple(_finite_bad(t, f"{where}.arrival_s[{i}]") for i, t in enumerate(times))
-        robot = _whole_bad(r.get("robot", k + 1), f"{where}.robot", 1, robots, "a robot number"
-                       + (f" (1..{robots})" if robots is not None else ""))
+        robot = _whole_bad(
+            r.get("robot", k + 1),
+            f"{where}.robot",
+            1,
+            robots,
+            "a robot number" + (f" (1..{robots})" if robots is not None else ""),
+        )
         if robot in by_robot:
             raise _Bad(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
         by_robot[robot] = (vs, ts, _finite_bad(r["return_s"], f"{where}.return_s"))
     order = sorted(by_robot)
-    return Plan(tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order),
-                tuple(by_robot[k][2] for k in order))
+    return Plan(
+        tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order), tuple(by_robot[k][2] for k in order)
+    )
 
 
 def _whole(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
@@ -213,28 +236,40 @@ def objective_from_dict(spec: Any) -> Objective:
         InstanceError: naming ``objective_spec`` when it is not a valid spec.
     """
     if not isinstance(spec, dict):
-        raise InstanceError("objective_spec",
-                            f"expected an object like {{\"kind\": \"rate_aware\", ...}}, got {short_repr(spec)}")
-    unknown = sorted(set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map",
-                                  "weights_fading"})
+        raise InstanceError(
+            "objective_spec", f'expected an object like {{"kind": "rate_aware", ...}}, got {short_repr(spec)}'
+        )
+    unknown = sorted(
+        set(spec) - {"kind", "weights", "rate_weight_s_per_mbit", "interference", "radio_map", "weights_fading"}
+    )
     if unknown:
-        raise InstanceError("objective_spec", f"unknown field(s) {unknown}; allowed: kind, weights, "
-                            "rate_weight_s_per_mbit, interference, radio_map, weights_fading")
+        raise InstanceError(
+            "objective_spec",
+            f"unknown field(s) {unknown}; allowed: kind, weights, "
+            "rate_weight_s_per_mbit, interference, radio_map, weights_fading",
+        )
     rmap = None
     if "radio_map" in spec:
         where = spec["radio_map"]
         if not isinstance(where, str) or not where:
-            raise InstanceError("objective_spec.radio_map", f"expected the path of the .npz the objective's weights "
-                                f"came from, got {short_repr(where)}")
+            raise InstanceError(
+                "objective_spec.radio_map",
+                f"expected the path of the .npz the objective's weights came from, got {short_repr(where)}",
+            )
         try:
             rmap = read_radio_map(where)
         except RadioMapError as exc:
             raise InstanceError("objective_spec.radio_map", str(exc)) from None
     try:
-        return Objective(str(spec.get("kind", "travel_time")), tuple(spec.get("weights", (1.0, 0.0))),
-                         spec.get("rate_weight_s_per_mbit", 0.0), spec.get("interference", "all"), rmap,
-                         # a file without the field was solved with the weights before 0.8.0
-                         spec.get("weights_fading", "mean"))
+        return Objective(
+            str(spec.get("kind", "travel_time")),
+            tuple(spec.get("weights", (1.0, 0.0))),
+            spec.get("rate_weight_s_per_mbit", 0.0),
+            spec.get("interference", "all"),
+            rmap,
+            # a file without the field was solved with the weights before 0.8.0
+            spec.get("weights_fading", "mean"),
+        )
     except (ObjectiveError, TypeError) as exc:
         raise InstanceError("objective_spec", str(exc)) from None
 
@@ -290,8 +325,7 @@ def solution_to_json(instance: Instance, result: Result, evaluation: Evaluation 
     return json.dumps(solution_to_dict(instance, result, evaluation), indent=1) + "\n"
 
 
-def write_solution(path: str | Path, instance: Instance, result: Result,
-                   evaluation: Evaluation | None = None) -> Path:
+def write_solution(path: str | Path, instance: Instance, result: Result, evaluation: Evaluation | None = None) -> Path:
     """Write the solution file of a result (atomically; the folder is created); returns the path."""
     return atomic_write_text(path, solution_to_json(instance, result, evaluation))
 
@@ -316,8 +350,11 @@ def solution_from_dict(data: Any) -> Solution:
     check_solution_numbers(data)
     if not isinstance(data, dict) or data.get("format") not in SOLUTION_FORMATS:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise InstanceError("format", f"expected a solution file ({SOLUTION_FORMAT!r}, or a re-planned one "
-                            f"{SOLUTION_FORMATS[1]!r}), got {short_repr(got)}")
+        raise InstanceError(
+            "format",
+            f"expected a solution file ({SOLUTION_FORMAT!r}, or a re-planned one "
+            f"{SOLUTION_FORMATS[1]!r}), got {short_repr(got)}",
+        )
     data = flat_document(data)
     if "instance" not in data:
         raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
@@ -330,16 +367,29 @@ def solution_from_dict(data: Any) -> Solution:
     try:
         status = Status(data.get("status", "feasible"))
     except (TypeError, ValueError):
-        raise InstanceError("status", f"unknown status {short_repr(data.get('status'))}; use one of "
-                            f"{', '.join(s.value for s in Status)}") from None
+        raise InstanceError(
+            "status",
+            f"unknown status {short_repr(data.get('status'))}; use one of {', '.join(s.value for s in Status)}",
+        ) from None
     objective = _claim(data, "objective_s")
     runtime = _claim(data, "runtime_s")
-    return Solution(instance, plan, scheme, str(data.get("solver", "")), status, objective, _claim(data, "bound_s"),
-                    _claim(data, "gap"), 0.0 if runtime is None else runtime, data,
-                    objective_spec=_objective_spec(data, objective is not None),
-                    travel_time=_claim(data, "travel_time_s"), makespan=_claim(data, "makespan_s"),
-                    collision_pairs=_collision_pairs(data.get("collisions"), instance.n),
-                    rate_mbps=_rate(data.get("rate")))
+    return Solution(
+        instance,
+        plan,
+        scheme,
+        str(data.get("solver", "")),
+        status,
+        objective,
+        _claim(data, "bound_s"),
+        _claim(data, "gap"),
+        0.0 if runtime is None else runtime,
+        data,
+        objective_spec=_objective_spec(data, objective is not None),
+        travel_time=_claim(data, "travel_time_s"),
+        makespan=_claim(data, "makespan_s"),
+        collision_pairs=_collision_pairs(data.get("collisions"), instance.n),
+        rate_mbps=_rate(data.get("rate")),
+    )
 
 
 def _rate(value: Any) -> tuple[float, tuple[float, ...]] | None:
@@ -349,16 +399,19 @@ def _rate(value: Any) -> tuple[float, tuple[float, ...]] | None:
     if not isinstance(value, Mapping):
         raise InstanceError("rate", f"expected an object with overall_mbps and per_node_mbps, got {short_repr(value)}")
     if value.get("interference", "all") not in ("all", "paired_only"):
-        raise InstanceError("rate.interference", f"unknown {short_repr(value.get('interference'))}; use 'all' or "
-                            "'paired_only'")
+        raise InstanceError(
+            "rate.interference", f"unknown {short_repr(value.get('interference'))}; use 'all' or 'paired_only'"
+        )
     per = value.get("per_node_mbps")
     if not isinstance(per, list):
         raise InstanceError("rate.per_node_mbps", f"expected a list of rates in Mbps, got {short_repr(per)}")
     overall = value.get("overall_mbps")
     if overall is None:
         raise InstanceError("rate.overall_mbps", "missing; the rate needs its overall_mbps")
-    return (_finite(overall, "rate.overall_mbps"),  # null: a node the plan does not serve (a re-plan's cancelled)
-            tuple(math.nan if r is None else _finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)))
+    return (
+        _finite(overall, "rate.overall_mbps"),  # null: a node the plan does not serve (a re-plan's cancelled)
+        tuple(math.nan if r is None else _finite(r, f"rate.per_node_mbps[{k}]") for k, r in enumerate(per)),
+    )
 
 
 def _claim(data: Mapping, key: str) -> float | None:
@@ -372,13 +425,16 @@ def _objective_spec(data: Mapping, needed: bool) -> Objective:
     ``objective_weights`` (required when there is an objective to check)."""
     name = data.get("objective_name", "travel_time")
     if name not in OBJECTIVES:
-        raise InstanceError("objective_name",
-                            f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}")
+        raise InstanceError(
+            "objective_name", f"unknown objective {short_repr(name)}; use one of {', '.join(OBJECTIVES)}"
+        )
     if name == "rate_aware" or "objective_spec" in data:  # extension: λ and the weights' mode
         if "objective_spec" not in data:
             if needed:
-                raise InstanceError("objective_spec", "missing; a 'rate_aware' objective_s is checked with its "
-                                    "rate_weight_s_per_mbit and interference")
+                raise InstanceError(
+                    "objective_spec",
+                    "missing; a 'rate_aware' objective_s is checked with its rate_weight_s_per_mbit and interference",
+                )
             return Objective(name)
         spec = objective_from_dict(data["objective_spec"])
         if spec.kind != name:
@@ -389,14 +445,17 @@ def _objective_spec(data: Mapping, needed: bool) -> Objective:
         return Objective(name)
     if weights is None:
         if needed:
-            raise InstanceError("objective_weights", "missing; a 'weighted' objective_s is checked with its "
-                                "weights [a, b] (a·travel_time + b·makespan)")
+            raise InstanceError(
+                "objective_weights",
+                "missing; a 'weighted' objective_s is checked with its weights [a, b] (a·travel_time + b·makespan)",
+            )
         return Objective(name, (1.0, 0.0))
     if not isinstance(weights, list) or len(weights) != 2:
         raise InstanceError("objective_weights", f"expected [a, b], got {short_repr(weights)}")
     try:
-        return Objective(name, (_finite(weights[0], "objective_weights[0]"),
-                                _finite(weights[1], "objective_weights[1]")))
+        return Objective(
+            name, (_finite(weights[0], "objective_weights[0]"), _finite(weights[1], "objective_weights[1]"))
+        )
     except ObjectiveError as exc:
         raise InstanceError("objective_weights", str(exc)) from None
 
@@ -412,8 +471,10 @@ def _collision_pairs(value: Any, n: int) -> tuple[tuple[int, int], ...] | None:
         where = f"collisions[{k}]"
         nodes = c.get("nodes") if isinstance(c, Mapping) else None
         if not isinstance(nodes, list) or len(nodes) != 2:
-            raise InstanceError(json_path(where, "nodes"), f"expected a pair [i, j] of visit nodes, got "
-                                f"{short_repr(nodes if isinstance(c, Mapping) else c)}")
+            raise InstanceError(
+                json_path(where, "nodes"),
+                f"expected a pair [i, j] of visit nodes, got {short_repr(nodes if isinstance(c, Mapping) else c)}",
+            )
         i, j = (_whole(v, f"{where}.nodes[{q}]", 1, n, f"a visit node number (1..{n})") for q, v in enumerate(nodes))
         out.append((min(i, j), max(i, j)))
     return tuple(sorted(out))

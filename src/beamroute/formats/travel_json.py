@@ -28,8 +28,11 @@ from ..travel import CLOSURES, GraphTravel, MatrixTravel, TravelError, TravelMod
 __all__ = ["travel_from_dict", "travel_to_dict", "is_graph_travel", "graph_positions"]
 
 _MODELS = ("euclidean", "matrix", "graph")
-_FIELDS = {"euclidean": {"model"}, "matrix": {"model", "matrix_s", "closure"},
-           "graph": {"model", "vertices", "lanes", "depot_vertex"}}
+_FIELDS = {
+    "euclidean": {"model"},
+    "matrix": {"model", "matrix_s", "closure"},
+    "graph": {"model", "vertices", "lanes", "depot_vertex"},
+}
 _VERTEX_FIELDS = {"name", "xy_m", "charger", "parking"}
 _LANE_FIELDS = {"from", "to", "speed_limit_mps"}
 
@@ -42,7 +45,7 @@ def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
 
 def _model_name(data: Any) -> str:
     if not isinstance(data, Mapping):
-        raise InstanceError("travel", f"expected an object like {{\"model\": \"matrix\", …}}, got {short_repr(data)}")
+        raise InstanceError("travel", f'expected an object like {{"model": "matrix", …}}, got {short_repr(data)}')
     model = data.get("model")
     if model is None:
         raise InstanceError("travel.model", f"missing; use one of {_MODELS}")
@@ -68,8 +71,9 @@ def travel_from_dict(data: Any, nodes: list) -> TravelModel | None:
     try:
         if model == "matrix":
             if "matrix_s" not in data:
-                raise InstanceError("travel.matrix_s",
-                                    "missing; give the (n + 1) × (n + 1) travel seconds, depot first")
+                raise InstanceError(
+                    "travel.matrix_s", "missing; give the (n + 1) × (n + 1) travel seconds, depot first"
+                )
             closure = data.get("closure", CLOSURES[0])
             if closure not in CLOSURES:
                 raise InstanceError("travel.closure", f"unknown closure {short_repr(closure)}; use one of {CLOSURES}")
@@ -87,8 +91,10 @@ def _graph_from_dict(data: Mapping, nodes: list) -> GraphTravel:
     refs = []
     for k, node in enumerate(nodes):
         if not isinstance(node, Mapping) or "vertex" not in node:
-            raise InstanceError(f"nodes[{k}].vertex", "missing; under the graph travel model every node names its "
-                                "vertex (a name or a 0-based index)")
+            raise InstanceError(
+                f"nodes[{k}].vertex",
+                "missing; under the graph travel model every node names its vertex (a name or a 0-based index)",
+            )
         refs.append(_ref(graph, node["vertex"], f"nodes[{k}].vertex"))
     return GraphTravel(graph, np.array(refs, dtype=np.int64), depot)
 
@@ -105,8 +111,9 @@ def _ref(graph: LaneGraph, value: Any, field_name: str) -> int:
 def _lane_graph(data: Mapping) -> LaneGraph:
     vertices = data.get("vertices")
     if not isinstance(vertices, list) or not vertices:
-        raise InstanceError("travel.vertices",
-                            f"expected a non-empty list of vertex objects, got {short_repr(vertices)}")
+        raise InstanceError(
+            "travel.vertices", f"expected a non-empty list of vertex objects, got {short_repr(vertices)}"
+        )
     xy: list[np.ndarray] = []
     names: list[str] = []
     charger: list[bool] = []
@@ -114,8 +121,9 @@ def _lane_graph(data: Mapping) -> LaneGraph:
     for k, v in enumerate(vertices):
         where = f"travel.vertices[{k}]"
         if not isinstance(v, Mapping):
-            raise InstanceError(where,
-                                f"expected an object with xy_m (and name, charger, parking), got {short_repr(v)}")
+            raise InstanceError(
+                where, f"expected an object with xy_m (and name, charger, parking), got {short_repr(v)}"
+            )
         _warn_extra(v, _VERTEX_FIELDS, where)
         if "xy_m" not in v:
             raise InstanceError(f"{where}.xy_m", "missing; every vertex needs its position [x, y] in metres")
@@ -134,8 +142,13 @@ def _lane_graph(data: Mapping) -> LaneGraph:
     except LaneError as exc:
         raise InstanceError(_vertex_field(exc.field), exc.reason) from None
     lanes, limits = _lanes(data.get("lanes"), bare)
-    return LaneGraph(bare.xy, lanes, limits, bare.names,
-                     {"charger": np.array(charger, dtype=bool), "parking": np.array(parking, dtype=bool)})
+    return LaneGraph(
+        bare.xy,
+        lanes,
+        limits,
+        bare.names,
+        {"charger": np.array(charger, dtype=bool), "parking": np.array(parking, dtype=bool)},
+    )
 
 
 def _vertex_field(field_name: str) -> str:
@@ -149,23 +162,27 @@ def _vertex_field(field_name: str) -> str:
 
 def _lanes(value: Any, graph: LaneGraph) -> tuple[np.ndarray, np.ndarray]:
     if value is None:
-        raise InstanceError("travel.lanes", "missing; give the directed lanes [{\"from\": …, \"to\": …}, …]")
+        raise InstanceError("travel.lanes", 'missing; give the directed lanes [{"from": …, "to": …}, …]')
     if not isinstance(value, list):
         raise InstanceError("travel.lanes", f"expected a list of lane objects, got {short_repr(value)}")
     ends, limits = [], []
     for k, lane in enumerate(value):
         where = f"travel.lanes[{k}]"
         if not isinstance(lane, Mapping):
-            raise InstanceError(where,
-                                f"expected an object with from, to (and speed_limit_mps), got {short_repr(lane)}")
+            raise InstanceError(
+                where, f"expected an object with from, to (and speed_limit_mps), got {short_repr(lane)}"
+            )
         _warn_extra(lane, _LANE_FIELDS, where)
         for key in ("from", "to"):
             if key not in lane:
                 raise InstanceError(f"{where}.{key}", "missing; a lane goes from one vertex to another")
         ends.append((_ref(graph, lane["from"], f"{where}.from"), _ref(graph, lane["to"], f"{where}.to")))
         s = lane.get("speed_limit_mps")
-        limits.append(math.inf if s is None else positive(s, f"{where}.speed_limit_mps", "speed in m/s",
-                                                          " (omit it for no limit)", error=InstanceError))
+        limits.append(
+            math.inf
+            if s is None
+            else positive(s, f"{where}.speed_limit_mps", "speed in m/s", " (omit it for no limit)", error=InstanceError)
+        )
     return np.array(ends, dtype=np.int64).reshape(-1, 2), np.array(limits, dtype=float)
 
 

@@ -47,7 +47,7 @@ SOLOMON_COLUMNS = ("CUST", "NO.", "XCOORD.", "YCOORD.", "DEMAND", "READY", "TIME
 
 #: Largest magnitude of a Solomon number: integers beyond 2**53 have no exact float (and vrplib
 #: reads them as C longs).
-MAX_SOLOMON_INT = 2 ** 53
+MAX_SOLOMON_INT = 2**53
 
 
 def _lines(text: str) -> list[tuple[int, str]]:
@@ -71,8 +71,11 @@ def _check_solomon_text(path: Path, text: str) -> int:
         (2, lambda s: "NUMBER" in s and "CAPACITY" in s, "the line 'NUMBER CAPACITY'"),
         (3, None, "the vehicle count and capacity"),
         (4, lambda s: "CUSTOMER" in s, "the line 'CUSTOMER'"),
-        (5, lambda s: all(word in s for word in SOLOMON_COLUMNS),
-         "the column header 'CUST NO. XCOORD. YCOORD. DEMAND READY TIME DUE DATE SERVICE TIME'"),
+        (
+            5,
+            lambda s: all(word in s for word in SOLOMON_COLUMNS),
+            "the column header 'CUST NO. XCOORD. YCOORD. DEMAND READY TIME DUE DATE SERVICE TIME'",
+        ),
     ]
     for idx, test, what in expect:
         if idx >= len(lines):
@@ -81,24 +84,34 @@ def _check_solomon_text(path: Path, text: str) -> int:
         if test is None:
             parts = s.split()
             if len(parts) != 2 or not all(p.isascii() and p.isdigit() for p in parts):
-                raise InstanceError("vehicle", f"{where} line {no}: expected two whole numbers "
-                                    f"(vehicle count and capacity), got {s[:60]!r}")
+                raise InstanceError(
+                    "vehicle",
+                    f"{where} line {no}: expected two whole numbers (vehicle count and capacity), got {s[:60]!r}",
+                )
         elif not test(s):
             raise InstanceError("<file>", f"{where} line {no}: expected {what}, got {s[:60]!r}")
     rows = lines[6:]
     if len(rows) < 2:
-        raise InstanceError("nodes", f"{where}: needs the depot row (customer 0) and at least one customer row, "
-                            f"found {len(rows)} data row(s)")
+        raise InstanceError(
+            "nodes",
+            f"{where}: needs the depot row (customer 0) and at least one customer row, found {len(rows)} data row(s)",
+        )
     for k, (no, s) in enumerate(rows):
         parts = s.split()
         if len(parts) != 7:
-            raise InstanceError("nodes", f"{where} line {no}: a customer row has 7 numbers (number, x, y, demand, "
-                                f"ready time, due date, service time), got {len(parts)}: {s[:60]!r}")
+            raise InstanceError(
+                "nodes",
+                f"{where} line {no}: a customer row has 7 numbers (number, x, y, demand, "
+                f"ready time, due date, service time), got {len(parts)}: {s[:60]!r}",
+            )
         for p in parts:
             _solomon_int(p, f"{where} line {no}")
         if int(parts[0]) != k:
-            raise InstanceError("nodes", f"{where} line {no}: customer number {parts[0]} out of order; rows must "
-                                f"number the depot 0 and the customers 1, 2, … in order (expected {k})")
+            raise InstanceError(
+                "nodes",
+                f"{where} line {no}: customer number {parts[0]} out of order; rows must "
+                f"number the depot 0 and the customers 1, 2, … in order (expected {k})",
+            )
     return len(rows)
 
 
@@ -107,8 +120,11 @@ def _solomon_int(token: str, where: str) -> int:
     shown = repr(token) if len(token) <= 20 else f"{token[:20]!r}… ({len(token)} characters)"
     if token.isascii() and token.lstrip("+-").isdigit():
         if len(token) > 20 or abs(int(token)) > MAX_SOLOMON_INT:
-            raise InstanceError("nodes", f"{where}: {shown} is too large; numbers of a Solomon file are at most "
-                                f"{MAX_SOLOMON_INT:.3g} in magnitude")
+            raise InstanceError(
+                "nodes",
+                f"{where}: {shown} is too large; numbers of a Solomon file are at most "
+                f"{MAX_SOLOMON_INT:.3g} in magnitude",
+            )
         return int(token)
     try:
         if not token.isascii():
@@ -116,8 +132,9 @@ def _solomon_int(token: str, where: str) -> int:
         float(token)
     except ValueError:
         raise InstanceError("nodes", f"{where}: {shown} is not a number") from None
-    raise InstanceError("nodes", f"{where}: {shown} is not a whole number "
-                        "(the Solomon format, as vrplib reads it, holds integers)")
+    raise InstanceError(
+        "nodes", f"{where}: {shown} is not a whole number (the Solomon format, as vrplib reads it, holds integers)"
+    )
 
 
 def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name: str | None = None) -> Instance:
@@ -151,12 +168,14 @@ def read_solomon(path: str | Path, robots: int, *, allow_wait: bool = True, name
         st = np.asarray(data["service_time"], dtype=float).reshape(n_rows)
     except (KeyError, ValueError) as exc:
         raise InstanceError("<file>", f"{path.name}: unexpected data from vrplib ({exc})") from None
-    return _routing_instance(path, xy, tw, st, robots, allow_wait, str(name if name is not None
-                                                                      else data.get("name", path.stem)))
+    return _routing_instance(
+        path, xy, tw, st, robots, allow_wait, str(name if name is not None else data.get("name", path.stem))
+    )
 
 
-def _routing_instance(path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray, robots: int, allow_wait: bool,
-                      name: str) -> Instance:
+def _routing_instance(
+    path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray, robots: int, allow_wait: bool, name: str
+) -> Instance:
     """Rows ``[depot, customer 1, …]`` of coordinates, windows and service times → an Instance
     (speed 1, no network, conflict model ``"none"``), after the checks both readers share."""
     n_rows = len(xy)
@@ -170,13 +189,17 @@ def _routing_instance(path: Path, xy: np.ndarray, tw: np.ndarray, st: np.ndarray
     bad = np.flatnonzero(st[1:] <= 0)
     if len(bad):
         k = int(bad[0]) + 1
-        raise InstanceError(f"nodes[{k - 1}].service_s",
-                            f"{path.name}: customer {k} has service time {st[k]:g}; beamroute needs a positive one")
+        raise InstanceError(
+            f"nodes[{k - 1}].service_s",
+            f"{path.name}: customer {k} has service time {st[k]:g}; beamroute needs a positive one",
+        )
     n = n_rows - 1
     robots = whole(robots, "robots", lo=1, error=InstanceError)
     if robots > n:
-        raise InstanceError("robots", f"{robots} robots but {path.name} has only {n} customers; every robot "
-                            "must serve at least one (paper p1)")
+        raise InstanceError(
+            "robots",
+            f"{robots} robots but {path.name} has only {n} customers; every robot must serve at least one (paper p1)",
+        )
     return Instance(
         xy=xy[1:],
         service=st[1:],
@@ -238,28 +261,41 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
     try:
         data = parse_vrplib(text, compute_edge_weights=False)
     except (RuntimeError, ValueError, IndexError, KeyError, TypeError, AttributeError) as exc:  # vrplib's kinds
-        raise InstanceError("<file>", f"{path.name}: vrplib cannot read it as a VRPLIB instance "
-                            f"({type(exc).__name__}: {str(exc)[:80]})") from None
+        raise InstanceError(
+            "<file>", f"{path.name}: vrplib cannot read it as a VRPLIB instance ({type(exc).__name__}: {str(exc)[:80]})"
+        ) from None
     if "node_coord" not in data:
-        raise InstanceError("NODE_COORD_SECTION", f"{path.name} has no NODE_COORD_SECTION; beamroute needs node "
-                            "positions (an EDGE_WEIGHT_SECTION alone does not place nodes on the floor)")
+        raise InstanceError(
+            "NODE_COORD_SECTION",
+            f"{path.name} has no NODE_COORD_SECTION; beamroute needs node "
+            "positions (an EDGE_WEIGHT_SECTION alone does not place nodes on the floor)",
+        )
     xy_all = _numbers(data["node_coord"], "NODE_COORD_SECTION", path)
     if xy_all.ndim != 2 or xy_all.shape[1] != 2 or len(xy_all) < 2:
-        raise InstanceError("NODE_COORD_SECTION", f"{path.name}: expected 'id x y' rows for the depot and at least "
-                            f"one customer, got an array of shape {xy_all.shape}")
+        raise InstanceError(
+            "NODE_COORD_SECTION",
+            f"{path.name}: expected 'id x y' rows for the depot and at least "
+            f"one customer, got an array of shape {xy_all.shape}",
+        )
     N = len(xy_all)
     dim = data.get("dimension")
     if dim is not None and str(dim) != str(N):
         raise InstanceError("DIMENSION", f"{path.name}: DIMENSION is {dim} but NODE_COORD_SECTION has {N} rows")
     depots = _numbers(data.get("depot", []), "DEPOT_SECTION", path).astype(int).ravel()
     if len(depots) != 1 or not 0 <= depots[0] < N:
-        raise InstanceError("DEPOT_SECTION", f"{path.name}: needs exactly one depot, a node id from 1 to {N}, in "
-                            f"DEPOT_SECTION (ended by -1); found {(depots + 1).tolist()}")
+        raise InstanceError(
+            "DEPOT_SECTION",
+            f"{path.name}: needs exactly one depot, a node id from 1 to {N}, in "
+            f"DEPOT_SECTION (ended by -1); found {(depots + 1).tolist()}",
+        )
     order = np.concatenate([[depots[0]], np.delete(np.arange(N), depots[0])])
     st_raw = data.get("service_time")
     if st_raw is None:
-        raise InstanceError("SERVICE_TIME_SECTION", f"{path.name} gives no service times; add a "
-                            "SERVICE_TIME_SECTION or a 'SERVICE_TIME : s' line (seconds per customer)")
+        raise InstanceError(
+            "SERVICE_TIME_SECTION",
+            f"{path.name} gives no service times; add a "
+            "SERVICE_TIME_SECTION or a 'SERVICE_TIME : s' line (seconds per customer)",
+        )
     st = _numbers(st_raw, "SERVICE_TIME_SECTION", path)
     st = np.full(N, float(st)) if st.ndim == 0 else st.ravel()
     if len(st) != N:
@@ -267,8 +303,10 @@ def read_vrplib(path: str | Path, robots: int, *, allow_wait: bool = True, name:
     if "time_window" in data:
         tw = _numbers(data["time_window"], "TIME_WINDOW_SECTION", path)
         if tw.shape != (N, 2):
-            raise InstanceError("TIME_WINDOW_SECTION", f"{path.name}: expected 'id ready due' rows for all {N} "
-                                f"nodes, got an array of shape {tw.shape}")
+            raise InstanceError(
+                "TIME_WINDOW_SECTION",
+                f"{path.name}: expected 'id ready due' rows for all {N} nodes, got an array of shape {tw.shape}",
+            )
     else:
         span = np.ptp(xy_all, axis=0)
         horizon = float(st.sum() - st[depots[0]] + (N + 1) * math.hypot(*span))

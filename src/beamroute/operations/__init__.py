@@ -15,7 +15,27 @@ from .replan import Change, ReplanStep, Schedule, changes, from_plan, replan, re
 from .residual import LEAD, ReplanError, Residual, build_residual
 from .state import RobotState, Stop, Track, state_at, tracks_from_plan
 
-__all__ = ["EVENT_TYPES", "EVENTS_FORMAT", "Event", "EventError", "events_from_dict", "events_to_dict", "Change",
-           "ReplanStep", "Schedule", "changes", "from_plan", "replan", "replan_once", "LEAD",
-           "Residual", "ReplanError", "build_residual", "RobotState", "Stop", "Track", "state_at",
-           "tracks_from_plan"]
+__all__ = [
+    "EVENT_TYPES",
+    "EVENTS_FORMAT",
+    "Event",
+    "EventError",
+    "events_from_dict",
+    "events_to_dict",
+    "Change",
+    "ReplanStep",
+    "Schedule",
+    "changes",
+    "from_plan",
+    "replan",
+    "replan_once",
+    "LEAD",
+    "Residual",
+    "ReplanError",
+    "build_residual",
+    "RobotState",
+    "Stop",
+    "Track",
+    "state_at",
+    "tracks_from_plan",
+]

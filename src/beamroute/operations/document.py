@@ -38,8 +38,16 @@ from .replan import Schedule, changes, from_plan, residual_plan, shift_status, s
 from .residual import Residual
 from .served import evaluate_served
 
-__all__ = ["read_events", "schedule_to_dict", "write_schedule", "schedule_from_dict", "replan_block",
-           "entry_events", "objective_of", "replay"]
+__all__ = [
+    "read_events",
+    "schedule_to_dict",
+    "write_schedule",
+    "schedule_from_dict",
+    "replan_block",
+    "entry_events",
+    "objective_of",
+    "replay",
+]
 
 
 def read_events(path: str | Path) -> tuple[Event, ...]:
@@ -80,8 +88,8 @@ def schedule_to_dict(schedule: Schedule, base: dict[str, Any] | None = None) -> 
         raise ValueError("schedule_to_dict: the base document has more re-plans than the schedule")
     if schedule.step is None:
         return base if base is not None and not known else _plain(schedule)
-    original = (_plain(chain[0]) if base is None else original_of(base) if known else base)
-    history = known + [_entry(s) for s in chain[len(known) + 1:]]
+    original = _plain(chain[0]) if base is None else original_of(base) if known else base
+    history = known + [_entry(s) for s in chain[len(known) + 1 :]]
     out = _shift(schedule)
     out.update(original=original, history=history, instance=instance_to_dict(schedule.instance))
     return out
@@ -91,8 +99,15 @@ def _plain(schedule: Schedule) -> dict[str, Any]:
     """The solution document of a plan made from scratch."""
     if schedule.result is not None:
         return solution_to_dict(schedule.instance, schedule.result)
-    res = Result(status=Status.FEASIBLE, termination=Termination.ITERATION_LIMIT, scheme=schedule.scheme, solver="",
-                 plan=schedule.plan, objective=schedule.objective_value, objective_spec=schedule.objective)
+    res = Result(
+        status=Status.FEASIBLE,
+        termination=Termination.ITERATION_LIMIT,
+        scheme=schedule.scheme,
+        solver="",
+        plan=schedule.plan,
+        objective=schedule.objective_value,
+        objective_spec=schedule.objective,
+    )
     return solution_to_dict(schedule.instance, res)
 
 
@@ -105,32 +120,53 @@ def _claims(schedule: Schedule) -> dict[str, Any]:
     status, bound = shift_status(schedule)  # optimal only with a shift bound that shows it
     obj = schedule.objective_value
     gap = relative_gap(obj, bound)
-    return {"solver": r.solver, "solver_version": r.solver_version, "status": status.value, "objective_s": _r(obj),
-            "bound_s": _r(bound), "gap": None if gap is None else round(gap, 9),
-            "runtime_s": round(step.runtime, 6), "build_time_s": round(r.build_time, 6),
-            "message": f"re-plan at {step.at:g} s: {r.message}".strip(), "routes": routes_to_json(schedule.plan),
-            "travel_time_s": _r(schedule.travel_time), "makespan_s": _r(schedule.makespan)}
+    return {
+        "solver": r.solver,
+        "solver_version": r.solver_version,
+        "status": status.value,
+        "objective_s": _r(obj),
+        "bound_s": _r(bound),
+        "gap": None if gap is None else round(gap, 9),
+        "runtime_s": round(step.runtime, 6),
+        "build_time_s": round(r.build_time, 6),
+        "message": f"re-plan at {step.at:g} s: {r.message}".strip(),
+        "routes": routes_to_json(schedule.plan),
+        "travel_time_s": _r(schedule.travel_time),
+        "makespan_s": _r(schedule.makespan),
+    }
 
 
 def _entry(schedule: Schedule) -> dict[str, Any]:
     """The ``history`` entry of the re-plan that made ``schedule``."""
     step = schedule.step
     assert step is not None
-    return {"at_s": step.at, "events": events_to_dict(step.events)["events"], **_claims(schedule),
-            **replan_block(schedule)}
+    return {
+        "at_s": step.at,
+        "events": events_to_dict(step.events)["events"],
+        **_claims(schedule),
+        **replan_block(schedule),
+    }
 
 
 def _shift(schedule: Schedule) -> dict[str, Any]:
     """The top level of a re-planned document: the shift as it stands."""
     inst, plan = schedule.instance, schedule.plan
     ev = evaluate_served(inst, plan)
-    out: dict[str, Any] = {"format": SOLUTION_FORMAT_2, "scheme": schedule.scheme, "beamroute_version": __version__,
-                           "objective_name": schedule.objective.kind, **_claims(schedule),
-                           **route_names(inst, plan), "collisions": [collision_to_dict(c) for c in ev.collisions]}
+    out: dict[str, Any] = {
+        "format": SOLUTION_FORMAT_2,
+        "scheme": schedule.scheme,
+        "beamroute_version": __version__,
+        "objective_name": schedule.objective.kind,
+        **_claims(schedule),
+        **route_names(inst, plan),
+        "collisions": [collision_to_dict(c) for c in ev.collisions],
+    }
     if ev.rate_bps is not None and ev.overall_mbps is not None:
-        out["rate"] = {"overall_mbps": round(ev.overall_mbps, 6), "per_node_mbps": [
-            None if not math.isfinite(v) else round(float(v) / 1e6, 6) for v in ev.rate_bps],
-            "interference": ev.interference}
+        out["rate"] = {
+            "overall_mbps": round(ev.overall_mbps, 6),
+            "per_node_mbps": [None if not math.isfinite(v) else round(float(v) / 1e6, 6) for v in ev.rate_bps],
+            "interference": ev.interference,
+        }
     if inst.late_weight is not None:  # soft windows: seconds late per late node
         late = lateness(inst, plan)
         out["lateness"] = [{"node": int(v) + 1, "late_s": _r(late[v])} for v in range(inst.n) if late[v] > 1e-9]
@@ -154,17 +190,27 @@ def replan_block(schedule: Schedule) -> dict[str, Any]:
         "cancelled": sorted(schedule.cancelled),
         "down": sorted(k + 1 for k in schedule.down),
         "changes": [{k: v for k, v in c.__dict__.items() if v is not None} for c in changes(schedule)],
-        "residual": {"nodes": res.instance.n, "robots": res.instance.robots, "status": step.result.status.value,
-                     "objective_s": _r(step.result.objective), "bound_s": _r(step.result.bound),
-                     "runtime_s": round(step.result.runtime, 6)},
+        "residual": {
+            "nodes": res.instance.n,
+            "robots": res.instance.robots,
+            "status": step.result.status.value,
+            "objective_s": _r(step.result.objective),
+            "bound_s": _r(step.result.bound),
+            "runtime_s": round(step.result.runtime, 6),
+        },
     }
 
 
 def _resumes(res: Residual) -> list[dict[str, Any]]:
     out = []
     for rs in res.resumes:
-        d: dict[str, Any] = {"robot": rs.robot + 1, "frozen": list(rs.frozen), "xy_m": [_r(v) for v in rs.stop.xy],
-                             "at_s": _r(rs.stop.arrive), "ready_s": _r(rs.stop.leave)}
+        d: dict[str, Any] = {
+            "robot": rs.robot + 1,
+            "frozen": list(rs.frozen),
+            "xy_m": [_r(v) for v in rs.stop.xy],
+            "at_s": _r(rs.stop.arrive),
+            "ready_s": _r(rs.stop.leave),
+        }
         if rs.stop.vertex is not None:
             d["vertex"] = rs.stop.vertex
         if rs.stop.place is not None:  # travel matrix: the node it resumes at (0: the depot)
@@ -252,8 +298,13 @@ def replay(data: dict[str, Any], on_step: OnStep | None = None) -> Schedule:
             res, sub = residual_plan(s, entry.at, events, entry.plan)
         except (EventError, ValueError) as exc:
             raise InstanceError(entry.where.rstrip("."), str(exc)) from None
-        result = Result(status=Status.FEASIBLE, termination=Termination.ITERATION_LIMIT, scheme=scheme,
-                        solver=str(entry.data.get("solver", "")), plan=sub)
+        result = Result(
+            status=Status.FEASIBLE,
+            termination=Termination.ITERATION_LIMIT,
+            scheme=scheme,
+            solver=str(entry.data.get("solver", "")),
+            plan=sub,
+        )
         runtime = entry.data.get("runtime_s", 0.0)
         new = stitch(s, res, events, result, float(runtime) if isinstance(runtime, (int, float)) else 0.0)
         if on_step is not None:
@@ -273,4 +324,3 @@ def schedule_from_dict(data: Any) -> Schedule:
     if not isinstance(data, dict) or not str(data.get("format", "")).startswith("beamroute.solution/"):
         raise InstanceError("format", "expected a solution file ('beamroute.solution/1' or '/2')")
     return replay(data)
-

@@ -35,14 +35,24 @@ from ..instance_fields import check_task_names
 from ..lanes import LaneError
 from ..travel import GraphTravel, MatrixTravel
 
-__all__ = ["EVENTS_FORMAT", "EVENT_TYPES", "Event", "EventError", "events_from_dict", "events_to_dict",
-           "group_by_time", "apply_to_instance"]
+__all__ = [
+    "EVENTS_FORMAT",
+    "EVENT_TYPES",
+    "Event",
+    "EventError",
+    "events_from_dict",
+    "events_to_dict",
+    "group_by_time",
+    "apply_to_instance",
+]
 
 EVENTS_FORMAT = "beamroute.events/1"
 #: every event type and the fields it requires / may have (besides ``at_s`` and ``type``)
 EVENT_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
-    "new_task": (frozenset(), frozenset({"xy_m", "vertex", "at_node", "service_s", "window_s", "conflicts_with",
-                                         "name", "late_weight"})),
+    "new_task": (
+        frozenset(),
+        frozenset({"xy_m", "vertex", "at_node", "service_s", "window_s", "conflicts_with", "name", "late_weight"}),
+    ),
     "cancel_task": (frozenset({"node"}), frozenset()),
     "delay": (frozenset({"robot", "delay_s"}), frozenset()),
     "robot_down": (frozenset({"robot"}), frozenset()),
@@ -98,8 +108,9 @@ class Event:
 
 
 def _number(value: Any, name: str, *, positive: bool = False, minimum: float | None = None) -> float:
-    return finite(value, name, "a finite number of seconds", minimum=minimum, above=0.0 if positive else None,
-                  error=EventError)
+    return finite(
+        value, name, "a finite number of seconds", minimum=minimum, above=0.0 if positive else None, error=EventError
+    )
 
 
 def _whole(value: Any, name: str, what: str) -> int:
@@ -128,8 +139,10 @@ def _one(k: int, raw: Any) -> Event:
             raise EventError(f"{where}.{key}", f"missing; a {kind} event needs {', '.join(sorted(need))}")
     extra = sorted(set(raw) - need - may - {"at_s", "type"})
     if extra:
-        raise EventError(f"{where}.{extra[0]}", f"not a field of a {kind} event; allowed: "
-                         f"{', '.join(sorted(need | may | {'at_s', 'type'}))}")
+        raise EventError(
+            f"{where}.{extra[0]}",
+            f"not a field of a {kind} event; allowed: {', '.join(sorted(need | may | {'at_s', 'type'}))}",
+        )
     fields: dict[str, Any] = {}
     if "robot" in raw:
         fields["robot"] = _whole(raw["robot"], f"{where}.robot", "robot")
@@ -148,15 +161,20 @@ def _new_task_fields(raw: Mapping[str, Any], where: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     given = [key for key in ("xy_m", "vertex", "at_node") if key in raw]
     if not given:
-        raise EventError(f"{where}.xy_m", "a new_task needs its place: give xy_m (metres), on a lane graph vertex, or "
-                         "at_node (an existing node: on a travel matrix the only way)")
+        raise EventError(
+            f"{where}.xy_m",
+            "a new_task needs its place: give xy_m (metres), on a lane graph vertex, or "
+            "at_node (an existing node: on a travel matrix the only way)",
+        )
     if len(given) > 1:
         raise EventError(f"{where}.{given[1]}", f"a new_task has one place; give only one of {', '.join(given)}")
     if "at_node" in raw:
         j = raw["at_node"]
         if isinstance(j, bool) or not isinstance(j, int) or j < 0:
-            raise EventError(f"{where}.at_node", f"expected a node number (0 = the depot, 1.. visit nodes as in "
-                             f"solution files), got {j!r:.60}")
+            raise EventError(
+                f"{where}.at_node",
+                f"expected a node number (0 = the depot, 1.. visit nodes as in solution files), got {j!r:.60}",
+            )
         out["at_node"] = int(j)
     elif "xy_m" in raw:
         xy = raw["xy_m"]
@@ -206,10 +224,16 @@ def events_to_dict(events: Sequence[Event]) -> dict[str, Any]:
     out = []
     for e in events:
         d: dict[str, Any] = {"at_s": e.at, "type": e.type}
-        for key, value in (("robot", e.robot), ("node", e.node), ("delay_s", e.delay), ("vertex", e.vertex),
-                           ("at_node", e.at_node),
-                           ("service_s", e.service), ("conflicts_with", e.conflicts_with),
-                           ("late_weight", e.late_weight)):
+        for key, value in (
+            ("robot", e.robot),
+            ("node", e.node),
+            ("delay_s", e.delay),
+            ("vertex", e.vertex),
+            ("at_node", e.at_node),
+            ("service_s", e.service),
+            ("conflicts_with", e.conflicts_with),
+            ("late_weight", e.late_weight),
+        ):
             if value is not None:
                 d[key] = list(value) if isinstance(value, tuple) else value
         if e.xy is not None:
@@ -268,13 +292,15 @@ def apply_to_instance(instance: Instance, events: Sequence[Event]) -> Instance:
         new = len(xy)
         for j in e.conflicts_with or ():
             if not 1 <= j < new:
-                raise EventError(f"{e.where}.conflicts_with", f"node {j} is not a visit node before this task "
-                                 f"(1..{new - 1})")
+                raise EventError(
+                    f"{e.where}.conflicts_with", f"node {j} is not a visit node before this task (1..{new - 1})"
+                )
             extra_pairs.append((j, new))
     if len(xy) == instance.n and not any(e.type == "window" for e in events):
         return instance
-    return _rebuilt(instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, places,
-                    np.array(late), names)
+    return _rebuilt(
+        instance, np.vstack(xy), np.array(service), np.array(windows), extra_pairs, places, np.array(late), names
+    )
 
 
 def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], places: list[int]) -> np.ndarray:
@@ -286,8 +312,9 @@ def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], p
     if e.at_node is not None:
         j = e.at_node
         if j > len(xy):
-            raise EventError(f"{e.where}.at_node", f"node {j} does not exist; give 0 (the depot) or a visit node "
-                             f"1..{len(xy)}")
+            raise EventError(
+                f"{e.where}.at_node", f"node {j} does not exist; give 0 (the depot) or a visit node 1..{len(xy)}"
+            )
         if graph is not None:
             places.append(_vertex_of(instance, j, places))
         elif matrix:
@@ -295,18 +322,24 @@ def _new_place(instance: Instance, graph: Any, e: Event, xy: list[np.ndarray], p
         return np.asarray(instance.depot_xy if j == 0 else xy[j - 1], dtype=float)
     if matrix:
         field = "vertex" if e.vertex is not None else "xy_m"
-        raise EventError(f"{e.where}.{field}", f"a travel-matrix instance has no travel times from a new {field} "
-                         "(no coordinates to measure from); give at_node: j instead (the task stands where node j "
-                         "is, with its row and column of the matrix; 0 = the depot)")
+        raise EventError(
+            f"{e.where}.{field}",
+            f"a travel-matrix instance has no travel times from a new {field} "
+            "(no coordinates to measure from); give at_node: j instead (the task stands where node j "
+            "is, with its row and column of the matrix; 0 = the depot)",
+        )
     if graph is None:
         if e.vertex is not None:
-            raise EventError(f"{e.where}.vertex", "a vertex needs a lane-graph instance (travel model graph); "
-                             "give xy_m or at_node")
+            raise EventError(
+                f"{e.where}.vertex", "a vertex needs a lane-graph instance (travel model graph); give xy_m or at_node"
+            )
         assert e.xy is not None
         return np.asarray(e.xy, dtype=float)
     if e.vertex is None:
-        raise EventError(f"{e.where}.xy_m", "on a lane-graph instance a new task stands on a vertex; give vertex "
-                         "(a name or 0-based index) or at_node")
+        raise EventError(
+            f"{e.where}.xy_m",
+            "on a lane-graph instance a new task stands on a vertex; give vertex (a name or 0-based index) or at_node",
+        )
     try:
         v = graph.vertex(e.vertex)
     except LaneError as exc:
@@ -324,9 +357,16 @@ def _vertex_of(instance: Instance, j: int, places: list[int]) -> int:
     return int(model.node_vertex[j - 1]) if j <= instance.n else places[j - instance.n - 1]
 
 
-def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: np.ndarray,
-             extra_pairs: list[tuple[int, int]], places: list[int], late: np.ndarray,
-             names: list[str]) -> Instance:
+def _rebuilt(
+    instance: Instance,
+    xy: np.ndarray,
+    service: np.ndarray,
+    windows: np.ndarray,
+    extra_pairs: list[tuple[int, int]],
+    places: list[int],
+    late: np.ndarray,
+    names: list[str],
+) -> Instance:
     """The instance on the grown node list (fleet task lists keep their nodes; new tasks are
     open to every robot that serves every node). A travel matrix grows by a copy of the row and
     column of the node each new task stands at (0 s between the two: the same place; the
@@ -350,8 +390,16 @@ def _rebuilt(instance: Instance, xy: np.ndarray, service: np.ndarray, windows: n
                 spec = {}
         if extra_pairs:
             pairs = np.unique(np.vstack([pairs, np.asarray(extra_pairs)]), axis=0)
-        return instance.replace(xy=xy, service=service, windows=windows, conflicts=pairs, conflict_spec=spec,
-                                travel_model=model, late_weight=late, task_names=tuple(names))
+        return instance.replace(
+            xy=xy,
+            service=service,
+            windows=windows,
+            conflicts=pairs,
+            conflict_spec=spec,
+            travel_model=model,
+            late_weight=late,
+            task_names=tuple(names),
+        )
     except InstanceError as exc:
         field = exc.field
         m = field.split("]", 1)

@@ -31,8 +31,21 @@ from .events import Event, EventError, apply_to_instance, events_from_dict, grou
 from .residual import MIN_LEAD, ReplanError, Residual, build_residual
 from .state import Stop, Track, node_place, tracks_from_plan
 
-__all__ = ["Schedule", "ReplanStep", "Change", "from_plan", "replan", "replan_once", "stitch", "residual_plan",
-           "split_replan", "full_names", "changes", "shift_bound", "shift_status"]
+__all__ = [
+    "Schedule",
+    "ReplanStep",
+    "Change",
+    "from_plan",
+    "replan",
+    "replan_once",
+    "stitch",
+    "residual_plan",
+    "split_replan",
+    "full_names",
+    "changes",
+    "shift_bound",
+    "shift_status",
+]
 
 
 @dataclass(frozen=True)
@@ -118,16 +131,25 @@ class Schedule:
         return s
 
 
-def from_plan(instance: Instance, plan: Plan, scheme: str = "ca", objective: Objective | None = None,
-              result: Result | None = None) -> Schedule:
+def from_plan(
+    instance: Instance, plan: Plan, scheme: str = "ca", objective: Objective | None = None, result: Result | None = None
+) -> Schedule:
     """The schedule of a plan made from scratch."""
-    return Schedule(instance, plan, tracks_from_plan(instance, plan), scheme, objective or Objective(),
-                    result=result)
+    return Schedule(instance, plan, tracks_from_plan(instance, plan), scheme, objective or Objective(), result=result)
 
 
-def replan(schedule: Schedule | Instance, events: Sequence[Event] | Mapping[str, Any], solver: str = "heuristic",
-           time_limit: float = 1.0, seed: int = 0, warm: bool = True, *, plan: Plan | None = None,
-           scheme: str = "ca", **options: object) -> Schedule:
+def replan(
+    schedule: Schedule | Instance,
+    events: Sequence[Event] | Mapping[str, Any],
+    solver: str = "heuristic",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    warm: bool = True,
+    *,
+    plan: Plan | None = None,
+    scheme: str = "ca",
+    **options: object,
+) -> Schedule:
     """Re-plan ``schedule`` at the time of each group of ``events`` (in time order): the result
     of each re-plan is the schedule the next one starts from. See :func:`replan_once`.
 
@@ -147,8 +169,16 @@ def replan(schedule: Schedule | Instance, events: Sequence[Event] | Mapping[str,
     return out
 
 
-def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: str = "heuristic",
-                time_limit: float = 1.0, seed: int = 0, warm: bool = True, **options: object) -> Schedule:
+def replan_once(
+    schedule: Schedule,
+    t: float,
+    events: Sequence[Event],
+    solver: str = "heuristic",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    warm: bool = True,
+    **options: object,
+) -> Schedule:
     """Re-plan ``schedule`` at time ``t`` after ``events`` (all at ``t``).
 
     Everything served or started by ``t`` is frozen; the remaining and new tasks are assigned
@@ -165,25 +195,31 @@ def replan_once(schedule: Schedule, t: float, events: Sequence[Event], solver: s
     last = schedule.step.at if schedule.step is not None else -math.inf
     if t < last:
         where = events[0].where if events else "events"
-        raise EventError(f"{where}.at_s", f"{t:g} s is before the last re-plan at {last:g} s; events cannot change "
-                         "the past")
+        raise EventError(
+            f"{where}.at_s", f"{t:g} s is before the last re-plan at {last:g} s; events cannot change the past"
+        )
     full = apply_to_instance(schedule.instance, events)
-    res = build_residual(schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down,
-                         schedule.plan)
+    res = build_residual(
+        schedule.instance, schedule.tracks, full, t, events, schedule.cancelled, schedule.down, schedule.plan
+    )
     name = registry.resolve_engine(solver)
     opens = float(res.instance.depot_window[0])
     if opens < 0 and not registry.engine(name).capabilities.negative_times:  # e.g. the paper's MILP: t >= 0
-        raise ReplanError(f"the {name} engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
-                          f"problem opens at {opens:g} s (a re-plan before {2 * MIN_LEAD:g} s opens before 0); "
-                          f"use an engine whose times may start before 0: "
-                          f"{registry.engines_with(lambda c: c.negative_times, ran=name)}", bad_input=True)
+        raise ReplanError(
+            f"the {name} engine cannot re-plan at {t:g} s: its times start at 0, but the residual "
+            f"problem opens at {opens:g} s (a re-plan before {2 * MIN_LEAD:g} s opens before 0); "
+            f"use an engine whose times may start before 0: "
+            f"{registry.engines_with(lambda c: c.negative_times, ran=name)}",
+            bad_input=True,
+        )
     kw: dict[str, object] = {"time_limit": time_limit, "seed": seed, "objective": schedule.objective, **options}
     if warm and registry.engine(name).capabilities.initial:
         kw["initial"] = res.warm
     result = solve(solved_instance(res, schedule.objective), schedule.scheme, name, **kw)  # type: ignore[arg-type]
     if result.plan is None:
-        raise ReplanError(f"the re-plan at {t:g} s found no plan ({result.status.value}): "
-                          f"{full_names(result.message, res)}")
+        raise ReplanError(
+            f"the re-plan at {t:g} s found no plan ({result.status.value}): {full_names(result.message, res)}"
+        )
     return stitch(schedule, res, events, result, time.perf_counter() - clock)
 
 
@@ -207,7 +243,7 @@ def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Resul
     for k in range(full.robots):
         rs = res.resumes[k]
         old = prev.tracks[k]
-        kept = list(old.stops[:rs.cut]) + [rs.stop]
+        kept = list(old.stops[: rs.cut]) + [rs.stop]
         nodes, times = list(rs.frozen), list(rs.frozen_starts)
         if k in res.down:
             ret = rs.stop.arrive if prev.tracks[k].stops[-1].kind != "down" else prev.plan.returns[k]
@@ -266,8 +302,9 @@ def shift_status(schedule: Schedule) -> tuple[Status, float | None]:
     solve's status, but ``optimal`` only when the shift's gap is at most ``OPTIMAL_GAP``
     (else ``feasible``: the residual optimum is not the shift's)."""
     step = schedule.step
-    status = step.result.status if step is not None else (schedule.result.status if schedule.result else
-                                                           Status.FEASIBLE)
+    status = (
+        step.result.status if step is not None else (schedule.result.status if schedule.result else Status.FEASIBLE)
+    )
     bound = shift_bound(schedule)
     gap = relative_gap(schedule.objective_value, bound)
     if status is Status.OPTIMAL and (gap is None or gap > OPTIMAL_GAP):
@@ -301,8 +338,9 @@ def _f(x: float) -> float | None:
     return None if not np.isfinite(x) else float(x)
 
 
-def residual_plan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
-                  tol: float = TIME_TOL) -> tuple[Residual, Plan]:
+def residual_plan(
+    previous: Schedule, at: float, events: Sequence[Event], plan: Plan, tol: float = TIME_TOL
+) -> tuple[Residual, Plan]:
     """The residual problem of re-planning ``previous`` at ``at`` after ``events``, and ``plan``'s
     part in it (each live robot's anchor at the residual opening, then its services after the
     frozen prefix).
@@ -318,18 +356,23 @@ def residual_plan(previous: Schedule, at: float, events: Sequence[Event], plan: 
     return res, sub
 
 
-def split_replan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan,
-                 tol: float = TIME_TOL) -> tuple[Residual, Plan | None, list[Violation]]:
+def split_replan(
+    previous: Schedule, at: float, events: Sequence[Event], plan: Plan, tol: float = TIME_TOL
+) -> tuple[Residual, Plan | None, list[Violation]]:
     """The residual problem of re-planning ``previous`` at ``at`` after ``events``, ``plan``'s
     part in it (``None`` when it has none) and what keeps it from being one: a frozen prefix not
     kept (kind ``frozen``), a down robot serving on (``down``), a route serving a frozen,
     cancelled or unknown node (``coverage``), the wrong number of routes (``robots``)."""
     full = apply_to_instance(previous.instance, events)
-    res = build_residual(previous.instance, previous.tracks, full, at, events, previous.cancelled, previous.down,
-                         previous.plan)
+    res = build_residual(
+        previous.instance, previous.tracks, full, at, events, previous.cancelled, previous.down, previous.plan
+    )
     if plan.n_robots != full.robots:
-        return res, None, [Violation("robots", f"plan has {plan.n_robots} routes but the instance has "
-                                               f"{full.robots} robots")]
+        return (
+            res,
+            None,
+            [Violation("robots", f"plan has {plan.n_robots} routes but the instance has {full.robots} robots")],
+        )
     out: list[Violation] = []
     idx = res.residual_index()
     r_routes: list[tuple[int, ...]] = []
@@ -339,9 +382,14 @@ def split_replan(previous: Schedule, at: float, events: Sequence[Event], plan: P
         rs, route, st = res.resumes[k], plan.routes[k], plan.start[k]
         m = len(rs.frozen)
         if route[:m] != rs.frozen or any(abs(a - b) > tol for a, b in zip(st[:m], rs.frozen_starts)):
-            out.append(Violation("frozen", f"robot {k + 1} must keep its frozen prefix {list(rs.frozen)} at "
-                                 f"{[round(x, 6) for x in rs.frozen_starts]} s, has {list(route[:m])} at "
-                                 f"{[round(x, 6) for x in st[:m]]} s"))
+            out.append(
+                Violation(
+                    "frozen",
+                    f"robot {k + 1} must keep its frozen prefix {list(rs.frozen)} at "
+                    f"{[round(x, 6) for x in rs.frozen_starts]} s, has {list(route[:m])} at "
+                    f"{[round(x, 6) for x in st[:m]]} s",
+                )
+            )
             continue
         if k in res.down:
             if len(route) > m:
@@ -377,4 +425,3 @@ def full_names(message: str, res: Residual) -> str:
         return f"robot {res.robot_of[r - 1] + 1}" if 1 <= r <= L else m.group(0)
 
     return re.sub(r"robot (\d+)", robot, re.sub(r"node (\d+)", node, message))
-

@@ -118,8 +118,14 @@ class Residual:
         return {int(v): i for i, v in enumerate(self.node_of) if v > 0}
 
 
-def _check_events(prev: Instance, full: Instance, states: Sequence[RobotState], events: Sequence[Event],
-                  cancelled: set[int], down: set[int]) -> dict[int, float]:
+def _check_events(
+    prev: Instance,
+    full: Instance,
+    states: Sequence[RobotState],
+    events: Sequence[Event],
+    cancelled: set[int],
+    down: set[int],
+) -> dict[int, float]:
     """Apply cancellations and robot events to ``cancelled`` / ``down``; the delays per robot.
     An event naming a robot or node that does not exist, or a started task, is an
     :class:`EventError` naming it."""
@@ -135,8 +141,11 @@ def _check_events(prev: Instance, full: Instance, states: Sequence[RobotState], 
                 raise EventError(f"{e.where}.node", f"node {e.node} is not a visit node (1..{full.n})")
             what = "cancelled" if e.type == "cancel_task" else "given a new window"
             if e.node in started:
-                raise EventError(f"{e.where}.node", f"node {e.node} was started by robot {started[e.node]} before "
-                                 f"{e.at:g} s; a started task cannot be {what}")
+                raise EventError(
+                    f"{e.where}.node",
+                    f"node {e.node} was started by robot {started[e.node]} before "
+                    f"{e.at:g} s; a started task cannot be {what}",
+                )
             if e.node in cancelled:
                 raise EventError(f"{e.where}.node", f"node {e.node} is cancelled already")
             if e.type == "cancel_task":
@@ -184,12 +193,26 @@ def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) ->
             hold = stops[c].leave if stops[c].kind == "resume" else arrive
     ready = math.inf if down else max(hold, t) + delay
     stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready, st.place)
-    return Resume(track.robot, stop, tuple(s.node for s in frozen if s.node is not None),
-                  tuple(s.begin for s in frozen), carries, cut)
+    return Resume(
+        track.robot,
+        stop,
+        tuple(s.node for s in frozen if s.node is not None),
+        tuple(s.begin for s in frozen),
+        carries,
+        cut,
+    )
 
 
-def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: float, events: Sequence[Event],
-                   cancelled: frozenset[int], down: frozenset[int], old_plan: Plan) -> Residual:
+def build_residual(
+    prev: Instance,
+    tracks: Sequence[Track],
+    full: Instance,
+    t: float,
+    events: Sequence[Event],
+    cancelled: frozenset[int],
+    down: frozenset[int],
+    old_plan: Plan,
+) -> Residual:
     """The residual problem at ``t`` of the schedule ``tracks`` on ``prev`` after ``events``
     (``full``: ``prev`` with the events' new tasks; ``cancelled`` / ``down`` before the events).
 
@@ -198,8 +221,10 @@ def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: f
         ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
     if t - lead_s(t) >= float(full.depot_window[1]):
-        raise ReplanError(f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
-                          bad_input=True)
+        raise ReplanError(
+            f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
+            bad_input=True,
+        )
     states = state_at(prev, tracks, t)
     canc, dn = set(cancelled), set(down)
     delays = _check_events(prev, full, states, events, canc, dn)
@@ -217,8 +242,9 @@ def build_residual(prev: Instance, tracks: Sequence[Track], full: Instance, t: f
     return dataclasses.replace(res, warm=_warm(res, old_plan))
 
 
-def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes: Sequence[Resume],
-                       remaining: tuple[int, ...]) -> Instance:
+def _residual_instance(
+    full: Instance, t: float, live: tuple[int, ...], resumes: Sequence[Resume], remaining: tuple[int, ...]
+) -> Instance:
     """Anchors 1..L (one per live robot), then ``remaining``; robots start at their resume points."""
     lead = lead_s(t)
     e0 = t - lead
@@ -257,14 +283,24 @@ def _residual_instance(full: Instance, t: float, live: tuple[int, ...], resumes:
         model = GraphTravel(model.graph, verts, model.depot_vertex)
     elif isinstance(model, MatrixTravel):
         model = matrix_residual(full, [s.place for s in anchors], rem)
-    return Instance(xy=xy, service=service, windows=windows, depot_xy=full.depot_xy,
-                    depot_window=np.array([e0, float(full.depot_window[1])]), robots=L, speed=full.speed, network=None,
-                    conflict_spec={}, conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
-                    allow_wait=full.allow_wait, name=f"{full.name or 'plan'}@{t:g}s", travel_model=model,
-                    fleet=tuple(fleet),
-                    late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]],
-                    task_names=None if full.task_names is None else
-                    (*([""] * L), *(full.task_names[v - 1] for v in rem)))
+    return Instance(
+        xy=xy,
+        service=service,
+        windows=windows,
+        depot_xy=full.depot_xy,
+        depot_window=np.array([e0, float(full.depot_window[1])]),
+        robots=L,
+        speed=full.speed,
+        network=None,
+        conflict_spec={},
+        conflicts=np.array(sorted(set(pairs)), dtype=np.int64).reshape(-1, 2),
+        allow_wait=full.allow_wait,
+        name=f"{full.name or 'plan'}@{t:g}s",
+        travel_model=model,
+        fleet=tuple(fleet),
+        late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]],
+        task_names=None if full.task_names is None else (*([""] * L), *(full.task_names[v - 1] for v in rem)),
+    )
 
 
 def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.ndarray) -> MatrixTravel:
@@ -278,11 +314,14 @@ def matrix_residual(full: Instance, places: Sequence[int | None], remaining: np.
     to any anchor) is no road; the engines' bounds use it as the valid, weaker lower bound it is."""
     assert all(p is not None for p in places), "a resume point on a travel-matrix instance names its node"
     if any(full.robot_travel(k) is not full.travel for k in range(full.robots)):  # fleet.robot_travel_matrix
-        raise ReplanError("a travel matrix with travel of a robot's own cannot be re-planned; the residual matrix "
-                          "is built from the instance's one", bad_input=True)
+        raise ReplanError(
+            "a travel matrix with travel of a robot's own cannot be re-planned; the residual matrix "
+            "is built from the instance's one",
+            bad_input=True,
+        )
     idx = np.r_[0, np.asarray(places, dtype=np.int64), np.asarray(remaining, dtype=np.int64)]
     M = np.array(np.asarray(full.travel)[np.ix_(idx, idx)], dtype=float)
-    M[0, 1:len(places) + 1] = 0.0
+    M[0, 1 : len(places) + 1] = 0.0
     return MatrixTravel(M, "none")
 
 

@@ -38,8 +38,9 @@ def served_subproblem(instance: Instance, plan: Plan) -> tuple[Instance, Plan, l
     return sub, sub_plan, served
 
 
-def evaluate_served(instance: Instance, plan: Plan, channel: ChannelParams | None = None,
-                    seed: int = 0, coordination: bool = False) -> ServedEvaluation:
+def evaluate_served(
+    instance: Instance, plan: Plan, channel: ChannelParams | None = None, seed: int = 0, coordination: bool = False
+) -> ServedEvaluation:
     """Collisions and rates of ``plan`` on the nodes it serves (SPEC §6)."""
     params = channel or ChannelParams()
     coll = collisions(instance, plan)
@@ -54,8 +55,14 @@ def evaluate_served(instance: Instance, plan: Plan, channel: ChannelParams | Non
     return ServedEvaluation(coll, rate, ev.overall_mbps, ev.interference)
 
 
-def expected_served(instance: Instance, plan: Plan, channel: ChannelParams | None = None, seed: int = 0,
-                    realisations: int = 30, coordination: bool = False) -> RateInterval | None:
+def expected_served(
+    instance: Instance,
+    plan: Plan,
+    channel: ChannelParams | None = None,
+    seed: int = 0,
+    realisations: int = 30,
+    coordination: bool = False,
+) -> RateInterval | None:
     """The expected overall rate of the served nodes of ``plan`` over ``realisations``
     independent channel realisations (:func:`~beamroute.evaluate.realisation_seeds` of
     ``seed``), with its 95 % interval; ``per_node_mbps`` is ``[n]`` in the full numbering (NaN

@@ -53,8 +53,21 @@ from .residual import ReplanError
 from .served import evaluate_served, expected_served
 from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
-__all__ = ["REPLAN_ITERATIONS", "REPLAN_TIME_S", "SAFETY_CAP_S", "SimParams", "Arrival", "Outcome", "SimJob",
-           "simulate", "summary", "run_job", "objective_of", "soft_windows", "check_arrivals"]
+__all__ = [
+    "REPLAN_ITERATIONS",
+    "REPLAN_TIME_S",
+    "SAFETY_CAP_S",
+    "SimParams",
+    "Arrival",
+    "Outcome",
+    "SimJob",
+    "simulate",
+    "summary",
+    "run_job",
+    "objective_of",
+    "soft_windows",
+    "check_arrivals",
+]
 
 
 @dataclass(frozen=True)
@@ -199,7 +212,7 @@ def _gamma(rng: np.random.Generator, cv: float, size: int) -> np.ndarray:
     """Factors of mean 1 and coefficient of variation ``cv`` (all 1 for cv = 0)."""
     if cv <= 0:
         return np.ones(size)
-    k = 1.0 / cv ** 2
+    k = 1.0 / cv**2
     return rng.gamma(k, 1.0 / k, size)
 
 
@@ -229,9 +242,12 @@ class _Shift:
             if t >= self.shift:
                 break
             if instance.n + len(out) >= MAX_NODES:
-                raise ReplanError(f"arrival_rate_per_h: {self.p.arrival_rate_per_h:g} per hour brings more than "
-                                  f"{MAX_NODES} tasks (an instance's limit) into the shift; lower the rate or "
-                                  "shorten the shift", bad_input=True)
+                raise ReplanError(
+                    f"arrival_rate_per_h: {self.p.arrival_rate_per_h:g} per hour brings more than "
+                    f"{MAX_NODES} tasks (an instance's limit) into the shift; lower the rate or "
+                    "shorten the shift",
+                    bad_input=True,
+                )
             if instance.travel_kind == "matrix":  # no positions: at a visit node (the depot if there is none)
                 at = int(rng.integers(1, instance.n + 1)) if instance.n else 0
                 out.append(Arrival(t, at_node=at, service=self.p.task_service_s))
@@ -291,8 +307,14 @@ def _knobs(p: SimParams) -> dict:
     return {} if knobs is None else {"params": knobs}
 
 
-def _schedule(inst: Instance, tracks: Sequence[Track], scheme: str, cancelled: frozenset[int],
-              down: frozenset[int], objective: Objective) -> Schedule:
+def _schedule(
+    inst: Instance,
+    tracks: Sequence[Track],
+    scheme: str,
+    cancelled: frozenset[int],
+    down: frozenset[int],
+    objective: Objective,
+) -> Schedule:
     """A schedule whose tracks are what actually happens (its plan lists each robot's tasks)."""
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in tracks)
     starts = tuple(tuple(s.begin for s in tr.tasks) for tr in tracks)
@@ -363,8 +385,20 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         for a in sh.arrivals:
             yield env.timeout(max(a.at - env.now, 0.0))
             win = a.window or (a.at, min(a.at + p.task_window_s, sh.shift))
-            react([Event(at=a.at, type="new_task", xy=a.xy, vertex=a.vertex, at_node=a.at_node, service=a.service,
-                         window=win, late_weight=p.late_weight if p.late_weight > 0 else None)])
+            react(
+                [
+                    Event(
+                        at=a.at,
+                        type="new_task",
+                        xy=a.xy,
+                        vertex=a.vertex,
+                        at_node=a.at_node,
+                        service=a.service,
+                        window=win,
+                        late_weight=p.late_weight if p.late_weight > 0 else None,
+                    )
+                ]
+            )
 
     def failures(k: int):
         rate = p.failures_per_h / 3600.0
@@ -387,8 +421,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
-    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel), seed,
-              p.realisations)
+    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel), seed, p.realisations)
     return out
 
 
@@ -401,19 +434,21 @@ def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
     tracks = []
     for k in range(new.instance.robots):
         rs = res.resumes[k]
-        head = list(sched.tracks[k].stops[:rs.cut]) + [rs.stop]
+        head = list(sched.tracks[k].stops[: rs.cut]) + [rs.stop]
         if k in res.down:
             tracks.append(Track(k, tuple(head)))
         else:
-            tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen):]))
+            tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen) :]))
     return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
 
 
-def _keeping_event_errors(replan: Callable[[list[Event]], None], state: dict[str, Any]
-                          ) -> Callable[[list[Event]], None]:
+def _keeping_event_errors(
+    replan: Callable[[list[Event]], None], state: dict[str, Any]
+) -> Callable[[list[Event]], None]:
     """``replan`` that keeps an :class:`EventError` in ``state["error"]`` (and does nothing after
     one): SimPy re-creates an exception leaving a process as ``type(exc)(*exc.args)``, which an
     EventError (two arguments) does not survive; :func:`_raise_kept` raises it after the run."""
+
     def react(events: list[Event]) -> None:
         if "error" in state:
             return
@@ -421,6 +456,7 @@ def _keeping_event_errors(replan: Callable[[list[Event]], None], state: dict[str
             replan(events)
         except EventError as exc:
             state["error"] = exc
+
     return react
 
 
@@ -439,22 +475,31 @@ def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
     input) naming the first that does not."""
     matrix = instance.travel_kind == "matrix"
     if instance.n + len(arrivals) > MAX_NODES:
-        raise ReplanError(f"arrivals: {len(arrivals)} arrivals and the instance's {instance.n} tasks are more than "
-                          f"{MAX_NODES} tasks (an instance's limit); split the shift", bad_input=True)
+        raise ReplanError(
+            f"arrivals: {len(arrivals)} arrivals and the instance's {instance.n} tasks are more than "
+            f"{MAX_NODES} tasks (an instance's limit); split the shift",
+            bad_input=True,
+        )
     for i, a in enumerate(arrivals):
         if not (math.isfinite(a.at) and a.at >= 0):
-            raise ReplanError(f"arrivals[{i}].at: {a.at!r} is not a time of the shift; give seconds >= 0",
-                              bad_input=True)
+            raise ReplanError(
+                f"arrivals[{i}].at: {a.at!r} is not a time of the shift; give seconds >= 0", bad_input=True
+            )
         if a.at_node is not None:
             j = a.at_node
             if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j <= instance.n:
-                raise ReplanError(f"arrivals[{i}].at_node: {a.at_node!r} is not a node of the instance; give 0 (the "
-                                  f"depot) or a visit node 1..{instance.n}", bad_input=True)
+                raise ReplanError(
+                    f"arrivals[{i}].at_node: {a.at_node!r} is not a node of the instance; give 0 (the "
+                    f"depot) or a visit node 1..{instance.n}",
+                    bad_input=True,
+                )
         elif matrix:
             field = "vertex" if a.vertex is not None else "xy"
-            raise ReplanError(f"arrivals[{i}].{field}: a travel-matrix instance has no travel times from a position "
-                              "or vertex; give at_node (the task stands where that node is, 0 = the depot)",
-                              bad_input=True)
+            raise ReplanError(
+                f"arrivals[{i}].{field}: a travel-matrix instance has no travel times from a position "
+                "or vertex; give at_node (the task stands where that node is, 0 = the depot)",
+                bad_input=True,
+            )
 
 
 def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:
@@ -472,8 +517,9 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
         return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.replan_time(), seed, **_knobs(p))
     except ReplanError:
         rejected = frozenset(range(n0 + 1, n0 + len(news) + 1))
-        return dataclasses.replace(sched, instance=apply_to_instance(sched.instance, news),
-                                   cancelled=sched.cancelled | rejected)
+        return dataclasses.replace(
+            sched, instance=apply_to_instance(sched.instance, news), cancelled=sched.cancelled | rejected
+        )
 
 
 def _realised(out: Outcome, model: ChannelModel | None = None, seed: int = 0, realisations: int = 0) -> None:
@@ -489,21 +535,34 @@ def _realised(out: Outcome, model: ChannelModel | None = None, seed: int = 0, re
             assert s.node is not None
             v = s.node
             t[v], dur[v - 1], rob[v] = s.begin, s.leave - s.begin, tr.robot + 1
-            rows.append({"robot": tr.robot + 1, "node": v, "arrive_s": s.arrive, "start_s": s.begin, "end_s": s.leave,
-                         "window_close_s": float(inst.windows[v - 1, 1]),
-                         "late_s": max(0.0, s.begin - float(inst.windows[v - 1, 1]))})
+            rows.append(
+                {
+                    "robot": tr.robot + 1,
+                    "node": v,
+                    "arrive_s": s.arrive,
+                    "start_s": s.begin,
+                    "end_s": s.leave,
+                    "window_close_s": float(inst.windows[v - 1, 1]),
+                    "late_s": max(0.0, s.begin - float(inst.windows[v - 1, 1])),
+                }
+            )
     pairs = np.asarray(inst.conflicts).reshape(-1, 2)
     if len(pairs):
         w = np.r_[0.0, dur, 0.0]
         ov, lo = pair_overlaps(np.r_[t, np.nan], w, pairs[:, 0], pairs[:, 1])
         with np.errstate(invalid="ignore"):
             hit = np.flatnonzero((ov > TIME_TOL) & (rob[pairs[:, 0]] != rob[pairs[:, 1]]))
-        out.collisions = [{"nodes": [int(pairs[h, 0]), int(pairs[h, 1])], "overlap_s": float(ov[h]),
-                           "at_s": float(lo[h])} for h in hit]
+        out.collisions = [
+            {"nodes": [int(pairs[h, 0]), int(pairs[h, 1])], "overlap_s": float(ov[h]), "at_s": float(lo[h])}
+            for h in hit
+        ]
     served_inst = inst.replace(service=dur, late_weight=None, fleet=None, travel_model=None)
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in out.tracks)
-    plan = Plan(routes, tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
-                tuple(tr.stops[-1].arrive for tr in out.tracks))
+    plan = Plan(
+        routes,
+        tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
+        tuple(tr.stops[-1].arrive for tr in out.tracks),
+    )
     params = None if model is None else ChannelParams(model=model)
     if realisations:
         rate = expected_served(served_inst, plan, params, seed, realisations)
@@ -548,8 +607,6 @@ def summary(out: Outcome) -> dict:
         "replan_p50_s": float(np.percentile(lat, 50)),
         "replan_p95_s": float(np.percentile(lat, 95)),
     }
-
-
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,18 @@ import numpy as np
 from ..instance import Instance
 from ..plan import Plan, robot_travel
 
-__all__ = ["Stop", "Track", "RobotState", "tracks_from_plan", "state_at", "position_on_leg", "robot_speed",
-           "start_vertex", "node_place", "matrix_place"]
+__all__ = [
+    "Stop",
+    "Track",
+    "RobotState",
+    "tracks_from_plan",
+    "state_at",
+    "position_on_leg",
+    "robot_speed",
+    "start_vertex",
+    "node_place",
+    "matrix_place",
+]
 
 
 @dataclass(frozen=True)
@@ -167,8 +177,9 @@ def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
     return tuple(out)
 
 
-def position_on_leg(instance: Instance, k: int, a: Stop, b: Stop, t: float
-                    ) -> tuple[tuple[float, float], int | None, float, tuple[float, float], float]:
+def position_on_leg(
+    instance: Instance, k: int, a: Stop, b: Stop, t: float
+) -> tuple[tuple[float, float], int | None, float, tuple[float, float], float]:
     """Robot k on the leg from stop ``a`` (left at ``a.leave``) to ``b`` at time ``t``:
     ``(xy, next vertex, fraction driven, where it is next free, when)``. Euclidean: on the
     straight line, free where it is; lane graph: between two vertices of the shortest path at
@@ -211,11 +222,31 @@ def _robot_state(instance: Instance, tr: Track, t: float) -> RobotState:
     done = tuple(s.node for s in stops if s.kind == "task" and s.begin <= t and s.node is not None)
     left = tuple(s.node for s in stops if s.kind == "task" and s.begin > t and s.node is not None)
 
-    def make(doing: str, s: Stop, node: int | None, frac: float, free: float, xy: tuple[float, float] | None = None,
-             vertex: int | None = None, free_xy: tuple[float, float] | None = None) -> RobotState:
+    def make(
+        doing: str,
+        s: Stop,
+        node: int | None,
+        frac: float,
+        free: float,
+        xy: tuple[float, float] | None = None,
+        vertex: int | None = None,
+        free_xy: tuple[float, float] | None = None,
+    ) -> RobotState:
         here = s.xy if xy is None else xy
-        return RobotState(tr.robot + 1, t, done, doing, node, frac, here, s.vertex if xy is None else vertex, free,
-                          here if free_xy is None else free_xy, left, s.place)
+        return RobotState(
+            tr.robot + 1,
+            t,
+            done,
+            doing,
+            node,
+            frac,
+            here,
+            s.vertex if xy is None else vertex,
+            free,
+            here if free_xy is None else free_xy,
+            left,
+            s.place,
+        )
 
     first = stops[0]
     if t < first.leave:

@@ -29,8 +29,20 @@ __all__ = [
 #: Robot colours (tab10 without its red and grey).
 ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
 #: Colours of the mutually interfering beam pairs (no reds).
-PAIR_COLORS = ("#4c72b0", "#55a868", "#8172b2", "#ccb974", "#64b5cd", "#937860",
-               "#da8bc3", "#8c8c8c", "#2ca02c", "#17becf", "#bcbd22", "#9467bd")
+PAIR_COLORS = (
+    "#4c72b0",
+    "#55a868",
+    "#8172b2",
+    "#ccb974",
+    "#64b5cd",
+    "#937860",
+    "#da8bc3",
+    "#8c8c8c",
+    "#2ca02c",
+    "#17becf",
+    "#bcbd22",
+    "#9467bd",
+)
 #: The collision colour, used for nothing else.
 COLLISION_COLOR = "#e00000"
 CELL_FACE = "#f4f4f4"
@@ -93,8 +105,9 @@ def beam_boundary_segments(network: Network) -> np.ndarray:
     return np.array(segs).reshape(-1, 2, 2)
 
 
-def network_limits(network: Network | None, xy: np.ndarray,
-                   margin: float = 0.06) -> tuple[tuple[float, float], tuple[float, float]]:
+def network_limits(
+    network: Network | None, xy: np.ndarray, margin: float = 0.06
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """``(xlim, ylim)`` covering every cell (or the given points), with a margin."""
     pts = [np.atleast_2d(xy)]
     if network is not None:

@@ -75,8 +75,9 @@ def _check_timing(fps: float, duration: float | None, speedup: float | None, hol
     if not (math.isfinite(hold) and hold >= 0):
         raise ValueError(f"animate: hold must be zero or more seconds, got {hold!r}")
     if hold * fps > MAX_FRAMES:
-        raise ValueError(f"animate: a hold of {hold:.4g} s at {fps:g} fps is more than {MAX_FRAMES} frames; lower "
-                         "the hold")
+        raise ValueError(
+            f"animate: a hold of {hold:.4g} s at {fps:g} fps is more than {MAX_FRAMES} frames; lower the hold"
+        )
 
 
 def frame_times(
@@ -151,50 +152,118 @@ class _Panel:
         draw_lanes(ax, instance)
         for k, route in enumerate(plan.routes):
             seq = route_polyline(instance, route, k)
-            ax.plot(seq[:, 0], seq[:, 1], color=robot_color(k), linewidth=1.1, alpha=0.45, zorder=3,
-                    gid="route", label=f"robot {k + 1}")
+            ax.plot(
+                seq[:, 0],
+                seq[:, 1],
+                color=robot_color(k),
+                linewidth=1.1,
+                alpha=0.45,
+                zorder=3,
+                gid="route",
+                label=f"robot {k + 1}",
+            )
         rob = plan.robot_of(instance.n)[1:]
         self.white = np.array(to_rgba("white"))
         self.node_color = np.array([to_rgba(robot_color(r - 1)) if r > 0 else to_rgba("#dddddd") for r in rob])
         self.node_done = 0.45 * self.node_color + 0.55 * self.white
-        self.nodes = ax.scatter(pts[1:, 0], pts[1:, 1], s=30, facecolors="white", edgecolors="black",
-                                linewidths=0.8, zorder=6, gid="nodes")
+        self.nodes = ax.scatter(
+            pts[1:, 0], pts[1:, 1], s=30, facecolors="white", edgecolors="black", linewidths=0.8, zorder=6, gid="nodes"
+        )
         for i, (x, y) in enumerate(instance.xy, start=1):
             ax.annotate(str(i), (x, y), xytext=(3, 3), textcoords="offset points", fontsize=6, zorder=6)
-        ax.plot([instance.depot_xy[0]], [instance.depot_xy[1]], linestyle="none", marker="s", markersize=8,
-                markerfacecolor="black", markeredgecolor="white", zorder=7, gid="depot")
+        ax.plot(
+            [instance.depot_xy[0]],
+            [instance.depot_xy[1]],
+            linestyle="none",
+            marker="s",
+            markersize=8,
+            markerfacecolor="black",
+            markeredgecolor="white",
+            zorder=7,
+            gid="depot",
+        )
         self.wedges, self.links, self.robots = [], [], []
         for k in range(plan.n_robots):
-            wedge = Polygon(np.zeros((3, 2)), closed=True, facecolor=robot_color(k), alpha=0.55,
-                            edgecolor=robot_color(k), linewidth=1.2, zorder=2, visible=False, gid="beam-lit")
+            wedge = Polygon(
+                np.zeros((3, 2)),
+                closed=True,
+                facecolor=robot_color(k),
+                alpha=0.55,
+                edgecolor=robot_color(k),
+                linewidth=1.2,
+                zorder=2,
+                visible=False,
+                gid="beam-lit",
+            )
             ax.add_patch(wedge)
             self.wedges.append(wedge)
-            (link,) = ax.plot([], [], color=robot_color(k), linewidth=1.0, linestyle=":", zorder=3.5,
-                              visible=False, gid="beam-link")
+            (link,) = ax.plot(
+                [], [], color=robot_color(k), linewidth=1.0, linestyle=":", zorder=3.5, visible=False, gid="beam-link"
+            )
             self.links.append(link)
-            (marker,) = ax.plot([], [], linestyle="none", marker="o", markersize=9,
-                                markerfacecolor=robot_color(k), markeredgecolor="black", markeredgewidth=1.0,
-                                zorder=10, gid="robot")
+            (marker,) = ax.plot(
+                [],
+                [],
+                linestyle="none",
+                marker="o",
+                markersize=9,
+                markerfacecolor=robot_color(k),
+                markeredgecolor="black",
+                markeredgewidth=1.0,
+                zorder=10,
+                gid="robot",
+            )
             self.robots.append(marker)
         self.coll_lines = []
         for c in self.collisions:
             xy = pts[list(c.nodes)]
-            (line,) = ax.plot(xy[:, 0], xy[:, 1], color=COLLISION_COLOR, linestyle="--", linewidth=2.0,
-                              marker="o", markersize=14, markerfacecolor="none", markeredgewidth=2.2,
-                              zorder=9, visible=False, gid="collision")
+            (line,) = ax.plot(
+                xy[:, 0],
+                xy[:, 1],
+                color=COLLISION_COLOR,
+                linestyle="--",
+                linewidth=2.0,
+                marker="o",
+                markersize=14,
+                markerfacecolor="none",
+                markeredgewidth=2.2,
+                zorder=9,
+                visible=False,
+                gid="collision",
+            )
             self.coll_lines.append(line)
-        self.status = ax.text(0.01, 0.99, "", transform=ax.transAxes, ha="left", va="top", fontsize=8,
-                              zorder=12, family="monospace",
-                              bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 2})
-        self.alarm = ax.text(0.99, 0.01, "", transform=ax.transAxes, ha="right", va="bottom", fontsize=9,
-                             color=COLLISION_COLOR, fontweight="bold", zorder=12)
+        self.status = ax.text(
+            0.01,
+            0.99,
+            "",
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=8,
+            zorder=12,
+            family="monospace",
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 2},
+        )
+        self.alarm = ax.text(
+            0.99,
+            0.01,
+            "",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=9,
+            color=COLLISION_COLOR,
+            fontweight="bold",
+            zorder=12,
+        )
         xlim, ylim = network_limits(net, np.vstack([pts, *([net.bs_xy] if net is not None else [])]), 0.03)
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
         ax.set_aspect("equal")
         ax.set_axis_off()
-        ax.set_title(f"{label}: travel {plan.travel_time(instance):.2f} s, "
-                     f"{len(self.collisions)} collision(s)", fontsize=10)
+        ax.set_title(
+            f"{label}: travel {plan.travel_time(instance):.2f} s, {len(self.collisions)} collision(s)", fontsize=10
+        )
         ax.legend(loc="lower left", fontsize=7, framealpha=0.85, handlelength=1.2)
 
     def update(self, t: float, phase: int) -> None:
@@ -251,8 +320,9 @@ class _Panel:
             else:
                 text += f"\nmean rate      — Mbps (0/{inst.n} served)"
         self.status.set_text(text)
-        self.alarm.set_text("  ".join(f"COLLISION {self.collisions[k].nodes[0]}–{self.collisions[k].nodes[1]}"
-                                      for k in active))
+        self.alarm.set_text(
+            "  ".join(f"COLLISION {self.collisions[k].nodes[0]}–{self.collisions[k].nodes[1]}" for k in active)
+        )
 
 
 def _check_same_instance(instance: Instance, plans: Sequence[Plan]) -> None:
@@ -357,8 +427,14 @@ class AnimationOptions(TypedDict, total=False):
     dpi: float
 
 
-def _animator(instance: Instance, plan: Plan, compare: Plan | None, labels: Sequence[str] | None,
-              options: AnimationOptions, fig=None) -> PlanAnimator:
+def _animator(
+    instance: Instance,
+    plan: Plan,
+    compare: Plan | None,
+    labels: Sequence[str] | None,
+    options: AnimationOptions,
+    fig=None,
+) -> PlanAnimator:
     """The :class:`PlanAnimator` of ``plan``, and of ``compare`` beside it."""
     plans = [plan] if compare is None else [plan, compare]
     return PlanAnimator(instance, plans, labels, fig=fig, **options)
@@ -374,15 +450,27 @@ def _plan_animation_type() -> Callable[[PlanAnimator], FuncAnimation]:
         """A FuncAnimation of a :class:`PlanAnimator`, reachable as ``.animator`` (frame times, panels)."""
 
         def __init__(self, animator: PlanAnimator) -> None:
-            super().__init__(animator.fig, animator.update, frames=animator.n_frames, interval=1000.0 / animator.fps,
-                             blit=False, repeat=True)
+            super().__init__(
+                animator.fig,
+                animator.update,
+                frames=animator.n_frames,
+                interval=1000.0 / animator.fps,
+                blit=False,
+                repeat=True,
+            )
             self.animator = animator
 
     return PlanAnimation
 
 
-def animate(instance: Instance, plan: Plan, *, compare: Plan | None = None, labels: Sequence[str] | None = None,
-            **options: Unpack[AnimationOptions]) -> FuncAnimation:
+def animate(
+    instance: Instance,
+    plan: Plan,
+    *,
+    compare: Plan | None = None,
+    labels: Sequence[str] | None = None,
+    **options: Unpack[AnimationOptions],
+) -> FuncAnimation:
     """A :class:`~matplotlib.animation.FuncAnimation` of ``plan`` (and ``compare`` beside it).
 
     In a notebook: ``HTML(animate(inst, plan).to_jshtml())``; to a file: ``anim.save("p.gif",
@@ -417,9 +505,16 @@ def mp4_available() -> bool:
     return True
 
 
-def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare: Plan | None = None,
-                   labels: Sequence[str] | None = None, on_frame: Callable[[int, int], None] | None = None,
-                   **options: Unpack[AnimationOptions]) -> AnimationInfo:
+def save_animation(
+    path: str | Path,
+    instance: Instance,
+    plan: Plan,
+    *,
+    compare: Plan | None = None,
+    labels: Sequence[str] | None = None,
+    on_frame: Callable[[int, int], None] | None = None,
+    **options: Unpack[AnimationOptions],
+) -> AnimationInfo:
     """Render the animation and write it as ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg).
 
     ``compare``, ``labels`` and the :class:`AnimationOptions` are those of :func:`animate`;
@@ -440,8 +535,7 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     if suffix not in VIDEO_SUFFIXES:
         raise ValueError(f"animate: cannot write {path.name!r}; give a file name ending in .gif or .mp4")
     if suffix == ".mp4" and not mp4_available():
-        raise ValueError("animate: writing .mp4 needs imageio-ffmpeg (pip install 'beamroute[video]'); "
-                         "or write a .gif")
+        raise ValueError("animate: writing .mp4 needs imageio-ffmpeg (pip install 'beamroute[video]'); or write a .gif")
     resolve_target(path)  # a folder, a device or a FIFO is refused before drawing
     fig = Figure()
     FigureCanvasAgg(fig)
@@ -461,8 +555,9 @@ def save_animation(path: str | Path, instance: Instance, plan: Plan, *, compare:
     else:
         _write_mp4(path, frames(), fps)
     counts = tuple(len(p.collisions) for p in animator.panels)
-    return AnimationInfo(path, n, n / fps + END_HOLD, float(animator.speedup), counts,
-                         tuple(float(t) for t in animator.times))
+    return AnimationInfo(
+        path, n, n / fps + END_HOLD, float(animator.speedup), counts, tuple(float(t) for t in animator.times)
+    )
 
 
 def _check_memory(fig, n: int, suffix: str) -> None:
@@ -471,8 +566,11 @@ def _check_memory(fig, n: int, suffix: str) -> None:
     a pixel, 12 frames, twice); an MP4 streams a few RGB frames at a time."""
     w, h = (int(round(v)) for v in fig.get_size_inches() * fig.dpi)
     need = w * h * ((2 * n + 72) if suffix == ".gif" else 16)
-    require_memory(need, f"animate: {n} frames of {w}×{h} pixels as {suffix[1:].upper()}",
-                   "lower --dpi, --fps or --duration (or write .mp4)")
+    require_memory(
+        need,
+        f"animate: {n} frames of {w}×{h} pixels as {suffix[1:].upper()}",
+        "lower --dpi, --fps or --duration (or write .mp4)",
+    )
 
 
 def _palette_frames(animator: PlanAnimator, count: int = 6) -> list[int]:
@@ -490,8 +588,9 @@ def _palette(frames: list[np.ndarray]):
     """One 256-colour palette for the whole GIF (so that frames store only what changed)."""
     from PIL import Image  # lazy: Pillow (matplotlib's image library) only when writing a GIF
 
-    return Image.fromarray(np.vstack(frames)).quantize(colors=256, method=Image.Quantize.FASTOCTREE,
-                                                        dither=Image.Dither.NONE)
+    return Image.fromarray(np.vstack(frames)).quantize(
+        colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+    )
 
 
 def _write_gif(path: Path, frames, n: int, fps: float, palette) -> None:
@@ -502,8 +601,7 @@ def _write_gif(path: Path, frames, n: int, fps: float, palette) -> None:
     durations = [ms] * n
     durations[-1] = ms + int(round(1000 * END_HOLD))
     buf = BytesIO()
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
-                   disposal=1)
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0, disposal=1)
     atomic_write_bytes(path, buf.getvalue())
 
 
@@ -519,8 +617,14 @@ def _write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> None:
     sized = (_even_size(f) for f in frames)  # one at a time: a video's frames need not fit in memory
     last = next(sized)
     with atomic_path(path) as tmp:  # ffmpeg writes the temporary .mp4 itself
-        writer = imageio_ffmpeg.write_frames(str(tmp), (last.shape[1], last.shape[0]), fps=fps,
-                                             codec="libx264", macro_block_size=1, ffmpeg_log_level="error")
+        writer = imageio_ffmpeg.write_frames(
+            str(tmp),
+            (last.shape[1], last.shape[0]),
+            fps=fps,
+            codec="libx264",
+            macro_block_size=1,
+            ffmpeg_log_level="error",
+        )
         try:
             writer.send(None)
             for f in itertools.chain([last], sized):

@@ -54,8 +54,14 @@ def paired_gains(rows: Iterable[Row], scenario: str, column: str = "rate_all_mbp
     return out
 
 
-def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, column: str = "rate_all_mbps",
-                 sizes: Sequence[int] | None = None, title: str | None = None) -> Axes:
+def rate_boxplot(
+    rows: Sequence[Row],
+    scenario: str = "A",
+    ax: Axes | None = None,
+    column: str = "rate_all_mbps",
+    sizes: Sequence[int] | None = None,
+    title: str | None = None,
+) -> Axes:
     """Box plots of the overall rate, MP-CUA beside MP-CA, per n (paper Fig. 4 / Fig. 5).
 
     Whiskers at the minimum and maximum (as the paper's), box at the quartiles, line at the
@@ -76,11 +82,17 @@ def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = Non
         keep = [k for k, v in enumerate(vals) if v]
         if not keep:
             continue
-        bp = ax.boxplot([vals[k] for k in keep], positions=pos[keep], widths=width, whis=(0, 100),
-                        patch_artist=True, showmeans=True, manage_ticks=False,
-                        meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black",
-                                   "markersize": 4},
-                        medianprops={"color": "black"})
+        bp = ax.boxplot(
+            [vals[k] for k in keep],
+            positions=pos[keep],
+            widths=width,
+            whis=(0, 100),
+            patch_artist=True,
+            showmeans=True,
+            manage_ticks=False,
+            meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black", "markersize": 4},
+            medianprops={"color": "black"},
+        )
         for box in bp["boxes"]:
             box.set_facecolor(SCHEME_COLORS[scheme])
             box.set_alpha(0.75)
@@ -96,18 +108,29 @@ def rate_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = Non
     return ax
 
 
-def gain_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, column: str = "rate_all_mbps",
-                 sizes: Sequence[int] | None = None, title: str | None = None) -> Axes:
+def gain_boxplot(
+    rows: Sequence[Row],
+    scenario: str = "A",
+    ax: Axes | None = None,
+    column: str = "rate_all_mbps",
+    sizes: Sequence[int] | None = None,
+    title: str | None = None,
+) -> Axes:
     """Box plots of the per-run rate gain of MP-CA over MP-CUA (%), per n; whiskers min/max."""
     ax = _ax(ax)
     gains = paired_gains(rows, scenario, column)
     ns = [n for n in _sizes([{"n": n} for n in gains], sizes) if n in gains]
     if ns:
-        bp = ax.boxplot([100 * np.asarray(gains[n]) for n in ns], positions=np.arange(len(ns)), whis=(0, 100),
-                        patch_artist=True, showmeans=True, widths=0.5,
-                        meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black",
-                                   "markersize": 4},
-                        medianprops={"color": "black"})
+        bp = ax.boxplot(
+            [100 * np.asarray(gains[n]) for n in ns],
+            positions=np.arange(len(ns)),
+            whis=(0, 100),
+            patch_artist=True,
+            showmeans=True,
+            widths=0.5,
+            meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black", "markersize": 4},
+            medianprops={"color": "black"},
+        )
         for box in bp["boxes"]:
             box.set_facecolor(SCHEME_COLORS["ca"])
             box.set_alpha(0.6)
@@ -120,8 +143,9 @@ def gain_boxplot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = Non
     return ax
 
 
-def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, kind: str = "all",
-                      title: str | None = None) -> Axes:
+def variant_gain_plot(
+    rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None, kind: str = "all", title: str | None = None
+) -> Axes:
     """How the gain depends on which equally short MP-CUA plan is taken (route reversals).
 
     Per n: the mean over runs of the smallest, mean and largest gain over the 2^K reversal
@@ -129,8 +153,14 @@ def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None 
     variant the seeded tie-break picked.
     """
     ax = _ax(ax)
-    data = [r for r in rows if r["scenario"] == scenario and r["scheme"] == "cua" and r.get("state") == "done"
-            and r.get(f"var_gain_{kind}_min") is not None]
+    data = [
+        r
+        for r in rows
+        if r["scenario"] == scenario
+        and r["scheme"] == "cua"
+        and r.get("state") == "done"
+        and r.get(f"var_gain_{kind}_min") is not None
+    ]
     ns = sorted({int(r["n"]) for r in data})
     col = "rate_all_mbps" if kind == "all" else "rate_paired_mbps"
     chosen = paired_gains(rows, scenario, col)
@@ -139,12 +169,23 @@ def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None 
         lo = 100 * np.mean([r[f"var_gain_{kind}_min"] for r in sub])
         mid = 100 * np.mean([r[f"var_gain_{kind}_mean"] for r in sub])
         hi = 100 * np.mean([r[f"var_gain_{kind}_max"] for r in sub])
-        ax.plot([k, k], [lo, hi], color=SCHEME_COLORS["cua"], linewidth=6, alpha=0.6,
-                label="mean of min..max over variants" if k == 0 else None)
+        ax.plot(
+            [k, k],
+            [lo, hi],
+            color=SCHEME_COLORS["cua"],
+            linewidth=6,
+            alpha=0.6,
+            label="mean of min..max over variants" if k == 0 else None,
+        )
         ax.plot([k], [mid], "o", color="black", label="mean over variants" if k == 0 else None)
         if n in chosen:
-            ax.plot([k + 0.15], [100 * np.mean(chosen[n])], "D", color=SCHEME_COLORS["ca"],
-                    label="seeded tie-break (reported)" if k == 0 else None)
+            ax.plot(
+                [k + 0.15],
+                [100 * np.mean(chosen[n])],
+                "D",
+                color=SCHEME_COLORS["ca"],
+                label="seeded tie-break (reported)" if k == 0 else None,
+            )
     ax.set_xticks(np.arange(len(ns)), [str(n) for n in ns])
     ax.set_xlabel("number of visit nodes n")
     ax.set_ylabel("mean rate gain (%)")
@@ -155,9 +196,14 @@ def variant_gain_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None 
     return ax
 
 
-def noise_figure_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None = None,
-                      paper_range: tuple[float, float] | None = (595.0, 685.0), base_nf_db: float = 0.0,
-                      title: str | None = None) -> Axes:
+def noise_figure_plot(
+    rows: Sequence[Row],
+    scenario: str = "A",
+    ax: Axes | None = None,
+    paper_range: tuple[float, float] | None = (595.0, 685.0),
+    base_nf_db: float = 0.0,
+    title: str | None = None,
+) -> Axes:
     """Mean overall rate against the receiver noise figure, per scheme (same plans, same draws).
 
     The shaded band is the paper's MP-CUA range; ``base_nf_db`` is the noise figure of the
@@ -168,7 +214,7 @@ def noise_figure_plot(rows: Sequence[Row], scenario: str = "A", ax: Axes | None 
     for r in rows[:1]:
         for k in r:
             if k.startswith("rate_nf") and k.endswith("db_all_mbps"):
-                cols[float(k[len("rate_nf"):-len("db_all_mbps")])] = k
+                cols[float(k[len("rate_nf") : -len("db_all_mbps")])] = k
     nfs = sorted(cols)
     data = [r for r in rows if r["scenario"] == scenario and r.get("state") == "done"]
     if paper_range is not None:

@@ -17,9 +17,15 @@ __all__ = ["plot_front", "plot_mean_fronts"]
 _MARKED = {"MP-CUA": ("s", "#1f77b4", (6, -12)), "MP-CA": ("D", "#ff7f0e", (6, 6))}
 
 
-def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[str], front: Sequence[bool],
-               ax: Axes | None = None, title: str | None = None,
-               interval: Sequence[tuple[float, float]] | None = None) -> Axes:
+def plot_front(
+    travel: Sequence[float],
+    rate: Sequence[float],
+    labels: Sequence[str],
+    front: Sequence[bool],
+    ax: Axes | None = None,
+    title: str | None = None,
+    interval: Sequence[tuple[float, float]] | None = None,
+) -> Axes:
     """Every plan as a point (travel time s, mean rate Mbit/s), the non-dominated ones joined
     as a step line, MP-CUA and MP-CA marked and labelled; ``interval``: per point the 95 %
     interval ``(low, high)`` of its rate, drawn as an error bar."""
@@ -28,8 +34,7 @@ def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[
     on = np.asarray(front, dtype=bool)
     if interval is not None:
         lo, hi = np.asarray(interval, dtype=float).reshape(-1, 2).T
-        ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="none", ecolor="#9a9a9a", elinewidth=0.8, capsize=2,
-                    zorder=1)
+        ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="none", ecolor="#9a9a9a", elinewidth=0.8, capsize=2, zorder=1)
     ax.scatter(x[~on], y[~on], s=18, color="#b0b0b0", label="dominated", zorder=2)
     order = np.argsort(x[on], kind="stable")
     ax.step(x[on][order], y[on][order], where="post", color="#2ca02c", lw=1.2, zorder=3)
@@ -38,8 +43,9 @@ def plot_front(travel: Sequence[float], rate: Sequence[float], labels: Sequence[
         hit = [k for k, name in enumerate(labels) if name == lab]
         if hit:
             k = hit[0]
-            ax.scatter([x[k]], [y[k]], s=70, marker=marker, facecolor="none", edgecolor=color, lw=1.6,
-                       label=lab, zorder=5)
+            ax.scatter(
+                [x[k]], [y[k]], s=70, marker=marker, facecolor="none", edgecolor=color, lw=1.6, label=lab, zorder=5
+            )
             ax.annotate(lab, (x[k], y[k]), textcoords="offset points", xytext=offset, fontsize=8, color=color)
     ax.set_xlabel("travel time (s)")
     ax.set_ylabel("mean rate (Mbit/s)")
@@ -58,8 +64,9 @@ def plot_mean_fronts(curves: Mapping[str, tuple[Sequence[float], Sequence[float]
     for k, (label, (x, y)) in enumerate(curves.items()):
         xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         order = np.argsort(xs, kind="stable")
-        ax.step(xs[order], ys[order], where="post", marker="o", ms=3, lw=1.2, color=colors[k % len(colors)],
-                label=label)
+        ax.step(
+            xs[order], ys[order], where="post", marker="o", ms=3, lw=1.2, color=colors[k % len(colors)], label=label
+        )
     ax.set_xlabel("mean extra travel over MP-CUA (%)")
     ax.set_ylabel("mean rate gain over MP-CUA (%)")
     ax.grid(alpha=0.3)

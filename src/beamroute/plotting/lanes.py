@@ -34,17 +34,30 @@ def draw_lanes(ax: Axes, instance: Instance) -> bool:
         return False
     g = model.graph
     seg = g.xy[g.lanes]  # [L, 2, 2]
-    ax.add_collection(LineCollection(seg, colors=LANE_COLOR, linewidths=3.0, alpha=0.22, zorder=1.5, gid="lanes",
-                                     label="lane"))
+    ax.add_collection(
+        LineCollection(seg, colors=LANE_COLOR, linewidths=3.0, alpha=0.22, zorder=1.5, gid="lanes", label="lane")
+    )
     pairs = {(int(u), int(v)) for u, v in g.lanes}
     one_way = [k for k, (u, v) in enumerate(g.lanes) if (int(v), int(u)) not in pairs]
     for k in one_way:
         a, b = g.xy[g.lanes[k]]
-        ax.annotate("", xy=a + 0.6 * (b - a), xytext=a + 0.4 * (b - a), zorder=1.6, gid="lane-one-way",
-                    arrowprops={"arrowstyle": "-|>", "color": LANE_COLOR, "lw": 0.8, "alpha": 0.7,
-                                "mutation_scale": 7, "shrinkA": 0, "shrinkB": 0})
-    ax.scatter(g.xy[:, 0], g.xy[:, 1], s=6, color=LANE_COLOR, alpha=0.6, zorder=1.7, gid="lane-vertices",
-               linewidths=0)
+        ax.annotate(
+            "",
+            xy=a + 0.6 * (b - a),
+            xytext=a + 0.4 * (b - a),
+            zorder=1.6,
+            gid="lane-one-way",
+            arrowprops={
+                "arrowstyle": "-|>",
+                "color": LANE_COLOR,
+                "lw": 0.8,
+                "alpha": 0.7,
+                "mutation_scale": 7,
+                "shrinkA": 0,
+                "shrinkB": 0,
+            },
+        )
+    ax.scatter(g.xy[:, 0], g.xy[:, 1], s=6, color=LANE_COLOR, alpha=0.6, zorder=1.7, gid="lane-vertices", linewidths=0)
     return True
 
 

@@ -55,36 +55,97 @@ def plot_network(
 
     ax = get_ax(ax)
     for b in range(network.n_bs):
-        ax.add_patch(Polygon(network.hexagon(b), closed=True, facecolor=CELL_FACE, edgecolor=CELL_EDGE,
-                             linewidth=1.2, zorder=0.5, gid="cell"))
+        ax.add_patch(
+            Polygon(
+                network.hexagon(b),
+                closed=True,
+                facecolor=CELL_FACE,
+                edgecolor=CELL_EDGE,
+                linewidth=1.2,
+                zorder=0.5,
+                gid="cell",
+            )
+        )
     if collision_area:
         for k, tri in enumerate(network.collision_triangles):
-            ax.add_patch(Polygon(tri, closed=True, facecolor=AREA_FACE, edgecolor="none", zorder=0.8,
-                                 gid="collision-area", label="collision area" if k == 0 else None))
+            ax.add_patch(
+                Polygon(
+                    tri,
+                    closed=True,
+                    facecolor=AREA_FACE,
+                    edgecolor="none",
+                    zorder=0.8,
+                    gid="collision-area",
+                    label="collision area" if k == 0 else None,
+                )
+            )
     if pairs:
         for k, pair in enumerate(sorted(network.interfering_pairs)):
             color = PAIR_COLORS[k % len(PAIR_COLORS)]
             for b, m in pair:
                 poly = beam_polygon(network, b, m)
-                ax.add_patch(Polygon(poly, closed=True, facecolor=color, alpha=0.55,
-                                     edgecolor=color, linewidth=0.8, zorder=1.0, gid="pair"))
+                ax.add_patch(
+                    Polygon(
+                        poly,
+                        closed=True,
+                        facecolor=color,
+                        alpha=0.55,
+                        edgecolor=color,
+                        linewidth=0.8,
+                        zorder=1.0,
+                        gid="pair",
+                    )
+                )
                 if labels:
                     cx, cy = poly.mean(axis=0)
-                    ax.text(cx, cy, f"m{b},{m}", ha="center", va="center", fontsize=6, zorder=1.1,
-                            gid="pair-label")
+                    ax.text(cx, cy, f"m{b},{m}", ha="center", va="center", fontsize=6, zorder=1.1, gid="pair-label")
     if beams:
-        ax.add_collection(LineCollection(list(beam_boundary_segments(network)), colors=BEAM_LINE, linewidths=0.6,
-                                         zorder=1.2, gid="beam-boundaries"))
+        ax.add_collection(
+            LineCollection(
+                list(beam_boundary_segments(network)),
+                colors=BEAM_LINE,
+                linewidths=0.6,
+                zorder=1.2,
+                gid="beam-boundaries",
+            )
+        )
     # cell borders on top of the fills
     for b in range(network.n_bs):
-        ax.add_patch(Polygon(network.hexagon(b), closed=True, fill=False, edgecolor=CELL_EDGE, linewidth=1.2,
-                             zorder=1.4, gid="cell-border"))
-    ax.plot(network.bs_xy[:, 0], network.bs_xy[:, 1], linestyle="none", marker="^", markersize=9,
-            markerfacecolor="black", markeredgecolor="white", zorder=4, gid="bs", label="base station")
+        ax.add_patch(
+            Polygon(
+                network.hexagon(b),
+                closed=True,
+                fill=False,
+                edgecolor=CELL_EDGE,
+                linewidth=1.2,
+                zorder=1.4,
+                gid="cell-border",
+            )
+        )
+    ax.plot(
+        network.bs_xy[:, 0],
+        network.bs_xy[:, 1],
+        linestyle="none",
+        marker="^",
+        markersize=9,
+        markerfacecolor="black",
+        markeredgecolor="white",
+        zorder=4,
+        gid="bs",
+        label="base station",
+    )
     if labels:
         for b, (x, y) in enumerate(network.bs_xy):
-            ax.annotate(f"BS {b}", (x, y), xytext=(0, -13), textcoords="offset points", ha="center",
-                        fontsize=8, zorder=4, gid="bs-label")
+            ax.annotate(
+                f"BS {b}",
+                (x, y),
+                xytext=(0, -13),
+                textcoords="offset points",
+                ha="center",
+                fontsize=8,
+                zorder=4,
+                gid="bs-label",
+            )
     xlim, ylim = network_limits(network, network.bs_xy)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)

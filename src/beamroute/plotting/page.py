@@ -109,30 +109,85 @@ def _network_traces(net: Network, show_legend: bool) -> list[go.Scatter]:
 
     hexes = [net.hexagon(b) for b in range(net.n_bs)]
     x, y = _polys(hexes)
-    out = [go.Scatter(x=x, y=y, mode="lines", fill="toself", fillcolor=CELL_FACE,
-                      line={"color": CELL_EDGE, "width": 1.2}, name="cells", hoverinfo="skip", legendgroup="cells",
-                      showlegend=show_legend)]
+    out = [
+        go.Scatter(
+            x=x,
+            y=y,
+            mode="lines",
+            fill="toself",
+            fillcolor=CELL_FACE,
+            line={"color": CELL_EDGE, "width": 1.2},
+            name="cells",
+            hoverinfo="skip",
+            legendgroup="cells",
+            showlegend=show_legend,
+        )
+    ]
     x, y = _polys(list(net.collision_triangles))
-    out.append(go.Scatter(x=x, y=y, mode="lines", fill="toself", fillcolor=AREA_FACE, line={"width": 0},
-                          name="collision area", hoverinfo="skip", legendgroup="area", showlegend=show_legend))
+    out.append(
+        go.Scatter(
+            x=x,
+            y=y,
+            mode="lines",
+            fill="toself",
+            fillcolor=AREA_FACE,
+            line={"width": 0},
+            name="collision area",
+            hoverinfo="skip",
+            legendgroup="area",
+            showlegend=show_legend,
+        )
+    )
     groups: dict[int, list] = {}
     for k, pair in enumerate(sorted(net.interfering_pairs)):
         groups.setdefault(k % len(PAIR_COLORS), []).append(pair)
     for g, (ci, pairs) in enumerate(sorted(groups.items())):
         x, y = _polys([beam_polygon(net, b, m) for pair in pairs for b, m in pair])
         text = "interfering beam pairs: " + ", ".join(f"BS{b1} m{m1} – BS{b2} m{m2}" for (b1, m1), (b2, m2) in pairs)
-        out.append(go.Scatter(x=x, y=y, mode="lines", fill="toself", fillcolor=PAIR_COLORS[ci], opacity=0.4,
-                              line={"color": PAIR_COLORS[ci], "width": 0.6}, name="interfering beam pairs",
-                              hoverinfo="text", hoveron="fills", text=text, legendgroup="pairs",
-                              showlegend=show_legend and g == 0))
+        out.append(
+            go.Scatter(
+                x=x,
+                y=y,
+                mode="lines",
+                fill="toself",
+                fillcolor=PAIR_COLORS[ci],
+                opacity=0.4,
+                line={"color": PAIR_COLORS[ci], "width": 0.6},
+                name="interfering beam pairs",
+                hoverinfo="text",
+                hoveron="fills",
+                text=text,
+                legendgroup="pairs",
+                showlegend=show_legend and g == 0,
+            )
+        )
     x, y = _segments(list(beam_boundary_segments(net)))
-    out.append(go.Scatter(x=x, y=y, mode="lines", line={"color": BEAM_LINE, "width": 0.6}, name="beam boundaries",
-                          hoverinfo="skip", showlegend=False))
-    out.append(go.Scatter(x=net.bs_xy[:, 0], y=net.bs_xy[:, 1], mode="markers+text", name="base stations",
-                          marker={"symbol": "triangle-up", "size": 11, "color": "black", "line": {"color": "white",
-                                                                                                  "width": 1}},
-                          text=[f"BS {b}" for b in range(net.n_bs)], textposition="bottom center",
-                          textfont={"size": 9}, hoverinfo="text", legendgroup="bs", showlegend=show_legend))
+    out.append(
+        go.Scatter(
+            x=x,
+            y=y,
+            mode="lines",
+            line={"color": BEAM_LINE, "width": 0.6},
+            name="beam boundaries",
+            hoverinfo="skip",
+            showlegend=False,
+        )
+    )
+    out.append(
+        go.Scatter(
+            x=net.bs_xy[:, 0],
+            y=net.bs_xy[:, 1],
+            mode="markers+text",
+            name="base stations",
+            marker={"symbol": "triangle-up", "size": 11, "color": "black", "line": {"color": "white", "width": 1}},
+            text=[f"BS {b}" for b in range(net.n_bs)],
+            textposition="bottom center",
+            textfont={"size": 9},
+            hoverinfo="text",
+            legendgroup="bs",
+            showlegend=show_legend,
+        )
+    )
     return out
 
 
@@ -147,10 +202,15 @@ def task_rows(instance: Instance, view: PlanView) -> list[dict[str, Any]]:
         T = robot_travel(instance, k)  # a mixed fleet: robot k's speed, from its start
         prev, depart = 0, float(instance.depot_window[0])
         for v, s in zip(route, start):
-            rows[v] = {"node": v, "window": tuple(float(t) for t in instance.windows[v - 1]),
-                       "arrival": min(depart + float(T[prev, v]), float(s)), "start": float(s), "robot": k + 1,
-                       "rate_mbps": None if view.rate_mbps is None else float(view.rate_mbps[v - 1]),
-                       "collides": v in colliding}
+            rows[v] = {
+                "node": v,
+                "window": tuple(float(t) for t in instance.windows[v - 1]),
+                "arrival": min(depart + float(T[prev, v]), float(s)),
+                "start": float(s),
+                "robot": k + 1,
+                "rate_mbps": None if view.rate_mbps is None else float(view.rate_mbps[v - 1]),
+                "collides": v in colliding,
+            }
             prev, depart = v, float(s) + float(w[v])
     return [rows[v] for v in sorted(rows)]
 
@@ -170,10 +230,12 @@ def _node_hover(instance: Instance, rows: list[dict[str, Any]]) -> list[str]:
             out.append(f"{_node_label(instance, v)}: not served")
             continue
         rate = "" if r["rate_mbps"] is None else f"<br>rate {r['rate_mbps']:.1f} Mbit/s"
-        out.append(f"{_node_label(instance, v)} (robot {r['robot']})<br>"
-                   f"window [{r['window'][0]:g}, {r['window'][1]:g}] s<br>"
-                   f"arrival {r['arrival']:.2f} s, service {r['start']:.2f} s{rate}"
-                   + ("<br><b>collides</b>" if r["collides"] else ""))
+        out.append(
+            f"{_node_label(instance, v)} (robot {r['robot']})<br>"
+            f"window [{r['window'][0]:g}, {r['window'][1]:g}] s<br>"
+            f"arrival {r['arrival']:.2f} s, service {r['start']:.2f} s{rate}"
+            + ("<br><b>collides</b>" if r["collides"] else "")
+        )
     return out
 
 
@@ -185,27 +247,76 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
     model = instance.travel_model
     if isinstance(model, GraphTravel):  # a floor's lanes, faint (as plot_plan draws them)
         x, y = _segments(list(model.graph.xy[model.graph.lanes]))
-        out.append(go.Scatter(x=x, y=y, mode="lines", line={"color": LANE_COLOR, "width": 3}, opacity=0.25,
-                              name="lanes", hoverinfo="skip", showlegend=first))
+        out.append(
+            go.Scatter(
+                x=x,
+                y=y,
+                mode="lines",
+                line={"color": LANE_COLOR, "width": 3},
+                opacity=0.25,
+                name="lanes",
+                hoverinfo="skip",
+                showlegend=first,
+            )
+        )
     pts = np.vstack([instance.depot_xy, instance.xy])
     for k, route in enumerate(view.plan.routes):
         seq = route_polyline(instance, route, k)  # along the lanes on a floor, else straight from stop to stop
-        out.append(go.Scatter(x=seq[:, 0], y=seq[:, 1], mode="lines", line={"color": robot_color(k), "width": 1.6},
-                              opacity=0.7, name=f"robot {k + 1} route", legendgroup=f"robot{k}", hoverinfo="name",
-                              showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS))
+        out.append(
+            go.Scatter(
+                x=seq[:, 0],
+                y=seq[:, 1],
+                mode="lines",
+                line={"color": robot_color(k), "width": 1.6},
+                opacity=0.7,
+                name=f"robot {k + 1} route",
+                legendgroup=f"robot{k}",
+                hoverinfo="name",
+                showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS,
+            )
+        )
     rows = task_rows(instance, view)
-    out.append(go.Scatter(x=instance.xy[:, 0], y=instance.xy[:, 1], mode="markers", name="visit nodes",
-                          marker={"size": 7 if instance.n <= 100 else 5 if instance.n <= 400 else 4, "color": "white",
-                                  "line": {"color": "black", "width": 1 if instance.n <= 400 else 0.6}},
-                          hovertext=_node_hover(instance, rows), hoverinfo="text", showlegend=first))
-    out.append(go.Scatter(x=[instance.depot_xy[0]], y=[instance.depot_xy[1]], mode="markers", name="depot",
-                          marker={"symbol": "square", "size": 10, "color": "black"}, hoverinfo="name",
-                          showlegend=first))
+    out.append(
+        go.Scatter(
+            x=instance.xy[:, 0],
+            y=instance.xy[:, 1],
+            mode="markers",
+            name="visit nodes",
+            marker={
+                "size": 7 if instance.n <= 100 else 5 if instance.n <= 400 else 4,
+                "color": "white",
+                "line": {"color": "black", "width": 1 if instance.n <= 400 else 0.6},
+            },
+            hovertext=_node_hover(instance, rows),
+            hoverinfo="text",
+            showlegend=first,
+        )
+    )
+    out.append(
+        go.Scatter(
+            x=[instance.depot_xy[0]],
+            y=[instance.depot_xy[1]],
+            mode="markers",
+            name="depot",
+            marker={"symbol": "square", "size": 10, "color": "black"},
+            hoverinfo="name",
+            showlegend=first,
+        )
+    )
     x, y = _segments([pts[list(c.nodes)] for c in collisions])
-    out.append(go.Scatter(x=x or [None], y=y or [None], mode="lines+markers", name="collision",
-                          line={"color": COLLISION_COLOR, "width": 1.6, "dash": "dash"},
-                          marker={"size": 12, "color": "rgba(0,0,0,0)", "line": {"color": COLLISION_COLOR, "width": 2}},
-                          hoverinfo="name", legendgroup="collision", showlegend=first))
+    out.append(
+        go.Scatter(
+            x=x or [None],
+            y=y or [None],
+            mode="lines+markers",
+            name="collision",
+            line={"color": COLLISION_COLOR, "width": 1.6, "dash": "dash"},
+            marker={"size": 12, "color": "rgba(0,0,0,0)", "line": {"color": COLLISION_COLOR, "width": 2}},
+            hoverinfo="name",
+            legendgroup="collision",
+            showlegend=first,
+        )
+    )
     return out
 
 
@@ -216,12 +327,24 @@ def _gantt_traces(instance: Instance, view: PlanView, collisions: list[Collision
     w = instance.all_service
     out = []
     for k, (route, start) in enumerate(zip(view.plan.routes, view.plan.start)):
-        out.append(go.Bar(orientation="h", y=[k + 1] * len(route), base=list(map(float, start)),
-                          x=[float(w[v]) for v in route], width=0.6, marker={"color": robot_color(k)},
-                          name=f"robot {k + 1}", legendgroup=f"robot{k}", showlegend=False,
-                          hovertext=[f"robot {k + 1}, {_node_label(instance, v)}: [{s:.2f}, {s + w[v]:.2f}) s"
-                                     for v, s in zip(route, start)],
-                          hoverinfo="text"))
+        out.append(
+            go.Bar(
+                orientation="h",
+                y=[k + 1] * len(route),
+                base=list(map(float, start)),
+                x=[float(w[v]) for v in route],
+                width=0.6,
+                marker={"color": robot_color(k)},
+                name=f"robot {k + 1}",
+                legendgroup=f"robot{k}",
+                showlegend=False,
+                hovertext=[
+                    f"robot {k + 1}, {_node_label(instance, v)}: [{s:.2f}, {s + w[v]:.2f}) s"
+                    for v, s in zip(route, start)
+                ],
+                hoverinfo="text",
+            )
+        )
     ys, base, dur, text = [], [], [], []
     for c in collisions:
         for r in c.robots:
@@ -229,9 +352,22 @@ def _gantt_traces(instance: Instance, view: PlanView, collisions: list[Collision
             base.append(c.start)
             dur.append(c.overlap)
             text.append(f"collision {c.nodes[0]}–{c.nodes[1]}: {c.overlap:.2f} s from {c.start:.2f} s")
-    out.append(go.Bar(orientation="h", y=ys, base=base, x=dur, width=0.9, marker={"color": COLLISION_COLOR},
-                      opacity=0.75, name="collision", legendgroup="collision", showlegend=False, hovertext=text,
-                      hoverinfo="text"))
+    out.append(
+        go.Bar(
+            orientation="h",
+            y=ys,
+            base=base,
+            x=dur,
+            width=0.9,
+            marker={"color": COLLISION_COLOR},
+            opacity=0.75,
+            name="collision",
+            legendgroup="collision",
+            showlegend=False,
+            hovertext=text,
+            hoverinfo="text",
+        )
+    )
     return out
 
 
@@ -254,14 +390,19 @@ def _dynamic(instance: Instance, panel: _Panel, t: float) -> list[dict[str, Any]
     rx, ry = _polys(red)
     pts = np.vstack([instance.depot_xy, instance.xy])
     sx, sy = _segments([pts[list(c.nodes)] for c in hot])
-    text = [f"robot {k + 1}" + (f": serving {_node_label(instance, int(v))}" if v else "")
-            for k, v in enumerate(served)]
+    text = [
+        f"robot {k + 1}" + (f": serving {_node_label(instance, int(v))}" if v else "") for k, v in enumerate(served)
+    ]
     edge = [COLLISION_COLOR if int(v) in hot_nodes else "black" for v in served]
     return [
         {"x": lx or [None], "y": ly or [None]},
         {"x": (rx + sx) or [None], "y": (ry + sy) or [None]},
-        {"x": list(map(float, xy[:, 0])), "y": list(map(float, xy[:, 1])), "hovertext": text,
-         "marker.line.color": edge},
+        {
+            "x": list(map(float, xy[:, 0])),
+            "y": list(map(float, xy[:, 1])),
+            "hovertext": text,
+            "marker.line.color": edge,
+        },
         {"x": [t, t], "y": [0.5, plan.n_robots + 0.5]},
     ]
 
@@ -273,18 +414,55 @@ def _dynamic_traces(instance: Instance, panel: _Panel, t0: float, first: bool) -
     d = _dynamic(instance, panel, t0)
     K = panel.view.plan.n_robots
     return [
-        go.Scatter(x=d[0]["x"], y=d[0]["y"], mode="lines", fill="toself", fillcolor=LIT_COLOR, opacity=0.55,
-                   line={"color": LIT_COLOR, "width": 1}, name="beam in service", hoverinfo="skip", showlegend=first),
-        go.Scatter(x=d[1]["x"], y=d[1]["y"], mode="lines", fill="toself", fillcolor=COLLISION_COLOR, opacity=0.6,
-                   line={"color": COLLISION_COLOR, "width": 2}, name="collision now", hoverinfo="skip",
-                   showlegend=first),
-        go.Scatter(x=d[2]["x"], y=d[2]["y"], mode="markers+text", text=[str(k + 1) for k in range(K)],
-                   textfont={"color": "white", "size": 8}, hovertext=d[2]["hovertext"], hoverinfo="text",
-                   marker={"size": 14, "color": [robot_color(k) for k in range(K)],
-                           "line": {"color": d[2]["marker.line.color"], "width": 2}}, name="robots",
-                   showlegend=first),
-        go.Scatter(x=d[3]["x"], y=d[3]["y"], mode="lines", line={"color": "black", "width": 1.5, "dash": "dot"},
-                   name="now", hoverinfo="skip", showlegend=False),
+        go.Scatter(
+            x=d[0]["x"],
+            y=d[0]["y"],
+            mode="lines",
+            fill="toself",
+            fillcolor=LIT_COLOR,
+            opacity=0.55,
+            line={"color": LIT_COLOR, "width": 1},
+            name="beam in service",
+            hoverinfo="skip",
+            showlegend=first,
+        ),
+        go.Scatter(
+            x=d[1]["x"],
+            y=d[1]["y"],
+            mode="lines",
+            fill="toself",
+            fillcolor=COLLISION_COLOR,
+            opacity=0.6,
+            line={"color": COLLISION_COLOR, "width": 2},
+            name="collision now",
+            hoverinfo="skip",
+            showlegend=first,
+        ),
+        go.Scatter(
+            x=d[2]["x"],
+            y=d[2]["y"],
+            mode="markers+text",
+            text=[str(k + 1) for k in range(K)],
+            textfont={"color": "white", "size": 8},
+            hovertext=d[2]["hovertext"],
+            hoverinfo="text",
+            marker={
+                "size": 14,
+                "color": [robot_color(k) for k in range(K)],
+                "line": {"color": d[2]["marker.line.color"], "width": 2},
+            },
+            name="robots",
+            showlegend=first,
+        ),
+        go.Scatter(
+            x=d[3]["x"],
+            y=d[3]["y"],
+            mode="lines",
+            line={"color": "black", "width": 1.5, "dash": "dot"},
+            name="now",
+            hoverinfo="skip",
+            showlegend=False,
+        ),
     ]
 
 
@@ -308,10 +486,14 @@ def plan_figure(instance: Instance, views: Sequence[PlanView], *, frames: int = 
         raise ValueError(f"report: frames must be at least 2, got {frames}")
     P = len(views)
     map_px, gantt_px = _heights(max(v.plan.n_robots for v in views))
-    fig = make_subplots(rows=2, cols=P, row_heights=[map_px / (map_px + gantt_px), gantt_px / (map_px + gantt_px)],
-                        vertical_spacing=0.07, horizontal_spacing=0.05,
-                        subplot_titles=[v.summary or v.label for v in views] + [f"{v.label}: service intervals"
-                                                                                for v in views])
+    fig = make_subplots(
+        rows=2,
+        cols=P,
+        row_heights=[map_px / (map_px + gantt_px), gantt_px / (map_px + gantt_px)],
+        vertical_spacing=0.07,
+        horizontal_spacing=0.05,
+        subplot_titles=[v.summary or v.label for v in views] + [f"{v.label}: service intervals" for v in views],
+    )
     net = instance.network
     node_beam = None
     if net is not None:
@@ -350,51 +532,100 @@ def _frames(fig: go.Figure, instance: Instance, panels: list[_Panel], times: np.
             data += _dynamic(instance, pn, float(t))
             idx += pn.dynamic
         frames.append(go.Frame(name=name, data=data, traces=idx))
-        steps.append({"method": "animate", "label": f"{t:.1f}",
-                      "args": [[name], {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
-                                        "transition": {"duration": 0}}]})
+        steps.append(
+            {
+                "method": "animate",
+                "label": f"{t:.1f}",
+                "args": [
+                    [name],
+                    {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}},
+                ],
+            }
+        )
     fig.frames = frames
     play = {"frame": {"duration": 120, "redraw": True}, "fromcurrent": True, "transition": {"duration": 0}}
     pause = {"mode": "immediate", "frame": {"duration": 0, "redraw": False}}
     fig.update_layout(
-        updatemenus=[{"type": "buttons", "direction": "left", "x": 0.0, "y": -0.07, "xanchor": "left", "yanchor": "top",
-                      "pad": {"r": 10, "t": 10}, "showactive": False,
-                      "buttons": [{"label": "▶ play", "method": "animate", "args": [None, play]},
-                                  {"label": "❚❚ pause", "method": "animate",
-                                   "args": [[None], pause]}]}],
-        sliders=[{"active": 0, "x": 0.14, "y": -0.07, "len": 0.86, "xanchor": "left", "yanchor": "top",
-                  "pad": {"t": 10}, "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 13}},
-                  "steps": steps}],
+        updatemenus=[
+            {
+                "type": "buttons",
+                "direction": "left",
+                "x": 0.0,
+                "y": -0.07,
+                "xanchor": "left",
+                "yanchor": "top",
+                "pad": {"r": 10, "t": 10},
+                "showactive": False,
+                "buttons": [
+                    {"label": "▶ play", "method": "animate", "args": [None, play]},
+                    {"label": "❚❚ pause", "method": "animate", "args": [[None], pause]},
+                ],
+            }
+        ],
+        sliders=[
+            {
+                "active": 0,
+                "x": 0.14,
+                "y": -0.07,
+                "len": 0.86,
+                "xanchor": "left",
+                "yanchor": "top",
+                "pad": {"t": 10},
+                "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 13}},
+                "steps": steps,
+            }
+        ],
     )
 
 
-def _layout(fig: go.Figure, instance: Instance, views: Sequence[PlanView], panels: list[_Panel], e0: float,
-            t_end: float) -> None:
+def _layout(
+    fig: go.Figure, instance: Instance, views: Sequence[PlanView], panels: list[_Panel], e0: float, t_end: float
+) -> None:
     """Equal-aspect maps without axes clutter, Gantt charts on one time axis, the legend."""
     pts = np.vstack([instance.depot_xy, instance.xy])
     net = instance.network
     xlim, ylim = network_limits(net, np.vstack([pts, *([net.bs_xy] if net is not None else [])]), 0.03)
     for p, view in enumerate(views):
         fig.update_xaxes(range=list(xlim), showgrid=False, zeroline=False, ticksuffix=" m", row=1, col=p + 1)
-        fig.update_yaxes(range=list(ylim), showgrid=False, zeroline=False, scaleanchor=f"x{'' if p == 0 else p + 1}",
-                         scaleratio=1, ticksuffix=" m", row=1, col=p + 1)
+        fig.update_yaxes(
+            range=list(ylim),
+            showgrid=False,
+            zeroline=False,
+            scaleanchor=f"x{'' if p == 0 else p + 1}",
+            scaleratio=1,
+            ticksuffix=" m",
+            row=1,
+            col=p + 1,
+        )
         K = view.plan.n_robots
         # one time axis: the second Gantt chart's x axis follows the first's (axis number P + 1)
-        fig.update_xaxes(range=[e0, t_end * 1.01 + 0.5], title_text="time (s)", row=2, col=p + 1,
-                         matches=f"x{len(views) + 1}" if p > 0 else None)
+        fig.update_xaxes(
+            range=[e0, t_end * 1.01 + 0.5],
+            title_text="time (s)",
+            row=2,
+            col=p + 1,
+            matches=f"x{len(views) + 1}" if p > 0 else None,
+        )
         every = -(-K // MAX_GANTT_LABELS)  # label every robot, or every 2nd, 3rd … beyond MAX_GANTT_LABELS
-        fig.update_yaxes(range=[K + 0.7, 0.3], tickvals=list(range(1, K + 1, every)),
-                         ticktext=[f"robot {k}" for k in range(1, K + 1, every)], row=2, col=p + 1)
+        fig.update_yaxes(
+            range=[K + 0.7, 0.3],
+            tickvals=list(range(1, K + 1, every)),
+            ticktext=[f"robot {k}" for k in range(1, K + 1, every)],
+            row=2,
+            col=p + 1,
+        )
     map_px, gantt_px = _heights(max(v.plan.n_robots for v in views))
     height = map_px + gantt_px + 230  # + the legend, titles, slider
     fig.update_layout(
-        height=height, barmode="overlay", template="plotly_white", hovermode="closest",
+        height=height,
+        barmode="overlay",
+        template="plotly_white",
+        hovermode="closest",
         # t: a legend of two rows (8 robots) stays below the mode bar in the top-right corner
         margin={"l": 60, "r": 20, "t": 120, "b": 110},
         legend={"orientation": "h", "yanchor": "bottom", "y": 1.04, "x": 0.0, "font": {"size": 10}},
         meta={"robot_traces": [pn.dynamic[2] for pn in panels], "frames": len(fig.frames)},
     )
-
 
 
 def _heights(robots: int) -> tuple[int, int]:

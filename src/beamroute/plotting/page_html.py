@@ -43,63 +43,94 @@ window.addEventListener("unhandledrejection", function (e) { if (e.reason === un
 
 def html_page(title: str, body: str) -> str:
     """A complete HTML document around ``body`` (UTF-8, the page's styles)."""
-    return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            f"<title>{html.escape(title)}</title>\n"
-            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<style>{_CSS}</style>\n"
-            f"{_QUIET_INTERRUPTS}\n</head>\n<body>\n{body}\n</body>\n</html>\n")
+    return (
+        f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        f"<title>{html.escape(title)}</title>\n"
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">\n<style>{_CSS}</style>\n'
+        f"{_QUIET_INTERRUPTS}\n</head>\n<body>\n{body}\n</body>\n</html>\n"
+    )
 
 
 def plotly_div(fig, div_id: str, include_plotlyjs: bool) -> str:
     """``fig`` as an HTML ``<div>``; ``include_plotlyjs``: plotly.js inline before it (once per page)."""
-    return fig.to_html(full_html=False, include_plotlyjs=bool(include_plotlyjs), div_id=div_id,
-                       auto_play=False, config={"responsive": True, "displaylogo": False})
+    return fig.to_html(
+        full_html=False,
+        include_plotlyjs=bool(include_plotlyjs),
+        div_id=div_id,
+        auto_play=False,
+        config={"responsive": True, "displaylogo": False},
+    )
 
 
 def _task_table(instance: Instance, view: PlanView) -> str:
     rows = task_rows(instance, view)
     rate = view.rate_mbps is not None
     named = any(instance.task_label(v) for v in range(1, instance.n + 1))  # a task column only then
-    head = ("<tr><th>node</th>" + ("<th>task</th>" if named else "")
-            + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
-            + ("<th>rate (Mbit/s)</th>" if rate else "") + "<th>collision</th></tr>")
+    head = (
+        "<tr><th>node</th>"
+        + ("<th>task</th>" if named else "")
+        + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
+        + ("<th>rate (Mbit/s)</th>" if rate else "")
+        + "<th>collision</th></tr>"
+    )
     body = []
     for r in rows:
         cls = ' class="collides"' if r["collides"] else ""
         task = f"<td>{html.escape(instance.task_label(r['node']))}</td>" if named else ""
-        body.append(f"<tr><td>{r['node']}</td>{task}<td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
-                    f"<td>{r['arrival']:.2f}</td><td>{r['start']:.2f}</td><td>{r['robot']}</td>"
-                    + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
-                    + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>")
-    return (f"<div><h2>{html.escape(view.label)}: tasks</h2><div class=\"scroll\"><table class=\"tasks\" "
-            f"data-plan=\"{html.escape(view.label)}\">\n<thead>{head}</thead>\n<tbody>\n" + "\n".join(body)
-            + "\n</tbody></table></div></div>")
+        body.append(
+            f"<tr><td>{r['node']}</td>{task}<td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
+            f"<td>{r['arrival']:.2f}</td><td>{r['start']:.2f}</td><td>{r['robot']}</td>"
+            + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
+            + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>"
+        )
+    return (
+        f'<div><h2>{html.escape(view.label)}: tasks</h2><div class="scroll"><table class="tasks" '
+        f'data-plan="{html.escape(view.label)}">\n<thead>{head}</thead>\n<tbody>\n'
+        + "\n".join(body)
+        + "\n</tbody></table></div></div>"
+    )
 
 
 def _summary(instance: Instance, view: PlanView, details: dict[str, str] | None) -> str:
     plan = view.plan
-    items = {"travel": f"{plan.travel_time(instance):.3f} s", "makespan": f"{plan.makespan():.3f} s",
-             "collisions": str(len(find_collisions(instance, plan)))}
+    items = {
+        "travel": f"{plan.travel_time(instance):.3f} s",
+        "makespan": f"{plan.makespan():.3f} s",
+        "collisions": str(len(find_collisions(instance, plan))),
+    }
     if view.rate_mbps is not None and len(view.rate_mbps):
         items["overall rate"] = f"{float(np.nanmean(view.rate_mbps)):.1f} Mbit/s"  # NaN: a cancelled task
     items.update(details or {})
     dl = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in items.items())
-    return f"<div><h2>{html.escape(view.label)}</h2><dl class=\"summary\">{dl}</dl></div>"
+    return f'<div><h2>{html.escape(view.label)}</h2><dl class="summary">{dl}</dl></div>'
 
 
-def plan_page(instance: Instance, views: Sequence[PlanView], *, title: str | None = None,
-              details: Sequence[dict[str, str]] | None = None, frames: int = DEFAULT_FRAMES) -> str:
+def plan_page(
+    instance: Instance,
+    views: Sequence[PlanView],
+    *,
+    title: str | None = None,
+    details: Sequence[dict[str, str]] | None = None,
+    frames: int = DEFAULT_FRAMES,
+) -> str:
     """The page's HTML: heading, a summary per plan (``details``: extra lines per plan, e.g.
     status, engine, bound), the figure of :func:`~.page.plan_figure` and the task tables."""
     title = title or " vs ".join(v.label for v in views)
     fig = plan_figure(instance, views, frames=frames)
-    sub = (f"{html.escape(instance.name or 'instance')}: n = {instance.n} visit nodes, {instance.robots} robots, "
-           f"{len(instance.conflicts)} conflict pairs. Drag the slider or press play: robots move, the beam serving "
-           "each robot is lit gold, a collision turns both beams red. Hover for nodes, windows and times.")
+    sub = (
+        f"{html.escape(instance.name or 'instance')}: n = {instance.n} visit nodes, {instance.robots} robots, "
+        f"{len(instance.conflicts)} conflict pairs. Drag the slider or press play: robots move, the beam serving "
+        "each robot is lit gold, a collision turns both beams red. Hover for nodes, windows and times."
+    )
     extra: list[dict[str, str] | None] = list(details) if details is not None else [None] * len(views)
     summaries = "".join(_summary(instance, v, extra[k]) for k, v in enumerate(views))
-    body = (f"<h1>{html.escape(title)}</h1>\n<p class=\"sub\">{sub}</p>\n" + plotly_div(fig, FIGURE_ID, True)
-            + f"\n<div class=\"tables\">{summaries}</div>\n<div class=\"tables\">"
-            + "".join(_task_table(instance, v) for v in views) + "</div>")
+    body = (
+        f'<h1>{html.escape(title)}</h1>\n<p class="sub">{sub}</p>\n'
+        + plotly_div(fig, FIGURE_ID, True)
+        + f'\n<div class="tables">{summaries}</div>\n<div class="tables">'
+        + "".join(_task_table(instance, v) for v in views)
+        + "</div>"
+    )
     return html_page(title, body)
 
 

@@ -71,26 +71,65 @@ def plot_plan(
         pts = route_polyline(instance, route, k)
         if k < instance.robots and not np.array_equal(instance.robot_start(k), instance.depot_xy):
             # a mixed fleet: robot k starts at its start position
-            ax.plot([pts[0, 0]], [pts[0, 1]], linestyle="none", marker="D", markersize=7, color=color,
-                    markeredgecolor="black", zorder=7, gid="robot-start")
-        ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.8, zorder=5, gid="route",
-                label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})")
+            ax.plot(
+                [pts[0, 0]],
+                [pts[0, 1]],
+                linestyle="none",
+                marker="D",
+                markersize=7,
+                color=color,
+                markeredgecolor="black",
+                zorder=7,
+                gid="robot-start",
+            )
+        ax.plot(
+            pts[:, 0],
+            pts[:, 1],
+            color=color,
+            linewidth=1.8,
+            zorder=5,
+            gid="route",
+            label=f"robot {k + 1} ({len(route)} node{'' if len(route) == 1 else 's'})",
+        )
         for a, b in zip(pts[:-1], pts[1:]):
             d = b - a
             if np.hypot(*d) < 0.04 * extent:
                 continue
             mid = a + 0.55 * d
-            ax.annotate("", xy=mid, xytext=a + 0.45 * d, zorder=5, gid="route-arrow",
-                        arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2, "mutation_scale": 10,
-                                    "shrinkA": 0, "shrinkB": 0})
+            ax.annotate(
+                "",
+                xy=mid,
+                xytext=a + 0.45 * d,
+                zorder=5,
+                gid="route-arrow",
+                arrowprops={
+                    "arrowstyle": "-|>",
+                    "color": color,
+                    "lw": 1.2,
+                    "mutation_scale": 10,
+                    "shrinkA": 0,
+                    "shrinkB": 0,
+                },
+            )
     draw_nodes(ax, instance, numbers)
     draw_depot(ax, instance)
     for k, c in enumerate(collisions):
         i, j = c.nodes
         xy = pts_all[[i, j]]
-        ax.plot(xy[:, 0], xy[:, 1], color=COLLISION_COLOR, linestyle="--", linewidth=1.6, marker="o",
-                markersize=12, markerfacecolor="none", markeredgewidth=2.0, zorder=7, gid="collision",
-                label=f"collision ({len(collisions)})" if k == 0 else None)
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            color=COLLISION_COLOR,
+            linestyle="--",
+            linewidth=1.6,
+            marker="o",
+            markersize=12,
+            markerfacecolor="none",
+            markeredgewidth=2.0,
+            zorder=7,
+            gid="collision",
+            label=f"collision ({len(collisions)})" if k == 0 else None,
+        )
     frame_axes(ax, instance)
     if title is None:
         title = f"travel {plan.travel_time(instance):.2f} s, {len(collisions)} collision(s)"
@@ -116,4 +155,3 @@ def plot_result(instance: Instance, result: Result, ax: Axes | None = None, **kw
     obj = "" if result.objective is None else f": {result.objective:.3f} s"
     kwargs.setdefault("title", f"{name}{obj} ({result.solver}, {result.status.value})")
     return plot_plan(instance, result.plan, ax=ax, **kwargs)
-

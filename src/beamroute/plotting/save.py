@@ -30,8 +30,7 @@ def save_figure(fig: Figure, path: str | Path, dpi: float = 150, *, close: bool 
     suffix = path.suffix.lower()
     try:
         if suffix not in FIGURE_SUFFIXES:
-            raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf "
-                             "or .svg")
+            raise ValueError(f"save_figure: cannot write {path.name!r}; give a file name ending in .png, .pdf or .svg")
         resolve_target(path)  # refuse a device before rendering
         with atomic_open(path, "wb") as fh:
             fig.savefig(fh, format=suffix[1:], dpi=dpi, bbox_inches="tight")

@@ -52,19 +52,56 @@ def plot_timeline(
         color = robot_color(k)
         ax.plot([e0, ret], [y, y], color=color, linewidth=1.0, alpha=0.7, zorder=1, gid="away")
         bars = [(s, w[v]) for v, s in zip(route, start)]
-        ax.broken_barh(bars, (y - 0.32, 0.64), facecolors=color, edgecolors="black", linewidth=0.6,
-                       alpha=0.85, zorder=2, gid="service")
+        ax.broken_barh(
+            bars,
+            (y - 0.32, 0.64),
+            facecolors=color,
+            edgecolors="black",
+            linewidth=0.6,
+            alpha=0.85,
+            zorder=2,
+            gid="service",
+        )
         if labels:
             for v, s in zip(route, start):
-                ax.text(s + w[v] / 2.0, y, str(v), ha="center", va="center", fontsize=6, color="white",
-                        zorder=3, gid="service-label")
+                ax.text(
+                    s + w[v] / 2.0,
+                    y,
+                    str(v),
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="white",
+                    zorder=3,
+                    gid="service-label",
+                )
     for c in collisions:
         rows = sorted(c.robots)
         y0 = rows[0] - 0.45
-        ax.add_patch(Rectangle((c.start, y0), c.overlap, rows[1] - rows[0] + 0.9, facecolor=COLLISION_COLOR,
-                               alpha=0.3, edgecolor=COLLISION_COLOR, linewidth=1.4, zorder=4, gid="collision"))
-        ax.text(c.start + c.overlap / 2.0, y0 - 0.05, f"{c.nodes[0]}–{c.nodes[1]}", ha="center", va="top",
-                fontsize=7, color=COLLISION_COLOR, zorder=5, gid="collision-label")
+        ax.add_patch(
+            Rectangle(
+                (c.start, y0),
+                c.overlap,
+                rows[1] - rows[0] + 0.9,
+                facecolor=COLLISION_COLOR,
+                alpha=0.3,
+                edgecolor=COLLISION_COLOR,
+                linewidth=1.4,
+                zorder=4,
+                gid="collision",
+            )
+        )
+        ax.text(
+            c.start + c.overlap / 2.0,
+            y0 - 0.05,
+            f"{c.nodes[0]}–{c.nodes[1]}",
+            ha="center",
+            va="top",
+            fontsize=7,
+            color=COLLISION_COLOR,
+            zorder=5,
+            gid="collision-label",
+        )
     ax.set_yticks(range(1, plan.n_robots + 1), [f"robot {k}" for k in range(1, plan.n_robots + 1)])
     ax.set_ylim(plan.n_robots + 0.8, 0.2)
     ax.set_xlim(e0, max(plan.makespan(), e0 + 1e-9) * 1.01 + 0.5)

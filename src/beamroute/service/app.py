@@ -73,8 +73,14 @@ _HAS_PLAN = ("optimal", "feasible")
 class ApiError(Exception):
     """An error answer: status, one line, and the field (a path of the request) if any."""
 
-    def __init__(self, status: int, message: str, loc: list[Any] | None = None, kind: str = "bad_input",
-                 headers: dict[str, str] | None = None):
+    def __init__(
+        self,
+        status: int,
+        message: str,
+        loc: list[Any] | None = None,
+        kind: str = "bad_input",
+        headers: dict[str, str] | None = None,
+    ):
         self.status, self.message, self.loc, self.kind, self.headers = status, message, loc, kind, headers
         super().__init__(message)
 
@@ -121,9 +127,13 @@ def create_app(config: ServiceConfig | None = None, extensions: Sequence[Extensi
             await manager.close()
             store.close()
 
-    app = FastAPI(title="beamroute", version=__version__, lifespan=lifespan,
-                  description="Interference-aware route planning for mobile robots as a service: plans as async "
-                              "jobs, re-plans by events, VDA 5050 orders (docs/service.md).")
+    app = FastAPI(
+        title="beamroute",
+        version=__version__,
+        lifespan=lifespan,
+        description="Interference-aware route planning for mobile robots as a service: plans as async "
+        "jobs, re-plans by events, VDA 5050 orders (docs/service.md).",
+    )
 
     app.state.config = config
     app.state.plan_extra = None  # plan id → more fields of GET /v1/plans/{id} (the fleet link's)
@@ -138,7 +148,6 @@ def create_app(config: ServiceConfig | None = None, extensions: Sequence[Extensi
     return app
 
 
-
 # ------------------------------------------------------------------ errors
 async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
     detail = [] if exc.loc is None else [{"loc": exc.loc, "msg": exc.message, "type": exc.kind}]
@@ -146,8 +155,10 @@ async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
 
 
 async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-    detail = [{"loc": list(e.get("loc", ())), "msg": _one_line(e.get("msg", "")), "type": e.get("type", "")}
-              for e in exc.errors()]
+    detail = [
+        {"loc": list(e.get("loc", ())), "msg": _one_line(e.get("msg", "")), "type": e.get("type", "")}
+        for e in exc.errors()
+    ]
     first = detail[0] if detail else {"loc": [], "msg": "invalid request"}
     where = ".".join(str(p) for p in first["loc"][1:] if p != "body") or "body"
     more = f" (and {len(detail) - 1} more)" if len(detail) > 1 else ""
@@ -155,18 +166,23 @@ async def _invalid(request: Request, exc: RequestValidationError) -> JSONRespons
 
 
 async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-    return JSONResponse(error_body(_one_line(str(exc.detail))), status_code=exc.status_code,
-                        headers=getattr(exc, "headers", None))
+    return JSONResponse(
+        error_body(_one_line(str(exc.detail))), status_code=exc.status_code, headers=getattr(exc, "headers", None)
+    )
 
 
 async def _broken(request: Request, exc: BrokenProcessPool) -> JSONResponse:
-    return JSONResponse(error_body("a worker process died (killed or out of memory); a new one is starting, "
-                                    "retry"), status_code=503, headers={"Retry-After": "5"})
+    return JSONResponse(
+        error_body("a worker process died (killed or out of memory); a new one is starting, retry"),
+        status_code=503,
+        headers={"Retry-After": "5"},
+    )
 
 
 async def _internal(request: Request, exc: Exception) -> JSONResponse:
-    return JSONResponse(error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"),
-                        status_code=500)
+    return JSONResponse(
+        error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"), status_code=500
+    )
 
 
 # ------------------------------------------------------------------ routes
@@ -210,18 +226,31 @@ def head_or_404(request: Request, plan_id: str) -> Any:
 
 
 # ------------------------------------------------------------------ plans
-@v1.post("/plans", status_code=202, response_model=PlanAccepted, responses={**errors, 429: {"model": ErrorOut}},
-         tags=["plans"])
+@v1.post(
+    "/plans",
+    status_code=202,
+    response_model=PlanAccepted,
+    responses={**errors, 429: {"model": ErrorOut}},
+    tags=["plans"],
+)
 async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
     """Queue a plan: 202 with its id; poll ``GET /v1/plans/{id}``."""
     instance = _with_tasks((await _raw_body(request))["instance"], body.tasks, body.tasks_csv)
     if len(instance["nodes"]) > _cfg(request).max_nodes:
-        raise ApiError(422, f"instance.nodes: {len(instance['nodes'])} tasks; the server takes at most "
-                            f"{_cfg(request).max_nodes} (--max-nodes)", ["body", "instance", "nodes"])
+        raise ApiError(
+            422,
+            f"instance.nodes: {len(instance['nodes'])} tasks; the server takes at most "
+            f"{_cfg(request).max_nodes} (--max-nodes)",
+            ["body", "instance", "nodes"],
+        )
     limit = body.time_limit_s if body.time_limit_s is not None else _cfg(request).default_time_limit_s
     if limit > _cfg(request).max_time_limit_s:
-        raise ApiError(422, f"time_limit_s: {limit:g} s is above the server's limit of "
-                            f"{_cfg(request).max_time_limit_s:g} s (--max-time-limit)", ["body", "time_limit_s"])
+        raise ApiError(
+            422,
+            f"time_limit_s: {limit:g} s is above the server's limit of "
+            f"{_cfg(request).max_time_limit_s:g} s (--max-time-limit)",
+            ["body", "time_limit_s"],
+        )
     objective = body.objective
     obj = objective.model_dump(exclude_none=True) if isinstance(objective, ObjectiveSpec) else objective
     try:
@@ -230,17 +259,25 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
         raise ApiError(422, _one_line(str(exc)), ["body", "objective"]) from None
     try:
         await anyio.to_thread.run_sync(_check_instance, instance)
-        live = body.fleet if isinstance(body.fleet, LiveFleet) else None
-        refs = ([{"serial": s} for s in live.serials] if live is not None else
-                None if body.fleet is None else [r.model_dump() for r in body.fleet])  # type: ignore[union-attr]
+        fleet = body.fleet
+        live = fleet if isinstance(fleet, LiveFleet) else None
+        refs: list[dict[str, Any]] | None = None
+        if isinstance(fleet, LiveFleet):
+            refs = [{"serial": s} for s in fleet.serials]
+        elif fleet is not None:
+            refs = [r.model_dump() for r in fleet]
         serials = serials_for(instance, refs)
     except NameError_ as exc:
         raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
     except InstanceError as exc:
         raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body", "instance"])) from None
     if _store(request).count_plans() >= _cfg(request).max_plans:
-        raise ApiError(429, f"the server stores its limit of {_cfg(request).max_plans} plans (--max-plans)",
-                       kind="full", headers={"Retry-After": "3600"})
+        raise ApiError(
+            429,
+            f"the server stores its limit of {_cfg(request).max_plans} plans (--max-plans)",
+            kind="full",
+            headers={"Retry-After": "3600"},
+        )
     mgr = _mgr(request)
     try:
         mgr.check_room()
@@ -248,22 +285,35 @@ async def post_plan(request: Request, body: PlanRequest) -> PlanAccepted:
         raise ApiError(429, str(exc), kind="busy", headers={"Retry-After": str(exc.retry_after)}) from None
     plan_id = uuid.uuid4().hex
     name = body.name if body.name is not None else str(instance.get("name") or "")
-    job = {"instance": instance, "scheme": body.scheme, "solver": body.solver, "time_limit_s": limit,
-           "objective": obj, "seed": body.seed}
+    job = {
+        "instance": instance,
+        "scheme": body.scheme,
+        "solver": body.solver,
+        "time_limit_s": limit,
+        "objective": obj,
+        "seed": body.seed,
+    }
     if live is not None:
         if _cfg(request).mqtt is None:
-            raise ApiError(422, "fleet: a live fleet (interface, manufacturer, serials) needs a server started with "
-                           "--mqtt", ["body", "fleet"])
-        job["fleet_link"] = {"interface": live.interface or _cfg(request).mqtt_interface,
-                             "manufacturer": live.manufacturer, "serials": serials}
+            raise ApiError(
+                422,
+                "fleet: a live fleet (interface, manufacturer, serials) needs a server started with --mqtt",
+                ["body", "fleet"],
+            )
+        job["fleet_link"] = {
+            "interface": live.interface or _cfg(request).mqtt_interface,
+            "manufacturer": live.manufacturer,
+            "serials": serials,
+        }
     _store(request).add_plan(plan_id, name, job, serials, task_list(instance))
     mgr.submit_plan(plan_id, job)
     return PlanAccepted(id=plan_id, state="queued")
 
 
 @v1.get("/plans", tags=["plans"])
-async def list_plans(request: Request, limit: int = Query(100, ge=1, le=1000),
-                     offset: int = Query(0, ge=0, le=2**31)) -> dict[str, Any]:
+async def list_plans(
+    request: Request, limit: int = Query(100, ge=1, le=1000), offset: int = Query(0, ge=0, le=2**31)
+) -> dict[str, Any]:
     """Stored plans, newest first: id, name, state."""
     return {"plans": [{"id": i, "name": n, "state": s} for i, n, s in _store(request).plans(limit, offset)]}
 
@@ -287,12 +337,21 @@ async def delete_plan(request: Request, plan_id: str) -> PlanAccepted:
 
 
 # ------------------------------------------------------------------ events and revisions
-@v1.post("/plans/{plan_id}/events", status_code=201, response_model=RevisionOut,
-         responses={**errors, 409: {"model": ErrorOut}}, tags=["revisions"])
-async def post_events(request: Request, plan_id: str, body: EventsDoc,
-                      solver: str = Query("heuristic", pattern="^(auto|cpsat|milp|heuristic|brute)$"),
-                      time_limit_s: float | None = Query(None, gt=0), seed: int = Query(0, ge=0, le=2**31 - 1),
-                      ) -> Response:
+@v1.post(
+    "/plans/{plan_id}/events",
+    status_code=201,
+    response_model=RevisionOut,
+    responses={**errors, 409: {"model": ErrorOut}},
+    tags=["revisions"],
+)
+async def post_events(
+    request: Request,
+    plan_id: str,
+    body: EventsDoc,
+    solver: str = Query("heuristic", pattern="^(auto|cpsat|milp|heuristic|brute)$"),
+    time_limit_s: float | None = Query(None, gt=0),
+    seed: int = Query(0, ge=0, le=2**31 - 1),
+) -> Response:
     """Re-plan the latest revision after these events (as ``beamroute replan``): 201 with the
     new revision."""
     head = head_or_404(request, plan_id)
@@ -301,23 +360,36 @@ async def post_events(request: Request, plan_id: str, body: EventsDoc,
         # events mean the plan is in operation: its solve stops, and the best plan so far is the
         # one re-planned (a plan still without one cannot take events)
         if _store(request).latest_status(plan_id) is None:
-            raise ApiError(409, "the plan has no solution yet; wait for its first plan (or stop it with DELETE)",
-                           ["path", "plan_id"], "busy")
+            raise ApiError(
+                409,
+                "the plan has no solution yet; wait for its first plan (or stop it with DELETE)",
+                ["path", "plan_id"],
+                "busy",
+            )
         await _stop_and_wait(mgr, plan_id)
         if mgr.running(plan_id):
-            raise ApiError(409, "the plan's solve is still stopping; retry in a moment", ["path", "plan_id"], "busy",
-                           headers={"Retry-After": "1"})
+            raise ApiError(
+                409,
+                "the plan's solve is still stopping; retry in a moment",
+                ["path", "plan_id"],
+                "busy",
+                headers={"Retry-After": "1"},
+            )
     limit = time_limit_s if time_limit_s is not None else _cfg(request).replan_time_limit_s
     if limit > _cfg(request).max_time_limit_s:
-        raise ApiError(422, f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
-                       ["query", "time_limit_s"])
+        raise ApiError(
+            422,
+            f"time_limit_s: {limit:g} s is above --max-time-limit {_cfg(request).max_time_limit_s:g} s",
+            ["query", "time_limit_s"],
+        )
     received = await _raw_body(request)
     revision, solution = await apply_events(request.app, plan_id, received, solver, limit, seed)
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{solution}}}', 201)
 
 
-async def apply_events(app: FastAPI, plan_id: str, received: Any, solver: str = "heuristic",
-                       limit: float | None = None, seed: int = 0) -> tuple[int, str]:
+async def apply_events(
+    app: FastAPI, plan_id: str, received: Any, solver: str = "heuristic", limit: float | None = None, seed: int = 0
+) -> tuple[int, str]:
     """Re-plan the latest revision of a plan after an events document (names resolved) and store
     the new revision: ``(revision, solution text)``; an :class:`ApiError` when it cannot be.
     The one path of ``POST …/events`` and the fleet link."""
@@ -335,14 +407,21 @@ async def apply_events(app: FastAPI, plan_id: str, received: Any, solver: str = 
                 doc = resolve_events(received, head.serials, task_names(head.tasks), len(head.tasks))
             except NameError_ as exc:
                 raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
-        out = await mgr.light(jobs.replan_job, plan_id, latest[0], doc, solver, limit,
-                              seed, True, cfg.max_nodes)
+        out = await mgr.light(jobs.replan_job, plan_id, latest[0], doc, solver, limit, seed, True, cfg.max_nodes)
         if "failure" in out:
             raise _failure(out["failure"], ["body"])
         revision = latest[0] + 1
-        store.add_revision(plan_id, revision, out["solution"], out["status"], out["objective_s"],
-                           out["runtime_s"], json.dumps(doc), json.dumps(received),
-                           tasks_after(head.tasks, doc))
+        store.add_revision(
+            plan_id,
+            revision,
+            out["solution"],
+            out["status"],
+            out["objective_s"],
+            out["runtime_s"],
+            json.dumps(doc),
+            json.dumps(received),
+            tasks_after(head.tasks, doc),
+        )
     mgr.replan_seconds.observe(asyncio.get_running_loop().time() - clock)
     mgr.notify_revision(plan_id, revision)
     return revision, out["solution"]
@@ -355,8 +434,7 @@ async def get_revisions(request: Request, plan_id: str) -> RevisionsOut:
     return RevisionsOut(id=plan_id, revisions=_store(request).revisions(plan_id))
 
 
-@v1.get("/plans/{plan_id}/revisions/{revision}", response_model=RevisionOut, responses=errors,
-        tags=["revisions"])
+@v1.get("/plans/{plan_id}/revisions/{revision}", response_model=RevisionOut, responses=errors, tags=["revisions"])
 async def get_revision(request: Request, plan_id: str, revision: int = Path(ge=0, le=2**31)) -> Response:
     """One revision's solution document."""
     head_or_404(request, plan_id)
@@ -366,10 +444,10 @@ async def get_revision(request: Request, plan_id: str, revision: int = Path(ge=0
     return _raw(f'{{"id":{json.dumps(plan_id)},"revision":{revision},"solution":{row.solution}}}')
 
 
-@v1.get("/plans/{plan_id}/stream", responses=errors, tags=["revisions"],
-        response_class=StreamingResponse)
-async def stream(request: Request, plan_id: str,
-                 max_events: int | None = Query(None, ge=1, le=10_000)) -> StreamingResponse:
+@v1.get("/plans/{plan_id}/stream", responses=errors, tags=["revisions"], response_class=StreamingResponse)
+async def stream(
+    request: Request, plan_id: str, max_events: int | None = Query(None, ge=1, le=10_000)
+) -> StreamingResponse:
     """Server-sent events: ``plan`` (the plan now, then every new best plan), ``progress``,
     ``state``, ``revision`` (every re-plan); a comment every 15 s keeps the line open.
     ``max_events``: end the stream after that many events."""
@@ -393,8 +471,10 @@ async def stream(request: Request, plan_id: str,
                     row = _store(request).revision(plan_id, int(data))
                     if row is None:
                         continue
-                    yield _sse("revision", f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},'
-                                           f'"solution":{row.solution}}}')
+                    yield _sse(
+                        "revision",
+                        f'{{"id":{json.dumps(plan_id)},"revision":{row.revision},"solution":{row.solution}}}',
+                    )
                 elif kind == "progress":
                     yield _sse("progress", json.dumps({"id": plan_id, **data}))
                 else:  # plan, state
@@ -403,23 +483,33 @@ async def stream(request: Request, plan_id: str,
         finally:
             mgr.unsubscribe(plan_id, q)
 
-    return StreamingResponse(events(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    return StreamingResponse(
+        events(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
+    )
 
 
 # ------------------------------------------------------------------ orders
-@v1.get("/plans/{plan_id}/orders", response_model=OrdersOut, responses={**errors, 409: {"model": ErrorOut}},
-        tags=["orders"])
-async def get_orders(request: Request, plan_id: str, format: str = Query("vda5050", pattern="^vda5050$"),  # noqa: A002
-                     serials: str | None = Query(None, max_length=20_000),
-                     revision: int | None = Query(None, ge=0, le=2**31)) -> Response:
+@v1.get(
+    "/plans/{plan_id}/orders", response_model=OrdersOut, responses={**errors, 409: {"model": ErrorOut}}, tags=["orders"]
+)
+async def get_orders(
+    request: Request,
+    plan_id: str,
+    format: str = Query("vda5050", pattern="^vda5050$"),  # noqa: A002
+    serials: str | None = Query(None, max_length=20_000),
+    revision: int | None = Query(None, ge=0, le=2**31),
+) -> Response:
     """VDA 5050 2.1.0 orders of the latest revision (or ``revision``), one per robot; every
     revision keeps a robot's ``orderId`` and raises ``orderUpdateId``."""
     head = head_or_404(request, plan_id)
     row = _store(request).latest(plan_id) if revision is None else _store(request).revision(plan_id, revision)
     if row is None:
-        raise ApiError(404 if revision is not None else 409, "no such revision" if revision is not None
-                       else "the plan has no solution yet", ["query", "revision"], "no_plan")
+        raise ApiError(
+            404 if revision is not None else 409,
+            "no such revision" if revision is not None else "the plan has no solution yet",
+            ["query", "revision"],
+            "no_plan",
+        )
     if row.status not in _HAS_PLAN:
         raise ApiError(409, "the plan has no routes to send as orders", ["path", "plan_id"], "no_plan")
     names = head.serials if serials is None else [s.strip() for s in serials.split(",")]
@@ -459,15 +549,23 @@ async def post_tasks(request: Request, body: TasksRequest) -> dict[str, Any]:
 
 
 @v1.get("/plans/{plan_id}/tasks", responses=errors, tags=["tasks"])
-async def get_tasks(request: Request, plan_id: str, format: str = Query("json", pattern="^(json|csv)$"),  # noqa: A002
-                    revision: int | None = Query(None, ge=0, le=2**31)) -> Response:
+async def get_tasks(
+    request: Request,
+    plan_id: str,
+    format: str = Query("json", pattern="^(json|csv)$"),  # noqa: A002
+    revision: int | None = Query(None, ge=0, le=2**31),
+) -> Response:
     """The plan's task list (latest revision, or ``revision``): per task its name, place,
     window, service, penalty, and the robot (serial) and start the plan gives it."""
     head = head_or_404(request, plan_id)
     row = _store(request).latest(plan_id) if revision is None else _store(request).revision(plan_id, revision)
     if row is None:
-        raise ApiError(404, "no such revision" if revision is not None else "the plan has no solution yet",
-                       ["query", "revision"], "not_found")
+        raise ApiError(
+            404,
+            "no such revision" if revision is not None else "the plan has no solution yet",
+            ["query", "revision"],
+            "not_found",
+        )
     table = await anyio.to_thread.run_sync(lambda: tasks_table(json.loads(row.solution), head.tasks, head.serials))
     if format == "csv":
         return Response(tasks_to_csv(table), media_type="text/csv")
@@ -489,8 +587,11 @@ async def explain(request: Request, body: ExplainRequest) -> ExplainOut:
     """``beamroute explain``: why an instance has no plan."""
     instance = (await _raw_body(request))["instance"]
     if len(instance["nodes"]) > _cfg(request).max_nodes:
-        raise ApiError(422, f"instance.nodes: more than {_cfg(request).max_nodes} tasks (--max-nodes)",
-                       ["body", "instance", "nodes"])
+        raise ApiError(
+            422,
+            f"instance.nodes: more than {_cfg(request).max_nodes} tasks (--max-nodes)",
+            ["body", "instance", "nodes"],
+        )
     limit = min(body.time_limit_s or 10.0, _cfg(request).max_time_limit_s)
     try:
         out = await _mgr(request).solve_pool(jobs.explain_job, instance, body.scheme, body.solver, limit)
@@ -536,9 +637,17 @@ def _check_instance(instance: dict[str, Any]) -> None:
 
 def _plan_text(head: Any, latest: Any, extra: dict[str, Any] | None = None) -> str:
     """The JSON of ``GET /v1/plans/{id}``, the stored document spliced in as written."""
-    top = {"id": head.id, "name": head.name, "state": head.state, "revision": None if latest is None
-           else latest.revision, "message": head.message, "progress": head.progress, "serials": head.serials,
-           "tasks": head.tasks, **(extra or {})}
+    top = {
+        "id": head.id,
+        "name": head.name,
+        "state": head.state,
+        "revision": None if latest is None else latest.revision,
+        "message": head.message,
+        "progress": head.progress,
+        "serials": head.serials,
+        "tasks": head.tasks,
+        **(extra or {}),
+    }
     return json.dumps(top)[:-1] + f',"solution":{"null" if latest is None else latest.solution}}}'
 
 

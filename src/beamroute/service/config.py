@@ -83,31 +83,44 @@ class ServiceConfig:
         """This configuration with its tokens read, or a :class:`ConfigError` naming the flag."""
         if self.workers < 1:
             raise ConfigError(f"--workers: expected at least 1 process, got {self.workers}")
-        for flag, value in (("--max-body-bytes", self.max_body_bytes), ("--max-nodes", self.max_nodes),
-                            ("--max-jobs", self.max_jobs), ("--max-plans", self.max_plans)):
+        for flag, value in (
+            ("--max-body-bytes", self.max_body_bytes),
+            ("--max-nodes", self.max_nodes),
+            ("--max-jobs", self.max_jobs),
+            ("--max-plans", self.max_plans),
+        ):
             if value < 1:
                 raise ConfigError(f"{flag}: expected a positive whole number, got {value}")
-        for flag, t in (("--max-time-limit", self.max_time_limit_s), ("--time-limit", self.default_time_limit_s),
-                        ("--replan-time-limit", self.replan_time_limit_s)):
+        for flag, t in (
+            ("--max-time-limit", self.max_time_limit_s),
+            ("--time-limit", self.default_time_limit_s),
+            ("--replan-time-limit", self.replan_time_limit_s),
+        ):
             if not t > 0:
                 raise ConfigError(f"{flag}: expected a positive number of seconds, got {t}")
         if self.default_time_limit_s > self.max_time_limit_s:
-            raise ConfigError(f"--time-limit {self.default_time_limit_s:g} is above --max-time-limit "
-                              f"{self.max_time_limit_s:g}")
+            raise ConfigError(
+                f"--time-limit {self.default_time_limit_s:g} is above --max-time-limit {self.max_time_limit_s:g}"
+            )
         if self.executor not in ("local", "dask"):
             raise ConfigError(f"--executor: expected local or dask, got {self.executor!r}")
         if self.executor == "dask" and not self.scheduler:
             raise ConfigError("--executor dask: give the cluster's --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
         if self.executor == "local" and self.scheduler:
             raise ConfigError("--scheduler: only with --executor dask")
-        for flag, t in (("--delay-threshold", self.fleet_delay_s), ("--vehicle-timeout", self.fleet_silent_s),
-                        ("--hold-timeout", self.fleet_hold_s)):
+        for flag, t in (
+            ("--delay-threshold", self.fleet_delay_s),
+            ("--vehicle-timeout", self.fleet_silent_s),
+            ("--hold-timeout", self.fleet_hold_s),
+        ):
             if not t > 0:
                 raise ConfigError(f"{flag}: expected a positive number of seconds, got {t}")
         tokens = read_tokens(self.token_file) if self.token_file is not None else ()
         if not tokens and not is_loopback(self.host):
-            raise ConfigError(f"--host {self.host}: binding beyond the loopback interface needs --token-file "
-                              "(bearer tokens, one per line)")
+            raise ConfigError(
+                f"--host {self.host}: binding beyond the loopback interface needs --token-file "
+                "(bearer tokens, one per line)"
+            )
         return ServiceConfig(**{**asdict(self), "tokens": tokens})
 
     def to_json(self) -> str:
@@ -135,8 +148,10 @@ def read_tokens(path: str | Path) -> tuple[str, ...]:
         raise ConfigError(f"--token-file {path}: no token in it; write one token (16+ characters) per line")
     short = next((k for k, t in enumerate(tokens) if len(t) < 16 or any(c.isspace() for c in t)), None)
     if short is not None:
-        raise ConfigError(f"--token-file {path}: token {short + 1} is shorter than 16 characters or has a space; "
-                          "use long random tokens (e.g. python3 -c 'import secrets; print(secrets.token_urlsafe())')")
+        raise ConfigError(
+            f"--token-file {path}: token {short + 1} is shorter than 16 characters or has a space; "
+            "use long random tokens (e.g. python3 -c 'import secrets; print(secrets.token_urlsafe())')"
+        )
     return tokens
 
 

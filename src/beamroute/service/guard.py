@@ -43,14 +43,17 @@ class Guard:
             return
         path = scope.get("path", "")
         if (path == "/v1" or path.startswith("/v1/")) and not self._authorised(scope):
-            await _send_json(send, 401, error_body("a valid bearer token is needed (Authorization: Bearer TOKEN)"),
-                             {"www-authenticate": "Bearer"})
+            await _send_json(
+                send,
+                401,
+                error_body("a valid bearer token is needed (Authorization: Bearer TOKEN)"),
+                {"www-authenticate": "Bearer"},
+            )
             return
         limit = self.config.max_body_bytes
         length = dict(scope.get("headers") or []).get(b"content-length")
         if length is not None and (not length.isdigit() or int(length) > limit):
-            await _send_json(send, 413, error_body(f"the request body is larger than {limit} bytes "
-                                                    "(--max-body-bytes)"))
+            await _send_json(send, 413, error_body(f"the request body is larger than {limit} bytes (--max-body-bytes)"))
             return
         if scope.get("method") not in ("POST", "PUT", "PATCH"):
             await self.app(scope, receive, send)
@@ -63,8 +66,9 @@ class Guard:
             body = msg.get("body", b"")
             total += len(body)
             if total > limit:
-                await _send_json(send, 413, error_body(f"the request body is larger than {limit} bytes "
-                                                        "(--max-body-bytes)"))
+                await _send_json(
+                    send, 413, error_body(f"the request body is larger than {limit} bytes (--max-body-bytes)")
+                )
                 return
             chunks.append(body)
             if not msg.get("more_body"):

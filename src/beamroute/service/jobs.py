@@ -51,8 +51,18 @@ from ..solvers.result import Result
 from ..verify.files import document_violations, file_violations
 from .store import read_solution_text
 
-__all__ = ["init_worker", "warm", "solve_job", "replan_job", "validate_job", "explain_job", "orders_job",
-           "JobFailure", "FIRST_PLAN_S", "objective_of"]
+__all__ = [
+    "init_worker",
+    "warm",
+    "solve_job",
+    "replan_job",
+    "validate_job",
+    "explain_job",
+    "orders_job",
+    "JobFailure",
+    "FIRST_PLAN_S",
+    "objective_of",
+]
 
 #: seconds of heuristic search for the first plan shown while a longer solve runs
 FIRST_PLAN_S = 0.5
@@ -175,8 +185,18 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
         now = time.perf_counter()
         if now - last[0] >= 1.0 / PROGRESS_HZ:
             last[0] = now
-            _post("progress", key, {"elapsed_s": round(ev.elapsed, 3), "phase": ev.phase, "objective_s": ev.objective,
-                                    "bound_s": ev.bound, "gap": ev.gap, "iterations": ev.iterations})
+            _post(
+                "progress",
+                key,
+                {
+                    "elapsed_s": round(ev.elapsed, 3),
+                    "phase": ev.phase,
+                    "objective_s": ev.objective,
+                    "bound_s": ev.bound,
+                    "gap": ev.gap,
+                    "iterations": ev.iterations,
+                },
+            )
 
     stopped = False
     try:
@@ -192,13 +212,19 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
                     left = max(limit - (time.perf_counter() - clock), 0.1)
                     warm_start = best[0].plan.routes if best and best[0].plan is not None else None
                     kw: dict[str, Any] = {}
-                    if warm_start is not None and engine(resolve_engine(solver) if solver != "auto"
-                                                         else "heuristic").capabilities.initial:
+                    if (
+                        warm_start is not None
+                        and engine(resolve_engine(solver) if solver != "auto" else "heuristic").capabilities.initial
+                    ):
                         kw["initial"] = warm_start
-                    result = solve(inst, scheme, solver, time_limit=left, seed=seed, objective=objective,
-                                   progress=progress, **kw)
-                    if result.plan is not None and (not best or best[0].objective is None or (
-                            result.objective is not None and result.objective <= best[0].objective + 1e-9)):
+                    result = solve(
+                        inst, scheme, solver, time_limit=left, seed=seed, objective=objective, progress=progress, **kw
+                    )
+                    if result.plan is not None and (
+                        not best
+                        or best[0].objective is None
+                        or (result.objective is not None and result.objective <= best[0].objective + 1e-9)
+                    ):
                         best.insert(0, result)
                     elif not best:
                         best.append(result)
@@ -211,9 +237,15 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
         return {"stopped": stopped, "solution": None, "solve_s": time.perf_counter() - clock}
     result = best[0]
     ev = None if result.plan is None else evaluate(inst, result.plan, seed=0, objective=result.objective_spec)
-    return {"solution": solution_to_json(inst, result, ev), "status": result.status.value,
-            "objective_s": result.objective, "has_plan": result.plan is not None, "message": result.message,
-            "stopped": stopped, "solve_s": time.perf_counter() - clock}
+    return {
+        "solution": solution_to_json(inst, result, ev),
+        "status": result.status.value,
+        "objective_s": result.objective,
+        "has_plan": result.plan is not None,
+        "message": result.message,
+        "stopped": stopped,
+        "solve_s": time.perf_counter() - clock,
+    }
 
 
 # ------------------------------------------------------------------ re-plan
@@ -245,8 +277,16 @@ def _remember(key: tuple[str, int], schedule: Schedule, data: dict[str, Any]) ->
     return schedule, data
 
 
-def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str, time_limit: float,
-               seed: int = 0, warm_start: bool = True, max_nodes: int | None = None) -> dict[str, Any]:
+def replan_job(
+    plan_id: str,
+    revision: int,
+    events: dict[str, Any],
+    solver: str,
+    time_limit: float,
+    seed: int = 0,
+    warm_start: bool = True,
+    max_nodes: int | None = None,
+) -> dict[str, Any]:
     """Re-plan revision ``revision`` of a stored plan after an events document: returns
     ``{solution, status, objective_s, runtime_s, replan_s}`` for revision + 1, or ``{failure}``."""
     clock = time.perf_counter()
@@ -258,8 +298,11 @@ def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str,
         if max_nodes is not None:
             new_tasks = sum(e.type == "new_task" for e in evs)
             if schedule.instance.n + new_tasks > max_nodes:
-                raise EventError("events", f"{schedule.instance.n + new_tasks} tasks after these events; the server "
-                                 f"takes at most {max_nodes} (--max-nodes)")
+                raise EventError(
+                    "events",
+                    f"{schedule.instance.n + new_tasks} tasks after these events; the server "
+                    f"takes at most {max_nodes} (--max-nodes)",
+                )
         engine(resolve_engine(solver)).prepare()
         new = replan(schedule, evs, solver, time_limit, seed, warm_start)
     except (EventError, InstanceError, SolveError) as exc:
@@ -270,8 +313,13 @@ def replan_job(plan_id: str, revision: int, events: dict[str, Any], solver: str,
     # compact: the C encoder (json.dumps with indent runs in Python)
     text_out = json.dumps(doc, separators=(",", ":")) + "\n"
     _remember((plan_id, revision + 1), new, doc)
-    return {"solution": text_out, "status": doc["status"], "objective_s": doc["objective_s"],
-            "runtime_s": doc["runtime_s"], "replan_s": time.perf_counter() - clock}
+    return {
+        "solution": text_out,
+        "status": doc["status"],
+        "objective_s": doc["objective_s"],
+        "runtime_s": doc["runtime_s"],
+        "replan_s": time.perf_counter() - clock,
+    }
 
 
 # ------------------------------------------------------------------ validate, explain, orders
@@ -282,8 +330,10 @@ def validate_job(data: Any) -> dict[str, Any]:
         problems = file_violations(sol)
     except (InstanceError, ValueError) as exc:
         return {"failure": JobFailure("bad_input", str(exc), _field(exc))}
-    out: dict[str, Any] = {"valid": not problems and sol.plan is not None,
-                           "violations": [{"kind": v.kind, "message": v.message} for v in problems]}
+    out: dict[str, Any] = {
+        "valid": not problems and sol.plan is not None,
+        "violations": [{"kind": v.kind, "message": v.message} for v in problems],
+    }
     if sol.plan is None and not problems:
         out["message"] = "the solution file has no routes to validate"
     return out
@@ -296,13 +346,21 @@ def explain_job(instance: dict[str, Any], scheme: str, solver: str, time_limit: 
         ex = explain(inst, scheme, solver, time_limit)
     except (InstanceError, SolveError, ValueError) as exc:
         return {"failure": JobFailure("bad_input", str(exc), _field(exc))}
-    return {"feasible": ex.feasible, "undecided": ex.undecided, "lines": ex.lines(), "solves": ex.solves,
-            "causes": [str(c) for c in ex.causes], "nodes": list(ex.nodes), "pairs": [list(p) for p in ex.pairs],
-            "windows": list(ex.windows)}
+    return {
+        "feasible": ex.feasible,
+        "undecided": ex.undecided,
+        "lines": ex.lines(),
+        "solves": ex.solves,
+        "causes": [str(c) for c in ex.causes],
+        "nodes": list(ex.nodes),
+        "pairs": [list(p) for p in ex.pairs],
+        "windows": list(ex.windows),
+    }
 
 
-def orders_job(text: str, serials: list[str], order_prefix: str, revision: int,
-               tasks: list[str | None] | None = None) -> dict[str, Any]:
+def orders_job(
+    text: str, serials: list[str], order_prefix: str, revision: int, tasks: list[str | None] | None = None
+) -> dict[str, Any]:
     """``beamroute export --format vda5050`` of a stored revision: one order per robot. Every
     revision of a plan keeps each robot's ``orderId`` and raises ``orderUpdateId`` (and
     ``headerId``) to the revision number; a named task's serve action also carries its name
@@ -311,8 +369,7 @@ def orders_job(text: str, serials: list[str], order_prefix: str, revision: int,
     if sol.plan is None:
         return {"failure": JobFailure("no_plan", "the plan has no routes to send as orders")}
     try:
-        orders = vda5050_orders(sol.instance, sol.plan, serials=serials, order_prefix=order_prefix,
-                                header_id=revision)
+        orders = vda5050_orders(sol.instance, sol.plan, serials=serials, order_prefix=order_prefix, header_id=revision)
     except ValueError as exc:
         return {"failure": JobFailure("bad_input", str(exc), "serials")}
     for order in orders:

@@ -113,8 +113,12 @@ class Manager:
             fut.add_done_callback(lambda f: f.exception())
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(workers, mp_context=self._ctx, initializer=jobs.init_worker,
-                                   initargs=(self._queue, self._stop_dir, str(self.store.path)))
+        return ProcessPoolExecutor(
+            workers,
+            mp_context=self._ctx,
+            initializer=jobs.init_worker,
+            initargs=(self._queue, self._stop_dir, str(self.store.path)),
+        )
 
     async def close(self) -> None:
         """Stop the running solves (their best plans are kept) and the pools."""
@@ -185,18 +189,30 @@ class Manager:
         except OSError:
             pass
         if fut.cancelled():
-            self.store.set_state(plan_id, "stopped", "stopped before it started" if self._client is None else
-                                 "stopped (on a Dask cluster a stopped solve is abandoned, its plan not kept)",
-                                 only_from=("queued", "running"))
+            self.store.set_state(
+                plan_id,
+                "stopped",
+                "stopped before it started"
+                if self._client is None
+                else "stopped (on a Dask cluster a stopped solve is abandoned, its plan not kept)",
+                only_from=("queued", "running"),
+            )
         else:
             exc = fut.exception()
             if exc is not None and self._closing:  # the server is stopping (its workers signalled with it)
-                self.store.set_state(plan_id, "stopped", "the server stopped while this plan was solved"
-                                     + ("; its best plan so far is kept" if self.store.latest_status(plan_id) else ""),
-                                     only_from=("queued", "running"))
+                self.store.set_state(
+                    plan_id,
+                    "stopped",
+                    "the server stopped while this plan was solved"
+                    + ("; its best plan so far is kept" if self.store.latest_status(plan_id) else ""),
+                    only_from=("queued", "running"),
+                )
             elif exc is not None:
-                why = ("a worker process died (killed or out of memory)" if isinstance(exc, BrokenProcessPool)
-                       else f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
+                why = (
+                    "a worker process died (killed or out of memory)"
+                    if isinstance(exc, BrokenProcessPool)
+                    else f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+                )
                 self.store.set_state(plan_id, "failed", why, only_from=("queued", "running"))
             else:
                 self._finish(plan_id, fut.result())
@@ -216,9 +232,14 @@ class Manager:
         elif out.get("solution") is not None and self.store.latest(plan_id) is None:
             self.store.put_first(plan_id, out["solution"], out["status"], None, solve_s)
         if out.get("stopped"):
-            self.store.set_state(plan_id, "stopped", "stopped; the best plan so far is kept"
-                                 if self.store.latest(plan_id) is not None else "stopped before a plan was found",
-                                 solve_s=solve_s)
+            self.store.set_state(
+                plan_id,
+                "stopped",
+                "stopped; the best plan so far is kept"
+                if self.store.latest(plan_id) is not None
+                else "stopped before a plan was found",
+                solve_s=solve_s,
+            )
         elif out.get("has_plan", True) and out.get("solution") is not None:
             self.store.set_state(plan_id, "done", out.get("message", ""), solve_s=solve_s)
         else:
@@ -374,15 +395,21 @@ class Manager:
         counts = self.store.counts_by_state()
         lines = ["# HELP beamroute_plans Plans stored, by the state of their solve.", "# TYPE beamroute_plans gauge"]
         lines += [f'beamroute_plans{{state="{s}"}} {n}' for s, n in counts.items()]
-        lines += ["# HELP beamroute_jobs_active Solves queued or running.", "# TYPE beamroute_jobs_active gauge",
-                  f"beamroute_jobs_active {self.active()}",
-                  "# HELP beamroute_jobs_rejected_total Requests refused with 429 (queue full).",
-                  "# TYPE beamroute_jobs_rejected_total counter", f"beamroute_jobs_rejected_total {self.rejected}",
-                  "# HELP beamroute_workers Processes of the solve pool.", "# TYPE beamroute_workers gauge",
-                  f"beamroute_workers {self.config.workers}"]
+        lines += [
+            "# HELP beamroute_jobs_active Solves queued or running.",
+            "# TYPE beamroute_jobs_active gauge",
+            f"beamroute_jobs_active {self.active()}",
+            "# HELP beamroute_jobs_rejected_total Requests refused with 429 (queue full).",
+            "# TYPE beamroute_jobs_rejected_total counter",
+            f"beamroute_jobs_rejected_total {self.rejected}",
+            "# HELP beamroute_workers Processes of the solve pool.",
+            "# TYPE beamroute_workers gauge",
+            f"beamroute_workers {self.config.workers}",
+        ]
         lines += self.solve_seconds.lines("beamroute_solve_seconds", "Wall time of each plan's solve.")
-        lines += self.replan_seconds.lines("beamroute_replan_seconds",
-                                           "Latency of each event from request to stored revision.")
+        lines += self.replan_seconds.lines(
+            "beamroute_replan_seconds", "Latency of each event from request to stored revision."
+        )
         return "\n".join(lines) + "\n"
 
 

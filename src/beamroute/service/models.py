@@ -15,9 +15,28 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["InstanceDoc", "NodeDoc", "EventsDoc", "EventDoc", "SolutionDoc", "RouteDoc", "PlanRequest", "RobotRef",
-           "PlanAccepted", "PlanOut", "RevisionOut", "RevisionsOut", "OrdersOut", "ValidateOut", "ExplainRequest",
-           "ExplainOut", "ObjectiveSpec", "ErrorOut", "TaskRow", "TasksRequest"]
+__all__ = [
+    "InstanceDoc",
+    "NodeDoc",
+    "EventsDoc",
+    "EventDoc",
+    "SolutionDoc",
+    "RouteDoc",
+    "PlanRequest",
+    "RobotRef",
+    "PlanAccepted",
+    "PlanOut",
+    "RevisionOut",
+    "RevisionsOut",
+    "OrdersOut",
+    "ValidateOut",
+    "ExplainRequest",
+    "ExplainOut",
+    "ObjectiveSpec",
+    "ErrorOut",
+    "TaskRow",
+    "TasksRequest",
+]
 
 Number = float
 Pair = list[Number]
@@ -157,8 +176,11 @@ class PlanRequest(BaseModel):
     name: str | None = Field(None, max_length=200)
     fleet: list[RobotRef] | LiveFleet | None = None
     seed: int = Field(0, ge=0, le=2**31 - 1)
-    tasks: list[TaskRow] | None = Field(None, min_length=1, description="A task list replacing the instance's "
-                                        "nodes (named tasks at floor stations, points or vertices).")
+    tasks: list[TaskRow] | None = Field(
+        None,
+        min_length=1,
+        description="A task list replacing the instance's nodes (named tasks at floor stations, points or vertices).",
+    )
     tasks_csv: str | None = Field(None, description="The same task list as CSV (docs/service.md, 'Task lists').")
 
 

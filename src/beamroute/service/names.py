@@ -19,8 +19,21 @@ from typing import Any
 from ..formats.export.vda5050 import SERIAL_RE
 from ..operations.events import EventError
 
-__all__ = ["serials_for", "task_list", "task_names", "tasks_after", "resolve_events", "needs_names", "NameError_",
-           "TASK_COLUMNS", "TaskListError", "parse_tasks_csv", "apply_tasks", "tasks_table", "tasks_to_csv"]
+__all__ = [
+    "serials_for",
+    "task_list",
+    "task_names",
+    "tasks_after",
+    "resolve_events",
+    "needs_names",
+    "NameError_",
+    "TASK_COLUMNS",
+    "TaskListError",
+    "parse_tasks_csv",
+    "apply_tasks",
+    "tasks_table",
+    "tasks_to_csv",
+]
 
 
 class NameError_(EventError):  # noqa: N801 — an EventError naming the field, for names
@@ -52,8 +65,10 @@ def serials_for(instance: dict[str, Any], fleet: list[dict[str, Any]] | None) ->
             if s is None:
                 s = f"robot{k + 1}"
             if not isinstance(s, str) or not SERIAL_RE.fullmatch(s):
-                raise NameError_(f"fleet[{k}].serial", f"{str(s)[:40]!r} is not a VDA 5050 serial number; use only "
-                                 "A-Z a-z 0-9 _ . : - (no leading '.')")
+                raise NameError_(
+                    f"fleet[{k}].serial",
+                    f"{str(s)[:40]!r} is not a VDA 5050 serial number; use only A-Z a-z 0-9 _ . : - (no leading '.')",
+                )
             if s in out:
                 raise NameError_(f"fleet[{k}].serial", f"{s!r} is given twice; every robot needs its own serial")
             out.append(s)
@@ -87,19 +102,28 @@ def task_names(tasks: list[str | None] | dict[str, Any]) -> dict[str, int]:
 def tasks_after(tasks: list[str | None], events: dict[str, Any]) -> list[str | None]:
     """The task list after an events document (numbers already resolved): its new tasks
     appended in time order (as the library numbers them), with their names."""
-    new = sorted((e.get("at_s", 0.0), k, e.get("name")) for k, e in enumerate(events.get("events") or [])
-                 if isinstance(e, dict) and e.get("type") == "new_task")
+    new = sorted(
+        (e.get("at_s", 0.0), k, e.get("name"))
+        for k, e in enumerate(events.get("events") or [])
+        if isinstance(e, dict) and e.get("type") == "new_task"
+    )
     return [*tasks, *((name if isinstance(name, str) and name else None) for _, _, name in new)]
 
 
 def _needs_names(doc: Any) -> bool:
     events = doc.get("events") if isinstance(doc, dict) else None
     return isinstance(events, list) and any(
-        isinstance(e, dict) and (isinstance(e.get("robot"), str) or isinstance(e.get("node"), str)
-                                 or isinstance(e.get("at_node"), str)
-                                 or any(isinstance(v, str) for v in (e.get("conflicts_with") or [])
-                                        if isinstance(e.get("conflicts_with"), list)))
-        for e in events)
+        isinstance(e, dict)
+        and (
+            isinstance(e.get("robot"), str)
+            or isinstance(e.get("node"), str)
+            or isinstance(e.get("at_node"), str)
+            or any(
+                isinstance(v, str) for v in (e.get("conflicts_with") or []) if isinstance(e.get("conflicts_with"), list)
+            )
+        )
+        for e in events
+    )
 
 
 def needs_names(doc: Any) -> bool:
@@ -119,8 +143,11 @@ def resolve_events(doc: Any, serials: list[str], tasks: dict[str, int], n_nodes:
         return doc
     out = copy.deepcopy(doc)
     tasks = dict(tasks)
-    timed = [(e.get("at_s"), k) for k, e in enumerate(out["events"]) if isinstance(e, dict)
-             and e.get("type") == "new_task" and isinstance(e.get("at_s"), (int, float))]
+    timed = [
+        (e.get("at_s"), k)
+        for k, e in enumerate(out["events"])
+        if isinstance(e, dict) and e.get("type") == "new_task" and isinstance(e.get("at_s"), (int, float))
+    ]
     for q, (_, k) in enumerate(sorted(timed)):
         name = out["events"][k].get("name")
         if isinstance(name, str) and name and name not in tasks:
@@ -143,8 +170,9 @@ def resolve_events(doc: Any, serials: list[str], tasks: dict[str, int], n_nodes:
         where = f"events[{k}]"
         if isinstance(e.get("robot"), str):
             if e["robot"] not in robots:
-                raise NameError_(f"{where}.robot", f"no robot has serial {e['robot'][:40]!r} (serials: "
-                                 f"{', '.join(serials[:10])})")
+                raise NameError_(
+                    f"{where}.robot", f"no robot has serial {e['robot'][:40]!r} (serials: {', '.join(serials[:10])})"
+                )
             e["robot"] = robots[e["robot"]]
         for key in ("node", "at_node"):
             if key in e:
@@ -157,8 +185,7 @@ def resolve_events(doc: Any, serials: list[str], tasks: dict[str, int], n_nodes:
 # ------------------------------------------------------------------ task lists
 #: the columns of a task list in CSV (``docs/service.md``, "Task lists"): a place is one of
 #: ``station`` (a floor vertex name), ``x_m`` + ``y_m``, or ``vertex`` (name or 0-based index)
-TASK_COLUMNS = ("name", "station", "x_m", "y_m", "vertex", "window_open_s", "window_close_s", "service_s",
-                "penalty_s")
+TASK_COLUMNS = ("name", "station", "x_m", "y_m", "vertex", "window_open_s", "window_close_s", "service_s", "penalty_s")
 
 
 class TaskListError(NameError_):
@@ -187,8 +214,12 @@ def parse_tasks_csv(text: str) -> list[dict[str, Any]]:
     header = [h.strip() for h in reader.fieldnames or []]
     unknown = [h for h in header if h not in TASK_COLUMNS]
     if unknown or not header:
-        raise TaskListError("tasks_csv", f"unknown column(s) {unknown[:5]}; use {', '.join(TASK_COLUMNS)}"
-                            if unknown else "no header row; the first line names the columns")
+        raise TaskListError(
+            "tasks_csv",
+            f"unknown column(s) {unknown[:5]}; use {', '.join(TASK_COLUMNS)}"
+            if unknown
+            else "no header row; the first line names the columns",
+        )
     for need in ("name", "window_open_s", "window_close_s", "service_s"):
         if need not in header:
             raise TaskListError("tasks_csv", f"missing column {need!r}")
@@ -208,8 +239,10 @@ def parse_tasks_csv(text: str) -> list[dict[str, Any]]:
             row["vertex"] = int(v) if v.isdigit() else v
         else:
             raise TaskListError(where, "give the task's place: station, x_m and y_m, or vertex")
-        row["window_s"] = [_num(cell.get("window_open_s", ""), f"{where}.window_open_s"),
-                           _num(cell.get("window_close_s", ""), f"{where}.window_close_s")]
+        row["window_s"] = [
+            _num(cell.get("window_open_s", ""), f"{where}.window_open_s"),
+            _num(cell.get("window_close_s", ""), f"{where}.window_close_s"),
+        ]
         row["service_s"] = _num(cell.get("service_s", ""), f"{where}.service_s")
         if cell.get("penalty_s"):
             row["penalty_s"] = _num(cell["penalty_s"], f"{where}.penalty_s")
@@ -241,8 +274,11 @@ def apply_tasks(instance: dict[str, Any], rows: list[dict[str, Any]]) -> dict[st
         node: dict[str, Any] = {"name": name, "service_s": row["service_s"], "window_s": list(row["window_s"])}
         if row.get("station") is not None:
             if not graph:
-                raise TaskListError(f"{where}.station", "a station is a floor vertex: the instance needs a lane graph "
-                                    "(travel model 'graph', e.g. from beamroute generate --floor); give xy_m instead")
+                raise TaskListError(
+                    f"{where}.station",
+                    "a station is a floor vertex: the instance needs a lane graph "
+                    "(travel model 'graph', e.g. from beamroute generate --floor); give xy_m instead",
+                )
             node["vertex"] = row["station"]
         elif row.get("vertex") is not None:
             node["vertex"] = row["vertex"]
@@ -285,10 +321,15 @@ def tasks_table(solution: dict[str, Any], tasks: list[str | None], serials: list
         if "vertex" in node:
             row["vertex"] = node["vertex"]
         row["xy_m"] = node.get("xy_m")
-        row.update({"window_s": node.get("window_s"), "service_s": node.get("service_s"),
-                    "penalty_s": node.get("late_weight"),
-                    "robot": None if robot is None else (serials[robot] if robot < len(serials) else robot + 1),
-                    "start_s": start})
+        row.update(
+            {
+                "window_s": node.get("window_s"),
+                "service_s": node.get("service_s"),
+                "penalty_s": node.get("late_weight"),
+                "robot": None if robot is None else (serials[robot] if robot < len(serials) else robot + 1),
+                "start_s": start,
+            }
+        )
         out.append(row)
     return out
 
@@ -297,12 +338,37 @@ def tasks_to_csv(rows: list[dict[str, Any]]) -> str:
     """:func:`tasks_table` as CSV (``x_m``, ``y_m``, ``window_open_s``, ``window_close_s``)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["node", "name", "vertex", "x_m", "y_m", "window_open_s", "window_close_s", "service_s", "penalty_s",
-                "robot", "start_s"])
+    w.writerow(
+        [
+            "node",
+            "name",
+            "vertex",
+            "x_m",
+            "y_m",
+            "window_open_s",
+            "window_close_s",
+            "service_s",
+            "penalty_s",
+            "robot",
+            "start_s",
+        ]
+    )
     for r in rows:
         xy = r.get("xy_m") or ["", ""]
         win = r.get("window_s") or ["", ""]
-        w.writerow([r["node"], r["name"] or "", r.get("vertex", ""), xy[0], xy[1], win[0], win[1], r["service_s"],
-                    "" if r["penalty_s"] is None else r["penalty_s"], "" if r["robot"] is None else r["robot"],
-                    "" if r["start_s"] is None else r["start_s"]])
+        w.writerow(
+            [
+                r["node"],
+                r["name"] or "",
+                r.get("vertex", ""),
+                xy[0],
+                xy[1],
+                win[0],
+                win[1],
+                r["service_s"],
+                "" if r["penalty_s"] is None else r["penalty_s"],
+                "" if r["robot"] is None else r["robot"],
+                "" if r["start_s"] is None else r["start_s"],
+            ]
+        )
     return buf.getvalue()

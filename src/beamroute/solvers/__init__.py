@@ -10,7 +10,23 @@ from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import AUTO_ORDER, ENGINES, SCHEMES, Capabilities, Engine, available_engines, resolve_engine
 from .result import LowerBound, Result, Status, Termination
 
-__all__ = ["solve", "check_result", "with_max_route_duration", "SolveOptions", "EngineParams", "SolveError",
-           "ProgressEvent", "ENGINES", "AUTO_ORDER", "SCHEMES", "Capabilities", "Engine", "available_engines",
-           "resolve_engine",
-           "Result", "Status", "Termination", "LowerBound"]
+__all__ = [
+    "solve",
+    "check_result",
+    "with_max_route_duration",
+    "SolveOptions",
+    "EngineParams",
+    "SolveError",
+    "ProgressEvent",
+    "ENGINES",
+    "AUTO_ORDER",
+    "SCHEMES",
+    "Capabilities",
+    "Engine",
+    "available_engines",
+    "resolve_engine",
+    "Result",
+    "Status",
+    "Termination",
+    "LowerBound",
+]

@@ -30,9 +30,23 @@ from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
 from .stop import MaxRuntime
 
-__all__ = ["solve", "with_max_route_duration", "check_result", "solve_auto", "auto_choice", "AutoChoice",
-           "AutoStats", "bound_source", "heuristic_warm_start", "with_warm_start", "AUTO_BOUND_SHARE",
-           "AUTO_DEFAULT_TIME_LIMIT", "AUTO_FIRST_PLAN_S", "AUTO_DIRECT_MAX_N", "AUTO_EXACT_MAX_N"]
+__all__ = [
+    "solve",
+    "with_max_route_duration",
+    "check_result",
+    "solve_auto",
+    "auto_choice",
+    "AutoChoice",
+    "AutoStats",
+    "bound_source",
+    "heuristic_warm_start",
+    "with_warm_start",
+    "AUTO_BOUND_SHARE",
+    "AUTO_DEFAULT_TIME_LIMIT",
+    "AUTO_FIRST_PLAN_S",
+    "AUTO_DIRECT_MAX_N",
+    "AUTO_EXACT_MAX_N",
+]
 
 
 def solve(
@@ -91,9 +105,14 @@ def solve(
     if opts.check:
         causes = precheck(instance)
         if causes:
-            return Result(status=map_status("precheck", "cause_found", False), termination=Termination.INFEASIBLE,
-                          scheme=scheme, solver=f"{name}/precheck", message="; ".join(map(str, causes)),
-                          objective_spec=opts.objective)
+            return Result(
+                status=map_status("precheck", "cause_found", False),
+                termination=Termination.INFEASIBLE,
+                scheme=scheme,
+                solver=f"{name}/precheck",
+                message="; ".join(map(str, causes)),
+                objective_spec=opts.objective,
+            )
     if portfolio:
         return check_result(instance, solve_auto(instance, scheme, opts))
     load = check_load(name, instance, scheme, opts)  # before anything is built: warn, or refuse what cannot fit
@@ -131,8 +150,10 @@ def _no_knobs_as_options(name: str, fields: Mapping[str, Any]) -> None:
         owners = [e.name for e in ENGINES.values() if key in e.params.knobs()]
         if owners:
             where = "" if name in owners else f" (solver {name!r} has no such knob)"
-            raise SolveError(f"solve: {key!r} is a knob of the {' / '.join(owners)} engine, not a solve option: "
-                             f"pass params={{{key!r}: …}}{where}")
+            raise SolveError(
+                f"solve: {key!r} is a knob of the {' / '.join(owners)} engine, not a solve option: "
+                f"pass params={{{key!r}: …}}{where}"
+            )
 
 
 def with_max_route_duration(instance: Instance, max_route_duration: float) -> Instance:
@@ -151,20 +172,33 @@ def check_result(instance: Instance, result: Result) -> Result:
     problems = validate(instance, result.plan, result.scheme)
     if problems:
         text = "; ".join(map(str, problems[:5])) + (f"; … {len(problems) - 5} more" if len(problems) > 5 else "")
-        return result.with_(status=Status.ERROR, termination=Termination.ERROR, plan=None, objective=None, gap=None,
-                            message=f"{result.solver} returned a plan that fails validation: {text}",
-                            rejected_plan=result.plan)
+        return result.with_(
+            status=Status.ERROR,
+            termination=Termination.ERROR,
+            plan=None,
+            objective=None,
+            gap=None,
+            message=f"{result.solver} returned a plan that fails validation: {text}",
+            rejected_plan=result.plan,
+        )
     obj = result.objective_spec.value(instance, result.plan)
     if result.objective is not None and abs(obj - result.objective) > 1e-4 * max(1.0, abs(obj)):
-        return result.with_(status=Status.ERROR, termination=Termination.ERROR, message=(
-            f"{result.solver} reported {result.objective_name} {result.objective:.6f} but its plan gives {obj:.6f}"))
+        return result.with_(
+            status=Status.ERROR,
+            termination=Termination.ERROR,
+            message=(
+                f"{result.solver} reported {result.objective_name} {result.objective:.6f} but its plan gives {obj:.6f}"
+            ),
+        )
     bound = result.bound
     if bound is not None and bound > obj:
         bound = obj  # rounding: a bound can never exceed an achieved objective
     result = result.with_(objective=obj, bound=bound, gap=relative_gap(obj, bound))
     if result.status is Status.OPTIMAL and (result.gap is None or result.gap > OPTIMAL_GAP):
-        result = result.with_(status=Status.FEASIBLE,
-                              message=f"{result.message} (gap {result.gap} above {OPTIMAL_GAP:g}: not proven optimal)")
+        result = result.with_(
+            status=Status.FEASIBLE,
+            message=f"{result.message} (gap {result.gap} above {OPTIMAL_GAP:g}: not proven optimal)",
+        )
     return result
 
 
@@ -269,19 +303,27 @@ def auto_choice(instance: Instance, scheme: str, opts: SolveOptions) -> AutoChoi
         limit = int(limit * AUTO_WAIT_SHARE)
     n = instance.n
     if n > limit:
-        return AutoChoice(None, False, f"n = {n} > {limit}: beyond exact proof for {kind}"
-                                       f"{' with waiting' if instance.allow_wait else ''}; heuristic with its bound")
+        return AutoChoice(
+            None,
+            False,
+            f"n = {n} > {limit}: beyond exact proof for {kind}"
+            f"{' with waiting' if instance.allow_wait else ''}; heuristic with its bound",
+        )
     exact, why = _exact_engine(instance, scheme, opts)
     if exact is None:
         return AutoChoice(None, False, f"no exact engine for this request ({why}); heuristic with its bound")
     # alone only if it can also take the caller's starting routes (else the heuristic starts from them)
     direct = n <= AUTO_DIRECT_MAX_N and (opts.initial is None or ENGINES[exact].capabilities.initial)
-    return AutoChoice(exact, direct, f"n = {n} <= {limit}: {exact} proves within reach"
-                                     + ("" if direct else ", warm-started from the heuristic"))
+    return AutoChoice(
+        exact,
+        direct,
+        f"n = {n} <= {limit}: {exact} proves within reach" + ("" if direct else ", warm-started from the heuristic"),
+    )
 
 
-def _relay(progress: Callable[[ProgressEvent], None] | None, offset: float, best: float | None,
-           bound: float | None) -> Callable[[ProgressEvent], None] | None:
+def _relay(
+    progress: Callable[[ProgressEvent], None] | None, offset: float, best: float | None, bound: float | None
+) -> Callable[[ProgressEvent], None] | None:
     """A progress callback for one phase: elapsed from the portfolio's start, the best objective
     of the phases before and the quick lower bound kept."""
     if progress is None:
@@ -290,8 +332,16 @@ def _relay(progress: Callable[[ProgressEvent], None] | None, offset: float, best
     def relay(ev: ProgressEvent) -> None:
         objs = [v for v in (ev.objective, best) if v is not None]
         bounds = [v for v in (ev.bound, bound) if v is not None]
-        progress(dataclasses.replace(ev, elapsed=ev.elapsed + offset, phase="auto: " + ev.phase,
-                                     objective=min(objs) if objs else None, bound=max(bounds) if bounds else None))
+        progress(
+            dataclasses.replace(
+                ev,
+                elapsed=ev.elapsed + offset,
+                phase="auto: " + ev.phase,
+                objective=min(objs) if objs else None,
+                bound=max(bounds) if bounds else None,
+            )
+        )
+
     return relay
 
 
@@ -313,12 +363,14 @@ def _display_bound(instance: Instance, opts: SolveOptions) -> float | None:
     return lb.bound if lb is not None and math.isfinite(lb.bound) else None
 
 
-def _phase(name: str, instance: Instance, scheme: str, opts: SolveOptions,
-           knobs: Mapping[str, Any] | None = None) -> tuple[Result, AutoPhase]:
+def _phase(
+    name: str, instance: Instance, scheme: str, opts: SolveOptions, knobs: Mapping[str, Any] | None = None
+) -> tuple[Result, AutoPhase]:
     """Run engine ``name`` with its default knobs (or ``knobs``); its plan validated
     (:func:`check_result`)."""
-    r = check_result(instance, engine(name).load()(instance, scheme, with_warm_start(name, opts),
-                                                   params_for(name, knobs)))
+    r = check_result(
+        instance, engine(name).load()(instance, scheme, with_warm_start(name, opts), params_for(name, knobs))
+    )
     return r, AutoPhase(name, round(r.runtime + r.build_time, 4), r.status.value, r.objective, r.bound, r.stats)
 
 
@@ -343,15 +395,24 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
     lb0 = _display_bound(instance, opts)
     if choice.exact is None:
         tl = opts.time_limit if opts.time_limit is not None else AUTO_DEFAULT_TIME_LIMIT
-        h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
-            opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)), _bound_knobs(instance, opts, tl))
-        message = f"{h.message}; auto: {choice.reason}" + ("" if opts.time_limit is not None else
-                                                            f" (default time limit {tl:g} s)")
-        return h.with_(solver="auto(heuristic)", message=message,
-                       stats=AutoStats(choice.reason, [ph], bound_source(h)))
+        h, ph = _phase(
+            registry.HEURISTIC,
+            instance,
+            scheme,
+            dataclasses.replace(opts, time_limit=tl, progress=_relay(opts.progress, 0.0, None, lb0)),
+            _bound_knobs(instance, opts, tl),
+        )
+        message = f"{h.message}; auto: {choice.reason}" + (
+            "" if opts.time_limit is not None else f" (default time limit {tl:g} s)"
+        )
+        return h.with_(solver="auto(heuristic)", message=message, stats=AutoStats(choice.reason, [ph], bound_source(h)))
     first = AUTO_FIRST_PLAN_S if opts.time_limit is None else min(AUTO_FIRST_PLAN_S, 0.1 * opts.time_limit)
-    h, ph = _phase(registry.HEURISTIC, instance, scheme, dataclasses.replace(
-        opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, lb0)))
+    h, ph = _phase(
+        registry.HEURISTIC,
+        instance,
+        scheme,
+        dataclasses.replace(opts, time_limit=first, progress=_relay(opts.progress, 0.0, None, lb0)),
+    )
     stats = AutoStats(choice.reason, [ph], bound_source(h))
     if h.termination is Termination.INTERRUPTED or h.status is Status.OPTIMAL:
         return h.with_(solver="auto(heuristic)", stats=stats)
@@ -362,9 +423,17 @@ def solve_auto(instance: Instance, scheme: str, opts: SolveOptions) -> Result:
         return h.with_(solver="auto(heuristic)", stats=stats)
     takes = ENGINES[choice.exact].capabilities.initial
     initial = [list(r) for r in h.plan.routes] if h.plan is not None and takes else (opts.initial if takes else None)
-    eopts = dataclasses.replace(opts, time_limit=rest, initial=None if initial is None else tuple(map(tuple, initial)),
-                                progress=_relay(opts.progress, time.perf_counter() - t0, h.objective,
-                                                max([b for b in (lb0, h.bound) if b is not None], default=None)))
+    eopts = dataclasses.replace(
+        opts,
+        time_limit=rest,
+        initial=None if initial is None else tuple(map(tuple, initial)),
+        progress=_relay(
+            opts.progress,
+            time.perf_counter() - t0,
+            h.objective,
+            max([b for b in (lb0, h.bound) if b is not None], default=None),
+        ),
+    )
     e, pe = _phase(choice.exact, instance, scheme, eopts)
     stats.phases.append(pe)
     return _combine(h, e, choice.exact, stats)
@@ -392,5 +461,15 @@ def _combine(h: Result, e: Result, exact: str, stats: AutoStats) -> Result:
         message = f"{e.message} (warm-started from the heuristic's {h.objective:.3f} s plan)" if h.plan else e.message
     else:
         message = f"{exact} found no better plan ({e.status.value}: {e.message}); the heuristic's plan"
-    return best.with_(status=status, termination=termination, solver=name, solver_version=e.solver_version,
-                      bound=bound, gap=gap, runtime=runtime, build_time=build, message=message, stats=stats)
+    return best.with_(
+        status=status,
+        termination=termination,
+        solver=name,
+        solver_version=e.solver_version,
+        bound=bound,
+        gap=gap,
+        runtime=runtime,
+        build_time=build,
+        message=message,
+        stats=stats,
+    )

@@ -67,8 +67,20 @@ from ..plan import TIME_TOL
 from .assignment import assignment
 from .result import LowerBound
 
-__all__ = ["CLAMP_FROM", "MAX_BOUND_NODES", "clamp_windows", "reachable_horizon", "time_magnitude", "latest_starts",
-           "combine", "makespan_lower_bound", "quick", "quick_lower_bound", "travel_lower_bound", "usable_arcs"]
+__all__ = [
+    "CLAMP_FROM",
+    "MAX_BOUND_NODES",
+    "clamp_windows",
+    "reachable_horizon",
+    "time_magnitude",
+    "latest_starts",
+    "combine",
+    "makespan_lower_bound",
+    "quick",
+    "quick_lower_bound",
+    "travel_lower_bound",
+    "usable_arcs",
+]
 
 #: Above this many visit nodes :func:`quick_lower_bound` returns ``None`` (dense O(n²) memory).
 MAX_BOUND_NODES = 3000

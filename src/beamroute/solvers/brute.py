@@ -32,7 +32,7 @@ def _split(seq: tuple[int, ...], k: int):
     n = len(seq)
     for cuts in itertools.combinations(range(1, n), k - 1):
         bounds = (0, *cuts, n)
-        yield [seq[bounds[q]:bounds[q + 1]] for q in range(k)]
+        yield [seq[bounds[q] : bounds[q + 1]] for q in range(k)]
 
 
 @dataclass
@@ -55,8 +55,14 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     nodes = tuple(range(1, instance.n + 1))
     seen: set[frozenset] = set()
     stats = BruteStats()
-    base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="brute",
-                  objective_spec=objective, stats=stats)
+    base = Result(
+        status=Status.ERROR,
+        termination=Termination.ERROR,
+        scheme=scheme,
+        solver="brute",
+        objective_spec=objective,
+        stats=stats,
+    )
     same = instance.is_homogeneous
     plans = 0  # ordered assignments tried (robots differ); identical robots count in `seen`
     try:  # Ctrl-C (KeyboardInterrupt): the best plan so far, as at the time limit
@@ -84,19 +90,36 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     stats.plans = len(seen) + plans
     runtime = time.perf_counter() - t0
     if best is None:
-        return base.with_(status=map_status("brute", "enumerated", False), termination=Termination.INFEASIBLE,
-                          runtime=runtime, message="no assignment of nodes to routes is feasible")
-    return base.with_(status=map_status("brute", "enumerated", True), termination=Termination.OPTIMAL,
-                      objective=best_cost, bound=best_cost, gap=0.0, runtime=runtime, plan=best,
-                      message="enumerated every plan")
+        return base.with_(
+            status=map_status("brute", "enumerated", False),
+            termination=Termination.INFEASIBLE,
+            runtime=runtime,
+            message="no assignment of nodes to routes is feasible",
+        )
+    return base.with_(
+        status=map_status("brute", "enumerated", True),
+        termination=Termination.OPTIMAL,
+        objective=best_cost,
+        bound=best_cost,
+        gap=0.0,
+        runtime=runtime,
+        plan=best,
+        message="enumerated every plan",
+    )
 
 
-def _stopped(base: Result, stats: BruteStats, plans: int, best: Plan | None, best_cost: float, t0: float,
-             term: Termination) -> Result:
+def _stopped(
+    base: Result, stats: BruteStats, plans: int, best: Plan | None, best_cost: float, t0: float, term: Termination
+) -> Result:
     """The result of an enumeration stopped by the time limit or a Ctrl-C after ``plans`` plans:
     the best plan so far."""
     stats.plans = plans
     why = "the time limit" if term is Termination.TIME_LIMIT else "Ctrl-C (interrupted)"
-    return base.with_(status=map_status("brute", "time_limit", best is not None), termination=term,
-                      objective=best_cost if best else None, runtime=time.perf_counter() - t0, plan=best,
-                      message=f"enumeration stopped at {why}")
+    return base.with_(
+        status=map_status("brute", "time_limit", best is not None),
+        termination=term,
+        objective=best_cost if best else None,
+        runtime=time.perf_counter() - t0,
+        plan=best,
+        message=f"enumeration stopped at {why}",
+    )

@@ -31,8 +31,15 @@ from dataclasses import dataclass
 from ..instance import Instance
 from ..objective import Objective
 
-__all__ = ["MilpSize", "Need", "milp_size", "milp_need", "MILP_BYTES_PER_NONZERO", "MILP_FLOOR_BYTES_PER_NONZERO",
-           "MILP_BASE_BYTES"]
+__all__ = [
+    "MilpSize",
+    "Need",
+    "milp_size",
+    "milp_need",
+    "MILP_BYTES_PER_NONZERO",
+    "MILP_FLOOR_BYTES_PER_NONZERO",
+    "MILP_BASE_BYTES",
+]
 
 #: bytes of HiGHS's memory per nonzero within its first minute (n = 120 after 12 s: (515 − 75)
 #: MiB / 333 k nonzeros ≈ 1.4 kB, the highest rate measured; module docstring)
@@ -41,7 +48,7 @@ MILP_BYTES_PER_NONZERO = 1400
 #: (1.26 − 0.17) GB / 4.5 M nonzeros ≈ 240 B, the lowest rate measured; module docstring)
 MILP_FLOOR_BYTES_PER_NONZERO = 240
 #: bytes HiGHS takes for any model (n = 20: 75 MiB)
-MILP_BASE_BYTES = 75 * 2 ** 20
+MILP_BASE_BYTES = 75 * 2**20
 
 
 @dataclass(frozen=True)
@@ -101,5 +108,8 @@ def milp_need(instance: Instance, scheme: str, objective: Objective | str = "tra
     """The memory the MILP engine will take for this request (module docstring), from
     :func:`milp_size` alone: nothing is built."""
     size = milp_size(instance, scheme, objective)
-    return Need(MILP_BASE_BYTES + MILP_FLOOR_BYTES_PER_NONZERO * size.nonzeros,
-                MILP_BASE_BYTES + MILP_BYTES_PER_NONZERO * size.nonzeros, f"the MILP has {size}")
+    return Need(
+        MILP_BASE_BYTES + MILP_FLOOR_BYTES_PER_NONZERO * size.nonzeros,
+        MILP_BASE_BYTES + MILP_BYTES_PER_NONZERO * size.nonzeros,
+        f"the MILP has {size}",
+    )

@@ -43,7 +43,7 @@ def slot_window(instance: Instance) -> float:
     a slot."""
     n = instance.n
     T = instance.travel
-    trip = T[0, 1:n + 1] + np.asarray(instance.service, dtype=float) + T[1:n + 1, n + 1]
+    trip = T[0, 1 : n + 1] + np.asarray(instance.service, dtype=float) + T[1 : n + 1, n + 1]
     return float(min(1e-3, 0.5 * trip.min()))
 
 
@@ -59,28 +59,43 @@ def with_idle_slots(instance: Instance) -> Instance:
     if slots == 0:
         return instance.replace(robots_may_idle=False)
     if instance.fleet is not None and any(rob.start_xy is not None for rob in instance.fleet):
-        raise SolveError("robots_may_idle: a robot of the fleet starts away from the depot (fleet start_xy_m); "
-                         "robots that may idle are planned only for robots that start at the depot",
-                         field="robots_may_idle")
+        raise SolveError(
+            "robots_may_idle: a robot of the fleet starts away from the depot (fleet start_xy_m); "
+            "robots that may idle are planned only for robots that start at the depot",
+            field="robots_may_idle",
+        )
     depot = np.asarray(instance.depot_xy, dtype=float)
     if instance.network is not None and not instance.network.in_cells(depot.reshape(1, 2))[0]:
-        raise SolveError("robots_may_idle: the depot lies outside every cell, so an idle robot cannot be "
-                         "planned as a stay at the depot", field="robots_may_idle")
+        raise SolveError(
+            "robots_may_idle: the depot lies outside every cell, so an idle robot cannot be "
+            "planned as a stay at the depot",
+            field="robots_may_idle",
+        )
     keep = np.r_[np.arange(1, n + 1), np.zeros(slots, dtype=np.int64)]  # 0: a node at the depot
     late = None if instance.late_weight is None else np.r_[instance.late_weight, np.zeros(slots)]
     fleet = None
     if instance.fleet is not None:
         extra = tuple(range(n + 1, n + slots + 1))
-        fleet = tuple(dataclasses.replace(rob, tasks=None if rob.tasks is None else (*rob.tasks, *extra))
-                      for rob in instance.fleet)
+        fleet = tuple(
+            dataclasses.replace(rob, tasks=None if rob.tasks is None else (*rob.tasks, *extra))
+            for rob in instance.fleet
+        )
     return instance.replace(
         xy=np.vstack([instance.xy, np.tile(depot, (slots, 1))]),
         service=np.r_[instance.service, np.full(slots, IDLE_SERVICE_S)],
-        windows=np.vstack([instance.windows, np.tile(
-            [float(instance.depot_window[0]), float(instance.depot_window[0]) + slot_window(instance)],
-            (slots, 1))]),
+        windows=np.vstack(
+            [
+                instance.windows,
+                np.tile(
+                    [float(instance.depot_window[0]), float(instance.depot_window[0]) + slot_window(instance)],
+                    (slots, 1),
+                ),
+            ]
+        ),
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
-        late_weight=late, fleet=fleet, robots_may_idle=False,
+        late_weight=late,
+        fleet=fleet,
+        robots_may_idle=False,
         task_names=None if instance.task_names is None else (*instance.task_names, *[""] * slots),
     )
 

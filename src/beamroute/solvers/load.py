@@ -22,8 +22,16 @@ from .footprint import Need
 from .options import SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine
 
-__all__ = ["LoadWarning", "check_load", "fallbacks", "NoPlanAdvice", "no_plan_advice", "engines_named",
-           "WARN_MEMORY_SHARE", "AUTO"]
+__all__ = [
+    "LoadWarning",
+    "check_load",
+    "fallbacks",
+    "NoPlanAdvice",
+    "no_plan_advice",
+    "engines_named",
+    "WARN_MEMORY_SHARE",
+    "AUTO",
+]
 
 #: above this share of the available memory a run is warned about before it starts (a floor
 #: above :data:`~beamroute.resources.MEMORY_SHARE` of it is refused)
@@ -37,15 +45,22 @@ class LoadWarning(UserWarning):
     ``n``, the estimated ``need_bytes`` (``None``: memory is not its limit), the machine's
     ``available_bytes`` (``None`` when unknown) and the engines that ``fit`` (never ``engine``)."""
 
-    def __init__(self, message: str, engine: str, n: int, need_bytes: float | None, available_bytes: int | None,
-                 fit: tuple[str, ...]) -> None:
+    def __init__(
+        self,
+        message: str,
+        engine: str,
+        n: int,
+        need_bytes: float | None,
+        available_bytes: int | None,
+        fit: tuple[str, ...],
+    ) -> None:
         super().__init__(message)
         self.engine, self.n, self.need_bytes = engine, n, need_bytes
         self.available_bytes, self.fit = available_bytes, fit
 
 
 def _gib(nbytes: float) -> str:
-    return f"{nbytes / 2 ** 30:.3g} GiB"
+    return f"{nbytes / 2**30:.3g} GiB"
 
 
 def _within(name: str, instance: Instance, scheme: str, options: SolveOptions, avail: int | None) -> bool:
@@ -57,8 +72,11 @@ def _within(name: str, instance: Instance, scheme: str, options: SolveOptions, a
         check_request(name, instance, scheme, options)
     except SolveError:
         return False
-    return e.need is None or avail is None or \
-        e.need(instance, scheme, options.objective).bytes <= WARN_MEMORY_SHARE * avail
+    return (
+        e.need is None
+        or avail is None
+        or e.need(instance, scheme, options.objective).bytes <= WARN_MEMORY_SHARE * avail
+    )
 
 
 def _fitting(name: str, instance: Instance, scheme: str, options: SolveOptions, avail: int | None) -> tuple[str, ...]:
@@ -90,14 +108,17 @@ def check_load(name: str, instance: Instance, scheme: str, options: SolveOptions
     parts = [f"{name} at n = {n} ({instance.robots} robot(s))"]
     if need is not None:
         has = "unknown" if avail is None else f"{_gib(avail)} available"
-        parts.append(f"{need.what}: it needs at least {_gib(need.floor)} of memory to start and up to about "
-                     f"{_gib(need.bytes)} within a minute (this machine: {has})")
+        parts.append(
+            f"{need.what}: it needs at least {_gib(need.floor)} of memory to start and up to about "
+            f"{_gib(need.bytes)} within a minute (this machine: {has})"
+        )
     if far:
         parts.append(f"beyond n = {reach} it is not expected to finish in a short run")
     text = "; ".join(parts) + f"; use {' or '.join(fit)}"
     if need is not None and avail is not None and need.floor > MEMORY_SHARE * avail:
-        raise SolveError(f"{text} (it cannot fit: its floor is more than {MEMORY_SHARE:.0%} of the available "
-                         "memory)", field="solver")
+        raise SolveError(
+            f"{text} (it cannot fit: its floor is more than {MEMORY_SHARE:.0%} of the available memory)", field="solver"
+        )
     return LoadWarning(text, name, n, None if need is None else need.bytes, avail, fit)
 
 
@@ -113,8 +134,13 @@ def fallbacks(ran: Iterable[str], n: int) -> list[str]:
     and one of those is exact (it would bring a proof, not the same search again). Never an
     engine of ``ran``."""
     done = set(ran)
-    out = [name for name, e in ENGINES.items() if name not in done and e.capabilities.anytime
-           and all(limit is None or n <= limit for limit in (e.capabilities.reach, e.capabilities.max_nodes))]
+    out = [
+        name
+        for name, e in ENGINES.items()
+        if name not in done
+        and e.capabilities.anytime
+        and all(limit is None or n <= limit for limit in (e.capabilities.reach, e.capabilities.max_nodes))
+    ]
     if AUTO not in done and any(ENGINES[name].capabilities.proves_optimality for name in out):
         out.append(AUTO)
     return out
@@ -136,8 +162,13 @@ class NoPlanAdvice:
 def no_plan_advice(ran: Iterable[str], n: int) -> NoPlanAdvice:
     """The :class:`NoPlanAdvice` after the engines ``ran`` found no plan on ``n`` visit nodes."""
     done = set(ran)
-    beyond = tuple((name, e.capabilities.reach) for name, e in ENGINES.items()
-                   if name not in done and e.capabilities.proves_optimality and e.capabilities.reach is not None
-                   and n > e.capabilities.reach)
+    beyond = tuple(
+        (name, e.capabilities.reach)
+        for name, e in ENGINES.items()
+        if name not in done
+        and e.capabilities.proves_optimality
+        and e.capabilities.reach is not None
+        and n > e.capabilities.reach
+    )
     exact_ran = any(ENGINES[name].capabilities.proves_optimality for name in done if name in ENGINES)
     return NoPlanAdvice(tuple(fallbacks(done, n)), exact_ran, tuple(sorted(done)), beyond)

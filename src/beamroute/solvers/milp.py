@@ -82,10 +82,16 @@ class MILPStats(EngineStats):
     callback_checks: int = 0
 
 
-_TERMINATION = {"kOptimal": Termination.OPTIMAL, "kInfeasible": Termination.INFEASIBLE,
-                "kUnboundedOrInfeasible": Termination.INFEASIBLE, "kTimeLimit": Termination.TIME_LIMIT,
-                "kInterrupt": Termination.INTERRUPTED, "kHighsInterrupt": Termination.INTERRUPTED,
-                "kIterationLimit": Termination.ITERATION_LIMIT, "kSolutionLimit": Termination.ITERATION_LIMIT}
+_TERMINATION = {
+    "kOptimal": Termination.OPTIMAL,
+    "kInfeasible": Termination.INFEASIBLE,
+    "kUnboundedOrInfeasible": Termination.INFEASIBLE,
+    "kTimeLimit": Termination.TIME_LIMIT,
+    "kInterrupt": Termination.INTERRUPTED,
+    "kHighsInterrupt": Termination.INTERRUPTED,
+    "kIterationLimit": Termination.ITERATION_LIMIT,
+    "kSolutionLimit": Termination.ITERATION_LIMIT,
+}
 
 
 def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: MILPParams) -> Result:
@@ -100,8 +106,10 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     (``stats.abandoned``; HiGHS stops on its own at its next check)."""
     big = time_magnitude(instance)
     if not big <= MAX_SECONDS:
-        raise SolveError(f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
-                         f"big-M rows' range of {MAX_SECONDS:g} s; use the {HEURISTIC} engine")
+        raise SolveError(
+            f"milp: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed the "
+            f"big-M rows' range of {MAX_SECONDS:g} s; use the {HEURISTIC} engine"
+        )
     t_build = time.perf_counter()
     model = build_milp(instance, scheme, options.objective)
     h = _highs_for(model, options, params)
@@ -114,11 +122,24 @@ def solve_milp(instance: Instance, scheme: str, options: SolveOptions, params: M
     grace = stop_grace(options.time_limit)
     finished, interrupted = _run_interruptible(h, watch, grace)
     runtime = time.perf_counter() - t0
-    stats = MILPStats(rows=int(model.A.shape[0]), cols=len(model.c), interrupted=interrupted,
-                      abandoned=not finished, callback_checks=watch.checks)
-    base = Result(status=Status.ERROR, termination=Termination.ERROR, scheme=scheme, solver="milp-highs",
-                  solver_version=version, runtime=runtime,
-                  build_time=build_time, objective_spec=options.objective, stats=stats)
+    stats = MILPStats(
+        rows=int(model.A.shape[0]),
+        cols=len(model.c),
+        interrupted=interrupted,
+        abandoned=not finished,
+        callback_checks=watch.checks,
+    )
+    base = Result(
+        status=Status.ERROR,
+        termination=Termination.ERROR,
+        scheme=scheme,
+        solver="milp-highs",
+        solver_version=version,
+        runtime=runtime,
+        build_time=build_time,
+        objective_spec=options.objective,
+        stats=stats,
+    )
     if not finished:
         return _abandoned_result(instance, model, watch, base, interrupted, grace)
     ms = h.getModelStatus()
@@ -233,8 +254,9 @@ def _run_interruptible(h, watch: _Watch, grace: float = STOP_GRACE_S) -> tuple[b
     return out.finished, out.interrupted
 
 
-def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base: Result, interrupted: bool,
-                      grace: float = STOP_GRACE_S) -> Result:
+def _abandoned_result(
+    instance: Instance, model: MilpModel, watch: _Watch, base: Result, interrupted: bool, grace: float = STOP_GRACE_S
+) -> Result:
     """The result of a solve HiGHS did not end within the grace time: the callback's incumbent
     (``feasible``) or none (``time_limit_no_solution``), bound and gap as the callback saw them."""
     term = Termination.INTERRUPTED if interrupted else Termination.TIME_LIMIT
@@ -245,8 +267,15 @@ def _abandoned_result(instance: Instance, model: MilpModel, watch: _Watch, base:
         return base.with_(status=HIGHS_STATUS["kTimeLimit"][1], termination=term, bound=bound, message=msg)
     plan = _extract_plan(instance, model, watch.x)
     obj = _plan_objective(instance, base.objective_spec, plan, watch.objective)
-    return base.with_(status=HIGHS_STATUS["kTimeLimit"][0], termination=term, objective=obj, bound=bound,
-                      gap=relative_gap(obj, bound), plan=plan, message=msg)
+    return base.with_(
+        status=HIGHS_STATUS["kTimeLimit"][0],
+        termination=term,
+        objective=obj,
+        bound=bound,
+        gap=relative_gap(obj, bound),
+        plan=plan,
+        message=msg,
+    )
 
 
 def _plan_objective(instance: Instance, objective: Objective, plan: Plan, highs_objective: float) -> float:
@@ -268,8 +297,15 @@ def _report_progress(h, progress: Callable[[ProgressEvent], None]) -> None:
             return
         due[0] = now + PROGRESS_EVERY_S
         primal, dual = float(data_out.mip_primal_bound), float(data_out.mip_dual_bound)
-        progress(ProgressEvent(now, "milp (HiGHS branch and bound)", primal if abs(primal) < 1e30 else None,
-                               dual if abs(dual) < 1e30 else None, int(data_out.mip_node_count) or None))
+        progress(
+            ProgressEvent(
+                now,
+                "milp (HiGHS branch and bound)",
+                primal if abs(primal) < 1e30 else None,
+                dual if abs(dual) < 1e30 else None,
+                int(data_out.mip_node_count) or None,
+            )
+        )
 
     # highspy's subscriptions, not setCallback (which would replace the dispatcher that
     # :func:`_run_interruptible`'s deadline and Ctrl-C checks are subscribed to)
@@ -282,7 +318,7 @@ def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
     nA = len(model.arcs)
     routes: list[list[int]] = []
     for k in range(K):
-        used = model.arcs[x[k * nA:(k + 1) * nA] > 0.5]
+        used = model.arcs[x[k * nA : (k + 1) * nA] > 0.5]
         succ = {int(a): int(b) for a, b in used}
         route: list[int] = []
         v = succ.get(0)
@@ -292,7 +328,7 @@ def _extract_plan(instance: Instance, model: MilpModel, x: np.ndarray) -> Plan:
         routes.append(route)
     if not instance.allow_wait:
         return Plan.from_routes(instance, routes)
-    t = x[model.t0:model.t0 + n]
+    t = x[model.t0 : model.t0 + n]
     earliest = Plan.from_routes(instance, routes)
     start, returns = [], []
     w = instance.all_service

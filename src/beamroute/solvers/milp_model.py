@@ -89,8 +89,9 @@ class _Rows:
         self.count = 0
         self.families: list[tuple[str, int]] = []
 
-    def add(self, name: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray,
-            hi: np.ndarray) -> None:
+    def add(
+        self, name: str, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    ) -> None:
         """``rows`` are local (0..m-1) row ids of this block; ``lo``/``hi`` have length m."""
         m = len(lo)
         if m == 0:
@@ -105,8 +106,9 @@ class _Rows:
 
     def matrix(self, ncols: int) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
         cat = lambda xs: np.concatenate(xs) if xs else np.zeros(0)  # noqa: E731
-        A = sp.coo_matrix((cat(self.v), (cat(self.r).astype(np.int64), cat(self.c).astype(np.int64))),
-                          shape=(self.count, ncols)).tocsc()
+        A = sp.coo_matrix(
+            (cat(self.v), (cat(self.r).astype(np.int64), cat(self.c).astype(np.int64))), shape=(self.count, ncols)
+        ).tocsc()
         A.sum_duplicates()
         return A, cat(self.lo), cat(self.hi)
 
@@ -208,10 +210,31 @@ def _layout(instance: Instance, scheme: str, objective: Objective) -> _Layout:
     late_w = np.zeros(0) if instance.late_weight is None else instance.late_weight[late_nodes - 1]
     shared = all(instance.robot_travel(k) is instance.travel for k in range(K))
     TK = instance.travel[None] if shared else np.stack([instance.robot_travel(k) for k in range(K)])
-    return _Layout(n, K, instance.travel, instance.all_service, win[:, 0], close, float(instance.depot_window[0]),
-                   float(instance.depot_window[1]), arcs, inner, n_x, n_x, z_pairs, z0, c_col, ncols, TK,
-                   instance.allowed, not instance.is_homogeneous, late_nodes, late_w,
-                   instance.windows[late_nodes - 1, 1].astype(float), late0)
+    return _Layout(
+        n,
+        K,
+        instance.travel,
+        instance.all_service,
+        win[:, 0],
+        close,
+        float(instance.depot_window[0]),
+        float(instance.depot_window[1]),
+        arcs,
+        inner,
+        n_x,
+        n_x,
+        z_pairs,
+        z0,
+        c_col,
+        ncols,
+        TK,
+        instance.allowed,
+        not instance.is_homogeneous,
+        late_nodes,
+        late_w,
+        instance.windows[late_nodes - 1, 1].astype(float),
+        late0,
+    )
 
 
 def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -219,24 +242,24 @@ def _columns(L: _Layout, objective: Objective) -> tuple[np.ndarray, np.ndarray, 
     c = np.zeros(L.ncols)
     travel_w, makespan_w = objective.coefficients
     if L.het:  # a mixed fleet: robot k's arcs at robot k's travel times
-        c[:L.n_x] = travel_w * L.TK[L.kx(L.ks)][:, L.arcs[:, 0], L.arcs[:, 1]].ravel()
+        c[: L.n_x] = travel_w * L.TK[L.kx(L.ks)][:, L.arcs[:, 0], L.arcs[:, 1]].ravel()
     else:
-        c[:L.n_x] = travel_w * np.tile(L.T[L.arcs[:, 0], L.arcs[:, 1]], L.K)
+        c[: L.n_x] = travel_w * np.tile(L.T[L.arcs[:, 0], L.arcs[:, 1]], L.K)
     if L.c_col is not None:
         c[L.c_col] = makespan_w
     lb = np.zeros(L.ncols)
     ub = np.ones(L.ncols)
     if L.allowed is not None:  # robot k takes no arc into or out of a node it may not serve
-        ub[:L.n_x] = (L.allowed[:, L.arcs[:, 0]] & L.allowed[:, L.arcs[:, 1]]).ravel()
-    lb[L.t0:L.t0 + L.n], ub[L.t0:L.t0 + L.n] = np.maximum(L.e[1:L.end], 0.0), L.l[1:L.end]  # tw4 and t ≥ 0
+        ub[: L.n_x] = (L.allowed[:, L.arcs[:, 0]] & L.allowed[:, L.arcs[:, 1]]).ravel()
+    lb[L.t0 : L.t0 + L.n], ub[L.t0 : L.t0 + L.n] = np.maximum(L.e[1 : L.end], 0.0), L.l[1 : L.end]  # tw4 and t ≥ 0
     if L.c_col is not None:
         lb[L.c_col], ub[L.c_col] = L.e0, L.l0
     late = L.late0 + np.arange(len(L.late_nodes))  # L_i ∈ [0, latest start − l_i]: soft windows
     c[late] = L.late_w
     ub[late] = np.maximum(L.l[L.late_nodes] - L.late_close, 0.0)
     integer = np.zeros(L.ncols, dtype=bool)
-    integer[:L.n_x] = True
-    integer[L.z0:L.z0 + len(L.z_pairs)] = True
+    integer[: L.n_x] = True
+    integer[L.z0 : L.z0 + len(L.z_pairs)] = True
     return c, lb, ub, integer
 
 
@@ -274,9 +297,14 @@ def _time_rows(R: _Rows, L: _Layout) -> None:
     kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
-    R.add("tw1", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), -M1[kx, ia].ravel()]), (e0 + T[kx, 0, i[ia]] - M1[kx, ia]).ravel(),
-          np.full(m, _INF))
+    R.add(
+        "tw1",
+        np.concatenate([rr, rr]),
+        np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
+        np.concatenate([np.ones(m), -M1[kx, ia].ravel()]),
+        (e0 + T[kx, 0, i[ia]] - M1[kx, ia]).ravel(),
+        np.full(m, _INF),
+    )
     # tw2: t_i + w_i + T_ij ≤ t_j + M(1 − x_ijk)  ⇔  t_i − t_j + M x_ijk ≤ M − w_i − T_ij
     pi, pj = L.inner[:, 0], L.inner[:, 1]
     M2 = np.maximum(0.0, l[pi] + w[pi] + T[:, pi, pj] - e[pj])
@@ -284,19 +312,28 @@ def _time_rows(R: _Rows, L: _Layout) -> None:
     kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
-    R.add("tw2", np.concatenate([rr, rr, rr]),
-          np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(L.a_inner[qa], kk).ravel()]),
-          np.concatenate([np.ones(m), -np.ones(m), M2[kx, qa].ravel()]),
-          np.full(m, -_INF), (M2[kx, qa] - w[pi[qa]] - T[kx, pi[qa], pj[qa]]).ravel())
+    R.add(
+        "tw2",
+        np.concatenate([rr, rr, rr]),
+        np.concatenate([tcol(pi[qa]).ravel(), tcol(pj[qa]).ravel(), xcol(L.a_inner[qa], kk).ravel()]),
+        np.concatenate([np.ones(m), -np.ones(m), M2[kx, qa].ravel()]),
+        np.full(m, -_INF),
+        (M2[kx, qa] - w[pi[qa]] - T[kx, pi[qa], pj[qa]]).ravel(),
+    )
     # tw3: t_i + w_i + T_i,n+1 ≤ x_i,n+1,k (l0 − M) + M  ⇔  t_i + (M − l0) x ≤ M − w_i − T_i,n+1
     M3 = np.maximum(l0, l[i] + w[i] + T[:, i, end])
     kk, ia = np.meshgrid(ks, np.arange(n), indexing="ij")
     kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
-    R.add("tw3", np.concatenate([rr, rr]), np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_toend[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), (M3[kx, ia] - l0).ravel()]), np.full(m, -_INF),
-          (M3[kx, ia] - w[i[ia]] - T[kx, i[ia], end]).ravel())
+    R.add(
+        "tw3",
+        np.concatenate([rr, rr]),
+        np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_toend[ia], kk).ravel()]),
+        np.concatenate([np.ones(m), (M3[kx, ia] - l0).ravel()]),
+        np.full(m, -_INF),
+        (M3[kx, ia] - w[i[ia]] - T[kx, i[ia], end]).ravel(),
+    )
 
 
 def _no_wait_rows(R: _Rows, L: _Layout) -> None:
@@ -310,10 +347,14 @@ def _no_wait_rows(R: _Rows, L: _Layout) -> None:
     kx = L.kx(kk)
     m = kk.size
     rr = np.arange(m)
-    R.add("tw_arriv1", np.concatenate([rr, rr]),
-          np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), Ma1[kx, ia].ravel()]), np.full(m, -_INF),
-          (e0 + T[kx, 0, i[ia]] + Ma1[kx, ia]).ravel())
+    R.add(
+        "tw_arriv1",
+        np.concatenate([rr, rr]),
+        np.concatenate([tcol(i[ia]).ravel(), xcol(L.a_from0[ia], kk).ravel()]),
+        np.concatenate([np.ones(m), Ma1[kx, ia].ravel()]),
+        np.full(m, -_INF),
+        (e0 + T[kx, 0, i[ia]] + Ma1[kx, ia]).ravel(),
+    )
     if L.het:
         _no_wait_robot_rows(R, L)
         return
@@ -322,10 +363,14 @@ def _no_wait_rows(R: _Rows, L: _Layout) -> None:
     Ma2 = np.maximum(0.0, l[pj] - e[pi] - w[pi] - T[pi, pj])
     q = np.arange(len(L.inner))
     kk, qa = np.meshgrid(ks, q, indexing="ij")
-    R.add("tw_arriv2", np.concatenate([q, q, qa.ravel()]),
-          np.concatenate([tcol(pj), tcol(pi), xcol(L.a_inner[qa], kk).ravel()]),
-          np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
-          np.full(len(q), -_INF), Ma2 + w[pi] + T[pi, pj])
+    R.add(
+        "tw_arriv2",
+        np.concatenate([q, q, qa.ravel()]),
+        np.concatenate([tcol(pj), tcol(pi), xcol(L.a_inner[qa], kk).ravel()]),
+        np.concatenate([np.ones(len(q)), -np.ones(len(q)), Ma2[qa].ravel()]),
+        np.full(len(q), -_INF),
+        Ma2 + w[pi] + T[pi, pj],
+    )
 
 
 def _no_wait_robot_rows(R: _Rows, L: _Layout) -> None:
@@ -338,10 +383,14 @@ def _no_wait_robot_rows(R: _Rows, L: _Layout) -> None:
     Ma2 = np.maximum(0.0, l[pj[qa]] - e[pi[qa]] - w[pi[qa]] - T[kx, pi[qa], pj[qa]]).ravel()
     m = kk.size
     rr = np.arange(m)
-    R.add("tw_arriv2", np.concatenate([rr, rr, rr]),
-          np.concatenate([L.tcol(pj[qa]).ravel(), L.tcol(pi[qa]).ravel(), L.xcol(L.a_inner[qa], kk).ravel()]),
-          np.concatenate([np.ones(m), -np.ones(m), Ma2]), np.full(m, -_INF),
-          Ma2 + (w[pi[qa]] + T[kx, pi[qa], pj[qa]]).ravel())
+    R.add(
+        "tw_arriv2",
+        np.concatenate([rr, rr, rr]),
+        np.concatenate([L.tcol(pj[qa]).ravel(), L.tcol(pi[qa]).ravel(), L.xcol(L.a_inner[qa], kk).ravel()]),
+        np.concatenate([np.ones(m), -np.ones(m), Ma2]),
+        np.full(m, -_INF),
+        Ma2 + (w[pi[qa]] + T[kx, pi[qa], pj[qa]]).ravel(),
+    )
 
 
 def _collision_rows(R: _Rows, L: _Layout) -> None:
@@ -356,8 +405,14 @@ def _collision_rows(R: _Rows, L: _Layout) -> None:
     zi, zj = L.z_pairs[:, 0], L.z_pairs[:, 1]
     Mc = np.maximum(0.0, L.l[zi] + L.w[zi] - L.e[zj])
     rr = np.arange(2 * P)
-    R.add("col3", np.concatenate([rr, rr, rr]), np.concatenate([L.tcol(zi), L.tcol(zj), zc]),
-          np.concatenate([np.ones(2 * P), -np.ones(2 * P), Mc]), np.full(2 * P, -_INF), Mc - L.w[zi])
+    R.add(
+        "col3",
+        np.concatenate([rr, rr, rr]),
+        np.concatenate([L.tcol(zi), L.tcol(zj), zc]),
+        np.concatenate([np.ones(2 * P), -np.ones(2 * P), Mc]),
+        np.full(2 * P, -_INF),
+        Mc - L.w[zi],
+    )
 
 
 def _makespan_rows(R: _Rows, L: _Layout) -> None:
@@ -369,9 +424,14 @@ def _makespan_rows(R: _Rows, L: _Layout) -> None:
     i, n, T, w = L.V, L.n, L.T, L.w
     Mm = np.maximum(0.0, L.l[i] + w[i] + T[i, L.end] - L.e0)
     kk, ia = np.meshgrid(L.ks, np.arange(n), indexing="ij")
-    R.add("makespan", np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
-          np.concatenate([L.tcol(i), np.full(n, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
-          np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]), np.full(n, -_INF), Mm - w[i] - T[i, L.end])
+    R.add(
+        "makespan",
+        np.concatenate([np.arange(n), np.arange(n), ia.ravel()]),
+        np.concatenate([L.tcol(i), np.full(n, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
+        np.concatenate([np.ones(n), -np.ones(n), Mm[ia].ravel()]),
+        np.full(n, -_INF),
+        Mm - w[i] - T[i, L.end],
+    )
 
 
 def _makespan_robot_rows(R: _Rows, L: _Layout) -> None:
@@ -384,17 +444,28 @@ def _makespan_robot_rows(R: _Rows, L: _Layout) -> None:
     Mm = np.maximum(0.0, L.l[i[ia]].ravel() + back - L.e0)
     m = kk.size
     rr = np.arange(m)
-    R.add("makespan", np.concatenate([rr, rr, rr]),
-          np.concatenate([L.tcol(i[ia]).ravel(), np.full(m, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
-          np.concatenate([np.ones(m), -np.ones(m), Mm]), np.full(m, -_INF), Mm - back)
+    R.add(
+        "makespan",
+        np.concatenate([rr, rr, rr]),
+        np.concatenate([L.tcol(i[ia]).ravel(), np.full(m, L.c_col), L.xcol(L.a_toend[ia], kk).ravel()]),
+        np.concatenate([np.ones(m), -np.ones(m), Mm]),
+        np.full(m, -_INF),
+        Mm - back,
+    )
 
 
 def _lateness_rows(R: _Rows, L: _Layout) -> None:
     """Soft windows: ``L_i ≥ t_i − l_i``  ⇔  ``L_i − t_i ≥ −l_i`` per soft node."""
     m = len(L.late_nodes)
     rr = np.arange(m)
-    R.add("late", np.concatenate([rr, rr]), np.concatenate([L.late0 + rr, L.tcol(L.late_nodes)]),
-          np.concatenate([np.ones(m), -np.ones(m)]), -L.late_close, np.full(m, _INF))
+    R.add(
+        "late",
+        np.concatenate([rr, rr]),
+        np.concatenate([L.late0 + rr, L.tcol(L.late_nodes)]),
+        np.concatenate([np.ones(m), -np.ones(m)]),
+        -L.late_close,
+        np.full(m, _INF),
+    )
 
 
 def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | str = "travel_time") -> MilpModel:
@@ -414,5 +485,21 @@ def build_milp(instance: Instance, scheme: str = "ca", objective: Objective | st
     if len(L.late_nodes):
         _lateness_rows(R, L)
     A, row_lo, row_hi = R.matrix(L.ncols)
-    return MilpModel(c, A, row_lo, row_hi, lb, ub, integer, L.arcs, L.n_x, L.t0, L.z_pairs, L.z0, L.c_col,
-                     R.families, L.late_nodes if len(L.late_nodes) else None, L.late0)
+    return MilpModel(
+        c,
+        A,
+        row_lo,
+        row_hi,
+        lb,
+        ub,
+        integer,
+        L.arcs,
+        L.n_x,
+        L.t0,
+        L.z_pairs,
+        L.z0,
+        L.c_col,
+        R.families,
+        L.late_nodes if len(L.late_nodes) else None,
+        L.late0,
+    )

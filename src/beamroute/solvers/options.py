@@ -30,8 +30,16 @@ if TYPE_CHECKING:
     from ..instance import Instance
     from .result import Result
 
-__all__ = ["SolveError", "SolveOptions", "EngineParams", "load_params_toml", "ProgressEvent", "PROGRESS_EVERY_S",
-           "MAX_SEED", "WarmStart"]
+__all__ = [
+    "SolveError",
+    "SolveOptions",
+    "EngineParams",
+    "load_params_toml",
+    "ProgressEvent",
+    "PROGRESS_EVERY_S",
+    "MAX_SEED",
+    "WarmStart",
+]
 
 #: the largest seed every engine takes as it is: HiGHS's ``random_seed`` is in
 #: [0, 2147483647], CP-SAT's is an int32, numpy's generators take no negative seed. A seed
@@ -141,13 +149,19 @@ class SolveOptions:
 
     def __post_init__(self) -> None:
         tl = self.time_limit
-        if tl is not None and (isinstance(tl, bool) or not isinstance(tl, (int, float))
-                               or not (tl > 0 and math.isfinite(tl))):
+        if tl is not None and (
+            isinstance(tl, bool) or not isinstance(tl, (int, float)) or not (tl > 0 and math.isfinite(tl))
+        ):
             raise SolveError(f"solve: time_limit must be a positive number of seconds, got {tl!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not (
-                0 <= self.seed <= MAX_SEED):
-            raise SolveError(f"must be a whole number in [0, {MAX_SEED}] (the engines' 32-bit seed range), got "
-                             f"{self.seed!r}", field="seed")
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or not (0 <= self.seed <= MAX_SEED)
+        ):
+            raise SolveError(
+                f"must be a whole number in [0, {MAX_SEED}] (the engines' 32-bit seed range), got {self.seed!r}",
+                field="seed",
+            )
         object.__setattr__(self, "seed", int(self.seed))
         if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
             raise SolveError(f"solve: threads must be a whole number >= 1, got {self.threads!r}")
@@ -174,8 +188,10 @@ class SolveOptions:
         if self.progress is not None and not callable(self.progress):
             raise SolveError(f"solve: progress must be a callable taking a ProgressEvent, got {self.progress!r}")
         if self.warm_start is not None and not callable(self.warm_start):
-            raise SolveError(f"solve: warm_start must be a callable (instance, scheme, options, iterations) -> "
-                             f"Result, got {self.warm_start!r}")
+            raise SolveError(
+                f"solve: warm_start must be a callable (instance, scheme, options, iterations) -> "
+                f"Result, got {self.warm_start!r}"
+            )
 
     def initial_routes(self, n: int, robots: int) -> list[list[int]] | None:
         """``initial`` as lists, checked to give one route per robot covering nodes 1..n once."""

@@ -25,9 +25,23 @@ from .params import BruteParams, MILPParams
 if TYPE_CHECKING:
     from .result import LowerBound, Result
 
-__all__ = ["Capabilities", "Engine", "ENGINES", "SCHEMES", "AUTO_ORDER", "engine", "check_request", "params_for",
-           "available_engines", "resolve_engine", "engines_with", "on_a_fleet", "routing_relaxation", "HEURISTIC",
-           "offers"]
+__all__ = [
+    "Capabilities",
+    "Engine",
+    "ENGINES",
+    "SCHEMES",
+    "AUTO_ORDER",
+    "engine",
+    "check_request",
+    "params_for",
+    "available_engines",
+    "resolve_engine",
+    "engines_with",
+    "on_a_fleet",
+    "routing_relaxation",
+    "HEURISTIC",
+    "offers",
+]
 
 SCHEMES: tuple[str, ...] = ("ca", "cua")
 #: the most threads (CP-SAT workers, HiGHS threads, the heuristic's CP-SAT bound) an engine is
@@ -124,23 +138,55 @@ class Engine:
             warm()
 
 
-ENGINES: dict[str, Engine] = {e.name: e for e in (
-    Engine("cpsat", "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-           Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True, reach=50),
-           CPSATParams, "beamroute.solvers.cpsat.engine:solve_cpsat"),
-    Engine("milp", "exact: the paper's MILP on HiGHS",
-           Capabilities(objectives=_ALL - {"rate_aware"}, max_threads=MAX_THREADS, soft_windows=True,
-                        negative_times=False, reach=30), MILPParams,
-           "beamroute.solvers.milp:solve_milp", milp_need),
-    Engine("heuristic", "ruin-and-recreate LNS with exact timing and conflict overlaps",
-           Capabilities(initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True,
-                        iteration_limit=True), LNSParams,
-           "beamroute.solvers.lns.search:solve_lns"),
-    Engine("brute", "enumeration of every plan, n <= 7: the independent cross-check",
-           Capabilities(waiting=frozenset({"cua"}), max_nodes=7, max_threads=1,
-                        waiting_objectives=_ALL - {"rate_aware"}, soft_windows=True), BruteParams,
-           "beamroute.solvers.brute:solve_brute"),
-)}
+ENGINES: dict[str, Engine] = {
+    e.name: e
+    for e in (
+        Engine(
+            "cpsat",
+            "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
+            Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True, reach=50),
+            CPSATParams,
+            "beamroute.solvers.cpsat.engine:solve_cpsat",
+        ),
+        Engine(
+            "milp",
+            "exact: the paper's MILP on HiGHS",
+            Capabilities(
+                objectives=_ALL - {"rate_aware"},
+                max_threads=MAX_THREADS,
+                soft_windows=True,
+                negative_times=False,
+                reach=30,
+            ),
+            MILPParams,
+            "beamroute.solvers.milp:solve_milp",
+            milp_need,
+        ),
+        Engine(
+            "heuristic",
+            "ruin-and-recreate LNS with exact timing and conflict overlaps",
+            Capabilities(
+                initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True, iteration_limit=True
+            ),
+            LNSParams,
+            "beamroute.solvers.lns.search:solve_lns",
+        ),
+        Engine(
+            "brute",
+            "enumeration of every plan, n <= 7: the independent cross-check",
+            Capabilities(
+                waiting=frozenset({"cua"}),
+                max_nodes=7,
+                max_threads=1,
+                waiting_objectives=_ALL - {"rate_aware"},
+                soft_windows=True,
+            ),
+            BruteParams,
+            "beamroute.solvers.brute:solve_brute",
+        ),
+    )
+}
+
 
 def routing_relaxation() -> Callable[..., LowerBound]:
     """CP-SAT's routing relaxation (:func:`beamroute.solvers.cpsat.relaxation.lower_bound`, the
@@ -213,47 +259,70 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
     if scheme not in SCHEMES:
         raise SolveError(f"solve: unknown scheme {scheme!r}; use 'ca' (MP-CA) or 'cua' (MP-CUA)")
     if scheme not in caps.schemes:
-        raise SolveError(f"solver {name!r} does not solve scheme {scheme!r}; "
-                         f"use {engines_with(lambda c: scheme in c.schemes)}")
+        raise SolveError(
+            f"solver {name!r} does not solve scheme {scheme!r}; use {engines_with(lambda c: scheme in c.schemes)}"
+        )
     kind = options.objective.kind
     if kind not in caps.objectives:
-        raise SolveError(f"solver {name!r} does not optimise objective {kind!r}; "
-                         f"use {engines_with(lambda c: kind in c.objectives)}")
+        raise SolveError(
+            f"solver {name!r} does not optimise objective {kind!r}; use {engines_with(lambda c: kind in c.objectives)}"
+        )
     if kind == "rate_aware" and instance.network is None:
-        raise SolveError("objective 'rate_aware' needs an instance with a network (its weights come from the "
-                         "channel model); use travel_time")
+        raise SolveError(
+            "objective 'rate_aware' needs an instance with a network (its weights come from the "
+            "channel model); use travel_time"
+        )
     if kind == "rate_aware" and instance.n > RATE_AWARE_MAX_NODES:
-        raise SolveError(f"objective 'rate_aware' weighs every pair of nodes; it takes at most {RATE_AWARE_MAX_NODES} "
-                         f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)")
+        raise SolveError(
+            f"objective 'rate_aware' weighs every pair of nodes; it takes at most {RATE_AWARE_MAX_NODES} "
+            f"visit nodes, got {instance.n}; use travel_time with a wider conflict graph (sinr)"
+        )
     if instance.allow_wait and kind not in caps.waiting_objectives:
-        raise SolveError(f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
-                         f"use {engines_with(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}")
+        raise SolveError(
+            f"solver {name!r} does not optimise {kind!r} with waiting (allow_wait); "
+            f"use {engines_with(lambda c: kind in c.waiting_objectives and c.max_nodes is None)}"
+        )
     if instance.allow_wait and scheme not in caps.waiting:
-        raise SolveError(f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
-                         f"use {engines_with(lambda c: scheme in c.waiting)}")
+        raise SolveError(
+            f"solver {name!r} does not solve {scheme!r} with waiting (allow_wait); "
+            f"use {engines_with(lambda c: scheme in c.waiting)}"
+        )
     if options.max_route_duration is not None and not caps.max_route_duration:
-        raise SolveError(f"solver {name!r} does not honour max_route_duration; "
-                         f"use {engines_with(lambda c: c.max_route_duration)}")
+        raise SolveError(
+            f"solver {name!r} does not honour max_route_duration; use {engines_with(lambda c: c.max_route_duration)}"
+        )
     if options.initial is not None and not caps.initial:
         raise SolveError(f"solver {name!r} does not take initial routes; use {engines_with(lambda c: c.initial)}")
     if caps.max_nodes is not None and instance.n > caps.max_nodes:
-        raise SolveError(f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
-                         f"use {engines_with(lambda c: c.max_nodes is None)}")
+        raise SolveError(
+            f"solver {name!r} takes at most {caps.max_nodes} visit nodes, got {instance.n}; "
+            f"use {engines_with(lambda c: c.max_nodes is None)}"
+        )
     if not instance.is_homogeneous and not caps.heterogeneous_fleet:
-        raise SolveError(f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
-                         f"use {engines_with(lambda c: c.heterogeneous_fleet)}")
+        raise SolveError(
+            f"solver {name!r} does not solve mixed fleets (per-robot speed, start or tasks); "
+            f"use {engines_with(lambda c: c.heterogeneous_fleet)}"
+        )
     if instance.late_weight is not None and not caps.soft_windows:
-        raise SolveError(f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
-                         f"use {engines_with(lambda c: c.soft_windows)}")
+        raise SolveError(
+            f"solver {name!r} does not optimise soft windows (nodes' late_weight); "
+            f"use {engines_with(lambda c: c.soft_windows)}"
+        )
     if not instance.is_homogeneous and kind not in caps.fleet_objectives:
-        raise SolveError(f"solver {name!r} does not optimise {kind!r} on a mixed fleet; "
-                         f"use {engines_with(on_a_fleet(kind))}")
+        raise SolveError(
+            f"solver {name!r} does not optimise {kind!r} on a mixed fleet; use {engines_with(on_a_fleet(kind))}"
+        )
     if caps.max_threads is not None and options.threads > caps.max_threads:
-        more = [n for n, e in ENGINES.items() if e.capabilities.max_threads is None
-                or e.capabilities.max_threads >= options.threads]
-        raise SolveError(f"must be 1..{caps.max_threads}: solver {name!r} runs on at most {caps.max_threads} "
-                         f"thread(s), got {options.threads}" + (f"; or use {', '.join(more)}" if more else ""),
-                         field="threads")
+        more = [
+            n
+            for n, e in ENGINES.items()
+            if e.capabilities.max_threads is None or e.capabilities.max_threads >= options.threads
+        ]
+        raise SolveError(
+            f"must be 1..{caps.max_threads}: solver {name!r} runs on at most {caps.max_threads} "
+            f"thread(s), got {options.threads}" + (f"; or use {', '.join(more)}" if more else ""),
+            field="threads",
+        )
 
 
 def params_for(name: str, params: EngineParams | Mapping[str, Any] | None) -> EngineParams:

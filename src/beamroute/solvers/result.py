@@ -20,8 +20,18 @@ from typing import Any
 from ..objective import Objective
 from ..plan import Plan
 
-__all__ = ["Status", "Termination", "Result", "LowerBound", "EngineStats", "relative_gap", "OPTIMAL_GAP",
-           "STATUS_TABLE", "engine_statuses", "map_status"]
+__all__ = [
+    "Status",
+    "Termination",
+    "Result",
+    "LowerBound",
+    "EngineStats",
+    "relative_gap",
+    "OPTIMAL_GAP",
+    "STATUS_TABLE",
+    "engine_statuses",
+    "map_status",
+]
 
 #: A result is ``optimal`` only if its relative gap is at most this (rounding of the bound or
 #: of an engine's integer scaling; 1e-6 of a 60 s objective is 60 µs).
@@ -67,8 +77,7 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
     return max(0.0, (objective - bound) / abs(objective))
 
 
-_O, _F, _I, _T, _E = (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE, Status.TIME_LIMIT_NO_SOLUTION,
-                      Status.ERROR)
+_O, _F, _I, _T, _E = (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE, Status.TIME_LIMIT_NO_SOLUTION, Status.ERROR)
 
 #: Every engine's own termination code → (our status when it has a plan, when it has none).
 #: The one place where an engine's words become ours; each engine reads its rows from here and

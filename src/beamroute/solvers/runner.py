@@ -54,8 +54,13 @@ class Outcome(Generic[T]):
     finished: bool
 
 
-def run_interruptible(work: Callable[[], T], stop: Callable[[], None], deadline: float | None = None,
-                      grace: float = STOP_GRACE_S, name: str = "beamroute-solve") -> Outcome[T]:
+def run_interruptible(
+    work: Callable[[], T],
+    stop: Callable[[], None],
+    deadline: float | None = None,
+    grace: float = STOP_GRACE_S,
+    name: str = "beamroute-solve",
+) -> Outcome[T]:
     """Run ``work()`` in a worker thread named ``name``; call ``stop()`` once the ``deadline``
     passes or a Ctrl-C comes, and give up waiting ``grace`` seconds later.
 

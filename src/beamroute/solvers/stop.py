@@ -10,8 +10,15 @@ from typing import Protocol
 
 from .result import Termination
 
-__all__ = ["SearchProgress", "StopCriterion", "MaxRuntime", "MaxIterations", "NoImprovement", "FirstOf",
-           "stop_criteria"]
+__all__ = [
+    "SearchProgress",
+    "StopCriterion",
+    "MaxRuntime",
+    "MaxIterations",
+    "NoImprovement",
+    "FirstOf",
+    "stop_criteria",
+]
 
 
 @dataclass(frozen=True)
@@ -95,8 +102,7 @@ class FirstOf:
         return max((c.share(at) for c in self.criteria), default=0.0)
 
 
-def stop_criteria(iterations: int | None = None, no_improvement: int = 0,
-                  time_limit: float | None = None) -> FirstOf:
+def stop_criteria(iterations: int | None = None, no_improvement: int = 0, time_limit: float | None = None) -> FirstOf:
     """The usual composition: the iteration limit, the no-improvement limit, the time limit
     (those given, in this order: a run that reaches two at once reports the first)."""
     out: list[StopCriterion] = []

@@ -24,8 +24,15 @@ if TYPE_CHECKING:
     from .plan_checks import Violation, validate
     from .replan import check_replan
 
-__all__ = ["Violation", "validate", "claim_violations", "solution_violations", "check_replan", "file_violations",
-           "document_violations"]
+__all__ = [
+    "Violation",
+    "validate",
+    "claim_violations",
+    "solution_violations",
+    "check_replan",
+    "file_violations",
+    "document_violations",
+]
 
 #: each public name → its module
 _WHERE = {

@@ -19,8 +19,15 @@ from ..plan import TIME_TOL, Plan, collisions, recomputed_plan
 from ..solvers.result import OPTIMAL_GAP, Status, relative_gap
 from .plan_checks import Violation, validate
 
-__all__ = ["GAP_TOL", "claim_tol", "claim_violations", "objective_claims", "lateness_claims", "rate_claims",
-           "solution_violations"]
+__all__ = [
+    "GAP_TOL",
+    "claim_tol",
+    "claim_violations",
+    "objective_claims",
+    "lateness_claims",
+    "rate_claims",
+    "solution_violations",
+]
 
 #: A stated gap may differ from the one recomputed from the plan's objective and the stated bound
 #: by this much (the gap is a ratio; the file rounds it to 1e-9).
@@ -57,14 +64,21 @@ def claim_violations(sol: Solution) -> list[Violation]:
             claim(f"objective_s {sol.objective:g} is stated, but the file has no routes")
         return out
     inst, real = sol.instance, recomputed_plan(sol.instance, sol.plan)
-    out += objective_claims(sol.status, sol.objective, sol.bound, sol.gap, sol.objective_spec.value(inst, real),
-                            f"the plan's {sol.objective_spec}")
+    out += objective_claims(
+        sol.status,
+        sol.objective,
+        sol.bound,
+        sol.gap,
+        sol.objective_spec.value(inst, real),
+        f"the plan's {sol.objective_spec}",
+    )
     out += _measure_claims(sol, real)
     return out
 
 
-def objective_claims(status: Status, objective: float | None, bound: float | None, gap: float | None,
-                     real: float, what: str) -> list[Violation]:
+def objective_claims(
+    status: Status, objective: float | None, bound: float | None, gap: float | None, real: float, what: str
+) -> list[Violation]:
     """The claims of a file with routes about its objective (kind ``claim``), judged against the
     ``real`` objective (``what`` names it in the messages, e.g. ``the plan's travel_time``): the
     status says there is a plan; ``objective_s`` is ``real`` within :func:`claim_tol`;
@@ -105,14 +119,20 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
     if sol.travel_time is not None and abs(sol.travel_time - travel) > claim_tol(travel):
         out.append(Violation("claim", f"travel_time_s is {sol.travel_time:.9g} but the plan travels {travel:.9g} s"))
     if sol.makespan is not None and abs(sol.makespan - makespan) > claim_tol(makespan):
-        out.append(Violation("claim", f"makespan_s is {sol.makespan:.9g} but the plan's last return is "
-                                      f"{makespan:.9g} s"))
+        out.append(
+            Violation("claim", f"makespan_s is {sol.makespan:.9g} but the plan's last return is {makespan:.9g} s")
+        )
     if sol.collision_pairs is not None:
         got = tuple(sorted(c.nodes for c in collisions(sol.instance, real)))
         if got != sol.collision_pairs:
-            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s)"
-                                          f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
-                                          f"{_pairs_text(got)}"))
+            out.append(
+                Violation(
+                    "claim",
+                    f"collisions lists {len(sol.collision_pairs)} collision(s)"
+                    f"{_pairs_text(sol.collision_pairs)} but the plan has {len(got)}"
+                    f"{_pairs_text(got)}",
+                )
+            )
     out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
     out += rate_claims(sol)
     return out
@@ -128,11 +148,12 @@ def lateness_claims(stated: Any, instance: Instance, real: Plan) -> list[Violati
     try:
         given = {int(d["node"]): float(d["late_s"]) for d in stated}
     except (TypeError, KeyError, ValueError):
-        return [Violation("claim", "lateness must list {\"node\", \"late_s\"} objects (the late tasks)")]
+        return [Violation("claim", 'lateness must list {"node", "late_s"} objects (the late tasks)')]
     if set(given) != set(real_late) or any(abs(given[v] - x) > claim_tol(x) for v, x in real_late.items()):
         shown = ", ".join(f"node {v} {x:.6g} s" for v, x in real_late.items()) or "none"
-        return [Violation("claim", f"lateness lists {len(given)} late task(s) but the plan has {len(real_late)} "
-                                   f"({shown})")]
+        return [
+            Violation("claim", f"lateness lists {len(given)} late task(s) but the plan has {len(real_late)} ({shown})")
+        ]
     return []
 
 
@@ -158,8 +179,9 @@ def rate_claims(sol: Solution) -> list[Violation]:
         out.append(Violation("claim", "rate: a rate is negative"))
     mean = sum(got) / len(got)
     if abs(overall - mean) > 2e-6 + 1e-12 * abs(mean):
-        out.append(Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is "
-                                      f"{mean:.6f}"))
+        out.append(
+            Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is {mean:.6f}")
+        )
     return out
 
 

@@ -70,17 +70,18 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
     out = _robot_and_coverage_violations(instance, plan)
     real = recomputed_plan(instance, plan)
-    for k, (r, s, ret, t_star, back) in enumerate(zip(plan.routes, plan.start, plan.returns, real.start,
-                                                      real.returns)):
+    for k, (r, s, ret, t_star, back) in enumerate(zip(plan.routes, plan.start, plan.returns, real.start, real.returns)):
         if all(1 <= v <= instance.n for v in r):  # else reported already, and not timed
             out += _route_violations(instance, k, r, s, ret, t_star, back, tol)
     if scheme == "ca":
         for c in collisions(instance, real, tol):
-            out.append(Violation(
-                "collision",
-                f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
-                f"{c.overlap:.6f} s at once",
-            ))
+            out.append(
+                Violation(
+                    "collision",
+                    f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
+                    f"{c.overlap:.6f} s at once",
+                )
+            )
     return out
 
 
@@ -99,8 +100,11 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
             if 1 <= v <= n:
                 seen[v] += 1
                 if k < K and not instance.may_serve(k, v):
-                    out.append(Violation("fleet", f"robot {k + 1} serves node {v}, which it may not serve "
-                                                  "(not in its fleet tasks)"))
+                    out.append(
+                        Violation(
+                            "fleet", f"robot {k + 1} serves node {v}, which it may not serve (not in its fleet tasks)"
+                        )
+                    )
             else:
                 out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
     for u in np.flatnonzero(seen[1:] == 0) + 1:
@@ -110,8 +114,16 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
     return out
 
 
-def _route_violations(instance: Instance, k: int, r: tuple[int, ...], s: tuple[float, ...], ret: float,
-                      t_star: Sequence[float], back: float, tol: float) -> list[Violation]:
+def _route_violations(
+    instance: Instance,
+    k: int,
+    r: tuple[int, ...],
+    s: tuple[float, ...],
+    ret: float,
+    t_star: Sequence[float],
+    back: float,
+    tol: float,
+) -> list[Violation]:
     """:func:`validate`'s checks of robot ``k``'s route ``r``, stated starts ``s`` and return
     ``ret`` against the recomputed ``t_star`` and ``back``: times [tw1, tw2, tw_arriv1–2],
     windows [tw4] and the return [tw3], these two on the recomputed times."""
@@ -121,21 +133,36 @@ def _route_violations(instance: Instance, k: int, r: tuple[int, ...], s: tuple[f
         if not math.isfinite(tv):
             out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv!r}, not a finite time"))
         elif not abs(tv - tr) <= tol:
-            how = (f"before it can be there ({tr:.9f} s)" if instance.allow_wait
-                   else f"but the route reaches it at {tr:.9f} s (no waiting allowed)")
-            out.append(Violation("timing", f"robot {k + 1} starts node {v} at {tv:.9f} s {how}: off by "
-                                           f"{abs(tv - tr):.3g} s, tolerance {tol:g} s"))
+            how = (
+                f"before it can be there ({tr:.9f} s)"
+                if instance.allow_wait
+                else f"but the route reaches it at {tr:.9f} s (no waiting allowed)"
+            )
+            out.append(
+                Violation(
+                    "timing",
+                    f"robot {k + 1} starts node {v} at {tv:.9f} s {how}: off by "
+                    f"{abs(tv - tr):.3g} s, tolerance {tol:g} s",
+                )
+            )
         if tr < win[v, 0] - tol or tr > win[v, 1] + tol:
-            out.append(Violation(
-                "window", f"node {v} served at {tr:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
-            ))
+            out.append(
+                Violation(
+                    "window", f"node {v} served at {tr:.6f} s outside its window [{win[v, 0]:g}, {win[v, 1]:g}] s"
+                )
+            )
     if not r:
         return out
     if not math.isfinite(ret):
         out.append(Violation("timing", f"robot {k + 1} returns at {ret!r}, not a finite time"))
     elif not abs(ret - back) <= tol:
-        out.append(Violation("timing", f"robot {k + 1} returns at {ret:.9f} s but the route is back at "
-                                       f"{back:.9f} s (off by {abs(ret - back):.3g} s, tolerance {tol:g} s)"))
+        out.append(
+            Violation(
+                "timing",
+                f"robot {k + 1} returns at {ret:.9f} s but the route is back at "
+                f"{back:.9f} s (off by {abs(ret - back):.3g} s, tolerance {tol:g} s)",
+            )
+        )
     if back > l0 + tol:
         out.append(Violation("return", f"robot {k + 1} is back at {back:.6f} s, after l_0 = {l0:g} s"))
     return out

@@ -41,8 +41,9 @@ __all__ = ["check_replan", "history_violations", "DERIVED"]
 DERIVED = ("weights", "robots", "cancelled", "down", "changes")
 
 
-def check_replan(previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str,
-                 tol: float = TIME_TOL) -> list[Violation]:
+def check_replan(
+    previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str, tol: float = TIME_TOL
+) -> list[Violation]:
     """Every violation of ``plan`` as the re-plan of ``previous`` at ``at`` after ``events``:
     the frozen prefixes (robot, order, start time) must be kept exactly, a down robot serves
     nothing more, and the rest — re-derived as the residual problem from ``previous`` — must
@@ -51,8 +52,9 @@ def check_replan(previous: Schedule, at: float, events: Sequence[Event], plan: P
     return _checked(previous, at, events, plan, scheme, tol)[1]
 
 
-def _checked(previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str,
-             tol: float = TIME_TOL) -> tuple[Any, list[Violation]]:
+def _checked(
+    previous: Schedule, at: float, events: Sequence[Event], plan: Plan, scheme: str, tol: float = TIME_TOL
+) -> tuple[Any, list[Violation]]:
     """``(residual, violations)`` of :func:`check_replan`; the residual problem is ``None``
     with violations that keep ``plan`` from being a re-plan of ``previous`` at all."""
     res, sub, out = split_replan(previous, at, events, plan, tol)
@@ -79,13 +81,23 @@ def history_violations(sol: Solution, scheme: str | None = None) -> tuple[list[V
     if out:  # the history cannot be re-derived from a plan that is not one
         return out, None
     if orig.scheme != sol.scheme:
-        return [Violation("events", f"the file states scheme {sol.scheme!r} but the plan it re-plans is "
-                                    f"{orig.scheme!r}; a re-plan keeps the plan's scheme")], None
+        return [
+            Violation(
+                "events",
+                f"the file states scheme {sol.scheme!r} but the plan it re-plans is "
+                f"{orig.scheme!r}; a re-plan keeps the plan's scheme",
+            )
+        ], None
     s = from_plan(orig.instance, orig.plan, orig.scheme, objective_of(original_of(data), "original."))
     stated = objective_of(data)
     if stated != s.objective:
-        out.append(Violation("claim", f"the file states objective {stated} but the plan it re-plans was made for "
-                                      f"{s.objective}; a re-plan keeps the plan's objective"))
+        out.append(
+            Violation(
+                "claim",
+                f"the file states objective {stated} but the plan it re-plans was made for "
+                f"{s.objective}; a re-plan keeps the plan's objective",
+            )
+        )
     entries = history_of(data)
     for k, entry in enumerate(entries):
         said = "" if k == len(entries) - 1 else f"re-plan {k + 1} of {len(entries)} (at {entry.at:g} s): "
@@ -95,11 +107,15 @@ def history_violations(sol: Solution, scheme: str | None = None) -> tuple[list[V
         out += [Violation(v.kind, f"{said}{v.message}") for v in found + _entry_claims(entry, new)]
         s = new
     if instance_to_dict(s.instance) != data.get("instance"):
-        out.append(Violation("instance", "the embedded instance is not the original one with every re-plan's events "
-                                         "applied"))
+        out.append(
+            Violation("instance", "the embedded instance is not the original one with every re-plan's events applied")
+        )
     last = entries[-1].plan
-    if sol.plan is None or (sol.plan.routes, sol.plan.start, sol.plan.returns) != (last.routes, last.start,
-                                                                                  last.returns):
+    if sol.plan is None or (sol.plan.routes, sol.plan.start, sol.plan.returns) != (
+        last.routes,
+        last.start,
+        last.returns,
+    ):
         out.append(Violation("claim", "routes are not the last re-plan's (history[-1].routes)"))
     out += _shift_claims(sol, s)
     return out, (s if not out else None)
@@ -109,12 +125,23 @@ def _step(s: Schedule, entry: HistoryEntry, scheme: str) -> tuple[list[Violation
     """One re-plan of a history judged against the schedule ``s`` before it: its violations and
     the schedule after it (``None`` when it is no re-plan of ``s``)."""
     events = entry_events(entry)
-    out = [Violation("events", f"{entry.where}events[{k}] is at {e.at:g} s but the re-plan is at {entry.at:g} s; "
-                               "every event of a re-plan is at its at_s")
-           for k, e in enumerate(events) if e.at != entry.at]
+    out = [
+        Violation(
+            "events",
+            f"{entry.where}events[{k}] is at {e.at:g} s but the re-plan is at {entry.at:g} s; "
+            "every event of a re-plan is at its at_s",
+        )
+        for k, e in enumerate(events)
+        if e.at != entry.at
+    ]
     if s.step is not None and entry.at < s.step.at:
-        out.append(Violation("events", f"the re-plan at {entry.at:g} s is before the previous re-plan at "
-                                       f"{s.step.at:g} s; events cannot change the past"))
+        out.append(
+            Violation(
+                "events",
+                f"the re-plan at {entry.at:g} s is before the previous re-plan at "
+                f"{s.step.at:g} s; events cannot change the past",
+            )
+        )
     if out:
         return out, None
     try:
@@ -125,8 +152,14 @@ def _step(s: Schedule, entry: HistoryEntry, scheme: str) -> tuple[list[Violation
         return found, None
     res, sub = split
     status, bound = _residual_solve(entry)
-    result = Result(status=status, termination=Termination.ITERATION_LIMIT, scheme=s.scheme,
-                    solver=str(entry.data.get("solver", "")), plan=sub, bound=bound)
+    result = Result(
+        status=status,
+        termination=Termination.ITERATION_LIMIT,
+        scheme=s.scheme,
+        solver=str(entry.data.get("solver", "")),
+        plan=sub,
+        bound=bound,
+    )
     runtime = entry.data.get("runtime_s", 0.0)
     return [], stitch(s, res, events, result, float(runtime) if isinstance(runtime, (int, float)) else 0.0)
 
@@ -152,8 +185,9 @@ def _stated(data: dict[str, Any], where: str) -> tuple[Status, float | None, flo
         status = Status(data.get("status", "feasible"))
     except (TypeError, ValueError):
         raise InstanceError(f"{where}status", f"unknown status {str(data.get('status'))[:40]!r}") from None
-    obj, bound, gap = (None if data.get(k) is None else _finite(data[k], f"{where}{k}")
-                       for k in ("objective_s", "bound_s", "gap"))
+    obj, bound, gap = (
+        None if data.get(k) is None else _finite(data[k], f"{where}{k}") for k in ("objective_s", "bound_s", "gap")
+    )
     return status, obj, bound, gap
 
 
@@ -166,8 +200,10 @@ def _entry_claims(entry: HistoryEntry, s: Schedule) -> list[Violation]:
     status, obj, bound, gap = _stated(data, where)
     found = objective_claims(status, obj, bound, gap, s.objective_value, f"the shift's {s.objective}")
     out = [Violation(v.kind, f"{where}{v.message}") for v in found]
-    for key, real, what in (("travel_time_s", s.travel_time, "the shift's travel time"),
-                            ("makespan_s", s.makespan, "the shift's last return")):
+    for key, real, what in (
+        ("travel_time_s", s.travel_time, "the shift's travel time"),
+        ("makespan_s", s.makespan, "the shift's last return"),
+    ):
         if data.get(key) is not None:
             stated = _finite(data[key], f"{where}{key}")
             if abs(stated - real) > claim_tol(real):
@@ -188,15 +224,20 @@ def _shift_claims(sol: Solution, s: Schedule) -> list[Violation]:
     more than the last re-plan's residual solve shows (when the entry states it)."""
     real_obj = s.objective.value(s.instance, s.plan, travel_time=s.travel_time, makespan=s.makespan)
     out = objective_claims(sol.status, sol.objective, sol.bound, sol.gap, real_obj, f"the shift's {s.objective}")
-    for key, stated, real, what in (("travel_time_s", sol.travel_time, s.travel_time, "the shift's travel time"),
-                                    ("makespan_s", sol.makespan, s.makespan, "the shift's last return")):
+    for key, stated, real, what in (
+        ("travel_time_s", sol.travel_time, s.travel_time, "the shift's travel time"),
+        ("makespan_s", sol.makespan, s.makespan, "the shift's last return"),
+    ):
         if stated is not None and abs(stated - real) > claim_tol(real):
             out.append(Violation("claim", f"{key} is {stated:.9g} but {what} is {real:.9g}"))
     if sol.collision_pairs is not None:
         got = sorted(c.nodes for c in collisions(s.instance, s.plan))
         if list(sol.collision_pairs) != got:
-            out.append(Violation("claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has "
-                                          f"{len(got)}"))
+            out.append(
+                Violation(
+                    "claim", f"collisions lists {len(sol.collision_pairs)} collision(s) but the plan has {len(got)}"
+                )
+            )
     if s.instance.late_weight is not None:
         out += lateness_claims(sol.data.get("lateness"), s.instance, s.plan)
     step = s.step
@@ -206,17 +247,31 @@ def _shift_claims(sol: Solution, s: Schedule) -> list[Violation]:
     said = [v.message for v in out]
     real_status, real_bound = shift_status(s)
     if sol.status is Status.OPTIMAL and real_status is not Status.OPTIMAL and not any("'optimal'" in m for m in said):
-        out.append(Violation("claim", f"status 'optimal' but the residual solve is {step.result.status.value!r} with "
-                                      f"bound {step.result.bound}: the shift's status is {real_status.value!r}"))
-    if sol.bound is not None and not any(m.startswith("bound_s") for m in said) and (
-            real_bound is None or sol.bound > real_bound + claim_tol(real_bound)):
-        out.append(Violation("claim", f"bound_s {sol.bound:.9g} is above the shift bound {real_bound} made of the "
-                                      f"residual solve's bound {step.result.bound}"))
+        out.append(
+            Violation(
+                "claim",
+                f"status 'optimal' but the residual solve is {step.result.status.value!r} with "
+                f"bound {step.result.bound}: the shift's status is {real_status.value!r}",
+            )
+        )
+    if (
+        sol.bound is not None
+        and not any(m.startswith("bound_s") for m in said)
+        and (real_bound is None or sol.bound > real_bound + claim_tol(real_bound))
+    ):
+        out.append(
+            Violation(
+                "claim",
+                f"bound_s {sol.bound:.9g} is above the shift bound {real_bound} made of the "
+                f"residual solve's bound {step.result.bound}",
+            )
+        )
     return out + rate_claims(sol)
 
 
-def _residual_claims(entry: HistoryEntry, s: Schedule, status: Status, bound: float | None,
-                     said: list[str]) -> list[Violation]:
+def _residual_claims(
+    entry: HistoryEntry, s: Schedule, status: Status, bound: float | None, said: list[str]
+) -> list[Violation]:
     """``residual``'s status, objective and bound (the residual solve's), judged as a plan's
     (:func:`~beamroute.verify.claims.objective_claims`) against the residual part of the entry's
     plan on the re-derived residual problem; and the entry's ``status`` and ``bound_s`` must be
@@ -230,17 +285,32 @@ def _residual_claims(entry: HistoryEntry, s: Schedule, status: Status, bound: fl
     r_status, r_bound = _residual_solve(entry)
     obj = None if res.get("objective_s") is None else _finite(res["objective_s"], f"{where}objective_s")
     real = s.objective.value(solved_instance(step.residual, s.objective), step.result.plan)
-    out = [Violation("claim", f"{where}{v.message}")
-           for v in objective_claims(r_status, obj, r_bound, None, real, "the residual plan's objective")]
+    out = [
+        Violation("claim", f"{where}{v.message}")
+        for v in objective_claims(r_status, obj, r_bound, None, real, "the residual plan's objective")
+    ]
     shift = replace(s, step=replace(step, result=replace(step.result, status=r_status, bound=r_bound)))
     real_status, real_bound = shift_status(shift)
     if status is Status.OPTIMAL and real_status is not Status.OPTIMAL and not any("'optimal'" in m for m in said):
-        out.append(Violation("claim", f"{entry.where}status 'optimal' but the residual solve is {r_status.value!r} "
-                                      f"with bound {r_bound}: the shift's status is {real_status.value!r}"))
-    if bound is not None and not any("bound_s" in m for m in said) and (
-            real_bound is None or bound > real_bound + claim_tol(real_bound)):
-        out.append(Violation("claim", f"{entry.where}bound_s {bound:.9g} is above the shift bound {real_bound} made "
-                                      f"of the residual solve's bound {r_bound}"))
+        out.append(
+            Violation(
+                "claim",
+                f"{entry.where}status 'optimal' but the residual solve is {r_status.value!r} "
+                f"with bound {r_bound}: the shift's status is {real_status.value!r}",
+            )
+        )
+    if (
+        bound is not None
+        and not any("bound_s" in m for m in said)
+        and (real_bound is None or bound > real_bound + claim_tol(real_bound))
+    ):
+        out.append(
+            Violation(
+                "claim",
+                f"{entry.where}bound_s {bound:.9g} is above the shift bound {real_bound} made "
+                f"of the residual solve's bound {r_bound}",
+            )
+        )
     return out
 
 
@@ -260,9 +330,14 @@ def _block_claims(entry: HistoryEntry, s: Schedule) -> list[Violation]:
     for key, value in stated.items():
         want = real["residual"][key.split(".")[1]] if key.startswith("residual.") else real[key]
         if not _same(value, want):
-            out.append(Violation("claim", f"{entry.where}{key} is {json.dumps(value)[:80]} but the re-plan "
-                                          f"re-derived from the plan before and the events has "
-                                          f"{json.dumps(want)[:80]}"))
+            out.append(
+                Violation(
+                    "claim",
+                    f"{entry.where}{key} is {json.dumps(value)[:80]} but the re-plan "
+                    f"re-derived from the plan before and the events has "
+                    f"{json.dumps(want)[:80]}",
+                )
+            )
     return out
 
 
@@ -277,4 +352,3 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, list) and isinstance(b, list):
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
     return False
-

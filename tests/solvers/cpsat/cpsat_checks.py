@@ -11,8 +11,12 @@ from conftest import examples
 
 REL = 1e-6  # "the same optimum": relative agreement of two exact engines
 
-SETTINGS = dict(max_examples=examples(25), deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = dict(
+    max_examples=examples(25),
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 #: (scenario, n, robots, seed, l_0): 30 s and 45 s horizons often make the horizon bind.
 INSTANCES = st.tuples(

@@ -39,8 +39,11 @@ def test_no_proof_without_time():
     assert _one_route_too_long(inst, d, S, 0.005, 0.01) is None
 
 
-@pytest.mark.parametrize("scheme, seed", [(s, 3) for s in ("ca", "cua")] + [
-    pytest.param(s, seed, marks=pytest.mark.slow) for seed in (0, 5) for s in ("ca", "cua")])
+@pytest.mark.parametrize(
+    "scheme, seed",
+    [(s, 3) for s in ("ca", "cua")]
+    + [pytest.param(s, seed, marks=pytest.mark.slow) for seed in (0, 5) for s in ("ca", "cua")],
+)
 @pytest.mark.slow
 def test_horizon_cuts_agree_with_milp(scheme, seed):
     """A horizon that the routing optimum breaks (one long route): the cut rounds run and the

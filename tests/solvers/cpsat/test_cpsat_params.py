@@ -81,8 +81,10 @@ def test_params_object_or_mapping():
 
 
 def test_status_table_covers_every_cpsat_status():
-    names = {cp_model.CpSolver().status_name(s) for s in
-             (cp_model.OPTIMAL, cp_model.FEASIBLE, cp_model.INFEASIBLE, cp_model.MODEL_INVALID, cp_model.UNKNOWN)}
+    names = {
+        cp_model.CpSolver().status_name(s)
+        for s in (cp_model.OPTIMAL, cp_model.FEASIBLE, cp_model.INFEASIBLE, cp_model.MODEL_INVALID, cp_model.UNKNOWN)
+    }
     assert names == set(CPSAT_STATUS)
     for with_sol, without in CPSAT_STATUS.values():
         assert isinstance(with_sol, Status) and isinstance(without, Status)

@@ -17,8 +17,9 @@ DATA = Path(__file__).parents[2] / "data"
 
 def _hard_weighted():
     """n = 22, K = 6, waiting, weighted objective: CP-SAT alone found no plan in 20 s here."""
-    return generate("B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080),
-                    allow_wait=True)
+    return generate(
+        "B", 22, 6, seed=101, conflicts="main_lobe", window_s=(0, 1080), depot_window_s=(0, 1080), allow_wait=True
+    )
 
 
 @pytest.mark.slow
@@ -76,8 +77,16 @@ def test_ctrl_c_during_the_cpsat_warm_start_stops_cpsat():
 
     inst = _hard_weighted()
     t0 = time.perf_counter()
-    r = solve(inst, "ca", "cpsat", time_limit=60, objective="weighted", weights=(1.0, 0.5),
-              params={"warm_min_left": 0.0}, warm_start=interrupted)  # the caller's warm start, not the default
+    r = solve(
+        inst,
+        "ca",
+        "cpsat",
+        time_limit=60,
+        objective="weighted",
+        weights=(1.0, 0.5),
+        params={"warm_min_left": 0.0},
+        warm_start=interrupted,
+    )  # the caller's warm start, not the default
     assert time.perf_counter() - t0 < 20  # not the 60 s limit
     assert calls == [CPSATParams().warm_iterations]
     assert r.stats.interrupted and "interrupted" in r.message

@@ -30,10 +30,10 @@ def test_bound_kernels_skip_the_dispatcher():
         dispatcher = getattr(kn, name)
         assert isinstance(bound, functools.partial) and bound.func is not dispatcher
         bundles = {kn.Problem: S.prob, kn.State: S.st}
-        assert bound.args == tuple(bundles[a] for a in dispatcher.entry_args[:len(bound.args)])
+        assert bound.args == tuple(bundles[a] for a in dispatcher.entry_args[: len(bound.args)])
         # the overload bound is the one of the declared scalar types
         sig = next(s for s in dispatcher.signatures if dispatcher.overloads[s].entry_point is bound.func)
-        assert tuple(sig[len(bound.args):]) == dispatcher.entry_args[len(bound.args):]
+        assert tuple(sig[len(bound.args) :]) == dispatcher.entry_args[len(bound.args) :]
 
 
 @pytest.mark.slow
@@ -41,8 +41,17 @@ def test_bound_kernels_skip_the_dispatcher():
 def test_bound_search_is_the_dispatcher_search(scenario, monkeypatch):
     """Fixed iterations: the same routes, iterations and objective through the entry points
     as through the dispatchers."""
-    inst = generate(scenario, 40, 4, seed=3, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800),
-                    depot_window_s=(0, 1800), allow_wait=scenario == "B")
+    inst = generate(
+        scenario,
+        40,
+        4,
+        seed=3,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 1800),
+        depot_window_s=(0, 1800),
+        allow_wait=scenario == "B",
+    )
     direct = solve(inst, "ca", "heuristic", params={"iterations": 120}, seed=1)
     monkeypatch.setattr(state_mod, "Kernels", functools.partial(kn.Kernels, direct=False))
     S = _state(inst)
@@ -55,11 +64,18 @@ def test_bound_search_is_the_dispatcher_search(scenario, monkeypatch):
 def test_every_instance_gives_the_problem_one_type():
     """Read-only Problem arrays: no instance (none, one or many conflict pairs, a time index or
     not, waiting or not, soft windows or not) needs another compiled overload than warm_up's tiny instance."""
-    insts = [generate("A", 4, 2, seed=0), generate("A", 3, 2, seed=1), generate("A", 30, 3, seed=1, allow_wait=True),
-             generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800)),
-             generate("A", 8, 2, seed=2).replace(late_weight=[0.0, 1.0] * 4)]  # soft windows
-    kinds = {str(typeof(SearchState(i, scheme, Objective(), LNSParams(), np.random.default_rng(0)).prob))
-             for i in insts for scheme in ("ca", "cua")}
+    insts = [
+        generate("A", 4, 2, seed=0),
+        generate("A", 3, 2, seed=1),
+        generate("A", 30, 3, seed=1, allow_wait=True),
+        generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800)),
+        generate("A", 8, 2, seed=2).replace(late_weight=[0.0, 1.0] * 4),
+    ]  # soft windows
+    kinds = {
+        str(typeof(SearchState(i, scheme, Objective(), LNSParams(), np.random.default_rng(0)).prob))
+        for i in insts
+        for scheme in ("ca", "cua")
+    }
     assert len(kinds) == 1
 
 

@@ -16,14 +16,25 @@ _times = st.floats(0.0, 1e4, allow_nan=False, allow_infinity=False)
 
 
 def _timing(T, w, e, l, e0, l0, wait):
-    return kn.Timing(T=T, w=w, e=e, l=l, e0=float(e0), l0=float(l0), wait=bool(wait), end=len(w) - 1, TK=T[None],
-                     soft=False, lw=np.zeros(len(w)), ls=l)
+    return kn.Timing(
+        T=T,
+        w=w,
+        e=e,
+        l=l,
+        e0=float(e0),
+        l0=float(l0),
+        wait=bool(wait),
+        end=len(w) - 1,
+        TK=T[None],
+        soft=False,
+        lw=np.zeros(len(w)),
+        ls=l,
+    )
 
 
 @pytest.mark.slow
 @settings(max_examples=examples(200), deadline=None)
-@given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), wait=st.booleans(), e0=_times,
-       data=st.data())
+@given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), wait=st.booleans(), e0=_times, data=st.data())
 def test_eval_route_is_route_times(n, seed, wait, e0, data):
     """Random travel matrices, services, windows and routes (waiting on and off)."""
     rng = np.random.default_rng(seed)
@@ -34,9 +45,10 @@ def test_eval_route_is_route_times(n, seed, wait, e0, data):
     route = data.draw(st.permutations(list(range(1, n + 1))))[: data.draw(st.integers(1, n))]
     starts, ret = timing.route_times(T, w, e, e0, n + 1, route, wait)
     out = np.zeros(n + 2)
-    k_ret, _, _, _ = kn.eval_route(_timing(T, w, e, l, e0, l[0], wait), np.asarray(route, dtype=np.int64), len(route),
-                                   out)
-    assert out[:len(route)].tolist() == starts  # bit for bit
+    k_ret, _, _, _ = kn.eval_route(
+        _timing(T, w, e, l, e0, l[0], wait), np.asarray(route, dtype=np.int64), len(route), out
+    )
+    assert out[: len(route)].tolist() == starts  # bit for bit
     assert k_ret == ret
 
 
@@ -49,11 +61,17 @@ def test_eval_route_is_route_times_on_instances(seed, wait, scenario):
     route = (np.random.default_rng(seed).permutation(inst.n) + 1).tolist()
     starts, ret = timing.route_times(T, w, win[:, 0], e0, inst.n + 1, route, wait)
     out = np.zeros(inst.n + 2)
-    tm = _timing(np.ascontiguousarray(T, dtype=np.float64), np.ascontiguousarray(w, dtype=np.float64),
-                 np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64),
-                 e0, inst.depot_window[1], wait)
+    tm = _timing(
+        np.ascontiguousarray(T, dtype=np.float64),
+        np.ascontiguousarray(w, dtype=np.float64),
+        np.ascontiguousarray(win[:, 0], dtype=np.float64),
+        np.ascontiguousarray(win[:, 1], dtype=np.float64),
+        e0,
+        inst.depot_window[1],
+        wait,
+    )
     k_ret, _, _, _ = kn.eval_route(tm, np.asarray(route, dtype=np.int64), len(route), out)
-    assert out[:inst.n].tolist() == starts and k_ret == ret
+    assert out[: inst.n].tolist() == starts and k_ret == ret
 
 
 @settings(max_examples=examples(300), deadline=None)

@@ -57,8 +57,15 @@ def test_heuristic_bound_time_gives_cpsat_what_colgen_leaves():
     assert r.stats.bound.colgen is None and r.stats.bound.cpsat is not None
     assert r.stats.bound.kind in ("cpsat", "assignment") and r.bound <= r.objective
     # the weighted objective: the travel bound of the column generation lifts both parts
-    w = solve(inst, "ca", "heuristic", objective="weighted", weights=(1.0, 0.5),
-              params={"iterations": 200, "bound_time": 3.0}, seed=0)
+    w = solve(
+        inst,
+        "ca",
+        "heuristic",
+        objective="weighted",
+        weights=(1.0, 0.5),
+        params={"iterations": 200, "bound_time": 3.0},
+        seed=0,
+    )
     assert w.stats.bound.colgen is not None and w.stats.bound.colgen >= w.stats.bound.assignment - 1e-9
     assert w.bound <= w.objective
 

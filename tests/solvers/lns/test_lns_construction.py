@@ -18,8 +18,9 @@ def _state(inst):
 
 
 def test_parallel_sweep_construction_is_collision_free():
-    inst = generate("B", 400, 12, seed=2, network=hex_grid(2), conflicts="sinr",
-                    window_s=(0, 1800), depot_window_s=(0, 1800))
+    inst = generate(
+        "B", 400, 12, seed=2, network=hex_grid(2), conflicts="sinr", window_s=(0, 1800), depot_window_s=(0, 1800)
+    )
     for P in (2, 3, 4):
         S = _state(inst)
         assert construct_parallel(S, P)
@@ -32,8 +33,9 @@ def test_parallel_sweep_construction_is_collision_free():
 def test_chain_variants_start_from_other_groups_and_the_cheapest_is_kept():
     # sinr near the depot: nodes of different cells collide, so rank r forces the singletons
     # into another group; construct() keeps the cheapest collision-free-in-windows variant
-    inst = generate("B", 200, 10, seed=2, network=hex_grid(1), conflicts="sinr",
-                    window_s=(0, 3600), depot_window_s=(0, 3600))
+    inst = generate(
+        "B", 200, 10, seed=2, network=hex_grid(1), conflicts="sinr", window_s=(0, 3600), depot_window_s=(0, 3600)
+    )
     S = _state(inst)
     firsts, costs = [], []
     for rank in range(S.params.construction.chain_variants):

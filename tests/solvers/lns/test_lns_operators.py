@@ -30,8 +30,9 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
     # the cascade bound (per route and position) must never prune the best position: compare
     # with brute force over every position, on a dense (sinr) instance whose current solution
     # collides and breaks windows, so that the bound has penalties to account for
-    inst = generate("B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr",
-                    window_s=(0, 150), depot_window_s=(0, 200))
+    inst = generate(
+        "B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 150), depot_window_s=(0, 200)
+    )
     S = _state(inst, seed=seed)
     construct_spread(S, check_time=False)
     S.blink = S.noise = 0.0
@@ -51,13 +52,23 @@ def test_pruned_insertion_finds_the_cheapest_position(seed):
     allow_wait=st.booleans(),
     objective=st.sampled_from(["travel_time", "makespan"]),
 )
-def test_route_local_search_and_kick_keep_the_route_and_never_raise_the_cost(n, robots, seed, conflicts,
-                                                                              allow_wait, objective):
+def test_route_local_search_and_kick_keep_the_route_and_never_raise_the_cost(
+    n, robots, seed, conflicts, allow_wait, objective
+):
     # or-opt / 2-opt inside a route: a permutation of the same nodes, and the exact penalised
     # cost (timing, windows, overlaps with the other robots) never goes up
     robots = min(robots, n)
-    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts=conflicts, allow_wait=allow_wait,
-                    window_s=(0, 400), depot_window_s=(0, 400))
+    inst = generate(
+        "B",
+        n,
+        robots,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts=conflicts,
+        allow_wait=allow_wait,
+        window_s=(0, 400),
+        depot_window_s=(0, 400),
+    )
     S = _state(inst, objective=objective, seed=seed)
     construct_spread(S, check_time=False)
     rng = np.random.default_rng(seed)
@@ -91,8 +102,17 @@ def test_route_local_search_untangles_a_line():
 def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
     """The insertions' time index (node_cross_t) gives the same overlap as the CSR scan
     (node_cross) for any node, time and robot, on states the search actually visits."""
-    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
-                    depot_window_s=(0, 900), allow_wait=wait)
+    inst = generate(
+        "B",
+        n,
+        robots,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 900),
+        depot_window_s=(0, 900),
+        allow_wait=wait,
+    )
     S = _state(inst, seed=seed)
     rng = np.random.default_rng(seed)
     construct(S)
@@ -103,7 +123,7 @@ def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
     S.prob = S.prob._replace(degree=np.inf)  # force the index on for the comparison
     S.kern = kn.Kernels(S.prob, S.st)
     used, nts = S.time_index()
-    assert used and nts == int((S.rob[1:n + 1] >= 0).sum())
+    assert used and nts == int((S.rob[1 : n + 1] >= 0).sum())
     mk = S.makespan()
     for _ in range(60):
         u = int(rng.integers(1, n + 1))
@@ -118,7 +138,7 @@ def _numpy_time_index(S):
     """The time index as numpy computed it before it moved into the insertion kernel."""
     if S.cm is None:
         return False, 0, None, None
-    idx = np.flatnonzero(S.rob[1:S.n + 1] >= 0) + 1
+    idx = np.flatnonzero(S.rob[1 : S.n + 1] >= 0) + 1
     nts = len(idx)
     if nts < 2:
         return False, nts, None, None
@@ -131,13 +151,27 @@ def _numpy_time_index(S):
 
 
 @settings(max_examples=examples(15), deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(n=st.integers(30, 90), robots=st.integers(2, 6), seed=st.integers(0, 10_000), wait=st.booleans(),
-       force=st.booleans())
+@given(
+    n=st.integers(30, 90),
+    robots=st.integers(2, 6),
+    seed=st.integers(0, 10_000),
+    wait=st.booleans(),
+    force=st.booleans(),
+)
 def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
     """The compiled time index decides and sorts exactly as the numpy one did, on the states a
     search visits (equal starts of different nodes keep node order)."""
-    inst = generate("B", n, robots, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
-                    depot_window_s=(0, 900), allow_wait=wait)
+    inst = generate(
+        "B",
+        n,
+        robots,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 900),
+        depot_window_s=(0, 900),
+        allow_wait=wait,
+    )
     S = _state(inst, seed=seed)
     if force:
         S.prob = S.prob._replace(degree=np.inf)
@@ -157,8 +191,17 @@ def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
 def test_alone_costs_are_the_python_loop(objective, wait):
     """The compiled alone costs of an emptied route: the floats the Python loop over
     eval_route / node_cross computed, bit for bit."""
-    inst = generate("B", 40, 5, seed=4, network=hex_grid(1), conflicts="sinr", window_s=(0, 600),
-                    depot_window_s=(0, 700), allow_wait=wait)
+    inst = generate(
+        "B",
+        40,
+        5,
+        seed=4,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 600),
+        depot_window_s=(0, 700),
+        allow_wait=wait,
+    )
     S = _state(inst, objective=objective, seed=4)
     construct(S)
     for _ in range(3):
@@ -185,8 +228,9 @@ def test_alone_costs_are_the_python_loop(objective, wait):
 def test_route_ls_budget_is_the_numpy_budget(work):
     """The route local search's overlap horizon and evaluation cap, now computed in the kernel:
     what numpy computed before, on the routes of visited states."""
-    inst = generate("B", 50, 4, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 900),
-                    depot_window_s=(0, 900))
+    inst = generate(
+        "B", 50, 4, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 900), depot_window_s=(0, 900)
+    )
     S = _state(inst, seed=7)
     construct(S)
     for _ in range(3):
@@ -208,8 +252,9 @@ def test_route_ls_budget_is_the_numpy_budget(work):
 
 def test_time_index_search_is_the_same_search():
     """With and without the time index the search makes the same moves (fixed iterations)."""
-    inst = generate("B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800),
-                    depot_window_s=(0, 1800))
+    inst = generate(
+        "B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800), depot_window_s=(0, 1800)
+    )
     with_index = solve(inst, "ca", "heuristic", params={"iterations": 150}, seed=2)
     without = solve(inst, "ca", "heuristic", params={"iterations": 150, "time_index_max_n": 0}, seed=2)
     assert with_index.plan.routes == without.plan.routes

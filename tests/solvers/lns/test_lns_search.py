@@ -45,8 +45,16 @@ def test_every_plan_validates(scenario, n, robots, seed, conflicts, allow_wait, 
         rng = np.random.default_rng(seed)
         lo = rng.uniform(0, 60, n)
         inst = inst.replace(windows=np.stack([lo, lo + rng.uniform(20, 240, n)], axis=1))
-    res = solve(inst, scheme, "heuristic", params={"iterations": 30}, seed=seed, objective=objective,
-                weights=(1.0, 0.5), check=False)
+    res = solve(
+        inst,
+        scheme,
+        "heuristic",
+        params={"iterations": 30},
+        seed=seed,
+        objective=objective,
+        weights=(1.0, 0.5),
+        check=False,
+    )
     assert res.status in (Status.FEASIBLE, Status.OPTIMAL, Status.TIME_LIMIT_NO_SOLUTION)
     assert isinstance(res.stats, LNSStats) and res.stats.iterations == 30
     if res.status is Status.OPTIMAL:  # only when its own lower bound meets the plan
@@ -88,8 +96,9 @@ def test_never_below_milp_optimum(scheme):
 
 
 def test_deterministic_with_seed_and_iterations():
-    inst = generate("B", 25, 3, seed=7, network=hex_grid(1), conflicts="sinr",
-                    window_s=(0, 600), depot_window_s=(0, 600))
+    inst = generate(
+        "B", 25, 3, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 600), depot_window_s=(0, 600)
+    )
     a = solve(inst, "ca", "heuristic", params={"iterations": 150}, seed=11)
     b = solve(inst, "ca", "heuristic", params=LNSParams(iterations=150), seed=11)
     assert a.is_feasible
@@ -102,13 +111,30 @@ def test_cli_iterations_deterministic(tmp_path, capsys):
     """``beamroute solve --solver heuristic --iterations N --seed S`` writes the same plan twice
     (the issue's determinism check, through the CLI); another seed is a different run."""
     inst_f = tmp_path / "inst.json"
-    write_instance(inst_f, generate("B", 40, 4, seed=3, network=hex_grid(1), conflicts="sinr",
-                                    window_s=(0, 900), depot_window_s=(0, 900)))
+    write_instance(
+        inst_f,
+        generate("B", 40, 4, seed=3, network=hex_grid(1), conflicts="sinr", window_s=(0, 900), depot_window_s=(0, 900)),
+    )
     runs = {}
     for tag, seed in (("a", "5"), ("b", "5"), ("c", "6")):
         out = tmp_path / f"{tag}.json"
-        assert main(["solve", str(inst_f), "--solver", "heuristic", "--iterations", "120", "--seed", seed,
-                     "--json", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "solve",
+                    str(inst_f),
+                    "--solver",
+                    "heuristic",
+                    "--iterations",
+                    "120",
+                    "--seed",
+                    seed,
+                    "--json",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         assert "best of 120 ruin-and-recreate iterations" in capsys.readouterr().out
         runs[tag] = json.loads(out.read_text())
         assert main(["validate", str(out)]) == 0
@@ -117,8 +143,11 @@ def test_cli_iterations_deterministic(tmp_path, capsys):
     capsys.readouterr()
     assert main(["solve", "--help"]) == 0
     assert f"{DEFAULT_ITERATIONS}" in capsys.readouterr().out  # the help names the real default
-    for bad in (["--solver", "cpsat", "--iterations", "5"], ["--solver", "heuristic", "--iterations", "-1"],
-                ["--solver", "heuristic", "--iterations", "many"]):
+    for bad in (
+        ["--solver", "cpsat", "--iterations", "5"],
+        ["--solver", "heuristic", "--iterations", "-1"],
+        ["--solver", "heuristic", "--iterations", "many"],
+    ):
         assert main(["solve", str(inst_f), *bad]) == 2
         err = capsys.readouterr().err
         assert err.startswith("error:") and "--iterations" in err and err.count("\n") == 1 and "Traceback" not in err
@@ -135,8 +164,9 @@ def test_ca_plans_have_no_collisions_where_cua_collides():
 @pytest.mark.slow
 @pytest.mark.parametrize("conflicts", ["beam_pairs", "sinr"])
 def test_200_nodes_collision_free(conflicts):
-    inst = generate("B", 200, 10, seed=0, network=hex_grid(1), conflicts=conflicts,
-                    window_s=(0, 3600), depot_window_s=(0, 3600))
+    inst = generate(
+        "B", 200, 10, seed=0, network=hex_grid(1), conflicts=conflicts, window_s=(0, 3600), depot_window_s=(0, 3600)
+    )
     res = solve(inst, "ca", "heuristic", time_limit=4, seed=0)
     assert res.is_feasible and res.termination is Termination.TIME_LIMIT
     assert collisions(inst, res.plan) == []
@@ -195,8 +225,9 @@ def test_parallel_sweep_when_one_route_cannot_fit():
     # sinr (dense) and 300 × 5 s = 1 500 s of service in a 1 200 s horizon: one long route plus
     # singletons cannot fit, so robots must serve in parallel without colliding. Before the
     # parallel-sweep construction the search found no collision-free plan here in 3 s.
-    inst = generate("B", 300, 10, seed=1, network=hex_grid(2), conflicts="sinr",
-                    window_s=(0, 1200), depot_window_s=(0, 1200))
+    inst = generate(
+        "B", 300, 10, seed=1, network=hex_grid(2), conflicts="sinr", window_s=(0, 1200), depot_window_s=(0, 1200)
+    )
     res = solve(inst, "ca", "heuristic", time_limit=3, seed=0)
     assert res.is_feasible
     assert validate(inst, res.plan, "ca") == [] and collisions(inst, res.plan) == []
@@ -212,8 +243,13 @@ def test_ctrl_c_during_a_cold_kernel_compile_is_a_clean_interrupt(tmp_path, sigi
     f = tmp_path / "inst.json"
     write_instance(f, generate("A", 12, 3, seed=0))
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}  # a cold cache for the child only
-    proc = subprocess.Popen([sys.executable, "-m", "beamroute", "solve", str(f), "--solver", "heuristic",
-                             "--time-limit", "30"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "beamroute", "solve", str(f), "--solver", "heuristic", "--time-limit", "30"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     try:

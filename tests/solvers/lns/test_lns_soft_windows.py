@@ -48,8 +48,13 @@ def soft_instances(draw, n_max=6, fleet=False):
         robots = []
         for _ in range(k):
             tasks = sorted(draw(st.sets(st.integers(1, n), min_size=1, max_size=n))) if draw(st.booleans()) else None
-            robots.append(Robot(speed=draw(st.sampled_from([None, 1.5, 3.0])), tasks=tasks,
-                                start_xy=tuple(rng.uniform(-60, 60, 2).round(1)) if draw(st.booleans()) else None))
+            robots.append(
+                Robot(
+                    speed=draw(st.sampled_from([None, 1.5, 3.0])),
+                    tasks=tasks,
+                    start_xy=tuple(rng.uniform(-60, 60, 2).round(1)) if draw(st.booleans()) else None,
+                )
+            )
         inst = inst.replace(fleet=tuple(robots))
     return inst
 
@@ -119,9 +124,19 @@ def _detour(weight_b: float) -> Instance:
     83.25 s: 43.25 s past its close of 40 s) or the detour B then C (10 + 20 + √1000 + 30 =
     91.62 s, B on time at 35 s)."""
     xy = np.array([[0.0, 10.0], [0.0, -10.0], [30.0, 0.0]])
-    return Instance(xy=xy, service=np.full(3, 5.0), windows=np.array([[0.0, 12.0], [0.0, 40.0], [0.0, 1000.0]]),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 1000.0]), robots=1, speed=1.0, network=None,
-                    conflict_spec={}, conflicts=np.zeros((0, 2), dtype=int), late_weight=[0.0, weight_b, 0.0])
+    return Instance(
+        xy=xy,
+        service=np.full(3, 5.0),
+        windows=np.array([[0.0, 12.0], [0.0, 40.0], [0.0, 1000.0]]),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 1000.0]),
+        robots=1,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), dtype=int),
+        late_weight=[0.0, weight_b, 0.0],
+    )
 
 
 def test_being_late_is_cheaper_than_a_detour():
@@ -194,11 +209,22 @@ def test_replan_after_a_delay_with_the_heuristic():
     from beamroute.operations import events_from_dict, from_plan, replan
 
     xy = np.array([[10.0, 0.0], [20.0, 0.0], [0.0, 10.0]])
-    soft = Instance(xy=xy, service=np.full(3, 5.0), windows=np.array([[0, 1000], [0, 27], [0, 1000]]),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 1000.0]), robots=2, speed=1.0, network=None,
-                    conflict_spec={}, conflicts=np.zeros((0, 2), dtype=int), late_weight=[0.0, 1.5, 0.0])
-    delay = events_from_dict({"format": "beamroute.events/1", "events": [
-        {"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]})
+    soft = Instance(
+        xy=xy,
+        service=np.full(3, 5.0),
+        windows=np.array([[0, 1000], [0, 27], [0, 1000]]),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 1000.0]),
+        robots=2,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), dtype=int),
+        late_weight=[0.0, 1.5, 0.0],
+    )
+    delay = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 7.0}]}
+    )
     sched = from_plan(soft, Plan.from_routes(soft, [[1, 2], [3]]))
     new = replan(sched, delay, "heuristic", params={"iterations": 200})
     # node 2 now at 32: 5 s late, cost 7.5 on top of the unchanged 60 s of travel
@@ -210,12 +236,35 @@ def test_replan_after_a_delay_with_the_heuristic():
 def test_cli_solve_gives_a_late_plan_and_validate_reports_it(tmp_path, capsys):
     xy = np.array([[10.0, 0.0], [20.0, 0.0], [0.0, 10.0]])
     # node 2 at (20, 0) cannot start before 20 s; its window closes at 15 s (soft, weight 2)
-    soft = Instance(xy=xy, service=np.full(3, 5.0), windows=np.array([[0, 1000], [0, 15], [0, 1000]]),
-                    depot_xy=np.zeros(2), depot_window=np.array([0.0, 1000.0]), robots=2, speed=1.0, network=None,
-                    conflict_spec={}, conflicts=np.zeros((0, 2), dtype=int), late_weight=[0.0, 2.0, 0.0])
+    soft = Instance(
+        xy=xy,
+        service=np.full(3, 5.0),
+        windows=np.array([[0, 1000], [0, 15], [0, 1000]]),
+        depot_xy=np.zeros(2),
+        depot_window=np.array([0.0, 1000.0]),
+        robots=2,
+        speed=1.0,
+        network=None,
+        conflict_spec={},
+        conflicts=np.zeros((0, 2), dtype=int),
+        late_weight=[0.0, 2.0, 0.0],
+    )
     write_instance(tmp_path / "i.json", soft)
-    assert main(["solve", str(tmp_path / "i.json"), "--solver", "heuristic", "--iterations", "200",
-                 "--json", str(tmp_path / "s.json")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(tmp_path / "i.json"),
+                "--solver",
+                "heuristic",
+                "--iterations",
+                "200",
+                "--json",
+                str(tmp_path / "s.json"),
+            ]
+        )
+        == 0
+    )
     sol = json.loads((tmp_path / "s.json").read_text())
     # robot 1 serves 2 first (at 20 s: 5 s late, cost 10), then 1; travel 60 s
     assert sol["lateness"] == [{"node": 2, "late_s": 5.0}] and sol["objective_s"] == pytest.approx(70.0)
@@ -233,8 +282,17 @@ def test_cli_solve_gives_a_late_plan_and_validate_reports_it(tmp_path, capsys):
 def _soft_state(seed: int, wait: bool = False, objective: str = "travel_time"):
     """A dense (sinr) instance whose windows close long before the depot does, a third of them
     hard, its spread construction late on many soft windows (and breaking some hard ones)."""
-    inst = generate("B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 80),
-                    depot_window_s=(0, 500), allow_wait=wait)
+    inst = generate(
+        "B",
+        40,
+        4,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 80),
+        depot_window_s=(0, 500),
+        allow_wait=wait,
+    )
     inst = inst.replace(late_weight=np.random.default_rng(seed).choice([0.0, 0.5, 2.0], inst.n))
     S = SearchState(inst, "ca", Objective(objective), LNSParams(), np.random.default_rng(seed))
     construct_spread(S, check_time=False)

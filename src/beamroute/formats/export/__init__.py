@@ -4,5 +4,11 @@
 from .vda5050 import SERVE_ACTION, VDA5050_VERSION, vda5050_orders, write_vda5050
 from .vrplib_sol import vrplib_solution_text, write_vrplib_solution
 
-__all__ = ["vda5050_orders", "write_vda5050", "SERVE_ACTION", "VDA5050_VERSION", "vrplib_solution_text",
-           "write_vrplib_solution"]
+__all__ = [
+    "vda5050_orders",
+    "write_vda5050",
+    "SERVE_ACTION",
+    "VDA5050_VERSION",
+    "vrplib_solution_text",
+    "write_vrplib_solution",
+]

@@ -52,8 +52,18 @@ from ...travel import GraphTravel
 from ..atomic import PlantedLinkError, file_kind, planted_link
 from ..legs import route_legs
 
-__all__ = ["VDA5050_VERSION", "SERVE_ACTION", "DEFAULT_START", "vda5050_orders", "write_vda5050", "parse_start",
-           "earlier_orders", "check_serials", "MAX_HEADER_ID", "order_file_names"]
+__all__ = [
+    "VDA5050_VERSION",
+    "SERVE_ACTION",
+    "DEFAULT_START",
+    "vda5050_orders",
+    "write_vda5050",
+    "parse_start",
+    "earlier_orders",
+    "check_serials",
+    "MAX_HEADER_ID",
+    "order_file_names",
+]
 
 #: VDA 5050's ``headerId`` is a uint32
 MAX_HEADER_ID = 2**32 - 1
@@ -93,7 +103,7 @@ def _serve(order_id: str, v: int, instance: Instance, start: datetime, t: float)
         "actionType": SERVE_ACTION,
         "actionId": f"{order_id}-serve-{v}",
         "actionDescription": f"serve visit node {v}{f' ({name})' if name else ''} for "
-                             f"{float(instance.service[v - 1]):g} s",
+        f"{float(instance.service[v - 1]):g} s",
         "blockingType": "SOFT",
         "actionParameters": [
             {"key": "duration", "value": float(instance.service[v - 1])},
@@ -126,34 +136,66 @@ def _stops(instance: Instance, k: int, route: tuple[int, ...], times: tuple[floa
             assert lg.vertices is not None
             for u, w in zip(lg.vertices[:-1], lg.vertices[1:]):
                 lane = g.lane_index(u, w)
-                pts.append({"name": g.names[w], "xy": g.xy[w], "serve": [],
-                            "edge": (g.lane_length(lane), min(speed, float(g.speed_limit[lane])))})
+                pts.append(
+                    {
+                        "name": g.names[w],
+                        "xy": g.xy[w],
+                        "serve": [],
+                        "edge": (g.lane_length(lane), min(speed, float(g.speed_limit[lane]))),
+                    }
+                )
         else:
-            pts.append({"name": names[lg.b], "xy": lg.xy[-1], "serve": [],
-                        "edge": (float(math.dist(lg.xy[0], lg.xy[-1])), speed)})
+            pts.append(
+                {
+                    "name": names[lg.b],
+                    "xy": lg.xy[-1],
+                    "serve": [],
+                    "edge": (float(math.dist(lg.xy[0], lg.xy[-1])), speed),
+                }
+            )
         if lg.b != instance.end:
             pts[-1]["serve"].append((lg.b, start_of[lg.b]))
     return pts
 
 
-def _order(instance: Instance, plan: Plan, k: int, *, serial: str, manufacturer: str, map_id: str,
-           start: datetime, header_id: int, order_prefix: str) -> dict[str, Any]:
+def _order(
+    instance: Instance,
+    plan: Plan,
+    k: int,
+    *,
+    serial: str,
+    manufacturer: str,
+    map_id: str,
+    start: datetime,
+    header_id: int,
+    order_prefix: str,
+) -> dict[str, Any]:
     order_id = f"{order_prefix}-{serial}"
     pts = _stops(instance, k, plan.routes[k], plan.start[k])
     positions = instance.travel_kind != "matrix"
     nodes, edges = [], []
     for i, p in enumerate(pts):
-        node: dict[str, Any] = {"nodeId": p["name"], "sequenceId": 2 * i, "released": True,
-                                "actions": [_serve(order_id, v, instance, start, t) for v, t in p["serve"]]}
+        node: dict[str, Any] = {
+            "nodeId": p["name"],
+            "sequenceId": 2 * i,
+            "released": True,
+            "actions": [_serve(order_id, v, instance, start, t) for v, t in p["serve"]],
+        }
         if positions:
             node["nodePosition"] = {"x": float(p["xy"][0]), "y": float(p["xy"][1]), "mapId": map_id}
         nodes.append(node)
         if i:
             prev = pts[i - 1]
             length, max_speed = p["edge"]
-            edge: dict[str, Any] = {"edgeId": f"{prev['name']}->{p['name']}", "sequenceId": 2 * i - 1, "released": True,
-                                    "startNodeId": prev["name"], "endNodeId": p["name"], "maxSpeed": float(max_speed),
-                                    "actions": []}
+            edge: dict[str, Any] = {
+                "edgeId": f"{prev['name']}->{p['name']}",
+                "sequenceId": 2 * i - 1,
+                "released": True,
+                "startNodeId": prev["name"],
+                "endNodeId": p["name"],
+                "maxSpeed": float(max_speed),
+                "actions": [],
+            }
             if positions:
                 edge["length"] = float(length)
             edges.append(edge)
@@ -179,8 +221,11 @@ def check_serials(names: list[str], robots: int | None = None) -> None:
     """Refuse serial numbers that cannot name ``robots`` orders (``None``: any number): a
     :class:`~beamroute.errors.ArgumentError` naming ``serials`` and what is wrong, one thing at a time."""
     if robots is not None and len(names) != robots:
-        raise ArgumentError("serials", f"the plan has {robots} robot(s) but {len(names)} serial number(s) were given; "
-                         f"give {robots}, one per robot, in robot order")
+        raise ArgumentError(
+            "serials",
+            f"the plan has {robots} robot(s) but {len(names)} serial number(s) were given; "
+            f"give {robots}, one per robot, in robot order",
+        )
     if any(not s for s in names):
         raise ArgumentError("serials", "an empty serial number; give one name per robot, separated by commas")
     dup = next((s for i, s in enumerate(names) if s in names[:i]), None)
@@ -188,11 +233,15 @@ def check_serials(names: list[str], robots: int | None = None) -> None:
         raise ArgumentError("serials", f"{dup!r} is given twice; every robot needs its own serial number")
     bad = next((s for s in names if not SERIAL_RE.fullmatch(s)), None)
     if bad is not None:  # it is the file name DIR/<serial>.json, and an MQTT topic level
-        raise ArgumentError("serials", f"{bad[:40]!r} has a character VDA 5050 does not allow in a serial number; use "
-                         "only A-Z a-z 0-9 _ . : - (and no leading '.')")
+        raise ArgumentError(
+            "serials",
+            f"{bad[:40]!r} has a character VDA 5050 does not allow in a serial number; use "
+            "only A-Z a-z 0-9 _ . : - (and no leading '.')",
+        )
     if any(len(s) > 200 for s in names):
-        raise ArgumentError("serials", "a serial number longer than 200 characters; it names a file, give a shorter "
-                            "one")
+        raise ArgumentError(
+            "serials", "a serial number longer than 200 characters; it names a file, give a shorter one"
+        )
 
 
 def order_file_names(names: list[str]) -> list[str]:
@@ -213,13 +262,25 @@ def _check_times(when: datetime, instance: Instance, plan: Plan) -> None:
     except OverflowError:
         ok = False
     if not ok:
-        raise ArgumentError("start", f"{when.isoformat()} puts the orders' times (t = {lo:g} … {hi:g} s) outside the "
-                         "years 1–9999 an ISO 8601 timestamp can state; give a start such as 2026-01-31T08:00:00Z")
+        raise ArgumentError(
+            "start",
+            f"{when.isoformat()} puts the orders' times (t = {lo:g} … {hi:g} s) outside the "
+            "years 1–9999 an ISO 8601 timestamp can state; give a start such as 2026-01-31T08:00:00Z",
+        )
 
 
-def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamroute", serial_prefix: str = "robot",
-                   serials: list[str] | None = None, map_id: str = "map", start: str | datetime = DEFAULT_START,
-                   header_id: int = 0, order_prefix: str | None = None) -> list[dict[str, Any]]:
+def vda5050_orders(
+    instance: Instance,
+    plan: Plan,
+    *,
+    manufacturer: str = "beamroute",
+    serial_prefix: str = "robot",
+    serials: list[str] | None = None,
+    map_id: str = "map",
+    start: str | datetime = DEFAULT_START,
+    header_id: int = 0,
+    order_prefix: str | None = None,
+) -> list[dict[str, Any]]:
     """One VDA 5050 2.1.0 ``order`` per robot of ``plan`` (see the module docstring).
 
     Args:
@@ -238,8 +299,20 @@ def vda5050_orders(instance: Instance, plan: Plan, *, manufacturer: str = "beamr
     when = parse_start(start) if isinstance(start, str) else start
     _check_times(when, instance, plan)
     prefix = order_prefix if order_prefix is not None else (instance.name or "beamroute")
-    return [_order(instance, plan, k, serial=names[k], manufacturer=manufacturer, map_id=map_id, start=when,
-                   header_id=header_id, order_prefix=prefix) for k in range(K)]
+    return [
+        _order(
+            instance,
+            plan,
+            k,
+            serial=names[k],
+            manufacturer=manufacturer,
+            map_id=map_id,
+            start=when,
+            header_id=header_id,
+            order_prefix=prefix,
+        )
+        for k in range(K)
+    ]
 
 
 def _is_order(path: Path) -> bool:
@@ -277,9 +350,12 @@ def earlier_orders(folder: str | Path) -> list[Path]:
     found = []
     for entry in sorted(folder.iterdir()):
         if not _is_order(entry):
-            raise ArgumentError("out", f"{folder} holds {entry.name[:60]!r}, which is not a VDA 5050 order of an "
-                                "earlier export; the folder is written as one unit (its old orders replaced), so give "
-                                "a new or empty folder, or one holding only orders")
+            raise ArgumentError(
+                "out",
+                f"{folder} holds {entry.name[:60]!r}, which is not a VDA 5050 order of an "
+                "earlier export; the folder is written as one unit (its old orders replaced), so give "
+                "a new or empty folder, or one holding only orders",
+            )
         found.append(entry)
     return found
 
@@ -328,8 +404,12 @@ def write_vda5050(folder: str | Path, instance: Instance, plan: Plan, **options:
     folder = Path(folder)
     planted = planted_link(folder)
     if planted is not None:
-        raise PlantedLinkError(errno.EACCES, f"leads through {planted}, a symbolic link of another user in a sticky "
-                               "world-writable folder; it is not followed", os.fspath(folder))
+        raise PlantedLinkError(
+            errno.EACCES,
+            f"leads through {planted}, a symbolic link of another user in a sticky "
+            "world-writable folder; it is not followed",
+            os.fspath(folder),
+        )
     earlier = earlier_orders(folder)
     target = Path(os.path.realpath(folder))
     try:
@@ -340,8 +420,11 @@ def write_vda5050(folder: str | Path, instance: Instance, plan: Plan, **options:
         raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc), os.fspath(folder)) from exc
     try:
         for order in orders:
-            fd = os.open(stage / f"{order['serialNumber']}.json", os.O_WRONLY | os.O_CREAT | os.O_EXCL
-                         | getattr(os, "O_CLOEXEC", 0), 0o666)
+            fd = os.open(
+                stage / f"{order['serialNumber']}.json",
+                os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0),
+                0o666,
+            )
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(json.dumps(order, indent=1) + "\n")
                 fh.flush()

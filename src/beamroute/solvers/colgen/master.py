@@ -48,11 +48,18 @@ class Master:
         inf = highspy.kHighsInf
         lower = np.r_[np.ones(n), float(robots)]
         upper = np.r_[np.full(n, highspy.kHighsInf), float(robots)]  # covering first (:meth:`partition`)
-        self.h.addRows(n + 1, lower, upper, 0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32),
-                       np.zeros(0))
+        self.h.addRows(n + 1, lower, upper, 0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
         idx = np.arange(n + 1, dtype=np.int32)
-        self.h.addCols(n + 1, np.full(n + 1, artificial_cost), np.zeros(n + 1), np.full(n + 1, inf), n + 1, idx,
-                       idx, np.ones(n + 1))
+        self.h.addCols(
+            n + 1,
+            np.full(n + 1, artificial_cost),
+            np.zeros(n + 1),
+            np.full(n + 1, inf),
+            n + 1,
+            idx,
+            idx,
+            np.ones(n + 1),
+        )
         self.partitioning = False
         self.routes: list[tuple[int, ...]] = []
         self.costs: list[float] = []
@@ -112,8 +119,16 @@ def assignment_duals(travel: np.ndarray, arc_ok: np.ndarray, robots: int) -> tup
     rows[0::2] = src
     rows[1::2] = n + dst  # in row of j is n + j (j = 1..n + 1)
     starts = np.arange(0, 2 * m, 2, dtype=np.int32)
-    h.addCols(m, travel[src, dst].astype(float), np.zeros(m), np.full(m, highspy.kHighsInf), 2 * m, starts, rows,
-              np.ones(2 * m))
+    h.addCols(
+        m,
+        travel[src, dst].astype(float),
+        np.zeros(m),
+        np.full(m, highspy.kHighsInf),
+        2 * m,
+        starts,
+        rows,
+        np.ones(2 * m),
+    )
     h.run()
     if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
         return None

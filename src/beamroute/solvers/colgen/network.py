@@ -96,5 +96,12 @@ def network(instance: Instance) -> Network | None:
     e0, l0 = (float(v) for v in instance.depot_window)
     latest = [e0, *(float(v) + slack for v in latest_starts(instance)), l0 + slack]
     opens = [float(v) for v in instance.all_windows[:, 0]]
-    return Network(n, np.where(np.isfinite(T), T, 0.0), [float(v) for v in instance.all_service],
-                   opens, latest, e0, np.ascontiguousarray(ok))
+    return Network(
+        n,
+        np.where(np.isfinite(T), T, 0.0),
+        [float(v) for v in instance.all_service],
+        opens,
+        latest,
+        e0,
+        np.ascontiguousarray(ok),
+    )

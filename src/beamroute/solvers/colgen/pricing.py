@@ -77,8 +77,15 @@ def ng_neighbourhoods(net: Network, size: int) -> tuple[np.ndarray, np.ndarray]:
     return nodes, pos
 
 
-def price(net: Network, duals: np.ndarray, ng: tuple[np.ndarray, np.ndarray], *, max_routes: int,
-          max_labels: int, heuristic: bool = False) -> Pricing:
+def price(
+    net: Network,
+    duals: np.ndarray,
+    ng: tuple[np.ndarray, np.ndarray],
+    *,
+    max_routes: int,
+    max_labels: int,
+    heuristic: bool = False,
+) -> Pricing:
     """Search the ng-routes for the least reduced cost ``Σ_arcs T − Σ_visits π``.
 
     Args:
@@ -92,8 +99,18 @@ def price(net: Network, duals: np.ndarray, ng: tuple[np.ndarray, np.ndarray], *,
     nodes, pos = ng
     pi = np.asarray(duals, dtype=np.float64)
     n_lab, stopped, node, parent, rc_end = _label(
-        net.travel, net.arc_ok, np.asarray(net.service), np.asarray(net.opens), np.asarray(net.latest), pi, nodes,
-        pos, net.start, max(16, int(max_labels)), heuristic)
+        net.travel,
+        net.arc_ok,
+        np.asarray(net.service),
+        np.asarray(net.opens),
+        np.asarray(net.latest),
+        pi,
+        nodes,
+        pos,
+        net.start,
+        max(16, int(max_labels)),
+        heuristic,
+    )
     done = rc_end[:n_lab]
     best = float(done.min()) if n_lab and np.isfinite(done).any() else float("inf")
     cand = np.flatnonzero(np.isfinite(done))

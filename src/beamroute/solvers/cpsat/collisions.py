@@ -11,8 +11,9 @@ from .repair import _reversals
 from .scaling import CHECK_TOL
 
 
-def _round_collisions(instance: Instance, plan: Plan, routes: list[list[int]], reversal: bool,
-                      wait: bool) -> list[Collision]:
+def _round_collisions(
+    instance: Instance, plan: Plan, routes: list[list[int]], reversal: bool, wait: bool
+) -> list[Collision]:
     """The collisions of ``plan`` and, with ``reversal``, no waiting and symmetric travel, of
     every combination of its reversed routes (same cost, so a later round would find them next;
     on asymmetric travel a reversal costs something else, and only ``plan`` is looked at)."""

@@ -137,9 +137,15 @@ class _Loop:
         if self.options.progress is None:
             return
         bound = self.bound if round_bound is None else max(self.bound, round_bound)
-        self.options.progress(ProgressEvent(time.perf_counter() - self.t_start, phase,
-                                            self.best_obj if self.best_plan is not None else None,
-                                            bound if math.isfinite(bound) else None, self.solutions))
+        self.options.progress(
+            ProgressEvent(
+                time.perf_counter() - self.t_start,
+                phase,
+                self.best_obj if self.best_plan is not None else None,
+                bound if math.isfinite(bound) else None,
+                self.solutions,
+            )
+        )
 
 
 def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
@@ -169,18 +175,37 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     lazy = len(d.pairs) > params.eager_max_pairs if params.lazy == "auto" else bool(params.lazy)
     dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
     if len(dead):
-        return Result(status=Status.INFEASIBLE, termination=Termination.INFEASIBLE, scheme=scheme, solver=SOLVER_NAME,
-                      solver_version=_ORTOOLS_VERSION, build_time=build_time, objective_spec=options.objective,
-                      message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
-                      stats=CPSATStats())
+        return Result(
+            status=Status.INFEASIBLE,
+            termination=Termination.INFEASIBLE,
+            scheme=scheme,
+            solver=SOLVER_NAME,
+            solver_version=_ORTOOLS_VERSION,
+            build_time=build_time,
+            objective_spec=options.objective,
+            message=f"node {int(dead[0])} cannot start service inside its window and still return by l_0",
+            stats=CPSATStats(),
+        )
     # soft windows: lateness needs the times from the first round
     needs_time = options.objective.kind != "travel_time" or not params.routing_first or instance.late_weight is not None
     rate, late = _terms(instance, d, options.objective)
-    lp = _Loop(instance, scheme, options, params, d, lazy, deadline, build_time,
-               CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
-               _Checker(instance, scheme), with_time=needs_time, time_binds=needs_time,
-               warm_tried=not params.warm_start or options.warm_start is None or d.n < params.warm_min_n,
-               rate=rate, late=late)
+    lp = _Loop(
+        instance,
+        scheme,
+        options,
+        params,
+        d,
+        lazy,
+        deadline,
+        build_time,
+        CPSATStats(lazy=lazy, pairs=int(len(d.pairs)), E_units=d.E, arcs=int(d.arc_ok.sum())),
+        _Checker(instance, scheme),
+        with_time=needs_time,
+        time_binds=needs_time,
+        warm_tried=not params.warm_start or options.warm_start is None or d.n < params.warm_min_n,
+        rate=rate,
+        late=late,
+    )
     lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
         lp.last_routes = initial  # not valid: still a hint
@@ -191,8 +216,9 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         else:
             lp.stop_anytime(f"CP-SAT: stopped after {params.max_rounds} rounds")
     except KeyboardInterrupt:
-        lp.stop(CPSAT_STATUS["UNKNOWN"][0 if lp.best_plan is not None else 1],
-                "interrupted (Ctrl-C): the best plan so far")
+        lp.stop(
+            CPSAT_STATUS["UNKNOWN"][0 if lp.best_plan is not None else 1], "interrupted (Ctrl-C): the best plan so far"
+        )
         lp.stats.interrupted = True
     return _result(lp, time.perf_counter() - t_start - lp.build_time)
 
@@ -209,8 +235,11 @@ def _round(lp: _Loop, rnd: int) -> bool:
         return _solution_step(lp, solver, name, interrupted, rnd)
     if name == "INFEASIBLE":
         if lp.best_plan is not None:
-            return lp.stop(Status.FEASIBLE, f"CP-SAT: round {rnd + 1} has no solution left beside the cuts; the plan "
-                                            "found is kept, not proven optimal")
+            return lp.stop(
+                Status.FEASIBLE,
+                f"CP-SAT: round {rnd + 1} has no solution left beside the cuts; the plan "
+                "found is kept, not proven optimal",
+            )
         return lp.stop(Status.INFEASIBLE, "CP-SAT: INFEASIBLE (no plan satisfies the constraints)")
     if interrupted:
         raise KeyboardInterrupt
@@ -269,9 +298,11 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     lp.report(phase)
     callback, base = None, lp.solutions
     if lp.options.progress is not None:
+
         def on_solution(bound_int: float, solutions: int) -> None:
             lp.solutions = base + solutions
             lp.report(phase, lp.true_bound(bound_int))
+
         callback = _Progress(on_solution, PROGRESS_EVERY_S)
     t_round = time.perf_counter()
     st, interrupted, finished = _run(solver, lp.mm.model, lp.deadline, stop_grace(lp.options.time_limit), callback)
@@ -305,8 +336,11 @@ def _solution_step(lp: _Loop, solver, name: str, interrupted: bool, rnd: int) ->
         raise KeyboardInterrupt
     if proven and ok:  # valid and proven, but the rounding slack exceeds the tolerance
         shown = "unknown" if gap is None else f"{gap:.2e}"  # None: a non-finite objective or bound
-        return lp.stop(Status.FEASIBLE, f"CP-SAT: integer model optimal, but its rounding leaves a true gap {shown} "
-                                        f"> {OPTIMAL_REL_GAP:g}: not proven optimal")
+        return lp.stop(
+            Status.FEASIBLE,
+            f"CP-SAT: integer model optimal, but its rounding leaves a true gap {shown} "
+            f"> {OPTIMAL_REL_GAP:g}: not proven optimal",
+        )
     if not proven:
         return lp.stop_anytime(f"CP-SAT: time limit in round {rnd + 1} ({lp.stats.round_kind[-1]})")
     _cut_step(lp, routes, plan)
@@ -349,8 +383,9 @@ def _horizon_step(lp: _Loop, plan: Plan) -> bool:
     assert lp.mm is not None
     tc = time.perf_counter()
     added = 0
-    for S in _too_long_sets(lp.instance, lp.d, plan, lp.set_cuts, lp.deadline, lp.params.set_cut_time,
-                            lp.params.set_cut_min_s):
+    for S in _too_long_sets(
+        lp.instance, lp.d, plan, lp.set_cuts, lp.deadline, lp.params.set_cut_time, lp.params.set_cut_min_s
+    ):
         lp.set_cuts.append(S)
         _add_set_cut(lp.mm, S)
         added += 1
@@ -365,13 +400,14 @@ def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
     collision pairs (all, or lazily those of this round)."""
     # windows or the horizon bind: the incumbent is the hard part (no LB search)
     lp.time_binds = bool(lp.set_cuts) or any(
-        v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL))
+        v.kind != "collision" for v in validate(lp.instance, plan, lp.scheme, tol=CHECK_TOL)
+    )
     lp.stats.time_binds = lp.time_binds
     lp.with_time = True
     mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate, lp.late)
     for S in lp.set_cuts:
         _add_set_cut(mm, S)
-    for i, j in (map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad)):
+    for i, j in map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad):
         _add_pair(mm, lp.d, int(i), int(j))
     lp.stats.lazy_pairs = len(mm.pairs_in)
 
@@ -405,10 +441,22 @@ def _result(lp: _Loop, runtime: float) -> Result:
         gap = relative_gap(best_obj, b)
         if lp.status is Status.OPTIMAL:
             gap = 0.0 if gap is not None and gap <= OPTIMAL_REL_GAP else gap
-    return Result(status=lp.status, termination=termination, scheme=lp.scheme, solver=SOLVER_NAME,
-                  solver_version=_ORTOOLS_VERSION, objective=objective, bound=b, gap=gap, runtime=runtime,
-                  build_time=lp.build_time, plan=lp.best_plan, message=lp.message,
-                  objective_spec=lp.options.objective, stats=lp.stats)
+    return Result(
+        status=lp.status,
+        termination=termination,
+        scheme=lp.scheme,
+        solver=SOLVER_NAME,
+        solver_version=_ORTOOLS_VERSION,
+        objective=objective,
+        bound=b,
+        gap=gap,
+        runtime=runtime,
+        build_time=lp.build_time,
+        plan=lp.best_plan,
+        message=lp.message,
+        objective_spec=lp.options.objective,
+        stats=lp.stats,
+    )
 
 
 def _termination(status: Status | None, message: str, stats: CPSATStats) -> Termination:

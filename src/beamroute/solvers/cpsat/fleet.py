@@ -98,18 +98,33 @@ def _merged(instance: Instance, ds: list[_Data], scheme: str) -> _Data:
     allowed = instance.allowed
     lo, hi = np.full(n + 1, np.inf), np.full(n + 1, -np.inf)
     for k, d in enumerate(ds):
-        ok = np.ones(n + 1, dtype=bool) if allowed is None else allowed[k, :n + 1].copy()
+        ok = np.ones(n + 1, dtype=bool) if allowed is None else allowed[k, : n + 1].copy()
         ok &= d.lo <= d.hi
         lo = np.where(ok, np.minimum(lo, d.lo), lo)
         hi = np.where(ok, np.maximum(hi, d.hi), hi)
     E = max(d.E for d in ds)
     pairs = _collidable_pairs(instance, scheme, lo, hi, ds[0].W, E)
-    return replace(ds[0], K=K, cost_err=max(d.cost_err for d in ds), E=E, wait_err=max(d.wait_err for d in ds),
-                   lo=lo, hi=hi, L0=max(d.L0 for d in ds), pairs=pairs)
+    return replace(
+        ds[0],
+        K=K,
+        cost_err=max(d.cost_err for d in ds),
+        E=E,
+        wait_err=max(d.wait_err for d in ds),
+        lo=lo,
+        hi=hi,
+        L0=max(d.L0 for d in ds),
+        pairs=pairs,
+    )
 
 
-def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective, rate: _RateTerm | None = None,
-           late: _LateTerm | None = None) -> _FleetModel:
+def _build(
+    instance: Instance,
+    ds: list[_Data],
+    dm: _Data,
+    objective: Objective,
+    rate: _RateTerm | None = None,
+    late: _LateTerm | None = None,
+) -> _FleetModel:
     """Per-robot circuits with optional nodes, start times, collision pairs and the objective
     (with ``rate_aware``'s overlaps ``rate`` and soft windows' lateness ``late``: :func:`.model._terms`)."""
     n, K = instance.n, instance.robots
@@ -150,8 +165,12 @@ def _build(instance: Instance, ds: list[_Data], dm: _Data, objective: Objective,
     cmax = _makespan(m, ds, dm, x, tau) if objective.coefficients[1] > 0 else None
     extra = None
     if rate is not None or late is not None:
-        extra = _Extra(rate, None if rate is None else _add_rate_term(m, dm, tau, rate),
-                       late, None if late is None else add_late_term(m, tau, late))
+        extra = _Extra(
+            rate,
+            None if rate is None else _add_rate_term(m, dm, tau, rate),
+            late,
+            None if late is None else add_late_term(m, tau, late),
+        )
     _minimise(m, ds, x, cmax, objective, extra)
     return _FleetModel(m, x, y, tau, cmax)
 
@@ -206,8 +225,14 @@ class _Extra:
     late_sum: cp_model.LinearExpr | int | None
 
 
-def _minimise(m: cp_model.CpModel, ds: list[_Data], x: dict, cmax: cp_model.IntVar | None,
-              objective: Objective, extra: _Extra | None = None) -> None:
+def _minimise(
+    m: cp_model.CpModel,
+    ds: list[_Data],
+    x: dict,
+    cmax: cp_model.IntVar | None,
+    objective: Objective,
+    extra: _Extra | None = None,
+) -> None:
     """Travel time (each robot's own integer costs), makespan or the weighted sum (as
     :func:`.model._base_objective`); with ``extra``: ``R`` times that (``rate_aware``: the
     travel) plus the weighted overlaps and the lateness (as :func:`.model._build`)."""
@@ -244,8 +269,14 @@ def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[
     return routes
 
 
-def _plan(instance: Instance, solver: cp_model.CpSolver, fm: _FleetModel, routes: list[list[int]],
-          scheme: str, rate: Objective | None = None) -> Plan | None:
+def _plan(
+    instance: Instance,
+    solver: cp_model.CpSolver,
+    fm: _FleetModel,
+    routes: list[list[int]],
+    scheme: str,
+    rate: Objective | None = None,
+) -> Plan | None:
     """The solution's valid plan: earliest times (no-wait: exact), or with waiting the model's
     starts ``τ / TIME_SCALE`` when the earliest ones are not valid; ``None`` if neither is. With
     ``rate`` (a ``rate_aware`` objective) and waiting, whichever valid one it values lower: the
@@ -258,8 +289,10 @@ def _plan(instance: Instance, solver: cp_model.CpSolver, fm: _FleetModel, routes
         return None
     w = instance.all_service
     start = [tuple(solver.Value(fm.tau[v]) / TIME_SCALE for v in r) for r in routes]
-    returns = [next_start(s[-1], w[r[-1]], instance.robot_travel(k)[r[-1], instance.end], 0.0, False)
-               for k, (r, s) in enumerate(zip(routes, start))]
+    returns = [
+        next_start(s[-1], w[r[-1]], instance.robot_travel(k)[r[-1], instance.end], 0.0, False)
+        for k, (r, s) in enumerate(zip(routes, start))
+    ]
     plan = Plan(tuple(map(tuple, routes)), tuple(start), tuple(returns))
     timed = plan if not validate(instance, plan, scheme, tol=CHECK_TOL) else None
     if early is None or timed is None or rate is None:
@@ -283,8 +316,9 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     ds = _robot_data(instance, scheme)
     dm = _merged(instance, ds, scheme)
-    rate, late = _terms(instance, dm, options.objective,
-                        max(base_size(d, options.objective) for d in ds) * instance.robots)
+    rate, late = _terms(
+        instance, dm, options.objective, max(base_size(d, options.objective) for d in ds) * instance.robots
+    )
     fm = _build(instance, ds, dm, options.objective, rate, late)
     initial = options.initial_routes(instance.n, instance.robots)
     if initial is not None:
@@ -302,8 +336,10 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
         st, interrupted, finished = _run(solver, fm.model, deadline, stop_grace(options.time_limit))
         name = solver.StatusName(st)
         if not finished:  # CP-SAT did not return after the stop: it must not be read
-            status, message = (Status.FEASIBLE if best else Status.TIME_LIMIT_NO_SOLUTION), \
-                f"CP-SAT: stopped ({'Ctrl-C' if interrupted else 'time limit'}) before the solve returned"
+            status, message = (
+                (Status.FEASIBLE if best else Status.TIME_LIMIT_NO_SOLUTION),
+                f"CP-SAT: stopped ({'Ctrl-C' if interrupted else 'time limit'}) before the solve returned",
+            )
             stats.interrupted = interrupted
             break
         stats.rounds += 1
@@ -329,12 +365,32 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
         status, message = Status.TIME_LIMIT_NO_SOLUTION, "no plan passed the exact check"
         if interrupted or (deadline is not None and time.perf_counter() >= deadline):
             break
-    return _fleet_result(instance, scheme, options, best, bound, status, message, stats, build_time,
-                         time.perf_counter() - t_start - build_time)
+    return _fleet_result(
+        instance,
+        scheme,
+        options,
+        best,
+        bound,
+        status,
+        message,
+        stats,
+        build_time,
+        time.perf_counter() - t_start - build_time,
+    )
 
 
-def _fleet_result(instance: Instance, scheme: str, options: SolveOptions, best: Plan | None, bound: float,
-                  status: Status, message: str, stats: FleetStats, build_time: float, runtime: float) -> Result:
+def _fleet_result(
+    instance: Instance,
+    scheme: str,
+    options: SolveOptions,
+    best: Plan | None,
+    bound: float,
+    status: Status,
+    message: str,
+    stats: FleetStats,
+    build_time: float,
+    runtime: float,
+) -> Result:
     """The :class:`Result`: objective recomputed from the plan, bound capped at it."""
     objective = gap = None
     b = bound if math.isfinite(bound) else None
@@ -357,6 +413,19 @@ def _fleet_result(instance: Instance, scheme: str, options: SolveOptions, best: 
         term = Termination.ERROR
     else:
         term = Termination.TIME_LIMIT
-    return Result(status=status, termination=term, scheme=scheme, solver="cpsat", solver_version=_ORTOOLS_VERSION,
-                  objective=objective, bound=b, gap=gap, runtime=runtime, build_time=build_time, plan=best,
-                  message=message, objective_spec=options.objective, stats=stats)
+    return Result(
+        status=status,
+        termination=term,
+        scheme=scheme,
+        solver="cpsat",
+        solver_version=_ORTOOLS_VERSION,
+        objective=objective,
+        bound=b,
+        gap=gap,
+        runtime=runtime,
+        build_time=build_time,
+        plan=best,
+        message=message,
+        objective_spec=options.objective,
+        stats=stats,
+    )

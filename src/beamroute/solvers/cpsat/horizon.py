@@ -68,8 +68,9 @@ def _tour_costs(ins: Instance, d: _Data) -> tuple[np.ndarray, float]:
     return _costs(ins, Ts)
 
 
-def _too_long_sets(ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None,
-                   set_cut_time: float, set_cut_min_s: float) -> list:
+def _too_long_sets(
+    ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None, set_cut_time: float, set_cut_min_s: float
+) -> list:
     """Node sets of the routes of ``plan`` that return late and that no single route can serve
     in any order (:func:`_one_route_too_long`): each is a valid horizon cut."""
     l0 = float(ins.depot_window[1])

@@ -110,8 +110,9 @@ def late_size(ins: Instance, d: _Data, objective: Objective) -> float:
     return float(np.dot(late_scale(objective) * w, cap))
 
 
-def late_term(ins: Instance, d: _Data, objective: Objective, R: int | None = None,
-              base: float | None = None) -> _LateTerm | None:
+def late_term(
+    ins: Instance, d: _Data, objective: Objective, R: int | None = None, base: float | None = None
+) -> _LateTerm | None:
     """The integer lateness term of ``ins`` (``None`` without soft windows); ``R``: the
     multiplier the objective already has (``rate_aware``'s), else chosen here (module docstring);
     ``base``: an upper bound on the base objective's integer units (default :func:`base_size`)."""

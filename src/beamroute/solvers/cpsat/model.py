@@ -42,11 +42,12 @@ class _RateTerm:
 
 
 #: largest magnitude the integer rate_aware objective may reach (CP-SAT works in int64).
-_RATE_MAX_OBJ = 2.0 ** 60
+_RATE_MAX_OBJ = 2.0**60
 
 
-def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0,
-               travel: float | None = None) -> _RateTerm | None:
+def _rate_term(
+    ins: Instance, d: _Data, objective: Objective, extra: float = 0.0, travel: float | None = None
+) -> _RateTerm | None:
     """The integer rate term of ``objective`` (``None`` unless ``rate_aware`` with λ > 0): the
     weighted pairs whose possible service intervals meet, and an objective scale ``R`` as large
     as int64 allows (at most 1e9), so the rounded coefficients keep ~9 digits; ``extra``: the
@@ -73,8 +74,9 @@ def _rate_term(ins: Instance, d: _Data, objective: Objective, extra: float = 0.0
     return _RateTerm(p, coef, R, slack)
 
 
-def _add_rate_term(m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar],
-                   rt: _RateTerm) -> cp_model.LinearExpr:
+def _add_rate_term(
+    m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar], rt: _RateTerm
+) -> cp_model.LinearExpr:
     """One overlap variable per weighted pair, ``ov = max(0, min(τ_i + W_i, τ_j + W_j) − max(τ_i, τ_j))``
     (interval intersection; AddMin/AddMaxEquality), and their weighted sum."""
     terms = []
@@ -92,8 +94,9 @@ def _add_rate_term(m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar
     return cp_model.LinearExpr.sum(terms)  # a LinearExpr also when empty (sum([]) is 0)
 
 
-def _build(d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None,
-           late: _LateTerm | None = None) -> _Model:
+def _build(
+    d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None, late: _LateTerm | None = None
+) -> _Model:
     """The model of a round: a routing round (``with_time=False``: arcs only, for ``travel_time``)
     or a round with integer start times (windows, return, no-wait or waiting), minimising
     ``objective`` in integer units (``docs/design/cpsat.md``); ``rate``: the weighted overlaps
@@ -127,8 +130,9 @@ def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
     return obj_bound_int / (rate.R * COST_SCALE) - travel_err - rate.slack
 
 
-def _terms(ins: Instance, d: _Data, objective: Objective,
-           base: float | None = None) -> tuple[_RateTerm | None, _LateTerm | None]:
+def _terms(
+    ins: Instance, d: _Data, objective: Objective, base: float | None = None
+) -> tuple[_RateTerm | None, _LateTerm | None]:
     """The objective's terms beyond travel, makespan and weights, in integer units:
     ``rate_aware``'s overlaps and soft windows' lateness (sharing one multiplier ``R``);
     ``base``: a bound on the base objective's integer units (default: from ``d``'s arcs)."""
@@ -136,8 +140,9 @@ def _terms(ins: Instance, d: _Data, objective: Objective,
     return rate, late_term(ins, d, objective, None if rate is None else rate.R, base)
 
 
-def _objective_bound(obj_bound_int: float, d: _Data, objective: Objective, rate: _RateTerm | None = None,
-                     late: _LateTerm | None = None) -> float:
+def _objective_bound(
+    obj_bound_int: float, d: _Data, objective: Objective, rate: _RateTerm | None = None, late: _LateTerm | None = None
+) -> float:
     """A valid lower bound (true seconds) on ``objective`` from CP-SAT's integer bound of a
     model built with these terms (:func:`_terms`): the lateness term's rounding ``late.err``
     comes off first, then the base (or rate) objective's own conversion (``docs/design/cpsat.md``)."""
@@ -165,8 +170,9 @@ def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVa
     return x
 
 
-def _start_times(m: cp_model.CpModel, d: _Data,
-                 x: dict[tuple[int, int], cp_model.IntVar]) -> dict[int, cp_model.IntVar]:
+def _start_times(
+    m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar]
+) -> dict[int, cp_model.IntVar]:
     """Integer start times ``tau[1..n]`` and, for every arc, what taking it implies for them:
     back by l0 (tw3), the first start (tw1 / tw_arriv1) and each next one (tw2 / tw_arriv2) —
     at least (waiting) or exactly (no-wait) the duration later."""
@@ -188,8 +194,9 @@ def _start_times(m: cp_model.CpModel, d: _Data,
     return tau
 
 
-def _makespan(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar],
-              tau: dict[int, cp_model.IntVar]) -> cp_model.IntVar:
+def _makespan(
+    m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.IntVar], tau: dict[int, cp_model.IntVar]
+) -> cp_model.IntVar:
     """The makespan variable: at least every robot's return (the last node's start plus its
     duration back to the depot)."""
     cmax = m.new_int_var(0, int(d.L0), "makespan")
@@ -199,8 +206,9 @@ def _makespan(m: cp_model.CpModel, d: _Data, x: dict[tuple[int, int], cp_model.I
     return cmax
 
 
-def _base_objective(d: _Data, x: dict[tuple[int, int], cp_model.IntVar], cmax: cp_model.IntVar | None,
-                    objective: Objective) -> cp_model.LinearExpr | int:
+def _base_objective(
+    d: _Data, x: dict[tuple[int, int], cp_model.IntVar], cmax: cp_model.IntVar | None, objective: Objective
+) -> cp_model.LinearExpr | int:
     """The objective: travel time, makespan, or the weighted sum, in integer units."""
     travel_w, mk_w = objective.coefficients
     if objective.kind == "travel_time":

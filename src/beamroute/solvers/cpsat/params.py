@@ -70,8 +70,10 @@ class CPSATParams(EngineParams):
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
         **dict.fromkeys(("eager_max_pairs", "max_set_cut_rounds", "warm_min_n", "repair_max_checks"), (0, _INF, True)),
         **dict.fromkeys(("max_rounds", "warm_iterations", "split_max_dissolve"), (1, _INF, True)),
-        **dict.fromkeys(("set_cut_time", "set_cut_min_s", "warm_min_left", "repair_max_s", "round_min_left",
-                         "round_margin"), (0.0, _INF, True)),
+        **dict.fromkeys(
+            ("set_cut_time", "set_cut_min_s", "warm_min_left", "repair_max_s", "round_min_left", "round_margin"),
+            (0.0, _INF, True),
+        ),
         **dict.fromkeys(("warm_max_s", "round_min_time"), (0.0, _INF, False)),
         **dict.fromkeys(("warm_frac", "repair_frac"), (0.0, 1.0, False)),
     }

@@ -79,5 +79,10 @@ def lower_bound(
     if name == "INFEASIBLE":
         return LowerBound(math.inf, True, "cpsat", seconds=time.perf_counter() - t0)
     routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
-    return LowerBound(_bound_true(solver.BestObjectiveBound(), d, Objective()),
-                      name == "OPTIMAL", "cpsat", time.perf_counter() - t0, routes)
+    return LowerBound(
+        _bound_true(solver.BestObjectiveBound(), d, Objective()),
+        name == "OPTIMAL",
+        "cpsat",
+        time.perf_counter() - t0,
+        routes,
+    )

@@ -87,7 +87,7 @@ def _relocations(T: np.ndarray, end: int, routes) -> list[tuple]:
             pa = r[p - 1] if p > 0 else 0
             na = r[p + 1] if p + 1 < len(r) else end
             rem = T[pa, na] - T[pa, v] - T[v, na]
-            reduced = r[:p] + r[p + 1:]
+            reduced = r[:p] + r[p + 1 :]
             for b in range(K):
                 rb = reduced if b == a else routes[b]
                 ins = _insert_deltas(T, end, rb, v)

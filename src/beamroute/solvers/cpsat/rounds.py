@@ -34,8 +34,9 @@ class _Progress(cp_model.CpSolverSolutionCallback):
             self._report(float(self.BestObjectiveBound()), self.solutions)
 
 
-def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE_S,
-         callback: _Progress | None = None) -> tuple[int, bool, bool]:
+def _run(
+    solver, model, deadline: float | None = None, grace: float = STOP_GRACE_S, callback: _Progress | None = None
+) -> tuple[int, bool, bool]:
     """``solver.Solve(model, callback)`` through the engines' one runner
     (:func:`~beamroute.solvers.runner.run_interruptible`, ``StopSearch()`` its stop hook), so a
     Ctrl-C or ``deadline`` stops it: ``(status, interrupted, finished)``.
@@ -48,8 +49,9 @@ def _run(solver, model, deadline: float | None = None, grace: float = STOP_GRACE
     stop, ``finished`` is ``False`` and the status ``UNKNOWN``; the solver must then not be read.
     """
     solver.parameters.catch_sigint_signal = False
-    out = run_interruptible(lambda: solver.Solve(model, callback), solver.StopSearch, deadline, grace,
-                            name="beamroute-cpsat")
+    out = run_interruptible(
+        lambda: solver.Solve(model, callback), solver.StopSearch, deadline, grace, name="beamroute-cpsat"
+    )
     status = int(cp_model.UNKNOWN) if out.value is None else out.value
     return status, out.interrupted, out.finished
 
@@ -74,8 +76,10 @@ def _set_extra(p: Any, extra: Mapping[str, Any]) -> None:
         try:
             setattr(p, key, val)
         except (AttributeError, TypeError, ValueError) as exc:
-            raise SolveError(f"cpsat: cpsat_params[{key!r}] = {val!r} is not a CP-SAT parameter setting "
-                             f"({type(exc).__name__}); see OR-Tools' SatParameters") from None
+            raise SolveError(
+                f"cpsat: cpsat_params[{key!r}] = {val!r} is not a CP-SAT parameter setting "
+                f"({type(exc).__name__}); see OR-Tools' SatParameters"
+            ) from None
 
 
 def check_extra(extra: Mapping[str, Any]) -> None:

@@ -43,8 +43,10 @@ def check_range(ins: Instance) -> None:
     ``MAX_UNITS / TIME_SCALE`` seconds, ≈ 9.0e9 s."""
     big = time_magnitude(ins)
     if not big * max(TIME_SCALE, COST_SCALE) <= MAX_UNITS:
-        raise SolveError(f"cpsat: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed "
-                         f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use the {HEURISTIC} engine")
+        raise SolveError(
+            f"cpsat: times up to {big:.3g} s (windows, depot window or (n + K)·longest travel) exceed "
+            f"the integer scaling's range of {MAX_UNITS / TIME_SCALE:.3g} s; use the {HEURISTIC} engine"
+        )
 
 
 # ---------------------------------------------------------------------- data
@@ -108,7 +110,7 @@ def _durations(ins: Instance, T: np.ndarray | None = None) -> tuple[np.ndarray, 
     e0 = float(ins.depot_window[0])
     idx, tgt = _merged(n)
     x = w[idx][:, None] + T[np.ix_(idx, tgt)]  # [n+1, n+1] seconds
-    x[0, 1:] = e0 + T[0, 1:n + 1]  # first node: τ_j = e0 + T_0j (absolute)
+    x[0, 1:] = e0 + T[0, 1 : n + 1]  # first node: τ_j = e0 + T_0j (absolute)
     x[0, 0] = np.inf
     wait = bool(ins.allow_wait)
     xs = x * TIME_SCALE
@@ -193,8 +195,9 @@ def _latest(D: np.ndarray, ll: np.ndarray, Lmax: int, E: int) -> np.ndarray:
     return hi
 
 
-def _usable_arcs(D: np.ndarray, lo: np.ndarray, hi: np.ndarray, win_lo: np.ndarray, Lmax: int,
-                 wait: bool) -> np.ndarray:
+def _usable_arcs(
+    D: np.ndarray, lo: np.ndarray, hi: np.ndarray, win_lo: np.ndarray, Lmax: int, wait: bool
+) -> np.ndarray:
     """Arcs ``i → j`` some feasible route can use: a start at ``i`` in ``[lo_i, hi_i]`` reaches
     ``j`` by ``hi_j`` (and the depot by ``Lmax``); no ``0 → 0``."""
     arc_ok = np.isfinite(D)
@@ -209,8 +212,7 @@ def _usable_arcs(D: np.ndarray, lo: np.ndarray, hi: np.ndarray, win_lo: np.ndarr
     return arc_ok
 
 
-def _collidable_pairs(ins: Instance, scheme: str, lo: np.ndarray, hi: np.ndarray, W: np.ndarray,
-                      E: int) -> np.ndarray:
+def _collidable_pairs(ins: Instance, scheme: str, lo: np.ndarray, hi: np.ndarray, W: np.ndarray, E: int) -> np.ndarray:
     """The conflict pairs (MP-CA) whose possible service intervals ``[lo, hi + W]`` can meet."""
     pairs = np.zeros((0, 2), dtype=np.int64)
     if scheme == "ca" and len(ins.conflicts):

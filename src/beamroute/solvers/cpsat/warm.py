@@ -31,16 +31,22 @@ class _Warm:
     interrupted: bool
 
 
-def _warm_start(warm: WarmStart, instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams,
-                left: float | None) -> _Warm:
+def _warm_start(
+    warm: WarmStart, instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams, left: float | None
+) -> _Warm:
     """Run the heuristic ``warm`` for at most ``params.warm_iterations`` iterations and the smaller of
     ``params.warm_max_s`` and ``params.warm_frac`` of the ``left`` seconds (all of
     ``warm_max_s`` without a time limit), with the engine's seed and objective."""
     t0 = time.perf_counter()
     budget = params.warm_max_s if left is None else min(params.warm_max_s, params.warm_frac * left)
-    h = warm(instance, scheme, SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
-             params.warm_iterations)
+    h = warm(
+        instance,
+        scheme,
+        SolveOptions(time_limit=budget, seed=options.seed, objective=options.objective),
+        params.warm_iterations,
+    )
     jit = float(getattr(h.stats, "jit_s", 0.0) or 0.0)  # kernel loading: build time, not search
     objective = None if h.plan is None else options.objective.value(instance, h.plan)  # with the lateness cost
-    return _Warm(h.plan, objective, round(time.perf_counter() - t0 - jit, 3), jit,
-                 h.termination is Termination.INTERRUPTED)
+    return _Warm(
+        h.plan, objective, round(time.perf_counter() - t0 - jit, 3), jit, h.termination is Termination.INTERRUPTED
+    )

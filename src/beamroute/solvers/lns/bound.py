@@ -63,9 +63,17 @@ def opened(instance: Instance) -> Instance:
     return instance.replace(windows=win, late_weight=None)
 
 
-def heuristic_bound(instance: Instance, scheme: str, objective: Objective, objective_value: float, *,
-                    bound_time: float = 0.0, seed: int = 0, threads: int = 1,
-                    routes: Sequence[Sequence[int]] = ()) -> tuple[float | None, BoundStats]:
+def heuristic_bound(
+    instance: Instance,
+    scheme: str,
+    objective: Objective,
+    objective_value: float,
+    *,
+    bound_time: float = 0.0,
+    seed: int = 0,
+    threads: int = 1,
+    routes: Sequence[Sequence[int]] = (),
+) -> tuple[float | None, BoundStats]:
     """The lower bound a heuristic result reports, and where it came from.
 
     The quick bound (:func:`~beamroute.solvers.bounds.quick_lower_bound`) and, when

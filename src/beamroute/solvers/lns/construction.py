@@ -15,8 +15,15 @@ from . import kernels as kn
 from .operators import insert, route_ls, two_opt
 from .state import Components, SearchState
 
-__all__ = ["construct", "construct_chain", "construct_fleet", "construct_parallel", "construct_spread", "pick_singles",
-           "clash"]
+__all__ = [
+    "construct",
+    "construct_chain",
+    "construct_fleet",
+    "construct_parallel",
+    "construct_spread",
+    "pick_singles",
+    "clash",
+]
 
 #: Singleton candidates per singleton needed, and beyond that (the nearest nodes to the depot).
 _SINGLE_CANDIDATES = (10, 20)
@@ -43,7 +50,7 @@ def clash(S: SearchState, v: int, tv: float, others: list[Entry]) -> bool:
 def _single_starts(S: SearchState, count: int) -> tuple[list[int], dict[int, float]]:
     """The visit nodes nearest the depot first, and the start of the nearest ones as singletons."""
     n = S.n
-    near = (np.argsort(S.T[0, 1:n + 1], kind="stable") + 1).tolist()
+    near = (np.argsort(S.T[0, 1 : n + 1], kind="stable") + 1).tolist()
     single_t: dict[int, float] = {}
     per, extra = _SINGLE_CANDIDATES
     for v in near[: min(n, per * count + extra)] if count > 0 else []:
@@ -72,7 +79,7 @@ def pick_singles(S: SearchState, count: int, sets: bool = False, rank: int = 0) 
     near, single_t = _single_starts(S, count)
 
     def entry(v: int, tv: float) -> Entry:
-        return v, tv, set(S.cidx[S.cptr[v]:S.cptr[v + 1]].tolist())
+        return v, tv, set(S.cidx[S.cptr[v] : S.cptr[v + 1]].tolist())
 
     chosen: list[Entry] = []
     if rank > 0 and count > 0:
@@ -111,7 +118,7 @@ def _chain_order(S: SearchState, chosen: list[Entry]) -> list[int]:
         d = np.where(left, T[u], np.inf)
         nxt = int(np.argmin(d))
         if S.has_conf and t + w[u] < busy_until:
-            for j in np.argsort(d, kind="stable")[:S.params.construction.chain_lookahead].tolist():
+            for j in np.argsort(d, kind="stable")[: S.params.construction.chain_lookahead].tolist():
                 if not left[j]:
                     break
                 if not clash(S, j, timing.next_start(t, w[u], T[u, j], S.e[j], S.wait), chosen):
@@ -163,7 +170,7 @@ def _sectors(S: SearchState, rest: np.ndarray, P: int) -> np.ndarray:
     order = rest[np.argsort(rel, kind="stable")]
     region = np.full(S.n + 2, -1, dtype=np.int64)
     for r in range(P):
-        region[order[r * len(order) // P:(r + 1) * len(order) // P]] = r
+        region[order[r * len(order) // P : (r + 1) * len(order) // P]] = r
     return region
 
 
@@ -173,8 +180,9 @@ def _sweep_step(S: SearchState, k: int, u: int, t: float, mine: np.ndarray, othe
     ``others``, else the one with the least overlap; and its start."""
     T, w = S.T, S.w
     best_ov, best_j, best_t = np.inf, -1, 0.0
-    cands = np.concatenate([mine[np.argsort(T[u, mine], kind="stable")],
-                            others[np.argsort(T[u, others], kind="stable")]])
+    cands = np.concatenate(
+        [mine[np.argsort(T[u, mine], kind="stable")], others[np.argsort(T[u, others], kind="stable")]]
+    )
     for j in cands.tolist():
         tj = timing.next_start(t, w[u], T[u, j], S.e[j], S.wait)
         ov = kn.node_cross(j, tj, k, S.tstart, S.rob, w, S.cptr, S.cidx) if S.has_conf else 0.0
@@ -258,12 +266,12 @@ def construct_spread(S: SearchState, check_time: bool = True) -> bool:
     """Farthest-point seeds (far from the depot and each other), then far-first insertion.
     Returns False if it was abandoned at ``S.deadline``."""
     n, K, p = S.n, S.K, S.params
-    dmin = S.T[0, 1:n + 1].copy()
+    dmin = S.T[0, 1 : n + 1].copy()
     seeds: list[int] = []
     for _ in range(K):
         v = int(np.argmax(dmin)) + 1
         seeds.append(v)
-        dmin = np.minimum(dmin, S.T[v, 1:n + 1])
+        dmin = np.minimum(dmin, S.T[v, 1 : n + 1])
         dmin[np.array(seeds) - 1] = -1.0
     for k, v in enumerate(seeds):
         S.set_route(k, [v])
@@ -285,7 +293,7 @@ def _fleet_seeds(S: SearchState) -> list[int]:
     robot, a maximum bipartite matching. 0: a robot with no node of its own."""
     assert S.allowed is not None
     TK, n = S.prob.tm.TK, S.n
-    allowed = S.allowed[:, 1:n + 1]
+    allowed = S.allowed[:, 1 : n + 1]
     seeds = [0] * S.K
     taken = np.zeros(n + 1, dtype=bool)
     for k in np.argsort(allowed.sum(axis=1), kind="stable").tolist():

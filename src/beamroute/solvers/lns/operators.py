@@ -13,8 +13,18 @@ import numpy as np
 from .params import RUIN_OPERATORS
 from .state import SearchState
 
-__all__ = ["best_insert", "insert", "two_opt", "route_ls", "bridge", "two_opt_star", "ruin", "recreate",
-           "RUIN_TABLE", "RuinOperator"]
+__all__ = [
+    "best_insert",
+    "insert",
+    "two_opt",
+    "route_ls",
+    "bridge",
+    "two_opt_star",
+    "ruin",
+    "recreate",
+    "RUIN_TABLE",
+    "RuinOperator",
+]
 
 #: The kick's repair: route local search moves and evaluations per position of its window.
 _KICK_LS_MOVES, _KICK_LS_EVALS = 4, 40
@@ -69,7 +79,7 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
         if not mine:  # nothing robot k may serve was removed: recreate takes one from a longer route
             continue
         best = None
-        for cost, v in _alone_costs(S, k, mine)[:S.params.recreate.empty_route_candidates]:
+        for cost, v in _alone_costs(S, k, mine)[: S.params.recreate.empty_route_candidates]:
             if len(pool) > 1 and int((S.rlen > 0).sum()) > 0:
                 other = best_insert(S, v, skip_k=k)
                 if other[0] >= 0:
@@ -89,7 +99,7 @@ def _steal(S: SearchState, k: int) -> None:
     """Mixed fleet: give the empty route ``k`` a random node it may serve from a route of two or
     more nodes (none: the route stays empty, the state infeasible — the penalised cost does not
     see an empty route, so one left empty would let the search settle on infeasible states)."""
-    mine = np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1:S.n + 1]) + 1
+    mine = np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1 : S.n + 1]) + 1
     cands = [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
     if not cands:
         return
@@ -142,8 +152,15 @@ def two_opt(S: SearchState, k: int, max_moves: int, tries: int, span: int) -> No
         S.apply(k)
 
 
-def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0, hi: int | None = None,
-             work: float | None = None) -> int:
+def route_ls(
+    S: SearchState,
+    k: int,
+    max_moves: int,
+    max_evals: int,
+    lo: int = 0,
+    hi: int | None = None,
+    work: float | None = None,
+) -> int:
     """Or-opt and neighbour-list 2-opt inside route ``k`` (:func:`.kernels.route_ls`); re-times it.
     The exact evaluations are also capped so that their estimated work (route length plus
     the conflict lists of the nodes served while another robot is busy, per evaluation)
@@ -152,8 +169,17 @@ def route_ls(S: SearchState, k: int, max_moves: int, max_evals: int, lo: int = 0
     if m < 3:
         return 0
     mk_others = S.makespan(k) if S.b > 0 else 0.0
-    moves = S.kern.route_ls(k, S.alpha, S.beta, mk_others, lo, m if hi is None else hi, max_moves, max_evals,
-                            S.params.local_search.ls_work if work is None else work)
+    moves = S.kern.route_ls(
+        k,
+        S.alpha,
+        S.beta,
+        mk_others,
+        lo,
+        m if hi is None else hi,
+        max_moves,
+        max_evals,
+        S.params.local_search.ls_work if work is None else work,
+    )
     if moves:
         S.apply(k)
     return int(moves)
@@ -195,8 +221,8 @@ def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
     S.set_route(k1, r1[:p1] + r2[p2:])
     S.set_route(k2, r2[:p2] + r1[p1:])
     if check and S.penalised(S.components()) >= before - 1e-9:
-        S.unassign(S.R[k1, :S.rlen[k1]])
-        S.unassign(S.R[k2, :S.rlen[k2]])
+        S.unassign(S.R[k1, : S.rlen[k1]])
+        S.unassign(S.R[k2, : S.rlen[k2]])
         S.set_route(k1, r1)
         S.set_route(k2, r2)
         S.ov = S.total_overlap()
@@ -221,8 +247,8 @@ def _strings(S: SearchState, c: int, q: int, removed: list[int], new_routes: dic
         ell = int(rng.integers(1, min(lmax, len(r)) + 1))
         start = int(S.pos[u]) - int(rng.integers(0, ell))
         start = min(max(start, 0), len(r) - ell)
-        removed.extend(r[start:start + ell])
-        new_routes[k] = r[:start] + r[start + ell:]
+        removed.extend(r[start : start + ell])
+        new_routes[k] = r[:start] + r[start + ell :]
 
 
 def _route_and_strings(S: SearchState, q: int, removed: list[int], new_routes: dict[int, list[int]]) -> None:
@@ -235,8 +261,8 @@ def _route_and_strings(S: SearchState, q: int, removed: list[int], new_routes: d
         return
     cut = min(len(r), max(q, 1))
     start = int(rng.integers(0, len(r) - cut + 1))
-    removed.extend(r[start:start + cut])
-    new_routes[k] = r[:start] + r[start + cut:]
+    removed.extend(r[start : start + cut])
+    new_routes[k] = r[:start] + r[start + cut :]
     _strings(S, int(removed[0]), q, removed, new_routes)
 
 
@@ -245,7 +271,7 @@ def _related(S: SearchState, q: int) -> list[int]:
     rng = S.rng
     c = int(rng.integers(1, S.n + 1))
     idx = np.arange(1, S.n + 1)
-    rel = (S.T[c, idx] / S.tmax + (np.abs(S.e[idx] - S.e[c]) + np.abs(S.close[idx] - S.close[c])) / S.wscale)
+    rel = S.T[c, idx] / S.tmax + (np.abs(S.e[idx] - S.e[c]) + np.abs(S.close[idx] - S.close[c])) / S.wscale
     near = idx[np.argsort(rel, kind="stable")[: min(S.n, 2 * q)]]
     return rng.choice(near, size=min(q, len(near)), replace=False).tolist()
 

@@ -20,8 +20,20 @@ from typing import Any, ClassVar
 
 from ..options import EngineParams, SolveError, _unknown
 
-__all__ = ["LNSParams", "Budget", "Annealing", "Penalties", "Ruin", "Recreate", "LocalSearch", "Construction",
-           "RUIN_OPERATORS", "GROUPS", "DEFAULT_ITERATIONS", "DEFAULT_NO_IMPROVEMENT"]
+__all__ = [
+    "LNSParams",
+    "Budget",
+    "Annealing",
+    "Penalties",
+    "Ruin",
+    "Recreate",
+    "LocalSearch",
+    "Construction",
+    "RUIN_OPERATORS",
+    "GROUPS",
+    "DEFAULT_ITERATIONS",
+    "DEFAULT_NO_IMPROVEMENT",
+]
 
 #: Iterations when neither ``iterations`` nor a time limit is given.
 DEFAULT_ITERATIONS = 3000
@@ -66,21 +78,39 @@ class Budget(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "iterations": (0, _INF, True), "no_improvement": (0, _INF, True), "bound_time": (0.0, _INF, True)}
-    iterations: int | None = field(default=None, metadata={
-        "cli": "--iterations", "metavar": "N",
-        "help": "stop after N ruin-and-recreate iterations (with --time-limit too: whichever comes first); with an "
-                "iteration limit and no time limit the same --seed gives the same plan (default without "
-                f"--time-limit: {DEFAULT_ITERATIONS})"})
-    no_improvement: int = field(default=DEFAULT_NO_IMPROVEMENT, metadata={
-        "cli": "--no-improvement", "metavar": "N",
-        "help": "stop after N iterations in a row without a new best plan (0: never; default "
-                f"{DEFAULT_NO_IMPROVEMENT})"})
-    bound_time: float = field(default=0.0, metadata={
-        "cli": "--bound-time", "metavar": "SECONDS",
-        "help": "after the search, spend up to this many seconds on a stronger lower bound (column generation, "
-                "then CP-SAT); with --time-limit they are taken from it (at most half) (default 0: only the "
-                "assignment bound)"})
+        "iterations": (0, _INF, True),
+        "no_improvement": (0, _INF, True),
+        "bound_time": (0.0, _INF, True),
+    }
+    iterations: int | None = field(
+        default=None,
+        metadata={
+            "cli": "--iterations",
+            "metavar": "N",
+            "help": "stop after N ruin-and-recreate iterations (with --time-limit too: whichever comes first); with an "
+            "iteration limit and no time limit the same --seed gives the same plan (default without "
+            f"--time-limit: {DEFAULT_ITERATIONS})",
+        },
+    )
+    no_improvement: int = field(
+        default=DEFAULT_NO_IMPROVEMENT,
+        metadata={
+            "cli": "--no-improvement",
+            "metavar": "N",
+            "help": "stop after N iterations in a row without a new best plan (0: never; default "
+            f"{DEFAULT_NO_IMPROVEMENT})",
+        },
+    )
+    bound_time: float = field(
+        default=0.0,
+        metadata={
+            "cli": "--bound-time",
+            "metavar": "SECONDS",
+            "help": "after the search, spend up to this many seconds on a stronger lower bound (column generation, "
+            "then CP-SAT); with --time-limit they are taken from it (at most half) (default 0: only the "
+            "assignment bound)",
+        },
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,9 +143,15 @@ class Penalties(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "alpha_start": (0.0, _INF, False), "beta_start": (0.0, _INF, False), "alpha_min": (0.0, _INF, True),
-        "beta_min": (0.0, _INF, True), "penalty_growth": (1.0, _INF, True), "penalty_decay": (1.0, _INF, True),
-        "penalty_max": (0.0, _INF, False), "makespan_tie_weight": (0.0, _INF, True)}
+        "alpha_start": (0.0, _INF, False),
+        "beta_start": (0.0, _INF, False),
+        "alpha_min": (0.0, _INF, True),
+        "beta_min": (0.0, _INF, True),
+        "penalty_growth": (1.0, _INF, True),
+        "penalty_decay": (1.0, _INF, True),
+        "penalty_max": (0.0, _INF, False),
+        "makespan_tie_weight": (0.0, _INF, True),
+    }
     alpha_start: float = 10.0
     beta_start: float = 2.0
     alpha_min: float = 0.3
@@ -129,8 +165,9 @@ class Penalties(_Table):
 def _weights(owner: str, value: Any, allowed: tuple[str, ...]) -> dict[str, float]:
     """``value`` as ``{operator name: probability}``: names of ``allowed``, numbers >= 0 that sum to 1."""
     if not isinstance(value, Mapping):
-        raise SolveError(f"heuristic: {owner} must be a table of operator = probability ({', '.join(allowed)}), "
-                         f"got {value!r}")
+        raise SolveError(
+            f"heuristic: {owner} must be a table of operator = probability ({', '.join(allowed)}), got {value!r}"
+        )
     out: dict[str, float] = {}
     for name, w in value.items():
         if name not in allowed:
@@ -161,19 +198,27 @@ class Ruin(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "max_remove": (1, _INF, True), "remove_share": (0.0, _INF, False), "remove_min": (1, _INF, True),
-        "remove_max": (1, _INF, True), "min_remove": (1, _INF, True), "max_string": (1, _INF, True),
-        "conflict_successor": (0.0, 1.0, True), "neighbours": (1, _INF, True)}
+        "max_remove": (1, _INF, True),
+        "remove_share": (0.0, _INF, False),
+        "remove_min": (1, _INF, True),
+        "remove_max": (1, _INF, True),
+        "min_remove": (1, _INF, True),
+        "max_string": (1, _INF, True),
+        "conflict_successor": (0.0, 1.0, True),
+        "neighbours": (1, _INF, True),
+    }
     max_remove: int | None = None
     remove_share: float = 0.4
     remove_min: int = 8
     remove_max: int = 30
     min_remove: int = 2
     max_string: int = 10
-    weights: dict[str, float] = field(default_factory=lambda: {
-        "string": 0.45, "related": 0.25, "random": 0.2, "route": 0.1})
-    weights_conflict: dict[str, float] = field(default_factory=lambda: {
-        "string": 0.3, "related": 0.15, "random": 0.05, "route": 0.1, "conflict": 0.4})
+    weights: dict[str, float] = field(
+        default_factory=lambda: {"string": 0.45, "related": 0.25, "random": 0.2, "route": 0.1}
+    )
+    weights_conflict: dict[str, float] = field(
+        default_factory=lambda: {"string": 0.3, "related": 0.15, "random": 0.05, "route": 0.1, "conflict": 0.4}
+    )
     conflict_successor: float = 0.5
     neighbours: int = 30
 
@@ -182,11 +227,13 @@ class Ruin(_Table):
 
     def check(self) -> None:
         if self.remove_max < self.remove_min:
-            raise SolveError(f"heuristic: remove_max must be >= remove_min, got {self.remove_max!r} < "
-                             f"{self.remove_min!r}")
+            raise SolveError(
+                f"heuristic: remove_max must be >= remove_min, got {self.remove_max!r} < {self.remove_min!r}"
+            )
         object.__setattr__(self, "weights", _weights("weights", self.weights, RUIN_OPERATORS[:-1]))
-        object.__setattr__(self, "weights_conflict", _weights("weights_conflict", self.weights_conflict,
-                                                              RUIN_OPERATORS))
+        object.__setattr__(
+            self, "weights_conflict", _weights("weights_conflict", self.weights_conflict, RUIN_OPERATORS)
+        )
 
     def draw(self, colliding: bool) -> tuple[tuple[str, ...], tuple[float, ...]]:
         """The operators one ruin draws from and their probabilities, in :data:`RUIN_OPERATORS`
@@ -214,9 +261,14 @@ class Recreate(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "blink": (0.0, 1.0, True), "noise": (0.0, _INF, True), "noise_share": (0.0, 1.0, True),
-        "max_eval": (1, _INF, True), "empty_route_candidates": (1, _INF, True),
-        "time_index_min_degree": (0.0, _INF, True), "time_index_max_n": (0, _INF, True)}
+        "blink": (0.0, 1.0, True),
+        "noise": (0.0, _INF, True),
+        "noise_share": (0.0, 1.0, True),
+        "max_eval": (1, _INF, True),
+        "empty_route_candidates": (1, _INF, True),
+        "time_index_min_degree": (0.0, _INF, True),
+        "time_index_max_n": (0, _INF, True),
+    }
     blink: float = 0.01
     noise: float = 0.5
     noise_share: float = 0.5
@@ -243,10 +295,17 @@ class LocalSearch(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "two_opt_moves": (0, _INF, True), "two_opt_tries": (1, _INF, True), "two_opt_span": (1, _INF, True),
-        "two_opt_star_tries": (1, _INF, True), "ls_moves": (0, _INF, True), "ls_evals": (0, _INF, True),
-        "ls_work": (0.0, _INF, False), "kick": (0.0, 1.0, True), "kick_span": (4, _INF, True),
-        "kick_min_nodes": (4, _INF, True)}
+        "two_opt_moves": (0, _INF, True),
+        "two_opt_tries": (1, _INF, True),
+        "two_opt_span": (1, _INF, True),
+        "two_opt_star_tries": (1, _INF, True),
+        "ls_moves": (0, _INF, True),
+        "ls_evals": (0, _INF, True),
+        "ls_work": (0.0, _INF, False),
+        "kick": (0.0, 1.0, True),
+        "kick_span": (4, _INF, True),
+        "kick_min_nodes": (4, _INF, True),
+    }
     two_opt_moves: int = 2
     two_opt_tries: int = 8
     two_opt_span: int = 150
@@ -277,9 +336,13 @@ class Construction(_Table):
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
-        "construction_share": (0.0, 1.0, True), "chain_variants": (1, _INF, True),
-        "chain_lookahead": (1, _INF, True), "max_sweeps": (1, _INF, True), "sweep_beta": (0.0, _INF, True),
-        "spread_two_opt_moves": (0, _INF, True)}
+        "construction_share": (0.0, 1.0, True),
+        "chain_variants": (1, _INF, True),
+        "chain_lookahead": (1, _INF, True),
+        "max_sweeps": (1, _INF, True),
+        "sweep_beta": (0.0, _INF, True),
+        "spread_two_opt_moves": (0, _INF, True),
+    }
     construction_share: float = 0.3
     chain_variants: int = 3
     chain_lookahead: int = 64
@@ -289,8 +352,15 @@ class Construction(_Table):
 
 
 #: The tables of :class:`LNSParams`, by their TOML name, in the order they are written.
-GROUPS: dict[str, type[_Table]] = {"budget": Budget, "annealing": Annealing, "penalties": Penalties, "ruin": Ruin,
-                                   "recreate": Recreate, "local_search": LocalSearch, "construction": Construction}
+GROUPS: dict[str, type[_Table]] = {
+    "budget": Budget,
+    "annealing": Annealing,
+    "penalties": Penalties,
+    "ruin": Ruin,
+    "recreate": Recreate,
+    "local_search": LocalSearch,
+    "construction": Construction,
+}
 #: every knob's flat name → its table
 _TABLE_OF: dict[str, str] = {f.name: g for g, cls in GROUPS.items() for f in dataclasses.fields(cls)}
 assert len(_TABLE_OF) == sum(len(dataclasses.fields(c)) for c in GROUPS.values()), "flat knob names must be unique"

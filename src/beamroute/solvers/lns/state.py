@@ -43,10 +43,16 @@ def _rate_arrays(inst: Instance, objective: Objective) -> dict[str, Any]:
     rptr, ridx = _conflict_csr(pairs, inst.n)
     src = np.concatenate([pairs[:, 0], pairs[:, 1]])
     rwt = np.concatenate([wts, wts])[np.argsort(src, kind="stable")]
-    return dict(has_rate=len(pairs) > 0, rho=float(objective.rate_weight),
-                ri=_frozen(np.ascontiguousarray(pairs[:, 0])), rj=_frozen(np.ascontiguousarray(pairs[:, 1])),
-                rw=_frozen(np.ascontiguousarray(wts)), rptr=_frozen(rptr), ridx=_frozen(ridx),
-                rwt=_frozen(np.ascontiguousarray(rwt, dtype=np.float64)))
+    return dict(
+        has_rate=len(pairs) > 0,
+        rho=float(objective.rate_weight),
+        ri=_frozen(np.ascontiguousarray(pairs[:, 0])),
+        rj=_frozen(np.ascontiguousarray(pairs[:, 1])),
+        rw=_frozen(np.ascontiguousarray(wts)),
+        rptr=_frozen(rptr),
+        ridx=_frozen(ridx),
+        rwt=_frozen(np.ascontiguousarray(rwt, dtype=np.float64)),
+    )
 
 
 def _neighbours(T: np.ndarray, n: int, count: int) -> np.ndarray:
@@ -55,9 +61,9 @@ def _neighbours(T: np.ndarray, n: int, count: int) -> np.ndarray:
     neigh = np.zeros((n + 2, max(G, 0)), dtype=np.int64)
     for lo in range(0, n if G > 0 else 0, 512):  # in row blocks: memory O(512 n)
         hi = min(n, lo + 512)
-        D = T[1 + lo:1 + hi, 1:n + 1].copy()
+        D = T[1 + lo : 1 + hi, 1 : n + 1].copy()
         D[np.arange(hi - lo), np.arange(lo, hi)] = np.inf
-        neigh[1 + lo:1 + hi] = np.argsort(D, axis=1, kind="stable")[:, :G] + 1
+        neigh[1 + lo : 1 + hi] = np.argsort(D, axis=1, kind="stable")[:, :G] + 1
     return neigh
 
 
@@ -99,17 +105,38 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
         cm[pj, pi] = True
     a, b = _search_costs(objective, params)
     e, l = np.ascontiguousarray(win[:, 0], dtype=np.float64), np.ascontiguousarray(win[:, 1], dtype=np.float64)
-    tm = Timing(T=_frozen(T), w=_frozen(w), e=_frozen(e), l=_frozen(l), e0=float(inst.depot_window[0]),
-                l0=float(inst.depot_window[1]), wait=bool(inst.allow_wait), end=n + 1,
-                TK=_frozen(_robot_travel(inst, T)), **_soft_arrays(inst, l))
+    tm = Timing(
+        T=_frozen(T),
+        w=_frozen(w),
+        e=_frozen(e),
+        l=_frozen(l),
+        e0=float(inst.depot_window[0]),
+        l0=float(inst.depot_window[1]),
+        wait=bool(inst.allow_wait),
+        end=n + 1,
+        TK=_frozen(_robot_travel(inst, T)),
+        **_soft_arrays(inst, l),
+    )
     allowed = inst.allowed
-    return Problem(tm=tm, a=a, b=b, has_conf=has_conf, pi=_frozen(pi), pj=_frozen(pj), cptr=_frozen(cptr),
-                   cidx=_frozen(cidx), neigh=_frozen(_neighbours(T, n, params.ruin.neighbours)),
-                   cm=cm if cm is NO_MATRIX else _frozen(cm), has_index=cm is not NO_MATRIX,
-                   wmax=float(w[1:n + 1].max()) if n else 0.0, wmean=float(w[1:n + 1].mean()) if n else 0.0,
-                   degree=2.0 * len(pairs) / max(n, 1), restricted=allowed is not None,
-                   allowed=_frozen(np.ones((1, 1), dtype=np.bool_) if allowed is None
-                                   else np.ascontiguousarray(allowed)), **_rate_arrays(inst, objective))
+    return Problem(
+        tm=tm,
+        a=a,
+        b=b,
+        has_conf=has_conf,
+        pi=_frozen(pi),
+        pj=_frozen(pj),
+        cptr=_frozen(cptr),
+        cidx=_frozen(cidx),
+        neigh=_frozen(_neighbours(T, n, params.ruin.neighbours)),
+        cm=cm if cm is NO_MATRIX else _frozen(cm),
+        has_index=cm is not NO_MATRIX,
+        wmax=float(w[1 : n + 1].max()) if n else 0.0,
+        wmean=float(w[1 : n + 1].mean()) if n else 0.0,
+        degree=2.0 * len(pairs) / max(n, 1),
+        restricted=allowed is not None,
+        allowed=_frozen(np.ones((1, 1), dtype=np.bool_) if allowed is None else np.ascontiguousarray(allowed)),
+        **_rate_arrays(inst, objective),
+    )
 
 
 def _soft_arrays(inst: Instance, l: np.ndarray) -> dict[str, Any]:
@@ -121,7 +148,7 @@ def _soft_arrays(inst: Instance, l: np.ndarray) -> dict[str, Any]:
         return dict(soft=False, lw=_frozen(np.zeros(inst.n + 2)), ls=_frozen(l))
     lw = np.concatenate([[0.0], inst.late_weight, [0.0]]).astype(np.float64)
     ls = l.copy()
-    ls[1:inst.n + 1] = inst.windows[:, 1]
+    ls[1 : inst.n + 1] = inst.windows[:, 1]
     return dict(soft=True, lw=_frozen(lw), ls=_frozen(np.ascontiguousarray(ls)))
 
 
@@ -137,13 +164,31 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
     """An empty search state: every route empty, no node served."""
     tstart = np.full(n + 2, np.nan)
     tstart[0] = e0
-    return State(R=np.zeros((K, n + 1), dtype=np.int64), rlen=np.zeros(K, dtype=np.int64), tstart=tstart,
-                 rob=np.full(n + 2, -1, dtype=np.int64), pos=np.zeros(n + 2, dtype=np.int64), rtravel=np.zeros(K),
-                 rtw=np.zeros(K), rlc=np.zeros(K), rret=np.full(K, e0), ovn=np.zeros(n + 2), sfx=np.zeros((K, n + 2)),
-                 ts=np.zeros(n + 2), tn=np.zeros(n + 2, dtype=np.int64), loc=np.zeros(n + 2, dtype=np.int64),
-                 coll=np.zeros(max(n_pairs, 1), dtype=np.int64), buf=np.zeros(n + 2), buf2=np.zeros(n + 2),
-                 tmp=np.zeros(n + 2, dtype=np.int64), tmp2=np.zeros(n + 2, dtype=np.int64), dtr=np.zeros(n + K + 2),
-                 ck=np.zeros(n + K + 2, dtype=np.int64), cp=np.zeros(n + K + 2, dtype=np.int64), rn=np.zeros(n + 2))
+    return State(
+        R=np.zeros((K, n + 1), dtype=np.int64),
+        rlen=np.zeros(K, dtype=np.int64),
+        tstart=tstart,
+        rob=np.full(n + 2, -1, dtype=np.int64),
+        pos=np.zeros(n + 2, dtype=np.int64),
+        rtravel=np.zeros(K),
+        rtw=np.zeros(K),
+        rlc=np.zeros(K),
+        rret=np.full(K, e0),
+        ovn=np.zeros(n + 2),
+        sfx=np.zeros((K, n + 2)),
+        ts=np.zeros(n + 2),
+        tn=np.zeros(n + 2, dtype=np.int64),
+        loc=np.zeros(n + 2, dtype=np.int64),
+        coll=np.zeros(max(n_pairs, 1), dtype=np.int64),
+        buf=np.zeros(n + 2),
+        buf2=np.zeros(n + 2),
+        tmp=np.zeros(n + 2, dtype=np.int64),
+        tmp2=np.zeros(n + 2, dtype=np.int64),
+        dtr=np.zeros(n + K + 2),
+        ck=np.zeros(n + K + 2, dtype=np.int64),
+        cp=np.zeros(n + K + 2, dtype=np.int64),
+        rn=np.zeros(n + 2),
+    )
 
 
 class SearchState:
@@ -159,8 +204,7 @@ class SearchState:
     is a part of the objective, weighted 1 as in :meth:`~beamroute.objective.Objective.value`).
     """
 
-    def __init__(self, inst: Instance, scheme: str, objective: Objective, params: LNSParams,
-                 rng: np.random.Generator):
+    def __init__(self, inst: Instance, scheme: str, objective: Objective, params: LNSParams, rng: np.random.Generator):
         self.rng, self.params, self.objective_spec = rng, params, objective
         n, K = inst.n, inst.robots
         self.n, self.K, self.end = n, K, n + 1
@@ -191,11 +235,11 @@ class SearchState:
         self.stop_at = math.inf  # search: the time limit (the last iteration ends cheaply)
         # relatedness scale for Shaw removal: distance and window differences
         self.tmax = max(float(self.T.max()), 1e-9)
-        self.wscale = max(float(np.ptp(self.e[1:n + 1])), float(np.ptp(self.close[1:n + 1])), 1e-9)
+        self.wscale = max(float(np.ptp(self.e[1 : n + 1])), float(np.ptp(self.close[1 : n + 1])), 1e-9)
 
     # ------------------------------------------------------------ routes
     def route(self, k: int) -> list[int]:
-        return self.R[k, :self.rlen[k]].tolist()
+        return self.R[k, : self.rlen[k]].tolist()
 
     def set_route(self, k: int, nodes: list[int]) -> None:
         m = len(nodes)
@@ -226,7 +270,7 @@ class SearchState:
         """Put the :attr:`touched` routes back as they were in ``old_R`` / ``old_len`` (copies
         taken before the move), with total overlap ``ov``."""
         for k in self.touched:
-            self.unassign(self.R[k, :self.rlen[k]])
+            self.unassign(self.R[k, : self.rlen[k]])
         for k in sorted(self.touched):
             self.R[k] = old_R[k]
             self.rlen[k] = old_len[k]
@@ -264,8 +308,14 @@ class SearchState:
 
     def components(self) -> Components:
         self.ov = self.total_overlap()
-        return (float(self.rtravel.sum()), self.makespan(), float(self.rtw.sum()), self.ov, self.total_rate(),
-                self.lateness_cost())
+        return (
+            float(self.rtravel.sum()),
+            self.makespan(),
+            float(self.rtw.sum()),
+            self.ov,
+            self.total_rate(),
+            self.lateness_cost(),
+        )
 
     def penalised(self, comp: Components) -> float:
         travel, mk, tw, ov, rate, late = comp
@@ -282,18 +332,23 @@ class SearchState:
         return base + late if self.soft else base
 
     def feasible(self, comp: Components) -> bool:
-        return (comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all())
-                and int(self.rlen.sum()) == self.n)
+        return comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all()) and int(self.rlen.sum()) == self.n
 
     def adapt_penalties(self, comp: Components) -> None:
         """α and β grow while the current solution breaks windows / collides and shrink to their
         floors while it does not."""
         p = self.params
-        self.alpha = (min(self.alpha * p.penalties.penalty_growth, p.penalties.penalty_max) if comp[2] > 0
-                      else max(self.alpha / p.penalties.penalty_decay, p.penalties.alpha_min))
+        self.alpha = (
+            min(self.alpha * p.penalties.penalty_growth, p.penalties.penalty_max)
+            if comp[2] > 0
+            else max(self.alpha / p.penalties.penalty_decay, p.penalties.alpha_min)
+        )
         if self.has_conf:
-            self.beta = (min(self.beta * p.penalties.penalty_growth, p.penalties.penalty_max) if comp[3] > 0
-                         else max(self.beta / p.penalties.penalty_decay, p.penalties.beta_min))
+            self.beta = (
+                min(self.beta * p.penalties.penalty_growth, p.penalties.penalty_max)
+                if comp[3] > 0
+                else max(self.beta / p.penalties.penalty_decay, p.penalties.beta_min)
+            )
 
     # ------------------------------------------------------------ time index
     def time_index(self) -> tuple[bool, int]:

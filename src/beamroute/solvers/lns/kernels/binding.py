@@ -50,8 +50,19 @@ class Kernels:
     route_ls: Callable[..., int]
     total_rate: Callable[..., float]
 
-    __slots__ = ("apply_route", "total_overlap", "colliding", "time_index", "best_insert", "insert", "alone_costs",
-                 "two_opt", "two_opt_star", "route_ls", "total_rate")
+    __slots__ = (
+        "apply_route",
+        "total_overlap",
+        "colliding",
+        "time_index",
+        "best_insert",
+        "insert",
+        "alone_costs",
+        "two_opt",
+        "two_opt_star",
+        "route_ls",
+        "total_rate",
+    )
 
     _MODULES = (core, insertion, local_search)
 

@@ -137,8 +137,12 @@ def entry(*args) -> Callable[[_F], _F]:
     Recorded on the dispatcher as ``entry_args``; the dispatcher itself is returned unchanged,
     so tests and helpers may still call it directly."""
     lead = [a for a in args if a in BUNDLES]
-    if (not lead or list(args[:len(lead)]) != lead or lead != [b for b in BUNDLES if b in lead]
-            or any(a not in (int64, float64, boolean) for a in args[len(lead):])):
+    if (
+        not lead
+        or list(args[: len(lead)]) != lead
+        or lead != [b for b in BUNDLES if b in lead]
+        or any(a not in (int64, float64, boolean) for a in args[len(lead) :])
+    ):
         raise TypeError(f"entry: bundle classes first, then int64 / float64 / boolean, got {args!r}")
 
     def mark(kernel):

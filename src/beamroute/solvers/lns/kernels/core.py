@@ -14,9 +14,28 @@ from numba import njit
 
 from .bundle import Problem, State, entry, int64
 
-__all__ = ["EPS", "seed_kernels", "viol", "late", "late_cost", "overlap", "robot_T", "eval_route", "apply_route",
-           "node_cross", "node_cross_t", "cross", "seq_cross", "total_overlap", "node_overlaps", "colliding",
-           "node_rate", "seq_rate", "total_rate", "node_rates"]
+__all__ = [
+    "EPS",
+    "seed_kernels",
+    "viol",
+    "late",
+    "late_cost",
+    "overlap",
+    "robot_T",
+    "eval_route",
+    "apply_route",
+    "node_cross",
+    "node_cross_t",
+    "cross",
+    "seq_cross",
+    "total_overlap",
+    "node_overlaps",
+    "colliding",
+    "node_rate",
+    "seq_rate",
+    "total_rate",
+    "node_rates",
+]
 
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
 EPS = 1e-7

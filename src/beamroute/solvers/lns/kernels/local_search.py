@@ -169,8 +169,24 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     cand_d = np.empty(size)
     cand_p = np.empty(size, dtype=np.int64)
     cand_q = np.empty(size, dtype=np.int64)
-    nc = _exchange_candidates(R, k1, m1, k2, m2, robot_T(P.tm, k1), robot_T(P.tm, k2), P.tm.end, alpha, rtw, rlc,
-                              cand_d, cand_p, cand_q, P.restricted, P.allowed)
+    nc = _exchange_candidates(
+        R,
+        k1,
+        m1,
+        k2,
+        m2,
+        robot_T(P.tm, k1),
+        robot_T(P.tm, k2),
+        P.tm.end,
+        alpha,
+        rtw,
+        rlc,
+        cand_d,
+        cand_p,
+        cand_q,
+        P.restricted,
+        P.allowed,
+    )
     if nc == 0:
         return -1, -1
     order = np.argsort(cand_d[:nc])
@@ -369,8 +385,9 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
     m = S.rlen[k]
     if m < 3:
         return 0
-    busy_until, max_evals = _ls_budget(R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work,
-                                       P.has_rate, P.rptr)
+    busy_until, max_evals = _ls_budget(
+        R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work, P.has_rate, P.rptr
+    )
     rt = (P.has_rate, P.rho, P.rptr, P.ridx, P.rwt)
     cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf, rt)
     for x in range(m):
@@ -390,13 +407,13 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
                 gain = _string_gain(R, k, m, i, L, T, end)
                 if gain <= 1e-9:
                     continue  # screened here, not in _or_opt: half the strings on a grid, and a call costs
-                done, cur, evals = _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals,
-                                           max_evals)
+                done, cur, evals = _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals)
                 if done:
                     moves += 1
                     improved = True
                     break
-            cur, moves, evals, better = _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur,
-                                                           moves, evals, max_moves, max_evals)
+            cur, moves, evals, better = _neighbour_two_opt(
+                R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves, evals, max_moves, max_evals
+            )
             improved = improved or better
     return moves
