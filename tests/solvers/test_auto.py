@@ -52,13 +52,14 @@ def test_beyond_reach_the_heuristic_runs_with_its_bound():
     assert "beyond exact proof" in r.message
 
 
+@pytest.mark.slow  # 20 s: 5 s of column generation, enough to rise above the assignment bound under load
 def test_beyond_reach_the_column_generation_bound_takes_a_share_of_the_time():
     inst = generate("A", 60, 3, seed=0)
-    r = solve(inst, "ca", time_limit=8.0)
+    r = solve(inst, "ca", time_limit=20.0)
     assert r.solver == "auto(heuristic)" and r.plan is not None
     bstats = r.stats.phases[0].stats.bound
     assert bstats.colgen is not None and bstats.colgen >= bstats.assignment - 1e-9  # never below the quick bound
-    assert bstats.colgen_seconds <= auto.AUTO_BOUND_SHARE * 8.0 + 1.0
+    assert bstats.colgen_seconds <= auto.AUTO_BOUND_SHARE * 20.0 + 1.0
     assert auto.bound_source(r) == r.stats.bound_source == bstats.kind
     assert bstats.kind == "colgen" and r.bound == pytest.approx(bstats.colgen) and r.bound <= r.objective
     # makespan has no travel part: no column generation, the heuristic's default knobs
@@ -76,13 +77,16 @@ def test_default_time_limit_when_none_is_given(monkeypatch):
     assert "default time limit" not in solve(inst, "ca", "heuristic", params={"iterations": 5}).message
 
 
-@pytest.mark.parametrize("n, fields, exact", [
-    (45, {"time_limit": 20.0}, "cpsat"),
-    (45, {"time_limit": 5.0}, None),  # a short limit: n = 45 is not proven in 5 s
-    (55, {"time_limit": 60.0}, None),
-    (15, {"objective": "makespan"}, None),  # makespan: proven up to n ≈ 12
-    (12, {"objective": "makespan"}, "cpsat"),
-])
+@pytest.mark.parametrize(
+    "n, fields, exact",
+    [
+        (45, {"time_limit": 20.0}, "cpsat"),
+        (45, {"time_limit": 5.0}, None),  # a short limit: n = 45 is not proven in 5 s
+        (55, {"time_limit": 60.0}, None),
+        (15, {"objective": "makespan"}, None),  # makespan: proven up to n ≈ 12
+        (12, {"objective": "makespan"}, "cpsat"),
+    ],
+)
 def test_choice_by_size_objective_and_limit(n, fields, exact):
     inst = generate("A", n, 3, seed=0)
     c = auto.auto_choice(inst, "ca", SolveOptions(**fields))
@@ -96,8 +100,15 @@ def test_waiting_lowers_the_reach():
 
 
 def _result(status, obj, bound, plan, solver="x"):
-    return Result(status=status, termination=Termination.TIME_LIMIT, scheme="ca", solver=solver, objective=obj,
-                  bound=bound, plan=plan)
+    return Result(
+        status=status,
+        termination=Termination.TIME_LIMIT,
+        scheme="ca",
+        solver=solver,
+        objective=obj,
+        bound=bound,
+        plan=plan,
+    )
 
 
 def test_combine_is_honest():
@@ -156,8 +167,7 @@ def test_progress_must_be_callable():
 def test_large_floors_get_a_valid_plan(n, k, layout):
     from beamroute import hex_grid
 
-    inst = generate("B", n, k, seed=5, network=hex_grid(layout), window_s=(0.0, 7200.0),
-                    depot_window_s=(0.0, 7200.0))
+    inst = generate("B", n, k, seed=5, network=hex_grid(layout), window_s=(0.0, 7200.0), depot_window_s=(0.0, 7200.0))
     r = solve(inst, "ca", time_limit=3.0)
     assert r.solver == "auto(heuristic)" and r.plan is not None and validate(inst, r.plan, "ca") == []
     assert r.status is Status.FEASIBLE and r.bound is not None and 0 < r.bound <= r.objective

@@ -83,10 +83,16 @@ CANDIDATES = 3
 _DEBUG = bool(os.environ.get("BEAMROUTE_COLGEN_DEBUG"))
 
 
-def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int | None = None,
-                        routes_per_round: int = 200, target: float | None = None,
-                        routes: Sequence[Sequence[int]] = (),
-                        max_rounds: int | None = None) -> tuple[LowerBound | None, ColgenStats]:
+def colgen_travel_bound(
+    instance: Instance,
+    time_limit: float,
+    *,
+    ng_size: int | None = None,
+    routes_per_round: int = 200,
+    target: float | None = None,
+    routes: Sequence[Sequence[int]] = (),
+    max_rounds: int | None = None,
+) -> tuple[LowerBound | None, ColgenStats]:
     """Column-generation lower bound on the total travel time of every valid plan, seconds.
 
     Args:
@@ -107,12 +113,12 @@ def colgen_travel_bound(instance: Instance, time_limit: float, *, ng_size: int |
         above :data:`MAX_COLGEN_NODES` nodes), ``math.inf`` when the windows leave no plan;
         ``proven`` means the LP relaxation was solved to the end.
     """
-    t0 = time.perf_counter()
     stats = ColgenStats()
     n, K = instance.n, instance.robots
     if n == 0 or n > MAX_COLGEN_NODES:
         return None, stats
-    warm_up()
+    warm_up()  # the kernel, once per process: not out of time_limit
+    t0 = time.perf_counter()
     net = network(instance)
     if net is None:
         return LowerBound(math.inf, True, KIND, time.perf_counter() - t0), stats
@@ -208,8 +214,10 @@ class _Loop:
             added = sum(self.master.add(r, self.net.route_travel(r)) for r in new[:per_round])
             self.stats.columns += added
             if _DEBUG:
-                print(f"  r{self.stats.rounds} z={z:.3f} a={a:.2f} lab={found.labels} min={found.min_cost:.3f} "
-                      f"mu={mu:.3f} add={added} best={self.best:.3f}")
+                print(
+                    f"  r{self.stats.rounds} z={z:.3f} a={a:.2f} lab={found.labels} min={found.min_cost:.3f} "
+                    f"mu={mu:.3f} add={added} best={self.best:.3f}"
+                )
             if added:
                 return False
             if sep is pi:
@@ -221,9 +229,15 @@ class _Loop:
         return True
 
 
-def colgen_lower_bound(instance: Instance, objective: str | Objective = "travel_time", *,
-                       time_limit: float = 10.0, ng_size: int | None = None, target: float | None = None,
-                       routes: Sequence[Sequence[int]] = ()) -> LowerBound | None:
+def colgen_lower_bound(
+    instance: Instance,
+    objective: str | Objective = "travel_time",
+    *,
+    time_limit: float = 10.0,
+    ng_size: int | None = None,
+    target: float | None = None,
+    routes: Sequence[Sequence[int]] = (),
+) -> LowerBound | None:
     """The column-generation bound on ``objective`` for every valid plan (module docstring):
     ``travel_time``, ``rate_aware`` and ``weighted`` with a travel weight ``a > 0``; ``None``
     for the others and when no pricing round finished in ``time_limit`` seconds.

@@ -20,6 +20,7 @@ from ...objective import Objective
 from ...plan import Plan
 from ...verify.plan_checks import validate
 from ..assignment import assignment
+from ..colgen.bound import warm_up as warm_up_colgen
 from ..jit import CompileNotice, compiling
 from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
@@ -67,8 +68,9 @@ def _compile_kernels() -> None:
     inst = generate("A", 4, 2, seed=0)
     params = LNSParams()
     for wait in (False, True):
-        S = SearchState(inst.replace(allow_wait=wait), "ca", Objective("weighted", (1.0, 0.1)), params,
-                        np.random.default_rng(0))
+        S = SearchState(
+            inst.replace(allow_wait=wait), "ca", Objective("weighted", (1.0, 0.1)), params, np.random.default_rng(0)
+        )
         construct(S)
         for q in (1, 2, 3):  # several ruin sizes: every removal operator gets compiled
             recreate(S, ruin(S, q))
@@ -132,8 +134,11 @@ class _Run:
         """Call the progress callback, at most every :data:`PROGRESS_EVERY_S` seconds."""
         if self.progress is not None and elapsed >= self.next_report:
             self.next_report = elapsed + PROGRESS_EVERY_S
-            self.progress(ProgressEvent(elapsed, "heuristic", None if self.routes is None else self.objective, None,
-                                        self.iterations))
+            self.progress(
+                ProgressEvent(
+                    elapsed, "heuristic", None if self.routes is None else self.objective, None, self.iterations
+                )
+            )
 
 
 def _ruin_size(n: int, p: LNSParams) -> tuple[int, int]:
@@ -198,8 +203,15 @@ def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
         run.iterations = it + 1
 
 
-def _start(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams,
-           rng: np.random.Generator, t_begin: float, limit: float | None) -> SearchState:
+def _start(
+    instance: Instance,
+    scheme: str,
+    options: SolveOptions,
+    params: LNSParams,
+    rng: np.random.Generator,
+    t_begin: float,
+    limit: float | None,
+) -> SearchState:
     """A search state with its first solution: ``options.initial`` or the construction (its
     slow candidates end at ``construction_share`` of the search's ``limit``, seconds)."""
     S = SearchState(instance, scheme, options.objective, params, rng)
@@ -232,25 +244,48 @@ class _Common(TypedDict):
     stats: LNSStats
 
 
-def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSParams, run: _Run,
-            stats: LNSStats, term: Termination, runtime: float) -> Result:
+def _result(
+    instance: Instance,
+    scheme: str,
+    options: SolveOptions,
+    params: LNSParams,
+    run: _Run,
+    stats: LNSStats,
+    term: Termination,
+    runtime: float,
+) -> Result:
     """The Result of a finished search: the best plan, validated, with its lower bound."""
     it, interrupted = stats.iterations, stats.interrupted
     code = "interrupted" if interrupted else "done"
     stopped = " (interrupted)" if interrupted else ""
     if term is Termination.NO_IMPROVEMENT:
         stopped = f" (stopped: no new best in the last {params.budget.no_improvement})"
-    common = _Common(scheme=scheme, solver="heuristic-lns", solver_version=__version__, runtime=runtime,
-                     build_time=stats.construction_s + stats.jit_s, objective_spec=options.objective, stats=stats)
+    common = _Common(
+        scheme=scheme,
+        solver="heuristic-lns",
+        solver_version=__version__,
+        runtime=runtime,
+        build_time=stats.construction_s + stats.jit_s,
+        objective_spec=options.objective,
+        stats=stats,
+    )
     if run.routes is None:
-        return Result(status=map_status("heuristic", code, False), termination=term, **common,
-                      message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}")
+        return Result(
+            status=map_status("heuristic", code, False),
+            termination=term,
+            **common,
+            message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}",
+        )
     plan = Plan.from_routes(instance, run.routes)
     problems = validate(instance, plan, scheme)
     if problems:  # pragma: no cover - would be a bug in the search's bookkeeping
-        return Result(status=map_status("heuristic", "invalid_plan", True), termination=Termination.ERROR, **common,
-                      message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
-                      rejected_plan=plan)
+        return Result(
+            status=map_status("heuristic", "invalid_plan", True),
+            termination=Termination.ERROR,
+            **common,
+            message="internal error, best plan fails validation: " + "; ".join(map(str, problems[:3])),
+            rejected_plan=plan,
+        )
     obj = options.objective.value(instance, plan)
     # the bound comes after the search, inside the time limit: the CP-SAT bound gets what the
     # search left (_search_limit reserved it); the assignment bound is O(n³) and not limited
@@ -259,16 +294,32 @@ def _result(instance: Instance, scheme: str, options: SolveOptions, params: LNSP
         bound_time = max(0.0, min(bound_time, options.time_limit - runtime))
     if options.progress is not None and bound_time > 0:
         options.progress(ProgressEvent(runtime, "bound (column generation / CP-SAT relaxation)", obj, None, it))
-    lb, stats.bound = heuristic_bound(instance, scheme, options.objective, obj, seed=options.seed,
-                                      threads=options.threads, bound_time=bound_time, routes=run.routes)
+    lb, stats.bound = heuristic_bound(
+        instance,
+        scheme,
+        options.objective,
+        obj,
+        seed=options.seed,
+        threads=options.threads,
+        bound_time=bound_time,
+        routes=run.routes,
+    )
     common["runtime"] = runtime + stats.bound.seconds
     gap = relative_gap(obj, lb)
     if gap is not None and gap <= OPTIMAL_GAP:  # the bound proves the plan optimal
         code = "closed_gap"
         if not interrupted:  # a Ctrl-C stays why it stopped (a warm start or auto's first plan stops on it)
             term = Termination.OPTIMAL
-    return Result(status=map_status("heuristic", code, True), termination=term, **common, objective=obj, bound=lb,
-                  gap=gap, plan=plan, message=f"best of {it} ruin-and-recreate iterations{stopped}")
+    return Result(
+        status=map_status("heuristic", code, True),
+        termination=term,
+        **common,
+        objective=obj,
+        bound=lb,
+        gap=gap,
+        plan=plan,
+        message=f"best of {it} ruin-and-recreate iterations{stopped}",
+    )
 
 
 def _search_limit(time_limit: float | None, bound_time: float) -> float | None:
@@ -299,8 +350,14 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     progress = options.progress
     if progress is not None:
         progress(ProgressEvent(0.0, "heuristic (loading kernels, construction)"))
-    compiled = warm_up(None if progress is None else  # numba: compiles (or loads from its cache) once per process
-                       lambda: progress(ProgressEvent(0.0, "heuristic (compiling kernels, first run only)")))
+    compiled = warm_up(
+        None
+        if progress is None
+        # numba: compiles (or loads from its cache) once per process
+        else lambda: progress(ProgressEvent(0.0, "heuristic (compiling kernels, first run only)"))
+    )
+    if params.budget.bound_time > 0:  # the column-generation bound's kernel: outside the time limit too
+        compiled += warm_up_colgen()
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
