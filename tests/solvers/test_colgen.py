@@ -49,6 +49,7 @@ def test_an_early_stop_gives_a_lagrangian_bound_below_the_lp(inst):
     assert quick is not None and early.bound >= quick - tol(quick)  # the centre: the assignment duals
 
 
+@pytest.mark.slow
 def test_colgen_bound_at_n10_against_the_milp():
     for seed in (1, 2):
         inst = generate("A", 10, 3, seed=seed)
@@ -91,6 +92,7 @@ def test_no_plan_gives_inf_and_beyond_reach_none(monkeypatch):
     assert colgen_travel_bound(line_instance([1, 2, 3]), 5.0)[0] is None
 
 
+@pytest.mark.slow
 def test_objectives_travel_weighted_and_not_makespan():
     inst = generate("A", 8, 2, seed=4)
     travel = colgen_lower_bound(inst, "travel_time", time_limit=30)

@@ -42,6 +42,7 @@ def test_the_idle_optimum_is_the_best_smaller_fleet(seed, n, robots, scheme, obj
     assert got.objective == pytest.approx(best, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_every_engine_finds_the_same_idle_optimum():
     inst = br.generate("A", nodes=3, robots=3, seed=4).replace(robots=5, robots_may_idle=True)
     values = {}
