@@ -369,7 +369,7 @@ FORGERIES = {
     "rate_overall": lambda d: d["rate"].update(overall_mbps=d["rate"]["overall_mbps"] + 100),
     "previous_objective_higher": lambda d: prev_doc(d).update(objective_s=prev_doc(d)["objective_s"] + 1),
     "objective_name_makespan": lambda d: d.update(objective_name="makespan"),
-    "objective_weights_changed": lambda d: _set(d, objective_weights=[1.0, 1.0]),
+    "objective_weights_changed": lambda d: _set(d, objective_weights=[2.0, 0.5]),
     "rate_weight_zero": lambda d: _set(d["objective_spec"], rate_weight_s_per_mbit=0.0),
     "objective_spec_removed": lambda d: d.pop("objective_spec"),
     # the replan block's fields for people
