@@ -37,6 +37,7 @@ from beamroute.formats import read_solomon, read_vrplib_solution
 from beamroute.instance import Instance
 from beamroute.plan import Plan
 from beamroute.solvers import ENGINES, solve
+from beamroute.solvers.api import bound_source
 from beamroute.verify.plan_checks import validate
 
 #: PyVRP's integer units per distance unit
@@ -108,12 +109,13 @@ def priced(inst: Instance, routes: list[list[int]]) -> float | None:
     return plan.travel_time(fleet)
 
 
-def run_file(path: Path, robots: int | None, time_limit: float, seed: int) -> dict:
-    """One file: beamroute's heuristic, then PyVRP, each ``time_limit`` s."""
+def run_file(path: Path, robots: int | None, time_limit: float, seed: int, solver: str = "heuristic") -> dict:
+    """One file: beamroute (``solver``: ``heuristic``, or ``auto``, which gives a quarter of the
+    time to the column-generation bound), then PyVRP, each ``time_limit`` s."""
     K = fleet_size(path, robots)
     inst = read_solomon(path, K, allow_wait=True)
     t0 = time.perf_counter()
-    res = solve(inst, "cua", "heuristic", time_limit=time_limit, seed=seed)
+    res = solve(inst, "cua", solver, time_limit=time_limit, seed=seed)
     t_br = time.perf_counter() - t0
     if res.plan is not None:
         assert not validate(inst, res.plan, "cua")
@@ -128,6 +130,7 @@ def run_file(path: Path, robots: int | None, time_limit: float, seed: int) -> di
         "beamroute": ours,
         "bound": res.bound,
         "bound_gap": res.gap,
+        "bound_source": bound_source(res),
         "pyvrp": theirs,
         "pyvrp_routes": len(routes),
         "ratio": None if ours is None or theirs is None else ours / theirs,
@@ -143,7 +146,7 @@ def _fmt(v: float | None, spec: str) -> str:
 def report(rows: list[dict]) -> str:
     """The Markdown table and the summary lines."""
     out = [
-        "| file | n | K | beamroute | PyVRP (routes) | ratio | beamroute bound | bound gap |",
+        "| file | n | K | beamroute | PyVRP (routes) | ratio | beamroute bound (source) | bound gap |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
@@ -151,7 +154,7 @@ def report(rows: list[dict]) -> str:
         out.append(
             f"| {r['file']} | {r['n']} | {r['K']} | {_fmt(r['beamroute'], '.2f')} | "
             f"{_fmt(r['pyvrp'], '.2f')} ({r['pyvrp_routes']}) | {_fmt(r['ratio'], '.4f')} | "
-            f"{_fmt(r['bound'], '.2f')} | {_fmt(gap, '.2f')} % |"
+            f"{_fmt(r['bound'], '.2f')} ({r.get('bound_source') or '—'}) | {_fmt(gap, '.2f')} % |"
         )
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     if ratios:
@@ -160,6 +163,9 @@ def report(rows: list[dict]) -> str:
             f"\ngeometric mean ratio {math.exp(sum(map(math.log, ratios)) / len(ratios)):.4f} over "
             f"{len(ratios)} file(s); worst {worst['ratio']:.4f} ({worst['file']})"
         )
+    gaps = [r["bound_gap"] for r in rows if r["bound_gap"] is not None]
+    if gaps:
+        out.append(f"mean bound gap {100 * sum(gaps) / len(gaps):.2f} % over {len(gaps)} file(s) with a plan")
     missing = [r["file"] for r in rows if r["ratio"] is None]
     if missing:
         out.append(f"no ratio (a solver found no plan): {', '.join(missing)}")
@@ -172,6 +178,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", "-k", type=int, default=None, help="K for every file (default: from .sol / bks.csv)")
     ap.add_argument("--time-limit", type=float, default=10.0, help="seconds per solver per file")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--solver",
+        choices=("heuristic", "auto"),
+        default="heuristic",
+        help="beamroute's engine (auto: a quarter of the time to the column-generation bound)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = ap.parse_args(argv)
     try:
@@ -185,13 +197,13 @@ def main(argv: list[str] | None = None) -> int:
 
     ENGINES["heuristic"].prepare()  # the kernels load outside the clock
     print(
-        f"# beamroute heuristic vs PyVRP {version('pyvrp')} ({pyvrp.__name__}), {args.time_limit:g} s each, "
+        f"# beamroute {args.solver} vs PyVRP {version('pyvrp')} ({pyvrp.__name__}), {args.time_limit:g} s each, "
         f"seed {args.seed}, {platform.machine()} Python {platform.python_version()}",
         flush=True,
     )
     rows = []
     for path in args.files:
-        rows.append(run_file(path, args.robots, args.time_limit, args.seed))
+        rows.append(run_file(path, args.robots, args.time_limit, args.seed, args.solver))
         print(json.dumps(rows[-1]), flush=True)
     print(report(rows))
     if args.json is not None:

@@ -42,6 +42,7 @@ __all__ = [
     "heuristic_warm_start",
     "with_warm_start",
     "AUTO_BOUND_SHARE",
+    "AUTO_BOUND_MIN_LIMIT_S",
     "AUTO_DEFAULT_TIME_LIMIT",
     "AUTO_FIRST_PLAN_S",
     "AUTO_DIRECT_MAX_N",
@@ -224,8 +225,13 @@ AUTO_WAIT_SHARE = 0.8
 AUTO_SHORT_LIMIT_S = 10.0
 #: beyond exact reach, this share of the time limit goes to the heuristic's stronger bound (its
 #: ``bound_time``: the column generation, docs/design/bounds.md) on objectives with a travel
-#: part, up to ``MAX_COLGEN_NODES`` nodes; the search gets the rest
+#: part, up to ``MAX_COLGEN_NODES`` nodes, with a time limit of at least
+#: :data:`AUTO_BOUND_MIN_LIMIT_S`; the search gets the rest
 AUTO_BOUND_SHARE = 0.25
+#: below this time limit (s) the search keeps all of it: at 10 s on the Solomon R2/RC2 files the
+#: 2.5 s bound left 29-36 % gaps and cost the plans up to 3.7 % (R210: 1.0557 x PyVRP, against
+#: 1.0192 with the whole 10 s; benchmarks/README.md, "VRPTW")
+AUTO_BOUND_MIN_LIMIT_S = 20.0
 
 
 @dataclass(frozen=True)
@@ -348,8 +354,9 @@ def _relay(
 def _bound_knobs(instance: Instance, opts: SolveOptions, time_limit: float) -> dict[str, Any] | None:
     """The heuristic's knobs beyond exact reach: :data:`AUTO_BOUND_SHARE` of the time limit for
     its stronger bound where the column generation applies (a travel part, n ≤
-    ``MAX_COLGEN_NODES``), else its defaults (``None``)."""
-    if opts.objective.coefficients[0] <= 0 or instance.n > MAX_COLGEN_NODES:
+    ``MAX_COLGEN_NODES``) and the time limit is at least :data:`AUTO_BOUND_MIN_LIMIT_S`, else
+    its defaults (``None``)."""
+    if opts.objective.coefficients[0] <= 0 or instance.n > MAX_COLGEN_NODES or time_limit < AUTO_BOUND_MIN_LIMIT_S:
         return None
     return {"bound_time": AUTO_BOUND_SHARE * time_limit}
 

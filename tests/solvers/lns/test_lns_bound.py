@@ -14,7 +14,8 @@ from beamroute.objective import Objective
 from beamroute.solvers import SolveError
 from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.lns.bound import BoundStats
-from beamroute.solvers.result import OPTIMAL_GAP
+from beamroute.solvers.result import OPTIMAL_GAP, Termination
+from conftest import line_instance
 
 OBJECTIVES = [("travel_time", (1.0, 0.0)), ("makespan", (1.0, 0.0)), ("weighted", (1.0, 0.5))]
 
@@ -90,3 +91,11 @@ def test_cli_bound_time(tmp_path, capsys):
     assert main(["solve", "--scenario", "A", "--nodes", "6", "--solver", "cpsat", "--bound-time", "1"]) == 2
     err = capsys.readouterr().err
     assert "only for --solver heuristic" in err and err.count("\n") == 1
+
+
+def test_without_a_plan_the_search_keeps_the_bounds_seconds():
+    # one robot cannot be 20 m apart in both 10-11 s windows: no plan (the precheck sees each node alone)
+    inst = line_instance([10.0, -10.0], robots=1, window=(10.0, 11.0), allow_wait=True)
+    r = solve(inst, "cua", "heuristic", time_limit=1.0, seed=0, params={"bound_time": 0.5})
+    assert r.plan is None and r.termination is Termination.TIME_LIMIT
+    assert r.runtime >= 0.99  # searched to the time limit, not to 0.5 s (the bound's seconds)

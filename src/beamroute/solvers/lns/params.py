@@ -74,7 +74,8 @@ class Budget(_Table):
         bound_time: seconds for a stronger lower bound after the search: the column-generation
             bound, then CP-SAT's routing relaxation with what it leaves (0: only the assignment
             bound); with a time limit they come out of it (at most half of it: the search stops
-            that much earlier and the bound gets what is left).
+            that much earlier and the bound gets what is left), unless the search has no plan
+            by then: it then keeps searching to the time limit.
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {

@@ -368,6 +368,11 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     stop = stop_criteria(iterations, params.budget.no_improvement, limit)
     try:  # Ctrl-C (KeyboardInterrupt) ends the search and keeps the best plan
         _anneal(S, run, stop)
+        if run.routes is None and run.stopped is Termination.TIME_LIMIT and limit != options.time_limit:
+            # no plan when the bound's seconds begin: a bound proves nothing without a plan, so
+            # the search keeps them (c2_4_1, n = 400: its first plan came after 7.5 of 10 s)
+            S.stop_at = t_begin + float(options.time_limit or 0.0)
+            _anneal(S, run, stop_criteria(iterations, params.budget.no_improvement, options.time_limit))
     except KeyboardInterrupt:
         stats.interrupted = True
     runtime = time.perf_counter() - t_begin
