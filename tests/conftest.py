@@ -31,9 +31,11 @@ def pytest_configure(config: pytest.Config) -> None:
     FAST_TIER = " ".join(str(config.getoption("markexpr", "")).split()) == "not slow"
     if hasattr(config, "workerinput"):  # a pytest-xdist worker: the main process did it
         return
+    from beamroute.solvers.colgen.bound import warm_up as warm_up_colgen
     from beamroute.solvers.lns.search import warm_up
 
     warm_up()
+    warm_up_colgen()  # the column-generation bound's pricing kernel, likewise
 
 
 def run_cli(argv, capsys):

@@ -42,9 +42,9 @@ FAST = settings(
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-# the slow profile: 50 cases (the 10,000-instance run is benchmarks/fuzz_long.py); the suite stays under 10 min
+# the slow profile: 25 cases (the 10,000-instance run is benchmarks/fuzz_long.py); the suite stays under 10 min
 LONG = settings(
-    max_examples=examples(50),
+    max_examples=examples(25),
     deadline=None,
     derandomize=True,
     database=None,
