@@ -11,11 +11,11 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from ..formats.events import EventError
 from ..formats.instance_json import parse_json, read_text_file
 from ..instance import InstanceError
 from ..operations import ReplanError, Schedule, changes, replan
 from ..operations.document import read_events, schedule_to_dict
-from ..operations.events import EventError
 from ..solvers import SolveError
 from ..solvers.registry import engine, resolve_engine
 from ..verify.files import document_violations

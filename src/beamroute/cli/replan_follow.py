@@ -24,11 +24,11 @@ from typing import IO, Any
 
 from rich.console import Console
 
+from ..formats.events import EventError
 from ..formats.instance_json import parse_json
 from ..instance import InstanceError
 from ..operations import ReplanError, Schedule, changes, events_from_dict, replan
 from ..operations.document import schedule_to_dict
-from ..operations.events import EventError
 from ..solvers import SolveError
 from ..solvers.options import EngineParams
 from .app import EXIT_BAD_INPUT, EXIT_NO_PLAN, fail

@@ -36,6 +36,7 @@ from typing import Any
 
 from ..evaluate import evaluate
 from ..explain import explain
+from ..formats.events import EventError
 from ..formats.export.vda5050 import vda5050_orders
 from ..formats.instance_json import instance_from_dict, parse_json
 from ..formats.solution_json import objective_from_dict, solution_from_dict, solution_to_json
@@ -43,7 +44,6 @@ from ..instance import Instance, InstanceError
 from ..objective import Objective
 from ..operations import ReplanError, Schedule, events_from_dict, replan
 from ..operations.document import schedule_to_dict
-from ..operations.events import EventError
 from ..solvers import SolveError, solve
 from ..solvers.options import ProgressEvent
 from ..solvers.registry import engine, offers, resolve_engine

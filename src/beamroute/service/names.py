@@ -16,8 +16,8 @@ import csv
 import io
 from typing import Any
 
+from ..formats.events import EventError
 from ..formats.export.vda5050 import SERIAL_RE
-from ..operations.events import EventError
 
 __all__ = [
     "serials_for",

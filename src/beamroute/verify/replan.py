@@ -22,12 +22,12 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
+from ..formats.events import Event, EventError
 from ..formats.history import HistoryEntry, history_of, original_of
 from ..formats.instance_json import instance_to_dict
 from ..formats.solution_json import Solution, _finite, solution_from_dict
 from ..instance import InstanceError
 from ..operations.document import entry_events, objective_of, replan_block
-from ..operations.events import Event, EventError
 from ..operations.replan import Schedule, from_plan, full_names, shift_status, solved_instance, split_replan, stitch
 from ..plan import TIME_TOL, Plan, collisions
 from ..solvers.result import Result, Status, Termination
