@@ -194,13 +194,16 @@ def test_resume_after_sigkill_is_identical(tmp_path):
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
-    while time.time() < deadline and len(list((out / "tasks").glob("*.json"))) < 2 and proc.poll() is None:
+    # a task's record, not an atomic write's temporary file (.NAME.XXXXXXXX.tmp.json), which a
+    # kill between its write and its rename leaves behind and a resume rightly ignores
+    records = "[!.]*.json"
+    while time.time() < deadline and len(list((out / "tasks").glob(records))) < 2 and proc.poll() is None:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool workers
     proc.wait()
     # finished tasks only: a worker killed a moment before the CLI may leave a 'failed' record,
     # which a resume runs again
-    partial = sum(json.loads(f.read_text()).get("state") == "done" for f in (out / "tasks").glob("*.json"))
+    partial = sum(json.loads(f.read_text()).get("state") == "done" for f in (out / "tasks").glob(records))
     assert 1 <= partial < 6, "the kill should land mid-sweep"
     assert not (out / "results.csv").exists()
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)

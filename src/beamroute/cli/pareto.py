@@ -104,7 +104,11 @@ def _pareto_cmd(
     seed: int = seed_option(0, "Solver seed."),
     params_file: Path | None = params_file_option(),
     channel_seed: int = typer.Option(
-        0, "--channel-seed", min=0, help="Seed of the one channel draw of every evaluation."
+        0,
+        "--channel-seed",
+        min=0,
+        help="Seed of the channel draw every plan meets (the reversals are picked on it); the "
+        "realisations the points are scored on come from a stream derived from it.",
     ),
     draws: int = typer.Option(64, "--draws", min=1, help="Fading draws per link of the evaluation."),
     realisations: int = typer.Option(
