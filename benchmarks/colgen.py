@@ -15,7 +15,6 @@ assignment bound of the same instance. Usage (one at a time, ~1.5 min an instanc
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import time
 from pathlib import Path
@@ -25,7 +24,7 @@ from beamroute.formats.vrplib import read_solomon, read_vrplib_solution
 from beamroute.instance import Instance
 from beamroute.solvers.bounds import quick_lower_bound
 from beamroute.solvers.colgen import colgen_travel_bound
-from vrptw import fleet_size  # the sibling benchmark (this folder is on sys.path when run as a script)
+from vrptw import bks_row, fleet_size  # the sibling benchmark (this folder is on sys.path when run as a script)
 
 SOLOMON = Path("/work/shared/benchmarks/solomon")
 #: Solomon C2's best vehicle counts (the best-known solutions' routes)
@@ -48,9 +47,8 @@ def load(name: str) -> tuple[Instance, float | None]:
     sol = path.with_suffix(".sol")
     if sol.exists():
         return inst, read_vrplib_solution(sol)["cost"]
-    with (path.parent / "bks.csv").open() as fh:
-        best = [row["hier_bks_distance"] for row in csv.DictReader(fh) if row["file"] == path.name]
-    return inst, float(best[0]) if best and best[0] else None
+    row = bks_row(path)
+    return inst, float(row["hier_bks_distance"]) if row and row.get("hier_bks_distance") else None
 
 
 def run(name: str, budget: float, heuristic_s: float) -> dict:

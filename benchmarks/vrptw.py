@@ -44,6 +44,15 @@ from beamroute.verify.plan_checks import validate
 SCALE = 10_000
 
 
+def bks_row(path: Path) -> dict[str, str] | None:
+    """``path``'s row of ``bks.csv`` in its folder (``None``: no table or no row)."""
+    table = path.parent / "bks.csv"
+    if not table.exists():
+        return None
+    with open(table, newline="") as fh:
+        return next((row for row in csv.DictReader(fh) if row["file"] == path.name), None)
+
+
 def fleet_size(path: Path, robots: int | None) -> int:
     """K for ``path``: ``robots``, else the routes of ``path``'s ``.sol``, else ``bks.csv``'s
     ``hier_bks_vehicles`` for it (``SystemExit`` naming the file when none says)."""
@@ -52,12 +61,9 @@ def fleet_size(path: Path, robots: int | None) -> int:
     sol = path.with_suffix(".sol")
     if sol.exists():
         return len(read_vrplib_solution(sol)["routes"])
-    table = path.parent / "bks.csv"
-    if table.exists():
-        with open(table, newline="") as fh:
-            for row in csv.DictReader(fh):
-                if row["file"] == path.name and row.get("hier_bks_vehicles"):
-                    return int(row["hier_bks_vehicles"])
+    row = bks_row(path)
+    if row is not None and row.get("hier_bks_vehicles"):
+        return int(row["hier_bks_vehicles"])
     raise SystemExit(f"vrptw.py: {path}: no .sol and no bks.csv row gives its vehicle count; give --robots K")
 
 
