@@ -29,6 +29,7 @@ def _timing(T, w, e, l, e0, l0, wait):
         soft=False,
         lw=np.zeros(len(w)),
         ls=l,
+        warp=False,
     )
 
 
@@ -50,6 +51,37 @@ def test_eval_route_is_route_times(n, seed, wait, e0, data):
     )
     assert out[: len(route)].tolist() == starts  # bit for bit
     assert k_ret == ret
+
+
+@settings(max_examples=examples(100), deadline=None)
+@given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), data=st.data())
+def test_time_warp_only_changes_late_routes_and_never_adds_violation(n, seed, data):
+    """Time warp (waiting allowed): a route with no late start is timed bit for bit as the
+    validator times it; a late one never starts a node later, and its violation is the sum of
+    each node's lateness from the warped start before it — never more than without warp."""
+    rng = np.random.default_rng(seed)
+    T = rng.uniform(0.0, 300.0, (n + 2, n + 2))
+    w = np.concatenate([[0.0], rng.uniform(0.0, 60.0, n), [0.0]])
+    e = np.concatenate([[0.0], rng.uniform(0.0, 1500.0, n), [0.0]])
+    l = e + rng.uniform(0.0, 400.0, n + 2)
+    l[0] = l[-1] = 1e6
+    route = data.draw(st.permutations(list(range(1, n + 1))))[: data.draw(st.integers(1, n))]
+    r = np.asarray(route, dtype=np.int64)
+    plain, warped = np.zeros(n + 2), np.zeros(n + 2)
+    ret0, tr0, tw0, _ = kn.eval_route(_timing(T, w, e, l, 0.0, 1e6, True), r, len(r), plain)
+    ret1, tr1, tw1, _ = kn.eval_route(_timing(T, w, e, l, 0.0, 1e6, True)._replace(warp=True), r, len(r), warped)
+    assert tr1 == tr0 and tw1 <= tw0 + 1e-9 and ret1 <= ret0
+    assert all(warped[q] <= plain[q] for q in range(len(r)))
+    if tw0 == 0.0:
+        assert warped[: len(r)].tolist() == plain[: len(r)].tolist() and ret1 == ret0
+    t, prev, expect = 0.0, 0, 0.0
+    for q, u in enumerate(route):
+        arr = max(t + w[prev] + T[prev, u], e[u])
+        expect += max(arr - l[u], 0.0) if arr - l[u] > kn.EPS else 0.0
+        t = min(arr, l[u]) if arr - l[u] > kn.EPS else arr
+        assert warped[q] == t
+        prev = u
+    assert tw1 == pytest.approx(expect, abs=1e-9)
 
 
 @settings(max_examples=examples(50), deadline=None)

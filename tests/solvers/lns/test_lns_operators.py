@@ -25,13 +25,23 @@ def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
     return SearchState(inst, scheme, Objective(objective), LNSParams(**params), np.random.default_rng(seed))
 
 
+@pytest.mark.parametrize("wait", [False, True])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_pruned_insertion_finds_the_cheapest_position(seed):
+def test_pruned_insertion_finds_the_cheapest_position(seed, wait):
     # the cascade bound (per route and position) must never prune the best position: compare
     # with brute force over every position, on a dense (sinr) instance whose current solution
-    # collides and breaks windows, so that the bound has penalties to account for
+    # collides and breaks windows, so that the bound has penalties to account for; with
+    # waiting the late starts are time-warped (the cascade and the route timing must agree)
     inst = generate(
-        "B", 40, 4, seed=seed, network=hex_grid(1), conflicts="sinr", window_s=(0, 150), depot_window_s=(0, 200)
+        "B",
+        40,
+        4,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, 150),
+        depot_window_s=(0, 200),
+        allow_wait=wait,
     )
     S = _state(inst, seed=seed)
     construct_spread(S, check_time=False)

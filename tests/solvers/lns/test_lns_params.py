@@ -32,7 +32,10 @@ def test_misspelt_param_names_the_known_one():
 def test_every_field_but_the_table_ones_is_checked_by_type():
     names = set(LNSParams.knobs())
     assert set(_RANGES) <= names
-    assert names - set(_RANGES) == {"temperature", "weights", "weights_conflict"}
+    # tuples, tables and switches have no range: their type is checked
+    assert names - set(_RANGES) == {"temperature", "weights", "weights_conflict", "time_warp"}
+    with pytest.raises(SolveError, match="time_warp"):
+        LNSParams(time_warp=1)
 
 
 @pytest.mark.parametrize("name", sorted(_RANGES))

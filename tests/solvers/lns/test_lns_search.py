@@ -180,6 +180,20 @@ def test_no_solution_status_when_infeasible():
     res = solve(inst, "cua", "heuristic", params={"iterations": 20}, seed=0, check=False)
     assert res.status is Status.TIME_LIMIT_NO_SOLUTION and res.plan is None
     assert solve(inst, "cua", "heuristic", params={"iterations": 20}).plan is None  # whatever the prechecks say
+    # the message says how close the search came: the least violation of the plans it visited
+    # (each node is at least its travel from the depot, minus 0.5 s, late)
+    late = sum(max(inst.travel[0, v] - 0.5, 0.0) for v in range(1, inst.n + 1))
+    closest = float(res.message.split("the closest it came: ")[1].split(" s of window violation")[0])
+    assert closest >= 0.999 * late
+
+
+@pytest.mark.parametrize("warp", [False, True])
+def test_plans_are_valid_with_and_without_time_warp(warp):
+    # a loose instance with waiting: time warp only changes how late plans are priced, so both
+    # timings reach valid plans, and a plan's times are the validator's (Plan.from_routes)
+    inst = generate("A", 12, 3, seed=3, allow_wait=True)
+    res = solve(inst, "ca", "heuristic", params={"iterations": 200, "time_warp": warp}, seed=0)
+    assert res.is_feasible and not validate(inst, res.plan, "ca")
 
 
 def test_time_limit_is_honoured():

@@ -141,6 +141,10 @@ class Penalties(_Table):
         penalty_max: their ceiling.
         makespan_tie_weight: travel weight of the search cost under the ``makespan``
             objective (breaks ties between equal makespans; not in the reported objective).
+        time_warp: with waiting allowed, time a late start as starting at its window's close
+            and count the lateness as violation (time warp), so that the rest of the route is
+            not made late too; off, a late start delays every later start (the validator's
+            timing). Plans without violation are timed the same either way.
     """
 
     ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {
@@ -161,6 +165,7 @@ class Penalties(_Table):
     penalty_decay: float = 1.02
     penalty_max: float = 1e6
     makespan_tie_weight: float = 1e-3
+    time_warp: bool = True
 
 
 def _weights(owner: str, value: Any, allowed: tuple[str, ...]) -> dict[str, float]:

@@ -117,10 +117,18 @@ class _Run:
         self.history: list[tuple[float, float]] = []
         self.best_iteration = 0  # the iteration of the last new best (0: none yet)
         self.stopped: Termination | None = None  # the stop criterion that fired
+        #: the least (window violation s, overlap s, idle robots, unserved nodes) of the
+        #: infeasible solutions visited (violation and overlap first)
+        self.closest: tuple[float, float, int, int] | None = None
 
     def record(self, S: SearchState, comp: Components) -> None:
-        """Keep the current solution if it is feasible and better than the best."""
-        if S.feasible(comp):
+        """Keep the current solution if it is feasible and better than the best; else keep its
+        violation and overlap if they are the least seen (what a "no plan" then reports)."""
+        if not S.feasible(comp):
+            near = (comp[2], comp[3], int((S.rlen == 0).sum()), S.n - int(S.rlen.sum()))
+            if self.closest is None or (near[0] + near[1], near[2:]) < (sum(self.closest[:2]), self.closest[2:]):
+                self.closest = near
+        else:
             obj = S.objective(comp)
             if obj < self.objective - 1e-9:
                 self.objective, self.routes = obj, S.snapshot()
@@ -274,7 +282,7 @@ def _result(
             status=map_status("heuristic", code, False),
             termination=term,
             **common,
-            message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}",
+            message=f"no feasible plan found in {it} iterations ({runtime:.2f} s){stopped}{_closest(run)}",
         )
     plan = Plan.from_routes(instance, run.routes)
     problems = validate(instance, plan, scheme)
@@ -320,6 +328,20 @@ def _result(
         plan=plan,
         message=f"best of {it} ruin-and-recreate iterations{stopped}",
     )
+
+
+def _closest(run: _Run) -> str:
+    """What the least infeasible solution of a search without a plan broke, for its message."""
+    if run.closest is None:
+        return ""
+    tw, ov, idle, unserved = run.closest
+    what = [
+        f"{tw:.3g} s of window violation" if tw > 0 else "",
+        f"{ov:.3g} s of collisions" if ov > 0 else "",
+        f"{idle} robot(s) serving nothing" if idle else "",
+        f"{unserved} node(s) no robot serves" if unserved else "",
+    ]
+    return "; the closest it came: " + " and ".join(x for x in what if x)
 
 
 def _search_limit(time_limit: float | None, bound_time: float) -> float | None:

@@ -116,6 +116,7 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
         end=n + 1,
         TK=_frozen(_robot_travel(inst, T)),
         **_soft_arrays(inst, l),
+        warp=bool(inst.allow_wait and params.penalties.time_warp),
     )
     allowed = inst.allowed
     return Problem(
@@ -188,6 +189,7 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
         ck=np.zeros(n + K + 2, dtype=np.int64),
         cp=np.zeros(n + K + 2, dtype=np.int64),
         rn=np.zeros(n + 2),
+        tv=np.zeros(n + 2),
     )
 
 

@@ -65,6 +65,11 @@ class Timing(NamedTuple):
     soft: bool  #: some node has a soft window (``Instance.late_weight``)
     lw: np.ndarray  #: ``[n + 2]`` cost per second late past ``ls`` (0: a hard window, and the depot)
     ls: np.ndarray  #: ``[n + 2]`` the soft windows' closes, s (``l`` is ``inf`` there: lateness is no violation)
+    #: time warp (with ``wait`` only): a start late past its window's close counts the lateness
+    #: as violation and the route goes on from the close, so one late node does not make every
+    #: later one late too (Vidal et al.'s time warp, as HGS / PyVRP); a route without violation
+    #: is timed exactly as without it
+    warp: bool
 
 
 class Problem(NamedTuple):
@@ -124,6 +129,7 @@ class State(NamedTuple):
     ck: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: routes
     cp: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: positions
     rn: np.ndarray  #: ``[n + 2]`` per-node weighted overlap (Mbit), refreshed before each insertion
+    tv: np.ndarray  #: ``[n + 2]`` window violation of each assigned node's start, s (its time warp)
 
 
 #: What an entry kernel may take first: the bundle classes, in this order.

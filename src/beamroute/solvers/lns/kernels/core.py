@@ -94,8 +94,9 @@ def robot_T(tm, k):
 def eval_route(tm, nodes, m, s_out, k=0):
     """Time ``nodes[:m]`` as robot ``k``'s route (:func:`beamroute.timing.route_times`; ``tm`` a
     :class:`~.bundle.Timing`); write the starts to ``s_out``; return (return time, travel,
-    window violation, lateness cost of the soft windows — 0 without them)."""
-    T, w, e, l, wait, soft, lw, ls = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait, tm.soft, tm.lw, tm.ls
+    window violation, lateness cost of the soft windows — 0 without them). Under ``tm.warp`` a
+    late start is counted and moved back to the window's close (time warp, :class:`~.bundle.Timing`)."""
+    T, w, e, l, wait, soft, lw, ls, warp = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait, tm.soft, tm.lw, tm.ls, tm.warp
     t = tm.e0
     prev = 0
     travel = 0.0
@@ -106,7 +107,10 @@ def eval_route(tm, nodes, m, s_out, k=0):
         t = t + w[prev] + T[prev, u]
         if wait and t < e[u]:
             t = e[u]
-        tw += viol(t, e[u], l[u], wait)
+        x = viol(t, e[u], l[u], wait)
+        tw += x
+        if warp and x > 0.0:
+            t = l[u]
         if soft:
             lc += late_cost(t, lw[u], ls[u])
         travel += T[prev, u]
@@ -121,7 +125,8 @@ def eval_route(tm, nodes, m, s_out, k=0):
 @entry(Problem, State, int64)
 @njit(cache=True, error_model="numpy")
 def apply_route(P, S, k):
-    """Re-time route ``k`` and write its nodes' start, robot and position (``S.buf`` is used)."""
+    """Re-time route ``k`` and write its nodes' start, robot, position and violation (``S.tv``;
+    ``S.buf`` is used)."""
     R, buf = S.R, S.buf
     m = S.rlen[k]
     if m == 0:
@@ -131,12 +136,22 @@ def apply_route(P, S, k):
         S.rret[k] = P.tm.e0
         return
     ret, travel, tw, lc = eval_route(P.tm, R[k], m, buf, k)
-    tstart, rob, pos = S.tstart, S.rob, S.pos
+    tm = P.tm
+    T, w, e, l, wait = robot_T(tm, k), tm.w, tm.e, tm.l, tm.wait
+    tstart, rob, pos, tv = S.tstart, S.rob, S.pos, S.tv
+    prev = 0
+    t = tm.e0
     for q in range(m):
         u = R[k, q]
-        tstart[u] = buf[q]
+        arr = t + w[prev] + T[prev, u]  # the arrival eval_route computed (from the start before)
+        if wait and arr < e[u]:
+            arr = e[u]
+        tv[u] = viol(arr, e[u], l[u], wait)
+        t = buf[q]
+        tstart[u] = t
         rob[u] = k
         pos[u] = q
+        prev = u
     S.rtravel[k] = travel
     S.rtw[k] = tw
     S.rlc[k] = lc

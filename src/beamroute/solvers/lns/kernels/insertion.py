@@ -72,7 +72,7 @@ def _positions(P, S, v, alpha, beta, skip_k):
     route k can reduce the penalties (and the soft windows' lateness cost). Returns the number
     of positions."""
     tm = P.tm
-    R, rlen, e, l, wait, tstart, ovn, sfx = S.R, S.rlen, tm.e, tm.l, tm.wait, S.tstart, S.ovn, S.sfx
+    R, rlen, tstart, ovn, sfx = S.R, S.rlen, S.tstart, S.ovn, S.sfx
     soft, lw, ls = tm.soft, tm.lw, tm.ls
     K = R.shape[0]
     c = 0
@@ -85,7 +85,7 @@ def _positions(P, S, v, alpha, beta, skip_k):
         sfx[k, m] = acc
         for q in range(m - 1, -1, -1):
             u = R[k, q]
-            acc += alpha * viol(tstart[u], e[u], l[u], wait) + beta * ovn[u]
+            acc += alpha * S.tv[u] + beta * ovn[u]
             if P.has_rate:
                 acc += P.rho * S.rn[u]
             if soft:
@@ -120,9 +120,20 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
     best found, the position cannot win. When the time index pays (:func:`time_index`) the
     overlaps go through it (:func:`~.core.node_cross_t`); the values are the same."""
     tm = P.tm
-    w, e, l, wait, end, e0, l0 = tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0
+    w, e, l, wait, end, e0, l0, warp = tm.w, tm.e, tm.l, tm.wait, tm.end, tm.e0, tm.l0, tm.warp
     soft, lw, ls = tm.soft, tm.lw, tm.ls
-    R, rlen, tstart, rob, rret, ovn, sfx, ts, tn = S.R, S.rlen, S.tstart, S.rob, S.rret, S.ovn, S.sfx, S.ts, S.tn
+    R, rlen, tstart, rob, rret, ovn, sfx, ts, tn, tv = (
+        S.R,
+        S.rlen,
+        S.tstart,
+        S.rob,
+        S.rret,
+        S.ovn,
+        S.sfx,
+        S.ts,
+        S.tn,
+        S.tv,
+    )
     cptr, cidx, wmax, cm, has_conf, a, b = P.cptr, P.cidx, P.wmax, P.cm, P.has_conf, P.a, P.b
     use_idx, nts = _time_index(P.has_index, end - 1, rob, tstart, wmax, P.wmean, P.degree, ts, tn)
     if has_conf:
@@ -160,6 +171,8 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
         if wait and t < e[v]:
             t = e[v]
         dtw = viol(t, e[v], l[v], wait)
+        if warp and dtw > 0.0:
+            t = l[v]
         dov = 0.0
         if has_conf:
             dov += cross(v, t, k, tstart, rob, w, cptr, cidx, use_idx, ts, tn, nts, wmax, cm)
@@ -181,12 +194,15 @@ def best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, ski
             if wait and t < e[u]:
                 t = e[u]
             old = tstart[u]
-            if t == old:
-                absorbed = True
-                break
-            d1 = viol(t, e[u], l[u], wait) - viol(old, e[u], l[u], wait)
+            x = viol(t, e[u], l[u], wait)
+            d1 = x - tv[u]
             dtw += d1
             cost += alpha * d1
+            if warp and x > 0.0:
+                t = l[u]
+            if t == old:  # u starts as before: so does the rest of the route
+                absorbed = True
+                break
             if soft:
                 cost += late_cost(t, lw[u], ls[u]) - late_cost(old, lw[u], ls[u])
             if has_conf:
