@@ -4,11 +4,31 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def _bytecode_cache() -> None:
+    """With ``PYTHONDONTWRITEBYTECODE`` set (some CI images and sandboxes set it), every test
+    run — each pytest-xdist worker, each CLI subprocess — compiled every module and re-wrote every
+    test module's asserts from source: collecting took 17 s a worker instead of 5 s, the fast
+    tier 60 s instead of 54 s (measured, ``docs/development.md``). The tests then cache bytecode, but under ``.pytest_cache/pycache``
+    (``sys.pycache_prefix``), never beside the sources, which stay as the setting wants them.
+    ``BEAMROUTE_TEST_NO_BYTECODE=1`` keeps the setting as it is."""
+    if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("BEAMROUTE_TEST_NO_BYTECODE"):
+        return
+    prefix = str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "pycache")
+    sys.pycache_prefix, sys.dont_write_bytecode = prefix, False
+    os.environ["PYTHONPYCACHEPREFIX"] = prefix  # the CLI subprocesses the tests start, likewise
+    del os.environ["PYTHONDONTWRITEBYTECODE"]
+
+
+_bytecode_cache()
 
 from beamroute import Instance, generate, three_cell  # noqa: E402
 

@@ -41,6 +41,10 @@ def run_case(inst: Any, run: dict) -> dict:
     kw = dict(run)
     engine, scheme = kw.pop("engine"), kw.pop("scheme")
     params = {"iterations": kw.pop("iterations")} if "iterations" in kw else None
+    if engine == "heuristic":
+        # recorded before time warp (penalties.time_warp, a change of the search's dynamics on
+        # purpose): the heuristic's runs replay the timing they were recorded with
+        params = {**(params or {}), "time_warp": False}
     if "weights" in kw:
         kw["weights"] = tuple(kw["weights"])
     r = solve(inst, scheme, engine, threads=1, params=params, **kw)

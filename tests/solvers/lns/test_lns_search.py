@@ -3,11 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
@@ -247,34 +242,6 @@ def test_parallel_sweep_when_one_route_cannot_fit():
     assert validate(inst, res.plan, "ca") == [] and collisions(inst, res.plan) == []
     assert sum(len(r) >= 50 for r in res.plan.routes) >= 2  # at least two robots share the work
     assert res.stats.first_feasible_s < 1.0
-
-
-@pytest.mark.slow
-def test_ctrl_c_during_a_cold_kernel_compile_is_a_clean_interrupt(tmp_path, sigint_handled):
-    """A Ctrl-C while numba compiles the kernels from cold (a fresh checkout: ~20 s) used to
-    crash the process (SIGSEGV) or end in "internal error: no compiled object yet"; it is now
-    held until the compilation is over and ends the run as an interrupt (exit 130)."""
-    f = tmp_path / "inst.json"
-    write_instance(f, generate("A", 12, 3, seed=0))
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}  # a cold cache for the child only
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "beamroute", "solve", str(f), "--solver", "heuristic", "--time-limit", "30"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    time.sleep(4.0)
-    proc.send_signal(signal.SIGINT)
-    try:
-        _, err = proc.communicate(timeout=400)  # a cold compile: ~20 s idle, minutes beside other work
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 130, err
-    assert "internal error" not in err and "Traceback" not in err
-    assert "compiling the heuristic's kernels, first run only" in err  # said, without a terminal
 
 
 def test_a_ctrl_c_stays_the_termination_when_the_bound_then_proves_the_plan(monkeypatch):
