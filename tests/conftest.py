@@ -17,8 +17,9 @@ def _bytecode_cache() -> None:
     """With ``PYTHONDONTWRITEBYTECODE`` set (some CI images and sandboxes set it), every test
     run — each pytest-xdist worker, each CLI subprocess — compiled every module and re-wrote every
     test module's asserts from source: collecting took 17 s a worker instead of 5 s, the fast
-    tier 60 s instead of 54 s (measured, ``docs/development.md``). The tests then cache bytecode, but under ``.pytest_cache/pycache``
-    (``sys.pycache_prefix``), never beside the sources, which stay as the setting wants them.
+    tier 60 s instead of 54 s (measured, ``docs/development.md``). The tests then cache
+    bytecode, but under ``.pytest_cache/pycache`` (``sys.pycache_prefix``), never beside the
+    sources, which stay as the setting wants them.
     ``BEAMROUTE_TEST_NO_BYTECODE=1`` keeps the setting as it is."""
     if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("BEAMROUTE_TEST_NO_BYTECODE"):
         return

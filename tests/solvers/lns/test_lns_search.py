@@ -182,6 +182,21 @@ def test_no_solution_status_when_infeasible():
     assert closest >= 0.999 * late
 
 
+def test_a_search_without_a_plan_restarts_and_one_with_a_plan_does_not():
+    # no plan can exist (windows close before any robot arrives): every 10 infeasible
+    # iterations in a row the penalties reset and a large ruin is recreated; once a plan is
+    # known the search never restarts (it would throw away the neighbourhood of the best)
+    bad = generate("B", 6, 2, seed=1, network=hex_grid(1), window_s=(0, 0.5), depot_window_s=(0, 300))
+    res = solve(bad, "cua", "heuristic", params={"iterations": 50, "restart_infeasible": 10}, seed=0, check=False)
+    assert res.plan is None and res.stats.restarts == 5
+    off = solve(bad, "cua", "heuristic", params={"iterations": 50, "restart_infeasible": 0}, seed=0, check=False)
+    assert off.plan is None and off.stats.restarts == 0
+    ok = generate("A", 12, 3, seed=3)
+    res = solve(ok, "ca", "heuristic", params={"iterations": 200, "restart_infeasible": 1}, seed=0)
+    assert res.is_feasible and res.stats.first_feasible_s is not None
+    assert res.stats.restarts == 0  # the construction's plan was feasible: no restart after it
+
+
 @pytest.mark.parametrize("warp", [False, True])
 def test_plans_are_valid_with_and_without_time_warp(warp):
     # a loose instance with waiting: time warp only changes how late plans are priced, so both

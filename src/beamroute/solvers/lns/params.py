@@ -120,9 +120,16 @@ class Annealing(_Table):
 
     Attributes:
         temperature: start and end annealing temperature, fractions of the mean arc cost.
+        restart_infeasible: while no plan is known, after this many iterations in a row with
+            an infeasible current solution, the penalties go back to their starting values and
+            a large ruin (three times the largest) is recreated (0: never). A search on a tight
+            fleet otherwise stays where its penalties reached their ceiling, a few seconds of
+            window violation from a plan (``docs/design/lns.md``, "Time warp").
     """
 
+    ranges: ClassVar[Mapping[str, tuple[float, float, bool]]] = {"restart_infeasible": (0, _INF, True)}
     temperature: tuple[float, float] = (0.5, 0.01)
+    restart_infeasible: int = 500
 
     def check(self) -> None:
         if not (self.temperature[0] > 0 and self.temperature[1] >= 0):

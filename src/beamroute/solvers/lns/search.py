@@ -84,7 +84,8 @@ def _compile_kernels() -> None:
 
 @dataclass
 class LNSStats(EngineStats):
-    """What one LNS run did: iterations, accepted moves, when the first feasible plan was found
+    """What one LNS run did: iterations, accepted moves, restarts before the first plan
+    (``annealing.restart_infeasible``), when the first feasible plan was found
     (s from the start of the search), every improvement ``(time s, objective)``, the
     construction and kernel-loading times (s; `compile_s` of the latter compiling: first run only),
     whether Ctrl-C ended it, and the lower bound's
@@ -92,6 +93,7 @@ class LNSStats(EngineStats):
 
     iterations: int = 0
     accepted: int = 0
+    restarts: int = 0
     first_feasible_s: float | None = None
     history: list[tuple[float, float]] = field(default_factory=list)
     construction_s: float = 0.0
@@ -111,6 +113,7 @@ class _Run:
         self.next_report = 0.0
         self.iterations = 0
         self.accepted = 0
+        self.restarts = 0
         self.routes: list[list[int]] | None = None
         self.objective = math.inf
         self.first_feasible: float | None = None
@@ -187,6 +190,7 @@ def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
     qmin, qmax = _ruin_size(S.n, p)
     mean_arc = max(comp[0] / (S.n + S.K), 1e-9)
     t_hi, t_lo = p.annealing.temperature[0] * mean_arc, max(p.annealing.temperature[1] * mean_arc, 1e-12)
+    restart, stuck = p.annealing.restart_infeasible, 0
     while True:
         it = run.iterations
         elapsed = time.perf_counter() - run.t_begin
@@ -207,6 +211,14 @@ def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
         else:
             S.rollback(old_R, old_len, comp[3])
         S.adapt_penalties(comp)  # on the current solution
+        stuck = 0 if S.feasible(comp) else stuck + 1
+        if restart and stuck >= restart and run.routes is None:
+            S.alpha, S.beta = p.penalties.alpha_start, p.penalties.beta_start
+            S.touched = set()
+            recreate(S, ruin(S, min(S.n, 3 * qmax)))
+            comp, stuck = S.components(), 0
+            run.restarts += 1
+            run.record(S, comp)
         cur = S.penalised(comp)
         run.iterations = it + 1
 
@@ -398,7 +410,7 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     except KeyboardInterrupt:
         stats.interrupted = True
     runtime = time.perf_counter() - t_begin
-    stats.iterations, stats.accepted = run.iterations, run.accepted
+    stats.iterations, stats.accepted, stats.restarts = run.iterations, run.accepted, run.restarts
     stats.first_feasible_s, stats.history = run.first_feasible, run.history
     term = Termination.INTERRUPTED if stats.interrupted or run.stopped is None else run.stopped
     return _result(instance, scheme, options, params, run, stats, term, runtime)
