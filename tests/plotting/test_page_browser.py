@@ -121,7 +121,9 @@ def test_page_in_chromium(page_file, tmp_path):
             # the play button runs the frames on from here
             page.get_by_text("▶ play").click()
             slider = f"document.getElementById('{FIGURE_ID}').layout.sliders[0].active"
-            page.wait_for_function(f"{slider} > {active}", timeout=30_000)  # a loaded machine plays slowly
+            # a loaded machine plays slowly: one step took over 30 s once in CI, beside a cold
+            # kernel compile (the software renderer redraws every panel per frame)
+            page.wait_for_function(f"{slider} > {active}", timeout=120_000)
             page.get_by_text("❚❚ pause").click()
             played = int(page.evaluate(slider))
             assert played > active, (played, active)
