@@ -21,6 +21,23 @@ from beamroute.solvers.lns.state import SearchState
 from conftest import check_cheapest_insertion, examples, line_instance
 
 
+def _sinr(n, robots, seed, horizon, depot=None, wait=False):
+    """Scenario B on the 7-cell hex grid with ``sinr`` conflicts (dense: the insertion's bounds and
+    time index have work), windows within ``(0, horizon)``, the depot open ``(0, depot)`` (default
+    the horizon), s."""
+    return generate(
+        "B",
+        n,
+        robots,
+        seed=seed,
+        network=hex_grid(1),
+        conflicts="sinr",
+        window_s=(0, horizon),
+        depot_window_s=(0, horizon if depot is None else depot),
+        allow_wait=wait,
+    )
+
+
 def _state(inst, scheme="ca", objective="travel_time", seed=0, **params):
     return SearchState(inst, scheme, Objective(objective), LNSParams(**params), np.random.default_rng(seed))
 
@@ -32,17 +49,7 @@ def test_pruned_insertion_finds_the_cheapest_position(seed, wait):
     # with brute force over every position, on a dense (sinr) instance whose current solution
     # collides and breaks windows, so that the bound has penalties to account for; with
     # waiting the late starts are time-warped (the cascade and the route timing must agree)
-    inst = generate(
-        "B",
-        40,
-        4,
-        seed=seed,
-        network=hex_grid(1),
-        conflicts="sinr",
-        window_s=(0, 150),
-        depot_window_s=(0, 200),
-        allow_wait=wait,
-    )
+    inst = _sinr(40, 4, seed, 150, depot=200, wait=wait)
     S = _state(inst, seed=seed)
     construct_spread(S, check_time=False)
     S.blink = S.noise = 0.0
@@ -112,17 +119,7 @@ def test_route_local_search_untangles_a_line():
 def test_time_index_overlaps_equal_the_conflict_lists(n, robots, seed, wait):
     """The insertions' time index (node_cross_t) gives the same overlap as the CSR scan
     (node_cross) for any node, time and robot, on states the search actually visits."""
-    inst = generate(
-        "B",
-        n,
-        robots,
-        seed=seed,
-        network=hex_grid(1),
-        conflicts="sinr",
-        window_s=(0, 900),
-        depot_window_s=(0, 900),
-        allow_wait=wait,
-    )
+    inst = _sinr(n, robots, seed, 900, wait=wait)
     S = _state(inst, seed=seed)
     rng = np.random.default_rng(seed)
     construct(S)
@@ -171,17 +168,7 @@ def _numpy_time_index(S):
 def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
     """The compiled time index decides and sorts exactly as the numpy one did, on the states a
     search visits (equal starts of different nodes keep node order)."""
-    inst = generate(
-        "B",
-        n,
-        robots,
-        seed=seed,
-        network=hex_grid(1),
-        conflicts="sinr",
-        window_s=(0, 900),
-        depot_window_s=(0, 900),
-        allow_wait=wait,
-    )
+    inst = _sinr(n, robots, seed, 900, wait=wait)
     S = _state(inst, seed=seed)
     if force:
         S.prob = S.prob._replace(degree=np.inf)
@@ -201,17 +188,7 @@ def test_time_index_kernel_is_the_numpy_index(n, robots, seed, wait, force):
 def test_alone_costs_are_the_python_loop(objective, wait):
     """The compiled alone costs of an emptied route: the floats the Python loop over
     eval_route / node_cross computed, bit for bit."""
-    inst = generate(
-        "B",
-        40,
-        5,
-        seed=4,
-        network=hex_grid(1),
-        conflicts="sinr",
-        window_s=(0, 600),
-        depot_window_s=(0, 700),
-        allow_wait=wait,
-    )
+    inst = _sinr(40, 5, 4, 600, depot=700, wait=wait)
     S = _state(inst, objective=objective, seed=4)
     construct(S)
     for _ in range(3):
@@ -238,9 +215,7 @@ def test_alone_costs_are_the_python_loop(objective, wait):
 def test_route_ls_budget_is_the_numpy_budget(work):
     """The route local search's overlap horizon and evaluation cap, now computed in the kernel:
     what numpy computed before, on the routes of visited states."""
-    inst = generate(
-        "B", 50, 4, seed=7, network=hex_grid(1), conflicts="sinr", window_s=(0, 900), depot_window_s=(0, 900)
-    )
+    inst = _sinr(50, 4, 7, 900)
     S = _state(inst, seed=7)
     construct(S)
     for _ in range(3):
@@ -262,9 +237,7 @@ def test_route_ls_budget_is_the_numpy_budget(work):
 
 def test_time_index_search_is_the_same_search():
     """With and without the time index the search makes the same moves (fixed iterations)."""
-    inst = generate(
-        "B", 60, 4, seed=5, network=hex_grid(1), conflicts="sinr", window_s=(0, 1800), depot_window_s=(0, 1800)
-    )
+    inst = _sinr(60, 4, 5, 1800)
     with_index = solve(inst, "ca", "heuristic", params={"iterations": 150}, seed=2)
     without = solve(inst, "ca", "heuristic", params={"iterations": 150, "time_index_max_n": 0}, seed=2)
     assert with_index.plan.routes == without.plan.routes
