@@ -41,6 +41,7 @@ LAYERS: dict[str, int] = {
     "conflicts": 3,
     "instance": 4,
     "instance_fields": 4,
+    "shift_rules": 4,
     "travel": 4,
     "fleet": 4,
     "timing": 5,
@@ -64,12 +65,12 @@ LAYERS: dict[str, int] = {
 FACADE = 19
 
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop``, ``jit`` →
-#: ``params``, ``lns/params``, ``cpsat/params``, ``footprint`` → ``registry`` → ``assignment``,
+#: ``params``, ``lns/params``, ``cpsat/params``, ``footprint``, ``shift`` → ``registry`` → ``assignment``,
 #: ``load`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
 #: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop", "jit"),
-    ("params", "lns.params", "cpsat.params", "footprint"),
+    ("params", "lns.params", "cpsat.params", "footprint", "shift"),
     ("registry",),
     ("assignment", "load"),
     ("bounds",),

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .instance import Instance
+from .shift_rules import restricted_rules
 
 __all__ = ["Cause", "precheck", "subinstance", "travel_range"]
 
@@ -142,7 +143,8 @@ def _fleet_causes(instance: Instance, named: set[int]) -> list[Cause]:
 
 
 def precheck(instance: Instance) -> list[Cause]:
-    """Causes that make every plan impossible, found without solving (empty: none found).
+    """Causes that make every plan impossible, found without solving (empty: none found); an
+    optional task (``Instance.penalty``) is no cause: it can be dropped.
     With a mixed fleet (``docs/fleet.md``) each node is judged by the robots that may serve it,
     and ``fleet`` names a node no robot may serve."""
     out: list[Cause] = []
@@ -182,20 +184,22 @@ def precheck(instance: Instance) -> list[Cause]:
     if n >= 1 and served.all():
         Tin = T[: n + 1, 1 : n + 1].copy()  # arcs from depot or a visit node into each visit node
         Tin[np.arange(1, n + 1), np.arange(n)] = np.inf  # no self-arcs
-        need = float(w[V].sum() + Tin.min(axis=0).sum())
+        must = ~instance.optional[1:]  # optional tasks may be dropped: only the mandatory ones must fit
+        need = float(w[V][must].sum() + Tin.min(axis=0)[must].sum())
         have = instance.robots * (l0 - e0)
         if need > have + 1e-9:
             out.append(
                 Cause(
                     "horizon",
-                    tuple(int(v) for v in V),
+                    tuple(int(v) for v in V[must]),
                     (
                         f"the horizon cannot hold all service: {instance.robots} robots have {have:g} s between them, "
                         f"but service alone plus the shortest way into every node needs {need:.3f} s"
                     ),
                 )
             )
-    return out
+    optional = instance.optional
+    return [c for c in out if c.kind == "horizon" or not c.nodes or not all(optional[v] for v in c.nodes)]
 
 
 def _earliest_back(instance: Instance, e0: float, win: np.ndarray) -> np.ndarray:
@@ -254,4 +258,5 @@ def subinstance(
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
         task_names=None if instance.task_names is None else tuple(instance.task_names[v - 1] for v in keep),
         robots_may_idle=instance.robots_may_idle,
+        **restricted_rules(instance.resources, instance.pickup_delivery, instance.penalty, keep.tolist()),
     )

@@ -48,11 +48,14 @@ from .instance_fields import (
     short_repr,
 )
 from .network import Network, three_cell
+from .shift_rules import PickupDelivery, Resource, check_penalties, check_pickup_delivery, check_resources
 from .travel import GraphTravel, TravelModel
 
 __all__ = [
     "Instance",
     "Robot",
+    "Resource",
+    "PickupDelivery",
     "InstanceError",
     "InstanceWarning",
     "DEFAULTS",
@@ -135,6 +138,12 @@ class Instance:
             or ``None``: shown by plans, pages, orders and the service (``docs/formats.md``).
         robots_may_idle: lifts the paper's every-robot rule (p1): a robot may serve no node and
             stay at the depot (its route is empty), and K may exceed n (``docs/formats.md``).
+        resources: shared resources (:class:`~beamroute.shift_rules.Resource`): at most
+            ``capacity`` services of their member nodes overlap at any time (``()``: none).
+        pickup_delivery: pairs (:class:`~beamroute.shift_rules.PickupDelivery`) one robot
+            serves, the pickup first (``()``: none).
+        penalty: ``[n]`` seconds of objective for dropping each visit node (optional tasks),
+            ``inf`` for a mandatory one; ``None``: every node mandatory (the paper's p3).
     """
 
     xy: np.ndarray
@@ -154,6 +163,9 @@ class Instance:
     late_weight: np.ndarray | None = None
     task_names: tuple[str, ...] | None = None
     robots_may_idle: bool = False
+    resources: tuple[Resource, ...] = ()
+    pickup_delivery: tuple[PickupDelivery, ...] = ()
+    penalty: np.ndarray | None = None
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -217,6 +229,26 @@ class Instance:
         self._set_fleet(fleet)
         object.__setattr__(self, "late_weight", _late_weights(self.late_weight, n))
         object.__setattr__(self, "task_names", check_task_names(self.task_names, n))
+        self._set_shift_rules(n)
+
+    def _set_shift_rules(self, n: int) -> None:
+        """Check and store the shift rules (resources, pickup–delivery pairs, drop penalties;
+        :mod:`beamroute.shift_rules`): a pair is optional only as a whole."""
+        object.__setattr__(self, "resources", check_resources(self.resources, n))
+        pairs = check_pickup_delivery(self.pickup_delivery, n)
+        object.__setattr__(self, "pickup_delivery", pairs)
+        penalty = check_penalties(self.penalty, n)
+        object.__setattr__(self, "penalty", penalty)
+        if penalty is not None:
+            for k, pd in enumerate(pairs):
+                opt = [not math.isinf(penalty[v - 1]) for v in (pd.pickup, pd.delivery)]
+                if opt[0] != opt[1]:
+                    have, lack = (pd.pickup, pd.delivery) if opt[0] else (pd.delivery, pd.pickup)
+                    raise InstanceError(
+                        f"pickup_delivery[{k}]",
+                        f"node {have} is optional (penalty_s) but its partner node {lack} is not; a pair "
+                        "is served or dropped as a whole: give both nodes a penalty_s or neither",
+                    )
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
         """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
@@ -370,6 +402,19 @@ class Instance:
         return self.shortest_travel() is self.travel or bool(np.array_equal(self.shortest_travel(), self.travel))
 
     @property
+    def has_shift_rules(self) -> bool:
+        """The instance has a resource, a pickup–delivery pair or an optional task."""
+        return bool(self.resources or self.pickup_delivery or self.penalty is not None)
+
+    @property
+    def optional(self) -> np.ndarray:
+        """``[n + 1]`` bool: visit node v may be dropped (index 0 unused)."""
+        out = np.zeros(self.n + 1, dtype=bool)
+        if self.penalty is not None:
+            out[1:] = ~np.isinf(self.penalty)
+        return out
+
+    @property
     def horizon(self) -> float:
         """Latest return time ``l_0``, seconds."""
         return float(self.depot_window[1])
@@ -464,6 +509,9 @@ class Instance:
                 "late_weight",
                 "task_names",
                 "robots_may_idle",
+                "resources",
+                "pickup_delivery",
+                "penalty",
             )
         }
         unknown = set(changes) - set(kwargs)

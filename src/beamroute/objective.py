@@ -13,7 +13,8 @@
   the optimum avoids every overlap on them (hard MP-CA) where MP-CA is feasible.
 
 Soft windows (``Instance.late_weight``): every kind plus ``Σ_i late_weight_i ·
-max(0, t_i − l_i)`` (:func:`lateness_cost`); without them nothing changes.
+max(0, t_i − l_i)`` (:func:`lateness_cost`); optional tasks (``Instance.penalty``): plus the
+penalties of the dropped nodes (:func:`drop_cost`); without them nothing changes.
 
 Every engine reads its cost coefficients from :attr:`Objective.coefficients` and every reported
 objective is :meth:`Objective.value` of the returned plan (:func:`beamroute.solvers.solve`
@@ -55,6 +56,7 @@ __all__ = [
     "RATE_AWARE_MAX_NODES",
     "lateness",
     "lateness_cost",
+    "drop_cost",
 ]
 
 #: ``rate_aware`` weighs every pair of visit nodes (n² weights): the most nodes it accepts.
@@ -167,7 +169,9 @@ class Objective:
             base = self.combine(travel, span, interference_cost(instance, plan, self))
         else:
             base = self.combine(0.0 if travel is None else travel, span)
-        return base if instance.late_weight is None else base + lateness_cost(instance, plan)
+        if instance.late_weight is not None:
+            base += lateness_cost(instance, plan)
+        return base if instance.penalty is None else base + drop_cost(instance, plan)
 
     def parts(self, instance: Instance, plan: Plan) -> dict[str, float]:
         """The objective's parts: ``travel_time_s`` and, for ``rate_aware``,
@@ -180,6 +184,8 @@ class Objective:
             out["interference_cost_s"] = self.rate_weight * mbit
         if instance.late_weight is not None:  # soft windows
             out["lateness_cost_s"] = lateness_cost(instance, plan)
+        if instance.penalty is not None:  # optional tasks
+            out["drop_cost_s"] = drop_cost(instance, plan)
         return out
 
     def to_dict(self) -> dict[str, object]:
@@ -201,6 +207,15 @@ class Objective:
         if self.kind == "rate_aware":
             return f"rate_aware(travel_time + {self.rate_weight:g} s/Mbit·interference, {self.interference})"
         return self.kind
+
+
+def drop_cost(instance: Instance, plan: Plan) -> float:
+    """Optional tasks: the penalties (seconds) of the visit nodes the plan drops
+    (:meth:`~beamroute.plan.Plan.dropped`); added to every objective kind by
+    :meth:`Objective.value` (0 without optional tasks)."""
+    if instance.penalty is None:
+        return 0.0
+    return float(sum(instance.penalty[v - 1] for v in plan.dropped(instance)))
 
 
 def lateness(instance: Instance, plan: Plan) -> np.ndarray:

@@ -144,6 +144,13 @@ class Plan:
                     t[v] = tv
         return t
 
+    def dropped(self, instance: Instance) -> tuple[int, ...]:
+        """The optional visit nodes (``Instance.penalty``) no route serves, ascending."""
+        if instance.penalty is None:
+            return ()
+        seen = {v for r in self.routes for v in r}
+        return tuple(int(v) for v in np.flatnonzero(instance.optional) if v not in seen)
+
     def robot_of(self, n: int) -> np.ndarray:
         """``[n + 1]`` int: the 1-based robot serving visit node i at index i (0 if none)."""
         rob = np.zeros(n + 1, dtype=int)

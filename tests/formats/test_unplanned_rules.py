@@ -1,5 +1,5 @@
 """Fields of planning rules beamroute does not plan yet are refused, never ignored: a run that
-dropped a dock's capacity or a battery would report success on a plan that breaks it."""
+dropped a charger or a battery would report success on a plan that breaks it."""
 
 import json
 
@@ -16,13 +16,9 @@ from conftest import examples
 
 BASE = instance_to_dict(br.generate("A", nodes=5, robots=2, seed=2))
 WHERE = {
-    "resources": "instance",
     "chargers": "instance",
-    "pickup_delivery": "instance",
     "robot_defaults": "instance",
     "battery": "fleet",
-    "penalty_s": "nodes",
-    "priority": "nodes",
 }
 
 
@@ -58,9 +54,9 @@ def test_a_rule_field_is_refused_naming_its_path(key, value):
     assert exc.value.field == field and "remove the field" in str(exc.value)
 
 
-def test_the_cli_exits_2_on_a_resource_before_solving(tmp_path, capsys):
-    f = tmp_path / "docks.json"
-    f.write_text(json.dumps(_with("resources", [{"name": "dock", "capacity": 1, "nodes": [1, 2]}])))
+def test_the_cli_exits_2_on_a_charger_before_solving(tmp_path, capsys):
+    f = tmp_path / "chargers.json"
+    f.write_text(json.dumps(_with("chargers", [{"at_node": 1, "rate_w": 500, "capacity": 1}])))
     assert main(["solve", str(f), "--solver", "heuristic", "--time-limit", "0.2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "'resources'" in err[0] and "Traceback" not in err[0]
+    assert len(err) == 1 and "'chargers'" in err[0] and "Traceback" not in err[0]

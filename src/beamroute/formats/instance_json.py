@@ -41,6 +41,7 @@ from ..network import MAX_BEAMS, MAX_RINGS, Network, NetworkError, from_position
 from .atomic import atomic_write_text
 from .inputs import MAX_INPUT_BYTES, read_text_file
 from .json_numbers import MAX_JSON_DEPTH, check_json_numbers, unique_keys
+from .shift_rules_json import shift_rules_from_dict, shift_rules_to_dict
 from .travel_json import graph_positions, is_graph_travel, node_vertex_name, travel_from_dict, travel_to_dict
 
 __all__ = [
@@ -75,21 +76,20 @@ _TOP_FIELDS = {
     "travel",
     "fleet",
     "robots_may_idle",
+    "resources",
+    "pickup_delivery",
+    "priority_unit_s",
 }
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
-_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight"}
+_NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight", "penalty_s", "priority"}
 _ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
 #: fields of planning rules this version does not implement (docs/formats.md, "Rules not yet
 #: planned"): a plan that ignored one could break it while the run said it succeeded, so a file
 #: that carries one is refused, not warned about.
 UNPLANNED_RULES: dict[str, str] = {
-    "resources": "shared resources (at most `capacity` overlapping services of their nodes)",
     "chargers": "chargers and charging stops",
-    "pickup_delivery": "pickup–delivery pairs",
     "robot_defaults": "robot defaults such as batteries",
     "battery": "batteries and their energy reserve",
-    "penalty_s": "optional tasks dropped at a penalty",
-    "priority": "task priorities (optional tasks)",
 }
 
 
@@ -195,6 +195,7 @@ def instance_to_dict(instance: Instance) -> dict:
         "allow_wait": instance.allow_wait,
         **({"fleet": fleet_to_list(instance)} if instance.fleet is not None else {}),
         **({"robots_may_idle": True} if instance.robots_may_idle else {}),
+        **shift_rules_to_dict(instance),
     }
     if travel is not None:
         out["travel"] = travel
@@ -214,6 +215,8 @@ def _node_to_dict(instance: Instance, k: int) -> dict:
         node["vertex"] = vertex
     if instance.late_weight is not None and instance.late_weight[k] > 0:  # a soft window
         node["late_weight"] = float(instance.late_weight[k])
+    if instance.penalty is not None and not np.isinf(instance.penalty[k]):  # an optional task
+        node["penalty_s"] = float(instance.penalty[k])
     return node
 
 
@@ -341,6 +344,7 @@ def instance_from_dict(data: Any) -> Instance:
         late_weight=_late_weights(data["nodes"]),
         task_names=_task_names(data["nodes"]),
         robots_may_idle=data.get("robots_may_idle", False),
+        **shift_rules_from_dict(data, depot_window),
     )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from .._version import __version__
 from ..channel import RadioMapError
 from ..instance import Instance, InstanceError, short_repr
-from ..objective import OBJECTIVES, Objective, ObjectiveError, lateness
+from ..objective import OBJECTIVES, Objective, ObjectiveError, drop_cost, lateness
 from ..plan import Collision, Plan, PlanError
 from ..solvers.result import Status
 from .atomic import atomic_write_text
@@ -309,6 +309,9 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         if instance.late_weight is not None:  # soft windows: seconds late per late node
             late = lateness(instance, result.plan)
             out["lateness"] = [{"node": int(v) + 1, "late_s": _round(late[v])} for v in np.flatnonzero(late > 1e-9)]
+        if instance.penalty is not None:  # optional tasks: the ones left out, and what that costs
+            out["dropped"] = list(result.plan.dropped(instance))
+            out["drop_cost_s"] = _round(drop_cost(instance, result.plan))
     if result.objective_spec.kind == "rate_aware":  # extension: λ and the objective's two parts
         out["objective_spec"] = result.objective_spec.to_dict()
         if result.plan is not None:

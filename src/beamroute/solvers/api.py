@@ -28,6 +28,7 @@ from .load import check_load
 from .options import EngineParams, ProgressEvent, SolveError, SolveOptions
 from .registry import ENGINES, check_request, engine, params_for, resolve_engine
 from .result import OPTIMAL_GAP, EngineStats, Result, Status, Termination, map_status, relative_gap
+from .shift import as_requested, engine_instance
 from .stop import MaxRuntime
 
 __all__ = [
@@ -119,8 +120,17 @@ def solve(
     load = check_load(name, instance, scheme, opts)  # before anything is built: warn, or refuse what cannot fit
     if load is not None:
         warnings.warn(load, stacklevel=2)
-    result = engine(name).load()(instance, scheme, with_warm_start(name, opts), knobs)
-    return check_result(instance, result)
+    assert knobs is not None  # not the portfolio
+    return check_result(instance, run_engine(name, instance, scheme, opts, knobs))
+
+
+def run_engine(name: str, instance: Instance, scheme: str, opts: SolveOptions, knobs: EngineParams) -> Result:
+    """Engine ``name`` on the instance it plans (:func:`~.shift.engine_instance`: capacity-1
+    resources as conflict pairs), its result labelled as the request; not validated here."""
+    caps = engine(name).capabilities
+    inst, planned, note = engine_instance(instance, scheme, "resources" in caps.shift_rules)
+    result = engine(name).load()(inst, planned, with_warm_start(name, opts), knobs)
+    return as_requested(result, scheme, note)
 
 
 def heuristic_warm_start(instance: Instance, scheme: str, options: SolveOptions, iterations: int) -> Result:
@@ -130,7 +140,8 @@ def heuristic_warm_start(instance: Instance, scheme: str, options: SolveOptions,
     plan is not validated here (the engine checks every plan it takes)."""
     heuristic = engine(registry.HEURISTIC)
     run = heuristic.load()  # lazy: the heuristic's numba kernels load only for a warm start
-    return run(instance, scheme, options, heuristic.params.from_dict({"iterations": iterations}))
+    inst, planned, _ = engine_instance(instance, scheme, "resources" in heuristic.capabilities.shift_rules)
+    return run(inst, planned, options, heuristic.params.from_dict({"iterations": iterations}))
 
 
 def with_warm_start(name: str, opts: SolveOptions) -> SolveOptions:
@@ -375,9 +386,7 @@ def _phase(
 ) -> tuple[Result, AutoPhase]:
     """Run engine ``name`` with its default knobs (or ``knobs``); its plan validated
     (:func:`check_result`)."""
-    r = check_result(
-        instance, engine(name).load()(instance, scheme, with_warm_start(name, opts), params_for(name, knobs))
-    )
+    r = check_result(instance, run_engine(name, instance, scheme, opts, params_for(name, knobs)))
     return r, AutoPhase(name, round(r.runtime + r.build_time, 4), r.status.value, r.objective, r.bound, r.stats)
 
 

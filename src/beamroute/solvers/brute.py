@@ -9,6 +9,10 @@ earliest feasible times (no-wait: fixed; with ``allow_wait``: earliest start, wh
 complete for MP-CA with waiting, so that combination is refused), and keeps the best plan that
 passes :func:`~beamroute.verify.plan_checks.validate`. It shares no code with the other engines beyond the
 instance and the validator, which makes it the independent cross-check of the tests.
+
+The shift rules (:mod:`beamroute.shift_rules`) are the validator's: every subset of the optional
+tasks is tried as the dropped one (its penalties in :meth:`~beamroute.objective.Objective.value`),
+and a plan that splits a pickup–delivery pair or overloads a resource fails validation.
 """
 
 from __future__ import annotations
@@ -52,7 +56,6 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     time_limit = options.time_limit
     t0 = time.perf_counter()
     best, best_cost = None, float("inf")
-    nodes = tuple(range(1, instance.n + 1))
     seen: set[frozenset] = set()
     stats = BruteStats()
     base = Result(
@@ -66,7 +69,7 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
     same = instance.is_homogeneous
     plans = 0  # ordered assignments tried (robots differ); identical robots count in `seen`
     try:  # Ctrl-C (KeyboardInterrupt): the best plan so far, as at the time limit
-        for perm in itertools.permutations(nodes):
+        for perm in (p for nodes in _served_sets(instance) for p in itertools.permutations(nodes)):
             for parts in _split(perm, instance.robots):
                 if same:
                     key = frozenset(parts)
@@ -106,6 +109,16 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
         plan=best,
         message="enumerated every plan",
     )
+
+
+def _served_sets(instance: Instance):
+    """Every set of visit nodes a plan may serve: all mandatory nodes and any subset of the
+    optional ones (the rest dropped), fewest drops first."""
+    optional = [v for v in range(1, instance.n + 1) if instance.optional[v]]
+    mandatory = [v for v in range(1, instance.n + 1) if not instance.optional[v]]
+    for dropped in range(len(optional) + 1):
+        for out in itertools.combinations(optional, dropped):
+            yield tuple(sorted(set(mandatory) | (set(optional) - set(out))))
 
 
 def _stopped(

@@ -94,6 +94,7 @@ def with_idle_slots(instance: Instance) -> Instance:
         ),
         travel_model=None if instance.travel_model is None else instance.travel_model.restrict(keep),
         late_weight=late,
+        penalty=None if instance.penalty is None else np.r_[instance.penalty, np.full(slots, np.inf)],
         fleet=fleet,
         robots_may_idle=False,
         task_names=None if instance.task_names is None else (*instance.task_names, *[""] * slots),

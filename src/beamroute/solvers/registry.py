@@ -21,6 +21,7 @@ from .footprint import Need, milp_need
 from .lns.params import LNSParams
 from .options import EngineParams, SolveError, SolveOptions
 from .params import BruteParams, MILPParams
+from .shift import SHIFT_RULE_WORDS, rules_of
 
 if TYPE_CHECKING:
     from .result import LowerBound, Result
@@ -85,6 +86,10 @@ class Capabilities:
             every machine (a re-plan or a sweep uses it instead of the clock).
         warm_start: calls ``SolveOptions.warm_start`` (a short heuristic run, injected by
             :func:`~beamroute.solvers.api.solve`) when it has no plan and finding one is hard.
+        shift_rules: the shift rules (:mod:`beamroute.shift_rules`) it plans itself:
+            ``resources`` (capacity above 1; a capacity-1 resource is conflict pairs, which every
+            engine plans, :mod:`.shift`), ``pickup_delivery``, ``optional`` (tasks dropped at a
+            penalty). A rule outside them is refused (:func:`check_request`), never ignored.
         reach: the most visit nodes it is expected to finish on in a short run (measured, see
             ``docs/engines.md``, "Refusals"); beyond it :func:`~.load.check_load` warns before
             the run and names the engines that fit (``None``: no such limit).
@@ -106,6 +111,7 @@ class Capabilities:
     negative_times: bool = True
     iteration_limit: bool = False
     warm_start: bool = False
+    shift_rules: frozenset[str] = frozenset()
     reach: int | None = None
 
 
@@ -180,6 +186,7 @@ ENGINES: dict[str, Engine] = {
                 max_threads=1,
                 waiting_objectives=_ALL - {"rate_aware"},
                 soft_windows=True,
+                shift_rules=frozenset({"resources", "pickup_delivery", "optional"}),
             ),
             BruteParams,
             "beamroute.solvers.brute:solve_brute",
@@ -252,6 +259,28 @@ def engines_with(test: Callable[[Capabilities], bool], ran: str | None = None) -
     return ", ".join(names) if names else "none"
 
 
+def _ride_limits(instance: Instance) -> bool:
+    return any(pd.max_ride_s is not None for pd in instance.pickup_delivery)
+
+
+def _check_shift_rules(name: str, caps: Capabilities, instance: Instance) -> None:
+    """:func:`check_request` of the shift rules (:mod:`.shift`): each one the engine plans, and
+    with waiting none that a later start could keep, unless it plans collisions with waiting."""
+    missing = rules_of(instance) - caps.shift_rules
+    if not caps.proves_optimality:  # a heuristic plans a capacity above 1 as 1: stricter, still kept (.shift)
+        missing -= {"resources"}
+    if missing:
+        words = ", ".join(SHIFT_RULE_WORDS[m] for m in sorted(missing))
+        raise SolveError(
+            f"solver {name!r} does not plan {words}; use {engines_with(lambda c: missing <= c.shift_rules, ran=name)}"
+        )
+    if instance.allow_wait and (instance.resources or _ride_limits(instance)) and "ca" not in caps.waiting:
+        raise SolveError(  # a resource is a collision rule; a ride limit is one a later start can meet
+            f"solver {name!r} does not plan resources or max_ride_s with waiting (allow_wait), where "
+            f"a later start can keep them; use {engines_with(lambda c: 'ca' in c.waiting, ran=name)}"
+        )
+
+
 def check_request(name: str, instance: Instance, scheme: str, options: SolveOptions) -> None:
     """Raise :class:`SolveError` if engine ``name`` cannot serve this request, naming the
     engines that can."""
@@ -312,6 +341,7 @@ def check_request(name: str, instance: Instance, scheme: str, options: SolveOpti
         raise SolveError(
             f"solver {name!r} does not optimise {kind!r} on a mixed fleet; use {engines_with(on_a_fleet(kind))}"
         )
+    _check_shift_rules(name, caps, instance)
     if caps.max_threads is not None and options.threads > caps.max_threads:
         more = [
             n

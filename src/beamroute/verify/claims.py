@@ -134,8 +134,22 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
                 )
             )
     out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
+    out += dropped_claims(sol.data.get("dropped"), sol.instance, real)
     out += rate_claims(sol)
     return out
+
+
+def dropped_claims(stated: Any, instance: Instance, real: Plan) -> list[Violation]:
+    """The ``dropped`` claim (optional tasks; ``None``: not stated): exactly the optional
+    nodes the plan leaves out."""
+    if stated is None:
+        return []
+    got = real.dropped(instance)
+    if not isinstance(stated, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in stated):
+        return [Violation("claim", "dropped must list the node numbers of the dropped optional tasks")]
+    if tuple(sorted(stated)) != got:
+        return [Violation("claim", f"dropped lists {sorted(stated)[:10]} but the plan drops {list(got)[:10]}")]
+    return []
 
 
 def lateness_claims(stated: Any, instance: Instance, real: Plan) -> list[Violation]:

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..instance import Instance
 from ..plan import TIME_TOL, Plan, collisions, recomputed_plan
+from ..shift_rules import peak_load
 
 __all__ = ["Violation", "validate"]
 
@@ -32,7 +33,9 @@ class Violation:
     """One thing wrong with a plan.
 
     ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
-    ``robots`` (wrong number of routes, or an empty route), ``timing`` (a stated start or
+    ``robots`` (wrong number of routes, or an empty route), ``pair`` (a pickup–delivery pair
+    split, out of order or riding too long), ``resource`` (more services of a resource at once
+    than its capacity), ``timing`` (a stated start or
     return that is not a finite number or not within tolerance of the recomputed one),
     ``window``, ``return`` (back at the depot after ``l_0``), ``collision`` (MP-CA only), and
     for a solution file ``claim`` (a stated objective, bound, gap, status, travel time,
@@ -64,7 +67,11 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
       ``t = e_0 + T_0i``, ``t_j = t_i + w_i + T_ij`` [tw1, tw2, tw_arriv1–2]; with ``allow_wait``
       no start before the robot can be there; the return ``t_last + w_last + T_last,0``;
     * every start lies in its window [tw4]; every robot is back by ``l_0`` [tw3];
-    * for ``scheme="ca"``: no communication collision [col1–col4].
+    * for ``scheme="ca"``: no communication collision [col1–col4];
+    * the shift rules (:mod:`beamroute.shift_rules`, both schemes): an unvisited node is an
+      optional one (dropped); a pickup–delivery pair is served by one robot, pickup first,
+      within its ``max_ride_s``, or dropped whole; no resource has more than ``capacity`` of
+      its members' services at once (intervals shrunk by ``tol`` at both ends).
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
@@ -80,6 +87,63 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
                     "collision",
                     f"nodes {c.nodes[0]} and {c.nodes[1]} (robots {c.robots[0]}, {c.robots[1]}) are served "
                     f"{c.overlap:.6f} s at once",
+                )
+            )
+    if instance.has_shift_rules:
+        out += _pair_violations(instance, real, tol) + _resource_violations(instance, real, tol)
+    return out
+
+
+def _pair_violations(instance: Instance, plan: Plan, tol: float) -> list[Violation]:
+    """Each pickup–delivery pair on one robot, the pickup first, the ride within
+    ``max_ride_s``; or both dropped (``plan``: recomputed times)."""
+    out: list[Violation] = []
+    n = instance.n
+    rob, start = plan.robot_of(n), plan.service_start(n)
+    for pd in instance.pickup_delivery:
+        p, d = pd.pickup, pd.delivery
+        if rob[p] == 0 and rob[d] == 0:
+            continue  # dropped as a whole (coverage judges whether it may be)
+        if rob[p] == 0 or rob[d] == 0:
+            served, lost = (p, d) if rob[p] else (d, p)
+            out.append(Violation("pair", f"pair ({p}, {d}): node {served} is served but its partner {lost} is not"))
+            continue
+        if rob[p] != rob[d]:
+            out.append(Violation("pair", f"pair ({p}, {d}): served by robots {rob[p]} and {rob[d]}, not by one robot"))
+            continue
+        route = plan.routes[rob[p] - 1]
+        if route.index(p) > route.index(d):
+            out.append(Violation("pair", f"pair ({p}, {d}): robot {rob[p]} delivers {d} before it picks up {p}"))
+        elif pd.max_ride_s is not None:
+            ride = start[d] - (start[p] + float(instance.service[p - 1]))
+            if ride > pd.max_ride_s + tol:
+                out.append(
+                    Violation(
+                        "pair",
+                        f"pair ({p}, {d}): the load rides {ride:.6f} s, more than max_ride_s = {pd.max_ride_s:g} s",
+                    )
+                )
+    return out
+
+
+def _resource_violations(instance: Instance, plan: Plan, tol: float) -> list[Violation]:
+    """No resource serves more than its capacity at once (``plan``: recomputed times)."""
+    out: list[Violation] = []
+    n = instance.n
+    start = plan.service_start(n)
+    for res in instance.resources:
+        served = [v for v in res.nodes if not math.isnan(start[v])]
+        if len(served) <= res.capacity:
+            continue
+        spans = [(float(start[v]), float(start[v] + instance.service[v - 1])) for v in served]
+        load, at = peak_load(spans, tol)
+        if load > res.capacity:
+            busy = [v for v, (a, b) in zip(served, spans) if a + tol <= at < b - tol]
+            out.append(
+                Violation(
+                    "resource",
+                    f"resource {res.name!r} (capacity {res.capacity}) serves {load} nodes at once at "
+                    f"{at:.6f} s: nodes {busy}",
                 )
             )
     return out
@@ -107,8 +171,10 @@ def _robot_and_coverage_violations(instance: Instance, plan: Plan) -> list[Viola
                     )
             else:
                 out.append(Violation("unknown_node", f"robot {k + 1} visits {v}, not a visit node (1..{n})"))
+    optional = instance.optional
     for u in np.flatnonzero(seen[1:] == 0) + 1:
-        out.append(Violation("coverage", f"node {u} is not visited"))
+        if not optional[u]:  # an optional task left out is dropped, at its penalty
+            out.append(Violation("coverage", f"node {u} is not visited"))
     for u in np.flatnonzero(seen[1:] > 1) + 1:
         out.append(Violation("coverage", f"node {u} is visited {seen[u]} times"))
     return out
