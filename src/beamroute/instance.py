@@ -462,6 +462,14 @@ class Instance:
             shape = ("symmetric" if self.symmetric else "asymmetric") + (", metric" if self.metric else ", not metric")
             lines.append(f"  travel: {self.travel_model.describe()} ({shape})")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
+        for res in self.resources:
+            lines.append(f"  resource {res.name!r}: capacity {res.capacity}, nodes {list(res.nodes)}")
+        if self.pickup_delivery:
+            shown = ", ".join(f"{pd.pickup}→{pd.delivery}" for pd in self.pickup_delivery[:8])
+            more = ", …" if len(self.pickup_delivery) > 8 else ""
+            lines.append(f"  pickup–delivery pairs: {len(self.pickup_delivery)} ({shown}{more})")
+        if self.penalty is not None:
+            lines.append(f"  optional tasks: {int(self.optional.sum())} (may be dropped at their penalty_s)")
         if self.fleet is not None:
             for k, rob in enumerate(self.fleet):
                 speed = self.speed if rob.speed is None else rob.speed

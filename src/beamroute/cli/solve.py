@@ -24,6 +24,7 @@ from ..explain import explain
 from ..formats import instance_to_json, read_radio_map
 from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
+from ..objective import drop_cost
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, solve, with_max_route_duration
@@ -131,11 +132,18 @@ def _generate_cmd(
         None, "--horizon", min=1e-9, help="Window and depot window [0, H] s (default 300)."
     ),
     allow_wait: bool = typer.Option(False, "--allow-wait/--no-wait", help="Let robots wait before service."),
-    allow_idle: bool = typer.Option(
-        False,
+    allow_idle: bool | None = typer.Option(
+        None,
         "--allow-idle/--no-idle",
         help="Let robots serve nothing and stay at the depot (lifts the paper's "
-        "every-robot rule; more robots than tasks).",
+        "every-robot rule; more robots than tasks). Default: on with --floor, off for the paper's scenarios.",
+    ),
+    station_capacity: int | None = typer.Option(
+        None,
+        "--station-capacity",
+        min=0,
+        metavar="K",
+        help="With --floor: tasks on one vertex share it, at most K served at once (default 1; 0: no limit).",
     ),
     out: Path = out_option("Instance file to write (JSON; - for standard output)."),
     channel: str | None = typer.Option(
@@ -173,10 +181,11 @@ def _generate_cmd(
             "allow_wait": allow_wait,
             "service_s": service_s,
             "speed_mps": speed,
-            "robots_may_idle": allow_idle,
+            "robots_may_idle": floor is not None if allow_idle is None else allow_idle,
             **kwargs,
         }
         if floor is not None:
+            params["station_capacity"] = 1 if station_capacity is None else station_capacity
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
             inst = generate_on_floor(
                 floor,
@@ -193,7 +202,7 @@ def _generate_cmd(
                 **params,
             )
         else:
-            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level)):
+            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level, station_capacity)):
                 if value is not None:
                     raise fail(
                         f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop {option}"
@@ -263,6 +272,10 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None, ran: st
     for k, (r, s, ret) in enumerate(zip(result.plan.routes, result.plan.start, result.plan.returns)):
         table.add_row(str(k + 1), " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s)), f"{ret:.2f}")
     console.print(table)
+    if inst.penalty is not None:
+        dropped = result.plan.dropped(inst)
+        cost = drop_cost(inst, result.plan)
+        console.print(f"dropped    {len(dropped)} optional task(s) {list(dropped)}, {cost:.4f} s of penalty")
     if ev is not None:
         if ev.collisions:
             text = ", ".join(f"{c.nodes[0]}–{c.nodes[1]} ({c.overlap:.2f} s)" for c in ev.collisions)

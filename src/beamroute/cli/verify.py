@@ -84,9 +84,17 @@ def validate_cmd(
     else:
         idle = sum(not r for r in sol.plan.routes)
         robots = f"{idle} robot(s) idle (robots may idle)" if sol.instance.robots_may_idle else "every robot used"
+        inst = sol.instance
+        dropped = sol.plan.dropped(inst)
+        nodes = "every node once"
+        if inst.penalty is not None:
+            nodes = f"every mandatory node once, {len(dropped)} optional dropped"
+        rules = ", resources within capacity" if inst.resources else ""
+        rules += ", pairs on one robot in order" if inst.pickup_delivery else ""
         console.print(
-            f"valid: every node once, {robots}, times consistent"
+            f"valid: {nodes}, {robots}, times consistent"
             + (", no collisions" if as_scheme == "ca" else "")
+            + rules
             + ", stated numbers match the plan"
         )
         if sol.objective_spec.kind == "rate_aware":

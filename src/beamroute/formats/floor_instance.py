@@ -32,6 +32,7 @@ from ..errors import FieldError
 from ..instance import DEFAULTS, Instance, check_conflict_spec, model_pairs
 from ..lanes import LaneError, LaneGraph
 from ..network import SQRT3, Network, from_positions
+from ..shift_rules import Resource
 from ..travel import GraphTravel, MatrixTravel
 from .floors import FloorGraph, FloorMatrix
 
@@ -203,7 +204,8 @@ def floor_instance(
     allow_wait: bool = False,
     name: str | None = None,
     channel: str | None = None,
-    robots_may_idle: bool = False,
+    robots_may_idle: bool = True,
+    station_capacity: int | None = 1,
 ) -> Instance:
     """An instance on ``floor`` (see the module docstring).
 
@@ -216,7 +218,12 @@ def floor_instance(
         bs_xy: ``[B, 2]`` base stations, metres; default :func:`hex_cover` of the floor.
         cell_side: hexagon side ``l``, metres; default :func:`default_cell_side`.
         beams, conflicts, threshold_db, service_s, window_s, depot_window_s, speed_mps,
-        allow_wait, channel, robots_may_idle: as for :func:`beamroute.instance.generate`.
+        allow_wait, channel: as for :func:`beamroute.instance.generate`.
+        robots_may_idle: robots may serve nothing (default true on a floor: a warehouse fleet
+            is sized for the busy hour, not for this batch of tasks).
+        station_capacity: the tasks on one vertex (or matrix row) share it as a
+            :class:`~beamroute.shift_rules.Resource` of this capacity, named after the vertex: by
+            default one robot at a station at a time; ``None`` or 0: no station resources.
 
     Raises:
         FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
@@ -225,6 +232,8 @@ def floor_instance(
     """
     if random_tasks is not None:
         random_tasks = whole(random_tasks, "random_tasks", lo=1, error=FloorOptionError)
+    if station_capacity is not None:
+        station_capacity = whole(station_capacity, "station_capacity", lo=0, error=FloorOptionError)
     common: dict[str, Any] = {
         "service": None,
         "robots": robots,
@@ -240,6 +249,7 @@ def floor_instance(
             )
         d = 0 if depot is None else _row(floor, depot, "depot")
         rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
+        stations = _stations(rows, floor.names, station_capacity)
         idx = np.r_[d, rows]
         n = len(rows)
         common.update(
@@ -258,6 +268,7 @@ def floor_instance(
         graph = floor.lane_graph()
         d = _depot_vertex(floor, graph, depot)
         verts = _task_vertices(floor, graph, d, tasks, random_tasks, seed, speed_mps)
+        stations = _stations(verts, graph.names, station_capacity)
         n = len(verts)
         side = default_cell_side(graph.xy) if cell_side is None else float(cell_side)
         bs = hex_cover(graph.xy, side) if bs_xy is None else np.asarray(bs_xy, dtype=float)
@@ -282,8 +293,23 @@ def floor_instance(
         windows=np.tile(np.asarray(window_s, dtype=float), (n, 1)),
         depot_window=np.asarray(depot_window_s, dtype=float),
         name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}",
+        resources=stations,
     )
     return Instance(**common)
+
+
+def _stations(places: np.ndarray, names: Sequence[str], capacity: int | None) -> tuple[Resource, ...]:
+    """A resource of ``capacity`` per vertex (row) that two or more tasks share, named after it
+    (``station <vertex>``); ``()`` without a capacity."""
+    if not capacity:
+        return ()
+    out = []
+    for place in np.unique(places):
+        members = tuple(int(k) + 1 for k in np.flatnonzero(places == place))
+        if len(members) > 1:
+            label = names[int(place)] if int(place) < len(names) and names[int(place)] else str(int(place))
+            out.append(Resource(f"station {label}", capacity, members))
+    return tuple(out)
 
 
 def _inside(net: Network, xy: np.ndarray) -> bool:

@@ -33,7 +33,17 @@ from ..travel import GraphTravel, MatrixTravel
 from .events import Event, EventError
 from .state import RobotState, Stop, Track, robot_speed, state_at
 
-__all__ = ["LEAD", "MIN_LEAD", "lead_s", "Resume", "Residual", "ReplanError", "build_residual", "matrix_residual"]
+__all__ = [
+    "LEAD",
+    "MIN_LEAD",
+    "lead_s",
+    "Resume",
+    "Residual",
+    "ReplanError",
+    "build_residual",
+    "matrix_residual",
+    "refuse_shift_rules",
+]
 
 #: seconds between the residual depot's opening and the re-plan time: every anchor's service
 #: (until its robot is ready) is then at least this long, so it is positive.
@@ -203,6 +213,20 @@ def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) ->
     )
 
 
+def refuse_shift_rules(instance: Instance, what: str) -> None:
+    """A :class:`ReplanError` (bad input) when ``instance`` has shift rules (resources,
+    pickup–delivery pairs, optional tasks): the residual problem does not carry them yet, and a
+    re-plan that dropped them could break them while it reports success. ``what``: the command."""
+    if instance.has_shift_rules:
+        field = "resources" if instance.resources else "pickup_delivery" if instance.pickup_delivery else "penalty_s"
+        raise ReplanError(
+            f"{what} does not plan shift rules (resources, pickup–delivery pairs, optional tasks) yet: "
+            "a re-planned shift could break them; solve the instance again with the new tasks instead",
+            bad_input=True,
+            field=field,
+        )
+
+
 def build_residual(
     prev: Instance,
     tracks: Sequence[Track],
@@ -220,6 +244,7 @@ def build_residual(
         EventError: an event that does not fit the plan (named).
         ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
+    refuse_shift_rules(full, "re-planning")
     if t - lead_s(t) >= float(full.depot_window[1]):
         raise ReplanError(
             f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",

@@ -49,7 +49,7 @@ from ..solvers.registry import params_for
 from ..timing import pair_overlaps
 from .events import Event, EventError, apply_to_instance
 from .replan import Schedule, replan_once
-from .residual import ReplanError
+from .residual import ReplanError, refuse_shift_rules
 from .served import evaluate_served, expected_served
 from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
@@ -344,6 +344,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
             no plan for the tasks known at the start.
     """
     p = params or SimParams()
+    refuse_shift_rules(instance, "the shift simulator")
     if p.arrivals is not None:
         check_arrivals(instance, p.arrivals)
     instance = soft_windows(instance, p.late_weight)

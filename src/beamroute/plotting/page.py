@@ -227,7 +227,8 @@ def _node_hover(instance: Instance, rows: list[dict[str, Any]]) -> list[str]:
     for v in range(1, instance.n + 1):
         r = by_node.get(v)
         if r is None:
-            out.append(f"{_node_label(instance, v)}: not served")
+            why = "dropped (optional)" if instance.optional[v] else "not served"
+            out.append(f"{_node_label(instance, v)}: {why}")
             continue
         rate = "" if r["rate_mbps"] is None else f"<br>rate {r['rate_mbps']:.1f} Mbit/s"
         out.append(

@@ -83,6 +83,13 @@ def _task_table(instance: Instance, view: PlanView) -> str:
             + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
             + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>"
         )
+    span = 5 + bool(named) + bool(rate)
+    for v in view.plan.dropped(instance):  # optional tasks left out, at their penalty
+        assert instance.penalty is not None
+        body.append(
+            f'<tr class="dropped"><td>{v}</td><td colspan="{span}">dropped (optional, penalty '
+            f"{float(instance.penalty[v - 1]):g} s)</td></tr>"
+        )
     return (
         f'<div><h2>{html.escape(view.label)}: tasks</h2><div class="scroll"><table class="tasks" '
         f'data-plan="{html.escape(view.label)}">\n<thead>{head}</thead>\n<tbody>\n'
@@ -98,6 +105,13 @@ def _summary(instance: Instance, view: PlanView, details: dict[str, str] | None)
         "makespan": f"{plan.makespan():.3f} s",
         "collisions": str(len(find_collisions(instance, plan))),
     }
+    if instance.penalty is not None:
+        dropped = plan.dropped(instance)
+        items["dropped"] = f"{len(dropped)} optional task(s)" + (f": {list(dropped)}" if dropped else "")
+    if instance.resources:
+        items["resources"] = ", ".join(f"{res.name} (capacity {res.capacity})" for res in instance.resources)
+    if instance.pickup_delivery:
+        items["pickup–delivery pairs"] = str(len(instance.pickup_delivery))
     if view.rate_mbps is not None and len(view.rate_mbps):
         items["overall rate"] = f"{float(np.nanmean(view.rate_mbps)):.1f} Mbit/s"  # NaN: a cancelled task
     items.update(details or {})

@@ -45,6 +45,15 @@ value, and under no-wait the errors can add up along a route; every time compari
 therefore gives away ``(n + 3)·TIME_TOL`` (at most a few ms), so the bound holds for every
 plan the validator accepts, not only for exactly timed ones.
 
+Optional tasks (``Instance.penalty``; a plan may drop them): the relaxation above assumes every
+node served, so it bounds nothing there. :func:`quick` then bounds the travel of every plan by the
+assignment relaxation of the *mandatory* nodes with one robot and no window pruning, on metric
+travel (the triangle inequality) and a homogeneous fleet: drop the optional nodes from a plan's
+routes (shortcuts never lengthen a route) and join the K routes through the depot into one (each
+join ``last → depot → first`` is at least ``last → first``); that one route is a matching of the
+relaxation. The makespan part is ``e_0`` alone (an optional node may be the hardest). Otherwise
+the bound is 0 (and ``e_0`` for the makespan): valid, and honest about knowing nothing.
+
 Above :data:`MAX_BOUND_NODES` visit nodes the dense (n + K)² matrix and its assignment get
 heavy (n = 3000: 72 MB and ~0.3 s; n = 10 000 would need 0.8 GB): :func:`quick_lower_bound`
 returns ``None`` there.
@@ -60,7 +69,7 @@ import math
 
 import numpy as np
 
-from ..feasibility import travel_range
+from ..feasibility import subinstance, travel_range
 from ..instance import Instance
 from ..objective import Objective
 from ..plan import TIME_TOL
@@ -286,10 +295,25 @@ def quick(instance: Instance, a: float, b: float) -> tuple[float | None, float |
     """(bound on ``a·travel + b·makespan``, bound on the travel) — see :func:`quick_lower_bound`."""
     if instance.n > MAX_BOUND_NODES or not (math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0):
         return None, None
+    if instance.penalty is not None:  # optional tasks (module docstring)
+        mb = _mandatory_travel_bound(instance)
+        return a * mb + b * float(instance.depot_window[0]), mb
     tb = travel_lower_bound(instance)
     if tb is None or math.isinf(tb):
         return tb, tb
     return combine(instance, tb, a, b), tb
+
+
+def _mandatory_travel_bound(instance: Instance) -> float:
+    """A lower bound (seconds) on the travel of every plan of an instance with optional tasks:
+    the one-robot, unpruned assignment relaxation of its mandatory nodes (module docstring);
+    0 when travel is not metric, the fleet mixed, or every node optional."""
+    must = [v for v in range(1, instance.n + 1) if not instance.optional[v]]
+    if not must or not instance.metric or not instance.is_homogeneous:
+        return 0.0
+    sub = subinstance(instance, must).replace(robots=1, robots_may_idle=False, fleet=None)
+    tb = travel_lower_bound(sub, prune=False)
+    return 0.0 if tb is None or not math.isfinite(tb) else max(tb, 0.0)
 
 
 def combine(instance: Instance, tb: float, a: float, b: float) -> float:
