@@ -269,3 +269,19 @@ def test_replan_refuses_shift_rules_instead_of_dropping_them():
     with pytest.raises(ReplanError) as exc:
         refuse_shift_rules(inst, "re-planning")
     assert exc.value.field == "pickup_delivery" and math.isfinite(len(str(exc.value)))
+
+
+def test_mutex_groups_are_refused_or_planned_over_services(tmp_path, capsys):
+    text = open("examples/floor_rmf.yaml").read()
+    text = text.replace("{name: pick_a1}", "{name: pick_a1, mutex: cellA}")
+    text = text.replace("{name: pick_a2}", "{name: pick_a2, mutex: cellA}")
+    text = text.replace("- [3, 13, {speed_limit: 0.5}]", "- [3, 13, {speed_limit: 0.5, mutex: dockA}]")
+    floor = tmp_path / "mutex.yaml"
+    floor.write_text(text)
+    out = tmp_path / "m.json"
+    args = ["generate", "--floor", str(floor), "--tasks", "pick_a1,pick_a2,pick_b1", "--robots", "2", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "'cellA', 'dockA'" in err and "--mutex services" in err
+    assert main([*args, "--mutex", "services"]) == 0
+    assert json.loads(out.read_text())["resources"] == [{"name": "mutex cellA", "capacity": 1, "nodes": [1, 2]}]

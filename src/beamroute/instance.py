@@ -144,6 +144,10 @@ class Instance:
             serves, the pickup first (``()``: none).
         penalty: ``[n]`` seconds of objective for dropping each visit node (optional tasks),
             ``inf`` for a mandatory one; ``None``: every node mandatory (the paper's p3).
+        objective: the instance's own objective, ``{"kind": …, "weights": [a, b]}`` (checked by
+            the instance file's reader): what ``beamroute solve`` minimises when no
+            ``--objective`` is given (a floor's balancing default); ``None``: the paper's travel
+            time. Metadata: :func:`beamroute.solvers.solve` takes its objective from its options.
     """
 
     xy: np.ndarray
@@ -166,6 +170,7 @@ class Instance:
     resources: tuple[Resource, ...] = ()
     pickup_delivery: tuple[PickupDelivery, ...] = ()
     penalty: np.ndarray | None = None
+    objective: Mapping[str, Any] | None = None
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -230,6 +235,10 @@ class Instance:
         object.__setattr__(self, "late_weight", _late_weights(self.late_weight, n))
         object.__setattr__(self, "task_names", check_task_names(self.task_names, n))
         self._set_shift_rules(n)
+        if self.objective is not None and not (
+            isinstance(self.objective, Mapping) and isinstance(self.objective.get("kind"), str)
+        ):
+            raise InstanceError("objective", f'expected {{"kind": …}}, got {short_repr(self.objective)}')
 
     def _set_shift_rules(self, n: int) -> None:
         """Check and store the shift rules (resources, pickup–delivery pairs, drop penalties;
@@ -520,6 +529,7 @@ class Instance:
                 "resources",
                 "pickup_delivery",
                 "penalty",
+                "objective",
             )
         }
         unknown = set(changes) - set(kwargs)

@@ -19,7 +19,7 @@ from .common import parse_xy
 __all__ = ["generate_on_floor", "FLOOR_ONLY", "NOT_WITH_FLOOR"]
 
 #: Options that only mean something with ``--floor``.
-FLOOR_ONLY = ("--tasks", "--random-tasks", "--level", "--station-capacity")
+FLOOR_ONLY = ("--tasks", "--random-tasks", "--level", "--station-capacity", "--mutex", "--balance")
 #: ``generate`` options a floor replaces.
 NOT_WITH_FLOOR = ("--scenario", "--nodes", "--layout", "--rings")
 

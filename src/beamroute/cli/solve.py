@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..channel import RadioMap
 from ..channel_models import CHANNEL_MODELS
 from ..conflicts import CONFLICT_MODELS
 from ..evaluate import Evaluation, evaluate
@@ -24,7 +25,7 @@ from ..explain import explain
 from ..formats import instance_to_json, read_radio_map
 from ..formats.solution_json import solution_to_json
 from ..instance import DEFAULTS, Instance, generate, with_conflict_model
-from ..objective import drop_cost
+from ..objective import Objective, drop_cost
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
 from ..solvers import SolveError, solve, with_max_route_duration
@@ -55,6 +56,7 @@ from .options import SERVICE_ALIASES, add_aliases, out_option, quiet_option, ser
 from .progress import SolveProgress, live_enabled
 from .solve_options import (
     FORMAT_ALIASES,
+    WEIGHTS_DEFAULT,
     input_format_option,
     interference_option,
     objective_from_options,
@@ -145,6 +147,19 @@ def _generate_cmd(
         metavar="K",
         help="With --floor: tasks on one vertex share it, at most K served at once (default 1; 0: no limit).",
     ),
+    balance: bool | None = typer.Option(
+        None,
+        "--balance/--no-balance",
+        help="With --floor: give the instance the objective weighted 1,K (travel + K·makespan) so "
+        "work spreads over the fleet (default on; solve --objective overrides it).",
+    ),
+    mutex: str | None = typer.Option(
+        None,
+        "--mutex",
+        metavar="refuse|services",
+        help="With --floor: Open-RMF mutex groups — refuse the floor (default) or plan each group over "
+        "the services at its vertices (driving through is not planned).",
+    ),
     out: Path = out_option("Instance file to write (JSON; - for standard output)."),
     channel: str | None = typer.Option(
         None,
@@ -186,6 +201,8 @@ def _generate_cmd(
         }
         if floor is not None:
             params["station_capacity"] = 1 if station_capacity is None else station_capacity
+            params["mutex"] = "refuse" if mutex is None else mutex
+            params["balance"] = True if balance is None else balance
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
             inst = generate_on_floor(
                 floor,
@@ -202,7 +219,7 @@ def _generate_cmd(
                 **params,
             )
         else:
-            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level, station_capacity)):
+            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level, station_capacity, mutex, balance)):
                 if value is not None:
                     raise fail(
                         f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop {option}"
@@ -290,6 +307,24 @@ def _print_result(inst: Instance, result: Result, ev: Evaluation | None, ran: st
                 f"objective  = {parts['travel_time_s']:.4f} s travel + {parts['interference_cost_s']:.4f} s "
                 f"for {parts['interference_mbit']:.1f} Mbit lost to interference"
             )
+
+
+def _goal(
+    inst: Instance,
+    objective: ObjectiveKind | None,
+    weights: str,
+    rate_weight: float | None,
+    interference: str,
+    rmap: RadioMap | None,
+) -> Objective:
+    """The objective of ``solve``: ``--objective`` (and its options), else the instance's own
+    (``Instance.objective``, a floor's balancing default), else the paper's travel time."""
+    if objective is None and inst.objective is not None:
+        if weights != WEIGHTS_DEFAULT or rate_weight is not None:
+            raise fail("--weights / --rate-weight need --objective (the instance's own objective has its weights)")
+        spec = inst.objective
+        return Objective(str(spec["kind"]), tuple(spec.get("weights", (1.0, 0.0))))
+    return objective_from_options(objective or "travel_time", weights, rate_weight, interference, rmap)
 
 
 def _problem(
@@ -383,7 +418,7 @@ def _solve_cmd(
     conflicts: ConflictModel | None = typer.Option(
         None, "--conflicts", help="Recompute the conflict pairs with this model."
     ),
-    objective: ObjectiveKind = objective_option(),
+    objective: ObjectiveKind | None = objective_option(from_file=True),
     weights: str = weights_option(),
     rate_weight: float | None = rate_weight_option(),
     max_route_duration: float | None = typer.Option(
@@ -421,7 +456,7 @@ def _solve_cmd(
         engine, knobs = engine_knobs(solver, engine_flags or {}, params_file)
         inst = _problem(file, fmt, scenario, nodes, seed, robots, allow_wait, conflicts, max_route_duration, allow_idle)
         rmap = None if radio_map_file is None else read_radio_map(radio_map_file)
-        goal = objective_from_options(objective, weights, rate_weight, interference.value, rmap)
+        goal = _goal(inst, objective, weights, rate_weight, interference.value, rmap)
         with SolveProgress(live_enabled(quiet)) as live:
             result = solve(
                 inst,

@@ -105,13 +105,15 @@ def seed_option(default: int = 0, help: str = "Solver seed.") -> Any:
     return typer.Option(default, "--seed", metavar="N", callback=_check_seed, help=f"{help} [0, {MAX_SEED}]")
 
 
-def objective_option() -> Any:
-    """``--objective KIND``: what every plan minimises (default ``travel_time``, the paper's)."""
+def objective_option(from_file: bool = False) -> Any:
+    """``--objective KIND``: what every plan minimises (default ``travel_time``, the paper's;
+    ``from_file``: default ``None``, the instance file's own objective, else travel time)."""
     return typer.Option(
-        ObjectiveKind("travel_time"),
+        None if from_file else ObjectiveKind("travel_time"),
         "--objective",
         help="What to minimise: travel_time (the paper's), makespan, weighted (--weights) or "
-        "rate_aware (travel + λ·Mbit lost to interference, --rate-weight).",
+        "rate_aware (travel + λ·Mbit lost to interference, --rate-weight)"
+        + ("; default the instance's own objective (a floor's: weighted 1,K), else travel_time." if from_file else "."),
     )
 
 

@@ -206,6 +206,8 @@ def floor_instance(
     channel: str | None = None,
     robots_may_idle: bool = True,
     station_capacity: int | None = 1,
+    mutex: str = "refuse",
+    balance: bool = True,
 ) -> Instance:
     """An instance on ``floor`` (see the module docstring).
 
@@ -224,6 +226,16 @@ def floor_instance(
         station_capacity: the tasks on one vertex (or matrix row) share it as a
             :class:`~beamroute.shift_rules.Resource` of this capacity, named after the vertex: by
             default one robot at a station at a time; ``None`` or 0: no station resources.
+        mutex: what to do with the floor's Open-RMF mutex groups (a robot at a vertex or on a
+            lane of a group holds it; beamroute plans services, not lane traversals): ``refuse``
+            (default: a :class:`FloorOptionError` when the floor has any) or ``services`` (the
+            tasks at a group's vertices share a resource ``mutex <group>`` of capacity 1; driving
+            through a group's vertices or lanes is not planned).
+        balance: give the instance the objective ``weighted`` with weights ``(1, K)`` —
+            travel time plus K × makespan, the fleet's robot-seconds: one second off the
+            longest route is worth K seconds of extra driving, so work spreads over the fleet
+            instead of one robot taking most tasks (travel time alone gives the fewest, longest
+            routes). ``beamroute solve`` minimises it unless given ``--objective``.
 
     Raises:
         FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
@@ -268,7 +280,7 @@ def floor_instance(
         graph = floor.lane_graph()
         d = _depot_vertex(floor, graph, depot)
         verts = _task_vertices(floor, graph, d, tasks, random_tasks, seed, speed_mps)
-        stations = _stations(verts, graph.names, station_capacity)
+        stations = _stations(verts, graph.names, station_capacity) + _mutex_groups(floor, verts, mutex)
         n = len(verts)
         side = default_cell_side(graph.xy) if cell_side is None else float(cell_side)
         bs = hex_cover(graph.xy, side) if bs_xy is None else np.asarray(bs_xy, dtype=float)
@@ -294,8 +306,31 @@ def floor_instance(
         depot_window=np.asarray(depot_window_s, dtype=float),
         name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}",
         resources=stations,
+        objective={"kind": "weighted", "weights": [1.0, float(robots)]} if balance else None,
     )
     return Instance(**common)
+
+
+def _mutex_groups(floor: FloorGraph, verts: np.ndarray, mutex: str) -> tuple[Resource, ...]:
+    """The floor's mutex groups as capacity-1 resources over the tasks at their vertices, or
+    refused (``mutex``, see :func:`floor_instance`)."""
+    if mutex not in ("refuse", "services"):
+        raise FloorOptionError("mutex", f"must be 'refuse' or 'services', got {mutex!r}")
+    groups = sorted({g for g in (*floor.vertex_mutex, *floor.lane_mutex) if g})
+    if groups and mutex == "refuse":
+        shown = ", ".join(repr(g) for g in groups[:5]) + (", …" if len(groups) > 5 else "")
+        raise FloorOptionError(
+            "mutex",
+            f"the floor has mutex groups ({shown}): a robot at a vertex or on a lane of a group holds it, "
+            "and beamroute plans services, not lane traversals; pass --mutex services to plan each group "
+            "over the services at its vertices (driving through is not planned)",
+        )
+    members: dict[str, list[int]] = {}
+    for k, v in enumerate(verts.tolist()):
+        group = floor.vertex_mutex[v] if floor.vertex_mutex else ""
+        if group:
+            members.setdefault(group, []).append(k + 1)
+    return tuple(Resource(f"mutex {g}", 1, tuple(m)) for g, m in sorted(members.items()) if len(m) > 1)
 
 
 def _stations(places: np.ndarray, names: Sequence[str], capacity: int | None) -> tuple[Resource, ...]:

@@ -94,6 +94,8 @@ class FloorGraph:
         waypoint: ``[V]`` bool — vertices added to follow a drawn lane (no task, no depot).
         source: ``"rmf"`` or ``"nav2"``.
         level: the level read (Open-RMF) or ``""``.
+        vertex_mutex: ``[V]`` — each vertex's Open-RMF mutex group (``""``: none), or ``()``.
+        lane_mutex: ``[L]`` — each lane's Open-RMF mutex group (``""``: none), or ``()``.
     """
 
     xy: np.ndarray
@@ -105,6 +107,8 @@ class FloorGraph:
     waypoint: np.ndarray
     source: str
     level: str = ""
+    vertex_mutex: tuple[str, ...] = ()
+    lane_mutex: tuple[str, ...] = ()
 
     @property
     def n_vertices(self) -> int:
@@ -296,6 +300,8 @@ def _graph(
     charger: list,
     parking: list,
     waypoint: list | None = None,
+    vertex_mutex: list[str] | None = None,
+    lane_mutex: list[str] | None = None,
 ) -> FloorGraph:
     """A :class:`FloorGraph` of checked parts (self-loops and parallel lanes are left to
     :class:`~beamroute.lanes.LaneGraph`)."""
@@ -310,7 +316,19 @@ def _graph(
         waypoint=np.array(waypoint if waypoint is not None else [False] * n, dtype=bool),
         source=source,
         level=level,
+        vertex_mutex=tuple(vertex_mutex) if vertex_mutex and any(vertex_mutex) else (),
+        lane_mutex=tuple(lane_mutex) if lane_mutex and any(lane_mutex) else (),
     )
+
+
+def _mutex(opts: dict, path: Path, where: str) -> str:
+    """An Open-RMF ``mutex`` option: the group's name (``""``: none)."""
+    group = opts.get("mutex")
+    if group is None or group == "":
+        return ""
+    if isinstance(group, (dict, list, bool)):
+        raise FloorError(path, f"{where}.mutex", f"expected a mutex group name, got {short_repr(group)}")
+    return str(group)
 
 
 # ------------------------------------------------------------------ Open-RMF
@@ -347,7 +365,15 @@ def read_rmf(path: str | Path, level: str | None = None, *, text: str | None = N
     xy, vnames, charger, parking = _rmf_vertices(lvl.get("vertices"), path, f"{part}.vertices")
     lanes, limits = _rmf_lanes(lvl.get("lanes"), len(xy), path, f"{part}.lanes")
     unique = _unique_names(vnames, path, f"{part}.vertices")
-    return _graph(path, "rmf", str(key), xy, lanes, limits, unique, charger, parking)
+    vmutex = [
+        _mutex(_options(v, 2, path, f"{part}.vertices[{i}]"), path, f"{part}.vertices[{i}]")
+        for i, v in enumerate(lvl["vertices"])
+    ]
+    lmutex = [
+        _mutex(_options(e, 2, path, f"{part}.lanes[{i}]"), path, f"{part}.lanes[{i}]")
+        for i, e in enumerate(lvl["lanes"])
+    ]
+    return _graph(path, "rmf", str(key), xy, lanes, limits, unique, charger, parking, None, vmutex, lmutex)
 
 
 def _options(entry: list, idx: int, path: Path, part: str) -> dict:

@@ -79,6 +79,7 @@ _TOP_FIELDS = {
     "resources",
     "pickup_delivery",
     "priority_unit_s",
+    "objective",
 }
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight", "penalty_s", "priority"}

@@ -157,7 +157,36 @@ def shift_rules_from_dict(data: Mapping, depot_window: Any) -> dict[str, Any]:
     penalty = _penalties(nodes, _priority_unit(data, depot_window))
     if penalty is not None:
         out["penalty"] = penalty
+    if "objective" in data:
+        out["objective"] = _objective(data["objective"])
     return out
+
+
+def _objective(spec: Any) -> dict[str, Any]:
+    """The instance's own objective (``travel_time``, ``makespan`` or ``weighted`` with its
+    weights), normalised as the writer gives it."""
+    if not isinstance(spec, Mapping) or not isinstance(spec.get("kind"), str):
+        raise InstanceError("objective", f'expected {{"kind": "weighted", "weights": [a, b]}}, got {short_repr(spec)}')
+    extra = sorted(set(spec) - {"kind", "weights"})
+    if extra:
+        raise InstanceError(f"objective.{extra[0]}", "unknown field; an instance's objective has kind and weights")
+    kind = spec["kind"]
+    if kind not in ("travel_time", "makespan", "weighted"):
+        raise InstanceError(
+            "objective.kind", f"must be travel_time, makespan or weighted, got {kind!r} (rate_aware: solve --objective)"
+        )
+    if kind != "weighted":
+        if "weights" in spec:
+            raise InstanceError("objective.weights", "only with kind weighted")
+        return {"kind": kind}
+    w = spec.get("weights")
+    if not isinstance(w, list) or len(w) != 2:
+        raise InstanceError("objective.weights", f"expected [a, b] for a·travel_time + b·makespan, got {short_repr(w)}")
+    a = number(w[0], "objective.weights[0]", "a number >= 0", error=InstanceError)
+    b = number(w[1], "objective.weights[1]", "a number >= 0", error=InstanceError)
+    if min(a, b) < 0 or a + b <= 0:
+        raise InstanceError("objective.weights", f"need a, b >= 0 and not both 0, got [{a:g}, {b:g}]")
+    return {"kind": "weighted", "weights": [a, b]}
 
 
 def shift_rules_to_dict(instance: Instance) -> dict[str, Any]:
@@ -175,4 +204,6 @@ def shift_rules_to_dict(instance: Instance) -> dict[str, Any]:
             else {"pickup": pd.pickup, "delivery": pd.delivery, "max_ride_s": pd.max_ride_s}
             for pd in instance.pickup_delivery
         ]
+    if instance.objective is not None:
+        out["objective"] = dict(instance.objective)
     return out
