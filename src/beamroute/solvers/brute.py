@@ -113,12 +113,14 @@ def solve_brute(instance: Instance, scheme: str, options: SolveOptions, params: 
 
 def _served_sets(instance: Instance):
     """Every set of visit nodes a plan may serve: all mandatory nodes and any subset of the
-    optional ones (the rest dropped), fewest drops first."""
+    optional ones (the rest dropped), fewest drops first; at least one node per robot (p1)."""
     optional = [v for v in range(1, instance.n + 1) if instance.optional[v]]
     mandatory = [v for v in range(1, instance.n + 1) if not instance.optional[v]]
     for dropped in range(len(optional) + 1):
         for out in itertools.combinations(optional, dropped):
-            yield tuple(sorted(set(mandatory) | (set(optional) - set(out))))
+            served = tuple(sorted(set(mandatory) | (set(optional) - set(out))))
+            if len(served) >= instance.robots:
+                yield served
 
 
 def _stopped(

@@ -124,7 +124,8 @@ class SolveOptions:
             before solving; a cause found there is returned as ``infeasible``.
         initial: optional starting routes, one list of visit nodes per robot covering every
             visit node once (e.g. an earlier plan's routes), for engines that take them
-            (``Capabilities.initial``); they need not be feasible.
+            (``Capabilities.initial``); they need not be feasible. An engine that plans optional
+            tasks (``Capabilities.shift_rules``) accepts routes that leave them out (dropped).
         progress: optional ``callback(ProgressEvent)`` the engines call while they search
             (the heuristic at most every :data:`PROGRESS_EVERY_S` seconds, CP-SAT on each
             solution and round); it must return quickly and may be called from a solver thread.
@@ -193,13 +194,22 @@ class SolveOptions:
                 f"Result, got {self.warm_start!r}"
             )
 
-    def initial_routes(self, n: int, robots: int) -> list[list[int]] | None:
-        """``initial`` as lists, checked to give one route per robot covering nodes 1..n once."""
+    def initial_routes(self, n: int, robots: int, optional: np.ndarray | None = None) -> list[list[int]] | None:
+        """``initial`` as lists, checked to give one route per robot covering nodes 1..n once;
+        ``optional``: ``[n + 1]`` bool, the visit nodes the routes may leave out (dropped optional
+        tasks, ``Instance.optional``; ``None``: none)."""
         if self.initial is None:
             return None
         routes = [list(r) for r in self.initial]
-        if len(routes) != robots or sorted(v for r in routes for v in r) != list(range(1, n + 1)):
-            raise SolveError("solve: initial must give one route per robot covering every visit node once")
+        nodes = [v for r in routes for v in r]
+        drop = np.zeros(n + 1, dtype=bool) if optional is None else np.asarray(optional, dtype=bool)
+        may_drop = bool(drop.any())
+        need = {v for v in range(1, n + 1) if not drop[v]}
+        if len(routes) != robots or len(set(nodes)) != len(nodes) or not need <= set(nodes) <= set(range(1, n + 1)):
+            raise SolveError(
+                "solve: initial must give one route per robot covering every visit node once"
+                + (" (optional tasks may be left out)" if may_drop else "")
+            )
         return routes
 
     @classmethod

@@ -150,7 +150,14 @@ ENGINES: dict[str, Engine] = {
         Engine(
             "cpsat",
             "exact: CP-SAT cut loop (routing first, horizon and lazy collision cuts)",
-            Capabilities(initial=True, max_threads=MAX_THREADS, soft_windows=True, warm_start=True, reach=50),
+            Capabilities(
+                initial=True,
+                max_threads=MAX_THREADS,
+                soft_windows=True,
+                warm_start=True,
+                reach=50,
+                shift_rules=frozenset({"resources", "pickup_delivery", "optional"}),
+            ),
             CPSATParams,
             "beamroute.solvers.cpsat.engine:solve_cpsat",
         ),

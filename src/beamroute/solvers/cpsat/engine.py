@@ -23,10 +23,11 @@ from .collisions import _add_no_good, _new_pairs, _pairs, _round_collisions
 from .fleet import solve_fleet
 from .horizon import _too_long_sets
 from .lateness import _LateTerm
-from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _objective_bound, _RateTerm, _terms
+from .model import _add_pair, _add_set_cut, _build, _hint, _Model, _objective_bound, _RateTerm, _terms, multiplier
 from .params import CPSATParams
 from .repair import _Checker, _repair_routes, _reversals, _valid
 from .rounds import _plan_from_solution, _Progress, _routes, _run, _set_extra, _solver, check_extra
+from .rules import _Rules, penalty_size, rules_for
 from .scaling import CHECK_TOL, MIN_IMPROVEMENT, OPTIMAL_REL_GAP, _Data, _prepare, check_range
 from .warm import _warm_start
 
@@ -103,9 +104,13 @@ class _Loop:
     solutions: int = 0  # CP-SAT solutions over all rounds (the progress's iterations)
     rate: _RateTerm | None = None  # rate_aware's weighted overlaps (None for the other objectives)
     late: _LateTerm | None = None  # soft windows' lateness (None without them)
+    rules: _Rules | None = None  # the shift rules (None without them)
 
     def true_bound(self, bound_int: float) -> float:
-        """CP-SAT's integer bound of a round as a valid bound in true seconds."""
+        """CP-SAT's integer bound of a round as a valid bound in true seconds (the drop
+        penalties' snapping taken off first)."""
+        if self.rules is not None:
+            bound_int -= self.rules.err
         return _objective_bound(bound_int, self.d, self.options.objective, self.rate, self.late)
 
     def consider(self, plan: Plan) -> bool:
@@ -165,7 +170,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     """
     if not instance.is_homogeneous:  # robots differ: per-robot circuits, not the cut loop (docs/fleet.md)
         return solve_fleet(instance, scheme, options, params)
-    initial = options.initial_routes(instance.n, instance.robots)
+    initial = options.initial_routes(instance.n, instance.robots, instance.optional)
     check_extra(params.cpsat_params)
     check_range(instance)
     t_start = time.perf_counter()
@@ -174,6 +179,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
     build_time = time.perf_counter() - t_start
     lazy = len(d.pairs) > params.eager_max_pairs if params.lazy == "auto" else bool(params.lazy)
     dead = np.flatnonzero(d.lo[1:] > d.hi[1:]) + 1
+    dead = dead[~instance.optional[dead]]  # an optional node no robot reaches in time is dropped
     if len(dead):
         return Result(
             status=Status.INFEASIBLE,
@@ -188,7 +194,8 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         )
     # soft windows: lateness needs the times from the first round
     needs_time = options.objective.kind != "travel_time" or not params.routing_first or instance.late_weight is not None
-    rate, late = _terms(instance, d, options.objective)
+    rate, late = _terms(instance, d, options.objective, extra=penalty_size(instance, options.objective))
+    rules = rules_for(instance, d, options.objective, multiplier(rate, late))
     lp = _Loop(
         instance,
         scheme,
@@ -205,6 +212,7 @@ def solve_cpsat(instance: Instance, scheme: str, options: SolveOptions, params: 
         warm_tried=not params.warm_start or options.warm_start is None or d.n < params.warm_min_n,
         rate=rate,
         late=late,
+        rules=rules,
     )
     lp.t_start = t_start
     if initial is not None and not lp.consider(Plan.from_routes(instance, initial)):
@@ -277,7 +285,7 @@ def _solve_round(lp: _Loop, rnd: int, remaining: float | None):
     params, d = lp.params, lp.d
     tb = time.perf_counter()
     if lp.mm is None:
-        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate, lp.late)
+        lp.mm = _build(d, lp.with_time, lp.options.objective, lp.rate, lp.late, lp.rules)
         if lp.with_time and not lp.lazy:
             for i, j in d.pairs:
                 _add_pair(lp.mm, d, int(i), int(j))
@@ -404,7 +412,7 @@ def _to_time_model(lp: _Loop, plan: Plan, bad: list) -> None:
     )
     lp.stats.time_binds = lp.time_binds
     lp.with_time = True
-    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate, lp.late)
+    mm = lp.mm = _build(lp.d, True, lp.options.objective, lp.rate, lp.late, lp.rules)
     for S in lp.set_cuts:
         _add_set_cut(mm, S)
     for i, j in map(tuple, lp.d.pairs) if not lp.lazy else _pairs(bad):

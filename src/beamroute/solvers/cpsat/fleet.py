@@ -11,14 +11,16 @@ artefact) is cut off by a no-good and the model solved again.
 No symmetry is broken: route k of the plan is robot k's. Objectives, integer scaling and the
 bound back in seconds are the cut loop's (:mod:`.scaling`), ``rate_aware``'s overlap term
 (:func:`.model._rate_term`) and soft windows' lateness (:mod:`.lateness`) included, on the
-robots' shared start times ``τ_i`` and widest bounds.
+robots' shared start times ``τ_i`` and widest bounds. The shift rules are :mod:`.rules`': an
+optional node's drop literal joins ``Σ_k y_ki`` (which then sums to its presence), a
+pickup–delivery pair has ``y_kp = y_kd`` for every robot and the pickup's position first.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import ortools
@@ -33,9 +35,20 @@ from ..options import SolveOptions
 from ..result import EngineStats, Result, Status, Termination, engine_statuses, relative_gap
 from ..runner import stop_grace
 from .lateness import _LateTerm, add_late_term, base_size
-from .model import _add_rate_term, _objective_bound, _RateTerm, _terms
+from .model import _add_rate_term, _objective_bound, _RateTerm, _terms, multiplier
 from .params import CPSATParams
 from .rounds import _run, _set_extra, _solver, check_extra
+from .rules import (
+    _Rules,
+    add_drops,
+    add_pair_order,
+    add_resources,
+    add_ride_limits,
+    drop_cost,
+    penalty_size,
+    present,
+    rules_for,
+)
 from .scaling import (
     CHECK_TOL,
     OPTIMAL_REL_GAP,
@@ -70,13 +83,15 @@ class FleetStats(EngineStats):
 @dataclass
 class _FleetModel:
     """The model: arc literals ``x[k, i, j]`` (0 = the depot, start and end), service literals
-    ``y[k, i]``, start times ``tau[i]`` and the makespan ``cmax`` (``None`` if unused)."""
+    ``y[k, i]``, start times ``tau[i]``, the makespan ``cmax`` (``None`` if unused) and the drop
+    literals ``skip[i]`` of the optional nodes (:mod:`.rules`)."""
 
     model: cp_model.CpModel
     x: dict[tuple[int, int, int], cp_model.IntVar]
     y: dict[tuple[int, int], cp_model.IntVar]
     tau: dict[int, cp_model.IntVar]
     cmax: cp_model.IntVar | None
+    skip: dict[int, cp_model.IntVar] = field(default_factory=dict)
 
 
 def _robot_data(instance: Instance, scheme: str) -> list[_Data]:
@@ -124,9 +139,11 @@ def _build(
     objective: Objective,
     rate: _RateTerm | None = None,
     late: _LateTerm | None = None,
+    rules: _Rules | None = None,
 ) -> _FleetModel:
     """Per-robot circuits with optional nodes, start times, collision pairs and the objective
-    (with ``rate_aware``'s overlaps ``rate`` and soft windows' lateness ``late``: :func:`.model._terms`)."""
+    (with ``rate_aware``'s overlaps ``rate`` and soft windows' lateness ``late``: :func:`.model._terms`;
+    ``rules``: the shift rules, :func:`_add_rules`)."""
     n, K = instance.n, instance.robots
     m = cp_model.CpModel()
     lo = np.where(np.isfinite(dm.lo), dm.lo, 0)
@@ -157,22 +174,52 @@ def _build(
             if ok[i]:  # robot k serving i starts it within its own bounds
                 m.add(tau[i] >= int(d.lo[i])).only_enforce_if(y[k, i])
                 m.add(tau[i] <= int(d.hi[i])).only_enforce_if(y[k, i])
+    skip = add_drops(m, () if rules is None else rules.optional)
     for i in range(1, n + 1):
-        m.add_exactly_one(y[k, i] for k in range(K))
+        if i in skip:  # served by one robot or dropped
+            m.add_exactly_one([*(y[k, i] for k in range(K)), skip[i]])
+        else:
+            m.add_exactly_one(y[k, i] for k in range(K))
     _times(m, ds, x, tau)
+    if rules is not None:
+        _add_rules(m, ds, dm, x, y, tau, skip, rules)
     for i, j in dm.pairs:
-        _pair(m, ds, dm, x, tau, int(i), int(j))
+        _pair(m, ds, dm, x, tau, int(i), int(j), skip)
     cmax = _makespan(m, ds, dm, x, tau) if objective.coefficients[1] > 0 else None
     extra = None
     if rate is not None or late is not None:
         extra = _Extra(
             rate,
-            None if rate is None else _add_rate_term(m, dm, tau, rate),
+            None if rate is None else _add_rate_term(m, dm, tau, rate, skip),
             late,
-            None if late is None else add_late_term(m, tau, late),
+            None if late is None else add_late_term(m, tau, late, skip),
         )
-    _minimise(m, ds, x, cmax, objective, extra)
-    return _FleetModel(m, x, y, tau, cmax)
+    _minimise(m, ds, x, cmax, objective, extra, None if rules is None else drop_cost(skip, rules))
+    return _FleetModel(m, x, y, tau, cmax, skip)
+
+
+def _add_rules(
+    m: cp_model.CpModel,
+    ds: list[_Data],
+    dm: _Data,
+    x: dict[tuple[int, int, int], cp_model.IntVar],
+    y: dict[tuple[int, int], cp_model.IntVar],
+    tau: dict[int, cp_model.IntVar],
+    skip: dict[int, cp_model.IntVar],
+    rules: _Rules,
+) -> None:
+    """The shift rules on the per-robot circuits (:mod:`.rules`): each pickup–delivery pair on
+    one robot (``y_kp = y_kd``), pickup first, within its ride limit; the resources' cumulative
+    constraints over the shared start times (the close successors of every robot's arcs)."""
+    K = len(ds)
+    for pr in rules.pairs:
+        for k in range(K):
+            m.add(y[k, pr.pickup] == y[k, pr.delivery])
+    add_pair_order(m, dm.n, [(i, j, b) for (_, i, j), b in x.items()], skip, rules, labels=False)
+    add_ride_limits(m, tau, skip, rules)
+    if rules.resources:
+        arcs = [(i, j, b, int(ds[k].D[i, j])) for (k, i, j), b in x.items() if i and j]
+        add_resources(m, dm, tau, skip, rules, arcs)
 
 
 def _times(m: cp_model.CpModel, ds: list[_Data], x: dict, tau: dict) -> None:
@@ -189,13 +236,17 @@ def _times(m: cp_model.CpModel, ds: list[_Data], x: dict, tau: dict) -> None:
             (m.add(tau[j] >= tau[i] + dij) if d.wait else m.add(tau[j] == tau[i] + dij)).only_enforce_if(b)
 
 
-def _pair(m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dict, i: int, j: int) -> None:
+def _pair(
+    m: cp_model.CpModel, ds: list[_Data], dm: _Data, x: dict, tau: dict, i: int, j: int, skip: dict | None = None
+) -> None:
     """col2–col3 for pair (i, j), as :func:`.model._add_pair` (the margin is waived on a direct
-    successor arc of any robot whose rounded duration is within it)."""
+    successor arc of any robot whose rounded duration is within it; a dropped node, ``skip``,
+    collides with nothing)."""
     z = m.new_bool_var(f"z{i}_{j}")
     margin = 2 * dm.E
-    first: list = [z]
-    second: list = [z.Not()]
+    on = present({} if skip is None else skip, i, j)
+    first: list = [z, *on]
+    second: list = [z.Not(), *on]
     for k, d in enumerate(ds):
         if margin and (k, i, j) in x and d.D[i, j] - d.W[i] < margin:
             first.append(x[k, i, j].Not())
@@ -232,10 +283,12 @@ def _minimise(
     cmax: cp_model.IntVar | None,
     objective: Objective,
     extra: _Extra | None = None,
+    drops: cp_model.LinearExpr | None = None,
 ) -> None:
     """Travel time (each robot's own integer costs), makespan or the weighted sum (as
     :func:`.model._base_objective`); with ``extra``: ``R`` times that (``rate_aware``: the
-    travel) plus the weighted overlaps and the lateness (as :func:`.model._build`)."""
+    travel) plus the weighted overlaps and the lateness (as :func:`.model._build`); with
+    ``drops``: plus the drop penalties (:func:`.rules.drop_cost`)."""
     travel = sum(int(ds[k].C[i, j]) * b for (k, i, j), b in x.items())
     obj: cp_model.LinearExpr | int
     if extra is not None and extra.rate is not None:
@@ -252,7 +305,7 @@ def _minimise(
     if extra is not None and extra.late is not None:
         assert extra.late_sum is not None
         obj = (obj if extra.rate is not None else extra.late.R * obj) + extra.late_sum
-    m.minimize(obj)
+    m.minimize(obj if drops is None else obj + drops)
 
 
 def _routes(solver: cp_model.CpSolver, fm: _FleetModel, n: int, K: int) -> list[list[int]]:
@@ -301,10 +354,13 @@ def _plan(
 
 
 def _hint(fm: _FleetModel, routes: list[list[int]]) -> None:
-    """Hint robot k's arcs of ``routes`` (the initial routes)."""
+    """Hint robot k's arcs of ``routes`` (the initial routes) and the optional nodes they drop."""
     used = {(k, a, b) for k, r in enumerate(routes) for a, b in zip([0, *r], [*r, 0])}
     for key, b in fm.x.items():
         fm.model.add_hint(b, key in used)
+    served = {v for r in routes for v in r}
+    for i, s in fm.skip.items():
+        fm.model.add_hint(s, i not in served)
 
 
 def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: CPSATParams) -> Result:
@@ -316,11 +372,11 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
     deadline = None if options.time_limit is None else t_start + float(options.time_limit)
     ds = _robot_data(instance, scheme)
     dm = _merged(instance, ds, scheme)
-    rate, late = _terms(
-        instance, dm, options.objective, max(base_size(d, options.objective) for d in ds) * instance.robots
-    )
-    fm = _build(instance, ds, dm, options.objective, rate, late)
-    initial = options.initial_routes(instance.n, instance.robots)
+    base = max(base_size(d, options.objective) for d in ds) * instance.robots
+    rate, late = _terms(instance, dm, options.objective, base, penalty_size(instance, options.objective))
+    rules = rules_for(instance, dm, options.objective, multiplier(rate, late), base)
+    fm = _build(instance, ds, dm, options.objective, rate, late, rules)
+    initial = options.initial_routes(instance.n, instance.robots, instance.optional)
     if initial is not None:
         _hint(fm, initial)
     stats = FleetStats(round_status=[], arcs=len(fm.x), pairs=int(len(dm.pairs)), E_units=dm.E)
@@ -350,7 +406,8 @@ def solve_fleet(instance: Instance, scheme: str, options: SolveOptions, params: 
             with_sol, without = _STATUS.get(name, (Status.ERROR, Status.ERROR))
             status, message = without, f"CP-SAT: {name}"
             break
-        bound = max(bound, _objective_bound(solver.BestObjectiveBound(), dm, options.objective, rate, late))
+        snapped = 0.0 if rules is None else rules.err  # the drop penalties' snapping (.rules)
+        bound = max(bound, _objective_bound(solver.BestObjectiveBound() - snapped, dm, options.objective, rate, late))
         routes = _routes(solver, fm, instance.n, instance.robots)
         plan = _plan(instance, solver, fm, routes, scheme, None if rate is None else options.objective)
         if plan is not None:

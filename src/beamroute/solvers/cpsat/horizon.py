@@ -72,12 +72,14 @@ def _too_long_sets(
     ins: Instance, d: _Data, plan: Plan, known: list, deadline: float | None, set_cut_time: float, set_cut_min_s: float
 ) -> list:
     """Node sets of the routes of ``plan`` that return late and that no single route can serve
-    in any order (:func:`_one_route_too_long`): each is a valid horizon cut."""
+    in any order (:func:`_one_route_too_long`): each is a valid horizon cut. A set with an
+    optional node is never one: a plan may drop it (and ``x(δ⁺(S))`` be 0)."""
     l0 = float(ins.depot_window[1])
+    optional = ins.optional
     out = []
     for r, ret in zip(plan.routes, plan.returns):
         S = frozenset(r)
-        if ret <= l0 + TIME_TOL or len(S) < 2 or S in known or S in out:
+        if ret <= l0 + TIME_TOL or len(S) < 2 or S in known or S in out or any(optional[v] for v in S):
             continue
         left = set_cut_time if deadline is None else min(set_cut_time, deadline - time.perf_counter())
         if _one_route_too_long(ins, d, S, left, set_cut_min_s):

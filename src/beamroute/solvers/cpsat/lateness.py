@@ -137,14 +137,22 @@ def late_term(
     return _LateTerm(nodes, close.astype(np.int64), cap.astype(np.int64), coef, int(R), err)
 
 
-def add_late_term(m: cp_model.CpModel, tau: dict[int, cp_model.IntVar], lt: _LateTerm) -> cp_model.LinearExpr:
+def add_late_term(
+    m: cp_model.CpModel,
+    tau: dict[int, cp_model.IntVar],
+    lt: _LateTerm,
+    skip: dict[int, cp_model.IntVar] | None = None,
+) -> cp_model.LinearExpr:
     """One lateness variable ``L_i ∈ [0, cap_i]``, ``L_i ≥ τ_i − close_i``, per soft node, and
-    their weighted sum ``Σ c_i·L_i`` (minimised, so ``L_i = max(0, τ_i − close_i)``)."""
+    their weighted sum ``Σ c_i·L_i`` (minimised, so ``L_i = max(0, τ_i − close_i)``); ``skip``:
+    the drop literals of optional nodes (a dropped node is never late, ``lateness``)."""
     terms = []
     for i, close, cap, c in zip(lt.nodes.tolist(), lt.close.tolist(), lt.cap.tolist(), lt.coef.tolist()):
         if c <= 0:
             continue
         late = m.new_int_var(0, int(cap), f"late{i}")
-        m.add(late >= tau[i] - int(close))
+        ct = m.add(late >= tau[i] - int(close))
+        if skip and i in skip:
+            ct.only_enforce_if(skip[i].Not())
         terms.append(c * late)
     return cp_model.LinearExpr.sum(terms)  # a LinearExpr also when empty (sum([]) is 0)

@@ -1,6 +1,7 @@
 """The CP-SAT model of one round: arc literals on one multiple circuit, optional integer
-start times, the objective, and the cuts the loop adds (collision pairs, horizon set cuts),
-plus the hint of a known plan (``docs/design/cpsat.md``)."""
+start times, the objective, the shift rules (:mod:`.rules`: drop literals, pickup–delivery
+pairs, resources) and the cuts the loop adds (collision pairs, horizon set cuts), plus the
+hint of a known plan (``docs/design/cpsat.md``)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from ortools.sat.python import cp_model
 from ...instance import Instance
 from ...objective import Objective, rate_pairs
 from ...plan import Plan
-from .lateness import _LateTerm, add_late_term, late_size, late_term
+from .lateness import _LateTerm, add_late_term, base_size, late_size, late_term
+from .rules import _Rules, add_drops, add_pair_order, add_resources, add_ride_limits, drop_cost, present
 from .scaling import COST_SCALE, TIME_SCALE, _bound_true, _Data, _int_weights
 
 
@@ -20,13 +22,15 @@ from .scaling import COST_SCALE, TIME_SCALE, _bound_true, _Data, _int_weights
 class _Model:
     """One round's CP-SAT model: its arc literals ``x[i, j]``, start times ``tau`` (one per visit
     node ``1..n``; ``None`` in a routing round), makespan variable ``cmax`` (``None`` unless the
-    objective has one) and the collision pairs already in it."""
+    objective has one), the collision pairs already in it and the drop literals of the optional
+    nodes (:mod:`.rules`; empty without optional tasks)."""
 
     model: cp_model.CpModel
     x: dict[tuple[int, int], cp_model.IntVar]  # (i, j) → literal
     tau: dict[int, cp_model.IntVar] | None
     cmax: cp_model.IntVar | None
     pairs_in: set[tuple[int, int]] = field(default_factory=set)
+    skip: dict[int, cp_model.IntVar] = field(default_factory=dict)  # i → "node i is dropped"
 
 
 @dataclass(frozen=True)
@@ -75,13 +79,19 @@ def _rate_term(
 
 
 def _add_rate_term(
-    m: cp_model.CpModel, d: _Data, tau: dict[int, cp_model.IntVar], rt: _RateTerm
+    m: cp_model.CpModel,
+    d: _Data,
+    tau: dict[int, cp_model.IntVar],
+    rt: _RateTerm,
+    skip: dict[int, cp_model.IntVar] | None = None,
 ) -> cp_model.LinearExpr:
     """One overlap variable per weighted pair, ``ov = max(0, min(τ_i + W_i, τ_j + W_j) − max(τ_i, τ_j))``
-    (interval intersection; AddMin/AddMaxEquality), and their weighted sum."""
+    (interval intersection; AddMin/AddMaxEquality), and their weighted sum; ``skip``: the drop
+    literals of optional nodes (a dropped node overlaps nothing; one no robot can reach is left out)."""
+    skip = {} if skip is None else skip
     terms = []
     for (i, j), c in zip(rt.pairs.tolist(), rt.coef.tolist()):
-        if c <= 0:
+        if c <= 0 or not (d.lo[i] <= d.hi[i] and d.lo[j] <= d.hi[j]):
             continue
         wi, wj = int(d.W[i]), int(d.W[j])
         hi = m.new_int_var(int(min(d.lo[i] + wi, d.lo[j] + wj)), int(min(d.hi[i] + wi, d.hi[j] + wj)), f"oe{i}_{j}")
@@ -89,21 +99,32 @@ def _add_rate_term(
         m.add_min_equality(hi, [tau[i] + wi, tau[j] + wj])
         m.add_max_equality(lo, [tau[i], tau[j]])
         ov = m.new_int_var(0, min(wi, wj), f"ov{i}_{j}")
-        m.add(ov >= hi - lo)  # minimised with a positive weight: ov = max(0, hi − lo)
+        ct = m.add(ov >= hi - lo)  # minimised with a positive weight: ov = max(0, hi − lo)
+        if i in skip or j in skip:
+            ct.only_enforce_if(present(skip, i, j))
         terms.append(c * ov)
     return cp_model.LinearExpr.sum(terms)  # a LinearExpr also when empty (sum([]) is 0)
 
 
 def _build(
-    d: _Data, with_time: bool, objective: Objective, rate: _RateTerm | None = None, late: _LateTerm | None = None
+    d: _Data,
+    with_time: bool,
+    objective: Objective,
+    rate: _RateTerm | None = None,
+    late: _LateTerm | None = None,
+    rules: _Rules | None = None,
 ) -> _Model:
     """The model of a round: a routing round (``with_time=False``: arcs only, for ``travel_time``)
     or a round with integer start times (windows, return, no-wait or waiting), minimising
     ``objective`` in integer units (``docs/design/cpsat.md``); ``rate``: the weighted overlaps
-    of ``rate_aware`` (:func:`_rate_term`); ``late``: soft windows' lateness (:mod:`.lateness`)."""
+    of ``rate_aware`` (:func:`_rate_term`); ``late``: soft windows' lateness (:mod:`.lateness`);
+    ``rules``: the shift rules (:mod:`.rules`; a routing round keeps the drops and the pairs'
+    routes, the times keep the ride limits and the resources)."""
     m = cp_model.CpModel()
-    x = _arcs(m, d)
+    x, skip = _arcs(m, d, () if rules is None else rules.optional)
     tau = _start_times(m, d, x) if with_time else None
+    if rules is not None:
+        _add_rules(m, d, x, tau, skip, rules)
     cmax = None
     if objective.coefficients[1] > 0:
         if tau is None:
@@ -114,14 +135,34 @@ def _build(
             raise AssertionError("rate_aware and soft windows need time variables")
         obj: cp_model.LinearExpr | int
         if rate is not None:
-            obj = rate.R * sum(int(d.C[i, j]) * b for (i, j), b in x.items()) + _add_rate_term(m, d, tau, rate)
+            obj = rate.R * sum(int(d.C[i, j]) * b for (i, j), b in x.items()) + _add_rate_term(m, d, tau, rate, skip)
         else:
             assert late is not None
             obj = late.R * _base_objective(d, x, cmax, objective)
-        m.minimize(obj if late is None else obj + add_late_term(m, tau, late))
+        goal = obj if late is None else obj + add_late_term(m, tau, late, skip)
     else:
-        m.minimize(_base_objective(d, x, cmax, objective))
-    return _Model(m, x, tau, cmax, set())
+        goal = _base_objective(d, x, cmax, objective)
+    m.minimize(goal if rules is None else goal + drop_cost(skip, rules))
+    return _Model(m, x, tau, cmax, set(), skip)
+
+
+def _add_rules(
+    m: cp_model.CpModel,
+    d: _Data,
+    x: dict[tuple[int, int], cp_model.IntVar],
+    tau: dict[int, cp_model.IntVar] | None,
+    skip: dict[int, cp_model.IntVar],
+    rules: _Rules,
+) -> None:
+    """The shift rules on the multiple circuit (:mod:`.rules`): each pickup–delivery pair on one
+    route, pickup first; with times, the ride limits and the resources' cumulative constraints."""
+    add_pair_order(m, d.n, [(i, j, b) for (i, j), b in x.items()], skip, rules, labels=True)
+    if tau is None:
+        return
+    add_ride_limits(m, tau, skip, rules)
+    if rules.resources:
+        arcs = [(i, j, b, int(d.D[i, j])) for (i, j), b in x.items() if i and j]
+        add_resources(m, d, tau, skip, rules, arcs)
 
 
 def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
@@ -131,13 +172,27 @@ def _rate_bound_true(obj_bound_int: float, d: _Data, rate: _RateTerm) -> float:
 
 
 def _terms(
-    ins: Instance, d: _Data, objective: Objective, base: float | None = None
+    ins: Instance, d: _Data, objective: Objective, base: float | None = None, extra: float = 0.0
 ) -> tuple[_RateTerm | None, _LateTerm | None]:
     """The objective's terms beyond travel, makespan and weights, in integer units:
     ``rate_aware``'s overlaps and soft windows' lateness (sharing one multiplier ``R``);
-    ``base``: a bound on the base objective's integer units (default: from ``d``'s arcs)."""
-    rate = _rate_term(ins, d, objective, late_size(ins, d, objective), base)
-    return rate, late_term(ins, d, objective, None if rate is None else rate.R, base)
+    ``base``: a bound on the base objective's integer units (default: from ``d``'s arcs);
+    ``extra``: the integer units at ``R = 1`` other terms add (the drop penalties,
+    :func:`.rules.penalty_size`), for which ``R`` must leave room."""
+    if not extra:
+        rate = _rate_term(ins, d, objective, late_size(ins, d, objective), base)
+        return rate, late_term(ins, d, objective, None if rate is None else rate.R, base)
+    rate = _rate_term(ins, d, objective, late_size(ins, d, objective) + extra, base)
+    late_base = (base_size(d, objective) if base is None else base) + extra
+    return rate, late_term(ins, d, objective, None if rate is None else rate.R, late_base)
+
+
+def multiplier(rate: _RateTerm | None, late: _LateTerm | None) -> int:
+    """The multiplier ``R`` of the integer objective built with these terms (1 without them):
+    the drop penalties' coefficients scale with it (:func:`.rules.rules_for`)."""
+    if rate is not None:
+        return rate.R
+    return 1 if late is None else late.R
 
 
 def _objective_bound(
@@ -153,9 +208,12 @@ def _objective_bound(
     return _bound_true(obj_bound_int / (1 if late is None else late.R), d, objective)
 
 
-def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVar]:
+def _arcs(
+    m: cp_model.CpModel, d: _Data, optional: tuple[int, ...] = ()
+) -> tuple[dict[tuple[int, int], cp_model.IntVar], dict[int, cp_model.IntVar]]:
     """One literal per usable arc (0 = depot), all on one multiple circuit through the depot
-    that exactly K robots leave (p1–p4)."""
+    that exactly K robots leave (p1–p4); each ``optional`` node gets a drop literal, its
+    self-loop on the circuit (:mod:`.rules`). Returns the arc and the drop literals."""
     n = d.n
     x = {}
     arcs = []
@@ -165,9 +223,14 @@ def _arcs(m: cp_model.CpModel, d: _Data) -> dict[tuple[int, int], cp_model.IntVa
                 b = m.new_bool_var(f"x{i}_{j}")
                 x[i, j] = b
                 arcs.append((i, j, b))
+    skip = add_drops(m, optional)
+    for i, s in skip.items():
+        if not d.lo[i] <= d.hi[i]:  # no robot reaches it in time (the scaling's tightened window)
+            m.add(s == 1)
+    arcs += [(i, i, s) for i, s in skip.items()]
     m.add_multiple_circuit(arcs)
     m.add(sum(x[0, j] for j in range(1, n + 1) if (0, j) in x) == d.K)
-    return x
+    return x, skip
 
 
 def _start_times(
@@ -176,7 +239,8 @@ def _start_times(
     """Integer start times ``tau[1..n]`` and, for every arc, what taking it implies for them:
     back by l0 (tw3), the first start (tw1 / tw_arriv1) and each next one (tw2 / tw_arriv2) —
     at least (waiting) or exactly (no-wait) the duration later."""
-    tau = {i: m.new_int_var(int(d.lo[i]), int(d.hi[i]), f"t{i}") for i in range(1, d.n + 1)}
+    # a node no robot reaches in time (lo > hi) is an optional one, always dropped: any value
+    tau = {i: m.new_int_var(int(d.lo[i]), int(max(d.lo[i], d.hi[i])), f"t{i}") for i in range(1, d.n + 1)}
     for (i, j), b in x.items():
         dij = int(d.D[i, j])
         if j == 0:  # tw3: back at the depot by l0 (tightened)
@@ -236,8 +300,9 @@ def _add_pair(mm: _Model, d: _Data, i: int, j: int) -> None:
     mm.pairs_in.add((i, j))
     z = m.new_bool_var(f"z{i}_{j}")
     margin = 2 * d.E
-    first: list[cp_model.BoolVarT] = [z]
-    second: list[cp_model.BoolVarT] = [z.Not()]
+    on = present(mm.skip, i, j)  # a dropped node collides with nothing
+    first: list[cp_model.BoolVarT] = [z, *on]
+    second: list[cp_model.BoolVarT] = [z.Not(), *on]
     # a direct successor never overlaps (exact no-wait times); only if the rounded duration is
     # within the margin (nodes almost on top of each other) must the margin not forbid the arc
     if margin and (i, j) in mm.x and d.D[i, j] - d.W[i] < margin:
@@ -254,7 +319,7 @@ def _add_set_cut(mm: _Model, S: frozenset[int]) -> None:
 
 
 def _hint(mm: _Model, plan: Plan) -> None:
-    """Hint the arcs of ``plan`` (times follow from them)."""
+    """Hint the arcs of ``plan`` (times follow from them) and which optional nodes it drops."""
     m = mm.model
     m.clear_hints()
     used: set[tuple[int, int]] = set()
@@ -263,3 +328,6 @@ def _hint(mm: _Model, plan: Plan) -> None:
         used.update(zip(seq[:-1], seq[1:]))
     for key, b in mm.x.items():
         m.add_hint(b, key in used)
+    served = {v for r in plan.routes for v in r}
+    for i, s in mm.skip.items():
+        m.add_hint(s, i not in served)

@@ -17,6 +17,7 @@ from ..result import LowerBound
 from ..runner import stop_grace
 from .model import _build
 from .rounds import _routes, _run, _solver
+from .rules import rules_for
 from .scaling import _bound_true, _prepare, check_range
 
 __all__ = ["lower_bound"]
@@ -50,6 +51,12 @@ def lower_bound(
     problem whose time constraints are tightened by the integer scaling error
     (``2E/TIME_SCALE``, tens of µs; ``docs/design/cpsat.md``) — that only prunes arcs. With
     waiting allowed, or for MP-CUA, it is the plain routing bound.
+
+    With shift rules (:mod:`beamroute.shift_rules`) the relaxation keeps what needs no times:
+    optional tasks may be dropped at their penalty (the bound is then one on the travel time
+    plus the drop penalties, the ``travel_time`` objective's value) and every pickup–delivery
+    pair is served on one route, pickup first, or dropped whole (:mod:`.rules`); resources and
+    ride limits are times and are dropped with them.
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"lower_bound: unknown scheme {scheme!r}; use 'ca' or 'cua'")
@@ -57,9 +64,10 @@ def lower_bound(
     instance = clamp_windows(instance)  # the same bound, numbers the integer scaling holds
     check_range(instance)
     d = _prepare(instance, scheme)
-    if np.any(d.lo[1:] > d.hi[1:]):
+    if np.any((d.lo[1:] > d.hi[1:]) & ~instance.optional[1:]):
         return LowerBound(math.inf, True, "cpsat")  # no plan at all
-    mm = _build(d, False, Objective())
+    rules = rules_for(instance, d, Objective())
+    mm = _build(d, False, Objective(), rules=rules)
     if scheme == "ca" and not d.wait and len(d.pairs):
         T, w = instance.travel, instance.all_service
         first = float(instance.depot_window[0]) + T[0]
@@ -79,8 +87,9 @@ def lower_bound(
     if name == "INFEASIBLE":
         return LowerBound(math.inf, True, "cpsat", seconds=time.perf_counter() - t0)
     routes = _routes(solver, mm, d.n) if name in ("OPTIMAL", "FEASIBLE") else None
+    snapped = 0.0 if rules is None else rules.err  # the penalties' snapping (module .rules)
     return LowerBound(
-        _bound_true(solver.BestObjectiveBound(), d, Objective()),
+        _bound_true(solver.BestObjectiveBound() - snapped, d, Objective()),
         name == "OPTIMAL",
         "cpsat",
         time.perf_counter() - t0,

@@ -66,7 +66,8 @@ class _Checker:
                 return False
         if len(self.pi):
             overlap, _ = pair_overlaps(t, w, self.pi, self.pj)
-            if np.any((rob[self.pi] != rob[self.pj]) & (overlap > tol)):
+            served = (rob[self.pi] > 0) & (rob[self.pj] > 0)  # a dropped optional node collides with nothing
+            if np.any(served & (rob[self.pi] != rob[self.pj]) & (overlap > tol)):
                 return False
         return True
 
