@@ -471,8 +471,10 @@ class Instance:
             shape = ("symmetric" if self.symmetric else "asymmetric") + (", metric" if self.metric else ", not metric")
             lines.append(f"  travel: {self.travel_model.describe()} ({shape})")
         lines.append(f"  conflicts: {len(self.conflicts)} pairs h_ij = 1 ({self.conflict_label})")
-        for res in self.resources:
+        for res in self.resources[:6]:
             lines.append(f"  resource {res.name!r}: capacity {res.capacity}, nodes {list(res.nodes)}")
+        if len(self.resources) > 6:
+            lines.append(f"  … {len(self.resources) - 6} more resources")
         if self.pickup_delivery:
             shown = ", ".join(f"{pd.pickup}→{pd.delivery}" for pd in self.pickup_delivery[:8])
             more = ", …" if len(self.pickup_delivery) > 8 else ""

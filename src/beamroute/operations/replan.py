@@ -28,7 +28,7 @@ from ..solvers import registry, solve
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from ..verify.plan_checks import Violation
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
-from .residual import MIN_LEAD, ReplanError, Residual, build_residual
+from .residual import MIN_LEAD, ReplanError, Residual, build_residual, refuse_shift_rules
 from .state import Stop, Track, node_place, tracks_from_plan
 
 __all__ = [
@@ -192,6 +192,7 @@ def replan_once(
             plan (its status and message in the text).
     """
     clock = time.perf_counter()
+    refuse_shift_rules(schedule.instance, "re-planning")  # before the events are applied to it
     last = schedule.step.at if schedule.step is not None else -math.inf
     if t < last:
         where = events[0].where if events else "events"
