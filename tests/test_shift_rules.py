@@ -285,3 +285,27 @@ def test_mutex_groups_are_refused_or_planned_over_services(tmp_path, capsys):
     assert "'cellA', 'dockA'" in err and "--mutex services" in err
     assert main([*args, "--mutex", "services"]) == 0
     assert json.loads(out.read_text())["resources"] == [{"name": "mutex cellA", "capacity": 1, "nodes": [1, 2]}]
+
+
+def test_brute_cpsat_and_the_heuristic_agree_with_a_resource_a_pair_and_an_optional_task():
+    doc = _line(
+        robots=2,
+        resources=[{"name": "dock", "capacity": 1, "nodes": [1, 2]}],
+        pickup_delivery=[[3, 4]],
+    )
+    doc["nodes"].append({"xy_m": [0, 45], "service_s": 20, "window_s": [0, 900], "penalty_s": 60})
+    inst = instance_from_dict(doc)
+    results = {
+        name: solve(
+            inst, "ca", name, time_limit=20, seed=0, **({"params": {"iterations": 400}} if name == "heuristic" else {})
+        )
+        for name in ("brute", "cpsat", "heuristic")
+    }
+    for name, r in results.items():
+        assert r.plan is not None and validate(inst, r.plan) == [], name
+    objectives = {name: r.objective for name, r in results.items()}
+    assert objectives["cpsat"] == pytest.approx(objectives["brute"], rel=1e-6)
+    assert objectives["heuristic"] == pytest.approx(objectives["brute"], rel=1e-6)
+    # by hand: node 5 lies 45 m north of the depot; its cheapest detour, node 4 → 5 → depot, adds
+    # 60.2 + 45 − 40 = 65.2 s of travel, more than its 60 s penalty
+    assert results["brute"].plan.dropped(inst) == (5,)

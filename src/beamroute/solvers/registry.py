@@ -179,7 +179,12 @@ ENGINES: dict[str, Engine] = {
             "heuristic",
             "ruin-and-recreate LNS with exact timing and conflict overlaps",
             Capabilities(
-                initial=True, proves_optimality=False, max_threads=MAX_THREADS, soft_windows=True, iteration_limit=True
+                initial=True,
+                proves_optimality=False,
+                max_threads=MAX_THREADS,
+                soft_windows=True,
+                iteration_limit=True,
+                shift_rules=frozenset({"pickup_delivery", "optional"}),
             ),
             LNSParams,
             "beamroute.solvers.lns.search:solve_lns",

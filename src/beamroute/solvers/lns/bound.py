@@ -88,8 +88,16 @@ def heuristic_bound(
     a gap of 0. (CP-SAT's bound is proven for the problem tightened by its integer scaling, tens
     of µs — ``docs/design/cpsat.md``.) With soft windows all bound the objective without the
     lateness cost, on :func:`opened`.
+
+    With optional tasks (``instance.penalty``) only the quick bound, which then relaxes the
+    mandatory nodes alone (:func:`~beamroute.solvers.bounds.quick`); the column-generation bound
+    covers every node, and CP-SAT's relaxation bounds the travel plus the drop penalties, which
+    the travel-to-objective step here (``combine``) would misread. Pickup–delivery pairs only
+    restrict the plans, so every bound stays valid with them.
     """
     t0 = time.perf_counter()
+    if instance.penalty is not None:
+        bound_time = 0.0
     instance = opened(instance)
     stats = BoundStats()
     a, b = objective.coefficients

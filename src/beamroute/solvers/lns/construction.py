@@ -1,7 +1,9 @@
 """The LNS's first solution: a *chain* (K − 1 singletons near the depot, one long route), if that
 breaks a window a *parallel sweep* of P robots over angular sectors, and only if no sweep is
 feasible a *spread* (farthest-point seeds, then cheapest insertion). Why these shapes, and what
-they measured, is in ``docs/design/lns.md``."""
+they measured, is in ``docs/design/lns.md``. Every shape is built over ``SearchState.core``:
+every visit node, or with pickup–delivery pairs the nodes outside them (the pairs are inserted
+afterwards, :func:`.rules.settle`)."""
 
 from __future__ import annotations
 
@@ -48,9 +50,10 @@ def clash(S: SearchState, v: int, tv: float, others: list[Entry]) -> bool:
 
 
 def _single_starts(S: SearchState, count: int) -> tuple[list[int], dict[int, float]]:
-    """The visit nodes nearest the depot first, and the start of the nearest ones as singletons."""
-    n = S.n
-    near = (np.argsort(S.T[0, 1 : n + 1], kind="stable") + 1).tolist()
+    """The visit nodes (of ``S.core``) nearest the depot first, and the start of the nearest ones
+    as singletons."""
+    n = len(S.core)
+    near = S.core[np.argsort(S.T[0, S.core], kind="stable")].tolist()
     single_t: dict[int, float] = {}
     per, extra = _SINGLE_CANDIDATES
     for v in near[: min(n, per * count + extra)] if count > 0 else []:
@@ -108,13 +111,13 @@ def pick_singles(S: SearchState, count: int, sets: bool = False, rank: int = 0) 
 def _chain_order(S: SearchState, chosen: list[Entry]) -> list[int]:
     """Nearest-neighbour order of every node but the singletons; while the singletons are
     being served, the nearest of the ``chain_lookahead`` next nodes that collides with none."""
-    n, w, T = S.n, S.w, S.T
+    w, T = S.w, S.T
     busy_until = max([tu + w[u] for u, tu, _ in chosen], default=-np.inf)
-    left = np.ones(n + 2, dtype=bool)
-    left[0] = left[n + 1] = False
+    left = np.zeros(S.n + 2, dtype=bool)
+    left[S.core] = True
     left[[u for u, _, _ in chosen]] = False
     chain, u, t = [], 0, S.e0
-    for _ in range(n - len(chosen)):
+    for _ in range(len(S.core) - len(chosen)):
         d = np.where(left, T[u], np.inf)
         nxt = int(np.argmin(d))
         if S.has_conf and t + w[u] < busy_until:
@@ -239,11 +242,11 @@ def construct_parallel(S: SearchState, P: int, check_time: bool = True) -> bool:
     The 2-opt afterwards runs with a high overlap penalty (``sweep_beta``), so it does not
     trade a collision for travel. Returns False if it was abandoned at ``S.deadline`` (or
     there are fewer than P nodes left for the sweeps)."""
-    n, K = S.n, S.K
-    P = max(1, min(P, K, n))
+    K = S.K
+    P = max(1, min(P, K, len(S.core)))
     singles = pick_singles(S, K - P)
     assert singles is not None  # only a rank > 0 can find no first pick
-    rest = np.setdiff1d(np.arange(1, n + 1), np.array(singles, dtype=np.int64))
+    rest = np.setdiff1d(S.core, np.array(singles, dtype=np.int64))
     if len(rest) < P:
         return False
     for k, v in enumerate(singles):
@@ -265,18 +268,19 @@ def construct_parallel(S: SearchState, P: int, check_time: bool = True) -> bool:
 def construct_spread(S: SearchState, check_time: bool = True) -> bool:
     """Farthest-point seeds (far from the depot and each other), then far-first insertion.
     Returns False if it was abandoned at ``S.deadline``."""
-    n, K, p = S.n, S.K, S.params
-    dmin = S.T[0, 1 : n + 1].copy()
+    K, p, core = S.K, S.params, S.core
+    dmin = S.T[0, core].copy()
     seeds: list[int] = []
-    for _ in range(K):
-        v = int(np.argmax(dmin)) + 1
+    for _ in range(min(K, len(core))):
+        x = int(np.argmax(dmin))
+        v = int(core[x])
         seeds.append(v)
-        dmin = np.minimum(dmin, S.T[v, 1 : n + 1])
-        dmin[np.array(seeds) - 1] = -1.0
+        dmin = np.minimum(dmin, S.T[v, core])
+        dmin[np.isin(core, seeds)] = -1.0
     for k, v in enumerate(seeds):
         S.set_route(k, [v])
     S.ov = S.total_overlap()
-    rest = np.setdiff1d(np.arange(1, n + 1), seeds)
+    rest = np.setdiff1d(core, seeds)
     rest = rest[np.argsort(-S.T[0, rest], kind="stable")]
     for q, v in enumerate(rest.tolist()):
         if check_time and q % _SPREAD_CLOCK == 0 and time.perf_counter() > S.deadline:
@@ -292,12 +296,12 @@ def _fleet_seeds(S: SearchState) -> list[int]:
     allowed nodes first, each its allowed node farthest from its start; if that greedy strands a
     robot, a maximum bipartite matching. 0: a robot with no node of its own."""
     assert S.allowed is not None
-    TK, n = S.prob.tm.TK, S.n
-    allowed = S.allowed[:, 1 : n + 1]
+    TK, n, core = S.prob.tm.TK, S.n, S.core
+    allowed = S.allowed[:, core]
     seeds = [0] * S.K
     taken = np.zeros(n + 1, dtype=bool)
     for k in np.argsort(allowed.sum(axis=1), kind="stable").tolist():
-        cand = np.flatnonzero(allowed[k] & ~taken[1:]) + 1
+        cand = core[np.flatnonzero(allowed[k] & ~taken[core])]
         if len(cand) == 0:
             break
         row = TK[k if len(TK) > 1 else 0, 0]
@@ -309,7 +313,7 @@ def _fleet_seeds(S: SearchState) -> list[int]:
     from scipy.sparse.csgraph import maximum_bipartite_matching  # lazy: as above
 
     match = maximum_bipartite_matching(csr_matrix(allowed.astype(np.int8)), perm_type="column")
-    return [int(c) + 1 if c >= 0 else 0 for c in match.tolist()]
+    return [int(core[c]) if c >= 0 else 0 for c in match.tolist()]
 
 
 def construct_fleet(S: SearchState, check_time: bool = True) -> bool:
@@ -322,7 +326,7 @@ def construct_fleet(S: SearchState, check_time: bool = True) -> bool:
         if v:
             S.set_route(k, [v])
     S.ov = S.total_overlap()
-    rest = np.setdiff1d(np.arange(1, S.n + 1), [v for v in seeds if v])
+    rest = np.setdiff1d(S.core, [v for v in seeds if v])
     rest = rest[np.argsort(-S.T[0, rest], kind="stable")]
     for q, v in enumerate(rest.tolist()):
         if check_time and q % _SPREAD_CLOCK == 0 and time.perf_counter() > S.deadline:
@@ -395,7 +399,7 @@ def construct(S: SearchState) -> None:
             construct_fleet(S, check_time=False)
         S.ov = S.total_overlap()
         return
-    if S.K >= 1 and S.n > S.K:
+    if S.K >= 1 and len(S.core) > S.K:
         construct_chain(S)
         comp = S.components()
         if comp[2] == 0.0 and comp[5] == 0.0:  # the chain fits the windows; LNS repairs the few early overlaps

@@ -1,7 +1,8 @@
 """The LNS moves on a :class:`~.state.SearchState`: ruin (string, related, random, route and
 conflict removal), recreate (exact cheapest insertion), 2-opt, 2-opt*, the route local search
 and the double-bridge kick. Their compiled parts are in :mod:`.kernels`; the design and its
-measurements are in ``docs/design/lns.md``."""
+measurements are in ``docs/design/lns.md``. Optional tasks and pickup–delivery pairs go through
+:mod:`.rules` (only on instances that have them)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from . import rules
 from .params import RUIN_OPERATORS
 from .state import SearchState
 
@@ -22,6 +24,7 @@ __all__ = [
     "two_opt_star",
     "ruin",
     "recreate",
+    "keep_busy",
     "RUIN_TABLE",
     "RuinOperator",
 ]
@@ -68,12 +71,15 @@ def _alone_costs(S: SearchState, k: int, pool: list[int]) -> list[tuple[float, i
 def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
     """Every robot serves a node (paper p1): hand each empty route the node of ``pool`` that
     gains most from being alone (alone cost minus its best insertion elsewhere), taken out of
-    ``pool``."""
+    ``pool`` (with shift rules a node or a whole pair, :func:`.rules.fill_route`)."""
     order: list[int] = list(range(S.K))
     if S.mixed:  # a mixed fleet: robots differ, so which one chooses first matters: vary it
         order = S.rng.permutation(S.K).tolist()
     for k in order:
         if S.rlen[k] or not pool:
+            continue
+        if S.has_rules:
+            rules.fill_route(S, k, pool)
             continue
         mine = pool if S.allowed is None else [v for v in pool if S.allowed[k, v]]
         if not mine:  # nothing robot k may serve was removed: recreate takes one from a longer route
@@ -95,12 +101,38 @@ def _fill_empty_routes(S: SearchState, pool: list[int]) -> None:
         S.set_route(k, [v])
 
 
+def _steal_pair(S: SearchState, k: int) -> None:
+    """:func:`_steal` of a pair: the empty route ``k`` takes a random pair it may serve from a
+    route of three or more nodes (none: the route stays empty)."""
+    ok = [
+        q
+        for q, (p, d) in enumerate(zip(S.pair_p.tolist(), S.pair_d.tolist()))
+        if S.rob[p] >= 0
+        and S.rob[p] == S.rob[d]
+        and S.rlen[S.rob[p]] >= 3
+        and (S.allowed is None or (S.allowed[k, p] and S.allowed[k, d]))
+    ]
+    if not ok:
+        return
+    q = ok[int(S.rng.integers(0, len(ok)))]
+    p, d = int(S.pair_p[q]), int(S.pair_d[q])
+    rules.take_out(S, [p, d])
+    S.touched.add(k)
+    S.set_route(k, [p, d])
+
+
 def _steal(S: SearchState, k: int) -> None:
     """Mixed fleet: give the empty route ``k`` a random node it may serve from a route of two or
     more nodes (none: the route stays empty, the state infeasible — the penalised cost does not
-    see an empty route, so one left empty would let the search settle on infeasible states)."""
+    see an empty route, so one left empty would let the search settle on infeasible states).
+    A pair node is not taken alone: with none left, a whole pair (:func:`_steal_pair`)."""
     mine = np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1 : S.n + 1]) + 1
     cands = [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
+    if S.has_pairs:
+        cands = [v for v in cands if S.mate[v] < 0]
+        if not cands:
+            _steal_pair(S, k)
+            return
     if not cands:
         return
     v = int(cands[int(S.rng.integers(0, len(cands)))])
@@ -112,12 +144,48 @@ def _steal(S: SearchState, k: int) -> None:
     S.set_route(k, [v])
 
 
+def keep_busy(S: SearchState) -> None:
+    """Shift rules: every robot serves a node (p1) after :func:`.rules.settle` or
+    :func:`.rules.repair` too: an empty route takes a unit of the unserved nodes
+    (:func:`.rules.fill_route`), else a node or a pair from a longer route (:func:`_steal`).
+    The penalised cost does not see an empty route, so the search would not refill it."""
+    empty = np.flatnonzero(S.rlen == 0).tolist()
+    if not empty:
+        return
+    for k in empty:
+        unserved = (np.flatnonzero(S.rob[1 : S.n + 1] < 0) + 1).tolist()
+        rules.fill_route(S, int(k), unserved)
+        if S.rlen[k] == 0:
+            _steal(S, int(k))
+    S.ov = S.total_overlap()
+
+
+def _place(S: SearchState, v: int) -> int:
+    """Recreate's insertion of ``v`` under the shift rules (:mod:`.rules`): a pair node with its
+    partner (taken out first if it is served), an optional node only where it is worth its
+    penalty, any other at its cheapest position. Returns the route (−1: not inserted, or
+    already inserted with its partner)."""
+    c = int(S.mate[v]) if S.has_pairs else -1
+    if c >= 0:
+        if S.rob[v] >= 0:  # inserted with its partner already
+            return -1
+        if S.rob[c] >= 0:
+            rules.take_out(S, [c])
+            S.ov = S.total_overlap()
+        return rules.insert_pair(S, v, c) if S.pick[v] else rules.insert_pair(S, c, v)
+    if S.penalty[v] < np.inf:
+        return rules.insert_optional(S, v)
+    return insert(S, v)
+
+
 def recreate(S: SearchState, removed: list[int]) -> None:
     """Reinsert ``removed``: first one node into each empty route, the rest at their cheapest
     positions in random, far-first or deadline order. Past ``S.stop_at`` (the time limit) each
-    insertion evaluates one position only, so the iteration ends cheaply."""
+    insertion evaluates one position only, so the iteration ends cheaply. With optional tasks
+    the dropped ones are re-tried too (:func:`.rules.retry_pool`), and pair nodes and optional
+    nodes are inserted by :func:`_place`."""
     rng = S.rng
-    pool = list(removed)
+    pool = rules.retry_pool(S, removed) if S.has_optional else list(removed)
     _fill_empty_routes(S, pool)
     S.ov = S.total_overlap()
     order = int(rng.integers(0, 3))
@@ -132,7 +200,7 @@ def recreate(S: SearchState, removed: list[int]) -> None:
     for v in arr.tolist():
         if time.perf_counter() > S.stop_at:  # past the time limit: finish the iteration cheaply
             S.max_eval = 1
-        k = insert(S, v)
+        k = _place(S, v) if S.has_rules else insert(S, v)
         if k >= 0:
             S.touched.add(k)
     S.max_eval = max_eval
@@ -216,7 +284,7 @@ def two_opt_star(S: SearchState, k1: int, k2: int, tries: int) -> bool:
     if p1 < 0:
         return False
     r1, r2 = S.route(k1), S.route(k2)
-    check = S.has_conf or S.has_rate  # the kernel screened travel, windows, makespan only
+    check = S.has_conf or S.has_rate or S.has_pairs  # the kernel screened travel, windows, makespan only
     before = S.penalised(S.components()) if check else 0.0
     S.set_route(k1, r1[:p1] + r2[p2:])
     S.set_route(k2, r2[:p2] + r1[p1:])
@@ -357,6 +425,8 @@ def ruin(S: SearchState, q: int) -> list[int]:
     names, probs = S.params.ruin.draw(bool(ncoll))
     op = names[int(S.rng.choice(len(names), p=probs))]
     removed, new_routes = RUIN_TABLE[op](S, q, ncoll)
+    if S.has_pairs:  # a pair leaves whole
+        rules.with_partners(S, removed, new_routes)
     S.unassign(removed)
     for k, r in new_routes.items():
         S.touched.add(k)

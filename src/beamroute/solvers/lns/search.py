@@ -26,9 +26,10 @@ from ..options import PROGRESS_EVERY_S, ProgressEvent, SolveOptions
 from ..result import OPTIMAL_GAP, EngineStats, Result, Termination, map_status, relative_gap
 from ..stop import FirstOf, SearchProgress, stop_criteria
 from . import kernels as kn
+from . import rules
 from .bound import BoundStats, heuristic_bound
 from .construction import construct
-from .operators import bridge, recreate, route_ls, ruin, two_opt, two_opt_star
+from .operators import bridge, keep_busy, recreate, route_ls, ruin, two_opt, two_opt_star
 from .params import DEFAULT_ITERATIONS, LNSParams
 from .state import Components, SearchState
 
@@ -120,16 +121,17 @@ class _Run:
         self.history: list[tuple[float, float]] = []
         self.best_iteration = 0  # the iteration of the last new best (0: none yet)
         self.stopped: Termination | None = None  # the stop criterion that fired
-        #: the least (window violation s, overlap s, idle robots, unserved nodes) of the
-        #: infeasible solutions visited (violation and overlap first)
-        self.closest: tuple[float, float, int, int] | None = None
+        #: the least (window violation s, overlap s, idle robots, unserved mandatory nodes,
+        #: ride violation s) of the infeasible solutions visited (violation, overlap and ride first)
+        self.closest: tuple[float, float, int, int, float] | None = None
 
     def record(self, S: SearchState, comp: Components) -> None:
         """Keep the current solution if it is feasible and better than the best; else keep its
         violation and overlap if they are the least seen (what a "no plan" then reports)."""
         if not S.feasible(comp):
-            near = (comp[2], comp[3], int((S.rlen == 0).sum()), S.n - int(S.rlen.sum()))
-            if self.closest is None or (near[0] + near[1], near[2:]) < (sum(self.closest[:2]), self.closest[2:]):
+            near = (comp[2], comp[3], int((S.rlen == 0).sum()), S.unserved(), comp[7])
+            c = self.closest
+            if c is None or (near[0] + near[1] + near[4], near[2:4]) < (c[0] + c[1] + c[4], c[2:4]):
                 self.closest = near
         else:
             obj = S.objective(comp)
@@ -175,6 +177,8 @@ def _move(S: SearchState, q: int, mean_arc: float) -> None:
         for k1 in ks:
             k2 = int(rng.integers(0, S.K - 1))
             two_opt_star(S, k1, k2 + (k2 >= k1), p.local_search.two_opt_star_tries)
+    if S.has_pairs and rules.repair(S):  # a kick can split a pair, an insertion stretch a ride
+        keep_busy(S)
 
 
 def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
@@ -216,6 +220,8 @@ def _anneal(S: SearchState, run: _Run, stop: FirstOf) -> None:
             S.alpha, S.beta = p.penalties.alpha_start, p.penalties.beta_start
             S.touched = set()
             recreate(S, ruin(S, min(S.n, 3 * qmax)))
+            if S.has_pairs and rules.repair(S):
+                keep_busy(S)
             comp, stuck = S.components(), 0
             run.restarts += 1
             run.record(S, comp)
@@ -238,7 +244,7 @@ def _start(
     if limit is not None:
         S.deadline = t_begin + params.construction.construction_share * limit
         S.stop_at = t_begin + limit
-    initial = options.initial_routes(instance.n, instance.robots)
+    initial = options.initial_routes(instance.n, instance.robots, instance.optional)  # may leave optional tasks out
     if initial is not None:
         allowed = instance.allowed
         if allowed is None:
@@ -248,6 +254,10 @@ def _start(
             recreate(S, [v for k, r in enumerate(initial) for v in r if not allowed[k, v]])
     else:
         construct(S)
+    if S.has_rules:  # pairs whole and pickup first, optional tasks only where worth their penalty
+        rules.settle(S)
+        keep_busy(S)
+        S.touched = set()
     S.blink = float(params.recreate.blink)
     return S
 
@@ -346,12 +356,13 @@ def _closest(run: _Run) -> str:
     """What the least infeasible solution of a search without a plan broke, for its message."""
     if run.closest is None:
         return ""
-    tw, ov, idle, unserved = run.closest
+    tw, ov, idle, unserved, ride = run.closest
     what = [
         f"{tw:.3g} s of window violation" if tw > 0 else "",
         f"{ov:.3g} s of collisions" if ov > 0 else "",
         f"{idle} robot(s) serving nothing" if idle else "",
         f"{unserved} node(s) no robot serves" if unserved else "",
+        f"{ride:.3g} s of rides past max_ride_s" if ride > 0 else "",
     ]
     return "; the closest it came: " + " and ".join(x for x in what if x)
 

@@ -1,5 +1,6 @@
 """The state of one LNS search (:class:`SearchState`): the instance as kernel arrays, the routes
-and their times, the adaptive penalties and the penalised cost's components."""
+and their times, the adaptive penalties and the penalised cost's components (with the shift
+rules: the optional tasks' drop penalties and the pickup–delivery pairs' ride violation)."""
 
 from __future__ import annotations
 
@@ -17,9 +18,12 @@ from .params import LNSParams
 __all__ = ["SearchState", "Components"]
 
 #: ``(travel, makespan, window violation, overlap)`` of a state, seconds, for ``rate_aware``
-#: the weighted overlap (Mbit; 0 otherwise), and the soft windows' lateness cost
-#: (:func:`~beamroute.objective.lateness_cost`, objective units; 0 without soft windows).
-Components = tuple[float, float, float, float, float, float]
+#: the weighted overlap (Mbit; 0 otherwise), the soft windows' lateness cost
+#: (:func:`~beamroute.objective.lateness_cost`, objective units; 0 without soft windows), the
+#: drop cost (the penalties of the unserved optional tasks, :func:`~beamroute.objective.drop_cost`,
+#: objective units; 0 without optional tasks) and the ride violation (s past the pairs'
+#: ``max_ride_s``; 0 without pairs).
+Components = tuple[float, float, float, float, float, float, float, float]
 
 
 def _conflict_csr(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +141,24 @@ def _problem(inst: Instance, scheme: str, objective: Objective, params: LNSParam
         restricted=allowed is not None,
         allowed=_frozen(np.ones((1, 1), dtype=np.bool_) if allowed is None else np.ascontiguousarray(allowed)),
         **_rate_arrays(inst, objective),
+        **_pair_arrays(inst),
     )
+
+
+def _pair_arrays(inst: Instance) -> dict[str, Any]:
+    """The :class:`Problem` fields of the pickup–delivery pairs: ``mate`` (the other node of a
+    node's pair, −1: none), ``pick`` (the node is a pickup) and ``rmax`` (at a pickup its ride
+    limit, s; ``inf`` elsewhere and without a limit); ``has_pairs`` False without pairs."""
+    n = inst.n
+    mate = np.full(n + 2, -1, dtype=np.int64)
+    pick = np.zeros(n + 2, dtype=np.bool_)
+    rmax = np.full(n + 2, np.inf)
+    for pd in inst.pickup_delivery:
+        mate[pd.pickup], mate[pd.delivery] = pd.delivery, pd.pickup
+        pick[pd.pickup] = True
+        if pd.max_ride_s is not None:
+            rmax[pd.pickup] = float(pd.max_ride_s)
+    return dict(has_pairs=bool(inst.pickup_delivery), mate=_frozen(mate), pick=_frozen(pick), rmax=_frozen(rmax))
 
 
 def _soft_arrays(inst: Instance, l: np.ndarray) -> dict[str, Any]:
@@ -190,6 +211,8 @@ def _state(n: int, K: int, e0: float, n_pairs: int) -> State:
         cp=np.zeros(n + K + 2, dtype=np.int64),
         rn=np.zeros(n + 2),
         tv=np.zeros(n + 2),
+        rrv=np.zeros(K),
+        pk=np.full(n + 2, np.nan),
     )
 
 
@@ -203,7 +226,9 @@ class SearchState:
     Search cost: ``a·travel + b·makespan + α·violation + β·overlap`` (:meth:`penalised`), with
     ``(a, b)`` from the objective's coefficients, plus ``ρ·weighted overlap`` (``rate_aware``)
     and the soft windows' lateness cost (a soft window's lateness is no violation, it
-    is a part of the objective, weighted 1 as in :meth:`~beamroute.objective.Objective.value`).
+    is a part of the objective, weighted 1 as in :meth:`~beamroute.objective.Objective.value`),
+    plus the drop cost of the unserved optional tasks (objective units) and ``α·ride violation``
+    of the pickup–delivery pairs (:mod:`.rules`).
     """
 
     def __init__(self, inst: Instance, scheme: str, objective: Objective, params: LNSParams, rng: np.random.Generator):
@@ -238,6 +263,33 @@ class SearchState:
         # relatedness scale for Shaw removal: distance and window differences
         self.tmax = max(float(self.T.max()), 1e-9)
         self.wscale = max(float(np.ptp(self.e[1 : n + 1])), float(np.ptp(self.close[1 : n + 1])), 1e-9)
+        self._shift_rules(inst)
+
+    def _shift_rules(self, inst: Instance) -> None:
+        """The shift rules the search plans itself (:mod:`.rules`): ``penalty`` (``[n + 2]`` drop
+        penalty per node, objective units; ``inf``: mandatory, and at the depot), the optional
+        nodes and their penalties, the mandatory nodes, the pairs (``pair_p`` / ``pair_d``
+        their pickups and deliveries, ``mate`` / ``pick`` as :class:`~.kernels.Problem`), and
+        ``core``: the nodes the construction's shapes are built over (every visit node; with
+        pairs the nodes outside them, unless those are too few to give every robot one)."""
+        n = self.n
+        self.penalty = np.full(n + 2, np.inf)
+        if inst.penalty is not None:
+            self.penalty[1 : n + 1] = inst.penalty
+        self.has_optional = inst.penalty is not None
+        self.opt_nodes = np.flatnonzero(np.isfinite(self.penalty)).astype(np.int64)
+        self.opt_pen = self.penalty[self.opt_nodes]
+        self.mand_nodes = np.flatnonzero(np.isinf(self.penalty[: n + 1]))[1:].astype(np.int64)  # not the depot
+        self.has_pairs = bool(self.prob.has_pairs)
+        self.mate, self.pick = self.prob.mate, self.prob.pick
+        self.pair_p = np.array([pd.pickup for pd in inst.pickup_delivery], dtype=np.int64)
+        self.pair_d = np.array([pd.delivery for pd in inst.pickup_delivery], dtype=np.int64)
+        self.has_rules = self.has_optional or self.has_pairs
+        self.core = np.arange(1, n + 1, dtype=np.int64)
+        if self.has_pairs:
+            single = np.flatnonzero(self.mate[1 : n + 1] < 0).astype(np.int64) + 1
+            if len(single) > self.K:
+                self.core = single
 
     # ------------------------------------------------------------ routes
     def route(self, k: int) -> list[int]:
@@ -308,6 +360,30 @@ class SearchState:
         """The soft windows' lateness cost of the routes (0.0 without soft windows)."""
         return float(self.rlc.sum()) if self.soft else 0.0
 
+    def drop_cost(self) -> float:
+        """The penalties (objective units) of the optional nodes no route serves (0.0 without
+        optional tasks)."""
+        if not self.has_optional:
+            return 0.0
+        return float(self.opt_pen[self.rob[self.opt_nodes] < 0].sum())
+
+    def ride_violation(self) -> float:
+        """Seconds of ride past the pairs' ``max_ride_s`` over the routes (0.0 without pairs)."""
+        return float(self.st.rrv.sum()) if self.has_pairs else 0.0
+
+    def unserved(self) -> int:
+        """The mandatory visit nodes no route serves (a dropped optional task is no failure)."""
+        if not self.has_optional:
+            return self.n - int(self.rlen.sum())
+        return int((self.rob[self.mand_nodes] < 0).sum())
+
+    def pairs_intact(self) -> bool:
+        """Every pickup–delivery pair on one route with its pickup first, or wholly unserved."""
+        if not self.has_pairs:
+            return True
+        rp, rd = self.rob[self.pair_p], self.rob[self.pair_d]
+        return bool(np.all((rp == rd) & ((rp < 0) | (self.pos[self.pair_p] < self.pos[self.pair_d]))))
+
     def components(self) -> Components:
         self.ov = self.total_overlap()
         return (
@@ -317,32 +393,50 @@ class SearchState:
             self.ov,
             self.total_rate(),
             self.lateness_cost(),
+            self.drop_cost(),
+            self.ride_violation(),
         )
 
     def penalised(self, comp: Components) -> float:
-        travel, mk, tw, ov, rate, late = comp
+        """The search's cost of a state's components: ``a·travel + b·makespan + α·violation +
+        β·overlap`` (+ ``ρ·weighted overlap``, the lateness cost, the drop cost and
+        ``α·ride violation`` where the instance has them)."""
+        travel, mk, tw, ov, rate, late, drop, ride = comp
         cost = self.a * travel + self.b * mk + self.alpha * tw + self.beta * ov
         if self.has_rate:
             cost += self.rho * rate
-        return cost + late if self.soft else cost
+        cost = cost + late if self.soft else cost
+        if self.has_optional:
+            cost += drop
+        if self.has_pairs:
+            cost += self.alpha * ride
+        return cost
 
     def objective(self, comp: Components) -> float:
         """The objective (:meth:`~beamroute.objective.Objective.combine`, plus the soft windows'
-        lateness cost as :meth:`~beamroute.objective.Objective.value`) of a state's components."""
-        travel, mk, _, _, rate, late = comp
+        lateness cost and the drop cost as :meth:`~beamroute.objective.Objective.value`) of a
+        state's components."""
+        travel, mk, _, _, rate, late, drop, _ = comp
         base = self.objective_spec.combine(travel, mk, rate)
-        return base + late if self.soft else base
+        base = base + late if self.soft else base
+        return base + drop if self.has_optional else base
 
     def feasible(self, comp: Components) -> bool:
-        return comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all()) and int(self.rlen.sum()) == self.n
+        """No window violation, no overlap, every robot serving a node and every mandatory node
+        served; with pairs also no ride past its limit and no pair split or out of order."""
+        if not (comp[2] == 0.0 and comp[3] == 0.0 and bool((self.rlen > 0).all())):
+            return False
+        if not self.has_rules:
+            return int(self.rlen.sum()) == self.n
+        return comp[7] == 0.0 and self.unserved() == 0 and self.pairs_intact()
 
     def adapt_penalties(self, comp: Components) -> None:
-        """α and β grow while the current solution breaks windows / collides and shrink to their
-        floors while it does not."""
+        """α and β grow while the current solution breaks windows (or rides too long) / collides
+        and shrink to their floors while it does not."""
         p = self.params
         self.alpha = (
             min(self.alpha * p.penalties.penalty_growth, p.penalties.penalty_max)
-            if comp[2] > 0
+            if comp[2] > 0 or comp[7] > 0
             else max(self.alpha / p.penalties.penalty_decay, p.penalties.alpha_min)
         )
         if self.has_conf:

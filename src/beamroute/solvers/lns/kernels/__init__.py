@@ -29,12 +29,14 @@ from .core import (
     seed_kernels,
     seq_cross,
     seq_rate,
+    seq_ride,
     total_overlap,
     total_rate,
     viol,
 )
 from .insertion import alone_costs, best_insert, insert, time_index
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
+from .pairs import best_insert_pair, insert_at
 
 __all__ = [
     "Kernels",
@@ -70,4 +72,7 @@ __all__ = [
     "node_rates",
     "seq_rate",
     "total_rate",
+    "seq_ride",
+    "best_insert_pair",
+    "insert_at",
 ]

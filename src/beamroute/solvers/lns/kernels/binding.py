@@ -10,7 +10,7 @@ from typing import Any
 
 from numba.core.typing.typeof import Purpose, typeof
 
-from . import core, insertion, local_search
+from . import core, insertion, local_search, pairs
 from .bundle import Problem, State
 
 __all__ = ["Kernels"]
@@ -49,6 +49,8 @@ class Kernels:
     two_opt_star: Callable[..., tuple[int, int]]
     route_ls: Callable[..., int]
     total_rate: Callable[..., float]
+    best_insert_pair: Callable[..., tuple[int, int, int, float, float]]
+    insert_at: Callable[..., None]
 
     __slots__ = (
         "apply_route",
@@ -62,9 +64,11 @@ class Kernels:
         "two_opt_star",
         "route_ls",
         "total_rate",
+        "best_insert_pair",
+        "insert_at",
     )
 
-    _MODULES = (core, insertion, local_search)
+    _MODULES = (core, insertion, local_search, pairs)
 
     def __init__(self, prob: Problem, st: State, direct: bool = True):
         bundles = {Problem: prob, State: st}

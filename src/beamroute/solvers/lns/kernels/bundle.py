@@ -100,6 +100,10 @@ class Problem(NamedTuple):
     rwt: np.ndarray  #: ``float64`` CSR weights, Mbit/s (aligned with ``ridx``)
     restricted: bool  #: some robot may not serve some node (a mixed fleet's task lists)
     allowed: np.ndarray  #: ``bool [K, n + 2]`` robot k may serve node i (read when ``restricted``; else ``[1, 1]``)
+    has_pairs: bool  #: there are pickup–delivery pairs (``Instance.pickup_delivery``)
+    mate: np.ndarray  #: ``[n + 2]`` the other node of a node's pickup–delivery pair (−1: none)
+    pick: np.ndarray  #: ``bool [n + 2]`` the node is a pair's pickup
+    rmax: np.ndarray  #: ``float64 [n + 2]`` at a pickup its pair's ``max_ride_s``, s (else ``inf``)
 
 
 class State(NamedTuple):
@@ -130,6 +134,8 @@ class State(NamedTuple):
     cp: np.ndarray  #: ``int64 [n + K + 2]`` insertion positions: positions
     rn: np.ndarray  #: ``[n + 2]`` per-node weighted overlap (Mbit), refreshed before each insertion
     tv: np.ndarray  #: ``[n + 2]`` window violation of each assigned node's start, s (its time warp)
+    rrv: np.ndarray  #: ``[K]`` ride violation per route: Σ of rides past ``max_ride_s``, s (0 without pairs)
+    pk: np.ndarray  #: ``[n + 2]`` work buffer of :func:`~.core.seq_ride` (NaN between calls)
 
 
 #: What an entry kernel may take first: the bundle classes, in this order.

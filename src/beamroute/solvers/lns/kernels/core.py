@@ -35,6 +35,7 @@ __all__ = [
     "seq_rate",
     "total_rate",
     "node_rates",
+    "seq_ride",
 ]
 
 #: Overlaps / violations below this many seconds count as none (validator tolerance: 1e-6).
@@ -122,11 +123,39 @@ def eval_route(tm, nodes, m, s_out, k=0):
     return ret, travel, tw, lc
 
 
+@njit(cache=True, error_model="numpy")
+def seq_ride(seq, m, starts, mate, pick, rmax, w, pk):
+    """Ride violation (s) of the route ``seq[:m]`` served at ``starts[:m]``: for each
+    pickup–delivery pair with both nodes on it, pickup first, how far the ride (delivery's start
+    minus the end of the pickup's service) exceeds the pair's ``rmax`` (beyond :data:`EPS`). A
+    pair split or out of order is not counted (the search repairs those). ``pk`` (``[n + 2]``,
+    NaN) is a work buffer, NaN again on return."""
+    tot = 0.0
+    for x in range(m):
+        u = seq[x]
+        c = mate[u]
+        if c < 0:
+            continue
+        if pick[u]:
+            pk[u] = starts[x] + w[u]
+        else:
+            done = pk[c]
+            if done == done:  # not NaN: the pickup came earlier on this route
+                r = starts[x] - done - rmax[c]
+                if r > EPS:
+                    tot += r
+    for x in range(m):
+        u = seq[x]
+        if mate[u] >= 0 and pick[u]:
+            pk[u] = np.nan
+    return tot
+
+
 @entry(Problem, State, int64)
 @njit(cache=True, error_model="numpy")
 def apply_route(P, S, k):
     """Re-time route ``k`` and write its nodes' start, robot, position and violation (``S.tv``;
-    ``S.buf`` is used)."""
+    with pairs its ride violation ``S.rrv[k]``; ``S.buf`` is used)."""
     R, buf = S.R, S.buf
     m = S.rlen[k]
     if m == 0:
@@ -134,6 +163,8 @@ def apply_route(P, S, k):
         S.rtw[k] = 0.0
         S.rlc[k] = 0.0
         S.rret[k] = P.tm.e0
+        if P.has_pairs:
+            S.rrv[k] = 0.0
         return
     ret, travel, tw, lc = eval_route(P.tm, R[k], m, buf, k)
     tm = P.tm
@@ -156,6 +187,8 @@ def apply_route(P, S, k):
     S.rtw[k] = tw
     S.rlc[k] = lc
     S.rret[k] = ret
+    if P.has_pairs:
+        S.rrv[k] = seq_ride(R[k], m, buf, P.mate, P.pick, P.rmax, w, S.pk)
 
 
 @njit(cache=True, error_model="numpy")

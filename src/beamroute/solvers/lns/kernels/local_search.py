@@ -1,6 +1,8 @@
 """Compiled local search: 2-opt (segment reversal), 2-opt* (tail exchange between two routes)
 and the intra-route local search over the neighbour lists (or-opt and neighbour 2-opt). Moves
-are screened by travel delta and accepted on the exact penalised cost."""
+are screened by travel delta and accepted on the exact penalised cost. With pickup–delivery
+pairs (``Problem.has_pairs``) no move splits a pair or serves its delivery first, and the rides
+past their limit are priced (α per second, as window violation)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,8 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import eval_route, robot_T, seq_cross, seq_rate
+from .core import eval_route, robot_T, seq_cross, seq_rate, seq_ride
+from .pairs import cuts_keeping_pairs, splits_pair, string_keeps_pairs
 
 __all__ = ["two_opt", "two_opt_star", "route_cost", "route_ls"]
 
@@ -46,7 +49,8 @@ def _reversal_candidates(R, k, m, T, end, span, cand_d, cand_p, cand_q):
 @njit(cache=True, error_model="numpy")
 def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     """Best-of-``tries`` improving segment reversal of route ``k``; apply it to ``S.R`` (the
-    caller re-times it); return True if there was one. Uses ``S.buf``, ``S.buf2``, ``S.tmp``."""
+    caller re-times it); return True if there was one (with pairs: none reversing a pair, rides
+    priced). Uses ``S.buf``, ``S.buf2``, ``S.tmp``."""
     tm, R, a, b, buf, buf2, tmp = P.tm, S.R, P.a, P.b, S.buf, S.buf2, S.tmp
     tstart, rob, w, cptr, cidx = S.tstart, S.rob, tm.w, P.cptr, P.cidx
     m = S.rlen[k]
@@ -61,6 +65,8 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
         return False
     # current cost of the route
     cur = a * S.rtravel[k] + alpha * S.rtw[k] + S.rlc[k]
+    if P.has_pairs:
+        cur += alpha * S.rrv[k]
     if P.has_conf:
         for q in range(m):
             buf[q] = tstart[R[k, q]]
@@ -75,12 +81,16 @@ def two_opt(P, S, k, alpha, beta, mk_others, tries, span):
     bi = -1
     for i in range(ncand):
         p, q = cand_p[i], cand_q[i]
+        if P.has_pairs and splits_pair(R, k, p, q, P.mate, rob, S.pos):
+            continue
         for x in range(m):
             tmp[x] = R[k, x]
         for x in range(p, q):
             tmp[x] = R[k, p + q - 1 - x]
         ret, travel, tw, lc = eval_route(tm, tmp, m, buf2, k)
         cost = a * travel + alpha * tw + lc
+        if P.has_pairs:
+            cost += alpha * seq_ride(tmp, m, buf2, P.mate, P.pick, P.rmax, w, S.pk)
         if b > 0.0:
             cost += b * max(mk_others, ret)
         if cost >= best:
@@ -124,11 +134,14 @@ def _tails_allowed(R, k, m, to_k, allowed, ok):
 
 
 @njit(cache=True, error_model="numpy")
-def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed):
+def _exchange_candidates(
+    R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed, pr
+):
     """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel
     (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows or are late
     on soft windows (``rlc``); with
-    ``restricted`` only those that give each robot nodes it may serve; returns how many (in
+    ``restricted`` only those that give each robot nodes it may serve; with pairs (``pr =
+    (has_pairs, mate, pick, rob, pos)``) only cuts that split none; returns how many (in
     ``cand_*``)."""
     nc = 0
     ok1 = np.ones(m2 + 1, dtype=np.bool_)  # k1 may take k2's tail from p2
@@ -136,6 +149,9 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d,
     if restricted:
         _tails_allowed(R, k2, m2, k1, allowed, ok1)
         _tails_allowed(R, k1, m1, k2, allowed, ok2)
+    if pr[0]:
+        cuts_keeping_pairs(R, k2, m2, pr[1], pr[2], pr[3], pr[4], ok1)
+        cuts_keeping_pairs(R, k1, m1, pr[1], pr[2], pr[3], pr[4], ok2)
     for p1 in range(m1 + 1):
         a1 = 0 if p1 == 0 else R[k1, p1 - 1]
         b1 = end if p1 == m1 else R[k1, p1]
@@ -161,7 +177,8 @@ def _exchange_candidates(R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d,
 @njit(cache=True, error_model="numpy")
 def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
     """Best-of-``tries`` tail exchange (2-opt*) between routes ``k1`` and ``k2`` by travel,
-    violation, lateness cost and makespan (conflicts are checked by the caller). Returns (p1, p2) or (-1, -1).
+    violation, lateness cost and makespan (conflicts and rides are checked by the caller; no
+    exchange splits a pair). Returns (p1, p2) or (-1, -1).
     Uses ``S.buf``, ``S.tmp``, ``S.tmp2``."""
     R, a, b, rtravel, rtw, rlc, rret, t1, t2 = S.R, P.a, P.b, S.rtravel, S.rtw, S.rlc, S.rret, S.tmp, S.tmp2
     m1, m2 = S.rlen[k1], S.rlen[k2]
@@ -186,6 +203,7 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
         cand_q,
         P.restricted,
         P.allowed,
+        (P.has_pairs, P.mate, P.pick, S.rob, S.pos),
     )
     if nc == 0:
         return -1, -1
@@ -216,10 +234,12 @@ def route_cost(seq, m, k, cx):
     """Penalised cost of route ``k`` if it were ``seq[:m]``: ``a·travel + α·violation +
     lateness cost + β·overlap + b·max(makespan of the others, return)``, ``cx`` the cost context of
     :func:`route_ls` ``(tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob,
-    cptr, cidx, buf, rt)``, ``rt = (has_rate, rho, rptr, ridx, rwt)`` the weighted pairs of
-    ``rate_aware`` (``+ rho·weighted overlap``). Nodes served after ``busy_until`` (the end of
-    the last service of any other robot) cannot overlap and are not checked."""
-    tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf, rt = cx
+    cptr, cidx, buf, rt, pr)``, ``rt = (has_rate, rho, rptr, ridx, rwt)`` the weighted pairs of
+    ``rate_aware`` (``+ rho·weighted overlap``), ``pr = (has_pairs, mate, pick, rmax, pk)`` the
+    pickup–delivery pairs (``+ α·ride violation``, :func:`~.core.seq_ride`). Nodes served after
+    ``busy_until`` (the end of the last service of any other robot) cannot overlap and are not
+    checked."""
+    tm, a, b, alpha, beta, mk_others, busy_until, has_conf, tstart, rob, cptr, cidx, buf, rt, pr = cx
     ret, travel, tw, lc = eval_route(tm, seq, m, buf, k)
     cost = a * travel + alpha * tw + lc
     if b > 0.0:
@@ -228,6 +248,8 @@ def route_cost(seq, m, k, cx):
         cost += beta * seq_cross(seq, m, buf, k, busy_until, tstart, rob, tm.w, cptr, cidx)
     if rt[0]:
         cost += rt[1] * seq_rate(seq, m, buf, k, busy_until, tstart, rob, tm.w, rt[2], rt[3], rt[4])
+    if pr[0]:
+        cost += alpha * seq_ride(seq, m, buf, pr[1], pr[2], pr[3], tm.w, pr[4])
     return cost
 
 
@@ -259,7 +281,8 @@ def _string_gain(R, k, m, i, L, T, end):
 def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, max_evals):
     """First improving move of the string ``R[k, i:i+L]`` (whose removal saves ``gain``,
     :func:`_string_gain`) next to a neighbour of one of its ends (either side, either
-    orientation); applied to ``R`` / ``loc`` if found. Returns (moved, cost, evaluations)."""
+    orientation); applied to ``R`` / ``loc`` if found; with pairs none that serves a delivery
+    before its pickup. Returns (moved, cost, evaluations)."""
     G = neigh.shape[1]
     s0 = R[k, i]
     sL = R[k, i + L - 1]
@@ -284,6 +307,9 @@ def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, m
                 d = T[aa, x0] + T[x1, bb] - T[aa, bb] - gain
                 if d >= -1e-9:
                     continue
+                pr = cx[14]
+                if pr[0] and not string_keeps_pairs(R, k, m, i, L, j, rev, pr[1], pr[2], rob, loc):
+                    continue
                 _moved_string(R, k, m, i, L, j, rev, tmp)
                 evals += 1
                 cost = route_cost(tmp, m, k, cx)
@@ -302,8 +328,8 @@ def _or_opt(R, k, m, i, L, gain, T, end, neigh, rob, loc, tmp, cx, cur, evals, m
 @njit(cache=True, error_model="numpy")
 def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves, evals, max_moves, max_evals):
     """2-opt moves that make the node at position ``i`` adjacent to one of its neighbours by
-    reversing the segment between them, applied while they improve. Returns (cost, moves,
-    evaluations, whether one was applied)."""
+    reversing the segment between them, applied while they improve (with pairs: none that
+    reverses a pair). Returns (cost, moves, evaluations, whether one was applied)."""
     improved = False
     t1 = R[k, i]
     for g in range(neigh.shape[1]):
@@ -325,6 +351,9 @@ def _neighbour_two_opt(R, k, m, i, T, end, neigh, rob, loc, tmp, cx, cur, moves,
         else:
             continue
         if d >= -1e-9:
+            continue
+        pr = cx[14]
+        if pr[0] and splits_pair(R, k, lo, hi + 1, pr[1], rob, loc):
             continue
         for z in range(m):
             tmp[z] = R[k, z]
@@ -375,7 +404,8 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
     not O(m²) — the moves a long route (one robot serving most of the floor) needs and
     that ruin-and-recreate alone does too slowly. First improvement: a move whose travel
     delta is negative is evaluated exactly (timing, windows, overlaps with the other
-    robots, :func:`route_cost`) and applied if the penalised cost drops; nodes served after
+    robots, rides past their limit, :func:`route_cost`) and applied if the penalised cost
+    drops (with pairs no move serves a delivery before its pickup); nodes served after
     every other robot's last service are not checked for overlaps, and the evaluations are
     also capped by the estimated ``work`` (:func:`_ls_budget`). Only strings starting, and
     2-opt moves anchored, at positions ``ilo ≤ i < ihi`` are tried (a kick needs repairing
@@ -389,7 +419,8 @@ def route_ls(P, S, k, alpha, beta, mk_others, ilo, ihi, max_moves, max_evals, wo
         R, k, m, rob, S.tstart, P.tm.w, P.cptr, P.has_conf, max_evals, work, P.has_rate, P.rptr
     )
     rt = (P.has_rate, P.rho, P.rptr, P.ridx, P.rwt)
-    cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf, rt)
+    pr = (P.has_pairs, P.mate, P.pick, P.rmax, S.pk)
+    cx = (P.tm, P.a, P.b, alpha, beta, mk_others, busy_until, P.has_conf, S.tstart, rob, P.cptr, P.cidx, S.buf, rt, pr)
     for x in range(m):
         loc[R[k, x]] = x
     cur = route_cost(R[k], m, k, cx)
