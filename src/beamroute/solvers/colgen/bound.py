@@ -67,8 +67,6 @@ class ColgenStats:
 
 #: labels one exact pricing may create at most (~100 bytes each)
 MAX_LABELS = 3_000_000
-#: labels per second first assumed for the label budget of a pricing (then measured)
-FIRST_RATE = 1.0e6
 #: Wentges smoothing: the pricing's duals are this share of the best Lagrangian bound's plus
 #: the rest of the master's (0: no stabilization)
 SMOOTHING = 0.7
@@ -96,8 +94,8 @@ def colgen_travel_bound(
     """Column-generation lower bound on the total travel time of every valid plan, seconds.
 
     Args:
-        time_limit: seconds for the whole loop (a pricing gets a label budget of what is left
-            at the labels per second measured so far).
+        time_limit: seconds for the whole loop (a pricing stops at its end: the compiled
+            search looks at the clock every fraction of a second, :data:`.pricing.CHUNK_WORK`).
         ng_size: the ng-neighbourhood size (1: no memory, weaker and faster; larger: closer to
             elementary routes, stronger and slower; at most 64); ``None``:
             :func:`default_ng_size`.
@@ -175,20 +173,15 @@ class _Loop:
         self.ng = ng_neighbourhoods(net, ng_size)
         self.best: float | None = None
         self.center: np.ndarray | None = None
-        self.rate = FIRST_RATE
 
     def price_at(self, duals: np.ndarray) -> Pricing | None:
         """One exact pricing at ``duals`` (its Lagrangian bound kept if it is the best);
         ``None`` when the deadline stopped it."""
-        left = self.deadline - time.perf_counter()
-        if left <= 0:
+        if self.deadline - time.perf_counter() <= 0:
             return None
-        budget = int(min(MAX_LABELS, max(1000.0, self.rate * left)))
-        tp = time.perf_counter()
-        found = price(self.net, duals, self.ng, max_routes=CANDIDATES * ROUTES_CAP, max_labels=budget)
-        dt = time.perf_counter() - tp
-        if found.labels > 10_000 and dt > 0:
-            self.rate = found.labels / dt
+        found = price(
+            self.net, duals, self.ng, max_routes=CANDIDATES * ROUTES_CAP, max_labels=MAX_LABELS, deadline=self.deadline
+        )
         self.stats.labels += found.labels
         if not found.exact:
             return None

@@ -18,12 +18,14 @@ Dominance at one node: label A dominates B when ``c_A ≤ c_B``, ``memory_A ⊆ 
 search compiled with numba (``cache=True``, like the assignment bound's kernel).
 
 Two modes: **exact** (the search above: ``Pricing.exact`` when it ran to the end within its
-label budget) and **heuristic** (memory left out of the dominance: far fewer labels, still
+label budget and its deadline) and **heuristic** (memory left out of the dominance: far fewer labels, still
 valid ng-routes as columns, but its minimum says nothing and gives no bound).
 """
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,12 +50,14 @@ class Pricing:
         routes: up to ``max_routes`` distinct routes (visit nodes) of least reduced cost,
             most negative first.
         labels: labels created.
+        work: extensions tried plus labels the dominance scanned (what the time follows).
     """
 
     exact: bool
     min_cost: float
     routes: list[tuple[int, ...]] = field(default_factory=list)
     labels: int = 0
+    work: int = 0
 
 
 def ng_neighbourhoods(net: Network, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -84,6 +88,7 @@ def price(
     *,
     max_routes: int,
     max_labels: int,
+    deadline: float = math.inf,
     heuristic: bool = False,
 ) -> Pricing:
     """Search the ng-routes for the least reduced cost ``Σ_arcs T − Σ_visits π``.
@@ -94,30 +99,60 @@ def price(
         ng: the neighbourhoods of :func:`ng_neighbourhoods`.
         max_routes: at most this many routes are returned, those of least reduced cost.
         max_labels: the search stops (not exact) after creating this many labels.
+        deadline: ... or at this ``time.perf_counter()``: the compiled search runs in chunks of
+            :data:`CHUNK_WORK` work (a fraction of a second) and the clock is read between them.
         heuristic: dominance without the memory (columns only, never exact).
     """
     nodes, pos = ng
     pi = np.asarray(duals, dtype=np.float64)
-    n_lab, stopped, node, parent, rc_end = _label(
-        net.travel,
-        net.arc_ok,
-        np.asarray(net.service),
-        np.asarray(net.opens),
-        np.asarray(net.latest),
-        pi,
-        nodes,
-        pos,
-        net.start,
-        max(16, int(max_labels)),
-        heuristic,
-    )
+    n = net.travel.shape[0] - 2
+    lab = _Labels(max(16, int(max_labels)), n, net.start)
+    args = (net.travel, net.arc_ok, np.asarray(net.service), np.asarray(net.opens), np.asarray(net.latest))
+    while True:
+        _extend(*args, pi, nodes, pos, *lab.arrays, lab.state, CHUNK_WORK, heuristic)
+        if lab.state[_DONE] or lab.state[_STOPPED]:
+            break
+        if time.perf_counter() > deadline:
+            lab.state[_STOPPED] = 1
+            break
+    n_lab, stopped, work = int(lab.state[_COUNT]), bool(lab.state[_STOPPED]), int(lab.state[_WORK])
+    if stopped and not heuristic:  # an unfinished exact search proves nothing; its routes are not read
+        return Pricing(False, float("inf"), [], n_lab, work)
+    rc_end = _closing_costs(net.travel, net.arc_ok, np.asarray(net.service), np.asarray(net.latest), *lab.arrays, n_lab)
     done = rc_end[:n_lab]
     best = float(done.min()) if n_lab and np.isfinite(done).any() else float("inf")
     cand = np.flatnonzero(np.isfinite(done))
     if len(cand) > 4 * max_routes:  # the routes end at distinct labels, some share a node sequence
         cand = cand[np.argpartition(done[cand], 4 * max_routes)[: 4 * max_routes]]
     cand = cand[np.argsort(done[cand], kind="stable")]
-    return Pricing(not stopped and not heuristic, best, _routes(cand, node, parent, max_routes), int(n_lab))
+    node, parent = lab.arrays[0][:n_lab], lab.arrays[4][:n_lab]
+    return Pricing(not stopped and not heuristic, best, _routes(cand, node, parent, max_routes), n_lab, work)
+
+
+#: work (extensions tried plus labels the dominance scanned) of one compiled chunk of a pricing
+#: between two looks at the clock: 5e6 is 0.05–0.2 s on the reference machine
+CHUNK_WORK = 5_000_000
+# positions in a pricing's state vector
+_HEAP, _COUNT, _STOPPED, _DONE, _WORK = 0, 1, 2, 3, 4
+
+
+class _Labels:
+    """A pricing's labels and heap (arrays of ``cap`` entries) and its state vector
+    (``int64 [5]``: heap size, labels, stopped, done, work), the root label at the start depot."""
+
+    def __init__(self, cap: int, n: int, start: float) -> None:
+        l_node = np.empty(cap, dtype=np.int64)
+        l_t, l_c = np.empty(cap), np.empty(cap)
+        l_m = np.empty(cap, dtype=np.uint64)
+        l_par = np.empty(cap, dtype=np.int64)
+        alive = np.empty(cap, dtype=np.bool_)
+        nxt = np.full(cap, -1, dtype=np.int64)  # the next label at the same node (a linked list)
+        head = np.full(n + 2, -1, dtype=np.int64)
+        heap_t, heap_id = np.empty(cap), np.empty(cap, dtype=np.int64)
+        l_node[0], l_t[0], l_c[0], l_m[0], l_par[0], alive[0] = 0, start, 0.0, np.uint64(0), -1, True
+        heap_t[0], heap_id[0] = start, 0
+        self.arrays = (l_node, l_t, l_c, l_m, l_par, alive, nxt, head, heap_t, heap_id)
+        self.state = np.array([1, 1, 0, 0, 0], dtype=np.int64)
 
 
 @njit(cache=True, error_model="numpy")
@@ -174,10 +209,13 @@ def _memory(m, i, j, nodes, pos):  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy")
 def _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic):  # pragma: no cover - compiled
     """Is a label ``(tj, cj, mj)`` at ``j`` dominated by one there? Labels it dominates are
-    marked dead (and unlinked from ``j``'s list on the way)."""
+    marked dead (and unlinked from ``j``'s list on the way). Returns ``(dominated, scanned)``:
+    ``scanned`` the labels looked at, the work of the call."""
     prev = -1
     k = head[j]
+    scanned = 0
     while k >= 0:
+        scanned += 1
         if not alive[k]:  # unlink labels dominated earlier
             k2 = nxt[k]
             if prev < 0:
@@ -187,35 +225,52 @@ def _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic):  # pr
             k = k2
             continue
         if l_t[k] <= tj and l_c[k] <= cj and (heuristic or (l_m[k] & ~mj) == 0):
-            return True
+            return True, scanned
         if tj <= l_t[k] and cj <= l_c[k] and (heuristic or (mj & ~l_m[k]) == 0):
             alive[k] = False
         prev = k
         k = nxt[k]
-    return False
+    return False, scanned
 
 
 @njit(cache=True, error_model="numpy")
-def _label(T, arc_ok, w, e, hi, pi, nodes, pos, start, cap, heuristic):  # pragma: no cover - compiled
-    """The labelling (module docstring). Returns ``(labels, stopped, node, parent, rc_end)``:
-    per label its node, its parent label (−1 for the root) and the reduced cost of closing its
-    route at the end depot (``inf`` where it cannot)."""
+def _extend(
+    T,
+    arc_ok,
+    w,
+    e,
+    hi,
+    pi,
+    nodes,
+    pos,
+    l_node,
+    l_t,
+    l_c,
+    l_m,
+    l_par,
+    alive,
+    nxt,
+    head,
+    heap_t,
+    heap_id,
+    state,
+    chunk,
+    heuristic,
+):  # pragma: no cover - compiled
+    """The labelling (module docstring), resumed from ``state`` (:class:`_Labels`) for about
+    ``chunk`` work: labels are taken off the heap in time order and extended to every node
+    they may enter, a label dominated at its node is not kept. It returns between two labels
+    (so it can be resumed) once the chunk's work is done, and sets ``done`` when the heap is
+    empty or ``stopped`` when the label arrays are full. Work: extensions tried plus labels the
+    dominance scanned (the scans grow with the labels at a node, so labels alone do not
+    measure the time)."""
     n = T.shape[0] - 2
-    l_node = np.empty(cap, dtype=np.int64)
-    l_t = np.empty(cap)
-    l_c = np.empty(cap)
-    l_m = np.empty(cap, dtype=np.uint64)
-    l_par = np.empty(cap, dtype=np.int64)
-    alive = np.empty(cap, dtype=np.bool_)
-    nxt = np.full(cap, -1, dtype=np.int64)  # the next label at the same node (a linked list)
-    head = np.full(n + 2, -1, dtype=np.int64)
-    heap_t = np.empty(cap)
-    heap_id = np.empty(cap, dtype=np.int64)
-    l_node[0], l_t[0], l_c[0], l_m[0], l_par[0], alive[0] = 0, start, 0.0, np.uint64(0), -1, True
-    heap_t[0], heap_id[0] = start, 0
-    hn, count, stopped = 1, 1, False
+    cap = l_node.shape[0]
+    hn, count, work = state[0], state[1], state[4]
+    stop_at = work + chunk
     one = np.uint64(1)
-    while hn > 0 and not stopped:
+    stopped = False
+    while hn > 0 and not stopped and work < stop_at:
         t, lid, hn = _pop(heap_t, heap_id, hn)
         if not alive[lid]:
             continue
@@ -231,7 +286,9 @@ def _label(T, arc_ok, w, e, hi, pi, nodes, pos, start, cap, heuristic):  # pragm
             tj = arrive if arrive > e[j] else e[j]
             cj = c + T[i, j] - pi[j]
             mj = _memory(m, i, j, nodes, pos)
-            if _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic):
+            dominated, scanned = _dominated(j, tj, cj, mj, head, nxt, alive, l_t, l_c, l_m, heuristic)
+            work += scanned + 1
+            if dominated:
                 continue
             if count >= cap:
                 stopped = True
@@ -241,12 +298,25 @@ def _label(T, arc_ok, w, e, hi, pi, nodes, pos, start, cap, heuristic):  # pragm
             head[j] = count
             hn = _push(heap_t, heap_id, hn, tj, count)
             count += 1
+    state[0], state[1], state[4] = hn, count, work
+    if stopped:
+        state[2] = 1
+    elif hn == 0:
+        state[3] = 1
+
+
+@njit(cache=True, error_model="numpy")
+def _closing_costs(
+    T, arc_ok, w, hi, l_node, l_t, l_c, l_m, l_par, alive, nxt, head, heap_t, heap_id, count
+):  # pragma: no cover - compiled
+    """Per label, the reduced cost of closing its route at the end depot (``inf`` where it cannot)."""
+    n = T.shape[0] - 2
     rc_end = np.full(count, np.inf)
     for k in range(1, count):
         i = l_node[k]
         if arc_ok[i, n + 1] and l_t[k] + w[i] + T[i, n + 1] <= hi[n + 1]:
             rc_end[k] = l_c[k] + T[i, n + 1]
-    return count, stopped, l_node[:count].copy(), l_par[:count].copy(), rc_end
+    return rc_end
 
 
 def _routes(cand: np.ndarray, node: np.ndarray, parent: np.ndarray, limit: int) -> list[tuple[int, ...]]:
