@@ -366,8 +366,11 @@ def _bound_knobs(instance: Instance, opts: SolveOptions, time_limit: float) -> d
     """The heuristic's knobs beyond exact reach: :data:`AUTO_BOUND_SHARE` of the time limit for
     its stronger bound where the column generation applies (a travel part, n ≤
     ``MAX_COLGEN_NODES``) and the time limit is at least :data:`AUTO_BOUND_MIN_LIMIT_S`, else
-    its defaults (``None``)."""
+    its defaults (``None``). With optional tasks the heuristic has no stronger bound
+    (:func:`~beamroute.solvers.lns.bound.heuristic_bound`): the search keeps the whole time."""
     if opts.objective.coefficients[0] <= 0 or instance.n > MAX_COLGEN_NODES or time_limit < AUTO_BOUND_MIN_LIMIT_S:
+        return None
+    if instance.penalty is not None:
         return None
     return {"bound_time": AUTO_BOUND_SHARE * time_limit}
 

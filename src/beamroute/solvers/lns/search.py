@@ -406,7 +406,8 @@ def solve_lns(instance: Instance, scheme: str, options: SolveOptions, params: LN
     t_begin = time.perf_counter()
     rng = np.random.default_rng(options.seed)
     kn.seed_kernels(int(rng.integers(0, 2**31 - 1)))
-    limit = _search_limit(options.time_limit, params.budget.bound_time)
+    # with optional tasks no stronger bound runs (heuristic_bound): the search keeps the time
+    limit = _search_limit(options.time_limit, 0.0 if instance.penalty is not None else params.budget.bound_time)
     S = _start(instance, scheme, options, params, rng, t_begin, limit)
     stats = LNSStats(construction_s=time.perf_counter() - t_begin, jit_s=t_begin - t_jit, compile_s=compiled)
     run = _Run(t_begin, options.progress)
