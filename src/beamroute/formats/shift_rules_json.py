@@ -173,7 +173,9 @@ def _objective(spec: Any) -> dict[str, Any]:
     kind = spec["kind"]
     if kind not in ("travel_time", "makespan", "weighted"):
         raise InstanceError(
-            "objective.kind", f"must be travel_time, makespan or weighted, got {kind!r} (rate_aware: solve --objective)"
+            "objective.kind",
+            f"must be travel_time, makespan or weighted, got {kind!r} "
+            "(rate_aware is chosen when solving, with its rate weight)",
         )
     if kind != "weighted":
         if "weights" in spec:

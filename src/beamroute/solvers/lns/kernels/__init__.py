@@ -18,6 +18,7 @@ from .core import (
     colliding,
     cross,
     eval_route,
+    insert_at,
     late,
     late_cost,
     node_cross,
@@ -36,7 +37,7 @@ from .core import (
 )
 from .insertion import alone_costs, best_insert, insert, time_index
 from .local_search import route_cost, route_ls, two_opt, two_opt_star
-from .pairs import best_insert_pair, insert_at
+from .pairs import best_insert_pair
 
 __all__ = [
     "Kernels",

@@ -24,6 +24,7 @@ __all__ = [
     "robot_T",
     "eval_route",
     "apply_route",
+    "insert_at",
     "node_cross",
     "node_cross_t",
     "cross",
@@ -189,6 +190,19 @@ def apply_route(P, S, k):
     S.rret[k] = ret
     if P.has_pairs:
         S.rrv[k] = seq_ride(R[k], m, buf, P.mate, P.pick, P.rmax, w, S.pk)
+
+
+@entry(Problem, State, int64, int64, int64)
+@njit(cache=True, error_model="numpy")
+def insert_at(P, S, v, k, p):
+    """Insert the unassigned node ``v`` at position ``p`` of route ``k`` and re-time the route."""
+    R = S.R
+    m = S.rlen[k]
+    for x in range(m, p, -1):
+        R[k, x] = R[k, x - 1]
+    R[k, p] = v
+    S.rlen[k] = m + 1
+    apply_route(P, S, k)
 
 
 @njit(cache=True, error_model="numpy")

@@ -9,9 +9,9 @@ from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
 from .core import (
-    apply_route,
     cross,
     eval_route,
+    insert_at,
     late,
     late_cost,
     node_cross,
@@ -240,13 +240,7 @@ def insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval):
     k, p, _, _, dov = best_insert(P, S, v, alpha, beta, mk_now, reduc, blink, noise, max_eval, np.int64(-1))
     if k < 0:  # no robot may serve v (a mixed fleet): v stays unassigned
         return k, 0.0
-    R = S.R
-    m = S.rlen[k]
-    for x in range(m, p, -1):
-        R[k, x] = R[k, x - 1]
-    R[k, p] = v
-    S.rlen[k] = m + 1
-    apply_route(P, S, k)
+    insert_at(P, S, v, k, p)
     return k, dov
 
 

@@ -1,5 +1,5 @@
-"""Compiled pickup–delivery pairs: the joint insertion of a pair (:func:`best_insert_pair`), the
-commit of one node at a given position (:func:`insert_at`), and the checks that keep the local
+"""Compiled pickup–delivery pairs: the joint insertion of a pair (:func:`best_insert_pair`;
+committed by :func:`~.core.insert_at`, one node at a time), and the checks that keep the local
 search's moves from splitting a pair or serving its delivery first (``docs/design/lns.md``,
 "Optional tasks and pickup–delivery pairs").
 
@@ -15,9 +15,9 @@ import numpy as np
 from numba import njit
 
 from .bundle import Problem, State, entry, float64, int64
-from .core import apply_route, eval_route, robot_T, seq_cross, seq_rate, seq_ride
+from .core import eval_route, robot_T, seq_cross, seq_rate, seq_ride
 
-__all__ = ["best_insert_pair", "insert_at", "splits_pair", "string_keeps_pairs", "cuts_keeping_pairs"]
+__all__ = ["best_insert_pair", "splits_pair", "string_keeps_pairs", "cuts_keeping_pairs"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -248,16 +248,3 @@ def best_insert_pair(P, S, pu, du, alpha, beta, mk_now, reduc, noise, max_eval, 
                 best = cost
                 bk, bi, bj, bov = k, ci[q], cj[q], dov
     return bk, bi, bj, best, bov
-
-
-@entry(Problem, State, int64, int64, int64)
-@njit(cache=True, error_model="numpy")
-def insert_at(P, S, v, k, p):
-    """Insert the unassigned node ``v`` at position ``p`` of route ``k`` and re-time the route."""
-    R = S.R
-    m = S.rlen[k]
-    for x in range(m, p, -1):
-        R[k, x] = R[k, x - 1]
-    R[k, p] = v
-    S.rlen[k] = m + 1
-    apply_route(P, S, k)
