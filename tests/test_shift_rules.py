@@ -237,10 +237,11 @@ def test_the_quick_bound_holds_with_optional_tasks(seed, drop):
     inst = br.generate("A", nodes=5, robots=2, seed=seed, window_s=(0.0, 600.0), depot_window_s=(0.0, 600.0))
     pen = np.where(drop, 15.0, np.inf)
     inst = inst.replace(penalty=pen)
-    r = solve(inst, "cua", "brute")
-    lb = quick_lower_bound(inst)
-    if r.plan is not None and lb is not None:
-        assert lb.bound <= r.objective + 1e-6
+    for objective in (Objective("travel_time"), Objective("makespan"), Objective("weighted", (1.0, 2.0))):
+        r = solve(inst, "cua", "brute", objective=objective)
+        lb = quick_lower_bound(inst, objective)
+        if r.plan is not None and lb is not None:
+            assert lb.bound <= r.objective + 1e-6
 
 
 # ------------------------------------------------------------------ floors and commands

@@ -51,8 +51,10 @@ assignment relaxation of the *mandatory* nodes with one robot and no window prun
 travel (the triangle inequality) and a homogeneous fleet: drop the optional nodes from a plan's
 routes (shortcuts never lengthen a route) and join the K routes through the depot into one (each
 join ``last → depot → first`` is at least ``last → first``); that one route is a matching of the
-relaxation. The makespan part is ``e_0`` alone (an optional node may be the hardest). Otherwise
-the bound is 0 (and ``e_0`` for the makespan): valid, and honest about knowing nothing.
+relaxation. The makespan part is the makespan bound above over the mandatory nodes with all K
+robots (an optional node may be dropped, so it bounds nothing; that travel bound serves the
+mean). Otherwise the bound is 0 (and ``e_0`` for the makespan): valid, and honest about knowing
+nothing.
 
 Above :data:`MAX_BOUND_NODES` visit nodes the dense (n + K)² matrix and its assignment get
 heavy (n = 3000: 72 MB and ~0.3 s; n = 10 000 would need 0.8 GB): :func:`quick_lower_bound`
@@ -297,11 +299,24 @@ def quick(instance: Instance, a: float, b: float) -> tuple[float | None, float |
         return None, None
     if instance.penalty is not None:  # optional tasks (module docstring)
         mb = _mandatory_travel_bound(instance)
-        return a * mb + b * float(instance.depot_window[0]), mb
+        return a * mb + (b * _mandatory_makespan_bound(instance, mb) if b else 0.0), mb
     tb = travel_lower_bound(instance)
     if tb is None or math.isinf(tb):
         return tb, tb
     return combine(instance, tb, a, b), tb
+
+
+def _mandatory_makespan_bound(instance: Instance, travel_bound: float) -> float:
+    """A lower bound (seconds) on the makespan of every plan of an instance with optional tasks:
+    :func:`makespan_lower_bound` of its mandatory nodes with all K robots (every mandatory node is
+    served and the K routes' travel is at least ``travel_bound``); ``e_0`` when the fleet is
+    mixed or every node optional."""
+    must = [v for v in range(1, instance.n + 1) if not instance.optional[v]]
+    e0 = float(instance.depot_window[0])
+    if not must or not instance.is_homogeneous:
+        return e0
+    sub = subinstance(instance, must).replace(robots=instance.robots, robots_may_idle=True, fleet=None)
+    return max(e0, makespan_lower_bound(sub, travel_bound))
 
 
 def _mandatory_travel_bound(instance: Instance) -> float:
