@@ -131,7 +131,9 @@ def test_a_vehicle_lost_for_good_is_handed_on_after_the_hold_timeout(broker: Bro
         stop(sim)
         srv.kill()
     assert held_at and released > 0, (held_at, released)
-    assert released - min(held_at.values()) >= 3.5  # held for --hold-timeout, not handed on at once
+    # held for --hold-timeout (4 s), not handed on at once: the hold's start is seen by polling,
+    # up to a second late on a loaded 2-core CI (3.35 s seen), so half the timeout is the proof
+    assert released - min(held_at.values()) >= 2.0
     fleet = got["fleet"]
     assert fleet["vehicles"]["b"]["status"] == "down" and not fleet["held"]
     n = len(inst["nodes"])
