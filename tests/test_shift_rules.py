@@ -310,3 +310,24 @@ def test_brute_cpsat_and_the_heuristic_agree_with_a_resource_a_pair_and_an_optio
     # by hand: node 5 lies 45 m north of the depot; its cheapest detour, node 4 → 5 → depot, adds
     # 60.2 + 45 − 40 = 65.2 s of travel, more than its 60 s penalty
     assert results["brute"].plan.dropped(inst) == (5,)
+
+
+def test_a_dropped_task_has_no_rate_and_the_solution_file_stays_valid(tmp_path, capsys):
+    from beamroute.evaluate import evaluate
+
+    inst = br.generate("A", nodes=5, robots=2, seed=1)
+    pen = np.full(5, np.inf)
+    pen[4] = 1e-3  # cheaper to drop than any detour
+    inst = inst.replace(penalty=pen)
+    r = solve(inst, "ca", "brute")
+    assert r.plan.dropped(inst) == (5,)
+    ev = evaluate(inst, r.plan, seed=0)
+    assert np.isnan(ev.rate_bps[4]) and np.isfinite(ev.rate_bps[:4]).all()
+    assert ev.overall_bps == pytest.approx(float(ev.rate_bps[:4].mean()))
+    f = tmp_path / "inst.json"
+    f.write_text(json.dumps(instance_to_dict(inst)))
+    out = tmp_path / "sol.json"
+    assert main(["solve", str(f), "--solver", "brute", "--json", str(out), "--quiet"]) == 0
+    sol = json.loads(out.read_text())
+    assert sol["rate"]["per_node_mbps"][4] is None and sol["dropped"] == [5]
+    assert main(["validate", str(out)]) == 0

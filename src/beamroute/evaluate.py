@@ -68,8 +68,12 @@ class Evaluation:
 
     @property
     def overall_bps(self) -> float | None:
-        """Overall rate: the mean of the per-node rates, bit/s."""
-        return None if self.rate_bps is None else float(self.rate_bps.mean())
+        """Overall rate: the mean of the per-node rates, bit/s (over the served nodes: a dropped
+        optional task's rate is NaN)."""
+        if self.rate_bps is None:
+            return None
+        served = self.rate_bps[~np.isnan(self.rate_bps)]
+        return float(served.mean()) if len(served) else None
 
     @property
     def overall_mbps(self) -> float | None:
@@ -156,9 +160,11 @@ def _evaluate(
         draw = channel_for(instance, params, seed)
     n = instance.n
     t = plan.service_start(n)[1:]
-    if np.any(np.isnan(t)):
+    missing = np.isnan(t)  # a dropped optional task (Instance.penalty) has no rate: NaN
+    if np.any(missing & ~instance.optional[1:]):
         raise ValueError("evaluate: the plan does not visit every node; validate it first")
-    if not np.all(np.isfinite(t)):
+    served = np.flatnonzero(~missing)
+    if not np.all(np.isfinite(t[served])):
         raise ValueError("evaluate: the plan has a start time that is not a finite number; validate it first")
     w = instance.service
     bs, beam = net.serve(instance.xy)
@@ -169,8 +175,8 @@ def _evaluate(
     paired_only = params.interference == "paired_only"
     p_w, noise, bw = params.power_w, params.noise_w, params.bandwidth_hz
 
-    edges = np.unique(np.concatenate([t, t + w]))
-    start_order = np.argsort(t, kind="stable")
+    edges = np.unique(np.concatenate([t[served], t[served] + w[served]]))
+    start_order = served[np.argsort(t[served], kind="stable")]
     rate_acc = np.zeros(n)
     sinr_acc = np.zeros(n)
     worst = params.overlap_rule == "worst"
@@ -204,7 +210,7 @@ def _evaluate(
     s_ptr = 0
     for a, b in zip(edges[:-1], edges[1:]):
         # nodes whose interval covers [a, b)
-        while s_ptr < n and t[start_order[s_ptr]] <= a + 1e-12:
+        while s_ptr < len(start_order) and t[start_order[s_ptr]] <= a + 1e-12:
             active.add(int(start_order[s_ptr]))
             s_ptr += 1
         active = {i for i in active if t[i] + w[i] > a + 1e-12}
@@ -221,9 +227,9 @@ def _evaluate(
         if worst:  # overlap_rule "worst": the worst piece counts for the whole interval
             rate_min[S] = np.minimum(rate_min[S], rate)
             sinr_min[S] = np.minimum(sinr_min[S], sinr_m)
-    if worst:
-        return Evaluation(coll, rate_min, 10.0 * np.log10(sinr_min), params.interference)
-    return Evaluation(coll, rate_acc, 10.0 * np.log10(sinr_acc), params.interference)
+    rate, sinr_lin = (rate_min, sinr_min) if worst else (rate_acc, sinr_acc)
+    rate[missing] = sinr_lin[missing] = np.nan
+    return Evaluation(coll, rate, 10.0 * np.log10(sinr_lin), params.interference)
 
 
 def _coordinated(
@@ -316,7 +322,7 @@ def expected_rate(
         ev = _evaluate(instance, plan, params, rng, draw, interference, coordination)
         if ev.rate_bps is None:
             raise ValueError("evaluate: the instance has no network, so there is no rate to average")
-        overall.append(ev.rate_bps.mean() / 1e6)
+        overall.append(ev.overall_mbps)  # over the served nodes (a dropped optional task has none)
         nodes.append(ev.rate_bps / 1e6)
     x = np.asarray(overall, dtype=float)
     mean, ci = mean_ci95(x)

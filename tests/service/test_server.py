@@ -397,3 +397,22 @@ def test_a_task_list_on_a_floor_planned_and_read_back(server: Server, tmp_path: 
         assert r.status_code == 201, r.text
         assert r.json()["solution"]["history"][-1]["cancelled"] == [3]
         assert validate_file(tmp_path, r.json()["solution"]).returncode == 0
+
+
+@pytest.mark.slow  # a real server
+def test_a_plan_takes_the_instances_own_objective_and_its_shift_rules(server: Server):
+    """No objective in the request: the instance's own (a floor's weighted 1,K); one in the
+    request wins. A dock and an optional task hold in the plan the service returns."""
+    inst = small_instance(8, robots=2, seed=5)
+    inst["objective"] = {"kind": "weighted", "weights": [1.0, 2.0]}
+    inst["resources"] = [{"name": "dock", "capacity": 1, "nodes": [1, 2, 3]}]
+    inst["nodes"][7]["penalty_s"] = 0.001  # cheaper to drop than any detour
+    with server.client() as c:
+        for extra, kind in (({}, "weighted"), ({"objective": "travel_time"}, "travel_time")):
+            r = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 2, **extra})
+            assert r.status_code == 202, r.text
+            got = wait_plan(c, r.json()["id"])
+            sol = got["solution"]
+            assert got["state"] == "done", got.get("message")
+            assert sol["objective_name"] == kind and _valid(sol) == []
+            assert sol["dropped"] == [8]

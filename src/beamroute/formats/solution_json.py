@@ -221,7 +221,7 @@ def evaluation_to_dict(evaluation: Evaluation) -> dict:
     if rates is not None and overall is not None:
         out["rate"] = {
             "overall_mbps": round(overall, 6),
-            "per_node_mbps": [round(float(r) / 1e6, 6) for r in rates],
+            "per_node_mbps": [None if np.isnan(r) else round(float(r) / 1e6, 6) for r in rates],
             "interference": evaluation.interference,
         }
     if evaluation.objective_parts:

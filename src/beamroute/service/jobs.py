@@ -155,7 +155,8 @@ def _field(exc: Exception) -> str | None:
 
 
 def objective_of(spec: Any) -> Objective:
-    """The objective of a request: a kind (``"makespan"``) or an ``objective_spec`` object."""
+    """The objective of a request: a kind (``"makespan"``) or an ``objective_spec`` object (an
+    instance's own ``objective`` has that form); ``None``: travel time."""
     if spec is None:
         return Objective()
     return objective_from_dict({"kind": spec} if isinstance(spec, str) else spec)
@@ -172,7 +173,9 @@ def solve_job(key: str, request: dict[str, Any]) -> dict[str, Any]:
         return {"stopped": True, "solution": None, "solve_s": 0.0}
     try:
         inst = instance_from_dict(request["instance"])
-        objective = objective_of(request.get("objective"))
+        # no objective in the request: the instance's own (a floor's balancing default), else travel time
+        spec = request.get("objective")
+        objective = objective_of(spec if spec is not None else inst.objective)
     except (InstanceError, ValueError) as exc:
         return {"failure": JobFailure("bad_input", str(exc), _field(exc))}
     scheme, solver = request.get("scheme", "ca"), request.get("solver", "auto")
