@@ -417,11 +417,14 @@ class Instance:
 
     @property
     def optional(self) -> np.ndarray:
-        """``[n + 1]`` bool: visit node v may be dropped (index 0 unused)."""
-        out = np.zeros(self.n + 1, dtype=bool)
-        if self.penalty is not None:
-            out[1:] = ~np.isinf(self.penalty)
-        return out
+        """``[n + 1]`` bool, read-only: visit node v may be dropped (index 0 unused); computed
+        once (the engines, the validator and the bounds ask per node)."""
+        if "optional" not in self._derived:
+            out = np.zeros(self.n + 1, dtype=bool)
+            if self.penalty is not None:
+                out[1:] = ~np.isinf(self.penalty)
+            self._derived["optional"] = _read_only(out)
+        return np.asarray(self._derived["optional"])
 
     @property
     def horizon(self) -> float:
