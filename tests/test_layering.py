@@ -42,13 +42,17 @@ LAYERS: dict[str, int] = {
     "instance": 4,
     "instance_fields": 4,
     "shift_rules": 4,
+    "battery": 4,
     "travel": 4,
     "fleet": 4,
     "timing": 5,
     "objective": 5,
+    "charging": 5,
     "plan": 6,
     "feasibility": 7,
     "verify.plan_checks": 7,  # the plan's feasibility: every engine's plan passes it
+    "verify.charge_checks": 7,
+    "verify.violation": 7,
     "solvers": 8,
     "formats": 9,  # every file format: parse <-> dataclasses, below everything that judges or runs a plan
     "explain": 10,
@@ -67,7 +71,8 @@ FACADE = 19
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop``, ``jit`` →
 #: ``params``, ``lns/params``, ``cpsat/params``, ``footprint``, ``shift`` → ``registry`` → ``assignment``,
 #: ``load`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
-#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle`` → ``api`` → the package itself.
+#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle``, ``charge_stops`` → ``charge_tasks`` → ``api`` →
+#: the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop", "jit"),
     ("params", "lns.params", "cpsat.params", "footprint", "shift"),
@@ -77,7 +82,8 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("colgen", "cpsat"),
     ("lns",),
     ("milp_model",),
-    ("brute", "milp", "idle"),
+    ("brute", "milp", "idle", "charge_stops"),
+    ("charge_tasks",),
     ("api",),
     ("",),
 )

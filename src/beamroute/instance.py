@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .battery import Battery, Charger, check_batteries, check_chargers
 from .channel import ChannelParams
 from .channel_models import ChannelModelError, parse_channel
 from .checks import size, whole
@@ -148,6 +149,9 @@ class Instance:
             the instance file's reader): what ``beamroute solve`` minimises when no
             ``--objective`` is given (a floor's balancing default); ``None``: the paper's travel
             time. Metadata: :func:`beamroute.solvers.solve` takes its objective from its options.
+        batteries: one :class:`~beamroute.battery.Battery` (or ``None``: no energy limit) per
+            robot, or ``None``: no robot runs out (the paper).
+        chargers: the :class:`~beamroute.battery.Charger`\\ s a route may stop at (``()``: none).
     """
 
     xy: np.ndarray
@@ -171,6 +175,8 @@ class Instance:
     pickup_delivery: tuple[PickupDelivery, ...] = ()
     penalty: np.ndarray | None = None
     objective: Mapping[str, Any] | None = None
+    batteries: tuple[Battery | None, ...] | None = None
+    chargers: tuple[Charger, ...] = ()
     travel: np.ndarray = field(init=False, repr=False)
     _derived: dict = field(init=False, repr=False, default_factory=dict)
     _robot_travel: tuple[np.ndarray, ...] = field(init=False, repr=False)
@@ -235,6 +241,7 @@ class Instance:
         object.__setattr__(self, "late_weight", _late_weights(self.late_weight, n))
         object.__setattr__(self, "task_names", check_task_names(self.task_names, n))
         self._set_shift_rules(n)
+        self._set_batteries(n)
         if self.objective is not None and not (
             isinstance(self.objective, Mapping) and isinstance(self.objective.get("kind"), str)
         ):
@@ -258,6 +265,21 @@ class Instance:
                         f"node {have} is optional (penalty_s) but its partner node {lack} is not; a pair "
                         "is served or dropped as a whole: give both nodes a penalty_s or neither",
                     )
+
+    def _set_batteries(self, n: int) -> None:
+        """Check and store the batteries and chargers (:mod:`beamroute.battery`): a charger off
+        the node positions needs a travel model that can reach a point."""
+        object.__setattr__(self, "batteries", check_batteries(self.batteries, self.robots))
+        chargers = check_chargers(self.chargers, n)
+        model = getattr(self.travel_model, "model", "euclidean")
+        for c, ch in enumerate(chargers):
+            if ch.node is None and model == "matrix":
+                raise InstanceError(
+                    f"chargers[{c}]", "a travel matrix has no times to a point; place the charger at_node"
+                )
+            if ch.node is None and ch.vertex is None and model == "graph":
+                raise InstanceError(f"chargers[{c}]", "on a lane graph a charger needs a vertex (or at_node)")
+        object.__setattr__(self, "chargers", chargers)
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:
         """Store the checked ``fleet``, each robot's travel matrix (:meth:`robot_travel`) and the
@@ -416,6 +438,11 @@ class Instance:
         return bool(self.resources or self.pickup_delivery or self.penalty is not None)
 
     @property
+    def has_batteries(self) -> bool:
+        """Some robot has a battery model (:attr:`batteries`): routes may need charging stops."""
+        return self.batteries is not None
+
+    @property
     def optional(self) -> np.ndarray:
         """``[n + 1]`` bool, read-only: visit node v may be dropped (index 0 unused); computed
         once (the engines, the validator and the bounds ask per node)."""
@@ -535,6 +562,8 @@ class Instance:
                 "pickup_delivery",
                 "penalty",
                 "objective",
+                "batteries",
+                "chargers",
             )
         }
         unknown = set(changes) - set(kwargs)

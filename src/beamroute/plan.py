@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .battery import Charge
+from .charging import route_timeline, stop_travel
 from .errors import BeamrouteError
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
@@ -73,11 +75,14 @@ class Plan:
         start: per robot, the start of service at each of its nodes, seconds (the paper's
             ``t_i``; under no-wait this is also the arrival time).
         returns: per robot, the arrival time back at the depot, seconds.
+        charges: per robot, its charging stops (:class:`~beamroute.battery.Charge`, ordered
+            along the route), or ``()``: no robot charges.
     """
 
     routes: tuple[tuple[int, ...], ...]
     start: tuple[tuple[float, ...], ...]
     returns: tuple[float, ...]
+    charges: tuple[tuple[Charge, ...], ...] = ()
 
     def __post_init__(self) -> None:
         routes = tuple(tuple(_node_number(v) for v in r) for r in self.routes)
@@ -91,6 +96,22 @@ class Plan:
         object.__setattr__(self, "routes", routes)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "returns", returns)
+        charges = tuple(tuple(c) for c in self.charges)
+        if charges and len(charges) != len(routes):
+            raise PlanError("plan: charges must have one list per robot")
+        for k, cs in enumerate(charges):
+            for c in cs:
+                if not isinstance(c, Charge):
+                    raise PlanError(f"plan: a charge of robot {k + 1} is not a Charge")
+        object.__setattr__(self, "charges", charges if any(charges) else ())
+
+    def route_charges(self, k: int) -> tuple[Charge, ...]:
+        """Robot ``k``'s charging stops (0-based ``k``; ``()``: none)."""
+        return self.charges[k] if self.charges else ()
+
+    def with_charges(self, charges: Sequence[Sequence[Charge]]) -> Plan:
+        """The same routes and times with these charges (one sequence per robot)."""
+        return Plan(self.routes, self.start, self.returns, tuple(tuple(c) for c in charges))
 
     @classmethod
     def from_routes(cls, instance: Instance, routes: Iterable[Sequence[int]]) -> Plan:
@@ -125,7 +146,15 @@ class Plan:
         route k at robot k's travel times (:meth:`Instance.robot_travel`)."""
         total = 0.0
         for k, r in enumerate(self.routes):
-            if r:
+            cs = self.route_charges(k)
+            if cs and k < instance.robots:
+                T = stop_travel(instance, k)
+                seq = [0]
+                for pos in range(len(r) + 1):
+                    seq += [instance.n + 2 + c.charger for c in sorted(cs, key=lambda c: c.start) if c.after == pos]
+                    seq.append(r[pos] if pos < len(r) else instance.end)
+                total += float(T[seq[:-1], seq[1:]].sum())
+            elif r:
                 T = robot_travel(instance, k)
                 seq = [0, *r, instance.end]
                 total += float(T[seq[:-1], seq[1:]].sum())
@@ -181,8 +210,10 @@ class Plan:
                 f"{len(coll)} collision{'' if len(coll) == 1 else 's'}" + (f": {text}" if coll else "")
             )
         for k, (r, s, ret) in enumerate(zip(self.routes, self.start, self.returns)):
-            stops = " → ".join(f"{v}@{t:.2f}" for v, t in zip(r, s))
-            lines.append(f"robot {k + 1}: 0 → {stops} → 0@{ret:.2f}")
+            stops = [f"{v}@{t:.2f}" for v, t in zip(r, s)]
+            for c in sorted(self.route_charges(k), key=lambda c: (c.after, c.start), reverse=True):
+                stops.insert(c.after, f"charge[{c.charger}]@{c.start:.2f}–{c.end:.2f}")
+            lines.append(f"robot {k + 1}: 0 → {' → '.join(stops)} → 0@{ret:.2f}")
         return "\n".join(lines)
 
 
@@ -225,7 +256,7 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
 
 
 def recomputed_times(
-    instance: Instance, k: int, route: Sequence[int], stated: Sequence[float]
+    instance: Instance, k: int, route: Sequence[int], stated: Sequence[float], charges: Sequence[Charge] = ()
 ) -> tuple[list[float], float]:
     """The times robot ``k``'s ``route`` really has, from the route alone (SPEC §4).
 
@@ -235,11 +266,17 @@ def recomputed_times(
     the recomputed previous start so that a drift within tolerance cannot build up; a stated
     start that is not a finite number counts as no wait.
 
+    With ``charges`` (:mod:`beamroute.charging`) the robot also drives to and stays at each
+    charger on the way (:func:`~beamroute.charging.route_timeline`).
+
     Returns:
         ``(starts, return)``, seconds; ``route`` must hold visit nodes only.
     """
     T, w = robot_travel(instance, k), instance.all_service
     e0 = float(instance.depot_window[0])
+    if charges and k < instance.robots:
+        tl = route_timeline(instance, k, route, stated, charges)
+        return list(tl.starts), tl.back
     if not instance.allow_wait:
         return route_times(T, w, instance.all_windows[:, 0], e0, instance.end, route, False)
     out: list[float] = []
@@ -256,13 +293,28 @@ def recomputed_plan(instance: Instance, plan: Plan) -> Plan:
     """``plan`` with the times :func:`recomputed_times` gives its routes: the times the plan
     really has, which :func:`validate` judges (a route with a node outside ``1..n`` keeps its
     stated times: it cannot be timed)."""
-    starts, backs = [], []
+    starts, backs, charges = [], [], []
     for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        if all(1 <= v <= instance.n for v in r):
-            t_star, back = recomputed_times(instance, k, r, s)
+        cs = plan.route_charges(k)
+        if all(1 <= v <= instance.n for v in r) and (not cs or _charges_fit(instance, k, r, cs)):
+            if cs:
+                tl = route_timeline(instance, k, r, s, cs)
+                t_star, back, cs = list(tl.starts), tl.back, tl.charges
+            else:
+                t_star, back = recomputed_times(instance, k, r, s)
             starts.append(tuple(t_star))
             backs.append(back)
         else:
             starts.append(s)
             backs.append(ret)
-    return Plan(plan.routes, tuple(starts), tuple(backs))
+        charges.append(cs)
+    return Plan(plan.routes, tuple(starts), tuple(backs), tuple(charges))
+
+
+def _charges_fit(instance: Instance, k: int, route: Sequence[int], charges: Sequence[Charge]) -> bool:
+    """Every charge names a charger of the instance and a position on the route, and the
+    route is a robot's (else the validator reports it and the route is not timed)."""
+    return k < instance.robots and all(
+        0 <= c.charger < len(instance.chargers) and 0 <= c.after <= len(route) and math.isfinite(c.end - c.start)
+        for c in charges
+    )

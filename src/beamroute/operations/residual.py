@@ -217,6 +217,13 @@ def refuse_shift_rules(instance: Instance, what: str) -> None:
     """A :class:`ReplanError` (bad input) when ``instance`` has shift rules (resources,
     pickup–delivery pairs, optional tasks): the residual problem does not carry them yet, and a
     re-plan that dropped them could break them while it reports success. ``what``: the command."""
+    if instance.has_batteries:
+        raise ReplanError(
+            f"{what} does not plan batteries and charging stops yet: a re-planned shift could run a "
+            "battery below its reserve; solve the instance again with the new tasks instead",
+            bad_input=True,
+            field="battery",
+        )
     if instance.has_shift_rules:
         field = "resources" if instance.resources else "pickup_delivery" if instance.pickup_delivery else "penalty_s"
         raise ReplanError(

@@ -17,37 +17,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..instance import Instance
 from ..plan import TIME_TOL, Plan, collisions, recomputed_plan
 from ..shift_rules import peak_load
+from .charge_checks import charge_violations
+from .violation import Violation
 
 __all__ = ["Violation", "validate"]
-
-
-@dataclass(frozen=True)
-class Violation:
-    """One thing wrong with a plan.
-
-    ``kind`` is one of ``coverage`` (a node unvisited or visited twice), ``unknown_node``,
-    ``robots`` (wrong number of routes, or an empty route), ``pair`` (a pickup–delivery pair
-    split, out of order or riding too long), ``resource`` (more services of a resource at once
-    than its capacity), ``timing`` (a stated start or
-    return that is not a finite number or not within tolerance of the recomputed one),
-    ``window``, ``return`` (back at the depot after ``l_0``), ``collision`` (MP-CA only), and
-    for a solution file ``claim`` (a stated objective, bound, gap, status, travel time,
-    makespan or collision list that the plan does not bear out), ``fleet`` (a robot serves a
-    node outside its allowed tasks).
-    """
-
-    kind: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.kind}: {self.message}"
 
 
 def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TIME_TOL) -> list[Violation]:
@@ -71,7 +50,10 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
     * the shift rules (:mod:`beamroute.shift_rules`, both schemes): an unvisited node is an
       optional one (dropped); a pickup–delivery pair is served by one robot, pickup first,
       within its ``max_ride_s``, or dropped whole; no resource has more than ``capacity`` of
-      its members' services at once (intervals shrunk by ``tol`` at both ends).
+      its members' services at once (intervals shrunk by ``tol`` at both ends);
+    * batteries and charging stops (:mod:`~beamroute.verify.charge_checks`): each charge's
+      start and energy as recomputed, the energy never below the reserve, chargers within their
+      capacity, and under MP-CA no charge overlapping a conflicting service or charge.
     """
     if scheme not in ("ca", "cua"):
         raise ValueError(f"validate: unknown scheme {scheme!r}; use 'ca' or 'cua'")
@@ -91,6 +73,8 @@ def validate(instance: Instance, plan: Plan, scheme: str = "ca", tol: float = TI
             )
     if instance.has_shift_rules:
         out += _pair_violations(instance, real, tol) + _resource_violations(instance, real, tol)
+    if plan.charges or instance.has_batteries:
+        out += charge_violations(instance, plan, real, scheme, tol)
     return out
 
 
