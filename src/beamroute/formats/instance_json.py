@@ -39,6 +39,7 @@ from ..instance import (
 )
 from ..network import MAX_BEAMS, MAX_RINGS, Network, NetworkError, from_positions, hex_grid, three_cell
 from .atomic import atomic_write_text
+from .battery_json import battery_fields_from_dict, battery_fields_to_dict
 from .inputs import MAX_INPUT_BYTES, read_text_file
 from .json_numbers import MAX_JSON_DEPTH, check_json_numbers, unique_keys
 from .shift_rules_json import shift_rules_from_dict, shift_rules_to_dict
@@ -80,18 +81,12 @@ _TOP_FIELDS = {
     "pickup_delivery",
     "priority_unit_s",
     "objective",
+    "robot_defaults",
+    "chargers",
 }
 _NETWORK_FIELDS = {"layout", "rings", "cell_side_m", "beams", "base_stations_xy_m", "depot_xy_m"}
 _NODE_FIELDS = {"xy_m", "service_s", "window_s", "name", "vertex", "late_weight", "penalty_s", "priority"}
-_ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name"}
-#: fields of planning rules this version does not implement (docs/formats.md, "Rules not yet
-#: planned"): a plan that ignored one could break it while the run said it succeeded, so a file
-#: that carries one is refused, not warned about.
-UNPLANNED_RULES: dict[str, str] = {
-    "chargers": "chargers and charging stops",
-    "robot_defaults": "robot defaults such as batteries",
-    "battery": "batteries and their energy reserve",
-}
+_ROBOT_FIELDS = {"speed_mps", "start_xy_m", "tasks", "name", "battery"}
 
 
 # ------------------------------------------------------------------ text
@@ -183,6 +178,7 @@ def instance_to_dict(instance: Instance) -> dict:
     """The instance as the SPEC §8 document (see ``docs/formats.md``); ``travel`` only for a
     matrix or graph model (euclidean files stay as they were)."""
     travel = travel_to_dict(instance)
+    energy, fleet = battery_fields_to_dict(instance, fleet_to_list(instance) if instance.fleet is not None else None)
     out = {
         "format": INSTANCE_FORMAT,
         **({"name": instance.name} if instance.name else {}),
@@ -194,9 +190,10 @@ def instance_to_dict(instance: Instance) -> dict:
         "nodes": [_node_to_dict(instance, k) for k in range(instance.n)],
         "conflicts": _conflicts_to_dict(instance),
         "allow_wait": instance.allow_wait,
-        **({"fleet": fleet_to_list(instance)} if instance.fleet is not None else {}),
+        **({"fleet": fleet} if fleet is not None else {}),
         **({"robots_may_idle": True} if instance.robots_may_idle else {}),
         **shift_rules_to_dict(instance),
+        **energy,
     }
     if travel is not None:
         out["travel"] = travel
@@ -250,7 +247,7 @@ def fleet_from_list(data: Any) -> tuple[Robot, ...] | None:
         if not isinstance(rob, Mapping):
             raise InstanceError(
                 f"fleet[{k}]",
-                f"expected an object with optional speed_mps, start_xy_m, tasks, name; got {short_repr(rob)}",
+                f"expected an object with optional speed_mps, start_xy_m, tasks, name, battery; got {short_repr(rob)}",
             )
         _warn_extra(rob, _ROBOT_FIELDS, f"fleet[{k}]")
         speed = rob.get("speed_mps")
@@ -346,6 +343,7 @@ def instance_from_dict(data: Any) -> Instance:
         task_names=_task_names(data["nodes"]),
         robots_may_idle=data.get("robots_may_idle", False),
         **shift_rules_from_dict(data, depot_window),
+        **battery_fields_from_dict(data, robots, xy, travel),
     )
 
 
@@ -428,16 +426,7 @@ def _conflicts_from_dict(data: Any, network: Network | None) -> tuple[dict, Any]
 
 
 def _warn_extra(data: Mapping, known: set[str], where: str) -> None:
-    """Warn about fields the format does not know — after refusing one of
-    :data:`UNPLANNED_RULES`, which would change what a valid plan is."""
-    for key in sorted(set(data) & set(UNPLANNED_RULES)):
-        at = key if where == "instance" else f"{where}.{key}"
-        raise InstanceError(
-            at,
-            f"{UNPLANNED_RULES[key]} cannot be planned by this version of beamroute, so a plan "
-            "could break the rule while the run reports success; remove the field to plan "
-            "without it",
-        )
+    """Warn about fields the format does not know."""
     extra = sorted(set(data) - known)
     if extra:
         warnings.warn(f"{where}: ignoring unknown field(s) {extra}", InstanceWarning, stacklevel=3)
