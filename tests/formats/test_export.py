@@ -258,3 +258,144 @@ def test_cli_export_refuses_invalid_or_empty_plan(tmp_path, capsys):
     bad.write_text(json.dumps(data))
     assert _cli("export", str(bad), "--format", "vda5050", "-o", str(tmp_path / "e")) == 1
     assert not (tmp_path / "b.sol").exists()
+
+
+# ------------------------------------------------------------------ charging stops
+def _charged_orders_check(instance, plan: Plan, orders: list[dict], validator) -> list[list[tuple[str, list]]]:
+    """Schema-valid orders whose edges drive the plan's travel (charger detours included);
+    returns per order its nodes as ``(nodeId, [actionType, …])``."""
+    out = []
+    for k, order in enumerate(orders):
+        validator.validate(order)
+        nodes, edges = order["nodes"], order["edges"]
+        assert len(edges) == len(nodes) - 1
+        assert [n["sequenceId"] for n in nodes] == list(range(0, 2 * len(nodes), 2))
+        for e, a, b in zip(edges, nodes[:-1], nodes[1:]):
+            assert (e["startNodeId"], e["endNodeId"]) == (a["nodeId"], b["nodeId"])
+        seconds = sum(e["length"] / e["maxSpeed"] for e in edges)
+        one = Plan((plan.routes[k],), (plan.start[k],), (plan.returns[k],), (plan.route_charges(k),))
+        assert seconds == pytest.approx(one.travel_time(instance), rel=1e-9, abs=1e-9)
+        acts = [a for n in nodes for a in n["actions"]]
+        assert len({a["actionId"] for a in acts}) == len(acts)
+        for n in nodes:
+            for a in n["actions"]:
+                if a["actionType"] in ("startCharging", "stopCharging"):
+                    assert a["blockingType"] == "HARD"
+        out.append([(n["nodeId"], [a["actionType"] for a in n["actions"]]) for n in nodes])
+    return out
+
+
+def _when(action: dict) -> float:
+    params = {p["key"]: p["value"] for p in action["actionParameters"]}
+    return datetime.fromisoformat(params["startTime"].replace("Z", "+00:00")).timestamp()
+
+
+def test_orders_with_charging_stops(validator):
+    from charged_plan import charged_instance, charged_plan
+
+    inst = charged_instance()
+    plan = charged_plan(inst)
+    orders = vda5050_orders(inst, plan)
+    shapes = _charged_orders_check(inst, plan, orders, validator)
+    charge = ["startCharging", "stopCharging"]
+    assert shapes[0] == [
+        ("depot", []),
+        ("node1", [SERVE_ACTION]),
+        ("charger:c1", charge),
+        ("node2", [SERVE_ACTION]),
+        ("node3", [SERVE_ACTION]),
+        ("depot", []),
+    ]
+    assert shapes[1][2] == ("charger:c2", charge)
+    node = orders[0]["nodes"][2]
+    assert [node["nodePosition"]["x"], node["nodePosition"]["y"]] == pytest.approx([10.0, -30.0])
+    start, stop = node["actions"]
+    (c,) = plan.charges[0]
+    assert _when(start) == pytest.approx(c.start, abs=0.006) and _when(stop) == pytest.approx(c.end, abs=0.006)
+    params = {p["key"]: p["value"] for p in start["actionParameters"]}
+    assert params["charger"] == "c1" and params["duration"] == pytest.approx(40.0)
+    assert params["energy"] == pytest.approx(c.wh)
+
+
+def test_orders_charge_along_the_lanes(validator):
+    """On a floor: a charge at the start's own vertex shares the first node; one at a lane
+    vertex is the node of that vertex on the lane path, between the two services."""
+    from beamroute.battery import Battery, Charge, Charger
+    from beamroute.charging import route_timeline
+
+    floor = read_floor(EXAMPLES / "floor_rmf.yaml")
+    base = floor_instance(floor, 1, tasks=["pick_b2", "pick_b1"], speed_mps=1.0)
+    g = base.travel_model.graph
+    home, aisle = g.vertex("charger_1"), g.vertex("#11")
+    inst = base.replace(
+        batteries=(Battery(100.0, 20.0, 5.0, 0.5),),
+        chargers=(
+            Charger("home", tuple(map(float, g.xy[home])), 3600.0, vertex=home),
+            Charger("aisle", tuple(map(float, g.xy[aisle])), 3600.0, vertex=aisle),
+        ),
+    )
+    route = (1, 2)
+    tl = route_timeline(
+        inst, 0, route, Plan.from_routes(inst, [route]).start[0], [Charge(0, 0, 0, 30, 0), Charge(1, 1, 0, 20, 0)]
+    )
+    plan = Plan((route,), (tl.starts,), (tl.back,), (tl.charges,))
+    from beamroute.verify.plan_checks import validate
+
+    assert validate(inst, plan) == []
+    (order,) = vda5050_orders(inst, plan)
+    (shape,) = _charged_orders_check(inst, plan, [order], validator)
+    charge = ["startCharging", "stopCharging"]
+    assert shape[0] == ("charger_1", charge)  # charging where it starts: the first node
+    ids = [i for i, _ in shape]
+    served = [i for i, (_, a) in enumerate(shape) if SERVE_ACTION in a]
+    at_aisle = [i for i, (_, a) in enumerate(shape) if a == charge and i > 0]
+    assert len(served) == 2 and len(at_aisle) == 1 and served[0] < at_aisle[0] < served[1]
+    assert ids[at_aisle[0]] == "#11" and ids[at_aisle[0] - 1] == "pick_b2"
+    for u, v in zip(ids[:-1], ids[1:]):  # every edge a lane
+        g.lane_index(g.vertex(u), g.vertex(v))
+
+
+def test_orders_charge_at_a_served_node_shares_its_node(validator):
+    from beamroute.battery import Battery, Charge, Charger
+    from beamroute.charging import route_timeline
+
+    base = generate("A", 4, 1, seed=0)
+    inst = base.replace(
+        batteries=(Battery(100.0, 60.0, 5.0, 0.2),),
+        chargers=(Charger("n2", tuple(map(float, base.xy[1])), 1000.0, node=2),),
+    )
+    route = (1, 2, 3, 4)
+    tl = route_timeline(inst, 0, route, Plan.from_routes(inst, [route]).start[0], [Charge(0, 2, 0, 15, 0)])
+    plan = Plan((route,), (tl.starts,), (tl.back,), (tl.charges,))
+    (order,) = vda5050_orders(inst, plan)
+    (shape,) = _charged_orders_check(inst, plan, [order], validator)
+    assert shape == [
+        ("depot", []),
+        ("node1", [SERVE_ACTION]),
+        ("node2", [SERVE_ACTION, "startCharging", "stopCharging"]),
+        ("node3", [SERVE_ACTION]),
+        ("node4", [SERVE_ACTION]),
+        ("depot", []),
+    ]
+
+
+def test_cli_exports_a_charged_plan(tmp_path, validator):
+    from beamroute.solvers.result import Result, Status, Termination
+    from charged_plan import charged_instance, charged_plan
+
+    inst = charged_instance()
+    plan = charged_plan(inst)
+    res = Result(
+        status=Status.FEASIBLE,
+        termination=Termination.TIME_LIMIT,
+        scheme="ca",
+        solver="fixed",
+        objective=plan.travel_time(inst),
+        plan=plan,
+    )
+    path = write_solution(tmp_path / "plan.json", inst, res)
+    assert _cli("export", str(path), "--format", "vda5050", "-o", str(tmp_path / "orders")) == 0
+    orders = [json.loads(p.read_text()) for p in sorted((tmp_path / "orders").glob("*.json"))]
+    assert orders == vda5050_orders(inst, plan)
+    for order in orders:
+        validator.validate(order)

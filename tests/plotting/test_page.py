@@ -230,3 +230,89 @@ def test_page_on_a_floor_follows_the_lanes(tmp_path):
     assert rows[1]["arrival"] == pytest.approx(
         min(plan.start[0][0] + inst.all_service[1] + inst.travel[1, 2], plan.start[0][1])
     )
+
+
+# ------------------------------------------------------------------ charging stops
+@pytest.fixture(scope="module")
+def charged():
+    from charged_plan import charged_instance, charged_plan
+
+    inst = charged_instance()
+    plan = charged_plan(inst)
+    return (
+        inst,
+        plan,
+        plan_figure(
+            inst, [PlanView("charged", plan), PlanView("bare", Plan.from_routes(inst, plan.routes))], frames=40
+        ),
+    )
+
+
+def test_charging_stops_are_bars_of_their_own(charged):
+    from beamroute.plotting._style import CHARGE_COLOR
+    from beamroute.plotting.page import CHARGING_NAME
+
+    inst, plan, fig = charged
+    (bars,) = [t for t in fig.data if t.type == "bar" and t.name == CHARGING_NAME]  # the bare plan has none
+    assert list(bars.y) == [1, 2]
+    assert list(bars.base) == pytest.approx([cs[0].start for cs in plan.charges])
+    assert list(bars.x) == pytest.approx([cs[0].end - cs[0].start for cs in plan.charges])
+    assert bars.marker.color == CHARGE_COLOR and bars.marker.color not in [
+        t.marker.color for t in fig.data if t.type == "bar" and t.name.startswith("robot")
+    ]
+    assert list(bars.text) == ["charging", "charging"] and bars.showlegend
+    assert "robot 1 charging at c1" in bars.hovertext[0] and "+40.0 Wh" in bars.hovertext[0]
+    assert "service intervals and charging" in [a.text for a in fig.layout.annotations][2]
+
+
+def test_chargers_on_the_map_and_energy_in_the_hovers(charged):
+    inst, plan, fig = charged
+    stars = [t for t in fig.data if t.name == "chargers"]
+    assert len(stars) == 2 and list(zip(stars[0].x, stars[0].y)) == [(10.0, -30.0), (-42.0, 0.0)]
+    assert stars[0].marker.symbol == "star" and "1 charging stop(s)" in stars[0].hovertext[0]
+    assert "0 charging stop(s)" in stars[1].hovertext[0]  # the bare plan's panel
+    route = next(t for t in fig.data if t.name == "robot 1 route")
+    assert (10.0, -30.0) in list(zip(route.x, route.y))  # the route drives to its charger
+    assert "charging at c1" in route.hovertext[0] and "Wh on return" in route.hovertext[0]
+    nodes = next(t for t in fig.data if t.name == "visit nodes")
+    rows = task_rows(inst, PlanView("charged", plan))
+    assert f"energy on arrival {rows[1]['energy_wh']:.1f} Wh" in nodes.hovertext[1]
+    assert rows[1]["energy_wh"] == pytest.approx(70.83579894967943)
+    # node 2 comes after the charge: reached from the charger when the charge ends
+    assert rows[1]["arrival"] == pytest.approx(plan.start[0][1])
+
+
+def test_robots_stand_at_the_charger_while_charging(charged):
+    inst, plan, fig = charged
+    (c,) = plan.charges[0]
+    times = [float(f.name) for f in fig.frames]
+    k = next(i for i, t in enumerate(times) if c.start < t < c.end)
+    robots = fig.frames[k].data[2]
+    assert (robots.x[0], robots.y[0]) == pytest.approx((10.0, -30.0))
+    assert "charging at c1" in robots.hovertext[0]
+
+
+def test_page_with_charges(charged):
+    inst, plan, _ = charged
+    page = plan_page(inst, [PlanView("charged", plan)], frames=8)
+    assert "<th>energy (Wh)</th>" in page and "<dt>charging</dt><dd>2 stop(s), 80.0 s, 80.0 Wh</dd>" in page
+    assert "charger(s) (stars)" in page and "lowest energy" in page
+    bare = plan_page(inst, [PlanView("bare", Plan.from_routes(inst, plan.routes))], frames=8)
+    assert "below its reserve 10 Wh" in bare
+
+
+def test_matplotlib_figures_draw_charges(charged):
+    import matplotlib.pyplot as plt
+
+    from beamroute.plotting import plot_plan, plot_timeline
+
+    inst, plan, _ = charged
+    ax = plot_timeline(inst, plan)
+    bars = [c for c in ax.collections if c.get_gid() == "charging"]
+    assert len(bars) == 2 and bars[0].get_label() == "charging"
+    ax2 = plot_plan(inst, plan)
+    (stars,) = [ln for ln in ax2.lines if ln.get_gid() == "chargers"]
+    assert list(stars.get_xdata()) == [10.0, -42.0]
+    route = next(ln for ln in ax2.lines if ln.get_gid() == "route")
+    assert 10.0 in list(route.get_xdata())
+    plt.close("all")

@@ -158,3 +158,42 @@ def test_a_two_row_legend_stays_clear_of_the_mode_bar(tmp_path):
             assert legend["y"] >= bar["y"] + bar["height"] - 1, (legend, bar)
         finally:
             browser.close()
+
+
+def test_charging_stops_in_chromium(tmp_path):
+    """A plan with charges: the page renders without errors, its Gantt chart holds the
+    striped charging bars and the map the chargers, and a robot stands at its charger mid-charge."""
+    from charged_plan import charged_instance, charged_plan
+
+    inst = charged_instance()
+    plan = charged_plan(inst)
+    views = [PlanView("charged", plan, "two charging stops")]
+    path = write_plan_page(tmp_path / "charged.html", inst, views, frames=40)
+    fig = plan_figure(inst, views, frames=40)
+    (c,) = plan.charges[0]
+    times = [float(f.name) for f in fig.frames]
+    step = next(i for i, t in enumerate(times) if c.start < t < c.end)
+    robots = fig.layout.meta["robot_traces"][0]
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            problems: list[str] = []
+            page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+            page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+            page.goto(path.as_uri())
+            page.wait_for_selector(f"#{FIGURE_ID} .main-svg", timeout=60_000)
+            names = page.evaluate(f"document.getElementById('{FIGURE_ID}').data.map(t => t.name)")
+            assert "charging" in names and "chargers" in names
+            # plotly draws the charging bars (one path per bar) and their "charging" labels
+            bars = page.locator(f"#{FIGURE_ID} .barlayer .trace").nth(names.index("charging") - names.index("robot 1"))
+            assert bars.locator("path").count() == 2
+            assert page.locator(f"#{FIGURE_ID} .barlayer text", has_text="charging").count() == 2
+            active = _drag_to_step(page, step)
+            assert c.start < times[active] < c.end, (times[active], c)
+            assert _trace(page, robots, "x")[0] == pytest.approx(10.0)
+            assert _trace(page, robots, "y")[0] == pytest.approx(-30.0)
+            page.screenshot(path=str(tmp_path / "charged.png"))
+            assert problems == [], problems
+        finally:
+            browser.close()

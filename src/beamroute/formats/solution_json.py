@@ -4,13 +4,18 @@ in one JSON document.
 A solution file stands alone: it embeds its instance under ``"instance"`` (the instance
 format of :mod:`beamroute.formats.instance_json`), so that ``beamroute animate plan.json``,
 re-evaluation and validation need nothing else.
+
+Batteries (``docs/formats.md``, "Solution file"): a route of a plan with charging stops has
+``charges`` (each ``{"charger", "after_position", "start_s", "end_s", "wh"}``, the charger by
+name), a route of a robot with a battery ``energy_wh`` (on arrival at each of its nodes) and
+``return_energy_wh``; the energies are claims (:mod:`beamroute.verify.claims` checks them).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,7 +23,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._version import __version__
+from ..battery import Charge, Charger
 from ..channel import RadioMapError
+from ..charging import route_timeline
 from ..instance import Instance, InstanceError, short_repr
 from ..objective import OBJECTIVES, Objective, ObjectiveError, drop_cost, lateness
 from ..plan import Collision, Plan, PlanError
@@ -49,11 +56,21 @@ __all__ = [
     "solution_to_json",
     "objective_from_dict",
     "route_names",
+    "CHARGE_KEYS",
+    "RouteEnergy",
 ]
 
 
 #: Times and objectives are written rounded to this many seconds (9 decimals).
 ROUNDING_S = 1e-9
+
+
+#: A route's stated energies: ``energy_wh`` (one per node) and ``return_energy_wh``, each
+#: ``None`` when the route does not state it.
+RouteEnergy = tuple[tuple[float, ...] | None, float | None]
+
+#: The keys of a charge object of a route's ``charges``.
+CHARGE_KEYS = ("charger", "after_position", "start_s", "end_s", "wh")
 
 
 @dataclass(frozen=True)
@@ -63,7 +80,9 @@ class Solution:
 
     ``travel_time``, ``makespan`` and ``collision_pairs`` are the file's ``travel_time_s``,
     ``makespan_s`` and the node pairs of its ``collisions`` list; ``objective_spec`` is its
-    ``objective_name`` (with ``objective_weights``).
+    ``objective_name`` (with ``objective_weights``). ``energy_wh``: per route of the plan (robot
+    order) its stated ``(energy_wh, return_energy_wh)`` (each ``None`` when not stated), or
+    ``None`` when no route states one.
     """
 
     instance: Instance
@@ -81,6 +100,7 @@ class Solution:
     makespan: float | None = None
     collision_pairs: tuple[tuple[int, int], ...] | None = None
     rate_mbps: tuple[float, tuple[float, ...]] | None = None
+    energy_wh: tuple[RouteEnergy, ...] | None = None
 
 
 def _round(value: float | None) -> float | None:
@@ -89,15 +109,62 @@ def _round(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else round(float(value), 9)
 
 
-def routes_to_json(plan: Plan) -> list[dict]:
-    """The ``routes`` list of the solution file: per robot its nodes, service starts, return."""
-    return [
-        {"robot": k + 1, "nodes": list(r), "arrival_s": [round(t, 9) for t in s], "return_s": round(ret, 9)}
-        for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns))
-    ]
+def routes_to_json(plan: Plan, instance: Instance | None = None) -> list[dict]:
+    """The ``routes`` list of the solution file: per robot its nodes, service starts, return.
+
+    A plan with charges gives every route its ``charges`` (the charger by name with
+    ``instance``, else by its 0-based index). With an ``instance`` with batteries, every route of
+    a robot with a battery also gets ``energy_wh`` (on arrival at each of its nodes,
+    :func:`~beamroute.charging.route_timeline`) and ``return_energy_wh``."""
+    out = []
+    for k, (r, s, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
+        route: dict[str, Any] = {
+            "robot": k + 1,
+            "nodes": list(r),
+            "arrival_s": [round(t, 9) for t in s],
+            "return_s": round(ret, 9),
+        }
+        if plan.charges:
+            route["charges"] = [_charge_to_dict(c, instance) for c in plan.route_charges(k)]
+        if instance is not None:
+            route.update(_energy(instance, plan, k))
+        out.append(route)
+    return out
 
 
-def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None = None) -> Plan:
+def _charge_to_dict(c: Charge, instance: Instance | None) -> dict[str, Any]:
+    """One entry of a route's ``charges``."""
+    known = instance is not None and 0 <= c.charger < len(instance.chargers)
+    return {
+        "charger": instance.chargers[c.charger].name if known and instance is not None else c.charger,
+        "after_position": c.after,
+        "start_s": round(c.start, 9),
+        "end_s": round(c.end, 9),
+        "wh": round(c.wh, 9),
+    }
+
+
+def _energy(instance: Instance, plan: Plan, k: int) -> dict[str, Any]:
+    """``energy_wh`` and ``return_energy_wh`` of robot ``k``'s route; ``{}`` when the robot has no
+    battery or the route cannot be timed (a node or charge that does not fit the instance)."""
+    batteries = instance.batteries
+    route = plan.routes[k]
+    if batteries is None or k >= len(batteries) or batteries[k] is None:
+        return {}
+    if not all(1 <= v <= instance.n for v in route):
+        return {}
+    try:
+        tl = route_timeline(instance, k, route, plan.start[k], plan.route_charges(k))
+    except ValueError:
+        return {}
+    if not all(math.isfinite(e) for e in (*tl.energy, tl.back_energy)):
+        return {}
+    return {"energy_wh": [round(e, 9) for e in tl.energy], "return_energy_wh": round(tl.back_energy, 9)}
+
+
+def plan_from_routes_json(
+    routes: Any, n: int | None = None, robots: int | None = None, *, chargers: Sequence[Charger] | None = None
+) -> Plan:
     """The plan of a solution file's ``routes`` list.
 
     Every node number must be a JSON integer (not ``1.9``, ``"6"`` or ``true``), from 1 to ``n``
@@ -105,20 +172,43 @@ def plan_from_routes_json(routes: Any, n: int | None = None, robots: int | None 
     ``robot`` (optional) is an integer from 1 to ``robots``, each robot once; routes are put in
     robot order.
 
+    A route's ``charges`` (optional) become the plan's :attr:`~beamroute.plan.Plan.charges`:
+    each names its charger by name or by 0-based index — a name needs the instance's
+    ``chargers`` (``None``: not known, indices only) — and a position ``after_position`` from 0
+    to the route's length; its ``start_s``, ``end_s`` and ``wh`` are finite numbers. Its
+    ``energy_wh`` (one finite number per node) and ``return_energy_wh`` are claims, checked for
+    their form only.
+
     Raises:
-        PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``).
+        PlanError: the first field that is wrong, by its path (``routes[2].nodes[0]``,
+            ``routes[0].charges[1].charger``).
     """
     try:
-        return _routes(routes, n, robots, "routes")
+        return _routes(routes, n, robots, "routes", chargers)[0]
     except _Bad as exc:
         raise PlanError(f"solution field '{exc.field}': {exc.reason}") from None
 
 
-def routes_from_json(routes: Any, n: int | None = None, robots: int | None = None, root: str = "routes") -> Plan:
+def routes_from_json(
+    routes: Any,
+    n: int | None = None,
+    robots: int | None = None,
+    root: str = "routes",
+    *,
+    chargers: Sequence[Charger] | None = None,
+) -> Plan:
     """:func:`plan_from_routes_json`, raising :class:`InstanceError` naming the field (under
     ``root``, the path of the routes list: ``history[2].routes``)."""
+    return _routes_and_energy(routes, n, robots, root, chargers)[0]
+
+
+def _routes_and_energy(
+    routes: Any, n: int | None, robots: int | None, root: str, chargers: Sequence[Charger] | None
+) -> tuple[Plan, tuple[RouteEnergy, ...] | None]:
+    """The plan of a routes list and its stated energies (:attr:`Solution.energy_wh`), raising
+    :class:`InstanceError` naming the field."""
     try:
-        return _routes(routes, n, robots, root)
+        return _routes(routes, n, robots, root, chargers)
     except _Bad as exc:
         raise InstanceError(exc.field, exc.reason) from None
 
@@ -132,11 +222,15 @@ class _Bad(ValueError):
         super().__init__(f"{field_name}: {reason}")
 
 
-def _routes(routes: Any, n: int | None, robots: int | None, root: str) -> Plan:
-    """:func:`routes_from_json`, raising :class:`_Bad`."""
+def _routes(
+    routes: Any, n: int | None, robots: int | None, root: str, chargers: Sequence[Charger] | None = None
+) -> tuple[Plan, tuple[RouteEnergy, ...] | None]:
+    """:func:`_routes_and_energy`, raising :class:`_Bad`."""
     if not isinstance(routes, list):
         raise _Bad(root, f"expected a list of route objects, got {short_repr(routes)}")
     by_robot: dict[int, tuple[tuple[int, ...], tuple[float, ...], float]] = {}
+    charges: dict[int, tuple[Charge, ...]] = {}
+    energy: dict[int, RouteEnergy] = {}
     for k, r in enumerate(routes):
         where = f"{root}[{k}]"
         if not isinstance(r, Mapping):
@@ -167,10 +261,84 @@ def _routes(routes: Any, n: int | None, robots: int | None, root: str) -> Plan:
         if robot in by_robot:
             raise _Bad(f"{where}.robot", f"robot {robot} has two routes; give each robot one")
         by_robot[robot] = (vs, ts, _finite_bad(r["return_s"], f"{where}.return_s"))
+        if r.get("charges") is not None:
+            charges[robot] = _charges(r["charges"], f"{where}.charges", len(vs), chargers)
+        stated = _stated_energy(r, where, len(vs))
+        if stated != (None, None):
+            energy[robot] = stated
     order = sorted(by_robot)
-    return Plan(
-        tuple(by_robot[k][0] for k in order), tuple(by_robot[k][1] for k in order), tuple(by_robot[k][2] for k in order)
+    plan = Plan(
+        tuple(by_robot[k][0] for k in order),
+        tuple(by_robot[k][1] for k in order),
+        tuple(by_robot[k][2] for k in order),
+        tuple(charges.get(k, ()) for k in order) if charges else (),
     )
+    return plan, (tuple(energy.get(k, (None, None)) for k in order) if energy else None)
+
+
+def _charges(value: Any, where: str, length: int, chargers: Sequence[Charger] | None) -> tuple[Charge, ...]:
+    """A route's ``charges`` list (``where`` its path; ``length`` the route's nodes)."""
+    if not isinstance(value, list):
+        raise _Bad(where, f"expected a list of charge objects ({', '.join(CHARGE_KEYS)}), got {short_repr(value)}")
+    out = []
+    for j, c in enumerate(value):
+        at = f"{where}[{j}]"
+        if not isinstance(c, Mapping):
+            raise _Bad(at, f"expected a charge object ({', '.join(CHARGE_KEYS)}), got {short_repr(c)}")
+        for key in CHARGE_KEYS:
+            if key not in c:
+                raise _Bad(f"{at}.{key}", f"missing; every charge needs {', '.join(map(repr, CHARGE_KEYS))}")
+        out.append(
+            Charge(
+                _charger(c["charger"], f"{at}.charger", chargers),
+                _whole_bad(
+                    c["after_position"], f"{at}.after_position", 0, length, f"a position on the route (0..{length})"
+                ),
+                _finite_bad(c["start_s"], f"{at}.start_s"),
+                _finite_bad(c["end_s"], f"{at}.end_s"),
+                _finite_bad(c["wh"], f"{at}.wh", "watt-hours"),
+            )
+        )
+    return tuple(out)
+
+
+def _charger(value: Any, where: str, chargers: Sequence[Charger] | None) -> int:
+    """The 0-based index of a charge's ``charger``: a charger's name, or its index."""
+    if isinstance(value, str):
+        if chargers is None:
+            raise _Bad(
+                where, f"the charger {short_repr(value)} is named, but the routes are read without their instance"
+            )
+        names = [ch.name for ch in chargers]
+        if value not in names:
+            known = (
+                f"the instance's chargers are {', '.join(map(repr, names[:10]))}"
+                if names
+                else "the instance has no chargers"
+            )
+            raise _Bad(where, f"unknown charger {short_repr(value)}; {known}")
+        return names.index(value)
+    hi = None if chargers is None else len(chargers) - 1
+    if chargers is not None and not chargers:
+        raise _Bad(where, f"the instance has no chargers, got {short_repr(value)}")
+    return _whole_bad(
+        value, where, 0, hi, "a charger's name or its 0-based index" + (f" (0..{hi})" if hi is not None else "")
+    )
+
+
+def _stated_energy(r: Mapping, where: str, length: int) -> RouteEnergy:
+    """A route's stated ``energy_wh`` and ``return_energy_wh`` (``None``: not stated)."""
+    stated, back = r.get("energy_wh"), r.get("return_energy_wh")
+    if stated is not None:
+        if not isinstance(stated, list) or len(stated) != length:
+            raise _Bad(
+                f"{where}.energy_wh",
+                f"expected a list of {length} energies in Wh (one per node), got {short_repr(stated)}",
+            )
+        stated = tuple(_finite_bad(e, f"{where}.energy_wh[{i}]", "watt-hours") for i, e in enumerate(stated))
+    if back is not None:
+        back = _finite_bad(back, f"{where}.return_energy_wh", "watt-hours")
+    return stated, back
 
 
 def _whole(value: Any, where: str, lo: int, hi: int | None, what: str) -> int:
@@ -197,15 +365,15 @@ def _finite(value: Any, where: str) -> float:
         raise InstanceError(exc.field, exc.reason) from None
 
 
-def _finite_bad(value: Any, where: str) -> float:
+def _finite_bad(value: Any, where: str, unit: str = "seconds") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _Bad(where, f"expected a number of seconds, got {short_repr(value)}")
+        raise _Bad(where, f"expected a number of {unit}, got {short_repr(value)}")
     try:
         out = float(value)
     except OverflowError:
         out = math.inf
     if not math.isfinite(out):
-        raise _Bad(where, f"must be a finite number of seconds, got {short_repr(value)}")
+        raise _Bad(where, f"must be a finite number of {unit}, got {short_repr(value)}")
     return out
 
 
@@ -300,7 +468,7 @@ def solution_to_dict(instance: Instance, result: Result, evaluation: Evaluation 
         "runtime_s": round(result.runtime, 6),
         "build_time_s": round(result.build_time, 6),
         "message": result.message,
-        "routes": [] if result.plan is None else routes_to_json(result.plan),
+        "routes": [] if result.plan is None else routes_to_json(result.plan, instance),
     }
     if result.plan is not None:
         out.update(route_names(instance, result.plan))
@@ -363,7 +531,9 @@ def solution_from_dict(data: Any) -> Solution:
         raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
     instance = instance_from_dict(data["instance"])
     routes = data.get("routes")
-    plan = None if routes is None or routes == [] else routes_from_json(routes, instance.n, instance.robots)
+    plan, energy = None, None
+    if routes is not None and routes != []:
+        plan, energy = _routes_and_energy(routes, instance.n, instance.robots, "routes", instance.chargers)
     scheme = data.get("scheme", "ca")
     if scheme not in ("ca", "cua"):
         raise InstanceError("scheme", f"unknown scheme {short_repr(scheme)}; use 'ca' or 'cua'")
@@ -392,6 +562,7 @@ def solution_from_dict(data: Any) -> Solution:
         makespan=_claim(data, "makespan_s"),
         collision_pairs=_collision_pairs(data.get("collisions"), instance.n),
         rate_mbps=_rate(data.get("rate")),
+        energy_wh=energy,
     )
 
 

@@ -284,14 +284,16 @@ def replay(data: dict[str, Any], on_step: OnStep | None = None) -> Schedule:
         if "instance" not in data:
             raise InstanceError("instance", "a solution file must embed its instance under 'instance'")
         inst = instance_from_dict(data["instance"])
-        return from_plan(inst, routes_from_json(data["routes"]), scheme, objective_of(data))
+        plan = routes_from_json(data["routes"], chargers=inst.chargers)  # charges name their chargers
+        return from_plan(inst, plan, scheme, objective_of(data))
     orig = original_of(data)
     if not orig.get("routes"):
         raise InstanceError("original.routes", "the original plan needs routes (a plan)")
     if "instance" not in orig:
         raise InstanceError("original.instance", "the original plan must embed its instance under 'instance'")
-    plan = routes_from_json(orig["routes"], root="original.routes")
-    s = from_plan(instance_from_dict(orig["instance"]), plan, scheme, objective_of(data))
+    first = instance_from_dict(orig["instance"])
+    plan = routes_from_json(orig["routes"], root="original.routes", chargers=first.chargers)
+    s = from_plan(first, plan, scheme, objective_of(data))
     for entry in history_of(data):
         events = entry_events(entry)
         try:

@@ -51,7 +51,8 @@ def draw_nodes(ax: Axes, instance: Instance, numbers: bool, size: float = 34) ->
 
 
 def frame_axes(ax: Axes, instance: Instance) -> None:
-    xlim, ylim = network_limits(instance.network, np.vstack([instance.xy, instance.depot_xy]))
+    chargers = [np.reshape(ch.xy, (1, 2)) for ch in instance.chargers]
+    xlim, ylim = network_limits(instance.network, np.vstack([instance.xy, instance.depot_xy, *chargers]))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")

@@ -20,6 +20,7 @@ __all__ = [
     "ROBOT_COLORS",
     "PAIR_COLORS",
     "COLLISION_COLOR",
+    "CHARGE_COLOR",
     "robot_color",
     "get_ax",
     "beam_polygon",
@@ -45,6 +46,8 @@ PAIR_COLORS = (
 )
 #: The collision colour, used for nothing else.
 COLLISION_COLOR = "#e00000"
+#: Chargers and charging stops (dark slate: none of the robots' colours, no red).
+CHARGE_COLOR = "#2f4f4f"
 CELL_FACE = "#f4f4f4"
 CELL_EDGE = "#404040"
 AREA_FACE = "#fdf0c4"  # the collision area ("coloured hexagon" of the paper)

@@ -8,10 +8,12 @@ instances nothing is added and routes stay straight from stop to stop.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..battery import Charge
 from ..formats.legs import route_legs
 from ..instance import Instance
 from ..travel import GraphTravel
@@ -61,11 +63,17 @@ def draw_lanes(ax: Axes, instance: Instance) -> bool:
     return True
 
 
-def route_polyline(instance: Instance, route: tuple[int, ...] | list[int], robot: int | None = None) -> np.ndarray:
+def route_polyline(
+    instance: Instance,
+    route: tuple[int, ...] | list[int],
+    robot: int | None = None,
+    charges: Sequence[Charge] = (),
+) -> np.ndarray:
     """``[P, 2]``, metres: the way a robot drives ``depot → route → depot`` — along its lane paths
     on a graph instance, else straight between the stops (the depot alone for an empty route);
-    ``robot`` (0-based) starts at its own start (a mixed fleet)."""
-    legs = route_legs(instance, route, robot=robot)
+    ``robot`` (0-based) starts at its own start (a mixed fleet); through the chargers of its
+    ``charges`` (:func:`~beamroute.formats.legs.route_legs`)."""
+    legs = route_legs(instance, route, robot=robot, charges=charges)
     if not legs:
         return np.asarray(instance.depot_xy, dtype=float).reshape(1, 2)
     return np.vstack([legs[0].xy[:1], *(lg.xy[1:] for lg in legs)])

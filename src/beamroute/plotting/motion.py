@@ -5,8 +5,9 @@ Motion model (the issue's brief; SPEC §4): robot ``k`` leaves its start (the de
 along its shortest lane paths (:mod:`beamroute.formats.legs`), through each lane vertex at the time
 its lanes take. It reaches node ``v`` at ``departure + T_uv``, waits there until the service
 start ``t_v`` (only with ``allow_wait``), is served during ``[t_v, t_v + w_v)``, then leaves.
-After its last node it drives back to the depot and stays. Positions between knots are linear
-interpolation.
+A charging stop is a stay like a service: the robot drives to the charger (:func:`~beamroute.formats.legs.stays`)
+and stands there from the charge's ``start`` to its ``end``. After its last stop it drives back
+to the depot and stays. Positions between knots are linear interpolation.
 """
 
 from __future__ import annotations
@@ -15,11 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..formats.legs import Leg, route_legs
+from ..battery import Charge
+from ..charging import stop_travel
+from ..formats.legs import Leg, route_legs, stays
 from ..instance import Instance
 from ..plan import Plan, robot_travel
 
-__all__ = ["Track", "tracks", "positions", "serving", "served_by"]
+__all__ = ["Track", "tracks", "positions", "serving", "served_by", "charging", "drawable_charges"]
 
 
 @dataclass(frozen=True)
@@ -61,15 +64,23 @@ def tracks(instance: Instance, plan: Plan) -> list[Track]:
     e0 = float(instance.depot_window[0])
     out = []
     for k, (route, start) in enumerate(zip(plan.routes, plan.start)):
-        T = robot_travel(instance, k)  # a mixed fleet: robot k's speed, from its start
+        cs = drawable_charges(instance, plan, k)
+        # a mixed fleet: robot k's speed, from its start
+        T = stop_travel(instance, k) if cs else robot_travel(instance, k)
         ts, xs = [e0], [instance.robot_start(k) if k < instance.robots else pts[0]]
         depart = e0
-        legs = route_legs(instance, route, robot=k)
-        for lg, s in zip(legs, start):
-            arrive = min(depart + float(T[lg.a, lg.b]), s)  # a start before arrival (bad file): jump
+        legs = route_legs(instance, route, robot=k, charges=cs)
+        starts = iter(start)
+        for lg, (_, ch) in zip(legs, stays(instance, route, cs)):
+            if ch is None:
+                s = next(starts)
+                begin, end, at = s, s + float(w[lg.b]), pts[lg.b]
+            else:
+                begin, end, at = ch.start, ch.end, lg.xy[-1]
+            arrive = min(depart + float(T[lg.a, lg.b]), begin)  # a start before arrival (bad file): jump
             _drive(ts, xs, lg, depart, arrive)
-            ts.append(max(s + float(w[lg.b]), ts[-1]))
-            xs.append(pts[lg.b])
+            ts.append(max(end, ts[-1]))
+            xs.append(at)
             depart = ts[-1]
         if legs:
             _drive(ts, xs, legs[-1], depart, depart + float(T[legs[-1].a, instance.end]))
@@ -103,3 +114,27 @@ def served_by(instance: Instance, plan: Plan, time: float) -> np.ndarray:
             if s + w[v] <= time:
                 done[v - 1] = True
     return done
+
+
+def drawable_charges(instance: Instance, plan: Plan, k: int) -> tuple[Charge, ...]:
+    """Robot ``k``'s charges when they can be drawn (a robot of the fleet, chargers of the
+    instance, positions on its route, finite times); ``()`` otherwise (the validator reports
+    such a plan; it is drawn without them)."""
+    cs = plan.route_charges(k)
+    n_route, C = len(plan.routes[k]), len(instance.chargers)
+    if k >= instance.robots or not all(
+        0 <= c.charger < C and 0 <= c.after <= n_route and np.isfinite(c.start) and np.isfinite(c.end) for c in cs
+    ):
+        return ()
+    return cs
+
+
+def charging(instance: Instance, plan: Plan, time: float) -> list[int | None]:
+    """Per robot, the charger (0-based) it charges at at ``time``, or ``None``."""
+    out: list[int | None] = [None] * plan.n_robots
+    for k in range(plan.n_robots):
+        for c in drawable_charges(instance, plan, k):
+            if c.start <= time < c.end:
+                out[k] = c.charger
+                break
+    return out

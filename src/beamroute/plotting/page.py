@@ -4,7 +4,9 @@ and a Gantt chart per plan — the figure of ``beamroute report`` (:mod:`.page_h
 One figure holds every panel, so one slider and one play button drive them all on one time
 axis: row 1 the map of each plan (cells, beam boundaries, the collision area, the interfering
 beam pairs, base stations, depot, nodes, each robot's route, the collisions as red dashed lines),
-row 2 the service intervals of each plan's robots (collisions as red bars). The plotly frames
+row 2 the service intervals of each plan's robots (collisions as red bars; charging stops as
+striped dark bars labelled ``charging``, the chargers as stars on the map, the energy on arrival
+in the hovers when robots have batteries). The plotly frames
 move the robots (:func:`~.motion.positions`), light the beam each robot is served under while it
 is served (:func:`~.motion.serving`, the beam of its node), turn the two beams and the link of a
 collision red while it lasts, and move a time cursor over the Gantt charts. The frame times are
@@ -22,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..charging import Timeline, route_timeline, stop_travel
+from ..formats.legs import stays
 from ..instance import Instance
 from ..network import Network
 from ..plan import Collision, Plan, robot_travel
@@ -32,6 +36,7 @@ from ._style import (
     BEAM_LINE,
     CELL_EDGE,
     CELL_FACE,
+    CHARGE_COLOR,
     COLLISION_COLOR,
     PAIR_COLORS,
     beam_boundary_segments,
@@ -41,12 +46,21 @@ from ._style import (
 )
 from .animation import frame_times
 from .lanes import LANE_COLOR, route_polyline
-from .motion import Track, positions, serving, tracks
+from .motion import Track, charging, drawable_charges, positions, serving, tracks
 
 if TYPE_CHECKING:  # typing only: plotly loads when a page is made
     import plotly.graph_objects as go
 
-__all__ = ["PlanView", "plan_figure", "task_rows", "DEFAULT_FRAMES", "LIT_COLOR", "FIGURE_ID"]
+__all__ = [
+    "PlanView",
+    "plan_figure",
+    "task_rows",
+    "route_energy",
+    "DEFAULT_FRAMES",
+    "LIT_COLOR",
+    "FIGURE_ID",
+    "CHARGING_NAME",
+]
 
 #: frames of the time slider (plus one inside every collision)
 DEFAULT_FRAMES = 120
@@ -58,6 +72,8 @@ MAX_LEGEND_ROBOTS = 8
 MAX_GANTT_LABELS = 15
 #: the HTML id of the figure's div (the browser test finds it by this)
 FIGURE_ID = "plan-figure"
+#: the name of the Gantt charts' trace of charging stops (and its legend entry)
+CHARGING_NAME = "charging"
 
 
 @dataclass(frozen=True)
@@ -191,28 +207,62 @@ def _network_traces(net: Network, show_legend: bool) -> list[go.Scatter]:
     return out
 
 
+def route_energy(instance: Instance, plan: Plan, k: int) -> Timeline | None:
+    """Robot ``k``'s :func:`~beamroute.charging.route_timeline` (its energy and charges) when the
+    robot has a battery or charges and the route can be timed; ``None`` otherwise."""
+    cs = drawable_charges(instance, plan, k)
+    battery = instance.batteries[k] if instance.batteries is not None and k < len(instance.batteries) else None
+    route = plan.routes[k]
+    if (battery is None and not cs) or k >= instance.robots or not all(1 <= v <= instance.n for v in route):
+        return None
+    try:
+        return route_timeline(instance, k, route, plan.start[k], cs)
+    except ValueError:
+        return None
+
+
 def task_rows(instance: Instance, view: PlanView) -> list[dict[str, Any]]:
     """One row per visit node: window (s), arrival (the motion model's: leave the previous stop
-    when its service ends, drive ``T_uv``; s) and service start (s), robot (1-based), rate
-    (Mbit/s, ``None`` without a network) and whether it collides."""
+    when its service ends — or its charge, when the robot charges on the way — and drive there;
+    s) and service start (s), robot (1-based), rate (Mbit/s, ``None`` without a network), whether
+    it collides, and the energy on arrival (Wh, ``None`` for a robot without a battery)."""
     colliding = {v for c in find_collisions(instance, view.plan) for v in c.nodes}
-    w = instance.all_service
     rows: dict[int, dict[str, Any]] = {}
     for k, (route, start) in enumerate(zip(view.plan.routes, view.plan.start)):
-        T = robot_travel(instance, k)  # a mixed fleet: robot k's speed, from its start
-        prev, depart = 0, float(instance.depot_window[0])
-        for v, s in zip(route, start):
+        tl = route_energy(instance, view.plan, k)
+        energy = [None if tl is None or not np.isfinite(e) else float(e) for e in (tl.energy if tl else route)]
+        for v, s, arrive, e in zip(route, start, _arrivals(instance, view.plan, k), energy):
             rows[v] = {
                 "node": v,
                 "window": tuple(float(t) for t in instance.windows[v - 1]),
-                "arrival": min(depart + float(T[prev, v]), float(s)),
+                "arrival": min(arrive, float(s)),
                 "start": float(s),
                 "robot": k + 1,
                 "rate_mbps": None if view.rate_mbps is None else float(view.rate_mbps[v - 1]),
                 "collides": v in colliding,
+                "energy_wh": e,
             }
-            prev, depart = v, float(s) + float(w[v])
     return [rows[v] for v in sorted(rows)]
+
+
+def _arrivals(instance: Instance, plan: Plan, k: int) -> list[float]:
+    """When robot ``k`` reaches each node of its route in the motion model (s): it leaves a stop
+    when its service (or charge) ends and drives its travel time to the next."""
+    cs = drawable_charges(instance, plan, k)
+    T = stop_travel(instance, k) if cs else robot_travel(instance, k)  # a mixed fleet: robot k's
+    w = instance.all_service
+    prev, depart = 0, float(instance.depot_window[0])
+    starts = iter(plan.start[k])
+    out = []
+    for stop, charge in stays(instance, plan.routes[k], cs):
+        arrive = depart + float(T[prev, stop])
+        if charge is None:
+            out.append(arrive)
+            depart = float(next(starts)) + float(w[stop])
+        else:
+            depart = float(charge.end)
+        prev = stop
+    return out
 
 
 def _node_label(instance: Instance, v: int) -> str:
@@ -231,10 +281,11 @@ def _node_hover(instance: Instance, rows: list[dict[str, Any]]) -> list[str]:
             out.append(f"{_node_label(instance, v)}: {why}")
             continue
         rate = "" if r["rate_mbps"] is None else f"<br>rate {r['rate_mbps']:.1f} Mbit/s"
+        energy = "" if r["energy_wh"] is None else f"<br>energy on arrival {r['energy_wh']:.1f} Wh"
         out.append(
             f"{_node_label(instance, v)} (robot {r['robot']})<br>"
             f"window [{r['window'][0]:g}, {r['window'][1]:g}] s<br>"
-            f"arrival {r['arrival']:.2f} s, service {r['start']:.2f} s{rate}"
+            f"arrival {r['arrival']:.2f} s, service {r['start']:.2f} s{rate}{energy}"
             + ("<br><b>collides</b>" if r["collides"] else "")
         )
     return out
@@ -262,7 +313,9 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
         )
     pts = np.vstack([instance.depot_xy, instance.xy])
     for k, route in enumerate(view.plan.routes):
-        seq = route_polyline(instance, route, k)  # along the lanes on a floor, else straight from stop to stop
+        # along the lanes on a floor, else straight from stop to stop; through its chargers
+        seq = route_polyline(instance, route, k, drawable_charges(instance, view.plan, k))
+        hover = _route_hover(instance, view.plan, k)
         out.append(
             go.Scatter(
                 x=seq[:, 0],
@@ -272,7 +325,8 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
                 opacity=0.7,
                 name=f"robot {k + 1} route",
                 legendgroup=f"robot{k}",
-                hoverinfo="name",
+                hoverinfo="name" if hover is None else "text",
+                hovertext=None if hover is None else [hover] * len(seq),
                 showlegend=first and view.plan.n_robots <= MAX_LEGEND_ROBOTS,
             )
         )
@@ -293,6 +347,8 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
             showlegend=first,
         )
     )
+    if instance.chargers:
+        out.append(_charger_trace(instance, view.plan, first))
     out.append(
         go.Scatter(
             x=[instance.depot_xy[0]],
@@ -321,6 +377,86 @@ def _map_traces(instance: Instance, view: PlanView, collisions: list[Collision],
     return out
 
 
+def _route_hover(instance: Instance, plan: Plan, k: int) -> str | None:
+    """A route's hover with its battery: the energy at the start, at its lowest and on return,
+    and its charging stops; ``None`` (the route's name only) for a robot without either."""
+    tl = route_energy(instance, plan, k)
+    if tl is None:
+        return None
+    lines = [f"robot {k + 1} route"]
+    battery = instance.batteries[k] if instance.batteries is not None else None
+    if battery is not None and tl.low is not None:
+        lines.append(
+            f"energy {battery.initial_wh:.1f} Wh at the start, {tl.back_energy:.1f} Wh on return "
+            f"(reserve {battery.reserve_wh:g} Wh)"
+        )
+        lines.append(f"lowest {tl.low[0]:.1f} Wh at {html.escape(tl.low[1])}")
+    for c in tl.charges:
+        name = html.escape(instance.chargers[c.charger].name)
+        lines.append(f"charging at {name}: [{c.start:.2f}, {c.end:.2f}) s, +{c.wh:.1f} Wh")
+    return "<br>".join(lines)
+
+
+def _charger_trace(instance: Instance, plan: Plan, first: bool) -> go.Scatter:
+    """The chargers as stars, their power, capacity and the plan's charges there in the hover."""
+    import plotly.graph_objects as go  # lazy: plotly only when a page is made
+
+    text = []
+    for c, ch in enumerate(instance.chargers):
+        n_charges = sum(x.charger == c for k in range(plan.n_robots) for x in drawable_charges(instance, plan, k))
+        text.append(
+            f"charger {html.escape(ch.name)}: {ch.rate_w:g} W, {ch.capacity} robot(s) at once<br>"
+            f"{n_charges} charging stop(s) in this plan"
+        )
+    xy = np.array([ch.xy for ch in instance.chargers], dtype=float).reshape(-1, 2)
+    return go.Scatter(
+        x=xy[:, 0],
+        y=xy[:, 1],
+        mode="markers",
+        name="chargers",
+        marker={"symbol": "star", "size": 14, "color": CHARGE_COLOR, "line": {"color": "white", "width": 1}},
+        hovertext=text,
+        hoverinfo="text",
+        legendgroup="chargers",
+        showlegend=first,
+    )
+
+
+def _charging_trace(instance: Instance, plan: Plan, first: bool) -> go.Bar | None:
+    """One striped bar per charging stop on its robot's row (``None``: the plan has none)."""
+    import plotly.graph_objects as go  # lazy: plotly only when a page is made
+
+    ys, base, dur, text = [], [], [], []
+    for k in range(plan.n_robots):
+        for c in drawable_charges(instance, plan, k):
+            ys.append(k + 1)
+            base.append(float(c.start))
+            dur.append(float(c.end - c.start))
+            text.append(
+                f"robot {k + 1} charging at {html.escape(instance.chargers[c.charger].name)}: "
+                f"[{c.start:.2f}, {c.end:.2f}) s, +{c.wh:.1f} Wh"
+            )
+    if not ys:
+        return None
+    return go.Bar(
+        orientation="h",
+        y=ys,
+        base=base,
+        x=dur,
+        width=0.6,
+        marker={"color": CHARGE_COLOR, "pattern": {"shape": "/", "fgcolor": "white", "solidity": 0.3}},
+        name=CHARGING_NAME,
+        legendgroup="chargers",
+        showlegend=first,
+        text=[CHARGING_NAME] * len(ys),
+        textposition="inside",
+        insidetextanchor="middle",
+        textfont={"color": "white", "size": 9},
+        hovertext=text,
+        hoverinfo="text",
+    )
+
+
 def _gantt_traces(instance: Instance, view: PlanView, collisions: list[Collision], first: bool) -> list[go.Bar]:
     """Service bars per robot (row k), collisions as red bars on both robots' rows."""
     import plotly.graph_objects as go  # lazy: plotly only when a page is made
@@ -346,6 +482,9 @@ def _gantt_traces(instance: Instance, view: PlanView, collisions: list[Collision
                 hoverinfo="text",
             )
         )
+    charging_bars = _charging_trace(instance, view.plan, first)
+    if charging_bars is not None:
+        out.append(charging_bars)
     ys, base, dur, text = [], [], [], []
     for c in collisions:
         for r in c.robots:
@@ -391,8 +530,12 @@ def _dynamic(instance: Instance, panel: _Panel, t: float) -> list[dict[str, Any]
     rx, ry = _polys(red)
     pts = np.vstack([instance.depot_xy, instance.xy])
     sx, sy = _segments([pts[list(c.nodes)] for c in hot])
+    at_charger = charging(instance, plan, t) if instance.chargers else [None] * plan.n_robots
     text = [
-        f"robot {k + 1}" + (f": serving {_node_label(instance, int(v))}" if v else "") for k, v in enumerate(served)
+        f"robot {k + 1}"
+        + (f": serving {_node_label(instance, int(v))}" if v else "")
+        + (f": charging at {html.escape(instance.chargers[c].name)}" if c is not None else "")
+        for k, (v, c) in enumerate(zip(served, at_charger))
     ]
     edge = [COLLISION_COLOR if int(v) in hot_nodes else "black" for v in served]
     return [
@@ -493,7 +636,8 @@ def plan_figure(instance: Instance, views: Sequence[PlanView], *, frames: int = 
         row_heights=[map_px / (map_px + gantt_px), gantt_px / (map_px + gantt_px)],
         vertical_spacing=0.07,
         horizontal_spacing=0.05,
-        subplot_titles=[v.summary or v.label for v in views] + [f"{v.label}: service intervals" for v in views],
+        subplot_titles=[v.summary or v.label for v in views]
+        + [f"{v.label}: service intervals" + (" and charging" if v.plan.charges else "") for v in views],
     )
     net = instance.network
     node_beam = None
@@ -583,7 +727,7 @@ def _layout(
     fig: go.Figure, instance: Instance, views: Sequence[PlanView], panels: list[_Panel], e0: float, t_end: float
 ) -> None:
     """Equal-aspect maps without axes clutter, Gantt charts on one time axis, the legend."""
-    pts = np.vstack([instance.depot_xy, instance.xy])
+    pts = np.vstack([instance.depot_xy, instance.xy, *(np.reshape(ch.xy, (1, 2)) for ch in instance.chargers)])
     net = instance.network
     xlim, ylim = network_limits(net, np.vstack([pts, *([net.bs_xy] if net is not None else [])]), 0.03)
     for p, view in enumerate(views):

@@ -1,6 +1,7 @@
 """The plan page: one self-contained HTML file (plotly.js inline: it opens offline, no server)
 with the interactive figure of :mod:`.page`, a summary per plan and the task table
-(window, arrival, service start, robot, rate) — ``beamroute report``.
+(window, arrival, service start, robot, rate; the energy on arrival when robots have batteries)
+— ``beamroute report``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import numpy as np
 from ..formats.atomic import atomic_write_text
 from ..instance import Instance
 from ..plan import collisions as find_collisions
-from .page import DEFAULT_FRAMES, FIGURE_ID, PlanView, plan_figure, task_rows
+from .motion import drawable_charges
+from .page import DEFAULT_FRAMES, FIGURE_ID, PlanView, plan_figure, route_energy, task_rows
 
 __all__ = ["plan_page", "write_plan_page", "html_page", "plotly_div"]
 
@@ -66,11 +68,13 @@ def _task_table(instance: Instance, view: PlanView) -> str:
     rows = task_rows(instance, view)
     rate = view.rate_mbps is not None
     named = any(instance.task_label(v) for v in range(1, instance.n + 1))  # a task column only then
+    energy = instance.has_batteries
     head = (
         "<tr><th>node</th>"
         + ("<th>task</th>" if named else "")
         + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
         + ("<th>rate (Mbit/s)</th>" if rate else "")
+        + ("<th>energy (Wh)</th>" if energy else "")
         + "<th>collision</th></tr>"
     )
     body = []
@@ -81,9 +85,10 @@ def _task_table(instance: Instance, view: PlanView) -> str:
             f"<tr><td>{r['node']}</td>{task}<td>[{r['window'][0]:g}, {r['window'][1]:g}]</td>"
             f"<td>{r['arrival']:.2f}</td><td>{r['start']:.2f}</td><td>{r['robot']}</td>"
             + (f"<td>{r['rate_mbps']:.1f}</td>" if rate else "")
+            + (f"<td>{'' if r['energy_wh'] is None else format(r['energy_wh'], '.1f')}</td>" if energy else "")
             + f"<td{cls}>{'yes' if r['collides'] else ''}</td></tr>"
         )
-    span = 5 + bool(named) + bool(rate)
+    span = 5 + bool(named) + bool(rate) + bool(energy)
     for v in view.plan.dropped(instance):  # optional tasks left out, at their penalty
         assert instance.penalty is not None
         body.append(
@@ -112,6 +117,19 @@ def _summary(instance: Instance, view: PlanView, details: dict[str, str] | None)
         items["resources"] = ", ".join(f"{res.name} (capacity {res.capacity})" for res in instance.resources)
     if instance.pickup_delivery:
         items["pickup–delivery pairs"] = str(len(instance.pickup_delivery))
+    if instance.chargers or plan.charges:
+        stops = [c for k in range(plan.n_robots) for c in drawable_charges(instance, plan, k)]
+        items["charging"] = f"{len(stops)} stop(s), {sum(c.end - c.start for c in stops):.1f} s" + (
+            f", {sum(c.wh for c in stops):.1f} Wh" if instance.has_batteries else ""
+        )
+    lows = [(*tl.low, k) for k in range(plan.n_robots) if (tl := route_energy(instance, plan, k)) and tl.low]
+    if lows and instance.batteries is not None:
+        wh, where, k = min(lows)
+        battery = instance.batteries[k]
+        below = battery is not None and wh < battery.reserve_wh
+        items["lowest energy"] = f"{wh:.1f} Wh, robot {k + 1} at {where}" + (
+            f": below its reserve {battery.reserve_wh:g} Wh" if below and battery is not None else ""
+        )
     if view.rate_mbps is not None and len(view.rate_mbps):
         items["overall rate"] = f"{float(np.nanmean(view.rate_mbps)):.1f} Mbit/s"  # NaN: a cancelled task
     items.update(details or {})
@@ -135,6 +153,12 @@ def plan_page(
         f"{html.escape(instance.name or 'instance')}: n = {instance.n} visit nodes, {instance.robots} robots, "
         f"{len(instance.conflicts)} conflict pairs. Drag the slider or press play: robots move, the beam serving "
         "each robot is lit gold, a collision turns both beams red. Hover for nodes, windows and times."
+        + (
+            f" {len(instance.chargers)} charger(s) (stars); charging stops are the striped bars, the energy "
+            "on arrival is in the hovers."
+            if instance.chargers
+            else ""
+        )
     )
     extra: list[dict[str, str] | None] = list(details) if details is not None else [None] * len(views)
     summaries = "".join(_summary(instance, v, extra[k]) for k, v in enumerate(views))

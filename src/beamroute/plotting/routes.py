@@ -1,4 +1,5 @@
-"""Route maps: the network, depot, numbered nodes, one coloured route per robot, collisions."""
+"""Route maps: the network, depot, numbered nodes, one coloured route per robot (through its
+charging stops), the chargers, collisions."""
 
 from __future__ import annotations
 
@@ -12,8 +13,9 @@ from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
 from ..solvers.result import Result
 from ._draw import draw_depot, draw_nodes, frame_axes
-from ._style import COLLISION_COLOR, get_ax, robot_color
+from ._style import CHARGE_COLOR, COLLISION_COLOR, get_ax, robot_color
 from .lanes import draw_lanes, route_polyline
+from .motion import drawable_charges
 from .network import plot_network
 from .nodes import plot_nodes  # noqa: F401  (also importable from here)
 
@@ -50,8 +52,9 @@ def plot_plan(
     On a lane-graph instance the lanes are drawn faintly and each route follows its lane paths
     (:mod:`.lanes`).
 
-    Artists (by ``gid``): ``"route"`` one line per robot, ``"route-arrow"`` direction arrows,
-    ``"nodes"`` the visit nodes, ``"depot"``, ``"collision"`` one red dashed line with a ring
+    Artists (by ``gid``): ``"route"`` one line per robot (through its chargers when it
+    charges), ``"route-arrow"`` direction arrows, ``"nodes"`` the visit nodes, ``"depot"``,
+    ``"chargers"`` the chargers (stars; an instance with chargers), ``"collision"`` one red dashed line with a ring
     at both nodes per collision, ``"lanes"``, ``"lane-vertices"``, ``"lane-one-way"`` on a
     lane-graph instance, plus those of :func:`plot_network`.
 
@@ -68,7 +71,7 @@ def plot_plan(
     draw_lanes(ax, instance)
     for k, route in enumerate(plan.routes):
         color = robot_color(k)
-        pts = route_polyline(instance, route, k)
+        pts = route_polyline(instance, route, k, drawable_charges(instance, plan, k))
         if k < instance.robots and not np.array_equal(instance.robot_start(k), instance.depot_xy):
             # a mixed fleet: robot k starts at its start position
             ax.plot(
@@ -113,6 +116,20 @@ def plot_plan(
             )
     draw_nodes(ax, instance, numbers)
     draw_depot(ax, instance)
+    if instance.chargers:
+        xy = np.array([ch.xy for ch in instance.chargers], dtype=float).reshape(-1, 2)
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            linestyle="none",
+            marker="*",
+            markersize=13,
+            color=CHARGE_COLOR,
+            markeredgecolor="white",
+            zorder=8,
+            gid="chargers",
+            label="charger",
+        )
     for k, c in enumerate(collisions):
         i, j = c.nodes
         xy = pts_all[[i, j]]

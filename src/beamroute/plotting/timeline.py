@@ -1,4 +1,5 @@
-"""A Gantt chart of every robot's service intervals, with colliding conflict pairs marked."""
+"""A Gantt chart of every robot's service intervals, with colliding conflict pairs marked and
+charging stops drawn."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from typing import TYPE_CHECKING
 from ..instance import Instance
 from ..plan import Collision, Plan
 from ..plan import collisions as find_collisions
-from ._style import COLLISION_COLOR, get_ax, robot_color
+from ._style import CHARGE_COLOR, COLLISION_COLOR, get_ax, robot_color
+from .motion import drawable_charges
 
 if TYPE_CHECKING:  # typing only: matplotlib loads when drawing
     from matplotlib.axes import Axes
@@ -28,14 +30,16 @@ def plot_timeline(
 
     Robot ``k`` is row ``k`` (robot 1 on top); a thin line spans its time away from the depot.
     Every collision (a conflict pair whose intervals overlap) gets a red box over the overlap,
-    spanning the two robots' rows, and the pair's node numbers.
+    spanning the two robots' rows, and the pair's node numbers. A charging stop is a hatched dark
+    bar on its robot's row, labelled ``charging`` in the legend.
 
     Args:
         collisions: as in :func:`plot_plan` (``None``: computed, ``[]``: none marked).
         labels: write the node number in each service bar.
 
     Artists (by ``gid``): ``"service"`` one bar collection per robot (one bar per node),
-    ``"away"`` one line per robot, ``"collision"`` one rectangle per collision.
+    ``"away"`` one line per robot, ``"collision"`` one rectangle per collision, ``"charging"``
+    one bar collection per robot that charges (one bar per charge).
 
     Returns:
         The Axes.
@@ -75,6 +79,24 @@ def plot_timeline(
                     zorder=3,
                     gid="service-label",
                 )
+    labelled = False
+    for k in range(plan.n_robots):
+        charges = drawable_charges(instance, plan, k)
+        if not charges:
+            continue
+        ax.broken_barh(
+            [(c.start, c.end - c.start) for c in charges],
+            (k + 1 - 0.32, 0.64),
+            facecolors=CHARGE_COLOR,
+            edgecolors="white",
+            hatch="///",
+            linewidth=0.6,
+            alpha=0.85,
+            zorder=2,
+            gid="charging",
+            label=None if labelled else "charging",
+        )
+        labelled = True
     for c in collisions:
         rows = sorted(c.robots)
         y0 = rows[0] - 0.45
@@ -107,6 +129,8 @@ def plot_timeline(
     ax.set_xlim(e0, max(plan.makespan(), e0 + 1e-9) * 1.01 + 0.5)
     ax.set_xlabel("time (s)")
     ax.grid(axis="x", alpha=0.3)
+    if labelled:
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     if title is None:
         title = f"service intervals, {len(collisions)} collision(s)"
     ax.set_title(title)

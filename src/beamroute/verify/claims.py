@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from ..charging import ENERGY_TOL, route_timeline
 from ..formats.solution_json import ROUNDING_S, Solution
 from ..instance import Instance
 from ..objective import lateness
@@ -26,6 +27,7 @@ __all__ = [
     "objective_claims",
     "lateness_claims",
     "rate_claims",
+    "energy_claims",
     "solution_violations",
 ]
 
@@ -49,7 +51,8 @@ def claim_violations(sol: Solution) -> list[Violation]:
     :func:`~beamroute.solvers.result.relative_gap` of that objective and the bound within
     :data:`GAP_TOL`; ``optimal`` needs that gap ≤ :data:`~beamroute.solvers.result.OPTIMAL_GAP`
     (the bound given :data:`ROUNDING_S` of slack); a status with a plan needs routes and one
-    without needs none; ``travel_time_s``, ``makespan_s`` and the ``collisions`` pairs match.
+    without needs none; ``travel_time_s``, ``makespan_s`` and the ``collisions`` pairs match;
+    every route's ``energy_wh`` and ``return_energy_wh`` are its energies (:func:`energy_claims`).
     Claims the file leaves out (or ``null``) are not checked.
     """
     out: list[Violation] = []
@@ -136,6 +139,52 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
     out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
     out += dropped_claims(sol.data.get("dropped"), sol.instance, real)
     out += rate_claims(sol)
+    out += energy_claims(sol, real)
+    return out
+
+
+def energy_claims(sol: Solution, real: Plan) -> list[Violation]:
+    """Every route's stated ``energy_wh`` (on arrival at each node) and ``return_energy_wh``
+    against :func:`~beamroute.charging.route_timeline` of the plan as recomputed (``real``),
+    within :data:`~beamroute.charging.ENERGY_TOL` Wh (+ 1e-9 relative); one violation per route
+    at most. A route the validator cannot time (a node or charge off the instance) is not
+    judged here: :func:`~beamroute.verify.plan_checks.validate` reports it."""
+    if sol.energy_wh is None:
+        return []
+    inst, out = sol.instance, []
+    for k, (stated, back) in enumerate(sol.energy_wh):
+        if k >= real.n_robots or (stated is None and back is None):
+            continue
+        bat = inst.batteries[k] if inst.batteries is not None and k < len(inst.batteries) else None
+        if bat is None:
+            out.append(Violation("claim", f"robot {k + 1}'s route states energy_wh, but the robot has no battery"))
+            continue
+        route = real.routes[k]
+        if not all(1 <= v <= inst.n for v in route):
+            continue
+        try:
+            tl = route_timeline(inst, k, route, real.start[k], real.route_charges(k))
+        except ValueError:
+            continue
+
+        bad = [(v, e, r) for v, e, r in zip(route, stated or (), tl.energy) if _energy_off(e, r)]
+        if bad:
+            v, e, r = bad[0]
+            out.append(
+                Violation(
+                    "claim",
+                    f"energy_wh of robot {k + 1} at node {v} is {e:.9g} Wh but the robot arrives with {r:.9g} Wh"
+                    + (f" ({len(bad)} nodes off)" if len(bad) > 1 else ""),
+                )
+            )
+        elif back is not None and _energy_off(back, tl.back_energy):
+            out.append(
+                Violation(
+                    "claim",
+                    f"return_energy_wh of robot {k + 1} is {back:.9g} Wh but the robot returns with "
+                    f"{tl.back_energy:.9g} Wh",
+                )
+            )
     return out
 
 
@@ -197,6 +246,12 @@ def rate_claims(sol: Solution) -> list[Violation]:
             Violation("claim", f"rate.overall_mbps is {overall:.6f} but the mean of per_node_mbps is {mean:.6f}")
         )
     return out
+
+
+def _energy_off(given: float, real: float) -> bool:
+    """A stated energy further from the real one than :data:`~beamroute.charging.ENERGY_TOL` Wh
+    (+ 1e-9 relative)."""
+    return not abs(given - real) <= ENERGY_TOL + 1e-9 * abs(real)
 
 
 def _pairs_text(pairs: tuple[tuple[int, int], ...]) -> str:

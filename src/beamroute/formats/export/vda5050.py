@@ -21,6 +21,14 @@ depot back to the depot:
   VDA 5050's predefined actions (``pick``, ``drop``, …) handle loads; serving a node of the
   mmWave plan is none of them, so it is a manufacturer-specific action as §6.8 allows.
   Stops at the same vertex share one node (nodes and edges must alternate).
+* **charging stops** (a plan with charges, :mod:`beamroute.battery`) are nodes at the charger's
+  place, in driving order: its lane-graph vertex (``nodeId`` the vertex name), its visit node
+  (``node<i>``), else its point (``nodeId`` ``charger:<name>``). The node's actions are VDA
+  5050's predefined ``startCharging`` and then ``stopCharging`` (§6.8.1: node scope), both
+  ``HARD`` (the robot stands and does nothing else while the charging starts and stops),
+  parameters ``charger`` (its name) and ``startTime`` — the planned start of the charge for
+  ``startCharging`` (with ``duration``, s, and ``energy``, the planned Wh), its planned end for
+  ``stopCharging``: the robot charges in between.
 
 The message header is deterministic: ``headerId`` (default 0), ``timestamp`` = ``start`` (the
 wall-clock time of the plan's t = 0, default ``1970-01-01T00:00:00Z``) + the depot's opening
@@ -45,16 +53,19 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
+from ...battery import Charge
 from ...errors import ArgumentError
 from ...instance import Instance
 from ...plan import Plan
 from ...travel import GraphTravel
 from ..atomic import PlantedLinkError, file_kind, planted_link
-from ..legs import route_legs
+from ..legs import route_legs, stays
 
 __all__ = [
     "VDA5050_VERSION",
     "SERVE_ACTION",
+    "START_CHARGING",
+    "STOP_CHARGING",
     "DEFAULT_START",
     "vda5050_orders",
     "write_vda5050",
@@ -71,6 +82,8 @@ MAX_HEADER_ID = 2**32 - 1
 VDA5050_VERSION = "2.1.0"
 #: The node action that serves a visit node (manufacturer-specific: VDA 5050 §6.8).
 SERVE_ACTION = "beamroute:serve"
+#: VDA 5050's predefined actions that start and stop charging (§6.8.1).
+START_CHARGING, STOP_CHARGING = "startCharging", "stopCharging"
 #: The wall-clock time of the plan's t = 0 unless given.
 DEFAULT_START = "1970-01-01T00:00:00Z"
 
@@ -114,14 +127,56 @@ def _serve(order_id: str, v: int, instance: Instance, start: datetime, t: float)
     }
 
 
-def _stops(instance: Instance, k: int, route: tuple[int, ...], times: tuple[float, ...]) -> list[dict[str, Any]]:
-    """Robot ``k``'s driving sequence: points ``{name, xy, serve: [(node, t_i)], edge: (length m,
-    max speed m/s)}`` (the first point, its start — the depot unless a mixed fleet's
-    ``start_xy_m`` — has no edge). Stops on the vertex already reached add no point."""
+def _charging(order_id: str, instance: Instance, start: datetime, c: Charge, j: int) -> list[dict[str, Any]]:
+    """The ``startCharging`` and ``stopCharging`` actions of charge ``j`` of a route."""
+    name = instance.chargers[c.charger].name
+    return [
+        {
+            "actionType": START_CHARGING,
+            "actionId": f"{order_id}-charge-{j + 1}-start",
+            "actionDescription": f"charge at {name} for {c.duration:g} s",
+            "blockingType": "HARD",
+            "actionParameters": [
+                {"key": "charger", "value": name},
+                {"key": "startTime", "value": _stamp(start, c.start)},
+                {"key": "duration", "value": float(c.duration)},
+                {"key": "energy", "value": float(c.wh)},
+            ],
+        },
+        {
+            "actionType": STOP_CHARGING,
+            "actionId": f"{order_id}-charge-{j + 1}-stop",
+            "actionDescription": f"stop charging at {name}",
+            "blockingType": "HARD",
+            "actionParameters": [
+                {"key": "charger", "value": name},
+                {"key": "startTime", "value": _stamp(start, c.end)},
+            ],
+        },
+    ]
+
+
+def _stop_name(instance: Instance, names: list[str], stop: int) -> str:
+    """The nodeId of a stop without a lane graph: a visit node's, else charger ``c``'s
+    (stop ``n + 2 + c``): its node's when it stands at one, else ``charger:<name>``."""
+    if stop <= instance.n + 1:
+        return names[stop]
+    ch = instance.chargers[stop - instance.n - 2]
+    return names[ch.node] if ch.node is not None else f"charger:{ch.name}"
+
+
+def _stops(
+    instance: Instance, k: int, route: tuple[int, ...], times: tuple[float, ...], charges: tuple[Charge, ...] = ()
+) -> list[dict[str, Any]]:
+    """Robot ``k``'s driving sequence: points ``{name, xy, serve: [(node, t_i) or charge],
+    edge: (length m, max speed m/s)}`` (the first point, its start — the depot unless a mixed
+    fleet's ``start_xy_m`` — has no edge). Stops on the vertex already reached add no point, nor
+    does a charge at the place of the stop before it (its node's), or a stop there after it."""
     model = instance.travel_model
     speed = float(instance.robot_speed(k)) if k < instance.robots else float(instance.speed)
     names = _names(instance)
-    legs = route_legs(instance, route, robot=k)
+    legs = route_legs(instance, route, robot=k, charges=charges)
+    kinds = [*(c for _, c in stays(instance, route, charges)), None]  # what each leg arrives for
     if isinstance(model, GraphTravel):
         g = model.graph
         d = int(legs[0].vertices[0]) if legs and legs[0].vertices else int(model.vertices[0])
@@ -131,7 +186,8 @@ def _stops(instance: Instance, k: int, route: tuple[int, ...], times: tuple[floa
         name = names[0] if first is instance.depot_xy else f"start{k + 1}"
         pts = [{"name": name, "xy": first, "serve": []}]
     start_of = dict(zip(route, times))
-    for lg in legs:
+    for lg, charge in zip(legs, kinds):
+        name = _stop_name(instance, names, lg.b)
         if isinstance(model, GraphTravel):
             assert lg.vertices is not None
             for u, w in zip(lg.vertices[:-1], lg.vertices[1:]):
@@ -144,16 +200,18 @@ def _stops(instance: Instance, k: int, route: tuple[int, ...], times: tuple[floa
                         "edge": (g.lane_length(lane), min(speed, float(g.speed_limit[lane]))),
                     }
                 )
-        else:
+        elif not (name == pts[-1]["name"] and max(lg.a, lg.b) > instance.n + 1):  # a charger at the stop before
             pts.append(
                 {
-                    "name": names[lg.b],
+                    "name": name,
                     "xy": lg.xy[-1],
                     "serve": [],
                     "edge": (float(math.dist(lg.xy[0], lg.xy[-1])), speed),
                 }
             )
-        if lg.b != instance.end:
+        if charge is not None:
+            pts[-1]["serve"].append(charge)
+        elif lg.b != instance.end:
             pts[-1]["serve"].append((lg.b, start_of[lg.b]))
     return pts
 
@@ -171,15 +229,24 @@ def _order(
     order_prefix: str,
 ) -> dict[str, Any]:
     order_id = f"{order_prefix}-{serial}"
-    pts = _stops(instance, k, plan.routes[k], plan.start[k])
+    charges = plan.route_charges(k)
+    pts = _stops(instance, k, plan.routes[k], plan.start[k], charges)
     positions = instance.travel_kind != "matrix"
     nodes, edges = [], []
+    charged = 0  # charges so far, in driving order
     for i, p in enumerate(pts):
+        actions: list[dict[str, Any]] = []
+        for stay in p["serve"]:
+            if isinstance(stay, Charge):
+                actions += _charging(order_id, instance, start, stay, charged)
+                charged += 1
+            else:
+                actions.append(_serve(order_id, stay[0], instance, start, stay[1]))
         node: dict[str, Any] = {
             "nodeId": p["name"],
             "sequenceId": 2 * i,
             "released": True,
-            "actions": [_serve(order_id, v, instance, start, t) for v, t in p["serve"]],
+            "actions": actions,
         }
         if positions:
             node["nodePosition"] = {"x": float(p["xy"][0]), "y": float(p["xy"][1]), "mapId": map_id}
@@ -253,9 +320,26 @@ def order_file_names(names: list[str]) -> list[str]:
 _FIRST, _LAST = datetime(1, 1, 1, tzinfo=UTC), datetime(9999, 12, 31, 23, 59, 59, tzinfo=UTC)
 
 
+def _check_charges(instance: Instance, plan: Plan) -> None:
+    """Refuse charges the orders cannot say: a charge of a route beyond the fleet, at a charger
+    the instance does not have or after a position beyond its route (the validator reports
+    these)."""
+    C = len(instance.chargers)
+    for k, route in enumerate(plan.routes):
+        for c in plan.route_charges(k):
+            if k >= instance.robots or not 0 <= c.charger < C or not 0 <= c.after <= len(route):
+                raise ArgumentError(
+                    "plan",
+                    f"robot {k + 1} charges at charger {c.charger} after position {c.after}, which the "
+                    f"instance ({instance.robots} robots, {C} chargers) and the route ({len(route)} nodes) "
+                    "do not have; validate the plan first",
+                )
+
+
 def _check_times(when: datetime, instance: Instance, plan: Plan) -> None:
     """Refuse a ``start`` that puts a timestamp of the orders before year 1 or after 9999."""
     times = [float(instance.depot_window[0])] + [float(t) for ts in plan.start for t in ts]
+    times += [float(t) for cs in plan.charges for c in cs for t in (c.start, c.end)]
     lo, hi = min(times), max(times)
     try:
         ok = _FIRST <= when + timedelta(seconds=lo) and when + timedelta(seconds=hi) <= _LAST
@@ -297,6 +381,7 @@ def vda5050_orders(
     if isinstance(header_id, bool) or not isinstance(header_id, int) or not 0 <= header_id <= MAX_HEADER_ID:
         raise ArgumentError("header_id", f"VDA 5050's headerId is a uint32, 0 to {MAX_HEADER_ID}; got {header_id!r}")
     when = parse_start(start) if isinstance(start, str) else start
+    _check_charges(instance, plan)
     _check_times(when, instance, plan)
     prefix = order_prefix if order_prefix is not None else (instance.name or "beamroute")
     return [
