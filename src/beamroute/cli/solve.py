@@ -51,7 +51,7 @@ from .common import (
     parse_xy,
 )
 from .engine_flags import add_engine_flags, engine_flags, engine_knobs
-from .floor import FLOOR_ONLY, generate_on_floor
+from .floor import ENERGY_OPTIONS, FLOOR_ONLY, generate_on_floor
 from .options import SERVICE_ALIASES, add_aliases, out_option, quiet_option, service_option, time_limit_option
 from .progress import SolveProgress, live_enabled
 from .solve_options import (
@@ -160,6 +160,37 @@ def _generate_cmd(
         help="With --floor: Open-RMF mutex groups — refuse the floor (default) or plan each group over "
         "the services at its vertices (driving through is not planned).",
     ),
+    chargers: int | None = typer.Option(
+        None,
+        "--chargers",
+        metavar="N",
+        help="With --floor: N chargers at vertices — the floor's charging spots first, then the vertices "
+        "nearest the depot without a task; on a matrix at task nodes (default 0).",
+    ),
+    charge_rate_w: float | None = typer.Option(
+        None, "--charge-rate-w", metavar="W", help="With --chargers: their power, watts (default 500)."
+    ),
+    charger_capacity: int | None = typer.Option(
+        None, "--charger-capacity", metavar="K", help="With --chargers: robots charging at once at each (default 1)."
+    ),
+    battery_wh: float | None = typer.Option(
+        None,
+        "--battery-wh",
+        metavar="C",
+        help="With --floor: every robot has a battery of C Wh (default none: no energy limit).",
+    ),
+    initial_wh: float | None = typer.Option(
+        None, "--initial-wh", metavar="WH", help="With --battery-wh: the energy at the start (default full)."
+    ),
+    reserve_wh: float | None = typer.Option(
+        None, "--reserve-wh", metavar="WH", help="With --battery-wh: never below this (default 10% of C)."
+    ),
+    wh_per_m: float | None = typer.Option(
+        None, "--wh-per-m", metavar="WH", help="With --battery-wh: energy per metre driven (default 0.05)."
+    ),
+    wh_per_service_s: float | None = typer.Option(
+        None, "--wh-per-service-s", metavar="WH", help="With --battery-wh: energy per second of service (default 0)."
+    ),
     out: Path = out_option("Instance file to write (JSON; - for standard output)."),
     channel: str | None = typer.Option(
         None,
@@ -199,10 +230,21 @@ def _generate_cmd(
             "robots_may_idle": floor is not None if allow_idle is None else allow_idle,
             **kwargs,
         }
+        energy = {
+            "chargers": chargers,
+            "charge_rate_w": charge_rate_w,
+            "charger_capacity": charger_capacity,
+            "battery_wh": battery_wh,
+            "initial_wh": initial_wh,
+            "reserve_wh": reserve_wh,
+            "wh_per_m": wh_per_m,
+            "wh_per_service_s": wh_per_service_s,
+        }
         if floor is not None:
             params["station_capacity"] = 1 if station_capacity is None else station_capacity
             params["mutex"] = "refuse" if mutex is None else mutex
             params["balance"] = True if balance is None else balance
+            params.update({arg: value for arg, value in energy.items() if value is not None})
             given = {"--scenario": scenario, "--nodes": nodes, "--layout": layout, "--rings": rings}
             inst = generate_on_floor(
                 floor,
@@ -219,7 +261,8 @@ def _generate_cmd(
                 **params,
             )
         else:
-            for option, value in zip(FLOOR_ONLY, (tasks, random_tasks, level, station_capacity, mutex, balance)):
+            floor_only = (tasks, random_tasks, level, station_capacity, mutex, balance)
+            for option, value in zip(FLOOR_ONLY, (*floor_only, *(energy[a] for a in ENERGY_OPTIONS.values()))):
                 if value is not None:
                     raise fail(
                         f"{option} needs --floor FILE (a floor's vertices to put tasks on); add it or drop {option}"

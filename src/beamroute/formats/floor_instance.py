@@ -16,11 +16,14 @@ the depot can reach and be reached from (never the depot, never a drawn-lane way
 depot is a named vertex, else the first charger, else the first parking spot, else vertex 0.
 The mmWave network is given (``bs_xy``), or a hexagonal grid of cells of side ``cell_side``
 covering the floor's bounding box (:func:`hex_cover`; default side :func:`default_cell_side`).
+Chargers and batteries (``chargers``, ``battery_wh``, …) are placed and built by
+:mod:`beamroute.formats.floor_energy`.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -30,10 +33,12 @@ from numpy.typing import ArrayLike
 from ..checks import whole
 from ..errors import FieldError
 from ..instance import DEFAULTS, Instance, check_conflict_spec, model_pairs
+from ..instance_fields import InstanceWarning
 from ..lanes import LaneError, LaneGraph
 from ..network import SQRT3, Network, from_positions
 from ..shift_rules import Resource
 from ..travel import GraphTravel, MatrixTravel
+from .floor_energy import charger_options, fleet_batteries, floor_chargers, matrix_chargers
 from .floors import FloorGraph, FloorMatrix
 
 __all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "MAX_HEX_CELLS", "FloorOptionError"]
@@ -208,6 +213,14 @@ def floor_instance(
     station_capacity: int | None = 1,
     mutex: str = "refuse",
     balance: bool = True,
+    chargers: int | None = None,
+    charge_rate_w: float | None = None,
+    charger_capacity: int | None = None,
+    battery_wh: float | None = None,
+    initial_wh: float | None = None,
+    reserve_wh: float | None = None,
+    wh_per_m: float | None = None,
+    wh_per_service_s: float | None = None,
 ) -> Instance:
     """An instance on ``floor`` (see the module docstring).
 
@@ -236,6 +249,18 @@ def floor_instance(
             longest route is worth K seconds of extra driving, so work spreads over the fleet
             instead of one robot taking most tasks (travel time alone gives the fewest, longest
             routes). ``beamroute solve`` minimises it unless given ``--objective``.
+        chargers: place this many chargers (default none): on a lane graph the floor's
+            charging spots nearest the depot first, then the vertices nearest the depot that
+            hold no task; on a matrix at the task nodes nearest the depot
+            (:mod:`beamroute.formats.floor_energy`).
+        charge_rate_w: their power, watts (default
+            :data:`~beamroute.formats.floor_energy.CHARGE_RATE_W`).
+        charger_capacity: robots charging at once at each (default 1).
+        battery_wh: give every robot a battery of this capacity (default none: no energy limit;
+            with no chargers an :class:`~beamroute.instance_fields.InstanceWarning`).
+        initial_wh, reserve_wh, wh_per_m, wh_per_service_s: the battery's level at the start
+            (default full), reserve (default 10 % of the capacity) and consumption (default
+            0.05 Wh/m, 0 Wh per second of service).
 
     Raises:
         FloorOptionError: an unknown vertex, too many random tasks, options a matrix floor
@@ -246,6 +271,16 @@ def floor_instance(
         random_tasks = whole(random_tasks, "random_tasks", lo=1, error=FloorOptionError)
     if station_capacity is not None:
         station_capacity = whole(station_capacity, "station_capacity", lo=0, error=FloorOptionError)
+    n_chargers, rate_w, charger_cap = charger_options(chargers, charge_rate_w, charger_capacity, error=FloorOptionError)
+    batteries = fleet_batteries(
+        robots,
+        battery_wh,
+        initial_wh=initial_wh,
+        reserve_wh=reserve_wh,
+        wh_per_m=wh_per_m,
+        wh_per_service_s=wh_per_service_s,
+        error=FloorOptionError,
+    )
     common: dict[str, Any] = {
         "service": None,
         "robots": robots,
@@ -262,6 +297,7 @@ def floor_instance(
         d = 0 if depot is None else _row(floor, depot, "depot")
         rows = _task_vertices(floor, None, d, tasks, random_tasks, seed, speed_mps)
         stations = _stations(rows, floor.names, station_capacity)
+        placed = matrix_chargers(floor, d, rows, n_chargers, rate_w, charger_cap, error=FloorOptionError)
         idx = np.r_[d, rows]
         n = len(rows)
         common.update(
@@ -292,6 +328,9 @@ def floor_instance(
             spec["channel"] = channel
         spec = check_conflict_spec(spec, net)
         xy = graph.xy[verts]
+        placed = floor_chargers(
+            floor, graph, d, verts, n_chargers, rate_w, charger_cap, speed_mps, net, error=FloorOptionError
+        )
         common.update(
             network=net,
             conflict_spec=spec,
@@ -307,8 +346,18 @@ def floor_instance(
         name=name if name is not None else f"{floor.source}-n{n}-k{robots}-s{seed}",
         resources=stations,
         objective={"kind": "weighted", "weights": [1.0, float(robots)]} if balance else None,
+        batteries=batteries,
+        chargers=placed,
     )
-    return Instance(**common)
+    inst = Instance(**common)
+    if batteries is not None and not placed:
+        warnings.warn(
+            "the robots have batteries but the floor instance has no chargers: a shift longer than "
+            "a battery lasts cannot be planned (ask for chargers)",
+            InstanceWarning,
+            stacklevel=2,
+        )
+    return inst
 
 
 def _mutex_groups(floor: FloorGraph, verts: np.ndarray, mutex: str) -> tuple[Resource, ...]:
