@@ -50,6 +50,7 @@ nav:
       - CP-SAT engine: design/cpsat.md
       - Heuristic: design/lns.md
       - Lower bounds: design/bounds.md
+      - Charging stops: design/charging.md
       - Errors: design/errors.md
   - API:
       - beamroute: api/beamroute.md

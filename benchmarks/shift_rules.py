@@ -11,7 +11,11 @@ quarter of it), services of 20–60 s. On it:
 * ``--pairs`` **pickup–delivery pairs** (a pickup window before its delivery's, ``max_ride_s``
   the horizon's quarter), ``--optional`` **optional tasks** (``penalty_s`` drawn in [60, 600] s).
 
-Batteries and chargers (issue #28, item 2) are not built yet, so this benchmark has none.
+* ``--chargers`` **chargers** (``--charge-rate-w``, capacity 1) at the vertices nearest the depot
+  that hold no task, and every robot a **battery** of ``--battery-wh`` (full at the start, a 10 %
+  reserve) spending ``--wh-per-m`` per metre and ``--wh-per-service-s`` per second of service:
+  small enough that every robot of the baseline plan must charge at least once (the benchmark
+  prints how many robots charge).
 
 It runs ``beamroute solve``'s default engine (``auto``: the heuristic beyond exact reach) with a
 ``--time-limit`` and reports the time to the first valid plan (from the progress events), the
@@ -36,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from beamroute.battery import Battery, Charger  # noqa: E402
 from beamroute.formats.floor_instance import floor_instance  # noqa: E402
 from beamroute.instance import Instance  # noqa: E402
 from beamroute.shift_rules import PickupDelivery, Resource  # noqa: E402
@@ -66,7 +71,7 @@ def shift_instance(args: argparse.Namespace) -> Instance:
         window_s=(0.0, args.horizon),
         depot_window_s=(0.0, args.horizon),
         station_capacity=1,
-        balance=False,
+        balance=args.balance,
     )
     n, H = base.n, args.horizon
     opens = rng.uniform(0.0, 0.75 * H, size=n)
@@ -92,7 +97,19 @@ def shift_instance(args: argparse.Namespace) -> Instance:
     penalty = np.full(n, np.inf)
     optional = free[2 * args.pairs : 2 * args.pairs + args.optional]
     penalty[optional - 1] = rng.uniform(60.0, 600.0, size=len(optional))
+    g = floor
+    used = set(int(v) for v in verts)
+    depot = int(base.travel_model.depot_vertex)  # type: ignore[union-attr]
+    dist = np.hypot(*(g.xy - g.xy[depot]).T)
+    spots = [int(v) for v in np.argsort(dist, kind="stable") if int(v) not in used and int(v) != depot][: args.chargers]
+    chargers = tuple(
+        Charger(f"charger {g.names[v]}", (float(g.xy[v, 0]), float(g.xy[v, 1])), args.charge_rate_w, 1, vertex=v)
+        for v in spots
+    )
+    battery = Battery(args.battery_wh, args.battery_wh, 0.1 * args.battery_wh, args.wh_per_m, args.wh_per_service_s)
     return base.replace(
+        batteries=(battery,) * args.robots if args.chargers else None,
+        chargers=chargers,
         windows=windows,
         service=service,
         resources=resources,
@@ -111,10 +128,21 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
             first.append(ev.elapsed)
 
     t0 = time.perf_counter()
-    res = solve(inst, "ca", "auto", time_limit=args.time_limit, seed=args.seed, progress=progress)
+    own = dict(inst.objective or {"kind": "travel_time"})
+    res = solve(
+        inst,
+        "ca",
+        "auto",
+        time_limit=args.time_limit,
+        seed=args.seed,
+        progress=progress,
+        objective=own["kind"],
+        **({"weights": tuple(own["weights"])} if "weights" in own else {}),
+    )
     wall = time.perf_counter() - t0
     problems = ["no plan"] if res.plan is None else [str(v) for v in validate(inst, res.plan, "ca")]
     dropped = () if res.plan is None else res.plan.dropped(inst)
+    charging = sum(1 for cs in res.plan.charges if cs) if res.plan is not None and res.plan.charges else 0
     row = {
         "instance": label,
         "solver": res.solver,
@@ -125,6 +153,8 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
         "bound_s": res.bound,
         "gap": res.gap,
         "dropped": len(dropped),
+        "robots_charging": charging,
+        "charges": 0 if res.plan is None else sum(map(len, res.plan.charges)),
         "valid": not problems,
         "message": res.message,
     }
@@ -133,7 +163,7 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
     fp = "—" if not first else f"{first[0]:.2f}"
     print(
         f"| {label} | {res.solver} | {res.status.value} | {fp} | {wall:.1f} | {obj} | {gap} | {len(dropped)} | "
-        f"{'yes' if not problems else problems[0]} |"
+        f"{row['charges']} ({charging} robots) | {'yes' if not problems else problems[0]} |"
     )
     return row
 
@@ -150,6 +180,17 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=20)
     ap.add_argument("--optional", type=int, default=20)
     ap.add_argument("--horizon", type=float, default=3600.0)
+    ap.add_argument(
+        "--balance",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="the floor default objective: travel + K x makespan (--no-balance: travel time)",
+    )
+    ap.add_argument("--chargers", type=int, default=3)
+    ap.add_argument("--charge-rate-w", type=float, default=500.0)
+    ap.add_argument("--battery-wh", type=float, default=40.0)
+    ap.add_argument("--wh-per-m", type=float, default=0.05)
+    ap.add_argument("--wh-per-service-s", type=float, default=0.02)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
@@ -157,10 +198,12 @@ def main() -> None:
     print(f"python {platform.python_version()}, {os.cpu_count()} cpus, load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     inst = shift_instance(args)
     print(inst.summary())
-    print("\n| instance | solver | status | first plan (s) | wall (s) | objective (s) | gap | dropped | valid |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(
+        "\n| instance | solver | status | first plan (s) | wall (s) | objective (s) | gap | dropped | charges | valid |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
     rows = [run(inst, args, "shift rules")]
-    plain = inst.replace(resources=(), pickup_delivery=(), penalty=None)
+    plain = inst.replace(resources=(), pickup_delivery=(), penalty=None, batteries=None)
     rows.append(run(plain, args, "baseline: no rules"))
     if rows[0]["objective_s"] and rows[1]["objective_s"]:
         print(f"\nratio shift rules / baseline: {rows[0]['objective_s'] / rows[1]['objective_s']:.4f}")

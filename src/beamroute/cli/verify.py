@@ -91,6 +91,9 @@ def validate_cmd(
             nodes = f"every mandatory node once, {len(dropped)} optional dropped"
         rules = ", resources within capacity" if inst.resources else ""
         rules += ", pairs on one robot in order" if inst.pickup_delivery else ""
+        if inst.has_batteries or sol.plan.charges:
+            stops = sum(map(len, sol.plan.charges)) if sol.plan.charges else 0
+            rules += f", batteries above their reserve ({stops} charging stop{'' if stops == 1 else 's'})"
         console.print(
             f"valid: {nodes}, {robots}, times consistent"
             + (", no collisions" if as_scheme == "ca" else "")

@@ -219,18 +219,32 @@ def _one_charge(
         for o in options:
             if deadline is not None and time.perf_counter() > deadline:
                 return None, "the time limit passed while placing charging stops"
-            cs = list(o.charges)
-            if stay:  # wait at the charger whose charge is new or longer
-                j = next(i for i, c in enumerate(cs) if c not in tl.charges)
-                cs[j] = Charge(cs[j].charger, cs[j].after, cs[j].start, cs[j].end + stay, 0.0)
-            cand = _with_route(plan, k, route_timeline(instance, k, route, starts, cs))
-            if not check:
-                return cand, ""
-            problems = [v for v in validate(instance, cand, scheme) if v.kind != "energy"]
-            if not problems:
-                return cand, ""
-            seen_reason = seen_reason or str(problems[0])  # the cheapest stop's reason
+            for cs in _waits(o.charges, tl.charges, stay, instance.allow_wait):
+                cand = _with_route(plan, k, route_timeline(instance, k, route, starts, cs))
+                if not check:
+                    return cand, ""
+                problems = [v for v in validate(instance, cand, scheme) if v.kind != "energy"]
+                if not problems:
+                    return cand, ""
+                seen_reason = seen_reason or str(problems[0])  # the cheapest stop's reason
     return None, f"no charging stop keeps robot {k + 1}'s plan valid ({seen_reason})"
+
+
+def _waits(
+    charges: tuple[Charge, ...], before: tuple[Charge, ...], wait_s: float, may_wait: bool
+) -> list[list[Charge]]:
+    """``charges`` with the robot waiting ``wait_s`` seconds at the charger whose charge is new
+    or longer (``before``: the route's charges so far): after charging, and with waiting
+    allowed also before (a charger busy until then)."""
+    cs = list(charges)
+    if not wait_s:
+        return [cs]
+    j = next(i for i, c in enumerate(cs) if c not in before)
+    c = cs[j]
+    out = [[*cs[:j], Charge(c.charger, c.after, c.start, c.end + wait_s, 0.0), *cs[j + 1 :]]]
+    if may_wait:
+        out.insert(0, [*cs[:j], Charge(c.charger, c.after, c.start + wait_s, c.end + wait_s, 0.0), *cs[j + 1 :]])
+    return out
 
 
 def trim_charges(instance: Instance, plan: Plan, scheme: str, deadline: float | None = None) -> Plan:

@@ -33,6 +33,7 @@ __all__ = [
     "ChargeTask",
     "wanted_tasks",
     "LENGTH_MARGIN",
+    "HEADROOM",
     "WINDOW_SHARE",
     "charge_instance",
     "from_charge_plan",
@@ -43,6 +44,10 @@ __all__ = [
 #: a charge task lasts this share longer than the charge it comes from: the route it joins may
 #: change (a stay longer than needed is cut afterwards, :func:`~.charge_stops.trim_charges`)
 LENGTH_MARGIN = 0.25
+#: a robot that needs no charge but would end with less than this share of its usable energy
+#: gets a charge task of this share of a full charge anyway: the next run may move tasks to it
+#: (one it does not need is removed afterwards, :func:`~.charge_stops.trim_charges`)
+HEADROOM = 0.25
 #: a charge task may start this share of the depot window before or after the time it is wanted
 WINDOW_SHARE = 0.15
 
@@ -81,17 +86,20 @@ def wanted_tasks(instance: Instance, plan: Plan, scheme: str) -> list[ChargeTask
         bat = instance.batteries[k] if instance.batteries is not None else None
         if bat is None:
             continue
-        done, _ = place_charges(instance, plan, scheme, check=False, robots=(k,))
-        if done is not None:
-            out += [task(k, c.charger, c.duration * (1.0 + LENGTH_MARGIN), c.start) for c in done.route_charges(k)]
-            continue
-        tl = route_timeline(instance, k, plan.routes[k], plan.start[k], plan.route_charges(k))
-        lack = bat.reserve_wh - tl.back_energy  # Wh the route as it stands ends short
         usable = bat.capacity_wh - bat.reserve_wh
-        m = max(1, math.ceil(lack / usable))
         best = max(range(len(instance.chargers)), key=lambda c: instance.chargers[c].rate_w)
         full = usable * 3600.0 / instance.chargers[best].rate_w
+        tl = route_timeline(instance, k, plan.routes[k], plan.start[k], plan.route_charges(k))
         span = tl.back - e0
+        done, _ = place_charges(instance, plan, scheme, check=False, robots=(k,))
+        if done is not None:
+            mine = done.route_charges(k)
+            out += [task(k, c.charger, c.duration * (1.0 + LENGTH_MARGIN), c.start) for c in mine]
+            if not mine and tl.low is not None and tl.low[0] - bat.reserve_wh < HEADROOM * usable and plan.routes[k]:
+                out.append(task(k, best, HEADROOM * full, e0 + span / 2))  # room for tasks moved here
+            continue
+        lack = bat.reserve_wh - tl.back_energy  # Wh the route as it stands ends short
+        m = max(1, math.ceil(lack / usable))
         out += [task(k, best, full, e0 + span * (j + 1) / (m + 1)) for j in range(m)]
     return out
 
