@@ -188,7 +188,7 @@ def main() -> None:
     )
     ap.add_argument("--chargers", type=int, default=3)
     ap.add_argument("--charge-rate-w", type=float, default=500.0)
-    ap.add_argument("--battery-wh", type=float, default=40.0)
+    ap.add_argument("--battery-wh", type=float, default=30.0)
     ap.add_argument("--wh-per-m", type=float, default=0.05)
     ap.add_argument("--wh-per-service-s", type=float, default=0.02)
     ap.add_argument("--time-limit", type=float, default=20.0)

@@ -191,10 +191,9 @@ def test_every_engine_plans_the_charge_the_line_needs(solver, wait):
     assert sum(map(len, res.plan.charges)) >= 1
     assert min(independent_energy(inst, res.plan, 0)) >= 1.0 - 1e-6
     assert "charging stop" in res.message
-    if wait:
-        assert res.bound is not None and res.bound <= res.objective + 1e-9
-    else:  # removing a charge moves later services earlier: no bound of the battery-free instance
-        assert res.bound is None
+    # with waiting the engine's bound of the battery-free instance; without, the quick bound
+    # (removing a charge moves later services earlier): 40 s, the line's travel, either way
+    assert res.bound == pytest.approx(40.0) and res.bound <= res.objective + 1e-9
 
 
 def test_a_battery_large_enough_needs_no_charge_and_keeps_the_optimum():

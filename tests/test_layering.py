@@ -71,8 +71,8 @@ FACADE = 19
 #: Inside ``solvers/``, lowest first (architecture.md): ``result``, ``options``, ``runner``, ``stop``, ``jit`` →
 #: ``params``, ``lns/params``, ``cpsat/params``, ``footprint``, ``shift`` → ``registry`` → ``assignment``,
 #: ``load`` → ``bounds`` → ``colgen/*``, ``cpsat/*`` →
-#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle``, ``charge_stops`` → ``charge_tasks`` → ``api`` →
-#: the package itself.
+#: ``lns/*`` → ``milp_model`` → ``brute``, ``milp``, ``idle``, ``charge_relief`` → ``charge_stops`` →
+#: ``charge_tasks`` → ``charge_rounds`` → ``api`` → the package itself.
 SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("result", "options", "runner", "stop", "jit"),
     ("params", "lns.params", "cpsat.params", "footprint", "shift"),
@@ -82,8 +82,10 @@ SOLVER_ORDER: tuple[tuple[str, ...], ...] = (
     ("colgen", "cpsat"),
     ("lns",),
     ("milp_model",),
-    ("brute", "milp", "idle", "charge_stops"),
+    ("brute", "milp", "idle", "charge_relief"),
+    ("charge_stops",),
     ("charge_tasks",),
+    ("charge_rounds",),
     ("api",),
     ("",),
 )

@@ -102,7 +102,7 @@ def fleet_batteries(
     def amount(field: str, value: Any, default: float) -> float:
         return default if value is None else finite(value, field, "a finite number of Wh", minimum=0.0, error=error)
 
-    reserve = amount("reserve_wh", reserve_wh, RESERVE_SHARE * cap)
+    reserve = amount("reserve_wh", reserve_wh, round(RESERVE_SHARE * cap, 9))  # 0.3, not 0.30000000000000004
     init = amount("initial_wh", initial_wh, cap)
     if init > cap:
         raise error("initial_wh", f"{init:g} Wh is more than the battery's capacity of {cap:g} Wh")

@@ -19,12 +19,10 @@ from typing import Any
 
 from ..feasibility import precheck
 from ..instance import Instance
-from ..plan import Plan
 from ..verify.plan_checks import validate
 from . import registry
 from .bounds import clamp_windows, quick_lower_bound
-from .charge_stops import CHARGE_ROUNDS, CHARGE_SHARE, FIRST_SHARE, place_charges, trim_charges, without_batteries
-from .charge_tasks import charge_instance, from_charge_plan, wanted_tasks, with_charge_nodes
+from .charge_rounds import solve_with_charging
 from .colgen import MAX_COLGEN_NODES
 from .idle import slotted_routes, with_idle_slots, without_idle_slots
 from .load import check_load
@@ -98,7 +96,8 @@ def solve(
     _no_knobs_as_options(name, fields)
     opts = SolveOptions.build(options, **fields)
     if instance.has_batteries:  # every engine plans the routes, then the charging stops are placed
-        return check_result(instance, _solve_charging(instance, scheme, solver, opts, params))
+        default = AUTO_DEFAULT_TIME_LIMIT if solver == "auto" else None  # for all the rounds together
+        return check_result(instance, solve_with_charging(instance, scheme, solver, opts, params, solve, default))
     if instance.robots_may_idle:  # one exact reduction to the paper's every-robot rule, for every engine
         if opts.initial is not None:
             opts = dataclasses.replace(opts, initial=slotted_routes(opts.initial, instance.n))
@@ -127,85 +126,6 @@ def solve(
         warnings.warn(load, stacklevel=2)
     assert knobs is not None  # not the portfolio
     return check_result(instance, run_engine(name, instance, scheme, opts, knobs))
-
-
-def _solve_charging(
-    instance: Instance, scheme: str, solver: str, opts: SolveOptions, params: EngineParams | Mapping[str, Any] | None
-) -> Result:
-    """:func:`solve` on an instance with batteries (``docs/design/charging.md``): the engine on
-    the instance without them; then rounds of placing the charging stops its plan needs
-    (:func:`~.charge_stops.place_charges`) and, where they do not fit, the engine again with
-    the charges it wants as tasks (:mod:`.charge_tasks`), warm-started; once a plan charges
-    validly, one more such run to improve it; the best plan, its idle charging cut
-    (:func:`~.charge_stops.trim_charges`). The bound is kept only where it stays one (robots
-    may wait)."""
-    t0 = time.perf_counter()
-    limit = opts.time_limit
-    if limit is None and solver == "auto":  # the portfolio's own default, for all the rounds together
-        limit = AUTO_DEFAULT_TIME_LIMIT
-    end = None if limit is None else t0 + limit * (1.0 - CHARGE_SHARE)
-
-    def left(share: float) -> SolveOptions:
-        if end is None:
-            return opts
-        return dataclasses.replace(opts, time_limit=max(0.5, share * (end - time.perf_counter())))
-
-    def stops_by() -> float | None:  # the stops get their share even if an engine ran over
-        return None if limit is None else max(t0 + limit, time.perf_counter() + CHARGE_SHARE * limit)
-
-    first = solve(without_batteries(instance), scheme, solver, left(FIRST_SHARE), params=params)
-    if first.plan is None:
-        return first
-    best: Plan | None = None
-    cur, why, rounds = first.plan, "", 0
-    for rounds in range(1, CHARGE_ROUNDS + 1):
-        fixed, why = place_charges(instance, cur, scheme, stops_by())
-        if fixed is not None:
-            best = fixed
-        base = fixed if fixed is not None else cur
-        tasks = wanted_tasks(instance, base, scheme)
-        out_of_time = end is not None and time.perf_counter() > end - 0.5
-        if not tasks or out_of_time or (fixed is not None and rounds > 1):
-            break
-        run = left(0.5 if fixed is None else 1.0)
-        if solver == "auto" or engine(resolve_engine(solver)).capabilities.initial:
-            run = dataclasses.replace(run, initial=with_charge_nodes(base, tasks, instance.n))
-        try:
-            again = solve(charge_instance(instance, tasks), scheme, solver, run, params=params)
-        except SolveError as exc:  # e.g. brute: the charges as nodes are more than it enumerates
-            why = why or f"the charges as tasks are beyond the engine ({exc})"
-            break
-        if again.plan is None:
-            break
-        cur = from_charge_plan(instance, tasks, again.plan)
-        if fixed is not None:  # the improving run: keep it only if it charges validly and is better
-            better, _ = place_charges(instance, cur, scheme, stops_by())
-            if better is not None and opts.objective.value(instance, better) < opts.objective.value(instance, fixed):
-                best = better
-            break
-    if best is None:
-        return first.with_(
-            status=Status.TIME_LIMIT_NO_SOLUTION,
-            termination=Termination.TIME_LIMIT if "time limit" in why else Termination.NO_IMPROVEMENT,
-            plan=None,
-            objective=None,
-            gap=None,
-            runtime=time.perf_counter() - t0,
-            message=f"{first.message}; charging ({rounds} round{'s' if rounds != 1 else ''}): {why}",
-        )
-    best = trim_charges(instance, best, scheme, stops_by())
-    charged = bool(best.charges)
-    n_stops = sum(map(len, best.charges)) if best.charges else 0
-    note = f"{n_stops} charging stop{'' if n_stops == 1 else 's'} ({rounds} round{'s' if rounds != 1 else ''})"
-    keep = instance.allow_wait and (first.status is not Status.OPTIMAL or not charged)
-    return first.with_(
-        status=first.status if keep else Status.FEASIBLE,
-        plan=best,
-        objective=opts.objective.value(instance, best),
-        bound=first.bound if instance.allow_wait else None,
-        runtime=time.perf_counter() - t0,
-        message=f"{first.message}; {note}" if first.message else note,
-    )
 
 
 def run_engine(name: str, instance: Instance, scheme: str, opts: SolveOptions, knobs: EngineParams) -> Result:

@@ -31,11 +31,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..battery import Charge
 from ..charging import ENERGY_TOL, Timeline, route_timeline, stop_travel
 from ..instance import Instance
 from ..plan import Plan
 from ..verify.plan_checks import validate
+from .charge_relief import first_late, relieve, route_misses, with_route
 
 __all__ = [
     "FIRST_SHARE",
@@ -56,7 +59,12 @@ FIRST_SHARE = 0.4
 CHARGE_ROUNDS = 6
 #: extra seconds a robot may stay at a charger (waiting there) when a just-enough charge
 #: collides or misses a window, tried in this order
-STAY_STEPS_S = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0)
+STAY_STEPS_S = (0.0, 5.0, 15.0, 45.0, 120.0, 300.0)
+#: the padding of :func:`padded_services` over the energy's charging time (the detours to the
+#: chargers and the stays' granularity)
+PAD_MARGIN = 1.25
+#: passes over the robots: a task moved to make room may leave a robot already done short
+PASSES = 3
 #: candidates (gap, charger) tried per charge and stay, cheapest detour first
 MAX_CANDIDATES = 24
 #: Wh charged beyond the exact need, so that rounding never leaves a route 1e-12 Wh short
@@ -66,6 +74,29 @@ MARGIN_WH = 1e-6
 def without_batteries(instance: Instance) -> Instance:
     """The instance the engine plans: the same without batteries (chargers stay, unused)."""
     return instance.replace(batteries=None)
+
+
+def padded_services(instance: Instance) -> Instance:
+    """The instance without batteries, every service longer by the time a charger needs to put
+    back the energy the task costs (its service and half the shortest drives into and out of
+    it, at the fastest charger, ×:data:`PAD_MARGIN`): the engine's first plan then leaves each
+    route the slack its charging stops will take (with waiting allowed, the stated starts of a
+    padded plan stay valid when the padding is taken off)."""
+    free = without_batteries(instance)
+    if not instance.chargers or instance.batteries is None:
+        return free
+    rate = max(ch.rate_w for ch in instance.chargers)
+    T = np.array(instance.travel, dtype=float)
+    np.fill_diagonal(T, np.inf)
+    n = instance.n
+    inner = T[: n + 1, 1 : n + 1].min(axis=0)  # shortest drive into each node (from the depot or a node)
+    outer = T[1 : n + 1, 1 : n + 2].min(axis=1)  # and out of it
+    worst = [b for b in instance.batteries if b is not None]
+    per_s = max(instance.speed * b.wh_per_m for b in worst)
+    per_service = max(b.wh_per_service_s for b in worst)
+    wh = per_service * instance.service + per_s * 0.5 * (inner + outer)
+    pad = PAD_MARGIN * wh * 3600.0 / rate
+    return free.replace(service=instance.service + pad)
 
 
 def place_charges(
@@ -83,30 +114,41 @@ def place_charges(
     energy above the reserve (the other rules unchecked): the charges a plan *wants*, for
     :mod:`.charge_tasks`; ``robots``: only these routes (0-based; default all)."""
     cur = plan
-    placed = 0
-    for k in range(instance.robots) if robots is None else robots:
-        bat = instance.batteries[k] if instance.batteries is not None else None
-        if bat is None:
-            continue
-        for _ in range(2 * len(plan.routes[k]) + 2):
-            tl = _timeline(instance, cur, k)
-            if tl.low is None or tl.low[0] >= bat.reserve_wh - ENERGY_TOL:
-                break
-            if not instance.chargers:
-                return None, (
-                    f"robot {k + 1}'s battery falls to {tl.low[0]:.3f} Wh at {tl.low[1]}, below its reserve "
-                    f"{bat.reserve_wh:g} Wh, and the instance has no charger"
-                )
-            nxt, why = _one_charge(instance, cur, k, tl, scheme, deadline, check)
-            if nxt is None:
-                return None, why
-            cur, placed = nxt, placed + 1
-        else:
-            return None, f"robot {k + 1} still falls below its reserve after {placed} charges"
+    placed = moved = 0
+    for _ in range(PASSES):  # a task moved to a robot already done may leave it short
+        short = False
+        for k in range(instance.robots) if robots is None else robots:
+            bat = instance.batteries[k] if instance.batteries is not None else None
+            if bat is None:
+                continue
+            for _ in range(2 * len(plan.routes[k]) + 2):
+                tl = _timeline(instance, cur, k)
+                if tl.low is None or tl.low[0] >= bat.reserve_wh - ENERGY_TOL:
+                    break
+                short = True
+                if not instance.chargers:
+                    return None, (
+                        f"robot {k + 1}'s battery falls to {tl.low[0]:.3f} Wh at {tl.low[1]}, below its reserve "
+                        f"{bat.reserve_wh:g} Wh, and the instance has no charger"
+                    )
+                nxt, why, late = _one_charge(instance, cur, k, tl, scheme, deadline, check)
+                if nxt is None and check:  # no stop fits: take a task off the route, try again
+                    nxt = relieve(instance, cur, k, scheme, deadline, late)
+                    if nxt is not None:
+                        cur, moved = nxt, moved + 1
+                        continue
+                if nxt is None:
+                    return None, why
+                cur, placed = nxt, placed + 1
+            else:
+                return None, f"robot {k + 1} still falls below its reserve after {placed} charges"
+        if not short or not moved:
+            break
     final = validate(instance, cur, scheme) if check else []
     if final:
         return None, f"the plan with charging stops fails validation: {final[0]}"
-    return cur, f"{placed} charging stop{'' if placed == 1 else 's'} placed after the search"
+    note = f", {moved} task{'' if moved == 1 else 's'} moved or dropped to make room" if moved else ""
+    return cur, f"{placed} charging stop{'' if placed == 1 else 's'} placed after the search{note}"
 
 
 def _timeline(instance: Instance, plan: Plan, k: int) -> Timeline:
@@ -207,27 +249,50 @@ def _options(instance: Instance, plan: Plan, k: int, tl: Timeline) -> list[_Opti
 
 def _one_charge(
     instance: Instance, plan: Plan, k: int, tl: Timeline, scheme: str, deadline: float | None, check: bool = True
-) -> tuple[Plan | None, str]:
+) -> tuple[Plan | None, str, int | None]:
     """``plan`` with robot ``k``'s first deficit fixed or eased by one charge (new or longer),
-    the whole plan valid but for energy still missing; or why none fits."""
+    the whole plan valid but for energy still missing; or why none fits (and the position of the
+    node the cheapest stop made late, if it did)."""
     route, starts = plan.routes[k], plan.start[k]
     options = _options(instance, plan, k, tl)
     if not options:
-        return None, f"robot {k + 1} can reach no charger above its reserve before its battery runs low"
+        return None, f"robot {k + 1} can reach no charger above its reserve before its battery runs low", None
     seen_reason = ""
+    late_at: int | None = None
     for stay in STAY_STEPS_S:
         for o in options:
             if deadline is not None and time.perf_counter() > deadline:
-                return None, "the time limit passed while placing charging stops"
-            for cs in _waits(o.charges, tl.charges, stay, instance.allow_wait):
-                cand = _with_route(plan, k, route_timeline(instance, k, route, starts, cs))
+                return None, "the time limit passed while placing charging stops", late_at
+            for st, cs in _variants(instance, route, starts, _waits(o.charges, tl.charges, stay, instance.allow_wait)):
+                real = route_timeline(instance, k, route, st, cs)
                 if not check:
-                    return cand, ""
+                    return _with_route(plan, k, real), "", None
+                late = route_misses(instance, route, real)
+                if late:  # the route's own windows: no need to build and validate the whole plan
+                    if not seen_reason:
+                        seen_reason, late_at = late, first_late(instance, route, real)
+                    continue
+                cand = _with_route(plan, k, real)
                 problems = [v for v in validate(instance, cand, scheme) if v.kind != "energy"]
                 if not problems:
-                    return cand, ""
+                    return cand, "", None
                 seen_reason = seen_reason or str(problems[0])  # the cheapest stop's reason
-    return None, f"no charging stop keeps robot {k + 1}'s plan valid ({seen_reason})"
+    return None, f"no charging stop keeps robot {k + 1}'s plan valid ({seen_reason})", late_at
+
+
+def _variants(
+    instance: Instance, route: Sequence[int], starts: Sequence[float], charge_sets: list[list[Charge]]
+) -> list[tuple[Sequence[float], list[Charge]]]:
+    """Each set of charges with the route's planned starts, and with waiting allowed also with
+    every stay of the route as early as it can be (the waits planned before the charge — slack
+    a padded plan, :func:`padded_services`, left — used up by the charge)."""
+    out: list[tuple[Sequence[float], list[Charge]]] = [(starts, cs) for cs in charge_sets]
+    if instance.allow_wait:
+        win = instance.all_windows
+        soon = [float(win[v, 0]) for v in route]
+        early = float(instance.depot_window[0]) - 1.0
+        out += [(soon, [Charge(c.charger, c.after, early, early + c.duration, 0.0) for c in cs]) for cs in charge_sets]
+    return out
 
 
 def _waits(
@@ -279,8 +344,4 @@ def trim_charges(instance: Instance, plan: Plan, scheme: str, deadline: float | 
 
 def _with_route(plan: Plan, k: int, tl: Timeline) -> Plan:
     """``plan`` with robot ``k``'s times, return and charges from ``tl``."""
-    K = plan.n_robots
-    starts = tuple(tuple(tl.starts) if q == k else plan.start[q] for q in range(K))
-    returns = tuple(tl.back if q == k else plan.returns[q] for q in range(K))
-    charges = tuple(tuple(tl.charges) if q == k else plan.route_charges(q) for q in range(K))
-    return Plan(plan.routes, starts, returns, charges)
+    return with_route(plan, k, plan.routes[k], tl.starts, tl.back, tl.charges)

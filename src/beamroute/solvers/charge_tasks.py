@@ -48,6 +48,9 @@ LENGTH_MARGIN = 0.25
 #: gets a charge task of this share of a full charge anyway: the next run may move tasks to it
 #: (one it does not need is removed afterwards, :func:`~.charge_stops.trim_charges`)
 HEADROOM = 0.25
+#: a charge task lasts at least this share of a full charge (reserve to capacity) at the
+#: fastest charger: the route it joins may need more than the plan it came from
+FULL_SHARE = 0.5
 #: a charge task may start this share of the depot window before or after the time it is wanted
 WINDOW_SHARE = 0.15
 
@@ -94,7 +97,9 @@ def wanted_tasks(instance: Instance, plan: Plan, scheme: str) -> list[ChargeTask
         done, _ = place_charges(instance, plan, scheme, check=False, robots=(k,))
         if done is not None:
             mine = done.route_charges(k)
-            out += [task(k, c.charger, c.duration * (1.0 + LENGTH_MARGIN), c.start) for c in mine]
+            out += [
+                task(k, c.charger, max(c.duration * (1.0 + LENGTH_MARGIN), FULL_SHARE * full), c.start) for c in mine
+            ]
             if not mine and tl.low is not None and tl.low[0] - bat.reserve_wh < HEADROOM * usable and plan.routes[k]:
                 out.append(task(k, best, HEADROOM * full, e0 + span / 2))  # room for tasks moved here
             continue
