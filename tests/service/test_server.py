@@ -416,3 +416,26 @@ def test_a_plan_takes_the_instances_own_objective_and_its_shift_rules(server: Se
             assert got["state"] == "done", got.get("message")
             assert sol["objective_name"] == kind and _valid(sol) == []
             assert sol["dropped"] == [8]
+
+
+def test_a_plan_with_batteries_charges_and_validates(server: Server):
+    """Batteries too small for the routes and a charger at node 1: the service's plan stops to
+    charge, lists the charges and energies, and validates from the solution document alone."""
+    inst = small_instance(8, robots=2, seed=5)
+    inst["robot_defaults"] = {
+        "battery": {"capacity_wh": 8.0, "reserve_wh": 0.5, "wh_per_m": 0.05}
+    }  # its longer route needs ~10.6 Wh
+    inst["chargers"] = [{"name": "dock", "at_node": 1, "rate_w": 2000.0}]
+    inst["allow_wait"] = True
+    with server.client() as c:
+        r = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 3})
+        assert r.status_code == 202, r.text
+        got = wait_plan(c, r.json()["id"])
+    assert got["state"] == "done", got.get("message")
+    sol = got["solution"]
+    assert _valid(sol) == []
+    charges = [c for route in sol["routes"] for c in route.get("charges", [])]
+    assert charges and all(c["charger"] == "dock" and c["wh"] > 0 for c in charges)
+    assert all(
+        min(route["energy_wh"] + [route["return_energy_wh"]]) >= 0.5 - 1e-6 for route in sol["routes"] if route["nodes"]
+    )

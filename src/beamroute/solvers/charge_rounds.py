@@ -169,7 +169,7 @@ def _charge_rounds(
         tasks = wanted_tasks(instance, base, scheme)
         if not tasks or clock.out() or (fixed is not None and rounds > 1):
             break
-        run = clock.left(opts, 0.5 if fixed is None else 1.0)
+        run = clock.left(opts, 0.4 if fixed is None else 1.0)
         if solver == "auto" or engine(resolve_engine(solver)).capabilities.initial:
             run = dataclasses.replace(run, initial=with_charge_nodes(base, tasks, instance.n))
         try:
