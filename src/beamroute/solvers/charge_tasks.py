@@ -34,6 +34,7 @@ __all__ = [
     "wanted_tasks",
     "LENGTH_MARGIN",
     "HEADROOM",
+    "FULL_SHARE",
     "WINDOW_SHARE",
     "charge_instance",
     "from_charge_plan",
