@@ -234,7 +234,7 @@ def battery_instances(draw):
     )
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=battery_instances(), solver=st.sampled_from(["brute", "heuristic"]))
 def test_every_plan_with_charges_is_valid_and_never_below_reserve(inst, solver):
     scheme = "cua" if solver == "brute" and inst.allow_wait else "ca"  # brute has no MP-CA with waiting

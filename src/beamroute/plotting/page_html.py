@@ -72,7 +72,7 @@ def _task_table(instance: Instance, view: PlanView) -> str:
     head = (
         "<tr><th>node</th>"
         + ("<th>task</th>" if named else "")
-        + "<th>window (s)</th><th>arrival (s)</th><th>service (s)</th><th>robot</th>"
+        + "<th>window (s)</th><th>arrival (s)</th><th>service start (s)</th><th>robot</th>"
         + ("<th>rate (Mbit/s)</th>" if rate else "")
         + ("<th>energy (Wh)</th>" if energy else "")
         + "<th>collision</th></tr>"
