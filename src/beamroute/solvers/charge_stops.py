@@ -198,7 +198,7 @@ def _options(instance: Instance, plan: Plan, k: int, tl: Timeline) -> list[_Opti
     charge and the deficit; those that cover the whole need first, by detour, then by gain."""
     bat = instance.batteries[k]  # type: ignore[index]
     assert bat is not None
-    route, starts = plan.routes[k], plan.start[k]
+    route = plan.routes[k]
     have = list(tl.charges)  # in route order, times recomputed
     events = _events(tl, len(route))
     d = next(i for i, (_, _, e) in enumerate(events) if e < bat.reserve_wh - ENERGY_TOL)
@@ -221,28 +221,37 @@ def _options(instance: Instance, plan: Plan, k: int, tl: Timeline) -> list[_Opti
     hi = idx if kind in ("node", "back") else have[idx].after
     T = stop_travel(instance, k)
     n = instance.n
-    early = float(instance.depot_window[0]) - 1.0  # a stated start before any arrival: start on arrival
+    w = instance.all_service
+    per_s = instance.robot_speed(k) * bat.wh_per_m  # Wh per second driven
+    e0 = float(instance.depot_window[0])
     for a in range(lo, hi + 1):
+        # the base timeline tells everything a new charge first in gap a changes: the energies after
+        # it fall by its detour's (its gain aside), the ones before it stay (no probe timing needed)
         prev = route[a - 1] if a > 0 else 0
-        nxt_charge = next((c for c in have if c.after == a), None)
+        e_prev = tl.served_energy[a - 1] if a > 0 else bat.initial_wh
+        leave = tl.starts[a - 1] + float(w[prev]) if a > 0 else e0
+        idx = sum(1 for c in have if c.after < a)
+        nxt_charge = have[idx] if idx < len(have) and have[idx].after == a else None
         after_stop = n + 2 + nxt_charge.charger if nxt_charge else (route[a] if a < len(route) else n + 1)
+        first = next(
+            i
+            for i, (kd, j, _) in enumerate(events)
+            if (kd == "charge" and have[j].after >= a) or (kd == "node" and j >= a) or kd == "back"
+        )
         for ch in range(len(instance.chargers)):
-            probe = route_timeline(instance, k, route, starts, [*have, Charge(ch, a, early, early, 0.0)])
-            pe = _events(probe, len(route))
-            pos = next(i for i, (kd, j, _) in enumerate(pe) if kd == "charge" and probe.charges[j].after == a)
-            j = pe[pos][1]
-            if probe.charge_energy[j] < bat.reserve_wh - ENERGY_TOL:
+            s_ = n + 2 + ch
+            arrive_e = e_prev - per_s * float(T[prev, s_])
+            if arrive_e < bat.reserve_wh - ENERGY_TOL:
                 continue
-            need = _segment_need(pe, pos + 1, bat.reserve_wh)
-            gain = min(need, bat.capacity_wh - probe.charge_energy[j])
+            detour = float(T[prev, s_] + T[s_, after_stop] - T[prev, after_stop])
+            need = _segment_need(events, first, bat.reserve_wh) + per_s * detour
+            gain = min(need, bat.capacity_wh - arrive_e)
             if need <= 2 * MARGIN_WH or gain <= MARGIN_WH:
                 continue
             covers = gain >= need - 1e-12
-            s_ = n + 2 + ch
-            detour = float(T[prev, s_] + T[s_, after_stop] - T[prev, after_stop])
-            begin = probe.charges[j].start
+            begin = leave + float(T[prev, s_])
             new = Charge(ch, a, begin, begin + gain * 3600.0 / instance.chargers[ch].rate_w, 0.0)
-            out.append(_Option(covers, detour if covers else -gain, (*have[:j], new, *have[j:])))
+            out.append(_Option(covers, detour if covers else -gain, (*have[:idx], new, *have[idx:])))
     out.sort(key=lambda o: (not o.covers, o.score))
     return out[:MAX_CANDIDATES]
 
