@@ -1,8 +1,8 @@
 """Planning with batteries on every engine: the rounds of ``docs/design/charging.md``.
 
 :func:`solve_with_charging` is what :func:`beamroute.solvers.solve` does with an instance whose
-robots carry batteries: the engine plans the routes (services padded by their charging time
-when robots may wait), the charging stops are placed (:mod:`.charge_stops`), and where they do
+robots carry batteries: the engine plans the routes (with a full charge per robot as a task when
+the fleet surely must charge), the charging stops are placed (:mod:`.charge_stops`), and where they do
 not fit the engine plans again with the charges as tasks (:mod:`.charge_tasks`). ``solve`` is
 passed in (this module sits below :mod:`.api`).
 """
@@ -17,18 +17,17 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..instance import Instance
-from ..plan import Plan, recomputed_plan
+from ..plan import Plan
 from .bounds import quick_lower_bound
 from .charge_stops import (
     CHARGE_ROUNDS,
     CHARGE_SHARE,
     FIRST_SHARE,
-    padded_services,
     place_charges,
     trim_charges,
     without_batteries,
 )
-from .charge_tasks import charge_instance, from_charge_plan, wanted_tasks, with_charge_nodes
+from .charge_tasks import charge_instance, from_charge_plan, upfront_tasks, wanted_tasks, with_charge_nodes
 from .options import EngineParams, SolveError, SolveOptions
 from .registry import engine, resolve_engine
 from .result import Result, Status, Termination
@@ -80,8 +79,9 @@ def solve_with_charging(
     default_limit: float | None = None,
 ) -> Result:
     """:func:`beamroute.solvers.solve` (passed as ``solve``) on an instance with batteries
-    (``docs/design/charging.md``): the engine on the instance without them (its services padded
-    by their charging time when robots may wait), then :func:`_charge_rounds`; the best plan,
+    (``docs/design/charging.md``): the engine on the instance without them (with a full charge
+    per robot as a task, :func:`~.charge_tasks.upfront_tasks`, when the fleet surely must charge),
+    then :func:`_charge_rounds`; the best plan,
     its idle charging cut (:func:`~.charge_stops.trim_charges`), with a bound that stays one.
     ``default_limit``: seconds for all the runs together when ``opts`` has no time limit (the
     portfolio's default). Not validated here (``solve`` does)."""
@@ -90,13 +90,15 @@ def solve_with_charging(
         limit = default_limit
     clock = _Budget(time.perf_counter(), limit)
     free = without_batteries(instance)
-    padded = instance.allow_wait and _surely_charges(instance, free)  # slack for the stops; starts stay valid
-    first = solve(
-        padded_services(instance) if padded else free, scheme, solver, clock.left(opts, FIRST_SHARE), params=params
-    )
+    upfront = upfront_tasks(instance) if _surely_charges(instance, free) else []
+    first_instance = charge_instance(instance, upfront) if upfront else free
+    first = solve(first_instance, scheme, solver, clock.left(opts, FIRST_SHARE), params=params)
+    if first.plan is None and upfront:  # the charges as tasks did not fit: the routes alone
+        upfront = []
+        first = solve(free, scheme, solver, clock.left(opts, FIRST_SHARE), params=params)
     if first.plan is None:
         return first
-    start = recomputed_plan(free, first.plan) if padded else first.plan
+    start = from_charge_plan(instance, upfront, first.plan) if upfront else first.plan
     best, why, rounds = _charge_rounds(instance, scheme, solver, opts, params, clock, start, solve)
     if best is None:
         return first.with_(
@@ -111,14 +113,14 @@ def solve_with_charging(
     best = trim_charges(instance, best, scheme, clock.stops_by())
     stops = sum(map(len, best.charges)) if best.charges else 0
     note = f"{stops} charging stop{'' if stops == 1 else 's'} ({rounds} round{'s' if rounds != 1 else ''})"
-    # bounds: the engine's of the instance without batteries (with waiting, unpadded: a plan with
-    # charges, waiting instead, is one of it), else the quick bound (no timing; metric travel:
-    # a detour to a charger never shortens a route)
-    bound = first.bound if instance.allow_wait and not padded else None
+    # bounds: the engine's of the instance without batteries (with waiting: a plan with charges,
+    # waiting instead, is one of it), else the quick bound (no timing; metric travel: a detour to
+    # a charger never shortens a route)
+    bound = first.bound if instance.allow_wait and not upfront else None
     if bound is None and instance.metric:
         lb = quick_lower_bound(free, opts.objective)
         bound = None if lb is None or not math.isfinite(lb.bound) else lb.bound
-    keep = instance.allow_wait and not padded and (first.status is not Status.OPTIMAL or not stops)
+    keep = instance.allow_wait and not upfront and (first.status is not Status.OPTIMAL or not stops)
     return first.with_(
         status=first.status if keep else Status.FEASIBLE,
         plan=best,

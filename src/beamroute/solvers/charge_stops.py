@@ -31,8 +31,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..battery import Charge
 from ..charging import ENERGY_TOL, Timeline, route_timeline, stop_travel
 from ..instance import Instance
@@ -60,9 +58,6 @@ CHARGE_ROUNDS = 6
 #: extra seconds a robot may stay at a charger (waiting there) when a just-enough charge
 #: collides or misses a window, tried in this order
 STAY_STEPS_S = (0.0, 5.0, 15.0, 45.0, 120.0, 300.0)
-#: the padding of :func:`padded_services` over the energy's charging time (the detours to the
-#: chargers and the stays' granularity)
-PAD_MARGIN = 1.25
 #: passes over the robots: a task moved to make room may leave a robot already done short
 PASSES = 3
 #: candidates (gap, charger) tried per charge and stay, cheapest detour first
@@ -74,29 +69,6 @@ MARGIN_WH = 1e-6
 def without_batteries(instance: Instance) -> Instance:
     """The instance the engine plans: the same without batteries (chargers stay, unused)."""
     return instance.replace(batteries=None)
-
-
-def padded_services(instance: Instance) -> Instance:
-    """The instance without batteries, every service longer by the time a charger needs to put
-    back the energy the task costs (its service and half the shortest drives into and out of
-    it, at the fastest charger, ×:data:`PAD_MARGIN`): the engine's first plan then leaves each
-    route the slack its charging stops will take (with waiting allowed, the stated starts of a
-    padded plan stay valid when the padding is taken off)."""
-    free = without_batteries(instance)
-    if not instance.chargers or instance.batteries is None:
-        return free
-    rate = max(ch.rate_w for ch in instance.chargers)
-    T = np.array(instance.travel, dtype=float)
-    np.fill_diagonal(T, np.inf)
-    n = instance.n
-    inner = T[: n + 1, 1 : n + 1].min(axis=0)  # shortest drive into each node (from the depot or a node)
-    outer = T[1 : n + 1, 1 : n + 2].min(axis=1)  # and out of it
-    worst = [b for b in instance.batteries if b is not None]
-    per_s = max(instance.speed * b.wh_per_m for b in worst)
-    per_service = max(b.wh_per_service_s for b in worst)
-    wh = per_service * instance.service + per_s * 0.5 * (inner + outer)
-    pad = PAD_MARGIN * wh * 3600.0 / rate
-    return free.replace(service=instance.service + pad)
 
 
 def place_charges(
@@ -293,8 +265,8 @@ def _variants(
     instance: Instance, route: Sequence[int], starts: Sequence[float], charge_sets: list[list[Charge]]
 ) -> list[tuple[Sequence[float], list[Charge]]]:
     """Each set of charges with the route's planned starts, and with waiting allowed also with
-    every stay of the route as early as it can be (the waits planned before the charge — slack
-    a padded plan, :func:`padded_services`, left — used up by the charge)."""
+    every stay of the route as early as it can be (the waits planned before the charge used up
+    by it)."""
     out: list[tuple[Sequence[float], list[Charge]]] = [(starts, cs) for cs in charge_sets]
     if instance.allow_wait:
         win = instance.all_windows

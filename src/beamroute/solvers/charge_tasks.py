@@ -32,6 +32,7 @@ from .charge_stops import place_charges
 __all__ = [
     "ChargeTask",
     "wanted_tasks",
+    "upfront_tasks",
     "LENGTH_MARGIN",
     "HEADROOM",
     "FULL_SHARE",
@@ -107,6 +108,25 @@ def wanted_tasks(instance: Instance, plan: Plan, scheme: str) -> list[ChargeTask
         lack = bat.reserve_wh - tl.back_energy  # Wh the route as it stands ends short
         m = max(1, math.ceil(lack / usable))
         out += [task(k, best, full, e0 + span * (j + 1) / (m + 1)) for j in range(m)]
+    return out
+
+
+def upfront_tasks(instance: Instance) -> list[ChargeTask]:
+    """One full charge (reserve to capacity at its charger) per robot with a battery, as a task
+    for the engine's first run when the fleet surely must charge: robot k at charger k mod C (the
+    chargers shared out), its window :data:`WINDOW_SHARE` of the shift around its middle. The
+    stops not needed are removed afterwards (:func:`~.charge_stops.trim_charges`)."""
+    if not instance.chargers or instance.batteries is None:
+        return []
+    e0, l0 = (float(v) for v in instance.depot_window)
+    W, mid = WINDOW_SHARE * (l0 - e0), 0.5 * (e0 + l0)
+    out = []
+    for k, bat in enumerate(instance.batteries):
+        if bat is None:
+            continue
+        c = k % len(instance.chargers)
+        full = (bat.capacity_wh - bat.reserve_wh) * 3600.0 / instance.chargers[c].rate_w
+        out.append(ChargeTask(k, c, full, (max(e0, mid - W), min(l0, mid + W)), mid))
     return out
 
 
