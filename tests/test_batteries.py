@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from beamroute.battery import Battery, Charge, Charger
 from beamroute.charging import charger_conflicts, route_timeline
-from beamroute.instance import Instance, generate
+from beamroute.instance import Instance, InstanceError, generate
 from beamroute.operations.replan import ReplanError
 from beamroute.operations.residual import refuse_shift_rules
 from beamroute.plan import Plan
@@ -235,7 +235,7 @@ def battery_instances(draw):
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(inst=battery_instances(), solver=st.sampled_from(["brute", "heuristic"]))
+@given(inst=battery_instances(), solver=st.sampled_from(["brute", "cpsat", "heuristic"]))
 def test_every_plan_with_charges_is_valid_and_never_below_reserve(inst, solver):
     scheme = "cua" if solver == "brute" and inst.allow_wait else "ca"  # brute has no MP-CA with waiting
     res = solve(inst, scheme, solver, time_limit=1, seed=0)
@@ -249,3 +249,9 @@ def test_every_plan_with_charges_is_valid_and_never_below_reserve(inst, solver):
     free = solve(inst.replace(batteries=None), scheme, "brute" if solver == "brute" else "cpsat", time_limit=5)
     if free.status is Status.OPTIMAL and inst.allow_wait:
         assert res.objective >= free.objective - 1e-6
+
+
+def test_a_charger_outside_every_cell_is_refused_when_the_instance_is_built():
+    inst = generate("A", nodes=4, robots=1, seed=0)
+    with pytest.raises(InstanceError, match=r"outside every cell"):
+        inst.replace(chargers=(Charger("far", (5000.0, 5000.0), 500.0),))

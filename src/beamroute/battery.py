@@ -28,8 +28,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .checks import short_repr
 from .instance_fields import InstanceError
+from .network import Network
 
 __all__ = [
     "Battery",
@@ -40,6 +43,7 @@ __all__ = [
     "battery_to_dict",
     "check_batteries",
     "check_chargers",
+    "check_charger_places",
 ]
 
 #: the keys of a ``battery`` object (all required but ``wh_per_service_s``, 0 by default, and
@@ -204,3 +208,21 @@ def check_chargers(chargers: Sequence[Any], n: int) -> tuple[Charger, ...]:
             )
         )
     return tuple(out)
+
+
+def check_charger_places(chargers: Sequence[Charger], travel: str, network: Network | None) -> None:
+    """Every charger off the node positions has a place its instance's travel model reaches
+    (``travel``: ``euclidean``, ``matrix`` — nodes only — or ``graph`` — a vertex) and, with a
+    network, lies in a cell (a charge is a stay in a cell: it takes part in the interference
+    rule)."""
+    for c, ch in enumerate(chargers):
+        if ch.node is None and travel == "matrix":
+            raise InstanceError(f"chargers[{c}]", "a travel matrix has no times to a point; place the charger at_node")
+        if ch.node is None and ch.vertex is None and travel == "graph":
+            raise InstanceError(f"chargers[{c}]", "on a lane graph a charger needs a vertex (or at_node)")
+        if network is not None and not bool(network.in_cells(np.asarray([ch.xy], dtype=float))[0]):
+            raise InstanceError(
+                f"chargers[{c}].xy_m",
+                f"point {list(ch.xy)} lies outside every cell of the network; a charge is a stay in a "
+                "cell (it takes part in the interference rule): move the charger inside a cell",
+            )

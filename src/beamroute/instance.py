@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .battery import Battery, Charger, check_batteries, check_chargers
+from .battery import Battery, Charger, check_batteries, check_charger_places, check_chargers
 from .channel import ChannelParams
 from .channel_models import ChannelModelError, parse_channel
 from .checks import size, whole
@@ -267,18 +267,10 @@ class Instance:
                     )
 
     def _set_batteries(self, n: int) -> None:
-        """Check and store the batteries and chargers (:mod:`beamroute.battery`): a charger off
-        the node positions needs a travel model that can reach a point."""
+        """Check and store the batteries and chargers (:mod:`beamroute.battery`)."""
         object.__setattr__(self, "batteries", check_batteries(self.batteries, self.robots))
         chargers = check_chargers(self.chargers, n)
-        model = getattr(self.travel_model, "model", "euclidean")
-        for c, ch in enumerate(chargers):
-            if ch.node is None and model == "matrix":
-                raise InstanceError(
-                    f"chargers[{c}]", "a travel matrix has no times to a point; place the charger at_node"
-                )
-            if ch.node is None and ch.vertex is None and model == "graph":
-                raise InstanceError(f"chargers[{c}]", "on a lane graph a charger needs a vertex (or at_node)")
+        check_charger_places(chargers, getattr(self.travel_model, "model", "euclidean"), self.network)
         object.__setattr__(self, "chargers", chargers)
 
     def _set_fleet(self, fleet: tuple[Robot, ...] | None) -> None:

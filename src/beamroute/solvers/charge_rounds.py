@@ -91,9 +91,15 @@ def solve_with_charging(
     clock = _Budget(time.perf_counter(), limit)
     free = without_batteries(instance)
     upfront = upfront_tasks(instance) if _surely_charges(instance, free) else []
-    first_instance = charge_instance(instance, upfront) if upfront else free
-    first = solve(first_instance, scheme, solver, clock.left(opts, FIRST_SHARE), params=params)
-    if first.plan is None and upfront:  # the charges as tasks did not fit: the routes alone
+    first: Result | None = None
+    if upfront:
+        try:
+            first = solve(
+                charge_instance(instance, upfront), scheme, solver, clock.left(opts, FIRST_SHARE), params=params
+            )
+        except SolveError:  # e.g. brute: more nodes than it enumerates
+            first = None
+    if first is None or first.plan is None:  # no charges as tasks, or they did not fit: the routes alone
         upfront = []
         first = solve(free, scheme, solver, clock.left(opts, FIRST_SHARE), params=params)
     if first.plan is None:
