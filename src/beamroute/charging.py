@@ -27,7 +27,7 @@ from .instance import Instance, model_pairs
 from .instance_fields import InstanceError
 from .travel import GraphTravel, MatrixTravel, TravelModel
 
-__all__ = ["Timeline", "extended_places", "stop_travel", "charger_conflicts", "route_timeline", "ENERGY_TOL"]
+__all__ = ["Timeline", "extended_places", "stays", "stop_travel", "charger_conflicts", "route_timeline", "ENERGY_TOL"]
 
 #: Absolute tolerance on energies (Wh) in the checks.
 ENERGY_TOL = 1e-6
@@ -140,6 +140,23 @@ def charger_conflicts(instance: Instance) -> tuple[tuple[tuple[int, ...], ...], 
     )
     instance._derived["charger_conflicts"] = (out_nodes, out_chargers)
     return out_nodes, out_chargers
+
+
+def stays(instance: Instance, route: Sequence[int], charges: Sequence[Charge] = ()) -> list[tuple[int, Charge | None]]:
+    """The stops of a route in driving order, start and return left out: ``(v, None)`` for
+    visit node ``v``, ``(n + 2 + c, charge)`` for a charge at charger ``c`` — after the route's
+    ``after``-th node, those at one place by their ``start`` (the order
+    :func:`route_timeline` times them in).."""
+    n = instance.n
+    by_pos: dict[int, list[Charge]] = {}
+    for c in charges:
+        by_pos.setdefault(c.after, []).append(c)
+    out: list[tuple[int, Charge | None]] = []
+    for pos in range(len(route) + 1):
+        if pos:
+            out.append((int(route[pos - 1]), None))
+        out += [(n + 2 + c.charger, c) for c in sorted(by_pos.get(pos, ()), key=lambda c: c.start)]
+    return out
 
 
 @dataclass(frozen=True)

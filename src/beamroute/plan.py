@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .battery import Charge
-from .charging import route_timeline, stop_travel
+from .charging import route_timeline, stays, stop_travel
 from .errors import BeamrouteError
 from .instance import Instance
 from .timing import next_start, pair_overlaps, route_times
@@ -149,10 +149,7 @@ class Plan:
             cs = self.route_charges(k)
             if cs and k < instance.robots:
                 T = stop_travel(instance, k)
-                seq = [0]
-                for pos in range(len(r) + 1):
-                    seq += [instance.n + 2 + c.charger for c in sorted(cs, key=lambda c: c.start) if c.after == pos]
-                    seq.append(r[pos] if pos < len(r) else instance.end)
+                seq = [0, *(v for v, _ in stays(instance, r, cs)), instance.end]
                 total += float(T[seq[:-1], seq[1:]].sum())
             elif r:
                 T = robot_travel(instance, k)
@@ -256,7 +253,7 @@ def collisions(instance: Instance, plan: Plan, tol: float = TIME_TOL) -> list[Co
 
 
 def recomputed_times(
-    instance: Instance, k: int, route: Sequence[int], stated: Sequence[float], charges: Sequence[Charge] = ()
+    instance: Instance, k: int, route: Sequence[int], stated: Sequence[float]
 ) -> tuple[list[float], float]:
     """The times robot ``k``'s ``route`` really has, from the route alone (SPEC §4).
 
@@ -266,17 +263,14 @@ def recomputed_times(
     the recomputed previous start so that a drift within tolerance cannot build up; a stated
     start that is not a finite number counts as no wait.
 
-    With ``charges`` (:mod:`beamroute.charging`) the robot also drives to and stays at each
-    charger on the way (:func:`~beamroute.charging.route_timeline`).
+    A route with charges is timed by :func:`~beamroute.charging.route_timeline`
+    (:func:`recomputed_plan` does).
 
     Returns:
         ``(starts, return)``, seconds; ``route`` must hold visit nodes only.
     """
     T, w = robot_travel(instance, k), instance.all_service
     e0 = float(instance.depot_window[0])
-    if charges and k < instance.robots:
-        tl = route_timeline(instance, k, route, stated, charges)
-        return list(tl.starts), tl.back
     if not instance.allow_wait:
         return route_times(T, w, instance.all_windows[:, 0], e0, instance.end, route, False)
     out: list[float] = []

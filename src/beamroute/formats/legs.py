@@ -8,7 +8,7 @@ its two ends. The VDA 5050 export and the plots and animations use the same legs
 robot is told to drive is what is drawn.
 
 A route with charging stops (:class:`~beamroute.battery.Charge`) also drives to each charger
-(:func:`stays`): a charger is stop ``n + 2 + c`` (the numbering of
+(:func:`~beamroute.charging.stays`): a charger is stop ``n + 2 + c`` (the numbering of
 :func:`beamroute.charging.stop_travel`), at its ``xy`` or lane-graph vertex.
 """
 
@@ -20,12 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..battery import Charge
-from ..charging import stop_travel
+from ..charging import stays, stop_travel
 from ..fleet import start_vertex
 from ..instance import Instance
 from ..travel import GraphTravel
 
-__all__ = ["Leg", "leg", "route_legs", "node_vertex", "stays", "charger_vertex"]
+__all__ = ["Leg", "leg", "route_legs", "node_vertex", "charger_vertex"]
 
 
 @dataclass(frozen=True)
@@ -63,23 +63,6 @@ def charger_vertex(instance: Instance, c: int) -> int | None:
         return None
     ch = instance.chargers[c]
     return int(model.node_vertex[ch.node - 1]) if ch.node is not None else int(ch.vertex or 0)
-
-
-def stays(instance: Instance, route: Sequence[int], charges: Sequence[Charge] = ()) -> list[tuple[int, Charge | None]]:
-    """The stops of a route in driving order, start and return left out: ``(v, None)`` for
-    visit node ``v``, ``(n + 2 + c, charge)`` for a charge at charger ``c`` — after the route's
-    ``after``-th node, those at one place by their ``start`` (the order
-    :func:`beamroute.charging.route_timeline` times them in)."""
-    n = instance.n
-    by_pos: dict[int, list[Charge]] = {}
-    for c in charges:
-        by_pos.setdefault(c.after, []).append(c)
-    out: list[tuple[int, Charge | None]] = []
-    for pos in range(len(route) + 1):
-        if pos:
-            out.append((int(route[pos - 1]), None))
-        out += [(n + 2 + c.charger, c) for c in sorted(by_pos.get(pos, ()), key=lambda c: c.start)]
-    return out
 
 
 def leg(instance: Instance, a: int, b: int, speed: float | None = None, robot: int | None = None) -> Leg:
@@ -135,7 +118,7 @@ def route_legs(
 ) -> list[Leg]:
     """The legs of a route ``start → route[0] → … → depot`` (none for an empty route without
     charges), driven by ``robot`` (see :func:`leg`), through the chargers of its ``charges``
-    (:func:`stays`: one leg into every stay, and the return)."""
+    (:func:`~beamroute.charging.stays`: one leg into every stay, and the return)."""
     if not route and not charges:
         return []
     seq = [0, *(s for s, _ in stays(instance, route, charges)), instance.end]

@@ -5,7 +5,7 @@ Motion model (the issue's brief; SPEC §4): robot ``k`` leaves its start (the de
 along its shortest lane paths (:mod:`beamroute.formats.legs`), through each lane vertex at the time
 its lanes take. It reaches node ``v`` at ``departure + T_uv``, waits there until the service
 start ``t_v`` (only with ``allow_wait``), is served during ``[t_v, t_v + w_v)``, then leaves.
-A charging stop is a stay like a service: the robot drives to the charger (:func:`~beamroute.formats.legs.stays`)
+A charging stop is a stay like a service: the robot drives to the charger (:func:`~beamroute.charging.stays`)
 and stands there from the charge's ``start`` to its ``end``. After its last stop it drives back
 to the depot and stays. Positions between knots are linear interpolation.
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..battery import Charge
-from ..charging import stop_travel
-from ..formats.legs import Leg, route_legs, stays
+from ..charging import stays, stop_travel
+from ..formats.legs import Leg, route_legs
 from ..instance import Instance
 from ..plan import Plan, robot_travel
 

@@ -24,8 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..charging import Timeline, route_timeline, stop_travel
-from ..formats.legs import stays
+from ..charging import Timeline, route_timeline, stays, stop_travel
 from ..instance import Instance
 from ..network import Network
 from ..plan import Collision, Plan, robot_travel

@@ -54,12 +54,13 @@ from pathlib import Path
 from typing import Any
 
 from ...battery import Charge
+from ...charging import stays
 from ...errors import ArgumentError
 from ...instance import Instance
 from ...plan import Plan
 from ...travel import GraphTravel
 from ..atomic import PlantedLinkError, file_kind, planted_link
-from ..legs import route_legs, stays
+from ..legs import route_legs
 
 __all__ = [
     "VDA5050_VERSION",
