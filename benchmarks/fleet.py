@@ -31,7 +31,7 @@ from pathlib import Path
 import httpx
 
 import beamroute as br
-from beamroute.fleet_link.link import conflict_pairs
+from beamroute.fleet_link.live import conflict_pairs
 from beamroute.fleet_link.record import Recorder, check_wire
 from beamroute.fleet_link.wire import parse_broker
 from beamroute.formats import instance_to_dict

@@ -33,7 +33,8 @@ import numpy as np
 
 from beamroute import generate, hex_grid, solve
 from beamroute.formats import write_solution
-from beamroute.operations import check_replan, events_from_dict, from_plan, replan, state_at
+from beamroute.operations import events_from_dict, from_plan, replan, state_at
+from beamroute.verify import check_replan
 
 KINDS = ("new_task", "delay", "robot_down", "robot_up", "cancel_task", "window")
 

@@ -31,7 +31,20 @@ def _bytecode_cache() -> None:
 
 _bytecode_cache()
 
+from hypothesis import settings  # noqa: E402
+
 from beamroute import Instance, generate, three_cell  # noqa: E402
+
+#: Hypothesis profiles (``HYPOTHESIS_PROFILE``, ``docs/development.md``): ``repeatable`` (the
+#: default) draws the same examples on every run, so a CI run cannot turn red on a new draw that
+#: its commit did not cause; ``explore`` draws new ones each run (how to look for bugs: one such
+#: full run found two heuristic misses on 2026-12-25); ``thorough`` draws new ones, four times
+#: as many (:func:`examples`).
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.register_profile("thorough", derandomize=False)
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "repeatable")
+settings.load_profile(PROFILE)
 
 #: True in the fast tier (``-m "not slow"``): :func:`examples` then runs a quarter of the examples
 FAST_TIER = False
@@ -39,8 +52,20 @@ FAST_TIER = False
 
 def examples(n: int) -> int:
     """A hypothesis test's ``max_examples``: ``n`` in the full run (CI), a quarter of it (at
-    least 3) in the fast tier, the edit loop (``docs/development.md``, "Tests")."""
+    least 3) in the fast tier, the edit loop (``docs/development.md``, "Tests"); four times ``n``
+    under the ``thorough`` profile."""
+    if PROFILE == "thorough":
+        return 4 * n
     return max(3, n // 4) if FAST_TIER else n
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto`` (``pyproject.toml``): one worker more than the cores this process may use.
+    The broker, fleet-link and service tests wait on sleeps and sockets most of their time (up
+    to 35 s each), so a third worker on a 2-core machine runs CPU-bound tests beside them: the
+    full suite took 507 s with 3 workers against 633 s with 2 (``docs/development.md``)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cores + 1
 
 
 def pytest_configure(config: pytest.Config) -> None:

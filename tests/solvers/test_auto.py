@@ -57,12 +57,12 @@ def test_beyond_reach_the_column_generation_bound_takes_a_share_of_the_time(monk
     monkeypatch.setattr(auto, "AUTO_BOUND_MIN_LIMIT_S", 8.0)
     monkeypatch.setattr(auto, "AUTO_BOUND_SHARE", 0.5)
     inst = generate("A", 60, 3, seed=0)
-    r = solve(inst, "ca", time_limit=8.0)
+    r = solve(inst, "ca", time_limit=12.0)  # 6 s of column generation: it converges beside two other workers
     assert solve(inst, "ca", time_limit=4.0).stats.phases[0].stats.bound.colgen is None  # below the least limit
     assert r.solver == "auto(heuristic)" and r.plan is not None
     bstats = r.stats.phases[0].stats.bound
     assert bstats.colgen is not None and bstats.colgen >= bstats.assignment - 1e-9  # never below the quick bound
-    assert bstats.colgen_seconds <= auto.AUTO_BOUND_SHARE * 8.0 + 1.0
+    assert bstats.colgen_seconds <= auto.AUTO_BOUND_SHARE * 12.0 + 1.0
     assert auto.bound_source(r) == r.stats.bound_source == bstats.kind
     assert bstats.kind == "colgen" and r.bound == pytest.approx(bstats.colgen) and r.bound <= r.objective
     # makespan has no travel part: no column generation, the heuristic's default knobs

@@ -26,7 +26,8 @@ def _hard_weighted():
 def test_warm_start_gives_an_incumbent():
     inst = _hard_weighted()
     weighted = dict(objective="weighted", weights=(1.0, 0.5))
-    r = solve(inst, "ca", "cpsat", time_limit=2, params={"warm_min_left": 1.0}, **weighted)  # short limits: fast
+    # short limits (fast), but 4 s: the warm start's share must find a plan beside two other workers
+    r = solve(inst, "ca", "cpsat", time_limit=4, params={"warm_min_left": 1.0}, **weighted)
     assert r.stats.warm_start_objective is not None  # the heuristic ran and found a plan
     assert r.stats.warm_start_s is not None
     assert r.status in (Status.FEASIBLE, Status.OPTIMAL) and r.plan is not None

@@ -96,6 +96,7 @@ def test_cli_bound_time(tmp_path, capsys):
 def test_without_a_plan_the_search_keeps_the_bounds_seconds():
     # one robot cannot be 20 m apart in both 10-11 s windows: no plan (the precheck sees each node alone)
     inst = line_instance([10.0, -10.0], robots=1, window=(10.0, 11.0), allow_wait=True)
-    r = solve(inst, "cua", "heuristic", time_limit=1.0, seed=0, params={"bound_time": 0.5})
+    # no_improvement 0: on a fast machine 10,000 idle iterations of two nodes end before 1 s
+    r = solve(inst, "cua", "heuristic", time_limit=1.0, seed=0, params={"bound_time": 0.5, "no_improvement": 0})
     assert r.plan is None and r.termination is Termination.TIME_LIMIT
     assert r.runtime >= 0.99  # searched to the time limit, not to 0.5 s (the bound's seconds)
