@@ -126,15 +126,30 @@ def _steal(S: SearchState, k: int) -> None:
     more nodes (none: the route stays empty, the state infeasible — the penalised cost does not
     see an empty route, so one left empty would let the search settle on infeasible states).
     A pair node is not taken alone: with none left, a whole pair (:func:`_steal_pair`)."""
-    mine = np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1 : S.n + 1]) + 1
-    cands = [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2]
-    if S.has_pairs:
-        cands = [v for v in cands if S.mate[v] < 0]
-        if not cands:
-            _steal_pair(S, k)
-            return
+    mine = _mine(S, k)
+    cands = _longer_singles(S, mine)
     if not cands:
+        if S.has_pairs:
+            _steal_pair(S, k)
+        if S.rlen[k] == 0:
+            _swap_alone(S, k, mine)
         return
+    _take(S, k, cands)
+
+
+def _mine(S: SearchState, k: int) -> np.ndarray:
+    """The visit nodes robot ``k`` may serve."""
+    return np.arange(1, S.n + 1) if S.allowed is None else np.flatnonzero(S.allowed[k, 1 : S.n + 1]) + 1
+
+
+def _longer_singles(S: SearchState, mine: np.ndarray) -> list[int]:
+    """The nodes of ``mine`` outside pairs served on routes of two or more (taking one leaves
+    its route busy)."""
+    return [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] >= 2 and S.mate[v] < 0]
+
+
+def _take(S: SearchState, k: int, cands: list[int]) -> None:
+    """The empty route ``k`` takes a random node of ``cands`` (each on a route of two or more)."""
     v = int(cands[int(S.rng.integers(0, len(cands)))])
     j = int(S.rob[v])
     rest = [u for u in S.route(j) if u != v]
@@ -142,6 +157,39 @@ def _steal(S: SearchState, k: int) -> None:
     S.touched.update((j, k))
     S.set_route(j, rest)
     S.set_route(k, [v])
+
+
+def _steal_from_longer(S: SearchState, j: int) -> None:
+    """The empty route ``j`` takes a random single node it may serve from a route of two or more."""
+    cands = _longer_singles(S, _mine(S, j))
+    if cands:
+        _take(S, j, cands)
+
+
+def _swap_alone(S: SearchState, k: int, mine: np.ndarray) -> None:
+    """Mixed fleet, nothing to steal: the empty route ``k`` takes the only node ``v`` of a
+    route ``j`` whose robot can serve something else: a unit of the unserved nodes
+    (:func:`.rules.fill_route`; e.g. a dropped pair ``k``'s robot may not serve), else a node
+    of a longer route (:func:`_steal`) — a robot that may serve only ``v`` gets it. Tried in
+    random order; none: the route stays empty (the state infeasible)."""
+    unserved = (np.flatnonzero(S.rob[1 : S.n + 1] < 0) + 1).tolist()
+    alone = [int(v) for v in mine if S.rob[v] >= 0 and S.rlen[S.rob[v]] == 1 and S.mate[v] < 0]
+    for i in S.rng.permutation(len(alone)).tolist():
+        v = alone[i]
+        j = int(S.rob[v])
+        S.unassign([v])
+        S.set_route(j, [])
+        S.set_route(k, [v])  # k is no longer empty: j does not steal it back
+        if unserved:
+            rules.fill_route(S, j, list(unserved))
+        if not S.rlen[j]:
+            _steal_from_longer(S, j)
+        if S.rlen[j]:
+            S.touched.update((j, k))
+            return
+        S.unassign([v])  # robot j can serve nothing else: undo
+        S.set_route(k, [])
+        S.set_route(j, [v])
 
 
 def keep_busy(S: SearchState) -> None:

@@ -169,6 +169,8 @@ def _move(S: SearchState, q: int, mean_arc: float) -> None:
     S.noise = p.recreate.noise * mean_arc if rng.random() < p.recreate.noise_share else 0.0
     if not (p.local_search.kick > 0 and rng.random() < p.local_search.kick and bridge(S)):
         recreate(S, ruin(S, q))
+    if S.mixed and not S.rlen.all():  # an empty route nothing removed could fill (the cost does not see it)
+        keep_busy(S)
     ks = sorted(S.touched)
     for k in ks:
         two_opt(S, k, p.local_search.two_opt_moves, p.local_search.two_opt_tries, p.local_search.two_opt_span)

@@ -135,11 +135,12 @@ def _tails_allowed(R, k, m, to_k, allowed, ok):
 
 @njit(cache=True, error_model="numpy")
 def _exchange_candidates(
-    R, k1, m1, k2, m2, T, T2, end, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed, pr
+    R, k1, m1, k2, m2, T, T2, end, mixed, alpha, rtw, rlc, cand_d, cand_p, cand_q, restricted, allowed, pr
 ):
     """Tail exchanges (p1, p2) of routes ``k1``, ``k2`` worth evaluating: improving in travel
     (route k1 on ``T``, k2 on ``T2``), or any while the two routes break windows or are late
-    on soft windows (``rlc``); with
+    on soft windows (``rlc``); (0, 0), the two whole routes swapped, only when the robots
+    differ (``mixed``: one travel matrix per robot, where one-node routes have no other exchange); with
     ``restricted`` only those that give each robot nodes it may serve; with pairs (``pr =
     (has_pairs, mate, pick, rob, pos)``) only cuts that split none; returns how many (in
     ``cand_*``)."""
@@ -158,7 +159,7 @@ def _exchange_candidates(
         for p2 in range(m2 + 1):
             if p1 + m2 - p2 < 1 or p2 + m1 - p1 < 1:
                 continue
-            if (p1 == 0 and p2 == 0) or (p1 == m1 and p2 == m2):
+            if (p1 == 0 and p2 == 0 and not mixed) or (p1 == m1 and p2 == m2):
                 continue
             if not (ok1[p2] and ok2[p1]):
                 continue
@@ -195,6 +196,7 @@ def two_opt_star(P, S, k1, k2, alpha, mk_others, tries):
         robot_T(P.tm, k1),
         robot_T(P.tm, k2),
         P.tm.end,
+        P.tm.TK.shape[0] > 1,
         alpha,
         rtw,
         rlc,
