@@ -3,6 +3,7 @@ check, and the charging stops every engine's plan gets (``beamroute.solvers.char
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,7 +15,7 @@ from beamroute.battery import Battery, Charge, Charger
 from beamroute.charging import charger_conflicts, route_timeline
 from beamroute.instance import Instance, InstanceError, generate
 from beamroute.operations.replan import ReplanError
-from beamroute.operations.residual import refuse_shift_rules
+from beamroute.operations.residual import refuse_batteries
 from beamroute.plan import Plan
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status
@@ -150,6 +151,23 @@ def test_a_charger_holds_at_most_its_capacity():
     assert validate(both, charged_plan(both, routes, charges)) == []
 
 
+def test_a_robot_queues_for_a_busy_charger_unless_the_charger_has_no_queue():
+    # no waiting: services start on arrival. Robot 1 charges at node 1 from 11 to 14 s; robot 2
+    # is at the charger at 12.05 s (node 3 at (10, 1) served 10.05..11.05, 1 m away) and waits
+    # until 14 s: its charge 14..17 s, then node 4 at (20, 1) is sqrt(101) m on
+    inst = line(robots=2)
+    charges = [[Charge(0, 1, 0.0, 3.0, 0.0)], [Charge(0, 1, 14.0, 17.0, 0.0)]]
+    plan = charged_plan(inst, [(1, 2), (3, 4)], charges)
+    (a,), (b,) = plan.charges
+    assert (a.start, a.end) == (11.0, 14.0) and (b.start, b.end) == (14.0, 17.0)
+    assert plan.start[1][1] == pytest.approx(17.0 + math.hypot(10, 1))
+    assert validate(inst, plan) == []
+    no_queue = inst.replace(chargers=(dataclasses.replace(inst.chargers[0], queue=False),))
+    late = charged_plan(no_queue, [(1, 2), (3, 4)], charges)
+    assert late.charges[1][0].start == pytest.approx(11.0 + 1.0 + 0.05, abs=0.01)  # on arrival
+    assert any(v.kind == "charge" and "capacity 1" in v.message for v in validate(no_queue, late))
+
+
 def test_a_charge_collides_with_a_conflicting_service_under_ca_only():
     base = line(robots=2)
     inst = base.replace(chargers=(Charger("dock", (10.0, 0.0), rate_w=3600.0, node=1, conflicts=(3,)),))
@@ -180,7 +198,7 @@ def test_charger_conflicts_follow_the_conflict_model():
 
 
 # ------------------------------------------------------------------ the charging stops
-@pytest.mark.parametrize("solver", ["brute", "cpsat", "heuristic", "auto"])
+@pytest.mark.parametrize("solver", ["brute", "cpsat", pytest.param("heuristic", marks=pytest.mark.slow), "auto"])
 @pytest.mark.parametrize("wait", [False, True])
 def test_every_engine_plans_the_charge_the_line_needs(solver, wait):
     inst = line(wait=wait)
@@ -212,7 +230,7 @@ def test_no_charger_and_too_small_a_battery_is_no_plan_with_the_reason():
 
 def test_replan_and_simulate_refuse_batteries():
     with pytest.raises(ReplanError, match="batteries"):
-        refuse_shift_rules(line(), "re-planning")
+        refuse_batteries(line(), "re-planning")
 
 
 @st.composite
@@ -234,6 +252,7 @@ def battery_instances(draw):
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(inst=battery_instances(), solver=st.sampled_from(["brute", "cpsat", "heuristic"]))
 def test_every_plan_with_charges_is_valid_and_never_below_reserve(inst, solver):

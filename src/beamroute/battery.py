@@ -76,6 +76,9 @@ class Charger:
         vertex: its lane-graph vertex index (graph travel), or ``None``.
         conflicts: visit nodes whose services must not overlap a charge here (MP-CA).
         charger_conflicts: other chargers (0-based) whose charges must not overlap one here.
+        queue: a robot may wait here before its charge (the charger busy), also where the
+            instance has no waiting (``allow_wait`` false: services start on arrival); ``False``:
+            a charge starts on arrival as a service does then.
     """
 
     name: str
@@ -86,6 +89,7 @@ class Charger:
     vertex: int | None = None
     conflicts: tuple[int, ...] | None = None
     charger_conflicts: tuple[int, ...] | None = None
+    queue: bool = True
 
 
 @dataclass(frozen=True)
@@ -205,6 +209,7 @@ def check_chargers(chargers: Sequence[Any], n: int) -> tuple[Charger, ...]:
                 ch.vertex,
                 conf,
                 cc,
+                bool(ch.queue),
             )
         )
     return tuple(out)

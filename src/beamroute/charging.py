@@ -5,7 +5,9 @@ A route with charges is a sequence of *stays*: its visit nodes in order, and eac
 :class:`~beamroute.battery.Charge` between the ``after``-th and the next. :func:`route_timeline`
 times it exactly as :func:`beamroute.plan.recomputed_times` times a route without charges — a
 service starts on arrival (no-wait) or at its stated start if that is later (``allow_wait``);
-a charge starts on arrival (no-wait) or at its stated start if later, and lasts its stated
+a charge starts at its stated start if that is later than the arrival where robots may wait
+for the charger (``allow_wait``, or the charger's ``queue``, the default: a robot waits for a
+busy charger also where services start on arrival), else on arrival, and lasts its stated
 duration — and follows the battery: ``wh_per_m`` times the metres of every arc (the robot's
 travel seconds times its speed), ``wh_per_service_s`` times every service, and the charge
 gained ``min(rate_w · duration / 3600, capacity_wh − energy on arrival)``.
@@ -23,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .battery import Charge
-from .instance import Instance, model_pairs
+from .instance import Instance
+from .instance_conflicts import model_pairs
 from .instance_fields import InstanceError
 from .travel import GraphTravel, MatrixTravel, TravelModel
 
@@ -146,7 +149,7 @@ def stays(instance: Instance, route: Sequence[int], charges: Sequence[Charge] = 
     """The stops of a route in driving order, start and return left out: ``(v, None)`` for
     visit node ``v``, ``(n + 2 + c, charge)`` for a charge at charger ``c`` — after the route's
     ``after``-th node, those at one place by their ``start`` (the order
-    :func:`route_timeline` times them in).."""
+    :func:`route_timeline` times them in)."""
     n = instance.n
     by_pos: dict[int, list[Charge]] = {}
     for c in charges:
@@ -231,7 +234,8 @@ def route_timeline(
             stop = n + 2 + ch.charger
             arrive = drive(stop, f"charger {instance.chargers[ch.charger].name!r}")
             at_charge.append(E)
-            begin = max(float(ch.start), arrive) if wait and math.isfinite(ch.start) else arrive
+            queue = wait or instance.chargers[ch.charger].queue
+            begin = max(float(ch.start), arrive) if queue and math.isfinite(ch.start) else arrive
             dur = float(ch.end) - float(ch.start)
             gain = 0.0
             if battery is not None and dur > 0:

@@ -79,6 +79,16 @@ def test_euclidean_round_trip_with_point_and_node_chargers():
     assert _read(written).chargers == inst.chargers and _read(written).batteries == inst.batteries
 
 
+def test_a_charger_without_a_queue_is_written_so_and_the_default_is_not():
+    doc = _doc(
+        robot_defaults={"battery": CELL},
+        chargers=[{"at_node": 1, "rate_w": 10, "queue": False}, {"at_node": 2, "rate_w": 10, "queue": True}],
+    )
+    a, b = _read(doc).chargers
+    assert a.queue is False and b.queue is True and Charger("x", (0.0, 0.0), 1.0).queue is True
+    assert [ch.get("queue") for ch in _round_trips(doc)["chargers"]] == [False, None]
+
+
 def test_nodes_by_name():
     doc = _doc(chargers=[{"at_node": "pick-2", "rate_w": 100, "conflicts_with": ["pick-4", 5]}])
     doc["nodes"][1]["name"] = "pick-2"
@@ -233,6 +243,8 @@ BAD = [
     (_doc(chargers=[{"at_node": 1, "rate_w": 10, "capacity": 0}]), "chargers[0].capacity"),
     (_doc(chargers=[{"at_node": 1, "rate_w": 10, "capacity": 1.5}]), "chargers[0].capacity"),
     (_doc(chargers=[{"at_node": 1, "rate_w": 10, "name": 3}]), "chargers[0].name"),
+    (_doc(chargers=[{"at_node": 1, "rate_w": 10, "queue": "yes"}]), "chargers[0].queue"),
+    (_doc(chargers=[{"at_node": 1, "rate_w": 10, "queue": 0}]), "chargers[0].queue"),
     (_doc(chargers=[{"at_node": 1, "rate_w": 10, "name": ""}]), "chargers[0].name"),
     (_charger(at_node=2, name="charger 1"), "chargers[1].name"),  # the first one's default name
     (_charger(at_node=2, conflicts_with=3), "chargers[1].conflicts_with"),

@@ -34,7 +34,7 @@ from .shift_rules_json import _names, _node_ref
 __all__ = ["battery_fields_from_dict", "battery_fields_to_dict", "CHARGER_FIELDS"]
 
 #: the keys of a ``chargers[c]`` object (one of the three places, ``rate_w``; the rest optional)
-CHARGER_FIELDS = ("name", "at_node", "xy_m", "vertex", "rate_w", "capacity", "conflicts_with")
+CHARGER_FIELDS = ("name", "at_node", "xy_m", "vertex", "rate_w", "capacity", "conflicts_with", "queue")
 _PLACES = ("at_node", "xy_m", "vertex")
 _DEFAULTS_FIELDS = ("battery",)
 
@@ -140,6 +140,12 @@ def _charger(data: Any, c: int, names: Mapping[str, list[int]], xy: np.ndarray, 
                 f"{at}.conflicts_with", f"expected a list of visit node numbers or names, got {short_repr(conflicts)}"
             )
         conflicts = tuple(_node_number(v, names, n, f"{at}.conflicts_with[{j}]") for j, v in enumerate(conflicts))
+    queue = data.get("queue", True)
+    if not isinstance(queue, bool):
+        raise InstanceError(
+            f"{at}.queue",
+            f"expected true (robots may wait for the charger, the default) or false, got {short_repr(queue)}",
+        )
     return Charger(
         name=name,
         xy=(float(point[0]), float(point[1])),
@@ -150,6 +156,7 @@ def _charger(data: Any, c: int, names: Mapping[str, list[int]], xy: np.ndarray, 
         node=node,
         vertex=vertex,
         conflicts=conflicts,
+        queue=queue,
     )
 
 
@@ -243,4 +250,6 @@ def _charger_to_dict(instance: Instance, ch: Charger) -> dict[str, Any]:
     d["capacity"] = ch.capacity
     if ch.conflicts is not None:
         d["conflicts_with"] = [int(v) for v in ch.conflicts]
+    if not ch.queue:
+        d["queue"] = False
     return d

@@ -244,7 +244,7 @@ def _one_charge(
         for o in options:
             if deadline is not None and time.perf_counter() > deadline:
                 return None, "the time limit passed while placing charging stops", late_at
-            for st, cs in _variants(instance, route, starts, _waits(o.charges, tl.charges, stay, instance.allow_wait)):
+            for st, cs in _variants(instance, route, starts, _waits(instance, o.charges, tl.charges, stay)):
                 real = route_timeline(instance, k, route, st, cs)
                 if not check:
                     return _with_route(plan, k, real), "", None
@@ -277,18 +277,19 @@ def _variants(
 
 
 def _waits(
-    charges: tuple[Charge, ...], before: tuple[Charge, ...], wait_s: float, may_wait: bool
+    instance: Instance, charges: tuple[Charge, ...], before: tuple[Charge, ...], wait_s: float
 ) -> list[list[Charge]]:
     """``charges`` with the robot waiting ``wait_s`` seconds at the charger whose charge is new
-    or longer (``before``: the route's charges so far): after charging, and with waiting
-    allowed also before (a charger busy until then)."""
+    or longer (``before``: the route's charges so far): after charging, and where it may wait
+    for the charger (``allow_wait`` or the charger's ``queue``) also before (a charger busy
+    until then)."""
     cs = list(charges)
     if not wait_s:
         return [cs]
     j = next(i for i, c in enumerate(cs) if c not in before)
     c = cs[j]
     out = [[*cs[:j], Charge(c.charger, c.after, c.start, c.end + wait_s, 0.0), *cs[j + 1 :]]]
-    if may_wait:
+    if instance.allow_wait or instance.chargers[c.charger].queue:
         out.insert(0, [*cs[:j], Charge(c.charger, c.after, c.start + wait_s, c.end + wait_s, 0.0), *cs[j + 1 :]])
     return out
 
