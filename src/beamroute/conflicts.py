@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .channel import ChannelParams, RadioMap, main_lobe_gain, mean_path_loss
+from .channel import ChannelParams, main_lobe_gain, mean_path_loss
 from .errors import NamedFieldError
 from .network import Network
+from .radio_maps import RadioMap
 
 __all__ = ["CONFLICT_MODELS", "conflict_pairs", "count_pairs", "ConflictError"]
 

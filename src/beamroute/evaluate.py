@@ -26,10 +26,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .channel import ChannelDraw, ChannelParams, RadioMap, draw_channel, main_lobe_gain
+from .channel import ChannelDraw, ChannelParams, draw_channel, main_lobe_gain
 from .instance import Instance
 from .objective import Objective
 from .plan import Collision, Plan, collisions
+from .radio_maps import RadioMap
 
 __all__ = [
     "Evaluation",

@@ -35,11 +35,11 @@ from .channel import (
     WEIGHT_FADING,
     ChannelParams,
     InterferenceWeights,
-    RadioMap,
     interference_weights,
     joint_loss_factor,
 )
 from .errors import BeamrouteError
+from .radio_maps import RadioMap
 from .timing import pair_overlaps
 
 if TYPE_CHECKING:  # typing only: plan imports nothing from here

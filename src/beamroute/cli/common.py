@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Literal, TypeAlias
 
 import typer
 
-from ..channel import INTERFERENCE_MODES, RadioMapChannel
+from ..channel import INTERFERENCE_MODES
 from ..channel_models import CHANNEL_MODELS, ChannelModel, ChannelModelError, parse_channel
 from ..conflicts import CONFLICT_MODELS
 from ..evaluate import evaluation_memory
@@ -28,6 +28,7 @@ from ..formats.atomic import file_kind, is_fd_link, planted_link
 from ..instance import DEFAULTS, Instance, InstanceError, InstanceWarning
 from ..network import Network, from_positions, hex_grid, three_cell
 from ..objective import OBJECTIVES
+from ..radio_maps import RadioMapChannel
 from ..resources import MemoryLimitError, available_memory, require_memory
 from ..solvers import registry
 from ..solvers.registry import SCHEMES

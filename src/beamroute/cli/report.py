@@ -14,7 +14,8 @@ from ..formats.solution_json import Solution
 from ..instance import Instance
 from ..operations.served import evaluate_served, expected_served
 from ..plan import Plan, collisions
-from ..plotting.page import DEFAULT_FRAMES, PlanView
+from ..plotting.page import DEFAULT_FRAMES
+from ..plotting.page_data import PlanView
 from ..plotting.page_html import plan_page
 from ..solvers.load import engines_named, fallbacks
 from .app import app, fail

@@ -16,7 +16,6 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..channel import RadioMap
 from ..channel_models import CHANNEL_MODELS
 from ..conflicts import CONFLICT_MODELS
 from ..evaluate import Evaluation, evaluate
@@ -28,6 +27,7 @@ from ..instance import DEFAULTS, Instance, generate, with_conflict_model
 from ..objective import Objective, drop_cost
 from ..plotting import plot_plan, save_figure
 from ..plotting.save import FIGURE_SUFFIXES
+from ..radio_maps import RadioMap
 from ..solvers import SolveError, solve, with_max_route_duration
 from ..solvers.api import AUTO_DEFAULT_TIME_LIMIT, bound_source
 from ..solvers.load import engines_named, no_plan_advice

@@ -13,8 +13,9 @@ from typing import Any
 
 import typer
 
-from ..channel import INTERFERENCE_MODES, RadioMap
+from ..channel import INTERFERENCE_MODES
 from ..objective import Objective, ObjectiveError
+from ..radio_maps import RadioMap
 from ..solvers import registry
 from ..solvers.options import MAX_SEED
 from .app import fail

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.console import Console
 
-from ..channel import ChannelParams, RadioMap
+from ..channel import ChannelParams
 from ..evaluate import Evaluation, RateInterval, evaluate, expected_rate
 from ..explain import explain
 from ..formats import read_radio_map, read_solution
@@ -20,6 +20,7 @@ from ..instance import Instance
 from ..objective import interference_cost, lateness
 from ..operations.served import ServedEvaluation, evaluate_served, served_subproblem
 from ..plan import Plan
+from ..radio_maps import RadioMap
 from ..solvers import with_max_route_duration
 from ..verify.files import file_violations
 from .app import EXIT_NO_PLAN, EXIT_OK, app, fail

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..channel import ChannelParams, RadioMap
+from ..channel import ChannelParams
 from ..channel_models import ChannelModel
 from ..errors import BeamrouteError, ErrorKind
 from ..evaluate import Evaluation, channel_for, evaluate, mean_ci95, realisation_seeds
@@ -49,6 +49,7 @@ from ..objective import RATE_WEIGHT_MAX, Objective, interference_cost
 from ..plan import Plan, collisions
 from ..plotting.front import plot_front
 from ..plotting.save import save_figure
+from ..radio_maps import RadioMap
 from ..solvers import solve
 from ..solvers.options import EngineParams
 from ..solvers.registry import offers

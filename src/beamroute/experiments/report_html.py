@@ -16,7 +16,8 @@ from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
-from ..plotting.page import PlanView, plan_figure
+from ..plotting.page import plan_figure
+from ..plotting.page_data import PlanView
 from ..plotting.page_html import html_page, plotly_div
 from .config import SweepConfig
 from .paper import _rebuild, pick_fig2_run

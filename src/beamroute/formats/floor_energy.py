@@ -26,7 +26,7 @@ from ..battery import Battery, Charger
 from ..checks import finite, positive, whole
 from ..lanes import LaneGraph
 from ..network import Network
-from .floors import FloorGraph, FloorMatrix
+from .floor_data import FloorGraph, FloorMatrix
 
 __all__ = [
     "CHARGE_RATE_W",

@@ -32,14 +32,15 @@ from numpy.typing import ArrayLike
 
 from ..checks import whole
 from ..errors import FieldError
-from ..instance import DEFAULTS, Instance, check_conflict_spec, model_pairs
+from ..instance import DEFAULTS, Instance
+from ..instance_conflicts import check_conflict_spec, model_pairs
 from ..instance_fields import InstanceWarning
 from ..lanes import LaneError, LaneGraph
 from ..network import SQRT3, Network, from_positions
 from ..shift_rules import Resource
 from ..travel import GraphTravel, MatrixTravel
+from .floor_data import FloorGraph, FloorMatrix
 from .floor_energy import charger_options, fleet_batteries, floor_chargers, matrix_chargers
-from .floors import FloorGraph, FloorMatrix
 
 __all__ = ["floor_instance", "hex_cover", "default_cell_side", "MIN_CELL_SIDE_M", "MAX_HEX_CELLS", "FloorOptionError"]
 

@@ -29,7 +29,7 @@ from ..instance import InstanceError, short_repr
 from ..plan import Plan
 from .json_numbers import json_path
 from .nested import ENTRY_CLAIMS, SOLUTION_FORMAT, SOLUTION_FORMAT_2, flat_document
-from .solution_json import routes_from_json
+from .solution_routes import routes_from_json
 
 __all__ = [
     "SOLUTION_FORMAT_2",

@@ -24,19 +24,17 @@ import numpy as np
 
 from ..checks import number, positive, whole
 from ..instance import (
-    CONFLICT_PARAMS,
     DEFAULTS,
     MAX_NODES,
     Instance,
     InstanceError,
     InstanceWarning,
     Robot,
-    check_conflict_spec,
     finite_array,
-    model_pairs,
     pairs_match_model,
     short_repr,
 )
+from ..instance_conflicts import CONFLICT_PARAMS, check_conflict_spec, model_pairs
 from ..network import MAX_BEAMS, MAX_RINGS, Network, NetworkError, from_positions, hex_grid, three_cell
 from .atomic import atomic_write_text
 from .battery_json import battery_fields_from_dict, battery_fields_to_dict

@@ -23,8 +23,8 @@ from typing import IO, Any
 import numpy as np
 from numpy.lib import format as npy_format
 
-from ..channel import RadioMap, RadioMapError
 from ..instance import InstanceError
+from ..radio_maps import RadioMap, RadioMapError
 from ..resources import MemoryLimitError, require_memory
 from .inputs import MAX_INPUT_BYTES, open_regular_file
 

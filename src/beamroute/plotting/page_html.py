@@ -16,7 +16,8 @@ from ..formats.atomic import atomic_write_text
 from ..instance import Instance
 from ..plan import collisions as find_collisions
 from .motion import drawable_charges
-from .page import DEFAULT_FRAMES, FIGURE_ID, PlanView, plan_figure, route_energy, task_rows
+from .page import DEFAULT_FRAMES, FIGURE_ID, plan_figure
+from .page_data import PlanView, route_energy, task_rows
 
 __all__ = ["plan_page", "write_plan_page", "html_page", "plotly_div"]
 
