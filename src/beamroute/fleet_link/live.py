@@ -12,7 +12,18 @@ from typing import Any
 from ..formats.instance_json import instance_from_dict
 from .release import Service
 
-__all__ = ["Clock", "Vehicle", "Live", "conflict_pairs", "fleet_view", "unserved_started", "service_time"]
+__all__ = [
+    "Clock",
+    "Vehicle",
+    "Live",
+    "conflict_pairs",
+    "instance_rules",
+    "resource_full",
+    "unfinished_before",
+    "fleet_view",
+    "unserved_started",
+    "service_time",
+]
 
 
 class Clock:
@@ -93,6 +104,8 @@ class Live:
     revision: int = -1
     state: str = "waiting"  # waiting (for its plan) | dispatched | running | finished
     conflicts: dict[int, set[int]] = field(default_factory=dict)
+    #: the instance's shared resources: (capacity, member nodes) — the release rule's 2 for them
+    resources: list[tuple[int, set[int]]] = field(default_factory=list)
     starts: dict[int, float] = field(default_factory=dict)  # node → planned start (plan s), this revision
     robot_of: dict[int, str] = field(default_factory=dict)  # node → serial, this revision
     served: dict[int, dict[str, Any]] = field(default_factory=dict)  # node → {serial, start_s, end_s}
@@ -120,7 +133,48 @@ class Live:
 def conflict_pairs(instance: dict[str, Any]) -> list[tuple[int, int]]:
     """The conflict pairs of an instance document, as the library reads it (a model's pairs are
     computed, not stored)."""
-    return [(int(i), int(j)) for i, j in instance_from_dict(instance).conflicts.tolist()]
+    return instance_rules(instance)[0]
+
+
+def instance_rules(instance: dict[str, Any]) -> tuple[list[tuple[int, int]], list[tuple[int, set[int]]]]:
+    """The conflict pairs and the shared resources ``(capacity, member nodes)`` of an instance
+    document, as the library reads it (one parse)."""
+    inst = instance_from_dict(instance)
+    pairs = [(int(i), int(j)) for i, j in inst.conflicts.tolist()]
+    return pairs, [(r.capacity, set(r.nodes)) for r in inst.resources]
+
+
+def resource_full(live: Live, serial: str, node: int, start_s: float) -> bool:
+    """A service of ``serial`` at ``node`` (planned to start at ``start_s``) waits: a resource
+    of the node has ``capacity`` services of other vehicles that are planned before it and have
+    not ended on the wire (running, still to come, or held by a vehicle lost on the wire). Rule 2
+    of the release rule (``docs/fleet_link.md``) for a resource: at capacity 1 it is the rule of
+    a conflict pair; the planned starts order the waits, so they form no cycle."""
+    for capacity, members in live.resources:
+        if node not in members:
+            continue
+        busy = sum(
+            1
+            for u in members
+            if u != node
+            and ((u in live.held and live.held[u][0] != serial) or unfinished_before(live, serial, u, start_s))
+        )
+        if busy >= capacity:
+            return True
+    return False
+
+
+def unfinished_before(live: Live, serial: str, u: int, start_s: float) -> bool:
+    """The service at node ``u`` is another vehicle's, planned to start before ``start_s``, and
+    has not ended on the wire (its action neither ``FINISHED`` nor ``FAILED``) while its vehicle
+    is neither down nor silent: a service after it waits (the release rule's 2)."""
+    owner = live.robot_of.get(u)
+    if owner is None or owner == serial or live.starts.get(u, float("inf")) >= start_s:
+        return False
+    if live.vehicles[owner].status in ("down", "silent"):
+        return False
+    got = live.served.get(u)
+    return got is None or "end_s" not in got
 
 
 def fleet_view(live: Live, plan_t: float | None, clock_rate: float, dropped: int) -> dict[str, Any]:

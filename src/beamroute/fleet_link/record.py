@@ -4,7 +4,8 @@
 with its arrival time. :func:`check_wire` judges a recording on its own, from the messages
 alone: every message passes the official schema of its topic; every task is served (its
 ``beamroute:serve`` action FINISHED) exactly once; no conflicting pair of tasks is served at
-overlapping times (from the vehicles' state stamps); nothing is served by a vehicle after its
+overlapping times (from the vehicles' state stamps), and no resource serves more than its
+capacity at once; nothing is served by a vehicle after its
 FATAL error; and how long after each FATAL error a new order (update) went to another vehicle.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,12 +66,13 @@ class WireReport:
     missing: list[int] = field(default_factory=list)
     twice: list[int] = field(default_factory=list)
     overlaps: list[tuple[int, int]] = field(default_factory=list)
+    overloads: list[tuple[int, float]] = field(default_factory=list)  # (node, wall stamp): began on a full resource
     after_fault: list[tuple[str, int]] = field(default_factory=list)
     reassign_s: list[float] = field(default_factory=list)  # FATAL error → next order to another vehicle (wall)
 
     @property
     def ok(self) -> bool:
-        return not (self.invalid or self.missing or self.twice or self.overlaps or self.after_fault)
+        return not (self.invalid or self.missing or self.twice or self.overlaps or self.overloads or self.after_fault)
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -79,14 +82,25 @@ class WireReport:
             "missing": self.missing,
             "twice": self.twice,
             "overlaps": self.overlaps,
+            "overloads": self.overloads,
             "after_fault": self.after_fault,
             "reassign_s": [round(x, 3) for x in self.reassign_s],
         }
 
 
-def check_wire(messages: list[tuple[float, str, bytes]], tasks: int, conflicts: list[tuple[int, int]]) -> WireReport:
+def check_wire(
+    messages: list[tuple[float, str, bytes]],
+    tasks: int,
+    conflicts: list[tuple[int, int]],
+    resources: Sequence[tuple[int, set[int]]] = (),
+    optional: Collection[int] = (),
+) -> WireReport:
     """Judge a recording (see the module docstring); ``tasks``: visit nodes 1..tasks; ``conflicts``:
-    the instance's pairs."""
+    the instance's pairs; ``resources``: its shared resources ``(capacity, member nodes)``
+    (:func:`~beamroute.fleet_link.live.instance_rules`): a service that began while
+    ``capacity`` other member services ran is an ``overload``; ``optional``: the optional tasks
+    (``penalty_s``), which a plan may drop: one never served is not ``missing`` (served twice
+    still counts)."""
     rep = WireReport(messages=len(messages))
     action_node: dict[str, int] = {}
     running: dict[str, tuple[str, float]] = {}
@@ -124,8 +138,23 @@ def check_wire(messages: list[tuple[float, str, bytes]], tasks: int, conflicts: 
                     rep.served.setdefault(action_node[aid], []).append((who, start, ts))
                     if who in fault_at and start >= fault_at[who][0]:
                         rep.after_fault.append((who, action_node[aid]))
-    _judge(rep, tasks, conflicts, fault_at, order_walls)
+    _judge(rep, tasks, conflicts, fault_at, order_walls, set(optional))
+    rep.overloads = _overloads(rep.served, resources)
     return rep
+
+
+def _overloads(
+    served: dict[int, list[tuple[str, float, float]]], resources: Sequence[tuple[int, set[int]]]
+) -> list[tuple[int, float]]:
+    """The services (node, start stamp) that began while ``capacity`` other services of one of
+    their resources were running, by the vehicles' own reports."""
+    out = []
+    for capacity, members in resources:
+        spans = sorted((s0, s1, v) for v in members for _, s0, s1 in served.get(v, []))
+        for i, (s0, _, v) in enumerate(spans):
+            if sum(1 for _, a1, _ in spans[:i] if a1 > s0) >= capacity:
+                out.append((v, s0))
+    return out
 
 
 def _judge(
@@ -134,8 +163,9 @@ def _judge(
     conflicts: list[tuple[int, int]],
     fault_at: dict[str, tuple[float, float]],
     order_walls: list[tuple[float, str]],
+    optional: set[int],
 ) -> None:
-    rep.missing = [v for v in range(1, tasks + 1) if v not in rep.served]
+    rep.missing = [v for v in range(1, tasks + 1) if v not in rep.served and v not in optional]
     rep.twice = [v for v, got in rep.served.items() if len(got) > 1]
     for i, j in conflicts:
         for _, a0, a1 in rep.served.get(i, []):
