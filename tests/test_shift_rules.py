@@ -3,7 +3,6 @@ instance file, judged by the one validator, planned by brute (the cross-check), 
 honestly, refused where an engine or a command cannot plan them."""
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -261,15 +260,6 @@ def test_a_floor_makes_each_shared_vertex_a_station_and_lets_robots_idle(tmp_pat
 def test_station_capacity_needs_a_floor(capsys):
     assert main(["generate", "--station-capacity", "2", "--out", "-"]) == 2
     assert "--station-capacity needs --floor" in capsys.readouterr().err
-
-
-def test_replan_refuses_shift_rules_instead_of_dropping_them():
-    from beamroute.operations.residual import ReplanError, refuse_shift_rules
-
-    inst = instance_from_dict(_line(pickup_delivery=[[1, 2]]))
-    with pytest.raises(ReplanError) as exc:
-        refuse_shift_rules(inst, "re-planning")
-    assert exc.value.field == "pickup_delivery" and math.isfinite(len(str(exc.value)))
 
 
 def test_mutex_groups_are_refused_or_planned_over_services(tmp_path, capsys):

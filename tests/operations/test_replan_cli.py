@@ -253,6 +253,7 @@ def test_milp_refuses_a_replan_that_opens_before_zero(files, tmp_path, at, capsy
     assert main(["validate", str(tmp_path / "y.json")]) == 0
 
 
+@pytest.mark.slow
 def test_auto_engine_is_loaded_before_the_replan_clock(files, tmp_path, monkeypatch):
     # runtime_s is the re-plan's time: with --solver auto the resolved engine's library used to be
     # imported inside it (0.4-0.5 s of CP-SAT import on a 0.05 s re-plan, when auto was CP-SAT)

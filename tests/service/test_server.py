@@ -418,6 +418,34 @@ def test_a_plan_takes_the_instances_own_objective_and_its_shift_rules(server: Se
             assert sol["dropped"] == [8]
 
 
+@pytest.mark.slow  # a real server
+def test_events_on_a_plan_with_shift_rules_re_plan_and_keep_them(server: Server, tmp_path: Path):
+    """A dock, a pickup–delivery pair and an optional task through a delay: the revision keeps
+    them (validated from the document alone, by the command line too), lists the dropped task and
+    keeps the pair on one robot, pickup first."""
+    inst = small_instance(8, robots=2, seed=5)
+    inst["allow_wait"] = True
+    inst["resources"] = [{"name": "dock", "capacity": 1, "nodes": [1, 2, 3]}]
+    inst["pickup_delivery"] = [[4, 5]]
+    inst["nodes"][7]["penalty_s"] = 0.001  # cheaper to drop than any detour
+    with server.client() as c:
+        r = c.post("/v1/plans", json={"instance": inst, "scheme": "ca", "time_limit_s": 2})
+        assert r.status_code == 202, r.text
+        pid = r.json()["id"]
+        first = wait_plan(c, pid)["solution"]
+        at = 0.3 * max(rt["return_s"] for rt in first["routes"])
+        events = {"format": "beamroute.events/1", "events": [{"at_s": at, "type": "delay", "robot": 1, "delay_s": 30}]}
+        r = c.post(f"/v1/plans/{pid}/events", json=events)
+        assert r.status_code == 201, r.text
+        sol = r.json()["solution"]
+    assert _valid(sol) == [] and validate_file(tmp_path, sol).returncode == 0
+    assert sol["instance"]["resources"] == [{"name": "dock", "capacity": 1, "nodes": [1, 2, 3]}]
+    assert sol["dropped"] == [8]
+    (route,) = [rt["nodes"] for rt in sol["routes"] if 4 in rt["nodes"]]
+    assert 5 in route and route.index(4) < route.index(5)
+
+
+@pytest.mark.slow
 def test_a_plan_with_batteries_charges_and_validates(server: Server):
     """Batteries too small for the routes and a charger at node 1: the service's plan stops to
     charge, lists the charges and energies, and validates from the solution document alone."""

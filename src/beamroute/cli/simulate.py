@@ -80,6 +80,8 @@ _COLUMNS = (
     "max_late_s",
     "utilisation_pct",
     "collisions",
+    "resource_overruns",
+    "dropped",
     "mean_rate_mbps",
     "rate_ci95_low_mbps",
     "rate_ci95_high_mbps",
@@ -489,6 +491,8 @@ def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: l
             _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where, "arrive_s", "start_s", "leave_s"]),
         )
         atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
+        if o.instance.resources:  # services that began while their resource was full
+            atomic_write_text(out / f"overruns_{sch}.json", json.dumps(o.overruns, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)
     cols = ["seed", *_COLUMNS, "tasks", "replans", "failed_replans"]
@@ -543,7 +547,10 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
             f"({r['rejected']} rejected), on time {r['on_time_pct']:.1f} %, lateness mean "
             f"{r['mean_late_s']:.2f} s max {r['max_late_s']:.2f} s, "
             f"utilisation {r['utilisation_pct']:.1f} %, "
-            f"realised collisions {r['collisions']}, mean rate {rate}"
+            f"realised collisions {r['collisions']}, "
+            + (f"resource overruns {r['resource_overruns']}, " if r.get("resource_overruns") else "")
+            + (f"{r['dropped']} optional dropped, " if r.get("dropped") else "")
+            + f"mean rate {rate}"
         )
     if lat:
         p50, p95 = np.percentile(lat, [50, 95])

@@ -22,14 +22,8 @@ from ..formats.atomic import atomic_write_text
 from ..formats.history import SOLUTION_FORMAT_2, HistoryEntry, history_of, is_replanned, original_of
 from ..formats.instance_json import instance_from_dict, instance_to_dict, parse_json, read_text_file
 from ..formats.nested import flat_document
-from ..formats.solution_json import (
-    collision_to_dict,
-    objective_from_dict,
-    route_names,
-    routes_from_json,
-    routes_to_json,
-    solution_to_dict,
-)
+from ..formats.solution_json import collision_to_dict, objective_from_dict, route_names, solution_to_dict
+from ..formats.solution_routes import routes_from_json, routes_to_json
 from ..instance import InstanceError
 from ..objective import Objective, lateness
 from ..solvers.result import Result, Status, Termination, relative_gap
@@ -167,6 +161,8 @@ def _shift(schedule: Schedule) -> dict[str, Any]:
             "per_node_mbps": [None if not math.isfinite(v) else round(float(v) / 1e6, 6) for v in ev.rate_bps],
             "interference": ev.interference,
         }
+    if inst.penalty is not None:  # optional tasks: those the shift leaves out
+        out["dropped"] = list(schedule.dropped)
     if inst.late_weight is not None:  # soft windows: seconds late per late node
         late = lateness(inst, plan)
         out["lateness"] = [{"node": int(v) + 1, "late_s": _r(late[v])} for v in range(inst.n) if late[v] > 1e-9]

@@ -17,7 +17,8 @@ from ..formats.events import (
     events_to_dict,
     group_by_time,
 )
-from ..instance import DEFAULTS, Instance, InstanceError, model_pairs
+from ..instance import DEFAULTS, Instance, InstanceError
+from ..instance_conflicts import model_pairs
 from ..lanes import LaneError
 from ..travel import GraphTravel, MatrixTravel
 
@@ -178,6 +179,8 @@ def _rebuilt(
             travel_model=model,
             late_weight=late,
             task_names=tuple(names),
+            # a new task is mandatory
+            penalty=None if instance.penalty is None else np.r_[instance.penalty, np.full(len(xy) - n_old, np.inf)],
         )
     except InstanceError as exc:
         field = exc.field

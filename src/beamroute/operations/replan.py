@@ -28,7 +28,7 @@ from ..solvers import registry, solve
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from ..verify.plan_checks import Violation
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
-from .residual import MIN_LEAD, ReplanError, Residual, build_residual, refuse_shift_rules
+from .residual import MIN_LEAD, ReplanError, Residual, build_residual, refuse_batteries
 from .state import Stop, Track, node_place, tracks_from_plan
 
 __all__ = [
@@ -51,7 +51,8 @@ __all__ = [
 @dataclass(frozen=True)
 class Change:
     """What a re-plan did to one visit node: ``kind`` is ``moved`` (another robot), ``retimed``
-    (same robot, new start), ``new`` (a new task, now served), ``cancelled``; robots 1-based."""
+    (same robot, new start), ``new`` (a new task, now served), ``cancelled``, ``dropped`` (an
+    optional task left out now), ``served`` (one left out before); robots 1-based."""
 
     node: int
     kind: str
@@ -114,13 +115,23 @@ class Schedule:
         return max((tr.stops[-1].arrive for tr in self.tracks), default=0.0)
 
     @property
+    def dropped(self) -> tuple[int, ...]:
+        """The optional visit nodes the shift leaves out (not served, not cancelled), ascending."""
+        return tuple(v for v in self.plan.dropped(self.instance) if v not in self.cancelled)
+
+    @property
     def objective_value(self) -> float:
         """The plan's objective over the whole shift so far: :meth:`Objective.value` of the
         stitched plan with the seconds really driven (:attr:`travel_time`, which a detour from
         mid-leg or a delay makes differ from the routes' arcs) and :attr:`makespan`; so
-        ``rate_aware``'s interference over frozen and new services and the lateness cost of soft
-        windows are in it."""
-        return self.objective.value(self.instance, self.plan, travel_time=self.travel_time, makespan=self.makespan)
+        ``rate_aware``'s interference over frozen and new services, the lateness cost of soft
+        windows and the penalties of the :attr:`dropped` tasks (a cancelled one costs nothing)
+        are in it."""
+        value = self.objective.value(self.instance, self.plan, travel_time=self.travel_time, makespan=self.makespan)
+        if self.instance.penalty is None:
+            return value
+        cancelled = set(self.plan.dropped(self.instance)) - set(self.dropped)
+        return value - float(sum(self.instance.penalty[v - 1] for v in cancelled))
 
     @property
     def root(self) -> Schedule:
@@ -192,7 +203,7 @@ def replan_once(
             plan (its status and message in the text).
     """
     clock = time.perf_counter()
-    refuse_shift_rules(schedule.instance, "re-planning")  # before the events are applied to it
+    refuse_batteries(schedule.instance, "re-planning")  # before the events are applied to it
     last = schedule.step.at if schedule.step is not None else -math.inf
     if t < last:
         where = events[0].where if events else "events"
@@ -314,7 +325,9 @@ def shift_status(schedule: Schedule) -> tuple[Status, float | None]:
 
 
 def changes(schedule: Schedule) -> list[Change]:
-    """What the last re-plan changed, node by node (``[]`` for a plan made from scratch)."""
+    """What the last re-plan changed, node by node (``[]`` for a plan made from scratch): an
+    optional task served before and left out now is ``dropped``, one left out before and served
+    now ``served``."""
     step = schedule.step
     if step is None:
         return []
@@ -328,6 +341,10 @@ def changes(schedule: Schedule) -> list[Change]:
             out.append(Change(v, "cancelled", int(old_rob[v]) or None, None, _f(old_t[v]), None))
         elif v > n_old and new_rob[v]:
             out.append(Change(v, "new", None, int(new_rob[v]), None, _f(new_t[v])))
+        elif old_rob[v] and not new_rob[v] and v not in new.cancelled:
+            out.append(Change(v, "dropped", int(old_rob[v]), None, _f(old_t[v]), None))
+        elif new_rob[v] and not old_rob[v] and v not in old.cancelled:
+            out.append(Change(v, "served", None, int(new_rob[v]), None, _f(new_t[v])))
         elif new_rob[v] and old_rob[v] and new_rob[v] != old_rob[v]:
             out.append(Change(v, "moved", int(old_rob[v]), int(new_rob[v]), _f(old_t[v]), _f(new_t[v])))
         elif new_rob[v] and abs(new_t[v] - old_t[v]) > TIME_TOL:

@@ -25,12 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import BeamrouteError, ErrorKind
 from ..fleet import Robot
 from ..instance import Instance
 from ..plan import Plan
 from ..travel import GraphTravel, MatrixTravel
 from .events import Event, EventError
+from .replan_error import ReplanError
+from .residual_rules import check_pair_cancels, residual_rules
 from .state import RobotState, Stop, Track, robot_speed, state_at
 
 __all__ = [
@@ -42,7 +43,7 @@ __all__ = [
     "ReplanError",
     "build_residual",
     "matrix_residual",
-    "refuse_shift_rules",
+    "refuse_batteries",
 ]
 
 #: seconds between the residual depot's opening and the re-plan time: every anchor's service
@@ -58,18 +59,6 @@ def lead_s(t: float) -> float:
     depot before time 0 (the paper's MILP has ``t ≥ 0``)."""
     half = 0.5 * t
     return half if MIN_LEAD <= half < LEAD else LEAD
-
-
-class ReplanError(BeamrouteError, ValueError):
-    """A re-plan that cannot be made: bad input (``bad_input``: a time after the shift, a plan
-    that does not keep its frozen prefixes; kind ``bad_input``) or no plan (every robot down, the
-    engine found none; kind ``no_plan``)."""
-
-    default_kind = ErrorKind.NO_PLAN
-
-    def __init__(self, message: str, bad_input: bool = False, *, field: str | None = None) -> None:
-        self.bad_input = bad_input
-        super().__init__(message, field=field, kind=ErrorKind.BAD_INPUT if bad_input else None)
 
 
 @dataclass(frozen=True)
@@ -213,24 +202,16 @@ def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) ->
     )
 
 
-def refuse_shift_rules(instance: Instance, what: str) -> None:
-    """A :class:`ReplanError` (bad input) when ``instance`` has shift rules (resources,
-    pickup–delivery pairs, optional tasks): the residual problem does not carry them yet, and a
-    re-plan that dropped them could break them while it reports success. ``what``: the command."""
+def refuse_batteries(instance: Instance, what: str) -> None:
+    """A :class:`ReplanError` (bad input) when ``instance`` has batteries: the residual problem
+    does not carry each robot's energy and its charging stops yet, and a re-plan that dropped
+    them could run a battery below its reserve while it reports success. ``what``: the command."""
     if instance.has_batteries:
         raise ReplanError(
             f"{what} does not plan batteries and charging stops yet: a re-planned shift could run a "
             "battery below its reserve; solve the instance again with the new tasks instead",
             bad_input=True,
             field="battery",
-        )
-    if instance.has_shift_rules:
-        field = "resources" if instance.resources else "pickup_delivery" if instance.pickup_delivery else "penalty_s"
-        raise ReplanError(
-            f"{what} does not plan shift rules (resources, pickup–delivery pairs, optional tasks) yet: "
-            "a re-planned shift could break them; solve the instance again with the new tasks instead",
-            bad_input=True,
-            field=field,
         )
 
 
@@ -251,7 +232,7 @@ def build_residual(
         EventError: an event that does not fit the plan (named).
         ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
-    refuse_shift_rules(full, "re-planning")
+    refuse_batteries(full, "re-planning")
     if t - lead_s(t) >= float(full.depot_window[1]):
         raise ReplanError(
             f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
@@ -261,23 +242,30 @@ def build_residual(
     canc, dn = set(cancelled), set(down)
     delays = _check_events(prev, full, states, events, canc, dn)
     resumes = tuple(_resume(tr, st, delays.get(tr.robot, 0.0), t, tr.robot in dn) for tr, st in zip(tracks, states))
-    done = {v for r in resumes for v in r.frozen}
+    done = {v: (r.robot, s) for r in resumes for v, s in zip(r.frozen, r.frozen_starts)}
+    check_pair_cancels(full, events, canc, done)
     remaining = tuple(v for v in range(1, full.n + 1) if v not in done and v not in canc)
     live = tuple(k for k in range(full.robots) if k not in dn)
     if not live:
         if remaining:
             raise ReplanError(f"every robot is down: nobody can serve the {len(remaining)} remaining task(s)")
         raise ReplanError("every robot is down")
-    inst = _residual_instance(full, t, live, resumes, remaining)
+    inst = _residual_instance(full, t, live, resumes, remaining, done)
     node_of = np.r_[np.zeros(len(live) + 1, dtype=np.int64), np.asarray(remaining, dtype=np.int64)]
     res = Residual(t, inst, full, node_of, live, resumes, remaining, frozenset(canc), frozenset(dn), ())
     return dataclasses.replace(res, warm=_warm(res, old_plan))
 
 
 def _residual_instance(
-    full: Instance, t: float, live: tuple[int, ...], resumes: Sequence[Resume], remaining: tuple[int, ...]
+    full: Instance,
+    t: float,
+    live: tuple[int, ...],
+    resumes: Sequence[Resume],
+    remaining: tuple[int, ...],
+    done: dict[int, tuple[int, float]],
 ) -> Instance:
-    """Anchors 1..L (one per live robot), then ``remaining``; robots start at their resume points."""
+    """Anchors 1..L (one per live robot), then ``remaining``; robots start at their resume points
+    (``done``: served or started node → its robot and start, for the shift rules)."""
     lead = lead_s(t)
     e0 = t - lead
     L = len(live)
@@ -288,12 +276,14 @@ def _residual_instance(
     # an anchor's window is [e0, e0 + slack]: only first on its route can it start in time (a node
     # before it ends its service after e0 + slack); a zero-width window trips CP-SAT's scaling
     slack = 0.5 * min([lead, *full.service[rem - 1]])
-    windows = np.vstack([np.tile([e0, e0 + slack], (L, 1)), full.windows[rem - 1]])
     index = {int(v): L + 1 + i for i, v in enumerate(remaining)}
-    for r, k in enumerate(live):
-        running = resumes[k].carries
-        if running is not None:
-            index.setdefault(-int(running), r + 1)  # negative: the anchor of a running service
+    carried = {int(c): r + 1 for r, k in enumerate(live) if (c := resumes[k].carries) is not None}
+    rules = residual_rules(full, live, remaining, index, carried, done)
+    closes = np.array([rules.closes.get(int(v), np.inf) for v in remaining])
+    tasks_w = np.column_stack([full.windows[rem - 1, 0], np.minimum(full.windows[rem - 1, 1], closes)])
+    windows = np.vstack([np.tile([e0, e0 + slack], (L, 1)), tasks_w])
+    for v, r in carried.items():
+        index.setdefault(-v, r)  # negative: the anchor of a running service
     pairs = []
     for i, j in np.asarray(full.conflicts).reshape(-1, 2):
         a = index.get(int(i), index.get(-int(i)))
@@ -303,7 +293,8 @@ def _residual_instance(
     matrix = isinstance(full.travel_model, MatrixTravel)
     fleet = []
     for r, k in enumerate(live):
-        tasks = (r + 1, *(index[v] for v in remaining if full.may_serve(k, v)))  # own anchor, allowed tasks
+        # own anchor, allowed tasks (a delivery only on the robot with its load)
+        tasks = (r + 1, *(index[v] for v in remaining if full.may_serve(k, v) and rules.owner.get(v, k) == k))
         rob = full.fleet[k] if full.fleet is not None else Robot()
         if matrix:  # seconds given: no speed or start of its own; it reaches its anchor at once (matrix_residual)
             fleet.append(Robot(tasks=tasks, name=rob.name))
@@ -330,8 +321,14 @@ def _residual_instance(
         name=f"{full.name or 'plan'}@{t:g}s",
         travel_model=model,
         fleet=tuple(fleet),
-        late_weight=None if full.late_weight is None else np.r_[np.zeros(L), full.late_weight[rem - 1]],
+        # a delivery's max-ride close is hard (before its soft close: it cannot be late)
+        late_weight=None
+        if full.late_weight is None
+        else np.r_[np.zeros(L), np.where(closes < np.inf, 0.0, full.late_weight[rem - 1])],
         task_names=None if full.task_names is None else (*([""] * L), *(full.task_names[v - 1] for v in rem)),
+        resources=rules.resources,
+        pickup_delivery=rules.pickup_delivery,
+        penalty=rules.penalty,
     )
 
 

@@ -38,19 +38,17 @@ from typing import Any
 import numpy as np
 import simpy
 
-from ..channel import ChannelParams
-from ..channel_models import ChannelModel, parse_channel
+from ..channel_models import parse_channel
 from ..instance import MAX_NODES, Instance
 from ..objective import Objective
-from ..plan import TIME_TOL, Plan
+from ..plan import Plan
 from ..solvers import SolveError, registry, solve
 from ..solvers.options import EngineParams, SolveOptions
 from ..solvers.registry import params_for
-from ..timing import pair_overlaps
 from .events import Event, EventError, apply_to_instance
+from .outcome import Outcome, realise, summary
 from .replan import Schedule, replan_once
-from .residual import ReplanError, refuse_shift_rules
-from .served import evaluate_served, expected_served
+from .residual import ReplanError, refuse_batteries
 from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
 
 __all__ = [
@@ -190,24 +188,6 @@ class SimParams:
         return SAFETY_CAP_S if self.iterations else REPLAN_TIME_S
 
 
-@dataclass
-class Outcome:
-    """What happened in one simulated shift."""
-
-    instance: Instance
-    tracks: tuple[Track, ...]
-    scheme: str
-    replans: int = 0
-    failed_replans: int = 0
-    rejected: list[int] = field(default_factory=list)
-    latency_s: list[float] = field(default_factory=list)
-    services: list[dict] = field(default_factory=list)
-    collisions: list[dict] = field(default_factory=list)
-    overall_mbps: float | None = None
-    ci95_mbps: tuple[float, float] | None = None
-    shift_s: float = 0.0
-
-
 def _gamma(rng: np.random.Generator, cv: float, size: int) -> np.ndarray:
     """Factors of mean 1 and coefficient of variation ``cv`` (all 1 for cv = 0)."""
     if cv <= 0:
@@ -344,7 +324,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
             no plan for the tasks known at the start.
     """
     p = params or SimParams()
-    refuse_shift_rules(instance, "the shift simulator")
+    refuse_batteries(instance, "the shift simulator")
     if p.arrivals is not None:
         check_arrivals(instance, p.arrivals)
     instance = soft_windows(instance, p.late_weight)
@@ -422,7 +402,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     final: Schedule = state["sched"]
     out.instance, out.tracks = final.instance, final.tracks
     out.rejected = sorted(final.cancelled)
-    _realised(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel), seed, p.realisations)
+    realise(out, None if p.channel.strip().lower() == "paper" else parse_channel(p.channel), seed, p.realisations)
     return out
 
 
@@ -523,93 +503,6 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
         )
 
 
-def _realised(out: Outcome, model: ChannelModel | None = None, seed: int = 0, realisations: int = 0) -> None:
-    """Services, realised collisions and rates of the shift that happened (rates under ``model``,
-    the paper's by default: expected over ``realisations`` seeded by ``seed``, or one draw)."""
-    inst = out.instance
-    rows = []
-    t = np.full(inst.n + 1, np.nan)
-    dur = np.array(inst.service, dtype=float)
-    rob = np.zeros(inst.n + 1, dtype=int)
-    for tr in out.tracks:
-        for s in tr.tasks:
-            assert s.node is not None
-            v = s.node
-            t[v], dur[v - 1], rob[v] = s.begin, s.leave - s.begin, tr.robot + 1
-            rows.append(
-                {
-                    "robot": tr.robot + 1,
-                    "node": v,
-                    "arrive_s": s.arrive,
-                    "start_s": s.begin,
-                    "end_s": s.leave,
-                    "window_close_s": float(inst.windows[v - 1, 1]),
-                    "late_s": max(0.0, s.begin - float(inst.windows[v - 1, 1])),
-                }
-            )
-    pairs = np.asarray(inst.conflicts).reshape(-1, 2)
-    if len(pairs):
-        w = np.r_[0.0, dur, 0.0]
-        ov, lo = pair_overlaps(np.r_[t, np.nan], w, pairs[:, 0], pairs[:, 1])
-        with np.errstate(invalid="ignore"):
-            hit = np.flatnonzero((ov > TIME_TOL) & (rob[pairs[:, 0]] != rob[pairs[:, 1]]))
-        out.collisions = [
-            {"nodes": [int(pairs[h, 0]), int(pairs[h, 1])], "overlap_s": float(ov[h]), "at_s": float(lo[h])}
-            for h in hit
-        ]
-    served_inst = inst.replace(service=dur, late_weight=None, fleet=None, travel_model=None)
-    routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in out.tracks)
-    plan = Plan(
-        routes,
-        tuple(tuple(s.begin for s in tr.tasks) for tr in out.tracks),
-        tuple(tr.stops[-1].arrive for tr in out.tracks),
-    )
-    params = None if model is None else ChannelParams(model=model)
-    if realisations:
-        rate = expected_served(served_inst, plan, params, seed, realisations)
-        per_node = None if rate is None else rate.per_node_mbps * 1e6
-        out.overall_mbps, out.ci95_mbps = (None, None) if rate is None else (rate.expected_mbps, rate.ci95_mbps)
-    else:
-        ev = evaluate_served(served_inst, plan, params)
-        per_node, out.overall_mbps = ev.rate_bps, ev.overall_mbps
-    if per_node is not None:
-        for r in rows:
-            r["rate_mbps"] = float(per_node[int(r["node"]) - 1]) / 1e6
-    out.services = sorted(rows, key=lambda r: (r["start_s"], r["robot"]))
-
-
-def summary(out: Outcome) -> dict:
-    """The summary table of a shift: tasks served, on time %, mean / max lateness, utilisation,
-    realised collisions, mean rate, re-plan latency p50 / p95."""
-    late = np.array([r["late_s"] for r in out.services]) if out.services else np.zeros(0)
-    busy = 0.0
-    for tr in out.tracks:
-        for a, b in zip(tr.stops, tr.stops[1:]):
-            end = min(b.leave if b.kind == "task" else b.arrive, out.shift_s)
-            busy += max(0.0, min(b.arrive, out.shift_s) - min(a.leave, out.shift_s))  # driving
-            if b.kind == "task":
-                busy += max(0.0, end - min(b.begin, out.shift_s))  # serving
-    lat = np.array(out.latency_s) if out.latency_s else np.zeros(1)
-    return {
-        "scheme": out.scheme,
-        "tasks": int(out.instance.n),
-        "served": len(out.services),
-        "rejected": len(out.rejected),
-        "on_time_pct": 100.0 * float(np.mean(late <= TIME_TOL)) if len(late) else 0.0,
-        "mean_late_s": float(late.mean()) if len(late) else 0.0,
-        "max_late_s": float(late.max()) if len(late) else 0.0,
-        "utilisation_pct": float(100.0 * busy / (out.shift_s * out.instance.robots)) if out.shift_s > 0 else 0.0,
-        "collisions": len(out.collisions),
-        "mean_rate_mbps": out.overall_mbps,
-        "rate_ci95_low_mbps": None if out.ci95_mbps is None else out.ci95_mbps[0],
-        "rate_ci95_high_mbps": None if out.ci95_mbps is None else out.ci95_mbps[1],
-        "replans": out.replans,
-        "failed_replans": out.failed_replans,
-        "replan_p50_s": float(np.percentile(lat, 50)),
-        "replan_p95_s": float(np.percentile(lat, 95)),
-    }
-
-
 @dataclass(frozen=True)
 class SimJob:
     """One shift of a batch (a seed and a scheme): :func:`simulate` of ``instance`` under
@@ -627,6 +520,10 @@ class SimJob:
         h = hashlib.sha256(repr((self.params, self.seed, self.keep, inst.robots, inst.allow_wait)).encode())
         for a in (inst.xy, inst.service, inst.windows, inst.depot_xy, inst.depot_window, inst.conflicts):
             h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        if inst.has_shift_rules:  # two shifts that differ only in their rules are two jobs
+            h.update(repr((inst.resources, inst.pickup_delivery)).encode())
+            if inst.penalty is not None:
+                h.update(np.ascontiguousarray(inst.penalty, dtype=float).tobytes())
         if inst.travel_kind == "matrix":  # the seconds are the instance, not its (display) positions
             h.update(np.ascontiguousarray(inst.travel, dtype=float).tobytes())
         return f"simulate-{self.params.scheme}-{self.seed}-{h.hexdigest()[:16]}"

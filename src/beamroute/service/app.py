@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import re
 import uuid
 from collections.abc import AsyncIterator, Callable, Sequence
 from concurrent.futures.process import BrokenProcessPool
@@ -20,16 +19,36 @@ from typing import Any
 import anyio
 from fastapi import APIRouter, Depends, FastAPI, Path, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
+from fastapi.responses import PlainTextResponse, Response, StreamingResponse
 from fastapi.security import HTTPBearer
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .._version import __version__
-from ..formats.instance_json import instance_from_dict
 from ..instance import InstanceError
 from . import jobs
+from .answers import (
+    ApiError,
+    _api_error,
+    _broken,
+    _cfg,
+    _check_instance,
+    _failure,
+    _http,
+    _internal,
+    _invalid,
+    _loc,
+    _mgr,
+    _one_line,
+    _plan_text,
+    _raw,
+    _raw_body,
+    _sse,
+    _store,
+    _with_tasks,
+    head_or_404,
+)
 from .config import ServiceConfig
-from .guard import Guard, error_body
+from .guard import Guard
 from .manager import Manager, QueueFull
 from .models import (
     ErrorOut,
@@ -45,16 +64,12 @@ from .models import (
     RevisionOut,
     RevisionsOut,
     SolutionDoc,
-    TaskRow,
     TasksRequest,
     ValidateOut,
 )
 from .names import (
     NameError_,
-    TaskListError,
-    apply_tasks,
     needs_names,
-    parse_tasks_csv,
     resolve_events,
     serials_for,
     task_list,
@@ -68,37 +83,6 @@ from .store import Store
 __all__ = ["create_app", "app_from_env", "ApiError", "apply_events", "revision_orders", "Extension"]
 
 _HAS_PLAN = ("optimal", "feasible")
-
-
-class ApiError(Exception):
-    """An error answer: status, one line, and the field (a path of the request) if any."""
-
-    def __init__(
-        self,
-        status: int,
-        message: str,
-        loc: list[Any] | None = None,
-        kind: str = "bad_input",
-        headers: dict[str, str] | None = None,
-    ):
-        self.status, self.message, self.loc, self.kind, self.headers = status, message, loc, kind, headers
-        super().__init__(message)
-
-
-def _one_line(text: str, limit: int = 600) -> str:
-    return " ".join(str(text).split())[:limit]
-
-
-def _loc(field: str | None, prefix: list[Any]) -> list[Any]:
-    """``nodes[3].window_s`` → ``[*prefix, "nodes", 3, "window_s"]``."""
-    out = list(prefix)
-    for part in re.findall(r"[^.\[\]]+|\[\d+\]", field or ""):
-        out.append(int(part[1:-1]) if part.startswith("[") else part)
-    return out
-
-
-def _failure(f: jobs.JobFailure, prefix: list[Any]) -> ApiError:
-    return ApiError(422, _one_line(f.message), _loc(f.field, prefix) if f.field else prefix, f.kind)
 
 
 # ------------------------------------------------------------------ the app
@@ -148,56 +132,7 @@ def create_app(config: ServiceConfig | None = None, extensions: Sequence[Extensi
     return app
 
 
-# ------------------------------------------------------------------ errors
-async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
-    detail = [] if exc.loc is None else [{"loc": exc.loc, "msg": exc.message, "type": exc.kind}]
-    return JSONResponse(error_body(exc.message, detail), status_code=exc.status, headers=exc.headers)
-
-
-async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-    detail = [
-        {"loc": list(e.get("loc", ())), "msg": _one_line(e.get("msg", "")), "type": e.get("type", "")}
-        for e in exc.errors()
-    ]
-    first = detail[0] if detail else {"loc": [], "msg": "invalid request"}
-    where = ".".join(str(p) for p in first["loc"][1:] if p != "body") or "body"
-    more = f" (and {len(detail) - 1} more)" if len(detail) > 1 else ""
-    return JSONResponse(error_body(f"{where}: {first['msg']}{more}", detail), status_code=422)
-
-
-async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-    return JSONResponse(
-        error_body(_one_line(str(exc.detail))), status_code=exc.status_code, headers=getattr(exc, "headers", None)
-    )
-
-
-async def _broken(request: Request, exc: BrokenProcessPool) -> JSONResponse:
-    return JSONResponse(
-        error_body("a worker process died (killed or out of memory); a new one is starting, retry"),
-        status_code=503,
-        headers={"Retry-After": "5"},
-    )
-
-
-async def _internal(request: Request, exc: Exception) -> JSONResponse:
-    return JSONResponse(
-        error_body(f"internal error: {type(exc).__name__}: {_one_line(str(exc), 300)}"), status_code=500
-    )
-
-
 # ------------------------------------------------------------------ routes
-def _store(request: Request) -> Store:
-    return request.app.state.store
-
-
-def _mgr(request: Request) -> Manager:
-    return request.app.state.manager
-
-
-def _cfg(request: Request) -> ServiceConfig:
-    return request.app.state.config
-
-
 service = APIRouter()
 
 
@@ -216,13 +151,6 @@ async def metrics(request: Request) -> PlainTextResponse:
 
 v1 = APIRouter(prefix="/v1", dependencies=[Depends(HTTPBearer(auto_error=False))])
 errors: dict[int | str, dict[str, Any]] = {401: {"model": ErrorOut}, 404: {"model": ErrorOut}, 422: {"model": ErrorOut}}
-
-
-def head_or_404(request: Request, plan_id: str) -> Any:
-    head = _store(request).plan_head(plan_id)
-    if head is None:
-        raise ApiError(404, f"no plan {plan_id[:80]!r}", ["path", "plan_id"], "not_found")
-    return head
 
 
 # ------------------------------------------------------------------ plans
@@ -608,55 +536,6 @@ async def _stop_and_wait(mgr: Manager, plan_id: str, seconds: float = 10.0) -> N
         deadline = asyncio.get_running_loop().time() + seconds
         while mgr.running(plan_id) and asyncio.get_running_loop().time() < deadline:
             await asyncio.sleep(0.05)  # a running engine ends its search within a few tenths of a second
-
-
-async def _raw_body(request: Request) -> Any:
-    """The request's JSON as sent (the pydantic model has checked its shape): the library reads
-    the documents themselves, with no coercion on the way."""
-    return await request.json()
-
-
-def _with_tasks(instance: dict[str, Any], rows: list[TaskRow] | None, text: str | None) -> dict[str, Any]:
-    """The instance with a posted task list (JSON rows or CSV) as its nodes, if one is given."""
-    if rows is not None and text is not None:
-        raise ApiError(422, "tasks: give tasks or tasks_csv, not both", ["body", "tasks_csv"])
-    try:
-        if text is not None:
-            return apply_tasks(instance, parse_tasks_csv(text))
-        if rows is not None:
-            return apply_tasks(instance, [r.model_dump(exclude_none=True) for r in rows])
-    except TaskListError as exc:
-        raise ApiError(422, _one_line(str(exc)), _loc(exc.field, ["body"])) from None
-    return instance
-
-
-def _check_instance(instance: dict[str, Any]) -> None:
-    """The library reads the instance (every rule of the format); bad input raises InstanceError."""
-    instance_from_dict(instance)
-
-
-def _plan_text(head: Any, latest: Any, extra: dict[str, Any] | None = None) -> str:
-    """The JSON of ``GET /v1/plans/{id}``, the stored document spliced in as written."""
-    top = {
-        "id": head.id,
-        "name": head.name,
-        "state": head.state,
-        "revision": None if latest is None else latest.revision,
-        "message": head.message,
-        "progress": head.progress,
-        "serials": head.serials,
-        "tasks": head.tasks,
-        **(extra or {}),
-    }
-    return json.dumps(top)[:-1] + f',"solution":{"null" if latest is None else latest.solution}}}'
-
-
-def _raw(text: str, status: int = 200) -> Response:
-    return Response(text, status_code=status, media_type="application/json")
-
-
-def _sse(event: str, data: str) -> str:
-    return f"event: {event}\ndata: {data.replace(chr(10), '')}\n\n"
 
 
 def app_from_env() -> FastAPI:

@@ -137,7 +137,7 @@ def _measure_claims(sol: Solution, real: Plan) -> list[Violation]:
                 )
             )
     out += lateness_claims(sol.data.get("lateness"), sol.instance, real)
-    out += dropped_claims(sol.data.get("dropped"), sol.instance, real)
+    out += dropped_claims(sol.data.get("dropped"), real.dropped(sol.instance))
     out += rate_claims(sol)
     out += energy_claims(sol, real)
     return out
@@ -188,12 +188,11 @@ def energy_claims(sol: Solution, real: Plan) -> list[Violation]:
     return out
 
 
-def dropped_claims(stated: Any, instance: Instance, real: Plan) -> list[Violation]:
-    """The ``dropped`` claim (optional tasks; ``None``: not stated): exactly the optional
-    nodes the plan leaves out."""
+def dropped_claims(stated: Any, got: tuple[int, ...]) -> list[Violation]:
+    """The ``dropped`` claim (optional tasks; ``None``: not stated): exactly ``got``, the
+    optional nodes the plan leaves out (:meth:`~beamroute.plan.Plan.dropped`)."""
     if stated is None:
         return []
-    got = real.dropped(instance)
     if not isinstance(stated, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in stated):
         return [Violation("claim", "dropped must list the node numbers of the dropped optional tasks")]
     if tuple(sorted(stated)) != got:

@@ -25,13 +25,14 @@ from typing import Any
 from ..formats.events import Event, EventError
 from ..formats.history import HistoryEntry, history_of, original_of
 from ..formats.instance_json import instance_to_dict
-from ..formats.solution_json import Solution, _finite, solution_from_dict
+from ..formats.solution_json import Solution, solution_from_dict
+from ..formats.solution_routes import _finite
 from ..instance import InstanceError
 from ..operations.document import entry_events, objective_of, replan_block
 from ..operations.replan import Schedule, from_plan, full_names, shift_status, solved_instance, split_replan, stitch
 from ..plan import TIME_TOL, Plan, collisions
 from ..solvers.result import Result, Status, Termination
-from .claims import claim_tol, lateness_claims, objective_claims, rate_claims, solution_violations
+from .claims import claim_tol, dropped_claims, lateness_claims, objective_claims, rate_claims, solution_violations
 from .plan_checks import Violation, validate
 
 __all__ = ["check_replan", "history_violations", "DERIVED"]
@@ -222,8 +223,9 @@ def _shift_claims(sol: Solution, s: Schedule) -> list[Violation]:
     nodes, ``rate`` one rate per served node with their mean; each within
     :func:`~beamroute.verify.claims.claim_tol`. The top level's status and bound may not claim
     more than the last re-plan's residual solve shows (when the entry states it)."""
-    real_obj = s.objective.value(s.instance, s.plan, travel_time=s.travel_time, makespan=s.makespan)
-    out = objective_claims(sol.status, sol.objective, sol.bound, sol.gap, real_obj, f"the shift's {s.objective}")
+    out = objective_claims(
+        sol.status, sol.objective, sol.bound, sol.gap, s.objective_value, f"the shift's {s.objective}"
+    )
     for key, stated, real, what in (
         ("travel_time_s", sol.travel_time, s.travel_time, "the shift's travel time"),
         ("makespan_s", sol.makespan, s.makespan, "the shift's last return"),
@@ -240,6 +242,7 @@ def _shift_claims(sol: Solution, s: Schedule) -> list[Violation]:
             )
     if s.instance.late_weight is not None:
         out += lateness_claims(sol.data.get("lateness"), s.instance, s.plan)
+    out += dropped_claims(sol.data.get("dropped"), s.dropped)
     step = s.step
     assert step is not None
     if not isinstance(sol.data["history"][-1].get("residual"), dict):  # the residual solve not stated: not judged

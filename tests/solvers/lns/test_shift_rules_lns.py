@@ -269,6 +269,7 @@ def test_heuristic_plans_are_valid_and_never_below_brute(seed, n, robots, scenar
     _against_brute(*_case(seed, n, robots, scenario, wait, windows, fleet))
 
 
+@pytest.mark.slow
 def test_heuristic_meets_brute_on_most_random_cases():
     # fixed draws: 11 of the 16 have a plan, and the heuristic met brute's optimum on every one
     # (and on all 328 cases with a plan of a like generator, 450 seeds, when this was written);
