@@ -14,8 +14,6 @@ from hypothesis import strategies as st
 from beamroute.battery import Battery, Charge, Charger
 from beamroute.charging import charger_conflicts, route_timeline
 from beamroute.instance import Instance, InstanceError, generate
-from beamroute.operations.replan import ReplanError
-from beamroute.operations.residual import refuse_batteries
 from beamroute.plan import Plan
 from beamroute.solvers import solve
 from beamroute.solvers.result import Status
@@ -226,11 +224,6 @@ def test_no_charger_and_too_small_a_battery_is_no_plan_with_the_reason():
     res = solve(inst, "ca", "heuristic", time_limit=2)
     assert res.plan is None and res.status is Status.TIME_LIMIT_NO_SOLUTION
     assert "no charger" in res.message and "robot 1" in res.message
-
-
-def test_replan_and_simulate_refuse_batteries():
-    with pytest.raises(ReplanError, match="batteries"):
-        refuse_batteries(line(), "re-planning")
 
 
 @st.composite

@@ -211,13 +211,17 @@ def test_a_file_without_charges_reads_as_before(tmp_path):
 
 
 def test_the_replan_reader_keeps_the_charges(doc):
-    """``beamroute replan`` reads the plan with its instance's chargers (and then refuses the
-    batteries it does not plan, with its own message)."""
-    from beamroute.operations.replan import ReplanError, replan
+    """``beamroute replan`` reads the plan with its instance's chargers, and the re-plan keeps
+    the charges begun before the events."""
+    from beamroute.operations.replan import replan
     from beamroute.verify.files import document_violations
+    from beamroute.verify.replan import check_replan
 
     _, problems, schedule = document_violations(copy.deepcopy(doc))
     assert problems == [] and schedule is not None
     assert [c.charger for cs in schedule.plan.charges for c in cs] == [0, 1]
-    with pytest.raises(ReplanError, match="batteries"):
-        replan(schedule, {"format": "beamroute.events/1", "events": [{"at_s": 10.0, "type": "cancel_task", "node": 3}]})
+    events = {"format": "beamroute.events/1", "events": [{"at_s": 10.0, "type": "cancel_task", "node": 3}]}
+    new = replan(schedule, events)
+    begun = [c for cs in schedule.plan.charges for c in cs if c.start <= 10.0]
+    assert all(any(c == d for cs in new.plan.charges for d in cs) for c in begun)
+    assert check_replan(schedule, 10.0, new.step.events, new.plan, schedule.scheme) == []

@@ -426,3 +426,31 @@ def test_random_matrix_replans_keep_frozen_prefixes_and_validate(case):
         assert rs.stop.place is not None and 0 <= rs.stop.place <= first.instance.n
         if x.doing == "travelling":
             assert rs.stop.arrive == x.free_at and rs.stop.place == x.place
+
+
+def test_a_matrix_replan_charges_at_a_node_and_refuses_a_charger_at_a_served_one():
+    # 1 Wh per second driven (speed 1, 1 Wh/m), 40 Wh: robot 1 on 1 → 2 drives 10 + 8 + 9 s back
+    # (27 Wh) and robot 2 on 3 → 4 drives 15 + 7 + 28 = 50 s: it must charge at node 3's charger
+    from beamroute.battery import Battery, Charger
+
+    bat = Battery(capacity_wh=40.0, initial_wh=40.0, reserve_wh=2.0, wh_per_m=1.0)
+    inst = matrix_instance(allow_wait=True).replace(
+        batteries=(bat, bat), chargers=(Charger("dock", (0.0, 0.0), rate_w=36_000.0, node=3),)
+    )
+    res = solve(inst, "ca", "cpsat", time_limit=10)
+    assert res.plan is not None and res.plan.charges
+    s = from_plan(inst, res.plan, "ca")
+    events = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": 2.0, "type": "delay", "robot": 1, "delay_s": 3.0}]}
+    )
+    new = replan(s, events, "cpsat", 10)
+    assert check_replan(s, 2.0, new.step.events, new.plan, "ca") == []
+    assert check_solution_dict(schedule_to_dict(new)) == []
+    # once node 3 is served its charger has no place in the residual matrix
+    after = float(res.plan.service_start(4)[3]) + 1.0
+    late = events_from_dict(
+        {"format": "beamroute.events/1", "events": [{"at_s": after, "type": "delay", "robot": 1, "delay_s": 1.0}]}
+    )
+    with pytest.raises(ReplanError, match="charger 'dock' stands at node 3") as exc:
+        replan(s, late, "cpsat", 10)
+    assert exc.value.field == "chargers[0].at_node"

@@ -211,6 +211,10 @@ def _resumes(res: Residual) -> list[dict[str, Any]]:
             d["vertex"] = rs.stop.vertex
         if rs.stop.place is not None:  # travel matrix: the node it resumes at (0: the depot)
             d["at_node"] = rs.stop.place
+        if math.isfinite(rs.energy_wh):  # batteries: its energy when ready
+            d["energy_wh"] = _r(rs.energy_wh)
+        if rs.carries_charge is not None:  # charging at the re-plan: the charge is kept
+            d["charging"] = res.full.chargers[rs.carries_charge].name
         if rs.robot in res.down:
             d["down"] = True
         out.append(d)

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from ..battery import Charge
+from ..charging import stays, stop_travel
 from ..instance import Instance
 from ..objective import Objective, lateness_cost
 from ..plan import TIME_TOL, Plan
@@ -28,8 +30,8 @@ from ..solvers import registry, solve
 from ..solvers.result import OPTIMAL_GAP, Result, Status, relative_gap
 from ..verify.plan_checks import Violation
 from .events import Event, EventError, apply_to_instance, events_from_dict, group_by_time
-from .residual import MIN_LEAD, ReplanError, Residual, build_residual, refuse_batteries
-from .state import Stop, Track, node_place, tracks_from_plan
+from .residual import MIN_LEAD, ReplanError, Residual, build_residual
+from .state import Stop, Track, charger_place, node_place, tracks_from_plan
 
 __all__ = [
     "Schedule",
@@ -203,7 +205,6 @@ def replan_once(
             plan (its status and message in the text).
     """
     clock = time.perf_counter()
-    refuse_batteries(schedule.instance, "re-planning")  # before the events are applied to it
     last = schedule.step.at if schedule.step is not None else -math.inf
     if t < last:
         where = events[0].where if events else "events"
@@ -247,25 +248,35 @@ def solved_instance(res: Residual, objective: Objective) -> Instance:
 
 
 def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Result, runtime: float) -> Schedule:
-    """The whole schedule: each robot's frozen prefix, its resume point and its residual route."""
+    """The whole schedule: each robot's frozen prefix (its charges begun by then included), its
+    resume point and its residual route with its charges."""
     assert result.plan is not None
     full, rp = res.full, result.plan
     w = full.all_service
-    routes, starts, returns, tracks = [], [], [], []
+    routes, starts, returns, tracks, charges = [], [], [], [], []
     for k in range(full.robots):
         rs = res.resumes[k]
         old = prev.tracks[k]
         kept = list(old.stops[: rs.cut]) + [rs.stop]
-        nodes, times = list(rs.frozen), list(rs.frozen_starts)
+        nodes, times, cs = list(rs.frozen), list(rs.frozen_starts), list(rs.frozen_charges)
         if k in res.down:
             ret = rs.stop.arrive if prev.tracks[k].stops[-1].kind != "down" else prev.plan.returns[k]
         else:
             r = res.robot_of.index(k)
-            T = res.instance.robot_travel(r)
+            r_charges = rp.route_charges(r)
+            assert all(c.after >= 1 for c in r_charges), "a residual charge before the anchor"
+            T = stop_travel(res.instance, r) if r_charges else res.instance.robot_travel(r)
             prev_i, leave = r + 1, rs.stop.leave
-            for i, s in zip(rp.routes[r][1:], rp.start[r][1:]):
-                v = int(res.node_of[i])
+            at = dict(zip(rp.routes[r], rp.start[r]))
+            for i, ch in stays(res.instance, rp.routes[r], r_charges)[1:]:  # the anchor first: it is the resume
                 arrive = leave + float(T[prev_i, i])
+                if ch is not None:
+                    xy, vert, place = charger_place(full, ch.charger)
+                    kept.append(Stop("charge", xy, vert, None, arrive, ch.start, ch.end, place, ch.charger, ch.wh))
+                    cs.append(Charge(ch.charger, len(rs.frozen) + ch.after - 1, ch.start, ch.end, ch.wh))
+                    prev_i, leave = i, ch.end
+                    continue
+                v, s = int(res.node_of[i]), at[i]
                 xy, vert, place = node_place(full, v)
                 kept.append(Stop("task", xy, vert, v, min(arrive, s), s, s + float(w[v]), place))
                 nodes.append(v)
@@ -278,7 +289,8 @@ def stitch(prev: Schedule, res: Residual, events: Sequence[Event], result: Resul
         starts.append(tuple(times))
         returns.append(float(ret))
         tracks.append(Track(k, tuple(kept)))
-    plan = Plan(tuple(routes), tuple(starts), tuple(returns))
+        charges.append(tuple(cs))
+    plan = Plan(tuple(routes), tuple(starts), tuple(returns), tuple(charges))
     step = ReplanStep(res.at, tuple(events), prev, res, result, runtime)
     return Schedule(full, plan, tuple(tracks), prev.scheme, prev.objective, res.cancelled, res.down, step, result)
 
@@ -396,6 +408,7 @@ def split_replan(
     r_routes: list[tuple[int, ...]] = []
     r_starts: list[tuple[float, ...]] = []
     r_returns: list[float] = []
+    r_charges: list[tuple[Charge, ...]] = []
     for k in range(full.robots):
         rs, route, st = res.resumes[k], plan.routes[k], plan.start[k]
         m = len(rs.frozen)
@@ -409,8 +422,20 @@ def split_replan(
                 )
             )
             continue
+        cs = plan.route_charges(k)
+        fc = rs.frozen_charges
+        if not _same_charges(cs[: len(fc)], fc, tol) or any(c.after < m for c in cs[len(fc) :]):
+            out.append(
+                Violation(
+                    "frozen",
+                    f"robot {k + 1} must keep its charges begun by {at:g} s "
+                    f"{[(c.charger, c.after, round(c.start, 6)) for c in fc]} (charger, after_position, "
+                    f"start_s) and charge later only after its frozen prefix",
+                )
+            )
+            continue
         if k in res.down:
-            if len(route) > m:
+            if len(route) > m or len(cs) > len(fc):
                 out.append(Violation("down", f"robot {k + 1} is down from {at:g} s but serves {list(route[m:])}"))
             continue
         bad = [v for v in route[m:] if v not in idx]
@@ -421,9 +446,18 @@ def split_replan(
         r_routes.append((r + 1, *(idx[v] for v in route[m:])))
         r_starts.append((res.open_s, *st[m:]))
         r_returns.append(plan.returns[k])
+        r_charges.append(tuple(Charge(c.charger, c.after - m + 1, c.start, c.end, c.wh) for c in cs[len(fc) :]))
     if out:
         return res, None, out
-    return res, Plan(tuple(r_routes), tuple(r_starts), tuple(r_returns)), []
+    return res, Plan(tuple(r_routes), tuple(r_starts), tuple(r_returns), tuple(r_charges)), []
+
+
+def _same_charges(a: Sequence[Charge], b: Sequence[Charge], tol: float) -> bool:
+    """The same charges: charger, position, start and end (within ``tol`` seconds)."""
+    return len(a) == len(b) and all(
+        x.charger == y.charger and x.after == y.after and abs(x.start - y.start) <= tol and abs(x.end - y.end) <= tol
+        for x, y in zip(a, b)
+    )
 
 
 def full_names(message: str, res: Residual) -> str:

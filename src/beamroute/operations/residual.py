@@ -14,6 +14,12 @@ service lasts until the robot is ready — so every robot serves its anchor firs
 honours the ready time, and every robot serves a node (paper p1) even if it takes no task. A robot
 in service at t carries that node's conflict pairs on its anchor: the frozen service interval
 stays in the collision check of every engine (MP-CA across the frozen and the new part).
+
+Batteries (``docs/operations.md``, "Batteries in a re-plan"): each live robot starts the
+residual problem with the energy it has where it is free (:func:`~.state.track_energy`); a
+charge begun by t is frozen, one running at t is carried on the anchor as a running service is
+(its charger takes no other robot until it ends, and its interference stays in the check);
+the residual chargers are the instance's, their conflicts in residual numbering.
 """
 
 from __future__ import annotations
@@ -25,14 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..battery import Charge
 from ..fleet import Robot
 from ..instance import Instance
 from ..plan import Plan
 from ..travel import GraphTravel, MatrixTravel
 from .events import Event, EventError
 from .replan_error import ReplanError
+from .residual_energy import held_charge_pairs, residual_batteries, residual_chargers
 from .residual_rules import check_pair_cancels, residual_rules
-from .state import RobotState, Stop, Track, robot_speed, state_at
+from .state import RobotState, Stop, Track, robot_speed, state_at, track_energy
 
 __all__ = [
     "LEAD",
@@ -69,8 +77,11 @@ class Resume:
         stop: a ``resume`` (live robot) or ``down`` :class:`Stop` (position, vertex, arrive, leave).
         frozen: its frozen visit nodes (served or started by t), in order, with their starts.
         carries: the node whose service is still running at t (its conflicts go on the anchor).
-        replaced: the index in the old track of the stop the resume replaces (the old one is cut
+        cut: the index in the old track of the stop the resume replaces (the old one is cut
             there).
+        frozen_charges: its charges begun by t (``after`` counts its frozen nodes).
+        carries_charge: the charger (0-based) of the charge still running at t, or ``None``.
+        energy_wh: its energy when it is ready (``stop.leave``), Wh; ``nan`` without a battery.
     """
 
     robot: int
@@ -79,6 +90,9 @@ class Resume:
     frozen_starts: tuple[float, ...]
     carries: int | None
     cut: int
+    frozen_charges: tuple[Charge, ...] = ()
+    carries_charge: int | None = None
+    energy_wh: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -168,30 +182,36 @@ def _check_events(
     return delays
 
 
-def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) -> Resume:
+def _resume(instance: Instance, track: Track, st: RobotState, delay: float, t: float, down: bool) -> Resume:
     """Robot ``track.robot``'s resume (or down) point from its state at t: the old track is kept
     up to ``cut`` (the leg it is on, or the stop it stands at, is replaced). A robot held at an
     earlier resume point (a delay not yet over) stays held until then."""
     stops = track.stops
     frozen = tuple(s for s in stops if s.kind == "task" and s.begin <= t)
-    carries = None
+    carries = carries_charge = None
     if st.doing == "idle":
         cut, arrive = 1, stops[0].leave
         hold = arrive
     else:
         c = max(i for i, s in enumerate(stops) if s.arrive <= t)
-        if st.doing == "in_service":
-            cut, arrive, carries = c + 1, stops[c].leave, stops[c].node
+        if st.doing in ("in_service", "charging"):
+            cut, arrive = c + 1, stops[c].leave
+            carries, carries_charge = stops[c].node, stops[c].charger
             hold = arrive
         elif st.doing == "travelling":
             cut, arrive = c + 1, st.free_at
             nxt = stops[c + 1]  # a leg ending at an earlier resume point: held there until it was ready
             hold = nxt.leave if nxt.kind == "resume" and arrive >= nxt.arrive - 1e-9 else arrive
-        else:  # waiting at a task not started or at a resume point, returned, down
+        else:  # waiting at a task or a charge not started or at a resume point, returned, down
             cut, arrive = c, stops[c].arrive
             hold = stops[c].leave if stops[c].kind == "resume" else arrive
     ready = math.inf if down else max(hold, t) + delay
     stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready, st.place)
+    charges, after = [], 0
+    for s in stops[:cut]:
+        after += s.kind == "task"
+        if s.kind == "charge" and s.charger is not None:
+            charges.append(Charge(s.charger, after, s.begin, s.leave, s.wh))
     return Resume(
         track.robot,
         stop,
@@ -199,17 +219,20 @@ def _resume(track: Track, st: RobotState, delay: float, t: float, down: bool) ->
         tuple(s.begin for s in frozen),
         carries,
         cut,
+        tuple(charges),
+        carries_charge,
+        math.nan if down else track_energy(instance, track, cut, arrive),
     )
 
 
 def refuse_batteries(instance: Instance, what: str) -> None:
-    """A :class:`ReplanError` (bad input) when ``instance`` has batteries: the residual problem
-    does not carry each robot's energy and its charging stops yet, and a re-plan that dropped
-    them could run a battery below its reserve while it reports success. ``what``: the command."""
+    """A :class:`ReplanError` (bad input) when ``instance`` has batteries, for a command that
+    does not follow energy yet (the shift simulator: its realised delays and detours would have
+    to re-time every charge); ``what``: the command. ``replan`` plans them."""
     if instance.has_batteries:
         raise ReplanError(
-            f"{what} does not plan batteries and charging stops yet: a re-planned shift could run a "
-            "battery below its reserve; solve the instance again with the new tasks instead",
+            f"{what} does not follow batteries and charging stops yet: a simulated shift could run a "
+            "battery below its reserve unseen; re-plan the events with beamroute replan instead",
             bad_input=True,
             field="battery",
         )
@@ -232,7 +255,6 @@ def build_residual(
         EventError: an event that does not fit the plan (named).
         ReplanError: a re-plan after the depot closes, or no robot left for the remaining tasks.
     """
-    refuse_batteries(full, "re-planning")
     if t - lead_s(t) >= float(full.depot_window[1]):
         raise ReplanError(
             f"the re-plan at {t:g} s is after the depot closes (l_0 = {float(full.depot_window[1]):g} s)",
@@ -241,7 +263,9 @@ def build_residual(
     states = state_at(prev, tracks, t)
     canc, dn = set(cancelled), set(down)
     delays = _check_events(prev, full, states, events, canc, dn)
-    resumes = tuple(_resume(tr, st, delays.get(tr.robot, 0.0), t, tr.robot in dn) for tr, st in zip(tracks, states))
+    resumes = tuple(
+        _resume(prev, tr, st, delays.get(tr.robot, 0.0), t, tr.robot in dn) for tr, st in zip(tracks, states)
+    )
     done = {v: (r.robot, s) for r in resumes for v, s in zip(r.frozen, r.frozen_starts)}
     check_pair_cancels(full, events, canc, done)
     remaining = tuple(v for v in range(1, full.n + 1) if v not in done and v not in canc)
@@ -278,13 +302,16 @@ def _residual_instance(
     slack = 0.5 * min([lead, *full.service[rem - 1]])
     index = {int(v): L + 1 + i for i, v in enumerate(remaining)}
     carried = {int(c): r + 1 for r, k in enumerate(live) if (c := resumes[k].carries) is not None}
+    held = {r + 1: c for r, k in enumerate(live) if (c := resumes[k].carries_charge) is not None}
+    batteries = residual_batteries(full, live, anchors, [resumes[k].energy_wh for k in live], e0)
+    chargers = residual_chargers(full, held, index, carried)
+    pairs = held_charge_pairs(full, held, index, carried)
     rules = residual_rules(full, live, remaining, index, carried, done)
     closes = np.array([rules.closes.get(int(v), np.inf) for v in remaining])
     tasks_w = np.column_stack([full.windows[rem - 1, 0], np.minimum(full.windows[rem - 1, 1], closes)])
     windows = np.vstack([np.tile([e0, e0 + slack], (L, 1)), tasks_w])
     for v, r in carried.items():
         index.setdefault(-v, r)  # negative: the anchor of a running service
-    pairs = []
     for i, j in np.asarray(full.conflicts).reshape(-1, 2):
         a = index.get(int(i), index.get(-int(i)))
         b = index.get(int(j), index.get(-int(j)))
@@ -329,6 +356,8 @@ def _residual_instance(
         resources=rules.resources,
         pickup_delivery=rules.pickup_delivery,
         penalty=rules.penalty,
+        batteries=batteries,
+        chargers=chargers,
     )
 
 

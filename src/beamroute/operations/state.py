@@ -10,8 +10,8 @@ matrix node it stands at, :attr:`Stop.place`). Under ``allow_wait`` a robot that
 waits at the node until its service starts.
 
 :func:`state_at` reads the tracks at time t: per robot what is done (services started before or
-at t, finished or not), what it is doing (``in_service``, ``travelling`` with the leg's fraction
-driven, ``waiting``, ``idle`` before it leaves, ``returned``, ``down``), where it is, when it is
+at t, finished or not), what it is doing (``in_service``, ``charging``, ``travelling`` with the
+leg's fraction driven, ``waiting``, ``idle`` before it leaves, ``returned``, ``down``), where it is, when it is
 free again and what is left.
 """
 
@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..charging import route_timeline, stays, stop_travel
 from ..instance import Instance
 from ..plan import Plan, robot_travel
 
@@ -37,6 +38,8 @@ __all__ = [
     "start_vertex",
     "node_place",
     "matrix_place",
+    "charger_place",
+    "track_energy",
 ]
 
 
@@ -45,16 +48,19 @@ class Stop:
     """One stop of a robot's track.
 
     Attributes:
-        kind: ``start``, ``task``, ``resume``, ``down`` or ``end`` (the depot).
+        kind: ``start``, ``task``, ``charge``, ``resume``, ``down`` or ``end`` (the depot).
         xy: where, metres.
         vertex: the lane-graph vertex (``None`` without a lane graph).
         node: the visit node of a ``task`` stop (1-based), else ``None``.
         arrive: when the robot gets there, seconds.
-        begin: start of service (``task``), else ``arrive``.
-        leave: when it drives on (``task``: ``begin + w``; ``down``, ``end``: ``inf``).
+        begin: start of service (``task``) or of the charge (``charge``), else ``arrive``.
+        leave: when it drives on (``task``: ``begin + w``; ``charge``: its end; ``down``,
+            ``end``: ``inf``).
         place: on a travel-matrix instance, the node whose matrix row and column the stop is at
             (0: the depot, else a visit node; a ``resume`` or ``down`` stop is at the node the
             robot drove to or served); ``None`` under the other travel models.
+        charger: the charger (0-based) of a ``charge`` stop, else ``None``.
+        wh: the energy a ``charge`` stop gains, Wh (0 for the other kinds).
     """
 
     kind: str
@@ -65,6 +71,8 @@ class Stop:
     begin: float
     leave: float
     place: int | None = None
+    charger: int | None = None
+    wh: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -86,9 +94,11 @@ class RobotState:
     Attributes:
         done: visit nodes whose service started at or before ``at`` (in order; the last may be
             in service).
-        doing: ``idle`` (not left yet), ``in_service``, ``travelling``, ``waiting`` (at a node
-            before its service), ``returned``, ``down``.
-        node: the node in service, or the node it drives to / waits at (``None``: to the depot).
+        doing: ``idle`` (not left yet), ``in_service``, ``charging``, ``travelling``, ``waiting``
+            (at a node before its service, at a charger before its charge), ``returned``,
+            ``down``.
+        node: the node in service, or the node it drives to / waits at (``None``: to the depot
+            or a charger, or at one).
         fraction: of the current leg driven, 0…1 (``travelling``), else 0 or 1.
         xy: its position, metres (on a travel matrix, mid-leg: a point on the straight line
             between the two nodes' ``xy_m``, for display only — the matrix has no positions).
@@ -154,27 +164,70 @@ def node_place(instance: Instance, v: int) -> tuple[tuple[float, float], int | N
     return (float(xy[0]), float(xy[1])), vert, matrix_place(instance, v)
 
 
+def charger_place(instance: Instance, c: int) -> tuple[tuple[float, float], int | None, int | None]:
+    """Position, lane-graph vertex and matrix place (:attr:`Stop.place`) of charger ``c``
+    (0-based): those of its node when it stands at one."""
+    ch = instance.chargers[c]
+    if ch.node is not None:
+        return node_place(instance, ch.node)
+    return (float(ch.xy[0]), float(ch.xy[1])), ch.vertex, None
+
+
 def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
-    """Every robot's track under ``plan`` (route k = robot k, from its fleet start at ``e_0``)."""
+    """Every robot's track under ``plan`` (route k = robot k, from its fleet start at ``e_0``),
+    with its charges (timed as :func:`~beamroute.charging.route_timeline` times them)."""
     w = instance.all_service
     e0 = float(instance.depot_window[0])
     out = []
     for k, (route, starts, ret) in enumerate(zip(plan.routes, plan.start, plan.returns)):
-        T = robot_travel(instance, k)
+        charges = plan.route_charges(k)
+        if charges:  # recomputed: the times and the energy each charge really gains
+            tl = route_timeline(instance, k, route, starts, charges)
+            starts, charges = tl.starts, tl.charges
+        T = stop_travel(instance, k) if charges else robot_travel(instance, k)
+        start_of = dict(zip(route, starts))
         sxy = instance.robot_start(k)
         home = matrix_place(instance, 0)  # a matrix robot starts at the depot (no start of its own)
         stops = [Stop("start", (float(sxy[0]), float(sxy[1])), start_vertex(instance, k), None, e0, e0, e0, home)]
         prev, leave = 0, e0
-        for v, t in zip(route, starts):
-            xy, vert, place = node_place(instance, v)
-            arrive = leave + float(T[prev, v])
-            stops.append(Stop("task", xy, vert, v, min(arrive, t), t, t + float(w[v]), place))
-            prev, leave = v, t + float(w[v])
+        for i, ch in stays(instance, route, charges):  # i: a visit node, or n + 2 + charger
+            arrive = leave + float(T[prev, i])
+            if ch is not None:
+                xy, vert, place = charger_place(instance, ch.charger)
+                stops.append(Stop("charge", xy, vert, None, arrive, ch.start, ch.end, place, ch.charger, ch.wh))
+                prev, leave = i, ch.end
+                continue
+            t = start_of[i]
+            xy, vert, place = node_place(instance, i)
+            stops.append(Stop("task", xy, vert, i, min(arrive, t), t, t + float(w[i]), place))
+            prev, leave = i, t + float(w[i])
         xy, vert, place = node_place(instance, instance.end)
-        back = float(ret) if route else e0
+        back = float(ret) if route or charges else e0
         stops.append(Stop("end", xy, vert, None, back, back, math.inf, place))
         out.append(Track(k, tuple(stops)))
     return tuple(out)
+
+
+def track_energy(instance: Instance, track: Track, upto: int, arrive: float) -> float:
+    """Robot ``track.robot``'s energy (Wh) on reaching, at ``arrive`` seconds, a point on the
+    leg after stop ``upto - 1`` (``arrive`` = that stop's ``leave``: where it stands): its
+    battery's ``initial_wh`` less ``wh_per_m`` per metre driven (seconds driven × its speed, as
+    :func:`~beamroute.charging.route_timeline` counts) and ``wh_per_service_s`` per second of
+    service, plus what each charge gained. Waiting, a resume point and a delay spend nothing.
+    ``nan`` for a robot without a battery."""
+    k = track.robot
+    battery = instance.batteries[k] if instance.batteries is not None else None
+    if battery is None:
+        return math.nan
+    per_s = robot_speed(instance, k) * battery.wh_per_m
+    stops = track.stops[:upto]
+    E = battery.initial_wh
+    for a, b in zip(stops, stops[1:]):
+        E -= per_s * max(b.arrive - a.leave, 0.0)
+        if b.kind == "task":
+            E -= battery.wh_per_service_s * (b.leave - b.begin)
+        E += b.wh
+    return E - per_s * max(arrive - stops[-1].leave, 0.0)
 
 
 def position_on_leg(
@@ -262,6 +315,8 @@ def _robot_state(instance: Instance, tr: Track, t: float) -> RobotState:
                 return make("returned", b, None, 1.0, t)
             if b.kind == "resume":
                 return make("waiting", b, None, 1.0, max(t, b.leave))
+            if b.kind == "charge":
+                return make("waiting" if t < b.begin else "charging", b, None, 1.0, b.leave if t >= b.begin else t)
             if t < b.begin:
                 return make("waiting", b, b.node, 1.0, t)
             return make("in_service", b, b.node, 1.0, b.leave)

@@ -333,15 +333,31 @@ def _block_claims(entry: HistoryEntry, s: Schedule) -> list[Violation]:
     for key, value in stated.items():
         want = real["residual"][key.split(".")[1]] if key.startswith("residual.") else real[key]
         if not _same(value, want):
+            where, value, want = _first_difference(key, value, want)
             out.append(
                 Violation(
                     "claim",
-                    f"{entry.where}{key} is {json.dumps(value)[:80]} but the re-plan "
+                    f"{entry.where}{where} is {json.dumps(value)[:80]} but the re-plan "
                     f"re-derived from the plan before and the events has "
                     f"{json.dumps(want)[:80]}",
                 )
             )
     return out
+
+
+def _first_difference(where: str, a: Any, b: Any) -> tuple[str, Any, Any]:
+    """The path (``robots[0].energy_wh``) and the two values of the first place where ``a`` and
+    ``b`` differ (:func:`_same`), descending through lists of the same length and objects with
+    the same keys."""
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            if not _same(x, y):
+                return _first_difference(f"{where}[{i}]", x, y)
+    if isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys():
+        for k in a:
+            if not _same(a[k], b[k]):
+                return _first_difference(f"{where}.{k}", a[k], b[k])
+    return where, a, b
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -1,0 +1,214 @@
+"""Re-planning plans batteries: each robot goes on with the energy it has at its resume point,
+charges begun before are kept, a robot charging at the re-plan finishes its charge, and the new
+part charges where it must — on hand-timed lines with hand-checked energies, then the validator
+against forged re-plans, the re-planned file, the command line and random shifts, each judged
+by an energy walk written here from the positions alone."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from beamroute.battery import Battery, Charge, Charger
+from beamroute.charging import route_timeline
+from beamroute.cli import main
+from beamroute.formats import solution_to_dict
+from beamroute.instance import Instance, generate
+from beamroute.operations import ReplanError, events_from_dict, from_plan, replan
+from beamroute.operations.document import schedule_to_dict
+from beamroute.operations.replan import split_replan
+from beamroute.plan import Plan
+from beamroute.solvers import solve
+from beamroute.verify.files import check_solution_dict
+from beamroute.verify.plan_checks import validate
+from beamroute.verify.replan import check_replan
+from conftest import examples
+from test_batteries import line as battery_line
+
+
+def ev(*events):
+    return events_from_dict({"format": "beamroute.events/1", "events": list(events)})
+
+
+def line(capacity_wh: float = 10.0, robots: int = 1) -> Instance:
+    """``test_batteries.line`` with waiting allowed: nodes at x = 10 and 20 m from the depot at 0
+    (robot 2's at y = 1), 1 m/s, 1 s services; 0.25 Wh per metre, a 1 Wh reserve, a battery of
+    ``capacity_wh``; a 3600 W charger (1 Wh/s) at node 1."""
+    inst = battery_line(wait=True, robots=robots)
+    return inst.replace(batteries=(Battery(capacity_wh, capacity_wh, 1.0, 0.25),) * robots)
+
+
+def charged(inst: Instance, routes, charges) -> Plan:
+    """``routes`` with ``charges`` (on arrival), timed and charged as the validator does."""
+    tls = [route_timeline(inst, k, r, [0.0] * len(r), charges[k]) for k, r in enumerate(routes)]
+    plan = Plan(tuple(map(tuple, routes)), tuple(t.starts for t in tls), tuple(t.back for t in tls))
+    plan = plan.with_charges([t.charges for t in tls])
+    assert validate(inst, plan, "ca") == []
+    return plan
+
+
+@pytest.fixture
+def at_the_dock():
+    """Robot 1: node 1 at 10..11 s (7.5 Wh left of 10), a 4 s stay at the dock at 11..15 s (full
+    after 2.5 s: 2.5 Wh gained), node 2 at 25..26 s, home at 46 s with 2.5 Wh left."""
+    inst = line()
+    return from_plan(inst, charged(inst, [[1, 2]], [[Charge(0, 1, 0.0, 4.0, 0.0)]]), "ca")
+
+
+def energy_walk(schedule) -> list[float]:
+    """Every robot's energy after each leg, service and charge of its stitched track, from the
+    stops' positions (euclidean metres) alone: a second implementation of the battery rule."""
+    inst = schedule.instance
+    out = []
+    for tr in schedule.tracks:
+        bat = inst.batteries[tr.robot]
+        E = bat.initial_wh
+        for a, b in zip(tr.stops, tr.stops[1:]):
+            E -= bat.wh_per_m * math.dist(a.xy, b.xy)
+            out.append(E)
+            if b.kind == "task":
+                E -= bat.wh_per_service_s * (b.leave - b.begin)
+            if b.kind == "charge":
+                E += min(inst.chargers[b.charger].rate_w * (b.leave - b.begin) / 3600.0, bat.capacity_wh - E)
+            out.append(E)
+    return out
+
+
+def test_a_robot_charging_at_the_replan_finishes_its_charge(at_the_dock):
+    s = at_the_dock
+    (c,) = s.plan.route_charges(0)
+    assert (c.start, c.end, c.wh) == pytest.approx((11.0, 15.0, 2.5))
+    new = replan(s, ev({"at_s": 12.0, "type": "delay", "robot": 1, "delay_s": 3.0}), "cpsat", 10)
+    rs = new.step.residual.resumes[0]
+    assert rs.carries_charge == 0 and rs.energy_wh == pytest.approx(10.0)  # the charge is done (full)
+    assert rs.stop.leave == pytest.approx(c.end + 3.0)
+    assert new.plan.route_charges(0)[0] == c  # kept as it was
+    assert new.plan.routes == ((1, 2),) and new.plan.start[0][1] == pytest.approx(c.end + 3.0 + 10.0)
+    assert check_replan(s, 12.0, new.step.events, new.plan, "ca") == []
+    assert min(energy_walk(new)) >= 1.0 - 1e-9
+    doc = schedule_to_dict(new)
+    assert doc["history"][0]["robots"][0]["charging"] == "dock"
+    assert check_solution_dict(doc) == []
+
+
+def test_energy_at_a_resume_point_mid_leg_is_hand_checked():
+    inst = line(capacity_wh=12.0)
+    s = from_plan(inst, _timed(inst), "ca")
+    new = replan(s, ev({"at_s": 5.0, "type": "delay", "robot": 1, "delay_s": 2.0}), "cpsat", 10)
+    rs = new.step.residual.resumes[0]
+    assert rs.stop.xy == pytest.approx((5.0, 0.0)) and rs.energy_wh == pytest.approx(12.0 - 0.25 * 5.0)
+    # the residual battery starts higher by its anchor's service (no service energy here: the same)
+    assert new.step.residual.instance.batteries[0].initial_wh == pytest.approx(10.75)
+    assert check_replan(s, 5.0, new.step.events, new.plan, "ca") == []
+    assert schedule_to_dict(new)["history"][0]["robots"][0]["energy_wh"] == pytest.approx(10.75)
+
+
+def _timed(inst: Instance) -> Plan:
+    tl = route_timeline(inst, 0, [1, 2], [0.0, 0.0])
+    return Plan(((1, 2),), (tl.starts,), (tl.back,))
+
+
+def test_a_new_task_makes_a_charge_necessary():
+    # 12 Wh: 1, 2 and home is 40 m = 10 Wh (2 left, above the 1 Wh reserve): no charge; a task
+    # at 30 m makes it 60 m = 15 Wh: the robot must charge
+    inst = line(capacity_wh=12.0)
+    s = from_plan(inst, _timed(inst), "ca")
+    assert s.plan.charges == ()
+    new = replan(s, ev({"at_s": 5.0, "type": "new_task", "xy_m": [30.0, 0.0], "service_s": 1.0}), "heuristic", 1)
+    assert sorted(new.plan.routes[0]) == [1, 2, 3] and len(new.plan.route_charges(0)) >= 1
+    assert check_replan(s, 5.0, new.step.events, new.plan, "ca") == []
+    assert min(energy_walk(new)) >= 1.0 - 1e-9
+    bare = new.plan.with_charges([()])
+    found = check_replan(s, 5.0, new.step.events, bare, "ca")
+    assert "energy" in {v.kind for v in found}
+
+
+def test_a_charge_begun_before_the_replan_is_frozen(at_the_dock):
+    s = at_the_dock
+    events = ev({"at_s": 20.0, "type": "delay", "robot": 1, "delay_s": 1.0})
+    new = replan(s, events, "cpsat", 10)
+    (c,) = s.plan.route_charges(0)
+    assert new.step.residual.resumes[0].frozen_charges == (c,)
+    assert check_replan(s, 20.0, events, new.plan, "ca") == []
+    moved = new.plan.with_charges([(Charge(0, 1, c.start + 1.0, c.end + 1.0, c.wh),)])
+    _, sub, problems = split_replan(s, 20.0, events, moved)
+    assert sub is None and [p.kind for p in problems] == ["frozen"] and "charges begun by 20 s" in problems[0].message
+
+
+def test_a_running_charge_keeps_its_charger_from_other_robots():
+    # robot 1 stays at the dock (node 1) 11..41 s; robot 2 queues there after node 3 and charges
+    # 41..44 s; re-planned at 12 s, it must still wait until robot 1's charge ends
+    inst = line(robots=2)
+    plan = charged(inst, [[1, 2], [3, 4]], [[Charge(0, 1, 0.0, 30.0, 0.0)], [Charge(0, 1, 41.0, 44.0, 0.0)]])
+    s = from_plan(inst, plan, "ca")
+    events = ev({"at_s": 12.0, "type": "delay", "robot": 2, "delay_s": 1.0})
+    new = replan(s, events, "cpsat", 10)
+    res = new.step.residual.instance
+    assert res.chargers[0].conflicts == (1,)  # robot 1's anchor: its charge runs on
+    assert check_replan(s, 12.0, events, new.plan, "ca") == []
+    end = s.plan.route_charges(0)[0].end
+    for c in new.plan.route_charges(1):
+        assert c.start >= end - 1e-6 or c.charger != 0
+
+
+def test_replan_on_the_command_line_plans_the_charge_and_validate_checks_it(tmp_path):
+    inst = line(capacity_wh=12.0)
+    (tmp_path / "plan.json").write_text(json.dumps(solution_to_dict(inst, solve(inst, "ca", "cpsat", time_limit=5))))
+    events = {"format": "beamroute.events/1", "events": [{"at_s": 5.0, "type": "new_task", "xy_m": [30, 0]}]}
+    (tmp_path / "ev.json").write_text(json.dumps(events))
+    out = tmp_path / "new.json"
+    assert main(["replan", str(tmp_path / "plan.json"), "-e", str(tmp_path / "ev.json"), "-o", str(out)]) == 0
+    assert main(["validate", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["routes"][0]["charges"] and doc["history"][0]["robots"][0]["energy_wh"] == pytest.approx(10.75)
+    forged = json.loads(out.read_text())
+    forged["history"][0]["robots"][0]["energy_wh"] = 11.5
+    assert any(v.kind == "claim" and "energy_wh" in v.message for v in check_solution_dict(forged))
+    stripped = json.loads(out.read_text())
+    for doc_routes in (stripped["routes"], stripped["history"][0]["routes"]):
+        doc_routes[0]["charges"] = []
+    assert {v.kind for v in check_solution_dict(stripped)} & {"energy"}
+
+
+def test_simulate_still_refuses_batteries():
+    from beamroute.operations.simulate import simulate
+
+    with pytest.raises(ReplanError, match="battery below its reserve") as exc:
+        simulate(line())
+    assert exc.value.field == "battery"
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(8), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 10_000),
+    frac=st.floats(0.05, 0.95),
+    kind=st.sampled_from(["delay", "new_task", "robot_down"]),
+)
+def test_random_replans_with_batteries_validate_and_keep_the_reserve(seed, frac, kind):
+    inst = generate("A", nodes=8, robots=2, seed=seed, allow_wait=bool(seed % 2))
+    bat = Battery(capacity_wh=40.0, initial_wh=40.0, reserve_wh=4.0, wh_per_m=0.2, wh_per_service_s=0.01)
+    dock = (float(inst.depot_xy[0]) + 5.0, float(inst.depot_xy[1]) + 5.0)
+    inst = inst.replace(batteries=(bat, bat), chargers=(Charger("c0", dock, rate_w=7200.0),))
+    res = solve(inst, "ca", "heuristic", time_limit=0.5, seed=seed)
+    if res.plan is None:
+        return
+    s = from_plan(inst, res.plan, "ca")
+    t = frac * res.plan.makespan()
+    raw = {
+        "delay": {"at_s": t, "type": "delay", "robot": 1, "delay_s": 20.0},
+        "new_task": {"at_s": t, "type": "new_task", "xy_m": [-20.0, 20.0], "service_s": 5.0},
+        "robot_down": {"at_s": t, "type": "robot_down", "robot": 2},
+    }[kind]
+    try:
+        new = replan(s, ev(raw), "heuristic", 0.5, seed=seed)
+    except ReplanError as exc:  # no plan within the windows or the energy: said so
+        assert "no plan" in str(exc)
+        return
+    assert check_replan(s, t, new.step.events, new.plan, "ca") == []
+    assert check_solution_dict(schedule_to_dict(new)) == []
+    assert min(energy_walk(new)) >= bat.reserve_wh - 1e-6
