@@ -59,16 +59,19 @@ def at_the_dock():
     return from_plan(inst, charged(inst, [[1, 2]], [[Charge(0, 1, 0.0, 4.0, 0.0)]]), "ca")
 
 
-def energy_walk(schedule) -> list[float]:
+def energy_walk(schedule, seconds: bool = False) -> list[float]:
     """Every robot's energy after each leg, service and charge of its stitched track, from the
-    stops' positions (euclidean metres) alone: a second implementation of the battery rule."""
+    stops' positions (euclidean metres; ``seconds``: from the seconds driven × the speed, as
+    the simulator's realised legs cost) alone: a second implementation of the battery rule."""
     inst = schedule.instance
     out = []
     for tr in schedule.tracks:
         bat = inst.batteries[tr.robot]
         E = bat.initial_wh
         for a, b in zip(tr.stops, tr.stops[1:]):
-            E -= bat.wh_per_m * math.dist(a.xy, b.xy)
+            if not math.isfinite(b.arrive):
+                continue
+            E -= bat.wh_per_m * ((b.arrive - a.leave) * inst.speed if seconds else math.dist(a.xy, b.xy))
             out.append(E)
             if b.kind == "task":
                 E -= bat.wh_per_service_s * (b.leave - b.begin)
@@ -174,12 +177,54 @@ def test_replan_on_the_command_line_plans_the_charge_and_validate_checks_it(tmp_
     assert {v.kind for v in check_solution_dict(stripped)} & {"energy"}
 
 
-def test_simulate_still_refuses_batteries():
-    from beamroute.operations.simulate import simulate
+def energy_walk_tracks(inst: Instance, tracks, seconds: bool = False) -> list[float]:
+    """:func:`energy_walk` of bare tracks (the simulator's outcome)."""
+    return energy_walk(type("S", (), {"instance": inst, "tracks": tracks})(), seconds)
 
-    with pytest.raises(ReplanError, match="battery below its reserve") as exc:
-        simulate(line())
-    assert exc.value.field == "battery"
+
+def test_a_simulated_shift_without_noise_charges_as_planned():
+    from beamroute.operations.simulate import SimParams, simulate, summary
+
+    inst = line()  # robot 1 must charge once: 1, 2 and home is 40 m = 10 Wh of its 10 Wh
+    out = simulate(inst, SimParams(travel_cv=0, service_cv=0, solver="cpsat", shift_s=1000), seed=0)
+    (tr,) = out.tracks
+    assert [s.kind for s in tr.stops].count("charge") == 1 == out.charges
+    row = summary(out)
+    assert row["charges"] == 1 and row["energy_shortfalls"] == 0 and out.shortfalls == []
+    assert min(energy_walk_tracks(inst, out.tracks)) >= 1.0 - 1e-9
+    assert "charges" not in summary(simulate(line().replace(batteries=None, chargers=()), SimParams(solver="cpsat")))
+
+
+def test_slow_legs_cost_energy_and_shortfalls_are_reported():
+    from beamroute.operations.simulate import SimParams, simulate, summary
+
+    inst = line()
+    found = []
+    for seed in range(6):  # legs × a gamma factor of cv 0.8: some shifts drive longer than planned
+        out = simulate(inst, SimParams(travel_cv=0.8, service_cv=0, solver="cpsat", shift_s=1000), seed=seed)
+        assert min(energy_walk_tracks(inst, out.tracks)) >= 1.0 - 1e-9  # by metres: as planned
+        by_seconds = min(energy_walk_tracks(inst, out.tracks, seconds=True))
+        assert summary(out)["energy_shortfalls"] == len(out.shortfalls)
+        if by_seconds < 1.0 - 1e-6:
+            (f,) = out.shortfalls
+            assert f["robot"] == 1 and f["lowest_wh"] == pytest.approx(by_seconds) and f["reserve_wh"] == 1.0
+        else:
+            assert out.shortfalls == []
+        found.append(bool(out.shortfalls))
+    assert any(found) and not all(found)
+
+
+def test_simulate_on_the_command_line_writes_the_charges(tmp_path):
+    from beamroute.formats import instance_to_dict
+
+    f = tmp_path / "line.json"
+    f.write_text(json.dumps(instance_to_dict(line())))
+    args = ["simulate", str(f), "--out", str(tmp_path / "o"), "--solver", "cpsat", "--travel-cv", "0"]
+    assert main([*args, "--service-cv", "0", "--no-figures", "--executor", "serial"]) == 0
+    timeline = (tmp_path / "o" / "timeline_ca.csv").read_text().splitlines()
+    assert timeline[0].endswith(",charger,wh") and any(",charge," in r and ",dock," in r for r in timeline)
+    assert json.loads((tmp_path / "o" / "shortfalls_ca.json").read_text()) == []
+    assert "charges" in (tmp_path / "o" / "summary.csv").read_text().splitlines()[0]
 
 
 @pytest.mark.slow
@@ -212,3 +257,29 @@ def test_random_replans_with_batteries_validate_and_keep_the_reserve(seed, frac,
     assert check_replan(s, t, new.step.events, new.plan, "ca") == []
     assert check_solution_dict(schedule_to_dict(new)) == []
     assert min(energy_walk(new)) >= bat.reserve_wh - 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_simulated_shift_with_arrivals_and_failures_follows_the_energy(seed):
+    from beamroute.operations.simulate import SimParams, simulate, summary
+
+    inst = generate("A", nodes=12, robots=2, seed=3, allow_wait=True)
+    bat = Battery(capacity_wh=40.0, initial_wh=40.0, reserve_wh=4.0, wh_per_m=0.2, wh_per_service_s=0.01)
+    dock = (float(inst.depot_xy[0]) + 5.0, float(inst.depot_xy[1]) + 5.0)
+    inst = inst.replace(batteries=(bat, bat), chargers=(Charger("c0", dock, rate_w=7200.0),))
+    p = SimParams(service_cv=0.3, travel_cv=0.3, arrival_rate_per_h=60, failures_per_h=5.0, repair_s=30.0)
+    out = simulate(inst, p, seed=seed)
+    row = summary(out)
+    assert out.replans >= 1 and row["charges"] == out.charges >= 1
+    for tr in out.tracks:
+        for s in tr.stops:
+            if s.kind == "charge":  # a realised charge gains at most the charger's power for its stay
+                assert 0.0 <= s.wh <= 7200.0 * (s.leave - s.begin) / 3600.0 + 1e-9
+    low = {f["robot"]: f["lowest_wh"] for f in out.shortfalls}
+    for tr in out.tracks:
+        walk = energy_walk_tracks(out.instance, (tr,), seconds=True)
+        if min(walk) < bat.reserve_wh - 1e-6:
+            assert low[tr.robot + 1] == pytest.approx(min(walk))
+        else:
+            assert tr.robot + 1 not in low

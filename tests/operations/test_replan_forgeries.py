@@ -481,7 +481,7 @@ def test_specific_verdicts(bases, capsys, tmp_path):
         ("euc", "replan_before_previous_replan", "is before the previous re-plan at 20 s"),
         ("rmf", "event_times_later", "history[2].events[0] is at 28 s but the re-plan is at 25 s"),
         ("euc", "scheme_cua", "a re-plan keeps the plan's scheme"),
-        ("mat", "resume_at_node", "].robots is"),
+        ("mat", "resume_at_node", "].robots[0].at_node is 0 but"),
         ("soft", "optimal_but_residual_feasible", "status 'optimal' but the residual solve is 'feasible'"),
         ("euc", "residual_objective_lower", "].residual.objective_s is"),
         ("wt", "fleet_task_list_broken", "fleet: robot 2 serves node"),

@@ -481,21 +481,27 @@ def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: l
                 "arrive_s": s.arrive,
                 "start_s": s.begin,
                 "leave_s": s.leave if math.isfinite(s.leave) else "",
+                "charger": "" if s.charger is None else o.instance.chargers[s.charger].name,
+                "wh": s.wh if s.kind == "charge" else "",
             }
             for tr in o.tracks
             for s in tr.stops
         ]
         where = ["at_node"] if o.instance.travel_kind == "matrix" else []  # the matrix node of every stop
+        energy = ["charger", "wh"] if o.instance.batteries is not None else []  # a charge stop's charger, Wh gained
         atomic_write_text(
             out / f"timeline_{sch}.csv",
-            _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where, "arrive_s", "start_s", "leave_s"]),
+            _csv(stops, ["robot", "kind", "node", "x_m", "y_m", *where, "arrive_s", "start_s", "leave_s", *energy]),
         )
         atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
         if o.instance.resources:  # services that began while their resource was full
             atomic_write_text(out / f"overruns_{sch}.json", json.dumps(o.overruns, indent=1) + "\n")
+        if o.instance.batteries is not None:  # robots whose realised energy fell below the reserve
+            atomic_write_text(out / f"shortfalls_{sch}.json", json.dumps(o.shortfalls, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)
     cols = ["seed", *_COLUMNS, "tasks", "replans", "failed_replans"]
+    cols += [c for c in ("charges", "energy_shortfalls") if any(c in r for r in rows)]  # batteries
     atomic_write_text(out / "summary.csv", _csv(rows, cols))
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
@@ -550,6 +556,8 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
             f"realised collisions {r['collisions']}, "
             + (f"resource overruns {r['resource_overruns']}, " if r.get("resource_overruns") else "")
             + (f"{r['dropped']} optional dropped, " if r.get("dropped") else "")
+            + (f"{r['charges']} charges, " if "charges" in r else "")
+            + (f"{r['energy_shortfalls']} robot(s) below their reserve, " if r.get("energy_shortfalls") else "")
             + f"mean rate {rate}"
         )
     if lat:

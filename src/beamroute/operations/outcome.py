@@ -16,7 +16,7 @@ from ..instance import Instance
 from ..plan import TIME_TOL, Plan
 from ..timing import pair_overlaps
 from .served import evaluate_served, expected_served
-from .state import Track
+from .state import Track, track_energy
 
 __all__ = ["Outcome", "realise", "summary"]
 
@@ -36,6 +36,8 @@ class Outcome:
     collisions: list[dict] = field(default_factory=list)
     overruns: list[dict] = field(default_factory=list)
     dropped: list[int] = field(default_factory=list)
+    charges: int = 0
+    shortfalls: list[dict] = field(default_factory=list)
     overall_mbps: float | None = None
     ci95_mbps: tuple[float, float] | None = None
     shift_s: float = 0.0
@@ -76,6 +78,8 @@ def realise(out: Outcome, model: ChannelModel | None = None, seed: int = 0, real
             for h in hit
         ]
     out.overruns = _overruns(inst, t, dur)
+    out.charges = sum(s.kind == "charge" for tr in out.tracks for s in tr.stops)
+    out.shortfalls = _shortfalls(inst, out.tracks)
     served = {int(r["node"]) for r in rows}
     out.dropped = [int(v) for v in np.flatnonzero(inst.optional) if v not in served and v not in out.rejected]
     served_inst = inst.replace(service=dur, late_weight=None, fleet=None, travel_model=None)
@@ -113,6 +117,34 @@ def _overruns(inst: Instance, t: np.ndarray, dur: np.ndarray) -> list[dict]:
     return out
 
 
+def _shortfalls(inst: Instance, tracks: tuple[Track, ...]) -> list[dict]:
+    """Per robot whose realised energy fell below its battery's reserve (slower legs than
+    planned cost more energy): the lowest energy, Wh, and when (on arrival somewhere or at the
+    end of a service); ``[]`` without batteries."""
+    if inst.batteries is None:
+        return []
+    out = []
+    for tr in tracks:
+        b = inst.batteries[tr.robot]
+        if b is None:
+            continue
+        low, when = b.initial_wh, float(inst.depot_window[0])
+        for i, st in enumerate(tr.stops[1:], start=1):
+            if not np.isfinite(st.arrive):
+                continue
+            for E, at in (
+                (track_energy(inst, tr, i, st.arrive), st.arrive),
+                (track_energy(inst, tr, i + 1, st.leave), st.leave),
+            ):
+                if np.isfinite(at) and E < low:
+                    low, when = E, at
+        if low < b.reserve_wh - 1e-6:
+            out.append(
+                {"robot": tr.robot + 1, "lowest_wh": float(low), "at_s": float(when), "reserve_wh": b.reserve_wh}
+            )
+    return out
+
+
 def summary(out: Outcome) -> dict:
     """The summary table of a shift: tasks served, on time %, mean / max lateness, utilisation,
     realised collisions and resource overruns, optional tasks dropped, mean rate, re-plan
@@ -126,7 +158,7 @@ def summary(out: Outcome) -> dict:
             if b.kind == "task":
                 busy += max(0.0, end - min(b.begin, out.shift_s))  # serving
     lat = np.array(out.latency_s) if out.latency_s else np.zeros(1)
-    return {
+    row = {
         "scheme": out.scheme,
         "tasks": int(out.instance.n),
         "served": len(out.services),
@@ -146,3 +178,7 @@ def summary(out: Outcome) -> dict:
         "replan_p50_s": float(np.percentile(lat, 50)),
         "replan_p95_s": float(np.percentile(lat, 95)),
     }
+    if out.instance.batteries is not None:  # the energy columns: only for a fleet with batteries
+        row["charges"] = out.charges
+        row["energy_shortfalls"] = len(out.shortfalls)
+    return row

@@ -40,7 +40,7 @@ from .events import Event, EventError
 from .replan_error import ReplanError
 from .residual_energy import held_charge_pairs, residual_batteries, residual_chargers
 from .residual_rules import check_pair_cancels, residual_rules
-from .state import RobotState, Stop, Track, robot_speed, state_at, track_energy
+from .state import RobotState, Stop, Track, robot_speed, state_at, track_charges, track_energy
 
 __all__ = [
     "LEAD",
@@ -51,7 +51,6 @@ __all__ = [
     "ReplanError",
     "build_residual",
     "matrix_residual",
-    "refuse_batteries",
 ]
 
 #: seconds between the residual depot's opening and the re-plan time: every anchor's service
@@ -207,11 +206,6 @@ def _resume(instance: Instance, track: Track, st: RobotState, delay: float, t: f
             hold = stops[c].leave if stops[c].kind == "resume" else arrive
     ready = math.inf if down else max(hold, t) + delay
     stop = Stop("down" if down else "resume", st.free_xy, st.vertex, None, arrive, arrive, ready, st.place)
-    charges, after = [], 0
-    for s in stops[:cut]:
-        after += s.kind == "task"
-        if s.kind == "charge" and s.charger is not None:
-            charges.append(Charge(s.charger, after, s.begin, s.leave, s.wh))
     return Resume(
         track.robot,
         stop,
@@ -219,23 +213,10 @@ def _resume(instance: Instance, track: Track, st: RobotState, delay: float, t: f
         tuple(s.begin for s in frozen),
         carries,
         cut,
-        tuple(charges),
+        track_charges(stops[:cut]),
         carries_charge,
         math.nan if down else track_energy(instance, track, cut, arrive),
     )
-
-
-def refuse_batteries(instance: Instance, what: str) -> None:
-    """A :class:`ReplanError` (bad input) when ``instance`` has batteries, for a command that
-    does not follow energy yet (the shift simulator: its realised delays and detours would have
-    to re-time every charge); ``what``: the command. ``replan`` plans them."""
-    if instance.has_batteries:
-        raise ReplanError(
-            f"{what} does not follow batteries and charging stops yet: a simulated shift could run a "
-            "battery below its reserve unseen; re-plan the events with beamroute replan instead",
-            bad_input=True,
-            field="battery",
-        )
 
 
 def build_residual(

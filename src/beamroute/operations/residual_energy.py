@@ -36,8 +36,10 @@ def residual_batteries(
 
     Raises:
         ReplanError: a travel matrix with robots of their own speed (the residual robots take the
-            instance's, and the energy per second driven would change), or a robot whose energy
-            when ready lies below its reserve.
+            instance's, and the energy per second driven would change), or a robot whose battery
+            is empty when ready. A robot below its reserve (only realised driving in the shift
+            simulator puts it there: a plan keeps every robot above) may use its reserve in the
+            residual problem (its reserve is 0 there) to reach a charger.
     """
     if full.batteries is None:
         return None
@@ -54,15 +56,17 @@ def residual_batteries(
         if b is None:
             out.append(None)
             continue
-        E = float(energy[r])
-        if E < b.reserve_wh - ENERGY_TOL:
+        E, reserve = float(energy[r]), b.reserve_wh
+        if E < -ENERGY_TOL:
             raise ReplanError(
-                f"robot {k + 1} has {E:.6g} Wh when it is ready at {anchors[r].leave:g} s, below its "
-                f"reserve of {b.reserve_wh:g} Wh: no plan can go on from there"
+                f"robot {k + 1}'s battery is empty ({E:.6g} Wh) when it is ready at {anchors[r].leave:g} s: "
+                "no plan can go on from there"
             )
-        E = max(E, b.reserve_wh)
+        if E < reserve - ENERGY_TOL:  # only realised driving puts it there (the simulator): it may use its reserve
+            reserve = 0.0
+        E = max(E, reserve)
         anchor_wh = b.wh_per_service_s * (anchors[r].leave - e0)  # the anchor's service, spent in the residual
-        out.append(Battery(b.capacity_wh, E + anchor_wh, b.reserve_wh, b.wh_per_m, b.wh_per_service_s))
+        out.append(Battery(b.capacity_wh, E + anchor_wh, reserve, b.wh_per_m, b.wh_per_service_s))
     return tuple(out)
 
 

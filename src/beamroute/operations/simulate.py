@@ -48,8 +48,8 @@ from ..solvers.registry import params_for
 from .events import Event, EventError, apply_to_instance
 from .outcome import Outcome, realise, summary
 from .replan import Schedule, replan_once
-from .residual import ReplanError, refuse_batteries
-from .state import Stop, Track, node_place, robot_speed, tracks_from_plan
+from .residual import ReplanError
+from .state import Stop, Track, charger_place, node_place, robot_speed, track_charges, track_energy, tracks_from_plan
 
 __all__ = [
     "REPLAN_ITERATIONS",
@@ -256,13 +256,29 @@ class _Shift:
             return float(math.hypot(xy[0] - a.xy[0], xy[1] - a.xy[1]) / speed)
         return float(graph.times_from([a.vertex], speed)[0][vertex])
 
-    def execute(self, inst: Instance, k: int, head: list[Stop], queue: Sequence[int]) -> Track:
+    def execute(self, inst: Instance, k: int, head: list[Stop], queue: Sequence[Stop]) -> Track:
         """Robot k's actual track: ``head`` (what happened, ending where it is free), then its
-        queue with random travel and service times, then home."""
+        queue (planned ``task`` and ``charge`` stops) with random travel and service times, then
+        home. A charge starts on arrival and stays as long as planned; it gains what the battery
+        takes then (:func:`~.state.track_energy`: a slower leg costs more energy, as every
+        second driven does)."""
         stops = list(head)
         w, win = inst.service, inst.windows
-        for v in queue:
+        for q in queue:
             a = stops[-1]
+            if q.kind == "charge":
+                assert q.charger is not None
+                xy, vert, place = charger_place(inst, q.charger)
+                vert = None if a.vertex is None else vert
+                self.home += 1
+                arrive = a.leave + self.leg(inst, k, a, place or 0, xy, vert) * self.f_travel[self.home_factor()]
+                gain = _gain(inst, k, Track(k, tuple(stops)), arrive, q)
+                stops.append(
+                    Stop("charge", xy, vert, None, arrive, arrive, arrive + (q.leave - q.begin), place, q.charger, gain)
+                )
+                continue
+            assert q.node is not None
+            v = q.node
             xy, vert, place = node_place(inst, v)
             vert = None if a.vertex is None else vert
             arrive = a.leave + self.leg(inst, k, a, v, xy, vert) * self.f_travel[v]
@@ -277,8 +293,26 @@ class _Shift:
         return Track(k, tuple(stops))
 
     def home_factor(self) -> int:
-        """The index in ``f_travel`` of the factor of the return leg just counted (``self.home``)."""
+        """The index in ``f_travel`` of the factor of the return or charger leg just counted
+        (``self.home``): the legs that end at no visit node."""
         return -1 - (self.home % (len(self.f_travel) // 2))
+
+
+def _gain(inst: Instance, k: int, so_far: Track, arrive: float, planned: Stop) -> float:
+    """Wh robot k gains at the charge ``planned`` (its stay) reached at ``arrive`` after the
+    stops ``so_far``: the charger's power for the stay, at most what the battery takes."""
+    battery = inst.batteries[k] if inst.batteries is not None else None
+    if battery is None or planned.charger is None:
+        return 0.0
+    E = track_energy(inst, so_far, len(so_far.stops), arrive)
+    rate = inst.chargers[planned.charger].rate_w
+    return max(0.0, min(rate * (planned.leave - planned.begin) / 3600.0, battery.capacity_wh - E))
+
+
+def _queue(track: Track, after: int) -> list[Stop]:
+    """The planned ``task`` and ``charge`` stops of ``track`` from stop ``after`` on (the start,
+    a resume point and the return left out)."""
+    return [s for s in track.stops[after:] if s.kind in ("task", "charge")]
 
 
 def _knobs(p: SimParams) -> dict:
@@ -299,7 +333,9 @@ def _schedule(
     routes = tuple(tuple(s.node for s in tr.tasks if s.node is not None) for tr in tracks)
     starts = tuple(tuple(s.begin for s in tr.tasks) for tr in tracks)
     returns = tuple(tr.stops[-1].arrive for tr in tracks)
-    return Schedule(inst, Plan(routes, starts, returns), tuple(tracks), scheme, objective, cancelled, down)
+    charges = tuple(track_charges(tr.stops) for tr in tracks)
+    plan = Plan(routes, starts, returns, charges)
+    return Schedule(inst, plan, tuple(tracks), scheme, objective, cancelled, down)
 
 
 def objective_of(p: SimParams) -> Objective:
@@ -324,7 +360,6 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
             no plan for the tasks known at the start.
     """
     p = params or SimParams()
-    refuse_batteries(instance, "the shift simulator")
     if p.arrivals is not None:
         check_arrivals(instance, p.arrivals)
     instance = soft_windows(instance, p.late_weight)
@@ -336,7 +371,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
     if res0.plan is None:
         raise ReplanError(f"no plan for the tasks known at the start ({res0.status.value}): {res0.message}")
     planned = tracks_from_plan(instance, res0.plan)
-    tracks = [sh.execute(instance, k, [tr.stops[0]], res0.plan.routes[k]) for k, tr in enumerate(planned)]
+    tracks = [sh.execute(instance, k, [tr.stops[0]], _queue(tr, 1)) for k, tr in enumerate(planned)]
     out = Outcome(instance, tuple(tracks), p.scheme, shift_s=sh.shift)
     state: dict[str, Any] = {"sched": _schedule(instance, tracks, p.scheme, frozenset(), frozenset(), obj)}
     env = simpy.Environment()
@@ -419,7 +454,7 @@ def _executed(sh: _Shift, sched: Schedule, new: Schedule) -> Schedule:
         if k in res.down:
             tracks.append(Track(k, tuple(head)))
         else:
-            tracks.append(sh.execute(new.instance, k, head, new.plan.routes[k][len(rs.frozen) :]))
+            tracks.append(sh.execute(new.instance, k, head, _queue(new.tracks[k], rs.cut + 1)))
     return _schedule(new.instance, tracks, new.scheme, new.cancelled, new.down, new.objective)
 
 
@@ -524,6 +559,8 @@ class SimJob:
             h.update(repr((inst.resources, inst.pickup_delivery)).encode())
             if inst.penalty is not None:
                 h.update(np.ascontiguousarray(inst.penalty, dtype=float).tobytes())
+        if inst.has_batteries or inst.chargers:  # so are the batteries and chargers
+            h.update(repr((inst.batteries, inst.chargers)).encode())
         if inst.travel_kind == "matrix":  # the seconds are the instance, not its (display) positions
             h.update(np.ascontiguousarray(inst.travel, dtype=float).tobytes())
         return f"simulate-{self.params.scheme}-{self.seed}-{h.hexdigest()[:16]}"

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..battery import Charge
 from ..charging import route_timeline, stays, stop_travel
 from ..instance import Instance
 from ..plan import Plan, robot_travel
@@ -39,6 +40,7 @@ __all__ = [
     "node_place",
     "matrix_place",
     "charger_place",
+    "track_charges",
     "track_energy",
 ]
 
@@ -205,6 +207,17 @@ def tracks_from_plan(instance: Instance, plan: Plan) -> tuple[Track, ...]:
         back = float(ret) if route or charges else e0
         stops.append(Stop("end", xy, vert, None, back, back, math.inf, place))
         out.append(Track(k, tuple(stops)))
+    return tuple(out)
+
+
+def track_charges(stops: Sequence[Stop]) -> tuple[Charge, ...]:
+    """The charges of the ``charge`` stops among ``stops`` (a track, or its first part), each
+    ``after`` the number of visit nodes before it."""
+    out, after = [], 0
+    for s in stops:
+        after += s.kind == "task"
+        if s.kind == "charge" and s.charger is not None:
+            out.append(Charge(s.charger, after, s.begin, s.leave, s.wh))
     return tuple(out)
 
 
