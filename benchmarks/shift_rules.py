@@ -12,10 +12,11 @@ quarter of it), services of 20–60 s. On it:
   the horizon's quarter), ``--optional`` **optional tasks** (``penalty_s`` drawn in [60, 600] s).
 
 * ``--chargers`` **chargers** (``--charge-rate-w``, capacity 1) at the vertices nearest the depot
-  that hold no task, and every robot a **battery** of ``--battery-wh`` (full at the start, a 10 %
-  reserve) spending ``--wh-per-m`` per metre and ``--wh-per-service-s`` per second of service:
+  that hold no task, and every robot a **battery** of ``--battery-wh`` (full at the start, or
+  ``--initial-wh``: a shift that starts part-charged; a 10 % reserve) spending ``--wh-per-m``
+  per metre and ``--wh-per-service-s`` per second of service:
   small enough that every robot of the baseline plan must charge at least once (the benchmark
-  prints how many robots charge).
+  prints how many robots charge, of those that serve a task: robots may idle on a floor).
 
 It runs ``beamroute solve``'s default engine (``auto``: the heuristic beyond exact reach) with a
 ``--time-limit`` and reports the time to the first valid plan (from the progress events), the
@@ -106,7 +107,8 @@ def shift_instance(args: argparse.Namespace) -> Instance:
         Charger(f"charger {g.names[v]}", (float(g.xy[v, 0]), float(g.xy[v, 1])), args.charge_rate_w, 1, vertex=v)
         for v in spots
     )
-    battery = Battery(args.battery_wh, args.battery_wh, 0.1 * args.battery_wh, args.wh_per_m, args.wh_per_service_s)
+    initial = args.battery_wh if args.initial_wh is None else args.initial_wh
+    battery = Battery(args.battery_wh, initial, 0.1 * args.battery_wh, args.wh_per_m, args.wh_per_service_s)
     return base.replace(
         batteries=(battery,) * args.robots if args.chargers else None,
         chargers=chargers,
@@ -143,6 +145,7 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
     problems = ["no plan"] if res.plan is None else [str(v) for v in validate(inst, res.plan, "ca")]
     dropped = () if res.plan is None else res.plan.dropped(inst)
     charging = sum(1 for cs in res.plan.charges if cs) if res.plan is not None and res.plan.charges else 0
+    working = 0 if res.plan is None else sum(1 for r in res.plan.routes if r)  # robots that serve a task
     row = {
         "instance": label,
         "solver": res.solver,
@@ -154,6 +157,7 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
         "gap": res.gap,
         "dropped": len(dropped),
         "robots_charging": charging,
+        "robots_working": working,
         "charges": 0 if res.plan is None else sum(map(len, res.plan.charges)),
         "valid": not problems,
         "message": res.message,
@@ -163,7 +167,7 @@ def run(inst: Instance, args: argparse.Namespace, label: str) -> dict:
     fp = "—" if not first else f"{first[0]:.2f}"
     print(
         f"| {label} | {res.solver} | {res.status.value} | {fp} | {wall:.1f} | {obj} | {gap} | {len(dropped)} | "
-        f"{row['charges']} ({charging} robots) | {'yes' if not problems else problems[0]} |"
+        f"{row['charges']} ({charging} of {working} working robots) | {'yes' if not problems else problems[0]} |"
     )
     return row
 
@@ -189,6 +193,7 @@ def main() -> None:
     ap.add_argument("--chargers", type=int, default=3)
     ap.add_argument("--charge-rate-w", type=float, default=500.0)
     ap.add_argument("--battery-wh", type=float, default=30.0)
+    ap.add_argument("--initial-wh", type=float, default=None, help="energy at the start of the shift (default: full)")
     ap.add_argument("--wh-per-m", type=float, default=0.05)
     ap.add_argument("--wh-per-service-s", type=float, default=0.02)
     ap.add_argument("--time-limit", type=float, default=20.0)
