@@ -171,6 +171,8 @@ def test_replan_on_the_command_line_plans_the_charge_and_validate_checks_it(tmp_
     forged = json.loads(out.read_text())
     forged["history"][0]["robots"][0]["energy_wh"] = 11.5
     assert any(v.kind == "claim" and "energy_wh" in v.message for v in check_solution_dict(forged))
+    del forged["history"][0]["robots"][0]["energy_wh"]
+    assert any("robots[0].energy_wh is missing" in v.message for v in check_solution_dict(forged))
     stripped = json.loads(out.read_text())
     for doc_routes in (stripped["routes"], stripped["history"][0]["routes"]):
         doc_routes[0]["charges"] = []

@@ -334,12 +334,12 @@ def _block_claims(entry: HistoryEntry, s: Schedule) -> list[Violation]:
         want = real["residual"][key.split(".")[1]] if key.startswith("residual.") else real[key]
         if not _same(value, want):
             where, value, want = _first_difference(key, value, want)
+            said = "is missing" if value is _ABSENT else f"is {json.dumps(value)[:80]}"
+            has = "has none" if want is _ABSENT else f"has {json.dumps(want)[:80]}"
             out.append(
                 Violation(
                     "claim",
-                    f"{entry.where}{where} is {json.dumps(value)[:80]} but the re-plan "
-                    f"re-derived from the plan before and the events has "
-                    f"{json.dumps(want)[:80]}",
+                    f"{entry.where}{where} {said} but the re-plan re-derived from the plan before and the events {has}",
                 )
             )
     return out
@@ -347,17 +347,22 @@ def _block_claims(entry: HistoryEntry, s: Schedule) -> list[Violation]:
 
 def _first_difference(where: str, a: Any, b: Any) -> tuple[str, Any, Any]:
     """The path (``robots[0].energy_wh``) and the two values of the first place where ``a`` and
-    ``b`` differ (:func:`_same`), descending through lists of the same length and objects with
-    the same keys."""
+    ``b`` differ (:func:`_same`), descending through lists of the same length and objects
+    (a field only one of them has: :data:`_ABSENT` on the other side)."""
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
         for i, (x, y) in enumerate(zip(a, b)):
             if not _same(x, y):
                 return _first_difference(f"{where}[{i}]", x, y)
-    if isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys():
-        for k in a:
-            if not _same(a[k], b[k]):
-                return _first_difference(f"{where}.{k}", a[k], b[k])
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in [*b, *(k for k in a if k not in b)]:
+            x, y = a.get(k, _ABSENT), b.get(k, _ABSENT)
+            if x is _ABSENT or y is _ABSENT or not _same(x, y):
+                return _first_difference(f"{where}.{k}", x, y)
     return where, a, b
+
+
+#: a field one side of :func:`_first_difference` does not have
+_ABSENT = object()
 
 
 def _same(a: Any, b: Any) -> bool:
