@@ -194,7 +194,7 @@ def route_timeline(
 ) -> Timeline:
     """Robot ``k``'s ``route`` (visit nodes) with its ``charges`` timed and its energy followed
     (module docstring). ``stated``: the plan's starts (read with ``allow_wait`` only). Charges
-    are taken in the order of their ``after`` and then their stated ``start``; one with
+    are taken in the order of :func:`stays` (their ``after``, then their stated ``start``); one with
     ``after`` outside ``0..len(route)`` or an unknown charger raises :class:`ValueError`."""
     n, wait = instance.n, instance.allow_wait
     T = stop_travel(instance, k)
@@ -203,13 +203,11 @@ def route_timeline(
     battery = instance.batteries[k] if instance.batteries is not None and k < len(instance.batteries) else None
     speed = instance.robot_speed(k) if k < instance.robots else instance.speed
     per_s = speed * battery.wh_per_m if battery is not None else 0.0  # Wh per second driven
-    by_pos: dict[int, list[Charge]] = {}
-    for ch in charges:
-        if not 0 <= ch.after <= len(route):
-            raise ValueError(f"charge after position {ch.after}, outside 0..{len(route)}")
-        if not 0 <= ch.charger < len(instance.chargers):
-            raise ValueError(f"charger {ch.charger} is not one of the instance's {len(instance.chargers)}")
-        by_pos.setdefault(ch.after, []).append(ch)
+    for c in charges:
+        if not 0 <= c.after <= len(route):
+            raise ValueError(f"charge after position {c.after}, outside 0..{len(route)}")
+        if not 0 <= c.charger < len(instance.chargers):
+            raise ValueError(f"charger {c.charger} is not one of the instance's {len(instance.chargers)}")
     E = battery.initial_wh if battery is not None else math.nan
     low: tuple[float, str] | None = (E, "the start") if battery is not None else None
     prev, ready = 0, e0  # ready: when the robot leaves its last stay
@@ -228,10 +226,9 @@ def route_timeline(
                 low = (E, label)
         return arrive
 
-    def charge_here(pos: int) -> None:
-        nonlocal prev, ready, E
-        for ch in sorted(by_pos.get(pos, ()), key=lambda c: c.start):
-            stop = n + 2 + ch.charger
+    timed = list(route)[: len(stated)]  # a route is timed as far as it has stated starts
+    for stop, ch in stays(instance, timed, [x for x in charges if x.after <= len(timed)]):
+        if ch is not None:  # a charge at charger ch.charger (stop n + 2 + charger)
             arrive = drive(stop, f"charger {instance.chargers[ch.charger].name!r}")
             at_charge.append(E)
             queue = wait or instance.chargers[ch.charger].queue
@@ -239,14 +236,12 @@ def route_timeline(
             dur = float(ch.end) - float(ch.start)
             gain = 0.0
             if battery is not None and dur > 0:
-                gain = min(instance.chargers[ch.charger].rate_w * dur / 3600.0, battery.capacity_wh - E)
-                gain = max(gain, 0.0)
+                gain = max(min(instance.chargers[ch.charger].rate_w * dur / 3600.0, battery.capacity_wh - E), 0.0)
                 E += gain
             out_charges.append(Charge(ch.charger, ch.after, begin, begin + dur, gain))
             prev, ready = stop, begin + dur
-
-    charge_here(0)
-    for pos, (v, tv) in enumerate(zip(route, stated), start=1):
+            continue
+        v, tv = stop, stated[len(starts)]
         arrive = drive(v, f"node {v}")
         energy.append(E)
         t = max(float(tv), arrive) if wait and math.isfinite(tv) else arrive
@@ -257,7 +252,6 @@ def route_timeline(
                 low = (E, f"the end of the service at node {v}")
         served.append(E)
         prev, ready = v, t + float(w[v])
-        charge_here(pos)
     if route or charges:
         back = drive(n + 1, "the return to the depot")
     else:
