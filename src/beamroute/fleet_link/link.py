@@ -239,8 +239,17 @@ class FleetLink(InboundMixin, OutboundMixin):
             else:  # the released base changed: VDA 5050 needs the order cancelled first
                 v.order, v.services = order, services
                 self._cancel(live, v)
+            if v.status == "back" and any(s.node not in live.served for s in services):
+                v.status = "running"  # back at the depot, given more work by the re-plan
 
     async def _replan(self, live: Live) -> None:
+        live.replanning = True  # until the new orders are in: the shift is not finished meanwhile
+        try:
+            await self._replan_batch(live)
+        finally:
+            live.replanning = False
+
+    async def _replan_batch(self, live: Live) -> None:
         batch, live.pending = live.pending, []
         going_down = {ev["robot"] for ev, _ in batch if ev["type"] == "robot_down"}
         # a vehicle late and then down in one moment is down: a delay does not apply to a down robot

@@ -116,6 +116,7 @@ class Live:
     action_node: dict[str, int] = field(default_factory=dict)  # serve actionId → node
     late_posted: set[int] = field(default_factory=set)
     pending: list[tuple[dict[str, Any], float]] = field(default_factory=list)  # (event, wall of its message)
+    replanning: bool = False  # a batch of events is being re-planned (taken off ``pending``)
     last_at: float = 0.0
     n_nodes: int = 0
     conflict_n: int = 0  # the nodes ``conflicts`` covers

@@ -182,6 +182,7 @@ class OutboundMixin:
         if (
             live.state in ("dispatched", "running")
             and not live.pending
+            and not live.replanning
             and not live.held
             and all(v.status in ("back", "down", "silent") for v in live.vehicles.values())
         ):

@@ -3,10 +3,12 @@
 Each vehicle accepts an ``order`` and its updates (same ``orderId``, higher ``orderUpdateId``,
 stitched at the last base node), drives along the released edges at ``maxSpeed`` (the robot's
 speed of the instance, capped by the lane), stops at the last released node and waits there
-for more, runs the ``beamroute:serve`` action of a node for its ``duration``, and takes the
-instant action ``cancelOrder`` (it stops at the node it drives to; a running service ends
-first). It publishes ``state`` on every change and at least once a second, ``connection``
-(ONLINE; OFFLINE on exit; CONNECTIONBROKEN as its last will) and a ``factsheet``. Times are
+for more, runs the ``beamroute:serve`` action of a node for its ``duration`` and the standard's
+``startCharging`` for its ``duration`` too (it stands at the charger, its ``batteryState`` says
+``charging``; ``stopCharging`` then ends at once), and takes the instant action
+``cancelOrder`` (it stops at the node it drives to; a running service or charge ends first).
+It publishes ``state`` on every change and at least once a second, ``connection`` (ONLINE;
+OFFLINE on exit; CONNECTIONBROKEN as its last will) and a ``factsheet``. Times are
 simulated: the clock starts at the wall-clock time of the start and runs ``speedup`` times as
 fast; every time stamp is on that clock. ``fail`` makes a vehicle stop that many simulated
 seconds after its first order and report a FATAL error; ``drop`` breaks a vehicle's connection
@@ -34,6 +36,8 @@ from .wire import VERSION, BrokerUrl, WireError, decode, parse_topic, stamp, top
 __all__ = ["FleetSim", "Vehicle", "Drop", "SERVE_ACTION", "parse_fail", "parse_drop"]
 
 SERVE_ACTION = "beamroute:serve"
+#: VDA 5050's predefined charging actions (§6.8.1), as beamroute's orders carry them
+START_CHARGING, STOP_CHARGING = "startCharging", "stopCharging"
 #: a vehicle's state goes out at least this often (wall seconds), and on every change
 STATE_PERIOD_S = 0.5
 
@@ -111,7 +115,8 @@ class Vehicle:
     last_node: str = ""
     last_seq: int = 0
     actions: dict[str, dict[str, Any]] = field(default_factory=dict)  # actionId → actionState
-    serving: tuple[str, float] | None = None  # (actionId, end time)
+    serving: tuple[str, float] | None = None  # (actionId, end time) of a service or a charge
+    charging: bool = False  # the running action in ``serving`` is a charge
     cancelling: str | None = None  # the cancelOrder actionId
     first_order_t: float | None = None
     failed: bool = False
@@ -244,6 +249,8 @@ class FleetSim:
                 "optionalParameters": [],
                 "agvActions": [
                     {"actionType": SERVE_ACTION, "actionScopes": ["NODE"]},
+                    {"actionType": START_CHARGING, "actionScopes": ["NODE"]},
+                    {"actionType": STOP_CHARGING, "actionScopes": ["NODE"]},
                     {"actionType": "cancelOrder", "actionScopes": ["INSTANT"]},
                 ],
             },
@@ -276,7 +283,7 @@ class FleetSim:
             "edgeStates": edge_states,
             "driving": v.driving,
             "actionStates": list(v.actions.values()),
-            "batteryState": {"batteryCharge": 100.0, "charging": False},
+            "batteryState": {"batteryCharge": 100.0, "charging": v.charging},
             "operatingMode": "AUTOMATIC",
             "errors": list(v.errors),
             "safetyState": {"eStop": "NONE", "fieldViolation": False},
@@ -437,15 +444,15 @@ class FleetSim:
             )
             if v.serving is not None:
                 v.actions[v.serving[0]].update(actionStatus="FAILED", resultDescription="vehicle fault")
-                v.serving = None
+                v.serving, v.charging = None, False
             self.log("fault", v.serial, lastNodeId=v.last_node)
             return
         if v.serving is not None:
             aid, end = v.serving
             if now >= end:
                 v.actions[aid]["actionStatus"] = "FINISHED"
-                v.serving, v.dirty = None, True
-                self.log("served", v.serial, actionId=aid, nodeId=v.last_node)
+                self.log("charged" if v.charging else "served", v.serial, actionId=aid, nodeId=v.last_node)
+                v.serving, v.charging, v.dirty = None, False, True
             else:
                 return
         # run the node's remaining actions (arrival)
@@ -490,13 +497,24 @@ class FleetSim:
             st = v.actions.get(a["actionId"])
             if st is None or st["actionStatus"] != "WAITING":
                 continue
-            if a["actionType"] == SERVE_ACTION:
+            if a["actionType"] in (SERVE_ACTION, START_CHARGING):
                 params = {p["key"]: p["value"] for p in a.get("actionParameters", [])}
                 try:
                     duration = max(float(params.get("duration", 0.0)), 0.0)
                 except (TypeError, ValueError):
                     duration = 0.0
                 st["actionStatus"] = "RUNNING"
+                if a["actionType"] == START_CHARGING:  # it stands at the charger for the planned stay
+                    v.serving, v.charging, v.driving, v.dirty = (a["actionId"], now + duration), True, False, True
+                    self.log(
+                        "charge",
+                        v.serial,
+                        actionId=a["actionId"],
+                        charger=params.get("charger"),
+                        nodeId=node["nodeId"],
+                        duration_s=duration,
+                    )
+                    return True
                 v.serving = (a["actionId"], now + duration)
                 v.services_started += 1
                 v.driving, v.dirty = False, True

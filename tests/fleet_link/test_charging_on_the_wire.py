@@ -1,0 +1,79 @@
+"""Charging on the wire: the virtual fleet stands at the charger for a ``startCharging``'s
+planned stay, a live shift with batteries over a real broker carries out every planned charge
+and serves every task, and a failure in it is re-planned with the energy each robot has — the
+re-plan may hand the failed robot's tasks to one already back at the depot."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+
+def _battery_instance() -> dict:
+    """Eight tasks, two robots, 6 Wh batteries (1 Wh reserve, 0.05 Wh/m): a route of more than
+    ~100 m must charge, at the 3600 W dock at node 1."""
+    from tests.service.conftest import small_instance
+
+    inst = small_instance(8, 2, 4)
+    inst["allow_wait"] = True
+    inst["robot_defaults"] = {"battery": {"capacity_wh": 6, "wh_per_m": 0.05, "reserve_wh": 1}}
+    inst["chargers"] = [{"name": "dock", "at_node": 1, "rate_w": 3600}]
+    return inst
+
+
+def _live_shift(broker, tmp_path: Path, *fail: str) -> tuple[dict, object, list[dict]]:
+    from tests.fleet_link.conftest import read_log, serve, start_sim, stop
+    from tests.fleet_link.test_e2e import _post_live, _wait_finished
+
+    from beamroute.fleet_link.record import Recorder
+    from beamroute.fleet_link.wire import parse_broker
+
+    inst = _battery_instance()
+    path = tmp_path / "inst.json"
+    path.write_text(json.dumps(inst))
+    srv = serve(tmp_path, broker)
+    sim, log = start_sim(tmp_path, broker, ["a", "b"], path, 10.0, *fail)
+    rec = Recorder(parse_broker(broker.url), "M").start()
+    try:
+        with srv.client() as c:
+            got = _wait_finished(c, _post_live(c, inst, ["a", "b"]), 60)
+    finally:
+        wire = rec.stop()
+        stop(sim)
+        srv.kill()
+    return got, wire, read_log(log)
+
+
+@pytest.mark.slow  # broker + service + virtual fleet
+def test_a_live_shift_carries_out_every_planned_charge(broker, tmp_path: Path):
+    from beamroute.fleet_link.live import conflict_pairs, instance_rules
+    from beamroute.fleet_link.record import check_wire
+
+    got, wire, log = _live_shift(broker, tmp_path)
+    inst = _battery_instance()
+    assert got["fleet_state"] == "finished" and got["fleet"]["replans"] == 0
+    planned = [c for r in got["solution"]["routes"] for c in r.get("charges", [])]
+    assert planned, "the instance is meant to need a charge"
+    charges = [e for e in log if e["event"] == "charge"]
+    assert sorted(e["duration_s"] for e in charges) == pytest.approx(sorted(c["end_s"] - c["start_s"] for c in planned))
+    assert {e["charger"] for e in charges} == {"dock"}
+    assert len([e for e in log if e["event"] == "charged"]) == len(planned)
+    report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1])
+    assert report.ok and report.missing == [], report.summary()
+
+
+@pytest.mark.slow  # broker + service + virtual fleet
+def test_a_failure_in_a_shift_with_batteries_is_re_planned_and_every_task_served(broker, tmp_path: Path):
+    from beamroute.fleet_link.live import conflict_pairs, instance_rules
+    from beamroute.fleet_link.record import check_wire
+
+    got, wire, log = _live_shift(broker, tmp_path, "--fail", "b@30")
+    inst = _battery_instance()
+    assert got["fleet_state"] == "finished" and got["fleet"]["replans"] >= 1
+    fault = next(i for i, e in enumerate(log) if e["event"] == "fault")
+    handed = [e for e in log[fault:] if e.get("serial") == "a" and e["event"] in ("order", "order_update")]
+    assert handed, "b's tasks go to a after the fault (a may be back at the depot by then)"
+    report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1])
+    assert report.ok and report.missing == [], report.summary()
