@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -225,7 +226,8 @@ def test_simulate_on_the_command_line_writes_the_charges(tmp_path):
     assert main([*args, "--service-cv", "0", "--no-figures", "--executor", "serial"]) == 0
     timeline = (tmp_path / "o" / "timeline_ca.csv").read_text().splitlines()
     assert timeline[0].endswith(",charger,wh") and any(",charge," in r and ",dock," in r for r in timeline)
-    assert json.loads((tmp_path / "o" / "shortfalls_ca.json").read_text()) == []
+    charging = json.loads((tmp_path / "o" / "charging_ca.json").read_text())
+    assert charging == {"shortfalls": [], "charger_overruns": [], "collisions": []}
     assert "charges" in (tmp_path / "o" / "summary.csv").read_text().splitlines()[0]
 
 
@@ -285,3 +287,36 @@ def test_a_simulated_shift_with_arrivals_and_failures_follows_the_energy(seed):
             assert low[tr.robot + 1] == pytest.approx(min(walk))
         else:
             assert tr.robot + 1 not in low
+
+
+def test_realised_charges_over_capacity_or_interfering_are_counted():
+    from beamroute.operations.outcome import _charging
+    from beamroute.operations.state import Stop, Track
+
+    inst = battery_line(wait=True, robots=2).replace(conflicts=np.array([[1, 3]]))  # the dock (node 1) and node 3
+    home = Stop("start", (0.0, 0.0), None, None, 0.0, 0.0, 0.0)
+    dock = ((10.0, 0.0), None)
+    t1 = Track(0, (home, Stop("charge", *dock, None, 10.0, 11.0, 41.0, None, 0, 5.0)))
+    t2 = Track(
+        1,
+        (
+            home,
+            Stop("task", (10.0, 1.0), None, 3, 14.0, 15.0, 16.0),  # served during robot 1's charge
+            Stop("charge", *dock, None, 17.0, 20.0, 30.0, None, 0, 5.0),  # while robot 1 charges: capacity 1
+        ),
+    )
+    t = np.array([np.nan, np.nan, np.nan, 15.0, np.nan])
+    rob = np.array([0, 0, 0, 2, 0])
+    overruns, hits = _charging(inst, (t1, t2), t, np.ones(4), rob)
+    assert overruns == [{"charger": "dock", "robot": 2, "at_s": 20.0, "running": 1}]
+    assert hits == [{"charger": "dock", "robots": [1, 2], "node": 3, "overlap_s": 1.0, "at_s": 15.0}]
+    # one after the other, and the service outside the charge: nothing
+    t2b = Track(
+        1,
+        (
+            home,
+            Stop("task", (10.0, 1.0), None, 3, 4.0, 5.0, 6.0),
+            Stop("charge", *dock, None, 41.0, 41.0, 50.0, None, 0, 5.0),
+        ),
+    )
+    assert _charging(inst, (t1, t2b), np.array([np.nan, np.nan, np.nan, 5.0, np.nan]), np.ones(4), rob) == ([], [])

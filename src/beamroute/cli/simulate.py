@@ -496,12 +496,18 @@ def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: l
         atomic_write_text(out / f"collisions_{sch}.json", json.dumps(o.collisions, indent=1) + "\n")
         if o.instance.resources:  # services that began while their resource was full
             atomic_write_text(out / f"overruns_{sch}.json", json.dumps(o.overruns, indent=1) + "\n")
-        if o.instance.batteries is not None:  # robots whose realised energy fell below the reserve
-            atomic_write_text(out / f"shortfalls_{sch}.json", json.dumps(o.shortfalls, indent=1) + "\n")
+        if o.instance.batteries is not None:  # energy below the reserve, chargers over capacity, charge collisions
+            charging = {
+                "shortfalls": o.shortfalls,
+                "charger_overruns": o.charger_overruns,
+                "collisions": o.charge_collisions,
+            }
+            atomic_write_text(out / f"charging_{sch}.json", json.dumps(charging, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)
     cols = ["seed", *_COLUMNS, "tasks", "replans", "failed_replans"]
-    cols += [c for c in ("charges", "energy_shortfalls") if any(c in r for r in rows)]  # batteries
+    counts = ("charges", "energy_shortfalls", "charger_overruns", "charge_collisions")
+    cols += [c for c in counts if any(c in r for r in rows)]  # batteries
     atomic_write_text(out / "summary.csv", _csv(rows, cols))
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
@@ -558,6 +564,8 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
             + (f"{r['dropped']} optional dropped, " if r.get("dropped") else "")
             + (f"{r['charges']} charges, " if "charges" in r else "")
             + (f"{r['energy_shortfalls']} robot(s) below their reserve, " if r.get("energy_shortfalls") else "")
+            + (f"charger overruns {r['charger_overruns']}, " if r.get("charger_overruns") else "")
+            + (f"charge collisions {r['charge_collisions']}, " if r.get("charge_collisions") else "")
             + f"mean rate {rate}"
         )
     if lat:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..channel import ChannelParams
 from ..channel_models import ChannelModel
+from ..charging import charger_conflicts
 from ..instance import Instance
 from ..plan import TIME_TOL, Plan
 from ..timing import pair_overlaps
@@ -38,6 +39,8 @@ class Outcome:
     dropped: list[int] = field(default_factory=list)
     charges: int = 0
     shortfalls: list[dict] = field(default_factory=list)
+    charger_overruns: list[dict] = field(default_factory=list)
+    charge_collisions: list[dict] = field(default_factory=list)
     overall_mbps: float | None = None
     ci95_mbps: tuple[float, float] | None = None
     shift_s: float = 0.0
@@ -80,6 +83,7 @@ def realise(out: Outcome, model: ChannelModel | None = None, seed: int = 0, real
     out.overruns = _overruns(inst, t, dur)
     out.charges = sum(s.kind == "charge" for tr in out.tracks for s in tr.stops)
     out.shortfalls = _shortfalls(inst, out.tracks)
+    out.charger_overruns, out.charge_collisions = _charging(inst, out.tracks, t, dur, rob)
     served = {int(r["node"]) for r in rows}
     out.dropped = [int(v) for v in np.flatnonzero(inst.optional) if v not in served and v not in out.rejected]
     served_inst = inst.replace(service=dur, late_weight=None, fleet=None, travel_model=None)
@@ -115,6 +119,45 @@ def _overruns(inst: Instance, t: np.ndarray, dur: np.ndarray) -> list[dict]:
             if running >= res.capacity:
                 out.append({"resource": res.name, "node": int(v), "at_s": s, "running": running})
     return out
+
+
+def _charging(
+    inst: Instance, tracks: tuple[Track, ...], t: np.ndarray, dur: np.ndarray, rob: np.ndarray
+) -> tuple[list[dict], list[dict]]:
+    """The realised charges that broke a rule the plan kept: a charge begun while its charger
+    held ``capacity`` robots already (``{charger, robot, at_s, running}``), and a charge that
+    overlapped another robot's service at a conflicting node or its charge at a conflicting
+    charger (``{charger, robots, node | other_charger, overlap_s, at_s}``; ``t``, ``dur``,
+    ``rob``: the realised starts, service seconds and robots of the nodes, as in :func:`realise`)."""
+    stays = [(tr.robot + 1, s.charger, s.begin, s.leave) for tr in tracks for s in tr.stops if s.charger is not None]
+    if not stays:
+        return [], []
+    node_c, char_c = charger_conflicts(inst)
+    overruns = []
+    for c, ch in enumerate(inst.chargers):
+        here = sorted((b, e, k) for k, cc, b, e in stays if cc == c)
+        for i, (b, _, k) in enumerate(here):
+            running = sum(1 for b2, e2, _ in here[:i] if e2 - TIME_TOL > b)
+            if running >= ch.capacity:
+                overruns.append({"charger": ch.name, "robot": k, "at_s": b, "running": running})
+    hits = []
+    for a, (k, c, b, e) in enumerate(stays):
+        name = inst.chargers[c].name
+        for v in node_c[c]:
+            if rob[v] and rob[v] != k and np.isfinite(t[v]):
+                lo, hi = max(b, float(t[v])), min(e, float(t[v] + dur[v - 1]))
+                if hi - lo > TIME_TOL:
+                    hits.append(
+                        {"charger": name, "robots": [k, int(rob[v])], "node": v, "overlap_s": hi - lo, "at_s": lo}
+                    )
+        for q, c2, b2, e2 in stays[a + 1 :]:
+            lo, hi = max(b, b2), min(e, e2)
+            if q != k and c2 in char_c[c] and hi - lo > TIME_TOL:
+                other = inst.chargers[c2].name
+                hits.append(
+                    {"charger": name, "robots": [k, q], "other_charger": other, "overlap_s": hi - lo, "at_s": lo}
+                )
+    return overruns, hits
 
 
 def _shortfalls(inst: Instance, tracks: tuple[Track, ...]) -> list[dict]:
@@ -181,4 +224,6 @@ def summary(out: Outcome) -> dict:
     if out.instance.batteries is not None:  # the energy columns: only for a fleet with batteries
         row["charges"] = out.charges
         row["energy_shortfalls"] = len(out.shortfalls)
+        row["charger_overruns"] = len(out.charger_overruns)
+        row["charge_collisions"] = len(out.charge_collisions)
     return row
