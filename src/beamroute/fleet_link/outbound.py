@@ -63,11 +63,7 @@ class OutboundMixin:
         of goes again on a later tick (``_publish_due``), under the same actionId."""
         assert v.cancel_id is not None
         doc = {
-            "headerId": v.header("instantActions"),
-            "timestamp": stamp(self.clock.now()),
-            "version": VERSION,
-            "manufacturer": live.manufacturer,
-            "serialNumber": v.serial,
+            **self._header(live, v, "instantActions"),
             "actions": [{"actionType": "cancelOrder", "actionId": v.cancel_id, "blockingType": "HARD"}],
         }
         if self.bus.publish(
@@ -77,6 +73,16 @@ class OutboundMixin:
             live.orders_sent += 1
         else:
             v.headers["instantActions"] -= 1
+
+    def _header(self, live: Live, v: Vehicle, kind: str) -> dict[str, object]:
+        """The VDA 5050 message header of ``v``'s next ``kind`` message (its ``headerId`` counted)."""
+        return {
+            "headerId": v.header(kind),
+            "timestamp": stamp(self.clock.now()),
+            "version": VERSION,
+            "manufacturer": live.manufacturer,
+            "serialNumber": v.serial,
+        }
 
     def _cleared(self, live: Live, v: Vehicle, s: Service) -> bool:
         if blocks(live, v.serial, s.node):
@@ -132,11 +138,7 @@ class OutboundMixin:
                     if p["key"] == "node" and p["value"] in live.redo:
                         p["value"] = live.redo[p["value"]]
         doc = {
-            "headerId": v.header("order"),
-            "timestamp": stamp(self.clock.now()),
-            "version": VERSION,
-            "manufacturer": live.manufacturer,
-            "serialNumber": v.serial,
+            **self._header(live, v, "order"),
             "orderId": v.order_id,
             "orderUpdateId": v.update_id + 1,
             "nodes": nodes,
