@@ -60,7 +60,9 @@ def test_warm_start_when_the_horizon_binds():
     fuzz: n = 36, K = 4, explicit BSs, waiting, a 246 s route cap) ended a 10 s limit with no
     plan while the heuristic finds one in milliseconds."""
     inst = read_instance(DATA / "horizon_binds_n36.json")
-    r = solve(inst, "ca", "cpsat", time_limit=3, params={"warm_min_left": 1.0})
+    # a half of what is left for the warm start: on a loaded machine (CI's workers) a quarter
+    # second was seen to end before the heuristic's first plan
+    r = solve(inst, "ca", "cpsat", time_limit=6, params={"warm_min_left": 1.0, "warm_frac": 0.5})
     assert r.stats.set_cuts and r.stats.warm_start_objective is not None
     assert r.plan is not None and r.status in (Status.FEASIBLE, Status.OPTIMAL)
     check(inst, r, "ca")
