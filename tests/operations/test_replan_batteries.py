@@ -214,7 +214,13 @@ def test_slow_legs_cost_energy_and_shortfalls_are_reported():
         else:
             assert out.shortfalls == []
         found.append(bool(out.shortfalls))
+        # a leg costing its planned seconds (leg_energy="planned"): the plan's energy, no shortfall
+        p = SimParams(travel_cv=0.8, service_cv=0, solver="cpsat", shift_s=1000, leg_energy="planned")
+        planned = simulate(inst, p, seed=seed)
+        assert planned.shortfalls == [] and summary(planned)["energy_shortfalls"] == 0
     assert any(found) and not all(found)
+    with pytest.raises(ValueError, match="leg_energy must be one of driven, planned"):
+        SimParams(leg_energy="metres")
 
 
 def test_simulate_on_the_command_line_writes_the_charges(tmp_path):
@@ -229,6 +235,7 @@ def test_simulate_on_the_command_line_writes_the_charges(tmp_path):
     charging = json.loads((tmp_path / "o" / "charging_ca.json").read_text())
     assert charging == {"shortfalls": [], "charger_overruns": [], "collisions": []}
     assert "charges" in (tmp_path / "o" / "summary.csv").read_text().splitlines()[0]
+    assert main([*args, "--leg-energy", "metres"]) == 2
 
 
 @pytest.mark.slow

@@ -23,6 +23,7 @@ from ..formats.inputs import PARSE_COST, read_text_file
 from ..instance import MAX_NODES, Instance, InstanceError
 from ..objective import Objective
 from ..operations.simulate import (
+    LEG_ENERGY,
     REPLAN_ITERATIONS,
     REPLAN_TIME_S,
     SAFETY_CAP_S,
@@ -285,6 +286,12 @@ def _simulate_cmd(
         0.0, "--late-weight", min=0.0, help="Soft windows: cost per second late of every task (0: hard windows)."
     ),
     channel: str = typer.Option("paper", "--channel", metavar="NAME[:k=v,...]", help=CHANNEL_HELP),
+    leg_energy: str = typer.Option(
+        "driven",
+        "--leg-energy",
+        metavar="driven|planned",
+        help="With batteries: a realised leg costs its seconds driven (a slow leg more) or its planned ones.",
+    ),
     engine_flags: dict | None = None,
 ) -> None:
     """Simulate a shift: tasks arrive, times vary, robots fail; the planner re-plans on every event.
@@ -308,6 +315,8 @@ def _simulate_cmd(
         )
     if area not in ("cells", "collision"):
         raise fail(f"--arrival-area: use cells or collision, got {area!r}")
+    if leg_energy not in LEG_ENERGY:
+        raise fail(f"--leg-energy: use {' or '.join(LEG_ENERGY)}, got {leg_energy!r}")
     goal = objective_from_options(objective, weights, rate_weight)
     _check_late_weight(late_weight)
     parse_channel_option(channel)  # a bad spec: one line naming --channel
@@ -338,6 +347,7 @@ def _simulate_cmd(
         late_weight=late_weight,
         channel=channel,
         realisations=realisations,
+        leg_energy=leg_energy,
     )
     _check_engine(soft_windows(inst, late_weight), solver, schemes, objective_of(base), late_weight > 0)
     jobs = [

@@ -52,6 +52,7 @@ from .residual import ReplanError
 from .state import Stop, Track, charger_place, node_place, robot_speed, track_charges, track_energy, tracks_from_plan
 
 __all__ = [
+    "LEG_ENERGY",
     "REPLAN_ITERATIONS",
     "REPLAN_TIME_S",
     "SAFETY_CAP_S",
@@ -93,6 +94,10 @@ REPLAN_TIME_S = 0.3
 SAFETY_CAP_S = 10.0
 
 
+#: what a realised leg's energy is (:attr:`SimParams.leg_energy`)
+LEG_ENERGY = ("driven", "planned")
+
+
 @dataclass(frozen=True)
 class SimParams:
     """The shift, and the planner of every (re-)plan as the solve API takes it.
@@ -129,6 +134,10 @@ class SimParams:
             realisations (seeded by the run's seed, the same for every scheme), each visit
             node with its own channel (:func:`~beamroute.operations.served.expected_served`);
             ``0``: one draw of the served nodes, as 0.8 did.
+        leg_energy: with batteries, what a realised leg costs: ``driven`` — its seconds driven
+            (× speed × ``wh_per_m``, as a plan counts them), so a leg slower than planned costs
+            more (motors running longer, as in congestion); ``planned`` — its planned seconds
+            however long it took (a slow leg is no longer one). :data:`LEG_ENERGY`.
     """
 
     shift_s: float | None = None
@@ -148,8 +157,11 @@ class SimParams:
     late_weight: float = 0.0
     channel: str = "paper"
     realisations: int = 30
+    leg_energy: str = "driven"
 
     def __post_init__(self) -> None:
+        if self.leg_energy not in LEG_ENERGY:
+            raise ValueError(f"leg_energy must be one of {', '.join(LEG_ENERGY)}, got {self.leg_energy!r}")
         r = self.realisations
         if isinstance(r, bool) or not isinstance(r, int) or r < 0:
             raise ValueError(f"realisations must be a whole number >= 0, got {r!r}")
@@ -271,26 +283,34 @@ class _Shift:
                 xy, vert, place = charger_place(inst, q.charger)
                 vert = None if a.vertex is None else vert
                 self.home += 1
-                arrive = a.leave + self.leg(inst, k, a, place or 0, xy, vert) * self.f_travel[self.home_factor()]
-                gain = _gain(inst, k, Track(k, tuple(stops)), arrive, q)
-                stops.append(
-                    Stop("charge", xy, vert, None, arrive, arrive, arrive + (q.leave - q.begin), place, q.charger, gain)
-                )
+                planned = self.leg(inst, k, a, place or 0, xy, vert)
+                arrive = a.leave + planned * self.f_travel[self.home_factor()]
+                end = arrive + (q.leave - q.begin)
+                stay = Stop("charge", xy, vert, None, arrive, arrive, end, place, q.charger, 0.0, self._cost(planned))
+                stops.append(dataclasses.replace(stay, wh=_gain(inst, k, Track(k, (*stops, stay)), q)))
                 continue
             assert q.node is not None
             v = q.node
             xy, vert, place = node_place(inst, v)
             vert = None if a.vertex is None else vert
-            arrive = a.leave + self.leg(inst, k, a, v, xy, vert) * self.f_travel[v]
+            planned = self.leg(inst, k, a, v, xy, vert)
+            arrive = a.leave + planned * self.f_travel[v]
             begin = max(arrive, float(win[v - 1, 0])) if inst.allow_wait else arrive
-            stops.append(Stop("task", xy, vert, v, arrive, begin, begin + float(w[v - 1]) * self.f_service[v], place))
+            end = begin + float(w[v - 1]) * self.f_service[v]
+            stops.append(Stop("task", xy, vert, v, arrive, begin, end, place, drive_s=self._cost(planned)))
         a = stops[-1]
         dxy, dv, home = node_place(inst, inst.end)
         dv = None if a.vertex is None else dv
         self.home += 1
-        back = a.leave + self.leg(inst, k, a, inst.end, dxy, dv) * self.f_travel[self.home_factor()]
-        stops.append(Stop("end", dxy, dv, None, back, back, math.inf, home))
+        planned = self.leg(inst, k, a, inst.end, dxy, dv)
+        back = a.leave + planned * self.f_travel[self.home_factor()]
+        stops.append(Stop("end", dxy, dv, None, back, back, math.inf, home, drive_s=self._cost(planned)))
         return Track(k, tuple(stops))
+
+    def _cost(self, planned: float) -> float | None:
+        """A realised leg's :attr:`~.state.Stop.drive_s`: its ``planned`` seconds when a leg's
+        energy is what was planned (``leg_energy="planned"``), else ``None`` (as driven)."""
+        return planned if self.p.leg_energy == "planned" else None
 
     def home_factor(self) -> int:
         """The index in ``f_travel`` of the factor of the return or charger leg just counted
@@ -298,14 +318,16 @@ class _Shift:
         return -1 - (self.home % (len(self.f_travel) // 2))
 
 
-def _gain(inst: Instance, k: int, so_far: Track, arrive: float, planned: Stop) -> float:
-    """Wh robot k gains at the charge ``planned`` (its stay) reached at ``arrive`` after the
-    stops ``so_far``: the charger's power for the stay, at most what the battery takes."""
+def _gain(inst: Instance, k: int, track: Track, planned: Stop) -> float:
+    """Wh robot k gains at the charge that ends ``track`` (reached at its ``arrive``) for the
+    stay of the ``planned`` one: the charger's power for the stay, at most what the battery
+    takes."""
     battery = inst.batteries[k] if inst.batteries is not None else None
-    if battery is None or planned.charger is None:
+    stay = track.stops[-1]
+    if battery is None or stay.charger is None:
         return 0.0
-    E = track_energy(inst, so_far, len(so_far.stops), arrive)
-    rate = inst.chargers[planned.charger].rate_w
+    E = track_energy(inst, track, len(track.stops) - 1, stay.arrive)
+    rate = inst.chargers[stay.charger].rate_w
     return max(0.0, min(rate * (planned.leave - planned.begin) / 3600.0, battery.capacity_wh - E))
 
 

@@ -63,6 +63,9 @@ class Stop:
             robot drove to or served); ``None`` under the other travel models.
         charger: the charger (0-based) of a ``charge`` stop, else ``None``.
         wh: the energy a ``charge`` stop gains, Wh (0 for the other kinds).
+        drive_s: the seconds the leg into this stop costs energy for, when they are not the
+            seconds it took (the shift simulator's ``leg_energy="planned"``: its planned
+            seconds, however long it took); ``None``: the seconds it took.
     """
 
     kind: str
@@ -75,6 +78,7 @@ class Stop:
     place: int | None = None
     charger: int | None = None
     wh: float = 0.0
+    drive_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -226,7 +230,8 @@ def track_energy(instance: Instance, track: Track, upto: int, arrive: float) -> 
     leg after stop ``upto - 1`` (``arrive`` = that stop's ``leave``: where it stands): its
     battery's ``initial_wh`` less ``wh_per_m`` per metre driven (seconds driven × its speed, as
     :func:`~beamroute.charging.route_timeline` counts) and ``wh_per_service_s`` per second of
-    service, plus what each charge gained. Waiting, a resume point and a delay spend nothing.
+    service, plus what each charge gained (a leg whose :attr:`Stop.drive_s` is set costs those
+    seconds). Waiting, a resume point and a delay spend nothing.
     ``nan`` for a robot without a battery."""
     k = track.robot
     battery = instance.batteries[k] if instance.batteries is not None else None
@@ -236,11 +241,23 @@ def track_energy(instance: Instance, track: Track, upto: int, arrive: float) -> 
     stops = track.stops[:upto]
     E = battery.initial_wh
     for a, b in zip(stops, stops[1:]):
-        E -= per_s * max(b.arrive - a.leave, 0.0)
+        E -= per_s * _drive(a, b, b.arrive)
         if b.kind == "task":
             E -= battery.wh_per_service_s * (b.leave - b.begin)
         E += b.wh
+    if upto < len(track.stops):  # part of the leg into the next stop
+        return E - per_s * _drive(stops[-1], track.stops[upto], arrive)
     return E - per_s * max(arrive - stops[-1].leave, 0.0)
+
+
+def _drive(a: Stop, b: Stop, until: float) -> float:
+    """The seconds of driving from ``a`` towards ``b`` up to ``until`` that cost energy: as
+    driven, or that share of ``b.drive_s`` (:attr:`Stop.drive_s`)."""
+    took = max(min(until, b.arrive) - a.leave, 0.0)
+    if b.drive_s is None:
+        return took
+    whole = b.arrive - a.leave
+    return b.drive_s if whole <= 0 else b.drive_s * took / whole
 
 
 def position_on_leg(
