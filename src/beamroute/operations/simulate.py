@@ -272,8 +272,8 @@ class _Shift:
         """Robot k's actual track: ``head`` (what happened, ending where it is free), then its
         queue (planned ``task`` and ``charge`` stops) with random travel and service times, then
         home. A charge starts on arrival and stays as long as planned; it gains what the battery
-        takes then (:func:`~.state.track_energy`: a slower leg costs more energy, as every
-        second driven does)."""
+        takes then (:func:`~.state.track_energy`; what a slower leg costs:
+        :attr:`SimParams.leg_energy`)."""
         stops = list(head)
         w, win = inst.service, inst.windows
         for q in queue:
