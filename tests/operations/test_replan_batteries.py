@@ -28,6 +28,7 @@ from beamroute.verify.files import check_solution_dict
 from beamroute.verify.plan_checks import validate
 from beamroute.verify.replan import check_replan
 from conftest import examples
+from test_batteries import battery_instances
 from test_batteries import line as battery_line
 
 
@@ -327,3 +328,26 @@ def test_realised_charges_over_capacity_or_interfering_are_counted():
         ),
     )
     assert _charging(inst, (t1, t2b), np.array([np.nan, np.nan, np.nan, 5.0, np.nan]), np.ones(4), rob) == ([], [])
+
+
+@settings(max_examples=examples(6), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=battery_instances())
+def test_a_track_follows_the_energy_the_validator_does(inst):
+    """track_energy (the re-plan's and the simulator's) and route_timeline (the validator's)
+    give every robot the same energy on arrival at every node and at the end of each service,
+    on the plans the heuristic makes with charges."""
+    from beamroute.operations.state import track_energy
+
+    res = solve(inst, "ca", "heuristic", time_limit=0.3, seed=0)
+    if res.plan is None:
+        return
+    s = from_plan(inst, res.plan, "ca")
+    for k, tr in enumerate(s.tracks):
+        tl = route_timeline(inst, k, res.plan.routes[k], res.plan.start[k], res.plan.route_charges(k))
+        tasks = [i for i, st in enumerate(tr.stops) if st.kind == "task"]
+        assert len(tasks) == len(tl.energy)
+        for i, on_arrival, after in zip(tasks, tl.energy, tl.served_energy):
+            assert track_energy(inst, tr, i, tr.stops[i].arrive) == pytest.approx(on_arrival, abs=1e-9)
+            assert track_energy(inst, tr, i + 1, tr.stops[i].leave) == pytest.approx(after, abs=1e-9)
+        end = len(tr.stops) - 1
+        assert track_energy(inst, tr, end, tr.stops[end].arrive) == pytest.approx(tl.back_energy, abs=1e-9)
