@@ -50,6 +50,7 @@ def _live_shift(broker, tmp_path: Path, *fail: str) -> tuple[dict, object, list[
 def test_a_live_shift_carries_out_every_planned_charge(broker, tmp_path: Path):
     from beamroute.fleet_link.live import conflict_pairs, instance_rules
     from beamroute.fleet_link.record import check_wire
+    from beamroute.fleet_link.wire import parse_stamp
 
     got, wire, log = _live_shift(broker, tmp_path)
     inst = _battery_instance()
@@ -60,6 +61,17 @@ def test_a_live_shift_carries_out_every_planned_charge(broker, tmp_path: Path):
     assert sorted(e["duration_s"] for e in charges) == pytest.approx(sorted(c["end_s"] - c["start_s"] for c in planned))
     assert {e["charger"] for e in charges} == {"dock"}
     assert len([e for e in log if e["event"] == "charged"]) == len(planned)
+    # no charge begins before its startTime (the charger is planned free from then)
+    start_of = {}
+    for _, topic, payload in wire:
+        if topic.endswith("/order"):
+            for n in json.loads(payload)["nodes"]:
+                for a in n.get("actions", []):
+                    if a["actionType"] == "startCharging":
+                        params = {p["key"]: p["value"] for p in a["actionParameters"]}
+                        start_of[a["actionId"]] = parse_stamp(params["startTime"])
+    for e in charges:
+        assert parse_stamp(e["t"]) >= start_of[e["actionId"]] - 0.05, e
     report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1])
     assert report.ok and report.missing == [], report.summary()
 

@@ -4,8 +4,8 @@ Each vehicle accepts an ``order`` and its updates (same ``orderId``, higher ``or
 stitched at the last base node), drives along the released edges at ``maxSpeed`` (the robot's
 speed of the instance, capped by the lane), stops at the last released node and waits there
 for more, runs the ``beamroute:serve`` action of a node for its ``duration`` and the standard's
-``startCharging`` for its ``duration`` too (it stands at the charger, its ``batteryState`` says
-``charging``; ``stopCharging`` then ends at once), and takes the instant action
+``startCharging`` for its ``duration`` too, not before its ``startTime`` (it stands at the
+charger, its ``batteryState`` says ``charging``; ``stopCharging`` then ends at once), and takes the instant action
 ``cancelOrder`` (it stops at the node it drives to; a running service or charge ends first).
 It publishes ``state`` on every change and at least once a second, ``connection`` (ONLINE;
 OFFLINE on exit; CONNECTIONBROKEN as its last will) and a ``factsheet``. Times are
@@ -31,7 +31,7 @@ from typing import Any
 
 from ..errors import ArgumentError
 from .bus import Bus
-from .wire import VERSION, BrokerUrl, WireError, decode, parse_topic, stamp, topic
+from .wire import VERSION, BrokerUrl, WireError, decode, parse_stamp, parse_topic, stamp, topic
 
 __all__ = ["FleetSim", "Vehicle", "Drop", "SERVE_ACTION", "parse_fail", "parse_drop"]
 
@@ -503,6 +503,11 @@ class FleetSim:
                     duration = max(float(params.get("duration", 0.0)), 0.0)
                 except (TypeError, ValueError):
                     duration = 0.0
+                begin = parse_stamp(params.get("startTime")) if a["actionType"] == START_CHARGING else None
+                if begin is not None and now < begin:  # the charger is planned busy until then: it waits there
+                    if v.driving:
+                        v.driving, v.dirty = False, True
+                    return True
                 st["actionStatus"] = "RUNNING"
                 if a["actionType"] == START_CHARGING:  # it stands at the charger for the planned stay
                     v.serving, v.charging, v.driving, v.dirty = (a["actionId"], now + duration), True, False, True
