@@ -49,7 +49,7 @@ def _live_shift(broker, tmp_path: Path, *fail: str) -> tuple[dict, object, list[
 @pytest.mark.slow  # broker + service + virtual fleet
 def test_a_live_shift_carries_out_every_planned_charge(broker, tmp_path: Path):
     from beamroute.fleet_link.live import conflict_pairs, instance_rules
-    from beamroute.fleet_link.record import check_wire
+    from beamroute.fleet_link.record import charger_rules, check_wire
     from beamroute.fleet_link.wire import parse_stamp
 
     got, wire, log = _live_shift(broker, tmp_path)
@@ -72,8 +72,11 @@ def test_a_live_shift_carries_out_every_planned_charge(broker, tmp_path: Path):
                         start_of[a["actionId"]] = parse_stamp(params["startTime"])
     for e in charges:
         assert parse_stamp(e["t"]) >= start_of[e["actionId"]] - 0.05, e
-    report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1])
-    assert report.ok and report.missing == [], report.summary()
+    report = check_wire(
+        wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1], chargers=charger_rules(inst)
+    )
+    assert report.ok and report.missing == [] and report.charger_overloads == [], report.summary()
+    assert sum(map(len, report.charges.values())) == len(planned)  # the vehicles' own reports: every charge
 
 
 @pytest.mark.slow  # broker + service + virtual fleet
@@ -89,3 +92,58 @@ def test_a_failure_in_a_shift_with_batteries_is_re_planned_and_every_task_served
     assert handed, "b's tasks go to a after the fault (a may be back at the depot by then)"
     report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1])
     assert report.ok and report.missing == [], report.summary()
+
+
+def test_the_wire_check_counts_a_charge_begun_at_a_full_charger():
+    from beamroute.fleet_link.record import charger_rules, check_wire
+
+    def order(serial: str, aid: str) -> tuple[float, str, bytes]:
+        action = {
+            "actionType": "startCharging",
+            "actionId": aid,
+            "blockingType": "HARD",
+            "actionParameters": [{"key": "charger", "value": "dock"}],
+        }
+        node = {"nodeId": "n", "sequenceId": 0, "released": True, "actions": [action]}
+        doc = {**_header(serial, "order"), "orderId": "o", "orderUpdateId": 0, "nodes": [node], "edges": []}
+        return 0.0, f"uagv/v2/M/{serial}/order", json.dumps(doc).encode()
+
+    def state(serial: str, aid: str, status: str, t: float) -> tuple[float, str, bytes]:
+        doc = {
+            **_header(serial, "state", t),
+            "orderId": "o",
+            "orderUpdateId": 0,
+            "lastNodeId": "n",
+            "lastNodeSequenceId": 0,
+            "nodeStates": [],
+            "edgeStates": [],
+            "driving": False,
+            "actionStates": [{"actionId": aid, "actionType": "startCharging", "actionStatus": status}],
+            "batteryState": {"batteryCharge": 100.0, "charging": status == "RUNNING"},
+            "operatingMode": "AUTOMATIC",
+            "errors": [],
+            "safetyState": {"eStop": "NONE", "fieldViolation": False},
+        }
+        return t, f"uagv/v2/M/{serial}/state", json.dumps(doc).encode()
+
+    wire = [order("a", "a-c1"), order("b", "b-c1")]
+    wire += [state("a", "a-c1", "RUNNING", 10.0), state("b", "b-c1", "RUNNING", 15.0)]
+    wire += [state("a", "a-c1", "FINISHED", 20.0), state("b", "b-c1", "FINISHED", 25.0)]
+    rules = charger_rules({**_instance_doc(), "chargers": [{"name": "dock", "at_node": 1, "rate_w": 500}]})
+    assert rules == [("dock", 1)]
+    report = check_wire(wire, 0, [], chargers=rules)
+    assert report.invalid == [] and report.charges["dock"] == [("a", 10.0, 20.0), ("b", 15.0, 25.0)]
+    assert report.charger_overloads == [("dock", 15.0)] and not report.ok
+    assert check_wire(wire, 0, [], chargers=[("dock", 2)]).charger_overloads == []
+
+
+def _header(serial: str, kind: str, t: float = 0.0) -> dict:
+    from beamroute.fleet_link.wire import stamp
+
+    return {"headerId": 0, "timestamp": stamp(t), "version": "2.1.0", "manufacturer": "M", "serialNumber": serial}
+
+
+def _instance_doc() -> dict:
+    from tests.service.conftest import small_instance
+
+    return small_instance(3, 1, 0)

@@ -18,10 +18,11 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..formats.instance_json import instance_from_dict
 from .bus import Bus
 from .wire import BrokerUrl, WireError, check_message, parse_stamp
 
-__all__ = ["Recorder", "WireReport", "check_wire"]
+__all__ = ["Recorder", "WireReport", "check_wire", "charger_rules"]
 
 
 class Recorder:
@@ -67,12 +68,23 @@ class WireReport:
     twice: list[int] = field(default_factory=list)
     overlaps: list[tuple[int, int]] = field(default_factory=list)
     overloads: list[tuple[int, float]] = field(default_factory=list)  # (node, wall stamp): began on a full resource
+    #: charger name → [(serial, start, end)]: each charge (``startCharging`` RUNNING → FINISHED)
+    charges: dict[str, list[tuple[str, float, float]]] = field(default_factory=dict)
+    charger_overloads: list[tuple[str, float]] = field(default_factory=list)  # (charger, stamp): began on a full one
     after_fault: list[tuple[str, int]] = field(default_factory=list)
     reassign_s: list[float] = field(default_factory=list)  # FATAL error → next order to another vehicle (wall)
 
     @property
     def ok(self) -> bool:
-        return not (self.invalid or self.missing or self.twice or self.overlaps or self.overloads or self.after_fault)
+        return not (
+            self.invalid
+            or self.missing
+            or self.twice
+            or self.overlaps
+            or self.overloads
+            or self.charger_overloads
+            or self.after_fault
+        )
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -83,6 +95,8 @@ class WireReport:
             "twice": self.twice,
             "overlaps": self.overlaps,
             "overloads": self.overloads,
+            "charges": sum(map(len, self.charges.values())),
+            "charger_overloads": self.charger_overloads,
             "after_fault": self.after_fault,
             "reassign_s": [round(x, 3) for x in self.reassign_s],
         }
@@ -94,15 +108,19 @@ def check_wire(
     conflicts: list[tuple[int, int]],
     resources: Sequence[tuple[int, set[int]]] = (),
     optional: Collection[int] = (),
+    chargers: Sequence[tuple[str, int]] = (),
 ) -> WireReport:
     """Judge a recording (see the module docstring); ``tasks``: visit nodes 1..tasks; ``conflicts``:
     the instance's pairs; ``resources``: its shared resources ``(capacity, member nodes)``
     (:func:`~beamroute.fleet_link.live.instance_rules`): a service that began while
     ``capacity`` other member services ran is an ``overload``; ``optional``: the optional tasks
     (``penalty_s``), which a plan may drop: one never served is not ``missing`` (served twice
-    still counts)."""
+    still counts); ``chargers``: ``(name, capacity)`` of the instance's chargers
+    (:func:`charger_rules`): a charge that began while ``capacity`` others ran at its charger
+    is a ``charger_overload``."""
     rep = WireReport(messages=len(messages))
     action_node: dict[str, int] = {}
+    action_charger: dict[str, str] = {}
     running: dict[str, tuple[str, float]] = {}
     finished: set[str] = set()
     fault_at: dict[str, tuple[float, float]] = {}  # serial → (stamp, wall) of its first FATAL state
@@ -117,17 +135,16 @@ def check_wire(
             continue
         if name == "order":
             order_walls.append((wall, serial))
-            for n in doc["nodes"]:
-                for a in n.get("actions", []):
-                    if a["actionType"] == "beamroute:serve":
-                        p = {q["key"]: q["value"] for q in a.get("actionParameters", [])}
-                        action_node[a["actionId"]] = int(p["node"])
+            _order_actions(doc, action_node, action_charger)
         elif name == "state":
             ts = parse_stamp(doc["timestamp"]) or 0.0
             if any(e["errorLevel"] == "FATAL" for e in doc["errors"]) and serial not in fault_at:
                 fault_at[serial] = (ts, wall)
             for a in doc["actionStates"]:
                 aid = a["actionId"]
+                if aid in action_charger:
+                    _charge_state(rep, a, serial, ts, action_charger[aid], running, finished)
+                    continue
                 if aid not in action_node:
                     continue
                 if a["actionStatus"] == "RUNNING" and aid not in running:
@@ -140,7 +157,48 @@ def check_wire(
                         rep.after_fault.append((who, action_node[aid]))
     _judge(rep, tasks, conflicts, fault_at, order_walls, set(optional))
     rep.overloads = _overloads(rep.served, resources)
+    rep.charger_overloads = [
+        (name, s0)
+        for name, capacity in chargers
+        for _, s0 in _overloads({0: rep.charges.get(name, [])}, [(capacity, {0})])
+    ]
     return rep
+
+
+def _order_actions(doc: dict[str, Any], action_node: dict[str, int], action_charger: dict[str, str]) -> None:
+    """An order's serve actions (actionId → visit node) and charges (actionId → charger name)."""
+    for n in doc["nodes"]:
+        for a in n.get("actions", []):
+            p = {q["key"]: q["value"] for q in a.get("actionParameters", [])}
+            if a["actionType"] == "beamroute:serve":
+                action_node[a["actionId"]] = int(p["node"])
+            elif a["actionType"] == "startCharging" and "charger" in p:
+                action_charger[a["actionId"]] = str(p["charger"])
+
+
+def _charge_state(
+    rep: WireReport,
+    a: dict[str, Any],
+    serial: str,
+    ts: float,
+    charger: str,
+    running: dict[str, tuple[str, float]],
+    finished: set[str],
+) -> None:
+    """A ``startCharging`` action state: its first RUNNING starts the charge, FINISHED ends it."""
+    aid = a["actionId"]
+    if a["actionStatus"] == "RUNNING" and aid not in running:
+        running[aid] = (serial, ts)
+    elif a["actionStatus"] == "FINISHED" and aid not in finished:
+        finished.add(aid)
+        who, start = running.get(aid, (serial, ts))
+        rep.charges.setdefault(charger, []).append((who, start, ts))
+
+
+def charger_rules(instance: dict[str, Any]) -> list[tuple[str, int]]:
+    """``(name, capacity)`` of each charger of an instance document (``check_wire``'s
+    ``chargers``)."""
+    return [(ch.name, ch.capacity) for ch in instance_from_dict(instance).chargers]
 
 
 def _overloads(
