@@ -234,7 +234,7 @@ def test_simulate_on_the_command_line_writes_the_charges(tmp_path):
     timeline = (tmp_path / "o" / "timeline_ca.csv").read_text().splitlines()
     assert timeline[0].endswith(",charger,wh") and any(",charge," in r and ",dock," in r for r in timeline)
     charging = json.loads((tmp_path / "o" / "charging_ca.json").read_text())
-    assert charging == {"shortfalls": [], "charger_overruns": [], "collisions": []}
+    assert charging == {"shortfalls": [], "charger_overruns": [], "collisions": [], "stranded": []}
     assert "charges" in (tmp_path / "o" / "summary.csv").read_text().splitlines()[0]
     assert main([*args, "--leg-energy", "metres"]) == 2
 
@@ -351,3 +351,42 @@ def test_a_track_follows_the_energy_the_validator_does(inst):
             assert track_energy(inst, tr, i + 1, tr.stops[i].leave) == pytest.approx(after, abs=1e-9)
         end = len(tr.stops) - 1
         assert track_energy(inst, tr, end, tr.stops[end].arrive) == pytest.approx(tl.back_energy, abs=1e-9)
+
+
+def test_a_robot_whose_realised_battery_runs_empty_is_stranded():
+    """A realised shift (hand-made tracks) where robot 1's first leg took 60 s instead of 10:
+    at 80 s it is on its way home with −9.25 Wh. The simulator's re-plan strands it (down for
+    good, listed) and re-plans without it instead of failing."""
+    from beamroute.objective import Objective
+    from beamroute.operations.events import Event
+    from beamroute.operations.outcome import Outcome
+    from beamroute.operations.simulate import SimParams, _replan_stranding, _schedule
+    from beamroute.operations.state import Stop, Track
+
+    inst = line(robots=2)
+    home = Stop("start", (0.0, 0.0), None, None, 0.0, 0.0, 0.0)
+    t1 = Track(
+        0,
+        (
+            home,
+            Stop("task", (10.0, 0.0), None, 1, 60.0, 60.0, 61.0),
+            Stop("task", (20.0, 0.0), None, 2, 71.0, 71.0, 72.0),
+            Stop("task", (20.0, 1.0), None, 4, 73.0, 73.0, 74.0),
+            Stop("end", (0.0, 0.0), None, None, 94.03, 94.03, math.inf),
+        ),
+    )
+    t2 = Track(
+        1,
+        (
+            home,
+            Stop("task", (10.0, 1.0), None, 3, 10.05, 10.05, 11.05),
+            Stop("end", (0.0, 0.0), None, None, 21.1, 21.1, math.inf),
+        ),
+    )
+    sched = _schedule(inst, (t1, t2), "ca", frozenset(), frozenset(), Objective())
+    out = Outcome(inst, sched.tracks, "ca")
+    events = [Event(at=80.0, type="delay", robot=2, delay=1.0)]
+    new = _replan_stranding(sched, 80.0, events, SimParams(solver="cpsat"), 0, out)
+    assert [s["robot"] for s in out.stranded] == [1] and out.stranded[0]["energy_wh"] < 0
+    assert new.down == frozenset({0}) and new.step is not None
+    assert out.stranded[0]["energy_wh"] == pytest.approx(10.0 - 0.25 * (60.0 + 10.0 + 1.0 + 6.0))

@@ -511,12 +511,13 @@ def _write(out: Path, outcomes: dict[str, Outcome], rows: list[dict], schemes: l
                 "shortfalls": o.shortfalls,
                 "charger_overruns": o.charger_overruns,
                 "collisions": o.charge_collisions,
+                "stranded": o.stranded,
             }
             atomic_write_text(out / f"charging_{sch}.json", json.dumps(charging, indent=1) + "\n")
         if figures:
             _figures(out, sch, o)
     cols = ["seed", *_COLUMNS, "tasks", "replans", "failed_replans"]
-    counts = ("charges", "energy_shortfalls", "charger_overruns", "charge_collisions")
+    counts = ("charges", "energy_shortfalls", "charger_overruns", "charge_collisions", "stranded")
     cols += [c for c in counts if any(c in r for r in rows)]  # batteries
     atomic_write_text(out / "summary.csv", _csv(rows, cols))
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -576,6 +577,7 @@ def _report(rows: list[dict], schemes: list[str], lat: list[float]) -> None:
             + (f"{r['energy_shortfalls']} robot(s) below their reserve, " if r.get("energy_shortfalls") else "")
             + (f"charger overruns {r['charger_overruns']}, " if r.get("charger_overruns") else "")
             + (f"charge collisions {r['charge_collisions']}, " if r.get("charge_collisions") else "")
+            + (f"{r['stranded']} robot(s) stranded (empty battery), " if r.get("stranded") else "")
             + f"mean rate {rate}"
         )
     if lat:

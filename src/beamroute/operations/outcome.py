@@ -40,6 +40,7 @@ class Outcome:
     charges: int = 0
     shortfalls: list[dict] = field(default_factory=list)
     charger_overruns: list[dict] = field(default_factory=list)
+    stranded: list[dict] = field(default_factory=list)  # {robot, at_s, energy_wh}: down with an empty battery
     charge_collisions: list[dict] = field(default_factory=list)
     overall_mbps: float | None = None
     ci95_mbps: tuple[float, float] | None = None
@@ -226,4 +227,5 @@ def summary(out: Outcome) -> dict:
         row["energy_shortfalls"] = len(out.shortfalls)
         row["charger_overruns"] = len(out.charger_overruns)
         row["charge_collisions"] = len(out.charge_collisions)
+        row["stranded"] = len(out.stranded)
     return row

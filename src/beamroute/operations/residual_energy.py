@@ -22,7 +22,7 @@ from ..battery import Battery, Charger
 from ..charging import ENERGY_TOL, charger_conflicts
 from ..instance import Instance
 from ..travel import GraphTravel
-from .replan_error import ReplanError
+from .replan_error import EmptyBatteryError, ReplanError
 from .state import Stop, robot_speed
 
 __all__ = ["residual_batteries", "residual_chargers", "held_charge_pairs"]
@@ -58,9 +58,11 @@ def residual_batteries(
             continue
         E, reserve = float(energy[r]), b.reserve_wh
         if E < -ENERGY_TOL:
-            raise ReplanError(
+            raise EmptyBatteryError(
                 f"robot {k + 1}'s battery is empty ({E:.6g} Wh) when it is ready at {anchors[r].leave:g} s: "
-                "no plan can go on from there"
+                "no plan can go on from there",
+                k,
+                E,
             )
         if E < reserve - ENERGY_TOL:  # only realised driving puts it there (the simulator): it may use its reserve
             reserve = 0.0

@@ -48,6 +48,7 @@ from ..solvers.registry import params_for
 from .events import Event, EventError, apply_to_instance
 from .outcome import Outcome, realise, summary
 from .replan import Schedule, replan_once
+from .replan_error import EmptyBatteryError
 from .residual import ReplanError
 from .state import Stop, Track, charger_place, node_place, robot_speed, track_charges, track_energy, tracks_from_plan
 
@@ -404,7 +405,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
         clock = time.perf_counter()
         new: Schedule | None
         try:
-            new = replan_once(sched, t, events, p.solver, p.replan_time(), seed, **knobs)
+            new = _replan_stranding(sched, t, events, p, seed, out)
         except ReplanError:
             out.failed_replans += 1
             new = _fallback(sched, t, events, p, seed, out)
@@ -448,7 +449,7 @@ def simulate(instance: Instance, params: SimParams | None = None, seed: int = 0)
             yield env.timeout(float(sh.fail_rng.exponential(p.repair_s)))
             if env.now >= sh.shift:
                 return
-            if k in state["sched"].down:
+            if k in state["sched"].down and all(x["robot"] != k + 1 for x in out.stranded):
                 react([Event(at=float(env.now), type="robot_up", robot=k + 1)])
 
     env.process(arrivals())
@@ -540,6 +541,29 @@ def check_arrivals(instance: Instance, arrivals: Sequence[Arrival]) -> None:
             )
 
 
+def _replan_stranding(
+    sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome
+) -> Schedule:
+    """:func:`~.replan.replan_once` of ``events`` at ``t``; a robot whose realised battery is empty
+    where it resumes is **stranded**: it goes down for good (listed in ``out.stranded``, its
+    repair never brings it back) and the re-plan is made again without it."""
+    events = list(events)
+    while True:
+        try:
+            return replan_once(sched, t, events, p.solver, p.replan_time(), seed, **_knobs(p))
+        except EmptyBatteryError as exc:
+            robot = exc.robot + 1
+            if any(e.robot == robot and e.type == "robot_down" for e in events) and exc.robot not in sched.down:
+                raise  # going down already: the error is not its battery's
+            events = [e for e in events if not (e.robot == robot and e.type in ("robot_up", "delay"))]
+            if exc.robot not in sched.down:
+                events.append(Event(at=t, type="robot_down", robot=robot, index=len(events)))
+            if all(s["robot"] != robot for s in out.stranded):
+                out.stranded.append({"robot": robot, "at_s": t, "energy_wh": exc.energy_wh})
+            if not events:
+                return sched
+
+
 def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed: int, out: Outcome) -> Schedule | None:
     """No plan after ``events``: a new task is rejected (cancelled at once) and the rest
     re-planned; if even that finds no plan (realised delays broke a hard window), the new tasks
@@ -552,7 +576,7 @@ def _fallback(sched: Schedule, t: float, events: list[Event], p: SimParams, seed
     n0 = sched.instance.n
     cancel = [Event(at=t, type="cancel_task", node=n0 + i + 1, index=len(events) + i) for i in range(len(news))]
     try:
-        return replan_once(sched, t, [*news, *rest, *cancel], p.solver, p.replan_time(), seed, **_knobs(p))
+        return _replan_stranding(sched, t, [*news, *rest, *cancel], p, seed, out)
     except ReplanError:
         rejected = frozenset(range(n0 + 1, n0 + len(news) + 1))
         return dataclasses.replace(
