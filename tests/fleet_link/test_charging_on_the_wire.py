@@ -24,25 +24,10 @@ def _battery_instance() -> dict:
 
 
 def _live_shift(broker, tmp_path: Path, *fail: str) -> tuple[dict, object, list[dict]]:
-    from tests.fleet_link.conftest import read_log, serve, start_sim, stop
-    from tests.fleet_link.test_e2e import _post_live, _wait_finished
+    from tests.fleet_link.conftest import read_log
+    from tests.fleet_link.test_e2e import _live_shift as live_shift
 
-    from beamroute.fleet_link.record import Recorder
-    from beamroute.fleet_link.wire import parse_broker
-
-    inst = _battery_instance()
-    path = tmp_path / "inst.json"
-    path.write_text(json.dumps(inst))
-    srv = serve(tmp_path, broker)
-    sim, log = start_sim(tmp_path, broker, ["a", "b"], path, 10.0, *fail)
-    rec = Recorder(parse_broker(broker.url), "M").start()
-    try:
-        with srv.client() as c:
-            got = _wait_finished(c, _post_live(c, inst, ["a", "b"]), 60)
-    finally:
-        wire = rec.stop()
-        stop(sim)
-        srv.kill()
+    got, wire, log = live_shift(broker, tmp_path, _battery_instance(), ["a", "b"], *fail)
     return got, wire, read_log(log)
 
 

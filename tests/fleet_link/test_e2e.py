@@ -83,23 +83,33 @@ def _wait_finished(client, plan_id: str, timeout: float) -> dict:
     raise AssertionError(f"fleet still {got.get('fleet_state')}: {json.dumps(got.get('fleet'))[:1500]}")
 
 
-@pytest.mark.slow
-def test_live_plan_with_a_failure(broker: Broker, tmp_path: Path):
-    """4 vehicles at 10x real time, one fails: the wire passes every check, the failure is
-    re-planned within a second and its tasks go to the others."""
-    inst, path = _instance(tmp_path, nodes=16, robots=4, seed=3)
-    serials = ["amr1", "amr2", "amr3", "amr4"]
+def _live_shift(
+    broker: Broker, tmp_path: Path, inst: dict, serials: list[str], *sim_args: str
+) -> tuple[dict, list[tuple[float, str, bytes]], Path]:
+    """A live plan of ``inst`` on ``serials`` over the real broker: the service with the fleet
+    link, the virtual fleet at 10x (``sim_args``: ``--fail b@20``, …) and a recorder of the wire,
+    until the plan is finished (60 s at most). Returns the plan's GET, the wire and the fleet's log."""
+    path = tmp_path / "inst.json"
+    path.write_text(json.dumps(inst))
     srv = serve(tmp_path, broker)
-    sim, log = start_sim(tmp_path, broker, serials, path, 10.0, "--fail", "amr2@25")
+    sim, log = start_sim(tmp_path, broker, serials, path, 10.0, *sim_args)
     rec = Recorder(parse_broker(broker.url), "M").start()
     try:
         with srv.client() as c:
-            plan_id = _post_live(c, inst, serials)
-            got = _wait_finished(c, plan_id, 60)
+            got = _wait_finished(c, _post_live(c, inst, serials), 60)
     finally:
         wire = rec.stop()
         stop(sim)
         srv.kill()
+    return got, wire, log
+
+
+@pytest.mark.slow
+def test_live_plan_with_a_failure(broker: Broker, tmp_path: Path):
+    """4 vehicles at 10x real time, one fails: the wire passes every check, the failure is
+    re-planned within a second and its tasks go to the others."""
+    inst = small_instance(16, 4, 3)
+    got, wire, log = _live_shift(broker, tmp_path, inst, ["amr1", "amr2", "amr3", "amr4"], "--fail", "amr2@25")
     fleet = got["fleet"]
     assert got["fleet_state"] == "finished" and fleet["replans"] >= 1
     assert fleet["vehicles"]["amr2"]["status"] == "down"

@@ -74,15 +74,11 @@ def test_instance_rules_read_the_resources():
 def test_a_live_shift_with_a_dock_a_station_and_an_optional_task(broker, tmp_path: Path):
     """The resources within their capacities on the wire and an optional task (worth 0.5 s) that
     is served at most once — its absence no "missing" task —, through a failure and its re-plan."""
-    import json
-
-    from tests.fleet_link.conftest import serve, start_sim, stop
-    from tests.fleet_link.test_e2e import _post_live, _wait_finished
+    from tests.fleet_link.test_e2e import _live_shift
     from tests.service.conftest import small_instance
 
     from beamroute.fleet_link.live import conflict_pairs
-    from beamroute.fleet_link.record import Recorder, check_wire
-    from beamroute.fleet_link.wire import parse_broker
+    from beamroute.fleet_link.record import check_wire
 
     inst = small_instance(12, 3, 4)
     inst["allow_wait"] = True
@@ -91,20 +87,7 @@ def test_a_live_shift_with_a_dock_a_station_and_an_optional_task(broker, tmp_pat
         {"name": "station", "capacity": 2, "nodes": [5, 6, 7, 8, 9]},
     ]
     inst["nodes"][11]["penalty_s"] = 0.5
-    path = tmp_path / "inst.json"
-    path.write_text(json.dumps(inst))
-    serials = ["a", "b", "c"]
-    srv = serve(tmp_path, broker)
-    sim, _ = start_sim(tmp_path, broker, serials, path, 10.0, "--fail", "b@20")
-    rec = Recorder(parse_broker(broker.url), "M").start()
-    try:
-        with srv.client() as c:
-            plan_id = _post_live(c, inst, serials)
-            got = _wait_finished(c, plan_id, 60)
-    finally:
-        wire = rec.stop()
-        stop(sim)
-        srv.kill()
+    got, wire, _ = _live_shift(broker, tmp_path, inst, ["a", "b", "c"], "--fail", "b@20")
     assert got["fleet_state"] == "finished" and got["fleet"]["replans"] >= 1  # b's failure re-planned
     report = check_wire(wire, len(inst["nodes"]), conflict_pairs(inst), instance_rules(inst)[1], optional={12})
     assert report.ok, report.summary()
