@@ -170,10 +170,10 @@ def test_an_arrival_outside_every_cell_is_bad_input_in_the_api():
 
 def test_more_arrivals_than_an_instance_holds_is_bad_input(tmp_path, capsys, monkeypatch):
     """A huge --arrivals file or Poisson rate is refused before the shift (it ran for ever)."""
-    import beamroute.cli.simulate as cli_sim
+    import beamroute.cli.arrivals as cli_arrivals
     import beamroute.operations.simulate as op_sim
 
-    monkeypatch.setattr(cli_sim, "MAX_NODES", 10)
+    monkeypatch.setattr(cli_arrivals, "MAX_NODES", 10)
     monkeypatch.setattr(op_sim, "MAX_NODES", 10)
     inst = generate("A", 4, 2, seed=1, window_s=(0, 300), depot_window_s=(0, 300))
     f = tmp_path / "i.json"

@@ -29,8 +29,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import ArgumentError
 from .bus import Bus
+from .sim_faults import Drop, parse_drop, parse_fail
 from .wire import VERSION, BrokerUrl, WireError, decode, parse_stamp, parse_topic, stamp, topic
 
 __all__ = ["FleetSim", "Vehicle", "Drop", "SERVE_ACTION", "parse_fail", "parse_drop"]
@@ -40,60 +40,6 @@ SERVE_ACTION = "beamroute:serve"
 START_CHARGING, STOP_CHARGING = "startCharging", "stopCharging"
 #: a vehicle's state goes out at least this often (wall seconds), and on every change
 STATE_PERIOD_S = 0.5
-
-
-def parse_fail(items: list[str], serials: list[str]) -> dict[str, float]:
-    """``SERIAL@T`` (simulated seconds after the vehicle's first order) → ``{serial: T}``."""
-    out: dict[str, float] = {}
-    for item in items:
-        serial, sep, t = item.partition("@")
-        try:
-            when = float(t)
-        except ValueError:
-            when = math.nan
-        if not sep or serial not in serials or not math.isfinite(when) or when < 0:
-            raise ArgumentError(
-                "fail", f"{item[:60]!r}: expected SERIAL@SECONDS with one of the fleet's serials (e.g. amr2@25)"
-            )
-        out[serial] = when
-    return out
-
-
-@dataclass(frozen=True)
-class Drop:
-    """When a vehicle's connection breaks: ``after_s`` simulated seconds after its first order,
-    or as its ``at_service``-th service starts; back ``back_s`` later (``None``: for good)."""
-
-    after_s: float | None
-    at_service: int | None
-    back_s: float | None
-
-
-def parse_drop(items: list[str], serials: list[str]) -> dict[str, Drop]:
-    """``SERIAL@T`` (simulated seconds after the vehicle's first order) or ``SERIAL@sN`` (as its
-    N-th service starts), each optionally ``+R`` (back after R simulated seconds) → ``{serial: Drop}``."""
-    out: dict[str, Drop] = {}
-    for item in items:
-        serial, sep, rest = item.partition("@")
-        when, plus, back = rest.partition("+")
-        t: float | None = None
-        k: int | None = None
-        try:
-            if when.startswith("s"):
-                k = int(when[1:])
-            else:
-                t = float(when)
-            r = float(back) if plus else None
-        except ValueError:
-            t, k, r = math.nan, None, None
-        good = (k is not None and k >= 1) or (t is not None and math.isfinite(t) and t >= 0)
-        if not sep or serial not in serials or not good or (r is not None and not (math.isfinite(r) and r > 0)):
-            raise ValueError(
-                f"--drop: {item[:60]!r}: expected SERIAL@SECONDS or SERIAL@sN (its N-th service), "
-                "optionally +SECONDS back, with a serial of --serials (e.g. amr2@20, amr2@s2+30)"
-            )
-        out[serial] = Drop(t, k, r)
-    return out
 
 
 @dataclass
